@@ -13,3 +13,7 @@ Y = "y"
 T = "t"
 SPATIAL_REF = "spatial_ref"
 DATA_VAR = "data"
+BAND = "band"
+POINT = "point"
+SOURCE = "source"  # attrs key: the input file path(s) a dataset was derived from
+JSON_ATTRS = "horizon_json_attrs"  # attrs key: names of attrs stored as JSON strings

@@ -1,1 +1,89 @@
-"""horizon."""
+"""horizon: trace curves, horizons and tracks from a single seed point.
+
+A piecewise-polynomial curve whose coefficients minimise a soft (B-spline-interpolated)
+cosine-similarity objective between neighbouring windows along the curve, with
+anchoring, regularisation and continuity terms.
+
+Importing ``horizon`` is cheap: numba kernels, xarray and the I/O libraries load on
+first use.
+"""
+
+from __future__ import annotations
+
+from importlib import import_module
+from typing import TYPE_CHECKING, Any
+
+from .errors import (
+    DataError,
+    HorizonError,
+    HorizonIOError,
+    HorizonWarning,
+    ParameterError,
+    SeedError,
+)
+from .params import TraceParams
+
+try:
+    from importlib.metadata import version as _version
+
+    __version__ = _version("horizon")
+except Exception:  # pragma: no cover - not installed
+    __version__ = "0.1.0"
+
+__all__ = [
+    "TraceParams",
+    "trace_curve",
+    "trace_track",
+    "trace_surface",
+    "Curve",
+    "Track",
+    "Surface",
+    "FLAG_JUMP",
+    "FLAG_SUSPECT",
+    "HorizonError",
+    "HorizonIOError",
+    "ParameterError",
+    "SeedError",
+    "DataError",
+    "HorizonWarning",
+    "io",
+    "synthetic",
+    "metrics",
+    "reference",
+    "__version__",
+]
+
+# public name -> module that defines it (imported on first access)
+_LAZY = {
+    "trace_curve": "horizon.trace",
+    "trace_track": "horizon.track",
+    "trace_surface": "horizon.surface",
+    "Curve": "horizon.result",
+    "Track": "horizon.result",
+    "Surface": "horizon.surface",
+    "FLAG_JUMP": "horizon.result",
+    "FLAG_SUSPECT": "horizon.result",
+}
+_SUBMODULES = {"io", "synthetic", "metrics", "reference", "baselines", "distributed", "log"}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    if name in _SUBMODULES:
+        return import_module(f"horizon.{name}")
+    raise AttributeError(f"module 'horizon' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
+
+if TYPE_CHECKING:  # pragma: no cover
+    from . import io, metrics, reference, synthetic
+    from .result import FLAG_JUMP, FLAG_SUSPECT, Curve, Track
+    from .surface import Surface, trace_surface
+    from .trace import trace_curve
+    from .track import trace_track

@@ -1,0 +1,576 @@
+"""Numba kernels: segment objective + analytic gradient, the optimiser, the march.
+
+Everything here takes arrays and scalars only. Conventions (2-D curves):
+
+- ``data[t, j]``: ``t`` along the tracing axis, ``j`` across it, float64, C-contiguous,
+  invalid samples already replaced by 0 and marked in ``valid`` (uint8).
+- A segment starts at along index ``t0`` and goes ``nlen`` steps in ``direction``
+  (+1 or -1). Its local parameter is ``u = s / dt`` (``s = 0..nlen`` steps, ``dt`` the
+  nominal segment length), and ``y(s) = y0 + jump * (s > 0) + sum_n c[n-1] * u**n``.
+  Scaling by ``dt`` makes every coefficient a displacement in samples at the segment
+  end, which keeps the optimiser's step size meaningful.
+- Per-point similarities are cosines in [-1, 1].
+
+Codes shared with the Python side live at the top of this module.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._bspline import interp
+from ._numba import jit
+
+# stop reasons
+STOP_RUNNING = 0
+STOP_THRESHOLD = 1
+STOP_EDGE = 2
+STOP_END = 3
+STOP_INVALID = 4
+STOP_MAX_LENGTH = 5
+STOP_DIVERGED = 6
+STOP_NAMES = ("running", "threshold", "edge", "end", "invalid", "max_length", "diverged")
+
+# point flags (bit field)
+FLAG_JUMP = 1
+FLAG_SUSPECT = 2
+
+# events
+EVENT_NONE = 0
+EVENT_PEAK = 1
+EVENT_TROUGH = 2
+EVENT_ZC = 3
+
+# optimisers and schedules
+OPT_RMSPROP = 0
+OPT_ADAM = 1
+SCHED_CONSTANT = 0
+SCHED_EXPONENTIAL = 1
+SCHED_COSINE = 2
+
+EPS_NORM = 1e-12
+
+
+@jit
+def segment_loss_grad(data, t0, direction, nlen, dt, y0, jump, coef,
+                      W, omega, demean, ref, anchor_w, event_code, event_w, amp,
+                      lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
+                      V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb):
+    """Objective of one segment and its gradient with respect to ``coef``.
+
+    Parameters are described in the module docstring; ``V, dV`` (nlen+1, 2W+1),
+    ``ys, gy, sims_nb, sims_an`` (nlen+1,) and ``wb, dwb`` (4,) are work/output
+    buffers, ``grad`` (N,) receives the gradient. Returns the objective (float).
+    """
+    ncoef = coef.shape[0]
+    nw = 2 * W + 1
+    inv_n = 1.0 / nlen
+    loss = 0.0
+    for s in range(nlen + 1):
+        u = s / dt
+        y = y0
+        if s > 0:
+            y += jump
+        p = 1.0
+        for n in range(ncoef):
+            p *= u
+            y += coef[n] * p
+        ys[s] = y
+        gy[s] = 0.0
+        row = data[t0 + direction * s]
+        mv = 0.0
+        md = 0.0
+        for k in range(nw):
+            v, d = interp(row, y + (k - W), omega, wb, dwb)
+            V[s, k] = v
+            dV[s, k] = d
+            mv += v
+            md += d
+        # event attraction uses the raw (not demeaned) centre value
+        if s > 0 and event_code != EVENT_NONE and event_w > 0.0:
+            c = V[s, W] / amp
+            dc = dV[s, W] / amp
+            if event_code == EVENT_PEAK:
+                loss += -event_w * inv_n * c
+                gy[s] += -event_w * inv_n * dc
+            elif event_code == EVENT_TROUGH:
+                loss += event_w * inv_n * c
+                gy[s] += event_w * inv_n * dc
+            else:
+                loss += event_w * inv_n * c * c
+                gy[s] += event_w * inv_n * 2.0 * c * dc
+        if demean:
+            mv /= nw
+            md /= nw
+            for k in range(nw):
+                V[s, k] -= mv
+                dV[s, k] -= md
+
+    # neighbour cosines (Eq. 9-10) and anchor cosines
+    rr = 0.0
+    if anchor_w > 0.0:
+        for k in range(nw):
+            rr += ref[k] * ref[k]
+    nr = math.sqrt(rr + EPS_NORM)
+    sims_nb[0] = 1.0
+    sims_an[0] = 1.0
+    for s in range(1, nlen + 1):
+        aa = 0.0
+        bb = 0.0
+        ab = 0.0
+        a_da = 0.0
+        b_da = 0.0
+        a_db = 0.0
+        b_db = 0.0
+        for k in range(nw):
+            a = V[s - 1, k]
+            b = V[s, k]
+            da = dV[s - 1, k]
+            db = dV[s, k]
+            aa += a * a
+            bb += b * b
+            ab += a * b
+            a_da += a * da
+            b_da += b * da
+            a_db += a * db
+            b_db += b * db
+        aa += EPS_NORM
+        bb += EPS_NORM
+        na = math.sqrt(aa)
+        nb = math.sqrt(bb)
+        cs = ab / (na * nb)
+        sims_nb[s] = cs
+        loss += inv_n * (1.0 - cs)
+        if s - 1 > 0:
+            gy[s - 1] -= inv_n * (b_da / (na * nb) - cs * a_da / aa)
+        gy[s] -= inv_n * (a_db / (na * nb) - cs * b_db / bb)
+        if anchor_w > 0.0:
+            br = 0.0
+            r_db = 0.0
+            for k in range(nw):
+                br += V[s, k] * ref[k]
+                r_db += ref[k] * dV[s, k]
+            ca = br / (nb * nr)
+            sims_an[s] = ca
+            loss += anchor_w * inv_n * (1.0 - ca)
+            gy[s] -= anchor_w * inv_n * (r_db / (nb * nr) - ca * b_db / bb)
+        else:
+            sims_an[s] = cs
+
+    for n in range(ncoef):
+        grad[n] = 0.0
+    for s in range(1, nlen + 1):
+        u = s / dt
+        p = 1.0
+        for n in range(ncoef):
+            p *= u
+            grad[n] += gy[s] * p
+
+    # regularisation of the higher-order coefficients, in samples per sample**n (Eq. 14)
+    if lam_reg > 0.0:
+        scale = dt
+        for n in range(1, ncoef):
+            scale *= dt
+            beta = coef[n] / scale
+            loss += lam_reg * beta * beta
+            grad[n] += lam_reg * 2.0 * beta / scale
+
+    # continuity of slope and curvature at the knot (Eq. 15)
+    if has_prev and lam_cont > 0.0:
+        d1 = coef[0] / dt
+        d2 = 0.0
+        if ncoef > 1:
+            d2 = 2.0 * coef[1] / (dt * dt)
+        e1 = d1 - prev_d1
+        e2 = d2 - prev_d2
+        if cont_abs:
+            r1 = math.sqrt(e1 * e1 + 1e-6)
+            r2 = math.sqrt(e2 * e2 + 1e-6)
+            loss += lam_cont * (r1 + r2)
+            grad[0] += lam_cont * (e1 / r1) / dt
+            if ncoef > 1:
+                grad[1] += lam_cont * (e2 / r2) * 2.0 / (dt * dt)
+        else:
+            loss += lam_cont * (e1 * e1 + e2 * e2)
+            grad[0] += lam_cont * 2.0 * e1 / dt
+            if ncoef > 1:
+                grad[1] += lam_cont * 2.0 * e2 * 2.0 / (dt * dt)
+    return loss
+
+
+@jit
+def _lr_at(lr, schedule, decay, e, E):
+    if schedule == SCHED_EXPONENTIAL:
+        return lr * decay ** e
+    if schedule == SCHED_COSINE:
+        return lr * (0.55 + 0.45 * math.cos(math.pi * e / max(E, 1)))
+    return lr
+
+
+@jit
+def optimize_segment(data, t0, direction, nlen, dt, y0, jump, coef,
+                     W, omega, demean, ref, anchor_w, event_code, event_w, amp,
+                     lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
+                     optimizer, lr, schedule, decay, E, tol, keep_best,
+                     V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb,
+                     hist_loss, hist_coef, record_every):
+    """Gradient descent on one segment, in place on ``coef``; returns (loss, iterations).
+
+    ``hist_loss`` (E,) and ``hist_coef`` (n_snap, N) receive the objective per iteration
+    and the candidate coefficients every ``record_every`` iterations when their first
+    dimension is large enough (pass (0,) / (0, N) arrays not to record).
+    """
+    ncoef = coef.shape[0]
+    m = np.zeros(ncoef)
+    v = np.zeros(ncoef)
+    best = coef.copy()
+    best_loss = np.inf
+    b1 = 0.9
+    b2 = 0.999
+    rho = 0.99
+    eps = 1e-8
+    rec = hist_loss.shape[0] >= E
+    it = 0
+    for e in range(E):
+        loss = segment_loss_grad(data, t0, direction, nlen, dt, y0, jump, coef,
+                                 W, omega, demean, ref, anchor_w, event_code, event_w, amp,
+                                 lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
+                                 V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb)
+        it = e + 1
+        if rec:
+            hist_loss[e] = loss
+            if e % record_every == 0 and e // record_every < hist_coef.shape[0]:
+                for n in range(ncoef):
+                    hist_coef[e // record_every, n] = coef[n]
+        if not math.isfinite(loss):
+            break
+        if loss < best_loss:
+            best_loss = loss
+            for n in range(ncoef):
+                best[n] = coef[n]
+        rate = _lr_at(lr, schedule, decay, e, E)
+        biggest = 0.0
+        for n in range(ncoef):
+            g = grad[n]
+            if optimizer == OPT_ADAM:
+                m[n] = b1 * m[n] + (1.0 - b1) * g
+                v[n] = b2 * v[n] + (1.0 - b2) * g * g
+                mh = m[n] / (1.0 - b1 ** (e + 1))
+                vh = v[n] / (1.0 - b2 ** (e + 1))
+                step = rate * mh / (math.sqrt(vh) + eps)
+            else:
+                v[n] = rho * v[n] + (1.0 - rho) * g * g
+                step = rate * g / (math.sqrt(v[n]) + eps)
+            coef[n] -= step
+            if abs(step) > biggest:
+                biggest = abs(step)
+        if biggest < tol:
+            break
+    # evaluate the final iterate, then settle on the returned one (fills V, sims, ys)
+    loss = segment_loss_grad(data, t0, direction, nlen, dt, y0, jump, coef,
+                             W, omega, demean, ref, anchor_w, event_code, event_w, amp,
+                             lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
+                             V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb)
+    if keep_best and best_loss < loss:
+        for n in range(ncoef):
+            coef[n] = best[n]
+        loss = segment_loss_grad(data, t0, direction, nlen, dt, y0, jump, coef,
+                                 W, omega, demean, ref, anchor_w, event_code, event_w, amp,
+                                 lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
+                                 V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb)
+    return loss, it
+
+
+@jit
+def _window_valid(valid, t, y, W):
+    n = valid.shape[1]
+    j0 = int(math.floor(y)) - W - 1
+    j1 = int(math.floor(y)) + W + 2
+    if j0 < 0:
+        j0 = 0
+    if j1 > n - 1:
+        j1 = n - 1
+    for j in range(j0, j1 + 1):
+        if valid[t, j] == 0:
+            return False
+    return True
+
+
+@jit
+def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, ref0,
+            W, omega, demean, anchor_w, anchor_rate, event_code, event_w, amp,
+            dt, ncoef, lam_reg, lam_cont, cont_abs,
+            optimizer, lr, schedule, decay, E, tol, keep_best,
+            scan, scan_range, scan_step, max_jump, jump_drop, stop_threshold, patience,
+            pos, sim_nb, sim_an, flags,
+            seg_start, seg_len, seg_y0, seg_jump, seg_coef, seg_loss, seg_iter,
+            hist_loss, hist_coef, record_every):
+    """Trace from the seed in one direction, segment by segment.
+
+    Outputs (preallocated, length ``max_steps + 1`` for points, ``max_steps`` for
+    segments): ``pos`` across positions (pos[0] is the seed), per-point neighbour and
+    anchor similarity, flags; per-segment start point index, length, constant term,
+    jump flag, coefficients (local, scaled by ``dt``), objective and iterations;
+    ``hist_loss`` (n_seg, E) and ``hist_coef`` (n_seg, n_snap, N) when recording.
+    Returns (stop_code, n_points_beyond_seed, n_segments).
+    """
+    n_along = data.shape[0]
+    n_across = data.shape[1]
+    nw = 2 * W + 1
+    V = np.zeros((dt + 1, nw))
+    dV = np.zeros((dt + 1, nw))
+    ys = np.zeros(dt + 1)
+    gy = np.zeros(dt + 1)
+    grad = np.zeros(ncoef)
+    snb = np.zeros(dt + 1)
+    san = np.zeros(dt + 1)
+    wb = np.zeros(4)
+    dwb = np.zeros(4)
+    coef = np.zeros(ncoef)
+    trial = np.zeros(ncoef)
+    ref = ref0.copy()
+    no_hist = np.zeros(0)
+    no_hcoef = np.zeros((0, ncoef))
+    record = hist_loss.shape[0] > 0
+    aw_norm = 1.0 / (1.0 + anchor_w)
+
+    pos[0] = seed_y
+    sim_nb[0] = 1.0
+    sim_an[0] = 1.0
+    flags[0] = 0
+    t = seed_t
+    y = seed_y
+    slope = init_slope
+    curv = 0.0
+    has_prev = False
+    n_pts = 0
+    n_seg = 0
+    fails = 0
+    good_pts = 0
+    good_seg = 0
+    level = -2.0
+    dev = 0.05
+    stop = STOP_RUNNING
+    while True:
+        if direction > 0:
+            remaining = n_along - 1 - t
+        else:
+            remaining = t
+        if remaining <= 0:
+            stop = STOP_END
+            break
+        if max_steps - n_pts <= 0:
+            stop = STOP_MAX_LENGTH
+            break
+        nlen = dt
+        if remaining < nlen:
+            nlen = remaining
+        if max_steps - n_pts < nlen:
+            nlen = max_steps - n_pts
+
+        # warm start from the previous segment's end slope
+        for n in range(ncoef):
+            coef[n] = 0.0
+        coef[0] = slope * dt
+        if scan:
+            kmax = int(math.ceil(scan_range / scan_step))
+            c_center = coef[0]
+            best_l = np.inf
+            best_c = c_center
+            for kk in range(-kmax, kmax + 1):
+                trial[:] = 0.0
+                trial[0] = c_center + kk * scan_step * dt
+                lk = segment_loss_grad(data, t, direction, nlen, dt, y, 0.0, trial,
+                                       W, omega, demean, ref, anchor_w, event_code, event_w,
+                                       amp, lam_reg, lam_cont, cont_abs, has_prev, slope,
+                                       curv, V, dV, ys, gy, grad, snb, san, wb, dwb)
+                if lk < best_l:
+                    best_l = lk
+                    best_c = trial[0]
+            coef[0] = best_c
+        if record and n_seg < hist_loss.shape[0]:
+            hl = hist_loss[n_seg]
+            hc = hist_coef[n_seg]
+        else:
+            hl = no_hist
+            hc = no_hcoef
+        loss, it = optimize_segment(data, t, direction, nlen, dt, y, 0.0, coef,
+                                    W, omega, demean, ref, anchor_w, event_code, event_w, amp,
+                                    lam_reg, lam_cont, cont_abs, has_prev, slope, curv,
+                                    optimizer, lr, schedule, decay, E, tol, keep_best,
+                                    V, dV, ys, gy, grad, snb, san, wb, dwb,
+                                    hl, hc, record_every)
+        jump = 0.0
+        seg_flag0 = 0
+
+        # sudden similarity drop: keep the good part, or look for a jump (fault)
+        first_bad = -1
+        if level > -2.0:
+            thr = level - max(jump_drop, 4.0 * dev)
+            for s in range(1, nlen + 1):
+                q = (snb[s] + anchor_w * san[s]) * aw_norm
+                if q < thr:
+                    first_bad = s
+                    break
+        if first_bad > 1:
+            nlen = first_bad - 1
+            loss = segment_loss_grad(data, t, direction, nlen, dt, y, 0.0, coef,
+                                     W, omega, demean, ref, anchor_w, event_code, event_w,
+                                     amp, lam_reg, lam_cont, cont_abs, has_prev, slope, curv,
+                                     V, dV, ys, gy, grad, snb, san, wb, dwb)
+        elif first_bad == 1:
+            seg_flag0 = FLAG_SUSPECT
+            if max_jump > 0:
+                # which constant offset of the next points matches best?
+                base_c = coef[0]
+                best_l = loss
+                best_j = 0.0
+                for jj in range(-max_jump, max_jump + 1):
+                    if jj == 0:
+                        continue
+                    yj = y + jj
+                    if yj < 0.0 or yj > n_across - 1:
+                        continue
+                    trial[:] = 0.0
+                    trial[0] = slope * dt
+                    lk = segment_loss_grad(data, t, direction, nlen, dt, y, float(jj), trial,
+                                           W, omega, demean, ref, anchor_w, event_code,
+                                           event_w, amp, lam_reg, lam_cont, cont_abs, has_prev,
+                                           slope, curv, V, dV, ys, gy, grad, snb, san, wb, dwb)
+                    if lk < best_l:
+                        best_l = lk
+                        best_j = float(jj)
+                if best_j != 0.0:
+                    trial[:] = 0.0
+                    trial[0] = slope * dt
+                    lj, itj = optimize_segment(data, t, direction, nlen, dt, y, best_j, trial,
+                                               W, omega, demean, ref, anchor_w, event_code,
+                                               event_w, amp, lam_reg, lam_cont, cont_abs,
+                                               has_prev, slope, curv, optimizer, lr, schedule,
+                                               decay, E, tol, keep_best, V, dV, ys, gy, grad,
+                                               snb, san, wb, dwb, no_hist, no_hcoef,
+                                               record_every)
+                    q1 = (snb[1] + anchor_w * san[1]) * aw_norm
+                    if lj < loss - 0.5 * jump_drop * (1.0 + anchor_w) / nlen and q1 >= thr:
+                        jump = best_j
+                        loss = lj
+                        it += itj
+                        coef[:] = trial
+                        seg_flag0 = FLAG_JUMP
+                    else:
+                        coef[0] = base_c
+                        trial[:] = coef
+                        loss = segment_loss_grad(data, t, direction, nlen, dt, y, 0.0, coef,
+                                                 W, omega, demean, ref, anchor_w, event_code,
+                                                 event_w, amp, lam_reg, lam_cont, cont_abs,
+                                                 has_prev, slope, curv, V, dV, ys, gy, grad,
+                                                 snb, san, wb, dwb)
+                else:
+                    loss = segment_loss_grad(data, t, direction, nlen, dt, y, 0.0, coef,
+                                             W, omega, demean, ref, anchor_w, event_code,
+                                             event_w, amp, lam_reg, lam_cont, cont_abs,
+                                             has_prev, slope, curv, V, dV, ys, gy, grad,
+                                             snb, san, wb, dwb)
+
+        # leaving the data or entering invalid samples truncates the segment
+        keep = nlen
+        for s in range(1, nlen + 1):
+            ts = t + direction * s
+            if not math.isfinite(ys[s]):
+                keep = s - 1
+                stop = STOP_DIVERGED
+                break
+            if ys[s] < 0.0 or ys[s] > n_across - 1:
+                keep = s - 1
+                stop = STOP_EDGE
+                break
+            if not _window_valid(valid, ts, ys[s], W):
+                keep = s - 1
+                stop = STOP_INVALID
+                break
+
+        # stop threshold on the mean dissimilarity of the segment
+        if keep > 0:
+            qsum = 0.0
+            for s in range(1, keep + 1):
+                qsum += (snb[s] + anchor_w * san[s]) * aw_norm
+            dis = 1.0 - qsum / keep
+            if dis > stop_threshold:
+                fails += 1
+            else:
+                fails = 0
+
+        # accept the kept points
+        if keep > 0:
+            seg_start[n_seg] = n_pts
+            seg_len[n_seg] = keep
+            seg_y0[n_seg] = y + jump
+            seg_jump[n_seg] = jump != 0.0
+            for n in range(ncoef):
+                seg_coef[n_seg, n] = coef[n]
+            seg_loss[n_seg] = loss
+            seg_iter[n_seg] = it
+            for s in range(1, keep + 1):
+                k = n_pts + s
+                pos[k] = ys[s]
+                sim_nb[k] = snb[s]
+                sim_an[k] = san[s]
+                flags[k] = 0
+                q = (snb[s] + anchor_w * san[s]) * aw_norm
+                if level <= -2.0:
+                    level = q
+                else:
+                    if s == 1:
+                        flags[k] = seg_flag0
+                    dev = 0.9 * dev + 0.1 * abs(q - level)
+                    level = 0.9 * level + 0.1 * q
+                if anchor_rate > 0.0:
+                    nv = 0.0
+                    for kk in range(nw):
+                        nv += V[s, kk] * V[s, kk]
+                    nv = math.sqrt(nv + EPS_NORM)
+                    nr2 = 0.0
+                    for kk in range(nw):
+                        ref[kk] = (1.0 - anchor_rate) * ref[kk] + anchor_rate * V[s, kk] / nv
+                        nr2 += ref[kk] * ref[kk]
+                    nr2 = math.sqrt(nr2 + EPS_NORM)
+                    for kk in range(nw):
+                        ref[kk] /= nr2
+            n_pts += keep
+            n_seg += 1
+            t += direction * keep
+            # slope and curvature at the end of the kept part, per sample
+            u = keep / dt
+            d1 = 0.0
+            d2 = 0.0
+            p1 = 1.0
+            for n in range(ncoef):
+                d1 += (n + 1) * coef[n] * p1
+                p1 *= u
+            if ncoef > 1:
+                p2 = 1.0
+                for n in range(1, ncoef):
+                    d2 += (n + 1) * n * coef[n] * p2
+                    p2 *= u
+            slope = d1 / dt
+            curv = d2 / (dt * dt)
+            y = ys[keep]
+            has_prev = True
+            if fails == 0:
+                good_pts = n_pts
+                good_seg = n_seg
+        if stop != STOP_RUNNING:
+            break
+        if fails >= patience:
+            stop = STOP_THRESHOLD
+            break
+        if keep == 0:
+            stop = STOP_DIVERGED
+            break
+    # failing segments at the end (threshold) are not kept
+    if stop == STOP_THRESHOLD:
+        n_pts = good_pts
+        n_seg = good_seg
+    return stop, n_pts, n_seg

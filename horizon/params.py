@@ -1,0 +1,341 @@
+"""Tracing parameters: every knob of the tracer, validated, with units and defaults.
+
+All lengths are in *index units* of the array being traced (samples, pixels, traces,
+frames); the public tracing functions convert from physical units at the edge.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from dataclasses import dataclass
+from typing import Any, Literal
+
+from .errors import ParameterError
+
+__all__ = ["TraceParams"]
+
+Optimizer = Literal["rmsprop", "adam"]
+Schedule = Literal["constant", "exponential", "cosine"]
+Similarity = Literal["cosine", "pearson", "auto"]
+Event = Literal["none", "peak", "trough", "zc+", "zc-"]
+Continuity = Literal["squared", "abs"]
+
+_OPTIMIZERS = ("rmsprop", "adam")
+_SCHEDULES = ("constant", "exponential", "cosine")
+_SIMILARITIES = ("cosine", "pearson", "auto")
+_EVENTS = ("none", "peak", "trough", "zc+", "zc-")
+_CONTINUITIES = ("squared", "abs")
+
+
+@dataclass(frozen=True)
+class TraceParams:
+    """Every parameter of the soft-cosine tracer.
+
+    The objective of one segment is (see ``../shared/design.md``)::
+
+        L = L_corr + anchor_weight * L_anchor + event_weight * L_event
+            + lambda_reg * L_reg + lambda_cont * L_cont
+
+    where ``L_corr`` is the mean ``1 - cos`` between neighbouring windows (Eq. 10 of the
+    paper), ``L_reg = sum_{n>=2} beta_n**2`` (Eq. 14), ``L_cont`` the jump of slope and
+    curvature at the knot (Eq. 15), ``L_anchor`` the mean ``1 - cos`` between each window
+    and a slowly updated reference window taken at the seed, and ``L_event`` an attraction
+    to the amplitude extremum (or zero crossing) of the chosen polarity.
+
+    Parameters
+    ----------
+    half_window : int
+        W, the window half-width across the curve, in samples/pixels. The window has
+        ``2W + 1`` samples (2-D curves) or ``(2W + 1)**2`` pixels (tracks). 1..64.
+    segment_length : int
+        Δt, the length of one polynomial segment along the tracing axis, in samples
+        (traces, columns, frames). 1..256.
+    degree : int
+        N, the polynomial degree of each segment. 1..5.
+    spline_degree : int
+        Ω, the B-spline degree used to interpolate the samples (0 nearest, 1 linear,
+        2 quadratic, 3 cubic). Ω = 0 has no gradient: only the coarse scan moves the
+        curve, and a :class:`~horizon.errors.HorizonWarning` is issued.
+    prefilter : bool
+        If True, prefilter the samples so the B-spline *interpolates* them (as
+        ``scipy.ndimage.spline_filter1d``); if False (the paper), the samples are used
+        directly as spline coefficients, which smooths slightly.
+    lambda_reg : float
+        λ1, weight of the regularisation of the coefficients of degree ≥ 2 (Eq. 14).
+        0..1.
+    lambda_cont : float
+        λ2, weight of the continuity penalty of slope and curvature at knots (Eq. 15).
+        0..1.
+    continuity : {"squared", "abs"}
+        Form of the continuity penalty: squared differences (smooth), or the paper's
+        absolute values (smoothed by 1e-3 to keep the gradient defined).
+    similarity : {"cosine", "pearson", "auto"}
+        Plain cosine similarity (the paper), demeaned windows (Pearson correlation), or
+        chosen from the data around the seed: Pearson when the local mean is large
+        against the local spread (a bright background makes the plain cosine ~1
+        everywhere).
+    anchor_weight : float
+        Weight of the anchoring term (similarity of every window to the reference
+        window taken at the seed). 0 disables it (the paper). 0..10.
+    anchor_rate : float
+        Rate at which the reference window follows the traced windows, per point
+        (exponential moving average). 0 keeps the seed window. 0..1.
+    event : {"none", "peak", "trough", "zc+", "zc-"}
+        Amplitude event the curve is attracted to with sub-sample precision: a positive
+        peak, a trough, a zero crossing from + to − (``"zc+"``) or − to + (``"zc-"``)
+        in the increasing across direction, or none (follow the waveform only).
+    event_weight : float
+        Weight of the event attraction. 0 disables it. 0..10.
+    optimizer : {"rmsprop", "adam"}
+        Gradient-descent rule (the paper uses RMSprop).
+    learning_rate : float
+        Initial step size, in samples (the coefficients are scaled so that each one is
+        the displacement it causes at the end of a segment). (0, 10].
+    schedule : {"constant", "exponential", "cosine"}
+        Learning-rate schedule over the iterations of a segment.
+    decay : float
+        For ``schedule="exponential"``: factor applied to the rate per iteration.
+        (0, 1].
+    iterations : int
+        E, the maximum number of gradient iterations per segment. 1..10000.
+    tolerance : float
+        Convergence tolerance: iterations stop when no coefficient moves the curve by
+        more than this many samples. ≥ 0.
+    keep_best : bool
+        Return the iterate with the lowest objective rather than the last one.
+    scan : bool
+        Coarse scan of the slope before gradient descent (a guard against the
+        non-convex objective).
+    scan_range : float
+        Largest slope change per segment explored by the scan, in samples per sample.
+        > 0.
+    scan_step : float
+        Slope step of the scan, in samples per sample. > 0.
+    max_jump : int
+        Largest discontinuity (fault throw) the tracer may insert when the similarity
+        drops suddenly, in samples. 0 disables jumps. 0..200.
+    jump_drop : float
+        Drop of similarity below its running level that makes a point suspect (flagged)
+        and triggers the jump search. (0, 2].
+    stop_threshold : float
+        Tracing stops when a segment's mean dissimilarity ``1 − similarity`` exceeds
+        this for ``patience`` consecutive segments. (0, 2].
+    patience : int
+        Number of consecutive segments above ``stop_threshold`` before stopping; the
+        failing segments are not kept. 1..100.
+    max_length : int or None
+        Largest number of samples traced in each direction from the seed; None for no
+        limit.
+    direction : {"both", "forward", "backward"}
+        Trace in both directions from the seed, or only towards increasing / decreasing
+        index along the tracing axis.
+    record : bool
+        Keep the per-iteration objective and candidate curves (for rerun recordings).
+    record_every : int
+        Keep one candidate curve every this many iterations when ``record`` is True.
+    """
+
+    half_window: int = 8
+    segment_length: int = 4
+    degree: int = 2
+    spline_degree: int = 3
+    prefilter: bool = False
+    lambda_reg: float = 0.1
+    lambda_cont: float = 0.1
+    continuity: Continuity = "squared"
+    similarity: Similarity = "auto"
+    anchor_weight: float = 1.0
+    anchor_rate: float = 0.05
+    event: Event = "none"
+    event_weight: float = 0.0
+    optimizer: Optimizer = "adam"
+    learning_rate: float = 0.2
+    schedule: Schedule = "cosine"
+    decay: float = 0.95
+    iterations: int = 30
+    tolerance: float = 1e-3
+    keep_best: bool = True
+    scan: bool = True
+    scan_range: float = 1.0
+    scan_step: float = 0.25
+    max_jump: int = 0
+    jump_drop: float = 0.25
+    stop_threshold: float = 0.8
+    patience: int = 2
+    max_length: int | None = None
+    direction: Literal["both", "forward", "backward"] = "both"
+    record: bool = False
+    record_every: int = 5
+
+    # -- construction -------------------------------------------------------------
+    def __post_init__(self) -> None:
+        _check_int(self, "half_window", 1, 64)
+        _check_int(self, "segment_length", 1, 256)
+        _check_int(self, "degree", 1, 5)
+        _check_int(self, "spline_degree", 0, 3)
+        _check_bool(self, "prefilter")
+        _check_float(self, "lambda_reg", 0.0, 1.0)
+        _check_float(self, "lambda_cont", 0.0, 1.0)
+        _check_choice(self, "continuity", _CONTINUITIES)
+        _check_choice(self, "similarity", _SIMILARITIES)
+        _check_float(self, "anchor_weight", 0.0, 10.0)
+        _check_float(self, "anchor_rate", 0.0, 1.0)
+        _check_choice(self, "event", _EVENTS)
+        _check_float(self, "event_weight", 0.0, 10.0)
+        _check_choice(self, "optimizer", _OPTIMIZERS)
+        _check_float(self, "learning_rate", 0.0, 10.0, low_open=True)
+        _check_choice(self, "schedule", _SCHEDULES)
+        _check_float(self, "decay", 0.0, 1.0, low_open=True)
+        _check_int(self, "iterations", 1, 10000)
+        _check_float(self, "tolerance", 0.0, math.inf)
+        _check_bool(self, "keep_best")
+        _check_bool(self, "scan")
+        _check_float(self, "scan_range", 0.0, 100.0, low_open=True)
+        _check_float(self, "scan_step", 0.0, 100.0, low_open=True)
+        _check_int(self, "max_jump", 0, 200)
+        _check_float(self, "jump_drop", 0.0, 2.0, low_open=True)
+        _check_float(self, "stop_threshold", 0.0, 2.0, low_open=True)
+        _check_int(self, "patience", 1, 100)
+        if self.max_length is not None:
+            _check_int(self, "max_length", 1, 10**9)
+        _check_choice(self, "direction", ("both", "forward", "backward"))
+        _check_bool(self, "record")
+        _check_int(self, "record_every", 1, 10000)
+
+    @classmethod
+    def paper(cls, **overrides: Any) -> TraceParams:
+        """The paper's exact method: plain cosine between neighbouring windows only.
+
+        RMSprop at a constant rate from zero coefficients (Alg. 1), quadratic
+        B-spline, no anchoring, no event attraction, no scan, no jumps, the last
+        iterate kept. Use it to compare against the defaults.
+        """
+        base = dict(
+            half_window=5,
+            segment_length=4,
+            degree=2,
+            spline_degree=2,
+            prefilter=False,
+            lambda_reg=0.1,
+            lambda_cont=0.1,
+            continuity="abs",
+            similarity="cosine",
+            anchor_weight=0.0,
+            anchor_rate=0.0,
+            event="none",
+            event_weight=0.0,
+            optimizer="rmsprop",
+            learning_rate=0.05,
+            schedule="constant",
+            iterations=50,
+            tolerance=0.0,
+            keep_best=False,
+            scan=False,
+            max_jump=0,
+            stop_threshold=0.8,
+            patience=1,
+        )
+        base.update(overrides)
+        return cls(**base)
+
+    @classmethod
+    def seismic(cls, event: Event = "peak", **overrides: Any) -> TraceParams:
+        """Defaults for seismic sections: attraction to the event and fault jumps."""
+        base: dict[str, Any] = dict(event=event, event_weight=0.5 if event != "none" else 0.0,
+                                    max_jump=16, similarity="cosine")
+        base.update(overrides)
+        return cls(**base)
+
+    @classmethod
+    def for_tracks(cls, **overrides: Any) -> TraceParams:
+        """Defaults for X-Y-T particle tracks (one frame per segment, linear steps)."""
+        base: dict[str, Any] = dict(
+            half_window=4,
+            segment_length=1,
+            degree=1,
+            lambda_reg=0.0,
+            lambda_cont=0.0,
+            event="peak",
+            event_weight=0.5,
+            similarity="cosine",
+            scan_range=4.0,
+            scan_step=1.0,
+            anchor_rate=0.1,
+        )
+        base.update(overrides)
+        return cls(**base)
+
+    def replace(self, **changes: Any) -> TraceParams:
+        """Return a copy with some parameters changed (validated again)."""
+        unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
+        if unknown:
+            raise ParameterError(
+                f"unknown tracing parameter(s) {sorted(unknown)}; "
+                f"known: {', '.join(f.name for f in dataclasses.fields(self))}"
+            )
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """All parameters as a plain dict (JSON-safe)."""
+        return dataclasses.asdict(self)
+
+    def to_json(self) -> str:
+        """All parameters as a JSON string (stored in result attrs as provenance)."""
+        return json.dumps(self.to_dict(), sort_keys=True)
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> TraceParams:
+        """Build from a dict (e.g. a TOML table); unknown keys are an error."""
+        return cls().replace(**dict(values))
+
+
+
+
+def _fail(name: str, value: Any, allowed: str) -> None:
+    raise ParameterError(f"TraceParams.{name}={value!r} is invalid: expected {allowed}")
+
+
+def _check_int(p: TraceParams, name: str, lo: int, hi: int) -> None:
+    v = getattr(p, name)
+    if isinstance(v, bool) or not isinstance(v, int):
+        try:
+            import numpy as np
+
+            if isinstance(v, np.integer):
+                object.__setattr__(p, name, int(v))
+                v = int(v)
+            else:
+                _fail(name, v, f"an integer in [{lo}, {hi}]")
+        except ImportError:  # pragma: no cover
+            _fail(name, v, f"an integer in [{lo}, {hi}]")
+    if not lo <= v <= hi:
+        _fail(name, v, f"an integer in [{lo}, {hi}]")
+
+
+def _check_float(p: TraceParams, name: str, lo: float, hi: float, low_open: bool = False) -> None:
+    v = getattr(p, name)
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        try:
+            v = float(v)
+        except (TypeError, ValueError):
+            _fail(name, v, f"a number in {'(' if low_open else '['}{lo}, {hi}]")
+    v = float(v)
+    ok = math.isfinite(v) or (v == math.inf and hi == math.inf)
+    ok = ok and (v > lo if low_open else v >= lo) and v <= hi
+    if not ok:
+        _fail(name, getattr(p, name), f"a number in {'(' if low_open else '['}{lo}, {hi}]")
+    object.__setattr__(p, name, v)
+
+
+def _check_bool(p: TraceParams, name: str) -> None:
+    v = getattr(p, name)
+    if not isinstance(v, bool):
+        _fail(name, v, "True or False")
+
+
+def _check_choice(p: TraceParams, name: str, choices: tuple[str, ...]) -> None:
+    v = getattr(p, name)
+    if v not in choices:
+        _fail(name, v, "one of " + ", ".join(repr(c) for c in choices))

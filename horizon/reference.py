@@ -1,0 +1,184 @@
+"""The tracer's mathematics in plain NumPy: slow, obvious, the tests' oracle.
+
+Nothing here is used for tracing except small helpers (window extraction at the seed).
+Each function mirrors a kernel of :mod:`horizon._kernels` and follows the formulas of
+``../shared/design.md`` literally, without the algebraic shortcuts of the kernels.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "bspline",
+    "bspline_derivative",
+    "interp_row",
+    "interp_patch",
+    "segment_objective",
+    "segment_gradient_fd",
+    "patch_objective",
+]
+
+
+def bspline(u: np.ndarray, omega: int) -> np.ndarray:
+    """Centred B-spline of degree ``omega`` (0..3) evaluated at ``u``."""
+    u = np.asarray(u, dtype=float)
+    a = np.abs(u)
+    if omega == 0:
+        return ((u >= -0.5) & (u < 0.5)).astype(float)
+    if omega == 1:
+        return np.where(a < 1, 1 - a, 0.0)
+    if omega == 2:
+        return np.where(a < 0.5, 0.75 - a**2, np.where(a < 1.5, 0.5 * (a - 1.5) ** 2, 0.0))
+    if omega == 3:
+        return np.where(a < 1, 2 / 3 - a**2 + a**3 / 2, np.where(a < 2, (2 - a) ** 3 / 6, 0.0))
+    raise ValueError(f"omega={omega} is not supported (0..3)")
+
+
+def bspline_derivative(u: np.ndarray, omega: int) -> np.ndarray:
+    """dB/du, from the recurrence B'_Ω(u) = B_{Ω−1}(u + 1/2) − B_{Ω−1}(u − 1/2)."""
+    if omega == 0:
+        return np.zeros_like(np.asarray(u, dtype=float))
+    return bspline(np.asarray(u) + 0.5, omega - 1) - bspline(np.asarray(u) - 0.5, omega - 1)
+
+
+def interp_row(row: np.ndarray, x: np.ndarray, omega: int) -> tuple[np.ndarray, np.ndarray]:
+    """Value and derivative of ``sum_j row[j] B(x - j)`` with clamped (edge) indices.
+
+    Parameters
+    ----------
+    row : ndarray, shape (n,)
+    x : ndarray, any shape — positions in index units.
+    omega : int — B-spline degree.
+    """
+    row = np.asarray(row, dtype=float)
+    x = np.atleast_1d(np.asarray(x, dtype=float))
+    n = row.size
+    base = np.floor(x).astype(int)
+    v = np.zeros_like(x)
+    d = np.zeros_like(x)
+    for off in range(-2, 4):
+        j = base + off
+        s = row[np.clip(j, 0, n - 1)]
+        u = x - j
+        v += s * bspline(u, omega)
+        d += s * bspline_derivative(u, omega)
+    return v, d
+
+
+def interp_patch(frame: np.ndarray, y: np.ndarray, x: np.ndarray, omega: int):
+    """Tensor-product B-spline value and (d/dy, d/dx) of a 2-D frame at points (y, x)."""
+    frame = np.asarray(frame, dtype=float)
+    H, Wd = frame.shape
+    y = np.asarray(y, dtype=float)
+    x = np.asarray(x, dtype=float)
+    v = np.zeros_like(y)
+    dy = np.zeros_like(y)
+    dx = np.zeros_like(y)
+    by = np.floor(y).astype(int)
+    bx = np.floor(x).astype(int)
+    for oy in range(-2, 4):
+        jy = by + oy
+        wy = bspline(y - jy, omega)
+        dwy = bspline_derivative(y - jy, omega)
+        for ox in range(-2, 4):
+            jx = bx + ox
+            wx = bspline(x - jx, omega)
+            dwx = bspline_derivative(x - jx, omega)
+            s = frame[np.clip(jy, 0, H - 1), np.clip(jx, 0, Wd - 1)]
+            v += s * wy * wx
+            dy += s * dwy * wx
+            dx += s * wy * dwx
+    return v, dy, dx
+
+
+def _cos(a: np.ndarray, b: np.ndarray, eps: float = 1e-12) -> float:
+    return float(a @ b / (np.sqrt(a @ a + eps) * np.sqrt(b @ b + eps)))
+
+
+def segment_objective(data, t0, direction, nlen, dt, y0, jump, coef, *, W, omega, demean,
+                      ref, anchor_w, event, event_w, amp, lam_reg, lam_cont, cont_abs,
+                      has_prev, prev_d1, prev_d2) -> float:
+    """The objective of one 2-D segment, exactly as written in the design notes.
+
+    ``event`` is "none", "peak", "trough" or "zc". Same argument meaning as
+    :func:`horizon._kernels.segment_loss_grad`.
+    """
+    coef = np.asarray(coef, dtype=float)
+    s = np.arange(nlen + 1)
+    u = s / dt
+    powers = np.stack([u ** (n + 1) for n in range(coef.size)], axis=1)
+    y = y0 + jump * (s > 0) + powers @ coef
+    offs = np.arange(-W, W + 1)
+    windows = []
+    centres = []
+    for k in range(nlen + 1):
+        row = data[t0 + direction * k]
+        v, _ = interp_row(row, y[k] + offs, omega)
+        centres.append(v[W])
+        windows.append(v - v.mean() if demean else v)
+    L_corr = np.mean([1 - _cos(windows[k - 1], windows[k]) for k in range(1, nlen + 1)])
+    total = L_corr
+    if anchor_w > 0:
+        total += anchor_w * np.mean([1 - _cos(windows[k], ref) for k in range(1, nlen + 1)])
+    if event != "none" and event_w > 0:
+        c = np.array(centres[1:]) / amp
+        if event == "peak":
+            total += event_w * np.mean(-c)
+        elif event == "trough":
+            total += event_w * np.mean(c)
+        else:
+            total += event_w * np.mean(c**2)
+    beta = np.array([coef[n] / dt ** (n + 1) for n in range(coef.size)])
+    if lam_reg > 0:
+        total += lam_reg * np.sum(beta[1:] ** 2)
+    if has_prev and lam_cont > 0:
+        d1 = coef[0] / dt
+        d2 = 2 * coef[1] / dt**2 if coef.size > 1 else 0.0
+        e1, e2 = d1 - prev_d1, d2 - prev_d2
+        if cont_abs:
+            total += lam_cont * (np.sqrt(e1**2 + 1e-6) + np.sqrt(e2**2 + 1e-6))
+        else:
+            total += lam_cont * (e1**2 + e2**2)
+    return float(total)
+
+
+def segment_gradient_fd(fun, coef: np.ndarray, h: float = 1e-6) -> np.ndarray:
+    """Central finite-difference gradient of ``fun(coef)``."""
+    coef = np.asarray(coef, dtype=float)
+    g = np.zeros_like(coef)
+    for n in range(coef.size):
+        e = np.zeros_like(coef)
+        e[n] = h
+        g[n] = (fun(coef + e) - fun(coef - e)) / (2 * h)
+    return g
+
+
+def patch_objective(stack, t0, direction, nlen, dt, y0, x0, coef_y, coef_x, *, W, omega,
+                    demean, ref, anchor_w, event, event_w, amp, lam_reg) -> float:
+    """Objective of one X-Y-T segment: patches ``(2W+1)**2`` along the track (Eq. 5)."""
+    coef_y = np.asarray(coef_y, dtype=float)
+    coef_x = np.asarray(coef_x, dtype=float)
+    s = np.arange(nlen + 1)
+    u = s / dt
+    P = np.stack([u ** (n + 1) for n in range(coef_y.size)], axis=1)
+    ys = y0 + P @ coef_y
+    xs = x0 + P @ coef_x
+    oy, ox = np.meshgrid(np.arange(-W, W + 1), np.arange(-W, W + 1), indexing="ij")
+    wins, centres = [], []
+    for k in range(nlen + 1):
+        frame = stack[t0 + direction * k]
+        v, _, _ = interp_patch(frame, ys[k] + oy.ravel(), xs[k] + ox.ravel(), omega)
+        centres.append(v[(v.size - 1) // 2])
+        wins.append(v - v.mean() if demean else v)
+    total = np.mean([1 - _cos(wins[k - 1], wins[k]) for k in range(1, nlen + 1)])
+    if anchor_w > 0:
+        total += anchor_w * np.mean([1 - _cos(wins[k], ref) for k in range(1, nlen + 1)])
+    if event != "none" and event_w > 0:
+        c = np.array(centres[1:]) / amp
+        total += event_w * np.mean(-c if event == "peak" else (c if event == "trough" else c**2))
+    if lam_reg > 0:
+        for coef in (coef_y, coef_x):
+            beta = np.array([coef[n] / dt ** (n + 1) for n in range(coef.size)])
+            total += lam_reg * np.sum(beta[1:] ** 2)
+    return float(total)

@@ -1,0 +1,568 @@
+"""Orchestration of the tracer: validate, convert, call the kernels, wrap the result.
+
+:func:`trace_curve` traces ``y(t)`` through a 2-D array (Eq. 18 of the paper);
+:func:`trace_track` traces ``(y(t), x(t))`` through an image stack (Eq. 5).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from . import _names
+from .errors import DataError, HorizonWarning, ParameterError, SeedError
+from .params import TraceParams
+from .result import Curve, Track, _Axes
+
+__all__ = ["trace_curve", "trace_track"]
+
+_VERTICAL = (_names.TWT, _names.DEPTH, _names.SAMPLES, "time", "z")
+
+_EVENT_CODES = {"none": 0, "peak": 1, "trough": 2, "zc+": 3, "zc-": 3}
+
+
+# ----------------------------------------------------------------------------------
+# input handling
+# ----------------------------------------------------------------------------------
+def _is_dataarray(obj: Any) -> bool:
+    return type(obj).__name__ == "DataArray" and hasattr(obj, "dims")
+
+
+def _along_axis_of(da, axis) -> int:
+    dims = list(da.dims)
+    if axis is None:
+        vertical = [d for d in dims if d in _VERTICAL]
+        if len(vertical) == 1:
+            return 1 - dims.index(vertical[0])
+        return 1
+    if isinstance(axis, str):
+        if axis not in dims:
+            raise ParameterError(f"axis={axis!r} is not a dimension of the data; dims are {dims}")
+        return dims.index(axis)
+    return _check_axis(axis, 2)
+
+
+def _check_axis(axis: Any, ndim: int) -> int:
+    if isinstance(axis, bool) or not isinstance(axis, (int, np.integer)):
+        raise ParameterError(f"axis={axis!r} is invalid: expected 0 or 1 (or a dimension name)")
+    ax = int(axis)
+    if ax < 0:
+        ax += ndim
+    if ax not in (0, 1):
+        raise ParameterError(f"axis={axis!r} is invalid: expected 0 or 1 for a 2-D array")
+    return ax
+
+
+def _coord_to_index(coord: np.ndarray, value: float, dim: str, integer: bool) -> float:
+    c = np.asarray(coord, dtype=float)
+    if c.size == 1:
+        if not np.isclose(value, c[0]):
+            raise SeedError(f"seed {dim}={value} is outside the data ({dim} is {c[0]} only)")
+        return 0.0
+    lo, hi = float(np.nanmin(c)), float(np.nanmax(c))
+    step = abs(float(np.median(np.diff(c))))
+    if not (lo - 0.5 * step <= value <= hi + 0.5 * step):
+        raise SeedError(
+            f"seed {dim}={value} is outside the data: {dim} runs from {lo:g} to {hi:g}"
+        )
+    if integer:
+        idx = int(np.argmin(np.abs(c - value)))
+        if abs(c[idx] - value) > 0.5 * step + 1e-9:
+            raise SeedError(f"seed {dim}={value} falls between {dim} values of the data")
+        return float(idx)
+    order = np.argsort(c)
+    return float(np.interp(value, c[order], np.arange(c.size, dtype=float)[order]))
+
+
+def _seed_from_mapping(seed: Mapping, dims: tuple[str, ...], coords: list[np.ndarray],
+                       integer_dims: tuple[int, ...]) -> list[float]:
+    unknown = set(seed) - set(dims)
+    missing = [d for d in dims if d not in seed]
+    if unknown or missing:
+        raise SeedError(
+            f"seed {dict(seed)} must give exactly the dimensions {list(dims)}"
+            + (f"; unknown {sorted(unknown)}" if unknown else "")
+            + (f"; missing {missing}" if missing else "")
+        )
+    out = []
+    for i, d in enumerate(dims):
+        try:
+            v = float(seed[d])
+        except (TypeError, ValueError):
+            raise SeedError(f"seed {d}={seed[d]!r} is not a number") from None
+        if not math.isfinite(v):
+            raise SeedError(f"seed {d}={seed[d]!r} is not finite")
+        out.append(_coord_to_index(coords[i], v, d, i in integer_dims))
+    return out
+
+
+def _seed_from_sequence(seed: Any, shape: tuple[int, ...], names: tuple[str, ...]) -> list[float]:
+    try:
+        vals = [float(v) for v in seed]
+    except (TypeError, ValueError):
+        raise SeedError(
+            f"seed {seed!r} is invalid: expected {len(shape)} numbers ({', '.join(names)}) "
+            "in index units, or a mapping of dimension name to coordinate"
+        ) from None
+    if len(vals) != len(shape):
+        raise SeedError(
+            f"seed {seed!r} has {len(vals)} values; expected {len(shape)} ({', '.join(names)})"
+        )
+    for v, n, name in zip(vals, shape, names):
+        if not math.isfinite(v):
+            raise SeedError(f"seed {name}={v} is not finite")
+        if not -0.5 <= v <= n - 0.5:
+            raise SeedError(f"seed {name}={v:g} is outside the data (valid 0 to {n - 1})")
+    return vals
+
+
+def _as_float_array(values: Any, what: str) -> np.ndarray:
+    arr = np.asarray(values)
+    if arr.dtype.kind not in "fiub":
+        raise DataError(f"{what} must be numeric; got dtype {arr.dtype}")
+    return np.asarray(arr, dtype=np.float64)
+
+
+# ----------------------------------------------------------------------------------
+# shared preparation
+# ----------------------------------------------------------------------------------
+def _kernel_args(p: TraceParams) -> dict[str, Any]:
+    from . import _kernels as K
+
+    return dict(
+        optimizer=K.OPT_ADAM if p.optimizer == "adam" else K.OPT_RMSPROP,
+        schedule={"constant": K.SCHED_CONSTANT, "exponential": K.SCHED_EXPONENTIAL,
+                  "cosine": K.SCHED_COSINE}[p.schedule],
+        event_code=_EVENT_CODES[p.event],
+    )
+
+
+def _warn_omega0(p: TraceParams) -> None:
+    if p.spline_degree == 0:
+        warnings.warn(
+            "spline_degree=0 (nearest neighbour) makes the objective a step function with "
+            "zero gradient: gradient descent cannot move the curve, only the coarse scan "
+            "(scan=True) does. Use spline_degree=2 or 3.",
+            HorizonWarning,
+            stacklevel=3,
+        )
+
+
+def _prefilter(data: np.ndarray, p: TraceParams, axes: tuple[int, ...]) -> np.ndarray:
+    if not p.prefilter or p.spline_degree < 2:
+        return data
+    from scipy.ndimage import spline_filter1d
+
+    out = data
+    for ax in axes:
+        out = spline_filter1d(out, order=p.spline_degree, axis=ax, mode="mirror")
+    return np.ascontiguousarray(out)
+
+
+def _choose_demean(p: TraceParams, patch: np.ndarray) -> bool:
+    if p.similarity == "cosine":
+        return False
+    if p.similarity == "pearson":
+        return True
+    patch = patch[np.isfinite(patch)]
+    if patch.size < 3:
+        return False
+    m = float(np.mean(patch))
+    s = float(np.std(patch))
+    return abs(m) > 0.5 * s
+
+
+# ----------------------------------------------------------------------------------
+# 2-D curves
+# ----------------------------------------------------------------------------------
+def trace_curve(image, seed, *, axis: int | str | None = None, params: TraceParams | None = None,
+                mask=None, recorder=None) -> Curve:
+    """Trace a curve ``across = y(along)`` through a 2-D array from one seed.
+
+    The curve is piecewise polynomial; each segment's coefficients minimise the soft
+    cosine-similarity objective between neighbouring windows (plus the anchoring,
+    event, regularisation and continuity terms of :class:`TraceParams`). Tracing runs
+    outward in both directions from the seed until the objective crosses
+    ``params.stop_threshold``, the curve leaves the array, enters masked or NaN data,
+    or reaches ``params.max_length``.
+
+    Parameters
+    ----------
+    image : ndarray of shape (M, N) or xarray.DataArray with 2 dims
+        The section or raster. For a DataArray, results carry its coordinates.
+    seed : (float, float) or mapping
+        For an array: (row, column) in index units. For a DataArray: a mapping of
+        dimension name to coordinate value, e.g. ``{"xline": 1200, "twt": 1504.0}``
+        (or index units as a sequence in the DataArray's dimension order).
+    axis : int, str or None
+        The axis the curve is a function of (the tracing axis). For arrays, default 1
+        (columns). For DataArrays, a dimension name or index; by default the dimension
+        that is not vertical (``twt``, ``depth``, ``samples``), else the second one.
+    params : TraceParams, optional
+        Tracing parameters; ``TraceParams()`` by default.
+    mask : ndarray of bool of shape (M, N), optional
+        True where the data must not be used (tracing stops on entering it).
+    recorder : horizon.log.Recorder, optional
+        Receives the trace for a rerun recording; nothing is logged without one.
+
+    Returns
+    -------
+    Curve
+        The traced points, similarities, flags, the per-segment polynomials, stop
+        reasons; ``Curve.to_dataset()`` gives an :class:`xarray.Dataset`.
+
+    Raises
+    ------
+    DataError
+        Wrong number of dimensions, empty, all-invalid or constant data.
+    SeedError
+        Seed outside the data, on masked/NaN data, or badly specified.
+    ParameterError
+        Bad parameters.
+    """
+    p = params if params is not None else TraceParams()
+    if not isinstance(p, TraceParams):
+        raise ParameterError(f"params must be a TraceParams; got {type(p).__name__}")
+    _warn_omega0(p)
+    t_start = time.perf_counter()
+
+    axes = _Axes()
+    if _is_dataarray(image):
+        da = image
+        if da.ndim != 2:
+            raise DataError(f"trace_curve needs a 2-D DataArray; got dims {da.dims}")
+        ax = _along_axis_of(da, axis)
+        dims = tuple(str(d) for d in da.dims)
+        coords = [np.asarray(da[d].values) if d in da.coords else np.arange(da.shape[i])
+                  for i, d in enumerate(dims)]
+        if isinstance(seed, Mapping):
+            seed_idx = _seed_from_mapping(seed, dims, coords, integer_dims=(ax,))
+        else:
+            seed_idx = _seed_from_sequence(seed, da.shape, dims)
+        arr = _as_float_array(da.values, "image")
+        axes.along_dim = dims[ax]
+        axes.across_dim = dims[1 - ax]
+        axes.along_coord = coords[ax]
+        axes.across_coord = coords[1 - ax]
+        for name, c in da.coords.items():
+            if name in dims:
+                continue
+            if c.ndim == 0:
+                if name == _names.SPATIAL_REF:
+                    axes.spatial_ref = c
+                else:
+                    axes.scalar_coords[str(name)] = c.values.item()
+            elif c.dims == (dims[ax],):
+                axes.along_aux[str(name)] = np.asarray(c.values)
+        axes.attrs = dict(da.attrs)
+    else:
+        arr = _as_float_array(image, "image")
+        if arr.ndim != 2:
+            raise DataError(f"trace_curve needs a 2-D array; got shape {arr.shape}")
+        ax = _check_axis(1 if axis is None else axis, 2)
+        seed_idx = _seed_from_sequence(seed, arr.shape, ("row", "column"))
+        axes.along_dim = "column" if ax == 1 else "row"
+        axes.across_dim = "row" if ax == 1 else "column"
+    if arr.size == 0 or min(arr.shape) < 2:
+        raise DataError(f"image of shape {arr.shape} is too small to trace (needs ≥ 2 × 2)")
+
+    valid = np.isfinite(arr)
+    if mask is not None:
+        m = np.asarray(mask)
+        if m.shape != arr.shape:
+            raise DataError(f"mask has shape {m.shape}; the image has shape {arr.shape}")
+        valid &= ~m.astype(bool)
+    if not valid.any():
+        raise DataError("image has no valid (finite, unmasked) samples")
+    # kernels see (along, across)
+    data = arr if ax == 0 else arr.T
+    valid = valid if ax == 0 else valid.T
+    t_seed = int(round(seed_idx[ax]))
+    y_seed = float(seed_idx[1 - ax])
+    n_along, n_across = data.shape
+    y_seed = min(max(y_seed, 0.0), n_across - 1.0)
+    j_seed = int(round(y_seed))
+    if not valid[t_seed, j_seed]:
+        raise SeedError(
+            f"seed ({seed_idx[0]:g}, {seed_idx[1]:g}) lies on masked or NaN data; "
+            "pick a seed on valid samples"
+        )
+    finite = data[valid]
+    spread = float(np.std(finite))
+    if not np.isfinite(spread) or spread <= 1e-12 * max(1.0, float(np.max(np.abs(finite)))):
+        raise DataError(
+            f"image is constant (all valid samples equal {float(finite[0]):g}); "
+            "there is no signal to trace"
+        )
+    # O(1) values keep the epsilon and the event scale meaningful
+    offset = 0.0
+    data = np.where(valid, data, 0.0) / spread
+    data = np.ascontiguousarray(data, dtype=np.float64)
+    valid_u8 = np.ascontiguousarray(valid, dtype=np.uint8)
+    data = _prefilter(data, p, (1,))
+
+    W = p.half_window
+    tl, th = max(0, t_seed - 4 * p.segment_length), min(n_along, t_seed + 4 * p.segment_length + 1)
+    jl, jh = max(0, j_seed - 3 * W), min(n_across, j_seed + 3 * W + 1)
+    patch = np.where(valid[tl:th, jl:jh], data[tl:th, jl:jh], np.nan)
+    demean = _choose_demean(p, patch)
+
+    from . import _kernels as K
+
+    y_seed = _snap_event(data[t_seed], y_seed, p)
+    ref0 = _window_1d(data[t_seed], y_seed, W, p.spline_degree, demean)
+    amp = _event_scale(data[t_seed], y_seed, p)
+
+    kargs = _kernel_args(p)
+    max_steps_fwd = n_along - 1 - t_seed
+    max_steps_bwd = t_seed
+    if p.max_length is not None:
+        max_steps_fwd = min(max_steps_fwd, p.max_length)
+        max_steps_bwd = min(max_steps_bwd, p.max_length)
+
+    runs = {}
+    init_slope = 0.0
+    order = []
+    if p.direction in ("both", "forward"):
+        order.append(("forward", 1, max_steps_fwd))
+    if p.direction in ("both", "backward"):
+        order.append(("backward", -1, max_steps_bwd))
+    for name, direction, steps in order:
+        runs[name] = _run_march(K, data, valid_u8, t_seed, y_seed, direction, steps,
+                                init_slope, ref0, demean, amp, p, kargs)
+        if name == "forward" and runs[name]["n_seg"] > 0:
+            init_slope = -float(runs[name]["seg_coef"][0, 0]) / p.segment_length
+
+    curve = _assemble_curve(runs, t_seed, y_seed, p, axes)
+    curve.info.update(
+        similarity="pearson" if demean else "cosine",
+        amplitude_scale=float(amp * spread),
+        data_scale=spread,
+        data_offset=offset,
+        seconds=time.perf_counter() - t_start,
+        iterations=int(sum(int(r["seg_iter"][: r["n_seg"]].sum()) for r in runs.values())),
+        shape=[int(n_along), int(n_across)],
+    )
+    if recorder is not None:
+        recorder.log_curve(image, curve)
+    return curve
+
+
+def _window_1d(row: np.ndarray, y: float, W: int, omega: int, demean: bool) -> np.ndarray:
+    from .reference import interp_row
+
+    offs = np.arange(-W, W + 1, dtype=float)
+    v, _ = interp_row(row, y + offs, omega)
+    if demean:
+        v = v - v.mean()
+    n = np.sqrt(np.sum(v * v) + 1e-12)
+    return np.ascontiguousarray(v / n)
+
+
+def _snap_event(row: np.ndarray, y: float, p: TraceParams) -> float:
+    """Move the seed to the nearest event of the chosen polarity (sub-sample)."""
+    if p.event == "none":
+        return y
+    from .reference import interp_row
+
+    omega = max(p.spline_degree, 1)
+    xs = y + np.linspace(-2.0, 2.0, 161)
+    xs = xs[(xs >= 0) & (xs <= row.size - 1)]
+    if xs.size == 0:
+        return y
+    v, d = interp_row(row, xs, omega)
+    if p.event == "peak":
+        score = v
+    elif p.event == "trough":
+        score = -v
+    else:
+        want = -1.0 if p.event == "zc+" else 1.0
+        score = -np.abs(v) - 10.0 * (np.sign(d) != want)
+    best = xs[int(np.argmax(score - 1e-6 * np.abs(xs - y)))]
+    return float(best)
+
+
+def _event_scale(row: np.ndarray, y: float, p: TraceParams) -> float:
+    from .reference import interp_row
+
+    W = p.half_window
+    v, _ = interp_row(row, y + np.arange(-W, W + 1, dtype=float), max(p.spline_degree, 1))
+    s = float(np.max(np.abs(v)))
+    return s if s > 1e-9 else 1.0
+
+
+def _run_march(K, data, valid, t_seed, y_seed, direction, steps, init_slope, ref0, demean,
+               amp, p: TraceParams, kargs) -> dict[str, Any]:
+    N = p.degree
+    npts = steps + 1
+    nseg = max(steps, 1)
+    out = dict(
+        pos=np.full(npts, np.nan), sim_nb=np.ones(npts), sim_an=np.ones(npts),
+        flags=np.zeros(npts, np.uint8),
+        seg_start=np.zeros(nseg, np.int64), seg_len=np.zeros(nseg, np.int64),
+        seg_y0=np.zeros(nseg), seg_jump=np.zeros(nseg, np.bool_), seg_coef=np.zeros((nseg, N)),
+        seg_loss=np.zeros(nseg), seg_iter=np.zeros(nseg, np.int64),
+    )
+    if p.record:
+        n_snap = (p.iterations + p.record_every - 1) // p.record_every
+        hist_loss = np.full((nseg, p.iterations), np.nan)
+        hist_coef = np.full((nseg, n_snap, N), np.nan)
+    else:
+        hist_loss = np.zeros((0, p.iterations))
+        hist_coef = np.zeros((0, 1, N))
+    if steps <= 0:
+        stop, n_pts, n_seg = K.STOP_END, 0, 0
+        out["pos"][0] = y_seed
+    else:
+        stop, n_pts, n_seg = K.march2d(
+            data, valid, t_seed, y_seed, direction, steps, init_slope, ref0,
+            p.half_window, p.spline_degree, demean, p.anchor_weight, p.anchor_rate,
+            kargs["event_code"], p.event_weight, amp,
+            p.segment_length, N, p.lambda_reg, p.lambda_cont, p.continuity == "abs",
+            kargs["optimizer"], p.learning_rate, kargs["schedule"], p.decay, p.iterations,
+            p.tolerance, p.keep_best, p.scan, p.scan_range, p.scan_step, p.max_jump,
+            p.jump_drop, p.stop_threshold, p.patience,
+            out["pos"], out["sim_nb"], out["sim_an"], out["flags"],
+            out["seg_start"], out["seg_len"], out["seg_y0"], out["seg_jump"], out["seg_coef"],
+            out["seg_loss"], out["seg_iter"], hist_loss, hist_coef, p.record_every,
+        )
+    out.update(stop=K.STOP_NAMES[stop], n_pts=int(n_pts), n_seg=int(n_seg),
+               direction=direction, hist_loss=hist_loss, hist_coef=hist_coef)
+    return out
+
+
+def _global_coefficients(seg_coef: np.ndarray, seg_y0: np.ndarray, direction: int,
+                         dt: int) -> np.ndarray:
+    """Local scaled coefficients -> ``sum_n a_n (t - knot)^n`` in index units."""
+    K_, N = seg_coef.shape
+    a = np.zeros((K_, N + 1))
+    a[:, 0] = seg_y0
+    for n in range(1, N + 1):
+        a[:, n] = seg_coef[:, n - 1] * (direction ** n) / float(dt) ** n
+    return a
+
+
+def _assemble_curve(runs: dict, t_seed: int, y_seed: float, p: TraceParams,
+                    axes: _Axes) -> Curve:
+    dt = p.segment_length
+    along, across, sim, san, flags, segidx = [], [], [], [], [], []
+    knots, ends, coefs, jumps = [], [], [], []
+    stop_reason = {"forward": "not traced", "backward": "not traced"}
+    seg_offset = 0
+    bwd = runs.get("backward")
+    fwd = runs.get("forward")
+    blocks = []
+    for run in (bwd, fwd):
+        if run is None:
+            continue
+        name = "forward" if run["direction"] > 0 else "backward"
+        stop_reason[name] = run["stop"]
+        n_seg, d = run["n_seg"], run["direction"]
+        a = _global_coefficients(run["seg_coef"][:n_seg], run["seg_y0"][:n_seg], d, dt)
+        starts = run["seg_start"][:n_seg]
+        lens = run["seg_len"][:n_seg]
+        kn = t_seed + d * starts
+        en = kn + d * lens
+        # point k (1..n_pts) of this run belongs to the segment whose range holds it
+        owner = np.full(run["n_pts"] + 1, -1, dtype=np.int64)
+        for k in range(n_seg):
+            owner[starts[k] + 1: starts[k] + lens[k] + 1] = k + seg_offset
+        if n_seg > 0:
+            owner[0] = seg_offset
+        knots.append(kn)
+        ends.append(en)
+        coefs.append(a)
+        jumps.append(run["seg_jump"][:n_seg])
+        idx = np.arange(1, run["n_pts"] + 1)
+        blocks.append((name, d, run, idx, owner))
+        seg_offset += n_seg
+    for name, d, run, idx, owner in blocks:
+        if name == "backward":
+            sl = idx[::-1]
+            along.append(t_seed - sl)
+            across.append(run["pos"][sl])
+            sim.append(run["sim_nb"][sl])
+            san.append(run["sim_an"][sl])
+            flags.append(run["flags"][sl])
+            segidx.append(owner[sl])
+    # the seed point
+    along.append(np.array([t_seed]))
+    across.append(np.array([y_seed]))
+    sim.append(np.array([1.0]))
+    san.append(np.array([1.0]))
+    flags.append(np.array([0], np.uint8))
+    seed_owner = -1
+    for name, d, run, idx, owner in blocks:
+        if name == "forward" and run["n_seg"] > 0:
+            seed_owner = owner[0]
+    if seed_owner < 0:
+        for name, d, run, idx, owner in blocks:
+            if run["n_seg"] > 0:
+                seed_owner = owner[0]
+    segidx.append(np.array([seed_owner]))
+    for name, d, run, idx, owner in blocks:
+        if name == "forward":
+            along.append(t_seed + idx)
+            across.append(run["pos"][idx])
+            sim.append(run["sim_nb"][idx])
+            san.append(run["sim_an"][idx])
+            flags.append(run["flags"][idx])
+            segidx.append(owner[idx])
+    N = p.degree
+
+    def cat(parts, dtype=None, shape=(0,)):
+        parts = [np.asarray(x) for x in parts if np.asarray(x).size]
+        if not parts:
+            return np.zeros(shape, dtype=dtype or float)
+        return np.concatenate(parts).astype(dtype) if dtype else np.concatenate(parts)
+
+    history = None
+    if p.record:
+        hl, hc = [], []
+        for name, d, run, idx, owner in blocks:
+            n_seg = run["n_seg"]
+            hl.append(run["hist_loss"][:n_seg])
+            c = run["hist_coef"][:n_seg]
+            full = np.zeros(c.shape[:2] + (N + 1,))
+            full[..., 0] = run["seg_y0"][:n_seg, None]
+            for n in range(1, N + 1):
+                full[..., n] = c[..., n - 1] * (d ** n) / float(dt) ** n
+            hc.append(full)
+        history = {
+            "loss": np.concatenate(hl) if hl else np.zeros((0, p.iterations)),
+            "coef": np.concatenate(hc) if hc else np.zeros((0, 1, N + 1)),
+        }
+    return Curve(
+        along=cat(along, np.int64),
+        across=cat(across, float),
+        similarity=cat(sim, float),
+        anchor_similarity=cat(san, float),
+        flags=cat(flags, np.uint8),
+        knots=cat(knots, np.int64),
+        ends=cat(ends, np.int64),
+        coefficients=np.concatenate(coefs) if coefs else np.zeros((0, N + 1)),
+        jumps=cat(jumps, bool),
+        segment=cat(segidx, np.int64),
+        stop_reason=stop_reason,
+        seed=(float(t_seed), float(y_seed)),
+        params=p,
+        info={},
+        history=history,
+        _axes=axes,
+    )
+
+
+def trace_track(stack, seed, *, params: TraceParams | None = None, mask=None,
+                recorder=None) -> Track:
+    """Trace a track ``(y(t), x(t))`` through an image stack from one seed (X-Y-T).
+
+    See :mod:`horizon.track` for the implementation; this name is re-exported there.
+    """
+    from .track import trace_track as _tt
+
+    return _tt(stack, seed, params=params, mask=mask, recorder=recorder)

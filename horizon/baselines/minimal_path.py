@@ -256,8 +256,7 @@ def path_to_curve(path, along_axis, n_along):
     ok = (a >= 0) & (a < n_along)
     num = np.bincount(a[ok], weights=c[ok], minlength=n_along)[:n_along]
     den = np.bincount(a[ok], minlength=n_along)[:n_along]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(den > 0, num / np.maximum(den, 1), np.nan)
+    return np.where(den > 0, num / np.maximum(den, 1), np.nan)
 
 
 def path_to_track(path, n_frames):

@@ -5,8 +5,8 @@ Each frame (or the image) is denoised — Non-Local Means
 ``bm3d`` package, closed-source core, non-commercial licence: never a required
 dependency) — with the noise level estimated by
 :func:`estimate_noise_sigma` (:func:`skimage.restoration.estimate_sigma`, or
-the same wavelet-MAD estimator in NumPy when PyWavelets is absent), thresholded by Otsu's method, and the
-foreground split into connected components. The tracked position is the
+the same wavelet-MAD estimator in NumPy when PyWavelets is absent), thresholded
+by Otsu's method, and the foreground split into connected components. The tracked position is the
 intensity-weighted centroid (weights: denoised intensity minus the Otsu
 threshold) of the component nearest to the previous position.
 

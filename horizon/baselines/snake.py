@@ -42,7 +42,9 @@ def _point(p, shape, name):
     try:
         q = np.asarray([float(v) for v in p])
     except (TypeError, ValueError):
-        raise SeedError(f"{name} must be a sequence of {len(shape)} coordinates, got {p!r}") from None
+        raise SeedError(
+            f"{name} must be a sequence of {len(shape)} coordinates, got {p!r}"
+        ) from None
     if q.shape != (len(shape),) or np.any(q < 0) or np.any(q > np.asarray(shape) - 1):
         raise SeedError(f"{name} {tuple(p)} is not inside an array of shape {tuple(shape)}")
     return q

@@ -6,8 +6,8 @@ Each frame (or the image) is denoised — Non-Local Means
 dependency) — with the noise level estimated by
 :func:`estimate_noise_sigma` (:func:`skimage.restoration.estimate_sigma`, or
 the same wavelet-MAD estimator in NumPy when PyWavelets is absent), thresholded
-by Otsu's method, and the foreground split into connected components. The tracked position is the
-intensity-weighted centroid (weights: denoised intensity minus the Otsu
+by Otsu's method, and the foreground split into connected components. The
+tracked position is the intensity-weighted centroid (weights: denoised intensity minus the Otsu
 threshold) of the component nearest to the previous position.
 
 - :func:`nlm_otsu_track`, :func:`bm3d_otsu_track` — ``(T, H, W)`` stacks -> ``(T, 2)``.

@@ -299,7 +299,7 @@ def _window_valid(valid, t, y, W):
 
 
 @jit
-def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, ref0,
+def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm, ref0,
             W, omega, demean, anchor_w, anchor_rate, event_code, event_w, amp,
             dt, ncoef, lam_reg, lam_cont, cont_abs,
             optimizer, lr, schedule, decay, E, tol, keep_best,
@@ -373,7 +373,7 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, ref0,
         # warm start from the previous segment's end slope
         for n in range(ncoef):
             coef[n] = 0.0
-        coef[0] = slope * dt
+        coef[0] = warm * slope * dt
         if scan:
             kmax = int(math.ceil(scan_range / scan_step))
             c_center = coef[0]

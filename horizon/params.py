@@ -105,6 +105,9 @@ class TraceParams:
         more than this many samples. ≥ 0.
     keep_best : bool
         Return the iterate with the lowest objective rather than the last one.
+    warm_start : bool
+        Start each segment from the previous segment's end slope (velocity) rather
+        than from zero (Alg. 1 of the paper starts from zero).
     scan : bool
         Coarse scan of the slope before gradient descent (a guard against the
         non-convex objective).
@@ -157,6 +160,7 @@ class TraceParams:
     iterations: int = 30
     tolerance: float = 1e-3
     keep_best: bool = True
+    warm_start: bool = True
     scan: bool = True
     scan_range: float = 1.0
     scan_step: float = 0.25
@@ -191,6 +195,7 @@ class TraceParams:
         _check_int(self, "iterations", 1, 10000)
         _check_float(self, "tolerance", 0.0, math.inf)
         _check_bool(self, "keep_best")
+        _check_bool(self, "warm_start")
         _check_bool(self, "scan")
         _check_float(self, "scan_range", 0.0, 100.0, low_open=True)
         _check_float(self, "scan_step", 0.0, 100.0, low_open=True)
@@ -232,6 +237,7 @@ class TraceParams:
             iterations=50,
             tolerance=0.0,
             keep_best=False,
+            warm_start=False,
             scan=False,
             max_jump=0,
             stop_threshold=0.8,
@@ -260,6 +266,7 @@ class TraceParams:
             event="peak",
             event_weight=0.5,
             similarity="cosine",
+            warm_start=False,
             scan_range=4.0,
             scan_step=1.0,
             anchor_rate=0.1,

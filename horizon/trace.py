@@ -420,7 +420,8 @@ def _run_march(K, data, valid, t_seed, y_seed, direction, steps, init_slope, ref
         out["pos"][0] = y_seed
     else:
         stop, n_pts, n_seg = K.march2d(
-            data, valid, t_seed, y_seed, direction, steps, init_slope, ref0,
+            data, valid, t_seed, y_seed, direction, steps, init_slope,
+            1.0 if p.warm_start else 0.0, ref0,
             p.half_window, p.spline_degree, demean, p.anchor_weight, p.anchor_rate,
             kargs["event_code"], p.event_weight, amp,
             p.segment_length, N, p.lambda_reg, p.lambda_cont, p.continuity == "abs",

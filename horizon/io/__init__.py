@@ -1,0 +1,71 @@
+"""Reading and writing: SEG-Y, GeoTIFF, NetCDF / Zarr, and interpreter exports.
+
+Readers return :class:`xarray.DataArray` objects with segysak / rioxarray names
+(dims ``iline``, ``xline``, ``twt`` or ``depth``, ``cdp`` for 2-D lines; ``y``, ``x``
+for rasters; coords ``cdp_x``, ``cdp_y``, ``spatial_ref``). Every file failure is a
+:class:`horizon.errors.HorizonIOError` (also an ``OSError``) naming the file, what was
+wrong and what would be right. Writers are atomic.
+
+Functions
+---------
+open_segy(path, *, iline=189, xline=193, cdp_x=181, cdp_y=185, ...) -> DataArray (lazy)
+open_geotiff(path, *, band=1) -> DataArray
+open(path, **kw) -> DataArray | Dataset        (by suffix)
+describe(path) -> dict                         (geometry, ranges, CRS, value range)
+write(dataset, path, *, overwrite=False) -> Path    (.nc or .zarr)
+read(path) -> Dataset
+export_points(dataset, path, ...) -> Path      (ASCII ``inline xline x y twt``)
+export_geotiff(dataset, path, var="twt", ...) -> Path
+provenance(**items) -> dict
+
+The submodules (and xarray, segyio, rasterio) are imported on first use, so
+``import horizon.io`` costs nothing.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING
+
+__all__ = [
+    "open_segy",
+    "open_geotiff",
+    "open",
+    "describe",
+    "write",
+    "read",
+    "export_points",
+    "export_geotiff",
+    "provenance",
+]
+
+_WHERE = {
+    "open_segy": ".segy",
+    "open_geotiff": ".geotiff",
+    "open": "._dispatch",
+    "describe": "._dispatch",
+    "write": ".store",
+    "read": ".store",
+    "provenance": ".store",
+    "export_points": ".export",
+    "export_geotiff": ".export",
+}
+
+if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
+    from ._dispatch import describe, open  # noqa: A004
+    from .export import export_geotiff, export_points
+    from .geotiff import open_geotiff
+    from .segy import open_segy
+    from .store import provenance, read, write
+
+
+def __getattr__(name: str):
+    if name in _WHERE:
+        value = getattr(importlib.import_module(_WHERE[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(list(globals()) + __all__)

@@ -62,8 +62,8 @@ def _fail(path, what: str, fix: str = "") -> HorizonIOError:
 # --------------------------------------------------------------------------------------
 def _check_layout(path) -> None:
     """Check the file size against the binary header; explain truncation/corruption."""
-    hint = ("a SEG-Y file is a 3200-byte text header, a 400-byte binary header "
-            "and the traces")
+    hint = ("a SEG-Y file starts with a 3600-byte header (3200 bytes of text, 400 "
+            "binary) followed by the traces")
     p = check_readable(path, "SEG-Y file", min_size=TEXT_HEADER_BYTES + BINARY_HEADER_BYTES,
                        hint=hint)
     size = p.stat().st_size

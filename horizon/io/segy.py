@@ -135,6 +135,17 @@ def _axis(values: np.ndarray) -> np.ndarray:
     return u
 
 
+def _covers_area(x: np.ndarray, y: np.ndarray, ratio: float = 0.2) -> bool:
+    """True when points spread over an area (a 3-D survey), not along a line."""
+    ok = np.isfinite(x) & np.isfinite(y)
+    if ok.sum() < 3:
+        return False
+    pts = np.column_stack([x[ok], y[ok]])
+    pts = pts - pts.mean(axis=0)
+    sv = np.linalg.svd(pts, compute_uv=False)
+    return bool(sv[0] > 0 and sv[1] / sv[0] > ratio)
+
+
 def _sorting(il: np.ndarray, xl: np.ndarray) -> str:
     if il.size < 2:
         return "iline"
@@ -277,6 +288,13 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, domain, geomet
         sorting = _sorting(il, xl)
         extra = {}
     else:
+        if geometry == "auto" and cdp_ok and _covers_area(cx, cy):
+            raise _fail(path, f"could not read inline/crossline numbers at bytes {iline}/"
+                        f"{xline} (values all zero or not unique), and the CDP coordinates "
+                        "cover an area, so this is not a straight 2-D line",
+                        "the file may use other header bytes; pass iline=... / xline=... "
+                        "(common alternatives: 9/21, 5/21, 221/225), or geometry='2d' for "
+                        "a crooked 2-D line")
         if geometry == "auto" and not cdp_ok:
             raise _fail(path, f"could not read inline/crossline numbers at bytes {iline}/"
                         f"{xline} (values all zero or not unique) nor CDP numbers at byte "

@@ -102,3 +102,12 @@ def test_file_changed_under_an_open_array(fx, tmp_path):
     da.close()
     with pytest.raises(HorizonIOError, match="c.sgy"):
         da.values
+
+
+def test_3d_with_wrong_bytes_but_unique_cdps_is_not_taken_for_a_line(fx):
+    # cube_bytes_9_21 has unique (9, 21) pairs; byte 9 alone is not unique, so use
+    # byte 5 (trace sequence in file, unique) as "cdp": coordinates cover an area
+    with pytest.raises(HorizonIOError, match="cover an area"):
+        hio.open_segy(fx["cube_bytes_9_21"], cdp=5)
+    line = hio.open_segy(fx["cube_bytes_9_21"], cdp=5, geometry="2d")
+    assert line.dims == ("cdp", "twt") and line.shape == (35, 64)

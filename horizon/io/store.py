@@ -280,9 +280,9 @@ def write(dataset: xr.Dataset | xr.DataArray, path: str | os.PathLike, *,
         is left behind).
     """
     p = Path(path)
+    _refuse_inputs(dataset, p)
     kind = _kind(p)
     ds = _prepare(dataset)
-    _refuse_inputs(dataset, p)
     check_target(p, overwrite=overwrite)
     writer = _to_netcdf if kind == "netcdf" else _to_zarr
     atomic_write(p, lambda tmp: writer(ds, tmp), what="NetCDF file" if kind == "netcdf"

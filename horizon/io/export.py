@@ -251,7 +251,8 @@ def export_geotiff(dataset: xr.Dataset | xr.DataArray, path: str | os.PathLike,
             raise DataError(f"var={var!r}: not in the dataset (it has "
                             f"{sorted(map(str, ds.data_vars))})")
         da = ds[var]
-    da = da.squeeze(drop=False)
+    extra = [d for d in da.dims if d not in (N.ILINE, N.XLINE, N.X, N.Y) and da.sizes[d] == 1]
+    da = da.squeeze(extra, drop=False) if extra else da
     p = Path(path)
     check_target(p, overwrite=overwrite)
     tags = {"horizon_var": da.name or var, "units": da.attrs.get("units", "")}

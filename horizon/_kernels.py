@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from ._bspline import interp
+from ._bspline import weights
 from ._numba import jit
 
 # stop reasons
@@ -46,11 +46,57 @@ EVENT_ZC = 3
 # optimisers and schedules
 OPT_RMSPROP = 0
 OPT_ADAM = 1
+OPT_NEWTON = 2
+NEWTON_TRUST = 2.0  # largest Newton step, in samples
 SCHED_CONSTANT = 0
 SCHED_EXPONENTIAL = 1
 SCHED_COSINE = 2
 
 EPS_NORM = 1e-12
+
+
+@jit
+def _window(row, y, W, omega, out, dout, wb, dwb):
+    """Window ``out[k] = value at y + k - W`` and its derivative; returns their sums.
+
+    All samples of a window share the fractional part of ``y``, so the spline weights
+    are computed once; indices are clamped only near the ends of the row.
+    """
+    n = row.shape[0]
+    nw = 2 * W + 1
+    base = weights(y, omega, wb, dwb) - W
+    mv = 0.0
+    md = 0.0
+    if base >= 0 and base + nw + omega <= n:
+        for k in range(nw):
+            v = 0.0
+            d = 0.0
+            for q in range(omega + 1):
+                sv = row[base + k + q]
+                v += wb[q] * sv
+                d += dwb[q] * sv
+            out[k] = v
+            dout[k] = d
+            mv += v
+            md += d
+    else:
+        for k in range(nw):
+            v = 0.0
+            d = 0.0
+            for q in range(omega + 1):
+                j = base + k + q
+                if j < 0:
+                    j = 0
+                elif j >= n:
+                    j = n - 1
+                sv = row[j]
+                v += wb[q] * sv
+                d += dwb[q] * sv
+            out[k] = v
+            dout[k] = d
+            mv += v
+            md += d
+    return mv, md
 
 
 @jit
@@ -80,14 +126,7 @@ def segment_loss_grad(data, t0, direction, nlen, dt, y0, jump, coef,
         ys[s] = y
         gy[s] = 0.0
         row = data[t0 + direction * s]
-        mv = 0.0
-        md = 0.0
-        for k in range(nw):
-            v, d = interp(row, y + (k - W), omega, wb, dwb)
-            V[s, k] = v
-            dV[s, k] = d
-            mv += v
-            md += d
+        mv, md = _window(row, y, W, omega, V[s], dV[s], wb, dwb)
         # event attraction uses the raw (not demeaned) centre value
         if s > 0 and event_code != EVENT_NONE and event_w > 0.0:
             c = V[s, W] / amp
@@ -210,6 +249,119 @@ def _lr_at(lr, schedule, decay, e, E):
 
 
 @jit
+def _newton_segment(data, t0, direction, nlen, dt, y0, jump, coef,
+                    W, omega, demean, ref, anchor_w, event_code, event_w, amp,
+                    lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
+                    E, tol, V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb,
+                    hist_loss, hist_coef, record_every):
+    """Damped Newton on one segment: Hessian from differences of the analytic gradient,
+    Levenberg damping until it is positive definite, a trust radius and backtracking."""
+    ncoef = coef.shape[0]
+    H = np.zeros((ncoef, ncoef))
+    Lc = np.zeros((ncoef, ncoef))
+    g0 = np.zeros(ncoef)
+    trial = np.zeros(ncoef)
+    step = np.zeros(ncoef)
+    z = np.zeros(ncoef)
+    h = 1e-4
+    rec = hist_loss.shape[0] >= E
+    loss = segment_loss_grad(data, t0, direction, nlen, dt, y0, jump, coef,
+                             W, omega, demean, ref, anchor_w, event_code, event_w, amp,
+                             lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
+                             V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb)
+    g0[:] = grad
+    it = 1
+    for e in range(E):
+        if rec:
+            hist_loss[e] = loss
+            if e % record_every == 0 and e // record_every < hist_coef.shape[0]:
+                for n in range(ncoef):
+                    hist_coef[e // record_every, n] = coef[n]
+        for n in range(ncoef):
+            trial[:] = coef
+            trial[n] += h
+            segment_loss_grad(data, t0, direction, nlen, dt, y0, jump, trial,
+                              W, omega, demean, ref, anchor_w, event_code, event_w, amp,
+                              lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
+                              V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb)
+            for m in range(ncoef):
+                H[m, n] = (grad[m] - g0[m]) / h
+        it += ncoef
+        mu = 0.0
+        scale = 0.0
+        for m in range(ncoef):
+            scale = max(scale, abs(H[m, m]))
+        scale = max(scale, 1e-8)
+        ok = False
+        for attempt in range(30):
+            # Cholesky of (H + H^T)/2 + mu I
+            ok = True
+            for i in range(ncoef):
+                for j in range(i + 1):
+                    sij = 0.5 * (H[i, j] + H[j, i])
+                    if i == j:
+                        sij += mu
+                    for k in range(j):
+                        sij -= Lc[i, k] * Lc[j, k]
+                    if i == j:
+                        if sij <= 0.0:
+                            ok = False
+                            break
+                        Lc[i, i] = math.sqrt(sij)
+                    else:
+                        Lc[i, j] = sij / Lc[j, j]
+                if not ok:
+                    break
+            if ok:
+                break
+            mu = 1e-3 * scale if mu == 0.0 else mu * 4.0
+        if not ok:
+            break
+        for i in range(ncoef):
+            sacc = -g0[i]
+            for k in range(i):
+                sacc -= Lc[i, k] * z[k]
+            z[i] = sacc / Lc[i, i]
+        for i in range(ncoef - 1, -1, -1):
+            sacc = z[i]
+            for k in range(i + 1, ncoef):
+                sacc -= Lc[k, i] * step[k]
+            step[i] = sacc / Lc[i, i]
+        biggest = 0.0
+        for n in range(ncoef):
+            biggest = max(biggest, abs(step[n]))
+        if biggest > NEWTON_TRUST:
+            for n in range(ncoef):
+                step[n] *= NEWTON_TRUST / biggest
+            biggest = NEWTON_TRUST
+        accepted = False
+        for ls in range(5):
+            for n in range(ncoef):
+                trial[n] = coef[n] + step[n]
+            lt = segment_loss_grad(data, t0, direction, nlen, dt, y0, jump, trial,
+                                   W, omega, demean, ref, anchor_w, event_code, event_w, amp,
+                                   lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
+                                   V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb)
+            it += 1
+            if lt < loss:
+                accepted = True
+                coef[:] = trial
+                loss = lt
+                g0[:] = grad
+                break
+            for n in range(ncoef):
+                step[n] *= 0.5
+            biggest *= 0.5
+        if not accepted or biggest < tol:
+            break
+    loss = segment_loss_grad(data, t0, direction, nlen, dt, y0, jump, coef,
+                             W, omega, demean, ref, anchor_w, event_code, event_w, amp,
+                             lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
+                             V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb)
+    return loss, it
+
+
+@jit
 def optimize_segment(data, t0, direction, nlen, dt, y0, jump, coef,
                      W, omega, demean, ref, anchor_w, event_code, event_w, amp,
                      lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
@@ -222,6 +374,12 @@ def optimize_segment(data, t0, direction, nlen, dt, y0, jump, coef,
     and the candidate coefficients every ``record_every`` iterations when their first
     dimension is large enough (pass (0,) / (0, N) arrays not to record).
     """
+    if optimizer == OPT_NEWTON:
+        return _newton_segment(data, t0, direction, nlen, dt, y0, jump, coef,
+                               W, omega, demean, ref, anchor_w, event_code, event_w, amp,
+                               lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
+                               E, tol, V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb,
+                               hist_loss, hist_coef, record_every)
     ncoef = coef.shape[0]
     m = np.zeros(ncoef)
     v = np.zeros(ncoef)

@@ -135,7 +135,7 @@ def _kernel_args(p: TraceParams) -> dict[str, Any]:
     from . import _kernels as K
 
     return dict(
-        optimizer=K.OPT_ADAM if p.optimizer == "adam" else K.OPT_RMSPROP,
+        optimizer={"adam": K.OPT_ADAM, "rmsprop": K.OPT_RMSPROP, "newton": K.OPT_NEWTON}[p.optimizer],
         schedule={"constant": K.SCHED_CONSTANT, "exponential": K.SCHED_EXPONENTIAL,
                   "cosine": K.SCHED_COSINE}[p.schedule],
         event_code=_EVENT_CODES[p.event],
@@ -204,7 +204,9 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
         (columns). For DataArrays, a dimension name or index; by default the dimension
         that is not vertical (``twt``, ``depth``, ``samples``), else the second one.
     params : TraceParams, optional
-        Tracing parameters; ``TraceParams()`` by default.
+        Tracing parameters. By default :meth:`TraceParams.seismic` for a DataArray
+        with a vertical dimension (``twt``, ``depth``, ``samples``: a seismic section),
+        else ``TraceParams()``.
     mask : ndarray of bool of shape (M, N), optional
         True where the data must not be used (tracing stops on entering it).
     recorder : horizon.log.Recorder, optional
@@ -225,7 +227,10 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     ParameterError
         Bad parameters.
     """
-    p = params if params is not None else TraceParams()
+    if params is None:
+        seismic = _is_dataarray(image) and any(d in _VERTICAL for d in image.dims)
+        params = TraceParams.seismic() if seismic else TraceParams()
+    p = params
     if not isinstance(p, TraceParams):
         raise ParameterError(f"params must be a TraceParams; got {type(p).__name__}")
     _warn_omega0(p)
@@ -314,6 +319,11 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
 
     from . import _kernels as K
 
+    if p.event == "auto":
+        from .reference import interp_row
+
+        v0, _ = interp_row(data[t_seed], np.array([y_seed]), max(p.spline_degree, 1))
+        p = p.replace(event="peak" if v0[0] >= 0 else "trough")
     y_seed = _snap_event(data[t_seed], y_seed, p)
     ref0 = _window_1d(data[t_seed], y_seed, W, p.spline_degree, demean)
     amp = _event_scale(data[t_seed], y_seed, p)

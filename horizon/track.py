@@ -111,6 +111,12 @@ def trace_track(stack, seed, *, params: TraceParams | None = None, mask=None,
                      data[t_seed, max(0, iy - 3 * W): iy + 3 * W + 1,
                           max(0, ix - 3 * W): ix + 3 * W + 1], np.nan)
     demean = _choose_demean(p, patch)
+    if p.event == "auto":
+        from .reference import interp_patch
+
+        v0, _, _ = interp_patch(data[t_seed], np.array([y_seed]), np.array([x_seed]),
+                                max(p.spline_degree, 1))
+        p = p.replace(event="peak" if v0[0] >= 0 else "trough")
     y_seed, x_seed = _snap_blob(data[t_seed], y_seed, x_seed, p)
     ref0, amp = _seed_patch(data[t_seed], y_seed, x_seed, W, p.spline_degree, demean)
 

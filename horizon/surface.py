@@ -1,0 +1,937 @@
+"""Horizon surfaces in 3-D volumes: one seed, two tracing orders, a merged surface.
+
+:func:`trace_surface` follows a seismic event (peak, trough, zero crossing or the
+waveform) through a post-stack volume ``(iline, xline, sample)`` from one seed:
+
+1. *Backbone*: the 2-D tracer (:func:`horizon.trace._run_march`, i.e. the numba
+   ``march2d`` kernel) follows the event along the seed's inline (a curve over xline).
+2. *Ribs*: from every backbone point the perpendicular section (the crossline through
+   that point, a curve over iline) is traced. The ribs are independent, so they run in
+   a thread pool: ``march2d`` releases the GIL (``nogil=True``).
+3. The other order (backbone along the seed's crossline, ribs along inlines) gives a
+   second, independent surface.
+4. *Merge*: where both orders agree within ``agree_fraction`` of the dominant period
+   the mean is taken; where only one has a value it is used; where they disagree the
+   one with the higher similarity wins and the point is flagged ``FLAG_DISAGREE``
+   (a suspected cycle skip).
+5. *Fill*: holes next to traced points (sections that stopped early in both orders)
+   are traced again from their best neighbour, line by line, for a few rounds.
+
+The dominant period is estimated from the amplitude spectrum of the traces around the
+seed. Every point carries a similarity (the tracer's quality: mean of neighbour and
+anchor cosine), a confidence in [0, 1] and a bit field of flags.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+import warnings
+from collections.abc import Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from . import _names
+from .errors import DataError, ParameterError, SeedError
+from .params import TraceParams
+from .trace import (
+    _as_float_array,
+    _choose_demean,
+    _event_scale,
+    _is_dataarray,
+    _kernel_args,
+    _prefilter,
+    _run_march,
+    _seed_from_mapping,
+    _snap_event,
+    _warn_omega0,
+    _window_1d,
+)
+
+__all__ = [
+    "trace_surface",
+    "Surface",
+    "FLAG_JUMP",
+    "FLAG_SUSPECT",
+    "FLAG_DISAGREE",
+    "FLAG_FILLED",
+]
+
+#: The tracer inserted a discontinuity (fault jump) just before this point.
+FLAG_JUMP = 1
+#: Sudden similarity drop at this point in its section (suspected fault / cycle skip).
+FLAG_SUSPECT = 2
+#: The two tracing orders disagree here by more than ``agree_fraction`` of the period.
+FLAG_DISAGREE = 4
+#: Traced by the hole-filling pass (from a neighbour), not by either order.
+FLAG_FILLED = 8
+
+FLAG_MEANINGS = (
+    "1: jump (the tracer inserted a discontinuity, e.g. a fault, before this point); "
+    "2: suspect (sudden similarity drop in the traced section); "
+    "4: disagreement between the two tracing orders (> agree_fraction of the dominant "
+    "period: suspected cycle skip); "
+    "8: filled by the second pass from a neighbour"
+)
+
+_VERTICAL = (_names.TWT, _names.DEPTH, _names.SAMPLES, "time", "z", "sample")
+
+Order = Literal["both", "iline", "xline"]
+
+
+# ----------------------------------------------------------------------------------
+# result
+# ----------------------------------------------------------------------------------
+@dataclass
+class Surface:
+    """A traced horizon surface ``z(iline, xline)``.
+
+    Attributes
+    ----------
+    sample_index : ndarray of shape (n_il, n_xl)
+        Sub-sample position of the horizon (index units along the vertical axis), NaN
+        where not traced.
+    similarity : ndarray of shape (n_il, n_xl)
+        Tracer quality at each point: mean of the cosine to the previous window and the
+        cosine to the (slowly updated) reference window, in [-1, 1]; NaN where not traced.
+    confidence : ndarray of shape (n_il, n_xl)
+        In [0, 1]: clipped similarity times an agreement factor (1 when both orders agree
+        exactly, down to 0.5 at the agreement limit, 0.6 with one order only, 0.25 on
+        disagreement, halved for jump/suspect points); 0 where not traced.
+    flags : ndarray of uint8 of shape (n_il, n_xl)
+        Bit field, see :data:`FLAG_MEANINGS`.
+    amplitude : ndarray of shape (n_il, n_xl)
+        Amplitude of the input volume at the horizon (cubic interpolation).
+    dip_iline, dip_xline : ndarray of shape (n_il, n_xl)
+        Dip along the iline / xline axis in vertical units per trace.
+    period : float
+        Dominant period in samples.
+    seed_index : tuple of (int, int, float)
+        The seed after snapping to the event, in index units.
+    params : TraceParams
+    event : str
+    info : dict
+        Timings, counts, per-order surfaces (``"orders"``), stop statistics.
+    """
+
+    sample_index: np.ndarray
+    similarity: np.ndarray
+    confidence: np.ndarray
+    flags: np.ndarray
+    amplitude: np.ndarray
+    dip_iline: np.ndarray
+    dip_xline: np.ndarray
+    period: float
+    seed_index: tuple
+    params: TraceParams
+    event: str
+    info: dict = field(default_factory=dict)
+    _geom: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def coverage(self) -> float:
+        """Fraction of the volume's traces with a horizon value."""
+        return float(np.isfinite(self.sample_index).mean())
+
+    @property
+    def vertical(self) -> np.ndarray:
+        """The horizon in the volume's vertical units (e.g. ms), NaN where not traced."""
+        return _index_to_coord(self._geom.get("vcoord"), self.sample_index)
+
+    def to_dataset(self):
+        """The surface as an :class:`xarray.Dataset` over ``(iline, xline)``.
+
+        Data variables: the vertical position (named after the volume's vertical
+        dimension, ``twt`` / ``depth``, or ``samples`` for a plain array), ``sample_index``,
+        ``amplitude``, ``similarity``, ``confidence``, ``dip_iline``, ``dip_xline``,
+        ``flags``. Coordinates ``iline``, ``xline`` (and ``cdp_x``, ``cdp_y`` when the
+        volume has them). Attrs: params (JSON), seed, event, period, flag meanings and
+        provenance.
+        """
+        import xarray as xr
+
+        g = self._geom
+        vdim = g.get("vdim", _names.SAMPLES)
+        vunits = g.get("vunits", "samples")
+        dims = (_names.ILINE, _names.XLINE)
+        coords: dict[str, Any] = {
+            _names.ILINE: np.asarray(g.get("il", np.arange(self.sample_index.shape[0]))),
+            _names.XLINE: np.asarray(g.get("xl", np.arange(self.sample_index.shape[1]))),
+        }
+        for name, values in g.get("aux", {}).items():
+            coords[name] = (dims, np.asarray(values))
+        vert = self.vertical
+        dvars = {
+            vdim: (dims, vert),
+            "sample_index": (dims, self.sample_index),
+            "amplitude": (dims, self.amplitude),
+            "similarity": (dims, self.similarity),
+            "confidence": (dims, self.confidence),
+            "dip_iline": (dims, self.dip_iline),
+            "dip_xline": (dims, self.dip_xline),
+            "flags": (dims, self.flags.astype(np.uint8)),
+        }
+        seed_idx = [float(v) for v in self.seed_index]
+        seed_coord = {
+            _names.ILINE: float(coords[_names.ILINE][int(seed_idx[0])]),
+            _names.XLINE: float(coords[_names.XLINE][int(seed_idx[1])]),
+            vdim: float(_index_to_coord(g.get("vcoord"), np.array([seed_idx[2]]))[0]),
+        }
+        period_units = self.period * g.get("vstep", 1.0)
+        attrs: dict[str, Any] = {
+            "title": "horizon surface",
+            "kind": "surface",
+            "event": self.event,
+            "params": self.params.to_json(),
+            "seed": json.dumps(seed_coord),
+            "seed_index": json.dumps(seed_idx),
+            "period_samples": float(self.period),
+            "period": float(period_units),
+            "period_units": vunits,
+            "vertical_dim": vdim,
+            "flag_meanings": FLAG_MEANINGS,
+            "method": "backbone + perpendicular sections in both orders, merged, holes "
+                      "filled from neighbours",
+            "info": json.dumps(_json_safe({k: v for k, v in self.info.items()
+                                           if k != "orders"})),
+        }
+        prov = _provenance(self, g, seed_coord)
+        attrs.update(prov)
+        ds = xr.Dataset(dvars, coords=coords, attrs=attrs)
+        ds[vdim].attrs.update(long_name=f"horizon {vdim}", units=vunits)
+        ds["sample_index"].attrs.update(long_name="horizon position", units="samples")
+        ds["amplitude"].attrs["long_name"] = "amplitude of the volume at the horizon"
+        ds["similarity"].attrs["long_name"] = (
+            "tracer similarity (mean of neighbour and anchor cosine)")
+        ds["confidence"].attrs.update(long_name="confidence", valid_range=[0.0, 1.0])
+        dip_units = f"{vunits}/trace"
+        ds["dip_iline"].attrs.update(long_name="dip along iline axis", units=dip_units)
+        ds["dip_xline"].attrs.update(long_name="dip along xline axis", units=dip_units)
+        ds["flags"].attrs.update(long_name="flags (bit field)", flag_meanings=FLAG_MEANINGS,
+                                 flag_masks=[FLAG_JUMP, FLAG_SUSPECT, FLAG_DISAGREE,
+                                             FLAG_FILLED])
+        return ds
+
+
+def _json_safe(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _provenance(s: Surface, g: dict, seed_coord: dict) -> dict:
+    items = dict(function="horizon.trace_surface", event=s.event)
+    if g.get("source"):
+        items["source"] = str(g["source"])
+    try:
+        from .io import provenance
+
+        rec = provenance(**items)
+    except Exception:  # noqa: BLE001 - io not importable: keep the minimum
+        from . import __version__
+
+        rec = {"software": "horizon", "horizon_version": __version__, **items}
+    return {k: (v if isinstance(v, (str, int, float)) else json.dumps(_json_safe(v)))
+            for k, v in rec.items()}
+
+
+def _index_to_coord(vcoord, idx: np.ndarray) -> np.ndarray:
+    idx = np.asarray(idx, dtype=float)
+    if vcoord is None:
+        return idx.copy()
+    c = np.asarray(vcoord, dtype=float)
+    if c.size < 2:
+        return np.where(np.isfinite(idx), c[0] if c.size else 0.0, np.nan)
+    return np.interp(idx, np.arange(c.size), c, left=np.nan, right=np.nan) * np.where(
+        np.isfinite(idx), 1.0, np.nan)
+
+
+# ----------------------------------------------------------------------------------
+# input handling
+# ----------------------------------------------------------------------------------
+def _prepare_input(volume) -> tuple[np.ndarray, dict]:
+    """-> (array (il, xl, sample) float, geometry dict)."""
+    g: dict[str, Any] = {}
+    if _is_dataarray(volume):
+        da = volume
+        if da.ndim != 3:
+            raise DataError(
+                f"trace_surface needs a 3-D volume (iline, xline, twt|depth|samples); "
+                f"got dims {tuple(da.dims)}")
+        dims = [str(d) for d in da.dims]
+        vert = [d for d in dims if d in _VERTICAL]
+        if _names.ILINE in dims and _names.XLINE in dims and len(vert) == 1:
+            da = da.transpose(_names.ILINE, _names.XLINE, vert[0])
+        elif len(vert) == 1 and dims[2] == vert[0]:
+            pass  # other names for the lateral dims: keep the order
+        else:
+            raise DataError(
+                f"cannot tell the axes of a volume with dims {tuple(dims)}: expected "
+                "(iline, xline, twt|depth|samples), as open_segy returns")
+        dims = [str(d) for d in da.dims]
+        g["dims"] = dims
+        g["vdim"] = dims[2]
+        g["il"] = _coord_values(da, dims[0])
+        g["xl"] = _coord_values(da, dims[1])
+        vc = _coord_values(da, dims[2])
+        g["vcoord"] = vc if dims[2] in da.coords else None
+        g["vstep"] = float(np.median(np.diff(vc))) if vc.size > 1 and dims[2] in da.coords \
+            else 1.0
+        units = (da[dims[2]].attrs.get("units") if dims[2] in da.coords else None) or \
+            da.attrs.get(f"units_{dims[2]}")
+        if not units:
+            units = {"twt": "ms", "depth": "m"}.get(dims[2], "samples")
+        if g["vcoord"] is None:
+            units = "samples"
+        g["vunits"] = str(units)
+        aux = {}
+        for name, c in da.coords.items():
+            if name in dims:
+                continue
+            if tuple(c.dims) == (dims[0], dims[1]):
+                aux[str(name)] = np.asarray(c.values)
+        g["aux"] = aux
+        for key in ("source", "source_path", "path"):
+            if key in da.attrs:
+                g["source"] = str(da.attrs[key])
+                break
+        if "source" not in g and "source" in getattr(da, "encoding", {}):
+            g["source"] = str(da.encoding["source"])
+        arr = _as_float_array(da.values, "volume")
+    else:
+        arr = _as_float_array(volume, "volume")
+        if arr.ndim != 3:
+            raise DataError(
+                f"trace_surface needs a 3-D array (iline, xline, sample); got shape "
+                f"{arr.shape}")
+        g["dims"] = [_names.ILINE, _names.XLINE, _names.SAMPLES]
+        g["vdim"] = _names.SAMPLES
+        g["il"] = np.arange(arr.shape[0])
+        g["xl"] = np.arange(arr.shape[1])
+        g["vcoord"] = None
+        g["vstep"] = 1.0
+        g["vunits"] = "samples"
+        g["aux"] = {}
+    if arr.size == 0 or arr.shape[0] < 1 or arr.shape[1] < 1 or arr.shape[2] < 4:
+        raise DataError(f"volume of shape {arr.shape} is too small to trace")
+    if arr.shape[0] < 2 and arr.shape[1] < 2:
+        raise DataError(f"volume of shape {arr.shape} has a single trace: nothing to trace")
+    return arr, g
+
+
+def _coord_values(da, dim: str) -> np.ndarray:
+    if dim in da.coords:
+        return np.asarray(da[dim].values)
+    return np.arange(da.sizes[dim])
+
+
+def _seed_index(seed, shape, g, is_da: bool) -> tuple[int, int, float]:
+    dims = tuple(g["dims"])
+    if isinstance(seed, Mapping):
+        coords = [np.asarray(g["il"]), np.asarray(g["xl"]),
+                  g["vcoord"] if g["vcoord"] is not None else np.arange(shape[2])]
+        idx = _seed_from_mapping(seed, dims, coords, integer_dims=(0, 1))
+    else:
+        try:
+            vals = [float(v) for v in seed]
+        except (TypeError, ValueError):
+            raise SeedError(
+                f"seed {seed!r} is invalid: expected (iline index, xline index, sample) "
+                "or a mapping of dimension name to coordinate, e.g. "
+                f"{{'{dims[0]}': ..., '{dims[1]}': ..., '{dims[2]}': ...}}") from None
+        if len(vals) != 3:
+            raise SeedError(f"seed {seed!r} has {len(vals)} values; expected 3 "
+                            f"({', '.join(dims)}) in index units")
+        for v, n, name in zip(vals, shape, ("iline index", "xline index", "sample")):
+            if not math.isfinite(v):
+                raise SeedError(f"seed {name}={v} is not finite")
+            if not -0.5 <= v <= n - 0.5:
+                raise SeedError(f"seed {name}={v:g} is outside the volume "
+                                f"(valid 0 to {n - 1})")
+        for v, name in zip(vals[:2], ("iline index", "xline index")):
+            if v != int(v):
+                raise SeedError(f"seed {name}={v:g} must be a whole trace index")
+        idx = vals
+    i0, j0 = int(round(idx[0])), int(round(idx[1]))
+    s0 = min(max(float(idx[2]), 0.0), shape[2] - 1.0)
+    return i0, j0, s0
+
+
+def _roi_mask(roi, shape2, g) -> np.ndarray | None:
+    """Boolean (n_il, n_xl): True inside the region of interest."""
+    if roi is None:
+        return None
+    ni, nx = shape2
+    il = np.asarray(g["il"], dtype=float)
+    xl = np.asarray(g["xl"], dtype=float)
+    if isinstance(roi, Mapping):
+        d0, d1 = g["dims"][0], g["dims"][1]
+        unknown = set(roi) - {d0, d1}
+        if unknown:
+            raise ParameterError(f"roi has unknown dimension(s) {sorted(unknown)}; "
+                                 f"use {d0!r} and/or {d1!r}")
+        m = np.ones((ni, nx), bool)
+        for dim, c, ax in ((d0, il, 0), (d1, xl, 1)):
+            if dim not in roi:
+                continue
+            try:
+                a, b = (float(v) for v in roi[dim])
+            except (TypeError, ValueError):
+                raise ParameterError(f"roi[{dim!r}]={roi[dim]!r}: expected a (low, high) "
+                                     "pair of coordinates") from None
+            lo, hi = min(a, b), max(a, b)
+            inside = (c >= lo) & (c <= hi)
+            m &= inside[:, None] if ax == 0 else inside[None, :]
+        return m
+    try:
+        arr = np.asarray(roi, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"roi={roi!r}: expected an index box (il0, il1, xl0, xl1), "
+                             "a mapping {'iline': (a, b), 'xline': (c, d)} or a polygon of "
+                             "(iline, xline) vertices") from None
+    if arr.ndim == 1 and arr.size == 4:
+        il0, il1, xl0, xl1 = (int(round(v)) for v in arr)
+        m = np.zeros((ni, nx), bool)
+        m[max(min(il0, il1), 0): max(il0, il1) + 1, max(min(xl0, xl1), 0): max(xl0, xl1) + 1] = True
+        return m
+    if arr.ndim == 2 and arr.shape[1] == 2 and arr.shape[0] >= 3:
+        I, X = np.meshgrid(il, xl, indexing="ij")
+        return _point_in_polygon(I.ravel(), X.ravel(), arr).reshape(ni, nx)
+    raise ParameterError(f"roi of shape {arr.shape}: expected an index box (il0, il1, xl0, "
+                         "xl1) (inclusive), a coordinate mapping or a polygon (N >= 3 "
+                         "vertices (iline, xline) in coordinates)")
+
+
+def _point_in_polygon(px: np.ndarray, py: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Even-odd rule, points on the boundary count as inside (vectorised)."""
+    inside = np.zeros(px.shape, bool)
+    on_edge = np.zeros(px.shape, bool)
+    n = poly.shape[0]
+    for k in range(n):
+        x1, y1 = poly[k]
+        x2, y2 = poly[(k + 1) % n]
+        cond = (y1 > py) != (y2 > py)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            xint = x1 + (py - y1) * (x2 - x1) / (y2 - y1)
+        inside ^= cond & (px < xint)
+        # boundary
+        cross = (px - x1) * (y2 - y1) - (py - y1) * (x2 - x1)
+        within = ((px >= min(x1, x2) - 1e-9) & (px <= max(x1, x2) + 1e-9)
+                  & (py >= min(y1, y2) - 1e-9) & (py <= max(y1, y2) + 1e-9))
+        on_edge |= within & (np.abs(cross) <= 1e-9 * max(1.0, abs(x2 - x1) + abs(y2 - y1)))
+    return inside | on_edge
+
+
+# ----------------------------------------------------------------------------------
+# period
+# ----------------------------------------------------------------------------------
+def dominant_period(data: np.ndarray, valid_tr: np.ndarray, i0: int, j0: int,
+                    radius: int = 3) -> float:
+    """Dominant period (samples) from the mean amplitude spectrum of traces near a seed.
+
+    Parameters
+    ----------
+    data : ndarray of shape (n_il, n_xl, n_samples)
+        Normalised volume (invalid samples 0).
+    valid_tr : ndarray of bool of shape (n_il, n_xl)
+        Traces that may be used.
+    i0, j0 : int
+        Seed trace.
+    radius : int
+        Traces within this many lines of the seed are used.
+
+    Returns
+    -------
+    float
+        ``n_fft / k_peak`` with a parabolic refinement of the spectral peak; clipped to
+        [2, n_samples].
+    """
+    ni, nx, ns = data.shape
+    sl = (slice(max(i0 - radius, 0), i0 + radius + 1), slice(max(j0 - radius, 0), j0 + radius + 1))
+    tr = data[sl][valid_tr[sl]]
+    if tr.size == 0:
+        tr = data[i0, j0][None]
+    tr = tr - tr.mean(axis=1, keepdims=True)
+    tr = tr * np.hanning(ns)[None]
+    nfft = max(256, 1 << int(math.ceil(math.log2(4 * ns))))
+    spec = np.abs(np.fft.rfft(tr, n=nfft, axis=1)).mean(axis=0)
+    spec[0] = 0.0
+    k = int(np.argmax(spec))
+    if 0 < k < spec.size - 1:
+        a, b, c = spec[k - 1], spec[k], spec[k + 1]
+        den = a - 2 * b + c
+        kk = k + (0.5 * (a - c) / den if den != 0 else 0.0)
+    else:
+        kk = float(max(k, 1))
+    return float(min(max(nfft / max(kk, 1e-9), 2.0), float(ns)))
+
+
+# ----------------------------------------------------------------------------------
+# tracing one section
+# ----------------------------------------------------------------------------------
+@dataclass
+class _Ctx:
+    K: Any
+    p: TraceParams
+    kargs: dict
+    demean: bool
+    quality_w: float
+
+
+def _trace_line(ctx: _Ctx, sec: np.ndarray, val: np.ndarray, t0: int, y0: float,
+                snap: bool = True):
+    """Trace one 2-D section ``sec[t, sample]`` from ``(t0, y0)`` in both directions.
+
+    Returns (pos, quality, flags) over ``t`` (NaN / 0 where not traced); the seed
+    point itself gets quality NaN (the caller knows it).
+    """
+    p = ctx.p
+    n = sec.shape[0]
+    pos = np.full(n, np.nan)
+    qual = np.full(n, np.nan)
+    flg = np.zeros(n, np.uint8)
+    if not val[t0, int(round(y0))]:
+        return pos, qual, flg
+    row = sec[t0]
+    if snap:
+        y0 = _snap_event(row, y0, p)
+    ref0 = _window_1d(row, y0, p.half_window, p.spline_degree, ctx.demean)
+    amp = _event_scale(row, y0, p)
+    pos[t0] = y0
+    fwd_steps, bwd_steps = n - 1 - t0, t0
+    if p.max_length is not None:
+        fwd_steps = min(fwd_steps, p.max_length)
+        bwd_steps = min(bwd_steps, p.max_length)
+    init_slope = 0.0
+    w = ctx.quality_w
+    for d, steps in ((1, fwd_steps), (-1, bwd_steps)):
+        if steps <= 0:
+            continue
+        r = _run_march(ctx.K, sec, val, t0, y0, d, steps, init_slope, ref0, ctx.demean, amp,
+                       p, ctx.kargs)
+        m = r["n_pts"]
+        if d > 0 and r["n_seg"] > 0:
+            init_slope = -float(r["seg_coef"][0, 0]) / p.segment_length
+        if m:
+            idx = t0 + d * np.arange(1, m + 1)
+            pos[idx] = r["pos"][1:m + 1]
+            qual[idx] = (r["sim_nb"][1:m + 1] + w * r["sim_an"][1:m + 1]) / (1.0 + w)
+            flg[idx] = r["flags"][1:m + 1]
+    return pos, qual, flg
+
+
+def _map(fn, items, workers: int):
+    if workers <= 1 or len(items) <= 1:
+        return [fn(it) for it in items]
+    with ThreadPoolExecutor(max_workers=workers) as ex:
+        return list(ex.map(fn, items))
+
+
+def _trace_order(ctx, data, valid, i0, j0, s0, axis: int, workers: int):
+    """One order. ``axis=0``: backbone along the seed's inline (over xline), ribs are
+    crossline sections (over iline). ``axis=1``: the transpose."""
+    ni, nx, _ = data.shape
+    z = np.full((ni, nx), np.nan)
+    q = np.full((ni, nx), np.nan)
+    f = np.zeros((ni, nx), np.uint8)
+    if axis == 0:
+        bb_sec, bb_val, bb_t = data[i0], valid[i0], j0
+    else:
+        bb_sec = np.ascontiguousarray(data[:, j0])
+        bb_val = np.ascontiguousarray(valid[:, j0])
+        bb_t = i0
+    bpos, bq, bf = _trace_line(ctx, bb_sec, bb_val, bb_t, s0, snap=False)
+    bq[bb_t] = 1.0
+    ts = np.flatnonzero(np.isfinite(bpos))
+
+    def rib(t):
+        if axis == 0:  # crossline section j = t, over iline
+            sec = np.ascontiguousarray(data[:, t])
+            val = np.ascontiguousarray(valid[:, t])
+            return _trace_line(ctx, sec, val, i0, float(bpos[t]), snap=False)
+        return _trace_line(ctx, data[t], valid[t], j0, float(bpos[t]), snap=False)
+
+    results = _map(rib, list(ts), workers)
+    for t, (pos, qq, ff) in zip(ts, results):
+        if axis == 0:
+            z[:, t] = pos
+            q[:, t] = qq
+            q[i0, t] = bq[t]
+            f[:, t] = ff
+            f[i0, t] |= bf[t]
+        else:
+            z[t, :] = pos
+            q[t, :] = qq
+            q[t, j0] = bq[t]
+            f[t, :] = ff
+            f[t, j0] |= bf[t]
+    return z, q, f, int(len(ts))
+
+
+# ----------------------------------------------------------------------------------
+# merging and filling
+# ----------------------------------------------------------------------------------
+def _merge(za, qa, fa, zb, qb, fb, period, agree_fraction):
+    tol = agree_fraction * period
+    ha, hb = np.isfinite(za), np.isfinite(zb)
+    both = ha & hb
+    dz = np.where(both, np.abs(za - zb), np.nan)
+    agree = both & (dz <= tol)
+    disagree = both & ~agree
+    z = np.full(za.shape, np.nan)
+    q = np.full(za.shape, np.nan)
+    f = np.zeros(za.shape, np.uint8)
+    qa0 = np.nan_to_num(qa, nan=-1.0)
+    qb0 = np.nan_to_num(qb, nan=-1.0)
+    z[agree] = 0.5 * (za[agree] + zb[agree])
+    q[agree] = 0.5 * (qa0[agree] + qb0[agree])
+    f[agree] = fa[agree] | fb[agree]
+    only_a = ha & ~hb
+    only_b = hb & ~ha
+    z[only_a], q[only_a], f[only_a] = za[only_a], qa[only_a], fa[only_a]
+    z[only_b], q[only_b], f[only_b] = zb[only_b], qb[only_b], fb[only_b]
+    pick_a = disagree & (qa0 >= qb0)
+    pick_b = disagree & ~pick_a
+    z[pick_a], q[pick_a] = za[pick_a], qa[pick_a]
+    z[pick_b], q[pick_b] = zb[pick_b], qb[pick_b]
+    f[disagree] = fa[disagree] | fb[disagree] | FLAG_DISAGREE
+    agreement = np.zeros(za.shape)
+    agreement[agree] = 1.0 - 0.5 * dz[agree] / max(tol, 1e-9)
+    agreement[only_a | only_b] = 0.6
+    agreement[disagree] = 0.25
+    return z, q, f, agreement, int(disagree.sum()), int(both.sum())
+
+
+def _confidence(q, f, agreement):
+    c = np.clip(np.nan_to_num(q, nan=0.0), 0.0, 1.0) * agreement
+    c = np.where(f & (FLAG_JUMP | FLAG_SUSPECT), 0.5 * c, c)
+    return np.where(np.isfinite(q), c, 0.0)
+
+
+def _fill_holes(ctx, data, valid, allowed, z, q, f, conf, workers, rounds):
+    """Trace again from traced points next to holes, along inlines then crosslines."""
+    ni, nx = z.shape
+    added = 0
+    for _ in range(rounds):
+        n_round = 0
+        for axis in (0, 1):  # 0: along xline within inline rows; 1: along iline
+            hole = ~np.isfinite(z) & allowed
+            if not hole.any():
+                return added
+            have = np.isfinite(z)
+            # traced points whose neighbour along the line is a hole
+            if axis == 0:
+                nb = np.zeros_like(hole)
+                nb[:, 1:] |= hole[:, :-1]
+                nb[:, :-1] |= hole[:, 1:]
+            else:
+                nb = np.zeros_like(hole)
+                nb[1:, :] |= hole[:-1, :]
+                nb[:-1, :] |= hole[1:, :]
+            cand = have & nb
+            lines = np.flatnonzero(cand.any(axis=1 - axis))
+            if lines.size == 0:
+                continue
+            seeds = []
+            for ln in lines:
+                c = cand[ln] if axis == 0 else cand[:, ln]
+                cc = np.where(c, conf[ln] if axis == 0 else conf[:, ln], -1.0)
+                t = int(np.argmax(cc))
+                seeds.append((int(ln), t))
+
+            def job(item):
+                ln, t = item
+                if axis == 0:
+                    return _trace_line(ctx, data[ln], valid[ln], t, float(z[ln, t]), snap=False)
+                sec = np.ascontiguousarray(data[:, ln])
+                val = np.ascontiguousarray(valid[:, ln])
+                return _trace_line(ctx, sec, val, t, float(z[t, ln]), snap=False)
+
+            res = _map(job, seeds, workers)
+            for (ln, t), (pos, qq, ff) in zip(seeds, res):
+                if axis == 0:
+                    tgt = hole[ln] & np.isfinite(pos)
+                    z[ln, tgt] = pos[tgt]
+                    q[ln, tgt] = qq[tgt]
+                    f[ln, tgt] = ff[tgt] | FLAG_FILLED
+                    conf[ln, tgt] = 0.5 * np.clip(qq[tgt], 0.0, 1.0)
+                else:
+                    tgt = hole[:, ln] & np.isfinite(pos)
+                    z[tgt, ln] = pos[tgt]
+                    q[tgt, ln] = qq[tgt]
+                    f[tgt, ln] = ff[tgt] | FLAG_FILLED
+                    conf[tgt, ln] = 0.5 * np.clip(qq[tgt], 0.0, 1.0)
+                n_round += int(tgt.sum())
+        added += n_round
+        if n_round == 0:
+            break
+    return added
+
+
+def _cubic_at(vol: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Keys cubic interpolation of every trace ``vol[i, j, :]`` at ``z[i, j]``."""
+    ni, nx, ns = vol.shape
+    out = np.full((ni, nx), np.nan)
+    ok = np.isfinite(z)
+    if not ok.any():
+        return out
+    ii, jj = np.nonzero(ok)
+    x = z[ok]
+    k = np.floor(x).astype(np.int64)
+    u = x - k
+    val = np.zeros(x.shape)
+    a = -0.5
+    for off in (-1, 0, 1, 2):
+        idx = np.clip(k + off, 0, ns - 1)
+        d = np.abs(u - off)
+        w = np.where(d <= 1, (a + 2) * d ** 3 - (a + 3) * d ** 2 + 1,
+                     np.where(d < 2, a * d ** 3 - 5 * a * d ** 2 + 8 * a * d - 4 * a, 0.0))
+        val += w * vol[ii, jj, idx]
+    out[ok] = val
+    return out
+
+
+# ----------------------------------------------------------------------------------
+# public entry point
+# ----------------------------------------------------------------------------------
+def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str = "peak",
+                  roi=None, mask=None, order: Order = "both", workers: int | None = None,
+                  agree_fraction: float = 0.5, fill_rounds: int = 3,
+                  recorder=None) -> Surface:
+    """Trace a horizon surface through a 3-D volume from one seed.
+
+    Parameters
+    ----------
+    volume : xarray.DataArray or ndarray of shape (n_il, n_xl, n_samples)
+        A DataArray with dims ``(iline, xline, twt|depth|samples)`` (as
+        :func:`horizon.io.open_segy` returns; other dim orders are transposed) or a plain
+        array ``(iline, xline, sample)``. NaN samples, dead (all-zero or constant) traces
+        and ``mask`` are invalid: tracing stops on them.
+    seed : mapping or (int, int, float)
+        For a DataArray: ``{"iline": 120, "xline": 1050, "twt": 1504.0}`` in coordinates
+        (or an index triple). For an array: ``(i, j, sample)`` in index units (the sample
+        may be fractional). The seed is moved to the nearest event of the chosen kind
+        within ±2 samples.
+    params : TraceParams, optional
+        Default ``TraceParams.seismic(event=event)``. ``params.event`` wins over
+        ``event`` when both are given.
+    event : {"peak", "trough", "zc+", "zc-", "none"}
+        The event followed: a peak, a trough, a +/− or −/+ zero crossing (with
+        increasing sample), or the waveform only.
+    roi : optional
+        Region of interest: an index box ``(il0, il1, xl0, xl1)`` (inclusive), a
+        coordinate box ``{"iline": (a, b), "xline": (c, d)}`` (inclusive; either key
+        may be left out), or a polygon: a sequence of ``(iline, xline)`` vertices in
+        coordinates (index units for an array). Nothing outside is traced.
+    mask : ndarray of bool, optional
+        True where data must not be used: shape (n_il, n_xl) (whole traces) or the
+        volume's shape (samples).
+    order : {"both", "iline", "xline"}
+        ``"iline"``: backbone along the seed's inline, ribs along crosslines;
+        ``"xline"``: the transpose; ``"both"`` (default): both, compared and merged.
+    workers : int, optional
+        Threads for the perpendicular sections; default ``os.cpu_count()``. The result
+        does not depend on it.
+    agree_fraction : float
+        The two orders disagree (a suspected cycle skip, flag 4) where they differ by more
+        than this fraction of the dominant period.
+    fill_rounds : int
+        Rounds of the hole-filling pass (0 disables it).
+    recorder : optional
+        An object with a ``log_surface(volume, surface)`` method (e.g. a horizon.log
+        recorder); nothing is logged without one.
+
+    Returns
+    -------
+    Surface
+        ``Surface.to_dataset()`` gives the :class:`xarray.Dataset`.
+
+    Raises
+    ------
+    DataError
+        Not a 3-D volume, no valid data, constant data.
+    SeedError
+        Seed outside the volume or the region of interest, on a dead trace, on NaN or
+        masked data, or badly specified.
+    ParameterError
+        Bad parameters.
+    """
+    t_start = time.perf_counter()
+    if params is None:
+        p = TraceParams.seismic(event=event)
+    elif not isinstance(params, TraceParams):
+        raise ParameterError(f"params must be a TraceParams; got {type(params).__name__}")
+    else:
+        p = params
+    if order not in ("both", "iline", "xline"):
+        raise ParameterError(f"order={order!r} is invalid: expected 'both', 'iline' or "
+                             "'xline'")
+    if workers is None:
+        workers = os.cpu_count() or 1
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise ParameterError(f"workers={workers!r} is invalid: expected a positive integer "
+                             "or None")
+    if not (isinstance(agree_fraction, (int, float)) and 0 < agree_fraction <= 5):
+        raise ParameterError(f"agree_fraction={agree_fraction!r}: expected a number in "
+                             "(0, 5]")
+    if isinstance(fill_rounds, bool) or not isinstance(fill_rounds, int) or fill_rounds < 0:
+        raise ParameterError(f"fill_rounds={fill_rounds!r}: expected an integer >= 0")
+    workers = int(workers)
+    _warn_omega0(p)
+
+    is_da = _is_dataarray(volume)
+    arr, g = _prepare_input(volume)
+    ni, nx, ns = arr.shape
+    i0, j0, s0 = _seed_index(seed, arr.shape, g, is_da)
+
+    # validity: finite, unmasked, live traces, inside the ROI
+    valid = np.isfinite(arr)
+    all_finite = bool(valid.all())
+    if all_finite:
+        tr_max, tr_min = arr.max(axis=2), arr.min(axis=2)
+        live = tr_max > tr_min
+    else:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            tr_max, tr_min = np.nanmax(arr, axis=2), np.nanmin(arr, axis=2)
+        live = np.isfinite(tr_max) & (tr_max > tr_min)
+    allowed = live.copy()
+    roi_m = _roi_mask(roi, (ni, nx), g)
+    if roi_m is not None:
+        allowed &= roi_m
+    if mask is not None:
+        m = np.asarray(mask).astype(bool)
+        if m.shape == (ni, nx):
+            allowed &= ~m
+        elif m.shape == arr.shape:
+            valid &= ~m
+        else:
+            raise DataError(f"mask has shape {m.shape}; expected {(ni, nx)} (traces) or "
+                            f"{arr.shape} (samples)")
+    valid &= allowed[:, :, None]
+
+    where = _seed_where(g, i0, j0, s0)
+    if not live[i0, j0]:
+        raise SeedError(f"seed {where} is on a dead trace (all zero, constant or NaN); "
+                        "pick a seed on a live trace")
+    if roi_m is not None and not roi_m[i0, j0]:
+        raise SeedError(f"seed {where} is outside the region of interest")
+    if not allowed[i0, j0]:
+        raise SeedError(f"seed {where} is on a masked trace; pick a seed on unmasked data")
+    k0 = int(round(s0))
+    lo, hi = max(k0 - p.half_window, 0), min(k0 + p.half_window + 1, ns)
+    if not valid[i0, j0, lo:hi].all():
+        raise SeedError(f"seed {where} is on (or within half_window={p.half_window} samples "
+                        "of) NaN or masked samples; pick a seed on valid data")
+    if not valid.any():
+        raise DataError("volume has no valid (finite, unmasked, live) samples")
+
+    # normalise once (O(1) values keep the kernel's epsilon and event scale meaningful)
+    step = max(1, int(round((valid.size / 2_000_000) ** 0.5)))
+    sub = arr[::step, ::step][valid[::step, ::step]]
+    if sub.size < 16:
+        sub = arr[valid]
+    spread = float(np.std(sub))
+    if not np.isfinite(spread) or spread <= 1e-12 * max(1.0, float(np.max(np.abs(sub)))):
+        raise DataError("volume is constant: there is no signal to trace")
+    data = np.where(valid, arr, 0.0)
+    data *= 1.0 / spread
+    data = _prefilter(data, p, (2,))
+    data = np.ascontiguousarray(data, dtype=np.float64)
+    valid_u8 = np.ascontiguousarray(valid, dtype=np.uint8)
+
+    from . import _kernels as K
+
+    W = p.half_window
+    s0 = _snap_event(data[i0, j0], s0, p)
+    patch = np.where(valid[max(i0 - 2, 0): i0 + 3, max(j0 - 2, 0): j0 + 3,
+                           max(k0 - 3 * W, 0): k0 + 3 * W + 1],
+                     data[max(i0 - 2, 0): i0 + 3, max(j0 - 2, 0): j0 + 3,
+                          max(k0 - 3 * W, 0): k0 + 3 * W + 1], np.nan)
+    demean = _choose_demean(p, patch)
+    ctx = _Ctx(K=K, p=p, kargs=_kernel_args(p), demean=demean, quality_w=p.anchor_weight)
+    period = dominant_period(data, allowed, i0, j0)
+    t_prep = time.perf_counter()
+
+    orders = {}
+    n_ribs = {}
+    if order in ("both", "iline"):
+        orders["iline"] = _trace_order(ctx, data, valid_u8, i0, j0, s0, 0, workers)
+    if order in ("both", "xline"):
+        orders["xline"] = _trace_order(ctx, data, valid_u8, i0, j0, s0, 1, workers)
+    t_trace = time.perf_counter()
+    for k, v in orders.items():
+        n_ribs[k] = v[3]
+    if len(orders) == 2:
+        za, qa, fa, _ = orders["iline"]
+        zb, qb, fb, _ = orders["xline"]
+        z, q, f, agreement, n_dis, n_both = _merge(za, qa, fa, zb, qb, fb, period,
+                                                   agree_fraction)
+    else:
+        za, qa, fa, _ = next(iter(orders.values()))
+        z, q, f = za.copy(), qa.copy(), fa.copy()
+        agreement = np.where(np.isfinite(z), 0.6, 0.0)
+        n_dis, n_both = 0, 0
+    z[i0, j0] = s0
+    q[i0, j0] = 1.0
+    agreement[i0, j0] = 1.0
+    f[i0, j0] = 0
+    conf = _confidence(q, f, agreement)
+    n_filled = 0
+    if fill_rounds > 0:
+        n_filled = _fill_holes(ctx, data, valid_u8, allowed, z, q, f, conf, workers,
+                               fill_rounds)
+    t_fill = time.perf_counter()
+
+    amplitude = _cubic_at(np.where(valid, arr, np.nan) if not all_finite else arr, z)
+    vert = _index_to_coord(g["vcoord"], z)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        dip_il = np.gradient(vert, axis=0) if ni > 1 else np.full_like(vert, np.nan)
+        dip_xl = np.gradient(vert, axis=1) if nx > 1 else np.full_like(vert, np.nan)
+
+    n_pts = int(np.isfinite(z).sum())
+    seconds = time.perf_counter() - t_start
+    info = dict(
+        seconds=seconds,
+        seconds_prepare=t_prep - t_start,
+        seconds_trace=t_trace - t_prep,
+        seconds_fill=t_fill - t_trace,
+        points=n_pts,
+        points_per_second=n_pts / max(seconds, 1e-9),
+        workers=workers,
+        order=order,
+        ribs=n_ribs,
+        compared_points=n_both,
+        disagreeing_points=n_dis,
+        filled_points=n_filled,
+        similarity_measure="pearson" if demean else "cosine",
+        data_scale=spread,
+        shape=[ni, nx, ns],
+        orders={k: v[0] for k, v in orders.items()},
+    )
+    surf = Surface(
+        sample_index=z, similarity=q, confidence=conf, flags=f, amplitude=amplitude,
+        dip_iline=dip_il, dip_xline=dip_xl, period=period, seed_index=(i0, j0, s0),
+        params=p, event=p.event, info=info, _geom=g,
+    )
+    if recorder is not None and hasattr(recorder, "log_surface"):
+        recorder.log_surface(volume, surf)
+    return surf
+
+
+def _seed_where(g, i0, j0, s0) -> str:
+    il, xl = g["il"], g["xl"]
+    return (f"({g['dims'][0]}={il[i0]}, {g['dims'][1]}={xl[j0]}, sample {s0:g}; "
+            f"index ({i0}, {j0}))")

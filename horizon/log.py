@@ -584,16 +584,21 @@ class Recorder:
                 self.rec.log(f"{s3}/horizon", rr.Points3D(verts[ok], colors=vcol), static=True)
         if "flags" in ds.data_vars:
             fl = np.asarray(ds["flags"].transpose(d0, d1).values).reshape(-1)
-            sel = (fl != 0) & ok
+            sel = ((fl & 7) != 0) & ok  # jump, suspect, disagreement (not 'filled')
             if sel.any():
                 self.rec.log(f"{s3}/flagged", rr.Points3D(verts[sel], colors=[_FLAG_COLORS[2]],
                                                           radii=0.6), static=True)
+        seed = self._surface_seed(surface, ds, d0, d1, c0, c1, z)
         bb = self._backbone(surface, ds, d0, d1, verts, ok)
+        if bb is None and seed is not None:
+            # the tracer's backbone: the seed's inline and crossline
+            m = np.zeros((ni, nx), dtype=bool)
+            m[seed[0], :] = True
+            m[:, seed[1]] = True
+            bb = verts[m.reshape(-1) & ok]
         if bb is not None and len(bb):
             self.rec.log(f"{s3}/backbone", rr.Points3D(bb, colors=[(255, 255, 255)],
                                                        radii=0.4), static=True)
-
-        seed = self._surface_seed(surface, ds, d0, d1, c0, c1, z)
         lines: list[tuple[str, str]] = []
         if seed is not None:
             i0, j0, zs = seed

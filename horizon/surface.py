@@ -437,7 +437,7 @@ def _point_in_polygon(px: np.ndarray, py: np.ndarray, poly: np.ndarray) -> np.nd
 # period
 # ----------------------------------------------------------------------------------
 def dominant_period(data: np.ndarray, valid_tr: np.ndarray, i0: int, j0: int,
-                    radius: int = 3) -> float:
+                    s0: float | None = None, radius: int = 3, half_length: int = 32) -> float:
     """Dominant period (samples) from the mean amplitude spectrum of traces near a seed.
 
     Parameters
@@ -448,6 +448,10 @@ def dominant_period(data: np.ndarray, valid_tr: np.ndarray, i0: int, j0: int,
         Traces that may be used.
     i0, j0 : int
         Seed trace.
+    s0 : float, optional
+        Seed sample: the spectrum is taken over a Hann-tapered window of
+        ``2 * half_length + 1`` samples around it (the event the seed is on dominates),
+        else over the whole trace.
     radius : int
         Traces within this many lines of the seed are used.
 
@@ -455,16 +459,21 @@ def dominant_period(data: np.ndarray, valid_tr: np.ndarray, i0: int, j0: int,
     -------
     float
         ``n_fft / k_peak`` with a parabolic refinement of the spectral peak; clipped to
-        [2, n_samples].
+        [2, window length].
     """
     ni, nx, ns = data.shape
     sl = (slice(max(i0 - radius, 0), i0 + radius + 1), slice(max(j0 - radius, 0), j0 + radius + 1))
     tr = data[sl][valid_tr[sl]]
     if tr.size == 0:
         tr = data[i0, j0][None]
+    if s0 is not None and ns > 2 * half_length + 1:
+        a = int(round(s0)) - half_length
+        a = min(max(a, 0), ns - 2 * half_length - 1)
+        tr = tr[:, a: a + 2 * half_length + 1]
+    n = tr.shape[1]
     tr = tr - tr.mean(axis=1, keepdims=True)
-    tr = tr * np.hanning(ns)[None]
-    nfft = max(256, 1 << int(math.ceil(math.log2(4 * ns))))
+    tr = tr * np.hanning(n)[None]
+    nfft = max(512, 1 << int(math.ceil(math.log2(8 * n))))
     spec = np.abs(np.fft.rfft(tr, n=nfft, axis=1)).mean(axis=0)
     spec[0] = 0.0
     k = int(np.argmax(spec))
@@ -474,7 +483,7 @@ def dominant_period(data: np.ndarray, valid_tr: np.ndarray, i0: int, j0: int,
         kk = k + (0.5 * (a - c) / den if den != 0 else 0.0)
     else:
         kk = float(max(k, 1))
-    return float(min(max(nfft / max(kk, 1e-9), 2.0), float(ns)))
+    return float(min(max(nfft / max(kk, 1e-9), 2.0), float(n)))
 
 
 # ----------------------------------------------------------------------------------
@@ -861,7 +870,7 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
                           max(k0 - 3 * W, 0): k0 + 3 * W + 1], np.nan)
     demean = _choose_demean(p, patch)
     ctx = _Ctx(K=K, p=p, kargs=_kernel_args(p), demean=demean, quality_w=p.anchor_weight)
-    period = dominant_period(data, allowed, i0, j0)
+    period = dominant_period(data, allowed, i0, j0, s0)
     t_prep = time.perf_counter()
 
     orders = {}

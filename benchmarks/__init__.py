@@ -1,0 +1,1 @@
+"""Benchmarks of horizon (importable so tests can reuse the paper-reproduction pieces)."""

@@ -300,7 +300,7 @@ def export_geotiff(dataset: xr.Dataset | xr.DataArray, path: str | os.PathLike,
             if gt and xs is not None and xs.size == 1 and ys is not None and ys.size == 1:
                 from affine import Affine
 
-                c, a, b, f, d, e = map(float, gt.split())
+                _c, a, b, _f, d, e = map(float, gt.split())
                 transform = Affine(a, b, xs[0] - a / 2, d, e, ys[0] - e / 2)
             else:
                 why = "the x / y coordinates are not regularly spaced"

@@ -17,7 +17,6 @@ from __future__ import annotations
 import os
 import re
 import struct
-import threading
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -205,8 +204,7 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, domain, geomet
         try:
             n = int(f.tracecount)
             ns = int(len(f.samples))
-            fmt = int(f.format) if not isinstance(f.format, str) else int(
-                f.bin[segyio.BinField.Format])
+            fmt = int(f.bin[segyio.BinField.Format])
             text = _clean_text(f.text[0])
             interval = int(f.bin[segyio.BinField.Interval])
             msys = int(f.bin[segyio.BinField.MeasurementSystem])
@@ -327,8 +325,8 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, domain, geomet
     gx[valid] = cx[tmap[valid]]
     gy[valid] = cy[tmap[valid]]
 
-    out_dtype = np.dtype(np.float64) if (native.itemsize > 4 or native.kind in "iu"
-                                         and native.itemsize == 4) else np.dtype(np.float32)
+    wide = native.itemsize > 4 or (native.kind in "iu" and native.itemsize == 4)
+    out_dtype = np.dtype(np.float64) if wide else np.dtype(np.float32)
     n_missing = int((~valid).sum())
     attrs = {
         N.SOURCE: os.path.abspath(os.fspath(path)),
@@ -601,7 +599,7 @@ def describe_segy(path, *, n_sample_traces: int = 64, **kwargs) -> dict:
             "path": display(path),
             "format": "segy",
             "geometry": da.attrs["geometry"],
-            "dims": {d: int(s) for d, s in zip(da.dims, da.shape)},
+            "dims": {d: int(s) for d, s in zip(da.dims, da.shape, strict=True)},
             "sorting": da.attrs["sorting"],
             "domain": da.attrs["domain"],
             "n_traces": int(n),

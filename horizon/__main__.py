@@ -1,0 +1,7 @@
+"""``python -m horizon``: the ``horizon`` command."""
+
+import sys
+
+from horizon.cli import main
+
+sys.exit(main())

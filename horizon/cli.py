@@ -1,0 +1,685 @@
+"""The ``horizon`` command: a thin layer that parses, configures and calls the library.
+
+Exit codes: 0 success, 1 data or file error (unreadable file, bad data, nothing to
+write), 2 usage error (bad arguments, parameters or seed). Errors are one line
+``horizon: error: ...`` on stderr; ``--debug`` adds the traceback. Logging is
+configured here only (``--quiet``, ``--verbose``); the library has NullHandlers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import logging
+import os
+import sys
+import time
+import traceback
+from pathlib import Path
+from typing import Any
+
+__all__ = ["main", "build_parser"]
+
+logger = logging.getLogger("horizon.cli")
+
+EPILOG = """\
+examples:
+  horizon demo                                   # synthetic data, results in ./horizon-demo
+  horizon info survey.sgy
+  horizon trace survey.sgy --inline 120 --seed xline=1050,twt=1504 --out pick.nc
+  horizon trace raster.tif --seed x=500120,y=5699880 --along y --rrd trace.rrd
+  horizon surface survey.sgy --seed iline=120,xline=1050,twt=1504 --out h1.zarr \\
+      --export-points h1.txt --export-geotiff h1.tif
+  horizon track frames.npy --seed t=0,y=14.5,x=20 --out track.nc
+  horizon trace survey.sgy --inline 120 --seed xline=1050,twt=1504 \\
+      --params my.toml --set max_jump=8 --set lambda_reg=0.05
+
+exit codes: 0 success, 1 data or file error, 2 usage error (arguments, parameters, seed)
+"""
+
+
+class UsageError(Exception):
+    """Bad command-line usage (exit code 2)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, no usage dump
+        raise UsageError(f"{message} (see '{self.prog} --help')")
+
+
+# ----------------------------------------------------------------------------------
+# parser
+# ----------------------------------------------------------------------------------
+def _common(suppress: bool) -> argparse.ArgumentParser:
+    """--quiet/--verbose/--debug, accepted before and after the command."""
+    d = argparse.SUPPRESS if suppress else None
+    p = argparse.ArgumentParser(add_help=False)
+    g = p.add_argument_group("output")
+    g.add_argument("-q", "--quiet", action="store_true", default=d or False,
+                   help="print only errors")
+    g.add_argument("-v", "--verbose", action="count", default=d or 0,
+                   help="more log messages (-vv for debug)")
+    g.add_argument("--debug", action="store_true", default=d or False,
+                   help="show tracebacks on errors")
+    return p
+
+
+def _param_flags(p: argparse.ArgumentParser, preset_default: str) -> None:
+    g = p.add_argument_group("tracing parameters (see horizon.TraceParams)")
+    g.add_argument("--preset", choices=("default", "seismic", "paper", "tracks"),
+                   default=preset_default, help=f"parameter preset (default {preset_default})")
+    g.add_argument("--params", metavar="FILE.toml",
+                   help="TOML file: a [params] table or top-level TraceParams fields")
+    g.add_argument("--half-window", type=int, help="W, window half-width (samples)")
+    g.add_argument("--segment-length", type=int, help="segment length (samples)")
+    g.add_argument("--event", help="event: none, peak, trough, zc+, zc-")
+    g.add_argument("--stop-threshold", type=float, help="stop when 1-similarity exceeds this")
+    g.add_argument("--max-jump", type=int, help="largest fault jump (samples), 0 disables")
+    g.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="any TraceParams field, repeatable (e.g. --set lambda_reg=0.05)")
+
+
+def _outputs(p: argparse.ArgumentParser, *, points: bool, geotiff: bool) -> None:
+    g = p.add_argument_group("results")
+    g.add_argument("--out", metavar="FILE", help="write the result (.nc or .zarr)")
+    if points:
+        g.add_argument("--export-points", metavar="FILE.txt",
+                       help="ASCII points: inline xline x y twt")
+    if geotiff:
+        g.add_argument("--export-geotiff", metavar="FILE.tif",
+                       help="the horizon grid as a GeoTIFF")
+    g.add_argument("--rrd", metavar="FILE.rrd", help="write a rerun recording")
+    g.add_argument("--overwrite", action="store_true", help="replace existing outputs")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``horizon`` command."""
+    common = _common(suppress=True)
+    parser = _Parser(
+        prog="horizon",
+        description="Trace curves, horizons and tracks from a single seed point.",
+        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter,
+        parents=[_common(suppress=False)],
+    )
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"horizon {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    d = sub.add_parser("demo", parents=[common], help="run on synthetic data (no input needed)",
+                       description="Trace a curve, a surface and a track on synthetic data "
+                       "with known truth; write .nc/.zarr results and a rerun recording.")
+    d.add_argument("--out", default="horizon-demo", metavar="DIR",
+                   help="output directory (default ./horizon-demo)")
+    d.add_argument("--small", action="store_true",
+                   default=bool(os.environ.get("HORIZON_DEMO_SMALL")),
+                   help="smaller data (for tests; also HORIZON_DEMO_SMALL=1)")
+    d.add_argument("--no-rrd", action="store_true", help="skip the rerun recording")
+
+    i = sub.add_parser("info", parents=[common], help="describe a SEG-Y, GeoTIFF or result file")
+    i.add_argument("file", metavar="FILE")
+    i.add_argument("--json", action="store_true", help="print JSON")
+
+    t = sub.add_parser("trace", parents=[common], help="trace a curve in a section or raster",
+                       epilog="seed: 'xline=1050,twt=1504' (coordinates of the file) or "
+                       "'x=...,y=...' for rasters; index units with --index")
+    t.add_argument("file", metavar="FILE", help="SEG-Y, GeoTIFF, .nc/.zarr or .npy")
+    sel = t.add_mutually_exclusive_group()
+    sel.add_argument("--inline", type=float, help="3-D SEG-Y: trace in this inline")
+    sel.add_argument("--xline", type=float, help="3-D SEG-Y: trace in this crossline")
+    t.add_argument("--band", type=int, default=1, help="GeoTIFF band (default 1)")
+    t.add_argument("--var", help="variable of a .nc/.zarr file")
+    t.add_argument("--along", metavar="DIM",
+                   help="dimension the curve is a function of (default: the non-vertical one)")
+    t.add_argument("--seed", required=True, help="e.g. xline=1050,twt=1504")
+    _param_flags(t, "seismic")
+    _outputs(t, points=True, geotiff=False)
+
+    s = sub.add_parser("surface", parents=[common], help="trace a horizon surface in a volume")
+    s.add_argument("file", metavar="FILE", help="3-D SEG-Y or .nc/.zarr volume")
+    s.add_argument("--var", help="variable of a .nc/.zarr file")
+    s.add_argument("--seed", required=True, help="iline=...,xline=...,twt=...")
+    s.add_argument("--roi", metavar="IL0:IL1,XL0:XL1",
+                   help="inline and crossline ranges to trace (coordinates, inclusive)")
+    s.add_argument("--workers", type=int, help="threads (default: all cores)")
+    _param_flags(s, "seismic")
+    _outputs(s, points=True, geotiff=True)
+
+    k = sub.add_parser("track", parents=[common], help="trace an X-Y-T track in an image stack")
+    k.add_argument("file", metavar="STACK", help=".npy (T, H, W), multi-band GeoTIFF, or "
+                   ".nc/.zarr with a 3-D variable")
+    k.add_argument("--var", help="variable of a .nc/.zarr file")
+    k.add_argument("--seed", required=True, help="t=...,y=...,x=... (index units for .npy)")
+    _param_flags(k, "tracks")
+    _outputs(k, points=False, geotiff=False)
+    return parser
+
+
+# ----------------------------------------------------------------------------------
+# helpers
+# ----------------------------------------------------------------------------------
+def _parse_value(text: str) -> Any:
+    low = text.strip().lower()
+    if low in ("true", "false"):
+        return low == "true"
+    if low in ("none", "null"):
+        return None
+    for conv in (int, float):
+        try:
+            return conv(text)
+        except ValueError:
+            pass
+    return text.strip().strip("'\"")
+
+
+def parse_seed(text: str) -> dict[str, float]:
+    """``"xline=1050,twt=1504"`` -> ``{"xline": 1050.0, "twt": 1504.0}``."""
+    out: dict[str, float] = {}
+    for part in filter(None, (s.strip() for s in text.split(","))):
+        key, sep, val = part.partition("=")
+        if not sep or not key.strip():
+            raise UsageError(f"--seed {text!r}: expected NAME=VALUE pairs separated by commas, "
+                             "e.g. xline=1050,twt=1504")
+        try:
+            out[key.strip()] = float(val)
+        except ValueError:
+            raise UsageError(f"--seed {text!r}: {key.strip()}={val!r} is not a number") from None
+    if not out:
+        raise UsageError("--seed is empty: give NAME=VALUE pairs, e.g. xline=1050,twt=1504")
+    return out
+
+
+def make_params(args: argparse.Namespace):
+    """TraceParams from the preset, the TOML file, the flags and --set (in that order)."""
+    from .errors import ParameterError
+    from .params import TraceParams
+
+    values: dict[str, Any] = {}
+    if getattr(args, "params", None):
+        import tomllib
+
+        path = Path(args.params)
+        try:
+            with open(path, "rb") as fh:
+                doc = tomllib.load(fh)
+        except FileNotFoundError:
+            raise UsageError(f"--params {path}: no such file") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise UsageError(f"--params {path}: not valid TOML ({exc})") from None
+        table = doc.get("params", doc)
+        if not isinstance(table, dict):
+            raise UsageError(f"--params {path}: [params] must be a table")
+        values.update(table)
+    for flag in ("half_window", "segment_length", "event", "stop_threshold", "max_jump"):
+        v = getattr(args, flag, None)
+        if v is not None:
+            values[flag] = v
+    for item in getattr(args, "set", []) or []:
+        key, sep, val = item.partition("=")
+        if not sep:
+            raise UsageError(f"--set {item!r}: expected KEY=VALUE")
+        values[key.strip().replace("-", "_")] = _parse_value(val)
+    if getattr(args, "rrd", None):
+        values.setdefault("record", True)
+    known = {f.name for f in dataclasses.fields(TraceParams)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise UsageError(f"unknown tracing parameter(s) {unknown}; known: {', '.join(sorted(known))}")
+    preset = getattr(args, "preset", "default")
+    try:
+        if preset == "seismic":
+            ev = values.pop("event", "peak")
+            return TraceParams.seismic(event=ev, **values)
+        if preset == "paper":
+            return TraceParams.paper(**values)
+        if preset == "tracks":
+            return TraceParams.for_tracks(**values)
+        return TraceParams(**values)
+    except ParameterError as exc:
+        raise UsageError(str(exc)) from None
+    except TypeError as exc:
+        raise UsageError(f"bad tracing parameters: {exc}") from None
+
+
+def _recorder(path: str | None):
+    if not path:
+        return None
+    from .log import Recorder
+
+    return Recorder(path)
+
+
+class Progress:
+    """A one-line progress display on stderr, silent unless stderr is a terminal."""
+
+    def __init__(self, label: str, *, enabled: bool | None = None) -> None:
+        self.label = label
+        self.enabled = sys.stderr.isatty() if enabled is None else enabled
+        self._last = 0.0
+
+    def __call__(self, done: int, total: int | None = None) -> None:
+        if not self.enabled:
+            return
+        now = time.monotonic()
+        if now - self._last < 0.1 and (total is None or done < total):
+            return
+        self._last = now
+        msg = f"\r{self.label}: {done}" + (f"/{total}" if total else "")
+        sys.stderr.write(msg)
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def _say(args, text: str) -> None:
+    if not getattr(args, "quiet", False):
+        print(text)
+
+
+def _load_volume(path: str, var: str | None):
+    from . import io
+
+    obj = io.open(path)
+    return _pick_var(obj, var, path)
+
+
+def _pick_var(obj, var: str | None, path: str, ndim: int | None = None):
+    from .errors import DataError
+
+    if type(obj).__name__ != "Dataset":
+        return obj
+    if var is not None:
+        if var not in obj.data_vars:
+            raise UsageError(f"--var {var}: {path} has variables {sorted(map(str, obj.data_vars))}")
+        return obj[var]
+    cands = [v for v in obj.data_vars if ndim is None or obj[v].ndim == ndim]
+    if len(cands) != 1:
+        raise DataError(f"{path} has {len(cands)} candidate variables "
+                        f"({sorted(map(str, cands))}); choose one with --var")
+    return obj[cands[0]]
+
+
+def _write_result(args, ds, *, survey=None) -> None:
+    from . import io
+
+    if args.out:
+        io.write(ds, args.out, overwrite=args.overwrite)
+        _say(args, f"wrote {args.out}")
+    if getattr(args, "export_points", None):
+        io.export_points(ds, args.export_points, survey=survey, overwrite=args.overwrite)
+        _say(args, f"wrote {args.export_points}")
+    if getattr(args, "export_geotiff", None):
+        io.export_geotiff(ds, args.export_geotiff, overwrite=args.overwrite)
+        _say(args, f"wrote {args.export_geotiff}")
+
+
+def _surface_module():
+    """horizon.surface, or None while it is not available."""
+    try:
+        from . import surface
+    except ImportError:
+        return None
+    return surface if hasattr(surface, "trace_surface") else None
+
+
+# ----------------------------------------------------------------------------------
+# commands
+# ----------------------------------------------------------------------------------
+def cmd_info(args) -> int:
+    from . import io
+
+    info = io.describe(args.file)
+    if args.json:
+        print(json.dumps(info, indent=2, default=str))
+        return 0
+    for key, val in info.items():
+        if isinstance(val, dict):
+            val = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
+                            for k, v in val.items())
+        elif isinstance(val, (list, tuple)):
+            val = ", ".join(map(str, val))
+        text = str(val)
+        if key in ("crs",) and text and len(text) > 100:
+            text = text[:97] + "..."
+        print(f"{key:>14}: {text}")
+    return 0
+
+
+def cmd_trace(args) -> int:
+    import numpy as np
+
+    from . import trace_curve
+    from .errors import DataError
+
+    params = make_params(args)
+    seed = parse_seed(args.seed)
+    path = args.file
+    survey = None
+    if path.lower().endswith(".npy"):
+        data = np.load(path)
+        seed_arg: Any = [seed[k] for k in ("row", "column")] if {"row", "column"} <= set(
+            seed) else list(seed.values())
+        image = data
+    else:
+        from . import io
+
+        kw = {"band": args.band} if Path(path).suffix.lower() in (".tif", ".tiff") else {}
+        obj = io.open(path, **kw)
+        image = _pick_var(obj, args.var, path)
+        seed_arg = seed
+        if image.ndim == 3:
+            if args.inline is None and args.xline is None:
+                raise UsageError(f"{path} is a 3-D volume {dict(image.sizes)}: choose a "
+                                 "section with --inline N or --xline N")
+            survey = image
+            dim, val = ("iline", args.inline) if args.inline is not None else ("xline",
+                                                                               args.xline)
+            if dim not in image.dims:
+                raise UsageError(f"--{dim}: {path} has dims {list(image.dims)}")
+            coords = np.asarray(image[dim].values)
+            if not np.any(np.isclose(coords, val)):
+                raise UsageError(f"--{dim} {val:g} is not in the survey ({dim} "
+                                 f"{coords.min():g}..{coords.max():g})")
+            image = image.sel({dim: coords[np.isclose(coords, val)][0]})
+        elif args.inline is not None or args.xline is not None:
+            raise UsageError(f"--inline/--xline need a 3-D volume; {path} has dims "
+                             f"{list(image.dims)}")
+        if image.ndim != 2:
+            raise DataError(f"{path}: expected a 2-D section or raster, got dims "
+                            f"{list(image.dims)}")
+        logger.info("tracing in %s %s", path, dict(image.sizes))
+        image = image.load()
+    with _maybe_recorder(args) as rec:
+        curve = trace_curve(image, seed_arg, axis=args.along, params=params, recorder=rec)
+    ds = curve.to_dataset()
+    _say(args, f"traced {len(curve)} points; stop: forward={curve.stop_reason['forward']}, "
+               f"backward={curve.stop_reason['backward']}; mean similarity "
+               f"{float(np.nanmean(curve.similarity)):.3f}")
+    _write_result(args, ds, survey=survey)
+    return 0
+
+
+class _maybe_recorder:
+    def __init__(self, args) -> None:
+        self.path = getattr(args, "rrd", None)
+        self.args = args
+        self.rec = None
+
+    def __enter__(self):
+        self.rec = _recorder(self.path)
+        return self.rec
+
+    def __exit__(self, *exc):
+        if self.rec is not None:
+            self.rec.close()
+            if exc[0] is None:
+                _say(self.args, f"wrote {self.path}")
+
+
+def _parse_roi(text: str | None):
+    if not text:
+        return None
+    try:
+        il, xl = text.split(",")
+        a, b = (float(v) for v in il.split(":"))
+        c, d = (float(v) for v in xl.split(":"))
+    except ValueError:
+        raise UsageError(f"--roi {text!r}: expected IL0:IL1,XL0:XL1") from None
+    return {"iline": (a, b), "xline": (c, d)}
+
+
+def cmd_surface(args) -> int:
+    import inspect
+
+    import numpy as np
+
+    from .errors import DataError
+
+    mod = _surface_module()
+    if mod is None:
+        raise DataError("surface tracing is not available in this installation "
+                        "(horizon.surface is missing)")
+    params = make_params(args)
+    seed = parse_seed(args.seed)
+    vol = _load_volume(args.file, args.var)
+    if vol.ndim != 3:
+        raise DataError(f"{args.file}: surface tracing needs a 3-D volume, got dims "
+                        f"{list(vol.dims)}")
+    kw: dict[str, Any] = {"params": params}
+    roi = _parse_roi(args.roi)
+    if roi is not None:
+        kw["roi"] = roi
+    if args.workers:
+        kw["workers"] = args.workers
+    sig = inspect.signature(mod.trace_surface).parameters
+    prog = None
+    for name in ("progress", "callback"):
+        if name in sig and not args.quiet:
+            prog = Progress("surface")
+            kw[name] = prog
+            break
+    logger.info("loading %s %s", args.file, dict(vol.sizes))
+    vol = vol.load()
+    try:
+        with _maybe_recorder(args) as rec:
+            surf = mod.trace_surface(vol, seed, recorder=rec, **kw)
+    finally:
+        if prog is not None:
+            prog.close()
+    ds = surf.to_dataset()
+    n = int(np.isfinite(ds["sample_index"].values).sum()) if "sample_index" in ds else 0
+    _say(args, f"traced {n} of {ds['sample_index'].size} grid points")
+    _write_result(args, ds, survey=vol)
+    return 0
+
+
+def cmd_track(args) -> int:
+    import numpy as np
+
+    from . import trace_track
+
+    params = make_params(args)
+    seed = parse_seed(args.seed)
+    path = args.file
+    suffix = Path(path).suffix.lower()
+    if suffix == ".npy":
+        try:
+            stack: Any = np.load(path)
+        except FileNotFoundError:
+            from .errors import HorizonIOError
+
+            raise HorizonIOError(f"{path}: no such file") from None
+        except ValueError as exc:
+            from .errors import HorizonIOError
+
+            raise HorizonIOError(f"{path}: not a readable .npy file ({exc})") from None
+        names = ("t", "y", "x")
+        if set(seed) != set(names):
+            raise UsageError(f"--seed {args.seed!r}: a .npy stack needs t=...,y=...,x=... "
+                             "(index units)")
+        seed_arg: Any = [seed[n] for n in names]
+    else:
+        from . import io
+
+        if suffix in (".tif", ".tiff"):
+            import rasterio
+
+            try:
+                with rasterio.open(path) as src:
+                    count = src.count
+            except Exception:
+                count = 1  # let open_geotiff report the problem
+            stack = io.open_geotiff(path, band=list(range(1, count + 1)))
+        else:
+            stack = _pick_var(io.open(path), args.var, path, ndim=3)
+        stack = stack.load()
+        if set(seed) == {"t", "y", "x"} and "t" not in stack.dims:
+            seed_arg = [seed["t"], seed["y"], seed["x"]]  # index units
+        else:
+            seed_arg = seed
+    with _maybe_recorder(args) as rec:
+        track = trace_track(stack, seed_arg, params=params, recorder=rec)
+    _say(args, f"traced {len(track)} frames; stop: forward={track.stop_reason['forward']}, "
+               f"backward={track.stop_reason['backward']}")
+    _write_result(args, track.to_dataset())
+    return 0
+
+
+def cmd_demo(args) -> int:
+    """Synthetic volume + lane image + particle stack: trace, write, record, score."""
+    import numpy as np
+
+    from . import io, metrics, synthetic, trace_curve, trace_track
+    from .params import TraceParams
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    small = args.small
+    t_all = time.perf_counter()
+    ni, nx, ns = (40, 40, 160) if small else (80, 80, 200)
+    vol = synthetic.seismic_volume(ni, nx, ns, n_reflectors=3 if small else 4, noise=0.1,
+                                   fault_throw=6.0, shape="folded", seed=1)
+    da = vol.to_dataarray()
+    r = 1  # a reflector in the middle
+    ev = "peak" if vol.polarity[r] > 0 else "trough"
+    rec = None if args.no_rrd else _recorder(str(out / "demo.rrd"))
+    rows = []
+    try:
+        # -- a curve along one crossline-direction section (shows the fault)
+        j = nx // 2
+        section = da.isel(xline=j)  # dims (iline, twt): the fault cuts it
+        i0 = ni // 4
+        seed = {"iline": float(da.iline[i0]), "twt": float(vol.horizons[r, i0, j] * vol.dt_ms)}
+        p = TraceParams.seismic(event=ev, record=rec is not None)
+        curve = trace_curve(section, seed, params=p, recorder=rec)
+        m = metrics.curve_metrics(np.arange(ni), vol.horizons[r, :, j], curve.along,
+                                  curve.across)
+        io.write(curve.to_dataset(), out / "curve.nc", overwrite=True)
+        rows.append(("curve", f"xline {int(da.xline[j])}", len(curve), m, "samples"))
+
+        # -- a surface through the volume
+        mod = _surface_module()
+        if mod is None:
+            _say(args, "note: horizon.surface is not available yet: skipping the surface")
+        else:
+            ii, jj = ni // 3, nx // 2
+            sseed = {"iline": float(da.iline[ii]), "xline": float(da.xline[jj]),
+                     "twt": float(vol.horizons[r, ii, jj] * vol.dt_ms)}
+            surf = mod.trace_surface(da, sseed, event=ev, recorder=rec)
+            sds = surf.to_dataset()
+            io.write(sds, out / "surface.zarr", overwrite=True)
+            est = np.asarray(sds["sample_index"].values, dtype=float).ravel()
+            m = metrics.curve_metrics(np.arange(ni * nx), vol.horizons[r].ravel(),
+                                      np.arange(ni * nx), est)
+            rows.append(("surface", f"{ni}x{nx} grid", int(np.isfinite(est).sum()), m,
+                         "samples"))
+
+        # -- a lane line in a road image
+        lane = synthetic.lane_image(*((120, 160) if small else (240, 320)), seed=2)
+        lp = TraceParams(record=rec is not None)
+        lc = trace_curve(lane.image, lane.seed, axis=0, params=lp, recorder=rec)
+        m = metrics.curve_metrics(lane.along, lane.across, lc.along, lc.across)
+        io.write(lc.to_dataset(), out / "lane.nc", overwrite=True)
+        rows.append(("lane", "road image", len(lc), m, "px"))
+
+        # -- a particle track
+        ps = synthetic.particle_stack(30 if small else 60, 32, noise=0.1, seed=3)
+        tp = TraceParams.for_tracks(record=rec is not None)
+        tr = trace_track(ps.stack, ps.seed, params=tp, recorder=rec)
+        m = metrics.track_metrics(ps.tyx, tr.t, tr.positions)
+        io.write(tr.to_dataset(), out / "track.nc", overwrite=True)
+        rows.append(("track", f"{ps.stack.shape[0]} frames", len(tr), m, "px"))
+    finally:
+        if rec is not None:
+            rec.close()
+    secs = time.perf_counter() - t_all
+    _say(args, f"horizon demo: results in {out}/ ({secs:.1f} s)")
+    _say(args, f"  {'object':<8} {'where':<16} {'points':>7} {'P1':>6} {'D':>8}  (vs truth)")
+    for kind, where, n, m, unit in rows:
+        _say(args, f"  {kind:<8} {where:<16} {n:>7} {m.P1:>6.3f} {m.D:>8.3f} {unit}")
+    files = sorted(p.name for p in out.iterdir() if not p.name.startswith("."))
+    _say(args, "  files: " + ", ".join(files))
+    if rec is not None:
+        _say(args, f"  view the recording: rerun {out / 'demo.rrd'}")
+    return 0
+
+
+COMMANDS = {"demo": cmd_demo, "info": cmd_info, "trace": cmd_trace, "surface": cmd_surface,
+            "track": cmd_track}
+
+
+# ----------------------------------------------------------------------------------
+# entry point
+# ----------------------------------------------------------------------------------
+def _configure_logging(args) -> None:
+    if getattr(args, "quiet", False):
+        level = logging.ERROR
+    else:
+        level = {0: logging.WARNING, 1: logging.INFO}.get(getattr(args, "verbose", 0) or 0,
+                                                           logging.DEBUG)
+    log = logging.getLogger("horizon")
+    for h in list(log.handlers):
+        if getattr(h, "_horizon_cli", False):
+            log.removeHandler(h)
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("horizon: %(levelname)s: %(message)s"))
+    handler._horizon_cli = True  # type: ignore[attr-defined]
+    log.addHandler(handler)
+    log.setLevel(level)
+    logging.captureWarnings(True)
+
+
+def _error(msg: str) -> None:
+    msg = " ".join(str(msg).split())  # one line
+    print(f"horizon: error: {msg}", file=sys.stderr)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the ``horizon`` command; returns the exit code (never raises)."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    debug = "--debug" in argv
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except UsageError as exc:
+        _error(str(exc))
+        return 2
+    except SystemExit as exc:  # --help, --version
+        return int(exc.code or 0)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    _configure_logging(args)
+    from .errors import DataError, HorizonIOError, ParameterError, SeedError
+
+    try:
+        return COMMANDS[args.command](args)
+    except UsageError as exc:
+        _fail(exc, debug)
+        return 2
+    except (ParameterError, SeedError) as exc:
+        _fail(exc, debug)
+        return 2
+    except (DataError, HorizonIOError, OSError, ValueError) as exc:
+        _fail(exc, debug)
+        return 1
+    except KeyboardInterrupt:
+        _error("interrupted")
+        return 130
+    except Exception as exc:  # an unexpected failure: still one line unless --debug
+        _fail(exc, debug, prefix=f"unexpected {type(exc).__name__}: ")
+        return 1
+
+
+def _fail(exc: BaseException, debug: bool, prefix: str = "") -> None:
+    if debug:
+        traceback.print_exception(exc, file=sys.stderr)
+    _error(prefix + str(exc))
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -26,7 +26,7 @@ from xarray.backends import BackendArray
 from xarray.core import indexing
 
 from horizon import _names as N
-from horizon.errors import HorizonIOError
+from horizon.errors import HorizonIOError, ParameterError
 
 from ._util import check_readable, display
 
@@ -196,6 +196,10 @@ class _Survey:
 
 def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, domain, geometry,
           sample_rate) -> _Survey:
+    if geometry not in ("auto", "3d", "2d"):
+        raise ParameterError(f"geometry={geometry!r}: expected 'auto', '3d' or '2d'")
+    if domain not in ("auto", "time", "twt", "depth"):
+        raise ParameterError(f"domain={domain!r}: expected 'auto', 'time' or 'depth'")
     _check_layout(path)
     f = _segyio_open(path)
     try:
@@ -225,8 +229,16 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, domain, geomet
         xl = _attribute(f, path, xline, "crossline numbers", "xline")
         cx = _attribute(f, path, cdp_x, "CDP X coordinates", "cdp_x").astype(np.float64)
         cy = _attribute(f, path, cdp_y, "CDP Y coordinates", "cdp_y").astype(np.float64)
-        cdps = _attribute(f, path, cdp, "CDP numbers", "cdp")
         sc = _attribute(f, path, coord_scalar, "the coordinate scalar", "coord_scalar")
+        order = np.lexsort((xl, il))
+        pairs_unique = bool(n < 2 or np.all(
+            (np.diff(il[order]) != 0) | (np.diff(xl[order]) != 0)))
+        lines_ok = not (np.all(il == 0) or np.all(xl == 0))
+        del order
+        # CDP numbers matter only for 2-D lines: skip that header pass for 3-D volumes
+        need_cdp = geometry == "2d" or (geometry == "auto" and not (lines_ok and pairs_unique))
+        cdps = (_attribute(f, path, cdp, "CDP numbers", "cdp") if need_cdp
+                else np.zeros(0, dtype=np.int32))
     finally:
         f.close()
 
@@ -249,8 +261,8 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, domain, geomet
         dom = "time"
     elif domain == "depth":
         dom = "depth"
-    else:
-        raise ValueError(f"domain={domain!r}: expected 'auto', 'time' or 'depth'")
+    else:  # pragma: no cover - validated above
+        raise ParameterError(f"domain={domain!r}")
     length_units = {1: "m", 2: "ft"}.get(msys, "unknown")
     if dom == "time":
         vdim, vunits = N.TWT, "ms"
@@ -259,13 +271,7 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, domain, geomet
     vertical = delay + dt * np.arange(ns, dtype=np.float64)
 
     # --- lateral geometry ---------------------------------------------------------
-    if geometry not in ("auto", "3d", "2d"):
-        raise ValueError(f"geometry={geometry!r}: expected 'auto', '3d' or '2d'")
-    order = np.lexsort((xl, il))
-    pairs_unique = bool(n < 2 or np.all(
-        (np.diff(il[order]) != 0) | (np.diff(xl[order]) != 0)))
-    lines_ok = not (np.all(il == 0) or np.all(xl == 0))
-    cdp_ok = not np.all(cdps == 0) and np.unique(cdps).size == n
+    cdp_ok = bool(cdps.size) and not np.all(cdps == 0) and np.unique(cdps).size == n
     if geometry == "3d" or (geometry == "auto" and (lines_ok and pairs_unique)):
         if not lines_ok or not pairs_unique:
             which = ("all zero" if not lines_ok else

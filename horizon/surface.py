@@ -42,7 +42,6 @@ from .params import TraceParams
 from .trace import (
     _as_float_array,
     _choose_demean,
-    _event_scale,
     _is_dataarray,
     _kernel_args,
     _prefilter,
@@ -50,8 +49,9 @@ from .trace import (
     _seed_from_mapping,
     _snap_event,
     _warn_omega0,
-    _window_1d,
 )
+from ._bspline import interp as _interp
+from ._numba import jit as _jit
 
 __all__ = [
     "trace_surface",
@@ -498,6 +498,37 @@ class _Ctx:
     quality_w: float
 
 
+@_jit
+def _seed_window(row, y, W, omega, omega_amp, demean, ref):
+    """Numba twin of ``trace._window_1d`` + ``trace._event_scale`` (no GIL, no NumPy
+    temporaries): fills ``ref`` (2W+1,) with the unit-norm window at ``y``; returns the
+    event scale (largest |value| of the window with degree ``omega_amp``)."""
+    wb = np.zeros(4)
+    dwb = np.zeros(4)
+    nw = 2 * W + 1
+    m = 0.0
+    for k in range(nw):
+        v, _ = _interp(row, y + (k - W), omega, wb, dwb)
+        ref[k] = v
+        m += v
+    if demean:
+        m /= nw
+        for k in range(nw):
+            ref[k] -= m
+    nn = 0.0
+    for k in range(nw):
+        nn += ref[k] * ref[k]
+    nn = math.sqrt(nn + 1e-12)
+    for k in range(nw):
+        ref[k] /= nn
+    s = 0.0
+    for k in range(nw):
+        v, _ = _interp(row, y + (k - W), omega_amp, wb, dwb)
+        if abs(v) > s:
+            s = abs(v)
+    return s if s > 1e-9 else 1.0
+
+
 def _trace_line(ctx: _Ctx, sec: np.ndarray, val: np.ndarray, t0: int, y0: float,
                 snap: bool = True):
     """Trace one 2-D section ``sec[t, sample]`` from ``(t0, y0)`` in both directions.
@@ -515,8 +546,9 @@ def _trace_line(ctx: _Ctx, sec: np.ndarray, val: np.ndarray, t0: int, y0: float,
     row = sec[t0]
     if snap:
         y0 = _snap_event(row, y0, p)
-    ref0 = _window_1d(row, y0, p.half_window, p.spline_degree, ctx.demean)
-    amp = _event_scale(row, y0, p)
+    ref0 = np.empty(2 * p.half_window + 1)
+    amp = _seed_window(row, float(y0), p.half_window, p.spline_degree,
+                       max(p.spline_degree, 1), ctx.demean, ref0)
     pos[t0] = y0
     fwd_steps, bwd_steps = n - 1 - t0, t0
     if p.max_length is not None:
@@ -735,9 +767,10 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     params : TraceParams, optional
         Default ``TraceParams.seismic(event=event)``. ``params.event`` wins over
         ``event`` when both are given.
-    event : {"peak", "trough", "zc+", "zc-", "none"}
+    event : {"peak", "trough", "zc+", "zc-", "none", "auto"}
         The event followed: a peak, a trough, a +/− or −/+ zero crossing (with
-        increasing sample), or the waveform only.
+        increasing sample), the waveform only, or ``"auto"``: peak or trough after the
+        sign of the seed sample.
     roi : optional
         Region of interest: an index box ``(il0, il1, xl0, xl1)`` (inclusive), a
         coordinate box ``{"iline": (a, b), "xline": (c, d)}`` (inclusive; either key
@@ -863,6 +896,9 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     from . import _kernels as K
 
     W = p.half_window
+    if p.event == "auto":  # the polarity of the seed sample decides
+        kk = min(max(int(round(s0)), 0), ns - 1)
+        p = p.replace(event="peak" if data[i0, j0, kk] >= 0 else "trough")
     s0 = _snap_event(data[i0, j0], s0, p)
     patch = np.where(valid[max(i0 - 2, 0): i0 + 3, max(j0 - 2, 0): j0 + 3,
                            max(k0 - 3 * W, 0): k0 + 3 * W + 1],

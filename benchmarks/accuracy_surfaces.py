@@ -1,0 +1,235 @@
+"""Accuracy and speed of horizon surfaces (``horizon.trace_surface``) against the
+classical seeded auto-tracker (``horizon.baselines.autotrack_volume``).
+
+Prints markdown tables. Not a test.
+
+    python benchmarks/accuracy_surfaces.py            # full run
+    python benchmarks/accuracy_surfaces.py --quick    # small volumes, a minute or so
+    python benchmarks/accuracy_surfaces.py --f3 /path/to/f3.sgy
+
+Metrics, for the reflector the seed is on (ground truth from
+``horizon.synthetic.seismic_volume``):
+
+- coverage: fraction of all traces with a value;
+- MAE: mean absolute error in samples over the traced points;
+- ±1: fraction of traced points within one sample of the truth;
+- points ±1: number of traced points within one sample (coverage counts here);
+- skip: cycle-skip rate, |error| > half the dominant period, over traced points;
+- flagged: fraction of the skipped points that carry a flag (horizon only);
+- time: wall seconds (after a warm-up that compiles the kernels).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import horizon
+from horizon.baselines import autotrack_volume
+from horizon.synthetic import seismic_volume
+
+F3_DEFAULT = "/work/shared/data/f3_cube/f3.sgy"
+
+
+def _event(polarity: int) -> str:
+    return "peak" if polarity > 0 else "trough"
+
+
+def _metrics(est, truth, period, flags=None):
+    ok = np.isfinite(est)
+    err = np.abs(est - truth)[ok]
+    skip = err > 0.5 * period
+    out = dict(
+        coverage=float(ok.mean()),
+        mae=float(err.mean()) if err.size else np.nan,
+        within1=float((err <= 1.0).mean()) if err.size else np.nan,
+        n_within1=int((err <= 1.0).sum()),
+        skip=float(skip.mean()) if err.size else np.nan,
+        n_skip=int(skip.sum()),
+        flagged=np.nan,
+    )
+    if flags is not None and skip.any():
+        out["flagged"] = float((flags[ok][skip] != 0).mean())
+    return out
+
+
+def _pick_reflector(v) -> int:
+    """The strongest reflector (largest |coefficient|)."""
+    return int(np.argmax(np.abs(v.coefficients)))
+
+
+def run_condition(n, ns, shape, fault, noise, seed=3, workers=None):
+    kw = dict(shape=shape, n_reflectors=4, noise=noise, seed=seed)
+    if shape == "dipping":
+        kw["dip"] = 0.15
+    if fault:
+        kw["fault_throw"] = 7.0
+    v = seismic_volume(n, n, ns, **kw)
+    r = _pick_reflector(v)
+    i0 = j0 = n // 2
+    s0 = float(v.horizons[r, i0, j0])
+    ev = _event(v.polarity[r])
+    truth = v.horizons[r]
+    P = v.period_samples
+
+    t = time.perf_counter()
+    s = horizon.trace_surface(v.data, (i0, j0, s0), event=ev, workers=workers)
+    th = time.perf_counter() - t
+    mh = _metrics(s.sample_index, truth, P, s.flags)
+    mh["time"] = th
+    mh["period_est"] = s.period
+
+    t = time.perf_counter()
+    zb, _ = autotrack_volume(v.data, (i0, j0, s0), event=ev)
+    tb = time.perf_counter() - t
+    mb = _metrics(zb, truth, P)
+    mb["time"] = tb
+    return mh, mb, P
+
+
+def _f(x, fmt="{:.3f}"):
+    return "n/a" if x is None or (isinstance(x, float) and not np.isfinite(x)) else fmt.format(x)
+
+
+def accuracy_section(quick: bool):
+    n, ns = (40, 160) if quick else (120, 240)
+    noises = (0.0, 0.2, 0.5)
+    print(f"## Accuracy: {n} x {n} x {ns} synthetic volumes, seed at the centre on the "
+          "strongest reflector\n")
+    print("| shape | fault | noise σ | method | coverage | MAE (samples) | ±1 sample | "
+          "points ±1 | cycle skips | skips flagged | time (s) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    rows = []
+    for shape in ("folded", "dipping"):
+        for fault in (False, True):
+            for noise in noises:
+                mh, mb, P = run_condition(n, ns, shape, fault, noise)
+                for name, m in (("horizon", mh), ("autotrack", mb)):
+                    print(f"| {shape} | {'yes' if fault else 'no'} | {noise:.1f} | {name} | "
+                          f"{_f(m['coverage'])} | {_f(m['mae'])} | {_f(m['within1'])} | "
+                          f"{m['n_within1']} | {_f(m['skip'], '{:.4f}')} | "
+                          f"{_f(m['flagged'])} | {_f(m['time'], '{:.2f}')} |")
+                sys.stdout.flush()
+                rows.append((shape, fault, noise, mh, mb))
+    print()
+    # targets
+    print("### Targets\n")
+    ok_nf = [(r[0], r[2], r[3]) for r in rows if not r[1] and r[2] <= 0.2]
+    t1 = all(m["coverage"] >= 0.98 and m["within1"] >= 0.95 and m["skip"] <= 0.01
+             for _, _, m in ok_nf)
+    print(f"- no fault, σ ≤ 0.2: coverage ≥ 0.98, ≥ 95 % within ±1, skips ≤ 1 %: "
+          f"{'met' if t1 else 'NOT met'}")
+    fl = [r[3]["flagged"] for r in rows if r[1] and r[3]["n_skip"] > 0]
+    if fl:
+        print(f"- fault: ≥ 90 % of skipped points flagged: min {min(fl):.3f} over "
+              f"{len(fl)} conditions with skips: {'met' if min(fl) >= 0.9 else 'NOT met'}")
+    else:
+        print("- fault: no skipped points in any fault condition (flag target vacuous)")
+    better = [r[3]["n_within1"] > r[4]["n_within1"] for r in rows]
+    print(f"- more points within ±1 sample than the baseline: {sum(better)}/{len(better)} "
+          "conditions\n")
+
+
+def speed_section(quick: bool):
+    n, ns = (120, 200) if quick else (300, 400)
+    cpus = os.cpu_count()
+    print(f"## Speed: {n} x {n} x {ns} folded volume, σ = 0.2, {cpus} cores\n")
+    v = seismic_volume(n, n, ns, shape="folded", n_reflectors=5, noise=0.2, seed=5)
+    r = _pick_reflector(v)
+    i0 = j0 = n // 2
+    s0 = float(v.horizons[r, i0, j0])
+    ev = _event(v.polarity[r])
+    res = {}
+    t = time.perf_counter()
+    zb, _ = autotrack_volume(v.data, (i0, j0, s0), event=ev)
+    res["autotrack"] = (time.perf_counter() - t, int(np.isfinite(zb).sum()))
+    for label, kw in (("horizon, order=both, all cores", dict()),
+                      ("horizon, order=both, workers=1", dict(workers=1)),
+                      ("horizon, order=iline, all cores", dict(order="iline"))):
+        t = time.perf_counter()
+        s = horizon.trace_surface(v.data, (i0, j0, s0), event=ev, **kw)
+        res[label] = (time.perf_counter() - t, int(np.isfinite(s.sample_index).sum()))
+        if label.endswith("all cores") and "both" in label:
+            info = s.info
+    tb = res["autotrack"][0]
+    print("| method | time (s) | points | points / s | time / baseline |")
+    print("|---|---|---|---|---|")
+    for k, (tt, npts) in res.items():
+        print(f"| {k} | {tt:.2f} | {npts} | {npts / tt:,.0f} | {tt / tb:.2f} |")
+    print()
+    print(f"horizon (both, all cores) phases: prepare {info['seconds_prepare']:.2f} s, "
+          f"trace {info['seconds_trace']:.2f} s, fill {info['seconds_fill']:.2f} s; "
+          f"each surface point is traced once per order (2 kernel points per point).")
+    print(f"Targets: < 2x baseline time: "
+          f"{'met' if res['horizon, order=both, all cores'][0] < 2 * tb else 'NOT met'}; "
+          f"≥ 100 000 points/s: "
+          f"{'met' if res['horizon, order=both, all cores'][1] / res['horizon, order=both, all cores'][0] >= 1e5 else 'NOT met'}\n")
+
+
+def f3_section(path):
+    print("## Real data: F3 cube\n")
+    p = Path(path)
+    if not p.exists():
+        print(f"F3 cube not found at {p}: skipped (pass --f3 PATH).\n")
+        return
+    da = horizon.io.open_segy(p).load()
+    vdim = da.dims[2]
+    ni, nx, ns = da.shape
+    i0, j0 = ni // 2, nx // 2
+    vals = np.asarray(da.values, dtype=float)
+    # a strong peak near the centre of the centre trace's middle half
+    tr = np.abs(vals[i0, j0])
+    lo, hi = ns // 4, 3 * ns // 4
+    k = lo + int(np.argmax(tr[lo:hi]))
+    ev = "peak" if vals[i0, j0, k] > 0 else "trough"
+    seed = {da.dims[0]: float(da[da.dims[0]][i0]), da.dims[1]: float(da[da.dims[1]][j0]),
+            vdim: float(da[vdim][k])}
+    t = time.perf_counter()
+    s = horizon.trace_surface(da, seed, event=ev)
+    th = time.perf_counter() - t
+    ds = s.to_dataset()
+    t = time.perf_counter()
+    zb, cb = autotrack_volume(vals, (i0, j0, float(k)), event=ev)
+    tb = time.perf_counter() - t
+    ok = np.isfinite(s.sample_index)
+    both = ok & np.isfinite(zb)
+    print(f"{ni} x {nx} x {ns} ({vdim}), seed {seed} ({ev}), period "
+          f"{s.period:.2f} samples\n")
+    print("| method | coverage | mean similarity | mean confidence | disagreeing | time (s) |")
+    print("|---|---|---|---|---|---|")
+    print(f"| horizon | {ok.mean():.3f} | {np.nanmean(s.similarity):.3f} | "
+          f"{s.confidence[ok].mean():.3f} | {s.info['disagreeing_points']} | {th:.2f} |")
+    print(f"| autotrack | {np.isfinite(zb).mean():.3f} | {np.nanmean(cb):.3f} (NCC) | n/a "
+          f"| n/a | {tb:.2f} |")
+    if both.any():
+        d = np.abs(s.sample_index - zb)[both]
+        print(f"\nhorizon vs autotrack where both traced: median |Δ| {np.median(d):.2f} "
+              f"samples, {(d <= 1).mean():.3f} within ±1 sample; {ds[vdim].attrs['units']} "
+              f"range {float(ds[vdim].min()):.1f}..{float(ds[vdim].max()):.1f}\n")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="small volumes")
+    ap.add_argument("--f3", default=F3_DEFAULT, help="path of the F3 SEG-Y cube")
+    ap.add_argument("--no-speed", action="store_true", help="skip the speed section")
+    a = ap.parse_args(argv)
+    # warm-up: compile / load the kernels outside the timings
+    w = seismic_volume(12, 12, 100, n_reflectors=2, amplitude_fold=2.0, seed=0)
+    horizon.trace_surface(w.data, (6, 6, float(w.horizons[0, 6, 6])),
+                          event=_event(w.polarity[0]))
+    autotrack_volume(w.data, (6, 6, float(w.horizons[0, 6, 6])), event=_event(w.polarity[0]))
+    print(f"# Horizon surfaces vs auto-tracker ({'quick' if a.quick else 'full'} run)\n")
+    accuracy_section(a.quick)
+    if not a.no_speed:
+        speed_section(a.quick)
+    f3_section(a.f3)
+
+
+if __name__ == "__main__":
+    main()

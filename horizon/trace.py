@@ -270,6 +270,8 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
         if arr.ndim != 2:
             raise DataError(f"trace_curve needs a 2-D array; got shape {arr.shape}")
         ax = _check_axis(1 if axis is None else axis, 2)
+        if arr.size == 0 or min(arr.shape) < 2:
+            raise DataError(f"image of shape {arr.shape} is too small to trace (needs ≥ 2 × 2)")
         seed_idx = _seed_from_sequence(seed, arr.shape, ("row", "column"))
         axes.along_dim = "column" if ax == 1 else "row"
         axes.across_dim = "row" if ax == 1 else "column"

@@ -1,0 +1,188 @@
+"""Numba kernels against the plain-NumPy reference, and gradients against finite differences."""
+
+import numpy as np
+import pytest
+
+from horizon import _kernels as K
+from horizon import _kernels_track as KT
+from horizon import reference as R
+
+EVENTS = {"none": K.EVENT_NONE, "peak": K.EVENT_PEAK, "trough": K.EVENT_TROUGH, "zc": K.EVENT_ZC}
+
+
+def _buffers(dt, W, N):
+    nw = 2 * W + 1
+    return dict(V=np.zeros((dt + 1, nw)), dV=np.zeros((dt + 1, nw)), ys=np.zeros(dt + 1),
+                gy=np.zeros(dt + 1), grad=np.zeros(N), snb=np.zeros(dt + 1),
+                san=np.zeros(dt + 1), wb=np.zeros(4), dwb=np.zeros(4))
+
+
+def _kernel(data, coef, cfg, b):
+    return K.segment_loss_grad(
+        data, cfg["t0"], cfg["direction"], cfg["nlen"], cfg["dt"], cfg["y0"], cfg["jump"],
+        np.asarray(coef, float), cfg["W"], cfg["omega"], cfg["demean"], cfg["ref"],
+        cfg["anchor_w"], EVENTS[cfg["event"]], cfg["event_w"], cfg["amp"], cfg["lam_reg"],
+        cfg["lam_cont"], cfg["cont_abs"], cfg["has_prev"], cfg["prev_d1"], cfg["prev_d2"],
+        b["V"], b["dV"], b["ys"], b["gy"], b["grad"], b["snb"], b["san"], b["wb"], b["dwb"])
+
+
+def _reference(data, coef, cfg):
+    return R.segment_objective(
+        data, cfg["t0"], cfg["direction"], cfg["nlen"], cfg["dt"], cfg["y0"], cfg["jump"], coef,
+        W=cfg["W"], omega=cfg["omega"], demean=cfg["demean"], ref=cfg["ref"],
+        anchor_w=cfg["anchor_w"], event=cfg["event"], event_w=cfg["event_w"], amp=cfg["amp"],
+        lam_reg=cfg["lam_reg"], lam_cont=cfg["lam_cont"], cont_abs=cfg["cont_abs"],
+        has_prev=cfg["has_prev"], prev_d1=cfg["prev_d1"], prev_d2=cfg["prev_d2"])
+
+
+def _config(rng, omega, **kw):
+    W = kw.pop("W", 4)
+    cfg = dict(t0=10, direction=1, nlen=4, dt=4, y0=20.0 + rng.uniform(0.05, 0.95), jump=0.0,
+               W=W, omega=omega, demean=False, ref=rng.standard_normal(2 * W + 1),
+               anchor_w=0.0, event="none", event_w=0.0, amp=1.3, lam_reg=0.0, lam_cont=0.0,
+               cont_abs=False, has_prev=False, prev_d1=0.1, prev_d2=-0.05)
+    cfg.update(kw)
+    return cfg
+
+
+TERMS = [
+    {},
+    {"anchor_w": 0.7},
+    {"event": "peak", "event_w": 0.5},
+    {"event": "trough", "event_w": 0.5},
+    {"event": "zc", "event_w": 0.5},
+    {"lam_reg": 0.3},
+    {"lam_cont": 0.4, "has_prev": True},
+    {"lam_cont": 0.4, "has_prev": True, "cont_abs": True},
+    {"demean": True, "anchor_w": 0.5},
+    {"direction": -1, "t0": 30, "jump": 2.0},
+    {"nlen": 2},
+]
+
+
+@pytest.mark.parametrize("omega", [0, 1, 2, 3])
+@pytest.mark.parametrize("terms", TERMS, ids=lambda d: ",".join(d) or "corr")
+def test_kernel_value_equals_reference(omega, terms):
+    rng = np.random.default_rng(omega)
+    data = rng.standard_normal((40, 50))
+    cfg = _config(rng, omega, **terms)
+    b = _buffers(cfg["dt"], cfg["W"], 3)
+    for _ in range(3):
+        coef = rng.normal(0, 1.5, 3)
+        assert _kernel(data, coef, cfg, b) == pytest.approx(_reference(data, coef, cfg),
+                                                           rel=1e-10, abs=1e-12)
+
+
+@pytest.mark.parametrize("omega", [2, 3])
+@pytest.mark.parametrize("terms", TERMS, ids=lambda d: ",".join(d) or "corr")
+def test_kernel_gradient_equals_finite_differences(omega, terms):
+    rng = np.random.default_rng(10 + omega)
+    data = rng.standard_normal((40, 50))
+    cfg = _config(rng, omega, **terms)
+    b = _buffers(cfg["dt"], cfg["W"], 3)
+    coef = rng.normal(0, 1.0, 3)
+    _kernel(data, coef, cfg, b)
+    analytic = b["grad"].copy()
+    fd = R.segment_gradient_fd(lambda c: _reference(data, c, cfg), coef, h=1e-6)
+    np.testing.assert_allclose(analytic, fd, rtol=1e-5, atol=1e-7)
+
+
+def test_linear_spline_gradient_matches_fd_away_from_knots():
+    rng = np.random.default_rng(3)
+    data = rng.standard_normal((40, 50))
+    cfg = _config(rng, 1, y0=20.3)
+    b = _buffers(4, 4, 2)
+    coef = np.array([0.2, 0.1])  # all positions stay off integer knots
+    _kernel(data, coef, cfg, b)
+    fd = R.segment_gradient_fd(lambda c: _reference(data, c, cfg), coef, h=1e-7)
+    np.testing.assert_allclose(b["grad"], fd, rtol=1e-5, atol=1e-7)
+
+
+def test_omega0_has_zero_gradient():
+    rng = np.random.default_rng(4)
+    data = rng.standard_normal((40, 50))
+    cfg = _config(rng, 0)
+    b = _buffers(4, 4, 2)
+    _kernel(data, np.array([0.3, 0.2]), cfg, b)
+    assert np.all(b["grad"] == 0.0)
+
+
+def test_all_zero_windows_do_not_divide_by_zero():
+    data = np.zeros((40, 50))
+    rng = np.random.default_rng(5)
+    cfg = _config(rng, 3, anchor_w=1.0)
+    b = _buffers(4, 4, 2)
+    loss = _kernel(data, np.array([0.3, 0.2]), cfg, b)
+    assert np.isfinite(loss) and np.all(np.isfinite(b["grad"]))
+
+
+@pytest.mark.parametrize("omega", [0, 1, 2, 3])
+def test_bspline_weights_equal_reference(omega):
+    from horizon._bspline import interp
+
+    rng = np.random.default_rng(6)
+    row = rng.standard_normal(30)
+    xs = rng.uniform(-3, 33, 200)
+    w, dw = np.zeros(4), np.zeros(4)
+    got = np.array([interp(row, x, omega, w, dw) for x in xs])
+    v, d = R.interp_row(row, xs, omega)
+    np.testing.assert_allclose(got[:, 0], v, atol=1e-12)
+    np.testing.assert_allclose(got[:, 1], d, atol=1e-12)
+
+
+def test_bspline_derivative_is_derivative():
+    u = np.linspace(-2.2, 2.2, 101) + 1e-3
+    for omega in (2, 3):
+        fd = (R.bspline(u + 1e-6, omega) - R.bspline(u - 1e-6, omega)) / 2e-6
+        np.testing.assert_allclose(R.bspline_derivative(u, omega), fd, atol=1e-6)
+    # partition of unity
+    for omega in range(4):
+        x = 0.37
+        assert sum(R.bspline(x - j, omega) for j in range(-3, 5)) == pytest.approx(1.0)
+
+
+# -- tracks -------------------------------------------------------------------------
+def _track_call(stack, cy, cx, cfg):
+    W, dt = cfg["W"], cfg["dt"]
+    npx = (2 * W + 1) ** 2
+    bufs = [np.zeros((dt + 1, npx)) for _ in range(3)] + [np.zeros(dt + 1) for _ in range(4)]
+    gry, grx = np.zeros(len(cy)), np.zeros(len(cx))
+    snb, san = np.zeros(dt + 1), np.zeros(dt + 1)
+    w4 = [np.zeros(4) for _ in range(4)]
+    loss = KT.track_loss_grad(stack, cfg["t0"], cfg["direction"], cfg["nlen"], dt, cfg["y0"],
+                              cfg["x0"], np.asarray(cy, float), np.asarray(cx, float), W,
+                              cfg["omega"], cfg["demean"], cfg["ref"], cfg["anchor_w"],
+                              EVENTS[cfg["event"]], cfg["event_w"], cfg["amp"], cfg["lam_reg"],
+                              *bufs, gry, grx, snb, san, *w4)
+    return loss, gry, grx
+
+
+def _track_ref(stack, cy, cx, cfg):
+    return R.patch_objective(stack, cfg["t0"], cfg["direction"], cfg["nlen"], cfg["dt"],
+                             cfg["y0"], cfg["x0"], cy, cx, W=cfg["W"], omega=cfg["omega"],
+                             demean=cfg["demean"], ref=cfg["ref"], anchor_w=cfg["anchor_w"],
+                             event=cfg["event"], event_w=cfg["event_w"], amp=cfg["amp"],
+                             lam_reg=cfg["lam_reg"])
+
+
+TRACK_TERMS = [{}, {"anchor_w": 0.6}, {"event": "peak", "event_w": 0.4}, {"lam_reg": 0.2},
+               {"demean": True, "anchor_w": 0.3}, {"direction": -1, "t0": 8}]
+
+
+@pytest.mark.parametrize("omega", [1, 2, 3])
+@pytest.mark.parametrize("terms", TRACK_TERMS, ids=lambda d: ",".join(d) or "corr")
+def test_track_kernel_equals_reference_and_fd(omega, terms):
+    rng = np.random.default_rng(20 + omega)
+    stack = rng.standard_normal((12, 24, 26))
+    W = 2
+    cfg = dict(t0=2, direction=1, nlen=2, dt=2, y0=11.4, x0=12.7, W=W, omega=omega,
+               demean=False, ref=rng.standard_normal((2 * W + 1) ** 2), anchor_w=0.0,
+               event="none", event_w=0.0, amp=1.1, lam_reg=0.0)
+    cfg.update(terms)
+    cy, cx = rng.normal(0, 0.8, 2), rng.normal(0, 0.8, 2)
+    loss, gy, gx = _track_call(stack, cy, cx, cfg)
+    assert loss == pytest.approx(_track_ref(stack, cy, cx, cfg), rel=1e-10)
+    if omega >= 2:
+        both = np.concatenate([cy, cx])
+        fd = R.segment_gradient_fd(lambda c: _track_ref(stack, c[:2], c[2:], cfg), both, 1e-6)
+        np.testing.assert_allclose(np.concatenate([gy, gx]), fd, rtol=1e-5, atol=1e-7)

@@ -8,10 +8,10 @@ Traces a 2000-column synthetic section (columns are the tracing axis) three ways
 * ``after``: the no-recorder call again, after rerun was imported and used.
 
 The ratio ``after / baseline`` must be about 1.0: without a recorder nothing is
-logged and nothing is slower. Prints medians of ``--repeat`` runs (after a warm-up
+logged and nothing is slower. Prints the best and median of ``--repeat`` runs (after a warm-up
 that compiles the numba kernels). Run::
 
-    python benchmarks/speed_recorder.py [--repeat 5] [--columns 2000]
+    python benchmarks/speed_recorder.py [--repeat 11] [--columns 2000]
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from pathlib import Path
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--repeat", type=int, default=11)
     ap.add_argument("--columns", type=int, default=2000)
     args = ap.parse_args(argv)
 
@@ -66,13 +66,13 @@ def main(argv=None) -> int:
     after = [run(params=p) for _ in range(args.repeat)]
     hist = [run(params=pr) for _ in range(args.repeat)]
 
-    mb, ma = statistics.median(base), statistics.median(after)
+    # the minimum is robust to other processes sharing the cores; medians also shown
+    mb, ma = min(base), min(after)
     print(f"section {image.shape[0]} samples x {image.shape[1]} columns, "
-          f"{run.points} points traced, median of {args.repeat}")
-    print(f"  no recorder (before)      {mb * 1e3:8.1f} ms")
-    print(f"  no recorder (after rerun) {ma * 1e3:8.1f} ms")
-    print(f"  record=True, no recorder  {statistics.median(hist) * 1e3:8.1f} ms")
-    print(f"  with a Recorder (.rrd)    {statistics.median(rec_t) * 1e3:8.1f} ms")
+          f"{run.points} points traced; best (median) of {args.repeat}")
+    for label, ts in (("no recorder (before)", base), ("no recorder (after rerun)", after),
+                      ("record=True, no recorder", hist), ("with a Recorder (.rrd)", rec_t)):
+        print(f"  {label:<26} {min(ts) * 1e3:8.1f} ms ({statistics.median(ts) * 1e3:.1f})")
     print(f"ratio after/before (no recorder): {ma / mb:.3f}")
     return 0
 

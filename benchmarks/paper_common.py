@@ -480,3 +480,29 @@ def save_text(path: str, text: str) -> None:
     with open(tmp, "w", encoding="utf-8") as f:
         f.write(text)
     os.replace(tmp, path)
+
+
+def save_figure_small(fig, path: str, dpi: float = 90, max_bytes: int = 290_000) -> int:
+    """Save a matplotlib figure as a palette PNG (256 colours), lowering dpi until small."""
+    import io
+
+    from PIL import Image
+
+    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+    size = 0
+    for _ in range(6):
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=dpi)
+        buf.seek(0)
+        img = Image.open(buf).convert("RGB").quantize(colors=256, method=Image.Quantize.MEDIANCUT)
+        out = io.BytesIO()
+        img.save(out, format="PNG", optimize=True)
+        size = out.tell()
+        if size <= max_bytes:
+            break
+        dpi *= 0.8
+    tmp = path + ".tmp"
+    with open(tmp, "wb") as f:
+        f.write(out.getvalue())
+    os.replace(tmp, path)
+    return size

@@ -153,8 +153,7 @@ def make_figure(path, index=0, base_seed=0, keys=None):
     fig.suptitle("Single-particle tracking, X-Y projection (orange: method, cyan dotted: "
                  "truth); background: max over t", fontsize=7)
     fig.tight_layout(rect=(0, 0, 1, 0.96), pad=0.3)
-    os.makedirs(os.path.dirname(path), exist_ok=True)
-    fig.savefig(path, dpi=90)
+    pc.save_figure_small(fig, path, dpi=90)
     plt.close(fig)
 
 

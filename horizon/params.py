@@ -260,6 +260,18 @@ class TraceParams:
         return cls(**base)
 
     @classmethod
+    def lines(cls, event: Event = "peak", **overrides: Any) -> TraceParams:
+        """Thin bright (``event="peak"``) or dark (``"trough"``) lines in rasters: lane
+        markings, roads, rivers. Long segments carry the curve across dash gaps and
+        shadows; plain cosine measured better than Pearson on textured backgrounds."""
+        base: dict[str, Any] = dict(
+            segment_length=24, half_window=6, similarity="cosine", event=event,
+            event_weight=1.0, stop_threshold=1.2, patience=3, scan_range=0.5,
+        )
+        base.update(overrides)
+        return cls(**base)
+
+    @classmethod
     def for_tracks(cls, **overrides: Any) -> TraceParams:
         """Defaults for X-Y-T particle tracks (one frame per segment, linear steps)."""
         base: dict[str, Any] = dict(

@@ -130,9 +130,10 @@ def accuracy_section(quick: bool):
               f"{len(fl)} conditions with skips: {'met' if min(fl) >= 0.9 else 'NOT met'}")
     else:
         print("- fault: no skipped points in any fault condition (flag target vacuous)")
-    better = [r[3]["n_within1"] > r[4]["n_within1"] for r in rows]
-    print(f"- more points within ±1 sample than the baseline: {sum(better)}/{len(better)} "
-          "conditions\n")
+    better = sum(r[3]["n_within1"] > r[4]["n_within1"] for r in rows)
+    ties = sum(r[3]["n_within1"] == r[4]["n_within1"] for r in rows)
+    print(f"- more points within ±1 sample than the baseline: {better}/{len(rows)} "
+          f"conditions ({ties} ties, {len(rows) - better - ties} worse)\n")
 
 
 def speed_section(quick: bool):

@@ -720,6 +720,31 @@ def _fill_holes(ctx, data, valid, allowed, z, q, f, conf, workers, rounds):
     return added
 
 
+def _lateral_steps(z: np.ndarray, tol: float) -> np.ndarray:
+    """Points with a traced 4-neighbour more than ``tol`` samples away (both sides of a
+    cycle skip or a fault), or more than ``tol`` from the median of their 5 x 5
+    neighbourhood."""
+    out = np.zeros(z.shape, bool)
+    with np.errstate(invalid="ignore"):
+        dv = np.abs(np.diff(z, axis=0)) > tol
+        dh = np.abs(np.diff(z, axis=1)) > tol
+    out[1:] |= dv
+    out[:-1] |= dv
+    out[:, 1:] |= dh
+    out[:, :-1] |= dh
+    # and points away from the median of their 5 x 5 neighbourhood (inside skip patches;
+    # the median of a plane or a gentle fold is the centre value, so dips do not count)
+    r = 2
+    pad = np.pad(z, r, mode="constant", constant_values=np.nan)
+    win = np.lib.stride_tricks.sliding_window_view(pad, (2 * r + 1, 2 * r + 1))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        med = np.nanmedian(win.reshape(z.shape + (-1,)), axis=-1)
+        cnt = np.isfinite(win).reshape(z.shape + (-1,)).sum(axis=-1)
+        out |= (cnt >= 5) & (np.abs(z - med) > tol)
+    return out
+
+
 def _cubic_at(vol: np.ndarray, z: np.ndarray) -> np.ndarray:
     """Keys cubic interpolation of every trace ``vol[i, j, :]`` at ``z[i, j]``."""
     ni, nx, ns = vol.shape
@@ -827,8 +852,9 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     if not (isinstance(agree_fraction, (int, float)) and 0 < agree_fraction <= 5):
         raise ParameterError(f"agree_fraction={agree_fraction!r}: expected a number in "
                              "(0, 5]")
-    if isinstance(fill_rounds, bool) or not isinstance(fill_rounds, int) or fill_rounds < 0:
-        raise ParameterError(f"fill_rounds={fill_rounds!r}: expected an integer >= 0")
+    for name, val in (("fill_rounds", fill_rounds),):
+        if isinstance(val, bool) or not isinstance(val, int) or val < 0:
+            raise ParameterError(f"{name}={val!r}: expected an integer >= 0")
     workers = int(workers)
     _warn_omega0(p)
 
@@ -937,6 +963,14 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     if fill_rounds > 0:
         n_filled = _fill_holes(ctx, data, valid_u8, allowed, z, q, f, conf, workers,
                                fill_rounds)
+    # lateral consistency: a step of more than agree_fraction of the period to a traced
+    # neighbour is a cycle skip or a fault: flag both sides as suspect
+    tol = agree_fraction * period
+    step = _lateral_steps(z, tol)
+    step[i0, j0] = False
+    f[step] |= FLAG_SUSPECT
+    conf[step] *= 0.5
+    n_steps = int(step.sum())
     t_fill = time.perf_counter()
 
     amplitude = _cubic_at(np.where(valid, arr, np.nan) if not all_finite else arr, z)
@@ -961,6 +995,7 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
         compared_points=n_both,
         disagreeing_points=n_dis,
         filled_points=n_filled,
+        lateral_step_points=n_steps,
         similarity_measure="pearson" if demean else "cosine",
         data_scale=spread,
         shape=[ni, nx, ns],

@@ -329,6 +329,29 @@ def _surface_module():
 # ----------------------------------------------------------------------------------
 # commands
 # ----------------------------------------------------------------------------------
+def _num(v: Any) -> str:
+    """A number as the user wrote it: no exponent for map coordinates, <= 6 decimals."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return str(v)
+    if isinstance(v, int) or float(v).is_integer():
+        return str(int(v))
+    if abs(v) < 1e-3:
+        return f"{v:.6g}"
+    return f"{v:.6f}".rstrip("0").rstrip(".")
+
+
+def _check_outputs(args) -> None:
+    """Fail before the work if an output exists (and --overwrite was not given)."""
+    from .errors import HorizonIOError
+
+    if getattr(args, "overwrite", False):
+        return
+    for flag in ("out", "export_points", "export_geotiff", "rrd"):
+        path = getattr(args, flag, None)
+        if path and Path(path).exists():
+            raise HorizonIOError(f"{path} already exists; pass --overwrite to replace it")
+
+
 def cmd_info(args) -> int:
     from . import io
 
@@ -338,8 +361,7 @@ def cmd_info(args) -> int:
         return 0
     for key, val in info.items():
         if isinstance(val, dict):
-            val = ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
-                            for k, v in val.items())
+            val = ", ".join(f"{k}={_num(v)}" for k, v in val.items())
         elif isinstance(val, (list, tuple)):
             val = ", ".join(map(str, val))
         text = str(val)
@@ -356,6 +378,7 @@ def cmd_trace(args) -> int:
     from .errors import DataError
 
     params = make_params(args)
+    _check_outputs(args)
     seed = parse_seed(args.seed)
     path = args.file
     survey = None
@@ -444,6 +467,7 @@ def cmd_surface(args) -> int:
         raise DataError("surface tracing is not available in this installation "
                         "(horizon.surface is missing)")
     params = make_params(args)
+    _check_outputs(args)
     seed = parse_seed(args.seed)
     vol = _load_volume(args.file, args.var)
     if vol.ndim != 3:
@@ -483,6 +507,7 @@ def cmd_track(args) -> int:
     from . import trace_track
 
     params = make_params(args)
+    _check_outputs(args)
     seed = parse_seed(args.seed)
     path = args.file
     suffix = Path(path).suffix.lower()

@@ -33,7 +33,7 @@ def files(tmp_path_factory, vol):
     """A tiny 3-D SEG-Y, a GeoTIFF raster, a .npy stack and some broken files."""
     import rasterio
     import segyio
-    from rasterio.transform import from_origin
+    from rasterio.transform import Affine
 
     d = tmp_path_factory.mktemp("cli")
     ni, nx, ns = vol.data.shape
@@ -62,7 +62,7 @@ def files(tmp_path_factory, vol):
     tif = d / "lane.tif"
     with rasterio.open(tif, "w", driver="GTiff", height=96, width=128, count=1,
                        dtype="float32", crs="EPSG:32631",
-                       transform=from_origin(500000.0, 5700000.0, 10.0, 10.0)) as dst:
+                       transform=Affine(10.0, 0.0, 500000.0, 0.0, -10.0, 5700000.0)) as dst:
         dst.write(lane.image.astype(np.float32), 1)
 
     ps = synthetic.particle_stack(15, 32, noise=0.05, seed=1)
@@ -312,3 +312,22 @@ def test_python_m_horizon(files, tmp_path):
     res = subprocess.run([sys.executable, "-m", "horizon", "info", str(files["sgy"])],
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0 and "xline" in res.stdout
+
+
+def test_existing_output_needs_overwrite(files, vol, tmp_path, capsys):
+    out = tmp_path / "x.nc"
+    out.write_text("keep me")
+    argv = ["trace", str(files["sgy"]), "--inline", str(IL0 + 4), "--seed",
+            f"xline={XL0 + 12},twt={twt_of(vol, 1, 4, 12)}", "--out", str(out)]
+    assert main(argv) == 1
+    assert "--overwrite" in one_error_line(capsys.readouterr().err)
+    assert out.read_text() == "keep me"
+    assert main(argv + ["--overwrite", "-q"]) == 0
+    with xr.open_dataset(out) as ds:
+        assert ds.sizes["point"] > 5
+
+
+def test_info_formats_map_coordinates(files, capsys):
+    assert main(["info", str(files["sgy"])]) == 0
+    out = capsys.readouterr().out
+    assert "e+0" not in out

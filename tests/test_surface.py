@@ -247,3 +247,20 @@ def test_io_round_trip_and_exports(da_surface, tmp_path):
     g = io.open_geotiff(tif)
     np.testing.assert_allclose(np.asarray(g.values, dtype=float).squeeze(),
                                ds["twt"].values.astype(np.float32), equal_nan=True)
+
+
+def test_second_pass_fills_holes_around_dead_traces(clean):
+    from horizon.surface import FLAG_FILLED
+
+    seed, ev = _seed(clean)
+    data = clean.data.copy()
+    data[:26, 20] = 0.0  # a dead wall with a gap at the far end of the inlines
+    s = horizon.trace_surface(data, seed, event=ev)
+    region = np.zeros((N, N), bool)
+    region[:26, 21:] = True  # reachable only around the end of the wall
+    ok = np.isfinite(s.sample_index)
+    assert ok[region].mean() > 0.95
+    assert np.all(s.flags[region & ok] & FLAG_FILLED)
+    assert np.abs(_errors(s, clean)).mean() < 0.3
+    s0 = horizon.trace_surface(data, seed, event=ev, fill_rounds=0)
+    assert not np.isfinite(s0.sample_index[region]).any()

@@ -89,7 +89,9 @@ def _outputs(p: argparse.ArgumentParser, *, points: bool, geotiff: bool) -> None
     if geotiff:
         g.add_argument("--export-geotiff", metavar="FILE.tif",
                        help="the horizon grid as a GeoTIFF")
-    g.add_argument("--rrd", metavar="FILE.rrd", help="write a rerun recording")
+    g.add_argument("--rrd", metavar="FILE.rrd",
+                   help="write a rerun recording (or 'spawn' a viewer, or a rerun+http:// "
+                   "URL of a running one)")
     g.add_argument("--overwrite", action="store_true", help="replace existing outputs")
 
 
@@ -348,7 +350,7 @@ def _check_outputs(args) -> None:
         return
     for flag in ("out", "export_points", "export_geotiff", "rrd"):
         path = getattr(args, flag, None)
-        if path and Path(path).exists():
+        if path and path != "spawn" and "://" not in path and Path(path).exists():
             raise HorizonIOError(f"{path} already exists; pass --overwrite to replace it")
 
 

@@ -231,10 +231,16 @@ class Recorder:
         if self._closed:
             return
         self._closed = True
-        if self._blueprint and self._views:
-            self.rec.send_blueprint(self.blueprint())
-        self.rec.flush()
-        self.rec.disconnect()
+        try:
+            if self._blueprint and self._views:
+                self.rec.send_blueprint(self.blueprint())
+            self.rec.flush()
+        except RuntimeError as exc:  # e.g. no viewer listening at the URL
+            from .errors import HorizonIOError
+
+            raise HorizonIOError(f"rerun recording could not be delivered: {exc}") from exc
+        finally:
+            self.rec.disconnect()
 
     def __repr__(self) -> str:
         where = self.path or ("viewer" if self.live else "?")

@@ -40,7 +40,6 @@ from . import _names
 from .errors import DataError, ParameterError, SeedError
 from .params import TraceParams
 from .trace import (
-    _as_float_array,
     _choose_demean,
     _is_dataarray,
     _kernel_args,
@@ -308,9 +307,9 @@ def _prepare_input(volume) -> tuple[np.ndarray, dict]:
                 break
         if "source" not in g and "source" in getattr(da, "encoding", {}):
             g["source"] = str(da.encoding["source"])
-        arr = _as_float_array(da.values, "volume")
+        arr = _as_volume_array(da.values)
     else:
-        arr = _as_float_array(volume, "volume")
+        arr = _as_volume_array(volume)
         if arr.ndim != 3:
             raise DataError(
                 f"trace_surface needs a 3-D array (iline, xline, sample); got shape "
@@ -328,6 +327,16 @@ def _prepare_input(volume) -> tuple[np.ndarray, dict]:
     if arr.shape[0] < 2 and arr.shape[1] < 2:
         raise DataError(f"volume of shape {arr.shape} has a single trace: nothing to trace")
     return arr, g
+
+
+def _as_volume_array(values) -> np.ndarray:
+    """float32 / float64 kept as they are (no copy of a large volume), else float64."""
+    arr = np.asarray(values)
+    if arr.dtype.kind not in "fiub":
+        raise DataError(f"volume must be numeric; got dtype {arr.dtype}")
+    if arr.dtype not in (np.float32, np.float64):
+        arr = arr.astype(np.float64)
+    return arr
 
 
 def _coord_values(da, dim: str) -> np.ndarray:
@@ -863,9 +872,12 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     ni, nx, ns = arr.shape
     i0, j0, s0 = _seed_index(seed, arr.shape, g, is_da)
 
-    # validity: finite, unmasked, live traces, inside the ROI
-    valid = np.isfinite(arr)
-    all_finite = bool(valid.all())
+    # validity: finite, unmasked, live traces, inside the ROI. ``valid`` stays None
+    # while every sample of every allowed trace is valid (the common case: no copies)
+    finite = np.isfinite(arr)
+    all_finite = bool(finite.all())
+    valid = None if all_finite else finite
+    del finite
     if all_finite:
         tr_max, tr_min = arr.max(axis=2), arr.min(axis=2)
         live = tr_max > tr_min
@@ -883,11 +895,12 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
         if m.shape == (ni, nx):
             allowed &= ~m
         elif m.shape == arr.shape:
-            valid &= ~m
+            valid = ~m if valid is None else valid & ~m
         else:
             raise DataError(f"mask has shape {m.shape}; expected {(ni, nx)} (traces) or "
                             f"{arr.shape} (samples)")
-    valid &= allowed[:, :, None]
+    if valid is not None:
+        valid &= allowed[:, :, None]
 
     where = _seed_where(g, i0, j0, s0)
     if not live[i0, j0]:
@@ -899,25 +912,36 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
         raise SeedError(f"seed {where} is on a masked trace; pick a seed on unmasked data")
     k0 = int(round(s0))
     lo, hi = max(k0 - p.half_window, 0), min(k0 + p.half_window + 1, ns)
-    if not valid[i0, j0, lo:hi].all():
+    if valid is not None and not valid[i0, j0, lo:hi].all():
         raise SeedError(f"seed {where} is on (or within half_window={p.half_window} samples "
                         "of) NaN or masked samples; pick a seed on valid data")
-    if not valid.any():
-        raise DataError("volume has no valid (finite, unmasked, live) samples")
 
     # normalise once (O(1) values keep the kernel's epsilon and event scale meaningful)
-    step = max(1, int(round((valid.size / 2_000_000) ** 0.5)))
-    sub = arr[::step, ::step][valid[::step, ::step]]
-    if sub.size < 16:
-        sub = arr[valid]
-    spread = float(np.std(sub))
+    step = max(1, int(round((ni * nx * ns / 2_000_000) ** 0.5)))
+    if valid is None:
+        sub = arr[::step, ::step][allowed[::step, ::step]]
+        if sub.size < 16:
+            sub = arr[allowed]
+    else:
+        sub = arr[::step, ::step][valid[::step, ::step]]
+        if sub.size < 16:
+            sub = arr[valid]
+    sub = np.asarray(sub, dtype=np.float64)
+    spread = float(np.std(sub)) if sub.size else 0.0
     if not np.isfinite(spread) or spread <= 1e-12 * max(1.0, float(np.max(np.abs(sub)))):
         raise DataError("volume is constant: there is no signal to trace")
-    data = np.where(valid, arr, 0.0)
-    data *= 1.0 / spread
+    data = np.empty(arr.shape, np.float64)
+    np.multiply(arr, 1.0 / spread, out=data, casting="unsafe")
+    if valid is None:
+        data[~allowed] = 0.0
+        valid_u8 = np.empty(arr.shape, np.uint8)
+        valid_u8[...] = allowed[:, :, None]
+    else:
+        data[~valid] = 0.0
+        valid_u8 = valid.view(np.uint8) if valid.flags.c_contiguous else \
+            np.ascontiguousarray(valid, dtype=np.uint8)
     data = _prefilter(data, p, (2,))
     data = np.ascontiguousarray(data, dtype=np.float64)
-    valid_u8 = np.ascontiguousarray(valid, dtype=np.uint8)
 
     from . import _kernels as K
 
@@ -926,10 +950,9 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
         kk = min(max(int(round(s0)), 0), ns - 1)
         p = p.replace(event="peak" if data[i0, j0, kk] >= 0 else "trough")
     s0 = _snap_event(data[i0, j0], s0, p)
-    patch = np.where(valid[max(i0 - 2, 0): i0 + 3, max(j0 - 2, 0): j0 + 3,
-                           max(k0 - 3 * W, 0): k0 + 3 * W + 1],
-                     data[max(i0 - 2, 0): i0 + 3, max(j0 - 2, 0): j0 + 3,
-                          max(k0 - 3 * W, 0): k0 + 3 * W + 1], np.nan)
+    blk = (slice(max(i0 - 2, 0), i0 + 3), slice(max(j0 - 2, 0), j0 + 3),
+           slice(max(k0 - 3 * W, 0), k0 + 3 * W + 1))
+    patch = np.where(valid_u8[blk] != 0, data[blk], np.nan)
     demean = _choose_demean(p, patch)
     ctx = _Ctx(K=K, p=p, kargs=_kernel_args(p), demean=demean, quality_w=p.anchor_weight)
     period = dominant_period(data, allowed, i0, j0, s0)
@@ -973,7 +996,7 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     n_steps = int(step.sum())
     t_fill = time.perf_counter()
 
-    amplitude = _cubic_at(np.where(valid, arr, np.nan) if not all_finite else arr, z)
+    amplitude = _cubic_at(arr if valid is None else np.where(valid, arr, np.nan), z)
     vert = _index_to_coord(g["vcoord"], z)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)

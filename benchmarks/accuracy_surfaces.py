@@ -136,10 +136,37 @@ def accuracy_section(quick: bool):
           f"conditions ({ties} ties, {len(rows) - better - ties} worse)\n")
 
 
+def _thread_scaling() -> float:
+    """Speed-up of a trivial nogil numba loop on all cores vs one: how many cores this
+    process really gets right now (other jobs on the machine show here)."""
+    import numba
+    from concurrent.futures import ThreadPoolExecutor
+
+    @numba.njit(nogil=True, cache=False)
+    def spin(n):
+        s = 0.0
+        for i in range(n):
+            s += np.sin(i * 1e-3)
+        return s
+
+    spin(10)
+    cpus = os.cpu_count() or 1
+    walls = []
+    for w in (1, cpus):
+        t = time.perf_counter()
+        with ThreadPoolExecutor(w) as ex:
+            list(ex.map(spin, [5_000_000] * (2 * cpus)))
+        walls.append(time.perf_counter() - t)
+    return walls[0] / walls[1]
+
+
 def speed_section(quick: bool):
     n, ns = (120, 200) if quick else (300, 400)
     cpus = os.cpu_count()
     print(f"## Speed: {n} x {n} x {ns} folded volume, σ = 0.2, {cpus} cores\n")
+    print(f"Machine check: a trivial nogil numba loop runs {_thread_scaling():.2f}x faster "
+          f"on {cpus} threads than on 1 (≈ {cpus} on an idle machine; ≈ 1 means other jobs "
+          "hold the cores and the thread-pool speed-up cannot show).\n")
     v = seismic_volume(n, n, ns, shape="folded", n_reflectors=5, noise=0.2, seed=5)
     r = _pick_reflector(v)
     i0 = j0 = n // 2

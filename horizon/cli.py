@@ -575,6 +575,13 @@ def cmd_demo(args) -> int:
     ev = "peak" if vol.polarity[r] > 0 else "trough"
     rec = None if args.no_rrd else _recorder(str(out / "demo.rrd"))
     rows = []
+    mark = [time.perf_counter()]
+
+    def lap() -> float:
+        now = time.perf_counter()
+        dt, mark[0] = now - mark[0], now
+        return dt
+
     try:
         # -- a curve along one crossline-direction section (shows the fault)
         j = nx // 2
@@ -586,7 +593,7 @@ def cmd_demo(args) -> int:
         m = metrics.curve_metrics(np.arange(ni), vol.horizons[r, :, j], curve.along,
                                   curve.across)
         io.write(curve.to_dataset(), out / "curve.nc", overwrite=True)
-        rows.append(("curve", f"xline {int(da.xline[j])}", len(curve), m, "samples"))
+        rows.append(("curve", f"xline {int(da.xline[j])}", len(curve), m, "samples", lap()))
 
         # -- a surface through the volume
         mod = _surface_module()
@@ -603,7 +610,7 @@ def cmd_demo(args) -> int:
             m = metrics.curve_metrics(np.arange(ni * nx), vol.horizons[r].ravel(),
                                       np.arange(ni * nx), est)
             rows.append(("surface", f"{ni}x{nx} grid", int(np.isfinite(est).sum()), m,
-                         "samples"))
+                         "samples", lap()))
 
         # -- a lane line in a road image
         lane = synthetic.lane_image(*((120, 160) if small else (240, 320)), dashed=False,
@@ -612,7 +619,7 @@ def cmd_demo(args) -> int:
         lc = trace_curve(lane.image, lane.seed, axis=0, params=lp, recorder=rec)
         m = metrics.curve_metrics(lane.along, lane.across, lc.along, lc.across)
         io.write(lc.to_dataset(), out / "lane.nc", overwrite=True)
-        rows.append(("lane", "road image", len(lc), m, "px"))
+        rows.append(("lane", "road image", len(lc), m, "px", lap()))
 
         # -- a particle track
         ps = synthetic.particle_stack(30 if small else 60, 32, noise=0.1, seed=3)
@@ -620,15 +627,17 @@ def cmd_demo(args) -> int:
         tr = trace_track(ps.stack, ps.seed, params=tp, recorder=rec)
         m = metrics.track_metrics(ps.tyx, tr.t, tr.positions)
         io.write(tr.to_dataset(), out / "track.nc", overwrite=True)
-        rows.append(("track", f"{ps.stack.shape[0]} frames", len(tr), m, "px"))
+        rows.append(("track", f"{ps.stack.shape[0]} frames", len(tr), m, "px", lap()))
     finally:
         if rec is not None:
             rec.close()
     secs = time.perf_counter() - t_all
     _say(args, f"horizon demo: results in {out}/ ({secs:.1f} s)")
-    _say(args, f"  {'object':<8} {'where':<16} {'points':>7} {'P1':>6} {'D':>8}  (vs truth)")
-    for kind, where, n, m, unit in rows:
-        _say(args, f"  {kind:<8} {where:<16} {n:>7} {m.P1:>6.3f} {m.D:>8.3f} {unit}")
+    _say(args, f"  {'object':<8} {'where':<16} {'points':>7} {'P1':>6} {'D':>8}"
+               f"         {'time':>6}   (P1, D: against the synthetic truth)")
+    for kind, where, n, m, unit, secs_k in rows:
+        _say(args, f"  {kind:<8} {where:<16} {n:>7} {m.P1:>6.3f} {m.D:>8.3f} {unit:<8} "
+                   f"{secs_k:>5.1f}s")
     files = sorted(p.name for p in out.iterdir() if not p.name.startswith("."))
     _say(args, "  files: " + ", ".join(files))
     if rec is not None:

@@ -66,8 +66,9 @@ def test_import_horizon_does_not_import_rerun():
             "horizon.trace_curve(s.data, (10, float(s.horizons[1, 10])), axis=0)\n"
             "assert 'rerun' not in sys.modules, 'rerun imported'\n"
             "print('ok')\n")
+    # generous timeout: a cold numba cache compiles the kernels in the child
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=120)
+                         timeout=900)
     assert res.returncode == 0, res.stderr
     assert "ok" in res.stdout
 

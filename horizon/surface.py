@@ -116,6 +116,8 @@ class Surface:
     event : str
     info : dict
         Timings, counts, per-order surfaces (``"orders"``), stop statistics.
+    backbone : ndarray of bool of shape (n_il, n_xl)
+        The backbone points (the seed's inline and/or crossline, per ``order``).
     """
 
     sample_index: np.ndarray
@@ -130,6 +132,7 @@ class Surface:
     params: TraceParams
     event: str
     info: dict = field(default_factory=dict)
+    backbone: np.ndarray | None = None
     _geom: dict = field(default_factory=dict, repr=False)
 
     @property
@@ -175,6 +178,8 @@ class Surface:
             "dip_xline": (dims, self.dip_xline),
             "flags": (dims, self.flags.astype(np.uint8)),
         }
+        if self.backbone is not None:
+            dvars["backbone"] = (dims, self.backbone.astype(np.uint8))
         seed_idx = [float(v) for v in self.seed_index]
         seed_coord = {
             _names.ILINE: float(coords[_names.ILINE][int(seed_idx[0])]),
@@ -1003,6 +1008,12 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
         dip_il = np.gradient(vert, axis=0) if ni > 1 else np.full_like(vert, np.nan)
         dip_xl = np.gradient(vert, axis=1) if nx > 1 else np.full_like(vert, np.nan)
 
+    backbone = np.zeros((ni, nx), bool)
+    if "iline" in orders:
+        backbone[i0, :] = True
+    if "xline" in orders:
+        backbone[:, j0] = True
+    backbone &= np.isfinite(z)
     n_pts = int(np.isfinite(z).sum())
     seconds = time.perf_counter() - t_start
     info = dict(
@@ -1027,7 +1038,7 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     surf = Surface(
         sample_index=z, similarity=q, confidence=conf, flags=f, amplitude=amplitude,
         dip_iline=dip_il, dip_xline=dip_xl, period=period, seed_index=(i0, j0, s0),
-        params=p, event=p.event, info=info, _geom=g,
+        params=p, event=p.event, info=info, backbone=backbone, _geom=g,
     )
     if recorder is not None and hasattr(recorder, "log_surface"):
         recorder.log_surface(volume, surf)

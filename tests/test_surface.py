@@ -264,3 +264,23 @@ def test_second_pass_fills_holes_around_dead_traces(clean):
     assert np.abs(_errors(s, clean)).mean() < 0.3
     s0 = horizon.trace_surface(data, seed, event=ev, fill_rounds=0)
     assert not np.isfinite(s0.sample_index[region]).any()
+
+
+def test_recorder_receives_the_surface(clean, tmp_path):
+    pytest.importorskip("rerun")
+    from horizon.log import Recorder
+
+    seed, ev = _seed(clean)
+    rec = Recorder(tmp_path / "s.rrd")
+    s = horizon.trace_surface(clean.data, seed, event=ev, recorder=rec)
+    if hasattr(rec, "close"):
+        rec.close()
+    assert (tmp_path / "s.rrd").stat().st_size > 0
+    assert s.backbone[15].all() and s.backbone[:, 15].all()
+    assert s.to_dataset()["backbone"].sum() == 2 * N - 1
+
+
+def test_event_auto_picks_polarity(clean):
+    seed, ev = _seed(clean)
+    s = horizon.trace_surface(clean.data, seed, event="auto")
+    assert s.event == ev

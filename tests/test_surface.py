@@ -284,3 +284,24 @@ def test_event_auto_picks_polarity(clean):
     seed, ev = _seed(clean)
     s = horizon.trace_surface(clean.data, seed, event="auto")
     assert s.event == ev
+
+
+def test_roi_in_coordinates(clean):
+    da = clean.to_dataarray()
+    seed = {"iline": 112, "xline": 317, "twt": float(clean.horizons[1, 12, 17] * 4.0)}
+    ev = "peak" if clean.polarity[1] > 0 else "trough"
+    s = horizon.trace_surface(da, seed, event=ev, roi={"iline": (105, 120), "xline": (310, 325)})
+    ds = s.to_dataset()
+    ok = np.isfinite(ds["twt"])
+    inside = ((ds["iline"] >= 105) & (ds["iline"] <= 120) & (ds["xline"] >= 310)
+              & (ds["xline"] <= 325))
+    assert not bool((ok & ~inside).any())
+    assert float(ok.where(inside).mean()) > 0.98
+    poly = [(100, 300), (100, 329), (129, 329)]  # iline - 100 <= xline - 300
+    s = horizon.trace_surface(da, seed, event=ev, roi=poly)
+    ii, jj = np.indices((N, N))
+    assert not np.isfinite(s.sample_index[ii > jj]).any()
+    assert np.isfinite(s.sample_index[ii <= jj]).mean() > 0.95
+    with pytest.raises(SeedError, match="region of interest"):
+        horizon.trace_surface(da, {"iline": 125, "xline": 305, "twt": seed["twt"]},
+                              event=ev, roi=poly)

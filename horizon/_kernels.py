@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from ._bspline import weights
-from ._numba import jit
+from ._numba import jit, jit_inline
 
 # stop reasons
 STOP_RUNNING = 0
@@ -51,51 +51,80 @@ NEWTON_TRUST = 2.0  # largest Newton step, in samples
 SCHED_CONSTANT = 0
 SCHED_EXPONENTIAL = 1
 SCHED_COSINE = 2
+SCAN_NEVER = 0
+SCAN_ALWAYS = 1
+SCAN_AUTO = 2
 
 EPS_NORM = 1e-12
 
 
-@jit
-def _window(row, y, W, omega, out, dout, wb, dwb):
-    """Window ``out[k] = value at y + k - W`` and its derivative; returns their sums.
+@jit_inline
+def _weights4(x, omega):
+    """First tap and four tap weights (zero-padded below degree 3) with derivatives."""
+    if omega == 3:
+        jf = int(math.floor(x))
+        f = x - jf
+        g = 1.0 - f
+        f2 = f * f
+        return (jf - 1, g * g * g / 6.0, (3.0 * f2 * f - 6.0 * f2 + 4.0) / 6.0,
+                (-3.0 * f2 * f + 3.0 * f2 + 3.0 * f + 1.0) / 6.0, f2 * f / 6.0,
+                -0.5 * g * g, 1.5 * f2 - 2.0 * f, -1.5 * f2 + f + 0.5, 0.5 * f2)
+    if omega == 2:
+        jc = int(math.floor(x + 0.5))
+        f = x - jc
+        a = 0.5 - f
+        b = 0.5 + f
+        return (jc - 1, 0.5 * a * a, 0.75 - f * f, 0.5 * b * b, 0.0,
+                -a, -2.0 * f, b, 0.0)
+    if omega == 1:
+        j0 = int(math.floor(x))
+        f = x - j0
+        return (j0, 1.0 - f, f, 0.0, 0.0, -1.0, 1.0, 0.0, 0.0)
+    j0 = int(math.floor(x + 0.5))
+    return (j0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@jit_inline
+def _window(data, t, y, W, omega, V, dV, s, want_d):
+    """Fill ``V[s, k]`` with the value at ``y + k - W`` of row ``t`` (and ``dV`` with
+    its derivative); return their sums.
 
     All samples of a window share the fractional part of ``y``, so the spline weights
     are computed once; indices are clamped only near the ends of the row.
     """
-    n = row.shape[0]
+    n = data.shape[1]
     nw = 2 * W + 1
-    base = weights(y, omega, wb, dwb) - W
+    j0, w0, w1, w2, w3, d0, d1, d2, d3 = _weights4(y, omega)
+    base = j0 - W
     mv = 0.0
     md = 0.0
-    if base >= 0 and base + nw + omega <= n:
+    if base >= 0 and base + nw + 3 <= n:
         for k in range(nw):
-            v = 0.0
-            d = 0.0
-            for q in range(omega + 1):
-                sv = row[base + k + q]
-                v += wb[q] * sv
-                d += dwb[q] * sv
-            out[k] = v
-            dout[k] = d
+            j = base + k
+            s0 = data[t, j]
+            s1 = data[t, j + 1]
+            s2 = data[t, j + 2]
+            s3 = data[t, j + 3]
+            v = w0 * s0 + w1 * s1 + w2 * s2 + w3 * s3
+            V[s, k] = v
             mv += v
-            md += d
-    else:
-        for k in range(nw):
-            v = 0.0
-            d = 0.0
-            for q in range(omega + 1):
-                j = base + k + q
-                if j < 0:
-                    j = 0
-                elif j >= n:
-                    j = n - 1
-                sv = row[j]
-                v += wb[q] * sv
-                d += dwb[q] * sv
-            out[k] = v
-            dout[k] = d
-            mv += v
-            md += d
+            if want_d:
+                d = d0 * s0 + d1 * s1 + d2 * s2 + d3 * s3
+                dV[s, k] = d
+                md += d
+        return mv, md
+    for k in range(nw):
+        j = base + k
+        s0 = data[t, min(max(j, 0), n - 1)]
+        s1 = data[t, min(max(j + 1, 0), n - 1)]
+        s2 = data[t, min(max(j + 2, 0), n - 1)]
+        s3 = data[t, min(max(j + 3, 0), n - 1)]
+        v = w0 * s0 + w1 * s1 + w2 * s2 + w3 * s3
+        d = d0 * s0 + d1 * s1 + d2 * s2 + d3 * s3
+        V[s, k] = v
+        dV[s, k] = d
+        mv += v
+        md += d
     return mv, md
 
 
@@ -110,10 +139,44 @@ def segment_loss_grad(data, t0, direction, nlen, dt, y0, jump, coef,
     ``ys, gy, sims_nb, sims_an`` (nlen+1,) and ``wb, dwb`` (4,) are work/output
     buffers, ``grad`` (N,) receives the gradient. Returns the objective (float).
     """
+    return _segment_eval(data, t0, direction, nlen, dt, y0, jump, coef,
+                         W, omega, demean, ref, anchor_w, event_code, event_w, amp,
+                         lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
+                         V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb, True)
+
+
+@jit
+def segment_loss(data, t0, direction, nlen, dt, y0, jump, coef,
+                 W, omega, demean, ref, anchor_w, event_code, event_w, amp,
+                 lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
+                 V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb):
+    """The objective only (``grad`` and ``dV`` are left untouched); for scans."""
+    return _segment_eval(data, t0, direction, nlen, dt, y0, jump, coef,
+                         W, omega, demean, ref, anchor_w, event_code, event_w, amp,
+                         lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
+                         V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb, False)
+
+
+@jit
+def _segment_eval(data, t0, direction, nlen, dt, y0, jump, coef,
+                  W, omega, demean, ref, anchor_w, event_code, event_w, amp,
+                  lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
+                  V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb, want_grad):
     ncoef = coef.shape[0]
     nw = 2 * W + 1
     inv_n = 1.0 / nlen
     loss = 0.0
+    use_anchor = anchor_w > 0.0
+    rr = 0.0
+    if use_anchor:
+        for k in range(nw):
+            rr += ref[k] * ref[k]
+    nr = math.sqrt(rr + EPS_NORM)
+    # per-window quantities: |v|^2, <v, dv>, <v, r>, <r, dv>, reused by both pairs
+    prev_vv = 0.0
+    prev_vd = 0.0
+    sims_nb[0] = 1.0
+    sims_an[0] = 1.0
     for s in range(nlen + 1):
         u = s / dt
         y = y0
@@ -125,12 +188,11 @@ def segment_loss_grad(data, t0, direction, nlen, dt, y0, jump, coef,
             y += coef[n] * p
         ys[s] = y
         gy[s] = 0.0
-        row = data[t0 + direction * s]
-        mv, md = _window(row, y, W, omega, V[s], dV[s], wb, dwb)
+        mv, md = _window(data, t0 + direction * s, y, W, omega, V, dV, s, want_grad)
         # event attraction uses the raw (not demeaned) centre value
         if s > 0 and event_code != EVENT_NONE and event_w > 0.0:
             c = V[s, W] / amp
-            dc = dV[s, W] / amp
+            dc = dV[s, W] / amp if want_grad else 0.0
             if event_code == EVENT_PEAK:
                 loss += -event_w * inv_n * c
                 gy[s] += -event_w * inv_n * dc
@@ -145,67 +207,62 @@ def segment_loss_grad(data, t0, direction, nlen, dt, y0, jump, coef,
             md /= nw
             for k in range(nw):
                 V[s, k] -= mv
-                dV[s, k] -= md
-
-    # neighbour cosines (Eq. 9-10) and anchor cosines
-    rr = 0.0
-    if anchor_w > 0.0:
+            if want_grad:
+                for k in range(nw):
+                    dV[s, k] -= md
+        vv = 0.0
+        vd = 0.0
         for k in range(nw):
-            rr += ref[k] * ref[k]
-    nr = math.sqrt(rr + EPS_NORM)
-    sims_nb[0] = 1.0
-    sims_an[0] = 1.0
-    for s in range(1, nlen + 1):
-        aa = 0.0
-        bb = 0.0
-        ab = 0.0
-        a_da = 0.0
-        b_da = 0.0
-        a_db = 0.0
-        b_db = 0.0
-        for k in range(nw):
-            a = V[s - 1, k]
-            b = V[s, k]
-            da = dV[s - 1, k]
-            db = dV[s, k]
-            aa += a * a
-            bb += b * b
-            ab += a * b
-            a_da += a * da
-            b_da += b * da
-            a_db += a * db
-            b_db += b * db
-        aa += EPS_NORM
-        bb += EPS_NORM
-        na = math.sqrt(aa)
-        nb = math.sqrt(bb)
-        cs = ab / (na * nb)
-        sims_nb[s] = cs
-        loss += inv_n * (1.0 - cs)
-        if s - 1 > 0:
-            gy[s - 1] -= inv_n * (b_da / (na * nb) - cs * a_da / aa)
-        gy[s] -= inv_n * (a_db / (na * nb) - cs * b_db / bb)
-        if anchor_w > 0.0:
-            br = 0.0
-            r_db = 0.0
+            vv += V[s, k] * V[s, k]
+        if want_grad:
             for k in range(nw):
-                br += V[s, k] * ref[k]
-                r_db += ref[k] * dV[s, k]
-            ca = br / (nb * nr)
-            sims_an[s] = ca
-            loss += anchor_w * inv_n * (1.0 - ca)
-            gy[s] -= anchor_w * inv_n * (r_db / (nb * nr) - ca * b_db / bb)
-        else:
-            sims_an[s] = cs
+                vd += V[s, k] * dV[s, k]
+        vv += EPS_NORM
+        if s > 0:
+            # neighbour cosine between windows s-1 (a) and s (b), Eq. 9-10
+            ab = 0.0
+            for k in range(nw):
+                ab += V[s - 1, k] * V[s, k]
+            na = math.sqrt(prev_vv)
+            nb = math.sqrt(vv)
+            cs = ab / (na * nb)
+            sims_nb[s] = cs
+            loss += inv_n * (1.0 - cs)
+            if want_grad:
+                b_da = 0.0
+                a_db = 0.0
+                for k in range(nw):
+                    b_da += V[s, k] * dV[s - 1, k]
+                    a_db += V[s - 1, k] * dV[s, k]
+                if s - 1 > 0:
+                    gy[s - 1] -= inv_n * (b_da / (na * nb) - cs * prev_vd / prev_vv)
+                gy[s] -= inv_n * (a_db / (na * nb) - cs * vd / vv)
+            if use_anchor:
+                br = 0.0
+                for k in range(nw):
+                    br += V[s, k] * ref[k]
+                ca = br / (nb * nr)
+                sims_an[s] = ca
+                loss += anchor_w * inv_n * (1.0 - ca)
+                if want_grad:
+                    r_db = 0.0
+                    for k in range(nw):
+                        r_db += ref[k] * dV[s, k]
+                    gy[s] -= anchor_w * inv_n * (r_db / (nb * nr) - ca * vd / vv)
+            else:
+                sims_an[s] = cs
+        prev_vv = vv
+        prev_vd = vd
 
-    for n in range(ncoef):
-        grad[n] = 0.0
-    for s in range(1, nlen + 1):
-        u = s / dt
-        p = 1.0
+    if want_grad:
         for n in range(ncoef):
-            p *= u
-            grad[n] += gy[s] * p
+            grad[n] = 0.0
+        for s in range(1, nlen + 1):
+            u = s / dt
+            p = 1.0
+            for n in range(ncoef):
+                p *= u
+                grad[n] += gy[s] * p
 
     # regularisation of the higher-order coefficients, in samples per sample**n (Eq. 14)
     if lam_reg > 0.0:
@@ -214,7 +271,8 @@ def segment_loss_grad(data, t0, direction, nlen, dt, y0, jump, coef,
             scale *= dt
             beta = coef[n] / scale
             loss += lam_reg * beta * beta
-            grad[n] += lam_reg * 2.0 * beta / scale
+            if want_grad:
+                grad[n] += lam_reg * 2.0 * beta / scale
 
     # continuity of slope and curvature at the knot (Eq. 15)
     if has_prev and lam_cont > 0.0:
@@ -228,14 +286,16 @@ def segment_loss_grad(data, t0, direction, nlen, dt, y0, jump, coef,
             r1 = math.sqrt(e1 * e1 + 1e-6)
             r2 = math.sqrt(e2 * e2 + 1e-6)
             loss += lam_cont * (r1 + r2)
-            grad[0] += lam_cont * (e1 / r1) / dt
-            if ncoef > 1:
-                grad[1] += lam_cont * (e2 / r2) * 2.0 / (dt * dt)
+            if want_grad:
+                grad[0] += lam_cont * (e1 / r1) / dt
+                if ncoef > 1:
+                    grad[1] += lam_cont * (e2 / r2) * 2.0 / (dt * dt)
         else:
             loss += lam_cont * (e1 * e1 + e2 * e2)
-            grad[0] += lam_cont * 2.0 * e1 / dt
-            if ncoef > 1:
-                grad[1] += lam_cont * 2.0 * e2 * 2.0 / (dt * dt)
+            if want_grad:
+                grad[0] += lam_cont * 2.0 * e1 / dt
+                if ncoef > 1:
+                    grad[1] += lam_cont * 2.0 * e2 * 2.0 / (dt * dt)
     return loss
 
 
@@ -442,6 +502,27 @@ def optimize_segment(data, t0, direction, nlen, dt, y0, jump, coef,
 
 
 @jit
+def _scan_slope(data, t, direction, nlen, dt, y, c_center, scan_range, scan_step, trial,
+                W, omega, demean, ref, anchor_w, event_code, event_w, amp, lam_reg, lam_cont,
+                cont_abs, has_prev, slope, curv, V, dV, ys, gy, grad, snb, san, wb, dwb):
+    """Coarse scan of the first coefficient around ``c_center``; returns the best one."""
+    kmax = int(math.ceil(scan_range / scan_step))
+    best_l = np.inf
+    best_c = c_center
+    for kk in range(-kmax, kmax + 1):
+        trial[:] = 0.0
+        trial[0] = c_center + kk * scan_step * dt
+        lk = segment_loss(data, t, direction, nlen, dt, y, 0.0, trial,
+                               W, omega, demean, ref, anchor_w, event_code, event_w,
+                               amp, lam_reg, lam_cont, cont_abs, has_prev, slope,
+                               curv, V, dV, ys, gy, grad, snb, san, wb, dwb)
+        if lk < best_l:
+            best_l = lk
+            best_c = trial[0]
+    return best_c
+
+
+@jit
 def _window_valid(valid, t, y, W):
     n = valid.shape[1]
     j0 = int(math.floor(y)) - W - 1
@@ -488,6 +569,7 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
     dwb = np.zeros(4)
     coef = np.zeros(ncoef)
     trial = np.zeros(ncoef)
+    saved = np.zeros(ncoef)
     ref = ref0.copy()
     no_hist = np.zeros(0)
     no_hcoef = np.zeros((0, ncoef))
@@ -532,22 +614,12 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
         for n in range(ncoef):
             coef[n] = 0.0
         coef[0] = warm * slope * dt
-        if scan:
-            kmax = int(math.ceil(scan_range / scan_step))
-            c_center = coef[0]
-            best_l = np.inf
-            best_c = c_center
-            for kk in range(-kmax, kmax + 1):
-                trial[:] = 0.0
-                trial[0] = c_center + kk * scan_step * dt
-                lk = segment_loss_grad(data, t, direction, nlen, dt, y, 0.0, trial,
-                                       W, omega, demean, ref, anchor_w, event_code, event_w,
-                                       amp, lam_reg, lam_cont, cont_abs, has_prev, slope,
-                                       curv, V, dV, ys, gy, grad, snb, san, wb, dwb)
-                if lk < best_l:
-                    best_l = lk
-                    best_c = trial[0]
-            coef[0] = best_c
+        c_warm = coef[0]
+        if scan == SCAN_ALWAYS or (scan == SCAN_AUTO and n_seg == 0):
+            coef[0] = _scan_slope(data, t, direction, nlen, dt, y, c_warm, scan_range, scan_step,
+                                  trial, W, omega, demean, ref, anchor_w, event_code, event_w,
+                                  amp, lam_reg, lam_cont, cont_abs, has_prev, slope, curv,
+                                  V, dV, ys, gy, grad, snb, san, wb, dwb)
         if record and n_seg < hist_loss.shape[0]:
             hl = hist_loss[n_seg]
             hc = hist_coef[n_seg]
@@ -560,6 +632,36 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
                                     optimizer, lr, schedule, decay, E, tol, keep_best,
                                     V, dV, ys, gy, grad, snb, san, wb, dwb,
                                     hl, hc, record_every)
+        if scan == SCAN_AUTO and n_seg > 0 and level > -2.0:
+            # scan only where the descent from the warm start left a poor segment
+            qsum = 0.0
+            for s in range(1, nlen + 1):
+                qsum += (snb[s] + anchor_w * san[s]) * aw_norm
+            if qsum / nlen < level - max(0.5 * jump_drop, 2.0 * dev):
+                saved[:] = coef
+                c0 = _scan_slope(data, t, direction, nlen, dt, y, c_warm, scan_range, scan_step,
+                                 trial, W, omega, demean, ref, anchor_w, event_code, event_w,
+                                 amp, lam_reg, lam_cont, cont_abs, has_prev, slope, curv,
+                                 V, dV, ys, gy, grad, snb, san, wb, dwb)
+                for n in range(ncoef):
+                    coef[n] = 0.0
+                coef[0] = c0
+                l2, it2 = optimize_segment(data, t, direction, nlen, dt, y, 0.0, coef,
+                                           W, omega, demean, ref, anchor_w, event_code,
+                                           event_w, amp, lam_reg, lam_cont, cont_abs, has_prev,
+                                           slope, curv, optimizer, lr, schedule, decay, E, tol,
+                                           keep_best, V, dV, ys, gy, grad, snb, san, wb, dwb,
+                                           no_hist, no_hcoef, record_every)
+                it += it2
+                if l2 < loss:
+                    loss = l2
+                else:
+                    coef[:] = saved
+                    loss = segment_loss_grad(data, t, direction, nlen, dt, y, 0.0, coef,
+                                             W, omega, demean, ref, anchor_w, event_code,
+                                             event_w, amp, lam_reg, lam_cont, cont_abs,
+                                             has_prev, slope, curv, V, dV, ys, gy, grad,
+                                             snb, san, wb, dwb)
         jump = 0.0
         seg_flag0 = 0
 
@@ -593,7 +695,7 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
                         continue
                     trial[:] = 0.0
                     trial[0] = slope * dt
-                    lk = segment_loss_grad(data, t, direction, nlen, dt, y, float(jj), trial,
+                    lk = segment_loss(data, t, direction, nlen, dt, y, float(jj), trial,
                                            W, omega, demean, ref, anchor_w, event_code,
                                            event_w, amp, lam_reg, lam_cont, cont_abs, has_prev,
                                            slope, curv, V, dV, ys, gy, grad, snb, san, wb, dwb)

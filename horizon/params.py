@@ -111,9 +111,12 @@ class TraceParams:
     warm_start : bool
         Start each segment from the previous segment's end slope (velocity) rather
         than from zero (Alg. 1 of the paper starts from zero).
-    scan : bool
-        Coarse scan of the slope before gradient descent (a guard against the
-        non-convex objective).
+    scan : {"auto", "always", "never"} or bool
+        Coarse scan of the slope before the descent (a guard against the non-convex
+        objective): on every segment (``"always"``, ``True``), never (``False``), or on
+        the first segment and wherever the descent from the warm start leaves a segment
+        much less similar than the running level (``"auto"``: about as accurate as
+        ``"always"``, and cheaper).
     scan_range : float
         Largest slope change per segment explored by the scan, in samples per sample.
         > 0.
@@ -164,7 +167,7 @@ class TraceParams:
     tolerance: float = 1e-2
     keep_best: bool = True
     warm_start: bool = True
-    scan: bool = True
+    scan: Literal["auto", "always", "never"] | bool = "always"
     scan_range: float = 1.0
     scan_step: float = 0.25
     max_jump: int = 0
@@ -199,7 +202,9 @@ class TraceParams:
         _check_float(self, "tolerance", 0.0, math.inf)
         _check_bool(self, "keep_best")
         _check_bool(self, "warm_start")
-        _check_bool(self, "scan")
+        if self.scan is True or self.scan is False:
+            object.__setattr__(self, "scan", "always" if self.scan else "never")
+        _check_choice(self, "scan", ("auto", "always", "never"))
         _check_float(self, "scan_range", 0.0, 100.0, low_open=True)
         _check_float(self, "scan_step", 0.0, 100.0, low_open=True)
         _check_int(self, "max_jump", 0, 200)

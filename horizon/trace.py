@@ -24,6 +24,7 @@ __all__ = ["trace_curve", "trace_track"]
 _VERTICAL = (_names.TWT, _names.DEPTH, _names.SAMPLES, "time", "z")
 
 _EVENT_CODES = {"none": 0, "peak": 1, "trough": 2, "zc+": 3, "zc-": 3}
+_SCAN_CODES = {"never": 0, "always": 1, "auto": 2}
 
 
 # ----------------------------------------------------------------------------------
@@ -438,7 +439,7 @@ def _run_march(K, data, valid, t_seed, y_seed, direction, steps, init_slope, ref
             kargs["event_code"], p.event_weight, amp,
             p.segment_length, N, p.lambda_reg, p.lambda_cont, p.continuity == "abs",
             kargs["optimizer"], p.learning_rate, kargs["schedule"], p.decay, p.iterations,
-            p.tolerance, p.keep_best, p.scan, p.scan_range, p.scan_step, p.max_jump,
+            p.tolerance, p.keep_best, _SCAN_CODES[p.scan], p.scan_range, p.scan_step, p.max_jump,
             p.jump_drop, p.stop_threshold, p.patience,
             out["pos"], out["sim_nb"], out["sim_an"], out["flags"],
             out["seg_start"], out["seg_len"], out["seg_y0"], out["seg_jump"], out["seg_coef"],

@@ -36,7 +36,7 @@ def test_replace_and_unknown_keys():
 
 def test_presets():
     paper = TraceParams.paper()
-    assert paper.anchor_weight == 0 and paper.optimizer == "rmsprop" and not paper.scan
+    assert paper.anchor_weight == 0 and paper.optimizer == "rmsprop" and paper.scan == "never"
     assert paper.schedule == "constant" and paper.similarity == "cosine"
     assert TraceParams.seismic().max_jump > 0
     assert TraceParams.for_tracks().segment_length == 1

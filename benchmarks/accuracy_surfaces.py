@@ -193,10 +193,10 @@ def speed_section(quick: bool):
     print(f"horizon (both, all cores) phases: prepare {info['seconds_prepare']:.2f} s, "
           f"trace {info['seconds_trace']:.2f} s, fill {info['seconds_fill']:.2f} s; "
           f"each surface point is traced once per order (2 kernel points per point).")
-    print(f"Targets: < 2x baseline time: "
-          f"{'met' if res['horizon, order=both, all cores'][0] < 2 * tb else 'NOT met'}; "
-          f"≥ 100 000 points/s: "
-          f"{'met' if res['horizon, order=both, all cores'][1] / res['horizon, order=both, all cores'][0] >= 1e5 else 'NOT met'}\n")
+    t_both, n_both = res["horizon, order=both, all cores"]
+    print(f"Targets: < 2x baseline time: {'met' if t_both < 2 * tb else 'NOT met'} "
+          f"({t_both / tb:.2f}x); ≥ 100 000 points/s: "
+          f"{'met' if n_both / t_both >= 1e5 else 'NOT met'} ({n_both / t_both:,.0f})\n")
 
 
 def f3_section(path):

@@ -300,18 +300,22 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
             f"seed ({seed_idx[0]:g}, {seed_idx[1]:g}) lies on masked or NaN data; "
             "pick a seed on valid samples"
         )
-    finite = data[valid]
-    spread = float(np.std(finite))
-    if not np.isfinite(spread) or spread <= 1e-12 * max(1.0, float(np.max(np.abs(finite)))):
+    spread, value = _robust_spread(data, valid)
+    if not np.isfinite(spread) or spread <= 1e-12 * max(1.0, abs(value)):
         raise DataError(
-            f"image is constant (all valid samples equal {float(finite[0]):g}); "
+            f"image is constant (all valid samples equal {value:g}); "
             "there is no signal to trace"
         )
     # O(1) values keep the epsilon and the event scale meaningful
     offset = 0.0
-    data = np.where(valid, data, 0.0) / spread
-    data = np.ascontiguousarray(data, dtype=np.float64)
-    valid_u8 = np.ascontiguousarray(valid, dtype=np.uint8)
+    all_valid = bool(valid.all())
+    if all_valid:
+        data = np.multiply(data, 1.0 / spread, order="C")
+    else:
+        data = np.where(valid, data, 0.0)
+        data *= 1.0 / spread
+        data = np.ascontiguousarray(data)
+    valid_u8 = np.ascontiguousarray(valid).view(np.uint8)
     data = _prefilter(data, p, (1,))
 
     W = p.half_window
@@ -364,6 +368,22 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     if recorder is not None:
         recorder.log_curve(image, curve)
     return curve
+
+
+def _robust_spread(data: np.ndarray, valid: np.ndarray) -> tuple[float, float]:
+    """Standard deviation of the valid samples (from about 65k of them) and one
+    valid value (for messages)."""
+    k = max(1, -(-data.size // 65536))
+    flat = data.ravel() if data.flags.c_contiguous or data.flags.f_contiguous else data.reshape(-1)
+    vflat = valid.ravel() if valid.flags.c_contiguous or valid.flags.f_contiguous else valid.reshape(-1)
+    sub = flat[::k][vflat[::k]]
+    if sub.size < 16:
+        sub = data[valid]
+    spread = float(np.std(sub))
+    if spread == 0.0 and sub.size < int(valid.sum()):
+        sub = data[valid]
+        spread = float(np.std(sub))
+    return spread, float(sub[0])
 
 
 def _window_1d(row: np.ndarray, y: float, W: int, omega: int, demean: bool) -> np.ndarray:

@@ -16,6 +16,10 @@ waveform) through a post-stack volume ``(iline, xline, sample)`` from one seed:
    (a suspected cycle skip).
 5. *Fill*: holes next to traced points (sections that stopped early in both orders)
    are traced again from their best neighbour, line by line, for a few rounds.
+6. *Lateral check*: points with a step of more than ``agree_fraction`` of the period to
+   a 4-neighbour, or that far from the median of their 5 x 5 neighbourhood, are
+   flagged suspect (both orders can skip the same cycle just past a fault; the step
+   to the neighbours still shows).
 
 The dominant period is estimated from the amplitude spectrum of the traces around the
 seed. Every point carries a similarity (the tracer's quality: mean of neighbour and
@@ -72,7 +76,8 @@ FLAG_FILLED = 8
 
 FLAG_MEANINGS = (
     "1: jump (the tracer inserted a discontinuity, e.g. a fault, before this point); "
-    "2: suspect (sudden similarity drop in the traced section); "
+    "2: suspect (sudden similarity drop in the traced section, or a lateral step of more "
+    "than agree_fraction of the period to a neighbour / the 5x5 median); "
     "4: disagreement between the two tracing orders (> agree_fraction of the dominant "
     "period: suspected cycle skip); "
     "8: filled by the second pass from a neighbour"

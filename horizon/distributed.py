@@ -176,7 +176,7 @@ def _submit_all(client, tasks, fn, retries, numba_threads, on_result) -> list[An
         futures.append(fut)
         index[fut.key] = i
     results: list[Any] = [None] * len(tasks)
-    for fut in as_completed(futures):
+    for fut in as_completed(futures, loop=client.loop):
         i = index[fut.key]
         try:
             res = fut.result()

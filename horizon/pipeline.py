@@ -722,6 +722,7 @@ def run_task(task: Task) -> dict:
         ds.attrs.update(io.provenance(source=task.input, pipeline_key=task.key,
                                       pipeline_seed=dataclasses.asdict(task.seed)))
         if task.staging is None:
+            out.parent.mkdir(parents=True, exist_ok=True)
             io.write(ds, out, overwrite=task.overwrite)
         else:
             stage = Path(task.staging)
@@ -738,7 +739,11 @@ def run_task(task: Task) -> dict:
 
 def _move_into_group(stage: Path, out: Path, *, overwrite: bool) -> None:
     """Move a finished standalone Zarr store into place as a group (one rename)."""
-    out.parent.mkdir(parents=True, exist_ok=True)
+    if not (out.parent / "zarr.json").is_file():  # the store and input group, if missing
+        import zarr
+
+        zarr.open_group(str(out.parent.parent), mode="a", zarr_format=3)
+        zarr.open_group(str(out.parent), mode="a", zarr_format=3)
     old = None
     if out.exists():
         if not overwrite:

@@ -62,6 +62,11 @@ class TraceParams:
         If True, prefilter the samples so the B-spline *interpolates* them (as
         ``scipy.ndimage.spline_filter1d``); if False (the paper), the samples are used
         directly as spline coefficients, which smooths slightly.
+    smoothing : float or "auto"
+        Standard deviation, in samples, of a Gaussian smoothing applied to the data
+        before tracing (NaN-aware); 0 for none. ``"auto"`` smooths by 1 sample where
+        the contrast around the seed is below 4 times the estimated noise (measured on
+        dim lane images: D from ~7 to ~2 px; it hurts on clean images). 0..10.
     lambda_reg : float
         λ1, weight of the regularisation of the coefficients of degree ≥ 2 (Eq. 14).
         0..1.
@@ -151,6 +156,7 @@ class TraceParams:
     degree: int = 2
     spline_degree: int = 3
     prefilter: bool = False
+    smoothing: float | Literal["auto"] = 0.0
     lambda_reg: float = 0.1
     lambda_cont: float = 0.1
     continuity: Continuity = "squared"
@@ -186,6 +192,8 @@ class TraceParams:
         _check_int(self, "degree", 1, 5)
         _check_int(self, "spline_degree", 0, 3)
         _check_bool(self, "prefilter")
+        if self.smoothing != "auto":
+            _check_float(self, "smoothing", 0.0, 10.0)
         _check_float(self, "lambda_reg", 0.0, 1.0)
         _check_float(self, "lambda_cont", 0.0, 1.0)
         _check_choice(self, "continuity", _CONTINUITIES)
@@ -258,9 +266,11 @@ class TraceParams:
     def seismic(cls, event: Event = "auto", **overrides: Any) -> TraceParams:
         """Defaults for seismic sections: attraction to the event and fault jumps."""
         base: dict[str, Any] = dict(event=event, event_weight=0.5 if event != "none" else 0.0,
-                                    max_jump=16, similarity="cosine")
+                                    max_jump=16, similarity="cosine", stop_threshold=0.9,
+                                    patience=3)
         # measured on benchmarks/accuracy_sections.py: attraction to the seed's event
-        # plus fault jumps take P1 across a 10-sample fault from ~0.70 to ~0.95
+        # plus fault jumps take P1 across a 10-sample fault from ~0.70 to ~0.95; the more
+        # patient stop keeps coverage >= 0.95 at noise 0.5 of peak amplitude
         base.update(overrides)
         return cls(**base)
 
@@ -270,7 +280,7 @@ class TraceParams:
         markings, roads, rivers. Long segments carry the curve across dash gaps and
         shadows; plain cosine measured better than Pearson on textured backgrounds."""
         base: dict[str, Any] = dict(
-            segment_length=24, half_window=6, similarity="cosine", event=event,
+            segment_length=24, half_window=9, similarity="cosine", event=event, smoothing="auto",
             event_weight=1.0, stop_threshold=1.2, patience=3, scan_range=0.5,
         )
         base.update(overrides)

@@ -300,6 +300,9 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
             f"seed ({seed_idx[0]:g}, {seed_idx[1]:g}) lies on masked or NaN data; "
             "pick a seed on valid samples"
         )
+    smooth = _smoothing_sigma(data, valid, t_seed, j_seed, p)
+    if smooth > 0:
+        data = _smooth(data, valid, smooth)
     spread, value = _robust_spread(data, valid)
     if not np.isfinite(spread) or spread <= 1e-12 * max(1.0, abs(value)):
         raise DataError(
@@ -358,6 +361,7 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     curve = _assemble_curve(runs, t_seed, y_seed, p, axes)
     curve.info.update(
         similarity="pearson" if demean else "cosine",
+        smoothing=float(smooth),
         amplitude_scale=float(amp * spread),
         data_scale=spread,
         data_offset=offset,
@@ -368,6 +372,39 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     if recorder is not None:
         recorder.log_curve(image, curve)
     return curve
+
+
+def _smoothing_sigma(data, valid, t_seed, j_seed, p: TraceParams) -> float:
+    """The Gaussian smoothing to apply: the user's, or from the contrast-to-noise ratio."""
+    if p.smoothing != "auto":
+        return float(p.smoothing)
+    d = np.diff(data, axis=1)
+    dv = valid[:, 1:] & valid[:, :-1]
+    step = max(1, -(-d.size // 65536))
+    diffs = d.ravel()[::step][dv.ravel()[::step]]
+    if diffs.size < 16:
+        return 0.0
+    noise = 1.4826 * float(np.median(np.abs(diffs - np.median(diffs)))) / np.sqrt(2.0)
+    W = p.half_window
+    L = 3 * p.segment_length
+    win = data[max(0, t_seed - L): t_seed + L + 1, max(0, j_seed - W): j_seed + W + 1]
+    wv = valid[max(0, t_seed - L): t_seed + L + 1, max(0, j_seed - W): j_seed + W + 1]
+    win = win[wv]
+    if win.size < 4 or noise <= 0:
+        return 0.0
+    contrast = float(np.percentile(np.abs(win - np.median(win)), 95))
+    return 1.0 if contrast < 4.0 * noise else 0.0
+
+
+def _smooth(data, valid, sigma: float) -> np.ndarray:
+    """NaN-aware Gaussian smoothing (normalised convolution over the valid samples)."""
+    from scipy.ndimage import gaussian_filter
+
+    w = valid.astype(np.float64)
+    num = gaussian_filter(np.where(valid, data, 0.0), sigma, mode="nearest")
+    den = gaussian_filter(w, sigma, mode="nearest")
+    out = np.where(den > 1e-6, num / np.maximum(den, 1e-6), 0.0)
+    return np.where(valid, out, data)
 
 
 def _robust_spread(data: np.ndarray, valid: np.ndarray) -> tuple[float, float]:

@@ -506,3 +506,20 @@ def save_figure_small(fig, path: str, dpi: float = 90, max_bytes: int = 290_000)
         f.write(out.getvalue())
     os.replace(tmp, path)
     return size
+
+
+def provenance() -> str:
+    """``horizon <version>, git <commit>[, horizon/ modified]`` of the code measured."""
+    import subprocess
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, text=True,
+                              capture_output=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "horizon"], cwd=root,
+                               text=True, capture_output=True, timeout=10).stdout.strip()
+    except Exception:  # noqa: BLE001
+        head, dirty = "unknown", ""
+    ver = getattr(horizon, "__version__", "?")
+    return (f"horizon {ver}, git {head or 'unknown'}"
+            + (" (with uncommitted changes under horizon/)" if dirty else ""))

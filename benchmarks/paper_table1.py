@@ -157,6 +157,34 @@ def make_figure(path, index=0, base_seed=0, keys=None):
     plt.close(fig)
 
 
+def sweep_section(a, n, prov) -> str:
+    """Measure the SWEEP variations of horizon; also saved as paper_table1_sweep.md."""
+    sn = a.sweep_n if a.sweep_n is not None else n
+    levels = [s for s in pc.NOISE_LEVELS if s > 0]
+    print(f"sweep: {len(SWEEP)} variants x {sn} tracks x {len(levels)} levels", flush=True)
+    t0 = time.perf_counter()
+    sres = pc.run_benchmark("track", levels, sn, [], base_seed=a.seed, variants=SWEEP,
+                            processes=a.processes)
+    sagg = pc.aggregate(sres)
+    smeth = [(k, k, False) for k in SWEEP]
+    lines = [f"## horizon TraceParams variations (Table 1 data, {sn} tracks per level, base "
+             f"seed {a.seed}; overrides of `TraceParams.for_tracks()`; "
+             f"{time.perf_counter() - t0:.0f} s; code: {prov})", "",
+             pc.markdown_table(sagg, levels, cond_label, smeth)]
+    err = pc.errors_note(sagg, {})
+    if err:
+        lines += ["", "Errors:", "", err]
+    text = "\n".join(lines)
+    pc.save_text(os.path.join(a.out, "paper_table1_sweep.md"), text + "\n")
+    return text
+
+
+def run_sweep(a, n, prov) -> str:
+    text = sweep_section(a, n, prov)
+    print(text)
+    return text
+
+
 def main(argv=None) -> str:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=None, help="tracks per noise level (default 200)")
@@ -167,6 +195,8 @@ def main(argv=None) -> str:
                     help="also measure horizon TraceParams variations (SWEEP)")
     ap.add_argument("--sweep-n", type=int, default=None,
                     help="tracks per level for the sweep (default: --n)")
+    ap.add_argument("--sweep-only", action="store_true",
+                    help="only the TraceParams variations (no method table, no figure)")
     ap.add_argument("--no-figure", action="store_true")
     ap.add_argument("--out", default=pc.RESULTS_DIR, help="output directory")
     a = ap.parse_args(argv)
@@ -174,6 +204,9 @@ def main(argv=None) -> str:
 
     keys, skipped = available_methods()
     labels = {m.key: m.label for m in pc.TRACK_METHODS}
+    prov = pc.provenance()
+    if a.sweep_only:
+        return run_sweep(a, n, prov)
     t0 = time.perf_counter()
     print(f"Table 1: {n} tracks x {len(pc.NOISE_LEVELS)} noise levels, "
           f"{len(keys)} methods, {a.processes} process(es)", flush=True)
@@ -190,7 +223,8 @@ def main(argv=None) -> str:
         "",
         f"Command: `python benchmarks/paper_table1.py{' --quick' if a.quick else ''}"
         f"{'' if a.n is None else f' --n {a.n}'}` — {n} tracks per noise level, "
-        f"base seed {a.seed}, wall time {wall:.0f} s with {a.processes} process(es).",
+        f"base seed {a.seed}, wall time {wall:.0f} s with {a.processes} process(es); code: "
+        f"{prov}.",
         "",
         "Data: `horizon.synthetic.particle_stack(n_frames=50, size=32, diffusion=1.0, "
         "psf_sigma=1.5, noise=σ, seed=i)` — 2-D random walk, pixel-integrated Gaussian PSF, "
@@ -236,16 +270,7 @@ def main(argv=None) -> str:
               "its own data set of 1000 traces — not comparable sample by sample)", "", ref]
 
     if a.sweep:
-        sn = a.sweep_n if a.sweep_n is not None else n
-        levels = [s for s in pc.NOISE_LEVELS if s > 0]
-        print(f"sweep: {len(SWEEP)} variants x {sn} tracks x {len(levels)} levels", flush=True)
-        sres = pc.run_benchmark("track", levels, sn, [], base_seed=a.seed, variants=SWEEP,
-                                processes=a.processes)
-        sagg = pc.aggregate(sres)
-        smeth = [(k, k, False) for k in SWEEP]
-        notes += ["", f"## horizon TraceParams variations ({sn} tracks per level; overrides "
-                  "of `TraceParams.for_tracks()`)", "",
-                  pc.markdown_table(sagg, levels, cond_label, smeth)]
+        notes += ["", sweep_section(a, n, prov)]
 
     text = "\n".join(notes) + "\n"
     pc.save_text(os.path.join(a.out, "paper_table1.md"), text)

@@ -61,6 +61,8 @@ SWEEP = {
     "anchor_rate=0": dict(anchor_rate=0.0),
     "lambda_cont=0.5": dict(lambda_cont=0.5),
     "scan_range=0.5": dict(scan_range=0.5),
+    "segment_length=8, lambda_cont=0.5": dict(segment_length=8, lambda_cont=0.5),
+    "segment_length=8, half_window=12": dict(segment_length=8, half_window=12),
 }
 
 
@@ -132,6 +134,33 @@ def make_figure(path, indices=(0, 1), base_seed=0):
     plt.close(fig)
 
 
+def sweep_section(a, n, prov) -> str:
+    """Measure the SWEEP variations of horizon; also saved as paper_table2_sweep.md."""
+    sn = a.sweep_n if a.sweep_n is not None else n
+    print(f"sweep: {len(SWEEP)} variants x {sn} images x 2 conditions", flush=True)
+    t0 = time.perf_counter()
+    sres = pc.run_benchmark("curve", pc.LIGHTINGS, sn, [], base_seed=a.seed, variants=SWEEP,
+                            processes=a.processes)
+    sagg = pc.aggregate(sres)
+    smeth = [(k, k, False) for k in SWEEP]
+    lines = [f"## horizon TraceParams variations (Table 2 data, {sn} images per condition, "
+             f"base seed {a.seed}; overrides of `TraceParams()`; "
+             f"{time.perf_counter() - t0:.0f} s; code: {prov})", "",
+             pc.markdown_table(sagg, pc.LIGHTINGS, cond_label, smeth)]
+    err = pc.errors_note(sagg, {})
+    if err:
+        lines += ["", "Errors:", "", err]
+    text = "\n".join(lines)
+    pc.save_text(os.path.join(a.out, "paper_table2_sweep.md"), text + "\n")
+    return text
+
+
+def run_sweep(a, n, prov) -> str:
+    text = sweep_section(a, n, prov)
+    print(text)
+    return text
+
+
 def main(argv=None) -> str:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=None, help="images per condition (default 50)")
@@ -141,6 +170,8 @@ def main(argv=None) -> str:
     ap.add_argument("--sweep", action="store_true",
                     help="also measure horizon TraceParams variations (SWEEP)")
     ap.add_argument("--sweep-n", type=int, default=None)
+    ap.add_argument("--sweep-only", action="store_true",
+                    help="only the TraceParams variations (no method table, no figure)")
     ap.add_argument("--no-figure", action="store_true")
     ap.add_argument("--out", default=pc.RESULTS_DIR, help="output directory")
     a = ap.parse_args(argv)
@@ -148,6 +179,9 @@ def main(argv=None) -> str:
 
     keys = [m.key for m in pc.CURVE_METHODS]
     labels = {m.key: m.label for m in pc.CURVE_METHODS}
+    prov = pc.provenance()
+    if a.sweep_only:
+        return run_sweep(a, n, prov)
     t0 = time.perf_counter()
     print(f"Table 2: {n} images x {len(pc.LIGHTINGS)} lighting conditions, {len(keys)} methods, "
           f"{a.processes} process(es)", flush=True)
@@ -166,7 +200,8 @@ def main(argv=None) -> str:
         "",
         f"Command: `python benchmarks/paper_table2.py{' --quick' if a.quick else ''}"
         f"{'' if a.n is None else f' --n {a.n}'}` — {n} images per lighting condition, base "
-        f"seed {a.seed}, wall time {wall:.0f} s with {a.processes} process(es).",
+        f"seed {a.seed}, wall time {wall:.0f} s with {a.processes} process(es); code: "
+        f"{prov}.",
         "",
         "Data: `horizon.synthetic.lane_image(240, 320, lighting=..., seed=i)` (dashed "
         "lane line, perspective curvature; dim = tunnel lighting with shadows). The truth is "
@@ -202,15 +237,7 @@ def main(argv=None) -> str:
               "synthetic images sample by sample)", "", ref]
 
     if a.sweep:
-        sn = a.sweep_n if a.sweep_n is not None else n
-        print(f"sweep: {len(SWEEP)} variants x {sn} images x 2 conditions", flush=True)
-        sres = pc.run_benchmark("curve", pc.LIGHTINGS, sn, [], base_seed=a.seed,
-                                variants=SWEEP, processes=a.processes)
-        sagg = pc.aggregate(sres)
-        smeth = [(k, k, False) for k in SWEEP]
-        notes += ["", f"## horizon TraceParams variations ({sn} images per condition; "
-                  "overrides of `TraceParams()`)", "",
-                  pc.markdown_table(sagg, pc.LIGHTINGS, cond_label, smeth)]
+        notes += ["", sweep_section(a, n, prov)]
 
     text = "\n".join(notes) + "\n"
     pc.save_text(os.path.join(a.out, "paper_table2.md"), text)

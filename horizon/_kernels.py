@@ -142,7 +142,7 @@ def segment_loss_grad(data, t0, direction, nlen, dt, y0, jump, coef,
     return _segment_eval(data, t0, direction, nlen, dt, y0, jump, coef,
                          W, omega, demean, ref, anchor_w, event_code, event_w, amp,
                          lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
-                         V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb, True)
+                         V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb, True, False)
 
 
 @jit
@@ -154,14 +154,16 @@ def segment_loss(data, t0, direction, nlen, dt, y0, jump, coef,
     return _segment_eval(data, t0, direction, nlen, dt, y0, jump, coef,
                          W, omega, demean, ref, anchor_w, event_code, event_w, amp,
                          lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
-                         V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb, False)
+                         V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb, False, False)
 
 
 @jit
 def _segment_eval(data, t0, direction, nlen, dt, y0, jump, coef,
                   W, omega, demean, ref, anchor_w, event_code, event_w, amp,
                   lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
-                  V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb, want_grad):
+                  V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb, want_grad, reuse0):
+    # reuse0: V[0] already holds the (demeaned) window at y0 of row t0 — every
+    # evaluation within one segment shares it, so the march computes it once
     ncoef = coef.shape[0]
     nw = 2 * W + 1
     inv_n = 1.0 / nlen
@@ -188,6 +190,13 @@ def _segment_eval(data, t0, direction, nlen, dt, y0, jump, coef,
             y += coef[n] * p
         ys[s] = y
         gy[s] = 0.0
+        if s == 0 and reuse0:
+            vv = EPS_NORM
+            for k in range(nw):
+                vv += V[0, k] * V[0, k]
+            prev_vv = vv
+            prev_vd = 0.0
+            continue
         mv, md = _window(data, t0 + direction * s, y, W, omega, V, dV, s, want_grad)
         # event attraction uses the raw (not demeaned) centre value
         if s > 0 and event_code != EVENT_NONE and event_w > 0.0:
@@ -325,10 +334,10 @@ def _newton_segment(data, t0, direction, nlen, dt, y0, jump, coef,
     z = np.zeros(ncoef)
     h = 1e-4
     rec = hist_loss.shape[0] >= E
-    loss = segment_loss_grad(data, t0, direction, nlen, dt, y0, jump, coef,
+    loss = _segment_eval(data, t0, direction, nlen, dt, y0, jump, coef,
                              W, omega, demean, ref, anchor_w, event_code, event_w, amp,
                              lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
-                             V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb)
+                             V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb, True, True)
     g0[:] = grad
     it = 1
     for e in range(E):
@@ -340,10 +349,10 @@ def _newton_segment(data, t0, direction, nlen, dt, y0, jump, coef,
         for n in range(ncoef):
             trial[:] = coef
             trial[n] += h
-            segment_loss_grad(data, t0, direction, nlen, dt, y0, jump, trial,
+            _segment_eval(data, t0, direction, nlen, dt, y0, jump, trial,
                               W, omega, demean, ref, anchor_w, event_code, event_w, amp,
                               lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
-                              V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb)
+                              V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb, True, True)
             for m in range(ncoef):
                 H[m, n] = (grad[m] - g0[m]) / h
         it += ncoef
@@ -398,10 +407,10 @@ def _newton_segment(data, t0, direction, nlen, dt, y0, jump, coef,
         for ls in range(5):
             for n in range(ncoef):
                 trial[n] = coef[n] + step[n]
-            lt = segment_loss_grad(data, t0, direction, nlen, dt, y0, jump, trial,
+            lt = _segment_eval(data, t0, direction, nlen, dt, y0, jump, trial,
                                    W, omega, demean, ref, anchor_w, event_code, event_w, amp,
                                    lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
-                                   V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb)
+                                   V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb, True, True)
             it += 1
             if lt < loss:
                 accepted = True
@@ -414,10 +423,10 @@ def _newton_segment(data, t0, direction, nlen, dt, y0, jump, coef,
             biggest *= 0.5
         if not accepted or biggest < tol:
             break
-    loss = segment_loss_grad(data, t0, direction, nlen, dt, y0, jump, coef,
+    loss = _segment_eval(data, t0, direction, nlen, dt, y0, jump, coef,
                              W, omega, demean, ref, anchor_w, event_code, event_w, amp,
                              lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
-                             V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb)
+                             V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb, True, True)
     return loss, it
 
 
@@ -452,10 +461,10 @@ def optimize_segment(data, t0, direction, nlen, dt, y0, jump, coef,
     rec = hist_loss.shape[0] >= E
     it = 0
     for e in range(E):
-        loss = segment_loss_grad(data, t0, direction, nlen, dt, y0, jump, coef,
+        loss = _segment_eval(data, t0, direction, nlen, dt, y0, jump, coef,
                                  W, omega, demean, ref, anchor_w, event_code, event_w, amp,
                                  lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
-                                 V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb)
+                                 V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb, True, True)
         it = e + 1
         if rec:
             hist_loss[e] = loss
@@ -487,17 +496,17 @@ def optimize_segment(data, t0, direction, nlen, dt, y0, jump, coef,
         if biggest < tol:
             break
     # evaluate the final iterate, then settle on the returned one (fills V, sims, ys)
-    loss = segment_loss_grad(data, t0, direction, nlen, dt, y0, jump, coef,
+    loss = _segment_eval(data, t0, direction, nlen, dt, y0, jump, coef,
                              W, omega, demean, ref, anchor_w, event_code, event_w, amp,
                              lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
-                             V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb)
+                             V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb, True, True)
     if keep_best and best_loss < loss:
         for n in range(ncoef):
             coef[n] = best[n]
-        loss = segment_loss_grad(data, t0, direction, nlen, dt, y0, jump, coef,
+        loss = _segment_eval(data, t0, direction, nlen, dt, y0, jump, coef,
                                  W, omega, demean, ref, anchor_w, event_code, event_w, amp,
                                  lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
-                                 V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb)
+                                 V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb, True, True)
     return loss, it
 
 
@@ -512,14 +521,25 @@ def _scan_slope(data, t, direction, nlen, dt, y, c_center, scan_range, scan_step
     for kk in range(-kmax, kmax + 1):
         trial[:] = 0.0
         trial[0] = c_center + kk * scan_step * dt
-        lk = segment_loss(data, t, direction, nlen, dt, y, 0.0, trial,
+        lk = _segment_eval(data, t, direction, nlen, dt, y, 0.0, trial,
                                W, omega, demean, ref, anchor_w, event_code, event_w,
                                amp, lam_reg, lam_cont, cont_abs, has_prev, slope,
-                               curv, V, dV, ys, gy, grad, snb, san, wb, dwb)
+                               curv, V, dV, ys, gy, grad, snb, san, wb, dwb, False, True)
         if lk < best_l:
             best_l = lk
             best_c = trial[0]
     return best_c
+
+
+@jit
+def _prime_window0(data, t, y, W, omega, demean, V, dV):
+    """Fill V[0] with the (demeaned) window at the segment's fixed start point."""
+    nw = 2 * W + 1
+    mv, md = _window(data, t, y, W, omega, V, dV, 0, False)
+    if demean:
+        mv /= nw
+        for k in range(nw):
+            V[0, k] -= mv
 
 
 @jit
@@ -610,6 +630,7 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
         if max_steps - n_pts < nlen:
             nlen = max_steps - n_pts
 
+        _prime_window0(data, t, y, W, omega, demean, V, dV)
         # warm start from the previous segment's end slope
         for n in range(ncoef):
             coef[n] = 0.0
@@ -657,11 +678,11 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
                     loss = l2
                 else:
                     coef[:] = saved
-                    loss = segment_loss_grad(data, t, direction, nlen, dt, y, 0.0, coef,
+                    loss = _segment_eval(data, t, direction, nlen, dt, y, 0.0, coef,
                                              W, omega, demean, ref, anchor_w, event_code,
                                              event_w, amp, lam_reg, lam_cont, cont_abs,
                                              has_prev, slope, curv, V, dV, ys, gy, grad,
-                                             snb, san, wb, dwb)
+                                             snb, san, wb, dwb, True, True)
         jump = 0.0
         seg_flag0 = 0
 
@@ -676,10 +697,10 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
                     break
         if first_bad > 1:
             nlen = first_bad - 1
-            loss = segment_loss_grad(data, t, direction, nlen, dt, y, 0.0, coef,
+            loss = _segment_eval(data, t, direction, nlen, dt, y, 0.0, coef,
                                      W, omega, demean, ref, anchor_w, event_code, event_w,
                                      amp, lam_reg, lam_cont, cont_abs, has_prev, slope, curv,
-                                     V, dV, ys, gy, grad, snb, san, wb, dwb)
+                                     V, dV, ys, gy, grad, snb, san, wb, dwb, True, True)
         elif first_bad == 1:
             seg_flag0 = FLAG_SUSPECT
             if max_jump > 0:
@@ -695,10 +716,10 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
                         continue
                     trial[:] = 0.0
                     trial[0] = slope * dt
-                    lk = segment_loss(data, t, direction, nlen, dt, y, float(jj), trial,
+                    lk = _segment_eval(data, t, direction, nlen, dt, y, float(jj), trial,
                                            W, omega, demean, ref, anchor_w, event_code,
                                            event_w, amp, lam_reg, lam_cont, cont_abs, has_prev,
-                                           slope, curv, V, dV, ys, gy, grad, snb, san, wb, dwb)
+                                           slope, curv, V, dV, ys, gy, grad, snb, san, wb, dwb, False, True)
                     if lk < best_l:
                         best_l = lk
                         best_j = float(jj)
@@ -722,17 +743,17 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
                     else:
                         coef[0] = base_c
                         trial[:] = coef
-                        loss = segment_loss_grad(data, t, direction, nlen, dt, y, 0.0, coef,
+                        loss = _segment_eval(data, t, direction, nlen, dt, y, 0.0, coef,
                                                  W, omega, demean, ref, anchor_w, event_code,
                                                  event_w, amp, lam_reg, lam_cont, cont_abs,
                                                  has_prev, slope, curv, V, dV, ys, gy, grad,
-                                                 snb, san, wb, dwb)
+                                                 snb, san, wb, dwb, True, True)
                 else:
-                    loss = segment_loss_grad(data, t, direction, nlen, dt, y, 0.0, coef,
+                    loss = _segment_eval(data, t, direction, nlen, dt, y, 0.0, coef,
                                              W, omega, demean, ref, anchor_w, event_code,
                                              event_w, amp, lam_reg, lam_cont, cont_abs,
                                              has_prev, slope, curv, V, dV, ys, gy, grad,
-                                             snb, san, wb, dwb)
+                                             snb, san, wb, dwb, True, True)
 
         # leaving the data or entering invalid samples truncates the segment
         keep = nlen

@@ -49,10 +49,14 @@ from horizon.reference import segment_objective
 N_PIX, W, T0, Y0 = 20, 5, 4, 10.0
 edge = np.zeros((N_PIX, N_PIX))
 edge[:, 10:] = 1.0
-BETA = np.linspace(-1.5, 1.5, 25)
+BETA = np.linspace(-1.5, 1.5, 21)
+_CACHE = {}
 
 def surface(omega, dt, lam_reg=0.0, lam_cont=0.0):
     \"\"\"L over the (beta1, beta2) grid for one segment starting on the edge.\"\"\"
+    key = (omega, dt, lam_reg, lam_cont)
+    if key in _CACHE:
+        return _CACHE[key]
     out = np.empty((BETA.size, BETA.size))
     for a, b2 in enumerate(BETA):
         for b, b1 in enumerate(BETA):
@@ -62,6 +66,7 @@ def surface(omega, dt, lam_reg=0.0, lam_cont=0.0):
                 ref=np.zeros(2 * W + 1), anchor_w=0.0, event="none", event_w=0.0, amp=1.0,
                 lam_reg=lam_reg, lam_cont=lam_cont, cont_abs=True, has_prev=True,
                 prev_d1=0.0, prev_d2=0.0)
+    _CACHE[key] = out
     return out
 
 def show(ax, z, title):
@@ -182,7 +187,8 @@ ax.set_xlabel("xline"); ax.set_ylabel("twt (ms)"); ax.set_title(f"inline {seed['
 ax.legend(); plt.show()"""),
     new_markdown_cell("## The surface from the same seed"),
     new_code_cell("""\
-surf = horizon.trace_surface(vol, seed)
+# seismic(): event "auto" (peak or trough after the sign at the seed) and fault jumps
+surf = horizon.trace_surface(vol, seed, params=horizon.TraceParams.seismic())
 sds = surf.to_dataset()
 print(f"coverage {surf.coverage:.3f}, mean similarity {np.nanmean(surf.similarity):.3f}, "
       f"period {surf.period:.1f} samples")
@@ -230,7 +236,7 @@ if Recorder is not None:
     with Recorder(WORK / "seismic.rrd") as rec:
         horizon.trace_curve(section, {"xline": seed["xline"], "twt": seed["twt"]},
                             params=horizon.TraceParams.seismic(record=True), recorder=rec)
-        horizon.trace_surface(vol, seed, recorder=rec)
+        horizon.trace_surface(vol, seed, params=horizon.TraceParams.seismic(), recorder=rec)
     print("recording:", WORK / "seismic.rrd", (WORK / "seismic.rrd").stat().st_size, "bytes")
     print("view it with:  rerun", WORK / "seismic.rrd")"""),
 ]
@@ -262,7 +268,9 @@ raster'''),
     new_code_cell("""\
 seed = ex.river_seed(true_rows, col=20)
 print("seed in map coordinates:", seed)
-p = horizon.TraceParams.lines(event="peak")
+# the default parameters (short segments) follow the meanders; the lines() preset's
+# 24-pixel segments suit straight lane markings and cut across tight bends here
+p = horizon.TraceParams()
 curve = horizon.trace_curve(raster, {"y": seed["y"], "x": seed["x"]}, axis="x", params=p)
 ds = curve.to_dataset()
 print(len(curve), "points; stop:", curve.stop_reason,

@@ -20,7 +20,6 @@ import math
 
 import numpy as np
 
-from ._bspline import weights
 from ._numba import jit, jit_inline
 
 # stop reasons
@@ -719,7 +718,8 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
                     lk = _segment_eval(data, t, direction, nlen, dt, y, float(jj), trial,
                                            W, omega, demean, ref, anchor_w, event_code,
                                            event_w, amp, lam_reg, lam_cont, cont_abs, has_prev,
-                                           slope, curv, V, dV, ys, gy, grad, snb, san, wb, dwb, False, True)
+                                           slope, curv, V, dV, ys, gy, grad, snb, san, wb, dwb,
+                                           False, True)
                     if lk < best_l:
                         best_l = lk
                         best_j = float(jj)

@@ -90,7 +90,8 @@ class TraceParams:
     event : {"none", "auto", "peak", "trough", "zc+", "zc-"}
         Amplitude event the curve is attracted to with sub-sample precision: a positive
         peak, a trough, the one the seed sits on (``"auto"``: peak where the
-        amplitude at the seed is positive, else trough), a zero crossing from + to − (``"zc+"``) or − to + (``"zc-"``)
+        amplitude at the seed is positive, else trough), a zero crossing from + to −
+        (``"zc+"``) or − to + (``"zc-"``)
         in the increasing across direction, or none (follow the waveform only).
     event_weight : float
         Weight of the event attraction. 0 disables it. 0..10.

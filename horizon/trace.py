@@ -136,7 +136,8 @@ def _kernel_args(p: TraceParams) -> dict[str, Any]:
     from . import _kernels as K
 
     return dict(
-        optimizer={"adam": K.OPT_ADAM, "rmsprop": K.OPT_RMSPROP, "newton": K.OPT_NEWTON}[p.optimizer],
+        optimizer={"adam": K.OPT_ADAM, "rmsprop": K.OPT_RMSPROP,
+                   "newton": K.OPT_NEWTON}[p.optimizer],
         schedule={"constant": K.SCHED_CONSTANT, "exponential": K.SCHED_EXPONENTIAL,
                   "cosine": K.SCHED_COSINE}[p.schedule],
         event_code=_EVENT_CODES[p.event],
@@ -411,8 +412,8 @@ def _robust_spread(data: np.ndarray, valid: np.ndarray) -> tuple[float, float]:
     """Standard deviation of the valid samples (from about 65k of them) and one
     valid value (for messages)."""
     k = max(1, -(-data.size // 65536))
-    flat = data.ravel() if data.flags.c_contiguous or data.flags.f_contiguous else data.reshape(-1)
-    vflat = valid.ravel() if valid.flags.c_contiguous or valid.flags.f_contiguous else valid.reshape(-1)
+    flat = data.reshape(-1)
+    vflat = valid.reshape(-1)
     sub = flat[::k][vflat[::k]]
     if sub.size < 16:
         sub = data[valid]

@@ -34,7 +34,7 @@ import uuid
 from collections.abc import Callable, Iterable
 from typing import Any
 
-__all__ = ["trace_many", "local_cluster"]
+__all__ = ["local_cluster", "trace_many"]
 
 logger = logging.getLogger(__name__)
 

@@ -66,12 +66,13 @@ import re
 import shutil
 import sys
 import time
-import tomllib
 import uuid
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+import tomllib
 
 from .errors import HorizonError, HorizonIOError, ParameterError, SeedError
 from .params import TraceParams
@@ -81,11 +82,11 @@ __all__ = [
     "Seed",
     "Task",
     "load_config",
+    "main",
+    "open_combined",
     "plan",
     "run",
     "run_task",
-    "open_combined",
-    "main",
 ]
 
 SEGY_SUFFIXES = (".sgy", ".segy")
@@ -843,7 +844,7 @@ def _manifest(cfg: Config, records: dict[str, dict], order: list[str], started: 
 def run(cfg: Config | str | os.PathLike, *, workers: int | None = None,
         scheduler: str | None = None, overwrite: bool = False,
         progress: Callable[[dict], None] | None = None, fn: Callable | None = None,
-        retries: int = 2) -> dict:
+        retries: int = 2, client=None) -> dict:
     """Run a pipeline config; returns the manifest (also written to ``cfg.manifest``).
 
     Parameters
@@ -862,7 +863,9 @@ def run(cfg: Config | str | os.PathLike, *, workers: int | None = None,
     fn : callable, optional
         The task function (default :func:`run_task`); for tests.
     retries : int
-        Dask retries of a task whose attempt raised or whose worker died.
+        Dask retries of a task whose attempt raised.
+    client : distributed.Client, optional
+        Run on this Dask client (overrides ``workers`` and ``scheduler``).
 
     Returns
     -------
@@ -893,7 +896,8 @@ def run(cfg: Config | str | os.PathLike, *, workers: int | None = None,
                 progress(rec)
         else:
             todo.append(t)
-    mode = ("scheduler" if scheduler else "local-cluster" if workers else "serial")
+    mode = ("client" if client is not None else "scheduler" if scheduler
+            else "local-cluster" if workers else "serial")
     run_info = {"mode": mode, "workers": workers if mode == "local-cluster" else None,
                 "scheduler": scheduler, "n_run": len(todo), "overwrite": overwrite}
     manifest = _manifest(cfg, records, order, started, run_info)
@@ -917,7 +921,7 @@ def run(cfg: Config | str | os.PathLike, *, workers: int | None = None,
 
         trace_many([dataclasses.replace(t, threads=1) for t in todo], fn=fn,
                    scheduler=scheduler, workers=workers or 1, retries=retries,
-                   on_result=done)
+                   client=client, on_result=done)
     _clean_stale(todo)
     if cfg.combined is not None:
         stage = _staging_dir(cfg.combined)

@@ -49,7 +49,7 @@ from horizon.reference import segment_objective
 N_PIX, W, T0, Y0 = 20, 5, 4, 10.0
 edge = np.zeros((N_PIX, N_PIX))
 edge[:, 10:] = 1.0
-BETA = np.linspace(-1.5, 1.5, 21)
+BETA = np.linspace(-1.5, 1.5, 19)
 _CACHE = {}
 
 def surface(omega, dt, lam_reg=0.0, lam_cont=0.0):

@@ -14,8 +14,8 @@ import pytest
 distributed = pytest.importorskip("distributed")
 cloudpickle = pytest.importorskip("cloudpickle")
 
-from horizon import io, pipeline  # noqa: E402
-from horizon.distributed import trace_many  # noqa: E402
+from horizon import io, pipeline
+from horizon.distributed import trace_many
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -115,9 +115,9 @@ def _crash_first_attempt(task):
     return pipeline.run_task(task)
 
 
-def test_killed_worker_loses_nothing(data, serial):
+def test_killed_worker_loses_nothing(data, serial, client):
     cfg = _config(data, "killed")
-    man = pipeline.run(cfg, workers=2, fn=_crash_first_attempt)
+    man = pipeline.run(cfg, client=client, fn=_crash_first_attempt)
     assert (cfg.output / "crashed.marker").exists()  # the worker really died
     assert man["counts"] == {"ok": 5, "skipped": 0, "error": 0, "total": 5}, man["items"]
     names = sorted(p.name for p in cfg.output.iterdir())
@@ -126,7 +126,8 @@ def test_killed_worker_loses_nothing(data, serial):
                      "river__river.nc"]  # no partial / temporary file left
     _assert_same(serial.output / "demo__middle.nc", cfg.output / "demo__middle.nc")
     saved = json.loads((cfg.output / "manifest.json").read_text())
-    assert saved["run"]["mode"] == "local-cluster" and saved["complete"]
+    assert saved["run"]["mode"] == "client" and saved["complete"]
+    assert len(client.scheduler_info()["workers"]) == 2  # the nanny restarted it
 
 
 def _always_raises(task):
@@ -151,6 +152,13 @@ def test_bad_workers_argument():
     with pytest.raises(ParameterError, match="workers"):
         trace_many([1], workers=0)
     assert trace_many([], workers=2) == []
+
+
+def test_pipeline_local_cluster(data, serial):
+    cfg = _config(data, "local")
+    man = pipeline.run(cfg, workers=1)
+    assert man["counts"]["ok"] == 5 and man["run"]["mode"] == "local-cluster"
+    _assert_same(serial.output / "demo__upper.nc", cfg.output / "demo__upper.nc")
 
 
 def test_local_cluster_settings():

@@ -56,23 +56,23 @@ seeds = [{name = "s1", iline = 108, xline = 310, twt = 200.0}]
 
 # ------------------------------------------------------------------ validation
 @pytest.mark.parametrize("text, exc, words", [
-    ('inputs = ["data/missing.sgy"]\noutput = "o/"\nseeds = [{name="a", iline=1, xline=2, '
-     'twt=3.0}]', HorizonIOError, ["inputs", "missing.sgy", "does not exist"]),
-    ('inputs = ["data/*.segy"]\noutput = "o/"\nseeds = [{name="a", iline=1, xline=2, '
-     'twt=3.0}]', HorizonIOError, ["inputs", "matches no file"]),
+    (('inputs = ["data/missing.sgy"]\noutput = "o/"\nseeds = [{name="a", iline=1, xline=2, '
+     'twt=3.0}]'), HorizonIOError, ["inputs", "missing.sgy", "does not exist"]),
+    (('inputs = ["data/*.segy"]\noutput = "o/"\nseeds = [{name="a", iline=1, xline=2, '
+     'twt=3.0}]'), HorizonIOError, ["inputs", "matches no file"]),
     (BASE + "[params]\nhalf_widht = 3\n", ParameterError,
      ["[params]", "half_widht", "half_window"]),
     (BASE + "[params]\nhalf_window = 500\n", ParameterError, ["[params]", "half_window"]),
     ('inputs = ["data/demo.sgy"]\noutput = "o/"\nseeds = [{name="a", iline=108, xline=310}]',
      ParameterError, ["seeds[0] (a)", "missing", "twt"]),
-    ('inputs = ["data/demo.sgy"]\noutput = "o/"\nseeds = [{name="a", iline="x", xline=3, '
-     'twt=1.0}]', ParameterError, ["seeds[0] (a).iline", "not a number"]),
-    ('inputs = ["data/demo.sgy"]\noutput = "o/"\nseeds = [{name="a", iline=1, xline=3, '
-     'twt=1.0, colour=2}]', ParameterError, ["seeds[0]", "colour", "allowed"]),
-    ('inputs = ["data/demo.sgy"]\noutput = "o/"\nseeds = [{name="a b", iline=1, xline=3, '
-     'twt=1.0}]', ParameterError, ["seeds[0].name", "not a valid seed name"]),
-    ('inputs = ["data/demo.sgy"]\noutput = "o/"\nseeds = [{name="a", kind="plane", iline=1, '
-     'xline=3, twt=1.0}]', ParameterError, ["kind", "'plane'", "'surface'", "'curve'"]),
+    (('inputs = ["data/demo.sgy"]\noutput = "o/"\nseeds = [{name="a", iline="x", xline=3, '
+     'twt=1.0}]'), ParameterError, ["seeds[0] (a).iline", "not a number"]),
+    (('inputs = ["data/demo.sgy"]\noutput = "o/"\nseeds = [{name="a", iline=1, xline=3, '
+     'twt=1.0, colour=2}]'), ParameterError, ["seeds[0]", "colour", "allowed"]),
+    (('inputs = ["data/demo.sgy"]\noutput = "o/"\nseeds = [{name="a b", iline=1, xline=3, '
+     'twt=1.0}]'), ParameterError, ["seeds[0].name", "not a valid seed name"]),
+    (('inputs = ["data/demo.sgy"]\noutput = "o/"\nseeds = [{name="a", kind="plane", iline=1, '
+     'xline=3, twt=1.0}]'), ParameterError, ["kind", "'plane'", "'surface'", "'curve'"]),
     ('inputs = ["data/demo.sgy"]\noutput = "o/"\nseeds = [{name="a", x=1.0, y=2.0}]',
      ParameterError, ["raster seed", "GeoTIFF"]),
     (BASE + 'colour = "red"\n', ParameterError, ["colour", "unknown key", "allowed"]),

@@ -32,6 +32,7 @@ examples:
   horizon surface survey.sgy --seed iline=120,xline=1050,twt=1504 --out h1.zarr \\
       --export-points h1.txt --export-geotiff h1.tif
   horizon track frames.npy --seed t=0,y=14.5,x=20 --out track.nc
+  horizon pipeline pipelines/example.toml --workers 2   # many seeds/files, resumable
   horizon trace survey.sgy --inline 120 --seed xline=1050,twt=1504 \\
       --params my.toml --set max_jump=8 --set lambda_reg=0.05
 
@@ -67,7 +68,7 @@ def _common(suppress: bool) -> argparse.ArgumentParser:
 
 def _param_flags(p: argparse.ArgumentParser, preset_default: str) -> None:
     g = p.add_argument_group("tracing parameters (see horizon.TraceParams)")
-    g.add_argument("--preset", choices=("default", "seismic", "paper", "tracks"),
+    g.add_argument("--preset", choices=("default", "seismic", "lines", "paper", "tracks"),
                    default=preset_default, help=f"parameter preset (default {preset_default})")
     g.add_argument("--params", metavar="FILE.toml",
                    help="TOML file: a [params] table or top-level TraceParams fields")
@@ -118,6 +119,9 @@ def build_parser() -> argparse.ArgumentParser:
                    default=bool(os.environ.get("HORIZON_DEMO_SMALL")),
                    help="smaller data (for tests; also HORIZON_DEMO_SMALL=1)")
     d.add_argument("--no-rrd", action="store_true", help="skip the rerun recording")
+
+    sub.add_parser("pipeline", help="run a pipeline step from a TOML config (resumable; "
+                   "'horizon pipeline --help')", add_help=False)
 
     i = sub.add_parser("info", parents=[common], help="describe a SEG-Y, GeoTIFF or result file")
     i.add_argument("file", metavar="FILE")
@@ -227,12 +231,16 @@ def make_params(args: argparse.Namespace):
     known = {f.name for f in dataclasses.fields(TraceParams)}
     unknown = sorted(set(values) - known)
     if unknown:
-        raise UsageError(f"unknown tracing parameter(s) {unknown}; known: {', '.join(sorted(known))}")
+        raise UsageError(f"unknown tracing parameter(s) {unknown}; "
+                         f"known: {', '.join(sorted(known))}")
     preset = getattr(args, "preset", "default")
     try:
         if preset == "seismic":
-            ev = values.pop("event", "peak")
+            ev = values.pop("event", "auto")
             return TraceParams.seismic(event=ev, **values)
+        if preset == "lines":
+            ev = values.pop("event", "peak")
+            return TraceParams.lines(event=ev, **values)
         if preset == "paper":
             return TraceParams.paper(**values)
         if preset == "tracks":
@@ -678,6 +686,12 @@ def _error(msg: str) -> None:
 def main(argv: list[str] | None = None) -> int:
     """Run the ``horizon`` command; returns the exit code (never raises)."""
     argv = sys.argv[1:] if argv is None else list(argv)
+    positional = [a for a in argv if not a.startswith("-")]
+    if positional and positional[0] == "pipeline":
+        # the pipeline step owns its arguments (config, --workers, --scheduler, ...)
+        from .pipeline import main as pipeline_main
+
+        return pipeline_main(argv[argv.index("pipeline") + 1:])
     debug = "--debug" in argv
     parser = build_parser()
     try:

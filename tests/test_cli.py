@@ -331,3 +331,13 @@ def test_info_formats_map_coordinates(files, capsys):
     assert main(["info", str(files["sgy"])]) == 0
     out = capsys.readouterr().out
     assert "e+0" not in out
+
+
+def test_pipeline_subcommand_is_wired(tmp_path, capsys):
+    from horizon.cli import main
+
+    assert main(["pipeline", "--help"]) == 0
+    assert "config" in capsys.readouterr().out
+    assert main(["pipeline", str(tmp_path / "missing.toml")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("horizon: error:") and "missing.toml" in err

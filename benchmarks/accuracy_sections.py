@@ -7,7 +7,8 @@ error; Eqs. 21-23) and P1 (fraction of the true curve traced within 1 sample) fo
   ``TraceParams.seismic()``; ``TraceParams()`` for lane images),
 - horizon with the paper's exact objective (``TraceParams.paper()``),
 - a classical seeded correlation auto-tracker (OpendTect-style,
-  ``horizon.baselines.autotrack_section``, told the reflector's polarity),
+  ``horizon.baselines.autotrack_section``, told the reflector's polarity), with its
+  default correlation threshold 0.6 and with a permissive 0.3,
 - a minimal-path baseline (scikit-image MCP with the paper's metric, eps=0.01, given
   both true end points).
 
@@ -32,7 +33,8 @@ from horizon.baselines import autotrack_section, minimal_path, path_to_curve
 from horizon.metrics import curve_metrics, summarize
 from horizon.synthetic import lane_image, seismic_section
 
-METHODS = ("horizon (defaults)", "horizon (paper)", "autotracker", "minimal path")
+METHODS = ("horizon (defaults)", "horizon (paper)", "autotracker", "autotracker (threshold 0.3)",
+           "minimal path")
 
 
 def _section_methods(sec, h):
@@ -51,6 +53,8 @@ def _section_methods(sec, h):
     event = "peak" if sec.polarity[h] > 0 else "trough"
     picks = autotrack_section(sec.data, (mid, seed_sample), event=event)
     out["autotracker"] = (np.arange(n), picks)
+    picks = autotrack_section(sec.data, (mid, seed_sample), event=event, threshold=0.3)
+    out["autotracker (threshold 0.3)"] = (np.arange(n), picks)
     path = minimal_path(sec.data, (0, int(round(truth[0]))), (n - 1, int(round(truth[-1]))),
                         eps=0.01)
     out["minimal path"] = (np.arange(n), path_to_curve(path, 0, n))

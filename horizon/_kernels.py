@@ -308,6 +308,23 @@ def _segment_eval(data, t0, direction, nlen, dt, y0, jump, coef,
 
 
 @jit
+def update_reference(ref, V, s, rate):
+    """Move the unit reference window towards window ``V[s]`` (normalised) by ``rate``."""
+    n = ref.shape[0]
+    nv = 0.0
+    for k in range(n):
+        nv += V[s, k] * V[s, k]
+    nv = math.sqrt(nv + EPS_NORM)
+    nr = 0.0
+    for k in range(n):
+        ref[k] = (1.0 - rate) * ref[k] + rate * V[s, k] / nv
+        nr += ref[k] * ref[k]
+    nr = math.sqrt(nr + EPS_NORM)
+    for k in range(n):
+        ref[k] /= nr
+
+
+@jit
 def _lr_at(lr, schedule, decay, e, E):
     if schedule == SCHED_EXPONENTIAL:
         return lr * decay ** e
@@ -808,17 +825,7 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
                     dev = 0.9 * dev + 0.1 * abs(q - level)
                     level = 0.9 * level + 0.1 * q
                 if anchor_rate > 0.0:
-                    nv = 0.0
-                    for kk in range(nw):
-                        nv += V[s, kk] * V[s, kk]
-                    nv = math.sqrt(nv + EPS_NORM)
-                    nr2 = 0.0
-                    for kk in range(nw):
-                        ref[kk] = (1.0 - anchor_rate) * ref[kk] + anchor_rate * V[s, kk] / nv
-                        nr2 += ref[kk] * ref[kk]
-                    nr2 = math.sqrt(nr2 + EPS_NORM)
-                    for kk in range(nw):
-                        ref[kk] /= nr2
+                    update_reference(ref, V, s, anchor_rate)
             n_pts += keep
             n_seg += 1
             t += direction * keep

@@ -29,6 +29,7 @@ from ._kernels import (
     STOP_RUNNING,
     STOP_THRESHOLD,
     _lr_at,
+    update_reference,
 )
 from ._numba import jit
 
@@ -444,17 +445,7 @@ def march_track(stack, valid, seed_t, seed_y, seed_x, direction, max_steps, warm
                     dev = 0.9 * dev + 0.1 * abs(q - level)
                     level = 0.9 * level + 0.1 * q
                 if anchor_rate > 0.0:
-                    nv = 0.0
-                    for kk in range(npx):
-                        nv += V[s, kk] * V[s, kk]
-                    nv = math.sqrt(nv + EPS_NORM)
-                    nr2 = 0.0
-                    for kk in range(npx):
-                        ref[kk] = (1.0 - anchor_rate) * ref[kk] + anchor_rate * V[s, kk] / nv
-                        nr2 += ref[kk] * ref[kk]
-                    nr2 = math.sqrt(nr2 + EPS_NORM)
-                    for kk in range(npx):
-                        ref[kk] /= nr2
+                    update_reference(ref, V, s, anchor_rate)
             n_pts += keep
             n_seg += 1
             t += direction * keep

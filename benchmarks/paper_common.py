@@ -278,13 +278,31 @@ def make_sample(kind: str, condition, index: int, base_seed: int = 0):
     return make_lane(condition, index, base_seed)
 
 
+def presmoothed(s, sigma: float):
+    """A copy of the sample whose frames (tracks) or image (curves) are Gaussian-smoothed
+    in space with ``sigma`` px (a PSF-matched prefilter; not part of horizon)."""
+    import dataclasses
+
+    from scipy.ndimage import gaussian_filter
+
+    if hasattr(s, "stack"):
+        return dataclasses.replace(s, stack=gaussian_filter(s.stack, (0, sigma, sigma)))
+    return dataclasses.replace(s, image=gaussian_filter(s.image, sigma))
+
+
 def horizon_variant(overrides: dict, kind: str) -> Callable:
-    """A horizon method with ``TraceParams`` overrides on top of the kind's defaults."""
+    """A horizon method with ``TraceParams`` overrides on top of the kind's defaults.
+
+    The special key ``"_presmooth"`` (px) Gaussian-smooths the input in space first
+    (:func:`presmoothed`); every other key is a ``TraceParams`` field.
+    """
+    ov = dict(overrides)
+    sm = float(ov.pop("_presmooth", 0.0))
     if kind == "track":
-        p = TraceParams.for_tracks(**overrides)
-        return lambda s: trk_horizon(s, p)
-    p = TraceParams(**overrides)
-    return lambda s: crv_horizon(s, p)
+        p = TraceParams.for_tracks(**ov)
+        return lambda s: trk_horizon(presmoothed(s, sm) if sm else s, p)
+    p = TraceParams(**ov)
+    return lambda s: crv_horizon(presmoothed(s, sm) if sm else s, p)
 
 
 @dataclass

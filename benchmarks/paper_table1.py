@@ -67,6 +67,13 @@ SWEEP = {
     "similarity=pearson": dict(similarity="pearson"),
     "scan_step=0.5": dict(scan_step=0.5),
     "iterations=60": dict(iterations=60),
+    "anchor_weight=2, half_window=3": dict(anchor_weight=2.0, half_window=3),
+    "anchor_weight=2, anchor_rate=0.3": dict(anchor_weight=2.0, anchor_rate=0.3),
+    # not a TraceParams field: Gaussian prefilter of every frame (sigma in px) before tracing
+    "frames smoothed σ=0.75 px": dict(_presmooth=0.75),
+    "frames smoothed σ=1 px": dict(_presmooth=1.0),
+    "frames smoothed σ=1.5 px": dict(_presmooth=1.5),
+    "frames smoothed σ=1 px, anchor_weight=2": dict(_presmooth=1.0, anchor_weight=2.0),
 }
 
 
@@ -169,6 +176,8 @@ def sweep_section(a, n, prov) -> str:
     smeth = [(k, k, False) for k in SWEEP]
     lines = [f"## horizon TraceParams variations (Table 1 data, {sn} tracks per level, base "
              f"seed {a.seed}; overrides of `TraceParams.for_tracks()`; "
+             f"'frames smoothed' = spatial Gaussian prefilter of the frames before "
+             f"`trace_track`, not a horizon option; "
              f"{time.perf_counter() - t0:.0f} s; code: {prov})", "",
              pc.markdown_table(sagg, levels, cond_label, smeth)]
     err = pc.errors_note(sagg, {})

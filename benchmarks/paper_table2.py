@@ -63,6 +63,8 @@ SWEEP = {
     "scan_range=0.5": dict(scan_range=0.5),
     "segment_length=8, lambda_cont=0.5": dict(segment_length=8, lambda_cont=0.5),
     "segment_length=8, half_window=12": dict(segment_length=8, half_window=12),
+    # not a TraceParams field: Gaussian prefilter of the image (sigma in px) before tracing
+    "image smoothed σ=1 px": dict(_presmooth=1.0),
 }
 
 

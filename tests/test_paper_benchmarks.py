@@ -158,3 +158,12 @@ def test_small_png(tmp_path):
     size = pc.save_figure_small(fig, str(tmp_path / "f.png"), dpi=150, max_bytes=200_000)
     plt.close(fig)
     assert size <= 200_000 and (tmp_path / "f.png").stat().st_size == size
+
+
+def test_presmoothed_variant_runs_and_keeps_truth():
+    s = pc.make_particle(0.3, 0)
+    sm = pc.presmoothed(s, 1.0)
+    assert sm.stack.shape == s.stack.shape and np.array_equal(sm.truth, s.truth)
+    assert sm.stack.std() < s.stack.std()
+    r = pc.run_sample("track", 0.0, 0, [], variants={"sm": {"_presmooth": 1.0}})
+    assert r.metrics["sm"].L == 1.0 and r.metrics["sm"].D < 0.3

@@ -20,6 +20,7 @@ import math
 
 import numpy as np
 
+from ._bspline import interp
 from ._numba import jit, jit_inline
 
 # stop reasons
@@ -862,3 +863,63 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
         n_pts = good_pts
         n_seg = good_seg
     return stop, n_pts, n_seg
+
+
+@jit
+def seed_window(row, y, W, omega, omega_amp, demean, ref):
+    """Fill ``ref`` (2W+1,) with the unit-norm (demeaned) window of ``row`` at ``y``;
+    return the event scale: the largest |value| of the window interpolated with degree
+    ``omega_amp`` (1 where the window is flat zero)."""
+    wb = np.zeros(4)
+    dwb = np.zeros(4)
+    nw = 2 * W + 1
+    m = 0.0
+    for k in range(nw):
+        v, _ = interp(row, y + (k - W), omega, wb, dwb)
+        ref[k] = v
+        m += v
+    if demean:
+        m /= nw
+        for k in range(nw):
+            ref[k] -= m
+    nn = 0.0
+    for k in range(nw):
+        nn += ref[k] * ref[k]
+    nn = math.sqrt(nn + EPS_NORM)
+    for k in range(nw):
+        ref[k] /= nn
+    s = 0.0
+    for k in range(nw):
+        v, _ = interp(row, y + (k - W), omega_amp, wb, dwb)
+        if abs(v) > s:
+            s = abs(v)
+    return s if s > 1e-9 else 1.0
+
+
+@jit
+def snap_event(row, y, omega, code, want):
+    """The position within ±2 samples of ``y`` of the nearest event: the highest value
+    (code 1, peak), the lowest (2, trough) or the zero crossing whose slope has the sign
+    ``want`` (3); sampled every 1/40 sample, ties to the nearest."""
+    wb = np.zeros(4)
+    dwb = np.zeros(4)
+    n = row.shape[0]
+    best = y
+    best_score = -np.inf
+    for i in range(161):
+        x = y - 2.0 + i * 0.025
+        if x < 0.0 or x > n - 1:
+            continue
+        v, d = interp(row, x, omega, wb, dwb)
+        if code == EVENT_PEAK:
+            sc = v
+        elif code == EVENT_TROUGH:
+            sc = -v
+        else:
+            sgn = 1.0 if d > 0 else (-1.0 if d < 0 else 0.0)
+            sc = -abs(v) - (10.0 if sgn != want else 0.0)
+        sc -= 1e-6 * abs(x - y)
+        if sc > best_score:
+            best_score = sc
+            best = x
+    return best

@@ -53,8 +53,7 @@ from .trace import (
     _snap_event,
     _warn_omega0,
 )
-from ._bspline import interp as _interp
-from ._numba import jit as _jit
+from . import _kernels as _K
 
 __all__ = [
     "trace_surface",
@@ -517,35 +516,7 @@ class _Ctx:
     quality_w: float
 
 
-@_jit
-def _seed_window(row, y, W, omega, omega_amp, demean, ref):
-    """Numba twin of ``trace._window_1d`` + ``trace._event_scale`` (no GIL, no NumPy
-    temporaries): fills ``ref`` (2W+1,) with the unit-norm window at ``y``; returns the
-    event scale (largest |value| of the window with degree ``omega_amp``)."""
-    wb = np.zeros(4)
-    dwb = np.zeros(4)
-    nw = 2 * W + 1
-    m = 0.0
-    for k in range(nw):
-        v, _ = _interp(row, y + (k - W), omega, wb, dwb)
-        ref[k] = v
-        m += v
-    if demean:
-        m /= nw
-        for k in range(nw):
-            ref[k] -= m
-    nn = 0.0
-    for k in range(nw):
-        nn += ref[k] * ref[k]
-    nn = math.sqrt(nn + 1e-12)
-    for k in range(nw):
-        ref[k] /= nn
-    s = 0.0
-    for k in range(nw):
-        v, _ = _interp(row, y + (k - W), omega_amp, wb, dwb)
-        if abs(v) > s:
-            s = abs(v)
-    return s if s > 1e-9 else 1.0
+_seed_window = _K.seed_window
 
 
 def _trace_line(ctx: _Ctx, sec: np.ndarray, val: np.ndarray, t0: int, y0: float,

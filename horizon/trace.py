@@ -331,13 +331,14 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     from . import _kernels as K
 
     if p.event == "auto":
-        from .reference import interp_row
+        from ._bspline import interp
 
-        v0, _ = interp_row(data[t_seed], np.array([y_seed]), max(p.spline_degree, 1))
-        p = p.replace(event="peak" if v0[0] >= 0 else "trough")
+        v0, _ = interp(data[t_seed], y_seed, max(p.spline_degree, 1), np.zeros(4), np.zeros(4))
+        p = p.replace(event="peak" if v0 >= 0 else "trough")
     y_seed = _snap_event(data[t_seed], y_seed, p)
-    ref0 = _window_1d(data[t_seed], y_seed, W, p.spline_degree, demean)
-    amp = _event_scale(data[t_seed], y_seed, p)
+    ref0 = np.empty(2 * W + 1)
+    amp = float(K.seed_window(data[t_seed], y_seed, W, p.spline_degree,
+                              max(p.spline_degree, 1), demean, ref0))
 
     kargs = _kernel_args(p)
     max_steps_fwd = n_along - 1 - t_seed
@@ -425,46 +426,32 @@ def _robust_spread(data: np.ndarray, valid: np.ndarray) -> tuple[float, float]:
 
 
 def _window_1d(row: np.ndarray, y: float, W: int, omega: int, demean: bool) -> np.ndarray:
-    from .reference import interp_row
+    from . import _kernels as K
 
-    offs = np.arange(-W, W + 1, dtype=float)
-    v, _ = interp_row(row, y + offs, omega)
-    if demean:
-        v = v - v.mean()
-    n = np.sqrt(np.sum(v * v) + 1e-12)
-    return np.ascontiguousarray(v / n)
+    ref = np.empty(2 * W + 1)
+    K.seed_window(np.ascontiguousarray(row, dtype=np.float64), float(y), W, omega, 1,
+                  demean, ref)
+    return ref
 
 
 def _snap_event(row: np.ndarray, y: float, p: TraceParams) -> float:
     """Move the seed to the nearest event of the chosen polarity (sub-sample)."""
-    if p.event == "none":
+    if p.event in ("none", "auto"):
         return y
-    from .reference import interp_row
+    from . import _kernels as K
 
-    omega = max(p.spline_degree, 1)
-    xs = y + np.linspace(-2.0, 2.0, 161)
-    xs = xs[(xs >= 0) & (xs <= row.size - 1)]
-    if xs.size == 0:
-        return y
-    v, d = interp_row(row, xs, omega)
-    if p.event == "peak":
-        score = v
-    elif p.event == "trough":
-        score = -v
-    else:
-        want = -1.0 if p.event == "zc+" else 1.0
-        score = -np.abs(v) - 10.0 * (np.sign(d) != want)
-    best = xs[int(np.argmax(score - 1e-6 * np.abs(xs - y)))]
-    return float(best)
+    return float(K.snap_event(np.ascontiguousarray(row, dtype=np.float64), float(y),
+                              max(p.spline_degree, 1), _EVENT_CODES[p.event],
+                              -1.0 if p.event == "zc+" else 1.0))
 
 
 def _event_scale(row: np.ndarray, y: float, p: TraceParams) -> float:
-    from .reference import interp_row
+    from . import _kernels as K
 
-    W = p.half_window
-    v, _ = interp_row(row, y + np.arange(-W, W + 1, dtype=float), max(p.spline_degree, 1))
-    s = float(np.max(np.abs(v)))
-    return s if s > 1e-9 else 1.0
+    ref = np.empty(2 * p.half_window + 1)
+    return float(K.seed_window(np.ascontiguousarray(row, dtype=np.float64), float(y),
+                               p.half_window, max(p.spline_degree, 1),
+                               max(p.spline_degree, 1), False, ref))
 
 
 def _run_march(K, data, valid, t_seed, y_seed, direction, steps, init_slope, ref0, demean,

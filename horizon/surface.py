@@ -761,7 +761,7 @@ def _cubic_at(vol: np.ndarray, z: np.ndarray) -> np.ndarray:
 # ----------------------------------------------------------------------------------
 # public entry point
 # ----------------------------------------------------------------------------------
-def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str = "peak",
+def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str = "auto",
                   roi=None, mask=None, order: Order = "both", workers: int | None = None,
                   agree_fraction: float = 0.5, fill_rounds: int = 3,
                   recorder=None) -> Surface:
@@ -784,8 +784,8 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
         ``event`` when both are given.
     event : {"peak", "trough", "zc+", "zc-", "none", "auto"}
         The event followed: a peak, a trough, a +/− or −/+ zero crossing (with
-        increasing sample), the waveform only, or ``"auto"``: peak or trough after the
-        sign of the seed sample.
+        increasing sample), the waveform only, or ``"auto"`` (default): peak or trough
+        after the sign of the seed sample.
     roi : optional
         Region of interest: an index box ``(il0, il1, xl0, xl1)`` (inclusive), a
         coordinate box ``{"iline": (a, b), "xline": (c, d)}`` (inclusive; either key

@@ -621,9 +621,8 @@ def cmd_demo(args) -> int:
                          "samples", lap()))
 
         # -- a lane line in a road image
-        lane = synthetic.lane_image(*((120, 160) if small else (240, 320)), dashed=False,
-                                      seed=2)
-        lp = TraceParams(record=rec is not None)
+        lane = synthetic.lane_image(*((120, 160) if small else (240, 320)), seed=2)
+        lp = TraceParams.lines(record=rec is not None)
         lc = trace_curve(lane.image, lane.seed, axis=0, params=lp, recorder=rec)
         m = metrics.curve_metrics(lane.along, lane.across, lc.along, lc.across)
         io.write(lc.to_dataset(), out / "lane.nc", overwrite=True)

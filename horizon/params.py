@@ -302,6 +302,9 @@ class TraceParams:
             warm_start=False,
             scan_range=4.0,
             scan_step=1.0,
+            # measured on benchmarks/paper_table1.py-like stacks: D 0.83 -> 0.62 px at
+            # noise 0.55 and 0.13 -> 0.10 px at noise 0.1
+            smoothing=1.0,
             anchor_rate=0.1,
         )
         base.update(overrides)

@@ -398,8 +398,9 @@ def _smoothing_sigma(data, valid, t_seed, j_seed, p: TraceParams) -> float:
     return 1.0 if contrast < 4.0 * noise else 0.0
 
 
-def _smooth(data, valid, sigma: float) -> np.ndarray:
-    """NaN-aware Gaussian smoothing (normalised convolution over the valid samples)."""
+def _smooth(data, valid, sigma) -> np.ndarray:
+    """NaN-aware Gaussian smoothing (normalised convolution over the valid samples);
+    ``sigma`` a float or one value per axis (samples)."""
     from scipy.ndimage import gaussian_filter
 
     w = valid.astype(np.float64)

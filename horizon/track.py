@@ -19,6 +19,8 @@ from .trace import (
     _kernel_args,
     _seed_from_mapping,
     _seed_from_sequence,
+    _smooth,
+    _smoothing_sigma,
     _warn_omega0,
 )
 
@@ -92,6 +94,14 @@ def trace_track(stack, seed, *, params: TraceParams | None = None, mask=None,
     if not valid[t_seed, int(round(y_seed)), int(round(x_seed))]:
         raise SeedError(f"seed ({sidx[0]:g}, {sidx[1]:g}, {sidx[2]:g}) lies on masked or NaN "
                         "data; pick a seed on valid pixels")
+    smooth = 0.0
+    if p.smoothing == "auto":
+        smooth = _smoothing_sigma(arr[t_seed], valid[t_seed], int(round(y_seed)),
+                                  int(round(x_seed)), p)
+    elif p.smoothing > 0:
+        smooth = float(p.smoothing)
+    if smooth > 0:
+        arr = _smooth(arr, valid, (0.0, smooth, smooth))
     finite = arr[valid]
     spread = float(np.std(finite))
     if not np.isfinite(spread) or spread <= 1e-12 * max(1.0, float(np.max(np.abs(finite)))):
@@ -172,6 +182,7 @@ def trace_track(stack, seed, *, params: TraceParams | None = None, mask=None,
     track = _assemble_track(runs, t_seed, y_seed, x_seed, p, coords)
     track.info.update(
         similarity="pearson" if demean else "cosine",
+        smoothing=smooth,
         amplitude_scale=float(amp * spread),
         seconds=time.perf_counter() - t_start,
         iterations=int(sum(int(r["seg_iter"][: r["n_seg"]].sum()) for r in runs.values())),

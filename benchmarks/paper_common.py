@@ -180,6 +180,10 @@ def crv_horizon_paper(s):
     return crv_horizon(s, TraceParams.paper())
 
 
+def crv_horizon_lines(s):
+    return crv_horizon(s, TraceParams.lines())
+
+
 def crv_nlm_otsu(s):
     from horizon.baselines import nlm_otsu_curve
 
@@ -236,6 +240,8 @@ TRACK_METHODS: tuple[Method, ...] = (
 CURVE_METHODS: tuple[Method, ...] = (
     Method("horizon", "horizon (defaults)", crv_horizon,
            note="trace_curve(image, lane.seed, axis=0), TraceParams()"),
+    Method("horizon_lines", "horizon (lines preset)", crv_horizon_lines,
+           note="TraceParams.lines(): horizon's preset for thin bright lines (lanes, roads)"),
     Method("horizon_paper", "horizon (paper objective)", crv_horizon_paper,
            note="TraceParams.paper()"),
     Method("nlm_otsu", "NLM + Otsu's", crv_nlm_otsu,

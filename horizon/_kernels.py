@@ -36,6 +36,7 @@ STOP_NAMES = ("running", "threshold", "edge", "end", "invalid", "max_length", "d
 # point flags (bit field)
 FLAG_JUMP = 1
 FLAG_SUSPECT = 2
+FLAG_BRIDGED = 4
 
 # events
 EVENT_NONE = 0
@@ -580,7 +581,7 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
             dt, ncoef, lam_reg, lam_cont, cont_abs,
             optimizer, lr, schedule, decay, E, tol, keep_best,
             scan, scan_range, scan_step, max_jump, jump_drop, stop_threshold, patience,
-            pos, sim_nb, sim_an, flags,
+            bridge, pos, sim_nb, sim_an, flags,
             seg_start, seg_len, seg_y0, seg_jump, seg_coef, seg_loss, seg_iter,
             hist_loss, hist_coef, record_every):
     """Trace from the seed in one direction, segment by segment.
@@ -620,6 +621,7 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
     t = seed_t
     y = seed_y
     slope = init_slope
+    good_slope = init_slope
     curv = 0.0
     has_prev = False
     n_pts = 0
@@ -773,6 +775,24 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
                                              has_prev, slope, curv, V, dV, ys, gy, grad,
                                              snb, san, wb, dwb, True, True)
 
+        # a segment that stays much less similar than the running level: where the
+        # signal fades (dash gaps, shadows) carry the curve on by extrapolation
+        coasting = False
+        if bridge and level > -2.0 and jump == 0.0:
+            qsum = 0.0
+            for s in range(1, nlen + 1):
+                qsum += (snb[s] + anchor_w * san[s]) * aw_norm
+            if qsum / nlen < level - max(jump_drop, 4.0 * dev):
+                coasting = True
+                # straight on, at the slope of the last well-matched stretch
+                for n in range(ncoef):
+                    coef[n] = 0.0
+                coef[0] = good_slope * dt
+                loss = _segment_eval(data, t, direction, nlen, dt, y, 0.0, coef,
+                                     W, omega, demean, ref, anchor_w, event_code, event_w,
+                                     amp, lam_reg, lam_cont, cont_abs, has_prev, slope, curv,
+                                     V, dV, ys, gy, grad, snb, san, wb, dwb, False, True)
+
         # leaving the data or entering invalid samples truncates the segment
         keep = nlen
         for s in range(1, nlen + 1):
@@ -796,7 +816,7 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
             for s in range(1, keep + 1):
                 qsum += (snb[s] + anchor_w * san[s]) * aw_norm
             dis = 1.0 - qsum / keep
-            if dis > stop_threshold:
+            if dis > stop_threshold or coasting:
                 fails += 1
             else:
                 fails = 0
@@ -817,6 +837,9 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
                 sim_nb[k] = snb[s]
                 sim_an[k] = san[s]
                 flags[k] = 0
+                if coasting:
+                    flags[k] = FLAG_SUSPECT | FLAG_BRIDGED
+                    continue
                 q = (snb[s] + anchor_w * san[s]) * aw_norm
                 if level <= -2.0:
                     level = q
@@ -845,6 +868,10 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
                     p2 *= u
             slope = d1 / dt
             curv = d2 / (dt * dt)
+            if not coasting and seg_flag0 == 0 and first_bad < 0:
+                # mean slope over the kept part: steadier than the end slope
+                good_slope = 0.7 * good_slope + 0.3 * (ys[keep] - ys[0]) / keep if n_seg > 1 \
+                    else (ys[keep] - ys[0]) / keep
             y = ys[keep]
             has_prev = True
             if fails == 0:

@@ -134,6 +134,12 @@ class TraceParams:
     jump_drop : float
         Drop of similarity below its running level that makes a point suspect (flagged)
         and triggers the jump search. (0, 2].
+    bridge_gaps : bool
+        Where a segment stays much less similar than the running level (by more than
+        ``jump_drop``) and no jump explains it, carry the curve on by extrapolating the
+        previous segment instead of following the noise (dash gaps, shadows); such points
+        are flagged suspect and bridged, and ``patience`` bridged segments in a row
+        stop the trace (the bridged part is then dropped).
     stop_threshold : float
         Tracing stops when a segment's mean dissimilarity ``1 − similarity`` exceeds
         this for ``patience`` consecutive segments. (0, 2].
@@ -179,6 +185,7 @@ class TraceParams:
     scan_step: float = 0.25
     max_jump: int = 0
     jump_drop: float = 0.25
+    bridge_gaps: bool = False
     stop_threshold: float = 0.8
     patience: int = 2
     max_length: int | None = None
@@ -218,6 +225,7 @@ class TraceParams:
         _check_float(self, "scan_step", 0.0, 100.0, low_open=True)
         _check_int(self, "max_jump", 0, 200)
         _check_float(self, "jump_drop", 0.0, 2.0, low_open=True)
+        _check_bool(self, "bridge_gaps")
         _check_float(self, "stop_threshold", 0.0, 2.0, low_open=True)
         _check_int(self, "patience", 1, 100)
         if self.max_length is not None:

@@ -13,12 +13,14 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Curve", "Track", "FLAG_JUMP", "FLAG_SUSPECT"]
+__all__ = ["Curve", "Track", "FLAG_JUMP", "FLAG_SUSPECT", "FLAG_BRIDGED"]
 
 #: Point flag: the tracer inserted a discontinuity (a fault jump) before this point.
 FLAG_JUMP = 1
 #: Point flag: the similarity dropped suddenly here (a suspected cycle skip / fault).
 FLAG_SUSPECT = 2
+#: Point flag: the point was bridged by extrapolation across a gap (``bridge_gaps``).
+FLAG_BRIDGED = 4
 
 
 def _poly_eval(coef: np.ndarray, x: np.ndarray, deriv: int = 0) -> np.ndarray:
@@ -252,7 +254,7 @@ class Curve:
             "params": self.params.to_json(),
             "info": json.dumps(_json_safe(self.info)),
             "flag_meanings": "1: jump (discontinuity inserted before the point); "
-            "2: suspect (sudden similarity drop)",
+            "2: suspect (sudden similarity drop); 4: bridged across a gap by extrapolation",
             "coefficients_convention": "y(t) = sum_n coefficients[k, n] * (t - knot[k])**n "
             "in index units of the input (along index t, across index y)",
         }

@@ -486,7 +486,7 @@ def _run_march(K, data, valid, t_seed, y_seed, direction, steps, init_slope, ref
             p.segment_length, N, p.lambda_reg, p.lambda_cont, p.continuity == "abs",
             kargs["optimizer"], p.learning_rate, kargs["schedule"], p.decay, p.iterations,
             p.tolerance, p.keep_best, _SCAN_CODES[p.scan], p.scan_range, p.scan_step, p.max_jump,
-            p.jump_drop, p.stop_threshold, p.patience,
+            p.jump_drop, p.stop_threshold, p.patience, p.bridge_gaps,
             out["pos"], out["sim_nb"], out["sim_an"], out["flags"],
             out["seg_start"], out["seg_len"], out["seg_y0"], out["seg_jump"], out["seg_coef"],
             out["seg_loss"], out["seg_iter"], hist_loss, hist_coef, p.record_every,

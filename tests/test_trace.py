@@ -228,3 +228,19 @@ def test_record_keeps_history():
     first = c.history["loss"][:, 0]
     best = np.nanmin(c.history["loss"], axis=1)
     assert np.all(best <= first + 1e-12)
+
+
+def test_bridge_gaps_carries_the_curve_across_a_gap_and_flags_it():
+    img, truth = ridge_image(SHAPES["straight"], n_cols=200)
+    rng = np.random.default_rng(3)
+    img = img + 0.02 * rng.standard_normal(img.shape)
+    img[:, 120:128] = 0.02 * rng.standard_normal((img.shape[0], 8))  # the line fades out
+    p = TraceParams(bridge_gaps=True, patience=5, direction="forward")
+    c = horizon.trace_curve(img, (truth[60], 60), params=p)
+    assert c.along[-1] >= 185  # crossed the gap and went on to the far side
+    after = c.along > 135
+    assert np.mean(np.abs(c.across[after] - truth[c.along[after]])) < 0.3
+    bridged = c.along[(c.flags & horizon.result.FLAG_BRIDGED) > 0]
+    assert bridged.size > 0 and bridged.min() >= 112 and bridged.max() <= 136
+    plain = horizon.trace_curve(img, (truth[60], 60), params=p.replace(bridge_gaps=False))
+    assert not np.any(plain.flags & horizon.result.FLAG_BRIDGED)

@@ -228,7 +228,7 @@ def main(argv=None) -> str:
     ref = pc.reference_table(PAPER_TABLE1, [cond_label(s) for s in pc.NOISE_LEVELS])
     p = pc.paper_track_params()
     notes = [
-        f"# Table 1 reproduction: single-particle tracking (X-Y-T)",
+        "# Table 1 reproduction: single-particle tracking (X-Y-T)",
         "",
         f"Command: `python benchmarks/paper_table1.py{' --quick' if a.quick else ''}"
         f"{'' if a.n is None else f' --n {a.n}'}` — {n} tracks per noise level, "

@@ -560,8 +560,10 @@ class Recorder:
                              f"({sorted(map(str, ds.data_vars))})")
         z = np.asarray(ds[zvar].transpose(d0, d1).values, dtype=float)
         ni, nx = z.shape
-        c0 = np.asarray(ds[d0].values, dtype=float) if d0 in ds.coords else np.arange(ni, dtype=float)
-        c1 = np.asarray(ds[d1].values, dtype=float) if d1 in ds.coords else np.arange(nx, dtype=float)
+        c0 = (np.asarray(ds[d0].values, dtype=float) if d0 in ds.coords
+              else np.arange(ni, dtype=float))
+        c1 = (np.asarray(ds[d1].values, dtype=float) if d1 in ds.coords
+              else np.arange(nx, dtype=float))
         conf = (np.asarray(ds["confidence"].transpose(d0, d1).values, dtype=float)
                 if "confidence" in ds.data_vars else np.ones_like(z))
         G0, G1 = np.meshgrid(c0, c1, indexing="ij")

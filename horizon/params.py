@@ -289,7 +289,7 @@ class TraceParams:
         markings, roads, rivers. Long segments carry the curve across dash gaps and
         shadows; plain cosine measured better than Pearson on textured backgrounds."""
         base: dict[str, Any] = dict(
-            segment_length=24, half_window=12, similarity="cosine", event=event, smoothing="auto",
+            segment_length=24, half_window=9, similarity="cosine", event=event, smoothing="auto",
             event_weight=1.0, stop_threshold=1.2, patience=3, scan_range=0.5,
         )
         base.update(overrides)

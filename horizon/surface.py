@@ -562,14 +562,23 @@ def _trace_line(ctx: _Ctx, sec: np.ndarray, val: np.ndarray, t0: int, y0: float,
     return pos, qual, flg
 
 
-def _map(fn, items, workers: int):
+def _map(fn, items, workers: int, progress=None):
+    out = []
     if workers <= 1 or len(items) <= 1:
-        return [fn(it) for it in items]
+        for it in items:
+            out.append(fn(it))
+            if progress is not None:
+                progress(1)
+        return out
     with ThreadPoolExecutor(max_workers=workers) as ex:
-        return list(ex.map(fn, items))
+        for r in ex.map(fn, items):  # in order, so the result does not depend on workers
+            out.append(r)
+            if progress is not None:
+                progress(1)
+    return out
 
 
-def _trace_order(ctx, data, valid, i0, j0, s0, axis: int, workers: int):
+def _trace_order(ctx, data, valid, i0, j0, s0, axis: int, workers: int, progress=None):
     """One order. ``axis=0``: backbone along the seed's inline (over xline), ribs are
     crossline sections (over iline). ``axis=1``: the transpose."""
     ni, nx, _ = data.shape
@@ -593,7 +602,7 @@ def _trace_order(ctx, data, valid, i0, j0, s0, axis: int, workers: int):
             return _trace_line(ctx, sec, val, i0, float(bpos[t]), snap=False)
         return _trace_line(ctx, data[t], valid[t], j0, float(bpos[t]), snap=False)
 
-    results = _map(rib, list(ts), workers)
+    results = _map(rib, list(ts), workers, progress)
     for t, (pos, qq, ff) in zip(ts, results):
         if axis == 0:
             z[:, t] = pos
@@ -764,7 +773,7 @@ def _cubic_at(vol: np.ndarray, z: np.ndarray) -> np.ndarray:
 def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str = "auto",
                   roi=None, mask=None, order: Order = "both", workers: int | None = None,
                   agree_fraction: float = 0.5, fill_rounds: int = 3,
-                  recorder=None) -> Surface:
+                  recorder=None, progress=None) -> Surface:
     """Trace a horizon surface through a 3-D volume from one seed.
 
     Parameters
@@ -805,6 +814,10 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
         than this fraction of the dominant period.
     fill_rounds : int
         Rounds of the hole-filling pass (0 disables it).
+    progress : callable, optional
+        Called as ``progress(done, total)`` from the calling thread as perpendicular
+        sections finish (``total`` counts the sections of every order; an estimate
+        until the backbones are traced).
     recorder : optional
         An object with a ``log_surface(volume, surface)`` method (e.g. a horizon.log
         recorder); nothing is logged without one.
@@ -941,10 +954,18 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
 
     orders = {}
     n_ribs = {}
+    total = (nx if order in ("both", "iline") else 0) + (ni if order in ("both", "xline") else 0)
+    done = [0]
+
+    def tick(k: int) -> None:
+        done[0] += k
+        if progress is not None:
+            progress(done[0], total)
+
     if order in ("both", "iline"):
-        orders["iline"] = _trace_order(ctx, data, valid_u8, i0, j0, s0, 0, workers)
+        orders["iline"] = _trace_order(ctx, data, valid_u8, i0, j0, s0, 0, workers, tick)
     if order in ("both", "xline"):
-        orders["xline"] = _trace_order(ctx, data, valid_u8, i0, j0, s0, 1, workers)
+        orders["xline"] = _trace_order(ctx, data, valid_u8, i0, j0, s0, 1, workers, tick)
     t_trace = time.perf_counter()
     for k, v in orders.items():
         n_ribs[k] = v[3]

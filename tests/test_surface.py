@@ -305,3 +305,17 @@ def test_roi_in_coordinates(clean):
     with pytest.raises(SeedError, match="region of interest"):
         horizon.trace_surface(da, {"iline": 125, "xline": 305, "twt": seed["twt"]},
                               event=ev, roi=poly)
+
+
+def test_progress_callback_counts_sections():
+    from horizon.synthetic import seismic_volume
+
+    v = seismic_volume(20, 24, 100, shape="dipping", n_reflectors=3, seed=2)
+    r = 1
+    calls = []
+    s = horizon.trace_surface(v.data, (10, 12, float(v.horizons[r, 10, 12])),
+                              progress=lambda done, total: calls.append((done, total)),
+                              workers=2)
+    assert calls and calls[-1][0] == sum(s.info["ribs"].values())
+    assert all(b[0] > a[0] for a, b in zip(calls, calls[1:]))
+    assert calls[-1][0] <= calls[-1][1] == 20 + 24

@@ -72,7 +72,7 @@ class TraceParams:
         0..1.
     lambda_cont : float
         λ2, weight of the continuity penalty of slope and curvature at knots (Eq. 15).
-        0..1.
+        0..1. Used by 2-D curves; tracks (X-Y-T) do not implement it yet.
     continuity : {"squared", "abs"}
         Form of the continuity penalty: squared differences (smooth), or the paper's
         absolute values (smoothed by 1e-3 to keep the gradient defined).

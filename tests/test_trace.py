@@ -244,3 +244,16 @@ def test_bridge_gaps_carries_the_curve_across_a_gap_and_flags_it():
     assert bridged.size > 0 and bridged.min() >= 112 and bridged.max() <= 136
     plain = horizon.trace_curve(img, (truth[60], 60), params=p.replace(bridge_gaps=False))
     assert not np.any(plain.flags & horizon.result.FLAG_BRIDGED)
+
+
+def test_readme_example_runs(tmp_path, monkeypatch):
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    code = re.search(r"```python\n(.*?)```", text, re.S).group(1)
+    monkeypatch.chdir(tmp_path)
+    env: dict = {}
+    exec(compile(code, "README.md", "exec"), env)
+    assert len(env["curve"]) > 100 and (tmp_path / "horizon.nc").exists()
+    assert env["surf"].to_dataset().sizes["iline"] == 60

@@ -64,10 +64,17 @@ def _config(data: Path, out: str) -> pipeline.Config:
 
 
 def _assert_same(a: Path, b: Path) -> None:
+    """Equal results. Floats to 1e-9 relative: kernels compiled in another process (a
+    cold numba cache) may contract or reassociate differently in the last bits
+    (fastmath), which measured at ~1e-14 relative; integers and flags exactly."""
     da, db = io.read(a), io.read(b)
     assert set(da.data_vars) == set(db.data_vars)
     for v in da.data_vars:
-        np.testing.assert_array_equal(da[v].values, db[v].values, err_msg=v)
+        x, y = da[v].values, db[v].values
+        if np.issubdtype(x.dtype, np.floating):
+            np.testing.assert_allclose(x, y, rtol=1e-9, atol=1e-9, equal_nan=True, err_msg=v)
+        else:
+            np.testing.assert_array_equal(x, y, err_msg=v)
 
 
 @pytest.fixture(scope="module")

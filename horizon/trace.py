@@ -530,9 +530,10 @@ def _assemble_curve(runs: dict, t_seed: int, y_seed: float, p: TraceParams,
         en = kn + d * lens
         # point k (1..n_pts) of this run belongs to the segment whose range holds it
         owner = np.full(run["n_pts"] + 1, -1, dtype=np.int64)
-        for k in range(n_seg):
-            owner[starts[k] + 1: starts[k] + lens[k] + 1] = k + seg_offset
         if n_seg > 0:
+            # segments are contiguous: point starts[k]+1 .. starts[k]+lens[k] is segment k
+            idx = np.repeat(np.arange(n_seg), lens) + seg_offset
+            owner[1: 1 + idx.size] = idx
             owner[0] = seg_offset
         knots.append(kn)
         ends.append(en)

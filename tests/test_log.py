@@ -142,8 +142,8 @@ def test_candidates_match_history(tmp_path, section, curve):
 
 def test_flagged_points(tmp_path, section, curve):
     sec, da = section
-    if not np.any(curve.flags):
-        pytest.skip("no flagged point in this trace")
+    # the section has a fault at trace 62: the tracer inserts a jump there and flags it
+    assert np.any(curve.flags), "the fault should have produced a flagged point"
     path = tmp_path / "c.rrd"
     with Recorder(path) as rec:
         rec.log_curve(da, curve)

@@ -246,14 +246,22 @@ def test_bridge_gaps_carries_the_curve_across_a_gap_and_flags_it():
     assert not np.any(plain.flags & horizon.result.FLAG_BRIDGED)
 
 
-def test_readme_example_runs(tmp_path, monkeypatch):
+def test_readme_example_runs(tmp_path):
     import re
+    import subprocess
+    import sys
     from pathlib import Path
 
     text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    code = re.search(r"```python\n(.*?)```", text, re.S).group(1)
-    monkeypatch.chdir(tmp_path)
-    env: dict = {}
-    exec(compile(code, "README.md", "exec"), env)
-    assert len(env["curve"]) > 100 and (tmp_path / "horizon.nc").exists()
-    assert env["surf"].to_dataset().sizes["iline"] == 60
+    code = re.search(r"```python\n(.*?)```", text, re.DOTALL).group(1)
+    check = (
+        "\nassert len(curve) > 100\n"
+        "assert surf.to_dataset().sizes['iline'] == 60\n"
+        "assert len(track) == ps.stack.shape[0]\n"
+    )
+    script = tmp_path / "readme_example.py"
+    script.write_text(code + check)
+    run = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True,
+                         text=True, timeout=600, check=False)
+    assert run.returncode == 0, run.stderr
+    assert (tmp_path / "horizon.nc").exists()

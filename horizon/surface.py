@@ -516,9 +516,6 @@ class _Ctx:
     quality_w: float
 
 
-_seed_window = _K.seed_window
-
-
 def _trace_line(ctx: _Ctx, sec: np.ndarray, val: np.ndarray, t0: int, y0: float,
                 snap: bool = True):
     """Trace one 2-D section ``sec[t, sample]`` from ``(t0, y0)`` in both directions.
@@ -537,8 +534,8 @@ def _trace_line(ctx: _Ctx, sec: np.ndarray, val: np.ndarray, t0: int, y0: float,
     if snap:
         y0 = _snap_event(row, y0, p)
     ref0 = np.empty(2 * p.half_window + 1)
-    amp = _seed_window(row, float(y0), p.half_window, p.spline_degree,
-                       max(p.spline_degree, 1), ctx.demean, ref0)
+    amp = _K.seed_window(row, float(y0), p.half_window, p.spline_degree,
+                         max(p.spline_degree, 1), ctx.demean, ref0)
     pos[t0] = y0
     fwd_steps, bwd_steps = n - 1 - t0, t0
     if p.max_length is not None:

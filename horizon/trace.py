@@ -122,6 +122,24 @@ def _seed_from_sequence(seed: Any, shape: tuple[int, ...], names: tuple[str, ...
     return vals
 
 
+def _check_size(shape: tuple[int, ...]) -> None:
+    if 0 in shape or min(shape) < 2:
+        raise DataError(f"image of shape {shape} is too small to trace (needs ≥ 2 × 2)")
+
+
+def _valid_mask(arr: np.ndarray, mask: Any, what: str) -> np.ndarray:
+    """Finite and unmasked samples (``mask`` True = excluded); at least one required."""
+    valid = np.isfinite(arr)
+    if mask is not None:
+        m = np.asarray(mask)
+        if m.shape != arr.shape:
+            raise DataError(f"mask has shape {m.shape}; the {what} has shape {arr.shape}")
+        valid &= ~m.astype(bool)
+    if not valid.any():
+        raise DataError(f"{what} has no valid (finite, unmasked) samples")
+    return valid
+
+
 def _as_float_array(values: Any, what: str) -> np.ndarray:
     arr = np.asarray(values)
     if arr.dtype.kind not in "fiub":
@@ -243,6 +261,7 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
         da = image
         if da.ndim != 2:
             raise DataError(f"trace_curve needs a 2-D DataArray; got dims {da.dims}")
+        _check_size(da.shape)
         ax = _along_axis_of(da, axis)
         dims = tuple(str(d) for d in da.dims)
         coords = [np.asarray(da[d].values) if d in da.coords else np.arange(da.shape[i])
@@ -272,22 +291,12 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
         if arr.ndim != 2:
             raise DataError(f"trace_curve needs a 2-D array; got shape {arr.shape}")
         ax = _check_axis(1 if axis is None else axis, 2)
-        if arr.size == 0 or min(arr.shape) < 2:
-            raise DataError(f"image of shape {arr.shape} is too small to trace (needs ≥ 2 × 2)")
+        _check_size(arr.shape)
         seed_idx = _seed_from_sequence(seed, arr.shape, ("row", "column"))
         axes.along_dim = "column" if ax == 1 else "row"
         axes.across_dim = "row" if ax == 1 else "column"
-    if arr.size == 0 or min(arr.shape) < 2:
-        raise DataError(f"image of shape {arr.shape} is too small to trace (needs ≥ 2 × 2)")
 
-    valid = np.isfinite(arr)
-    if mask is not None:
-        m = np.asarray(mask)
-        if m.shape != arr.shape:
-            raise DataError(f"mask has shape {m.shape}; the image has shape {arr.shape}")
-        valid &= ~m.astype(bool)
-    if not valid.any():
-        raise DataError("image has no valid (finite, unmasked) samples")
+    valid = _valid_mask(arr, mask, "image")
     # kernels see (along, across)
     data = arr if ax == 0 else arr.T
     valid = valid if ax == 0 else valid.T
@@ -426,15 +435,6 @@ def _robust_spread(data: np.ndarray, valid: np.ndarray) -> tuple[float, float]:
     return spread, float(sub[0])
 
 
-def _window_1d(row: np.ndarray, y: float, W: int, omega: int, demean: bool) -> np.ndarray:
-    from . import _kernels as K
-
-    ref = np.empty(2 * W + 1)
-    K.seed_window(np.ascontiguousarray(row, dtype=np.float64), float(y), W, omega, 1,
-                  demean, ref)
-    return ref
-
-
 def _snap_event(row: np.ndarray, y: float, p: TraceParams) -> float:
     """Move the seed to the nearest event of the chosen polarity (sub-sample)."""
     if p.event in ("none", "auto"):
@@ -444,15 +444,6 @@ def _snap_event(row: np.ndarray, y: float, p: TraceParams) -> float:
     return float(K.snap_event(np.ascontiguousarray(row, dtype=np.float64), float(y),
                               max(p.spline_degree, 1), _EVENT_CODES[p.event],
                               -1.0 if p.event == "zc+" else 1.0))
-
-
-def _event_scale(row: np.ndarray, y: float, p: TraceParams) -> float:
-    from . import _kernels as K
-
-    ref = np.empty(2 * p.half_window + 1)
-    return float(K.seed_window(np.ascontiguousarray(row, dtype=np.float64), float(y),
-                               p.half_window, max(p.spline_degree, 1),
-                               max(p.spline_degree, 1), False, ref))
 
 
 def _run_march(K, data, valid, t_seed, y_seed, direction, steps, init_slope, ref0, demean,

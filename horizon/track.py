@@ -18,9 +18,11 @@ from .trace import (
     _is_dataarray,
     _kernel_args,
     _seed_from_mapping,
+    _robust_spread,
     _seed_from_sequence,
     _smooth,
     _smoothing_sigma,
+    _valid_mask,
     _warn_omega0,
 )
 
@@ -81,12 +83,7 @@ def trace_track(stack, seed, *, params: TraceParams | None = None, mask=None,
         sidx = _seed_from_sequence(seed, arr.shape, ("t", "y", "x"))
     if arr.size == 0 or min(arr.shape[1:]) < 2 or arr.shape[0] < 1:
         raise DataError(f"stack of shape {arr.shape} is too small to track")
-    valid = np.isfinite(arr)
-    if mask is not None:
-        m = np.asarray(mask)
-        if m.shape != arr.shape:
-            raise DataError(f"mask has shape {m.shape}; the stack has shape {arr.shape}")
-        valid &= ~m.astype(bool)
+    valid = _valid_mask(arr, mask, "stack")
     t_seed = int(round(sidx[0]))
     T, H, Wd = arr.shape
     y_seed = float(min(max(sidx[1], 0.0), H - 1.0))
@@ -102,10 +99,10 @@ def trace_track(stack, seed, *, params: TraceParams | None = None, mask=None,
         smooth = float(p.smoothing)
     if smooth > 0:
         arr = _smooth(arr, valid, (0.0, smooth, smooth))
-    finite = arr[valid]
-    spread = float(np.std(finite))
-    if not np.isfinite(spread) or spread <= 1e-12 * max(1.0, float(np.max(np.abs(finite)))):
-        raise DataError("stack is constant: there is no signal to track")
+    spread, value = _robust_spread(arr, valid)
+    if not np.isfinite(spread) or spread <= 1e-12 * max(1.0, abs(value)):
+        raise DataError(f"stack is constant (all valid pixels equal {value:g}): "
+                        "there is no signal to track")
     data = np.ascontiguousarray(np.where(valid, arr, 0.0) / spread)
     valid_u8 = np.ascontiguousarray(valid, dtype=np.uint8)
     if p.prefilter and p.spline_degree >= 2:

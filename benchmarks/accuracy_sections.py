@@ -55,7 +55,7 @@ def _section_methods(sec, h):
     out["autotracker"] = (np.arange(n), picks)
     picks = autotrack_section(sec.data, (mid, seed_sample), event=event, threshold=0.3)
     out["autotracker (threshold 0.3)"] = (np.arange(n), picks)
-    path = minimal_path(sec.data, (0, int(round(truth[0]))), (n - 1, int(round(truth[-1]))),
+    path = minimal_path(sec.data, (0, round(truth[0])), (n - 1, round(truth[-1])),
                         eps=0.01)
     out["minimal path"] = (np.arange(n), path_to_curve(path, 0, n))
     return out
@@ -114,8 +114,8 @@ def run_lanes(quick: bool) -> None:
             per["horizon (paper)"].append(curve_metrics(lane.along, lane.across, c.along,
                                                         c.across))
             a0, a1 = int(lane.along[0]), int(lane.along[-1])
-            path = minimal_path(lane.image, (a0, int(round(lane.across[0]))),
-                                (a1, int(round(lane.across[-1]))), eps=0.01)
+            path = minimal_path(lane.image, (a0, round(lane.across[0])),
+                                (a1, round(lane.across[-1])), eps=0.01)
             curve = path_to_curve(path, 0, lane.image.shape[0])
             per["minimal path"].append(curve_metrics(lane.along, lane.across,
                                                      np.arange(curve.size), curve))

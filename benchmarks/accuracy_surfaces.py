@@ -44,15 +44,15 @@ def _metrics(est, truth, period, flags=None):
     ok = np.isfinite(est)
     err = np.abs(est - truth)[ok]
     skip = err > 0.5 * period
-    out = dict(
-        coverage=float(ok.mean()),
-        mae=float(err.mean()) if err.size else np.nan,
-        within1=float((err <= 1.0).mean()) if err.size else np.nan,
-        n_within1=int((err <= 1.0).sum()),
-        skip=float(skip.mean()) if err.size else np.nan,
-        n_skip=int(skip.sum()),
-        flagged=np.nan,
-    )
+    out = {
+        "coverage": float(ok.mean()),
+        "mae": float(err.mean()) if err.size else np.nan,
+        "within1": float((err <= 1.0).mean()) if err.size else np.nan,
+        "n_within1": int((err <= 1.0).sum()),
+        "skip": float(skip.mean()) if err.size else np.nan,
+        "n_skip": int(skip.sum()),
+        "flagged": np.nan,
+    }
     if flags is not None and skip.any():
         out["flagged"] = float((flags[ok][skip] != 0).mean())
     return out
@@ -64,7 +64,7 @@ def _pick_reflector(v) -> int:
 
 
 def run_condition(n, ns, shape, fault, noise, seed=3, workers=None):
-    kw = dict(shape=shape, n_reflectors=4, noise=noise, seed=seed)
+    kw = {"shape": shape, "n_reflectors": 4, "noise": noise, "seed": seed}
     if shape == "dipping":
         kw["dip"] = 0.15
     if fault:
@@ -108,7 +108,7 @@ def accuracy_section(quick: bool):
     for shape in ("folded", "dipping"):
         for fault in (False, True):
             for noise in noises:
-                mh, mb, P = run_condition(n, ns, shape, fault, noise)
+                mh, mb, _P = run_condition(n, ns, shape, fault, noise)
                 for name, m in (("horizon", mh), ("autotrack", mb)):
                     print(f"| {shape} | {'yes' if fault else 'no'} | {noise:.1f} | {name} | "
                           f"{_f(m['coverage'])} | {_f(m['mae'])} | {_f(m['within1'])} | "
@@ -139,8 +139,9 @@ def accuracy_section(quick: bool):
 def _thread_scaling() -> float:
     """Speed-up of a trivial nogil numba loop on all cores vs one: how many cores this
     process really gets right now (other jobs on the machine show here)."""
-    import numba
     from concurrent.futures import ThreadPoolExecutor
+
+    import numba
 
     @numba.njit(nogil=True, cache=False)
     def spin(n):
@@ -176,9 +177,9 @@ def speed_section(quick: bool):
     t = time.perf_counter()
     zb, _ = autotrack_volume(v.data, (i0, j0, s0), event=ev)
     res["autotrack"] = (time.perf_counter() - t, int(np.isfinite(zb).sum()))
-    for label, kw in (("horizon, order=both, all cores", dict()),
-                      ("horizon, order=both, workers=1", dict(workers=1)),
-                      ("horizon, order=iline, all cores", dict(order="iline"))):
+    for label, kw in (("horizon, order=both, all cores", {}),
+                      ("horizon, order=both, workers=1", {"workers": 1}),
+                      ("horizon, order=iline, all cores", {"order": "iline"})):
         t = time.perf_counter()
         s = horizon.trace_surface(v.data, (i0, j0, s0), event=ev, **kw)
         res[label] = (time.perf_counter() - t, int(np.isfinite(s.sample_index).sum()))

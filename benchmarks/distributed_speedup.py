@@ -43,7 +43,7 @@ def seeds_for(vol, n: int, iline0: int = 100, xline0: int = 300) -> list[dict]:
         r = k % vol.horizons.shape[0]
         twt = round(float(vol.horizons[r, i, j]) * vol.dt_ms, 1)
         kind = "surface" if k % 2 == 0 else "curve"
-        s = dict(name=f"s{k:02d}", kind=kind, iline=iline0 + i, xline=xline0 + j, twt=twt)
+        s = {"name": f"s{k:02d}", "kind": kind, "iline": iline0 + i, "xline": xline0 + j, "twt": twt}
         if kind == "curve":
             s["section"] = "inline" if k % 4 == 1 else "xline"
         out.append(s)

@@ -38,7 +38,7 @@ def _bytes_per_inline() -> int:
 
 
 def _n_inlines(size_gb: float) -> int:
-    return max(2, int(round(size_gb * 1e9 / _bytes_per_inline())))
+    return max(2, round(size_gb * 1e9 / _bytes_per_inline()))
 
 
 def reflector_twt(il, xl):
@@ -113,16 +113,16 @@ def peak_mb() -> float:
 
 def measure(path: str) -> dict:
     import numpy as np
+    import segyio  # noqa: F401 - count the imports in the baseline
+    import xarray
 
     import horizon
     import horizon.io as hio
-    import segyio  # noqa: F401 - count the imports in the baseline
-    import xarray  # noqa: F401
 
     tracer = getattr(horizon, "trace_curve", None)
     if tracer is not None:  # import the tracer's modules before the baseline too
         try:
-            import horizon.trace  # noqa: F401
+            import horizon.trace
         except ImportError:
             pass
     base = peak_mb()
@@ -163,7 +163,7 @@ def measure(path: str) -> dict:
         t0 = time.perf_counter()
         try:
             curve = tracer(section, {"xline": xl, "twt": seed_twt})
-            n = len(getattr(curve, "to_dataset")().get("point", [])) if hasattr(
+            n = len(curve.to_dataset().get("point", [])) if hasattr(
                 curve, "to_dataset") else "?"
             print(f"trace_curve from xline {xl}, twt {seed_twt} ms: {n} points in "
                   f"{time.perf_counter() - t0:.2f} s; peak RSS {peak_mb():.1f} MB")

@@ -22,9 +22,10 @@ from __future__ import annotations
 import math
 import os
 import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -39,12 +40,12 @@ RESULTS_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results"
 #: Particle-stack settings of Table 1 (see ``particle_stack``): 50 frames of 32 x 32 px,
 #: D = 1 px^2/frame (per-axis step std sqrt(2) px), Gaussian PSF sigma 1.5 px, peak
 #: normalised to 1, zero background, additive white Gaussian noise of std ``noise``.
-PARTICLE_KW = dict(n_frames=50, size=32, diffusion=1.0, psf_sigma=1.5, amplitude=1.0,
-                   background=0.0)
+PARTICLE_KW = {"n_frames": 50, "size": 32, "diffusion": 1.0, "psf_sigma": 1.5, "amplitude": 1.0,
+                   "background": 0.0}
 NOISE_LEVELS = (0.0, 0.1, 0.3, 0.55)
 LIGHTINGS = ("bright", "dim")
 #: Lane-image settings of Table 2 (``lane_image`` defaults: 240 x 320, dashed line).
-LANE_KW: dict[str, Any] = dict(height=240, width=320)
+LANE_KW: dict[str, Any] = {"height": 240, "width": 320}
 
 
 def make_particle(noise: float, index: int, base_seed: int = 0, **overrides):
@@ -110,8 +111,8 @@ def _track_ends(s):
 
 def _lane_ends(s):
     """True end points of the lane, ``(row, col)``: start at the bottom (camera side)."""
-    start = (int(s.along[-1]), int(round(float(s.across[-1]))))
-    end = (int(s.along[0]), int(round(float(s.across[0]))))
+    start = (int(s.along[-1]), round(float(s.across[-1])))
+    end = (int(s.along[0]), round(float(s.across[0])))
     return start, end
 
 
@@ -355,11 +356,8 @@ def _run_sample_args(args):
 
 def _warm_up(kind):
     """Compile the Numba kernels once per process before timing anything."""
-    try:
-        run_sample(kind, NOISE_LEVELS[1] if kind == "track" else "bright", 10**6,
-                   ["horizon", "horizon_paper"])
-    except Exception:  # noqa: BLE001
-        pass
+    run_sample(kind, NOISE_LEVELS[1] if kind == "track" else "bright", 10**6,
+               ["horizon", "horizon_paper"])
 
 
 def run_benchmark(kind: str, conditions, n: int, method_keys, *, base_seed: int = 0,
@@ -472,7 +470,7 @@ def markdown_table(agg: dict, conditions, cond_label: Callable[[Any], str],
         if with_time:
             cells.append(f"{np.mean(times):.3f}" if times else "n/a")
         lines.append("| " + " | ".join(cells) + " |")
-    for label, why in (skipped or {}).items():
+    for label in skipped or {}:
         cells = [label] + ["n/a"] * (len(conditions) * len(cols)) + (["n/a"] if with_time else [])
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
@@ -539,9 +537,9 @@ def provenance() -> str:
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     try:
         head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=root, text=True,
-                              capture_output=True, timeout=10).stdout.strip()
+                              capture_output=True, timeout=10, check=False).stdout.strip()
         dirty = subprocess.run(["git", "status", "--porcelain", "--", "horizon"], cwd=root,
-                               text=True, capture_output=True, timeout=10).stdout.strip()
+                               text=True, capture_output=True, timeout=10, check=False).stdout.strip()
     except Exception:  # noqa: BLE001
         head, dirty = "unknown", ""
     ver = getattr(horizon, "__version__", "?")

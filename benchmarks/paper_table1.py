@@ -53,27 +53,27 @@ TARGET_D = {0.1: 0.40, 0.3: 0.54, 0.55: 0.72}
 #: TraceParams variations measured with ``--sweep`` (overrides of TraceParams.for_tracks()).
 SWEEP = {
     "for_tracks()": {},
-    "half_window=3": dict(half_window=3),
-    "half_window=5": dict(half_window=5),
-    "half_window=6": dict(half_window=6),
-    "event_weight=0": dict(event_weight=0.0),
-    "event_weight=1": dict(event_weight=1.0),
-    "event_weight=2": dict(event_weight=2.0),
-    "anchor_weight=0": dict(anchor_weight=0.0),
-    "anchor_weight=2": dict(anchor_weight=2.0),
-    "anchor_rate=0.02": dict(anchor_rate=0.02),
-    "anchor_rate=0.3": dict(anchor_rate=0.3),
-    "spline_degree=2": dict(spline_degree=2),
-    "similarity=pearson": dict(similarity="pearson"),
-    "scan_step=0.5": dict(scan_step=0.5),
-    "iterations=60": dict(iterations=60),
-    "anchor_weight=2, half_window=3": dict(anchor_weight=2.0, half_window=3),
-    "anchor_weight=2, anchor_rate=0.3": dict(anchor_weight=2.0, anchor_rate=0.3),
+    "half_window=3": {"half_window": 3},
+    "half_window=5": {"half_window": 5},
+    "half_window=6": {"half_window": 6},
+    "event_weight=0": {"event_weight": 0.0},
+    "event_weight=1": {"event_weight": 1.0},
+    "event_weight=2": {"event_weight": 2.0},
+    "anchor_weight=0": {"anchor_weight": 0.0},
+    "anchor_weight=2": {"anchor_weight": 2.0},
+    "anchor_rate=0.02": {"anchor_rate": 0.02},
+    "anchor_rate=0.3": {"anchor_rate": 0.3},
+    "spline_degree=2": {"spline_degree": 2},
+    "similarity=pearson": {"similarity": "pearson"},
+    "scan_step=0.5": {"scan_step": 0.5},
+    "iterations=60": {"iterations": 60},
+    "anchor_weight=2, half_window=3": {"anchor_weight": 2.0, "half_window": 3},
+    "anchor_weight=2, anchor_rate=0.3": {"anchor_weight": 2.0, "anchor_rate": 0.3},
     # not a TraceParams field: Gaussian prefilter of every frame (sigma in px) before tracing
-    "frames smoothed σ=0.75 px": dict(_presmooth=0.75),
-    "frames smoothed σ=1 px": dict(_presmooth=1.0),
-    "frames smoothed σ=1.5 px": dict(_presmooth=1.5),
-    "frames smoothed σ=1 px, anchor_weight=2": dict(_presmooth=1.0, anchor_weight=2.0),
+    "frames smoothed σ=0.75 px": {"_presmooth": 0.75},
+    "frames smoothed σ=1 px": {"_presmooth": 1.0},
+    "frames smoothed σ=1.5 px": {"_presmooth": 1.5},
+    "frames smoothed σ=1 px, anchor_weight=2": {"_presmooth": 1.0, "anchor_weight": 2.0},
 }
 
 
@@ -174,11 +174,11 @@ def sweep_section(a, n, prov) -> str:
                             processes=a.processes)
     sagg = pc.aggregate(sres)
     smeth = [(k, k, False) for k in SWEEP]
-    lines = [f"## horizon TraceParams variations (Table 1 data, {sn} tracks per level, base "
+    lines = [(f"## horizon TraceParams variations (Table 1 data, {sn} tracks per level, base "
              f"seed {a.seed}; overrides of `TraceParams.for_tracks()`; "
              f"'frames smoothed' = spatial Gaussian prefilter of the frames before "
              f"`trace_track`, not a horizon option; "
-             f"{time.perf_counter() - t0:.0f} s; code: {prov})", "",
+             f"{time.perf_counter() - t0:.0f} s; code: {prov})"), "",
              pc.markdown_table(sagg, levels, cond_label, smeth)]
     err = pc.errors_note(sagg, {})
     if err:
@@ -230,23 +230,23 @@ def main(argv=None) -> str:
     notes = [
         "# Table 1 reproduction: single-particle tracking (X-Y-T)",
         "",
-        f"Command: `python benchmarks/paper_table1.py{' --quick' if a.quick else ''}"
+        (f"Command: `python benchmarks/paper_table1.py{' --quick' if a.quick else ''}"
         f"{'' if a.n is None else f' --n {a.n}'}` — {n} tracks per noise level, "
         f"base seed {a.seed}, wall time {wall:.0f} s with {a.processes} process(es); code: "
-        f"{prov}.",
+        f"{prov}."),
         "",
-        "Data: `horizon.synthetic.particle_stack(n_frames=50, size=32, diffusion=1.0, "
+        ("Data: `horizon.synthetic.particle_stack(n_frames=50, size=32, diffusion=1.0, "
         "psf_sigma=1.5, noise=σ, seed=i)` — 2-D random walk, pixel-integrated Gaussian PSF, "
         "noiseless peak normalised to 1, additive white Gaussian noise of std σ. The same "
         "walks are used at every σ (paired). Seeds: the true position in frame 0. FMM and "
         "ACM get both true end points (frames 0 and T-1), so their L is not compared (–), "
-        "as in the paper.",
+        "as in the paper."),
         "",
-        "Metrics (`horizon.metrics.track_metrics`, mean over tracks): L = detected length "
+        ("Metrics (`horizon.metrics.track_metrics`, mean over tracks): L = detected length "
         "fraction (Eq. 21), D = mean distance to the truth in px (Eq. 22), V = mean norm of "
         "the velocity difference in px/frame (Eq. 23, central differences), P1 = fraction of "
         "true frames within 1 px. Best per column in bold. s/sample = mean seconds per track "
-        "(all noise levels).",
+        "(all noise levels)."),
         "",
         "## Measured",
         "",
@@ -260,23 +260,23 @@ def main(argv=None) -> str:
         notes.append(f"- **{m.label}**: {m.note or m.func.__name__}{extra}")
     notes += [
         "",
-        f"horizon (paper objective) uses exactly: `{pc.paper_track_params.__name__}()` = "
+        (f"horizon (paper objective) uses exactly: `{pc.paper_track_params.__name__}()` = "
         f"half_window={p.half_window}, segment_length={p.segment_length}, degree={p.degree}, "
         f"spline_degree={p.spline_degree}, similarity={p.similarity}, "
         f"anchor_weight={p.anchor_weight}, event={p.event}, optimizer={p.optimizer}, "
         f"learning_rate={p.learning_rate}, schedule={p.schedule}, iterations={p.iterations}, "
         f"keep_best={p.keep_best}, warm_start={p.warm_start}, scan={p.scan}, "
-        f"stop_threshold={p.stop_threshold}, patience={p.patience}.",
+        f"stop_threshold={p.stop_threshold}, patience={p.patience}."),
         "",
-        "Not reproduced: the paper's learned methods (UNet, FC-DenseNet, DeepLabv3 + "
-        "MobileNetv2, MDRNN, BDCU-Net) — they need training data and trained weights.",
+        ("Not reproduced: the paper's learned methods (UNet, FC-DenseNet, DeepLabv3 + "
+        "MobileNetv2, MDRNN, BDCU-Net) — they need training data and trained weights."),
     ]
     err = pc.errors_note(agg, labels)
     if err:
         notes += ["", "Errors:", "", err]
     notes += ["", "## Targets (issue 7)", "", targets_report(agg, keys, labels)]
-    notes += ["", "## The paper's Table 1 (for reference; numbers from the paper's text, "
-              "its own data set of 1000 traces — not comparable sample by sample)", "", ref]
+    notes += ["", ("## The paper's Table 1 (for reference; numbers from the paper's text, "
+              "its own data set of 1000 traces — not comparable sample by sample)"), "", ref]
 
     if a.sweep:
         notes += ["", sweep_section(a, n, prov)]

@@ -48,23 +48,23 @@ PAPER_TABLE2 = [
 #: TraceParams variations measured with ``--sweep`` (overrides of TraceParams()).
 SWEEP = {
     "TraceParams()": {},
-    "similarity=cosine": dict(similarity="cosine"),
-    "similarity=pearson": dict(similarity="pearson"),
-    "event=peak w=0.5": dict(event="peak", event_weight=0.5),
-    "patience=4": dict(patience=4),
-    "stop_threshold=1.0": dict(stop_threshold=1.0),
-    "half_window=5": dict(half_window=5),
-    "half_window=12": dict(half_window=12),
-    "segment_length=8": dict(segment_length=8),
-    "anchor_weight=0": dict(anchor_weight=0.0),
-    "anchor_weight=3": dict(anchor_weight=3.0),
-    "anchor_rate=0": dict(anchor_rate=0.0),
-    "lambda_cont=0.5": dict(lambda_cont=0.5),
-    "scan_range=0.5": dict(scan_range=0.5),
-    "segment_length=8, lambda_cont=0.5": dict(segment_length=8, lambda_cont=0.5),
-    "segment_length=8, half_window=12": dict(segment_length=8, half_window=12),
+    "similarity=cosine": {"similarity": "cosine"},
+    "similarity=pearson": {"similarity": "pearson"},
+    "event=peak w=0.5": {"event": "peak", "event_weight": 0.5},
+    "patience=4": {"patience": 4},
+    "stop_threshold=1.0": {"stop_threshold": 1.0},
+    "half_window=5": {"half_window": 5},
+    "half_window=12": {"half_window": 12},
+    "segment_length=8": {"segment_length": 8},
+    "anchor_weight=0": {"anchor_weight": 0.0},
+    "anchor_weight=3": {"anchor_weight": 3.0},
+    "anchor_rate=0": {"anchor_rate": 0.0},
+    "lambda_cont=0.5": {"lambda_cont": 0.5},
+    "scan_range=0.5": {"scan_range": 0.5},
+    "segment_length=8, lambda_cont=0.5": {"segment_length": 8, "lambda_cont": 0.5},
+    "segment_length=8, half_window=12": {"segment_length": 8, "half_window": 12},
     # not a TraceParams field: Gaussian prefilter of the image (sigma in px) before tracing
-    "image smoothed σ=1 px": dict(_presmooth=1.0),
+    "image smoothed σ=1 px": {"_presmooth": 1.0},
 }
 
 
@@ -145,9 +145,9 @@ def sweep_section(a, n, prov) -> str:
                             processes=a.processes)
     sagg = pc.aggregate(sres)
     smeth = [(k, k, False) for k in SWEEP]
-    lines = [f"## horizon TraceParams variations (Table 2 data, {sn} images per condition, "
+    lines = [(f"## horizon TraceParams variations (Table 2 data, {sn} images per condition, "
              f"base seed {a.seed}; overrides of `TraceParams()`; "
-             f"{time.perf_counter() - t0:.0f} s; code: {prov})", "",
+             f"{time.perf_counter() - t0:.0f} s; code: {prov})"), "",
              pc.markdown_table(sagg, pc.LIGHTINGS, cond_label, smeth)]
     err = pc.errors_note(sagg, {})
     if err:
@@ -200,22 +200,22 @@ def main(argv=None) -> str:
     notes = [
         "# Table 2 reproduction: lane following (X-Y), synthetic analogue",
         "",
-        f"Command: `python benchmarks/paper_table2.py{' --quick' if a.quick else ''}"
+        (f"Command: `python benchmarks/paper_table2.py{' --quick' if a.quick else ''}"
         f"{'' if a.n is None else f' --n {a.n}'}` — {n} images per lighting condition, base "
         f"seed {a.seed}, wall time {wall:.0f} s with {a.processes} process(es); code: "
-        f"{prov}.",
+        f"{prov}."),
         "",
-        "Data: `horizon.synthetic.lane_image(240, 320, lighting=..., seed=i)` (dashed "
+        ("Data: `horizon.synthetic.lane_image(240, 320, lighting=..., seed=i)` (dashed "
         "lane line, perspective curvature; dim = tunnel lighting with shadows). The truth is "
         "the line's centre on every row from the horizon row to the bottom (dash gaps "
         "included). horizon and NLM + Otsu's start from `lane.seed` (a painted point ~5 rows "
         "above the bottom); FMM and ACM get both true end points (bottom row = FMM start x0, "
-        "horizon row = end), so their L is not compared (–), as in the paper.",
+        "horizon row = end), so their L is not compared (–), as in the paper."),
         "",
-        "Metrics (`horizon.metrics.curve_metrics`, mean over images): L (Eq. 21), D = mean "
+        ("Metrics (`horizon.metrics.curve_metrics`, mean over images): L (Eq. 21), D = mean "
         "|column error| in px over the rows traced (Eq. 22), V = mean |slope error| in px/row "
         "(Eq. 23), P1 = fraction of ALL true rows traced within 1 px. Best per column in "
-        "bold. s/sample = mean seconds per image.",
+        "bold. s/sample = mean seconds per image."),
         "",
         "## Measured",
         "",
@@ -228,15 +228,15 @@ def main(argv=None) -> str:
         notes.append(f"- **{m.label}**: {m.note or m.func.__name__}")
     for k, v in skipped.items():
         notes.append(f"- **{k}**: skipped — {v}")
-    notes += ["", "Not reproduced: the learned methods (UNet, FC-DenseNet, DeepLabv3 + "
-              "MobileNetv2) — they need training data and trained weights."]
+    notes += ["", ("Not reproduced: the learned methods (UNet, FC-DenseNet, DeepLabv3 + "
+              "MobileNetv2) — they need training data and trained weights.")]
     err = pc.errors_note(agg, labels)
     if err:
         notes += ["", "Errors:", "", err]
     notes += ["", "## Targets (issue 7)", "", targets_report(agg, keys, labels)]
-    notes += ["", "## The paper's Table 2 (for reference; numbers from the paper's text, real "
+    notes += ["", ("## The paper's Table 2 (for reference; numbers from the paper's text, real "
               "tunnel frames of the Jiqing Expressway dataset — not comparable with the "
-              "synthetic images sample by sample)", "", ref]
+              "synthetic images sample by sample)"), "", ref]
 
     if a.sweep:
         notes += ["", sweep_section(a, n, prov)]

@@ -26,10 +26,10 @@ import numpy as np
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
-import horizon  # noqa: E402
-from horizon import _kernels as K  # noqa: E402
-from horizon import reference as R  # noqa: E402
-from horizon.synthetic import seismic_section  # noqa: E402
+import horizon
+from horizon import _kernels as K
+from horizon import reference as R
+from horizon.synthetic import seismic_section
 
 
 def _timeit(fn, min_time=0.5):
@@ -57,9 +57,9 @@ def kernel_ratio():
         K.segment_loss_grad(data, 10, 1, dt, dt, 150.3, 0.0, coef, W, omega, False, ref, 1.0,
                             K.EVENT_PEAK, 0.5, 1.0, 0.1, 0.1, False, True, 0.0, 0.0, *bufs)
 
-    kw = dict(W=W, omega=omega, demean=False, ref=ref, anchor_w=1.0, event="peak",
-              event_w=0.5, amp=1.0, lam_reg=0.1, lam_cont=0.1, cont_abs=False, has_prev=True,
-              prev_d1=0.0, prev_d2=0.0)
+    kw = {"W": W, "omega": omega, "demean": False, "ref": ref, "anchor_w": 1.0, "event": "peak",
+              "event_w": 0.5, "amp": 1.0, "lam_reg": 0.1, "lam_cont": 0.1, "cont_abs": False, "has_prev": True,
+              "prev_d1": 0.0, "prev_d2": 0.0}
 
     def ref_value(c=coef):
         return R.segment_objective(data, 10, 1, dt, dt, 150.3, 0.0, c, **kw)
@@ -105,9 +105,9 @@ def trace_ratio():
     W, dt = p.half_window, p.segment_length
     y = seeds[0][1]
     ref = np.ones(2 * W + 1) / np.sqrt(2 * W + 1)
-    kw = dict(W=W, omega=p.spline_degree, demean=False, ref=ref, anchor_w=p.anchor_weight,
-              event="peak", event_w=p.event_weight, amp=1.0, lam_reg=p.lambda_reg,
-              lam_cont=0.0, cont_abs=False, has_prev=False, prev_d1=0.0, prev_d2=0.0)
+    kw = {"W": W, "omega": p.spline_degree, "demean": False, "ref": ref, "anchor_w": p.anchor_weight,
+              "event": "peak", "event_w": p.event_weight, "amp": 1.0, "lam_reg": p.lambda_reg,
+              "lam_cont": 0.0, "cont_abs": False, "has_prev": False, "prev_d1": 0.0, "prev_d2": 0.0}
     t1 = time.perf_counter()
     cols = 40
     for t_k in range(1000, 1000 + cols, dt):
@@ -115,8 +115,9 @@ def trace_ratio():
         for _ in range(9):  # the scan
             R.segment_objective(data, t_k, 1, dt, dt, y, 0.0, coef, **kw)
         for _ in range(4):  # Newton-like steps: gradient by differences
-            g = R.segment_gradient_fd(lambda c: R.segment_objective(data, t_k, 1, dt, dt, y, 0.0,
-                                                                    c, **kw), coef)
+            g = R.segment_gradient_fd(
+                lambda c, t_k=t_k, y=y: R.segment_objective(data, t_k, 1, dt, dt, y, 0.0, c, **kw),
+                coef)
             coef = coef - 0.1 * g
         y = y + float(np.sum(coef))
     t_ref = (time.perf_counter() - t1) / cols

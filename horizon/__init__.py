@@ -11,6 +11,8 @@ first use.
 from __future__ import annotations
 
 from importlib import import_module
+from importlib.metadata import PackageNotFoundError as _NotInstalled
+from importlib.metadata import version as _version
 from typing import TYPE_CHECKING, Any
 
 from .errors import (
@@ -24,33 +26,31 @@ from .errors import (
 from .params import TraceParams
 
 try:
-    from importlib.metadata import version as _version
-
     __version__ = _version("horizon")
-except Exception:  # pragma: no cover - not installed
+except _NotInstalled:  # pragma: no cover - running from a source tree
     __version__ = "0.1.0"
 
 __all__ = [
-    "TraceParams",
-    "trace_curve",
-    "trace_track",
-    "trace_surface",
-    "Curve",
-    "Track",
-    "Surface",
     "FLAG_JUMP",
     "FLAG_SUSPECT",
+    "Curve",
+    "DataError",
     "HorizonError",
     "HorizonIOError",
+    "HorizonWarning",
     "ParameterError",
     "SeedError",
-    "DataError",
-    "HorizonWarning",
+    "Surface",
+    "TraceParams",
+    "Track",
+    "__version__",
     "io",
-    "synthetic",
     "metrics",
     "reference",
-    "__version__",
+    "synthetic",
+    "trace_curve",
+    "trace_surface",
+    "trace_track",
 ]
 
 # public name -> module that defines it (imported on first access)

@@ -28,12 +28,12 @@ def weights(x, omega, w, dw):
     The taps are ``j0, j0+1, ..., j0+omega``; ``dw`` holds ``dB/dx``.
     """
     if omega == 0:
-        j0 = int(math.floor(x + 0.5))
+        j0 = math.floor(x + 0.5)
         w[0] = 1.0
         dw[0] = 0.0
         return j0
     if omega == 1:
-        j0 = int(math.floor(x))
+        j0 = math.floor(x)
         f = x - j0
         w[0] = 1.0 - f
         w[1] = f
@@ -41,7 +41,7 @@ def weights(x, omega, w, dw):
         dw[1] = 1.0
         return j0
     if omega == 2:
-        jc = int(math.floor(x + 0.5))
+        jc = math.floor(x + 0.5)
         f = x - jc
         a = 0.5 - f
         b = 0.5 + f
@@ -53,7 +53,7 @@ def weights(x, omega, w, dw):
         dw[2] = b
         return jc - 1
     # omega == 3
-    jf = int(math.floor(x))
+    jf = math.floor(x)
     f = x - jf
     g = 1.0 - f
     f2 = f * f

@@ -63,7 +63,7 @@ EPS_NORM = 1e-12
 def _weights4(x, omega):
     """First tap and four tap weights (zero-padded below degree 3) with derivatives."""
     if omega == 3:
-        jf = int(math.floor(x))
+        jf = math.floor(x)
         f = x - jf
         g = 1.0 - f
         f2 = f * f
@@ -71,17 +71,17 @@ def _weights4(x, omega):
                 (-3.0 * f2 * f + 3.0 * f2 + 3.0 * f + 1.0) / 6.0, f2 * f / 6.0,
                 -0.5 * g * g, 1.5 * f2 - 2.0 * f, -1.5 * f2 + f + 0.5, 0.5 * f2)
     if omega == 2:
-        jc = int(math.floor(x + 0.5))
+        jc = math.floor(x + 0.5)
         f = x - jc
         a = 0.5 - f
         b = 0.5 + f
         return (jc - 1, 0.5 * a * a, 0.75 - f * f, 0.5 * b * b, 0.0,
                 -a, -2.0 * f, b, 0.0)
     if omega == 1:
-        j0 = int(math.floor(x))
+        j0 = math.floor(x)
         f = x - j0
         return (j0, 1.0 - f, f, 0.0, 0.0, -1.0, 1.0, 0.0, 0.0)
-    j0 = int(math.floor(x + 0.5))
+    j0 = math.floor(x + 0.5)
     return (j0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
@@ -509,8 +509,7 @@ def optimize_segment(data, t0, direction, nlen, dt, y0, jump, coef,
                 v[n] = rho * v[n] + (1.0 - rho) * g * g
                 step = rate * g / (math.sqrt(v[n]) + eps)
             coef[n] -= step
-            if abs(step) > biggest:
-                biggest = abs(step)
+            biggest = max(biggest, abs(step))
         if biggest < tol:
             break
     # evaluate the final iterate, then settle on the returned one (fills V, sims, ys)
@@ -533,7 +532,7 @@ def _scan_slope(data, t, direction, nlen, dt, y, c_center, scan_range, scan_step
                 W, omega, demean, ref, anchor_w, event_code, event_w, amp, lam_reg, lam_cont,
                 cont_abs, has_prev, slope, curv, V, dV, ys, gy, grad, snb, san, wb, dwb):
     """Coarse scan of the first coefficient around ``c_center``; returns the best one."""
-    kmax = int(math.ceil(scan_range / scan_step))
+    kmax = math.ceil(scan_range / scan_step)
     best_l = np.inf
     best_c = c_center
     for kk in range(-kmax, kmax + 1):
@@ -553,7 +552,7 @@ def _scan_slope(data, t, direction, nlen, dt, y, c_center, scan_range, scan_step
 def _prime_window0(data, t, y, W, omega, demean, V, dV):
     """Fill V[0] with the (demeaned) window at the segment's fixed start point."""
     nw = 2 * W + 1
-    mv, md = _window(data, t, y, W, omega, V, dV, 0, False)
+    mv, _md = _window(data, t, y, W, omega, V, dV, 0, False)
     if demean:
         mv /= nw
         for k in range(nw):
@@ -563,12 +562,10 @@ def _prime_window0(data, t, y, W, omega, demean, V, dV):
 @jit
 def _window_valid(valid, t, y, W):
     n = valid.shape[1]
-    j0 = int(math.floor(y)) - W - 1
-    j1 = int(math.floor(y)) + W + 2
-    if j0 < 0:
-        j0 = 0
-    if j1 > n - 1:
-        j1 = n - 1
+    j0 = math.floor(y) - W - 1
+    j1 = math.floor(y) + W + 2
+    j0 = max(j0, 0)
+    j1 = min(j1, n - 1)
     for j in range(j0, j1 + 1):
         if valid[t, j] == 0:
             return False
@@ -644,10 +641,8 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
             stop = STOP_MAX_LENGTH
             break
         nlen = dt
-        if remaining < nlen:
-            nlen = remaining
-        if max_steps - n_pts < nlen:
-            nlen = max_steps - n_pts
+        nlen = min(nlen, remaining)
+        nlen = min(nlen, max_steps - n_pts)
 
         _prime_window0(data, t, y, W, omega, demean, V, dV)
         # warm start from the previous segment's end slope
@@ -918,8 +913,7 @@ def seed_window(row, y, W, omega, omega_amp, demean, ref):
     s = 0.0
     for k in range(nw):
         v, _ = interp(row, y + (k - W), omega_amp, wb, dwb)
-        if abs(v) > s:
-            s = abs(v)
+        s = max(s, abs(v))
     return s if s > 1e-9 else 1.0
 
 

@@ -263,8 +263,7 @@ def optimize_track_segment(stack, t0, direction, nlen, dt, y0, x0, cy, cx, W, om
                 cy[q] -= step
             else:
                 cx[q - ncoef] -= step
-            if abs(step) > biggest:
-                biggest = abs(step)
+            biggest = max(biggest, abs(step))
         if biggest < tol:
             break
     loss = track_loss_grad(stack, t0, direction, nlen, dt, y0, x0, cy, cx, W, omega,
@@ -285,10 +284,10 @@ def optimize_track_segment(stack, t0, direction, nlen, dt, y0, x0, cy, cx, W, om
 def _patch_valid(valid, t, y, x, W):
     H = valid.shape[1]
     Wd = valid.shape[2]
-    i0 = max(int(math.floor(y)) - W - 1, 0)
-    i1 = min(int(math.floor(y)) + W + 2, H - 1)
-    j0 = max(int(math.floor(x)) - W - 1, 0)
-    j1 = min(int(math.floor(x)) + W + 2, Wd - 1)
+    i0 = max(math.floor(y) - W - 1, 0)
+    i1 = min(math.floor(y) + W + 2, H - 1)
+    j0 = max(math.floor(x) - W - 1, 0)
+    j1 = min(math.floor(x) + W + 2, Wd - 1)
     for i in range(i0, i1 + 1):
         for j in range(j0, j1 + 1):
             if valid[t, i, j] == 0:
@@ -364,7 +363,7 @@ def march_track(stack, valid, seed_t, seed_y, seed_x, direction, max_steps, warm
         cy[0] = warm * vy * dt
         cx[0] = warm * vx * dt
         if scan:
-            kmax = int(math.ceil(scan_range / scan_step))
+            kmax = math.ceil(scan_range / scan_step)
             by = cy[0]
             bx = cx[0]
             best_l = np.inf

@@ -19,7 +19,7 @@ import traceback
 from pathlib import Path
 from typing import Any
 
-__all__ = ["main", "build_parser"]
+__all__ = ["build_parser", "main"]
 
 logger = logging.getLogger("horizon.cli")
 
@@ -546,7 +546,7 @@ def cmd_track(args) -> int:
             try:
                 with rasterio.open(path) as src:
                     count = src.count
-            except Exception:
+            except rasterio.errors.RasterioError:
                 count = 1  # let open_geotiff report the problem
             stack = io.open_geotiff(path, band=list(range(1, count + 1)))
         else:
@@ -720,7 +720,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         _error("interrupted")
         return 130
-    except Exception as exc:  # an unexpected failure: still one line unless --debug
+    except Exception as exc:  # noqa: BLE001 - an unexpected failure: one line unless --debug
         _fail(exc, debug, prefix=f"unexpected {type(exc).__name__}: ")
         return 1
 

@@ -72,8 +72,8 @@ def local_cluster(workers: int = 2, *, numba_threads: int = 1, **kwargs: Any):
            "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
     if os.environ.get("NUMBA_CACHE_DIR"):
         env["NUMBA_CACHE_DIR"] = os.environ["NUMBA_CACHE_DIR"]
-    opts: dict[str, Any] = dict(n_workers=int(workers), threads_per_worker=1, processes=True,
-                                dashboard_address=None, silence_logs=logging.ERROR, env=env)
+    opts: dict[str, Any] = {"n_workers": int(workers), "threads_per_worker": 1, "processes": True,
+                                "dashboard_address": None, "silence_logs": logging.ERROR, "env": env}
     opts.update(kwargs)
     return distributed.LocalCluster(**opts)
 

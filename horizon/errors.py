@@ -8,12 +8,12 @@ written against the builtins keeps working.
 from __future__ import annotations
 
 __all__ = [
+    "DataError",
     "HorizonError",
     "HorizonIOError",
+    "HorizonWarning",
     "ParameterError",
     "SeedError",
-    "DataError",
-    "HorizonWarning",
 ]
 
 

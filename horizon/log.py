@@ -53,7 +53,7 @@ import json
 import logging
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, Self
 
 import numpy as np
 
@@ -220,7 +220,7 @@ class Recorder:
         logger.debug("rerun recording to %s", self.path or url or "spawned viewer")
 
     # -- lifecycle -------------------------------------------------------------------
-    def __enter__(self) -> Recorder:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -421,16 +421,16 @@ class Recorder:
         lines = [("INFO", f"stop {d}: {r}") for d, r in curve.stop_reason.items()]
         for i in np.nonzero(curve.flags)[0]:
             kind = "jump" if curve.flags[i] & 1 else "suspect"
-            lines.append(("WARN", f"{kind} at {ax.along_dim}={a_c[i]:g}, "
+            lines.append(("WARN", (f"{kind} at {ax.along_dim}={a_c[i]:g}, "
                                   f"{ax.across_dim}={c_c[i]:g} (similarity "
-                                  f"{curve.similarity[i]:.3f})"))
+                                  f"{curve.similarity[i]:.3f})")))
         summary = "\n".join([
             f"# {root}",
             f"- points: {len(curve)}, segments: {curve.knots.size}",
             f"- stop: {json.dumps(curve.stop_reason)}",
             f"- along: `{ax.along_dim}`, across: `{ax.across_dim}`",
-            f"- `{px}`: pixel index units of the displayed image "
-            f"(x = {col_dim} index, y = {row_dim} index)",
+            (f"- `{px}`: pixel index units of the displayed image "
+            f"(x = {col_dim} index, y = {row_dim} index)"),
             f"- `{root}/coords`: x = {ax.along_dim}, y = {ax.across_dim} (data coordinates)",
             f"- mean similarity: {np.nanmean(curve.similarity) if len(curve) else np.nan:.3f}",
             "", "```json", curve.params.to_json(), "```",
@@ -668,7 +668,7 @@ class Recorder:
             try:
                 s = [float(v) for v in seed]
                 if len(s) >= 2:
-                    vals = (int(round(s[0])), int(round(s[1])))
+                    vals = (round(s[0]), round(s[1]))
             except (TypeError, ValueError):
                 vals = None
         if vals is None:
@@ -681,7 +681,7 @@ class Recorder:
                             vals = (int(np.argmin(np.abs(c0 - float(s[d0])))),
                                     int(np.argmin(np.abs(c1 - float(s[d1])))))
                         else:
-                            vals = (int(round(float(s[0]))), int(round(float(s[1]))))
+                            vals = (round(float(s[0])), round(float(s[1])))
                         break
                     except (TypeError, ValueError, KeyError, IndexError):
                         vals = None

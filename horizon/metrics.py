@@ -31,7 +31,7 @@ import numpy as np
 
 from horizon.errors import DataError
 
-__all__ = ["CurveMetrics", "curve_metrics", "track_metrics", "summarize"]
+__all__ = ["CurveMetrics", "curve_metrics", "summarize", "track_metrics"]
 
 
 @dataclass(frozen=True)

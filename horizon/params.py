@@ -242,41 +242,41 @@ class TraceParams:
         B-spline, no anchoring, no event attraction, no scan, no jumps, the last
         iterate kept. Use it to compare against the defaults.
         """
-        base = dict(
-            half_window=5,
-            segment_length=4,
-            degree=2,
-            spline_degree=2,
-            prefilter=False,
-            lambda_reg=0.1,
-            lambda_cont=0.1,
-            continuity="abs",
-            similarity="cosine",
-            anchor_weight=0.0,
-            anchor_rate=0.0,
-            event="none",
-            event_weight=0.0,
-            optimizer="rmsprop",
-            learning_rate=0.05,
-            schedule="constant",
-            iterations=50,
-            tolerance=0.0,
-            keep_best=False,
-            warm_start=False,
-            scan=False,
-            max_jump=0,
-            stop_threshold=0.8,
-            patience=1,
-        )
+        base = {
+            "half_window": 5,
+            "segment_length": 4,
+            "degree": 2,
+            "spline_degree": 2,
+            "prefilter": False,
+            "lambda_reg": 0.1,
+            "lambda_cont": 0.1,
+            "continuity": "abs",
+            "similarity": "cosine",
+            "anchor_weight": 0.0,
+            "anchor_rate": 0.0,
+            "event": "none",
+            "event_weight": 0.0,
+            "optimizer": "rmsprop",
+            "learning_rate": 0.05,
+            "schedule": "constant",
+            "iterations": 50,
+            "tolerance": 0.0,
+            "keep_best": False,
+            "warm_start": False,
+            "scan": False,
+            "max_jump": 0,
+            "stop_threshold": 0.8,
+            "patience": 1,
+        }
         base.update(overrides)
         return cls(**base)
 
     @classmethod
     def seismic(cls, event: Event = "auto", **overrides: Any) -> TraceParams:
         """Defaults for seismic sections: attraction to the event and fault jumps."""
-        base: dict[str, Any] = dict(event=event, event_weight=0.5 if event != "none" else 0.0,
-                                    max_jump=16, similarity="cosine", stop_threshold=0.9,
-                                    patience=3)
+        base: dict[str, Any] = {"event": event, "event_weight": 0.5 if event != "none" else 0.0,
+                                    "max_jump": 16, "similarity": "cosine", "stop_threshold": 0.9,
+                                    "patience": 3}
         # measured on benchmarks/accuracy_sections.py: attraction to the seed's event
         # plus fault jumps take P1 across a 10-sample fault from ~0.70 to ~0.95; the more
         # patient stop keeps coverage >= 0.95 at noise 0.5 of peak amplitude
@@ -288,33 +288,33 @@ class TraceParams:
         """Thin bright (``event="peak"``) or dark (``"trough"``) lines in rasters: lane
         markings, roads, rivers. Long segments carry the curve across dash gaps and
         shadows; plain cosine measured better than Pearson on textured backgrounds."""
-        base: dict[str, Any] = dict(
-            segment_length=24, half_window=9, similarity="cosine", event=event, smoothing="auto",
-            event_weight=1.0, stop_threshold=1.2, patience=3, scan_range=0.5,
-        )
+        base: dict[str, Any] = {
+            "segment_length": 24, "half_window": 9, "similarity": "cosine", "event": event, "smoothing": "auto",
+            "event_weight": 1.0, "stop_threshold": 1.2, "patience": 3, "scan_range": 0.5,
+        }
         base.update(overrides)
         return cls(**base)
 
     @classmethod
     def for_tracks(cls, **overrides: Any) -> TraceParams:
         """Defaults for X-Y-T particle tracks (one frame per segment, linear steps)."""
-        base: dict[str, Any] = dict(
-            half_window=4,
-            segment_length=1,
-            degree=1,
-            lambda_reg=0.0,
-            lambda_cont=0.0,
-            event="peak",
-            event_weight=0.5,
-            similarity="cosine",
-            warm_start=False,
-            scan_range=4.0,
-            scan_step=1.0,
+        base: dict[str, Any] = {
+            "half_window": 4,
+            "segment_length": 1,
+            "degree": 1,
+            "lambda_reg": 0.0,
+            "lambda_cont": 0.0,
+            "event": "peak",
+            "event_weight": 0.5,
+            "similarity": "cosine",
+            "warm_start": False,
+            "scan_range": 4.0,
+            "scan_step": 1.0,
             # measured on benchmarks/paper_table1.py-like stacks: D 0.83 -> 0.62 px at
             # noise 0.55 and 0.13 -> 0.10 px at noise 0.1
-            smoothing=1.0,
-            anchor_rate=0.1,
-        )
+            "smoothing": 1.0,
+            "anchor_rate": 0.1,
+        }
         base.update(overrides)
         return cls(**base)
 

@@ -66,13 +66,12 @@ import re
 import shutil
 import sys
 import time
+import tomllib
 import uuid
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
-
-import tomllib
 
 from .errors import HorizonError, HorizonIOError, ParameterError, SeedError
 from .params import TraceParams

@@ -12,11 +12,11 @@ import numpy as np
 __all__ = [
     "bspline",
     "bspline_derivative",
-    "interp_row",
     "interp_patch",
-    "segment_objective",
-    "segment_gradient_fd",
+    "interp_row",
     "patch_objective",
+    "segment_gradient_fd",
+    "segment_objective",
 ]
 
 

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Curve", "Track", "FLAG_JUMP", "FLAG_SUSPECT", "FLAG_BRIDGED"]
+__all__ = ["FLAG_BRIDGED", "FLAG_JUMP", "FLAG_SUSPECT", "Curve", "Track"]
 
 #: Point flag: the tracer inserted a discontinuity (a fault jump) before this point.
 FLAG_JUMP = 1

@@ -40,6 +40,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from . import _kernels as _K
 from . import _names
 from .errors import DataError, ParameterError, SeedError
 from .params import TraceParams
@@ -53,15 +54,14 @@ from .trace import (
     _snap_event,
     _warn_omega0,
 )
-from . import _kernels as _K
 
 __all__ = [
-    "trace_surface",
-    "Surface",
-    "FLAG_JUMP",
-    "FLAG_SUSPECT",
     "FLAG_DISAGREE",
     "FLAG_FILLED",
+    "FLAG_JUMP",
+    "FLAG_SUSPECT",
+    "Surface",
+    "trace_surface",
 ]
 
 #: The tracer inserted a discontinuity (fault jump) just before this point.
@@ -239,7 +239,7 @@ def _json_safe(value: Any) -> Any:
 
 
 def _provenance(s: Surface, g: dict, seed_coord: dict) -> dict:
-    items = dict(function="horizon.trace_surface", event=s.event)
+    items = {"function": "horizon.trace_surface", "event": s.event}
     if g.get("source"):
         items["source"] = str(g["source"])
     try:
@@ -381,7 +381,7 @@ def _seed_index(seed, shape, g, is_da: bool) -> tuple[int, int, float]:
             if v != int(v):
                 raise SeedError(f"seed {name}={v:g} must be a whole trace index")
         idx = vals
-    i0, j0 = int(round(idx[0])), int(round(idx[1]))
+    i0, j0 = round(idx[0]), round(idx[1])
     s0 = min(max(float(idx[2]), 0.0), shape[2] - 1.0)
     return i0, j0, s0
 
@@ -419,7 +419,7 @@ def _roi_mask(roi, shape2, g) -> np.ndarray | None:
                              "a mapping {'iline': (a, b), 'xline': (c, d)} or a polygon of "
                              "(iline, xline) vertices") from None
     if arr.ndim == 1 and arr.size == 4:
-        il0, il1, xl0, xl1 = (int(round(v)) for v in arr)
+        il0, il1, xl0, xl1 = (round(v) for v in arr)
         m = np.zeros((ni, nx), bool)
         m[max(min(il0, il1), 0): max(il0, il1) + 1, max(min(xl0, xl1), 0): max(xl0, xl1) + 1] = True
         return m
@@ -479,19 +479,19 @@ def dominant_period(data: np.ndarray, valid_tr: np.ndarray, i0: int, j0: int,
         ``n_fft / k_peak`` with a parabolic refinement of the spectral peak; clipped to
         [2, window length].
     """
-    ni, nx, ns = data.shape
+    _ni, _nx, ns = data.shape
     sl = (slice(max(i0 - radius, 0), i0 + radius + 1), slice(max(j0 - radius, 0), j0 + radius + 1))
     tr = data[sl][valid_tr[sl]]
     if tr.size == 0:
         tr = data[i0, j0][None]
     if s0 is not None and ns > 2 * half_length + 1:
-        a = int(round(s0)) - half_length
+        a = round(s0) - half_length
         a = min(max(a, 0), ns - 2 * half_length - 1)
         tr = tr[:, a: a + 2 * half_length + 1]
     n = tr.shape[1]
     tr = tr - tr.mean(axis=1, keepdims=True)
     tr = tr * np.hanning(n)[None]
-    nfft = max(512, 1 << int(math.ceil(math.log2(8 * n))))
+    nfft = max(512, 1 << math.ceil(math.log2(8 * n)))
     spec = np.abs(np.fft.rfft(tr, n=nfft, axis=1)).mean(axis=0)
     spec[0] = 0.0
     k = int(np.argmax(spec))
@@ -528,7 +528,7 @@ def _trace_line(ctx: _Ctx, sec: np.ndarray, val: np.ndarray, t0: int, y0: float,
     pos = np.full(n, np.nan)
     qual = np.full(n, np.nan)
     flg = np.zeros(n, np.uint8)
-    if not val[t0, int(round(y0))]:
+    if not val[t0, round(y0)]:
         return pos, qual, flg
     row = sec[t0]
     if snap:
@@ -613,7 +613,7 @@ def _trace_order(ctx, data, valid, i0, j0, s0, axis: int, workers: int, progress
             q[t, j0] = bq[t]
             f[t, :] = ff
             f[t, j0] |= bf[t]
-    return z, q, f, int(len(ts))
+    return z, q, f, len(ts)
 
 
 # ----------------------------------------------------------------------------------
@@ -658,7 +658,7 @@ def _confidence(q, f, agreement):
 
 def _fill_holes(ctx, data, valid, allowed, z, q, f, conf, workers, rounds):
     """Trace again from traced points next to holes, along inlines then crosslines."""
-    ni, nx = z.shape
+    _ni, _nx = z.shape
     added = 0
     for _ in range(rounds):
         n_round = 0
@@ -687,7 +687,7 @@ def _fill_holes(ctx, data, valid, allowed, z, q, f, conf, workers, rounds):
                 t = int(np.argmax(cc))
                 seeds.append((int(ln), t))
 
-            def job(item):
+            def job(item, axis=axis):
                 ln, t = item
                 if axis == 0:
                     return _trace_line(ctx, data[ln], valid[ln], t, float(z[ln, t]), snap=False)
@@ -901,14 +901,14 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
         raise SeedError(f"seed {where} is outside the region of interest")
     if not allowed[i0, j0]:
         raise SeedError(f"seed {where} is on a masked trace; pick a seed on unmasked data")
-    k0 = int(round(s0))
+    k0 = round(s0)
     lo, hi = max(k0 - p.half_window, 0), min(k0 + p.half_window + 1, ns)
     if valid is not None and not valid[i0, j0, lo:hi].all():
         raise SeedError(f"seed {where} is on (or within half_window={p.half_window} samples "
                         "of) NaN or masked samples; pick a seed on valid data")
 
     # normalise once (O(1) values keep the kernel's epsilon and event scale meaningful)
-    step = max(1, int(round((ni * nx * ns / 2_000_000) ** 0.5)))
+    step = max(1, round((ni * nx * ns / 2_000_000) ** 0.5))
     if valid is None:
         sub = arr[::step, ::step][allowed[::step, ::step]]
         if sub.size < 16:
@@ -938,7 +938,7 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
 
     W = p.half_window
     if p.event == "auto":  # the polarity of the seed sample decides
-        kk = min(max(int(round(s0)), 0), ns - 1)
+        kk = min(max(round(s0), 0), ns - 1)
         p = p.replace(event="peak" if data[i0, j0, kk] >= 0 else "trough")
     s0 = _snap_event(data[i0, j0], s0, p)
     blk = (slice(max(i0 - 2, 0), i0 + 3), slice(max(j0 - 2, 0), j0 + 3),
@@ -1010,25 +1010,25 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     backbone &= np.isfinite(z)
     n_pts = int(np.isfinite(z).sum())
     seconds = time.perf_counter() - t_start
-    info = dict(
-        seconds=seconds,
-        seconds_prepare=t_prep - t_start,
-        seconds_trace=t_trace - t_prep,
-        seconds_fill=t_fill - t_trace,
-        points=n_pts,
-        points_per_second=n_pts / max(seconds, 1e-9),
-        workers=workers,
-        order=order,
-        ribs=n_ribs,
-        compared_points=n_both,
-        disagreeing_points=n_dis,
-        filled_points=n_filled,
-        lateral_step_points=n_steps,
-        similarity_measure="pearson" if demean else "cosine",
-        data_scale=spread,
-        shape=[ni, nx, ns],
-        orders={k: v[0] for k, v in orders.items()},
-    )
+    info = {
+        "seconds": seconds,
+        "seconds_prepare": t_prep - t_start,
+        "seconds_trace": t_trace - t_prep,
+        "seconds_fill": t_fill - t_trace,
+        "points": n_pts,
+        "points_per_second": n_pts / max(seconds, 1e-9),
+        "workers": workers,
+        "order": order,
+        "ribs": n_ribs,
+        "compared_points": n_both,
+        "disagreeing_points": n_dis,
+        "filled_points": n_filled,
+        "lateral_step_points": n_steps,
+        "similarity_measure": "pearson" if demean else "cosine",
+        "data_scale": spread,
+        "shape": [ni, nx, ns],
+        "orders": {k: v[0] for k, v in orders.items()},
+    }
     surf = Surface(
         sample_index=z, similarity=q, confidence=conf, flags=f, amplitude=amplitude,
         dip_iline=dip_il, dip_xline=dip_xl, period=period, seed_index=(i0, j0, s0),

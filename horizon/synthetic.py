@@ -27,23 +27,22 @@ Only numpy is imported at module import; scipy and xarray are imported lazily.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 
 from horizon.errors import ParameterError
 
 __all__ = [
-    "ricker",
-    "period_samples",
-    "SyntheticSection",
-    "SyntheticVolume",
     "SyntheticLane",
+    "SyntheticSection",
     "SyntheticTrack",
-    "seismic_section",
-    "seismic_volume",
+    "SyntheticVolume",
     "lane_image",
     "particle_stack",
+    "period_samples",
+    "ricker",
+    "seismic_section",
+    "seismic_volume",
 ]
 
 #: Minimum distance of every reflector from the first and last sample, in samples.
@@ -235,7 +234,7 @@ class SyntheticSection:
     peak_amplitude: float
     noise_sigma: float
     period_samples: float
-    fault_trace: Optional[int]
+    fault_trace: int | None
     fault_throw: float
     dt_ms: float
     frequency: float
@@ -310,7 +309,7 @@ def seismic_section(
     dip: float = 0.15,
     amplitude_fold: float = 8.0,
     fault_throw: float = 0.0,
-    fault_trace: Optional[int] = None,
+    fault_trace: int | None = None,
     noise: float = 0.0,
     frequency: float = 25.0,
     dt_ms: float = 4.0,
@@ -442,7 +441,7 @@ class SyntheticVolume:
     peak_amplitude: float
     noise_sigma: float
     period_samples: float
-    fault_iline: Optional[int]
+    fault_iline: int | None
     fault_throw: float
     dt_ms: float
     frequency: float
@@ -545,7 +544,7 @@ def seismic_volume(
     dip: float = 0.1,
     amplitude_fold: float = 8.0,
     fault_throw: float = 0.0,
-    fault_iline: Optional[int] = None,
+    fault_iline: int | None = None,
     noise: float = 0.0,
     frequency: float = 25.0,
     dt_ms: float = 4.0,
@@ -702,7 +701,7 @@ def lane_image(
     lighting: str = "bright",
     curvature: float = 0.12,
     dashed: bool = True,
-    noise: Optional[float] = None,
+    noise: float | None = None,
     seed=0,
 ) -> SyntheticLane:
     """Synthetic road-camera image with one painted lane line and its true centre line.
@@ -749,7 +748,7 @@ def lane_image(
     rng = _rng(seed)
 
     # ---- geometry
-    h0 = int(round(height * rng.uniform(0.32, 0.40)))
+    h0 = round(height * rng.uniform(0.32, 0.40))
     rows = np.arange(h0, height)
     u = (rows - h0) / (height - 1 - h0)
     x_b = width * rng.uniform(0.3, 0.7)

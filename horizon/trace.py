@@ -153,13 +153,13 @@ def _as_float_array(values: Any, what: str) -> np.ndarray:
 def _kernel_args(p: TraceParams) -> dict[str, Any]:
     from . import _kernels as K
 
-    return dict(
-        optimizer={"adam": K.OPT_ADAM, "rmsprop": K.OPT_RMSPROP,
+    return {
+        "optimizer": {"adam": K.OPT_ADAM, "rmsprop": K.OPT_RMSPROP,
                    "newton": K.OPT_NEWTON}[p.optimizer],
-        schedule={"constant": K.SCHED_CONSTANT, "exponential": K.SCHED_EXPONENTIAL,
+        "schedule": {"constant": K.SCHED_CONSTANT, "exponential": K.SCHED_EXPONENTIAL,
                   "cosine": K.SCHED_COSINE}[p.schedule],
-        event_code=_EVENT_CODES[p.event],
-    )
+        "event_code": _EVENT_CODES[p.event],
+    }
 
 
 def _warn_omega0(p: TraceParams) -> None:
@@ -300,11 +300,11 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     # kernels see (along, across)
     data = arr if ax == 0 else arr.T
     valid = valid if ax == 0 else valid.T
-    t_seed = int(round(seed_idx[ax]))
+    t_seed = round(seed_idx[ax])
     y_seed = float(seed_idx[1 - ax])
     n_along, n_across = data.shape
     y_seed = min(max(y_seed, 0.0), n_across - 1.0)
-    j_seed = int(round(y_seed))
+    j_seed = round(y_seed)
     if not valid[t_seed, j_seed]:
         raise SeedError(
             f"seed ({seed_idx[0]:g}, {seed_idx[1]:g}) lies on masked or NaN data; "
@@ -451,13 +451,13 @@ def _run_march(K, data, valid, t_seed, y_seed, direction, steps, init_slope, ref
     N = p.degree
     npts = steps + 1
     nseg = max(steps, 1)
-    out = dict(
-        pos=np.full(npts, np.nan), sim_nb=np.ones(npts), sim_an=np.ones(npts),
-        flags=np.zeros(npts, np.uint8),
-        seg_start=np.zeros(nseg, np.int64), seg_len=np.zeros(nseg, np.int64),
-        seg_y0=np.zeros(nseg), seg_jump=np.zeros(nseg, np.bool_), seg_coef=np.zeros((nseg, N)),
-        seg_loss=np.zeros(nseg), seg_iter=np.zeros(nseg, np.int64),
-    )
+    out = {
+        "pos": np.full(npts, np.nan), "sim_nb": np.ones(npts), "sim_an": np.ones(npts),
+        "flags": np.zeros(npts, np.uint8),
+        "seg_start": np.zeros(nseg, np.int64), "seg_len": np.zeros(nseg, np.int64),
+        "seg_y0": np.zeros(nseg), "seg_jump": np.zeros(nseg, np.bool_), "seg_coef": np.zeros((nseg, N)),
+        "seg_loss": np.zeros(nseg), "seg_iter": np.zeros(nseg, np.int64),
+    }
     if p.record:
         n_snap = (p.iterations + p.record_every - 1) // p.record_every
         hist_loss = np.full((nseg, p.iterations), np.nan)

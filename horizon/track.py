@@ -17,8 +17,8 @@ from .trace import (
     _choose_demean,
     _is_dataarray,
     _kernel_args,
-    _seed_from_mapping,
     _robust_spread,
+    _seed_from_mapping,
     _seed_from_sequence,
     _smooth,
     _smoothing_sigma,
@@ -84,17 +84,17 @@ def trace_track(stack, seed, *, params: TraceParams | None = None, mask=None,
     if arr.size == 0 or min(arr.shape[1:]) < 2 or arr.shape[0] < 1:
         raise DataError(f"stack of shape {arr.shape} is too small to track")
     valid = _valid_mask(arr, mask, "stack")
-    t_seed = int(round(sidx[0]))
+    t_seed = round(sidx[0])
     T, H, Wd = arr.shape
     y_seed = float(min(max(sidx[1], 0.0), H - 1.0))
     x_seed = float(min(max(sidx[2], 0.0), Wd - 1.0))
-    if not valid[t_seed, int(round(y_seed)), int(round(x_seed))]:
+    if not valid[t_seed, round(y_seed), round(x_seed)]:
         raise SeedError(f"seed ({sidx[0]:g}, {sidx[1]:g}, {sidx[2]:g}) lies on masked or NaN "
                         "data; pick a seed on valid pixels")
     smooth = 0.0
     if p.smoothing == "auto":
-        smooth = _smoothing_sigma(arr[t_seed], valid[t_seed], int(round(y_seed)),
-                                  int(round(x_seed)), p)
+        smooth = _smoothing_sigma(arr[t_seed], valid[t_seed], round(y_seed),
+                                  round(x_seed), p)
     elif p.smoothing > 0:
         smooth = float(p.smoothing)
     if smooth > 0:
@@ -112,7 +112,7 @@ def trace_track(stack, seed, *, params: TraceParams | None = None, mask=None,
             [spline_filter(f, order=p.spline_degree, mode="mirror") for f in data]))
 
     W = p.half_window
-    iy, ix = int(round(y_seed)), int(round(x_seed))
+    iy, ix = round(y_seed), round(x_seed)
     patch = np.where(valid[t_seed, max(0, iy - 3 * W): iy + 3 * W + 1,
                            max(0, ix - 3 * W): ix + 3 * W + 1],
                      data[t_seed, max(0, iy - 3 * W): iy + 3 * W + 1,
@@ -145,12 +145,12 @@ def trace_track(stack, seed, *, params: TraceParams | None = None, mask=None,
     runs = {}
     for name, d, steps in order:
         npts, nseg = steps + 1, max(steps, 1)
-        r = dict(pos_y=np.full(npts, np.nan), pos_x=np.full(npts, np.nan),
-                 sim_nb=np.ones(npts), sim_an=np.ones(npts), flags=np.zeros(npts, np.uint8),
-                 seg_start=np.zeros(nseg, np.int64), seg_len=np.zeros(nseg, np.int64),
-                 seg_y0=np.zeros(nseg), seg_x0=np.zeros(nseg), seg_cy=np.zeros((nseg, N)),
-                 seg_cx=np.zeros((nseg, N)), seg_loss=np.zeros(nseg),
-                 seg_iter=np.zeros(nseg, np.int64))
+        r = {"pos_y": np.full(npts, np.nan), "pos_x": np.full(npts, np.nan),
+                 "sim_nb": np.ones(npts), "sim_an": np.ones(npts), "flags": np.zeros(npts, np.uint8),
+                 "seg_start": np.zeros(nseg, np.int64), "seg_len": np.zeros(nseg, np.int64),
+                 "seg_y0": np.zeros(nseg), "seg_x0": np.zeros(nseg), "seg_cy": np.zeros((nseg, N)),
+                 "seg_cx": np.zeros((nseg, N)), "seg_loss": np.zeros(nseg),
+                 "seg_iter": np.zeros(nseg, np.int64)}
         if p.record:
             n_snap = (p.iterations + p.record_every - 1) // p.record_every
             hl = np.full((nseg, p.iterations), np.nan)

@@ -61,7 +61,7 @@ def write_segy(volume, path, *, iline0: int = ILINE0, xline0: int = XLINE0) -> P
     spec.samples = np.arange(ns) * volume.dt_ms
     spec.ilines = iline0 + np.arange(ni)
     spec.xlines = xline0 + np.arange(nx)
-    interval = int(round(volume.dt_ms * 1000))
+    interval = round(volume.dt_ms * 1000)
     tmp = path.with_name(f".{path.name}.tmp")
     with segyio.create(str(tmp), spec) as f:
         f.text[0] = segyio.tools.create_text_header({
@@ -80,8 +80,8 @@ def write_segy(volume, path, *, iline0: int = ILINE0, xline0: int = XLINE0) -> P
                     segyio.TraceField.INLINE_3D: int(iline0 + i),
                     segyio.TraceField.CROSSLINE_3D: int(xline0 + j),
                     segyio.TraceField.CDP: k + 1,
-                    segyio.TraceField.CDP_X: int(round(cx[i, j] * 100)),
-                    segyio.TraceField.CDP_Y: int(round(cy[i, j] * 100)),
+                    segyio.TraceField.CDP_X: round(cx[i, j] * 100),
+                    segyio.TraceField.CDP_Y: round(cy[i, j] * 100),
                     segyio.TraceField.SourceGroupScalar: COORD_SCALAR,
                     segyio.TraceField.TRACE_SAMPLE_INTERVAL: interval,
                     segyio.TraceField.TRACE_SAMPLE_COUNT: ns,
@@ -98,15 +98,15 @@ def seismic_seeds(volume, *, iline0: int = ILINE0, xline0: int = XLINE0) -> list
     i, j = ni // 2, nx // 2
     out = []
     for r, name in ((0, "upper"), (1, "middle")):
-        out.append(dict(name=name, kind="surface", iline=iline0 + i, xline=xline0 + j,
-                        twt=round(float(volume.horizons[r, i, j]) * volume.dt_ms, 1)))
+        out.append({"name": name, "kind": "surface", "iline": iline0 + i, "xline": xline0 + j,
+                        "twt": round(float(volume.horizons[r, i, j]) * volume.dt_ms, 1)})
     i2, j2 = ni // 3, (2 * nx) // 3
-    out.append(dict(name="middle_il", kind="curve", section="inline", iline=iline0 + i2,
-                    xline=xline0 + j2,
-                    twt=round(float(volume.horizons[1, i2, j2]) * volume.dt_ms, 1)))
-    out.append(dict(name="lower_xl", kind="curve", section="xline", iline=iline0 + i2,
-                    xline=xline0 + j2,
-                    twt=round(float(volume.horizons[2, i2, j2]) * volume.dt_ms, 1)))
+    out.append({"name": "middle_il", "kind": "curve", "section": "inline", "iline": iline0 + i2,
+                    "xline": xline0 + j2,
+                    "twt": round(float(volume.horizons[1, i2, j2]) * volume.dt_ms, 1)})
+    out.append({"name": "lower_xl", "kind": "curve", "section": "xline", "iline": iline0 + i2,
+                    "xline": xline0 + j2,
+                    "twt": round(float(volume.horizons[2, i2, j2]) * volume.dt_ms, 1)})
     return out
 
 
@@ -156,7 +156,7 @@ def river_seed(rows, col: int | None = None) -> dict:
     """A raster seed on the river, in map coordinates."""
     col = len(rows) // 2 if col is None else col
     x, y = pixel_to_map(round(float(rows[col])), col)
-    return dict(name="river", kind="curve", x=x, y=y)
+    return {"name": "river", "kind": "curve", "x": x, "y": y}
 
 
 def write_seeds_csv(seeds: list[dict], path) -> Path:

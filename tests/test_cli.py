@@ -50,8 +50,8 @@ def files(tmp_path_factory, vol):
         for i in range(ni):
             for j in range(nx):
                 f.header[k] = {segyio.su.iline: IL0 + i, segyio.su.xline: XL0 + j,
-                               segyio.su.cdpx: int(round(cx[i, j] * 100)),
-                               segyio.su.cdpy: int(round(cy[i, j] * 100)),
+                               segyio.su.cdpx: round(cx[i, j] * 100),
+                               segyio.su.cdpy: round(cy[i, j] * 100),
                                segyio.su.scalco: -100, segyio.su.dt: int(DT * 1000),
                                segyio.su.ns: ns}
                 f.trace[k] = vol.data[i, j].astype(np.float32)
@@ -76,8 +76,8 @@ def files(tmp_path_factory, vol):
     toml.write_text("[params]\nhalf_window = 6\nlambda_reg = 0.05\n")
     bad_toml = d / "bad.toml"
     bad_toml.write_text("[params]\nhalf_window = \n")
-    return dict(dir=d, sgy=sgy, tif=tif, npy=npy, random=rnd, toml=toml, bad_toml=bad_toml,
-                lane=lane, ps=ps)
+    return {"dir": d, "sgy": sgy, "tif": tif, "npy": npy, "random": rnd, "toml": toml, "bad_toml": bad_toml,
+                "lane": lane, "ps": ps}
 
 
 def twt_of(vol, r, i, j):
@@ -298,19 +298,19 @@ def test_demo_small(tmp_path, capsys):
 # --------------------------------------------------------------------------- subprocess
 def test_python_m_horizon(files, tmp_path):
     res = subprocess.run([sys.executable, "-m", "horizon", "--help"], capture_output=True,
-                         text=True, timeout=120)
+                         text=True, timeout=120, check=False)
     assert res.returncode == 0 and "examples:" in res.stdout
     res = subprocess.run([sys.executable, "-m", "horizon", "info", str(files["random"])],
-                         capture_output=True, text=True, timeout=120)
+                         capture_output=True, text=True, timeout=120, check=False)
     assert res.returncode == 1
     one_error_line(res.stderr)
     assert "Traceback" not in res.stderr
     res = subprocess.run([sys.executable, "-m", "horizon", "trace", "--bogus"],
-                         capture_output=True, text=True, timeout=120)
+                         capture_output=True, text=True, timeout=120, check=False)
     assert res.returncode == 2
     one_error_line(res.stderr)
     res = subprocess.run([sys.executable, "-m", "horizon", "info", str(files["sgy"])],
-                         capture_output=True, text=True, timeout=120)
+                         capture_output=True, text=True, timeout=120, check=False)
     assert res.returncode == 0 and "xline" in res.stdout
 
 

@@ -12,9 +12,9 @@ EVENTS = {"none": K.EVENT_NONE, "peak": K.EVENT_PEAK, "trough": K.EVENT_TROUGH, 
 
 def _buffers(dt, W, N):
     nw = 2 * W + 1
-    return dict(V=np.zeros((dt + 1, nw)), dV=np.zeros((dt + 1, nw)), ys=np.zeros(dt + 1),
-                gy=np.zeros(dt + 1), grad=np.zeros(N), snb=np.zeros(dt + 1),
-                san=np.zeros(dt + 1), wb=np.zeros(4), dwb=np.zeros(4))
+    return {"V": np.zeros((dt + 1, nw)), "dV": np.zeros((dt + 1, nw)), "ys": np.zeros(dt + 1),
+                "gy": np.zeros(dt + 1), "grad": np.zeros(N), "snb": np.zeros(dt + 1),
+                "san": np.zeros(dt + 1), "wb": np.zeros(4), "dwb": np.zeros(4)}
 
 
 def _kernel(data, coef, cfg, b):
@@ -37,10 +37,10 @@ def _reference(data, coef, cfg):
 
 def _config(rng, omega, **kw):
     W = kw.pop("W", 4)
-    cfg = dict(t0=10, direction=1, nlen=4, dt=4, y0=20.0 + rng.uniform(0.05, 0.95), jump=0.0,
-               W=W, omega=omega, demean=False, ref=rng.standard_normal(2 * W + 1),
-               anchor_w=0.0, event="none", event_w=0.0, amp=1.3, lam_reg=0.0, lam_cont=0.0,
-               cont_abs=False, has_prev=False, prev_d1=0.1, prev_d2=-0.05)
+    cfg = {"t0": 10, "direction": 1, "nlen": 4, "dt": 4, "y0": 20.0 + rng.uniform(0.05, 0.95), "jump": 0.0,
+               "W": W, "omega": omega, "demean": False, "ref": rng.standard_normal(2 * W + 1),
+               "anchor_w": 0.0, "event": "none", "event_w": 0.0, "amp": 1.3, "lam_reg": 0.0, "lam_cont": 0.0,
+               "cont_abs": False, "has_prev": False, "prev_d1": 0.1, "prev_d2": -0.05}
     cfg.update(kw)
     return cfg
 
@@ -175,9 +175,9 @@ def test_track_kernel_equals_reference_and_fd(omega, terms):
     rng = np.random.default_rng(20 + omega)
     stack = rng.standard_normal((12, 24, 26))
     W = 2
-    cfg = dict(t0=2, direction=1, nlen=2, dt=2, y0=11.4, x0=12.7, W=W, omega=omega,
-               demean=False, ref=rng.standard_normal((2 * W + 1) ** 2), anchor_w=0.0,
-               event="none", event_w=0.0, amp=1.1, lam_reg=0.0)
+    cfg = {"t0": 2, "direction": 1, "nlen": 2, "dt": 2, "y0": 11.4, "x0": 12.7, "W": W, "omega": omega,
+               "demean": False, "ref": rng.standard_normal((2 * W + 1) ** 2), "anchor_w": 0.0,
+               "event": "none", "event_w": 0.0, "amp": 1.1, "lam_reg": 0.0}
     cfg.update(terms)
     cy, cx = rng.normal(0, 0.8, 2), rng.normal(0, 0.8, 2)
     loss, gy, gx = _track_call(stack, cy, cx, cfg)

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 
 rr = pytest.importorskip("rerun")
-from rerun.chunk import RrdReader  # noqa: E402
+from rerun.chunk import RrdReader
 
-import horizon  # noqa: E402
-from horizon import synthetic  # noqa: E402
-from horizon.log import Recorder, colormap  # noqa: E402
+import horizon
+from horizon import synthetic
+from horizon.log import Recorder, colormap
 
 
 @pytest.fixture(autouse=True)
@@ -68,7 +68,7 @@ def test_import_horizon_does_not_import_rerun():
             "print('ok')\n")
     # generous timeout: a cold numba cache compiles the kernels in the child
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=900)
+                         timeout=900, check=False)
     assert res.returncode == 0, res.stderr
     assert "ok" in res.stdout
 
@@ -79,7 +79,7 @@ def test_needs_a_destination():
 
 
 def test_curve_recording(tmp_path, section, curve):
-    sec, da = section
+    _sec, da = section
     path = tmp_path / "c.rrd"
     with Recorder(path, recording_id="test-curve") as rec:
         root = rec.log_curve(da, curve)
@@ -125,7 +125,7 @@ def test_curve_recording(tmp_path, section, curve):
 
 
 def test_candidates_match_history(tmp_path, section, curve):
-    sec, da = section
+    _sec, da = section
     path = tmp_path / "c.rrd"
     with Recorder(path) as rec:
         rec.log_curve(da, curve)
@@ -141,7 +141,7 @@ def test_candidates_match_history(tmp_path, section, curve):
 
 
 def test_flagged_points(tmp_path, section, curve):
-    sec, da = section
+    _sec, da = section
     # the section has a fault at trace 62: the tracer inserts a jump there and flags it
     assert np.any(curve.flags), "the fault should have produced a flagged point"
     path = tmp_path / "c.rrd"
@@ -281,7 +281,7 @@ def test_surface_from_the_tracer(tmp_path):
 
 
 def test_closed_recorder_refuses(tmp_path, section, curve):
-    sec, da = section
+    _sec, da = section
     rec = Recorder(tmp_path / "x.rrd")
     rec.close()
     rec.close()  # idempotent

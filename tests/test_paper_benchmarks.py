@@ -12,8 +12,8 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 if ROOT not in sys.path:
     sys.path.insert(0, ROOT)
 
-from benchmarks import paper_common as pc  # noqa: E402
-from benchmarks import paper_table1, paper_table2  # noqa: E402
+from benchmarks import paper_common as pc
+from benchmarks import paper_table1, paper_table2
 
 pytest.importorskip("skimage")
 pytest.importorskip("skfmm")

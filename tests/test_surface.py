@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -14,7 +16,7 @@ N, NS = 30, 120
 
 
 def _vol(**kw):
-    base = dict(n_reflectors=3, seed=1)
+    base = {"n_reflectors": 3, "seed": 1}
     base.update(kw)
     return seismic_volume(N, N, NS, **base)
 
@@ -75,7 +77,7 @@ def test_amplitude_and_dips(clean, clean_surface):
 
 def test_events_zero_crossing_and_none(clean):
     # a zero crossing lies between a peak and the following trough: trace both kinds
-    seed, ev = _seed(clean)
+    seed, _ev = _seed(clean)
     for event in ("zc+", "zc-", "none"):
         s = horizon.trace_surface(clean.data, seed, event=event)
         assert s.coverage >= 0.95, event
@@ -317,5 +319,5 @@ def test_progress_callback_counts_sections():
                               progress=lambda done, total: calls.append((done, total)),
                               workers=2)
     assert calls and calls[-1][0] == sum(s.info["ribs"].values())
-    assert all(b[0] > a[0] for a, b in zip(calls, calls[1:]))
+    assert all(b[0] > a[0] for a, b in itertools.pairwise(calls))
     assert calls[-1][0] <= calls[-1][1] == 20 + 24

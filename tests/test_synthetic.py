@@ -15,7 +15,7 @@ SHAPES = ["flat", "dipping", "folded", "sinusoidal"]
 def _parabolic_extremum(trace, z, polarity):
     """Sub-sample position of the extremum of given polarity nearest to ``z``."""
     tr = polarity * np.asarray(trace)
-    i = int(round(z))
+    i = round(z)
     i = i - 1 + int(np.argmax(tr[i - 1 : i + 2]))
     a, b, c = tr[i - 1], tr[i], tr[i + 1]
     return i + 0.5 * (a - c) / (a - 2 * b + c)
@@ -42,7 +42,7 @@ def test_section_shapes_truth_and_margins(shape):
             p = _parabolic_extremum(s.clean[x], z, s.polarity[r])
             assert abs(p - z) < 0.05
             # and the extremum has the right sign
-            assert s.polarity[r] * s.clean[x, int(round(z))] > 0.3
+            assert s.polarity[r] * s.clean[x, round(z)] > 0.3
     assert s.peak_amplitude == pytest.approx(np.abs(s.clean).max())
     assert s.fault_trace is None
     np.testing.assert_array_equal(s.data, s.clean)
@@ -189,10 +189,10 @@ def test_lane_image(lighting):
     xs = ln.across[ln.painted]
     err = []
     for r, x in zip(rows, xs):
-        cols = np.arange(int(round(x)) - 10, int(round(x)) + 11)
+        cols = np.arange(round(x) - 10, round(x) + 11)
         win = ln.clean[r, cols]
         bg = np.median(win)
-        assert ln.clean[r, int(round(x))] > bg
+        assert ln.clean[r, round(x)] > bg
         m = win > bg + 0.5 * (win.max() - bg)
         err.append(np.sum(cols[m] * (win[m] - bg)) / np.sum(win[m] - bg) - x)
     err = np.abs(err)

@@ -172,7 +172,7 @@ def test_bad_dimensions_and_empty():
 
 
 def test_seed_errors():
-    img, truth = ridge_image(SHAPES["straight"])
+    img, _truth = ridge_image(SHAPES["straight"])
     with pytest.raises(SeedError, match="outside"):
         horizon.trace_curve(img, (500, 10))
     with pytest.raises(SeedError, match="1 values; expected 2"):

@@ -30,7 +30,7 @@ import numpy as np
 
 from horizon.errors import DataError, ParameterError, SeedError
 
-__all__ = ["autotrack_section", "autotrack_volume", "EVENTS"]
+__all__ = ["EVENTS", "autotrack_section", "autotrack_volume"]
 
 #: Event names accepted by the trackers and the integer codes the kernels use.
 #: ``"zc+"`` is the +/- zero crossing (amplitude goes from positive to negative
@@ -153,10 +153,8 @@ def _snap(trace, x, radius, event):
     c = int(np.floor(x + 0.5))
     lo = c - radius - 1
     hi = c + radius + 1
-    if lo < 0:
-        lo = 0
-    if hi > n - 1:
-        hi = n - 1
+    lo = max(lo, 0)
+    hi = min(hi, n - 1)
     if event == _EV_PEAK or event == _EV_TROUGH:
         sgn = 1.0 if event == _EV_PEAK else -1.0
         for i in range(max(lo, 1), min(hi, n - 2) + 1):
@@ -363,7 +361,7 @@ def _autotrack_volume_kernel(volume, i0, j0, p0, search, hw, threshold, event, s
         i = node // n_xl
         j = node - i * n_xl
         surface[i, j] = pick
-        corr[i, j] = 1.0 if c > 1.0 else c
+        corr[i, j] = min(c, 1.0)
         for k in range(4):
             ni = i + di[k]
             nj = j + dj[k]

@@ -31,7 +31,7 @@ import numpy as np
 
 from horizon.errors import DataError, ParameterError, SeedError
 
-__all__ = ["minimal_path", "minimal_path_fmm", "path_to_curve", "path_to_track", "path_cost"]
+__all__ = ["minimal_path", "minimal_path_fmm", "path_cost", "path_to_curve", "path_to_track"]
 
 
 def _prepare(image, start, end, eps):
@@ -43,7 +43,7 @@ def _prepare(image, start, end, eps):
     pts = []
     for name, p in (("start", start), ("end", end)):
         try:
-            q = tuple(int(round(float(v))) for v in p)
+            q = tuple(round(float(v)) for v in p)
         except (TypeError, ValueError):
             raise SeedError(f"{name} must be a sequence of {img.ndim} indices, got {p!r}") from None
         if len(q) != img.ndim or any(not 0 <= v < n for v, n in zip(q, img.shape)):

@@ -21,12 +21,12 @@ import numpy as np
 from horizon.errors import DataError, ParameterError, SeedError
 
 __all__ = [
-    "nlm_otsu_track",
     "bm3d_otsu_track",
-    "nlm_otsu_curve",
-    "denoise_nlm",
     "denoise_bm3d",
+    "denoise_nlm",
     "estimate_noise_sigma",
+    "nlm_otsu_curve",
+    "nlm_otsu_track",
 ]
 
 
@@ -295,7 +295,7 @@ def nlm_otsu_curve(image, seed, axis=0, *, patch_size=5, patch_distance=6, h_fac
     thr = threshold_otsu(den)
     w = den - thr
     fg = w > 0
-    a0 = int(round(sd[0]))
+    a0 = round(sd[0])
     pos = np.arange(n_across, dtype=np.float64)
     for step in (1, -1):
         prev = sd[1]

@@ -20,7 +20,7 @@ import numpy as np
 
 from horizon.errors import DataError, ParameterError, SeedError
 
-__all__ = ["snake_curve", "snake_track", "snake_to_curve"]
+__all__ = ["snake_curve", "snake_to_curve", "snake_track"]
 
 
 def _rescale(img):

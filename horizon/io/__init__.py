@@ -28,15 +28,15 @@ import importlib
 from typing import TYPE_CHECKING
 
 __all__ = [
-    "open_segy",
-    "open_geotiff",
-    "open",
     "describe",
-    "write",
-    "read",
-    "export_points",
     "export_geotiff",
+    "export_points",
+    "open",
+    "open_geotiff",
+    "open_segy",
     "provenance",
+    "read",
+    "write",
 ]
 
 _WHERE = {
@@ -52,7 +52,7 @@ _WHERE = {
 }
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
-    from ._dispatch import describe, open  # noqa: A004
+    from ._dispatch import describe, open
     from .export import export_geotiff, export_points
     from .geotiff import open_geotiff
     from .segy import open_segy

@@ -9,7 +9,7 @@ import xarray as xr
 
 from horizon.errors import HorizonIOError
 
-__all__ = ["open", "describe"]
+__all__ = ["describe", "open"]
 
 SEGY_SUFFIXES = (".sgy", ".segy")
 GEOTIFF_SUFFIXES = (".tif", ".tiff")
@@ -30,7 +30,7 @@ def _kind(path) -> str:
                          "open_geotiff directly for other names")
 
 
-def open(path: str | os.PathLike, **kwargs) -> xr.DataArray | xr.Dataset:  # noqa: A001
+def open(path: str | os.PathLike, **kwargs) -> xr.DataArray | xr.Dataset:
     """Open a file by its suffix.
 
     ``.sgy`` / ``.segy`` -> :func:`open_segy` (DataArray), ``.tif`` / ``.tiff`` ->

@@ -97,11 +97,10 @@ def atomic_write(path: Path, write: Callable[[Path], None], *, what: str) -> Non
                              f"({type(exc).__name__}: {exc}); nothing was written") from exc
     old = None
     try:
-        if path.exists() or path.is_symlink():
-            if tmp.is_dir() or path.is_dir():
-                # os.replace cannot swap directories: move the old one aside first
-                old = temp_sibling(path, "old")
-                os.replace(path, old)
+        if (path.exists() or path.is_symlink()) and (tmp.is_dir() or path.is_dir()):
+            # os.replace cannot swap directories: move the old one aside first
+            old = temp_sibling(path, "old")
+            os.replace(path, old)
         os.replace(tmp, path)
     except OSError as exc:
         if old is not None and not path.exists():
@@ -121,7 +120,7 @@ def wrap_errors(path: PathLike, what: str, *, hint: str = ""):
         yield
     except HorizonIOError:
         raise
-    except Exception as exc:  # noqa: BLE001 - every library failure is re-raised wrapped
+    except Exception as exc:
         msg = str(exc) or type(exc).__name__
         raise HorizonIOError(f"{display(path)}: {what} failed ({type(exc).__name__}: {msg})"
                              + (f" — {hint}" if hint else "")) from exc

@@ -15,7 +15,7 @@ from horizon.errors import DataError, HorizonWarning
 
 from ._util import atomic_write, check_target
 
-__all__ = ["export_points", "export_geotiff", "fit_grid_affine"]
+__all__ = ["export_geotiff", "export_points", "fit_grid_affine"]
 
 _VERTICAL = (N.TWT, N.DEPTH)
 
@@ -134,7 +134,7 @@ def export_points(dataset: xr.Dataset | xr.DataArray, path: str | os.PathLike, *
     fmts = [_fmt(table[:, k], 3) for k in range(len(line_names))] + ["%.3f"] * 3
     lines = [
         "# horizon point export",
-        f"# created: {_dt.datetime.now(_dt.timezone.utc).isoformat(timespec='seconds')}",
+        f"# created: {_dt.datetime.now(_dt.UTC).isoformat(timespec='seconds')}",
         *( [f"# source: {src}"] if src else []),
         f"# units: x y {xyunits or 'map units'}; {v} {vunits or 'as in the data'}",
         f"# points: {table.shape[0]}",
@@ -269,7 +269,7 @@ def export_geotiff(dataset: xr.Dataset | xr.DataArray, path: str | os.PathLike,
 
         try:
             crs_wkt = CRS.from_user_input(crs_wkt).to_wkt()
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             raise DataError(f"crs={crs!r}: not a CRS rasterio understands ({exc})") from exc
 
     if set(da.dims) == {N.ILINE, N.XLINE}:

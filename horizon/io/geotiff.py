@@ -21,7 +21,7 @@ from horizon.errors import HorizonIOError, ParameterError
 
 from ._util import atomic_write, check_readable, display
 
-__all__ = ["open_geotiff", "describe_geotiff"]
+__all__ = ["describe_geotiff", "open_geotiff"]
 
 NO_CRS_NOTE = ("the raster has no CRS: x and y are in the raster's own units "
                "(pixel units when it has no geotransform either)")
@@ -35,7 +35,7 @@ def _rio_open(path):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
             return rasterio.open(os.fspath(path))
-    except Exception as exc:  # noqa: BLE001 - RasterioIOError and friends
+    except Exception as exc:
         raise HorizonIOError(f"{display(path)}: not a readable GeoTIFF or raster "
                              f"(GDAL: {exc}) — the file is corrupt, truncated or of "
                              "another format; expected a GeoTIFF (.tif)") from exc
@@ -110,7 +110,7 @@ def open_geotiff(path: str | os.PathLike, *, band: int | Sequence[int] = 1) -> x
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
                 raw = src.read(bands, masked=True)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             raise HorizonIOError(f"{display(path)}: reading the raster data failed "
                                  f"(GDAL: {exc}) — the file may be truncated or "
                                  "corrupt") from exc
@@ -176,7 +176,7 @@ def describe_geotiff(path, *, max_pixels: int = 1_000_000) -> dict:
         shape = (src.count, math.ceil(src.height / f), math.ceil(src.width / f))
         try:
             v = src.read(out_shape=shape, masked=True).astype(float)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             raise HorizonIOError(f"{display(path)}: reading the raster data failed "
                                  f"(GDAL: {exc})") from exc
         v = np.ma.filled(v, np.nan)
@@ -211,8 +211,8 @@ def write_geotiff(path: Path, data: np.ndarray, *, transform=None, crs_wkt=None,
     crs = CRS.from_wkt(crs_wkt) if crs_wkt else None
 
     def _write(tmp: Path) -> None:
-        kw = dict(driver="GTiff", width=arr.shape[1], height=arr.shape[0], count=1,
-                  dtype="float32", nodata=nodata)
+        kw = {"driver": "GTiff", "width": arr.shape[1], "height": arr.shape[0], "count": 1,
+                  "dtype": "float32", "nodata": nodata}
         if transform is not None:
             kw["transform"] = transform
         if crs is not None:

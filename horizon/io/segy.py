@@ -30,7 +30,7 @@ from horizon.errors import HorizonIOError, ParameterError
 
 from ._util import check_readable, display
 
-__all__ = ["open_segy", "describe_segy", "SegyBackendArray"]
+__all__ = ["SegyBackendArray", "describe_segy", "open_segy"]
 
 TEXT_HEADER_BYTES = 3200
 BINARY_HEADER_BYTES = 400
@@ -103,7 +103,7 @@ def _segyio_open(path):
 
     try:
         return segyio.open(os.fspath(path), "r", ignore_geometry=True)
-    except Exception as exc:  # noqa: BLE001 - segyio raises builtins for corrupt files
+    except Exception as exc:
         raise _fail(path, f"segyio could not open the file ({type(exc).__name__}: {exc})",
                     "the file is corrupt, truncated or not SEG-Y") from exc
 
@@ -111,7 +111,7 @@ def _segyio_open(path):
 def _attribute(f, path, byte: int, name: str, param: str) -> np.ndarray:
     try:
         return np.asarray(f.attributes(int(byte))[:])
-    except Exception as exc:  # noqa: BLE001
+    except Exception as exc:
         raise _fail(path, f"could not read {name} at trace-header byte {byte} "
                     f"({type(exc).__name__}: {exc})",
                     f"byte {byte} is not the first byte of a trace-header field; pass "
@@ -207,7 +207,7 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, domain, geomet
 
         try:
             n = int(f.tracecount)
-            ns = int(len(f.samples))
+            ns = len(f.samples)
             fmt = int(f.bin[segyio.BinField.Format])
             text = _clean_text(f.text[0])
             interval = int(f.bin[segyio.BinField.Interval])
@@ -219,7 +219,7 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, domain, geomet
             native = np.dtype(f.dtype)
         except HorizonIOError:
             raise
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             raise _fail(path, f"could not read the SEG-Y headers ({type(exc).__name__}: "
                         f"{exc})", "the file is corrupt or not SEG-Y") from exc
         if n == 0 or ns == 0:
@@ -446,7 +446,7 @@ class SegyBackendArray(BackendArray):
                             done += m
                 except HorizonIOError:
                     raise
-                except Exception as exc:  # noqa: BLE001
+                except Exception as exc:
                     raise HorizonIOError(
                         f"{self.path}: reading traces failed ({type(exc).__name__}: {exc})"
                         " — the file may have been modified, truncated or moved since it "

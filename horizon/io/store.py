@@ -35,7 +35,7 @@ from horizon.errors import HorizonIOError
 
 from ._util import atomic_write, check_target, display
 
-__all__ = ["write", "read", "provenance", "encode_attrs", "decode_attrs", "source_paths"]
+__all__ = ["decode_attrs", "encode_attrs", "provenance", "read", "source_paths", "write"]
 
 _KEEP_ENCODING = ("dtype", "_FillValue", "units", "calendar", "scale_factor", "add_offset")
 
@@ -82,7 +82,7 @@ def provenance(**items: Any) -> dict:
     rec: dict[str, Any] = {
         "software": "horizon",
         "horizon_version": _version(),
-        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
     }
     for k, v in items.items():
         if isinstance(v, os.PathLike):
@@ -316,7 +316,7 @@ def read(path: str | os.PathLike) -> xr.Dataset:
             ds = xr.open_dataset(p, engine="zarr", consolidated=False, chunks=None)
     except HorizonIOError:
         raise
-    except Exception as exc:  # noqa: BLE001
+    except Exception as exc:
         raise HorizonIOError(f"{name}: could not be read as "
                              f"{'NetCDF' if kind == 'netcdf' else 'Zarr'} "
                              f"({type(exc).__name__}: {exc}) — the file is corrupt, "

@@ -1,10 +1,9 @@
 import numpy as np
 import pytest
 
-from horizon.baselines import autotrack_section, autotrack_volume
 from horizon.baselines import autotrack as at
+from horizon.baselines import autotrack_section, autotrack_volume
 from horizon.errors import ParameterError, SeedError
-
 
 # ------------------------------------------------------------ plain-NumPy oracle
 
@@ -40,13 +39,13 @@ def test_ncc_kernel_matches_numpy():
 
 
 def test_track_step_matches_numpy_search(dipping_section):
-    sec, true = dipping_section
+    sec, _true = dipping_section
     hw, search = 8, 4
     pa = 60.2
     cands = [np_ncc(np_window(sec[10], pa, hw), np_window(sec[11], pa + d, hw))
              for d in range(-search, search + 1)]
     wa, wb = np.empty(2 * hw + 1), np.empty(2 * hw + 1)
-    pick, c = at._track_step(sec[10], pa, sec[11], search, hw, 0, 2, 0.0, wa, wb)
+    _pick, c = at._track_step(sec[10], pa, sec[11], search, hw, 0, 2, 0.0, wa, wb)
     assert c == pytest.approx(max(cands), abs=1e-12)
 
 
@@ -100,7 +99,7 @@ def test_section_max_step(dipping_section):
 
 
 def test_section_validation(dipping_section):
-    sec, true = dipping_section
+    sec, _true = dipping_section
     with pytest.raises(SeedError):
         autotrack_section(sec, (200, 50.0))
     with pytest.raises(SeedError):
@@ -123,7 +122,7 @@ def test_volume_recovers_plane(dipping_volume):
     assert ok.mean() >= 0.99
     assert np.max(np.abs(surf[ok] - true[ok])) < 0.2
     assert np.all(corr[ok] >= 0.6) and corr[20, 15] == 1.0
-    surf2, corr2 = autotrack_volume(np.ascontiguousarray(vol, dtype=np.float64),
+    surf2, _corr2 = autotrack_volume(np.ascontiguousarray(vol, dtype=np.float64),
                                     (20, 15, true[20, 15] + 0.8))
     np.testing.assert_allclose(surf2, surf, atol=1e-4, equal_nan=True)
     surf3, corr3 = autotrack_volume(vol, (20, 15, true[20, 15] + 0.8))
@@ -141,7 +140,7 @@ def test_volume_stops_at_barrier(dipping_volume):
 
 
 def test_volume_validation(dipping_volume):
-    vol, true = dipping_volume
+    vol, _true = dipping_volume
     with pytest.raises(SeedError):
         autotrack_volume(vol, (99, 0, 50.0))
     with pytest.raises(SeedError):

@@ -12,7 +12,7 @@ from horizon.errors import DataError, SeedError
 
 
 def _ends(true):
-    return (int(round(true[0])), 0), (int(round(true[-1])), len(true) - 1)
+    return (round(true[0]), 0), (round(true[-1]), len(true) - 1)
 
 
 @pytest.mark.parametrize("eps", [0.01, 1.0])
@@ -64,7 +64,7 @@ def test_nan_is_impassable(bright_line):
     s, e = _ends(true)
     with pytest.raises(SeedError):
         minimal_path(img, s, e)
-    img[int(round(true[50])), 50] = 1.0  # one gap open
+    img[round(true[50]), 50] = 1.0  # one gap open
     path = minimal_path(img, s, e)
     assert np.isfinite(img[tuple(path.T)]).all()
 

@@ -54,7 +54,7 @@ def test_nlm_otsu_curve_line(bright_line, axis):
 
 
 def test_validation(moving_blob):
-    st, true = moving_blob
+    st, _true = moving_blob
     with pytest.raises(SeedError):
         nlm_otsu_track(st, (100, 100))
 

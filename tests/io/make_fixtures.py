@@ -165,7 +165,7 @@ def _write_segy(path, traces, headers, *, interval_us, delay, text, fmt=5,
 
 def _cube_traces(order="iline", *, iline_byte=189, xline_byte=193, drop=()):
     vals = cube_values()
-    il, xl = np.meshgrid(ILINES, XLINES, indexing="ij")
+    _il, _xl = np.meshgrid(ILINES, XLINES, indexing="ij")
     ii, jj = np.meshgrid(np.arange(ILINES.size), np.arange(XLINES.size), indexing="ij")
     if order == "iline":
         idx = list(zip(ii.ravel(), jj.ravel()))
@@ -186,8 +186,8 @@ def _cube_traces(order="iline", *, iline_byte=189, xline_byte=193, drop=()):
         headers.append({
             iline_byte: int(ILINES[i]),
             xline_byte: int(XLINES[j]),
-            181: int(round(float(x) * 100)),
-            185: int(round(float(y) * 100)),
+            181: round(float(x) * 100),
+            185: round(float(y) * 100),
             71: COORD_SCALAR,
         })
     return np.array(traces), headers
@@ -202,7 +202,7 @@ def make_segy(outdir) -> dict[str, Path]:
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     paths = {}
-    common = dict(interval_us=int(DT_MS * 1000), delay=DELAY_MS, text=CUBE_TEXT)
+    common = {"interval_us": int(DT_MS * 1000), "delay": DELAY_MS, "text": CUBE_TEXT}
 
     for name, order in [("cube", "iline"), ("cube_xline", "xline"),
                         ("cube_unsorted", "shuffled")]:
@@ -230,7 +230,7 @@ def make_segy(outdir) -> dict[str, Path]:
 
     # 2-D line
     x, y = line_xy(CDPS)
-    hd = [{21: int(c), 181: int(round(xx * 10)), 185: int(round(yy * 10)), 71: -10}
+    hd = [{21: int(c), 181: round(xx * 10), 185: round(yy * 10), 71: -10}
           for c, xx, yy in zip(CDPS, x, y)]
     paths["line2d"] = out / "line2d.sgy"
     _write_segy(paths["line2d"], line_values(), hd, interval_us=int(DT_MS * 1000),

@@ -101,7 +101,7 @@ def test_file_changed_under_an_open_array(fx, tmp_path):
     p.write_bytes(fx["cube"].read_bytes()[:4000])  # now much shorter
     da.close()
     with pytest.raises(HorizonIOError, match="c.sgy"):
-        da.values
+        _ = da.values
 
 
 def test_3d_with_wrong_bytes_but_unique_cdps_is_not_taken_for_a_line(fx):

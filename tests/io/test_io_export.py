@@ -38,7 +38,7 @@ def test_points_from_surface(fx, tmp_path):
     np.testing.assert_allclose(t[:, 2], x, atol=1e-3)
     np.testing.assert_allclose(t[:, 3], y, atol=1e-3)
     np.testing.assert_allclose(t[:, 4], mf.reflector_twt(il, xl)[1], atol=1e-3)
-    first = [ln for ln in text.splitlines() if not ln.startswith("#")][0].split()
+    first = next(ln for ln in text.splitlines() if not ln.startswith("#")).split()
     assert first[0] == "100" and first[1] == "200"  # line numbers as integers
 
 

@@ -9,8 +9,8 @@ import pytest
 import xarray as xr
 
 import horizon.io as hio
-import horizon.io.store as store
 from horizon.errors import HorizonIOError
+from horizon.io import store
 
 
 def _dataset(fx):

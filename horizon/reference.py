@@ -7,6 +7,8 @@ Each function mirrors a kernel of :mod:`horizon._kernels` and follows the formul
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 __all__ = [
@@ -182,3 +184,32 @@ def patch_objective(stack, t0, direction, nlen, dt, y0, x0, coef_y, coef_x, *, W
             beta = np.array([coef[n] / dt ** (n + 1) for n in range(coef.size)])
             total += lam_reg * np.sum(beta[1:] ** 2)
     return float(total)
+
+
+# ----------------------------------------------------------------------------------
+# surfaces
+# ----------------------------------------------------------------------------------
+def lateral_steps(z: np.ndarray, tol: float) -> np.ndarray:
+    """Points with a traced 4-neighbour more than ``tol`` samples away (both sides of a
+    cycle skip or a fault), or more than ``tol`` from the median of their 5 x 5
+    neighbourhood (with at least 5 traced points). Oracle of
+    ``horizon._kernels_surface.lateral_steps(z, tol, 2, 5)``."""
+    out = np.zeros(z.shape, bool)
+    with np.errstate(invalid="ignore"):
+        dv = np.abs(np.diff(z, axis=0)) > tol
+        dh = np.abs(np.diff(z, axis=1)) > tol
+    out[1:] |= dv
+    out[:-1] |= dv
+    out[:, 1:] |= dh
+    out[:, :-1] |= dh
+    # and points away from the median of their 5 x 5 neighbourhood (inside skip patches;
+    # the median of a plane or a gentle fold is the centre value, so dips do not count)
+    r = 2
+    pad = np.pad(z, r, mode="constant", constant_values=np.nan)
+    win = np.lib.stride_tricks.sliding_window_view(pad, (2 * r + 1, 2 * r + 1))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        med = np.nanmedian(win.reshape(z.shape + (-1,)), axis=-1)
+        cnt = np.isfinite(win).reshape(z.shape + (-1,)).sum(axis=-1)
+        out |= (cnt >= 5) & (np.abs(z - med) > tol)
+    return out

@@ -3,11 +3,12 @@
 :func:`trace_surface` follows a seismic event (peak, trough, zero crossing or the
 waveform) through a post-stack volume ``(iline, xline, sample)`` from one seed:
 
-1. *Backbone*: the 2-D tracer (:func:`horizon.trace._run_march`, i.e. the numba
-   ``march2d`` kernel) follows the event along the seed's inline (a curve over xline).
+1. *Backbone*: the 2-D tracer (the numba ``march2d`` kernel, driven section by
+   section by :func:`horizon._kernels_surface.trace_sections`) follows the event along
+   the seed's inline (a curve over xline).
 2. *Ribs*: from every backbone point the perpendicular section (the crossline through
    that point, a curve over iline) is traced. The ribs are independent, so they run in
-   a thread pool: ``march2d`` releases the GIL (``nogil=True``).
+   a thread pool, in chunks of lines per kernel call (the kernel releases the GIL).
 3. The other order (backbone along the seed's crossline, ribs along inlines) gives a
    second, independent surface.
 4. *Merge*: where both orders agree within ``agree_fraction`` of the dominant period
@@ -40,16 +41,15 @@ from typing import Any, Literal
 
 import numpy as np
 
-from . import _kernels as _K
 from . import _names
 from .errors import DataError, ParameterError, SeedError
 from .params import TraceParams
 from .trace import (
+    _SCAN_CODES,
     _choose_demean,
     _is_dataarray,
     _kernel_args,
     _prefilter,
-    _run_march,
     _seed_from_mapping,
     _snap_event,
     _warn_omega0,
@@ -81,6 +81,9 @@ FLAG_MEANINGS = (
     "period: suspected cycle skip); "
     "8: filled by the second pass from a neighbour"
 )
+
+#: "no per-sample validity": every sample of an allowed trace is valid
+_NO_VALID = np.zeros((0, 0, 0), np.uint8)
 
 _VERTICAL = (_names.TWT, _names.DEPTH, _names.SAMPLES, "time", "z", "sample")
 
@@ -516,103 +519,92 @@ class _Ctx:
     quality_w: float
 
 
-def _trace_line(ctx: _Ctx, sec: np.ndarray, val: np.ndarray, t0: int, y0: float,
-                snap: bool = True):
-    """Trace one 2-D section ``sec[t, sample]`` from ``(t0, y0)`` in both directions.
+def _trace_sections(ctx: _Ctx, data: np.ndarray, valid: np.ndarray, allowed: np.ndarray,
+                    axis: int, lines, t_seeds, y_seeds, workers: int, progress=None):
+    """Trace sections of the volume, each from its own seed, in both directions.
 
-    Returns (pos, quality, flags) over ``t`` (NaN / 0 where not traced); the seed
-    point itself gets quality NaN (the caller knows it).
+    ``axis=0``: section ``l`` is the crossline ``data[:, l]`` (over iline); ``axis=1``:
+    the inline ``data[l]`` (over xline). Returns ``(pos, quality, flags)`` of shape
+    (n_lines, n_along), NaN / 0 where not traced; the seed point's quality is NaN
+    (the caller knows it). The lines are split into chunks that run in a thread pool
+    (the kernel releases the GIL); a line's result does not depend on the chunking.
     """
+    from . import _kernels_surface as KS
+
     p = ctx.p
-    n = sec.shape[0]
-    pos = np.full(n, np.nan)
-    qual = np.full(n, np.nan)
-    flg = np.zeros(n, np.uint8)
-    if not val[t0, round(y0)]:
+    lines = np.ascontiguousarray(lines, dtype=np.int64)
+    t_seeds = np.ascontiguousarray(np.broadcast_to(t_seeds, lines.shape), dtype=np.int64)
+    y_seeds = np.ascontiguousarray(np.broadcast_to(y_seeds, lines.shape), dtype=np.float64)
+    m = lines.size
+    n = data.shape[0] if axis == 0 else data.shape[1]
+    pos = np.empty((m, n))
+    qual = np.empty((m, n))
+    flg = np.empty((m, n), np.uint8)
+    if m == 0:
         return pos, qual, flg
-    row = sec[t0]
-    if snap:
-        y0 = _snap_event(row, y0, p)
-    ref0 = np.empty(2 * p.half_window + 1)
-    amp = _K.seed_window(row, float(y0), p.half_window, p.spline_degree,
-                         max(p.spline_degree, 1), ctx.demean, ref0)
-    pos[t0] = y0
-    fwd_steps, bwd_steps = n - 1 - t0, t0
-    if p.max_length is not None:
-        fwd_steps = min(fwd_steps, p.max_length)
-        bwd_steps = min(bwd_steps, p.max_length)
-    init_slope = 0.0
-    w = ctx.quality_w
-    for d, steps in ((1, fwd_steps), (-1, bwd_steps)):
-        if steps <= 0:
-            continue
-        r = _run_march(ctx.K, sec, val, t0, y0, d, steps, init_slope, ref0, ctx.demean, amp,
-                       p, ctx.kargs)
-        m = r["n_pts"]
-        if d > 0 and r["n_seg"] > 0:
-            init_slope = -float(r["seg_coef"][0, 0]) / p.segment_length
-        if m:
-            idx = t0 + d * np.arange(1, m + 1)
-            pos[idx] = r["pos"][1:m + 1]
-            qual[idx] = (r["sim_nb"][1:m + 1] + w * r["sim_an"][1:m + 1]) / (1.0 + w)
-            flg[idx] = r["flags"][1:m + 1]
+    ka = ctx.kargs
+
+    def run(sl: slice) -> int:
+        KS.trace_sections(
+            data, valid, allowed, axis, lines[sl], t_seeds[sl], y_seeds[sl],
+            -1 if p.max_length is None else int(p.max_length),
+            1.0 if p.warm_start else 0.0,
+            p.half_window, p.spline_degree, ctx.demean, p.anchor_weight, p.anchor_rate,
+            ka["event_code"], p.event_weight,
+            p.segment_length, p.degree, p.lambda_reg, p.lambda_cont, p.continuity == "abs",
+            ka["optimizer"], p.learning_rate, ka["schedule"], p.decay, p.iterations,
+            p.tolerance, p.keep_best, _SCAN_CODES[p.scan], p.scan_range, p.scan_step,
+            p.max_jump, p.jump_drop, p.stop_threshold, p.patience, p.bridge_gaps,
+            float(ctx.quality_w), pos[sl], qual[sl], flg[sl])
+        return sl.stop - sl.start
+
+    # chunks of a few lines: small enough to balance the threads and to report
+    # progress, large enough that the per-call overhead does not count
+    size = max(1, min(16, -(-m // (4 * max(workers, 1)))))
+    chunks = [slice(k, min(k + size, m)) for k in range(0, m, size)]
+    if workers <= 1 or len(chunks) <= 1:
+        for c in chunks:
+            done = run(c)
+            if progress is not None:
+                progress(done)
+    else:
+        with ThreadPoolExecutor(max_workers=workers) as ex:
+            for done in ex.map(run, chunks):
+                if progress is not None:
+                    progress(done)
     return pos, qual, flg
 
 
-def _map(fn, items, workers: int, progress=None):
-    out = []
-    if workers <= 1 or len(items) <= 1:
-        for it in items:
-            out.append(fn(it))
-            if progress is not None:
-                progress(1)
-        return out
-    with ThreadPoolExecutor(max_workers=workers) as ex:
-        for r in ex.map(fn, items):  # in order, so the result does not depend on workers
-            out.append(r)
-            if progress is not None:
-                progress(1)
-    return out
-
-
-def _trace_order(ctx, data, valid, i0, j0, s0, axis: int, workers: int, progress=None):
+def _trace_order(ctx, data, valid, allowed, i0, j0, s0, axis: int, workers: int,
+                 progress=None):
     """One order. ``axis=0``: backbone along the seed's inline (over xline), ribs are
     crossline sections (over iline). ``axis=1``: the transpose."""
     ni, nx, _ = data.shape
+    # the backbone is the section through the seed across the ribs
+    bb_line, bb_t = (i0, j0) if axis == 0 else (j0, i0)
+    bpos, bq, bf = _trace_sections(ctx, data, valid, allowed, 1 - axis, [bb_line], bb_t,
+                                   s0, 1)
+    bpos, bq, bf = bpos[0], bq[0], bf[0]
+    bq[bb_t] = 1.0
+    ts = np.flatnonzero(np.isfinite(bpos))
+    rib_t = i0 if axis == 0 else j0
+    pos, qq, ff = _trace_sections(ctx, data, valid, allowed, axis, ts, rib_t, bpos[ts],
+                                  workers, progress)
     z = np.full((ni, nx), np.nan)
     q = np.full((ni, nx), np.nan)
     f = np.zeros((ni, nx), np.uint8)
-    if axis == 0:
-        bb_sec, bb_val, bb_t = data[i0], valid[i0], j0
+    if axis == 0:  # rib k is the crossline ts[k], over iline
+        z[:, ts] = pos.T
+        q[:, ts] = qq.T
+        f[:, ts] = ff.T
+        q[i0, ts] = bq[ts]
+        f[i0, ts] |= bf[ts]
     else:
-        bb_sec = np.ascontiguousarray(data[:, j0])
-        bb_val = np.ascontiguousarray(valid[:, j0])
-        bb_t = i0
-    bpos, bq, bf = _trace_line(ctx, bb_sec, bb_val, bb_t, s0, snap=False)
-    bq[bb_t] = 1.0
-    ts = np.flatnonzero(np.isfinite(bpos))
-
-    def rib(t):
-        if axis == 0:  # crossline section j = t, over iline
-            sec = np.ascontiguousarray(data[:, t])
-            val = np.ascontiguousarray(valid[:, t])
-            return _trace_line(ctx, sec, val, i0, float(bpos[t]), snap=False)
-        return _trace_line(ctx, data[t], valid[t], j0, float(bpos[t]), snap=False)
-
-    results = _map(rib, list(ts), workers, progress)
-    for t, (pos, qq, ff) in zip(ts, results):
-        if axis == 0:
-            z[:, t] = pos
-            q[:, t] = qq
-            q[i0, t] = bq[t]
-            f[:, t] = ff
-            f[i0, t] |= bf[t]
-        else:
-            z[t, :] = pos
-            q[t, :] = qq
-            q[t, j0] = bq[t]
-            f[t, :] = ff
-            f[t, j0] |= bf[t]
+        z[ts, :] = pos
+        q[ts, :] = qq
+        f[ts, :] = ff
+        q[ts, j0] = bq[ts]
+        f[ts, j0] |= bf[ts]
     return z, q, f, len(ts)
 
 
@@ -656,7 +648,7 @@ def _confidence(q, f, agreement):
     return np.where(np.isfinite(q), c, 0.0)
 
 
-def _fill_holes(ctx, data, valid, allowed, z, q, f, conf, workers, rounds):
+def _fill_holes(ctx, data, valid, allowed_u8, allowed, z, q, f, conf, workers, rounds):
     """Trace again from traced points next to holes, along inlines then crosslines."""
     _ni, _nx = z.shape
     added = 0
@@ -680,65 +672,36 @@ def _fill_holes(ctx, data, valid, allowed, z, q, f, conf, workers, rounds):
             lines = np.flatnonzero(cand.any(axis=1 - axis))
             if lines.size == 0:
                 continue
-            seeds = []
-            for ln in lines:
-                c = cand[ln] if axis == 0 else cand[:, ln]
-                cc = np.where(c, conf[ln] if axis == 0 else conf[:, ln], -1.0)
-                t = int(np.argmax(cc))
-                seeds.append((int(ln), t))
-
-            def job(item, axis=axis):
-                ln, t = item
+            # each line restarts from its most confident traced point next to a hole
+            cc = np.where(cand, conf, -1.0)
+            ln_arr = lines.astype(np.int64)
+            if axis == 0:
+                t_arr = np.argmax(cc[ln_arr], axis=1)
+                y_arr = z[ln_arr, t_arr]
+            else:
+                t_arr = np.argmax(cc[:, ln_arr], axis=0)
+                y_arr = z[t_arr, ln_arr]
+            # filling along inline rows traces inlines (sections of kind 1), and back
+            pos, qq, ff = _trace_sections(ctx, data, valid, allowed_u8, 1 - axis, ln_arr,
+                                          t_arr, y_arr, workers)
+            for k, ln in enumerate(ln_arr):
                 if axis == 0:
-                    return _trace_line(ctx, data[ln], valid[ln], t, float(z[ln, t]), snap=False)
-                sec = np.ascontiguousarray(data[:, ln])
-                val = np.ascontiguousarray(valid[:, ln])
-                return _trace_line(ctx, sec, val, t, float(z[t, ln]), snap=False)
-
-            res = _map(job, seeds, workers)
-            for (ln, t), (pos, qq, ff) in zip(seeds, res):
-                if axis == 0:
-                    tgt = hole[ln] & np.isfinite(pos)
-                    z[ln, tgt] = pos[tgt]
-                    q[ln, tgt] = qq[tgt]
-                    f[ln, tgt] = ff[tgt] | FLAG_FILLED
-                    conf[ln, tgt] = 0.5 * np.clip(qq[tgt], 0.0, 1.0)
+                    tgt = hole[ln] & np.isfinite(pos[k])
+                    z[ln, tgt] = pos[k, tgt]
+                    q[ln, tgt] = qq[k, tgt]
+                    f[ln, tgt] = ff[k, tgt] | FLAG_FILLED
+                    conf[ln, tgt] = 0.5 * np.clip(qq[k, tgt], 0.0, 1.0)
                 else:
-                    tgt = hole[:, ln] & np.isfinite(pos)
-                    z[tgt, ln] = pos[tgt]
-                    q[tgt, ln] = qq[tgt]
-                    f[tgt, ln] = ff[tgt] | FLAG_FILLED
-                    conf[tgt, ln] = 0.5 * np.clip(qq[tgt], 0.0, 1.0)
+                    tgt = hole[:, ln] & np.isfinite(pos[k])
+                    z[tgt, ln] = pos[k, tgt]
+                    q[tgt, ln] = qq[k, tgt]
+                    f[tgt, ln] = ff[k, tgt] | FLAG_FILLED
+                    conf[tgt, ln] = 0.5 * np.clip(qq[k, tgt], 0.0, 1.0)
                 n_round += int(tgt.sum())
         added += n_round
         if n_round == 0:
             break
     return added
-
-
-def _lateral_steps(z: np.ndarray, tol: float) -> np.ndarray:
-    """Points with a traced 4-neighbour more than ``tol`` samples away (both sides of a
-    cycle skip or a fault), or more than ``tol`` from the median of their 5 x 5
-    neighbourhood."""
-    out = np.zeros(z.shape, bool)
-    with np.errstate(invalid="ignore"):
-        dv = np.abs(np.diff(z, axis=0)) > tol
-        dh = np.abs(np.diff(z, axis=1)) > tol
-    out[1:] |= dv
-    out[:-1] |= dv
-    out[:, 1:] |= dh
-    out[:, :-1] |= dh
-    # and points away from the median of their 5 x 5 neighbourhood (inside skip patches;
-    # the median of a plane or a gentle fold is the centre value, so dips do not count)
-    r = 2
-    pad = np.pad(z, r, mode="constant", constant_values=np.nan)
-    win = np.lib.stride_tricks.sliding_window_view(pad, (2 * r + 1, 2 * r + 1))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        med = np.nanmedian(win.reshape(z.shape + (-1,)), axis=-1)
-        cnt = np.isfinite(win).reshape(z.shape + (-1,)).sum(axis=-1)
-        out |= (cnt >= 5) & (np.abs(z - med) > tol)
-    return out
 
 
 def _cubic_at(vol: np.ndarray, z: np.ndarray) -> np.ndarray:
@@ -863,20 +826,16 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     ni, nx, ns = arr.shape
     i0, j0, s0 = _seed_index(seed, arr.shape, g, is_da)
 
-    # validity: finite, unmasked, live traces, inside the ROI. ``valid`` stays None
-    # while every sample of every allowed trace is valid (the common case: no copies)
-    finite = np.isfinite(arr)
-    all_finite = bool(finite.all())
-    valid = None if all_finite else finite
-    del finite
-    if all_finite:
-        tr_max, tr_min = arr.max(axis=2), arr.min(axis=2)
-        live = tr_max > tr_min
-    else:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            tr_max, tr_min = np.nanmax(arr, axis=2), np.nanmin(arr, axis=2)
-        live = np.isfinite(tr_max) & (tr_max > tr_min)
+    from . import _kernels as K
+    from . import _kernels_surface as KS
+
+    # validity: finite, unmasked, live traces, inside the ROI. ``valid`` (per sample)
+    # stays None while every sample of every allowed trace is valid (the common case:
+    # no volume-sized masks at all)
+    arr_c = arr if arr.flags.c_contiguous else np.ascontiguousarray(arr)
+    tr_max, tr_min, all_finite = KS.trace_stats(arr_c)
+    live = np.isfinite(tr_max) & (tr_max > tr_min)
+    valid = None if all_finite else np.isfinite(arr_c)
     allowed = live.copy()
     roi_m = _roi_mask(roi, (ni, nx), g)
     if roi_m is not None:
@@ -910,31 +869,23 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     # normalise once (O(1) values keep the kernel's epsilon and event scale meaningful)
     step = max(1, round((ni * nx * ns / 2_000_000) ** 0.5))
     if valid is None:
-        sub = arr[::step, ::step][allowed[::step, ::step]]
+        sub = arr_c[::step, ::step][allowed[::step, ::step]]
         if sub.size < 16:
-            sub = arr[allowed]
+            sub = arr_c[allowed]
     else:
-        sub = arr[::step, ::step][valid[::step, ::step]]
+        sub = arr_c[::step, ::step][valid[::step, ::step]]
         if sub.size < 16:
-            sub = arr[valid]
+            sub = arr_c[valid]
     sub = np.asarray(sub, dtype=np.float64)
     spread = float(np.std(sub)) if sub.size else 0.0
     if not np.isfinite(spread) or spread <= 1e-12 * max(1.0, float(np.max(np.abs(sub)))):
         raise DataError("volume is constant: there is no signal to trace")
+    allowed_u8 = allowed.view(np.uint8)
+    valid_u8 = _NO_VALID if valid is None else np.ascontiguousarray(valid).view(np.uint8)
     data = np.empty(arr.shape, np.float64)
-    np.multiply(arr, 1.0 / spread, out=data, casting="unsafe")
-    if valid is None:
-        data[~allowed] = 0.0
-        valid_u8 = np.empty(arr.shape, np.uint8)
-        valid_u8[...] = allowed[:, :, None]
-    else:
-        data[~valid] = 0.0
-        valid_u8 = valid.view(np.uint8) if valid.flags.c_contiguous else \
-            np.ascontiguousarray(valid, dtype=np.uint8)
+    KS.scale_volume(arr_c, 1.0 / spread, allowed_u8, valid_u8, data)
     data = _prefilter(data, p, (2,))
     data = np.ascontiguousarray(data, dtype=np.float64)
-
-    from . import _kernels as K
 
     W = p.half_window
     if p.event == "auto":  # the polarity of the seed sample decides
@@ -943,7 +894,8 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     s0 = _snap_event(data[i0, j0], s0, p)
     blk = (slice(max(i0 - 2, 0), i0 + 3), slice(max(j0 - 2, 0), j0 + 3),
            slice(max(k0 - 3 * W, 0), k0 + 3 * W + 1))
-    patch = np.where(valid_u8[blk] != 0, data[blk], np.nan)
+    blk_ok = allowed[blk[:2]][:, :, None] if valid is None else valid[blk]
+    patch = np.where(blk_ok, data[blk], np.nan)
     demean = _choose_demean(p, patch)
     ctx = _Ctx(K=K, p=p, kargs=_kernel_args(p), demean=demean, quality_w=p.anchor_weight)
     period = dominant_period(data, allowed, i0, j0, s0)
@@ -960,9 +912,11 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
             progress(done[0], total)
 
     if order in ("both", "iline"):
-        orders["iline"] = _trace_order(ctx, data, valid_u8, i0, j0, s0, 0, workers, tick)
+        orders["iline"] = _trace_order(ctx, data, valid_u8, allowed_u8, i0, j0, s0, 0, workers,
+                                       tick)
     if order in ("both", "xline"):
-        orders["xline"] = _trace_order(ctx, data, valid_u8, i0, j0, s0, 1, workers, tick)
+        orders["xline"] = _trace_order(ctx, data, valid_u8, allowed_u8, i0, j0, s0, 1, workers,
+                                       tick)
     t_trace = time.perf_counter()
     for k, v in orders.items():
         n_ribs[k] = v[3]
@@ -983,12 +937,12 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     conf = _confidence(q, f, agreement)
     n_filled = 0
     if fill_rounds > 0:
-        n_filled = _fill_holes(ctx, data, valid_u8, allowed, z, q, f, conf, workers,
+        n_filled = _fill_holes(ctx, data, valid_u8, allowed_u8, allowed, z, q, f, conf, workers,
                                fill_rounds)
     # lateral consistency: a step of more than agree_fraction of the period to a traced
     # neighbour is a cycle skip or a fault: flag both sides as suspect
     tol = agree_fraction * period
-    step = _lateral_steps(z, tol)
+    step = KS.lateral_steps(z, tol, 2, 5)
     step[i0, j0] = False
     f[step] |= FLAG_SUSPECT
     conf[step] *= 0.5

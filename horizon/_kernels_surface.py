@@ -1,0 +1,223 @@
+"""Numba kernels for surfaces: many 2-D sections of a volume traced in one call.
+
+:func:`trace_sections` traces a batch of sections of a volume ``data[i, j, k]``
+(``i`` iline, ``j`` xline, ``k`` sample): for ``axis=0`` the section of line ``l`` is the
+crossline ``data[:, l, :]`` (a curve over iline), for ``axis=1`` the inline
+``data[l, :, :]`` (a curve over xline). Each section is traced from its own seed in
+both directions with :func:`horizon._kernels.march2d`, exactly as the Python
+``horizon.surface._trace_line`` does, but without returning to Python between
+sections: the per-section dispatch and array allocations cost more than the tracing of
+a short section, and, holding the GIL, they kept the thread pool from using the cores.
+
+The other kernels prepare a volume in one pass per job (trace statistics, the scaled
+copy) and flag lateral steps; they take the place of several NumPy passes that each
+allocated a volume-sized temporary.
+
+Everything takes arrays and scalars only; ``valid`` conventions as in
+:mod:`horizon._kernels`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import prange
+
+from ._kernels import march2d, seed_window
+from ._numba import jit, jit_parallel
+
+
+@jit
+def trace_sections(data, valid, allowed, axis, lines, t_seeds, y_seeds, max_length,
+                   warm, W, omega, demean, anchor_w, anchor_rate, event_code, event_w,
+                   dt, ncoef, lam_reg, lam_cont, cont_abs,
+                   optimizer, lr, schedule, decay, E, tol, keep_best,
+                   scan, scan_range, scan_step, max_jump, jump_drop, stop_threshold,
+                   patience, bridge, quality_w, out_pos, out_q, out_f):
+    """Trace sections ``lines[k]`` of ``data`` from ``(t_seeds[k], y_seeds[k])``.
+
+    Parameters
+    ----------
+    data : float64 (n_il, n_xl, n_samples), C-contiguous
+        Scaled amplitudes, invalid samples already 0.
+    valid : uint8 (n_il, n_xl, n_samples) or (0, 0, 0)
+        Per-sample validity; the empty array means "every sample of an allowed trace
+        is valid" (then ``allowed`` decides).
+    allowed : uint8 (n_il, n_xl)
+        Traces that may be used.
+    axis : int
+        0: sections are crosslines (over iline); 1: inlines (over xline).
+    lines, t_seeds : int64 (n_lines,)
+        Section index and the seed's index along the section.
+    y_seeds : float64 (n_lines,)
+        The seed's sample position.
+    max_length : int
+        Largest number of steps per direction (-1: unlimited).
+    warm ... bridge
+        As :func:`horizon._kernels.march2d`.
+    quality_w : float
+        Weight of the anchor similarity in the quality ``(nb + w an) / (1 + w)``.
+    out_pos, out_q : float64 (n_lines, n_along)
+        Output: sample position and quality per point (NaN where not traced; the seed
+        point's quality is NaN, the caller knows it).
+    out_f : uint8 (n_lines, n_along)
+        Output: flags.
+    """
+    n_il, n_xl, ns = data.shape
+    n = n_il if axis == 0 else n_xl
+    full_valid = valid.shape[0] > 0
+    sec = np.empty((n, ns))
+    val = np.empty((n, ns), np.uint8)
+    nw = 2 * W + 1
+    ref0 = np.empty(nw)
+    hist_loss = np.zeros((0, E))
+    hist_coef = np.zeros((0, 1, ncoef))
+    qn = 1.0 / (1.0 + quality_w)
+    for k in range(lines.shape[0]):
+        ln = lines[k]
+        t0 = t_seeds[k]
+        y0 = y_seeds[k]
+        for t in range(n):
+            out_pos[k, t] = np.nan
+            out_q[k, t] = np.nan
+            out_f[k, t] = 0
+        # the section and its validity, contiguous (what march2d is compiled for)
+        for t in range(n):
+            i = t if axis == 0 else ln
+            j = ln if axis == 0 else t
+            for s in range(ns):
+                sec[t, s] = data[i, j, s]
+            if full_valid:
+                for s in range(ns):
+                    val[t, s] = valid[i, j, s]
+            else:
+                a = allowed[i, j]
+                for s in range(ns):
+                    val[t, s] = a
+        ky = int(np.rint(y0))
+        if ky < 0 or ky >= ns or val[t0, ky] == 0:
+            continue
+        amp = seed_window(sec[t0], y0, W, omega, max(omega, 1), demean, ref0)
+        out_pos[k, t0] = y0
+        init_slope = 0.0
+        for d in (1, -1):
+            steps = n - 1 - t0 if d > 0 else t0
+            if max_length >= 0:
+                steps = min(steps, max_length)
+            if steps <= 0:
+                continue
+            # fresh C-contiguous outputs: the layout march2d is compiled for
+            pos = np.full(steps + 1, np.nan)
+            snb = np.ones(steps + 1)
+            san = np.ones(steps + 1)
+            flg = np.zeros(steps + 1, np.uint8)
+            seg_start = np.zeros(steps, np.int64)
+            seg_len = np.zeros(steps, np.int64)
+            seg_y0 = np.zeros(steps)
+            seg_jump = np.zeros(steps, np.bool_)
+            seg_coef = np.zeros((steps, ncoef))
+            seg_loss = np.zeros(steps)
+            seg_iter = np.zeros(steps, np.int64)
+            _stop, m, n_seg = march2d(
+                sec, val, t0, y0, d, steps, init_slope, warm, ref0,
+                W, omega, demean, anchor_w, anchor_rate, event_code, event_w, amp,
+                dt, ncoef, lam_reg, lam_cont, cont_abs,
+                optimizer, lr, schedule, decay, E, tol, keep_best,
+                scan, scan_range, scan_step, max_jump, jump_drop, stop_threshold, patience,
+                bridge, pos, snb, san, flg, seg_start, seg_len, seg_y0, seg_jump, seg_coef,
+                seg_loss, seg_iter, hist_loss, hist_coef, 1)
+            if d > 0 and n_seg > 0:
+                init_slope = -seg_coef[0, 0] / dt
+            for r in range(1, m + 1):
+                t = t0 + d * r
+                out_pos[k, t] = pos[r]
+                out_q[k, t] = (snb[r] + quality_w * san[r]) * qn
+                out_f[k, t] = flg[r]
+
+
+@jit_parallel
+def trace_stats(arr):
+    """Per-trace maximum and minimum over the finite samples of ``arr`` (n_il, n_xl,
+    n_samples) (NaN where a trace has none), and whether every sample is finite."""
+    n_il, n_xl, ns = arr.shape
+    tmax = np.empty((n_il, n_xl))
+    tmin = np.empty((n_il, n_xl))
+    bad = np.zeros(n_il, np.int64)
+    for i in prange(n_il):
+        for j in range(n_xl):
+            hi = -np.inf
+            lo = np.inf
+            nb = 0
+            for s in range(ns):
+                v = float(arr[i, j, s])
+                if math.isfinite(v):
+                    hi = max(hi, v)
+                    lo = min(lo, v)
+                else:
+                    nb += 1
+            if nb == ns:
+                hi = np.nan
+                lo = np.nan
+            tmax[i, j] = hi
+            tmin[i, j] = lo
+            bad[i] += nb
+    return tmax, tmin, bad.sum() == 0
+
+
+@jit_parallel
+def scale_volume(arr, scale, allowed, valid, out):
+    """``out = arr * scale`` where usable, 0 elsewhere (float64, C-contiguous).
+
+    Usable: ``valid`` when it is given (uint8, the volume's shape), otherwise
+    ``allowed`` (uint8 per trace) and a finite sample.
+    """
+    n_il, n_xl, ns = arr.shape
+    full = valid.shape[0] > 0
+    for i in prange(n_il):
+        for j in range(n_xl):
+            a = allowed[i, j] != 0
+            for s in range(ns):
+                v = float(arr[i, j, s])
+                ok = (valid[i, j, s] != 0) if full else (a and math.isfinite(v))
+                out[i, j, s] = v * scale if ok else 0.0
+
+
+@jit
+def lateral_steps(z, tol, radius, min_count):
+    """Points with a finite 4-neighbour more than ``tol`` away, or more than ``tol``
+    from the median of the finite values of their (2 radius + 1)^2 neighbourhood
+    (which must hold at least ``min_count`` values). ``z`` (n_il, n_xl), NaN = none."""
+    n_il, n_xl = z.shape
+    out = np.zeros((n_il, n_xl), np.bool_)
+    for i in range(n_il):
+        for j in range(n_xl):
+            v = z[i, j]
+            if not math.isfinite(v):
+                continue
+            if i + 1 < n_il and math.isfinite(z[i + 1, j]) and abs(z[i + 1, j] - v) > tol:
+                out[i, j] = True
+                out[i + 1, j] = True
+            if j + 1 < n_xl and math.isfinite(z[i, j + 1]) and abs(z[i, j + 1] - v) > tol:
+                out[i, j] = True
+                out[i, j + 1] = True
+    buf = np.empty((2 * radius + 1) ** 2)
+    for i in range(n_il):
+        for j in range(n_xl):
+            v = z[i, j]
+            if not math.isfinite(v):
+                continue
+            m = 0
+            for a in range(max(i - radius, 0), min(i + radius + 1, n_il)):
+                for b in range(max(j - radius, 0), min(j + radius + 1, n_xl)):
+                    w = z[a, b]
+                    if math.isfinite(w):
+                        buf[m] = w
+                        m += 1
+            if m < min_count:
+                continue
+            srt = np.sort(buf[:m])
+            med = srt[m // 2] if m % 2 == 1 else 0.5 * (srt[m // 2 - 1] + srt[m // 2])
+            if abs(v - med) > tol:
+                out[i, j] = True
+    return out

@@ -1,0 +1,138 @@
+"""The surface kernels (horizon._kernels_surface) against plain Python / NumPy."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import horizon
+from horizon import _kernels as K
+from horizon import _kernels_surface as KS
+from horizon import reference as ref
+from horizon import surface as S
+from horizon.synthetic import seismic_volume
+from horizon.trace import _kernel_args, _run_march
+
+
+@pytest.fixture(scope="module")
+def vol():
+    v = seismic_volume(14, 16, 120, shape="folded", n_reflectors=3, noise=0.3, seed=4,
+                       fault_throw=5.0)
+    return v, np.ascontiguousarray(v.data / np.std(v.data))
+
+
+def _ctx(p, demean=False):
+    return S._Ctx(K=K, p=p, kargs=_kernel_args(p), demean=demean, quality_w=p.anchor_weight)
+
+
+def _one_section(p, demean, sec, val, t0, y0):
+    """What trace_sections must give for one section: march2d called from Python,
+    forward then backward (the backward run starts at the forward run's first slope)."""
+    n = sec.shape[0]
+    pos, q, f = np.full(n, np.nan), np.full(n, np.nan), np.zeros(n, np.uint8)
+    if not val[t0, round(y0)]:
+        return pos, q, f
+    ref0 = np.empty(2 * p.half_window + 1)
+    amp = K.seed_window(sec[t0], y0, p.half_window, p.spline_degree,
+                        max(p.spline_degree, 1), demean, ref0)
+    pos[t0] = y0
+    slope = 0.0
+    w = p.anchor_weight
+    for d, steps in ((1, n - 1 - t0), (-1, t0)):
+        if p.max_length is not None:
+            steps = min(steps, p.max_length)
+        if steps <= 0:
+            continue
+        r = _run_march(K, sec, val, t0, y0, d, steps, slope, ref0, demean, amp, p,
+                       _kernel_args(p))
+        if d > 0 and r["n_seg"] > 0:
+            slope = -float(r["seg_coef"][0, 0]) / p.segment_length
+        m = r["n_pts"]
+        idx = t0 + d * np.arange(1, m + 1)
+        pos[idx] = r["pos"][1:m + 1]
+        q[idx] = (r["sim_nb"][1:m + 1] + w * r["sim_an"][1:m + 1]) / (1 + w)
+        f[idx] = r["flags"][1:m + 1]
+    return pos, q, f
+
+
+@pytest.mark.parametrize("axis", [0, 1])
+@pytest.mark.parametrize("per_sample", [False, True])
+def test_trace_sections_equals_per_section_march(vol, axis, per_sample):
+    v, data = vol
+    ni, nx, ns = data.shape
+    allowed = np.ones((ni, nx), np.uint8)
+    allowed[3, 5] = 0  # a dead trace
+    valid = np.broadcast_to(allowed[:, :, None], data.shape).astype(np.uint8)
+    if per_sample:
+        valid[:, :, 75:] = 0  # invalid samples below 75
+    d = data * valid
+    p = horizon.TraceParams.seismic(event="peak", max_length=9)
+    n_lines = nx if axis == 0 else ni
+    lines = np.arange(n_lines)
+    t0 = 6
+    ys = np.array([v.horizons[1, t0, ln] if axis == 0 else v.horizons[1, ln, t0]
+                   for ln in lines])
+    pos, q, f = S._trace_sections(_ctx(p), d, valid if per_sample else S._NO_VALID,
+                                  allowed, axis, lines, t0, ys, workers=2)
+    for k, ln in enumerate(lines):
+        sec = np.ascontiguousarray(d[:, ln] if axis == 0 else d[ln])
+        val = np.ascontiguousarray(valid[:, ln] if axis == 0 else valid[ln])
+        ep, eq, ef = _one_section(p, False, sec, val, t0, float(ys[k]))
+        np.testing.assert_array_equal(pos[k], ep)
+        np.testing.assert_array_equal(q[k], eq)
+        np.testing.assert_array_equal(f[k], ef)
+    assert np.isfinite(pos).sum() > 0.5 * pos.size * (0.5 if per_sample else 1.0)
+
+
+def test_trace_sections_seed_on_invalid_trace_is_empty(vol):
+    _, data = vol
+    allowed = np.ones(data.shape[:2], np.uint8)
+    allowed[:, 2] = 0
+    p = horizon.TraceParams.seismic(event="peak")
+    pos, q, f = S._trace_sections(_ctx(p), data, S._NO_VALID, allowed, 1, [4, 5], 2,
+                                  [30.0, 30.0], workers=1)
+    assert np.isnan(pos).all() and np.isnan(q).all() and not f.any()
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_trace_stats_and_scale_volume(dtype):
+    rng = np.random.default_rng(2)
+    arr = rng.normal(size=(5, 6, 20)).astype(dtype)
+    arr[1, 2] = 0.0
+    arr[2, 3, 4] = np.nan
+    arr[3, 1] = np.nan
+    tmax, tmin, all_finite = KS.trace_stats(arr)
+    assert not all_finite
+    with np.errstate(invalid="ignore"), pytest.warns(RuntimeWarning):
+        np.testing.assert_array_equal(tmax, np.nanmax(arr, axis=2).astype(float))
+        np.testing.assert_array_equal(tmin, np.nanmin(arr, axis=2).astype(float))
+    assert KS.trace_stats(np.ones((2, 2, 3), dtype))[2]
+
+    allowed = np.ones((5, 6), np.uint8)
+    allowed[0, 0] = 0
+    out = np.empty(arr.shape)
+    KS.scale_volume(arr, 0.5, allowed, S._NO_VALID, out)
+    ok = np.isfinite(arr) & (allowed[:, :, None] != 0)
+    np.testing.assert_allclose(out, np.where(ok, arr.astype(float) * 0.5, 0.0), rtol=1e-15)
+    valid = ok.copy()
+    valid[4] = False
+    KS.scale_volume(arr, 2.0, allowed, valid.view(np.uint8), out)
+    np.testing.assert_allclose(out, np.where(valid, arr.astype(float) * 2.0, 0.0),
+                               rtol=1e-15)
+
+
+def test_lateral_steps_matches_reference():
+    rng = np.random.default_rng(5)
+    ii, jj = np.mgrid[0:40, 0:30]
+    z = 50 + 0.3 * ii - 0.2 * jj + rng.normal(scale=0.3, size=ii.shape)
+    z[10:14, 5:9] += 12.0  # a skipped patch
+    z[:, 20:] += 6.0  # a fault
+    z[rng.random(z.shape) < 0.1] = np.nan
+    z[30:, :3] = np.nan
+    for tol in (1.0, 3.0, 7.0):
+        got = KS.lateral_steps(z, tol, 2, 5)
+        want = ref.lateral_steps(z, tol)
+        np.testing.assert_array_equal(got, want)
+    got = KS.lateral_steps(z, 3.0, 2, 5)
+    assert got[10:14, 5:9].any() and got[:, 19:21].any()  # the patch's rim, the fault
+    assert not got[20:30, 8:16].any()  # smooth, away from both

@@ -59,7 +59,7 @@ def _one_section(p, demean, sec, val, t0, y0):
 @pytest.mark.parametrize("per_sample", [False, True])
 def test_trace_sections_equals_per_section_march(vol, axis, per_sample):
     v, data = vol
-    ni, nx, ns = data.shape
+    ni, nx, _ = data.shape
     allowed = np.ones((ni, nx), np.uint8)
     allowed[3, 5] = 0  # a dead trace
     valid = np.broadcast_to(allowed[:, :, None], data.shape).astype(np.uint8)
@@ -103,9 +103,12 @@ def test_trace_stats_and_scale_volume(dtype):
     arr[3, 1] = np.nan
     tmax, tmin, all_finite = KS.trace_stats(arr)
     assert not all_finite
-    with np.errstate(invalid="ignore"), pytest.warns(RuntimeWarning):
-        np.testing.assert_array_equal(tmax, np.nanmax(arr, axis=2).astype(float))
-        np.testing.assert_array_equal(tmin, np.nanmin(arr, axis=2).astype(float))
+    with pytest.warns(RuntimeWarning):  # the all-NaN trace
+        want_max = np.nanmax(arr, axis=2).astype(float)
+    with pytest.warns(RuntimeWarning):
+        want_min = np.nanmin(arr, axis=2).astype(float)
+    np.testing.assert_array_equal(tmax, want_max)
+    np.testing.assert_array_equal(tmin, want_min)
     assert KS.trace_stats(np.ones((2, 2, 3), dtype))[2]
 
     allowed = np.ones((5, 6), np.uint8)

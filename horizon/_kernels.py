@@ -358,22 +358,32 @@ def _newton_segment(data, t0, direction, nlen, dt, y0, jump, coef,
                              V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb, True, True)
     g0[:] = grad
     it = 1
+    # whether the buffers (windows, positions, similarities) hold the evaluation at
+    # ``coef``: then the closing re-evaluation is not needed
+    current = True
+    # chord Newton: the Hessian of the first iteration is kept while full steps are
+    # accepted (it is rebuilt after a step had to be shortened); near the optimum of
+    # these smooth objectives it converges as fast in iterations, at one evaluation
+    # per iteration instead of 1 + ncoef
+    fresh = True
     for e in range(E):
         if rec:
             hist_loss[e] = loss
             if e % record_every == 0 and e // record_every < hist_coef.shape[0]:
                 for n in range(ncoef):
                     hist_coef[e // record_every, n] = coef[n]
-        for n in range(ncoef):
-            trial[:] = coef
-            trial[n] += h
-            _segment_eval(data, t0, direction, nlen, dt, y0, jump, trial,
+        if fresh:
+            for n in range(ncoef):
+                trial[:] = coef
+                trial[n] += h
+                _segment_eval(data, t0, direction, nlen, dt, y0, jump, trial,
                               W, omega, demean, ref, anchor_w, event_code, event_w, amp,
                               lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
                               V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb, True, True)
-            for m in range(ncoef):
-                H[m, n] = (grad[m] - g0[m]) / h
-        it += ncoef
+                for m in range(ncoef):
+                    H[m, n] = (grad[m] - g0[m]) / h
+            it += ncoef
+            current = False
         mu = 0.0
         scale = 0.0
         for m in range(ncoef):
@@ -432,16 +442,20 @@ def _newton_segment(data, t0, direction, nlen, dt, y0, jump, coef,
             it += 1
             if lt < loss:
                 accepted = True
+                current = True
+                fresh = ls > 0
                 coef[:] = trial
                 loss = lt
                 g0[:] = grad
                 break
+            current = False
             for n in range(ncoef):
                 step[n] *= 0.5
             biggest *= 0.5
         if not accepted or biggest < tol:
             break
-    loss = _segment_eval(data, t0, direction, nlen, dt, y0, jump, coef,
+    if not current:
+        loss = _segment_eval(data, t0, direction, nlen, dt, y0, jump, coef,
                              W, omega, demean, ref, anchor_w, event_code, event_w, amp,
                              lam_reg, lam_cont, cont_abs, has_prev, prev_d1, prev_d2,
                              V, dV, ys, gy, grad, sims_nb, sims_an, wb, dwb, True, True)

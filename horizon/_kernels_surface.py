@@ -9,9 +9,10 @@ both directions with :func:`horizon._kernels.march2d`, exactly as the Python
 sections: the per-section dispatch and array allocations cost more than the tracing of
 a short section, and, holding the GIL, they kept the thread pool from using the cores.
 
-The other kernels prepare a volume in one pass per job (trace statistics, the scaled
-copy) and flag lateral steps; they take the place of several NumPy passes that each
-allocated a volume-sized temporary.
+Sections are read from the user's array (float32 or float64) and scaled on the fly:
+a surface needs no volume-sized copy. The other kernels take per-trace statistics in
+one pass, scale a block, and flag lateral steps; they take the place of NumPy passes
+that each allocated a volume-sized temporary.
 
 Everything takes arrays and scalars only; ``valid`` conventions as in
 :mod:`horizon._kernels`.
@@ -29,7 +30,7 @@ from ._numba import jit, jit_parallel
 
 
 @jit
-def trace_sections(data, valid, allowed, axis, lines, t_seeds, y_seeds, max_length,
+def trace_sections(data, scale, valid, allowed, axis, lines, t_seeds, y_seeds, max_length,
                    warm, W, omega, demean, anchor_w, anchor_rate, event_code, event_w,
                    dt, ncoef, lam_reg, lam_cont, cont_abs,
                    optimizer, lr, schedule, decay, E, tol, keep_best,
@@ -39,8 +40,11 @@ def trace_sections(data, valid, allowed, axis, lines, t_seeds, y_seeds, max_leng
 
     Parameters
     ----------
-    data : float64 (n_il, n_xl, n_samples), C-contiguous
-        Scaled amplitudes, invalid samples already 0.
+    data : float32 or float64 (n_il, n_xl, n_samples), C-contiguous
+        Amplitudes, as the user gave them (no volume-sized scaled copy is made).
+    scale : float
+        Factor applied to ``data`` as a section is read; samples that are not valid
+        read as 0.
     valid : uint8 (n_il, n_xl, n_samples) or (0, 0, 0)
         Per-sample validity; the empty array means "every sample of an allowed trace
         is valid" (then ``allowed`` decides).
@@ -86,15 +90,17 @@ def trace_sections(data, valid, allowed, axis, lines, t_seeds, y_seeds, max_leng
         for t in range(n):
             i = t if axis == 0 else ln
             j = ln if axis == 0 else t
-            for s in range(ns):
-                sec[t, s] = data[i, j, s]
             if full_valid:
                 for s in range(ns):
-                    val[t, s] = valid[i, j, s]
+                    ok = valid[i, j, s]
+                    val[t, s] = ok
+                    sec[t, s] = float(data[i, j, s]) * scale if ok != 0 else 0.0
             else:
+                # every sample of an allowed trace is finite and valid
                 a = allowed[i, j]
                 for s in range(ns):
                     val[t, s] = a
+                    sec[t, s] = float(data[i, j, s]) * scale if a != 0 else 0.0
         ky = int(np.rint(y0))
         if ky < 0 or ky >= ns or val[t0, ky] == 0:
             continue

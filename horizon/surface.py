@@ -519,10 +519,12 @@ class _Ctx:
     quality_w: float
 
 
-def _trace_sections(ctx: _Ctx, data: np.ndarray, valid: np.ndarray, allowed: np.ndarray,
-                    axis: int, lines, t_seeds, y_seeds, workers: int, progress=None):
+def _trace_sections(ctx: _Ctx, src: tuple[np.ndarray, float], valid: np.ndarray,
+                    allowed: np.ndarray, axis: int, lines, t_seeds, y_seeds, workers: int,
+                    progress=None):
     """Trace sections of the volume, each from its own seed, in both directions.
 
+    ``src`` is ``(data, scale)``: the volume and the factor applied as it is read.
     ``axis=0``: section ``l`` is the crossline ``data[:, l]`` (over iline); ``axis=1``:
     the inline ``data[l]`` (over xline). Returns ``(pos, quality, flags)`` of shape
     (n_lines, n_along), NaN / 0 where not traced; the seed point's quality is NaN
@@ -532,6 +534,7 @@ def _trace_sections(ctx: _Ctx, data: np.ndarray, valid: np.ndarray, allowed: np.
     from . import _kernels_surface as KS
 
     p = ctx.p
+    data, scale = src
     lines = np.ascontiguousarray(lines, dtype=np.int64)
     t_seeds = np.ascontiguousarray(np.broadcast_to(t_seeds, lines.shape), dtype=np.int64)
     y_seeds = np.ascontiguousarray(np.broadcast_to(y_seeds, lines.shape), dtype=np.float64)
@@ -546,7 +549,7 @@ def _trace_sections(ctx: _Ctx, data: np.ndarray, valid: np.ndarray, allowed: np.
 
     def run(sl: slice) -> int:
         KS.trace_sections(
-            data, valid, allowed, axis, lines[sl], t_seeds[sl], y_seeds[sl],
+            data, float(scale), valid, allowed, axis, lines[sl], t_seeds[sl], y_seeds[sl],
             -1 if p.max_length is None else int(p.max_length),
             1.0 if p.warm_start else 0.0,
             p.half_window, p.spline_degree, ctx.demean, p.anchor_weight, p.anchor_rate,
@@ -575,20 +578,20 @@ def _trace_sections(ctx: _Ctx, data: np.ndarray, valid: np.ndarray, allowed: np.
     return pos, qual, flg
 
 
-def _trace_order(ctx, data, valid, allowed, i0, j0, s0, axis: int, workers: int,
+def _trace_order(ctx, src, valid, allowed, i0, j0, s0, axis: int, workers: int,
                  progress=None):
     """One order. ``axis=0``: backbone along the seed's inline (over xline), ribs are
     crossline sections (over iline). ``axis=1``: the transpose."""
-    ni, nx, _ = data.shape
+    ni, nx, _ = src[0].shape
     # the backbone is the section through the seed across the ribs
     bb_line, bb_t = (i0, j0) if axis == 0 else (j0, i0)
-    bpos, bq, bf = _trace_sections(ctx, data, valid, allowed, 1 - axis, [bb_line], bb_t,
+    bpos, bq, bf = _trace_sections(ctx, src, valid, allowed, 1 - axis, [bb_line], bb_t,
                                    s0, 1)
     bpos, bq, bf = bpos[0], bq[0], bf[0]
     bq[bb_t] = 1.0
     ts = np.flatnonzero(np.isfinite(bpos))
     rib_t = i0 if axis == 0 else j0
-    pos, qq, ff = _trace_sections(ctx, data, valid, allowed, axis, ts, rib_t, bpos[ts],
+    pos, qq, ff = _trace_sections(ctx, src, valid, allowed, axis, ts, rib_t, bpos[ts],
                                   workers, progress)
     z = np.full((ni, nx), np.nan)
     q = np.full((ni, nx), np.nan)
@@ -648,7 +651,7 @@ def _confidence(q, f, agreement):
     return np.where(np.isfinite(q), c, 0.0)
 
 
-def _fill_holes(ctx, data, valid, allowed_u8, allowed, z, q, f, conf, workers, rounds):
+def _fill_holes(ctx, src, valid, allowed_u8, allowed, z, q, f, conf, workers, rounds):
     """Trace again from traced points next to holes, along inlines then crosslines."""
     _ni, _nx = z.shape
     added = 0
@@ -682,7 +685,7 @@ def _fill_holes(ctx, data, valid, allowed_u8, allowed, z, q, f, conf, workers, r
                 t_arr = np.argmax(cc[:, ln_arr], axis=0)
                 y_arr = z[t_arr, ln_arr]
             # filling along inline rows traces inlines (sections of kind 1), and back
-            pos, qq, ff = _trace_sections(ctx, data, valid, allowed_u8, 1 - axis, ln_arr,
+            pos, qq, ff = _trace_sections(ctx, src, valid, allowed_u8, 1 - axis, ln_arr,
                                           t_arr, y_arr, workers)
             for k, ln in enumerate(ln_arr):
                 if axis == 0:
@@ -882,23 +885,38 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
         raise DataError("volume is constant: there is no signal to trace")
     allowed_u8 = allowed.view(np.uint8)
     valid_u8 = _NO_VALID if valid is None else np.ascontiguousarray(valid).view(np.uint8)
-    data = np.empty(arr.shape, np.float64)
-    KS.scale_volume(arr_c, 1.0 / spread, allowed_u8, valid_u8, data)
-    data = _prefilter(data, p, (2,))
-    data = np.ascontiguousarray(data, dtype=np.float64)
+    # the tracer reads sections from ``arr`` and scales them as it goes; only the
+    # B-spline prefilter needs a scaled float64 copy of the whole volume
+    ia, ib = max(i0 - 3, 0), min(i0 + 4, ni)
+    ja, jb = max(j0 - 3, 0), min(j0 + 4, nx)
+    if p.prefilter and p.spline_degree >= 2:
+        data = np.empty(arr.shape, np.float64)
+        KS.scale_volume(arr_c, 1.0 / spread, allowed_u8, valid_u8, data)
+        data = np.ascontiguousarray(_prefilter(data, p, (2,)), dtype=np.float64)
+        src = (data, 1.0)
+        near = data[ia:ib, ja:jb]
+    else:
+        src = (arr_c, 1.0 / spread)
+        near = np.empty((ib - ia, jb - ja, ns))
+        KS.scale_volume(np.ascontiguousarray(arr_c[ia:ib, ja:jb]), 1.0 / spread,
+                        np.ascontiguousarray(allowed_u8[ia:ib, ja:jb]),
+                        valid_u8 if valid is None else
+                        np.ascontiguousarray(valid_u8[ia:ib, ja:jb]), near)
+    i0n, j0n = i0 - ia, j0 - ja  # the seed in ``near``
 
     W = p.half_window
     if p.event == "auto":  # the polarity of the seed sample decides
         kk = min(max(round(s0), 0), ns - 1)
-        p = p.replace(event="peak" if data[i0, j0, kk] >= 0 else "trough")
-    s0 = _snap_event(data[i0, j0], s0, p)
-    blk = (slice(max(i0 - 2, 0), i0 + 3), slice(max(j0 - 2, 0), j0 + 3),
+        p = p.replace(event="peak" if near[i0n, j0n, kk] >= 0 else "trough")
+    s0 = _snap_event(near[i0n, j0n], s0, p)
+    blk = (slice(max(i0n - 2, 0), i0n + 3), slice(max(j0n - 2, 0), j0n + 3),
            slice(max(k0 - 3 * W, 0), k0 + 3 * W + 1))
-    blk_ok = allowed[blk[:2]][:, :, None] if valid is None else valid[blk]
-    patch = np.where(blk_ok, data[blk], np.nan)
+    near_ok = (np.broadcast_to(allowed[ia:ib, ja:jb][:, :, None], near.shape)
+               if valid is None else valid[ia:ib, ja:jb])
+    patch = np.where(near_ok[blk], near[blk], np.nan)
     demean = _choose_demean(p, patch)
     ctx = _Ctx(K=K, p=p, kargs=_kernel_args(p), demean=demean, quality_w=p.anchor_weight)
-    period = dominant_period(data, allowed, i0, j0, s0)
+    period = dominant_period(near, allowed[ia:ib, ja:jb], i0n, j0n, s0)
     t_prep = time.perf_counter()
 
     orders = {}
@@ -912,10 +930,10 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
             progress(done[0], total)
 
     if order in ("both", "iline"):
-        orders["iline"] = _trace_order(ctx, data, valid_u8, allowed_u8, i0, j0, s0, 0, workers,
+        orders["iline"] = _trace_order(ctx, src, valid_u8, allowed_u8, i0, j0, s0, 0, workers,
                                        tick)
     if order in ("both", "xline"):
-        orders["xline"] = _trace_order(ctx, data, valid_u8, allowed_u8, i0, j0, s0, 1, workers,
+        orders["xline"] = _trace_order(ctx, src, valid_u8, allowed_u8, i0, j0, s0, 1, workers,
                                        tick)
     t_trace = time.perf_counter()
     for k, v in orders.items():
@@ -937,7 +955,7 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     conf = _confidence(q, f, agreement)
     n_filled = 0
     if fill_rounds > 0:
-        n_filled = _fill_holes(ctx, data, valid_u8, allowed_u8, allowed, z, q, f, conf, workers,
+        n_filled = _fill_holes(ctx, src, valid_u8, allowed_u8, allowed, z, q, f, conf, workers,
                                fill_rounds)
     # lateral consistency: a step of more than agree_fraction of the period to a traced
     # neighbour is a cycle skip or a fault: flag both sides as suspect

@@ -72,7 +72,7 @@ def test_trace_sections_equals_per_section_march(vol, axis, per_sample):
     t0 = 6
     ys = np.array([v.horizons[1, t0, ln] if axis == 0 else v.horizons[1, ln, t0]
                    for ln in lines])
-    pos, q, f = S._trace_sections(_ctx(p), d, valid if per_sample else S._NO_VALID,
+    pos, q, f = S._trace_sections(_ctx(p), (d, 1.0), valid if per_sample else S._NO_VALID,
                                   allowed, axis, lines, t0, ys, workers=2)
     for k, ln in enumerate(lines):
         sec = np.ascontiguousarray(d[:, ln] if axis == 0 else d[ln])
@@ -84,12 +84,30 @@ def test_trace_sections_equals_per_section_march(vol, axis, per_sample):
     assert np.isfinite(pos).sum() > 0.5 * pos.size * (0.5 if per_sample else 1.0)
 
 
+def test_trace_sections_scales_float32_on_the_fly(vol):
+    """Reading float32 samples and scaling them per section gives exactly what a
+    scaled float64 copy of the volume gives."""
+    v, data = vol
+    raw = (data * 3.0).astype(np.float32)
+    scaled = raw.astype(np.float64) * (1.0 / 3.0)
+    allowed = np.ones(data.shape[:2], np.uint8)
+    p = horizon.TraceParams.seismic(event="peak")
+    ys = v.horizons[1, :, 7]
+    a = S._trace_sections(_ctx(p), (raw, 1.0 / 3.0), S._NO_VALID, allowed, 1,
+                          np.arange(data.shape[0]), 7, ys, workers=1)
+    b = S._trace_sections(_ctx(p), (scaled, 1.0), S._NO_VALID, allowed, 1,
+                          np.arange(data.shape[0]), 7, ys, workers=1)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+    assert np.isfinite(a[0]).mean() > 0.9
+
+
 def test_trace_sections_seed_on_invalid_trace_is_empty(vol):
     _, data = vol
     allowed = np.ones(data.shape[:2], np.uint8)
     allowed[:, 2] = 0
     p = horizon.TraceParams.seismic(event="peak")
-    pos, q, f = S._trace_sections(_ctx(p), data, S._NO_VALID, allowed, 1, [4, 5], 2,
+    pos, q, f = S._trace_sections(_ctx(p), (data, 1.0), S._NO_VALID, allowed, 1, [4, 5], 2,
                                   [30.0, 30.0], workers=1)
     assert np.isnan(pos).all() and np.isnan(q).all() and not f.any()
 

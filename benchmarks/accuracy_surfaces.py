@@ -173,27 +173,46 @@ def speed_section(quick: bool):
     i0 = j0 = n // 2
     s0 = float(v.horizons[r, i0, j0])
     ev = _event(v.polarity[r])
-    res = {}
-    t = time.perf_counter()
-    zb, _ = autotrack_volume(v.data, (i0, j0, s0), event=ev)
-    res["autotrack"] = (time.perf_counter() - t, int(np.isfinite(zb).sum()))
+    # warm both up (numba dispatch, caches) on a small cut, then take the best of
+    # three runs of each, interleaved so that a burst of load hits both alike
+    small = np.ascontiguousarray(v.data[:40, :40])
+    autotrack_volume(small, (20, 20, float(v.horizons[r, 20, 20])), event=ev)
+    horizon.trace_surface(small, (20, 20, float(v.horizons[r, 20, 20])), event=ev)
+    runs = {"autotrack": lambda: autotrack_volume(v.data, (i0, j0, s0), event=ev)[0]}
     for label, kw in (("horizon, order=both, all cores", {}),
                       ("horizon, order=both, workers=1", {"workers": 1}),
                       ("horizon, order=iline, all cores", {"order": "iline"})):
-        t = time.perf_counter()
-        s = horizon.trace_surface(v.data, (i0, j0, s0), event=ev, **kw)
-        res[label] = (time.perf_counter() - t, int(np.isfinite(s.sample_index).sum()))
-        if label.endswith("all cores") and "both" in label:
-            info = s.info
-    tb = res["autotrack"][0]
-    print("| method | time (s) | points | points / s | time / baseline |")
-    print("|---|---|---|---|---|")
-    for k, (tt, npts) in res.items():
-        print(f"| {k} | {tt:.2f} | {npts} | {npts / tt:,.0f} | {tt / tb:.2f} |")
+        runs[label] = (lambda kw=kw: horizon.trace_surface(v.data, (i0, j0, s0), event=ev,
+                                                            **kw))
+    res = {k: (np.inf, 0, np.inf) for k in runs}
+    info = None
+    for _ in range(3):
+        for label, fn in runs.items():
+            c = time.process_time()
+            t = time.perf_counter()
+            out = fn()
+            dt = time.perf_counter() - t
+            cpu = time.process_time() - c
+            z = out if isinstance(out, np.ndarray) else out.sample_index
+            if dt < res[label][0]:
+                res[label] = (dt, int(np.isfinite(z).sum()), min(cpu, res[label][2]))
+                if label == "horizon, order=both, all cores":
+                    info = out.info
+            else:
+                res[label] = (*res[label][:2], min(cpu, res[label][2]))
+    tb, _, cb = res["autotrack"]
+    print("| method | time (s) | points | points / s | time / baseline | CPU (s) | "
+          "CPU / baseline CPU |")
+    print("|---|---|---|---|---|---|---|")
+    for k, (tt, npts, cc) in res.items():
+        print(f"| {k} | {tt:.2f} | {npts} | {npts / tt:,.0f} | {tt / tb:.2f} | {cc:.2f} | "
+              f"{cc / cb:.2f} |")
     print()
     print(f"horizon (both, all cores) phases: prepare {info['seconds_prepare']:.2f} s, "
           f"trace {info['seconds_trace']:.2f} s, fill {info['seconds_fill']:.2f} s; "
-          f"each surface point is traced once per order (2 kernel points per point).")
+          f"each surface point is traced once per order (2 kernel points per point). "
+          "Times are the best of 3 interleaved runs after a warm-up; CPU is the process "
+          "CPU time (all threads), which other jobs on the machine do not inflate.")
     t_both, n_both = res["horizon, order=both, all cores"]
     print(f"Targets: < 2x baseline time: {'met' if t_both < 2 * tb else 'NOT met'} "
           f"({t_both / tb:.2f}x); ≥ 100 000 points/s: "

@@ -220,44 +220,60 @@ def _segment_eval(data, t0, direction, nlen, dt, y0, jump, coef,
             if want_grad:
                 for k in range(nw):
                     dV[s, k] -= md
+        # every dot product of this window in one pass: the sums stay in order (no
+        # reassociation), but as independent chains they overlap instead of each
+        # waiting on its own previous add
         vv = 0.0
         vd = 0.0
-        for k in range(nw):
-            vv += V[s, k] * V[s, k]
-        if want_grad:
+        ab = 0.0
+        b_da = 0.0
+        a_db = 0.0
+        br = 0.0
+        r_db = 0.0
+        if s > 0 and want_grad:
             for k in range(nw):
-                vd += V[s, k] * dV[s, k]
+                v = V[s, k]
+                d = dV[s, k]
+                a = V[s - 1, k]
+                vv += v * v
+                vd += v * d
+                ab += a * v
+                b_da += v * dV[s - 1, k]
+                a_db += a * d
+                if use_anchor:
+                    r = ref[k]
+                    br += v * r
+                    r_db += r * d
+        elif s > 0:
+            for k in range(nw):
+                v = V[s, k]
+                vv += v * v
+                ab += V[s - 1, k] * v
+                if use_anchor:
+                    br += v * ref[k]
+        else:
+            for k in range(nw):
+                vv += V[s, k] * V[s, k]
+            if want_grad:
+                for k in range(nw):
+                    vd += V[s, k] * dV[s, k]
         vv += EPS_NORM
         if s > 0:
             # neighbour cosine between windows s-1 (a) and s (b), Eq. 9-10
-            ab = 0.0
-            for k in range(nw):
-                ab += V[s - 1, k] * V[s, k]
             na = math.sqrt(prev_vv)
             nb = math.sqrt(vv)
             cs = ab / (na * nb)
             sims_nb[s] = cs
             loss += inv_n * (1.0 - cs)
             if want_grad:
-                b_da = 0.0
-                a_db = 0.0
-                for k in range(nw):
-                    b_da += V[s, k] * dV[s - 1, k]
-                    a_db += V[s - 1, k] * dV[s, k]
                 if s - 1 > 0:
                     gy[s - 1] -= inv_n * (b_da / (na * nb) - cs * prev_vd / prev_vv)
                 gy[s] -= inv_n * (a_db / (na * nb) - cs * vd / vv)
             if use_anchor:
-                br = 0.0
-                for k in range(nw):
-                    br += V[s, k] * ref[k]
                 ca = br / (nb * nr)
                 sims_an[s] = ca
                 loss += anchor_w * inv_n * (1.0 - ca)
                 if want_grad:
-                    r_db = 0.0
-                    for k in range(nw):
-                        r_db += ref[k] * dV[s, k]
                     gy[s] -= anchor_w * inv_n * (r_db / (nb * nr) - ca * vd / vv)
             else:
                 sims_an[s] = cs
@@ -545,21 +561,43 @@ def optimize_segment(data, t0, direction, nlen, dt, y0, jump, coef,
 def _scan_slope(data, t, direction, nlen, dt, y, c_center, scan_range, scan_step, trial,
                 W, omega, demean, ref, anchor_w, event_code, event_w, amp, lam_reg, lam_cont,
                 cont_abs, has_prev, slope, curv, V, dV, ys, gy, grad, snb, san, wb, dwb):
-    """Coarse scan of the first coefficient around ``c_center``; returns the best one."""
+    """Coarse scan of the first coefficient around ``c_center``; returns the best one.
+
+    The grid ``c_center + k * scan_step * dt``, ``|k| <= ceil(scan_range / scan_step)``,
+    is searched coarse to fine: every second node first, then the two nodes beside the
+    best one. The scan only picks the basin the optimiser starts in, and the loss over
+    one step of the grid is smooth, so this finds the grid's best node but on a dip
+    narrower than two steps, at a little over half the evaluations.
+    """
     kmax = math.ceil(scan_range / scan_step)
     best_l = np.inf
-    best_c = c_center
+    best_k = 0
     for kk in range(-kmax, kmax + 1):
+        if kk % 2 != 0 and kk != -kmax and kk != kmax:
+            continue  # the coarse pass: even nodes and both ends
         trial[:] = 0.0
         trial[0] = c_center + kk * scan_step * dt
         lk = _segment_eval(data, t, direction, nlen, dt, y, 0.0, trial,
-                               W, omega, demean, ref, anchor_w, event_code, event_w,
-                               amp, lam_reg, lam_cont, cont_abs, has_prev, slope,
-                               curv, V, dV, ys, gy, grad, snb, san, wb, dwb, False, True)
+                           W, omega, demean, ref, anchor_w, event_code, event_w,
+                           amp, lam_reg, lam_cont, cont_abs, has_prev, slope,
+                           curv, V, dV, ys, gy, grad, snb, san, wb, dwb, False, True)
         if lk < best_l:
             best_l = lk
-            best_c = trial[0]
-    return best_c
+            best_k = kk
+    centre = best_k
+    for kk in (centre - 1, centre + 1):
+        if kk <= -kmax or kk >= kmax or kk % 2 == 0:
+            continue  # outside, or done in the coarse pass
+        trial[:] = 0.0
+        trial[0] = c_center + kk * scan_step * dt
+        lk = _segment_eval(data, t, direction, nlen, dt, y, 0.0, trial,
+                           W, omega, demean, ref, anchor_w, event_code, event_w,
+                           amp, lam_reg, lam_cont, cont_abs, has_prev, slope,
+                           curv, V, dV, ys, gy, grad, snb, san, wb, dwb, False, True)
+        if lk < best_l:
+            best_l = lk
+            best_k = kk
+    return c_center + best_k * scan_step * dt
 
 
 @jit

@@ -186,3 +186,57 @@ def test_track_kernel_equals_reference_and_fd(omega, terms):
         both = np.concatenate([cy, cx])
         fd = R.segment_gradient_fd(lambda c: _track_ref(stack, c[:2], c[2:], cfg), both, 1e-6)
         np.testing.assert_allclose(np.concatenate([gy, gx]), fd, rtol=1e-5, atol=1e-7)
+
+
+@pytest.mark.parametrize("terms", TERMS, ids=lambda d: ",".join(d) or "corr")
+def test_loss_only_evaluation_equals_loss_with_gradient(terms):
+    """The loss-only path (scans) sums the same terms as the loss-and-gradient path."""
+    rng = np.random.default_rng(11)
+    data = rng.standard_normal((40, 48))
+    cfg = _config(rng, 3, **terms)
+    coef = np.array([0.6, -0.3])
+    b = _buffers(cfg["dt"], cfg["W"], 2)
+    full = _kernel(data, coef, cfg, b)
+    b2 = _buffers(cfg["dt"], cfg["W"], 2)
+    only = K.segment_loss(
+        data, cfg["t0"], cfg["direction"], cfg["nlen"], cfg["dt"], cfg["y0"], cfg["jump"],
+        coef, cfg["W"], cfg["omega"], cfg["demean"], cfg["ref"], cfg["anchor_w"],
+        EVENTS[cfg["event"]], cfg["event_w"], cfg["amp"], cfg["lam_reg"], cfg["lam_cont"],
+        cfg["cont_abs"], cfg["has_prev"], cfg["prev_d1"], cfg["prev_d2"],
+        b2["V"], b2["dV"], b2["ys"], b2["gy"], b2["grad"], b2["snb"], b2["san"], b2["wb"],
+        b2["dwb"])
+    assert only == pytest.approx(full, rel=1e-13, abs=1e-15)
+    np.testing.assert_allclose(b2["snb"], b["snb"], rtol=1e-13)
+
+
+@pytest.mark.parametrize("scan_range,scan_step", [(1.0, 0.25), (0.75, 0.25), (2.0, 0.5)])
+def test_coarse_to_fine_scan_finds_the_best_grid_node(scan_range, scan_step):
+    """On a smooth (clean, dipping) section the coarse-to-fine scan returns the grid
+    node a full scan of every node would return."""
+    rng = np.random.default_rng(3)
+    tt, jj = np.mgrid[0:40, 0:60]
+    wav = lambda x: (1 - 2 * (np.pi * x / 6) ** 2) * np.exp(-(np.pi * x / 6) ** 2)  # noqa: E731
+    W, dt = 6, 4
+    for trial_no in range(12):
+        dip = rng.uniform(-0.6, 0.6)
+        data = wav(jj - 30.0 - dip * tt)
+        y0 = 30.0 + dip * 10 + rng.uniform(-0.3, 0.3)
+        centre = rng.uniform(-1.0, 1.0)
+        ref = np.zeros(2 * W + 1)
+        b = _buffers(dt, W, 2)
+        args = (W, 3, False, ref, 0.0, K.EVENT_NONE, 0.0, 1.0, 0.0, 0.0, False, False,
+                0.0, 0.0)
+        # V[0] must hold the window at the segment start (the march primes it)
+        K._prime_window0(data, 10, y0, W, 3, False, b["V"], b["dV"])
+        got = K._scan_slope(data, 10, 1, dt, dt, y0, centre, scan_range, scan_step,
+                            np.zeros(2), *args, b["V"], b["dV"], b["ys"], b["gy"],
+                            b["grad"], b["snb"], b["san"], b["wb"], b["dwb"])
+        kmax = int(np.ceil(scan_range / scan_step))
+        losses = []
+        for k in range(-kmax, kmax + 1):
+            c = np.array([centre + k * scan_step * dt, 0.0])
+            losses.append(K.segment_loss(data, 10, 1, dt, dt, y0, 0.0, c, *args, b["V"],
+                                         b["dV"], b["ys"], b["gy"], b["grad"], b["snb"],
+                                         b["san"], b["wb"], b["dwb"]))
+        best = centre + (int(np.argmin(losses)) - kmax) * scan_step * dt
+        assert got == pytest.approx(best), trial_no

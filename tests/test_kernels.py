@@ -215,7 +215,7 @@ def test_coarse_to_fine_scan_finds_the_best_grid_node(scan_range, scan_step):
     node a full scan of every node would return."""
     rng = np.random.default_rng(3)
     tt, jj = np.mgrid[0:40, 0:60]
-    wav = lambda x: (1 - 2 * (np.pi * x / 6) ** 2) * np.exp(-(np.pi * x / 6) ** 2)  # noqa: E731
+    wav = lambda x: (1 - 2 * (np.pi * x / 6) ** 2) * np.exp(-(np.pi * x / 6) ** 2)
     W, dt = 6, 4
     for trial_no in range(12):
         dip = rng.uniform(-0.6, 0.6)

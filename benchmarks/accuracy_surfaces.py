@@ -213,7 +213,7 @@ def speed_section(quick: bool):
           f"each surface point is traced once per order (2 kernel points per point). "
           "Times are the best of 3 interleaved runs after a warm-up; CPU is the process "
           "CPU time (all threads), which other jobs on the machine do not inflate.")
-    t_both, n_both = res["horizon, order=both, all cores"]
+    t_both, n_both, _ = res["horizon, order=both, all cores"]
     print(f"Targets: < 2x baseline time: {'met' if t_both < 2 * tb else 'NOT met'} "
           f"({t_both / tb:.2f}x); ≥ 100 000 points/s: "
           f"{'met' if n_both / t_both >= 1e5 else 'NOT met'} ({n_both / t_both:,.0f})\n")

@@ -144,8 +144,9 @@ def trace_sections(data, scale, valid, allowed, axis, lines, t_seeds, y_seeds, m
 
 @jit_parallel
 def trace_stats(arr):
-    """Per-trace maximum and minimum over the finite samples of ``arr`` (n_il, n_xl,
-    n_samples) (NaN where a trace has none), and whether every sample is finite."""
+    """Per-trace maximum and minimum over the non-NaN samples of ``arr`` (n_il, n_xl,
+    n_samples) (NaN where a trace has none; an infinite sample shows as such), and
+    whether every sample is finite."""
     n_il, n_xl, ns = arr.shape
     tmax = np.empty((n_il, n_xl))
     tmin = np.empty((n_il, n_xl))
@@ -154,20 +155,22 @@ def trace_stats(arr):
         for j in range(n_xl):
             hi = -np.inf
             lo = np.inf
-            nb = 0
+            nan = 0
+            nonfinite = 0
+            # branch-free: a comparison with NaN is false, so NaN never wins; v - v is
+            # 0 only for a finite v
             for s in range(ns):
                 v = float(arr[i, j, s])
-                if math.isfinite(v):
-                    hi = max(hi, v)
-                    lo = min(lo, v)
-                else:
-                    nb += 1
-            if nb == ns:
+                hi = v if v > hi else hi
+                lo = v if v < lo else lo
+                nan += 0 if v == v else 1
+                nonfinite += 0 if v - v == 0.0 else 1
+            if nan == ns:
                 hi = np.nan
                 lo = np.nan
             tmax[i, j] = hi
             tmin[i, j] = lo
-            bad[i] += nb
+            bad[i] += nonfinite
     return tmax, tmin, bad.sum() == 0
 
 
@@ -189,7 +192,7 @@ def scale_volume(arr, scale, allowed, valid, out):
                 out[i, j, s] = v * scale if ok else 0.0
 
 
-@jit
+@jit_parallel
 def lateral_steps(z, tol, radius, min_count):
     """Points with a finite 4-neighbour more than ``tol`` away, or more than ``tol``
     from the median of the finite values of their (2 radius + 1)^2 neighbourhood
@@ -207,23 +210,28 @@ def lateral_steps(z, tol, radius, min_count):
             if j + 1 < n_xl and math.isfinite(z[i, j + 1]) and abs(z[i, j + 1] - v) > tol:
                 out[i, j] = True
                 out[i, j + 1] = True
-    buf = np.empty((2 * radius + 1) ** 2)
-    for i in range(n_il):
+    for i in prange(n_il):  # rows are independent here: each writes only its own
+        buf = np.empty((2 * radius + 1) ** 2)
         for j in range(n_xl):
             v = z[i, j]
             if not math.isfinite(v):
                 continue
+            # the finite neighbourhood values, kept sorted by insertion (at most 25:
+            # cheaper than a sort call, and no allocation per point)
             m = 0
             for a in range(max(i - radius, 0), min(i + radius + 1, n_il)):
                 for b in range(max(j - radius, 0), min(j + radius + 1, n_xl)):
                     w = z[a, b]
                     if math.isfinite(w):
-                        buf[m] = w
+                        k = m
+                        while k > 0 and buf[k - 1] > w:
+                            buf[k] = buf[k - 1]
+                            k -= 1
+                        buf[k] = w
                         m += 1
             if m < min_count:
                 continue
-            srt = np.sort(buf[:m])
-            med = srt[m // 2] if m % 2 == 1 else 0.5 * (srt[m // 2 - 1] + srt[m // 2])
+            med = buf[m // 2] if m % 2 == 1 else 0.5 * (buf[m // 2 - 1] + buf[m // 2])
             if abs(v - med) > tol:
                 out[i, j] = True
     return out

@@ -161,8 +161,8 @@ def trace_stats(arr):
             # 0 only for a finite v
             for s in range(ns):
                 v = float(arr[i, j, s])
-                hi = v if v > hi else hi
-                lo = v if v < lo else lo
+                hi = v if v > hi else hi  # noqa: FURB136 (NaN semantics spelled out)
+                lo = v if v < lo else lo  # noqa: FURB136
                 nan += 0 if v == v else 1
                 nonfinite += 0 if v - v == 0.0 else 1
             if nan == ns:

@@ -163,7 +163,7 @@ def trace_stats(arr):
                 v = float(arr[i, j, s])
                 hi = v if v > hi else hi  # noqa: FURB136 (NaN semantics spelled out)
                 lo = v if v < lo else lo  # noqa: FURB136
-                nan += 0 if v == v else 1
+                nan += 1 if math.isnan(v) else 0
                 nonfinite += 0 if v - v == 0.0 else 1
             if nan == ns:
                 hi = np.nan

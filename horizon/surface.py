@@ -25,6 +25,11 @@ waveform) through a post-stack volume ``(iline, xline, sample)`` from one seed:
 The dominant period is estimated from the amplitude spectrum of the traces around the
 seed. Every point carries a similarity (the tracer's quality: mean of neighbour and
 anchor cosine), a confidence in [0, 1] and a bit field of flags.
+
+Memory: sections are read from the caller's array (float32 or float64) and scaled as
+they are read, so beyond the volume itself a surface needs only per-trace arrays
+(a per-sample validity mask only where the volume has NaN or a per-sample ``mask``
+is given; a float64 copy only with ``prefilter=True``).
 """
 
 from __future__ import annotations

@@ -86,9 +86,10 @@ def _weights4(x, omega):
 
 
 @jit_inline
-def _window(data, t, y, W, omega, V, dV, s, want_d):
+def _window(data, t, y, W, omega, V, dV, s, want_d, want_sum):
     """Fill ``V[s, k]`` with the value at ``y + k - W`` of row ``t`` (and ``dV`` with
-    its derivative); return their sums.
+    its derivative); return their sums (0 unless ``want_sum``: only demeaning needs
+    them, and each is a chain of dependent adds).
 
     All samples of a window share the fractional part of ``y``, so the spline weights
     are computed once; indices are clamped only near the ends of the row.
@@ -108,11 +109,13 @@ def _window(data, t, y, W, omega, V, dV, s, want_d):
             s3 = data[t, j + 3]
             v = w0 * s0 + w1 * s1 + w2 * s2 + w3 * s3
             V[s, k] = v
-            mv += v
+            if want_sum:
+                mv += v
             if want_d:
                 d = d0 * s0 + d1 * s1 + d2 * s2 + d3 * s3
                 dV[s, k] = d
-                md += d
+                if want_sum:
+                    md += d
         return mv, md
     for k in range(nw):
         j = base + k
@@ -198,7 +201,8 @@ def _segment_eval(data, t0, direction, nlen, dt, y0, jump, coef,
             prev_vv = vv
             prev_vd = 0.0
             continue
-        mv, md = _window(data, t0 + direction * s, y, W, omega, V, dV, s, want_grad)
+        mv, md = _window(data, t0 + direction * s, y, W, omega, V, dV, s, want_grad,
+                         demean)
         # event attraction uses the raw (not demeaned) centre value
         if s > 0 and event_code != EVENT_NONE and event_w > 0.0:
             c = V[s, W] / amp
@@ -604,7 +608,7 @@ def _scan_slope(data, t, direction, nlen, dt, y, c_center, scan_range, scan_step
 def _prime_window0(data, t, y, W, omega, demean, V, dV):
     """Fill V[0] with the (demeaned) window at the segment's fixed start point."""
     nw = 2 * W + 1
-    mv, _md = _window(data, t, y, W, omega, V, dV, 0, False)
+    mv, _md = _window(data, t, y, W, omega, V, dV, 0, False, demean)
     if demean:
         mv /= nw
         for k in range(nw):

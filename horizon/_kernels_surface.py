@@ -216,21 +216,30 @@ def lateral_steps(z, tol, radius, min_count):
             v = z[i, j]
             if not math.isfinite(v):
                 continue
-            # the finite neighbourhood values, kept sorted by insertion (at most 25:
-            # cheaper than a sort call, and no allocation per point)
+            # the finite neighbourhood values; where they all lie within tol of v (a
+            # smooth surface: nearly everywhere) so does their median
             m = 0
+            lo = v
+            hi = v
             for a in range(max(i - radius, 0), min(i + radius + 1, n_il)):
                 for b in range(max(j - radius, 0), min(j + radius + 1, n_xl)):
                     w = z[a, b]
                     if math.isfinite(w):
-                        k = m
-                        while k > 0 and buf[k - 1] > w:
-                            buf[k] = buf[k - 1]
-                            k -= 1
-                        buf[k] = w
+                        buf[m] = w
                         m += 1
-            if m < min_count:
+                        lo = min(lo, w)
+                        hi = max(hi, w)
+            if m < min_count or (hi - v <= tol and v - lo <= tol):
                 continue
+            # sort by insertion (at most 25 values: cheaper than a sort call, and no
+            # allocation per point)
+            for k in range(1, m):
+                w = buf[k]
+                q = k
+                while q > 0 and buf[q - 1] > w:
+                    buf[q] = buf[q - 1]
+                    q -= 1
+                buf[q] = w
             med = buf[m // 2] if m % 2 == 1 else 0.5 * (buf[m // 2 - 1] + buf[m // 2])
             if abs(v - med) > tol:
                 out[i, j] = True

@@ -19,6 +19,7 @@ from ._kernels import (
     EVENT_NONE,
     EVENT_PEAK,
     EVENT_TROUGH,
+    FLAG_JUMP,
     FLAG_SUSPECT,
     OPT_ADAM,
     STOP_DIVERGED,
@@ -218,8 +219,15 @@ def optimize_track_segment(stack, t0, direction, nlen, dt, y0, x0, cy, cx, W, om
                            ref, anchor_w, event_code, event_w, amp, lam_reg,
                            optimizer, lr, schedule, decay, E, tol, keep_best,
                            V, DY, DX, ys, xs, gys, gxs, gry, grx, snb, san,
-                           wy, dwy, wx, dwx, hist_loss, record_every, hist_coef):
-    """Gradient descent on one track segment, in place on ``cy``, ``cx``."""
+                           wy, dwy, wx, dwx, hist_loss, record_every, hist_coef,
+                           box_y=0.0, box_x=0.0, box_r=0.0):
+    """Gradient descent on one track segment, in place on ``cy``, ``cx``.
+
+    With ``box_r`` > 0 the descent is projected, after every step, onto the disc of
+    radius ``box_r`` (coefficient units: px at the end of a full segment) around
+    ``(box_y, box_x)`` in the linear coefficients ``(cy[0], cx[0])``: a local optimum
+    confined to a neighbourhood (the motion gate, the refinement of a re-acquired match).
+    """
     ncoef = cy.shape[0]
     m = np.zeros(2 * ncoef)
     v = np.zeros(2 * ncoef)
@@ -264,6 +272,13 @@ def optimize_track_segment(stack, t0, direction, nlen, dt, y0, x0, cy, cx, W, om
             else:
                 cx[q - ncoef] -= step
             biggest = max(biggest, abs(step))
+        if box_r > 0.0:
+            ry = cy[0] - box_y
+            rx = cx[0] - box_x
+            rr = math.hypot(ry, rx)
+            if rr > box_r:
+                cy[0] = box_y + ry * box_r / rr
+                cx[0] = box_x + rx * box_r / rr
         if biggest < tol:
             break
     loss = track_loss_grad(stack, t0, direction, nlen, dt, y0, x0, cy, cx, W, omega,
@@ -296,14 +311,104 @@ def _patch_valid(valid, t, y, x, W):
 
 
 @jit
+def anchor_score(frame, y, x, W, omega, demean, ref, anchor_w, event_code, event_w, amp,
+                 v, dy, dx, wy, dwy, wx, dwx):
+    """Score of one window against the reference window alone (re-acquisition).
+
+    The neighbour term of the segment objective is replaced by the anchor term, as the
+    previous window is not trusted when the particle is being searched for again:
+    ``(1 + anchor_w) * (1 - cos(window, ref)) + event term`` (the event term as in
+    :func:`track_loss_grad` for one point). Returns ``(score, cos)``; dimensionless.
+    """
+    npx = (2 * W + 1) * (2 * W + 1)
+    _patch(frame, y, x, W, omega, v, dy, dx, wy, dwy, wx, dwx)
+    c = v[(npx - 1) // 2] / amp
+    if demean:
+        mv = 0.0
+        for k in range(npx):
+            mv += v[k]
+        mv /= npx
+        for k in range(npx):
+            v[k] -= mv
+    vv = 0.0
+    rr = 0.0
+    vr = 0.0
+    for k in range(npx):
+        vv += v[k] * v[k]
+        rr += ref[k] * ref[k]
+        vr += v[k] * ref[k]
+    cs = vr / (math.sqrt(vv + EPS_NORM) * math.sqrt(rr + EPS_NORM))
+    score = (1.0 + anchor_w) * (1.0 - cs)
+    if event_code != EVENT_NONE and event_w > 0.0:
+        if event_code == EVENT_PEAK:
+            score -= event_w * c
+        elif event_code == EVENT_TROUGH:
+            score += event_w * c
+        else:
+            score += event_w * c * c
+    return score, cs
+
+
+@jit
+def reacquire_search(frame, valid, t, y, x, radius, step, W, omega, demean, ref, anchor_w,
+                     event_code, event_w, amp, v, dy, dx, wy, dwy, wx, dwx):
+    """Best :func:`anchor_score` on a grid of spacing ``step`` px within ``radius`` px of
+    ``(y, x)`` in frame ``t``, over positions whose whole window lies inside the frame
+    (``W <= y <= H - 1 - W``, same for x) on valid data.
+
+    Returns ``(score, y, x, cos)``; ``cos`` is -2 when no position qualifies.
+    """
+    H = frame.shape[0]
+    Wd = frame.shape[1]
+    kmax = math.floor(radius / step)
+    best = np.inf
+    by = y
+    bx = x
+    bc = -2.0
+    for i in range(-kmax, kmax + 1):
+        for j in range(-kmax, kmax + 1):
+            if math.hypot(i, j) * step > radius:
+                continue
+            yy = y + i * step
+            xx = x + j * step
+            # the whole window inside the frame: a window clamped at the border repeats
+            # the edge pixels, whose smooth ramps can pass for a blob
+            if yy < W or yy > H - 1 - W or xx < W or xx > Wd - 1 - W:
+                continue
+            if not _patch_valid(valid, t, yy, xx, W):
+                continue
+            sc, cs = anchor_score(frame, yy, xx, W, omega, demean, ref, anchor_w, event_code,
+                                  event_w, amp, v, dy, dx, wy, dwy, wx, dwx)
+            if sc < best:
+                best = sc
+                by = yy
+                bx = xx
+                bc = cs
+    return best, by, bx, bc
+
+
+@jit
 def march_track(stack, valid, seed_t, seed_y, seed_x, direction, max_steps, warm, ref0,
                 W, omega, demean, anchor_w, anchor_rate, event_code, event_w, amp,
                 dt, ncoef, lam_reg, optimizer, lr, schedule, decay, E, tol, keep_best,
                 scan, scan_range, scan_step, jump_drop, stop_threshold, patience,
-                pos_y, pos_x, sim_nb, sim_an, flags,
+                motion_gate, reacquire, pos_y, pos_x, sim_nb, sim_an, flags,
                 seg_start, seg_len, seg_y0, seg_x0, seg_cy, seg_cx, seg_loss, seg_iter,
                 hist_loss, hist_coef, record_every):
-    """Trace a track from the seed in one direction (see :func:`march2d`)."""
+    """Trace a track from the seed in one direction (see :func:`march2d`).
+
+    ``motion_gate`` > 0 enables the motion gate: the innovation of a segment (distance,
+    px, of its end from the predicted end) is compared with ``motion_gate`` times the
+    running RMS innovation; beyond it, the descent is repeated from the best scan
+    candidate within one RMS of the prediction, confined to that disc, and that local
+    optimum is taken when it lies inside the disc and its similarity is not suspect (see ``TraceParams.motion_gate``).
+
+    ``reacquire`` > 0 is the radius (px) of the re-acquisition search made at the end
+    frame of the ``patience``-th suspect segment in a row, or of a segment leaving the
+    image / valid data: the best
+    :func:`anchor_score` there replaces the segment when it matches the reference
+    better than the traced end and is not suspect; its points are flagged as a jump.
+    """
     T = stack.shape[0]
     H = stack.shape[1]
     Wd = stack.shape[2]
@@ -348,6 +453,15 @@ def march_track(stack, valid, seed_t, seed_y, seed_x, direction, max_steps, warm
     good_seg = 0
     level = -2.0
     dev = 0.05
+    # running mean square of the segment innovation (px^2); the prior is half the scan
+    # range, so the gate starts wide and narrows as real steps are observed
+    inn_ms = (0.5 * scan_range * dt) ** 2
+    sy = np.zeros(ncoef)
+    sx = np.zeros(ncoef)
+    va = np.zeros(npx)
+    dya = np.zeros(npx)
+    dxa = np.zeros(npx)
+    n_sus = 0
     stop = STOP_RUNNING
     while True:
         remaining = T - 1 - t if direction > 0 else t
@@ -362,6 +476,15 @@ def march_track(stack, valid, seed_t, seed_y, seed_x, direction, max_steps, warm
         cx[:] = 0.0
         cy[0] = warm * vy * dt
         cx[0] = warm * vx * dt
+        # predicted end of the segment (the start of the descent before the scan)
+        pc_y = cy[0]
+        pc_x = cx[0]
+        pred_y = y + pc_y * nlen / dt
+        pred_x = x + pc_x * nlen / dt
+        rms = math.sqrt(inn_ms)
+        gate = motion_gate * rms
+        gate_y = cy[0]
+        gate_x = cx[0]
         if scan:
             kmax = math.ceil(scan_range / scan_step)
             by = cy[0]
@@ -369,6 +492,7 @@ def march_track(stack, valid, seed_t, seed_y, seed_x, direction, max_steps, warm
             best_l = np.inf
             best_y = by
             best_x = bx
+            gate_l = np.inf
             for ki in range(-kmax, kmax + 1):
                 for kj in range(-kmax, kmax + 1):
                     ty[:] = 0.0
@@ -383,6 +507,13 @@ def march_track(stack, valid, seed_t, seed_y, seed_x, direction, max_steps, warm
                         best_l = lk
                         best_y = ty[0]
                         best_x = tx[0]
+                    # the alternative starts from the best candidate within one RMS step:
+                    # the best one inside the whole gate tends to sit on the rim next to
+                    # the distant look-alike and descend onto it again
+                    if lk < gate_l and math.hypot(ki, kj) * scan_step * nlen <= rms:
+                        gate_l = lk
+                        gate_y = ty[0]
+                        gate_x = tx[0]
             cy[0] = best_y
             cx[0] = best_x
         if record and n_seg < hist_loss.shape[0]:
@@ -396,6 +527,114 @@ def march_track(stack, valid, seed_t, seed_y, seed_x, direction, max_steps, warm
                                           lam_reg, optimizer, lr, schedule, decay, E, tol,
                                           keep_best, V, DY, DX, ys, xs, gys, gxs, gry, grx,
                                           snb, san, wy, dwy, wx, dwx, hl, record_every, hc)
+        inn = math.hypot(ys[nlen] - pred_y, xs[nlen] - pred_x)
+        if motion_gate > 0.0 and level > -2.0 and inn > gate:
+            # an implausibly long step: try the local optimum inside the gate and keep it
+            # if the particle plausibly is there (similarity not suspect); a distant
+            # look-alike (noise blob) should not win by a small margin
+            for n in range(ncoef):
+                sy[n] = cy[n]
+                sx[n] = cx[n]
+                cy[n] = 0.0
+                cx[n] = 0.0
+            cy[0] = gate_y
+            cx[0] = gate_x
+            loss2, it2 = optimize_track_segment(stack, t, direction, nlen, dt, y, x, cy, cx,
+                                                W, omega, demean, ref, anchor_w, event_code,
+                                                event_w, amp, lam_reg, optimizer, lr, schedule,
+                                                decay, E, tol, keep_best, V, DY, DX, ys, xs,
+                                                gys, gxs, gry, grx, snb, san, wy, dwy, wx, dwx,
+                                                no_hist, record_every, no_hcoef,
+                                                pc_y, pc_x, rms * dt / nlen)
+            inn2 = math.hypot(ys[nlen] - pred_y, xs[nlen] - pred_x)
+            q2 = 0.0
+            for s in range(1, nlen + 1):
+                q2 += (snb[s] + anchor_w * san[s]) * aw_norm
+            q2 /= nlen
+            # the alternative is confined to one RMS step around the prediction (the
+            # descent's first steps are long enough to roll onto the look-alike again);
+            # it must be a local optimum inside that disc -- one pressed against the rim
+            # is pulled outwards, e.g. when the particle really made a rare long step
+            if (math.isfinite(loss2) and inn2 < 0.98 * rms
+                    and q2 >= level - max(jump_drop, 4.0 * dev)):
+                loss = loss2
+                it += it2
+                inn = inn2
+            else:
+                for n in range(ncoef):
+                    cy[n] = sy[n]
+                    cx[n] = sx[n]
+                loss = track_loss_grad(stack, t, direction, nlen, dt, y, x, cy, cx, W, omega,
+                                       demean, ref, anchor_w, event_code, event_w, amp,
+                                       lam_reg, V, DY, DX, ys, xs, gys, gxs, gry, grx, snb,
+                                       san, wy, dwy, wx, dwx)
+        reacq = False
+        if reacquire > 0.0 and level > -2.0:
+            out = False
+            qs = 0.0
+            for s in range(1, nlen + 1):
+                if (not (math.isfinite(ys[s]) and math.isfinite(xs[s])) or ys[s] < 0.0
+                        or ys[s] > H - 1 or xs[s] < 0.0 or xs[s] > Wd - 1
+                        or not _patch_valid(valid, t + direction * s, ys[s], xs[s], W)):
+                    out = True
+                    break
+                qs += (snb[s] + anchor_w * san[s]) * aw_norm
+            low = level - max(jump_drop, 4.0 * dev)
+            # a step the gate found implausible but could not replace also counts: a
+            # track wandering over noise makes long steps of ordinary similarity
+            sus = out or qs / nlen < low or (motion_gate > 0.0 and inn > gate)
+            if sus:
+                n_sus += 1
+            else:
+                n_sus = 0
+            # one dim frame is common; ``patience`` suspect segments in a row (or heading
+            # off the image / valid data) say the particle may be lost: look for the
+            # reference window in a wider neighbourhood
+            if out or n_sus >= patience:
+                te = t + direction * nlen
+                _, ry, rx, rc = reacquire_search(stack[te], valid, te, y, x, reacquire,
+                                                 scan_step, W, omega, demean, ref, anchor_w,
+                                                 event_code, event_w, amp, va, dya, dxa, wy,
+                                                 dwy, wx, dwx)
+                cur = -2.0 if out else san[nlen]
+                # a jump needs strong evidence: the match must be as similar as the track
+                # usually is (within 2 deviations of its running level), not merely
+                # less bad than the lost point
+                if rc >= level - 2.0 * dev and rc > cur:
+                    for n in range(ncoef):
+                        cy[n] = 0.0
+                        cx[n] = 0.0
+                    cy[0] = (ry - y) * dt / nlen
+                    cx[0] = (rx - x) * dt / nlen
+                    loss2, it2 = optimize_track_segment(
+                        stack, t, direction, nlen, dt, y, x, cy, cx, W, omega, demean, ref,
+                        anchor_w, event_code, event_w, amp, lam_reg, optimizer, lr, schedule,
+                        decay, E, tol, keep_best, V, DY, DX, ys, xs, gys, gxs, gry, grx, snb,
+                        san, wy, dwy, wx, dwx, no_hist, record_every, no_hcoef,
+                        cy[0], cx[0], scan_step * dt / nlen)
+                    if not math.isfinite(loss2):
+                        # keep the match itself
+                        for n in range(ncoef):
+                            cy[n] = 0.0
+                            cx[n] = 0.0
+                        cy[0] = (ry - y) * dt / nlen
+                        cx[0] = (rx - x) * dt / nlen
+                        loss2 = track_loss_grad(stack, t, direction, nlen, dt, y, x, cy, cx,
+                                                W, omega, demean, ref, anchor_w, event_code,
+                                                event_w, amp, lam_reg, V, DY, DX, ys, xs, gys,
+                                                gxs, gry, grx, snb, san, wy, dwy, wx, dwx)
+                    loss = loss2
+                    it += it2
+                    reacq = True
+                    n_sus = 0
+        # a re-acquisition jump is not a step of the motion: keep it out of the gate's RMS
+        if math.isfinite(inn) and not reacq:
+            if motion_gate > 0.0:
+                # capped at the gate, so that a run of long steps over noise does not
+                # open the gate at once (the RMS still follows a real speed-up, by at
+                # most a factor sqrt(0.9 + 0.1 * motion_gate**2) per segment)
+                inn = min(inn, gate)
+            inn_ms = 0.9 * inn_ms + 0.1 * inn * inn
         keep = nlen
         for s in range(1, nlen + 1):
             ts = t + direction * s
@@ -415,7 +654,7 @@ def march_track(stack, valid, seed_t, seed_y, seed_x, direction, max_steps, warm
             qsum = 0.0
             for s in range(1, keep + 1):
                 qsum += (snb[s] + anchor_w * san[s]) * aw_norm
-            if 1.0 - qsum / keep > stop_threshold:
+            if 1.0 - qsum / keep > stop_threshold and not reacq:
                 fails += 1
             else:
                 fails = 0
@@ -436,7 +675,11 @@ def march_track(stack, valid, seed_t, seed_y, seed_x, direction, max_steps, warm
                 sim_an[k] = san[s]
                 flags[k] = 0
                 q = (snb[s] + anchor_w * san[s]) * aw_norm
-                if level <= -2.0:
+                if reacq:
+                    # a restart: its neighbour similarity is to the lost window, so it
+                    # says nothing about the running level
+                    flags[k] = FLAG_JUMP
+                elif level <= -2.0:
                     level = q
                 else:
                     if q < level - max(jump_drop, 4.0 * dev):
@@ -458,6 +701,9 @@ def march_track(stack, valid, seed_t, seed_y, seed_x, direction, max_steps, warm
                 p1 *= u
             vy = d1y / dt
             vx = d1x / dt
+            if reacq:
+                vy = 0.0
+                vx = 0.0
             y = ys[keep]
             x = xs[keep]
             if fails == 0:

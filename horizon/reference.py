@@ -10,11 +10,13 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
+    "anchor_score",
     "bspline",
     "bspline_derivative",
     "interp_patch",
     "interp_row",
     "patch_objective",
+    "reacquire_search",
     "segment_gradient_fd",
     "segment_objective",
 ]
@@ -182,3 +184,51 @@ def patch_objective(stack, t0, direction, nlen, dt, y0, x0, coef_y, coef_x, *, W
             beta = np.array([coef[n] / dt ** (n + 1) for n in range(coef.size)])
             total += lam_reg * np.sum(beta[1:] ** 2)
     return float(total)
+
+
+def anchor_score(frame, y, x, *, W, omega, demean, ref, anchor_w, event, event_w,
+                 amp) -> tuple[float, float]:
+    """Re-acquisition score of the window at ``(y, x)``: the reference window alone.
+
+    ``(1 + anchor_w) * (1 - cos(window, ref))`` plus the event term of one point
+    (``-event_w * c`` for a peak, ``+event_w * c`` for a trough, ``event_w * c**2``
+    for a zero crossing, ``c`` the centre value over ``amp``); mirrors
+    :func:`horizon._kernels_track.anchor_score`. Returns ``(score, cos)``.
+    """
+    oy, ox = np.meshgrid(np.arange(-W, W + 1), np.arange(-W, W + 1), indexing="ij")
+    v, _, _ = interp_patch(frame, y + oy.ravel(), x + ox.ravel(), omega)
+    c = v[(v.size - 1) // 2] / amp
+    if demean:
+        v = v - v.mean()
+    cs = _cos(v, np.asarray(ref, dtype=float))
+    score = (1.0 + anchor_w) * (1.0 - cs)
+    if event != "none" and event_w > 0:
+        score += event_w * (-c if event == "peak" else (c if event == "trough" else c * c))
+    return float(score), cs
+
+
+def reacquire_search(frame, valid, y, x, radius, step, **score_kw):
+    """Exhaustive re-acquisition search: the best :func:`anchor_score` over the grid
+    ``(y + i*step, x + j*step)`` with ``hypot(i, j)*step <= radius`` (px), whose whole
+    window lies inside the frame and whose ``(2W+3)**2`` pixel neighbourhood (the B-spline support of the window)
+    is valid. Returns ``(score, y, x, cos)``, ``cos = -2`` if no position qualifies."""
+    H, Wd = frame.shape
+    W = score_kw["W"]
+    k = int(np.floor(radius / step))
+    best = (np.inf, y, x, -2.0)
+    for i in range(-k, k + 1):
+        for j in range(-k, k + 1):
+            if np.hypot(i, j) * step > radius:
+                continue
+            yy, xx = y + i * step, x + j * step
+            if not (W <= yy <= H - 1 - W and W <= xx <= Wd - 1 - W):
+                continue
+            i0, j0 = max(int(np.floor(yy)) - W - 1, 0), max(int(np.floor(xx)) - W - 1, 0)
+            i1 = min(int(np.floor(yy)) + W + 2, H - 1)
+            j1 = min(int(np.floor(xx)) + W + 2, Wd - 1)
+            if not np.all(valid[i0: i1 + 1, j0: j1 + 1]):
+                continue
+            sc, cs = anchor_score(frame, yy, xx, **score_kw)
+            if sc < best[0]:
+                best = (sc, yy, xx, cs)
+    return best

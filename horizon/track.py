@@ -169,7 +169,7 @@ def trace_track(stack, seed, *, params: TraceParams | None = None, mask=None,
                 kargs["schedule"], p.decay, p.iterations, p.tolerance, p.keep_best,
                 p.scan != "never",
                 p.scan_range, p.scan_step, p.jump_drop, p.stop_threshold, p.patience,
-                r["pos_y"], r["pos_x"], r["sim_nb"], r["sim_an"], r["flags"],
+                p.motion_gate, p.reacquire, r["pos_y"], r["pos_x"], r["sim_nb"], r["sim_an"], r["flags"],
                 r["seg_start"], r["seg_len"], r["seg_y0"], r["seg_x0"], r["seg_cy"],
                 r["seg_cx"], r["seg_loss"], r["seg_iter"], hl, hc, p.record_every)
         r.update(stop=STOP_NAMES[stop], n_pts=int(n_pts), n_seg=int(n_seg), direction=d,

@@ -67,6 +67,9 @@ SWEEP = {
     "similarity=pearson": {"similarity": "pearson"},
     "scan_step=0.5": {"scan_step": 0.5},
     "iterations=60": {"iterations": 60},
+    "motion_gate=0": {"motion_gate": 0.0},
+    "reacquire=0": {"reacquire": 0.0},
+    "motion_gate=0, reacquire=0": {"motion_gate": 0.0, "reacquire": 0.0},
     "anchor_weight=2, half_window=3": {"anchor_weight": 2.0, "half_window": 3},
     "anchor_weight=2, anchor_rate=0.3": {"anchor_weight": 2.0, "anchor_rate": 0.3},
     # not a TraceParams field: Gaussian prefilter of every frame (sigma in px) before tracing
@@ -75,6 +78,13 @@ SWEEP = {
     "frames smoothed σ=1.5 px": {"_presmooth": 1.5},
     "frames smoothed σ=1 px, anchor_weight=2": {"_presmooth": 1.0, "anchor_weight": 2.0},
 }
+
+
+def horizon_defaults():
+    """The parameters of the "horizon (defaults)" row."""
+    from horizon.params import TraceParams
+
+    return TraceParams.for_tracks()
 
 
 def cond_label(s):
@@ -227,6 +237,7 @@ def main(argv=None) -> str:
     table = pc.markdown_table(agg, pc.NOISE_LEVELS, cond_label, meth, skipped=skipped)
     ref = pc.reference_table(PAPER_TABLE1, [cond_label(s) for s in pc.NOISE_LEVELS])
     p = pc.paper_track_params()
+    q = horizon_defaults()
     notes = [
         "# Table 1 reproduction: single-particle tracking (X-Y-T)",
         "",
@@ -267,6 +278,18 @@ def main(argv=None) -> str:
         f"learning_rate={p.learning_rate}, schedule={p.schedule}, iterations={p.iterations}, "
         f"keep_best={p.keep_best}, warm_start={p.warm_start}, scan={p.scan}, "
         f"stop_threshold={p.stop_threshold}, patience={p.patience}."),
+        "",
+        (f"horizon (defaults) uses `TraceParams.for_tracks()` = half_window={q.half_window}, "
+        f"segment_length={q.segment_length}, degree={q.degree}, "
+        f"spline_degree={q.spline_degree}, smoothing={q.smoothing}, "
+        f"similarity={q.similarity}, anchor_weight={q.anchor_weight}, "
+        f"anchor_rate={q.anchor_rate}, event={q.event}, event_weight={q.event_weight}, "
+        f"scan={q.scan}, scan_range={q.scan_range}, scan_step={q.scan_step}, "
+        f"motion_gate={q.motion_gate}, reacquire={q.reacquire}, "
+        f"stop_threshold={q.stop_threshold}, patience={q.patience}. A track is not "
+        "stopped by a dim frame: the motion gate keeps a particle against a distant "
+        "look-alike, and a lost track searches `reacquire` px around its last point for "
+        "the reference window (points flagged as a jump)."),
         "",
         ("Not reproduced: the paper's learned methods (UNet, FC-DenseNet, DeepLabv3 + "
         "MobileNetv2, MDRNN, BDCU-Net) — they need training data and trained weights."),

@@ -37,6 +37,13 @@ def trace_track(stack, seed, *, params: TraceParams | None = None, mask=None,
     columns); the window of a point is the ``(2W+1)**2`` patch around it, interpolated
     with the tensor-product B-spline, and both polynomials are optimised together.
 
+    With :meth:`TraceParams.for_tracks` (``motion_gate``, ``reacquire``) a step much
+    longer than the track's typical step is replaced by a nearby local optimum when one
+    is about as similar (a dim particle next to a distant noise blob), and a track that
+    is lost (``patience`` suspect frames in a row, or heading off the image) searches a
+    wider neighbourhood for the reference window and continues from the best match;
+    such points carry ``FLAG_JUMP`` in ``Track.flags``.
+
     Parameters
     ----------
     stack : ndarray of shape (T, H, W) or xarray.DataArray with 3 dims

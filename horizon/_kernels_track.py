@@ -529,9 +529,9 @@ def march_track(stack, valid, seed_t, seed_y, seed_x, direction, max_steps, warm
                                           snb, san, wy, dwy, wx, dwx, hl, record_every, hc)
         inn = math.hypot(ys[nlen] - pred_y, xs[nlen] - pred_x)
         if motion_gate > 0.0 and level > -2.0 and inn > gate:
-            # an implausibly long step: try the local optimum inside the gate and keep it
-            # if the particle plausibly is there (similarity not suspect); a distant
-            # look-alike (noise blob) should not win by a small margin
+            # an implausibly long step: try the local optimum within one RMS of the
+            # prediction and keep it if the particle plausibly is there (similarity not
+            # suspect); a distant look-alike (noise blob) should not win by a small margin
             for n in range(ncoef):
                 sy[n] = cy[n]
                 sx[n] = cx[n]

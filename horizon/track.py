@@ -37,6 +37,13 @@ def trace_track(stack, seed, *, params: TraceParams | None = None, mask=None,
     columns); the window of a point is the ``(2W+1)**2`` patch around it, interpolated
     with the tensor-product B-spline, and both polynomials are optimised together.
 
+    With :meth:`TraceParams.for_tracks` (``motion_gate``, ``reacquire``) a step much
+    longer than the track's typical step is replaced by a nearby local optimum when one
+    is about as similar (a dim particle next to a distant noise blob), and a track that
+    is lost (``patience`` suspect frames in a row, or heading off the image) searches a
+    wider neighbourhood for the reference window and continues from the best match;
+    such points carry ``FLAG_JUMP`` in ``Track.flags``.
+
     Parameters
     ----------
     stack : ndarray of shape (T, H, W) or xarray.DataArray with 3 dims
@@ -169,7 +176,7 @@ def trace_track(stack, seed, *, params: TraceParams | None = None, mask=None,
                 kargs["schedule"], p.decay, p.iterations, p.tolerance, p.keep_best,
                 p.scan != "never",
                 p.scan_range, p.scan_step, p.jump_drop, p.stop_threshold, p.patience,
-                r["pos_y"], r["pos_x"], r["sim_nb"], r["sim_an"], r["flags"],
+                p.motion_gate, p.reacquire, r["pos_y"], r["pos_x"], r["sim_nb"], r["sim_an"], r["flags"],
                 r["seg_start"], r["seg_len"], r["seg_y0"], r["seg_x0"], r["seg_cy"],
                 r["seg_cx"], r["seg_loss"], r["seg_iter"], hl, hc, p.record_every)
         r.update(stop=STOP_NAMES[stop], n_pts=int(n_pts), n_seg=int(n_seg), direction=d,

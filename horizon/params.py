@@ -98,7 +98,9 @@ class TraceParams:
     optimizer : {"rmsprop", "adam", "newton"}
         Update rule: RMSprop (the paper's), Adam, or damped Newton (Hessian from
         differences of the analytic gradient, trust radius 2 samples, backtracking;
-        ``iterations`` then counts Newton steps).
+        ``iterations`` then counts Newton steps). X-Y-T tracks
+        (:func:`horizon.trace_track`) have no Newton optimiser: there ``"newton"``
+        runs RMSprop (what :meth:`for_tracks` was measured with).
     learning_rate : float
         Initial step size, in samples (the coefficients are scaled so that each one is
         the displacement it causes at the end of a segment). (0, 10].

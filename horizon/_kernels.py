@@ -573,6 +573,85 @@ def _window_valid(valid, t, y, W):
 
 
 @jit
+def event_prominence(V, s, W, sign):
+    """Prominence of the event at the centre of window ``V[s]``: ``sign * (centre value -
+    window mean)`` (``sign`` +1 for a peak, -1 for a trough), in data units."""
+    nw = 2 * W + 1
+    m = 0.0
+    for k in range(nw):
+        m += V[s, k]
+    return sign * (V[s, W] - m / nw)
+
+
+@jit
+def first_faded(prom, nlen, thr, run):
+    """First point ``s`` (1..nlen) from which the mean of ``prom[s : s + run]`` (fewer
+    points near the end) is below ``thr``; -1 if none. ``first_faded(-prom, nlen, -thr,
+    run)`` is the first point from which that mean is above ``thr`` (the line is back)."""
+    for s in range(1, nlen + 1):
+        m = 0.0
+        c = 0
+        for r in range(s, min(s + run, nlen + 1)):
+            m += prom[r]
+            c += 1
+        if m / c < thr:
+            return s
+    return -1
+
+
+@jit
+def recent_fit(pos, flags, n_pts, nfit, quad_min):
+    """Slope and curvature term ``(b1, b2)`` of the least-squares polynomial
+    ``y(k) ≈ a + b1 (k - n_pts) + b2 (k - n_pts)**2`` through the last ``nfit`` points
+    ``pos[k]``, ``k <= n_pts``, that were not bridged (``flags & FLAG_BRIDGED == 0``), in
+    samples per step and per step squared. Quadratic with at least ``quad_min`` points,
+    linear with 2 or more, ``(0, 0)`` with fewer."""
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    s3 = 0.0
+    s4 = 0.0
+    r0 = 0.0
+    r1 = 0.0
+    r2 = 0.0
+    cnt = 0
+    k = n_pts
+    while k >= 0 and cnt < nfit:
+        if (flags[k] & FLAG_BRIDGED) == 0 and math.isfinite(pos[k]):
+            d = float(k - n_pts)
+            yv = pos[k]
+            s0 += 1.0
+            s1 += d
+            s2 += d * d
+            s3 += d * d * d
+            s4 += d * d * d * d
+            r0 += yv
+            r1 += d * yv
+            r2 += d * d * yv
+            cnt += 1
+        k -= 1
+    if cnt >= quad_min and cnt >= 3:
+        # normal equations [[s0 s1 s2] [s1 s2 s3] [s2 s3 s4]] (a, b1, b2) = (r0, r1, r2)
+        det = (s0 * (s2 * s4 - s3 * s3) - s1 * (s1 * s4 - s3 * s2)
+               + s2 * (s1 * s3 - s2 * s2))
+        if abs(det) > 1e-12:
+            b1 = (s0 * (r1 * s4 - s3 * r2) - r0 * (s1 * s4 - s3 * s2)
+                  + s2 * (s1 * r2 - r1 * s2)) / det
+            b2 = (s0 * (s2 * r2 - r1 * s3) - s1 * (s1 * r2 - r1 * s2)
+                  + r0 * (s1 * s3 - s2 * s2)) / det
+            return b1, b2
+    if cnt >= 2:
+        det = s0 * s2 - s1 * s1
+        if abs(det) > 1e-12:
+            return (s0 * r1 - s1 * r0) / det, 0.0
+    return 0.0, 0.0
+
+
+#: points over which the event prominence is averaged to decide that the line faded
+FADE_RUN = 3
+
+
+@jit
 def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm, ref0,
             W, omega, demean, anchor_w, anchor_rate, event_code, event_w, amp,
             dt, ncoef, lam_reg, lam_cont, cont_abs,
@@ -580,8 +659,15 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
             scan, scan_range, scan_step, max_jump, jump_drop, stop_threshold, patience,
             bridge, pos, sim_nb, sim_an, flags,
             seg_start, seg_len, seg_y0, seg_jump, seg_coef, seg_loss, seg_iter,
-            hist_loss, hist_coef, record_every):
+            hist_loss, hist_coef, record_every, fade_ratio=0.0):
     """Trace from the seed in one direction, segment by segment.
+
+    ``fade_ratio`` > 0 (with a peak or trough event) carries the curve on straight where
+    the event's prominence (:func:`event_prominence`, averaged over ``FADE_RUN`` points)
+    falls below ``fade_ratio`` times its running level along the accepted points: the
+    line has faded (dash gap, shadow) and the data no longer say where it goes. The
+    coasted points are flagged suspect and bridged, and count as failing segments for
+    ``patience`` like ``bridge`` ones; 0 (the default) leaves the march unchanged.
 
     Outputs (preallocated, length ``max_steps + 1`` for points, ``max_steps`` for
     segments): ``pos`` across positions (pos[0] is the seed), per-point neighbour and
@@ -610,6 +696,14 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
     no_hcoef = np.zeros((0, ncoef))
     record = hist_loss.shape[0] > 0
     aw_norm = 1.0 / (1.0 + anchor_w)
+    prom = np.zeros(dt + 1)
+    ev_sign = 0.0
+    if fade_ratio > 0.0 and event_w > 0.0:
+        if event_code == EVENT_PEAK:
+            ev_sign = 1.0
+        elif event_code == EVENT_TROUGH:
+            ev_sign = -1.0
+    e_level = -1.0  # running prominence of the event along the accepted points (unset)
 
     pos[0] = seed_y
     sim_nb[0] = 1.0
@@ -788,6 +882,58 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
                                      amp, lam_reg, lam_cont, cont_abs, has_prev, slope, curv,
                                      V, dV, ys, gy, grad, snb, san, wb, dwb, False, True)
 
+        # the line fades (dash gap, shadow band): the optimised curve there follows the
+        # noise, so keep the part before the fade and coast straight through it
+        if ev_sign != 0.0 and e_level > 0.0 and jump == 0.0 and not coasting:
+            thr_e = fade_ratio * e_level
+            for s in range(1, nlen + 1):
+                prom[s] = event_prominence(V, s, W, ev_sign)
+            fb = first_faded(prom, nlen, thr_e, FADE_RUN)
+            if fb > 1:
+                # the faded points pulled the polynomial off the line's end: refit
+                nlen = fb - 1
+                l2, it2 = optimize_segment(data, t, direction, nlen, dt, y, 0.0, coef,
+                                           W, omega, demean, ref, anchor_w, event_code,
+                                           event_w, amp, lam_reg, lam_cont, cont_abs, has_prev,
+                                           slope, curv, optimizer, lr, schedule, decay, E, tol,
+                                           keep_best, V, dV, ys, gy, grad, snb, san, wb, dwb,
+                                           no_hist, no_hcoef, record_every)
+                loss = l2
+                it += it2
+            elif fb == 1:
+                # faded from the start: unless the optimised curve reaches the line
+                # further on (it re-acquires a line it had drifted off), coast
+                for s in range(1, nlen + 1):
+                    prom[s] = -prom[s]
+                coasting = first_faded(prom, nlen, -thr_e, FADE_RUN) < 0
+            if coasting:
+                # extrapolate the polynomial fitted to the last two segments' points: a
+                # dash gap is as long as a segment, and a bend over it is ~1 sample
+                b1, b2 = recent_fit(pos, flags, n_pts, 2 * dt, dt)
+                for n in range(ncoef):
+                    coef[n] = 0.0
+                coef[0] = b1 * dt
+                if ncoef > 1:
+                    coef[1] = b2 * dt * dt
+                loss = _segment_eval(data, t, direction, nlen, dt, y, 0.0, coef,
+                                     W, omega, demean, ref, anchor_w, event_code, event_w,
+                                     amp, lam_reg, lam_cont, cont_abs, has_prev, slope, curv,
+                                     V, dV, ys, gy, grad, snb, san, wb, dwb, False, True)
+                # coast only until the line is back: the next segment starts there
+                for s in range(1, nlen + 1):
+                    prom[s] = -event_prominence(V, s, W, ev_sign)
+                back = first_faded(prom, nlen, -thr_e, FADE_RUN)
+                if back == 1:
+                    # the extrapolation is on the line: an ordinary segment
+                    coasting = False
+                    loss = _segment_eval(data, t, direction, nlen, dt, y, 0.0, coef,
+                                         W, omega, demean, ref, anchor_w, event_code,
+                                         event_w, amp, lam_reg, lam_cont, cont_abs, has_prev,
+                                         slope, curv, V, dV, ys, gy, grad, snb, san, wb, dwb,
+                                         True, True)
+                elif back > 1:
+                    nlen = back - 1
+
         # leaving the data or entering invalid samples truncates the segment
         keep = nlen
         for s in range(1, nlen + 1):
@@ -826,6 +972,11 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
                 seg_coef[n_seg, n] = coef[n]
             seg_loss[n_seg] = loss
             seg_iter[n_seg] = it
+            if ev_sign != 0.0 and not coasting:
+                for s in range(1, keep + 1):
+                    e = event_prominence(V, s, W, ev_sign)
+                    e_level = e if e_level < 0.0 and s == 1 and n_seg == 0 else \
+                        0.9 * e_level + 0.1 * e
             for s in range(1, keep + 1):
                 k = n_pts + s
                 pos[k] = ys[s]

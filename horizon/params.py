@@ -140,6 +140,14 @@ class TraceParams:
         previous segment instead of following the noise (dash gaps, shadows); such points
         are flagged suspect and bridged, and ``patience`` bridged segments in a row
         stop the trace (the bridged part is then dropped).
+    fade_ratio : float
+        With a ``peak`` or ``trough`` event: where the event's prominence (centre value
+        above the window mean, averaged over 3 points) falls below ``fade_ratio`` times
+        its running level along the trace, the line has faded (dash gap, shadow band) and
+        the data no longer say where it goes: the curve is carried on straight at the
+        slope of the last well-matched stretch until the prominence is back. Coasted
+        points are flagged suspect and bridged, and ``patience`` coasted segments in a
+        row stop the trace (the coasted part is then dropped). 0 disables it. 0..1.
     stop_threshold : float
         Tracing stops when a segment's mean dissimilarity ``1 − similarity`` exceeds
         this for ``patience`` consecutive segments. (0, 2].
@@ -186,6 +194,7 @@ class TraceParams:
     max_jump: int = 0
     jump_drop: float = 0.25
     bridge_gaps: bool = False
+    fade_ratio: float = 0.0
     stop_threshold: float = 0.8
     patience: int = 2
     max_length: int | None = None
@@ -226,6 +235,7 @@ class TraceParams:
         _check_int(self, "max_jump", 0, 200)
         _check_float(self, "jump_drop", 0.0, 2.0, low_open=True)
         _check_bool(self, "bridge_gaps")
+        _check_float(self, "fade_ratio", 0.0, 1.0)
         _check_float(self, "stop_threshold", 0.0, 2.0, low_open=True)
         _check_int(self, "patience", 1, 100)
         if self.max_length is not None:

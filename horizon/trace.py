@@ -481,6 +481,7 @@ def _run_march(K, data, valid, t_seed, y_seed, direction, steps, init_slope, ref
             out["pos"], out["sim_nb"], out["sim_an"], out["flags"],
             out["seg_start"], out["seg_len"], out["seg_y0"], out["seg_jump"], out["seg_coef"],
             out["seg_loss"], out["seg_iter"], hist_loss, hist_coef, p.record_every,
+            p.fade_ratio,
         )
     out.update(stop=K.STOP_NAMES[stop], n_pts=int(n_pts), n_seg=int(n_seg),
                direction=direction, hist_loss=hist_loss, hist_coef=hist_coef)

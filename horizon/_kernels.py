@@ -649,6 +649,10 @@ def recent_fit(pos, flags, n_pts, nfit, quad_min):
 
 #: points over which the event prominence is averaged to decide that the line faded
 FADE_RUN = 3
+#: a path beside the curve is taken for the line when its mean prominence is at least
+#: REACQ_LEVEL times the running level and REACQ_GAIN times the level above the curve's
+REACQ_LEVEL = 0.7
+REACQ_GAIN = 0.4
 
 
 @jit
@@ -659,7 +663,7 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
             scan, scan_range, scan_step, max_jump, jump_drop, stop_threshold, patience,
             bridge, pos, sim_nb, sim_an, flags,
             seg_start, seg_len, seg_y0, seg_jump, seg_coef, seg_loss, seg_iter,
-            hist_loss, hist_coef, record_every, fade_ratio=0.0):
+            hist_loss, hist_coef, record_every, fade_ratio=0.0, reacquire=0):
     """Trace from the seed in one direction, segment by segment.
 
     ``fade_ratio`` > 0 (with a peak or trough event) carries the curve on straight where
@@ -668,6 +672,11 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
     line has faded (dash gap, shadow) and the data no longer say where it goes. The
     coasted points are flagged suspect and bridged, and count as failing segments for
     ``patience`` like ``bridge`` ones; 0 (the default) leaves the march unchanged.
+    ``reacquire`` > 0 (with ``fade_ratio``) searches, on every segment, the constant
+    lateral offsets up to that many samples of the optimised path for one whose mean
+    prominence is like the line's (at least ``REACQ_LEVEL`` times the running level) and
+    much above the path's own (by ``REACQ_GAIN`` times the level); the curve then jumps
+    there (flagged as a jump): it had drifted off a line it runs beside.
 
     Outputs (preallocated, length ``max_steps + 1`` for points, ``max_steps`` for
     segments): ``pos`` across positions (pos[0] is the seed), per-point neighbour and
@@ -881,6 +890,57 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
                                      W, omega, demean, ref, anchor_w, event_code, event_w,
                                      amp, lam_reg, lam_cont, cont_abs, has_prev, slope, curv,
                                      V, dV, ys, gy, grad, snb, san, wb, dwb, False, True)
+
+        # drifted off the line: is there a path beside this one as prominent as the line?
+        if reacquire > 0 and ev_sign != 0.0 and e_level > 0.0 and jump == 0.0 and \
+                not coasting:
+            p_here = 0.0
+            for s in range(1, nlen + 1):
+                p_here += event_prominence(V, s, W, ev_sign)
+            p_here /= nlen
+            best_p = p_here
+            best_j = 0.0
+            best_dc = 0.0
+            saved[:] = coef
+            # offsets, and slope changes of up to 0.25 sample per sample: the line may
+            # diverge from the path as well as run beside it
+            for jj in range(-reacquire, reacquire + 1):
+                if jj == 0 or y + jj < 0.0 or y + jj > n_across - 1:
+                    continue
+                for kd in range(-2, 3):
+                    trial[:] = saved
+                    trial[0] += kd * 0.125 * dt
+                    _segment_eval(data, t, direction, nlen, dt, y, float(jj), trial,
+                                  W, omega, demean, ref, anchor_w, event_code, event_w, amp,
+                                  lam_reg, lam_cont, cont_abs, has_prev, slope, curv,
+                                  V, dV, ys, gy, grad, snb, san, wb, dwb, False, True)
+                    pj = 0.0
+                    for s in range(1, nlen + 1):
+                        pj += event_prominence(V, s, W, ev_sign)
+                    pj /= nlen
+                    if pj > best_p:
+                        best_p = pj
+                        best_j = float(jj)
+                        best_dc = kd * 0.125 * dt
+            if best_j != 0.0 and best_p >= REACQ_LEVEL * e_level and \
+                    best_p >= p_here + REACQ_GAIN * e_level:
+                jump = best_j
+                coef[0] += best_dc
+                l2, it2 = optimize_segment(data, t, direction, nlen, dt, y, jump, coef,
+                                           W, omega, demean, ref, anchor_w, event_code,
+                                           event_w, amp, lam_reg, lam_cont, cont_abs, has_prev,
+                                           slope, curv, optimizer, lr, schedule, decay, E, tol,
+                                           keep_best, V, dV, ys, gy, grad, snb, san, wb, dwb,
+                                           no_hist, no_hcoef, record_every)
+                loss = l2
+                it += it2
+                seg_flag0 = FLAG_JUMP
+            else:
+                # restore the windows, positions and similarities of the optimised path
+                loss = _segment_eval(data, t, direction, nlen, dt, y, 0.0, coef,
+                                     W, omega, demean, ref, anchor_w, event_code, event_w,
+                                     amp, lam_reg, lam_cont, cont_abs, has_prev, slope, curv,
+                                     V, dV, ys, gy, grad, snb, san, wb, dwb, True, True)
 
         # the line fades (dash gap, shadow band): the optimised curve there follows the
         # noise, so keep the part before the fade and coast straight through it

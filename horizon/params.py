@@ -67,6 +67,14 @@ class TraceParams:
         before tracing (NaN-aware); 0 for none. ``"auto"`` smooths by 1 sample where
         the contrast around the seed is below 4 times the estimated noise (measured on
         dim lane images: D from ~7 to ~2 px; it hurts on clean images). 0..10.
+    smoothing_along : float, "auto" or None
+        2-D curves only: standard deviation, in samples, of the smoothing along the
+        tracing axis, when it should differ from ``smoothing`` (which then applies across
+        only). A line that runs roughly along the tracing axis keeps its across profile
+        sharp while the noise along it averages out. ``"auto"``: 3 samples where the
+        contrast around the seed is below 4 times the estimated noise (the test of
+        ``smoothing="auto"``), else as ``smoothing``. None (default): as ``smoothing``.
+        0..10.
     lambda_reg : float
         λ1, weight of the regularisation of the coefficients of degree ≥ 2 (Eq. 14).
         0..1.
@@ -148,6 +156,13 @@ class TraceParams:
         slope of the last well-matched stretch until the prominence is back. Coasted
         points are flagged suspect and bridged, and ``patience`` coasted segments in a
         row stop the trace (the coasted part is then dropped). 0 disables it. 0..1.
+    reacquire : int
+        With ``fade_ratio`` > 0: on every segment, search constant lateral offsets of up to
+        this many samples of the optimised path for one whose mean event prominence is
+        like the line's (≥ 0.7 times the running level) and well above the path's own (by
+        0.4 times the level); the curve then jumps there (flagged as a jump). It brings
+        back a curve that drifted off a faint line and runs beside it. 0 disables it.
+        0..64.
     stop_threshold : float
         Tracing stops when a segment's mean dissimilarity ``1 − similarity`` exceeds
         this for ``patience`` consecutive segments. (0, 2].
@@ -172,6 +187,7 @@ class TraceParams:
     spline_degree: int = 3
     prefilter: bool = False
     smoothing: float | Literal["auto"] = 0.0
+    smoothing_along: float | Literal["auto"] | None = None
     lambda_reg: float = 0.1
     lambda_cont: float = 0.1
     continuity: Continuity = "squared"
@@ -195,6 +211,7 @@ class TraceParams:
     jump_drop: float = 0.25
     bridge_gaps: bool = False
     fade_ratio: float = 0.0
+    reacquire: int = 0
     stop_threshold: float = 0.8
     patience: int = 2
     max_length: int | None = None
@@ -211,6 +228,8 @@ class TraceParams:
         _check_bool(self, "prefilter")
         if self.smoothing != "auto":
             _check_float(self, "smoothing", 0.0, 10.0)
+        if self.smoothing_along not in (None, "auto"):
+            _check_float(self, "smoothing_along", 0.0, 10.0)
         _check_float(self, "lambda_reg", 0.0, 1.0)
         _check_float(self, "lambda_cont", 0.0, 1.0)
         _check_choice(self, "continuity", _CONTINUITIES)
@@ -236,6 +255,7 @@ class TraceParams:
         _check_float(self, "jump_drop", 0.0, 2.0, low_open=True)
         _check_bool(self, "bridge_gaps")
         _check_float(self, "fade_ratio", 0.0, 1.0)
+        _check_int(self, "reacquire", 0, 64)
         _check_float(self, "stop_threshold", 0.0, 2.0, low_open=True)
         _check_int(self, "patience", 1, 100)
         if self.max_length is not None:
@@ -299,8 +319,10 @@ class TraceParams:
         markings, roads, rivers. Long segments carry the curve across dash gaps and
         shadows; plain cosine measured better than Pearson on textured backgrounds."""
         base: dict[str, Any] = {
-            "segment_length": 24, "half_window": 9, "similarity": "cosine", "event": event, "smoothing": "auto",
-            "event_weight": 1.0, "stop_threshold": 1.2, "patience": 3, "scan_range": 0.5,
+            "segment_length": 24, "half_window": 9, "similarity": "cosine", "event": event,
+            "smoothing": 1.0, "smoothing_along": "auto", "event_weight": 1.0,
+            "fade_ratio": 0.3, "reacquire": 12,
+            "stop_threshold": 1.2, "patience": 3, "scan_range": 0.5,
         }
         base.update(overrides)
         return cls(**base)

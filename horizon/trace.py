@@ -311,8 +311,9 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
             "pick a seed on valid samples"
         )
     smooth = _smoothing_sigma(data, valid, t_seed, j_seed, p)
-    if smooth > 0:
-        data = _smooth(data, valid, smooth)
+    smooth_along = _smoothing_along(data, valid, t_seed, j_seed, p, smooth)
+    if smooth > 0 or smooth_along > 0:
+        data = _smooth(data, valid, (smooth_along, smooth))
     spread, value = _robust_spread(data, valid)
     if not np.isfinite(spread) or spread <= 1e-12 * max(1.0, abs(value)):
         raise DataError(
@@ -373,6 +374,7 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     curve.info.update(
         similarity="pearson" if demean else "cosine",
         smoothing=float(smooth),
+        smoothing_along=float(smooth_along),
         amplitude_scale=float(amp * spread),
         data_scale=spread,
         data_offset=offset,
@@ -385,16 +387,36 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     return curve
 
 
+def _smoothing_along(data, valid, t_seed, j_seed, p: TraceParams, smooth: float) -> float:
+    """The smoothing along the tracing axis (samples): ``p.smoothing_along``, or for
+    ``"auto"`` 3 samples where the contrast around the seed is low, else ``smooth``."""
+    if p.smoothing_along is None:
+        return smooth
+    if p.smoothing_along != "auto":
+        return float(p.smoothing_along)
+    # measured on dim lane images (benchmarks/paper_table2.py): along-axis smoothing of 3
+    # samples takes D from ~3.5 to ~2.2 px; on bright ones it costs ~0.1 px, so only
+    # where the contrast-to-noise ratio is low
+    return 3.0 if _low_contrast(data, valid, t_seed, j_seed, p) else smooth
+
+
 def _smoothing_sigma(data, valid, t_seed, j_seed, p: TraceParams) -> float:
     """The Gaussian smoothing to apply: the user's, or from the contrast-to-noise ratio."""
     if p.smoothing != "auto":
         return float(p.smoothing)
+    return 1.0 if _low_contrast(data, valid, t_seed, j_seed, p) else 0.0
+
+
+def _low_contrast(data, valid, t_seed, j_seed, p: TraceParams) -> bool:
+    """Whether the contrast around the seed (95th percentile of |value - median| over
+    ``±3 segment_length`` x ``±half_window`` samples) is below 4 times the noise (from
+    the median absolute difference of neighbouring samples across)."""
     d = np.diff(data, axis=1)
     dv = valid[:, 1:] & valid[:, :-1]
     step = max(1, -(-d.size // 65536))
     diffs = d.ravel()[::step][dv.ravel()[::step]]
     if diffs.size < 16:
-        return 0.0
+        return False
     noise = 1.4826 * float(np.median(np.abs(diffs - np.median(diffs)))) / np.sqrt(2.0)
     W = p.half_window
     L = 3 * p.segment_length
@@ -402,9 +424,9 @@ def _smoothing_sigma(data, valid, t_seed, j_seed, p: TraceParams) -> float:
     wv = valid[max(0, t_seed - L): t_seed + L + 1, max(0, j_seed - W): j_seed + W + 1]
     win = win[wv]
     if win.size < 4 or noise <= 0:
-        return 0.0
+        return False
     contrast = float(np.percentile(np.abs(win - np.median(win)), 95))
-    return 1.0 if contrast < 4.0 * noise else 0.0
+    return contrast < 4.0 * noise
 
 
 def _smooth(data, valid, sigma) -> np.ndarray:
@@ -481,7 +503,7 @@ def _run_march(K, data, valid, t_seed, y_seed, direction, steps, init_slope, ref
             out["pos"], out["sim_nb"], out["sim_an"], out["flags"],
             out["seg_start"], out["seg_len"], out["seg_y0"], out["seg_jump"], out["seg_coef"],
             out["seg_loss"], out["seg_iter"], hist_loss, hist_coef, p.record_every,
-            p.fade_ratio,
+            p.fade_ratio, p.reacquire,
         )
     out.update(stop=K.STOP_NAMES[stop], n_pts=int(n_pts), n_seg=int(n_seg),
                direction=direction, hist_loss=hist_loss, hist_coef=hist_coef)

@@ -651,7 +651,7 @@ def recent_fit(pos, flags, n_pts, nfit, quad_min):
 FADE_RUN = 3
 #: a path beside the curve is taken for the line when its mean prominence is at least
 #: REACQ_LEVEL times the running level and REACQ_GAIN times the level above the curve's
-REACQ_LEVEL = 0.7
+REACQ_LEVEL = 0.5
 REACQ_GAIN = 0.4
 
 
@@ -969,7 +969,7 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
             if coasting:
                 # extrapolate the polynomial fitted to the last two segments' points: a
                 # dash gap is as long as a segment, and a bend over it is ~1 sample
-                b1, b2 = recent_fit(pos, flags, n_pts, 2 * dt, dt)
+                b1, b2 = recent_fit(pos, flags, n_pts, 2 * dt, 2 * dt)
                 for n in range(ncoef):
                     coef[n] = 0.0
                 coef[0] = b1 * dt

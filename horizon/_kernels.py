@@ -586,8 +586,7 @@ def event_prominence(V, s, W, sign):
 @jit
 def first_faded(prom, nlen, thr, run):
     """First point ``s`` (1..nlen) from which the mean of ``prom[s : s + run]`` (fewer
-    points near the end) is below ``thr``; -1 if none. ``first_faded(-prom, nlen, -thr,
-    run)`` is the first point from which that mean is above ``thr`` (the line is back)."""
+    points near the end) is below ``thr``; -1 if none."""
     for s in range(1, nlen + 1):
         m = 0.0
         c = 0
@@ -645,6 +644,20 @@ def recent_fit(pos, flags, n_pts, nfit, quad_min):
         if abs(det) > 1e-12:
             return (s0 * r1 - s1 * r0) / det, 0.0
     return 0.0, 0.0
+
+
+@jit
+def first_back(prom, nlen, thr, run):
+    """First point ``s`` (1..nlen - run + 1) from which the mean of the ``run`` values
+    ``prom[s : s + run]`` is at least ``thr`` (the line is back); -1 if none. Only full
+    runs count: a recovery guessed from the last one or two points is too fragile."""
+    for s in range(1, nlen - run + 2):
+        m = 0.0
+        for r in range(s, s + run):
+            m += prom[r]
+        if m / run >= thr:
+            return s
+    return -1
 
 
 #: points over which the event prominence is averaged to decide that the line faded
@@ -963,9 +976,7 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
             elif fb == 1:
                 # faded from the start: unless the optimised curve reaches the line
                 # further on (it re-acquires a line it had drifted off), coast
-                for s in range(1, nlen + 1):
-                    prom[s] = -prom[s]
-                coasting = first_faded(prom, nlen, -thr_e, FADE_RUN) < 0
+                coasting = first_back(prom, nlen, thr_e, FADE_RUN) < 0
             if coasting:
                 # extrapolate the polynomial fitted to the last two segments' points: a
                 # dash gap is as long as a segment, and a bend over it is ~1 sample
@@ -981,8 +992,8 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
                                      V, dV, ys, gy, grad, snb, san, wb, dwb, False, True)
                 # coast only until the line is back: the next segment starts there
                 for s in range(1, nlen + 1):
-                    prom[s] = -event_prominence(V, s, W, ev_sign)
-                back = first_faded(prom, nlen, -thr_e, FADE_RUN)
+                    prom[s] = event_prominence(V, s, W, ev_sign)
+                back = first_back(prom, nlen, thr_e, FADE_RUN)
                 if back == 1:
                     # the extrapolation is on the line: an ordinary segment
                     coasting = False

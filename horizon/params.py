@@ -159,7 +159,7 @@ class TraceParams:
     reacquire : int
         With ``fade_ratio`` > 0: on every segment, search constant lateral offsets of up to
         this many samples of the optimised path for one whose mean event prominence is
-        like the line's (≥ 0.7 times the running level) and well above the path's own (by
+        like the line's (≥ 0.5 times the running level) and well above the path's own (by
         0.4 times the level); the curve then jumps there (flagged as a jump). It brings
         back a curve that drifted off a faint line and runs beside it. 0 disables it.
         0..64.

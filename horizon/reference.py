@@ -12,9 +12,13 @@ import numpy as np
 __all__ = [
     "bspline",
     "bspline_derivative",
+    "event_prominence",
+    "first_back",
+    "first_faded",
     "interp_patch",
     "interp_row",
     "patch_objective",
+    "recent_fit",
     "segment_gradient_fd",
     "segment_objective",
 ]
@@ -182,3 +186,50 @@ def patch_objective(stack, t0, direction, nlen, dt, y0, x0, coef_y, coef_x, *, W
             beta = np.array([coef[n] / dt ** (n + 1) for n in range(coef.size)])
             total += lam_reg * np.sum(beta[1:] ** 2)
     return float(total)
+
+
+def event_prominence(window: np.ndarray, sign: float) -> float:
+    """``sign * (centre value - mean)`` of one window of odd length (data units); mirrors
+    :func:`horizon._kernels.event_prominence`."""
+    w = np.asarray(window, dtype=float)
+    return float(sign * (w[w.size // 2] - w.mean()))
+
+
+def first_faded(prom: np.ndarray, nlen: int, thr: float, run: int) -> int:
+    """First ``s`` in 1..nlen with ``mean(prom[s : min(s + run, nlen + 1)]) < thr``, or -1;
+    mirrors :func:`horizon._kernels.first_faded`."""
+    prom = np.asarray(prom, dtype=float)
+    for s in range(1, nlen + 1):
+        if prom[s: min(s + run, nlen + 1)].mean() < thr:
+            return s
+    return -1
+
+
+def first_back(prom: np.ndarray, nlen: int, thr: float, run: int) -> int:
+    """First ``s`` in 1..nlen - run + 1 with ``mean(prom[s : s + run]) >= thr``, or -1;
+    mirrors :func:`horizon._kernels.first_back`."""
+    prom = np.asarray(prom, dtype=float)
+    for s in range(1, nlen - run + 2):
+        if prom[s: s + run].mean() >= thr:
+            return s
+    return -1
+
+
+def recent_fit(pos: np.ndarray, flags: np.ndarray, n_pts: int, nfit: int,
+               quad_min: int) -> tuple[float, float]:
+    """``(b1, b2)`` of ``np.polyfit`` through the last ``nfit`` finite, not bridged points
+    ``pos[k]`` (``k <= n_pts``), as a function of ``k - n_pts``: quadratic with at least
+    ``max(quad_min, 3)`` points, linear with 2 or more, else ``(0, 0)``; mirrors
+    :func:`horizon._kernels.recent_fit` (``b1`` in samples per step, ``b2`` per step**2)."""
+    bridged = 4  # horizon._kernels.FLAG_BRIDGED
+    ks = [k for k in range(n_pts, -1, -1)
+          if not (int(flags[k]) & bridged) and np.isfinite(pos[k])][:nfit]
+    ks = np.asarray(ks, dtype=int)
+    d = (ks - n_pts).astype(float)
+    if ks.size >= max(quad_min, 3):
+        c = np.polyfit(d, np.asarray(pos, dtype=float)[ks], 2)
+        return float(c[1]), float(c[0])
+    if ks.size >= 2:
+        c = np.polyfit(d, np.asarray(pos, dtype=float)[ks], 1)
+        return float(c[0]), 0.0
+    return 0.0, 0.0

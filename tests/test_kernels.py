@@ -186,3 +186,43 @@ def test_track_kernel_equals_reference_and_fd(omega, terms):
         both = np.concatenate([cy, cx])
         fd = R.segment_gradient_fd(lambda c: _track_ref(stack, c[:2], c[2:], cfg), both, 1e-6)
         np.testing.assert_allclose(np.concatenate([gy, gx]), fd, rtol=1e-5, atol=1e-7)
+
+
+def test_event_prominence_equals_reference():
+    rng = np.random.default_rng(5)
+    V = rng.standard_normal((4, 11))
+    for s in range(4):
+        for sign in (1.0, -1.0):
+            assert K.event_prominence(V, s, 5, sign) == pytest.approx(
+                R.event_prominence(V[s], sign), abs=1e-12)
+
+
+@pytest.mark.parametrize("run", [1, 3, 6])
+def test_first_faded_and_first_back_equal_reference(run):
+    rng = np.random.default_rng(run)
+    for _ in range(50):
+        nlen = int(rng.integers(1, 20))
+        prom = rng.standard_normal(nlen + 1) + 0.5
+        thr = float(rng.uniform(-0.5, 1.5))
+        assert K.first_faded(prom, nlen, thr, run) == R.first_faded(prom, nlen, thr, run)
+        assert K.first_back(prom, nlen, thr, run) == R.first_back(prom, nlen, thr, run)
+
+
+@pytest.mark.parametrize("quad_min", [3, 10, 48])
+def test_recent_fit_equals_polyfit_reference(quad_min):
+    rng = np.random.default_rng(quad_min)
+    n_pts = 40
+    k = np.arange(n_pts + 1, dtype=float)
+    pos = 3.0 + 0.4 * k - 0.01 * k**2 + 0.05 * rng.standard_normal(k.size)
+    flags = np.zeros(k.size, np.uint8)
+    flags[30:34] = K.FLAG_BRIDGED | K.FLAG_SUSPECT  # bridged points are left out
+    pos[5] = np.nan
+    for nfit in (1, 2, 5, 24, 100):
+        got = K.recent_fit(pos, flags, n_pts, nfit, quad_min)
+        want = R.recent_fit(pos, flags, n_pts, nfit, quad_min)
+        assert got == pytest.approx(want, rel=1e-7, abs=1e-9)
+    # a clean quadratic is recovered exactly: slope and curvature at the last point
+    clean = 3.0 + 0.4 * k - 0.01 * k**2
+    b1, b2 = K.recent_fit(clean, np.zeros(k.size, np.uint8), n_pts, 48, 3)
+    assert b1 == pytest.approx(0.4 - 0.02 * n_pts, abs=1e-9)
+    assert b2 == pytest.approx(-0.01, abs=1e-10)

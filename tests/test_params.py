@@ -40,3 +40,18 @@ def test_presets():
     assert paper.schedule == "constant" and paper.similarity == "cosine"
     assert TraceParams.seismic().max_jump > 0
     assert TraceParams.for_tracks().segment_length == 1
+
+
+def test_fade_reacquire_and_smoothing_along_are_validated():
+    from horizon.errors import ParameterError
+
+    assert TraceParams().fade_ratio == 0.0 and TraceParams().reacquire == 0
+    assert TraceParams().smoothing_along is None
+    assert TraceParams(smoothing_along="auto").smoothing_along == "auto"
+    assert TraceParams(smoothing_along=2.5).smoothing_along == 2.5
+    for bad in ({"fade_ratio": -0.1}, {"fade_ratio": 1.5}, {"reacquire": -1},
+                {"reacquire": 65}, {"smoothing_along": -1.0}, {"smoothing_along": "x"}):
+        with pytest.raises(ParameterError):
+            TraceParams(**bad)
+    p = TraceParams.lines()
+    assert p.fade_ratio > 0 and p.reacquire > 0 and p.smoothing_along == "auto"

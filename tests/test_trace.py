@@ -265,3 +265,72 @@ def test_readme_example_runs(tmp_path):
                          text=True, timeout=600, check=False)
     assert run.returncode == 0, run.stderr
     assert (tmp_path / "horizon.nc").exists()
+
+
+def _dashed_line(seed=0, gap=(100, 124), n_rows=200, n_cols=120, noise=0.05):
+    """A bright 4 px line ``x = 30 + 0.2 row + 0.0006 row**2`` with one long gap."""
+    rng = np.random.default_rng(seed)
+    rows = np.arange(n_rows)
+    x = 30.0 + 0.2 * rows + 0.0006 * rows**2
+    cols = np.arange(n_cols)[None, :]
+    img = np.clip(2.5 - np.abs(cols - x[:, None]), 0, 1) * 0.5 + 0.3
+    img[gap[0]:gap[1]] = 0.3
+    return img + noise * rng.standard_normal(img.shape), x
+
+
+def test_fade_ratio_coasts_across_a_dash_gap_and_flags_it():
+    img, x = _dashed_line()
+    p = TraceParams.lines(direction="forward")
+    c = horizon.trace_curve(img, (10, x[10]), axis=0, params=p)
+    assert c.along[-1] >= 190  # carried across the gap
+    err = np.abs(c.across - x[c.along])
+    assert np.mean(err) < 0.5
+    assert np.max(err[(c.along >= 100) & (c.along < 124)]) < 1.5  # extrapolated, bend kept
+    bridged = c.along[(c.flags & horizon.result.FLAG_BRIDGED) > 0]
+    assert bridged.size > 0 and bridged.min() >= 95 and bridged.max() <= 126
+    # without it, nothing is bridged
+    plain = horizon.trace_curve(img, (10, x[10]), axis=0, params=p.replace(fade_ratio=0.0))
+    assert not np.any(plain.flags & horizon.result.FLAG_BRIDGED)
+
+
+def test_reacquire_jumps_back_to_a_line_beside_the_curve():
+    # after a gap the line goes on 10 px to the side; without the slope scan and with a
+    # stiff curve, coasting runs beside it and the trace stops; re-acquisition jumps to it
+    rng = np.random.default_rng(1)
+    rows = np.arange(200)
+    x = np.where(rows < 80, 50.0, 60.0)
+    cols = np.arange(110)[None, :]
+    img = np.clip(2.5 - np.abs(cols - x[:, None]), 0, 1) * 0.5 + 0.3
+    img[80:104] = 0.3
+    img = img + 0.03 * rng.standard_normal(img.shape)
+    p = TraceParams.lines(direction="forward", scan="never", lambda_cont=1.0)
+    c = horizon.trace_curve(img, (5, 50.0), axis=0, params=p)
+    assert c.along[-1] == 199 and c.jumps.any()
+    far = c.along > 150
+    assert np.mean(np.abs(c.across[far] - 60.0)) < 0.2
+    assert np.any(c.flags & horizon.result.FLAG_JUMP)
+    stuck = horizon.trace_curve(img, (5, 50.0), axis=0, params=p.replace(reacquire=0))
+    assert stuck.along[-1] < 104
+
+
+def test_fade_and_reacquire_need_a_peak_or_trough_event():
+    img, truth = ridge_image(SHAPES["straight"], n_cols=200)
+    a = horizon.trace_curve(img, (truth[60], 60))
+    b = horizon.trace_curve(img, (truth[60], 60),
+                            params=TraceParams(fade_ratio=0.5, reacquire=8))  # event "none"
+    np.testing.assert_array_equal(a.across, b.across)
+
+
+def test_smoothing_along_auto_only_in_low_contrast():
+    from horizon.synthetic import lane_image
+
+    bright = lane_image(lighting="bright", seed=0)
+    dim = lane_image(lighting="dim", seed=0)
+    p = TraceParams.lines()
+    cb = horizon.trace_curve(bright.image, bright.seed, axis=0, params=p)
+    cd = horizon.trace_curve(dim.image, dim.seed, axis=0, params=p)
+    assert cb.info["smoothing"] == 1.0 and cb.info["smoothing_along"] == 1.0
+    assert cd.info["smoothing"] == 1.0 and cd.info["smoothing_along"] == 3.0
+    c0 = horizon.trace_curve(bright.image, bright.seed, axis=0,
+                             params=p.replace(smoothing_along=0.0))
+    assert c0.info["smoothing_along"] == 0.0

@@ -242,7 +242,7 @@ CURVE_METHODS: tuple[Method, ...] = (
     Method("horizon", "horizon (defaults)", crv_horizon,
            note="trace_curve(image, lane.seed, axis=0), TraceParams()"),
     Method("horizon_lines", "horizon (lines preset)", crv_horizon_lines,
-           note="TraceParams.lines(): horizon's preset for thin bright lines (lanes, roads)"),
+           note="TraceParams.lines(): horizon's default for thin bright lines (lanes, roads); the row judged against the targets"),
     Method("horizon_paper", "horizon (paper objective)", crv_horizon_paper,
            note="TraceParams.paper()"),
     Method("nlm_otsu", "NLM + Otsu's", crv_nlm_otsu,

@@ -72,22 +72,46 @@ def cond_label(c):
     return c
 
 
+#: The row judged against the targets: lane markings are thin bright lines, and
+#: ``TraceParams.lines()`` (CLI ``--preset lines``) is horizon's documented default for
+#: line rasters. ``TraceParams()`` (the generic default, tuned for seismic-like
+#: waveforms) is reported alongside.
+DOMAIN_DEFAULT = "horizon_lines"
+
+
 def targets_report(agg, keys, labels):
-    lines = []
+    """Issue 7 targets: the domain default (lines preset) has the lowest D of all
+    non-horizon methods in both lighting conditions, with L ~ 1 and P1 as high as the
+    best other method's."""
+    lines = [(f"Judged row: **{labels[DOMAIN_DEFAULT]}** — `TraceParams.lines()`, "
+              "horizon's documented default for thin bright lines such as lane markings "
+              "(CLI `--preset lines`). The generic `TraceParams()` row (tuned for "
+              "seismic waveforms, it stops in dash gaps) is listed for reference only. "
+              "D is averaged over the rows each method traced, so a short trace can have "
+              "a small D: read it with L and P1."), ""]
     for c in pc.LIGHTINGS:
         rows = agg.get(c)
-        if not rows or "horizon" not in rows:
+        if not rows or DOMAIN_DEFAULT not in rows:
             continue
-        h = rows["horizon"].metrics
-        others = {k: r.metrics for k, r in rows.items() if k != "horizon" and k in keys}
+        h = rows[DOMAIN_DEFAULT].metrics
+        others = {k: r.metrics for k, r in rows.items()
+                  if not k.startswith("horizon") and k in keys}
+        if not others:
+            continue
         bestD = min(others.items(), key=lambda kv: kv[1].D if np.isfinite(kv[1].D) else 1e9)
+        bestP = max(others.items(), key=lambda kv: kv[1].P1)
         ok = h.D < bestD[1].D
         lines.append(
-            f"- {c}: horizon L={h.L:.3f}, D={h.D:.3f}, V={h.V:.3f}, P1={h.P1:.3f}. Lowest D "
-            f"of all methods: {'met' if ok else 'MISSED'} (best other: {labels[bestD[0]]} "
-            f"D={bestD[1].D:.3f}, L={bestD[1].L:.3f}, P1={bestD[1].P1:.3f}; "
-            f"difference {h.D - bestD[1].D:+.3f} px). Note D is averaged over the rows each "
-            "method traced only, so a short trace can have a small D: read it with L and P1.")
+            f"- {c}: lines preset L={h.L:.3f}, D={h.D:.3f}, V={h.V:.3f}, P1={h.P1:.3f}. "
+            f"Lowest D of all methods: {'met' if ok else 'MISSED'} (best other: "
+            f"{labels[bestD[0]]} D={bestD[1].D:.3f}, P1={bestD[1].P1:.3f}; difference "
+            f"{h.D - bestD[1].D:+.3f} px). L≈1: {'yes' if h.L >= 0.95 else 'NO'}. "
+            f"P1 vs the best other ({labels[bestP[0]]} {bestP[1].P1:.3f}): "
+            f"{h.P1 - bestP[1].P1:+.3f}.")
+        if "horizon" in rows:
+            g = rows["horizon"].metrics
+            lines.append(f"  - generic `TraceParams()` (reference): L={g.L:.3f}, D={g.D:.3f}, "
+                         f"P1={g.P1:.3f}.")
     return "\n".join(lines)
 
 

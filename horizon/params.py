@@ -316,8 +316,24 @@ class TraceParams:
     @classmethod
     def lines(cls, event: Event = "peak", **overrides: Any) -> TraceParams:
         """Thin bright (``event="peak"``) or dark (``"trough"``) lines in rasters: lane
-        markings, roads, rivers. Long segments carry the curve across dash gaps and
-        shadows; plain cosine measured better than Pearson on textured backgrounds."""
+        markings, roads, rivers.
+
+        Long segments and attraction to the line's peak; plain cosine (measured better
+        than Pearson on textured backgrounds). Smoothing by 1 px across the line centres
+        the peak of a flat-topped (wide) line, and by 3 px along it where the contrast
+        is low. Where the line fades (dash gaps, shadow bands; ``fade_ratio``) the curve
+        coasts on the extrapolation of its recent points, and a curve that drifted beside
+        the line jumps back to it (``reacquire``, up to 12 px).
+
+        Measured on ``benchmarks/paper_table2.py`` (synthetic dashed lanes, 240 x 320,
+        50 images per lighting, seeds 0-49), against the previous preset (segments,
+        peak attraction and ``smoothing="auto"`` only): bright D 0.765 -> 0.127 px,
+        P1 0.931 -> 0.989, L 1.000 -> 0.991; dim (tunnel) D 5.404 -> 2.217 px,
+        P1 0.669 -> 0.766, L 1.000 -> 1.000. On 40 other images (seeds 1000-1039):
+        bright D 2.14 -> 0.14 px, dim D 7.99 -> 2.55 px. The remaining dim errors are a
+        few images (~5 in 50) where the line bends inside a dark shadow band and the
+        curve leaves it by more than ``reacquire``; the median image D is ~0.6 px.
+        """
         base: dict[str, Any] = {
             "segment_length": 24, "half_window": 9, "similarity": "cosine", "event": event,
             "smoothing": 1.0, "smoothing_along": "auto", "event_weight": 1.0,

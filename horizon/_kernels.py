@@ -1044,10 +1044,18 @@ def march2d(data, valid, seed_t, seed_y, direction, max_steps, init_slope, warm,
             seg_loss[n_seg] = loss
             seg_iter[n_seg] = it
             if ev_sign != 0.0 and not coasting:
-                for s in range(1, keep + 1):
-                    e = event_prominence(V, s, W, ev_sign)
-                    e_level = e if e_level < 0.0 and s == 1 and n_seg == 0 else \
-                        0.9 * e_level + 0.1 * e
+                # the line's running prominence: started from the first segment's mean,
+                # then a slow average (~30 points), so that a stretch of noise the curve
+                # wandered onto does not quickly become the reference (measured on dim
+                # lane images, 90 of them: mean D 2.36 -> 2.11 px against ~10 points)
+                if n_seg == 0:
+                    e_level = 0.0
+                    for s in range(1, keep + 1):
+                        e_level += event_prominence(V, s, W, ev_sign)
+                    e_level /= keep
+                else:
+                    for s in range(1, keep + 1):
+                        e_level = 0.97 * e_level + 0.03 * event_prominence(V, s, W, ev_sign)
             for s in range(1, keep + 1):
                 k = n_pts + s
                 pos[k] = ys[s]

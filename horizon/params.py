@@ -327,12 +327,15 @@ class TraceParams:
 
         Measured on ``benchmarks/paper_table2.py`` (synthetic dashed lanes, 240 x 320,
         50 images per lighting, seeds 0-49), against the previous preset (segments,
-        peak attraction and ``smoothing="auto"`` only): bright D 0.765 -> 0.127 px,
-        P1 0.931 -> 0.989, L 1.000 -> 0.991; dim (tunnel) D 5.404 -> 2.217 px,
-        P1 0.669 -> 0.766, L 1.000 -> 1.000. On 40 other images (seeds 1000-1039):
-        bright D 2.14 -> 0.14 px, dim D 7.99 -> 2.55 px. The remaining dim errors are a
-        few images (~5 in 50) where the line bends inside a dark shadow band and the
-        curve leaves it by more than ``reacquire``; the median image D is ~0.6 px.
+        peak attraction and ``smoothing="auto"`` only): bright D 0.765 -> 0.125 px,
+        P1 0.931 -> 0.988, L 1.000 -> 0.990; dim (tunnel) D 5.404 -> 2.250 px,
+        P1 0.669 -> 0.774, L 1.000 -> 1.000 (FMM given both true end points: bright
+        D 0.357, dim D 2.880). On 40 other images (seeds 1000-1039): bright D 2.14 ->
+        0.14 px, dim D 7.99 -> 1.95 px. The remaining dim error comes from a few images
+        (~5 in 50) where the line bends inside a dark shadow band and the curve leaves
+        it by more than ``reacquire``; the median image D is ~0.6 px. L < 1 in bright
+        light: the rows between the last dash and the horizon are not kept (the line
+        never comes back there).
         """
         base: dict[str, Any] = {
             "segment_length": 24, "half_window": 9, "similarity": "cosine", "event": event,

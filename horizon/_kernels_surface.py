@@ -35,7 +35,8 @@ def trace_sections(data, scale, valid, allowed, axis, lines, t_seeds, y_seeds, m
                    dt, ncoef, lam_reg, lam_cont, cont_abs,
                    optimizer, lr, schedule, decay, E, tol, keep_best,
                    scan, scan_range, scan_step, max_jump, jump_drop, stop_threshold,
-                   patience, bridge, quality_w, out_pos, out_q, out_f):
+                   patience, bridge, fade_ratio, reacquire, quality_w, out_pos, out_q,
+                   out_f):
     """Trace sections ``lines[k]`` of ``data`` from ``(t_seeds[k], y_seeds[k])``.
 
     Parameters
@@ -58,7 +59,7 @@ def trace_sections(data, scale, valid, allowed, axis, lines, t_seeds, y_seeds, m
         The seed's sample position.
     max_length : int
         Largest number of steps per direction (-1: unlimited).
-    warm ... bridge
+    warm ... bridge, fade_ratio, reacquire
         As :func:`horizon._kernels.march2d`.
     quality_w : float
         Weight of the anchor similarity in the quality ``(nb + w an) / (1 + w)``.
@@ -132,7 +133,7 @@ def trace_sections(data, scale, valid, allowed, axis, lines, t_seeds, y_seeds, m
                 optimizer, lr, schedule, decay, E, tol, keep_best,
                 scan, scan_range, scan_step, max_jump, jump_drop, stop_threshold, patience,
                 bridge, pos, snb, san, flg, seg_start, seg_len, seg_y0, seg_jump, seg_coef,
-                seg_loss, seg_iter, hist_loss, hist_coef, 1)
+                seg_loss, seg_iter, hist_loss, hist_coef, 1, fade_ratio, reacquire)
             if d > 0 and n_seg > 0:
                 init_slope = -seg_coef[0, 0] / dt
             for r in range(1, m + 1):

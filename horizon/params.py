@@ -67,6 +67,14 @@ class TraceParams:
         before tracing (NaN-aware); 0 for none. ``"auto"`` smooths by 1 sample where
         the contrast around the seed is below 4 times the estimated noise (measured on
         dim lane images: D from ~7 to ~2 px; it hurts on clean images). 0..10.
+    smoothing_along : float, "auto" or None
+        2-D curves only: standard deviation, in samples, of the smoothing along the
+        tracing axis, when it should differ from ``smoothing`` (which then applies across
+        only). A line that runs roughly along the tracing axis keeps its across profile
+        sharp while the noise along it averages out. ``"auto"``: 3 samples where the
+        contrast around the seed is below 4 times the estimated noise (the test of
+        ``smoothing="auto"``), else as ``smoothing``. None (default): as ``smoothing``.
+        0..10.
     lambda_reg : float
         λ1, weight of the regularisation of the coefficients of degree ≥ 2 (Eq. 14).
         0..1.
@@ -150,17 +158,33 @@ class TraceParams:
         (not suspect by ``jump_drop``), the tracker takes it instead of jumping to a
         distant look-alike (noise blob, neighbour); otherwise the step is kept and
         counts as suspect for ``reacquire``. 0 disables the gate. 0..10.
+    fade_ratio : float
+        With a ``peak`` or ``trough`` event: where the event's prominence (centre value
+        above the window mean, averaged over 3 points) falls below ``fade_ratio`` times
+        its running level along the trace, the line has faded (dash gap, shadow band) and
+        the data no longer say where it goes: the curve is carried on straight at the
+        slope of the last well-matched stretch until the prominence is back. Coasted
+        points are flagged suspect and bridged, and ``patience`` coasted segments in a
+        row stop the trace (the coasted part is then dropped). 0 disables it. 0..1.
     reacquire : float
-        Tracks only: radius, in pixels, of the re-acquisition search. Where
-        ``patience`` segments in a row are suspect (similarity below the running level
-        by more than ``jump_drop``, or a step the motion gate found implausible), or a
-        segment would leave the image or the valid data, the end frame of the segment is
-        searched within this radius of the last point for the window best matching
-        the reference window (anchor similarity plus the event attraction; windows
-        wholly inside the image); if that match is better than the traced one and
-        about as similar as the track usually is (within two deviations of the running
-        level), the track jumps there and continues (the segment's points are flagged
-        as a jump). 0 disables it. 0..1000.
+        Radius, in samples (pixels), of the re-acquisition searches; 0 disables them.
+        0..1000.
+
+        - Curves (with ``fade_ratio`` > 0; the search radius is rounded to whole
+          samples): on every segment, search constant lateral offsets of up to this
+          many samples of the optimised path for one whose mean event prominence is like
+          the line's (≥ 0.5 times the running level) and well above the path's own (by
+          0.4 times the level); the curve then jumps there (flagged as a jump). It
+          brings back a curve that drifted off a faint line and runs beside it.
+        - Tracks: where ``patience`` segments in a row are suspect (similarity below the
+          running level by more than ``jump_drop``, or a step the motion gate found
+          implausible), or a segment would leave the image or the valid data, the end
+          frame of the segment is searched within this radius of the last point for the
+          window best matching the reference window (anchor similarity plus the event
+          attraction; windows wholly inside the image); if that match is better than the
+          traced one and about as similar as the track usually is (within two deviations
+          of the running level), the track jumps there and continues (the segment's
+          points are flagged as a jump).
     stop_threshold : float
         Tracing stops when a segment's mean dissimilarity ``1 − similarity`` exceeds
         this for ``patience`` consecutive segments. (0, 2].
@@ -185,6 +209,7 @@ class TraceParams:
     spline_degree: int = 3
     prefilter: bool = False
     smoothing: float | Literal["auto"] = 0.0
+    smoothing_along: float | Literal["auto"] | None = None
     lambda_reg: float = 0.1
     lambda_cont: float = 0.1
     continuity: Continuity = "squared"
@@ -208,6 +233,7 @@ class TraceParams:
     jump_drop: float = 0.25
     bridge_gaps: bool = False
     motion_gate: float = 0.0
+    fade_ratio: float = 0.0
     reacquire: float = 0.0
     stop_threshold: float = 0.8
     patience: int = 2
@@ -225,6 +251,8 @@ class TraceParams:
         _check_bool(self, "prefilter")
         if self.smoothing != "auto":
             _check_float(self, "smoothing", 0.0, 10.0)
+        if self.smoothing_along not in (None, "auto"):
+            _check_float(self, "smoothing_along", 0.0, 10.0)
         _check_float(self, "lambda_reg", 0.0, 1.0)
         _check_float(self, "lambda_cont", 0.0, 1.0)
         _check_choice(self, "continuity", _CONTINUITIES)
@@ -250,6 +278,7 @@ class TraceParams:
         _check_float(self, "jump_drop", 0.0, 2.0, low_open=True)
         _check_bool(self, "bridge_gaps")
         _check_float(self, "motion_gate", 0.0, 10.0)
+        _check_float(self, "fade_ratio", 0.0, 1.0)
         _check_float(self, "reacquire", 0.0, 1000.0)
         _check_float(self, "stop_threshold", 0.0, 2.0, low_open=True)
         _check_int(self, "patience", 1, 100)
@@ -311,11 +340,32 @@ class TraceParams:
     @classmethod
     def lines(cls, event: Event = "peak", **overrides: Any) -> TraceParams:
         """Thin bright (``event="peak"``) or dark (``"trough"``) lines in rasters: lane
-        markings, roads, rivers. Long segments carry the curve across dash gaps and
-        shadows; plain cosine measured better than Pearson on textured backgrounds."""
+        markings, roads, rivers.
+
+        Long segments and attraction to the line's peak; plain cosine (measured better
+        than Pearson on textured backgrounds). Smoothing by 1 px across the line centres
+        the peak of a flat-topped (wide) line, and by 3 px along it where the contrast
+        is low. Where the line fades (dash gaps, shadow bands; ``fade_ratio``) the curve
+        coasts on the extrapolation of its recent points, and a curve that drifted beside
+        the line jumps back to it (``reacquire``, up to 12 px).
+
+        Measured on ``benchmarks/paper_table2.py`` (synthetic dashed lanes, 240 x 320,
+        50 images per lighting, seeds 0-49), against the previous preset (segments,
+        peak attraction and ``smoothing="auto"`` only): bright D 0.765 -> 0.125 px,
+        P1 0.931 -> 0.988, L 1.000 -> 0.990; dim (tunnel) D 5.404 -> 2.250 px,
+        P1 0.669 -> 0.774, L 1.000 -> 1.000 (FMM given both true end points: bright
+        D 0.357, dim D 2.880). On 40 other images (seeds 1000-1039): bright D 2.14 ->
+        0.14 px, dim D 7.99 -> 1.95 px. The remaining dim error comes from a few images
+        (~5 in 50) where the line bends inside a dark shadow band and the curve leaves
+        it by more than ``reacquire``; the median image D is ~0.6 px. L < 1 in bright
+        light: the rows between the last dash and the horizon are not kept (the line
+        never comes back there).
+        """
         base: dict[str, Any] = {
-            "segment_length": 24, "half_window": 9, "similarity": "cosine", "event": event, "smoothing": "auto",
-            "event_weight": 1.0, "stop_threshold": 1.2, "patience": 3, "scan_range": 0.5,
+            "segment_length": 24, "half_window": 9, "similarity": "cosine", "event": event,
+            "smoothing": 1.0, "smoothing_along": "auto", "event_weight": 1.0,
+            "fade_ratio": 0.3, "reacquire": 12,
+            "stop_threshold": 1.2, "patience": 3, "scan_range": 0.5,
         }
         base.update(overrides)
         return cls(**base)

@@ -563,7 +563,8 @@ def _trace_sections(ctx: _Ctx, src: tuple[np.ndarray, float], valid: np.ndarray,
             ka["optimizer"], p.learning_rate, ka["schedule"], p.decay, p.iterations,
             p.tolerance, p.keep_best, _SCAN_CODES[p.scan], p.scan_range, p.scan_step,
             p.max_jump, p.jump_drop, p.stop_threshold, p.patience, p.bridge_gaps,
-            float(ctx.quality_w), pos[sl], qual[sl], flg[sl])
+            p.fade_ratio, round(p.reacquire), float(ctx.quality_w), pos[sl], qual[sl],
+            flg[sl])
         return sl.stop - sl.start
 
     # chunks of a few lines: small enough to balance the threads and to report

@@ -568,16 +568,21 @@ def _scan_slope(data, t, direction, nlen, dt, y, c_center, scan_range, scan_step
     """Coarse scan of the first coefficient around ``c_center``; returns the best one.
 
     The grid ``c_center + k * scan_step * dt``, ``|k| <= ceil(scan_range / scan_step)``,
-    is searched coarse to fine: every second node first, then the two nodes beside the
-    best one. The scan only picks the basin the optimiser starts in, and the loss over
-    one step of the grid is smooth, so this finds the grid's best node but on a dip
-    narrower than two steps, at a little over half the evaluations.
+    is searched coarse to fine when it has more than 5 nodes: every second node first,
+    then the two nodes beside the best one. The scan only picks the basin the
+    optimiser starts in, and the loss over one step of the grid is smooth, so this
+    finds the grid's best node but on a dip narrower than two steps, with 7 instead of
+    9 evaluations on the seismic preset's grid.
     """
     kmax = math.ceil(scan_range / scan_step)
+    # a grid of 5 nodes or fewer is searched node by node: coarse to fine would save
+    # one evaluation at most, and thin lines (the lines preset's 5-node grid) measured
+    # worse with it (Table 2 dim D 2.3 -> 3.6 px)
+    coarse = kmax >= 4
     best_l = np.inf
     best_k = 0
     for kk in range(-kmax, kmax + 1):
-        if kk % 2 != 0 and kk != -kmax and kk != kmax:
+        if coarse and kk % 2 != 0 and kk != -kmax and kk != kmax:
             continue  # the coarse pass: even nodes and both ends
         trial[:] = 0.0
         trial[0] = c_center + kk * scan_step * dt
@@ -590,7 +595,7 @@ def _scan_slope(data, t, direction, nlen, dt, y, c_center, scan_range, scan_step
             best_k = kk
     centre = best_k
     for kk in (centre - 1, centre + 1):
-        if kk <= -kmax or kk >= kmax or kk % 2 == 0:
+        if not coarse or kk <= -kmax or kk >= kmax or kk % 2 == 0:
             continue  # outside, or done in the coarse pass
         trial[:] = 0.0
         trial[0] = c_center + kk * scan_step * dt

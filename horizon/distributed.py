@@ -64,8 +64,9 @@ def local_cluster(workers: int = 2, *, numba_threads: int = 1, **kwargs: Any):
     -------
     distributed.LocalCluster
         ``n_workers=workers, threads_per_worker=1, processes=True,
-        dashboard_address=None, silence_logs=logging.ERROR``; use it as a context
-        manager.
+        dashboard_address=":0", silence_logs=logging.ERROR`` (a free port for the
+        scheduler's HTTP server: ``None`` does not disable it and warns when 8787 is
+        taken, dask/distributed#8136); use it as a context manager.
     """
     distributed = _import_distributed()
     env = {"NUMBA_NUM_THREADS": str(numba_threads), "OMP_NUM_THREADS": "1",
@@ -73,7 +74,7 @@ def local_cluster(workers: int = 2, *, numba_threads: int = 1, **kwargs: Any):
     if os.environ.get("NUMBA_CACHE_DIR"):
         env["NUMBA_CACHE_DIR"] = os.environ["NUMBA_CACHE_DIR"]
     opts: dict[str, Any] = {"n_workers": int(workers), "threads_per_worker": 1, "processes": True,
-                                "dashboard_address": None, "silence_logs": logging.ERROR, "env": env}
+                                "dashboard_address": ":0", "silence_logs": logging.ERROR, "env": env}
     opts.update(kwargs)
     return distributed.LocalCluster(**opts)
 

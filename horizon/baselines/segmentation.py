@@ -16,6 +16,8 @@ threshold) of the component nearest to the previous position.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from horizon.errors import DataError, ParameterError, SeedError
@@ -69,7 +71,11 @@ def estimate_noise_sigma(frame):
         return float(np.median(np.abs(hh)) / 0.6744897501960817)
     from skimage.restoration import estimate_sigma
 
-    return float(estimate_sigma(frame))
+    # a flat frame has no detail coefficients above skimage's cut: it averages an empty
+    # set (NaN, with a RuntimeWarning); the caller treats a non-finite sigma as "no noise"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return float(estimate_sigma(frame))
 
 
 def denoise_nlm(frame, *, patch_size=5, patch_distance=6, h_factor=0.8):

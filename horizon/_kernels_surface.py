@@ -4,10 +4,11 @@
 (``i`` iline, ``j`` xline, ``k`` sample): for ``axis=0`` the section of line ``l`` is the
 crossline ``data[:, l, :]`` (a curve over iline), for ``axis=1`` the inline
 ``data[l, :, :]`` (a curve over xline). Each section is traced from its own seed in
-both directions with :func:`horizon._kernels.march2d`, exactly as the Python
-``horizon.surface._trace_line`` does, but without returning to Python between
-sections: the per-section dispatch and array allocations cost more than the tracing of
-a short section, and, holding the GIL, they kept the thread pool from using the cores.
+both directions with :func:`horizon._kernels.march2d` (forward, then backward from the
+forward run's first slope; tested equal to those calls made from Python), without
+returning to Python between sections: per-section dispatch and array allocations cost
+more than tracing a short section, and, holding the GIL, they kept the thread pool
+from using the cores.
 
 Sections are read from the user's array (float32 or float64) and scaled on the fly:
 a surface needs no volume-sized copy. The other kernels take per-trace statistics in

@@ -13,6 +13,8 @@ from typing import Any
 
 import numpy as np
 
+from ._jsonsafe import json_safe
+
 __all__ = ["FLAG_BRIDGED", "FLAG_JUMP", "FLAG_SUSPECT", "Curve", "Track"]
 
 #: Point flag: the tracer inserted a discontinuity (a fault jump) before this point.
@@ -68,20 +70,6 @@ class _Axes:
         if self.along_coord is None or len(self.along_coord) < 2:
             return 1.0
         return float(np.median(np.diff(np.asarray(self.along_coord, dtype=float))))
-
-
-def _json_safe(value: Any) -> Any:
-    if isinstance(value, (np.integer,)):
-        return int(value)
-    if isinstance(value, (np.floating,)):
-        return float(value)
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, dict):
-        return {str(k): _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    return value
 
 
 @dataclass
@@ -252,7 +240,7 @@ class Curve:
             "seed_index": json.dumps([float(v) for v in self.seed]),
             "stop_reason": json.dumps(self.stop_reason),
             "params": self.params.to_json(),
-            "info": json.dumps(_json_safe(self.info)),
+            "info": json.dumps(json_safe(self.info)),
             "flag_meanings": "1: jump (discontinuity inserted before the point); "
             "2: suspect (sudden similarity drop); 4: bridged across a gap by extrapolation",
             "coefficients_convention": "y(t) = sum_n coefficients[k, n] * (t - knot[k])**n "
@@ -385,7 +373,7 @@ class Track:
                 "seed_index": json.dumps([float(v) for v in self.seed]),
                 "stop_reason": json.dumps(self.stop_reason),
                 "params": self.params.to_json(),
-                "info": json.dumps(_json_safe(self.info)),
+                "info": json.dumps(json_safe(self.info)),
             },
         )
         ds.attrs.update(_provenance_attrs(c.get("attrs", {})))

@@ -47,6 +47,7 @@ from typing import Any, Literal
 import numpy as np
 
 from . import _names
+from ._jsonsafe import json_safe
 from .errors import DataError, ParameterError, SeedError
 from .params import TraceParams
 from .trace import (
@@ -213,7 +214,7 @@ class Surface:
             "flag_meanings": FLAG_MEANINGS,
             "method": "backbone + perpendicular sections in both orders, merged, holes "
                       "filled from neighbours",
-            "info": json.dumps(_json_safe({k: v for k, v in self.info.items()
+            "info": json.dumps(json_safe({k: v for k, v in self.info.items()
                                            if k != "orders"})),
         }
         prov = _provenance(self, g, seed_coord)
@@ -234,18 +235,6 @@ class Surface:
         return ds
 
 
-def _json_safe(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
-
-
 def _provenance(s: Surface, g: dict, seed_coord: dict) -> dict:
     items = {"function": "horizon.trace_surface", "event": s.event}
     if g.get("source"):
@@ -258,7 +247,7 @@ def _provenance(s: Surface, g: dict, seed_coord: dict) -> dict:
         from . import __version__
 
         rec = {"software": "horizon", "horizon_version": __version__, **items}
-    return {k: (v if isinstance(v, (str, int, float)) else json.dumps(_json_safe(v)))
+    return {k: (v if isinstance(v, (str, int, float)) else json.dumps(json_safe(v)))
             for k, v in rec.items()}
 
 

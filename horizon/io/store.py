@@ -31,6 +31,7 @@ import numpy as np
 import xarray as xr
 
 from horizon import _names as N
+from horizon._jsonsafe import json_safe
 from horizon.errors import HorizonIOError
 
 from ._util import atomic_write, check_target, display
@@ -96,20 +97,6 @@ def provenance(**items: Any) -> dict:
 # --------------------------------------------------------------------------------------
 # attribute encoding
 # --------------------------------------------------------------------------------------
-def _jsonable(v):
-    if isinstance(v, dict):
-        return {str(k): _jsonable(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_jsonable(x) for x in v]
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    if isinstance(v, np.generic):
-        return v.item()
-    if isinstance(v, os.PathLike):
-        return os.fspath(v)
-    return v
-
-
 def _needs_json(v) -> bool:
     return v is None or isinstance(v, (bool, np.bool_, dict, list, tuple))
 
@@ -121,7 +108,7 @@ def encode_attrs(attrs: dict) -> dict:
         if k == N.JSON_ATTRS:
             continue
         if _needs_json(v):
-            out[k] = json.dumps(_jsonable(v), default=str)
+            out[k] = json.dumps(json_safe(v), default=str)
             encoded.append(k)
         elif isinstance(v, os.PathLike):
             out[k] = os.fspath(v)

@@ -51,7 +51,6 @@ from ._jsonsafe import json_safe
 from .errors import DataError, ParameterError, SeedError
 from .params import TraceParams
 from .trace import (
-    _SCAN_CODES,
     _choose_demean,
     _is_dataarray,
     _kernel_args,
@@ -506,7 +505,6 @@ def dominant_period(data: np.ndarray, valid_tr: np.ndarray, i0: int, j0: int,
 # ----------------------------------------------------------------------------------
 @dataclass
 class _Ctx:
-    K: Any
     p: TraceParams
     kargs: dict
     demean: bool
@@ -547,13 +545,8 @@ def _trace_sections(ctx: _Ctx, src: tuple[np.ndarray, float], valid: np.ndarray,
             -1 if p.max_length is None else int(p.max_length),
             1.0 if p.warm_start else 0.0,
             p.half_window, p.spline_degree, ctx.demean, p.anchor_weight, p.anchor_rate,
-            ka["event_code"], p.event_weight,
-            p.segment_length, p.degree, p.lambda_reg, p.lambda_cont, p.continuity == "abs",
-            ka["optimizer"], p.learning_rate, ka["schedule"], p.decay, p.iterations,
-            p.tolerance, p.keep_best, _SCAN_CODES[p.scan], p.scan_range, p.scan_step,
-            p.max_jump, p.jump_drop, p.stop_threshold, p.patience, p.bridge_gaps,
-            p.fade_ratio, round(p.reacquire), float(ctx.quality_w), pos[sl], qual[sl],
-            flg[sl])
+            ka["event_code"], p.event_weight, *ka["march_opts"], *ka["march_extra"],
+            float(ctx.quality_w), pos[sl], qual[sl], flg[sl])
         return sl.stop - sl.start
 
     # chunks of a few lines: small enough to balance the threads and to report
@@ -824,7 +817,6 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     ni, nx, ns = arr.shape
     i0, j0, s0 = _seed_index(seed, arr.shape, g, is_da)
 
-    from . import _kernels as K
     from . import _kernels_surface as KS
 
     # validity: finite, unmasked, live traces, inside the ROI. ``valid`` (per sample)
@@ -910,7 +902,7 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
                if valid is None else valid[ia:ib, ja:jb])
     patch = np.where(near_ok[blk], near[blk], np.nan)
     demean = _choose_demean(p, patch)
-    ctx = _Ctx(K=K, p=p, kargs=_kernel_args(p), demean=demean, quality_w=p.anchor_weight)
+    ctx = _Ctx(p=p, kargs=_kernel_args(p), demean=demean, quality_w=p.anchor_weight)
     period = dominant_period(near, allowed[ia:ib, ja:jb], i0n, j0n, s0)
     t_prep = time.perf_counter()
 

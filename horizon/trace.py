@@ -151,14 +151,26 @@ def _as_float_array(values: Any, what: str) -> np.ndarray:
 # shared preparation
 # ----------------------------------------------------------------------------------
 def _kernel_args(p: TraceParams) -> dict[str, Any]:
+    """Kernel codes of ``p``, and the runs of ``march2d`` arguments that come from ``p``
+    alone, in its argument order (every caller of the march passes the same ones):
+    ``march_opts`` (``dt`` .. ``bridge``) and ``march_extra`` (``fade_ratio``,
+    ``reacquire``)."""
     from . import _kernels as K
 
+    optimizer = {"adam": K.OPT_ADAM, "rmsprop": K.OPT_RMSPROP,
+                 "newton": K.OPT_NEWTON}[p.optimizer]
+    schedule = {"constant": K.SCHED_CONSTANT, "exponential": K.SCHED_EXPONENTIAL,
+                "cosine": K.SCHED_COSINE}[p.schedule]
     return {
-        "optimizer": {"adam": K.OPT_ADAM, "rmsprop": K.OPT_RMSPROP,
-                   "newton": K.OPT_NEWTON}[p.optimizer],
-        "schedule": {"constant": K.SCHED_CONSTANT, "exponential": K.SCHED_EXPONENTIAL,
-                  "cosine": K.SCHED_COSINE}[p.schedule],
+        "optimizer": optimizer,
+        "schedule": schedule,
         "event_code": _EVENT_CODES[p.event],
+        "march_opts": (p.segment_length, p.degree, p.lambda_reg, p.lambda_cont,
+                       p.continuity == "abs", optimizer, p.learning_rate, schedule, p.decay,
+                       p.iterations, p.tolerance, p.keep_best, _SCAN_CODES[p.scan],
+                       p.scan_range, p.scan_step, p.max_jump, p.jump_drop, p.stop_threshold,
+                       p.patience, p.bridge_gaps),
+        "march_extra": (p.fade_ratio, round(p.reacquire)),
     }
 
 
@@ -495,15 +507,11 @@ def _run_march(K, data, valid, t_seed, y_seed, direction, steps, init_slope, ref
             data, valid, t_seed, y_seed, direction, steps, init_slope,
             1.0 if p.warm_start else 0.0, ref0,
             p.half_window, p.spline_degree, demean, p.anchor_weight, p.anchor_rate,
-            kargs["event_code"], p.event_weight, amp,
-            p.segment_length, N, p.lambda_reg, p.lambda_cont, p.continuity == "abs",
-            kargs["optimizer"], p.learning_rate, kargs["schedule"], p.decay, p.iterations,
-            p.tolerance, p.keep_best, _SCAN_CODES[p.scan], p.scan_range, p.scan_step, p.max_jump,
-            p.jump_drop, p.stop_threshold, p.patience, p.bridge_gaps,
+            kargs["event_code"], p.event_weight, amp, *kargs["march_opts"],
             out["pos"], out["sim_nb"], out["sim_an"], out["flags"],
             out["seg_start"], out["seg_len"], out["seg_y0"], out["seg_jump"], out["seg_coef"],
             out["seg_loss"], out["seg_iter"], hist_loss, hist_coef, p.record_every,
-            p.fade_ratio, round(p.reacquire),
+            *kargs["march_extra"],
         )
     out.update(stop=K.STOP_NAMES[stop], n_pts=int(n_pts), n_seg=int(n_seg),
                direction=direction, hist_loss=hist_loss, hist_coef=hist_coef)

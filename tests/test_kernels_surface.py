@@ -22,7 +22,7 @@ def vol():
 
 
 def _ctx(p, demean=False):
-    return S._Ctx(K=K, p=p, kargs=_kernel_args(p), demean=demean, quality_w=p.anchor_weight)
+    return S._Ctx(p=p, kargs=_kernel_args(p), demean=demean, quality_w=p.anchor_weight)
 
 
 def _one_section(p, demean, sec, val, t0, y0):

@@ -581,31 +581,26 @@ def _scan_slope(data, t, direction, nlen, dt, y, c_center, scan_range, scan_step
     coarse = kmax >= 4
     best_l = np.inf
     best_k = 0
-    for kk in range(-kmax, kmax + 1):
-        if coarse and kk % 2 != 0 and kk != -kmax and kk != kmax:
-            continue  # the coarse pass: even nodes and both ends
-        trial[:] = 0.0
-        trial[0] = c_center + kk * scan_step * dt
-        lk = _segment_eval(data, t, direction, nlen, dt, y, 0.0, trial,
-                           W, omega, demean, ref, anchor_w, event_code, event_w,
-                           amp, lam_reg, lam_cont, cont_abs, has_prev, slope,
-                           curv, V, dV, ys, gy, grad, snb, san, wb, dwb, False, True)
-        if lk < best_l:
-            best_l = lk
-            best_k = kk
-    centre = best_k
-    for kk in (centre - 1, centre + 1):
-        if not coarse or kk <= -kmax or kk >= kmax or kk % 2 == 0:
-            continue  # outside, or done in the coarse pass
-        trial[:] = 0.0
-        trial[0] = c_center + kk * scan_step * dt
-        lk = _segment_eval(data, t, direction, nlen, dt, y, 0.0, trial,
-                           W, omega, demean, ref, anchor_w, event_code, event_w,
-                           amp, lam_reg, lam_cont, cont_abs, has_prev, slope,
-                           curv, V, dV, ys, gy, grad, snb, san, wb, dwb, False, True)
-        if lk < best_l:
-            best_l = lk
-            best_k = kk
+    centre = 0
+    # pass 0: every node, or (coarse) the even nodes and both ends; pass 1 (coarse
+    # only): the odd nodes beside pass 0's best
+    for stage in range(2 if coarse else 1):
+        lo, hi = (-kmax, kmax) if stage == 0 else (centre - 1, centre + 1)
+        for kk in range(lo, hi + 1):
+            if stage == 0 and coarse and kk % 2 != 0 and kk != -kmax and kk != kmax:
+                continue
+            if stage == 1 and (kk <= -kmax or kk >= kmax or kk % 2 == 0):
+                continue  # outside, or done in pass 0
+            trial[:] = 0.0
+            trial[0] = c_center + kk * scan_step * dt
+            lk = _segment_eval(data, t, direction, nlen, dt, y, 0.0, trial,
+                               W, omega, demean, ref, anchor_w, event_code, event_w,
+                               amp, lam_reg, lam_cont, cont_abs, has_prev, slope,
+                               curv, V, dV, ys, gy, grad, snb, san, wb, dwb, False, True)
+            if lk < best_l:
+                best_l = lk
+                best_k = kk
+        centre = best_k
     return c_center + best_k * scan_step * dt
 
 

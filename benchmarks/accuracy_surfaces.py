@@ -184,7 +184,7 @@ def speed_section(quick: bool):
                       ("horizon, order=iline, all cores", {"order": "iline"})):
         runs[label] = (lambda kw=kw: horizon.trace_surface(v.data, (i0, j0, s0), event=ev,
                                                             **kw))
-    res = {k: (np.inf, 0, np.inf) for k in runs}
+    res = {k: (np.inf, 0, np.inf) for k in runs}  # best wall, its points, best CPU
     info = None
     for _ in range(3):
         for label, fn in runs.items():
@@ -193,13 +193,13 @@ def speed_section(quick: bool):
             out = fn()
             dt = time.perf_counter() - t
             cpu = time.process_time() - c
-            z = out if isinstance(out, np.ndarray) else out.sample_index
-            if dt < res[label][0]:
-                res[label] = (dt, int(np.isfinite(z).sum()), min(cpu, res[label][2]))
+            best, npts, best_cpu = res[label]
+            if dt < best:
+                z = out if isinstance(out, np.ndarray) else out.sample_index
+                best, npts = dt, int(np.isfinite(z).sum())
                 if label == "horizon, order=both, all cores":
                     info = out.info
-            else:
-                res[label] = (*res[label][:2], min(cpu, res[label][2]))
+            res[label] = (best, npts, min(cpu, best_cpu))
     tb, _, cb = res["autotrack"]
     print("| method | time (s) | points | points / s | time / baseline | CPU (s) | "
           "CPU / baseline CPU |")

@@ -19,6 +19,7 @@ the figure and the comparison with the paper's own numbers.
 
 from __future__ import annotations
 
+import argparse
 import math
 import os
 import time
@@ -545,3 +546,25 @@ def provenance() -> str:
     ver = getattr(horizon, "__version__", "?")
     return (f"horizon {ver}, git {head or 'unknown'}"
             + (" (with uncommitted changes under horizon/)" if dirty else ""))
+
+
+def parse_args(argv, description: str, unit: str, default_n: int):
+    """The command line shared by the Table 1 and Table 2 scripts; returns the parsed
+    arguments and the number of samples per condition (``unit``: what one is, e.g.
+    "tracks per noise level")."""
+    ap = argparse.ArgumentParser(description=description)
+    ap.add_argument("--n", type=int, default=None, help=f"{unit} (default {default_n})")
+    ap.add_argument("--quick", action="store_true", help=f"tiny run (3 {unit})")
+    ap.add_argument("--processes", type=int, default=2)
+    ap.add_argument("--seed", type=int, default=0, help="base random seed")
+    ap.add_argument("--sweep", action="store_true",
+                    help="also measure horizon TraceParams variations (SWEEP)")
+    ap.add_argument("--sweep-n", type=int, default=None,
+                    help=f"{unit} for the sweep (default: --n)")
+    ap.add_argument("--sweep-only", action="store_true",
+                    help="only the TraceParams variations (no method table, no figure)")
+    ap.add_argument("--no-figure", action="store_true")
+    ap.add_argument("--out", default=RESULTS_DIR, help="output directory")
+    a = ap.parse_args(argv)
+    n = a.n if a.n is not None else (3 if a.quick else default_n)
+    return a, n

@@ -17,7 +17,6 @@ BDCU-Net) are not reproduced: they need training data and trained weights.
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 import time
@@ -198,34 +197,16 @@ def sweep_section(a, n, prov) -> str:
     return text
 
 
-def run_sweep(a, n, prov) -> str:
-    text = sweep_section(a, n, prov)
-    print(text)
-    return text
-
-
 def main(argv=None) -> str:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--n", type=int, default=None, help="tracks per noise level (default 200)")
-    ap.add_argument("--quick", action="store_true", help="tiny run (3 tracks per level)")
-    ap.add_argument("--processes", type=int, default=2)
-    ap.add_argument("--seed", type=int, default=0, help="base random seed")
-    ap.add_argument("--sweep", action="store_true",
-                    help="also measure horizon TraceParams variations (SWEEP)")
-    ap.add_argument("--sweep-n", type=int, default=None,
-                    help="tracks per level for the sweep (default: --n)")
-    ap.add_argument("--sweep-only", action="store_true",
-                    help="only the TraceParams variations (no method table, no figure)")
-    ap.add_argument("--no-figure", action="store_true")
-    ap.add_argument("--out", default=pc.RESULTS_DIR, help="output directory")
-    a = ap.parse_args(argv)
-    n = a.n if a.n is not None else (3 if a.quick else 200)
+    a, n = pc.parse_args(argv, __doc__.splitlines()[0], "tracks per noise level", 200)
 
     keys, skipped = available_methods()
     labels = {m.key: m.label for m in pc.TRACK_METHODS}
     prov = pc.provenance()
     if a.sweep_only:
-        return run_sweep(a, n, prov)
+        text = sweep_section(a, n, prov)
+        print(text)
+        return text
     t0 = time.perf_counter()
     print(f"Table 1: {n} tracks x {len(pc.NOISE_LEVELS)} noise levels, "
           f"{len(keys)} methods, {a.processes} process(es)", flush=True)

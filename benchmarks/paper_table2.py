@@ -18,7 +18,6 @@ FCED (Faint Curved Edge Detection) and the learned methods are not reproduced.
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 import time
@@ -181,33 +180,16 @@ def sweep_section(a, n, prov) -> str:
     return text
 
 
-def run_sweep(a, n, prov) -> str:
-    text = sweep_section(a, n, prov)
-    print(text)
-    return text
-
-
 def main(argv=None) -> str:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--n", type=int, default=None, help="images per condition (default 50)")
-    ap.add_argument("--quick", action="store_true", help="tiny run (3 images per condition)")
-    ap.add_argument("--processes", type=int, default=2)
-    ap.add_argument("--seed", type=int, default=0, help="base random seed")
-    ap.add_argument("--sweep", action="store_true",
-                    help="also measure horizon TraceParams variations (SWEEP)")
-    ap.add_argument("--sweep-n", type=int, default=None)
-    ap.add_argument("--sweep-only", action="store_true",
-                    help="only the TraceParams variations (no method table, no figure)")
-    ap.add_argument("--no-figure", action="store_true")
-    ap.add_argument("--out", default=pc.RESULTS_DIR, help="output directory")
-    a = ap.parse_args(argv)
-    n = a.n if a.n is not None else (3 if a.quick else 50)
+    a, n = pc.parse_args(argv, __doc__.splitlines()[0], "images per condition", 50)
 
     keys = [m.key for m in pc.CURVE_METHODS]
     labels = {m.key: m.label for m in pc.CURVE_METHODS}
     prov = pc.provenance()
     if a.sweep_only:
-        return run_sweep(a, n, prov)
+        text = sweep_section(a, n, prov)
+        print(text)
+        return text
     t0 = time.perf_counter()
     print(f"Table 2: {n} images x {len(pc.LIGHTINGS)} lighting conditions, {len(keys)} methods, "
           f"{a.processes} process(es)", flush=True)

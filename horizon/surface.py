@@ -56,6 +56,7 @@ from .trace import (
     _kernel_args,
     _prefilter,
     _seed_from_mapping,
+    _seed_from_sequence,
     _snap_event,
     _warn_omega0,
 )
@@ -357,22 +358,9 @@ def _seed_index(seed, shape, g, is_da: bool) -> tuple[int, int, float]:
                   g["vcoord"] if g["vcoord"] is not None else np.arange(shape[2])]
         idx = _seed_from_mapping(seed, dims, coords, integer_dims=(0, 1))
     else:
-        try:
-            vals = [float(v) for v in seed]
-        except (TypeError, ValueError):
-            raise SeedError(
-                f"seed {seed!r} is invalid: expected (iline index, xline index, sample) "
-                "or a mapping of dimension name to coordinate, e.g. "
-                f"{{'{dims[0]}': ..., '{dims[1]}': ..., '{dims[2]}': ...}}") from None
-        if len(vals) != 3:
-            raise SeedError(f"seed {seed!r} has {len(vals)} values; expected 3 "
-                            f"({', '.join(dims)}) in index units")
-        for v, n, name in zip(vals, shape, ("iline index", "xline index", "sample")):
-            if not math.isfinite(v):
-                raise SeedError(f"seed {name}={v} is not finite")
-            if not -0.5 <= v <= n - 0.5:
-                raise SeedError(f"seed {name}={v:g} is outside the volume "
-                                f"(valid 0 to {n - 1})")
+        vals = _seed_from_sequence(
+            seed, shape, ("iline index", "xline index", "sample"), what="volume",
+            hint=f", e.g. {{'{dims[0]}': ..., '{dims[1]}': ..., '{dims[2]}': ...}}")
         for v, name in zip(vals[:2], ("iline index", "xline index")):
             if v != int(v):
                 raise SeedError(f"seed {name}={v:g} must be a whole trace index")

@@ -102,13 +102,17 @@ def _seed_from_mapping(seed: Mapping, dims: tuple[str, ...], coords: list[np.nda
     return out
 
 
-def _seed_from_sequence(seed: Any, shape: tuple[int, ...], names: tuple[str, ...]) -> list[float]:
+def _seed_from_sequence(seed: Any, shape: tuple[int, ...], names: tuple[str, ...], *,
+                        what: str = "data", hint: str = "") -> list[float]:
+    """A seed given as index numbers, one per dimension, checked: finite and inside
+    ``shape`` (the ``what`` of the messages); ``hint`` is appended to the message for a
+    seed that is not a sequence of numbers."""
     try:
         vals = [float(v) for v in seed]
     except (TypeError, ValueError):
         raise SeedError(
             f"seed {seed!r} is invalid: expected {len(shape)} numbers ({', '.join(names)}) "
-            "in index units, or a mapping of dimension name to coordinate"
+            f"in index units, or a mapping of dimension name to coordinate{hint}"
         ) from None
     if len(vals) != len(shape):
         raise SeedError(
@@ -118,7 +122,7 @@ def _seed_from_sequence(seed: Any, shape: tuple[int, ...], names: tuple[str, ...
         if not math.isfinite(v):
             raise SeedError(f"seed {name}={v} is not finite")
         if not -0.5 <= v <= n - 0.5:
-            raise SeedError(f"seed {name}={v:g} is outside the data (valid 0 to {n - 1})")
+            raise SeedError(f"seed {name}={v:g} is outside the {what} (valid 0 to {n - 1})")
     return vals
 
 

@@ -35,6 +35,7 @@ __all__ = [
     "FLAG_SUSPECT",
     "Curve",
     "DataError",
+    "FreeCurve",
     "HorizonError",
     "HorizonIOError",
     "HorizonWarning",
@@ -59,6 +60,7 @@ _LAZY = {
     "trace_track": "horizon.track",
     "trace_surface": "horizon.surface",
     "Curve": "horizon.result",
+    "FreeCurve": "horizon.freecurve",
     "Track": "horizon.result",
     "Surface": "horizon.surface",
     "FLAG_JUMP": "horizon.result",
@@ -83,6 +85,7 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:  # pragma: no cover
     from . import io, metrics, reference, synthetic
+    from .freecurve import FreeCurve
     from .result import FLAG_JUMP, FLAG_SUSPECT, Curve, Track
     from .surface import Surface, trace_surface
     from .trace import trace_curve

@@ -28,7 +28,7 @@ examples:
   horizon demo                                   # synthetic data, results in ./horizon-demo
   horizon info survey.sgy
   horizon trace survey.sgy --inline 120 --seed xline=1050,twt=1504 --out pick.nc
-  horizon trace raster.tif --seed x=500120,y=5699880 --along y --rrd trace.rrd
+  horizon trace raster.tif --seed x=500120,y=5699880 --out road.gpkg --export-points road.csv
   horizon surface survey.sgy --seed iline=120,xline=1050,twt=1504 --out h1.zarr \\
       --export-points h1.txt --export-geotiff h1.tif
   horizon track frames.npy --seed t=0,y=14.5,x=20 --out track.nc
@@ -68,8 +68,13 @@ def _common(suppress: bool) -> argparse.ArgumentParser:
 
 def _param_flags(p: argparse.ArgumentParser, preset_default: str) -> None:
     g = p.add_argument_group("tracing parameters (see horizon.TraceParams)")
-    g.add_argument("--preset", choices=("default", "seismic", "lines", "paper", "tracks"),
-                   default=preset_default, help=f"parameter preset (default {preset_default})")
+    choices = ("default", "seismic", "lines", "paper", "tracks")
+    helptext = f"parameter preset (default {preset_default})"
+    if preset_default == "auto":
+        choices = ("auto",) + choices
+        helptext = ("parameter preset (default auto: seismic for sections; for rasters, "
+                    "the raster defaults scaled to the feature at the seed)")
+    g.add_argument("--preset", choices=choices, default=preset_default, help=helptext)
     g.add_argument("--params", metavar="FILE.toml",
                    help="TOML file: a [params] table or top-level TraceParams fields")
     g.add_argument("--half-window", type=int, help="W, window half-width (samples)")
@@ -134,13 +139,28 @@ def build_parser() -> argparse.ArgumentParser:
     sel = t.add_mutually_exclusive_group()
     sel.add_argument("--inline", type=float, help="3-D SEG-Y: trace in this inline")
     sel.add_argument("--xline", type=float, help="3-D SEG-Y: trace in this crossline")
-    t.add_argument("--band", type=int, default=1, help="GeoTIFF band (default 1)")
+    t.add_argument("--band", metavar="B",
+                   help="GeoTIFF bands: a number, a list '1,2,3' or 'all' (default: all "
+                   "bands; band 1 with --mode along-axis)")
+    t.add_argument("--mode", choices=("free", "along-axis"),
+                   help="rasters: trace in any direction (free, the default) or as a "
+                   "function of one axis (along-axis, with --along)")
+    t.add_argument("--scale", metavar="PX",
+                   help="rasters: width of the feature in pixels (default: measured at "
+                   "the seed)")
     t.add_argument("--var", help="variable of a .nc/.zarr file")
     t.add_argument("--along", metavar="DIM",
                    help="dimension the curve is a function of (default: the non-vertical one)")
     t.add_argument("--seed", required=True, help="e.g. xline=1050,twt=1504")
-    _param_flags(t, "seismic")
+    _param_flags(t, "auto")
     _outputs(t, points=True, geotiff=False)
+    for action in t._actions:
+        if action.dest == "out":
+            action.help = ("write the result (.nc or .zarr; for a raster curve also .gpkg "
+                           "GeoPackage or .geojson)")
+        elif action.dest == "export_points":
+            action.help = ("ASCII points: inline xline x y twt (sections), or CSV "
+                           "x,y,row,col,similarity,... in map coordinates (rasters)")
 
     s = sub.add_parser("surface", parents=[common], help="trace a horizon surface in a volume")
     s.add_argument("file", metavar="FILE", help="3-D SEG-Y or .nc/.zarr volume")
@@ -234,7 +254,15 @@ def make_params(args: argparse.Namespace):
         raise UsageError(f"unknown tracing parameter(s) {unknown}; "
                          f"known: {', '.join(sorted(known))}")
     preset = getattr(args, "preset", "default")
+    if preset == "auto":
+        # the data decides (cmd_trace): keep what the user set, for a raster too
+        preset = "seismic" if getattr(args, "_kind", "section") == "section" else "raster"
     try:
+        if preset == "raster":
+            if not values:
+                return None  # the raster defaults, scaled to the feature at the seed
+            ev = values.pop("event", "peak")
+            return TraceParams.lines(event=ev, **values)
         if preset == "seismic":
             ev = values.pop("event", "auto")
             return TraceParams.seismic(event=ev, **values)
@@ -381,57 +409,141 @@ def cmd_info(args) -> int:
     return 0
 
 
+_VECTOR_SUFFIXES = (".gpkg", ".geojson", ".json")
+_RASTER_SUFFIXES = (".tif", ".tiff")
+
+
+def _check_output_dirs(args) -> None:
+    """Fail before the work if an output's directory is missing or not writable."""
+    from .errors import HorizonIOError
+
+    for flag in ("out", "export_points", "export_geotiff", "rrd"):
+        path = getattr(args, flag, None)
+        if not path or path == "spawn" or "://" in path:
+            continue
+        parent = Path(path).parent if str(Path(path).parent) else Path(".")
+        if not parent.is_dir():
+            raise HorizonIOError(f"{path}: the directory {parent} does not exist — create "
+                                 "it first")
+        if not os.access(parent, os.W_OK):
+            raise HorizonIOError(f"{path}: the directory {parent} is not writable")
+
+
+def _trace_raster(args, path: str, seed: dict):
+    """A GeoTIFF: opened lazily (read in windows around the curve), traced in any
+    direction by default with the raster defaults; returns (result, note)."""
+    from . import io, trace_curve
+
+    mode = args.mode or "free"
+    band = args.band if args.band is not None else ("all" if mode == "free" else 1)
+    image = io.open_geotiff(path, band=band, lazy=mode == "free")
+    args._kind = "raster"
+    params = make_params(args)
+    if mode == "along-axis":
+        if image.ndim != 2:
+            raise UsageError("--mode along-axis traces one band: choose it with --band N")
+        if params is None:
+            from .params import TraceParams
+
+            params = TraceParams.lines()
+        with _maybe_recorder(args) as rec:
+            curve = trace_curve(image.load(), seed, axis=args.along, params=params,
+                                recorder=rec, mode="along-axis")
+        return curve, f"parameters: {args.preset} preset (lines), along {args.along or 'x'}"
+    if args.along:
+        raise UsageError("--along is for --mode along-axis; a free curve follows the "
+                         "feature in any direction")
+    scale = args.scale
+    if scale is not None and scale != "auto":
+        try:
+            scale = float(scale)
+        except ValueError:
+            raise UsageError(f"--scale {args.scale!r}: expected a width in pixels or "
+                             "'auto'") from None
+    if args.rrd:
+        raise UsageError("--rrd is not available for free-direction raster curves yet; "
+                         "use --mode along-axis for a recording")
+    curve = trace_curve(image, seed, params=params, scale=scale)
+    f = curve.feature
+    src = curve.info.get("params_source", "")
+    note = (f"parameters: {src}; feature: {f.kind}, {f.width:.1f} px wide; units: "
+            f"{curve.info.get('units')}")
+    if not curve.info.get("georeferenced"):
+        note += " (the raster is not georeferenced)"
+    return curve, note
+
+
 def cmd_trace(args) -> int:
     import numpy as np
 
     from . import trace_curve
     from .errors import DataError
 
-    params = make_params(args)
     _check_outputs(args)
+    _check_output_dirs(args)
     seed = parse_seed(args.seed)
     path = args.file
     survey = None
-    if path.lower().endswith(".npy"):
-        data = np.load(path)
-        seed_arg: Any = [seed[k] for k in ("row", "column")] if {"row", "column"} <= set(
-            seed) else list(seed.values())
-        image = data
+    out_suffix = Path(args.out).suffix.lower() if args.out else ""
+    if Path(path).suffix.lower() in _RASTER_SUFFIXES and "t" not in seed:
+        curve, note = _trace_raster(args, path, seed)
+        _say(args, note)
     else:
-        from . import io
+        if args.mode == "free" or args.scale is not None:
+            raise UsageError("--mode free and --scale are for rasters (GeoTIFF)")
+        params = make_params(args)
+        if path.lower().endswith(".npy"):
+            data = np.load(path)
+            seed_arg: Any = [seed[k] for k in ("row", "column")] if {"row", "column"} <= set(
+                seed) else list(seed.values())
+            image = data
+        else:
+            from . import io
 
-        kw = {"band": args.band} if Path(path).suffix.lower() in (".tif", ".tiff") else {}
-        obj = io.open(path, **kw)
-        image = _pick_var(obj, args.var, path)
-        seed_arg = seed
-        if image.ndim == 3:
-            if args.inline is None and args.xline is None:
-                raise UsageError(f"{path} is a 3-D volume {dict(image.sizes)}: choose a "
-                                 "section with --inline N or --xline N")
-            survey = image
-            dim, val = ("iline", args.inline) if args.inline is not None else ("xline",
-                                                                               args.xline)
-            if dim not in image.dims:
-                raise UsageError(f"--{dim}: {path} has dims {list(image.dims)}")
-            coords = np.asarray(image[dim].values)
-            if not np.any(np.isclose(coords, val)):
-                raise UsageError(f"--{dim} {val:g} is not in the survey ({dim} "
-                                 f"{coords.min():g}..{coords.max():g})")
-            image = image.sel({dim: coords[np.isclose(coords, val)][0]})
-        elif args.inline is not None or args.xline is not None:
-            raise UsageError(f"--inline/--xline need a 3-D volume; {path} has dims "
-                             f"{list(image.dims)}")
-        if image.ndim != 2:
-            raise DataError(f"{path}: expected a 2-D section or raster, got dims "
-                            f"{list(image.dims)}")
-        logger.info("tracing in %s %s", path, dict(image.sizes))
-        image = image.load()
-    with _maybe_recorder(args) as rec:
-        curve = trace_curve(image, seed_arg, axis=args.along, params=params, recorder=rec)
+            obj = io.open(path)
+            image = _pick_var(obj, args.var, path)
+            seed_arg = seed
+            if image.ndim == 3:
+                if args.inline is None and args.xline is None:
+                    raise UsageError(f"{path} is a 3-D volume {dict(image.sizes)}: choose a "
+                                     "section with --inline N or --xline N")
+                survey = image
+                dim, val = ("iline", args.inline) if args.inline is not None else (
+                    "xline", args.xline)
+                if dim not in image.dims:
+                    raise UsageError(f"--{dim}: {path} has dims {list(image.dims)}")
+                coords = np.asarray(image[dim].values)
+                if not np.any(np.isclose(coords, val)):
+                    raise UsageError(f"--{dim} {val:g} is not in the survey ({dim} "
+                                     f"{coords.min():g}..{coords.max():g})")
+                image = image.sel({dim: coords[np.isclose(coords, val)][0]})
+            elif args.inline is not None or args.xline is not None:
+                raise UsageError(f"--inline/--xline need a 3-D volume; {path} has dims "
+                                 f"{list(image.dims)}")
+            if image.ndim != 2:
+                raise DataError(f"{path}: expected a 2-D section or raster, got dims "
+                                f"{list(image.dims)}")
+            logger.info("tracing in %s %s", path, dict(image.sizes))
+            image = image.load()
+        with _maybe_recorder(args) as rec:
+            curve = trace_curve(image, seed_arg, axis=args.along, params=params,
+                                recorder=rec, mode=args.mode)
     ds = curve.to_dataset()
+    if out_suffix in _VECTOR_SUFFIXES:
+        from .io.export import is_raster_curve
+
+        if not is_raster_curve(ds):  # checked before anything is written
+            raise UsageError(f"--out {args.out}: vector outputs are for curves traced in "
+                             "a raster (x/y map coordinates); write .nc or .zarr")
     _say(args, f"traced {len(curve)} points; stop: forward={curve.stop_reason['forward']}, "
                f"backward={curve.stop_reason['backward']}; mean similarity "
                f"{float(np.nanmean(curve.similarity)):.3f}")
+    if out_suffix in _VECTOR_SUFFIXES:
+        from . import io
+
+        io.export_vector(ds, args.out, overwrite=args.overwrite)
+        _say(args, f"wrote {args.out}")
+        args.out = None
     _write_result(args, ds, survey=survey)
     return 0
 

@@ -216,9 +216,25 @@ def _choose_demean(p: TraceParams, patch: np.ndarray) -> bool:
 # ----------------------------------------------------------------------------------
 # 2-D curves
 # ----------------------------------------------------------------------------------
+def _is_raster(image) -> bool:
+    """A DataArray with dims (y, x) or (band, y, x): a raster, traced in any direction."""
+    if not _is_dataarray(image):
+        return False
+    dims = tuple(str(d) for d in image.dims)
+    return dims == (_names.Y, _names.X) or (len(dims) == 3 and dims[1:] == (_names.Y,
+                                                                             _names.X))
+
+
 def trace_curve(image, seed, *, axis: int | str | None = None, params: TraceParams | None = None,
-                mask=None, recorder=None) -> Curve:
+                mask=None, recorder=None, mode: str | None = None, scale=None,
+                band_weights=None, feature: str | None = None):
     """Trace a curve ``across = y(along)`` through a 2-D array from one seed.
+
+    Rasters (DataArrays with dims ``(y, x)`` or ``(band, y, x)``, as from
+    :func:`horizon.io.open_geotiff`) are traced in any direction by default
+    (``mode="free"``, :func:`horizon.freecurve.trace_free`, returning a
+    :class:`~horizon.freecurve.FreeCurve`); seismic sections and plain arrays keep the
+    along-axis mode described here.
 
     The curve is piecewise polynomial; each segment's coefficients minimise the soft
     cosine-similarity objective between neighbouring windows (plus the anchoring,
@@ -247,12 +263,21 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
         True where the data must not be used (tracing stops on entering it).
     recorder : horizon.log.Recorder, optional
         Receives the trace for a rerun recording; nothing is logged without one.
+    mode : {"along-axis", "free"}, optional
+        ``"free"``: trace along the local tangent in any direction (rasters; also a
+        2-D or (bands, H, W) array, seeded by (row, col)); ``"along-axis"``: the curve
+        is a function of ``axis``. Default: ``"free"`` for rasters (dims y/x), else
+        ``"along-axis"``.
+    scale, band_weights, feature
+        Free mode only: the feature width in pixels (default measured at the seed),
+        the band combination and the feature kind; see
+        :func:`horizon.freecurve.trace_free`.
 
     Returns
     -------
-    Curve
+    Curve or FreeCurve
         The traced points, similarities, flags, the per-segment polynomials, stop
-        reasons; ``Curve.to_dataset()`` gives an :class:`xarray.Dataset`.
+        reasons; ``.to_dataset()`` gives an :class:`xarray.Dataset`.
 
     Raises
     ------
@@ -263,6 +288,21 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     ParameterError
         Bad parameters.
     """
+    if mode is None:
+        mode = "free" if _is_raster(image) else "along-axis"
+    if mode not in ("free", "along-axis"):
+        raise ParameterError(f"mode={mode!r}: expected 'free' or 'along-axis'")
+    if mode == "free":
+        if axis is not None:
+            raise ParameterError("axis is for mode='along-axis'; a free curve follows the "
+                                 "feature in any direction")
+        from .freecurve import trace_free
+
+        return trace_free(image, seed, params=params, scale=scale,
+                          band_weights=band_weights, feature=feature, mask=mask,
+                          recorder=recorder)
+    if scale is not None or band_weights is not None or feature is not None:
+        raise ParameterError("scale, band_weights and feature are for mode='free'")
     if params is None:
         seismic = _is_dataarray(image) and any(d in _VERTICAL for d in image.dims)
         params = TraceParams.seismic() if seismic else TraceParams()
@@ -322,8 +362,12 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     y_seed = min(max(y_seed, 0.0), n_across - 1.0)
     j_seed = round(y_seed)
     if not valid[t_seed, j_seed]:
+        where = f"({seed_idx[0]:g}, {seed_idx[1]:g})"
+        if isinstance(seed, Mapping):
+            where = ", ".join(f"{k}={float(v):g}" for k, v in seed.items()) + \
+                f" (index {where})"
         raise SeedError(
-            f"seed ({seed_idx[0]:g}, {seed_idx[1]:g}) lies on masked or NaN data; "
+            f"seed {where} lies on masked, nodata or NaN data; "
             "pick a seed on valid samples"
         )
     smooth = _smoothing_sigma(data, valid, t_seed, j_seed, p)

@@ -16,6 +16,7 @@ write(dataset, path, *, overwrite=False) -> Path    (.nc or .zarr)
 read(path) -> Dataset
 export_points(dataset, path, ...) -> Path      (ASCII ``inline xline x y twt``)
 export_geotiff(dataset, path, var="twt", ...) -> Path
+export_vector(curve, path, ...) -> Path       (GeoPackage / GeoJSON LineString)
 provenance(**items) -> dict
 
 The submodules (and xarray, segyio, rasterio) are imported on first use, so
@@ -31,6 +32,7 @@ __all__ = [
     "describe",
     "export_geotiff",
     "export_points",
+    "export_vector",
     "open",
     "open_geotiff",
     "open_segy",
@@ -49,6 +51,7 @@ _WHERE = {
     "provenance": ".store",
     "export_points": ".export",
     "export_geotiff": ".export",
+    "export_vector": ".vector",
 }
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
@@ -57,6 +60,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from .geotiff import open_geotiff
     from .segy import open_segy
     from .store import provenance, read, write
+    from .vector import export_vector
 
 
 def __getattr__(name: str):

@@ -15,7 +15,8 @@ from horizon.errors import DataError, HorizonWarning
 
 from ._util import atomic_write, check_target
 
-__all__ = ["export_geotiff", "export_points", "fit_grid_affine"]
+__all__ = ["export_geotiff", "export_points", "export_raster_points", "fit_grid_affine",
+           "is_raster_curve"]
 
 _VERTICAL = (N.TWT, N.DEPTH)
 
@@ -80,6 +81,8 @@ def export_points(dataset: xr.Dataset | xr.DataArray, path: str | os.PathLike, *
     pathlib.Path
     """
     ds = _as_dataset(dataset)
+    if var is None and is_raster_curve(ds):
+        return export_raster_points(ds, path, overwrite=overwrite)
     v = _pick_var(ds, var)
     target = ds[v]
     p = Path(path)
@@ -147,6 +150,75 @@ def export_points(dataset: xr.Dataset | xr.DataArray, path: str | os.PathLike, *
             np.savetxt(fh, table, fmt=fmts, delimiter=" ")
 
     atomic_write(p, _write, what="point file")
+    return p
+
+
+def is_raster_curve(ds: xr.Dataset) -> bool:
+    """Whether ``ds`` is a curve traced in a raster: map ``x`` and ``y`` per point, no
+    seismic line numbers or vertical values."""
+    if not isinstance(ds, xr.Dataset):
+        return False
+    if any(n in ds.variables for n in (N.ILINE, N.XLINE, N.CDP, N.TWT, N.DEPTH)):
+        return False
+    return all(n in ds.variables and ds[n].dims == (N.POINT,) for n in (N.X, N.Y))
+
+
+#: Columns of the raster point CSV, after x and y, when the curve has them.
+_RASTER_POINT_COLUMNS = ("row", "col", "similarity", "anchor_similarity", "flags", "branch")
+
+
+def export_raster_points(dataset: xr.Dataset, path: str | os.PathLike, *,
+                         overwrite: bool = False) -> Path:
+    """Write the points of a raster curve as CSV in map coordinates.
+
+    One header line ``x,y,row,col,similarity,anchor_similarity,flags,branch`` (the
+    columns the curve has), then one point a line, comma-separated, in the curve's
+    order; ``x``, ``y`` in the raster's CRS (pixel units for a raster without
+    georeferencing), ``row``/``col`` pixel indices. Opens as delimited text in QGIS
+    (x and y fields) and in any spreadsheet. Written atomically.
+
+    Parameters
+    ----------
+    dataset : xarray.Dataset
+        A raster curve (``FreeCurve.to_dataset()``, or ``Curve.to_dataset()`` of a
+        raster traced along an axis).
+    path : str or path-like
+    overwrite : bool
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    ds = _as_dataset(dataset)
+    if not is_raster_curve(ds):
+        raise DataError("export_raster_points needs a curve with x and y per point "
+                        "(traced in a raster)")
+    p = Path(path)
+    check_target(p, overwrite=overwrite)
+    columns = {N.X: ds[N.X].values, N.Y: ds[N.Y].values}
+    if "row" in ds.variables and "col" in ds.variables:
+        columns["row"], columns["col"] = ds["row"].values, ds["col"].values
+    elif "along_index" in ds.variables and "across_index" in ds.variables:
+        # an along-axis raster curve: its index columns under the same names
+        a, c = ds["along_index"].values, ds["across_index"].values
+        columns["row"], columns["col"] = (a, c) if ds.attrs.get("along_dim") == N.Y else (c, a)
+    for name in _RASTER_POINT_COLUMNS[2:]:
+        if name in ds.variables and ds[name].dims == (N.POINT,):
+            columns[name] = ds[name].values
+    cols = list(columns)
+    data = [np.asarray(v, dtype=float) for v in columns.values()]
+    table = np.column_stack(data)
+    table = table[np.all(np.isfinite(table[:, :2]), axis=1)]
+    ints = {"flags", "branch"}
+    fmts = ["%.3f" if c in (N.X, N.Y, "row", "col") else ("%d" if c in ints else "%.5f")
+            for c in cols]
+
+    def _write(tmp: Path) -> None:
+        with open(tmp, "w", encoding="ascii", newline="\n") as fh:
+            fh.write(",".join(cols) + "\n")
+            np.savetxt(fh, table, fmt=fmts, delimiter=",")
+
+    atomic_write(p, _write, what="point CSV")
     return p
 
 

@@ -475,9 +475,12 @@ def derived_params(feature: RasterFeature, base: TraceParams | None = None) -> T
     """
     w = float(feature.width)
     if feature.kind == "edge":
+        # an edge is a step between two levels: the demeaned (Pearson) similarity,
+        # since the plain cosine of two windows wholly on one side is ~1 (a flat
+        # region looks like the edge) and the curve would run off into it
         over = {"half_window": 8, "segment_length": 16, "smoothing": 1.0,
                 "smoothing_along": 2.0, "event": "none", "event_weight": 0.0,
-                "fade_ratio": 0.0, "reacquire": 0.0}
+                "fade_ratio": 0.0, "reacquire": 0.0, "similarity": "pearson"}
     else:
         sm = float(np.clip(0.25 * w, 0.7, 10.0))
         over = {"half_window": int(np.clip(round(0.75 * w + 3), 4, 64)),
@@ -892,7 +895,10 @@ class _Tracer:
         self.kargs = _kernel_args(p)
         self.W = p.half_window
         self.dt = p.segment_length
-        self.run_segments = 3
+        # one segment per strip: measured on rings of radius 55 px (width 8), the
+        # median error is 0.06 px with one, 0.8 px with two and 1.0 px with three
+        # segments per strip (the later ones drift off the straight strip)
+        self.run_segments = 1
         self.L = self.run_segments * self.dt
         self.H = self.W + max(8, math.ceil(p.reacquire) + 2, self.dt)
         sm = 1.0 if p.smoothing == "auto" else float(p.smoothing)
@@ -961,7 +967,14 @@ class _Tracer:
         patch = np.where(s.valid[:, self.H - 3 * W: self.H + 3 * W + 1].astype(bool),
                          s.data[:, self.H - 3 * W: self.H + 3 * W + 1], np.nan)
         self.demean = _choose_demean(self.p, patch)
-        y = _snap_event(s.data[0], float(self.H), self.p)
+        if self.feat.kind == "edge":
+            # onto the steepest point of the step within a few pixels
+            row = s.data[0]
+            g = np.abs(np.gradient(row))
+            j0, j1 = max(0, self.H - 4), min(row.size, self.H + 5)
+            y = float(j0 + int(np.argmax(g[j0:j1])))
+        else:
+            y = _snap_event(s.data[0], float(self.H), self.p)
         if abs(y - self.H) > 0:
             Nn = np.array([-T[1], T[0]])
             P = P + (y - self.H) * Nn

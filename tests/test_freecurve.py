@@ -112,7 +112,7 @@ def test_nodata_stops_the_curve_and_is_named():
 
 
 def test_seed_on_nodata_or_outside_is_reported_in_map_coordinates():
-    img, (cr, cc), rad = ring()
+    img, (_cr, _cc), _rad = ring()
     img[:20, :20] = np.nan
     da = _da(img)
     with pytest.raises(SeedError, match=r"x=500050, y=3\.99995e\+06.*nodata"):
@@ -148,7 +148,7 @@ def test_non_georeferenced_raster_is_traced_in_pixel_units(tmp_path):
 def test_lazy_geotiff_traces_like_the_loaded_one_reading_only_some_tiles(tmp_path):
     from horizon.io import open_geotiff
 
-    img, (cr, cc), rad = ring(h=1200, w=1200, radius=60, centre=(900.0, 900.0))
+    img, (_cr, _cc), _rad = ring(h=1200, w=1200, radius=60, centre=(900.0, 900.0))
     path = write_tif(tmp_path / "big.tif", img)
     lazy = open_geotiff(path, lazy=True)
     eager = open_geotiff(path)

@@ -44,7 +44,7 @@ def test_lazy_windows_equal_the_eager_read(tif):
     path, _ = tif
     eager = open_geotiff(path, band=[1, 2, 3])
     lazy = open_geotiff(path, band=[1, 2, 3], lazy=True)
-    sub = dict(y=slice(5, 17), x=slice(30, 49))
+    sub = {"y": slice(5, 17), "x": slice(30, 49)}
     np.testing.assert_array_equal(lazy.isel(sub).values, eager.isel(sub).values)
     one = open_geotiff(path, band=2, lazy=True)
     np.testing.assert_array_equal(one[3:9, 4].values, eager[1, 3:9, 4].values)

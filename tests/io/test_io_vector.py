@@ -9,10 +9,10 @@ import pytest
 
 pyogrio = pytest.importorskip("pyogrio")
 
-from horizon import trace_curve  # noqa: E402
-from horizon.errors import HorizonIOError  # noqa: E402
-from horizon.io import export_points, export_vector, open_geotiff  # noqa: E402
-from tests.raster_fixtures import ring, write_tif  # noqa: E402
+from horizon import trace_curve
+from horizon.errors import HorizonIOError
+from horizon.io import export_points, export_vector, open_geotiff
+from tests.raster_fixtures import ring, write_tif
 
 
 @pytest.fixture(scope="module")

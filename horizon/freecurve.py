@@ -54,6 +54,13 @@ _EDGE_PEAK = 1.0 / math.sqrt(2.0 * math.pi)
 #: Scales (Gaussian sigma, px) probed at the seed: widths 2 sigma of 1.6 .. 64 px.
 _SCALES = np.geomspace(0.8, 32.0, 23)
 
+#: A coarser maximum of the ridge response over scale is the feature when it is at
+#: least this share of the strongest (finer) one; see :func:`measure_feature`.
+MIN_SCALE_SHARE = 0.4
+
+#: Half-length (px) along the feature over which the scale profiles are averaged.
+PROFILE_AVERAGE = 24
+
 STOP_MEANINGS = {
     "threshold": "the similarity between neighbouring windows failed (stop_threshold, "
                  "patience segments in a row)",
@@ -371,93 +378,142 @@ def measure_feature(image, seed_rc: tuple[float, float], *, weights=None,
     centre, spread = _standardise(patch, R, R, 48.0)
     z = (patch - centre[:, None, None]) / spread[:, None, None]
     nb = ras.nb
+    user_w = None
     if weights is not None:
-        w = np.asarray(weights, dtype=float).ravel()
-        if w.size != nb or not np.all(np.isfinite(w)) or not np.any(w):
+        user_w = np.asarray(weights, dtype=float).ravel()
+        if user_w.size != nb or not np.all(np.isfinite(user_w)) or not np.any(user_w):
             raise ParameterError(f"band_weights={list(np.ravel(weights))!r}: expected {nb} "
                                  "finite numbers, not all zero (one per band)")
-    elif nb == 1:
-        w = np.ones(1)
-    else:
-        rr, cc = np.indices(patch.shape[1:])
-        g = np.exp(-((rr - pr) ** 2 + (cc - pc) ** 2) / (2 * 24.0 ** 2))
-        ok = np.all(np.isfinite(z), axis=0)
-        X = z[:, ok].T
-        gw = g[ok]
-        X = X - (gw[:, None] * X).sum(0) / gw.sum()
-        cov = (X * gw[:, None]).T @ X / gw.sum()
-        _vals, vecs = np.linalg.eigh(cov)
-        w = vecs[:, -1]
-        if w.sum() < 0:
-            w = -w
-    w = w / np.linalg.norm(w)
-    chan = np.tensordot(w, z, axes=1)
+        user_w = user_w / np.linalg.norm(user_w)
 
     def at(img):
         from scipy.ndimage import map_coordinates
 
         return float(map_coordinates(np.nan_to_num(img), [[pr], [pc]], order=1)[0])
 
+    # Profiles across the feature, per direction: the standardised bands sampled on
+    # lines through the seed and averaged along them over +-PROFILE_AVERAGE px, which
+    # averages out what varies along the feature (dashes, cars, shadows, glints). Per
+    # scale, band b curves at the seed by k_b = (G''_s * P_b)(0) across direction a; the
+    # band combination that shows the feature best is w = k / |k| (or the user's), with
+    # strength |k|: colour contrasts count whichever band carries them.
+    from scipy.ndimage import map_coordinates
+
+    angles = np.linspace(0.0, np.pi, 24, endpoint=False)
+    nvec = np.stack([np.cos(angles), np.sin(angles)], 1)  # across, as (d_row, d_col)
+    V = 96
+    vv = np.arange(-V, V + 1, dtype=float)
+    uu = np.arange(-PROFILE_AVERAGE, PROFILE_AVERAGE + 1, dtype=float)
+    rows = pr + vv[None, :, None] * nvec[:, 0, None, None] - uu[None, None, :] * \
+        nvec[:, 1, None, None]
+    cols = pc + vv[None, :, None] * nvec[:, 1, None, None] + uu[None, None, :] * \
+        nvec[:, 0, None, None]
+    zf = np.nan_to_num(z)
+    prof = np.stack([map_coordinates(zf[bnd], [rows, cols], order=1, mode="nearest").mean(-1)
+                     for bnd in range(nb)], -1)  # (A, 2V+1, B)
     scales = _SCALES if width is None else np.array([max(0.5, float(width) / 2.0)])
-    best = {"ridge": (0.0, scales[0]), "valley": (0.0, scales[0]), "edge": (0.0, scales[0])}
-    curves = {"ridge": [], "valley": []}
-    for s in scales:
-        hrr = _nan_gauss(chan, s, (2, 0))
-        hcc = _nan_gauss(chan, s, (0, 2))
-        hrc = _nan_gauss(chan, s, (1, 1))
-        gr = _nan_gauss(chan, s, (1, 0))
-        gc = _nan_gauss(chan, s, (0, 1))
-        a, b, d = at(hrr), at(hcc), at(hrc)
-        half = 0.5 * (a + b)
-        rad = math.sqrt(0.25 * (a - b) ** 2 + d * d)
-        lo, hi = half - rad, half + rad
-        ridge = max(0.0, -lo) * s * s / _RIDGE_PEAK
-        valley = max(0.0, hi) * s * s / _RIDGE_PEAK
-        edge = math.hypot(at(gr), at(gc)) * s / _EDGE_PEAK
-        curves["ridge"].append(ridge)
-        curves["valley"].append(valley)
-        for k, v in (("ridge", ridge), ("valley", valley), ("edge", edge)):
-            if v > best[k][0]:
-                best[k] = (v, s)
-    response = {k: v[0] for k, v in best.items()}
+    nsc = scales.size
+    R = np.zeros((angles.size, nsc))
+    Rw = np.zeros((angles.size, nsc, nb))
+    Rsign = np.zeros((angles.size, nsc))
+    E = np.zeros((angles.size, nsc))
+    Ew = np.zeros((angles.size, nsc, nb))
+    for i, sg in enumerate(scales):
+        g0 = np.exp(-0.5 * (vv / sg) ** 2)
+        g0 /= g0.sum()
+        g1 = -vv / sg ** 2 * g0
+        g2 = (vv ** 2 / sg ** 4 - 1 / sg ** 2) * g0
+        k = np.einsum("v,avb->ab", g2, prof)  # (A, B)
+        g = np.einsum("v,avb->ab", g1, prof)
+        if user_w is not None:
+            kk, gg = k @ user_w, g @ user_w
+            R[:, i], Rsign[:, i], E[:, i] = np.abs(kk), np.sign(kk), np.abs(gg)
+            Rw[:, i] = user_w
+            Ew[:, i] = user_w
+        else:
+            kn = np.linalg.norm(k, axis=1)
+            wv = k / np.maximum(kn, 1e-300)[:, None]
+            wv *= np.where(wv.sum(1) < 0, -1.0, 1.0)[:, None]  # brighter-is-positive
+            R[:, i], Rw[:, i] = kn, wv
+            Rsign[:, i] = np.sign(np.einsum("ab,ab->a", wv, k))
+            gn = np.linalg.norm(g, axis=1)
+            ew = g / np.maximum(gn, 1e-300)[:, None]
+            ew *= np.where(ew.sum(1) < 0, -1.0, 1.0)[:, None]
+            E[:, i], Ew[:, i] = gn, ew
+        R[:, i] *= sg * sg / _RIDGE_PEAK
+        E[:, i] *= sg / _EDGE_PEAK
+
+    def coarse_peak(r):
+        # interior maxima only (a response still rising at the coarsest scale is the
+        # landscape, not a feature), unless there is none
+        peaks = [i for i in range(nsc - 1) if (i == 0 or r[i] >= r[i - 1])
+                 and r[i] >= r[i + 1]] or [int(np.argmax(r))]
+        top = max(r[i] for i in peaks)
+        return max(i for i in peaks if r[i] >= MIN_SCALE_SHARE * top)
+
+    # the direction: the one along which averaging keeps the most contrast across (a
+    # Radon-like test: an elongated feature, its marks, cars and edges all run along
+    # it; averaged along any other direction they blur)
+    near = prof[:, V - 48: V + 49]
+    ai = int(np.argmax(near.var(axis=1).sum(-1)))
+    R, Rw, Rsign, E, Ew = R[ai], Rw[ai], Rsign[ai], E[ai], Ew[ai]
+    Rn = np.repeat(nvec[ai][None], nsc, 0)
+    # the feature's scale: the coarsest local maximum of the ridge response over scale
+    # that is at least MIN_SCALE_SHARE of the strongest one. A user seeds on the feature
+    # to trace; finer structure inside it (lane marks on a road, cars, glints on water)
+    # responds strongly at small scales but is part of the feature, not the feature.
+    sel = coarse_peak(R)
+    ridge_strength = float(R[sel])
+    # the edge response at the same scale: fine marks inside a road have strong edges at
+    # small scales, but at the road's scale its centre has none (it is symmetric)
+    edge_strength = float(E[sel])
+    response = {"ridge" if Rsign[sel] < 0 else "valley": ridge_strength,
+                "edge": edge_strength, "fine_ridge": float(R.max())}
     if kind is None:
-        kind = max(response, key=response.get)
+        kind = "edge" if edge_strength > ridge_strength else (
+            "ridge" if Rsign[sel] < 0 else "valley")
     elif kind not in ("ridge", "valley", "edge"):
         raise ParameterError(f"feature={kind!r}: expected 'ridge', 'valley' or 'edge'")
     if kind == "edge":
         sigma = 1.5 if width is None else max(0.5, float(width) / 2.0)
+        w = Ew[int(np.argmax(E))]
     else:
-        sigma = float(best[kind][1])
-        ys = np.asarray(curves[kind])
-        k = int(np.argmax(ys))
-        if width is None and 0 < k < ys.size - 1:
+        sigma = float(scales[sel])
+        w = Rw[sel]
+        if width is None and 0 < sel < scales.size - 1:
             # parabolic refinement of the peak in log(sigma)
-            y0, y1, y2 = ys[k - 1], ys[k], ys[k + 1]
+            y0, y1, y2 = R[sel - 1], R[sel], R[sel + 1]
             den = y0 - 2 * y1 + y2
             if den < 0:
-                off = 0.5 * (y0 - y2) / den
+                off = float(np.clip(0.5 * (y0 - y2) / den, -0.5, 0.5))
                 step = math.log(scales[1] / scales[0])
-                sigma = float(math.exp(math.log(scales[k]) + off * step))
+                sigma = float(math.exp(math.log(scales[sel]) + off * step))
+    if nb == 1:
+        w = np.ones(1)
+    w = np.asarray(w, dtype=float)
+    w = w / np.linalg.norm(w)
     width_px = 2.0 * sigma
-    # the start direction: the colour structure tensor (sum over standardised bands)
-    sd = max(0.7, 0.5 * sigma)
-    rho = max(2.0, 1.5 * sigma)
-    J = np.zeros(3)
-    for bnd in range(nb):
-        gr = _nan_gauss(z[bnd], sd, (1, 0))
-        gc = _nan_gauss(z[bnd], sd, (0, 1))
-        weight = abs(w[bnd]) if nb > 1 else 1.0
-        J[0] += weight * at(_nan_gauss(gr * gr, rho))
-        J[1] += weight * at(_nan_gauss(gr * gc, rho))
-        J[2] += weight * at(_nan_gauss(gc * gc, rho))
-    jrr, jrc, jcc = J
-    half = 0.5 * (jrr + jcc)
-    rad = math.sqrt(0.25 * (jrr - jcc) ** 2 + jrc * jrc)
-    coherence = rad / half if half > 0 else 0.0
-    # eigenvector of the larger eigenvalue is across the feature; the tangent is normal
-    ang = 0.5 * math.atan2(2 * jrc, jrr - jcc)
-    across = (math.cos(ang), math.sin(ang))
-    tangent = (-across[1], across[0])
+    if kind != "edge":
+        across = Rn[sel]
+        tangent = (-float(across[1]), float(across[0]))
+        coherence = 1.0
+    else:
+        # an edge: the colour structure tensor (sum over standardised bands)
+        sd = max(0.7, 0.5 * sigma)
+        rho = max(2.0, 1.5 * sigma)
+        J = np.zeros(3)
+        for bnd in range(nb):
+            gr = _nan_gauss(z[bnd], sd, (1, 0))
+            gc = _nan_gauss(z[bnd], sd, (0, 1))
+            J[0] += at(_nan_gauss(gr * gr, rho))
+            J[1] += at(_nan_gauss(gr * gc, rho))
+            J[2] += at(_nan_gauss(gc * gc, rho))
+        jrr, jrc, jcc = J
+        half = 0.5 * (jrr + jcc)
+        rad = math.sqrt(0.25 * (jrr - jcc) ** 2 + jrc * jrc)
+        coherence = rad / half if half > 0 else 0.0
+        ang = 0.5 * math.atan2(2 * jrc, jrr - jcc)
+        tangent = (-math.sin(ang), math.cos(ang))
     return RasterFeature(kind=kind, width=width_px, sigma=sigma, tangent=tangent,
                          coherence=float(coherence), weights=w, centre=centre, spread=spread,
                          response=response)

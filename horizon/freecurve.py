@@ -955,6 +955,7 @@ class _Tracer:
         # median error is 0.06 px with one, 0.8 px with two and 1.0 px with three
         # segments per strip (the later ones drift off the straight strip)
         self.run_segments = 1
+        self.overlap = True
         self.L = self.run_segments * self.dt
         self.H = self.W + max(8, math.ceil(p.reacquire) + 2, self.dt)
         sm = 1.0 if p.smoothing == "auto" else float(p.smoothing)
@@ -1057,37 +1058,55 @@ class _Tracer:
             other_pts = np.stack([other["row"], other["col"]], 1)
         reason = None
         stalls = 0
+        P0 = P.copy()
         while reason is None:
             n_have = len(pts_r)
             if n_have >= max_pts:
                 reason = "max_length"
                 break
             L = int(min(self.L, max_pts - n_have))
-            s = self.strip(P, T, L)
-            run = _run_march(K, s.data, s.valid, 0, float(H), 1, L, 0.0, self.ref,
+            # the strip starts one segment back on the committed curve, so the new
+            # segment is fitted with the continuity term (slope, curvature at its knot)
+            # against the one before it, as in one long march; only points beyond the
+            # current end are new
+            back = min(dt, n_have) if self.overlap else 0
+            if back > 0:
+                Q = np.array([pts_r[-back - 1] if back < n_have else P0[0],
+                              pts_c[-back - 1] if back < n_have else P0[1]])
+            else:
+                Q = P
+            u_end = float((P - Q) @ T)
+            Ls = L + math.ceil(u_end)
+            s = self.strip(Q, T, Ls)
+            run = _run_march(K, s.data, s.valid, 0, float(H), 1, Ls, 0.0, self.ref,
                              self.demean, self.amp, p, self.kargs)
-            n, nseg, kstop = run["n_pts"], run["n_seg"], run["stop"]
+            nrun, nseg, kstop = run["n_pts"], run["n_seg"], run["stop"]
             Nn = np.array([-T[1], T[0]])
+            kall = np.arange(1, nrun + 1)
+            k = kall[kall > u_end + 1e-9]
+            n = int(k.size)
             if n > 0:
-                k = np.arange(1, n + 1)
                 v = run["pos"][k] - H
-                rr = P[0] + k * T[0] + v * Nn[0]
-                cc = P[1] + k * T[1] + v * Nn[1]
+                rr = Q[0] + k * T[0] + v * Nn[0]
+                cc = Q[1] + k * T[1] + v * Nn[1]
                 a = _global_coefficients(run["seg_coef"][:nseg], run["seg_y0"][:nseg], 1, dt)
                 base_pts = len(pts_r)
                 for j in range(nseg):
                     st, ln = int(run["seg_start"][j]), int(run["seg_len"][j])
+                    ids = np.arange(st + 1, st + ln + 1)
+                    ids = ids[ids > u_end + 1e-9]
+                    if ids.size == 0:
+                        continue
                     coef = a[j].copy()
                     coef[0] -= H
-                    origin = P + st * T
+                    origin = Q + st * T
                     self.segs.append((origin, T.copy(), Nn.copy(), coef, ln))
-                    ids = np.arange(st + 1, st + ln + 1)
                     q = (run["sim_nb"][ids] + p.anchor_weight * run["sim_an"][ids]) * \
                         self.aw_norm
                     bridged = bool(np.any(run["flags"][ids] & 4))
                     seg_fail.append(bool(1.0 - q.mean() > p.stop_threshold or bridged))
-                    seg_first.append(base_pts + st)
-                    segi.extend([self.next_seg] * ln)
+                    seg_first.append(base_pts + int(np.searchsorted(k, ids[0])))
+                    segi.extend([self.next_seg] * int(ids.size))
                     self.next_seg += 1
                 pts_r.extend(rr.tolist())
                 pts_c.extend(cc.tolist())
@@ -1101,7 +1120,7 @@ class _Tracer:
                 d1 = sum(m * c_last[m] * s_end ** (m - 1) for m in range(1, c_last.size))
                 t_end = T + d1 * Nn
                 m = min(n, dt)
-                start = np.array([rr[-m - 1], cc[-m - 1]]) if n > m else P
+                start = np.array([rr[-m - 1], cc[-m - 1]]) if n > m else Q
                 chord = np.array([rr[-1], cc[-1]]) - start
                 tn = t_end / np.linalg.norm(t_end) + chord / max(np.linalg.norm(chord), 1e-9)
                 if np.linalg.norm(tn) > 1e-9:

@@ -4,7 +4,8 @@ Generates a compressible 3-band uint8 GeoTIFF (default 20,000 x 20,000, tiled, D
 a few MB on disk, 1.2 GB of pixels, 4.8 GB as float32) with a long curved road, then,
 in a fresh subprocess, opens it with ``open_geotiff(path, band="all", lazy=True)``,
 traces the road from one seed and reports the peak resident memory (``ru_maxrss``)
-against a baseline subprocess that only imports horizon and opens the file.
+against a baseline subprocess that opens the file lazily and traces a small in-memory
+raster (so numba's kernels and GDAL are loaded in both).
 
     python benchmarks/memory_raster.py                 # 20000 x 20000
     python benchmarks/memory_raster.py --size 8000     # smaller
@@ -79,6 +80,13 @@ path, mode = sys.argv[1], sys.argv[2]
 from horizon.io import open_geotiff
 da = open_geotiff(path, band="all", lazy=True)
 out = {"shape": list(da.shape)}
+if mode == "open":
+    # the same work on a small in-memory raster: numba kernels loaded, GDAL opened
+    from horizon import trace_curve
+    img = np.full((3, 512, 512), 60.0)
+    img[:, :, 248:264] = 150.0
+    img += np.random.default_rng(0).uniform(0, 5, img.shape)
+    trace_curve(img, (256.0, 256.0), mode="free")
 if mode == "trace":
     from horizon import trace_curve
     seed_row, seed_col = float(sys.argv[3]), float(sys.argv[4])
@@ -132,7 +140,7 @@ def main(argv=None):
              f"- raster: {args.size} x {args.size} x 3 uint8, tiled 512, DEFLATE: "
              f"{mb:.1f} MB on disk (written in {t_make:.0f} s); as float32 it would be "
              f"{full_mb:.0f} MB",
-             f"- baseline (import horizon, open lazily): peak RSS {base['maxrss_mb']:.0f} MB",
+             f"- baseline (open lazily, trace a 512 x 512 in-memory raster): peak RSS {base['maxrss_mb']:.0f} MB",
              f"- trace from one seed: {run['points']} points over rows "
              f"{run['rows'][0]:.0f}..{run['rows'][1]:.0f} in {run['seconds']:.1f} s, stops "
              f"{run['stop']}, {run['tiles']} tiles of 256 px read, measured width "

@@ -434,7 +434,7 @@ def _trace_raster(args, path: str, seed: dict):
     direction by default with the raster defaults; returns (result, note)."""
     from . import io, trace_curve
 
-    mode = args.mode or "free"
+    mode = args.mode or ("along-axis" if args.along else "free")
     band = args.band if args.band is not None else ("all" if mode == "free" else 1)
     image = io.open_geotiff(path, band=band, lazy=mode == "free")
     args._kind = "raster"
@@ -442,14 +442,18 @@ def _trace_raster(args, path: str, seed: dict):
     if mode == "along-axis":
         if image.ndim != 2:
             raise UsageError("--mode along-axis traces one band: choose it with --band N")
+        used = f"the {args.preset} preset"
         if params is None:
             from .params import TraceParams
 
             params = TraceParams.lines()
+            used = "raster defaults (TraceParams.lines)"
+        elif args.preset == "auto":
+            used = "TraceParams.lines with your settings"
         with _maybe_recorder(args) as rec:
             curve = trace_curve(image.load(), seed, axis=args.along, params=params,
                                 recorder=rec, mode="along-axis")
-        return curve, f"parameters: {args.preset} preset (lines), along {args.along or 'x'}"
+        return curve, f"parameters: {used}; along-axis mode, along {args.along or 'x'}"
     if args.along:
         raise UsageError("--along is for --mode along-axis; a free curve follows the "
                          "feature in any direction")

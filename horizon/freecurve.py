@@ -12,11 +12,15 @@ the march starts again from the new end. Each segment is stored as
 ``(row, col)(s) = O + s T + p(s) N`` with ``p`` a polynomial of degree
 ``params.degree`` in the local parameter ``s`` (pixels).
 
-Before tracing, the feature at the seed is measured: bands are combined by the first
-principal component of the standardised band values around the seed (or by weights
-the user gives), a multi-scale scale-normalised Hessian / gradient response picks the
-kind (bright ridge, dark valley or edge) and the width (3-60 px), and the colour
-structure tensor at that scale gives the start direction. Window, segment length and
+Before tracing, the feature at the seed is measured on profiles across it (the
+standardised bands sampled on lines through the seed, averaged along them): the
+direction along which averaging keeps the most contrast is the start tangent; per
+scale, the scale-normalised curvature of every band across it gives the band
+combination that shows the feature best (colour edges count) and its strength; the
+coarsest interior maximum over scale (1.6-64 px widths) that is at least
+``MIN_SCALE_SHARE`` of the strongest gives the width, and the gradient at that scale
+decides between a line (bright ridge, dark valley) and an edge (an edge's direction
+comes from the colour structure tensor). Window, segment length and
 smoothing follow from the width unless the user sets them. The image is read in tiles
 around the advancing curve, so lazily opened rasters (``open_geotiff(..., lazy=True)``)
 are never loaded whole.
@@ -358,8 +362,9 @@ def measure_feature(image, seed_rc: tuple[float, float], *, weights=None,
         The seed in pixel indices (row, col).
     weights : sequence of float, optional
         The band combination (one weight per band, applied to standardised bands);
-        default: the first principal component of the standardised band values within
-        about 24 px of the seed (so colour contrasts count, whatever band carries them).
+        default: the combination along which the feature's across-profile curvature
+        (lines) or gradient (edges) at the seed is largest, so colour contrasts count
+        whatever band carries them.
     width : float, optional
         The feature width in pixels, if known (skips the scale search; 1..128).
     kind : {"ridge", "valley", "edge"}, optional
@@ -835,8 +840,8 @@ def trace_free(image, seed, *, params: TraceParams | None = None, scale=None,
         without ``params``).
     band_weights : sequence of float, optional
         The band combination traced, one weight per band (applied to bands
-        standardised around the seed); default: the first principal component of the
-        bands around the seed.
+        standardised around the seed); default: measured at the seed
+        (:func:`measure_feature`).
     feature : {"ridge", "valley", "edge"}, optional
         The feature kind; default measured at the seed.
     mask : ndarray of bool, shape (H, W), optional

@@ -266,8 +266,8 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     mode : {"along-axis", "free"}, optional
         ``"free"``: trace along the local tangent in any direction (rasters; also a
         2-D or (bands, H, W) array, seeded by (row, col)); ``"along-axis"``: the curve
-        is a function of ``axis``. Default: ``"free"`` for rasters (dims y/x), else
-        ``"along-axis"``.
+        is a function of ``axis``. Default: ``"free"`` for rasters (dims y/x) when no
+        ``axis`` is given, else ``"along-axis"``.
     scale, band_weights, feature
         Free mode only: the feature width in pixels (default measured at the seed),
         the band combination and the feature kind; see
@@ -289,7 +289,8 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
         Bad parameters.
     """
     if mode is None:
-        mode = "free" if _is_raster(image) else "along-axis"
+        # an explicit axis asks for a function of that axis (as before free mode)
+        mode = "free" if _is_raster(image) and axis is None else "along-axis"
     if mode not in ("free", "along-axis"):
         raise ParameterError(f"mode={mode!r}: expected 'free' or 'along-axis'")
     if mode == "free":

@@ -45,6 +45,8 @@ import warnings
 if __package__ in (None, ""):
     sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+import itertools
+
 import numpy as np
 from scipy.ndimage import gaussian_filter, map_coordinates
 from scipy.spatial import cKDTree
@@ -195,7 +197,7 @@ def drawn_river(seed):
     bank = _cover(d, width / 2 + 2.5)[..., None]
     img = bank * sand + (1 - bank) * img
     for dd, half in ((dt_, tw / 2), (d, width / 2)):
-        cov = _cover(dd, half)[..., None] if np.ndim(half) == 0 else _cover(dd, half)[..., None]
+        cov = _cover(dd, half)[..., None]
         img = cov * water + (1 - cov) * img
     img = img + 0.03 * rng.standard_normal(img.shape)
     return np.moveaxis(np.clip(img, 0, 1), -1, 0), pts, _seed_on(pts, None, w0, rng), w0
@@ -279,8 +281,8 @@ def _densify(rc):
     if len(rc) < 2:
         return rc
     out = [rc[:1]]
-    for a, b in zip(rc[:-1], rc[1:]):
-        n = max(1, int(math.ceil(np.hypot(*(b - a)) / 0.5)))
+    for a, b in itertools.pairwise(rc):
+        n = max(1, math.ceil(np.hypot(*(b - a)) / 0.5))
         t = np.linspace(0, 1, n + 1)[1:, None]
         out.append(a + t * (b - a))
     return np.concatenate(out)
@@ -301,7 +303,7 @@ def score(truth, est):
 def _ends(truth):
     tr = truth[np.all((truth > BORDER) & (truth < N - 1 - BORDER), axis=1)]
     # the longest inside run's ends
-    return tuple(int(round(v)) for v in tr[0]), tuple(int(round(v)) for v in tr[-1])
+    return tuple(round(v) for v in tr[0]), tuple(round(v) for v in tr[-1])
 
 
 def run_tracer(img, seed_rc):
@@ -350,8 +352,8 @@ def _fmt_rows(title, rows, t_tr, t_bl):
     bcorr = np.array([r[2][1] for r in rows])
     bmed = np.array([r[2][2] for r in rows])
     lines = [f"### {title}", "",
-             "| scene | width px | measured px | completeness | correctness | median px | "
-             "stops | baseline compl. | baseline corr. | baseline median px |",
+             ("| scene | width px | measured px | completeness | correctness | median px | "
+             "stops | baseline compl. | baseline corr. | baseline median px |"),
              "|---|---|---|---|---|---|---|---|---|---|"]
     for k, (w, s, b, mw, st) in enumerate(rows):
         lines.append(f"| {k} | {w:.1f} | {mw:.1f} | {s[0]:.3f} | {s[1]:.3f} | {s[2]:.2f} | "
@@ -384,7 +386,7 @@ def lanes(n, base):
 def lane_eval(scenes):
     rows = []
     for img, truth, seed_rc, w in scenes:
-        est, c = run_tracer(img, seed_rc)
+        est, _c = run_tracer(img, seed_rc)
         tr = _densify(truth)
         d_te = cKDTree(_densify(est)).query(tr)[0]
         d_et = cKDTree(tr).query(_densify(est))[0]
@@ -437,9 +439,9 @@ def main(argv=None):
     tex = LandsatTextures(args.landsat) if have_landsat else None
     report = ["# Free-direction raster tracing: roads and rivers from one seed", "",
               f"command: `python benchmarks/accuracy_rasters.py -n {n} --seeds {base}`", "",
-              f"completeness / correctness within {TOL:g} px, median distance of traced "
+              (f"completeness / correctness within {TOL:g} px, median distance of traced "
               "points (px). Baseline: minimal path on the band mean given both true "
-              "end points.", ""]
+              "end points."), ""]
     summary = []
     for kind in ("road", "river"):
         gens = [("drawn", (lambda s, k=kind: drawn_road(s) if k == "road" else drawn_river(s)))]
@@ -456,22 +458,22 @@ def main(argv=None):
                   f"{summ[5]:.2f} px", flush=True)
     lane_rows = lane_eval(lanes(n, 1000 + base))
     report += ["### lanes (horizon.synthetic.lane_image, bright, free mode)", "",
-               f"completeness {lane_rows[:, 0].mean():.3f}, correctness "
+               (f"completeness {lane_rows[:, 0].mean():.3f}, correctness "
                f"{lane_rows[:, 1].mean():.3f}, median {np.median(lane_rows[:, 2]):.2f} px "
-               f"({len(lane_rows)} images, seeds {1000 + base}..)", ""]
+               f"({len(lane_rows)} images, seeds {1000 + base}..)"), ""]
     print(f"lanes  completeness {lane_rows[:, 0].mean():.3f} correctness "
           f"{lane_rows[:, 1].mean():.3f} median {np.median(lane_rows[:, 2]):.2f} px")
     if have_landsat:
         c, on = coast(args.landsat)
         report += ["### Landsat coast (real, no reference line)", "",
-                   f"seed row 330, col 404: {len(c)} points, {c.length:.0f} px long, stops "
+                   (f"seed row 330, col 404: {len(c)} points, {c.length:.0f} px long, stops "
                    f"{c.stop_reason}, feature {c.feature.kind} {c.feature.width:.1f} px; "
                    f"{on:.3f} of the points lie within 4 px of the land/sea boundary of a "
-                   "colour rule (blue > red + 8).", ""]
+                   "colour rule (blue > red + 8)."), ""]
         print(f"coast  {len(c)} points, {c.length:.0f} px, stops {c.stop_reason}, on boundary "
               f"{on:.3f}")
-    report += ["## Summary", "", "| kind | generator | completeness | correctness | median px "
-               "| baseline compl. | baseline corr. | baseline median px |",
+    report += ["## Summary", "", ("| kind | generator | completeness | correctness | median px "
+               "| baseline compl. | baseline corr. | baseline median px |"),
                "|---|---|---|---|---|---|---|---|"]
     for row in summary:
         report.append(f"| {row[0]} | {row[1]} | " + " | ".join(f"{v:.3f}" for v in row[2:])

@@ -137,18 +137,18 @@ def main(argv=None):
     full_mb = 3 * args.size * args.size * 4 / 2**20
     lines = ["# Lazy GeoTIFF tracing: peak memory", "",
              f"command: `python benchmarks/memory_raster.py --size {args.size}`", "",
-             f"- raster: {args.size} x {args.size} x 3 uint8, tiled 512, DEFLATE: "
+             (f"- raster: {args.size} x {args.size} x 3 uint8, tiled 512, DEFLATE: "
              f"{mb:.1f} MB on disk (written in {t_make:.0f} s); as float32 it would be "
-             f"{full_mb:.0f} MB",
+             f"{full_mb:.0f} MB"),
              f"- baseline (open lazily, trace a 512 x 512 in-memory raster): peak RSS {base['maxrss_mb']:.0f} MB",
-             f"- trace from one seed: {run['points']} points over rows "
+             (f"- trace from one seed: {run['points']} points over rows "
              f"{run['rows'][0]:.0f}..{run['rows'][1]:.0f} in {run['seconds']:.1f} s, stops "
              f"{run['stop']}, {run['tiles']} tiles of 256 px read, measured width "
              f"{run['width']:.1f} px (true {ROAD_W:g}), median error "
-             f"{run['median_err_px']:.2f} px",
-             f"- peak RSS while tracing: {run['maxrss_mb']:.0f} MB "
+             f"{run['median_err_px']:.2f} px"),
+             (f"- peak RSS while tracing: {run['maxrss_mb']:.0f} MB "
              f"({run['maxrss_mb'] / base['maxrss_mb']:.2f} x the baseline; "
-             f"{run['maxrss_mb'] / full_mb:.3f} of the raster as float32)", ""]
+             f"{run['maxrss_mb'] / full_mb:.3f} of the raster as float32)"), ""]
     print("\n".join(lines))
     os.makedirs(os.path.dirname(args.out), exist_ok=True)
     with open(args.out, "w") as fh:

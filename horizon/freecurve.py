@@ -216,7 +216,8 @@ class _Raster:
 
     def sample(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
         """Bilinear samples of every band at fractional (row, col) positions, shape
-        (B,) + rows.shape; NaN where any of the four neighbours is invalid."""
+        (B,) + rows.shape; NaN in a band where any of the four neighbours is invalid
+        in it."""
         from scipy.ndimage import map_coordinates
 
         r0 = math.floor(np.nanmin(rows)) - 1
@@ -782,7 +783,7 @@ def _seed_index(ras: _Raster, seed) -> tuple[float, float]:
     r = min(max(r, 0.0), ras.h - 1.0)
     c = min(max(c, 0.0), ras.w - 1.0)
     px = ras.window(round(r), round(r) + 1, round(c), round(c) + 1)
-    if not np.all(np.isfinite(px)):
+    if not np.any(np.isfinite(px)):  # nodata: every band
         nd = ras.attrs.get("nodata")
         what = f"nodata (value {nd:g})" if isinstance(nd, (int, float)) else \
             "nodata, NaN or masked pixels"
@@ -994,8 +995,12 @@ class _Tracer:
         bands = self.ras.sample(rows, cols)
         f = self.feat
         z = (bands - f.centre[:, None, None]) / f.spread[:, None, None]
-        chan = self.sign * np.tensordot(f.weights, z, axes=1)
-        valid = np.isfinite(chan)
+        # a pixel is nodata when every band is (GDAL masks each band on its own: a
+        # dark-water pixel with 0 in one band is not a hole); a missing band counts at
+        # its typical value
+        valid = np.any(np.isfinite(z), axis=0)
+        chan = self.sign * np.tensordot(f.weights, np.nan_to_num(z), axes=1)
+        chan = np.where(valid, chan, np.nan)
         if self.sigma[0] > 0 or self.sigma[1] > 0:
             sm = _nan_gauss(chan, self.sigma)
             chan = np.where(valid, sm, np.nan)
@@ -1199,7 +1204,7 @@ class _Tracer:
         cols = P[1] + uu * T[1] + vg * Nn[1]
         outside = (rows < 0) | (rows > self.ras.h - 1) | (cols < 0) | (cols > self.ras.w - 1)
         vals = self.ras.sample(rows, cols)
-        bad = ~np.all(np.isfinite(vals), axis=0)
+        bad = ~np.any(np.isfinite(vals), axis=0)
         first_out = np.where(outside.any(1))[0]
         first_bad = np.where((bad & ~outside).any(1))[0]
         if first_out.size and (not first_bad.size or first_out[0] <= first_bad[0]):

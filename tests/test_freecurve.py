@@ -214,3 +214,14 @@ def test_bilinear_strip_sampling_matches_a_numpy_reference():
     ref = ((1 - fr) * (1 - fc) * img[:, r0, c0] + (1 - fr) * fc * img[:, r0, c0 + 1]
            + fr * (1 - fc) * img[:, r0 + 1, c0] + fr * fc * img[:, r0 + 1, c0 + 1])
     np.testing.assert_allclose(got, ref, atol=1e-12)
+
+
+def test_a_hole_in_one_band_only_is_not_nodata():
+    img, (cr, cc), rad = ring()
+    bands = np.stack([img, img, img])
+    bands[0, 75:85, 120:140] = np.nan  # one band masked where the ring passes
+    c = trace_free(bands, (cr, cc + rad))
+    assert c.stop_reason["forward"] == "loop"
+    bands[:, 75:85, 120:140] = np.nan  # every band: a real hole
+    c = trace_free(bands, (cr - rad, cc))
+    assert "nodata" in c.stop_reason.values()

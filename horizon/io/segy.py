@@ -1,12 +1,17 @@
 """SEG-Y post-stack volumes and lines as lazy :class:`xarray.DataArray` objects.
 
-The reader scans the trace headers once (inline, crossline, CDP number, CDP X/Y and the
-coordinate scalar, a few integers per trace), builds the regular grid from the header
-values and a ``(iline, xline) -> trace index`` map, and returns a DataArray whose data
-is a lazy :class:`SegyBackendArray`: selecting one inline reads only that inline's
-traces. Missing traces (irregular surveys) read as NaN. The file is opened through
-xarray's :class:`~xarray.backends.CachingFileManager`, so the array pickles as a path
-(not a handle) and ``DataArray.close()`` closes the file.
+The reader needs no SEG-Y library. It parses the 3600-byte file header itself (byte
+order from the rev-2 byte-order word or the sample format code, samples per trace,
+extended textual headers, additional trace headers), checks the layout against the
+file size, then reads the few trace-header words it needs (inline, crossline, CDP X/Y,
+coordinate scalar; offsets and CDP numbers only when the geometry asks for them) in one
+chunked pass through an :class:`numpy.memmap` whose structured dtype holds only those
+words. It builds the regular grid and a ``(iline, xline) -> trace index`` map from the
+header values, and returns a DataArray whose data is a lazy :class:`SegyBackendArray`:
+selecting one inline reads only that inline's traces, straight from a memmap of the
+samples, converted by vectorised NumPy (IBM float included). Missing traces (irregular
+surveys) read as NaN. The array pickles as its path and layout (not a mapping), and
+``DataArray.close()`` drops the mapping.
 
 Names follow segysak: dims ``iline``, ``xline`` (``cdp`` for 2-D lines) and ``twt``
 (ms) or ``depth`` (m or ft); coords ``cdp_x`` and ``cdp_y``; variable ``data``.
@@ -14,9 +19,11 @@ Names follow segysak: dims ``iline``, ``xline`` (``cdp`` for 2-D lines) and ``tw
 
 from __future__ import annotations
 
+import logging
 import os
 import re
 import struct
+import warnings
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -26,97 +33,470 @@ from xarray.backends import BackendArray
 from xarray.core import indexing
 
 from horizon import _names as N
-from horizon.errors import HorizonIOError, ParameterError
+from horizon.errors import HorizonIOError, HorizonWarning, ParameterError
 
 from ._util import check_readable, display
 
-__all__ = ["SegyBackendArray", "describe_segy", "open_segy"]
+__all__ = ["SegyBackendArray", "describe_segy", "ibm_to_float32", "open_segy",
+           "scan_headers"]
+
+logger = logging.getLogger(__name__)
 
 TEXT_HEADER_BYTES = 3200
 BINARY_HEADER_BYTES = 400
 TRACE_HEADER_BYTES = 240
-#: bytes per sample of each SEG-Y data sample format code
-FORMAT_BYTES = {1: 4, 2: 4, 3: 2, 5: 4, 6: 8, 8: 1, 9: 8, 10: 4, 11: 2, 12: 8, 16: 1}
+#: bytes per sample of each SEG-Y data sample format code (rev 2)
+FORMAT_BYTES = {1: 4, 2: 4, 3: 2, 4: 4, 5: 4, 6: 8, 7: 3, 8: 1, 9: 8, 10: 4, 11: 2,
+                12: 8, 15: 3, 16: 1}
 FORMAT_NAMES = {1: "4-byte IBM float", 2: "4-byte signed integer", 3: "2-byte signed integer",
-                5: "4-byte IEEE float", 6: "8-byte IEEE float", 8: "1-byte signed integer",
-                9: "8-byte signed integer", 10: "4-byte unsigned integer",
-                11: "2-byte unsigned integer", 12: "8-byte unsigned integer",
+                4: "4-byte fixed point with gain (obsolete)", 5: "4-byte IEEE float",
+                6: "8-byte IEEE float", 7: "3-byte signed integer",
+                8: "1-byte signed integer", 9: "8-byte signed integer",
+                10: "4-byte unsigned integer", 11: "2-byte unsigned integer",
+                12: "8-byte unsigned integer", 15: "3-byte unsigned integer",
                 16: "1-byte unsigned integer"}
-#: the most data read from the file in one segyio call (bytes of float output)
+#: NumPy type of one sample as stored (3-byte formats are read as 3 bytes)
+_FORMAT_CODE = {1: "u4", 2: "i4", 3: "i2", 4: "f4", 5: "f4", 6: "f8", 8: "i1", 9: "i8",
+                10: "u4", 11: "u2", 12: "u8", 16: "u1"}
+#: the most sample data read from the file in one gather (bytes of output)
 MAX_BLOCK_BYTES = 32 * 2**20
+#: traces per chunk of the header pass (memory of one chunk: a few words per trace)
+CHUNK_TRACES = 1 << 20
+#: inline/crossline byte pairs tried when none are given (rev 1; field record / CDP;
+#: sequence in reel / energy source point)
+CANDIDATE_LINE_BYTES = ((189, 193), (9, 21), (5, 17))
+
+# first bytes of the standard (rev 1) trace-header fields, by width; they tile bytes
+# 1-240 (233 and 237 are the unassigned words often used for line numbers)
+_FOUR = (1, 5, 9, 13, 17, 21, 25, 37, 41, 45, 49, 53, 57, 61, 65, 73, 77, 81, 85, 181,
+         185, 189, 193, 197, 205, 219, 225, 233, 237)
+_TWO = (29, 31, 33, 35, 69, 71, *range(89, 181, 2), 201, 203, 209, 211, 213, 215, 217,
+        223, 229, 231)
+FIELD_WIDTH = {**{b: 4 for b in _FOUR}, **{b: 2 for b in _TWO}}
 
 _DEPTH_TEXT = re.compile(
     r"DOMAIN\W{0,3}DEPTH|DEPTH\W{0,3}DOMAIN|\bPSDM\b|DEPTH[- ]MIGRAT|\bZ\W{0,3}DEPTH\b"
     r"|SAMPLES? (?:IN|UNITS?\W{0,3}) ?(?:M|METRES|METERS|FT|FEET)\b"
 )
 _TIME_TEXT = re.compile(r"DOMAIN\W{0,3}(?:TIME|TWT)|(?:TIME|TWT)\W{0,3}DOMAIN|\bPSTM\b")
+_ENDTEXT = "((SEG:ENDTEXT))"
 
 
 def _fail(path, what: str, fix: str = "") -> HorizonIOError:
     return HorizonIOError(f"{display(path)}: {what}" + (f" — {fix}" if fix else ""))
 
 
+def _warn(path, what: str) -> None:
+    warnings.warn(f"{display(path)}: {what}", HorizonWarning, stacklevel=4)
+
+
 # --------------------------------------------------------------------------------------
-# file-level checks done before segyio, so the messages can say what is wrong
+# file layout: byte order, sample format, samples per trace, extended headers, size
 # --------------------------------------------------------------------------------------
-def _check_layout(path) -> None:
-    """Check the file size against the binary header; explain truncation/corruption."""
+@dataclass(frozen=True)
+class SegyLayout:
+    """Where everything is in a SEG-Y file (from its 3600-byte header and its size).
+
+    Attributes
+    ----------
+    path : str
+    size : int
+        File size, bytes, when the layout was read.
+    endian : {">", "<"}
+        Byte order of every binary number (headers and samples).
+    endian_source : str
+        How the byte order was found ("byte-order word (bytes 3297-3300)",
+        "sample format code (bytes 3225-3226)" or "given").
+    fmt : int
+        Sample format code.
+    ns : int
+        Samples per trace.
+    n_ext : int
+        Extended textual headers (3200 bytes each) after the binary header.
+    n_ext_word : int
+        The count as written in bytes 3505-3506 (-1: variable, ended by a stanza).
+    n_add_headers : int
+        Additional 240-byte trace headers per trace (rev 2, bytes 3507-3508).
+    n_traces : int
+    text : str
+        The textual header, 40 lines of 80 characters, decoded from EBCDIC or ASCII.
+    binary : dict
+        The binary-header words used (interval, measurement system, revision ...).
+    """
+
+    path: str
+    size: int
+    endian: str
+    endian_source: str
+    fmt: int
+    ns: int
+    n_ext: int
+    n_ext_word: int
+    n_add_headers: int
+    n_traces: int
+    text: str
+    binary: dict = field(default_factory=dict)
+
+    @property
+    def trace0(self) -> int:
+        """Byte offset of the first trace header."""
+        return TEXT_HEADER_BYTES + BINARY_HEADER_BYTES + TEXT_HEADER_BYTES * self.n_ext
+
+    @property
+    def header_bytes(self) -> int:
+        """Bytes of trace header(s) before each trace's samples."""
+        return TRACE_HEADER_BYTES * (1 + self.n_add_headers)
+
+    @property
+    def sample_bytes(self) -> int:
+        return FORMAT_BYTES[self.fmt]
+
+    @property
+    def record_bytes(self) -> int:
+        """Bytes of one trace: header(s) and samples."""
+        return self.header_bytes + self.ns * self.sample_bytes
+
+    @property
+    def endian_name(self) -> str:
+        return "big" if self.endian == ">" else "little"
+
+
+def _decode_text(raw: bytes) -> str:
+    """A textual header as 80-character lines, from EBCDIC or ASCII (whichever reads)."""
+    def score(s):
+        return sum(c.isalnum() or c == " " for c in s)
+
+    asc, ebc = raw.decode("latin-1"), raw.decode("cp037")
+    txt = ebc if score(ebc) > score(asc) else asc
+    txt = "".join(c if 32 <= ord(c) < 127 else " " for c in txt)
+    lines = [txt[i : i + 80].rstrip() for i in range(0, len(txt), 80)]
+    return "\n".join(lines).rstrip()
+
+
+def _is_endtext(block: bytes) -> bool:
+    for enc in ("latin-1", "cp037"):
+        if _ENDTEXT in re.sub(r"\s+", "", block.decode(enc)).upper():
+            return True
+    return False
+
+
+def _endian_of(path, binh: bytes, endian: str) -> tuple[str, str]:
+    e = str(endian).lower()
+    if e in ("big", "msb", ">"):
+        return ">", "given"
+    if e in ("little", "lsb", "<"):
+        return "<", "given"
+    if e != "auto":
+        raise ParameterError(f"endian={endian!r}: expected 'auto', 'big' or 'little'")
+    word = struct.unpack(">I", binh[96:100])[0]
+    if word == 0x01020304:
+        return ">", "byte-order word (bytes 3297-3300)"
+    if word == 0x04030201:
+        return "<", "byte-order word (bytes 3297-3300)"
+    f_be, f_le = struct.unpack(">h", binh[24:26])[0], struct.unpack("<h", binh[24:26])[0]
+    be_ok, le_ok = f_be in FORMAT_BYTES, f_le in FORMAT_BYTES
+    if be_ok and not le_ok:
+        return ">", "sample format code (bytes 3225-3226)"
+    if le_ok and not be_ok:
+        return "<", "sample format code (bytes 3225-3226)"
+    raise _fail(path, f"not a readable SEG-Y file: the sample format code (bytes 3225-3226) "
+                f"is {f_be} read big-endian and {f_le} read little-endian, neither a SEG-Y "
+                "format", "expected 1 (IBM float), 2/3/7/8/9 (signed integers), 5/6 (IEEE "
+                "float) or 10/11/12/15/16 (unsigned); the file is corrupt or not SEG-Y")
+
+
+def read_layout(path, endian: str = "auto") -> SegyLayout:
+    """Read and check a SEG-Y file's layout (file header, trace size, trace count).
+
+    Parameters
+    ----------
+    path : str or path-like
+    endian : {"auto", "big", "little"}
+        ``"auto"`` takes the rev-2 byte-order word (bytes 3297-3300) when it is set,
+        else the byte order in which the sample format code (bytes 3225-3226) is a
+        SEG-Y format.
+
+    Returns
+    -------
+    SegyLayout
+
+    Raises
+    ------
+    HorizonIOError
+        Not SEG-Y, no traces, or headers that disagree with the file size (the
+        message says how many bytes the headers expect and which word to check).
+    """
     hint = ("a SEG-Y file starts with a 3600-byte header (3200 bytes of text, 400 "
             "binary) followed by the traces")
     p = check_readable(path, "SEG-Y file", min_size=TEXT_HEADER_BYTES + BINARY_HEADER_BYTES,
                        hint=hint)
     size = p.stat().st_size
     with p.open("rb") as fh:
-        fh.seek(TEXT_HEADER_BYTES)
-        binhdr = fh.read(BINARY_HEADER_BYTES)
-    ns, fmt = struct.unpack(">H", binhdr[20:22])[0], struct.unpack(">h", binhdr[24:26])[0]
-    n_ext = struct.unpack(">h", binhdr[304:306])[0]
-    if fmt not in FORMAT_BYTES:
-        raise _fail(path, f"not a readable SEG-Y file: the binary header's sample format "
-                    f"code (bytes 3225-3226) is {fmt}",
-                    "expected 1 (IBM float), 2/3/8 (integers) or 5 (IEEE float); the file "
-                    "is corrupt, not SEG-Y, or little-endian")
-    if ns == 0:
-        return  # segyio falls back to the first trace header; let it try
-    if n_ext < 0 or n_ext > 100:
-        raise _fail(path, f"not a readable SEG-Y file: {n_ext} extended text headers "
-                    "announced in bytes 3505-3506", "the binary header is corrupt")
-    start = TEXT_HEADER_BYTES + BINARY_HEADER_BYTES + TEXT_HEADER_BYTES * n_ext
-    tsize = TRACE_HEADER_BYTES + ns * FORMAT_BYTES[fmt]
+        head = fh.read(TEXT_HEADER_BYTES + BINARY_HEADER_BYTES)
+        binh = head[TEXT_HEADER_BYTES:]
+        e, e_src = _endian_of(path, binh, endian)
+
+        def word(off, f):
+            return struct.unpack(e + f, binh[off : off + struct.calcsize(f)])[0]
+
+        fmt = word(24, "h")
+        if fmt not in FORMAT_BYTES:
+            raise _fail(path, f"not a readable SEG-Y file: read "
+                        f"{'big' if e == '>' else 'little'}-endian, the sample format code "
+                        f"(bytes 3225-3226) is {fmt}",
+                        "try endian='auto'; the file is corrupt or not SEG-Y")
+        rev = (binh[300], binh[301])
+        bin_ns, ext_ns = word(20, "H"), word(68, "i")
+        n_ext_word, n_add = word(304, "h"), word(306, "h")
+        # --- extended textual headers: a count, or -1 and stanzas up to ((SEG: EndText))
+        if n_ext_word >= 0:
+            n_ext = n_ext_word
+        elif n_ext_word == -1:
+            n_ext, pos = 0, TEXT_HEADER_BYTES + BINARY_HEADER_BYTES
+            while True:
+                fh.seek(pos)
+                block = fh.read(TEXT_HEADER_BYTES)
+                if len(block) < TEXT_HEADER_BYTES:
+                    raise _fail(path, "bytes 3505-3506 announce a variable number of "
+                                "extended text headers (-1), but no ((SEG: EndText)) stanza "
+                                f"ends them before the end of the file ({n_ext} read)",
+                                "the file is truncated or its binary header is corrupt")
+                n_ext += 1
+                pos += TEXT_HEADER_BYTES
+                if _is_endtext(block):
+                    break
+        else:
+            raise _fail(path, f"not a readable SEG-Y file: {n_ext_word} extended text "
+                        "headers announced in bytes 3505-3506",
+                        "expected 0 or more, or -1 (ended by a ((SEG: EndText)) stanza); "
+                        "the binary header is corrupt")
+        ext_texts = []
+        for k in range(min(n_ext, 64)):
+            fh.seek(TEXT_HEADER_BYTES + BINARY_HEADER_BYTES + TEXT_HEADER_BYTES * k)
+            ext_texts.append(_decode_text(fh.read(TEXT_HEADER_BYTES)))
+        start = TEXT_HEADER_BYTES + BINARY_HEADER_BYTES + TEXT_HEADER_BYTES * n_ext
+        fh.seek(start + 114)
+        tr = fh.read(4)
+        tr_ns = struct.unpack(e + "H", tr[:2])[0] if len(tr) == 4 else 0
+
+    # --- samples per trace and additional trace headers, checked against the size
+    # SEG-Y rev 2 puts a 32-bit sample count in 3269-3272 (used when the 16-bit one is 0,
+    # or when the file says it is rev 2); old files may hold noise there, and some write
+    # only the trace header's count: take the first reading that fits the file size.
+    primary = ext_ns if ext_ns > 0 and (bin_ns == 0 or rev[0] >= 2) else bin_ns
+    ns_cands = [v for v in dict.fromkeys([primary, bin_ns, ext_ns, tr_ns]) if v > 0]
+    add_cands = list(dict.fromkeys([n_add if (rev[0] >= 2 and n_add > 0) else 0, 0]))
+    nb = FORMAT_BYTES[fmt]
     body = size - start
-    if body < tsize:
-        raise _fail(path, f"holds no complete trace: {body} bytes after the headers, but "
-                    f"one trace of {ns} samples ({FORMAT_NAMES[fmt]}) needs {tsize}",
-                    "the file is truncated or its binary header (samples per trace, bytes "
-                    "3221-3222; format, bytes 3225-3226) is wrong")
-    if body % tsize:
-        raise _fail(path, f"the file looks truncated: {body} bytes of traces is not a whole "
-                    f"number of {tsize}-byte traces ({ns} samples, {FORMAT_NAMES[fmt]}); "
-                    f"the last trace has only {body % tsize} of its {tsize} bytes",
-                    "re-copy or re-export the file (or check samples per trace in bytes "
-                    "3221-3222)")
+    if body < 0:
+        raise _fail(path, f"{n_ext} extended text headers announced (bytes 3505-3506) need "
+                    f"{start} bytes, but the file has only {size}",
+                    "the file is truncated or its binary header is corrupt")
+    if not ns_cands:
+        raise _fail(path, "the number of samples per trace is 0 in the binary header "
+                    "(bytes 3221-3222 and 3269-3272) and in the first trace header (bytes "
+                    "115-116)", "the file is corrupt or not SEG-Y")
+    if body == 0:
+        raise _fail(path, "holds no traces: the file ends after its headers",
+                    "expected at least one trace after the 3600-byte header")
+    chosen = None
+    for add in add_cands:
+        for ns in ns_cands:
+            rec = TRACE_HEADER_BYTES * (1 + add) + ns * nb
+            if body % rec == 0:
+                chosen = (ns, add)
+                break
+        if chosen:
+            break
+    if chosen is None:
+        rec = TRACE_HEADER_BYTES * (1 + add_cands[0]) + ns_cands[0] * nb
+        n_whole, rest = divmod(body, rec)
+        if n_whole == 0:
+            raise _fail(path, f"holds no complete trace: {body} bytes after the headers, "
+                        f"but one trace of {ns_cands[0]} samples ({FORMAT_NAMES[fmt]}) "
+                        f"needs {rec}", "the file is truncated or its binary header "
+                        "(samples per trace, bytes 3221-3222; format, bytes 3225-3226) is "
+                        "wrong")
+        fits = sorted({c for c, b in FORMAT_BYTES.items() if b != nb and body % (
+            TRACE_HEADER_BYTES * (1 + add_cands[0]) + ns_cands[0] * b) == 0})
+        if fits:
+            cause = (f"the size fits {FORMAT_BYTES[fits[0]]}-byte samples (format "
+                     f"{' or '.join(map(str, fits))}) but the binary header's sample format "
+                     f"(bytes 3225-3226) says {fmt} ({FORMAT_NAMES[fmt]}): the format code "
+                     "is probably wrong (rewrite it)")
+        else:
+            cause = ("the file is truncated (re-copy or re-export it), or its samples per "
+                     "trace (bytes 3221-3222) or extended text header count (bytes "
+                     "3505-3506) is wrong")
+        raise _fail(path, f"the file looks truncated: {n_whole + 1} traces of {rec} bytes "
+                    f"expected from the headers ({TRACE_HEADER_BYTES * (1 + add_cands[0])}"
+                    f"-byte header + {ns_cands[0]} samples of {nb} bytes, after {start} "
+                    f"bytes of file headers), file has {size} bytes; the last trace has "
+                    f"only {rest} of its {rec} bytes", cause)
+    ns, add = chosen
+    if ns != primary and primary > 0:
+        _warn(path, f"the binary header says {primary} samples per trace, which does not "
+              f"fit the file size; using {ns} (from "
+              f"{'the first trace header, bytes 115-116' if ns == tr_ns else 'the binary header'}),"
+              " which does")
+    binary = {
+        "interval": word(16, "h"),
+        "measurement_system": word(54, "h"),
+        "revision": f"{rev[0]}.{rev[1]}",
+        "bin_samples": bin_ns,
+        "ext_samples": ext_ns,
+        "extended_text": ext_texts,
+    }
+    return SegyLayout(path=os.fspath(path), size=size, endian=e, endian_source=e_src,
+                      fmt=fmt, ns=ns, n_ext=n_ext, n_ext_word=n_ext_word, n_add_headers=add,
+                      n_traces=body // (TRACE_HEADER_BYTES * (1 + add) + ns * nb),
+                      text=_decode_text(head[:TEXT_HEADER_BYTES]), binary=binary)
 
 
-def _segyio_open(path):
-    """Open with segyio, no geometry inference (we infer it from the headers ourselves)."""
-    import segyio
+# --------------------------------------------------------------------------------------
+# trace headers: one chunked pass over a memmap holding only the words asked for
+# --------------------------------------------------------------------------------------
+def _field_width(path, byte: int, name: str, param: str) -> int:
+    byte = int(byte)
+    if byte in FIELD_WIDTH:
+        return FIELD_WIDTH[byte]
+    if 1 <= byte <= TRACE_HEADER_BYTES:
+        first = max(b for b in FIELD_WIDTH if b < byte)
+        raise _fail(path, f"could not read {name} at trace-header byte {byte}: it is inside "
+                    f"the {FIELD_WIDTH[first]}-byte field at bytes {first}-"
+                    f"{first + FIELD_WIDTH[first] - 1}",
+                    f"pass {param}=<first byte of the field> (e.g. 189, 193, 181, 185, 21, 9)")
+    raise _fail(path, f"could not read {name} at trace-header byte {byte}: a trace header "
+                "has bytes 1-240", f"pass {param}=<first byte of the field, 1-240>")
 
+
+def _read_words(layout: SegyLayout, widths: dict[int, int], start: int = 0,
+                stop: int | None = None, chunk: int = CHUNK_TRACES) -> dict[int, np.ndarray]:
+    """Header words ``{first byte: values}`` of traces ``start:stop`` (native int32/16).
+
+    Adjacent words of one width are read as one field (181-196 is one 16-byte copy), and
+    the file is walked ``chunk`` traces at a time, so memory holds one chunk of words.
+    """
+    stop = layout.n_traces if stop is None else stop
+    runs: list[list[int]] = []  # [first byte, width, count]
+    for b in sorted(widths):
+        w = widths[b]
+        if runs and runs[-1][1] == w and runs[-1][0] + w * runs[-1][2] == b:
+            runs[-1][2] += 1
+        else:
+            runs.append([b, w, 1])
+    dt = np.dtype({"names": [f"r{i}" for i in range(len(runs))],
+                   "formats": [(f"{layout.endian}i{w}", (k,)) for _, w, k in runs],
+                   "offsets": [b - 1 for b, _, _ in runs],
+                   "itemsize": layout.record_bytes})
+    out = {b: np.empty(stop - start, dtype=np.int32 if w == 4 else np.int16)
+           for b, w in widths.items()}
+    if stop <= start:
+        return out
+    mm = np.memmap(layout.path, dtype=dt, mode="r", offset=layout.trace0,
+                   shape=(layout.n_traces,))
     try:
-        return segyio.open(os.fspath(path), "r", ignore_geometry=True)
-    except Exception as exc:
-        raise _fail(path, f"segyio could not open the file ({type(exc).__name__}: {exc})",
-                    "the file is corrupt, truncated or not SEG-Y") from exc
+        for s in range(start, stop, chunk):
+            e = min(stop, s + chunk)
+            blk = mm[s:e]
+            for i, (b, w, k) in enumerate(runs):
+                words = np.array(blk[f"r{i}"])  # one strided copy of the run
+                for j in range(k):
+                    out[b + w * j][s - start : e - start] = words[:, j]
+    finally:
+        del mm
+    return out
 
 
-def _attribute(f, path, byte: int, name: str, param: str) -> np.ndarray:
-    try:
-        return np.asarray(f.attributes(int(byte))[:])
-    except Exception as exc:
-        raise _fail(path, f"could not read {name} at trace-header byte {byte} "
-                    f"({type(exc).__name__}: {exc})",
-                    f"byte {byte} is not the first byte of a trace-header field; pass "
-                    f"{param}=<first byte of the field> (e.g. 189, 193, 181, 185, 21, 9)"
-                    ) from exc
+def scan_headers(path, words=(189, 193, 181, 185, 71), *, endian: str = "auto",
+                 chunk: int = CHUNK_TRACES) -> dict[int, np.ndarray]:
+    """Read trace-header words of every trace in one pass.
+
+    Parameters
+    ----------
+    path : str or path-like
+    words : sequence of int
+        First bytes (1-240) of standard trace-header fields; the width (2 or 4 bytes)
+        is the field's.
+    endian : {"auto", "big", "little"}
+    chunk : int
+        Traces per chunk (bounds the memory of the pass).
+
+    Returns
+    -------
+    dict
+        ``{byte: ndarray of shape (n_traces,)}``, int32 for 4-byte words, int16 for
+        2-byte words.
+    """
+    layout = read_layout(path, endian)
+    widths = {int(b): _field_width(path, b, f"byte {b}", "words") for b in words}
+    return _read_words(layout, widths, chunk=chunk)
+
+
+# --------------------------------------------------------------------------------------
+# samples: vectorised decoding of every format
+# --------------------------------------------------------------------------------------
+def ibm_to_float32(words: np.ndarray) -> np.ndarray:
+    """IBM System/360 single-precision floats (as native uint32 words) to float32.
+
+    value = (-1)^sign * 0.mantissa (24 bits, base 16) * 16^(exponent - 64). Exact for
+    every IBM number inside float32's range; smaller magnitudes round to float32
+    subnormals or zero, larger ones become +-inf.
+
+    Parameters
+    ----------
+    words : ndarray of uint32, any shape
+
+    Returns
+    -------
+    ndarray of float32, same shape
+    """
+    u = np.asarray(words, dtype=np.uint32)
+    mant = (u & np.uint32(0x00FFFFFF)).astype(np.float64)
+    expo = ((u >> np.uint32(24)) & np.uint32(0x7F)).astype(np.int32)
+    val = np.ldexp(mant, 4 * expo - 280)  # 0.m * 16^(e-64) = m * 2^(4e - 256 - 24)
+    with np.errstate(over="ignore"):
+        out = val.astype(np.float32)
+    # negative numbers; a signed zero stays +0 (as segyio reads it)
+    neg = ((u & np.uint32(0x80000000)) != 0) & (mant != 0)
+    np.negative(out, out=out, where=neg)
+    return out
+
+
+def _out_dtype(fmt: int) -> np.dtype:
+    """float32, or float64 where float32 would round the stored values."""
+    return np.dtype(np.float64) if fmt in (2, 6, 9, 10, 12) else np.dtype(np.float32)
+
+
+def _sample_dtype(layout: SegyLayout) -> np.dtype:
+    if layout.fmt in (7, 15):
+        return np.dtype((np.uint8, (3,)))
+    return np.dtype(layout.endian + _FORMAT_CODE[layout.fmt])
+
+
+def _decode(raw: np.ndarray, fmt: int, endian: str, out: np.dtype) -> np.ndarray:
+    """Stored samples (as read from the memmap) to ``out`` values."""
+    if fmt == 1:
+        return ibm_to_float32(raw.astype(np.uint32)).astype(out, copy=False)
+    if fmt in (7, 15):
+        b = raw.astype(np.int32)
+        hi, mid, lo = (b[..., 0], b[..., 1], b[..., 2]) if endian == ">" else (
+            b[..., 2], b[..., 1], b[..., 0])
+        v = (hi << 16) | (mid << 8) | lo
+        if fmt == 7:
+            v = np.where(v >= 1 << 23, v - (1 << 24), v)
+        return v.astype(out)
+    return raw.astype(out)
+
+
+def _read_traces(samples: np.ndarray, idx: np.ndarray, skey: slice) -> np.ndarray:
+    """Stored samples ``skey`` of traces ``idx`` (sorted) from the samples memmap.
+
+    The one place trace data is read from a file (tests count calls here).
+    """
+    if idx.size and np.all(np.diff(idx) == 1):
+        return np.array(samples[int(idx[0]) : int(idx[-1]) + 1, skey])
+    return samples[idx, skey]
 
 
 # --------------------------------------------------------------------------------------
@@ -124,7 +504,12 @@ def _attribute(f, path, byte: int, name: str, param: str) -> np.ndarray:
 # --------------------------------------------------------------------------------------
 def _axis(values: np.ndarray) -> np.ndarray:
     """Sorted line numbers of a grid axis: the unique values, gaps filled when regular."""
-    u = np.unique(values).astype(np.int64)
+    v = np.asarray(values, dtype=np.int64)
+    lo, hi = int(v.min()), int(v.max())
+    if hi - lo <= max(4 * v.size, 1 << 16):  # O(n + span) instead of a sort
+        u = np.flatnonzero(np.bincount(v - lo, minlength=hi - lo + 1)) + lo
+    else:
+        u = np.unique(v)
     if u.size < 3:
         return u
     step = int(np.gcd.reduce(np.diff(u)))
@@ -132,6 +517,48 @@ def _axis(values: np.ndarray) -> np.ndarray:
     if step > 0 and n_full <= 2 * u.size + 8:
         return np.arange(int(u[0]), int(u[-1]) + 1, step, dtype=np.int64)
     return u
+
+
+def _positions(axis: np.ndarray, values: np.ndarray) -> np.ndarray:
+    v = np.asarray(values, dtype=np.int64)
+    if axis.size > 1:
+        step = int(axis[1] - axis[0])
+        if np.all(np.diff(axis) == step):
+            return (v - int(axis[0])) // step
+    elif axis.size == 1:
+        return np.zeros(v.size, dtype=np.int64)
+    return np.searchsorted(axis, v)
+
+
+@dataclass
+class _Grid:
+    il_axis: np.ndarray
+    xl_axis: np.ndarray
+    flat: np.ndarray  # cell index of each trace
+    counts: np.ndarray  # traces per cell
+
+    @property
+    def shape(self):
+        return (self.il_axis.size, self.xl_axis.size)
+
+    @property
+    def unique(self) -> bool:
+        return bool(self.counts.max(initial=0) <= 1)
+
+    @property
+    def fill(self) -> float:
+        return float((self.counts > 0).sum()) / max(1, self.counts.size)
+
+
+#: the largest grid built for n traces: max(64 n, 2^24) cells
+def _grid(il: np.ndarray, xl: np.ndarray) -> _Grid | None:
+    """The regular grid of (il, xl), or None if it would be absurdly sparse."""
+    ax_il, ax_xl = _axis(il), _axis(xl)
+    cells = ax_il.size * ax_xl.size
+    if cells > max(64 * il.size, 1 << 24):
+        return None
+    flat = _positions(ax_il, il) * ax_xl.size + _positions(ax_xl, xl)
+    return _Grid(ax_il, ax_xl, flat, np.bincount(flat, minlength=cells))
 
 
 def _covers_area(x: np.ndarray, y: np.ndarray, ratio: float = 0.2) -> bool:
@@ -162,16 +589,37 @@ def _sorting(il: np.ndarray, xl: np.ndarray) -> str:
 
 def _scalar_factor(s: np.ndarray) -> np.ndarray:
     """SEG-Y coordinate scalar: positive multiplies, negative divides, 0 means 1."""
-    s = s.astype(np.float64)
+    s = np.asarray(s).astype(np.float64)
     return np.where(s < 0, 1.0 / np.where(s < 0, -s, 1.0), np.where(s > 0, s, 1.0))
 
 
-def _clean_text(raw) -> str:
-    b = bytes(raw)
-    txt = b.decode("ascii", errors="replace")
-    txt = "".join(c if 32 <= ord(c) < 127 else " " for c in txt)
-    lines = [txt[i : i + 80].rstrip() for i in range(0, len(txt), 80)]
-    return "\n".join(lines).rstrip()
+def _detect_line_bytes(path, layout: SegyLayout, words: dict[int, np.ndarray]):
+    """The candidate (iline, xline) bytes that give a filled regular grid, or None.
+
+    Raises when two candidates give different filled grids (ambiguous).
+    """
+    good = []
+    for bi, bx in CANDIDATE_LINE_BYTES:
+        il, xl = words[bi], words[bx]
+        if il.size > 1 and (il.min() == il.max() and xl.min() == xl.max()):
+            continue
+        if not il.any() or not xl.any():
+            continue
+        g = _grid(il, xl)
+        if g is None or not g.unique or g.fill < 0.5:
+            continue
+        if any(np.array_equal(g.flat, h.flat) and np.array_equal(g.il_axis, h.il_axis)
+               and np.array_equal(g.xl_axis, h.xl_axis) for _, h in good):
+            continue  # the same numbers stored twice (e.g. at 189 and at 9): no ambiguity
+        good.append(((bi, bx), g))
+    if len(good) > 1:
+        desc = " and ".join(f"{bi}/{bx} ({g.shape[0]} x {g.shape[1]})"
+                            for (bi, bx), g in good)
+        raise _fail(path, f"the inline/crossline header bytes are ambiguous: {desc} both "
+                    "give a regular grid of different line numbers",
+                    "say which with iline=... and xline=... (CLI: --iline-byte, "
+                    "--xline-byte)")
+    return good[0][0] if good else None
 
 
 @dataclass
@@ -188,230 +636,383 @@ class _Survey:
     vdim: str
     cdp_x: np.ndarray
     cdp_y: np.ndarray
-    native_dtype: np.dtype
     out_dtype: np.dtype
+    layout: SegyLayout
     attrs: dict = field(default_factory=dict)
     extra_coords: dict = field(default_factory=dict)
+    line_bytes: dict = field(default_factory=dict)
 
 
-def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, domain, geometry,
-          sample_rate) -> _Survey:
+def _sample_interval(path, layout: SegyLayout, first: dict, sample_rate):
+    """(dt in header units/1000, source) by a fixed rule: override, binary, trace, 4 ms."""
+    if sample_rate is not None:
+        try:
+            dt = float(sample_rate)
+        except (TypeError, ValueError):
+            dt = float("nan")
+        if not np.isfinite(dt) or dt <= 0:
+            raise ParameterError(f"sample_rate={sample_rate!r}: expected a positive number "
+                                 "(ms, or m / ft in depth)")
+        return dt, "given"
+    b, t = int(layout.binary["interval"]), int(first[117])
+    if b > 0:
+        if t > 0 and t != b:
+            _warn(path, f"the binary header's sample interval (bytes 3217-3218, {b} µs) and "
+                  f"the first trace header's (bytes 117-118, {t} µs) disagree; using the "
+                  "binary header's (pass sample_rate=... to override)")
+        return b / 1000.0, "binary header"
+    if t > 0:
+        return t / 1000.0, "trace header"
+    _warn(path, f"no valid sample interval (binary header bytes 3217-3218: {b}, first trace "
+          f"header bytes 117-118: {t}); assuming 4 ms, as segyio does (pass "
+          "sample_rate=... for the true one)")
+    return 4.0, "assumed"
+
+
+def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, offset,
+          domain, geometry, sample_rate, endian) -> _Survey:
     if geometry not in ("auto", "3d", "2d"):
         raise ParameterError(f"geometry={geometry!r}: expected 'auto', '3d' or '2d'")
     if domain not in ("auto", "time", "twt", "depth"):
         raise ParameterError(f"domain={domain!r}: expected 'auto', 'time' or 'depth'")
-    _check_layout(path)
-    f = _segyio_open(path)
-    try:
-        import segyio
-
-        try:
-            n = int(f.tracecount)
-            ns = len(f.samples)
-            fmt = int(f.bin[segyio.BinField.Format])
-            text = _clean_text(f.text[0])
-            interval = int(f.bin[segyio.BinField.Interval])
-            msys = int(f.bin[segyio.BinField.MeasurementSystem])
-            h0 = f.header[0]
-            if interval <= 0:
-                interval = int(h0[segyio.TraceField.TRACE_SAMPLE_INTERVAL])
-            delay = int(h0[segyio.TraceField.DelayRecordingTime])
-            native = np.dtype(f.dtype)
-        except HorizonIOError:
-            raise
-        except Exception as exc:
-            raise _fail(path, f"could not read the SEG-Y headers ({type(exc).__name__}: "
-                        f"{exc})", "the file is corrupt or not SEG-Y") from exc
-        if n == 0 or ns == 0:
-            raise _fail(path, f"holds {n} traces of {ns} samples",
-                        "expected at least one trace with samples")
-        il = _attribute(f, path, iline, "inline numbers", "iline")
-        xl = _attribute(f, path, xline, "crossline numbers", "xline")
-        cx = _attribute(f, path, cdp_x, "CDP X coordinates", "cdp_x").astype(np.float64)
-        cy = _attribute(f, path, cdp_y, "CDP Y coordinates", "cdp_y").astype(np.float64)
-        sc = _attribute(f, path, coord_scalar, "the coordinate scalar", "coord_scalar")
-        order = np.lexsort((xl, il))
-        pairs_unique = bool(n < 2 or np.all(
-            (np.diff(il[order]) != 0) | (np.diff(xl[order]) != 0)))
-        lines_ok = not (np.all(il == 0) or np.all(xl == 0))
-        del order
-        # CDP numbers matter only for 2-D lines: skip that header pass for 3-D volumes
-        need_cdp = geometry == "2d" or (geometry == "auto" and not (lines_ok and pairs_unique))
-        cdps = (_attribute(f, path, cdp, "CDP numbers", "cdp") if need_cdp
-                else np.zeros(0, dtype=np.int32))
-    finally:
-        f.close()
-
-    factor = _scalar_factor(sc)
-    cx, cy = cx * factor, cy * factor
+    lay = read_layout(path, endian)
+    n = lay.n_traces
+    detect = iline is None and xline is None
+    il_b = 189 if iline is None else int(iline)
+    xl_b = 193 if xline is None else int(xline)
+    w = {il_b: _field_width(path, il_b, "inline numbers", "iline"),
+         xl_b: _field_width(path, xl_b, "crossline numbers", "xline"),
+         int(cdp_x): _field_width(path, cdp_x, "CDP X coordinates", "cdp_x"),
+         int(cdp_y): _field_width(path, cdp_y, "CDP Y coordinates", "cdp_y"),
+         int(coord_scalar): _field_width(path, coord_scalar, "the coordinate scalar",
+                                         "coord_scalar")}
+    _field_width(path, cdp, "CDP numbers", "cdp")
+    _field_width(path, offset_byte, "offsets", "offset_byte")
+    # --- one pass; the first chunk also holds the candidate line words for detection
+    head_n = min(n, CHUNK_TRACES)
+    w_head = dict(w)
+    w_head.update({109: 2, 115: 2, 117: 2, 215: 2})
+    if detect:
+        w_head.update({b: 4 for pair in CANDIDATE_LINE_BYTES for b in pair})
+    head = _read_words(lay, w_head, 0, head_n)
+    first = {b: int(v[0]) for b, v in head.items()}
+    how = "given"
+    if detect:
+        found = _detect_line_bytes(path, lay, head)
+        how = "default"
+        if found is not None:
+            il_b, xl_b = found
+            how = "detected"
+            w = {k: v for k, v in w.items() if k not in (189, 193)}
+            w.update({il_b: 4, xl_b: 4})
+        if (il_b, xl_b) != (189, 193):
+            logger.info("%s: inline/crossline at bytes %d/%d (%s)", display(path), il_b,
+                        xl_b, how)
+    if head_n < n:
+        rest = _read_words(lay, w, head_n, n)
+        words = {b: np.concatenate([head[b], rest[b]]) for b in w}
+    else:
+        words = {b: head[b] for b in w}
+    del head
+    il, xl = words[il_b], words[xl_b]
 
     # --- vertical axis ------------------------------------------------------------
-    if sample_rate is not None:
-        dt = float(sample_rate)
-    elif interval > 0:
-        dt = interval / 1000.0
-    else:
-        raise _fail(path, "the sample interval is 0 in the binary header (bytes 3217-3218) "
-                    "and in the first trace header (bytes 117-118)",
-                    "pass sample_rate=<ms, or m for depth>")
+    dt, dt_src = _sample_interval(path, lay, first, sample_rate)
+    text = lay.text
     if domain == "auto":
         up = text.upper()
         dom = "depth" if (_DEPTH_TEXT.search(up) and not _TIME_TEXT.search(up)) else "time"
-    elif domain in ("time", "twt"):
-        dom = "time"
-    elif domain == "depth":
-        dom = "depth"
-    else:  # pragma: no cover - validated above
-        raise ParameterError(f"domain={domain!r}")
+    else:
+        dom = "depth" if domain == "depth" else "time"
+    msys = int(lay.binary["measurement_system"])
     length_units = {1: "m", 2: "ft"}.get(msys, "unknown")
     if dom == "time":
         vdim, vunits = N.TWT, "ms"
     else:
         vdim, vunits = N.DEPTH, "ft" if msys == 2 else "m"
-    vertical = delay + dt * np.arange(ns, dtype=np.float64)
+    delay = float(first[109]) * float(_scalar_factor(first[215]))
+    vertical = delay + dt * np.arange(lay.ns, dtype=np.float64)
 
-    # --- lateral geometry ---------------------------------------------------------
-    cdp_ok = bool(cdps.size) and not np.all(cdps == 0) and np.unique(cdps).size == n
-    if geometry == "3d" or (geometry == "auto" and (lines_ok and pairs_unique)):
+    # --- pre-stack: several traces per (iline, xline), told apart by their offsets
+    keep = None  # trace indices kept (offset selection), None = all
+    g = _grid(il, xl) if geometry != "2d" else None
+    n_offsets = 1
+    if geometry != "2d" and (g is None or not g.unique or offset is not None):
+        off = _read_words(lay, {int(offset_byte): _field_width(
+            path, offset_byte, "offsets", "offset_byte")})[int(offset_byte)]
+        uoff = np.unique(off)
+        triple_unique = g is not None and uoff.size > 1 and np.unique(
+            g.flat.astype(np.int64) * uoff.size + np.searchsorted(uoff, off)).size == n
+        if offset is not None:
+            sel = np.flatnonzero(off == int(offset))
+            if sel.size == 0:
+                shown = ", ".join(map(str, uoff[:12])) + (" ..." if uoff.size > 12 else "")
+                raise _fail(path, f"offset={offset}: no trace has this offset at byte "
+                            f"{offset_byte}", f"the offsets are {shown}")
+            keep = sel
+            il, xl = il[sel], xl[sel]
+            g = _grid(il, xl)
+            n_offsets = int(uoff.size)
+        elif triple_unique:
+            per = int(g.counts.max())
+            shown = ", ".join(map(str, uoff[:8])) + (" ..." if uoff.size > 8 else "")
+            raise _fail(path, f"pre-stack: {per} offsets per trace location (offsets "
+                        f"{shown} at byte {offset_byte}); pick one offset (offset=..., CLI "
+                        "--offset) or stack first")
+    n_used = il.size
+    zero_il, zero_xl = not il.any(), not xl.any()
+    lines_ok = not (zero_il and zero_xl)  # line 0 is a line number (segyio's test files)
+    pairs_unique = g is not None and g.unique
+    looks_3d = g is not None and g.shape[0] > 1 and g.shape[1] > 1
+    cx = words[int(cdp_x)].astype(np.float64)
+    cy = words[int(cdp_y)].astype(np.float64)
+    sc = words[int(coord_scalar)]
+    if keep is not None:
+        cx, cy, sc = cx[keep], cy[keep], sc[keep]
+    factor = _scalar_factor(sc[:1] if sc.min() == sc.max() else sc)
+    cx, cy = cx * factor, cy * factor
+    tix = np.arange(lay.n_traces, dtype=np.int64) if keep is None else keep
+
+    def dup_error():
+        c = int(np.flatnonzero(g.counts > 1)[0])
+        tr = np.flatnonzero(g.flat == c)
+        n_rep = int((g.counts > 1).sum())
+        shown = ", ".join(map(str, tix[tr[:4]])) + (" ..." if tr.size > 4 else "")
+        return _fail(path, f"duplicate traces: traces {shown} (0-based) share inline "
+                     f"{int(il[tr[0]])} / crossline {int(xl[tr[0]])} (bytes {il_b}/{xl_b}); "
+                     f"{n_rep} (inline, crossline) pairs are repeated in all",
+                     "the file holds some traces twice, or the line numbers are at other "
+                     "bytes (pass iline=... / xline=...; CLI --iline-byte / --xline-byte)")
+
+    use_3d = geometry == "3d" or (geometry == "auto" and lines_ok and pairs_unique)
+    cdps = None
+    if not use_3d and geometry == "auto":
+        cdps = _read_words(lay, {int(cdp): FIELD_WIDTH[int(cdp)]})[int(cdp)]
+        if keep is not None:
+            cdps = cdps[keep]
+    if use_3d:
         if not lines_ok or not pairs_unique:
             which = ("all zero" if not lines_ok else
-                     "not unique: several traces share an (inline, crossline) pair")
-            raise _fail(path, f"could not read inline/crossline numbers at bytes {iline}/"
-                        f"{xline}: the values are {which}",
+                     "too sparse for a grid" if g is None else None)
+            if which is None:
+                raise dup_error()
+            raise _fail(path, f"could not read inline/crossline numbers at bytes {il_b}/"
+                        f"{xl_b}: the values are {which}",
                         "the file may use other header bytes; pass iline=... / xline=... "
                         "(common alternatives: 9/21, 5/21, 221/225) or geometry='2d' for "
                         "a 2-D line")
         kind = "3d"
-        ax_il, ax_xl = _axis(il), _axis(xl)
-        ii = np.searchsorted(ax_il, il)
-        jj = np.searchsorted(ax_xl, xl)
-        tmap = np.full((ax_il.size, ax_xl.size), -1, dtype=np.int64)
-        tmap[ii, jj] = np.arange(n)
+        tmap = np.full(g.counts.size, -1, dtype=np.int64)
+        tmap[g.flat] = tix
+        tmap = tmap.reshape(g.shape)
         dims = (N.ILINE, N.XLINE, vdim)
-        axes = {N.ILINE: ax_il, N.XLINE: ax_xl}
+        axes = {N.ILINE: g.il_axis, N.XLINE: g.xl_axis}
         sorting = _sorting(il, xl)
         extra = {}
+        cell = g.flat
     else:
+        if cdps is None:
+            cdps = _read_words(lay, {int(cdp): FIELD_WIDTH[int(cdp)]})[int(cdp)]
+            if keep is not None:
+                cdps = cdps[keep]
+        cdp_ok = bool(cdps.any()) and np.unique(cdps).size == n_used
+        if geometry == "auto" and lines_ok and looks_3d and not pairs_unique and not (
+                cdp_ok and not _covers_area(cx, cy)):
+            raise dup_error()
         if geometry == "auto" and cdp_ok and _covers_area(cx, cy):
-            raise _fail(path, f"could not read inline/crossline numbers at bytes {iline}/"
-                        f"{xline} (values all zero or not unique), and the CDP coordinates "
+            raise _fail(path, f"could not read inline/crossline numbers at bytes {il_b}/"
+                        f"{xl_b} (values all zero or not unique), and the CDP coordinates "
                         "cover an area, so this is not a straight 2-D line",
                         "the file may use other header bytes; pass iline=... / xline=... "
                         "(common alternatives: 9/21, 5/21, 221/225), or geometry='2d' for "
                         "a crooked 2-D line")
         if geometry == "auto" and not cdp_ok:
-            raise _fail(path, f"could not read inline/crossline numbers at bytes {iline}/"
-                        f"{xline} (values all zero or not unique) nor CDP numbers at byte "
-                        f"{cdp} (values all zero or repeated)",
-                        "the file may use other header bytes; pass iline=... / xline=... "
-                        "for a 3-D volume, or cdp=... (or geometry='2d', which numbers "
-                        "traces 1..N) for a 2-D line")
+            if _covers_area(cx, cy):
+                raise _fail(path, f"could not read inline/crossline numbers at bytes "
+                            f"{il_b}/{xl_b} (values all zero or not unique) nor CDP numbers "
+                            f"at byte {cdp} (values all zero or repeated)",
+                            "the file may use other header bytes; pass iline=... / "
+                            "xline=... for a 3-D volume, or cdp=... (or geometry='2d', "
+                            "which numbers traces 1..N) for a 2-D line")
+            _warn(path, f"no inline/crossline numbers at bytes {il_b}/{xl_b} and no CDP "
+                  f"numbers at byte {cdp} (all zero or repeated): opened as a 2-D line of "
+                  f"{n_used} traces numbered 1..{n_used} in file order (pass iline=... / "
+                  "xline=... or cdp=... if the numbers are elsewhere)")
         kind = "2d"
-        cdp_vals = cdps.astype(np.int64) if cdp_ok else np.arange(1, n + 1, dtype=np.int64)
+        cdp_vals = cdps.astype(np.int64) if cdp_ok else np.arange(1, n_used + 1,
+                                                                  dtype=np.int64)
         ax = _axis(cdp_vals)
-        kk = np.searchsorted(ax, cdp_vals)
+        kk = _positions(ax, cdp_vals)
         tmap = np.full((ax.size,), -1, dtype=np.int64)
-        tmap[kk] = np.arange(n)
+        tmap[kk] = tix
         dims = (N.CDP, vdim)
         axes = {N.CDP: ax}
         d = np.diff(cdp_vals)
-        sorting = "cdp" if (n < 2 or np.all(d >= 0) or np.all(d <= 0)) else "unsorted"
+        sorting = "cdp" if (n_used < 2 or np.all(d >= 0) or np.all(d <= 0)) else "unsorted"
         extra = {}
         if lines_ok:
             for name, vals in ((N.ILINE, il), (N.XLINE, xl)):
                 arr = np.full(ax.size, -1, dtype=np.int64)
                 arr[kk] = vals
                 extra[name] = ((N.CDP,), arr, {"long_name": f"{name} number",
-                                                  "segy_byte": int(iline if name == N.ILINE
-                                                                   else xline)})
+                                                  "segy_byte": int(il_b if name == N.ILINE
+                                                                   else xl_b)})
+        cell = kk
 
-    valid = tmap >= 0
-    gx = np.full(tmap.shape, np.nan)
-    gy = np.full(tmap.shape, np.nan)
-    gx[valid] = cx[tmap[valid]]
-    gy[valid] = cy[tmap[valid]]
+    gx = np.full(tmap.size, np.nan)
+    gy = np.full(tmap.size, np.nan)
+    gx[cell] = cx
+    gy[cell] = cy
+    gx, gy = gx.reshape(tmap.shape), gy.reshape(tmap.shape)
 
-    wide = native.itemsize > 4 or (native.kind in "iu" and native.itemsize == 4)
-    out_dtype = np.dtype(np.float64) if wide else np.dtype(np.float32)
-    n_missing = int((~valid).sum())
+    out_dtype = _out_dtype(lay.fmt)
+    if lay.fmt == 4:
+        _check_format4(path, lay)
+    n_missing = int((tmap < 0).sum())
     attrs = {
         N.SOURCE: os.path.abspath(os.fspath(path)),
         "text_header": text,
         "sample_rate": dt,
+        "sample_rate_source": dt_src,
         "sample_units": vunits,
         "domain": dom,
         "geometry": kind,
         "sorting": sorting,
-        "segy_format": fmt,
-        "segy_format_name": FORMAT_NAMES.get(fmt, "unknown"),
+        "segy_format": lay.fmt,
+        "segy_format_name": FORMAT_NAMES.get(lay.fmt, "unknown"),
+        "segy_revision": lay.binary["revision"],
+        "endian": lay.endian_name,
+        "endian_source": lay.endian_source,
+        "n_extended_text_headers": lay.n_ext,
+        "n_additional_trace_headers": lay.n_add_headers,
         "measurement_system": length_units,
-        "n_traces": n,
+        "n_traces": int(lay.n_traces),
         "n_missing_traces": n_missing,
-        "n_samples": ns,
+        "n_samples": int(lay.ns),
         "delay_recording_time": delay,
-        "iline_byte": int(iline),
-        "xline_byte": int(xline),
+        "iline_byte": int(il_b),
+        "xline_byte": int(xl_b),
+        "line_bytes_source": how,
         "cdp_byte": int(cdp),
         "cdp_x_byte": int(cdp_x),
         "cdp_y_byte": int(cdp_y),
         "coord_scalar_byte": int(coord_scalar),
         "coord_scalar": int(sc[0]),
+        "offset_byte": int(offset_byte),
     }
+    if offset is not None:
+        attrs["offset"] = int(offset)
+        attrs["n_offsets"] = n_offsets
+    if lay.binary["extended_text"]:
+        attrs["extended_text_header"] = "\n".join(lay.binary["extended_text"])
     return _Survey(path=os.fspath(path), kind=kind, dims=dims, axes=axes, trace_map=tmap,
-                   n_samples=ns, vertical=vertical, vdim=vdim, cdp_x=gx, cdp_y=gy,
-                   native_dtype=native, out_dtype=out_dtype, attrs=attrs,
-                   extra_coords=extra)
+                   n_samples=lay.ns, vertical=vertical, vdim=vdim, cdp_x=gx, cdp_y=gy,
+                   out_dtype=out_dtype, layout=lay, attrs=attrs, extra_coords=extra,
+                   line_bytes={N.ILINE: il_b, N.XLINE: xl_b, N.CDP: int(cdp)})
+
+
+def _check_format4(path, lay: SegyLayout) -> None:
+    """Format 4 (fixed point with gain): refuse true fixed point, read floats as segyio.
+
+    Fixed-point-with-gain samples have a zero first byte; files that declare format 4
+    over 4-byte floats (segyio's own test files do) are read as IEEE floats, which is
+    what segyio returns for them.
+    """
+    mm = np.memmap(lay.path, dtype=np.dtype({"names": ["d"], "formats": [(np.uint8, (
+        lay.ns, 4))], "offsets": [lay.header_bytes], "itemsize": lay.record_bytes}),
+        mode="r", offset=lay.trace0, shape=(lay.n_traces,))
+    take = np.unique(np.linspace(0, lay.n_traces - 1, min(lay.n_traces, 32)).astype(int))
+    b = np.array(mm["d"][take])
+    del mm
+    first = b[..., 0] if lay.endian == ">" else b[..., 3]
+    if b.any() and not first.any():
+        raise _fail(path, "sample format 4 (4-byte fixed point with gain, obsolete) is not "
+                    "supported", "convert the file to format 1 or 5 (e.g. with segyio or "
+                    "SU's segyread/segywrite)")
+    _warn(path, "sample format 4 (fixed point with gain, obsolete) is declared, but the "
+          "samples are not fixed point (their first byte is not 0): read as 4-byte IEEE "
+          "floats, as segyio does; check the values")
 
 
 # --------------------------------------------------------------------------------------
 # lazy array
 # --------------------------------------------------------------------------------------
-def _read_block(f, start: int, stop: int, step: int) -> np.ndarray:
-    """Read traces ``start:stop:step`` as a 2-D array (n_traces, n_samples).
-
-    The one place trace data is read from a file (tests count calls here).
-    """
-    out = f.trace.raw[start:stop:step]
-    return np.asarray(out).reshape(-1, out.shape[-1]) if out.ndim != 2 else out
-
-
-def _runs(idx: np.ndarray):
-    """Split sorted trace indices into (start, stop, step) arithmetic runs."""
-    if idx.size == 0:
-        return []
-    if idx.size == 1:
-        return [(int(idx[0]), int(idx[0]) + 1, 1)]
-    d = np.diff(idx)
-    if np.all(d == d[0]):
-        return [(int(idx[0]), int(idx[-1]) + 1, int(d[0]))]
-    breaks = np.flatnonzero(d != 1) + 1
-    return [(int(s[0]), int(s[-1]) + 1, 1) for s in np.split(idx, breaks)]
-
-
 class SegyBackendArray(BackendArray):
     """Lazy N-D view of a SEG-Y file's traces on a regular grid.
 
     Shape ``trace_map.shape + (n_samples,)``; grid cells with trace index -1 read as
-    NaN. Supports basic indexing (ints and slices); xarray handles the rest.
+    NaN. Supports basic indexing (ints and slices); xarray handles the rest. Samples
+    come from an :class:`numpy.memmap` of the file opened on first use (and after
+    :meth:`close`); only the traces asked for are touched.
 
     Parameters
     ----------
-    manager : xarray.backends.CachingFileManager
-        Opens the file (``segyio.open(path, ignore_geometry=True)``) on demand.
+    layout : SegyLayout
+        Where the traces are and how their samples are stored.
     trace_map : ndarray of int64, shape (n_iline, n_xline) or (n_cdp,)
         Trace index of each grid cell, -1 where the survey has no trace.
-    n_samples : int
     dtype : numpy dtype of the output (float32 or float64).
-    lock : lock serialising reads on the shared handle.
     """
 
-    def __init__(self, manager, trace_map, n_samples, dtype, lock, path):
-        self.manager = manager
+    def __init__(self, layout: SegyLayout, trace_map, dtype):
+        self.layout = layout
         self.trace_map = trace_map
-        self.shape = tuple(trace_map.shape) + (int(n_samples),)
+        self.shape = tuple(trace_map.shape) + (int(layout.ns),)
         self.dtype = np.dtype(dtype)
-        self.lock = lock
-        self.path = path
+        self.path = display(layout.path)
+        self._samples = None
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_samples"] = None  # pickles as path + layout, not as a mapping
+        return state
+
+    def close(self) -> None:
+        """Drop the memory map (it is made again on the next read)."""
+        self._samples = None
+
+    def samples(self) -> np.ndarray:
+        """The memmap of stored samples, shape (n_traces, n_samples[, 3])."""
+        lay = self.layout
+        try:
+            now = os.stat(lay.path).st_size
+        except OSError as exc:
+            why = exc.strerror or exc
+            raise HorizonIOError(f"{self.path}: cannot be read any more ({why}) — it was "
+                                 "moved or deleted since it was opened") from exc
+        if now != lay.size:
+            self._samples = None
+            raise HorizonIOError(f"{self.path}: the file changed since it was opened ({now} "
+                                 f"bytes, {lay.size} before) — open it again")
+        if self._samples is None:
+            dt = np.dtype({"names": ["d"], "formats": [(_sample_dtype(lay), (lay.ns,))],
+                           "offsets": [lay.header_bytes], "itemsize": lay.record_bytes})
+            self._samples = np.memmap(lay.path, dtype=dt, mode="r", offset=lay.trace0,
+                                      shape=(lay.n_traces,))["d"]
+        return self._samples
+
+    def read_traces(self, idx, skey: slice = slice(None)) -> np.ndarray:
+        """Samples ``skey`` of traces ``idx`` (file order), shape (len(idx), n_sel)."""
+        idx = np.asarray(idx, dtype=np.int64)
+        order = np.argsort(idx, kind="stable")
+        nsel = len(range(*skey.indices(self.shape[-1])))
+        out = np.empty((idx.size, nsel), dtype=self.dtype)
+        if idx.size == 0 or nsel == 0:
+            return out
+        sam = self.samples()
+        lay = self.layout
+        batch = max(1, MAX_BLOCK_BYTES // max(1, nsel * self.dtype.itemsize))
+        try:
+            for b0 in range(0, idx.size, batch):
+                sel = order[b0 : b0 + batch]
+                raw = _read_traces(sam, idx[sel], skey)
+                out[sel] = _decode(raw, lay.fmt, lay.endian, self.dtype)
+        except (OSError, ValueError, IndexError) as exc:
+            raise HorizonIOError(
+                f"{self.path}: reading traces failed ({type(exc).__name__}: {exc}) — the "
+                "file may have been modified, truncated or moved since it was opened; open "
+                "it again") from exc
+        return out
 
     def __getitem__(self, key):
         return indexing.explicit_indexing_adapter(
@@ -429,28 +1030,7 @@ class SegyBackendArray(BackendArray):
         out = np.full((flat.size, nsel), np.nan, dtype=self.dtype)
         pos = np.flatnonzero(flat >= 0)
         if pos.size and nsel:
-            order = np.argsort(flat[pos], kind="stable")
-            idx = flat[pos][order]
-            dest = pos[order]
-            batch = max(1, MAX_BLOCK_BYTES // max(1, self.shape[-1] * self.dtype.itemsize))
-            done = 0
-            with self.lock:
-                try:
-                    f = self.manager.acquire()
-                    for start, stop, step in _runs(idx):
-                        for b0 in range(start, stop, batch * step):
-                            b1 = min(stop, b0 + batch * step)
-                            block = _read_block(f, b0, b1, step)
-                            m = block.shape[0]
-                            out[dest[done : done + m]] = block[:, skey]
-                            done += m
-                except HorizonIOError:
-                    raise
-                except Exception as exc:
-                    raise HorizonIOError(
-                        f"{self.path}: reading traces failed ({type(exc).__name__}: {exc})"
-                        " — the file may have been modified, truncated or moved since it "
-                        "was opened; open it again") from exc
+            out[pos] = self.read_traces(flat[pos], skey)
         out = out.reshape(sub.shape + (nsel,))
         return out[..., 0] if squeeze else out
 
@@ -458,23 +1038,18 @@ class SegyBackendArray(BackendArray):
 # --------------------------------------------------------------------------------------
 # public API
 # --------------------------------------------------------------------------------------
-def _open_manager(path):
-    import segyio
-    from xarray.backends import CachingFileManager
-
-    return CachingFileManager(segyio.open, os.fspath(path), mode="r",
-                              kwargs={"ignore_geometry": True})
-
-
 def open_segy(
     path: str | os.PathLike,
     *,
-    iline: int = 189,
-    xline: int = 193,
+    iline: int | None = None,
+    xline: int | None = None,
     cdp_x: int = 181,
     cdp_y: int = 185,
     cdp: int = 21,
     coord_scalar: int = 71,
+    offset_byte: int = 37,
+    offset: int | None = None,
+    endian: Literal["auto", "big", "little"] = "auto",
     domain: Literal["auto", "time", "depth"] = "auto",
     geometry: Literal["auto", "3d", "2d"] = "auto",
     sample_rate: float | None = None,
@@ -485,10 +1060,15 @@ def open_segy(
     Parameters
     ----------
     path : str or path-like
-        The SEG-Y file (big-endian, any of the standard sample formats).
-    iline, xline : int
-        First bytes of the inline and crossline numbers in the trace header
-        (SEG-Y rev 1: 189 and 193).
+        The SEG-Y file: either byte order, sample formats 1, 2, 3, 5, 6, 7, 8, 9, 10,
+        11, 12, 15, 16 (and 4 when it holds 4-byte floats, read as segyio does), extended
+        textual headers (a count, or -1 with stanzas ended by ``((SEG: EndText))``),
+        rev-2 additional trace headers.
+    iline, xline : int, optional
+        First bytes of the inline and crossline numbers in the trace header. When
+        neither is given, the pairs 189/193 (rev 1), 9/21 and 5/17 are tried and the
+        one that gives a filled regular grid is used (189/193 when none does); if two
+        give different grids the file is refused as ambiguous.
     cdp_x, cdp_y : int
         First bytes of the CDP X and Y coordinates (181, 185).
     cdp : int
@@ -497,6 +1077,15 @@ def open_segy(
         First byte of the coordinate scalar (71). SEG-Y rule: a positive scalar
         multiplies the stored integers, a negative one divides by its magnitude,
         0 means 1.
+    offset_byte : int
+        First byte of the source-receiver offset (37), which tells pre-stack traces
+        at one location apart.
+    offset : int, optional
+        Open a pre-stack file at this one offset. Without it a pre-stack file (several
+        traces per inline/crossline, with different offsets) is refused.
+    endian : {"auto", "big", "little"}
+        Byte order. ``"auto"``: the rev-2 byte-order word (bytes 3297-3300), else the
+        order in which the sample format code (bytes 3225-3226) is valid.
     domain : {"auto", "time", "depth"}
         The vertical domain. SEG-Y has no standard field for it (the binary
         header's measurement system, bytes 3255-3256, gives the unit of lengths,
@@ -505,58 +1094,58 @@ def open_segy(
     geometry : {"auto", "3d", "2d"}
         ``"auto"`` gives a 3-D grid when the inline/crossline bytes hold unique
         non-zero pairs (a file of one inline gives an ``iline`` dim of length 1),
-        else a 2-D line over the CDP numbers. ``"2d"`` forces a line (over CDP
+        else a 2-D line over the CDP numbers, else (with a warning) a line of the
+        traces numbered 1..N in file order. ``"2d"`` forces a line (over CDP
         numbers, or trace numbers 1..N when those are not unique).
     sample_rate : float, optional
-        Overrides the header's sample interval (ms, or m / ft in depth).
+        Overrides the header's sample interval (ms, or m / ft in depth). Without it
+        the binary header's interval (bytes 3217-3218) is used, the first trace
+        header's (bytes 117-118) when the binary one is not positive (a warning when
+        both are set and disagree), and 4 ms with a warning when neither is valid.
     chunks : optional
         If given, return a dask-backed array chunked like this (needs dask).
 
     Returns
     -------
     xarray.DataArray
-        Named ``"data"``, float32 (float64 for 4-byte integer and 8-byte formats);
-        dims ``(iline, xline, twt)`` of shape (n_iline, n_xline, n_samples) for a 3-D
-        volume, ``(cdp, twt)`` for a line, with ``depth`` instead of ``twt`` in depth.
-        Coords: ``iline``, ``xline`` / ``cdp`` (int64 line numbers on the regular
-        grid), ``twt`` in ms (delay recording time + k * sample interval) or
-        ``depth`` in m/ft, and ``cdp_x``, ``cdp_y`` (float64, scalar applied, NaN
-        where a trace is missing) over (iline, xline) or (cdp,). Missing traces are
-        NaN. Attrs (JSON-safe scalars and strings): ``source`` (absolute path),
-        ``text_header``, ``sample_rate``, ``sample_units``, ``domain``, ``geometry``,
-        ``sorting`` ("iline", "xline", "cdp" or "unsorted"), ``segy_format``,
-        ``measurement_system``, ``n_traces``, ``n_missing_traces`` and the header
-        byte locations used.
+        Named ``"data"``, float32 (float64 for 4- and 8-byte integers and 8-byte
+        floats); dims ``(iline, xline, twt)`` of shape (n_iline, n_xline, n_samples)
+        for a 3-D volume, ``(cdp, twt)`` for a line, with ``depth`` instead of
+        ``twt`` in depth. Coords: ``iline``, ``xline`` / ``cdp`` (int64 line numbers
+        on the regular grid), ``twt`` in ms (delay recording time, scaled by bytes
+        215-216, + k * sample interval) or ``depth`` in m/ft, and ``cdp_x``,
+        ``cdp_y`` (float64, scalar applied, NaN where a trace is missing) over
+        (iline, xline) or (cdp,). Missing traces are NaN. Attrs (JSON-safe scalars
+        and strings): ``source`` (absolute path), ``text_header``, ``sample_rate``,
+        ``sample_units``, ``domain``, ``geometry``, ``sorting`` ("iline", "xline",
+        "cdp" or "unsorted"), ``segy_format``, ``endian``,
+        ``n_extended_text_headers``, ``measurement_system``, ``n_traces``,
+        ``n_missing_traces`` and the header byte locations used.
 
     Raises
     ------
     HorizonIOError
-        The file is missing, empty, truncated, not SEG-Y, or its headers do not
-        give a geometry with the bytes given.
+        The file is missing, empty, truncated, not SEG-Y, pre-stack (without
+        ``offset``), holds duplicate traces, or its headers do not give a geometry
+        with the bytes given.
 
     Examples
     --------
     >>> da = open_segy("f3.sgy")                      # doctest: +SKIP
     >>> section = da.sel(iline=120).load()            # reads 18 traces only  +SKIP
     """
-    from xarray.backends.locks import SerializableLock
-
     sv = _scan(path, iline=iline, xline=xline, cdp_x=cdp_x, cdp_y=cdp_y, cdp=cdp,
-               coord_scalar=coord_scalar, domain=domain, geometry=geometry,
-               sample_rate=sample_rate)
-    manager = _open_manager(path)
-    backend = SegyBackendArray(manager, sv.trace_map, sv.n_samples, sv.out_dtype,
-                               SerializableLock(), display(path))
+               coord_scalar=coord_scalar, offset_byte=offset_byte, offset=offset,
+               domain=domain, geometry=geometry, sample_rate=sample_rate, endian=endian)
+    backend = SegyBackendArray(sv.layout, sv.trace_map, sv.out_dtype)
     var = xr.Variable(sv.dims, indexing.LazilyIndexedArray(backend))
     units = sv.attrs["measurement_system"]
-    coord_attrs = {"units": units if units != "unknown" else "",
-                   "long_name": "CDP {} coordinate"}
+    coord_attrs = {"units": units if units != "unknown" else ""}
     lat_dims = sv.dims[:-1]
     coords = {}
     for name, vals in sv.axes.items():
         coords[name] = (name, vals, {"long_name": f"{name} number",
-                                     "segy_byte": int({N.ILINE: iline, N.XLINE: xline,
-                                                       N.CDP: cdp}[name])})
+                                     "segy_byte": int(sv.line_bytes[name])})
     if sv.vdim == N.TWT:
         vattrs = {"units": "ms", "long_name": "two-way time"}
     else:
@@ -569,7 +1158,7 @@ def open_segy(
                                             "long_name": "CDP Y coordinate"})
     coords.update(sv.extra_coords)
     da = xr.DataArray(var, coords=coords, name=N.DATA_VAR, attrs=sv.attrs)
-    da.set_close(manager.close)
+    da.set_close(backend.close)
     if chunks is not None:
         try:
             import dask  # noqa: F401
@@ -577,15 +1166,16 @@ def open_segy(
             raise ImportError("open_segy(chunks=...) needs dask: "
                               "pip install 'horizon[distributed]'") from exc
         da = da.chunk(chunks)
-        da.set_close(manager.close)
+        da.set_close(backend.close)
     return da
 
 
 def describe_segy(path, *, n_sample_traces: int = 64, **kwargs) -> dict:
-    """Geometry, coordinate ranges and an approximate value range of a SEG-Y file.
+    """Geometry, coordinate ranges, layout and an approximate value range of a SEG-Y file.
 
     The value range is computed from at most ``n_sample_traces`` traces spread
     evenly through the file, so it is cheap for big volumes (and approximate).
+    Keyword arguments go to :func:`open_segy`.
     """
     da = open_segy(path, **kwargs)
     try:
@@ -593,36 +1183,44 @@ def describe_segy(path, *, n_sample_traces: int = 64, **kwargs) -> dict:
         tm = backend.trace_map
         n = da.attrs["n_traces"]
         take = np.unique(np.linspace(0, n - 1, min(n, n_sample_traces)).astype(np.int64))
-        vals = []
-        with backend.lock:
-            f = backend.manager.acquire()
-            for t in take:
-                vals.append(np.asarray(_read_block(f, int(t), int(t) + 1, 1), dtype=float))
-        v = np.concatenate(vals).ravel()
+        v = backend.read_traces(take).astype(float).ravel()
         v = v[np.isfinite(v)]
         vdim = da.dims[-1]
+        a = da.attrs
         out = {
             "path": display(path),
             "format": "segy",
-            "geometry": da.attrs["geometry"],
+            "geometry": a["geometry"],
             "dims": {d: int(s) for d, s in zip(da.dims, da.shape, strict=True)},
-            "sorting": da.attrs["sorting"],
-            "domain": da.attrs["domain"],
+            "sorting": a["sorting"],
+            "domain": a["domain"],
             "n_traces": int(n),
             "n_missing_traces": int((tm < 0).sum()),
-            "sample_rate": da.attrs["sample_rate"],
-            "sample_units": da.attrs["sample_units"],
-            "segy_format": da.attrs["segy_format_name"],
+            "sample_rate": a["sample_rate"],
+            "sample_units": a["sample_units"],
+            "segy_format": f"{a['segy_format']} ({a['segy_format_name']})",
+            "endian": f"{a['endian']} (from the {a['endian_source']})"
+            if a["endian_source"] != "given" else f"{a['endian']} (given)",
+            "extended_text_headers": int(a["n_extended_text_headers"]),
+            "header_bytes": {
+                "iline": a["iline_byte"], "xline": a["xline_byte"],
+                "cdp_x": a["cdp_x_byte"], "cdp_y": a["cdp_y_byte"],
+                "coord_scalar": a["coord_scalar_byte"], "offset": a["offset_byte"],
+                "cdp": a["cdp_byte"],
+                "lines": a["line_bytes_source"]},
             "crs": None,
         }
+        if a["n_additional_trace_headers"]:
+            out["additional_trace_headers"] = int(a["n_additional_trace_headers"])
+        if "offset" in a:
+            out["offset"] = f"{a['offset']} (of {a['n_offsets']} offsets)"
         for d in da.dims[:-1]:
             c = da[d].values
             out[d] = {"min": int(c.min()), "max": int(c.max()),
                       "step": int(np.diff(c).min()) if c.size > 1 else 0}
         vv = da[vdim].values
         out[vdim] = {"min": float(vv[0]), "max": float(vv[-1]),
-                     "step": float(da.attrs["sample_rate"]),
-                     "units": da.attrs["sample_units"]}
+                     "step": float(a["sample_rate"]), "units": a["sample_units"]}
         for c in (N.CDP_X, N.CDP_Y):
             arr = da[c].values
             fin = arr[np.isfinite(arr)]

@@ -1,0 +1,146 @@
+"""Header scan speed: ``open_segy`` against a raw two-word np.memmap read and segyio.
+
+Usage::
+
+    python benchmarks/segy_headers.py                 # 1,000,000 traces, 10 samples
+    python benchmarks/segy_headers.py --traces 250000 --samples 25 --repeat 5
+
+A post-stack SEG-Y of ``--traces`` traces (a square inline-sorted grid, inline and
+crossline at bytes 189/193, CDP X/Y at 181/185 with scalar -100, 4-byte IEEE samples)
+is written into a temporary directory with NumPy (one structured array written at once,
+which is how a 1M-trace file is made in a second) and deleted afterwards. The page
+cache is warmed by one untimed raw read, then each contender runs ``--repeat`` times
+and the best time is kept:
+
+- ``raw memmap``: ``np.memmap`` with a structured dtype holding only bytes 189 and
+  193 (``>i4``, itemsize 240 + 4 ns, offset 3600), both words copied out. The floor.
+- ``horizon scan``: the header pass alone (:func:`horizon.io.segy.scan_headers`,
+  every word ``open_segy`` needs), when this version of horizon has it.
+- ``horizon open_segy``: the whole ``open_segy`` (scan, geometry, coordinates).
+- ``segyio attributes``: ``f.attributes(189)[:]`` and ``f.attributes(193)[:]``.
+
+Figures are printed as times and as ratios to the raw read, run in the same process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def write_file(path: Path, n_traces: int, ns: int) -> tuple[int, int]:
+    """Write the test SEG-Y; return its grid shape (n_iline, n_xline)."""
+    nx = int(np.ceil(np.sqrt(n_traces)))
+    ni = int(np.ceil(n_traces / nx))
+    k = np.arange(n_traces)
+    il, xl = 1000 + k // nx, 2000 + k % nx
+    rec = np.dtype({"names": ["seq", "cdp", "scalar", "ns", "dt", "x", "y", "il", "xl",
+                              "data"],
+                    "formats": [">i4", ">i4", ">i2", ">u2", ">u2", ">i4", ">i4", ">i4",
+                                ">i4", (">f4", (ns,))],
+                    "offsets": [0, 20, 70, 114, 116, 180, 184, 188, 192, 240],
+                    "itemsize": 240 + 4 * ns})
+    tr = np.zeros(n_traces, dtype=rec)
+    tr["seq"] = k + 1
+    tr["cdp"] = k + 1
+    tr["scalar"] = -100
+    tr["ns"] = ns
+    tr["dt"] = 4000
+    tr["x"] = (600_000 + 25.0 * (il - 1000)) * 100
+    tr["y"] = (6_000_000 + 12.5 * (xl - 2000)) * 100
+    tr["il"], tr["xl"] = il, xl
+    t = np.arange(ns, dtype=np.float32)
+    tr["data"] = np.sin(0.3 * t[None, :] + 0.001 * k[:, None]).astype(np.float32)
+    text = b"".join(f"C{i + 1:2d} HEADER BENCHMARK".ljust(80).encode("cp037")
+                    for i in range(40))
+    binh = bytearray(400)
+    binh[16:18] = (4000).to_bytes(2, "big")
+    binh[20:22] = ns.to_bytes(2, "big")
+    binh[24:26] = (5).to_bytes(2, "big")
+    binh[300:302] = bytes([1, 0])
+    with open(path, "wb") as fh:
+        fh.write(text)
+        fh.write(bytes(binh))
+        tr.tofile(fh)
+    return ni, nx
+
+
+def raw_two_words(path: Path, n_traces: int, ns: int):
+    dt = np.dtype({"names": ["il", "xl"], "formats": [">i4", ">i4"],
+                   "offsets": [188, 192], "itemsize": 240 + 4 * ns})
+    mm = np.memmap(path, dtype=dt, mode="r", offset=3600, shape=(n_traces,))
+    il, xl = np.array(mm["il"]), np.array(mm["xl"])
+    del mm
+    return il, xl
+
+
+def best(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--traces", type=int, default=1_000_000)
+    ap.add_argument("--samples", type=int, default=10)
+    ap.add_argument("--repeat", type=int, default=3)
+    args = ap.parse_args(argv)
+
+    import horizon.io as hio
+    import horizon.io.segy as hsegy
+
+    tmp = Path(tempfile.mkdtemp(prefix="segy_headers_"))
+    try:
+        path = tmp / "headers.sgy"
+        t0 = time.perf_counter()
+        shape = write_file(path, args.traces, args.samples)
+        size_mb = path.stat().st_size / 1e6
+        print(f"file: {args.traces:,} traces x {args.samples} samples, grid {shape}, "
+              f"{size_mb:.0f} MB, written in {time.perf_counter() - t0:.1f} s")
+        raw_two_words(path, args.traces, args.samples)  # warm the page cache
+        rows = []
+        t_raw = best(lambda: raw_two_words(path, args.traces, args.samples), args.repeat)
+        rows.append(("raw memmap, 2 words", t_raw))
+        if hasattr(hsegy, "scan_headers"):
+            rows.append(("horizon scan (header pass)",
+                         best(lambda: hsegy.scan_headers(path), args.repeat)))
+
+        def open_once():
+            da = hio.open_segy(path)
+            assert da.shape[:2] == shape, da.shape
+            da.close()
+
+        rows.append(("horizon open_segy (whole)", best(open_once, args.repeat)))
+        try:
+            import segyio
+
+            def seg():
+                with segyio.open(str(path), "r", ignore_geometry=True) as f:
+                    f.attributes(189)[:]
+                    f.attributes(193)[:]
+
+            rows.append(("segyio attributes(189, 193)", best(seg, args.repeat)))
+        except ImportError:
+            print("segyio not installed: its row is skipped")
+        print()
+        print("| contender | time (s) | x raw memmap |")
+        print("|---|---:|---:|")
+        for name, t in rows:
+            print(f"| {name} | {t:.3f} | {t / t_raw:.1f} |")
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -62,6 +62,9 @@ _FORMAT_CODE = {1: "u4", 2: "i4", 3: "i2", 4: "f4", 5: "f4", 6: "f8", 8: "i1", 9
 MAX_BLOCK_BYTES = 32 * 2**20
 #: traces per chunk of the header pass (memory of one chunk: a few words per trace)
 CHUNK_TRACES = 1 << 20
+#: traces whose candidate line words are read to detect the line bytes (a prefix: in
+#: a sorted survey it covers whole lines, so a right guess gives a filled grid)
+DETECT_TRACES = 1 << 16
 #: inline/crossline byte pairs tried when none are given (rev 1; field record / CDP;
 #: sequence in reel / energy source point)
 CANDIDATE_LINE_BYTES = ((189, 193), (9, 21), (5, 17))
@@ -381,8 +384,10 @@ def _read_words(layout: SegyLayout, widths: dict[int, int], start: int = 0,
     runs: list[list[int]] = []  # [first byte, width, count]
     for b in sorted(widths):
         w = widths[b]
-        if runs and runs[-1][1] == w and runs[-1][0] + w * runs[-1][2] == b:
-            runs[-1][2] += 1
+        if runs and runs[-1][1] == w and 0 <= b - (runs[-1][0] + w * runs[-1][2]) <= 8 \
+                and (b - runs[-1][0]) % w == 0:
+            # one strided copy costs about the same for 4 or 24 bytes: bridge small gaps
+            runs[-1][2] = (b - runs[-1][0]) // w + 1
         else:
             runs.append([b, w, 1])
     dt = np.dtype({"names": [f"r{i}" for i in range(len(runs))],
@@ -402,7 +407,8 @@ def _read_words(layout: SegyLayout, widths: dict[int, int], start: int = 0,
             for i, (b, w, k) in enumerate(runs):
                 words = np.array(blk[f"r{i}"])  # one strided copy of the run
                 for j in range(k):
-                    out[b + w * j][s - start : e - start] = words[:, j]
+                    if b + w * j in out:
+                        out[b + w * j][s - start : e - start] = words[:, j]
     finally:
         del mm
     return out
@@ -524,7 +530,8 @@ def _positions(axis: np.ndarray, values: np.ndarray) -> np.ndarray:
     if axis.size > 1:
         step = int(axis[1] - axis[0])
         if np.all(np.diff(axis) == step):
-            return (v - int(axis[0])) // step
+            v = v - int(axis[0])
+            return v if step == 1 else v // step
     elif axis.size == 1:
         return np.zeros(v.size, dtype=np.int64)
     return np.searchsorted(axis, v)
@@ -688,14 +695,17 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, o
                                          "coord_scalar")}
     _field_width(path, cdp, "CDP numbers", "cdp")
     _field_width(path, offset_byte, "offsets", "offset_byte")
-    # --- one pass; the first chunk also holds the candidate line words for detection
-    head_n = min(n, CHUNK_TRACES)
+    # --- one pass; its first traces also give the candidate line words for detection
+    with open(lay.path, "rb") as fh:
+        fh.seek(lay.trace0)
+        th = fh.read(TRACE_HEADER_BYTES)
+    first = {b: struct.unpack(lay.endian + "h", th[b - 1 : b + 1])[0]
+             for b in (109, 115, 117, 215)}
+    head_n = min(n, DETECT_TRACES) if detect else 0
     w_head = dict(w)
-    w_head.update({109: 2, 115: 2, 117: 2, 215: 2})
     if detect:
         w_head.update({b: 4 for pair in CANDIDATE_LINE_BYTES for b in pair})
     head = _read_words(lay, w_head, 0, head_n)
-    first = {b: int(v[0]) for b, v in head.items()}
     how = "given"
     if detect:
         found = _detect_line_bytes(path, lay, head)
@@ -708,7 +718,9 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, o
         if (il_b, xl_b) != (189, 193):
             logger.info("%s: inline/crossline at bytes %d/%d (%s)", display(path), il_b,
                         xl_b, how)
-    if head_n < n:
+    if head_n == 0:
+        words = _read_words(lay, w)
+    elif head_n < n:
         rest = _read_words(lay, w, head_n, n)
         words = {b: np.concatenate([head[b], rest[b]]) for b in w}
     else:

@@ -43,8 +43,9 @@ def test_directory_is_not_a_file(tmp_path):
 
 
 def test_wrong_header_bytes_says_which_and_how(fx):
+    # bytes given explicitly: no detection (which would find 9/21)
     with pytest.raises(HorizonIOError) as info:
-        hio.open_segy(fx["cube_bytes_9_21"], cdp=233)
+        hio.open_segy(fx["cube_bytes_9_21"], iline=189, xline=193, cdp=233)
     msg = str(info.value)
     assert "cube_bytes_9_21.sgy" in msg and "189" in msg and "iline=" in msg
 
@@ -108,6 +109,7 @@ def test_3d_with_wrong_bytes_but_unique_cdps_is_not_taken_for_a_line(fx):
     # cube_bytes_9_21 has unique (9, 21) pairs; byte 9 alone is not unique, so use
     # byte 5 (trace sequence in file, unique) as "cdp": coordinates cover an area
     with pytest.raises(HorizonIOError, match="cover an area"):
-        hio.open_segy(fx["cube_bytes_9_21"], cdp=5)
-    line = hio.open_segy(fx["cube_bytes_9_21"], cdp=5, geometry="2d")
+        hio.open_segy(fx["cube_bytes_9_21"], iline=189, xline=193, cdp=5)
+    line = hio.open_segy(fx["cube_bytes_9_21"], iline=189, xline=193, cdp=5,
+                         geometry="2d")
     assert line.dims == ("cdp", "twt") and line.shape == (35, 64)

@@ -256,6 +256,122 @@ def make_segy(outdir) -> dict[str, Path]:
     return paths
 
 
+# --- hand-written SEG-Y (struct / NumPy, no SEG-Y library) ---------------------------
+#: NumPy type codes of the sample formats (3-byte formats and IBM are special-cased)
+RAW_FORMAT_CODES = {2: "i4", 3: "i2", 4: "f4", 5: "f4", 6: "f8", 8: "i1", 9: "i8",
+                    10: "u4", 11: "u2", 12: "u8", 16: "u1"}
+
+
+def float_to_ibm(values) -> np.ndarray:
+    """IBM single-precision words (uint32) of ``values``, exactly for values with <= 24
+    significant bits (pure Python, independent of the reader's conversion)."""
+    out = []
+    for v in np.asarray(values, dtype=np.float64).ravel():
+        if v == 0:
+            out.append(0)
+            continue
+        sign = 0x80000000 if v < 0 else 0
+        a = abs(float(v))
+        e = 64
+        while a >= 1.0:
+            a /= 16.0
+            e += 1
+        while a < 1.0 / 16.0:
+            a *= 16.0
+            e -= 1
+        m = int(round(a * 2**24))
+        if m >= 2**24:  # rounding carried into a new hex digit
+            m //= 16
+            e += 1
+        out.append(sign | (e << 24) | m)
+    return np.array(out, dtype=np.uint64).astype(np.uint32).reshape(np.shape(values))
+
+
+def encode_samples(values, fmt: int, endian: str = ">") -> bytes:
+    """The bytes of ``values`` (n, ns) stored in SEG-Y sample format ``fmt``."""
+    v = np.asarray(values)
+    if fmt == 1:
+        return float_to_ibm(v).astype(endian + "u4").tobytes()
+    if fmt in (7, 15):
+        iv = np.asarray(v, dtype=np.int64).ravel() & 0xFFFFFF
+        order = "big" if endian == ">" else "little"
+        return b"".join(int(x).to_bytes(3, order) for x in iv)
+    return v.astype(endian + RAW_FORMAT_CODES[fmt]).tobytes()
+
+
+def write_raw_segy(path, values, headers: dict, *, fmt: int = 5, endian: str = ">",
+                   interval_us: int = 4000, trace_interval_us: int | None = None,
+                   ext_texts=(), ext_count_word: int | None = None, n_add_headers: int = 0,
+                   revision: tuple[int, int] = (1, 0), byte_order_word: bool = False,
+                   bin_ns: int | None = None, ext_ns: int = 0, text: str = "C 1 RAW",
+                   trace_ns: bool = True, tail: bytes = b"") -> Path:
+    """Write a SEG-Y byte by byte with ``struct``.
+
+    ``values`` (n, ns) are the samples; ``headers`` maps a trace-header first byte to
+    n values (4-byte words, except the 2-byte fields 71, 109, 115, 117, 215);
+    ``ext_texts`` are extended textual headers (strings, ASCII) and
+    ``ext_count_word`` what bytes 3505-3506 say (default: their number). ``tail`` is
+    appended after the traces (to make sizes disagree).
+    """
+    import struct
+
+    values = np.asarray(values)
+    n, ns = values.shape
+    e = endian
+    two = {71, 109, 115, 117, 215}
+    binh = bytearray(400)
+    struct.pack_into(e + "h", binh, 16, interval_us)
+    struct.pack_into(e + "H", binh, 20, ns if bin_ns is None else bin_ns)
+    struct.pack_into(e + "h", binh, 24, fmt)
+    struct.pack_into(e + "h", binh, 54, 1)
+    struct.pack_into(e + "i", binh, 68, ext_ns)
+    if byte_order_word:
+        struct.pack_into(e + "I", binh, 96, 0x01020304)
+    binh[300], binh[301] = revision
+    struct.pack_into(e + "h", binh, 304,
+                     len(ext_texts) if ext_count_word is None else ext_count_word)
+    struct.pack_into(e + "h", binh, 306, n_add_headers)
+    out = bytearray(text.ljust(3200).encode("cp037"))
+    out += binh
+    for t in ext_texts:
+        out += t.ljust(3200).encode("ascii")
+    tr_dt = interval_us if trace_interval_us is None else trace_interval_us
+    for i in range(n):
+        h = bytearray(240 * (1 + n_add_headers))
+        if trace_ns:
+            struct.pack_into(e + "H", h, 114, ns)
+        struct.pack_into(e + "h", h, 116, tr_dt)
+        struct.pack_into(e + "i", h, 0, i + 1)
+        for byte, vals in headers.items():
+            struct.pack_into(e + ("h" if byte in two else "i"), h, byte - 1, int(vals[i]))
+        out += h
+        out += encode_samples(values[i : i + 1], fmt, e)
+    out += tail
+    path = Path(path)
+    path.write_bytes(bytes(out))
+    return path
+
+
+def raw_grid(ilines, xlines, ns: int = 6, *, offsets=(0,), scale: float = 1.0):
+    """Values and headers of a small grid, inline-major (then offset fastest).
+
+    Sample k of trace (il, xl, off) is ``scale * (il * 100 + xl + 7 * k + off)``
+    (integers, so every format holds them exactly); returns (values (n, ns), headers).
+    """
+    rows, hd = [], {189: [], 193: [], 181: [], 185: [], 71: [], 37: []}
+    for il in ilines:
+        for xl in xlines:
+            for off in offsets:
+                rows.append(scale * (il * 100 + xl + 7 * np.arange(ns) + off))
+                hd[189].append(il)
+                hd[193].append(xl)
+                hd[181].append(1000 * il)
+                hd[185].append(10 * xl)
+                hd[71].append(1)
+                hd[37].append(off)
+    return np.array(rows, dtype=np.float64), hd
+
+
 def raster_values() -> np.ndarray:
     """The float raster's values (float32, shape (20, 30)), NaN where nodata."""
     r, c = np.mgrid[0 : RASTER_SHAPE[0], 0 : RASTER_SHAPE[1]]

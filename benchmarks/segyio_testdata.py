@@ -69,7 +69,7 @@ def segyio_read(path: Path):
                 warnings.simplefilter("ignore")
                 with segyio.open(str(path), "r", endian=endian) as f:
                     n_off = len(f.offsets)
-        except Exception:  # noqa: BLE001 - no geometry: unstructured, one offset
+        except Exception:  # noqa: BLE001, S110 - no geometry: unstructured, one offset
             pass
         return {"endian": endian, "traces": traces, "ext": ext, "fmt": fmt,
                 "n_offsets": n_off, "note": note, "offsets": None}
@@ -227,16 +227,19 @@ def main(argv=None) -> int:
                          same, text.replace("|", "/")[:300]))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    lines = ["| file | segyio reads? | pre-stack? | horizon opens? | same samples? | "
-             "horizon's error / warning / note |", "|---|---|---|---|---|---|"]
+    lines = [("| file | segyio reads? | pre-stack? | horizon opens? | same samples? | "
+              "horizon's error / warning / note |"), "|---|---|---|---|---|---|"]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
-    lines += ["", f"{tot['files']} files; segyio (installed version) reads "
-              f"{tot['segyio']}.", f"Post-stack files segyio reads: {tot['post']}; horizon "
-              f"opens {tot['post_ok']} of them with the same samples.",
-              f"Pre-stack files segyio reads: {tot['pre']}; horizon refuses "
-              f"{tot['pre_refused']} as pre-stack and opens {tot['pre_offset_ok']} at one "
-              "offset with the same samples.",
-              f"Files segyio cannot read that horizon opens: {tot['extra']}."]
+    lines += [
+        "",
+        f"{tot['files']} files; segyio (installed version) reads {tot['segyio']}.",
+        (f"Post-stack files segyio reads: {tot['post']}; horizon opens {tot['post_ok']} "
+         "of them with the same samples."),
+        (f"Pre-stack files segyio reads: {tot['pre']}; horizon refuses "
+         f"{tot['pre_refused']} as pre-stack and opens {tot['pre_offset_ok']} at one "
+         "offset with the same samples."),
+        f"Files segyio cannot read that horizon opens: {tot['extra']}.",
+    ]
     table = "\n".join(lines)
     print(table)
     if args.out:

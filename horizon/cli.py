@@ -81,6 +81,32 @@ def _param_flags(p: argparse.ArgumentParser, preset_default: str) -> None:
                    help="any TraceParams field, repeatable (e.g. --set lambda_reg=0.05)")
 
 
+def _segy_flags(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("SEG-Y headers (default: detected; see horizon.io.open_segy)")
+    g.add_argument("--iline-byte", type=int, metavar="B",
+                   help="first byte of the inline number (default: 189, 9 or 5, detected)")
+    g.add_argument("--xline-byte", type=int, metavar="B",
+                   help="first byte of the crossline number (default: 193, 21 or 17)")
+    g.add_argument("--cdpx-byte", type=int, metavar="B", help="CDP X byte (default 181)")
+    g.add_argument("--cdpy-byte", type=int, metavar="B", help="CDP Y byte (default 185)")
+    g.add_argument("--offset-byte", type=int, metavar="B", help="offset byte (default 37)")
+    g.add_argument("--offset", type=int, metavar="N",
+                   help="pre-stack file: use the traces of this offset")
+    g.add_argument("--endian", choices=("auto", "big", "little"),
+                   help="byte order (default: auto, from the binary header)")
+
+
+def _segy_kwargs(args, path: str) -> dict:
+    """open_segy keyword arguments from the SEG-Y flags (only for a SEG-Y file)."""
+    if Path(path).suffix.lower() not in (".sgy", ".segy"):
+        return {}
+    names = {"iline_byte": "iline", "xline_byte": "xline", "cdpx_byte": "cdp_x",
+             "cdpy_byte": "cdp_y", "offset_byte": "offset_byte", "offset": "offset",
+             "endian": "endian"}
+    return {kw: getattr(args, a) for a, kw in names.items()
+            if getattr(args, a, None) is not None}
+
+
 def _outputs(p: argparse.ArgumentParser, *, points: bool, geotiff: bool) -> None:
     g = p.add_argument_group("results")
     g.add_argument("--out", metavar="FILE", help="write the result (.nc or .zarr)")
@@ -126,6 +152,7 @@ def build_parser() -> argparse.ArgumentParser:
     i = sub.add_parser("info", parents=[common], help="describe a SEG-Y, GeoTIFF or result file")
     i.add_argument("file", metavar="FILE")
     i.add_argument("--json", action="store_true", help="print JSON")
+    _segy_flags(i)
 
     t = sub.add_parser("trace", parents=[common], help="trace a curve in a section or raster",
                        epilog="seed: 'xline=1050,twt=1504' (coordinates of the file) or "
@@ -139,6 +166,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--along", metavar="DIM",
                    help="dimension the curve is a function of (default: the non-vertical one)")
     t.add_argument("--seed", required=True, help="e.g. xline=1050,twt=1504")
+    _segy_flags(t)
     _param_flags(t, "seismic")
     _outputs(t, points=True, geotiff=False)
 
@@ -149,6 +177,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--roi", metavar="IL0:IL1,XL0:XL1",
                    help="inline and crossline ranges to trace (coordinates, inclusive)")
     s.add_argument("--workers", type=int, help="threads (default: all cores)")
+    _segy_flags(s)
     _param_flags(s, "seismic")
     _outputs(s, points=True, geotiff=True)
 
@@ -290,10 +319,10 @@ def _say(args, text: str) -> None:
         print(text)
 
 
-def _load_volume(path: str, var: str | None):
+def _load_volume(path: str, var: str | None, **kw):
     from . import io
 
-    obj = io.open(path)
+    obj = io.open(path, **kw)
     return _pick_var(obj, var, path)
 
 
@@ -365,7 +394,7 @@ def _check_outputs(args) -> None:
 def cmd_info(args) -> int:
     from . import io
 
-    info = io.describe(args.file)
+    info = io.describe(args.file, **_segy_kwargs(args, args.file))
     if args.json:
         print(json.dumps(info, indent=2, default=str))
         return 0
@@ -401,10 +430,17 @@ def cmd_trace(args) -> int:
         from . import io
 
         kw = {"band": args.band} if Path(path).suffix.lower() in (".tif", ".tiff") else {}
+        kw.update(_segy_kwargs(args, path))
         obj = io.open(path, **kw)
         image = _pick_var(obj, args.var, path)
         seed_arg = seed
         if image.ndim == 3:
+            if args.inline is None and args.xline is None:
+                # a volume of one inline (or crossline) is that section: no choice to make
+                for d, flag in (("iline", "inline"), ("xline", "xline")):
+                    if image.sizes.get(d) == 1:
+                        setattr(args, flag, float(image[d].values[0]))
+                        break
             if args.inline is None and args.xline is None:
                 raise UsageError(f"{path} is a 3-D volume {dict(image.sizes)}: choose a "
                                  "section with --inline N or --xline N")
@@ -479,7 +515,7 @@ def cmd_surface(args) -> int:
     params = make_params(args)
     _check_outputs(args)
     seed = parse_seed(args.seed)
-    vol = _load_volume(args.file, args.var)
+    vol = _load_volume(args.file, args.var, **_segy_kwargs(args, args.file))
     if vol.ndim != 3:
         raise DataError(f"{args.file}: surface tracing needs a 3-D volume, got dims "
                         f"{list(vol.dims)}")
@@ -521,6 +557,12 @@ def cmd_track(args) -> int:
     seed = parse_seed(args.seed)
     path = args.file
     suffix = Path(path).suffix.lower()
+    if suffix in (".sgy", ".segy"):
+        from .errors import DataError
+
+        raise DataError(f"{path}: a SEG-Y volume is not an image stack — trace horizons "
+                        "in it with 'horizon surface' (or a section with 'horizon trace "
+                        "--inline N')")
     if suffix == ".npy":
         try:
             stack: Any = np.load(path)

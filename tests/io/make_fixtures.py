@@ -279,7 +279,7 @@ def float_to_ibm(values) -> np.ndarray:
         while a < 1.0 / 16.0:
             a *= 16.0
             e -= 1
-        m = int(round(a * 2**24))
+        m = round(a * 2**24)
         if m >= 2**24:  # rounding carried into a new hex digit
             m //= 16
             e += 1

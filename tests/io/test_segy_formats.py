@@ -200,7 +200,7 @@ def test_size_disagreement_says_what_was_expected(tmp_path):
     with pytest.raises(HorizonIOError) as info:
         hio.open_segy(p)
     msg = str(info.value)
-    assert f"13 traces of 264 bytes expected from the headers" in msg
+    assert "13 traces of 264 bytes expected from the headers" in msg
     assert f"file has {size} bytes" in msg and "cut.sgy" in msg
 
 

@@ -8,7 +8,7 @@ wrong and what would be right. Writers are atomic.
 
 Functions
 ---------
-open_segy(path, *, iline=189, xline=193, cdp_x=181, cdp_y=185, ...) -> DataArray (lazy)
+open_segy(path, *, iline=None, xline=None, endian="auto", offset=None, ...) -> DataArray (lazy)
 open_geotiff(path, *, band=1) -> DataArray
 open(path, **kw) -> DataArray | Dataset        (by suffix)
 describe(path) -> dict                         (geometry, ranges, CRS, value range)

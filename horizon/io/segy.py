@@ -776,13 +776,15 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, o
     lines_ok = not (zero_il and zero_xl)  # line 0 is a line number (segyio's test files)
     pairs_unique = g is not None and g.unique
     looks_3d = g is not None and g.shape[0] > 1 and g.shape[1] > 1
-    cx = words[int(cdp_x)].astype(np.float64)
-    cy = words[int(cdp_y)].astype(np.float64)
+    cx, cy = words[int(cdp_x)], words[int(cdp_y)]  # stored integers, per trace
     sc = words[int(coord_scalar)]
     if keep is not None:
         cx, cy, sc = cx[keep], cy[keep], sc[keep]
+    # one factor when the scalar is constant (the usual case): no per-trace float copies
     factor = _scalar_factor(sc[:1] if sc.min() == sc.max() else sc)
-    cx, cy = cx * factor, cy * factor
+
+    def xy():  # per-trace map coordinates, only for the (small) 2-D decisions
+        return cx * factor, cy * factor
     tix = np.arange(lay.n_traces, dtype=np.int64) if keep is None else keep
 
     def dup_error():
@@ -829,9 +831,9 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, o
                 cdps = cdps[keep]
         cdp_ok = bool(cdps.any()) and np.unique(cdps).size == n_used
         if geometry == "auto" and lines_ok and looks_3d and not pairs_unique and not (
-                cdp_ok and not _covers_area(cx, cy)):
+                cdp_ok and not _covers_area(*xy())):
             raise dup_error()
-        if geometry == "auto" and cdp_ok and _covers_area(cx, cy):
+        if geometry == "auto" and cdp_ok and _covers_area(*xy()):
             raise _fail(path, f"could not read inline/crossline numbers at bytes {il_b}/"
                         f"{xl_b} (values all zero or not unique), and the CDP coordinates "
                         "cover an area, so this is not a straight 2-D line",
@@ -839,7 +841,7 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, o
                         "(common alternatives: 9/21, 5/21, 221/225), or geometry='2d' for "
                         "a crooked 2-D line")
         if geometry == "auto" and not cdp_ok:
-            if _covers_area(cx, cy):
+            if _covers_area(*xy()):
                 raise _fail(path, f"could not read inline/crossline numbers at bytes "
                             f"{il_b}/{xl_b} (values all zero or not unique) nor CDP numbers "
                             f"at byte {cdp} (values all zero or repeated)",
@@ -875,6 +877,14 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, o
     gy = np.full(tmap.size, np.nan)
     gx[cell] = cx
     gy[cell] = cy
+    if factor.size == 1:
+        gx *= factor[0]
+        gy *= factor[0]
+    else:
+        f = np.ones(tmap.size)
+        f[cell] = factor
+        gx *= f
+        gy *= f
     gx, gy = gx.reshape(tmap.shape), gy.reshape(tmap.shape)
 
     out_dtype = _out_dtype(lay.fmt)

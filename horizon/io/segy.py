@@ -108,8 +108,8 @@ class SegyLayout:
     endian : {">", "<"}
         Byte order of every binary number (headers and samples).
     endian_source : str
-        How the byte order was found ("byte-order word (bytes 3297-3300)",
-        "sample format code (bytes 3225-3226)" or "given").
+        How the byte order was found ("byte-order word, bytes 3297-3300",
+        "sample format code, bytes 3225-3226" or "given").
     fmt : int
         Sample format code.
     ns : int
@@ -193,15 +193,15 @@ def _endian_of(path, binh: bytes, endian: str) -> tuple[str, str]:
         raise ParameterError(f"endian={endian!r}: expected 'auto', 'big' or 'little'")
     word = struct.unpack(">I", binh[96:100])[0]
     if word == 0x01020304:
-        return ">", "byte-order word (bytes 3297-3300)"
+        return ">", "byte-order word, bytes 3297-3300"
     if word == 0x04030201:
-        return "<", "byte-order word (bytes 3297-3300)"
+        return "<", "byte-order word, bytes 3297-3300"
     f_be, f_le = struct.unpack(">h", binh[24:26])[0], struct.unpack("<h", binh[24:26])[0]
     be_ok, le_ok = f_be in FORMAT_BYTES, f_le in FORMAT_BYTES
     if be_ok and not le_ok:
-        return ">", "sample format code (bytes 3225-3226)"
+        return ">", "sample format code, bytes 3225-3226"
     if le_ok and not be_ok:
-        return "<", "sample format code (bytes 3225-3226)"
+        return "<", "sample format code, bytes 3225-3226"
     raise _fail(path, f"not a readable SEG-Y file: the sample format code (bytes 3225-3226) "
                 f"is {f_be} read big-endian and {f_le} read little-endian, neither a SEG-Y "
                 "format", "expected 1 (IBM float), 2/3/7/8/9 (signed integers), 5/6 (IEEE "
@@ -890,6 +890,8 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, o
     out_dtype = _out_dtype(lay.fmt)
     if lay.fmt == 4:
         _check_format4(path, lay)
+    elif lay.fmt in (1, 5, 6):
+        _check_float_values(path, lay)
     n_missing = int((tmap < 0).sum())
     attrs = {
         N.SOURCE: os.path.abspath(os.fspath(path)),
@@ -931,6 +933,31 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, o
                    n_samples=lay.ns, vertical=vertical, vdim=vdim, cdp_x=gx, cdp_y=gy,
                    out_dtype=out_dtype, layout=lay, attrs=attrs, extra_coords=extra,
                    line_bytes={N.ILINE: il_b, N.XLINE: xl_b, N.CDP: int(cdp)})
+
+
+def _check_float_values(path, lay: SegyLayout, n_check: int = 8) -> None:
+    """Warn when float samples decode to nonsense (a wrong sample format code).
+
+    Integers read as IBM or IEEE floats give infinities, NaNs and magnitudes beyond
+    1e30 or below 1e-30; a few traces spread through the file show it.
+    """
+    dt = np.dtype({"names": ["d"], "formats": [(_sample_dtype(lay), (lay.ns,))],
+                   "offsets": [lay.header_bytes], "itemsize": lay.record_bytes})
+    mm = np.memmap(lay.path, dtype=dt, mode="r", offset=lay.trace0, shape=(lay.n_traces,))
+    take = np.unique(np.linspace(0, lay.n_traces - 1, min(lay.n_traces, n_check)).astype(int))
+    with np.errstate(all="ignore"):
+        v = _decode(np.array(mm["d"][take]), lay.fmt, lay.endian, np.dtype(np.float64))
+    del mm
+    nz = v[v != 0]
+    if nz.size == 0:
+        return
+    a = np.abs(nz)
+    bad = float(np.mean(~np.isfinite(nz) | (a > 1e30) | (a < 1e-30)))
+    if bad > 0.05:
+        _warn(path, f"{100 * bad:.0f}% of the samples checked decode as "
+              f"{FORMAT_NAMES[lay.fmt]} to infinities, NaNs or magnitudes beyond 1e30 / "
+              "below 1e-30: the sample format code (bytes 3225-3226) is probably wrong "
+              "(integers stored as format 2, 3 or 8?)")
 
 
 def _check_format4(path, lay: SegyLayout) -> None:
@@ -1221,8 +1248,7 @@ def describe_segy(path, *, n_sample_traces: int = 64, **kwargs) -> dict:
             "sample_rate": a["sample_rate"],
             "sample_units": a["sample_units"],
             "segy_format": f"{a['segy_format']} ({a['segy_format_name']})",
-            "endian": f"{a['endian']} (from the {a['endian_source']})"
-            if a["endian_source"] != "given" else f"{a['endian']} (given)",
+            "endian": f"{a['endian']} ({a['endian_source']})",
             "extended_text_headers": int(a["n_extended_text_headers"]),
             "header_bytes": {
                 "iline": a["iline_byte"], "xline": a["xline_byte"],

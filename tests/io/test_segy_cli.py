@@ -32,7 +32,7 @@ def ambiguous(tmp_path):
 def test_info_prints_layout_and_bytes(ambiguous, capsys):
     assert main(["info", str(ambiguous), "--iline-byte", "9", "--xline-byte", "21"]) == 0
     out = capsys.readouterr().out
-    assert "little (from the sample format code" in out
+    assert "little (sample format code, bytes 3225-3226)" in out
     assert "1 (4-byte IBM float)" in out
     assert "extended_text_headers: 1" in out
     assert "iline=9, xline=21, cdp_x=181, cdp_y=185" in out

@@ -259,3 +259,21 @@ def test_delay_scalar_applied(tmp_path):
     hd = {**hd, 109: [10000] * n, 215: [-10] * n}
     p = mf.write_raw_segy(tmp_path / "dly.sgy", vals, hd)
     np.testing.assert_allclose(hio.open_segy(p).twt, 1000.0 + 4.0 * np.arange(4))
+
+
+def test_integers_claimed_as_ibm_warn_about_the_format(tmp_path):
+    # int16 samples under a format-1 code with the sample count halved: the sizes fit,
+    # the values do not
+    vals, hd = mf.raw_grid(IL, XL, 8)
+    vals = vals - 400  # negative integers: their high bytes read as huge IBM exponents
+    p = mf.write_raw_segy(tmp_path / "i16ibm.sgy", vals, {**hd, 115: [4] * 12}, fmt=3)
+    raw = bytearray(p.read_bytes())
+    struct.pack_into(">h", raw, 3224, 1)
+    struct.pack_into(">H", raw, 3220, 4)
+    p.write_bytes(bytes(raw))
+    with pytest.warns(HorizonWarning, match=r"format code \(bytes 3225-3226\) is probably wrong"):
+        hio.open_segy(p)
+    ok, hd2 = mf.raw_grid(IL, XL, 8)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        hio.open_segy(mf.write_raw_segy(tmp_path / "ibm.sgy", ok - 400, hd2, fmt=1))

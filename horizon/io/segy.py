@@ -394,23 +394,26 @@ def _read_words(layout: SegyLayout, widths: dict[int, int], start: int = 0,
                    "formats": [(f"{layout.endian}i{w}", (k,)) for _, w, k in runs],
                    "offsets": [b - 1 for b, _, _ in runs],
                    "itemsize": layout.record_bytes})
-    out = {b: np.empty(stop - start, dtype=np.int32 if w == 4 else np.int16)
-           for b, w in widths.items()}
-    if stop <= start:
-        return out
-    mm = np.memmap(layout.path, dtype=dt, mode="r", offset=layout.trace0,
-                   shape=(layout.n_traces,))
-    try:
-        for s in range(start, stop, chunk):
-            e = min(stop, s + chunk)
-            blk = mm[s:e]
-            for i, (b, w, k) in enumerate(runs):
-                words = np.array(blk[f"r{i}"])  # one strided copy of the run
-                for j in range(k):
-                    if b + w * j in out:
-                        out[b + w * j][s - start : e - start] = words[:, j]
-    finally:
-        del mm
+    # one native array per run, filled chunk by chunk with one strided, byte-swapping
+    # copy; the words are its columns (views), so no word is copied twice
+    blocks = [np.empty((max(0, stop - start), k), dtype=np.int32 if w == 4 else np.int16)
+              for _, w, k in runs]
+    if stop > start:
+        mm = np.memmap(layout.path, dtype=dt, mode="r", offset=layout.trace0,
+                       shape=(layout.n_traces,))
+        try:
+            for s in range(start, stop, chunk):
+                e = min(stop, s + chunk)
+                blk = mm[s:e]
+                for i, block in enumerate(blocks):
+                    block[s - start : e - start] = blk[f"r{i}"]
+        finally:
+            del mm
+    out = {}
+    for (b0, w, k), block in zip(runs, blocks, strict=True):
+        for j in range(k):
+            if b0 + w * j in widths:
+                out[b0 + w * j] = block[:, j]
     return out
 
 

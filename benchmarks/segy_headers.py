@@ -9,8 +9,9 @@ A post-stack SEG-Y of ``--traces`` traces (a square inline-sorted grid, inline a
 crossline at bytes 189/193, CDP X/Y at 181/185 with scalar -100, 4-byte IEEE samples)
 is written into a temporary directory with NumPy (one structured array written at once,
 which is how a 1M-trace file is made in a second) and deleted afterwards. The page
-cache is warmed by one untimed raw read, then each contender runs ``--repeat`` times
-and the best time is kept:
+cache is warmed by one untimed raw read, then ``--repeat`` rounds run every contender
+once each (interleaved, so load from other processes hits them alike) and the best
+time of each is kept:
 
 - ``raw memmap``: ``np.memmap`` with a structured dtype holding only bytes 189 and
   193 (``>i4``, itemsize 240 + 4 ns, offset 3600), both words copied out. The floor.
@@ -108,19 +109,18 @@ def main(argv=None) -> int:
         print(f"file: {args.traces:,} traces x {args.samples} samples, grid {shape}, "
               f"{size_mb:.0f} MB, written in {time.perf_counter() - t0:.1f} s")
         raw_two_words(path, args.traces, args.samples)  # warm the page cache
-        rows = []
-        t_raw = best(lambda: raw_two_words(path, args.traces, args.samples), args.repeat)
-        rows.append(("raw memmap, 2 words", t_raw))
-        if hasattr(hsegy, "scan_headers"):
-            rows.append(("horizon scan (header pass)",
-                         best(lambda: hsegy.scan_headers(path), args.repeat)))
 
         def open_once():
             da = hio.open_segy(path)
             assert da.shape[:2] == shape, da.shape
             da.close()
 
-        rows.append(("horizon open_segy (whole)", best(open_once, args.repeat)))
+        contenders = [("raw memmap, 2 words",
+                       lambda: raw_two_words(path, args.traces, args.samples))]
+        if hasattr(hsegy, "scan_headers"):
+            contenders.append(("horizon scan (header pass)",
+                               lambda: hsegy.scan_headers(path)))
+        contenders.append(("horizon open_segy (whole)", open_once))
         try:
             import segyio
 
@@ -129,9 +129,17 @@ def main(argv=None) -> int:
                     f.attributes(189)[:]
                     f.attributes(193)[:]
 
-            rows.append(("segyio attributes(189, 193)", best(seg, args.repeat)))
+            contenders.append(("segyio attributes(189, 193)", seg))
         except ImportError:
             print("segyio not installed: its row is skipped")
+        # rounds interleave the contenders, so load from other processes on a shared
+        # machine hits them alike; the best of the rounds is kept
+        times = {name: float("inf") for name, _ in contenders}
+        for _ in range(args.repeat):
+            for name, fn in contenders:
+                times[name] = min(times[name], best(fn, 1))
+        rows = list(times.items())
+        t_raw = times["raw memmap, 2 words"]
         print()
         print("| contender | time (s) | x raw memmap |")
         print("|---|---:|---:|")

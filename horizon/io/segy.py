@@ -25,6 +25,7 @@ import re
 import struct
 import warnings
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Literal
 
 import numpy as np
@@ -513,12 +514,12 @@ def _read_traces(samples: np.ndarray, idx: np.ndarray, skey: slice) -> np.ndarra
 # --------------------------------------------------------------------------------------
 def _axis(values: np.ndarray) -> np.ndarray:
     """Sorted line numbers of a grid axis: the unique values, gaps filled when regular."""
-    v = np.asarray(values, dtype=np.int64)
-    lo, hi = int(v.min()), int(v.max())
-    if hi - lo <= max(4 * v.size, 1 << 16):  # O(n + span) instead of a sort
-        u = np.flatnonzero(np.bincount(v - lo, minlength=hi - lo + 1)) + lo
+    lo, hi = int(values.min()), int(values.max())
+    if hi - lo <= max(4 * values.size, 1 << 16):  # O(n + span) instead of a sort
+        u = np.flatnonzero(np.bincount(np.subtract(values, lo, dtype=np.int64),
+                                       minlength=hi - lo + 1)) + lo
     else:
-        u = np.unique(v)
+        u = np.unique(np.asarray(values, dtype=np.int64))
     if u.size < 3:
         return u
     step = int(np.gcd.reduce(np.diff(u)))
@@ -529,15 +530,14 @@ def _axis(values: np.ndarray) -> np.ndarray:
 
 
 def _positions(axis: np.ndarray, values: np.ndarray) -> np.ndarray:
-    v = np.asarray(values, dtype=np.int64)
     if axis.size > 1:
         step = int(axis[1] - axis[0])
         if np.all(np.diff(axis) == step):
-            v = v - int(axis[0])
+            v = np.subtract(values, int(axis[0]), dtype=np.int64)  # one pass, widened
             return v if step == 1 else v // step
     elif axis.size == 1:
-        return np.zeros(v.size, dtype=np.int64)
-    return np.searchsorted(axis, v)
+        return np.zeros(values.size, dtype=np.int64)
+    return np.searchsorted(axis, np.asarray(values, dtype=np.int64))
 
 
 @dataclass
@@ -705,10 +705,8 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, o
     first = {b: struct.unpack(lay.endian + "h", th[b - 1 : b + 1])[0]
              for b in (109, 115, 117, 215)}
     head_n = min(n, DETECT_TRACES) if detect else 0
-    w_head = dict(w)
-    if detect:
-        w_head.update({b: 4 for pair in CANDIDATE_LINE_BYTES for b in pair})
-    head = _read_words(lay, w_head, 0, head_n)
+    head = _read_words(lay, {b: 4 for pair in CANDIDATE_LINE_BYTES for b in pair}, 0,
+                       head_n) if detect else {}
     how = "given"
     if detect:
         found = _detect_line_bytes(path, lay, head)
@@ -721,13 +719,9 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, o
         if (il_b, xl_b) != (189, 193):
             logger.info("%s: inline/crossline at bytes %d/%d (%s)", display(path), il_b,
                         xl_b, how)
-    if head_n == 0:
-        words = _read_words(lay, w)
-    elif head_n < n:
-        rest = _read_words(lay, w, head_n, n)
-        words = {b: np.concatenate([head[b], rest[b]]) for b in w}
-    else:
-        words = {b: head[b] for b in w}
+    # the prefix's candidate words are read twice when detecting: 64k traces, cheaper
+    # than joining every word of the whole file afterwards
+    words = _read_words(lay, w)
     del head
     il, xl = words[il_b], words[xl_b]
 
@@ -802,6 +796,7 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, o
                      "bytes (pass iline=... / xline=...; CLI --iline-byte / --xline-byte)")
 
     use_3d = geometry == "3d" or (geometry == "auto" and lines_ok and pairs_unique)
+    full = False  # every grid cell holds a trace
     cdps = None
     if not use_3d and geometry == "auto":
         cdps = _read_words(lay, {int(cdp): FIELD_WIDTH[int(cdp)]})[int(cdp)]
@@ -819,14 +814,22 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, o
                         "(common alternatives: 9/21, 5/21, 221/225) or geometry='2d' for "
                         "a 2-D line")
         kind = "3d"
-        tmap = np.full(g.counts.size, -1, dtype=np.int64)
-        tmap[g.flat] = tix
+        full = bool(g.counts.all())  # every cell gets a trace: no fill needed
+        # traces in grid order (a full, inline-sorted survey): no scatter needed
+        in_order = full and keep is None and g.flat.size == g.counts.size and bool(
+            np.all(g.flat[1:] > g.flat[:-1]))
+        if in_order:
+            tmap = tix
+        else:
+            tmap = (np.empty if full else partial(np.full, fill_value=-1))(
+                g.counts.size, dtype=np.int64)
+            tmap[g.flat] = tix
         tmap = tmap.reshape(g.shape)
         dims = (N.ILINE, N.XLINE, vdim)
         axes = {N.ILINE: g.il_axis, N.XLINE: g.xl_axis}
         sorting = _sorting(il, xl)
         extra = {}
-        cell = g.flat
+        cell = slice(None) if in_order else g.flat
     else:
         if cdps is None:
             cdps = _read_words(lay, {int(cdp): FIELD_WIDTH[int(cdp)]})[int(cdp)]
@@ -876,8 +879,8 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, o
                                                                    else xl_b)})
         cell = kk
 
-    gx = np.full(tmap.size, np.nan)
-    gy = np.full(tmap.size, np.nan)
+    gx = np.empty(tmap.size) if full else np.full(tmap.size, np.nan)
+    gy = np.empty(tmap.size) if full else np.full(tmap.size, np.nan)
     gx[cell] = cx
     gy[cell] = cy
     if factor.size == 1:

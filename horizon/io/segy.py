@@ -375,13 +375,14 @@ def _field_width(path, byte: int, name: str, param: str) -> int:
 
 
 def _read_words(layout: SegyLayout, widths: dict[int, int], start: int = 0,
-                stop: int | None = None, chunk: int = CHUNK_TRACES) -> dict[int, np.ndarray]:
+                stop: int | None = None, chunk: int | None = None) -> dict[int, np.ndarray]:
     """Header words ``{first byte: values}`` of traces ``start:stop`` (native int32/16).
 
     Adjacent words of one width are read as one field (181-196 is one 16-byte copy), and
     the file is walked ``chunk`` traces at a time, so memory holds one chunk of words.
     """
     stop = layout.n_traces if stop is None else stop
+    chunk = CHUNK_TRACES if chunk is None else max(1, int(chunk))
     runs: list[list[int]] = []  # [first byte, width, count]
     for b in sorted(widths):
         w = widths[b]
@@ -419,7 +420,7 @@ def _read_words(layout: SegyLayout, widths: dict[int, int], start: int = 0,
 
 
 def scan_headers(path, words=(189, 193, 181, 185, 71), *, endian: str = "auto",
-                 chunk: int = CHUNK_TRACES) -> dict[int, np.ndarray]:
+                 chunk: int | None = None) -> dict[int, np.ndarray]:
     """Read trace-header words of every trace in one pass.
 
     Parameters
@@ -429,8 +430,8 @@ def scan_headers(path, words=(189, 193, 181, 185, 71), *, endian: str = "auto",
         First bytes (1-240) of standard trace-header fields; the width (2 or 4 bytes)
         is the field's.
     endian : {"auto", "big", "little"}
-    chunk : int
-        Traces per chunk (bounds the memory of the pass).
+    chunk : int, optional
+        Traces per chunk (bounds the memory of the pass; default CHUNK_TRACES).
 
     Returns
     -------
@@ -1049,7 +1050,8 @@ class SegyBackendArray(BackendArray):
     def read_traces(self, idx, skey: slice = slice(None)) -> np.ndarray:
         """Samples ``skey`` of traces ``idx`` (file order), shape (len(idx), n_sel)."""
         idx = np.asarray(idx, dtype=np.int64)
-        order = np.argsort(idx, kind="stable")
+        order = (np.arange(idx.size) if idx.size < 2 or bool(np.all(idx[1:] >= idx[:-1]))
+                 else np.argsort(idx, kind="stable"))
         nsel = len(range(*skey.indices(self.shape[-1])))
         out = np.empty((idx.size, nsel), dtype=self.dtype)
         if idx.size == 0 or nsel == 0:

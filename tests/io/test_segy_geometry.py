@@ -161,3 +161,30 @@ def test_lazy_read_touches_only_asked_traces(tmp_path, monkeypatch):
     col = da.sel(xline=12).isel(twt=slice(1, 4)).values
     assert sorted(seen) == [2, 6, 10]
     np.testing.assert_array_equal(col, vals[[2, 6, 10], 1:4])
+
+
+def test_detection_prefix_and_chunks_give_the_whole_file(tmp_path, monkeypatch):
+    # detection looks at a prefix of the traces and the pass walks the file in chunks:
+    # with both tiny the result must be the same as in one piece
+    vals, hd = mf.raw_grid([1, 2, 3, 4, 5], XL, 3)
+    hd[9], hd[21] = hd.pop(189), hd.pop(193)
+    p = mf.write_raw_segy(tmp_path / "chunks.sgy", vals, hd, endian="<")
+    whole = hio.open_segy(p).load()
+    monkeypatch.setattr(hsegy, "DETECT_TRACES", 4)
+    monkeypatch.setattr(hsegy, "CHUNK_TRACES", 3)
+    parts = hio.open_segy(p)
+    assert parts.attrs["line_bytes_source"] == "detected"
+    np.testing.assert_array_equal(parts.values, whole.values)
+    np.testing.assert_array_equal(parts.values, vals.reshape(5, 4, 3))
+    np.testing.assert_array_equal(parts.cdp_x, whole.cdp_x)
+
+
+def test_unsorted_reads_match_sorted(tmp_path):
+    vals, hd = mf.raw_grid(IL, XL, 3)
+    perm = np.random.default_rng(4).permutation(vals.shape[0])
+    p = mf.write_raw_segy(tmp_path / "shuf.sgy", vals[perm],
+                          {k: np.asarray(v)[perm] for k, v in hd.items()}, fmt=1)
+    da = hio.open_segy(p)
+    assert da.attrs["sorting"] == "unsorted"
+    np.testing.assert_array_equal(da.values, vals.reshape(3, 4, 3))
+    np.testing.assert_array_equal(da.isel(xline=[3, 0]).values, vals.reshape(3, 4, 3)[:, [3, 0]])

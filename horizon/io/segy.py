@@ -812,8 +812,8 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, o
             raise _fail(path, f"could not read inline/crossline numbers at bytes {il_b}/"
                         f"{xl_b}: the values are {which}",
                         "the file may use other header bytes; pass iline=... / xline=... "
-                        "(common alternatives: 9/21, 5/21, 221/225) or geometry='2d' for "
-                        "a 2-D line")
+                        "(CLI --iline-byte / --xline-byte; common alternatives: 9/21, 5/21, "
+                        "221/225) or geometry='2d' for a 2-D line")
         kind = "3d"
         full = bool(g.counts.all())  # every cell gets a trace: no fill needed
         # traces in grid order (a full, inline-sorted survey): no scatter needed
@@ -845,20 +845,22 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, o
                         f"{xl_b} (values all zero or not unique), and the CDP coordinates "
                         "cover an area, so this is not a straight 2-D line",
                         "the file may use other header bytes; pass iline=... / xline=... "
-                        "(common alternatives: 9/21, 5/21, 221/225), or geometry='2d' for "
-                        "a crooked 2-D line")
+                        "(CLI --iline-byte / --xline-byte; common alternatives: 9/21, 5/21, "
+                        "221/225), or geometry='2d' for a crooked 2-D line")
         if geometry == "auto" and not cdp_ok:
             if _covers_area(*xy()):
                 raise _fail(path, f"could not read inline/crossline numbers at bytes "
                             f"{il_b}/{xl_b} (values all zero or not unique) nor CDP numbers "
                             f"at byte {cdp} (values all zero or repeated)",
                             "the file may use other header bytes; pass iline=... / "
-                            "xline=... for a 3-D volume, or cdp=... (or geometry='2d', "
-                            "which numbers traces 1..N) for a 2-D line")
+                            "xline=... (CLI --iline-byte / --xline-byte) for a 3-D volume, "
+                            "or cdp=... (or geometry='2d', which numbers traces 1..N) for a "
+                            "2-D line")
             _warn(path, f"no inline/crossline numbers at bytes {il_b}/{xl_b} and no CDP "
                   f"numbers at byte {cdp} (all zero or repeated): opened as a 2-D line of "
                   f"{n_used} traces numbered 1..{n_used} in file order (pass iline=... / "
-                  "xline=... or cdp=... if the numbers are elsewhere)")
+                  "xline=..., CLI --iline-byte / --xline-byte, or cdp=... if the numbers "
+                  "are elsewhere)")
         kind = "2d"
         cdp_vals = cdps.astype(np.int64) if cdp_ok else np.arange(1, n_used + 1,
                                                                   dtype=np.int64)
@@ -1232,9 +1234,17 @@ def describe_segy(path, *, n_sample_traces: int = 64, **kwargs) -> dict:
 
     The value range is computed from at most ``n_sample_traces`` traces spread
     evenly through the file, so it is cheap for big volumes (and approximate).
-    Keyword arguments go to :func:`open_segy`.
+    Keyword arguments go to :func:`open_segy`; its warnings (sample interval, format,
+    geometry fallbacks) are re-issued and listed under ``"warnings"``.
     """
-    da = open_segy(path, **kwargs)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", HorizonWarning)
+        da = open_segy(path, **kwargs)
+    notes = []
+    for w in caught:  # re-issued for the caller, and listed in the description
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        if issubclass(w.category, HorizonWarning):
+            notes.append(str(w.message).removeprefix(f"{display(path)}: "))
     try:
         backend = da.variable._data.array
         tm = backend.trace_map
@@ -1284,6 +1294,8 @@ def describe_segy(path, *, n_sample_traces: int = 64, **kwargs) -> dict:
                       else None)
         out["value_range"] = ({"min": float(v.min()), "max": float(v.max()),
                                "n_traces_sampled": int(take.size)} if v.size else None)
+        if notes:
+            out["warnings"] = notes
         return out
     finally:
         da.close()

@@ -11,6 +11,7 @@ import xarray as xr
 
 from horizon import synthetic
 from horizon.cli import main
+from horizon.errors import HorizonWarning
 
 IL, XL = [1, 2, 3], [10, 11, 12, 13]
 
@@ -115,3 +116,13 @@ def test_surface_accepts_byte_flags(tmp_path, capsys):
     assert "byte 194" in _one_error(capsys.readouterr().err)
     assert main(["surface", str(p), "--seed", "iline=2,xline=11,twt=4"]) == 1
     assert "ambiguous" in _one_error(capsys.readouterr().err)
+
+
+def test_info_lists_the_reader_warnings(tmp_path, capsys):
+    vals, _ = mf.raw_grid([1], [1, 2, 3], 4)
+    p = mf.write_raw_segy(tmp_path / "gather.sgy", vals, {13: [3, 2, 1]}, interval_us=4000,
+                          trace_interval_us=2000)
+    with pytest.warns(HorizonWarning):  # re-issued to the caller as well
+        assert main(["info", str(p)]) == 0
+    out = capsys.readouterr().out
+    assert "warnings:" in out and "2-D line of 3 traces" in out and "disagree" in out

@@ -691,12 +691,16 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, o
     detect = iline is None and xline is None
     il_b = 189 if iline is None else int(iline)
     xl_b = 193 if xline is None else int(xline)
-    w = {il_b: _field_width(path, il_b, "inline numbers", "iline"),
-         xl_b: _field_width(path, xl_b, "crossline numbers", "xline"),
-         int(cdp_x): _field_width(path, cdp_x, "CDP X coordinates", "cdp_x"),
-         int(cdp_y): _field_width(path, cdp_y, "CDP Y coordinates", "cdp_y"),
-         int(coord_scalar): _field_width(path, coord_scalar, "the coordinate scalar",
-                                         "coord_scalar")}
+
+    def needed(il_b, xl_b) -> dict[int, int]:  # {first byte: width} of the words read
+        return {il_b: _field_width(path, il_b, "inline numbers", "iline"),
+                xl_b: _field_width(path, xl_b, "crossline numbers", "xline"),
+                int(cdp_x): _field_width(path, cdp_x, "CDP X coordinates", "cdp_x"),
+                int(cdp_y): _field_width(path, cdp_y, "CDP Y coordinates", "cdp_y"),
+                int(coord_scalar): _field_width(path, coord_scalar, "the coordinate "
+                                                "scalar", "coord_scalar")}
+
+    needed(il_b, xl_b)  # bad byte locations fail before any reading
     _field_width(path, cdp, "CDP numbers", "cdp")
     _field_width(path, offset_byte, "offsets", "offset_byte")
     # --- one pass; its first traces also give the candidate line words for detection
@@ -715,14 +719,12 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, o
         if found is not None:
             il_b, xl_b = found
             how = "detected"
-            w = {k: v for k, v in w.items() if k not in (189, 193)}
-            w.update({il_b: 4, xl_b: 4})
         if (il_b, xl_b) != (189, 193):
             logger.info("%s: inline/crossline at bytes %d/%d (%s)", display(path), il_b,
                         xl_b, how)
     # the prefix's candidate words are read twice when detecting: 64k traces, cheaper
     # than joining every word of the whole file afterwards
-    words = _read_words(lay, w)
+    words = _read_words(lay, needed(il_b, xl_b))
     del head
     il, xl = words[il_b], words[xl_b]
 

@@ -61,8 +61,11 @@ _FORMAT_CODE = {1: "u4", 2: "i4", 3: "i2", 4: "f4", 5: "f4", 6: "f8", 8: "i1", 9
                 10: "u4", 11: "u2", 12: "u8", 16: "u1"}
 #: the most sample data read from the file in one gather (bytes of output)
 MAX_BLOCK_BYTES = 32 * 2**20
-#: traces per chunk of the header pass (memory of one chunk: a few words per trace)
+#: traces per chunk of the header pass, at most (see CHUNK_BYTES)
 CHUNK_TRACES = 1 << 20
+#: bytes of file mapped at a time: a mapped page a pass has touched counts in the
+#: process's resident memory until it is unmapped, so each chunk is mapped on its own
+CHUNK_BYTES = 64 * 2**20
 #: traces whose candidate line words are read to detect the line bytes (a prefix: in
 #: a sorted survey it covers whole lines, so a right guess gives a filled grid)
 DETECT_TRACES = 1 << 16
@@ -379,10 +382,13 @@ def _read_words(layout: SegyLayout, widths: dict[int, int], start: int = 0,
     """Header words ``{first byte: values}`` of traces ``start:stop`` (native int32/16).
 
     Adjacent words of one width are read as one field (181-196 is one 16-byte copy), and
-    the file is walked ``chunk`` traces at a time, so memory holds one chunk of words.
+    the file is walked ``chunk`` traces at a time (at most CHUNK_BYTES of file), each
+    chunk mapped and unmapped on its own, so the resident memory of the pass stays
+    bounded by one chunk whatever the file size.
     """
     stop = layout.n_traces if stop is None else stop
-    chunk = CHUNK_TRACES if chunk is None else max(1, int(chunk))
+    chunk = min(CHUNK_TRACES, max(1, CHUNK_BYTES // layout.record_bytes)) \
+        if chunk is None else max(1, int(chunk))
     runs: list[list[int]] = []  # [first byte, width, count]
     for b in sorted(widths):
         w = widths[b]
@@ -400,17 +406,12 @@ def _read_words(layout: SegyLayout, widths: dict[int, int], start: int = 0,
     # copy; the words are its columns (views), so no word is copied twice
     blocks = [np.empty((max(0, stop - start), k), dtype=np.int32 if w == 4 else np.int16)
               for _, w, k in runs]
-    if stop > start:
-        mm = np.memmap(layout.path, dtype=dt, mode="r", offset=layout.trace0,
-                       shape=(layout.n_traces,))
-        try:
-            for s in range(start, stop, chunk):
-                e = min(stop, s + chunk)
-                blk = mm[s:e]
-                for i, block in enumerate(blocks):
-                    block[s - start : e - start] = blk[f"r{i}"]
-        finally:
-            del mm
+    for s in range(start, stop, chunk):
+        e = min(stop, s + chunk)
+        blk = _map(layout, dt, s, e)
+        for i, block in enumerate(blocks):
+            block[s - start : e - start] = blk[f"r{i}"]
+        del blk
     out = {}
     for (b0, w, k), block in zip(runs, blocks, strict=True):
         for j in range(k):
@@ -500,14 +501,68 @@ def _decode(raw: np.ndarray, fmt: int, endian: str, out: np.dtype) -> np.ndarray
     return raw.astype(out)
 
 
-def _read_traces(samples: np.ndarray, idx: np.ndarray, skey: slice) -> np.ndarray:
-    """Stored samples ``skey`` of traces ``idx`` (sorted) from the samples memmap.
+def _map(layout: SegyLayout, dtype: np.dtype, first: int, stop: int) -> np.memmap:
+    """A read-only map of traces ``first:stop`` as records of ``dtype``."""
+    return np.memmap(layout.path, dtype=dtype, mode="r",
+                     offset=layout.trace0 + first * layout.record_bytes,
+                     shape=(stop - first,))
 
-    The one place trace data is read from a file (tests count calls here).
+
+def _samples_dtype(layout: SegyLayout) -> np.dtype:
+    """A trace record seen as its samples only (headers skipped)."""
+    return np.dtype({"names": ["d"], "formats": [(_sample_dtype(layout), (layout.ns,))],
+                     "offsets": [layout.header_bytes], "itemsize": layout.record_bytes})
+
+
+def _pread_traces(layout: SegyLayout, idx: np.ndarray) -> np.ndarray:
+    """Stored samples of traces ``idx`` (sorted), read with ``pread``.
+
+    Shape (len(idx), ns) (3-byte formats: (len(idx), ns, 3)), in the file's sample
+    format. Runs of consecutive traces are one read each (headers skipped after the
+    read), a lone trace reads only its samples. Reading, not mapping: a mapped page
+    stays resident (and the kernel maps whole folios around each fault, megabytes for
+    one trace), while a read leaves only the output in memory. A file that got shorter
+    since it was opened gives a short read, reported as such.
     """
-    if idx.size and np.all(np.diff(idx) == 1):
-        return np.array(samples[int(idx[0]) : int(idx[-1]) + 1, skey])
-    return samples[idx, skey]
+    sd = _sample_dtype(layout)
+    rec, hdr, ns = layout.record_bytes, layout.header_bytes, layout.ns
+    nbytes = ns * layout.sample_bytes
+    out = np.empty((idx.size, ns), dtype=sd)
+    if idx.size == 0:
+        return out
+    breaks = np.flatnonzero(np.diff(idx) != 1) + 1
+    starts = np.concatenate([[0], breaks])
+    ends = np.concatenate([breaks, [idx.size]])
+    fd = os.open(layout.path, os.O_RDONLY)
+    try:
+        for a, b in zip(starts.tolist(), ends.tolist(), strict=True):
+            t0, m = int(idx[a]), b - a
+            if m == 1:
+                want, pos = nbytes, layout.trace0 + t0 * rec + hdr
+                buf = np.empty(want, dtype=np.uint8)
+            else:
+                want, pos = m * rec, layout.trace0 + t0 * rec
+                buf = np.empty(want, dtype=np.uint8)
+            got = os.preadv(fd, [buf], pos)
+            if got != want:
+                raise HorizonIOError(f"{display(layout.path)}: short read at byte {pos} "
+                                     f"({got} of {want} bytes) — the file was truncated "
+                                     "since it was opened; open it again")
+            if m == 1:  # the bytes of one trace's samples, into its row
+                out[a].reshape(-1).view(np.uint8)[:] = buf
+            else:
+                out[a:b] = buf.view(_samples_dtype(layout))["d"]
+    finally:
+        os.close(fd)
+    return out
+
+
+def _read_traces(layout: SegyLayout, idx: np.ndarray, skey: slice) -> np.ndarray:
+    """Stored samples ``skey`` of traces ``idx`` (sorted), as stored in the file.
+
+    The one place the lazy array reads trace data (tests count calls here).
+    """
+    return _pread_traces(layout, idx)[:, skey]
 
 
 # --------------------------------------------------------------------------------------
@@ -952,13 +1007,9 @@ def _check_float_values(path, lay: SegyLayout, n_check: int = 8) -> None:
     Integers read as IBM or IEEE floats give infinities, NaNs and magnitudes beyond
     1e30 or below 1e-30; a few traces spread through the file show it.
     """
-    dt = np.dtype({"names": ["d"], "formats": [(_sample_dtype(lay), (lay.ns,))],
-                   "offsets": [lay.header_bytes], "itemsize": lay.record_bytes})
-    mm = np.memmap(lay.path, dtype=dt, mode="r", offset=lay.trace0, shape=(lay.n_traces,))
     take = np.unique(np.linspace(0, lay.n_traces - 1, min(lay.n_traces, n_check)).astype(int))
     with np.errstate(all="ignore"):
-        v = _decode(np.array(mm["d"][take]), lay.fmt, lay.endian, np.dtype(np.float64))
-    del mm
+        v = _decode(_pread_traces(lay, take), lay.fmt, lay.endian, np.dtype(np.float64))
     nz = v[v != 0]
     if nz.size == 0:
         return
@@ -978,12 +1029,8 @@ def _check_format4(path, lay: SegyLayout) -> None:
     over 4-byte floats (segyio's own test files do) are read as IEEE floats, which is
     what segyio returns for them.
     """
-    mm = np.memmap(lay.path, dtype=np.dtype({"names": ["d"], "formats": [(np.uint8, (
-        lay.ns, 4))], "offsets": [lay.header_bytes], "itemsize": lay.record_bytes}),
-        mode="r", offset=lay.trace0, shape=(lay.n_traces,))
     take = np.unique(np.linspace(0, lay.n_traces - 1, min(lay.n_traces, 32)).astype(int))
-    b = np.array(mm["d"][take])
-    del mm
+    b = _pread_traces(lay, take).view(np.uint8).reshape(take.size, lay.ns, 4)
     first = b[..., 0] if lay.endian == ">" else b[..., 3]
     if b.any() and not first.any():
         raise _fail(path, "sample format 4 (4-byte fixed point with gain, obsolete) is not "
@@ -1001,9 +1048,10 @@ class SegyBackendArray(BackendArray):
     """Lazy N-D view of a SEG-Y file's traces on a regular grid.
 
     Shape ``trace_map.shape + (n_samples,)``; grid cells with trace index -1 read as
-    NaN. Supports basic indexing (ints and slices); xarray handles the rest. Samples
-    come from an :class:`numpy.memmap` of the file opened on first use (and after
-    :meth:`close`); only the traces asked for are touched.
+    NaN. Supports basic indexing (ints and slices); xarray handles the rest. Each read
+    takes the traces asked for with ``pread`` (one read per run of consecutive traces),
+    in the file's sample format, and converts them: only those traces are read, and
+    the resident memory is the output's.
 
     Parameters
     ----------
@@ -1020,19 +1068,12 @@ class SegyBackendArray(BackendArray):
         self.shape = tuple(trace_map.shape) + (int(layout.ns),)
         self.dtype = np.dtype(dtype)
         self.path = display(layout.path)
-        self._samples = None
-
-    def __getstate__(self):
-        state = self.__dict__.copy()
-        state["_samples"] = None  # pickles as path + layout, not as a mapping
-        return state
 
     def close(self) -> None:
-        """Drop the memory map (it is made again on the next read)."""
-        self._samples = None
+        """Nothing stays open between reads (kept for ``DataArray.close``)."""
 
-    def samples(self) -> np.ndarray:
-        """The memmap of stored samples, shape (n_traces, n_samples[, 3])."""
+    def _check_unchanged(self) -> None:
+        """Refuse to read a file that changed size (a mapped read past its end crashes)."""
         lay = self.layout
         try:
             now = os.stat(lay.path).st_size
@@ -1041,15 +1082,8 @@ class SegyBackendArray(BackendArray):
             raise HorizonIOError(f"{self.path}: cannot be read any more ({why}) — it was "
                                  "moved or deleted since it was opened") from exc
         if now != lay.size:
-            self._samples = None
             raise HorizonIOError(f"{self.path}: the file changed since it was opened ({now} "
                                  f"bytes, {lay.size} before) — open it again")
-        if self._samples is None:
-            dt = np.dtype({"names": ["d"], "formats": [(_sample_dtype(lay), (lay.ns,))],
-                           "offsets": [lay.header_bytes], "itemsize": lay.record_bytes})
-            self._samples = np.memmap(lay.path, dtype=dt, mode="r", offset=lay.trace0,
-                                      shape=(lay.n_traces,))["d"]
-        return self._samples
 
     def read_traces(self, idx, skey: slice = slice(None)) -> np.ndarray:
         """Samples ``skey`` of traces ``idx`` (file order), shape (len(idx), n_sel)."""
@@ -1060,13 +1094,13 @@ class SegyBackendArray(BackendArray):
         out = np.empty((idx.size, nsel), dtype=self.dtype)
         if idx.size == 0 or nsel == 0:
             return out
-        sam = self.samples()
+        self._check_unchanged()
         lay = self.layout
         batch = max(1, MAX_BLOCK_BYTES // max(1, nsel * self.dtype.itemsize))
         try:
             for b0 in range(0, idx.size, batch):
                 sel = order[b0 : b0 + batch]
-                raw = _read_traces(sam, idx[sel], skey)
+                raw = _read_traces(lay, idx[sel], skey)
                 out[sel] = _decode(raw, lay.fmt, lay.endian, self.dtype)
         except (OSError, ValueError, IndexError) as exc:
             raise HorizonIOError(

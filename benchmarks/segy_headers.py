@@ -21,6 +21,9 @@ time of each is kept:
 - ``segyio attributes``: ``f.attributes(189)[:]`` and ``f.attributes(193)[:]``.
 
 Figures are printed as times and as ratios to the raw read, run in the same process.
+With ``--rss`` a fresh process also reports its peak RSS after ``open_segy`` and after
+reading one crossline section (traces spread through the whole file), which shows that
+neither the header pass nor the reads keep file pages resident.
 """
 
 from __future__ import annotations
@@ -81,6 +84,33 @@ def raw_two_words(path: Path, n_traces: int, ns: int):
     return il, xl
 
 
+RSS_CHILD = """
+import sys
+import horizon.io as hio
+def peak():  # VmHWM: the peak of this process image (ru_maxrss carries the forking
+    # parent's peak across exec)
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM"):
+            return int(line.split()[1]) / 1024
+da = hio.open_segy(sys.argv[1])
+a = peak()
+sec = da.isel(xline=da.sizes["xline"] // 2).values
+b = peak()
+print(f"peak RSS (fresh process): {a:.0f} MB after open_segy, {b:.0f} MB after reading "
+      f"one crossline section ({sec.nbytes / 1e6:.1f} MB of samples, "
+      f"{da.sizes['iline']} traces spread through the file)")
+"""
+
+
+def rss_child(path: Path) -> str:
+    """Peak RSS (VmHWM) of open_segy + one crossline in a fresh process."""
+    import subprocess
+
+    res = subprocess.run([sys.executable, "-c", RSS_CHILD, str(path)], capture_output=True,
+                         text=True, check=False)
+    return (res.stdout or res.stderr).strip()
+
+
 def best(fn, repeat: int) -> float:
     times = []
     for _ in range(repeat):
@@ -95,6 +125,9 @@ def main(argv=None) -> int:
     ap.add_argument("--traces", type=int, default=1_000_000)
     ap.add_argument("--samples", type=int, default=10)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--rss", action="store_true",
+                    help="also measure the peak RSS of opening the file and reading one "
+                    "crossline, in a fresh process")
     args = ap.parse_args(argv)
 
     import horizon.io as hio
@@ -145,6 +178,9 @@ def main(argv=None) -> int:
         print("|---|---:|---:|")
         for name, t in rows:
             print(f"| {name} | {t:.3f} | {t / t_raw:.1f} |")
+        if args.rss:
+            print()
+            print(rss_child(path))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return 0

@@ -92,7 +92,10 @@ def test_three_byte_signed_negative(tmp_path):
     for endian in (">", "<"):
         p = mf.write_raw_segy(tmp_path / f"f7{endian == '<'}.sgy", vals, hd, fmt=7,
                               endian=endian)
-        np.testing.assert_array_equal(hio.open_segy(p).values, _expected(vals))
+        da = hio.open_segy(p)
+        np.testing.assert_array_equal(da.values, _expected(vals))
+        # one trace at a time (a crossline): the single-trace read path
+        np.testing.assert_array_equal(da.isel(xline=2).values, _expected(vals)[:, 2])
 
 
 def test_format4_floats_read_as_segyio_and_true_fixed_point_refused(tmp_path):

@@ -33,7 +33,7 @@ _CONTINUITIES = ("squared", "abs")
 class TraceParams:
     """Every parameter of the soft-cosine tracer.
 
-    The objective of one segment is (see ``../shared/design.md``)::
+    The objective of one segment is (the paper's Eq. 9-15 plus this project's anchor and event terms)::
 
         L = L_corr + anchor_weight * L_anchor + event_weight * L_event
             + lambda_reg * L_reg + lambda_cont * L_cont

@@ -2,7 +2,7 @@
 
 Nothing here is used for tracing except small helpers (window extraction at the seed).
 Each function mirrors a kernel of :mod:`horizon._kernels` and follows the formulas of
-``../shared/design.md`` literally, without the algebraic shortcuts of the kernels.
+the method's equations (README, "What it does") literally, without the algebraic shortcuts of the kernels.
 """
 
 from __future__ import annotations

@@ -230,7 +230,6 @@ def test_trace_geotiff_map_coordinates(files, tmp_path, capsys):
 
 # --------------------------------------------------------------------------- surface
 def test_surface_segy(files, vol, tmp_path, capsys):
-    pytest.importorskip("horizon.surface")
     out, tif, pts = tmp_path / "h.zarr", tmp_path / "h.tif", tmp_path / "h.txt"
     ev = "peak" if vol.polarity[1] > 0 else "trough"
     seed = f"iline={IL0 + 5},xline={XL0 + 12},twt={twt_of(vol, 1, 5, 12)}"

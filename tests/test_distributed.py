@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-distributed = pytest.importorskip("distributed")
-cloudpickle = pytest.importorskip("cloudpickle")
+import cloudpickle  # noqa: F401  (the dev extra installs both)
+import distributed  # noqa: F401
 
 from horizon import io, pipeline
 from horizon.distributed import trace_many

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-rr = pytest.importorskip("rerun")
+import rerun as rr
 from rerun.chunk import RrdReader
 
 import horizon
@@ -265,7 +265,8 @@ def test_surface_recording(tmp_path):
 
 
 def test_surface_from_the_tracer(tmp_path):
-    surface = pytest.importorskip("horizon.surface")
+    from horizon import surface
+
     vol = synthetic.seismic_volume(16, 16, 120, n_reflectors=3, noise=0.05, seed=2)
     da = vol.to_dataarray()
     seed = {"iline": 108.0, "xline": 308.0, "twt": float(vol.horizons[1, 8, 8] * vol.dt_ms)}

@@ -15,8 +15,6 @@ if ROOT not in sys.path:
 from benchmarks import paper_common as pc
 from benchmarks import paper_table1, paper_table2
 
-pytest.importorskip("skimage")
-pytest.importorskip("skfmm")
 
 
 def _rows(text):

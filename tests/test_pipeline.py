@@ -240,7 +240,6 @@ def test_stale_temporary_outputs_are_removed(workdir):
 
 
 def test_rrd_recordings(workdir):
-    pytest.importorskip("rerun")
     cfg = _write(workdir, BASE.replace("seeds = [{", 'kind = "curve"\nrrd = "rec/run.rrd"\n'
                                        "seeds = [{"))
     man = pipeline.run(cfg)

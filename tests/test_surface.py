@@ -231,7 +231,8 @@ def test_dataarray_coordinates(clean, da_surface):
 
 
 def test_io_round_trip_and_exports(da_surface, tmp_path):
-    io = pytest.importorskip("horizon.io")
+    from horizon import io
+
     ds = da_surface.to_dataset()
     p = io.write(ds, tmp_path / "h.nc")
     back = io.read(p).load()
@@ -244,7 +245,6 @@ def test_io_round_trip_and_exports(da_surface, tmp_path):
     assert len(rows) == int(np.isfinite(ds["twt"].values).sum())
     first = rows[0].split()
     assert len(first) == 5 and int(first[0]) == 100 and int(first[1]) == 300
-    pytest.importorskip("rasterio")
     tif = io.export_geotiff(ds, tmp_path / "h.tif")
     g = io.open_geotiff(tif)
     np.testing.assert_allclose(np.asarray(g.values, dtype=float).squeeze(),
@@ -269,7 +269,6 @@ def test_second_pass_fills_holes_around_dead_traces(clean):
 
 
 def test_recorder_receives_the_surface(clean, tmp_path):
-    pytest.importorskip("rerun")
     from horizon.log import Recorder
 
     seed, ev = _seed(clean)

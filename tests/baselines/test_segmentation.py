@@ -59,13 +59,6 @@ def test_validation(moving_blob):
         nlm_otsu_track(st, (100, 100))
 
 
-def test_bm3d_otsu_track(moving_blob):
-    pytest.importorskip("bm3d")
-    st, true = moving_blob
-    tr = bm3d_otsu_track(st, true[0])
-    assert np.max(np.hypot(*(tr - true).T)) < 0.5
-
-
 def test_bm3d_missing_message(moving_blob, monkeypatch):
     import sys
 

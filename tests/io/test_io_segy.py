@@ -160,7 +160,6 @@ def test_pickle_and_close(fx):
 
 
 def test_chunks_gives_dask(fx):
-    pytest.importorskip("dask")
     da = hio.open_segy(fx["cube"], chunks={"iline": 2})
     assert da.chunks is not None and da.chunks[0] == (2, 2, 1)
     np.testing.assert_array_equal(da.values, mf.cube_values())

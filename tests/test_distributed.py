@@ -8,14 +8,15 @@ import os
 import sys
 from pathlib import Path
 
+import cloudpickle
+import distributed
 import numpy as np
 import pytest
 
-import cloudpickle  # noqa: F401  (the dev extra installs both)
-import distributed  # noqa: F401
-
 from horizon import io, pipeline
 from horizon.distributed import trace_many
+
+pytestmark = pytest.mark.slow  # worker processes / kernels started per test: `-m "not slow"` skips them
 
 ROOT = Path(__file__).resolve().parents[1]
 

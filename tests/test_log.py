@@ -8,7 +8,6 @@ import sys
 
 import numpy as np
 import pytest
-
 import rerun as rr
 from rerun.chunk import RrdReader
 

@@ -7,10 +7,12 @@ from pathlib import Path
 
 import pytest
 
-nbformat = pytest.importorskip("nbformat")
-nbclient = pytest.importorskip("nbclient")
-pytest.importorskip("matplotlib")
-pytest.importorskip("ipykernel")
+pytestmark = pytest.mark.slow  # worker processes / kernels started per test: `-m "not slow"` skips them
+
+import ipykernel  # noqa: F401  (the notebooks extra, in dev, installs all four)
+import matplotlib  # noqa: F401
+import nbclient
+import nbformat
 
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
 PATHS = sorted(NOTEBOOKS.glob("*.ipynb"))

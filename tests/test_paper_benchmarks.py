@@ -16,7 +16,6 @@ from benchmarks import paper_common as pc
 from benchmarks import paper_table1, paper_table2
 
 
-
 def _rows(text):
     return [ln for ln in text.splitlines() if ln.startswith("| ") and "---" not in ln]
 

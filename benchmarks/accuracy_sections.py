@@ -7,7 +7,7 @@ error; Eqs. 21-23) and P1 (fraction of the true curve traced within 1 sample) fo
   ``TraceParams.seismic()``; ``TraceParams()`` for lane images),
 - horizon with the paper's exact objective (``TraceParams.paper()``),
 - a classical seeded correlation auto-tracker (OpendTect-style,
-  ``horizon.baselines.autotrack_section``, told the reflector's polarity), with its
+  ``benchmarks.baselines.autotrack_section``, told the reflector's polarity), with its
   default correlation threshold 0.6 and with a permissive 0.3,
 - a minimal-path baseline (scikit-image MCP with the paper's metric, eps=0.01, given
   both true end points).
@@ -23,13 +23,18 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 import time
+
+if __package__ in (None, ""):  # run as a script: make `benchmarks` importable
+    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import numpy as np
 
 import horizon
+from benchmarks.baselines import autotrack_section, minimal_path, path_to_curve
 from horizon import TraceParams
-from horizon.baselines import autotrack_section, minimal_path, path_to_curve
 from horizon.metrics import curve_metrics, summarize
 from horizon.synthetic import lane_image, seismic_section
 

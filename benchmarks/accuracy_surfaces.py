@@ -1,5 +1,5 @@
 """Accuracy and speed of horizon surfaces (``horizon.trace_surface``) against the
-classical seeded auto-tracker (``horizon.baselines.autotrack_volume``).
+classical seeded auto-tracker (``benchmarks.baselines.autotrack_volume``).
 
 Prints markdown tables. Not a test.
 
@@ -27,10 +27,13 @@ import sys
 import time
 from pathlib import Path
 
+if __package__ in (None, ""):  # run as a script: make `benchmarks` importable
+    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
 import numpy as np
 
 import horizon
-from horizon.baselines import autotrack_volume
+from benchmarks.baselines import autotrack_volume
 from horizon.synthetic import seismic_volume
 
 F3_DEFAULT = "/work/shared/data/f3_cube/f3.sgy"

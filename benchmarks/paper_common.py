@@ -138,19 +138,19 @@ def trk_horizon_paper(s):
 
 
 def trk_nlm_otsu(s):
-    from horizon.baselines import nlm_otsu_track
+    from benchmarks.baselines import nlm_otsu_track
 
     return nlm_otsu_track(s.stack, s.truth[0])
 
 
 def trk_bm3d_otsu(s):
-    from horizon.baselines import bm3d_otsu_track
+    from benchmarks.baselines import bm3d_otsu_track
 
     return bm3d_otsu_track(s.stack, s.truth[0])
 
 
 def _trk_fmm(s, eps):
-    from horizon.baselines import minimal_path_fmm, path_to_track
+    from benchmarks.baselines import minimal_path_fmm, path_to_track
 
     start, end = _track_ends(s)
     return path_to_track(minimal_path_fmm(s.stack, start, end, eps=eps), s.truth.shape[0])
@@ -165,7 +165,7 @@ def trk_fmm_1(s):
 
 
 def trk_snake(s):
-    from horizon.baselines import snake_track
+    from benchmarks.baselines import snake_track
 
     return snake_track(s.stack, s.truth[0], s.truth[-1], alpha=0.1, beta=1.0)
 
@@ -187,13 +187,13 @@ def crv_horizon_lines(s):
 
 
 def crv_nlm_otsu(s):
-    from horizon.baselines import nlm_otsu_curve
+    from benchmarks.baselines import nlm_otsu_curve
 
     return nlm_otsu_curve(s.image, s.seed, axis=0)
 
 
 def _crv_fmm(s, eps):
-    from horizon.baselines import minimal_path_fmm, path_to_curve
+    from benchmarks.baselines import minimal_path_fmm, path_to_curve
 
     start, end = _lane_ends(s)
     return path_to_curve(minimal_path_fmm(s.image, start, end, eps=eps), 0, s.image.shape[0])
@@ -208,7 +208,7 @@ def crv_fmm_1(s):
 
 
 def crv_snake(s):
-    from horizon.baselines import snake_curve, snake_to_curve
+    from benchmarks.baselines import snake_curve, snake_to_curve
 
     start, end = _lane_ends(s)
     snk = snake_curve(s.image, start, end, alpha=0.1, beta=1.0)

@@ -198,7 +198,7 @@ def main(argv=None) -> str:
     agg = pc.aggregate(res)
     wall = time.perf_counter() - t0
     meth = [(m.key, m.label, m.given_ends) for m in pc.CURVE_METHODS]
-    skipped = {"BM3D + Otsu's": "no BM3D curve baseline in horizon.baselines, and the "
+    skipped = {"BM3D + Otsu's": "no BM3D curve baseline in benchmarks.baselines, and the "
                "optional `bm3d` package is not installed",
                "FCED": "Faint Curved Edge Detection is not implemented"}
     table = pc.markdown_table(agg, pc.LIGHTINGS, cond_label, meth, skipped=skipped)

@@ -10,14 +10,18 @@ to about ±1 sample (4 ms). Usage::
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
 
+if __package__ in (None, ""):  # run as a script: make `benchmarks` importable
+    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
 import numpy as np
 
 import horizon
-from horizon.baselines import autotrack_section
+from benchmarks.baselines import autotrack_section
 
 DEFAULT = Path(__file__).resolve().parents[2] / "shared" / "data" / "f3_inline362"
 

@@ -64,7 +64,7 @@ _LAZY = {
     "FLAG_JUMP": "horizon.result",
     "FLAG_SUSPECT": "horizon.result",
 }
-_SUBMODULES = {"io", "synthetic", "metrics", "reference", "baselines", "distributed", "log"}
+_SUBMODULES = {"io", "synthetic", "metrics", "reference", "distributed", "log"}
 
 
 def __getattr__(name: str) -> Any:

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from horizon.baselines import autotrack as at
-from horizon.baselines import autotrack_section, autotrack_volume
+from benchmarks.baselines import autotrack as at
+from benchmarks.baselines import autotrack_section, autotrack_volume
 from horizon.errors import ParameterError, SeedError
 
 # ------------------------------------------------------------ plain-NumPy oracle

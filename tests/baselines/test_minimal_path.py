@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from horizon.baselines import (
+from benchmarks.baselines import (
     minimal_path,
     minimal_path_fmm,
     path_cost,

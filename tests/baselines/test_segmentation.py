@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from horizon.baselines import (
+from benchmarks.baselines import (
     bm3d_otsu_track,
     estimate_noise_sigma,
     nlm_otsu_curve,

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from horizon.baselines import snake_curve, snake_to_curve, snake_track
-from horizon.baselines.snake import _kass_matrix
+from benchmarks.baselines import snake_curve, snake_to_curve, snake_track
+from benchmarks.baselines.snake import _kass_matrix
 from horizon.errors import DataError, SeedError
 
 

@@ -25,9 +25,9 @@ from __future__ import annotations
 
 import numbers
 
-import numba
 import numpy as np
 
+from horizon._numba import jit
 from horizon.errors import DataError, ParameterError, SeedError
 
 __all__ = ["EVENTS", "autotrack_section", "autotrack_volume"]
@@ -46,7 +46,7 @@ _SNAP_RADIUS = 2
 # --------------------------------------------------------------------------- kernels
 
 
-@numba.njit(cache=True)
+@jit
 def _interp(trace, x):
     """Linear interpolation of ``trace`` at float position ``x``; NaN outside."""
     n = trace.shape[0]
@@ -59,7 +59,7 @@ def _interp(trace, x):
     return (1.0 - f) * trace[i] + f * trace[i + 1]
 
 
-@numba.njit(cache=True)
+@jit
 def _fill_window(trace, center, hw, out):
     """Fill ``out`` (2*hw+1,) with ``trace`` at ``center + k``; False if invalid.
 
@@ -82,7 +82,7 @@ def _fill_window(trace, center, hw, out):
     return True
 
 
-@numba.njit(cache=True)
+@jit
 def _ncc(a, b):
     """Zero-mean normalised cross-correlation of two equal-length vectors.
 
@@ -111,7 +111,7 @@ def _ncc(a, b):
     return sab / den
 
 
-@numba.njit(cache=True)
+@jit
 def _ncc_at(trace_a, pa, trace_b, pb, hw):
     """NCC between the windows of two traces at float positions (NaN if invalid)."""
     wa = np.empty(2 * hw + 1)
@@ -123,7 +123,7 @@ def _ncc_at(trace_a, pa, trace_b, pb, hw):
     return _ncc(wa, wb)
 
 
-@numba.njit(cache=True)
+@jit
 def _parabolic_offset(ym, y0, yp):
     """Vertex offset in [-0.5, 0.5] of the parabola through (-1, ym), (0, y0), (1, yp)."""
     den = ym - 2.0 * y0 + yp
@@ -137,7 +137,7 @@ def _parabolic_offset(ym, y0, yp):
     return off
 
 
-@numba.njit(cache=True)
+@jit
 def _snap(trace, x, radius, event):
     """Nearest event of the given type to float position ``x`` within ``radius``.
 
@@ -184,7 +184,7 @@ def _snap(trace, x, radius, event):
     return best
 
 
-@numba.njit(cache=True)
+@jit
 def _track_step(trace_a, pa, trace_b, search, hw, event, snap_radius, max_step, wa, wb):
     """Predict the pick on ``trace_b`` from the pick ``pa`` on ``trace_a``.
 
@@ -231,7 +231,7 @@ def _track_step(trace_a, pa, trace_b, search, hw, event, snap_radius, max_step, 
     return pick, best_c
 
 
-@numba.njit(cache=True)
+@jit
 def _autotrack_section_kernel(section, t0, p0, search, hw, threshold, event, snap_radius,
                               max_step, picks, corr):
     """March from the (already snapped) seed ``(t0, p0)`` in both directions.
@@ -264,7 +264,7 @@ def _autotrack_section_kernel(section, t0, p0, search, hw, threshold, event, sna
 # ---- binary heap on parallel arrays: max-corr first, FIFO among ties (deterministic)
 
 
-@numba.njit(cache=True)
+@jit
 def _heap_less(hc, hs, a, b):
     """Entry ``a`` has priority over ``b``: larger corr, then smaller sequence."""
     if hc[a] > hc[b]:
@@ -274,7 +274,7 @@ def _heap_less(hc, hs, a, b):
     return hs[a] < hs[b]
 
 
-@numba.njit(cache=True)
+@jit
 def _heap_swap(hc, hs, hn, hp, a, b):
     hc[a], hc[b] = hc[b], hc[a]
     hs[a], hs[b] = hs[b], hs[a]
@@ -282,7 +282,7 @@ def _heap_swap(hc, hs, hn, hp, a, b):
     hp[a], hp[b] = hp[b], hp[a]
 
 
-@numba.njit(cache=True)
+@jit
 def _heap_push(hc, hs, hn, hp, size, c, s, node, pick):
     i = size
     hc[i] = c
@@ -299,7 +299,7 @@ def _heap_push(hc, hs, hn, hp, size, c, s, node, pick):
     return size + 1
 
 
-@numba.njit(cache=True)
+@jit
 def _heap_pop(hc, hs, hn, hp, size):
     """Remove the top entry (caller reads index 0 first); returns the new size."""
     size -= 1
@@ -321,7 +321,7 @@ def _heap_pop(hc, hs, hn, hp, size):
     return size
 
 
-@numba.njit(cache=True)
+@jit
 def _autotrack_volume_kernel(volume, i0, j0, p0, search, hw, threshold, event, snap_radius,
                              surface, corr):
     """Best-first seeded flood fill over 4-neighbours.

@@ -48,7 +48,7 @@ def test_ibm_conversion_matches_reference():
 
 
 def test_ibm_matches_segyio_writer(tmp_path):
-    segyio = pytest.importorskip("segyio")
+    import segyio
     vals = (np.random.default_rng(2).standard_normal((6, 20)) * 1e3).astype(np.float32)
     spec = segyio.spec()
     spec.format, spec.samples, spec.tracecount, spec.sorting = 1, np.arange(20), 6, None

@@ -8,10 +8,10 @@ coordinate scalar; offsets and CDP numbers only when the geometry asks for them)
 chunked pass through an :class:`numpy.memmap` whose structured dtype holds only those
 words. It builds the regular grid and a ``(iline, xline) -> trace index`` map from the
 header values, and returns a DataArray whose data is a lazy :class:`SegyBackendArray`:
-selecting one inline reads only that inline's traces, straight from a memmap of the
-samples, converted by vectorised NumPy (IBM float included). Missing traces (irregular
-surveys) read as NaN. The array pickles as its path and layout (not a mapping), and
-``DataArray.close()`` drops the mapping.
+selecting one inline reads only that inline's traces (``pread``, one read per run of
+consecutive traces), converted by vectorised NumPy (IBM float included). Missing traces
+(irregular surveys) read as NaN. Nothing stays open or mapped between reads, so the
+array pickles as its path and layout and its resident memory is what it returns.
 
 Names follow segysak: dims ``iline``, ``xline`` (``cdp`` for 2-D lines) and ``twt``
 (ms) or ``depth`` (m or ft); coords ``cdp_x`` and ``cdp_y``; variable ``data``.
@@ -487,7 +487,7 @@ def _sample_dtype(layout: SegyLayout) -> np.dtype:
 
 
 def _decode(raw: np.ndarray, fmt: int, endian: str, out: np.dtype) -> np.ndarray:
-    """Stored samples (as read from the memmap) to ``out`` values."""
+    """Stored samples (as read from the file) to ``out`` values."""
     if fmt == 1:
         return ibm_to_float32(raw.astype(np.uint32)).astype(out, copy=False)
     if fmt in (7, 15):
@@ -659,7 +659,7 @@ def _scalar_factor(s: np.ndarray) -> np.ndarray:
     return np.where(s < 0, 1.0 / np.where(s < 0, -s, 1.0), np.where(s > 0, s, 1.0))
 
 
-def _detect_line_bytes(path, layout: SegyLayout, words: dict[int, np.ndarray]):
+def _detect_line_bytes(path, words: dict[int, np.ndarray]):
     """The candidate (iline, xline) bytes that give a filled regular grid, or None.
 
     Raises when two candidates give different filled grids (ambiguous).
@@ -769,7 +769,7 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, o
                        head_n) if detect else {}
     how = "given"
     if detect:
-        found = _detect_line_bytes(path, lay, head)
+        found = _detect_line_bytes(path, head)
         how = "default"
         if found is not None:
             il_b, xl_b = found

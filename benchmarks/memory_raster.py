@@ -41,13 +41,13 @@ def road_centre(size):
 
 def make(path, size):
     import rasterio
-    from rasterio.transform import from_origin
+    from affine import Affine
     from rasterio.windows import Window
 
     col, (r0, r1) = road_centre(size)
     block = 512
     prof = {"driver": "GTiff", "width": size, "height": size, "count": 3, "dtype": "uint8",
-            "crs": "EPSG:32633", "transform": from_origin(400000.0, 6000000.0, 0.5, 0.5),
+            "crs": "EPSG:32633", "transform": Affine(0.5, 0.0, 400000.0, 0.0, -0.5, 6000000.0),
             "tiled": True, "blockxsize": block, "blockysize": block, "compress": "deflate",
             "nodata": 0, "BIGTIFF": "IF_SAFER"}
     rng = np.random.default_rng(0)

@@ -21,7 +21,7 @@ def write_tif(path, data, *, crs="EPSG:32618", origin=(500000.0, 4000000.0), res
               nodata=None, dtype="float32"):
     """Write (bands, h, w) or (h, w) ``data`` as a GeoTIFF (north-up, ``res`` m)."""
     import rasterio
-    from rasterio.transform import from_origin
+    from affine import Affine
 
     arr = np.asarray(data)
     if arr.ndim == 2:
@@ -30,7 +30,7 @@ def write_tif(path, data, *, crs="EPSG:32618", origin=(500000.0, 4000000.0), res
           "count": arr.shape[0], "dtype": dtype}
     if crs is not None:
         kw["crs"] = crs
-        kw["transform"] = from_origin(origin[0], origin[1], res, res)
+        kw["transform"] = Affine(res, 0.0, origin[0], 0.0, -res, origin[1])
     if nodata is not None:
         kw["nodata"] = nodata
     import warnings

@@ -1,0 +1,638 @@
+"""Issue 11 ("Generalise") harness: one-seed tracing on three independent sources, side by side.
+
+Sources:
+
+- ``synthetic`` — ``horizon.synthetic.seismic_section`` / ``seismic_volume`` (the source the
+  tracer was tuned on; its own noise definition: white, sigma relative to max |clean|);
+- ``realtexture`` — the real F3 inline 362 with known applied folds and faults
+  (:mod:`benchmarks.datasets.realtexture`; band-limited noise, sigma relative to the 99th
+  percentile of |clean|);
+- ``gen2`` — a second generator written from scratch (:mod:`benchmarks.datasets.gen2`).
+
+For every source and case the tracer runs from one seed placed on a true horizon away
+from faults, with its defaults, through the public API on an ``xarray.DataArray`` with
+dims (xline, twt) / (iline, xline, twt); the NCC auto-tracker baseline runs on the same
+data in the same process. Metrics: P1 (share of the true horizon's traces picked within
+1 sample; untraced counts as wrong), mean absolute error (traced points), coverage;
+for faulted cases, per crossing of the traced horizon with a fault (|throw| >= 2): is the
+jump flagged, is the throw across the zone right within 1 sample (from the picks), and
+a reported throw when the result exposes one; a calibration table (confidence buckets
+and flagged / unflagged -> share within 1 sample); time per point; and the real F3
+inline 362 (share of traces within +-4 ms of the base - 8 ms reference).
+
+Usage::
+
+    python benchmarks/generalise.py --quick            # ~3 min on one core
+    python benchmarks/generalise.py --full --json out.json
+    python benchmarks/generalise.py --quick --sources realtexture,gen2 --cases sec02,fault
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+if __package__ in (None, ""):
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import itertools
+
+import horizon
+from benchmarks.datasets import gen2, realtexture
+from benchmarks.datasets.common import Case, FaultJump
+
+try:  # the baselines may move out of the package (benchmarks/baselines/)
+    from horizon.baselines.autotrack import autotrack_section, autotrack_volume
+except ImportError:  # pragma: no cover - depends on the tree
+    from benchmarks.baselines.autotrack import autotrack_section, autotrack_volume
+
+SOURCES = ("synthetic", "realtexture", "gen2")
+CASES = {
+    "sec02": ("sections, σ = 0.2", "≥ 0.97"),
+    "sec05": ("sections, σ = 0.5", "≥ 0.75"),
+    "fault": ("faulted sections, throws ≤ 40", "≥ 0.95"),
+    "vol": ("volumes, no fault", "≥ 0.95"),
+    "volf": ("volumes, faulted", "≥ 0.90"),
+}
+MIN_THROW = 2.0  # crossings with a smaller throw are not scored as jumps
+
+
+# --------------------------------------------------------------------------- synthetic
+
+
+def _fit(fn, *shape, **kw):
+    """Call a horizon.synthetic builder with as many reflectors as fit (6 down to 2)."""
+    for nr in (6, 5, 4, 3, 2):
+        try:
+            return fn(*shape, n_reflectors=nr, **kw)
+        except horizon.errors.ParameterError:
+            continue
+    return fn(*shape, n_reflectors=2, amplitude_fold=2.0, **kw)
+
+
+def _synthetic_cases(case: str, n: int, rng, shape3d):
+    from horizon.synthetic import seismic_section, seismic_volume
+
+    for _ in range(n):
+        seed = int(rng.integers(1 << 30))
+        if case in ("sec02", "sec05", "fault"):
+            noise = 0.5 if case == "sec05" else 0.2
+            throw = float(rng.uniform(5, 40) * rng.choice([-1, 1])) if case == "fault" else 0.0
+            ft = int(rng.integers(90, 150)) if throw else None
+            shp = str(rng.choice(["dipping", "folded", "sinusoidal"]))
+            s = _fit(seismic_section, 240, 301, shape=shp, fault_throw=throw,
+                     fault_trace=ft, noise=noise, seed=seed)
+            hz = s.horizons.copy()
+            hz[(hz < 3) | (hz > s.n_samples - 4)] = np.nan
+            zone = np.zeros(hz.shape, bool)
+            jumps = []
+            faults = []
+            if throw:
+                zone[:, ft - 1:ft + 1] = True
+                faults.append({"kind": "normal" if throw > 0 else "reverse",
+                               "throw": abs(throw), "u0": ft - 0.5, "vertical": True})
+                for k in range(hz.shape[0]):
+                    jumps.append(FaultJump(0, k, 0, np.array([[ft - 1]]), np.array([[ft]]),
+                                           np.array([throw])))
+            yield Case(data=s.data.astype(np.float32), clean=s.clean.astype(np.float32),
+                       horizons=hz, polarity=s.polarity, faults=faults, jumps=jumps,
+                       fault_zone=zone, dt_ms=s.dt_ms, twt0_ms=0.0, xline0=1000,
+                       peak_amplitude=s.peak_amplitude, noise=noise, source="synthetic",
+                       info={"seed": seed, "shape": s.shape})
+        else:
+            throw = float(rng.uniform(5, 40) * rng.choice([-1, 1])) if case == "volf" else 0.0
+            n_il, n_xl, n_s = shape3d
+            fi = int(rng.integers(int(0.55 * n_il), int(0.8 * n_il))) if throw else None
+            shp = str(rng.choice(["dipping", "folded", "sinusoidal"]))
+            v = _fit(seismic_volume, n_il, n_xl, n_s, shape=shp, fault_throw=throw,
+                     fault_iline=fi, noise=0.2, seed=seed)
+            hz = v.horizons.copy()
+            hz[(hz < 3) | (hz > n_s - 4)] = np.nan
+            zone = np.zeros(hz.shape, bool)
+            jumps, faults = [], []
+            if throw:
+                zone[:, fi - 1:fi + 1, :] = True
+                faults.append({"kind": "normal" if throw > 0 else "reverse",
+                               "throw": abs(throw), "u0": fi - 0.5, "vertical": True})
+                js = np.arange(n_xl)
+                for k in range(hz.shape[0]):
+                    jumps.append(FaultJump(0, k, 0, np.stack([np.full(n_xl, fi - 1), js], 1),
+                                           np.stack([np.full(n_xl, fi), js], 1),
+                                           np.full(n_xl, throw)))
+            data = v.data.astype(np.float32)
+            yield Case(data=data, clean=data, horizons=hz, polarity=v.polarity,
+                       faults=faults, jumps=jumps, fault_zone=zone, dt_ms=v.dt_ms,
+                       twt0_ms=0.0, xline0=300, iline0=100, peak_amplitude=v.peak_amplitude,
+                       noise=0.2, source="synthetic", info={"seed": seed, "shape": v.shape})
+
+
+def _cases(source: str, case: str, n: int, seed: int, args):
+    rng = np.random.default_rng([seed, SOURCES.index(source), list(CASES).index(case)])
+    s3 = tuple(args.volume_shape)
+    if source == "synthetic":
+        yield from _synthetic_cases(case, n, rng, s3)
+        return
+    mod = realtexture if source == "realtexture" else gen2
+    kw = {"path": args.f3} if source == "realtexture" else {}
+    sub = int(rng.integers(1 << 30))
+    if case in ("sec02", "sec05", "fault"):
+        name = {"sec02": "noise0.2", "sec05": "noise0.5", "fault": "faulted"}[case]
+        yield from mod.sections(name, n, seed=sub, **kw)
+    else:
+        yield from mod.volumes("faulted" if case == "volf" else "plain", n, seed=sub,
+                               shape=s3, **kw)
+
+
+# --------------------------------------------------------------------------- seeding
+
+
+def _choose(case: Case, rng, all_horizons: bool):
+    """Horizons to trace and, for each, a seed trace on the truth away from faults."""
+    nh = case.horizons.shape[0]
+    fin = np.array([np.isfinite(case.horizons[k]).mean() for k in range(nh)])
+    if all_horizons:
+        order = list(range(nh))
+    elif case.source == "realtexture":
+        order = [0]  # the base - 8 ms peak: the best-referenced horizon
+    elif case.source == "synthetic":
+        order = [int(rng.integers(1, max(nh - 1, 2)))]
+    else:
+        good = np.flatnonzero(fin >= 0.8)
+        order = [int(rng.choice(good))] if good.size else [int(np.argmax(fin))]
+    out = []
+    for k in order:
+        h = case.horizons[k]
+        ok = np.isfinite(h)
+        if ok.mean() < 0.5:
+            continue
+        dist = case.distance_to_fault(k)
+        ok &= dist >= 15
+        shape = h.shape
+        grids = np.meshgrid(*[np.arange(s) for s in shape], indexing="ij")
+        for g, s in zip(grids, shape):
+            ok &= (g >= 0.15 * s) & (g <= 0.85 * s)
+        idx = np.argwhere(ok)
+        if idx.size == 0:
+            continue
+        pick = tuple(int(v) for v in idx[rng.integers(idx.shape[0])])
+        out.append((k, pick))
+    return out
+
+
+# --------------------------------------------------------------------------- tracing
+
+
+def _reported_throws(ds):
+    """(positions, throws) the result reports, or None when it reports none."""
+    names = [v for v in ds.data_vars if "throw" in v.lower()]
+    if not names:
+        return None
+    v = ds[names[0]]
+    vals = np.asarray(v.values, float)
+    return names[0], v.dims, vals
+
+
+def _run_horizon(case: Case, k: int, seed_idx, polarity: int):
+    da = case.to_dataarray()
+    truth = case.horizons[k]
+    t_seed = float(truth[seed_idx])
+    twt = case.twt0_ms + case.dt_ms * t_seed
+    if case.ndim == 2:
+        (j,) = seed_idx
+        t0 = time.perf_counter()
+        cur = horizon.trace_curve(da, {"xline": int(case.xline0 + j), "twt": twt})
+        el = time.perf_counter() - t0
+        ds = cur.to_dataset()
+        pick = np.full(truth.shape, np.nan)
+        ai = ds["along_index"].values.astype(int)
+        pick[ai] = ds["across_index"].values
+        flags = np.zeros(truth.shape, np.uint8)
+        flags[ai] = ds["flags"].values
+        conf = np.full(truth.shape, np.nan)
+        cname = "confidence" if "confidence" in ds else "similarity"
+        conf[ai] = ds[cname].values
+        ev = "peak" if polarity > 0 else "trough"
+        t1 = time.perf_counter()
+        base = autotrack_section(case.data.astype(float), (j, t_seed), event=ev)
+        el_b = time.perf_counter() - t1
+    else:
+        i, j = seed_idx
+        t0 = time.perf_counter()
+        surf = horizon.trace_surface(da, {"iline": int(case.iline0 + i),
+                                          "xline": int(case.xline0 + j), "twt": twt},
+                                     workers=1)
+        el = time.perf_counter() - t0
+        ds = surf.to_dataset()
+        pick = ds["sample_index"].values
+        flags = ds["flags"].values
+        conf = ds["confidence"].values if "confidence" in ds else ds["similarity"].values
+        cname = "confidence" if "confidence" in ds else "similarity"
+        ev = "peak" if polarity > 0 else "trough"
+        t1 = time.perf_counter()
+        base, _ = autotrack_volume(np.ascontiguousarray(case.data), (i, j, t_seed), event=ev)
+        el_b = time.perf_counter() - t1
+    if "event" not in ds.attrs:  # curves keep the event inside their params
+        try:
+            ds.attrs["event"] = json.loads(ds.attrs.get("params", "{}")).get("event")
+        except (TypeError, ValueError):
+            pass
+    return {"pick": pick, "flags": flags, "conf": conf, "conf_name": cname, "seconds": el,
+            "base": base, "seconds_base": el_b, "ds": ds}
+
+
+def _score(truth, pick):
+    valid = np.isfinite(truth)
+    err = np.abs(pick - truth)
+    right = valid & (err <= 1.0)
+    traced = valid & np.isfinite(pick)
+    return {
+        "n": int(valid.sum()),
+        "right": int(right.sum()),
+        "traced": int(traced.sum()),
+        "abs_err_sum": float(np.nansum(np.where(traced, err, 0.0))),
+    }
+
+
+def _score_jumps(case: Case, k: int, pick, flags, ds):
+    rows = {"n": 0, "flagged": 0, "throw_ok": 0, "reported": None}
+    truth = case.horizons[k]
+    rep = _reported_throws(ds) if ds is not None else None
+    rep_n = rep_ok = 0
+    for jp in case.jumps:
+        if jp.horizon != k:
+            continue
+        for fw, hw, thr in zip(jp.footwall, jp.hanging, jp.throw):
+            if abs(thr) < MIN_THROW:
+                continue
+            fw, hw = tuple(int(v) for v in fw), tuple(int(v) for v in hw)
+            if not (np.isfinite(truth[fw]) and np.isfinite(truth[hw])):
+                continue
+            rows["n"] += 1
+            lo, hi = sorted((fw[jp.axis], hw[jp.axis]))
+            sl = [slice(None)] * truth.ndim
+            sl[jp.axis] = slice(max(lo - 1, 0), hi + 2)
+            for d in range(truth.ndim):
+                if d != jp.axis:
+                    sl[d] = fw[d]
+            if np.any(flags[tuple(sl)] != 0):
+                rows["flagged"] += 1
+            implied = pick[hw] - pick[fw]
+            if np.isfinite(implied) and abs(implied - (truth[hw] - truth[fw])) <= 1.0:
+                rows["throw_ok"] += 1
+            if rep is not None and case.ndim == 2:
+                _name, dims, vals = rep
+                if dims == ("point",):
+                    ai = ds["along_index"].values.astype(int)
+                    m = (ai >= lo - 1) & (ai <= hi + 1) & np.isfinite(vals) & (vals != 0)
+                    rep_n += 1
+                    if m.any() and np.min(np.abs(np.abs(vals[m]) - abs(thr))) <= 1.0:
+                        rep_ok += 1
+            elif rep is not None and rep[1] == tuple(ds[rep[0]].dims) and \
+                    rep[2].shape == truth.shape:
+                v = rep[2][tuple(sl)]
+                v = v[np.isfinite(v) & (v != 0)]
+                rep_n += 1
+                if v.size and np.min(np.abs(np.abs(v) - abs(thr))) <= 1.0:
+                    rep_ok += 1
+    if rep is not None and rep_n:
+        rows["reported"] = [rep_ok, rep_n]
+    return rows
+
+
+# --------------------------------------------------------------------------- F3 line
+
+
+def f3_line(path, seed_xline=775):
+    """Trace the real F3 inline 362 base - 8 ms from one seed; share within +-4 ms."""
+    import xarray as xr
+
+    sec, base8, xline, dt = realtexture.load_f3_inline(path)
+    da = xr.DataArray(sec.astype(np.float32), dims=("xline", "twt"),
+                      coords={"xline": xline, "twt": dt * np.arange(sec.shape[1])})
+    ref = base8 * dt
+    j = int(np.flatnonzero(xline == seed_xline)[0])
+    t0 = time.perf_counter()
+    c = horizon.trace_curve(da, {"xline": seed_xline, "twt": float(ref[j])})
+    el = time.perf_counter() - t0
+    ds = c.to_dataset()
+    est = np.full(xline.size, np.nan)
+    est[ds["along_index"].values.astype(int)] = ds["twt"].values
+    flags = np.zeros(xline.size, np.uint8)
+    flags[ds["along_index"].values.astype(int)] = ds["flags"].values
+    t1 = time.perf_counter()
+    b = autotrack_section(sec, (j, float(base8[j])), event="peak") * dt
+    el_b = time.perf_counter() - t1
+    ok = np.abs(est - ref) <= 4.0
+    return {
+        "horizon": float(np.mean(ok)),
+        "autotrack": float(np.mean(np.abs(b - ref) <= 4.0)),
+        "wrong_unflagged": int(np.sum(~ok & np.isfinite(est) & (flags == 0))),
+        "wrong": int(np.sum(~ok)),
+        "seconds": el, "seconds_base": el_b, "n": int(xline.size),
+    }
+
+
+# --------------------------------------------------------------------------- main
+
+
+def _fmt(x, nd=3):
+    return "n/a" if x is None or (isinstance(x, float) and not np.isfinite(x)) else \
+        f"{x:.{nd}f}"
+
+
+def _warm_up():
+    """Compile / load every kernel once so that the timings exclude JIT compilation."""
+    from horizon.synthetic import seismic_section, seismic_volume
+
+    s = seismic_section(60, 120, noise=0.1, n_reflectors=2, seed=1)
+    horizon.trace_curve(s.to_dataarray(), {"xline": 1030,
+                                           "twt": float(4.0 * s.horizons[1, 30])})
+    autotrack_section(s.data, (30, float(s.horizons[1, 30])))
+    v = seismic_volume(12, 12, 100, noise=0.1, n_reflectors=2, seed=1)
+    horizon.trace_surface(v.to_dataarray(), (6, 6, float(v.horizons[0, 6, 6])), workers=1)
+    autotrack_volume(v.data, (6, 6, float(v.horizons[0, 6, 6])))
+
+
+def run(args) -> dict:
+    rng = np.random.default_rng(args.seed)
+    n_sec, n_vol = (6, 2) if args.quick else (args.n_sections, args.n_volumes)
+    _warm_up()
+    results: dict = {"seed": args.seed, "mode": "quick" if args.quick else "full",
+                     "n_sections": n_sec, "n_volumes": n_vol, "cases": {}}
+    calib: dict = {s: [] for s in args.sources}
+    for case in args.cases:
+        for src in args.sources:
+            n = n_vol if case.startswith("vol") else n_sec
+            acc = {"h": {"n": 0, "right": 0, "traced": 0, "abs_err_sum": 0.0},
+                   "b": {"n": 0, "right": 0, "traced": 0, "abs_err_sum": 0.0},
+                   "jumps_h": {"n": 0, "flagged": 0, "throw_ok": 0, "reported": None},
+                   "jumps_b": {"n": 0, "throw_ok": 0},
+                   "seconds": 0.0, "seconds_base": 0.0, "points": 0, "points_base": 0,
+                   "runs": 0, "errors": [], "per_run": []}
+            t_gen = 0.0
+            tg = time.perf_counter()
+            for cs in _cases(src, case, n, args.seed, args):
+                t_gen += time.perf_counter() - tg
+                for k, sidx in _choose(cs, rng, args.all_horizons):
+                    try:
+                        r = _run_horizon(cs, k, sidx, int(cs.polarity[k]))
+                    except horizon.errors.HorizonError as e:
+                        acc["errors"].append(f"{type(e).__name__}: {e}")
+                        acc["h"]["n"] += int(np.isfinite(cs.horizons[k]).sum())
+                        continue
+                    truth = cs.horizons[k]
+                    sh, sb = _score(truth, r["pick"]), _score(truth, r["base"])
+                    for key in sh:
+                        acc["h"][key] += sh[key]
+                        acc["b"][key] += sb[key]
+                    err = r["pick"] - truth
+                    acc["per_run"].append({
+                        "horizon": k, "seed_index": list(sidx),
+                        "polarity": int(cs.polarity[k]),
+                        "event": r["ds"].attrs.get("event"),
+                        "p1": round(sh["right"] / max(sh["n"], 1), 4),
+                        "p1_base": round(sb["right"] / max(sb["n"], 1), 4),
+                        "median_err": float(np.nanmedian(err)) if np.isfinite(err).any()
+                        else None,
+                        "info": {kk: v for kk, v in cs.info.items()
+                                 if isinstance(v, (int, float, str))}})
+                    acc["seconds"] += r["seconds"]
+                    acc["seconds_base"] += r["seconds_base"]
+                    acc["points"] += int(np.isfinite(r["pick"]).sum())
+                    acc["points_base"] += int(np.isfinite(r["base"]).sum())
+                    acc["runs"] += 1
+                    if case in ("fault", "volf"):
+                        jh = _score_jumps(cs, k, r["pick"], r["flags"], r["ds"])
+                        jb = _score_jumps(cs, k, r["base"], np.zeros(truth.shape, np.uint8),
+                                          None)
+                        for key in ("n", "flagged", "throw_ok"):
+                            acc["jumps_h"][key] += jh[key]
+                        acc["jumps_b"]["n"] += jb["n"]
+                        acc["jumps_b"]["throw_ok"] += jb["throw_ok"]
+                        if jh["reported"] is not None:
+                            prev = acc["jumps_h"]["reported"] or [0, 0]
+                            acc["jumps_h"]["reported"] = [prev[0] + jh["reported"][0],
+                                                          prev[1] + jh["reported"][1]]
+                    m = np.isfinite(truth) & np.isfinite(r["pick"])
+                    calib[src].append(np.stack([
+                        np.nan_to_num(r["conf"][m], nan=-1.0), (r["flags"][m] != 0),
+                        np.abs(r["pick"][m] - truth[m]) <= 1.0]).T)
+                tg = time.perf_counter()
+            acc["seconds_generate"] = t_gen
+            results["cases"].setdefault(case, {})[src] = acc
+            h, b = acc["h"], acc["b"]
+            print(f"  {case:6s} {src:12s} runs {acc['runs']}  P1 {h['right'] / max(h['n'], 1):.3f}"
+                  f" (autotrack {b['right'] / max(b['n'], 1):.3f})  gen {t_gen:.1f}s "
+                  f"trace {acc['seconds']:.1f}s", file=sys.stderr, flush=True)
+    results["calibration"] = _calibration(calib)
+    if not args.no_f3:
+        try:
+            results["f3_inline362"] = f3_line(args.f3)
+        except FileNotFoundError as e:
+            results["f3_inline362"] = {"error": str(e)}
+    return results
+
+
+def _calibration(calib):
+    out = {}
+    for src, parts in calib.items():
+        if not parts:
+            continue
+        a = np.concatenate(parts)
+        conf, flag, right = a[:, 0], a[:, 1].astype(bool), a[:, 2].astype(bool)
+        edges = np.unique(np.quantile(conf, np.linspace(0, 1, 11)))
+        rows = []
+        for lo, hi in itertools.pairwise(edges):
+            m = (conf >= lo) & ((conf < hi) | (hi == edges[-1]))
+            if m.any():
+                rows.append([float(lo), float(hi), int(m.sum()), float(right[m].mean())])
+        out[src] = {
+            "deciles": rows,
+            "unflagged": [int((~flag).sum()), float(right[~flag].mean()) if (~flag).any()
+                          else None],
+            "flagged": [int(flag.sum()), float(right[flag].mean()) if flag.any() else None],
+            "all": [int(right.size), float(right.mean())],
+        }
+    return out
+
+
+def report(res: dict, sources) -> str:
+    L = []
+    L.append(f"Mode {res['mode']}, seed {res['seed']}: {res['n_sections']} sections and "
+             f"{res['n_volumes']} volumes per case and source; one seed per realisation.\n")
+    L.append("### P1 (share of the true horizon within 1 sample; untraced = wrong) — "
+             "horizon / NCC auto-tracker\n")
+    L.append("| case | target | " + " | ".join(sources) + " |")
+    L.append("|---|---|" + "---|" * len(sources))
+    for case, per in res["cases"].items():
+        cells = []
+        for s in sources:
+            a = per.get(s)
+            if a is None:
+                cells.append("–")
+                continue
+            h, b = a["h"], a["b"]
+            cells.append(f"{h['right'] / max(h['n'], 1):.3f} / {b['right'] / max(b['n'], 1):.3f}")
+        L.append(f"| {CASES[case][0]} | {CASES[case][1]} | " + " | ".join(cells) + " |")
+    L.append("\nRuns whose followed event (`event` of the result) has the wrong polarity "
+             "(the seed's noisy sample decides `event=\"auto\"`):\n")
+    L.append("| case | " + " | ".join(sources) + " |")
+    L.append("|---|" + "---|" * len(sources))
+    for case, per in res["cases"].items():
+        cells = []
+        for s in sources:
+            a = per.get(s)
+            if a is None:
+                cells.append("–")
+                continue
+            runs = a["per_run"]
+            bad = sum(1 for x in runs if x["event"] in ("peak", "trough") and
+                      (x["event"] == "peak") != (x["polarity"] > 0))
+            cells.append(f"{bad}/{len(runs)}")
+        L.append(f"| {CASES[case][0]} | " + " | ".join(cells) + " |")
+    L.append("\n### Mean abs error (samples, traced points) and coverage — horizon / "
+             "auto-tracker\n")
+    L.append("| case | " + " | ".join(f"{s} MAE | {s} coverage" for s in sources) + " |")
+    L.append("|---|" + "---|---|" * len(sources))
+    for case, per in res["cases"].items():
+        cells = []
+        for s in sources:
+            a = per.get(s)
+            if a is None:
+                cells += ["–", "–"]
+                continue
+            h, b = a["h"], a["b"]
+            mae = lambda d: d["abs_err_sum"] / d["traced"] if d["traced"] else float("nan")
+            cells.append(f"{_fmt(mae(h), 2)} / {_fmt(mae(b), 2)}")
+            cells.append(f"{h['traced'] / max(h['n'], 1):.3f} / {b['traced'] / max(b['n'], 1):.3f}")
+        L.append(f"| {CASES[case][0]} | " + " | ".join(cells) + " |")
+    fc = [c for c in ("fault", "volf") if c in res["cases"]]
+    if fc:
+        L.append("\n### Fault crossings of the traced horizon (|throw| ≥ 2 samples) — target:"
+                 " every jump flagged, throw within 1 sample\n")
+        L.append("| case | source | crossings | flagged | throw within 1 (picks) | "
+                 "reported throw within 1 | auto-tracker throw within 1 |")
+        L.append("|---|---|---|---|---|---|---|")
+        for case in fc:
+            for s in sources:
+                a = res["cases"][case].get(s)
+                if a is None:
+                    continue
+                j, jb = a["jumps_h"], a["jumps_b"]
+                n = max(j["n"], 1)
+                rep = j["reported"]
+                rep_s = "n/a (no throw exposed)" if rep is None else \
+                    f"{rep[0] / max(rep[1], 1):.3f} ({rep[0]}/{rep[1]})"
+                L.append(f"| {CASES[case][0]} | {s} | {j['n']} | {j['flagged'] / n:.3f} | "
+                         f"{j['throw_ok'] / n:.3f} | {rep_s} | "
+                         f"{jb['throw_ok'] / max(jb['n'], 1):.3f} |")
+    cal = res.get("calibration", {})
+    if cal:
+        L.append("\n### Calibration (all cases pooled): bucket → share within 1 sample "
+                 "(points) — target: unflagged ≥ 0.98\n")
+        L.append("| bucket | " + " | ".join(sources) + " |")
+        L.append("|---|" + "---|" * len(sources))
+        for key in ("unflagged", "flagged", "all"):
+            cells = []
+            for s in sources:
+                c = cal.get(s)
+                if c is None:
+                    cells.append("–")
+                    continue
+                n, v = c[key]
+                cells.append(f"{_fmt(v)} ({n})")
+            L.append(f"| {key} | " + " | ".join(cells) + " |")
+        for d in range(10):
+            cells = []
+            for s in sources:
+                c = cal.get(s)
+                if c is None or d >= len(c["deciles"]):
+                    cells.append("–")
+                    continue
+                lo, hi, n, v = c["deciles"][d]
+                cells.append(f"{v:.3f} [{lo:.2f}, {hi:.2f}] ({n})")
+            L.append(f"| confidence decile {d + 1} | " + " | ".join(cells) + " |")
+        L.append("\n(confidence: the result's per-point `confidence` where it has one "
+                 "(surfaces), else `similarity` (curves).)")
+    L.append("\n### Time per traced point (µs) — horizon / auto-tracker (ratio)\n")
+    L.append("| case | " + " | ".join(sources) + " |")
+    L.append("|---|" + "---|" * len(sources))
+    for case, per in res["cases"].items():
+        cells = []
+        for s in sources:
+            a = per.get(s)
+            if a is None or not a["points"]:
+                cells.append("–")
+                continue
+            th = 1e6 * a["seconds"] / a["points"]
+            tb = 1e6 * a["seconds_base"] / max(a["points_base"], 1)
+            cells.append(f"{th:.1f} / {tb:.1f} ({th / max(tb, 1e-9):.1f}×)")
+        L.append(f"| {CASES[case][0]} | " + " | ".join(cells) + " |")
+    f3 = res.get("f3_inline362")
+    if f3:
+        L.append("\n### Real F3 inline 362, base − 8 ms, one seed (xline 775) — target ≥ "
+                 "0.995 within ±4 ms\n")
+        if "error" in f3:
+            L.append(f"not run: {f3['error']}")
+        else:
+            L.append("| method | within ±4 ms | wrong | wrong and unflagged | time (s) |")
+            L.append("|---|---|---|---|---|")
+            L.append(f"| horizon (defaults) | {f3['horizon']:.4f} | {f3['wrong']} | "
+                     f"{f3['wrong_unflagged']} | {f3['seconds']:.2f} |")
+            L.append(f"| NCC auto-tracker | {f3['autotrack']:.4f} | – | – | "
+                     f"{f3['seconds_base']:.2f} |")
+    errs = [(c, s, e) for c, per in res["cases"].items() for s, a in per.items()
+            for e in a["errors"]]
+    if errs:
+        L.append("\nTracer errors (counted as untraced):")
+        for c, s, e in errs[:10]:
+            L.append(f"- {c} / {s}: {e}")
+    return "\n".join(L)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    g = ap.add_mutually_exclusive_group()
+    g.add_argument("--quick", action="store_true", help="few realisations (~3 min)")
+    g.add_argument("--full", action="store_true", help="more realisations (default)")
+    ap.add_argument("--seed", type=int, default=0, help="RNG seed (default 0)")
+    ap.add_argument("--json", type=Path, help="save the numbers to this JSON file")
+    ap.add_argument("--sources", default=",".join(SOURCES))
+    ap.add_argument("--cases", default=",".join(CASES))
+    ap.add_argument("--n-sections", type=int, default=12)
+    ap.add_argument("--n-volumes", type=int, default=4)
+    ap.add_argument("--volume-shape", type=int, nargs=3, default=(80, 80, 200))
+    ap.add_argument("--all-horizons", action="store_true",
+                    help="seed and score every true horizon, not one per realisation")
+    ap.add_argument("--f3", type=Path, default=realtexture.DEFAULT_F3,
+                    help="folder with the F3 inline 362 files")
+    ap.add_argument("--no-f3", action="store_true", help="skip the real F3 line")
+    args = ap.parse_args(argv)
+    args.sources = [s for s in args.sources.split(",") if s]
+    args.cases = [c for c in args.cases.split(",") if c]
+    bad = [s for s in args.sources if s not in SOURCES] + [c for c in args.cases
+                                                           if c not in CASES]
+    if bad:
+        ap.error(f"unknown source/case {bad}; sources {SOURCES}, cases {list(CASES)}")
+    if "realtexture" in args.sources and not (Path(args.f3) / "f3_inline362.sgy").exists():
+        ap.error(f"F3 inline 362 not found in {args.f3}; pass --f3 DIR or drop the "
+                 "realtexture source (--sources synthetic,gen2)")
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+    t0 = time.perf_counter()
+    res = run(args)
+    res["seconds_total"] = time.perf_counter() - t0
+    print(report(res, args.sources))
+    print(f"\n(total {res['seconds_total']:.0f} s; horizon {horizon.__file__})")
+    if args.json:
+        args.json.write_text(json.dumps(res, indent=1, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

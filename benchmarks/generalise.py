@@ -189,13 +189,42 @@ def _choose(case: Case, rng, all_horizons: bool):
 
 
 def _reported_throws(ds):
-    """(positions, throws) the result reports, or None when it reports none."""
+    """What the result reports about throws, or None when it reports nothing.
+
+    Looks for data variables whose name contains "throw" (over the result's own dims:
+    ``point`` for curves, ``(iline, xline)`` for surfaces) and for attrs whose name
+    contains "jump" or "throw" holding a JSON list of records with a throw and a
+    position (keys containing "throw", and "along"/"xline"/"index"/"position"/"trace").
+    Returns ``("var", name, dims, values)`` or ``("records", [(position, throw), ...])``.
+    """
     names = [v for v in ds.data_vars if "throw" in v.lower()]
-    if not names:
-        return None
-    v = ds[names[0]]
-    vals = np.asarray(v.values, float)
-    return names[0], v.dims, vals
+    if names:
+        v = ds[names[0]]
+        return ("var", names[0], tuple(v.dims), np.asarray(v.values, float))
+    for key, val in ds.attrs.items():
+        if "jump" not in key.lower() and "throw" not in key.lower():
+            continue
+        try:
+            recs = json.loads(val) if isinstance(val, str) else val
+        except ValueError:
+            continue
+        if not isinstance(recs, list):
+            continue
+        out = []
+        for r in recs:
+            if not isinstance(r, dict):
+                continue
+            tk = [k for k in r if "throw" in k.lower()]
+            pk = [k for k in r if any(w in k.lower() for w in
+                                      ("along", "index", "position", "trace", "xline"))]
+            if tk and pk:
+                try:
+                    out.append((float(np.ravel(r[pk[0]])[0]), float(np.ravel(r[tk[0]])[0])))
+                except (TypeError, ValueError, IndexError):
+                    continue
+        if out:
+            return ("records", out)
+    return None
 
 
 def _run_horizon(case: Case, k: int, seed_idx, polarity: int):
@@ -285,21 +314,24 @@ def _score_jumps(case: Case, k: int, pick, flags, ds):
             implied = pick[hw] - pick[fw]
             if np.isfinite(implied) and abs(implied - (truth[hw] - truth[fw])) <= 1.0:
                 rows["throw_ok"] += 1
-            if rep is not None and case.ndim == 2:
-                _name, dims, vals = rep
-                if dims == ("point",):
-                    ai = ds["along_index"].values.astype(int)
-                    m = (ai >= lo - 1) & (ai <= hi + 1) & np.isfinite(vals) & (vals != 0)
-                    rep_n += 1
-                    if m.any() and np.min(np.abs(np.abs(vals[m]) - abs(thr))) <= 1.0:
-                        rep_ok += 1
-            elif rep is not None and rep[1] == tuple(ds[rep[0]].dims) and \
-                    rep[2].shape == truth.shape:
-                v = rep[2][tuple(sl)]
-                v = v[np.isfinite(v) & (v != 0)]
-                rep_n += 1
-                if v.size and np.min(np.abs(np.abs(v) - abs(thr))) <= 1.0:
-                    rep_ok += 1
+            if rep is None:
+                continue
+            rep_n += 1
+            if rep[0] == "records":
+                # positions in along-index units of the traced line (sections only)
+                cand = [abs(t) for p, t in rep[1] if lo - 1.5 <= p <= hi + 1.5]
+            elif rep[2] == ("point",) and "along_index" in ds:
+                ai = ds["along_index"].values.astype(int)
+                vals = rep[3]
+                m = (ai >= lo - 1) & (ai <= hi + 1) & np.isfinite(vals) & (vals != 0)
+                cand = list(np.abs(vals[m]))
+            elif rep[3].shape == truth.shape:
+                v = rep[3][tuple(sl)]
+                cand = list(np.abs(v[np.isfinite(v) & (v != 0)]))
+            else:
+                cand = []
+            if cand and min(abs(c - abs(thr)) for c in cand) <= 1.0:
+                rep_ok += 1
     if rep is not None and rep_n:
         rows["reported"] = [rep_ok, rep_n]
     return rows
@@ -360,8 +392,9 @@ def _warm_up():
 
 
 def run(args) -> dict:
-    rng = np.random.default_rng(args.seed)
-    n_sec, n_vol = (6, 2) if args.quick else (args.n_sections, args.n_volumes)
+    n_sec, n_vol = (6, 2) if args.quick else (12, 4)
+    n_sec = n_sec if args.n_sections is None else args.n_sections
+    n_vol = n_vol if args.n_volumes is None else args.n_volumes
     _warm_up()
     results: dict = {"seed": args.seed, "mode": "quick" if args.quick else "full",
                      "n_sections": n_sec, "n_volumes": n_vol, "cases": {}}
@@ -377,8 +410,12 @@ def run(args) -> dict:
                    "runs": 0, "errors": [], "per_run": []}
             t_gen = 0.0
             tg = time.perf_counter()
-            for cs in _cases(src, case, n, args.seed, args):
+            for real, cs in enumerate(_cases(src, case, n, args.seed, args)):
                 t_gen += time.perf_counter() - tg
+                # the seed placement depends only on (seed, source, case, realisation):
+                # a subset of sources / cases reproduces the same runs
+                rng = np.random.default_rng([args.seed, 7, SOURCES.index(src),
+                                             list(CASES).index(case), real])
                 for k, sidx in _choose(cs, rng, args.all_horizons):
                     try:
                         r = _run_horizon(cs, k, sidx, int(cs.polarity[k]))
@@ -605,8 +642,10 @@ def main(argv=None) -> int:
     ap.add_argument("--json", type=Path, help="save the numbers to this JSON file")
     ap.add_argument("--sources", default=",".join(SOURCES))
     ap.add_argument("--cases", default=",".join(CASES))
-    ap.add_argument("--n-sections", type=int, default=12)
-    ap.add_argument("--n-volumes", type=int, default=4)
+    ap.add_argument("--n-sections", type=int, default=None,
+                    help="sections per case and source (quick 6, full 12)")
+    ap.add_argument("--n-volumes", type=int, default=None,
+                    help="volumes per case and source (quick 2, full 4)")
     ap.add_argument("--volume-shape", type=int, nargs=3, default=(80, 80, 200))
     ap.add_argument("--all-horizons", action="store_true",
                     help="seed and score every true horizon, not one per realisation")

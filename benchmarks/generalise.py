@@ -30,6 +30,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import sys
@@ -41,7 +42,6 @@ import numpy as np
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import itertools
 
 import horizon
 from benchmarks.datasets import gen2, realtexture
@@ -132,9 +132,10 @@ def _synthetic_cases(case: str, n: int, rng, shape3d):
                        noise=0.2, source="synthetic", info={"seed": seed, "shape": v.shape})
 
 
-def _cases(source: str, case: str, n: int, seed: int, args):
-    rng = np.random.default_rng([seed, SOURCES.index(source), list(CASES).index(case)])
-    s3 = tuple(args.volume_shape)
+def _cases(source: str, case: str, n: int, seed: int, args, large: bool = False):
+    rng = np.random.default_rng([seed, SOURCES.index(source), list(CASES).index(case),
+                                 int(large)])
+    s3 = tuple(args.volume_shape) if not large else tuple(args.large_shape)
     if source == "synthetic":
         yield from _synthetic_cases(case, n, rng, s3)
         return
@@ -392,12 +393,15 @@ def _warm_up():
 
 
 def run(args) -> dict:
-    n_sec, n_vol = (6, 2) if args.quick else (12, 4)
+    n_sec, n_vol = (10, 2) if args.quick else (24, 4)
     n_sec = n_sec if args.n_sections is None else args.n_sections
     n_vol = n_vol if args.n_volumes is None else args.n_volumes
+    n_large = (0 if args.quick else 1) if args.n_large is None else args.n_large
     _warm_up()
     results: dict = {"seed": args.seed, "mode": "quick" if args.quick else "full",
-                     "n_sections": n_sec, "n_volumes": n_vol, "cases": {}}
+                     "n_sections": n_sec, "n_volumes": n_vol, "n_large_volumes": n_large,
+                     "volume_shape": list(args.volume_shape),
+                     "large_shape": list(args.large_shape), "cases": {}}
     calib: dict = {s: [] for s in args.sources}
     for case in args.cases:
         for src in args.sources:
@@ -410,7 +414,11 @@ def run(args) -> dict:
                    "runs": 0, "errors": [], "per_run": []}
             t_gen = 0.0
             tg = time.perf_counter()
-            for real, cs in enumerate(_cases(src, case, n, args.seed, args)):
+            gens = _cases(src, case, n, args.seed, args)
+            if case.startswith("vol") and n_large:
+                gens = itertools.chain(gens, _cases(src, case, n_large, args.seed, args,
+                                                    large=True))
+            for real, cs in enumerate(gens):
                 t_gen += time.perf_counter() - tg
                 # the seed placement depends only on (seed, source, case, realisation):
                 # a subset of sources / cases reproduces the same runs
@@ -501,8 +509,14 @@ def _calibration(calib):
 
 def report(res: dict, sources) -> str:
     L = []
+    vs = "×".join(str(v) for v in res.get("volume_shape", (80, 80, 200)))
+    big = ""
+    if res.get("n_large_volumes"):
+        big = (f" plus {res['n_large_volumes']} of "
+               + "×".join(str(v) for v in res["large_shape"]))
     L.append(f"Mode {res['mode']}, seed {res['seed']}: {res['n_sections']} sections and "
-             f"{res['n_volumes']} volumes per case and source; one seed per realisation.\n")
+             f"{res['n_volumes']} volumes ({vs}{big}) per case and source; one seed per "
+             "realisation.\n")
     L.append("### P1 (share of the true horizon within 1 sample; untraced = wrong) — "
              "horizon / NCC auto-tracker\n")
     L.append("| case | target | " + " | ".join(sources) + " |")
@@ -643,10 +657,13 @@ def main(argv=None) -> int:
     ap.add_argument("--sources", default=",".join(SOURCES))
     ap.add_argument("--cases", default=",".join(CASES))
     ap.add_argument("--n-sections", type=int, default=None,
-                    help="sections per case and source (quick 6, full 12)")
+                    help="sections per case and source (quick 10, full 24)")
     ap.add_argument("--n-volumes", type=int, default=None,
                     help="volumes per case and source (quick 2, full 4)")
     ap.add_argument("--volume-shape", type=int, nargs=3, default=(80, 80, 200))
+    ap.add_argument("--n-large", type=int, default=None,
+                    help="extra larger volumes per volume case and source (quick 0, full 1)")
+    ap.add_argument("--large-shape", type=int, nargs=3, default=(150, 150, 250))
     ap.add_argument("--all-horizons", action="store_true",
                     help="seed and score every true horizon, not one per realisation")
     ap.add_argument("--f3", type=Path, default=realtexture.DEFAULT_F3,

@@ -538,6 +538,12 @@ class Case:
         return xr.DataArray(arr, dims=dims, coords=coords,
                             attrs={"dt_ms": self.dt_ms, "source": self.source})
 
+    def depth_order(self):
+        """Horizon indices sorted shallow to deep (by median position), for multi-surface
+        scoring (several true surfaces per volume)."""
+        med = [np.nanmedian(h) if np.isfinite(h).any() else np.inf for h in self.horizons]
+        return [int(k) for k in np.argsort(med)]
+
     def distance_to_fault(self, horizon: int = 0):
         """Distance (traces) of every trace to the nearest fault-zone trace of a horizon."""
         from scipy.ndimage import distance_transform_edt

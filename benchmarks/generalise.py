@@ -290,7 +290,7 @@ def _score(truth, pick):
 
 
 def _score_jumps(case: Case, k: int, pick, flags, ds):
-    rows = {"n": 0, "flagged": 0, "throw_ok": 0, "reported": None}
+    rows = {"n": 0, "flagged": 0, "throw_ok": 0, "reported": None, "detail": []}
     truth = case.horizons[k]
     rep = _reported_throws(ds) if ds is not None else None
     rep_n = rep_ok = 0
@@ -310,11 +310,17 @@ def _score_jumps(case: Case, k: int, pick, flags, ds):
             for d in range(truth.ndim):
                 if d != jp.axis:
                     sl[d] = fw[d]
-            if np.any(flags[tuple(sl)] != 0):
-                rows["flagged"] += 1
+            flagged = bool(np.any(flags[tuple(sl)] != 0))
+            rows["flagged"] += flagged
             implied = pick[hw] - pick[fw]
-            if np.isfinite(implied) and abs(implied - (truth[hw] - truth[fw])) <= 1.0:
-                rows["throw_ok"] += 1
+            ok = bool(np.isfinite(implied) and abs(implied - (truth[hw] - truth[fw])) <= 1.0)
+            rows["throw_ok"] += ok
+            if case.ndim == 2:
+                f = case.faults[jp.fault] if jp.fault < len(case.faults) else {}
+                rows["detail"].append({
+                    "throw": float(abs(thr)), "kind": f.get("kind", "?"),
+                    "vertical": bool(f.get("vertical", True)),
+                    "width": float(f.get("width", 1.0)), "flagged": flagged, "ok": ok})
             if rep is None:
                 continue
             rep_n += 1
@@ -458,6 +464,7 @@ def run(args) -> dict:
                                           None)
                         for key in ("n", "flagged", "throw_ok"):
                             acc["jumps_h"][key] += jh[key]
+                        acc["jumps_h"].setdefault("detail", []).extend(jh["detail"])
                         acc["jumps_b"]["n"] += jb["n"]
                         acc["jumps_b"]["throw_ok"] += jb["throw_ok"]
                         if jh["reported"] is not None:
@@ -583,6 +590,28 @@ def report(res: dict, sources) -> str:
                 L.append(f"| {CASES[case][0]} | {s} | {j['n']} | {j['flagged'] / n:.3f} | "
                          f"{j['throw_ok'] / n:.3f} | {rep_s} | "
                          f"{jb['throw_ok'] / max(jb['n'], 1):.3f} |")
+    if "fault" in res["cases"]:
+        L.append("\nFaulted sections by crossing type — throw within 1 sample (picks) / "
+                 "flagged, crossings:\n")
+        L.append("| throw (samples) | kind | plane | " + " | ".join(sources) + " |")
+        L.append("|---|---|---|" + "---|" * len(sources))
+        for lo, hi in ((2, 10), (10, 20), (20, 41)):
+            for kind in ("normal", "reverse"):
+                for vert in (True, False):
+                    cells, any_n = [], False
+                    for s in sources:
+                        a = res["cases"]["fault"].get(s)
+                        det = [] if a is None else a["jumps_h"].get("detail", [])
+                        sel = [d for d in det if lo <= d["throw"] < hi and d["kind"] == kind
+                               and d["vertical"] == vert]
+                        any_n |= bool(sel)
+                        cells.append("–" if not sel else
+                                     f"{sum(d['ok'] for d in sel)}/{len(sel)} ok, "
+                                     f"{sum(d['flagged'] for d in sel)} flagged")
+                    if any_n:
+                        L.append(f"| {lo}–{min(hi, 40)} | {kind} | "
+                                 f"{'vertical' if vert else 'dipping'} | "
+                                 + " | ".join(cells) + " |")
     cal = res.get("calibration", {})
     if cal:
         L.append("\n### Calibration (all cases pooled): bucket → share within 1 sample "
@@ -647,6 +676,65 @@ def report(res: dict, sources) -> str:
     return "\n".join(L)
 
 
+def _p1(a):
+    return a["h"]["right"] / max(a["h"]["n"], 1)
+
+
+def compare(before: dict, after: dict, sources) -> str:
+    """Before -> after tables (same seed and mode expected)."""
+    L = [(f"### Before → after (before: mode {before.get('mode')}, seed "
+          f"{before.get('seed')}; after: mode {after.get('mode')}, seed {after.get('seed')})\n")]
+    L.append("| case | target | " + " | ".join(f"{s} P1" for s in sources) +
+             " | " + " | ".join(f"{s} time/point" for s in sources) + " |")
+    L.append("|---|---|" + "---|" * (2 * len(sources)))
+    for case, per in after["cases"].items():
+        p1, tm = [], []
+        for s in sources:
+            a, b = per.get(s), before.get("cases", {}).get(case, {}).get(s)
+            if a is None or b is None:
+                p1.append("–")
+                tm.append("–")
+                continue
+            p1.append(f"{_p1(b):.3f} → {_p1(a):.3f}")
+            ta = a["seconds"] / max(a["points"], 1)
+            tb = b["seconds"] / max(b["points"], 1)
+            tm.append(f"{ta / max(tb, 1e-12):.2f}×")
+        L.append(f"| {CASES[case][0]} | {CASES[case][1]} | " + " | ".join(p1) + " | "
+                 + " | ".join(tm) + " |")
+    rows = []
+    for case in ("fault", "volf"):
+        for s in sources:
+            a = after["cases"].get(case, {}).get(s)
+            b = before.get("cases", {}).get(case, {}).get(s)
+            if a is None or b is None:
+                continue
+            ja, jb = a["jumps_h"], b["jumps_h"]
+            fa = ja["flagged"] / max(ja["n"], 1)
+            fb = jb["flagged"] / max(jb["n"], 1)
+            ta = ja["throw_ok"] / max(ja["n"], 1)
+            tb = jb["throw_ok"] / max(jb["n"], 1)
+            rows.append(f"| {CASES[case][0]} | {s} | {fb:.3f} → {fa:.3f} | {tb:.3f} → {ta:.3f} |")
+    if rows:
+        L.append("\n| case | source | flagged | throw within 1 |")
+        L.append("|---|---|---|---|")
+        L += rows
+    ca, cb = after.get("calibration", {}), before.get("calibration", {})
+    cells = []
+    for s in sources:
+        if s in ca and s in cb and ca[s]["unflagged"][1] is not None and \
+                cb[s]["unflagged"][1] is not None:
+            cells.append(f"{cb[s]['unflagged'][1]:.3f} → {ca[s]['unflagged'][1]:.3f}")
+        else:
+            cells.append("–")
+    L.append("\n| unflagged points within 1 sample (target ≥ 0.98) | " + " | ".join(cells) + " |")
+    L.append("|---|" + "---|" * len(sources))
+    fa, fb = after.get("f3_inline362", {}), before.get("f3_inline362", {})
+    if "horizon" in fa and "horizon" in fb:
+        L.append(f"\nF3 inline 362 within ±4 ms: {fb['horizon']:.4f} → {fa['horizon']:.4f} "
+                 f"(wrong and unflagged {fb['wrong_unflagged']} → {fa['wrong_unflagged']})")
+    return "\n".join(L)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     g = ap.add_mutually_exclusive_group()
@@ -669,6 +757,9 @@ def main(argv=None) -> int:
     ap.add_argument("--f3", type=Path, default=realtexture.DEFAULT_F3,
                     help="folder with the F3 inline 362 files")
     ap.add_argument("--no-f3", action="store_true", help="skip the real F3 line")
+    ap.add_argument("--compare", type=Path,
+                    help="a JSON saved by an earlier run (e.g. benchmarks/results/"
+                         "generalise_before.json): print before -> after tables too")
     args = ap.parse_args(argv)
     args.sources = [s for s in args.sources.split(",") if s]
     args.cases = [c for c in args.cases.split(",") if c]
@@ -684,6 +775,9 @@ def main(argv=None) -> int:
     res = run(args)
     res["seconds_total"] = time.perf_counter() - t0
     print(report(res, args.sources))
+    if args.compare:
+        print()
+        print(compare(json.loads(Path(args.compare).read_text()), res, args.sources))
     print(f"\n(total {res['seconds_total']:.0f} s; horizon {horizon.__file__})")
     if args.json:
         args.json.write_text(json.dumps(res, indent=1, default=float))

@@ -36,11 +36,15 @@ def test_score_jumps_flag_throw_and_reported():
     ds = xr.Dataset({"along_index": ("point", np.arange(20)),
                      "jump_throw": ("point", np.where(np.arange(20) == 10, 11.6, np.nan))})
     r = G._score_jumps(case, 0, good, flags, ds)
-    assert r == {"n": 1, "flagged": 1, "throw_ok": 1, "reported": [1, 1]}
+    assert {k: r[k] for k in ("n", "flagged", "throw_ok", "reported")} == {
+        "n": 1, "flagged": 1, "throw_ok": 1, "reported": [1, 1]}
+    assert r["detail"] == [{"throw": 12.0, "kind": "?", "vertical": True, "width": 1.0,
+                            "flagged": True, "ok": True}]
     # one cycle off on the far side, unflagged, no throw exposed
     bad = good + np.r_[np.zeros(10), np.full(10, 8.0)]
     r = G._score_jumps(case, 0, bad, np.zeros(20, np.uint8), xr.Dataset())
-    assert r == {"n": 1, "flagged": 0, "throw_ok": 0, "reported": None}
+    assert {k: r[k] for k in ("n", "flagged", "throw_ok", "reported")} == {
+        "n": 1, "flagged": 0, "throw_ok": 0, "reported": None}
     # jumps reported as JSON records in the attrs
     ds = xr.Dataset(attrs={"jumps": json.dumps([{"along_index": 10, "throw": 12.4}])})
     assert G._score_jumps(case, 0, good, flags, ds)["reported"] == [1, 1]
@@ -64,9 +68,15 @@ def test_harness_end_to_end_on_gen2(tmp_path, capsys):
     rc = G.main(["--quick", "--sources", "gen2", "--cases", "sec02", "--no-f3",
                  "--n-sections", "1", "--json", str(out)])
     assert rc == 0
+    # a second run compared with the first: same seed, same numbers
+    rc = G.main(["--quick", "--sources", "gen2", "--cases", "sec02", "--no-f3",
+                 "--n-sections", "1", "--compare", str(out)])
+    assert rc == 0
     res = json.loads(out.read_text())
     a = res["cases"]["sec02"]["gen2"]
     assert a["runs"] == 1 and a["h"]["n"] > 100
     assert 0.0 <= a["h"]["right"] <= a["h"]["n"]
     text = capsys.readouterr().out
     assert "| sections, σ = 0.2 | ≥ 0.97 |" in text
+    p1 = a["h"]["right"] / a["h"]["n"]
+    assert f"| sections, σ = 0.2 | ≥ 0.97 | {p1:.3f} → {p1:.3f} |" in text

@@ -46,6 +46,7 @@ if __package__ in (None, ""):
 import horizon
 from benchmarks.datasets import gen2, realtexture
 from benchmarks.datasets.common import Case, FaultJump
+from horizon.errors import HorizonError
 
 try:  # the baselines may move out of the package (benchmarks/baselines/)
     from horizon.baselines.autotrack import autotrack_section, autotrack_volume
@@ -59,6 +60,8 @@ CASES = {
     "fault": ("faulted sections, throws ≤ 40", "≥ 0.95"),
     "vol": ("volumes, no fault", "≥ 0.95"),
     "volf": ("volumes, faulted", "≥ 0.90"),
+    # appended (not inserted) so the other cases keep their random streams
+    "fault19": ("the issue's fault: normal, dipping, 7-trace zone, throw 19", "≥ 0.95"),
 }
 MIN_THROW = 2.0  # crossings with a smaller throw are not scored as jumps
 
@@ -81,9 +84,10 @@ def _synthetic_cases(case: str, n: int, rng, shape3d):
 
     for _ in range(n):
         seed = int(rng.integers(1 << 30))
-        if case in ("sec02", "sec05", "fault"):
+        if case in ("sec02", "sec05", "fault", "fault19"):
             noise = 0.5 if case == "sec05" else 0.2
             throw = float(rng.uniform(5, 40) * rng.choice([-1, 1])) if case == "fault" else 0.0
+            throw = 19.0 if case == "fault19" else throw  # horizon.synthetic: vertical only
             ft = int(rng.integers(90, 150)) if throw else None
             shp = str(rng.choice(["dipping", "folded", "sinusoidal"]))
             s = _fit(seismic_section, 240, 301, shape=shp, fault_throw=throw,
@@ -142,8 +146,9 @@ def _cases(source: str, case: str, n: int, seed: int, args, large: bool = False)
     mod = realtexture if source == "realtexture" else gen2
     kw = {"path": args.f3} if source == "realtexture" else {}
     sub = int(rng.integers(1 << 30))
-    if case in ("sec02", "sec05", "fault"):
-        name = {"sec02": "noise0.2", "sec05": "noise0.5", "fault": "faulted"}[case]
+    if case in ("sec02", "sec05", "fault", "fault19"):
+        name = {"sec02": "noise0.2", "sec05": "noise0.5", "fault": "faulted",
+                "fault19": "issuefault"}[case]
         yield from mod.sections(name, n, seed=sub, **kw)
     else:
         yield from mod.volumes("faulted" if case == "volf" else "plain", n, seed=sub,
@@ -174,6 +179,8 @@ def _choose(case: Case, rng, all_horizons: bool):
             continue
         dist = case.distance_to_fault(k)
         ok &= dist >= 15
+        # a seed the user would click: not within 12 samples of the top or bottom
+        ok &= (h >= 12) & (h <= case.data.shape[-1] - 13)
         shape = h.shape
         grids = np.meshgrid(*[np.arange(s) for s in shape], indexing="ij")
         for g, s in zip(grids, shape):
@@ -249,7 +256,10 @@ def _run_horizon(case: Case, k: int, seed_idx, polarity: int):
         conf[ai] = ds[cname].values
         ev = "peak" if polarity > 0 else "trough"
         t1 = time.perf_counter()
-        base = autotrack_section(case.data.astype(float), (j, t_seed), event=ev)
+        try:
+            base = autotrack_section(case.data.astype(float), (j, t_seed), event=ev)
+        except HorizonError:  # the baseline refuses the seed: nothing traced
+            base = np.full(truth.shape, np.nan)
         el_b = time.perf_counter() - t1
     else:
         i, j = seed_idx
@@ -265,7 +275,11 @@ def _run_horizon(case: Case, k: int, seed_idx, polarity: int):
         cname = "confidence" if "confidence" in ds else "similarity"
         ev = "peak" if polarity > 0 else "trough"
         t1 = time.perf_counter()
-        base, _ = autotrack_volume(np.ascontiguousarray(case.data), (i, j, t_seed), event=ev)
+        try:
+            base, _ = autotrack_volume(np.ascontiguousarray(case.data), (i, j, t_seed),
+                                       event=ev)
+        except HorizonError:
+            base = np.full(truth.shape, np.nan)
         el_b = time.perf_counter() - t1
     if "event" not in ds.attrs:  # curves keep the event inside their params
         try:
@@ -458,7 +472,7 @@ def run(args) -> dict:
                     acc["points"] += int(np.isfinite(r["pick"]).sum())
                     acc["points_base"] += int(np.isfinite(r["base"]).sum())
                     acc["runs"] += 1
-                    if case in ("fault", "volf"):
+                    if case in ("fault", "fault19", "volf"):
                         jh = _score_jumps(cs, k, r["pick"], r["flags"], r["ds"])
                         jb = _score_jumps(cs, k, r["base"], np.zeros(truth.shape, np.uint8),
                                           None)
@@ -570,7 +584,7 @@ def report(res: dict, sources) -> str:
             cells.append(f"{_fmt(mae(h), 2)} / {_fmt(mae(b), 2)}")
             cells.append(f"{h['traced'] / max(h['n'], 1):.3f} / {b['traced'] / max(b['n'], 1):.3f}")
         L.append(f"| {CASES[case][0]} | " + " | ".join(cells) + " |")
-    fc = [c for c in ("fault", "volf") if c in res["cases"]]
+    fc = [c for c in ("fault", "fault19", "volf") if c in res["cases"]]
     if fc:
         L.append("\n### Fault crossings of the traced horizon (|throw| ≥ 2 samples) — target:"
                  " every jump flagged, throw within 1 sample\n")
@@ -702,7 +716,7 @@ def compare(before: dict, after: dict, sources) -> str:
         L.append(f"| {CASES[case][0]} | {CASES[case][1]} | " + " | ".join(p1) + " | "
                  + " | ".join(tm) + " |")
     rows = []
-    for case in ("fault", "volf"):
+    for case in ("fault", "fault19", "volf"):
         for s in sources:
             a = after["cases"].get(case, {}).get(s)
             b = before.get("cases", {}).get(case, {}).get(s)

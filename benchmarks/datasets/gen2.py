@@ -157,7 +157,7 @@ def _smooth_field(rng, shape, corr, amp):
 
 def make_case(rng, trace_shape, n_samples, *, noise=0.2, n_faults=0, fold_amp=6.0,
               wavelet_kind=None, f0=None, coherent=True, throw=(2.0, 40.0),
-              n_horizons=4, dt_ms=4.0, source="gen2") -> Case:
+              n_horizons=4, dt_ms=4.0, faults=(), source="gen2") -> Case:
     """Build one gen2 section (``trace_shape = (n_xl,)``) or volume (``(n_il, n_xl)``).
 
     Parameters
@@ -180,6 +180,8 @@ def make_case(rng, trace_shape, n_samples, *, noise=0.2, n_faults=0, fold_amp=6.
         Throw range (samples).
     n_horizons : int
         Number of truth horizons (the strongest interfaces' events).
+    faults : sequence of Fault
+        Extra, given faults (output index coordinates), applied after the random ones.
 
     Returns
     -------
@@ -206,8 +208,15 @@ def make_case(rng, trace_shape, n_samples, *, noise=0.2, n_faults=0, fold_amp=6.
     scal = np.stack([_smooth_field(rng, tr_shape, corr, 0.25) for _ in range(groups)])
     thx = th[:, None] * (1.0 + scal[gid].reshape(K, n_tr))
     # one bed (a run of interfaces 4-10 samples thick in the log) pinches out along a
-    # line across the traces
-    pa = int(rng.integers(K // 3, 2 * K // 3))
+    # line across the traces; it lies right below one of the strongest interfaces in the
+    # window, so a truth horizon runs into the pinch-out (its event merges with the
+    # bed's base and the truth ends where the event is no longer there)
+    win = np.flatnonzero((z0 > margin + 20) & (z0 < margin + n_samples - 30))
+    if win.size >= 3:
+        strong = win[np.argsort(-np.abs(r0[win]))[:3]]
+        pa = int(rng.choice(strong))
+    else:
+        pa = int(rng.integers(K // 3, 2 * K // 3))
     pb = pa + 1
     target = rng.uniform(4.0, 10.0)
     while pb < K - 1 and z0[pb] - z0[pa] < target:
@@ -270,6 +279,7 @@ def make_case(rng, trace_shape, n_samples, *, noise=0.2, n_faults=0, fold_amp=6.
     t_mid = n_samples / 2.0
     for f in range(n_faults):
         fields.append(_fault(rng, tr_shape, t_mid, throw, f, n_faults))
+    fields += list(faults)
     clean = deform(src, fields, n_samples, offset=margin)
     final, stages = map_horizons(hs, fields, n_samples, offset=margin)
     final = np.where((final >= 3) & (final <= n_samples - 4), final, np.nan)
@@ -373,9 +383,15 @@ def _coherent(rng, clean, kind, f0, dt_ms):
 
 def sections(case: str, n: int, seed=0, *, n_traces=240, n_samples=200):
     """Benchmark sections: ``noise0``, ``noise0.2``, ``noise0.5``, ``faulted`` (1-3
-    faults, sigma 0.2), ``faulted0.5``."""
+    faults, sigma 0.2), ``faulted0.5``, ``issuefault`` (the fault of issue 11's real line:
+    normal, dipping, zone 7 traces wide, throw 19 samples; sigma 0.2)."""
     rng = np.random.default_rng(seed)
     for _ in range(n):
+        if case == "issuefault":
+            f = Fault("normal", u0=float(rng.uniform(0.4, 0.6) * n_traces), throw=19.0,
+                      t0=n_samples / 2.0, slope=float(rng.choice([-0.5, 0.5])), width=7.0)
+            yield make_case(rng, (n_traces,), n_samples, noise=0.2, faults=[f])
+            continue
         if case.startswith("faulted"):
             noise = 0.5 if case == "faulted0.5" else 0.2
             nf = int(rng.integers(1, 4))

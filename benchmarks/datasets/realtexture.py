@@ -358,9 +358,10 @@ def sections(case: str, n: int, seed=0, path=DEFAULT_F3, *, n_traces=240, n_samp
 
     Parameters
     ----------
-    case : {"noise0", "noise0.2", "noise0.5", "faulted", "faulted0.5"}
+    case : {"noise0", "noise0.2", "noise0.5", "faulted", "faulted0.5", "issuefault"}
         Unfaulted (a mild fold added) at sigma 0 / 0.2 / 0.5, or one to three faults at
-        sigma 0.2 (``faulted``) or 0.5.
+        sigma 0.2 (``faulted``) or 0.5, or the fault of issue 11's real line (normal,
+        dipping, zone 7 traces wide, throw 19 samples; sigma 0.2).
     n : int
         Number of realisations.
 
@@ -376,7 +377,12 @@ def sections(case: str, n: int, seed=0, path=DEFAULT_F3, *, n_traces=240, n_samp
         t_start = int(np.clip(round(hmean - n_samples / 2 + rng.uniform(-20, 20)), 45,
                               sec.shape[1] - n_samples - 45))
         fields = [_fold(rng, 2, n_traces, rng.uniform(0, 6))]
-        if case.startswith("faulted"):
+        if case == "issuefault":
+            noise = 0.2
+            fields.append(Fault("normal", u0=float(rng.uniform(0.4, 0.6) * n_traces),
+                                throw=19.0, t0=hmean - t_start,
+                                slope=float(rng.choice([-0.5, 0.5])), width=7.0))
+        elif case.startswith("faulted"):
             noise = 0.5 if case == "faulted0.5" else 0.2
             nf = int(rng.integers(1, 4))
             fields += random_faults_2d(rng, n_traces, hmean - t_start, nf)

@@ -423,6 +423,8 @@ def run(args) -> dict:
                      "volume_shape": list(args.volume_shape),
                      "large_shape": list(args.large_shape), "cases": {}}
     calib: dict = {s: [] for s in args.sources}
+    calib_kind: dict = {"sections": {s: [] for s in args.sources},
+                        "volumes": {s: [] for s in args.sources}}
     for case in args.cases:
         for src in args.sources:
             n = n_vol if case.startswith("vol") else n_sec
@@ -486,9 +488,15 @@ def run(args) -> dict:
                             acc["jumps_h"]["reported"] = [prev[0] + jh["reported"][0],
                                                           prev[1] + jh["reported"][1]]
                     m = np.isfinite(truth) & np.isfinite(r["pick"])
-                    calib[src].append(np.stack([
+                    part = np.stack([
                         np.nan_to_num(r["conf"][m], nan=-1.0), (r["flags"][m] != 0),
-                        np.abs(r["pick"][m] - truth[m]) <= 1.0]).T)
+                        np.abs(r["pick"][m] - truth[m]) <= 1.0]).T
+                    calib[src].append(part)
+                    calib_kind["volumes" if cs.ndim == 3 else "sections"][src].append(part)
+                    unf = part[:, 1] == 0
+                    acc["unflagged"] = [acc.get("unflagged", [0, 0])[0] + int(unf.sum()),
+                                        acc.get("unflagged", [0, 0])[1]
+                                        + int(part[unf, 2].sum())]
                 tg = time.perf_counter()
             acc["seconds_generate"] = t_gen
             results["cases"].setdefault(case, {})[src] = acc
@@ -497,6 +505,7 @@ def run(args) -> dict:
                   f" (autotrack {b['right'] / max(b['n'], 1):.3f})  gen {t_gen:.1f}s "
                   f"trace {acc['seconds']:.1f}s", file=sys.stderr, flush=True)
     results["calibration"] = _calibration(calib)
+    results["calibration_by_kind"] = {k: _calibration(v) for k, v in calib_kind.items()}
     if not args.no_f3:
         try:
             results["f3_inline362"] = f3_line(args.f3)
@@ -642,18 +651,41 @@ def report(res: dict, sources) -> str:
                 n, v = c[key]
                 cells.append(f"{_fmt(v)} ({n})")
             L.append(f"| {key} | " + " | ".join(cells) + " |")
-        for d in range(10):
+        for kind, cname in (("sections", "similarity (curves have no confidence)"),
+                            ("volumes", "confidence")):
+            ck = res.get("calibration_by_kind", {}).get(kind, {})
+            if not ck:
+                continue
+            L.append(f"\n{kind.capitalize()}: deciles of the per-point {cname} → share "
+                     "within 1 sample [bucket range] (points)\n")
+            L.append("| bucket | " + " | ".join(sources) + " |")
+            L.append("|---|" + "---|" * len(sources))
+            for key in ("unflagged", "flagged"):
+                cells = []
+                for s in sources:
+                    c = ck.get(s)
+                    cells.append("–" if c is None else f"{_fmt(c[key][1])} ({c[key][0]})")
+                L.append(f"| {key} | " + " | ".join(cells) + " |")
+            for d in range(10):
+                cells = []
+                for s in sources:
+                    c = ck.get(s)
+                    if c is None or d >= len(c["deciles"]):
+                        cells.append("–")
+                        continue
+                    lo, hi, n, v = c["deciles"][d]
+                    cells.append(f"{v:.3f} [{lo:.2f}, {hi:.2f}] ({n})")
+                L.append(f"| decile {d + 1} | " + " | ".join(cells) + " |")
+        L.append("\nUnflagged points within 1 sample, per case (target ≥ 0.98 on every "
+                 "benchmark):\n")
+        L.append("| case | " + " | ".join(sources) + " |")
+        L.append("|---|" + "---|" * len(sources))
+        for case, per in res["cases"].items():
             cells = []
             for s in sources:
-                c = cal.get(s)
-                if c is None or d >= len(c["deciles"]):
-                    cells.append("–")
-                    continue
-                lo, hi, n, v = c["deciles"][d]
-                cells.append(f"{v:.3f} [{lo:.2f}, {hi:.2f}] ({n})")
-            L.append(f"| confidence decile {d + 1} | " + " | ".join(cells) + " |")
-        L.append("\n(confidence: the result's per-point `confidence` where it has one "
-                 "(surfaces), else `similarity` (curves).)")
+                u = (per.get(s) or {}).get("unflagged")
+                cells.append("–" if not u or not u[0] else f"{u[1] / u[0]:.3f} ({u[0]})")
+            L.append(f"| {CASES[case][0]} | " + " | ".join(cells) + " |")
     L.append("\n### Time per traced point (µs) — horizon / auto-tracker (ratio)\n")
     L.append("| case | " + " | ".join(sources) + " |")
     L.append("|---|" + "---|" * len(sources))

@@ -342,15 +342,13 @@ def _cached(path):
 
 
 def _pick_window(rng, hs, n_traces, n_src_traces):
-    for _ in range(200):
-        lo, hi = _F3_GOOD[int(rng.integers(len(_F3_GOOD)))]
-        if hi - lo < n_traces:
-            continue
-        x0 = int(rng.integers(lo, hi - n_traces + 1))
-        h = hs[0, x0:x0 + n_traces]
-        if np.isfinite(h).mean() > 0.9:
-            return x0
-    return int(rng.integers(0, n_src_traces - n_traces + 1))
+    """A first trace, uniform over every window inside a well-referenced range."""
+    starts = np.concatenate([np.arange(lo, hi - n_traces + 1) for lo, hi in _F3_GOOD
+                             if hi - lo >= n_traces] or [np.arange(0)])
+    starts = np.array([x for x in starts if np.isfinite(hs[0, x:x + n_traces]).mean() > 0.9])
+    if starts.size == 0:
+        return int(rng.integers(0, n_src_traces - n_traces + 1))
+    return int(starts[rng.integers(starts.size)])
 
 
 def sections(case: str, n: int, seed=0, path=DEFAULT_F3, *, n_traces=240, n_samples=180):

@@ -170,7 +170,9 @@ def _choose(case: Case, rng, all_horizons: bool):
         order = [int(rng.integers(1, max(nh - 1, 2)))]
     else:
         good = np.flatnonzero(fin >= 0.8)
-        order = [int(rng.choice(good))] if good.size else [int(np.argmax(fin))]
+        first = int(rng.choice(good)) if good.size else int(np.argmax(fin))
+        # the others (best covered first) only serve when the first has no seed trace
+        order = [first] + [int(k) for k in np.argsort(-fin) if k != first]
     out = []
     for k in order:
         h = case.horizons[k]
@@ -190,6 +192,8 @@ def _choose(case: Case, rng, all_horizons: bool):
             continue
         pick = tuple(int(v) for v in idx[rng.integers(idx.shape[0])])
         out.append((k, pick))
+        if not all_horizons:
+            break
     return out
 
 

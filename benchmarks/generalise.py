@@ -137,6 +137,39 @@ def _synthetic_cases(case: str, n: int, rng, shape3d):
 
 
 def _cases(source: str, case: str, n: int, seed: int, args, large: bool = False):
+    """The realisations of one source and case; from ``args.cache`` when it has them.
+
+    The cache (pickles, off by default) serves only the benchmark's own sources
+    (realtexture, gen2), keyed by their code, the arguments and the F3 path, so an edit
+    to ``benchmarks/datasets`` invalidates it.
+    """
+    cache = getattr(args, "cache", None)
+    if cache is None or source == "synthetic":
+        yield from _make_cases(source, case, n, seed, args, large)
+        return
+    import hashlib
+    import pickle
+
+    h = hashlib.sha1()
+    for f in sorted((Path(__file__).parent / "datasets").glob("*.py")):
+        h.update(f.read_bytes())
+    shape = tuple(args.large_shape) if large else tuple(args.volume_shape)
+    h.update(repr((source, case, n, seed, large, shape, str(args.f3))).encode())
+    path = Path(cache) / f"{source}-{case}-{h.hexdigest()[:16]}.pkl"
+    if path.exists():
+        yield from pickle.loads(path.read_bytes())
+        return
+    made = []
+    for cs in _make_cases(source, case, n, seed, args, large):
+        made.append(cs)
+        yield cs
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_bytes(pickle.dumps(made, protocol=pickle.HIGHEST_PROTOCOL))
+    tmp.replace(path)
+
+
+def _make_cases(source: str, case: str, n: int, seed: int, args, large: bool = False):
     rng = np.random.default_rng([seed, SOURCES.index(source), list(CASES).index(case),
                                  int(large)])
     s3 = tuple(args.volume_shape) if not large else tuple(args.large_shape)
@@ -807,6 +840,9 @@ def main(argv=None) -> int:
     ap.add_argument("--f3", type=Path, default=realtexture.DEFAULT_F3,
                     help="folder with the F3 inline 362 files")
     ap.add_argument("--no-f3", action="store_true", help="skip the real F3 line")
+    ap.add_argument("--cache", type=Path,
+                    help="keep the generated realtexture / gen2 data in this folder and "
+                         "reuse it (keyed by the dataset code and the arguments)")
     ap.add_argument("--compare", type=Path,
                     help="a JSON saved by an earlier run (e.g. benchmarks/results/"
                          "generalise_before.json): print before -> after tables too")

@@ -68,9 +68,13 @@ def test_harness_end_to_end_on_gen2(tmp_path, capsys):
     rc = G.main(["--quick", "--sources", "gen2", "--cases", "sec02", "--no-f3",
                  "--n-sections", "1", "--json", str(out)])
     assert rc == 0
-    # a second run compared with the first: same seed, same numbers
-    rc = G.main(["--quick", "--sources", "gen2", "--cases", "sec02", "--no-f3",
-                 "--n-sections", "1", "--compare", str(out)])
+    # a second run, from a data cache filled by a third, compared with the first: same
+    # seed, same numbers
+    cache = tmp_path / "cache"
+    for _ in range(2):
+        rc = G.main(["--quick", "--sources", "gen2", "--cases", "sec02", "--no-f3",
+                     "--n-sections", "1", "--cache", str(cache), "--compare", str(out)])
+    assert len(list(cache.glob("gen2-sec02-*.pkl"))) == 1
     assert rc == 0
     res = json.loads(out.read_text())
     a = res["cases"]["sec02"]["gen2"]

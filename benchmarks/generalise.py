@@ -45,7 +45,7 @@ if __package__ in (None, ""):
 
 import horizon
 from benchmarks.datasets import gen2, realtexture
-from benchmarks.datasets.common import Case, FaultJump
+from benchmarks.datasets.common import Case, FaultJump, snap_to_extremum
 from horizon.errors import HorizonError
 
 try:  # the baselines may move out of the package (benchmarks/baselines/)
@@ -272,16 +272,25 @@ def _reported_throws(ds):
     return None
 
 
-def _run_horizon(case: Case, k: int, seed_idx, polarity: int):
+def _best_of(n, fn):
+    """``fn()``'s result and its fastest wall time over ``n`` calls (shared machine)."""
+    best, out = float("inf"), None
+    for _ in range(max(1, n)):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return out, best
+
+
+def _run_horizon(case: Case, k: int, seed_idx, polarity: int, repeats: int = 1):
     da = case.to_dataarray()
     truth = case.horizons[k]
     t_seed = float(truth[seed_idx])
     twt = case.twt0_ms + case.dt_ms * t_seed
     if case.ndim == 2:
         (j,) = seed_idx
-        t0 = time.perf_counter()
-        cur = horizon.trace_curve(da, {"xline": int(case.xline0 + j), "twt": twt})
-        el = time.perf_counter() - t0
+        cur, el = _best_of(repeats, lambda: horizon.trace_curve(
+            da, {"xline": int(case.xline0 + j), "twt": twt}))
         ds = cur.to_dataset()
         pick = np.full(truth.shape, np.nan)
         ai = ds["along_index"].values.astype(int)
@@ -292,32 +301,29 @@ def _run_horizon(case: Case, k: int, seed_idx, polarity: int):
         cname = "confidence" if "confidence" in ds else "similarity"
         conf[ai] = ds[cname].values
         ev = "peak" if polarity > 0 else "trough"
-        t1 = time.perf_counter()
+        sec = case.data.astype(float)
         try:
-            base = autotrack_section(case.data.astype(float), (j, t_seed), event=ev)
+            base, el_b = _best_of(repeats, lambda: autotrack_section(sec, (j, t_seed),
+                                                                     event=ev))
         except HorizonError:  # the baseline refuses the seed: nothing traced
-            base = np.full(truth.shape, np.nan)
-        el_b = time.perf_counter() - t1
+            base, el_b = np.full(truth.shape, np.nan), 0.0
     else:
         i, j = seed_idx
-        t0 = time.perf_counter()
-        surf = horizon.trace_surface(da, {"iline": int(case.iline0 + i),
-                                          "xline": int(case.xline0 + j), "twt": twt},
-                                     workers=1)
-        el = time.perf_counter() - t0
+        surf, el = _best_of(repeats, lambda: horizon.trace_surface(
+            da, {"iline": int(case.iline0 + i), "xline": int(case.xline0 + j), "twt": twt},
+            workers=1))
         ds = surf.to_dataset()
         pick = ds["sample_index"].values
         flags = ds["flags"].values
         conf = ds["confidence"].values if "confidence" in ds else ds["similarity"].values
         cname = "confidence" if "confidence" in ds else "similarity"
         ev = "peak" if polarity > 0 else "trough"
-        t1 = time.perf_counter()
+        vol = np.ascontiguousarray(case.data)
         try:
-            base, _ = autotrack_volume(np.ascontiguousarray(case.data), (i, j, t_seed),
-                                       event=ev)
+            (base, _), el_b = _best_of(repeats, lambda: autotrack_volume(
+                vol, (i, j, t_seed), event=ev))
         except HorizonError:
-            base = np.full(truth.shape, np.nan)
-        el_b = time.perf_counter() - t1
+            base, el_b = np.full(truth.shape, np.nan), 0.0
     if "event" not in ds.attrs:  # curves keep the event inside their params
         try:
             ds.attrs["event"] = json.loads(ds.attrs.get("params", "{}")).get("event")
@@ -485,13 +491,20 @@ def run(args) -> dict:
                                              list(CASES).index(case), real])
                 for k, sidx in _choose(cs, rng, args.all_horizons):
                     try:
-                        r = _run_horizon(cs, k, sidx, int(cs.polarity[k]))
+                        r = _run_horizon(cs, k, sidx, int(cs.polarity[k]), args.repeats)
                     except horizon.errors.HorizonError as e:
                         acc["errors"].append(f"{type(e).__name__}: {e}")
                         acc["h"]["n"] += int(np.isfinite(cs.horizons[k]).sum())
                         continue
                     truth = cs.horizons[k]
                     sh, sb = _score(truth, r["pick"]), _score(truth, r["base"])
+                    # the noisy data's own extremum nearest the truth: how much of the
+                    # horizon is within 1 sample even for a perfect event follower
+                    orc = snap_to_extremum(cs.data, truth, int(cs.polarity[k]), 1.5,
+                                           fine=False)
+                    so = _score(truth, orc)
+                    o = acc.setdefault("oracle", [0, 0])
+                    acc["oracle"] = [o[0] + so["n"], o[1] + so["right"]]
                     for key in sh:
                         acc["h"][key] += sh[key]
                         acc["b"][key] += sb[key]
@@ -585,7 +598,11 @@ def report(res: dict, sources) -> str:
              f"{res['n_volumes']} volumes ({vs}{big}) per case and source; one seed per "
              "realisation.\n")
     L.append("### P1 (share of the true horizon within 1 sample; untraced = wrong) — "
-             "horizon / NCC auto-tracker\n")
+             "horizon / NCC auto-tracker [snap]\n")
+    L.append("(snap: the truth moved to the noisy data's nearest extremum of its polarity "
+             "(±1.5 samples), share within 1 sample — a per-trace reference for how much "
+             "the noise moves the event; not an upper bound, smoothing along the reflector "
+             "can do better.)\n")
     L.append("| case | target | " + " | ".join(sources) + " |")
     L.append("|---|---|" + "---|" * len(sources))
     for case, per in res["cases"].items():
@@ -596,7 +613,10 @@ def report(res: dict, sources) -> str:
                 cells.append("–")
                 continue
             h, b = a["h"], a["b"]
-            cells.append(f"{h['right'] / max(h['n'], 1):.3f} / {b['right'] / max(b['n'], 1):.3f}")
+            o = a.get("oracle")
+            ceil = f" [{o[1] / max(o[0], 1):.3f}]" if o else ""
+            cells.append(f"{h['right'] / max(h['n'], 1):.3f} / "
+                         f"{b['right'] / max(b['n'], 1):.3f}{ceil}")
         L.append(f"| {CASES[case][0]} | {CASES[case][1]} | " + " | ".join(cells) + " |")
     L.append("\nRuns whose followed event (`event` of the result) has the wrong polarity "
              "(the seed's noisy sample decides `event=\"auto\"`):\n")
@@ -840,6 +860,8 @@ def main(argv=None) -> int:
     ap.add_argument("--f3", type=Path, default=realtexture.DEFAULT_F3,
                     help="folder with the F3 inline 362 files")
     ap.add_argument("--no-f3", action="store_true", help="skip the real F3 line")
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="time each trace as the best of this many runs (default 3)")
     ap.add_argument("--cache", type=Path,
                     help="keep the generated realtexture / gen2 data in this folder and "
                          "reuse it (keyed by the dataset code and the arguments)")

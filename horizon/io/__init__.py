@@ -16,6 +16,8 @@ write(dataset, path, *, overwrite=False) -> Path    (.nc or .zarr)
 read(path) -> Dataset
 export_points(dataset, path, ...) -> Path      (ASCII ``inline xline x y twt``)
 export_geotiff(dataset, path, var="twt", ...) -> Path
+export_surface(result, path, format=None, ...) -> Path  (IRAP, ZMAP, points, GeoTIFF, ...)
+open_surface(path, volume=None, ...) -> DataArray     (IRAP, ZMAP, points, .nc/.zarr)
 provenance(**items) -> dict
 
 The submodules (and xarray, segyio, rasterio) are imported on first use, so
@@ -31,9 +33,11 @@ __all__ = [
     "describe",
     "export_geotiff",
     "export_points",
+    "export_surface",
     "open",
     "open_geotiff",
     "open_segy",
+    "open_surface",
     "provenance",
     "read",
     "write",
@@ -49,12 +53,15 @@ _WHERE = {
     "provenance": ".store",
     "export_points": ".export",
     "export_geotiff": ".export",
+    "export_surface": ".grids",
+    "open_surface": ".grids",
 }
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from ._dispatch import describe, open
     from .export import export_geotiff, export_points
     from .geotiff import open_geotiff
+    from .grids import export_surface, open_surface
     from .segy import open_segy
     from .store import provenance, read, write
 

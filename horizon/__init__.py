@@ -44,12 +44,15 @@ __all__ = [
     "TraceParams",
     "Track",
     "__version__",
+    "attributes",
+    "isochrons",
     "io",
     "metrics",
     "reference",
     "synthetic",
     "trace_curve",
     "trace_surface",
+    "trace_surfaces",
     "trace_track",
 ]
 
@@ -61,6 +64,10 @@ _LAZY = {
     "Curve": "horizon.result",
     "Track": "horizon.result",
     "Surface": "horizon.surface",
+    "trace_surfaces": "horizon.multi",
+    "Surfaces": "horizon.multi",
+    "attributes": "horizon.surface_attributes",
+    "isochrons": "horizon.surface_attributes",
     "FLAG_JUMP": "horizon.result",
     "FLAG_SUSPECT": "horizon.result",
 }

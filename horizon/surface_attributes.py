@@ -10,6 +10,7 @@ of twt over ``(iline, xline)`` (as :func:`horizon.io.open_surface` returns).
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -17,7 +18,7 @@ import numpy as np
 from . import _names as N
 from .errors import DataError, ParameterError
 
-__all__ = ["attributes", "isochrons", "rms_along", "similarity_along", "dip_azimuth"]
+__all__ = ["attributes", "dip_azimuth", "isochrons", "rms_along", "similarity_along"]
 
 _VERT = (N.TWT, N.DEPTH, N.SAMPLES)
 
@@ -210,7 +211,7 @@ def isochrons(result):
     t = ds[v].transpose("horizon", N.ILINE, N.XLINE)
     names = [str(h) for h in ds["horizon"].values]
     th = t.values[1:] - t.values[:-1]
-    labels = [f"{a}-{b}" for a, b in zip(names[:-1], names[1:])]
+    labels = [f"{a}-{b}" for a, b in itertools.pairwise(names)]
     coords = {k: c for k, c in t.coords.items() if "horizon" not in c.dims}
     coords["interval"] = labels
     out = xr.DataArray(th, dims=("interval", N.ILINE, N.XLINE), coords=coords,
@@ -247,7 +248,6 @@ def attributes(result, volume, *, window: float | None = None, similarity_window
         (of down-dip, degrees clockwise from north); with several horizons also
         ``isochron`` over ``(interval, iline, xline)``.
     """
-    import xarray as xr
 
     ds = _as_dataset(result)
     v = _vertical_name(ds)
@@ -256,7 +256,7 @@ def attributes(result, volume, *, window: float | None = None, similarity_window
         arr = arr.astype(np.float64)
     step = 1.0
     if hasattr(volume, "dims"):
-        vd = [d for d in volume.dims if d not in (N.ILINE, N.XLINE)][0]
+        vd = next(d for d in volume.dims if d not in (N.ILINE, N.XLINE))
         if vd in volume.coords and volume.sizes[vd] > 1:
             step = float(np.median(np.diff(np.asarray(volume[vd].values, dtype=float))))
     for name, val in (("window", window), ("similarity_window", similarity_window)):

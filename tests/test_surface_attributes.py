@@ -7,8 +7,8 @@ import pytest
 import xarray as xr
 
 import horizon
-from horizon.surface_attributes import dip_azimuth, isochrons, rms_along, similarity_along
 from horizon.errors import DataError
+from horizon.surface_attributes import dip_azimuth, isochrons, rms_along, similarity_along
 
 
 def _keys(u, a=-0.5):

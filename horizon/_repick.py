@@ -1,0 +1,122 @@
+"""Re-picking helpers shared by several horizons and guides (vectorised NumPy).
+
+:func:`match_reference` moves predicted positions onto the best match of a horizon's
+reference waveform (:func:`reference_wavelet`) nearby; :func:`nan_median_filter` is
+the robust local estimate of a smooth map (an isochron) from its trusted points. The plain-loop references are
+in the tests.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["match_reference", "nan_median_filter", "reference_wavelet"]
+
+
+def nan_median_filter(a: np.ndarray, radius: int) -> np.ndarray:
+    """Median of the finite values in the ``(2 radius + 1)^2`` box around each point.
+
+    Returns NaN where the box has no finite value.
+    """
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    r = int(radius)
+    pad = np.pad(np.asarray(a, dtype=float), r, mode="constant", constant_values=np.nan)
+    win = sliding_window_view(pad, (2 * r + 1, 2 * r + 1))
+    flat = win.reshape(a.shape[0], a.shape[1], -1)
+    out = np.full(a.shape, np.nan)
+    have = np.isfinite(flat).any(axis=-1)
+    if have.any():
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            out[have] = np.nanmedian(flat[have], axis=-1)
+    return out
+
+
+def _windows_int(vol: np.ndarray, ii, jj, centres: np.ndarray, h: int):
+    """(n, m, 2h+1) windows at integer centres (n, m); valid mask of the same shape[:2]."""
+    ns = vol.shape[2]
+    offs = np.arange(-h, h + 1)
+    idx = centres[..., None] + offs
+    ok = ((idx >= 0) & (idx < ns)).all(axis=-1)
+    w = vol[ii[:, None, None], jj[:, None, None], np.clip(idx, 0, ns - 1)].astype(np.float64)
+    return w, ok
+
+
+def reference_wavelet(vol: np.ndarray, z: np.ndarray, use: np.ndarray, h: int,
+                      max_points: int = 4000) -> np.ndarray | None:
+    """Mean unit-norm waveform (2h+1 samples, cubic) of a horizon over trusted points."""
+    from .surface import _cubic_at
+
+    ii, jj = np.nonzero(use & np.isfinite(z))
+    if ii.size == 0:
+        return None
+    if ii.size > max_points:  # an even subset is as good and bounded in cost
+        sel = np.linspace(0, ii.size - 1, max_points).astype(np.int64)
+        ii, jj = ii[sel], jj[sel]
+    zz = np.full(z.shape, np.nan)
+    cols = []
+    for k in range(-h, h + 1):
+        zz[ii, jj] = z[ii, jj] + k
+        cols.append(_cubic_at(vol, zz)[ii, jj])
+    w = np.column_stack(cols)
+    w = w[np.isfinite(w).all(axis=1)]
+    n = np.linalg.norm(w, axis=1)
+    w = w[n > 0] / n[n > 0, None]
+    if not len(w):
+        return None
+    ref = w.mean(axis=0)
+    nr = np.linalg.norm(ref)
+    return ref / nr if nr > 0 else None
+
+
+def match_reference(vol: np.ndarray, ii: np.ndarray, jj: np.ndarray, pred: np.ndarray,
+                    ref: np.ndarray, radius: int) -> tuple[np.ndarray, np.ndarray]:
+    """Best match of a reference waveform near each predicted position.
+
+    The normalised cross-correlation of ``ref`` (``2h+1`` samples, unit norm) with the
+    trace is evaluated at every whole sample within ``radius`` of the prediction and
+    the maximum refined by a parabola (a matched filter: robust to the spurious
+    extrema noise makes, which a nearest-extremum snap follows).
+
+    Returns
+    -------
+    pos, ncc : ndarray of shape (n,)
+        Position (fractional samples) and its correlation; NaN where no window fits.
+    """
+    pred = np.asarray(pred, dtype=float)
+    n = pred.size
+    pos = np.full(n, np.nan)
+    ncc = np.full(n, np.nan)
+    h = (ref.size - 1) // 2
+    ok = np.isfinite(pred)
+    if not ok.any():
+        return pos, ncc
+    ii, jj, p = np.asarray(ii)[ok], np.asarray(jj)[ok], pred[ok]
+    k0 = np.round(p).astype(np.int64)
+    shifts = np.arange(-radius - 1, radius + 2)
+    centres = k0[:, None] + shifts[None, :]
+    w, valid = _windows_int(vol, ii, jj, centres, h)
+    nw = np.linalg.norm(w, axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        c = np.where(valid & (nw > 0), (w @ ref) / nw, np.nan)
+    inner = np.abs(centres - p[:, None]) <= radius + 0.5
+    inner[:, 0] = inner[:, -1] = False
+    cc = np.where(inner & np.isfinite(c), c, -np.inf)
+    m = np.argmax(cc, axis=1)
+    rows = np.arange(p.size)
+    best = cc[rows, m]
+    good = np.isfinite(best)
+    a = c[rows, np.clip(m - 1, 0, shifts.size - 1)]
+    b = c[rows, m]
+    d = c[rows, np.clip(m + 1, 0, shifts.size - 1)]
+    den = a - 2 * b + d
+    with np.errstate(invalid="ignore", divide="ignore"):
+        frac = np.where(np.isfinite(den) & (den < 0), 0.5 * (a - d) / den, 0.0)
+    out_pos = centres[rows, m] + np.clip(frac, -0.5, 0.5)
+    pos_ok = np.where(good, out_pos, np.nan)
+    pos[ok] = pos_ok
+    ncc[ok] = np.where(good, b, np.nan)
+    return pos, ncc

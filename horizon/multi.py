@@ -1,0 +1,540 @@
+"""Several horizons at once: traced one by one, then made consistent with each other.
+
+:func:`trace_surfaces` traces one horizon per seed with :func:`horizon.trace_surface`
+and then runs a *joint step* over neighbouring horizons (the seeds are listed top
+first, which fixes the order):
+
+1. The isochron (thickness) between neighbours is smooth where both picks are sound,
+   also across faults when both take the same throw. Its robust local estimate (the
+   median over a box of trusted points) predicts each horizon from its neighbour.
+2. Where an isochron departs from that estimate by more than ``agree_fraction`` of the
+   period, or two horizons come closer than ``min_separation``, one of the two picks
+   is wrong (a cycle skip, or one horizon took a throw its neighbour did not): the one
+   whose *other* isochron is also off, else the less confident one, is re-picked at the
+   nearest event of its kind to the prediction (flag :data:`FLAG_NEIGHBOUR`).
+3. Where one horizon is traced and its neighbour is not (it stopped at a fault, a
+   noisy patch), the neighbour is filled the same way.
+4. Finally the order is enforced: wherever two horizons still come closer than
+   ``min_separation`` the less confident point is removed, so the result never has a
+   crossing or a contact.
+
+Seeds that would force a crossing are refused before anything is traced.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from .errors import ParameterError, SeedError
+from .surface import (
+    FLAG_DISAGREE,
+    FLAG_SUSPECT,
+    Surface,
+    trace_surface,
+)
+
+__all__ = ["FLAG_NEIGHBOUR", "Surfaces", "trace_surfaces"]
+
+#: Re-picked or filled from a neighbouring horizon and the isochron between them.
+FLAG_NEIGHBOUR = 16
+
+
+@dataclass
+class Surfaces:
+    """Several traced horizons, ordered top to bottom, that never cross.
+
+    Attributes
+    ----------
+    surfaces : list of Surface
+        One per horizon, after the joint step.
+    names : list of str
+    independent : list of Surface
+        The horizons as traced alone (before the joint step), for comparison.
+    info : dict
+        Timings and counts of the joint step (``repicked``, ``filled``,
+        ``removed_for_order``, per pair).
+    """
+
+    surfaces: list[Surface]
+    names: list[str]
+    independent: list[Surface] = field(default_factory=list, repr=False)
+    info: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.surfaces)
+
+    def __getitem__(self, k) -> Surface:
+        if isinstance(k, str):
+            return self.surfaces[self.names.index(k)]
+        return self.surfaces[k]
+
+    def _stack(self, name: str) -> np.ndarray:
+        return np.stack([getattr(s, name) for s in self.surfaces])
+
+    @property
+    def sample_index(self) -> np.ndarray:
+        """(n_horizons, n_il, n_xl) sub-sample positions, NaN where not traced."""
+        return self._stack("sample_index")
+
+    @property
+    def similarity(self) -> np.ndarray:
+        """(n_horizons, n_il, n_xl)."""
+        return self._stack("similarity")
+
+    @property
+    def confidence(self) -> np.ndarray:
+        """(n_horizons, n_il, n_xl)."""
+        return self._stack("confidence")
+
+    @property
+    def flags(self) -> np.ndarray:
+        """(n_horizons, n_il, n_xl) uint8 bit fields (surface flags plus 16)."""
+        return self._stack("flags")
+
+    @property
+    def vertical(self) -> np.ndarray:
+        """(n_horizons, n_il, n_xl) in the volume's vertical units."""
+        return self._stack("vertical")
+
+    def crossings(self) -> int:
+        """Number of (trace, neighbour pair) where the lower horizon is not below."""
+        z = self.sample_index
+        with np.errstate(invalid="ignore"):
+            return int(np.sum(np.diff(z, axis=0) <= 0))
+
+    def to_dataset(self):
+        """The horizons as one :class:`xarray.Dataset` over ``(horizon, iline, xline)``.
+
+        Every per-point variable of :meth:`Surface.to_dataset` (twt, sample_index,
+        amplitude, similarity, confidence, dips, flags, backbone), plus ``isochron``
+        over ``(interval, iline, xline)``, and per horizon ``event`` and ``period``.
+        """
+        import xarray as xr
+
+        parts = [s.to_dataset() for s in self.surfaces]
+        ds = xr.concat(parts, dim=xr.DataArray(self.names, dims="horizon", name="horizon"),
+                       data_vars="all", coords="minimal", compat="override",
+                       combine_attrs="drop_conflicts")
+        ds["event"] = ("horizon", [s.event for s in self.surfaces])
+        ds["period"] = ("horizon", [float(p.attrs["period"]) for p in parts])
+        ds["period"].attrs["units"] = parts[0].attrs.get("period_units", "")
+        for k in ("seed", "seed_index", "event", "period", "period_samples", "info",
+                  "params"):
+            ds.attrs.pop(k, None)
+        ds.attrs["seeds"] = json.dumps([json.loads(p.attrs["seed"]) for p in parts])
+        ds.attrs["params"] = json.dumps([json.loads(p.attrs["params"]) for p in parts])
+        ds.attrs["title"] = "horizon surfaces"
+        ds.attrs["kind"] = "surfaces"
+        ds.attrs["method"] = ("each horizon traced from its seed; joint step: isochron "
+                              "prior between neighbours re-picks uncertain points; order "
+                              "enforced (no crossing, no contact)")
+        ds.attrs["flag_meanings"] = parts[0].attrs.get("flag_meanings", "") + (
+            "; 16: re-picked or filled from a neighbouring horizon and the isochron")
+        from ._jsonsafe import json_safe
+
+        ds.attrs["info"] = json.dumps(json_safe(self.info))
+        if len(self) > 1:
+            from .surface_attributes import isochrons
+
+            ds["isochron"] = isochrons(ds)
+        return ds
+
+
+# ----------------------------------------------------------------------------------
+# seeds
+# ----------------------------------------------------------------------------------
+def _resolve_seeds(volume, seeds, params_list):
+    """Seed indices (i, j, s), snapped to their events, before any tracing."""
+    from . import surface as S
+    from .trace import _is_dataarray, _snap_event
+
+    arr, g = S._prepare_input(volume)
+    is_da = _is_dataarray(volume)
+    out = []
+    events = []
+    for k, (seed, p) in enumerate(zip(seeds, params_list)):
+        try:
+            i0, j0, s0 = S._seed_index(seed, arr.shape, g, is_da)
+        except SeedError as exc:
+            raise SeedError(f"seed {k + 1}: {exc}") from None
+        row = np.asarray(arr[i0, j0], dtype=np.float64)
+        if not np.isfinite(row).all():
+            row = np.nan_to_num(row)
+        ev = p.event
+        if ev == "auto":
+            ev = "peak" if row[min(max(round(s0), 0), row.size - 1)] >= 0 else "trough"
+        s1 = _snap_event(row, s0, p.replace(event=ev)) if ev != "none" else s0
+        out.append((i0, j0, float(s1)))
+        events.append(ev)
+    return arr, g, out, events
+
+
+def _describe_seed(g, k, sd) -> str:
+    i0, j0, s0 = sd
+    d = g["dims"]
+    vc = g["vcoord"]
+    z = float(np.interp(s0, np.arange(len(vc)), vc)) if vc is not None else s0
+    return f"seed {k + 1} ({d[0]}={g['il'][i0]}, {d[1]}={g['xl'][j0]}, {d[2]}={z:g})"
+
+
+def check_seed_order(g, seeds_idx, *, min_separation: float, max_dip: float,
+                     max_jump: float) -> None:
+    """Refuse seeds (listed top first) that force two horizons to cross or touch.
+
+    Horizon ``k`` through its seed ``(i_k, j_k, s_k)`` rises by at most ``max_dip``
+    samples per trace plus one fault throw of ``max_jump`` samples, so at the trace
+    of a later seed ``m`` it lies at or below ``s_k - max_dip * d - max_jump`` (``d``
+    the distance between the seeds' traces in traces, Chebyshev). If seed ``m`` is
+    above that by less than ``min_separation``, horizon ``m`` cannot stay below
+    horizon ``k``: the pair is refused.
+
+    Raises
+    ------
+    SeedError
+        Naming the pair.
+    """
+    n = len(seeds_idx)
+    for k in range(n):
+        for m in range(k + 1, n):
+            ik, jk, sk = seeds_idx[k]
+            im, jm, sm = seeds_idx[m]
+            d = max(abs(ik - im), abs(jk - jm))
+            highest_k = sk - max_dip * d - (max_jump if d > 0 else 0.0)
+            if sm - highest_k < min_separation:
+                what = ("is at or above it on the same trace" if d == 0 else
+                        f"is {sk - sm:.3g} samples above it {d} traces away, more than a "
+                        f"dip of {max_dip:g} samples per trace"
+                        + (f" and a throw of {max_jump:g}" if max_jump else "") +
+                        " allow")
+                raise SeedError(
+                    f"{_describe_seed(g, m, seeds_idx[m])} and "
+                    f"{_describe_seed(g, k, seeds_idx[k])} would force horizons {k + 1} and "
+                    f"{m + 1} to cross: seed {m + 1} is listed below seed {k + 1} but {what}"
+                    f" (min_separation {min_separation:g} samples); list the seeds top first")
+
+
+# ----------------------------------------------------------------------------------
+# joint step
+# ----------------------------------------------------------------------------------
+def _trusted(s: Surface, c_min: float) -> np.ndarray:
+    return (np.isfinite(s.sample_index) & (s.confidence >= c_min)
+            & ((s.flags & (FLAG_DISAGREE | FLAG_SUSPECT)) == 0))
+
+
+def _expected_thickness(Z, trusted, k, radius):
+    th = Z[k + 1] - Z[k]
+    t_ok = trusted[k] & trusted[k + 1] & np.isfinite(th)
+    from ._repick import nan_median_filter
+
+    src = np.where(t_ok, th, np.nan)
+    med = nan_median_filter(src, radius)
+    # where the box has no trusted pair, wider ones (the isochron varies slowly), at
+    # last the median of every trusted pair
+    r = radius
+    while np.isnan(med).any() and r < max(th.shape):
+        r *= 3
+        wide = nan_median_filter(src, r) if r < max(th.shape) else np.full(
+            th.shape, np.nanmedian(src) if np.isfinite(src).any() else np.nan)
+        med = np.where(np.isnan(med), wide, med)
+    return th, med
+
+
+def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
+               allowed: np.ndarray, min_separation: float, agree_fraction: float,
+               radius: int = 3, rounds: int = 3, c_min: float = 0.5,
+               min_ncc: float = 0.3, ncc_margin: float = 0.05):
+    """Re-pick uncertain points of neighbouring horizons from the isochron prior.
+
+    Parameters
+    ----------
+    vol : ndarray of shape (n_il, n_xl, n_samples)
+    surfaces : list of Surface, top first
+    events : list of str
+        The event of each horizon (``peak``, ``trough``, ...), for the record.
+    allowed : ndarray of bool of shape (n_il, n_xl)
+        Traces that may be filled.
+    min_separation : float
+        Smallest allowed thickness (samples).
+    agree_fraction : float
+        Isochron departures beyond this fraction of the period are re-picked.
+    radius : int
+        Half size of the box of the isochron's local median (traces).
+    rounds : int
+    c_min : float
+        Points with a lower confidence (or flagged) are not trusted for the prior.
+    min_ncc : float
+        A re-pick needs at least this correlation with the horizon's reference waveform
+        (the mean waveform over its trusted points).
+    ncc_margin : float
+        A re-pick of a traced point must correlate at least as well as the old pick
+        less this margin (the prior proposes, the data decide).
+
+    Returns
+    -------
+    Z, C, F : ndarray of shape (n_h, n_il, n_xl)
+        Positions, confidences and flags after the step.
+    info : dict
+    """
+    from ._repick import match_reference, reference_wavelet
+
+    H = len(surfaces)
+    Z = np.stack([s.sample_index for s in surfaces]).astype(float)
+    C = np.stack([s.confidence for s in surfaces]).astype(float)
+    F = np.stack([s.flags for s in surfaces]).astype(np.uint8)
+    periods = [s.period for s in surfaces]
+    info: dict[str, Any] = {"repicked": [0] * H, "filled": [0] * H, "rounds": 0}
+    refs = [reference_wavelet(vol, Z[k], _trusted(s, c_min), s.params.half_window)
+            for k, s in enumerate(surfaces)]
+    if H < 2:
+        info["removed_for_order"] = [0] * H
+        return Z, C, F, info
+    for rnd in range(rounds):
+        trusted = np.stack([_trusted(replace(s, sample_index=Z[k], confidence=C[k],
+                                             flags=F[k]), c_min)
+                            for k, s in enumerate(surfaces)])
+        exp = [_expected_thickness(Z, trusted, k, radius) for k in range(H - 1)]
+        dev = []
+        for k in range(H - 1):
+            th, med = exp[k]
+            tol = agree_fraction * max(periods[k], periods[k + 1])
+            with np.errstate(invalid="ignore"):
+                dev.append(np.isfinite(th) & np.isfinite(med)
+                           & ((np.abs(th - med) > tol) | (th < min_separation)))
+        changed = 0
+        for k in range(H - 1):
+            th, med = exp[k]
+            tol = agree_fraction * max(periods[k], periods[k + 1])
+            d = dev[k]
+            other_up = dev[k - 1] if k > 0 else np.zeros_like(d)
+            other_lo = dev[k + 1] if k + 1 < H - 1 else np.zeros_like(d)
+            blame_up = d & other_up & ~other_lo
+            blame_lo = d & other_lo & ~other_up
+            tie = d & ~blame_up & ~blame_lo
+            blame_up |= tie & (C[k] < C[k + 1])
+            blame_lo |= tie & ~(C[k] < C[k + 1])
+            fill_lo = ~np.isfinite(Z[k + 1]) & np.isfinite(Z[k]) & np.isfinite(med) & allowed
+            fill_up = ~np.isfinite(Z[k]) & np.isfinite(Z[k + 1]) & np.isfinite(med) & allowed
+            for target, helper, sign, mask, kind in (
+                    (k + 1, k, +1.0, blame_lo, "repicked"), (k, k + 1, -1.0, blame_up,
+                                                             "repicked"),
+                    (k + 1, k, +1.0, fill_lo, "filled"), (k, k + 1, -1.0, fill_up, "filled")):
+                if not mask.any():
+                    continue
+                if refs[target] is None:
+                    continue
+                ii, jj = np.nonzero(mask)
+                pred = Z[helper][ii, jj] + sign * med[ii, jj]
+                rad = max(1, math.ceil(tol))
+                new, ncc = match_reference(vol, ii, jj, pred, refs[target], rad)
+                with np.errstate(invalid="ignore"):
+                    ok = np.isfinite(new) & (np.abs(new - pred) <= tol) & (ncc >= min_ncc)
+                    if kind == "repicked":
+                        # the data must support the new pick at least as well as the old
+                        _, old = match_reference(vol, ii, jj, Z[target][ii, jj],
+                                                 refs[target], 0)
+                        ok &= ~(ncc < np.nan_to_num(old, nan=-1.0) - ncc_margin)
+                    up = Z[target - 1][ii, jj] if target > 0 else np.full(ii.size, -np.inf)
+                    lo = Z[target + 1][ii, jj] if target < H - 1 else np.full(ii.size, np.inf)
+                    ok &= ~(np.nan_to_num(up, nan=-np.inf) + min_separation > new)
+                    ok &= ~(np.nan_to_num(lo, nan=np.inf) - min_separation < new)
+                    if kind == "repicked":  # only a real change counts
+                        ok &= np.abs(new - Z[target][ii, jj]) > 1e-6
+                ii, jj, new = ii[ok], jj[ok], new[ok]
+                if not ii.size:
+                    continue
+                Z[target][ii, jj] = new
+                F[target][ii, jj] = (F[target][ii, jj] & ~np.uint8(FLAG_DISAGREE)) | \
+                    FLAG_NEIGHBOUR
+                C[target][ii, jj] = 0.5 * np.clip(C[helper][ii, jj], 0.0, 1.0)
+                info[kind][target] += int(ii.size)
+                changed += int(ii.size)
+        info["rounds"] = rnd + 1
+        if changed == 0:
+            break
+    # order: never cross, never touch
+    removed = [0] * H
+    for _ in range(H):
+        any_v = False
+        for k in range(H - 1):
+            with np.errstate(invalid="ignore"):
+                v = np.isfinite(Z[k]) & np.isfinite(Z[k + 1]) & (
+                    Z[k + 1] - Z[k] < min_separation)
+            if not v.any():
+                continue
+            any_v = True
+            drop_up = v & (C[k] < C[k + 1])
+            drop_lo = v & ~drop_up
+            for t, m in ((k, drop_up), (k + 1, drop_lo)):
+                Z[t][m] = np.nan
+                C[t][m] = 0.0
+                F[t][m] = 0
+                removed[t] += int(m.sum())
+        if not any_v:
+            break
+    info["removed_for_order"] = removed
+    return Z, C, F, info
+
+
+def _rebuild(s: Surface, vol: np.ndarray, z: np.ndarray, c: np.ndarray, f: np.ndarray,
+             valid_arr: np.ndarray) -> Surface:
+    """A Surface with new positions; amplitude and dips recomputed, similarity kept
+    where the point is unchanged (NaN where it was re-picked)."""
+    import warnings
+
+    from .surface import _cubic_at, _index_to_coord
+
+    changed = ~((z == s.sample_index) | (np.isnan(z) & np.isnan(s.sample_index)))
+    sim = np.where(changed, np.nan, s.similarity)
+    amp = _cubic_at(valid_arr, z)
+    vert = _index_to_coord(s._geom.get("vcoord"), z)
+    ni, nx = z.shape
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        dip_il = np.gradient(vert, axis=0) if ni > 1 else np.full_like(vert, np.nan)
+        dip_xl = np.gradient(vert, axis=1) if nx > 1 else np.full_like(vert, np.nan)
+    bb = None if s.backbone is None else (s.backbone & np.isfinite(z))
+    info = dict(s.info)
+    info["points"] = int(np.isfinite(z).sum())
+    return replace(s, sample_index=z, similarity=sim, confidence=np.where(np.isfinite(z), c,
+                                                                          0.0),
+                   flags=f, amplitude=amp, dip_iline=dip_il, dip_xline=dip_xl, backbone=bb,
+                   info=info)
+
+
+# ----------------------------------------------------------------------------------
+# public entry point
+# ----------------------------------------------------------------------------------
+def trace_surfaces(volume, seeds, *, params=None, event="auto", names=None,
+                   min_separation: float = 1.0, max_dip: float = 1.0, joint: bool = True,
+                   isochron_radius: int = 3, rounds: int = 3, agree_fraction: float = 0.5,
+                   recorder=None, progress=None, **kwargs) -> Surfaces:
+    """Trace several horizons, one seed each, that never cross.
+
+    Parameters
+    ----------
+    volume : xarray.DataArray or ndarray of shape (n_il, n_xl, n_samples)
+        As for :func:`horizon.trace_surface`.
+    seeds : sequence
+        One seed per horizon, **top first**, each in a form :func:`trace_surface`
+        accepts (a coordinate mapping or an index triple).
+    params : TraceParams or sequence of TraceParams, optional
+        For every horizon, or one per horizon.
+    event : str or sequence of str
+        As for :func:`trace_surface`, or one per horizon.
+    names : sequence of str, optional
+        Horizon names (default ``h1``, ``h2``, ...).
+    min_separation : float
+        Smallest thickness between neighbours, in samples (they never touch).
+    max_dip : float
+        Largest dip (samples per trace) assumed when checking the seeds' order before
+        tracing (see :func:`check_seed_order`).
+    joint : bool
+        Run the joint step (isochron prior). False: only enforce the order.
+    isochron_radius : int
+        Half size (traces) of the box over which the isochron's local median is taken.
+    rounds : int
+        Rounds of the joint step.
+    agree_fraction : float
+        As for :func:`trace_surface`; also the isochron departure (fraction of the
+        period) beyond which a point is re-picked.
+    recorder : optional
+        A :class:`horizon.log.Recorder`: every final horizon is logged.
+    progress : callable, optional
+        ``progress(done, total)`` in horizons.
+    **kwargs
+        Passed to :func:`trace_surface` (``roi``, ``mask``, ``order``, ``workers``,
+        ``fill_rounds``).
+
+    Returns
+    -------
+    Surfaces
+        ``.sample_index`` of shape (n_horizons, n_il, n_xl); ``.to_dataset()`` over
+        ``(horizon, iline, xline)``.
+
+    Raises
+    ------
+    SeedError
+        A seed is bad, or two seeds would force a crossing (named), before tracing.
+    ParameterError
+        Bad arguments.
+    """
+    from .params import TraceParams
+
+    t0 = time.perf_counter()
+    seeds = list(seeds) if not isinstance(seeds, dict) else [seeds]
+    if len(seeds) < 1:
+        raise SeedError("trace_surfaces needs at least one seed (one per horizon)")
+    H = len(seeds)
+
+    def per(x, what):
+        if isinstance(x, (list, tuple)):
+            if len(x) != H:
+                raise ParameterError(f"{what}: {len(x)} given for {H} seeds")
+            return list(x)
+        return [x] * H
+
+    events = per(event, "event")
+    plist = per(params, "params")
+    plist = [TraceParams.seismic(event=e) if p is None else p.replace(event=e)
+             if (p.event == "auto" and e != "auto") else p for p, e in zip(plist, events)]
+    for p in plist:
+        if not isinstance(p, TraceParams):
+            raise ParameterError(f"params must be TraceParams; got {type(p).__name__}")
+    if names is None:
+        names = [f"h{k + 1}" for k in range(H)]
+    names = [str(n) for n in names]
+    if len(names) != H or len(set(names)) != H:
+        raise ParameterError(f"names={names!r}: expected {H} distinct names")
+    if not (isinstance(min_separation, (int, float)) and min_separation >= 0):
+        raise ParameterError(f"min_separation={min_separation!r}: expected a number >= 0")
+    if not (isinstance(max_dip, (int, float)) and max_dip >= 0):
+        raise ParameterError(f"max_dip={max_dip!r}: expected a number >= 0 (samples/trace)")
+
+    arr, g, seeds_idx, snapped_events = _resolve_seeds(volume, seeds, plist)
+    check_seed_order(g, seeds_idx, min_separation=float(min_separation),
+                     max_dip=float(max_dip),
+                     max_jump=float(max(p.max_jump for p in plist)))
+    t_check = time.perf_counter()
+    single = []
+    for k, (seed, p) in enumerate(zip(seeds, plist)):
+        single.append(trace_surface(volume, seed, params=p, agree_fraction=agree_fraction,
+                                    **kwargs))
+        if progress is not None:
+            progress(k + 1, H)
+    t_trace = time.perf_counter()
+    events_final = [s.event for s in single]
+    allowed = np.ones(arr.shape[:2], bool)
+    if kwargs.get("roi") is not None:
+        from .surface import _roi_mask
+
+        allowed &= _roi_mask(kwargs["roi"], arr.shape[:2], g)
+    m = kwargs.get("mask")
+    if m is not None and np.asarray(m).shape == arr.shape[:2]:
+        allowed &= ~np.asarray(m, bool)
+    vol = arr
+    if not np.isfinite(arr).all():
+        vol = np.nan_to_num(arr)
+    Z, C, F, info = joint_step(vol, single, events_final, allowed=allowed,
+                               min_separation=float(min_separation),
+                               agree_fraction=agree_fraction, radius=int(isochron_radius),
+                               rounds=int(rounds) if joint else 0)
+    valid_arr = arr if np.isfinite(arr).all() else np.where(np.isfinite(arr), arr, np.nan)
+    final = [_rebuild(s, vol, Z[k], C[k], F[k], valid_arr) for k, s in enumerate(single)]
+    t_end = time.perf_counter()
+    info.update(seconds=t_end - t0, seconds_check=t_check - t0,
+                seconds_trace=t_trace - t_check, seconds_joint=t_end - t_trace,
+                seconds_per_horizon=[s.info.get("seconds") for s in single],
+                crossings_before=int(np.sum(np.diff(np.stack([s.sample_index for s in
+                                                              single]), axis=0) <= 0)),
+                joint=bool(joint))
+    res = Surfaces(surfaces=final, names=names, independent=single, info=info)
+    if recorder is not None and hasattr(recorder, "log_surface"):
+        for name, s in zip(names, final):
+            recorder.log_surface(volume, s, name=f"surface_{name}")
+    return res

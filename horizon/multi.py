@@ -134,8 +134,6 @@ class Surfaces:
         ds.attrs["method"] = ("each horizon traced from its seed; joint step: isochron "
                               "prior between neighbours re-picks uncertain points; order "
                               "enforced (no crossing, no contact)")
-        ds.attrs["flag_meanings"] = parts[0].attrs.get("flag_meanings", "") + (
-            "; 16: re-picked or filled from a neighbouring horizon and the isochron")
         from ._jsonsafe import json_safe
 
         ds.attrs["info"] = json.dumps(json_safe(self.info))
@@ -496,7 +494,7 @@ def trace_surfaces(volume, seeds, *, params=None, event="auto", names=None,
     if not (isinstance(max_dip, (int, float)) and max_dip >= 0):
         raise ParameterError(f"max_dip={max_dip!r}: expected a number >= 0 (samples/trace)")
 
-    arr, g, seeds_idx, snapped_events = _resolve_seeds(volume, seeds, plist)
+    arr, g, seeds_idx, _events = _resolve_seeds(volume, seeds, plist)
     check_seed_order(g, seeds_idx, min_separation=float(min_separation),
                      max_dip=float(max_dip),
                      max_jump=float(max(p.max_jump for p in plist)))

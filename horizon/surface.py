@@ -85,7 +85,10 @@ FLAG_MEANINGS = (
     "than agree_fraction of the period to a neighbour / the 5x5 median); "
     "4: disagreement between the two tracing orders (> agree_fraction of the dominant "
     "period: suspected cycle skip); "
-    "8: filled by the second pass from a neighbour"
+    "8: filled by the second pass from a neighbour; "
+    "16: re-picked or filled from a neighbouring horizon (trace_surfaces); "
+    "32: the data disagree with the guide (traced value kept); "
+    "64: value from the guide, moved to the best match of its waveform"
 )
 
 #: "no per-sample validity": every sample of an allowed trace is valid
@@ -231,7 +234,7 @@ class Surface:
         ds["dip_xline"].attrs.update(long_name="dip along xline axis", units=dip_units)
         ds["flags"].attrs.update(long_name="flags (bit field)", flag_meanings=FLAG_MEANINGS,
                                  flag_masks=[FLAG_JUMP, FLAG_SUSPECT, FLAG_DISAGREE,
-                                             FLAG_FILLED])
+                                             FLAG_FILLED, 16, 32, 64])
         return ds
 
 
@@ -709,10 +712,11 @@ def _cubic_at(vol: np.ndarray, z: np.ndarray) -> np.ndarray:
 # ----------------------------------------------------------------------------------
 # public entry point
 # ----------------------------------------------------------------------------------
-def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str = "auto",
-                  roi=None, mask=None, order: Order = "both", workers: int | None = None,
-                  agree_fraction: float = 0.5, fill_rounds: int = 3,
-                  recorder=None, progress=None) -> Surface:
+def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
+                  event: str = "auto", roi=None, mask=None, order: Order = "both",
+                  workers: int | None = None, agree_fraction: float = 0.5,
+                  fill_rounds: int = 3, recorder=None, progress=None,
+                  guide=None) -> Surface:
     """Trace a horizon surface through a 3-D volume from one seed.
 
     Parameters
@@ -760,6 +764,11 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     recorder : optional
         An object with a ``log_surface(volume, surface)`` method (e.g. a horizon.log
         recorder); nothing is logged without one.
+    guide : optional
+        An existing horizon to extend or correct (a grid or point file, a Surface, a
+        twt DataArray over (iline, xline), ...): it gives the seeds (``seed`` may then
+        be left out) and a prior, and flags 32 / 64 mark where the data disagree with
+        it and where its value was used (see :func:`horizon.guide.trace_guided`).
 
     Returns
     -------
@@ -776,6 +785,15 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     ParameterError
         Bad parameters.
     """
+    if guide is not None:
+        from .guide import trace_guided
+
+        return trace_guided(volume, guide, seed, params=params, event=event, roi=roi,
+                            mask=mask, order=order, workers=workers,
+                            agree_fraction=agree_fraction, fill_rounds=fill_rounds,
+                            recorder=recorder, progress=progress)
+    if seed is None:
+        raise SeedError("trace_surface needs a seed (or guide=<an existing horizon>)")
     t_start = time.perf_counter()
     if params is None:
         p = TraceParams.seismic(event=event)

@@ -1,0 +1,187 @@
+"""Several horizons (trace_surfaces) and guided tracing (trace_surface(guide=...))."""
+
+import numpy as np
+import pytest
+
+import horizon
+import horizon.multi as M
+from horizon import synthetic
+from horizon._repick import match_reference, nan_median_filter, reference_wavelet
+from horizon.errors import SeedError
+from horizon.surface import Surface
+
+
+@pytest.fixture(scope="module")
+def vol3():
+    return synthetic.seismic_volume(32, 30, 200, n_reflectors=3, noise=0.1,
+                                    amplitude_fold=4, seed=5)
+
+
+def _seeds(v, i0=12, j0=14):
+    return [(i0, j0, float(v.horizons[r, i0, j0])) for r in range(v.horizons.shape[0])]
+
+
+def test_trace_surfaces_result_and_dataset(vol3):
+    da = vol3.to_dataarray()
+    seeds = [{"iline": 112, "xline": 314, "twt": float(vol3.horizons[r, 12, 14]) * 4.0}
+             for r in range(3)]
+    res = horizon.trace_surfaces(da, seeds, names=["top", "mid", "base"], workers=1)
+    assert res.sample_index.shape == (3, 32, 30)
+    assert res.crossings() == 0
+    for r in range(3):
+        assert np.mean(np.abs(res.sample_index[r] - vol3.horizons[r]) <= 1) > 0.95
+    ds = res.to_dataset()
+    assert ds["twt"].dims == ("horizon", "iline", "xline")
+    assert list(ds.horizon.values) == ["top", "mid", "base"]
+    for v in ("sample_index", "amplitude", "similarity", "confidence", "flags", "dip_iline"):
+        assert ds[v].dims == ("horizon", "iline", "xline")
+    assert ds["isochron"].dims == ("interval", "iline", "xline")
+    np.testing.assert_allclose(ds["isochron"].values[0],
+                               ds["twt"].values[1] - ds["twt"].values[0])
+    assert ds["cdp_x"].dims == ("iline", "xline")
+    assert res["mid"] is res.surfaces[1]
+
+
+def test_crossing_seeds_refused_before_tracing(vol3, monkeypatch):
+    def boom(*a, **k):
+        raise AssertionError("traced although the seeds force a crossing")
+
+    monkeypatch.setattr(M, "trace_surface", boom)
+    s = _seeds(vol3)
+    with pytest.raises(SeedError, match=r"seed 2 .* and seed 1 .* would force horizons 1 "
+                                        r"and 2 to cross"):
+        M.trace_surfaces(vol3.data, [s[1], s[0]])
+    # far apart: seed 2 is 60 samples above seed 1 but only 3 traces away
+    far = [(12, 14, s[2][2]), (15, 14, s[0][2])]
+    with pytest.raises(SeedError, match="3 traces away"):
+        M.trace_surfaces(vol3.data, far)
+    with pytest.raises(SeedError, match="would force horizons 1 and 2"):
+        M.trace_surfaces(vol3.data, [s[0], s[0]])  # touching
+
+
+def _as_surface(z, conf, period, event, W=8):
+    ni, nx = z.shape
+    return Surface(sample_index=z.copy(), similarity=np.where(np.isfinite(z), 0.9, np.nan),
+                   confidence=conf.copy(), flags=np.zeros((ni, nx), np.uint8),
+                   amplitude=np.zeros((ni, nx)), dip_iline=np.zeros((ni, nx)),
+                   dip_xline=np.zeros((ni, nx)), period=period, seed_index=(0, 0, 0.0),
+                   params=horizon.TraceParams.seismic(event=event, half_window=W),
+                   event=event, _geom={})
+
+
+def test_joint_step_repairs_an_uncertain_horizon_and_never_crosses(vol3):
+    """The lower horizon skipped up onto the upper one in a patch (touching it) and
+    stopped in another: the certain upper one and the isochron put it back."""
+    v = vol3
+    ev = ["peak" if p > 0 else "trough" for p in v.polarity[:2]]
+    z0, z1 = v.horizons[0].copy(), v.horizons[1].copy()
+    c0 = np.full(z0.shape, 0.9)
+    c1 = np.full(z1.shape, 0.9)
+    z1[3:9, 4:12] = z0[3:9, 4:12]  # touching: a crossing for the order
+    c1[3:9, 4:12] = 0.2
+    z1[20:26, 18:25] = np.nan  # not traced
+    surfs = [_as_surface(z0, c0, v.period_samples, ev[0]),
+             _as_surface(z1, c1, v.period_samples, ev[1])]
+    Z, _C, F, info = M.joint_step(v.data, surfs, ev, allowed=np.ones(z0.shape, bool),
+                                  min_separation=1.0, agree_fraction=0.5)
+    assert np.all(Z[1] - Z[0] >= 1.0)
+    assert np.abs(Z[1][3:9, 4:12] - v.horizons[1][3:9, 4:12]).max() < 1.0
+    assert np.abs(Z[1][20:26, 18:25] - v.horizons[1][20:26, 18:25]).max() < 1.0
+    assert np.all(F[1][3:9, 4:12] & M.FLAG_NEIGHBOUR)
+    assert info["repicked"][1] == 48 and info["filled"][1] == 42
+    np.testing.assert_array_equal(Z[0], z0)  # the certain one is untouched
+
+
+def test_order_enforced_without_the_joint_step(vol3):
+    v = vol3
+    z0, z1 = v.horizons[0].copy(), v.horizons[1].copy()
+    z1[:5] = z0[:5] - 2.0  # crossing
+    surfs = [_as_surface(z0, np.full(z0.shape, 0.9), v.period_samples, "peak"),
+             _as_surface(z1, np.full(z1.shape, 0.3), v.period_samples, "peak")]
+    Z, _, _, info = M.joint_step(v.data, surfs, ["peak", "peak"],
+                                 allowed=np.ones(z0.shape, bool), min_separation=1.0,
+                                 agree_fraction=0.5, rounds=0)
+    assert info["removed_for_order"] == [0, 5 * z0.shape[1]]
+    with np.errstate(invalid="ignore"):
+        assert not np.any(Z[1] - Z[0] < 1.0)
+
+
+def test_match_reference_against_loops():
+    rng = np.random.default_rng(0)
+    vol = rng.standard_normal((4, 3, 50))
+    ref = rng.standard_normal(7)
+    ref /= np.linalg.norm(ref)
+    ii, jj = np.nonzero(np.ones((4, 3), bool))
+    pred = 10 + 30 * rng.random(ii.size)
+    pos, ncc = match_reference(vol, ii, jj, pred, ref, 4)
+    for n in range(ii.size):
+        tr = vol[ii[n], jj[n]]
+        k0 = round(pred[n])
+        best, bk = -np.inf, None
+        for k in range(k0 - 4, k0 + 5):
+            w = tr[k - 3: k + 4]
+            c = w @ ref / np.linalg.norm(w)
+            if c > best:
+                best, bk = c, k
+        assert ncc[n] == pytest.approx(best)
+        assert abs(pos[n] - bk) <= 0.5
+
+
+def test_reference_and_median_filter():
+    t = np.arange(80, dtype=float)
+    z = np.full((5, 6), 30.0) + np.arange(6)[None, :] * 0.5
+    vol = np.cos(2 * np.pi * (t[None, None] - z[:, :, None]) / 12.0)
+    ref = reference_wavelet(vol, z, np.ones(z.shape, bool), 4)
+    expect = np.cos(2 * np.pi * np.arange(-4, 5) / 12.0)
+    np.testing.assert_allclose(ref, expect / np.linalg.norm(expect), atol=1e-3)
+    a = np.arange(30, dtype=float).reshape(5, 6)
+    a[2, 2] = np.nan
+    med = nan_median_filter(a, 1)
+    for i in range(5):
+        for j in range(6):
+            box = a[max(i - 1, 0): i + 2, max(j - 1, 0): j + 2]
+            assert med[i, j] == np.nanmedian(box)
+
+
+# ---------------------------------------------------------------------------- guides
+@pytest.fixture(scope="module")
+def faulted():
+    return synthetic.seismic_volume(40, 36, 200, n_reflectors=2, noise=0.1, fault_throw=8.0,
+                                    amplitude_fold=4, seed=6)
+
+
+def test_guide_extends_corrects_and_flags(faulted):
+    v = faulted
+    da = v.to_dataarray()
+    true = v.horizons[0]
+    gd = true + np.random.default_rng(1).normal(0, 0.5, true.shape)
+    gd[3:9, 20:30] += v.period_samples  # one cycle off: the data disagree
+    gd[15:20, 3:9] = np.nan  # a hole in the guide
+    gd[32:] = np.nan  # the guide stops short of the last ilines
+    guide = da.isel(twt=0, drop=True).copy(data=gd * v.dt_ms).rename("twt")
+    p = horizon.TraceParams.seismic(max_jump=16)
+    s = horizon.trace_surface(da, guide=guide, params=p, workers=1)
+    z = s.sample_index
+    assert np.mean(np.abs(z - true) <= 1) > 0.97
+    assert np.mean(np.abs(z[32:] - true[32:]) <= 1) > 0.95  # extended past the guide
+    assert np.mean((s.flags[3:9, 20:30] & 32) != 0) > 0.9
+    outside = np.ones(true.shape, bool)
+    outside[3:9, 20:30] = False
+    assert np.mean((s.flags[outside] & 32) != 0) < 0.05
+    assert s.info["guide"]["disagree"] >= 54
+    ds = s.to_dataset()
+    assert "32: the data disagree with the guide" in ds.attrs["flag_meanings"]
+
+
+def test_guide_from_a_file_and_no_seed_at_all(faulted, tmp_path):
+    pytest.importorskip("xtgeo")
+    v = faulted
+    da = v.to_dataarray()
+    from horizon import io
+
+    ds = da.isel(twt=0, drop=True).copy(data=v.horizons[1] * v.dt_ms).rename("twt")
+    io.export_surface(ds, tmp_path / "g.gri")
+    s = horizon.trace_surface(da, guide=str(tmp_path / "g.gri"), workers=1)
+    assert np.mean(np.abs(s.sample_index - v.horizons[1]) <= 1) > 0.97
+    with pytest.raises(SeedError, match="needs a seed"):
+        horizon.trace_surface(da)

@@ -54,7 +54,7 @@ def guide_on_volume(guide, volume, shape, g) -> np.ndarray:
     g : dict
         The volume's geometry (``surface._prepare_input``).
     """
-    ni, nx, ns = shape
+    ni, nx, _ = shape
     if isinstance(guide, (str, os.PathLike)):
         from .io.grids import open_surface
 

@@ -246,7 +246,8 @@ def _expected_thickness(Z, trusted, k, radius):
 def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
                allowed: np.ndarray, min_separation: float, agree_fraction: float,
                radius: int = 3, rounds: int = 3, c_min: float = 0.5,
-               min_ncc: float = 0.3, ncc_margin: float = 0.05):
+               min_ncc: float = 0.3, ncc_margin: float = 0.05,
+               dev_fraction: float | None = None):
     """Re-pick uncertain points of neighbouring horizons from the isochron prior.
 
     Parameters
@@ -260,7 +261,11 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
     min_separation : float
         Smallest allowed thickness (samples).
     agree_fraction : float
-        Isochron departures beyond this fraction of the period are re-picked.
+        A re-pick lies within this fraction of the period of its prediction.
+    dev_fraction : float, optional
+        Isochron departures beyond this fraction of the period are re-picked (default
+        half of ``agree_fraction``: the isochron predicts to a fraction of a sample
+        where the layers are parallel).
     radius : int
         Half size of the box of the isochron's local median (traces).
     rounds : int
@@ -282,6 +287,8 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
     from ._repick import match_reference, reference_wavelet
 
     H = len(surfaces)
+    if dev_fraction is None:
+        dev_fraction = 0.5 * agree_fraction
     Z = np.stack([s.sample_index for s in surfaces]).astype(float)
     C = np.stack([s.confidence for s in surfaces]).astype(float)
     F = np.stack([s.flags for s in surfaces]).astype(np.uint8)
@@ -300,7 +307,7 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
         dev = []
         for k in range(H - 1):
             th, med = exp[k]
-            tol = agree_fraction * max(periods[k], periods[k + 1])
+            tol = dev_fraction * max(periods[k], periods[k + 1])
             with np.errstate(invalid="ignore"):
                 dev.append(np.isfinite(th) & np.isfinite(med)
                            & ((np.abs(th - med) > tol) | (th < min_separation)))
@@ -314,8 +321,24 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
             blame_up = d & other_up & ~other_lo
             blame_lo = d & other_lo & ~other_up
             tie = d & ~blame_up & ~blame_lo
-            blame_up |= tie & (C[k] < C[k + 1])
-            blame_lo |= tie & ~(C[k] < C[k + 1])
+            if tie.any():
+                # neither neighbour decides: the data do. The pick whose move to the
+                # prediction gains more correlation with its reference is the wrong one
+                ti, tj = np.nonzero(tie)
+                gain = []
+                for target, helper, sign in ((k, k + 1, -1.0), (k + 1, k, +1.0)):
+                    if refs[target] is None:
+                        gain.append(np.full(ti.size, -np.inf))
+                        continue
+                    pred = Z[helper][ti, tj] + sign * med[ti, tj]
+                    _, c_new = match_reference(vol, ti, tj, pred, refs[target],
+                                               max(1, math.ceil(tol)))
+                    _, c_old = match_reference(vol, ti, tj, Z[target][ti, tj],
+                                               refs[target], 0)
+                    gain.append(np.nan_to_num(c_new - c_old, nan=-np.inf))
+                up_wins = gain[0] > gain[1]
+                blame_up[ti[up_wins], tj[up_wins]] = True
+                blame_lo[ti[~up_wins], tj[~up_wins]] = True
             fill_lo = ~np.isfinite(Z[k + 1]) & np.isfinite(Z[k]) & np.isfinite(med) & allowed
             fill_up = ~np.isfinite(Z[k]) & np.isfinite(Z[k + 1]) & np.isfinite(med) & allowed
             for target, helper, sign, mask, kind in (

@@ -31,6 +31,13 @@ examples:
   horizon trace raster.tif --seed x=500120,y=5699880 --along y --rrd trace.rrd
   horizon surface survey.sgy --seed iline=120,xline=1050,twt=1504 --out h1.zarr \\
       --export-points h1.txt --export-geotiff h1.tif
+  horizon surface survey.sgy --seed iline=120,xline=1050,twt=1504 \
+      --seed iline=120,xline=1050,twt=1720 --name top --name base --out set.nc
+  horizon surface survey.sgy --guide old_pick.gri --out corrected.nc
+  horizon export set.nc --format irap_binary -o set.gri   # set_top.gri, set_base.gri
+  horizon attributes set.nc survey.sgy --out set_attributes.nc
+  horizon plot set.nc -o map.png
+  horizon plot set.nc survey.sgy --section iline=120 -o section.png
   horizon track frames.npy --seed t=0,y=14.5,x=20 --out track.nc
   horizon pipeline pipelines/example.toml --workers 2   # many seeds/files, resumable
   horizon trace survey.sgy --inline 120 --seed xline=1050,twt=1504 \\
@@ -145,12 +152,58 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("surface", parents=[common], help="trace a horizon surface in a volume")
     s.add_argument("file", metavar="FILE", help="3-D SEG-Y or .nc/.zarr volume")
     s.add_argument("--var", help="variable of a .nc/.zarr file")
-    s.add_argument("--seed", required=True, help="iline=...,xline=...,twt=...")
+    s.add_argument("--seed", action="append", default=[],
+                   help="iline=...,xline=...,twt=...; repeat for several horizons (top "
+                   "first): they are traced together and never cross")
+    s.add_argument("--name", action="append", default=[], metavar="NAME",
+                   help="horizon names, one per --seed (default h1, h2, ...)")
+    s.add_argument("--guide", metavar="FILE",
+                   help="an existing horizon (IRAP, ZMAP, points, .nc/.zarr) to extend or "
+                   "correct: it gives the seed (--seed may be left out) and a prior")
     s.add_argument("--roi", metavar="IL0:IL1,XL0:XL1",
                    help="inline and crossline ranges to trace (coordinates, inclusive)")
     s.add_argument("--workers", type=int, help="threads (default: all cores)")
     _param_flags(s, "seismic")
     _outputs(s, points=True, geotiff=True)
+
+    e = sub.add_parser("export", parents=[common],
+                       help="write a result as an interpreter grid (IRAP, ZMAP), points, "
+                       "GeoTIFF or GeoPackage")
+    e.add_argument("file", metavar="RESULT", help="a surface result (.nc / .zarr)")
+    e.add_argument("--format", required=True,
+                   choices=("irap_binary", "irap_ascii", "zmap_ascii", "points", "geotiff",
+                            "gpkg"))
+    e.add_argument("-o", "--output", required=True, metavar="FILE",
+                   help="output file; with several horizons and a one-horizon format, "
+                   "one file per horizon named FILE_<horizon>.<suffix>")
+    e.add_argument("--horizon", help="only this horizon (name) of a multi-horizon result")
+    e.add_argument("--var", help="variable to write (default twt, else depth)")
+    e.add_argument("--overwrite", action="store_true", help="replace existing outputs")
+
+    a = sub.add_parser("attributes", parents=[common],
+                       help="amplitude, RMS amplitude, similarity, dip, azimuth along "
+                       "horizons, and isochrons")
+    a.add_argument("file", metavar="RESULT", help="a surface result (.nc / .zarr), or a "
+                   "grid / point file")
+    a.add_argument("volume", metavar="VOLUME", help="the volume (SEG-Y or .nc/.zarr)")
+    a.add_argument("--var", help="variable of a .nc/.zarr volume")
+    a.add_argument("--window", type=float, help="RMS window length (ms; default 5 samples)")
+    a.add_argument("--out", required=True, metavar="FILE", help="write the attributes "
+                   "(.nc / .zarr)")
+    a.add_argument("--overwrite", action="store_true", help="replace existing outputs")
+
+    pl = sub.add_parser("plot", parents=[common],
+                        help="pictures: a map of each horizon, or a section with the picks")
+    pl.add_argument("file", metavar="RESULT", help="a surface result (.nc / .zarr)")
+    pl.add_argument("volume", metavar="VOLUME", nargs="?",
+                    help="the volume, for --section")
+    pl.add_argument("-o", "--output", required=True, metavar="FILE.png")
+    pl.add_argument("--section", metavar="iline=N|xline=N",
+                    help="draw this section of VOLUME with the picks instead of the map")
+    pl.add_argument("--var", help="variable of a .nc/.zarr volume")
+    pl.add_argument("--size", metavar="WxH", help="figure size in inches (e.g. 12x8)")
+    pl.add_argument("--dpi", type=int, default=100, help="pixels per inch (default 100)")
+    pl.add_argument("--overwrite", action="store_true", help="replace an existing picture")
 
     k = sub.add_parser("track", parents=[common], help="trace an X-Y-T track in an image stack")
     k.add_argument("file", metavar="STACK", help=".npy (T, H, W), multi-band GeoTIFF, or "
@@ -478,7 +531,17 @@ def cmd_surface(args) -> int:
                         "(horizon.surface is missing)")
     params = make_params(args)
     _check_outputs(args)
-    seed = parse_seed(args.seed)
+    if not args.seed and not args.guide:
+        raise UsageError("surface needs --seed (repeat it for several horizons) or "
+                         "--guide FILE")
+    if args.guide and len(args.seed) > 1:
+        raise UsageError("--guide traces one horizon: give at most one --seed with it")
+    if args.name and len(args.name) != len(args.seed):
+        raise UsageError(f"--name given {len(args.name)} times for {len(args.seed)} --seed")
+    seeds = [parse_seed(t) for t in args.seed]
+    if len(seeds) > 1 and (args.export_points or args.export_geotiff):
+        raise UsageError("--export-points / --export-geotiff take one horizon; use "
+                         "'horizon export RESULT --format ...' for several")
     vol = _load_volume(args.file, args.var)
     if vol.ndim != 3:
         raise DataError(f"{args.file}: surface tracing needs a 3-D volume, got dims "
@@ -500,14 +563,128 @@ def cmd_surface(args) -> int:
     vol = vol.load()
     try:
         with _maybe_recorder(args) as rec:
-            surf = mod.trace_surface(vol, seed, recorder=rec, **kw)
+            if len(seeds) > 1:
+                from .multi import trace_surfaces
+
+                kw.pop("progress", None)
+                res = trace_surfaces(vol, seeds, names=args.name or None, recorder=rec,
+                                     **kw)
+                ds = res.to_dataset()
+            else:
+                if args.guide:
+                    kw["guide"] = args.guide
+                surf = mod.trace_surface(vol, seeds[0] if seeds else None, recorder=rec,
+                                         **kw)
+                ds = surf.to_dataset()
     finally:
         if prog is not None:
             prog.close()
-    ds = surf.to_dataset()
-    n = int(np.isfinite(ds["sample_index"].values).sum()) if "sample_index" in ds else 0
-    _say(args, f"traced {n} of {ds['sample_index'].size} grid points")
+    if "horizon" in ds.dims:
+        for h in ds["horizon"].values:
+            n = int(np.isfinite(ds["sample_index"].sel(horizon=h).values).sum())
+            _say(args, f"{h}: traced {n} of {ds['sample_index'].sel(horizon=h).size} grid "
+                       "points")
+        _say(args, f"crossings: {res.crossings()}")
+    else:
+        n = int(np.isfinite(ds["sample_index"].values).sum()) if "sample_index" in ds else 0
+        _say(args, f"traced {n} of {ds['sample_index'].size} grid points")
+        g = surf.info.get("guide")
+        if g:
+            _say(args, f"guide: {g['disagree']} points where the data disagree with it "
+                       f"(flag 32), {g['from_guide']} taken from it (flag 64)")
     _write_result(args, ds, survey=vol)
+    return 0
+
+
+def _multi_paths(path: str, names: list[str]) -> list[Path]:
+    p = Path(path)
+    return [p.with_name(f"{p.stem}_{n}{p.suffix}") for n in names]
+
+
+def cmd_export(args) -> int:
+    from . import io
+    from .errors import HorizonIOError
+
+    ds = io.read(args.file)
+    fmt = args.format
+    one_per_file = fmt != "gpkg"
+    if "horizon" in ds.dims and args.horizon is None and ds.sizes["horizon"] > 1 and \
+            one_per_file:
+        names = [str(h) for h in ds["horizon"].values]
+        targets = _multi_paths(args.output, names)
+    else:
+        names = [args.horizon] if args.horizon is not None else [None]
+        targets = [Path(args.output)]
+    if not args.overwrite:
+        for t in targets:
+            if t.exists():
+                raise HorizonIOError(f"{t} already exists; pass --overwrite to replace it")
+    for name, t in zip(names, targets):
+        sel = ds
+        if fmt == "gpkg" and name is None and "horizon" in ds.dims and ds.sizes["horizon"] > 1:
+            raise UsageError("--format gpkg writes one horizon: choose it with --horizon")
+        io.export_surface(sel, t, format=fmt, var=args.var, horizon=name,
+                          overwrite=args.overwrite)
+        _say(args, f"wrote {t}")
+    return 0
+
+
+def cmd_attributes(args) -> int:
+    from . import io
+    from .surface_attributes import attributes
+
+    suffix = Path(args.file).suffix.lower()
+    vol = _load_volume(args.volume, args.var)
+    if vol.ndim != 3:
+        from .errors import DataError
+
+        raise DataError(f"{args.volume}: expected a 3-D volume, got dims {list(vol.dims)}")
+    if not args.overwrite and Path(args.out).exists():
+        from .errors import HorizonIOError
+
+        raise HorizonIOError(f"{args.out} already exists; pass --overwrite to replace it")
+    result = io.read(args.file) if suffix in (".nc", ".zarr") else io.open_surface(
+        args.file, vol)
+    att = attributes(result, vol.load(), window=args.window)
+    io.write(att, args.out, overwrite=args.overwrite)
+    names = sorted(k for k in att.data_vars)
+    _say(args, f"wrote {args.out} ({', '.join(names)})")
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from . import io
+    from .errors import HorizonIOError
+    from .plot import plot_map, plot_section
+
+    out = Path(args.output)
+    if out.exists() and not args.overwrite:
+        raise HorizonIOError(f"{out} already exists; pass --overwrite to replace it")
+    size = None
+    if args.size:
+        try:
+            w, h = (float(x) for x in args.size.lower().split("x"))
+        except ValueError:
+            raise UsageError(f"--size {args.size!r}: expected WxH in inches, e.g. 12x8") \
+                from None
+        size = (w, h)
+    ds = io.read(args.file)
+    if args.section:
+        key, sep, val = args.section.partition("=")
+        if not sep or key.strip() not in ("iline", "xline"):
+            raise UsageError(f"--section {args.section!r}: expected iline=N or xline=N")
+        try:
+            num = float(val)
+        except ValueError:
+            raise UsageError(f"--section {args.section!r}: {val!r} is not a number") from None
+        if not args.volume:
+            raise UsageError("--section needs the VOLUME argument")
+        vol = _load_volume(args.volume, args.var)
+        kw = {key.strip(): num}
+        plot_section(ds, vol, out, size=size or (10.0, 6.0), dpi=args.dpi, **kw)
+    else:
+        plot_map(ds, out, size=size, dpi=args.dpi)
+    _say(args, f"wrote {out}")
     return 0
 
 
@@ -653,7 +830,8 @@ def cmd_demo(args) -> int:
 
 
 COMMANDS = {"demo": cmd_demo, "info": cmd_info, "trace": cmd_trace, "surface": cmd_surface,
-            "track": cmd_track}
+            "track": cmd_track, "export": cmd_export, "attributes": cmd_attributes,
+            "plot": cmd_plot}
 
 
 # ----------------------------------------------------------------------------------

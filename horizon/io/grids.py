@@ -367,9 +367,18 @@ def _export_gpkg(ds: xr.Dataset, p: Path, v: str, *, overwrite: bool, crs=None,
                   z[ok]]
 
     def _write(tmp: Path) -> None:
-        pr.write(str(tmp), geometry=np.asarray(geoms, dtype=object),
-                 field_data=field_data, fields=["inline", "xline", v],
-                 layer=layer or v, driver="GPKG", geometry_type="Point", crs=crs)
+        # GDAL wants the .gpkg suffix; SEG-Y carries no CRS, so none is a normal case
+        named = tmp.with_name(tmp.name + ".gpkg")
+        try:
+            with warnings.catch_warnings():
+                warnings.filterwarnings("ignore", message=".*'crs' was not provided")
+                pr.write(str(named), geometry=np.asarray(geoms, dtype=object),
+                         field_data=field_data, fields=["inline", "xline", v],
+                         layer=layer or v, driver="GPKG", geometry_type="Point", crs=crs)
+            os.replace(named, tmp)
+        finally:
+            if named.exists():
+                named.unlink()
 
     atomic_write(p, _write, what="GeoPackage")
     return p

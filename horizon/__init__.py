@@ -71,7 +71,8 @@ _LAZY = {
     "FLAG_JUMP": "horizon.result",
     "FLAG_SUSPECT": "horizon.result",
 }
-_SUBMODULES = {"io", "synthetic", "metrics", "reference", "baselines", "distributed", "log"}
+_SUBMODULES = {"io", "synthetic", "metrics", "reference", "baselines", "distributed", "log",
+               "plot", "multi", "guide"}
 
 
 def __getattr__(name: str) -> Any:

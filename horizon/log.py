@@ -41,6 +41,12 @@ same kind gets ``curve_2`` and so on)::
     surface/3d/inline, /xline     Mesh3D quads textured with the sections through the seed
     surface/inline_px/...         the inline through the seed (Image) with the pick
     surface/xline_px/...          the crossline through the seed with the pick
+    surface/map_px/image          Image: map of the surface (x = xline index, y = iline
+                                  index) coloured by twt; /jumps, /suspect,
+                                  /neighbour_or_guide, /seed: Points2D on it
+    surface/along_inline/...      Scalars on the ``trace`` timeline (index along the
+    surface/along_xline/...       seed's inline / crossline): similarity, confidence,
+                                  flag_jump, flag_suspect, flag_disagree (0 / 1)
     surface/log, surface/summary
 
 Entities under ``*_px`` are in pixel index units of the displayed image (x = column,
@@ -615,6 +621,8 @@ class Recorder:
                          static=True)
             lines.append(("INFO", f"seed {d0}={c0[i0]:g} {d1}={c1[j0]:g} {zvar}={zs:g}"))
             self._sections(root, volume, d0, d1, zvar, c0, c1, z, i0, j0)
+        have_map = self._surface_map(root, ds, d0, d1, z, seed)
+        have_profiles = self._surface_profiles(root, ds, d0, d1, seed)
         n_ok = int(ok.sum())
         lines.append(("INFO", f"traced {n_ok} of {ni * nx} grid points"))
         summary = "\n".join([
@@ -626,17 +634,93 @@ class Recorder:
         self._text(root, lines, summary)
         have_sections = seed is not None
 
-        def view(rrb, root=root, s3=s3, have_sections=have_sections):
-            side = [rrb.TextLogView(origin=f"/{root}/log", name=f"{root}: log")]
+        def view(rrb, root=root, s3=s3, have_sections=have_sections, have_map=have_map,
+                 have_profiles=have_profiles):
+            # the interpreter's layout: 3-D and the map of the surface; the sections
+            # through the seed with the pick; similarity and flags along them
+            left = [rrb.Spatial3DView(origin=f"/{s3}", name=f"{root}: 3-D")]
+            if have_map:
+                left.append(rrb.Spatial2DView(origin=f"/{root}/map_px",
+                                              name=f"{root}: map ({zvar})"))
+            cols = [rrb.Vertical(*left)]
             if have_sections:
-                side = [rrb.Spatial2DView(origin=f"/{root}/inline_px", name=f"{root}: inline"),
-                        rrb.Spatial2DView(origin=f"/{root}/xline_px",
-                                          name=f"{root}: crossline")] + side
-            return rrb.Horizontal(rrb.Spatial3DView(origin=f"/{s3}", name=f"{root}: 3-D"),
-                                  rrb.Vertical(*side), column_shares=[2, 1], name=root)
+                cols.append(rrb.Vertical(
+                    rrb.Spatial2DView(origin=f"/{root}/inline_px",
+                                      name=f"{root}: inline with the pick"),
+                    rrb.Spatial2DView(origin=f"/{root}/xline_px",
+                                      name=f"{root}: crossline with the pick")))
+            side = []
+            if have_profiles:
+                side += [rrb.TimeSeriesView(origin=f"/{root}/along_inline",
+                                            name=f"{root}: along the inline"),
+                         rrb.TimeSeriesView(origin=f"/{root}/along_xline",
+                                            name=f"{root}: along the crossline")]
+            side.append(rrb.TextLogView(origin=f"/{root}/log", name=f"{root}: log"))
+            cols.append(rrb.Vertical(*side))
+            shares = [2, 2, 1.5][:len(cols)] if have_sections else [2, 1.5]
+            return rrb.Horizontal(*cols, column_shares=shares, name=root)
 
         self._add_view("surface", root, view)
         return root
+
+    def _surface_map(self, root, ds, d0, d1, z, seed) -> bool:
+        """Map view (pixels: x = d1 index, y = d0 index) coloured by z, flags marked."""
+        rr = self._rr
+        ok = np.isfinite(z)
+        if not ok.any():
+            return False
+        lo, hi = float(np.nanmin(z)), float(np.nanmax(z))
+        rgb = np.zeros(z.shape + (3,), np.uint8)
+        rgb[ok] = colormap(z[ok], lo, hi if hi > lo else lo + 1.0).astype(np.uint8)
+        mp = f"{root}/map_px"
+        self.rec.log(f"{mp}/image", rr.Image(rgb), static=True)
+        if "flags" in ds.data_vars:
+            fl = np.asarray(ds["flags"].transpose(d0, d1).values).astype(np.int64)
+            for bits, name, colour in ((1, "jumps", _FLAG_COLORS[1]),
+                                       (2 | 4, "suspect", _FLAG_COLORS[2]),
+                                       (16 | 32 | 64, "neighbour_or_guide", (0, 160, 255))):
+                ii, jj = np.nonzero((fl & bits) & ok)
+                if ii.size:
+                    self.rec.log(f"{mp}/{name}", rr.Points2D(
+                        np.column_stack([jj, ii]).astype(float), colors=[colour],
+                        radii=0.35), static=True)
+        if seed is not None:
+            self.rec.log(f"{mp}/seed", rr.Points2D([[seed[1], seed[0]]], radii=0.8,
+                                                   colors=[(255, 255, 255)],
+                                                   labels=["seed"]), static=True)
+        return True
+
+    def _surface_profiles(self, root, ds, d0, d1, seed) -> bool:
+        """Similarity, confidence and flag bits along the seed's inline and crossline
+        (timeline ``trace``: the index along the line)."""
+        rr = self._rr
+        if seed is None:
+            return False
+        i0, j0, _ = seed
+        wrote = False
+        for label, sel in (("along_inline", {d0: i0}), ("along_xline", {d1: j0})):
+            line = ds.isel(sel)
+            for var in ("similarity", "confidence"):
+                if var not in line.data_vars:
+                    continue
+                v = np.asarray(line[var].values, dtype=float)
+                good = np.isfinite(v)
+                if good.any():
+                    idx = np.flatnonzero(good)
+                    self.rec.send_columns(f"{root}/{label}/{var}",
+                                          indexes=[rr.TimeColumn("trace", sequence=idx)],
+                                          columns=rr.Scalars.columns(scalars=v[good]))
+                    wrote = True
+            if "flags" in line.data_vars:
+                f = np.asarray(line["flags"].values).astype(np.int64)
+                idx = np.arange(f.size)
+                for bit, name in ((1, "jump"), (2, "suspect"), (4, "disagree")):
+                    self.rec.send_columns(
+                        f"{root}/{label}/flag_{name}",
+                        indexes=[rr.TimeColumn("trace", sequence=idx)],
+                        columns=rr.Scalars.columns(scalars=((f & bit) != 0).astype(float)))
+                wrote = True
+        return wrote
 
     @staticmethod
     def _backbone(surface, ds, d0, d1, verts, ok):

@@ -225,21 +225,64 @@ def _trusted(s: Surface, c_min: float) -> np.ndarray:
             & ((s.flags & (FLAG_DISAGREE | FLAG_SUSPECT)) == 0))
 
 
-def _expected_thickness(Z, trusted, k, radius):
+def continuous_region(th: np.ndarray, step: float, anchor: tuple[int, int] | None
+                      ) -> np.ndarray:
+    """The part of a map reachable from ``anchor`` without a lateral step > ``step``.
+
+    The isochron between two correct horizons is continuous, also across a fault both
+    take; where one of them missed the throw (or skipped a cycle) it steps. The region
+    connected to the anchor (the seeds' trace) by steps of at most ``step`` (4-neighbour
+    moves between finite points) is the one the prior trusts; without an anchor on a
+    finite point, the largest such region.
+
+    Returns
+    -------
+    ndarray of bool, shape of ``th``
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    ni, nx = th.shape
+    fin = np.isfinite(th)
+    idx = np.arange(ni * nx).reshape(ni, nx)
+    rows, cols = [], []
+    with np.errstate(invalid="ignore"):
+        for a, b, d in ((idx[:-1], idx[1:], np.abs(th[1:] - th[:-1])),
+                        (idx[:, :-1], idx[:, 1:], np.abs(th[:, 1:] - th[:, :-1]))):
+            e = np.isfinite(d) & (d <= step)
+            rows.append(a[e])
+            cols.append(b[e])
+    r = np.concatenate(rows)
+    c = np.concatenate(cols)
+    g = coo_matrix((np.ones(r.size, np.int8), (r, c)), shape=(ni * nx, ni * nx))
+    _, lab = connected_components(g, directed=False)
+    lab = lab.reshape(ni, nx)
+    if anchor is not None and fin[anchor]:
+        return fin & (lab == lab[anchor])
+    if not fin.any():
+        return fin
+    counts = np.bincount(lab[fin])
+    return fin & (lab == int(np.argmax(counts)))
+
+
+def _expected_thickness(Z, trusted, k, radius, step=None, anchor=None):
     th = Z[k + 1] - Z[k]
     t_ok = trusted[k] & trusted[k + 1] & np.isfinite(th)
+    if step is not None:
+        t_ok &= continuous_region(np.where(trusted[k] & trusted[k + 1], th, np.nan),
+                                  step, anchor)
     from ._repick import nan_median_filter
 
     src = np.where(t_ok, th, np.nan)
     med = nan_median_filter(src, radius)
-    # where the box has no trusted pair, wider ones (the isochron varies slowly), at
-    # last the median of every trusted pair
-    r = radius
-    while np.isnan(med).any() and r < max(th.shape):
-        r *= 3
-        wide = nan_median_filter(src, r) if r < max(th.shape) else np.full(
-            th.shape, np.nanmedian(src) if np.isfinite(src).any() else np.nan)
-        med = np.where(np.isnan(med), wide, med)
+    # where the box has no trusted pair, the estimate of the nearest point that has one
+    # (the isochron varies slowly)
+    miss = np.isnan(med)
+    if miss.any() and not miss.all():
+        from scipy.ndimage import distance_transform_edt
+
+        _, (ni_, nj_) = distance_transform_edt(miss, return_indices=True)
+        med = med[ni_, nj_]
     return th, med
 
 
@@ -247,7 +290,8 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
                allowed: np.ndarray, min_separation: float, agree_fraction: float,
                radius: int = 3, rounds: int = 3, c_min: float = 0.5,
                min_ncc: float = 0.3, ncc_margin: float = 0.05,
-               dev_fraction: float | None = None):
+               dev_fraction: float | None = None, continuity: bool = True,
+               anchors=None):
     """Re-pick uncertain points of neighbouring horizons from the isochron prior.
 
     Parameters
@@ -262,6 +306,13 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
         Smallest allowed thickness (samples).
     agree_fraction : float
         A re-pick lies within this fraction of the period of its prediction.
+    continuity : bool
+        Trust only the part of each isochron connected to the anchor without a step
+        (see :func:`continuous_region`): a horizon that missed a throw over a whole
+        fault block is confident there, but its isochron steps at the fault.
+    anchors : list of (int, int), optional
+        Per neighbour pair, the trace the continuous region grows from (default: the
+        upper horizon's seed trace).
     dev_fraction : float, optional
         Isochron departures beyond this fraction of the period are re-picked (default
         half of ``agree_fraction``: the isochron predicts to a fraction of a sample
@@ -296,6 +347,8 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
     info: dict[str, Any] = {"repicked": [0] * H, "filled": [0] * H, "rounds": 0}
     refs = [reference_wavelet(vol, Z[k], _trusted(s, c_min), s.params.half_window)
             for k, s in enumerate(surfaces)]
+    if anchors is None:
+        anchors = [tuple(int(v) for v in s.seed_index[:2]) for s in surfaces[:-1]]
     if H < 2:
         info["removed_for_order"] = [0] * H
         return Z, C, F, info
@@ -303,7 +356,10 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
         trusted = np.stack([_trusted(replace(s, sample_index=Z[k], confidence=C[k],
                                              flags=F[k]), c_min)
                             for k, s in enumerate(surfaces)])
-        exp = [_expected_thickness(Z, trusted, k, radius) for k in range(H - 1)]
+        exp = [_expected_thickness(
+            Z, trusted, k, radius,
+            step=(dev_fraction * max(periods[k], periods[k + 1]) if continuity else None),
+            anchor=anchors[k] if anchors is not None else None) for k in range(H - 1)]
         dev = []
         for k in range(H - 1):
             th, med = exp[k]

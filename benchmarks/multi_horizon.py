@@ -1,0 +1,238 @@
+"""Several horizons at once (``horizon.trace_surfaces``): accuracy, crossings, speed, and
+interpreter-grid round trips through xtgeo.
+
+Prints markdown tables. Not a test.
+
+    python benchmarks/multi_horizon.py            # 2 volumes per case, 64 x 64 x 200
+    python benchmarks/multi_horizon.py --quick    # 1 volume per case, 48 x 48 x 200
+    python benchmarks/multi_horizon.py --json out.json
+
+Sources, side by side (the joint step's defaults were set on ``horizon.synthetic``; the
+other two are independent of it):
+
+- ``synthetic``: :func:`horizon.synthetic.seismic_volume` (Ricker, folded / faulted);
+- ``gen2``: the second generator (``benchmarks/datasets/gen2.py``: other wavelets,
+  reflectivity from a log, folds and normal / reverse faults as displacement fields);
+- ``realtexture``: the real F3 inline deformed by known folds and faults
+  (``benchmarks/datasets/realtexture.py``; needs the shared F3 data, skipped without).
+
+For each volume up to 5 true horizons (shallow to deep, at least 3 samples apart) are
+seeded on one trace, top first. Per horizon: P1 = fraction of the true positions traced
+within 1 sample, for the horizons traced alone (``independent``) and after the joint
+step (``joint``); crossings = (trace, neighbour pair) where the lower horizon is not
+below the upper one. Speed: ``trace_surfaces`` with 5 seeds against 5
+``trace_surface`` calls, same process, after a warm-up.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import horizon
+from horizon import io
+
+N_MAX = 5
+
+
+def _sources(quick: bool):
+    n = 1 if quick else 2
+    shape = (48, 48, 200) if quick else (64, 64, 200)
+    out = {}
+
+    def synth(case):
+        for k in range(n):
+            fault = 10.0 if case == "faulted" else 0.0
+            v = horizon.synthetic.seismic_volume(
+                shape[0], shape[1], 300, n_reflectors=5, noise=0.2, fault_throw=fault,
+                shape=("folded", "sinusoidal")[k % 2], amplitude_fold=5, seed=40 + k)
+            yield {"data": v.to_dataarray(), "horizons": v.horizons, "polarity": v.polarity}
+
+    out["synthetic"] = synth
+    try:
+        from benchmarks.datasets import gen2
+
+        def g2(case):
+            for c in gen2.volumes(case, n, seed=11, shape=shape):
+                yield {"data": c.to_dataarray(), "horizons": c.horizons,
+                       "polarity": c.polarity}
+
+        out["gen2"] = g2
+    except Exception as exc:  # noqa: BLE001 - an optional source
+        print(f"(gen2 source not available: {exc})")
+    try:
+        from benchmarks.datasets import realtexture
+
+        if Path(realtexture.DEFAULT_F3).exists():
+            def rt(case):
+                for c in realtexture.volumes(case, n, seed=12, shape=shape):
+                    yield {"data": c.to_dataarray(), "horizons": c.horizons,
+                           "polarity": c.polarity}
+
+            out["realtexture"] = rt
+        else:
+            print(f"(realtexture source skipped: no data at {realtexture.DEFAULT_F3})")
+    except Exception as exc:  # noqa: BLE001
+        print(f"(realtexture source not available: {exc})")
+    return out
+
+
+def _choose(h, pol, ni, nx):
+    """(horizon indices top first, seed trace) for up to N_MAX separated horizons."""
+    med = [np.nanmedian(x) if np.isfinite(x).any() else np.inf for x in h]
+    order = [k for k in np.argsort(med) if np.isfinite(med[k])]
+    # a seed trace near the centre where every horizon is defined
+    ii, jj = np.meshgrid(np.arange(ni), np.arange(nx), indexing="ij")
+    dist = np.hypot(ii - ni / 2, jj - nx / 2)
+    chosen = []
+    for k in order:
+        cand = chosen + [k]
+        ok = np.all([np.isfinite(h[c]) for c in cand], axis=0)
+        with np.errstate(invalid="ignore"):
+            sep = np.nanmin(np.diff(h[cand], axis=0)) if len(cand) > 1 else np.inf
+        if ok.sum() < 0.5 * ni * nx or sep < 3.0:
+            continue
+        chosen = cand
+        if len(chosen) == N_MAX:
+            break
+    ok = np.all([np.isfinite(h[c]) for c in chosen], axis=0)
+    d = np.where(ok, dist, np.inf)
+    i0, j0 = np.unravel_index(np.argmin(d), d.shape)
+    return chosen, (int(i0), int(j0))
+
+
+def _p1(est, true):
+    m = np.isfinite(true)
+    return float(np.mean(np.abs(est[m] - true[m]) <= 1.0)) if m.any() else float("nan")
+
+
+def run_case(item, params):
+    da, h, pol = item["data"], item["horizons"], item["polarity"]
+    ni, nx = da.shape[:2]
+    ks, (i0, j0) = _choose(h, pol, ni, nx)
+    seeds = [(i0, j0, float(h[k, i0, j0])) for k in ks]
+    events = ["peak" if pol[k] > 0 else "trough" for k in ks]
+    t = time.perf_counter()
+    res = horizon.trace_surfaces(da, seeds, params=params, event=events, workers=2)
+    t_multi = time.perf_counter() - t
+    t = time.perf_counter()
+    for s, e in zip(seeds, events):
+        horizon.trace_surface(da, s, params=params, event=e, workers=2)
+    t_single = time.perf_counter() - t
+    z = res.sample_index
+    zi = np.stack([s.sample_index for s in res.independent])
+    with np.errstate(invalid="ignore"):
+        cross_i = int(np.sum(np.diff(zi, axis=0) <= 0))
+    return {
+        "n": len(ks),
+        "p1_independent": [_p1(zi[r], h[k]) for r, k in enumerate(ks)],
+        "p1_joint": [_p1(z[r], h[k]) for r, k in enumerate(ks)],
+        "crossings_independent": cross_i,
+        "crossings": res.crossings(),
+        "repicked": res.info["repicked"], "filled": res.info["filled"],
+        "removed": res.info["removed_for_order"],
+        "t_multi": t_multi, "t_single": t_single, "res": res,
+    }
+
+
+def round_trips(res, da) -> dict:
+    """Max |difference| (ms) and mask equality, every format, every horizon."""
+    out = {}
+    ds = res.to_dataset()
+    with tempfile.TemporaryDirectory() as d:
+        for fmt, suf in (("irap_binary", ".gri"), ("irap_ascii", ".fgr"),
+                         ("zmap_ascii", ".zmap"), ("points", ".txt"), ("store", ".nc")):
+            worst, same = 0.0, True
+            for name in ds["horizon"].values:
+                p = Path(d) / f"{name}{suf}"
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    io.export_surface(ds, p, format=fmt, horizon=str(name))
+                    back = io.open_surface(p, da, horizon=str(name),
+                                           resample=(fmt == "zmap_ascii"))
+                ref = ds["twt"].sel(horizon=name).values
+                got = back.values
+                if fmt == "zmap_ascii":  # resampled when the grid is rotated
+                    m = np.isfinite(got) & np.isfinite(ref)
+                else:
+                    same &= bool(np.array_equal(np.isnan(got), np.isnan(ref)))
+                    m = np.isfinite(ref)
+                if m.any():
+                    worst = max(worst, float(np.nanmax(np.abs(got[m] - ref[m]))))
+            out[fmt] = {"max_abs_ms": worst, "mask_equal": same}
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--json", metavar="FILE")
+    args = ap.parse_args(argv)
+    srcs = _sources(args.quick)
+    # warm-up: compile the kernels outside the timings
+    w = horizon.synthetic.seismic_volume(16, 16, 120, n_reflectors=2, seed=0)
+    horizon.trace_surfaces(w.data, [(8, 8, float(w.horizons[r, 8, 8])) for r in range(2)])
+    rows = []
+    first_trip = {}
+    for src, gen in srcs.items():
+        for case in ("plain", "faulted"):
+            params = horizon.TraceParams.seismic(max_jump=16 if case == "faulted" else 0)
+            for k, item in enumerate(gen(case)):
+                r = run_case(item, params)
+                if not first_trip and item["data"].coords.get("cdp_x") is not None:
+                    first_trip = round_trips(r["res"], item["data"])
+                r.pop("res")
+                r.update(source=src, case=case, k=k)
+                rows.append(r)
+                print(f"{src:<11} {case:<8} #{k}: P1 indep "
+                      f"{[round(x, 3) for x in r['p1_independent']]} -> joint "
+                      f"{[round(x, 3) for x in r['p1_joint']]}; crossings "
+                      f"{r['crossings_independent']} -> {r['crossings']}; "
+                      f"{r['t_multi']:.1f}s vs {r['t_single']:.1f}s", flush=True)
+    print("\n## Multi-horizon accuracy (P1 per horizon, top first; min over the set)\n")
+    print("| source | case | vols | horizons | P1 alone (min / mean) | P1 joint (min / mean) "
+          "| crossings alone | crossings joint | re-picked | filled | removed |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for src in srcs:
+        for case in ("plain", "faulted"):
+            rs = [r for r in rows if r["source"] == src and r["case"] == case]
+            if not rs:
+                continue
+            pa = np.concatenate([r["p1_independent"] for r in rs])
+            pj = np.concatenate([r["p1_joint"] for r in rs])
+            print(f"| {src} | {case} | {len(rs)} | {sum(r['n'] for r in rs)} | "
+                  f"{pa.min():.3f} / {pa.mean():.3f} | {pj.min():.3f} / {pj.mean():.3f} | "
+                  f"{sum(r['crossings_independent'] for r in rs)} | "
+                  f"{sum(r['crossings'] for r in rs)} | "
+                  f"{sum(sum(r['repicked']) for r in rs)} | {sum(sum(r['filled']) for r in rs)} "
+                  f"| {sum(sum(r['removed']) for r in rs)} |")
+    tm = sum(r["t_multi"] for r in rows)
+    ts = sum(r["t_single"] for r in rows)
+    print(f"\n## Speed\n\ntrace_surfaces (all seeds) {tm:.1f} s vs one trace_surface per seed "
+          f"{ts:.1f} s: ratio {tm / ts:.2f} (over {len(rows)} volumes, "
+          f"{sum(r['n'] for r in rows)} horizons)")
+    print("\n## Round trips (synthetic, rotated 30 deg, every horizon of the first set)\n")
+    print("| format | max abs difference (ms) | masks equal |")
+    print("|---|---|---|")
+    for fmt, v in first_trip.items():
+        note = " (resampled: ZMAP has no rotation; compared where defined)" \
+            if fmt == "zmap_ascii" else ""
+        print(f"| {fmt} | {v['max_abs_ms']:.2e}{note} | "
+              f"{'yes' if v['mask_equal'] else 'no'} |")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"rows": rows, "round_trips": first_trip,
+                                               "t_multi": tm, "t_single": ts}, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

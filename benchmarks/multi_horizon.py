@@ -121,6 +121,8 @@ def run_case(item, params):
     ks, (i0, j0) = _choose(h, pol, ni, nx)
     seeds = [(i0, j0, float(h[k, i0, j0])) for k in ks]
     events = ["peak" if pol[k] > 0 else "trough" for k in ks]
+    # a volume of another dtype / layout compiles new kernel signatures: not timed
+    horizon.trace_surface(da, seeds[0], params=params, event=events[0], workers=2)
     t = time.perf_counter()
     res = horizon.trace_surfaces(da, seeds, params=params, event=events, workers=2)
     t_multi = time.perf_counter() - t

@@ -16,8 +16,8 @@ other two are independent of it):
 - ``realtexture``: the real F3 inline deformed by known folds and faults
   (``benchmarks/datasets/realtexture.py``; needs the shared F3 data, skipped without).
 
-For each volume up to 5 true horizons (shallow to deep, at least 3 samples apart) are
-seeded on one trace, top first. Per horizon: P1 = fraction of the true positions traced
+For each volume up to 5 true horizons (shallow to deep, at least 5 samples apart
+everywhere, each defined on 80 % of the traces) are seeded on one trace, top first. Per horizon: P1 = fraction of the true positions traced
 within 1 sample, for the horizons traced alone (``independent``) and after the joint
 step (``joint``); crossings = (trace, neighbour pair) where the lower horizon is not
 below the upper one. Speed: ``trace_surfaces`` with 5 seeds against 5
@@ -99,7 +99,7 @@ def _choose(h, pol, ni, nx):
         ok = np.all([np.isfinite(h[c]) for c in cand], axis=0)
         with np.errstate(invalid="ignore"):
             sep = np.nanmin(np.diff(h[cand], axis=0)) if len(cand) > 1 else np.inf
-        if ok.sum() < 0.5 * ni * nx or sep < 3.0:
+        if ok.sum() < 0.8 * ni * nx or sep < 5.0:
             continue
         chosen = cand
         if len(chosen) == N_MAX:

@@ -326,8 +326,9 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
         A re-pick needs at least this correlation with the horizon's reference waveform
         (the mean waveform over its trusted points).
     ncc_margin : float
-        A re-pick of a traced point must correlate at least as well as the old pick
-        less this margin (the prior proposes, the data decide).
+        A re-pick of a traced point must correlate with the reference at least as well
+        as the old pick (a trusted one), or as well less this margin (an unsure one):
+        the prior proposes, the data decide.
 
     Returns
     -------
@@ -415,7 +416,10 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
                         # the data must support the new pick at least as well as the old
                         _, old = match_reference(vol, ii, jj, Z[target][ii, jj],
                                                  refs[target], 0)
-                        ok &= ~(ncc < np.nan_to_num(old, nan=-1.0) - ncc_margin)
+                        # a trusted pick only moves to a better match; an unsure one
+                        # may move to one nearly as good (the prior decides)
+                        slack = np.where(trusted[target][ii, jj], 0.0, ncc_margin)
+                        ok &= ~(ncc < np.nan_to_num(old, nan=-1.0) - slack)
                     up = Z[target - 1][ii, jj] if target > 0 else np.full(ii.size, -np.inf)
                     lo = Z[target + 1][ii, jj] if target < H - 1 else np.full(ii.size, np.inf)
                     ok &= ~(np.nan_to_num(up, nan=-np.inf) + min_separation > new)

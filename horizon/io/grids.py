@@ -338,14 +338,14 @@ def _integral(c) -> bool:
 def _export_gpkg(ds: xr.Dataset, p: Path, v: str, *, overwrite: bool, crs=None,
                  layer: str | None = None) -> Path:
     """Points (x, y) with iline, xline and the vertical value, as a GeoPackage layer."""
-    try:
-        from . import export as _ex
+    import horizon.io as _io
 
-        vec = getattr(_ex, "export_vector", None)
-    except ImportError:  # pragma: no cover
-        vec = None
+    vec = getattr(_io, "export_vector", None)  # the vector writer, where there is one
     if vec is not None:
-        return vec(ds, p, var=v, overwrite=overwrite, crs=crs)
+        try:
+            return vec(ds, p, var=v, overwrite=overwrite, crs=crs)
+        except (TypeError, DataError):
+            pass  # it writes curves; a surface grid is written as points below
     try:
         import pyogrio.raw as pr
         import shapely

@@ -55,7 +55,11 @@ def _sources(quick: bool):
             v = horizon.synthetic.seismic_volume(
                 shape[0], shape[1], 300, n_reflectors=5, noise=0.2, fault_throw=fault,
                 shape=("folded", "sinusoidal")[k % 2], amplitude_fold=5, seed=40 + k)
-            yield {"data": v.to_dataarray(), "horizons": v.horizons, "polarity": v.polarity}
+            zone = np.zeros(v.horizons.shape, bool)
+            if v.fault_iline is not None and fault:
+                zone[:, v.fault_iline - 1: v.fault_iline + 1] = True
+            yield {"data": v.to_dataarray(), "horizons": v.horizons, "polarity": v.polarity,
+                   "fault_zone": zone}
 
     out["synthetic"] = synth
     try:
@@ -64,7 +68,7 @@ def _sources(quick: bool):
         def g2(case):
             for c in gen2.volumes(case, n, seed=11, shape=shape):
                 yield {"data": c.to_dataarray(), "horizons": c.horizons,
-                       "polarity": c.polarity}
+                       "polarity": c.polarity, "fault_zone": c.fault_zone}
 
         out["gen2"] = g2
     except Exception as exc:  # noqa: BLE001 - an optional source
@@ -76,7 +80,7 @@ def _sources(quick: bool):
             def rt(case):
                 for c in realtexture.volumes(case, n, seed=12, shape=shape):
                     yield {"data": c.to_dataarray(), "horizons": c.horizons,
-                           "polarity": c.polarity}
+                           "polarity": c.polarity, "fault_zone": c.fault_zone}
 
             out["realtexture"] = rt
         else:
@@ -86,8 +90,10 @@ def _sources(quick: bool):
     return out
 
 
-def _choose(h, pol, ni, nx):
-    """(horizon indices top first, seed trace) for up to N_MAX separated horizons."""
+def _choose(h, pol, ni, nx, zone=None):
+    """(horizon indices top first, seed trace) for up to N_MAX separated horizons; the
+    seed trace is the one nearest the centre that is at least 6 traces from any fault
+    zone (where the truth itself is smeared)."""
     med = [np.nanmedian(x) if np.isfinite(x).any() else np.inf for x in h]
     order = [k for k in np.argsort(med) if np.isfinite(med[k])]
     # a seed trace near the centre where every horizon is defined
@@ -105,6 +111,12 @@ def _choose(h, pol, ni, nx):
         if len(chosen) == N_MAX:
             break
     ok = np.all([np.isfinite(h[c]) for c in chosen], axis=0)
+    if zone is not None and np.any(zone):
+        from scipy.ndimage import distance_transform_edt
+
+        far = distance_transform_edt(~np.any(zone, axis=0)) >= 6
+        if (ok & far).any():
+            ok &= far
     d = np.where(ok, dist, np.inf)
     i0, j0 = np.unravel_index(np.argmin(d), d.shape)
     return chosen, (int(i0), int(j0))
@@ -118,7 +130,7 @@ def _p1(est, true):
 def run_case(item, params):
     da, h, pol = item["data"], item["horizons"], item["polarity"]
     ni, nx = da.shape[:2]
-    ks, (i0, j0) = _choose(h, pol, ni, nx)
+    ks, (i0, j0) = _choose(h, pol, ni, nx, item.get("fault_zone"))
     seeds = [(i0, j0, float(h[k, i0, j0])) for k in ks]
     events = ["peak" if pol[k] > 0 else "trough" for k in ks]
     # a volume of another dtype / layout compiles new kernel signatures: not timed

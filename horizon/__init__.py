@@ -41,6 +41,7 @@ __all__ = [
     "ParameterError",
     "SeedError",
     "Surface",
+    "Surfaces",
     "TraceParams",
     "Track",
     "__version__",
@@ -91,7 +92,9 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:  # pragma: no cover
     from . import io, metrics, reference, synthetic
+    from .multi import Surfaces, trace_surfaces
     from .result import FLAG_JUMP, FLAG_SUSPECT, Curve, Track
     from .surface import Surface, trace_surface
+    from .surface_attributes import attributes, isochrons
     from .trace import trace_curve
     from .track import trace_track

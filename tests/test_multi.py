@@ -185,3 +185,23 @@ def test_guide_from_a_file_and_no_seed_at_all(faulted, tmp_path):
     assert np.mean(np.abs(s.sample_index - v.horizons[1]) <= 1) > 0.97
     with pytest.raises(SeedError, match="needs a seed"):
         horizon.trace_surface(da)
+
+
+def test_continuous_region_against_a_flood_fill():
+    rng = np.random.default_rng(4)
+    th = 50 + np.cumsum(rng.normal(0, 0.3, (12, 14)), axis=1)
+    th[:, 9:] += 8.0  # a step: one horizon missed a throw beyond xline index 9
+    th[3, 2] = np.nan
+    got = M.continuous_region(th, 2.5, (6, 3))
+    want = np.zeros(th.shape, bool)
+    stack = [(6, 3)]
+    want[6, 3] = True
+    while stack:
+        i, j = stack.pop()
+        for a, b in ((i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1)):
+            if 0 <= a < 12 and 0 <= b < 14 and not want[a, b] and np.isfinite(th[a, b]) \
+                    and abs(th[a, b] - th[i, j]) <= 2.5:
+                want[a, b] = True
+                stack.append((a, b))
+    np.testing.assert_array_equal(got, want)
+    assert not got[:, 9:].any() and got[:, :9].sum() == 12 * 9 - 1

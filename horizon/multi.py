@@ -426,6 +426,20 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
                     ok &= ~(np.nan_to_num(lo, nan=np.inf) - min_separation < new)
                     if kind == "repicked":  # only a real change counts
                         ok &= np.abs(new - Z[target][ii, jj]) > 1e-6
+                    # the target's other neighbour must not object: a trusted pick is
+                    # not moved where that breaks an isochron that was fine (e.g. the
+                    # helper itself is wrong where it pinches out)
+                    other = target + 1 if helper < target else target - 1
+                    if 0 <= other < H:
+                        pk = min(target, other)
+                        m_o = exp[pk][1][ii, jj]
+                        z_o = Z[other][ii, jj]
+                        sgn = 1.0 if other > target else -1.0
+                        dtol = dev_fraction * max(periods[target], periods[other])
+                        bad_new = np.abs(sgn * (z_o - new) - m_o) > dtol
+                        bad_old = np.abs(sgn * (z_o - Z[target][ii, jj]) - m_o) > dtol
+                        known = np.isfinite(m_o) & np.isfinite(z_o)
+                        ok &= ~(known & bad_new & ~bad_old & trusted[target][ii, jj])
                 ii, jj, new = ii[ok], jj[ok], new[ok]
                 if not ii.size:
                     continue

@@ -338,14 +338,8 @@ def _integral(c) -> bool:
 def _export_gpkg(ds: xr.Dataset, p: Path, v: str, *, overwrite: bool, crs=None,
                  layer: str | None = None) -> Path:
     """Points (x, y) with iline, xline and the vertical value, as a GeoPackage layer."""
-    import horizon.io as _io
-
-    vec = getattr(_io, "export_vector", None)  # the vector writer, where there is one
-    if vec is not None:
-        try:
-            return vec(ds, p, var=v, overwrite=overwrite, crs=crs)
-        except (TypeError, DataError):
-            pass  # it writes curves; a surface grid is written as points below
+    # (horizon.io.export_vector, where present, writes curves as LineStrings; a
+    # surface grid is a layer of points, written here)
     try:
         import pyogrio.raw as pr
         import shapely

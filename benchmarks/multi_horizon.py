@@ -16,6 +16,9 @@ other two are independent of it):
 - ``realtexture``: the real F3 inline deformed by known folds and faults
   (``benchmarks/datasets/realtexture.py``; needs the shared F3 data, skipped without).
 
+Cases: ``plain`` (noise sigma 0.2 of the peak amplitude), ``faulted`` (sigma 0.2) and
+``faulted@0.3`` (sigma 0.3; synthetic: throw 12 samples instead of 10).
+
 For each volume up to 5 true horizons (shallow to deep, at least 5 samples apart
 everywhere, each defined on 80 % of the traces) are seeded on one trace, top first. Per horizon: P1 = fraction of the true positions traced
 within 1 sample, for the horizons traced alone (``independent``) and after the joint
@@ -42,6 +45,8 @@ import horizon
 from horizon import io
 
 N_MAX = 5
+#: plain (sigma 0.2), faulted (sigma 0.2), faulted with sigma 0.3 (synthetic: throw 12)
+CASES = ("plain", "faulted", "faulted@0.3")
 
 
 def _sources(quick: bool):
@@ -50,10 +55,12 @@ def _sources(quick: bool):
     out = {}
 
     def synth(case):
+        name, _, nz = case.partition("@")
         for k in range(n):
-            fault = 10.0 if case == "faulted" else 0.0
+            fault = 0.0 if name == "plain" else (12.0 if nz else 10.0)
             v = horizon.synthetic.seismic_volume(
-                shape[0], shape[1], 300, n_reflectors=5, noise=0.2, fault_throw=fault,
+                shape[0], shape[1], 300, n_reflectors=5, noise=float(nz or 0.2),
+                fault_throw=fault,
                 shape=("folded", "sinusoidal")[k % 2], amplitude_fold=5, seed=40 + k)
             zone = np.zeros(v.horizons.shape, bool)
             if v.fault_iline is not None and fault:
@@ -198,8 +205,8 @@ def main(argv=None) -> int:
     rows = []
     first_trip = {}
     for src, gen in srcs.items():
-        for case in ("plain", "faulted"):
-            params = horizon.TraceParams.seismic(max_jump=16 if case == "faulted" else 0)
+        for case in CASES:
+            params = horizon.TraceParams.seismic(max_jump=0 if case == "plain" else 16)
             for k, item in enumerate(gen(case)):
                 r = run_case(item, params)
                 if not first_trip and item["data"].coords.get("cdp_x") is not None:
@@ -217,7 +224,7 @@ def main(argv=None) -> int:
           "| crossings alone | crossings joint | re-picked | filled | removed |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for src in srcs:
-        for case in ("plain", "faulted"):
+        for case in CASES:
             rs = [r for r in rows if r["source"] == src and r["case"] == case]
             if not rs:
                 continue

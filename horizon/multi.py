@@ -4,14 +4,19 @@
 and then runs a *joint step* over neighbouring horizons (the seeds are listed top
 first, which fixes the order):
 
-1. The isochron (thickness) between neighbours is smooth where both picks are sound,
-   also across faults when both take the same throw. Its robust local estimate (the
-   median over a box of trusted points) predicts each horizon from its neighbour.
-2. Where an isochron departs from that estimate by more than ``agree_fraction`` of the
+1. The isochron (thickness) between neighbours is continuous where both picks are
+   sound, also across a fault both take with the same throw. Its local estimate (the
+   median over a box of trusted points: confident, unflagged, and connected to the
+   seeds' trace without an isochron step, see :func:`continuous_region`) predicts each
+   horizon from its neighbour.
+2. Where an isochron departs from that estimate by more than ``dev_fraction`` of the
    period, or two horizons come closer than ``min_separation``, one of the two picks
-   is wrong (a cycle skip, or one horizon took a throw its neighbour did not): the one
-   whose *other* isochron is also off, else the less confident one, is re-picked at the
-   nearest event of its kind to the prediction (flag :data:`FLAG_NEIGHBOUR`).
+   is wrong (a cycle skip, or one horizon missed a throw its neighbour took): the one
+   whose *other* isochron is also off, else the one that gains more correlation with
+   its reference waveform by moving, is re-picked at the best match of its reference
+   within ``agree_fraction`` of the period of the prediction (flag
+   :data:`FLAG_NEIGHBOUR`). The data decide: a trusted pick only moves to a better
+   match, and not where that breaks its other isochron.
 3. Where one horizon is traced and its neighbour is not (it stopped at a fault, a
    noisy patch), the neighbour is filled the same way.
 4. Finally the order is enforced: wherever two horizons still come closer than

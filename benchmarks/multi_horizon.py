@@ -23,7 +23,8 @@ For each volume up to 5 true horizons (shallow to deep, at least 5 samples apart
 everywhere, each defined on 80 % of the traces) are seeded on one trace, top first. Per horizon: P1 = fraction of the true positions traced
 within 1 sample, for the horizons traced alone (``independent``) and after the joint
 step (``joint``); crossings = (trace, neighbour pair) where the lower horizon is not
-below the upper one. Speed: ``trace_surfaces`` with 5 seeds against 5
+below the upper one. Guides: the top horizon traced from a damaged copy of its truth
+(``trace_surface(volume, guide=...)``). Speed: ``trace_surfaces`` with 5 seeds against 5
 ``trace_surface`` calls, same process, after a warm-up.
 """
 
@@ -153,7 +154,34 @@ def run_case(item, params):
     zi = np.stack([s.sample_index for s in res.independent])
     with np.errstate(invalid="ignore"):
         cross_i = int(np.sum(np.diff(zi, axis=0) <= 0))
+    # a guide: the top horizon's truth with 0.5-sample noise, a patch one period off
+    # (the data disagree there) and the last quarter of the ilines missing (to extend)
+    k0 = ks[0]
+    rng = np.random.default_rng(7)
+    period = res.surfaces[0].period
+    gd = h[k0] + rng.normal(0, 0.5, h[k0].shape)
+    a, b = ni // 6, nx // 2
+    patch = (slice(a, a + ni // 6), slice(b, b + nx // 5))
+    gd[patch] += period
+    gd[3 * ni // 4:] = np.nan
+    twt = np.asarray(da["twt"].values, float)
+    guide = da.isel(twt=0, drop=True).copy(data=np.interp(gd, np.arange(twt.size), twt)
+                                           * np.where(np.isfinite(gd), 1, np.nan))
+    t = time.perf_counter()
+    gs = horizon.trace_surface(da, guide=guide.rename("twt"), params=params,
+                               event=events[0], workers=2)
+    t_guide = time.perf_counter() - t
+    in_patch = np.zeros((ni, nx), bool)
+    in_patch[patch] = True
+    flag32 = (gs.flags & 32) != 0
+    guide_row = {
+        "p1_unguided": _p1(zi[0], h[k0]), "p1_guided": _p1(gs.sample_index, h[k0]),
+        "p1_guided_extension": _p1(gs.sample_index[3 * ni // 4:], h[k0][3 * ni // 4:]),
+        "flag32_in_wrong_patch": float(flag32[in_patch].mean()),
+        "flag32_elsewhere": float(flag32[~in_patch].mean()), "seconds": t_guide,
+    }
     return {
+        "guide": guide_row,
         "n": len(ks),
         "p1_independent": [_p1(zi[r], h[k]) for r, k in enumerate(ks)],
         "p1_joint": [_p1(z[r], h[k]) for r, k in enumerate(ks)],
@@ -236,6 +264,23 @@ def main(argv=None) -> int:
                   f"{sum(r['crossings'] for r in rs)} | "
                   f"{sum(sum(r['repicked']) for r in rs)} | {sum(sum(r['filled']) for r in rs)} "
                   f"| {sum(sum(r['removed']) for r in rs)} |")
+    print("\n## Guides (top horizon; guide = truth + 0.5-sample noise, one patch a period "
+          "off, last quarter of the ilines missing)\n")
+    print("| source | case | P1 unguided | P1 guided | P1 guided, past the guide | "
+          "flag 32 in the wrong patch | flag 32 elsewhere |")
+    print("|---|---|---|---|---|---|---|")
+    for src in srcs:
+        for case in CASES:
+            gs = [r["guide"] for r in rows if r["source"] == src and r["case"] == case]
+            if not gs:
+                continue
+
+            def m(key, gs=gs):
+                return float(np.mean([g[key] for g in gs]))
+
+            print(f"| {src} | {case} | {m('p1_unguided'):.3f} | {m('p1_guided'):.3f} | "
+                  f"{m('p1_guided_extension'):.3f} | {m('flag32_in_wrong_patch'):.2f} | "
+                  f"{m('flag32_elsewhere'):.3f} |")
     tm = sum(r["t_multi"] for r in rows)
     ts = sum(r["t_single"] for r in rows)
     print(f"\n## Speed\n\ntrace_surfaces (all seeds) {tm:.1f} s vs one trace_surface per seed "

@@ -5,8 +5,9 @@
 1. The guide (a grid from :func:`horizon.io.open_surface`, a file path, a
    :class:`Surface`, a Dataset or an array of sample indices) is placed on the volume's
    traces and its mean waveform (the *reference*) is taken from the data along it.
-2. *Seeds*: the guide points where the data match the reference best (on a coarse
-   lattice) seed the tracer; untraced parts of the guide are seeded again, for a few
+2. *Seeds*: the guide point where the data match the reference best (on a coarse
+   lattice, at least 6 traces from the guide's own steps, i.e. its faults, and near
+   the volume's centre on a tie) seeds the tracer; untraced parts of the guide are seeded again, for a few
    rounds, so one seed stopped by a fault does not leave half the guide untraced.
 3. *Prior*: where the traced horizon departs from the guide by more than
    ``agree_fraction`` of the period, the guide, moved to the best match of the
@@ -119,21 +120,79 @@ def _lattice(mask: np.ndarray, n: int = 12) -> tuple[np.ndarray, np.ndarray]:
     return I[keep], J[keep]
 
 
+def _away_from_steps(gz: np.ndarray, mask: np.ndarray, step: float = 3.0,
+                     dist: float = 6.0) -> np.ndarray:
+    """``mask`` restricted to points at least ``dist`` traces from a lateral step of the
+    guide larger than ``step`` samples (its faults), where there are such points: an
+    interpreter seeds away from faults, and so does the tracer."""
+    from scipy.ndimage import distance_transform_edt
+
+    steps = np.zeros(gz.shape, bool)
+    with np.errstate(invalid="ignore"):
+        di = np.abs(np.diff(gz, axis=0)) > step
+        dj = np.abs(np.diff(gz, axis=1)) > step
+    steps[:-1] |= di
+    steps[1:] |= di
+    steps[:, :-1] |= dj
+    steps[:, 1:] |= dj
+    if not steps.any():
+        return mask
+    far = mask & (distance_transform_edt(~steps) >= dist)
+    return far if far.any() else mask
+
+
 def _best_seed(vol, gz, mask, ref, radius, g) -> tuple[int, int, float] | None:
     from ._repick import match_reference
 
+    mask = _away_from_steps(gz, mask)
     ii, jj = _lattice(mask)
     if ii.size == 0:
         return None
     pos, ncc = match_reference(vol, ii, jj, gz[ii, jj], ref, radius)
     score = np.where(np.isfinite(pos), ncc, -np.inf)
-    # the guide's centre wins ties: a seed in the middle reaches most of it
-    ci, cj = np.mean(np.nonzero(mask), axis=1)
+    # the volume's centre wins ties: a seed in the middle reaches most of it
+    ci, cj = (mask.shape[0] - 1) / 2, (mask.shape[1] - 1) / 2
     dist = np.hypot(ii - ci, jj - cj) / max(mask.shape)
     k = int(np.argmax(score - 0.05 * dist))
     if not np.isfinite(score[k]):
         return None
     return int(ii[k]), int(jj[k]), float(pos[k])
+
+
+def _extend_from_edge(S, volume, gz, have, allowed, Z, C, F, Q, vol, ref, radius, tol,
+                      surf, agree_fraction, kwargs, seeds_used) -> int:
+    """Re-trace the part outside the guide from a seed on the guide's edge; returns the
+    number of points replaced (Z, C, F, Q are updated in place)."""
+    from scipy.ndimage import binary_dilation
+
+    outside = allowed & ~have
+    if outside.sum() < max(4, 0.01 * outside.size):
+        return 0
+    edge = have & binary_dilation(outside, iterations=3)
+    with np.errstate(invalid="ignore"):
+        sound = edge & np.isfinite(Z) & (np.abs(Z - gz) <= tol) & (
+            (F & (FLAG_GUIDE_DISAGREE | FLAG_DISAGREE | FLAG_SUSPECT)) == 0)
+    if not sound.any():
+        return 0
+    sd = _best_seed(vol, np.where(sound, Z, np.nan), sound, ref, radius, None)
+    if sd is None:
+        return 0
+    extra = S.trace_surface(volume, sd, params=surf.params, event=surf.event,
+                            agree_fraction=agree_fraction, **kwargs)
+    band = edge & np.isfinite(Z)  # inside the guide: Z is the guided result there
+
+    def agreement(z):
+        with np.errstate(invalid="ignore"):
+            return float(np.mean(np.abs(z[band] - Z[band]) <= tol)) if band.any() else 0.0
+
+    # the trace that continues the guided horizon better at the edge wins outside it
+    if agreement(extra.sample_index) <= agreement(surf.sample_index):
+        return 0
+    take = outside & np.isfinite(extra.sample_index)
+    Z[take], C[take], F[take], Q[take] = (extra.sample_index[take], extra.confidence[take],
+                                          extra.flags[take], extra.similarity[take])
+    seeds_used.append([float(v) for v in extra.seed_index])
+    return int(take.sum())
 
 
 def trace_guided(volume, guide, seed=None, *, params=None, event: str = "auto",
@@ -256,6 +315,12 @@ def trace_guided(volume, guide, seed=None, *, params=None, event: str = "auto",
     with np.errstate(invalid="ignore"):
         still = np.isfinite(Z) & np.isfinite(gz) & (np.abs(Z - gz) > tol)
     F[still] |= FLAG_GUIDE_DISAGREE
+    # beyond the guide only the tracer speaks: trace again from the guide's edge (so the
+    # tracer need not cross, e.g., a fault between the first seed and the edge) and
+    # keep, outside the guide, the trace that continues the guided horizon best at the
+    # edge
+    n_extended = _extend_from_edge(S, volume, gz, have, allowed, Z, C, F, Q, vol, ref,
+                                   radius, tol, surf, agree_fraction, kwargs, seeds_used)
     valid_arr = arr if np.isfinite(arr).all() else np.where(np.isfinite(arr), arr, np.nan)
     base = _rebuild(surf, vol, Z, C, F, valid_arr)
     # the tracer's similarity where it traced (also by the extra seeds)
@@ -264,6 +329,7 @@ def trace_guided(volume, guide, seed=None, *, params=None, event: str = "auto",
     info = dict(base.info)
     info["guide"] = {
         "points": n_guide, "seeds": seeds_used, "from_guide": n_replaced,
+        "extended_from_edge": n_extended,
         "disagree": int(still.sum()), "tolerance_samples": float(tol),
         "seconds": time.perf_counter() - t0,
     }

@@ -35,6 +35,7 @@ __all__ = [
     "FLAG_SUSPECT",
     "Curve",
     "DataError",
+    "FreeCurve",
     "HorizonError",
     "HorizonIOError",
     "HorizonWarning",
@@ -63,6 +64,7 @@ _LAZY = {
     "trace_track": "horizon.track",
     "trace_surface": "horizon.surface",
     "Curve": "horizon.result",
+    "FreeCurve": "horizon.freecurve",
     "Track": "horizon.result",
     "Surface": "horizon.surface",
     "trace_surfaces": "horizon.multi",
@@ -72,8 +74,8 @@ _LAZY = {
     "FLAG_JUMP": "horizon.result",
     "FLAG_SUSPECT": "horizon.result",
 }
-_SUBMODULES = {"io", "synthetic", "metrics", "reference", "baselines", "distributed", "log",
-               "plot", "multi", "guide"}
+_SUBMODULES = {"io", "synthetic", "metrics", "reference", "distributed", "log", "plot",
+               "multi", "guide"}
 
 
 def __getattr__(name: str) -> Any:
@@ -92,6 +94,7 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:  # pragma: no cover
     from . import io, metrics, reference, synthetic
+    from .freecurve import FreeCurve
     from .multi import Surfaces, trace_surfaces
     from .result import FLAG_JUMP, FLAG_SUSPECT, Curve, Track
     from .surface import Surface, trace_surface

@@ -113,11 +113,13 @@ def test_plot_map_and_section(case, tmp_path):
     m = tmp_path / "map.png"
     assert main(["plot", str(case["set"]), "-o", str(m), "--size", "9x4", "--dpi", "50",
                  "-q"]) == 0
-    assert Image.open(m).size == (450, 200)
+    with Image.open(m) as im:
+        assert im.size == (450, 200)
     s = tmp_path / "sec.png"
     assert main(["plot", str(case["set"]), str(case["path"]), "--section", "iline=108", "-o",
                  str(s), "--size", "6x4", "--dpi", "40", "-q"]) == 0
-    img = np.asarray(Image.open(s).convert("RGB"))
+    with Image.open(s) as im:
+        img = np.asarray(im.convert("RGB"))
     assert img.shape == (160, 240, 3)
     # the picks are drawn in colour over a grey section
     rgb = img.astype(int)

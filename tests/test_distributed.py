@@ -8,14 +8,15 @@ import os
 import sys
 from pathlib import Path
 
+import cloudpickle
+import distributed
 import numpy as np
 import pytest
 
-distributed = pytest.importorskip("distributed")
-cloudpickle = pytest.importorskip("cloudpickle")
-
 from horizon import io, pipeline
 from horizon.distributed import trace_many
+
+pytestmark = pytest.mark.slow  # worker processes / kernels started per test: `-m "not slow"` skips them
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -8,7 +8,7 @@ wrong and what would be right. Writers are atomic.
 
 Functions
 ---------
-open_segy(path, *, iline=189, xline=193, cdp_x=181, cdp_y=185, ...) -> DataArray (lazy)
+open_segy(path, *, iline=None, xline=None, endian="auto", offset=None, ...) -> DataArray (lazy)
 open_geotiff(path, *, band=1) -> DataArray
 open(path, **kw) -> DataArray | Dataset        (by suffix)
 describe(path) -> dict                         (geometry, ranges, CRS, value range)
@@ -18,6 +18,7 @@ export_points(dataset, path, ...) -> Path      (ASCII ``inline xline x y twt``)
 export_geotiff(dataset, path, var="twt", ...) -> Path
 export_surface(result, path, format=None, ...) -> Path  (IRAP, ZMAP, points, GeoTIFF, ...)
 open_surface(path, volume=None, ...) -> DataArray     (IRAP, ZMAP, points, .nc/.zarr)
+export_vector(curve, path, ...) -> Path       (GeoPackage / GeoJSON LineString)
 provenance(**items) -> dict
 
 The submodules (and xarray, segyio, rasterio) are imported on first use, so
@@ -34,6 +35,7 @@ __all__ = [
     "export_geotiff",
     "export_points",
     "export_surface",
+    "export_vector",
     "open",
     "open_geotiff",
     "open_segy",
@@ -55,6 +57,7 @@ _WHERE = {
     "export_geotiff": ".export",
     "export_surface": ".grids",
     "open_surface": ".grids",
+    "export_vector": ".vector",
 }
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
@@ -64,6 +67,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from .grids import export_surface, open_surface
     from .segy import open_segy
     from .store import provenance, read, write
+    from .vector import export_vector
 
 
 def __getattr__(name: str):

@@ -345,7 +345,7 @@ def _export_gpkg(ds: xr.Dataset, p: Path, v: str, *, overwrite: bool, crs=None,
         import shapely
     except ImportError as exc:  # pragma: no cover - optional extra
         raise ImportError("GeoPackage export needs pyogrio and shapely: pip install "
-                          "'horizon[grids]'") from exc
+                          "'horizon[gis]'") from exc
     da = ds[v].transpose(N.ILINE, N.XLINE)
     if N.CDP_X not in da.coords or N.CDP_Y not in da.coords:
         raise DataError("a GeoPackage needs map coordinates: the result has no cdp_x / cdp_y")

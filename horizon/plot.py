@@ -145,7 +145,7 @@ def plot_map(result, path: str | os.PathLike | None = None, *, var: str | None =
         ax.set_ylabel("iline")
     if handles:
         fig.legend(list(handles.values()), list(handles), loc="outside lower center",
-                   ncols=min(len(handles), 4), fontsize="small", markerscale=2)
+                   ncols=min(len(handles), 2 * ncol), fontsize="small", markerscale=2)
     _save(fig, Canvas, path, dpi)
     return fig
 

@@ -42,15 +42,19 @@ __all__ = [
     "ParameterError",
     "SeedError",
     "Surface",
+    "Surfaces",
     "TraceParams",
     "Track",
     "__version__",
+    "attributes",
     "io",
+    "isochrons",
     "metrics",
     "reference",
     "synthetic",
     "trace_curve",
     "trace_surface",
+    "trace_surfaces",
     "trace_track",
 ]
 
@@ -63,10 +67,15 @@ _LAZY = {
     "FreeCurve": "horizon.freecurve",
     "Track": "horizon.result",
     "Surface": "horizon.surface",
+    "trace_surfaces": "horizon.multi",
+    "Surfaces": "horizon.multi",
+    "attributes": "horizon.surface_attributes",
+    "isochrons": "horizon.surface_attributes",
     "FLAG_JUMP": "horizon.result",
     "FLAG_SUSPECT": "horizon.result",
 }
-_SUBMODULES = {"io", "synthetic", "metrics", "reference", "distributed", "log"}
+_SUBMODULES = {"io", "synthetic", "metrics", "reference", "distributed", "log", "plot",
+               "multi", "guide"}
 
 
 def __getattr__(name: str) -> Any:
@@ -86,7 +95,9 @@ def __dir__() -> list[str]:
 if TYPE_CHECKING:  # pragma: no cover
     from . import io, metrics, reference, synthetic
     from .freecurve import FreeCurve
+    from .multi import Surfaces, trace_surfaces
     from .result import FLAG_JUMP, FLAG_SUSPECT, Curve, Track
     from .surface import Surface, trace_surface
+    from .surface_attributes import attributes, isochrons
     from .trace import trace_curve
     from .track import trace_track

@@ -16,6 +16,8 @@ write(dataset, path, *, overwrite=False) -> Path    (.nc or .zarr)
 read(path) -> Dataset
 export_points(dataset, path, ...) -> Path      (ASCII ``inline xline x y twt``)
 export_geotiff(dataset, path, var="twt", ...) -> Path
+export_surface(result, path, format=None, ...) -> Path  (IRAP, ZMAP, points, GeoTIFF, ...)
+open_surface(path, volume=None, ...) -> DataArray     (IRAP, ZMAP, points, .nc/.zarr)
 export_vector(curve, path, ...) -> Path       (GeoPackage / GeoJSON LineString)
 provenance(**items) -> dict
 
@@ -32,10 +34,12 @@ __all__ = [
     "describe",
     "export_geotiff",
     "export_points",
+    "export_surface",
     "export_vector",
     "open",
     "open_geotiff",
     "open_segy",
+    "open_surface",
     "provenance",
     "read",
     "write",
@@ -51,6 +55,8 @@ _WHERE = {
     "provenance": ".store",
     "export_points": ".export",
     "export_geotiff": ".export",
+    "export_surface": ".grids",
+    "open_surface": ".grids",
     "export_vector": ".vector",
 }
 
@@ -58,6 +64,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from ._dispatch import describe, open
     from .export import export_geotiff, export_points
     from .geotiff import open_geotiff
+    from .grids import export_surface, open_surface
     from .segy import open_segy
     from .store import provenance, read, write
     from .vector import export_vector

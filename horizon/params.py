@@ -185,6 +185,29 @@ class TraceParams:
           traced one and about as similar as the track usually is (within two deviations
           of the running level), the track jumps there and continues (the segment's
           points are flagged as a jump).
+    fault_consensus : bool
+        2-D curves: after the march, check the path with tall windows on trace pairs
+        and re-decide every fault crossing by consensus (several trace pairs across the
+        zone, several window heights, the seed trace; see :mod:`horizon.faults`),
+        tracing the far side again where the march's crossing disagrees. Jumps are
+        reported with their throw and margin (``Curve.fault_jumps``). False: the march
+        alone (the behaviour before it).
+    fault_max_throw : int
+        Largest throw (samples) the consensus considers, either sign. 1..200.
+    fault_span : int
+        Traces past the last trusted trace that the consensus compares (the widest
+        fault zone it can cross, and more traces to vote). 2..100.
+    fault_split_margin : float
+        A consensus whose best score leads the best lag more than 2 samples away by
+        less than this (mean correlation) is split: flagged, candidates kept. 0..2.
+    fault_zone_match : float
+        The zone ends at the first far trace whose correlation at the consensus throw
+        reaches this fraction of the best far trace's. (0, 1].
+    fault_check_gain : float
+        The path check finds a break where a lag other than 0 beats lag 0 by more than
+        this (mean correlation). 0..2.
+    fault_max_jumps : int
+        Largest number of consensus decisions per direction. 0..1000.
     stop_threshold : float
         Tracing stops when a segment's mean dissimilarity ``1 − similarity`` exceeds
         this for ``patience`` consecutive segments. (0, 2].
@@ -235,6 +258,13 @@ class TraceParams:
     motion_gate: float = 0.0
     fade_ratio: float = 0.0
     reacquire: float = 0.0
+    fault_consensus: bool = False
+    fault_max_throw: int = 45
+    fault_span: int = 14
+    fault_split_margin: float = 0.03
+    fault_zone_match: float = 0.8
+    fault_check_gain: float = 0.25
+    fault_max_jumps: int = 12
     stop_threshold: float = 0.8
     patience: int = 2
     max_length: int | None = None
@@ -280,6 +310,13 @@ class TraceParams:
         _check_float(self, "motion_gate", 0.0, 10.0)
         _check_float(self, "fade_ratio", 0.0, 1.0)
         _check_float(self, "reacquire", 0.0, 1000.0)
+        _check_bool(self, "fault_consensus")
+        _check_int(self, "fault_max_throw", 1, 200)
+        _check_int(self, "fault_span", 2, 100)
+        _check_float(self, "fault_split_margin", 0.0, 2.0)
+        _check_float(self, "fault_zone_match", 0.0, 1.0, low_open=True)
+        _check_float(self, "fault_check_gain", 0.0, 2.0)
+        _check_int(self, "fault_max_jumps", 0, 1000)
         _check_float(self, "stop_threshold", 0.0, 2.0, low_open=True)
         _check_int(self, "patience", 1, 100)
         if self.max_length is not None:
@@ -319,6 +356,7 @@ class TraceParams:
             "warm_start": False,
             "scan": False,
             "max_jump": 0,
+            "fault_consensus": False,
             "stop_threshold": 0.8,
             "patience": 1,
         }
@@ -330,7 +368,7 @@ class TraceParams:
         """Defaults for seismic sections: attraction to the event and fault jumps."""
         base: dict[str, Any] = {"event": event, "event_weight": 0.5 if event != "none" else 0.0,
                                     "max_jump": 16, "similarity": "cosine", "stop_threshold": 0.9,
-                                    "patience": 3}
+                                    "patience": 3, "fault_consensus": True}
         # measured on benchmarks/accuracy_sections.py: attraction to the seed's event
         # plus fault jumps take P1 across a 10-sample fault from ~0.70 to ~0.95; the more
         # patient stop keeps coverage >= 0.95 at noise 0.5 of peak amplitude

@@ -19,7 +19,10 @@ __all__ = [
     "first_back",
     "first_faded",
     "interp_patch",
+    "consensus_scores_ref",
     "interp_row",
+    "lag_ncc_ref",
+    "path_consistency_ref",
     "lateral_steps",
     "patch_objective",
     "reacquire_search",
@@ -315,3 +318,81 @@ def recent_fit(pos: np.ndarray, flags: np.ndarray, n_pts: int, nfit: int,
         c = np.polyfit(d, np.asarray(pos, dtype=float)[ks], 1)
         return float(c[0]), 0.0
     return 0.0, 0.0
+
+
+def lag_ncc_ref(data, valid, ta, ya, tb, yb, half, max_lag):
+    """Pearson correlation of two tall windows versus lag (twin of
+    :func:`horizon._kernels_faults.lag_ncc`), written with ``np.interp`` and
+    ``np.corrcoef``."""
+    data = np.asarray(data, dtype=float)
+    valid = np.asarray(valid).astype(bool)
+    n = data.shape[1]
+    grid = np.arange(n, dtype=float)
+
+    def window(t, y):
+        pos = y + np.arange(-half, half + 1, dtype=float)
+        inside = (pos >= 0) & (pos <= n - 1)
+        k = np.clip(np.floor(pos).astype(int), 0, n - 2)
+        ok = inside & valid[t, k] & valid[t, k + 1]
+        vals = np.interp(np.where(inside, pos, 0.0), grid, data[t])
+        return np.where(ok, vals, np.nan)
+
+    wa = window(ta, ya)
+    out = np.full(2 * max_lag + 1, np.nan)
+    for i, lag in enumerate(range(-max_lag, max_lag + 1)):
+        wb = window(tb, yb + lag)
+        ok = np.isfinite(wa) & np.isfinite(wb)
+        if ok.sum() < half + 1:
+            continue
+        a, b = wa[ok] - wa[ok].mean(), wb[ok] - wb[ok].mean()
+        if (a @ a) <= 1e-12 or (b @ b) <= 1e-12:
+            continue
+        out[i] = np.corrcoef(wa[ok], wb[ok])[0, 1]
+    return out
+
+
+def consensus_scores_ref(data, valid, near_t, near_y, far_t, far_y, halves, max_lag):
+    """Summed correlation-versus-lag per far trace and the number of terms (twin of
+    :func:`horizon._kernels_faults.consensus_scores`)."""
+    nl = 2 * max_lag + 1
+    out = np.zeros((len(far_t), nl))
+    count = np.zeros((len(far_t), nl), dtype=np.int64)
+    for f in range(len(far_t)):
+        for ti, yi in zip(near_t, near_y):
+            for h in halves:
+                c = lag_ncc_ref(data, valid, ti, yi, far_t[f], far_y[f], h, max_lag)
+                ok = np.isfinite(c)
+                out[f, ok] += c[ok]
+                count[f, ok] += 1
+    return out, count
+
+
+def path_consistency_ref(data, valid, pos, gaps, halves, max_lag):
+    """Best lag and its gain over lag 0 of the tall-window check of a path (twin of
+    :func:`horizon._kernels_faults.path_consistency`)."""
+    n = len(pos)
+    nl = 2 * max_lag + 1
+    best = np.zeros(n, dtype=np.int64)
+    gain = np.zeros(n)
+    for k in range(n):
+        tot = np.zeros(nl)
+        cnt = np.zeros(nl)
+        for g in gaps:
+            a, b = k - g, k + g
+            if a < 0 or b >= n or not (np.isfinite(pos[a]) and np.isfinite(pos[b])):
+                continue
+            for h in halves:
+                c = lag_ncc_ref(data, valid, a, pos[a], b, pos[b], h, max_lag)
+                ok = np.isfinite(c)
+                tot[ok] += c[ok]
+                cnt[ok] += 1
+        if cnt[max_lag] == 0:
+            continue
+        mean = np.where(cnt > 0, tot / np.maximum(cnt, 1), -np.inf)
+        mean[cnt < cnt[max_lag]] = -np.inf
+        li = int(np.argmax(mean))
+        if mean[li] <= mean[max_lag]:
+            li = max_lag
+        best[k] = li - max_lag
+        gain[k] = mean[li] - mean[max_lag]
+    return best, gain

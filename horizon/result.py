@@ -139,6 +139,8 @@ class Curve:
     info: dict[str, Any] = field(default_factory=dict)
     history: dict[str, np.ndarray] | None = None
     _axes: _Axes = field(default_factory=_Axes, repr=False)
+    #: Fault crossings decided by consensus (:class:`horizon.faults.Jump`), in order.
+    fault_jumps: list = field(default_factory=list)
 
     def __len__(self) -> int:
         return int(self.along.size)
@@ -242,12 +244,28 @@ class Curve:
             "params": self.params.to_json(),
             "info": json.dumps(json_safe(self.info)),
             "flag_meanings": "1: jump (discontinuity inserted before the point); "
-            "2: suspect (sudden similarity drop); 4: bridged across a gap by extrapolation",
+            "2: suspect (sudden similarity drop); 4: bridged across a gap by extrapolation; "
+            "8: inside a fault zone (interpolated between its two sides); "
+            "16: the consensus on the throw of the jump here was split",
             "coefficients_convention": "y(t) = sum_n coefficients[k, n] * (t - knot[k])**n "
             "in index units of the input (along index t, across index y)",
         }
         attrs.update(_provenance_attrs(ax.attrs))
+        fj = self.fault_jumps
+        data_vars.update({
+            "jump_position": ("fault", np.array([j.position for j in fj], float)),
+            "jump_throw": ("fault", np.array([j.throw for j in fj], float)),
+            "jump_confidence": ("fault", np.array([j.margin for j in fj], float)),
+            "jump_split": ("fault", np.array([j.split for j in fj], np.uint8)),
+            "jump_candidates": (("fault", "candidate"),
+                                np.array([j.candidates for j in fj], float).reshape(-1, 2)),
+        })
         ds = xr.Dataset(data_vars, coords=coords, attrs=attrs)
+        ds["jump_position"].attrs["long_name"] = "along index of the middle of the fault zone"
+        ds["jump_throw"].attrs.update(long_name="throw against the near side's trend",
+                                      units="across samples")
+        ds["jump_confidence"].attrs["long_name"] = (
+            "margin of the best consensus throw over the next best (mean correlation)")
         ds[c_dim].attrs["long_name"] = f"{c_dim} of the traced curve"
         if ax.spatial_ref is not None:
             ds = ds.assign_coords(spatial_ref=ax.spatial_ref)

@@ -346,6 +346,7 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
         data *= 1.0 / spread
         data = np.ascontiguousarray(data)
     valid_u8 = np.ascontiguousarray(valid).view(np.uint8)
+    data_plain = data  # the fault consensus correlates samples, not spline coefficients
     data = _prefilter(data, p, (1,))
 
     W = p.half_window
@@ -385,8 +386,13 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
                                 init_slope, ref0, demean, amp, p, kargs)
         if name == "forward" and runs[name]["n_seg"] > 0:
             init_slope = -float(runs[name]["seg_coef"][0, 0]) / p.segment_length
+    fault_jumps = []
+    if p.fault_consensus:
+        fault_jumps = _cross_faults(K, data_plain, data, valid_u8, runs, t_seed, y_seed,
+                                    ref0, demean, amp, p, kargs)
 
     curve = _assemble_curve(runs, t_seed, y_seed, p, axes)
+    curve.fault_jumps = fault_jumps
     curve.info.update(
         similarity="pearson" if demean else "cosine",
         smoothing=float(smooth),
@@ -520,6 +526,22 @@ def _run_march(K, data, valid, t_seed, y_seed, direction, steps, init_slope, ref
     out.update(stop=K.STOP_NAMES[stop], n_pts=int(n_pts), n_seg=int(n_seg),
                direction=direction, hist_loss=hist_loss, hist_coef=hist_coef)
     return out
+
+
+def _cross_faults(K, data_plain, data, valid_u8, runs, t_seed, y_seed, ref0, demean, amp,
+                  p: TraceParams, kargs) -> list:
+    """The fault consensus of :mod:`horizon.faults` over the runs of a curve (spliced
+    in place); it re-runs the march only through :func:`_run_march`."""
+    from . import faults
+
+    def retrace(t0, y0, direction, steps, slope):
+        return _run_march(K, data, valid_u8, int(t0), float(y0), direction, int(steps),
+                          float(slope), ref0, demean, amp, p, kargs)
+
+    def snap(t, y):
+        return _snap_event(data_plain[int(t)], y, p)
+
+    return faults.cross_faults(data_plain, valid_u8, runs, t_seed, y_seed, p, retrace, snap)
 
 
 def _global_coefficients(seg_coef: np.ndarray, seg_y0: np.ndarray, direction: int,

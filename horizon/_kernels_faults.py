@@ -1,0 +1,160 @@
+"""Numba kernels of the fault crossing by consensus (see :mod:`horizon.faults`).
+
+Tall-window normalised cross-correlation between trace pairs, as a function of the
+vertical lag, summed over many pairs and several window heights: one rigid tall-window
+correlation or one trace pair picks a lag one cycle away on about half of the pairs of
+a real fault; their sum over several distances across the zone and several heights
+(several reflectors at once) does not (Wu & Fomel 2018 correlate many pairs over tall
+windows for the same reason). Arrays and scalars only; the NumPy twin of every kernel
+is in :mod:`horizon.reference` (``lag_ncc_ref``, ``consensus_scores_ref``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from ._numba import jit, jit_inline
+
+
+@jit_inline
+def _sample(row, vrow, y):
+    """Linear interpolation of ``row`` at ``y``; NaN outside or on invalid samples."""
+    n = row.shape[0]
+    if not (y >= 0.0 and y <= n - 1):
+        return math.nan
+    k = int(math.floor(y))
+    if k >= n - 1:
+        k = n - 2
+    u = y - k
+    if vrow[k] == 0 or vrow[k + 1] == 0:
+        return math.nan
+    return (1.0 - u) * row[k] + u * row[k + 1]
+
+
+@jit
+def lag_ncc(data, valid, ta, ya, tb, yb, half, max_lag, out):
+    """Pearson correlation of two tall windows as a function of the lag.
+
+    ``out[l + max_lag]`` (``l = -max_lag .. max_lag``) is the correlation between the
+    ``2 half + 1`` samples of trace ``ta`` centred at ``ya`` and those of trace ``tb``
+    centred at ``yb + l`` (linear interpolation; samples outside the trace or invalid in
+    either window are left out). NaN where fewer than ``half + 1`` samples remain or a
+    window is flat. ``data``, ``valid``: (n_along, n_across) float64 / uint8.
+    """
+    ra = data[ta]
+    rb = data[tb]
+    va = valid[ta]
+    vb = valid[tb]
+    nw = 2 * half + 1
+    wa = np.empty(nw)
+    for w in range(nw):
+        wa[w] = _sample(ra, va, ya + (w - half))
+    for li in range(2 * max_lag + 1):
+        lag = li - max_lag
+        sa = 0.0
+        sb = 0.0
+        saa = 0.0
+        sbb = 0.0
+        sab = 0.0
+        m = 0
+        for w in range(nw):
+            a = wa[w]
+            if a != a:
+                continue
+            b = _sample(rb, vb, yb + lag + (w - half))
+            if b != b:
+                continue
+            sa += a
+            sb += b
+            saa += a * a
+            sbb += b * b
+            sab += a * b
+            m += 1
+        if m < half + 1:
+            out[li] = math.nan
+            continue
+        ca = saa - sa * sa / m
+        cb = sbb - sb * sb / m
+        if ca <= 1e-12 or cb <= 1e-12:
+            out[li] = math.nan
+            continue
+        out[li] = (sab - sa * sb / m) / math.sqrt(ca * cb)
+
+
+@jit
+def consensus_scores(data, valid, near_t, near_y, far_t, far_y, halves, max_lag, out, count):
+    """Correlation-versus-lag of every far trace against every near trace and height.
+
+    ``out[f, l + max_lag]`` is the sum over near traces ``i`` and heights ``h`` of
+    :func:`lag_ncc` ``(near_t[i], near_y[i], far_t[f], far_y[f] + l, halves[h])``
+    (NaN terms skipped), ``count[f, l + max_lag]`` the number of terms summed.
+    ``far_y`` is where the horizon would be on the far trace without a fault (the
+    near-side trend); the lag of the best summed score is the throw.
+    """
+    nl = 2 * max_lag + 1
+    tmp = np.empty(nl)
+    for f in range(far_t.shape[0]):
+        for li in range(nl):
+            out[f, li] = 0.0
+            count[f, li] = 0
+        for i in range(near_t.shape[0]):
+            for h in range(halves.shape[0]):
+                lag_ncc(data, valid, near_t[i], near_y[i], far_t[f], far_y[f], halves[h],
+                        max_lag, tmp)
+                for li in range(nl):
+                    if tmp[li] == tmp[li]:
+                        out[f, li] += tmp[li]
+                        count[f, li] += 1
+
+
+@jit
+def path_consistency(data, valid, pos, gaps, halves, max_lag, best_lag, gain):
+    """Tall-window check of a traced path: does it stay on the same reflector?
+
+    For every trace ``k`` the windows of the trace pairs ``(k - g, k + g)`` (``g`` in
+    ``gaps``), each centred on the path (``pos``, NaN where not traced), are correlated
+    over the lags ``-max_lag .. max_lag`` and every height of ``halves``; the summed
+    score's best lag goes to ``best_lag[k]`` and its lead over lag 0, as a mean
+    correlation, to ``gain[k]`` (0 where no pair is traced). A path that stays on its
+    reflector, across a fault too (both windows then jump with it), has its best lag at
+    0; one that slipped to another cycle or reflector between ``k - g`` and ``k + g``
+    does not.
+    """
+    n = pos.shape[0]
+    nl = 2 * max_lag + 1
+    tmp = np.empty(nl)
+    tot = np.empty(nl)
+    cnt = np.empty(nl)
+    for k in range(n):
+        best_lag[k] = 0
+        gain[k] = 0.0
+        for li in range(nl):
+            tot[li] = 0.0
+            cnt[li] = 0.0
+        for gi in range(gaps.shape[0]):
+            g = gaps[gi]
+            a = k - g
+            b = k + g
+            if a < 0 or b >= n:
+                continue
+            if pos[a] != pos[a] or pos[b] != pos[b]:
+                continue
+            for h in range(halves.shape[0]):
+                lag_ncc(data, valid, a, pos[a], b, pos[b], halves[h], max_lag, tmp)
+                for li in range(nl):
+                    if tmp[li] == tmp[li]:
+                        tot[li] += tmp[li]
+                        cnt[li] += 1.0
+        if cnt[max_lag] == 0.0:
+            continue
+        bl = max_lag
+        bv = tot[max_lag] / cnt[max_lag]
+        for li in range(nl):
+            if cnt[li] >= cnt[max_lag] and cnt[li] > 0.0:
+                v = tot[li] / cnt[li]
+                if v > bv:
+                    bv = v
+                    bl = li
+        best_lag[k] = bl - max_lag
+        gain[k] = bv - tot[max_lag] / cnt[max_lag]

@@ -1,0 +1,375 @@
+"""Fault crossing by consensus: check a traced curve against more of the data.
+
+The march decides every step locally (a window against its neighbour), so past a fault
+it can continue on the wrong reflector, one cycle away, without noticing. This module
+runs after the march, on the traced path of each direction:
+
+1. *Check* (:func:`horizon._kernels_faults.path_consistency`): for every trace, tall
+   windows (several heights: several reflectors at once) on trace pairs a few traces
+   apart on either side, each centred on the path, are correlated over vertical lags. A
+   path on the same reflector -- across a correctly crossed fault too -- has its best lag
+   at 0; a path that slipped has not. The first such trace is a *break*.
+2. *Throw by consensus* (:func:`horizon._kernels_faults.consensus_scores`): the last
+   trusted traces before the break (several, and the seed trace as a reference) are
+   correlated with every trace of the next ``fault_span`` traces across the zone (zones
+   can be several traces wide and dipping), at every height, around the near side's
+   trend. The lag of the best summed score is the throw; the lead of that score over the
+   best lag more than 2 samples away is the margin (how sure); a small margin means the
+   evidence is split: the point is flagged and the two candidate throws are kept.
+3. *Zone and restart*: the zone ends at the first far trace that matches the near side
+   at that throw as well as the far traces usually do. If the march's path there is
+   within 1 sample of the consensus, it is kept; otherwise the far side is traced again
+   from there (the march itself, through the caller's ``retrace``) and spliced in. Zone
+   traces are interpolated and flagged.
+
+Every jump is reported (where, the throw, the margin, split or not, the candidates).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from .result import FLAG_JUMP, FLAG_SUSPECT
+
+#: Point flag: inside a fault zone (interpolated between the two sides of a jump).
+FLAG_FAULT_ZONE = 8
+#: Point flag: the consensus on the throw of the jump before this point was split.
+FLAG_SPLIT = 16
+
+#: Window half-heights (samples) of the consensus: several reflectors at once, since
+#: on a real fault one height alone picks a lag one cycle away on many trace pairs;
+#: measured on faulted variants of horizon.synthetic (benchmarks/faults_dev.py): the
+#: right throw on 1.00 of 48 breaks at noise 0.2, 0.83 at 0.5, against 0.67 / 0.71 for
+#: (10, 20, 30)
+HALVES = (30, 45, 60)
+#: Trace-pair half gaps of the path check (traces)
+GAPS = (2, 4)
+#: Near-side traces (steps back from the last trusted one) used for the throw
+NEAR_STEPS = (0, 2, 4, 6)
+
+
+@dataclass
+class Jump:
+    """One fault crossing (or correction) decided by consensus.
+
+    Attributes
+    ----------
+    position : float
+        Along index of the middle of the zone (between the last trusted trace and the
+        first trace of the far side).
+    zone : tuple of int
+        Along indices of the last trusted near trace and the first far trace.
+    throw : float
+        Vertical offset of the horizon across the zone against the near side's trend,
+        in samples (positive: down, towards increasing index).
+    margin : float
+        Best consensus score minus the best score at a lag more than 2 samples away (mean
+        correlation units, 0..2): how sure the throw is.
+    split : bool
+        The margin is below ``TraceParams.fault_split_margin``: the evidence is split.
+    candidates : tuple of float
+        The best and the second-best throw.
+    retraced : bool
+        The march's own crossing disagreed and the far side was traced again.
+    """
+
+    position: float
+    zone: tuple[int, int]
+    throw: float
+    margin: float
+    split: bool
+    candidates: tuple[float, float]
+    retraced: bool
+    direction: int = 1
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+def _trend(steps: np.ndarray, pos: np.ndarray) -> tuple[float, float]:
+    """Least-squares line (value at the last step, slope per step) of ``pos``."""
+    ok = np.isfinite(pos)
+    if ok.sum() < 2:
+        return float(pos[ok][-1]) if ok.any() else np.nan, 0.0
+    s, p = steps[ok].astype(float), pos[ok]
+    A = np.vstack([np.ones_like(s), s - s[-1]]).T
+    c, *_ = np.linalg.lstsq(A, p, rcond=None)
+    return float(c[0]), float(c[1])
+
+
+def _best_two(score: np.ndarray, max_lag: int, sep: int = 3):
+    """Best lag, its score, the best local maximum more than ``sep - 1`` lags away."""
+    lags = np.arange(-max_lag, max_lag + 1)
+    s = np.where(np.isfinite(score), score, -np.inf)
+    i = int(np.argmax(s))
+    far = np.abs(lags - lags[i]) >= sep
+    if not far.any() or not np.isfinite(s[far]).any():
+        return int(lags[i]), float(s[i]), int(lags[i]), -np.inf
+    j = int(np.flatnonzero(far)[np.argmax(s[far])])
+    return int(lags[i]), float(s[i]), int(lags[j]), float(s[j])
+
+
+def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
+                 y_seed: float, p, retrace: Callable, snap: Callable) -> list[Jump]:
+    """Check both runs of a curve and re-decide their fault crossings by consensus.
+
+    Parameters
+    ----------
+    data : ndarray (n_along, n_across) float64
+        The normalised data the march traced (before any B-spline prefilter).
+    valid : ndarray (n_along, n_across) uint8
+    runs : dict
+        ``{"forward": run, "backward": run}`` as :func:`horizon.trace._run_march` returns;
+        modified in place (spliced).
+    t_seed, y_seed : int, float
+        The seed (along index, across position).
+    p : TraceParams
+    retrace : callable
+        ``retrace(t_start, y_start, direction, steps, init_slope) -> run``: the march
+        from a new start (the caller's wrapper of the kernel).
+    snap : callable
+        ``snap(t, y) -> y``: the nearest event of the traced polarity on trace ``t``.
+
+    Returns
+    -------
+    list of Jump
+    """
+    from . import _kernels_faults as KF
+
+    n_along = data.shape[0]
+    max_lag = int(p.fault_max_throw)
+    halves = np.asarray(HALVES, np.int64)
+    gaps = np.asarray(GAPS, np.int64)
+    jumps: list[Jump] = []
+    # global positions (both runs) for the seed reference and the near side
+    for name in ("forward", "backward"):
+        run = runs.get(name)
+        if run is None:
+            continue
+        d = run["direction"]
+        k_from = 1
+        for _ in range(p.fault_max_jumps):
+            n = run["n_pts"]
+            if n < 2:
+                break
+            steps = np.arange(n + 1)
+            traces = t_seed + d * steps
+            pos = run["pos"][: n + 1].copy()
+            # the path check over this run (plus the seed side for the first pairs)
+            bl = np.zeros(n + 1, np.int64)
+            gain = np.zeros(n + 1)
+            rows = np.ascontiguousarray(data[traces])
+            vrows = np.ascontiguousarray(valid[traces])
+            KF.path_consistency(rows, vrows, pos, gaps, halves, max_lag, bl, gain)
+            bad = np.flatnonzero((np.abs(bl) >= 2) & (gain > p.fault_check_gain))
+            # the march's own jumps and suspect points are checked too: a tall window on
+            # a few pairs cannot tell regularly spaced reflectors apart, the consensus can
+            fl = run["flags"][: n + 1]
+            marked = np.flatnonzero((fl & (FLAG_JUMP | FLAG_SUSPECT)) != 0)
+            bad = np.union1d(bad, marked + int(gaps.max()))
+            bad = bad[(bad >= k_from) & (bad <= n)]
+            at_end = n < (n_along - 1 - t_seed if d > 0 else t_seed) and \
+                run["stop"] not in ("max_length",)
+            if bad.size:
+                kb = int(bad[0])
+                ka = max(kb - int(gaps.max()) - 1, 0)
+            elif at_end and n >= k_from:
+                ka = n
+            else:
+                break
+            j = _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace,
+                        snap)
+            if j is None:
+                # nothing better than the march: do not look at this break again
+                k_from = max(k_from, (int(bad[0]) if bad.size else n) + 1)
+                if not bad.size:
+                    break
+                continue
+            jumps.append(j)
+            k_from = abs(j.zone[1] - t_seed) + int(gaps.max()) + 1
+    return jumps
+
+
+def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace, snap):
+    """The consensus at a break after step ``ka`` of ``run``; splice and report."""
+    from . import _kernels_faults as KF
+
+    n_along, n_across = data.shape
+    pos = run["pos"]
+    n = run["n_pts"]
+    # the near side: the last trusted traces, and the seed trace as a reference
+    lo = max(ka - 10, 0)
+    # the trend from the trusted points only (not a zone interpolated before)
+    trusted = np.where((run["flags"][lo: ka + 1] & FLAG_FAULT_ZONE) == 0, pos[lo: ka + 1],
+                       np.nan)
+    if not np.isfinite(trusted[-1]):
+        return None
+    y_a, slope = _trend(np.arange(lo, ka + 1), trusted)
+    if not np.isfinite(y_a):
+        return None
+    near_steps = [ka - s for s in NEAR_STEPS if ka - s >= 0 and np.isfinite(pos[ka - s])]
+    near_t = [t_seed + d * s for s in near_steps]
+    near_y = [float(pos[s]) for s in near_steps]
+    if t_seed not in near_t:
+        near_t.append(t_seed)
+        near_y.append(float(y_seed))
+    last = n_along - 1 if d > 0 else 0
+    span = min(p.fault_span, abs(last - (t_seed + d * ka)))
+    if span < 1:
+        return None
+    far_steps = ka + np.arange(1, span + 1)
+    far_t = t_seed + d * far_steps
+    far_y = y_a + slope * (far_steps - ka)
+    nl = 2 * max_lag + 1
+    out = np.zeros((span, nl))
+    cnt = np.zeros((span, nl), np.int64)
+    KF.consensus_scores(data, valid, np.asarray(near_t, np.int64), np.asarray(near_y),
+                        far_t.astype(np.int64), far_y, halves, max_lag, out, cnt)
+    per = np.where(cnt > 0, out / np.maximum(cnt, 1), np.nan)  # (far, lag) mean corr
+    if not np.isfinite(per).any():
+        return None
+    # the far traces weigh more the farther they are: the near ones may sit in the zone
+    # (smeared, or at an intermediate throw); measured on faulted variants of
+    # horizon.synthetic (benchmarks/faults_dev.py, 72 breaks, zones 1-10 traces wide):
+    # weights (f / span)**2 pick the right throw on 0.97 of them at noise 0.2 (0.88 at
+    # 0.5), equal weights on the best half of the far traces on 0.63 (0.51), with no
+    # wrong pick whose margin exceeds 0.03 at noise 0.2
+    w = (np.arange(1, span + 1) / span) ** 2
+    wm = np.where(np.isfinite(per), w[:, None], 0.0)
+    score = np.where(wm.sum(0) > 0, np.nansum(per * wm, axis=0) / np.maximum(wm.sum(0),
+                                                                            1e-12), np.nan)
+    L1, s1, L2, s2 = _best_two(score, max_lag)
+    margin = float(s1 - s2) if np.isfinite(s2) else float(s1 + 1.0)
+    # the zone ends at the first far trace that matches at the consensus throw as well
+    # as the far traces usually do
+    at = per[:, L1 + max_lag]
+    ok = np.isfinite(at) & (at >= p.fault_zone_match * np.nanmax(np.where(np.isfinite(at),
+                                                                         at, -np.inf)))
+    if not ok.any():
+        return None
+    # ... and keeps doing so on the next two (a trace inside a smeared zone can match once)
+    run3 = ok.copy()
+    for i in (1, 2):
+        run3[:-i] &= ok[i:]
+        run3[-i:] &= False if ok.size > i else run3[-i:]
+    f0 = int(np.flatnonzero(run3)[0]) if run3.any() else int(np.flatnonzero(ok)[0])
+    kb = int(far_steps[f0])
+    tb = t_seed + d * kb
+    y_b = float(far_y[f0] + L1)
+    if not 0.0 <= y_b <= n_across - 1:
+        return None
+    y_b = float(snap(tb, y_b))
+    # does the march agree (within 1 sample) on the first few far traces?
+    chk = [kb + i for i in range(4) if kb + i <= n]
+    march_ok = bool(chk) and all(
+        np.isfinite(pos[k]) and abs(pos[k] - (far_y[min(k - ka - 1, span - 1)] + L1)) <= 1.0
+        for k in chk)
+    throw = float(y_b - far_y[f0])
+    if march_ok and abs(L1) < 2:
+        return None  # no fault, and the march is on the right reflector
+    split = margin < p.fault_split_margin
+    if split and march_ok is False and kb <= n and np.isfinite(pos[kb]):
+        # split evidence: keep the march's own crossing, flag it, keep the candidates
+        march_ok = True
+    elif split and not march_ok:
+        return None
+    retraced = False
+    if not march_ok:
+        last_step = abs(last - t_seed)
+        if p.max_length is not None:
+            last_step = min(last_step, p.max_length)
+        steps = last_step - kb
+        new = retrace(tb, y_b, d, steps, slope)
+        _splice(run, new, kb, p)
+        retraced = True
+    else:
+        y_b = float(pos[kb])
+        throw = float(y_b - far_y[f0])
+    _fill_zone(run, ka, kb, p)
+    fl = run["flags"]
+    fl[kb] |= FLAG_JUMP
+    if split:
+        fl[kb] |= FLAG_SPLIT | FLAG_SUSPECT
+    return Jump(position=t_seed + d * 0.5 * (ka + kb), zone=(t_seed + d * ka, tb),
+                throw=throw, margin=margin, split=split,
+                candidates=(float(L1), float(L2)), retraced=retraced, direction=d)
+
+
+def _splice(run: dict, new: dict, kb: int, p) -> None:
+    """Replace ``run`` from step ``kb`` on by ``new`` (a march started at step ``kb``)."""
+    m = new["n_pts"]
+    for key in ("pos", "sim_nb", "sim_an", "flags"):
+        arr = run[key]
+        arr[kb: kb + m + 1] = new[key][: m + 1]
+        if key == "pos":
+            arr[kb + m + 1:] = np.nan
+    run["flags"][kb + m + 1:] = 0
+    run["sim_nb"][kb] = run["sim_nb"][kb - 1] if kb > 0 else 1.0
+    # segments: the old ones that end before kb, then the new ones shifted by kb
+    n_seg = run["n_seg"]
+    starts, lens = run["seg_start"][:n_seg], run["seg_len"][:n_seg]
+    keep = int(np.sum(starts < kb))
+    if keep:
+        lens[keep - 1] = min(lens[keep - 1], kb - starts[keep - 1])
+    ns = new["n_seg"]
+    need = keep + 1 + ns
+    for key in ("seg_start", "seg_len", "seg_y0", "seg_jump", "seg_coef", "seg_loss",
+                "seg_iter"):
+        if run[key].shape[0] < need:
+            pad = np.zeros((need - run[key].shape[0],) + run[key].shape[1:], run[key].dtype)
+            run[key] = np.concatenate([run[key], pad])
+    # slot ``keep`` is left for the zone segment (filled by _fill_zone)
+    for key in ("seg_start", "seg_len", "seg_y0", "seg_jump", "seg_coef", "seg_loss",
+                "seg_iter"):
+        run[key][keep + 1: keep + 1 + ns] = new[key][:ns]
+    run["seg_start"][keep + 1: keep + 1 + ns] += kb
+    run["seg_start"][keep] = kb
+    run["seg_len"][keep] = 0
+    run["n_seg"] = keep + 1 + ns
+    run["n_pts"] = kb + m
+    run["stop"] = new["stop"]
+
+
+def _fill_zone(run: dict, ka: int, kb: int, p) -> None:
+    """Straight line through the zone steps ``ka+1 .. kb`` (flagged), as one segment
+    ``ka -> kb`` of the run's segment list (the segments are contiguous)."""
+    pos = run["pos"]
+    ya, yb = float(pos[ka]), float(pos[kb])
+    L = kb - ka
+    if L > 1:
+        s = np.arange(1, L)
+        pos[ka + 1: kb] = ya + (yb - ya) * s / L
+        run["flags"][ka + 1: kb] |= FLAG_FAULT_ZONE | FLAG_SUSPECT
+    # rebuild the segment list: old segments up to ka, the zone segment, the rest from kb
+    n_seg = run["n_seg"]
+    starts, lens = run["seg_start"][:n_seg].copy(), run["seg_len"][:n_seg].copy()
+    ends = starts + lens
+    before = np.flatnonzero(starts < ka)
+    after = np.flatnonzero((starts >= kb) & (lens > 0))
+    keys = ("seg_start", "seg_len", "seg_y0", "seg_jump", "seg_coef", "seg_loss", "seg_iter")
+    old = {k: run[k][:n_seg].copy() for k in keys}
+    rows = list(before) + [-1] + list(after)
+    need = len(rows)
+    for k in keys:
+        if run[k].shape[0] < need:
+            pad = np.zeros((need - run[k].shape[0],) + run[k].shape[1:], run[k].dtype)
+            run[k] = np.concatenate([run[k], pad])
+    dt = p.segment_length
+    for i, r in enumerate(rows):
+        if r >= 0:
+            for k in keys:
+                run[k][i] = old[k][r]
+            if r == before[-1] if before.size else False:
+                run["seg_len"][i] = min(ends[r], ka) - starts[r]
+        else:
+            run["seg_start"][i] = ka
+            run["seg_len"][i] = L
+            run["seg_y0"][i] = ya
+            run["seg_jump"][i] = False
+            run["seg_coef"][i] = 0.0
+            # local scaled coefficient: y = y0 + c1 (s / dt), s steps from the knot
+            run["seg_coef"][i, 0] = (yb - ya) / L * dt
+            run["seg_loss"][i] = np.nan
+            run["seg_iter"][i] = 0
+    run["n_seg"] = need

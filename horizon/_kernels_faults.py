@@ -18,18 +18,22 @@ from ._numba import jit, jit_inline
 
 
 @jit_inline
-def _sample(row, vrow, y):
-    """Linear interpolation of ``row`` at ``y``; NaN outside or on invalid samples."""
+def _window_into(row, vrow, y0, count, out):
+    """``out[i]`` = linear interpolation of ``row`` at ``y0 + i`` (NaN outside or on
+    invalid samples), ``i < count``: one fractional part for the whole window."""
     n = row.shape[0]
-    if not (y >= 0.0 and y <= n - 1):
-        return math.nan
-    k = int(math.floor(y))
-    if k >= n - 1:
-        k = n - 2
-    u = y - k
-    if vrow[k] == 0 or vrow[k + 1] == 0:
-        return math.nan
-    return (1.0 - u) * row[k] + u * row[k + 1]
+    k0 = int(math.floor(y0))
+    u = y0 - k0
+    for i in range(count):
+        k = k0 + i
+        if k < 0 or k > n - 1 or (k == n - 1 and u > 0.0):
+            out[i] = math.nan
+        elif k == n - 1:
+            out[i] = row[k] if vrow[k] != 0 else math.nan
+        elif vrow[k] == 0 or vrow[k + 1] == 0:
+            out[i] = math.nan
+        else:
+            out[i] = (1.0 - u) * row[k] + u * row[k + 1]
 
 
 @jit
@@ -47,11 +51,14 @@ def lag_ncc(data, valid, ta, ya, tb, yb, half, max_lag, out):
     va = valid[ta]
     vb = valid[tb]
     nw = 2 * half + 1
+    nb = nw + 2 * max_lag
     wa = np.empty(nw)
-    for w in range(nw):
-        wa[w] = _sample(ra, va, ya + (w - half))
+    _window_into(ra, va, ya - half, nw, wa)
+    # the lags are whole samples: every window of trace b is a slice of one row of
+    # samples interpolated once at the fractional part of yb
+    wb = np.empty(nb)
+    _window_into(rb, vb, yb - half - max_lag, nb, wb)
     for li in range(2 * max_lag + 1):
-        lag = li - max_lag
         sa = 0.0
         sb = 0.0
         saa = 0.0
@@ -60,10 +67,8 @@ def lag_ncc(data, valid, ta, ya, tb, yb, half, max_lag, out):
         m = 0
         for w in range(nw):
             a = wa[w]
-            if a != a:
-                continue
-            b = _sample(rb, vb, yb + lag + (w - half))
-            if b != b:
+            b = wb[w + li]
+            if a != a or b != b:
                 continue
             sa += a
             sb += b
@@ -109,17 +114,44 @@ def consensus_scores(data, valid, near_t, near_y, far_t, far_y, halves, max_lag,
 
 
 @jit
-def path_consistency(data, valid, pos, gaps, halves, max_lag, best_lag, gain):
+def lag0_scores(data, valid, pos, gaps, halves, k_start, out):
+    """Mean lag-0 correlation of the tall windows of the pairs ``(k - g, k + g)`` centred
+    on the path, for every trace ``k >= k_start`` (NaN where no pair is traced): the
+    cheap first pass of :func:`path_consistency`."""
+    n = pos.shape[0]
+    one = np.empty(1)
+    for k in range(n):
+        out[k] = math.nan
+        if k < k_start:
+            continue
+        s0 = 0.0
+        c0 = 0.0
+        for gi in range(gaps.shape[0]):
+            a = k - gaps[gi]
+            b = k + gaps[gi]
+            if a < 0 or b >= n or pos[a] != pos[a] or pos[b] != pos[b]:
+                continue
+            for h in range(halves.shape[0]):
+                lag_ncc(data, valid, a, pos[a], b, pos[b], halves[h], 0, one)
+                if one[0] == one[0]:
+                    s0 += one[0]
+                    c0 += 1.0
+        if c0 > 0.0:
+            out[k] = s0 / c0
+
+
+@jit
+def path_consistency(data, valid, pos, gaps, halves, max_lag, todo, best_lag, gain):
     """Tall-window check of a traced path: does it stay on the same reflector?
 
-    For every trace ``k`` the windows of the trace pairs ``(k - g, k + g)`` (``g`` in
-    ``gaps``), each centred on the path (``pos``, NaN where not traced), are correlated
-    over the lags ``-max_lag .. max_lag`` and every height of ``halves``; the summed
-    score's best lag goes to ``best_lag[k]`` and its lead over lag 0, as a mean
-    correlation, to ``gain[k]`` (0 where no pair is traced). A path that stays on its
-    reflector, across a fault too (both windows then jump with it), has its best lag at
-    0; one that slipped to another cycle or reflector between ``k - g`` and ``k + g``
-    does not.
+    For every trace ``k`` with ``todo[k]`` the windows of the trace pairs ``(k - g,
+    k + g)`` (``g`` in ``gaps``), each centred on the path (``pos``, NaN where not
+    traced), are correlated over the lags ``-max_lag .. max_lag`` and every height of
+    ``halves``; the summed score's best lag goes to ``best_lag[k]`` and its lead over
+    lag 0, as a mean correlation, to ``gain[k]`` (0 and 0 where not ``todo`` or no pair
+    is traced). A path that stays on its reflector, across a fault too (both windows
+    then jump with it), has its best lag at 0; one that slipped to another cycle or
+    reflector between ``k - g`` and ``k + g`` does not.
     """
     n = pos.shape[0]
     nl = 2 * max_lag + 1
@@ -129,6 +161,8 @@ def path_consistency(data, valid, pos, gaps, halves, max_lag, best_lag, gain):
     for k in range(n):
         best_lag[k] = 0
         gain[k] = 0.0
+        if todo[k] == 0:
+            continue
         for li in range(nl):
             tot[li] = 0.0
             cnt[li] = 0.0

@@ -36,7 +36,8 @@ from .result import FLAG_JUMP, FLAG_SUSPECT
 
 #: Point flag: inside a fault zone (interpolated between the two sides of a jump).
 FLAG_FAULT_ZONE = 8
-#: Point flag: the consensus on the throw of the jump before this point was split.
+#: Point flag: at or past a jump whose consensus on the throw was split (the far side
+#: rests on the march's guess between the candidate throws).
 FLAG_SPLIT = 16
 
 #: Window half-heights (samples) of the consensus: several reflectors at once, since
@@ -47,8 +48,11 @@ FLAG_SPLIT = 16
 HALVES = (30, 45, 60)
 #: Trace-pair half gaps of the path check (traces)
 GAPS = (2, 4)
+#: The cheap screen before the lag scan: one pair gap, two heights
+SCREEN_GAPS = np.array([3], np.int64)
+SCREEN_HALVES = np.array([30, 60], np.int64)
 #: Near-side traces (steps back from the last trusted one) used for the throw
-NEAR_STEPS = (0, 2, 4, 6)
+NEAR_STEPS = (0, 3, 6)
 
 
 @dataclass
@@ -141,53 +145,72 @@ def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
     max_lag = int(p.fault_max_throw)
     halves = np.asarray(HALVES, np.int64)
     gaps = np.asarray(GAPS, np.int64)
+    g_max = int(gaps.max())
     jumps: list[Jump] = []
-    # global positions (both runs) for the seed reference and the near side
     for name in ("forward", "backward"):
         run = runs.get(name)
         if run is None:
             continue
         d = run["direction"]
         k_from = 1
+        stale = True
+        cand = np.zeros(0, np.int64)
         for _ in range(p.fault_max_jumps):
             n = run["n_pts"]
             if n < 2:
                 break
-            steps = np.arange(n + 1)
-            traces = t_seed + d * steps
-            pos = run["pos"][: n + 1].copy()
-            # the path check over this run (plus the seed side for the first pairs)
-            bl = np.zeros(n + 1, np.int64)
-            gain = np.zeros(n + 1)
-            rows = np.ascontiguousarray(data[traces])
-            vrows = np.ascontiguousarray(valid[traces])
-            KF.path_consistency(rows, vrows, pos, gaps, halves, max_lag, bl, gain)
-            bad = np.flatnonzero((np.abs(bl) >= 2) & (gain > p.fault_check_gain))
-            # the march's own jumps and suspect points are checked too: a tall window on
-            # a few pairs cannot tell regularly spaced reflectors apart, the consensus can
-            fl = run["flags"][: n + 1]
-            marked = np.flatnonzero((fl & (FLAG_JUMP | FLAG_SUSPECT)) != 0)
-            bad = np.union1d(bad, marked + int(gaps.max()))
-            bad = bad[(bad >= k_from) & (bad <= n)]
+            if stale:
+                # the path check over this run, from where it may have changed
+                traces = t_seed + d * np.arange(n + 1)
+                pos = run["pos"][: n + 1].copy()
+                rows = np.ascontiguousarray(data[traces])
+                vrows = np.ascontiguousarray(valid[traces])
+                c0 = np.empty(n + 1)
+                KF.lag0_scores(rows, vrows, pos, SCREEN_GAPS, SCREEN_HALVES, k_from, c0)
+                # the full lag scan only where the lag-0 match falls below the run's
+                # usual level (a slip makes it fall: the windows straddle two reflectors)
+                level = np.nanmedian(c0) if np.isfinite(c0).any() else 1.0
+                todo = (np.isfinite(c0) & ((c0 < level - 0.5 * p.fault_check_gain) |
+                                           (c0 < 0.5))).astype(np.uint8)
+                bl = np.zeros(n + 1, np.int64)
+                gain = np.zeros(n + 1)
+                KF.path_consistency(rows, vrows, pos, gaps, halves, max_lag, todo, bl, gain)
+                bad = np.flatnonzero((np.abs(bl) >= 2) & (gain > p.fault_check_gain))
+                # the march's own jumps and suspect points are checked too (the first
+                # of each run of them): a tall window on a few pairs cannot tell
+                # regularly spaced reflectors apart, the consensus can
+                fl = run["flags"][: n + 1]
+                marked = np.flatnonzero((fl & (FLAG_JUMP | FLAG_SUSPECT)) != 0)
+                if marked.size:
+                    marked = marked[np.r_[True, np.diff(marked) > g_max]] + g_max
+                cand = np.union1d(bad, marked)
+                cand = cand[cand <= n]
+                stale = False
+            c = cand[cand >= k_from]
             at_end = n < (n_along - 1 - t_seed if d > 0 else t_seed) and \
-                run["stop"] not in ("max_length",)
-            if bad.size:
-                kb = int(bad[0])
-                ka = max(kb - int(gaps.max()) - 1, 0)
+                run["stop"] != "max_length"
+            if c.size:
+                kb = int(c[0])
+                ka = max(kb - g_max - 1, 0)
             elif at_end and n >= k_from:
-                ka = n
+                kb = ka = n
             else:
                 break
             j = _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace,
                         snap)
-            if j is None:
-                # nothing better than the march: do not look at this break again
-                k_from = max(k_from, (int(bad[0]) if bad.size else n) + 1)
-                if not bad.size:
+            if j is None or not j.retraced:
+                # the march stands here: go on to the next candidate
+                if j is not None:
+                    jumps.append(j)
+                    k_from = max(kb, abs(j.zone[1] - t_seed)) + 1
+                else:
+                    k_from = kb + 1
+                if kb == n and not c.size:
                     break
                 continue
             jumps.append(j)
-            k_from = abs(j.zone[1] - t_seed) + int(gaps.max()) + 1
+            k_from = abs(j.zone[1] - t_seed) + g_max + 1
+            stale = True
     return jumps
 
 
@@ -219,11 +242,15 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
     if span < 1:
         return None
     far_steps = ka + np.arange(1, span + 1)
+    if span > 8:
+        # every trace up to 4, then every other one: as many votes per trace of the zone
+        # for half the cost
+        far_steps = far_steps[(far_steps - ka <= 4) | ((far_steps - ka) % 2 == 0)]
     far_t = t_seed + d * far_steps
     far_y = y_a + slope * (far_steps - ka)
     nl = 2 * max_lag + 1
-    out = np.zeros((span, nl))
-    cnt = np.zeros((span, nl), np.int64)
+    out = np.zeros((far_steps.size, nl))
+    cnt = np.zeros((far_steps.size, nl), np.int64)
     KF.consensus_scores(data, valid, np.asarray(near_t, np.int64), np.asarray(near_y),
                         far_t.astype(np.int64), far_y, halves, max_lag, out, cnt)
     per = np.where(cnt > 0, out / np.maximum(cnt, 1), np.nan)  # (far, lag) mean corr
@@ -235,7 +262,7 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
     # weights (f / span)**2 pick the right throw on 0.97 of them at noise 0.2 (0.88 at
     # 0.5), equal weights on the best half of the far traces on 0.63 (0.51), with no
     # wrong pick whose margin exceeds 0.03 at noise 0.2
-    w = (np.arange(1, span + 1) / span) ** 2
+    w = ((far_steps - ka) / span) ** 2
     wm = np.where(np.isfinite(per), w[:, None], 0.0)
     score = np.where(wm.sum(0) > 0, np.nansum(per * wm, axis=0) / np.maximum(wm.sum(0),
                                                                             1e-12), np.nan)
@@ -263,7 +290,7 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
     # does the march agree (within 1 sample) on the first few far traces?
     chk = [kb + i for i in range(4) if kb + i <= n]
     march_ok = bool(chk) and all(
-        np.isfinite(pos[k]) and abs(pos[k] - (far_y[min(k - ka - 1, span - 1)] + L1)) <= 1.0
+        np.isfinite(pos[k]) and abs(pos[k] - (y_a + slope * (k - ka) + L1)) <= 1.0
         for k in chk)
     throw = float(y_b - far_y[f0])
     if march_ok and abs(L1) < 2:
@@ -290,7 +317,10 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
     fl = run["flags"]
     fl[kb] |= FLAG_JUMP
     if split:
-        fl[kb] |= FLAG_SPLIT | FLAG_SUSPECT
+        # the far side rests on a guess between the candidates: every point past it
+        # says so
+        fl[kb] |= FLAG_SUSPECT
+        fl[kb: run["n_pts"] + 1] |= FLAG_SPLIT
     return Jump(position=t_seed + d * 0.5 * (ka + kb), zone=(t_seed + d * ka, tb),
                 throw=throw, margin=margin, split=split,
                 candidates=(float(L1), float(L2)), retraced=retraced, direction=d)

@@ -75,6 +75,12 @@ class TraceParams:
         contrast around the seed is below 4 times the estimated noise (the test of
         ``smoothing="auto"``), else as ``smoothing``. None (default): as ``smoothing``.
         0..10.
+    dip_smoothing : int or "auto"
+        2-D curves: half-length, in traces, of a structure-oriented smoothing before
+        tracing (each sample averaged with its neighbours along the local dip from the
+        structure tensor, triangular weights; :mod:`horizon.structure`); 0 for none.
+        ``"auto"``: 6 traces where the noise is heavy (see
+        :func:`horizon.structure.noise_ratio`), else none. 0..50.
     lambda_reg : float
         λ1, weight of the regularisation of the coefficients of degree ≥ 2 (Eq. 14).
         0..1.
@@ -233,6 +239,7 @@ class TraceParams:
     prefilter: bool = False
     smoothing: float | Literal["auto"] = 0.0
     smoothing_along: float | Literal["auto"] | None = None
+    dip_smoothing: int | Literal["auto"] = 0
     lambda_reg: float = 0.1
     lambda_cont: float = 0.1
     continuity: Continuity = "squared"
@@ -283,6 +290,8 @@ class TraceParams:
             _check_float(self, "smoothing", 0.0, 10.0)
         if self.smoothing_along not in (None, "auto"):
             _check_float(self, "smoothing_along", 0.0, 10.0)
+        if self.dip_smoothing != "auto":
+            _check_int(self, "dip_smoothing", 0, 50)
         _check_float(self, "lambda_reg", 0.0, 1.0)
         _check_float(self, "lambda_cont", 0.0, 1.0)
         _check_choice(self, "continuity", _CONTINUITIES)
@@ -368,7 +377,8 @@ class TraceParams:
         """Defaults for seismic sections: attraction to the event and fault jumps."""
         base: dict[str, Any] = {"event": event, "event_weight": 0.5 if event != "none" else 0.0,
                                     "max_jump": 16, "similarity": "cosine", "stop_threshold": 0.9,
-                                    "patience": 3, "fault_consensus": True}
+                                    "patience": 3, "fault_consensus": True,
+                                    "dip_smoothing": "auto"}
         # measured on benchmarks/accuracy_sections.py: attraction to the seed's event
         # plus fault jumps take P1 across a 10-sample fault from ~0.70 to ~0.95; the more
         # patient stop keeps coverage >= 0.95 at noise 0.5 of peak amplitude

@@ -20,7 +20,9 @@ __all__ = [
     "first_faded",
     "interp_patch",
     "consensus_scores_ref",
+    "dip_smooth_ref",
     "interp_row",
+    "lag0_scores_ref",
     "lag_ncc_ref",
     "path_consistency_ref",
     "lateral_steps",
@@ -367,7 +369,27 @@ def consensus_scores_ref(data, valid, near_t, near_y, far_t, far_y, halves, max_
     return out, count
 
 
-def path_consistency_ref(data, valid, pos, gaps, halves, max_lag):
+def lag0_scores_ref(data, valid, pos, gaps, halves, k_start=0):
+    """Mean lag-0 tall-window correlation along a path (twin of
+    :func:`horizon._kernels_faults.lag0_scores`)."""
+    n = len(pos)
+    out = np.full(n, np.nan)
+    for k in range(k_start, n):
+        vals = []
+        for g in gaps:
+            a, b = k - g, k + g
+            if a < 0 or b >= n or not (np.isfinite(pos[a]) and np.isfinite(pos[b])):
+                continue
+            for h in halves:
+                c = lag_ncc_ref(data, valid, a, pos[a], b, pos[b], h, 0)[0]
+                if np.isfinite(c):
+                    vals.append(c)
+        if vals:
+            out[k] = np.mean(vals)
+    return out
+
+
+def path_consistency_ref(data, valid, pos, gaps, halves, max_lag, todo):
     """Best lag and its gain over lag 0 of the tall-window check of a path (twin of
     :func:`horizon._kernels_faults.path_consistency`)."""
     n = len(pos)
@@ -375,6 +397,8 @@ def path_consistency_ref(data, valid, pos, gaps, halves, max_lag):
     best = np.zeros(n, dtype=np.int64)
     gain = np.zeros(n)
     for k in range(n):
+        if not todo[k]:
+            continue
         tot = np.zeros(nl)
         cnt = np.zeros(nl)
         for g in gaps:
@@ -396,3 +420,33 @@ def path_consistency_ref(data, valid, pos, gaps, halves, max_lag):
         best[k] = li - max_lag
         gain[k] = mean[li] - mean[max_lag]
     return best, gain
+
+
+def dip_smooth_ref(data, valid, dip, weights):
+    """Smoothing along the local dip (twin of
+    :func:`horizon._kernels_structure.dip_smooth`), one sample at a time with
+    ``np.interp``."""
+    data = np.asarray(data, dtype=float)
+    valid = np.asarray(valid).astype(bool)
+    n, m = data.shape
+    K = (len(weights) - 1) // 2
+    grid = np.arange(m, dtype=float)
+    out = data.copy()
+    for t in range(n):
+        for j in range(m):
+            if not valid[t, j]:
+                continue
+            num = den = 0.0
+            for k in range(-K, K + 1):
+                tt = t + k
+                y = j + k * dip[t, j]
+                if not (0 <= tt < n and 0 <= y <= m - 1):
+                    continue
+                i0 = min(int(np.floor(y)), m - 2)
+                if not (valid[tt, i0] and valid[tt, i0 + 1]):
+                    continue
+                num += weights[k + K] * np.interp(y, grid, data[tt])
+                den += weights[k + K]
+            if den > 0:
+                out[t, j] = num / den
+    return out

@@ -246,7 +246,7 @@ class Curve:
             "flag_meanings": "1: jump (discontinuity inserted before the point); "
             "2: suspect (sudden similarity drop); 4: bridged across a gap by extrapolation; "
             "8: inside a fault zone (interpolated between its two sides); "
-            "16: the consensus on the throw of the jump here was split",
+            "16: at or past a jump whose consensus on the throw was split",
             "coefficients_convention": "y(t) = sum_n coefficients[k, n] * (t - knot[k])**n "
             "in index units of the input (along index t, across index y)",
         }

@@ -832,8 +832,13 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
 
     where = _seed_where(g, i0, j0, s0)
     if not live[i0, j0]:
+        li, lj = np.nonzero(live)
+        if li.size == 0:
+            raise DataError("every trace of the volume is dead (all zero, constant or NaN)")
+        k = int(np.argmin((li - i0) ** 2 + (lj - j0) ** 2))
         raise SeedError(f"seed {where} is on a dead trace (all zero, constant or NaN); "
-                        "pick a seed on a live trace")
+                        f"the nearest live trace is {g['dims'][0]}={g['il'][li[k]]}, "
+                        f"{g['dims'][1]}={g['xl'][lj[k]]}")
     if roi_m is not None and not roi_m[i0, j0]:
         raise SeedError(f"seed {where} is outside the region of interest")
     if not allowed[i0, j0]:

@@ -326,10 +326,17 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
             f"seed ({seed_idx[0]:g}, {seed_idx[1]:g}) lies on masked or NaN data; "
             "pick a seed on valid samples"
         )
+    _check_live_trace(data, valid, t_seed, seed_idx, axes)
     smooth = _smoothing_sigma(data, valid, t_seed, j_seed, p)
     smooth_along = _smoothing_along(data, valid, t_seed, j_seed, p, smooth)
     if smooth > 0 or smooth_along > 0:
         data = _smooth(data, valid, (smooth_along, smooth))
+    dip_half = _dip_smoothing(data, valid, t_seed, p)
+    data_unsmoothed = data
+    if dip_half > 0:
+        from .structure import smooth_along_dip
+
+        data = smooth_along_dip(data, valid, dip_half)
     spread, value = _robust_spread(data, valid)
     if not np.isfinite(spread) or spread <= 1e-12 * max(1.0, abs(value)):
         raise DataError(
@@ -346,7 +353,10 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
         data *= 1.0 / spread
         data = np.ascontiguousarray(data)
     valid_u8 = np.ascontiguousarray(valid).view(np.uint8)
-    data_plain = data  # the fault consensus correlates samples, not spline coefficients
+    # the fault consensus correlates samples (not spline coefficients), unsmoothed along
+    # the dip (that smears a fault zone)
+    data_plain = data if dip_half == 0 else np.ascontiguousarray(
+        np.where(valid, data_unsmoothed, 0.0) / spread)
     data = _prefilter(data, p, (1,))
 
     W = p.half_window
@@ -397,6 +407,7 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
         similarity="pearson" if demean else "cosine",
         smoothing=float(smooth),
         smoothing_along=float(smooth_along),
+        dip_smoothing=int(dip_half),
         amplitude_scale=float(amp * spread),
         data_scale=spread,
         data_offset=offset,
@@ -407,6 +418,51 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     if recorder is not None:
         recorder.log_curve(image, curve)
     return curve
+
+
+def _dead_traces(data: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Traces (rows of the kernel frame) with no valid sample or all valid samples equal."""
+    big = np.where(valid, data, -np.inf).max(axis=1)
+    small = np.where(valid, data, np.inf).min(axis=1)
+    return ~(np.isfinite(big) & np.isfinite(small) & (big > small))
+
+
+def _check_live_trace(data, valid, t_seed: int, seed_idx, axes: _Axes) -> None:
+    """A seed on a dead trace (all zero, constant or invalid) is refused, naming the
+    nearest live trace: tracing from it would follow nothing."""
+    dead = _dead_traces(data, valid)
+    if not dead[t_seed]:
+        return
+    live = np.flatnonzero(~dead)
+    name = axes.along_dim
+    here = axes.along_values(np.array([t_seed]))[0]
+    if live.size == 0:
+        raise DataError(f"every trace along {name} is dead (constant or invalid)")
+    near = int(live[np.argmin(np.abs(live - t_seed))])
+    raise SeedError(
+        f"seed ({seed_idx[0]:g}, {seed_idx[1]:g}) is on a dead trace ({name} "
+        f"{here}: all samples constant or invalid); the nearest live trace is {name} "
+        f"{axes.along_values(np.array([near]))[0]}")
+
+
+def _dip_smoothing(data, valid, t_seed: int, p: TraceParams) -> int:
+    """Half-length (traces) of the structure-oriented smoothing: ``p.dip_smoothing``,
+    or for ``"auto"`` 6 traces where the noise (over 129 traces around the seed) is
+    heavy."""
+    if p.dip_smoothing != "auto":
+        return int(p.dip_smoothing)
+    from .structure import noise_ratio
+
+    lo, hi = max(t_seed - 64, 0), t_seed + 65
+    return 6 if noise_ratio(data[lo:hi], valid[lo:hi]) > NOISY_RATIO else 0
+
+
+#: ``noise_ratio`` above which ``dip_smoothing="auto"`` smooths (6 traces): about noise
+#: 0.3 of the peak amplitude on horizon.synthetic sections. Measured there
+#: (benchmarks/faults_dev.py sections, faulted and not, 36 horizons): at noise 0.5 P1
+#: 0.850 -> 0.964 (half-length 2: 0.948, 4: 0.936) and unflagged points right 0.932 ->
+#: 0.996; at noise 0.2 no gain (0.976 -> 0.975 with 2 or 4)
+NOISY_RATIO = 0.65
 
 
 def _smoothing_along(data, valid, t_seed, j_seed, p: TraceParams, smooth: float) -> float:

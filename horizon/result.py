@@ -251,19 +251,27 @@ class Curve:
             "in index units of the input (along index t, across index y)",
         }
         attrs.update(_provenance_attrs(ax.attrs))
+        # fault crossings decided by consensus: per point (at the first point past each
+        # zone) and as records in attrs
         fj = self.fault_jumps
-        data_vars.update({
-            "jump_position": ("fault", np.array([j.position for j in fj], float)),
-            "jump_throw": ("fault", np.array([j.throw for j in fj], float)),
-            "jump_confidence": ("fault", np.array([j.margin for j in fj], float)),
-            "jump_split": ("fault", np.array([j.split for j in fj], np.uint8)),
-            "jump_candidates": (("fault", "candidate"),
-                                np.array([j.candidates for j in fj], float).reshape(-1, 2)),
-        })
+        jt = np.zeros(self.along.size)
+        jc = np.full(self.along.size, np.nan)
+        for j in fj:
+            k = np.flatnonzero(self.along == j.zone[1])
+            if k.size:
+                jt[k[0]] = j.throw
+                jc[k[0]] = j.margin
+        data_vars["jump_throw"] = ("point", jt)
+        data_vars["jump_confidence"] = ("point", jc)
+        attrs["fault_jumps"] = json.dumps(json_safe([
+            {"position": float(j.position), "zone": [int(j.zone[0]), int(j.zone[1])],
+             "throw": float(j.throw), "confidence": float(j.margin), "split": bool(j.split),
+             "candidate_throws": [float(c) for c in j.candidates],
+             "retraced": bool(j.retraced)} for j in fj]))
         ds = xr.Dataset(data_vars, coords=coords, attrs=attrs)
-        ds["jump_position"].attrs["long_name"] = "along index of the middle of the fault zone"
-        ds["jump_throw"].attrs.update(long_name="throw against the near side's trend",
-                                      units="across samples")
+        ds["jump_throw"].attrs.update(
+            long_name="throw of the fault crossed just before this point (0: none), against "
+                      "the near side's trend", units="across samples")
         ds["jump_confidence"].attrs["long_name"] = (
             "margin of the best consensus throw over the next best (mean correlation)")
         ds[c_dim].attrs["long_name"] = f"{c_dim} of the traced curve"

@@ -1,0 +1,135 @@
+"""Fault crossing by consensus (horizon.faults) on small faulted sections, split
+evidence, and seeds on dead traces."""
+
+import numpy as np
+import pytest
+
+import horizon
+from horizon import TraceParams
+from horizon.errors import SeedError
+from horizon.faults import FLAG_SPLIT
+from horizon.result import FLAG_JUMP
+from horizon.synthetic import seismic_section
+
+
+def faulted(throw, width, seed=0, noise=0.05, n_traces=110, x0=45):
+    """A horizon.synthetic section displaced by a fault whose throw ramps in over
+    ``width`` traces starting at ``x0`` (traces >= x0 + width thrown by ``throw``);
+    -> (data (traces, samples), truth (reflectors, traces), polarity)."""
+    sec = seismic_section(n_traces, 301, shape="dipping", dip=0.1, seed=seed, noise=0.0)
+    z = np.arange(301, dtype=float)
+    ramp = np.clip((np.arange(n_traces) - x0 + 1) / width, 0.0, 1.0)
+    data = np.array([np.interp(z - throw * r, z, tr, left=0.0, right=0.0)
+                     for tr, r in zip(sec.clean, ramp)])
+    truth = sec.horizons + throw * ramp[None, :]
+    rng = np.random.default_rng(seed + 5)
+    data = data + noise * np.abs(sec.clean).max() * rng.standard_normal(data.shape)
+    return data, truth, sec.polarity
+
+
+def _trace(data, truth, r, t_seed, **kw):
+    c = horizon.trace_curve(data.T, (truth[r, t_seed], t_seed),
+                            params=TraceParams.seismic(**kw))
+    est = np.full(truth.shape[1], np.nan)
+    est[c.along] = c.across
+    return c, np.abs(est - truth[r])
+
+
+
+
+@pytest.mark.parametrize("throw", [5, 30, -5, -30])
+@pytest.mark.parametrize("width", [1, 6])
+def test_consensus_recovers_the_throw(throw, width):
+    data, truth, pol = faulted(throw, width)
+    t_seed = 90  # the thrown block; the march goes back across the fault
+    best = None
+    for r in range(1, truth.shape[0] - 1):
+        c, err = _trace(data, truth, r, t_seed)
+        p1 = float(np.mean(err <= 1.0))
+        if best is None or p1 > best[0]:
+            best = (p1, r, c, err)
+    p1, r, c, err = best
+    # the points outside the zone are on the right reflector
+    outside = (np.arange(truth.shape[1]) < 45 - 2) | (np.arange(truth.shape[1]) > 45 + width + 2)
+    assert np.mean(err[outside] <= 1.0) >= 0.97
+    # every reflector of the section crosses the fault; at least 4 of 6 cross right
+    ok = 0
+    for rr in range(truth.shape[0]):
+        _, e = _trace(data, truth, rr, t_seed)
+        ok += np.mean(e[outside] <= 1.0) >= 0.95
+    assert ok >= 4
+    if abs(throw) / width >= 2:
+        # a crossing (not a gentle flexure the march follows) is reported with its
+        # throw, or at least flagged
+        ds = c.to_dataset()
+        jt = ds["jump_throw"].values
+        assert np.any(np.abs(np.abs(jt[jt != 0]) - abs(throw)) <= 1.0) or \
+            np.any(c.flags[(c.along >= 40) & (c.along <= 55)] & FLAG_JUMP)
+
+
+def test_consensus_fixes_what_the_march_alone_gets_wrong():
+    data, truth, pol = faulted(-30, 1)
+    gain = 0
+    for r in range(1, truth.shape[0] - 1):
+        _, e_old = _trace(data, truth, r, 90, fault_consensus=False)
+        _, e_new = _trace(data, truth, r, 90)
+        gain += np.mean(e_new <= 1) - np.mean(e_old <= 1)
+        assert np.mean(e_new <= 1) >= np.mean(e_old <= 1) - 0.02
+    assert gain > 0.5  # the march alone loses at least one reflector across the fault
+
+
+def test_split_evidence_is_flagged_with_both_candidates():
+    """Identical reflectors every 20 samples and a fault throwing them by 10: +10 and
+    -10 explain the far side equally well; the tracer must say so."""
+    n_tr, n_s = 90, 240
+    z = np.arange(n_s, dtype=float)
+    period = 20.0
+
+    def trace(shift):
+        u = (z - 30 - shift) % period - period / 2
+        return (1 - 2 * (u / 3) ** 2) * np.exp(-((u / 3) ** 2))
+
+    data = np.array([trace(10.0 if t >= 45 else 0.0) for t in range(n_tr)])
+    data += 0.05 * np.random.default_rng(0).standard_normal(data.shape)
+    c = horizon.trace_curve(data.T, (130.0, 70), params=TraceParams.seismic(event="peak"))
+    assert c.fault_jumps, "the fault must be looked at"
+    j = c.fault_jumps[0]
+    assert j.split
+    # both candidates put the far side on a reflector (10 samples off, modulo the period)
+    assert all(abs(v) % period == 10.0 for v in j.candidates)
+    assert j.candidates[0] != j.candidates[1]
+    far = c.along < 45
+    assert np.all(c.flags[far & (c.along < 40)] & FLAG_SPLIT)
+    attrs = c.to_dataset().attrs["fault_jumps"]
+    assert '"split": true' in attrs
+
+
+def test_paper_and_old_behaviour_have_no_consensus():
+    assert not TraceParams.paper().fault_consensus
+    assert not TraceParams().fault_consensus
+    assert TraceParams.seismic().fault_consensus
+    assert TraceParams.seismic().dip_smoothing == "auto"
+
+
+def test_seed_on_dead_trace_is_refused_naming_the_nearest_live_trace():
+    rng = np.random.default_rng(0)
+    img = rng.standard_normal((100, 60))
+    img[:, 28:31] = 0.0  # three dead traces (columns: the tracing axis is 1)
+    with pytest.raises(SeedError, match="dead trace.*column 30.*nearest live trace is column 31"):
+        horizon.trace_curve(img, (50, 30))
+    import xarray as xr
+
+    da = xr.DataArray(img, dims=("twt", "xline"),
+                      coords={"twt": np.arange(100) * 4.0, "xline": 1000 + np.arange(60)})
+    with pytest.raises(SeedError, match="xline 1028.*nearest live trace is xline 1027"):
+        horizon.trace_curve(da, {"xline": 1028, "twt": 200.0})
+    # a live trace next to them traces
+    c = horizon.trace_curve(da, {"xline": 1031, "twt": 200.0})
+    assert len(c) > 0
+
+
+def test_surface_seed_on_dead_trace_names_the_nearest_live_trace():
+    vol = np.random.default_rng(0).standard_normal((6, 7, 40))
+    vol[2, 3] = 0.0
+    with pytest.raises(SeedError, match="nearest live trace is iline=[123], xline=[234]"):
+        horizon.trace_surface(vol, (2, 3, 20.0))

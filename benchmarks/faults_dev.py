@@ -22,9 +22,10 @@ from horizon.synthetic import seismic_section
 
 
 def faulted_section(seed=0, throw=20.0, width=1, dip=0.0, noise=0.2, n_traces=201,
-                    n_samples=301, shape="dipping", fault_x=None):
+                    n_samples=301, shape="dipping", fault_x=None, n_reflectors=6):
     """-> (data (n_traces, n_samples), truth (n_reflectors, n_traces), polarity)."""
-    sec = seismic_section(n_traces, n_samples, shape=shape, seed=seed, noise=0.0)
+    sec = seismic_section(n_traces, n_samples, shape=shape, seed=seed, noise=0.0,
+                          n_reflectors=n_reflectors)
     clean = sec.clean
     rng = np.random.default_rng(seed + 1000)
     x0 = fault_x if fault_x is not None else int(rng.integers(n_traces // 4, 3 * n_traces // 4))

@@ -52,7 +52,7 @@ GAPS = (2, 4)
 SCREEN_GAPS = np.array([3], np.int64)
 SCREEN_HALVES = np.array([30, 60], np.int64)
 #: Near-side traces (steps back from the last trusted one) used for the throw
-NEAR_STEPS = (0, 3, 6)
+NEAR_STEPS = (0, 4, 8)
 
 
 @dataclass
@@ -170,8 +170,13 @@ def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
                 # the full lag scan only where the lag-0 match falls below the run's
                 # usual level (a slip makes it fall: the windows straddle two reflectors)
                 level = np.nanmedian(c0) if np.isfinite(c0).any() else 1.0
-                todo = (np.isfinite(c0) & ((c0 < level - 0.5 * p.fault_check_gain) |
-                                           (c0 < 0.5))).astype(np.uint8)
+                low = np.isfinite(c0) & (c0 < level - 0.5 * p.fault_check_gain)
+                # a slip lowers c0 over the 2 g traces whose pairs straddle it: scanning
+                # the lowest of each such stretch is enough
+                cc = np.where(low, c0, np.inf)
+                left = np.r_[np.inf, cc[:-1]]
+                right = np.r_[cc[1:], np.inf]
+                todo = (low & (cc <= left) & (cc <= right)).astype(np.uint8)
                 bl = np.zeros(n + 1, np.int64)
                 gain = np.zeros(n + 1)
                 KF.path_consistency(rows, vrows, pos, gaps, halves, max_lag, todo, bl, gain)

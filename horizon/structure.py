@@ -57,29 +57,27 @@ def smooth_along_dip(data: np.ndarray, valid: np.ndarray, half_length: int) -> n
     return out
 
 
-def noise_ratio(data: np.ndarray, valid: np.ndarray) -> float:
-    """Share of the section's energy that is not coherent from trace to trace.
+def noise_ratio(data: np.ndarray, valid: np.ndarray, t_seed: int, y_seed: float,
+                pairs: int = 24, half: int = 50, max_lag: int = 3) -> float:
+    """Share of the signal around the seed that is not coherent from trace to trace.
 
-    ``1 - mean corr(trace t, trace t + 1)`` after aligning each pair along the local dip
-    would be exact; the cheap form used here is ``std(residual) / std(data)``, the
-    residual being the data minus its average with the two neighbouring traces along
-    the dip (white noise of variance s2 leaves about ``1.22 s2`` there, a laterally
-    coherent signal almost nothing). About 0 for clean sections, 0.35 at noise 0.5 of the
-    peak amplitude on ``horizon.synthetic`` sections.
+    ``1 - median`` over up to ``pairs`` neighbouring trace pairs around ``t_seed`` of the
+    best (lags within ``±max_lag`` samples) Pearson correlation of their ``2 half + 1``
+    samples around ``y_seed``: about 0 for a clean section, about 0.5 at noise 0.5 of the
+    peak amplitude on ``horizon.synthetic`` sections. Cheap (a few thousand samples).
     """
-    from . import _kernels_structure as KS
+    from . import _kernels_faults as KF
 
-    step = max(1, data.shape[0] // 256)
-    d = np.ascontiguousarray(data[::step], dtype=np.float64)
-    v = np.ascontiguousarray(valid[::step]).astype(np.uint8)
-    if d.shape[0] < 3:
+    n = data.shape[0]
+    d = np.ascontiguousarray(data, dtype=np.float64)
+    v = np.ascontiguousarray(valid).astype(np.uint8)
+    lo = max(0, min(t_seed - pairs // 2, n - 1 - pairs))
+    out = np.empty(2 * max_lag + 1)
+    best = []
+    for t in range(lo, min(lo + pairs, n - 1)):
+        KF.lag_ncc(d, v, t, float(y_seed), t + 1, float(y_seed), half, max_lag, out)
+        if np.isfinite(out).any():
+            best.append(float(np.nanmax(out)))
+    if not best:
         return 0.0
-    dip = np.ascontiguousarray(local_dip(d, v.astype(bool))) * step
-    out = np.empty_like(d)
-    KS.dip_smooth(d, v, dip, np.array([1.0, 0.0, 1.0]), out)
-    ok = v.astype(bool)
-    ok[0] = ok[-1] = False
-    s = float(np.std(d[ok]))
-    if s <= 0:
-        return 0.0
-    return float(np.std((d - out)[ok]) / s) / np.sqrt(2.0)
+    return float(1.0 - np.median(best))

@@ -331,7 +331,7 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     smooth_along = _smoothing_along(data, valid, t_seed, j_seed, p, smooth)
     if smooth > 0 or smooth_along > 0:
         data = _smooth(data, valid, (smooth_along, smooth))
-    dip_half = _dip_smoothing(data, valid, t_seed, p)
+    dip_half = _dip_smoothing(data, valid, t_seed, y_seed, p)
     data_unsmoothed = data
     if dip_half > 0:
         from .structure import smooth_along_dip
@@ -430,9 +430,9 @@ def _dead_traces(data: np.ndarray, valid: np.ndarray) -> np.ndarray:
 def _check_live_trace(data, valid, t_seed: int, seed_idx, axes: _Axes) -> None:
     """A seed on a dead trace (all zero, constant or invalid) is refused, naming the
     nearest live trace: tracing from it would follow nothing."""
-    dead = _dead_traces(data, valid)
-    if not dead[t_seed]:
+    if not _dead_traces(data[t_seed: t_seed + 1], valid[t_seed: t_seed + 1])[0]:
         return
+    dead = _dead_traces(data, valid)
     live = np.flatnonzero(~dead)
     name = axes.along_dim
     here = axes.along_values(np.array([t_seed]))[0]
@@ -445,24 +445,23 @@ def _check_live_trace(data, valid, t_seed: int, seed_idx, axes: _Axes) -> None:
         f"{axes.along_values(np.array([near]))[0]}")
 
 
-def _dip_smoothing(data, valid, t_seed: int, p: TraceParams) -> int:
+def _dip_smoothing(data, valid, t_seed: int, y_seed: float, p: TraceParams) -> int:
     """Half-length (traces) of the structure-oriented smoothing: ``p.dip_smoothing``,
-    or for ``"auto"`` 6 traces where the noise (over 129 traces around the seed) is
-    heavy."""
+    or for ``"auto"`` 6 traces where the noise around the seed is heavy."""
     if p.dip_smoothing != "auto":
         return int(p.dip_smoothing)
     from .structure import noise_ratio
 
-    lo, hi = max(t_seed - 64, 0), t_seed + 65
-    return 6 if noise_ratio(data[lo:hi], valid[lo:hi]) > NOISY_RATIO else 0
+    return 6 if noise_ratio(data, valid, t_seed, y_seed) > NOISY_RATIO else 0
 
 
-#: ``noise_ratio`` above which ``dip_smoothing="auto"`` smooths (6 traces): about noise
-#: 0.3 of the peak amplitude on horizon.synthetic sections. Measured there
+#: ``noise_ratio`` above which ``dip_smoothing="auto"`` smooths (6 traces): noise of
+#: about 0.2 of the peak amplitude on horizon.synthetic sections. Measured there
 #: (benchmarks/faults_dev.py sections, faulted and not, 36 horizons): at noise 0.5 P1
-#: 0.850 -> 0.964 (half-length 2: 0.948, 4: 0.936) and unflagged points right 0.932 ->
-#: 0.996; at noise 0.2 no gain (0.976 -> 0.975 with 2 or 4)
-NOISY_RATIO = 0.65
+#: 0.850 -> 0.964 (half-length 2: 0.948, 4: 0.936), unflagged points right 0.932 ->
+#: 0.996; at noise 0.2 no change (0.976 -> 0.975 with 2 or 4). The real F3 inline 362
+#: (ratio ~0.47) loses nothing either (0.983 -> 0.986 of picks within 4 ms).
+NOISY_RATIO = 0.3
 
 
 def _smoothing_along(data, valid, t_seed, j_seed, p: TraceParams, smooth: float) -> float:

@@ -51,6 +51,8 @@ GAPS = (2, 4)
 #: The cheap screen before the lag scan: one pair gap, two heights
 SCREEN_GAPS = np.array([3], np.int64)
 SCREEN_HALVES = np.array([30, 60], np.int64)
+#: Largest number of full lag scans of the path check per run and pass
+MAX_SCANS = 8
 #: Near-side traces (steps back from the last trusted one) used for the throw
 NEAR_STEPS = (0, 4, 8)
 
@@ -176,7 +178,12 @@ def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
                 cc = np.where(low, c0, np.inf)
                 left = np.r_[np.inf, cc[:-1]]
                 right = np.r_[cc[1:], np.inf]
-                todo = (low & (cc <= left) & (cc <= right)).astype(np.uint8)
+                todo = low & (cc <= left) & (cc <= right)
+                idx = np.flatnonzero(todo)
+                if idx.size > MAX_SCANS:  # the lowest ones: bounded cost per run
+                    todo[:] = False
+                    todo[idx[np.argsort(c0[idx])[:MAX_SCANS]]] = True
+                todo = todo.astype(np.uint8)
                 bl = np.zeros(n + 1, np.int64)
                 gain = np.zeros(n + 1)
                 KF.path_consistency(rows, vrows, pos, gaps, halves, max_lag, todo, bl, gain)
@@ -408,3 +415,21 @@ def _fill_zone(run: dict, ka: int, kb: int, p) -> None:
             run["seg_loss"][i] = np.nan
             run["seg_iter"][i] = 0
     run["n_seg"] = need
+
+
+def path_confidence(data: np.ndarray, valid: np.ndarray, along: np.ndarray,
+                    across: np.ndarray, flags: np.ndarray) -> np.ndarray:
+    """Per-point confidence in [0, 1] of a traced curve: the lag-0 tall-window match of
+    the pairs of traces around each point (the screen of the path check, heights 30
+    and 60, pairs 3 traces either side), clipped at 0, halved on flagged points; NaN
+    where no pair is traced. A point whose neighbourhood the path follows on one
+    reflector scores high; a slip, a fault zone or noise scores low."""
+    from . import _kernels_faults as KF
+
+    pos = np.full(data.shape[0], np.nan)
+    pos[along] = across
+    c0 = np.empty(data.shape[0])
+    KF.lag0_scores(data, valid, pos, SCREEN_GAPS, SCREEN_HALVES, 0, c0)
+    conf = np.clip(c0[along], 0.0, 1.0)
+    conf = np.where(flags != 0, 0.5 * conf, conf)
+    return conf

@@ -141,6 +141,9 @@ class Curve:
     _axes: _Axes = field(default_factory=_Axes, repr=False)
     #: Fault crossings decided by consensus (:class:`horizon.faults.Jump`), in order.
     fault_jumps: list = field(default_factory=list)
+    #: Per-point confidence in [0, 1] (with ``fault_consensus``; see
+    #: :func:`horizon.faults.path_confidence`), else None.
+    confidence: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.along.size)
@@ -261,6 +264,8 @@ class Curve:
             if k.size:
                 jt[k[0]] = j.throw
                 jc[k[0]] = j.margin
+        if self.confidence is not None:
+            data_vars["confidence"] = ("point", np.asarray(self.confidence, float))
         data_vars["jump_throw"] = ("point", jt)
         data_vars["jump_confidence"] = ("point", jc)
         attrs["fault_jumps"] = json.dumps(json_safe([

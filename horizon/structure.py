@@ -1,6 +1,6 @@
 """Structure-oriented smoothing of a section before tracing (heavy noise).
 
-The local dip comes from the structure tensor (Gaussian derivatives, then smoothed
+The local dip comes from the structure tensor (central differences, then box-summed
 products: ``dip = -<u_t u_y> / <u_y u_y>``, across samples per trace); each sample is
 then averaged with its neighbours along that dip (:func:`horizon._kernels_structure.
 dip_smooth`), so the noise falls by about ``sqrt(2 K + 1)`` while dipping reflectors keep
@@ -22,19 +22,24 @@ def local_dip(data: np.ndarray, valid: np.ndarray, sigma: float = 2.0,
     ----------
     data, valid : ndarray (n_along, n_across)
     sigma : float
-        Gaussian derivative scale, samples.
+        Unused (kept for the signature); derivatives are central differences.
     window : (float, float)
         Smoothing of the tensor products along and across, samples.
     max_dip : float
         Dips are clipped to ``±max_dip``.
     """
-    from scipy.ndimage import gaussian_filter
+    from scipy.ndimage import uniform_filter
 
     u = np.where(valid, data, 0.0)
-    ut = gaussian_filter(u, sigma, order=(1, 0), mode="nearest")
-    uy = gaussian_filter(u, sigma, order=(0, 1), mode="nearest")
-    tyy = gaussian_filter(uy * uy, window, mode="nearest")
-    tty = gaussian_filter(ut * uy, window, mode="nearest")
+    # central differences, and box sums of the tensor products (running sums: the cost
+    # does not grow with the window; Gaussian filters were 10x slower here)
+    ut = np.zeros_like(u)
+    uy = np.zeros_like(u)
+    ut[1:-1] = 0.5 * (u[2:] - u[:-2])
+    uy[:, 1:-1] = 0.5 * (u[:, 2:] - u[:, :-2])
+    size = (2 * round(window[0]) + 1, 2 * round(window[1]) + 1)
+    tyy = uniform_filter(uy * uy, size, mode="nearest")
+    tty = uniform_filter(ut * uy, size, mode="nearest")
     dip = -tty / np.maximum(tyy, 1e-12 * max(float(tyy.max()), 1e-300))
     return np.clip(dip, -max_dip, max_dip)
 

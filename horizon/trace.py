@@ -403,6 +403,11 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
 
     curve = _assemble_curve(runs, t_seed, y_seed, p, axes)
     curve.fault_jumps = fault_jumps
+    if p.fault_consensus:
+        from .faults import path_confidence
+
+        curve.confidence = path_confidence(data_plain, valid_u8, curve.along, curve.across,
+                                           curve.flags)
     curve.info.update(
         similarity="pearson" if demean else "cosine",
         smoothing=float(smooth),
@@ -456,12 +461,13 @@ def _dip_smoothing(data, valid, t_seed: int, y_seed: float, p: TraceParams) -> i
 
 
 #: ``noise_ratio`` above which ``dip_smoothing="auto"`` smooths (6 traces): noise of
-#: about 0.2 of the peak amplitude on horizon.synthetic sections. Measured there
+#: about 0.3 of the peak amplitude on horizon.synthetic sections (the smoothing of a
+#: whole section costs several times the march: only where it is needed). Measured there
 #: (benchmarks/faults_dev.py sections, faulted and not, 36 horizons): at noise 0.5 P1
 #: 0.850 -> 0.964 (half-length 2: 0.948, 4: 0.936), unflagged points right 0.932 ->
 #: 0.996; at noise 0.2 no change (0.976 -> 0.975 with 2 or 4). The real F3 inline 362
 #: (ratio ~0.47) loses nothing either (0.983 -> 0.986 of picks within 4 ms).
-NOISY_RATIO = 0.3
+NOISY_RATIO = 0.45
 
 
 def _smoothing_along(data, valid, t_seed, j_seed, p: TraceParams, smooth: float) -> float:

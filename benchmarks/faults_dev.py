@@ -76,7 +76,7 @@ def run(noise, n, params=None, cases=None):
     t0 = time.perf_counter()
     for (throw, width, dip) in cases:
         for s in range(n):
-            data, truth, pol, x0 = faulted_section(seed=s, throw=throw, width=width, dip=dip,
+            data, truth, _pol, x0 = faulted_section(seed=s, throw=throw, width=width, dip=dip,
                                                    noise=noise)
             da = xr.DataArray(data.T, dims=("twt", "xline"),
                               coords={"twt": np.arange(data.shape[1]) * 4.0,

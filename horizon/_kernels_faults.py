@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from ._numba import jit, jit_inline
 
 
@@ -22,7 +23,7 @@ def _window_into(row, vrow, y0, count, out):
     """``out[i]`` = linear interpolation of ``row`` at ``y0 + i`` (NaN outside or on
     invalid samples), ``i < count``: one fractional part for the whole window."""
     n = row.shape[0]
-    k0 = int(math.floor(y0))
+    k0 = math.floor(y0)
     u = y0 - k0
     for i in range(count):
         k = k0 + i
@@ -68,7 +69,7 @@ def lag_ncc(data, valid, ta, ya, tb, yb, half, max_lag, out):
         for w in range(nw):
             a = wa[w]
             b = wb[w + li]
-            if a != a or b != b:
+            if math.isnan(a) or math.isnan(b):
                 continue
             sa += a
             sb += b
@@ -108,7 +109,7 @@ def consensus_scores(data, valid, near_t, near_y, far_t, far_y, halves, max_lag,
                 lag_ncc(data, valid, near_t[i], near_y[i], far_t[f], far_y[f], halves[h],
                         max_lag, tmp)
                 for li in range(nl):
-                    if tmp[li] == tmp[li]:
+                    if not math.isnan(tmp[li]):
                         out[f, li] += tmp[li]
                         count[f, li] += 1
 
@@ -129,11 +130,11 @@ def lag0_scores(data, valid, pos, gaps, halves, k_start, out):
         for gi in range(gaps.shape[0]):
             a = k - gaps[gi]
             b = k + gaps[gi]
-            if a < 0 or b >= n or pos[a] != pos[a] or pos[b] != pos[b]:
+            if a < 0 or b >= n or math.isnan(pos[a]) or math.isnan(pos[b]):
                 continue
             for h in range(halves.shape[0]):
                 lag_ncc(data, valid, a, pos[a], b, pos[b], halves[h], 0, one)
-                if one[0] == one[0]:
+                if not math.isnan(one[0]):
                     s0 += one[0]
                     c0 += 1.0
         if c0 > 0.0:
@@ -172,12 +173,12 @@ def path_consistency(data, valid, pos, gaps, halves, max_lag, todo, best_lag, ga
             b = k + g
             if a < 0 or b >= n:
                 continue
-            if pos[a] != pos[a] or pos[b] != pos[b]:
+            if math.isnan(pos[a]) or math.isnan(pos[b]):
                 continue
             for h in range(halves.shape[0]):
                 lag_ncc(data, valid, a, pos[a], b, pos[b], halves[h], max_lag, tmp)
                 for li in range(nl):
-                    if tmp[li] == tmp[li]:
+                    if not math.isnan(tmp[li]):
                         tot[li] += tmp[li]
                         cnt[li] += 1.0
         if cnt[max_lag] == 0.0:

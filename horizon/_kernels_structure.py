@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from ._numba import jit
 
 
@@ -41,7 +39,7 @@ def dip_smooth(data, valid, dip, weights, out):
                 y = j + k * p
                 if not (y >= 0.0 and y <= m - 1):
                     continue
-                i0 = int(math.floor(y))
+                i0 = math.floor(y)
                 if i0 >= m - 1:
                     i0 = m - 2
                 u = y - i0

@@ -27,8 +27,9 @@ Every jump is reported (where, the throw, the margin, split or not, the candidat
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 

@@ -40,7 +40,7 @@ def _trace(data, truth, r, t_seed, **kw):
 @pytest.mark.parametrize("throw", [5, 30, -5, -30])
 @pytest.mark.parametrize("width", [1, 6])
 def test_consensus_recovers_the_throw(throw, width):
-    data, truth, pol = faulted(throw, width)
+    data, truth, _pol = faulted(throw, width)
     t_seed = 90  # the thrown block; the march goes back across the fault
     best = None
     for r in range(1, truth.shape[0] - 1):
@@ -68,7 +68,7 @@ def test_consensus_recovers_the_throw(throw, width):
 
 
 def test_consensus_fixes_what_the_march_alone_gets_wrong():
-    data, truth, pol = faulted(-30, 1)
+    data, truth, _pol = faulted(-30, 1)
     gain = 0
     for r in range(1, truth.shape[0] - 1):
         _, e_old = _trace(data, truth, r, 90, fault_consensus=False)

@@ -52,6 +52,9 @@ GAPS = (2, 4)
 #: The cheap screen before the lag scan: one pair gap, two heights
 SCREEN_GAPS = np.array([3], np.int64)
 SCREEN_HALVES = np.array([30, 60], np.int64)
+#: Lead (mean correlation) the consensus throw needs over the march's own throw to
+#: replace the march's crossing
+MARCH_MARGIN = 0.1
 #: Largest number of full lag scans of the path check per run and pass
 MAX_SCANS = 8
 #: Near-side traces (steps back from the last trusted one) used for the throw
@@ -306,9 +309,28 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
         np.isfinite(pos[k]) and abs(pos[k] - (y_a + slope * (k - ka) + L1)) <= 1.0
         for k in chk)
     throw = float(y_b - far_y[f0])
-    if march_ok and abs(L1) < 2:
+    disputed = False
+    if not march_ok and kb <= n and np.isfinite(pos[kb]):
+        # the march has its own answer: override it only when the consensus clearly
+        # prefers another throw (measured on faulted variants of horizon.synthetic with
+        # many reflectors and dipping zones: without this, a right crossing of the march
+        # was replaced by a wrong one on 3 of 12 horizons)
+        # (the march's throw read past the zone: at the farthest far trace it traced)
+        traced = [int(k) for k in far_steps if k <= n and np.isfinite(pos[k])]
+        if traced:
+            kf = traced[-1]
+            L_m = int(round(pos[kf] - (y_a + slope * (kf - ka))))
+            if abs(L_m) <= max_lag and np.isfinite(score[L_m + max_lag]) and \
+                    s1 - score[L_m + max_lag] < MARCH_MARGIN:
+                march_ok = True
+                if abs(L_m - L1) >= 2:
+                    # the march and the consensus disagree and neither clearly wins
+                    margin = float(s1 - score[L_m + max_lag])
+                    L2 = L_m
+                    disputed = True
+    if march_ok and abs(L1) < 2 and not disputed:
         return None  # no fault, and the march is on the right reflector
-    split = margin < p.fault_split_margin
+    split = margin < p.fault_split_margin or disputed
     if split and march_ok is False and kb <= n and np.isfinite(pos[kb]):
         # split evidence: keep the march's own crossing, flag it, keep the candidates
         march_ok = True
@@ -323,10 +345,13 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
         new = retrace(tb, y_b, d, steps, slope)
         _splice(run, new, kb, p)
         retraced = True
+        _fill_zone(run, ka, kb, p)
     else:
-        y_b = float(pos[kb])
-        throw = float(y_b - far_y[f0])
-    _fill_zone(run, ka, kb, p)
+        # the march's crossing stands: its throw read past the zone, its points kept
+        traced = [int(k) for k in far_steps if k <= n and np.isfinite(pos[k])]
+        kf = traced[-1] if traced else kb
+        throw = float(pos[kf] - (y_a + slope * (kf - ka)))
+        run["flags"][ka + 1: kb] |= FLAG_FAULT_ZONE
     fl = run["flags"]
     fl[kb] |= FLAG_JUMP
     if split:

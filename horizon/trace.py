@@ -263,9 +263,9 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     ParameterError
         Bad parameters.
     """
+    seismic_input = _is_dataarray(image) and any(d in _VERTICAL for d in image.dims)
     if params is None:
-        seismic = _is_dataarray(image) and any(d in _VERTICAL for d in image.dims)
-        params = TraceParams.seismic() if seismic else TraceParams()
+        params = TraceParams.seismic() if seismic_input else TraceParams()
     p = params
     if not isinstance(p, TraceParams):
         raise ParameterError(f"params must be a TraceParams; got {type(p).__name__}")
@@ -326,7 +326,9 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
             f"seed ({seed_idx[0]:g}, {seed_idx[1]:g}) lies on masked or NaN data; "
             "pick a seed on valid samples"
         )
-    _check_live_trace(data, valid, t_seed, seed_idx, axes)
+    if seismic_input or p.fault_consensus:
+        # seismic: a dead trace (all zero, constant or invalid) carries no reflector
+        _check_live_trace(data, valid, t_seed, seed_idx, axes)
     smooth = _smoothing_sigma(data, valid, t_seed, j_seed, p)
     smooth_along = _smoothing_along(data, valid, t_seed, j_seed, p, smooth)
     if smooth > 0 or smooth_along > 0:
@@ -442,7 +444,7 @@ def _check_live_trace(data, valid, t_seed: int, seed_idx, axes: _Axes) -> None:
     name = axes.along_dim
     here = axes.along_values(np.array([t_seed]))[0]
     if live.size == 0:
-        raise DataError(f"every trace along {name} is dead (constant or invalid)")
+        return  # a constant image: the constant-data check says so
     near = int(live[np.argmin(np.abs(live - t_seed))])
     raise SeedError(
         f"seed ({seed_idx[0]:g}, {seed_idx[1]:g}) is on a dead trace ({name} "

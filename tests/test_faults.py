@@ -116,7 +116,7 @@ def test_seed_on_dead_trace_is_refused_naming_the_nearest_live_trace():
     img = rng.standard_normal((100, 60))
     img[:, 28:31] = 0.0  # three dead traces (columns: the tracing axis is 1)
     with pytest.raises(SeedError, match="dead trace.*column 30.*nearest live trace is column 31"):
-        horizon.trace_curve(img, (50, 30))
+        horizon.trace_curve(img, (50, 30), params=TraceParams.seismic())
     import xarray as xr
 
     da = xr.DataArray(img, dims=("twt", "xline"),

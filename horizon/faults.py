@@ -49,14 +49,14 @@ FLAG_SPLIT = 16
 HALVES = (30, 45, 60)
 #: Trace-pair half gaps of the path check (traces)
 GAPS = (2, 4)
-#: The cheap screen before the lag scan: one pair gap, two heights
+#: The cheap screen before the lag scan: one pair gap, one height
 SCREEN_GAPS = np.array([3], np.int64)
-SCREEN_HALVES = np.array([30, 60], np.int64)
+SCREEN_HALVES = np.array([45], np.int64)
 #: Lead (mean correlation) the consensus throw needs over the march's own throw to
 #: replace the march's crossing
 MARCH_MARGIN = 0.1
 #: Largest number of full lag scans of the path check per run and pass
-MAX_SCANS = 8
+MAX_SCANS = 4
 #: Near-side traces (steps back from the last trusted one) used for the throw
 NEAR_STEPS = (0, 4, 8)
 
@@ -319,7 +319,7 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
         traced = [int(k) for k in far_steps if k <= n and np.isfinite(pos[k])]
         if traced:
             kf = traced[-1]
-            L_m = int(round(pos[kf] - (y_a + slope * (kf - ka))))
+            L_m = round(pos[kf] - (y_a + slope * (kf - ka)))
             if abs(L_m) <= max_lag and np.isfinite(score[L_m + max_lag]) and \
                     s1 - score[L_m + max_lag] < MARCH_MARGIN:
                 march_ok = True
@@ -446,8 +446,8 @@ def _fill_zone(run: dict, ka: int, kb: int, p) -> None:
 def path_confidence(data: np.ndarray, valid: np.ndarray, along: np.ndarray,
                     across: np.ndarray, flags: np.ndarray) -> np.ndarray:
     """Per-point confidence in [0, 1] of a traced curve: the lag-0 tall-window match of
-    the pairs of traces around each point (the screen of the path check, heights 30
-    and 60, pairs 3 traces either side), clipped at 0, halved on flagged points; NaN
+    the pairs of traces around each point (the screen of the path check: height 45,
+    pairs 3 traces either side), clipped at 0, halved on flagged points; NaN
     where no pair is traced. A point whose neighbourhood the path follows on one
     reflector scores high; a slip, a fault zone or noise scores low."""
     from . import _kernels_faults as KF

@@ -304,9 +304,9 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
                           recorder=recorder)
     if scale is not None or band_weights is not None or feature is not None:
         raise ParameterError("scale, band_weights and feature are for mode='free'")
+    seismic_input = _is_dataarray(image) and any(d in _VERTICAL for d in image.dims)
     if params is None:
-        seismic = _is_dataarray(image) and any(d in _VERTICAL for d in image.dims)
-        params = TraceParams.seismic() if seismic else TraceParams()
+        params = TraceParams.seismic() if seismic_input else TraceParams()
     p = params
     if not isinstance(p, TraceParams):
         raise ParameterError(f"params must be a TraceParams; got {type(p).__name__}")
@@ -371,10 +371,19 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
             f"seed {where} lies on masked, nodata or NaN data; "
             "pick a seed on valid samples"
         )
+    if seismic_input or p.fault_consensus:
+        # seismic: a dead trace (all zero, constant or invalid) carries no reflector
+        _check_live_trace(data, valid, t_seed, seed_idx, axes)
     smooth = _smoothing_sigma(data, valid, t_seed, j_seed, p)
     smooth_along = _smoothing_along(data, valid, t_seed, j_seed, p, smooth)
     if smooth > 0 or smooth_along > 0:
         data = _smooth(data, valid, (smooth_along, smooth))
+    dip_half = _dip_smoothing(data, valid, t_seed, y_seed, p)
+    data_unsmoothed = data
+    if dip_half > 0:
+        from .structure import smooth_along_dip
+
+        data = smooth_along_dip(data, valid, dip_half)
     spread, value = _robust_spread(data, valid)
     if not np.isfinite(spread) or spread <= 1e-12 * max(1.0, abs(value)):
         raise DataError(
@@ -391,6 +400,10 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
         data *= 1.0 / spread
         data = np.ascontiguousarray(data)
     valid_u8 = np.ascontiguousarray(valid).view(np.uint8)
+    # the fault consensus correlates samples (not spline coefficients), unsmoothed along
+    # the dip (that smears a fault zone)
+    data_plain = data if dip_half == 0 else np.ascontiguousarray(
+        np.where(valid, data_unsmoothed, 0.0) / spread)
     data = _prefilter(data, p, (1,))
 
     W = p.half_window
@@ -430,12 +443,23 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
                                 init_slope, ref0, demean, amp, p, kargs)
         if name == "forward" and runs[name]["n_seg"] > 0:
             init_slope = -float(runs[name]["seg_coef"][0, 0]) / p.segment_length
+    fault_jumps = []
+    if p.fault_consensus:
+        fault_jumps = _cross_faults(K, data_plain, data, valid_u8, runs, t_seed, y_seed,
+                                    ref0, demean, amp, p, kargs)
 
     curve = _assemble_curve(runs, t_seed, y_seed, p, axes)
+    curve.fault_jumps = fault_jumps
+    if p.fault_consensus:
+        from .faults import path_confidence
+
+        curve.confidence = path_confidence(data_plain, valid_u8, curve.along, curve.across,
+                                           curve.flags)
     curve.info.update(
         similarity="pearson" if demean else "cosine",
         smoothing=float(smooth),
         smoothing_along=float(smooth_along),
+        dip_smoothing=int(dip_half),
         amplitude_scale=float(amp * spread),
         data_scale=spread,
         data_offset=offset,
@@ -446,6 +470,51 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     if recorder is not None:
         recorder.log_curve(image, curve)
     return curve
+
+
+def _dead_traces(data: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Traces (rows of the kernel frame) with no valid sample or all valid samples equal."""
+    big = np.where(valid, data, -np.inf).max(axis=1)
+    small = np.where(valid, data, np.inf).min(axis=1)
+    return ~(np.isfinite(big) & np.isfinite(small) & (big > small))
+
+
+def _check_live_trace(data, valid, t_seed: int, seed_idx, axes: _Axes) -> None:
+    """A seed on a dead trace (all zero, constant or invalid) is refused, naming the
+    nearest live trace: tracing from it would follow nothing."""
+    if not _dead_traces(data[t_seed: t_seed + 1], valid[t_seed: t_seed + 1])[0]:
+        return
+    dead = _dead_traces(data, valid)
+    live = np.flatnonzero(~dead)
+    name = axes.along_dim
+    here = axes.along_values(np.array([t_seed]))[0]
+    if live.size == 0:
+        return  # a constant image: the constant-data check says so
+    near = int(live[np.argmin(np.abs(live - t_seed))])
+    raise SeedError(
+        f"seed ({seed_idx[0]:g}, {seed_idx[1]:g}) is on a dead trace ({name} "
+        f"{here}: all samples constant or invalid); the nearest live trace is {name} "
+        f"{axes.along_values(np.array([near]))[0]}")
+
+
+def _dip_smoothing(data, valid, t_seed: int, y_seed: float, p: TraceParams) -> int:
+    """Half-length (traces) of the structure-oriented smoothing: ``p.dip_smoothing``,
+    or for ``"auto"`` 6 traces where the noise around the seed is heavy."""
+    if p.dip_smoothing != "auto":
+        return int(p.dip_smoothing)
+    from .structure import noise_ratio
+
+    return 6 if noise_ratio(data, valid, t_seed, y_seed) > NOISY_RATIO else 0
+
+
+#: ``noise_ratio`` above which ``dip_smoothing="auto"`` smooths (6 traces): noise of
+#: about 0.3 of the peak amplitude on horizon.synthetic sections (the smoothing of a
+#: whole section costs several times the march: only where it is needed). Measured there
+#: (benchmarks/faults_dev.py sections, faulted and not, 36 horizons): at noise 0.5 P1
+#: 0.850 -> 0.964 (half-length 2: 0.948, 4: 0.936), unflagged points right 0.932 ->
+#: 0.996; at noise 0.2 no change (0.976 -> 0.975 with 2 or 4). The real F3 inline 362
+#: (ratio ~0.47) loses nothing either (0.983 -> 0.986 of picks within 4 ms).
+NOISY_RATIO = 0.45
 
 
 def _smoothing_along(data, valid, t_seed, j_seed, p: TraceParams, smooth: float) -> float:
@@ -565,6 +634,22 @@ def _run_march(K, data, valid, t_seed, y_seed, direction, steps, init_slope, ref
     out.update(stop=K.STOP_NAMES[stop], n_pts=int(n_pts), n_seg=int(n_seg),
                direction=direction, hist_loss=hist_loss, hist_coef=hist_coef)
     return out
+
+
+def _cross_faults(K, data_plain, data, valid_u8, runs, t_seed, y_seed, ref0, demean, amp,
+                  p: TraceParams, kargs) -> list:
+    """The fault consensus of :mod:`horizon.faults` over the runs of a curve (spliced
+    in place); it re-runs the march only through :func:`_run_march`."""
+    from . import faults
+
+    def retrace(t0, y0, direction, steps, slope):
+        return _run_march(K, data, valid_u8, int(t0), float(y0), direction, int(steps),
+                          float(slope), ref0, demean, amp, p, kargs)
+
+    def snap(t, y):
+        return _snap_event(data_plain[int(t)], y, p)
+
+    return faults.cross_faults(data_plain, valid_u8, runs, t_seed, y_seed, p, retrace, snap)
 
 
 def _global_coefficients(seg_coef: np.ndarray, seg_y0: np.ndarray, direction: int,

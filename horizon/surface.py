@@ -48,6 +48,7 @@ import numpy as np
 
 from . import _names
 from ._jsonsafe import json_safe
+from .bricks import BrickCache, BrickLoader, LazyVolume, amplitude_at, is_lazy, stream_stats
 from .errors import DataError, ParameterError, SeedError
 from .params import TraceParams
 from .trace import (
@@ -313,7 +314,12 @@ def _prepare_input(volume) -> tuple[np.ndarray, dict]:
                 break
         if "source" not in g and "source" in getattr(da, "encoding", {}):
             g["source"] = str(da.encoding["source"])
-        arr = _as_volume_array(da.values)
+        if is_lazy(da):
+            # a SEG-Y / Zarr / dask-backed volume stays where it is: the tracer reads
+            # bricks of it (horizon.bricks), never the whole volume
+            arr = LazyVolume(da)
+        else:
+            arr = _as_volume_array(da.values)
     else:
         arr = _as_volume_array(volume)
         if arr.ndim != 3:
@@ -514,51 +520,75 @@ def _trace_sections(ctx: _Ctx, src: tuple[np.ndarray, float], valid: np.ndarray,
     from . import _kernels_surface as KS
 
     p = ctx.p
-    data, scale = src
+    if hasattr(src, "trace_sections"):  # a tiled engine (horizon.tiles): it runs the kernel
+        return src.trace_sections(_section_args(ctx), axis, lines, t_seeds, y_seeds, progress)
     lines = np.ascontiguousarray(lines, dtype=np.int64)
     t_seeds = np.ascontiguousarray(np.broadcast_to(t_seeds, lines.shape), dtype=np.int64)
     y_seeds = np.ascontiguousarray(np.broadcast_to(y_seeds, lines.shape), dtype=np.float64)
     m = lines.size
-    n = data.shape[0] if axis == 0 else data.shape[1]
+    shape = _src_shape(src)
+    n = shape[0] if axis == 0 else shape[1]
     pos = np.empty((m, n))
     qual = np.empty((m, n))
     flg = np.empty((m, n), np.uint8)
     if m == 0:
         return pos, qual, flg
-    ka = ctx.kargs
+    args = _section_args(ctx)
+    if isinstance(src, tuple):  # the whole volume in memory: one block
+        data, scale = src
+        blocks = [(np.arange(m), lines, data, valid, allowed)]
+    else:  # a BrickCache: the lines grouped by brick, one brick in memory at a time
+        scale = src.scale
+        blocks = src.blocks(axis, lines)
+    ex = ThreadPoolExecutor(max_workers=workers) if workers > 1 else None
+    try:
+        for sel, local, data, valid_b, allowed_b in blocks:
+            mb = sel.size
+            pb, qb, fb = (pos, qual, flg) if mb == m else (
+                np.empty((mb, n)), np.empty((mb, n)), np.empty((mb, n), np.uint8))
 
-    def run(sl: slice) -> int:
-        KS.trace_sections(
-            data, float(scale), valid, allowed, axis, lines[sl], t_seeds[sl], y_seeds[sl],
-            -1 if p.max_length is None else int(p.max_length),
+            def run(sl: slice, data=data, valid_b=valid_b, allowed_b=allowed_b, local=local,
+                    sel=sel, pb=pb, qb=qb, fb=fb) -> int:
+                KS.trace_sections(
+                    data, float(scale), valid_b, allowed_b, axis, local[sl], t_seeds[sel[sl]],
+                    y_seeds[sel[sl]], *args, pb[sl], qb[sl], fb[sl])
+                return sl.stop - sl.start
+
+            # chunks of a few lines: small enough to balance the threads and to report
+            # progress, large enough that the per-call overhead does not count
+            size = max(1, min(16, -(-mb // (4 * max(workers, 1)))))
+            chunks = [slice(k, min(k + size, mb)) for k in range(0, mb, size)]
+            results = map(run, chunks) if ex is None or len(chunks) <= 1 else ex.map(run, chunks)
+            for done in results:
+                if progress is not None:
+                    progress(done)
+            if mb != m:
+                pos[sel], qual[sel], flg[sel] = pb, qb, fb
+    finally:
+        if ex is not None:
+            ex.shutdown(wait=True)
+    return pos, qual, flg
+
+
+def _section_args(ctx: _Ctx) -> tuple:
+    """The scalar arguments of the batch kernel after the arrays (picklable)."""
+    p, ka = ctx.p, ctx.kargs
+    return (-1 if p.max_length is None else int(p.max_length),
             1.0 if p.warm_start else 0.0,
             p.half_window, p.spline_degree, ctx.demean, p.anchor_weight, p.anchor_rate,
             ka["event_code"], p.event_weight, *ka["march_opts"], *ka["march_extra"],
-            float(ctx.quality_w), pos[sl], qual[sl], flg[sl])
-        return sl.stop - sl.start
+            float(ctx.quality_w))
 
-    # chunks of a few lines: small enough to balance the threads and to report
-    # progress, large enough that the per-call overhead does not count
-    size = max(1, min(16, -(-m // (4 * max(workers, 1)))))
-    chunks = [slice(k, min(k + size, m)) for k in range(0, m, size)]
-    if workers <= 1 or len(chunks) <= 1:
-        for c in chunks:
-            done = run(c)
-            if progress is not None:
-                progress(done)
-    else:
-        with ThreadPoolExecutor(max_workers=workers) as ex:
-            for done in ex.map(run, chunks):
-                if progress is not None:
-                    progress(done)
-    return pos, qual, flg
+
+def _src_shape(src) -> tuple:
+    return tuple(src[0].shape) if isinstance(src, tuple) else tuple(src.shape)
 
 
 def _trace_order(ctx, src, valid, allowed, i0, j0, s0, axis: int, workers: int,
                  progress=None):
     """One order. ``axis=0``: backbone along the seed's inline (over xline), ribs are
     crossline sections (over iline). ``axis=1``: the transpose."""
-    ni, nx, _ = src[0].shape
+    ni, nx, _ = _src_shape(src)
     # the backbone is the section through the seed across the ribs
     bb_line, bb_t = (i0, j0) if axis == 0 else (j0, i0)
     bpos, bq, bf = _trace_sections(ctx, src, valid, allowed, 1 - axis, [bb_line], bb_t,
@@ -712,7 +742,7 @@ def _cubic_at(vol: np.ndarray, z: np.ndarray) -> np.ndarray:
 def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str = "auto",
                   roi=None, mask=None, order: Order = "both", workers: int | None = None,
                   agree_fraction: float = 0.5, fill_rounds: int = 3,
-                  recorder=None, progress=None) -> Surface:
+                  recorder=None, progress=None, _engine=None) -> Surface:
     """Trace a horizon surface through a 3-D volume from one seed.
 
     Parameters
@@ -810,10 +840,18 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     # validity: finite, unmasked, live traces, inside the ROI. ``valid`` (per sample)
     # stays None while every sample of every allowed trace is valid (the common case:
     # no volume-sized masks at all)
-    arr_c = arr if arr.flags.c_contiguous else np.ascontiguousarray(arr)
-    tr_max, tr_min, all_finite = KS.trace_stats(arr_c)
+    lazy = isinstance(arr, LazyVolume)
+    bricks = lazy or _engine is not None  # the kernel is fed bricks (or tiles)
+    step = max(1, round((ni * nx * ns / 2_000_000) ** 0.5))  # normalisation sample
+    if lazy:  # one streaming pass in bricks: statistics and the normalisation sample
+        arr_c = None
+        tr_max, tr_min, all_finite, sub_raw = stream_stats(arr, step)
+    else:
+        arr_c = arr if arr.flags.c_contiguous else np.ascontiguousarray(arr)
+        tr_max, tr_min, all_finite = KS.trace_stats(arr_c)
     live = np.isfinite(tr_max) & (tr_max > tr_min)
-    valid = None if all_finite else np.isfinite(arr_c)
+    valid = None if (all_finite or lazy) else np.isfinite(arr_c)
+    sample_mask = None  # a per-sample mask, applied brick by brick
     allowed = live.copy()
     roi_m = _roi_mask(roi, (ni, nx), g)
     if roi_m is not None:
@@ -823,12 +861,24 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
         if m.shape == (ni, nx):
             allowed &= ~m
         elif m.shape == arr.shape:
-            valid = ~m if valid is None else valid & ~m
+            sample_mask = m
+            if not lazy:
+                valid = ~m if valid is None else valid & ~m
         else:
             raise DataError(f"mask has shape {m.shape}; expected {(ni, nx)} (traces) or "
                             f"{arr.shape} (samples)")
     if valid is not None:
         valid &= allowed[:, :, None]
+    ia, ib = max(i0 - 3, 0), min(i0 + 4, ni)
+    ja, jb = max(j0 - 3, 0), min(j0 + 4, nx)
+    loader = None
+    if bricks:
+        loader = BrickLoader(arr_c if arr_c is not None else arr, allowed, all_finite,
+                             sample_mask)
+        near_raw = loader.raw(slice(ia, ib), slice(ja, jb))
+        near_valid = loader.valid(slice(ia, ib), slice(ja, jb), near_raw)
+        if lazy:
+            valid = None  # per brick (the loader), never volume-sized
 
     where = _seed_where(g, i0, j0, s0)
     if not live[i0, j0]:
@@ -840,13 +890,28 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
         raise SeedError(f"seed {where} is on a masked trace; pick a seed on unmasked data")
     k0 = round(s0)
     lo, hi = max(k0 - p.half_window, 0), min(k0 + p.half_window + 1, ns)
-    if valid is not None and not valid[i0, j0, lo:hi].all():
+    seed_valid = (valid[i0, j0, lo:hi] if valid is not None else
+                  near_valid[i0 - ia, j0 - ja, lo:hi] if lazy and near_valid is not None
+                  else None)
+    if seed_valid is not None and not seed_valid.all():
         raise SeedError(f"seed {where} is on (or within half_window={p.half_window} samples "
                         "of) NaN or masked samples; pick a seed on valid data")
 
     # normalise once (O(1) values keep the kernel's epsilon and event scale meaningful)
-    step = max(1, round((ni * nx * ns / 2_000_000) ** 0.5))
-    if valid is None:
+    if lazy:  # the same sample as below, from the streaming pass
+        if loader.per_sample:
+            vs = np.isfinite(sub_raw) & allowed[::step, ::step][:, :, None]
+            if sample_mask is not None:
+                vs &= ~sample_mask[::step, ::step]
+            sub = sub_raw[vs]
+        else:
+            sub = sub_raw[allowed[::step, ::step]]
+        if sub.size < 16:
+            everything = arr.read()
+            fin = loader.valid(slice(None), slice(None), everything)
+            sub = everything[allowed] if fin is None else everything[fin]
+        del sub_raw
+    elif valid is None:
         sub = arr_c[::step, ::step][allowed[::step, ::step]]
         if sub.size < 16:
             sub = arr_c[allowed]
@@ -861,10 +926,22 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     allowed_u8 = allowed.view(np.uint8)
     valid_u8 = _NO_VALID if valid is None else np.ascontiguousarray(valid).view(np.uint8)
     # the tracer reads sections from ``arr`` and scales them as it goes; only the
-    # B-spline prefilter needs a scaled float64 copy of the whole volume
-    ia, ib = max(i0 - 3, 0), min(i0 + 4, ni)
-    ja, jb = max(j0 - 3, 0), min(j0 + 4, nx)
-    if p.prefilter and p.spline_degree >= 2:
+    # B-spline prefilter needs a scaled float64 copy of the whole volume (of each
+    # brick when bricks are read)
+    if bricks:
+        pre = p.prefilter and p.spline_degree >= 2
+        if pre:
+            loader.prefilter = (1.0 / spread, p)
+        src = (_engine or BrickCache)(loader)
+        src.scale = 1.0 if pre else 1.0 / spread
+        near = np.empty((ib - ia, jb - ja, ns))
+        nv_u8 = (_NO_VALID if near_valid is None else
+                 np.ascontiguousarray(near_valid).view(np.uint8))
+        KS.scale_volume(np.ascontiguousarray(near_raw), 1.0 / spread,
+                        np.ascontiguousarray(allowed_u8[ia:ib, ja:jb]), nv_u8, near)
+        if pre:
+            near = np.ascontiguousarray(_prefilter(near, p, (2,)), dtype=np.float64)
+    elif p.prefilter and p.spline_degree >= 2:
         data = np.empty(arr.shape, np.float64)
         KS.scale_volume(arr_c, 1.0 / spread, allowed_u8, valid_u8, data)
         data = np.ascontiguousarray(_prefilter(data, p, (2,)), dtype=np.float64)
@@ -886,8 +963,12 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     s0 = _snap_event(near[i0n, j0n], s0, p)
     blk = (slice(max(i0n - 2, 0), i0n + 3), slice(max(j0n - 2, 0), j0n + 3),
            slice(max(k0 - 3 * W, 0), k0 + 3 * W + 1))
-    near_ok = (np.broadcast_to(allowed[ia:ib, ja:jb][:, :, None], near.shape)
-               if valid is None else valid[ia:ib, ja:jb])
+    if bricks:
+        near_ok = (np.broadcast_to(allowed[ia:ib, ja:jb][:, :, None], near.shape)
+                   if near_valid is None else near_valid)
+    else:
+        near_ok = (np.broadcast_to(allowed[ia:ib, ja:jb][:, :, None], near.shape)
+                   if valid is None else valid[ia:ib, ja:jb])
     patch = np.where(near_ok[blk], near[blk], np.nan)
     demean = _choose_demean(p, patch)
     ctx = _Ctx(p=p, kargs=_kernel_args(p), demean=demean, quality_w=p.anchor_weight)
@@ -942,7 +1023,12 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     n_steps = int(step.sum())
     t_fill = time.perf_counter()
 
-    amplitude = _cubic_at(arr if valid is None else np.where(valid, arr, np.nan), z)
+    if bricks:
+        if hasattr(src, "close"):
+            src.close()
+        amplitude = amplitude_at(loader, z, _cubic_at)
+    else:
+        amplitude = _cubic_at(arr if valid is None else np.where(valid, arr, np.nan), z)
     vert = _index_to_coord(g["vcoord"], z)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)

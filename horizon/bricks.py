@@ -1,0 +1,323 @@
+"""Bricks of a volume read lazily, in its own dtype, for the surface tracer.
+
+A surface traces whole sections: the ribs of one order are crosslines (``axis=0``,
+``data[:, l, :]``), of the other inlines (``axis=1``, ``data[l, :, :]``). A *brick* is a
+band of consecutive sections of one kind: ``data[:, b0:b1]`` or ``data[b0:b1]``, cut at
+fixed multiples of a brick length chosen so that one brick holds about
+:data:`BRICK_BYTES`. :class:`LazyVolume` reads bricks on demand from a lazily indexed
+or dask-backed :class:`xarray.DataArray` (a SEG-Y from :func:`horizon.io.open_segy`, a
+Zarr / MDIO store), keeps the last few in a small LRU and reads the next brick in a
+background thread while the current one is traced, so the memory a surface needs is a
+few bricks, not the volume.
+
+:class:`BrickLoader` turns a raw brick into what the batch kernel reads: the data in the
+kernel's dtype (float32 or float64, as the in-memory path) and, where the volume has
+NaN or a per-sample mask, the per-sample validity of that brick (uint8); with
+``prefilter`` the scaled, B-spline prefiltered float64 brick. Everything a brick needs
+is computed per trace, so a brick gives the same numbers as the same region of the
+whole volume would (the tests check the lazy and in-memory surfaces are equal).
+
+A loader pickles (the DataArray pickles as its file path or its dask graph), so the
+same object reads tiles on Dask workers (:mod:`horizon.tiles`).
+"""
+
+from __future__ import annotations
+
+import threading
+import weakref
+from collections import OrderedDict
+from collections.abc import Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+__all__ = ["BRICK_BYTES", "BrickLoader", "LazyVolume", "is_lazy"]
+
+#: Target size of one brick of raw data (bytes): a few of them are in memory at a time.
+BRICK_BYTES = 48 * 2**20
+
+_NO_VALID = np.zeros((0, 0, 0), np.uint8)
+
+
+def is_lazy(da) -> bool:
+    """True when a DataArray's values are not in memory (lazily indexed or dask)."""
+    var = getattr(da, "variable", None)
+    if var is None:
+        return False
+    if getattr(da, "chunks", None) is not None:
+        return True
+    in_mem = getattr(var, "_in_memory", None)
+    return in_mem is False
+
+
+def kernel_dtype(dtype) -> np.dtype:
+    """float32 and float64 stay as they are (the kernel is compiled for both); anything
+    else is read as float64, as the in-memory path does."""
+    dt = np.dtype(dtype)
+    return dt if dt in (np.float32, np.float64) else np.dtype(np.float64)
+
+
+class LazyVolume:
+    """A 3-D ``(iline, xline, sample)`` DataArray read in blocks, never as a whole.
+
+    Parameters
+    ----------
+    da : xarray.DataArray
+        Already in ``(iline, xline, vertical)`` order; lazily indexed or dask-backed.
+    """
+
+    def __init__(self, da) -> None:
+        if da.dtype.kind not in "fiub":
+            from .errors import DataError
+
+            raise DataError(f"volume must be numeric; got dtype {da.dtype}")
+        self.da = da
+        self.shape = tuple(int(s) for s in da.shape)
+        self.dtype = kernel_dtype(da.dtype)
+        self.dims = tuple(str(d) for d in da.dims)
+
+    @property
+    def ndim(self) -> int:
+        return 3
+
+    @property
+    def size(self) -> int:
+        return int(np.prod(self.shape))
+
+    def read(self, il=slice(None), xl=slice(None)) -> np.ndarray:
+        """The block ``[il, xl, :]`` (slices; steps allowed), C-contiguous, kernel dtype."""
+        sub = self.da.isel({self.dims[0]: il, self.dims[1]: xl})
+        arr = np.asarray(sub.values)
+        return np.ascontiguousarray(arr, dtype=self.dtype)
+
+    def __getstate__(self):
+        return {"da": self.da}
+
+    def __setstate__(self, state):
+        self.__init__(state["da"])
+
+
+@dataclass
+class BrickLoader:
+    """What the kernel reads for a block of the volume (picklable).
+
+    Attributes
+    ----------
+    volume : LazyVolume or ndarray (n_il, n_xl, n_samples)
+    allowed : ndarray of bool (n_il, n_xl)
+        Traces that may be used.
+    all_finite : bool
+        Every sample of the volume is finite (then no per-sample validity is needed
+        unless ``mask`` is per sample).
+    mask : ndarray of bool (n_il, n_xl, n_samples) or None
+        Per-sample "do not use" mask.
+    prefilter : tuple or None
+        ``(scale, params)``: give the scaled, B-spline prefiltered float64 block (as
+        the in-memory path does for ``prefilter=True``).
+    """
+
+    volume: Any
+    allowed: np.ndarray
+    all_finite: bool = True
+    mask: np.ndarray | None = None
+    prefilter: tuple | None = None
+    _allowed_u8: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.allowed = np.ascontiguousarray(self.allowed, dtype=bool)
+        self._allowed_u8 = self.allowed.view(np.uint8)
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        return tuple(self.volume.shape)
+
+    @property
+    def per_sample(self) -> bool:
+        return (not self.all_finite) or self.mask is not None
+
+    def raw(self, il: slice, xl: slice) -> np.ndarray:
+        if isinstance(self.volume, np.ndarray):
+            return np.ascontiguousarray(self.volume[il, xl])
+        return self.volume.read(il, xl)
+
+    def valid(self, il: slice, xl: slice, raw: np.ndarray) -> np.ndarray | None:
+        """Per-sample validity of the block (bool), None when every sample of an
+        allowed trace is valid."""
+        if not self.per_sample:
+            return None
+        v = np.isfinite(raw)
+        if self.mask is not None:
+            v &= ~np.asarray(self.mask[il, xl], dtype=bool)
+        v &= self.allowed[il, xl][:, :, None]
+        return v
+
+    def load(self, il: slice, xl: slice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """-> (data, valid_u8 or the empty "all valid" array, allowed_u8) of the block."""
+        from . import _kernels_surface as KS
+
+        raw = self.raw(il, xl)
+        valid = self.valid(il, xl, raw)
+        valid_u8 = _NO_VALID if valid is None else np.ascontiguousarray(valid).view(np.uint8)
+        allowed_u8 = np.ascontiguousarray(self._allowed_u8[il, xl])
+        if self.prefilter is not None:
+            from .trace import _prefilter
+
+            scale, p = self.prefilter
+            data = np.empty(raw.shape, np.float64)
+            KS.scale_volume(raw, float(scale), allowed_u8, valid_u8, data)
+            data = np.ascontiguousarray(_prefilter(data, p, (2,)), dtype=np.float64)
+            return data, valid_u8, allowed_u8
+        return raw, valid_u8, allowed_u8
+
+
+def brick_length(shape, axis: int, itemsize: int, budget: int | None = None) -> int:
+    """Sections per brick: about ``budget`` bytes of raw data (default
+    :data:`BRICK_BYTES`)."""
+    budget = BRICK_BYTES if budget is None else budget
+    ni, nx, ns = shape
+    line = (ni if axis == 0 else nx) * ns * itemsize
+    n = ni if axis == 1 else nx
+    return int(max(1, min(n, budget // max(line, 1))))
+
+
+def brick_slices(shape, axis: int, k: int, length: int) -> tuple[slice, slice]:
+    """The (il, xl) slices of brick ``k`` of sections of kind ``axis``."""
+    n = shape[1] if axis == 0 else shape[0]
+    b = slice(k * length, min((k + 1) * length, n))
+    return (slice(None), b) if axis == 0 else (b, slice(None))
+
+
+class BrickCache:
+    """Bricks of sections read through a :class:`BrickLoader`, an LRU of ``keep`` of them,
+    the next one read ahead in a background thread.
+
+    Parameters
+    ----------
+    loader : BrickLoader
+    budget : int
+        Bytes of raw data per brick.
+    keep : int
+        Bricks kept after use (the hole-filling pass comes back to earlier lines).
+    """
+
+    def __init__(self, loader: BrickLoader, *, budget: int | None = None, keep: int = 2):
+        self.loader = loader
+        self.shape = loader.shape
+        itemsize = np.dtype(getattr(loader.volume, "dtype", np.float64)).itemsize
+        self.length = {a: brick_length(self.shape, a, itemsize, budget) for a in (0, 1)}
+        self.keep = max(1, int(keep))
+        self._lru: OrderedDict[tuple[int, int], tuple] = OrderedDict()
+        self._pending: dict[tuple[int, int], Future] = {}
+        self._lock = threading.Lock()
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="horizon-brick")
+        weakref.finalize(self, self._pool.shutdown, wait=False)
+        self.reads = 0
+        #: factor the kernel applies to the data as it reads it
+        self.scale = 1.0
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True)
+        self._lru.clear()
+        self._pending.clear()
+
+    def _load(self, key):
+        axis, k = key
+        il, xl = brick_slices(self.shape, axis, k, self.length[axis])
+        self.reads += 1
+        return self.loader.load(il, xl)
+
+    def prefetch(self, key) -> None:
+        with self._lock:
+            if key in self._lru or key in self._pending:
+                return
+            self._pending[key] = self._pool.submit(self._load, key)
+
+    def get(self, key) -> tuple:
+        with self._lock:
+            if key in self._lru:
+                self._lru.move_to_end(key)
+                return self._lru[key]
+            fut = self._pending.pop(key, None)
+        value = fut.result() if fut is not None else self._load(key)
+        with self._lock:
+            self._lru[key] = value
+            while len(self._lru) > self.keep:
+                self._lru.popitem(last=False)
+        return value
+
+    def blocks(self, axis: int, lines: np.ndarray) -> Iterator[tuple]:
+        """Group ``lines`` (section indices of kind ``axis``) by brick, in brick order.
+
+        Yields ``(sel, local_lines, data, valid_u8, allowed_u8)``: ``sel`` indexes
+        ``lines`` (and the output rows), ``local_lines`` are the sections' indices
+        inside the brick.
+        """
+        lines = np.asarray(lines, dtype=np.int64)
+        if lines.size == 0:
+            return
+        length = self.length[axis]
+        kk = lines // length
+        keys = np.unique(kk)
+        for n, k in enumerate(keys):
+            if n + 1 < keys.size:
+                self.prefetch((axis, int(keys[n + 1])))
+            data, valid_u8, allowed_u8 = self.get((axis, int(k)))
+            sel = np.flatnonzero(kk == k)
+            local = np.ascontiguousarray(lines[sel] - int(k) * length)
+            yield sel, local, data, valid_u8, allowed_u8
+
+
+def stream_stats(volume: LazyVolume, step: int, budget: int | None = None):
+    """One pass over ``volume`` in bricks of inlines.
+
+    Returns
+    -------
+    tr_max, tr_min : ndarray (n_il, n_xl)
+        As :func:`horizon._kernels_surface.trace_stats`.
+    all_finite : bool
+    sub : ndarray (ceil(n_il / step), ceil(n_xl / step), n_samples)
+        ``volume[::step, ::step]`` (for the normalisation).
+    """
+    from . import _kernels_surface as KS
+
+    ni, nx, ns = volume.shape
+    length = brick_length(volume.shape, 1, volume.dtype.itemsize, budget)
+    length = max(step, (length // step) * step)  # bricks start on multiples of step
+    tr_max = np.empty((ni, nx))
+    tr_min = np.empty((ni, nx))
+    sub = np.empty((len(range(0, ni, step)), len(range(0, nx, step)), ns), volume.dtype)
+    all_finite = True
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        fut = pool.submit(volume.read, slice(0, min(length, ni)))
+        for b0 in range(0, ni, length):
+            blk = fut.result()
+            b1 = min(b0 + length, ni)
+            if b1 < ni:
+                fut = pool.submit(volume.read, slice(b1, min(b1 + length, ni)))
+            hi, lo, fin = KS.trace_stats(blk)
+            tr_max[b0:b1] = hi
+            tr_min[b0:b1] = lo
+            all_finite &= bool(fin)
+            sub[b0 // step: (b1 + step - 1) // step] = blk[::step, ::step]
+            del blk
+    return tr_max, tr_min, all_finite, sub
+
+
+def amplitude_at(loader: BrickLoader, z: np.ndarray, cubic, budget: int | None = None):
+    """``cubic(block, z[block])`` over bricks of inlines (invalid samples NaN)."""
+    ni, nx, _ns = loader.shape
+    out = np.full((ni, nx), np.nan)
+    itemsize = np.dtype(getattr(loader.volume, "dtype", np.float64)).itemsize
+    length = brick_length(loader.shape, 1, itemsize, budget)
+    rows = np.flatnonzero(np.isfinite(z).any(axis=1))
+    for b0 in range(0, ni, length):
+        b1 = min(b0 + length, ni)
+        if not ((rows >= b0) & (rows < b1)).any():
+            continue
+        il = slice(b0, b1)
+        raw = loader.raw(il, slice(None))
+        valid = loader.valid(il, slice(None), raw)
+        out[b0:b1] = cubic(raw if valid is None else np.where(valid, raw, np.nan), z[b0:b1])
+    return out

@@ -834,6 +834,14 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     arr, g = _prepare_input(volume)
     ni, nx, ns = arr.shape
     i0, j0, s0 = _seed_index(seed, arr.shape, g, is_da)
+    if roi is not None:  # read only the region: trace its bounding box, then pad back
+        crop = _roi_crop(roi, g, (ni, nx), i0, j0, s0)
+        if crop is not None:
+            return _trace_cropped(volume, arr, g, crop, i0, j0, s0, mask, recorder,
+                                  dict(params=p, order=order, workers=workers,
+                                       agree_fraction=agree_fraction,
+                                       fill_rounds=fill_rounds, progress=progress,
+                                       _engine=_engine))
 
     from . import _kernels_surface as KS
 
@@ -1067,6 +1075,72 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
         dip_iline=dip_il, dip_xline=dip_xl, period=period, seed_index=(i0, j0, s0),
         params=p, event=p.event, info=info, backbone=backbone, _geom=g,
     )
+    if recorder is not None and hasattr(recorder, "log_surface"):
+        recorder.log_surface(volume, surf)
+    return surf
+
+
+def _roi_crop(roi, g, shape2, i0, j0, s0):
+    """-> (il slice, xl slice, roi mask of the box), or None when the box is the grid.
+
+    The seed must be inside the region (checked here, before anything is read)."""
+    roi_m = _roi_mask(roi, shape2, g)
+    if not roi_m[i0, j0]:
+        raise SeedError(f"seed {_seed_where(g, i0, j0, s0)} is outside the region of "
+                        "interest")
+    rows = np.flatnonzero(roi_m.any(axis=1))
+    cols = np.flatnonzero(roi_m.any(axis=0))
+    if rows.size == shape2[0] and cols.size == shape2[1]:
+        return None
+    a, b = int(rows[0]), int(rows[-1]) + 1
+    c, d = int(cols[0]), int(cols[-1]) + 1
+    return slice(a, b), slice(c, d), roi_m[a:b, c:d]
+
+
+def _trace_cropped(volume, arr, g, crop, i0, j0, s0, mask, recorder, kw) -> Surface:
+    """Trace the ROI's bounding box (a view, or a lazy selection: only it is read) with
+    the outside of the ROI masked, and give the surface on the whole grid."""
+    isl, xsl, inside = crop
+    ni, nx, _ns = arr.shape
+    if _is_dataarray(volume):
+        sub = volume.isel({g["dims"][0]: isl, g["dims"][1]: xsl})
+    else:
+        sub = arr[isl, xsl]
+    outside = ~inside
+    if mask is not None:
+        m = np.asarray(mask).astype(bool)
+        if m.shape == (ni, nx):
+            outside = outside | m[isl, xsl]
+        elif m.shape == arr.shape:
+            outside = m[isl, xsl] | outside[:, :, None]
+        else:
+            raise DataError(f"mask has shape {m.shape}; expected {(ni, nx)} (traces) or "
+                            f"{arr.shape} (samples)")
+    s = trace_surface(sub, (i0 - isl.start, j0 - xsl.start, s0), mask=outside, **kw)
+
+    def pad(a, fill):
+        out = np.full((ni, nx), fill, dtype=a.dtype)
+        out[isl, xsl] = a
+        return out
+
+    z = pad(s.sample_index, np.nan)
+    vert = _index_to_coord(g["vcoord"], z)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        dip_il = np.gradient(vert, axis=0) if ni > 1 else np.full_like(vert, np.nan)
+        dip_xl = np.gradient(vert, axis=1) if nx > 1 else np.full_like(vert, np.nan)
+    info = dict(s.info)
+    info["orders"] = {k: pad(v, np.nan) for k, v in s.info.get("orders", {}).items()}
+    info["shape"] = [ni, nx, arr.shape[2]]
+    info["roi_box"] = [isl.start, isl.stop - 1, xsl.start, xsl.stop - 1]
+    si = s.seed_index
+    surf = Surface(
+        sample_index=z, similarity=pad(s.similarity, np.nan),
+        confidence=pad(s.confidence, 0.0), flags=pad(s.flags, 0),
+        amplitude=pad(s.amplitude, np.nan), dip_iline=dip_il, dip_xline=dip_xl,
+        period=s.period, seed_index=(si[0] + isl.start, si[1] + xsl.start, si[2]),
+        params=s.params, event=s.event, info=info,
+        backbone=None if s.backbone is None else pad(s.backbone, False), _geom=g)
     if recorder is not None and hasattr(recorder, "log_surface"):
         recorder.log_surface(volume, surf)
     return surf

@@ -6,7 +6,10 @@ reflectors with a Ricker wavelet and noise) of ``--ilines x --xlines`` traces of
 at the end). Each case then runs in a fresh Python process which opens the file with
 ``horizon.io.open_segy`` and traces the surface from one seed (default ``order="both"``)
 and reports its peak resident set (``resource.getrusage(RUSAGE_SELF).ru_maxrss``,
-which includes the imports and the header scan):
+which includes the imports and the header scan; also ``VmHWM``, the same for this
+process image only). The file is written by another process: Linux carries the
+parent's resident set at ``fork`` into the child's ``ru_maxrss``, so a parent that
+had the file mapped would inflate every figure.
 
 - ``before``: the old code path, the volume given to ``trace_surface`` in memory
   (``da.load()``, as ``horizon surface`` did and as main's ``trace_surface`` did with a
@@ -18,7 +21,7 @@ Both traced surfaces are compared (they must be equal) and the peaks are printed
 ratio. The kernels are compiled by a warm-up process first, so compilation does not
 count. Linux only.
 
-    python benchmarks/memory_surface_segy.py                # 1000 x 1000 x 500: 2.2 GB
+    python benchmarks/memory_surface_segy.py                # 1000 x 1000 x 550: 2.4 GB
     python benchmarks/memory_surface_segy.py --quick        # 200 x 200 x 250 (smoke test)
 """
 
@@ -104,18 +107,27 @@ import numpy as np
 from horizon.io import open_segy
 from horizon.surface import trace_surface
 path, mode, il, xl, twt, out, workers = sys.argv[1:8]
+t0 = time.perf_counter()
 da = open_segy(path)
 if mode == "before":
     da = da.load()
-t0 = time.perf_counter()
 s = trace_surface(da, {"iline": int(il), "xline": int(xl), "twt": float(twt)},
                   event="peak", workers=int(workers))
 secs = time.perf_counter() - t0
 np.save(out, s.sample_index)
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-print(json.dumps({"peak_mb": peak, "seconds": secs, "coverage": s.coverage,
+hwm = [int(x.split()[1]) / 1024 for x in open("/proc/self/status") if x.startswith("VmHWM")]
+print(json.dumps({"peak_mb": peak, "hwm_mb": hwm[0], "seconds": secs, "coverage": s.coverage,
                   "points": int(np.isfinite(s.sample_index).sum())}))
 """
+
+
+def write_in_child(path: Path, ni: int, nx: int, ns: int) -> None:
+    code = ("import sys; sys.path.insert(0, sys.argv[1]); from memory_surface_segy import "
+            "write_segy; from pathlib import Path; "
+            "write_segy(Path(sys.argv[2]), *map(int, sys.argv[3:6]))")
+    subprocess.run([sys.executable, "-c", code, str(Path(__file__).parent), str(path),
+                    str(ni), str(nx), str(ns)], check=True)
 
 
 def run_child(args, env) -> dict:
@@ -130,12 +142,16 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--ilines", type=int, default=1000)
     ap.add_argument("--xlines", type=int, default=1000)
-    ap.add_argument("--samples", type=int, default=500)
+    ap.add_argument("--samples", type=int, default=550)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--dir", default=None, help="where to write the SEG-Y (default: a "
                     "temporary directory in /tmp)")
     ap.add_argument("--cases", default="before,after")
+    ap.add_argument("--file", default=None, help="use this SEG-Y written by an earlier "
+                    "run (--keep) instead of writing one")
+    ap.add_argument("--keep", default=None, metavar="PATH", help="move the SEG-Y here "
+                    "instead of deleting it")
     a = ap.parse_args(argv)
     if a.quick:
         a.ilines, a.xlines, a.samples = 200, 200, 250
@@ -148,9 +164,11 @@ def main(argv=None) -> None:
         raise SystemExit(f"{tmp}: {free / 2**30:.1f} GB free, need {1.5 * size / 2**30:.1f}")
     env = dict(os.environ)
     try:
-        path = tmp / "layered.sgy"
+        path = Path(a.file) if a.file else tmp / "layered.sgy"
         t0 = time.perf_counter()
-        write_segy(path, ni, nx, ns)
+        if not a.file:
+            write_in_child(path, ni, nx, ns)
+        size = path.stat().st_size
         print(f"wrote {path}: {ni} x {nx} traces x {ns} samples, "
               f"{path.stat().st_size / 2**30:.2f} GB ({time.perf_counter() - t0:.0f} s)")
         i0, j0 = ni // 2, nx // 2
@@ -158,7 +176,7 @@ def main(argv=None) -> None:
         twt = 4.0 * z
         # warm-up: compile the kernels on a small file (not measured)
         small = tmp / "small.sgy"
-        write_segy(small, 30, 30, ns)
+        write_in_child(small, 30, 30, ns)
         run_child([small, "after", 1015, 2015, 4.0 * horizons(15, 30, 5, ns)[0, 15],
                    tmp / "w.npy", a.workers], env)
         run_child([small, "before", 1015, 2015, 4.0 * horizons(15, 30, 5, ns)[0, 15],
@@ -167,16 +185,19 @@ def main(argv=None) -> None:
         for case in a.cases.split(","):
             res[case] = run_child([path, case, 1000 + i0, 2000 + j0, twt, tmp / f"{case}.npy",
                                    a.workers], env)
-            print(f"{case:>6}: peak RSS {res[case]['peak_mb']:7.0f} MB, "
+            print(f"{case:>6}: peak RSS {res[case]['peak_mb']:7.0f} MB (VmHWM "
+                  f"{res[case]['hwm_mb']:.0f} MB), "
                   f"{res[case]['seconds']:6.1f} s, {res[case]['points']} points "
                   f"(coverage {res[case]['coverage']:.3f})")
         if "before" in res and "after" in res:
             za, zb = np.load(tmp / "before.npy"), np.load(tmp / "after.npy")
             same = bool(np.array_equal(za, zb, equal_nan=True))
-            print(f"file {size / 2**30:.2f} GB; after/before peak RSS "
+            print(f"file {size / 2**30:.2f} GiB ({size / 1e9:.2f} GB); after/before peak RSS "
                   f"{res['after']['peak_mb'] / res['before']['peak_mb']:.2f}x, time "
                   f"{res['after']['seconds'] / res['before']['seconds']:.2f}x; "
                   f"surfaces identical: {same}")
+        if a.keep and not a.file:
+            shutil.move(path, a.keep)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 

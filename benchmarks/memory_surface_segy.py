@@ -169,8 +169,13 @@ def main(argv=None) -> None:
         if not a.file:
             write_in_child(path, ni, nx, ns)
         size = path.stat().st_size
-        print(f"wrote {path}: {ni} x {nx} traces x {ns} samples, "
-              f"{path.stat().st_size / 2**30:.2f} GB ({time.perf_counter() - t0:.0f} s)")
+        if a.file:  # the geometry from the file: its headers say it
+            from horizon.io import open_segy
+
+            with open_segy(path) as da:
+                ni, nx, ns = (int(v) for v in da.shape)
+        print(f"{'using' if a.file else 'wrote'} {path}: {ni} x {nx} traces x {ns} samples, "
+              f"{size / 2**30:.2f} GiB ({time.perf_counter() - t0:.0f} s)")
         i0, j0 = ni // 2, nx // 2
         z = horizons(i0, nx, 5, ns)[0, j0]  # the first reflector: a peak
         twt = 4.0 * z

@@ -27,6 +27,7 @@ EPILOG = """\
 examples:
   horizon demo                                   # synthetic data, results in ./horizon-demo
   horizon info survey.sgy
+  horizon convert survey.sgy survey.mdio           # chunked MDIO (or .zarr) for big surveys
   horizon trace survey.sgy --inline 120 --seed xline=1050,twt=1504 --out pick.nc
   horizon trace raster.tif --seed x=500120,y=5699880 --along y --rrd trace.rrd
   horizon surface survey.sgy --seed iline=120,xline=1050,twt=1504 --out h1.zarr \\
@@ -151,6 +152,17 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--workers", type=int, help="threads (default: all cores)")
     _param_flags(s, "seismic")
     _outputs(s, points=True, geotiff=True)
+
+    c = sub.add_parser("convert", parents=[common],
+                       help="convert a SEG-Y to MDIO (.mdio) or Zarr (.zarr), chunked",
+                       description="Write a 3-D post-stack SEG-Y as an MDIO store (MDIO's "
+                       "own ingestion when multidimio is installed, else its v1 layout "
+                       "written with xarray, 128^3 chunks) or a Zarr store (64 x 64 "
+                       "traces x all samples), chunk by chunk and atomically; the input "
+                       "is never replaced.")
+    c.add_argument("file", metavar="IN.sgy")
+    c.add_argument("out", metavar="OUT.mdio|OUT.zarr")
+    c.add_argument("--overwrite", action="store_true", help="replace an existing output")
 
     k = sub.add_parser("track", parents=[common], help="trace an X-Y-T track in an image stack")
     k.add_argument("file", metavar="STACK", help=".npy (T, H, W), multi-band GeoTIFF, or "
@@ -496,8 +508,8 @@ def cmd_surface(args) -> int:
             prog = Progress("surface")
             kw[name] = prog
             break
-    logger.info("loading %s %s", args.file, dict(vol.sizes))
-    vol = vol.load()
+    # the volume stays lazy (SEG-Y, MDIO, Zarr): trace_surface reads bricks of it
+    logger.info("tracing %s %s", args.file, dict(vol.sizes))
     try:
         with _maybe_recorder(args) as rec:
             surf = mod.trace_surface(vol, seed, recorder=rec, **kw)
@@ -652,7 +664,17 @@ def cmd_demo(args) -> int:
     return 0
 
 
-COMMANDS = {"demo": cmd_demo, "info": cmd_info, "trace": cmd_trace, "surface": cmd_surface,
+def cmd_convert(args) -> int:
+    from .io import convert
+
+    t0 = time.perf_counter()
+    convert(args.file, args.out, overwrite=args.overwrite,
+            progress=None if args.quiet else (lambda m: print(m, file=sys.stderr)))
+    _say(args, f"wrote {args.out} ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
+COMMANDS = {"convert": cmd_convert, "demo": cmd_demo, "info": cmd_info, "trace": cmd_trace, "surface": cmd_surface,
             "track": cmd_track}
 
 

@@ -10,6 +10,8 @@ Functions
 ---------
 open_segy(path, *, iline=189, xline=193, cdp_x=181, cdp_y=185, ...) -> DataArray (lazy)
 open_geotiff(path, *, band=1) -> DataArray
+open_seismic_zarr(path, *, var=None) -> DataArray   (MDIO / Zarr, lazy, chunked)
+convert(src.sgy, dst.mdio|dst.zarr) -> Path    (SEG-Y to MDIO / Zarr, atomic)
 open(path, **kw) -> DataArray | Dataset        (by suffix)
 describe(path) -> dict                         (geometry, ranges, CRS, value range)
 write(dataset, path, *, overwrite=False) -> Path    (.nc or .zarr)
@@ -28,12 +30,14 @@ import importlib
 from typing import TYPE_CHECKING
 
 __all__ = [
+    "convert",
     "describe",
     "export_geotiff",
     "export_points",
     "open",
     "open_geotiff",
     "open_segy",
+    "open_seismic_zarr",
     "provenance",
     "read",
     "write",
@@ -41,6 +45,8 @@ __all__ = [
 
 _WHERE = {
     "open_segy": ".segy",
+    "open_seismic_zarr": ".mdio",
+    "convert": ".mdio",
     "open_geotiff": ".geotiff",
     "open": "._dispatch",
     "describe": "._dispatch",
@@ -55,6 +61,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from ._dispatch import describe, open
     from .export import export_geotiff, export_points
     from .geotiff import open_geotiff
+    from .mdio import convert, open_seismic_zarr
     from .segy import open_segy
     from .store import provenance, read, write
 

@@ -14,6 +14,7 @@ __all__ = ["describe", "open"]
 SEGY_SUFFIXES = (".sgy", ".segy")
 GEOTIFF_SUFFIXES = (".tif", ".tiff")
 STORE_SUFFIXES = (".nc", ".zarr")
+MDIO_SUFFIXES = (".mdio",)
 
 
 def _kind(path) -> str:
@@ -22,11 +23,19 @@ def _kind(path) -> str:
         return "segy"
     if suf in GEOTIFF_SUFFIXES:
         return "geotiff"
+    if suf in MDIO_SUFFIXES:
+        return "seismic-zarr"
     if suf in STORE_SUFFIXES:
+        if suf == ".zarr":
+            from .mdio import is_seismic_store
+
+            if is_seismic_store(path):
+                return "seismic-zarr"
         return "store"
     raise HorizonIOError(f"{os.fspath(path)}: unknown file type {suf or '(no suffix)'!r} — "
-                         "expected .sgy/.segy (SEG-Y), .tif/.tiff (GeoTIFF) or .nc/.zarr "
-                         "(a store written by horizon.io.write); call open_segy or "
+                         "expected .sgy/.segy (SEG-Y), .tif/.tiff (GeoTIFF), .mdio (MDIO) or "
+                         ".nc/.zarr (a seismic Zarr volume or a store written by "
+                         "horizon.io.write); call open_segy or "
                          "open_geotiff directly for other names")
 
 
@@ -34,10 +43,16 @@ def open(path: str | os.PathLike, **kwargs) -> xr.DataArray | xr.Dataset:
     """Open a file by its suffix.
 
     ``.sgy`` / ``.segy`` -> :func:`open_segy` (DataArray), ``.tif`` / ``.tiff`` ->
-    :func:`open_geotiff` (DataArray), ``.nc`` / ``.zarr`` -> :func:`read` (Dataset).
-    Keyword arguments go to that function.
+    :func:`open_geotiff` (DataArray), ``.mdio`` and a ``.zarr`` holding a 3-D seismic
+    variable -> :func:`open_seismic_zarr` (lazy DataArray, dims ``iline, xline,
+    twt|depth``), other ``.nc`` / ``.zarr`` -> :func:`read` (Dataset). Keyword arguments
+    go to that function.
     """
     kind = _kind(path)
+    if kind == "seismic-zarr":
+        from .mdio import open_seismic_zarr
+
+        return open_seismic_zarr(path, **kwargs)
     if kind == "segy":
         from .segy import open_segy
 
@@ -70,6 +85,24 @@ def describe(path: str | os.PathLike, **kwargs) -> dict:
         from .geotiff import describe_geotiff
 
         return describe_geotiff(path, **kwargs)
+    if kind == "seismic-zarr":
+        from .mdio import open_seismic_zarr
+
+        da = open_seismic_zarr(path, **kwargs)
+        out = {"path": os.fspath(path), "format": da.attrs.get("format", "zarr"),
+               "dims": {str(k): int(v) for k, v in da.sizes.items()},
+               "chunks": {str(d): int(c[0]) for d, c in zip(da.dims, da.chunks or (),
+                                                            strict=False)},
+               "crs": None}
+        for d in da.dims:
+            if d in da.coords and da[d].size:
+                c = da[d].values
+                out[str(d)] = {"min": float(c.min()), "max": float(c.max())}
+        mid = da.isel({da.dims[0]: da.sizes[da.dims[0]] // 2}).values
+        fin = mid[np.isfinite(mid)]
+        out["value_range"] = ({"min": float(fin.min()), "max": float(fin.max()),
+                               "from": "the middle inline"} if fin.size else None)
+        return out
     from .store import read
 
     ds = read(path)

@@ -1,0 +1,270 @@
+"""A surface traced in tiles, on Dask workers or in this process.
+
+:func:`trace_surface_tiled` runs :func:`horizon.trace_surface` with its section tracing
+handed to :class:`TileSections`: the volume is cut into *tiles*, bands of consecutive
+whole sections (``data[:, b0:b1]`` for the crossline ribs, ``data[b0:b1]`` for the
+inline ribs, as :mod:`horizon.bricks` cuts bricks). The surface advances in stages —
+the backbones through the seed, then the ribs of each order, then each round of the
+hole filling — and at every stage the tiles that hold sections to trace are traced in
+parallel, each by one task that reads only its tile (a worker opens the SEG-Y / Zarr /
+MDIO itself: the volume travels as its path or dask graph, an in-memory array is
+scattered once). The seeds are handed across tile borders by the stage before: a rib's
+seed is its point on the backbone, a filled line's seed its best traced neighbour on the
+merged surface, which may lie in any tile. A tile reads its sections whole, so it
+needs no halo along the sections; across them, the cross-tile steps (merge, lateral
+check, amplitudes, dips) run on the merged 2-D surface in this process. Every section
+is traced from the same seed with the same data as in one process, so the surface is
+the same as :func:`horizon.trace_surface` gives, bit for bit (tested).
+
+Resilience: a tile task that raises is retried (``retries``); a tile whose worker dies
+is rescheduled by the scheduler on another worker (distributed's ``allowed-failures``).
+A tile that still fails stops the surface with a one-line :class:`DataError` naming the
+tile; nothing is written (``out`` is written atomically at the very end).
+
+The same code runs on a ``LocalCluster`` it starts (``workers=N``), on a scheduler
+address (``scheduler="tcp://host:8786"``) or on a given ``client``; with
+``client=False`` the tiles run one after the other in this process.
+"""
+
+from __future__ import annotations
+
+import os
+import uuid
+from typing import Any
+
+import numpy as np
+
+from .bricks import BRICK_BYTES, BrickLoader, brick_length, brick_slices
+from .errors import DataError, ParameterError
+
+__all__ = ["TileSections", "trace_surface_tiled"]
+
+
+def _run_tile(loader: BrickLoader, scale: float, args: tuple, axis: int, k: int,
+              length: int, local: np.ndarray, t_seeds: np.ndarray, y_seeds: np.ndarray,
+              numba_threads: int | None = 1):
+    """On a worker: read tile ``k`` of sections of kind ``axis`` and trace ``local``."""
+    from . import _kernels_surface as KS
+
+    if numba_threads:
+        import numba
+
+        numba.set_num_threads(max(1, min(int(numba_threads),
+                                         numba.config.NUMBA_NUM_THREADS)))
+    il, xl = brick_slices(loader.shape, axis, k, length)
+    data, valid_u8, allowed_u8 = loader.load(il, xl)
+    ni, nx, _ = loader.shape
+    n = ni if axis == 0 else nx
+    m = local.size
+    pos, q, f = np.empty((m, n)), np.empty((m, n)), np.empty((m, n), np.uint8)
+    KS.trace_sections(data, float(scale), valid_u8, allowed_u8, axis,
+                      np.ascontiguousarray(local, dtype=np.int64),
+                      np.ascontiguousarray(t_seeds, dtype=np.int64),
+                      np.ascontiguousarray(y_seeds, dtype=np.float64), *args, pos, q, f)
+    return pos, q, f
+
+
+class TileSections:
+    """The section engine of a tiled surface (what ``trace_surface`` calls ``_engine``).
+
+    Parameters
+    ----------
+    loader : BrickLoader
+        Reads (and, with ``prefilter``, prepares) a tile of the volume; pickled to the
+        workers.
+    client : distributed.Client or None
+        None: trace the tiles one after the other in this process.
+    tile_bytes : int
+        Raw bytes of volume per tile.
+    retries : int
+        Dask retries of a tile task that raised.
+    numba_threads : int or None
+        numba threads per tile task.
+    tile_fn : callable, optional
+        The tile function (tests wrap it to fail or kill a worker).
+    """
+
+    def __init__(self, loader: BrickLoader, client=None, *, tile_bytes: int | None = None,
+                 retries: int = 2, numba_threads: int | None = 1, tile_fn=None) -> None:
+        self.loader = loader
+        self.shape = loader.shape
+        self.scale = 1.0
+        self.client = client
+        self.retries = int(retries)
+        self.numba_threads = numba_threads
+        self.tile_fn = tile_fn or _run_tile
+        itemsize = np.dtype(getattr(loader.volume, "dtype", np.float64)).itemsize
+        budget = tile_bytes or BRICK_BYTES
+        self.length = {a: brick_length(self.shape, a, itemsize, budget) for a in (0, 1)}
+        self.tiles_run = 0
+        self._run = uuid.uuid4().hex[:8]
+        self._loader_ref: Any = loader
+        if client is not None and isinstance(loader.volume, np.ndarray):
+            # an in-memory volume goes to the workers once, not with every tile
+            [self._loader_ref] = client.scatter([loader], broadcast=True, hash=False)
+
+    def describe(self, axis: int, k: int) -> str:
+        n = self.shape[1] if axis == 0 else self.shape[0]
+        lo, hi = k * self.length[axis], min((k + 1) * self.length[axis], n) - 1
+        kind = "crosslines" if axis == 0 else "inlines"
+        n_tiles = -(-n // self.length[axis])
+        return f"tile {k + 1} of {n_tiles} ({kind} {lo}-{hi}, index units)"
+
+    def trace_sections(self, args: tuple, axis: int, lines, t_seeds, y_seeds, progress=None):
+        lines = np.ascontiguousarray(lines, dtype=np.int64)
+        t_seeds = np.ascontiguousarray(np.broadcast_to(t_seeds, lines.shape), dtype=np.int64)
+        y_seeds = np.ascontiguousarray(np.broadcast_to(y_seeds, lines.shape),
+                                       dtype=np.float64)
+        ni, nx, _ = self.shape
+        n = ni if axis == 0 else nx
+        m = lines.size
+        pos, qual, flg = np.empty((m, n)), np.empty((m, n)), np.empty((m, n), np.uint8)
+        if m == 0:
+            return pos, qual, flg
+        length = self.length[axis]
+        kk = lines // length
+        jobs = []
+        for k in np.unique(kk):
+            sel = np.flatnonzero(kk == k)
+            jobs.append((int(k), sel, lines[sel] - int(k) * length))
+        self.tiles_run += len(jobs)
+        if self.client is None:
+            for k, sel, local in jobs:
+                try:
+                    res = self.tile_fn(self.loader, self.scale, args, axis, k, length, local,
+                                       t_seeds[sel], y_seeds[sel], None)
+                except Exception as exc:
+                    raise self._fail(axis, k, exc, 1) from exc
+                pos[sel], qual[sel], flg[sel] = res
+                if progress is not None:
+                    progress(sel.size)
+            return pos, qual, flg
+        from distributed import as_completed
+
+        futs = {}
+        for k, sel, local in jobs:
+            fut = self.client.submit(
+                self.tile_fn, self._loader_ref, self.scale, args, axis, k, length, local,
+                t_seeds[sel], y_seeds[sel], self.numba_threads, retries=self.retries,
+                pure=False, key=f"horizon-tile-{self._run}-{axis}-{k}-{uuid.uuid4().hex[:6]}")
+            futs[fut.key] = (k, sel, fut)
+        try:
+            for fut in as_completed([f for _, _, f in futs.values()], loop=self.client.loop):
+                k, sel, _ = futs[fut.key]
+                try:
+                    res = fut.result()
+                except Exception as exc:  # noqa: BLE001 - KilledWorker, a raising tile
+                    raise self._fail(axis, k, exc, self.retries + 1) from exc
+                pos[sel], qual[sel], flg[sel] = res
+                fut.release()
+                if progress is not None:
+                    progress(sel.size)
+        except BaseException:
+            for _, _, f in futs.values():
+                f.cancel()
+            raise
+        return pos, qual, flg
+
+    def _fail(self, axis: int, k: int, exc: BaseException, attempts: int) -> DataError:
+        msg = " ".join(f"{type(exc).__name__}: {exc}".split())
+        return DataError(f"{self.describe(axis, k)} failed on every attempt "
+                         f"({attempts}): {msg} — nothing was written; check the volume "
+                         "can be read from every worker and run again")
+
+    def close(self) -> None:
+        pass
+
+
+def trace_surface_tiled(volume, seed, *, client=None, scheduler: str | None = None,
+                        workers: int = 2, tile_bytes: int | None = None, retries: int = 2,
+                        numba_threads: int | None = 1, out=None, overwrite: bool = False,
+                        _tile_fn=None, **kwargs):
+    """Trace a surface with its sections traced in tiles, on Dask workers.
+
+    Parameters
+    ----------
+    volume : str, path, xarray.DataArray or ndarray (n_il, n_xl, n_samples)
+        A path (opened with :func:`horizon.io.open`: SEG-Y, MDIO, Zarr; each worker
+        reads its tiles from it), a lazy or in-memory DataArray, or an array.
+    seed
+        As :func:`horizon.trace_surface`.
+    client : distributed.Client, False or None
+        Use this client; ``False``: no Dask, the tiles run in this process one after
+        the other. Default: a scheduler at ``scheduler``, else a
+        :func:`horizon.distributed.local_cluster` of ``workers`` processes.
+    scheduler : str, optional
+        Address of a running scheduler (``"tcp://host:8786"``).
+    workers : int
+        Worker processes of the local cluster.
+    tile_bytes : int, optional
+        Raw bytes of volume per tile (default :data:`horizon.bricks.BRICK_BYTES`).
+    retries : int
+        Retries of a tile task that raised (a dead worker's tile is rescheduled too).
+    numba_threads : int or None
+        numba threads per tile task (one per worker process by default).
+    out : path, optional
+        Write ``Surface.to_dataset()`` here (``.nc`` / ``.zarr``, atomically) once the
+        whole surface is traced.
+    **kwargs
+        Passed to :func:`horizon.trace_surface` (``params``, ``event``, ``roi``,
+        ``mask``, ``order``, ``agree_fraction``, ``fill_rounds``, ...).
+
+    Returns
+    -------
+    Surface
+        Equal to ``trace_surface(volume, seed, **kwargs)``; ``info["tiles"]`` counts the
+        tile tasks.
+
+    Raises
+    ------
+    DataError
+        A tile failed on every attempt (the message names it).
+    """
+    from .surface import trace_surface
+
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ParameterError(f"workers={workers!r} is invalid: expected an integer >= 1")
+    if isinstance(volume, (str, os.PathLike)):
+        from . import io
+
+        volume = io.open(volume)
+        if type(volume).__name__ == "Dataset":
+            raise DataError("trace_surface_tiled needs a volume: open the Dataset and "
+                            "pass its 3-D variable")
+    if out is not None:
+        from .io._util import check_target
+
+        check_target(out, overwrite=overwrite)
+    engines: list[TileSections] = []
+
+    def run(cl):
+        def engine(loader):
+            e = TileSections(loader, cl, tile_bytes=tile_bytes, retries=retries,
+                             numba_threads=numba_threads, tile_fn=_tile_fn)
+            engines.append(e)
+            return e
+
+        s = trace_surface(volume, seed, _engine=engine, **kwargs)
+        s.info["tiles"] = sum(e.tiles_run for e in engines)
+        return s
+
+    if client is False:
+        surf = run(None)
+    elif client is not None:
+        surf = run(client)
+    else:
+        from .distributed import _import_distributed, local_cluster
+
+        distributed = _import_distributed()
+        if scheduler is not None:
+            with distributed.Client(scheduler, set_as_default=False) as c:
+                surf = run(c)
+        else:
+            with local_cluster(workers, numba_threads=numba_threads or 1) as cluster, \
+                    distributed.Client(cluster, set_as_default=False) as c:
+                surf = run(c)
+    if out is not None:
+        from . import io
+
+        io.write(surf.to_dataset(), out, overwrite=overwrite)
+    return surf

@@ -1,0 +1,135 @@
+"""Tiled and distributed surfaces equal the in-memory surface; a lost tile is retried,
+a failing tile stops the surface with a one-line error and writes nothing."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from horizon import synthetic
+from horizon.errors import DataError
+from horizon.surface import trace_surface
+from horizon.tiles import _run_tile, trace_surface_tiled
+
+FIELDS = ("sample_index", "similarity", "confidence", "flags", "amplitude", "dip_iline",
+          "dip_xline", "backbone")
+# a few sections per tile: many tiles, seeds handed across many tile borders
+TILE = 4 * 30 * 120 * 4
+
+
+@pytest.fixture(scope="module")
+def vol():
+    return synthetic.seismic_volume(30, 26, 120, n_reflectors=3, noise=0.1, fault_throw=4.0,
+                                    seed=11)
+
+
+@pytest.fixture(scope="module")
+def case(vol):
+    r = 1
+    da = vol.to_dataarray()
+    seed = {"iline": float(da.iline[12]), "xline": float(da.xline[9]),
+            "twt": float(vol.horizons[r, 12, 9] * vol.dt_ms)}
+    ev = "peak" if vol.polarity[r] > 0 else "trough"
+    ref = trace_surface(da, seed, event=ev, workers=1)
+    return da, seed, ev, ref
+
+
+@pytest.fixture(scope="module")
+def store(case, tmp_path_factory):
+    da = case[0]
+    path = tmp_path_factory.mktemp("tiles") / "vol.zarr"
+    da.chunk({"iline": 8, "xline": 8}).to_dataset(name="data").to_zarr(path,
+                                                                       consolidated=False)
+    return path
+
+
+def assert_same(a, b):
+    for k in FIELDS:
+        assert np.array_equal(getattr(a, k), getattr(b, k), equal_nan=True), k
+    assert a.seed_index == b.seed_index
+
+
+def test_tiled_in_process_equals_in_memory(case):
+    da, seed, ev, ref = case
+    got = trace_surface_tiled(da, seed, event=ev, client=False, tile_bytes=TILE)
+    assert_same(ref, got)
+    assert got.info["tiles"] > 10
+    assert ref.coverage > 0.9
+
+
+def test_tiled_with_roi_and_prefilter(case):
+    da, seed, ev, _ = case
+    from horizon.params import TraceParams
+
+    p = TraceParams.seismic(event=ev).replace(prefilter=True, spline_degree=3)
+    box = {"iline": (float(da.iline[3]), float(da.iline[25])),
+           "xline": (float(da.xline[2]), float(da.xline[20]))}
+    assert_same(trace_surface(da, seed, params=p, roi=box, workers=1),
+                trace_surface_tiled(da, seed, params=p, roi=box, client=False,
+                                    tile_bytes=TILE))
+
+
+distributed = pytest.importorskip("distributed")
+cloudpickle = pytest.importorskip("cloudpickle")
+# the tile hooks below live in this module, which the workers cannot import
+cloudpickle.register_pickle_by_value(sys.modules[__name__])
+
+
+@pytest.fixture(scope="module")
+def client():
+    from horizon.distributed import local_cluster
+
+    with local_cluster(2) as cluster, distributed.Client(cluster,
+                                                         set_as_default=False) as c:
+        yield c
+
+
+def test_distributed_equals_in_memory(case, store, client):
+    da, seed, ev, ref = case
+    # a path: every worker opens the Zarr store and reads only its tiles
+    assert_same(ref, trace_surface_tiled(str(store), seed, event=ev, client=client,
+                                         tile_bytes=TILE))
+    # an in-memory array, scattered once
+    assert_same(ref, trace_surface_tiled(da, seed, event=ev, client=client,
+                                         tile_bytes=TILE))
+
+
+def _kill_once(marker):
+    def fn(loader, scale, args, axis, k, *rest):
+        if axis == 0 and k == 2 and not os.path.exists(marker):
+            Path(marker).write_text("killed")
+            os._exit(1)  # the worker process dies mid-tile
+        return _run_tile(loader, scale, args, axis, k, *rest)
+    return fn
+
+
+def test_killed_worker_loses_no_tile(case, store, client, tmp_path):
+    da, seed, ev, ref = case
+    marker = tmp_path / "killed.marker"
+    got = trace_surface_tiled(str(store), seed, event=ev, client=client, tile_bytes=TILE,
+                              _tile_fn=_kill_once(str(marker)))
+    assert marker.exists()
+    assert_same(ref, got)
+
+
+def _always_fails(loader, scale, args, axis, k, *rest):
+    if axis == 1 and k == 1:
+        raise RuntimeError("disk read error")
+    return _run_tile(loader, scale, args, axis, k, *rest)
+
+
+def test_failing_tile_names_it_and_writes_nothing(case, store, client, tmp_path):
+    da, seed, ev, _ = case
+    out = tmp_path / "h.zarr"
+    with pytest.raises(DataError) as ei:
+        trace_surface_tiled(str(store), seed, event=ev, client=client, tile_bytes=TILE,
+                            retries=1, out=out, _tile_fn=_always_fails)
+    msg = str(ei.value)
+    assert "\n" not in msg
+    assert msg.startswith("tile 2 of ") and "inlines 4-7" in msg
+    assert "disk read error" in msg and "(2)" in msg and "nothing was written" in msg
+    assert list(tmp_path.iterdir()) == []

@@ -150,6 +150,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--roi", metavar="IL0:IL1,XL0:XL1",
                    help="inline and crossline ranges to trace (coordinates, inclusive)")
     s.add_argument("--workers", type=int, help="threads (default: all cores)")
+    dg = s.add_mutually_exclusive_group()
+    dg.add_argument("--dask-workers", type=int, metavar="N",
+                    help="trace tiles of the volume on a local Dask cluster of N worker "
+                    "processes")
+    dg.add_argument("--scheduler", metavar="ADDR",
+                    help="trace tiles of the volume on the Dask scheduler at ADDR "
+                    "(tcp://host:8786)")
     _param_flags(s, "seismic")
     _outputs(s, points=True, geotiff=True)
 
@@ -510,9 +517,20 @@ def cmd_surface(args) -> int:
             break
     # the volume stays lazy (SEG-Y, MDIO, Zarr): trace_surface reads bricks of it
     logger.info("tracing %s %s", args.file, dict(vol.sizes))
+    dask_workers = getattr(args, "dask_workers", None)
+    scheduler = getattr(args, "scheduler", None)
+    if dask_workers is not None and dask_workers < 1:
+        raise UsageError(f"--dask-workers {dask_workers}: expected an integer >= 1")
     try:
         with _maybe_recorder(args) as rec:
-            surf = mod.trace_surface(vol, seed, recorder=rec, **kw)
+            if dask_workers or scheduler:
+                from .tiles import trace_surface_tiled
+
+                kw.pop("workers", None)
+                surf = trace_surface_tiled(vol, seed, scheduler=scheduler,
+                                           workers=dask_workers or 2, recorder=rec, **kw)
+            else:
+                surf = mod.trace_surface(vol, seed, recorder=rec, **kw)
     finally:
         if prog is not None:
             prog.close()

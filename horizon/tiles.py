@@ -39,6 +39,9 @@ from .errors import DataError, ParameterError
 
 __all__ = ["TileSections", "trace_surface_tiled"]
 
+#: a stage over the whole volume is cut into at least this many tiles per worker
+TILES_PER_WORKER = 4
+
 
 def _run_tile(loader: BrickLoader, scale: float, args: tuple, axis: int, k: int,
               length: int, local: np.ndarray, t_seeds: np.ndarray, y_seeds: np.ndarray,
@@ -96,6 +99,13 @@ class TileSections:
         itemsize = np.dtype(getattr(loader.volume, "dtype", np.float64)).itemsize
         budget = tile_bytes or BRICK_BYTES
         self.length = {a: brick_length(self.shape, a, itemsize, budget) for a in (0, 1)}
+        if client is not None and tile_bytes is None:
+            # at least TILES_PER_WORKER tiles per worker along each axis, to balance
+            n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+            for a in (0, 1):
+                n = self.shape[1] if a == 0 else self.shape[0]
+                self.length[a] = max(1, min(self.length[a],
+                                            -(-n // (TILES_PER_WORKER * n_workers))))
         self.tiles_run = 0
         self._run = uuid.uuid4().hex[:8]
         self._loader_ref: Any = loader

@@ -133,3 +133,18 @@ def test_failing_tile_names_it_and_writes_nothing(case, store, client, tmp_path)
     assert msg.startswith("tile 2 of ") and "inlines 4-7" in msg
     assert "disk read error" in msg and "(2)" in msg and "nothing was written" in msg
     assert list(tmp_path.iterdir()) == []
+
+
+def test_cli_surface_on_dask(case, store, tmp_path, capsys):
+    from horizon.cli import main
+
+    da, seed, ev, ref = case
+    out = tmp_path / "h.nc"
+    seed_txt = ",".join(f"{k}={v}" for k, v in seed.items())
+    code = main(["surface", str(store), "--seed", seed_txt, "--event", ev,
+                 "--dask-workers", "2", "--out", str(out), "-q"])
+    assert code == 0, capsys.readouterr().err
+    import xarray as xr
+
+    with xr.open_dataset(out) as ds:
+        assert np.array_equal(ds["sample_index"].values, ref.sample_index, equal_nan=True)

@@ -615,13 +615,27 @@ def cmd_demo(args) -> int:
     rows = []
     mark = [time.perf_counter()]
 
+    n_stages = 4
+
     def lap() -> float:
         now = time.perf_counter()
         dt, mark[0] = now - mark[0], now
         return dt
 
+    def stage(k: int, text: str) -> None:
+        # progress before each stage: a cold first run compiles for a while in each
+        # (the tracer then says so on stderr)
+        if not args.quiet:
+            print(f"demo {k}/{n_stages}: {text}…", flush=True)
+
+    def stage_done() -> None:
+        if not args.quiet and rows:
+            kind, _where, n, _m, _u, secs_k = rows[-1]
+            print(f"         {kind}: {n} points in {secs_k:.1f} s", flush=True)
+
     try:
         # -- a curve along one crossline-direction section (shows the fault)
+        stage(1, f"a curve in a {ni} x {ns} section of a synthetic volume")
         j = nx // 2
         section = da.isel(xline=j)  # dims (iline, twt): the fault cuts it
         i0 = ni // 4
@@ -632,12 +646,14 @@ def cmd_demo(args) -> int:
                                   curve.across)
         io.write(curve.to_dataset(), out / "curve.nc", overwrite=True)
         rows.append(("curve", f"xline {int(da.xline[j])}", len(curve), m, "samples", lap()))
+        stage_done()
 
         # -- a surface through the volume
         mod = _surface_module()
         if mod is None:
             _say(args, "note: horizon.surface is not available yet: skipping the surface")
         else:
+            stage(2, f"a surface through the {ni} x {nx} x {ns} volume")
             ii, jj = ni // 3, nx // 2
             sseed = {"iline": float(da.iline[ii]), "xline": float(da.xline[jj]),
                      "twt": float(vol.horizons[r, ii, jj] * vol.dt_ms)}
@@ -649,22 +665,27 @@ def cmd_demo(args) -> int:
                                       np.arange(ni * nx), est)
             rows.append(("surface", f"{ni}x{nx} grid", int(np.isfinite(est).sum()), m,
                          "samples", lap()))
+            stage_done()
 
         # -- a lane line in a road image
+        stage(3, "a lane line in a road image")
         lane = synthetic.lane_image(*((120, 160) if small else (240, 320)), seed=2)
         lp = TraceParams.lines(record=rec is not None)
         lc = trace_curve(lane.image, lane.seed, axis=0, params=lp, recorder=rec)
         m = metrics.curve_metrics(lane.along, lane.across, lc.along, lc.across)
         io.write(lc.to_dataset(), out / "lane.nc", overwrite=True)
         rows.append(("lane", "road image", len(lc), m, "px", lap()))
+        stage_done()
 
         # -- a particle track
+        stage(4, "a particle track in an image stack")
         ps = synthetic.particle_stack(30 if small else 60, 32, noise=0.1, seed=3)
         tp = TraceParams.for_tracks(record=rec is not None)
         tr = trace_track(ps.stack, ps.seed, params=tp, recorder=rec)
         m = metrics.track_metrics(ps.tyx, tr.t, tr.positions)
         io.write(tr.to_dataset(), out / "track.nc", overwrite=True)
         rows.append(("track", f"{ps.stack.shape[0]} frames", len(tr), m, "px", lap()))
+        stage_done()
     finally:
         if rec is not None:
             rec.close()

@@ -46,6 +46,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ._coldstart import announce
 from . import _names
 from ._jsonsafe import json_safe
 from .bricks import BrickCache, BrickLoader, LazyVolume, amplitude_at, is_lazy, stream_stats
@@ -739,6 +740,7 @@ def _cubic_at(vol: np.ndarray, z: np.ndarray) -> np.ndarray:
 # ----------------------------------------------------------------------------------
 # public entry point
 # ----------------------------------------------------------------------------------
+@announce  # one stderr line while a cold numba cache compiles
 def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str = "auto",
                   roi=None, mask=None, order: Order = "both", workers: int | None = None,
                   agree_fraction: float = 0.5, fill_rounds: int = 3,

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from ._coldstart import announce
 from . import _names
 from .errors import DataError, HorizonWarning, ParameterError, SeedError
 from .params import TraceParams
@@ -216,6 +217,7 @@ def _choose_demean(p: TraceParams, patch: np.ndarray) -> bool:
 # ----------------------------------------------------------------------------------
 # 2-D curves
 # ----------------------------------------------------------------------------------
+@announce  # one stderr line while a cold numba cache compiles
 def trace_curve(image, seed, *, axis: int | str | None = None, params: TraceParams | None = None,
                 mask=None, recorder=None) -> Curve:
     """Trace a curve ``across = y(along)`` through a 2-D array from one seed.

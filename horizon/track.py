@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from ._coldstart import announce
 from .errors import DataError, ParameterError, SeedError
 from .params import TraceParams
 from .result import Track
@@ -29,6 +30,7 @@ from .trace import (
 __all__ = ["trace_track"]
 
 
+@announce  # one stderr line while a cold numba cache compiles
 def trace_track(stack, seed, *, params: TraceParams | None = None, mask=None,
                 recorder=None) -> Track:
     """Trace a track ``(y(t), x(t))`` through an image stack from one seed (X-Y-T).

@@ -1,0 +1,168 @@
+"""One stderr line while numba compiles horizon's kernels (a cold cache, first run only).
+
+numba fires a ``"numba:compile"`` event only when a kernel is *not* found in its disk
+cache (``cache=True``; a cache hit loads silently), so listening to that event is the
+cheap cache-miss test: a warm run pays nothing but the listener's install. On the first
+compilation of a horizon kernel in the process, :class:`_Notice` writes
+
+    compiling kernels (first run only)… 7/18 · 21 s
+
+to stderr, updated in place on a terminal (``7/18``: functions compiled / functions of
+the loaded kernel modules whose cache is cold), or, on a file or pipe, one dot per
+compiled function; the line is finished (``… done: 18 functions in 35 s``) when the
+outermost :func:`announce`-decorated call (the public tracers, the CLI) returns, so a
+run gives one line, however many kernels it compiles. ``HORIZON_QUIET_COMPILE=1``
+silences it.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import sys
+import threading
+import time
+
+__all__ = ["announce", "install"]
+
+MESSAGE = "compiling kernels (first run only)…"
+_KERNEL_MODULES = ("horizon._kernels", "horizon._kernels_surface", "horizon._kernels_track",
+                   "horizon._bspline")
+
+
+class _Notice:
+    def __init__(self) -> None:
+        self.lock = threading.RLock()
+        self.depth = 0  # nesting of announce()d calls
+        self.open = False  # the line is started and not finished
+        self.done = 0
+        self.total = 0
+        self.t0 = 0.0
+        self.stream = None
+        self._last = 0.0
+
+    # -- the numba event listener ---------------------------------------------------
+    def on_start(self, event) -> None:
+        disp = (event.data or {}).get("dispatcher")
+        mod = getattr(getattr(disp, "py_func", None), "__module__", "") or ""
+        if not mod.startswith("horizon.") or os.environ.get("HORIZON_QUIET_COMPILE"):
+            return
+        with self.lock:
+            if not self.open:
+                self.stream = sys.stderr
+                self.open = True
+                self.t0 = time.perf_counter()
+                self.done = 0
+                self.total = max(_cold_count(), 1)
+                self._write(MESSAGE)
+
+    def on_end(self, event) -> None:
+        disp = (event.data or {}).get("dispatcher")
+        mod = getattr(getattr(disp, "py_func", None), "__module__", "") or ""
+        if not mod.startswith("horizon."):
+            return
+        with self.lock:
+            if not self.open:
+                return
+            self.done += 1
+            self.total = max(self.total, self.done)
+            if self._tty():
+                now = time.perf_counter()
+                if now - self._last > 0.2:
+                    self._last = now
+                    self._write(f"\r{MESSAGE} {self.done}/{self.total} · "
+                                f"{now - self.t0:.0f} s")
+            else:
+                self._write(".")
+            if self.depth == 0:  # no announce()d call around: finish now
+                self.finish()
+
+    # -- the line ---------------------------------------------------------------------
+    def _tty(self) -> bool:
+        try:
+            return bool(self.stream.isatty())
+        except (AttributeError, ValueError):
+            return False
+
+    def _write(self, text: str) -> None:
+        try:
+            self.stream.write(text)
+            self.stream.flush()
+        except (AttributeError, ValueError, OSError):  # closed or odd stream: stay quiet
+            pass
+
+    def finish(self) -> None:
+        with self.lock:
+            if not self.open:
+                return
+            secs = time.perf_counter() - self.t0
+            head = f"\r{MESSAGE}" if self._tty() else ""
+            self._write(f"{head} done: {self.done} functions in {secs:.0f} s\n")
+            self.open = False
+
+
+_NOTICE = _Notice()
+_INSTALLED = False
+
+
+def _cold_count() -> int:
+    """Functions of the loaded kernel modules with no usable cache entry (cheap: a
+    cache index is a small file, read only on a cache miss)."""
+    n = 0
+    for name in _KERNEL_MODULES:
+        mod = sys.modules.get(name)
+        if mod is None:
+            continue
+        for obj in vars(mod).values():
+            cache = getattr(obj, "_cache", None)
+            if cache is None or getattr(obj, "py_func", None) is None:
+                continue
+            if getattr(obj.py_func, "__module__", "") != name:
+                continue
+            try:
+                cold = not cache._cache_file._load_index()
+            except Exception:  # noqa: BLE001 - numba internals moved: count it
+                cold = True
+            n += bool(cold)
+    return n
+
+
+def install() -> None:
+    """Listen to numba's compile events (idempotent)."""
+    global _INSTALLED
+    if _INSTALLED:
+        return
+    try:
+        from numba.core import event
+
+        class _Listener(event.Listener):
+            def on_start(self, e):
+                _NOTICE.on_start(e)
+
+            def on_end(self, e):
+                _NOTICE.on_end(e)
+
+        event.register("numba:compile", _Listener())
+    except Exception:  # noqa: BLE001 - an older numba without events: no notice
+        return
+    _INSTALLED = True
+
+
+def announce(fn):
+    """Decorator: the compile notice of everything ``fn`` compiles is one line, finished
+    when the outermost decorated call returns."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        install()
+        with _NOTICE.lock:
+            _NOTICE.depth += 1
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            with _NOTICE.lock:
+                _NOTICE.depth -= 1
+                if _NOTICE.depth == 0:
+                    _NOTICE.finish()
+
+    return wrapper

@@ -1,0 +1,58 @@
+"""The compile notice: one stderr line on a cache miss, nothing when warm."""
+
+from __future__ import annotations
+
+import numba
+
+from horizon import _coldstart
+from horizon._coldstart import MESSAGE, announce
+
+
+def _kernel(module: str):
+    def f(x):
+        return x * 2.0 + 1.0
+
+    f.__module__ = module  # as if defined in a horizon kernel module
+    return numba.njit(cache=False)(f)
+
+
+def test_one_line_on_compile_none_when_warm(capsys):
+    k1, k2 = _kernel("horizon._fake_kernels"), _kernel("horizon._fake_kernels")
+
+    @announce
+    def run():
+        return k1(1.0) + k2(2.0)  # two compilations, one line
+
+    assert run() == 8.0
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1, err
+    assert lines[0].startswith(MESSAGE) and "done: 2 functions in" in lines[0]
+    assert run() == 8.0  # compiled now: silent
+    assert capsys.readouterr().err == ""
+
+
+def test_other_packages_compile_silently(capsys):
+    k = _kernel("somebody_else")
+
+    @announce
+    def run():
+        return k(3.0)
+
+    assert run() == 7.0
+    assert capsys.readouterr().err == ""
+
+
+def test_quiet_env(monkeypatch, capsys):
+    monkeypatch.setenv("HORIZON_QUIET_COMPILE", "1")
+    k = _kernel("horizon._fake_kernels")
+    assert announce(k)(1.0) == 3.0
+    assert capsys.readouterr().err == ""
+
+
+def test_without_announce_the_line_is_finished_at_once(capsys):
+    _coldstart.install()
+    k = _kernel("horizon._fake_kernels")
+    assert k(1.0) == 3.0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(MESSAGE)

@@ -50,6 +50,7 @@ __all__ = [
     "synthetic",
     "trace_curve",
     "trace_surface",
+    "trace_surface_tiled",
     "trace_track",
 ]
 
@@ -58,6 +59,7 @@ _LAZY = {
     "trace_curve": "horizon.trace",
     "trace_track": "horizon.track",
     "trace_surface": "horizon.surface",
+    "trace_surface_tiled": "horizon.tiles",
     "Curve": "horizon.result",
     "Track": "horizon.result",
     "Surface": "horizon.surface",
@@ -85,5 +87,6 @@ if TYPE_CHECKING:  # pragma: no cover
     from . import io, metrics, reference, synthetic
     from .result import FLAG_JUMP, FLAG_SUSPECT, Curve, Track
     from .surface import Surface, trace_surface
+    from .tiles import trace_surface_tiled
     from .trace import trace_curve
     from .track import trace_track

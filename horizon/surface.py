@@ -46,8 +46,8 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ._coldstart import announce
 from . import _names
+from ._coldstart import announce
 from ._jsonsafe import json_safe
 from .bricks import BrickCache, BrickLoader, LazyVolume, amplitude_at, is_lazy, stream_stats
 from .errors import DataError, ParameterError, SeedError
@@ -520,7 +520,6 @@ def _trace_sections(ctx: _Ctx, src: tuple[np.ndarray, float], valid: np.ndarray,
     """
     from . import _kernels_surface as KS
 
-    p = ctx.p
     if hasattr(src, "trace_sections"):  # a tiled engine (horizon.tiles): it runs the kernel
         return src.trace_sections(_section_args(ctx), axis, lines, t_seeds, y_seeds, progress)
     lines = np.ascontiguousarray(lines, dtype=np.int64)
@@ -840,10 +839,10 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
         crop = _roi_crop(roi, g, (ni, nx), i0, j0, s0)
         if crop is not None:
             return _trace_cropped(volume, arr, g, crop, i0, j0, s0, mask, recorder,
-                                  dict(params=p, order=order, workers=workers,
-                                       agree_fraction=agree_fraction,
-                                       fill_rounds=fill_rounds, progress=progress,
-                                       _engine=_engine))
+                                  {"params": p, "order": order, "workers": workers,
+                                   "agree_fraction": agree_fraction,
+                                   "fill_rounds": fill_rounds, "progress": progress,
+                                   "_engine": _engine})
 
     from . import _kernels_surface as KS
 

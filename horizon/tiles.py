@@ -163,7 +163,7 @@ class TileSections:
                 k, sel, _ = futs[fut.key]
                 try:
                     res = fut.result()
-                except Exception as exc:  # noqa: BLE001 - KilledWorker, a raising tile
+                except Exception as exc:
                     raise self._fail(axis, k, exc, self.retries + 1) from exc
                 pos[sel], qual[sel], flg[sel] = res
                 fut.release()

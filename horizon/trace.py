@@ -14,8 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from ._coldstart import announce
 from . import _names
+from ._coldstart import announce
 from .errors import DataError, HorizonWarning, ParameterError, SeedError
 from .params import TraceParams
 from .result import Curve, Track, _Axes

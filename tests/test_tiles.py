@@ -108,7 +108,7 @@ def _kill_once(marker):
 
 
 def test_killed_worker_loses_no_tile(case, store, client, tmp_path):
-    da, seed, ev, ref = case
+    _da, seed, ev, ref = case
     marker = tmp_path / "killed.marker"
     got = trace_surface_tiled(str(store), seed, event=ev, client=client, tile_bytes=TILE,
                               _tile_fn=_kill_once(str(marker)))
@@ -123,7 +123,7 @@ def _always_fails(loader, scale, args, axis, k, *rest):
 
 
 def test_failing_tile_names_it_and_writes_nothing(case, store, client, tmp_path):
-    da, seed, ev, _ = case
+    _da, seed, ev, _ = case
     out = tmp_path / "h.zarr"
     with pytest.raises(DataError) as ei:
         trace_surface_tiled(str(store), seed, event=ev, client=client, tile_bytes=TILE,
@@ -138,7 +138,7 @@ def test_failing_tile_names_it_and_writes_nothing(case, store, client, tmp_path)
 def test_cli_surface_on_dask(case, store, tmp_path, capsys):
     from horizon.cli import main
 
-    da, seed, ev, ref = case
+    _da, seed, ev, ref = case
     out = tmp_path / "h.nc"
     seed_txt = ",".join(f"{k}={v}" for k, v in seed.items())
     code = main(["surface", str(store), "--seed", seed_txt, "--event", ev,

@@ -29,7 +29,13 @@ anchor cosine), a confidence in [0, 1] and a bit field of flags.
 Memory: sections are read from the caller's array (float32 or float64) and scaled as
 they are read, so beyond the volume itself a surface needs only per-trace arrays
 (a per-sample validity mask only where the volume has NaN or a per-sample ``mask``
-is given; a float64 copy only with ``prefilter=True``).
+is given; a float64 copy only with ``prefilter=True``). A volume that is not in memory
+(a lazily indexed or dask-backed DataArray: :func:`horizon.io.open_segy`, an MDIO or
+Zarr store) is never read whole: the tracer reads bricks of sections in the input's
+dtype through a small LRU (:mod:`horizon.bricks`), so a surface on a 2.2 GB SEG-Y peaks
+at about 0.6 GB; with a ``roi`` only the region's bounding box is read. The surface is
+the same, bit for bit, as from the volume in memory. :func:`horizon.tiles.
+trace_surface_tiled` traces the same surface in tiles on Dask workers.
 """
 
 from __future__ import annotations
@@ -752,7 +758,8 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
         A DataArray with dims ``(iline, xline, twt|depth|samples)`` (as
         :func:`horizon.io.open_segy` returns; other dim orders are transposed) or a plain
         array ``(iline, xline, sample)``. NaN samples, dead (all-zero or constant) traces
-        and ``mask`` are invalid: tracing stops on them.
+        and ``mask`` are invalid: tracing stops on them. A lazy DataArray (SEG-Y, MDIO,
+        Zarr, dask) is read in bricks, never whole.
     seed : mapping or (int, int, float)
         For a DataArray: ``{"iline": 120, "xline": 1050, "twt": 1504.0}`` in coordinates
         (or an index triple). For an array: ``(i, j, sample)`` in index units (the sample
@@ -769,7 +776,8 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
         Region of interest: an index box ``(il0, il1, xl0, xl1)`` (inclusive), a
         coordinate box ``{"iline": (a, b), "xline": (c, d)}`` (inclusive; either key
         may be left out), or a polygon: a sequence of ``(iline, xline)`` vertices in
-        coordinates (index units for an array). Nothing outside is traced.
+        coordinates (index units for an array). Nothing outside is traced, and only the
+        region's bounding box is read (the data scale is taken from it).
     mask : ndarray of bool, optional
         True where data must not be used: shape (n_il, n_xl) (whole traces) or the
         volume's shape (samples).

@@ -862,7 +862,8 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     step = max(1, round((ni * nx * ns / 2_000_000) ** 0.5))  # normalisation sample
     if lazy:  # one streaming pass in bricks: statistics and the normalisation sample
         arr_c = None
-        tr_max, tr_min, all_finite, sub_raw = stream_stats(arr, step)
+        stats = getattr(_engine, "stream_stats", None) or stream_stats  # tiles: on workers
+        tr_max, tr_min, all_finite, sub_raw = stats(arr, step)
     else:
         arr_c = arr if arr.flags.c_contiguous else np.ascontiguousarray(arr)
         tr_max, tr_min, all_finite = KS.trace_stats(arr_c)
@@ -1043,7 +1044,7 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     if bricks:
         if hasattr(src, "close"):
             src.close()
-        amplitude = amplitude_at(loader, z, _cubic_at)
+        amplitude = getattr(src, "amplitude_at", amplitude_at)(loader, z, _cubic_at)
     else:
         amplitude = _cubic_at(arr if valid is None else np.where(valid, arr, np.nan), z)
     vert = _index_to_coord(g["vcoord"], z)

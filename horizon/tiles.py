@@ -67,6 +67,78 @@ def _run_tile(loader: BrickLoader, scale: float, args: tuple, axis: int, k: int,
     return pos, q, f
 
 
+def _stats_tile(volume, b0: int, b1: int, step: int):
+    """On a worker: trace statistics of inlines ``b0:b1`` and their normalisation rows."""
+    from . import _kernels_surface as KS
+
+    blk = volume.read(slice(b0, b1))
+    hi, lo, fin = KS.trace_stats(blk)
+    return hi, lo, bool(fin), np.ascontiguousarray(blk[::step, ::step])
+
+
+def _amplitude_tile(loader: BrickLoader, b0: int, b1: int, z: np.ndarray, cubic):
+    """On a worker: the amplitude at the horizon for inlines ``b0:b1``."""
+    il = slice(b0, b1)
+    raw = loader.raw(il, slice(None))
+    valid = loader.valid(il, slice(None), raw)
+    return cubic(raw if valid is None else np.where(valid, raw, np.nan), z)
+
+
+def _gather(client, futs: dict, describe) -> dict:
+    """Results of ``{key: (label, future)}`` as they come; a failure names its tile."""
+    from distributed import as_completed
+
+    out = {}
+    try:
+        for fut in as_completed([f for _, f in futs.values()], loop=client.loop):
+            label, _ = futs[fut.key]
+            try:
+                out[label] = fut.result()
+            except Exception as exc:
+                raise describe(label, exc) from exc
+            fut.release()
+    except BaseException:
+        for _, f in futs.values():
+            f.cancel()
+        raise
+    return out
+
+
+def distributed_stats(client, volume, step: int, *, retries: int = 2,
+                      tile_bytes: int | None = None):
+    """:func:`horizon.bricks.stream_stats` with the inline tiles read on the workers."""
+    ni, nx, ns = volume.shape
+    n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+    length = brick_length(volume.shape, 1, volume.dtype.itemsize, tile_bytes)
+    length = min(length, -(-ni // (TILES_PER_WORKER * n_workers)))
+    length = max(step, (length // step) * step)  # tiles start on multiples of step
+    run = uuid.uuid4().hex[:8]
+    futs = {}
+    for b0 in range(0, ni, length):
+        b1 = min(b0 + length, ni)
+        f = client.submit(_stats_tile, volume, b0, b1, step, retries=retries, pure=False,
+                          key=f"horizon-stats-{run}-{b0}")
+        futs[f.key] = ((b0, b1), f)
+
+    def fail(label, exc):
+        msg = " ".join(f"{type(exc).__name__}: {exc}".split())
+        return DataError(f"statistics tile (inlines {label[0]}-{label[1] - 1}, index "
+                         f"units) failed on every attempt ({retries + 1}): {msg} — "
+                         "nothing was written; check the volume can be read from every "
+                         "worker and run again")
+
+    res = _gather(client, futs, fail)
+    tr_max = np.empty((ni, nx))
+    tr_min = np.empty((ni, nx))
+    sub = np.empty((len(range(0, ni, step)), len(range(0, nx, step)), ns), volume.dtype)
+    all_finite = True
+    for (b0, b1), (hi, lo, fin, rows) in res.items():
+        tr_max[b0:b1], tr_min[b0:b1] = hi, lo
+        all_finite &= fin
+        sub[b0 // step: (b1 + step - 1) // step] = rows
+    return tr_max, tr_min, all_finite, sub
+
+
 class TileSections:
     """The section engine of a tiled surface (what ``trace_surface`` calls ``_engine``).
 
@@ -181,6 +253,31 @@ class TileSections:
                          f"({attempts}): {msg} — nothing was written; check the volume "
                          "can be read from every worker and run again")
 
+    def amplitude_at(self, loader, z: np.ndarray, cubic) -> np.ndarray:
+        """The amplitude at the horizon, inline tiles on the workers (lazy volumes)."""
+        from .bricks import amplitude_at
+
+        if self.client is None or isinstance(loader.volume, np.ndarray):
+            return amplitude_at(loader, z, cubic)
+        ni, nx, _ = self.shape
+        out = np.full((ni, nx), np.nan)
+        length = self.length[1]
+        futs = {}
+        for b0 in range(0, ni, length):
+            b1 = min(b0 + length, ni)
+            if not np.isfinite(z[b0:b1]).any():
+                continue
+            f = self.client.submit(_amplitude_tile, self._loader_ref, b0, b1, z[b0:b1], cubic,
+                                   retries=self.retries, pure=False,
+                                   key=f"horizon-amp-{self._run}-{b0}")
+            futs[f.key] = ((b0, b1), f)
+        res = _gather(self.client, futs,
+                      lambda label, exc: self._fail(1, label[0] // length, exc,
+                                                    self.retries + 1))
+        for (b0, b1), a in res.items():
+            out[b0:b1] = a
+        return out
+
     def close(self) -> None:
         pass
 
@@ -254,6 +351,9 @@ def trace_surface_tiled(volume, seed, *, client=None, scheduler: str | None = No
             engines.append(e)
             return e
 
+        if cl is not None:  # the statistics pass over the volume on the workers too
+            engine.stream_stats = lambda vol, step: distributed_stats(
+                cl, vol, step, retries=retries, tile_bytes=tile_bytes)
         s = trace_surface(volume, seed, _engine=engine, **kwargs)
         s.info["tiles"] = sum(e.tiles_run for e in engines)
         return s

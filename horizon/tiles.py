@@ -181,8 +181,10 @@ class TileSections:
         self.tiles_run = 0
         self._run = uuid.uuid4().hex[:8]
         self._loader_ref: Any = loader
-        if client is not None and isinstance(loader.volume, np.ndarray):
-            # an in-memory volume goes to the workers once, not with every tile
+        if client is not None:
+            # the loader (an in-memory volume, or a lazy one's graph, and the per-trace
+            # masks) goes to every worker once, not with every tile; a restarted worker
+            # fetches it from a peer
             [self._loader_ref] = client.scatter([loader], broadcast=True, hash=False)
 
     def describe(self, axis: int, k: int) -> str:

@@ -35,6 +35,7 @@ __all__ = [
     "FLAG_SUSPECT",
     "Curve",
     "DataError",
+    "FreeCurve",
     "HorizonError",
     "HorizonIOError",
     "HorizonWarning",
@@ -61,12 +62,13 @@ _LAZY = {
     "trace_surface": "horizon.surface",
     "trace_surface_tiled": "horizon.tiles",
     "Curve": "horizon.result",
+    "FreeCurve": "horizon.freecurve",
     "Track": "horizon.result",
     "Surface": "horizon.surface",
     "FLAG_JUMP": "horizon.result",
     "FLAG_SUSPECT": "horizon.result",
 }
-_SUBMODULES = {"io", "synthetic", "metrics", "reference", "baselines", "distributed", "log"}
+_SUBMODULES = {"io", "synthetic", "metrics", "reference", "distributed", "log"}
 
 
 def __getattr__(name: str) -> Any:
@@ -85,6 +87,7 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:  # pragma: no cover
     from . import io, metrics, reference, synthetic
+    from .freecurve import FreeCurve
     from .result import FLAG_JUMP, FLAG_SUSPECT, Curve, Track
     from .surface import Surface, trace_surface
     from .tiles import trace_surface_tiled

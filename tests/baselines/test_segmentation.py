@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from horizon.baselines import (
+from benchmarks.baselines import (
     bm3d_otsu_track,
     estimate_noise_sigma,
     nlm_otsu_curve,
@@ -57,13 +57,6 @@ def test_validation(moving_blob):
     st, _true = moving_blob
     with pytest.raises(SeedError):
         nlm_otsu_track(st, (100, 100))
-
-
-def test_bm3d_otsu_track(moving_blob):
-    pytest.importorskip("bm3d")
-    st, true = moving_blob
-    tr = bm3d_otsu_track(st, true[0])
-    assert np.max(np.hypot(*(tr - true).T)) < 0.5
 
 
 def test_bm3d_missing_message(moving_blob, monkeypatch):

@@ -89,6 +89,14 @@ def test_surface_from_stores_equals_in_memory(sgy, vol, tmp_path):
             "twt": float(vol.horizons[1, 6, 10] * DT)}
     ev = "peak" if vol.polarity[1] > 0 else "trough"
     ref = trace_surface(ref_da, seed, event=ev, workers=1)
+    # the lazily indexed SEG-Y itself (read in bricks) gives the same surface
+    lazy_sgy = hio.open_segy(sgy)
+    from horizon.bricks import is_lazy
+
+    assert is_lazy(lazy_sgy)
+    same = trace_surface(lazy_sgy, seed, event=ev, workers=1)
+    for k in ("sample_index", "similarity", "flags", "amplitude", "dip_iline"):
+        assert np.array_equal(getattr(ref, k), getattr(same, k), equal_nan=True), k
     store = _mdio_like(hio.open_segy(sgy), tmp_path / "survey.mdio")
     da = hio.open(store)
     assert da.dims == ("iline", "xline", "twt") and da.chunks is not None

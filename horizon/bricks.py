@@ -23,6 +23,7 @@ same object reads tiles on Dask workers (:mod:`horizon.tiles`).
 
 from __future__ import annotations
 
+import sys
 import threading
 import weakref
 from collections import OrderedDict
@@ -50,6 +51,18 @@ def is_lazy(da) -> bool:
         return True
     in_mem = getattr(var, "_in_memory", None)
     return in_mem is False
+
+
+def _on_dask_worker() -> bool:
+    if "distributed" not in sys.modules:
+        return False
+    try:
+        from distributed import get_worker
+
+        get_worker()
+    except (ImportError, ValueError):
+        return False
+    return True
 
 
 def kernel_dtype(dtype) -> np.dtype:
@@ -89,6 +102,10 @@ class LazyVolume:
     def read(self, il=slice(None), xl=slice(None)) -> np.ndarray:
         """The block ``[il, xl, :]`` (slices; steps allowed), C-contiguous, kernel dtype."""
         sub = self.da.isel({self.dims[0]: il, self.dims[1]: xl})
+        if sub.chunks is not None and _on_dask_worker():
+            # inside a worker task dask's default scheduler for nested computes costs
+            # 2-3x the CPU of reading the chunks in this thread (measured)
+            sub = sub.compute(scheduler="synchronous")
         arr = np.asarray(sub.values)
         return np.ascontiguousarray(arr, dtype=self.dtype)
 

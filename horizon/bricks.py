@@ -37,7 +37,7 @@ import numpy as np
 __all__ = ["BRICK_BYTES", "BrickLoader", "LazyVolume", "is_lazy"]
 
 #: Target size of one brick of raw data (bytes): a few of them are in memory at a time.
-BRICK_BYTES = 48 * 2**20
+BRICK_BYTES = 32 * 2**20
 
 _NO_VALID = np.zeros((0, 0, 0), np.uint8)
 

@@ -54,6 +54,7 @@ __all__ = [
     "synthetic",
     "trace_curve",
     "trace_surface",
+    "trace_surface_tiled",
     "trace_surfaces",
     "trace_track",
 ]
@@ -63,6 +64,7 @@ _LAZY = {
     "trace_curve": "horizon.trace",
     "trace_track": "horizon.track",
     "trace_surface": "horizon.surface",
+    "trace_surface_tiled": "horizon.tiles",
     "Curve": "horizon.result",
     "FreeCurve": "horizon.freecurve",
     "Track": "horizon.result",
@@ -99,5 +101,6 @@ if TYPE_CHECKING:  # pragma: no cover
     from .result import FLAG_JUMP, FLAG_SUSPECT, Curve, Track
     from .surface import Surface, trace_surface
     from .surface_attributes import attributes, isochrons
+    from .tiles import trace_surface_tiled
     from .trace import trace_curve
     from .track import trace_track

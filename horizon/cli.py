@@ -27,6 +27,7 @@ EPILOG = """\
 examples:
   horizon demo                                   # synthetic data, results in ./horizon-demo
   horizon info survey.sgy
+  horizon convert survey.sgy survey.mdio           # chunked MDIO (or .zarr) for big surveys
   horizon trace survey.sgy --inline 120 --seed xline=1050,twt=1504 --out pick.nc
   horizon trace raster.tif --seed x=500120,y=5699880 --out road.gpkg --export-points road.csv
   horizon surface survey.sgy --seed iline=120,xline=1050,twt=1504 --out h1.zarr \\
@@ -212,6 +213,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="inline and crossline ranges to trace (coordinates, inclusive)")
     s.add_argument("--workers", type=int, help="threads (default: all cores)")
     _segy_flags(s)
+    dg = s.add_mutually_exclusive_group()
+    dg.add_argument("--dask-workers", type=int, metavar="N",
+                    help="trace tiles of the volume on a local Dask cluster of N worker "
+                    "processes")
+    dg.add_argument("--scheduler", metavar="ADDR",
+                    help="trace tiles of the volume on the Dask scheduler at ADDR "
+                    "(tcp://host:8786)")
     _param_flags(s, "seismic")
     _outputs(s, points=True, geotiff=True)
 
@@ -253,6 +261,18 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--size", metavar="WxH", help="figure size in inches (e.g. 12x8)")
     pl.add_argument("--dpi", type=int, default=100, help="pixels per inch (default 100)")
     pl.add_argument("--overwrite", action="store_true", help="replace an existing picture")
+
+    c = sub.add_parser("convert", parents=[common],
+                       help="convert a SEG-Y to MDIO (.mdio) or Zarr (.zarr), chunked",
+                       description="Write a 3-D post-stack SEG-Y as an MDIO store (MDIO's "
+                       "own ingestion when multidimio is installed, else its v1 layout "
+                       "written with xarray, 128^3 chunks) or a Zarr store (64 x 64 "
+                       "traces x all samples), chunk by chunk and atomically; the input "
+                       "is never replaced.")
+    c.add_argument("file", metavar="IN.sgy")
+    c.add_argument("out", metavar="OUT.mdio|OUT.zarr")
+    c.add_argument("--overwrite", action="store_true", help="replace an existing output")
+    _segy_flags(c)
 
     k = sub.add_parser("track", parents=[common], help="trace an X-Y-T track in an image stack")
     k.add_argument("file", metavar="STACK", help=".npy (T, H, W), multi-band GeoTIFF, or "
@@ -713,17 +733,34 @@ def cmd_surface(args) -> int:
             prog = Progress("surface")
             kw[name] = prog
             break
-    logger.info("loading %s %s", args.file, dict(vol.sizes))
-    vol = vol.load()
+    # the volume stays lazy (SEG-Y, MDIO, Zarr): trace_surface reads bricks of it
+    logger.info("tracing %s %s", args.file, dict(vol.sizes))
+    dask_workers = getattr(args, "dask_workers", None)
+    scheduler = getattr(args, "scheduler", None)
+    if dask_workers is not None and dask_workers < 1:
+        raise UsageError(f"--dask-workers {dask_workers}: expected an integer >= 1")
     try:
         with _maybe_recorder(args) as rec:
             if len(seeds) > 1:
+                if dask_workers or scheduler:
+                    raise UsageError("--dask-workers / --scheduler trace one horizon; give "
+                                     "one --seed")
                 from .multi import trace_surfaces
 
                 kw.pop("progress", None)
                 res = trace_surfaces(vol, seeds, names=args.name or None, recorder=rec,
                                      **kw)
                 ds = res.to_dataset()
+            elif dask_workers or scheduler:
+                if args.guide:
+                    raise UsageError("--guide is not available with --dask-workers / "
+                                     "--scheduler")
+                from .tiles import trace_surface_tiled
+
+                kw.pop("workers", None)
+                surf = trace_surface_tiled(vol, seeds[0], scheduler=scheduler,
+                                           workers=dask_workers or 2, recorder=rec, **kw)
+                ds = surf.to_dataset()
             else:
                 if args.guide:
                     kw["guide"] = args.guide
@@ -922,13 +959,27 @@ def cmd_demo(args) -> int:
     rows = []
     mark = [time.perf_counter()]
 
+    n_stages = 4
+
     def lap() -> float:
         now = time.perf_counter()
         dt, mark[0] = now - mark[0], now
         return dt
 
+    def stage(k: int, text: str) -> None:
+        # progress before each stage: a cold first run compiles for a while in each
+        # (the tracer then says so on stderr)
+        if not args.quiet:
+            print(f"demo {k}/{n_stages}: {text}…", flush=True)
+
+    def stage_done() -> None:
+        if not args.quiet and rows:
+            kind, _where, n, _m, _u, secs_k = rows[-1]
+            print(f"         {kind}: {n} points in {secs_k:.1f} s", flush=True)
+
     try:
         # -- a curve along one crossline-direction section (shows the fault)
+        stage(1, f"a curve in a {ni} x {ns} section of a synthetic volume")
         j = nx // 2
         section = da.isel(xline=j)  # dims (iline, twt): the fault cuts it
         i0 = ni // 4
@@ -939,12 +990,14 @@ def cmd_demo(args) -> int:
                                   curve.across)
         io.write(curve.to_dataset(), out / "curve.nc", overwrite=True)
         rows.append(("curve", f"xline {int(da.xline[j])}", len(curve), m, "samples", lap()))
+        stage_done()
 
         # -- a surface through the volume
         mod = _surface_module()
         if mod is None:
             _say(args, "note: horizon.surface is not available yet: skipping the surface")
         else:
+            stage(2, f"a surface through the {ni} x {nx} x {ns} volume")
             ii, jj = ni // 3, nx // 2
             sseed = {"iline": float(da.iline[ii]), "xline": float(da.xline[jj]),
                      "twt": float(vol.horizons[r, ii, jj] * vol.dt_ms)}
@@ -956,22 +1009,27 @@ def cmd_demo(args) -> int:
                                       np.arange(ni * nx), est)
             rows.append(("surface", f"{ni}x{nx} grid", int(np.isfinite(est).sum()), m,
                          "samples", lap()))
+            stage_done()
 
         # -- a lane line in a road image
+        stage(3, "a lane line in a road image")
         lane = synthetic.lane_image(*((120, 160) if small else (240, 320)), seed=2)
         lp = TraceParams.lines(record=rec is not None)
         lc = trace_curve(lane.image, lane.seed, axis=0, params=lp, recorder=rec)
         m = metrics.curve_metrics(lane.along, lane.across, lc.along, lc.across)
         io.write(lc.to_dataset(), out / "lane.nc", overwrite=True)
         rows.append(("lane", "road image", len(lc), m, "px", lap()))
+        stage_done()
 
         # -- a particle track
+        stage(4, "a particle track in an image stack")
         ps = synthetic.particle_stack(30 if small else 60, 32, noise=0.1, seed=3)
         tp = TraceParams.for_tracks(record=rec is not None)
         tr = trace_track(ps.stack, ps.seed, params=tp, recorder=rec)
         m = metrics.track_metrics(ps.tyx, tr.t, tr.positions)
         io.write(tr.to_dataset(), out / "track.nc", overwrite=True)
         rows.append(("track", f"{ps.stack.shape[0]} frames", len(tr), m, "px", lap()))
+        stage_done()
     finally:
         if rec is not None:
             rec.close()
@@ -989,9 +1047,20 @@ def cmd_demo(args) -> int:
     return 0
 
 
-COMMANDS = {"demo": cmd_demo, "info": cmd_info, "trace": cmd_trace, "surface": cmd_surface,
-            "track": cmd_track, "export": cmd_export, "attributes": cmd_attributes,
-            "plot": cmd_plot}
+def cmd_convert(args) -> int:
+    from .io import convert
+
+    t0 = time.perf_counter()
+    convert(args.file, args.out, overwrite=args.overwrite,
+            segy_kwargs=_segy_kwargs(args, args.file) or None,
+            progress=None if args.quiet else (lambda m: print(m, file=sys.stderr)))
+    _say(args, f"wrote {args.out} ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
+COMMANDS = {"convert": cmd_convert, "demo": cmd_demo, "info": cmd_info, "trace": cmd_trace,
+            "surface": cmd_surface, "track": cmd_track, "export": cmd_export,
+            "attributes": cmd_attributes, "plot": cmd_plot}
 
 
 # ----------------------------------------------------------------------------------

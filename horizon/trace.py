@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from . import _names
+from ._coldstart import announce
 from .errors import DataError, HorizonWarning, ParameterError, SeedError
 from .params import TraceParams
 from .result import Curve, Track, _Axes
@@ -225,6 +226,7 @@ def _is_raster(image) -> bool:
                                                                              _names.X))
 
 
+@announce  # one stderr line while a cold numba cache compiles
 def trace_curve(image, seed, *, axis: int | str | None = None, params: TraceParams | None = None,
                 mask=None, recorder=None, mode: str | None = None, scale=None,
                 band_weights=None, feature: str | None = None):

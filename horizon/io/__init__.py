@@ -10,6 +10,8 @@ Functions
 ---------
 open_segy(path, *, iline=None, xline=None, endian="auto", offset=None, ...) -> DataArray (lazy)
 open_geotiff(path, *, band=1) -> DataArray
+open_seismic_zarr(path, *, var=None) -> DataArray   (MDIO / Zarr, lazy, chunked)
+convert(src.sgy, dst.mdio|dst.zarr) -> Path    (SEG-Y to MDIO / Zarr, atomic)
 open(path, **kw) -> DataArray | Dataset        (by suffix)
 describe(path) -> dict                         (geometry, ranges, CRS, value range)
 write(dataset, path, *, overwrite=False) -> Path    (.nc or .zarr)
@@ -31,6 +33,7 @@ import importlib
 from typing import TYPE_CHECKING
 
 __all__ = [
+    "convert",
     "describe",
     "export_geotiff",
     "export_points",
@@ -39,6 +42,7 @@ __all__ = [
     "open",
     "open_geotiff",
     "open_segy",
+    "open_seismic_zarr",
     "open_surface",
     "provenance",
     "read",
@@ -47,6 +51,8 @@ __all__ = [
 
 _WHERE = {
     "open_segy": ".segy",
+    "open_seismic_zarr": ".mdio",
+    "convert": ".mdio",
     "open_geotiff": ".geotiff",
     "open": "._dispatch",
     "describe": "._dispatch",
@@ -65,6 +71,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from .export import export_geotiff, export_points
     from .geotiff import open_geotiff
     from .grids import export_surface, open_surface
+    from .mdio import convert, open_seismic_zarr
     from .segy import open_segy
     from .store import provenance, read, write
     from .vector import export_vector

@@ -231,12 +231,17 @@ def trace_guided(volume, guide, seed=None, *, params=None, event: str = "auto",
         points where the data disagree with it; flags 32 and 64 mark them.
     """
     from . import surface as S
+    from .bricks import LazyVolume
     from ._repick import match_reference, reference_wavelet
     from .multi import _rebuild
     from .params import TraceParams
 
     t0 = time.perf_counter()
     arr, g = S._prepare_input(volume)
+    if isinstance(arr, LazyVolume):
+        # the joint / guided steps work on the whole volume (bounded reads: one-horizon
+        # trace_surface only)
+        arr = arr.read()
     gz = guide_on_volume(guide, volume, arr.shape, g)
     ns = arr.shape[2]
     gz = np.where((gz >= 0) & (gz <= ns - 1), gz, np.nan)

@@ -155,9 +155,14 @@ class Surfaces:
 def _resolve_seeds(volume, seeds, params_list):
     """Seed indices (i, j, s), snapped to their events, before any tracing."""
     from . import surface as S
+    from .bricks import LazyVolume
     from .trace import _is_dataarray, _snap_event
 
     arr, g = S._prepare_input(volume)
+    if isinstance(arr, LazyVolume):
+        # the joint / guided steps work on the whole volume (bounded reads: one-horizon
+        # trace_surface only)
+        arr = arr.read()
     is_da = _is_dataarray(volume)
     out = []
     events = []

@@ -13,9 +13,20 @@ import xarray as xr
 from horizon import _names as N
 from horizon.errors import DataError, HorizonWarning
 
-from ._util import atomic_write, check_target
+from ._util import atomic_write, check_target, refuse_inputs
 
 __all__ = ["export_geotiff", "export_points", "fit_grid_affine"]
+
+
+def _inputs_of(*objs) -> list[str]:
+    """The input files recorded in the datasets (``attrs["source"]``, ``encoding``)."""
+    from .store import source_paths
+
+    out: list[str] = []
+    for o in objs:
+        if isinstance(o, (xr.Dataset, xr.DataArray)):
+            out += source_paths(o)
+    return out
 
 _VERTICAL = (N.TWT, N.DEPTH)
 
@@ -83,6 +94,8 @@ def export_points(dataset: xr.Dataset | xr.DataArray, path: str | os.PathLike, *
     v = _pick_var(ds, var)
     target = ds[v]
     p = Path(path)
+    inputs = _inputs_of(dataset, survey)
+    refuse_inputs(p, inputs)
     check_target(p, overwrite=overwrite)
 
     def get(name):
@@ -146,7 +159,7 @@ def export_points(dataset: xr.Dataset | xr.DataArray, path: str | os.PathLike, *
             fh.write("\n".join(lines) + "\n")
             np.savetxt(fh, table, fmt=fmts, delimiter=" ")
 
-    atomic_write(p, _write, what="point file")
+    atomic_write(p, _write, what="point file", inputs=inputs)
     return p
 
 
@@ -254,6 +267,7 @@ def export_geotiff(dataset: xr.Dataset | xr.DataArray, path: str | os.PathLike,
     extra = [d for d in da.dims if d not in (N.ILINE, N.XLINE, N.X, N.Y) and da.sizes[d] == 1]
     da = da.squeeze(extra, drop=False) if extra else da
     p = Path(path)
+    refuse_inputs(p, _inputs_of(dataset, da))
     check_target(p, overwrite=overwrite)
     tags = {"horizon_var": da.name or var, "units": da.attrs.get("units", "")}
     src = ds.attrs.get(N.SOURCE)

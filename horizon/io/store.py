@@ -34,7 +34,7 @@ from horizon import _names as N
 from horizon._jsonsafe import json_safe
 from horizon.errors import HorizonIOError
 
-from ._util import atomic_write, check_target, display
+from ._util import atomic_write, check_target, display, same_or_inside, write_bytes
 
 __all__ = ["decode_attrs", "encode_attrs", "provenance", "read", "source_paths", "write"]
 
@@ -190,10 +190,8 @@ def source_paths(ds: xr.Dataset | xr.DataArray) -> list[str]:
 
 
 def _refuse_inputs(ds, target: Path) -> None:
-    t = os.path.realpath(target)
     for src, where in _sources(ds).items():
-        s = os.path.realpath(src)
-        if s == t or s.startswith(t.rstrip(os.sep) + os.sep):
+        if same_or_inside(target, src):
             raise HorizonIOError(
                 f"{display(target)}: refusing to overwrite {src}, an input of this dataset "
                 f"(recorded in {where}) — write to another path")
@@ -227,12 +225,49 @@ def _prepare(obj) -> xr.Dataset:
     return ds
 
 
+# Datasets up to this size are encoded to NetCDF in memory and then written with plain
+# os.write: when HDF5 itself hits a full disk or a file-size limit, h5netcdf's close of
+# the broken file crashes the interpreter (a segfault at exit, rc 139), which no
+# try/except can catch. Results (curves, surfaces, tracks) are far below it.
+_NETCDF_IN_MEMORY = 512 * 2**20
+
+
+def _room_check(tmp: Path, nbytes: int) -> None:
+    """Refuse a direct (HDF5) write that cannot fit: free space, ``ulimit -f``."""
+    import resource
+    import shutil
+
+    need = int(nbytes * 1.05) + 2**20
+    parent = tmp.parent if str(tmp.parent) else Path(".")
+    free = shutil.disk_usage(parent).free
+    if need > free:
+        raise HorizonIOError(f"{display(tmp.parent)}: not enough free disk space for a "
+                             f"~{need / 2**20:.0f} MB NetCDF file ({free / 2**20:.0f} MB "
+                             "free); nothing was written")
+    soft, _hard = resource.getrlimit(resource.RLIMIT_FSIZE)
+    if soft != resource.RLIM_INFINITY and need > soft:
+        raise HorizonIOError(f"a ~{need / 2**20:.0f} MB NetCDF file exceeds the file size "
+                             f"limit ({soft} bytes, ulimit -f); nothing was written")
+
+
 def _to_netcdf(ds: xr.Dataset, tmp: Path) -> None:
+    nbytes = int(ds.nbytes)
+    if nbytes <= _NETCDF_IN_MEMORY:
+        write_bytes(tmp, ds.to_netcdf(engine="h5netcdf"))
+        return
+    _room_check(tmp, nbytes)
     ds.to_netcdf(tmp, engine="h5netcdf")
 
 
 def _to_zarr(ds: xr.Dataset, tmp: Path) -> None:
-    ds.to_zarr(tmp, mode="w-", consolidated=False, zarr_format=3)
+    import warnings
+
+    # consolidated metadata: xr.open_zarr(path) with its defaults then opens the store
+    # without a "failed to open with consolidated metadata" warning; zarr itself warns
+    # that consolidation is not (yet) in the v3 spec, which is not the user's concern
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*[Cc]onsolidated metadata.*")
+        ds.to_zarr(tmp, mode="w-", consolidated=True, zarr_format=3)
 
 
 def write(dataset: xr.Dataset | xr.DataArray, path: str | os.PathLike, *,

@@ -40,6 +40,12 @@ exit codes: 0 success, 1 data or file error, 2 usage error (arguments, parameter
 """
 
 
+def _stop_help() -> str:
+    from ._names import STOP_MEANINGS
+
+    return "; ".join(f"{k}: {v}" for k, v in STOP_MEANINGS.items()) + "."
+
+
 class UsageError(Exception):
     """Bad command-line usage (exit code 2)."""
 
@@ -129,7 +135,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     t = sub.add_parser("trace", parents=[common], help="trace a curve in a section or raster",
                        epilog="seed: 'xline=1050,twt=1504' (coordinates of the file) or "
-                       "'x=...,y=...' for rasters; index units with --index")
+                       "'x=...,y=...' for rasters; for a .npy image, index units "
+                       "'row=...,column=...'. Stop reasons (forward/backward): "
+                       + _stop_help())
     t.add_argument("file", metavar="FILE", help="SEG-Y, GeoTIFF, .nc/.zarr or .npy")
     sel = t.add_mutually_exclusive_group()
     sel.add_argument("--inline", type=float, help="3-D SEG-Y: trace in this inline")
@@ -206,13 +214,20 @@ def make_params(args: argparse.Namespace):
         import tomllib
 
         path = Path(args.params)
+        if path.is_dir():
+            raise UsageError(f"--params {path}: is a directory; give a TOML file")
         try:
             with open(path, "rb") as fh:
                 doc = tomllib.load(fh)
         except FileNotFoundError:
             raise UsageError(f"--params {path}: no such file") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise UsageError(f"--params {path}: not valid TOML ({exc})") from None
+        except PermissionError:
+            raise UsageError(f"--params {path}: permission denied") from None
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise UsageError(f"--params {path}: not a valid TOML text file ({exc})") from None
+        except OSError as exc:
+            raise UsageError(f"--params {path}: cannot be read "
+                             f"({exc.strerror or exc})") from None
         table = doc.get("params", doc)
         if not isinstance(table, dict):
             raise UsageError(f"--params {path}: [params] must be a table")
@@ -350,16 +365,42 @@ def _num(v: Any) -> str:
     return f"{v:.6f}".rstrip("0").rstrip(".")
 
 
-def _check_outputs(args) -> None:
-    """Fail before the work if an output exists (and --overwrite was not given)."""
-    from .errors import HorizonIOError
+OUTPUT_FLAGS = ["out", "export_points", "export_geotiff", "rrd"]
+"""The output options checked by :func:`_check_outputs`; a new subcommand's output flag
+(dest name) is checked too once listed here, or pass it to :func:`check_outputs`."""
 
-    if getattr(args, "overwrite", False):
-        return
-    for flag in ("out", "export_points", "export_geotiff", "rrd"):
-        path = getattr(args, flag, None)
-        if path and path != "spawn" and "://" not in path and Path(path).exists():
-            raise HorizonIOError(f"{path} already exists; pass --overwrite to replace it")
+
+def check_outputs(inputs, outputs, *, overwrite: bool = False) -> None:
+    """Check every output of a command against every input, before any work.
+
+    Parameters
+    ----------
+    inputs : sequence of str
+        The files the command reads (data, ``--params`` file, ...).
+    outputs : mapping of flag -> path
+        E.g. ``{"--out": "pick.nc", "--rrd": "pick.rrd"}``; None values are skipped,
+        as are rerun destinations that are not files ('spawn', URLs).
+    overwrite : bool
+        ``--overwrite`` (replacing an *input* is refused regardless).
+
+    Raises
+    ------
+    horizon.errors.HorizonIOError
+        An output is an input (same path, same file by inode, or inside a .zarr
+        input), two outputs coincide, an output exists without --overwrite, or its
+        directory is missing or not writable.
+    """
+    from .io._util import check_outputs as _check
+
+    _check(outputs, [i for i in inputs if i], overwrite=overwrite)
+
+
+def _check_outputs(args, flags=None) -> None:
+    """:func:`check_outputs` for a parsed command: its FILE and --params are inputs."""
+    flags = OUTPUT_FLAGS if flags is None else flags
+    outputs = {"--" + f.replace("_", "-"): getattr(args, f, None) for f in flags}
+    inputs = [getattr(args, "file", None), getattr(args, "params", None)]
+    check_outputs(inputs, outputs, overwrite=getattr(args, "overwrite", False))
 
 
 def cmd_info(args) -> int:
@@ -448,9 +489,11 @@ class _maybe_recorder:
 
     def __exit__(self, *exc):
         if self.rec is not None:
-            self.rec.close()
             if exc[0] is None:
+                self.rec.close()
                 _say(self.args, f"wrote {self.path}")
+            else:  # a failed or interrupted run: keep the earlier recording, if any
+                self.rec.abort()
 
 
 def _parse_roi(text: str | None):
@@ -647,6 +690,10 @@ def cmd_demo(args) -> int:
                    f"{secs_k:>5.1f}s")
     files = sorted(p.name for p in out.iterdir() if not p.name.startswith("."))
     _say(args, "  files: " + ", ".join(files))
+    _say(args, "  P1: fraction of all true positions traced within 1 sample / pixel of the "
+               "truth (1 = every position found and correct; misses count against it);")
+    _say(args, "  D:  mean distance between the traced and the true curve where both exist, "
+               "in the unit shown (samples or px; 0 = exact).")
     if rec is not None:
         _say(args, f"  view the recording: rerun {out / 'demo.rrd'}")
     return 0
@@ -704,10 +751,15 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     _configure_logging(args)
+    from ._interrupt import exit_code, handle_signals, message
     from .errors import DataError, HorizonIOError, ParameterError, SeedError
 
     try:
-        return COMMANDS[args.command](args)
+        with handle_signals():
+            return COMMANDS[args.command](args)
+    except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM (horizon._interrupt.Terminated)
+        _error(message(exc))
+        return exit_code(exc)
     except UsageError as exc:
         _fail(exc, debug)
         return 2
@@ -717,9 +769,6 @@ def main(argv: list[str] | None = None) -> int:
     except (DataError, HorizonIOError, OSError, ValueError) as exc:
         _fail(exc, debug)
         return 1
-    except KeyboardInterrupt:
-        _error("interrupted")
-        return 130
     except Exception as exc:  # noqa: BLE001 - an unexpected failure: one line unless --debug
         _fail(exc, debug, prefix=f"unexpected {type(exc).__name__}: ")
         return 1

@@ -158,16 +158,37 @@ def trace_many(tasks: Iterable[Any], *, fn: Callable[[Any], Any] | None = None,
     if client is not None:
         return _submit_all(client, tasks, fn, retries, numba_threads, on_result)
     if scheduler is not None:
-        with distributed.Client(scheduler, set_as_default=False) as c:
+        with _quiet_on_interrupt(), distributed.Client(scheduler, set_as_default=False) as c:
             return _submit_all(c, tasks, fn, retries, numba_threads, on_result)
-    with local_cluster(workers, numba_threads=numba_threads or 1) as cluster, \
-            distributed.Client(cluster, set_as_default=False) as c:
+    from ._interrupt import ignore_sigint
+
+    # the worker processes inherit an ignored SIGINT: a Ctrl-C in the terminal (sent to
+    # the whole process group) reaches this process only, which then closes them
+    with ignore_sigint():
+        cluster = local_cluster(workers, numba_threads=numba_threads or 1)
+    with _quiet_on_interrupt(), cluster, distributed.Client(cluster, set_as_default=False) as c:
         return _submit_all(c, tasks, fn, retries, numba_threads, on_result)
 
 
-def _submit_all(client, tasks, fn, retries, numba_threads, on_result) -> list[Any]:
-    from distributed import as_completed
+_CHATTY = ("distributed", "tornado", "asyncio")
 
+
+class _quiet_on_interrupt:
+    """Put back the log levels of distributed & co after an interrupted run: on Ctrl-C
+    / SIGTERM :func:`_submit_all` silences their shutdown chatter (closing comms,
+    cancelled tasks) while the client and cluster close, so the command prints one
+    line."""
+
+    def __enter__(self):
+        self.levels = {n: logging.getLogger(n).level for n in _CHATTY}
+        return self
+
+    def __exit__(self, *exc):
+        for n, level in self.levels.items():
+            logging.getLogger(n).setLevel(level)
+
+
+def _submit_all(client, tasks, fn, retries, numba_threads, on_result) -> list[Any]:
     run = uuid.uuid4().hex[:8]
     futures = []
     index = {}
@@ -177,6 +198,24 @@ def _submit_all(client, tasks, fn, retries, numba_threads, on_result) -> list[An
         futures.append(fut)
         index[fut.key] = i
     results: list[Any] = [None] * len(tasks)
+    try:
+        _collect(futures, index, tasks, results, on_result, client)
+    except KeyboardInterrupt:
+        # stop the queued and running tasks before the cluster closes; each task writes
+        # atomically, so an interrupted one leaves only a temporary (removed later)
+        for name in _CHATTY:
+            logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+        try:
+            client.cancel(futures, force=True)
+        except Exception:  # noqa: BLE001, S110 - shutting down anyway
+            pass
+        raise
+    return results
+
+
+def _collect(futures, index, tasks, results, on_result, client) -> None:
+    from distributed import as_completed
+
     for fut in as_completed(futures, loop=client.loop):
         i = index[fut.key]
         try:
@@ -189,4 +228,3 @@ def _submit_all(client, tasks, fn, retries, numba_threads, on_result) -> list[An
         fut.release()
         if on_result is not None:
             on_result(res)
-    return results

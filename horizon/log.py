@@ -205,9 +205,9 @@ class Recorder:
         self.rec.set_log_time_enabled(False)
         if hasattr(self.rec, "set_log_tick_enabled"):
             self.rec.set_log_tick_enabled(False)
+        self._tmp: Path | None = None
         if self.path is not None:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self.rec.save(self.path)
+            self._tmp = self._open_file(self.path)
         if spawn:
             self.rec.spawn()
         if url is not None:
@@ -223,24 +223,76 @@ class Recorder:
     def __enter__(self) -> Self:
         return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
+    def __exit__(self, exc_type, *exc) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
 
-    def close(self) -> None:
-        """Send the layout, flush and close the recording (idempotent)."""
+    def _open_file(self, path: Path) -> Path:
+        """Start the recording in a temporary sibling of ``path`` (renamed on close)."""
+        from .errors import HorizonIOError
+        from .io._util import check_target, os_reason, remove_stale_temps, temp_sibling
+
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise HorizonIOError(f"{path}: cannot create the directory {path.parent} for the "
+                                 f"recording ({os_reason(exc)})") from None
+        check_target(path, overwrite=True)
+        remove_stale_temps(path)
+        tmp = temp_sibling(path)
+        try:
+            self.rec.save(tmp)
+        except (RuntimeError, OSError) as exc:
+            raise HorizonIOError(f"{path}: cannot write the rerun recording "
+                                 f"({os_reason(exc)})") from None
+        return tmp
+
+    def abort(self) -> None:
+        """Stop the recording without keeping it: a file destination keeps its earlier
+        content (the temporary recording is deleted). Idempotent."""
         if self._closed:
             return
         self._closed = True
+        try:
+            self.rec.disconnect()
+        except RuntimeError:  # pragma: no cover - nothing to keep anyway
+            pass
+        if self._tmp is not None:
+            self._tmp.unlink(missing_ok=True)
+
+    def close(self) -> None:
+        """Send the layout, flush and close the recording (idempotent).
+
+        A file recording is written to a hidden temporary sibling and renamed onto its
+        path here, once complete: a killed or failed run leaves the earlier file.
+        """
+        if self._closed:
+            return
+        self._closed = True
+        from .errors import HorizonIOError
+
         try:
             if self._blueprint and self._views:
                 self.rec.send_blueprint(self.blueprint())
             self.rec.flush()
         except RuntimeError as exc:  # e.g. no viewer listening at the URL
-            from .errors import HorizonIOError
-
-            raise HorizonIOError(f"rerun recording could not be delivered: {exc}") from exc
-        finally:
             self.rec.disconnect()
+            if self._tmp is not None:
+                self._tmp.unlink(missing_ok=True)
+            raise HorizonIOError(f"rerun recording could not be delivered: {exc}") from exc
+        self.rec.disconnect()
+        if self._tmp is not None:
+            from .io._util import atomic_write
+
+            tmp, self._tmp = self._tmp, None
+            # the finished temporary file is moved into place by the shared atomic path
+            # (fsync, rename, failure = one line, earlier file kept)
+            try:
+                atomic_write(self.path, lambda t: os.replace(tmp, t), what="rerun recording")
+            finally:
+                tmp.unlink(missing_ok=True)
 
     def __repr__(self) -> str:
         where = self.path or ("viewer" if self.live else "?")

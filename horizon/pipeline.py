@@ -71,7 +71,7 @@ import uuid
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Self
 
 from .errors import HorizonError, HorizonIOError, ParameterError, SeedError
 from .params import TraceParams
@@ -296,8 +296,10 @@ def _resolve_inputs(path: Path, raw: Any) -> tuple[Path, ...]:
         if glob.has_magic(pattern):
             matches = sorted(Path(m) for m in glob.glob(full))
             if not matches:
+                makers = sorted(path.parent.glob("make_*data*.py"))
+                hint = (f" — make the data first: python {makers[0]}" if makers else "")
                 raise HorizonIOError(f"{_where(path, 'inputs')}: {pattern!r} matches no file "
-                                     f"(in {path.parent})")
+                                     f"(in {path.parent}){hint}")
         else:
             matches = [Path(full)]
             if not matches[0].exists():
@@ -396,13 +398,18 @@ def load_config(path: str | os.PathLike) -> Config:
         the key, what was wrong and what is allowed).
     """
     path = Path(path)
+    if path.is_dir():
+        raise HorizonIOError(f"{path}: is a directory; give the pipeline's .toml file")
     if not path.is_file():
         raise HorizonIOError(f"{path}: no such config file")
     try:
         with open(path, "rb") as fh:
             raw = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"{path}: not valid TOML ({exc})") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        what = "not a text file" if isinstance(exc, UnicodeDecodeError) else "not valid TOML"
+        raise ParameterError(f"{path}: {what} ({' '.join(str(exc).split())}); a pipeline "
+                             "config is a TOML text file (see pipelines/example.toml)"
+                             ) from None
     except OSError as exc:
         raise HorizonIOError(f"{path}: cannot be read ({exc.strerror or exc})") from None
     path = path.resolve()
@@ -514,7 +521,9 @@ def load_config(path: str | os.PathLike) -> Config:
     cfg = Config(path=path, inputs=inputs, seeds=tuple(seeds), params=params, output=output,
                  format=fmt, combined=combined, manifest=manifest, rrd=rrd, workers=workers,
                  scheduler=scheduler, segy=segy, surface=surface)
-    keys = [t.key for t in plan(cfg)]
+    tasks = plan(cfg)
+    _refuse_input_targets(cfg, tasks)
+    keys = [t.key for t in tasks]
     dup = sorted({k for k in keys if keys.count(k) > 1})
     if dup:
         raise _err(path, "inputs", f"two inputs share a file name stem, so outputs {dup} "
@@ -523,6 +532,23 @@ def load_config(path: str | os.PathLike) -> Config:
         raise _err(path, "seeds", "no seed applies to any input (check the seeds' input "
                    "keys and kinds)")
     return cfg
+
+
+def _refuse_input_targets(cfg: Config, tasks: list[Task]) -> None:
+    """No output, recording or manifest may be an input (path, inode, containment)."""
+    from .io._util import same_or_inside
+
+    targets = [("manifest", cfg.manifest)]
+    if cfg.combined is not None:  # a store (directory) must not hold an input
+        targets += [("combined", cfg.combined)]
+    targets += [("output", Path(t.output)) for t in tasks]
+    targets += [("rrd", Path(t.rrd)) for t in tasks if t.rrd]
+    for key, target in targets:
+        for inp in cfg.inputs:
+            if same_or_inside(target, inp):
+                raise HorizonIOError(f"{_where(cfg.path, key)}: {target} is the input {inp} "
+                                     "(or holds it); refusing to write over an input — "
+                                     "choose another path")
 
 
 def _matches(seed: Seed, p: Path) -> bool:
@@ -705,20 +731,20 @@ def run_task(task: Task) -> dict:
         params = TraceParams.from_dict(json.loads(task.params))
         da = _open_input(task)
         recorder = None
-        rrd_tmp = None
         if task.rrd is not None:
             from .log import Recorder
 
-            rrd = Path(task.rrd)
-            rrd_tmp = rrd.with_name(f".{rrd.name}.tmp-{uuid.uuid4().hex[:8]}")
-            recorder = Recorder(rrd_tmp, recording_id=task.recording_id)
+            # written to a temporary sibling, renamed into place by close(); abort()
+            # on a failure keeps the earlier recording
+            recorder = Recorder(Path(task.rrd), recording_id=task.recording_id)
         try:
             ds, n, cov, sim = _trace(task, da, params, recorder)
-        finally:
+        except BaseException:
             if recorder is not None:
-                recorder.close()
-        if rrd_tmp is not None:
-            os.replace(rrd_tmp, task.rrd)
+                recorder.abort()
+            raise
+        if recorder is not None:
+            recorder.close()
         ds.attrs.update(io.provenance(source=task.input, pipeline_key=task.key,
                                       pipeline_seed=dataclasses.asdict(task.seed)))
         if task.staging is None:
@@ -760,16 +786,215 @@ def _move_into_group(stage: Path, out: Path, *, overwrite: bool) -> None:
 # running a config
 # ----------------------------------------------------------------------------------
 def _write_json_atomic(path: Path, obj: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{uuid.uuid4().hex[:8]}")
+    from .io._util import atomic_write, os_reason
+
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise HorizonIOError(f"{path.parent}: cannot create the manifest's directory "
+                             f"({os_reason(exc)})") from None
+    text = json.dumps(obj, indent=2, sort_keys=False, allow_nan=False) + "\n"
+
+    def write(tmp: Path) -> None:
         with open(tmp, "w", encoding="utf-8") as fh:
-            json.dump(obj, fh, indent=2, sort_keys=False, allow_nan=False)
-            fh.write("\n")
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+            fh.write(text)
+
+    atomic_write(path, write, what="manifest")
+
+
+def _check_manifest_is_ours(path: Path) -> None:
+    """Refuse to replace a file named as the manifest that is not a horizon manifest."""
+    if not (path.exists() or path.is_symlink()):
+        return
+    if path.is_dir():
+        raise HorizonIOError(f"{path}: the manifest path is a directory; set manifest = "
+                             "\"<file>.json\" in the config")
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = json.load(fh)
+    except (OSError, ValueError):
+        data = None
+    if not (isinstance(data, dict) and data.get("software") == "horizon"
+            and "manifest_version" in data):
+        raise HorizonIOError(f"{path}: exists and is not a horizon pipeline manifest; "
+                             "refusing to overwrite it — move it away or set manifest = "
+                             "\"<another>.json\" in the config")
+
+
+# ----------------------------------------------------------------------------------
+# the output directory's lock
+# ----------------------------------------------------------------------------------
+def lock_path(cfg: Config) -> Path:
+    """The lock file of a config's output: in ``output``, or beside ``combined``."""
+    if cfg.output is not None:
+        return cfg.output / ".horizon-pipeline.lock"
+    assert cfg.combined is not None
+    return cfg.combined.with_name(f".{cfg.combined.name}.lock")
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+class OutputLock:
+    """An exclusive lock on a pipeline's output: a file holding the owner's pid, host,
+    start time and config, created with ``O_EXCL``. A lock left by a dead process of
+    this host is taken over; a live one (or one of another host) is refused, naming
+    it."""
+
+    def __init__(self, path: Path, cfg_path: Path) -> None:
+        self.path = path
+        self.cfg_path = cfg_path
+        self.held = False
+
+    def acquire(self) -> OutputLock:
+        import socket
+
+        from .io._util import os_reason
+
+        info = {"pid": os.getpid(), "host": socket.gethostname(),
+                "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "config": str(self.cfg_path)}
+        for _attempt in range(3):
+            try:
+                fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+            except FileExistsError:
+                other = self._read()
+                if other is not None and other.get("host") == info["host"] and isinstance(
+                        other.get("pid"), int) and not _pid_alive(other["pid"]):
+                    self.path.unlink(missing_ok=True)  # stale: its process is gone
+                    continue
+                if other is None:
+                    age = time.time() - self.path.stat().st_mtime
+                    if age > 60:  # unreadable and old: a crash while writing it
+                        self.path.unlink(missing_ok=True)
+                        continue
+                    other = {}
+                raise HorizonIOError(
+                    f"{self.path.parent}: another pipeline run is using this output (pid "
+                    f"{other.get('pid', '?')} on {other.get('host', '?')}, started "
+                    f"{other.get('started', '?')}, config {other.get('config', '?')}); wait "
+                    f"for it to finish, or delete {self.path} if that run is gone") from None
+            except OSError as exc:
+                raise HorizonIOError(f"{self.path.parent}: cannot write to the output "
+                                     f"directory ({os_reason(exc)})") from None
+            with os.fdopen(fd, "w", encoding="utf-8") as fh:
+                json.dump(info, fh)
+            self.held = True
+            return self
+        raise HorizonIOError(f"{self.path}: could not take the lock")  # pragma: no cover
+
+    def _read(self) -> dict | None:
+        try:
+            with open(self.path, encoding="utf-8") as fh:
+                data = json.load(fh)
+            return data if isinstance(data, dict) else None
+        except (OSError, ValueError):
+            return None
+
+    def release(self) -> None:
+        if self.held:
+            self.held = False
+            self.path.unlink(missing_ok=True)
+
+    def __enter__(self) -> Self:
+        return self.acquire()
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+
+# ----------------------------------------------------------------------------------
+# seeds checked against the data before any tracing
+# ----------------------------------------------------------------------------------
+def check_seeds(cfg: Config, tasks: Sequence[Task]) -> None:
+    """Check every seed of ``tasks`` against its input's coordinates, before the
+    first is traced.
+
+    Inputs are opened lazily (headers only for SEG-Y). An input that cannot be opened
+    is left to its tasks (recorded as their error).
+
+    Raises
+    ------
+    SeedError
+        One line listing every seed outside its data (up to 5, then a count).
+    """
+    import numpy as np
+
+    problems: list[str] = []
+    by_input: dict[str, list[Task]] = {}
+    for t in tasks:
+        by_input.setdefault(t.input, []).append(t)
+    for inp, group in by_input.items():
+        try:
+            da = _open_input(group[0])
+        except Exception:  # noqa: BLE001, S112 - reported by the task itself
+            continue
+        name = Path(inp).name
+        for t in group:
+            s = t.seed
+            for dim, v in s.coords.items():
+                if dim not in da.coords or da[dim].size == 0:
+                    continue
+                c = np.asarray(da[dim].values, dtype=float)
+                if s.domain == "seismic" and dim in ("iline", "xline"):
+                    ok = bool(np.any(np.isclose(c, v)))
+                    if s.kind == "surface" or dim == ("iline" if s.section == "inline"
+                                                      else "xline"):
+                        why = f"is not in {name} ({dim} runs {c.min():g}..{c.max():g})"
+                    else:
+                        half = 0.5 * (float(np.median(np.abs(np.diff(c)))) if c.size > 1
+                                      else 0.0)
+                        ok = bool(c.min() - half <= v <= c.max() + half)
+                        why = f"is outside {name} ({dim} runs {c.min():g}..{c.max():g})"
+                else:
+                    half = 0.5 * (float(np.median(np.abs(np.diff(c)))) if c.size > 1 else 0.0)
+                    ok = bool(np.nanmin(c) - half <= v <= np.nanmax(c) + half)
+                    why = (f"is outside {name} ({dim} runs {np.nanmin(c):g}.."
+                           f"{np.nanmax(c):g})")
+                if not ok:
+                    problems.append(f"seed {s.name}: {dim}={v:g} {why}")
+    if problems:
+        more = f"; and {len(problems) - 5} more" if len(problems) > 5 else ""
+        raise SeedError(f"{cfg.path}: seeds outside the data, nothing was traced: "
+                        + "; ".join(problems[:5]) + more)
+
+
+def _lockable(cfg: Config) -> bool:
+    return lock_path(cfg).parent.is_dir()
+
+
+class _nolock:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return None
+
+
+def _check_writable(cfg: Config) -> None:
+    """The output (or the combined store's folder) and the manifest's folder must be
+    writable: one line now rather than a PermissionError on a temporary name later."""
+    from .io._util import os_reason
+
+    where = cfg.output if cfg.output is not None else cfg.combined.parent  # type: ignore
+    for d in {where, cfg.manifest.parent}:
+        probe = d
+        while not probe.exists() and probe.parent != probe:
+            probe = probe.parent
+        if not os.access(probe, os.W_OK | os.X_OK):
+            raise HorizonIOError(f"{_where(cfg.path, 'output')}: {d} is not writable "
+                                 "(permission denied or a read-only file system)")
+        try:
+            d.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise HorizonIOError(f"{_where(cfg.path, 'output')}: cannot create {d} "
+                                 f"({os_reason(exc)})") from None
 
 
 def _read_manifest(path: Path) -> dict:
@@ -843,7 +1068,7 @@ def _manifest(cfg: Config, records: dict[str, dict], order: list[str], started: 
 def run(cfg: Config | str | os.PathLike, *, workers: int | None = None,
         scheduler: str | None = None, overwrite: bool = False,
         progress: Callable[[dict], None] | None = None, fn: Callable | None = None,
-        retries: int = 2, client=None) -> dict:
+        retries: int = 2, client=None, check: bool = True) -> dict:
     """Run a pipeline config; returns the manifest (also written to ``cfg.manifest``).
 
     Parameters
@@ -865,6 +1090,15 @@ def run(cfg: Config | str | os.PathLike, *, workers: int | None = None,
         Dask retries of a task whose attempt raised.
     client : distributed.Client, optional
         Run on this Dask client (overrides ``workers`` and ``scheduler``).
+    check : bool
+        Check every seed against its input's coordinates first (:func:`check_seeds`).
+
+    Before any tracing the manifest path is checked (an unrelated file of that name is
+    never replaced), the output directory must be writable, and a lock is taken on it
+    (:class:`OutputLock`): a second run on the same output is refused, naming the
+    first. Ctrl-C or SIGTERM stops the run: the manifest is saved with the finished
+    seeds (``run.interrupted``), the lock released, the Dask workers closed, and
+    KeyboardInterrupt is re-raised.
 
     Returns
     -------
@@ -900,11 +1134,22 @@ def run(cfg: Config | str | os.PathLike, *, workers: int | None = None,
     run_info = {"mode": mode, "workers": workers if mode == "local-cluster" else None,
                 "scheduler": scheduler, "n_run": len(todo), "overwrite": overwrite}
     manifest = _manifest(cfg, records, order, started, run_info)
+    _check_manifest_is_ours(cfg.manifest)
+    _check_writable(cfg)
     if not todo:
-        _write_json_atomic(cfg.manifest, manifest)
+        with OutputLock(lock_path(cfg), cfg.path) if _lockable(cfg) else _nolock():
+            _write_json_atomic(cfg.manifest, manifest)
         return manifest
-    _clean_stale(todo)
-    _prepare_outputs(cfg, todo)
+    if check:
+        check_seeds(cfg, todo)
+    lock = OutputLock(lock_path(cfg), cfg.path)
+    try:
+        lock.acquire()
+        _clean_stale(todo)
+        _prepare_outputs(cfg, todo)
+    except BaseException:
+        lock.release()
+        raise
 
     def done(rec: dict) -> None:
         records[rec["key"]] = rec
@@ -912,22 +1157,32 @@ def run(cfg: Config | str | os.PathLike, *, workers: int | None = None,
         if progress:
             progress(rec)
 
-    if mode == "serial":
-        for t in todo:
-            done(fn(t))
-    else:
-        from .distributed import trace_many
+    try:
+        if mode == "serial":
+            for t in todo:
+                done(fn(t))
+        else:
+            from .distributed import trace_many
 
-        trace_many([dataclasses.replace(t, threads=1) for t in todo], fn=fn,
-                   scheduler=scheduler, workers=workers or 1, retries=retries,
-                   client=client, on_result=done)
-    _clean_stale(todo)
-    if cfg.combined is not None:
-        stage = _staging_dir(cfg.combined)
-        if stage.is_dir() and not any(stage.iterdir()):
-            stage.rmdir()
-    manifest = _manifest(cfg, records, order, started, run_info)
-    _write_json_atomic(cfg.manifest, manifest)
+            trace_many([dataclasses.replace(t, threads=1) for t in todo], fn=fn,
+                       scheduler=scheduler, workers=workers or 1, retries=retries,
+                       client=client, on_result=done)
+    except KeyboardInterrupt:
+        # Ctrl-C / SIGTERM: the finished outputs are kept and listed; the rest is redone
+        # by the next run (its temporaries are removed then, or just below)
+        run_info["interrupted"] = True
+        raise
+    finally:
+        try:
+            _clean_stale(todo)
+            if cfg.combined is not None:
+                stage = _staging_dir(cfg.combined)
+                if stage.is_dir() and not any(stage.iterdir()):
+                    stage.rmdir()
+            manifest = _manifest(cfg, records, order, started, run_info)
+            _write_json_atomic(cfg.manifest, manifest)
+        finally:
+            lock.release()
     return manifest
 
 
@@ -993,9 +1248,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run ``horizon pipeline CONFIG.toml [--workers N | --scheduler ADDR]``.
 
     Returns the exit code: 0 all outputs done (or already there), 1 some seed failed
-    (recorded in the manifest), 2 bad config or arguments (one line
-    ``horizon: error: ...`` on stderr). Never raises, except for KeyboardInterrupt.
+    (recorded in the manifest) or a file problem (read-only output, locked by another
+    run), 2 bad config, arguments or seeds (one line ``horizon: error: ...`` on
+    stderr), 130 / 143 interrupted by Ctrl-C / SIGTERM (one line; manifest saved).
+    Never raises.
     """
+    from ._interrupt import exit_code, handle_signals, message
+
+    try:
+        with handle_signals():
+            return _main(argv)
+    except KeyboardInterrupt as exc:  # before or after the run (the run reports its own)
+        _error(message(exc))
+        return exit_code(exc)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser()
     try:
@@ -1028,12 +1296,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         elif rec["status"] == "error":
             print(f"horizon: error: {rec['key']}: {rec['error']}", file=sys.stderr, flush=True)
 
+    from ._interrupt import exit_code, message
+
     try:
         manifest = run(cfg, workers=args.workers, scheduler=args.scheduler,
                        overwrite=args.overwrite, progress=progress)
-    except (ParameterError, HorizonIOError) as exc:
+    except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM: stopped, manifest saved
+        _error(f"{message(exc)}; manifest {cfg.manifest}")
+        return exit_code(exc)
+    except (ParameterError, SeedError) as exc:
         _error(str(exc))
         return 2
+    except HorizonIOError as exc:  # a file problem found at run time: lock, read-only dir
+        _error(str(exc))
+        return 1
     except ImportError as exc:
         _error(f"{exc} (the distributed mode needs: pip install 'horizon[distributed]')")
         return 2

@@ -37,6 +37,13 @@ def _poly_eval(coef: np.ndarray, x: np.ndarray, deriv: int = 0) -> np.ndarray:
     return out
 
 
+def _stop_meanings(stop_reason: dict) -> dict:
+    """What the stop reasons of a result mean (``attrs["stop_reason_meanings"]``)."""
+    from ._names import STOP_MEANINGS
+
+    return {r: STOP_MEANINGS.get(r, "") for r in sorted(set(stop_reason.values()))}
+
+
 @dataclass
 class _Axes:
     """How index positions map to the user's coordinates (from a DataArray or none)."""
@@ -239,6 +246,7 @@ class Curve:
             "across_dim": c_dim,
             "seed_index": json.dumps([float(v) for v in self.seed]),
             "stop_reason": json.dumps(self.stop_reason),
+            "stop_reason_meanings": json.dumps(_stop_meanings(self.stop_reason)),
             "params": self.params.to_json(),
             "info": json.dumps(json_safe(self.info)),
             "flag_meanings": "1: jump (discontinuity inserted before the point); "
@@ -372,6 +380,7 @@ class Track:
                 "kind": "track",
                 "seed_index": json.dumps([float(v) for v in self.seed]),
                 "stop_reason": json.dumps(self.stop_reason),
+                "stop_reason_meanings": json.dumps(_stop_meanings(self.stop_reason)),
                 "params": self.params.to_json(),
                 "info": json.dumps(json_safe(self.info)),
             },

@@ -59,6 +59,23 @@ def _check_axis(axis: Any, ndim: int) -> int:
     return ax
 
 
+def _check_coord(coord: np.ndarray, dim: str) -> None:
+    """A numeric dimension coordinate must be finite and strictly monotonic: a twt
+    axis built from a sample rate of 0, a negative or a NaN one is refused here."""
+    c = np.asarray(coord)
+    if c.size < 2 or not np.issubdtype(c.dtype, np.number):
+        return
+    c = c.astype(float)
+    if not np.all(np.isfinite(c)):
+        raise DataError(f"the {dim} coordinate has NaN or infinite values: the axis (e.g. "
+                        "a twt built from a NaN sample rate) must be finite")
+    d = np.diff(c)
+    if not (np.all(d > 0) or np.all(d < 0)):
+        raise DataError(f"the {dim} coordinate is not strictly increasing or decreasing "
+                        f"(runs {c[0]:g}, {c[1]:g}, ... {c[-1]:g}): a sample rate of 0 or "
+                        "repeated values; give a valid axis (sample interval > 0)")
+
+
 def _coord_to_index(coord: np.ndarray, value: float, dim: str, integer: bool) -> float:
     c = np.asarray(coord, dtype=float)
     if c.size == 1:
@@ -282,6 +299,8 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
         dims = tuple(str(d) for d in da.dims)
         coords = [np.asarray(da[d].values) if d in da.coords else np.arange(da.shape[i])
                   for i, d in enumerate(dims)]
+        for d, c in zip(dims, coords):
+            _check_coord(c, d)
         if isinstance(seed, Mapping):
             seed_idx = _seed_from_mapping(seed, dims, coords, integer_dims=(ax,))
         else:

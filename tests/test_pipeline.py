@@ -180,7 +180,7 @@ def test_example_end_to_end_then_idempotent(workdir, capsys):
     assert man["counts"] == {"ok": 1, "skipped": 4, "error": 0, "total": 5}
 
 
-def test_failed_seed_is_recorded_not_fatal(workdir, capsys):
+def test_seeds_outside_the_data_are_refused_before_any_tracing(workdir, capsys):
     cfg = _write(workdir, """
 inputs = ["data/demo.sgy"]
 output = "res"
@@ -191,19 +191,41 @@ seeds = [
   {name = "deep", iline = 108, xline = 310, twt = 99999.0},
 ]
 """)
-    assert pipeline.main([str(cfg)]) == 1
-    cap = capsys.readouterr()
-    assert "demo/outside" in cap.err and "iline=999" in cap.err
+    assert pipeline.main([str(cfg)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "iline=999" in err[0] and "twt=99999" in err[0]
+    assert "nothing was traced" in err[0]
+    assert not (workdir / "res").exists() or not any((workdir / "res").iterdir())
+
+
+def test_failed_seed_is_recorded_not_fatal(workdir, capsys):
+    cfg = _write(workdir, """
+inputs = ["data/demo.sgy"]
+output = "res"
+format = "zarr"
+seeds = [
+  {name = "good", kind = "curve", iline = 108, xline = 310, twt = 200.0},
+  {name = "bad", kind = "curve", iline = 109, xline = 310, twt = 200.0},
+]
+""")
+
+    def fn(task):  # one seed fails while tracing (e.g. its data are unusable)
+        if task.seed.name == "bad":
+            return task.error_record("DataError: no usable data around the seed")
+        return pipeline.run_task(task)
+
+    man = pipeline.run(cfg, fn=fn)
+    status = {r["seed"]: r["status"] for r in man["items"]}
+    assert status == {"good": "ok", "bad": "error"}
     m = json.loads((workdir / "res" / "manifest.json").read_text())
-    status = {r["seed"]: r["status"] for r in m["items"]}
-    assert status == {"good": "ok", "outside": "error", "deep": "error"}
+    assert m["counts"] == man["counts"]
     bad = [r for r in m["items"] if r["status"] == "error"]
     assert all(r["error"] and r["n_points"] is None for r in bad)
     assert sorted(p.name for p in (workdir / "res").iterdir()) == ["demo__good.zarr",
                                                                    "manifest.json"]
     # a re-run retries only the failures
-    man = pipeline.run(cfg)
-    assert man["counts"] == {"ok": 0, "skipped": 1, "error": 2, "total": 3}
+    man = pipeline.run(cfg, fn=fn)
+    assert man["counts"] == {"ok": 0, "skipped": 1, "error": 1, "total": 2}
 
 
 def test_combined_store(workdir):

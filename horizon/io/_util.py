@@ -372,3 +372,28 @@ def wrap_errors(path: PathLike, what: str, *, hint: str = ""):
         msg = str(exc) or type(exc).__name__
         raise HorizonIOError(f"{display(path)}: {what} failed ({type(exc).__name__}: {msg})"
                              + (f" — {hint}" if hint else "")) from exc
+
+
+def check_sample_rate(value, where: str) -> float:
+    """A sample interval as a float, refused unless finite and > 0.
+
+    Raises
+    ------
+    horizon.errors.ParameterError
+        ``value`` is 0, negative, NaN, infinite or not a number; the message names
+        ``where`` (e.g. ``"open_segy(sample_rate=...)"``).
+    """
+    import math
+
+    from horizon.errors import ParameterError
+
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{where}: sample_rate={value!r} is not a number; give the "
+                             "sample interval in ms (or m / ft in depth), e.g. 4") from None
+    if isinstance(value, bool) or not math.isfinite(v) or v <= 0:
+        raise ParameterError(f"{where}: sample_rate={value!r} is invalid; the sample "
+                             "interval must be a finite number > 0 (ms, or m / ft in "
+                             "depth), e.g. 4")
+    return v

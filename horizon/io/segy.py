@@ -28,7 +28,7 @@ from xarray.core import indexing
 from horizon import _names as N
 from horizon.errors import HorizonIOError, ParameterError
 
-from ._util import check_readable, display
+from ._util import check_readable, check_sample_rate, display
 
 __all__ = ["SegyBackendArray", "describe_segy", "open_segy"]
 
@@ -541,6 +541,8 @@ def open_segy(
     """
     from xarray.backends.locks import SerializableLock
 
+    if sample_rate is not None:  # refused before the file is read: 0, < 0, NaN
+        sample_rate = check_sample_rate(sample_rate, f"{display(path)}: open_segy")
     sv = _scan(path, iline=iline, xline=xline, cdp_x=cdp_x, cdp_y=cdp_y, cdp=cdp,
                coord_scalar=coord_scalar, domain=domain, geometry=geometry,
                sample_rate=sample_rate)

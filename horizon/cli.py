@@ -664,7 +664,7 @@ def cmd_demo(args) -> int:
                          "samples", lap()))
 
         # -- a lane line in a road image
-        lane = synthetic.lane_image(*((120, 160) if small else (240, 320)), seed=2)
+        lane = synthetic.lane_image(*((120, 160) if small else (240, 320)), rng=2)
         lp = TraceParams.lines(record=rec is not None)
         lc = trace_curve(lane.image, lane.seed, axis=0, params=lp, recorder=rec)
         m = metrics.curve_metrics(lane.along, lane.across, lc.along, lc.across)
@@ -672,7 +672,7 @@ def cmd_demo(args) -> int:
         rows.append(("lane", "road image", len(lc), m, "px", lap()))
 
         # -- a particle track
-        ps = synthetic.particle_stack(30 if small else 60, 32, noise=0.1, seed=3)
+        ps = synthetic.particle_stack(30 if small else 60, 32, noise=0.1, rng=3)
         tp = TraceParams.for_tracks(record=rec is not None)
         tr = trace_track(ps.stack, ps.seed, params=tp, recorder=rec)
         m = metrics.track_metrics(ps.tyx, tr.t, tr.positions)

@@ -57,6 +57,18 @@ _WAVELET_HALF_SUPPORT_PERIODS = 2.2
 # --------------------------------------------------------------------------- helpers
 
 
+def _rng_arg(rng, seed):
+    """``rng=`` of the generators whose result has a ``.seed`` point; ``seed=`` is the
+    deprecated old name of the same argument."""
+    if seed is None:
+        return rng
+    import warnings
+
+    warnings.warn("seed= (the random seed) is renamed rng=; the result's .seed is the "
+                  "tracing point", DeprecationWarning, stacklevel=3)
+    return seed
+
+
 def _rng(seed) -> np.random.Generator:
     if isinstance(seed, np.random.Generator):
         return seed
@@ -702,7 +714,8 @@ def lane_image(
     curvature: float = 0.12,
     dashed: bool = True,
     noise: float | None = None,
-    seed=0,
+    rng=0,
+    seed=None,
 ) -> SyntheticLane:
     """Synthetic road-camera image with one painted lane line and its true centre line.
 
@@ -729,8 +742,11 @@ def lane_image(
         Dashed line (gaps) or a continuous one.
     noise : float, optional
         Override the noise standard deviation (default 0.05 bright, 0.15 dim).
-    seed : int or numpy.random.Generator
-        Randomness.
+    rng : int or numpy.random.Generator
+        Randomness (a generator, or the seed of one). Named ``rng``, not ``seed``,
+        because the result's ``.seed`` is the tracing seed point.
+    seed : int or numpy.random.Generator, optional
+        Deprecated alias of ``rng``.
 
     Returns
     -------
@@ -745,7 +761,7 @@ def lane_image(
         raise ParameterError(f"lane image too small: {height} x {width}")
     if lighting not in ("bright", "dim"):
         raise ParameterError(f"lighting must be 'bright' or 'dim', got {lighting!r}")
-    rng = _rng(seed)
+    rng = _rng(_rng_arg(rng, seed))
 
     # ---- geometry
     h0 = round(height * rng.uniform(0.32, 0.40))
@@ -889,7 +905,8 @@ def particle_stack(
     amplitude: float = 1.0,
     noise: float = 0.0,
     background: float = 0.0,
-    seed=0,
+    rng=0,
+    seed=None,
 ) -> SyntheticTrack:
     """Image stack of one diffusing fluorescent particle (the paper's SPT/SMT case).
 
@@ -919,8 +936,11 @@ def particle_stack(
         Std of the additive Gaussian noise.
     background : float
         Constant background level.
-    seed : int or numpy.random.Generator
-        Randomness.
+    rng : int or numpy.random.Generator
+        Randomness (a generator, or the seed of one). Named ``rng``, not ``seed``,
+        because the result's ``.seed`` is the tracing seed point.
+    seed : int or numpy.random.Generator, optional
+        Deprecated alias of ``rng``.
 
     Returns
     -------
@@ -940,7 +960,7 @@ def particle_stack(
             f"size {size} leaves no room for the walk with a {margin:.1f} px margin; "
             f"use size >= {int(np.ceil(2 * margin + 2))}"
         )
-    rng = _rng(seed)
+    rng = _rng(_rng_arg(rng, seed))
     c = (lo + hi) / 2.0
     p0 = c + rng.uniform(-0.25, 0.25, 2) * (hi - lo)
     steps = rng.normal(0.0, np.sqrt(2.0 * diffusion), size=(T - 1, 2))

@@ -76,6 +76,9 @@ def _check_coord(coord: np.ndarray, dim: str) -> None:
                         "repeated values; give a valid axis (sample interval > 0)")
 
 
+_LINE_DIMS = ("iline", "xline", "cdp")  # trace numbers: a seed must name one exactly
+
+
 def _coord_to_index(coord: np.ndarray, value: float, dim: str, integer: bool) -> float:
     c = np.asarray(coord, dtype=float)
     if c.size == 1:
@@ -92,6 +95,11 @@ def _coord_to_index(coord: np.ndarray, value: float, dim: str, integer: bool) ->
         idx = int(np.argmin(np.abs(c - value)))
         if abs(c[idx] - value) > 0.5 * step + 1e-9:
             raise SeedError(f"seed {dim}={value} falls between {dim} values of the data")
+        if dim in _LINE_DIMS and not np.isclose(c[idx], value, rtol=0, atol=1e-6 * step):
+            # a line number names one trace: 880.5 is not silently taken as 880 or 881
+            near = sorted(c[np.argsort(np.abs(c - value))[:2]])
+            raise SeedError(f"seed {dim}={value:g} is not a {dim} number of the data; the "
+                            f"nearest are {' and '.join(f'{v:g}' for v in near)}")
         return float(idx)
     order = np.argsort(c)
     return float(np.interp(value, c[order], np.arange(c.size, dtype=float)[order]))

@@ -130,8 +130,9 @@ Open a SEG-Y lazily, pick a seed, trace a curve in a section and a surface throu
 volume, look at them, write them, and record the tracing to rerun.
 
 By default a small synthetic volume is written to a temporary folder (with real inline
-/ crossline numbers and CDP coordinates). Set `USE_F3 = True` to use the F3 cube at
-`/work/shared/data/f3_cube/f3.sgy` when it is present (and pick a seed of your own)."""),
+/ crossline numbers and CDP coordinates), removed when the notebook ends. To use a
+survey of your own, set the environment variable `HORIZON_SEGY` to its path before
+starting Jupyter, or set `SEGY` below (and pick a seed of your own)."""),
     new_code_cell(FIND_ROOT + '''
 
 import tempfile
@@ -144,11 +145,14 @@ from horizon import io
 
 import make_example_data as ex
 
-WORK = Path(tempfile.mkdtemp(prefix="horizon-nb02-"))
-F3 = Path("/work/shared/data/f3_cube/f3.sgy")
-USE_F3 = False  # set True to run on F3 (when present); the seed below is for the demo
-if USE_F3 and F3.exists():
-    path = F3
+import os
+
+# a temporary folder, deleted by the last cell (and at the latest when the kernel exits)
+_TMP = tempfile.TemporaryDirectory(prefix="horizon-nb02-")
+WORK = Path(_TMP.name)
+SEGY = os.environ.get("HORIZON_SEGY")  # your survey, or None for the synthetic demo
+if SEGY:
+    path = Path(SEGY)
     truth = None
 else:
     truth = ex.demo_volume(32, 40, 150)
@@ -238,7 +242,11 @@ if Recorder is not None:
                             params=horizon.TraceParams.seismic(record=True), recorder=rec)
         horizon.trace_surface(vol, seed, params=horizon.TraceParams.seismic(), recorder=rec)
     print("recording:", WORK / "seismic.rrd", (WORK / "seismic.rrd").stat().st_size, "bytes")
-    print("view it with:  rerun", WORK / "seismic.rrd")"""),
+    print("view it with:  rerun", WORK / "seismic.rrd", " (before the next cell deletes it)")"""),
+    new_markdown_cell("## Clean up: the temporary folder and everything in it"),
+    new_code_cell("""\
+_TMP.cleanup()
+print("removed", WORK, "-", WORK.exists())"""),
 ]
 
 NB3 = [
@@ -246,8 +254,8 @@ NB3 = [
 # 03 — A feature in a GeoTIFF
 
 Trace a bright meandering line (a river) in a synthetic GeoTIFF with a CRS, plot it in
-map coordinates and export it. The real Landsat scene at
-`/work/shared/data/landsat_coast/RGB.byte.tif` is shown too when it is present."""),
+map coordinates and export it. A GeoTIFF of your own is shown too when the environment
+variable `HORIZON_GEOTIFF` names one."""),
     new_code_cell(FIND_ROOT + '''
 
 import tempfile
@@ -260,7 +268,9 @@ from horizon import io
 
 import make_example_data as ex
 
-WORK = Path(tempfile.mkdtemp(prefix="horizon-nb03-"))
+# a temporary folder, deleted by the last cell (and at the latest when the kernel exits)
+_TMP = tempfile.TemporaryDirectory(prefix="horizon-nb03-")
+WORK = Path(_TMP.name)
 image, true_rows = ex.river_image(60, 90)
 tif = ex.write_geotiff(image, WORK / "river.tif")   # EPSG:32631, 10 m pixels
 raster = io.open_geotiff(tif)
@@ -298,10 +308,12 @@ np.savetxt(WORK / "river_curve.csv", pts, delimiter=",", header="x,y,similarity"
            comments="", fmt="%.3f")
 print(open(WORK / "river_curve.csv").read()[:200])
 print(sorted(p.name for p in WORK.iterdir()))"""),
-    new_markdown_cell("## The Landsat coast (only when the file is present)"),
+    new_markdown_cell("## A GeoTIFF of your own (only when `HORIZON_GEOTIFF` names one)"),
     new_code_cell("""\
-LANDSAT = Path("/work/shared/data/landsat_coast/RGB.byte.tif")
-if LANDSAT.exists():
+import os
+
+LANDSAT = Path(os.environ.get("HORIZON_GEOTIFF", ""))
+if LANDSAT.name and LANDSAT.exists():
     band = io.open_geotiff(LANDSAT, band=1)
     print(dict(band.sizes), band.attrs.get("crs", "")[:60])
     step = max(1, band.sizes["x"] // 400)
@@ -310,9 +322,13 @@ if LANDSAT.exists():
     ax.imshow(small.values, cmap="gray",
               extent=[float(small.x[0]), float(small.x[-1]), float(small.y[-1]),
                       float(small.y[0])])
-    ax.set_title("Landsat band 1 (decimated)"); plt.show()
+    ax.set_title(f"{LANDSAT.name}, band 1 (decimated)"); plt.show()
 else:
-    print("not present:", LANDSAT)"""),
+    print("no HORIZON_GEOTIFF given")"""),
+    new_markdown_cell("## Clean up: the temporary folder and everything in it"),
+    new_code_cell("""\
+_TMP.cleanup()
+print("removed", WORK, "-", WORK.exists())"""),
 ]
 
 

@@ -27,9 +27,21 @@ def test_notebooks_exist_and_have_no_outputs():
         assert p.stat().st_size < 50_000, p.name
 
 
+def test_notebooks_name_no_data_path():
+    for p in [*PATHS, NOTEBOOKS / "make_notebooks.py"]:
+        text = p.read_text(encoding="utf-8")
+        assert "/work/" not in text and "shared/data" not in text, p.name
+
+
 @pytest.mark.parametrize("path", PATHS, ids=[p.stem for p in PATHS])
-def test_notebook_runs(path, monkeypatch):
+def test_notebook_runs(path, monkeypatch, tmp_path):
     monkeypatch.setenv("MPLBACKEND", "Agg")
+    # the kernel's temporary files go to tmp_path/tmp, which must be empty afterwards
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    monkeypatch.setenv("TMPDIR", str(tmp))
+    for var in ("HORIZON_SEGY", "HORIZON_GEOTIFF"):
+        monkeypatch.delenv(var, raising=False)
     nb = nbformat.read(path, as_version=4)
     client = nbclient.NotebookClient(nb, timeout=300, kernel_name="python3",
                                      resources={"metadata": {"path": str(NOTEBOOKS)}})
@@ -38,3 +50,5 @@ def test_notebook_runs(path, monkeypatch):
               if o.get("output_type") == "error"]
     assert not errors
     assert os.environ["MPLBACKEND"] == "Agg"
+    left = [p for p in tmp.iterdir() if p.name.startswith("horizon-")]
+    assert not left, f"{path.name} left temporary files: {left}"

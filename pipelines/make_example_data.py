@@ -11,7 +11,8 @@ writes
 ``data/river.tif``   a synthetic GeoTIFF (EPSG:32631, 10 m pixels): a bright meandering
                      "river" across a textured background;
 ``seeds.csv``        one seed per horizon: two surfaces, two curves in sections, and one
-                     raster curve, taken from the synthetic truth.
+                     raster curve, taken from the synthetic truth;
+``data/frames.npy``  a particle image stack (T, H, W) for ``horizon track``.
 
 The functions are reused by the tests, the benchmark and the notebooks.
 """
@@ -181,7 +182,20 @@ def make(outdir=HERE, *, n_ilines: int = 32, n_xlines: int = 40,
     tif = write_geotiff(img, outdir / "data" / "river.tif")
     seeds = seismic_seeds(vol) + [river_seed(rows)]
     csv_path = write_seeds_csv(seeds, outdir / "seeds.csv")
-    return {"segy": segy, "geotiff": tif, "seeds_csv": csv_path}
+    frames = write_frames(outdir / "data" / "frames.npy")
+    return {"segy": segy, "geotiff": tif, "seeds_csv": csv_path, "frames": frames}
+
+
+def write_frames(path) -> Path:
+    """A particle image stack ``(T, H, W)`` as ``.npy``, for ``horizon track`` (the
+    README's example; its seed is :data:`FRAMES_SEED`)."""
+    from horizon import synthetic
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    ps = synthetic.particle_stack(30, 32, noise=0.1, rng=3)
+    np.save(path, np.asarray(ps.stack, dtype=np.float32))
+    return path
 
 
 def main(argv=None) -> int:

@@ -250,10 +250,25 @@ def _room_check(tmp: Path, nbytes: int) -> None:
                              f"limit ({soft} bytes, ulimit -f); nothing was written")
 
 
+def _netcdf_bytes(ds: xr.Dataset) -> memoryview:
+    """The NetCDF encoding of a loaded dataset, in memory.
+
+    Inside a Dask worker xarray would take a distributed write lock named after the
+    target, which a memory buffer cannot name: the local synchronous scheduler is
+    used instead (the data are loaded already, nothing is computed).
+    """
+    try:
+        import dask
+    except ImportError:  # pragma: no cover - dask is optional
+        return ds.to_netcdf(engine="h5netcdf")
+    with dask.config.set(scheduler="synchronous"):
+        return ds.to_netcdf(engine="h5netcdf")
+
+
 def _to_netcdf(ds: xr.Dataset, tmp: Path) -> None:
     nbytes = int(ds.nbytes)
     if nbytes <= _NETCDF_IN_MEMORY:
-        write_bytes(tmp, ds.to_netcdf(engine="h5netcdf"))
+        write_bytes(tmp, _netcdf_bytes(ds.load()))
         return
     _room_check(tmp, nbytes)
     ds.to_netcdf(tmp, engine="h5netcdf")

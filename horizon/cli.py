@@ -1,8 +1,10 @@
 """The ``horizon`` command: a thin layer that parses, configures and calls the library.
 
 Exit codes: 0 success, 1 data or file error (unreadable file, bad data, nothing to
-write), 2 usage error (bad arguments, parameters or seed). Errors are one line
-``horizon: error: ...`` on stderr; ``--debug`` adds the traceback. Logging is
+write, an output that would replace an input, disk full), 2 usage error (bad arguments,
+parameters or seed), 130 / 143 stopped by Ctrl-C / SIGTERM. Errors are one line
+``horizon: error: ...`` on stderr; ``--debug`` adds the traceback. Every output is
+checked against every input (:func:`check_outputs`) before any work. Logging is
 configured here only (``--quiet``, ``--verbose``); the library has NullHandlers.
 """
 
@@ -36,7 +38,8 @@ examples:
   horizon trace survey.sgy --inline 120 --seed xline=1050,twt=1504 \\
       --params my.toml --set max_jump=8 --set lambda_reg=0.05
 
-exit codes: 0 success, 1 data or file error, 2 usage error (arguments, parameters, seed)
+exit codes: 0 success, 1 data or file error, 2 usage error (arguments, parameters, seed),
+130 / 143 interrupted (Ctrl-C / SIGTERM)
 """
 
 

@@ -754,6 +754,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     _configure_logging(args)
+    if not debug and not getattr(args, "verbose", 0):
+        # rerun's own (Rust) log lines would repeat a failure already reported in one line
+        os.environ.setdefault("RUST_LOG", "off")
     from ._interrupt import exit_code, handle_signals, message
     from .errors import DataError, HorizonIOError, ParameterError, SeedError
 

@@ -277,10 +277,29 @@ class Recorder:
             if self._blueprint and self._views:
                 self.rec.send_blueprint(self.blueprint())
             self.rec.flush()
-        except RuntimeError as exc:  # e.g. no viewer listening at the URL
-            self.rec.disconnect()
+        except RuntimeError as exc:  # no viewer at the URL; a file sink that failed
+            try:
+                self.rec.disconnect()
+            except RuntimeError:
+                pass
             if self._tmp is not None:
                 self._tmp.unlink(missing_ok=True)
+                from .io._util import os_reason
+
+                reason = os_reason(exc)
+                if reason.startswith("RuntimeError") and self._tmp.parent.exists():
+                    # the file writer died: usually the disk or a size limit
+                    import shutil
+
+                    import resource
+
+                    free = shutil.disk_usage(self._tmp.parent).free
+                    soft = resource.getrlimit(resource.RLIMIT_FSIZE)[0]
+                    reason += (f"; {free // 2**20} MB free on the disk" + (
+                        f", file size limit {soft} bytes" if soft != resource.RLIM_INFINITY
+                        else ""))
+                raise HorizonIOError(f"{self.path}: writing the rerun recording failed "
+                                     f"({reason}); nothing was written") from exc
             raise HorizonIOError(f"rerun recording could not be delivered: {exc}") from exc
         self.rec.disconnect()
         if self._tmp is not None:

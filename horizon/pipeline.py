@@ -1274,6 +1274,7 @@ def _main(argv: Sequence[str] | None) -> int:
     except SystemExit as exc:  # --help
         return int(exc.code or 0)
     say = (lambda s: None) if args.quiet else (lambda s: print(s, flush=True))
+    os.environ.setdefault("RUST_LOG", "off")  # rerun's log lines: failures are reported once
     try:
         cfg = load_config(args.config)
         if args.workers is not None:

@@ -19,7 +19,7 @@ import xarray as xr
 from horizon import _names as N
 from horizon.errors import HorizonIOError, ParameterError
 
-from ._util import atomic_write, check_readable, display
+from ._util import atomic_write, check_readable, display, write_bytes
 
 __all__ = ["describe_geotiff", "open_geotiff"]
 
@@ -217,11 +217,19 @@ def write_geotiff(path: Path, data: np.ndarray, *, transform=None, crs_wkt=None,
             kw["transform"] = transform
         if crs is not None:
             kw["crs"] = crs
+        from rasterio.io import MemoryFile
+
+        # encoded in memory (GDAL's /vsimem/), then written with plain checked writes:
+        # GDAL writing to disk only prints "File too large" / "No space left" and
+        # leaves a truncated file that looks finished
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", rasterio.errors.NotGeoreferencedWarning)
-            with rasterio.open(tmp, "w", **kw) as dst:
-                dst.write(arr, 1)
-                if tags:
-                    dst.update_tags(**{k: str(v) for k, v in tags.items()})
+            with MemoryFile() as mem:
+                with mem.open(**kw) as dst:
+                    dst.write(arr, 1)
+                    if tags:
+                        dst.update_tags(**{k: str(v) for k, v in tags.items()})
+                encoded = mem.read()
+        write_bytes(tmp, encoded)
 
     atomic_write(Path(path), _write, what="GeoTIFF")

@@ -289,9 +289,8 @@ class Recorder:
                 reason = os_reason(exc)
                 if reason.startswith("RuntimeError") and self._tmp.parent.exists():
                     # the file writer died: usually the disk or a size limit
-                    import shutil
-
                     import resource
+                    import shutil
 
                     free = shutil.disk_usage(self._tmp.parent).free
                     soft = resource.getrlimit(resource.RLIMIT_FSIZE)[0]

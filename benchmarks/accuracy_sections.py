@@ -103,7 +103,7 @@ def run_lanes(quick: bool) -> None:
         per = {m: [] for m in ("horizon (defaults)", "horizon (lines preset)", "horizon (paper)",
                                "minimal path")}
         for k in range(n):
-            lane = lane_image(lighting=lighting, seed=k)
+            lane = lane_image(lighting=lighting, rng=k)
             c = horizon.trace_curve(lane.image, lane.seed, axis=0)
             per["horizon (defaults)"].append(curve_metrics(lane.along, lane.across, c.along,
                                                            c.across))

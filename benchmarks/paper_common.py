@@ -58,7 +58,7 @@ def make_particle(noise: float, index: int, base_seed: int = 0, **overrides):
     """
     kw = dict(PARTICLE_KW)
     kw.update(overrides)
-    return horizon.synthetic.particle_stack(noise=float(noise), seed=int(base_seed) + int(index),
+    return horizon.synthetic.particle_stack(noise=float(noise), rng=int(base_seed) + int(index),
                                             **kw)
 
 
@@ -66,7 +66,7 @@ def make_lane(lighting: str, index: int, base_seed: int = 0, **overrides):
     """The ``index``-th lane image of a lighting condition (seed ``base_seed + index``)."""
     kw = dict(LANE_KW)
     kw.update(overrides)
-    return horizon.synthetic.lane_image(lighting=lighting, seed=int(base_seed) + int(index), **kw)
+    return horizon.synthetic.lane_image(lighting=lighting, rng=int(base_seed) + int(index), **kw)
 
 
 # --------------------------------------------------------------------------- methods

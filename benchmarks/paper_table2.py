@@ -211,7 +211,7 @@ def main(argv=None) -> str:
         f"seed {a.seed}, wall time {wall:.0f} s with {a.processes} process(es); code: "
         f"{prov}."),
         "",
-        ("Data: `horizon.synthetic.lane_image(240, 320, lighting=..., seed=i)` (dashed "
+        ("Data: `horizon.synthetic.lane_image(240, 320, lighting=..., rng=i)` (dashed "
         "lane line, perspective curvature; dim = tunnel lighting with shadows). The truth is "
         "the line's centre on every row from the horizon row to the bottom (dash gaps "
         "included). horizon and NLM + Otsu's start from `lane.seed` (a painted point ~5 rows "

@@ -653,10 +653,22 @@ def c24(ctx, fx):
     first = ctx._popen([PY, "-m", "horizon", "pipeline", str(cfg)], None, None)
     t0 = time.perf_counter()
     man = d / "out" / "manifest.json"
-    while first.poll() is None and not man.exists() and time.perf_counter() - t0 < 120:
-        time.sleep(0.05)
-    second = ctx.cli("pipeline", cfg, "--overwrite")
+    lock = d / "out" / ".horizon-pipeline.lock"
+    while (first.poll() is None and not man.exists() and not lock.exists()
+           and time.perf_counter() - t0 < 120):
+        time.sleep(0.02)
+    # the first run is paused (SIGSTOP) mid-run, so the second surely overlaps it
+    paused = first.poll() is None
+    if paused:
+        os.kill(first.pid, signal.SIGSTOP)
+    try:
+        second = ctx.cli("pipeline", cfg, "--overwrite")
+    finally:
+        if paused:
+            os.kill(first.pid, signal.SIGCONT)
     first.communicate(timeout=300)
+    if not paused:
+        return "n/a", "the first run ended before it could be paused"
     ok, note = clean_error(second)
     ok = ok and "pid" in note
     return verdict(ok, note if ok else f"second run rc {second.rc}: not refused", weak=True)

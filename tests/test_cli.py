@@ -58,14 +58,14 @@ def files(tmp_path_factory, vol):
                 k += 1
         f.bin.update(hdt=int(DT * 1000), hns=ns)
 
-    lane = synthetic.lane_image(96, 128, dashed=False, seed=2)
+    lane = synthetic.lane_image(96, 128, dashed=False, rng=2)
     tif = d / "lane.tif"
     with rasterio.open(tif, "w", driver="GTiff", height=96, width=128, count=1,
                        dtype="float32", crs="EPSG:32631",
                        transform=Affine(10.0, 0.0, 500000.0, 0.0, -10.0, 5700000.0)) as dst:
         dst.write(lane.image.astype(np.float32), 1)
 
-    ps = synthetic.particle_stack(15, 32, noise=0.05, seed=1)
+    ps = synthetic.particle_stack(15, 32, noise=0.05, rng=1)
     npy = d / "stack.npy"
     np.save(npy, ps.stack)
 

@@ -153,7 +153,7 @@ def test_flagged_points(tmp_path, section, curve):
 
 
 def test_plain_array_lane_positions(tmp_path):
-    lane = synthetic.lane_image(120, 160, dashed=False, seed=2)
+    lane = synthetic.lane_image(120, 160, dashed=False, rng=2)
     c = horizon.trace_curve(lane.image, lane.seed, axis=0)  # no history
     path = tmp_path / "lane.rrd"
     with Recorder(path) as rec:
@@ -185,7 +185,7 @@ def test_recorder_argument_of_trace_curve(tmp_path):
 
 
 def test_track_recording(tmp_path):
-    ps = synthetic.particle_stack(20, 32, noise=0.05, seed=1)
+    ps = synthetic.particle_stack(20, 32, noise=0.05, rng=1)
     path = tmp_path / "t.rrd"
     with Recorder(path) as rec:
         tr = horizon.trace_track(ps.stack, ps.seed,

@@ -174,7 +174,7 @@ def test_volume_dataarray():
 
 @pytest.mark.parametrize("lighting", ["bright", "dim"])
 def test_lane_image(lighting):
-    ln = syn.lane_image(lighting=lighting, seed=2)
+    ln = syn.lane_image(lighting=lighting, rng=2)
     assert ln.image.shape == (240, 320) and ln.image.dtype == np.float64
     assert ln.image.min() >= 0.0 and ln.image.max() <= 1.0
     assert ln.axis == 0
@@ -208,8 +208,8 @@ def test_lane_image(lighting):
 
 
 def test_lane_dim_is_darker_and_noisier():
-    b = syn.lane_image(lighting="bright", seed=1)
-    d = syn.lane_image(lighting="dim", seed=1)
+    b = syn.lane_image(lighting="bright", rng=1)
+    d = syn.lane_image(lighting="dim", rng=1)
     assert d.image.mean() < 0.6 * b.image.mean()
     np.testing.assert_array_equal(b.across, d.across)  # same geometry for the same seed
     diff_b = np.std(b.image - b.clean)
@@ -217,10 +217,10 @@ def test_lane_dim_is_darker_and_noisier():
 
 
 def test_lane_determinism_and_solid():
-    a = syn.lane_image(seed=4)
-    b = syn.lane_image(seed=4)
+    a = syn.lane_image(rng=4)
+    b = syn.lane_image(rng=4)
     np.testing.assert_array_equal(a.image, b.image)
-    s = syn.lane_image(seed=4, dashed=False)
+    s = syn.lane_image(rng=4, dashed=False)
     assert s.painted.all()
     with pytest.raises(ParameterError):
         syn.lane_image(lighting="night")
@@ -230,7 +230,7 @@ def test_lane_determinism_and_solid():
 
 
 def test_particle_stack():
-    p = syn.particle_stack(seed=3)
+    p = syn.particle_stack(rng=3)
     assert p.stack.shape == (50, 32, 32) and p.truth.shape == (50, 2)
     assert p.seed == (0.0, p.truth[0, 0], p.truth[0, 1])
     # margins respected
@@ -249,20 +249,20 @@ def test_particle_stack():
 
 
 def test_particle_walk_statistics_and_noise():
-    p = syn.particle_stack(n_frames=400, size=200, diffusion=0.5, seed=1)
+    p = syn.particle_stack(n_frames=400, size=200, diffusion=0.5, rng=1)
     steps = np.diff(p.truth, axis=0)
     assert np.std(steps) == pytest.approx(np.sqrt(2 * 0.5), rel=0.08)
-    q = syn.particle_stack(noise=0.3, background=0.1, seed=2)
+    q = syn.particle_stack(noise=0.3, background=0.1, rng=2)
     assert np.std(q.stack - q.clean) == pytest.approx(0.3, rel=0.03)
     assert q.clean.min() == pytest.approx(0.1)
-    r = syn.particle_stack(noise=0.3, background=0.1, seed=2)
+    r = syn.particle_stack(noise=0.3, background=0.1, rng=2)
     np.testing.assert_array_equal(q.stack, r.stack)
     with pytest.raises(ParameterError):
         syn.particle_stack(size=16)
 
 
 def test_reflection_keeps_inside():
-    p = syn.particle_stack(n_frames=300, diffusion=5.0, seed=0)
+    p = syn.particle_stack(n_frames=300, diffusion=5.0, rng=0)
     m = p.margin
     assert p.truth.min() >= m - 1e-9 and p.truth.max() <= 31 - m + 1e-9
 
@@ -283,7 +283,7 @@ def test_import_is_light():
 def test_generators_are_fast():
     import time
 
-    syn.lane_image(seed=0)  # warm the lazy scipy import
+    syn.lane_image(rng=0)  # warm the lazy scipy import
     for f in (syn.seismic_section, syn.seismic_volume, syn.lane_image, syn.particle_stack):
         t0 = time.perf_counter()
         f(seed=0)

@@ -324,8 +324,8 @@ def test_fade_and_reacquire_need_a_peak_or_trough_event():
 def test_smoothing_along_auto_only_in_low_contrast():
     from horizon.synthetic import lane_image
 
-    bright = lane_image(lighting="bright", seed=0)
-    dim = lane_image(lighting="dim", seed=0)
+    bright = lane_image(lighting="bright", rng=0)
+    dim = lane_image(lighting="dim", rng=0)
     p = TraceParams.lines()
     cb = horizon.trace_curve(bright.image, bright.seed, axis=0, params=p)
     cd = horizon.trace_curve(dim.image, dim.seed, axis=0, params=p)

@@ -7,7 +7,7 @@ from horizon.synthetic import particle_stack
 
 
 def test_clean_particle_tracked_subpixel():
-    s = particle_stack(n_frames=40, size=32, noise=0.0, seed=3)
+    s = particle_stack(n_frames=40, size=32, noise=0.0, rng=3)
     tr = horizon.trace_track(s.stack, (0, s.truth[0, 0] + 0.4, s.truth[0, 1] - 0.3))
     assert tr.t.tolist() == list(range(40))
     err = np.hypot(tr.y - s.truth[:, 0], tr.x - s.truth[:, 1])
@@ -16,7 +16,7 @@ def test_clean_particle_tracked_subpixel():
 
 
 def test_noisy_particle_and_middle_seed_both_directions():
-    s = particle_stack(n_frames=40, size=32, noise=0.1, seed=5)
+    s = particle_stack(n_frames=40, size=32, noise=0.1, rng=5)
     tr = horizon.trace_track(s.stack, (20, *s.truth[20]))
     assert tr.t[0] == 0 and tr.t[-1] == 39
     err = np.hypot(tr.y - s.truth[tr.t, 0], tr.x - s.truth[tr.t, 1])
@@ -24,7 +24,7 @@ def test_noisy_particle_and_middle_seed_both_directions():
 
 
 def test_track_dataset_and_velocity():
-    s = particle_stack(n_frames=20, size=32, seed=1)
+    s = particle_stack(n_frames=20, size=32, rng=1)
     tr = horizon.trace_track(s.stack, (0, *s.truth[0]))
     ds = tr.to_dataset()
     assert ds.sizes["point"] == 20

@@ -401,6 +401,11 @@ def check_outputs(inputs, outputs, *, overwrite: bool = False) -> None:
 def _check_outputs(args, flags=None) -> None:
     """:func:`check_outputs` for a parsed command: its FILE and --params are inputs."""
     flags = OUTPUT_FLAGS if flags is None else flags
+    out = getattr(args, "out", None)
+    if "out" in flags and out and args.command != "demo":
+        from .io.store import _kind  # the store type by suffix: refused now, not after
+
+        _kind(Path(out))
     outputs = {"--" + f.replace("_", "-"): getattr(args, f, None) for f in flags}
     inputs = [getattr(args, "file", None), getattr(args, "params", None)]
     check_outputs(inputs, outputs, overwrite=getattr(args, "overwrite", False))

@@ -13,7 +13,7 @@ import signal
 import threading
 from contextlib import contextmanager
 
-__all__ = ["Terminated", "exit_code", "handle_signals", "ignore_sigint"]
+__all__ = ["Terminated", "children_without_sigint", "exit_code", "handle_signals"]
 
 
 class Terminated(KeyboardInterrupt):
@@ -56,15 +56,46 @@ def handle_signals():
 
 
 @contextmanager
-def ignore_sigint():
-    """Ignore SIGINT while child processes are started (they inherit it), so a Ctrl-C
-    in the terminal reaches only this process, which then shuts the children down
-    in order instead of every worker printing its own traceback."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+def children_without_sigint():
+    """Start child processes (multiprocessing "spawn") inside this block.
+
+    The children are started through a two-line shell wrapper that ignores SIGINT
+    before it execs Python (an ignored signal stays ignored across exec, and Python
+    then installs no KeyboardInterrupt handler): a terminal's Ctrl-C, sent to the
+    whole process group, reaches this process only, which then shuts the children
+    down in order instead of every one printing its own traceback. This process
+    keeps its own handlers all along, so no Ctrl-C or SIGTERM is lost meanwhile.
+    """
+    import multiprocessing.spawn as mp_spawn
+    import os
+    import sys
+    import tempfile
+
+    old = mp_spawn.get_executable()
+    fd, wrapper = tempfile.mkstemp(prefix="horizon-worker-", suffix=".sh")
+    # a Ctrl-C / SIGTERM while the children start is held and raised at the end of the
+    # block (not inside a half-built cluster, which could then not be closed)
+    got: list[int] = []
+    main = threading.current_thread() is threading.main_thread()
+    if main:
+        old_int = signal.signal(signal.SIGINT, lambda n, f: got.append(n))
+        old_term = signal.signal(signal.SIGTERM, lambda n, f: got.append(n))
     try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(f"#!/bin/sh\ntrap '' INT\nexec '{os.fsdecode(old or sys.executable)}' \"$@\"\n")
+        os.chmod(wrapper, 0o700)
+        mp_spawn.set_executable(wrapper)
         yield
     finally:
-        signal.signal(signal.SIGINT, old)
+        mp_spawn.set_executable(old)
+        try:
+            os.unlink(wrapper)
+        except OSError:
+            pass
+        if main:
+            signal.signal(signal.SIGINT, old_int)
+            signal.signal(signal.SIGTERM, old_term)
+    if got:
+        if signal.SIGTERM in got:
+            raise Terminated("terminated (SIGTERM)")
+        raise KeyboardInterrupt

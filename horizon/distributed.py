@@ -160,14 +160,27 @@ def trace_many(tasks: Iterable[Any], *, fn: Callable[[Any], Any] | None = None,
     if scheduler is not None:
         with _quiet_on_interrupt(), distributed.Client(scheduler, set_as_default=False) as c:
             return _submit_all(c, tasks, fn, retries, numba_threads, on_result)
-    from ._interrupt import ignore_sigint
+    from ._interrupt import children_without_sigint
 
-    # the worker processes inherit an ignored SIGINT: a Ctrl-C in the terminal (sent to
-    # the whole process group) reaches this process only, which then closes them
-    with ignore_sigint():
-        cluster = local_cluster(workers, numba_threads=numba_threads or 1)
-    with _quiet_on_interrupt(), cluster, distributed.Client(cluster, set_as_default=False) as c:
-        return _submit_all(c, tasks, fn, retries, numba_threads, on_result)
+    # the worker processes are started with SIGINT blocked: a Ctrl-C in the terminal
+    # (sent to the whole process group) reaches this process only, which closes them
+    cluster = c = None
+    with _quiet_on_interrupt():
+        try:
+            with children_without_sigint():
+                cluster = local_cluster(workers, numba_threads=numba_threads or 1)
+                c = distributed.Client(cluster, set_as_default=False)
+            return _submit_all(c, tasks, fn, retries, numba_threads, on_result)
+        except KeyboardInterrupt:
+            _silence()
+            if cluster is not None:
+                _kill_workers(cluster)
+            raise
+        finally:
+            if c is not None:
+                c.close()
+            if cluster is not None:
+                cluster.close()
 
 
 _CHATTY = ("distributed", "tornado", "asyncio")
@@ -188,6 +201,26 @@ class _quiet_on_interrupt:
             logging.getLogger(n).setLevel(level)
 
 
+def _kill_workers(cluster) -> None:
+    """Stop our own worker processes at once after Ctrl-C / SIGTERM: a busy worker
+    closed gracefully while its nanny and scheduler go away prints tracebacks of
+    broken connections. Their tasks write atomically, so nothing partial is left."""
+    import signal
+
+    for nanny in list(getattr(cluster, "workers", {}).values()):
+        pid = getattr(nanny, "pid", None)
+        if pid:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass
+
+
+def _silence() -> None:
+    for name in _CHATTY:
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+
+
 def _submit_all(client, tasks, fn, retries, numba_threads, on_result) -> list[Any]:
     run = uuid.uuid4().hex[:8]
     futures = []
@@ -203,8 +236,7 @@ def _submit_all(client, tasks, fn, retries, numba_threads, on_result) -> list[An
     except KeyboardInterrupt:
         # stop the queued and running tasks before the cluster closes; each task writes
         # atomically, so an interrupted one leaves only a temporary (removed later)
-        for name in _CHATTY:
-            logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+        _silence()
         try:
             client.cancel(futures, force=True)
         except Exception:  # noqa: BLE001, S110 - shutting down anyway

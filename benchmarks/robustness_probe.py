@@ -1105,6 +1105,9 @@ def main(argv=None) -> int:
         try:
             t0 = time.perf_counter()
             fx = make_fixtures(ctx)
+            pristine = ctx.work / "pristine"
+            shutil.copytree(fx["dir"], pristine, symlinks=True)
+            sums = digest(*sorted(pristine.iterdir()))
             for cid, title, kind, fn in CASES:
                 if only and cid not in only:
                     continue
@@ -1113,6 +1116,15 @@ def main(argv=None) -> int:
                     v, note = fn(ctx, fx)
                 except Exception as exc:  # noqa: BLE001 - a probe failure is a result too
                     v, note = "ERROR", f"probe failed: {type(exc).__name__}: {exc}"[:150]
+                # an input a case destroyed is restored, so later cases are not affected
+                for src in sorted(pristine.iterdir()):
+                    live = fx["dir"] / src.name
+                    if digest(live)[str(live)] != sums[str(src)]:
+                        if live.is_dir() and not live.is_symlink():
+                            shutil.rmtree(live)
+                        elif live.exists() or live.is_symlink():
+                            live.unlink()
+                        (shutil.copytree if src.is_dir() else shutil.copy2)(src, live)
                 rows.append({"case": cid, "kind": kind, "title": title, "verdict": v,
                              "note": " ".join(str(note).split()),
                              "secs": round(time.perf_counter() - t1, 1)})

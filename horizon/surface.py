@@ -29,7 +29,13 @@ anchor cosine), a confidence in [0, 1] and a bit field of flags.
 Memory: sections are read from the caller's array (float32 or float64) and scaled as
 they are read, so beyond the volume itself a surface needs only per-trace arrays
 (a per-sample validity mask only where the volume has NaN or a per-sample ``mask``
-is given; a float64 copy only with ``prefilter=True``).
+is given; a float64 copy only with ``prefilter=True``). A volume that is not in memory
+(a lazily indexed or dask-backed DataArray: :func:`horizon.io.open_segy`, an MDIO or
+Zarr store) is never read whole: the tracer reads bricks of sections in the input's
+dtype through a small LRU (:mod:`horizon.bricks`), so a surface on a 2.2 GB SEG-Y peaks
+at about 0.6 GB; with a ``roi`` only the region's bounding box is read. The surface is
+the same, bit for bit, as from the volume in memory. :func:`horizon.tiles.
+trace_surface_tiled` traces the same surface in tiles on Dask workers.
 """
 
 from __future__ import annotations
@@ -47,7 +53,9 @@ from typing import Any, Literal
 import numpy as np
 
 from . import _names
+from ._coldstart import announce
 from ._jsonsafe import json_safe
+from .bricks import BrickCache, BrickLoader, LazyVolume, amplitude_at, is_lazy, stream_stats
 from .errors import DataError, ParameterError, SeedError
 from .params import TraceParams
 from .trace import (
@@ -85,7 +93,10 @@ FLAG_MEANINGS = (
     "than agree_fraction of the period to a neighbour / the 5x5 median); "
     "4: disagreement between the two tracing orders (> agree_fraction of the dominant "
     "period: suspected cycle skip); "
-    "8: filled by the second pass from a neighbour"
+    "8: filled by the second pass from a neighbour; "
+    "16: re-picked or filled from a neighbouring horizon (trace_surfaces); "
+    "32: the data disagree with the guide (traced value kept); "
+    "64: value from the guide, moved to the best match of its waveform"
 )
 
 #: "no per-sample validity": every sample of an allowed trace is valid
@@ -231,7 +242,7 @@ class Surface:
         ds["dip_xline"].attrs.update(long_name="dip along xline axis", units=dip_units)
         ds["flags"].attrs.update(long_name="flags (bit field)", flag_meanings=FLAG_MEANINGS,
                                  flag_masks=[FLAG_JUMP, FLAG_SUSPECT, FLAG_DISAGREE,
-                                             FLAG_FILLED])
+                                             FLAG_FILLED, 16, 32, 64])
         return ds
 
 
@@ -313,7 +324,12 @@ def _prepare_input(volume) -> tuple[np.ndarray, dict]:
                 break
         if "source" not in g and "source" in getattr(da, "encoding", {}):
             g["source"] = str(da.encoding["source"])
-        arr = _as_volume_array(da.values)
+        if is_lazy(da):
+            # a SEG-Y / Zarr / dask-backed volume stays where it is: the tracer reads
+            # bricks of it (horizon.bricks), never the whole volume
+            arr = LazyVolume(da)
+        else:
+            arr = _as_volume_array(da.values)
     else:
         arr = _as_volume_array(volume)
         if arr.ndim != 3:
@@ -513,52 +529,75 @@ def _trace_sections(ctx: _Ctx, src: tuple[np.ndarray, float], valid: np.ndarray,
     """
     from . import _kernels_surface as KS
 
-    p = ctx.p
-    data, scale = src
+    if hasattr(src, "trace_sections"):  # a tiled engine (horizon.tiles): it runs the kernel
+        return src.trace_sections(_section_args(ctx), axis, lines, t_seeds, y_seeds, progress)
     lines = np.ascontiguousarray(lines, dtype=np.int64)
     t_seeds = np.ascontiguousarray(np.broadcast_to(t_seeds, lines.shape), dtype=np.int64)
     y_seeds = np.ascontiguousarray(np.broadcast_to(y_seeds, lines.shape), dtype=np.float64)
     m = lines.size
-    n = data.shape[0] if axis == 0 else data.shape[1]
+    shape = _src_shape(src)
+    n = shape[0] if axis == 0 else shape[1]
     pos = np.empty((m, n))
     qual = np.empty((m, n))
     flg = np.empty((m, n), np.uint8)
     if m == 0:
         return pos, qual, flg
-    ka = ctx.kargs
+    args = _section_args(ctx)
+    if isinstance(src, tuple):  # the whole volume in memory: one block
+        data, scale = src
+        blocks = [(np.arange(m), lines, data, valid, allowed)]
+    else:  # a BrickCache: the lines grouped by brick, one brick in memory at a time
+        scale = src.scale
+        blocks = src.blocks(axis, lines)
+    ex = ThreadPoolExecutor(max_workers=workers) if workers > 1 else None
+    try:
+        for sel, local, data, valid_b, allowed_b in blocks:
+            mb = sel.size
+            pb, qb, fb = (pos, qual, flg) if mb == m else (
+                np.empty((mb, n)), np.empty((mb, n)), np.empty((mb, n), np.uint8))
 
-    def run(sl: slice) -> int:
-        KS.trace_sections(
-            data, float(scale), valid, allowed, axis, lines[sl], t_seeds[sl], y_seeds[sl],
-            -1 if p.max_length is None else int(p.max_length),
+            def run(sl: slice, data=data, valid_b=valid_b, allowed_b=allowed_b, local=local,
+                    sel=sel, pb=pb, qb=qb, fb=fb) -> int:
+                KS.trace_sections(
+                    data, float(scale), valid_b, allowed_b, axis, local[sl], t_seeds[sel[sl]],
+                    y_seeds[sel[sl]], *args, pb[sl], qb[sl], fb[sl])
+                return sl.stop - sl.start
+
+            # chunks of a few lines: small enough to balance the threads and to report
+            # progress, large enough that the per-call overhead does not count
+            size = max(1, min(16, -(-mb // (4 * max(workers, 1)))))
+            chunks = [slice(k, min(k + size, mb)) for k in range(0, mb, size)]
+            results = map(run, chunks) if ex is None or len(chunks) <= 1 else ex.map(run, chunks)
+            for done in results:
+                if progress is not None:
+                    progress(done)
+            if mb != m:
+                pos[sel], qual[sel], flg[sel] = pb, qb, fb
+    finally:
+        if ex is not None:
+            ex.shutdown(wait=True)
+    return pos, qual, flg
+
+
+def _section_args(ctx: _Ctx) -> tuple:
+    """The scalar arguments of the batch kernel after the arrays (picklable)."""
+    p, ka = ctx.p, ctx.kargs
+    return (-1 if p.max_length is None else int(p.max_length),
             1.0 if p.warm_start else 0.0,
             p.half_window, p.spline_degree, ctx.demean, p.anchor_weight, p.anchor_rate,
             ka["event_code"], p.event_weight, *ka["march_opts"], *ka["march_extra"],
-            float(ctx.quality_w), pos[sl], qual[sl], flg[sl])
-        return sl.stop - sl.start
+            float(ctx.quality_w))
 
-    # chunks of a few lines: small enough to balance the threads and to report
-    # progress, large enough that the per-call overhead does not count
-    size = max(1, min(16, -(-m // (4 * max(workers, 1)))))
-    chunks = [slice(k, min(k + size, m)) for k in range(0, m, size)]
-    if workers <= 1 or len(chunks) <= 1:
-        for c in chunks:
-            done = run(c)
-            if progress is not None:
-                progress(done)
-    else:
-        with ThreadPoolExecutor(max_workers=workers) as ex:
-            for done in ex.map(run, chunks):
-                if progress is not None:
-                    progress(done)
-    return pos, qual, flg
+
+def _src_shape(src) -> tuple:
+    return tuple(src[0].shape) if isinstance(src, tuple) else tuple(src.shape)
 
 
 def _trace_order(ctx, src, valid, allowed, i0, j0, s0, axis: int, workers: int,
                  progress=None):
     """One order. ``axis=0``: backbone along the seed's inline (over xline), ribs are
     crossline sections (over iline). ``axis=1``: the transpose."""
-    ni, nx, _ = src[0].shape
+    ni, nx, _ = _src_shape(src)
     # the backbone is the section through the seed across the ribs
     bb_line, bb_t = (i0, j0) if axis == 0 else (j0, i0)
     bpos, bq, bf = _trace_sections(ctx, src, valid, allowed, 1 - axis, [bb_line], bb_t,
@@ -709,10 +748,12 @@ def _cubic_at(vol: np.ndarray, z: np.ndarray) -> np.ndarray:
 # ----------------------------------------------------------------------------------
 # public entry point
 # ----------------------------------------------------------------------------------
-def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str = "auto",
-                  roi=None, mask=None, order: Order = "both", workers: int | None = None,
-                  agree_fraction: float = 0.5, fill_rounds: int = 3,
-                  recorder=None, progress=None) -> Surface:
+@announce  # one stderr line while a cold numba cache compiles
+def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
+                  event: str = "auto", roi=None, mask=None, order: Order = "both",
+                  workers: int | None = None, agree_fraction: float = 0.5,
+                  fill_rounds: int = 3, recorder=None, progress=None,
+                  guide=None, _engine=None) -> Surface:
     """Trace a horizon surface through a 3-D volume from one seed.
 
     Parameters
@@ -721,7 +762,8 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
         A DataArray with dims ``(iline, xline, twt|depth|samples)`` (as
         :func:`horizon.io.open_segy` returns; other dim orders are transposed) or a plain
         array ``(iline, xline, sample)``. NaN samples, dead (all-zero or constant) traces
-        and ``mask`` are invalid: tracing stops on them.
+        and ``mask`` are invalid: tracing stops on them. A lazy DataArray (SEG-Y, MDIO,
+        Zarr, dask) is read in bricks, never whole.
     seed : mapping or (int, int, float)
         For a DataArray: ``{"iline": 120, "xline": 1050, "twt": 1504.0}`` in coordinates
         (or an index triple). For an array: ``(i, j, sample)`` in index units (the sample
@@ -738,7 +780,8 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
         Region of interest: an index box ``(il0, il1, xl0, xl1)`` (inclusive), a
         coordinate box ``{"iline": (a, b), "xline": (c, d)}`` (inclusive; either key
         may be left out), or a polygon: a sequence of ``(iline, xline)`` vertices in
-        coordinates (index units for an array). Nothing outside is traced.
+        coordinates (index units for an array). Nothing outside is traced, and only the
+        region's bounding box is read (the data scale is taken from it).
     mask : ndarray of bool, optional
         True where data must not be used: shape (n_il, n_xl) (whole traces) or the
         volume's shape (samples).
@@ -760,6 +803,11 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     recorder : optional
         An object with a ``log_surface(volume, surface)`` method (e.g. a horizon.log
         recorder); nothing is logged without one.
+    guide : optional
+        An existing horizon to extend or correct (a grid or point file, a Surface, a
+        twt DataArray over (iline, xline), ...): it gives the seeds (``seed`` may then
+        be left out) and a prior, and flags 32 / 64 mark where the data disagree with
+        it and where its value was used (see :func:`horizon.guide.trace_guided`).
 
     Returns
     -------
@@ -776,6 +824,15 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     ParameterError
         Bad parameters.
     """
+    if guide is not None:
+        from .guide import trace_guided
+
+        return trace_guided(volume, guide, seed, params=params, event=event, roi=roi,
+                            mask=mask, order=order, workers=workers,
+                            agree_fraction=agree_fraction, fill_rounds=fill_rounds,
+                            recorder=recorder, progress=progress)
+    if seed is None:
+        raise SeedError("trace_surface needs a seed (or guide=<an existing horizon>)")
     t_start = time.perf_counter()
     if params is None:
         p = TraceParams.seismic(event=event)
@@ -804,16 +861,33 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     arr, g = _prepare_input(volume)
     ni, nx, ns = arr.shape
     i0, j0, s0 = _seed_index(seed, arr.shape, g, is_da)
+    if roi is not None:  # read only the region: trace its bounding box, then pad back
+        crop = _roi_crop(roi, g, (ni, nx), i0, j0, s0)
+        if crop is not None:
+            return _trace_cropped(volume, arr, g, crop, i0, j0, s0, mask, recorder,
+                                  {"params": p, "order": order, "workers": workers,
+                                   "agree_fraction": agree_fraction,
+                                   "fill_rounds": fill_rounds, "progress": progress,
+                                   "_engine": _engine})
 
     from . import _kernels_surface as KS
 
     # validity: finite, unmasked, live traces, inside the ROI. ``valid`` (per sample)
     # stays None while every sample of every allowed trace is valid (the common case:
     # no volume-sized masks at all)
-    arr_c = arr if arr.flags.c_contiguous else np.ascontiguousarray(arr)
-    tr_max, tr_min, all_finite = KS.trace_stats(arr_c)
+    lazy = isinstance(arr, LazyVolume)
+    bricks = lazy or _engine is not None  # the kernel is fed bricks (or tiles)
+    step = max(1, round((ni * nx * ns / 2_000_000) ** 0.5))  # normalisation sample
+    if lazy:  # one streaming pass in bricks: statistics and the normalisation sample
+        arr_c = None
+        stats = getattr(_engine, "stream_stats", None) or stream_stats  # tiles: on workers
+        tr_max, tr_min, all_finite, sub_raw = stats(arr, step)
+    else:
+        arr_c = arr if arr.flags.c_contiguous else np.ascontiguousarray(arr)
+        tr_max, tr_min, all_finite = KS.trace_stats(arr_c)
     live = np.isfinite(tr_max) & (tr_max > tr_min)
-    valid = None if all_finite else np.isfinite(arr_c)
+    valid = None if (all_finite or lazy) else np.isfinite(arr_c)
+    sample_mask = None  # a per-sample mask, applied brick by brick
     allowed = live.copy()
     roi_m = _roi_mask(roi, (ni, nx), g)
     if roi_m is not None:
@@ -823,30 +897,62 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
         if m.shape == (ni, nx):
             allowed &= ~m
         elif m.shape == arr.shape:
-            valid = ~m if valid is None else valid & ~m
+            sample_mask = m
+            if not lazy:
+                valid = ~m if valid is None else valid & ~m
         else:
             raise DataError(f"mask has shape {m.shape}; expected {(ni, nx)} (traces) or "
                             f"{arr.shape} (samples)")
     if valid is not None:
         valid &= allowed[:, :, None]
+    ia, ib = max(i0 - 3, 0), min(i0 + 4, ni)
+    ja, jb = max(j0 - 3, 0), min(j0 + 4, nx)
+    loader = None
+    if bricks:
+        loader = BrickLoader(arr_c if arr_c is not None else arr, allowed, all_finite,
+                             sample_mask)
+        near_raw = loader.raw(slice(ia, ib), slice(ja, jb))
+        near_valid = loader.valid(slice(ia, ib), slice(ja, jb), near_raw)
+        if lazy:
+            valid = None  # per brick (the loader), never volume-sized
 
     where = _seed_where(g, i0, j0, s0)
     if not live[i0, j0]:
+        li, lj = np.nonzero(live)
+        if li.size == 0:
+            raise DataError("every trace of the volume is dead (all zero, constant or NaN)")
+        k = int(np.argmin((li - i0) ** 2 + (lj - j0) ** 2))
         raise SeedError(f"seed {where} is on a dead trace (all zero, constant or NaN); "
-                        "pick a seed on a live trace")
+                        f"the nearest live trace is {g['dims'][0]}={g['il'][li[k]]}, "
+                        f"{g['dims'][1]}={g['xl'][lj[k]]}")
     if roi_m is not None and not roi_m[i0, j0]:
         raise SeedError(f"seed {where} is outside the region of interest")
     if not allowed[i0, j0]:
         raise SeedError(f"seed {where} is on a masked trace; pick a seed on unmasked data")
     k0 = round(s0)
     lo, hi = max(k0 - p.half_window, 0), min(k0 + p.half_window + 1, ns)
-    if valid is not None and not valid[i0, j0, lo:hi].all():
+    seed_valid = (valid[i0, j0, lo:hi] if valid is not None else
+                  near_valid[i0 - ia, j0 - ja, lo:hi] if lazy and near_valid is not None
+                  else None)
+    if seed_valid is not None and not seed_valid.all():
         raise SeedError(f"seed {where} is on (or within half_window={p.half_window} samples "
                         "of) NaN or masked samples; pick a seed on valid data")
 
     # normalise once (O(1) values keep the kernel's epsilon and event scale meaningful)
-    step = max(1, round((ni * nx * ns / 2_000_000) ** 0.5))
-    if valid is None:
+    if lazy:  # the same sample as below, from the streaming pass
+        if loader.per_sample:
+            vs = np.isfinite(sub_raw) & allowed[::step, ::step][:, :, None]
+            if sample_mask is not None:
+                vs &= ~sample_mask[::step, ::step]
+            sub = sub_raw[vs]
+        else:
+            sub = sub_raw[allowed[::step, ::step]]
+        if sub.size < 16:
+            everything = arr.read()
+            fin = loader.valid(slice(None), slice(None), everything)
+            sub = everything[allowed] if fin is None else everything[fin]
+        del sub_raw
+    elif valid is None:
         sub = arr_c[::step, ::step][allowed[::step, ::step]]
         if sub.size < 16:
             sub = arr_c[allowed]
@@ -861,10 +967,22 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     allowed_u8 = allowed.view(np.uint8)
     valid_u8 = _NO_VALID if valid is None else np.ascontiguousarray(valid).view(np.uint8)
     # the tracer reads sections from ``arr`` and scales them as it goes; only the
-    # B-spline prefilter needs a scaled float64 copy of the whole volume
-    ia, ib = max(i0 - 3, 0), min(i0 + 4, ni)
-    ja, jb = max(j0 - 3, 0), min(j0 + 4, nx)
-    if p.prefilter and p.spline_degree >= 2:
+    # B-spline prefilter needs a scaled float64 copy of the whole volume (of each
+    # brick when bricks are read)
+    if bricks:
+        pre = p.prefilter and p.spline_degree >= 2
+        if pre:
+            loader.prefilter = (1.0 / spread, p)
+        src = (_engine or BrickCache)(loader)
+        src.scale = 1.0 if pre else 1.0 / spread
+        near = np.empty((ib - ia, jb - ja, ns))
+        nv_u8 = (_NO_VALID if near_valid is None else
+                 np.ascontiguousarray(near_valid).view(np.uint8))
+        KS.scale_volume(np.ascontiguousarray(near_raw), 1.0 / spread,
+                        np.ascontiguousarray(allowed_u8[ia:ib, ja:jb]), nv_u8, near)
+        if pre:
+            near = np.ascontiguousarray(_prefilter(near, p, (2,)), dtype=np.float64)
+    elif p.prefilter and p.spline_degree >= 2:
         data = np.empty(arr.shape, np.float64)
         KS.scale_volume(arr_c, 1.0 / spread, allowed_u8, valid_u8, data)
         data = np.ascontiguousarray(_prefilter(data, p, (2,)), dtype=np.float64)
@@ -886,8 +1004,12 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     s0 = _snap_event(near[i0n, j0n], s0, p)
     blk = (slice(max(i0n - 2, 0), i0n + 3), slice(max(j0n - 2, 0), j0n + 3),
            slice(max(k0 - 3 * W, 0), k0 + 3 * W + 1))
-    near_ok = (np.broadcast_to(allowed[ia:ib, ja:jb][:, :, None], near.shape)
-               if valid is None else valid[ia:ib, ja:jb])
+    if bricks:
+        near_ok = (np.broadcast_to(allowed[ia:ib, ja:jb][:, :, None], near.shape)
+                   if near_valid is None else near_valid)
+    else:
+        near_ok = (np.broadcast_to(allowed[ia:ib, ja:jb][:, :, None], near.shape)
+                   if valid is None else valid[ia:ib, ja:jb])
     patch = np.where(near_ok[blk], near[blk], np.nan)
     demean = _choose_demean(p, patch)
     ctx = _Ctx(p=p, kargs=_kernel_args(p), demean=demean, quality_w=p.anchor_weight)
@@ -942,7 +1064,12 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     n_steps = int(step.sum())
     t_fill = time.perf_counter()
 
-    amplitude = _cubic_at(arr if valid is None else np.where(valid, arr, np.nan), z)
+    if bricks:
+        if hasattr(src, "close"):
+            src.close()
+        amplitude = getattr(src, "amplitude_at", amplitude_at)(loader, z, _cubic_at)
+    else:
+        amplitude = _cubic_at(arr if valid is None else np.where(valid, arr, np.nan), z)
     vert = _index_to_coord(g["vcoord"], z)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -981,6 +1108,72 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
         dip_iline=dip_il, dip_xline=dip_xl, period=period, seed_index=(i0, j0, s0),
         params=p, event=p.event, info=info, backbone=backbone, _geom=g,
     )
+    if recorder is not None and hasattr(recorder, "log_surface"):
+        recorder.log_surface(volume, surf)
+    return surf
+
+
+def _roi_crop(roi, g, shape2, i0, j0, s0):
+    """-> (il slice, xl slice, roi mask of the box), or None when the box is the grid.
+
+    The seed must be inside the region (checked here, before anything is read)."""
+    roi_m = _roi_mask(roi, shape2, g)
+    if not roi_m[i0, j0]:
+        raise SeedError(f"seed {_seed_where(g, i0, j0, s0)} is outside the region of "
+                        "interest")
+    rows = np.flatnonzero(roi_m.any(axis=1))
+    cols = np.flatnonzero(roi_m.any(axis=0))
+    if rows.size == shape2[0] and cols.size == shape2[1]:
+        return None
+    a, b = int(rows[0]), int(rows[-1]) + 1
+    c, d = int(cols[0]), int(cols[-1]) + 1
+    return slice(a, b), slice(c, d), roi_m[a:b, c:d]
+
+
+def _trace_cropped(volume, arr, g, crop, i0, j0, s0, mask, recorder, kw) -> Surface:
+    """Trace the ROI's bounding box (a view, or a lazy selection: only it is read) with
+    the outside of the ROI masked, and give the surface on the whole grid."""
+    isl, xsl, inside = crop
+    ni, nx, _ns = arr.shape
+    if _is_dataarray(volume):
+        sub = volume.isel({g["dims"][0]: isl, g["dims"][1]: xsl})
+    else:
+        sub = arr[isl, xsl]
+    outside = ~inside
+    if mask is not None:
+        m = np.asarray(mask).astype(bool)
+        if m.shape == (ni, nx):
+            outside = outside | m[isl, xsl]
+        elif m.shape == arr.shape:
+            outside = m[isl, xsl] | outside[:, :, None]
+        else:
+            raise DataError(f"mask has shape {m.shape}; expected {(ni, nx)} (traces) or "
+                            f"{arr.shape} (samples)")
+    s = trace_surface(sub, (i0 - isl.start, j0 - xsl.start, s0), mask=outside, **kw)
+
+    def pad(a, fill):
+        out = np.full((ni, nx), fill, dtype=a.dtype)
+        out[isl, xsl] = a
+        return out
+
+    z = pad(s.sample_index, np.nan)
+    vert = _index_to_coord(g["vcoord"], z)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        dip_il = np.gradient(vert, axis=0) if ni > 1 else np.full_like(vert, np.nan)
+        dip_xl = np.gradient(vert, axis=1) if nx > 1 else np.full_like(vert, np.nan)
+    info = dict(s.info)
+    info["orders"] = {k: pad(v, np.nan) for k, v in s.info.get("orders", {}).items()}
+    info["shape"] = [ni, nx, arr.shape[2]]
+    info["roi_box"] = [isl.start, isl.stop - 1, xsl.start, xsl.stop - 1]
+    si = s.seed_index
+    surf = Surface(
+        sample_index=z, similarity=pad(s.similarity, np.nan),
+        confidence=pad(s.confidence, 0.0), flags=pad(s.flags, 0),
+        amplitude=pad(s.amplitude, np.nan), dip_iline=dip_il, dip_xline=dip_xl,
+        period=s.period, seed_index=(si[0] + isl.start, si[1] + xsl.start, si[2]),
+        params=s.params, event=s.event, info=info,
+        backbone=None if s.backbone is None else pad(s.backbone, False), _geom=g)
     if recorder is not None and hasattr(recorder, "log_surface"):
         recorder.log_surface(volume, surf)
     return surf

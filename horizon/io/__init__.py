@@ -10,12 +10,16 @@ Functions
 ---------
 open_segy(path, *, iline=None, xline=None, endian="auto", offset=None, ...) -> DataArray (lazy)
 open_geotiff(path, *, band=1) -> DataArray
+open_seismic_zarr(path, *, var=None) -> DataArray   (MDIO / Zarr, lazy, chunked)
+convert(src.sgy, dst.mdio|dst.zarr) -> Path    (SEG-Y to MDIO / Zarr, atomic)
 open(path, **kw) -> DataArray | Dataset        (by suffix)
 describe(path) -> dict                         (geometry, ranges, CRS, value range)
 write(dataset, path, *, overwrite=False) -> Path    (.nc or .zarr)
 read(path) -> Dataset
 export_points(dataset, path, ...) -> Path      (ASCII ``inline xline x y twt``)
 export_geotiff(dataset, path, var="twt", ...) -> Path
+export_surface(result, path, format=None, ...) -> Path  (IRAP, ZMAP, points, GeoTIFF, ...)
+open_surface(path, volume=None, ...) -> DataArray     (IRAP, ZMAP, points, .nc/.zarr)
 export_vector(curve, path, ...) -> Path       (GeoPackage / GeoJSON LineString)
 provenance(**items) -> dict
 
@@ -29,13 +33,17 @@ import importlib
 from typing import TYPE_CHECKING
 
 __all__ = [
+    "convert",
     "describe",
     "export_geotiff",
     "export_points",
+    "export_surface",
     "export_vector",
     "open",
     "open_geotiff",
     "open_segy",
+    "open_seismic_zarr",
+    "open_surface",
     "provenance",
     "read",
     "write",
@@ -43,6 +51,8 @@ __all__ = [
 
 _WHERE = {
     "open_segy": ".segy",
+    "open_seismic_zarr": ".mdio",
+    "convert": ".mdio",
     "open_geotiff": ".geotiff",
     "open": "._dispatch",
     "describe": "._dispatch",
@@ -51,6 +61,8 @@ _WHERE = {
     "provenance": ".store",
     "export_points": ".export",
     "export_geotiff": ".export",
+    "export_surface": ".grids",
+    "open_surface": ".grids",
     "export_vector": ".vector",
 }
 
@@ -58,6 +70,8 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from ._dispatch import describe, open
     from .export import export_geotiff, export_points
     from .geotiff import open_geotiff
+    from .grids import export_surface, open_surface
+    from .mdio import convert, open_seismic_zarr
     from .segy import open_segy
     from .store import provenance, read, write
     from .vector import export_vector

@@ -498,14 +498,19 @@ def test_ctrl_c_on_pipeline_with_workers_is_one_line(data, tmp_path):
 
 @pytest.mark.slow
 def test_readme_commands_work_on_a_fresh_copy(tmp_path):
-    """Every `horizon ...` / `python pipelines/...` line of the README, in order."""
+    """Every `horizon ...` / `python pipelines/...` line of the README's quick-start
+    command block (the one after "The command line"), in order. (Later blocks show
+    commands on a survey of your own, ``survey.sgy``.)"""
     import shutil
 
     shutil.copytree(ROOT / "pipelines", tmp_path / "pipelines",
                     ignore=shutil.ignore_patterns("data", "out", "seeds.csv", "__pycache__"))
     shutil.copy(ROOT / "README.md", tmp_path / "README.md")
     cmds, inblock = [], False
-    for line in (ROOT / "README.md").read_text().splitlines():
+    text = (ROOT / "README.md").read_text()
+    text = text[text.index("The command line"):]
+    text = text[:text.index("```", text.index("```bash") + 3) + 3]
+    for line in text.splitlines():
         if line.startswith("```"):
             inblock = line.strip() == "```bash"
             continue

@@ -286,5 +286,5 @@ def test_generators_are_fast():
     syn.lane_image(rng=0)  # warm the lazy scipy import
     for f in (syn.seismic_section, syn.seismic_volume, syn.lane_image, syn.particle_stack):
         t0 = time.perf_counter()
-        f(seed=0)
+        f(**({"rng": 0} if f in (syn.lane_image, syn.particle_stack) else {"seed": 0}))
         assert time.perf_counter() - t0 < 0.5, f.__name__

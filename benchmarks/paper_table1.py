@@ -228,7 +228,7 @@ def main(argv=None) -> str:
         f"{prov}."),
         "",
         ("Data: `horizon.synthetic.particle_stack(n_frames=50, size=32, diffusion=1.0, "
-        "psf_sigma=1.5, noise=σ, seed=i)` — 2-D random walk, pixel-integrated Gaussian PSF, "
+        "psf_sigma=1.5, noise=σ, rng=i)` — 2-D random walk, pixel-integrated Gaussian PSF, "
         "noiseless peak normalised to 1, additive white Gaussian noise of std σ. The same "
         "walks are used at every σ (paired). Seeds: the true position in frame 0. FMM and "
         "ACM get both true end points (frames 0 and T-1), so their L is not compared (–), "

@@ -376,7 +376,7 @@ def lanes(n, base):
 
     out = []
     for k in range(n):
-        lane = synthetic.lane_image(240, 320, lighting="bright", seed=base + k)
+        lane = synthetic.lane_image(240, 320, lighting="bright", rng=base + k)
         truth = np.column_stack([lane.along, lane.across]).astype(float)
         img = lane.image[None]
         out.append((img, truth, lane.seed, float(lane.line_width.mean())))

@@ -1,8 +1,10 @@
 """The ``horizon`` command: a thin layer that parses, configures and calls the library.
 
 Exit codes: 0 success, 1 data or file error (unreadable file, bad data, nothing to
-write), 2 usage error (bad arguments, parameters or seed). Errors are one line
-``horizon: error: ...`` on stderr; ``--debug`` adds the traceback. Logging is
+write, an output that would replace an input, disk full), 2 usage error (bad arguments,
+parameters or seed), 130 / 143 stopped by Ctrl-C / SIGTERM. Errors are one line
+``horizon: error: ...`` on stderr; ``--debug`` adds the traceback. Every output is
+checked against every input (:func:`check_outputs`) before any work. Logging is
 configured here only (``--quiet``, ``--verbose``); the library has NullHandlers.
 """
 
@@ -44,8 +46,15 @@ examples:
   horizon trace survey.sgy --inline 120 --seed xline=1050,twt=1504 \\
       --params my.toml --set max_jump=8 --set lambda_reg=0.05
 
-exit codes: 0 success, 1 data or file error, 2 usage error (arguments, parameters, seed)
+exit codes: 0 success, 1 data or file error, 2 usage error (arguments, parameters, seed),
+130 / 143 interrupted (Ctrl-C / SIGTERM)
 """
+
+
+def _stop_help() -> str:
+    from ._names import STOP_MEANINGS
+
+    return "; ".join(f"{k}: {v}" for k, v in STOP_MEANINGS.items()) + "."
 
 
 class UsageError(Exception):
@@ -169,7 +178,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     t = sub.add_parser("trace", parents=[common], help="trace a curve in a section or raster",
                        epilog="seed: 'xline=1050,twt=1504' (coordinates of the file) or "
-                       "'x=...,y=...' for rasters; index units with --index")
+                       "'x=...,y=...' for rasters; for a .npy image, index units "
+                       "'row=...,column=...'. Stop reasons (forward/backward): "
+                       + _stop_help())
     t.add_argument("file", metavar="FILE", help="SEG-Y, GeoTIFF, .nc/.zarr or .npy")
     sel = t.add_mutually_exclusive_group()
     sel.add_argument("--inline", type=float, help="3-D SEG-Y: trace in this inline")
@@ -328,13 +339,20 @@ def make_params(args: argparse.Namespace):
         import tomllib
 
         path = Path(args.params)
+        if path.is_dir():
+            raise UsageError(f"--params {path}: is a directory; give a TOML file")
         try:
             with open(path, "rb") as fh:
                 doc = tomllib.load(fh)
         except FileNotFoundError:
             raise UsageError(f"--params {path}: no such file") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise UsageError(f"--params {path}: not valid TOML ({exc})") from None
+        except PermissionError:
+            raise UsageError(f"--params {path}: permission denied") from None
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise UsageError(f"--params {path}: not a valid TOML text file ({exc})") from None
+        except OSError as exc:
+            raise UsageError(f"--params {path}: cannot be read "
+                             f"({exc.strerror or exc})") from None
         table = doc.get("params", doc)
         if not isinstance(table, dict):
             raise UsageError(f"--params {path}: [params] must be a table")
@@ -480,16 +498,48 @@ def _num(v: Any) -> str:
     return f"{v:.6f}".rstrip("0").rstrip(".")
 
 
-def _check_outputs(args) -> None:
-    """Fail before the work if an output exists (and --overwrite was not given)."""
-    from .errors import HorizonIOError
+OUTPUT_FLAGS = ["out", "export_points", "export_geotiff", "rrd"]
+"""The output options checked by :func:`_check_outputs`; a new subcommand's output flag
+(dest name) is checked too once listed here, or pass it to :func:`check_outputs`."""
 
-    if getattr(args, "overwrite", False):
-        return
-    for flag in ("out", "export_points", "export_geotiff", "rrd"):
-        path = getattr(args, flag, None)
-        if path and path != "spawn" and "://" not in path and Path(path).exists():
-            raise HorizonIOError(f"{path} already exists; pass --overwrite to replace it")
+
+def check_outputs(inputs, outputs, *, overwrite: bool = False) -> None:
+    """Check every output of a command against every input, before any work.
+
+    Parameters
+    ----------
+    inputs : sequence of str
+        The files the command reads (data, ``--params`` file, ...).
+    outputs : mapping of flag -> path
+        E.g. ``{"--out": "pick.nc", "--rrd": "pick.rrd"}``; None values are skipped,
+        as are rerun destinations that are not files ('spawn', URLs).
+    overwrite : bool
+        ``--overwrite`` (replacing an *input* is refused regardless).
+
+    Raises
+    ------
+    horizon.errors.HorizonIOError
+        An output is an input (same path, same file by inode, or inside a .zarr
+        input), two outputs coincide, an output exists without --overwrite, or its
+        directory is missing or not writable.
+    """
+    from .io._util import check_outputs as _check
+
+    _check(outputs, [i for i in inputs if i], overwrite=overwrite)
+
+
+def _check_outputs(args, flags=None) -> None:
+    """:func:`check_outputs` for a parsed command: its FILE and --params are inputs."""
+    flags = OUTPUT_FLAGS if flags is None else flags
+    out = getattr(args, "out", None)
+    if ("out" in flags and out and args.command != "demo"
+            and Path(out).suffix.lower() not in _VECTOR_SUFFIXES):
+        from .io.store import _kind  # the store type by suffix: refused now, not after
+
+        _kind(Path(out))
+    outputs = {"--" + f.replace("_", "-"): getattr(args, f, None) for f in flags}
+    inputs = [getattr(args, "file", None), getattr(args, "params", None)]
+    check_outputs(inputs, outputs, overwrite=getattr(args, "overwrite", False))
 
 
 def cmd_info(args) -> int:
@@ -513,22 +563,6 @@ def cmd_info(args) -> int:
 
 _VECTOR_SUFFIXES = (".gpkg", ".geojson", ".json")
 _RASTER_SUFFIXES = (".tif", ".tiff")
-
-
-def _check_output_dirs(args) -> None:
-    """Fail before the work if an output's directory is missing or not writable."""
-    from .errors import HorizonIOError
-
-    for flag in ("out", "export_points", "export_geotiff", "rrd"):
-        path = getattr(args, flag, None)
-        if not path or path == "spawn" or "://" in path:
-            continue
-        parent = Path(path).parent if str(Path(path).parent) else Path(".")
-        if not parent.is_dir():
-            raise HorizonIOError(f"{path}: the directory {parent} does not exist — create "
-                                 "it first")
-        if not os.access(parent, os.W_OK):
-            raise HorizonIOError(f"{path}: the directory {parent} is not writable")
 
 
 def _trace_raster(args, path: str, seed: dict):
@@ -585,8 +619,7 @@ def cmd_trace(args) -> int:
     from . import trace_curve
     from .errors import DataError
 
-    _check_outputs(args)
-    _check_output_dirs(args)
+    _check_outputs(args)  # also: every output's directory exists and is writable
     seed = parse_seed(args.seed)
     path = args.file
     survey = None
@@ -675,9 +708,11 @@ class _maybe_recorder:
 
     def __exit__(self, *exc):
         if self.rec is not None:
-            self.rec.close()
             if exc[0] is None:
+                self.rec.close()
                 _say(self.args, f"wrote {self.path}")
+            else:  # a failed or interrupted run: keep the earlier recording, if any
+                self.rec.abort()
 
 
 def _parse_roi(text: str | None):
@@ -1013,7 +1048,7 @@ def cmd_demo(args) -> int:
 
         # -- a lane line in a road image
         stage(3, "a lane line in a road image")
-        lane = synthetic.lane_image(*((120, 160) if small else (240, 320)), seed=2)
+        lane = synthetic.lane_image(*((120, 160) if small else (240, 320)), rng=2)
         lp = TraceParams.lines(record=rec is not None)
         lc = trace_curve(lane.image, lane.seed, axis=0, params=lp, recorder=rec)
         m = metrics.curve_metrics(lane.along, lane.across, lc.along, lc.across)
@@ -1023,7 +1058,7 @@ def cmd_demo(args) -> int:
 
         # -- a particle track
         stage(4, "a particle track in an image stack")
-        ps = synthetic.particle_stack(30 if small else 60, 32, noise=0.1, seed=3)
+        ps = synthetic.particle_stack(30 if small else 60, 32, noise=0.1, rng=3)
         tp = TraceParams.for_tracks(record=rec is not None)
         tr = trace_track(ps.stack, ps.seed, params=tp, recorder=rec)
         m = metrics.track_metrics(ps.tyx, tr.t, tr.positions)
@@ -1042,6 +1077,10 @@ def cmd_demo(args) -> int:
                    f"{secs_k:>5.1f}s")
     files = sorted(p.name for p in out.iterdir() if not p.name.startswith("."))
     _say(args, "  files: " + ", ".join(files))
+    _say(args, "  P1: fraction of all true positions traced within 1 sample / pixel of the "
+               "truth (1 = every position found and correct; misses count against it);")
+    _say(args, "  D:  mean distance between the traced and the true curve where both exist, "
+               "in the unit shown (samples or px; 0 = exact).")
     if rec is not None:
         _say(args, f"  view the recording: rerun {out / 'demo.rrd'}")
     return 0
@@ -1111,10 +1150,18 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     _configure_logging(args)
+    if not debug and not getattr(args, "verbose", 0):
+        # rerun's own (Rust) log lines would repeat a failure already reported in one line
+        os.environ.setdefault("RUST_LOG", "off")
+    from ._interrupt import exit_code, handle_signals, message
     from .errors import DataError, HorizonIOError, ParameterError, SeedError
 
     try:
-        return COMMANDS[args.command](args)
+        with handle_signals():
+            return COMMANDS[args.command](args)
+    except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM (horizon._interrupt.Terminated)
+        _error(message(exc))
+        return exit_code(exc)
     except UsageError as exc:
         _fail(exc, debug)
         return 2
@@ -1124,9 +1171,6 @@ def main(argv: list[str] | None = None) -> int:
     except (DataError, HorizonIOError, OSError, ValueError) as exc:
         _fail(exc, debug)
         return 1
-    except KeyboardInterrupt:
-        _error("interrupted")
-        return 130
     except Exception as exc:  # noqa: BLE001 - an unexpected failure: one line unless --debug
         _fail(exc, debug, prefix=f"unexpected {type(exc).__name__}: ")
         return 1

@@ -1,0 +1,74 @@
+"""Cold start: seconds to the first curve, surface and track on an empty numba cache.
+
+Each tracer runs in a fresh subprocess with its own empty ``NUMBA_CACHE_DIR`` (so it
+compiles everything it needs), timed as a whole command; then once more on the warm
+cache (the first call of a new process that loads compiled kernels from disk). A
+baseline in the same run: the time to import the package and numpy alone.
+
+Usage: ``python benchmarks/cold_start.py [--runs N]`` (median of N runs, default 1).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+SNIPPETS = {
+    "import": "import horizon, numpy",
+    "curve": (
+        "import horizon\n"
+        "from horizon.synthetic import seismic_section\n"
+        "s = seismic_section(120, 160, seed=0)\n"
+        "horizon.trace_curve(s.data, (60, float(s.horizons[2, 60])),"
+        " params=horizon.TraceParams.seismic())\n"),
+    "surface": (
+        "import horizon\n"
+        "from horizon.synthetic import seismic_volume\n"
+        "v = seismic_volume(16, 16, 80, seed=0)\n"
+        "horizon.trace_surface(v.data, (8, 8, float(v.horizons[2, 8, 8])), workers=1)\n"),
+    "track": (
+        "import horizon\n"
+        "from horizon.synthetic import particle_stack\n"
+        "s = particle_stack(20, 32, seed=0)\n"
+        "horizon.trace_track(s.stack, s.seed, params=horizon.TraceParams.for_tracks())\n"),
+}
+# all three in one process: what a new user's first session compiles
+SNIPPETS["all"] = SNIPPETS["curve"] + SNIPPETS["surface"] + SNIPPETS["track"]
+
+
+def _run(code: str, cache: str) -> float:
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_NUM_THREADS="1")
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", code], env=env, check=True)
+    return time.perf_counter() - t0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=1)
+    ap.add_argument("--only", nargs="*", default=list(SNIPPETS))
+    a = ap.parse_args(argv)
+    rows = []
+    for name in a.only:
+        cold, warm = [], []
+        for _ in range(a.runs):
+            with tempfile.TemporaryDirectory(prefix="nc_cold_") as cache:
+                cold.append(_run(SNIPPETS[name], cache))
+                warm.append(_run(SNIPPETS[name], cache))
+        rows.append((name, statistics.median(cold), statistics.median(warm)))
+        print(f"{name:8s} cold {rows[-1][1]:7.2f} s   warm {rows[-1][2]:6.2f} s", flush=True)
+    base = {r[0]: r[2] for r in rows}.get("import", 0.0)
+    print("\n| tracer | cold start (s) | warm first call (s) | warm minus import (s) |")
+    print("|---|---|---|---|")
+    for name, c, w in rows:
+        print(f"| {name} | {c:.2f} | {w:.2f} | {w - base:.2f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

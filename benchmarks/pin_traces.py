@@ -1,0 +1,219 @@
+"""Pin the tracers' outputs: trace a fixed set of cases and save, or compare, every array.
+
+A refactor of the kernels must leave every trace bit-identical (or within 1e-9 with a
+stated reason). This script traces curves (every preset, faults, noise, both directions,
+every optimiser, demean on/off, spline degree 0-3, with recording), tracks (the
+``for_tracks`` preset with the motion gate and re-acquisition) and surfaces (small
+volumes, one with a fault), through the public API, with fixed seeds.
+
+Usage::
+
+    python benchmarks/pin_traces.py save /tmp/pin_before.npz
+    python benchmarks/pin_traces.py compare /tmp/pin_before.npz [/tmp/pin_after.npz]
+
+``compare`` with one file traces now and compares against it; with two it compares the
+files. It prints the largest absolute difference per case (NaN patterns must match) and
+exits 1 when a case differs by more than 1e-9.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import warnings
+
+import numpy as np
+
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+from horizon import TraceParams, trace_curve, trace_surface, trace_track  # noqa: E402
+from horizon.synthetic import (  # noqa: E402
+    lane_image,
+    particle_stack,
+    seismic_section,
+    seismic_volume,
+)
+
+TOL = 1e-9
+
+
+def _curve_cases():
+    sec = seismic_section(160, 220, shape="folded", seed=1)
+    noisy = seismic_section(160, 220, shape="dipping", noise=0.4, seed=2)
+    fault = seismic_section(160, 220, shape="dipping", fault_throw=9.0, fault_trace=80, seed=3)
+    seed_t = 70
+    r = 2
+    cases = {}
+
+    def seed_of(s, k=r):
+        return (seed_t, float(s.horizons[k, seed_t]))
+
+    cases["seismic"] = (sec.data, seed_of(sec), TraceParams.seismic())
+    cases["seismic_noise"] = (noisy.data, seed_of(noisy), TraceParams.seismic())
+    cases["seismic_fault"] = (fault.data, seed_of(fault), TraceParams.seismic())
+    cases["seismic_fault_bridge"] = (fault.data, seed_of(fault),
+                                     TraceParams.seismic(bridge_gaps=True, scan="auto"))
+    cases["default"] = (sec.data, seed_of(sec), TraceParams())
+    cases["default_record"] = (sec.data, seed_of(sec, 1), TraceParams(record=True))
+    cases["paper"] = (sec.data, seed_of(sec), TraceParams.paper())
+    cases["paper_noise"] = (noisy.data, seed_of(noisy), TraceParams.paper())
+    for opt in ("newton", "adam", "rmsprop"):
+        for dm in ("cosine", "pearson"):
+            cases[f"opt_{opt}_{dm}"] = (noisy.data, seed_of(noisy, 1),
+                                        TraceParams(optimizer=opt, similarity=dm,
+                                                    event="peak", event_weight=0.3))
+    cases["adam_exp_record"] = (sec.data, seed_of(sec), TraceParams(
+        optimizer="adam", schedule="exponential", record=True, iterations=20))
+    for om in range(4):
+        cases[f"omega{om}"] = (sec.data, seed_of(sec), TraceParams(spline_degree=om,
+                                                                   scan="always"))
+    for d in ("forward", "backward"):
+        cases[f"dir_{d}"] = (fault.data, seed_of(fault), TraceParams.seismic(direction=d))
+    cases["zc_abs"] = (sec.data, seed_of(sec), TraceParams(event="zc+", event_weight=0.5,
+                                                           continuity="abs", degree=3))
+    cases["scan_auto_jump"] = (fault.data, seed_of(fault), TraceParams(
+        scan="auto", max_jump=12, max_length=60))
+    for lighting in ("bright", "dim"):
+        lane = lane_image(lighting=lighting, seed=4)
+        k = len(lane.along) // 2
+        seed = (int(lane.along[k]), float(lane.across[k]))
+        cases[f"lines_{lighting}"] = (lane.image, seed, TraceParams.lines(), 0)
+    return cases
+
+
+def _track_cases():
+    out = {}
+    for name, noise, p in (
+            ("tracks", 0.3, TraceParams.for_tracks()),
+            ("tracks_clean", 0.0, TraceParams.for_tracks()),
+            ("tracks_noreacq", 0.5, TraceParams.for_tracks(reacquire=0.0, motion_gate=0.0)),
+            ("tracks_default", 0.1, TraceParams(half_window=4, degree=2, optimizer="adam",
+                                                similarity="pearson", event="peak",
+                                                event_weight=0.3)),
+            ("tracks_rms_record", 0.2, TraceParams.for_tracks(optimizer="rmsprop",
+                                                              record=True))):
+        st = particle_stack(40, 32, diffusion=1.5, noise=noise, seed=5)
+        out[name] = (st.stack, st.seed, p)
+    return out
+
+
+def _surface_cases():
+    out = {}
+    vol = seismic_volume(24, 26, 120, shape="folded", n_reflectors=3, seed=6)
+    seed = (11, 12, float(vol.horizons[2, 11, 12]))
+    out["surface"] = (vol.data, seed, {})
+    out["surface_f64_noise"] = (seismic_volume(20, 22, 120, n_reflectors=3, noise=0.3, dtype=np.float64,
+                                               seed=7).data, None, {"order": "iline"})
+    fv = seismic_volume(24, 24, 140, shape="dipping", n_reflectors=3, fault_throw=8.0,
+                        fault_iline=12, seed=8)
+    out["surface_fault"] = (fv.data, (6, 12, float(fv.horizons[1, 6, 12])), {})
+    return out
+
+
+def _curve_arrays(c):
+    return {"along": c.along, "across": c.across, "similarity": c.similarity,
+            "anchor_similarity": c.anchor_similarity, "flags": c.flags, "knots": c.knots,
+            "ends": c.ends, "coefficients": c.coefficients, "jumps": c.jumps,
+            "segment": c.segment,
+            **({f"history_{k}": v for k, v in c.history.items()} if c.history else {})}
+
+
+def _track_arrays(t):
+    return {"t": t.t, "y": t.y, "x": t.x, "similarity": t.similarity,
+            "anchor_similarity": t.anchor_similarity, "flags": t.flags, "knots": t.knots,
+            "ends": t.ends, "coef_y": t.coef_y, "coef_x": t.coef_x, "segment": t.segment,
+            **({f"history_{k}": v for k, v in t.history.items()} if t.history else {})}
+
+
+def _surface_arrays(s):
+    return {"sample_index": s.sample_index, "similarity": s.similarity,
+            "confidence": s.confidence, "flags": s.flags, "amplitude": s.amplitude,
+            "dip_iline": s.dip_iline, "dip_xline": s.dip_xline}
+
+
+def trace_all() -> dict[str, np.ndarray]:
+    """Every case's arrays, keyed ``case/array``."""
+    out = {}
+    warnings.simplefilter("ignore")
+    for name, case in _curve_cases().items():
+        img, seed, p = case[:3]
+        kw = {"axis": case[3]} if len(case) > 3 else {}
+        c = trace_curve(img, seed, params=p, **kw)
+        for k, v in _curve_arrays(c).items():
+            out[f"curve_{name}/{k}"] = np.asarray(v)
+        out[f"curve_{name}/stop"] = np.array([c.stop_reason["forward"],
+                                              c.stop_reason["backward"]])
+    for name, (st, seed, p) in _track_cases().items():
+        t = trace_track(st, seed, params=p)
+        for k, v in _track_arrays(t).items():
+            out[f"{name}/{k}"] = np.asarray(v)
+        out[f"{name}/stop"] = np.array([t.stop_reason["forward"], t.stop_reason["backward"]])
+    for name, (vol, seed, kw) in _surface_cases().items():
+        if seed is None:
+            seed = (10, 11, 60.0)
+        s = trace_surface(vol, seed, workers=1, **kw)
+        for k, v in _surface_arrays(s).items():
+            out[f"{name}/{k}"] = np.asarray(v)
+    return out
+
+
+def _diff(a: np.ndarray, b: np.ndarray) -> float:
+    if a.shape != b.shape:
+        return np.inf
+    if a.dtype.kind in "US":
+        return 0.0 if np.array_equal(a, b) else np.inf
+    a = a.astype(np.float64)
+    b = b.astype(np.float64)
+    na, nb = np.isnan(a), np.isnan(b)
+    if not np.array_equal(na, nb):
+        return np.inf
+    if not na.all():
+        d = np.abs(a[~na] - b[~na])
+        return float(d.max()) if d.size else 0.0
+    return 0.0
+
+
+def compare(before: dict, after: dict) -> int:
+    cases = sorted({k.split("/")[0] for k in before} | {k.split("/")[0] for k in after})
+    bad = 0
+    print(f"{'case':32s} {'arrays':>6s} {'max |diff|':>12s}")
+    for c in cases:
+        keys = sorted({k for k in before if k.startswith(c + "/")}
+                      | {k for k in after if k.startswith(c + "/")})
+        worst = 0.0
+        worst_key = ""
+        for k in keys:
+            if k not in before or k not in after:
+                d = np.inf
+            else:
+                d = _diff(np.asarray(before[k]), np.asarray(after[k]))
+            if d > worst:
+                worst, worst_key = d, k
+        flag = "" if worst == 0.0 else ("  (<= 1e-9)" if worst <= TOL else f"  DIFFERS {worst_key}")
+        bad += worst > TOL
+        print(f"{c:32s} {len(keys):6d} {worst:12.3g}{flag}")
+    print(f"{len(cases)} cases, {bad} differ by more than {TOL:g}")
+    return 1 if bad else 0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("mode", choices=["save", "compare"])
+    ap.add_argument("files", nargs="+")
+    a = ap.parse_args(argv)
+    if a.mode == "save":
+        out = trace_all()
+        np.savez_compressed(a.files[0], **out)
+        print(f"saved {len(out)} arrays to {a.files[0]}")
+        return 0
+    before = dict(np.load(a.files[0]))
+    if len(a.files) > 1:
+        after = dict(np.load(a.files[1]))
+    else:
+        after = trace_all()
+    return compare(before, after)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

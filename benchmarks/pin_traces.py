@@ -54,6 +54,11 @@ def _curve_cases():
     cases["seismic_fault"] = (fault.data, seed_of(fault), TraceParams.seismic())
     cases["seismic_fault_bridge"] = (fault.data, seed_of(fault),
                                      TraceParams.seismic(bridge_gaps=True, scan="auto"))
+    gap = sec.data.copy()
+    gap[90:98] = 0.02 * np.random.default_rng(9).standard_normal((8, gap.shape[1]))
+    cases["bridge_gap"] = (gap, seed_of(sec), TraceParams(bridge_gaps=True, patience=5))
+    cases["seismic_gap_bridge"] = (gap, seed_of(sec), TraceParams.seismic(bridge_gaps=True,
+                                                                          patience=5))
     cases["default"] = (sec.data, seed_of(sec), TraceParams())
     cases["default_record"] = (sec.data, seed_of(sec, 1), TraceParams(record=True))
     cases["paper"] = (sec.data, seed_of(sec), TraceParams.paper())
@@ -78,7 +83,7 @@ def _curve_cases():
         lane = lane_image(lighting=lighting, seed=4)
         k = len(lane.along) // 2
         seed = (int(lane.along[k]), float(lane.across[k]))
-        cases[f"lines_{lighting}"] = (lane.image, seed, TraceParams.lines(), 0)
+        cases[f"lines_{lighting}"] = (lane.image, seed, TraceParams.lines())
     return cases
 
 
@@ -86,6 +91,7 @@ def _track_cases():
     out = {}
     for name, noise, p in (
             ("tracks", 0.3, TraceParams.for_tracks()),
+            ("tracks_noisy", 0.7, TraceParams.for_tracks()),
             ("tracks_clean", 0.0, TraceParams.for_tracks()),
             ("tracks_noreacq", 0.5, TraceParams.for_tracks(reacquire=0.0, motion_gate=0.0)),
             ("tracks_default", 0.1, TraceParams(half_window=4, degree=2, optimizer="adam",
@@ -95,6 +101,17 @@ def _track_cases():
                                                               record=True))):
         st = particle_stack(40, 32, diffusion=1.5, noise=noise, seed=5)
         out[name] = (st.stack, st.seed, p)
+    # a particle that jumps beyond the scan half-way: re-acquisition
+    rng = np.random.default_rng(4)
+    path = 14.0 + np.cumsum(rng.normal(0, 0.8, (30, 2)), axis=0)
+    path[0] = 14.0
+    path = np.clip(path, 14, 26)
+    path[15:] += np.array([9.0, 7.0])
+    rng = np.random.default_rng(5)
+    yy, xx = np.mgrid[0:40, 0:40].astype(float)
+    blobs = np.exp(-((yy - path[:, :1, None]) ** 2 + (xx - path[:, 1:, None]) ** 2) / 4.5)
+    blobs += 0.05 * rng.standard_normal(blobs.shape)
+    out["tracks_jump"] = (blobs, (0, *path[0]), TraceParams.for_tracks(reacquire=14.0))
     return out
 
 
@@ -138,8 +155,7 @@ def trace_all() -> dict[str, np.ndarray]:
     warnings.simplefilter("ignore")
     for name, case in _curve_cases().items():
         img, seed, p = case[:3]
-        kw = {"axis": case[3]} if len(case) > 3 else {}
-        c = trace_curve(img, seed, params=p, **kw)
+        c = trace_curve(img, seed, axis=0, params=p)
         for k, v in _curve_arrays(c).items():
             out[f"curve_{name}/{k}"] = np.asarray(v)
         out[f"curve_{name}/stop"] = np.array([c.stop_reason["forward"],

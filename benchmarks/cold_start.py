@@ -5,6 +5,9 @@ compiles everything it needs), timed as a whole command; then once more on the w
 cache (the first call of a new process that loads compiled kernels from disk). A
 baseline in the same run: the time to import the package and numpy alone.
 
+Both wall time and the child's CPU time (user + sys, from ``resource.getrusage``) are
+reported: on a shared machine the CPU time is the steadier figure of the compile work.
+
 Usage: ``python benchmarks/cold_start.py [--runs N]`` (median of N runs, default 1).
 """
 
@@ -12,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -23,13 +27,13 @@ SNIPPETS = {
     "curve": (
         "import horizon\n"
         "from horizon.synthetic import seismic_section\n"
-        "s = seismic_section(120, 160, seed=0)\n"
-        "horizon.trace_curve(s.data, (60, float(s.horizons[2, 60])),"
+        "s = seismic_section(160, 220, seed=0)\n"
+        "horizon.trace_curve(s.data, (60, float(s.horizons[2, 60])), axis=0,"
         " params=horizon.TraceParams.seismic())\n"),
     "surface": (
         "import horizon\n"
         "from horizon.synthetic import seismic_volume\n"
-        "v = seismic_volume(16, 16, 80, seed=0)\n"
+        "v = seismic_volume(16, 16, 120, n_reflectors=3, seed=0)\n"
         "horizon.trace_surface(v.data, (8, 8, float(v.horizons[2, 8, 8])), workers=1)\n"),
     "track": (
         "import horizon\n"
@@ -41,11 +45,18 @@ SNIPPETS = {
 SNIPPETS["all"] = SNIPPETS["curve"] + SNIPPETS["surface"] + SNIPPETS["track"]
 
 
-def _run(code: str, cache: str) -> float:
+def _cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def _run(code: str, cache: str) -> tuple[float, float]:
+    """(wall, CPU) seconds of ``code`` in a fresh interpreter with ``cache``."""
     env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_NUM_THREADS="1")
+    c0 = _cpu()
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-c", code], env=env, check=True)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, _cpu() - c0
 
 
 def main(argv=None) -> int:
@@ -60,13 +71,14 @@ def main(argv=None) -> int:
             with tempfile.TemporaryDirectory(prefix="nc_cold_") as cache:
                 cold.append(_run(SNIPPETS[name], cache))
                 warm.append(_run(SNIPPETS[name], cache))
-        rows.append((name, statistics.median(cold), statistics.median(warm)))
-        print(f"{name:8s} cold {rows[-1][1]:7.2f} s   warm {rows[-1][2]:6.2f} s", flush=True)
-    base = {r[0]: r[2] for r in rows}.get("import", 0.0)
-    print("\n| tracer | cold start (s) | warm first call (s) | warm minus import (s) |")
-    print("|---|---|---|---|")
-    for name, c, w in rows:
-        print(f"| {name} | {c:.2f} | {w:.2f} | {w - base:.2f} |")
+        med = [statistics.median(x[i] for x in v) for v in (cold, warm) for i in (0, 1)]
+        rows.append((name, *med))
+        print(f"{name:8s} cold {med[0]:7.2f} s (CPU {med[1]:7.2f} s)   warm {med[2]:6.2f} s "
+              f"(CPU {med[3]:6.2f} s)", flush=True)
+    print("\n| tracer | cold wall (s) | cold CPU (s) | warm wall (s) | warm CPU (s) |")
+    print("|---|---|---|---|---|")
+    for name, cw, cc, ww, wc in rows:
+        print(f"| {name} | {cw:.1f} | {cc:.1f} | {ww:.2f} | {wc:.2f} |")
     return 0
 
 

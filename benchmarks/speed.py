@@ -27,8 +27,10 @@ import numpy as np
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import horizon
-from horizon import _kernels as K
 from horizon import reference as R
+from horizon.kernels import codes as K
+from horizon.kernels.objective import curve_eval, prime_window0
+from horizon.kernels.state import curve_work, make_knobs
 from horizon.synthetic import seismic_section
 
 
@@ -50,12 +52,15 @@ def kernel_ratio():
     nw = 2 * W + 1
     ref = rng.standard_normal(nw)
     coef = np.array([0.4, -0.2])
-    bufs = [np.zeros((dt + 1, nw)), np.zeros((dt + 1, nw)), np.zeros(dt + 1), np.zeros(dt + 1),
-            np.zeros(2), np.zeros(dt + 1), np.zeros(dt + 1), np.zeros(4), np.zeros(4)]
+    k = make_knobs(W=W, omega=omega, demean=False, anchor_w=1.0, anchor_rate=0.0,
+                   event_code=K.EVENT_PEAK, event_w=0.5, amp=1.0, dt=dt, ncoef=2, lam_reg=0.1,
+                   lam_cont=0.1)
+    w = curve_work(k, ref)
+    seg = (10, 1, dt, 150.3, 0.0, True, 0.0, 0.0)
+    prime_window0(data, k, w, 10, 150.3)
 
     def numba_eval():
-        K.segment_loss_grad(data, 10, 1, dt, dt, 150.3, 0.0, coef, W, omega, False, ref, 1.0,
-                            K.EVENT_PEAK, 0.5, 1.0, 0.1, 0.1, False, True, 0.0, 0.0, *bufs)
+        curve_eval(data, k, w, seg, coef, True)
 
     kw = {"W": W, "omega": omega, "demean": False, "ref": ref, "anchor_w": 1.0, "event": "peak",
               "event_w": 0.5, "amp": 1.0, "lam_reg": 0.1, "lam_cont": 0.1, "cont_abs": False, "has_prev": True,
@@ -71,17 +76,15 @@ def kernel_ratio():
     import numba
 
     @numba.njit
-    def loop(n, data, coef, ref, W, omega, dt, b0, b1, b2, b3, b4, b5, b6, b7, b8):
+    def loop(n, data, k, w, seg, coef):
         acc = 0.0
         for _ in range(n):
-            acc += K.segment_loss_grad(data, 10, 1, dt, dt, 150.3, 0.0, coef, W, omega, False,
-                                       ref, 1.0, 1, 0.5, 1.0, 0.1, 0.1, False, True,
-                                       0.0, 0.0, b0, b1, b2, b3, b4, b5, b6, b7, b8)
+            acc += curve_eval(data, k, w, seg, coef, True)
         return acc
 
     n = 20000
-    loop(10, data, coef, ref, W, omega, dt, *bufs)
-    t_numba = _timeit(lambda: loop(n, data, coef, ref, W, omega, dt, *bufs)) / n
+    loop(10, data, k, w, seg, coef)
+    t_numba = _timeit(lambda: loop(n, data, k, w, seg, coef)) / n
     t_call = _timeit(numba_eval)
     t_ref = _timeit(ref_value, 0.3)
     t_ref_g = _timeit(ref_grad, 0.3)

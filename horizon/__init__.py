@@ -11,10 +11,16 @@ first use.
 from __future__ import annotations
 
 from importlib import import_module
-from importlib.metadata import PackageNotFoundError as _NotInstalled
-from importlib.metadata import version as _version
 from typing import TYPE_CHECKING, Any
 
+from ._names import (
+    FLAG_BRIDGED,
+    FLAG_DISAGREE,
+    FLAG_FILLED,
+    FLAG_JUMP,
+    FLAG_SUSPECT,
+)
+from ._provenance import version as _version
 from .errors import (
     DataError,
     HorizonError,
@@ -25,12 +31,12 @@ from .errors import (
 )
 from .params import TraceParams
 
-try:
-    __version__ = _version("horizon")
-except _NotInstalled:  # pragma: no cover - running from a source tree
-    __version__ = "0.1.0"
+__version__ = _version()
 
 __all__ = [
+    "FLAG_BRIDGED",
+    "FLAG_DISAGREE",
+    "FLAG_FILLED",
     "FLAG_JUMP",
     "FLAG_SUSPECT",
     "Curve",
@@ -61,8 +67,6 @@ _LAZY = {
     "Curve": "horizon.result",
     "Track": "horizon.result",
     "Surface": "horizon.surface",
-    "FLAG_JUMP": "horizon.result",
-    "FLAG_SUSPECT": "horizon.result",
 }
 _SUBMODULES = {"io", "synthetic", "metrics", "reference", "baselines", "distributed", "log"}
 
@@ -83,7 +87,7 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:  # pragma: no cover
     from . import io, metrics, reference, synthetic
-    from .result import FLAG_JUMP, FLAG_SUSPECT, Curve, Track
+    from .result import Curve, Track
     from .surface import Surface, trace_surface
     from .trace import trace_curve
     from .track import trace_track

@@ -592,7 +592,10 @@ class Recorder:
                 self.rec.log(f"{s3}/horizon", rr.Points3D(verts[ok], colors=vcol), static=True)
         if "flags" in ds.data_vars:
             fl = np.asarray(ds["flags"].transpose(d0, d1).values).reshape(-1)
-            sel = ((fl & 7) != 0) & ok  # jump, suspect, disagreement (not 'filled')
+            from ._names import FLAG_DISAGREE, FLAG_JUMP, FLAG_SUSPECT
+
+            # jump, suspect, disagreement (not 'filled')
+            sel = ((fl & (FLAG_JUMP | FLAG_SUSPECT | FLAG_DISAGREE)) != 0) & ok
             if sel.any():
                 self.rec.log(f"{s3}/flagged", rr.Points3D(verts[sel], colors=[_FLAG_COLORS[2]],
                                                           radii=0.6), static=True)

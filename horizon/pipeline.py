@@ -821,14 +821,14 @@ def _prepare_outputs(cfg: Config, tasks: list[Task]) -> None:
 
 def _manifest(cfg: Config, records: dict[str, dict], order: list[str], started: float,
               run_info: dict) -> dict:
-    from . import __version__
+    from ._provenance import version
 
     items = [records[k] for k in order if k in records]
     counts = {s: sum(1 for r in items if r["status"] == s) for s in ("ok", "skipped", "error")}
     return {
         "manifest_version": MANIFEST_VERSION,
         "software": "horizon",
-        "horizon_version": __version__,
+        "horizon_version": version(),
         "config": str(cfg.path),
         "updated": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "output": str(cfg.output or cfg.combined),

@@ -1,7 +1,7 @@
 """The tracer's mathematics in plain NumPy: slow, obvious, the tests' oracle.
 
 Nothing here is used for tracing except small helpers (window extraction at the seed).
-Each function mirrors a kernel of :mod:`horizon._kernels` and follows the formulas of
+Each function mirrors a kernel of :mod:`horizon.kernels` and follows the formulas of
 ``../shared/design.md`` literally, without the algebraic shortcuts of the kernels.
 """
 
@@ -111,7 +111,7 @@ def segment_objective(data, t0, direction, nlen, dt, y0, jump, coef, *, W, omega
     """The objective of one 2-D segment, exactly as written in the design notes.
 
     ``event`` is "none", "peak", "trough" or "zc". Same argument meaning as
-    :func:`horizon._kernels.segment_loss_grad`.
+    :func:`horizon.kernels.objective.curve_eval`.
     """
     coef = np.asarray(coef, dtype=float)
     s = np.arange(nlen + 1)
@@ -200,7 +200,7 @@ def anchor_score(frame, y, x, *, W, omega, demean, ref, anchor_w, event, event_w
     ``(1 + anchor_w) * (1 - cos(window, ref))`` plus the event term of one point
     (``-event_w * c`` for a peak, ``+event_w * c`` for a trough, ``event_w * c**2``
     for a zero crossing, ``c`` the centre value over ``amp``); mirrors
-    :func:`horizon._kernels_track.anchor_score`. Returns ``(score, cos)``.
+    :func:`horizon.kernels.track.anchor_score`. Returns ``(score, cos)``.
     """
     oy, ox = np.meshgrid(np.arange(-W, W + 1), np.arange(-W, W + 1), indexing="ij")
     v, _, _ = interp_patch(frame, y + oy.ravel(), x + ox.ravel(), omega)
@@ -248,7 +248,7 @@ def lateral_steps(z: np.ndarray, tol: float) -> np.ndarray:
     """Points with a traced 4-neighbour more than ``tol`` samples away (both sides of a
     cycle skip or a fault), or more than ``tol`` from the median of their 5 x 5
     neighbourhood (with at least 5 traced points). Oracle of
-    ``horizon._kernels_surface.lateral_steps(z, tol, 2, 5)``."""
+    ``horizon.kernels.surface.lateral_steps(z, tol, 2, 5)``."""
     out = np.zeros(z.shape, bool)
     with np.errstate(invalid="ignore"):
         dv = np.abs(np.diff(z, axis=0)) > tol
@@ -272,14 +272,14 @@ def lateral_steps(z: np.ndarray, tol: float) -> np.ndarray:
 
 def event_prominence(window: np.ndarray, sign: float) -> float:
     """``sign * (centre value - mean)`` of one window of odd length (data units); mirrors
-    :func:`horizon._kernels.event_prominence`."""
+    :func:`horizon.kernels.curve.event_prominence`."""
     w = np.asarray(window, dtype=float)
     return float(sign * (w[w.size // 2] - w.mean()))
 
 
 def first_faded(prom: np.ndarray, nlen: int, thr: float, run: int) -> int:
     """First ``s`` in 1..nlen with ``mean(prom[s : min(s + run, nlen + 1)]) < thr``, or -1;
-    mirrors :func:`horizon._kernels.first_faded`."""
+    mirrors :func:`horizon.kernels.curve.first_faded`."""
     prom = np.asarray(prom, dtype=float)
     for s in range(1, nlen + 1):
         if prom[s: min(s + run, nlen + 1)].mean() < thr:
@@ -289,7 +289,7 @@ def first_faded(prom: np.ndarray, nlen: int, thr: float, run: int) -> int:
 
 def first_back(prom: np.ndarray, nlen: int, thr: float, run: int) -> int:
     """First ``s`` in 1..nlen - run + 1 with ``mean(prom[s : s + run]) >= thr``, or -1;
-    mirrors :func:`horizon._kernels.first_back`."""
+    mirrors :func:`horizon.kernels.curve.first_back`."""
     prom = np.asarray(prom, dtype=float)
     for s in range(1, nlen - run + 2):
         if prom[s: s + run].mean() >= thr:
@@ -302,8 +302,8 @@ def recent_fit(pos: np.ndarray, flags: np.ndarray, n_pts: int, nfit: int,
     """``(b1, b2)`` of ``np.polyfit`` through the last ``nfit`` finite, not bridged points
     ``pos[k]`` (``k <= n_pts``), as a function of ``k - n_pts``: quadratic with at least
     ``max(quad_min, 3)`` points, linear with 2 or more, else ``(0, 0)``; mirrors
-    :func:`horizon._kernels.recent_fit` (``b1`` in samples per step, ``b2`` per step**2)."""
-    bridged = 4  # horizon._kernels.FLAG_BRIDGED
+    :func:`horizon.kernels.curve.recent_fit` (``b1`` in samples per step, ``b2`` per step**2)."""
+    bridged = 4  # horizon.FLAG_BRIDGED (the reference keeps its own copy of the bit)
     ks = [k for k in range(n_pts, -1, -1)
           if not (int(flags[k]) & bridged) and np.isfinite(pos[k])][:nfit]
     ks = np.asarray(ks, dtype=int)

@@ -13,16 +13,11 @@ from typing import Any
 
 import numpy as np
 
+from . import _names
 from ._jsonsafe import json_safe
+from ._names import FLAG_BRIDGED, FLAG_JUMP, FLAG_SUSPECT
 
 __all__ = ["FLAG_BRIDGED", "FLAG_JUMP", "FLAG_SUSPECT", "Curve", "Track"]
-
-#: Point flag: the tracer inserted a discontinuity (a fault jump) before this point.
-FLAG_JUMP = 1
-#: Point flag: the similarity dropped suddenly here (a suspected cycle skip / fault).
-FLAG_SUSPECT = 2
-#: Point flag: the point was bridged by extrapolation across a gap (``bridge_gaps``).
-FLAG_BRIDGED = 4
 
 
 def _poly_eval(coef: np.ndarray, x: np.ndarray, deriv: int = 0) -> np.ndarray:
@@ -49,6 +44,8 @@ class _Axes:
     scalar_coords: dict[str, Any] = field(default_factory=dict)
     spatial_ref: Any = None  # xarray.DataArray of the CF grid mapping, if any
     attrs: dict[str, Any] = field(default_factory=dict)
+    along_units: str = _names.UNITS_INDEX  # units of the along / across coordinates
+    across_units: str = _names.UNITS_INDEX
 
     def along_values(self, idx: np.ndarray) -> np.ndarray:
         if self.along_coord is None:
@@ -235,25 +232,32 @@ class Curve:
         attrs = {
             "title": "horizon curve",
             "kind": "curve",
+            "Conventions": _names.CONVENTIONS,
             "along_dim": a_dim,
             "across_dim": c_dim,
             "seed_index": json.dumps([float(v) for v in self.seed]),
             "stop_reason": json.dumps(self.stop_reason),
             "params": self.params.to_json(),
             "info": json.dumps(json_safe(self.info)),
-            "flag_meanings": "1: jump (discontinuity inserted before the point); "
-            "2: suspect (sudden similarity drop); 4: bridged across a gap by extrapolation",
             "coefficients_convention": "y(t) = sum_n coefficients[k, n] * (t - knot[k])**n "
             "in index units of the input (along index t, across index y)",
         }
-        attrs.update(_provenance_attrs(ax.attrs))
+        attrs.update(_provenance_attrs("horizon.trace_curve", ax.attrs))
         ds = xr.Dataset(data_vars, coords=coords, attrs=attrs)
-        ds[c_dim].attrs["long_name"] = f"{c_dim} of the traced curve"
+        ds[c_dim].attrs.update(long_name=f"{c_dim} of the traced curve", units=ax.across_units)
+        ds[a_dim].attrs["units"] = ax.along_units
         if ax.spatial_ref is not None:
             ds = ds.assign_coords(spatial_ref=ax.spatial_ref)
             ds[c_dim].attrs["grid_mapping"] = "spatial_ref"
         ds["similarity"].attrs["long_name"] = "cosine similarity to the previous window"
+        ds["anchor_similarity"].attrs["long_name"] = "cosine similarity to the reference window"
         ds["tangent"].attrs["units"] = "across samples per along sample"
+        ds["curvature"].attrs["units"] = "1/sample"
+        ds["flags"].attrs.update(_names.flag_attrs())
+        for name in ("along_index", "across_index", "segment_index", "knot", "segment_end"):
+            ds[name].attrs["units"] = "samples" if name != "segment_index" else "1"
+        ds["coefficients"].attrs["units"] = "samples per sample**power"
+        _fill_units(ds)
         return ds
 
 
@@ -370,22 +374,44 @@ class Track:
             attrs={
                 "title": "horizon track",
                 "kind": "track",
+                "Conventions": _names.CONVENTIONS,
                 "seed_index": json.dumps([float(v) for v in self.seed]),
                 "stop_reason": json.dumps(self.stop_reason),
                 "params": self.params.to_json(),
                 "info": json.dumps(json_safe(self.info)),
             },
         )
-        ds.attrs.update(_provenance_attrs(c.get("attrs", {})))
+        ds.attrs.update(_provenance_attrs("horizon.trace_track", c.get("attrs", {})))
+        units = c.get("units", {})
+        for name in names:
+            ds[name].attrs.setdefault("units", units.get(name, _names.UNITS_INDEX))
+        for name in ("t_index", "y_index", "x_index", "knot", "segment_end"):
+            ds[name].attrs["units"] = "frames" if name in ("t_index", "knot", "segment_end") \
+                else "px"
+        for name in ("velocity_y", "velocity_x"):
+            ds[name].attrs["units"] = "px per frame"
+        for name in ("coef_y", "coef_x"):
+            ds[name].attrs["units"] = "px per frame**power"
+        ds["flags"].attrs.update(_names.flag_attrs())
+        _fill_units(ds)
         return ds
 
 
-def _provenance_attrs(source_attrs: dict[str, Any]) -> dict[str, Any]:
-    from . import __version__
+def _fill_units(ds) -> None:
+    """CF: every variable has ``units``; what is left is dimensionless (cosines, counts)."""
+    for name in list(ds.data_vars) + list(ds.coords):
+        if name != _names.SPATIAL_REF:
+            ds[name].attrs.setdefault("units", _names.UNITS_INDEX)
 
-    out: dict[str, Any] = {"software": f"horizon {__version__}"}
-    for key in ("source", "source_path", "path"):
+
+def _provenance_attrs(function: str, source_attrs: dict[str, Any]) -> dict[str, Any]:
+    """Provenance of a result (:func:`horizon._provenance.provenance`), with the input's
+    path when its attrs name one."""
+    from ._provenance import provenance
+
+    items: dict[str, Any] = {"function": function}
+    for key in (_names.SOURCE, "source_path", "path"):
         if key in source_attrs:
-            out["source"] = str(source_attrs[key])
+            items["source"] = str(source_attrs[key])
             break
-    return out
+    return provenance(**items)

@@ -3,8 +3,8 @@
 :func:`trace_surface` follows a seismic event (peak, trough, zero crossing or the
 waveform) through a post-stack volume ``(iline, xline, sample)`` from one seed:
 
-1. *Backbone*: the 2-D tracer (the numba ``march2d`` kernel, driven section by
-   section by :func:`horizon._kernels_surface.trace_sections`) follows the event along
+1. *Backbone*: the 2-D tracer (the numba ``march_curve`` kernel, driven section by
+   section by :func:`horizon.kernels.surface.trace_sections`) follows the event along
    the seed's inline (a curve over xline).
 2. *Ribs*: from every backbone point the perpendicular section (the crossline through
    that point, a curve over iline) is traced. The ribs are independent, so they run in
@@ -48,12 +48,14 @@ import numpy as np
 
 from . import _names
 from ._jsonsafe import json_safe
+from ._names import FLAG_DISAGREE, FLAG_FILLED, FLAG_JUMP, FLAG_SUSPECT
 from .errors import DataError, ParameterError, SeedError
 from .params import TraceParams
 from .trace import (
     _choose_demean,
     _is_dataarray,
     _kernel_args,
+    _knobs,
     _prefilter,
     _seed_from_mapping,
     _seed_from_sequence,
@@ -70,23 +72,9 @@ __all__ = [
     "trace_surface",
 ]
 
-#: The tracer inserted a discontinuity (fault jump) just before this point.
-FLAG_JUMP = 1
-#: Sudden similarity drop at this point in its section (suspected fault / cycle skip).
-FLAG_SUSPECT = 2
-#: The two tracing orders disagree here by more than ``agree_fraction`` of the period.
-FLAG_DISAGREE = 4
-#: Traced by the hole-filling pass (from a neighbour), not by either order.
-FLAG_FILLED = 8
-
-FLAG_MEANINGS = (
-    "1: jump (the tracer inserted a discontinuity, e.g. a fault, before this point); "
-    "2: suspect (sudden similarity drop in the traced section, or a lateral step of more "
-    "than agree_fraction of the period to a neighbour / the 5x5 median); "
-    "4: disagreement between the two tracing orders (> agree_fraction of the dominant "
-    "period: suspected cycle skip); "
-    "8: filled by the second pass from a neighbour"
-)
+# one bit field for curves, tracks and surfaces (horizon._names): a section's own flags
+# (jump, suspect, bridged) pass through unchanged, so the surface's own bits are others
+FLAG_MEANINGS = _names.FLAG_DESCRIPTIONS
 
 #: "no per-sample validity": every sample of an allowed trace is valid
 _NO_VALID = np.zeros((0, 0, 0), np.uint8)
@@ -211,7 +199,7 @@ class Surface:
             "period": float(period_units),
             "period_units": vunits,
             "vertical_dim": vdim,
-            "flag_meanings": FLAG_MEANINGS,
+            "Conventions": _names.CONVENTIONS,
             "method": "backbone + perpendicular sections in both orders, merged, holes "
                       "filled from neighbours",
             "info": json.dumps(json_safe({k: v for k, v in self.info.items()
@@ -222,31 +210,32 @@ class Surface:
         ds = xr.Dataset(dvars, coords=coords, attrs=attrs)
         ds[vdim].attrs.update(long_name=f"horizon {vdim}", units=vunits)
         ds["sample_index"].attrs.update(long_name="horizon position", units="samples")
-        ds["amplitude"].attrs["long_name"] = "amplitude of the volume at the horizon"
-        ds["similarity"].attrs["long_name"] = (
-            "tracer similarity (mean of neighbour and anchor cosine)")
-        ds["confidence"].attrs.update(long_name="confidence", valid_range=[0.0, 1.0])
+        ds["amplitude"].attrs.update(long_name="amplitude of the volume at the horizon",
+                                     units=_names.UNITS_INDEX)
+        ds["similarity"].attrs.update(
+            long_name="tracer similarity (mean of neighbour and anchor cosine)",
+            units=_names.UNITS_INDEX)
+        ds["confidence"].attrs.update(long_name="confidence", valid_range=[0.0, 1.0],
+                                      units=_names.UNITS_INDEX)
         dip_units = f"{vunits}/trace"
         ds["dip_iline"].attrs.update(long_name="dip along iline axis", units=dip_units)
         ds["dip_xline"].attrs.update(long_name="dip along xline axis", units=dip_units)
-        ds["flags"].attrs.update(long_name="flags (bit field)", flag_meanings=FLAG_MEANINGS,
-                                 flag_masks=[FLAG_JUMP, FLAG_SUSPECT, FLAG_DISAGREE,
-                                             FLAG_FILLED])
+        ds["flags"].attrs.update(_names.flag_attrs())
+        for name in (_names.ILINE, _names.XLINE):
+            ds[name].attrs.setdefault("units", _names.UNITS_INDEX)
+        for name in list(ds.data_vars) + list(ds.coords):
+            # CF: every variable has units (cdp_x / cdp_y in metres unless told)
+            ds[name].attrs.setdefault("units", _names.units_of(str(name)))
         return ds
 
 
 def _provenance(s: Surface, g: dict, seed_coord: dict) -> dict:
+    from ._provenance import provenance
+
     items = {"function": "horizon.trace_surface", "event": s.event}
     if g.get("source"):
         items["source"] = str(g["source"])
-    try:
-        from .io import provenance
-
-        rec = provenance(**items)
-    except Exception:  # noqa: BLE001 - io not importable: keep the minimum
-        from . import __version__
-
-        rec = {"software": "horizon", "horizon_version": __version__, **items}
+    rec = provenance(**items)
     return {k: (v if isinstance(v, (str, int, float)) else json.dumps(json_safe(v)))
             for k, v in rec.items()}
 
@@ -511,7 +500,7 @@ def _trace_sections(ctx: _Ctx, src: tuple[np.ndarray, float], valid: np.ndarray,
     (the caller knows it). The lines are split into chunks that run in a thread pool
     (the kernel releases the GIL); a line's result does not depend on the chunking.
     """
-    from . import _kernels_surface as KS
+    from .kernels import surface as KS
 
     p = ctx.p
     data, scale = src
@@ -525,16 +514,14 @@ def _trace_sections(ctx: _Ctx, src: tuple[np.ndarray, float], valid: np.ndarray,
     flg = np.empty((m, n), np.uint8)
     if m == 0:
         return pos, qual, flg
-    ka = ctx.kargs
+    # amp is each section's own, set by the kernel
+    knobs = _knobs(ctx.kargs, ctx.demean, 1.0)
+    max_length = -1 if p.max_length is None else int(p.max_length)
 
     def run(sl: slice) -> int:
         KS.trace_sections(
             data, float(scale), valid, allowed, axis, lines[sl], t_seeds[sl], y_seeds[sl],
-            -1 if p.max_length is None else int(p.max_length),
-            1.0 if p.warm_start else 0.0,
-            p.half_window, p.spline_degree, ctx.demean, p.anchor_weight, p.anchor_rate,
-            ka["event_code"], p.event_weight, *ka["march_opts"], *ka["march_extra"],
-            float(ctx.quality_w), pos[sl], qual[sl], flg[sl])
+            max_length, knobs, float(ctx.quality_w), pos[sl], qual[sl], flg[sl])
         return sl.stop - sl.start
 
     # chunks of a few lines: small enough to balance the threads and to report
@@ -749,7 +736,7 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
         Threads for the perpendicular sections; default ``os.cpu_count()``. The result
         does not depend on it.
     agree_fraction : float
-        The two orders disagree (a suspected cycle skip, flag 4) where they differ by more
+        The two orders disagree (a suspected cycle skip, ``FLAG_DISAGREE`` = 16) where they differ by more
         than this fraction of the dominant period.
     fill_rounds : int
         Rounds of the hole-filling pass (0 disables it).
@@ -805,7 +792,7 @@ def trace_surface(volume, seed, *, params: TraceParams | None = None, event: str
     ni, nx, ns = arr.shape
     i0, j0, s0 = _seed_index(seed, arr.shape, g, is_da)
 
-    from . import _kernels_surface as KS
+    from .kernels import surface as KS
 
     # validity: finite, unmasked, live traces, inside the ROI. ``valid`` (per sample)
     # stays None while every sample of every allowed trace is valid (the common case:

@@ -155,11 +155,10 @@ def _as_float_array(values: Any, what: str) -> np.ndarray:
 # shared preparation
 # ----------------------------------------------------------------------------------
 def _kernel_args(p: TraceParams) -> dict[str, Any]:
-    """Kernel codes of ``p``, and the runs of ``march2d`` arguments that come from ``p``
-    alone, in its argument order (every caller of the march passes the same ones):
-    ``march_opts`` (``dt`` .. ``bridge``) and ``march_extra`` (``fade_ratio``,
-    ``reacquire``)."""
-    from . import _kernels as K
+    """Kernel codes of ``p``, and the knobs of the march that come from ``p`` alone
+    (``"knobs"``: keyword arguments of :func:`horizon.kernels.state.make_knobs`; every
+    caller of the march passes the same ones, see :func:`_knobs`)."""
+    from .kernels import codes as K
 
     optimizer = {"adam": K.OPT_ADAM, "rmsprop": K.OPT_RMSPROP,
                  "newton": K.OPT_NEWTON}[p.optimizer]
@@ -169,13 +168,31 @@ def _kernel_args(p: TraceParams) -> dict[str, Any]:
         "optimizer": optimizer,
         "schedule": schedule,
         "event_code": _EVENT_CODES[p.event],
-        "march_opts": (p.segment_length, p.degree, p.lambda_reg, p.lambda_cont,
-                       p.continuity == "abs", optimizer, p.learning_rate, schedule, p.decay,
-                       p.iterations, p.tolerance, p.keep_best, _SCAN_CODES[p.scan],
-                       p.scan_range, p.scan_step, p.max_jump, p.jump_drop, p.stop_threshold,
-                       p.patience, p.bridge_gaps),
-        "march_extra": (p.fade_ratio, round(p.reacquire)),
+        "knobs": {
+            "W": p.half_window, "omega": p.spline_degree, "anchor_w": p.anchor_weight,
+            "anchor_rate": p.anchor_rate, "event_code": _EVENT_CODES[p.event],
+            "event_w": p.event_weight, "dt": p.segment_length, "ncoef": p.degree,
+            "lam_reg": p.lambda_reg, "lam_cont": p.lambda_cont,
+            "cont_abs": p.continuity == "abs", "optimizer": optimizer,
+            "lr": p.learning_rate, "schedule": schedule, "decay": p.decay,
+            "E": p.iterations, "tol": p.tolerance, "keep_best": p.keep_best,
+            "scan": _SCAN_CODES[p.scan], "scan_range": p.scan_range,
+            "scan_step": p.scan_step, "max_jump": p.max_jump, "jump_drop": p.jump_drop,
+            "stop_threshold": p.stop_threshold, "patience": p.patience,
+            "bridge": p.bridge_gaps, "fade_ratio": p.fade_ratio,
+            "reacquire": round(p.reacquire), "motion_gate": p.motion_gate,
+            "warm": 1.0 if p.warm_start else 0.0, "record_every": p.record_every,
+        },
     }
+
+
+def _knobs(kargs: dict[str, Any], demean: bool, amp: float, **changes: Any):
+    """The march's :class:`~horizon.kernels.state.Knobs`: those of ``kargs``
+    (:func:`_kernel_args`) with the seed's similarity (``demean``) and event scale
+    ``amp``, and ``changes``."""
+    from .kernels.state import make_knobs
+
+    return make_knobs(**{**kargs["knobs"], "demean": demean, "amp": amp, **changes})
 
 
 def _warn_omega0(p: TraceParams) -> None:
@@ -291,6 +308,9 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
         axes.across_dim = dims[1 - ax]
         axes.along_coord = coords[ax]
         axes.across_coord = coords[1 - ax]
+        axes.along_units, axes.across_units = (
+            _names.units_of(d, da[d].attrs if d in da.coords else None)
+            for d in (dims[ax], dims[1 - ax]))
         for name, c in da.coords.items():
             if name in dims:
                 continue
@@ -354,17 +374,18 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     patch = np.where(valid[tl:th, jl:jh], data[tl:th, jl:jh], np.nan)
     demean = _choose_demean(p, patch)
 
-    from . import _kernels as K
+    from .kernels import curve as KC
+    from .kernels import march as K
 
     if p.event == "auto":
-        from ._bspline import interp
+        from .kernels.bspline import interp
 
-        v0, _ = interp(data[t_seed], y_seed, max(p.spline_degree, 1), np.zeros(4), np.zeros(4))
+        v0, _ = interp(data[t_seed], float(y_seed), max(p.spline_degree, 1))
         p = p.replace(event="peak" if v0 >= 0 else "trough")
     y_seed = _snap_event(data[t_seed], y_seed, p)
     ref0 = np.empty(2 * W + 1)
-    amp = float(K.seed_window(data[t_seed], y_seed, W, p.spline_degree,
-                              max(p.spline_degree, 1), demean, ref0))
+    amp = float(KC.seed_window(data[t_seed], float(y_seed), W, p.spline_degree,
+                               max(p.spline_degree, 1), demean, ref0))
 
     kargs = _kernel_args(p)
     max_steps_fwd = n_along - 1 - t_seed
@@ -477,15 +498,19 @@ def _snap_event(row: np.ndarray, y: float, p: TraceParams) -> float:
     """Move the seed to the nearest event of the chosen polarity (sub-sample)."""
     if p.event in ("none", "auto"):
         return y
-    from . import _kernels as K
+    from .kernels.curve import snap_event
 
-    return float(K.snap_event(np.ascontiguousarray(row, dtype=np.float64), float(y),
+    return float(snap_event(np.ascontiguousarray(row, dtype=np.float64), float(y),
                               max(p.spline_degree, 1), _EVENT_CODES[p.event],
                               -1.0 if p.event == "zc+" else 1.0))
 
 
 def _run_march(K, data, valid, t_seed, y_seed, direction, steps, init_slope, ref0, demean,
                amp, p: TraceParams, kargs) -> dict[str, Any]:
+    """One direction of a curve: preallocated outputs, the march, its stop reason.
+    ``K`` is :mod:`horizon.kernels.march`."""
+    from .kernels.codes import STOP_END, STOP_NAMES
+
     N = p.degree
     npts = steps + 1
     nseg = max(steps, 1)
@@ -504,20 +529,14 @@ def _run_march(K, data, valid, t_seed, y_seed, direction, steps, init_slope, ref
         hist_loss = np.zeros((0, p.iterations))
         hist_coef = np.zeros((0, 1, N))
     if steps <= 0:
-        stop, n_pts, n_seg = K.STOP_END, 0, 0
+        stop, n_pts, n_seg = STOP_END, 0, 0
         out["pos"][0] = y_seed
     else:
-        stop, n_pts, n_seg = K.march2d(
-            data, valid, t_seed, y_seed, direction, steps, init_slope,
-            1.0 if p.warm_start else 0.0, ref0,
-            p.half_window, p.spline_degree, demean, p.anchor_weight, p.anchor_rate,
-            kargs["event_code"], p.event_weight, amp, *kargs["march_opts"],
-            out["pos"], out["sim_nb"], out["sim_an"], out["flags"],
-            out["seg_start"], out["seg_len"], out["seg_y0"], out["seg_jump"], out["seg_coef"],
-            out["seg_loss"], out["seg_iter"], hist_loss, hist_coef, p.record_every,
-            *kargs["march_extra"],
-        )
-    out.update(stop=K.STOP_NAMES[stop], n_pts=int(n_pts), n_seg=int(n_seg),
+        res = K.CurveOut(**out, hist_loss=hist_loss, hist_coef=hist_coef)
+        stop, n_pts, n_seg = K.march_curve(
+            data, valid, int(t_seed), float(y_seed), int(direction), int(steps),
+            float(init_slope), _knobs(kargs, demean, amp), ref0, res)
+    out.update(stop=STOP_NAMES[stop], n_pts=int(n_pts), n_seg=int(n_seg),
                direction=direction, hist_loss=hist_loss, hist_coef=hist_coef)
     return out
 

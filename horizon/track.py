@@ -8,15 +8,16 @@ from typing import Any
 
 import numpy as np
 
+from ._names import units_of
 from .errors import DataError, ParameterError, SeedError
 from .params import TraceParams
 from .result import Track
 from .trace import (
-    _EVENT_CODES,
     _as_float_array,
     _choose_demean,
     _is_dataarray,
     _kernel_args,
+    _knobs,
     _robust_spread,
     _seed_from_mapping,
     _seed_from_sequence,
@@ -82,7 +83,9 @@ def trace_track(stack, seed, *, params: TraceParams | None = None, mask=None,
             sidx = _seed_from_sequence(seed, da.shape, dims)
         arr = _as_float_array(da.values, "stack")
         coords = {"dims": dims, "t": cvals[0], "y": cvals[1], "x": cvals[2],
-                  "attrs": dict(da.attrs)}
+                  "attrs": dict(da.attrs),
+                  "units": {d: units_of(d, da[d].attrs if d in da.coords else None)
+                            for d in dims}}
     else:
         arr = _as_float_array(stack, "stack")
         if arr.ndim != 3:
@@ -134,10 +137,12 @@ def trace_track(stack, seed, *, params: TraceParams | None = None, mask=None,
     y_seed, x_seed = _snap_blob(data[t_seed], y_seed, x_seed, p)
     ref0, amp = _seed_patch(data[t_seed], y_seed, x_seed, W, p.spline_degree, demean)
 
-    from . import _kernels_track as KT
-    from ._kernels import STOP_END, STOP_NAMES
+    from .kernels import march as K
+    from .kernels.codes import STOP_END, STOP_NAMES
 
     kargs = _kernel_args(p)
+    # tracks scan unless told never, and search up to the (fractional) radius
+    knobs = _knobs(kargs, demean, amp, scan=int(p.scan != "never"), reacquire=p.reacquire)
     steps_f = T - 1 - t_seed
     steps_b = t_seed
     if p.max_length is not None:
@@ -168,17 +173,9 @@ def trace_track(stack, seed, *, params: TraceParams | None = None, mask=None,
         if steps <= 0:
             stop, n_pts, n_seg = STOP_END, 0, 0
         else:
-            stop, n_pts, n_seg = KT.march_track(
-                data, valid_u8, t_seed, y_seed, x_seed, d, steps,
-                1.0 if p.warm_start else 0.0, ref0, W, p.spline_degree, demean,
-                p.anchor_weight, p.anchor_rate, _EVENT_CODES[p.event], p.event_weight, amp,
-                p.segment_length, N, p.lambda_reg, kargs["optimizer"], p.learning_rate,
-                kargs["schedule"], p.decay, p.iterations, p.tolerance, p.keep_best,
-                p.scan != "never",
-                p.scan_range, p.scan_step, p.jump_drop, p.stop_threshold, p.patience,
-                p.motion_gate, p.reacquire, r["pos_y"], r["pos_x"], r["sim_nb"], r["sim_an"], r["flags"],
-                r["seg_start"], r["seg_len"], r["seg_y0"], r["seg_x0"], r["seg_cy"],
-                r["seg_cx"], r["seg_loss"], r["seg_iter"], hl, hc, p.record_every)
+            stop, n_pts, n_seg = K.march_track(
+                data, valid_u8, int(t_seed), float(y_seed), float(x_seed), d, int(steps),
+                knobs, ref0, K.TrackOut(**r, hist_loss=hl, hist_coef=hc))
         r.update(stop=STOP_NAMES[stop], n_pts=int(n_pts), n_seg=int(n_seg), direction=d,
                  hist_loss=hl, hist_coef=hc)
         runs[name] = r

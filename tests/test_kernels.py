@@ -3,27 +3,36 @@
 import numpy as np
 import pytest
 
-from horizon import _kernels as K
-from horizon import _kernels_track as KT
 from horizon import reference as R
+from horizon.kernels import codes as K
+from horizon.kernels import curve as KC
+from horizon.kernels.bspline import interp
+from horizon.kernels.objective import curve_eval, prime_window0, track_eval
+from horizon.kernels.optimize import scan_slope
+from horizon.kernels.state import curve_work, make_knobs, track_work
 
 EVENTS = {"none": K.EVENT_NONE, "peak": K.EVENT_PEAK, "trough": K.EVENT_TROUGH, "zc": K.EVENT_ZC}
 
 
-def _buffers(dt, W, N):
-    nw = 2 * W + 1
-    return {"V": np.zeros((dt + 1, nw)), "dV": np.zeros((dt + 1, nw)), "ys": np.zeros(dt + 1),
-                "gy": np.zeros(dt + 1), "grad": np.zeros(N), "snb": np.zeros(dt + 1),
-                "san": np.zeros(dt + 1), "wb": np.zeros(4), "dwb": np.zeros(4)}
+def _knobs(cfg, ncoef, **kw):
+    return make_knobs(W=cfg["W"], omega=cfg["omega"], demean=cfg["demean"],
+                      anchor_w=cfg["anchor_w"], anchor_rate=0.0,
+                      event_code=EVENTS[cfg["event"]], event_w=cfg["event_w"], amp=cfg["amp"],
+                      dt=cfg["dt"], ncoef=ncoef, lam_reg=cfg["lam_reg"],
+                      lam_cont=cfg.get("lam_cont", 0.0), cont_abs=cfg.get("cont_abs", False),
+                      **kw)
 
 
-def _kernel(data, coef, cfg, b):
-    return K.segment_loss_grad(
-        data, cfg["t0"], cfg["direction"], cfg["nlen"], cfg["dt"], cfg["y0"], cfg["jump"],
-        np.asarray(coef, float), cfg["W"], cfg["omega"], cfg["demean"], cfg["ref"],
-        cfg["anchor_w"], EVENTS[cfg["event"]], cfg["event_w"], cfg["amp"], cfg["lam_reg"],
-        cfg["lam_cont"], cfg["cont_abs"], cfg["has_prev"], cfg["prev_d1"], cfg["prev_d2"],
-        b["V"], b["dV"], b["ys"], b["gy"], b["grad"], b["snb"], b["san"], b["wb"], b["dwb"])
+def _kernel(data, coef, cfg, want_grad=True):
+    """The kernel's objective of one segment, and its work buffers (``w.grad``)."""
+    coef = np.asarray(coef, float)
+    k = _knobs(cfg, coef.size)
+    w = curve_work(k, cfg["ref"])
+    # V[0] holds the window at the segment start (the march primes it once per segment)
+    prime_window0(data, k, w, cfg["t0"], cfg["y0"])
+    seg = (cfg["t0"], cfg["direction"], cfg["nlen"], cfg["y0"], cfg["jump"], cfg["has_prev"],
+           cfg["prev_d1"], cfg["prev_d2"])
+    return curve_eval(data, k, w, seg, coef, want_grad), w
 
 
 def _reference(data, coef, cfg):
@@ -66,10 +75,9 @@ def test_kernel_value_equals_reference(omega, terms):
     rng = np.random.default_rng(omega)
     data = rng.standard_normal((40, 50))
     cfg = _config(rng, omega, **terms)
-    b = _buffers(cfg["dt"], cfg["W"], 3)
     for _ in range(3):
         coef = rng.normal(0, 1.5, 3)
-        assert _kernel(data, coef, cfg, b) == pytest.approx(_reference(data, coef, cfg),
+        assert _kernel(data, coef, cfg)[0] == pytest.approx(_reference(data, coef, cfg),
                                                            rel=1e-10, abs=1e-12)
 
 
@@ -79,10 +87,8 @@ def test_kernel_gradient_equals_finite_differences(omega, terms):
     rng = np.random.default_rng(10 + omega)
     data = rng.standard_normal((40, 50))
     cfg = _config(rng, omega, **terms)
-    b = _buffers(cfg["dt"], cfg["W"], 3)
     coef = rng.normal(0, 1.0, 3)
-    _kernel(data, coef, cfg, b)
-    analytic = b["grad"].copy()
+    analytic = _kernel(data, coef, cfg)[1].grad
     fd = R.segment_gradient_fd(lambda c: _reference(data, c, cfg), coef, h=1e-6)
     np.testing.assert_allclose(analytic, fd, rtol=1e-5, atol=1e-7)
 
@@ -91,40 +97,33 @@ def test_linear_spline_gradient_matches_fd_away_from_knots():
     rng = np.random.default_rng(3)
     data = rng.standard_normal((40, 50))
     cfg = _config(rng, 1, y0=20.3)
-    b = _buffers(4, 4, 2)
     coef = np.array([0.2, 0.1])  # all positions stay off integer knots
-    _kernel(data, coef, cfg, b)
+    grad = _kernel(data, coef, cfg)[1].grad
     fd = R.segment_gradient_fd(lambda c: _reference(data, c, cfg), coef, h=1e-7)
-    np.testing.assert_allclose(b["grad"], fd, rtol=1e-5, atol=1e-7)
+    np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-7)
 
 
 def test_omega0_has_zero_gradient():
     rng = np.random.default_rng(4)
     data = rng.standard_normal((40, 50))
     cfg = _config(rng, 0)
-    b = _buffers(4, 4, 2)
-    _kernel(data, np.array([0.3, 0.2]), cfg, b)
-    assert np.all(b["grad"] == 0.0)
+    assert np.all(_kernel(data, np.array([0.3, 0.2]), cfg)[1].grad == 0.0)
 
 
 def test_all_zero_windows_do_not_divide_by_zero():
     data = np.zeros((40, 50))
     rng = np.random.default_rng(5)
     cfg = _config(rng, 3, anchor_w=1.0)
-    b = _buffers(4, 4, 2)
-    loss = _kernel(data, np.array([0.3, 0.2]), cfg, b)
-    assert np.isfinite(loss) and np.all(np.isfinite(b["grad"]))
+    loss, w = _kernel(data, np.array([0.3, 0.2]), cfg)
+    assert np.isfinite(loss) and np.all(np.isfinite(w.grad))
 
 
 @pytest.mark.parametrize("omega", [0, 1, 2, 3])
 def test_bspline_weights_equal_reference(omega):
-    from horizon._bspline import interp
-
     rng = np.random.default_rng(6)
     row = rng.standard_normal(30)
     xs = rng.uniform(-3, 33, 200)
-    w, dw = np.zeros(4), np.zeros(4)
-    got = np.array([interp(row, x, omega, w, dw) for x in xs])
+    got = np.array([interp(row, x, omega) for x in xs])
     v, d = R.interp_row(row, xs, omega)
     np.testing.assert_allclose(got[:, 0], v, atol=1e-12)
     np.testing.assert_allclose(got[:, 1], d, atol=1e-12)
@@ -143,18 +142,11 @@ def test_bspline_derivative_is_derivative():
 
 # -- tracks -------------------------------------------------------------------------
 def _track_call(stack, cy, cx, cfg):
-    W, dt = cfg["W"], cfg["dt"]
-    npx = (2 * W + 1) ** 2
-    bufs = [np.zeros((dt + 1, npx)) for _ in range(3)] + [np.zeros(dt + 1) for _ in range(4)]
-    gry, grx = np.zeros(len(cy)), np.zeros(len(cx))
-    snb, san = np.zeros(dt + 1), np.zeros(dt + 1)
-    w4 = [np.zeros(4) for _ in range(4)]
-    loss = KT.track_loss_grad(stack, cfg["t0"], cfg["direction"], cfg["nlen"], dt, cfg["y0"],
-                              cfg["x0"], np.asarray(cy, float), np.asarray(cx, float), W,
-                              cfg["omega"], cfg["demean"], cfg["ref"], cfg["anchor_w"],
-                              EVENTS[cfg["event"]], cfg["event_w"], cfg["amp"], cfg["lam_reg"],
-                              *bufs, gry, grx, snb, san, *w4)
-    return loss, gry, grx
+    k = _knobs(cfg, len(cy))
+    w = track_work(k, cfg["ref"])
+    seg = (cfg["t0"], cfg["direction"], cfg["nlen"], cfg["y0"], cfg["x0"])
+    loss = track_eval(stack, k, w, seg, np.asarray(cy, float), np.asarray(cx, float))
+    return loss, w.gry, w.grx
 
 
 def _track_ref(stack, cy, cx, cfg):
@@ -195,18 +187,10 @@ def test_loss_only_evaluation_equals_loss_with_gradient(terms):
     data = rng.standard_normal((40, 48))
     cfg = _config(rng, 3, **terms)
     coef = np.array([0.6, -0.3])
-    b = _buffers(cfg["dt"], cfg["W"], 2)
-    full = _kernel(data, coef, cfg, b)
-    b2 = _buffers(cfg["dt"], cfg["W"], 2)
-    only = K.segment_loss(
-        data, cfg["t0"], cfg["direction"], cfg["nlen"], cfg["dt"], cfg["y0"], cfg["jump"],
-        coef, cfg["W"], cfg["omega"], cfg["demean"], cfg["ref"], cfg["anchor_w"],
-        EVENTS[cfg["event"]], cfg["event_w"], cfg["amp"], cfg["lam_reg"], cfg["lam_cont"],
-        cfg["cont_abs"], cfg["has_prev"], cfg["prev_d1"], cfg["prev_d2"],
-        b2["V"], b2["dV"], b2["ys"], b2["gy"], b2["grad"], b2["snb"], b2["san"], b2["wb"],
-        b2["dwb"])
+    full, w = _kernel(data, coef, cfg)
+    only, w2 = _kernel(data, coef, cfg, want_grad=False)
     assert only == pytest.approx(full, rel=1e-13, abs=1e-15)
-    np.testing.assert_allclose(b2["snb"], b["snb"], rtol=1e-13)
+    np.testing.assert_allclose(w2.snb, w.snb, rtol=1e-13)
 
 
 @pytest.mark.parametrize("scan_range,scan_step", [(1.0, 0.25), (0.75, 0.25), (2.0, 0.5)])
@@ -222,22 +206,17 @@ def test_coarse_to_fine_scan_finds_the_best_grid_node(scan_range, scan_step):
         data = wav(jj - 30.0 - dip * tt)
         y0 = 30.0 + dip * 10 + rng.uniform(-0.3, 0.3)
         centre = rng.uniform(-1.0, 1.0)
-        ref = np.zeros(2 * W + 1)
-        b = _buffers(dt, W, 2)
-        args = (W, 3, False, ref, 0.0, K.EVENT_NONE, 0.0, 1.0, 0.0, 0.0, False, False,
-                0.0, 0.0)
+        cfg = {"W": W, "omega": 3, "demean": False, "anchor_w": 0.0, "event": "none",
+               "event_w": 0.0, "amp": 1.0, "dt": dt, "lam_reg": 0.0}
+        k = _knobs(cfg, 2, scan_range=scan_range, scan_step=scan_step)
+        w = curve_work(k, np.zeros(2 * W + 1))
         # V[0] must hold the window at the segment start (the march primes it)
-        K._prime_window0(data, 10, y0, W, 3, False, b["V"], b["dV"])
-        got = K._scan_slope(data, 10, 1, dt, dt, y0, centre, scan_range, scan_step,
-                            np.zeros(2), *args, b["V"], b["dV"], b["ys"], b["gy"],
-                            b["grad"], b["snb"], b["san"], b["wb"], b["dwb"])
+        prime_window0(data, k, w, 10, y0)
+        seg = (10, 1, dt, y0, 0.0, False, 0.0, 0.0)
+        got = scan_slope(data, k, w, seg, centre)
         kmax = int(np.ceil(scan_range / scan_step))
-        losses = []
-        for k in range(-kmax, kmax + 1):
-            c = np.array([centre + k * scan_step * dt, 0.0])
-            losses.append(K.segment_loss(data, 10, 1, dt, dt, y0, 0.0, c, *args, b["V"],
-                                         b["dV"], b["ys"], b["gy"], b["grad"], b["snb"],
-                                         b["san"], b["wb"], b["dwb"]))
+        losses = [curve_eval(data, k, w, seg, np.array([centre + i * scan_step * dt, 0.0]),
+                             False) for i in range(-kmax, kmax + 1)]
         best = centre + (int(np.argmin(losses)) - kmax) * scan_step * dt
         assert got == pytest.approx(best), trial_no
 
@@ -247,7 +226,7 @@ def test_event_prominence_equals_reference():
     V = rng.standard_normal((4, 11))
     for s in range(4):
         for sign in (1.0, -1.0):
-            assert K.event_prominence(V, s, 5, sign) == pytest.approx(
+            assert KC.event_prominence(V, s, 5, sign) == pytest.approx(
                 R.event_prominence(V[s], sign), abs=1e-12)
 
 
@@ -258,8 +237,8 @@ def test_first_faded_and_first_back_equal_reference(run):
         nlen = int(rng.integers(1, 20))
         prom = rng.standard_normal(nlen + 1) + 0.5
         thr = float(rng.uniform(-0.5, 1.5))
-        assert K.first_faded(prom, nlen, thr, run) == R.first_faded(prom, nlen, thr, run)
-        assert K.first_back(prom, nlen, thr, run) == R.first_back(prom, nlen, thr, run)
+        assert KC.first_faded(prom, nlen, thr, run) == R.first_faded(prom, nlen, thr, run)
+        assert KC.first_back(prom, nlen, thr, run) == R.first_back(prom, nlen, thr, run)
 
 
 @pytest.mark.parametrize("quad_min", [3, 10, 48])
@@ -272,11 +251,11 @@ def test_recent_fit_equals_polyfit_reference(quad_min):
     flags[30:34] = K.FLAG_BRIDGED | K.FLAG_SUSPECT  # bridged points are left out
     pos[5] = np.nan
     for nfit in (1, 2, 5, 24, 100):
-        got = K.recent_fit(pos, flags, n_pts, nfit, quad_min)
+        got = KC.recent_fit(pos, flags, n_pts, nfit, quad_min)
         want = R.recent_fit(pos, flags, n_pts, nfit, quad_min)
         assert got == pytest.approx(want, rel=1e-7, abs=1e-9)
     # a clean quadratic is recovered exactly: slope and curvature at the last point
     clean = 3.0 + 0.4 * k - 0.01 * k**2
-    b1, b2 = K.recent_fit(clean, np.zeros(k.size, np.uint8), n_pts, 48, 3)
+    b1, b2 = KC.recent_fit(clean, np.zeros(k.size, np.uint8), n_pts, 48, 3)
     assert b1 == pytest.approx(0.4 - 0.02 * n_pts, abs=1e-9)
     assert b2 == pytest.approx(-0.01, abs=1e-10)

@@ -1,4 +1,4 @@
-"""The surface kernels (horizon._kernels_surface) against plain Python / NumPy."""
+"""The surface kernels (horizon.kernels.surface) against plain Python / NumPy."""
 
 from __future__ import annotations
 
@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 
 import horizon
-from horizon import _kernels as K
-from horizon import _kernels_surface as KS
 from horizon import reference as ref
 from horizon import surface as S
+from horizon.kernels import march as K
+from horizon.kernels import surface as KS
+from horizon.kernels.curve import seed_window
 from horizon.synthetic import seismic_volume
 from horizon.trace import _kernel_args, _run_march
 
@@ -26,15 +27,15 @@ def _ctx(p, demean=False):
 
 
 def _one_section(p, demean, sec, val, t0, y0):
-    """What trace_sections must give for one section: march2d called from Python,
+    """What trace_sections must give for one section: the march called from Python,
     forward then backward (the backward run starts at the forward run's first slope)."""
     n = sec.shape[0]
     pos, q, f = np.full(n, np.nan), np.full(n, np.nan), np.zeros(n, np.uint8)
     if not val[t0, round(y0)]:
         return pos, q, f
     ref0 = np.empty(2 * p.half_window + 1)
-    amp = K.seed_window(sec[t0], y0, p.half_window, p.spline_degree,
-                        max(p.spline_degree, 1), demean, ref0)
+    amp = seed_window(sec[t0], y0, p.half_window, p.spline_degree,
+                      max(p.spline_degree, 1), demean, ref0)
     pos[t0] = y0
     slope = 0.0
     w = p.anchor_weight

@@ -4,17 +4,21 @@ import numpy as np
 import pytest
 
 import horizon
-from horizon import _kernels_track as KT
+from horizon import FLAG_JUMP, FLAG_SUSPECT
 from horizon import reference as R
+from horizon.kernels import track as KT
+from horizon.kernels.state import make_knobs, track_work
 from horizon.params import TraceParams
-from horizon.result import FLAG_JUMP, FLAG_SUSPECT
 
 EVENTS = {"none": 0, "peak": 1, "trough": 2, "zc+": 3, "zc-": 4}
 
 
-def _bufs(W):
-    npx = (2 * W + 1) ** 2
-    return [np.zeros(npx) for _ in range(3)] + [np.zeros(4) for _ in range(4)]
+def _kw(kw):
+    """Knobs and work buffers (holding the reference ``kw["ref"]``) of a score."""
+    k = make_knobs(W=kw["W"], omega=kw["omega"], demean=kw["demean"],
+                   anchor_w=kw["anchor_w"], anchor_rate=0.0, event_code=EVENTS[kw["event"]],
+                   event_w=kw["event_w"], amp=kw["amp"], dt=1, ncoef=1)
+    return k, track_work(k, np.asarray(kw["ref"], float))
 
 
 SCORE_TERMS = [{}, {"anchor_w": 0.7}, {"event": "peak", "event_w": 0.5},
@@ -33,8 +37,7 @@ def test_anchor_score_kernel_equals_reference(omega, terms):
           "event_w": 0.0, "amp": 1.3}
     kw.update(terms)
     for y, x in [(9.3, 10.8), (0.2, 21.0), (15.0, 3.45)]:
-        sc, cs = KT.anchor_score(frame, y, x, W, omega, kw["demean"], kw["ref"], kw["anchor_w"],
-                                 EVENTS[kw["event"]], kw["event_w"], kw["amp"], *_bufs(W))
+        sc, cs = KT.anchor_score(frame, *_kw(kw), y, x)
         rsc, rcs = R.anchor_score(frame, y, x, **kw)
         assert sc == pytest.approx(rsc, rel=1e-11, abs=1e-12)
         assert cs == pytest.approx(rcs, rel=1e-11, abs=1e-12)
@@ -50,8 +53,8 @@ def test_reacquire_search_kernel_equals_reference(step):
     kw = {"W": W, "omega": 3, "demean": False, "ref": rng.standard_normal((2 * W + 1) ** 2),
           "anchor_w": 1.0, "event": "peak", "event_w": 0.5, "amp": 1.0}
     for y, x, radius in [(8.2, 10.6, 4.0), (1.5, 19.7, 6.5), (4.0, 13.0, 3.0)]:
-        got = KT.reacquire_search(stack[1], valid.astype(np.uint8), 1, y, x, radius, step, W, 3,
-                                  False, kw["ref"], 1.0, EVENTS["peak"], 0.5, 1.0, *_bufs(W))
+        got = KT.reacquire_search(stack[1], valid.astype(np.uint8), 1, y, x, radius, step,
+                                  *_kw(kw))
         want = R.reacquire_search(stack[1], valid[1], y, x, radius, step, **kw)
         np.testing.assert_allclose(got, want, rtol=1e-11, atol=1e-12)
         # the chosen window is inside the frame, on valid data, within the radius
@@ -60,7 +63,7 @@ def test_reacquire_search_kernel_equals_reference(step):
             assert np.hypot(got[1] - y, got[2] - x) <= radius + 1e-9
     # nothing qualifies: everything masked
     none = KT.reacquire_search(stack[1], np.zeros((T, H, Wd), np.uint8), 1, 8.0, 8.0, 3.0, 1.0,
-                               W, 3, False, kw["ref"], 1.0, 1, 0.5, 1.0, *_bufs(W))
+                               *_kw(kw))
     assert none[3] == -2.0
 
 

@@ -21,17 +21,16 @@ helps derived results carry it). :func:`write` refuses to write onto any of them
 
 from __future__ import annotations
 
-import datetime as _dt
 import json
 import os
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import xarray as xr
 
 from horizon import _names as N
 from horizon._jsonsafe import json_safe
+from horizon._provenance import provenance  # the one builder, re-exported here
 from horizon.errors import HorizonIOError
 
 from ._util import atomic_write, check_target, display
@@ -39,59 +38,6 @@ from ._util import atomic_write, check_target, display
 __all__ = ["decode_attrs", "encode_attrs", "provenance", "read", "source_paths", "write"]
 
 _KEEP_ENCODING = ("dtype", "_FillValue", "units", "calendar", "scale_factor", "add_offset")
-
-
-def _version() -> str:
-    try:
-        import horizon
-
-        v = getattr(horizon, "__version__", None)
-        if v:
-            return str(v)
-    except ImportError:  # pragma: no cover
-        pass
-    try:
-        from importlib.metadata import version
-
-        return version("horizon")
-    except Exception:  # noqa: BLE001 - not installed: still give an answer
-        return "unknown"
-
-
-def provenance(**items: Any) -> dict:
-    """A provenance record for ``attrs``: software, version, UTC time and ``items``.
-
-    Parameters
-    ----------
-    **items
-        Anything worth recording, e.g. ``source="f3.sgy"`` (the input path, or a list
-        of paths, which :func:`write` will then refuse to overwrite), ``seed=...``,
-        ``params=...``. Values may be dicts or lists: :func:`write` stores them as
-        JSON.
-
-    Returns
-    -------
-    dict
-        ``{"software": "horizon", "horizon_version": "0.1.0",
-        "created": "2026-01-01T12:00:00+00:00", **items}``; paths given as
-        ``os.PathLike`` are turned into strings.
-
-    Examples
-    --------
-    >>> ds.attrs.update(provenance(source="f3.sgy", seed={"iline": 120}))  # doctest: +SKIP
-    """
-    rec: dict[str, Any] = {
-        "software": "horizon",
-        "horizon_version": _version(),
-        "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
-    }
-    for k, v in items.items():
-        if isinstance(v, os.PathLike):
-            v = os.fspath(v)
-        elif isinstance(v, (list, tuple)):
-            v = [os.fspath(x) if isinstance(x, os.PathLike) else x for x in v]
-        rec[k] = v
-    return rec
 
 
 # --------------------------------------------------------------------------------------

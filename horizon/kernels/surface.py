@@ -4,7 +4,7 @@
 (``i`` iline, ``j`` xline, ``k`` sample): for ``axis=0`` the section of line ``l`` is the
 crossline ``data[:, l, :]`` (a curve over iline), for ``axis=1`` the inline
 ``data[l, :, :]`` (a curve over xline). Each section is traced from its own seed in
-both directions with :func:`horizon._kernels.march2d` (forward, then backward from the
+both directions with :func:`horizon.kernels.march.march_curve` (forward, then backward from the
 forward run's first slope; tested equal to those calls made from Python), without
 returning to Python between sections: per-section dispatch and array allocations cost
 more than tracing a short section, and, holding the GIL, they kept the thread pool
@@ -15,8 +15,8 @@ a surface needs no volume-sized copy. The other kernels take per-trace statistic
 one pass, scale a block, and flag lateral steps; they take the place of NumPy passes
 that each allocated a volume-sized temporary.
 
-Everything takes arrays and scalars only; ``valid`` conventions as in
-:mod:`horizon._kernels`.
+Everything takes arrays, scalars and the knobs struct only; ``valid`` conventions as in
+:mod:`horizon.kernels.objective`.
 """
 
 from __future__ import annotations
@@ -26,18 +26,74 @@ import math
 import numpy as np
 from numba import prange
 
-from ._kernels import march2d, seed_window
-from ._numba import jit, jit_parallel
+from .._numba import jit, jit_parallel
+from .curve import seed_window
+from .march import CurveOut, march_curve
+from .state import with_amp
+
+
+@jit
+def _read_section(data, scale, valid, allowed, axis, ln, sec, val):
+    """Section ``ln`` of ``data`` and its validity into the contiguous ``sec``, ``val``
+    (what the march is compiled for), scaled; samples that are not valid read as 0."""
+    ns = data.shape[2]
+    full_valid = valid.shape[0] > 0
+    for t in range(sec.shape[0]):
+        i = t if axis == 0 else ln
+        j = ln if axis == 0 else t
+        if full_valid:
+            for s in range(ns):
+                ok = valid[i, j, s]
+                val[t, s] = ok
+                sec[t, s] = float(data[i, j, s]) * scale if ok != 0 else 0.0
+        else:
+            # every sample of an allowed trace is finite and valid
+            a = allowed[i, j]
+            for s in range(ns):
+                val[t, s] = a
+                sec[t, s] = float(data[i, j, s]) * scale if a != 0 else 0.0
+
+
+@jit
+def _march_out(steps, ncoef, E):
+    """Fresh C-contiguous outputs of one march of ``steps`` steps (not recorded)."""
+    return CurveOut(np.full(steps + 1, np.nan), np.ones(steps + 1), np.ones(steps + 1),
+                    np.zeros(steps + 1, np.uint8), np.zeros(steps, np.int64),
+                    np.zeros(steps, np.int64), np.zeros(steps), np.zeros(steps, np.bool_),
+                    np.zeros((steps, ncoef)), np.zeros(steps), np.zeros(steps, np.int64),
+                    np.zeros((0, E)), np.zeros((0, 1, ncoef)))
+
+
+@jit
+def _trace_one(sec, val, t0, y0, max_length, k, qn, quality_w, pos_k, q_k, f_k):
+    """Trace one section from ``(t0, y0)``, forward then backward from the forward
+    run's first slope, into the rows ``pos_k``, ``q_k``, ``f_k``."""
+    n = sec.shape[0]
+    ref0 = np.empty(2 * k.W + 1)
+    amp = seed_window(sec[t0], y0, k.W, k.omega, max(k.omega, 1), k.demean, ref0)
+    ka = with_amp(k, amp)
+    pos_k[t0] = y0
+    init_slope = 0.0
+    for d in (1, -1):
+        steps = n - 1 - t0 if d > 0 else t0
+        if max_length >= 0:
+            steps = min(steps, max_length)
+        if steps <= 0:
+            continue
+        out = _march_out(steps, k.ncoef, k.E)
+        _stop, m, n_seg = march_curve(sec, val, t0, y0, d, steps, init_slope, ka, ref0, out)
+        if d > 0 and n_seg > 0:
+            init_slope = -out.seg_coef[0, 0] / k.dt
+        for r in range(1, m + 1):
+            t = t0 + d * r
+            pos_k[t] = out.pos[r]
+            q_k[t] = (out.sim_nb[r] + quality_w * out.sim_an[r]) * qn
+            f_k[t] = out.flags[r]
 
 
 @jit
 def trace_sections(data, scale, valid, allowed, axis, lines, t_seeds, y_seeds, max_length,
-                   warm, W, omega, demean, anchor_w, anchor_rate, event_code, event_w,
-                   dt, ncoef, lam_reg, lam_cont, cont_abs,
-                   optimizer, lr, schedule, decay, E, tol, keep_best,
-                   scan, scan_range, scan_step, max_jump, jump_drop, stop_threshold,
-                   patience, bridge, fade_ratio, reacquire, quality_w, out_pos, out_q,
-                   out_f):
+                   k, quality_w, out_pos, out_q, out_f):
     """Trace sections ``lines[k]`` of ``data`` from ``(t_seeds[k], y_seeds[k])``.
 
     Parameters
@@ -60,8 +116,9 @@ def trace_sections(data, scale, valid, allowed, axis, lines, t_seeds, y_seeds, m
         The seed's sample position.
     max_length : int
         Largest number of steps per direction (-1: unlimited).
-    warm ... bridge, fade_ratio, reacquire
-        As :func:`horizon._kernels.march2d`.
+    k : Knobs
+        The march's knobs (:func:`horizon.kernels.state.make_knobs`); ``k.amp`` is
+        replaced by each section's own event scale.
     quality_w : float
         Weight of the anchor similarity in the quality ``(nb + w an) / (1 + w)``.
     out_pos, out_q : float64 (n_lines, n_along)
@@ -72,76 +129,22 @@ def trace_sections(data, scale, valid, allowed, axis, lines, t_seeds, y_seeds, m
     """
     n_il, n_xl, ns = data.shape
     n = n_il if axis == 0 else n_xl
-    full_valid = valid.shape[0] > 0
     sec = np.empty((n, ns))
     val = np.empty((n, ns), np.uint8)
-    nw = 2 * W + 1
-    ref0 = np.empty(nw)
-    hist_loss = np.zeros((0, E))
-    hist_coef = np.zeros((0, 1, ncoef))
     qn = 1.0 / (1.0 + quality_w)
-    for k in range(lines.shape[0]):
-        ln = lines[k]
-        t0 = t_seeds[k]
-        y0 = y_seeds[k]
+    for kk in range(lines.shape[0]):
+        t0 = t_seeds[kk]
+        y0 = y_seeds[kk]
         for t in range(n):
-            out_pos[k, t] = np.nan
-            out_q[k, t] = np.nan
-            out_f[k, t] = 0
-        # the section and its validity, contiguous (what march2d is compiled for)
-        for t in range(n):
-            i = t if axis == 0 else ln
-            j = ln if axis == 0 else t
-            if full_valid:
-                for s in range(ns):
-                    ok = valid[i, j, s]
-                    val[t, s] = ok
-                    sec[t, s] = float(data[i, j, s]) * scale if ok != 0 else 0.0
-            else:
-                # every sample of an allowed trace is finite and valid
-                a = allowed[i, j]
-                for s in range(ns):
-                    val[t, s] = a
-                    sec[t, s] = float(data[i, j, s]) * scale if a != 0 else 0.0
+            out_pos[kk, t] = np.nan
+            out_q[kk, t] = np.nan
+            out_f[kk, t] = 0
+        _read_section(data, scale, valid, allowed, axis, lines[kk], sec, val)
         ky = int(np.rint(y0))
         if ky < 0 or ky >= ns or val[t0, ky] == 0:
             continue
-        amp = seed_window(sec[t0], y0, W, omega, max(omega, 1), demean, ref0)
-        out_pos[k, t0] = y0
-        init_slope = 0.0
-        for d in (1, -1):
-            steps = n - 1 - t0 if d > 0 else t0
-            if max_length >= 0:
-                steps = min(steps, max_length)
-            if steps <= 0:
-                continue
-            # fresh C-contiguous outputs: the layout march2d is compiled for
-            pos = np.full(steps + 1, np.nan)
-            snb = np.ones(steps + 1)
-            san = np.ones(steps + 1)
-            flg = np.zeros(steps + 1, np.uint8)
-            seg_start = np.zeros(steps, np.int64)
-            seg_len = np.zeros(steps, np.int64)
-            seg_y0 = np.zeros(steps)
-            seg_jump = np.zeros(steps, np.bool_)
-            seg_coef = np.zeros((steps, ncoef))
-            seg_loss = np.zeros(steps)
-            seg_iter = np.zeros(steps, np.int64)
-            _stop, m, n_seg = march2d(
-                sec, val, t0, y0, d, steps, init_slope, warm, ref0,
-                W, omega, demean, anchor_w, anchor_rate, event_code, event_w, amp,
-                dt, ncoef, lam_reg, lam_cont, cont_abs,
-                optimizer, lr, schedule, decay, E, tol, keep_best,
-                scan, scan_range, scan_step, max_jump, jump_drop, stop_threshold, patience,
-                bridge, pos, snb, san, flg, seg_start, seg_len, seg_y0, seg_jump, seg_coef,
-                seg_loss, seg_iter, hist_loss, hist_coef, 1, fade_ratio, reacquire)
-            if d > 0 and n_seg > 0:
-                init_slope = -seg_coef[0, 0] / dt
-            for r in range(1, m + 1):
-                t = t0 + d * r
-                out_pos[k, t] = pos[r]
-                out_q[k, t] = (snb[r] + quality_w * san[r]) * qn
-                out_f[k, t] = flg[r]
+        _trace_one(sec, val, t0, y0, max_length, k, qn, quality_w, out_pos[kk], out_q[kk],
+                   out_f[kk])
 
 
 @jit_parallel

@@ -42,7 +42,7 @@ def test_curve_track_surface_datasets_carry_cf_attributes():
     ds = c.to_dataset()
     _check_cf(ds, "horizon.trace_curve")
     assert ds["twt"].attrs["units"] == "ms"  # the curve's twt in ms
-    st = particle_stack(10, 24, seed=1)
+    st = particle_stack(10, 32, seed=1)
     _check_cf(horizon.trace_track(st.stack, st.seed).to_dataset(), "horizon.trace_track")
     v = seismic_volume(10, 12, 120, n_reflectors=3, seed=3)
     s = horizon.trace_surface(v.data, (5, 6, float(v.horizons[1, 5, 6])), workers=1)

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from .._numba import jit
+from .._numba import jit, jit_inline
 from .bspline import interp
 from .codes import (
     EPS_NORM,
@@ -38,7 +38,7 @@ from .objective import curve_eval
 from .optimize import optimize_curve, scan_slope
 
 
-@jit
+@jit_inline
 def event_prominence(V, s, W, sign):
     """Prominence of the event at the centre of window ``V[s]``: ``sign * (centre value -
     window mean)`` (``sign`` +1 for a peak, -1 for a trough), in data units."""
@@ -49,7 +49,7 @@ def event_prominence(V, s, W, sign):
     return sign * (V[s, W] - m / nw)
 
 
-@jit
+@jit_inline
 def mean_prominence(V, nlen, W, sign):
     """Mean :func:`event_prominence` of windows ``1..nlen``."""
     p = 0.0
@@ -58,7 +58,7 @@ def mean_prominence(V, nlen, W, sign):
     return p / nlen
 
 
-@jit
+@jit_inline
 def first_faded(prom, nlen, thr, run):
     """First point ``s`` (1..nlen) from which the mean of ``prom[s : s + run]`` (fewer
     points near the end) is below ``thr``; -1 if none."""
@@ -73,7 +73,7 @@ def first_faded(prom, nlen, thr, run):
     return -1
 
 
-@jit
+@jit_inline
 def first_back(prom, nlen, thr, run):
     """First point ``s`` (1..nlen - run + 1) from which the mean of the ``run`` values
     ``prom[s : s + run]`` is at least ``thr`` (the line is back); -1 if none. Only full
@@ -87,7 +87,7 @@ def first_back(prom, nlen, thr, run):
     return -1
 
 
-@jit
+@jit_inline
 def recent_fit(pos, flags, n_pts, nfit, quad_min):
     """Slope and curvature term ``(b1, b2)`` of the least-squares polynomial
     ``y(k) ≈ a + b1 (k - n_pts) + b2 (k - n_pts)**2`` through the last ``nfit`` points
@@ -135,7 +135,7 @@ def recent_fit(pos, flags, n_pts, nfit, quad_min):
     return 0.0, 0.0
 
 
-@jit
+@jit_inline
 def window_valid(valid, t, y, W):
     """Whether every sample the window at ``y`` of row ``t`` reads is valid."""
     n = valid.shape[1]
@@ -149,7 +149,7 @@ def window_valid(valid, t, y, W):
     return True
 
 
-@jit
+@jit_inline
 def truncate_curve(valid, ys, t, direction, nlen, W):
     """``(keep, stop)``: leaving the data or entering invalid samples truncates the
     segment before the first such point."""
@@ -166,7 +166,7 @@ def truncate_curve(valid, ys, t, direction, nlen, W):
 # ----------------------------------------------------------------------------------
 # curve policies
 # ----------------------------------------------------------------------------------
-@jit
+@jit_inline
 def curve_optimise(data, k, w, seg, n_seg, level, dev, hl, hc):
     """Warm start from the previous segment's end slope, scan (always, or on the first
     segment and where the descent left a poor segment), optimise; (loss, iterations)."""
@@ -199,7 +199,7 @@ def curve_optimise(data, k, w, seg, n_seg, level, dev, hl, hc):
     return loss, it
 
 
-@jit
+@jit_inline
 def _best_jump(data, k, w, seg, loss):
     """The constant offset (samples, ±1..max_jump) of the next points that matches best
     from the segment's start slope, or 0 when none beats ``loss``."""
@@ -224,7 +224,7 @@ def _best_jump(data, k, w, seg, loss):
     return best_j
 
 
-@jit
+@jit_inline
 def curve_cut_or_jump(data, k, w, seg, loss, level, dev):
     """A sudden similarity drop: keep the good part, or look for a jump (fault).
 
@@ -269,7 +269,7 @@ def curve_cut_or_jump(data, k, w, seg, loss, level, dev):
     return nlen, curve_eval(data, k, w, seg, coef, True), 0, 0.0, FLAG_SUSPECT, 1
 
 
-@jit
+@jit_inline
 def curve_bridge(data, k, w, seg, loss, level, dev, good_slope):
     """A segment that stays much less similar than the running level: where the signal
     fades (dash gaps, shadows) carry the curve on straight, at the slope of the last
@@ -286,7 +286,7 @@ def curve_bridge(data, k, w, seg, loss, level, dev, good_slope):
     return False, loss
 
 
-@jit
+@jit_inline
 def curve_reacquire(data, k, w, seg, loss, ev_sign, e_level):
     """Drifted off the line: is there a path beside this one as prominent as the line?
 
@@ -329,14 +329,14 @@ def curve_reacquire(data, k, w, seg, loss, ev_sign, e_level):
     return 0.0, curve_eval(data, k, w, seg, coef, True), 0
 
 
-@jit
+@jit_inline
 def _prominences(w, nlen, W, ev_sign):
     """``w.prom[1..nlen]``: the event prominence of each window."""
     for s in range(1, nlen + 1):
         w.prom[s] = event_prominence(w.V, s, W, ev_sign)
 
 
-@jit
+@jit_inline
 def _coast(data, k, w, seg, out, n_pts, ev_sign, thr_e):
     """Coast on the polynomial fitted to the last two segments' points (a dash gap is as
     long as a segment, and a bend over it is ~1 sample) until the line is back.
@@ -362,7 +362,7 @@ def _coast(data, k, w, seg, out, n_pts, ev_sign, thr_e):
     return nlen, loss, True
 
 
-@jit
+@jit_inline
 def curve_fade(data, k, w, seg, loss, out, n_pts, ev_sign, e_level):
     """The line fades (dash gap, shadow band): the optimised curve there follows the
     noise, so keep the part before the fade and coast straight through it.
@@ -387,7 +387,7 @@ def curve_fade(data, k, w, seg, loss, out, n_pts, ev_sign, e_level):
     return nlen, loss, 0, False
 
 
-@jit
+@jit_inline
 def store_curve_segment(out, n_seg, n_pts, keep, y0, jump, coef, loss, it):
     """Record segment ``n_seg`` (start point, length, start, jump, coefficients,
     objective, iterations)."""
@@ -401,7 +401,7 @@ def store_curve_segment(out, n_seg, n_pts, keep, y0, jump, coef, loss, it):
     out.seg_iter[n_seg] = it
 
 
-@jit
+@jit_inline
 def event_level(w, keep, W, ev_sign, e_level, first):
     """The line's running prominence: started from the first segment's mean, then a
     slow average (~30 points), so that a stretch of noise the curve wandered onto does
@@ -417,7 +417,7 @@ def event_level(w, keep, W, ev_sign, e_level, first):
     return e_level
 
 
-@jit
+@jit_inline
 def curve_accept(k, w, out, n_pts, keep, coasting, flag0, level, dev):
     """Write the kept points ``1..keep`` after point ``n_pts``; update the running
     level, deviation and reference window. Returns ``(level, dev)``."""
@@ -444,7 +444,7 @@ def curve_accept(k, w, out, n_pts, keep, coasting, flag0, level, dev):
     return level, dev
 
 
-@jit
+@jit_inline
 def event_sign(k):
     """+1 / -1 for a peak / trough event followed with fading on, else 0."""
     if k.fade_ratio > 0.0 and k.event_w > 0.0:

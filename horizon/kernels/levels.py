@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 
-from .._numba import jit
+from .._numba import jit_inline
 from .codes import (
     EPS_NORM,
     STOP_DIVERGED,
@@ -20,7 +20,7 @@ from .codes import (
 UNSET = -2.0  # the running level before the first accepted point
 
 
-@jit
+@jit_inline
 def segment_room(t, direction, n_along, max_steps, n_pts, dt):
     """``(stop, nlen)``: the length of the next segment, or why there is none."""
     remaining = n_along - 1 - t if direction > 0 else t
@@ -31,13 +31,13 @@ def segment_room(t, direction, n_along, max_steps, n_pts, dt):
     return STOP_RUNNING, min(dt, remaining, max_steps - n_pts)
 
 
-@jit
+@jit_inline
 def point_quality(snb, san, s, anchor_w, aw_norm):
     """Quality of point ``s``: ``(nb + w an) / (1 + w)``."""
     return (snb[s] + anchor_w * san[s]) * aw_norm
 
 
-@jit
+@jit_inline
 def mean_quality(snb, san, n, anchor_w, aw_norm):
     """Mean quality of points ``1..n``."""
     qsum = 0.0
@@ -46,13 +46,13 @@ def mean_quality(snb, san, n, anchor_w, aw_norm):
     return qsum / n
 
 
-@jit
+@jit_inline
 def low_mark(level, dev, drop):
     """The quality below which a point is a sudden drop: ``level - max(drop, 4 dev)``."""
     return level - max(drop, 4.0 * dev)
 
 
-@jit
+@jit_inline
 def level_update(level, dev, q):
     """The running level and deviation after a point of quality ``q`` (~10 points)."""
     dev = 0.9 * dev + 0.1 * abs(q - level)
@@ -60,7 +60,7 @@ def level_update(level, dev, q):
     return level, dev
 
 
-@jit
+@jit_inline
 def update_reference(ref, V, s, rate):
     """Move the unit reference window towards window ``V[s]`` (normalised) by ``rate``."""
     n = ref.shape[0]
@@ -77,7 +77,7 @@ def update_reference(ref, V, s, rate):
         ref[k] /= nr
 
 
-@jit
+@jit_inline
 def edge_stop(y, n):
     """Stop code of a position ``y`` on an axis of ``n`` samples (RUNNING if inside)."""
     if not math.isfinite(y):
@@ -87,7 +87,7 @@ def edge_stop(y, n):
     return STOP_RUNNING
 
 
-@jit
+@jit_inline
 def count_fails(fails, mean_q, stop_threshold, forced, excused):
     """Failing segments in a row: this one fails when its mean dissimilarity is above
     ``stop_threshold`` or it is ``forced`` (coasted), unless ``excused`` (a restart)."""
@@ -96,7 +96,7 @@ def count_fails(fails, mean_q, stop_threshold, forced, excused):
     return 0
 
 
-@jit
+@jit_inline
 def next_stop(stop, fails, patience, keep):
     """Whether the march goes on (STOP_RUNNING) after a segment, or why it stops."""
     if stop != STOP_RUNNING:
@@ -108,7 +108,7 @@ def next_stop(stop, fails, patience, keep):
     return STOP_RUNNING
 
 
-@jit
+@jit_inline
 def end_slope(coef, keep, dt):
     """Slope and curvature per sample at step ``keep`` of a segment."""
     ncoef = coef.shape[0]

@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from collections import namedtuple
 
-from .._numba import jit
+from .._numba import jit, jit_inline
 from .codes import FLAG_JUMP, SCAN_NEVER, STOP_RUNNING, STOP_THRESHOLD
 from .curve import (
     curve_accept,
@@ -65,7 +65,7 @@ TrackOut = namedtuple("TrackOut", [
     "seg_x0", "seg_cy", "seg_cx", "seg_loss", "seg_iter", "hist_loss", "hist_coef"])
 
 
-@jit
+@jit_inline
 def _history(out, w, n_seg):
     """The history rows of segment ``n_seg`` (empty when not recording)."""
     if out.hist_loss.shape[0] > n_seg:

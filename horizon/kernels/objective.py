@@ -46,7 +46,7 @@ def event_term(code, event_w, inv_n, c, loss):
     return loss, event_w * inv_n * 2.0 * c
 
 
-@jit
+@jit_inline
 def window(data, t, y, W, omega, V, dV, s, want_d, want_sum):
     """Fill ``V[s, k]`` with the value at ``y + k - W`` of row ``t`` (and ``dV`` with
     its derivative); return their sums (0 unless ``want_sum``: only demeaning needs
@@ -105,7 +105,7 @@ def prime_window0(data, k, w, t, y):
             w.V[0, j] -= mv
 
 
-@jit
+@jit_inline
 def _dots(V, dV, ref, s, nw, use_anchor, want_grad):
     """Every dot product of windows ``s > 0`` and ``s - 1`` in one pass: ``(vv, vd, ab,
     b_da, a_db, br, r_db)``. The sums stay in order (no reassociation), but as
@@ -172,7 +172,7 @@ def _curve_window(data, k, w, t, s, y, inv_n, want_grad, loss):
     return loss
 
 
-@jit
+@jit_inline
 def _coef_terms(k, coef, gy, grad, nlen, seg, want_grad, loss):
     """Gradient by the chain rule from ``gy``, plus the regularisation of the
     higher-order coefficients (Eq. 14, in samples per sample**n) and the continuity of
@@ -302,7 +302,7 @@ def curve_eval(data, k, w, seg, coef, want_grad):
 # ----------------------------------------------------------------------------------
 # tracks
 # ----------------------------------------------------------------------------------
-@jit
+@jit_inline
 def patch(frame, y, x, W, omega, out, dy, dx):
     """Fill ``out``, ``dy``, ``dx`` (flattened (2W+1)**2) with the patch at (y, x)."""
     H = frame.shape[0]
@@ -341,7 +341,7 @@ def patch(frame, y, x, W, omega, out, dy, dx):
             kk += 1
 
 
-@jit
+@jit_inline
 def _track_patch(stack, k, w, t, s, y, x, inv_n, loss):
     """Patch ``s`` of a track segment (event term on the raw centre, then demeaned);
     returns ``loss`` with the event term added and adds its gradient to ``w.gys[s]``,
@@ -377,7 +377,7 @@ def _track_patch(stack, k, w, t, s, y, x, inv_n, loss):
     return loss
 
 
-@jit
+@jit_inline
 def _track_pair(k, w, s, nr, inv_n, loss):
     """Neighbour (and anchor) cosine of patches ``s - 1`` and ``s`` with their
     gradients added to ``w.gys``, ``w.gxs``; returns ``loss`` with their terms added."""

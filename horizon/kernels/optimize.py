@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from .._numba import jit
+from .._numba import jit, jit_inline
 from .codes import NEWTON_TRUST, OPT_ADAM, OPT_NEWTON, SCHED_COSINE, SCHED_EXPONENTIAL
 from .objective import curve_eval, track_eval
 
@@ -23,7 +23,7 @@ CURVE_MOMENTS = (0.9, 1.0 - 0.9, 0.999, 1.0 - 0.999, 0.99, 1.0 - 0.99)
 TRACK_MOMENTS = (0.9, 0.1, 0.999, 0.001, 0.99, 0.01)
 
 
-@jit
+@jit_inline
 def lr_at(lr, schedule, decay, e, E):
     """The learning rate of iteration ``e`` of ``E``."""
     if schedule == SCHED_EXPONENTIAL:
@@ -33,7 +33,7 @@ def lr_at(lr, schedule, decay, e, E):
     return lr
 
 
-@jit
+@jit_inline
 def descent_step(optimizer, m, v, off, coef, grad, rate, e, mom):
     """One Adam (``optimizer == OPT_ADAM``) or RMSprop step on ``coef`` in place, with
     moments ``m[off:]``, ``v[off:]``; returns the largest step (coefficient units)."""
@@ -56,7 +56,7 @@ def descent_step(optimizer, m, v, off, coef, grad, rate, e, mom):
     return biggest
 
 
-@jit
+@jit_inline
 def record(hist_loss, hist_coef, e, E, loss, every, coef, off):
     """Keep the objective of iteration ``e`` and, every ``every`` iterations, the
     coefficients (at ``hist_coef[:, off:]``), when the history arrays are that large."""
@@ -67,7 +67,7 @@ def record(hist_loss, hist_coef, e, E, loss, every, coef, off):
                 hist_coef[e // every, off + n] = coef[n]
 
 
-@jit
+@jit_inline
 def _curve_descent(data, k, w, seg, coef, hist_loss, hist_coef):
     """Adam or RMSprop on one curve segment, in place on ``coef``; (loss, iterations)."""
     ncoef = coef.shape[0]
@@ -98,7 +98,7 @@ def _curve_descent(data, k, w, seg, coef, hist_loss, hist_coef):
     return loss, it
 
 
-@jit
+@jit_inline
 def _damped_solve(H, g0, Lc, z, step):
     """Newton step ``step = -(H_sym + mu I)^-1 g0`` with Levenberg damping ``mu`` raised
     until the Cholesky factorisation ``Lc`` succeeds; False when it never does."""
@@ -146,7 +146,7 @@ def _damped_solve(H, g0, Lc, z, step):
     return True
 
 
-@jit
+@jit_inline
 def _hessian(data, k, w, seg, coef, g0, trial, H):
     """Hessian by forward differences of the analytic gradient (step 1e-4)."""
     ncoef = coef.shape[0]
@@ -159,7 +159,7 @@ def _hessian(data, k, w, seg, coef, g0, trial, H):
             H[m, n] = (w.grad[m] - g0[m]) / h
 
 
-@jit
+@jit_inline
 def _newton(data, k, w, seg, coef, hist_loss, hist_coef):
     """Damped Newton on one segment: Hessian from differences of the analytic gradient,
     Levenberg damping until it is positive definite, a trust radius and backtracking."""
@@ -276,7 +276,7 @@ def scan_slope(data, k, w, seg, c_center):
 # ----------------------------------------------------------------------------------
 # tracks
 # ----------------------------------------------------------------------------------
-@jit
+@jit_inline
 def _project_disc(cy, cx, box):
     """Project ``(cy[0], cx[0])`` onto the disc ``box = (y, x, r)`` (r > 0)."""
     box_y, box_x, box_r = box

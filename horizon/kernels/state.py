@@ -12,7 +12,7 @@ from collections import namedtuple
 
 import numpy as np
 
-from .._numba import jit
+from .._numba import jit_inline
 
 #: every setting fixed for one trace; see :func:`make_knobs` for units and types
 Knobs = namedtuple("Knobs", [
@@ -60,7 +60,7 @@ def make_knobs(*, W, omega, demean, anchor_w, anchor_rate, event_code, event_w, 
         float(motion_gate), float(warm), int(record_every))
 
 
-@jit
+@jit_inline
 def with_amp(k, amp):
     """``k`` with the event scale ``amp`` (the one field that changes per seed)."""
     return Knobs(k.W, k.omega, k.demean, k.anchor_w, k.anchor_rate, k.event_code,
@@ -71,7 +71,7 @@ def with_amp(k, amp):
                  k.record_every)
 
 
-@jit
+@jit_inline
 def curve_work(k, ref0):
     """Fresh :class:`CurveWork` for knobs ``k``; ``ref`` is a copy of ``ref0``."""
     nw = 2 * k.W + 1
@@ -82,7 +82,7 @@ def curve_work(k, ref0):
                      np.zeros(0), np.zeros((0, k.ncoef)))
 
 
-@jit
+@jit_inline
 def track_work(k, ref0):
     """Fresh :class:`TrackWork` for knobs ``k``; ``ref`` is a copy of ``ref0``."""
     npx = (2 * k.W + 1) * (2 * k.W + 1)

@@ -26,13 +26,13 @@ import math
 import numpy as np
 from numba import prange
 
-from .._numba import jit, jit_parallel
+from .._numba import jit, jit_inline, jit_parallel
 from .curve import seed_window
 from .march import CurveOut, march_curve
 from .state import with_amp
 
 
-@jit
+@jit_inline
 def _read_section(data, scale, valid, allowed, axis, ln, sec, val):
     """Section ``ln`` of ``data`` and its validity into the contiguous ``sec``, ``val``
     (what the march is compiled for), scaled; samples that are not valid read as 0."""
@@ -54,7 +54,7 @@ def _read_section(data, scale, valid, allowed, axis, ln, sec, val):
                 sec[t, s] = float(data[i, j, s]) * scale if a != 0 else 0.0
 
 
-@jit
+@jit_inline
 def _march_out(steps, ncoef, E):
     """Fresh C-contiguous outputs of one march of ``steps`` steps (not recorded)."""
     return CurveOut(np.full(steps + 1, np.nan), np.ones(steps + 1), np.ones(steps + 1),
@@ -64,7 +64,7 @@ def _march_out(steps, ncoef, E):
                     np.zeros((0, E)), np.zeros((0, 1, ncoef)))
 
 
-@jit
+@jit_inline
 def _trace_one(sec, val, t0, y0, max_length, k, qn, quality_w, pos_k, q_k, f_k):
     """Trace one section from ``(t0, y0)``, forward then backward from the forward
     run's first slope, into the rows ``pos_k``, ``q_k``, ``f_k``."""

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from .._numba import jit
+from .._numba import jit_inline
 from .codes import (
     EPS_NORM,
     EVENT_NONE,
@@ -27,7 +27,7 @@ from .objective import patch, track_eval
 from .optimize import optimize_track
 
 
-@jit
+@jit_inline
 def patch_valid(valid, t, y, x, W):
     """Whether every pixel the patch at ``(y, x)`` of frame ``t`` reads is valid."""
     H = valid.shape[1]
@@ -43,7 +43,7 @@ def patch_valid(valid, t, y, x, W):
     return True
 
 
-@jit
+@jit_inline
 def anchor_score(frame, k, w, y, x):
     """Score of one window against the reference window ``w.ref`` alone (re-acquisition).
 
@@ -84,7 +84,7 @@ def anchor_score(frame, k, w, y, x):
     return score, cs
 
 
-@jit
+@jit_inline
 def reacquire_search(frame, valid, t, y, x, radius, step, k, w):
     """Best :func:`anchor_score` on a grid of spacing ``step`` px within ``radius`` px of
     ``(y, x)`` in frame ``t``, over positions whose whole window lies inside the frame
@@ -121,7 +121,7 @@ def reacquire_search(frame, valid, t, y, x, radius, step, k, w):
     return best, by, bx, bc
 
 
-@jit
+@jit_inline
 def track_scan(stack, k, w, seg, rms):
     """2-D scan of the linear coefficients around the warm start ``(w.cy[0], w.cx[0])``;
     sets them to the best node and returns ``(gate_y, gate_x)``, the best node within
@@ -160,7 +160,7 @@ def track_scan(stack, k, w, seg, rms):
     return gate_y, gate_x
 
 
-@jit
+@jit_inline
 def motion_gate(stack, k, w, seg, loss, pred, gate_start, rms, level, dev):
     """An implausibly long step: try the local optimum within one RMS of the prediction
     and keep it if the particle plausibly is there (similarity not suspect); a distant
@@ -196,7 +196,7 @@ def motion_gate(stack, k, w, seg, loss, pred, gate_start, rms, level, dev):
     return track_eval(stack, k, w, seg, cy, cx), 0, np.nan
 
 
-@jit
+@jit_inline
 def _heads_out(valid, k, w, seg):
     """Whether a point of the segment leaves the image or the valid data."""
     t, d, nlen = seg[0], seg[1], seg[2]
@@ -210,7 +210,7 @@ def _heads_out(valid, k, w, seg):
     return False
 
 
-@jit
+@jit_inline
 def track_reacquire(stack, valid, k, w, seg, loss, suspect_long, n_sus, level, dev):
     """A lost particle: ``patience`` suspect segments in a row (one dim frame is common),
     or heading off the image / valid data, start a search for the reference window
@@ -257,7 +257,7 @@ def track_reacquire(stack, valid, k, w, seg, loss, suspect_long, n_sus, level, d
     return loss2, it2, True, 0
 
 
-@jit
+@jit_inline
 def truncate_track(valid, k, w, t, direction, nlen):
     """``(keep, stop)``: leaving the image or entering invalid pixels truncates the
     segment before the first such point."""
@@ -275,7 +275,7 @@ def truncate_track(valid, k, w, t, direction, nlen):
     return nlen, STOP_RUNNING
 
 
-@jit
+@jit_inline
 def track_accept(k, w, out, n_pts, keep, reacq, level, dev):
     """Write the kept points ``1..keep`` after point ``n_pts``; update the running
     level, deviation and reference window. Returns ``(level, dev)``."""
@@ -304,7 +304,7 @@ def track_accept(k, w, out, n_pts, keep, reacq, level, dev):
     return level, dev
 
 
-@jit
+@jit_inline
 def store_track_segment(out, w, n_seg, n_pts, keep, y, x, loss, it):
     """Record segment ``n_seg`` (start point, length, start, coefficients, objective)."""
     out.seg_start[n_seg] = n_pts

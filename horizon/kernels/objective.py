@@ -101,8 +101,9 @@ def prime_window0(data, k, w, t, y):
     mv, _md = window(data, t, y, k.W, k.omega, w.V, w.dV, 0, False, k.demean)
     if k.demean:
         mv /= nw
+        V = w.V
         for j in range(nw):
-            w.V[0, j] -= mv
+            V[0, j] -= mv
 
 
 @jit_inline
@@ -147,28 +148,31 @@ def _curve_window(data, k, w, t, s, y, inv_n, want_grad, loss):
     returns ``loss`` with the event term added, and adds its gradient to ``w.gy[s]``."""
     W = k.W
     nw = 2 * W + 1
-    mv, md = window(data, t, y, W, k.omega, w.V, w.dV, s, want_grad, k.demean)
+    V = w.V
+    dV = w.dV
+    gy = w.gy
+    mv, md = window(data, t, y, W, k.omega, V, dV, s, want_grad, k.demean)
     if s > 0 and k.event_code != EVENT_NONE and k.event_w > 0.0:
-        c = w.V[s, W] / k.amp
-        dc = w.dV[s, W] / k.amp if want_grad else 0.0
+        c = V[s, W] / k.amp
+        dc = dV[s, W] / k.amp if want_grad else 0.0
         ew = k.event_w
         if k.event_code == EVENT_PEAK:
             loss += -ew * inv_n * c
-            w.gy[s] += -ew * inv_n * dc
+            gy[s] += -ew * inv_n * dc
         elif k.event_code == EVENT_TROUGH:
             loss += ew * inv_n * c
-            w.gy[s] += ew * inv_n * dc
+            gy[s] += ew * inv_n * dc
         else:
             loss += ew * inv_n * c * c
-            w.gy[s] += ew * inv_n * 2.0 * c * dc
+            gy[s] += ew * inv_n * 2.0 * c * dc
     if k.demean:
         mv /= nw
         md /= nw
         for j in range(nw):
-            w.V[s, j] -= mv
+            V[s, j] -= mv
         if want_grad:
             for j in range(nw):
-                w.dV[s, j] -= md
+                dV[s, j] -= md
     return loss
 
 
@@ -236,7 +240,15 @@ def curve_eval(data, k, w, seg, coef, want_grad):
     (neighbour / anchor cosines) and the windows. Returns the objective (float).
     """
     t0, direction, nlen, y0, jump = seg[0], seg[1], seg[2], seg[3], seg[4]
+    # arrays out of the struct once: an attribute read inside a loop costs a reference
+    # count update per iteration
     V = w.V
+    dV = w.dV
+    ys = w.ys
+    gy = w.gy
+    snb = w.snb
+    san = w.san
+    ref = w.ref
     ncoef = coef.shape[0]
     nw = 2 * k.W + 1
     dt = k.dt
@@ -247,13 +259,13 @@ def curve_eval(data, k, w, seg, coef, want_grad):
     rr = 0.0
     if use_anchor:
         for j in range(nw):
-            rr += w.ref[j] * w.ref[j]
+            rr += ref[j] * ref[j]
     nr = math.sqrt(rr + EPS_NORM)
     # per-window quantities: |v|^2, <v, dv>, reused by both pairs
     prev_vv = 0.0
     prev_vd = 0.0
-    w.snb[0] = 1.0
-    w.san[0] = 1.0
+    snb[0] = 1.0
+    san[0] = 1.0
     for s in range(nlen + 1):
         u = s / dt
         y = y0
@@ -263,8 +275,8 @@ def curve_eval(data, k, w, seg, coef, want_grad):
         for n in range(ncoef):
             p *= u
             y += coef[n] * p
-        w.ys[s] = y
-        w.gy[s] = 0.0
+        ys[s] = y
+        gy[s] = 0.0
         if s == 0:
             vv = EPS_NORM
             for j in range(nw):
@@ -273,30 +285,30 @@ def curve_eval(data, k, w, seg, coef, want_grad):
             prev_vd = 0.0
             continue
         loss = _curve_window(data, k, w, t0 + direction * s, s, y, inv_n, want_grad, loss)
-        vv, vd, ab, b_da, a_db, br, r_db = _dots(V, w.dV, w.ref, s, nw, use_anchor,
+        vv, vd, ab, b_da, a_db, br, r_db = _dots(V, dV, ref, s, nw, use_anchor,
                                                  want_grad)
         vv += EPS_NORM
         # neighbour cosine between windows s-1 (a) and s (b), Eq. 9-10
         na = math.sqrt(prev_vv)
         nb = math.sqrt(vv)
         cs = ab / (na * nb)
-        w.snb[s] = cs
+        snb[s] = cs
         loss += inv_n * (1.0 - cs)
         if want_grad:
             if s - 1 > 0:
-                w.gy[s - 1] -= inv_n * (b_da / (na * nb) - cs * prev_vd / prev_vv)
-            w.gy[s] -= inv_n * (a_db / (na * nb) - cs * vd / vv)
+                gy[s - 1] -= inv_n * (b_da / (na * nb) - cs * prev_vd / prev_vv)
+            gy[s] -= inv_n * (a_db / (na * nb) - cs * vd / vv)
         if use_anchor:
             ca = br / (nb * nr)
-            w.san[s] = ca
+            san[s] = ca
             loss += anchor_w * inv_n * (1.0 - ca)
             if want_grad:
-                w.gy[s] -= anchor_w * inv_n * (r_db / (nb * nr) - ca * vd / vv)
+                gy[s] -= anchor_w * inv_n * (r_db / (nb * nr) - ca * vd / vv)
         else:
-            w.san[s] = cs
+            san[s] = cs
         prev_vv = vv
         prev_vd = vd
-    return _coef_terms(k, coef, w.gy, w.grad, nlen, seg, want_grad, loss)
+    return _coef_terms(k, coef, gy, w.grad, nlen, seg, want_grad, loss)
 
 
 # ----------------------------------------------------------------------------------
@@ -349,6 +361,8 @@ def _track_patch(stack, k, w, t, s, y, x, inv_n, loss):
     V = w.V
     DY = w.DY
     DX = w.DX
+    gys = w.gys
+    gxs = w.gxs
     npx = (2 * k.W + 1) * (2 * k.W + 1)
     centre = (npx - 1) // 2
     patch(stack[t], y, x, k.W, k.omega, V[s], DY[s], DX[s])
@@ -357,8 +371,8 @@ def _track_patch(stack, k, w, t, s, y, x, inv_n, loss):
         cyd = DY[s, centre] / k.amp
         cxd = DX[s, centre] / k.amp
         loss, g = event_term(k.event_code, k.event_w, inv_n, c, loss)
-        w.gys[s] += g * cyd
-        w.gxs[s] += g * cxd
+        gys[s] += g * cyd
+        gxs[s] += g * cxd
     if k.demean:
         mv = 0.0
         my = 0.0
@@ -384,6 +398,8 @@ def _track_pair(k, w, s, nr, inv_n, loss):
     V = w.V
     DY = w.DY
     DX = w.DX
+    gys = w.gys
+    gxs = w.gxs
     npx = V.shape[1]
     aa = 0.0
     bb = 0.0
@@ -418,10 +434,10 @@ def _track_pair(k, w, s, nr, inv_n, loss):
     w.snb[s] = cs
     loss += inv_n * (1.0 - cs)
     if s - 1 > 0:
-        w.gys[s - 1] -= inv_n * (b_day / (na * nb) - cs * a_day / aa)
-        w.gxs[s - 1] -= inv_n * (b_dax / (na * nb) - cs * a_dax / aa)
-    w.gys[s] -= inv_n * (a_dby / (na * nb) - cs * b_dby / bb)
-    w.gxs[s] -= inv_n * (a_dbx / (na * nb) - cs * b_dbx / bb)
+        gys[s - 1] -= inv_n * (b_day / (na * nb) - cs * a_day / aa)
+        gxs[s - 1] -= inv_n * (b_dax / (na * nb) - cs * a_dax / aa)
+    gys[s] -= inv_n * (a_dby / (na * nb) - cs * b_dby / bb)
+    gxs[s] -= inv_n * (a_dbx / (na * nb) - cs * b_dbx / bb)
     anchor_w = k.anchor_w
     if anchor_w > 0.0:
         ref = w.ref
@@ -435,8 +451,8 @@ def _track_pair(k, w, s, nr, inv_n, loss):
         ca = br / (nb * nr)
         w.san[s] = ca
         loss += anchor_w * inv_n * (1.0 - ca)
-        w.gys[s] -= anchor_w * inv_n * (r_dy / (nb * nr) - ca * b_dby / bb)
-        w.gxs[s] -= anchor_w * inv_n * (r_dx / (nb * nr) - ca * b_dbx / bb)
+        gys[s] -= anchor_w * inv_n * (r_dy / (nb * nr) - ca * b_dby / bb)
+        gxs[s] -= anchor_w * inv_n * (r_dx / (nb * nr) - ca * b_dbx / bb)
     else:
         w.san[s] = cs
     return loss
@@ -456,6 +472,11 @@ def track_eval(stack, k, w, seg, cy, cx):
     npx = (2 * k.W + 1) * (2 * k.W + 1)
     inv_n = 1.0 / nlen
     loss = 0.0
+    ys = w.ys
+    xs = w.xs
+    gys = w.gys
+    gxs = w.gxs
+    ref = w.ref
     for s in range(nlen + 1):
         u = s / dt
         y = y0
@@ -465,15 +486,15 @@ def track_eval(stack, k, w, seg, cy, cx):
             p *= u
             y += cy[n] * p
             x += cx[n] * p
-        w.ys[s] = y
-        w.xs[s] = x
-        w.gys[s] = 0.0
-        w.gxs[s] = 0.0
+        ys[s] = y
+        xs[s] = x
+        gys[s] = 0.0
+        gxs[s] = 0.0
         loss = _track_patch(stack, k, w, t0 + direction * s, s, y, x, inv_n, loss)
     rr = 0.0
     if k.anchor_w > 0.0:
         for j in range(npx):
-            rr += w.ref[j] * w.ref[j]
+            rr += ref[j] * ref[j]
     nr = math.sqrt(rr + EPS_NORM)
     w.snb[0] = 1.0
     w.san[0] = 1.0
@@ -489,8 +510,8 @@ def track_eval(stack, k, w, seg, cy, cx):
         p = 1.0
         for n in range(ncoef):
             p *= u
-            gry[n] += w.gys[s] * p
-            grx[n] += w.gxs[s] * p
+            gry[n] += gys[s] * p
+            grx[n] += gxs[s] * p
     if k.lam_reg > 0.0:
         scale = dt
         for n in range(1, ncoef):

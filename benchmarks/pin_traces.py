@@ -27,8 +27,8 @@ import numpy as np
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
-from horizon import TraceParams, trace_curve, trace_surface, trace_track  # noqa: E402
-from horizon.synthetic import (  # noqa: E402
+from horizon import TraceParams, trace_curve, trace_surface, trace_track
+from horizon.synthetic import (
     lane_image,
     particle_stack,
     seismic_section,

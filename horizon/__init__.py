@@ -11,10 +11,16 @@ first use.
 from __future__ import annotations
 
 from importlib import import_module
-from importlib.metadata import PackageNotFoundError as _NotInstalled
-from importlib.metadata import version as _version
 from typing import TYPE_CHECKING, Any
 
+from ._names import (
+    FLAG_BRIDGED,
+    FLAG_DISAGREE,
+    FLAG_FILLED,
+    FLAG_JUMP,
+    FLAG_SUSPECT,
+)
+from ._provenance import version as _version
 from .errors import (
     DataError,
     HorizonError,
@@ -25,12 +31,12 @@ from .errors import (
 )
 from .params import TraceParams
 
-try:
-    __version__ = _version("horizon")
-except _NotInstalled:  # pragma: no cover - running from a source tree
-    __version__ = "0.1.0"
+__version__ = _version()
 
 __all__ = [
+    "FLAG_BRIDGED",
+    "FLAG_DISAGREE",
+    "FLAG_FILLED",
     "FLAG_JUMP",
     "FLAG_SUSPECT",
     "Curve",
@@ -73,8 +79,6 @@ _LAZY = {
     "Surfaces": "horizon.multi",
     "attributes": "horizon.surface_attributes",
     "isochrons": "horizon.surface_attributes",
-    "FLAG_JUMP": "horizon.result",
-    "FLAG_SUSPECT": "horizon.result",
 }
 _SUBMODULES = {"io", "synthetic", "metrics", "reference", "distributed", "log", "plot",
                "multi", "guide"}
@@ -98,7 +102,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from . import io, metrics, reference, synthetic
     from .freecurve import FreeCurve
     from .multi import Surfaces, trace_surfaces
-    from .result import FLAG_JUMP, FLAG_SUSPECT, Curve, Track
+    from .result import Curve, Track
     from .surface import Surface, trace_surface
     from .surface_attributes import attributes, isochrons
     from .tiles import trace_surface_tiled

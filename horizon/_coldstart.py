@@ -26,8 +26,10 @@ import time
 __all__ = ["announce", "install"]
 
 MESSAGE = "compiling kernels (first run only)…"
-_KERNEL_MODULES = ("horizon._kernels", "horizon._kernels_surface", "horizon._kernels_track",
-                   "horizon._bspline")
+_KERNEL_MODULES = tuple(f"horizon.kernels.{m}" for m in (
+    "bspline", "objective", "optimize", "state", "levels", "curve", "track", "march",
+    "surface")) + (
+    "horizon._kernels_faults", "horizon._kernels_structure", "horizon._kernels_dipband")
 
 
 class _Notice:

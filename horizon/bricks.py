@@ -172,7 +172,7 @@ class BrickLoader:
 
     def load(self, il: slice, xl: slice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """-> (data, valid_u8 or the empty "all valid" array, allowed_u8) of the block."""
-        from . import _kernels_surface as KS
+        from .kernels import surface as KS
 
         raw = self.raw(il, xl)
         valid = self.valid(il, xl, raw)
@@ -292,12 +292,12 @@ def stream_stats(volume: LazyVolume, step: int, budget: int | None = None):
     Returns
     -------
     tr_max, tr_min : ndarray (n_il, n_xl)
-        As :func:`horizon._kernels_surface.trace_stats`.
+        As :func:`horizon.kernels.surface.trace_stats`.
     all_finite : bool
     sub : ndarray (ceil(n_il / step), ceil(n_xl / step), n_samples)
         ``volume[::step, ::step]`` (for the normalisation).
     """
-    from . import _kernels_surface as KS
+    from .kernels import surface as KS
 
     ni, nx, ns = volume.shape
     length = brick_length(volume.shape, 1, volume.dtype.itemsize, budget)

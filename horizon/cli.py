@@ -816,8 +816,11 @@ def cmd_surface(args) -> int:
         _say(args, f"traced {n} of {ds['sample_index'].size} grid points")
         g = surf.info.get("guide")
         if g:
+            from ._names import FLAG_FROM_GUIDE, FLAG_GUIDE_DISAGREE
+
             _say(args, f"guide: {g['disagree']} points where the data disagree with it "
-                       f"(flag 32), {g['from_guide']} taken from it (flag 64)")
+                       f"(flag {FLAG_GUIDE_DISAGREE}), {g['from_guide']} taken from it "
+                       f"(flag {FLAG_FROM_GUIDE})")
     _write_result(args, ds, survey=vol)
     return 0
 

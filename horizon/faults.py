@@ -33,13 +33,14 @@ from typing import Any
 
 import numpy as np
 
+from . import _names
 from .result import FLAG_JUMP, FLAG_SUSPECT
 
 #: Point flag: inside a fault zone (interpolated between the two sides of a jump).
-FLAG_FAULT_ZONE = 8
+FLAG_FAULT_ZONE = _names.FLAG_FAULT_ZONE
 #: Point flag: at or past a jump whose consensus on the throw was split (the far side
 #: rests on the march's guess between the candidate throws).
-FLAG_SPLIT = 16
+FLAG_SPLIT = _names.FLAG_SPLIT
 
 #: Window half-heights (samples) of the consensus: several reflectors at once, since
 #: on a real fault one height alone picks a lag one cycle away on many trace pairs;

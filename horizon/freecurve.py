@@ -946,10 +946,12 @@ class _Tracer:
     """The tangent-frame march: strips, runs of the 2-D kernel, bookkeeping."""
 
     def __init__(self, ras: _Raster, feat: RasterFeature, p: TraceParams, sign: float):
-        from . import _kernels as K
+        from .kernels import curve as KC
+        from .kernels import march as K
         from .trace import _kernel_args
 
         self.K = K
+        self.KC = KC
         self.ras = ras
         self.feat = feat
         self.p = p
@@ -1047,7 +1049,7 @@ class _Tracer:
             P = P + (y - self.H) * Nn
             s = self.strip(P, T, self.L)
         self.ref = np.empty(2 * W + 1)
-        self.amp = float(self.K.seed_window(s.data[0], float(self.H), W, self.p.spline_degree,
+        self.amp = float(self.KC.seed_window(s.data[0], float(self.H), W, self.p.spline_degree,
                                             max(self.p.spline_degree, 1), self.demean,
                                             self.ref))
         self.ref0 = self.ref.copy()
@@ -1141,7 +1143,7 @@ class _Tracer:
                 if alpha > 0:
                     s2 = self.strip(P, T, 1)
                     cur = np.empty(2 * W + 1)
-                    self.K.seed_window(s2.data[0], float(H), W, p.spline_degree,
+                    self.KC.seed_window(s2.data[0], float(H), W, p.spline_degree,
                                        max(p.spline_degree, 1), self.demean, cur)
                     ref = (1 - alpha) * self.ref + alpha * cur
                     nr = np.linalg.norm(ref)

@@ -34,10 +34,10 @@ __all__ = ["FLAG_FROM_GUIDE", "FLAG_GUIDE_DISAGREE", "guide_on_volume", "trace_g
 
 #: The data disagree with the guide here (> agree_fraction of the period); the traced
 #: value, which the tracer was confident in, is kept.
-FLAG_GUIDE_DISAGREE = 32
+FLAG_GUIDE_DISAGREE = N.FLAG_GUIDE_DISAGREE
 #: The value is the guide moved to the best match of its waveform nearby (the tracer
 #: did not reach this point, or was unsure and disagreed with the guide).
-FLAG_FROM_GUIDE = 64
+FLAG_FROM_GUIDE = N.FLAG_FROM_GUIDE
 
 
 def guide_on_volume(guide, volume, shape, g) -> np.ndarray:
@@ -231,8 +231,8 @@ def trace_guided(volume, guide, seed=None, *, params=None, event: str = "auto",
         points where the data disagree with it; flags 32 and 64 mark them.
     """
     from . import surface as S
-    from .bricks import LazyVolume
     from ._repick import match_reference, reference_wavelet
+    from .bricks import LazyVolume
     from .multi import _rebuild
     from .params import TraceParams
 
@@ -274,7 +274,7 @@ def trace_guided(volume, guide, seed=None, *, params=None, event: str = "auto",
     seeds_used.append([float(v) for v in surf.seed_index])
     Z = surf.sample_index.copy()
     C = surf.confidence.copy()
-    F = surf.flags.copy()
+    F = surf.flags.astype(N.FLAG_DTYPE)
     Q = surf.similarity.copy()
     n_guide = int(have.sum())
     for _ in range(guide_rounds):

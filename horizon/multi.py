@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from . import _names
 from .errors import ParameterError, SeedError
 from .surface import (
     FLAG_DISAGREE,
@@ -47,7 +48,7 @@ from .surface import (
 __all__ = ["FLAG_NEIGHBOUR", "Surfaces", "trace_surfaces"]
 
 #: Re-picked or filled from a neighbouring horizon and the isochron between them.
-FLAG_NEIGHBOUR = 16
+FLAG_NEIGHBOUR = _names.FLAG_NEIGHBOUR
 
 
 @dataclass
@@ -353,7 +354,7 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
         dev_fraction = 0.5 * agree_fraction
     Z = np.stack([s.sample_index for s in surfaces]).astype(float)
     C = np.stack([s.confidence for s in surfaces]).astype(float)
-    F = np.stack([s.flags for s in surfaces]).astype(np.uint8)
+    F = np.stack([s.flags for s in surfaces]).astype(_names.FLAG_DTYPE)
     periods = [s.period for s in surfaces]
     info: dict[str, Any] = {"repicked": [0] * H, "filled": [0] * H, "rounds": 0}
     refs = [reference_wavelet(vol, Z[k], _trusted(s, c_min), s.params.half_window)
@@ -454,7 +455,7 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
                 if not ii.size:
                     continue
                 Z[target][ii, jj] = new
-                F[target][ii, jj] = (F[target][ii, jj] & ~np.uint8(FLAG_DISAGREE)) | \
+                F[target][ii, jj] = (F[target][ii, jj] & ~np.uint16(FLAG_DISAGREE)) | \
                     FLAG_NEIGHBOUR
                 C[target][ii, jj] = 0.5 * np.clip(C[helper][ii, jj], 0.0, 1.0)
                 info[kind][target] += int(ii.size)

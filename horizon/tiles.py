@@ -47,7 +47,7 @@ def _run_tile(loader: BrickLoader, scale: float, args: tuple, axis: int, k: int,
               length: int, local: np.ndarray, t_seeds: np.ndarray, y_seeds: np.ndarray,
               numba_threads: int | None = 1):
     """On a worker: read tile ``k`` of sections of kind ``axis`` and trace ``local``."""
-    from . import _kernels_surface as KS
+    from .kernels import surface as KS
 
     if numba_threads:
         import numba
@@ -69,7 +69,7 @@ def _run_tile(loader: BrickLoader, scale: float, args: tuple, axis: int, k: int,
 
 def _stats_tile(volume, b0: int, b1: int, step: int):
     """On a worker: trace statistics of inlines ``b0:b1`` and their normalisation rows."""
-    from . import _kernels_surface as KS
+    from .kernels import surface as KS
 
     blk = volume.read(slice(b0, b1))
     hi, lo, fin = KS.trace_stats(blk)

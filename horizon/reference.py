@@ -17,6 +17,7 @@ __all__ = [
     "bspline_derivative",
     "consensus_scores_ref",
     "dip_smooth_ref",
+    "dip_smooth_band_ref",
     "event_prominence",
     "first_back",
     "first_faded",
@@ -450,3 +451,19 @@ def dip_smooth_ref(data, valid, dip, weights):
             if den > 0:
                 out[t, j] = num / den
     return out
+
+
+def dip_smooth_band_ref(data, valid, lo, hi, weights):
+    """Band-limited smoothing along the local dip (twin of
+    :func:`horizon._kernels_dipband.dip_smooth_band`): the dip of
+    :func:`horizon.structure.local_dip` (scipy box filters), :func:`dip_smooth_ref`, and
+    the input copied outside ``lo[t] <= j < hi[t]``."""
+    from .structure import local_dip
+
+    data = np.asarray(data, dtype=float)
+    valid = np.asarray(valid).astype(bool)
+    dip = local_dip(data, valid)
+    sm = dip_smooth_ref(data, valid, dip, weights)
+    j = np.arange(data.shape[1])[None, :]
+    band = (j >= np.asarray(lo)[:, None]) & (j < np.asarray(hi)[:, None])
+    return np.where(band, sm, data)

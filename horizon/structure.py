@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["local_dip", "noise_ratio", "smooth_along_dip"]
+__all__ = ["local_dip", "noise_ratio", "smooth_along_dip", "smooth_along_dip_band"]
 
 
 def local_dip(data: np.ndarray, valid: np.ndarray, sigma: float = 2.0,
@@ -59,6 +59,29 @@ def smooth_along_dip(data: np.ndarray, valid: np.ndarray, half_length: int) -> n
     w = (K + 1.0 - np.abs(np.arange(-K, K + 1))).astype(np.float64)
     out = np.empty_like(d)
     KS.dip_smooth(d, v, dip, w, out)
+    return out
+
+
+def smooth_along_dip_band(data: np.ndarray, valid: np.ndarray, half_length: int,
+                          lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """:func:`smooth_along_dip` on the samples ``lo[t] <= j < hi[t]`` of every trace only
+    (the dip of the whole section, one fused pass); other samples are copied.
+
+    The tracer asks only for a band around the path it will follow: the averaging is
+    ``2 K + 1`` interpolations per sample, several times the march on a whole section.
+    Returns a new float64 array (n_along, n_across).
+    """
+    from . import _kernels_dipband as KB
+
+    K = int(half_length)
+    d = np.ascontiguousarray(data, dtype=np.float64)
+    if K < 1:
+        return d.copy()
+    v = np.ascontiguousarray(valid).astype(np.uint8)
+    w = (K + 1.0 - np.abs(np.arange(-K, K + 1))).astype(np.float64)
+    out = np.empty_like(d)
+    KB.dip_smooth_band(d, v, np.ascontiguousarray(lo, dtype=np.int64),
+                       np.ascontiguousarray(hi, dtype=np.int64), 4, 6, 3.0, w, out)
     return out
 
 

@@ -227,7 +227,7 @@ def _is_raster(image) -> bool:
 
 def trace_curve(image, seed, *, axis: int | str | None = None, params: TraceParams | None = None,
                 mask=None, recorder=None, mode: str | None = None, scale=None,
-                band_weights=None, feature: str | None = None):
+                band_weights=None, feature: str | None = None, _dip_band: bool = True):
     """Trace a curve ``across = y(along)`` through a 2-D array from one seed.
 
     Rasters (DataArrays with dims ``(y, x)`` or ``(band, y, x)``, as from
@@ -380,11 +380,21 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
         data = _smooth(data, valid, (smooth_along, smooth))
     dip_half = _dip_smoothing(data, valid, t_seed, y_seed, p)
     data_unsmoothed = data
-    if dip_half > 0:
+    band = None
+    if dip_half > 0 and _dip_band:
+        # smooth only a band around a first, plain pass (the averaging over the whole
+        # section cost several times the march); a final path that leaves the band is
+        # traced again on the whole-section smoothing (below)
+        from .structure import smooth_along_dip_band
+
+        band = _guide_band(data, valid, t_seed, y_seed, p)
+        data = smooth_along_dip_band(data, valid, dip_half, *band)
+    elif dip_half > 0:
         from .structure import smooth_along_dip
 
         data = smooth_along_dip(data, valid, dip_half)
-    spread, value = _robust_spread(data, valid)
+    spread, value = _robust_spread(data, valid if band is None else valid & _band_mask(
+        band, data.shape))
     if not np.isfinite(spread) or spread <= 1e-12 * max(1.0, abs(value)):
         raise DataError(
             f"image is constant (all valid samples equal {value:g}); "
@@ -449,6 +459,9 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
                                     ref0, demean, amp, p, kargs)
 
     curve = _assemble_curve(runs, t_seed, y_seed, p, axes)
+    if band is not None and not _inside_band(curve, band, p):
+        return trace_curve(image, seed, axis=axis, params=params, mask=mask,
+                           recorder=recorder, mode=mode, _dip_band=False)
     curve.fault_jumps = fault_jumps
     if p.fault_consensus:
         from .faults import path_confidence
@@ -495,6 +508,48 @@ def _check_live_trace(data, valid, t_seed: int, seed_idx, axes: _Axes) -> None:
         f"seed ({seed_idx[0]:g}, {seed_idx[1]:g}) is on a dead trace ({name} "
         f"{here}: all samples constant or invalid); the nearest live trace is {name} "
         f"{axes.along_values(np.array([near]))[0]}")
+
+
+def _guide_band(data, valid, t_seed: int, y_seed: float, p: TraceParams):
+    """Band ``(lo, hi)`` (int64, one pair per trace) of the samples the march may read:
+    ``±(half_window + max_jump + 10)`` around a first pass traced without the dip
+    smoothing and the fault consensus (over ``±segment_length`` traces), the whole
+    trace where that pass did not reach."""
+    n, m = data.shape
+    q = p.replace(dip_smoothing=0, fault_consensus=False, smoothing=0.0,
+                  smoothing_along=None, record=False)
+    g = trace_curve(data, (t_seed, y_seed), axis=0, params=q, mask=~valid)
+    lo = np.zeros(n, np.int64)
+    hi = np.full(n, m, np.int64)
+    if g.along.size == 0:
+        return lo, hi
+    B = p.half_window + p.max_jump + 10
+    from scipy.ndimage import maximum_filter1d, minimum_filter1d
+
+    size = 2 * p.segment_length + 1
+    ylo = minimum_filter1d(g.across, size, mode="nearest")
+    yhi = maximum_filter1d(g.across, size, mode="nearest")
+    lo[g.along] = np.maximum(np.floor(ylo).astype(np.int64) - B, 0)
+    hi[g.along] = np.minimum(np.ceil(yhi).astype(np.int64) + B + 1, m)
+    return lo, hi
+
+
+def _band_mask(band, shape) -> np.ndarray:
+    j = np.arange(shape[1])[None, :]
+    return (j >= band[0][:, None]) & (j < band[1][:, None])
+
+
+def _inside_band(curve, band, p: TraceParams) -> bool:
+    """Whether every point of ``curve`` lies far enough inside the smoothed band that
+    its windows and jump candidates read smoothed samples only."""
+    if curve.along.size == 0:
+        return True
+    M = p.half_window + p.max_jump + 2
+    lo, hi = band[0][curve.along], band[1][curve.along]
+    m = int(band[1].max())
+    y = curve.across
+    ok = ((lo == 0) | (y >= lo + M)) & ((hi >= m) | (y <= hi - 1 - M))
+    return bool(np.all(ok))
 
 
 def _dip_smoothing(data, valid, t_seed: int, y_seed: float, p: TraceParams) -> int:

@@ -126,3 +126,27 @@ def test_smoothing_along_dip_keeps_a_dipping_event_and_removes_noise():
     # the plain lateral average would smear the 0.6-sample-per-trace dip
     lateral = np.mean([np.roll(noisy, k, axis=0) for k in range(-4, 5)], axis=0)
     assert np.std((out - clean)[inner]) < 0.7 * np.std((lateral - clean)[inner])
+
+
+def test_dip_smooth_band_matches_reference_and_full_smoothing():
+    from horizon import _kernels_dipband as KB
+    from horizon.structure import smooth_along_dip
+
+    rng = np.random.default_rng(5)
+    t = np.arange(30)[:, None]
+    j = np.arange(50)[None, :]
+    d = np.cos(2 * np.pi * (j - 0.4 * t) / 10.0) + 0.3 * rng.standard_normal((30, 50))
+    v = np.ones(d.shape, np.uint8)
+    v[6, 11] = 0
+    v[0, :4] = 0
+    w = np.array([1.0, 2.0, 3.0, 2.0, 1.0])
+    lo = rng.integers(0, 25, 30)
+    hi = lo + rng.integers(0, 30, 30)
+    out = np.empty_like(d)
+    KB.dip_smooth_band(d, v, lo, hi, 4, 6, 3.0, w, out)
+    np.testing.assert_allclose(out, R.dip_smooth_band_ref(d, v, lo, hi, w), atol=1e-9)
+    # the whole band is the whole-section smoothing
+    full = np.empty_like(d)
+    KB.dip_smooth_band(d, v, np.zeros(30, np.int64), np.full(30, 50, np.int64), 4, 6, 3.0,
+                       w, full)
+    np.testing.assert_allclose(full, smooth_along_dip(d, v.astype(bool), 2), atol=1e-9)

@@ -36,23 +36,27 @@ def dip_smooth_band(data, valid, lo, hi, wa, wc, max_dip, weights, out):
     largest box sum inside the band.
     """
     n, m = data.shape
-    # rows of the products each trace needs: the bands of the traces within +-wa, +-wc
-    plo = np.empty(n, np.int64)
-    phi = np.empty(n, np.int64)
+    # rows each trace needs: its box sums across on the union [alo, ahi) of the bands of
+    # the traces within +-wa, its products on that union +-(wc + 1); arrays are left
+    # unset elsewhere (never read there)
+    alo = np.empty(n, np.int64)
+    ahi = np.empty(n, np.int64)
     for t in range(n):
         a = m
         b = 0
         for d in range(-wa, wa + 1):
             tt = _clamp(t + d, n)
             if hi[tt] > lo[tt]:
-                a = min(a, lo[tt])
-                b = max(b, hi[tt])
-        plo[t] = max(a - wc - 1, 0)
-        phi[t] = min(b + wc + 1, m)
-    pyy = np.zeros((n, m))
-    pty = np.zeros((n, m))
+                a = min(a, max(lo[tt], 0))
+                b = max(b, min(hi[tt], m))
+        alo[t] = a
+        ahi[t] = max(a, b)
+    pyy = np.empty((n, m))
+    pty = np.empty((n, m))
     for t in range(n):
-        for j in range(plo[t], phi[t]):
+        if ahi[t] <= alo[t]:
+            continue
+        for j in range(max(alo[t] - wc - 1, 0), min(ahi[t] + wc + 1, m)):
             ut = 0.0
             uy = 0.0
             if t >= 1 and t <= n - 2:
@@ -65,11 +69,10 @@ def dip_smooth_band(data, valid, lo, hi, wa, wc, max_dip, weights, out):
                 uy = 0.5 * (a - b)
             pyy[t, j] = uy * uy
             pty[t, j] = ut * uy
-    # box sums across (rows of each trace's band +- wa traces), then along
-    ryy = np.zeros((n, m))
-    rty = np.zeros((n, m))
+    ryy = np.empty((n, m))
+    rty = np.empty((n, m))
     for t in range(n):
-        for j in range(plo[t], phi[t]):
+        for j in range(alo[t], ahi[t]):
             s1 = 0.0
             s2 = 0.0
             for d in range(-wc, wc + 1):
@@ -78,8 +81,8 @@ def dip_smooth_band(data, valid, lo, hi, wa, wc, max_dip, weights, out):
                 s2 += pty[t, jj]
             ryy[t, j] = s1
             rty[t, j] = s2
-    tyy = np.zeros((n, m))
-    tty = np.zeros((n, m))
+    tyy = np.empty((n, m))
+    tty = np.empty((n, m))
     big = 0.0
     for t in range(n):
         for j in range(max(lo[t], 0), min(hi[t], m)):

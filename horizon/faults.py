@@ -41,6 +41,10 @@ FLAG_FAULT_ZONE = 8
 #: rests on the march's guess between the candidate throws).
 FLAG_SPLIT = 16
 
+#: Point flag: doubtful -- the path from the seed to this point passes a stretch whose
+#: confidence is below half the curve's median, or a jump (:func:`doubt_flags`).
+FLAG_DOUBT = 128
+
 #: Window half-heights (samples) of the consensus: several reflectors at once, since
 #: on a real fault one height alone picks a lag one cycle away on many trace pairs;
 #: measured on faulted variants of horizon.synthetic (benchmarks/faults_dev.py): the
@@ -459,3 +463,32 @@ def path_confidence(data: np.ndarray, valid: np.ndarray, along: np.ndarray,
     conf = np.clip(c0[along], 0.0, 1.0)
     conf = np.where(flags != 0, 0.5 * conf, conf)
     return conf
+
+
+def doubt_flags(conf: np.ndarray, along: np.ndarray, flags: np.ndarray, t_seed: int,
+                smooth: int) -> np.ndarray:
+    """Points to flag :data:`FLAG_DOUBT`: bool array like ``conf``.
+
+    A point is doubtful when the path from the seed to it (the march goes outward, so a
+    slip carries every later point with it) passes a jump (:data:`FLAG_JUMP`) or a
+    stretch whose confidence, averaged over ``smooth`` points, falls below half the
+    median confidence of the curve -- a level from the data itself: the median is the
+    match of right points at this noise (most points are right), so the rule holds from
+    clean to heavy noise. Measured on faulted and unfaulted ``horizon.synthetic``
+    sections (benchmarks/faults_dev.py cases, 80 horizons, noise 0.2 and 0.5):
+    unflagged points within 1 sample 0.962 -> 0.994 (0.902 -> 0.984 on faulted sections
+    at noise 0.5), with 3 % of the points of clean sections at noise 0.2 flagged.
+    """
+    from scipy.ndimage import uniform_filter1d
+
+    c = np.nan_to_num(np.asarray(conf, dtype=float), nan=0.0)
+    if c.size == 0:
+        return np.zeros(0, bool)
+    cs = uniform_filter1d(c, max(int(smooth), 1), mode="nearest")
+    bad = (cs < 0.5 * float(np.median(c))) | ((flags & FLAG_JUMP) != 0)
+    out = bad.copy()
+    fw = along >= t_seed
+    bw = along <= t_seed
+    out[fw] = np.logical_or.accumulate(bad[fw])
+    out[bw] = np.logical_or.accumulate(bad[bw][::-1])[::-1]
+    return out

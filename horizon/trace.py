@@ -468,6 +468,7 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
 
         curve.confidence = path_confidence(data_plain, valid_u8, curve.along, curve.across,
                                            curve.flags)
+        _flag_doubt(curve, t_seed, p)
     curve.info.update(
         similarity="pearson" if demean else "cosine",
         smoothing=float(smooth),
@@ -508,6 +509,19 @@ def _check_live_trace(data, valid, t_seed: int, seed_idx, axes: _Axes) -> None:
         f"seed ({seed_idx[0]:g}, {seed_idx[1]:g}) is on a dead trace ({name} "
         f"{here}: all samples constant or invalid); the nearest live trace is {name} "
         f"{axes.along_values(np.array([near]))[0]}")
+
+
+def _flag_doubt(curve, t_seed: int, p: TraceParams) -> None:
+    """Flag (:data:`horizon.faults.FLAG_DOUBT`) and halve the confidence of the points
+    past a doubtful stretch or a jump (:func:`horizon.faults.doubt_flags`)."""
+    from .faults import FLAG_DOUBT, doubt_flags
+
+    if curve.confidence is None or curve.along.size == 0:
+        return
+    new = doubt_flags(curve.confidence, curve.along, curve.flags, t_seed,
+                      p.segment_length + 1) & (curve.flags == 0)
+    curve.flags = np.where(new, curve.flags | FLAG_DOUBT, curve.flags).astype(np.uint8)
+    curve.confidence = np.where(new, 0.5 * curve.confidence, curve.confidence)
 
 
 def _guide_band(data, valid, t_seed: int, y_seed: float, p: TraceParams):

@@ -133,3 +133,49 @@ def test_surface_seed_on_dead_trace_names_the_nearest_live_trace():
     vol[2, 3] = 0.0
     with pytest.raises(SeedError, match="nearest live trace is iline=[123], xline=[234]"):
         horizon.trace_surface(vol, (2, 3, 20.0))
+
+
+def test_doubt_spreads_outward_from_the_seed_past_a_jump_or_a_weak_stretch():
+    from horizon.faults import doubt_flags
+
+    along = np.arange(20)
+    conf = np.full(20, 0.8)
+    conf[15] = 0.1  # a weak point forward of the seed (10)
+    flags = np.zeros(20, np.uint8)
+    flags[4] = FLAG_JUMP  # a jump backward of it
+    d = doubt_flags(conf, along, flags, 10, 1)
+    assert d[15:].all() and not d[5:15].any() and d[:5].all()
+    # the level is relative to the curve's own median: a uniformly weak curve is fine
+    assert not doubt_flags(np.full(20, 0.1), along, np.zeros(20, np.uint8), 10, 1).any()
+
+
+def test_confidence_and_doubt_flags_separate_right_from_wrong_points():
+    oks, confs, unflagged = [], [], []
+    for seed, throw in ((0, 19), (1, -30), (2, 5)):
+        data, truth, _ = faulted(throw, 6, seed=seed, noise=0.4, n_traces=120, x0=70)
+        for r in range(1, truth.shape[0] - 1):
+            c = horizon.trace_curve(data.T, (truth[r, 30], 30), params=TraceParams.seismic())
+            oks.append(np.abs(c.across - truth[r, c.along]) <= 1)
+            confs.append(c.confidence)
+            unflagged.append(c.flags == 0)
+    ok, conf, un = map(np.concatenate, (oks, confs, unflagged))
+    conf = np.nan_to_num(conf, nan=0.0)
+    assert ok.mean() < 0.98  # the case has wrong points to find
+    # right more often the higher the confidence (terciles), and unflagged points right
+    edges = np.quantile(conf, [1 / 3, 2 / 3])
+    share = [ok[conf <= edges[0]].mean(), ok[(conf > edges[0]) & (conf <= edges[1])].mean(),
+             ok[conf > edges[1]].mean()]
+    assert share[0] < share[1] <= share[2] + 0.01
+    assert ok[un].mean() >= 0.98 > ok[~un].mean()
+
+
+def test_band_smoothing_traces_what_the_whole_section_smoothing_traces():
+    sec = seismic_section(150, 251, seed=3, noise=0.5)
+    for r in (1, 3):
+        a = horizon.trace_curve(sec.data.T, (sec.horizons[r, 75], 75),
+                                params=TraceParams.seismic(dip_smoothing=6))
+        b = horizon.trace_curve(sec.data.T, (sec.horizons[r, 75], 75),
+                                params=TraceParams.seismic(dip_smoothing=6), _dip_band=False)
+        assert a.info["dip_smoothing"] == 6
+        np.testing.assert_array_equal(a.along, b.along)
+        assert np.abs(a.across - b.across).max() < 0.05

@@ -479,12 +479,13 @@ def doubt_flags(conf: np.ndarray, along: np.ndarray, flags: np.ndarray, t_seed: 
     unflagged points within 1 sample 0.962 -> 0.994 (0.902 -> 0.984 on faulted sections
     at noise 0.5), with 3 % of the points of clean sections at noise 0.2 flagged.
     """
-    from scipy.ndimage import uniform_filter1d
-
     c = np.nan_to_num(np.asarray(conf, dtype=float), nan=0.0)
     if c.size == 0:
         return np.zeros(0, bool)
-    cs = uniform_filter1d(c, max(int(smooth), 1), mode="nearest")
+    k = max(int(smooth), 1)
+    # running mean over k points, edges replicated
+    cp = np.concatenate((np.full(k // 2, c[0]), c, np.full(k - 1 - k // 2, c[-1])))
+    cs = np.convolve(cp, np.full(k, 1.0 / k), mode="valid")
     bad = (cs < 0.5 * float(np.median(c))) | ((flags & FLAG_JUMP) != 0)
     out = bad.copy()
     fw = along >= t_seed

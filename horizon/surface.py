@@ -88,7 +88,9 @@ FLAG_MEANINGS = (
     "8: filled by the second pass from a neighbour; "
     "16: re-picked or filled from a neighbouring horizon (trace_surfaces); "
     "32: the data disagree with the guide (traced value kept); "
-    "64: value from the guide, moved to the best match of its waveform"
+    "64: value from the guide, moved to the best match of its waveform; "
+    "128: doubtful (confidence below half the median, or cut off from the seed by such "
+    "or flagged points; horizon.faults.FLAG_DOUBT)"
 )
 
 #: "no per-sample validity": every sample of an allowed trace is valid
@@ -963,6 +965,11 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
     f[step] |= FLAG_SUSPECT
     conf[step] *= 0.5
     n_steps = int(step.sum())
+    n_doubt = 0
+    if p.fault_consensus:
+        from .globalsurf import flag_doubt
+
+        n_doubt = flag_doubt(z, conf, f, (i0, j0))
     t_fill = time.perf_counter()
 
     amplitude = _cubic_at(arr if valid is None else np.where(valid, arr, np.nan), z)
@@ -994,6 +1001,7 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
         "disagreeing_points": n_dis,
         "filled_points": n_filled,
         "lateral_step_points": n_steps,
+        "doubtful_points": n_doubt,
         "similarity_measure": "pearson" if demean else "cosine",
         "data_scale": spread,
         "shape": [ni, nx, ns],

@@ -1,0 +1,53 @@
+"""Surface-wide checks after tracing: doubt that spreads from the seed.
+
+A surface is traced outward from its seed, so a point reached only through doubtful
+points inherits their doubt. :func:`flag_doubt` marks (:data:`horizon.faults.FLAG_DOUBT`)
+the traced points whose confidence is below half the surface's median confidence, and
+every traced point cut off from the seed by them (or by flagged points): the
+8-connected regions of trusted points that do not hold the seed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["flag_doubt"]
+
+
+def flag_doubt(z: np.ndarray, conf: np.ndarray, flags: np.ndarray,
+               seed: tuple[int, int]) -> int:
+    """Flag doubtful points of a traced surface in place; returns how many.
+
+    Parameters
+    ----------
+    z : ndarray (n_il, n_xl)
+        Traced sample index, NaN where untraced.
+    conf : ndarray (n_il, n_xl)
+        Confidence in [0, 1]; halved on the newly flagged points (in place).
+    flags : ndarray of uint8 (n_il, n_xl)
+        Point flags; :data:`~horizon.faults.FLAG_DOUBT` is added (in place).
+    seed : (int, int)
+        The seed's (iline, xline) index.
+
+    The level is from the data itself: the median confidence is the match of right
+    points at this noise (most points are right), so half of it separates from clean
+    to heavy noise without a tuned number.
+    """
+    from scipy.ndimage import label
+
+    from .faults import FLAG_DOUBT
+
+    traced = np.isfinite(z)
+    if not traced.any():
+        return 0
+    c = np.nan_to_num(conf, nan=0.0)
+    weak = traced & (c < 0.5 * float(np.median(c[traced])))
+    trusted = traced & ~weak & (flags == 0)
+    trusted[seed] = True
+    lab, _ = label(trusted, structure=np.ones((3, 3), bool))
+    cut = trusted & (lab != lab[seed])
+    new = (weak | cut) & (flags == 0)
+    new[seed] = False
+    flags[new] |= FLAG_DOUBT
+    conf[new] *= 0.5
+    return int(new.sum())

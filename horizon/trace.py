@@ -414,6 +414,7 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     # the dip (that smears a fault zone)
     data_plain = data if dip_half == 0 else np.ascontiguousarray(
         np.where(valid, data_unsmoothed, 0.0) / spread)
+    data_sm = data
     data = _prefilter(data, p, (1,))
 
     W = p.half_window
@@ -424,11 +425,14 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
 
     from . import _kernels as K
 
+    weak_polarity = False
     if p.event == "auto":
         from ._bspline import interp
 
         v0, _ = interp(data[t_seed], y_seed, max(p.spline_degree, 1), np.zeros(4), np.zeros(4))
         p = p.replace(event="peak" if v0 >= 0 else "trough")
+        if dip_half > 0:
+            weak_polarity = _weak_polarity(v0, data_plain, data_sm, valid, band, dip_half)
     y_seed = _snap_event(data[t_seed], y_seed, p)
     ref0 = np.empty(2 * W + 1)
     amp = float(K.seed_window(data[t_seed], y_seed, W, p.spline_degree,
@@ -468,7 +472,7 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
 
         curve.confidence = path_confidence(data_plain, valid_u8, curve.along, curve.across,
                                            curve.flags)
-        _flag_doubt(curve, t_seed, p)
+        _flag_doubt(curve, t_seed, p, weak_polarity)
     curve.info.update(
         similarity="pearson" if demean else "cosine",
         smoothing=float(smooth),
@@ -511,17 +515,39 @@ def _check_live_trace(data, valid, t_seed: int, seed_idx, axes: _Axes) -> None:
         f"{axes.along_values(np.array([near]))[0]}")
 
 
-def _flag_doubt(curve, t_seed: int, p: TraceParams) -> None:
+def _flag_doubt(curve, t_seed: int, p: TraceParams, everywhere: bool = False) -> None:
     """Flag (:data:`horizon.faults.FLAG_DOUBT`) and halve the confidence of the points
-    past a doubtful stretch or a jump (:func:`horizon.faults.doubt_flags`)."""
+    past a doubtful stretch or a jump (:func:`horizon.faults.doubt_flags`), or of every
+    point (``everywhere``: the seed's polarity is not sure)."""
     from .faults import FLAG_DOUBT, doubt_flags
 
     if curve.confidence is None or curve.along.size == 0:
         return
-    new = doubt_flags(curve.confidence, curve.along, curve.flags, t_seed,
-                      p.segment_length + 1) & (curve.flags == 0)
+    if everywhere:
+        new = curve.flags == 0
+    else:
+        new = doubt_flags(curve.confidence, curve.along, curve.flags, t_seed,
+                          p.segment_length + 1) & (curve.flags == 0)
+    curve.info["polarity_doubt"] = bool(everywhere)
     curve.flags = np.where(new, curve.flags | FLAG_DOUBT, curve.flags).astype(np.uint8)
     curve.confidence = np.where(new, 0.5 * curve.confidence, curve.confidence)
+
+
+def _weak_polarity(v0: float, plain: np.ndarray, smoothed: np.ndarray, valid, band,
+                   half: int) -> bool:
+    """Whether the seed's value ``v0`` on the dip-smoothed section is too close to 0 for
+    its sign (the polarity ``event="auto"`` follows) to be sure: ``|v0| < 2`` standard
+    deviations of the noise left after the smoothing, estimated (inside the band, if
+    any) from the residual ``plain - smoothed`` divided by ``sqrt(N_eff - 1)``, with
+    ``N_eff`` the number of traces the triangular weights of half-length ``half``
+    average (10.4 for 6): a level from the data, no tuned number."""
+    m = valid if band is None else valid & _band_mask(band, plain.shape)
+    if m.sum() < 16:
+        return False
+    w = half + 1.0 - np.abs(np.arange(-half, half + 1))
+    n_eff = float(w.sum() ** 2 / (w * w).sum())
+    sigma = float(np.std((plain - smoothed)[m])) / np.sqrt(max(n_eff - 1.0, 1.0))
+    return abs(float(v0)) < 2.0 * sigma
 
 
 def _guide_band(data, valid, t_seed: int, y_seed: float, p: TraceParams):

@@ -179,3 +179,21 @@ def test_band_smoothing_traces_what_the_whole_section_smoothing_traces():
         assert a.info["dip_smoothing"] == 6
         np.testing.assert_array_equal(a.along, b.along)
         assert np.abs(a.across - b.across).max() < 0.05
+
+
+def test_unsure_polarity_at_the_seed_flags_the_whole_curve():
+    from horizon.faults import FLAG_DOUBT
+
+    sec = seismic_section(120, 251, seed=4, noise=0.5)
+    r, t = 2, 60
+    y = int(round(sec.horizons[r, t]))
+    row = sec.clean[t]
+    # a zero crossing of the clean trace next to the event: no polarity to find there
+    k = y + int(np.flatnonzero(np.sign(row[y:y + 10]) != np.sign(row[y]))[0])
+    y0 = k - 1 + row[k - 1] / (row[k - 1] - row[k])
+    on_peak = horizon.trace_curve(sec.data.T, (sec.horizons[r, t], t),
+                                  params=TraceParams.seismic())
+    at_zero = horizon.trace_curve(sec.data.T, (y0, t), params=TraceParams.seismic())
+    assert on_peak.info["dip_smoothing"] > 0 and not on_peak.info["polarity_doubt"]
+    assert at_zero.info["polarity_doubt"]
+    assert np.all(at_zero.flags != 0) and np.any((at_zero.flags & FLAG_DOUBT) != 0)

@@ -433,6 +433,9 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
         p = p.replace(event="peak" if v0 >= 0 else "trough")
         if dip_half > 0:
             weak_polarity = _weak_polarity(v0, data_plain, data_sm, valid, band, dip_half)
+        elif p.fault_consensus:
+            weak_polarity = _weak_polarity_patch(data_unsmoothed, valid, t_seed, y_seed,
+                                                 v0, p.half_window)
     y_seed = _snap_event(data[t_seed], y_seed, p)
     ref0 = np.empty(2 * W + 1)
     amp = float(K.seed_window(data[t_seed], y_seed, W, p.spline_degree,
@@ -548,6 +551,30 @@ def _weak_polarity(v0: float, plain: np.ndarray, smoothed: np.ndarray, valid, ba
     n_eff = float(w.sum() ** 2 / (w * w).sum())
     sigma = float(np.std((plain - smoothed)[m])) / np.sqrt(max(n_eff - 1.0, 1.0))
     return abs(float(v0)) < 2.0 * sigma
+
+
+def _weak_polarity_patch(data, valid, t_seed: int, y_seed: float, v0: float, W: int,
+                         half: int = 6) -> bool:
+    """:func:`_weak_polarity` where the section is not smoothed: the dip smoothing of a
+    small patch around the seed (``±(half + 4)`` traces, ``±(3 W + 8)`` samples) gives
+    the smoothed value at the seed and the noise left; the polarity is not sure when
+    that value is within 2 deviations of 0 or has the other sign than ``v0``."""
+    from .structure import smooth_along_dip
+
+    n, m = data.shape
+    j = int(round(y_seed))
+    t0, t1 = max(0, t_seed - half - 4), min(n, t_seed + half + 5)
+    j0, j1 = max(0, j - 3 * W - 8), min(m, j + 3 * W + 9)
+    if t1 - t0 < 3 or j1 - j0 < 8:
+        return False
+    d = np.ascontiguousarray(data[t0:t1, j0:j1], dtype=np.float64)
+    v = np.ascontiguousarray(valid[t0:t1, j0:j1])
+    sm = smooth_along_dip(d, v, half)
+    y = min(max(y_seed - j0, 0.0), j1 - j0 - 1.0)
+    vs = float(np.interp(y, np.arange(j1 - j0), sm[t_seed - t0]))
+    if vs * float(v0) < 0:
+        return True
+    return _weak_polarity(vs, d, sm, v, None, half)
 
 
 def _guide_band(data, valid, t_seed: int, y_seed: float, p: TraceParams):

@@ -466,7 +466,7 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
                                     ref0, demean, amp, p, kargs)
 
     curve = _assemble_curve(runs, t_seed, y_seed, p, axes)
-    if band is not None and not _inside_band(curve, band, p):
+    if band is not None and not _inside_band(curve, band, p, n_across):
         return trace_curve(image, seed, axis=axis, params=params, mask=mask,
                            recorder=recorder, mode=mode, _dip_band=False)
     curve.fault_jumps = fault_jumps
@@ -606,14 +606,13 @@ def _band_mask(band, shape) -> np.ndarray:
     return (j >= band[0][:, None]) & (j < band[1][:, None])
 
 
-def _inside_band(curve, band, p: TraceParams) -> bool:
+def _inside_band(curve, band, p: TraceParams, m: int) -> bool:
     """Whether every point of ``curve`` lies far enough inside the smoothed band that
     its windows and jump candidates read smoothed samples only."""
     if curve.along.size == 0:
         return True
     M = p.half_window + p.max_jump + 2
     lo, hi = band[0][curve.along], band[1][curve.along]
-    m = int(band[1].max())
     y = curve.across
     ok = ((lo == 0) | (y >= lo + M)) & ((hi >= m) | (y <= hi - 1 - M))
     return bool(np.all(ok))

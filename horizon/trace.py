@@ -562,7 +562,7 @@ def _weak_polarity_patch(data, valid, t_seed: int, y_seed: float, v0: float, W: 
     from .structure import smooth_along_dip
 
     n, m = data.shape
-    j = int(round(y_seed))
+    j = round(y_seed)
     t0, t1 = max(0, t_seed - half - 4), min(n, t_seed + half + 5)
     j0, j1 = max(0, j - 3 * W - 8), min(m, j + 3 * W + 9)
     if t1 - t0 < 3 or j1 - j0 < 8:

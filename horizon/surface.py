@@ -1046,6 +1046,11 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
     f[step] |= FLAG_SUSPECT
     conf[step] *= 0.5
     n_steps = int(step.sum())
+    n_doubt = 0
+    if p.fault_consensus:
+        from .globalsurf import flag_doubt
+
+        n_doubt = flag_doubt(z, conf, f, (i0, j0))
     t_fill = time.perf_counter()
 
     if bricks:
@@ -1082,6 +1087,7 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
         "disagreeing_points": n_dis,
         "filled_points": n_filled,
         "lateral_step_points": n_steps,
+        "doubtful_points": n_doubt,
         "similarity_measure": "pearson" if demean else "cosine",
         "data_scale": spread,
         "shape": [ni, nx, ns],

@@ -271,7 +271,7 @@ def _is_raster(image) -> bool:
 @announce  # one stderr line while a cold numba cache compiles
 def trace_curve(image, seed, *, axis: int | str | None = None, params: TraceParams | None = None,
                 mask=None, recorder=None, mode: str | None = None, scale=None,
-                band_weights=None, feature: str | None = None):
+                band_weights=None, feature: str | None = None, _dip_band: bool = True):
     """Trace a curve ``across = y(along)`` through a 2-D array from one seed.
 
     Rasters (DataArrays with dims ``(y, x)`` or ``(band, y, x)``, as from
@@ -429,11 +429,21 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
         data = _smooth(data, valid, (smooth_along, smooth))
     dip_half = _dip_smoothing(data, valid, t_seed, y_seed, p)
     data_unsmoothed = data
-    if dip_half > 0:
+    band = None
+    if dip_half > 0 and _dip_band:
+        # smooth only a band around a first, plain pass (the averaging over the whole
+        # section cost several times the march); a final path that leaves the band is
+        # traced again on the whole-section smoothing (below)
+        from .structure import smooth_along_dip_band
+
+        band = _guide_band(data, valid, t_seed, y_seed, p)
+        data = smooth_along_dip_band(data, valid, dip_half, *band)
+    elif dip_half > 0:
         from .structure import smooth_along_dip
 
         data = smooth_along_dip(data, valid, dip_half)
-    spread, value = _robust_spread(data, valid)
+    spread, value = _robust_spread(data, valid if band is None else valid & _band_mask(
+        band, data.shape))
     if not np.isfinite(spread) or spread <= 1e-12 * max(1.0, abs(value)):
         raise DataError(
             f"image is constant (all valid samples equal {value:g}); "
@@ -453,6 +463,7 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     # the dip (that smears a fault zone)
     data_plain = data if dip_half == 0 else np.ascontiguousarray(
         np.where(valid, data_unsmoothed, 0.0) / spread)
+    data_sm = data
     data = _prefilter(data, p, (1,))
 
     W = p.half_window
@@ -464,11 +475,17 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     from .kernels import curve as KC
     from .kernels import march as K
 
+    weak_polarity = False
     if p.event == "auto":
         from .kernels.bspline import interp
 
         v0, _ = interp(data[t_seed], float(y_seed), max(p.spline_degree, 1))
         p = p.replace(event="peak" if v0 >= 0 else "trough")
+        if dip_half > 0:
+            weak_polarity = _weak_polarity(v0, data_plain, data_sm, valid, band, dip_half)
+        elif p.fault_consensus:
+            weak_polarity = _weak_polarity_patch(data_unsmoothed, valid, t_seed, y_seed,
+                                                 v0, p.half_window)
     y_seed = _snap_event(data[t_seed], y_seed, p)
     ref0 = np.empty(2 * W + 1)
     amp = float(KC.seed_window(data[t_seed], float(y_seed), W, p.spline_degree,
@@ -499,12 +516,16 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
                                     ref0, demean, amp, p, kargs)
 
     curve = _assemble_curve(runs, t_seed, y_seed, p, axes)
+    if band is not None and not _inside_band(curve, band, p, n_across):
+        return trace_curve(image, seed, axis=axis, params=params, mask=mask,
+                           recorder=recorder, mode=mode, _dip_band=False)
     curve.fault_jumps = fault_jumps
     if p.fault_consensus:
         from .faults import path_confidence
 
         curve.confidence = path_confidence(data_plain, valid_u8, curve.along, curve.across,
                                            curve.flags)
+        _flag_doubt(curve, t_seed, p, weak_polarity)
     curve.info.update(
         similarity="pearson" if demean else "cosine",
         smoothing=float(smooth),
@@ -545,6 +566,106 @@ def _check_live_trace(data, valid, t_seed: int, seed_idx, axes: _Axes) -> None:
         f"seed ({seed_idx[0]:g}, {seed_idx[1]:g}) is on a dead trace ({name} "
         f"{here}: all samples constant or invalid); the nearest live trace is {name} "
         f"{axes.along_values(np.array([near]))[0]}")
+
+
+def _flag_doubt(curve, t_seed: int, p: TraceParams, everywhere: bool = False) -> None:
+    """Flag (:data:`horizon.faults.FLAG_DOUBT`) and halve the confidence of the points
+    past a doubtful stretch or a jump (:func:`horizon.faults.doubt_flags`), or of every
+    point (``everywhere``: the seed's polarity is not sure)."""
+    from .faults import FLAG_DOUBT, doubt_flags
+
+    if curve.confidence is None or curve.along.size == 0:
+        return
+    if everywhere:
+        new = curve.flags == 0
+    else:
+        new = doubt_flags(curve.confidence, curve.along, curve.flags, t_seed,
+                          p.segment_length + 1) & (curve.flags == 0)
+    curve.info["polarity_doubt"] = bool(everywhere)
+    curve.flags = np.where(new, curve.flags | FLAG_DOUBT, curve.flags).astype(np.uint8)
+    curve.confidence = np.where(new, 0.5 * curve.confidence, curve.confidence)
+
+
+def _weak_polarity(v0: float, plain: np.ndarray, smoothed: np.ndarray, valid, band,
+                   half: int) -> bool:
+    """Whether the seed's value ``v0`` on the dip-smoothed section is too close to 0 for
+    its sign (the polarity ``event="auto"`` follows) to be sure: ``|v0| < 2`` standard
+    deviations of the noise left after the smoothing, estimated (inside the band, if
+    any) from the residual ``plain - smoothed`` divided by ``sqrt(N_eff - 1)``, with
+    ``N_eff`` the number of traces the triangular weights of half-length ``half``
+    average (10.4 for 6): a level from the data, no tuned number."""
+    m = valid if band is None else valid & _band_mask(band, plain.shape)
+    if m.sum() < 16:
+        return False
+    w = half + 1.0 - np.abs(np.arange(-half, half + 1))
+    n_eff = float(w.sum() ** 2 / (w * w).sum())
+    sigma = float(np.std((plain - smoothed)[m])) / np.sqrt(max(n_eff - 1.0, 1.0))
+    return abs(float(v0)) < 2.0 * sigma
+
+
+def _weak_polarity_patch(data, valid, t_seed: int, y_seed: float, v0: float, W: int,
+                         half: int = 6) -> bool:
+    """:func:`_weak_polarity` where the section is not smoothed: the dip smoothing of a
+    small patch around the seed (``±(half + 4)`` traces, ``±(3 W + 8)`` samples) gives
+    the smoothed value at the seed and the noise left; the polarity is not sure when
+    that value is within 2 deviations of 0 or has the other sign than ``v0``."""
+    from .structure import smooth_along_dip
+
+    n, m = data.shape
+    j = round(y_seed)
+    t0, t1 = max(0, t_seed - half - 4), min(n, t_seed + half + 5)
+    j0, j1 = max(0, j - 3 * W - 8), min(m, j + 3 * W + 9)
+    if t1 - t0 < 3 or j1 - j0 < 8:
+        return False
+    d = np.ascontiguousarray(data[t0:t1, j0:j1], dtype=np.float64)
+    v = np.ascontiguousarray(valid[t0:t1, j0:j1])
+    sm = smooth_along_dip(d, v, half)
+    y = min(max(y_seed - j0, 0.0), j1 - j0 - 1.0)
+    vs = float(np.interp(y, np.arange(j1 - j0), sm[t_seed - t0]))
+    if vs * float(v0) < 0:
+        return True
+    return _weak_polarity(vs, d, sm, v, None, half)
+
+
+def _guide_band(data, valid, t_seed: int, y_seed: float, p: TraceParams):
+    """Band ``(lo, hi)`` (int64, one pair per trace) of the samples the march may read:
+    ``±(half_window + max_jump + 10)`` around a first pass traced without the dip
+    smoothing and the fault consensus (over ``±segment_length`` traces), the whole
+    trace where that pass did not reach."""
+    n, m = data.shape
+    q = p.replace(dip_smoothing=0, fault_consensus=False, smoothing=0.0,
+                  smoothing_along=None, record=False)
+    g = trace_curve(data, (t_seed, y_seed), axis=0, params=q, mask=~valid)
+    lo = np.zeros(n, np.int64)
+    hi = np.full(n, m, np.int64)
+    if g.along.size == 0:
+        return lo, hi
+    B = p.half_window + p.max_jump + 10
+    from scipy.ndimage import maximum_filter1d, minimum_filter1d
+
+    size = 2 * p.segment_length + 1
+    ylo = minimum_filter1d(g.across, size, mode="nearest")
+    yhi = maximum_filter1d(g.across, size, mode="nearest")
+    lo[g.along] = np.maximum(np.floor(ylo).astype(np.int64) - B, 0)
+    hi[g.along] = np.minimum(np.ceil(yhi).astype(np.int64) + B + 1, m)
+    return lo, hi
+
+
+def _band_mask(band, shape) -> np.ndarray:
+    j = np.arange(shape[1])[None, :]
+    return (j >= band[0][:, None]) & (j < band[1][:, None])
+
+
+def _inside_band(curve, band, p: TraceParams, m: int) -> bool:
+    """Whether every point of ``curve`` lies far enough inside the smoothed band that
+    its windows and jump candidates read smoothed samples only."""
+    if curve.along.size == 0:
+        return True
+    M = p.half_window + p.max_jump + 2
+    lo, hi = band[0][curve.along], band[1][curve.along]
+    y = curve.across
+    ok = ((lo == 0) | (y >= lo + M)) & ((hi >= m) | (y <= hi - 1 - M))
+    return bool(np.all(ok))
 
 
 def _dip_smoothing(data, valid, t_seed: int, y_seed: float, p: TraceParams) -> int:

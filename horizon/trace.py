@@ -18,9 +18,9 @@ from . import _names
 from ._coldstart import announce
 from .errors import DataError, HorizonWarning, ParameterError, SeedError
 from .params import TraceParams
-from .result import Curve, Track, _Axes
+from .result import Curve, _Axes
 
-__all__ = ["trace_curve", "trace_track"]
+__all__ = ["trace_curve"]
 
 _VERTICAL = (_names.TWT, _names.DEPTH, _names.SAMPLES, "time", "z")
 
@@ -941,14 +941,3 @@ def _assemble_curve(runs: dict, t_seed: int, y_seed: float, p: TraceParams,
         history=history,
         _axes=axes,
     )
-
-
-def trace_track(stack, seed, *, params: TraceParams | None = None, mask=None,
-                recorder=None) -> Track:
-    """Trace a track ``(y(t), x(t))`` through an image stack from one seed (X-Y-T).
-
-    See :mod:`horizon.track` for the implementation; this name is re-exported there.
-    """
-    from .track import trace_track as _tt
-
-    return _tt(stack, seed, params=params, mask=mask, recorder=recorder)

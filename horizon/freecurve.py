@@ -39,6 +39,7 @@ from typing import Any
 
 import numpy as np
 
+from . import _names
 from ._jsonsafe import json_safe
 from .errors import DataError, HorizonWarning, ParameterError, SeedError
 from .params import TraceParams
@@ -695,9 +696,7 @@ class FreeCurve:
                            {"long_name": "cosine similarity to the previous window"}),
             "anchor_similarity": ("point", self.anchor_similarity,
                                   {"long_name": "cosine similarity to the seed window"}),
-            "flags": ("point", self.flags.astype(np.uint8), {
-                "flag_masks": np.array([1, 2, 4], np.uint8),
-                "flag_meanings": "jump suspect bridged"}),
+            "flags": ("point", self.flags.astype(_names.FLAG_DTYPE), _names.flag_attrs()),
             "branch": ("point", self.branch.astype(np.int8),
                        {"long_name": "-1 backward end, 0 seed, 1 forward end"}),
             "segment_index": ("point", self.segment.astype(np.int64)),
@@ -731,7 +730,7 @@ class FreeCurve:
         if not self.info.get("georeferenced", False):
             attrs["crs_note"] = ("the raster is not georeferenced: x and y are in pixel "
                                  "units")
-        attrs.update(_provenance_attrs(self.source_attrs))
+        attrs.update(_provenance_attrs("horizon.trace_curve", self.source_attrs))
         ds = xr.Dataset(data_vars, coords=coords, attrs=attrs)
         ds = ds.assign_coords(frame=("frame", ["row", "col"]))
         if self.spatial_ref is not None or self.crs_wkt:

@@ -807,6 +807,22 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
         masked data, or badly specified.
     ParameterError
         Bad parameters.
+
+    Examples
+    --------
+    >>> import horizon
+    >>> from horizon.synthetic import seismic_volume
+    >>> v = seismic_volume(24, 24, 120, n_reflectors=3, noise=0.05, seed=2)
+    >>> da = v.to_dataarray()                         # dims (iline, xline, twt)
+    >>> il, xl = int(da.iline[12]), int(da.xline[12])
+    >>> seed = {"iline": il, "xline": xl, "twt": float(v.horizons[1, 12, 12] * v.dt_ms)}
+    >>> ev = "peak" if v.polarity[1] > 0 else "trough"
+    >>> surf = horizon.trace_surface(da, seed, event=ev)
+    >>> surf.sample_index.shape
+    (24, 24)
+    >>> ds = surf.to_dataset()                        # dims (iline, xline): twt, flags, ...
+    >>> sorted(ds.sizes.items())
+    [('iline', 24), ('xline', 24)]
     """
     if guide is not None:
         from .guide import trace_guided

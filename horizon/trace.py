@@ -331,6 +331,21 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
         Seed outside the data, on masked/NaN data, or badly specified.
     ParameterError
         Bad parameters.
+
+    Examples
+    --------
+    A reflector of a synthetic section, seeded on its true position:
+
+    >>> import horizon
+    >>> from horizon.synthetic import seismic_section
+    >>> sec = seismic_section(120, 200, noise=0.1, seed=1)
+    >>> da = sec.to_dataarray()                       # dims (xline, twt in ms)
+    >>> x0 = int(da.xline[60])
+    >>> curve = horizon.trace_curve(da, {"xline": x0, "twt": float(da.twt[round(float(sec.horizons[1, 60]))])})
+    >>> curve.to_dataset().sizes["point"] == curve.along.size
+    True
+    >>> bool(abs(curve.across[curve.along == 60][0] - sec.horizons[1, 60]) < 1.0)
+    True
     """
     if mode is None:
         # an explicit axis asks for a function of that axis (as before free mode)

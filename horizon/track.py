@@ -65,6 +65,17 @@ def trace_track(stack, seed, *, params: TraceParams | None = None, mask=None,
     Returns
     -------
     Track
+        Per point (one per frame ``t``): ``y``, ``x`` (pixels), similarity and flags;
+        ``.to_dataset()`` gives the :class:`xarray.Dataset` (dim ``point``).
+
+    Examples
+    --------
+    >>> import horizon
+    >>> from horizon.synthetic import particle_stack
+    >>> ps = particle_stack(noise=0.2, rng=0)
+    >>> track = horizon.trace_track(ps.stack, ps.seed)   # (T, H, W) stack, seed (t, y, x)
+    >>> track.to_dataset().sizes["point"] > 10
+    True
     """
     p = params if params is not None else TraceParams.for_tracks()
     if not isinstance(p, TraceParams):

@@ -186,7 +186,7 @@ def test_unsure_polarity_at_the_seed_flags_the_whole_curve():
 
     sec = seismic_section(120, 251, seed=4, noise=0.5)
     r, t = 2, 60
-    y = int(round(sec.horizons[r, t]))
+    y = round(float(sec.horizons[r, t]))
     row = sec.clean[t]
     # a zero crossing of the clean trace next to the event: no polarity to find there
     k = y + int(np.flatnonzero(np.sign(row[y:y + 10]) != np.sign(row[y]))[0])

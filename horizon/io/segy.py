@@ -1227,7 +1227,7 @@ def open_segy(
     Examples
     --------
     >>> da = open_segy("f3.sgy")                      # doctest: +SKIP
-    >>> section = da.sel(iline=120).load()            # reads 18 traces only  +SKIP
+    >>> section = da.sel(iline=120).load()  # reads 18 traces only  # doctest: +SKIP
     """
     sv = _scan(path, iline=iline, xline=xline, cdp_x=cdp_x, cdp_y=cdp_y, cdp=cdp,
                coord_scalar=coord_scalar, offset_byte=offset_byte, offset=offset,

@@ -322,7 +322,7 @@ def run_tracer(img, seed_rc):
 
 
 def run_baseline(img, truth):
-    from horizon.baselines.minimal_path import minimal_path
+    from benchmarks.baselines.minimal_path import minimal_path
 
     a, b = _ends(truth)
     gray = img.mean(0)

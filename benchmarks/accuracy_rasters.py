@@ -306,6 +306,10 @@ def _ends(truth):
     return tuple(round(v) for v in tr[0]), tuple(round(v) for v in tr[-1])
 
 
+#: what the tracer traces (``--channel``): the band combination or the seed's colour
+CHANNEL = "bands"
+
+
 def run_tracer(img, seed_rc):
     import xarray as xr
 
@@ -317,7 +321,7 @@ def run_tracer(img, seed_rc):
                               "x": np.arange(img.shape[2], dtype=float)})
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        c = trace_curve(da, {"row": seed_rc[0], "col": seed_rc[1]})
+        c = trace_curve(da, {"row": seed_rc[0], "col": seed_rc[1]}, channel=CHANNEL)
     return np.column_stack([c.row, c.col]), c
 
 
@@ -407,7 +411,7 @@ def coast(path):
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        c = trace_curve(da, seed)
+        c = trace_curve(da, seed, channel=CHANNEL)
     a = np.nan_to_num(da.values)
     # sea: blue above red by 10 % of the value range, or dark (deep water); land: else
     sea = (a[2] > a[0] + 8) & (a.sum(0) > 0)
@@ -427,9 +431,13 @@ def main(argv=None):
     ap.add_argument("--seeds", type=int, default=0, help="first scene seed (default 0)")
     ap.add_argument("-n", type=int, default=8, help="scenes per kind and generator")
     ap.add_argument("--landsat", default=DEFAULT_LANDSAT)
+    ap.add_argument("--channel", choices=("bands", "colour"), default="bands",
+                    help="what the tracer traces (trace_curve's channel)")
     ap.add_argument("--out", default=os.path.join(os.path.dirname(os.path.abspath(__file__)),
                                                   "results", "accuracy_rasters.md"))
     args = ap.parse_args(argv)
+    global CHANNEL
+    CHANNEL = args.channel
     n = 2 if args.quick else args.n
     base = args.seeds
     have_landsat = os.path.exists(args.landsat)
@@ -438,7 +446,8 @@ def main(argv=None):
               "skipped")
     tex = LandsatTextures(args.landsat) if have_landsat else None
     report = ["# Free-direction raster tracing: roads and rivers from one seed", "",
-              f"command: `python benchmarks/accuracy_rasters.py -n {n} --seeds {base}`", "",
+              (f"command: `python benchmarks/accuracy_rasters.py -n {n} --seeds {base} "
+               f"--channel {CHANNEL}`"), "",
               (f"completeness / correctness within {TOL:g} px, median distance of traced "
               "points (px). Baseline: minimal path on the band mean given both true "
               "end points."), ""]

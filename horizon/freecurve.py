@@ -300,6 +300,7 @@ class RasterFeature:
     centre: np.ndarray
     spread: np.ndarray
     response: dict[str, float] = field(default_factory=dict)
+    colour: tuple[np.ndarray, np.ndarray] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return json_safe({
@@ -307,6 +308,7 @@ class RasterFeature:
             "tangent": [float(v) for v in self.tangent], "coherence": float(self.coherence),
             "band_weights": [float(v) for v in self.weights],
             "response": {k: float(v) for k, v in self.response.items()},
+            "channel": "colour" if self.colour is not None else "bands",
         })
 
 
@@ -350,8 +352,68 @@ def _standardise(patch: np.ndarray, r: int, c: int, radius: float):
     return centre, spread
 
 
+
+#: Radius (px) of the disc at the seed whose median colour is the feature's colour, and
+#: of the disc whose look-alike pixels give its colour covariance.
+COLOUR_CORE = 3.0
+COLOUR_DISC = 8.0
+#: Floor of the colour covariance (standardised units squared): noise and texture
+#: along a feature the disc at the seed did not see.
+COLOUR_FLOOR = 0.25
+#: Gaussian sigma (px) the bands are smoothed with before their colour is compared
+#: (pixel noise and sub-pixel texture are not the feature's colour).
+COLOUR_SMOOTH = 1.0
+#: A segment of a colour-channel curve fails when its points' channel value is below
+#: this share of the seed's (the points do not look like the feature any more).
+COLOUR_ACCEPT = 0.5
+#: Restarts of a colour-channel curve after a failure (per end), and the largest turn
+#: (degrees) searched for the continuation.
+COLOUR_TURNS = 8
+COLOUR_TURN_MAX = 75.0
+
+
+def colour_model(z: np.ndarray, r: float, c: float) -> tuple[np.ndarray, np.ndarray]:
+    """The feature's colour at a seed: mean ``mu`` (B,) and inverse covariance (B, B).
+
+    ``z``: standardised bands (B, H, W) (NaN where invalid), ``(r, c)`` the seed in its
+    pixel indices. ``mu`` is the per-band median over the disc of radius
+    :data:`COLOUR_CORE` (a median ignores a lane mark or glint under the seed); the
+    covariance is that of the pixels of the disc of radius :data:`COLOUR_DISC` whose
+    colour lies within 3 standardised units of ``mu`` (the feature, not its
+    surroundings), plus :data:`COLOUR_FLOOR` on the diagonal.
+    """
+    nb = z.shape[0]
+    rr, cc = np.indices(z.shape[1:])
+    d2 = (rr - r) ** 2 + (cc - c) ** 2
+    ok = np.all(np.isfinite(z), axis=0)
+    core = ok & (d2 <= COLOUR_CORE ** 2)
+    if core.sum() < 3:
+        core = ok & (d2 <= (2 * COLOUR_CORE) ** 2)
+    if not core.any():
+        return np.zeros(nb), np.eye(nb) / COLOUR_FLOOR
+    mu = np.median(z[:, core], axis=1)
+    # robust spread of the feature's colour in the core (a mark or glint under the seed
+    # does not widen it), floored: texture along the feature the core did not see
+    mad = 1.4826 * np.median(np.abs(z[:, core] - mu[:, None]), axis=1)
+    cov = np.diag(mad ** 2 + COLOUR_FLOOR)
+    return mu, np.linalg.inv(cov)
+
+
+def colour_membership(z: np.ndarray, mu: np.ndarray, icov: np.ndarray) -> np.ndarray:
+    """How much each pixel looks like the feature's colour: ``1 / (1 + d^2 / (2 B))``
+    with ``d^2 = (z - mu)^T icov (z - mu)`` the squared Mahalanobis distance over the
+    B bands, in (0, 1], shape ``z.shape[1:]`` (a heavy tail: slow colour drift along
+    the feature lowers the band without erasing it); NaN bands count at ``mu`` (a pixel is
+    invalid only when every band is, as for the strips)."""
+    nb = z.shape[0]
+    d = np.nan_to_num(z - mu.reshape((nb,) + (1,) * (z.ndim - 1)))
+    d2 = np.einsum("b...,bc,c...->...", d, icov, d)
+    return 1.0 / (1.0 + 0.5 * d2 / nb)
+
+
 def measure_feature(image, seed_rc: tuple[float, float], *, weights=None,
                     width: float | None = None, kind: str | None = None,
+                    channel: str = "bands",
                     _raster: _Raster | None = None) -> RasterFeature:
     """Measure the feature at a seed: band combination, kind, width and direction.
 
@@ -370,11 +432,29 @@ def measure_feature(image, seed_rc: tuple[float, float], *, weights=None,
         The feature width in pixels, if known (skips the scale search; 1..128).
     kind : {"ridge", "valley", "edge"}, optional
         The feature kind, if known.
+    channel : {"bands", "colour"}
+        What is traced. "bands" (default): a linear combination of the standardised
+        bands (``weights``). "colour": how much each pixel looks like the
+        feature's colour at the seed (:func:`colour_membership`, all bands), a bright
+        band whose centre is the feature's centreline whatever its marks and whatever
+        side is brighter; edges (and user ``weights``) fall back to "bands". The curve
+        then stops where its points stop looking like the feature (not on the
+        similarity of neighbouring windows) and looks for the continuation with the
+        least turn first (:data:`COLOUR_TURNS` times per end).
 
     Returns
     -------
     RasterFeature
     """
+    if channel not in ("colour", "bands"):
+        raise ParameterError(f"channel={channel!r}: expected 'colour' or 'bands'")
+    if channel == "colour" and weights is None and kind != "edge":
+        ras = _raster if _raster is not None else _Raster(image)
+        base = measure_feature(None, seed_rc, width=width, kind=kind, channel="bands",
+                               _raster=ras)
+        if base.kind == "edge":
+            return base
+        return _measure_colour(ras, seed_rc, base, width)
     ras = _raster if _raster is not None else _Raster(image)
     r, c = float(seed_rc[0]), float(seed_rc[1])
     R = 112
@@ -525,6 +605,28 @@ def measure_feature(image, seed_rc: tuple[float, float], *, weights=None,
                          response=response)
 
 
+def _measure_colour(ras: _Raster, seed_rc, base: RasterFeature,
+                    width: float | None) -> RasterFeature:
+    """:func:`measure_feature` on the colour-membership image of the seed's colour:
+    the scale, direction and strength of the bright band it makes."""
+    r, c = float(seed_rc[0]), float(seed_rc[1])
+    R = 112
+    ri, ci = round(r), round(c)
+    patch = ras.window(ri - R, ri + R + 1, ci - R, ci + R + 1)
+    pr, pc = r - (ri - R), c - (ci - R)
+    z = (patch - base.centre[:, None, None]) / base.spread[:, None, None]
+    z = np.stack([_nan_gauss(b, COLOUR_SMOOTH) for b in z])
+    mu, icov = colour_model(z, pr, pc)
+    m = colour_membership(z, mu, icov)
+    m = np.where(np.any(np.isfinite(z), axis=0), m, np.nan)
+    sub = measure_feature(m, (pr, pc), weights=[1.0], width=width, kind="ridge",
+                          channel="bands")
+    return RasterFeature(kind="ridge", width=sub.width, sigma=sub.sigma,
+                         tangent=sub.tangent, coherence=sub.coherence,
+                         weights=base.weights, centre=base.centre, spread=base.spread,
+                         response=sub.response, colour=(mu, icov))
+
+
 def derived_params(feature: RasterFeature, base: TraceParams | None = None) -> TraceParams:
     """The tracing parameters for a feature: window, segment length and smoothing from
     its width, attraction to the peak of the (sign-corrected) band combination for
@@ -546,7 +648,8 @@ def derived_params(feature: RasterFeature, base: TraceParams | None = None) -> T
     else:
         sm = float(np.clip(0.25 * w, 0.7, 10.0))
         over = {"half_window": int(np.clip(round(0.75 * w + 3), 4, 64)),
-                "segment_length": int(np.clip(round(w + 12), 12, 48)),
+                "segment_length": int(np.clip(round(w + 12), 12, 48)) if feature.colour
+                is None else int(np.clip(round(0.5 * w + 8), 10, 48)),
                 "smoothing": sm, "smoothing_along": float(min(10.0, 2.0 * sm)),
                 "event": "peak", "reacquire": float(np.clip(round(0.5 * w), 3, 12))}
     if base is None:
@@ -820,7 +923,7 @@ class _Strip:
 
 def trace_free(image, seed, *, params: TraceParams | None = None, scale=None,
                band_weights=None, feature: str | None = None, mask=None,
-               recorder=None) -> FreeCurve:
+               recorder=None, channel: str = "bands") -> FreeCurve:
     """Trace a curve in any direction through a raster from one seed.
 
     Parameters
@@ -849,6 +952,10 @@ def trace_free(image, seed, *, params: TraceParams | None = None, scale=None,
         True where pixels must not be used.
     recorder : horizon.log.Recorder, optional
         Not used by the free tracer yet (accepted for a uniform API).
+    channel : {"bands", "colour"}
+        What is traced: the band combination (default) or the seed colour's
+        membership image (see :func:`measure_feature`; reported in
+        ``info["scale"]["channel"]``).
 
     Returns
     -------
@@ -883,7 +990,7 @@ def trace_free(image, seed, *, params: TraceParams | None = None, scale=None,
                                  "between 1 and 128, or 'auto'")
     r0, c0 = _seed_index(ras, seed)
     feat = measure_feature(None, (r0, c0), weights=band_weights, width=width, kind=feature,
-                           _raster=ras)
+                           channel=channel, _raster=ras)
     if params is None:
         p = derived_params(feat)
         params_source = "raster defaults (TraceParams.lines, scaled to the feature)"
@@ -954,7 +1061,13 @@ class _Tracer:
         self.feat = feat
         self.p = p
         self.sign = sign
-        self.kargs = _kernel_args(p)
+        if feat.colour is not None:
+            # the colour channel has its own accept test (do the points look like the
+            # feature?), which a bend or a width change does not fail: the similarity
+            # of neighbouring windows no longer stops the march
+            self.kargs = _kernel_args(p.replace(stop_threshold=2.0))
+        else:
+            self.kargs = _kernel_args(p)
         self.W = p.half_window
         self.dt = p.segment_length
         # one segment per strip: measured on rings of radius 55 px (width 8), the
@@ -980,6 +1093,8 @@ class _Tracer:
         self.amp = 1.0
         self.demean = False
         self.scale = 1.0
+        self.peak0 = 0.0
+        self.m0 = 1.0
         self.next_seg = 0
         self.segs: list[tuple] = []
 
@@ -999,7 +1114,11 @@ class _Tracer:
         # dark-water pixel with 0 in one band is not a hole); a missing band counts at
         # its typical value
         valid = np.any(np.isfinite(z), axis=0)
-        chan = self.sign * np.tensordot(f.weights, np.nan_to_num(z), axes=1)
+        if f.colour is not None:
+            zs = np.stack([_nan_gauss(b, COLOUR_SMOOTH) for b in z])
+            chan = colour_membership(zs, *f.colour)
+        else:
+            chan = self.sign * np.tensordot(f.weights, np.nan_to_num(z), axes=1)
         chan = np.where(valid, chan, np.nan)
         if self.sigma[0] > 0 or self.sigma[1] > 0:
             sm = _nan_gauss(chan, self.sigma)
@@ -1051,6 +1170,13 @@ class _Tracer:
                                             max(self.p.spline_degree, 1), self.demean,
                                             self.ref))
         self.ref0 = self.ref.copy()
+        # the channel's value on the feature at the seed: the accept test of the colour
+        # channel compares the traced points with it
+        self.peak0 = float(np.max(s.data[0, max(0, self.H - 2): self.H + 3]))
+        if self.feat.colour is not None:
+            b0 = self.ras.sample(np.array([[P[0]]]), np.array([[P[1]]]))
+            z0 = (b0 - self.feat.centre[:, None, None]) / self.feat.spread[:, None, None]
+            self.m0 = float(colour_membership(z0, *self.feat.colour)[0, 0])
         return float(P[0]), float(P[1])
 
     # -- one end ------------------------------------------------------------------
@@ -1068,6 +1194,7 @@ class _Tracer:
             other_pts = np.stack([other["row"], other["col"]], 1)
         reason = None
         stalls = 0
+        turns = 0
         P0 = P.copy()
         while reason is None:
             n_have = len(pts_r)
@@ -1114,7 +1241,19 @@ class _Tracer:
                     q = (run["sim_nb"][ids] + p.anchor_weight * run["sim_an"][ids]) * \
                         self.aw_norm
                     bridged = bool(np.any(run["flags"][ids] & 4))
-                    seg_fail.append(bool(1.0 - q.mean() > p.stop_threshold or bridged))
+                    off = False
+                    if self.feat.colour is not None and self.peak0 > 0:
+                        # the colour channel says how much the points look like the
+                        # feature: a curve that left it onto its surroundings fails
+                        # however alike its neighbouring windows are
+                        j_ = np.clip(np.round(run["pos"][ids]).astype(int), 0,
+                                     s.data.shape[1] - 1)
+                        on = float(np.mean(s.data[ids, j_])) / self.peak0
+                        off = on < COLOUR_ACCEPT
+                    if self.feat.colour is not None:
+                        seg_fail.append(bool(off or bridged))
+                    else:
+                        seg_fail.append(bool(1.0 - q.mean() > p.stop_threshold or bridged))
                     seg_first.append(base_pts + int(np.searchsorted(k, ids[0])))
                     segi.extend([self.next_seg] * int(ids.size))
                     self.next_seg += 1
@@ -1170,6 +1309,17 @@ class _Tracer:
                     cut = seg_first[-fails]
                     del pts_r[cut:], pts_c[cut:], sim[cut:], san[cut:], flg[cut:], segi[cut:]
                     del seg_first[-fails:], seg_fail[-fails:]
+                if self.feat.colour is not None and turns < COLOUR_TURNS:
+                    # the colour channel: look for the feature's continuation from the
+                    # last accepted point, the least turn first (a bend too sharp for
+                    # the segment, a junction, a shadow across it), and go on there
+                    Pc = np.array([pts_r[-1], pts_c[-1]]) if pts_r else P0
+                    Tn = self._continuation(Pc, T)
+                    if Tn is not None:
+                        turns += 1
+                        P, T = Pc, Tn
+                        seg_fail = [False] * len(seg_fail)
+                        continue
                 reason = "threshold"
                 break
             if kstop == "diverged":
@@ -1192,6 +1342,34 @@ class _Tracer:
                "sim": np.asarray(sim, float), "san": np.asarray(san, float),
                "flags": np.asarray(flg, np.uint8), "seg": np.asarray(segi, np.int64)}
         return out, reason
+
+    def _continuation(self, P: np.ndarray, T: np.ndarray) -> np.ndarray | None:
+        """The direction from ``P`` within +-COLOUR_TURN_MAX of ``T`` along which the
+        pixels look most like the feature (mean colour membership over a ray one
+        feature width long and half a width across, less a small penalty per degree of
+        turn), or None when no direction reaches ``COLOUR_ACCEPT`` of the seed."""
+        f = self.feat
+        ang = np.deg2rad(np.arange(-COLOUR_TURN_MAX, COLOUR_TURN_MAX + 1e-9, 7.5))
+        ca, sa = np.cos(ang), np.sin(ang)
+        D = np.stack([ca * T[0] - sa * T[1], sa * T[0] + ca * T[1]], 1)  # (A, 2)
+        Nd = np.stack([-D[:, 1], D[:, 0]], 1)
+        reach = max(8.0, f.width)
+        t = np.arange(2.0, reach + 2.0, 1.0)
+        v = np.linspace(-0.25 * f.width, 0.25 * f.width, 5)
+        rows = P[0] + t[None, :, None] * D[:, 0, None, None] + v[None, None, :] * \
+            Nd[:, 0, None, None]
+        cols = P[1] + t[None, :, None] * D[:, 1, None, None] + v[None, None, :] * \
+            Nd[:, 1, None, None]
+        bands = self.ras.sample(rows, cols)
+        z = (bands - f.centre[:, None, None, None]) / f.spread[:, None, None, None]
+        m = colour_membership(z, *f.colour)
+        m = np.where(np.any(np.isfinite(z), axis=0), m, 0.0)
+        score = m.mean(axis=(1, 2)) / max(self.m0, 1e-9)
+        score_pen = score - 0.1 * np.abs(ang) / np.deg2rad(COLOUR_TURN_MAX)
+        k = int(np.argmax(score_pen))
+        if score[k] < COLOUR_ACCEPT:
+            return None
+        return D[k] / np.linalg.norm(D[k])
 
     def _why_invalid(self, P: np.ndarray, T: np.ndarray) -> str | None:
         """Why the curve cannot go on from P along T: "edge", "nodata", or None."""

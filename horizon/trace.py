@@ -227,7 +227,7 @@ def _is_raster(image) -> bool:
 
 def trace_curve(image, seed, *, axis: int | str | None = None, params: TraceParams | None = None,
                 mask=None, recorder=None, mode: str | None = None, scale=None,
-                band_weights=None, feature: str | None = None):
+                band_weights=None, feature: str | None = None, channel: str | None = None):
     """Trace a curve ``across = y(along)`` through a 2-D array from one seed.
 
     Rasters (DataArrays with dims ``(y, x)`` or ``(band, y, x)``, as from
@@ -268,10 +268,10 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
         2-D or (bands, H, W) array, seeded by (row, col)); ``"along-axis"``: the curve
         is a function of ``axis``. Default: ``"free"`` for rasters (dims y/x) when no
         ``axis`` is given, else ``"along-axis"``.
-    scale, band_weights, feature
+    scale, band_weights, feature, channel
         Free mode only: the feature width in pixels (default measured at the seed),
-        the band combination and the feature kind; see
-        :func:`horizon.freecurve.trace_free`.
+        the band combination, the feature kind and what is traced ("bands" or
+        "colour"); see :func:`horizon.freecurve.trace_free`.
 
     Returns
     -------
@@ -301,9 +301,11 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
 
         return trace_free(image, seed, params=params, scale=scale,
                           band_weights=band_weights, feature=feature, mask=mask,
-                          recorder=recorder)
-    if scale is not None or band_weights is not None or feature is not None:
-        raise ParameterError("scale, band_weights and feature are for mode='free'")
+                          recorder=recorder, channel=channel or "bands")
+    if scale is not None or band_weights is not None or feature is not None or \
+            channel is not None:
+        raise ParameterError("scale, band_weights, feature and channel are for "
+                             "mode='free'")
     if params is None:
         seismic = _is_dataarray(image) and any(d in _VERTICAL for d in image.dims)
         params = TraceParams.seismic() if seismic else TraceParams()

@@ -225,3 +225,100 @@ def test_a_hole_in_one_band_only_is_not_nodata():
     bands[:, 75:85, 120:140] = np.nan  # every band: a real hole
     c = trace_free(bands, (cr - rad, cc))
     assert "nodata" in c.stop_reason.values()
+
+
+# ----------------------------------------------------------------------------------
+# the colour channel
+# ----------------------------------------------------------------------------------
+def test_colour_membership_matches_a_numpy_reference():
+    from horizon.freecurve import colour_membership
+
+    rng = np.random.default_rng(3)
+    z = rng.normal(size=(3, 7, 9))
+    z[1, 2, 3] = np.nan  # a missing band counts at mu
+    mu = rng.normal(size=3)
+    a = rng.normal(size=(3, 3))
+    icov = a @ a.T + np.eye(3)
+    got = colour_membership(z, mu, icov)
+    ref = np.empty(z.shape[1:])
+    for i in range(z.shape[1]):
+        for j in range(z.shape[2]):
+            d = z[:, i, j] - mu
+            d[~np.isfinite(d)] = 0.0
+            ref[i, j] = 1.0 / (1.0 + 0.5 * float(d @ icov @ d) / 3)
+    np.testing.assert_allclose(got, ref, rtol=1e-12)
+    assert got[4, 4] <= 1.0 and colour_membership(mu[:, None], mu, icov)[0] == 1.0
+
+
+def test_colour_model_takes_the_median_colour_and_ignores_a_mark_under_the_seed():
+    from horizon.freecurve import COLOUR_FLOOR, colour_model
+
+    rng = np.random.default_rng(0)
+    z = np.empty((2, 21, 21))
+    z[0], z[1] = 1.5, -0.5
+    z += 0.1 * rng.normal(size=z.shape)
+    z[:, 10, 9:12] = 4.0  # a bright mark through the seed
+    mu, icov = colour_model(z, 10.0, 10.0)
+    rr, cc = np.indices(z.shape[1:])
+    core = (rr - 10) ** 2 + (cc - 10) ** 2 <= 9
+    ref_mu = np.median(z[:, core], axis=1)
+    ref_mad = 1.4826 * np.median(np.abs(z[:, core] - ref_mu[:, None]), axis=1)
+    np.testing.assert_allclose(mu, ref_mu)
+    np.testing.assert_allclose(np.linalg.inv(icov), np.diag(ref_mad ** 2 + COLOUR_FLOOR))
+    np.testing.assert_allclose(mu, [1.5, -0.5], atol=0.1)
+
+
+def _road(h=200, w=200, width=16.0, bend=0.0):
+    """A grey road (equal brightness to the green-brown land around it in the band
+    mean) that runs left to right and turns by ``bend`` radians at col 100."""
+    rr, cc = np.mgrid[0:h, 0:w].astype(float)
+    r0 = 100.0
+    d1 = np.abs(rr - r0)
+    # second leg: from (r0, 100) along (sin b, cos b)
+    t = np.array([np.sin(bend), np.cos(bend)])
+    u = (rr - r0) * t[0] + (cc - 100) * t[1]
+    d2 = np.abs(-(rr - r0) * t[1] + (cc - 100) * t[0])
+    d = np.where(cc < 100, d1, np.where(u >= 0, d2, np.hypot(rr - r0, cc - 100)))
+    on = d <= width / 2
+    land = np.array([0.2, 0.5, 0.2])
+    grey = np.array([0.3, 0.3, 0.3])
+    img = np.where(on[None], grey[:, None, None], land[:, None, None])
+    img = img + 0.01 * np.random.default_rng(1).normal(size=img.shape)
+    return img, on
+
+
+def test_colour_channel_measures_the_road_width_and_is_reported():
+    img, _ = _road(width=16.0)
+    f = measure_feature(img, (100.0, 40.0), channel="colour")
+    assert f.colour is not None and f.to_dict()["channel"] == "colour"
+    assert f.kind == "ridge" and abs(f.width - 16.0) < 4.0
+    assert abs(f.tangent[0]) < 0.2  # along the columns
+    fb = measure_feature(img, (100.0, 40.0))
+    assert fb.colour is None and fb.to_dict()["channel"] == "bands"
+    with pytest.raises(Exception, match="channel"):
+        measure_feature(img, (100.0, 40.0), channel="rgb")
+
+
+def test_colour_channel_follows_a_bend_and_stays_on_the_road():
+    img, on = _road(width=16.0, bend=np.deg2rad(35.0))
+    c = trace_curve(img, (100.0, 40.0), mode="free", channel="colour")
+    assert c.info["scale"]["channel"] == "colour"
+    r = np.clip(np.round(c.row).astype(int), 0, 199)
+    k = np.clip(np.round(c.col).astype(int), 0, 199)
+    assert np.mean(on[r, k]) > 0.97  # every point on the road
+    # both legs: from the left edge past the bend towards the far edge
+    assert c.col.min() < 10 and c.col.max() > 170
+
+
+def test_continuation_turns_onto_the_road_and_refuses_the_land():
+    from horizon.freecurve import _Tracer, derived_params
+
+    img, _ = _road(width=16.0, bend=np.deg2rad(45.0))
+    ras = _Raster(img)
+    f = measure_feature(None, (100.0, 40.0), channel="colour", _raster=ras)
+    tr = _Tracer(ras, f, derived_params(f), 1.0)
+    tr.snap_seed(100.0, 40.0)
+    d = tr._continuation(np.array([100.0, 104.0]), np.array([0.0, 1.0]))
+    assert d is not None and abs(np.degrees(np.arctan2(d[0], d[1])) - 45.0) <= 20.0
+    # from a point on the land facing away from the road: no continuation
+    assert tr._continuation(np.array([40.0, 60.0]), np.array([-1.0, 0.0])) is None

@@ -1212,6 +1212,10 @@ class _Tracer:
                               pts_c[-back - 1] if back < n_have else P0[1]])
             else:
                 Q = P
+            if float((P - Q) @ T) < 0.0:
+                # after a turn the committed point one segment back may lie ahead
+                # along the new tangent: start the strip at the end itself
+                Q = P
             u_end = float((P - Q) @ T)
             Ls = L + math.ceil(u_end)
             s = self.strip(Q, T, Ls)

@@ -297,6 +297,8 @@ def test_colour_channel_measures_the_road_width_and_is_reported():
     assert fb.colour is None and fb.to_dict()["channel"] == "bands"
     with pytest.raises(Exception, match="channel"):
         measure_feature(img, (100.0, 40.0), channel="rgb")
+    # one band has no colour: the band channel, as without channel="colour"
+    assert measure_feature(img[1], (100.0, 40.0), channel="colour").colour is None
 
 
 def test_colour_channel_follows_a_bend_and_stays_on_the_road():

@@ -1,8 +1,10 @@
 """The ``horizon`` command: a thin layer that parses, configures and calls the library.
 
 Exit codes: 0 success, 1 data or file error (unreadable file, bad data, nothing to
-write), 2 usage error (bad arguments, parameters or seed). Errors are one line
-``horizon: error: ...`` on stderr; ``--debug`` adds the traceback. Logging is
+write, an output that would replace an input, disk full), 2 usage error (bad arguments,
+parameters or seed), 130 / 143 stopped by Ctrl-C / SIGTERM. Errors are one line
+``horizon: error: ...`` on stderr; ``--debug`` adds the traceback. Every output is
+checked against every input (:func:`check_outputs`) before any work. Logging is
 configured here only (``--quiet``, ``--verbose``); the library has NullHandlers.
 """
 
@@ -27,17 +29,32 @@ EPILOG = """\
 examples:
   horizon demo                                   # synthetic data, results in ./horizon-demo
   horizon info survey.sgy
+  horizon convert survey.sgy survey.mdio           # chunked MDIO (or .zarr) for big surveys
   horizon trace survey.sgy --inline 120 --seed xline=1050,twt=1504 --out pick.nc
   horizon trace raster.tif --seed x=500120,y=5699880 --out road.gpkg --export-points road.csv
   horizon surface survey.sgy --seed iline=120,xline=1050,twt=1504 --out h1.zarr \\
       --export-points h1.txt --export-geotiff h1.tif
+  horizon surface survey.sgy --seed iline=120,xline=1050,twt=1504 \\
+      --seed iline=120,xline=1050,twt=1720 --name top --name base --out set.nc
+  horizon surface survey.sgy --guide old_pick.gri --out corrected.nc
+  horizon export set.nc --format irap_binary -o set.gri   # set_top.gri, set_base.gri
+  horizon attributes set.nc survey.sgy --out set_attributes.nc
+  horizon plot set.nc -o map.png
+  horizon plot set.nc survey.sgy --section iline=120 -o section.png
   horizon track frames.npy --seed t=0,y=14.5,x=20 --out track.nc
   horizon pipeline pipelines/example.toml --workers 2   # many seeds/files, resumable
   horizon trace survey.sgy --inline 120 --seed xline=1050,twt=1504 \\
       --params my.toml --set max_jump=8 --set lambda_reg=0.05
 
-exit codes: 0 success, 1 data or file error, 2 usage error (arguments, parameters, seed)
+exit codes: 0 success, 1 data or file error, 2 usage error (arguments, parameters, seed),
+130 / 143 interrupted (Ctrl-C / SIGTERM)
 """
+
+
+def _stop_help() -> str:
+    from ._names import STOP_MEANINGS
+
+    return "; ".join(f"{k}: {v}" for k, v in STOP_MEANINGS.items()) + "."
 
 
 class UsageError(Exception):
@@ -161,7 +178,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     t = sub.add_parser("trace", parents=[common], help="trace a curve in a section or raster",
                        epilog="seed: 'xline=1050,twt=1504' (coordinates of the file) or "
-                       "'x=...,y=...' for rasters; index units with --index")
+                       "'x=...,y=...' for rasters; for a .npy image, index units "
+                       "'row=...,column=...'. Stop reasons (forward/backward): "
+                       + _stop_help())
     t.add_argument("file", metavar="FILE", help="SEG-Y, GeoTIFF, .nc/.zarr or .npy")
     sel = t.add_mutually_exclusive_group()
     sel.add_argument("--inline", type=float, help="3-D SEG-Y: trace in this inline")
@@ -193,13 +212,78 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("surface", parents=[common], help="trace a horizon surface in a volume")
     s.add_argument("file", metavar="FILE", help="3-D SEG-Y or .nc/.zarr volume")
     s.add_argument("--var", help="variable of a .nc/.zarr file")
-    s.add_argument("--seed", required=True, help="iline=...,xline=...,twt=...")
+    s.add_argument("--seed", action="append", default=[],
+                   help="iline=...,xline=...,twt=...; repeat for several horizons (top "
+                   "first): they are traced together and never cross")
+    s.add_argument("--name", action="append", default=[], metavar="NAME",
+                   help="horizon names, one per --seed (default h1, h2, ...)")
+    s.add_argument("--guide", metavar="FILE",
+                   help="an existing horizon (IRAP, ZMAP, points, .nc/.zarr) to extend or "
+                   "correct: it gives the seed (--seed may be left out) and a prior")
     s.add_argument("--roi", metavar="IL0:IL1,XL0:XL1",
                    help="inline and crossline ranges to trace (coordinates, inclusive)")
     s.add_argument("--workers", type=int, help="threads (default: all cores)")
     _segy_flags(s)
+    dg = s.add_mutually_exclusive_group()
+    dg.add_argument("--dask-workers", type=int, metavar="N",
+                    help="trace tiles of the volume on a local Dask cluster of N worker "
+                    "processes")
+    dg.add_argument("--scheduler", metavar="ADDR",
+                    help="trace tiles of the volume on the Dask scheduler at ADDR "
+                    "(tcp://host:8786)")
     _param_flags(s, "seismic")
     _outputs(s, points=True, geotiff=True)
+
+    e = sub.add_parser("export", parents=[common],
+                       help="write a result as an interpreter grid (IRAP, ZMAP), points, "
+                       "GeoTIFF or GeoPackage")
+    e.add_argument("file", metavar="RESULT", help="a surface result (.nc / .zarr)")
+    e.add_argument("--format", required=True,
+                   choices=("irap_binary", "irap_ascii", "zmap_ascii", "points", "geotiff",
+                            "gpkg"))
+    e.add_argument("-o", "--output", required=True, metavar="FILE",
+                   help="output file; with several horizons and a one-horizon format, "
+                   "one file per horizon named FILE_<horizon>.<suffix>")
+    e.add_argument("--horizon", help="only this horizon (name) of a multi-horizon result")
+    e.add_argument("--var", help="variable to write (default twt, else depth)")
+    e.add_argument("--overwrite", action="store_true", help="replace existing outputs")
+
+    a = sub.add_parser("attributes", parents=[common],
+                       help="amplitude, RMS amplitude, similarity, dip, azimuth along "
+                       "horizons, and isochrons")
+    a.add_argument("file", metavar="RESULT", help="a surface result (.nc / .zarr), or a "
+                   "grid / point file")
+    a.add_argument("volume", metavar="VOLUME", help="the volume (SEG-Y or .nc/.zarr)")
+    a.add_argument("--var", help="variable of a .nc/.zarr volume")
+    a.add_argument("--window", type=float, help="RMS window length (ms; default 5 samples)")
+    a.add_argument("--out", required=True, metavar="FILE", help="write the attributes "
+                   "(.nc / .zarr)")
+    a.add_argument("--overwrite", action="store_true", help="replace existing outputs")
+
+    pl = sub.add_parser("plot", parents=[common],
+                        help="pictures: a map of each horizon, or a section with the picks")
+    pl.add_argument("file", metavar="RESULT", help="a surface result (.nc / .zarr)")
+    pl.add_argument("volume", metavar="VOLUME", nargs="?",
+                    help="the volume, for --section")
+    pl.add_argument("-o", "--output", required=True, metavar="FILE.png")
+    pl.add_argument("--section", metavar="iline=N|xline=N",
+                    help="draw this section of VOLUME with the picks instead of the map")
+    pl.add_argument("--var", help="variable of a .nc/.zarr volume")
+    pl.add_argument("--size", metavar="WxH", help="figure size in inches (e.g. 12x8)")
+    pl.add_argument("--dpi", type=int, default=100, help="pixels per inch (default 100)")
+    pl.add_argument("--overwrite", action="store_true", help="replace an existing picture")
+
+    c = sub.add_parser("convert", parents=[common],
+                       help="convert a SEG-Y to MDIO (.mdio) or Zarr (.zarr), chunked",
+                       description="Write a 3-D post-stack SEG-Y as an MDIO store (MDIO's "
+                       "own ingestion when multidimio is installed, else its v1 layout "
+                       "written with xarray, 128^3 chunks) or a Zarr store (64 x 64 "
+                       "traces x all samples), chunk by chunk and atomically; the input "
+                       "is never replaced.")
+    c.add_argument("file", metavar="IN.sgy")
+    c.add_argument("out", metavar="OUT.mdio|OUT.zarr")
+    c.add_argument("--overwrite", action="store_true", help="replace an existing output")
+    _segy_flags(c)
 
     k = sub.add_parser("track", parents=[common], help="trace an X-Y-T track in an image stack")
     k.add_argument("file", metavar="STACK", help=".npy (T, H, W), multi-band GeoTIFF, or "
@@ -255,13 +339,20 @@ def make_params(args: argparse.Namespace):
         import tomllib
 
         path = Path(args.params)
+        if path.is_dir():
+            raise UsageError(f"--params {path}: is a directory; give a TOML file")
         try:
             with open(path, "rb") as fh:
                 doc = tomllib.load(fh)
         except FileNotFoundError:
             raise UsageError(f"--params {path}: no such file") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise UsageError(f"--params {path}: not valid TOML ({exc})") from None
+        except PermissionError:
+            raise UsageError(f"--params {path}: permission denied") from None
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise UsageError(f"--params {path}: not a valid TOML text file ({exc})") from None
+        except OSError as exc:
+            raise UsageError(f"--params {path}: cannot be read "
+                             f"({exc.strerror or exc})") from None
         table = doc.get("params", doc)
         if not isinstance(table, dict):
             raise UsageError(f"--params {path}: [params] must be a table")
@@ -407,16 +498,48 @@ def _num(v: Any) -> str:
     return f"{v:.6f}".rstrip("0").rstrip(".")
 
 
-def _check_outputs(args) -> None:
-    """Fail before the work if an output exists (and --overwrite was not given)."""
-    from .errors import HorizonIOError
+OUTPUT_FLAGS = ["out", "export_points", "export_geotiff", "rrd"]
+"""The output options checked by :func:`_check_outputs`; a new subcommand's output flag
+(dest name) is checked too once listed here, or pass it to :func:`check_outputs`."""
 
-    if getattr(args, "overwrite", False):
-        return
-    for flag in ("out", "export_points", "export_geotiff", "rrd"):
-        path = getattr(args, flag, None)
-        if path and path != "spawn" and "://" not in path and Path(path).exists():
-            raise HorizonIOError(f"{path} already exists; pass --overwrite to replace it")
+
+def check_outputs(inputs, outputs, *, overwrite: bool = False) -> None:
+    """Check every output of a command against every input, before any work.
+
+    Parameters
+    ----------
+    inputs : sequence of str
+        The files the command reads (data, ``--params`` file, ...).
+    outputs : mapping of flag -> path
+        E.g. ``{"--out": "pick.nc", "--rrd": "pick.rrd"}``; None values are skipped,
+        as are rerun destinations that are not files ('spawn', URLs).
+    overwrite : bool
+        ``--overwrite`` (replacing an *input* is refused regardless).
+
+    Raises
+    ------
+    horizon.errors.HorizonIOError
+        An output is an input (same path, same file by inode, or inside a .zarr
+        input), two outputs coincide, an output exists without --overwrite, or its
+        directory is missing or not writable.
+    """
+    from .io._util import check_outputs as _check
+
+    _check(outputs, [i for i in inputs if i], overwrite=overwrite)
+
+
+def _check_outputs(args, flags=None) -> None:
+    """:func:`check_outputs` for a parsed command: its FILE and --params are inputs."""
+    flags = OUTPUT_FLAGS if flags is None else flags
+    out = getattr(args, "out", None)
+    if ("out" in flags and out and args.command != "demo"
+            and Path(out).suffix.lower() not in _VECTOR_SUFFIXES):
+        from .io.store import _kind  # the store type by suffix: refused now, not after
+
+        _kind(Path(out))
+    outputs = {"--" + f.replace("_", "-"): getattr(args, f, None) for f in flags}
+    inputs = [getattr(args, "file", None), getattr(args, "params", None)]
+    check_outputs(inputs, outputs, overwrite=getattr(args, "overwrite", False))
 
 
 def cmd_info(args) -> int:
@@ -440,22 +563,6 @@ def cmd_info(args) -> int:
 
 _VECTOR_SUFFIXES = (".gpkg", ".geojson", ".json")
 _RASTER_SUFFIXES = (".tif", ".tiff")
-
-
-def _check_output_dirs(args) -> None:
-    """Fail before the work if an output's directory is missing or not writable."""
-    from .errors import HorizonIOError
-
-    for flag in ("out", "export_points", "export_geotiff", "rrd"):
-        path = getattr(args, flag, None)
-        if not path or path == "spawn" or "://" in path:
-            continue
-        parent = Path(path).parent if str(Path(path).parent) else Path(".")
-        if not parent.is_dir():
-            raise HorizonIOError(f"{path}: the directory {parent} does not exist — create "
-                                 "it first")
-        if not os.access(parent, os.W_OK):
-            raise HorizonIOError(f"{path}: the directory {parent} is not writable")
 
 
 def _trace_raster(args, path: str, seed: dict):
@@ -512,8 +619,7 @@ def cmd_trace(args) -> int:
     from . import trace_curve
     from .errors import DataError
 
-    _check_outputs(args)
-    _check_output_dirs(args)
+    _check_outputs(args)  # also: every output's directory exists and is writable
     seed = parse_seed(args.seed)
     path = args.file
     survey = None
@@ -602,9 +708,11 @@ class _maybe_recorder:
 
     def __exit__(self, *exc):
         if self.rec is not None:
-            self.rec.close()
             if exc[0] is None:
+                self.rec.close()
                 _say(self.args, f"wrote {self.path}")
+            else:  # a failed or interrupted run: keep the earlier recording, if any
+                self.rec.abort()
 
 
 def _parse_roi(text: str | None):
@@ -632,7 +740,17 @@ def cmd_surface(args) -> int:
                         "(horizon.surface is missing)")
     params = make_params(args)
     _check_outputs(args)
-    seed = parse_seed(args.seed)
+    if not args.seed and not args.guide:
+        raise UsageError("surface needs --seed (repeat it for several horizons) or "
+                         "--guide FILE")
+    if args.guide and len(args.seed) > 1:
+        raise UsageError("--guide traces one horizon: give at most one --seed with it")
+    if args.name and len(args.name) != len(args.seed):
+        raise UsageError(f"--name given {len(args.name)} times for {len(args.seed)} --seed")
+    seeds = [parse_seed(t) for t in args.seed]
+    if len(seeds) > 1 and (args.export_points or args.export_geotiff):
+        raise UsageError("--export-points / --export-geotiff take one horizon; use "
+                         "'horizon export RESULT --format ...' for several")
     vol = _load_volume(args.file, args.var, **_segy_kwargs(args, args.file))
     if vol.ndim != 3:
         raise DataError(f"{args.file}: surface tracing needs a 3-D volume, got dims "
@@ -650,18 +768,149 @@ def cmd_surface(args) -> int:
             prog = Progress("surface")
             kw[name] = prog
             break
-    logger.info("loading %s %s", args.file, dict(vol.sizes))
-    vol = vol.load()
+    # the volume stays lazy (SEG-Y, MDIO, Zarr): trace_surface reads bricks of it
+    logger.info("tracing %s %s", args.file, dict(vol.sizes))
+    dask_workers = getattr(args, "dask_workers", None)
+    scheduler = getattr(args, "scheduler", None)
+    if dask_workers is not None and dask_workers < 1:
+        raise UsageError(f"--dask-workers {dask_workers}: expected an integer >= 1")
     try:
         with _maybe_recorder(args) as rec:
-            surf = mod.trace_surface(vol, seed, recorder=rec, **kw)
+            if len(seeds) > 1:
+                if dask_workers or scheduler:
+                    raise UsageError("--dask-workers / --scheduler trace one horizon; give "
+                                     "one --seed")
+                from .multi import trace_surfaces
+
+                kw.pop("progress", None)
+                res = trace_surfaces(vol, seeds, names=args.name or None, recorder=rec,
+                                     **kw)
+                ds = res.to_dataset()
+            elif dask_workers or scheduler:
+                if args.guide:
+                    raise UsageError("--guide is not available with --dask-workers / "
+                                     "--scheduler")
+                from .tiles import trace_surface_tiled
+
+                kw.pop("workers", None)
+                surf = trace_surface_tiled(vol, seeds[0], scheduler=scheduler,
+                                           workers=dask_workers or 2, recorder=rec, **kw)
+                ds = surf.to_dataset()
+            else:
+                if args.guide:
+                    kw["guide"] = args.guide
+                surf = mod.trace_surface(vol, seeds[0] if seeds else None, recorder=rec,
+                                         **kw)
+                ds = surf.to_dataset()
     finally:
         if prog is not None:
             prog.close()
-    ds = surf.to_dataset()
-    n = int(np.isfinite(ds["sample_index"].values).sum()) if "sample_index" in ds else 0
-    _say(args, f"traced {n} of {ds['sample_index'].size} grid points")
+    if "horizon" in ds.dims:
+        for h in ds["horizon"].values:
+            n = int(np.isfinite(ds["sample_index"].sel(horizon=h).values).sum())
+            _say(args, f"{h}: traced {n} of {ds['sample_index'].sel(horizon=h).size} grid "
+                       "points")
+        _say(args, f"crossings: {res.crossings()}")
+    else:
+        n = int(np.isfinite(ds["sample_index"].values).sum()) if "sample_index" in ds else 0
+        _say(args, f"traced {n} of {ds['sample_index'].size} grid points")
+        g = surf.info.get("guide")
+        if g:
+            _say(args, f"guide: {g['disagree']} points where the data disagree with it "
+                       f"(flag 32), {g['from_guide']} taken from it (flag 64)")
     _write_result(args, ds, survey=vol)
+    return 0
+
+
+def _multi_paths(path: str, names: list[str]) -> list[Path]:
+    p = Path(path)
+    return [p.with_name(f"{p.stem}_{n}{p.suffix}") for n in names]
+
+
+def cmd_export(args) -> int:
+    from . import io
+    from .errors import HorizonIOError
+
+    ds = io.read(args.file)
+    fmt = args.format
+    one_per_file = fmt != "gpkg"
+    if "horizon" in ds.dims and args.horizon is None and ds.sizes["horizon"] > 1 and \
+            one_per_file:
+        names = [str(h) for h in ds["horizon"].values]
+        targets = _multi_paths(args.output, names)
+    else:
+        names = [args.horizon] if args.horizon is not None else [None]
+        targets = [Path(args.output)]
+    if not args.overwrite:
+        for t in targets:
+            if t.exists():
+                raise HorizonIOError(f"{t} already exists; pass --overwrite to replace it")
+    for name, t in zip(names, targets):
+        sel = ds
+        if fmt == "gpkg" and name is None and "horizon" in ds.dims and ds.sizes["horizon"] > 1:
+            raise UsageError("--format gpkg writes one horizon: choose it with --horizon")
+        io.export_surface(sel, t, format=fmt, var=args.var, horizon=name,
+                          overwrite=args.overwrite)
+        _say(args, f"wrote {t}")
+    return 0
+
+
+def cmd_attributes(args) -> int:
+    from . import io
+    from .surface_attributes import attributes
+
+    suffix = Path(args.file).suffix.lower()
+    vol = _load_volume(args.volume, args.var)
+    if vol.ndim != 3:
+        from .errors import DataError
+
+        raise DataError(f"{args.volume}: expected a 3-D volume, got dims {list(vol.dims)}")
+    if not args.overwrite and Path(args.out).exists():
+        from .errors import HorizonIOError
+
+        raise HorizonIOError(f"{args.out} already exists; pass --overwrite to replace it")
+    result = io.read(args.file) if suffix in (".nc", ".zarr") else io.open_surface(
+        args.file, vol)
+    att = attributes(result, vol.load(), window=args.window)
+    io.write(att, args.out, overwrite=args.overwrite)
+    names = sorted(k for k in att.data_vars)
+    _say(args, f"wrote {args.out} ({', '.join(names)})")
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from . import io
+    from .errors import HorizonIOError
+    from .plot import plot_map, plot_section
+
+    out = Path(args.output)
+    if out.exists() and not args.overwrite:
+        raise HorizonIOError(f"{out} already exists; pass --overwrite to replace it")
+    size = None
+    if args.size:
+        try:
+            w, h = (float(x) for x in args.size.lower().split("x"))
+        except ValueError:
+            raise UsageError(f"--size {args.size!r}: expected WxH in inches, e.g. 12x8") \
+                from None
+        size = (w, h)
+    ds = io.read(args.file)
+    if args.section:
+        key, sep, val = args.section.partition("=")
+        if not sep or key.strip() not in ("iline", "xline"):
+            raise UsageError(f"--section {args.section!r}: expected iline=N or xline=N")
+        try:
+            num = float(val)
+        except ValueError:
+            raise UsageError(f"--section {args.section!r}: {val!r} is not a number") from None
+        if not args.volume:
+            raise UsageError("--section needs the VOLUME argument")
+        vol = _load_volume(args.volume, args.var)
+        kw = {key.strip(): num}
+        plot_section(ds, vol, out, size=size or (10.0, 6.0), dpi=args.dpi, **kw)
+    else:
+        plot_map(ds, out, size=size, dpi=args.dpi)
+    _say(args, f"wrote {out}")
     return 0
 
 
@@ -745,13 +994,27 @@ def cmd_demo(args) -> int:
     rows = []
     mark = [time.perf_counter()]
 
+    n_stages = 4
+
     def lap() -> float:
         now = time.perf_counter()
         dt, mark[0] = now - mark[0], now
         return dt
 
+    def stage(k: int, text: str) -> None:
+        # progress before each stage: a cold first run compiles for a while in each
+        # (the tracer then says so on stderr)
+        if not args.quiet:
+            print(f"demo {k}/{n_stages}: {text}…", flush=True)
+
+    def stage_done() -> None:
+        if not args.quiet and rows:
+            kind, _where, n, _m, _u, secs_k = rows[-1]
+            print(f"         {kind}: {n} points in {secs_k:.1f} s", flush=True)
+
     try:
         # -- a curve along one crossline-direction section (shows the fault)
+        stage(1, f"a curve in a {ni} x {ns} section of a synthetic volume")
         j = nx // 2
         section = da.isel(xline=j)  # dims (iline, twt): the fault cuts it
         i0 = ni // 4
@@ -762,12 +1025,14 @@ def cmd_demo(args) -> int:
                                   curve.across)
         io.write(curve.to_dataset(), out / "curve.nc", overwrite=True)
         rows.append(("curve", f"xline {int(da.xline[j])}", len(curve), m, "samples", lap()))
+        stage_done()
 
         # -- a surface through the volume
         mod = _surface_module()
         if mod is None:
             _say(args, "note: horizon.surface is not available yet: skipping the surface")
         else:
+            stage(2, f"a surface through the {ni} x {nx} x {ns} volume")
             ii, jj = ni // 3, nx // 2
             sseed = {"iline": float(da.iline[ii]), "xline": float(da.xline[jj]),
                      "twt": float(vol.horizons[r, ii, jj] * vol.dt_ms)}
@@ -779,22 +1044,27 @@ def cmd_demo(args) -> int:
                                       np.arange(ni * nx), est)
             rows.append(("surface", f"{ni}x{nx} grid", int(np.isfinite(est).sum()), m,
                          "samples", lap()))
+            stage_done()
 
         # -- a lane line in a road image
-        lane = synthetic.lane_image(*((120, 160) if small else (240, 320)), seed=2)
+        stage(3, "a lane line in a road image")
+        lane = synthetic.lane_image(*((120, 160) if small else (240, 320)), rng=2)
         lp = TraceParams.lines(record=rec is not None)
         lc = trace_curve(lane.image, lane.seed, axis=0, params=lp, recorder=rec)
         m = metrics.curve_metrics(lane.along, lane.across, lc.along, lc.across)
         io.write(lc.to_dataset(), out / "lane.nc", overwrite=True)
         rows.append(("lane", "road image", len(lc), m, "px", lap()))
+        stage_done()
 
         # -- a particle track
-        ps = synthetic.particle_stack(30 if small else 60, 32, noise=0.1, seed=3)
+        stage(4, "a particle track in an image stack")
+        ps = synthetic.particle_stack(30 if small else 60, 32, noise=0.1, rng=3)
         tp = TraceParams.for_tracks(record=rec is not None)
         tr = trace_track(ps.stack, ps.seed, params=tp, recorder=rec)
         m = metrics.track_metrics(ps.tyx, tr.t, tr.positions)
         io.write(tr.to_dataset(), out / "track.nc", overwrite=True)
         rows.append(("track", f"{ps.stack.shape[0]} frames", len(tr), m, "px", lap()))
+        stage_done()
     finally:
         if rec is not None:
             rec.close()
@@ -807,13 +1077,29 @@ def cmd_demo(args) -> int:
                    f"{secs_k:>5.1f}s")
     files = sorted(p.name for p in out.iterdir() if not p.name.startswith("."))
     _say(args, "  files: " + ", ".join(files))
+    _say(args, "  P1: fraction of all true positions traced within 1 sample / pixel of the "
+               "truth (1 = every position found and correct; misses count against it);")
+    _say(args, "  D:  mean distance between the traced and the true curve where both exist, "
+               "in the unit shown (samples or px; 0 = exact).")
     if rec is not None:
         _say(args, f"  view the recording: rerun {out / 'demo.rrd'}")
     return 0
 
 
-COMMANDS = {"demo": cmd_demo, "info": cmd_info, "trace": cmd_trace, "surface": cmd_surface,
-            "track": cmd_track}
+def cmd_convert(args) -> int:
+    from .io import convert
+
+    t0 = time.perf_counter()
+    convert(args.file, args.out, overwrite=args.overwrite,
+            segy_kwargs=_segy_kwargs(args, args.file) or None,
+            progress=None if args.quiet else (lambda m: print(m, file=sys.stderr)))
+    _say(args, f"wrote {args.out} ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
+COMMANDS = {"convert": cmd_convert, "demo": cmd_demo, "info": cmd_info, "trace": cmd_trace,
+            "surface": cmd_surface, "track": cmd_track, "export": cmd_export,
+            "attributes": cmd_attributes, "plot": cmd_plot}
 
 
 # ----------------------------------------------------------------------------------
@@ -864,10 +1150,18 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     _configure_logging(args)
+    if not debug and not getattr(args, "verbose", 0):
+        # rerun's own (Rust) log lines would repeat a failure already reported in one line
+        os.environ.setdefault("RUST_LOG", "off")
+    from ._interrupt import exit_code, handle_signals, message
     from .errors import DataError, HorizonIOError, ParameterError, SeedError
 
     try:
-        return COMMANDS[args.command](args)
+        with handle_signals():
+            return COMMANDS[args.command](args)
+    except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM (horizon._interrupt.Terminated)
+        _error(message(exc))
+        return exit_code(exc)
     except UsageError as exc:
         _fail(exc, debug)
         return 2
@@ -877,9 +1171,6 @@ def main(argv: list[str] | None = None) -> int:
     except (DataError, HorizonIOError, OSError, ValueError) as exc:
         _fail(exc, debug)
         return 1
-    except KeyboardInterrupt:
-        _error("interrupted")
-        return 130
     except Exception as exc:  # noqa: BLE001 - an unexpected failure: one line unless --debug
         _fail(exc, debug, prefix=f"unexpected {type(exc).__name__}: ")
         return 1

@@ -37,6 +37,13 @@ def _poly_eval(coef: np.ndarray, x: np.ndarray, deriv: int = 0) -> np.ndarray:
     return out
 
 
+def _stop_meanings(stop_reason: dict) -> dict:
+    """What the stop reasons of a result mean (``attrs["stop_reason_meanings"]``)."""
+    from ._names import STOP_MEANINGS
+
+    return {r: STOP_MEANINGS.get(r, "") for r in sorted(set(stop_reason.values()))}
+
+
 @dataclass
 class _Axes:
     """How index positions map to the user's coordinates (from a DataArray or none)."""
@@ -139,6 +146,11 @@ class Curve:
     info: dict[str, Any] = field(default_factory=dict)
     history: dict[str, np.ndarray] | None = None
     _axes: _Axes = field(default_factory=_Axes, repr=False)
+    #: Fault crossings decided by consensus (:class:`horizon.faults.Jump`), in order.
+    fault_jumps: list = field(default_factory=list)
+    #: Per-point confidence in [0, 1] (with ``fault_consensus``; see
+    #: :func:`horizon.faults.path_confidence`), else None.
+    confidence: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.along.size)
@@ -239,15 +251,42 @@ class Curve:
             "across_dim": c_dim,
             "seed_index": json.dumps([float(v) for v in self.seed]),
             "stop_reason": json.dumps(self.stop_reason),
+            "stop_reason_meanings": json.dumps(_stop_meanings(self.stop_reason)),
             "params": self.params.to_json(),
             "info": json.dumps(json_safe(self.info)),
             "flag_meanings": "1: jump (discontinuity inserted before the point); "
-            "2: suspect (sudden similarity drop); 4: bridged across a gap by extrapolation",
+            "2: suspect (sudden similarity drop); 4: bridged across a gap by extrapolation; "
+            "8: inside a fault zone (interpolated between its two sides); "
+            "16: at or past a jump whose consensus on the throw was split",
             "coefficients_convention": "y(t) = sum_n coefficients[k, n] * (t - knot[k])**n "
             "in index units of the input (along index t, across index y)",
         }
         attrs.update(_provenance_attrs(ax.attrs))
+        # fault crossings decided by consensus: per point (at the first point past each
+        # zone) and as records in attrs
+        fj = self.fault_jumps
+        jt = np.zeros(self.along.size)
+        jc = np.full(self.along.size, np.nan)
+        for j in fj:
+            k = np.flatnonzero(self.along == j.zone[1])
+            if k.size:
+                jt[k[0]] = j.throw
+                jc[k[0]] = j.margin
+        if self.confidence is not None:
+            data_vars["confidence"] = ("point", np.asarray(self.confidence, float))
+        data_vars["jump_throw"] = ("point", jt)
+        data_vars["jump_confidence"] = ("point", jc)
+        attrs["fault_jumps"] = json.dumps(json_safe([
+            {"position": float(j.position), "zone": [int(j.zone[0]), int(j.zone[1])],
+             "throw": float(j.throw), "confidence": float(j.margin), "split": bool(j.split),
+             "candidate_throws": [float(c) for c in j.candidates],
+             "retraced": bool(j.retraced)} for j in fj]))
         ds = xr.Dataset(data_vars, coords=coords, attrs=attrs)
+        ds["jump_throw"].attrs.update(
+            long_name="throw of the fault crossed just before this point (0: none), against "
+                      "the near side's trend", units="across samples")
+        ds["jump_confidence"].attrs["long_name"] = (
+            "margin of the best consensus throw over the next best (mean correlation)")
         ds[c_dim].attrs["long_name"] = f"{c_dim} of the traced curve"
         if ax.spatial_ref is not None:
             ds = ds.assign_coords(spatial_ref=ax.spatial_ref)
@@ -372,6 +411,7 @@ class Track:
                 "kind": "track",
                 "seed_index": json.dumps([float(v) for v in self.seed]),
                 "stop_reason": json.dumps(self.stop_reason),
+                "stop_reason_meanings": json.dumps(_stop_meanings(self.stop_reason)),
                 "params": self.params.to_json(),
                 "info": json.dumps(json_safe(self.info)),
             },

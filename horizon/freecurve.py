@@ -437,8 +437,9 @@ def measure_feature(image, seed_rc: tuple[float, float], *, weights=None,
         bands (``weights``). "colour": how much each pixel looks like the
         feature's colour at the seed (:func:`colour_membership`, all bands), a bright
         band whose centre is the feature's centreline whatever its marks and whatever
-        side is brighter; edges, single bands and user ``weights`` fall back to
-        "bands". The curve
+        side is brighter (also where the bands alone look like an edge at the seed:
+        a road on textured land); single bands, user ``weights`` and
+        ``kind="edge"`` fall back to "bands". The curve
         then stops where its points stop looking like the feature (not on the
         similarity of neighbouring windows) and looks for the continuation with the
         least turn first (:data:`COLOUR_TURNS` times per end).
@@ -453,9 +454,11 @@ def measure_feature(image, seed_rc: tuple[float, float], *, weights=None,
         ras = _raster if _raster is not None else _Raster(image)
         base = measure_feature(None, seed_rc, width=width, kind=kind, channel="bands",
                                _raster=ras)
-        if base.kind == "edge" or ras.nb < 2:
-            # one band has no colour: its membership would only fold the band's
-            # values about the seed's (a line and its darker surroundings alike)
+        if ras.nb < 2:
+            # one band has no colour: its membership would only fold the band's values
+            # about the seed's (a line and its darker surroundings alike). An "edge" in
+            # the bands is measured again on the membership: on textured land a road's
+            # side often wins in the bands.
             return base
         return _measure_colour(ras, seed_rc, base, width)
     ras = _raster if _raster is not None else _Raster(image)

@@ -324,3 +324,11 @@ def test_continuation_turns_onto_the_road_and_refuses_the_land():
     assert d is not None and abs(np.degrees(np.arctan2(d[0], d[1])) - 45.0) <= 20.0
     # from a point on the land facing away from the road: no continuation
     assert tr._continuation(np.array([40.0, 60.0]), np.array([-1.0, 0.0])) is None
+
+
+def test_channel_is_for_free_mode_only():
+    from horizon.errors import ParameterError
+
+    img, _ = _road()
+    with pytest.raises(ParameterError, match="channel"):
+        trace_curve(img[0], (100, 40), mode="along-axis", channel="colour")

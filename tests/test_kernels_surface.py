@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -13,6 +15,9 @@ from horizon.kernels import surface as KS
 from horizon.kernels.curve import seed_window
 from horizon.synthetic import seismic_volume
 from horizon.trace import _kernel_args, _run_march
+
+#: False in the run of these tests with NUMBA_DISABLE_JIT=1 (tests/test_kernels_nojit.py)
+JIT = os.environ.get("NUMBA_DISABLE_JIT", "0") != "1"
 
 
 @pytest.fixture(scope="module")
@@ -79,8 +84,12 @@ def test_trace_sections_equals_per_section_march(vol, axis, per_sample):
         sec = np.ascontiguousarray(d[:, ln] if axis == 0 else d[ln])
         val = np.ascontiguousarray(valid[:, ln] if axis == 0 else valid[ln])
         ep, eq, ef = _one_section(p, False, sec, val, t0, float(ys[k]))
-        np.testing.assert_array_equal(pos[k], ep)
-        np.testing.assert_array_equal(q[k], eq)
+        if JIT:  # compiled: bit for bit
+            np.testing.assert_array_equal(pos[k], ep)
+            np.testing.assert_array_equal(q[k], eq)
+        else:  # the interpreted kernels round in another order (run_without_jit)
+            np.testing.assert_allclose(pos[k], ep, rtol=0, atol=1e-6)
+            np.testing.assert_allclose(q[k], eq, rtol=0, atol=1e-6)
         np.testing.assert_array_equal(f[k], ef)
     assert np.isfinite(pos).sum() > 0.5 * pos.size * (0.5 if per_sample else 1.0)
 

@@ -16,8 +16,14 @@ from typing import TYPE_CHECKING, Any
 from ._names import (
     FLAG_BRIDGED,
     FLAG_DISAGREE,
+    FLAG_DOUBT,
+    FLAG_FAULT_ZONE,
     FLAG_FILLED,
+    FLAG_FROM_GUIDE,
+    FLAG_GUIDE_DISAGREE,
     FLAG_JUMP,
+    FLAG_NEIGHBOUR,
+    FLAG_SPLIT,
     FLAG_SUSPECT,
 )
 from ._provenance import version as _version
@@ -36,8 +42,14 @@ __version__ = _version()
 __all__ = [
     "FLAG_BRIDGED",
     "FLAG_DISAGREE",
+    "FLAG_DOUBT",
+    "FLAG_FAULT_ZONE",
     "FLAG_FILLED",
+    "FLAG_FROM_GUIDE",
+    "FLAG_GUIDE_DISAGREE",
     "FLAG_JUMP",
+    "FLAG_NEIGHBOUR",
+    "FLAG_SPLIT",
     "FLAG_SUSPECT",
     "Curve",
     "DataError",

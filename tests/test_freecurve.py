@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from horizon import HorizonWarning, SeedError, TraceParams, trace_curve
+from horizon import HorizonWarning, SeedError, TraceParams, _names, trace_curve
 from horizon.freecurve import FreeCurve, _Raster, measure_feature, trace_free
 from tests.raster_fixtures import ring, write_tif
 
@@ -174,7 +174,7 @@ def test_to_dataset_carries_cf_grid_mapping_and_stop_reasons(tmp_path):
     assert ds["x"].attrs["grid_mapping"] == "spatial_ref"
     assert ds.attrs["kind"] == "free_curve"
     assert "loop" in ds.attrs["stop_reason"]
-    assert list(ds["flags"].attrs["flag_masks"]) == [1, 2, 4]
+    assert list(ds["flags"].attrs["flag_masks"]) == list(_names.FLAG_MASKS)
     x, y = c.x, c.y
     np.testing.assert_allclose(x, 500000 + 10 * (c.col + 0.5))
     np.testing.assert_allclose(y, 4000000 - 10 * (c.row + 0.5))

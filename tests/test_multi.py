@@ -6,6 +6,7 @@ import pytest
 import horizon
 import horizon.multi as M
 from horizon import synthetic
+from horizon._names import FLAG_GUIDE_DISAGREE
 from horizon._repick import match_reference, nan_median_filter, reference_wavelet
 from horizon.errors import SeedError
 from horizon.surface import Surface
@@ -164,13 +165,13 @@ def test_guide_extends_corrects_and_flags(faulted):
     z = s.sample_index
     assert np.mean(np.abs(z - true) <= 1) > 0.97
     assert np.mean(np.abs(z[32:] - true[32:]) <= 1) > 0.95  # extended past the guide
-    assert np.mean((s.flags[3:9, 20:30] & 32) != 0) > 0.9
+    assert np.mean((s.flags[3:9, 20:30] & FLAG_GUIDE_DISAGREE) != 0) > 0.9
     outside = np.ones(true.shape, bool)
     outside[3:9, 20:30] = False
-    assert np.mean((s.flags[outside] & 32) != 0) < 0.05
+    assert np.mean((s.flags[outside] & FLAG_GUIDE_DISAGREE) != 0) < 0.05
     assert s.info["guide"]["disagree"] >= 54
     ds = s.to_dataset()
-    assert "32: the data disagree with the guide" in ds.attrs["flag_meanings"]
+    assert "512 guide_disagree: the data disagree with the guide" in ds["flags"].attrs["flag_descriptions"]
 
 
 def test_guide_from_a_file_and_no_seed_at_all(faulted, tmp_path):

@@ -11,7 +11,7 @@ from horizon.synthetic import particle_stack, seismic_section, seismic_volume
 def test_flags_have_one_bit_each_and_are_exported():
     masks = _names.FLAG_MASKS
     assert all(m > 0 and m & (m - 1) == 0 for m in masks)  # powers of two
-    assert len(set(masks)) == len(masks) and sum(masks) < 256  # distinct, fit uint8
+    assert len(set(masks)) == len(masks) and sum(masks) < 2 ** 16  # distinct, fit the uint16 flags
     assert len(_names.FLAG_MEANINGS.split()) == len(masks)
     for name, bit in zip(_names.FLAG_MEANINGS.split(), masks, strict=True):
         assert getattr(horizon, f"FLAG_{name.upper()}") == bit
@@ -25,7 +25,8 @@ def _check_cf(ds, function):
     assert ds.attrs["function"] == function and "created" in ds.attrs
     fl = ds["flags"].attrs
     np.testing.assert_array_equal(fl["flag_masks"], np.array(_names.FLAG_MASKS))
-    assert fl["flag_meanings"] == "jump suspect bridged filled disagree"
+    assert fl["flag_meanings"] == _names.FLAG_MEANINGS
+    assert fl["flag_meanings"].split()[:5] == ["jump", "suspect", "bridged", "filled", "disagree"]
     for name in list(ds.data_vars) + list(ds.coords):
         if name != "spatial_ref":
             assert ds[name].attrs.get("units"), name
@@ -42,7 +43,7 @@ def test_curve_track_surface_datasets_carry_cf_attributes():
     ds = c.to_dataset()
     _check_cf(ds, "horizon.trace_curve")
     assert ds["twt"].attrs["units"] == "ms"  # the curve's twt in ms
-    st = particle_stack(10, 32, seed=1)
+    st = particle_stack(10, 32, rng=1)
     _check_cf(horizon.trace_track(st.stack, st.seed).to_dataset(), "horizon.trace_track")
     v = seismic_volume(10, 12, 120, n_reflectors=3, seed=3)
     s = horizon.trace_surface(v.data, (5, 6, float(v.horizons[1, 5, 6])), workers=1)

@@ -218,7 +218,7 @@ def test_dataarray_coordinates(clean, da_surface):
     assert np.nanmean(np.abs(err)) < 0.3
     for name in ("amplitude", "similarity", "confidence", "dip_iline", "dip_xline", "flags"):
         assert name in ds.data_vars
-    assert ds["flags"].dtype == np.uint8
+    assert ds["flags"].dtype == np.uint16
     assert ds.attrs["event"] in ("peak", "trough")
     assert "period" in ds.attrs and "params" in ds.attrs and "seed" in ds.attrs
     assert ds["dip_xline"].attrs["units"] == "ms/trace"

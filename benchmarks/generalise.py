@@ -878,7 +878,6 @@ def main(argv=None) -> int:
     if "realtexture" in args.sources and not (Path(args.f3) / "f3_inline362.sgy").exists():
         ap.error(f"F3 inline 362 not found in {args.f3}; pass --f3 DIR or drop the "
                  "realtexture source (--sources synthetic,gen2)")
-    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     t0 = time.perf_counter()
     res = run(args)
     res["seconds_total"] = time.perf_counter() - t0
@@ -893,4 +892,7 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
+    # one thread: per-point times comparable with the single-threaded baseline (set
+    # here, not in main(): tests call main() in a process whose numba threads are up)
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     raise SystemExit(main())

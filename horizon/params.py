@@ -341,6 +341,22 @@ class TraceParams:
         RMSprop at a constant rate from zero coefficients (Alg. 1), quadratic
         B-spline, no anchoring, no event attraction, no scan, no jumps, the last
         iterate kept. Use it to compare against the defaults.
+
+        Parameters
+        ----------
+        **overrides
+            Any :class:`TraceParams` field, replacing the preset's value (validated).
+
+        Returns
+        -------
+        TraceParams
+            The preset, with ``overrides`` applied.
+
+        Examples
+        --------
+        >>> from horizon import TraceParams
+        >>> TraceParams.paper(iterations=20).optimizer
+        'rmsprop'
         """
         base = {
             "half_window": 5,
@@ -374,7 +390,23 @@ class TraceParams:
 
     @classmethod
     def seismic(cls, event: Event = "auto", **overrides: Any) -> TraceParams:
-        """Defaults for seismic sections: attraction to the event and fault jumps."""
+        """Defaults for seismic sections: attraction to the event and fault jumps.
+
+        Jumps of up to 16 samples across faults, fault consensus, dip smoothing and a
+        patient stop (threshold 0.9, patience 3).
+
+        Parameters
+        ----------
+        event : {"auto", "peak", "trough", "zero", "none"}, default ``"auto"``
+            The event the curve is attracted to (``"none"``: no attraction).
+        **overrides
+            Any :class:`TraceParams` field, replacing the preset's value (validated).
+
+        Returns
+        -------
+        TraceParams
+            The preset, with ``overrides`` applied.
+        """
         base: dict[str, Any] = {"event": event, "event_weight": 0.5 if event != "none" else 0.0,
                                     "max_jump": 16, "similarity": "cosine", "stop_threshold": 0.9,
                                     "patience": 3, "fault_consensus": True,
@@ -408,6 +440,18 @@ class TraceParams:
         it by more than ``reacquire``; the median image D is ~0.6 px. L < 1 in bright
         light: the rows between the last dash and the horizon are not kept (the line
         never comes back there).
+
+        Parameters
+        ----------
+        event : {"auto", "peak", "trough", "zero", "none"}, default ``"peak"``
+            The event the curve is attracted to (``"none"``: no attraction).
+        **overrides
+            Any :class:`TraceParams` field, replacing the preset's value (validated).
+
+        Returns
+        -------
+        TraceParams
+            The preset, with ``overrides`` applied.
         """
         base: dict[str, Any] = {
             "segment_length": 24, "half_window": 9, "similarity": "cosine", "event": event,
@@ -422,7 +466,20 @@ class TraceParams:
     def for_tracks(cls, **overrides: Any) -> TraceParams:
         """Defaults for X-Y-T particle tracks (one frame per segment, linear steps,
         Gaussian pre-smoothing of 1 px, attraction to the peak, motion gate and
-        re-acquisition of a lost particle within 12 px)."""
+        re-acquisition of a lost particle within 12 px).
+
+        The CLI calls this preset ``tracks``.
+
+        Parameters
+        ----------
+        **overrides
+            Any :class:`TraceParams` field, replacing the preset's value (validated).
+
+        Returns
+        -------
+        TraceParams
+            The preset, with ``overrides`` applied.
+        """
         base: dict[str, Any] = {
             "half_window": 4,
             "segment_length": 1,
@@ -451,7 +508,29 @@ class TraceParams:
         return cls(**base)
 
     def replace(self, **changes: Any) -> TraceParams:
-        """Return a copy with some parameters changed (validated again)."""
+        """Return a copy with some parameters changed (validated again).
+
+        Parameters
+        ----------
+        **changes
+            :class:`TraceParams` fields and their new values.
+
+        Returns
+        -------
+        TraceParams
+            A new, validated instance; ``self`` is unchanged.
+
+        Raises
+        ------
+        ParameterError
+            On an unknown field name or an invalid value.
+
+        Examples
+        --------
+        >>> from horizon import TraceParams
+        >>> TraceParams().replace(half_window=7).half_window
+        7
+        """
         unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
         if unknown:
             raise ParameterError(
@@ -461,16 +540,44 @@ class TraceParams:
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
-        """All parameters as a plain dict (JSON-safe)."""
+        """All parameters as a plain dict (JSON-safe).
+
+        Returns
+        -------
+        dict of str to scalar
+            Field name to value (numbers in the units of each field, see the class).
+        """
         return dataclasses.asdict(self)
 
     def to_json(self) -> str:
-        """All parameters as a JSON string (stored in result attrs as provenance)."""
+        """All parameters as a JSON string (stored in result attrs as provenance).
+
+        Returns
+        -------
+        str
+            ``json.dumps`` of :meth:`to_dict`, keys sorted.
+        """
         return json.dumps(self.to_dict(), sort_keys=True)
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> TraceParams:
-        """Build from a dict (e.g. a TOML table); unknown keys are an error."""
+        """Build from a dict (e.g. a TOML table); unknown keys are an error.
+
+        Parameters
+        ----------
+        values : mapping of str to scalar
+            Field names and values; missing fields keep their defaults.
+
+        Returns
+        -------
+        TraceParams
+            A validated instance.
+
+        Raises
+        ------
+        ParameterError
+            On an unknown key or an invalid value.
+        """
         return cls().replace(**dict(values))
 
 

@@ -36,7 +36,20 @@ __all__ = [
 
 
 def bspline(u: np.ndarray, omega: int) -> np.ndarray:
-    """Centred B-spline of degree ``omega`` (0..3) evaluated at ``u``."""
+    """Centred B-spline of degree ``omega`` (0..3) evaluated at ``u``.
+
+    Parameters
+    ----------
+    u : ndarray, any shape
+        Positions relative to the knot centre (index units).
+    omega : int
+        Degree, 0..3.
+
+    Returns
+    -------
+    ndarray, shape of ``u``
+        ``B_omega(u)``, zero outside ``|u| < (omega + 1) / 2``.
+    """
     u = np.asarray(u, dtype=float)
     a = np.abs(u)
     if omega == 0:
@@ -51,7 +64,20 @@ def bspline(u: np.ndarray, omega: int) -> np.ndarray:
 
 
 def bspline_derivative(u: np.ndarray, omega: int) -> np.ndarray:
-    """dB/du, from the recurrence B'_Ω(u) = B_{Ω−1}(u + 1/2) − B_{Ω−1}(u − 1/2)."""
+    """dB/du, from the recurrence B'_Ω(u) = B_{Ω−1}(u + 1/2) − B_{Ω−1}(u − 1/2).
+
+    Parameters
+    ----------
+    u : ndarray, any shape
+        Positions relative to the knot centre (index units).
+    omega : int
+        Degree, 1..3.
+
+    Returns
+    -------
+    ndarray, shape of ``u``
+        ``dB_omega/du`` (per index unit).
+    """
     if omega == 0:
         return np.zeros_like(np.asarray(u, dtype=float))
     return bspline(np.asarray(u) + 0.5, omega - 1) - bspline(np.asarray(u) - 0.5, omega - 1)
@@ -63,8 +89,18 @@ def interp_row(row: np.ndarray, x: np.ndarray, omega: int) -> tuple[np.ndarray, 
     Parameters
     ----------
     row : ndarray, shape (n,)
-    x : ndarray, any shape — positions in index units.
-    omega : int — B-spline degree.
+        Samples, data units.
+    x : ndarray, any shape
+        Positions (index units).
+    omega : int
+        B-spline degree (0..3).
+
+    Returns
+    -------
+    value : ndarray, shape of ``x``
+        Interpolated values (data units).
+    deriv : ndarray, shape of ``x``
+        d value / dx (data units per index unit).
     """
     row = np.asarray(row, dtype=float)
     x = np.atleast_1d(np.asarray(x, dtype=float))
@@ -82,7 +118,22 @@ def interp_row(row: np.ndarray, x: np.ndarray, omega: int) -> tuple[np.ndarray, 
 
 
 def interp_patch(frame: np.ndarray, y: np.ndarray, x: np.ndarray, omega: int):
-    """Tensor-product B-spline value and (d/dy, d/dx) of a 2-D frame at points (y, x)."""
+    """Tensor-product B-spline value and (d/dy, d/dx) of a 2-D frame at points (y, x).
+
+    Parameters
+    ----------
+    frame : ndarray, shape (ny, nx)
+        The frame, data units.
+    y, x : ndarray, same shape
+        Positions (px, index units).
+    omega : int
+        B-spline degree (0..3).
+
+    Returns
+    -------
+    v, dy, dx : ndarray, shape of ``y``
+        Value (data units) and its derivatives (data units per px); clamped edges.
+    """
     frame = np.asarray(frame, dtype=float)
     H, Wd = frame.shape
     y = np.asarray(y, dtype=float)
@@ -118,6 +169,56 @@ def segment_objective(data, t0, direction, nlen, dt, y0, jump, coef, *, W, omega
 
     ``event`` is "none", "peak", "trough" or "zc". Same argument meaning as
     :func:`horizon.kernels.objective.curve_eval`.
+
+    Parameters
+    ----------
+    data : ndarray, shape (n_along, n_across)
+        The section, data units.
+    t0 : int
+        Start trace.
+    direction : int
+        +1 or -1 along the section.
+    nlen : int
+        Segment length (traces).
+    dt : float
+        Step of the polynomial variable.
+    y0 : float
+        Start position (samples).
+    jump : float
+        Constant offset of the points after the start (samples).
+    coef : ndarray, shape (degree,)
+        Polynomial coefficients (samples per step**k).
+    W : int
+        Half window (samples); windows have ``2W + 1`` samples.
+    omega : int
+        B-spline degree (0..3) of the interpolation.
+    demean : bool
+        Subtract each window's mean before the cosine (Pearson similarity).
+    ref : ndarray, shape (2W + 1,)
+        The anchor (reference) window, data units.
+    anchor_w : float
+        Weight of the anchor term (dimensionless).
+    event : str
+        ``"none"``, ``"peak"``, ``"trough"`` or ``"zc"``.
+    event_w : float
+        Weight of the event term (dimensionless).
+    amp : float
+        Amplitude scale of the event term (data units).
+    lam_reg : float
+        Weight of the coefficient regulariser (dimensionless).
+    lam_cont : float
+        Weight of the continuity term (dimensionless).
+    cont_abs : bool
+        Absolute (``"abs"``) rather than squared continuity.
+    has_prev : bool
+        Whether a previous segment exists.
+    prev_d1, prev_d2 : float
+        Its end slope (samples per step) and curvature (per step**2).
+
+    Returns
+    -------
+    float
+        The objective (dimensionless).
     """
     coef = np.asarray(coef, dtype=float)
     s = np.arange(nlen + 1)
@@ -159,7 +260,22 @@ def segment_objective(data, t0, direction, nlen, dt, y0, jump, coef, *, W, omega
 
 
 def segment_gradient_fd(fun, coef: np.ndarray, h: float = 1e-6) -> np.ndarray:
-    """Central finite-difference gradient of ``fun(coef)``."""
+    """Central finite-difference gradient of ``fun(coef)``.
+
+    Parameters
+    ----------
+    fun : callable
+        ``fun(coef) -> float``.
+    coef : ndarray, shape (n,)
+        Where the gradient is taken.
+    h : float, default 1e-6
+        Step (units of ``coef``).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        The gradient.
+    """
     coef = np.asarray(coef, dtype=float)
     g = np.zeros_like(coef)
     for n in range(coef.size):
@@ -171,7 +287,48 @@ def segment_gradient_fd(fun, coef: np.ndarray, h: float = 1e-6) -> np.ndarray:
 
 def patch_objective(stack, t0, direction, nlen, dt, y0, x0, coef_y, coef_x, *, W, omega,
                     demean, ref, anchor_w, event, event_w, amp, lam_reg) -> float:
-    """Objective of one X-Y-T segment: patches ``(2W+1)**2`` along the track (Eq. 5)."""
+    """Objective of one X-Y-T segment: patches ``(2W+1)**2`` along the track (Eq. 5).
+
+    Parameters
+    ----------
+    stack : ndarray, shape (n_t, ny, nx)
+        The X-Y-T stack, data units.
+    t0 : int
+        Start frame.
+    direction : int
+        +1 forward, -1 backward in time.
+    nlen : int
+        Segment length (frames).
+    dt : float
+        Frame step of the polynomial variable.
+    y0, x0 : float
+        Start position (px).
+    coef_y, coef_x : ndarray, shape (degree,)
+        Polynomial coefficients (px per step**k).
+    W : int
+        Half window (samples); windows have ``2W + 1`` samples.
+    omega : int
+        B-spline degree (0..3) of the interpolation.
+    demean : bool
+        Subtract each window's mean before the cosine (Pearson similarity).
+    ref : ndarray, shape (2W + 1,)
+        The anchor (reference) window, data units.
+    anchor_w : float
+        Weight of the anchor term (dimensionless).
+    event : str
+        ``"none"``, ``"peak"``, ``"trough"`` or ``"zc"``.
+    event_w : float
+        Weight of the event term (dimensionless).
+    amp : float
+        Amplitude scale of the event term (data units).
+    lam_reg : float
+        Weight of the coefficient regulariser (dimensionless).
+
+    Returns
+    -------
+    float
+        The objective (dimensionless).
+    """
     coef_y = np.asarray(coef_y, dtype=float)
     coef_x = np.asarray(coef_x, dtype=float)
     s = np.arange(nlen + 1)
@@ -207,6 +364,22 @@ def anchor_score(frame, y, x, *, W, omega, demean, ref, anchor_w, event, event_w
     (``-event_w * c`` for a peak, ``+event_w * c`` for a trough, ``event_w * c**2``
     for a zero crossing, ``c`` the centre value over ``amp``); mirrors
     :func:`horizon.kernels.track.anchor_score`. Returns ``(score, cos)``.
+
+    Parameters
+    ----------
+    frame : ndarray, shape (ny, nx)
+        One frame of the stack, data units.
+    y, x : float
+        Window centre (px).
+    W, omega, demean, ref, anchor_w, event, event_w, amp
+        As in :func:`patch_objective`; ``ref`` has shape ``(2W + 1, 2W + 1)``.
+
+    Returns
+    -------
+    score : float
+        The re-acquisition score (lower is better, dimensionless).
+    cos : float
+        Cosine of the window with ``ref`` (-1..1).
     """
     oy, ox = np.meshgrid(np.arange(-W, W + 1), np.arange(-W, W + 1), indexing="ij")
     v, _, _ = interp_patch(frame, y + oy.ravel(), x + ox.ravel(), omega)
@@ -224,7 +397,28 @@ def reacquire_search(frame, valid, y, x, radius, step, **score_kw):
     """Exhaustive re-acquisition search: the best :func:`anchor_score` over the grid
     ``(y + i*step, x + j*step)`` with ``hypot(i, j)*step <= radius`` (px), whose whole
     window lies inside the frame and whose ``(2W+3)**2`` pixel neighbourhood (the B-spline support of the window)
-    is valid. Returns ``(score, y, x, cos)``, ``cos = -2`` if no position qualifies."""
+    is valid. Returns ``(score, y, x, cos)``, ``cos = -2`` if no position qualifies.
+
+    Parameters
+    ----------
+    frame : ndarray, shape (ny, nx)
+        One frame, data units.
+    valid : ndarray, shape (ny, nx), bool or uint8
+        Where pixels may be used.
+    y, x : float
+        Search centre (px).
+    radius : float
+        Search radius (px).
+    step : float
+        Grid step (px).
+    **score_kw
+        Passed to :func:`anchor_score` (``W``, ``omega``, ``demean``, ``ref``, ...).
+
+    Returns
+    -------
+    tuple of float
+        ``(score, y, x, cos)`` of the best position (px for ``y``, ``x``).
+    """
     H, Wd = frame.shape
     W = score_kw["W"]
     k = int(np.floor(radius / step))
@@ -254,7 +448,20 @@ def lateral_steps(z: np.ndarray, tol: float) -> np.ndarray:
     """Points with a traced 4-neighbour more than ``tol`` samples away (both sides of a
     cycle skip or a fault), or more than ``tol`` from the median of their 5 x 5
     neighbourhood (with at least 5 traced points). Oracle of
-    ``horizon.kernels.surface.lateral_steps(z, tol, 2, 5)``."""
+    ``horizon.kernels.surface.lateral_steps(z, tol, 2, 5)``.
+
+    Parameters
+    ----------
+    z : ndarray, shape (n_il, n_xl)
+        Traced surface (samples), NaN where not traced.
+    tol : float
+        Step tolerance (samples).
+
+    Returns
+    -------
+    ndarray of bool, shape (n_il, n_xl)
+        True at the points with a lateral step.
+    """
     out = np.zeros(z.shape, bool)
     with np.errstate(invalid="ignore"):
         dv = np.abs(np.diff(z, axis=0)) > tol
@@ -278,14 +485,44 @@ def lateral_steps(z: np.ndarray, tol: float) -> np.ndarray:
 
 def event_prominence(window: np.ndarray, sign: float) -> float:
     """``sign * (centre value - mean)`` of one window of odd length (data units); mirrors
-    :func:`horizon.kernels.curve.event_prominence`."""
+    :func:`horizon.kernels.curve.event_prominence`.
+
+    Parameters
+    ----------
+    window : ndarray, shape (2W + 1,)
+        One window, data units.
+    sign : float
+        +1 for a peak, -1 for a trough.
+
+    Returns
+    -------
+    float
+        Prominence of the centre value (data units).
+    """
     w = np.asarray(window, dtype=float)
     return float(sign * (w[w.size // 2] - w.mean()))
 
 
 def first_faded(prom: np.ndarray, nlen: int, thr: float, run: int) -> int:
     """First ``s`` in 1..nlen with ``mean(prom[s : min(s + run, nlen + 1)]) < thr``, or -1;
-    mirrors :func:`horizon.kernels.curve.first_faded`."""
+    mirrors :func:`horizon.kernels.curve.first_faded`.
+
+    Parameters
+    ----------
+    prom : ndarray, shape (nlen + 1,)
+        Prominence at each step of the segment (data units).
+    nlen : int
+        Segment length (steps).
+    thr : float
+        Prominence threshold (data units).
+    run : int
+        Number of steps averaged.
+
+    Returns
+    -------
+    int
+        The first step where the line has faded, or -1.
+    """
     prom = np.asarray(prom, dtype=float)
     for s in range(1, nlen + 1):
         if prom[s: min(s + run, nlen + 1)].mean() < thr:
@@ -295,7 +532,24 @@ def first_faded(prom: np.ndarray, nlen: int, thr: float, run: int) -> int:
 
 def first_back(prom: np.ndarray, nlen: int, thr: float, run: int) -> int:
     """First ``s`` in 1..nlen - run + 1 with ``mean(prom[s : s + run]) >= thr``, or -1;
-    mirrors :func:`horizon.kernels.curve.first_back`."""
+    mirrors :func:`horizon.kernels.curve.first_back`.
+
+    Parameters
+    ----------
+    prom : ndarray, shape (nlen + 1,)
+        Prominence at each step of the segment (data units).
+    nlen : int
+        Segment length (steps).
+    thr : float
+        Prominence threshold (data units).
+    run : int
+        Number of steps averaged.
+
+    Returns
+    -------
+    int
+        The first step where the line is back, or -1.
+    """
     prom = np.asarray(prom, dtype=float)
     for s in range(1, nlen - run + 2):
         if prom[s: s + run].mean() >= thr:
@@ -308,7 +562,28 @@ def recent_fit(pos: np.ndarray, flags: np.ndarray, n_pts: int, nfit: int,
     """``(b1, b2)`` of ``np.polyfit`` through the last ``nfit`` finite, not bridged points
     ``pos[k]`` (``k <= n_pts``), as a function of ``k - n_pts``: quadratic with at least
     ``max(quad_min, 3)`` points, linear with 2 or more, else ``(0, 0)``; mirrors
-    :func:`horizon.kernels.curve.recent_fit` (``b1`` in samples per step, ``b2`` per step**2)."""
+    :func:`horizon.kernels.curve.recent_fit` (``b1`` in samples per step, ``b2`` per step**2).
+
+    Parameters
+    ----------
+    pos : ndarray, shape (n,)
+        Positions along the curve (samples), NaN where not traced.
+    flags : ndarray, shape (n,), integer
+        Flag bits per point (bridged points are left out).
+    n_pts : int
+        Index of the last point.
+    nfit : int
+        Number of points fitted.
+    quad_min : int
+        Points needed for a quadratic fit.
+
+    Returns
+    -------
+    b1 : float
+        Slope (samples per step).
+    b2 : float
+        Curvature term (samples per step**2).
+    """
     bridged = 4  # horizon.FLAG_BRIDGED (the reference keeps its own copy of the bit)
     ks = [k for k in range(n_pts, -1, -1)
           if not (int(flags[k]) & bridged) and np.isfinite(pos[k])][:nfit]
@@ -326,7 +601,28 @@ def recent_fit(pos: np.ndarray, flags: np.ndarray, n_pts: int, nfit: int,
 def lag_ncc_ref(data, valid, ta, ya, tb, yb, half, max_lag):
     """Pearson correlation of two tall windows versus lag (twin of
     :func:`horizon._kernels_faults.lag_ncc`), written with ``np.interp`` and
-    ``np.corrcoef``."""
+    ``np.corrcoef``.
+
+    Parameters
+    ----------
+    data : ndarray, shape (n_along, n_across), float64
+        The section, data units.
+    valid : ndarray, shape (n_along, n_across), uint8
+        1 where a sample may be used.
+    ta, tb : int
+        The two traces (index).
+    ya, yb : float
+        Window centres on them (samples).
+    half : int
+        Half height of the windows (samples).
+    max_lag : int
+        Largest lag (samples).
+
+    Returns
+    -------
+    ndarray, shape (2 max_lag + 1,)
+        Correlation at lags ``-max_lag .. max_lag`` (-1..1, NaN where undefined).
+    """
     data = np.asarray(data, dtype=float)
     valid = np.asarray(valid).astype(bool)
     n = data.shape[1]
@@ -356,7 +652,30 @@ def lag_ncc_ref(data, valid, ta, ya, tb, yb, half, max_lag):
 
 def consensus_scores_ref(data, valid, near_t, near_y, far_t, far_y, halves, max_lag):
     """Summed correlation-versus-lag per far trace and the number of terms (twin of
-    :func:`horizon._kernels_faults.consensus_scores`)."""
+    :func:`horizon._kernels_faults.consensus_scores`).
+
+    Parameters
+    ----------
+    data : ndarray, shape (n_along, n_across), float64
+        The section, data units.
+    valid : ndarray, shape (n_along, n_across), uint8
+        1 where a sample may be used.
+    near_t, near_y : ndarray, shape (n_near,)
+        Near-side traces (index) and horizon positions on them (samples).
+    far_t, far_y : ndarray, shape (n_far,)
+        Far-side traces and the positions the near-side trend predicts there (samples).
+    halves : ndarray, shape (n_heights,), int
+        Half heights of the tall windows (samples).
+    max_lag : int
+        Largest lag tried (samples).
+
+    Returns
+    -------
+    out : ndarray, shape (n_far, 2 max_lag + 1)
+        Summed correlation per far trace and lag.
+    count : ndarray, shape (n_far, 2 max_lag + 1)
+        Number of terms in each sum.
+    """
     nl = 2 * max_lag + 1
     out = np.zeros((len(far_t), nl))
     count = np.zeros((len(far_t), nl), dtype=np.int64)
@@ -372,7 +691,28 @@ def consensus_scores_ref(data, valid, near_t, near_y, far_t, far_y, halves, max_
 
 def lag0_scores_ref(data, valid, pos, gaps, halves, k_start=0):
     """Mean lag-0 tall-window correlation along a path (twin of
-    :func:`horizon._kernels_faults.lag0_scores`)."""
+    :func:`horizon._kernels_faults.lag0_scores`).
+
+    Parameters
+    ----------
+    data : ndarray, shape (n_along, n_across), float64
+        The section, data units.
+    valid : ndarray, shape (n_along, n_across), uint8
+        1 where a sample may be used.
+    pos : ndarray, shape (n_along,)
+        The path (samples), NaN where not traced.
+    gaps : ndarray, shape (n_gaps,), int
+        Half distances ``g`` of the trace pairs (traces).
+    halves : ndarray, shape (n_heights,), int
+        Half heights of the tall windows (samples).
+    k_start : int, default 0
+        First trace scored.
+
+    Returns
+    -------
+    ndarray, shape (n_along,)
+        Mean lag-0 correlation (-1..1), NaN where no pair is traced.
+    """
     n = len(pos)
     out = np.full(n, np.nan)
     for k in range(k_start, n):
@@ -392,7 +732,24 @@ def lag0_scores_ref(data, valid, pos, gaps, halves, k_start=0):
 
 def path_consistency_ref(data, valid, pos, gaps, halves, max_lag, todo):
     """Best lag and its gain over lag 0 of the tall-window check of a path (twin of
-    :func:`horizon._kernels_faults.path_consistency`)."""
+    :func:`horizon._kernels_faults.path_consistency`).
+
+    Parameters
+    ----------
+    data, valid, pos, gaps, halves
+        As in :func:`lag0_scores_ref`.
+    max_lag : int
+        Largest lag (samples).
+    todo : ndarray, shape (n_along,), bool or uint8
+        The traces to check.
+
+    Returns
+    -------
+    best : ndarray, shape (n_along,), int
+        Best lag per trace (samples), 0 where not checked.
+    gain : ndarray, shape (n_along,)
+        Lead of the best lag over lag 0 (mean correlation), 0 where not checked.
+    """
     n = len(pos)
     nl = 2 * max_lag + 1
     best = np.zeros(n, dtype=np.int64)
@@ -426,7 +783,24 @@ def path_consistency_ref(data, valid, pos, gaps, halves, max_lag, todo):
 def dip_smooth_ref(data, valid, dip, weights):
     """Smoothing along the local dip (twin of
     :func:`horizon._kernels_structure.dip_smooth`), one sample at a time with
-    ``np.interp``."""
+    ``np.interp``.
+
+    Parameters
+    ----------
+    data : ndarray, shape (n_along, n_across), float64
+        The section, data units.
+    valid : ndarray, shape (n_along, n_across), uint8
+        1 where a sample may be used.
+    dip : ndarray, shape (n_along, n_across)
+        Local dip (across samples per along step).
+    weights : ndarray, shape (2K + 1,)
+        Smoothing weights along the dip.
+
+    Returns
+    -------
+    ndarray, shape (n_along, n_across)
+        The smoothed section (invalid samples copied).
+    """
     data = np.asarray(data, dtype=float)
     valid = np.asarray(valid).astype(bool)
     n, m = data.shape
@@ -457,7 +831,24 @@ def dip_smooth_band_ref(data, valid, lo, hi, weights):
     """Band-limited smoothing along the local dip (twin of
     :func:`horizon._kernels_dipband.dip_smooth_band`): the dip of
     :func:`horizon.structure.local_dip` (scipy box filters), :func:`dip_smooth_ref`, and
-    the input copied outside ``lo[t] <= j < hi[t]``."""
+    the input copied outside ``lo[t] <= j < hi[t]``.
+
+    Parameters
+    ----------
+    data : ndarray, shape (n_along, n_across), float64
+        The section, data units.
+    valid : ndarray, shape (n_along, n_across), uint8
+        1 where a sample may be used.
+    lo, hi : ndarray, shape (n_along,), int
+        The band ``lo[t] <= j < hi[t]`` smoothed on each trace (samples).
+    weights : ndarray, shape (2K + 1,)
+        Smoothing weights along the dip.
+
+    Returns
+    -------
+    ndarray, shape (n_along, n_across)
+        Smoothed inside the band, the input elsewhere.
+    """
     from .structure import local_dip
 
     data = np.asarray(data, dtype=float)

@@ -304,6 +304,13 @@ class RasterFeature:
     colour: tuple[np.ndarray, np.ndarray] | None = None
 
     def to_dict(self) -> dict[str, Any]:
+        """The feature as a JSON-safe dict (stored in the result's attrs).
+
+        Returns
+        -------
+        dict
+            ``kind``, ``width_px`` and ``sigma_px`` (px), ``tangent``, ``coherence``, ...
+        """
         return json_safe({
             "kind": self.kind, "width_px": float(self.width), "sigma_px": float(self.sigma),
             "tangent": [float(v) for v in self.tangent], "coherence": float(self.coherence),

@@ -138,7 +138,37 @@ class Seed:
 
 @dataclass(frozen=True)
 class Config:
-    """A validated pipeline config (see the module docstring for the TOML format)."""
+    """A validated pipeline config (see the module docstring for the TOML format).
+
+    Attributes
+    ----------
+    path : Path
+        The TOML file; relative paths in it are taken from its folder.
+    inputs : tuple of Path
+        The input files (SEG-Y, MDIO / Zarr, GeoTIFF, ...).
+    seeds : tuple of Seed
+        The seed points.
+    params : dict of str to TraceParams
+        Tracing parameters per input domain (``"seismic"``, ``"raster"``).
+    output : Path or None
+        Folder of the per-task outputs.
+    format : str
+        Output format (``"nc"`` or ``"zarr"``).
+    combined : Path or None
+        One combined Zarr store for every horizon, instead of per-task files.
+    manifest : Path
+        The JSON manifest of the run.
+    rrd : Path or None
+        A rerun recording of the run.
+    workers : int
+        Local Dask worker processes.
+    scheduler : str or None
+        Address of a running Dask scheduler.
+    segy : dict
+        Keyword arguments of :func:`horizon.io.open_segy`.
+    surface : dict
+        Keyword arguments of :func:`horizon.trace_surface`.
+    """
 
     path: Path
     inputs: tuple[Path, ...]
@@ -156,6 +186,7 @@ class Config:
 
     @property
     def base(self) -> Path:
+        """The config's folder, against which its relative paths are resolved."""
         return self.path.parent
 
 
@@ -567,6 +598,31 @@ class Task:
 
     Tasks carry paths and small values only (no arrays), so they travel to Dask
     workers cheaply; the worker opens the input itself.
+
+    Attributes
+    ----------
+    key : str
+        ``"<input-stem>/<seed-name>"``.
+    input : str
+        The input file.
+    seed : Seed
+        The seed point.
+    params : str
+        The :class:`~horizon.TraceParams` as JSON.
+    output : str
+        The finished output: a ``.nc`` / ``.zarr`` path, or the group in a combined store.
+    staging : str or None
+        For combined stores: where the group is written first.
+    segy, surface : dict
+        Keyword arguments of :func:`horizon.io.open_segy` and :func:`horizon.trace_surface`.
+    overwrite : bool
+        Replace an existing output.
+    threads : int or None
+        ``trace_surface`` threads (None: all cores).
+    rrd : str or None
+        A rerun recording to log to.
+    recording_id : str or None
+        The rerun recording id shared by every task of a run.
     """
 
     key: str  # "<input-stem>/<seed-name>"
@@ -583,7 +639,20 @@ class Task:
     recording_id: str | None = None
 
     def error_record(self, message: str, time_s: float = 0.0) -> dict:
-        """The manifest record of a task that failed with ``message``."""
+        """The manifest record of a task that failed with ``message``.
+
+        Parameters
+        ----------
+        message : str
+            The one-line error.
+        time_s : float, default 0.0
+            Time spent on the task (s).
+
+        Returns
+        -------
+        dict
+            The manifest record, ``status="error"``.
+        """
         return _record(self, "error", error=message, time_s=time_s)
 
 
@@ -607,7 +676,20 @@ def _record(task: Task, status: str, **figures) -> dict:
 
 
 def plan(cfg: Config, *, overwrite: bool = False) -> list[Task]:
-    """The tasks of a config, one per (input, applicable seed), in a stable order."""
+    """The tasks of a config, one per (input, applicable seed), in a stable order.
+
+    Parameters
+    ----------
+    cfg : Config
+        The validated config.
+    overwrite : bool, default False
+        Retrace and replace outputs that exist.
+
+    Returns
+    -------
+    list of Task
+        One task per (input, applicable seed).
+    """
     tasks = []
     rid = str(uuid.uuid5(uuid.NAMESPACE_URL, str(cfg.path)))
     for p in cfg.inputs:
@@ -720,6 +802,11 @@ def run_task(task: Task) -> dict:
     dict
         The manifest record: key, input, seed, kind, output, status, n_points,
         coverage, mean_similarity, time_s, error.
+
+    Parameters
+    ----------
+    task : Task
+        What to trace and where to write it.
     """
     t0 = time.perf_counter()
     out = Path(task.output)
@@ -1187,7 +1274,18 @@ def run(cfg: Config | str | os.PathLike, *, workers: int | None = None,
 
 
 def open_combined(path: str | os.PathLike) -> dict[str, Any]:
-    """Read every horizon of a combined Zarr store: ``{"<input-stem>/<seed>": Dataset}``."""
+    """Read every horizon of a combined Zarr store: ``{"<input-stem>/<seed>": Dataset}``.
+
+    Parameters
+    ----------
+    path : str or path
+        The combined ``.zarr`` store written by a pipeline run.
+
+    Returns
+    -------
+    dict of str to xarray.Dataset
+        One (lazy) dataset per horizon, keyed ``"<input-stem>/<seed>"``.
+    """
     import xarray as xr
 
     from .io.store import decode_attrs
@@ -1252,6 +1350,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     run), 2 bad config, arguments or seeds (one line ``horizon: error: ...`` on
     stderr), 130 / 143 interrupted by Ctrl-C / SIGTERM (one line; manifest saved).
     Never raises.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments after ``horizon pipeline`` (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit code, as above.
     """
     from ._interrupt import exit_code, handle_signals, message
 

@@ -254,10 +254,12 @@ class SyntheticSection:
 
     @property
     def n_traces(self) -> int:
+        """Number of traces (along axis, first dim of ``data``)."""
         return int(self.data.shape[0])
 
     @property
     def n_samples(self) -> int:
+        """Number of samples per trace (second dim of ``data``)."""
         return int(self.data.shape[1])
 
     @property

@@ -188,6 +188,20 @@ class TileSections:
             [self._loader_ref] = client.scatter([loader], broadcast=True, hash=False)
 
     def describe(self, axis: int, k: int) -> str:
+        """A human name of one tile, for error messages.
+
+        Parameters
+        ----------
+        axis : int
+            0: the tiles of the inline pass (ranges of crosslines), 1: of the crossline pass.
+        k : int
+            Tile index.
+
+        Returns
+        -------
+        str
+            E.g. ``"tile 2 of 5 (crosslines 64-127, index units)"``.
+        """
         n = self.shape[1] if axis == 0 else self.shape[0]
         lo, hi = k * self.length[axis], min((k + 1) * self.length[axis], n) - 1
         kind = "crosslines" if axis == 0 else "inlines"
@@ -195,6 +209,37 @@ class TileSections:
         return f"tile {k + 1} of {n_tiles} ({kind} {lo}-{hi}, index units)"
 
     def trace_sections(self, args: tuple, axis: int, lines, t_seeds, y_seeds, progress=None):
+        """Trace sections of the volume, grouped by tile (on the workers with a client).
+
+        Parameters
+        ----------
+        args : tuple
+            The section kernel's settings (as ``trace_surface`` builds them).
+        axis : int
+            0: inlines (sections along the crossline axis), 1: crosslines.
+        lines : array_like of int, shape (m,)
+            Section indices (index units).
+        t_seeds : array_like of int, shape (m,) or scalar
+            Seed trace on each section (index units).
+        y_seeds : array_like of float, shape (m,) or scalar
+            Seed position on each section (samples).
+        progress : callable, optional
+            Called with the number of sections done after each tile.
+
+        Returns
+        -------
+        pos : ndarray, shape (m, n)
+            Traced position (samples), NaN where not traced.
+        qual : ndarray, shape (m, n)
+            Similarity per point (dimensionless).
+        flg : ndarray of uint8, shape (m, n)
+            Flag bits per point.
+
+        Raises
+        ------
+        DataError
+            When a tile fails on every attempt (nothing is written).
+        """
         lines = np.ascontiguousarray(lines, dtype=np.int64)
         t_seeds = np.ascontiguousarray(np.broadcast_to(t_seeds, lines.shape), dtype=np.int64)
         y_seeds = np.ascontiguousarray(np.broadcast_to(y_seeds, lines.shape),
@@ -256,7 +301,22 @@ class TileSections:
                          "can be read from every worker and run again")
 
     def amplitude_at(self, loader, z: np.ndarray, cubic) -> np.ndarray:
-        """The amplitude at the horizon, inline tiles on the workers (lazy volumes)."""
+        """The amplitude at the horizon, inline tiles on the workers (lazy volumes).
+
+        Parameters
+        ----------
+        loader : BrickLoader
+            Reads the volume.
+        z : ndarray, shape (n_il, n_xl)
+            The horizon (samples), NaN where not traced.
+        cubic : bool
+            Cubic rather than linear interpolation between samples.
+
+        Returns
+        -------
+        ndarray, shape (n_il, n_xl)
+            Amplitude (data units), NaN where ``z`` is.
+        """
         from .bricks import amplitude_at
 
         if self.client is None or isinstance(loader.volume, np.ndarray):
@@ -281,7 +341,7 @@ class TileSections:
         return out
 
     def close(self) -> None:
-        pass
+        """Release the engine (nothing to release: the caller owns the client)."""
 
 
 def trace_surface_tiled(volume, seed, *, client=None, scheduler: str | None = None,

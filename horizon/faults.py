@@ -454,7 +454,26 @@ def path_confidence(data: np.ndarray, valid: np.ndarray, along: np.ndarray,
     the pairs of traces around each point (the screen of the path check: height 45,
     pairs 3 traces either side), clipped at 0, halved on flagged points; NaN
     where no pair is traced. A point whose neighbourhood the path follows on one
-    reflector scores high; a slip, a fault zone or noise scores low."""
+    reflector scores high; a slip, a fault zone or noise scores low.
+
+    Parameters
+    ----------
+    data : ndarray, shape (n_along, n_across), float64
+        The section, data units.
+    valid : ndarray, shape (n_along, n_across), uint8
+        1 where a sample may be used.
+    along : ndarray of int, shape (n,)
+        Traces of the curve's points (index units).
+    across : ndarray, shape (n,)
+        Positions of the points (samples).
+    flags : ndarray, shape (n,), integer
+        Flag bits of the points.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        Confidence in [0, 1], NaN where no pair is traced.
+    """
     from . import _kernels_faults as KF
 
     pos = np.full(data.shape[0], np.nan)
@@ -479,6 +498,24 @@ def doubt_flags(conf: np.ndarray, along: np.ndarray, flags: np.ndarray, t_seed: 
     sections (benchmarks/faults_dev.py cases, 80 horizons, noise 0.2 and 0.5):
     unflagged points within 1 sample 0.962 -> 0.994 (0.902 -> 0.984 on faulted sections
     at noise 0.5), with 3 % of the points of clean sections at noise 0.2 flagged.
+
+    Parameters
+    ----------
+    conf : ndarray, shape (n,)
+        Per-point confidence from :func:`path_confidence` (NaN counts as 0).
+    along : ndarray of int, shape (n,)
+        Traces of the points (index units).
+    flags : ndarray, shape (n,), integer
+        Flag bits of the points.
+    t_seed : int
+        The seed trace (index units).
+    smooth : int
+        Points in the running mean of ``conf``.
+
+    Returns
+    -------
+    ndarray of bool, shape (n,)
+        True on the doubtful points.
     """
     c = np.nan_to_num(np.asarray(conf, dtype=float), nan=0.0)
     if c.size == 0:

@@ -770,7 +770,20 @@ class FreeCurve:
         return out
 
     def evaluate(self, k: int, s) -> np.ndarray:
-        """Points (row, col) of segment ``k`` at local parameters ``s`` (px), (n, 2)."""
+        """Points (row, col) of segment ``k`` at local parameters ``s`` (px), (n, 2).
+
+        Parameters
+        ----------
+        k : int
+            Segment index.
+        s : float or array_like, shape (n,)
+            Local arc parameters along the segment (px).
+
+        Returns
+        -------
+        ndarray, shape (n, 2)
+            Points ``(row, col)`` (px).
+        """
         s = np.atleast_1d(np.asarray(s, dtype=float))
         c = self.seg_coef[k]
         p = np.zeros_like(s)

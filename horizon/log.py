@@ -536,6 +536,15 @@ class Recorder:
         Frames go on the ``frame`` timeline (frame index) with the position in that
         frame and the trajectory so far, in pixel units (x = column, y = row).
 
+        Parameters
+        ----------
+        stack : ndarray, shape (n_frames, ny, nx)
+            The image stack, data units.
+        track : Track
+            The traced track.
+        name : str, optional
+            Root entity path (default: ``track``, then ``track_2``, ...).
+
         Returns
         -------
         str
@@ -617,6 +626,15 @@ class Recorder:
         the flagged grid points and the backbone are Points3D, and the inline and
         crossline through the seed are shown as textured quads in 3-D and as 2-D
         images (pixel units) with the horizon's pick.
+
+        Parameters
+        ----------
+        volume : ndarray or xarray.DataArray, shape (n_il, n_xl, n_samples)
+            The volume the surface was traced in.
+        surface : Surface
+            The traced surface (or anything with ``.to_dataset()``).
+        name : str, optional
+            Root entity path (default: ``surface``, then ``surface_2``, ...).
 
         Returns
         -------

@@ -64,7 +64,13 @@ class CurveMetrics:
     n_matched: int
 
     def as_dict(self) -> dict:
-        """The fields as a plain ``dict`` (floats and ints)."""
+        """The fields as a plain ``dict`` (floats and ints).
+
+        Returns
+        -------
+        dict of str to float or int
+            Field name to value (units as the fields).
+        """
         return asdict(self)
 
 

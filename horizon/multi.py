@@ -109,7 +109,13 @@ class Surfaces:
         return self._stack("vertical")
 
     def crossings(self) -> int:
-        """Number of (trace, neighbour pair) where the lower horizon is not below."""
+        """Number of (trace, neighbour pair) where the lower horizon is not below.
+
+        Returns
+        -------
+        int
+            The count; 0 for correctly ordered horizons.
+        """
         z = self.sample_index
         with np.errstate(invalid="ignore"):
             return int(np.sum(np.diff(z, axis=0) <= 0))

@@ -157,6 +157,18 @@ class Curve:
         """Evaluate the piecewise polynomial (or its ``deriv``-th derivative) at ``t``.
 
         ``t`` is in along-index units (fractional allowed); NaN outside the curve.
+
+        Parameters
+        ----------
+        t : float or ndarray, any shape
+            Along positions (index units).
+        deriv : int, default 0
+            Derivative order (0: the position itself).
+
+        Returns
+        -------
+        ndarray, shape of ``t`` (at least 1-D)
+            Across position (samples) or its derivative (samples per trace**deriv).
         """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         out = np.full(t.shape, np.nan)

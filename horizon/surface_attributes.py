@@ -87,6 +87,15 @@ def similarity_along(vol: np.ndarray, z: np.ndarray, half: int) -> np.ndarray:
     compared with the neighbours' windows centred on *their* horizon positions, so a
     continuous pick scores near 1 and a cycle skip or a pick across a fault low.
 
+    Parameters
+    ----------
+    vol : ndarray, shape (n_il, n_xl, n_samples)
+        The volume, data units.
+    z : ndarray, shape (n_il, n_xl)
+        The horizon (samples, fractional), NaN where undefined.
+    half : int
+        Half window (samples).
+
     Returns
     -------
     ndarray of shape (n_il, n_xl)
@@ -195,6 +204,12 @@ def _volume_on(ds, volume):
 
 def isochrons(result):
     """Thickness between consecutive horizons (lower minus upper).
+
+    Parameters
+    ----------
+    result : Surfaces or xarray.Dataset
+        Two or more horizons over ``(horizon, iline, xline)`` (a result of
+        :func:`horizon.trace_surfaces` or its dataset).
 
     Returns
     -------

@@ -47,6 +47,23 @@ def open(path: str | os.PathLike, **kwargs) -> xr.DataArray | xr.Dataset:
     variable -> :func:`open_seismic_zarr` (lazy DataArray, dims ``iline, xline,
     twt|depth``), other ``.nc`` / ``.zarr`` -> :func:`read` (Dataset). Keyword arguments
     go to that function.
+
+    Parameters
+    ----------
+    path : str or path
+        The file (or ``.zarr`` / ``.mdio`` folder).
+    **kwargs
+        Passed to the reader chosen.
+
+    Returns
+    -------
+    xarray.DataArray or xarray.Dataset
+        As returned by that reader.
+
+    Raises
+    ------
+    HorizonIOError
+        When the file cannot be read (raised by the reader chosen).
     """
     kind = _kind(path)
     if kind == "seismic-zarr":
@@ -73,6 +90,18 @@ def describe(path: str | os.PathLike, **kwargs) -> dict:
     (name -> length), coordinate ranges (``{"min", "max", ...}`` per axis), ``crs``
     (string or None) and ``value_range`` (``{"min", "max"}``, from a sample of
     traces or a decimated read, so cheap on big files).
+
+    Parameters
+    ----------
+    path : str or path
+        The file.
+    **kwargs
+        Passed to the reader (e.g. ``iline=``, ``xline=`` byte positions for SEG-Y).
+
+    Returns
+    -------
+    dict
+        The description, JSON-safe.
     """
     import numpy as np
 

@@ -276,6 +276,11 @@ def write(dataset: xr.Dataset | xr.DataArray, path: str | os.PathLike, *,
 def read(path: str | os.PathLike) -> xr.Dataset:
     """Read a dataset written by :func:`write` (lazily), decoding the JSON attributes.
 
+    Parameters
+    ----------
+    path : str or path
+        A ``.nc`` file or ``.zarr`` store written by :func:`write`.
+
     Returns
     -------
     xarray.Dataset

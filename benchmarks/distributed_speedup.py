@@ -88,7 +88,7 @@ def main(argv=None) -> int:
                     if rnd == "warm":  # one task per worker: numba cache loads, imports
                         tasks = tasks[:n]
                     t0 = time.perf_counter()
-                    recs = trace_many(tasks, client=client)
+                    recs = trace_many(tasks, fn=pipeline.run_task, client=client)
                     dt = time.perf_counter() - t0
                     bad = [r for r in recs if r["status"] != "ok"]
                     if bad:

@@ -102,7 +102,7 @@ def _key_of(task: Any, i: int) -> str:
     return str(getattr(task, "key", i))
 
 
-def trace_many(tasks: Iterable[Any], *, fn: Callable[[Any], Any] | None = None,
+def trace_many(tasks: Iterable[Any], *, fn: Callable[[Any], Any],
                scheduler: str | None = None, workers: int = 2, client=None,
                retries: int = 2, numba_threads: int | None = 1,
                on_result: Callable[[Any], None] | None = None) -> list[Any]:
@@ -113,10 +113,11 @@ def trace_many(tasks: Iterable[Any], *, fn: Callable[[Any], Any] | None = None,
     tasks : iterable
         Picklable task descriptions — for the pipeline, :class:`horizon.pipeline.Task`
         (paths, a seed, parameters as JSON; no arrays).
-    fn : callable, optional
-        The task function, run on the workers; default
-        :func:`horizon.pipeline.run_task`, which returns a record dict and never raises
-        for a seed's failure. It must be idempotent (write its output atomically).
+    fn : callable
+        The task function, run on the workers, e.g. :func:`horizon.pipeline.run_task`
+        (which returns a record dict and never raises for a seed's failure). It must
+        be picklable and idempotent (write its output atomically). Required: this
+        module is the engine and imports nothing of the pipeline that calls it.
     scheduler : str, optional
         Address of an existing scheduler (``"tcp://host:8786"``). Default: start a
         :func:`local_cluster` of ``workers`` processes for this call.
@@ -143,11 +144,10 @@ def trace_many(tasks: Iterable[Any], *, fn: Callable[[Any], Any] | None = None,
     --------
     >>> from horizon import pipeline, distributed  # doctest: +SKIP
     >>> cfg = pipeline.load_config("pipelines/example.toml")  # doctest: +SKIP
-    >>> records = distributed.trace_many(pipeline.plan(cfg), workers=2)  # doctest: +SKIP
+    >>> records = distributed.trace_many(pipeline.plan(cfg), fn=pipeline.run_task,
+    ...                                   workers=2)  # doctest: +SKIP
     """
     tasks = list(tasks)
-    if fn is None:
-        from .pipeline import run_task as fn
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         from .errors import ParameterError
 

@@ -90,7 +90,7 @@ def test_trace_many_equals_serial(data, serial, client):
     cfg = _config(data, "dask")
     tasks = pipeline.plan(cfg)
     seen = []
-    recs = trace_many(tasks, client=client, on_result=seen.append)
+    recs = trace_many(tasks, fn=pipeline.run_task, client=client, on_result=seen.append)
     assert [r["key"] for r in recs] == [t.key for t in tasks]  # task order
     assert sorted(r["key"] for r in seen) == sorted(t.key for t in tasks)
     assert all(r["status"] == "ok" for r in recs), recs
@@ -158,8 +158,8 @@ def test_bad_workers_argument():
     from horizon.errors import ParameterError
 
     with pytest.raises(ParameterError, match="workers"):
-        trace_many([1], workers=0)
-    assert trace_many([], workers=2) == []
+        trace_many([1], fn=pipeline.run_task, workers=0)
+    assert trace_many([], fn=pipeline.run_task, workers=2) == []
 
 
 def test_pipeline_local_cluster(data, serial):

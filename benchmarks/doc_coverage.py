@@ -81,10 +81,8 @@ def _params(obj):
 
 
 def check(obj):
-    """Return the list of problems of one object ('' list when fine)."""
+    """The problems of one object's docstring (an empty list when it is complete)."""
     doc = inspect.getdoc(obj) or ""
-    if inspect.isclass(obj) and not doc:
-        return ["no docstring"]
     if not doc:
         return ["no docstring"]
     probs = []
@@ -102,9 +100,8 @@ def check(obj):
         return probs
     if ps and "Parameters\n---" not in doc:
         probs.append("no Parameters")
+    # no annotation counts as "returns nothing": the check cannot tell
     noret = ret in (None, "None", inspect.Signature.empty) or ret is type(None)
-    if ret is inspect.Signature.empty:
-        noret = True
     if not noret and not any(s in doc for s in ("Returns\n---", "Yields\n---")):
         probs.append("no Returns")
     return probs

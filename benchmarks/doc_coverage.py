@@ -5,17 +5,19 @@ Walks ``horizon.__all__``, ``horizon.io.__all__`` and the public functions / cla
 
 - have no docstring at all,
 - take parameters but have no ``Parameters`` section,
-- return something (annotated return other than ``None``) but have no ``Returns``
-  (or ``Yields``) section.
+- return something (an annotated return other than ``None``, or, unannotated, a
+  ``return value`` in the body) but have no ``Returns`` (or ``Yields``) section.
 
 Run: ``python benchmarks/doc_coverage.py [-v]`` (``-v`` lists every failing name).
 """
 
 from __future__ import annotations
 
+import ast
 import importlib
 import inspect
 import sys
+import textwrap
 
 MODULES = ["horizon.synthetic", "horizon.metrics", "horizon.reference", "horizon.multi",
            "horizon.plot", "horizon.surface_attributes", "horizon.tiles",
@@ -80,6 +82,26 @@ def _params(obj):
     return ps, sig.return_annotation
 
 
+def _returns_value(fn) -> bool:
+    """Whether the body of ``fn`` (not of functions nested in it) returns a value."""
+    try:
+        tree = ast.parse(textwrap.dedent(inspect.getsource(fn)))
+    except (OSError, TypeError, SyntaxError):
+        return False
+    todo = list(ast.iter_child_nodes(tree.body[0]))
+    while todo:
+        node = todo.pop()
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda, ast.ClassDef)):
+            continue
+        if isinstance(node, ast.Return) and node.value is not None and not (
+                isinstance(node.value, ast.Constant) and node.value.value is None):
+            return True
+        if isinstance(node, (ast.Yield, ast.YieldFrom)):
+            return True
+        todo.extend(ast.iter_child_nodes(node))
+    return False
+
+
 def check(obj):
     """The problems of one object's docstring (an empty list when it is complete)."""
     doc = inspect.getdoc(obj) or ""
@@ -100,8 +122,9 @@ def check(obj):
         return probs
     if ps and "Parameters\n---" not in doc:
         probs.append("no Parameters")
-    # no annotation counts as "returns nothing": the check cannot tell
-    noret = ret in (None, "None", inspect.Signature.empty) or ret is type(None)
+    noret = ret in (None, "None") or ret is type(None)
+    if ret is inspect.Signature.empty:  # no annotation: look for a ``return value``
+        noret = not _returns_value(obj)
     if not noret and not any(s in doc for s in ("Returns\n---", "Yields\n---")):
         probs.append("no Returns")
     return probs

@@ -803,6 +803,11 @@ class FreeCurve:
         ``segment_index``, the segment frames and coefficients. Attrs: ``kind =
         "free_curve"``, stop reasons, parameters, the measured feature (``scale``),
         ``units``, ``georeferenced``.
+
+        Returns
+        -------
+        xarray.Dataset
+            As above; :func:`horizon.io.write` stores it as NetCDF / Zarr.
         """
         import xarray as xr
 

@@ -333,7 +333,13 @@ class Recorder:
 
     # -- blueprint -------------------------------------------------------------------
     def blueprint(self):
-        """The default layout: one tab per logged object (rerun.blueprint.Blueprint)."""
+        """The default layout: one tab per logged object (rerun.blueprint.Blueprint).
+
+        Returns
+        -------
+        rerun.blueprint.Blueprint
+            The layout (sent with the recording by :meth:`close`).
+        """
         import rerun.blueprint as rrb
 
         tabs = [factory(rrb) for _, _, factory in self._views]

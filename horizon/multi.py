@@ -126,6 +126,11 @@ class Surfaces:
         Every per-point variable of :meth:`Surface.to_dataset` (twt, sample_index,
         amplitude, similarity, confidence, dips, flags, backbone), plus ``isochron``
         over ``(interval, iline, xline)``, and per horizon ``event`` and ``period``.
+
+        Returns
+        -------
+        xarray.Dataset
+            As above; :func:`horizon.io.write` stores it.
         """
         import xarray as xr
 

@@ -226,6 +226,11 @@ class Curve:
         grid mapping is carried for rasters. Index positions, similarities, flags,
         tangent (index units), curvature and the polynomial are data variables;
         parameters, seed and stop reasons are in attrs (JSON strings where needed).
+
+        Returns
+        -------
+        xarray.Dataset
+            As above; :func:`horizon.io.write` stores it as NetCDF / Zarr.
         """
         import xarray as xr
 
@@ -386,6 +391,11 @@ class Track:
         ``t``, ``y``, ``x`` in the stack's coordinates when it was a DataArray
         (else index units), plus the index positions, similarities, velocity and the
         polynomial coefficients; parameters and provenance in attrs.
+
+        Returns
+        -------
+        xarray.Dataset
+            As above; :func:`horizon.io.write` stores it as NetCDF / Zarr.
         """
         import xarray as xr
 

@@ -163,6 +163,11 @@ class Surface:
         ``flags``. Coordinates ``iline``, ``xline`` (and ``cdp_x``, ``cdp_y`` when the
         volume has them). Attrs: params (JSON), seed, event, period, flag meanings and
         provenance.
+
+        Returns
+        -------
+        xarray.Dataset
+            As above, every variable ``(iline, xline)``; :func:`horizon.io.write` stores it.
         """
         import xarray as xr
 

@@ -304,6 +304,13 @@ class RasterFeature:
     colour: tuple[np.ndarray, np.ndarray] | None = None
 
     def to_dict(self) -> dict[str, Any]:
+        """The feature as a JSON-safe dict (stored in the result's attrs).
+
+        Returns
+        -------
+        dict
+            ``kind``, ``width_px`` and ``sigma_px`` (px), ``tangent``, ``coherence``, ...
+        """
         return json_safe({
             "kind": self.kind, "width_px": float(self.width), "sigma_px": float(self.sigma),
             "tangent": [float(v) for v in self.tangent], "coherence": float(self.coherence),
@@ -763,7 +770,20 @@ class FreeCurve:
         return out
 
     def evaluate(self, k: int, s) -> np.ndarray:
-        """Points (row, col) of segment ``k`` at local parameters ``s`` (px), (n, 2)."""
+        """Points (row, col) of segment ``k`` at local parameters ``s`` (px), (n, 2).
+
+        Parameters
+        ----------
+        k : int
+            Segment index.
+        s : float or array_like, shape (n,)
+            Local arc parameters along the segment (px).
+
+        Returns
+        -------
+        ndarray, shape (n, 2)
+            Points ``(row, col)`` (px).
+        """
         s = np.atleast_1d(np.asarray(s, dtype=float))
         c = self.seg_coef[k]
         p = np.zeros_like(s)
@@ -783,6 +803,11 @@ class FreeCurve:
         ``segment_index``, the segment frames and coefficients. Attrs: ``kind =
         "free_curve"``, stop reasons, parameters, the measured feature (``scale``),
         ``units``, ``georeferenced``.
+
+        Returns
+        -------
+        xarray.Dataset
+            As above; :func:`horizon.io.write` stores it as NetCDF / Zarr.
         """
         import xarray as xr
 

@@ -109,7 +109,13 @@ class Surfaces:
         return self._stack("vertical")
 
     def crossings(self) -> int:
-        """Number of (trace, neighbour pair) where the lower horizon is not below."""
+        """Number of (trace, neighbour pair) where the lower horizon is not below.
+
+        Returns
+        -------
+        int
+            The count; 0 for correctly ordered horizons.
+        """
         z = self.sample_index
         with np.errstate(invalid="ignore"):
             return int(np.sum(np.diff(z, axis=0) <= 0))
@@ -120,6 +126,11 @@ class Surfaces:
         Every per-point variable of :meth:`Surface.to_dataset` (twt, sample_index,
         amplitude, similarity, confidence, dips, flags, backbone), plus ``isochron``
         over ``(interval, iline, xline)``, and per horizon ``event`` and ``period``.
+
+        Returns
+        -------
+        xarray.Dataset
+            As above; :func:`horizon.io.write` stores it.
         """
         import xarray as xr
 

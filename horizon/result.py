@@ -157,6 +157,18 @@ class Curve:
         """Evaluate the piecewise polynomial (or its ``deriv``-th derivative) at ``t``.
 
         ``t`` is in along-index units (fractional allowed); NaN outside the curve.
+
+        Parameters
+        ----------
+        t : float or ndarray, any shape
+            Along positions (index units).
+        deriv : int, default 0
+            Derivative order (0: the position itself).
+
+        Returns
+        -------
+        ndarray, shape of ``t`` (at least 1-D)
+            Across position (samples) or its derivative (samples per trace**deriv).
         """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         out = np.full(t.shape, np.nan)
@@ -214,6 +226,11 @@ class Curve:
         grid mapping is carried for rasters. Index positions, similarities, flags,
         tangent (index units), curvature and the polynomial are data variables;
         parameters, seed and stop reasons are in attrs (JSON strings where needed).
+
+        Returns
+        -------
+        xarray.Dataset
+            As above; :func:`horizon.io.write` stores it as NetCDF / Zarr.
         """
         import xarray as xr
 
@@ -374,6 +391,11 @@ class Track:
         ``t``, ``y``, ``x`` in the stack's coordinates when it was a DataArray
         (else index units), plus the index positions, similarities, velocity and the
         polynomial coefficients; parameters and provenance in attrs.
+
+        Returns
+        -------
+        xarray.Dataset
+            As above; :func:`horizon.io.write` stores it as NetCDF / Zarr.
         """
         import xarray as xr
 

@@ -236,12 +236,14 @@ def curve_cut_or_jump(data, k, w, seg, loss, level, dev):
     trial = w.trial
     aw = k.anchor_w
     aw_norm = 1.0 / (1.0 + aw)
+    snb = w.snb
+    san = w.san
     first_bad = -1
     thr = 0.0
     if level > UNSET:
         thr = low_mark(level, dev, k.jump_drop)
         for s in range(1, nlen + 1):
-            if point_quality(w.snb, w.san, s, aw, aw_norm) < thr:
+            if point_quality(snb, san, s, aw, aw_norm) < thr:
                 first_bad = s
                 break
     if first_bad > 1:
@@ -260,7 +262,7 @@ def curve_cut_or_jump(data, k, w, seg, loss, level, dev):
     trial[0] = seg[6] * k.dt
     sj = (seg[0], seg[1], nlen, seg[3], best_j, seg[5], seg[6], seg[7])
     lj, itj = optimize_curve(data, k, w, sj, trial, w.nohl, w.nohc)
-    q1 = point_quality(w.snb, w.san, 1, aw, aw_norm)
+    q1 = point_quality(snb, san, 1, aw, aw_norm)
     if lj < loss - 0.5 * k.jump_drop * (1.0 + aw) / nlen and q1 >= thr:
         coef[:] = trial
         return nlen, lj, itj, best_j, FLAG_JUMP, 1
@@ -300,21 +302,23 @@ def curve_reacquire(data, k, w, seg, loss, ev_sign, e_level):
     W = k.W
     coef = w.coef
     trial = w.trial
-    p_here = mean_prominence(w.V, nlen, W, ev_sign)
+    saved = w.saved
+    V = w.V
+    p_here = mean_prominence(V, nlen, W, ev_sign)
     best_p = p_here
     best_j = 0.0
     best_dc = 0.0
-    w.saved[:] = coef
+    saved[:] = coef
     r = int(k.reacquire)
     for jj in range(-r, r + 1):
         if jj == 0 or y + jj < 0.0 or y + jj > n_across - 1:
             continue
         sj = (t, d, nlen, y, float(jj), seg[5], seg[6], seg[7])
         for kd in range(-2, 3):
-            trial[:] = w.saved
+            trial[:] = saved
             trial[0] += kd * 0.125 * k.dt
             curve_eval(data, k, w, sj, trial, False)
-            pj = mean_prominence(w.V, nlen, W, ev_sign)
+            pj = mean_prominence(V, nlen, W, ev_sign)
             if pj > best_p:
                 best_p = pj
                 best_j = float(jj)
@@ -332,8 +336,10 @@ def curve_reacquire(data, k, w, seg, loss, ev_sign, e_level):
 @jit_inline
 def _prominences(w, nlen, W, ev_sign):
     """``w.prom[1..nlen]``: the event prominence of each window."""
+    prom = w.prom
+    V = w.V
     for s in range(1, nlen + 1):
-        w.prom[s] = event_prominence(w.V, s, W, ev_sign)
+        prom[s] = event_prominence(V, s, W, ev_sign)
 
 
 @jit_inline
@@ -407,13 +413,14 @@ def event_level(w, keep, W, ev_sign, e_level, first):
     slow average (~30 points), so that a stretch of noise the curve wandered onto does
     not quickly become the reference (measured on dim lane images, 90 of them: mean D
     2.36 -> 2.11 px against ~10 points)."""
+    V = w.V
     if first:
         e_level = 0.0
         for s in range(1, keep + 1):
-            e_level += event_prominence(w.V, s, W, ev_sign)
+            e_level += event_prominence(V, s, W, ev_sign)
         return e_level / keep
     for s in range(1, keep + 1):
-        e_level = 0.97 * e_level + 0.03 * event_prominence(w.V, s, W, ev_sign)
+        e_level = 0.97 * e_level + 0.03 * event_prominence(V, s, W, ev_sign)
     return e_level
 
 
@@ -423,24 +430,35 @@ def curve_accept(k, w, out, n_pts, keep, coasting, flag0, level, dev):
     level, deviation and reference window. Returns ``(level, dev)``."""
     aw = k.anchor_w
     aw_norm = 1.0 / (1.0 + aw)
+    # arrays out of the structs once (a struct read in the loop costs a reference count
+    # update per point)
+    ys = w.ys
+    snb = w.snb
+    san = w.san
+    ref = w.ref
+    V = w.V
+    pos = out.pos
+    sim_nb = out.sim_nb
+    sim_an = out.sim_an
+    flags = out.flags
     for s in range(1, keep + 1):
         kk = n_pts + s
-        out.pos[kk] = w.ys[s]
-        out.sim_nb[kk] = w.snb[s]
-        out.sim_an[kk] = w.san[s]
-        out.flags[kk] = 0
+        pos[kk] = ys[s]
+        sim_nb[kk] = snb[s]
+        sim_an[kk] = san[s]
+        flags[kk] = 0
         if coasting:
-            out.flags[kk] = FLAG_SUSPECT | FLAG_BRIDGED
+            flags[kk] = FLAG_SUSPECT | FLAG_BRIDGED
             continue
-        q = point_quality(w.snb, w.san, s, aw, aw_norm)
+        q = point_quality(snb, san, s, aw, aw_norm)
         if level <= UNSET:
             level = q
         else:
             if s == 1:
-                out.flags[kk] = flag0
+                flags[kk] = flag0
             level, dev = level_update(level, dev, q)
         if k.anchor_rate > 0.0:
-            update_reference(w.ref, w.V, s, k.anchor_rate)
+            update_reference(ref, V, s, k.anchor_rate)
     return level, dev
 
 

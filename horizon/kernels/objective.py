@@ -143,14 +143,15 @@ def _dots(V, dV, ref, s, nw, use_anchor, want_grad):
 
 
 @jit_inline
-def _curve_window(data, k, w, t, s, y, inv_n, want_grad, loss):
+def _curve_window(data, k, V, dV, gy, t, s, y, inv_n, want_grad, loss):
     """Window ``s`` of a segment (event term on the raw centre value, then demeaned);
-    returns ``loss`` with the event term added, and adds its gradient to ``w.gy[s]``."""
+    returns ``loss`` with the event term added, and adds its gradient to ``gy[s]``.
+
+    Takes the arrays, not the work struct: it is inlined into the per-point loop of
+    :func:`curve_eval`, where reading them out of the struct cost a reference count
+    update per point."""
     W = k.W
     nw = 2 * W + 1
-    V = w.V
-    dV = w.dV
-    gy = w.gy
     mv, md = window(data, t, y, W, k.omega, V, dV, s, want_grad, k.demean)
     if s > 0 and k.event_code != EVENT_NONE and k.event_w > 0.0:
         c = V[s, W] / k.amp
@@ -284,7 +285,8 @@ def curve_eval(data, k, w, seg, coef, want_grad):
             prev_vv = vv
             prev_vd = 0.0
             continue
-        loss = _curve_window(data, k, w, t0 + direction * s, s, y, inv_n, want_grad, loss)
+        loss = _curve_window(data, k, V, dV, gy, t0 + direction * s, s, y, inv_n, want_grad,
+                                 loss)
         vv, vd, ab, b_da, a_db, br, r_db = _dots(V, dV, ref, s, nw, use_anchor,
                                                  want_grad)
         vv += EPS_NORM

@@ -76,6 +76,7 @@ def _curve_descent(data, k, w, seg, coef, hist_loss, hist_coef):
     best = coef.copy()
     best_loss = np.inf
     it = 0
+    grad = w.grad  # once: a struct read in the loop costs a reference count update
     for e in range(k.E):
         loss = curve_eval(data, k, w, seg, coef, True)
         it = e + 1
@@ -87,7 +88,7 @@ def _curve_descent(data, k, w, seg, coef, hist_loss, hist_coef):
             for n in range(ncoef):
                 best[n] = coef[n]
         rate = lr_at(k.lr, k.schedule, k.decay, e, k.E)
-        if descent_step(k.optimizer, m, v, 0, coef, w.grad, rate, e, CURVE_MOMENTS) < k.tol:
+        if descent_step(k.optimizer, m, v, 0, coef, grad, rate, e, CURVE_MOMENTS) < k.tol:
             break
     # evaluate the final iterate, then settle on the returned one (fills V, sims, ys)
     loss = curve_eval(data, k, w, seg, coef, True)
@@ -151,12 +152,13 @@ def _hessian(data, k, w, seg, coef, g0, trial, H):
     """Hessian by forward differences of the analytic gradient (step 1e-4)."""
     ncoef = coef.shape[0]
     h = 1e-4
+    grad = w.grad
     for n in range(ncoef):
         trial[:] = coef
         trial[n] += h
         curve_eval(data, k, w, seg, trial, True)
         for m in range(ncoef):
-            H[m, n] = (w.grad[m] - g0[m]) / h
+            H[m, n] = (grad[m] - g0[m]) / h
 
 
 @jit_inline
@@ -170,8 +172,9 @@ def _newton(data, k, w, seg, coef, hist_loss, hist_coef):
     trial = np.zeros(ncoef)
     step = np.zeros(ncoef)
     z = np.zeros(ncoef)
+    grad = w.grad
     loss = curve_eval(data, k, w, seg, coef, True)
-    g0[:] = w.grad
+    g0[:] = grad
     it = 1
     # whether the buffers (windows, positions, similarities) hold the evaluation at
     # ``coef``: then the closing re-evaluation is not needed
@@ -208,7 +211,7 @@ def _newton(data, k, w, seg, coef, hist_loss, hist_coef):
                 fresh = ls > 0
                 coef[:] = trial
                 loss = lt
-                g0[:] = w.grad
+                g0[:] = grad
                 break
             current = False
             for n in range(ncoef):
@@ -300,6 +303,8 @@ def optimize_track(stack, k, w, seg, hist_loss, hist_coef, box):
     """
     cy = w.cy
     cx = w.cx
+    gry = w.gry
+    grx = w.grx
     ncoef = cy.shape[0]
     m = np.zeros(2 * ncoef)
     v = np.zeros(2 * ncoef)
@@ -319,8 +324,8 @@ def optimize_track(stack, k, w, seg, hist_loss, hist_coef, box):
                 best[n] = cy[n]
                 best[ncoef + n] = cx[n]
         rate = lr_at(k.lr, k.schedule, k.decay, e, k.E)
-        by = descent_step(k.optimizer, m, v, 0, cy, w.gry, rate, e, TRACK_MOMENTS)
-        bx = descent_step(k.optimizer, m, v, ncoef, cx, w.grx, rate, e, TRACK_MOMENTS)
+        by = descent_step(k.optimizer, m, v, 0, cy, gry, rate, e, TRACK_MOMENTS)
+        bx = descent_step(k.optimizer, m, v, ncoef, cx, grx, rate, e, TRACK_MOMENTS)
         if box[2] > 0.0:
             _project_disc(cy, cx, box)
         if max(by, bx) < k.tol:

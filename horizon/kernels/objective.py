@@ -229,7 +229,7 @@ def _coef_terms(k, coef, gy, grad, nlen, seg, want_grad, loss):
     return loss
 
 
-@jit
+@jit_inline
 def curve_eval(data, k, w, seg, coef, want_grad):
     """Objective of one curve segment; with ``want_grad`` its gradient in ``w.grad``.
 
@@ -240,16 +240,17 @@ def curve_eval(data, k, w, seg, coef, want_grad):
     at ``y0`` (:func:`prime_window0`). Fills ``w.ys`` (positions), ``w.snb`` / ``w.san``
     (neighbour / anchor cosines) and the windows. Returns the objective (float).
     """
+    # inlined into its callers, which pass the compiled evaluation only the arrays it
+    # uses: every array argument of a compiled call costs a reference count update
+    # in and out (14 for the whole work struct, 10 this way)
+    return _curve_eval(data, k, w.V, w.dV, w.ys, w.gy, w.snb, w.san, w.ref, w.grad, seg,
+                       coef, want_grad)
+
+
+@jit
+def _curve_eval(data, k, V, dV, ys, gy, snb, san, ref, grad, seg, coef, want_grad):
+    """:func:`curve_eval` on the work arrays it reads and fills."""
     t0, direction, nlen, y0, jump = seg[0], seg[1], seg[2], seg[3], seg[4]
-    # arrays out of the struct once: an attribute read inside a loop costs a reference
-    # count update per iteration
-    V = w.V
-    dV = w.dV
-    ys = w.ys
-    gy = w.gy
-    snb = w.snb
-    san = w.san
-    ref = w.ref
     ncoef = coef.shape[0]
     nw = 2 * k.W + 1
     dt = k.dt
@@ -285,8 +286,8 @@ def curve_eval(data, k, w, seg, coef, want_grad):
             prev_vv = vv
             prev_vd = 0.0
             continue
-        loss = _curve_window(data, k, V, dV, gy, t0 + direction * s, s, y, inv_n, want_grad,
-                                 loss)
+        loss = _curve_window(data, k, V, dV, gy, t0 + direction * s, s, y, inv_n,
+                             want_grad, loss)
         vv, vd, ab, b_da, a_db, br, r_db = _dots(V, dV, ref, s, nw, use_anchor,
                                                  want_grad)
         vv += EPS_NORM
@@ -310,7 +311,7 @@ def curve_eval(data, k, w, seg, coef, want_grad):
             san[s] = cs
         prev_vv = vv
         prev_vd = vd
-    return _coef_terms(k, coef, gy, w.grad, nlen, seg, want_grad, loss)
+    return _coef_terms(k, coef, gy, grad, nlen, seg, want_grad, loss)
 
 
 # ----------------------------------------------------------------------------------

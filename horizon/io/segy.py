@@ -1085,13 +1085,22 @@ class SegyBackendArray(BackendArray):
             raise HorizonIOError(f"{self.path}: the file changed since it was opened ({now} "
                                  f"bytes, {lay.size} before) — open it again")
 
-    def read_traces(self, idx, skey: slice = slice(None)) -> np.ndarray:
-        """Samples ``skey`` of traces ``idx`` (file order), shape (len(idx), n_sel)."""
+    def read_traces(self, idx, skey: slice = slice(None), *, out: np.ndarray | None = None,
+                    rows: np.ndarray | None = None) -> np.ndarray:
+        """Samples ``skey`` of traces ``idx`` (file order), shape (len(idx), n_sel).
+
+        With ``out`` (and ``rows``, one row of ``out`` per trace; default 0..len-1) the
+        samples are decoded batch by batch straight into ``out``: reading a whole volume
+        then needs the volume plus one batch, not two volumes.
+        """
         idx = np.asarray(idx, dtype=np.int64)
         order = (np.arange(idx.size) if idx.size < 2 or bool(np.all(idx[1:] >= idx[:-1]))
                  else np.argsort(idx, kind="stable"))
         nsel = len(range(*skey.indices(self.shape[-1])))
-        out = np.empty((idx.size, nsel), dtype=self.dtype)
+        if out is None:
+            out = np.empty((idx.size, nsel), dtype=self.dtype)
+            rows = None
+        dest = np.arange(idx.size) if rows is None else np.asarray(rows, dtype=np.int64)
         if idx.size == 0 or nsel == 0:
             return out
         self._check_unchanged()
@@ -1101,7 +1110,7 @@ class SegyBackendArray(BackendArray):
             for b0 in range(0, idx.size, batch):
                 sel = order[b0 : b0 + batch]
                 raw = _read_traces(lay, idx[sel], skey)
-                out[sel] = _decode(raw, lay.fmt, lay.endian, self.dtype)
+                out[dest[sel]] = _decode(raw, lay.fmt, lay.endian, self.dtype)
         except (OSError, ValueError, IndexError) as exc:
             raise HorizonIOError(
                 f"{self.path}: reading traces failed ({type(exc).__name__}: {exc}) — the "
@@ -1125,7 +1134,7 @@ class SegyBackendArray(BackendArray):
         out = np.full((flat.size, nsel), np.nan, dtype=self.dtype)
         pos = np.flatnonzero(flat >= 0)
         if pos.size and nsel:
-            out[pos] = self.read_traces(flat[pos], skey)
+            self.read_traces(flat[pos], skey, out=out, rows=pos)  # no second volume
         out = out.reshape(sub.shape + (nsel,))
         return out[..., 0] if squeeze else out
 

@@ -10,10 +10,9 @@ trace; outside, ``out`` is a copy of ``data``. The NumPy twin is
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from ._kernels_structure import along_dip
 from ._numba import jit, jit_inline
 
 
@@ -96,7 +95,6 @@ def dip_smooth_band(data, valid, lo, hi, wa, wc, max_dip, weights, out):
             tty[t, j] = s2
             big = max(big, s1)
     eps = 1e-12 * max(big, 1e-300)
-    K = (weights.shape[0] - 1) // 2
     for t in range(n):
         j0 = max(lo[t], 0)
         j1 = min(hi[t], m)
@@ -106,22 +104,4 @@ def dip_smooth_band(data, valid, lo, hi, wa, wc, max_dip, weights, out):
                 continue
             p = -tty[t, j] / max(tyy[t, j], eps)
             p = min(max(p, -max_dip), max_dip)
-            num = 0.0
-            den = 0.0
-            for k in range(-K, K + 1):
-                tt = t + k
-                if tt < 0 or tt >= n:
-                    continue
-                y = j + k * p
-                if not (y >= 0.0 and y <= m - 1):
-                    continue
-                i0 = math.floor(y)
-                if i0 >= m - 1:
-                    i0 = m - 2
-                u = y - i0
-                if valid[tt, i0] == 0 or valid[tt, i0 + 1] == 0:
-                    continue
-                w = weights[k + K]
-                num += w * ((1.0 - u) * data[tt, i0] + u * data[tt, i0 + 1])
-                den += w
-            out[t, j] = num / den if den > 0.0 else data[t, j]
+            out[t, j] = along_dip(data, valid, weights, t, j, p)

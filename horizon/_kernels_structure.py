@@ -9,7 +9,35 @@ from __future__ import annotations
 
 import math
 
-from ._numba import jit
+from ._numba import jit, jit_inline
+
+
+@jit_inline
+def along_dip(data, valid, weights, t, j, p):
+    """The weighted mean of ``data`` at ``(t + k, j + k p)``, ``k = -K .. K`` (linear
+    interpolation across; terms outside the array or on invalid samples left out), or
+    ``data[t, j]`` when no term counts. Shared by both smoothing kernels."""
+    n, m = data.shape
+    K = (weights.shape[0] - 1) // 2
+    num = 0.0
+    den = 0.0
+    for k in range(-K, K + 1):
+        tt = t + k
+        if tt < 0 or tt >= n:
+            continue
+        y = j + k * p
+        if not (y >= 0.0 and y <= m - 1):
+            continue
+        i0 = math.floor(y)
+        if i0 >= m - 1:
+            i0 = m - 2
+        u = y - i0
+        if valid[tt, i0] == 0 or valid[tt, i0 + 1] == 0:
+            continue
+        w = weights[k + K]
+        num += w * ((1.0 - u) * data[tt, i0] + u * data[tt, i0 + 1])
+        den += w
+    return num / den if den > 0.0 else data[t, j]
 
 
 @jit
@@ -23,29 +51,9 @@ def dip_smooth(data, valid, dip, weights, out):
     out. Invalid samples are copied.
     """
     n, m = data.shape
-    K = (weights.shape[0] - 1) // 2
     for t in range(n):
         for j in range(m):
             if valid[t, j] == 0:
                 out[t, j] = data[t, j]
                 continue
-            num = 0.0
-            den = 0.0
-            p = dip[t, j]
-            for k in range(-K, K + 1):
-                tt = t + k
-                if tt < 0 or tt >= n:
-                    continue
-                y = j + k * p
-                if not (y >= 0.0 and y <= m - 1):
-                    continue
-                i0 = math.floor(y)
-                if i0 >= m - 1:
-                    i0 = m - 2
-                u = y - i0
-                if valid[tt, i0] == 0 or valid[tt, i0 + 1] == 0:
-                    continue
-                w = weights[k + K]
-                num += w * ((1.0 - u) * data[tt, i0] + u * data[tt, i0 + 1])
-                den += w
-            out[t, j] = num / den if den > 0.0 else data[t, j]
+            out[t, j] = along_dip(data, valid, weights, t, j, dip[t, j])

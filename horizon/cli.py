@@ -144,6 +144,60 @@ def _outputs(p: argparse.ArgumentParser, *, points: bool, geotiff: bool) -> None
     g.add_argument("--overwrite", action="store_true", help="replace existing outputs")
 
 
+def _result_commands(sub, common: argparse.ArgumentParser) -> None:
+    """The subcommands that work on results: export, attributes, plot, and convert."""
+    e = sub.add_parser("export", parents=[common],
+                       help="write a result as an interpreter grid (IRAP, ZMAP), points, "
+                       "GeoTIFF or GeoPackage")
+    e.add_argument("file", metavar="RESULT", help="a surface result (.nc / .zarr)")
+    e.add_argument("--format", required=True,
+                   choices=("irap_binary", "irap_ascii", "zmap_ascii", "points", "geotiff",
+                            "gpkg"))
+    e.add_argument("-o", "--output", required=True, metavar="FILE",
+                   help="output file; with several horizons and a one-horizon format, "
+                   "one file per horizon named FILE_<horizon>.<suffix>")
+    e.add_argument("--horizon", help="only this horizon (name) of a multi-horizon result")
+    e.add_argument("--var", help="variable to write (default twt, else depth)")
+    e.add_argument("--overwrite", action="store_true", help="replace existing outputs")
+
+    a = sub.add_parser("attributes", parents=[common],
+                       help="amplitude, RMS amplitude, similarity, dip, azimuth along "
+                       "horizons, and isochrons")
+    a.add_argument("file", metavar="RESULT", help="a surface result (.nc / .zarr), or a "
+                   "grid / point file")
+    a.add_argument("volume", metavar="VOLUME", help="the volume (SEG-Y or .nc/.zarr)")
+    a.add_argument("--var", help="variable of a .nc/.zarr volume")
+    a.add_argument("--window", type=float, help="RMS window length (ms; default 5 samples)")
+    a.add_argument("--out", required=True, metavar="FILE", help="write the attributes "
+                   "(.nc / .zarr)")
+    a.add_argument("--overwrite", action="store_true", help="replace existing outputs")
+
+    pl = sub.add_parser("plot", parents=[common],
+                        help="pictures: a map of each horizon, or a section with the picks")
+    pl.add_argument("file", metavar="RESULT", help="a surface result (.nc / .zarr)")
+    pl.add_argument("volume", metavar="VOLUME", nargs="?",
+                    help="the volume, for --section")
+    pl.add_argument("-o", "--output", required=True, metavar="FILE.png")
+    pl.add_argument("--section", metavar="iline=N|xline=N",
+                    help="draw this section of VOLUME with the picks instead of the map")
+    pl.add_argument("--var", help="variable of a .nc/.zarr volume")
+    pl.add_argument("--size", metavar="WxH", help="figure size in inches (e.g. 12x8)")
+    pl.add_argument("--dpi", type=int, default=100, help="pixels per inch (default 100)")
+    pl.add_argument("--overwrite", action="store_true", help="replace an existing picture")
+
+    c = sub.add_parser("convert", parents=[common],
+                       help="convert a SEG-Y to MDIO (.mdio) or Zarr (.zarr), chunked",
+                       description="Write a 3-D post-stack SEG-Y as an MDIO store (MDIO's "
+                       "own ingestion when multidimio is installed, else its v1 layout "
+                       "written with xarray, 128^3 chunks) or a Zarr store (64 x 64 "
+                       "traces x all samples), chunk by chunk and atomically; the input "
+                       "is never replaced.")
+    c.add_argument("file", metavar="IN.sgy")
+    c.add_argument("out", metavar="OUT.mdio|OUT.zarr")
+    c.add_argument("--overwrite", action="store_true", help="replace an existing output")
+    _segy_flags(c)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``horizon`` command."""
     common = _common(suppress=True)
@@ -234,56 +288,7 @@ def build_parser() -> argparse.ArgumentParser:
     _param_flags(s, "seismic")
     _outputs(s, points=True, geotiff=True)
 
-    e = sub.add_parser("export", parents=[common],
-                       help="write a result as an interpreter grid (IRAP, ZMAP), points, "
-                       "GeoTIFF or GeoPackage")
-    e.add_argument("file", metavar="RESULT", help="a surface result (.nc / .zarr)")
-    e.add_argument("--format", required=True,
-                   choices=("irap_binary", "irap_ascii", "zmap_ascii", "points", "geotiff",
-                            "gpkg"))
-    e.add_argument("-o", "--output", required=True, metavar="FILE",
-                   help="output file; with several horizons and a one-horizon format, "
-                   "one file per horizon named FILE_<horizon>.<suffix>")
-    e.add_argument("--horizon", help="only this horizon (name) of a multi-horizon result")
-    e.add_argument("--var", help="variable to write (default twt, else depth)")
-    e.add_argument("--overwrite", action="store_true", help="replace existing outputs")
-
-    a = sub.add_parser("attributes", parents=[common],
-                       help="amplitude, RMS amplitude, similarity, dip, azimuth along "
-                       "horizons, and isochrons")
-    a.add_argument("file", metavar="RESULT", help="a surface result (.nc / .zarr), or a "
-                   "grid / point file")
-    a.add_argument("volume", metavar="VOLUME", help="the volume (SEG-Y or .nc/.zarr)")
-    a.add_argument("--var", help="variable of a .nc/.zarr volume")
-    a.add_argument("--window", type=float, help="RMS window length (ms; default 5 samples)")
-    a.add_argument("--out", required=True, metavar="FILE", help="write the attributes "
-                   "(.nc / .zarr)")
-    a.add_argument("--overwrite", action="store_true", help="replace existing outputs")
-
-    pl = sub.add_parser("plot", parents=[common],
-                        help="pictures: a map of each horizon, or a section with the picks")
-    pl.add_argument("file", metavar="RESULT", help="a surface result (.nc / .zarr)")
-    pl.add_argument("volume", metavar="VOLUME", nargs="?",
-                    help="the volume, for --section")
-    pl.add_argument("-o", "--output", required=True, metavar="FILE.png")
-    pl.add_argument("--section", metavar="iline=N|xline=N",
-                    help="draw this section of VOLUME with the picks instead of the map")
-    pl.add_argument("--var", help="variable of a .nc/.zarr volume")
-    pl.add_argument("--size", metavar="WxH", help="figure size in inches (e.g. 12x8)")
-    pl.add_argument("--dpi", type=int, default=100, help="pixels per inch (default 100)")
-    pl.add_argument("--overwrite", action="store_true", help="replace an existing picture")
-
-    c = sub.add_parser("convert", parents=[common],
-                       help="convert a SEG-Y to MDIO (.mdio) or Zarr (.zarr), chunked",
-                       description="Write a 3-D post-stack SEG-Y as an MDIO store (MDIO's "
-                       "own ingestion when multidimio is installed, else its v1 layout "
-                       "written with xarray, 128^3 chunks) or a Zarr store (64 x 64 "
-                       "traces x all samples), chunk by chunk and atomically; the input "
-                       "is never replaced.")
-    c.add_argument("file", metavar="IN.sgy")
-    c.add_argument("out", metavar="OUT.mdio|OUT.zarr")
-    c.add_argument("--overwrite", action="store_true", help="replace an existing output")
-    _segy_flags(c)
+    _result_commands(sub, common)
 
     k = sub.add_parser("track", parents=[common], help="trace an X-Y-T track in an image stack")
     k.add_argument("file", metavar="STACK", help=".npy (T, H, W), multi-band GeoTIFF, or "

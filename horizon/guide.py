@@ -159,11 +159,16 @@ def _best_seed(vol, gz, mask, ref, radius, g) -> tuple[int, int, float] | None:
     return int(ii[k]), int(jj[k]), float(pos[k])
 
 
-def _extend_from_edge(S, volume, gz, have, allowed, Z, C, F, Q, vol, ref, radius, tol,
+def _extend_from_edge(volume, gz, have, allowed, picks, vol, ref, radius, tol,
                       surf, agree_fraction, kwargs, seeds_used) -> int:
     """Re-trace the part outside the guide from a seed on the guide's edge; returns the
-    number of points replaced (Z, C, F, Q are updated in place)."""
+    number of points replaced. ``picks`` is ``(Z, C, F, Q)``: sample index, confidence,
+    flags and similarity of the guided surface, updated in place."""
     from scipy.ndimage import binary_dilation
+
+    from . import surface as S
+
+    Z, C, F, Q = picks
 
     outside = allowed & ~have
     if outside.sum() < max(4, 0.01 * outside.size):
@@ -324,7 +329,7 @@ def trace_guided(volume, guide, seed=None, *, params=None, event: str = "auto",
     # tracer need not cross, e.g., a fault between the first seed and the edge) and
     # keep, outside the guide, the trace that continues the guided horizon best at the
     # edge
-    n_extended = _extend_from_edge(S, volume, gz, have, allowed, Z, C, F, Q, vol, ref,
+    n_extended = _extend_from_edge(volume, gz, have, allowed, (Z, C, F, Q), vol, ref,
                                    radius, tol, surf, agree_fraction, kwargs, seeds_used)
     valid_arr = arr if np.isfinite(arr).all() else np.where(np.isfinite(arr), arr, np.nan)
     base = _rebuild(surf, vol, Z, C, F, valid_arr)

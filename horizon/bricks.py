@@ -65,6 +65,20 @@ def _on_dask_worker() -> bool:
     return True
 
 
+def _chunk_lengths(da) -> tuple[int, int] | None:
+    chunks = getattr(da, "chunks", None)
+    if chunks is not None and len(chunks) == 3:
+        return int(chunks[0][0]), int(chunks[1][0])
+    enc = getattr(da, "encoding", {}) or {}
+    c = enc.get("chunks") or enc.get("preferred_chunks")
+    if isinstance(c, dict):
+        c = [c.get(str(d)) for d in da.dims]
+    if c is not None and len(c) == 3 and all(isinstance(v, (int, np.integer)) and v > 0
+                                             for v in c[:2]):
+        return int(c[0]), int(c[1])
+    return None
+
+
 def kernel_dtype(dtype) -> np.dtype:
     """float32 and float64 stay as they are (the kernel is compiled for both); anything
     else is read as float64, as the in-memory path does."""
@@ -98,6 +112,12 @@ class LazyVolume:
     @property
     def size(self) -> int:
         return int(np.prod(self.shape))
+
+    def chunk_lengths(self) -> tuple[int, int] | None:
+        """The store's chunk lengths along iline and xline (dask chunks, else the
+        Zarr / MDIO encoding), or None: bricks cut on chunk borders read each chunk once
+        (a brick across a border decodes both chunks whole)."""
+        return _chunk_lengths(self.da)
 
     def read(self, il=slice(None), xl=slice(None)) -> np.ndarray:
         """The block ``[il, xl, :]`` (slices; steps allowed), C-contiguous, kernel dtype."""
@@ -170,11 +190,14 @@ class BrickLoader:
         v &= self.allowed[il, xl][:, :, None]
         return v
 
-    def load(self, il: slice, xl: slice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """-> (data, valid_u8 or the empty "all valid" array, allowed_u8) of the block."""
+    def load(self, il: slice, xl: slice, raw: np.ndarray | None = None
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """-> (data, valid_u8 or the empty "all valid" array, allowed_u8) of the block
+        (``raw``: the block already read)."""
         from .kernels import surface as KS
 
-        raw = self.raw(il, xl)
+        if raw is None:
+            raw = self.raw(il, xl)
         valid = self.valid(il, xl, raw)
         valid_u8 = _NO_VALID if valid is None else np.ascontiguousarray(valid).view(np.uint8)
         allowed_u8 = np.ascontiguousarray(self._allowed_u8[il, xl])
@@ -189,14 +212,25 @@ class BrickLoader:
         return raw, valid_u8, allowed_u8
 
 
-def brick_length(shape, axis: int, itemsize: int, budget: int | None = None) -> int:
+def brick_length(shape, axis: int, itemsize: int, budget: int | None = None,
+                 chunks: tuple[int, int] | None = None) -> int:
     """Sections per brick: about ``budget`` bytes of raw data (default
-    :data:`BRICK_BYTES`)."""
+    :data:`BRICK_BYTES`), a whole number of the store's chunks (``chunks``: lengths
+    along iline, xline) when the budget holds at least one."""
     budget = BRICK_BYTES if budget is None else budget
     ni, nx, ns = shape
     line = (ni if axis == 0 else nx) * ns * itemsize
     n = ni if axis == 1 else nx
-    return int(max(1, min(n, budget // max(line, 1))))
+    length = int(max(1, min(n, budget // max(line, 1))))
+    return chunk_aligned(length, n, None if chunks is None else chunks[1 - axis])
+
+
+def chunk_aligned(length: int, n: int, chunk: int | None) -> int:
+    """``length`` rounded down to a multiple of ``chunk`` (when it holds one and the
+    axis more than one chunk)."""
+    if chunk is None or chunk <= 0 or n <= chunk or length < chunk or length >= n:
+        return length
+    return (length // chunk) * chunk
 
 
 def brick_slices(shape, axis: int, k: int, length: int) -> tuple[slice, slice]:
@@ -223,7 +257,9 @@ class BrickCache:
         self.loader = loader
         self.shape = loader.shape
         itemsize = np.dtype(getattr(loader.volume, "dtype", np.float64)).itemsize
-        self.length = {a: brick_length(self.shape, a, itemsize, budget) for a in (0, 1)}
+        chunks = volume_chunks(loader.volume)
+        self.length = {a: brick_length(self.shape, a, itemsize, budget, chunks)
+                       for a in (0, 1)}
         self.keep = max(1, int(keep))
         self._lru: OrderedDict[tuple[int, int], tuple] = OrderedDict()
         self._pending: dict[tuple[int, int], Future] = {}
@@ -286,6 +322,19 @@ class BrickCache:
             yield sel, local, data, valid_u8, allowed_u8
 
 
+def volume_chunks(volume) -> tuple[int, int] | None:
+    """:meth:`LazyVolume.chunk_lengths` (None for an array in memory)."""
+    fn = getattr(volume, "chunk_lengths", None)
+    return fn() if fn is not None else None
+
+
+def subsample_rows(b0: int, blk: np.ndarray, step: int) -> tuple[int, np.ndarray]:
+    """The traces of inlines ``b0:b0 + len(blk)`` on the ``[::step, ::step]`` grid of
+    the volume: ``(first row of that grid, rows)``, for a brick starting anywhere."""
+    first = (-b0) % step
+    return (b0 + first) // step, blk[first::step, ::step]
+
+
 def stream_stats(volume: LazyVolume, step: int, budget: int | None = None):
     """One pass over ``volume`` in bricks of inlines.
 
@@ -300,8 +349,8 @@ def stream_stats(volume: LazyVolume, step: int, budget: int | None = None):
     from .kernels import surface as KS
 
     ni, nx, ns = volume.shape
-    length = brick_length(volume.shape, 1, volume.dtype.itemsize, budget)
-    length = max(step, (length // step) * step)  # bricks start on multiples of step
+    length = brick_length(volume.shape, 1, volume.dtype.itemsize, budget,
+                          volume_chunks(volume))
     tr_max = np.empty((ni, nx))
     tr_min = np.empty((ni, nx))
     sub = np.empty((len(range(0, ni, step)), len(range(0, nx, step)), ns), volume.dtype)
@@ -317,7 +366,8 @@ def stream_stats(volume: LazyVolume, step: int, budget: int | None = None):
             tr_max[b0:b1] = hi
             tr_min[b0:b1] = lo
             all_finite &= bool(fin)
-            sub[b0 // step: (b1 + step - 1) // step] = blk[::step, ::step]
+            r0, rows = subsample_rows(b0, blk, step)
+            sub[r0: r0 + rows.shape[0]] = rows
             del blk
     return tr_max, tr_min, all_finite, sub
 
@@ -327,7 +377,7 @@ def amplitude_at(loader: BrickLoader, z: np.ndarray, cubic, budget: int | None =
     ni, nx, _ns = loader.shape
     out = np.full((ni, nx), np.nan)
     itemsize = np.dtype(getattr(loader.volume, "dtype", np.float64)).itemsize
-    length = brick_length(loader.shape, 1, itemsize, budget)
+    length = brick_length(loader.shape, 1, itemsize, budget, volume_chunks(loader.volume))
     rows = np.flatnonzero(np.isfinite(z).any(axis=1))
     for b0 in range(0, ni, length):
         b1 = min(b0 + length, ni)

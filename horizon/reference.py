@@ -16,6 +16,7 @@ __all__ = [
     "bspline",
     "bspline_derivative",
     "consensus_scores_ref",
+    "cubic_at",
     "dip_smooth_band_ref",
     "dip_smooth_ref",
     "event_prominence",
@@ -858,3 +859,28 @@ def dip_smooth_band_ref(data, valid, lo, hi, weights):
     j = np.arange(data.shape[1])[None, :]
     band = (j >= np.asarray(lo)[:, None]) & (j < np.asarray(hi)[:, None])
     return np.where(band, sm, data)
+
+
+def cubic_at(vol: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """Keys cubic interpolation (``a = -0.5``) of every trace ``vol[i, j, :]`` at
+    ``z[i, j]`` (samples), NaN where ``z`` is not finite; taps beyond the ends read the
+    end sample. Mirrors :func:`horizon.kernels.surface.cubic_at`."""
+    ni, nx, ns = vol.shape
+    out = np.full((ni, nx), np.nan)
+    ok = np.isfinite(z)
+    if not ok.any():
+        return out
+    ii, jj = np.nonzero(ok)
+    x = z[ok]
+    k = np.floor(x).astype(np.int64)
+    u = x - k
+    val = np.zeros(x.shape)
+    a = -0.5
+    for off in (-1, 0, 1, 2):
+        idx = np.clip(k + off, 0, ns - 1)
+        d = np.abs(u - off)
+        w = np.where(d <= 1, (a + 2) * d ** 3 - (a + 3) * d ** 2 + 1,
+                     np.where(d < 2, a * d ** 3 - 5 * a * d ** 2 + 8 * a * d - 4 * a, 0.0))
+        val += w * vol[ii, jj, idx]
+    out[ok] = val
+    return out

@@ -712,25 +712,18 @@ def _fill_holes(ctx, src, valid, allowed_u8, allowed, z, q, f, conf, workers, ro
 
 
 def _cubic_at(vol: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """Keys cubic interpolation of every trace ``vol[i, j, :]`` at ``z[i, j]``."""
-    ni, nx, ns = vol.shape
-    out = np.full((ni, nx), np.nan)
-    ok = np.isfinite(z)
-    if not ok.any():
-        return out
-    ii, jj = np.nonzero(ok)
-    x = z[ok]
-    k = np.floor(x).astype(np.int64)
-    u = x - k
-    val = np.zeros(x.shape)
-    a = -0.5
-    for off in (-1, 0, 1, 2):
-        idx = np.clip(k + off, 0, ns - 1)
-        d = np.abs(u - off)
-        w = np.where(d <= 1, (a + 2) * d ** 3 - (a + 3) * d ** 2 + 1,
-                     np.where(d < 2, a * d ** 3 - 5 * a * d ** 2 + 8 * a * d - 4 * a, 0.0))
-        val += w * vol[ii, jj, idx]
-    out[ok] = val
+    """Keys cubic interpolation of every trace ``vol[i, j, :]`` at ``z[i, j]``.
+
+    One parallel kernel pass (:func:`horizon.kernels.surface.cubic_at`; the NumPy
+    version, :func:`horizon.reference.cubic_at`, built a dozen point-sized temporaries
+    and cost about as much as tracing the surface's inlines on 2 cores)."""
+    from .kernels import surface as KS
+
+    vol = np.asarray(vol)
+    if vol.dtype not in (np.float32, np.float64):
+        vol = vol.astype(np.float64)
+    out = np.empty(vol.shape[:2])
+    KS.cubic_at(np.ascontiguousarray(vol), np.ascontiguousarray(z, dtype=np.float64), out)
     return out
 
 

@@ -16,6 +16,14 @@ check, amplitudes, dips) run on the merged 2-D surface in this process. Every se
 is traced from the same seed with the same data as in one process, so the surface is
 the same as :func:`horizon.trace_surface` gives, bit for bit (tested).
 
+Reading: a tile is a whole number of the store's chunks (no chunk is decoded for two
+tiles), and tile ``k`` of each kind runs on the same worker at every stage, which keeps
+the raw tiles it read in an LRU (a quarter of its memory limit by default,
+``cache_bytes``): the statistics pass reads the inline tiles once, the ribs of the
+crossline order, the hole filling and the amplitudes find them there, so each worker
+reads its share of the volume about twice (inline and crossline tiles) instead of once
+per stage. The cache is dropped when the surface is done.
+
 Resilience: a tile task that raises is retried (``retries``); a tile whose worker dies
 is rescheduled by the scheduler on another worker (distributed's ``allowed-failures``).
 A tile that still fails stops the surface with a one-line :class:`DataError` naming the
@@ -28,13 +36,23 @@ address (``scheduler="tcp://host:8786"``) or on a given ``client``; with
 
 from __future__ import annotations
 
+import contextlib
 import os
+import threading
 import uuid
+from collections import OrderedDict
 from typing import Any
 
 import numpy as np
 
-from .bricks import BRICK_BYTES, BrickLoader, brick_length, brick_slices
+from .bricks import (
+    BrickLoader,
+    brick_length,
+    brick_slices,
+    chunk_aligned,
+    subsample_rows,
+    volume_chunks,
+)
 from .errors import DataError, ParameterError
 
 __all__ = ["TileSections", "trace_surface_tiled"]
@@ -43,10 +61,109 @@ __all__ = ["TileSections", "trace_surface_tiled"]
 TILES_PER_WORKER = 4
 
 
+class _TileCache:
+    """Raw tiles of lazy volumes kept by one process (a worker), least recently used
+    first out, within a byte budget; keyed by the surface's token and the block."""
+
+    def __init__(self) -> None:
+        self._d: OrderedDict[tuple, np.ndarray] = OrderedDict()
+        self.nbytes = 0
+        self.hits = 0
+        self.misses = 0
+        self._lock = threading.Lock()
+
+    def get(self, key):
+        with self._lock:
+            a = self._d.get(key)
+            if a is None:
+                self.misses += 1
+                return None
+            self.hits += 1
+            self._d.move_to_end(key)
+            return a
+
+    def put(self, key, arr: np.ndarray, budget: int) -> None:
+        with self._lock:
+            if key in self._d or arr.nbytes > budget:
+                return
+            self._d[key] = arr
+            self.nbytes += arr.nbytes
+            while self.nbytes > budget:
+                _, old = self._d.popitem(last=False)
+                self.nbytes -= old.nbytes
+
+    def drop(self, token) -> None:
+        with self._lock:
+            for key in [k for k in self._d if k[0] == token]:
+                self.nbytes -= self._d.pop(key).nbytes
+
+
+_CACHE = _TileCache()
+
+
+def _drop_cache(token) -> None:
+    """On every worker at the end of a surface: free its cached tiles."""
+    _CACHE.drop(token)
+
+
+def _cache_budget(cache_bytes: int | None) -> int:
+    """Bytes of raw tiles this process may keep: ``cache_bytes``, else a quarter of the
+    Dask worker's memory limit (1 GiB without one); 0 outside a worker."""
+    if cache_bytes is not None:
+        return max(0, int(cache_bytes))
+    try:
+        from distributed import get_worker
+
+        w = get_worker()
+    except (ImportError, ValueError):
+        return 0
+    limit = getattr(getattr(w, "memory_manager", None), "memory_limit", None)
+    return int(0.25 * limit) if limit else 2**30
+
+
+def _read_block(volume, token, il: slice, xl: slice, cache_bytes: int | None) -> np.ndarray:
+    """The raw block ``volume[il, xl]`` of a lazy volume, from this process's cache when
+    the same surface read it at an earlier stage."""
+    if token is None or isinstance(volume, np.ndarray):
+        return volume.read(il, xl)
+    ni, nx, _ = volume.shape
+    key = (token, *il.indices(ni)[:2], *xl.indices(nx)[:2])
+    raw = _CACHE.get(key)
+    if raw is None:
+        raw = volume.read(il, xl)
+        budget = _cache_budget(cache_bytes)
+        if budget > 0:
+            _CACHE.put(key, raw, budget)
+    return raw
+
+
+def _loader_raw(loader: BrickLoader, token, il: slice, xl: slice, cache_bytes):
+    if isinstance(loader.volume, np.ndarray):
+        return loader.raw(il, xl)
+    return _read_block(loader.volume, token, il, xl, cache_bytes)
+
+
+def _tile_length(shape, axis: int, itemsize: int, chunks, n_workers: int | None,
+                 tile_bytes: int | None) -> int:
+    """Sections per tile of kind ``axis``: about ``tile_bytes`` (default
+    :data:`~horizon.bricks.BRICK_BYTES`), at least :data:`TILES_PER_WORKER` tiles per
+    worker when the tile size is not given, a whole number of the store's chunks."""
+    budget_len = brick_length(shape, axis, itemsize, tile_bytes)
+    length = budget_len
+    n = shape[1] if axis == 0 else shape[0]
+    chunk = None if chunks is None else chunks[1 - axis]
+    if n_workers and tile_bytes is None:
+        length = max(1, min(length, -(-n // (TILES_PER_WORKER * n_workers))))
+        if chunk is not None and length < chunk <= budget_len:
+            length = chunk  # a small volume: one chunk per tile, not parts of chunks
+    return chunk_aligned(length, n, chunk)
+
+
 def _run_tile(loader: BrickLoader, scale: float, args: tuple, axis: int, k: int,
               length: int, local: np.ndarray, t_seeds: np.ndarray, y_seeds: np.ndarray,
-              numba_threads: int | None = 1):
-    """On a worker: read tile ``k`` of sections of kind ``axis`` and trace ``local``."""
+              numba_threads: int | None = 1, token=None, cache_bytes: int | None = None):
+    """On a worker: read tile ``k`` of sections of kind ``axis`` (or find it in the
+    worker's cache) and trace ``local``."""
     from .kernels import surface as KS
 
     if numba_threads:
@@ -55,7 +172,8 @@ def _run_tile(loader: BrickLoader, scale: float, args: tuple, axis: int, k: int,
         numba.set_num_threads(max(1, min(int(numba_threads),
                                          numba.config.NUMBA_NUM_THREADS)))
     il, xl = brick_slices(loader.shape, axis, k, length)
-    data, valid_u8, allowed_u8 = loader.load(il, xl)
+    raw = _loader_raw(loader, token, il, xl, cache_bytes)
+    data, valid_u8, allowed_u8 = loader.load(il, xl, raw)
     ni, nx, _ = loader.shape
     n = ni if axis == 0 else nx
     m = local.size
@@ -67,19 +185,23 @@ def _run_tile(loader: BrickLoader, scale: float, args: tuple, axis: int, k: int,
     return pos, q, f
 
 
-def _stats_tile(volume, b0: int, b1: int, step: int):
-    """On a worker: trace statistics of inlines ``b0:b1`` and their normalisation rows."""
+def _stats_tile(volume, b0: int, b1: int, step: int, token=None,
+                cache_bytes: int | None = None):
+    """On a worker: trace statistics of inlines ``b0:b1`` and their normalisation rows
+    (the tile stays in the worker's cache for the stages after)."""
     from .kernels import surface as KS
 
-    blk = volume.read(slice(b0, b1))
+    blk = _read_block(volume, token, slice(b0, b1), slice(None), cache_bytes)
     hi, lo, fin = KS.trace_stats(blk)
-    return hi, lo, bool(fin), np.ascontiguousarray(blk[::step, ::step])
+    r0, rows = subsample_rows(b0, blk, step)
+    return hi, lo, bool(fin), (r0, np.ascontiguousarray(rows))
 
 
-def _amplitude_tile(loader: BrickLoader, b0: int, b1: int, z: np.ndarray, cubic):
+def _amplitude_tile(loader: BrickLoader, b0: int, b1: int, z: np.ndarray, cubic, token=None,
+                    cache_bytes: int | None = None):
     """On a worker: the amplitude at the horizon for inlines ``b0:b1``."""
     il = slice(b0, b1)
-    raw = loader.raw(il, slice(None))
+    raw = _loader_raw(loader, token, il, slice(None), cache_bytes)
     valid = loader.valid(il, slice(None), raw)
     return cubic(raw if valid is None else np.where(valid, raw, np.nan), z)
 
@@ -104,20 +226,36 @@ def _gather(client, futs: dict, describe) -> dict:
     return out
 
 
+def _worker_addresses(client) -> list[str]:
+    return sorted(client.scheduler_info().get("workers", {}))
+
+
+def _home(addrs: list[str], k: int, n_tiles: int) -> dict:
+    """Where tile ``k`` of ``n_tiles`` runs: the same worker at every stage (consecutive
+    tiles on one worker), so its cached tiles are found; any other if it is gone."""
+    if not addrs:
+        return {}
+    return {"workers": [addrs[min(k * len(addrs) // max(n_tiles, 1), len(addrs) - 1)]],
+            "allow_other_workers": True}
+
+
 def distributed_stats(client, volume, step: int, *, retries: int = 2,
-                      tile_bytes: int | None = None):
-    """:func:`horizon.bricks.stream_stats` with the inline tiles read on the workers."""
+                      tile_bytes: int | None = None, token=None,
+                      cache_bytes: int | None = None):
+    """:func:`horizon.bricks.stream_stats` with the inline tiles read on the workers
+    (the tiles of :class:`TileSections`, on the workers that trace them later)."""
     ni, nx, ns = volume.shape
-    n_workers = max(1, len(client.scheduler_info().get("workers", {})))
-    length = brick_length(volume.shape, 1, volume.dtype.itemsize, tile_bytes)
-    length = min(length, -(-ni // (TILES_PER_WORKER * n_workers)))
-    length = max(step, (length // step) * step)  # tiles start on multiples of step
+    addrs = _worker_addresses(client)
+    length = _tile_length(volume.shape, 1, volume.dtype.itemsize, volume_chunks(volume),
+                          max(1, len(addrs)), tile_bytes)
+    n_tiles = -(-ni // length)
     run = uuid.uuid4().hex[:8]
     futs = {}
     for b0 in range(0, ni, length):
         b1 = min(b0 + length, ni)
-        f = client.submit(_stats_tile, volume, b0, b1, step, retries=retries, pure=False,
-                          key=f"horizon-stats-{run}-{b0}")
+        f = client.submit(_stats_tile, volume, b0, b1, step, token, cache_bytes,
+                          retries=retries, pure=False, key=f"horizon-stats-{run}-{b0}",
+                          **_home(addrs, b0 // length, n_tiles))
         futs[f.key] = ((b0, b1), f)
 
     def fail(label, exc):
@@ -132,10 +270,10 @@ def distributed_stats(client, volume, step: int, *, retries: int = 2,
     tr_min = np.empty((ni, nx))
     sub = np.empty((len(range(0, ni, step)), len(range(0, nx, step)), ns), volume.dtype)
     all_finite = True
-    for (b0, b1), (hi, lo, fin, rows) in res.items():
+    for (b0, b1), (hi, lo, fin, (r0, rows)) in res.items():
         tr_max[b0:b1], tr_min[b0:b1] = hi, lo
         all_finite &= fin
-        sub[b0 // step: (b1 + step - 1) // step] = rows
+        sub[r0: r0 + rows.shape[0]] = rows
     return tr_max, tr_min, all_finite, sub
 
 
@@ -157,10 +295,15 @@ class TileSections:
         numba threads per tile task.
     tile_fn : callable, optional
         The tile function (tests wrap it to fail or kill a worker).
+    token : optional
+        Names this surface's tiles in the workers' caches.
+    cache_bytes : int, optional
+        Raw tiles a worker keeps between stages (default: a quarter of its memory limit).
     """
 
     def __init__(self, loader: BrickLoader, client=None, *, tile_bytes: int | None = None,
-                 retries: int = 2, numba_threads: int | None = 1, tile_fn=None) -> None:
+                 retries: int = 2, numba_threads: int | None = 1, tile_fn=None, token=None,
+                 cache_bytes: int | None = None) -> None:
         self.loader = loader
         self.shape = loader.shape
         self.scale = 1.0
@@ -169,15 +312,15 @@ class TileSections:
         self.numba_threads = numba_threads
         self.tile_fn = tile_fn or _run_tile
         itemsize = np.dtype(getattr(loader.volume, "dtype", np.float64)).itemsize
-        budget = tile_bytes or BRICK_BYTES
-        self.length = {a: brick_length(self.shape, a, itemsize, budget) for a in (0, 1)}
-        if client is not None and tile_bytes is None:
-            # at least TILES_PER_WORKER tiles per worker along each axis, to balance
-            n_workers = max(1, len(client.scheduler_info().get("workers", {})))
-            for a in (0, 1):
-                n = self.shape[1] if a == 0 else self.shape[0]
-                self.length[a] = max(1, min(self.length[a],
-                                            -(-n // (TILES_PER_WORKER * n_workers))))
+        self.token = token
+        self.cache_bytes = cache_bytes
+        # at least TILES_PER_WORKER tiles per worker along each axis, to balance; cut on
+        # the store's chunk borders
+        self._addrs = _worker_addresses(client) if client is not None else []
+        chunks = volume_chunks(loader.volume)
+        n_workers = max(1, len(self._addrs)) if client is not None else None
+        self.length = {a: _tile_length(self.shape, a, itemsize, chunks, n_workers, tile_bytes)
+                       for a in (0, 1)}
         self.tiles_run = 0
         self._run = uuid.uuid4().hex[:8]
         self._loader_ref: Any = loader
@@ -261,7 +404,8 @@ class TileSections:
             for k, sel, local in jobs:
                 try:
                     res = self.tile_fn(self.loader, self.scale, args, axis, k, length, local,
-                                       t_seeds[sel], y_seeds[sel], None)
+                                       t_seeds[sel], y_seeds[sel], None, self.token,
+                                       self.cache_bytes)
                 except Exception as exc:
                     raise self._fail(axis, k, exc, 1) from exc
                 pos[sel], qual[sel], flg[sel] = res
@@ -271,11 +415,15 @@ class TileSections:
         from distributed import as_completed
 
         futs = {}
+        n = self.shape[1] if axis == 0 else self.shape[0]
+        n_tiles = -(-n // length)
         for k, sel, local in jobs:
             fut = self.client.submit(
                 self.tile_fn, self._loader_ref, self.scale, args, axis, k, length, local,
-                t_seeds[sel], y_seeds[sel], self.numba_threads, retries=self.retries,
-                pure=False, key=f"horizon-tile-{self._run}-{axis}-{k}-{uuid.uuid4().hex[:6]}")
+                t_seeds[sel], y_seeds[sel], self.numba_threads, self.token,
+                self.cache_bytes, retries=self.retries, pure=False,
+                key=f"horizon-tile-{self._run}-{axis}-{k}-{uuid.uuid4().hex[:6]}",
+                **_home(self._addrs, k, n_tiles))
             futs[fut.key] = (k, sel, fut)
         try:
             for fut in as_completed([f for _, _, f in futs.values()], loop=self.client.loop):
@@ -324,14 +472,16 @@ class TileSections:
         ni, nx, _ = self.shape
         out = np.full((ni, nx), np.nan)
         length = self.length[1]
+        n_tiles = -(-ni // length)
         futs = {}
         for b0 in range(0, ni, length):
             b1 = min(b0 + length, ni)
             if not np.isfinite(z[b0:b1]).any():
                 continue
             f = self.client.submit(_amplitude_tile, self._loader_ref, b0, b1, z[b0:b1], cubic,
-                                   retries=self.retries, pure=False,
-                                   key=f"horizon-amp-{self._run}-{b0}")
+                                   self.token, self.cache_bytes, retries=self.retries,
+                                   pure=False, key=f"horizon-amp-{self._run}-{b0}",
+                                   **_home(self._addrs, b0 // length, n_tiles))
             futs[f.key] = ((b0, b1), f)
         res = _gather(self.client, futs,
                       lambda label, exc: self._fail(1, label[0] // length, exc,
@@ -347,7 +497,7 @@ class TileSections:
 def trace_surface_tiled(volume, seed, *, client=None, scheduler: str | None = None,
                         workers: int = 2, tile_bytes: int | None = None, retries: int = 2,
                         numba_threads: int | None = 1, out=None, overwrite: bool = False,
-                        _tile_fn=None, **kwargs):
+                        cache_bytes: int | None = None, _tile_fn=None, **kwargs):
     """Trace a surface with its sections traced in tiles, on Dask workers.
 
     Parameters
@@ -374,6 +524,10 @@ def trace_surface_tiled(volume, seed, *, client=None, scheduler: str | None = No
     out : path, optional
         Write ``Surface.to_dataset()`` here (``.nc`` / ``.zarr``, atomically) once the
         whole surface is traced.
+    cache_bytes : int, optional
+        Bytes of raw tiles each worker keeps between the stages of this surface (so it
+        reads its share of a lazy volume about twice, not once per stage); default a
+        quarter of the worker's memory limit, 0 to read every tile at every stage.
     **kwargs
         Passed to :func:`horizon.trace_surface` (``params``, ``event``, ``roi``,
         ``mask``, ``order``, ``agree_fraction``, ``fill_rounds``, ...).
@@ -405,18 +559,26 @@ def trace_surface_tiled(volume, seed, *, client=None, scheduler: str | None = No
 
         check_target(out, overwrite=overwrite)
     engines: list[TileSections] = []
+    token = uuid.uuid4().hex  # this surface's tiles in the workers' caches
 
     def run(cl):
         def engine(loader):
             e = TileSections(loader, cl, tile_bytes=tile_bytes, retries=retries,
-                             numba_threads=numba_threads, tile_fn=_tile_fn)
+                             numba_threads=numba_threads, tile_fn=_tile_fn, token=token,
+                             cache_bytes=cache_bytes)
             engines.append(e)
             return e
 
         if cl is not None:  # the statistics pass over the volume on the workers too
             engine.stream_stats = lambda vol, step: distributed_stats(
-                cl, vol, step, retries=retries, tile_bytes=tile_bytes)
-        s = trace_surface(volume, seed, _engine=engine, **kwargs)
+                cl, vol, step, retries=retries, tile_bytes=tile_bytes, token=token,
+                cache_bytes=cache_bytes)
+        try:
+            s = trace_surface(volume, seed, _engine=engine, **kwargs)
+        finally:
+            if cl is not None:  # freeing the workers' memory must not hide the result
+                with contextlib.suppress(Exception):
+                    cl.run(_drop_cache, token)
         s.info["tiles"] = sum(e.tiles_run for e in engines)
         return s
 

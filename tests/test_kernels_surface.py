@@ -167,3 +167,24 @@ def test_lateral_steps_matches_reference():
     got = KS.lateral_steps(z, 3.0, 2, 5)
     assert got[10:14, 5:9].any() and got[:, 19:21].any()  # the patch's rim, the fault
     assert not got[20:30, 8:16].any()  # smooth, away from both
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_cubic_at_matches_reference(dtype):
+    rng = np.random.default_rng(7)
+    vol = rng.normal(size=(9, 7, 30)).astype(dtype)
+    vol[2, 3, 10] = np.nan  # a NaN tap makes its points NaN
+    z = rng.uniform(-0.5, 29.5, size=(9, 7))
+    z[0, :4] = [0.0, 29.0, 28.7, 0.3]  # at and next to both ends (taps clamped)
+    z[2, 3] = 10.4
+    z[4, 4] = np.nan
+    got = S._cubic_at(vol, z)
+    want = ref.cubic_at(vol, z)
+    assert np.isnan(got[2, 3]) and np.isnan(got[4, 4])
+    np.testing.assert_array_equal(np.isnan(got), np.isnan(want))
+    np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-13)
+    # at a whole sample the interpolation is the sample itself
+    zi = rng.integers(0, 30, size=(9, 7)).astype(float)
+    ii, jj = np.mgrid[0:9, 0:7]
+    exact = vol[ii, jj, zi.astype(int)].astype(float)
+    np.testing.assert_allclose(S._cubic_at(vol, zi), exact, rtol=1e-12, atol=1e-12)

@@ -160,17 +160,18 @@ def trace_stats(arr):
         for j in range(n_xl):
             hi = -np.inf
             lo = np.inf
-            nan = 0
             nonfinite = 0
-            # branch-free: a comparison with NaN is false, so NaN never wins; v - v is
-            # 0 only for a finite v
+            # branch-free (the loop vectorises in the input's dtype, exact for max and
+            # min): a comparison with NaN is false, so NaN never wins; v - v is 0 only
+            # for a finite v
             for s in range(ns):
-                v = float(arr[i, j, s])
+                v = arr[i, j, s]
                 hi = v if v > hi else hi  # noqa: FURB136 (NaN semantics spelled out)
                 lo = v if v < lo else lo  # noqa: FURB136
-                nan += 1 if math.isnan(v) else 0
                 nonfinite += 0 if v - v == 0.0 else 1
-            if nan == ns:
+            # every sample NaN <=> nothing moved either bound (a non-NaN sample v
+            # leaves lo <= v <= hi)
+            if hi == -np.inf and lo == np.inf:
                 hi = np.nan
                 lo = np.nan
             tmax[i, j] = hi
@@ -249,3 +250,34 @@ def lateral_steps(z, tol, radius, min_count):
             if abs(v - med) > tol:
                 out[i, j] = True
     return out
+
+
+@jit_parallel
+def cubic_at(vol, z, out):
+    """Keys cubic interpolation (``a = -0.5``) of every trace ``vol[i, j, :]`` at
+    ``z[i, j]`` (samples; taps beyond the ends read the end sample) into ``out`` (NaN
+    where ``z`` is not finite; a NaN tap gives NaN). ``vol`` float32 or float64
+    (n_il, n_xl, n_samples), ``z`` and ``out`` float64 (n_il, n_xl). Mirrors
+    :func:`horizon.reference.cubic_at` (the taps summed in the same order)."""
+    n_il, n_xl, ns = vol.shape
+    a = -0.5
+    for i in prange(n_il):
+        for j in range(n_xl):
+            x = z[i, j]
+            if not math.isfinite(x):
+                out[i, j] = np.nan
+                continue
+            k = math.floor(x)
+            u = x - k
+            val = 0.0
+            for off in range(-1, 3):
+                idx = min(max(k + off, 0), ns - 1)
+                d = abs(u - off)
+                if d <= 1:
+                    w = (a + 2) * d ** 3 - (a + 3) * d ** 2 + 1
+                elif d < 2:
+                    w = a * d ** 3 - 5 * a * d ** 2 + 8 * a * d - 4 * a
+                else:
+                    w = 0.0
+                val += w * float(vol[i, j, idx])
+            out[i, j] = val

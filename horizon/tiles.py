@@ -61,6 +61,10 @@ __all__ = ["TileSections", "trace_surface_tiled"]
 TILES_PER_WORKER = 4
 
 
+def _same(x):
+    return x
+
+
 class _TileCache:
     """Raw tiles of lazy volumes kept by one process (a worker), least recently used
     first out, within a byte budget; keyed by the surface's token and the block."""
@@ -325,10 +329,17 @@ class TileSections:
         self._run = uuid.uuid4().hex[:8]
         self._loader_ref: Any = loader
         if client is not None:
-            # the loader (an in-memory volume, or a lazy one's graph, and the per-trace
-            # masks) goes to every worker once, not with every tile; a restarted worker
-            # fetches it from a peer
-            [self._loader_ref] = client.scatter([loader], broadcast=True, hash=False)
+            # the loader goes to the workers once, not with every tile. A lazy volume's
+            # loader is small (a path or dask graph and the per-trace mask): it is the
+            # result of a task, which the scheduler recomputes if the only worker holding
+            # it dies (a scattered value is lost then, and the scheduler's memory
+            # manager keeps one replica between stages). An in-memory volume is
+            # scattered; a restarted worker fetches it from a peer
+            if isinstance(loader.volume, np.ndarray):
+                [self._loader_ref] = client.scatter([loader], broadcast=True, hash=False)
+            else:
+                self._loader_ref = client.submit(_same, loader, pure=False,
+                                                 key=f"horizon-loader-{self._run}")
 
     def describe(self, axis: int, k: int) -> str:
         """A human name of one tile, for error messages.

@@ -98,6 +98,40 @@ def test_distributed_equals_in_memory(case, store, client):
                                          tile_bytes=TILE))
 
 
+def _cache_state():
+    from horizon import tiles
+
+    return tiles._CACHE.hits, tiles._CACHE.nbytes
+
+
+def test_workers_reuse_their_tiles_and_free_them(case, store, client):
+    _da, seed, ev, ref = case
+    before = sum(h for h, _ in client.run(_cache_state).values())
+    # the default tiles (a whole number of 8 x 8 chunks) with the default cache
+    got = trace_surface_tiled(str(store), seed, event=ev, client=client)
+    assert_same(ref, got)
+    after = client.run(_cache_state).values()
+    # the statistics pass read the inline tiles; later stages found them in the cache
+    assert sum(h for h, _ in after) > before
+    assert all(nbytes == 0 for _, nbytes in after)  # dropped at the end
+    # without the cache every stage reads its tiles again: the same surface
+    assert_same(ref, trace_surface_tiled(str(store), seed, event=ev, client=client,
+                                         cache_bytes=0, tile_bytes=TILE))
+
+
+def test_tile_lengths_follow_the_store_chunks():
+    from horizon.bricks import brick_length, chunk_aligned
+    from horizon.tiles import _tile_length
+
+    # 100 sections fit the budget: cut at 96 (3 chunks of 32), not across a chunk
+    assert brick_length((400, 300, 10), 1, 4, 100 * 300 * 10 * 4, (32, 32)) == 96
+    assert brick_length((400, 300, 10), 1, 4, 100 * 300 * 10 * 4) == 100
+    assert chunk_aligned(20, 400, 32) == 20  # less than a chunk: as asked
+    # 4 tiles per worker would be 13 inlines: one 32-inline chunk per tile instead
+    assert _tile_length((100, 300, 10), 1, 4, (32, 32), 2, None) == 32
+    assert _tile_length((1000, 300, 10), 1, 4, (64, 64), 2, None) == 64
+
+
 def _kill_once(marker):
     def fn(loader, scale, args, axis, k, *rest):
         if axis == 0 and k == 2 and not os.path.exists(marker):

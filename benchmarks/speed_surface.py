@@ -17,6 +17,7 @@ Usage::
     python benchmarks/speed_surface.py                      # 1200 x 1200 x 120
     python benchmarks/speed_surface.py --size 400 --cases horizon
     python benchmarks/speed_surface.py --workers 1,2        # threads for the sections
+    python benchmarks/speed_surface.py --cache /tmp/vols    # keep the volume between runs
 """
 
 from __future__ import annotations
@@ -36,9 +37,27 @@ import horizon
 from horizon.synthetic import seismic_volume
 
 
-def _volume(size: int, samples: int, noise: float, seed: int):
-    return seismic_volume(size, size, samples, shape="folded", n_reflectors=3,
-                          amplitude_fold=10.0, noise=noise, seed=seed)
+class _Vol:
+    """The parts of a SyntheticVolume the benchmark uses (loaded from ``--cache``)."""
+
+    def __init__(self, data, horizons, polarity):
+        self.data, self.horizons, self.polarity = data, horizons, polarity
+
+
+def _volume(size: int, samples: int, noise: float, seed: int, cache: str | None = None):
+    path = None
+    if cache:
+        os.makedirs(cache, exist_ok=True)
+        path = os.path.join(cache, f"vol_{size}_{samples}_{noise}_{seed}.npz")
+        if os.path.exists(path):
+            with np.load(path) as f:
+                return _Vol(f["data"], f["horizons"], f["polarity"])
+    v = seismic_volume(size, size, samples, shape="folded", n_reflectors=3,
+                       amplitude_fold=10.0, noise=noise, seed=seed)
+    if path:
+        np.savez(path + ".tmp.npz", data=v.data, horizons=v.horizons, polarity=v.polarity)
+        os.replace(path + ".tmp.npz", path)
+    return v
 
 
 def _seed(v, r: int):
@@ -83,6 +102,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--reflector", type=int, default=1)
     ap.add_argument("--cases", default="baseline,horizon")
+    ap.add_argument("--cache", help="directory keeping the generated volume between runs")
     ap.add_argument("--workers", default=str(os.cpu_count() or 1),
                     help="comma-separated thread counts for trace_surface")
     a = ap.parse_args(argv)
@@ -94,7 +114,7 @@ def main(argv=None) -> int:
     if "baseline" in cases:
         run_baseline(small, a.reflector)
     t0 = time.perf_counter()
-    v = _volume(a.size, a.samples, a.noise, a.seed)
+    v = _volume(a.size, a.samples, a.noise, a.seed, a.cache)
     t_gen = time.perf_counter() - t0
     truth = v.horizons[a.reflector]
     n = v.data.shape[0] * v.data.shape[1]

@@ -79,6 +79,30 @@ def _chunk_lengths(da) -> tuple[int, int] | None:
     return None
 
 
+def _store_array(da):
+    """The backend array (decoding included) under a dask-backed DataArray that is
+    exactly one variable of a store as xarray opened it (``open_zarr``, ``open_dataset``
+    with chunks: a graph of the original array and its chunk getter, nothing else), or
+    None."""
+    if getattr(da, "chunks", None) is None:
+        return None  # not dask-backed (and ``da.data`` would load a lazy array whole)
+    dsk = getattr(da.data, "dask", None)
+    layers = getattr(dsk, "layers", None)
+    if not layers or len(layers) != 2:
+        return None
+    orig = [k for k in layers if str(k).startswith("original-")]
+    if len(orig) != 1:
+        return None
+    values = list(dict(layers[orig[0]]).values())
+    if len(values) != 1:
+        return None
+    a = values[0]
+    if tuple(getattr(a, "shape", ())) != tuple(da.shape) or \
+            np.dtype(getattr(a, "dtype", None) or "V1") != da.dtype:
+        return None
+    return a
+
+
 def kernel_dtype(dtype) -> np.dtype:
     """float32 and float64 stay as they are (the kernel is compiled for both); anything
     else is read as float64, as the in-memory path does."""
@@ -104,6 +128,7 @@ class LazyVolume:
         self.shape = tuple(int(s) for s in da.shape)
         self.dtype = kernel_dtype(da.dtype)
         self.dims = tuple(str(d) for d in da.dims)
+        self._direct = _store_array(da)
 
     @property
     def ndim(self) -> int:
@@ -121,6 +146,11 @@ class LazyVolume:
 
     def read(self, il=slice(None), xl=slice(None)) -> np.ndarray:
         """The block ``[il, xl, :]`` (slices; steps allowed), C-contiguous, kernel dtype."""
+        if self._direct is not None:
+            # a store's variable as xarray opened it: read the block from the store
+            # directly (a dask graph per block cost about as much CPU again)
+            arr = np.asarray(self._direct[il, xl, slice(None)])
+            return np.ascontiguousarray(arr, dtype=self.dtype)
         sub = self.da.isel({self.dims[0]: il, self.dims[1]: xl})
         if sub.chunks is not None and _on_dask_worker():
             # inside a worker task dask's default scheduler for nested computes costs

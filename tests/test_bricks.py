@@ -137,3 +137,22 @@ def test_roi_reads_only_its_region(vol):
     assert_same(trace_surface(da, seed_c, event=ev, roi=poly_c, workers=1),
                 trace_surface(_lazy(np.asarray(da.values), da)[0], seed_c, event=ev,
                               roi=poly_c, workers=1))
+
+
+def test_zarr_blocks_read_from_the_store_directly(vol, tmp_path):
+    pytest.importorskip("dask")
+    da = vol.to_dataarray()
+    da.chunk({"iline": 8, "xline": 8}).to_dataset(name="data").to_zarr(
+        tmp_path / "v.zarr", consolidated=False)
+    z = xr.open_zarr(tmp_path / "v.zarr", consolidated=False)["data"]
+    v = bricks.LazyVolume(z)
+    assert v._direct is not None
+    x = np.asarray(da.values)
+    np.testing.assert_array_equal(v.read(slice(3, 17)), x[3:17])
+    np.testing.assert_array_equal(v.read(slice(None), slice(5, 9)), x[:, 5:9])
+    np.testing.assert_array_equal(v.read(slice(None, None, 3), slice(1, None, 4)),
+                                  x[::3, 1::4])
+    assert v.chunk_lengths() == (8, 8)
+    # anything but the store's variable as opened goes through dask
+    assert bricks.LazyVolume(z.isel(iline=slice(2, 20)))._direct is None
+    assert bricks.LazyVolume(z * 2.0)._direct is None

@@ -9,7 +9,7 @@ manifest.json); 2: bad config or arguments.
 
 import sys
 
-from horizon.pipeline import main
+from horizon.cli.pipeline import main
 
 if __name__ == "__main__":
     sys.exit(main(sys.argv[1:]))

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from horizon import pipeline
+from horizon.cli import pipeline as pipeline_cli
 from horizon.errors import HorizonIOError, ParameterError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -95,7 +96,7 @@ def test_bad_config_is_reported_before_any_work(workdir, text, exc, words, capsy
     for w in words:
         assert w in msg, (w, msg)
     # the command: one line, exit code 2, nothing written
-    assert pipeline.main([str(cfg)]) == 2
+    assert pipeline_cli.main([str(cfg)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("horizon: error: ")
     assert not (workdir / "o").exists() and not (workdir / "out").exists()
@@ -117,9 +118,9 @@ def test_duplicate_seed_names_and_bad_csv(workdir):
 
 
 def test_bad_command_line(workdir, capsys):
-    assert pipeline.main([]) == 2
-    assert pipeline.main([str(workdir / "example.toml"), "--workers", "-1"]) == 2
-    assert pipeline.main([str(workdir / "nothere.toml")]) == 2
+    assert pipeline_cli.main([]) == 2
+    assert pipeline_cli.main([str(workdir / "example.toml"), "--workers", "-1"]) == 2
+    assert pipeline_cli.main([str(workdir / "nothere.toml")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert all(line.startswith("horizon: error: ") for line in err) and len(err) == 3
 
@@ -142,7 +143,7 @@ def test_config_is_parsed(workdir):
 # ------------------------------------------------------------------ running
 def test_example_end_to_end_then_idempotent(workdir, capsys):
     cfg = workdir / "example.toml"
-    assert pipeline.main([str(cfg)]) == 0
+    assert pipeline_cli.main([str(cfg)]) == 0
     out = capsys.readouterr().out
     assert "done: 5 traced, 0 skipped" in out
     files = sorted(p.name for p in (workdir / "out").iterdir())
@@ -166,7 +167,7 @@ def test_example_end_to_end_then_idempotent(workdir, capsys):
     assert river.attrs["kind"] == "curve" and "x" in river.coords
 
     mtimes = {p: p.stat().st_mtime_ns for p in (workdir / "out").glob("*.nc")}
-    assert pipeline.main([str(cfg)]) == 0
+    assert pipeline_cli.main([str(cfg)]) == 0
     assert "nothing to do: all 5 outputs exist" in capsys.readouterr().out
     assert {p: p.stat().st_mtime_ns for p in (workdir / "out").glob("*.nc")} == mtimes
     m2 = json.loads((workdir / "out" / "manifest.json").read_text())
@@ -191,7 +192,7 @@ seeds = [
   {name = "deep", iline = 108, xline = 310, twt = 99999.0},
 ]
 """)
-    assert pipeline.main([str(cfg)]) == 2
+    assert pipeline_cli.main([str(cfg)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "iline=999" in err[0] and "twt=99999" in err[0]
     assert "nothing was traced" in err[0]

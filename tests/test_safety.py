@@ -21,6 +21,7 @@ import pytest
 import xarray as xr
 
 from horizon import cli, io, pipeline, synthetic
+from horizon.cli import pipeline as pipeline_cli
 from horizon._interrupt import Terminated
 from horizon.errors import DataError, HorizonIOError, ParameterError, SeedError
 from horizon.io import _util
@@ -333,7 +334,7 @@ def test_params_directory_or_binary_names_the_file(data, tmp_path, kind, capsys)
 def test_binary_pipeline_config_is_one_line(tmp_path, capsys):
     cfg = tmp_path / "c.toml"
     cfg.write_bytes(bytes(range(256)))
-    assert pipeline.main([str(cfg)]) == 2
+    assert pipeline_cli.main([str(cfg)]) == 2
     assert str(cfg) in _one_error_line(capsys)
 
 
@@ -385,13 +386,13 @@ def test_pipeline_lock_refuses_a_second_run_and_takes_over_a_stale_one(data, tmp
     lock = out / ".horizon-pipeline.lock"
     lock.write_text(json.dumps({"pid": os.getpid(), "host": os.uname().nodename,
                                 "started": "earlier", "config": "first.toml"}))
-    assert pipeline.main([str(cfg)]) == 1
+    assert pipeline_cli.main([str(cfg)]) == 1
     line = _one_error_line(capsys)
     assert f"pid {os.getpid()}" in line and "first.toml" in line
     assert not (out / "demo__a.nc").exists() and lock.exists()
     lock.write_text(json.dumps({"pid": 999999, "host": os.uname().nodename,
                                 "started": "long ago", "config": "dead.toml"}))
-    assert pipeline.main([str(cfg), "-q"]) == 0     # the dead run's lock is taken over
+    assert pipeline_cli.main([str(cfg), "-q"]) == 0     # the dead run's lock is taken over
     assert not lock.exists() and (out / "demo__a.nc").exists()
 
 
@@ -399,7 +400,7 @@ def test_pipeline_refuses_an_unrelated_manifest(data, tmp_path, capsys):
     cfg = _cfg(tmp_path, data["sgy"], {"a": data["seeds"]["middle_il"]})
     (tmp_path / "out").mkdir()
     (tmp_path / "out" / "manifest.json").write_text('{"notes": "mine"}')
-    assert pipeline.main([str(cfg)]) == 1
+    assert pipeline_cli.main([str(cfg)]) == 1
     assert "not a horizon pipeline manifest" in _one_error_line(capsys)
     assert (tmp_path / "out" / "manifest.json").read_text() == '{"notes": "mine"}'
 
@@ -419,7 +420,7 @@ def test_pipeline_interrupt_saves_the_manifest_and_releases_the_lock(data, tmp_p
 
     real_run = pipeline.run
     monkeypatch.setattr(pipeline, "run", lambda *a, **k: real_run(*a, fn=fn, **k))
-    assert pipeline.main([str(cfg), "-q"]) == rc
+    assert pipeline_cli.main([str(cfg), "-q"]) == rc
     assert "stopped cleanly" in _one_error_line(capsys)
     man = json.loads((tmp_path / "out" / "manifest.json").read_text())
     assert man["run"]["interrupted"] is True and man["counts"]["ok"] == 1
@@ -433,7 +434,7 @@ def test_serial_pipeline_under_a_file_size_limit_fails_cleanly(data, tmp_path):
     r = _subprocess(f"""
         import sys
         from horizon import pipeline
-        sys.exit(pipeline.main([{str(cfg)!r}]))
+        sys.exit(pipeline_cli.main([{str(cfg)!r}]))
         """, fsize=6000)
     assert r.returncode == 1, (r.returncode, r.stderr[-800:])
     assert "Traceback" not in r.stderr and "file size limit" in r.stderr
@@ -450,7 +451,7 @@ def test_pipeline_in_a_read_only_directory_is_one_line(data, tmp_path, capsys):
     try:
         cfg = _cfg(tmp_path, data["sgy"], {"a": data["seeds"]["middle_il"]})
         cfg.write_text(cfg.read_text().replace('output = "out/"', f'output = "{ro}/out"'))
-        assert pipeline.main([str(cfg)]) == 1
+        assert pipeline_cli.main([str(cfg)]) == 1
         line = _one_error_line(capsys)
         assert "not writable" in line and ".tmp-" not in line
     finally:
@@ -544,7 +545,7 @@ def test_pipeline_output_not_writable_is_one_line_as_root_too(data, tmp_path, ca
     real = os.access
     monkeypatch.setattr(os, "access", lambda p, mode, **k: False if Path(p) == tmp_path /
                         "out" else real(p, mode, **k))
-    assert pipeline.main([str(cfg)]) == 1
+    assert pipeline_cli.main([str(cfg)]) == 1
     line = _one_error_line(capsys)
     assert "not writable" in line and ".tmp-" not in line
     assert list((tmp_path / "out").iterdir()) == []

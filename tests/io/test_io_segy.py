@@ -116,14 +116,14 @@ def test_sample_rate_override(fx):
 
 def test_lazy_selection_reads_only_that_inline(fx, monkeypatch):
     calls = []
-    orig = hsegy._read_traces
+    orig = hsegy.backend._read_traces
 
     def counting(samples, idx, skey):
         out = orig(samples, idx, skey)
         calls.append(out.shape[0])
         return out
 
-    monkeypatch.setattr(hsegy, "_read_traces", counting)
+    monkeypatch.setattr(hsegy.backend, "_read_traces", counting)
     for name in ("cube", "cube_xline", "cube_unsorted"):
         calls.clear()
         da = hio.open_segy(fx[name])

@@ -149,13 +149,13 @@ def test_lazy_read_touches_only_asked_traces(tmp_path, monkeypatch):
     vals, hd = mf.raw_grid(IL, XL, 6)
     p = mf.write_raw_segy(tmp_path / "lazy.sgy", vals, hd, fmt=1, endian="<")
     seen = []
-    orig = hsegy._read_traces
+    orig = hsegy.backend._read_traces
 
     def spy(samples, idx, skey):
         seen.extend(np.asarray(idx).tolist())
         return orig(samples, idx, skey)
 
-    monkeypatch.setattr(hsegy, "_read_traces", spy)
+    monkeypatch.setattr(hsegy.backend, "_read_traces", spy)
     da = hio.open_segy(p)
     assert seen == []
     col = da.sel(xline=12).isel(twt=slice(1, 4)).values
@@ -170,8 +170,8 @@ def test_detection_prefix_and_chunks_give_the_whole_file(tmp_path, monkeypatch):
     hd[9], hd[21] = hd.pop(189), hd.pop(193)
     p = mf.write_raw_segy(tmp_path / "chunks.sgy", vals, hd, endian="<")
     whole = hio.open_segy(p).load()
-    monkeypatch.setattr(hsegy, "DETECT_TRACES", 4)
-    monkeypatch.setattr(hsegy, "CHUNK_TRACES", 3)
+    monkeypatch.setattr(hsegy.geometry, "DETECT_TRACES", 4)
+    monkeypatch.setattr(hsegy.headers, "CHUNK_TRACES", 3)
     parts = hio.open_segy(p)
     assert parts.attrs["line_bytes_source"] == "detected"
     np.testing.assert_array_equal(parts.values, whole.values)

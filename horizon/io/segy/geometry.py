@@ -1,0 +1,512 @@
+"""SEG-Y geometry: line and coordinate header bytes detected, the regular grid and
+the ``(iline, xline) -> trace index`` map built from the header values.
+"""
+from __future__ import annotations
+
+import logging
+import os
+import struct
+from dataclasses import dataclass, field
+from functools import partial
+from typing import Literal
+
+import numpy as np
+
+from horizon import _names as N
+from horizon.errors import ParameterError
+
+from .._util import display
+from .headers import _field_width, _read_words
+from .layout import (
+    _DEPTH_TEXT,
+    _TIME_TEXT,
+    CANDIDATE_LINE_BYTES,
+    FIELD_WIDTH,
+    FORMAT_NAMES,
+    TRACE_HEADER_BYTES,
+    SegyLayout,
+    _fail,
+    _warn,
+    read_layout,
+)
+from .samples import _decode, _out_dtype, _pread_traces
+
+logger = logging.getLogger("horizon.io.segy")
+
+#: traces whose candidate line words are read to detect the line bytes (a prefix: in
+#: a sorted survey it covers whole lines, so a right guess gives a filled grid)
+DETECT_TRACES = 1 << 16
+# --------------------------------------------------------------------------------------
+# geometry
+# --------------------------------------------------------------------------------------
+def _axis(values: np.ndarray) -> np.ndarray:
+    """Sorted line numbers of a grid axis: the unique values, gaps filled when regular."""
+    lo, hi = int(values.min()), int(values.max())
+    if hi - lo <= max(4 * values.size, 1 << 16):  # O(n + span) instead of a sort
+        u = np.flatnonzero(np.bincount(np.subtract(values, lo, dtype=np.int64),
+                                       minlength=hi - lo + 1)) + lo
+    else:
+        u = np.unique(np.asarray(values, dtype=np.int64))
+    if u.size < 3:
+        return u
+    step = int(np.gcd.reduce(np.diff(u)))
+    n_full = (int(u[-1]) - int(u[0])) // step + 1
+    if step > 0 and n_full <= 2 * u.size + 8:
+        return np.arange(int(u[0]), int(u[-1]) + 1, step, dtype=np.int64)
+    return u
+
+
+def _positions(axis: np.ndarray, values: np.ndarray) -> np.ndarray:
+    if axis.size > 1:
+        step = int(axis[1] - axis[0])
+        if np.all(np.diff(axis) == step):
+            v = np.subtract(values, int(axis[0]), dtype=np.int64)  # one pass, widened
+            return v if step == 1 else v // step
+    elif axis.size == 1:
+        return np.zeros(values.size, dtype=np.int64)
+    return np.searchsorted(axis, np.asarray(values, dtype=np.int64))
+
+
+@dataclass
+class _Grid:
+    il_axis: np.ndarray
+    xl_axis: np.ndarray
+    flat: np.ndarray  # cell index of each trace
+    counts: np.ndarray  # traces per cell
+
+    @property
+    def shape(self):
+        return (self.il_axis.size, self.xl_axis.size)
+
+    @property
+    def unique(self) -> bool:
+        return bool(self.counts.max(initial=0) <= 1)
+
+    @property
+    def fill(self) -> float:
+        return float((self.counts > 0).sum()) / max(1, self.counts.size)
+
+
+#: the largest grid built for n traces: max(64 n, 2^24) cells
+def _grid(il: np.ndarray, xl: np.ndarray) -> _Grid | None:
+    """The regular grid of (il, xl), or None if it would be absurdly sparse."""
+    ax_il, ax_xl = _axis(il), _axis(xl)
+    cells = ax_il.size * ax_xl.size
+    if cells > max(64 * il.size, 1 << 24):
+        return None
+    flat = _positions(ax_il, il) * ax_xl.size + _positions(ax_xl, xl)
+    return _Grid(ax_il, ax_xl, flat, np.bincount(flat, minlength=cells))
+
+
+def _covers_area(x: np.ndarray, y: np.ndarray, ratio: float = 0.2) -> bool:
+    """True when points spread over an area (a 3-D survey), not along a line."""
+    ok = np.isfinite(x) & np.isfinite(y)
+    if ok.sum() < 3:
+        return False
+    pts = np.column_stack([x[ok], y[ok]])
+    pts = pts - pts.mean(axis=0)
+    sv = np.linalg.svd(pts, compute_uv=False)
+    return bool(sv[0] > 0 and sv[1] / sv[0] > ratio)
+
+
+def _sorting(il: np.ndarray, xl: np.ndarray) -> str:
+    if il.size < 2:
+        return "iline"
+
+    def monotonic(a):
+        d = np.diff(a)
+        return bool(np.all(d >= 0) or np.all(d <= 0))
+
+    if monotonic(il):
+        return "iline"
+    if monotonic(xl):
+        return "xline"
+    return "unsorted"
+
+
+def _scalar_factor(s: np.ndarray) -> np.ndarray:
+    """SEG-Y coordinate scalar: positive multiplies, negative divides, 0 means 1."""
+    s = np.asarray(s).astype(np.float64)
+    return np.where(s < 0, 1.0 / np.where(s < 0, -s, 1.0), np.where(s > 0, s, 1.0))
+
+
+def _detect_line_bytes(path, words: dict[int, np.ndarray]):
+    """The candidate (iline, xline) bytes that give a filled regular grid, or None.
+
+    Raises when two candidates give different filled grids (ambiguous).
+    """
+    good = []
+    for bi, bx in CANDIDATE_LINE_BYTES:
+        il, xl = words[bi], words[bx]
+        if il.size > 1 and (il.min() == il.max() and xl.min() == xl.max()):
+            continue
+        if not il.any() or not xl.any():
+            continue
+        g = _grid(il, xl)
+        if g is None or not g.unique or g.fill < 0.5:
+            continue
+        if any(np.array_equal(g.flat, h.flat) and np.array_equal(g.il_axis, h.il_axis)
+               and np.array_equal(g.xl_axis, h.xl_axis) for _, h in good):
+            continue  # the same numbers stored twice (e.g. at 189 and at 9): no ambiguity
+        good.append(((bi, bx), g))
+    if len(good) > 1:
+        desc = " and ".join(f"{bi}/{bx} ({g.shape[0]} x {g.shape[1]})"
+                            for (bi, bx), g in good)
+        raise _fail(path, f"the inline/crossline header bytes are ambiguous: {desc} both "
+                    "give a regular grid of different line numbers",
+                    "say which with iline=... and xline=... (CLI: --iline-byte, "
+                    "--xline-byte)")
+    return good[0][0] if good else None
+
+
+@dataclass
+class _Survey:
+    """Everything open_segy learns from the headers (no trace data)."""
+
+    path: str
+    kind: Literal["3d", "2d"]
+    dims: tuple[str, ...]
+    axes: dict[str, np.ndarray]
+    trace_map: np.ndarray  # int64, -1 for missing traces, shape = grid shape
+    n_samples: int
+    vertical: np.ndarray
+    vdim: str
+    cdp_x: np.ndarray
+    cdp_y: np.ndarray
+    out_dtype: np.dtype
+    layout: SegyLayout
+    attrs: dict = field(default_factory=dict)
+    extra_coords: dict = field(default_factory=dict)
+    line_bytes: dict = field(default_factory=dict)
+
+
+def _sample_interval(path, layout: SegyLayout, first: dict, sample_rate):
+    """(dt in header units/1000, source) by a fixed rule: override, binary, trace, 4 ms."""
+    if sample_rate is not None:
+        try:
+            dt = float(sample_rate)
+        except (TypeError, ValueError):
+            dt = float("nan")
+        if not np.isfinite(dt) or dt <= 0:
+            raise ParameterError(f"sample_rate={sample_rate!r}: expected a positive number "
+                                 "(ms, or m / ft in depth)")
+        return dt, "given"
+    b, t = int(layout.binary["interval"]), int(first[117])
+    if b > 0:
+        if t > 0 and t != b:
+            _warn(path, f"the binary header's sample interval (bytes 3217-3218, {b} µs) and "
+                  f"the first trace header's (bytes 117-118, {t} µs) disagree; using the "
+                  "binary header's (pass sample_rate=... to override)")
+        return b / 1000.0, "binary header"
+    if t > 0:
+        return t / 1000.0, "trace header"
+    _warn(path, f"no valid sample interval (binary header bytes 3217-3218: {b}, first trace "
+          f"header bytes 117-118: {t}); assuming 4 ms, as segyio does (pass "
+          "sample_rate=... for the true one)")
+    return 4.0, "assumed"
+
+
+def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, offset,
+          domain, geometry, sample_rate, endian) -> _Survey:
+    if geometry not in ("auto", "3d", "2d"):
+        raise ParameterError(f"geometry={geometry!r}: expected 'auto', '3d' or '2d'")
+    if domain not in ("auto", "time", "twt", "depth"):
+        raise ParameterError(f"domain={domain!r}: expected 'auto', 'time' or 'depth'")
+    lay = read_layout(path, endian)
+    n = lay.n_traces
+    detect = iline is None and xline is None
+    il_b = 189 if iline is None else int(iline)
+    xl_b = 193 if xline is None else int(xline)
+
+    def needed(il_b, xl_b) -> dict[int, int]:  # {first byte: width} of the words read
+        return {il_b: _field_width(path, il_b, "inline numbers", "iline"),
+                xl_b: _field_width(path, xl_b, "crossline numbers", "xline"),
+                int(cdp_x): _field_width(path, cdp_x, "CDP X coordinates", "cdp_x"),
+                int(cdp_y): _field_width(path, cdp_y, "CDP Y coordinates", "cdp_y"),
+                int(coord_scalar): _field_width(path, coord_scalar, "the coordinate "
+                                                "scalar", "coord_scalar")}
+
+    needed(il_b, xl_b)  # bad byte locations fail before any reading
+    _field_width(path, cdp, "CDP numbers", "cdp")
+    _field_width(path, offset_byte, "offsets", "offset_byte")
+    # --- one pass; its first traces also give the candidate line words for detection
+    with open(lay.path, "rb") as fh:
+        fh.seek(lay.trace0)
+        th = fh.read(TRACE_HEADER_BYTES)
+    first = {b: struct.unpack(lay.endian + "h", th[b - 1 : b + 1])[0]
+             for b in (109, 115, 117, 215)}
+    head_n = min(n, DETECT_TRACES) if detect else 0
+    head = _read_words(lay, {b: 4 for pair in CANDIDATE_LINE_BYTES for b in pair}, 0,
+                       head_n) if detect else {}
+    how = "given"
+    if detect:
+        found = _detect_line_bytes(path, head)
+        how = "default"
+        if found is not None:
+            il_b, xl_b = found
+            how = "detected"
+        if (il_b, xl_b) != (189, 193):
+            logger.info("%s: inline/crossline at bytes %d/%d (%s)", display(path), il_b,
+                        xl_b, how)
+    # the prefix's candidate words are read twice when detecting: 64k traces, cheaper
+    # than joining every word of the whole file afterwards
+    words = _read_words(lay, needed(il_b, xl_b))
+    del head
+    il, xl = words[il_b], words[xl_b]
+
+    # --- vertical axis ------------------------------------------------------------
+    dt, dt_src = _sample_interval(path, lay, first, sample_rate)
+    text = lay.text
+    if domain == "auto":
+        up = text.upper()
+        dom = "depth" if (_DEPTH_TEXT.search(up) and not _TIME_TEXT.search(up)) else "time"
+    else:
+        dom = "depth" if domain == "depth" else "time"
+    msys = int(lay.binary["measurement_system"])
+    length_units = {1: "m", 2: "ft"}.get(msys, "unknown")
+    if dom == "time":
+        vdim, vunits = N.TWT, "ms"
+    else:
+        vdim, vunits = N.DEPTH, "ft" if msys == 2 else "m"
+    delay = float(first[109]) * float(_scalar_factor(first[215]))
+    vertical = delay + dt * np.arange(lay.ns, dtype=np.float64)
+
+    # --- pre-stack: several traces per (iline, xline), told apart by their offsets
+    keep = None  # trace indices kept (offset selection), None = all
+    g = _grid(il, xl) if geometry != "2d" else None
+    n_offsets = 1
+    if geometry != "2d" and (g is None or not g.unique or offset is not None):
+        off = _read_words(lay, {int(offset_byte): _field_width(
+            path, offset_byte, "offsets", "offset_byte")})[int(offset_byte)]
+        uoff = np.unique(off)
+        triple_unique = g is not None and uoff.size > 1 and np.unique(
+            g.flat.astype(np.int64) * uoff.size + np.searchsorted(uoff, off)).size == n
+        if offset is not None:
+            sel = np.flatnonzero(off == int(offset))
+            if sel.size == 0:
+                shown = ", ".join(map(str, uoff[:12])) + (" ..." if uoff.size > 12 else "")
+                raise _fail(path, f"offset={offset}: no trace has this offset at byte "
+                            f"{offset_byte}", f"the offsets are {shown}")
+            keep = sel
+            il, xl = il[sel], xl[sel]
+            g = _grid(il, xl)
+            n_offsets = int(uoff.size)
+        elif triple_unique:
+            per = int(g.counts.max())
+            shown = ", ".join(map(str, uoff[:8])) + (" ..." if uoff.size > 8 else "")
+            raise _fail(path, f"pre-stack: {per} offsets per trace location (offsets "
+                        f"{shown} at byte {offset_byte}); pick one offset (offset=..., CLI "
+                        "--offset) or stack first")
+    n_used = il.size
+    zero_il, zero_xl = not il.any(), not xl.any()
+    lines_ok = not (zero_il and zero_xl)  # line 0 is a line number (segyio's test files)
+    pairs_unique = g is not None and g.unique
+    looks_3d = g is not None and g.shape[0] > 1 and g.shape[1] > 1
+    cx, cy = words[int(cdp_x)], words[int(cdp_y)]  # stored integers, per trace
+    sc = words[int(coord_scalar)]
+    if keep is not None:
+        cx, cy, sc = cx[keep], cy[keep], sc[keep]
+    # one factor when the scalar is constant (the usual case): no per-trace float copies
+    factor = _scalar_factor(sc[:1] if sc.min() == sc.max() else sc)
+
+    def xy():  # per-trace map coordinates, only for the (small) 2-D decisions
+        return cx * factor, cy * factor
+    tix = np.arange(lay.n_traces, dtype=np.int64) if keep is None else keep
+
+    def dup_error():
+        c = int(np.flatnonzero(g.counts > 1)[0])
+        tr = np.flatnonzero(g.flat == c)
+        n_rep = int((g.counts > 1).sum())
+        shown = ", ".join(map(str, tix[tr[:4]])) + (" ..." if tr.size > 4 else "")
+        return _fail(path, f"duplicate traces: traces {shown} (0-based) share inline "
+                     f"{int(il[tr[0]])} / crossline {int(xl[tr[0]])} (bytes {il_b}/{xl_b}); "
+                     f"{n_rep} (inline, crossline) pairs are repeated in all",
+                     "the file holds some traces twice, or the line numbers are at other "
+                     "bytes (pass iline=... / xline=...; CLI --iline-byte / --xline-byte)")
+
+    use_3d = geometry == "3d" or (geometry == "auto" and lines_ok and pairs_unique)
+    full = False  # every grid cell holds a trace
+    cdps = None
+    if not use_3d and geometry == "auto":
+        cdps = _read_words(lay, {int(cdp): FIELD_WIDTH[int(cdp)]})[int(cdp)]
+        if keep is not None:
+            cdps = cdps[keep]
+    if use_3d:
+        if not lines_ok or not pairs_unique:
+            which = ("all zero" if not lines_ok else
+                     "too sparse for a grid" if g is None else None)
+            if which is None:
+                raise dup_error()
+            raise _fail(path, f"could not read inline/crossline numbers at bytes {il_b}/"
+                        f"{xl_b}: the values are {which}",
+                        "the file may use other header bytes; pass iline=... / xline=... "
+                        "(CLI --iline-byte / --xline-byte; common alternatives: 9/21, 5/21, "
+                        "221/225) or geometry='2d' for a 2-D line")
+        kind = "3d"
+        full = bool(g.counts.all())  # every cell gets a trace: no fill needed
+        # traces in grid order (a full, inline-sorted survey): no scatter needed
+        in_order = full and keep is None and g.flat.size == g.counts.size and bool(
+            np.all(g.flat[1:] > g.flat[:-1]))
+        if in_order:
+            tmap = tix
+        else:
+            tmap = (np.empty if full else partial(np.full, fill_value=-1))(
+                g.counts.size, dtype=np.int64)
+            tmap[g.flat] = tix
+        tmap = tmap.reshape(g.shape)
+        dims = (N.ILINE, N.XLINE, vdim)
+        axes = {N.ILINE: g.il_axis, N.XLINE: g.xl_axis}
+        sorting = _sorting(il, xl)
+        extra = {}
+        cell = slice(None) if in_order else g.flat
+    else:
+        if cdps is None:
+            cdps = _read_words(lay, {int(cdp): FIELD_WIDTH[int(cdp)]})[int(cdp)]
+            if keep is not None:
+                cdps = cdps[keep]
+        cdp_ok = bool(cdps.any()) and np.unique(cdps).size == n_used
+        if geometry == "auto" and lines_ok and looks_3d and not pairs_unique and not (
+                cdp_ok and not _covers_area(*xy())):
+            raise dup_error()
+        if geometry == "auto" and cdp_ok and _covers_area(*xy()):
+            raise _fail(path, f"could not read inline/crossline numbers at bytes {il_b}/"
+                        f"{xl_b} (values all zero or not unique), and the CDP coordinates "
+                        "cover an area, so this is not a straight 2-D line",
+                        "the file may use other header bytes; pass iline=... / xline=... "
+                        "(CLI --iline-byte / --xline-byte; common alternatives: 9/21, 5/21, "
+                        "221/225), or geometry='2d' for a crooked 2-D line")
+        if geometry == "auto" and not cdp_ok:
+            if _covers_area(*xy()):
+                raise _fail(path, f"could not read inline/crossline numbers at bytes "
+                            f"{il_b}/{xl_b} (values all zero or not unique) nor CDP numbers "
+                            f"at byte {cdp} (values all zero or repeated)",
+                            "the file may use other header bytes; pass iline=... / "
+                            "xline=... (CLI --iline-byte / --xline-byte) for a 3-D volume, "
+                            "or cdp=... (or geometry='2d', which numbers traces 1..N) for a "
+                            "2-D line")
+            _warn(path, f"no inline/crossline numbers at bytes {il_b}/{xl_b} and no CDP "
+                  f"numbers at byte {cdp} (all zero or repeated): opened as a 2-D line of "
+                  f"{n_used} traces numbered 1..{n_used} in file order (pass iline=... / "
+                  "xline=..., CLI --iline-byte / --xline-byte, or cdp=... if the numbers "
+                  "are elsewhere)")
+        kind = "2d"
+        cdp_vals = cdps.astype(np.int64) if cdp_ok else np.arange(1, n_used + 1,
+                                                                  dtype=np.int64)
+        ax = _axis(cdp_vals)
+        kk = _positions(ax, cdp_vals)
+        tmap = np.full((ax.size,), -1, dtype=np.int64)
+        tmap[kk] = tix
+        dims = (N.CDP, vdim)
+        axes = {N.CDP: ax}
+        d = np.diff(cdp_vals)
+        sorting = "cdp" if (n_used < 2 or np.all(d >= 0) or np.all(d <= 0)) else "unsorted"
+        extra = {}
+        if lines_ok:
+            for name, vals in ((N.ILINE, il), (N.XLINE, xl)):
+                arr = np.full(ax.size, -1, dtype=np.int64)
+                arr[kk] = vals
+                extra[name] = ((N.CDP,), arr, {"long_name": f"{name} number",
+                                                  "segy_byte": int(il_b if name == N.ILINE
+                                                                   else xl_b)})
+        cell = kk
+
+    gx = np.empty(tmap.size) if full else np.full(tmap.size, np.nan)
+    gy = np.empty(tmap.size) if full else np.full(tmap.size, np.nan)
+    gx[cell] = cx
+    gy[cell] = cy
+    if factor.size == 1:
+        gx *= factor[0]
+        gy *= factor[0]
+    else:
+        f = np.ones(tmap.size)
+        f[cell] = factor
+        gx *= f
+        gy *= f
+    gx, gy = gx.reshape(tmap.shape), gy.reshape(tmap.shape)
+
+    out_dtype = _out_dtype(lay.fmt)
+    if lay.fmt == 4:
+        _check_format4(path, lay)
+    elif lay.fmt in (1, 5, 6):
+        _check_float_values(path, lay)
+    n_missing = int((tmap < 0).sum())
+    attrs = {
+        N.SOURCE: os.path.abspath(os.fspath(path)),
+        "text_header": text,
+        "sample_rate": dt,
+        "sample_rate_source": dt_src,
+        "sample_units": vunits,
+        "domain": dom,
+        "geometry": kind,
+        "sorting": sorting,
+        "segy_format": lay.fmt,
+        "segy_format_name": FORMAT_NAMES.get(lay.fmt, "unknown"),
+        "segy_revision": lay.binary["revision"],
+        "endian": lay.endian_name,
+        "endian_source": lay.endian_source,
+        "n_extended_text_headers": lay.n_ext,
+        "n_additional_trace_headers": lay.n_add_headers,
+        "measurement_system": length_units,
+        "n_traces": int(lay.n_traces),
+        "n_missing_traces": n_missing,
+        "n_samples": int(lay.ns),
+        "delay_recording_time": delay,
+        "iline_byte": int(il_b),
+        "xline_byte": int(xl_b),
+        "line_bytes_source": how,
+        "cdp_byte": int(cdp),
+        "cdp_x_byte": int(cdp_x),
+        "cdp_y_byte": int(cdp_y),
+        "coord_scalar_byte": int(coord_scalar),
+        "coord_scalar": int(sc[0]),
+        "offset_byte": int(offset_byte),
+    }
+    if offset is not None:
+        attrs["offset"] = int(offset)
+        attrs["n_offsets"] = n_offsets
+    if lay.binary["extended_text"]:
+        attrs["extended_text_header"] = "\n".join(lay.binary["extended_text"])
+    return _Survey(path=os.fspath(path), kind=kind, dims=dims, axes=axes, trace_map=tmap,
+                   n_samples=lay.ns, vertical=vertical, vdim=vdim, cdp_x=gx, cdp_y=gy,
+                   out_dtype=out_dtype, layout=lay, attrs=attrs, extra_coords=extra,
+                   line_bytes={N.ILINE: il_b, N.XLINE: xl_b, N.CDP: int(cdp)})
+
+
+def _check_float_values(path, lay: SegyLayout, n_check: int = 8) -> None:
+    """Warn when float samples decode to nonsense (a wrong sample format code).
+
+    Integers read as IBM or IEEE floats give infinities, NaNs and magnitudes beyond
+    1e30 or below 1e-30; a few traces spread through the file show it.
+    """
+    take = np.unique(np.linspace(0, lay.n_traces - 1, min(lay.n_traces, n_check)).astype(int))
+    with np.errstate(all="ignore"):
+        v = _decode(_pread_traces(lay, take), lay.fmt, lay.endian, np.dtype(np.float64))
+    nz = v[v != 0]
+    if nz.size == 0:
+        return
+    a = np.abs(nz)
+    bad = float(np.mean(~np.isfinite(nz) | (a > 1e30) | (a < 1e-30)))
+    if bad > 0.05:
+        _warn(path, f"{100 * bad:.0f}% of the samples checked decode as "
+              f"{FORMAT_NAMES[lay.fmt]} to infinities, NaNs or magnitudes beyond 1e30 / "
+              "below 1e-30: the sample format code (bytes 3225-3226) is probably wrong "
+              "(integers stored as format 2, 3 or 8?)")
+
+
+def _check_format4(path, lay: SegyLayout) -> None:
+    """Format 4 (fixed point with gain): refuse true fixed point, read floats as segyio.
+
+    Fixed-point-with-gain samples have a zero first byte; files that declare format 4
+    over 4-byte floats (segyio's own test files do) are read as IEEE floats, which is
+    what segyio returns for them.
+    """
+    take = np.unique(np.linspace(0, lay.n_traces - 1, min(lay.n_traces, 32)).astype(int))
+    b = _pread_traces(lay, take).view(np.uint8).reshape(take.size, lay.ns, 4)
+    first = b[..., 0] if lay.endian == ">" else b[..., 3]
+    if b.any() and not first.any():
+        raise _fail(path, "sample format 4 (4-byte fixed point with gain, obsolete) is not "
+                    "supported", "convert the file to format 1 or 5 (e.g. with segyio or "
+                    "SU's segyread/segywrite)")
+    _warn(path, "sample format 4 (fixed point with gain, obsolete) is declared, but the "
+          "samples are not fixed point (their first byte is not 0): read as 4-byte IEEE "
+          "floats, as segyio does; check the values")

@@ -1,0 +1,234 @@
+"""A synthetic 2-D post-stack section with exact horizon positions.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from horizon.errors import ParameterError
+
+from .common import (
+    MARGIN_SAMPLES,
+    MIN_SEPARATION_PERIODS,
+    _check_common,
+    _place_reflectors,
+    _reflection_coefficients,
+    _render_traces,
+    _rng,
+    period_samples,
+)
+
+
+@dataclass(frozen=True)
+class SyntheticSection:
+    """A synthetic 2-D seismic section with exact horizons.
+
+    Attributes
+    ----------
+    data : numpy.ndarray
+        ``(n_traces, n_samples)`` float64, trace-major (axis 0 = trace/along, axis 1 =
+        time), clean section plus noise.
+    clean : numpy.ndarray
+        ``(n_traces, n_samples)`` float64, the noiseless section.
+    horizons : numpy.ndarray
+        ``(n_reflectors, n_traces)`` float64 true positions in fractional samples
+        (sample index ``k`` is at ``twt = k * dt_ms``), sorted shallow to deep.
+    polarity : numpy.ndarray
+        ``(n_reflectors,)`` int, +1 where the reflector is a peak, -1 a trough.
+    coefficients : numpy.ndarray
+        ``(n_reflectors,)`` float64 signed reflection coefficients (|a| in [0.5, 1]).
+    peak_amplitude : float
+        ``max |clean|``.
+    noise_sigma : float
+        Standard deviation of the added noise (``noise * peak_amplitude``).
+    period_samples : float
+        Dominant wavelet period in samples, ``1000 / (frequency * dt_ms)``.
+    fault_trace : int or None
+        First trace index of the thrown-down block, or None without a fault.
+    fault_throw : float
+        Throw in samples (positive = down), 0 without a fault.
+    dt_ms : float
+        Sample interval in ms.
+    frequency : float
+        Ricker peak frequency in Hz.
+    shape : str
+        Structural style used.
+    """
+
+    data: np.ndarray
+    clean: np.ndarray
+    horizons: np.ndarray
+    polarity: np.ndarray
+    coefficients: np.ndarray
+    peak_amplitude: float
+    noise_sigma: float
+    period_samples: float
+    fault_trace: int | None
+    fault_throw: float
+    dt_ms: float
+    frequency: float
+    shape: str
+
+    @property
+    def n_traces(self) -> int:
+        """Number of traces (along axis, first dim of ``data``)."""
+        return int(self.data.shape[0])
+
+    @property
+    def n_samples(self) -> int:
+        """Number of samples per trace (second dim of ``data``)."""
+        return int(self.data.shape[1])
+
+    @property
+    def twt(self) -> np.ndarray:
+        """``(n_samples,)`` two-way time of each sample in ms."""
+        return np.arange(self.n_samples) * self.dt_ms
+
+    def to_dataarray(self):
+        """The noisy section as an ``xarray.DataArray``.
+
+        Returns
+        -------
+        xarray.DataArray
+            dims ``("xline", "twt")``; ``xline`` coords ``1000 + trace index``, ``twt`` in
+            ms; attrs carry ``dt_ms``, ``frequency`` and ``period_samples``.
+        """
+        import xarray as xr
+
+        return xr.DataArray(
+            self.data,
+            dims=("xline", "twt"),
+            coords={"xline": 1000 + np.arange(self.n_traces), "twt": self.twt},
+            name="data",
+            attrs={
+                "dt_ms": self.dt_ms,
+                "frequency": self.frequency,
+                "period_samples": self.period_samples,
+                "units_twt": "ms",
+            },
+        )
+
+
+def _structure_1d(shape, n, dip, amplitude_fold, rng):
+    x = np.arange(n, dtype=np.float64)
+    if shape == "flat":
+        s = np.zeros(n)
+    elif shape == "dipping":
+        half = max((n - 1) / 2.0, 1.0)
+        curv = rng.uniform(-1.0, 1.0) * 0.05 * abs(dip) * n
+        s = dip * x + curv * ((x - half) / half) ** 2
+    elif shape == "folded":
+        lam = n * rng.uniform(0.8, 1.2)
+        xc = n * rng.uniform(0.4, 0.6)
+        s = -amplitude_fold * np.cos(2.0 * np.pi * (x - xc) / lam)
+    elif shape == "sinusoidal":
+        lam = n / rng.uniform(2.5, 4.0)
+        s = amplitude_fold * np.sin(2.0 * np.pi * x / lam + rng.uniform(0, 2 * np.pi))
+    else:
+        raise ParameterError(
+            f"shape must be one of 'flat', 'dipping', 'folded', 'sinusoidal'; got {shape!r}"
+        )
+    return s - s.min()
+
+
+def seismic_section(
+    n_traces: int = 201,
+    n_samples: int = 301,
+    *,
+    shape: str = "dipping",
+    n_reflectors: int = 6,
+    dip: float = 0.15,
+    amplitude_fold: float = 8.0,
+    fault_throw: float = 0.0,
+    fault_trace: int | None = None,
+    noise: float = 0.0,
+    frequency: float = 25.0,
+    dt_ms: float = 4.0,
+    seed=0,
+) -> SyntheticSection:
+    """Synthetic 2-D seismic section with known, sub-sample-exact horizons.
+
+    Each trace is ``sum_r a_r * ricker(k - z_r(x))`` evaluated analytically at the integer
+    samples ``k``, so the clean trace has its extremum of sign ``sign(a_r)`` exactly at
+    ``z_r(x)``.
+
+    Parameters
+    ----------
+    n_traces, n_samples : int
+        Section size: traces (axis 0) by time samples (axis 1).
+    shape : {"flat", "dipping", "folded", "sinusoidal"}
+        Structure shared (up to a random +-10 % scale per reflector) by all reflectors:
+        ``dipping`` -- linear dip of ``dip`` samples/trace plus a mild random quadratic
+        bend (up to ``0.05 * |dip| * n_traces`` samples); ``folded`` -- one cosine period
+        of about ``n_traces`` traces and amplitude ``amplitude_fold`` samples (an
+        anticline in the middle flanked by synclines); ``sinusoidal`` -- 2.5 to 4 periods
+        of amplitude ``amplitude_fold`` samples; ``flat`` -- constant depth.
+    n_reflectors : int
+        Number of reflectors. They are at least 2.5 dominant periods apart everywhere and at
+        least 20 samples from the top and the bottom; ``ParameterError`` if impossible.
+    dip : float
+        Dip in samples per trace (``dipping`` only).
+    amplitude_fold : float
+        Fold / sinusoid amplitude in samples.
+    fault_throw : float
+        Vertical fault throw in samples; traces ``>= fault_trace`` have every reflector
+        shifted down (positive) by this much. 0 = no fault.
+    fault_trace : int, optional
+        First trace of the thrown block (default ``int(0.7 * n_traces)``).
+    noise : float
+        Additive white Gaussian noise with ``sigma = noise * max|clean|``.
+    frequency : float
+        Ricker peak frequency in Hz.
+    dt_ms : float
+        Sample interval in ms.
+    seed : int or numpy.random.Generator
+        Randomness (depths, coefficients, shape phase, noise).
+
+    Returns
+    -------
+    SyntheticSection
+    """
+    n_traces, n_samples = int(n_traces), int(n_samples)
+    if n_traces < 2 or n_samples < 2 * MARGIN_SAMPLES + 2:
+        raise ParameterError(f"section too small: {n_traces} x {n_samples}")
+    _check_common(n_reflectors, noise, frequency, dt_ms)
+    rng = _rng(seed)
+    P = period_samples(frequency, dt_ms)
+
+    structure = _structure_1d(shape, n_traces, dip, amplitude_fold, rng)
+    fault = np.zeros(n_traces)
+    ft = None
+    if fault_throw:
+        ft = int(0.7 * n_traces) if fault_trace is None else int(fault_trace)
+        if not 0 < ft < n_traces:
+            raise ParameterError(f"fault_trace must be in 1..{n_traces - 1}, got {ft}")
+        fault[ft:] = float(fault_throw)
+    horizons = _place_reflectors(
+        structure, fault, n_samples, int(n_reflectors), MIN_SEPARATION_PERIODS * P, rng
+    )
+    coeffs = _reflection_coefficients(int(n_reflectors), rng)
+
+    clean = np.zeros((n_traces, n_samples))
+    _render_traces(clean, horizons, coeffs, frequency, dt_ms)
+    peak = float(np.abs(clean).max())
+    sigma = float(noise) * peak
+    data = clean + sigma * rng.standard_normal(clean.shape) if sigma > 0 else clean.copy()
+    return SyntheticSection(
+        data=data,
+        clean=clean,
+        horizons=horizons,
+        polarity=np.sign(coeffs).astype(np.int64),
+        coefficients=coeffs,
+        peak_amplitude=peak,
+        noise_sigma=sigma,
+        period_samples=P,
+        fault_trace=ft,
+        fault_throw=float(fault_throw) if ft is not None else 0.0,
+        dt_ms=float(dt_ms),
+        frequency=float(frequency),
+        shape=shape,
+    )
+
+
+# --------------------------------------------------------------------------- seismic 3-D

@@ -1,0 +1,49 @@
+"""The tracer's mathematics in plain NumPy: slow, obvious, the tests' oracle.
+
+Nothing here is used for tracing except small helpers (window extraction at the seed).
+Each function mirrors a kernel of :mod:`horizon.kernels` and follows the formulas of
+the method's equations (README, "What it does") literally, without the algebraic shortcuts of the kernels.
+
+One module per part of the method: :mod:`~horizon.reference.bspline`,
+:mod:`~horizon.reference.objective`, :mod:`~horizon.reference.march`,
+:mod:`~horizon.reference.structure` (surfaces, dip smoothing) and
+:mod:`~horizon.reference.faults`.
+"""
+
+from __future__ import annotations
+
+from .bspline import bspline, bspline_derivative, interp_patch, interp_row
+from .faults import consensus_scores_ref, lag0_scores_ref, lag_ncc_ref, path_consistency_ref
+from .march import event_prominence, first_back, first_faded, recent_fit
+from .objective import (
+    anchor_score,
+    patch_objective,
+    reacquire_search,
+    segment_gradient_fd,
+    segment_objective,
+)
+from .structure import dip_smooth_band_ref, dip_smooth_ref, lateral_steps
+
+__all__ = [
+    "anchor_score",
+    "bspline",
+    "bspline_derivative",
+    "consensus_scores_ref",
+    "dip_smooth_band_ref",
+    "dip_smooth_ref",
+    "event_prominence",
+    "first_back",
+    "first_faded",
+    "interp_patch",
+    "interp_row",
+    "lag0_scores_ref",
+    "lag_ncc_ref",
+    "lateral_steps",
+    "patch_objective",
+    "path_consistency_ref",
+    "reacquire_search",
+    "recent_fit",
+    "segment_gradient_fd",
+    "segment_objective",
+]
+

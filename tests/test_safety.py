@@ -433,7 +433,7 @@ def test_serial_pipeline_under_a_file_size_limit_fails_cleanly(data, tmp_path):
     cfg = _cfg(tmp_path, data["sgy"], {"a": data["seeds"]["middle_il"]})
     r = _subprocess(f"""
         import sys
-        from horizon import pipeline
+        from horizon.cli import pipeline as pipeline_cli
         sys.exit(pipeline_cli.main([{str(cfg)!r}]))
         """, fsize=6000)
     assert r.returncode == 1, (r.returncode, r.stderr[-800:])

@@ -8,12 +8,12 @@ import os
 import struct
 from dataclasses import dataclass, field
 from functools import partial
-from typing import Literal
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 
 from horizon import _names as N
-from horizon.errors import ParameterError
+from horizon.errors import HorizonIOError, ParameterError
 
 from .._util import display
 from .headers import _field_width, _read_words
@@ -206,14 +206,55 @@ def _sample_interval(path, layout: SegyLayout, first: dict, sample_rate):
     return 4.0, "assumed"
 
 
-def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, offset,
-          domain, geometry, sample_rate, endian) -> _Survey:
-    if geometry not in ("auto", "3d", "2d"):
-        raise ParameterError(f"geometry={geometry!r}: expected 'auto', '3d' or '2d'")
-    if domain not in ("auto", "time", "twt", "depth"):
-        raise ParameterError(f"domain={domain!r}: expected 'auto', 'time' or 'depth'")
-    lay = read_layout(path, endian)
-    n = lay.n_traces
+class _Vertical(NamedTuple):
+    """The vertical axis of a survey, from the headers (and the text header's domain)."""
+
+    dt: float  # sample interval (ms, or m / ft in depth)
+    dt_source: str
+    domain: str  # "time" or "depth"
+    dim: str  # twt or depth
+    units: str
+    length_units: str  # of the measurement system: "m", "ft" or "unknown"
+    delay: float  # delay recording time
+    values: np.ndarray  # float64, shape (n_samples,)
+
+
+@dataclass
+class _Lines:
+    """The per-trace header values a survey is placed from (after an offset selection)."""
+
+    il: np.ndarray
+    xl: np.ndarray
+    il_b: int
+    xl_b: int
+    tix: np.ndarray  # the file's trace index of each value
+    cx: np.ndarray  # stored CDP X / Y integers
+    cy: np.ndarray
+    sc: np.ndarray  # coordinate scalars
+    factor: np.ndarray  # one factor when the scalar is constant, else one per trace
+
+    def xy(self):  # per-trace map coordinates, only for the (small) 2-D decisions
+        return self.cx * self.factor, self.cy * self.factor
+
+
+class _Placement(NamedTuple):
+    """Where the traces go: the trace map and the dims, axes and coords it implies."""
+
+    kind: str  # "3d" or "2d"
+    tmap: np.ndarray  # int64, -1 for missing traces
+    dims: tuple[str, ...]
+    axes: dict
+    sorting: str
+    extra: dict
+    cell: Any  # the flat cell of each trace (a slice when in grid order)
+    full: bool  # every grid cell holds a trace
+
+
+def _line_words(path, lay: SegyLayout, iline, xline, cdp_x, cdp_y, cdp, coord_scalar,
+                offset_byte):
+    """The line and coordinate words of every trace: (il_b, xl_b, how, words, first)
+    with the line bytes given, detected or the default, and the first trace's short
+    words 109, 115, 117, 215."""
     detect = iline is None and xline is None
     il_b = 189 if iline is None else int(iline)
     xl_b = 193 if xline is None else int(xline)
@@ -235,12 +276,13 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, o
         th = fh.read(TRACE_HEADER_BYTES)
     first = {b: struct.unpack(lay.endian + "h", th[b - 1 : b + 1])[0]
              for b in (109, 115, 117, 215)}
-    head_n = min(n, DETECT_TRACES) if detect else 0
-    head = _read_words(lay, {b: 4 for pair in CANDIDATE_LINE_BYTES for b in pair}, 0,
-                       head_n) if detect else {}
     how = "given"
     if detect:
+        head_n = min(lay.n_traces, DETECT_TRACES)
+        head = _read_words(lay, {b: 4 for pair in CANDIDATE_LINE_BYTES for b in pair}, 0,
+                           head_n)
         found = _detect_line_bytes(path, head)
+        del head
         how = "default"
         if found is not None:
             il_b, xl_b = found
@@ -250,15 +292,13 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, o
                         xl_b, how)
     # the prefix's candidate words are read twice when detecting: 64k traces, cheaper
     # than joining every word of the whole file afterwards
-    words = _read_words(lay, needed(il_b, xl_b))
-    del head
-    il, xl = words[il_b], words[xl_b]
+    return il_b, xl_b, how, _read_words(lay, needed(il_b, xl_b)), first
 
-    # --- vertical axis ------------------------------------------------------------
+
+def _vertical(path, lay: SegyLayout, first: dict, sample_rate, domain) -> _Vertical:
     dt, dt_src = _sample_interval(path, lay, first, sample_rate)
-    text = lay.text
     if domain == "auto":
-        up = text.upper()
+        up = lay.text.upper()
         dom = "depth" if (_DEPTH_TEXT.search(up) and not _TIME_TEXT.search(up)) else "time"
     else:
         dom = "depth" if domain == "depth" else "time"
@@ -269,176 +309,192 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, o
     else:
         vdim, vunits = N.DEPTH, "ft" if msys == 2 else "m"
     delay = float(first[109]) * float(_scalar_factor(first[215]))
-    vertical = delay + dt * np.arange(lay.ns, dtype=np.float64)
+    return _Vertical(dt, dt_src, dom, vdim, vunits, length_units, delay,
+                     delay + dt * np.arange(lay.ns, dtype=np.float64))
 
-    # --- pre-stack: several traces per (iline, xline), told apart by their offsets
-    keep = None  # trace indices kept (offset selection), None = all
+
+def _select_offset(path, lay: SegyLayout, il, xl, geometry, offset, offset_byte):
+    """Pre-stack: several traces per (iline, xline), told apart by their offsets.
+
+    Returns ``(keep, grid, n_offsets)``: the trace indices of the offset asked for
+    (None: all), the grid of the kept traces, the number of offsets in the file.
+    """
     g = _grid(il, xl) if geometry != "2d" else None
-    n_offsets = 1
-    if geometry != "2d" and (g is None or not g.unique or offset is not None):
-        off = _read_words(lay, {int(offset_byte): _field_width(
-            path, offset_byte, "offsets", "offset_byte")})[int(offset_byte)]
-        uoff = np.unique(off)
-        triple_unique = g is not None and uoff.size > 1 and np.unique(
-            g.flat.astype(np.int64) * uoff.size + np.searchsorted(uoff, off)).size == n
-        if offset is not None:
-            sel = np.flatnonzero(off == int(offset))
-            if sel.size == 0:
-                shown = ", ".join(map(str, uoff[:12])) + (" ..." if uoff.size > 12 else "")
-                raise _fail(path, f"offset={offset}: no trace has this offset at byte "
-                            f"{offset_byte}", f"the offsets are {shown}")
-            keep = sel
-            il, xl = il[sel], xl[sel]
-            g = _grid(il, xl)
-            n_offsets = int(uoff.size)
-        elif triple_unique:
-            per = int(g.counts.max())
-            shown = ", ".join(map(str, uoff[:8])) + (" ..." if uoff.size > 8 else "")
-            raise _fail(path, f"pre-stack: {per} offsets per trace location (offsets "
-                        f"{shown} at byte {offset_byte}); pick one offset (offset=..., CLI "
-                        "--offset) or stack first")
-    n_used = il.size
-    zero_il, zero_xl = not il.any(), not xl.any()
-    lines_ok = not (zero_il and zero_xl)  # line 0 is a line number (segyio's test files)
-    pairs_unique = g is not None and g.unique
+    if geometry == "2d" or (g is not None and g.unique and offset is None):
+        return None, g, 1
+    off = _read_words(lay, {int(offset_byte): _field_width(
+        path, offset_byte, "offsets", "offset_byte")})[int(offset_byte)]
+    uoff = np.unique(off)
+    if offset is not None:
+        sel = np.flatnonzero(off == int(offset))
+        if sel.size == 0:
+            shown = ", ".join(map(str, uoff[:12])) + (" ..." if uoff.size > 12 else "")
+            raise _fail(path, f"offset={offset}: no trace has this offset at byte "
+                        f"{offset_byte}", f"the offsets are {shown}")
+        return sel, _grid(il[sel], xl[sel]), int(uoff.size)
+    triple_unique = g is not None and uoff.size > 1 and np.unique(
+        g.flat.astype(np.int64) * uoff.size + np.searchsorted(uoff, off)).size == il.size
+    if triple_unique:
+        per = int(g.counts.max())
+        shown = ", ".join(map(str, uoff[:8])) + (" ..." if uoff.size > 8 else "")
+        raise _fail(path, f"pre-stack: {per} offsets per trace location (offsets "
+                    f"{shown} at byte {offset_byte}); pick one offset (offset=..., CLI "
+                    "--offset) or stack first")
+    return None, g, 1
+
+
+def _dup_error(path, t: _Lines, g: _Grid) -> HorizonIOError:
+    c = int(np.flatnonzero(g.counts > 1)[0])
+    tr = np.flatnonzero(g.flat == c)
+    n_rep = int((g.counts > 1).sum())
+    shown = ", ".join(map(str, t.tix[tr[:4]])) + (" ..." if tr.size > 4 else "")
+    return _fail(path, f"duplicate traces: traces {shown} (0-based) share inline "
+                 f"{int(t.il[tr[0]])} / crossline {int(t.xl[tr[0]])} (bytes {t.il_b}/"
+                 f"{t.xl_b}); {n_rep} (inline, crossline) pairs are repeated in all",
+                 "the file holds some traces twice, or the line numbers are at other "
+                 "bytes (pass iline=... / xline=...; CLI --iline-byte / --xline-byte)")
+
+
+def _place_3d(path, t: _Lines, g: _Grid | None, lines_ok: bool, selected: bool) -> _Placement:
+    if not lines_ok or g is None or not g.unique:
+        which = ("all zero" if not lines_ok else
+                 "too sparse for a grid" if g is None else None)
+        if which is None:
+            raise _dup_error(path, t, g)
+        raise _fail(path, f"could not read inline/crossline numbers at bytes {t.il_b}/"
+                    f"{t.xl_b}: the values are {which}",
+                    "the file may use other header bytes; pass iline=... / xline=... "
+                    "(CLI --iline-byte / --xline-byte; common alternatives: 9/21, 5/21, "
+                    "221/225) or geometry='2d' for a 2-D line")
+    full = bool(g.counts.all())  # every cell gets a trace: no fill needed
+    # traces in grid order (a full, inline-sorted survey): no scatter needed
+    in_order = full and not selected and g.flat.size == g.counts.size and bool(
+        np.all(g.flat[1:] > g.flat[:-1]))
+    if in_order:
+        tmap = t.tix
+    else:
+        tmap = (np.empty if full else partial(np.full, fill_value=-1))(
+            g.counts.size, dtype=np.int64)
+        tmap[g.flat] = t.tix
+    return _Placement("3d", tmap.reshape(g.shape), (N.ILINE, N.XLINE),
+                      {N.ILINE: g.il_axis, N.XLINE: g.xl_axis}, _sorting(t.il, t.xl), {},
+                      slice(None) if in_order else g.flat, full)
+
+
+def _check_2d(path, t: _Lines, g, lines_ok: bool, cdp_ok: bool, cdp) -> None:
+    """Refuse (or warn about) a file that is not a 2-D line though it looks like none
+    of a 3-D volume either (geometry="auto")."""
     looks_3d = g is not None and g.shape[0] > 1 and g.shape[1] > 1
-    cx, cy = words[int(cdp_x)], words[int(cdp_y)]  # stored integers, per trace
-    sc = words[int(coord_scalar)]
-    if keep is not None:
-        cx, cy, sc = cx[keep], cy[keep], sc[keep]
-    # one factor when the scalar is constant (the usual case): no per-trace float copies
-    factor = _scalar_factor(sc[:1] if sc.min() == sc.max() else sc)
+    pairs_unique = g is not None and g.unique
+    if lines_ok and looks_3d and not pairs_unique and not (cdp_ok and not _covers_area(
+            *t.xy())):
+        raise _dup_error(path, t, g)
+    if cdp_ok and _covers_area(*t.xy()):
+        raise _fail(path, f"could not read inline/crossline numbers at bytes {t.il_b}/"
+                    f"{t.xl_b} (values all zero or not unique), and the CDP coordinates "
+                    "cover an area, so this is not a straight 2-D line",
+                    "the file may use other header bytes; pass iline=... / xline=... "
+                    "(CLI --iline-byte / --xline-byte; common alternatives: 9/21, 5/21, "
+                    "221/225), or geometry='2d' for a crooked 2-D line")
+    if not cdp_ok:
+        if _covers_area(*t.xy()):
+            raise _fail(path, f"could not read inline/crossline numbers at bytes "
+                        f"{t.il_b}/{t.xl_b} (values all zero or not unique) nor CDP "
+                        f"numbers at byte {cdp} (values all zero or repeated)",
+                        "the file may use other header bytes; pass iline=... / "
+                        "xline=... (CLI --iline-byte / --xline-byte) for a 3-D volume, "
+                        "or cdp=... (or geometry='2d', which numbers traces 1..N) for a "
+                        "2-D line")
+        n_used = t.il.size
+        _warn(path, f"no inline/crossline numbers at bytes {t.il_b}/{t.xl_b} and no CDP "
+              f"numbers at byte {cdp} (all zero or repeated): opened as a 2-D line of "
+              f"{n_used} traces numbered 1..{n_used} in file order (pass iline=... / "
+              "xline=..., CLI --iline-byte / --xline-byte, or cdp=... if the numbers "
+              "are elsewhere)")
 
-    def xy():  # per-trace map coordinates, only for the (small) 2-D decisions
-        return cx * factor, cy * factor
-    tix = np.arange(lay.n_traces, dtype=np.int64) if keep is None else keep
 
-    def dup_error():
-        c = int(np.flatnonzero(g.counts > 1)[0])
-        tr = np.flatnonzero(g.flat == c)
-        n_rep = int((g.counts > 1).sum())
-        shown = ", ".join(map(str, tix[tr[:4]])) + (" ..." if tr.size > 4 else "")
-        return _fail(path, f"duplicate traces: traces {shown} (0-based) share inline "
-                     f"{int(il[tr[0]])} / crossline {int(xl[tr[0]])} (bytes {il_b}/{xl_b}); "
-                     f"{n_rep} (inline, crossline) pairs are repeated in all",
-                     "the file holds some traces twice, or the line numbers are at other "
-                     "bytes (pass iline=... / xline=...; CLI --iline-byte / --xline-byte)")
+def _place_2d(path, t: _Lines, g, lines_ok: bool, cdps: np.ndarray, cdp,
+              geometry: str) -> _Placement:
+    n_used = t.il.size
+    cdp_ok = bool(cdps.any()) and np.unique(cdps).size == n_used
+    if geometry == "auto":
+        _check_2d(path, t, g, lines_ok, cdp_ok, cdp)
+    cdp_vals = cdps.astype(np.int64) if cdp_ok else np.arange(1, n_used + 1, dtype=np.int64)
+    ax = _axis(cdp_vals)
+    kk = _positions(ax, cdp_vals)
+    tmap = np.full((ax.size,), -1, dtype=np.int64)
+    tmap[kk] = t.tix
+    d = np.diff(cdp_vals)
+    sorting = "cdp" if (n_used < 2 or np.all(d >= 0) or np.all(d <= 0)) else "unsorted"
+    extra = {}
+    if lines_ok:
+        for name, vals in ((N.ILINE, t.il), (N.XLINE, t.xl)):
+            arr = np.full(ax.size, -1, dtype=np.int64)
+            arr[kk] = vals
+            extra[name] = ((N.CDP,), arr, {"long_name": f"{name} number",
+                                              "segy_byte": int(t.il_b if name == N.ILINE
+                                                               else t.xl_b)})
+    return _Placement("2d", tmap, (N.CDP,), {N.CDP: ax}, sorting, extra, kk, False)
 
-    use_3d = geometry == "3d" or (geometry == "auto" and lines_ok and pairs_unique)
-    full = False  # every grid cell holds a trace
-    cdps = None
-    if not use_3d and geometry == "auto":
-        cdps = _read_words(lay, {int(cdp): FIELD_WIDTH[int(cdp)]})[int(cdp)]
-        if keep is not None:
-            cdps = cdps[keep]
-    if use_3d:
-        if not lines_ok or not pairs_unique:
-            which = ("all zero" if not lines_ok else
-                     "too sparse for a grid" if g is None else None)
-            if which is None:
-                raise dup_error()
-            raise _fail(path, f"could not read inline/crossline numbers at bytes {il_b}/"
-                        f"{xl_b}: the values are {which}",
-                        "the file may use other header bytes; pass iline=... / xline=... "
-                        "(CLI --iline-byte / --xline-byte; common alternatives: 9/21, 5/21, "
-                        "221/225) or geometry='2d' for a 2-D line")
-        kind = "3d"
-        full = bool(g.counts.all())  # every cell gets a trace: no fill needed
-        # traces in grid order (a full, inline-sorted survey): no scatter needed
-        in_order = full and keep is None and g.flat.size == g.counts.size and bool(
-            np.all(g.flat[1:] > g.flat[:-1]))
-        if in_order:
-            tmap = tix
-        else:
-            tmap = (np.empty if full else partial(np.full, fill_value=-1))(
-                g.counts.size, dtype=np.int64)
-            tmap[g.flat] = tix
-        tmap = tmap.reshape(g.shape)
-        dims = (N.ILINE, N.XLINE, vdim)
-        axes = {N.ILINE: g.il_axis, N.XLINE: g.xl_axis}
-        sorting = _sorting(il, xl)
-        extra = {}
-        cell = slice(None) if in_order else g.flat
+
+def _map_coordinates(p: _Placement, t: _Lines) -> tuple[np.ndarray, np.ndarray]:
+    """CDP X / Y on the grid (NaN where no trace), scaled by the coordinate scalar."""
+    gx = np.empty(p.tmap.size) if p.full else np.full(p.tmap.size, np.nan)
+    gy = np.empty(p.tmap.size) if p.full else np.full(p.tmap.size, np.nan)
+    gx[p.cell] = t.cx
+    gy[p.cell] = t.cy
+    if t.factor.size == 1:
+        gx *= t.factor[0]
+        gy *= t.factor[0]
     else:
-        if cdps is None:
-            cdps = _read_words(lay, {int(cdp): FIELD_WIDTH[int(cdp)]})[int(cdp)]
-            if keep is not None:
-                cdps = cdps[keep]
-        cdp_ok = bool(cdps.any()) and np.unique(cdps).size == n_used
-        if geometry == "auto" and lines_ok and looks_3d and not pairs_unique and not (
-                cdp_ok and not _covers_area(*xy())):
-            raise dup_error()
-        if geometry == "auto" and cdp_ok and _covers_area(*xy()):
-            raise _fail(path, f"could not read inline/crossline numbers at bytes {il_b}/"
-                        f"{xl_b} (values all zero or not unique), and the CDP coordinates "
-                        "cover an area, so this is not a straight 2-D line",
-                        "the file may use other header bytes; pass iline=... / xline=... "
-                        "(CLI --iline-byte / --xline-byte; common alternatives: 9/21, 5/21, "
-                        "221/225), or geometry='2d' for a crooked 2-D line")
-        if geometry == "auto" and not cdp_ok:
-            if _covers_area(*xy()):
-                raise _fail(path, f"could not read inline/crossline numbers at bytes "
-                            f"{il_b}/{xl_b} (values all zero or not unique) nor CDP numbers "
-                            f"at byte {cdp} (values all zero or repeated)",
-                            "the file may use other header bytes; pass iline=... / "
-                            "xline=... (CLI --iline-byte / --xline-byte) for a 3-D volume, "
-                            "or cdp=... (or geometry='2d', which numbers traces 1..N) for a "
-                            "2-D line")
-            _warn(path, f"no inline/crossline numbers at bytes {il_b}/{xl_b} and no CDP "
-                  f"numbers at byte {cdp} (all zero or repeated): opened as a 2-D line of "
-                  f"{n_used} traces numbered 1..{n_used} in file order (pass iline=... / "
-                  "xline=..., CLI --iline-byte / --xline-byte, or cdp=... if the numbers "
-                  "are elsewhere)")
-        kind = "2d"
-        cdp_vals = cdps.astype(np.int64) if cdp_ok else np.arange(1, n_used + 1,
-                                                                  dtype=np.int64)
-        ax = _axis(cdp_vals)
-        kk = _positions(ax, cdp_vals)
-        tmap = np.full((ax.size,), -1, dtype=np.int64)
-        tmap[kk] = tix
-        dims = (N.CDP, vdim)
-        axes = {N.CDP: ax}
-        d = np.diff(cdp_vals)
-        sorting = "cdp" if (n_used < 2 or np.all(d >= 0) or np.all(d <= 0)) else "unsorted"
-        extra = {}
-        if lines_ok:
-            for name, vals in ((N.ILINE, il), (N.XLINE, xl)):
-                arr = np.full(ax.size, -1, dtype=np.int64)
-                arr[kk] = vals
-                extra[name] = ((N.CDP,), arr, {"long_name": f"{name} number",
-                                                  "segy_byte": int(il_b if name == N.ILINE
-                                                                   else xl_b)})
-        cell = kk
-
-    gx = np.empty(tmap.size) if full else np.full(tmap.size, np.nan)
-    gy = np.empty(tmap.size) if full else np.full(tmap.size, np.nan)
-    gx[cell] = cx
-    gy[cell] = cy
-    if factor.size == 1:
-        gx *= factor[0]
-        gy *= factor[0]
-    else:
-        f = np.ones(tmap.size)
-        f[cell] = factor
+        f = np.ones(p.tmap.size)
+        f[p.cell] = t.factor
         gx *= f
         gy *= f
-    gx, gy = gx.reshape(tmap.shape), gy.reshape(tmap.shape)
+    return gx.reshape(p.tmap.shape), gy.reshape(p.tmap.shape)
 
-    out_dtype = _out_dtype(lay.fmt)
+
+def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, offset,
+          domain, geometry, sample_rate, endian) -> _Survey:
+    if geometry not in ("auto", "3d", "2d"):
+        raise ParameterError(f"geometry={geometry!r}: expected 'auto', '3d' or '2d'")
+    if domain not in ("auto", "time", "twt", "depth"):
+        raise ParameterError(f"domain={domain!r}: expected 'auto', 'time' or 'depth'")
+    lay = read_layout(path, endian)
+    il_b, xl_b, how, words, first = _line_words(path, lay, iline, xline, cdp_x, cdp_y, cdp,
+                                                coord_scalar, offset_byte)
+    vert = _vertical(path, lay, first, sample_rate, domain)
+    il, xl = words[il_b], words[xl_b]
+    keep, g, n_offsets = _select_offset(path, lay, il, xl, geometry, offset, offset_byte)
+    cx, cy, sc = words[int(cdp_x)], words[int(cdp_y)], words[int(coord_scalar)]
+    if keep is not None:
+        il, xl, cx, cy, sc = il[keep], xl[keep], cx[keep], cy[keep], sc[keep]
+    # one factor when the scalar is constant (the usual case): no per-trace float copies
+    factor = _scalar_factor(sc[:1] if sc.min() == sc.max() else sc)
+    t = _Lines(il, xl, il_b, xl_b,
+               np.arange(lay.n_traces, dtype=np.int64) if keep is None else keep,
+               cx, cy, sc, factor)
+    lines_ok = not (not il.any() and not xl.any())  # line 0 is a line number (segyio's)
+    if geometry == "3d" or (geometry == "auto" and lines_ok and g is not None and g.unique):
+        place = _place_3d(path, t, g, lines_ok, keep is not None)
+    else:
+        cdps = _read_words(lay, {int(cdp): FIELD_WIDTH[int(cdp)]})[int(cdp)]
+        place = _place_2d(path, t, g, lines_ok, cdps if keep is None else cdps[keep], cdp,
+                          geometry)
+    gx, gy = _map_coordinates(place, t)
     if lay.fmt == 4:
         _check_format4(path, lay)
     elif lay.fmt in (1, 5, 6):
         _check_float_values(path, lay)
-    n_missing = int((tmap < 0).sum())
     attrs = {
         N.SOURCE: os.path.abspath(os.fspath(path)),
-        "text_header": text,
-        "sample_rate": dt,
-        "sample_rate_source": dt_src,
-        "sample_units": vunits,
-        "domain": dom,
-        "geometry": kind,
-        "sorting": sorting,
+        "text_header": lay.text,
+        "sample_rate": vert.dt,
+        "sample_rate_source": vert.dt_source,
+        "sample_units": vert.units,
+        "domain": vert.domain,
+        "geometry": place.kind,
+        "sorting": place.sorting,
         "segy_format": lay.fmt,
         "segy_format_name": FORMAT_NAMES.get(lay.fmt, "unknown"),
         "segy_revision": lay.binary["revision"],
@@ -446,11 +502,11 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, o
         "endian_source": lay.endian_source,
         "n_extended_text_headers": lay.n_ext,
         "n_additional_trace_headers": lay.n_add_headers,
-        "measurement_system": length_units,
+        "measurement_system": vert.length_units,
         "n_traces": int(lay.n_traces),
-        "n_missing_traces": n_missing,
+        "n_missing_traces": int((place.tmap < 0).sum()),
         "n_samples": int(lay.ns),
-        "delay_recording_time": delay,
+        "delay_recording_time": vert.delay,
         "iline_byte": int(il_b),
         "xline_byte": int(xl_b),
         "line_bytes_source": how,
@@ -466,9 +522,11 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, o
         attrs["n_offsets"] = n_offsets
     if lay.binary["extended_text"]:
         attrs["extended_text_header"] = "\n".join(lay.binary["extended_text"])
-    return _Survey(path=os.fspath(path), kind=kind, dims=dims, axes=axes, trace_map=tmap,
-                   n_samples=lay.ns, vertical=vertical, vdim=vdim, cdp_x=gx, cdp_y=gy,
-                   out_dtype=out_dtype, layout=lay, attrs=attrs, extra_coords=extra,
+    return _Survey(path=os.fspath(path), kind=place.kind, dims=(*place.dims, vert.dim),
+                   axes=place.axes, trace_map=place.tmap, n_samples=lay.ns,
+                   vertical=vert.values, vdim=vert.dim, cdp_x=gx, cdp_y=gy,
+                   out_dtype=_out_dtype(lay.fmt), layout=lay, attrs=attrs,
+                   extra_coords=place.extra,
                    line_bytes={N.ILINE: il_b, N.XLINE: xl_b, N.CDP: int(cdp)})
 
 

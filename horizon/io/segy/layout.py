@@ -172,6 +172,99 @@ def _endian_of(path, binh: bytes, endian: str) -> tuple[str, str]:
                 "float) or 10/11/12/15/16 (unsigned); the file is corrupt or not SEG-Y")
 
 
+def _count_extended(path, fh, n_ext_word: int) -> int:
+    """The number of extended textual headers: a count, or -1 and stanzas up to
+    ((SEG: EndText)) (``fh`` is the open file)."""
+    if n_ext_word >= 0:
+        return n_ext_word
+    if n_ext_word != -1:
+        raise _fail(path, f"not a readable SEG-Y file: {n_ext_word} extended text "
+                    "headers announced in bytes 3505-3506",
+                    "expected 0 or more, or -1 (ended by a ((SEG: EndText)) stanza); "
+                    "the binary header is corrupt")
+    n_ext, pos = 0, TEXT_HEADER_BYTES + BINARY_HEADER_BYTES
+    while True:
+        fh.seek(pos)
+        block = fh.read(TEXT_HEADER_BYTES)
+        if len(block) < TEXT_HEADER_BYTES:
+            raise _fail(path, "bytes 3505-3506 announce a variable number of "
+                        "extended text headers (-1), but no ((SEG: EndText)) stanza "
+                        f"ends them before the end of the file ({n_ext} read)",
+                        "the file is truncated or its binary header is corrupt")
+        n_ext += 1
+        pos += TEXT_HEADER_BYTES
+        if _is_endtext(block):
+            return n_ext
+
+
+def _truncated(path, size: int, start: int, fmt: int, ns: int, add: int) -> HorizonIOError:
+    """The error of a file whose size fits no trace shape the headers allow, naming the
+    likely cause (a wrong format code, or a truncated file)."""
+    nb = FORMAT_BYTES[fmt]
+    body = size - start
+    rec = TRACE_HEADER_BYTES * (1 + add) + ns * nb
+    n_whole, rest = divmod(body, rec)
+    if n_whole == 0:
+        return _fail(path, f"holds no complete trace: {body} bytes after the headers, "
+                     f"but one trace of {ns} samples ({FORMAT_NAMES[fmt]}) "
+                     f"needs {rec}", "the file is truncated or its binary header "
+                     "(samples per trace, bytes 3221-3222; format, bytes 3225-3226) is "
+                     "wrong")
+    fits = sorted({c for c, b in FORMAT_BYTES.items() if b != nb and body % (
+        TRACE_HEADER_BYTES * (1 + add) + ns * b) == 0})
+    if fits:
+        cause = (f"the size fits {FORMAT_BYTES[fits[0]]}-byte samples (format "
+                 f"{' or '.join(map(str, fits))}) but the binary header's sample format "
+                 f"(bytes 3225-3226) says {fmt} ({FORMAT_NAMES[fmt]}): the format code "
+                 "is probably wrong (rewrite it)")
+    else:
+        cause = ("the file is truncated (re-copy or re-export it), or its samples per "
+                 "trace (bytes 3221-3222) or extended text header count (bytes "
+                 "3505-3506) is wrong")
+    return _fail(path, f"the file looks truncated: {n_whole + 1} traces of {rec} bytes "
+                 f"expected from the headers ({TRACE_HEADER_BYTES * (1 + add)}"
+                 f"-byte header + {ns} samples of {nb} bytes, after {start} "
+                 f"bytes of file headers), file has {size} bytes; the last trace has "
+                 f"only {rest} of its {rec} bytes", cause)
+
+
+def _trace_shape(path, size: int, start: int, fmt: int, rev: tuple[int, int], bin_ns: int,
+                 ext_ns: int, tr_ns: int, n_add: int) -> tuple[int, int, int, int]:
+    """``(samples per trace, additional trace headers, bytes per sample, bytes of
+    traces)``: the first reading of the headers that fits the file size."""
+    # SEG-Y rev 2 puts a 32-bit sample count in 3269-3272 (used when the 16-bit one is 0,
+    # or when the file says it is rev 2); old files may hold noise there, and some write
+    # only the trace header's count: take the first reading that fits the file size.
+    primary = ext_ns if ext_ns > 0 and (bin_ns == 0 or rev[0] >= 2) else bin_ns
+    ns_cands = [v for v in dict.fromkeys([primary, bin_ns, ext_ns, tr_ns]) if v > 0]
+    add_cands = list(dict.fromkeys([n_add if (rev[0] >= 2 and n_add > 0) else 0, 0]))
+    nb = FORMAT_BYTES[fmt]
+    body = size - start
+    if body < 0:
+        n_ext = (start - TEXT_HEADER_BYTES - BINARY_HEADER_BYTES) // TEXT_HEADER_BYTES
+        raise _fail(path, f"{n_ext} extended text headers announced (bytes 3505-3506) need "
+                    f"{start} bytes, but the file has only {size}",
+                    "the file is truncated or its binary header is corrupt")
+    if not ns_cands:
+        raise _fail(path, "the number of samples per trace is 0 in the binary header "
+                    "(bytes 3221-3222 and 3269-3272) and in the first trace header (bytes "
+                    "115-116)", "the file is corrupt or not SEG-Y")
+    if body == 0:
+        raise _fail(path, "holds no traces: the file ends after its headers",
+                    "expected at least one trace after the 3600-byte header")
+    chosen = next(((ns, add) for add in add_cands for ns in ns_cands
+                   if body % (TRACE_HEADER_BYTES * (1 + add) + ns * nb) == 0), None)
+    if chosen is None:
+        raise _truncated(path, size, start, fmt, ns_cands[0], add_cands[0])
+    ns, add = chosen
+    if ns != primary and primary > 0:
+        _warn(path, f"the binary header says {primary} samples per trace, which does not "
+              f"fit the file size; using {ns} (from "
+              f"{'the first trace header, bytes 115-116' if ns == tr_ns else 'the binary header'}),"
+              " which does")
+    return ns, add, nb, body
+
+
 def read_layout(path, endian: str = "auto") -> SegyLayout:
     """Read and check a SEG-Y file's layout (file header, trace size, trace count).
 
@@ -215,28 +308,7 @@ def read_layout(path, endian: str = "auto") -> SegyLayout:
         rev = (binh[300], binh[301])
         bin_ns, ext_ns = word(20, "H"), word(68, "i")
         n_ext_word, n_add = word(304, "h"), word(306, "h")
-        # --- extended textual headers: a count, or -1 and stanzas up to ((SEG: EndText))
-        if n_ext_word >= 0:
-            n_ext = n_ext_word
-        elif n_ext_word == -1:
-            n_ext, pos = 0, TEXT_HEADER_BYTES + BINARY_HEADER_BYTES
-            while True:
-                fh.seek(pos)
-                block = fh.read(TEXT_HEADER_BYTES)
-                if len(block) < TEXT_HEADER_BYTES:
-                    raise _fail(path, "bytes 3505-3506 announce a variable number of "
-                                "extended text headers (-1), but no ((SEG: EndText)) stanza "
-                                f"ends them before the end of the file ({n_ext} read)",
-                                "the file is truncated or its binary header is corrupt")
-                n_ext += 1
-                pos += TEXT_HEADER_BYTES
-                if _is_endtext(block):
-                    break
-        else:
-            raise _fail(path, f"not a readable SEG-Y file: {n_ext_word} extended text "
-                        "headers announced in bytes 3505-3506",
-                        "expected 0 or more, or -1 (ended by a ((SEG: EndText)) stanza); "
-                        "the binary header is corrupt")
+        n_ext = _count_extended(path, fh, n_ext_word)
         ext_texts = []
         for k in range(min(n_ext, 64)):
             fh.seek(TEXT_HEADER_BYTES + BINARY_HEADER_BYTES + TEXT_HEADER_BYTES * k)
@@ -246,66 +318,8 @@ def read_layout(path, endian: str = "auto") -> SegyLayout:
         tr = fh.read(4)
         tr_ns = struct.unpack(e + "H", tr[:2])[0] if len(tr) == 4 else 0
 
-    # --- samples per trace and additional trace headers, checked against the size
-    # SEG-Y rev 2 puts a 32-bit sample count in 3269-3272 (used when the 16-bit one is 0,
-    # or when the file says it is rev 2); old files may hold noise there, and some write
-    # only the trace header's count: take the first reading that fits the file size.
-    primary = ext_ns if ext_ns > 0 and (bin_ns == 0 or rev[0] >= 2) else bin_ns
-    ns_cands = [v for v in dict.fromkeys([primary, bin_ns, ext_ns, tr_ns]) if v > 0]
-    add_cands = list(dict.fromkeys([n_add if (rev[0] >= 2 and n_add > 0) else 0, 0]))
-    nb = FORMAT_BYTES[fmt]
-    body = size - start
-    if body < 0:
-        raise _fail(path, f"{n_ext} extended text headers announced (bytes 3505-3506) need "
-                    f"{start} bytes, but the file has only {size}",
-                    "the file is truncated or its binary header is corrupt")
-    if not ns_cands:
-        raise _fail(path, "the number of samples per trace is 0 in the binary header "
-                    "(bytes 3221-3222 and 3269-3272) and in the first trace header (bytes "
-                    "115-116)", "the file is corrupt or not SEG-Y")
-    if body == 0:
-        raise _fail(path, "holds no traces: the file ends after its headers",
-                    "expected at least one trace after the 3600-byte header")
-    chosen = None
-    for add in add_cands:
-        for ns in ns_cands:
-            rec = TRACE_HEADER_BYTES * (1 + add) + ns * nb
-            if body % rec == 0:
-                chosen = (ns, add)
-                break
-        if chosen:
-            break
-    if chosen is None:
-        rec = TRACE_HEADER_BYTES * (1 + add_cands[0]) + ns_cands[0] * nb
-        n_whole, rest = divmod(body, rec)
-        if n_whole == 0:
-            raise _fail(path, f"holds no complete trace: {body} bytes after the headers, "
-                        f"but one trace of {ns_cands[0]} samples ({FORMAT_NAMES[fmt]}) "
-                        f"needs {rec}", "the file is truncated or its binary header "
-                        "(samples per trace, bytes 3221-3222; format, bytes 3225-3226) is "
-                        "wrong")
-        fits = sorted({c for c, b in FORMAT_BYTES.items() if b != nb and body % (
-            TRACE_HEADER_BYTES * (1 + add_cands[0]) + ns_cands[0] * b) == 0})
-        if fits:
-            cause = (f"the size fits {FORMAT_BYTES[fits[0]]}-byte samples (format "
-                     f"{' or '.join(map(str, fits))}) but the binary header's sample format "
-                     f"(bytes 3225-3226) says {fmt} ({FORMAT_NAMES[fmt]}): the format code "
-                     "is probably wrong (rewrite it)")
-        else:
-            cause = ("the file is truncated (re-copy or re-export it), or its samples per "
-                     "trace (bytes 3221-3222) or extended text header count (bytes "
-                     "3505-3506) is wrong")
-        raise _fail(path, f"the file looks truncated: {n_whole + 1} traces of {rec} bytes "
-                    f"expected from the headers ({TRACE_HEADER_BYTES * (1 + add_cands[0])}"
-                    f"-byte header + {ns_cands[0]} samples of {nb} bytes, after {start} "
-                    f"bytes of file headers), file has {size} bytes; the last trace has "
-                    f"only {rest} of its {rec} bytes", cause)
-    ns, add = chosen
-    if ns != primary and primary > 0:
-        _warn(path, f"the binary header says {primary} samples per trace, which does not "
-              f"fit the file size; using {ns} (from "
-              f"{'the first trace header, bytes 115-116' if ns == tr_ns else 'the binary header'}),"
-              " which does")
+    ns, add, nb, body = _trace_shape(path, size, start, fmt, rev, bin_ns, ext_ns, tr_ns,
+                                     n_add)
     binary = {
         "interval": word(16, "h"),
         "measurement_system": word(54, "h"),

@@ -15,12 +15,36 @@ from horizon.errors import HorizonWarning
 
 from .._util import display
 from .backend import SegyBackendArray
-from .geometry import _scan
+from .geometry import _scan, _Survey
 
 
 # --------------------------------------------------------------------------------------
 # public API
 # --------------------------------------------------------------------------------------
+def _coords(sv: _Survey) -> dict:
+    """The coordinates of a scanned survey: line numbers, the vertical axis, CDP X / Y
+    and any extra (inline / crossline numbers of a 2-D line)."""
+    units = sv.attrs["measurement_system"]
+    coord_attrs = {"units": units if units != "unknown" else ""}
+    lat_dims = sv.dims[:-1]
+    coords = {}
+    for name, vals in sv.axes.items():
+        coords[name] = (name, vals, {"long_name": f"{name} number",
+                                     "segy_byte": int(sv.line_bytes[name])})
+    if sv.vdim == N.TWT:
+        vattrs = {"units": "ms", "long_name": "two-way time"}
+    else:
+        vattrs = {"units": sv.attrs["sample_units"], "long_name": "depth",
+                  "positive": "down"}
+    coords[sv.vdim] = (sv.vdim, sv.vertical, vattrs)
+    coords[N.CDP_X] = (lat_dims, sv.cdp_x, {**coord_attrs,
+                                            "long_name": "CDP X coordinate"})
+    coords[N.CDP_Y] = (lat_dims, sv.cdp_y, {**coord_attrs,
+                                            "long_name": "CDP Y coordinate"})
+    coords.update(sv.extra_coords)
+    return coords
+
+
 def open_segy(
     path: str | os.PathLike,
     *,
@@ -122,24 +146,7 @@ def open_segy(
                domain=domain, geometry=geometry, sample_rate=sample_rate, endian=endian)
     backend = SegyBackendArray(sv.layout, sv.trace_map, sv.out_dtype)
     var = xr.Variable(sv.dims, indexing.LazilyIndexedArray(backend))
-    units = sv.attrs["measurement_system"]
-    coord_attrs = {"units": units if units != "unknown" else ""}
-    lat_dims = sv.dims[:-1]
-    coords = {}
-    for name, vals in sv.axes.items():
-        coords[name] = (name, vals, {"long_name": f"{name} number",
-                                     "segy_byte": int(sv.line_bytes[name])})
-    if sv.vdim == N.TWT:
-        vattrs = {"units": "ms", "long_name": "two-way time"}
-    else:
-        vattrs = {"units": sv.attrs["sample_units"], "long_name": "depth",
-                  "positive": "down"}
-    coords[sv.vdim] = (sv.vdim, sv.vertical, vattrs)
-    coords[N.CDP_X] = (lat_dims, sv.cdp_x, {**coord_attrs,
-                                            "long_name": "CDP X coordinate"})
-    coords[N.CDP_Y] = (lat_dims, sv.cdp_y, {**coord_attrs,
-                                            "long_name": "CDP Y coordinate"})
-    coords.update(sv.extra_coords)
+    coords = _coords(sv)
     da = xr.DataArray(var, coords=coords, name=N.DATA_VAR, attrs=sv.attrs)
     da.set_close(backend.close)
     if chunks is not None:

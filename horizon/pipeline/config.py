@@ -340,26 +340,8 @@ def _workers(path: Path, v: Any, key: str = "workers") -> int:
     return int(v)
 
 
-def load_config(path: str | os.PathLike) -> Config:
-    """Read and validate a pipeline config (TOML), before any work is done.
-
-    Parameters
-    ----------
-    path : str or path-like
-        The ``.toml`` file. Relative paths inside it are relative to its folder.
-
-    Returns
-    -------
-    Config
-
-    Raises
-    ------
-    HorizonIOError
-        The config, an input, or the seeds CSV is missing or unreadable.
-    ParameterError
-        A key is unknown, missing or has a wrong value (the message names the file,
-        the key, what was wrong and what is allowed).
-    """
+def _read_toml(path) -> tuple[Path, dict]:
+    """The resolved path of a config and its TOML table."""
     path = Path(path)
     if path.is_dir():
         raise HorizonIOError(f"{path}: is a directory; give the pipeline's .toml file")
@@ -375,24 +357,13 @@ def load_config(path: str | os.PathLike) -> Config:
                              ) from None
     except OSError as exc:
         raise HorizonIOError(f"{path}: cannot be read ({exc.strerror or exc})") from None
-    path = path.resolve()
+    return path.resolve(), raw
+
+
+def _seeds(path: Path, raw: dict, inputs: tuple[Path, ...], default_kind: str):
+    """The seeds of a config (``seeds`` or ``seeds_csv``), each checked against the
+    inputs, and the domains of the inputs."""
     base = path.parent
-    unknown = sorted(set(raw) - set(TOP_KEYS))
-    if unknown:
-        raise _err(path, ", ".join(unknown), f"unknown key(s) {unknown}; allowed: "
-                   + ", ".join(TOP_KEYS))
-    if "inputs" not in raw:
-        raise _err(path, "inputs", "missing; give the SEG-Y / GeoTIFF files, e.g. "
-                   "inputs = [\"data/*.sgy\"]")
-    inputs = _resolve_inputs(path, raw["inputs"])
-
-    default_kind = _choice(path, "kind", raw.get("kind", "surface"), KINDS)
-    preset = _choice(path, "preset", raw.get("preset", "default"), PRESETS)
-    table = raw.get("params", {})
-    if not isinstance(table, dict):
-        raise _err(path, "params", "expected a [params] table of TraceParams fields")
-
-    # seeds
     if "seeds" in raw and "seeds_csv" in raw:
         raise _err(path, "seeds", "give seeds or seeds_csv, not both")
     if "seeds" in raw:
@@ -426,9 +397,13 @@ def load_config(path: str | os.PathLike) -> Config:
         if s.input is not None and not any(_matches(s, p) for p in inputs):
             raise _err(path, f"seeds ({s.name}).input", f"{s.input!r} matches no input; "
                        f"inputs are {[p.name for p in inputs]}")
-    params = {d: _make_params(path, preset, table, d) for d in sorted(domains)}
+    return seeds, domains
 
-    # outputs
+
+def _outputs(path: Path, raw: dict):
+    """``(output, combined, format, manifest)``: exactly one of an output directory and
+    a combined Zarr store, and the manifest's path."""
+    base = path.parent
     has_out, has_comb = "output" in raw, "combined" in raw
     if has_out == has_comb:
         raise _err(path, "output", "give exactly one of output = \"out/\" (one file per "
@@ -461,29 +436,29 @@ def load_config(path: str | os.PathLike) -> Config:
         manifest = (base / m).resolve()
     else:
         manifest = manifest_default
-    rrd = None
-    if "rrd" in raw:
-        r = raw["rrd"]
-        if not isinstance(r, str) or not r.endswith(".rrd"):
-            raise _err(path, "rrd", f"{r!r} is invalid; expected a path ending in .rrd")
-        try:
-            import rerun  # noqa: F401
+    return output, combined, fmt, manifest
 
-            from ..log import Recorder  # noqa: F401
-        except ImportError:
-            raise _err(path, "rrd", "needs rerun-sdk: pip install 'horizon[rerun]', or "
-                       "remove the rrd key") from None
-        rrd = (base / r).resolve()
-    workers = _workers(path, raw.get("workers", 0))
-    scheduler = raw.get("scheduler")
-    if scheduler is not None and (not isinstance(scheduler, str) or "://" not in scheduler):
-        raise _err(path, "scheduler", f"{scheduler!r} is invalid; expected an address like "
-                   "\"tcp://127.0.0.1:8786\"")
-    segy = _segy_options(path, raw.get("segy", {}))
-    surface = _surface_options(path, raw.get("surface", {}))
-    cfg = Config(path=path, inputs=inputs, seeds=tuple(seeds), params=params, output=output,
-                 format=fmt, combined=combined, manifest=manifest, rrd=rrd, workers=workers,
-                 scheduler=scheduler, segy=segy, surface=surface)
+
+def _rrd(path: Path, raw: dict) -> Path | None:
+    """The rerun recording of a config, if any (rerun-sdk must be installed)."""
+    if "rrd" not in raw:
+        return None
+    r = raw["rrd"]
+    if not isinstance(r, str) or not r.endswith(".rrd"):
+        raise _err(path, "rrd", f"{r!r} is invalid; expected a path ending in .rrd")
+    try:
+        import rerun  # noqa: F401
+
+        from ..log import Recorder  # noqa: F401
+    except ImportError:
+        raise _err(path, "rrd", "needs rerun-sdk: pip install 'horizon[rerun]', or "
+                   "remove the rrd key") from None
+    return (path.parent / r).resolve()
+
+
+def _check_plan(cfg: Config) -> None:
+    """The plan of a config writes no input, and no two tasks share an output."""
+    path = cfg.path
     tasks = plan(cfg)
     _refuse_input_targets(cfg, tasks)
     keys = [t.key for t in tasks]
@@ -494,6 +469,60 @@ def load_config(path: str | os.PathLike) -> Config:
     if not keys:
         raise _err(path, "seeds", "no seed applies to any input (check the seeds' input "
                    "keys and kinds)")
+
+
+def load_config(path: str | os.PathLike) -> Config:
+    """Read and validate a pipeline config (TOML), before any work is done.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The ``.toml`` file. Relative paths inside it are relative to its folder.
+
+    Returns
+    -------
+    Config
+
+    Raises
+    ------
+    HorizonIOError
+        The config, an input, or the seeds CSV is missing or unreadable.
+    ParameterError
+        A key is unknown, missing or has a wrong value (the message names the file,
+        the key, what was wrong and what is allowed).
+    """
+    path, raw = _read_toml(path)
+    unknown = sorted(set(raw) - set(TOP_KEYS))
+    if unknown:
+        raise _err(path, ", ".join(unknown), f"unknown key(s) {unknown}; allowed: "
+                   + ", ".join(TOP_KEYS))
+    if "inputs" not in raw:
+        raise _err(path, "inputs", "missing; give the SEG-Y / GeoTIFF files, e.g. "
+                   "inputs = [\"data/*.sgy\"]")
+    inputs = _resolve_inputs(path, raw["inputs"])
+
+    default_kind = _choice(path, "kind", raw.get("kind", "surface"), KINDS)
+    preset = _choice(path, "preset", raw.get("preset", "default"), PRESETS)
+    table = raw.get("params", {})
+    if not isinstance(table, dict):
+        raise _err(path, "params", "expected a [params] table of TraceParams fields")
+
+    seeds, domains = _seeds(path, raw, inputs, default_kind)
+    params = {d: _make_params(path, preset, table, d) for d in sorted(domains)}
+
+    output, combined, fmt, manifest = _outputs(path, raw)
+    rrd = _rrd(path, raw)
+    workers = _workers(path, raw.get("workers", 0))
+    scheduler = raw.get("scheduler")
+    if scheduler is not None and (not isinstance(scheduler, str) or "://" not in scheduler):
+        raise _err(path, "scheduler", f"{scheduler!r} is invalid; expected an address like "
+                   "\"tcp://127.0.0.1:8786\"")
+    segy = _segy_options(path, raw.get("segy", {}))
+    surface = _surface_options(path, raw.get("surface", {}))
+    cfg = Config(path=path, inputs=inputs, seeds=tuple(seeds), params=params, output=output,
+                 format=fmt, combined=combined, manifest=manifest, rrd=rrd, workers=workers,
+                 scheduler=scheduler, segy=segy, surface=surface)
+    _check_plan(cfg)
     return cfg
 
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import os
 import time
+from typing import NamedTuple
 
 import numpy as np
 
@@ -200,6 +201,102 @@ def _extend_from_edge(volume, gz, have, allowed, picks, vol, ref, radius, tol,
     return int(take.sum())
 
 
+class _Guided(NamedTuple):
+    """The guide on the volume and what is matched against it."""
+
+    gz: np.ndarray  # guide sample index per trace (NaN: none), shape (n_il, n_xl)
+    have: np.ndarray  # bool: a guide point inside the region traced
+    vol: np.ndarray  # the volume, NaN replaced by 0
+    ref: np.ndarray  # the reference wavelet along the guide
+    radius: int  # samples searched around the guide
+    g: dict  # the volume's geometry
+
+
+def _guide_region(guide, volume, arr: np.ndarray, g: dict, kwargs: dict):
+    """``(gz, have, allowed)``: the guide's sample index on the volume (NaN outside it),
+    where it has a point in the region traced, and that region (roi and mask)."""
+    from . import surface as S
+
+    gz = guide_on_volume(guide, volume, arr.shape, g)
+    ns = arr.shape[2]
+    gz = np.where((gz >= 0) & (gz <= ns - 1), gz, np.nan)
+    allowed = np.ones(arr.shape[:2], bool)
+    if kwargs.get("roi") is not None:
+        allowed &= S._roi_mask(kwargs["roi"], arr.shape[:2], g)
+    m = kwargs.get("mask")
+    if m is not None and np.asarray(m).shape == arr.shape[:2]:
+        allowed &= ~np.asarray(m, bool)
+    have = np.isfinite(gz) & allowed
+    if not have.any():
+        raise DataError("the guide has no point inside the volume (or the region of "
+                        "interest)")
+    return gz, have, allowed
+
+
+def _seed_the_holes(volume, gd: _Guided, surf, picks, rounds: int, agree_fraction: float,
+                    kwargs: dict, seeds_used: list) -> None:
+    """Up to ``rounds`` extra traces from the best guide point the tracer has not
+    reached; their picks fill ``picks`` (``(Z, C, F, Q)``, in place) where it had none."""
+    from . import surface as S
+
+    Z, C, F, Q = picks
+    n_guide = int(gd.have.sum())
+    for _ in range(rounds):
+        holes = gd.have & ~np.isfinite(Z)
+        if holes.sum() < max(4, 0.01 * n_guide):
+            break
+        sd = _best_seed(gd.vol, gd.gz, holes, gd.ref, gd.radius, gd.g)
+        if sd is None:
+            break
+        extra = S.trace_surface(volume, sd, params=surf.params, event=surf.event,
+                                agree_fraction=agree_fraction, **kwargs)
+        new = ~np.isfinite(Z) & np.isfinite(extra.sample_index)
+        if not new.any():
+            break
+        Z[new], C[new], F[new], Q[new] = (extra.sample_index[new], extra.confidence[new],
+                                          extra.flags[new], extra.similarity[new])
+        seeds_used.append([float(v) for v in extra.seed_index])
+
+
+def _apply_prior(vol, gz, have, ref, picks, tol: float, limits: tuple[float, float, float]):
+    """The guide as the prior: where the pick disagrees with the guide by more than
+    ``tol`` samples (or is missing), the guide's best match within ``tol`` replaces it,
+    unless the tracer was sure and the data support its pick better. ``limits`` is
+    ``(c_min, min_ncc, ncc_margin)``. Updates ``picks`` (``(Z, C, F, Q)``) in place;
+    returns the number of points replaced and where pick and guide still disagree."""
+    from ._repick import match_reference
+
+    Z, C, F, _ = picks
+    c_min, min_ncc, ncc_margin = limits
+    rad = max(1, math.ceil(tol))
+    with np.errstate(invalid="ignore"):
+        dz = np.abs(Z - gz)
+        disagree = np.isfinite(dz) & (dz > tol)
+    unsure = (C < c_min) | ((F & (FLAG_DISAGREE | FLAG_SUSPECT)) != 0)
+    replace_m = (disagree & have) | (have & ~np.isfinite(Z))
+    n_replaced = 0
+    if replace_m.any():
+        ii, jj = np.nonzero(replace_m)
+        pos, ncc = match_reference(vol, ii, jj, gz[ii, jj], ref, rad)
+        # the traced pick stays only where the tracer was sure AND the data support it
+        # better than the guide's position (the guide is the prior: a tie is its)
+        _, ncc_t = match_reference(vol, ii, jj, Z[ii, jj], ref, 0)
+        with np.errstate(invalid="ignore"):
+            ok = np.isfinite(pos) & (ncc >= min_ncc) & (np.abs(pos - gz[ii, jj]) <= tol)
+            keep_trace = np.isfinite(Z[ii, jj]) & ~unsure[ii, jj] & (
+                np.nan_to_num(ncc_t, nan=-1.0) > ncc + ncc_margin)
+        ok &= ~keep_trace
+        ii, jj = ii[ok], jj[ok]
+        Z[ii, jj] = pos[ok]
+        F[ii, jj] = FLAG_FROM_GUIDE
+        C[ii, jj] = 0.5 * np.clip(ncc[ok], 0.0, 1.0)
+        n_replaced = int(ok.sum())
+    with np.errstate(invalid="ignore"):
+        still = np.isfinite(Z) & np.isfinite(gz) & (np.abs(Z - gz) > tol)
+    F[still] |= FLAG_GUIDE_DISAGREE
+    return n_replaced, still
+
+
 def trace_guided(volume, guide, seed=None, *, params=None, event: str = "auto",
                  agree_fraction: float = 0.5, guide_rounds: int = 3, c_min: float = 0.5,
                  min_ncc: float = 0.3, ncc_margin: float = 0.05, recorder=None,
@@ -236,7 +333,7 @@ def trace_guided(volume, guide, seed=None, *, params=None, event: str = "auto",
         points where the data disagree with it; flags 32 and 64 mark them.
     """
     from . import surface as S
-    from ._repick import match_reference, reference_wavelet
+    from ._repick import reference_wavelet
     from .bricks import LazyVolume
     from .multi import _rebuild
     from .params import TraceParams
@@ -247,19 +344,7 @@ def trace_guided(volume, guide, seed=None, *, params=None, event: str = "auto",
         # the joint / guided steps work on the whole volume (bounded reads: one-horizon
         # trace_surface only)
         arr = arr.read()
-    gz = guide_on_volume(guide, volume, arr.shape, g)
-    ns = arr.shape[2]
-    gz = np.where((gz >= 0) & (gz <= ns - 1), gz, np.nan)
-    allowed = np.ones(arr.shape[:2], bool)
-    if kwargs.get("roi") is not None:
-        allowed &= S._roi_mask(kwargs["roi"], arr.shape[:2], g)
-    m = kwargs.get("mask")
-    if m is not None and np.asarray(m).shape == arr.shape[:2]:
-        allowed &= ~np.asarray(m, bool)
-    have = np.isfinite(gz) & allowed
-    if not have.any():
-        raise DataError("the guide has no point inside the volume (or the region of "
-                        "interest)")
+    gz, have, allowed = _guide_region(guide, volume, arr, g, kwargs)
     p = params if params is not None else TraceParams.seismic(event=event)
     vol = arr if np.isfinite(arr).all() else np.nan_to_num(arr)
     W = p.half_window
@@ -267,70 +352,29 @@ def trace_guided(volume, guide, seed=None, *, params=None, event: str = "auto",
     if ref is None:
         raise DataError("the volume has no signal along the guide")
     radius = max(2, W // 2)
-    seeds_used = []
     if seed is None:
-        sd = _best_seed(vol, gz, have, ref, radius, g)
-        if sd is None:
+        seed = _best_seed(vol, gz, have, ref, radius, g)
+        if seed is None:
             raise DataError("no guide point matches the data; check the guide is on this "
                             "volume (and in its vertical units)")
-        seed = sd
     surf = S.trace_surface(volume, seed, params=p, event=event,
                            agree_fraction=agree_fraction, **kwargs)
-    seeds_used.append([float(v) for v in surf.seed_index])
-    Z = surf.sample_index.copy()
-    C = surf.confidence.copy()
-    F = surf.flags.astype(N.FLAG_DTYPE)
-    Q = surf.similarity.copy()
-    n_guide = int(have.sum())
-    for _ in range(guide_rounds):
-        holes = have & ~np.isfinite(Z)
-        if holes.sum() < max(4, 0.01 * n_guide):
-            break
-        sd = _best_seed(vol, gz, holes, ref, radius, g)
-        if sd is None:
-            break
-        extra = S.trace_surface(volume, sd, params=surf.params, event=surf.event,
-                                agree_fraction=agree_fraction, **kwargs)
-        new = ~np.isfinite(Z) & np.isfinite(extra.sample_index)
-        if not new.any():
-            break
-        Z[new], C[new], F[new], Q[new] = (extra.sample_index[new], extra.confidence[new],
-                                          extra.flags[new], extra.similarity[new])
-        seeds_used.append([float(v) for v in extra.seed_index])
+    seeds_used = [[float(v) for v in surf.seed_index]]
+    picks = (surf.sample_index.copy(), surf.confidence.copy(), surf.flags.astype(N.FLAG_DTYPE),
+             surf.similarity.copy())
+    _seed_the_holes(volume, _Guided(gz, have, vol, ref, radius, g), surf, picks,
+                    guide_rounds, agree_fraction, kwargs, seeds_used)
     # the prior
     tol = agree_fraction * surf.period
-    rad = max(1, math.ceil(tol))
-    with np.errstate(invalid="ignore"):
-        dz = np.abs(Z - gz)
-        disagree = np.isfinite(dz) & (dz > tol)
-    unsure = (C < c_min) | ((F & (FLAG_DISAGREE | FLAG_SUSPECT)) != 0)
-    replace_m = (disagree & have) | (have & ~np.isfinite(Z))
-    n_replaced = 0
-    if replace_m.any():
-        ii, jj = np.nonzero(replace_m)
-        pos, ncc = match_reference(vol, ii, jj, gz[ii, jj], ref, rad)
-        # the traced pick stays only where the tracer was sure AND the data support it
-        # better than the guide's position (the guide is the prior: a tie is its)
-        _, ncc_t = match_reference(vol, ii, jj, Z[ii, jj], ref, 0)
-        with np.errstate(invalid="ignore"):
-            ok = np.isfinite(pos) & (ncc >= min_ncc) & (np.abs(pos - gz[ii, jj]) <= tol)
-            keep_trace = np.isfinite(Z[ii, jj]) & ~unsure[ii, jj] & (
-                np.nan_to_num(ncc_t, nan=-1.0) > ncc + ncc_margin)
-        ok &= ~keep_trace
-        ii, jj = ii[ok], jj[ok]
-        Z[ii, jj] = pos[ok]
-        F[ii, jj] = FLAG_FROM_GUIDE
-        C[ii, jj] = 0.5 * np.clip(ncc[ok], 0.0, 1.0)
-        n_replaced = int(ok.sum())
-    with np.errstate(invalid="ignore"):
-        still = np.isfinite(Z) & np.isfinite(gz) & (np.abs(Z - gz) > tol)
-    F[still] |= FLAG_GUIDE_DISAGREE
+    n_replaced, still = _apply_prior(vol, gz, have, ref, picks, tol,
+                                     (c_min, min_ncc, ncc_margin))
     # beyond the guide only the tracer speaks: trace again from the guide's edge (so the
     # tracer need not cross, e.g., a fault between the first seed and the edge) and
     # keep, outside the guide, the trace that continues the guided horizon best at the
     # edge
-    n_extended = _extend_from_edge(volume, gz, have, allowed, (Z, C, F, Q), vol, ref,
+    n_extended = _extend_from_edge(volume, gz, have, allowed, picks, vol, ref,
                                    radius, tol, surf, agree_fraction, kwargs, seeds_used)
+    Z, C, F, Q = picks
     valid_arr = arr if np.isfinite(arr).all() else np.where(np.isfinite(arr), arr, np.nan)
     base = _rebuild(surf, vol, Z, C, F, valid_arr)
     # the tracer's similarity where it traced (also by the extra seeds)
@@ -338,7 +382,7 @@ def trace_guided(volume, guide, seed=None, *, params=None, event: str = "auto",
                    np.nan)
     info = dict(base.info)
     info["guide"] = {
-        "points": n_guide, "seeds": seeds_used, "from_guide": n_replaced,
+        "points": int(have.sum()), "seeds": seeds_used, "from_guide": n_replaced,
         "extended_from_edge": n_extended,
         "disagree": int(still.sum()), "tolerance_samples": float(tol),
         "seconds": time.perf_counter() - t0,

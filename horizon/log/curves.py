@@ -36,9 +36,52 @@ class _CurveLogging:
         str
             The root entity path.
         """
-        rr = self._rr
         root = self._root("curve", name)
         px = f"{root}/section_px"
+        ax = curve._axes
+        along_is_col, row_dim, col_dim = self._curve_pixels(px, image, curve)
+        a_c, c_c, tl = self._curve_coords(root, curve)
+        self._curve_candidates(root, px, curve, along_is_col)
+
+        lines = [("INFO", f"stop {d}: {r}") for d, r in curve.stop_reason.items()]
+        for i in np.nonzero(curve.flags)[0]:
+            kind = "jump" if curve.flags[i] & 1 else "suspect"
+            lines.append(("WARN", (f"{kind} at {ax.along_dim}={a_c[i]:g}, "
+                                  f"{ax.across_dim}={c_c[i]:g} (similarity "
+                                  f"{curve.similarity[i]:.3f})")))
+        summary = "\n".join([
+            f"# {root}",
+            f"- points: {len(curve)}, segments: {curve.knots.size}",
+            f"- stop: {json.dumps(curve.stop_reason)}",
+            f"- along: `{ax.along_dim}`, across: `{ax.across_dim}`",
+            (f"- `{px}`: pixel index units of the displayed image "
+            f"(x = {col_dim} index, y = {row_dim} index)"),
+            f"- `{root}/coords`: x = {ax.along_dim}, y = {ax.across_dim} (data coordinates)",
+            f"- mean similarity: {np.nanmean(curve.similarity) if len(curve) else np.nan:.3f}",
+            "", "```json", curve.params.to_json(), "```",
+        ])
+        self._text(root, lines, summary)
+
+        def view(rrb, root=root, px=px, tl=tl):
+            return rrb.Horizontal(
+                rrb.Spatial2DView(origin=f"/{px}", name=f"{root}: section (pixels)"),
+                rrb.Vertical(
+                    rrb.TimeSeriesView(origin=f"/{root}/optim", name=f"{root}: objective"),
+                    rrb.TimeSeriesView(origin=f"/{root}/profile", name=f"{root}: along {tl}"),
+                    rrb.Spatial2DView(origin=f"/{root}/coords",
+                                      name=f"{root}: data coordinates"),
+                    rrb.TextLogView(origin=f"/{root}/log", name=f"{root}: log"),
+                ),
+                column_shares=[2, 1], name=root,
+            )
+
+        self._add_view("curve", root, view)
+        return root
+
+    def _curve_pixels(self, px: str, image, curve):
+        """The section as displayed, the seed, the curve coloured by similarity and its
+        flagged points; returns how the section was laid out."""
+        rr = self._rr
         ax = curve._axes
         if _is_dataarray(image):
             dims = tuple(str(d) for d in image.dims)
@@ -84,7 +127,14 @@ class _CurveLogging:
                 fc = [_FLAG_COLORS[1] if curve.flags[i] & 1 else _FLAG_COLORS[2] for i in fl]
                 self.rec.log(f"{px}/flagged", rr.Points2D(xy[fl], colors=fc, radii=2.0,
                                                           labels=labels), static=True)
+        return along_is_col, row_dim, col_dim
 
+    def _curve_coords(self, root: str, curve):
+        """The curve in the data's coordinates, and its profiles on a timeline named
+        after the along coordinate; returns the coordinates and the timeline's name."""
+        rr = self._rr
+        ax = curve._axes
+        colors = colormap(curve.similarity, 0.0, 1.0)
         # the curve in the data's coordinates
         a_c = np.asarray(curve.along_coords, dtype=float)
         c_c = np.asarray(curve.across_coords, dtype=float)
@@ -111,8 +161,12 @@ class _CurveLogging:
                     self.rec.send_columns(f"{root}/profile/{var}",
                                           indexes=[rr.TimeColumn(tl, sequence=tv[ok])],
                                           columns=rr.Scalars.columns(scalars=v[ok]))
+        return a_c, c_c, tl
 
-        # the optimisation, segment by segment
+    def _curve_candidates(self, root: str, px: str, curve, along_is_col: bool) -> None:
+        """The optimisation, segment by segment: the loss and the candidate segments on
+        the ``iteration`` timeline (when the curve has a history)."""
+        rr = self._rr
         h = curve.history
         if h is not None:
             self._loss(root, h.get("loss"))
@@ -135,41 +189,6 @@ class _CurveLogging:
                         self.rec.log(f"{px}/candidate",
                                      rr.LineStrips2D([pts], colors=[(255, 0, 255)], radii=0.5))
                 self.rec.reset_time()
-
-        lines = [("INFO", f"stop {d}: {r}") for d, r in curve.stop_reason.items()]
-        for i in np.nonzero(curve.flags)[0]:
-            kind = "jump" if curve.flags[i] & 1 else "suspect"
-            lines.append(("WARN", (f"{kind} at {ax.along_dim}={a_c[i]:g}, "
-                                  f"{ax.across_dim}={c_c[i]:g} (similarity "
-                                  f"{curve.similarity[i]:.3f})")))
-        summary = "\n".join([
-            f"# {root}",
-            f"- points: {len(curve)}, segments: {curve.knots.size}",
-            f"- stop: {json.dumps(curve.stop_reason)}",
-            f"- along: `{ax.along_dim}`, across: `{ax.across_dim}`",
-            (f"- `{px}`: pixel index units of the displayed image "
-            f"(x = {col_dim} index, y = {row_dim} index)"),
-            f"- `{root}/coords`: x = {ax.along_dim}, y = {ax.across_dim} (data coordinates)",
-            f"- mean similarity: {np.nanmean(curve.similarity) if len(curve) else np.nan:.3f}",
-            "", "```json", curve.params.to_json(), "```",
-        ])
-        self._text(root, lines, summary)
-
-        def view(rrb, root=root, px=px, tl=tl):
-            return rrb.Horizontal(
-                rrb.Spatial2DView(origin=f"/{px}", name=f"{root}: section (pixels)"),
-                rrb.Vertical(
-                    rrb.TimeSeriesView(origin=f"/{root}/optim", name=f"{root}: objective"),
-                    rrb.TimeSeriesView(origin=f"/{root}/profile", name=f"{root}: along {tl}"),
-                    rrb.Spatial2DView(origin=f"/{root}/coords",
-                                      name=f"{root}: data coordinates"),
-                    rrb.TextLogView(origin=f"/{root}/log", name=f"{root}: log"),
-                ),
-                column_shares=[2, 1], name=root,
-            )
-
-        self._add_view("curve", root, view)
-        return root
 
     # -- tracks ----------------------------------------------------------------------
     def log_track(self, stack, track, *, name: str | None = None) -> str:

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+from functools import partial
 
 import numpy as np
 
@@ -12,6 +13,77 @@ from ._draw import (
     _seismic_rgb,
     colormap,
 )
+
+
+def _surface_grid(ds):
+    """``(d0, d1, zvar, z, c0, c1, conf)``: the grid dims of a surface dataset, its
+    vertical variable and values, the grid coordinates and the confidence."""
+    idims = [d for d in ds.dims if d not in ("point", "segment", "power")]
+    d0, d1 = (idims + ["iline", "xline"])[:2] if len(idims) < 2 else idims[:2]
+    if "iline" in ds.dims and "xline" in ds.dims:
+        d0, d1 = "iline", "xline"
+    zvar = next((v for v in ("twt", "depth", "samples", "z") if v in ds.data_vars), None)
+    if zvar is None:
+        raise ValueError(f"surface dataset has no twt/depth variable "
+                         f"({sorted(map(str, ds.data_vars))})")
+    z = np.asarray(ds[zvar].transpose(d0, d1).values, dtype=float)
+    ni, nx = z.shape
+    c0 = (np.asarray(ds[d0].values, dtype=float) if d0 in ds.coords
+          else np.arange(ni, dtype=float))
+    c1 = (np.asarray(ds[d1].values, dtype=float) if d1 in ds.coords
+          else np.arange(nx, dtype=float))
+    conf = (np.asarray(ds["confidence"].transpose(d0, d1).values, dtype=float)
+            if "confidence" in ds.data_vars else np.ones_like(z))
+    return d0, d1, zvar, z, c0, c1, conf
+
+
+def _mesh(c0, c1, z):
+    """``(verts, ok, tris)``: the grid's vertices (c0, c1, z), which are traced, and the
+    triangles between traced vertices (indices into the traced ones)."""
+    ni, nx = z.shape
+    G0, G1 = np.meshgrid(c0, c1, indexing="ij")
+    verts = np.stack([G0, G1, z], axis=-1).reshape(-1, 3)
+    ok = np.isfinite(z).reshape(-1)
+    new = np.full(ok.size, -1, dtype=np.int64)
+    new[ok] = np.arange(int(ok.sum()))
+    idx = np.arange(ni * nx).reshape(ni, nx)
+    tris = []
+    if ni > 1 and nx > 1:
+        a, b = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel()
+        c, d = idx[:-1, 1:].ravel(), idx[1:, 1:].ravel()
+        for t in (np.stack([a, b, d], 1), np.stack([a, d, c], 1)):
+            t = t[ok[t].all(axis=1)]
+            tris.append(new[t])
+    tris = np.concatenate(tris) if tris else np.zeros((0, 3), np.int64)
+    return verts, ok, tris
+
+
+def _surface_view(rrb, *, root, zvar, have_sections, have_map, have_profiles):
+    """The blueprint of one surface."""
+    s3 = f"{root}/3d"
+    # the interpreter's layout: 3-D and the map of the surface; the sections
+    # through the seed with the pick; similarity and flags along them
+    left = [rrb.Spatial3DView(origin=f"/{s3}", name=f"{root}: 3-D")]
+    if have_map:
+        left.append(rrb.Spatial2DView(origin=f"/{root}/map_px",
+                                      name=f"{root}: map ({zvar})"))
+    cols = [rrb.Vertical(*left)]
+    if have_sections:
+        cols.append(rrb.Vertical(
+            rrb.Spatial2DView(origin=f"/{root}/inline_px",
+                              name=f"{root}: inline with the pick"),
+            rrb.Spatial2DView(origin=f"/{root}/xline_px",
+                              name=f"{root}: crossline with the pick")))
+    side = []
+    if have_profiles:
+        side += [rrb.TimeSeriesView(origin=f"/{root}/along_inline",
+                                    name=f"{root}: along the inline"),
+                 rrb.TimeSeriesView(origin=f"/{root}/along_xline",
+                                    name=f"{root}: along the crossline")]
+    side.append(rrb.TextLogView(origin=f"/{root}/log", name=f"{root}: log"))
+    cols.append(rrb.Vertical(*side))
+    shares = [2, 2, 1.5][:len(cols)] if have_sections else [2, 1.5]
+    return rrb.Horizontal(*cols, column_shares=shares, name=root)
 
 
 class _SurfaceLogging:
@@ -44,55 +116,11 @@ class _SurfaceLogging:
         rr = self._rr
         root = self._root("surface", name)
         ds = surface.to_dataset()
-        idims = [d for d in ds.dims if d not in ("point", "segment", "power")]
-        d0, d1 = (idims + ["iline", "xline"])[:2] if len(idims) < 2 else idims[:2]
-        if "iline" in ds.dims and "xline" in ds.dims:
-            d0, d1 = "iline", "xline"
-        zvar = next((v for v in ("twt", "depth", "samples", "z") if v in ds.data_vars), None)
-        if zvar is None:
-            raise ValueError(f"surface dataset has no twt/depth variable "
-                             f"({sorted(map(str, ds.data_vars))})")
-        z = np.asarray(ds[zvar].transpose(d0, d1).values, dtype=float)
+        d0, d1, zvar, z, c0, c1, conf = _surface_grid(ds)
         ni, nx = z.shape
-        c0 = (np.asarray(ds[d0].values, dtype=float) if d0 in ds.coords
-              else np.arange(ni, dtype=float))
-        c1 = (np.asarray(ds[d1].values, dtype=float) if d1 in ds.coords
-              else np.arange(nx, dtype=float))
-        conf = (np.asarray(ds["confidence"].transpose(d0, d1).values, dtype=float)
-                if "confidence" in ds.data_vars else np.ones_like(z))
-        G0, G1 = np.meshgrid(c0, c1, indexing="ij")
-        verts = np.stack([G0, G1, z], axis=-1).reshape(-1, 3)
-        ok = np.isfinite(z).reshape(-1)
-        new = np.full(ok.size, -1, dtype=np.int64)
-        new[ok] = np.arange(int(ok.sum()))
-        idx = np.arange(ni * nx).reshape(ni, nx)
-        tris = []
-        if ni > 1 and nx > 1:
-            a, b = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel()
-            c, d = idx[:-1, 1:].ravel(), idx[1:, 1:].ravel()
-            for t in (np.stack([a, b, d], 1), np.stack([a, d, c], 1)):
-                t = t[ok[t].all(axis=1)]
-                tris.append(new[t])
-        tris = np.concatenate(tris) if tris else np.zeros((0, 3), np.int64)
+        verts, ok, tris = _mesh(c0, c1, z)
         s3 = f"{root}/3d"
-        self.rec.log(s3, rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)
-        if ok.any():
-            vcol = colormap(conf.reshape(-1)[ok], 0.0, 1.0)
-            if tris.size:
-                self.rec.log(f"{s3}/horizon", rr.Mesh3D(
-                    vertex_positions=verts[ok], triangle_indices=tris.astype(np.uint32),
-                    vertex_colors=vcol), static=True)
-            else:
-                self.rec.log(f"{s3}/horizon", rr.Points3D(verts[ok], colors=vcol), static=True)
-        if "flags" in ds.data_vars:
-            fl = np.asarray(ds["flags"].transpose(d0, d1).values).reshape(-1)
-            from .._names import FLAG_DISAGREE, FLAG_JUMP, FLAG_SUSPECT
-
-            # jump, suspect, disagreement (not 'filled')
-            sel = ((fl & (FLAG_JUMP | FLAG_SUSPECT | FLAG_DISAGREE)) != 0) & ok
-            if sel.any():
-                self.rec.log(f"{s3}/flagged", rr.Points3D(verts[sel], colors=[_FLAG_COLORS[2]],
-                                                          radii=0.6), static=True)
+        self._surface_3d(s3, ds, d0, d1, (verts, ok, tris), conf)
         seed = self._surface_seed(surface, ds, d0, d1, c0, c1, z)
         bb = self._backbone(surface, ds, d0, d1, verts, ok)
         if bb is None and seed is not None:
@@ -125,34 +153,33 @@ class _SurfaceLogging:
         self._text(root, lines, summary)
         have_sections = seed is not None
 
-        def view(rrb, root=root, s3=s3, have_sections=have_sections, have_map=have_map,
-                 have_profiles=have_profiles):
-            # the interpreter's layout: 3-D and the map of the surface; the sections
-            # through the seed with the pick; similarity and flags along them
-            left = [rrb.Spatial3DView(origin=f"/{s3}", name=f"{root}: 3-D")]
-            if have_map:
-                left.append(rrb.Spatial2DView(origin=f"/{root}/map_px",
-                                              name=f"{root}: map ({zvar})"))
-            cols = [rrb.Vertical(*left)]
-            if have_sections:
-                cols.append(rrb.Vertical(
-                    rrb.Spatial2DView(origin=f"/{root}/inline_px",
-                                      name=f"{root}: inline with the pick"),
-                    rrb.Spatial2DView(origin=f"/{root}/xline_px",
-                                      name=f"{root}: crossline with the pick")))
-            side = []
-            if have_profiles:
-                side += [rrb.TimeSeriesView(origin=f"/{root}/along_inline",
-                                            name=f"{root}: along the inline"),
-                         rrb.TimeSeriesView(origin=f"/{root}/along_xline",
-                                            name=f"{root}: along the crossline")]
-            side.append(rrb.TextLogView(origin=f"/{root}/log", name=f"{root}: log"))
-            cols.append(rrb.Vertical(*side))
-            shares = [2, 2, 1.5][:len(cols)] if have_sections else [2, 1.5]
-            return rrb.Horizontal(*cols, column_shares=shares, name=root)
-
-        self._add_view("surface", root, view)
+        self._add_view("surface", root, partial(
+            _surface_view, root=root, zvar=zvar, have_sections=have_sections,
+            have_map=have_map, have_profiles=have_profiles))
         return root
+
+    def _surface_3d(self, s3: str, ds, d0, d1, mesh, conf) -> None:
+        """The horizon as a Mesh3D coloured by confidence, and its flagged points."""
+        rr = self._rr
+        verts, ok, tris = mesh
+        self.rec.log(s3, rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)
+        if ok.any():
+            vcol = colormap(conf.reshape(-1)[ok], 0.0, 1.0)
+            if tris.size:
+                self.rec.log(f"{s3}/horizon", rr.Mesh3D(
+                    vertex_positions=verts[ok], triangle_indices=tris.astype(np.uint32),
+                    vertex_colors=vcol), static=True)
+            else:
+                self.rec.log(f"{s3}/horizon", rr.Points3D(verts[ok], colors=vcol), static=True)
+        if "flags" in ds.data_vars:
+            fl = np.asarray(ds["flags"].transpose(d0, d1).values).reshape(-1)
+            from .._names import FLAG_DISAGREE, FLAG_JUMP, FLAG_SUSPECT
+
+            # jump, suspect, disagreement (not 'filled')
+            sel = ((fl & (FLAG_JUMP | FLAG_SUSPECT | FLAG_DISAGREE)) != 0) & ok
+            if sel.any():
+                self.rec.log(f"{s3}/flagged", rr.Points3D(verts[sel], colors=[_FLAG_COLORS[2]],
+                                                          radii=0.6), static=True)
 
     def _surface_map(self, root, ds, d0, d1, z, seed) -> bool:
         """Map view (pixels: x = d1 index, y = d0 index) coloured by z, flags marked."""

@@ -57,6 +57,65 @@ class SyntheticLane:
     lighting: str
 
 
+def _lane_geometry(height: int, width: int, curvature: float, dashed: bool, rng):
+    """``(h0, rows, u, across, lw, painted)``: the horizon row, the rows below it,
+    their perspective depth ``u`` (0 at the horizon, 1 at the bottom), the line's
+    centre column and width (px) per row, and which rows are painted."""
+    h0 = round(height * rng.uniform(0.32, 0.40))
+    rows = np.arange(h0, height)
+    u = (rows - h0) / (height - 1 - h0)
+    x_b = width * rng.uniform(0.3, 0.7)
+    x_v = width * rng.uniform(0.42, 0.58)
+    across = x_v + (x_b - x_v) * u + float(curvature) * width * (1.0 - u) ** 2
+    lw = 3.0 + 2.0 * u
+    if across.min() - lw.max() < 2 or across.max() + lw.max() > width - 3:
+        raise ParameterError(f"curvature {curvature} pushes the line out of the image")
+    if dashed:
+        period, duty = 0.2, 0.6
+        d = 1.0 / (u + 0.4)
+        # start a dash a little below the bottom row so the bottom ~30 rows are painted
+        phase = 0.03 + rng.uniform(0.0, 0.05) - d[-1] / period
+        painted = np.mod(d / period + phase, 1.0) < duty
+    else:
+        painted = np.ones(rows.size, dtype=bool)
+
+    return h0, rows, u, across, lw, painted
+
+
+def _asphalt(height: int, width: int, h0: int, rng) -> np.ndarray:
+    """The scene without paint: asphalt below the horizon row, a brighter wall above."""
+    from scipy.ndimage import gaussian_filter
+
+    tex = gaussian_filter(rng.standard_normal((height, width)), 6.0, mode="reflect")
+    tex *= 0.04 / max(tex.std(), 1e-12)
+    grain = gaussian_filter(rng.standard_normal((height, width)), 0.7, mode="reflect")
+    grain *= 0.02 / max(grain.std(), 1e-12)
+    scene = 0.35 + tex + grain
+    scene[:h0] = 0.55 + 0.5 * tex[:h0] + grain[:h0]
+    return scene
+
+
+def _dim_lighting(clean: np.ndarray, h0: int, rng) -> np.ndarray:
+    """A tunnel: the image darkened (more towards the top and one side) and crossed
+    by 2-4 soft shadow bands."""
+    height, width = clean.shape
+    rr = np.arange(height, dtype=np.float64)[:, None]
+    cc = np.arange(width, dtype=np.float64)[None, :]
+    side = rng.choice([-1.0, 1.0])
+    vertical = 0.55 + 0.45 * rr / (height - 1)  # darker towards the top
+    lateral = 1.0 + 0.2 * side * (cc / (width - 1) - 0.5)
+    gain = 0.55 * vertical * lateral
+    shadow = np.ones((height, width))
+    for _ in range(int(rng.integers(2, 5))):
+        rc = rng.uniform(h0 + 0.1 * (height - h0), height - 8)
+        half = rng.uniform(5.0, 15.0)
+        tilt = rng.uniform(-0.15, 0.15)
+        depth = rng.uniform(0.3, 0.6)
+        dist = np.abs(rr - rc - tilt * (cc - width / 2)) - half
+        shadow *= 1.0 - depth / (1.0 + np.exp(dist / 2.0))  # soft-edged band
+    return clean * gain * shadow
+
+
 def lane_image(
     height: int = 240,
     width: int = 320,
@@ -105,8 +164,6 @@ def lane_image(
         Noise is added before clipping to [0, 1], so the effective noise is smaller in
         the darkest (clipped) parts of a dim image.
     """
-    from scipy.ndimage import gaussian_filter
-
     height, width = int(height), int(width)
     if height < 64 or width < 64:
         raise ParameterError(f"lane image too small: {height} x {width}")
@@ -114,25 +171,7 @@ def lane_image(
         raise ParameterError(f"lighting must be 'bright' or 'dim', got {lighting!r}")
     rng = _rng(_rng_arg(rng, seed))
 
-    # ---- geometry
-    h0 = round(height * rng.uniform(0.32, 0.40))
-    rows = np.arange(h0, height)
-    u = (rows - h0) / (height - 1 - h0)
-    x_b = width * rng.uniform(0.3, 0.7)
-    x_v = width * rng.uniform(0.42, 0.58)
-    across = x_v + (x_b - x_v) * u + float(curvature) * width * (1.0 - u) ** 2
-    lw = 3.0 + 2.0 * u
-    if across.min() - lw.max() < 2 or across.max() + lw.max() > width - 3:
-        raise ParameterError(f"curvature {curvature} pushes the line out of the image")
-    if dashed:
-        period, duty = 0.2, 0.6
-        d = 1.0 / (u + 0.4)
-        # start a dash a little below the bottom row so the bottom ~30 rows are painted
-        phase = 0.03 + rng.uniform(0.0, 0.05) - d[-1] / period
-        painted = np.mod(d / period + phase, 1.0) < duty
-    else:
-        painted = np.ones(rows.size, dtype=bool)
-
+    h0, rows, _, across, lw, painted = _lane_geometry(height, width, curvature, dashed, rng)
     cols = np.arange(width, dtype=np.float64)
     coverage = np.clip(lw[:, None] / 2.0 + 0.5 - np.abs(cols[None, :] - across[:, None]), 0, 1)
     coverage *= painted[:, None]
@@ -140,33 +179,14 @@ def lane_image(
     paint[h0:] = coverage
 
     # ---- asphalt: smooth texture + fine grain; sky/tunnel wall above the horizon
-    tex = gaussian_filter(rng.standard_normal((height, width)), 6.0, mode="reflect")
-    tex *= 0.04 / max(tex.std(), 1e-12)
-    grain = gaussian_filter(rng.standard_normal((height, width)), 0.7, mode="reflect")
-    grain *= 0.02 / max(grain.std(), 1e-12)
-    scene = 0.35 + tex + grain
-    scene[:h0] = 0.55 + 0.5 * tex[:h0] + grain[:h0]
+    scene = _asphalt(height, width, h0, rng)
 
-    rr = np.arange(height, dtype=np.float64)[:, None]
-    cc = cols[None, :]
     if lighting == "bright":
         clean = scene + 0.45 * paint
         sigma = 0.05
     else:
         clean = scene + 0.4 * paint
-        side = rng.choice([-1.0, 1.0])
-        vertical = 0.55 + 0.45 * rr / (height - 1)  # darker towards the top
-        lateral = 1.0 + 0.2 * side * (cc / (width - 1) - 0.5)
-        gain = 0.55 * vertical * lateral
-        shadow = np.ones((height, width))
-        for _ in range(int(rng.integers(2, 5))):
-            rc = rng.uniform(h0 + 0.1 * (height - h0), height - 8)
-            half = rng.uniform(5.0, 15.0)
-            tilt = rng.uniform(-0.15, 0.15)
-            depth = rng.uniform(0.3, 0.6)
-            dist = np.abs(rr - rc - tilt * (cc - width / 2)) - half
-            shadow *= 1.0 - depth / (1.0 + np.exp(dist / 2.0))  # soft-edged band
-        clean = clean * gain * shadow
+        clean = _dim_lighting(clean, h0, rng)
         sigma = 0.15
     if noise is not None:
         if not (np.isfinite(noise) and noise >= 0):

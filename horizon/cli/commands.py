@@ -93,11 +93,71 @@ def _trace_raster(args, path: str, seed: dict):
     return curve, note
 
 
+def _open_section(args, path: str, seed: dict):
+    """``(image, seed, survey)``: the 2-D section or raster to trace in (a section of
+    a 3-D volume by --inline / --xline), the seed as the tracer takes it, and the
+    volume the section came from (None for a 2-D input)."""
+    import numpy as np
+
+    from ..errors import DataError
+
+    survey = None
+    if path.lower().endswith(".npy"):
+        data = np.load(path)
+        seed_arg: Any = [seed[k] for k in ("row", "column")] if {"row", "column"} <= set(
+            seed) else list(seed.values())
+        image = data
+    else:
+        from .. import io
+
+        kw = {"band": args.band or 1} if Path(path).suffix.lower() in (
+            ".tif", ".tiff") else {}
+        kw.update(_segy_kwargs(args, path))
+        obj = io.open(path, **kw)
+        image = _pick_var(obj, args.var, path)
+        seed_arg = seed
+        if image.ndim == 3:
+            survey = image
+            image = _section_of(args, image, path)
+        elif args.inline is not None or args.xline is not None:
+            raise UsageError(f"--inline/--xline need a 3-D volume; {path} has dims "
+                             f"{list(image.dims)}")
+        if image.ndim != 2:
+            raise DataError(f"{path}: expected a 2-D section or raster, got dims "
+                            f"{list(image.dims)}")
+        logger.info("tracing in %s %s", path, dict(image.sizes))
+        image = image.load()
+    return image, seed_arg, survey
+
+
+def _section_of(args, image, path: str):
+    """The inline or crossline of a 3-D volume chosen by --inline / --xline."""
+    import numpy as np
+
+    if args.inline is None and args.xline is None:
+        # a volume of one inline (or crossline) is that section: no choice
+        for d, flag in (("iline", "inline"), ("xline", "xline")):
+            if image.sizes.get(d) == 1:
+                setattr(args, flag, float(image[d].values[0]))
+                break
+    if args.inline is None and args.xline is None:
+        raise UsageError(f"{path} is a 3-D volume {dict(image.sizes)}: choose a "
+                         "section with --inline N or --xline N")
+    dim, val = ("iline", args.inline) if args.inline is not None else (
+        "xline", args.xline)
+    if dim not in image.dims:
+        raise UsageError(f"--{dim}: {path} has dims {list(image.dims)}")
+    coords = np.asarray(image[dim].values)
+    if not np.any(np.isclose(coords, val)):
+        raise UsageError(f"--{dim} {val:g} is not in the survey ({dim} "
+                         f"{coords.min():g}..{coords.max():g})")
+    return image.sel({dim: coords[np.isclose(coords, val)][0]})
+
+
 def cmd_trace(args) -> int:
     import numpy as np
 
     from .. import trace_curve
-    from ..errors import DataError
 
     _check_outputs(args)  # also: every output's directory exists and is writable
     seed = parse_seed(args.seed)
@@ -111,48 +171,7 @@ def cmd_trace(args) -> int:
         if args.mode == "free" or args.scale is not None:
             raise UsageError("--mode free and --scale are for rasters (GeoTIFF)")
         params = make_params(args)
-        if path.lower().endswith(".npy"):
-            data = np.load(path)
-            seed_arg: Any = [seed[k] for k in ("row", "column")] if {"row", "column"} <= set(
-                seed) else list(seed.values())
-            image = data
-        else:
-            from .. import io
-
-            kw = {"band": args.band or 1} if Path(path).suffix.lower() in (
-                ".tif", ".tiff") else {}
-            kw.update(_segy_kwargs(args, path))
-            obj = io.open(path, **kw)
-            image = _pick_var(obj, args.var, path)
-            seed_arg = seed
-            if image.ndim == 3:
-                if args.inline is None and args.xline is None:
-                    # a volume of one inline (or crossline) is that section: no choice
-                    for d, flag in (("iline", "inline"), ("xline", "xline")):
-                        if image.sizes.get(d) == 1:
-                            setattr(args, flag, float(image[d].values[0]))
-                            break
-                if args.inline is None and args.xline is None:
-                    raise UsageError(f"{path} is a 3-D volume {dict(image.sizes)}: choose a "
-                                     "section with --inline N or --xline N")
-                survey = image
-                dim, val = ("iline", args.inline) if args.inline is not None else (
-                    "xline", args.xline)
-                if dim not in image.dims:
-                    raise UsageError(f"--{dim}: {path} has dims {list(image.dims)}")
-                coords = np.asarray(image[dim].values)
-                if not np.any(np.isclose(coords, val)):
-                    raise UsageError(f"--{dim} {val:g} is not in the survey ({dim} "
-                                     f"{coords.min():g}..{coords.max():g})")
-                image = image.sel({dim: coords[np.isclose(coords, val)][0]})
-            elif args.inline is not None or args.xline is not None:
-                raise UsageError(f"--inline/--xline need a 3-D volume; {path} has dims "
-                                 f"{list(image.dims)}")
-            if image.ndim != 2:
-                raise DataError(f"{path}: expected a 2-D section or raster, got dims "
-                                f"{list(image.dims)}")
-            logger.info("tracing in %s %s", path, dict(image.sizes))
-            image = image.load()
+        image, seed_arg, survey = _open_section(args, path, seed)
         with _maybe_recorder(args) as rec:
             curve = trace_curve(image, seed_arg, axis=args.along, params=params,
                                 recorder=rec, mode=args.mode)
@@ -207,19 +226,8 @@ def _parse_roi(text: str | None):
     return {"iline": (a, b), "xline": (c, d)}
 
 
-def cmd_surface(args) -> int:
-    import inspect
-
-    import numpy as np
-
-    from ..errors import DataError
-
-    mod = _surface_module()
-    if mod is None:
-        raise DataError("surface tracing is not available in this installation "
-                        "(horizon.surface is missing)")
-    params = make_params(args)
-    _check_outputs(args)
+def _surface_seeds(args) -> list[dict]:
+    """The seeds of ``horizon surface``, checked against --guide, --name and the exports."""
     if not args.seed and not args.guide:
         raise UsageError("surface needs --seed (repeat it for several horizons) or "
                          "--guide FILE")
@@ -231,10 +239,13 @@ def cmd_surface(args) -> int:
     if len(seeds) > 1 and (args.export_points or args.export_geotiff):
         raise UsageError("--export-points / --export-geotiff take one horizon; use "
                          "'horizon export RESULT --format ...' for several")
-    vol = _load_volume(args.file, args.var, **_segy_kwargs(args, args.file))
-    if vol.ndim != 3:
-        raise DataError(f"{args.file}: surface tracing needs a 3-D volume, got dims "
-                        f"{list(vol.dims)}")
+    return seeds
+
+
+def _surface_kwargs(args, mod, params) -> tuple[dict[str, Any], Progress | None]:
+    """The keyword arguments of the surface tracer, and the progress bar it reports to."""
+    import inspect
+
     kw: dict[str, Any] = {"params": params}
     roi = _parse_roi(args.roi)
     if roi is not None:
@@ -248,59 +259,86 @@ def cmd_surface(args) -> int:
             prog = Progress("surface")
             kw[name] = prog
             break
-    # the volume stays lazy (SEG-Y, MDIO, Zarr): trace_surface reads bricks of it
-    logger.info("tracing %s %s", args.file, dict(vol.sizes))
+    return kw, prog
+
+
+def _run_surface(args, mod, vol, seeds, kw, rec):
+    """Trace: several horizons jointly, one on Dask workers, or one here; returns the
+    result and its dataset."""
     dask_workers = getattr(args, "dask_workers", None)
     scheduler = getattr(args, "scheduler", None)
-    if dask_workers is not None and dask_workers < 1:
-        raise UsageError(f"--dask-workers {dask_workers}: expected an integer >= 1")
-    try:
-        with _maybe_recorder(args) as rec:
-            if len(seeds) > 1:
-                if dask_workers or scheduler:
-                    raise UsageError("--dask-workers / --scheduler trace one horizon; give "
-                                     "one --seed")
-                from ..multi import trace_surfaces
+    if len(seeds) > 1:
+        if dask_workers or scheduler:
+            raise UsageError("--dask-workers / --scheduler trace one horizon; give "
+                             "one --seed")
+        from ..multi import trace_surfaces
 
-                kw.pop("progress", None)
-                res = trace_surfaces(vol, seeds, names=args.name or None, recorder=rec,
-                                     **kw)
-                ds = res.to_dataset()
-            elif dask_workers or scheduler:
-                if args.guide:
-                    raise UsageError("--guide is not available with --dask-workers / "
-                                     "--scheduler")
-                from ..tiles import trace_surface_tiled
+        kw.pop("progress", None)
+        res = trace_surfaces(vol, seeds, names=args.name or None, recorder=rec, **kw)
+    elif dask_workers or scheduler:
+        if args.guide:
+            raise UsageError("--guide is not available with --dask-workers / "
+                             "--scheduler")
+        from ..tiles import trace_surface_tiled
 
-                kw.pop("workers", None)
-                surf = trace_surface_tiled(vol, seeds[0], scheduler=scheduler,
-                                           workers=dask_workers or 2, recorder=rec, **kw)
-                ds = surf.to_dataset()
-            else:
-                if args.guide:
-                    kw["guide"] = args.guide
-                surf = mod.trace_surface(vol, seeds[0] if seeds else None, recorder=rec,
-                                         **kw)
-                ds = surf.to_dataset()
-    finally:
-        if prog is not None:
-            prog.close()
+        kw.pop("workers", None)
+        res = trace_surface_tiled(vol, seeds[0], scheduler=scheduler,
+                                  workers=dask_workers or 2, recorder=rec, **kw)
+    else:
+        if args.guide:
+            kw["guide"] = args.guide
+        res = mod.trace_surface(vol, seeds[0] if seeds else None, recorder=rec, **kw)
+    return res, res.to_dataset()
+
+
+def _say_surface(args, res, ds) -> None:
+    import numpy as np
+
     if "horizon" in ds.dims:
         for h in ds["horizon"].values:
             n = int(np.isfinite(ds["sample_index"].sel(horizon=h).values).sum())
             _say(args, f"{h}: traced {n} of {ds['sample_index'].sel(horizon=h).size} grid "
                        "points")
         _say(args, f"crossings: {res.crossings()}")
-    else:
-        n = int(np.isfinite(ds["sample_index"].values).sum()) if "sample_index" in ds else 0
-        _say(args, f"traced {n} of {ds['sample_index'].size} grid points")
-        g = surf.info.get("guide")
-        if g:
-            from .._names import FLAG_FROM_GUIDE, FLAG_GUIDE_DISAGREE
+        return
+    n = int(np.isfinite(ds["sample_index"].values).sum()) if "sample_index" in ds else 0
+    _say(args, f"traced {n} of {ds['sample_index'].size} grid points")
+    g = res.info.get("guide")
+    if g:
+        from .._names import FLAG_FROM_GUIDE, FLAG_GUIDE_DISAGREE
 
-            _say(args, f"guide: {g['disagree']} points where the data disagree with it "
-                       f"(flag {FLAG_GUIDE_DISAGREE}), {g['from_guide']} taken from it "
-                       f"(flag {FLAG_FROM_GUIDE})")
+        _say(args, f"guide: {g['disagree']} points where the data disagree with it "
+                   f"(flag {FLAG_GUIDE_DISAGREE}), {g['from_guide']} taken from it "
+                   f"(flag {FLAG_FROM_GUIDE})")
+
+
+def cmd_surface(args) -> int:
+    from ..errors import DataError
+
+    mod = _surface_module()
+    if mod is None:
+        raise DataError("surface tracing is not available in this installation "
+                        "(horizon.surface is missing)")
+    params = make_params(args)
+    _check_outputs(args)
+    seeds = _surface_seeds(args)
+    vol = _load_volume(args.file, args.var, **_segy_kwargs(args, args.file))
+    if vol.ndim != 3:
+        raise DataError(f"{args.file}: surface tracing needs a 3-D volume, got dims "
+                        f"{list(vol.dims)}")
+    kw, prog = _surface_kwargs(args, mod, params)
+    # the volume stays lazy (SEG-Y, MDIO, Zarr): trace_surface reads bricks of it
+    logger.info("tracing %s %s", args.file, dict(vol.sizes))
+    dask_workers = getattr(args, "dask_workers", None)
+    if dask_workers is not None and dask_workers < 1:
+        raise UsageError(f"--dask-workers {dask_workers}: expected an integer >= 1")
+    try:
+        with _maybe_recorder(args) as rec:
+            res, ds = _run_surface(args, mod, vol, seeds, kw, rec)
+    finally:
+        if prog is not None:
+            prog.close()
+    _say_surface(args, res, ds)
     _write_result(args, ds, survey=vol)
     return 0
 

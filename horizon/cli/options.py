@@ -59,34 +59,60 @@ def parse_seed(text: str) -> dict[str, float]:
     return out
 
 
+def _params_file(name: str) -> dict[str, Any]:
+    """The ``[params]`` table (or the whole document) of a --params TOML file."""
+    import tomllib
+
+    path = Path(name)
+    if path.is_dir():
+        raise UsageError(f"--params {path}: is a directory; give a TOML file")
+    try:
+        with open(path, "rb") as fh:
+            doc = tomllib.load(fh)
+    except FileNotFoundError:
+        raise UsageError(f"--params {path}: no such file") from None
+    except PermissionError:
+        raise UsageError(f"--params {path}: permission denied") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise UsageError(f"--params {path}: not a valid TOML text file ({exc})") from None
+    except OSError as exc:
+        raise UsageError(f"--params {path}: cannot be read "
+                         f"({exc.strerror or exc})") from None
+    table = doc.get("params", doc)
+    if not isinstance(table, dict):
+        raise UsageError(f"--params {path}: [params] must be a table")
+    return dict(table)
+
+
+def _from_preset(preset: str, values: dict[str, Any]):
+    """TraceParams of a preset (None: the raster defaults, scaled at the seed) with
+    ``values`` set."""
+    from ..params import TraceParams
+
+    if preset == "raster":
+        if not values:
+            return None  # the raster defaults, scaled to the feature at the seed
+        ev = values.pop("event", "peak")
+        return TraceParams.lines(event=ev, **values)
+    if preset == "seismic":
+        ev = values.pop("event", "auto")
+        return TraceParams.seismic(event=ev, **values)
+    if preset == "lines":
+        ev = values.pop("event", "peak")
+        return TraceParams.lines(event=ev, **values)
+    if preset == "paper":
+        return TraceParams.paper(**values)
+    if preset == "tracks":
+        return TraceParams.for_tracks(**values)
+    return TraceParams(**values)
+
+
 def make_params(args: argparse.Namespace):
     """TraceParams from the preset, the TOML file, the flags and --set (in that order)."""
     from ..errors import ParameterError
     from ..params import TraceParams
 
-    values: dict[str, Any] = {}
-    if getattr(args, "params", None):
-        import tomllib
-
-        path = Path(args.params)
-        if path.is_dir():
-            raise UsageError(f"--params {path}: is a directory; give a TOML file")
-        try:
-            with open(path, "rb") as fh:
-                doc = tomllib.load(fh)
-        except FileNotFoundError:
-            raise UsageError(f"--params {path}: no such file") from None
-        except PermissionError:
-            raise UsageError(f"--params {path}: permission denied") from None
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            raise UsageError(f"--params {path}: not a valid TOML text file ({exc})") from None
-        except OSError as exc:
-            raise UsageError(f"--params {path}: cannot be read "
-                             f"({exc.strerror or exc})") from None
-        table = doc.get("params", doc)
-        if not isinstance(table, dict):
-            raise UsageError(f"--params {path}: [params] must be a table")
-        values.update(table)
+    values: dict[str, Any] = _params_file(args.params) if getattr(args, "params", None) else {}
     for flag in ("half_window", "segment_length", "event", "stop_threshold", "max_jump"):
         v = getattr(args, flag, None)
         if v is not None:
@@ -108,22 +134,7 @@ def make_params(args: argparse.Namespace):
         # the data decides (cmd_trace): keep what the user set, for a raster too
         preset = "seismic" if getattr(args, "_kind", "section") == "section" else "raster"
     try:
-        if preset == "raster":
-            if not values:
-                return None  # the raster defaults, scaled to the feature at the seed
-            ev = values.pop("event", "peak")
-            return TraceParams.lines(event=ev, **values)
-        if preset == "seismic":
-            ev = values.pop("event", "auto")
-            return TraceParams.seismic(event=ev, **values)
-        if preset == "lines":
-            ev = values.pop("event", "peak")
-            return TraceParams.lines(event=ev, **values)
-        if preset == "paper":
-            return TraceParams.paper(**values)
-        if preset == "tracks":
-            return TraceParams.for_tracks(**values)
-        return TraceParams(**values)
+        return _from_preset(preset, values)
     except ParameterError as exc:
         raise UsageError(str(exc)) from None
     except TypeError as exc:

@@ -154,6 +154,45 @@ def _choice(path: Path, key: str, v: Any, allowed: Sequence[str]) -> str:
     return str(v)
 
 
+def _raster_seed(path: Path, where: str, raw: dict, name: str, kind: str, inp) -> Seed:
+    """A raster seed (x, y in map coordinates): always a curve."""
+    missing = [k for k in ("x", "y") if k not in raw]
+    if missing:
+        raise _err(path, where, f"raster seed is missing {missing}; give x and y in map "
+                   "coordinates")
+    if kind != "curve":
+        if "kind" in raw:
+            raise _err(path, f"{where}.kind", "a raster seed (x, y) can only be "
+                       "kind = \"curve\"")
+        kind = "curve"
+    if "section" in raw:
+        raise _err(path, f"{where}.section", "only seismic curve seeds have a section")
+    coords = {k: _number(path, f"{where}.{k}", raw[k]) for k in ("x", "y")}
+    along = _choice(path, f"{where}.along", raw.get("along", "x"), ("x", "y"))
+    return Seed(name, kind, "raster", coords, along=along, input=inp)
+
+
+def _seismic_seed(path: Path, where: str, raw: dict, name: str, kind: str, inp) -> Seed:
+    """A seismic seed (iline, xline, twt or depth), of a surface or of a curve in a section."""
+    vert = [k for k in ("twt", "depth") if k in raw]
+    missing = [k for k in ("iline", "xline") if k not in raw] + ([] if vert else ["twt"])
+    if missing:
+        raise _err(path, where, f"seismic seed is missing {missing}; give iline, xline and "
+                   "twt (or depth), or x and y for a raster")
+    if len(vert) > 1:
+        raise _err(path, where, "give twt or depth, not both")
+    coords = {k: _number(path, f"{where}.{k}", raw[k]) for k in ("iline", "xline", vert[0])}
+    if "along" in raw:
+        raise _err(path, f"{where}.along", "only raster seeds have 'along'; seismic curves "
+                   "use section = \"inline\" | \"xline\"")
+    section = _choice(path, f"{where}.section", raw.get("section", "inline"),
+                      ("inline", "xline"))
+    if "section" in raw and kind != "curve":
+        raise _err(path, f"{where}.section", "only curve seeds have a section; add "
+                   "kind = \"curve\" or remove section")
+    return Seed(name, kind, "seismic", coords, section=section, input=inp)
+
+
 def _parse_seed(path: Path, where: str, raw: dict, default_kind: str) -> Seed:
     if not isinstance(raw, dict):
         raise _err(path, where, f"a seed must be a table like {{name = \"s1\", iline = 100, "
@@ -177,37 +216,8 @@ def _parse_seed(path: Path, where: str, raw: dict, default_kind: str) -> Seed:
         raise _err(path, where, f"mixes seismic keys {seismic_keys} and raster keys "
                    f"{raster_keys}; a seed is either (iline, xline, twt|depth) or (x, y)")
     if raster_keys or ("along" in raw and not seismic_keys):
-        missing = [k for k in ("x", "y") if k not in raw]
-        if missing:
-            raise _err(path, where, f"raster seed is missing {missing}; give x and y in map "
-                       "coordinates")
-        if kind != "curve":
-            if "kind" in raw:
-                raise _err(path, f"{where}.kind", "a raster seed (x, y) can only be "
-                           "kind = \"curve\"")
-            kind = "curve"
-        if "section" in raw:
-            raise _err(path, f"{where}.section", "only seismic curve seeds have a section")
-        coords = {k: _number(path, f"{where}.{k}", raw[k]) for k in ("x", "y")}
-        along = _choice(path, f"{where}.along", raw.get("along", "x"), ("x", "y"))
-        return Seed(name, kind, "raster", coords, along=along, input=inp)
-    vert = [k for k in ("twt", "depth") if k in raw]
-    missing = [k for k in ("iline", "xline") if k not in raw] + ([] if vert else ["twt"])
-    if missing:
-        raise _err(path, where, f"seismic seed is missing {missing}; give iline, xline and "
-                   "twt (or depth), or x and y for a raster")
-    if len(vert) > 1:
-        raise _err(path, where, "give twt or depth, not both")
-    coords = {k: _number(path, f"{where}.{k}", raw[k]) for k in ("iline", "xline", vert[0])}
-    if "along" in raw:
-        raise _err(path, f"{where}.along", "only raster seeds have 'along'; seismic curves "
-                   "use section = \"inline\" | \"xline\"")
-    section = _choice(path, f"{where}.section", raw.get("section", "inline"),
-                      ("inline", "xline"))
-    if "section" in raw and kind != "curve":
-        raise _err(path, f"{where}.section", "only curve seeds have a section; add "
-                   "kind = \"curve\" or remove section")
-    return Seed(name, kind, "seismic", coords, section=section, input=inp)
+        return _raster_seed(path, where, raw, name, kind, inp)
+    return _seismic_seed(path, where, raw, name, kind, inp)
 
 
 def _read_csv(path: Path, csv_path: Path) -> list[dict]:

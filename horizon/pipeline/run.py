@@ -304,6 +304,27 @@ def _prepare_outputs(cfg: Config, tasks: list[Task]) -> None:
     _staging_dir(cfg.combined).mkdir(parents=True, exist_ok=True)
 
 
+def _skip_done(tasks: list[Task], cfg: Config, overwrite: bool, progress):
+    """``(records, todo)``: a "skipped" record for every output that exists (with the
+    figures of the previous manifest), and the tasks still to run."""
+    previous = _read_manifest(cfg.manifest)
+    records: dict[str, dict] = {}
+    todo: list[Task] = []
+    for t in tasks:
+        if Path(t.output).exists() and not overwrite:
+            rec = _record(t, "skipped", time_s=0.0)
+            old = previous.get(t.key)
+            if old and old.get("status") in ("ok", "skipped"):
+                for k in ("n_points", "coverage", "mean_similarity"):
+                    rec[k] = old.get(k)
+            records[t.key] = rec
+            if progress:
+                progress(rec)
+        else:
+            todo.append(t)
+    return records, todo
+
+
 def run(cfg: Config | str | os.PathLike, *, workers: int | None = None,
         scheduler: str | None = None, overwrite: bool = False,
         progress: Callable[[dict], None] | None = None, fn: Callable | None = None,
@@ -353,21 +374,7 @@ def run(cfg: Config | str | os.PathLike, *, workers: int | None = None,
     started = time.perf_counter()
     tasks = plan(cfg, overwrite=overwrite)
     order = [t.key for t in tasks]
-    previous = _read_manifest(cfg.manifest)
-    records: dict[str, dict] = {}
-    todo: list[Task] = []
-    for t in tasks:
-        if Path(t.output).exists() and not overwrite:
-            rec = _record(t, "skipped", time_s=0.0)
-            old = previous.get(t.key)
-            if old and old.get("status") in ("ok", "skipped"):
-                for k in ("n_points", "coverage", "mean_similarity"):
-                    rec[k] = old.get(k)
-            records[t.key] = rec
-            if progress:
-                progress(rec)
-        else:
-            todo.append(t)
+    records, todo = _skip_done(tasks, cfg, overwrite, progress)
     mode = ("client" if client is not None else "scheduler" if scheduler
             else "local-cluster" if workers else "serial")
     run_info = {"mode": mode, "workers": workers if mode == "local-cluster" else None,

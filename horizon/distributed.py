@@ -5,6 +5,6 @@ the import path ``horizon.distributed`` working.
 """
 from __future__ import annotations
 
-from .pipeline.dask import _import_distributed, local_cluster, trace_many
+from .pipeline.dask import _import_distributed, local_cluster, trace_many  # noqa: F401
 
-__all__ = ["_import_distributed", "local_cluster", "trace_many"]
+__all__ = ["local_cluster", "trace_many"]

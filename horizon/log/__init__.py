@@ -58,7 +58,7 @@ The package: :mod:`~horizon.log.recorder` (the stream, its file or viewer, the l
 """
 from __future__ import annotations
 
-from ._draw import colormap
+from ._draw import colormap  # noqa: F401 - importable as before (horizon.log.colormap)
 from .recorder import Recorder
 
-__all__ = ["Recorder", "colormap"]
+__all__ = ["Recorder"]

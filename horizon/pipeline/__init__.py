@@ -61,17 +61,14 @@ The room has four modules: :mod:`~horizon.pipeline.config` (the config and its p
 from __future__ import annotations
 
 from .config import Config, Seed, Task, load_config, plan
-from .manifest import OutputLock, lock_path, open_combined
-from .run import check_seeds, run, run_task
+from .manifest import OutputLock, lock_path, open_combined  # noqa: F401 - OutputLock, lock_path as before
+from .run import check_seeds, run, run_task  # noqa: F401 - check_seeds as before
 
 __all__ = [
     "Config",
-    "OutputLock",
     "Seed",
     "Task",
-    "check_seeds",
     "load_config",
-    "lock_path",
     "open_combined",
     "plan",
     "run",

@@ -21,8 +21,8 @@ import pytest
 import xarray as xr
 
 from horizon import cli, io, pipeline, synthetic
-from horizon.cli import pipeline as pipeline_cli
 from horizon._interrupt import Terminated
+from horizon.cli import pipeline as pipeline_cli
 from horizon.errors import DataError, HorizonIOError, ParameterError, SeedError
 from horizon.io import _util
 

@@ -10,9 +10,14 @@ Prints a markdown table:
   and the ratio to a reference trace (the same march done with the NumPy objective);
 - nanoseconds per window-sample (one window sample = one interpolated value and its
   derivative, inside one objective evaluation);
-- the cost of the first call in a fresh process with the numba cache warm (subprocess).
+- the cost of the first call in a fresh process with the numba cache warm (subprocess);
+- noisy sections (``--noisy``): time per traced point of the seismic defaults on
+  240 x 301 ``horizon.synthetic`` sections at noise 0.2 and 0.5, against the bare march
+  (the same preset without the dip smoothing and the fault consensus) and the NCC
+  auto-tracker, run interleaved in the same process (CPU time, the minimum of the
+  repeats: the machine is shared), with the dip-smoothing phases apart.
 
-Usage: ``python benchmarks/speed.py``
+Usage: ``python benchmarks/speed.py [--noisy] [--repeats N]``
 """
 
 from __future__ import annotations
@@ -140,7 +145,118 @@ def first_call():
     return float(out[0]), float(out[1])
 
 
+def noisy_sections(repeats: int = 7, n_sections: int = 6):
+    """Per-point CPU time on noisy sections: defaults / bare march / NCC tracker."""
+    import collections
+
+    from horizon import structure as S
+    from horizon import trace as T
+
+    try:
+        from benchmarks.baselines.autotrack import autotrack_section
+    except ImportError:  # run as a script from benchmarks/
+        sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+        from benchmarks.baselines.autotrack import autotrack_section
+
+    phases = collections.defaultdict(float)
+
+    def timed(mod, name):
+        f = getattr(mod, name)
+
+        def g(*a, **kw):
+            t0 = time.process_time()
+            try:
+                return f(*a, **kw)
+            finally:
+                phases[name] += time.process_time() - t0
+        setattr(mod, name, g)
+        return f
+
+    saved = [(T, "_guide_band", timed(T, "_guide_band")),
+             (S, "smooth_along_dip_band", timed(S, "smooth_along_dip_band"))]
+    presets = {"defaults": horizon.TraceParams.seismic(),
+               "bare march": horizon.TraceParams.seismic(dip_smoothing=0,
+                                                         fault_consensus=False)}
+    rows = []
+    for noise in (0.2, 0.5):
+        runs = []
+        for i in range(n_sections):
+            shape = ("dipping", "folded", "sinusoidal")[i % 3]
+            sec = seismic_section(240, 301, noise=noise, n_reflectors=5, shape=shape,
+                                  seed=100 + i)
+            k = 1 + i % 3
+            runs.append((sec, k, 120))
+        best = {}
+        npts = collections.Counter()
+        right = collections.Counter()
+        ph = collections.Counter()
+        for sec, k, j in runs:
+            seed = (j, float(sec.horizons[k, j]))
+            fns = {name: (lambda p=p, sec=sec, seed=seed: horizon.trace_curve(
+                       sec.data, seed, axis=0, params=p))
+                   for name, p in presets.items()}
+            ev = "peak" if sec.polarity[k] > 0 else "trough"
+
+            def ncc(sec=sec, seed=seed, ev=ev):
+                try:
+                    return autotrack_section(sec.data, seed, event=ev)
+                except horizon.errors.HorizonError:  # it refuses the seed: nothing traced
+                    return np.full(sec.data.shape[0], np.nan)
+            fns["NCC tracker"] = ncc
+            for f in fns.values():
+                f()
+            tb = {name: np.inf for name in fns}
+            phb = {}
+            for _ in range(repeats):
+                for name, f in fns.items():
+                    phases.clear()
+                    t0 = time.process_time()
+                    f()
+                    el = time.process_time() - t0
+                    if el < tb[name]:
+                        tb[name] = el
+                        if name == "defaults":
+                            phb = dict(phases)
+            for name in fns:
+                best[name] = best.get(name, 0.0) + tb[name]
+            for name in presets:
+                c = fns[name]()
+                npts[name] += c.along.size
+                right[name] += int(np.sum(np.abs(c.across - sec.horizons[k, c.along]) <= 1))
+            pick = fns["NCC tracker"]()
+            npts["NCC tracker"] += int(np.isfinite(pick).sum())
+            right["NCC tracker"] += int(np.sum(np.abs(pick - sec.horizons[k]) <= 1))
+            for key, v in phb.items():
+                ph[key] += v
+        rows.append((noise, best, npts, right, ph, sum(len(r[0].horizons[0]) for r in runs)))
+    for mod, name, f in saved:
+        setattr(mod, name, f)
+    print(f"\n### Noisy sections: CPU µs per traced point (min of {repeats}), "
+          f"{n_sections} sections 240 x 301 each\n")
+    print("| noise | defaults | bare march | defaults / bare | NCC tracker | "
+          "guide pass | band smoothing | P1 defaults / bare / NCC |")
+    print("|---|---|---|---|---|---|---|---|")
+    for noise, best, npts, right, ph, total in rows:
+        us = {k: 1e6 * best[k] / max(npts[k], 1) for k in best}
+        print(f"| {noise} | {us['defaults']:.1f} | {us['bare march']:.1f} | "
+              f"{best['defaults'] / best['bare march']:.2f}x | {us['NCC tracker']:.1f} | "
+              f"{1e6 * ph['_guide_band'] / max(npts['defaults'], 1):.1f} | "
+              f"{1e6 * ph['smooth_along_dip_band'] / max(npts['defaults'], 1):.1f} | "
+              f"{right['defaults'] / total:.3f} / {right['bare march'] / total:.3f} / "
+              f"{right['NCC tracker'] / total:.3f} |")
+
+
 def main():
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--noisy", action="store_true",
+                    help="only the noisy-section table (per point, against the bare march)")
+    ap.add_argument("--repeats", type=int, default=7)
+    args = ap.parse_args()
+    if args.noisy:
+        noisy_sections(args.repeats)
+        return
     t_numba, t_call, t_ref, t_ref_g, ws = kernel_ratio()
     pts, ref_pts = trace_ratio()
     first, imports = first_call()
@@ -156,6 +272,7 @@ def main():
           f"{pts / ref_pts:,.0f}x |")
     print(f"| first trace in a fresh process, cache warm (s) | {first:.2f} | | |")
     print(f"| `import horizon` + synthetic section in that process (s) | {imports:.2f} | | |")
+    noisy_sections(args.repeats)
 
 
 if __name__ == "__main__":

@@ -1,11 +1,11 @@
 """Numba kernel: structure-oriented smoothing inside a band of samples per trace.
 
-The same smoothing as :func:`horizon.structure.smooth_along_dip` (structure-tensor dip
-from central differences and box sums with "nearest" edges, then triangular averaging
-along that dip) fused into one pass, where the averaging -- the costly part, ``2 K + 1``
-interpolations per sample -- runs only on the samples ``lo[t] <= j < hi[t]`` of each
-trace; outside, ``out`` is a copy of ``data``. The NumPy twin is
-:func:`horizon.reference.dip_smooth_band_ref`.
+:func:`dip_smooth_band` is the smoothing of :func:`horizon.structure.smooth_along_dip`
+(structure-tensor dip from central differences and box sums with "nearest" edges, then
+triangular averaging along that dip) fused into one pass, where the averaging -- the
+costly part, ``2 K + 1`` interpolations per sample -- runs only on the samples
+``lo[t] <= j < hi[t]`` of each trace; outside, ``out`` is a copy of ``data``. The NumPy
+twin is :func:`horizon.reference.dip_smooth_band_ref`.
 """
 
 from __future__ import annotations
@@ -21,6 +21,49 @@ def _clamp(i, n):
     return min(max(i, 0), n - 1)
 
 
+@jit_inline
+def _along_dip_valid(data, weights, t, j, p):
+    """:func:`horizon._kernels_structure.along_dip` where every sample is valid (no
+    validity reads: the common case of a section without gaps, twice as fast)."""
+    n, m = data.shape
+    K = (weights.shape[0] - 1) // 2
+    num = 0.0
+    den = 0.0
+    for k in range(-K, K + 1):
+        tt = t + k
+        if tt < 0 or tt >= n:
+            continue
+        y = j + k * p
+        if not (y >= 0.0 and y <= m - 1):
+            continue
+        i0 = int(y)  # y >= 0: truncation is the floor
+        if i0 >= m - 1:
+            i0 = m - 2
+        u = y - i0
+        w = weights[k + K]
+        a = data[tt, i0]
+        num += w * (a + u * (data[tt, i0 + 1] - a))
+        den += w
+    return num / den if den > 0.0 else data[t, j]
+
+
+@jit_inline
+def _gradients(data, valid, t, j, n, m):
+    """Central differences ``(u_t, u_y)`` of ``u = data`` (0 on invalid samples) at
+    ``(t, j)``; 0 on the first and last trace / sample."""
+    ut = 0.0
+    uy = 0.0
+    if t >= 1 and t <= n - 2:
+        a = data[t + 1, j] if valid[t + 1, j] else 0.0
+        b = data[t - 1, j] if valid[t - 1, j] else 0.0
+        ut = 0.5 * (a - b)
+    if j >= 1 and j <= m - 2:
+        a = data[t, j + 1] if valid[t, j + 1] else 0.0
+        b = data[t, j - 1] if valid[t, j - 1] else 0.0
+        uy = 0.5 * (a - b)
+    return ut, uy
+
+
 @jit
 def dip_smooth_band(data, valid, lo, hi, wa, wc, max_dip, weights, out):
     """Smooth ``data`` (n_along, n_across) along its local dip on the band
@@ -31,10 +74,18 @@ def dip_smooth_band(data, valid, lo, hi, wa, wc, max_dip, weights, out):
     0 elsewhere), clipped to ``±max_dip``; the average uses ``weights`` (``2K + 1``
     entries) with linear interpolation across, leaving out terms outside the array or on
     invalid samples. Invalid samples and samples outside the band are copied. The tensor
-    is computed only where the band needs it; its scale for the division guard is the
-    largest box sum inside the band.
+    is computed only where the band needs it (box sums across as running sums); its
+    scale for the division guard is the largest box sum inside the band.
     """
     n, m = data.shape
+    all_valid = True
+    for t in range(n):
+        for j in range(m):
+            if valid[t, j] == 0:
+                all_valid = False
+                break
+        if not all_valid:
+            break
     # rows each trace needs: its box sums across on the union [alo, ahi) of the bands of
     # the traces within +-wa, its products on that union +-(wc + 1); arrays are left
     # unset elsewhere (never read there)
@@ -50,49 +101,50 @@ def dip_smooth_band(data, valid, lo, hi, wa, wc, max_dip, weights, out):
                 b = max(b, min(hi[tt], m))
         alo[t] = a
         ahi[t] = max(a, b)
-    pyy = np.empty((n, m))
-    pty = np.empty((n, m))
+    # compact storage: trace t's box sums across at ofs[t] + (j - alo[t]) (whole-section
+    # temporaries cost more in fresh memory than the sums themselves)
+    ofs = np.empty(n + 1, np.int64)
+    ofs[0] = 0
     for t in range(n):
-        if ahi[t] <= alo[t]:
+        ofs[t + 1] = ofs[t] + (ahi[t] - alo[t])
+    pyy = np.empty(m)
+    pty = np.empty(m)
+    ryy = np.empty(ofs[n])
+    rty = np.empty(ofs[n])
+    for t in range(n):
+        a = alo[t]
+        b = ahi[t]
+        if b <= a:
             continue
-        for j in range(max(alo[t] - wc - 1, 0), min(ahi[t] + wc + 1, m)):
-            ut = 0.0
-            uy = 0.0
-            if t >= 1 and t <= n - 2:
-                a = data[t + 1, j] if valid[t + 1, j] else 0.0
-                b = data[t - 1, j] if valid[t - 1, j] else 0.0
-                ut = 0.5 * (a - b)
-            if j >= 1 and j <= m - 2:
-                a = data[t, j + 1] if valid[t, j + 1] else 0.0
-                b = data[t, j - 1] if valid[t, j - 1] else 0.0
-                uy = 0.5 * (a - b)
-            pyy[t, j] = uy * uy
-            pty[t, j] = ut * uy
-    ryy = np.empty((n, m))
-    rty = np.empty((n, m))
-    for t in range(n):
-        for j in range(alo[t], ahi[t]):
-            s1 = 0.0
-            s2 = 0.0
-            for d in range(-wc, wc + 1):
-                jj = _clamp(j + d, m)
-                s1 += pyy[t, jj]
-                s2 += pty[t, jj]
-            ryy[t, j] = s1
-            rty[t, j] = s2
-    tyy = np.empty((n, m))
-    tty = np.empty((n, m))
+        for j in range(max(a - wc - 1, 0), min(b + wc + 1, m)):
+            ut, uy = _gradients(data, valid, t, j, n, m)
+            pyy[j] = uy * uy
+            pty[j] = ut * uy
+        # box sums across, running (the window slides by one sample)
+        s1 = 0.0
+        s2 = 0.0
+        for d in range(-wc, wc + 1):
+            jj = _clamp(a + d, m)
+            s1 += pyy[jj]
+            s2 += pty[jj]
+        o = ofs[t] - a
+        ryy[o + a] = s1
+        rty[o + a] = s2
+        for j in range(a + 1, b):
+            j_in = _clamp(j + wc, m)
+            j_out = _clamp(j - wc - 1, m)
+            s1 += pyy[j_in] - pyy[j_out]
+            s2 += pty[j_in] - pty[j_out]
+            ryy[o + j] = s1
+            rty[o + j] = s2
+    # the guard's scale first (the along-box sums are cheap; storing them is not)
     big = 0.0
     for t in range(n):
         for j in range(max(lo[t], 0), min(hi[t], m)):
             s1 = 0.0
-            s2 = 0.0
             for d in range(-wa, wa + 1):
                 tt = _clamp(t + d, n)
-                s1 += ryy[tt, j]
-                s2 += rty[tt, j]
-            tyy[t, j] = s1
-            tty[t, j] = s2
+                s1 += ryy[ofs[tt] + j - alo[tt]]
             big = max(big, s1)
     eps = 1e-12 * max(big, 1e-300)
     for t in range(n):
@@ -102,6 +154,16 @@ def dip_smooth_band(data, valid, lo, hi, wa, wc, max_dip, weights, out):
             if j < j0 or j >= j1 or valid[t, j] == 0:
                 out[t, j] = data[t, j]
                 continue
-            p = -tty[t, j] / max(tyy[t, j], eps)
+            s1 = 0.0
+            s2 = 0.0
+            for d in range(-wa, wa + 1):
+                tt = _clamp(t + d, n)
+                i = ofs[tt] + j - alo[tt]
+                s1 += ryy[i]
+                s2 += rty[i]
+            p = -s2 / max(s1, eps)
             p = min(max(p, -max_dip), max_dip)
-            out[t, j] = along_dip(data, valid, weights, t, j, p)
+            if all_valid:
+                out[t, j] = _along_dip_valid(data, weights, t, j, p)
+            else:
+                out[t, j] = along_dip(data, valid, weights, t, j, p)

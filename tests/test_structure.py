@@ -1,0 +1,44 @@
+"""Structure-oriented smoothing: the band kernel's fast path (no gaps) against NumPy."""
+
+import numpy as np
+
+from horizon import _kernels_dipband as KB
+from horizon import reference as R
+
+
+def _section(rng, n=28, m=46, dip=0.7):
+    t = np.arange(n)[:, None]
+    j = np.arange(m)[None, :]
+    return np.cos(2 * np.pi * (j - dip * t) / 9.0) + 0.4 * rng.standard_normal((n, m))
+
+
+def test_band_smoothing_without_gaps_matches_reference():
+    rng = np.random.default_rng(11)
+    d = _section(rng)
+    v = np.ones(d.shape, np.uint8)
+    w = np.array([1.0, 2.0, 3.0, 4.0, 3.0, 2.0, 1.0])
+    lo = rng.integers(-3, 30, d.shape[0])  # bands past the edges are clipped
+    hi = lo + rng.integers(0, 25, d.shape[0])
+    out = np.empty_like(d)
+    KB.dip_smooth_band(d, v, lo, hi, 4, 6, 3.0, w, out)
+    np.testing.assert_allclose(out, R.dip_smooth_band_ref(d, v, np.maximum(lo, 0), hi, w),
+                               atol=1e-9)
+    inside = (np.arange(d.shape[1])[None, :] >= lo[:, None]) & \
+        (np.arange(d.shape[1])[None, :] < hi[:, None])
+    assert np.array_equal(out[~inside], d[~inside])  # outside the band: the input
+    assert np.any(out[inside] != d[inside])
+
+
+def test_band_smoothing_one_gap_takes_the_checked_path():
+    rng = np.random.default_rng(12)
+    d = _section(rng, dip=-1.3)
+    v = np.ones(d.shape, np.uint8)
+    v[13, 20] = 0
+    w = np.array([1.0, 2.0, 1.0])
+    lo = np.full(d.shape[0], 5, np.int64)
+    hi = np.full(d.shape[0], 40, np.int64)
+    out = np.empty_like(d)
+    KB.dip_smooth_band(d, v, lo, hi, 4, 6, 3.0, w, out)
+    ref = R.dip_smooth_band_ref(d, v, lo, hi, w)
+    np.testing.assert_allclose(out, ref, atol=1e-9)
+    assert out[13, 20] == d[13, 20]

@@ -545,7 +545,11 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     if p.fault_consensus:
         from .faults import path_confidence
 
-        curve.confidence = path_confidence(data_plain, valid_u8, curve.along, curve.across,
+        # measured on the data the march followed: on a dip-smoothed section the tall
+        # windows of the plain one are mostly noise, their low matches flagged right
+        # points as doubtful (horizon.synthetic noise 0.5, seeds 7-8: unflagged share
+        # 0.72 -> 0.84 and 0.86 -> 0.94, unflagged within 1 sample 0.983 -> 0.984, 1 -> 1)
+        curve.confidence = path_confidence(data_sm, valid_u8, curve.along, curve.across,
                                            curve.flags)
         _flag_doubt(curve, t_seed, p, weak_polarity)
     curve.info.update(
@@ -663,7 +667,7 @@ def _guide_band(data, valid, t_seed: int, y_seed: float, p: TraceParams):
     # (each then traced again on the whole section), of twice that length never
     q = p.replace(dip_smoothing=0, fault_consensus=False, smoothing=0.0,
                   smoothing_along=None, record=False,
-                  segment_length=min(2 * p.segment_length, 256), **_GUIDE)
+                  segment_length=min(2 * p.segment_length, 256))
     g = trace_curve(data, (t_seed, y_seed), axis=0, params=q, mask=~valid)
     lo = np.zeros(n, np.int64)
     hi = np.full(n, m, np.int64)
@@ -678,9 +682,6 @@ def _guide_band(data, valid, t_seed: int, y_seed: float, p: TraceParams):
     lo[g.along] = np.maximum(np.floor(ylo).astype(np.int64) - B, 0)
     hi[g.along] = np.minimum(np.ceil(yhi).astype(np.int64) + B + 1, m)
     return lo, hi
-
-
-_GUIDE: dict = {}
 
 
 def _band_mask(band, shape) -> np.ndarray:

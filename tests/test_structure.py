@@ -42,3 +42,23 @@ def test_band_smoothing_one_gap_takes_the_checked_path():
     ref = R.dip_smooth_band_ref(d, v, lo, hi, w)
     np.testing.assert_allclose(out, ref, atol=1e-9)
     assert out[13, 20] == d[13, 20]
+
+
+def test_confidence_of_a_dip_smoothed_curve_reads_the_smoothed_section():
+    """In heavy noise the curve is traced on the dip-smoothed section; its confidence
+    (tall-window matches along the path) is measured there too, so a right path is not
+    called doubtful because the plain section is noisy."""
+    from horizon import TraceParams, trace_curve
+    from horizon.faults import path_confidence
+    from horizon.synthetic import seismic_section
+
+    sec = seismic_section(90, 140, noise=0.5, n_reflectors=3, shape="dipping", seed=4)
+    k, j = 1, 45
+    c = trace_curve(sec.data, (j, float(sec.horizons[k, j])), axis=0,
+                    params=TraceParams.seismic(dip_smoothing=6))
+    assert c.info["dip_smoothing"] == 6
+    right = np.abs(c.across - sec.horizons[k, c.along]) <= 1
+    assert right.mean() > 0.9
+    d = np.ascontiguousarray(sec.data / sec.data.std())
+    plain = path_confidence(d, np.ones(d.shape, np.uint8), c.along, c.across, c.flags)
+    assert np.nanmedian(c.confidence[right]) > np.nanmedian(plain[right]) + 0.1

@@ -272,7 +272,7 @@ def _is_raster(image) -> bool:
 def trace_curve(image, seed, *, axis: int | str | None = None, params: TraceParams | None = None,
                 mask=None, recorder=None, mode: str | None = None, scale=None,
                 band_weights=None, feature: str | None = None, channel: str | None = None,
-                _dip_band: bool = True):
+                _dip_band: bool | tuple = True):
     """Trace a curve ``across = y(along)`` through a 2-D array from one seed.
 
     Rasters (DataArrays with dims ``(y, x)`` or ``(band, y, x)``, as from
@@ -448,13 +448,14 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     dip_half = _dip_smoothing(data, valid, t_seed, y_seed, p)
     data_unsmoothed = data
     band = None
-    if dip_half > 0 and _dip_band:
+    if dip_half > 0 and _dip_band is not False:
         # smooth only a band around a first, plain pass (the averaging over the whole
         # section cost several times the march); a final path that leaves the band is
-        # traced again on the whole-section smoothing (below)
+        # traced again on the band widened around it, then on the whole section (below)
         from .structure import smooth_along_dip_band
 
-        band = _guide_band(data, valid, t_seed, y_seed, p)
+        band = _dip_band if isinstance(_dip_band, tuple) else \
+            _guide_band(data, valid, t_seed, y_seed, p)
         data = smooth_along_dip_band(data, valid, dip_half, *band)
     elif dip_half > 0:
         from .structure import smooth_along_dip
@@ -537,20 +538,29 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
 
     curve = _assemble_curve(runs, t_seed, y_seed, p, axes)
     if band is not None and not _inside_band(curve, band, p, n_across):
-        whole = trace_curve(image, seed, axis=axis, params=params, mask=mask,
-                            recorder=recorder, mode=mode, _dip_band=False)
-        whole.info["dip_band"] = "left the band: whole section"
-        return whole
+        # once: the band widened around the path that left it (that path read smoothed
+        # samples up to where it left, so the next one stays near it; measured on gen2
+        # and realtexture sections at noise 0.5, where the plain guide and the smoothed
+        # path part most often); if that too is left, the whole section
+        again = (_widen_band(band, _path_band(curve.along, curve.across, n_along,
+                                              n_across, p))
+                 if not isinstance(_dip_band, tuple) else False)
+        redo = trace_curve(image, seed, axis=axis, params=params, mask=mask,
+                           recorder=recorder, mode=mode, _dip_band=again)
+        if again is False:
+            redo.info["dip_band"] = "left the band: whole section"
+        elif redo.info.get("dip_band") == "band":
+            redo.info["dip_band"] = "left the band: widened band"
+        return redo
     curve.fault_jumps = fault_jumps
     if p.fault_consensus:
         from .faults import path_confidence
 
-        # measured on the data the march followed: on a dip-smoothed section the tall
-        # windows of the plain one are mostly noise, their low matches flagged right
-        # points as doubtful (horizon.synthetic noise 0.5, seeds 7-8: unflagged share
-        # 0.72 -> 0.84 and 0.86 -> 0.94, unflagged within 1 sample 0.983 -> 0.984, 1 -> 1)
-        curve.confidence = path_confidence(data_sm, valid_u8, curve.along, curve.across,
-                                           curve.flags)
+        if dip_half > 0:
+            curve.confidence = _smoothed_confidence(data_sm, valid_u8, curve, dip_half)
+        else:
+            curve.confidence = path_confidence(data_plain, valid_u8, curve.along,
+                                               curve.across, curve.flags)
         _flag_doubt(curve, t_seed, p, weak_polarity)
     curve.info.update(
         similarity="pearson" if demean else "cosine",
@@ -613,6 +623,25 @@ def _flag_doubt(curve, t_seed: int, p: TraceParams, everywhere: bool = False) ->
     curve.confidence = np.where(new, 0.5 * curve.confidence, curve.confidence)
 
 
+def _smoothed_confidence(smoothed, valid, curve, half: int) -> np.ndarray:
+    """:func:`horizon.faults.path_confidence` of a curve traced on a dip-smoothed
+    section, measured on that section (the data the march followed: on the plain one
+    the tall windows are mostly noise, and their low matches called right points
+    doubtful) with the pairs of traces ``k ± max(3, half)``: the smoothing averages
+    ``half`` traces either side, so nearer pairs share their averaged traces and match
+    whatever the path does; these do not."""
+    from . import _kernels_faults as KF
+    from .faults import SCREEN_GAPS, SCREEN_HALVES
+
+    pos = np.full(smoothed.shape[0], np.nan)
+    pos[curve.along] = curve.across
+    c0 = np.empty(smoothed.shape[0])
+    gaps = np.maximum(SCREEN_GAPS, int(half)).astype(np.int64)
+    KF.lag0_scores(smoothed, valid, pos, gaps, SCREEN_HALVES, 0, c0)
+    conf = np.clip(c0[curve.along], 0.0, 1.0)
+    return np.where(curve.flags != 0, 0.5 * conf, conf)
+
+
 def _weak_polarity(v0: float, plain: np.ndarray, smoothed: np.ndarray, valid, band,
                    half: int) -> bool:
     """Whether the seed's value ``v0`` on the dip-smoothed section is too close to 0 for
@@ -669,19 +698,30 @@ def _guide_band(data, valid, t_seed: int, y_seed: float, p: TraceParams):
                   smoothing_along=None, record=False,
                   segment_length=min(2 * p.segment_length, 256))
     g = trace_curve(data, (t_seed, y_seed), axis=0, params=q, mask=~valid)
+    return _path_band(g.along, g.across, n, m, p)
+
+
+def _path_band(along, across, n: int, m: int, p: TraceParams):
+    """Band ``(lo, hi)`` ``±(half_window + max_jump + 10)`` around a path (over
+    ``±segment_length`` traces); the whole trace where the path is not."""
     lo = np.zeros(n, np.int64)
     hi = np.full(n, m, np.int64)
-    if g.along.size == 0:
+    if along.size == 0:
         return lo, hi
     B = p.half_window + p.max_jump + 10
     from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
     size = 2 * p.segment_length + 1
-    ylo = minimum_filter1d(g.across, size, mode="nearest")
-    yhi = maximum_filter1d(g.across, size, mode="nearest")
-    lo[g.along] = np.maximum(np.floor(ylo).astype(np.int64) - B, 0)
-    hi[g.along] = np.minimum(np.ceil(yhi).astype(np.int64) + B + 1, m)
+    ylo = minimum_filter1d(across, size, mode="nearest")
+    yhi = maximum_filter1d(across, size, mode="nearest")
+    lo[along] = np.maximum(np.floor(ylo).astype(np.int64) - B, 0)
+    hi[along] = np.minimum(np.ceil(yhi).astype(np.int64) + B + 1, m)
     return lo, hi
+
+
+def _widen_band(a, b):
+    """The smallest band holding both bands ``a`` and ``b`` on every trace."""
+    return np.minimum(a[0], b[0]), np.maximum(a[1], b[1])
 
 
 def _band_mask(band, shape) -> np.ndarray:

@@ -62,3 +62,29 @@ def test_confidence_of_a_dip_smoothed_curve_reads_the_smoothed_section():
     d = np.ascontiguousarray(sec.data / sec.data.std())
     plain = path_confidence(d, np.ones(d.shape, np.uint8), c.along, c.across, c.flags)
     assert np.nanmedian(c.confidence[right]) > np.nanmedian(plain[right]) + 0.1
+
+
+def test_smoothed_confidence_still_sees_a_slip():
+    """Pairs spanning more than the smoothing: a path that slips one cycle scores low
+    around the slip on the dip-smoothed section, high elsewhere."""
+    from types import SimpleNamespace
+
+    from horizon.structure import smooth_along_dip
+    from horizon.trace import _smoothed_confidence
+
+    rng = np.random.default_rng(3)
+    j = np.arange(160)[None, :]
+    period = 12.0
+    # a "well-log" series of events, shifted with the dip, so one cycle up is not the
+    # same waveform
+    refl = np.convolve(rng.standard_normal(200), np.hanning(9), "same")
+    clean = np.array([np.interp(j[0] - 0.3 * tt, np.arange(200) - 20, refl) for tt in range(80)])
+    noisy = clean + 0.3 * rng.standard_normal(clean.shape)
+    sm = smooth_along_dip(noisy, np.ones(noisy.shape, bool), 6)
+    along = np.arange(80)
+    across = 80.0 + 0.3 * along
+    across[40:] += period
+    curve = SimpleNamespace(along=along, across=across, flags=np.zeros(80, np.uint8))
+    conf = _smoothed_confidence(sm, np.ones(sm.shape, np.uint8), curve, 6)
+    assert np.nanmin(conf[36:44]) < 0.5
+    assert np.nanmedian(conf[8:28]) > 0.8 and np.nanmedian(conf[52:72]) > 0.8

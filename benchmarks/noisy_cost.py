@@ -5,7 +5,7 @@ whole-section smoothing (their path left the smoothed band), on the quick sectio
 benchmarks/generalise.py (10 per source and case, the same seeds).
 
 Usage: ``python benchmarks/noisy_cost.py --seed 0 [--cache /tmp/gcache]
-[--f3 ../shared/data/f3_inline362]``
+[--f3 DIR_OF_F3_INLINE362]``
 """
 
 from __future__ import annotations

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["flag_doubt"]
+__all__ = ["flag_doubt", "global_step", "patch_labels", "solve_offsets", "straddling_pairs"]
 
 
 def flag_doubt(z: np.ndarray, conf: np.ndarray, flags: np.ndarray,
@@ -55,3 +55,484 @@ def flag_doubt(z: np.ndarray, conf: np.ndarray, flags: np.ndarray,
     flags[new] |= FLAG_DOUBT
     conf[new] *= 0.5
     return int(new.sum())
+
+
+# ----------------------------------------------------------------------------------
+# the global step: patches of the marched surface, offsets between them by consensus
+# ----------------------------------------------------------------------------------
+#: Window half-heights (samples) of the consensus between patches: several reflectors
+#: at once (the heights of the curve fault consensus, :data:`horizon.faults.HALVES`)
+HALVES = (30, 45, 60)
+#: Distances (traces) of the pairs straddling a patch boundary, along iline and xline:
+#: fault zones are several traces wide, and pairs at several distances vote
+GAPS = (1, 2, 4, 8)
+#: Most pairs per patch pair (an even subset along the boundary)
+MAX_PAIRS = 48
+#: Fewest pairs for a patch pair to vote, and fewest points for a patch to take part
+MIN_PAIRS = 3
+MIN_PATCH = 6
+#: Half height (samples) of the lag-0 tall windows that check every step of the surface
+EDGE_HALF = 30
+#: A step whose lag-0 tall-window correlation is below this fraction of the surface's
+#: median is cut (the two sides do not match: a flat march across a fault). Measured on
+#: faulted horizon.synthetic volumes: steps between a right and a wrong point 0.0-0.3 of
+#: correlation, steps between right points above 0.6 of the median in 99 % of cases
+EDGE_CUT = 0.6
+#: Largest lag searched (samples): a march that did not follow a 40-sample throw is
+#: 40 samples off
+MAX_LAG = 48
+
+
+def patch_labels(z: np.ndarray, tol: float, keep_down: np.ndarray | None = None,
+                 keep_right: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+    """Patches of a surface: points joined by inline / xline steps of at most ``tol``
+    (and, when given, only across the steps ``keep_down`` / ``keep_right`` allow).
+
+    Within a patch the march moved smoothly, so it stayed on one reflector; a cycle
+    skip or a fault crossing is a step of more than ``tol`` and separates patches.
+
+    Parameters
+    ----------
+    z : ndarray (n_il, n_xl)
+        Sample index, NaN where untraced.
+    tol : float
+        Largest step (samples) inside a patch.
+    keep_down, keep_right : ndarray of bool, optional
+        Shapes (n_il - 1, n_xl) and (n_il, n_xl - 1): False cuts the step from
+        ``(i, j)`` to ``(i + 1, j)`` / ``(i, j + 1)`` (where the data disagree).
+
+    Returns
+    -------
+    labels : ndarray of int64 (n_il, n_xl)
+        Patch number, -1 where untraced.
+    n : int
+        Number of patches.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    ni, nx = z.shape
+    idx = np.arange(ni * nx).reshape(ni, nx)
+    fin = np.isfinite(z)
+    rows, cols = [], []
+    for (a, b), keep in ((((slice(None, -1), slice(None)), (slice(1, None), slice(None))),
+                          keep_down),
+                         (((slice(None), slice(None, -1)), (slice(None), slice(1, None))),
+                          keep_right)):
+        with np.errstate(invalid="ignore"):
+            ok = fin[a] & fin[b] & (np.abs(z[a] - z[b]) <= tol)
+        if keep is not None:
+            ok &= keep
+        rows.append(idx[a][ok])
+        cols.append(idx[b][ok])
+    r = np.concatenate(rows)
+    c = np.concatenate(cols)
+    g = coo_matrix((np.ones(r.size, np.int8), (r, c)), shape=(ni * nx, ni * nx))
+    _, lab = connected_components(g, directed=False)
+    lab = lab.reshape(ni, nx).astype(np.int64)
+    lab[~fin] = -1
+    # renumber the traced patches 0..n-1
+    uniq, inv = np.unique(lab[fin], return_inverse=True)
+    out = np.full((ni, nx), -1, np.int64)
+    out[fin] = inv
+    return out, int(uniq.size)
+
+
+def straddling_pairs(labels: np.ndarray, use: np.ndarray, gaps=GAPS,
+                     max_pairs: int = MAX_PAIRS, min_pairs: int = MIN_PAIRS):
+    """Trace pairs that straddle the boundary between two patches.
+
+    Every pair of points ``gap`` traces apart along an iline or an xline (``gap`` in
+    ``gaps``) in two different patches, both ``use``-able, oriented so that the first
+    point has the lower patch number; grouped by patch pair, at most ``max_pairs`` per
+    group (an even subset), groups with fewer than ``min_pairs`` dropped.
+
+    Returns
+    -------
+    pa, pb : ndarray of int64 (n_pairs, 2)
+        The two points (iline, xline index) of each pair.
+    group : ndarray of int64 (n_pairs,)
+        Group number of each pair.
+    lo, hi : ndarray of int64 (n_groups,)
+        The patch numbers of each group (lo < hi).
+    """
+    ni, nx = labels.shape
+    ii, jj = np.meshgrid(np.arange(ni), np.arange(nx), indexing="ij")
+    ok_lab = use & (labels >= 0)
+    A, B = [], []
+    for gap in gaps:
+        for axis in (0, 1):
+            if labels.shape[axis] <= gap:
+                continue
+            a = (slice(None, -gap), slice(None)) if axis == 0 else (slice(None), slice(None, -gap))
+            b = (slice(gap, None), slice(None)) if axis == 0 else (slice(None), slice(gap, None))
+            ok = ok_lab[a] & ok_lab[b] & (labels[a] != labels[b])
+            A.append(np.stack([ii[a][ok], jj[a][ok]], 1))
+            B.append(np.stack([ii[b][ok], jj[b][ok]], 1))
+    empty = np.zeros((0, 2), np.int64)
+    if not A or not sum(x.shape[0] for x in A):
+        return empty, empty, np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64)
+    pa = np.concatenate(A).astype(np.int64)
+    pb = np.concatenate(B).astype(np.int64)
+    la = labels[pa[:, 0], pa[:, 1]]
+    lb = labels[pb[:, 0], pb[:, 1]]
+    swap = la > lb
+    pa[swap], pb[swap] = pb[swap].copy(), pa[swap].copy()
+    lo_k = np.minimum(la, lb)
+    hi_k = np.maximum(la, lb)
+    key = lo_k * (int(labels.max()) + 1) + hi_k
+    order = np.argsort(key, kind="stable")
+    key, pa, pb = key[order], pa[order], pb[order]
+    uk, start, cnt = np.unique(key, return_index=True, return_counts=True)
+    keep = []
+    glist = []
+    g = 0
+    lo, hi = [], []
+    n1 = int(labels.max()) + 1
+    for u, s, c in zip(uk, start, cnt):
+        if c < min_pairs:
+            continue
+        sel = s + (np.arange(c) if c <= max_pairs else
+                   np.linspace(0, c - 1, max_pairs).round().astype(np.int64))
+        keep.append(sel)
+        glist.append(np.full(sel.size, g, np.int64))
+        lo.append(int(u) // n1)
+        hi.append(int(u) % n1)
+        g += 1
+    if not keep:
+        return empty, empty, np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64)
+    sel = np.concatenate(keep)
+    return (pa[sel], pb[sel], np.concatenate(glist), np.array(lo, np.int64),
+            np.array(hi, np.int64))
+
+
+def best_lags(score: np.ndarray, count: np.ndarray, max_lag: int, sep: float):
+    """Best lag of each group's mean score, refined by a parabola, and its margin.
+
+    ``score``, ``count``: (n_groups, 2 max_lag + 1) sums and term counts
+    (:func:`horizon._kernels_globalsurf.group_scores`). Lags with fewer than half the
+    group's most terms are left out (the windows ran off the data). The margin is the
+    lead of the best mean correlation over the best one at least ``sep`` samples away
+    (a cycle away: a small margin means the evidence is split).
+
+    Returns
+    -------
+    lag, margin, best : ndarray (n_groups,)
+        NaN lag where no lag has terms.
+    """
+    n = score.shape[0]
+    lags = np.arange(-max_lag, max_lag + 1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.where(count >= np.maximum(1, 0.5 * count.max(axis=1, keepdims=True)),
+                        score / np.maximum(count, 1), -np.inf)
+    lag = np.full(n, np.nan)
+    margin = np.zeros(n)
+    best = np.full(n, np.nan)
+    for g in range(n):
+        m = mean[g]
+        if not np.isfinite(m).any():
+            continue
+        k = int(np.argmax(m))
+        far = np.abs(lags - lags[k]) >= sep
+        other = m[far].max() if far.any() else -np.inf
+        best[g] = m[k]
+        margin[g] = m[k] - other if np.isfinite(other) else m[k]
+        frac = 0.0
+        if 0 < k < m.size - 1 and np.isfinite(m[k - 1]) and np.isfinite(m[k + 1]):
+            den = m[k - 1] - 2 * m[k] + m[k + 1]
+            if den < 0:
+                frac = float(np.clip(0.5 * (m[k - 1] - m[k + 1]) / den, -0.5, 0.5))
+        lag[g] = lags[k] + frac
+    return lag, margin, best
+
+
+def solve_offsets(n: int, lo: np.ndarray, hi: np.ndarray, lag: np.ndarray,
+                  weight: np.ndarray, fixed: int, delta: float, iterations: int = 4):
+    """Offsets of the patches from the consensus lags between them, the seed's fixed.
+
+    Solves ``c[hi_g] - c[lo_g] = lag_g`` for every group ``g`` by weighted least squares
+    (``scipy.sparse.linalg.lsqr``) with ``c[fixed] = 0`` as a hard constraint, robustly:
+    the start is the solution along the spanning tree of the strongest groups from the
+    fixed patch (as phase unwrapping does: a wrong lag on a weak group cannot move a
+    patch held by stronger ones), then iteratively reweighted least squares with a Huber
+    weight of scale ``delta``. Patches not connected to ``fixed`` keep offset 0 and
+    ``reached`` False.
+
+    Returns
+    -------
+    c : ndarray (n,)
+        Offset of every patch (samples).
+    reached : ndarray of bool (n,)
+    resid : ndarray (n_groups,)
+        ``c[hi] - c[lo] - lag`` at the solution.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import breadth_first_order, minimum_spanning_tree
+    from scipy.sparse.linalg import lsqr
+
+    c = np.zeros(n)
+    reached = np.zeros(n, bool)
+    reached[fixed] = True
+    ok = np.isfinite(lag) & (weight > 0)
+    lo, hi, lag, weight = lo[ok], hi[ok], lag[ok], weight[ok]
+    if lo.size == 0:
+        return c, reached, np.zeros(0)
+    # spanning tree of the strongest groups: cost 1 / weight
+    cost = coo_matrix((1.0 / weight, (lo, hi)), shape=(n, n)).tocsr()
+    tree = minimum_spanning_tree(cost + cost.T)
+    tree = tree + tree.T
+    order, pred = breadth_first_order(tree, fixed, directed=False)
+    reached[order] = True
+    gl = {(int(a), int(b)): float(v) for a, b, v in zip(lo, hi, lag)}
+    for node in order[1:]:
+        par = pred[node]
+        c[node] = c[par] + (gl[(par, node)] if (par, node) in gl else -gl[(node, par)])
+    # robust least squares over every group among the reached patches
+    use = reached[lo] & reached[hi]
+    lo, hi, lag, weight = lo[use], hi[use], lag[use], weight[use]
+    free = np.flatnonzero(reached & (np.arange(n) != fixed))
+    if free.size == 0 or lo.size == 0:
+        return c, reached, c[hi] - c[lo] - lag
+    col = np.full(n, -1)
+    col[free] = np.arange(free.size)
+    m = lo.size
+    rows = np.concatenate([np.arange(m), np.arange(m)])
+    cols = np.concatenate([col[hi], col[lo]])
+    vals = np.concatenate([np.ones(m), -np.ones(m)])
+    keep = cols >= 0
+    for _ in range(iterations):
+        r = c[hi] - c[lo] - lag
+        w = weight * np.minimum(1.0, delta / np.maximum(np.abs(r), 1e-9))
+        sw = np.sqrt(w)
+        A = coo_matrix(((vals * np.concatenate([sw, sw]))[keep], (rows[keep], cols[keep])),
+                       shape=(m, free.size)).tocsr()
+        x0 = c[free]
+        sol = lsqr(A, sw * lag - A @ x0, atol=1e-10, btol=1e-10)[0]
+        c[free] = x0 + sol
+    return c, reached, c[hi] - c[lo] - lag
+
+
+def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, period: float,
+                seed: tuple[int, int], half_window: int, tol: float) -> dict:
+    """Make a marched surface consistent as a whole; edits ``z``, ``conf``, ``flags``.
+
+    The march decides every step locally, so one wrong crossing (of a fault, or a cycle
+    skip in noise) carries a whole region onto the wrong reflector. Here the surface is
+    cut into patches where it steps by more than ``tol`` (:func:`patch_labels`); every
+    pair of patches that touch, or face each other across a gap of up to 8 traces (a
+    fault zone), gets the offset between them by consensus of many trace pairs that
+    straddle their boundary at several distances and window heights (tall windows:
+    several reflectors at once, as Wu & Fomel 2018 correlate many trace pairs); the
+    patch offsets follow by robust least squares with the seed's patch fixed
+    (:func:`solve_offsets`). Patches that must move are moved and snapped to the best
+    match of the seed patch's waveform nearby (the march's own event, re-found).
+    Points moved on evidence that is split between two lags a cycle apart are flagged
+    :data:`~horizon.faults.FLAG_SPLIT`.
+
+    Parameters
+    ----------
+    z, conf : ndarray (n_il, n_xl)
+        The surface (sample index, NaN untraced) and its confidence.
+    flags : ndarray of uint8 (n_il, n_xl)
+    gather : callable
+        ``gather(ii, jj) -> (traces, valid)``: the traces ``(n, n_samples)`` float64 of
+        the points ``(ii, jj)`` and where their samples may be used (uint8).
+    period : float
+        Dominant period (samples).
+    seed : (int, int)
+    half_window : int
+        Half height of the waveform matched when snapping (samples).
+    tol : float
+        Largest step inside a patch (samples).
+
+    Returns
+    -------
+    dict
+        ``patches``, ``groups``, ``moved_patches``, ``moved_points``, ``split_points``,
+        and ``shift`` (ndarray (n_il, n_xl): samples each point moved, 0 elsewhere).
+    """
+    from . import _kernels_globalsurf as KG
+    from ._repick import match_reference
+    from .faults import FLAG_SPLIT
+
+    shift = np.zeros(z.shape)
+    info = {"patches": 0, "groups": 0, "moved_patches": 0, "moved_points": 0,
+            "split_points": 0, "shift": shift}
+    down, right = edge_scores(z, gather, EDGE_HALF)
+    vals = np.concatenate([down[np.isfinite(down)], right[np.isfinite(right)]])
+    level = EDGE_CUT * float(np.median(vals)) if vals.size else 0.0
+    with np.errstate(invalid="ignore"):
+        keep_d, keep_r = down >= level, right >= level
+    labels, n = patch_labels(z, tol, keep_d, keep_r)
+    info["patches"] = n
+    info["edge_level"] = level
+    if n < 2 or labels[seed] < 0:
+        return info
+    size = np.bincount(labels[labels >= 0], minlength=n)
+    use = (labels >= 0) & (size[np.maximum(labels, 0)] >= MIN_PATCH)
+    pa, pb, group, lo, hi = straddling_pairs(labels, use)
+    if group.size == 0:
+        return info
+    pts = np.concatenate([pa, pb])
+    uniq, inv = np.unique(pts[:, 0] * z.shape[1] + pts[:, 1], return_inverse=True)
+    traces, valid = gather(uniq // z.shape[1], uniq % z.shape[1])
+    ns = traces.shape[1]
+    max_lag = int(min(MAX_LAG, max(ns // 4, 1)))
+    halves = np.array([h for h in HALVES if 2 * h + 1 <= ns] or [max((ns - 1) // 4, 1)],
+                      np.int64)
+    ta = inv[:pa.shape[0]].astype(np.int64)
+    tb = inv[pa.shape[0]:].astype(np.int64)
+    ya = z[pa[:, 0], pa[:, 1]].astype(np.float64)
+    yb = z[pb[:, 0], pb[:, 1]].astype(np.float64)
+    ng = lo.size
+    score = np.zeros((ng, 2 * max_lag + 1))
+    count = np.zeros((ng, 2 * max_lag + 1), np.int64)
+    KG.group_scores(np.ascontiguousarray(traces, np.float64), np.ascontiguousarray(valid),
+                    ta, ya, tb, yb, group, halves, max_lag, score, count)
+    sep = max(3.0, 0.5 * period)
+    lag, margin, _best = best_lags(score, count, max_lag, sep)
+    npairs = np.bincount(group, minlength=ng)
+    weight = np.maximum(margin, 0.0) * np.sqrt(npairs)
+    info["groups"] = ng
+    c, reached, _ = solve_offsets(n, lo, hi, lag, weight, int(labels[seed]),
+                                  delta=max(1.0, 0.2 * period))
+    # the weakest group on each patch's tree path is its support; here simply the
+    # strongest margin of a group touching the patch (split evidence: all weak)
+    support = np.zeros(n)
+    np.maximum.at(support, lo, margin)
+    np.maximum.at(support, hi, margin)
+    move = reached & (np.abs(c) >= 1.0)
+    move[labels[seed]] = False
+    if not move.any():
+        return info
+    ref_ii, ref_jj = np.nonzero(labels == labels[seed])
+    if ref_ii.size > 400:
+        sel = np.linspace(0, ref_ii.size - 1, 400).round().astype(np.int64)
+        ref_ii, ref_jj = ref_ii[sel], ref_jj[sel]
+    rt, _rv = gather(ref_ii, ref_jj)
+    ref = _reference(rt, z[ref_ii, ref_jj], half_window)
+    radius = int(max(2, round(0.25 * period)))
+    mi, mj = np.nonzero(move[np.maximum(labels, 0)] & (labels >= 0))
+    pred = z[mi, mj] + c[labels[mi, mj]]
+    new = pred.copy()
+    if ref is not None:
+        for s in range(0, mi.size, 4096):
+            ii, jj = mi[s:s + 4096], mj[s:s + 4096]
+            tr, vv = gather(ii, jj)
+            tr = np.where(vv != 0, tr, 0.0)[:, None, :]
+            pos, _ncc = match_reference(tr, np.arange(ii.size), np.zeros(ii.size, np.int64),
+                                        pred[s:s + 4096], ref, radius)
+            new[s:s + 4096] = np.where(np.isfinite(pos), pos, pred[s:s + 4096])
+    inside = (new >= 0) & (new <= ns - 1)
+    mi, mj, new = mi[inside], mj[inside], new[inside]
+    shift[mi, mj] = new - z[mi, mj]
+    z[mi, mj] = new
+    weak = support[labels[mi, mj]] < SPLIT_MARGIN
+    flags[mi[weak], mj[weak]] |= FLAG_SPLIT
+    conf[mi[weak], mj[weak]] *= 0.5
+    info["moved_patches"] = int(move.sum())
+    info["moved_points"] = int(mi.size)
+    info["split_points"] = int(weak.sum())
+    return info
+
+
+#: Margin (mean correlation) below which a patch's move rests on split evidence
+SPLIT_MARGIN = 0.05
+
+
+def _reference(traces: np.ndarray, z: np.ndarray, h: int) -> np.ndarray | None:
+    """Mean unit-norm waveform (2h+1 samples, linear interpolation) at ``z`` on
+    ``traces`` (n, n_samples)."""
+    ns = traces.shape[1]
+    grid = np.arange(-h, h + 1)
+    pos = z[:, None] + grid[None, :]
+    ok = np.isfinite(z) & (pos[:, 0] >= 0) & (pos[:, -1] <= ns - 1)
+    if not ok.any():
+        return None
+    pos = pos[ok]
+    t = traces[ok]
+    k = np.clip(np.floor(pos).astype(np.int64), 0, ns - 2)
+    u = pos - k
+    rows = np.arange(t.shape[0])[:, None]
+    w = (1 - u) * t[rows, k] + u * t[rows, k + 1]
+    nrm = np.linalg.norm(w, axis=1)
+    w = w[nrm > 0] / nrm[nrm > 0, None]
+    if not len(w):
+        return None
+    ref = w.mean(axis=0)
+    nr = np.linalg.norm(ref)
+    return ref / nr if nr > 0 else None
+
+
+class trace_gatherer:  # noqa: N801 - used as a function
+    """``gather(ii, jj) -> (traces, valid)`` and ``gather.rows(a, b)`` for
+    :func:`global_step`.
+
+    From the volume in memory (``arr``, with the per-sample ``valid`` or None), or, for a
+    lazy or tiled volume (``arr`` None), from the brick ``loader``: the same values
+    either way, so a tiled surface gets the same global step. Samples of traces that are
+    not ``allowed`` are not valid.
+    """
+
+    def __init__(self, arr, valid, allowed, loader=None):
+        self.arr, self.valid, self.allowed, self.loader = arr, valid, allowed, loader
+
+    def rows(self, a: int, b: int):
+        """Inlines ``a:b``: (block (b - a, n_xl, n_samples), valid uint8 of that shape or
+        of shape (0, 0, 0) when every sample may be used)."""
+        if self.arr is not None:
+            blk = self.arr[a:b]
+            v = None if self.valid is None else self.valid[a:b]
+        else:
+            blk = self.loader.raw(slice(a, b), slice(None))
+            v = self.loader.valid(slice(a, b), slice(None), blk)
+        if v is None and not np.isfinite(blk).all():
+            v = np.isfinite(blk)
+        vb = (np.zeros((0, 0, 0), np.uint8) if v is None else
+              np.ascontiguousarray(v & np.isfinite(blk)).view(np.uint8))
+        return np.ascontiguousarray(blk), vb
+
+    def __call__(self, ii, jj):
+        ii = np.asarray(ii, np.int64)
+        jj = np.asarray(jj, np.int64)
+        if self.arr is not None:
+            tr = np.asarray(self.arr[ii, jj], dtype=np.float64)
+            ok = (np.ones(tr.shape, bool) if self.valid is None else
+                  np.asarray(self.valid[ii, jj]).astype(bool))
+        else:
+            loader = self.loader
+            ns = loader.shape[2]
+            tr = np.empty((ii.size, ns))
+            ok = np.ones((ii.size, ns), bool)
+            for k, (i, j) in enumerate(zip(ii, jj)):
+                sl = (slice(int(i), int(i) + 1), slice(int(j), int(j) + 1))
+                raw = loader.raw(*sl)
+                tr[k] = raw[0, 0]
+                v = loader.valid(*sl, raw)
+                if v is not None:
+                    ok[k] = v[0, 0]
+        ok &= np.isfinite(tr) & self.allowed[ii, jj][:, None]
+        return np.where(ok, tr, 0.0), ok.astype(np.uint8)
+
+
+def edge_scores(z: np.ndarray, gather, half: int = 30, rows: int = 32):
+    """Lag-0 tall-window correlation across every inline / xline step of ``z``
+    (:func:`horizon._kernels_globalsurf.edge_ncc`), read ``rows`` inlines at a time.
+
+    Returns ``down`` (n_il - 1, n_xl) and ``right`` (n_il, n_xl - 1).
+    """
+    from . import _kernels_globalsurf as KG
+
+    ni, nx = z.shape
+    down = np.full((max(ni - 1, 0), nx), np.nan)
+    right = np.full((ni, max(nx - 1, 0)), np.nan)
+    zz = np.ascontiguousarray(z, np.float64)
+    for a in range(0, ni, rows):
+        b = min(a + rows + 1, ni)  # one inline of overlap: the steps down from row b-2
+        blk, vb = gather.rows(a, b)
+        d = np.full((b - a - 1, nx), np.nan)
+        r = np.full((b - a, max(nx - 1, 0)), np.nan)
+        KG.edge_ncc(blk, vb, zz[a:b], int(half), d, r)
+        down[a:b - 1] = d
+        right[a:min(a + rows, ni)] = r[:min(rows, b - a)]
+    return down, right

@@ -214,6 +214,12 @@ class TraceParams:
         this (mean correlation). 0..2.
     fault_max_jumps : int
         Largest number of consensus decisions per direction. 0..1000.
+    surface_global : bool
+        Surfaces, with ``fault_consensus``: after the march, make the surface
+        consistent as a whole (:func:`horizon.globalsurf.global_step`): patches that
+        one wrong crossing put on the wrong reflector are moved by the consensus of
+        many trace pairs across their boundaries, solved by least squares with the
+        seed fixed. False: the march alone (the behaviour before it).
     stop_threshold : float
         Tracing stops when a segment's mean dissimilarity ``1 − similarity`` exceeds
         this for ``patience`` consecutive segments. (0, 2].
@@ -272,6 +278,7 @@ class TraceParams:
     fault_zone_match: float = 0.8
     fault_check_gain: float = 0.25
     fault_max_jumps: int = 12
+    surface_global: bool = True
     stop_threshold: float = 0.8
     patience: int = 2
     max_length: int | None = None
@@ -326,6 +333,7 @@ class TraceParams:
         _check_float(self, "fault_zone_match", 0.0, 1.0, low_open=True)
         _check_float(self, "fault_check_gain", 0.0, 2.0)
         _check_int(self, "fault_max_jumps", 0, 1000)
+        _check_bool(self, "surface_global")
         _check_float(self, "stop_threshold", 0.0, 2.0, low_open=True)
         _check_int(self, "patience", 1, 100)
         if self.max_length is not None:

@@ -1059,9 +1059,16 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
     if fill_rounds > 0:
         n_filled = _fill_holes(ctx, src, valid_u8, allowed_u8, allowed, z, q, f, conf, workers,
                                fill_rounds)
+    tol = agree_fraction * period
+    g_info = None
+    if p.fault_consensus and p.surface_global:  # one wrong crossing must not spread
+        from .globalsurf import global_step, trace_gatherer
+
+        g_info = global_step(z, conf, f, trace_gatherer(
+            arr_c, None if valid is None or lazy else valid, allowed, loader),
+            period, (i0, j0), p.half_window, tol)
     # lateral consistency: a step of more than agree_fraction of the period to a traced
     # neighbour is a cycle skip or a fault: flag both sides as suspect
-    tol = agree_fraction * period
     step = KS.lateral_steps(z, tol, 2, 5)
     step[i0, j0] = False
     f[step] |= FLAG_SUSPECT
@@ -1109,6 +1116,8 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
         "filled_points": n_filled,
         "lateral_step_points": n_steps,
         "doubtful_points": n_doubt,
+        "global_step": None if g_info is None else
+        {k: v for k, v in g_info.items() if k != "shift"},
         "similarity_measure": "pearson" if demean else "cosine",
         "data_scale": spread,
         "shape": [ni, nx, ns],

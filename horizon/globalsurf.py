@@ -78,6 +78,10 @@ EDGE_HALF = 30
 #: faulted horizon.synthetic volumes: steps between a right and a wrong point 0.0-0.3 of
 #: correlation, steps between right points above 0.6 of the median in 99 % of cases
 EDGE_CUT = 0.6
+#: Steps either side along the line to which a cut spreads
+CUT_SPREAD = 3
+#: Most passes of the global step
+PASSES = 3
 #: Largest lag searched (samples): a march that did not follow a 40-sample throw is
 #: 40 samples off
 MAX_LAG = 48
@@ -313,7 +317,36 @@ def solve_offsets(n: int, lo: np.ndarray, hi: np.ndarray, lag: np.ndarray,
 
 
 def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, period: float,
-                seed: tuple[int, int], half_window: int, tol: float) -> dict:
+                seed: tuple[int, int], half_window: int, tol: float,
+                passes: int = PASSES) -> dict:
+    """Repeat :func:`global_pass` until nothing moves (at most ``passes`` times); a
+    moved patch joins its neighbours and the next pass sees larger patches.
+
+    Same parameters and result as :func:`global_pass`, summed over the passes
+    (``patches``, ``groups`` and ``edge_level`` of the first pass; ``passes`` run).
+    """
+    total = None
+    for k in range(passes):
+        # the first pass spreads the cuts (long fault lines); later ones do not, so
+        # that the narrow patches left (single wrong ribs) hold together
+        info = global_pass(z, conf, flags, gather, period, seed, half_window, tol,
+                           CUT_SPREAD if k == 0 else 0)
+        if total is None:
+            total = info
+            total["passes"] = 1
+        else:
+            for key in ("moved_patches", "moved_points", "split_points"):
+                total[key] += info[key]
+            total["shift"] += info["shift"]
+            total["passes"] = k + 1
+        if info["moved_points"] == 0:
+            break
+    return total
+
+
+def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, period: float,
+                seed: tuple[int, int], half_window: int, tol: float,
+                spread: int = CUT_SPREAD) -> dict:
     """Make a marched surface consistent as a whole; edits ``z``, ``conf``, ``flags``.
 
     The march decides every step locally, so one wrong crossing (of a fault, or a cycle
@@ -363,6 +396,17 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     level = EDGE_CUT * float(np.median(vals)) if vals.size else 0.0
     with np.errstate(invalid="ignore"):
         keep_d, keep_r = down >= level, right >= level
+    # a fault cuts a line of steps, but noise leaves some of them matching: one
+    # uncut step would join the two sides, so a cut spreads along the line
+    # (down steps along the xline, right steps along the iline)
+    from scipy.ndimage import minimum_filter1d
+
+    if keep_d.size and spread:
+        keep_d = minimum_filter1d(keep_d.view(np.uint8), 2 * spread + 1, axis=1,
+                                  mode="nearest").astype(bool)
+    if keep_r.size and spread:
+        keep_r = minimum_filter1d(keep_r.view(np.uint8), 2 * spread + 1, axis=0,
+                                  mode="nearest").astype(bool)
     labels, n = patch_labels(z, tol, keep_d, keep_r)
     info["patches"] = n
     info["edge_level"] = level

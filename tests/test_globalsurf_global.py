@@ -1,0 +1,205 @@
+"""The global step of surfaces (horizon.globalsurf): kernels against plain NumPy, the
+patch solve, and whole surfaces that one wrong crossing put on the wrong reflector."""
+
+import numpy as np
+import pytest
+
+from horizon import _kernels_globalsurf as KG
+from horizon import globalsurf as GS
+from horizon import reference as R
+
+
+def group_scores_ref(traces, valid, ta, ya, tb, yb, group, halves, max_lag, n_groups):
+    """Plain-NumPy twin of KG.group_scores, from reference.lag_ncc_ref."""
+    out = np.zeros((n_groups, 2 * max_lag + 1))
+    cnt = np.zeros(out.shape, np.int64)
+    for k in range(ta.size):
+        for h in halves:
+            # lag_ncc_ref reads a "section": rows are traces
+            c = R.lag_ncc_ref(traces, valid, ta[k], ya[k], tb[k], yb[k], int(h), max_lag)
+            ok = np.isfinite(c)
+            out[group[k], ok] += c[ok]
+            cnt[group[k], ok] += 1
+    return out, cnt
+
+
+def edge_ncc_ref(block, vblock, z, half):
+    m, n, ns = block.shape
+    down = np.full((m - 1, n), np.nan)
+    right = np.full((m, n - 1), np.nan)
+    v = np.ones(block.shape, np.uint8) if vblock.size == 0 else vblock
+    for i in range(m):
+        for j in range(n):
+            for (ib, jb), out in (((i + 1, j), down), ((i, j + 1), right)):
+                if ib >= m or jb >= n or not (np.isfinite(z[i, j]) and np.isfinite(z[ib, jb])):
+                    continue
+                pair = np.stack([block[i, j], block[ib, jb]]).astype(float)
+                vp = np.stack([v[i, j], v[ib, jb]])
+                out[i, j] = R.lag_ncc_ref(pair, vp, 0, z[i, j], 1, z[ib, jb], half, 0)[0]
+    return down, right
+
+
+def _trace(rng, ns=160):
+    return np.convolve(rng.standard_normal(ns), np.hanning(7), mode="same")
+
+
+def test_group_scores_match_reference():
+    rng = np.random.default_rng(0)
+    traces = rng.standard_normal((6, 90))
+    valid = np.ones(traces.shape, np.uint8)
+    valid[2, 30:34] = 0
+    ta = np.array([0, 1, 2, 3, 0], np.int64)
+    tb = np.array([4, 5, 3, 1, 2], np.int64)
+    ya = np.array([40.0, 44.3, 38.5, 50.0, 88.0])
+    yb = np.array([41.7, 45.0, 39.0, 47.2, 10.0])
+    group = np.array([0, 0, 1, 2, 1], np.int64)
+    halves = np.array([5, 9], np.int64)
+    out = np.empty((3, 2 * 7 + 1))
+    cnt = np.empty(out.shape, np.int64)
+    KG.group_scores(traces, valid, ta, ya, tb, yb, group, halves, 7, out, cnt)
+    ro, rc = group_scores_ref(traces, valid, ta, ya, tb, yb, group, halves, 7, 3)
+    np.testing.assert_allclose(out, ro, atol=1e-12)
+    np.testing.assert_array_equal(cnt, rc)
+
+
+def test_edge_ncc_matches_reference():
+    rng = np.random.default_rng(1)
+    block = rng.standard_normal((4, 5, 70)).astype(np.float32)
+    z = rng.uniform(20, 50, (4, 5))
+    z[1, 2] = np.nan
+    for vb in (np.zeros((0, 0, 0), np.uint8), (rng.uniform(size=block.shape) > 0.1).astype(np.uint8)):
+        d = np.empty((3, 5))
+        r = np.empty((4, 4))
+        KG.edge_ncc(block, vb, z, 8, d, r)
+        rd, rr = edge_ncc_ref(block, vb, z, 8)
+        for a, b in ((d, rd), (r, rr)):
+            np.testing.assert_array_equal(np.isnan(a), np.isnan(b))
+            np.testing.assert_allclose(a[np.isfinite(a)], b[np.isfinite(b)], atol=1e-6)
+
+
+def test_patch_labels_cut_at_steps_and_at_cut_edges():
+    z = np.zeros((6, 6))
+    z[:, 3:] = 20.0  # a step between columns 2 and 3
+    z[0, 0] = np.nan
+    lab, n = GS.patch_labels(z, 5.0)
+    assert n == 2 and lab[0, 0] == -1
+    assert len(np.unique(lab[:, :3][np.isfinite(z[:, :3])])) == 1
+    assert (lab[:, 3:] != lab[1, 0]).all()
+    # a flat surface cut by the data between rows 2 and 3
+    keep_d = np.ones((5, 6), bool)
+    keep_d[2] = False
+    lab, n = GS.patch_labels(np.zeros((6, 6)), 5.0, keep_d, None)
+    assert n == 2 and (lab[:3] == lab[0, 0]).all() and (lab[3:] != lab[0, 0]).all()
+
+
+def test_straddling_pairs_are_oriented_and_grouped():
+    lab = np.zeros((10, 4), np.int64)
+    lab[5:] = 1
+    use = np.ones(lab.shape, bool)
+    pa, pb, group, lo, hi = GS.straddling_pairs(lab, use, gaps=(1, 2), max_pairs=100)
+    assert lo.tolist() == [0] and hi.tolist() == [1]
+    assert (lab[pa[:, 0], pa[:, 1]] == 0).all() and (lab[pb[:, 0], pb[:, 1]] == 1).all()
+    # gap 1: 4 pairs (rows 4-5); gap 2: 8 pairs (rows 3-5, 4-6)
+    assert pa.shape[0] == 12 and (group == 0).all()
+    pa, pb, group, lo, hi = GS.straddling_pairs(lab, use, gaps=(1,), max_pairs=3)
+    assert pa.shape[0] == 3
+    assert GS.straddling_pairs(lab, use, gaps=(1,), min_pairs=5)[2].size == 0
+
+
+def test_best_lags_refines_a_parabola_and_measures_the_margin():
+    lags = np.arange(-6, 7)
+    s = 1.0 - 0.05 * (lags - 1.3) ** 2
+    s[lags == -5] = 0.2 + s.max() - 0.3  # a rival peak a cycle away, 0.3 lower
+    lag, margin, best = GS.best_lags(s[None] * 4, np.full((1, 13), 4), 6, 3.0)
+    assert abs(lag[0] - 1.3) < 1e-9
+    assert margin[0] == pytest.approx(best[0] - s[lags == -5][0])
+    # lags with too few terms are left out
+    cnt = np.full((1, 13), 4)
+    cnt[0, 7] = 1
+    lag2, *_ = GS.best_lags(s[None] * cnt, cnt, 6, 3.0)
+    assert lag2[0] == 2.0  # lag 1 has too few terms; lag 2 wins, unrefined
+
+
+def _objective(c, lo, hi, lag, w, fixed):
+    return float(np.sum(w * (c[hi] - c[lo] - lag) ** 2))
+
+
+def test_solve_offsets_exact_robust_and_at_a_stationary_point():
+    # a chain 0-1-2-3 and a loop 1-3, consistent: offsets are exact
+    lo = np.array([0, 1, 2, 1])
+    hi = np.array([1, 2, 3, 3])
+    truth = np.array([0.0, 10.0, 10.0, -9.0])
+    lag = truth[hi] - truth[lo]
+    c, reached, resid = GS.solve_offsets(5, lo, hi, lag, np.ones(4), 0, delta=1.0)
+    np.testing.assert_allclose(c[:4], truth, atol=1e-6)
+    assert reached.tolist() == [True] * 4 + [False] and c[4] == 0.0
+    # one wrong, weak group does not move a patch held by stronger ones
+    bad = lag.copy()
+    bad[3] += 10.0
+    c, *_ = GS.solve_offsets(4, lo, hi, bad, np.array([1.0, 1.0, 1.0, 0.2]), 0, delta=1.0)
+    np.testing.assert_allclose(c, truth, atol=0.5)
+    # inconsistent lags, no reweighting (delta large): the weighted least-squares
+    # optimum, its gradient (finite differences over the free offsets) zero
+    rng = np.random.default_rng(3)
+    noisy = lag + rng.normal(0, 1.0, lag.size)
+    w = np.array([1.0, 2.0, 0.5, 1.5])
+    c, *_ = GS.solve_offsets(4, lo, hi, noisy, w, 0, delta=1e9)
+    assert c[0] == 0.0
+    eps = 1e-5
+    for k in (1, 2, 3):
+        e = np.zeros(4)
+        e[k] = eps
+        g = (_objective(c + e, lo, hi, noisy, w, 0) - _objective(c - e, lo, hi, noisy, w, 0)) / (2 * eps)
+        assert abs(g) < 1e-5
+
+
+def _faulted_volume(ni=24, nx=20, ns=160, fault=12, throw=13, seed=0):
+    """A laterally constant volume (one reflectivity trace), shifted down by ``throw``
+    samples from inline ``fault`` on; a horizon at sample 70 above it."""
+    rng = np.random.default_rng(seed)
+    tr = _trace(rng, ns + 40)
+    vol = np.empty((ni, nx, ns))
+    vol[:fault] = tr[20:20 + ns]
+    vol[fault:] = tr[20 - throw:20 - throw + ns]
+    vol += 0.05 * rng.standard_normal(vol.shape)
+    k = 20 + 70
+    # put the horizon on a peak of the trace near 70
+    k = k - 3 + int(np.argmax(tr[k - 3:k + 4]))
+    truth = np.full((ni, nx), float(k - 20))
+    truth[fault:] += throw
+    return vol, truth
+
+
+def test_global_step_moves_a_side_the_march_carried_flat_across_a_fault():
+    vol, truth = _faulted_volume()
+    z = truth.copy()
+    z[12:] = truth[0, 0]  # the march went on flat: the wrong reflector past the fault
+    conf = np.full(z.shape, 0.8)
+    flags = np.zeros(z.shape, np.uint8)
+    gather = GS.trace_gatherer(vol, None, np.ones(z.shape, bool))
+    info = GS.global_step(z, conf, flags, gather, period=7.0, seed=(3, 5), half_window=6,
+                          tol=3.5)
+    assert info["moved_patches"] >= 1
+    assert np.abs(z - truth).max() <= 1.0
+    np.testing.assert_array_equal(info["shift"][:12], 0.0)
+    # a right surface stays as it is
+    z2 = truth.copy()
+    info2 = GS.global_step(z2, conf, flags, gather, period=7.0, seed=(3, 5), half_window=6,
+                           tol=3.5)
+    assert info2["moved_points"] == 0 and np.array_equal(z2, truth)
+
+
+def test_gatherer_reads_the_same_from_memory_and_from_bricks():
+    from horizon.bricks import BrickLoader
+
+    rng = np.random.default_rng(5)
+    vol = rng.standard_normal((6, 5, 30)).astype(np.float32)
+    allowed = np.ones((6, 5), bool)
+    allowed[2, 3] = False
+    mem = GS.trace_gatherer(vol, None, allowed)
+    lazy = GS.trace_gatherer(None, None, allowed, BrickLoader(vol, allowed, True, None))
+    ii, jj = np.array([0, 2, 5]), np.array([1, 3, 4])
+    for a, b in zip(mem(ii, jj), lazy(ii, jj)):
+        np.testing.assert_array_equal(a, b)
+    for a, b in zip(mem.rows(1, 4), lazy.rows(1, 4)):
+        np.testing.assert_array_equal(a, b)

@@ -80,6 +80,11 @@ EDGE_HALF = 30
 EDGE_CUT = 0.6
 #: Steps either side along the line to which a cut spreads
 CUT_SPREAD = 3
+#: A step that departs from the median of the steps around it along its line (7 steps)
+#: by more than this fraction of the step tolerance is cut: inside a fault zone a
+#: surface can ramp smoothly from one reflector to another a cycle away, in steps
+#: each below the tolerance
+RAMP_CUT = 0.4
 #: Most passes of the global step
 PASSES = 3
 #: Largest lag searched (samples): a march that did not follow a 40-sample throw is
@@ -140,6 +145,36 @@ def patch_labels(z: np.ndarray, tol: float, keep_down: np.ndarray | None = None,
     out = np.full((ni, nx), -1, np.int64)
     out[fin] = inv
     return out, int(uniq.size)
+
+
+def ramp_keep(z: np.ndarray, limit: float, half: int = 3):
+    """Steps of ``z`` that follow the steps around them: ``(keep_down, keep_right)``.
+
+    A step (``z[i + 1, j] - z[i, j]`` down, ``z[i, j + 1] - z[i, j]`` right) is kept
+    where it is within ``limit`` samples of the median of the finite steps within
+    ``half`` steps along the same line (itself included); untraced steps are kept
+    (:func:`patch_labels` drops them anyway).
+    """
+    import warnings
+
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    out = []
+    for axis in (0, 1):
+        d = np.diff(z, axis=axis)
+        if d.shape[axis] == 0:
+            out.append(np.ones(d.shape, bool))
+            continue
+        pad = [(0, 0), (0, 0)]
+        pad[axis] = (half, half)
+        dp = np.pad(d, pad, constant_values=np.nan)
+        win = sliding_window_view(dp, 2 * half + 1, axis=axis)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            med = np.nanmedian(win, axis=-1)
+        with np.errstate(invalid="ignore"):
+            out.append(~(np.abs(d - med) > limit))
+    return out[0], out[1]
 
 
 def straddling_pairs(labels: np.ndarray, use: np.ndarray, gaps=GAPS,
@@ -407,7 +442,8 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     if keep_r.size and spread:
         keep_r = minimum_filter1d(keep_r.view(np.uint8), 2 * spread + 1, axis=0,
                                   mode="nearest").astype(bool)
-    labels, n = patch_labels(z, tol, keep_d, keep_r)
+    kd, kr = ramp_keep(z, RAMP_CUT * max(tol, 1.0))
+    labels, n = patch_labels(z, tol, keep_d & kd, keep_r & kr)
     info["patches"] = n
     info["edge_level"] = level
     if n < 2 or labels[seed] < 0:

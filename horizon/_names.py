@@ -78,6 +78,35 @@ FLAG_DESCRIPTIONS = (
     "waveform"
 )
 
+# why a surface point has no value (the ``untraced_reason`` variable of a surface): one
+# code per point, 0 where traced; CF ``flag_values`` / ``flag_meanings``
+UNTRACED_REASON = "untraced_reason"
+REASON_TRACED = 0
+REASON_INVALID = 1  # the trace is dead (all zero, constant, NaN) or masked
+REASON_OUTSIDE_ROI = 2  # outside the region of interest
+REASON_STOPPED = 3  # live and connected to the seed, but every march stopped before it
+REASON_UNREACHABLE = 4  # live, but cut off from the seed by dead / masked traces
+REASON_VALUES = (REASON_TRACED, REASON_INVALID, REASON_OUTSIDE_ROI, REASON_STOPPED,
+                 REASON_UNREACHABLE)
+REASON_MEANINGS = "traced invalid_trace outside_roi stopped unreachable"
+REASON_DESCRIPTIONS = (
+    "0 traced; 1 invalid_trace: the trace is dead (all zero, constant or NaN) or masked; "
+    "2 outside_roi: outside the region of interest; 3 stopped: a live trace connected "
+    "to the seed, but every march that came near stopped before it (the similarity "
+    "fell below the stop threshold, NaN samples, the data's edge) -- it cannot be "
+    "traced with these parameters; 4 unreachable: a live trace cut off from the seed by "
+    "dead or masked traces")
+
+
+def reason_attrs() -> dict:
+    """CF attributes of the ``untraced_reason`` variable."""
+    import numpy as np
+
+    return {"long_name": "why the point has no value (0: it has)", "units": UNITS_INDEX,
+            "flag_values": np.array(REASON_VALUES, np.uint8),
+            "flag_meanings": REASON_MEANINGS, "flag_descriptions": REASON_DESCRIPTIONS}
+
+
 # attributes
 CONVENTIONS = "CF-1.10"
 UNITS_INDEX = "1"  # CF: a dimensionless number (an index, a cosine)

@@ -15,7 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["flag_doubt", "global_step", "patch_labels", "solve_offsets", "straddling_pairs"]
+__all__ = ["flag_doubt", "global_step", "patch_labels", "solve_offsets", "straddling_pairs",
+           "untraced_reason"]
 
 
 def flag_doubt(z: np.ndarray, conf: np.ndarray, flags: np.ndarray,
@@ -616,3 +617,39 @@ def edge_scores(z: np.ndarray, gather, half: int = 30, rows: int = 32):
         down[a:b - 1] = d
         right[a:min(a + rows, ni)] = r[:min(rows, b - a)]
     return down, right
+
+
+def untraced_reason(z: np.ndarray, allowed: np.ndarray, roi: np.ndarray | None,
+                    seed: tuple[int, int]) -> np.ndarray:
+    """Why each point of a surface has no value (codes of :mod:`horizon._names`).
+
+    Parameters
+    ----------
+    z : ndarray (n_il, n_xl)
+        Traced sample index, NaN where untraced.
+    allowed : ndarray of bool (n_il, n_xl)
+        Live traces inside the region of interest and not masked.
+    roi : ndarray of bool (n_il, n_xl) or None
+        The region of interest (None: everywhere).
+    seed : (int, int)
+
+    Returns
+    -------
+    ndarray of uint8 (n_il, n_xl)
+        0 traced, 1 invalid trace, 2 outside the region, 3 stopped (connected to the
+        seed through live traces, but no march reached it), 4 unreachable (cut off from
+        the seed by invalid traces; inline / xline steps, as the march takes them).
+    """
+    from scipy.ndimage import label
+
+    from . import _names as N
+
+    out = np.full(z.shape, N.REASON_STOPPED, np.uint8)
+    out[~allowed] = N.REASON_INVALID
+    if roi is not None:
+        out[~roi] = N.REASON_OUTSIDE_ROI
+    lab, _ = label(allowed)
+    if allowed[seed]:
+        out[allowed & (lab != lab[seed])] = N.REASON_UNREACHABLE
+    out[np.isfinite(z)] = N.REASON_TRACED
+    return out

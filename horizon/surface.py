@@ -127,6 +127,10 @@ class Surface:
         Timings, counts, per-order surfaces (``"orders"``), stop statistics.
     backbone : ndarray of bool of shape (n_il, n_xl)
         The backbone points (the seed's inline and/or crossline, per ``order``).
+    untraced_reason : ndarray of uint8 of shape (n_il, n_xl), optional
+        Why a point has no value: 0 traced, 1 invalid (dead / masked) trace, 2 outside
+        the region of interest, 3 stopped (every march stopped before it), 4 unreachable
+        (cut off from the seed by invalid traces); ``horizon._names.REASON_*``.
     """
 
     sample_index: np.ndarray
@@ -143,6 +147,9 @@ class Surface:
     info: dict = field(default_factory=dict)
     backbone: np.ndarray | None = None
     _geom: dict = field(default_factory=dict, repr=False)
+    #: ndarray of uint8 (n_il, n_xl) or None: why a point has no value, 0 where it has
+    #: (codes and meanings in horizon._names: REASON_*)
+    untraced_reason: np.ndarray | None = None
 
     @property
     def coverage(self) -> float:
@@ -194,6 +201,8 @@ class Surface:
         }
         if self.backbone is not None:
             dvars["backbone"] = (dims, self.backbone.astype(np.uint8))
+        if self.untraced_reason is not None:
+            dvars[_names.UNTRACED_REASON] = (dims, self.untraced_reason.astype(np.uint8))
         seed_idx = [float(v) for v in self.seed_index]
         seed_coord = {
             _names.ILINE: float(coords[_names.ILINE][int(seed_idx[0])]),
@@ -234,6 +243,8 @@ class Surface:
         ds["dip_iline"].attrs.update(long_name="dip along iline axis", units=dip_units)
         ds["dip_xline"].attrs.update(long_name="dip along xline axis", units=dip_units)
         ds["flags"].attrs.update(_names.flag_attrs())
+        if self.untraced_reason is not None:
+            ds[_names.UNTRACED_REASON].attrs.update(_names.reason_attrs())
         for name in (_names.ILINE, _names.XLINE):
             ds[name].attrs.setdefault("units", _names.UNITS_INDEX)
         for name in list(ds.data_vars) + list(ds.coords):
@@ -1123,10 +1134,13 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
         "shape": [ni, nx, ns],
         "orders": {k: v[0] for k, v in orders.items()},
     }
+    from .globalsurf import untraced_reason
+
     surf = Surface(
         sample_index=z, similarity=q, confidence=conf, flags=f, amplitude=amplitude,
         dip_iline=dip_il, dip_xline=dip_xl, period=period, seed_index=(i0, j0, s0),
         params=p, event=p.event, info=info, backbone=backbone, _geom=g,
+        untraced_reason=untraced_reason(z, allowed, roi_m, (i0, j0)),
     )
     if recorder is not None and hasattr(recorder, "log_surface"):
         recorder.log_surface(volume, surf)
@@ -1193,7 +1207,10 @@ def _trace_cropped(volume, arr, g, crop, i0, j0, s0, mask, recorder, kw) -> Surf
         amplitude=pad(s.amplitude, np.nan), dip_iline=dip_il, dip_xline=dip_xl,
         period=s.period, seed_index=(si[0] + isl.start, si[1] + xsl.start, si[2]),
         params=s.params, event=s.event, info=info,
-        backbone=None if s.backbone is None else pad(s.backbone, False), _geom=g)
+        backbone=None if s.backbone is None else pad(s.backbone, False), _geom=g,
+        untraced_reason=None if s.untraced_reason is None else
+        pad(np.where(inside, s.untraced_reason, np.uint8(_names.REASON_OUTSIDE_ROI)),
+            np.uint8(_names.REASON_OUTSIDE_ROI)))
     if recorder is not None and hasattr(recorder, "log_surface"):
         recorder.log_surface(volume, surf)
     return surf

@@ -203,3 +203,47 @@ def test_gatherer_reads_the_same_from_memory_and_from_bricks():
         np.testing.assert_array_equal(a, b)
     for a, b in zip(mem.rows(1, 4), lazy.rows(1, 4)):
         np.testing.assert_array_equal(a, b)
+
+
+def test_untraced_reason_codes():
+    from horizon import _names as N
+
+    z = np.zeros((6, 7))
+    allowed = np.ones(z.shape, bool)
+    allowed[:, 3] = False  # a dead crossline cuts columns 4.. off from the seed
+    roi = np.ones(z.shape, bool)
+    roi[5] = False
+    z[~allowed] = np.nan
+    z[:, 4:] = np.nan
+    z[0, 1] = np.nan  # the march stopped before it
+    z[5] = np.nan  # nothing outside the region is traced
+    r = GS.untraced_reason(z, allowed & roi, roi, (2, 1))
+    assert r[2, 2] == N.REASON_TRACED and r[0, 1] == N.REASON_STOPPED
+    assert (r[:5, 3] == N.REASON_INVALID).all() and (r[5] == N.REASON_OUTSIDE_ROI).all()
+    assert (r[:5, 4:] == N.REASON_UNREACHABLE).all()
+
+
+def test_surface_records_why_points_are_untraced(tmp_path):
+    import horizon
+    from horizon import _names as N
+    from horizon.synthetic import seismic_volume
+
+    v = seismic_volume(20, 18, 120, n_reflectors=3, noise=0.05, seed=2)
+    data = v.data.copy()
+    data[:, 9] = 0.0  # a dead crossline
+    k = 1
+    seed = (5, 4, float(v.horizons[k, 5, 4]))
+    ev = "peak" if v.polarity[k] > 0 else "trough"
+    s = horizon.trace_surface(data, seed, event=ev, workers=1, roi=(0, 19, 0, 15))
+    ds = s.to_dataset()
+    r = ds[N.UNTRACED_REASON].values
+    assert (r[:, 9] == N.REASON_INVALID).all()
+    assert (r[:, 16:] == N.REASON_OUTSIDE_ROI).all()
+    assert (r[np.isfinite(s.sample_index)] == N.REASON_TRACED).all()
+    assert (r[~np.isfinite(s.sample_index)] != N.REASON_TRACED).all()
+    assert ds[N.UNTRACED_REASON].attrs["flag_meanings"].split()[3] == "stopped"
+    # with the global step off the surface is the march's alone
+    s0 = horizon.trace_surface(data, seed, event=ev, workers=1, roi=(0, 19, 0, 15),
+                               params=horizon.TraceParams.seismic(event=ev,
+                                                                  surface_global=False))
+    assert s0.info["global_step"] is None and s.info["global_step"] is not None

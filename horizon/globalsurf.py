@@ -433,16 +433,19 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     with np.errstate(invalid="ignore"):
         keep_d, keep_r = down >= level, right >= level
     # a fault cuts a line of steps, but noise leaves some of them matching: one
-    # uncut step would join the two sides, so a cut spreads along the line
-    # (down steps along the xline, right steps along the iline)
-    from scipy.ndimage import minimum_filter1d
+    # uncut step would join the two sides, so where most steps along a line are cut
+    # (down steps along the xline, right steps along the iline) all of them are; the
+    # scattered cuts of noise (a few per cent of the steps) do not spread
+    from scipy.ndimage import uniform_filter1d
 
     if keep_d.size and spread:
-        keep_d = minimum_filter1d(keep_d.view(np.uint8), 2 * spread + 1, axis=1,
-                                  mode="nearest").astype(bool)
+        dens = uniform_filter1d((~keep_d).astype(np.float64), 2 * spread + 1, axis=1,
+                                mode="nearest")
+        keep_d &= dens < 0.5
     if keep_r.size and spread:
-        keep_r = minimum_filter1d(keep_r.view(np.uint8), 2 * spread + 1, axis=0,
-                                  mode="nearest").astype(bool)
+        dens = uniform_filter1d((~keep_r).astype(np.float64), 2 * spread + 1, axis=0,
+                                mode="nearest")
+        keep_r &= dens < 0.5
     kd, kr = ramp_keep(z, RAMP_CUT * max(tol, 1.0))
     labels, n = patch_labels(z, tol, keep_d & kd, keep_r & kr)
     info["patches"] = n

@@ -422,7 +422,7 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     """
     from . import _kernels_globalsurf as KG
     from ._repick import match_reference
-    from .faults import FLAG_SPLIT
+    from .faults import FLAG_SPLIT, MARCH_MARGIN
 
     shift = np.zeros(z.shape)
     info = {"patches": 0, "groups": 0, "moved_patches": 0, "moved_points": 0,
@@ -474,7 +474,13 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     KG.group_scores(np.ascontiguousarray(traces, np.float64), np.ascontiguousarray(valid),
                     ta, ya, tb, yb, group, halves, max_lag, score, count)
     sep = max(3.0, 0.5 * period)
-    lag, margin, _best = best_lags(score, count, max_lag, sep)
+    lag, margin, best = best_lags(score, count, max_lag, sep)
+    # the march's own crossing (lag 0) stands unless the consensus leads it clearly
+    # (the lead the curve fault consensus asks for, horizon.faults.MARCH_MARGIN)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        at0 = score[:, max_lag] / np.maximum(count[:, max_lag], 1)
+    hold = (count[:, max_lag] > 0) & np.isfinite(best) & (best - at0 < MARCH_MARGIN)
+    lag[hold] = 0.0
     npairs = np.bincount(group, minlength=ng)
     weight = np.maximum(margin, 0.0) * np.sqrt(npairs)
     info["groups"] = ng

@@ -1,4 +1,26 @@
-"""Surface-wide checks after tracing: doubt that spreads from the seed.
+"""Surface-wide steps after tracing: a global step, and doubt that spreads from the seed.
+
+**The global step** (:func:`global_step`, on by default with the seismic preset:
+``TraceParams.surface_global``). The march decides every step locally, so one wrong
+crossing of a fault (or a cycle skip in noise) carries a whole region onto the wrong
+reflector. After the march the surface is cut into *patches*: inline / xline steps of
+more than the step tolerance, and steps whose lag-0 tall-window correlation
+(:func:`edge_scores`) is well below the surface's usual one (a march carried flat across
+a fault has no step in ``z``, but the data on the two sides no longer match), are cuts;
+where most steps along a line are cut, the whole line is. Every pair of patches facing
+each other within 8 traces gets its offset by the consensus of many trace pairs
+straddling the boundary, at several distances and several window heights
+(:func:`horizon._kernels_globalsurf.group_scores`; as Wu & Fomel 2018 correlate many
+trace pairs over tall windows); the patch offsets follow by robust least squares
+(scipy.sparse lsqr, a spanning tree of the strongest pairs as the start, Huber
+reweighting) with the seed's patch held fixed (:func:`solve_offsets`). Patches that
+must move are moved and snapped to the seed patch's waveform nearby; a few passes let
+moved patches join their neighbours. Measured on faulted horizon.synthetic volumes
+(the ``volf`` case of benchmarks/generalise.py, 80x80x200, noise 0.2, 12 volumes at
+development seeds 5, 11, 12): P1 0.66 -> 0.99, unflagged points right 0.86 -> 1.00;
+unfaulted volumes unchanged (1.000). The step reads traces through the same gatherer
+for in-memory, lazy and tiled volumes (:class:`TraceGatherer`), so all give the same
+surface.
 
 A surface is traced outward from its seed, so a point reached only through doubtful
 points inherits their doubt. :func:`flag_doubt` marks (:data:`horizon.faults.FLAG_DOUBT`)
@@ -81,11 +103,6 @@ EDGE_HALF = 30
 EDGE_CUT = 0.6
 #: Steps either side along the line to which a cut spreads
 CUT_SPREAD = 3
-#: A step that departs from the median of the steps around it along its line (7 steps)
-#: by more than this fraction of the step tolerance is cut: inside a fault zone a
-#: surface can ramp smoothly from one reflector to another a cycle away, in steps
-#: each below the tolerance
-RAMP_CUT = 0.4
 #: Most passes of the global step
 PASSES = 3
 #: Largest lag searched (samples): a march that did not follow a 40-sample throw is
@@ -146,36 +163,6 @@ def patch_labels(z: np.ndarray, tol: float, keep_down: np.ndarray | None = None,
     out = np.full((ni, nx), -1, np.int64)
     out[fin] = inv
     return out, int(uniq.size)
-
-
-def ramp_keep(z: np.ndarray, limit: float, half: int = 3):
-    """Steps of ``z`` that follow the steps around them: ``(keep_down, keep_right)``.
-
-    A step (``z[i + 1, j] - z[i, j]`` down, ``z[i, j + 1] - z[i, j]`` right) is kept
-    where it is within ``limit`` samples of the median of the finite steps within
-    ``half`` steps along the same line (itself included); untraced steps are kept
-    (:func:`patch_labels` drops them anyway).
-    """
-    import warnings
-
-    from numpy.lib.stride_tricks import sliding_window_view
-
-    out = []
-    for axis in (0, 1):
-        d = np.diff(z, axis=axis)
-        if d.shape[axis] == 0:
-            out.append(np.ones(d.shape, bool))
-            continue
-        pad = [(0, 0), (0, 0)]
-        pad[axis] = (half, half)
-        dp = np.pad(d, pad, constant_values=np.nan)
-        win = sliding_window_view(dp, 2 * half + 1, axis=axis)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            med = np.nanmedian(win, axis=-1)
-        with np.errstate(invalid="ignore"):
-            out.append(~(np.abs(d - med) > limit))
-    return out[0], out[1]
 
 
 def straddling_pairs(labels: np.ndarray, use: np.ndarray, gaps=GAPS,
@@ -446,8 +433,7 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
         dens = uniform_filter1d((~keep_r).astype(np.float64), 2 * spread + 1, axis=0,
                                 mode="nearest")
         keep_r &= dens < 0.5
-    kd, kr = ramp_keep(z, RAMP_CUT * max(tol, 1.0))
-    labels, n = patch_labels(z, tol, keep_d & kd, keep_r & kr)
+    labels, n = patch_labels(z, tol, keep_d, keep_r)
     info["patches"] = n
     info["edge_level"] = level
     if n < 2 or labels[seed] < 0:
@@ -554,7 +540,7 @@ def _reference(traces: np.ndarray, z: np.ndarray, h: int) -> np.ndarray | None:
     return ref / nr if nr > 0 else None
 
 
-class trace_gatherer:  # noqa: N801 - used as a function
+class TraceGatherer:
     """``gather(ii, jj) -> (traces, valid)`` and ``gather.rows(a, b)`` for
     :func:`global_step`.
 

@@ -1073,9 +1073,9 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
     tol = agree_fraction * period
     g_info = None
     if p.fault_consensus and p.surface_global:  # one wrong crossing must not spread
-        from .globalsurf import global_step, trace_gatherer
+        from .globalsurf import TraceGatherer, global_step
 
-        g_info = global_step(z, conf, f, trace_gatherer(
+        g_info = global_step(z, conf, f, TraceGatherer(
             arr_c, None if valid is None or lazy else valid, allowed, loader),
             period, (i0, j0), p.half_window, tol)
     # lateral consistency: a step of more than agree_fraction of the period to a traced

@@ -24,7 +24,7 @@ def group_scores_ref(traces, valid, ta, ya, tb, yb, group, halves, max_lag, n_gr
 
 
 def edge_ncc_ref(block, vblock, z, half):
-    m, n, ns = block.shape
+    m, n, _ns = block.shape
     down = np.full((m - 1, n), np.nan)
     right = np.full((m, n - 1), np.nan)
     v = np.ones(block.shape, np.uint8) if vblock.size == 0 else vblock
@@ -130,7 +130,7 @@ def test_solve_offsets_exact_robust_and_at_a_stationary_point():
     hi = np.array([1, 2, 3, 3])
     truth = np.array([0.0, 10.0, 10.0, -9.0])
     lag = truth[hi] - truth[lo]
-    c, reached, resid = GS.solve_offsets(5, lo, hi, lag, np.ones(4), 0, delta=1.0)
+    c, reached, _resid = GS.solve_offsets(5, lo, hi, lag, np.ones(4), 0, delta=1.0)
     np.testing.assert_allclose(c[:4], truth, atol=1e-6)
     assert reached.tolist() == [True] * 4 + [False] and c[4] == 0.0
     # one wrong, weak group does not move a patch held by stronger ones
@@ -176,7 +176,7 @@ def test_global_step_moves_a_side_the_march_carried_flat_across_a_fault():
     z[12:] = truth[0, 0]  # the march went on flat: the wrong reflector past the fault
     conf = np.full(z.shape, 0.8)
     flags = np.zeros(z.shape, np.uint8)
-    gather = GS.trace_gatherer(vol, None, np.ones(z.shape, bool))
+    gather = GS.TraceGatherer(vol, None, np.ones(z.shape, bool))
     info = GS.global_step(z, conf, flags, gather, period=7.0, seed=(3, 5), half_window=6,
                           tol=3.5)
     assert info["moved_patches"] >= 1
@@ -196,8 +196,8 @@ def test_gatherer_reads_the_same_from_memory_and_from_bricks():
     vol = rng.standard_normal((6, 5, 30)).astype(np.float32)
     allowed = np.ones((6, 5), bool)
     allowed[2, 3] = False
-    mem = GS.trace_gatherer(vol, None, allowed)
-    lazy = GS.trace_gatherer(None, None, allowed, BrickLoader(vol, allowed, True, None))
+    mem = GS.TraceGatherer(vol, None, allowed)
+    lazy = GS.TraceGatherer(None, None, allowed, BrickLoader(vol, allowed, True, None))
     ii, jj = np.array([0, 2, 5]), np.array([1, 3, 4])
     for a, b in zip(mem(ii, jj), lazy(ii, jj)):
         np.testing.assert_array_equal(a, b)

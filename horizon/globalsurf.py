@@ -90,7 +90,7 @@ HALVES = (30, 45, 60)
 #: fault zones are several traces wide, and pairs at several distances vote
 GAPS = (1, 2, 4, 8)
 #: Most pairs per patch pair (an even subset along the boundary)
-MAX_PAIRS = 48
+MAX_PAIRS = 16
 #: Fewest pairs for a patch pair to vote, and fewest points for a patch to take part
 MIN_PAIRS = 3
 MIN_PATCH = 6

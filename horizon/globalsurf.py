@@ -364,7 +364,71 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
             total["passes"] = k + 1
         if info["moved_points"] == 0:
             break
+    # a line of steps the data still do not allow after the passes is a discontinuity
+    # (a fault, or a crossing the consensus could not settle): flag it as the lateral
+    # steps are, so that it is not trusted (and flag_doubt cuts what lies beyond it)
+    from .result import FLAG_SUSPECT
+
+    cut = line_cuts(z, gather, CUT_SPREAD, total["edge_level"]) & (flags == 0)
+    cut[seed] = False
+    flags[cut] |= FLAG_SUSPECT
+    conf[cut] *= 0.5
+    total["line_cut_points"] = int(cut.sum())
     return total
+
+
+def data_cuts(z: np.ndarray, gather, spread: int, level: float | None = None):
+    """Steps of ``z`` the data allow: ``(keep_down, keep_right, level)``.
+
+    A step is cut where the lag-0 tall-window correlation across it
+    (:func:`edge_scores`) is below ``level`` (default :data:`EDGE_CUT` times the
+    surface's median). A fault cuts a line of steps, but noise leaves some of them
+    matching, and one uncut step would join the two sides: so where most steps within
+    ``spread`` along a line are cut (down steps along the xline, right steps along the
+    iline), all of them are; the scattered cuts of noise (a few per cent of the steps)
+    do not spread. ``spread`` 0: no spreading.
+    """
+    from scipy.ndimage import uniform_filter1d
+
+    down, right = edge_scores(z, gather, EDGE_HALF)
+    if level is None:
+        vals = np.concatenate([down[np.isfinite(down)], right[np.isfinite(right)]])
+        level = EDGE_CUT * float(np.median(vals)) if vals.size else 0.0
+    with np.errstate(invalid="ignore"):
+        keep_d, keep_r = down >= level, right >= level
+    if keep_d.size and spread:
+        dens = uniform_filter1d((~keep_d).astype(np.float64), 2 * spread + 1, axis=1,
+                                mode="nearest")
+        keep_d &= dens < 0.5
+    if keep_r.size and spread:
+        dens = uniform_filter1d((~keep_r).astype(np.float64), 2 * spread + 1, axis=0,
+                                mode="nearest")
+        keep_r &= dens < 0.5
+    return keep_d, keep_r, level
+
+
+def line_cuts(z: np.ndarray, gather, spread: int, level: float) -> np.ndarray:
+    """Points beside a step the data do not allow that is part of a line of such steps
+    (at least half of the ``2 spread + 1`` steps around it along the line; the scattered
+    cuts of noise are left out). ``level`` as in :func:`data_cuts`."""
+    from scipy.ndimage import uniform_filter1d
+
+    down, right = edge_scores(z, gather, EDGE_HALF)
+    out = np.zeros(z.shape, bool)
+    with np.errstate(invalid="ignore"):
+        cut_d = down < level
+        cut_r = right < level
+    if cut_d.size:
+        cut_d &= uniform_filter1d(cut_d.astype(np.float64), 2 * spread + 1, axis=1,
+                                  mode="nearest") >= 0.5
+        out[:-1] |= cut_d
+        out[1:] |= cut_d
+    if cut_r.size:
+        cut_r &= uniform_filter1d(cut_r.astype(np.float64), 2 * spread + 1, axis=0,
+                                  mode="nearest") >= 0.5
+        out[:, :-1] |= cut_r
+        out[:, 1:] |= cut_r
+    return out & np.isfinite(z)
 
 
 def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, period: float,
@@ -414,28 +478,10 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     shift = np.zeros(z.shape)
     info = {"patches": 0, "groups": 0, "moved_patches": 0, "moved_points": 0,
             "split_points": 0, "shift": shift}
-    down, right = edge_scores(z, gather, EDGE_HALF)
-    vals = np.concatenate([down[np.isfinite(down)], right[np.isfinite(right)]])
-    level = EDGE_CUT * float(np.median(vals)) if vals.size else 0.0
-    with np.errstate(invalid="ignore"):
-        keep_d, keep_r = down >= level, right >= level
-    # a fault cuts a line of steps, but noise leaves some of them matching: one
-    # uncut step would join the two sides, so where most steps along a line are cut
-    # (down steps along the xline, right steps along the iline) all of them are; the
-    # scattered cuts of noise (a few per cent of the steps) do not spread
-    from scipy.ndimage import uniform_filter1d
-
-    if keep_d.size and spread:
-        dens = uniform_filter1d((~keep_d).astype(np.float64), 2 * spread + 1, axis=1,
-                                mode="nearest")
-        keep_d &= dens < 0.5
-    if keep_r.size and spread:
-        dens = uniform_filter1d((~keep_r).astype(np.float64), 2 * spread + 1, axis=0,
-                                mode="nearest")
-        keep_r &= dens < 0.5
+    keep_d, keep_r, level = data_cuts(z, gather, spread)
+    info["edge_level"] = level
     labels, n = patch_labels(z, tol, keep_d, keep_r)
     info["patches"] = n
-    info["edge_level"] = level
     if n < 2 or labels[seed] < 0:
         return info
     size = np.bincount(labels[labels >= 0], minlength=n)

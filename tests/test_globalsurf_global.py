@@ -247,3 +247,20 @@ def test_surface_records_why_points_are_untraced(tmp_path):
                                params=horizon.TraceParams.seismic(event=ev,
                                                                   surface_global=False))
     assert s0.info["global_step"] is None and s.info["global_step"] is not None
+
+
+def test_data_cuts_spread_along_a_fault_line_but_not_from_a_lone_bad_trace():
+    vol, truth = _faulted_volume()
+    rng = np.random.default_rng(9)
+    vol[5, 5] = rng.standard_normal(vol.shape[2])  # one trace unlike its neighbours
+    z = np.full(truth.shape, truth[0, 0])  # flat: wrong past the fault at inline 12
+    gather = GS.TraceGatherer(vol, None, np.ones(z.shape, bool))
+    kd, kr, level = GS.data_cuts(z, gather, 3)
+    assert 0 < level < 1
+    assert not kd[11].any()  # every step across the fault is cut
+    assert kd[:11].sum() + kd[12:].sum() >= kd[:11].size + kd[12:].size - 2  # lone trace
+    kd0, _, _ = GS.data_cuts(z, gather, 0)
+    assert not kd0[4, 5] and not kd0[5, 5]  # ... whose own steps are cut without spreading
+    cut = GS.line_cuts(z, gather, 3, level)
+    assert cut[11].all() and cut[12].all()
+    assert not cut[5, 5] and cut.sum() == 2 * z.shape[1]

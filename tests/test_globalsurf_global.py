@@ -255,7 +255,7 @@ def test_data_cuts_spread_along_a_fault_line_but_not_from_a_lone_bad_trace():
     vol[5, 5] = rng.standard_normal(vol.shape[2])  # one trace unlike its neighbours
     z = np.full(truth.shape, truth[0, 0])  # flat: wrong past the fault at inline 12
     gather = GS.TraceGatherer(vol, None, np.ones(z.shape, bool))
-    kd, kr, level = GS.data_cuts(z, gather, 3)
+    kd, _kr, level = GS.data_cuts(z, gather, 3)
     assert 0 < level < 1
     assert not kd[11].any()  # every step across the fault is cut
     assert kd[:11].sum() + kd[12:].sum() >= kd[:11].size + kd[12:].size - 2  # lone trace

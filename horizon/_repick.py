@@ -23,16 +23,14 @@ def nan_median_filter(a: np.ndarray, radius: int) -> np.ndarray:
     r = int(radius)
     pad = np.pad(np.asarray(a, dtype=float), r, mode="constant", constant_values=np.nan)
     win = sliding_window_view(pad, (2 * r + 1, 2 * r + 1))
-    flat = win.reshape(a.shape[0], a.shape[1], -1)
-    out = np.full(a.shape, np.nan)
-    have = np.isfinite(flat).any(axis=-1)
-    if have.any():
-        import warnings
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            out[have] = np.nanmedian(flat[have], axis=-1)
-    return out
+    # one sort of every box (NaN sorts last) and the middle of its finite values: the
+    # same numbers as np.nanmedian, several times faster than its masked path
+    flat = np.sort(win.reshape(a.shape[0], a.shape[1], -1), axis=-1)
+    cnt = np.isfinite(flat).sum(axis=-1)
+    have = cnt > 0
+    lo = np.take_along_axis(flat, np.maximum(cnt - 1, 0)[..., None] // 2, axis=-1)[..., 0]
+    hi = np.take_along_axis(flat, (cnt // 2)[..., None], axis=-1)[..., 0]
+    return np.where(have, 0.5 * (lo + hi), np.nan)
 
 
 def _windows_int(vol: np.ndarray, ii, jj, centres: np.ndarray, h: int):
@@ -45,23 +43,37 @@ def _windows_int(vol: np.ndarray, ii, jj, centres: np.ndarray, h: int):
     return w, ok
 
 
+def _cubic_points(vol: np.ndarray, ii, jj, x: np.ndarray) -> np.ndarray:
+    """Keys cubic interpolation (as :func:`horizon.surface._cubic_at`) of trace
+    ``vol[ii[n], jj[n], :]`` at positions ``x[n, ...]`` (fractional samples)."""
+    ns = vol.shape[2]
+    k = np.floor(x).astype(np.int64)
+    u = x - k
+    val = np.zeros(x.shape)
+    a = -0.5
+    shp = (-1,) + (1,) * (x.ndim - 1)
+    ii = np.asarray(ii).reshape(shp)
+    jj = np.asarray(jj).reshape(shp)
+    for off in (-1, 0, 1, 2):
+        idx = np.clip(k + off, 0, ns - 1)
+        d = np.abs(u - off)
+        w = np.where(d <= 1, (a + 2) * d ** 3 - (a + 3) * d ** 2 + 1,
+                     np.where(d < 2, a * d ** 3 - 5 * a * d ** 2 + 8 * a * d - 4 * a, 0.0))
+        val += w * vol[ii, jj, idx]
+    return val
+
+
 def reference_wavelet(vol: np.ndarray, z: np.ndarray, use: np.ndarray, h: int,
                       max_points: int = 4000) -> np.ndarray | None:
     """Mean unit-norm waveform (2h+1 samples, cubic) of a horizon over trusted points."""
-    from .surface import _cubic_at
-
     ii, jj = np.nonzero(use & np.isfinite(z))
     if ii.size == 0:
         return None
     if ii.size > max_points:  # an even subset is as good and bounded in cost
         sel = np.linspace(0, ii.size - 1, max_points).astype(np.int64)
         ii, jj = ii[sel], jj[sel]
-    zz = np.full(z.shape, np.nan)
-    cols = []
-    for k in range(-h, h + 1):
-        zz[ii, jj] = z[ii, jj] + k
-        cols.append(_cubic_at(vol, zz)[ii, jj])
-    w = np.column_stack(cols)
+    # the cubic at the chosen points only (not on the whole map per offset)
+    w = _cubic_points(vol, ii, jj, z[ii, jj][:, None] + np.arange(-h, h + 1)[None, :])
     w = w[np.isfinite(w).all(axis=1)]
     n = np.linalg.norm(w, axis=1)
     w = w[n > 0] / n[n > 0, None]
@@ -98,10 +110,20 @@ def match_reference(vol: np.ndarray, ii: np.ndarray, jj: np.ndarray, pred: np.nd
     k0 = np.round(p).astype(np.int64)
     shifts = np.arange(-radius - 1, radius + 2)
     centres = k0[:, None] + shifts[None, :]
-    w, valid = _windows_int(vol, ii, jj, centres, h)
-    nw = np.linalg.norm(w, axis=-1)
+    # one strip per point covering every shifted window (they overlap), then the
+    # windows as views of it: a gather of (n, m + 2h) samples, not (n, m, 2h + 1)
+    ns = vol.shape[2]
+    m = shifts.size
+    start = k0 + shifts[0] - h
+    idx = start[:, None] + np.arange(m + 2 * h)[None, :]
+    strip = vol[ii[:, None], jj[:, None], np.clip(idx, 0, ns - 1)].astype(np.float64)
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    w = sliding_window_view(strip, 2 * h + 1, axis=1)  # (n, m, 2h+1), a view
+    valid = (centres - h >= 0) & (centres + h < ns)
+    nw = np.sqrt(np.einsum("nmk,nmk->nm", w, w))
     with np.errstate(invalid="ignore", divide="ignore"):
-        c = np.where(valid & (nw > 0), (w @ ref) / nw, np.nan)
+        c = np.where(valid & (nw > 0), np.einsum("nmk,k->nm", w, ref) / nw, np.nan)
     inner = np.abs(centres - p[:, None]) <= radius + 0.5
     inner[:, 0] = inner[:, -1] = False
     cc = np.where(inner & np.isfinite(c), c, -np.inf)

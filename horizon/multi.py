@@ -4,6 +4,10 @@
 and then runs a *joint step* over neighbouring horizons (the seeds are listed top
 first, which fixes the order):
 
+0. The stack votes (:func:`stack_vote`): every horizon predicts the others through
+   their local isochrons, weighted by its confidence; where the certain horizons agree
+   on a position that an unsure one did not pick (it skipped a cycle, or missed the
+   throw they took across a fault), the unsure one is re-picked there.
 1. The isochron (thickness) between neighbours is continuous where both picks are
    sound, also across a fault both take with the same throw. Its local estimate (the
    median over a box of trusted points: confident, unflagged, and connected to the
@@ -63,8 +67,8 @@ class Surfaces:
     independent : list of Surface
         The horizons as traced alone (before the joint step), for comparison.
     info : dict
-        Timings and counts of the joint step (``repicked``, ``filled``,
-        ``removed_for_order``, per pair).
+        Timings and counts of the joint step (``voted``, ``vote_filled``, ``repicked``,
+        ``filled``, ``removed_for_order``; per horizon).
     """
 
     surfaces: list[Surface]
@@ -148,9 +152,10 @@ class Surfaces:
         ds.attrs["params"] = json.dumps([json.loads(p.attrs["params"]) for p in parts])
         ds.attrs["title"] = "horizon surfaces"
         ds.attrs["kind"] = "surfaces"
-        ds.attrs["method"] = ("each horizon traced from its seed; joint step: isochron "
-                              "prior between neighbours re-picks uncertain points; order "
-                              "enforced (no crossing, no contact)")
+        ds.attrs["method"] = ("each horizon traced from its seed; joint step: the stack "
+                              "votes (confidence-weighted predictions through the "
+                              "isochrons), the isochron prior between neighbours re-picks "
+                              "uncertain points; order enforced (no crossing, no contact)")
         from ._jsonsafe import json_safe
 
         ds.attrs["info"] = json.dumps(json_safe(self.info))
@@ -313,7 +318,7 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
                radius: int = 3, rounds: int = 3, c_min: float = 0.5,
                min_ncc: float = 0.3, ncc_margin: float = 0.05,
                dev_fraction: float | None = None, continuity: bool = True,
-               anchors=None):
+               anchors=None, vote: bool = True):
     """Re-pick uncertain points of neighbouring horizons from the isochron prior.
 
     Parameters
@@ -332,6 +337,8 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
         Trust only the part of each isochron connected to the anchor without a step
         (see :func:`continuous_region`): a horizon that missed a throw over a whole
         fault block is confident there, but its isochron steps at the fault.
+    vote : bool
+        First let the whole stack vote (:func:`stack_vote`).
     anchors : list of (int, int), optional
         Per neighbour pair, the trace the continuous region grows from (default: the
         upper horizon's seed trace).
@@ -372,6 +379,8 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
             for k, s in enumerate(surfaces)]
     if anchors is None:
         anchors = [tuple(int(v) for v in s.seed_index[:2]) for s in surfaces[:-1]]
+    if vote and H >= 2 and rounds > 0:
+        info.update(stack_vote(vol, Z, C, F, periods, refs, allowed=allowed))
     if H < 2:
         info["removed_for_order"] = [0] * H
         return Z, C, F, info
@@ -496,6 +505,128 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
             break
     info["removed_for_order"] = removed
     return Z, C, F, info
+
+
+def _fill_nearest(a: np.ndarray) -> np.ndarray:
+    """NaNs replaced by the value of the nearest finite point (all NaN stays NaN)."""
+    miss = np.isnan(a)
+    if not miss.any() or miss.all():
+        return a
+    from scipy.ndimage import distance_transform_edt
+
+    _, (ni_, nj_) = distance_transform_edt(miss, return_indices=True)
+    return a[ni_, nj_]
+
+
+def stack_vote(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, periods, refs,
+               *, allowed: np.ndarray, c_trust: float = 0.4, radius: int = 4,
+               tol_fraction: float = 0.25, margin: float = 1.5, min_score: float = 0.3,
+               min_ncc: float = 0.3, rounds: int = 2, max_reach: int = 2) -> dict:
+    """Every horizon votes for every other one; the certain ones out-vote the unsure.
+
+    Across a fault every horizon of the set takes the same throw, and away from faults
+    the isochrons vary slowly. So each horizon ``k`` predicts horizon ``m`` at every
+    trace as ``Z[k] + I_km``, with ``I_km`` the local isochron (median over a box of
+    ``radius`` traces of the points where both are trusted: confidence >= ``c_trust``,
+    not flagged suspect / disagree; the nearest estimate where the box has none). Each
+    prediction carries the predicting horizon's confidence (halved per step of distance
+    in the stack), the horizon's own pick its own confidence. The candidates within
+    ``tol_fraction`` of the period of each other form a cluster; where the heaviest
+    cluster does not hold the horizon's own pick and outweighs the cluster that does by
+    ``margin`` (and weighs at least ``min_score``), the horizon is re-picked at the best
+    match of its reference waveform near the cluster's weighted centre (flag
+    :data:`FLAG_NEIGHBOUR`). Untraced allowed points are filled the same way. This is
+    how one horizon that crossed a fault with the right throw carries the others that
+    did not, and how a horizon that is sure of a trace corrects a neighbour that is not.
+
+    ``Z``, ``C``, ``F`` (n_h, n_il, n_xl) are edited in place.
+
+    Returns
+    -------
+    dict
+        ``voted`` (re-picked per horizon), ``vote_filled``.
+    """
+    from ._repick import match_reference, nan_median_filter
+
+    H = Z.shape[0]
+    info = {"voted": [0] * H, "vote_filled": [0] * H}
+    if H < 2:
+        return info
+    for _ in range(rounds):
+        trusted = (np.isfinite(Z) & (C >= c_trust)
+                   & ((F & (FLAG_DISAGREE | FLAG_SUSPECT)) == 0))
+        iso = {}
+        for k in range(H):
+            for m in range(k + 1, min(k + 1 + max_reach, H)):
+                both = trusted[k] & trusted[m]
+                th = np.where(both, Z[m] - Z[k], np.nan)
+                if not np.isfinite(th).any():
+                    continue
+                iso[k, m] = _fill_nearest(nan_median_filter(th, radius))
+        changed = 0
+        for m in range(H):
+            if refs[m] is None:
+                continue
+            tol = tol_fraction * periods[m]
+            cand, wts = [Z[m]], [np.where(np.isfinite(Z[m]), np.clip(C[m], 0, 1), 0.0)]
+            for k in range(H):
+                if k == m:
+                    continue
+                key = (min(k, m), max(k, m))
+                if key not in iso:
+                    continue
+                sign = 1.0 if k < m else -1.0
+                p = Z[k] + sign * iso[key]
+                w = np.where(np.isfinite(p), np.clip(C[k], 0, 1), 0.0) * 0.5 ** (abs(k - m) - 1)
+                cand.append(p)
+                wts.append(w)
+            if len(cand) < 2:
+                continue
+            P = np.stack(cand)
+            W = np.stack(wts)
+            with np.errstate(invalid="ignore"):
+                near = np.abs(P[:, None] - P[None, :]) <= tol  # (a, b, ni, nx)
+            score = np.sum(near * W[None, :], axis=1)  # weight of the cluster around a
+            score = np.where(np.isfinite(P), score, -np.inf)
+            best = np.argmax(score, axis=0)
+            s_best = np.take_along_axis(score, best[None], 0)[0]
+            own = np.where(np.isfinite(Z[m]), score[0], 0.0)
+            in_best = np.take_along_axis(near[:, 0], best[None], 0)[0]  # own pick in it
+            go = (~in_best | ~np.isfinite(Z[m])) & (s_best >= min_score) & (
+                s_best > margin * own) & allowed
+            if not go.any():
+                continue
+            # the cluster's weighted centre
+            mem = np.take_along_axis(near, best[None, None], 0)[0]  # (b, ni, nx)
+            wsum = np.sum(np.where(mem, W, 0.0), axis=0)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                centre = np.nansum(np.where(mem, W * P, 0.0), axis=0) / wsum
+            ii, jj = np.nonzero(go & np.isfinite(centre))
+            if not ii.size:
+                continue
+            new, ncc = match_reference(vol, ii, jj, centre[ii, jj], refs[m],
+                                       max(1, math.ceil(tol)))
+            with np.errstate(invalid="ignore"):
+                ok = (np.isfinite(new) & (ncc >= min_ncc)
+                      & (np.abs(new - centre[ii, jj]) <= tol))
+                old = Z[m][ii, jj]
+                ok &= ~(np.abs(new - old) <= 1e-6)
+            ii, jj, new = ii[ok], jj[ok], new[ok]
+            if not ii.size:
+                continue
+            filled = ~np.isfinite(Z[m][ii, jj])
+            Z[m][ii, jj] = new
+            tot = np.sum(W, axis=0)[ii, jj]
+            C[m][ii, jj] = 0.5 * np.clip(s_best[ii, jj] / np.maximum(tot, 1e-9), 0, 1) * \
+                np.clip(s_best[ii, jj], 0, 1)
+            F[m][ii, jj] = (F[m][ii, jj] & ~np.uint16(FLAG_DISAGREE | FLAG_SUSPECT)) | \
+                FLAG_NEIGHBOUR
+            info["voted"][m] += int((~filled).sum())
+            info["vote_filled"][m] += int(filled.sum())
+            changed += int(ii.size)
+        if changed == 0:
+            break
+    return info
 
 
 def _rebuild(s: Surface, vol: np.ndarray, z: np.ndarray, c: np.ndarray, f: np.ndarray,

@@ -83,14 +83,49 @@ def test_joint_step_repairs_an_uncertain_horizon_and_never_crosses(vol3):
     z1[20:26, 18:25] = np.nan  # not traced
     surfs = [_as_surface(z0, c0, v.period_samples, ev[0]),
              _as_surface(z1, c1, v.period_samples, ev[1])]
-    Z, _C, F, info = M.joint_step(v.data, surfs, ev, allowed=np.ones(z0.shape, bool),
-                                  min_separation=1.0, agree_fraction=0.5)
-    assert np.all(Z[1] - Z[0] >= 1.0)
-    assert np.abs(Z[1][3:9, 4:12] - v.horizons[1][3:9, 4:12]).max() < 1.0
-    assert np.abs(Z[1][20:26, 18:25] - v.horizons[1][20:26, 18:25]).max() < 1.0
-    assert np.all(F[1][3:9, 4:12] & M.FLAG_NEIGHBOUR)
-    assert info["repicked"][1] == 48 and info["filled"][1] == 42
-    np.testing.assert_array_equal(Z[0], z0)  # the certain one is untouched
+    for vote in (False, True):  # the isochron prior alone, and after the stack's vote
+        Z, _C, F, info = M.joint_step(v.data, surfs, ev, allowed=np.ones(z0.shape, bool),
+                                      min_separation=1.0, agree_fraction=0.5, vote=vote)
+        assert np.all(Z[1] - Z[0] >= 1.0)
+        assert np.abs(Z[1][3:9, 4:12] - v.horizons[1][3:9, 4:12]).max() < 1.0
+        assert np.abs(Z[1][20:26, 18:25] - v.horizons[1][20:26, 18:25]).max() < 1.0
+        assert np.all(F[1][3:9, 4:12] & M.FLAG_NEIGHBOUR)
+        if vote:
+            assert info["voted"][1] + info["repicked"][1] == 48
+            assert info["vote_filled"][1] + info["filled"][1] == 42
+            assert info["voted"][1] > 0 and info["vote_filled"][1] > 0
+        else:
+            assert info["repicked"][1] == 48 and info["filled"][1] == 42
+        np.testing.assert_array_equal(Z[0], z0)  # the certain one is untouched
+
+
+def test_stack_vote_certain_horizons_outvote_an_unsure_one(vol3):
+    """Three horizons: the middle one is a period off in one block and the top one in
+    another, each unsure there; the two others agree and put it back. A sure pick that
+    less sure neighbours contradict stays, and does not move them either."""
+    v = vol3
+    H = v.horizons.astype(float)
+    P = float(v.period_samples)
+    Z = H.copy()
+    C = np.full(Z.shape, 0.9)
+    F = np.zeros(Z.shape, np.uint16)
+    Z[1, 4:10, 4:10] += P  # a cycle skip of the middle horizon, unsure
+    C[1, 4:10, 4:10] = 0.15
+    Z[0, 18:24, 16:22] -= P  # the top one skipped up elsewhere, unsure
+    C[0, 18:24, 16:22] = 0.15
+    Z[2, 25:28, 2:5] += P  # the base one skipped but is sure of it; its two less sure
+    C[0, 25:28, 2:5] = C[1, 25:28, 2:5] = 0.35  # neighbours agree: nobody moves
+    refs = [reference_wavelet(v.data, H[k], np.ones(H[k].shape, bool), 8) for k in range(3)]
+    info = M.stack_vote(v.data, Z, C, F, [P] * 3, refs, allowed=np.ones(Z.shape[1:], bool))
+    assert np.abs(Z[1, 4:10, 4:10] - H[1, 4:10, 4:10]).max() < 1.0
+    assert np.abs(Z[0, 18:24, 16:22] - H[0, 18:24, 16:22]).max() < 1.0
+    assert np.all(F[1, 4:10, 4:10] & M.FLAG_NEIGHBOUR)
+    np.testing.assert_array_equal(Z[2, 25:28, 2:5], H[2, 25:28, 2:5] + P)
+    assert info["voted"][1] >= 36 and info["voted"][0] >= 36
+    # nothing else moved by more than a sample
+    moved = np.abs(Z - H) > 1.0
+    moved[1, 4:10, 4:10] = moved[0, 18:24, 16:22] = moved[2, 25:28, 2:5] = False
+    assert not moved.any()
 
 
 def test_order_enforced_without_the_joint_step(vol3):

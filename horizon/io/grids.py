@@ -274,9 +274,12 @@ def export_surface(result, path: str | os.PathLike, format: str | None = None, *
     -----
     Untraced nodes are masked (the format's undefined value). IRAP binary stores
     values and the origin as float32 (about 1e-4 ms at 2000 ms; 0.06 m at 6e6 m).
-    ZMAP has no rotation: a rotated grid is resampled by xtgeo onto an unrotated
-    grid covering it (a :class:`HorizonWarning` says so); read it back with
-    ``open_surface(path, volume, resample=True)``.
+    ZMAP has no rotation: a rotated survey is resampled onto an unrotated grid that
+    covers it (square nodes at the smaller bin size, bilinear, masked traces stay
+    masked; a :class:`HorizonWarning` says so), which is what a ZMAP reader expects;
+    read it back onto the traces with ``open_surface(path, volume, resample=True)``
+    (bilinear again: a plane comes back exactly, curved surfaces to the accuracy of
+    two interpolations). Use IRAP for an exact copy.
     """
     fmt = format_of(path, format)
     ds = _surface_dataset(result)
@@ -307,11 +310,16 @@ def export_surface(result, path: str | os.PathLike, format: str | None = None, *
     da = da.transpose(N.ILINE, N.XLINE)
     geom, il, xl = _geometry_of(da)
     check_target(p, overwrite=overwrite)
-    vals = np.ma.masked_invalid(np.asarray(da.values, dtype=np.float64))
+    z = np.asarray(da.values, dtype=np.float64)
     if fmt == "zmap_ascii" and abs(((geom["rotation"] + 180) % 360) - 180) > 1e-6:
-        warnings.warn(f"{display(path)}: ZMAP grids have no rotation; the grid (rotated "
-                      f"{geom['rotation']:.4g} deg) is resampled onto an unrotated grid. Use "
-                      "IRAP for an exact copy", HorizonWarning, stacklevel=2)
+        z, geom = _unrotated(z, geom)
+        il = xl = np.zeros(0)  # the nodes are no longer traces
+        warnings.warn(f"{display(path)}: ZMAP grids have no rotation; the survey (rotated "
+                      f"{_rotation_of(da):.4g} deg) is resampled onto an unrotated grid "
+                      f"covering it ({z.shape[0]} x {z.shape[1]} nodes every "
+                      f"{geom['xinc']:.6g} map units). Use IRAP for an exact copy",
+                      HorizonWarning, stacklevel=2)
+    vals = np.ma.masked_invalid(z)
     surf = xtgeo.RegularSurface(
         ncol=vals.shape[0], nrow=vals.shape[1], xinc=geom["xinc"], yinc=geom["yinc"],
         xori=geom["xori"], yori=geom["yori"], rotation=geom["rotation"],
@@ -328,6 +336,63 @@ def export_surface(result, path: str | os.PathLike, format: str | None = None, *
 
     atomic_write(p, _write, what=f"{fmt} grid")
     return p
+
+
+def _rotation_of(da) -> float:
+    """Rotation (degrees) of a grid DataArray's map geometry."""
+    return float(_geometry_of(da)[0]["rotation"])
+
+
+def _unrotated(z: np.ndarray, geom: dict) -> tuple[np.ndarray, dict]:
+    """``z`` (n_il, n_xl) on the rotated survey grid ``geom``, resampled onto an
+    unrotated grid that covers the survey (and 1.5 node spacings around it).
+
+    Nodes are square, spaced by the smaller bin size. A node's value is the bilinear
+    interpolation of its four surrounding traces (extended linearly beyond the edge
+    traces, so a trace read back by bilinear interpolation from the nodes has four
+    defined corners); one undefined corner is replaced by the plane through the other
+    three, more by the nearest trace. A node is defined where its nearest trace is, so
+    masked traces stay masked (on reading back, the traces right next to a masked one
+    may lose a corner and be undefined too). A plane survives the round trip.
+    """
+    ni, nx = z.shape
+    inc = float(min(geom["xinc"], geom["yinc"]))
+    # the survey and 1.5 node spacings around it (in bins): every trace's cell of nodes
+    ei, ej = 1.5 * inc / geom["xinc"], 1.5 * inc / geom["yinc"]
+    ci = np.array([-ei, ni - 1 + ei, ni - 1 + ei, -ei])
+    cj = np.array([-ej, -ej, nx - 1 + ej, nx - 1 + ej])
+    X, Y = _node_xy(geom, ci, cj)
+    x0, y0 = float(X.min()), float(Y.min())
+    ncol = math.floor((float(X.max()) - x0) / inc) + 1
+    nrow = math.floor((float(Y.max()) - y0) / inc) + 1
+    GX, GY = np.meshgrid(x0 + inc * np.arange(ncol), y0 + inc * np.arange(nrow),
+                         indexing="ij")
+    fi, fj = _xy_to_index(geom, GX, GY)
+    inside = (fi >= -ei) & (fi <= ni - 1 + ei) & (fj >= -ej) & (fj <= nx - 1 + ej)
+    ri = np.clip(np.round(fi), 0, ni - 1).astype(np.int64)
+    rj = np.clip(np.round(fj), 0, nx - 1).astype(np.int64)
+    out = np.full(fi.shape, np.nan)
+    keep = inside & np.isfinite(z[ri, rj])
+    i0 = np.clip(np.floor(fi), 0, max(ni - 2, 0)).astype(np.int64)
+    j0 = np.clip(np.floor(fj), 0, max(nx - 2, 0)).astype(np.int64)
+    i1, j1 = np.minimum(i0 + 1, ni - 1), np.minimum(j0 + 1, nx - 1)
+    a = np.where(i1 > i0, fi - i0, 0.0)
+    b = np.where(j1 > j0, fj - j0, 0.0)
+    c00, c10, c01, c11 = z[i0, j0], z[i1, j0], z[i0, j1], z[i1, j1]
+    # one corner undefined: the plane through the other three (parallelogram rule), so
+    # a plane survives next to masked traces too
+    c00 = np.where(np.isnan(c00), c10 + c01 - c11, c00)
+    c10 = np.where(np.isnan(c10), c00 + c11 - c01, c10)
+    c01 = np.where(np.isnan(c01), c00 + c11 - c10, c01)
+    c11 = np.where(np.isnan(c11), c10 + c01 - c00, c11)
+    corners = [(c00, (1 - a) * (1 - b)), (c10, a * (1 - b)), (c01, (1 - a) * b),
+               (c11, a * b)]
+    full = np.all([np.isfinite(v) for v, _ in corners], axis=0)
+    lin = sum(np.where(full, v, 0.0) * w for v, w in corners)
+    # two or more corners undefined: the nearest trace's value
+    out[keep] = np.where(full, lin, z[ri, rj])[keep]
+    g = {"xori": x0, "yori": y0, "xinc": inc, "yinc": inc, "rotation": 0.0, "yflip": 1}
+    return out, g
 
 
 def _integral(c) -> bool:

@@ -91,18 +91,35 @@ def test_zmap_exact_on_an_unrotated_grid(tmp_path):
     assert np.nanmax(np.abs(back.values - ds.twt.values)) < 0.01
 
 
-def test_zmap_rotated_is_resampled_and_warned(tmp_path):
-    vol = _volume(rot=30.0)
+@pytest.mark.parametrize("rot,flip", [(30.0, 1), (123.0, -1)])
+def test_zmap_rotated_is_resampled_over_the_survey_and_warned(tmp_path, rot, flip):
+    """ZMAP has no rotation: the survey is resampled onto an unrotated grid covering it;
+    read back onto the traces, a plane comes back on every trace but the neighbours of
+    masked ones, and masked traces stay masked."""
+    import xtgeo
+
+    vol = _volume(rot=rot, flip=flip)
     ds = _surface(vol, plane=True)
-    with pytest.warns(HorizonWarning, match="ZMAP grids have no rotation"):
+    with pytest.warns(HorizonWarning, match="ZMAP grids have no rotation.*unrotated grid "
+                                            "covering it.*Use IRAP for an exact copy"):
         io.export_surface(ds, tmp_path / "h.zmap")
-    with pytest.raises(DataError, match="rotation 0 deg vs the volume's 30"):
+    g = xtgeo.surface_from_file(tmp_path / "h.zmap", fformat="zmap_ascii")
+    assert g.rotation == 0.0 and g.xinc == pytest.approx(12.5)  # the smaller bin
+    # the grid covers every trace of the survey
+    x, y = vol.cdp_x.values, vol.cdp_y.values
+    assert g.xori <= x.min() and g.xori + (g.ncol - 1) * g.xinc >= x.max()
+    assert g.yori <= y.min() and g.yori + (g.nrow - 1) * g.yinc >= y.max()
+    with pytest.raises(DataError, match=f"rotation 0 deg vs the volume's {rot:g}"):
         io.open_surface(tmp_path / "h.zmap", vol)
-    back = io.open_surface(tmp_path / "h.zmap", vol, resample=True)
-    # a plane survives two bilinear resamplings wherever all corners were defined
-    ok = np.isfinite(back.values)
-    assert ok.sum() > 0.4 * ok.size
-    assert np.abs(back.values[ok] - ds.twt.values[ok]).max() < 0.01
+    back = io.open_surface(tmp_path / "h.zmap", vol, resample=True).values
+    z = ds.twt.values
+    assert not np.any(np.isfinite(back) & np.isnan(z))  # masked stays masked
+    near_masked = np.zeros(z.shape, bool)
+    for i, j in np.argwhere(np.isnan(z)):
+        near_masked[max(i - 1, 0): i + 2, max(j - 1, 0): j + 2] = True
+    assert np.all(np.isfinite(back[~near_masked]))
+    ok = np.isfinite(back)
+    assert np.abs(back[ok] - z[ok]).max() < 0.01
 
 
 def test_geometry_mismatch_one_line_error(tmp_path):

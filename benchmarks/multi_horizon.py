@@ -143,13 +143,13 @@ def run_case(item, params):
     events = ["peak" if pol[k] > 0 else "trough" for k in ks]
     # a volume of another dtype / layout compiles new kernel signatures: not timed
     horizon.trace_surface(da, seeds[0], params=params, event=events[0], workers=2)
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     res = horizon.trace_surfaces(da, seeds, params=params, event=events, workers=2)
-    t_multi = time.perf_counter() - t
-    t = time.perf_counter()
+    t_multi, c_multi = time.perf_counter() - t, time.process_time() - c
+    t, c = time.perf_counter(), time.process_time()
     for s, e in zip(seeds, events):
         horizon.trace_surface(da, s, params=params, event=e, workers=2)
-    t_single = time.perf_counter() - t
+    t_single, c_single = time.perf_counter() - t, time.process_time() - c
     z = res.sample_index
     zi = np.stack([s.sample_index for s in res.independent])
     with np.errstate(invalid="ignore"):
@@ -173,7 +173,9 @@ def run_case(item, params):
     t_guide = time.perf_counter() - t
     in_patch = np.zeros((ni, nx), bool)
     in_patch[patch] = True
-    flag32 = (gs.flags & 32) != 0
+    from horizon._names import FLAG_GUIDE_DISAGREE
+
+    flag32 = (gs.flags & FLAG_GUIDE_DISAGREE) != 0
     guide_row = {
         "p1_unguided": _p1(zi[0], h[k0]), "p1_guided": _p1(gs.sample_index, h[k0]),
         "p1_guided_extension": _p1(gs.sample_index[3 * ni // 4:], h[k0][3 * ni // 4:]),
@@ -187,7 +189,11 @@ def run_case(item, params):
         "p1_joint": [_p1(z[r], h[k]) for r, k in enumerate(ks)],
         "crossings_independent": cross_i,
         "crossings": res.crossings(),
-        "repicked": res.info["repicked"], "filled": res.info["filled"],
+        "repicked": [a + b for a, b in zip(res.info["repicked"], res.info.get(
+            "voted", [0] * len(ks)))],
+        "filled": [a + b for a, b in zip(res.info["filled"], res.info.get(
+            "vote_filled", [0] * len(ks)))],
+        "c_multi": c_multi, "c_single": c_single, "t_joint": res.info["seconds_joint"],
         "removed": res.info["removed_for_order"],
         "t_multi": t_multi, "t_single": t_single, "res": res,
     }
@@ -267,7 +273,7 @@ def main(argv=None) -> int:
     print("\n## Guides (top horizon; guide = truth + 0.5-sample noise, one patch a period "
           "off, last quarter of the ilines missing)\n")
     print("| source | case | P1 unguided | P1 guided | P1 guided, past the guide | "
-          "flag 32 in the wrong patch | flag 32 elsewhere |")
+          "flag 512 in the wrong patch | flag 512 elsewhere |")
     print("|---|---|---|---|---|---|---|")
     for src in srcs:
         for case in CASES:
@@ -283,8 +289,12 @@ def main(argv=None) -> int:
                   f"{m('flag32_elsewhere'):.3f} |")
     tm = sum(r["t_multi"] for r in rows)
     ts = sum(r["t_single"] for r in rows)
+    cm = sum(r["c_multi"] for r in rows)
+    cs = sum(r["c_single"] for r in rows)
+    tj = sum(r["t_joint"] for r in rows)
     print(f"\n## Speed\n\ntrace_surfaces (all seeds) {tm:.1f} s vs one trace_surface per seed "
-          f"{ts:.1f} s: ratio {tm / ts:.2f} (over {len(rows)} volumes, "
+          f"{ts:.1f} s: ratio {tm / ts:.2f} wall, {cm / cs:.2f} CPU ({cm:.1f} vs {cs:.1f} s); "
+          f"joint step {tj:.1f} s (over {len(rows)} volumes, "
           f"{sum(r['n'] for r in rows)} horizons)")
     print("\n## Round trips (synthetic, rotated 30 deg, every horizon of the first set)\n")
     print("| format | max abs difference (ms) | masks equal |")

@@ -13,24 +13,35 @@ import numpy as np
 __all__ = ["match_reference", "nan_median_filter", "reference_wavelet"]
 
 
-def nan_median_filter(a: np.ndarray, radius: int) -> np.ndarray:
+def nan_median_filter(a: np.ndarray, radius: int, where: np.ndarray | None = None
+                      ) -> np.ndarray:
     """Median of the finite values in the ``(2 radius + 1)^2`` box around each point.
 
-    Returns NaN where the box has no finite value.
+    Returns NaN where the box has no finite value, and where ``where`` (bool, shape of
+    ``a``; default everywhere) is False: only those points are computed.
     """
     from numpy.lib.stride_tricks import sliding_window_view
 
     r = int(radius)
     pad = np.pad(np.asarray(a, dtype=float), r, mode="constant", constant_values=np.nan)
     win = sliding_window_view(pad, (2 * r + 1, 2 * r + 1))
+    if where is None:
+        flat = win.reshape(a.shape[0], a.shape[1], -1)
+    else:
+        flat = win[np.asarray(where, bool)].reshape(-1, (2 * r + 1) ** 2)
     # one sort of every box (NaN sorts last) and the middle of its finite values: the
     # same numbers as np.nanmedian, several times faster than its masked path
-    flat = np.sort(win.reshape(a.shape[0], a.shape[1], -1), axis=-1)
+    flat = np.sort(flat, axis=-1)
     cnt = np.isfinite(flat).sum(axis=-1)
     have = cnt > 0
     lo = np.take_along_axis(flat, np.maximum(cnt - 1, 0)[..., None] // 2, axis=-1)[..., 0]
     hi = np.take_along_axis(flat, (cnt // 2)[..., None], axis=-1)[..., 0]
-    return np.where(have, 0.5 * (lo + hi), np.nan)
+    med = np.where(have, 0.5 * (lo + hi), np.nan)
+    if where is None:
+        return med
+    out = np.full(a.shape, np.nan)
+    out[np.asarray(where, bool)] = med
+    return out
 
 
 def _windows_int(vol: np.ndarray, ii, jj, centres: np.ndarray, h: int):

@@ -375,7 +375,9 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
     F = np.stack([s.flags for s in surfaces]).astype(_names.FLAG_DTYPE)
     periods = [s.period for s in surfaces]
     info: dict[str, Any] = {"repicked": [0] * H, "filled": [0] * H, "rounds": 0}
-    refs = [reference_wavelet(vol, Z[k], _trusted(s, c_min), s.params.half_window)
+    # a mean waveform: 1000 evenly spread trusted points are as good as all of them
+    refs = [reference_wavelet(vol, Z[k], _trusted(s, c_min), s.params.half_window,
+                              max_points=1000)
             for k, s in enumerate(surfaces)]
     if anchors is None:
         anchors = [tuple(int(v) for v in s.seed_index[:2]) for s in surfaces[:-1]]
@@ -528,7 +530,8 @@ def stack_vote(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, per
     the isochrons vary slowly. So each horizon ``k`` predicts horizon ``m`` at every
     trace as ``Z[k] + I_km``, with ``I_km`` the local isochron (median over a box of
     ``radius`` traces of the points where both are trusted: confidence >= ``c_trust``,
-    not flagged suspect / disagree; the nearest estimate where the box has none). Each
+    not flagged suspect / disagree; the nearest trusted pair where the box has none),
+    computed where some horizon of the stack is unsure or missing. Each
     prediction carries the predicting horizon's confidence (halved per step of distance
     in the stack), the horizon's own pick its own confidence. The candidates within
     ``tol_fraction`` of the period of each other form a cluster; where the heaviest
@@ -555,6 +558,11 @@ def stack_vote(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, per
     for _ in range(rounds):
         trusted = (np.isfinite(Z) & (C >= c_trust)
                    & ((F & (FLAG_DISAGREE | FLAG_SUSPECT)) == 0))
+        # the vote runs where some horizon of the stack is unsure (or missing); where
+        # all are sure, the isochron continuity of the joint step checks them
+        need = (~trusted).any(axis=0) & allowed
+        if not need.any():
+            break
         iso = {}
         for k in range(H):
             for m in range(k + 1, min(k + 1 + max_reach, H)):
@@ -562,7 +570,9 @@ def stack_vote(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, per
                 th = np.where(both, Z[m] - Z[k], np.nan)
                 if not np.isfinite(th).any():
                     continue
-                iso[k, m] = _fill_nearest(nan_median_filter(th, radius))
+                med = nan_median_filter(th, radius, where=need)
+                # no trusted pair in the box: the nearest trusted pair's isochron
+                iso[k, m] = np.where(np.isnan(med) & need, _fill_nearest(th), med)
         changed = 0
         for m in range(H):
             if refs[m] is None:
@@ -593,7 +603,7 @@ def stack_vote(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, per
             own = np.where(np.isfinite(Z[m]), score[0], 0.0)
             in_best = np.take_along_axis(near[:, 0], best[None], 0)[0]  # own pick in it
             go = (~in_best | ~np.isfinite(Z[m])) & (s_best >= min_score) & (
-                s_best > margin * own) & allowed
+                s_best > margin * own) & need
             if not go.any():
                 continue
             # the cluster's weighted centre
@@ -639,7 +649,10 @@ def _rebuild(s: Surface, vol: np.ndarray, z: np.ndarray, c: np.ndarray, f: np.nd
 
     changed = ~((z == s.sample_index) | (np.isnan(z) & np.isnan(s.sample_index)))
     sim = np.where(changed, np.nan, s.similarity)
-    amp = _cubic_at(valid_arr, z)
+    # the traced amplitudes where the point is unchanged; only re-picks are sampled
+    amp = np.array(s.amplitude, dtype=float, copy=True)
+    if changed.any():
+        amp[changed] = _cubic_at(valid_arr, np.where(changed, z, np.nan))[changed]
     vert = _index_to_coord(s._geom.get("vcoord"), z)
     ni, nx = z.shape
     with warnings.catch_warnings():

@@ -25,10 +25,10 @@ __all__ = ["plot_map", "plot_section"]
 _VERT = (N.TWT, N.DEPTH, N.SAMPLES)
 #: (bit, label, marker, colour) drawn on the maps, in this order
 _MARKS = (
-    (2 | 4, "suspect / orders disagree", "o", "#ff8c00"),
-    (16 | 64, "re-picked (neighbour / guide)", "s", "#1f77b4"),
-    (32, "disagrees with the guide", "D", "#d62728"),
-    (1, "fault jump", "x", "black"),
+    (N.FLAG_SUSPECT | N.FLAG_DISAGREE, "suspect / orders disagree", "o", "#ff8c00"),
+    (N.FLAG_NEIGHBOUR | N.FLAG_FROM_GUIDE, "re-picked (neighbour / guide)", "s", "#1f77b4"),
+    (N.FLAG_GUIDE_DISAGREE, "disagrees with the guide", "D", "#d62728"),
+    (N.FLAG_JUMP, "fault jump", "x", "black"),
 )
 _LINE_COLOURS = ("#ffd700", "#00e5ff", "#ff4fd8", "#7CFC00", "#ff7f0e", "#ffffff")
 
@@ -205,6 +205,7 @@ def plot_section(result, volume, path: str | os.PathLike | None = None, *,
     if float(val) in set(np.asarray(ds[dim].values, dtype=float)):
         line = ds.sel({dim: ds[dim].values[np.isclose(np.asarray(ds[dim].values, float),
                                                       float(val))][0]})
+        seen_jump = seen_bad = False
         for k in range(ds.sizes["horizon"]):
             pick = line[v].isel(horizon=k)
             x = np.asarray(pick[other].values, dtype=float)
@@ -213,12 +214,16 @@ def plot_section(result, volume, path: str | os.PathLike | None = None, *,
             ax.plot(x, y, "-", color=colour, lw=1.6, label=names[k])
             if "flags" in line.data_vars:
                 f = np.asarray(line["flags"].isel(horizon=k).values).astype(np.int64)
-                jump = (f & 1) != 0
-                bad = (f & (2 | 4 | 32)) != 0
+                jump = (f & N.FLAG_JUMP) != 0
+                bad = (f & _MARKS[0][0]) != 0
                 if jump.any():
-                    ax.plot(x[jump], y[jump], "x", color="red", ms=7, mew=1.5)
+                    ax.plot(x[jump], y[jump], "x", color="red", ms=7, mew=1.5,
+                            label="fault jump" if not seen_jump else None)
+                    seen_jump = True
                 if bad.any():
-                    ax.plot(x[bad], y[bad], "o", color="#ff8c00", ms=3)
+                    ax.plot(x[bad], y[bad], "o", color="#ff8c00", ms=3,
+                            label=_MARKS[0][1] if not seen_bad else None)
+                    seen_bad = True
         ax.legend(loc="upper right", fontsize="small")
     else:
         ax.text(0.5, 0.02, f"the result has no {dim} {val:g}", transform=ax.transAxes,

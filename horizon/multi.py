@@ -247,6 +247,28 @@ def check_seed_order(g, seeds_idx, *, min_separation: float, max_dip: float,
 # ----------------------------------------------------------------------------------
 # joint step
 # ----------------------------------------------------------------------------------
+class _LazyRefs:
+    """Each horizon's reference waveform (:func:`horizon._repick.reference_wavelet` of
+    its trusted points as traced), computed the first time a re-pick needs it: where
+    nothing is re-picked (a clean stack) none is."""
+
+    def __init__(self, vol, Z, use, half_windows):
+        self._args = (vol, Z, use, half_windows)
+        self._cache: dict[int, Any] = {}
+
+    def __len__(self) -> int:
+        return len(self._args[3])
+
+    def __getitem__(self, k: int):
+        if k not in self._cache:
+            from ._repick import reference_wavelet
+
+            vol, Z, use, hw = self._args
+            # a mean waveform: 1000 evenly spread trusted points are as good as all
+            self._cache[k] = reference_wavelet(vol, Z[k], use[k], hw[k], max_points=1000)
+        return self._cache[k]
+
+
 def _trusted(s: Surface, c_min: float) -> np.ndarray:
     return (np.isfinite(s.sample_index) & (s.confidence >= c_min)
             & ((s.flags & (FLAG_DISAGREE | FLAG_SUSPECT)) == 0))
@@ -365,7 +387,7 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
         Positions, confidences and flags after the step.
     info : dict
     """
-    from ._repick import match_reference, reference_wavelet
+    from ._repick import match_reference
 
     H = len(surfaces)
     if dev_fraction is None:
@@ -376,9 +398,8 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
     periods = [s.period for s in surfaces]
     info: dict[str, Any] = {"repicked": [0] * H, "filled": [0] * H, "rounds": 0}
     # a mean waveform: 1000 evenly spread trusted points are as good as all of them
-    refs = [reference_wavelet(vol, Z[k], _trusted(s, c_min), s.params.half_window,
-                              max_points=1000)
-            for k, s in enumerate(surfaces)]
+    refs = _LazyRefs(vol, Z.copy(), [_trusted(s, c_min) for s in surfaces],
+                     [s.params.half_window for s in surfaces])
     if anchors is None:
         anchors = [tuple(int(v) for v in s.seed_index[:2]) for s in surfaces[:-1]]
     if vote and H >= 2 and rounds > 0:
@@ -575,8 +596,6 @@ def stack_vote(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, per
                 iso[k, m] = np.where(np.isnan(med) & need, _fill_nearest(th), med)
         changed = 0
         for m in range(H):
-            if refs[m] is None:
-                continue
             tol = tol_fraction * periods[m]
             cand, wts = [Z[m]], [np.where(np.isfinite(Z[m]), np.clip(C[m], 0, 1), 0.0)]
             for k in range(H):
@@ -612,7 +631,7 @@ def stack_vote(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, per
             with np.errstate(invalid="ignore", divide="ignore"):
                 centre = np.nansum(np.where(mem, W * P, 0.0), axis=0) / wsum
             ii, jj = np.nonzero(go & np.isfinite(centre))
-            if not ii.size:
+            if not ii.size or refs[m] is None:
                 continue
             new, ncc = match_reference(vol, ii, jj, centre[ii, jj], refs[m],
                                        max(1, math.ceil(tol)))

@@ -206,7 +206,7 @@ def round_trips(res, da) -> dict:
     with tempfile.TemporaryDirectory() as d:
         for fmt, suf in (("irap_binary", ".gri"), ("irap_ascii", ".fgr"),
                          ("zmap_ascii", ".zmap"), ("points", ".txt"), ("store", ".nc")):
-            worst, same = 0.0, True
+            worst, same, n_ref, n_back = 0.0, True, 0, 0
             for name in ds["horizon"].values:
                 p = Path(d) / f"{name}{suf}"
                 with warnings.catch_warnings():
@@ -216,14 +216,18 @@ def round_trips(res, da) -> dict:
                                            resample=(fmt == "zmap_ascii"))
                 ref = ds["twt"].sel(horizon=name).values
                 got = back.values
+                n_ref += int(np.isfinite(ref).sum())
+                n_back += int((np.isfinite(got) & np.isfinite(ref)).sum())
                 if fmt == "zmap_ascii":  # resampled when the grid is rotated
                     m = np.isfinite(got) & np.isfinite(ref)
+                    same &= not bool(np.any(np.isfinite(got) & np.isnan(ref)))
                 else:
                     same &= bool(np.array_equal(np.isnan(got), np.isnan(ref)))
                     m = np.isfinite(ref)
                 if m.any():
                     worst = max(worst, float(np.nanmax(np.abs(got[m] - ref[m]))))
-            out[fmt] = {"max_abs_ms": worst, "mask_equal": same}
+            out[fmt] = {"max_abs_ms": worst, "mask_equal": same,
+                        "traces_back": n_back / max(n_ref, 1)}
     return out
 
 
@@ -297,13 +301,16 @@ def main(argv=None) -> int:
           f"joint step {tj:.1f} s (over {len(rows)} volumes, "
           f"{sum(r['n'] for r in rows)} horizons)")
     print("\n## Round trips (synthetic, rotated 30 deg, every horizon of the first set)\n")
-    print("| format | max abs difference (ms) | masks equal |")
-    print("|---|---|---|")
+    print("| format | max abs difference (ms) | masks equal | traced points back |")
+    print("|---|---|---|---|")
     for fmt, v in first_trip.items():
-        note = " (resampled: ZMAP has no rotation; compared where defined)" \
-            if fmt == "zmap_ascii" else ""
-        print(f"| {fmt} | {v['max_abs_ms']:.2e}{note} | "
-              f"{'yes' if v['mask_equal'] else 'no'} |")
+        note = (" (ZMAP has no rotation: resampled onto an unrotated grid and back, two "
+                "bilinear interpolations; compared where defined)"
+                if fmt == "zmap_ascii" else "")
+        mask = ("no masked trace filled" if fmt == "zmap_ascii" and v["mask_equal"] else
+                "yes" if v["mask_equal"] else "no")
+        print(f"| {fmt} | {v['max_abs_ms']:.2e}{note} | {mask} | "
+              f"{v['traces_back']:.1%} |")
     if args.json:
         Path(args.json).write_text(json.dumps({"rows": rows, "round_trips": first_trip,
                                                "t_multi": tm, "t_single": ts}, indent=1))

@@ -44,16 +44,6 @@ def nan_median_filter(a: np.ndarray, radius: int, where: np.ndarray | None = Non
     return out
 
 
-def _windows_int(vol: np.ndarray, ii, jj, centres: np.ndarray, h: int):
-    """(n, m, 2h+1) windows at integer centres (n, m); valid mask of the same shape[:2]."""
-    ns = vol.shape[2]
-    offs = np.arange(-h, h + 1)
-    idx = centres[..., None] + offs
-    ok = ((idx >= 0) & (idx < ns)).all(axis=-1)
-    w = vol[ii[:, None, None], jj[:, None, None], np.clip(idx, 0, ns - 1)].astype(np.float64)
-    return w, ok
-
-
 def _cubic_points(vol: np.ndarray, ii, jj, x: np.ndarray) -> np.ndarray:
     """Keys cubic interpolation (as :func:`horizon.surface._cubic_at`) of trace
     ``vol[ii[n], jj[n], :]`` at positions ``x[n, ...]`` (fractional samples)."""
@@ -102,7 +92,8 @@ def match_reference(vol: np.ndarray, ii: np.ndarray, jj: np.ndarray, pred: np.nd
     The normalised cross-correlation of ``ref`` (``2h+1`` samples, unit norm) with the
     trace is evaluated at every whole sample within ``radius`` of the prediction and
     the maximum refined by a parabola (a matched filter: robust to the spurious
-    extrema noise makes, which a nearest-extremum snap follows).
+    extrema noise makes, which a nearest-extremum snap follows). The loop runs in
+    :func:`horizon.kernels.repick.match_reference`.
 
     Returns
     -------
@@ -113,43 +104,19 @@ def match_reference(vol: np.ndarray, ii: np.ndarray, jj: np.ndarray, pred: np.nd
     n = pred.size
     pos = np.full(n, np.nan)
     ncc = np.full(n, np.nan)
-    h = (ref.size - 1) // 2
     ok = np.isfinite(pred)
     if not ok.any():
         return pos, ncc
-    ii, jj, p = np.asarray(ii)[ok], np.asarray(jj)[ok], pred[ok]
-    k0 = np.round(p).astype(np.int64)
-    shifts = np.arange(-radius - 1, radius + 2)
-    centres = k0[:, None] + shifts[None, :]
-    # one strip per point covering every shifted window (they overlap), then the
-    # windows as views of it: a gather of (n, m + 2h) samples, not (n, m, 2h + 1)
-    ns = vol.shape[2]
-    m = shifts.size
-    start = k0 + shifts[0] - h
-    idx = start[:, None] + np.arange(m + 2 * h)[None, :]
-    strip = vol[ii[:, None], jj[:, None], np.clip(idx, 0, ns - 1)].astype(np.float64)
-    from numpy.lib.stride_tricks import sliding_window_view
+    from .kernels.repick import match_reference as _kernel
 
-    w = sliding_window_view(strip, 2 * h + 1, axis=1)  # (n, m, 2h+1), a view
-    valid = (centres - h >= 0) & (centres + h < ns)
-    nw = np.sqrt(np.einsum("nmk,nmk->nm", w, w))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        c = np.where(valid & (nw > 0), np.einsum("nmk,k->nm", w, ref) / nw, np.nan)
-    inner = np.abs(centres - p[:, None]) <= radius + 0.5
-    inner[:, 0] = inner[:, -1] = False
-    cc = np.where(inner & np.isfinite(c), c, -np.inf)
-    m = np.argmax(cc, axis=1)
-    rows = np.arange(p.size)
-    best = cc[rows, m]
-    good = np.isfinite(best)
-    a = c[rows, np.clip(m - 1, 0, shifts.size - 1)]
-    b = c[rows, m]
-    d = c[rows, np.clip(m + 1, 0, shifts.size - 1)]
-    den = a - 2 * b + d
-    with np.errstate(invalid="ignore", divide="ignore"):
-        frac = np.where(np.isfinite(den) & (den < 0), 0.5 * (a - d) / den, 0.0)
-    out_pos = centres[rows, m] + np.clip(frac, -0.5, 0.5)
-    pos_ok = np.where(good, out_pos, np.nan)
-    pos[ok] = pos_ok
-    ncc[ok] = np.where(good, b, np.nan)
+    ii = np.ascontiguousarray(np.asarray(ii)[ok], dtype=np.int64)
+    jj = np.ascontiguousarray(np.asarray(jj)[ok], dtype=np.int64)
+    p = np.ascontiguousarray(pred[ok])
+    k0 = np.round(p).astype(np.int64)
+    po = np.empty(p.size)
+    nc = np.empty(p.size)
+    _kernel(vol, ii, jj, p, k0, np.ascontiguousarray(ref, dtype=np.float64), int(radius),
+            po, nc)
+    pos[ok] = po
+    ncc[ok] = nc
     return pos, ncc

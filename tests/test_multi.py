@@ -163,6 +163,61 @@ def test_match_reference_against_loops():
         assert abs(pos[n] - bk) <= 0.5
 
 
+def _match_reference_numpy(vol, ii, jj, pred, ref, radius):
+    """Plain-NumPy reference of the re-picking kernel (vectorised over the points)."""
+    pos = np.full(pred.size, np.nan)
+    ncc = np.full(pred.size, np.nan)
+    ok = np.isfinite(pred)
+    if not ok.any():
+        return pos, ncc
+    h = (ref.size - 1) // 2
+    ns = vol.shape[2]
+    ii, jj, p = ii[ok], jj[ok], pred[ok]
+    k0 = np.round(p).astype(np.int64)
+    shifts = np.arange(-radius - 1, radius + 2)
+    centres = k0[:, None] + shifts[None, :]
+    idx = centres[..., None] + np.arange(-h, h + 1)
+    valid = ((idx >= 0) & (idx < ns)).all(axis=-1)
+    w = vol[ii[:, None, None], jj[:, None, None], np.clip(idx, 0, ns - 1)].astype(float)
+    nw = np.linalg.norm(w, axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        c = np.where(valid & (nw > 0), (w @ ref) / nw, np.nan)
+    inner = np.abs(centres - p[:, None]) <= radius + 0.5
+    inner[:, 0] = inner[:, -1] = False
+    cc = np.where(inner & np.isfinite(c), c, -np.inf)
+    m = np.argmax(cc, axis=1)
+    rows = np.arange(p.size)
+    good = np.isfinite(cc[rows, m])
+    a, b, d = c[rows, m - 1], c[rows, m], c[rows, np.minimum(m + 1, shifts.size - 1)]
+    den = a - 2 * b + d
+    with np.errstate(invalid="ignore", divide="ignore"):
+        frac = np.where(np.isfinite(den) & (den < 0), 0.5 * (a - d) / den, 0.0)
+    pos[ok] = np.where(good, centres[rows, m] + np.clip(frac, -0.5, 0.5), np.nan)
+    ncc[ok] = np.where(good, b, np.nan)
+    return pos, ncc
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_match_reference_kernel_against_numpy(dtype):
+    rng = np.random.default_rng(3)
+    vol = rng.standard_normal((6, 5, 40)).astype(dtype)
+    vol[2, 3] = 0.0  # a dead trace: no correlation anywhere
+    vol[4, 1, 10:30] = 0.0  # a dead stretch
+    ii, jj = np.nonzero(np.ones((6, 5), bool))
+    ii, jj = np.repeat(ii, 3), np.repeat(jj, 3)
+    for radius, h in ((0, 3), (1, 4), (4, 2)):
+        ref = rng.standard_normal(2 * h + 1)
+        ref /= np.linalg.norm(ref)
+        pred = rng.uniform(-4, 44, ii.size)  # some near and beyond the ends
+        pred[::11] = np.nan
+        got = match_reference(vol, ii, jj, pred, ref, radius)
+        want = _match_reference_numpy(vol, ii, jj, pred, ref, radius)
+        for g, w in zip(got, want):
+            np.testing.assert_array_equal(np.isnan(g), np.isnan(w))
+            np.testing.assert_allclose(g[np.isfinite(g)], w[np.isfinite(w)], atol=1e-9)
+        assert np.isnan(got[1][(ii == 2) & (jj == 3)]).all()
+
+
 def test_reference_and_median_filter():
     t = np.arange(80, dtype=float)
     z = np.full((5, 6), 30.0) + np.arange(6)[None, :] * 0.5

@@ -1,0 +1,475 @@
+"""The feature at the seed: band combination, kind, width, direction, colour model, and
+the tracing parameters that follow from it."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .._jsonsafe import json_safe
+from ..errors import ParameterError
+from ..params import TraceParams
+from .raster import _Raster
+
+#: Peak of the scale-normalised responses of an ideal feature of contrast 1: a bar of
+#: width w gives max_s s^2 |I_vv| = 2 phi(1) = 0.484 at s = w / 2; a step edge gives
+#: s |I_v| = phi(0) = 0.399 at every scale. Dividing by them makes the two comparable.
+_RIDGE_PEAK = 2.0 * math.exp(-0.5) / math.sqrt(2.0 * math.pi)
+_EDGE_PEAK = 1.0 / math.sqrt(2.0 * math.pi)
+
+#: Scales (Gaussian sigma, px) probed at the seed: widths 2 sigma of 1.6 .. 64 px.
+_SCALES = np.geomspace(0.8, 32.0, 23)
+
+#: A coarser maximum of the ridge response over scale is the feature when it is at
+#: least this share of the strongest (finer) one; see :func:`measure_feature`.
+MIN_SCALE_SHARE = 0.4
+
+#: Half-length (px) along the feature over which the scale profiles are averaged.
+PROFILE_AVERAGE = 24
+
+
+@dataclass
+class RasterFeature:
+    """What was measured at the seed (see :func:`measure_feature`).
+
+    Attributes
+    ----------
+    kind : {"ridge", "valley", "edge"}
+        Bright line, dark line, or a boundary between two regions.
+    width : float
+        Feature width in pixels (ridges/valleys: twice the best scale; edges: twice
+        the smoothing used).
+    sigma : float
+        The best scale (Gaussian sigma, px).
+    tangent : tuple of float
+        Unit start direction (d_row, d_col).
+    coherence : float
+        Anisotropy of the structure tensor at the seed, in [0, 1] (1: one clear
+        direction).
+    weights : ndarray of shape (B,)
+        The band combination traced (applied to bands standardised by ``centre`` and
+        ``spread``).
+    centre, spread : ndarray of shape (B,)
+        Per-band median and robust spread around the seed.
+    response : dict
+        Normalised best responses ``{"ridge": .., "valley": .., "edge": ..}``.
+    """
+
+    kind: str
+    width: float
+    sigma: float
+    tangent: tuple[float, float]
+    coherence: float
+    weights: np.ndarray
+    centre: np.ndarray
+    spread: np.ndarray
+    response: dict[str, float] = field(default_factory=dict)
+    colour: tuple[np.ndarray, np.ndarray] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The feature as a JSON-safe dict (stored in the result's attrs).
+
+        Returns
+        -------
+        dict
+            ``kind``, ``width_px`` and ``sigma_px`` (px), ``tangent``, ``coherence``, ...
+        """
+        return json_safe({
+            "kind": self.kind, "width_px": float(self.width), "sigma_px": float(self.sigma),
+            "tangent": [float(v) for v in self.tangent], "coherence": float(self.coherence),
+            "band_weights": [float(v) for v in self.weights],
+            "response": {k: float(v) for k, v in self.response.items()},
+            "channel": "colour" if self.colour is not None else "bands",
+        })
+
+
+def _nan_gauss(a: np.ndarray, sigma, order=0) -> np.ndarray:
+    from scipy.ndimage import gaussian_filter
+
+    ok = np.isfinite(a)
+    if ok.all():
+        return gaussian_filter(a, sigma, order=order, mode="nearest")
+    filled = np.where(ok, a, 0.0)
+    if order == 0:
+        den = gaussian_filter(ok.astype(float), sigma, mode="nearest")
+        num = gaussian_filter(filled, sigma, mode="nearest")
+        return np.where(den > 1e-3, num / np.maximum(den, 1e-3), np.nan)
+    # derivatives of the normalised convolution: fill with the local mean first
+    sm = _nan_gauss(a, sigma)
+    filled = np.where(ok, a, np.where(np.isfinite(sm), sm, 0.0))
+    return gaussian_filter(filled, sigma, order=order, mode="nearest")
+
+
+def _standardise(patch: np.ndarray, r: int, c: int, radius: float):
+    """Per-band median and robust spread near (r, c) (Gaussian-weighted region of
+    ``radius`` px, at least 32 px)."""
+    nb = patch.shape[0]
+    rad = max(32.0, radius)
+    rr, cc = np.indices(patch.shape[1:])
+    near = (rr - r) ** 2 + (cc - c) ** 2 <= rad * rad
+    centre = np.zeros(nb)
+    spread = np.ones(nb)
+    for b in range(nb):
+        v = patch[b][near & np.isfinite(patch[b])]
+        if v.size < 8:
+            v = patch[b][np.isfinite(patch[b])]
+        if v.size == 0:
+            continue
+        med = float(np.median(v))
+        mad = 1.4826 * float(np.median(np.abs(v - med)))
+        sd = float(np.std(v))
+        centre[b] = med
+        spread[b] = mad if mad > 1e-12 * max(1.0, abs(med)) else (sd if sd > 0 else 1.0)
+    return centre, spread
+
+
+#: Radius (px) of the disc at the seed whose median colour is the feature's colour, and
+#: of the disc whose look-alike pixels give its colour covariance.
+COLOUR_CORE = 3.0
+COLOUR_DISC = 8.0
+#: Floor of the colour covariance (standardised units squared): noise and texture
+#: along a feature the disc at the seed did not see.
+COLOUR_FLOOR = 0.25
+#: Gaussian sigma (px) the bands are smoothed with before their colour is compared
+#: (pixel noise and sub-pixel texture are not the feature's colour).
+COLOUR_SMOOTH = 1.0
+#: A segment of a colour-channel curve fails when its points' channel value is below
+#: this share of the seed's (the points do not look like the feature any more).
+COLOUR_ACCEPT = 0.5
+#: Restarts of a colour-channel curve after a failure (per end), and the largest turn
+#: (degrees) searched for the continuation.
+COLOUR_TURNS = 8
+COLOUR_TURN_MAX = 75.0
+
+
+def colour_model(z: np.ndarray, r: float, c: float) -> tuple[np.ndarray, np.ndarray]:
+    """The feature's colour at a seed: mean ``mu`` (B,) and inverse covariance (B, B).
+
+    ``z``: standardised bands (B, H, W) (NaN where invalid), ``(r, c)`` the seed in its
+    pixel indices. ``mu`` is the per-band median over the disc of radius
+    :data:`COLOUR_CORE` (a median ignores a lane mark or glint under the seed); the
+    covariance is that of the pixels of the disc of radius :data:`COLOUR_DISC` whose
+    colour lies within 3 standardised units of ``mu`` (the feature, not its
+    surroundings), plus :data:`COLOUR_FLOOR` on the diagonal.
+    """
+    nb = z.shape[0]
+    rr, cc = np.indices(z.shape[1:])
+    d2 = (rr - r) ** 2 + (cc - c) ** 2
+    ok = np.all(np.isfinite(z), axis=0)
+    core = ok & (d2 <= COLOUR_CORE ** 2)
+    if core.sum() < 3:
+        core = ok & (d2 <= (2 * COLOUR_CORE) ** 2)
+    if not core.any():
+        return np.zeros(nb), np.eye(nb) / COLOUR_FLOOR
+    mu = np.median(z[:, core], axis=1)
+    # robust spread of the feature's colour in the core (a mark or glint under the seed
+    # does not widen it), floored: texture along the feature the core did not see
+    mad = 1.4826 * np.median(np.abs(z[:, core] - mu[:, None]), axis=1)
+    cov = np.diag(mad ** 2 + COLOUR_FLOOR)
+    return mu, np.linalg.inv(cov)
+
+
+def colour_membership(z: np.ndarray, mu: np.ndarray, icov: np.ndarray) -> np.ndarray:
+    """How much each pixel looks like the feature's colour: ``1 / (1 + d^2 / (2 B))``
+    with ``d^2 = (z - mu)^T icov (z - mu)`` the squared Mahalanobis distance over the
+    B bands, in (0, 1], shape ``z.shape[1:]`` (a heavy tail: slow colour drift along
+    the feature lowers the band without erasing it); NaN bands count at ``mu`` (a pixel is
+    invalid only when every band is, as for the strips)."""
+    nb = z.shape[0]
+    d = np.nan_to_num(z - mu.reshape((nb,) + (1,) * (z.ndim - 1)))
+    d2 = np.einsum("b...,bc,c...->...", d, icov, d)
+    return 1.0 / (1.0 + 0.5 * d2 / nb)
+
+
+def measure_feature(image, seed_rc: tuple[float, float], *, weights=None,
+                    width: float | None = None, kind: str | None = None,
+                    channel: str = "bands",
+                    _raster: _Raster | None = None) -> RasterFeature:
+    """Measure the feature at a seed: band combination, kind, width and direction.
+
+    Parameters
+    ----------
+    image : ndarray or DataArray
+        As for :func:`trace_free`.
+    seed_rc : (float, float)
+        The seed in pixel indices (row, col).
+    weights : sequence of float, optional
+        The band combination (one weight per band, applied to standardised bands);
+        default: the combination along which the feature's across-profile curvature
+        (lines) or gradient (edges) at the seed is largest, so colour contrasts count
+        whatever band carries them.
+    width : float, optional
+        The feature width in pixels, if known (skips the scale search; 1..128).
+    kind : {"ridge", "valley", "edge"}, optional
+        The feature kind, if known.
+    channel : {"bands", "colour"}
+        What is traced. "bands" (default): a linear combination of the standardised
+        bands (``weights``). "colour": how much each pixel looks like the
+        feature's colour at the seed (:func:`colour_membership`, all bands), a bright
+        band whose centre is the feature's centreline whatever its marks and whatever
+        side is brighter (also where the bands alone look like an edge at the seed:
+        a road on textured land); single bands, user ``weights`` and
+        ``kind="edge"`` fall back to "bands". The curve
+        then stops where its points stop looking like the feature (not on the
+        similarity of neighbouring windows) and looks for the continuation with the
+        least turn first (:data:`COLOUR_TURNS` times per end).
+
+    Returns
+    -------
+    RasterFeature
+    """
+    if channel not in ("colour", "bands"):
+        raise ParameterError(f"channel={channel!r}: expected 'colour' or 'bands'")
+    if channel == "colour" and weights is None and kind != "edge":
+        ras = _raster if _raster is not None else _Raster(image)
+        base = measure_feature(None, seed_rc, width=width, kind=kind, channel="bands",
+                               _raster=ras)
+        if ras.nb < 2:
+            # one band has no colour: its membership would only fold the band's values
+            # about the seed's (a line and its darker surroundings alike). An "edge" in
+            # the bands is measured again on the membership: on textured land a road's
+            # side often wins in the bands.
+            return base
+        return _measure_colour(ras, seed_rc, base, width)
+    ras = _raster if _raster is not None else _Raster(image)
+    r, c = float(seed_rc[0]), float(seed_rc[1])
+    R = 112
+    ri, ci = round(r), round(c)
+    patch = ras.window(ri - R, ri + R + 1, ci - R, ci + R + 1)
+    pr, pc = r - (ri - R), c - (ci - R)
+    centre, spread = _standardise(patch, R, R, 48.0)
+    z = (patch - centre[:, None, None]) / spread[:, None, None]
+    nb = ras.nb
+    user_w = _check_weights(weights, nb)
+    nvec, prof = _cross_profiles(z, pr, pc)
+    scales = _SCALES if width is None else np.array([max(0.5, float(width) / 2.0)])
+    R, Rw, Rsign, E, Ew = _scale_responses(prof, scales, user_w)
+    # the direction: the one along which averaging keeps the most contrast across (a
+    # Radon-like test: an elongated feature, its marks, cars and edges all run along
+    # it; averaged along any other direction they blur)
+    V = (prof.shape[1] - 1) // 2
+    near = prof[:, V - 48: V + 49]
+    ai = int(np.argmax(near.var(axis=1).sum(-1)))
+    R, Rw, Rsign, E, Ew = R[ai], Rw[ai], Rsign[ai], E[ai], Ew[ai]
+    # the feature's scale: the coarsest local maximum of the ridge response over scale
+    # that is at least MIN_SCALE_SHARE of the strongest one. A user seeds on the feature
+    # to trace; finer structure inside it (lane marks on a road, cars, glints on water)
+    # responds strongly at small scales but is part of the feature, not the feature.
+    sel = _coarse_peak(R)
+    ridge_strength = float(R[sel])
+    # the edge response at the same scale: fine marks inside a road have strong edges at
+    # small scales, but at the road's scale its centre has none (it is symmetric)
+    edge_strength = float(E[sel])
+    response = {"ridge" if Rsign[sel] < 0 else "valley": ridge_strength,
+                "edge": edge_strength, "fine_ridge": float(R.max())}
+    if kind is None:
+        kind = "edge" if edge_strength > ridge_strength else (
+            "ridge" if Rsign[sel] < 0 else "valley")
+    elif kind not in ("ridge", "valley", "edge"):
+        raise ParameterError(f"feature={kind!r}: expected 'ridge', 'valley' or 'edge'")
+    if kind == "edge":
+        sigma = 1.5 if width is None else max(0.5, float(width) / 2.0)
+        w = Ew[int(np.argmax(E))]
+    else:
+        sigma = float(scales[sel])
+        w = Rw[sel]
+        if width is None:
+            sigma = _refine_peak(R, scales, sel, sigma)
+    if nb == 1:
+        w = np.ones(1)
+    w = np.asarray(w, dtype=float)
+    w = w / np.linalg.norm(w)
+    if kind != "edge":
+        across = nvec[ai]
+        tangent = (-float(across[1]), float(across[0]))
+        coherence = 1.0
+    else:
+        tangent, coherence = _edge_tangent(z, pr, pc, sigma)
+    return RasterFeature(kind=kind, width=2.0 * sigma, sigma=sigma, tangent=tangent,
+                         coherence=float(coherence), weights=w, centre=centre, spread=spread,
+                         response=response)
+
+
+def _check_weights(weights, nb: int) -> np.ndarray | None:
+    """The user's band combination, unit length, or None."""
+    if weights is None:
+        return None
+    user_w = np.asarray(weights, dtype=float).ravel()
+    if user_w.size != nb or not np.all(np.isfinite(user_w)) or not np.any(user_w):
+        raise ParameterError(f"band_weights={list(np.ravel(weights))!r}: expected {nb} "
+                             "finite numbers, not all zero (one per band)")
+    return user_w / np.linalg.norm(user_w)
+
+
+def _cross_profiles(z: np.ndarray, pr: float, pc: float, V: int = 96):
+    """Profiles across the feature, per direction.
+
+    The standardised bands ``z`` (B, H, W) sampled on lines through the seed
+    ``(pr, pc)`` and averaged along them over +-PROFILE_AVERAGE px, which averages out
+    what varies along the feature (dashes, cars, shadows, glints). Returns the unit
+    across directions ``nvec`` (A, 2) as (d_row, d_col) and the profiles (A, 2V+1, B).
+    """
+    from scipy.ndimage import map_coordinates
+
+    nb = z.shape[0]
+    angles = np.linspace(0.0, np.pi, 24, endpoint=False)
+    nvec = np.stack([np.cos(angles), np.sin(angles)], 1)  # across, as (d_row, d_col)
+    vv = np.arange(-V, V + 1, dtype=float)
+    uu = np.arange(-PROFILE_AVERAGE, PROFILE_AVERAGE + 1, dtype=float)
+    rows = pr + vv[None, :, None] * nvec[:, 0, None, None] - uu[None, None, :] * \
+        nvec[:, 1, None, None]
+    cols = pc + vv[None, :, None] * nvec[:, 1, None, None] + uu[None, None, :] * \
+        nvec[:, 0, None, None]
+    zf = np.nan_to_num(z)
+    prof = np.stack([map_coordinates(zf[bnd], [rows, cols], order=1, mode="nearest").mean(-1)
+                     for bnd in range(nb)], -1)  # (A, 2V+1, B)
+    return nvec, prof
+
+
+def _scale_responses(prof: np.ndarray, scales: np.ndarray, user_w: np.ndarray | None):
+    """Scale-normalised ridge and edge responses of the profiles at their centre.
+
+    Per scale, band b curves at the seed by k_b = (G''_s * P_b)(0) across direction a;
+    the band combination that shows the feature best is w = k / |k| (or the user's),
+    with strength |k|: colour contrasts count whichever band carries them. Returns
+    ``R`` (A, S) ridge strength, ``Rw`` (A, S, B) its band combination, ``Rsign``
+    (A, S) the sign of the curvature (< 0: bright ridge), ``E`` (A, S) edge strength
+    and ``Ew`` (A, S, B) its combination, normalised by the ideal peaks."""
+    na, nv, nb = prof.shape
+    V = (nv - 1) // 2
+    vv = np.arange(-V, V + 1, dtype=float)
+    nsc = scales.size
+    R = np.zeros((na, nsc))
+    Rw = np.zeros((na, nsc, nb))
+    Rsign = np.zeros((na, nsc))
+    E = np.zeros((na, nsc))
+    Ew = np.zeros((na, nsc, nb))
+    for i, sg in enumerate(scales):
+        g0 = np.exp(-0.5 * (vv / sg) ** 2)
+        g0 /= g0.sum()
+        g1 = -vv / sg ** 2 * g0
+        g2 = (vv ** 2 / sg ** 4 - 1 / sg ** 2) * g0
+        k = np.einsum("v,avb->ab", g2, prof)  # (A, B)
+        g = np.einsum("v,avb->ab", g1, prof)
+        if user_w is not None:
+            kk, gg = k @ user_w, g @ user_w
+            R[:, i], Rsign[:, i], E[:, i] = np.abs(kk), np.sign(kk), np.abs(gg)
+            Rw[:, i] = user_w
+            Ew[:, i] = user_w
+        else:
+            kn = np.linalg.norm(k, axis=1)
+            wv = k / np.maximum(kn, 1e-300)[:, None]
+            wv *= np.where(wv.sum(1) < 0, -1.0, 1.0)[:, None]  # brighter-is-positive
+            R[:, i], Rw[:, i] = kn, wv
+            Rsign[:, i] = np.sign(np.einsum("ab,ab->a", wv, k))
+            gn = np.linalg.norm(g, axis=1)
+            ew = g / np.maximum(gn, 1e-300)[:, None]
+            ew *= np.where(ew.sum(1) < 0, -1.0, 1.0)[:, None]
+            E[:, i], Ew[:, i] = gn, ew
+        R[:, i] *= sg * sg / _RIDGE_PEAK
+        E[:, i] *= sg / _EDGE_PEAK
+    return R, Rw, Rsign, E, Ew
+
+
+def _coarse_peak(r: np.ndarray) -> int:
+    """The coarsest interior maximum of ``r`` over scale that is at least
+    MIN_SCALE_SHARE of the strongest (a response still rising at the coarsest scale is
+    the landscape, not a feature), or the largest when there is none."""
+    nsc = r.size
+    peaks = [i for i in range(nsc - 1) if (i == 0 or r[i] >= r[i - 1])
+             and r[i] >= r[i + 1]] or [int(np.argmax(r))]
+    top = max(r[i] for i in peaks)
+    return max(i for i in peaks if r[i] >= MIN_SCALE_SHARE * top)
+
+
+def _refine_peak(R: np.ndarray, scales: np.ndarray, sel: int, sigma: float) -> float:
+    """Parabolic refinement of the peak ``sel`` of ``R`` in log(sigma)."""
+    if not 0 < sel < scales.size - 1:
+        return sigma
+    y0, y1, y2 = R[sel - 1], R[sel], R[sel + 1]
+    den = y0 - 2 * y1 + y2
+    if den < 0:
+        off = float(np.clip(0.5 * (y0 - y2) / den, -0.5, 0.5))
+        step = math.log(scales[1] / scales[0])
+        sigma = float(math.exp(math.log(scales[sel]) + off * step))
+    return sigma
+
+
+def _edge_tangent(z: np.ndarray, pr: float, pc: float, sigma: float):
+    """An edge's direction from the colour structure tensor (sum over standardised
+    bands) at ``(pr, pc)``: unit tangent (d_row, d_col) and coherence in [0, 1]."""
+    from scipy.ndimage import map_coordinates
+
+    def at(img):
+        return float(map_coordinates(np.nan_to_num(img), [[pr], [pc]], order=1)[0])
+
+    sd = max(0.7, 0.5 * sigma)
+    rho = max(2.0, 1.5 * sigma)
+    J = np.zeros(3)
+    for bnd in range(z.shape[0]):
+        gr = _nan_gauss(z[bnd], sd, (1, 0))
+        gc = _nan_gauss(z[bnd], sd, (0, 1))
+        J[0] += at(_nan_gauss(gr * gr, rho))
+        J[1] += at(_nan_gauss(gr * gc, rho))
+        J[2] += at(_nan_gauss(gc * gc, rho))
+    jrr, jrc, jcc = J
+    half = 0.5 * (jrr + jcc)
+    rad = math.sqrt(0.25 * (jrr - jcc) ** 2 + jrc * jrc)
+    coherence = rad / half if half > 0 else 0.0
+    ang = 0.5 * math.atan2(2 * jrc, jrr - jcc)
+    return (-math.sin(ang), math.cos(ang)), coherence
+
+
+def _measure_colour(ras: _Raster, seed_rc, base: RasterFeature,
+                    width: float | None) -> RasterFeature:
+    """:func:`measure_feature` on the colour-membership image of the seed's colour:
+    the scale, direction and strength of the bright band it makes."""
+    r, c = float(seed_rc[0]), float(seed_rc[1])
+    R = 112
+    ri, ci = round(r), round(c)
+    patch = ras.window(ri - R, ri + R + 1, ci - R, ci + R + 1)
+    pr, pc = r - (ri - R), c - (ci - R)
+    z = (patch - base.centre[:, None, None]) / base.spread[:, None, None]
+    z = np.stack([_nan_gauss(b, COLOUR_SMOOTH) for b in z])
+    mu, icov = colour_model(z, pr, pc)
+    m = colour_membership(z, mu, icov)
+    m = np.where(np.any(np.isfinite(z), axis=0), m, np.nan)
+    sub = measure_feature(m, (pr, pc), weights=[1.0], width=width, kind="ridge",
+                          channel="bands")
+    return RasterFeature(kind="ridge", width=sub.width, sigma=sub.sigma,
+                         tangent=sub.tangent, coherence=sub.coherence,
+                         weights=base.weights, centre=base.centre, spread=base.spread,
+                         response=sub.response, colour=(mu, icov))
+
+
+def derived_params(feature: RasterFeature, base: TraceParams | None = None) -> TraceParams:
+    """The tracing parameters for a feature: window, segment length and smoothing from
+    its width, attraction to the peak of the (sign-corrected) band combination for
+    lines, none for edges; the rest from ``base`` (default :meth:`TraceParams.lines`).
+
+    Widths w (px): ``half_window = clip(0.75 w + 3, 4, 64)`` (the window spans the
+    feature and its margins), ``segment_length = clip(w + 12, 12, 48)``, smoothing across
+    ``clip(0.25 w, 0.7, 10)`` (a flat-topped band gets a peak at its centre), along the
+    curve twice that (averages lane marks, cars and shadows along a road).
+    """
+    w = float(feature.width)
+    if feature.kind == "edge":
+        # an edge is a step between two levels: the demeaned (Pearson) similarity,
+        # since the plain cosine of two windows wholly on one side is ~1 (a flat
+        # region looks like the edge) and the curve would run off into it
+        over = {"half_window": 8, "segment_length": 16, "smoothing": 1.0,
+                "smoothing_along": 2.0, "event": "none", "event_weight": 0.0,
+                "fade_ratio": 0.0, "reacquire": 0.0, "similarity": "pearson"}
+    else:
+        sm = float(np.clip(0.25 * w, 0.7, 10.0))
+        over = {"half_window": int(np.clip(round(0.75 * w + 3), 4, 64)),
+                "segment_length": int(np.clip(round(w + 12), 12, 48)) if feature.colour
+                is None else int(np.clip(round(0.5 * w + 8), 10, 48)),
+                "smoothing": sm, "smoothing_along": float(min(10.0, 2.0 * sm)),
+                "event": "peak", "reacquire": float(np.clip(round(0.5 * w), 3, 12))}
+    if base is None:
+        return TraceParams.lines(**over)
+    return base.replace(**over)

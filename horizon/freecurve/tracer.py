@@ -1,0 +1,456 @@
+"""The tangent-frame march: strips resampled along the curve, runs of the compiled 2-D
+march in them, tangent updates, stops and loop closure."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .._marchcore import _choose_demean, _global_coefficients, _kernel_args, _run_march, _snap_event
+from ..errors import DataError
+from ..params import TraceParams
+from .feature import (
+    COLOUR_ACCEPT,
+    COLOUR_SMOOTH,
+    COLOUR_TURN_MAX,
+    COLOUR_TURNS,
+    RasterFeature,
+    _nan_gauss,
+    colour_membership,
+)
+from .raster import _Raster
+
+
+class _Strip:
+    """One resampled strip: the combined channel in the local frame."""
+
+    def __init__(self, data, valid, rows, cols):
+        self.data = data
+        self.valid = valid
+        self.rows = rows
+        self.cols = cols
+
+
+class _End:
+    """The points of one end as they are traced, with per-segment bookkeeping
+    (``seg_first``: index of each segment's first point, ``seg_fail``: whether it
+    failed the accept test)."""
+
+    def __init__(self, P0: np.ndarray) -> None:
+        self.P0 = P0.copy()
+        self.r: list[float] = []
+        self.c: list[float] = []
+        self.sim: list[float] = []
+        self.san: list[float] = []
+        self.flags: list[int] = []
+        self.seg: list[int] = []
+        self.seg_fail: list[bool] = []
+        self.seg_first: list[int] = []
+
+    def __len__(self) -> int:
+        return len(self.r)
+
+    def last(self) -> np.ndarray:
+        return np.array([self.r[-1], self.c[-1]]) if self.r else self.P0.copy()
+
+    def cut(self, i: int) -> None:
+        """Drop the points from index ``i`` on, and the segments that start there."""
+        for lst in (self.r, self.c, self.sim, self.san, self.flags, self.seg):
+            del lst[i:]
+        while self.seg_first and self.seg_first[-1] >= i:
+            self.seg_first.pop()
+            self.seg_fail.pop()
+
+    def trailing_fails(self) -> int:
+        fails = 0
+        for f in reversed(self.seg_fail):
+            if not f:
+                break
+            fails += 1
+        return fails
+
+    def arrays(self) -> dict:
+        return {"row": np.asarray(self.r, float), "col": np.asarray(self.c, float),
+                "sim": np.asarray(self.sim, float), "san": np.asarray(self.san, float),
+                "flags": np.asarray(self.flags, np.uint8),
+                "seg": np.asarray(self.seg, np.int64)}
+
+
+class _Tracer:
+    """The tangent-frame march: strips, runs of the 2-D kernel, bookkeeping."""
+
+    def __init__(self, ras: _Raster, feat: RasterFeature, p: TraceParams, sign: float):
+        from ..kernels import curve as KC
+        from ..kernels import march as K
+
+        self.K = K
+        self.KC = KC
+        self.ras = ras
+        self.feat = feat
+        self.p = p
+        self.sign = sign
+        if feat.colour is not None:
+            # the colour channel has its own accept test (do the points look like the
+            # feature?), which a bend or a width change does not fail: the similarity
+            # of neighbouring windows no longer stops the march
+            self.kargs = _kernel_args(p.replace(stop_threshold=2.0))
+        else:
+            self.kargs = _kernel_args(p)
+        self.W = p.half_window
+        self.dt = p.segment_length
+        # one segment per strip: measured on rings of radius 55 px (width 8), the
+        # median error is 0.06 px with one, 0.8 px with two and 1.0 px with three
+        # segments per strip (the later ones drift off the straight strip)
+        self.run_segments = 1
+        self.overlap = True
+        self.L = self.run_segments * self.dt
+        self.H = self.W + max(8, math.ceil(p.reacquire) + 2, self.dt)
+        sm = 1.0 if p.smoothing == "auto" else float(p.smoothing)
+        if p.smoothing_along is None:
+            sa = sm
+        elif p.smoothing_along == "auto":
+            sa = 2.0 * sm
+        else:
+            sa = float(p.smoothing_along)
+        self.sigma = (sa, sm)
+        self.pad = (math.ceil(3 * sa) + 1, math.ceil(3 * sm) + 1)
+        self.aw_norm = 1.0 / (1.0 + p.anchor_weight)
+        self.loop_radius = max(2.0, 0.5 * feat.width if feat.kind != "edge" else 2.0)
+        self.closed_at_seed = False
+        self.ref = None
+        self.amp = 1.0
+        self.demean = False
+        self.scale = 1.0
+        self.peak0 = 0.0
+        self.m0 = 1.0
+        self.next_seg = 0
+        self.segs: list[tuple] = []
+        self._last: tuple = ()  # the last run's last segment, for _advance
+
+    # -- strips -------------------------------------------------------------------
+    def strip(self, P: np.ndarray, T: np.ndarray, L: int) -> _Strip:
+        Nn = np.array([-T[1], T[0]])
+        pu, pv = self.pad
+        u = np.arange(-pu, L + pu + 1, dtype=float)
+        v = np.arange(-self.H - pv, self.H + pv + 1, dtype=float)
+        uu, vv = np.meshgrid(u, v, indexing="ij")
+        rows = P[0] + uu * T[0] + vv * Nn[0]
+        cols = P[1] + uu * T[1] + vv * Nn[1]
+        bands = self.ras.sample(rows, cols)
+        f = self.feat
+        z = (bands - f.centre[:, None, None]) / f.spread[:, None, None]
+        # a pixel is nodata when every band is (GDAL masks each band on its own: a
+        # dark-water pixel with 0 in one band is not a hole); a missing band counts at
+        # its typical value
+        valid = np.any(np.isfinite(z), axis=0)
+        if f.colour is not None:
+            zs = np.stack([_nan_gauss(b, COLOUR_SMOOTH) for b in z])
+            chan = colour_membership(zs, *f.colour)
+        else:
+            chan = self.sign * np.tensordot(f.weights, np.nan_to_num(z), axes=1)
+        chan = np.where(valid, chan, np.nan)
+        if self.sigma[0] > 0 or self.sigma[1] > 0:
+            sm = _nan_gauss(chan, self.sigma)
+            chan = np.where(valid, sm, np.nan)
+        sl = (slice(pu, pu + L + 1), slice(pv, pv + 2 * self.H + 1))
+        chan = chan[sl]
+        valid = valid[sl] & np.isfinite(chan)
+        data = np.where(valid, chan, 0.0) * (1.0 / self.scale)
+        if self.p.prefilter and self.p.spline_degree >= 2:
+            from scipy.ndimage import spline_filter1d
+
+            data = spline_filter1d(data, order=self.p.spline_degree, axis=1, mode="mirror")
+        return _Strip(np.ascontiguousarray(data, dtype=np.float64),
+                      np.ascontiguousarray(valid).view(np.uint8), rows[sl], cols[sl])
+
+    def snap_seed(self, r: float, c: float) -> tuple[float, float]:
+        """Set the data scale, similarity mode, reference window and event scale at
+        the seed; move the seed onto the feature's peak (lines)."""
+
+        P = np.array([r, c])
+        T = np.array(self.feat.tangent)
+        s = self.strip(P, T, self.L)
+        vals = s.data[s.valid.astype(bool)]
+        spread = float(np.std(vals)) if vals.size > 8 else 0.0
+        if not np.isfinite(spread) or spread <= 1e-12:
+            raise DataError(f"the raster is constant around the seed "
+                            f"({self.ras.describe_xy(r, c)}); there is no feature to trace")
+        self.scale = spread
+        s.data /= spread
+        W = self.W
+        patch = np.where(s.valid[:, self.H - 3 * W: self.H + 3 * W + 1].astype(bool),
+                         s.data[:, self.H - 3 * W: self.H + 3 * W + 1], np.nan)
+        self.demean = _choose_demean(self.p, patch)
+        if self.feat.kind == "edge":
+            # onto the steepest point of the step within a few pixels
+            row = s.data[0]
+            g = np.abs(np.gradient(row))
+            j0, j1 = max(0, self.H - 4), min(row.size, self.H + 5)
+            y = float(j0 + int(np.argmax(g[j0:j1])))
+        else:
+            y = _snap_event(s.data[0], float(self.H), self.p)
+        if abs(y - self.H) > 0:
+            Nn = np.array([-T[1], T[0]])
+            P = P + (y - self.H) * Nn
+            s = self.strip(P, T, self.L)
+        self.ref = np.empty(2 * W + 1)
+        self.amp = float(self.KC.seed_window(s.data[0], float(self.H), W, self.p.spline_degree,
+                                            max(self.p.spline_degree, 1), self.demean,
+                                            self.ref))
+        self.ref0 = self.ref.copy()
+        # the channel's value on the feature at the seed: the accept test of the colour
+        # channel compares the traced points with it
+        self.peak0 = float(np.max(s.data[0, max(0, self.H - 2): self.H + 3]))
+        if self.feat.colour is not None:
+            b0 = self.ras.sample(np.array([[P[0]]]), np.array([[P[1]]]))
+            z0 = (b0 - self.feat.centre[:, None, None]) / self.feat.spread[:, None, None]
+            self.m0 = float(colour_membership(z0, *self.feat.colour)[0, 0])
+        return float(P[0]), float(P[1])
+
+    # -- one end ------------------------------------------------------------------
+    def branch(self, P: np.ndarray, T: np.ndarray, other: dict | None):
+        """Trace one end from ``P`` along ``T``; returns its points (dict of arrays)
+        and why it stopped."""
+        p = self.p
+        self.ref = self.ref0.copy()
+        end = _End(P)
+        max_pts = p.max_length if p.max_length is not None else 8 * (self.ras.h + self.ras.w)
+        other_pts = None
+        if other is not None and other["row"].size:
+            other_pts = np.stack([other["row"], other["col"]], 1)
+        reason = None
+        stalls = 0
+        turns = 0
+        while reason is None:
+            if len(end) >= max_pts:
+                reason = "max_length"
+                break
+            L = int(min(self.L, max_pts - len(end)))
+            Q, u_end = self._strip_start(P, T, end)
+            Ls = L + math.ceil(u_end)
+            s = self.strip(Q, T, Ls)
+            run = _run_march(self.K, s.data, s.valid, 0, float(self.H), 1, Ls, 0.0,
+                             self.ref, self.demean, self.amp, p, self.kargs)
+            kstop = run["stop"]
+            Nn = np.array([-T[1], T[0]])
+            n = self._commit(run, s, Q, T, u_end, end)
+            if n > 0:
+                P, T = self._advance(run, Q, T, n, end)
+                hit = self._loop_hit(end.r, end.c, n, other_pts)
+                if hit is not None:
+                    cut, self.closed_at_seed = hit
+                    end.cut(cut)
+                    reason = "loop"
+                    break
+                stalls = 0
+            fails = end.trailing_fails()
+            if fails >= p.patience or kstop == "threshold":
+                if fails > 0 and kstop != "threshold":
+                    end.cut(end.seg_first[-fails])
+                if self.feat.colour is not None and turns < COLOUR_TURNS:
+                    # the colour channel: look for the feature's continuation from the
+                    # last accepted point, the least turn first (a bend too sharp for
+                    # the segment, a junction, a shadow across it), and go on there
+                    Pc = end.last()
+                    Tn = self._continuation(Pc, T)
+                    if Tn is not None:
+                        turns += 1
+                        P, T = Pc, Tn
+                        end.seg_fail = [False] * len(end.seg_fail)
+                        continue
+                reason = "threshold"
+                break
+            if kstop == "diverged":
+                reason = "diverged"
+                break
+            if kstop == "invalid" or (kstop in ("edge",) and n == 0):
+                why = self._why_invalid(P, T)
+                if why is not None:
+                    reason = why
+                    break
+            if n == 0:
+                stalls += 1
+                if stalls >= 2:
+                    reason = self._why_invalid(P, T) or "diverged"
+                    break
+                # turn towards the side the curve was leaving by and try again
+                T = np.array([T[0] + 0.5 * Nn[0], T[1] + 0.5 * Nn[1]])
+                T /= np.linalg.norm(T)
+        return end.arrays(), reason
+
+    def _strip_start(self, P: np.ndarray, T: np.ndarray, end: _End):
+        """Where the next strip starts, and the end point's distance along it.
+
+        The strip starts one segment back on the committed curve, so the new segment
+        is fitted with the continuity term (slope, curvature at its knot) against the
+        one before it, as in one long march; only points beyond the current end are
+        new."""
+        n_have = len(end)
+        back = min(self.dt, n_have) if self.overlap else 0
+        if back > 0:
+            Q = np.array([end.r[-back - 1] if back < n_have else end.P0[0],
+                          end.c[-back - 1] if back < n_have else end.P0[1]])
+        else:
+            Q = P
+        if float((P - Q) @ T) < 0.0:
+            # after a turn the committed point one segment back may lie ahead
+            # along the new tangent: start the strip at the end itself
+            Q = P
+        return Q, float((P - Q) @ T)
+
+    def _commit(self, run: dict, s: _Strip, Q: np.ndarray, T: np.ndarray, u_end: float,
+                end: _End) -> int:
+        """Append the run's points beyond the current end (and their segments) to
+        ``end``; returns how many."""
+        H, dt = self.H, self.dt
+        nrun, nseg = run["n_pts"], run["n_seg"]
+        Nn = np.array([-T[1], T[0]])
+        kall = np.arange(1, nrun + 1)
+        k = kall[kall > u_end + 1e-9]
+        n = int(k.size)
+        if n == 0:
+            return 0
+        v = run["pos"][k] - H
+        rr = Q[0] + k * T[0] + v * Nn[0]
+        cc = Q[1] + k * T[1] + v * Nn[1]
+        a = _global_coefficients(run["seg_coef"][:nseg], run["seg_y0"][:nseg], 1, dt)
+        base_pts = len(end)
+        for j in range(nseg):
+            st, ln = int(run["seg_start"][j]), int(run["seg_len"][j])
+            ids = np.arange(st + 1, st + ln + 1)
+            ids = ids[ids > u_end + 1e-9]
+            if ids.size == 0:
+                continue
+            coef = a[j].copy()
+            coef[0] -= H
+            self.segs.append((Q + st * T, T.copy(), Nn.copy(), coef, ln))
+            end.seg_fail.append(self._segment_fails(run, s, ids))
+            end.seg_first.append(base_pts + int(np.searchsorted(k, ids[0])))
+            end.seg.extend([self.next_seg] * int(ids.size))
+            self.next_seg += 1
+        end.r.extend(rr.tolist())
+        end.c.extend(cc.tolist())
+        end.sim.extend(run["sim_nb"][k].tolist())
+        end.san.extend(run["sim_an"][k].tolist())
+        end.flags.extend(run["flags"][k].tolist())
+        self._last = (a[nseg - 1], float(run["seg_len"][nseg - 1]), rr, cc)
+        return n
+
+    def _segment_fails(self, run: dict, s: _Strip, ids: np.ndarray) -> bool:
+        """Whether the segment of the run's points ``ids`` fails the accept test."""
+        p = self.p
+        q = (run["sim_nb"][ids] + p.anchor_weight * run["sim_an"][ids]) * self.aw_norm
+        bridged = bool(np.any(run["flags"][ids] & 4))
+        if self.feat.colour is None:
+            return bool(1.0 - q.mean() > p.stop_threshold or bridged)
+        off = False
+        if self.peak0 > 0:
+            # the colour channel says how much the points look like the feature: a
+            # curve that left it onto its surroundings fails however alike its
+            # neighbouring windows are
+            j_ = np.clip(np.round(run["pos"][ids]).astype(int), 0, s.data.shape[1] - 1)
+            on = float(np.mean(s.data[ids, j_])) / self.peak0
+            off = on < COLOUR_ACCEPT
+        return bool(off or bridged)
+
+    def _advance(self, run: dict, Q: np.ndarray, T: np.ndarray, n: int, end: _End):
+        """The next start and tangent after a run that added ``n`` points, and the
+        reference window's slow update (``anchor_rate``)."""
+        p, dt = self.p, self.dt
+        Nn = np.array([-T[1], T[0]])
+        c_last, s_end, rr, cc = self._last
+        # the tangent from the last segment (end slope), steadied by the chord of the
+        # last segment length
+        d1 = sum(m * c_last[m] * s_end ** (m - 1) for m in range(1, c_last.size))
+        t_end = T + d1 * Nn
+        m = min(n, dt)
+        start = np.array([rr[-m - 1], cc[-m - 1]]) if n > m else Q
+        chord = np.array([rr[-1], cc[-1]]) - start
+        tn = t_end / np.linalg.norm(t_end) + chord / max(np.linalg.norm(chord), 1e-9)
+        if np.linalg.norm(tn) > 1e-9:
+            T = tn / np.linalg.norm(tn)
+        P = np.array([rr[-1], cc[-1]])
+        alpha = 1.0 - (1.0 - p.anchor_rate) ** n
+        if alpha > 0:
+            s2 = self.strip(P, T, 1)
+            cur = np.empty(2 * self.W + 1)
+            self.KC.seed_window(s2.data[0], float(self.H), self.W, p.spline_degree,
+                                max(p.spline_degree, 1), self.demean, cur)
+            ref = (1 - alpha) * self.ref + alpha * cur
+            nr = np.linalg.norm(ref)
+            if nr > 0:
+                self.ref = ref / nr
+        return P, T
+
+    def _continuation(self, P: np.ndarray, T: np.ndarray) -> np.ndarray | None:
+        """The direction from ``P`` within +-COLOUR_TURN_MAX of ``T`` along which the
+        pixels look most like the feature (mean colour membership over a ray one
+        feature width long and half a width across, less a small penalty per degree of
+        turn), or None when no direction reaches ``COLOUR_ACCEPT`` of the seed."""
+        f = self.feat
+        ang = np.deg2rad(np.arange(-COLOUR_TURN_MAX, COLOUR_TURN_MAX + 1e-9, 7.5))
+        ca, sa = np.cos(ang), np.sin(ang)
+        D = np.stack([ca * T[0] - sa * T[1], sa * T[0] + ca * T[1]], 1)  # (A, 2)
+        Nd = np.stack([-D[:, 1], D[:, 0]], 1)
+        reach = max(8.0, f.width)
+        t = np.arange(2.0, reach + 2.0, 1.0)
+        v = np.linspace(-0.25 * f.width, 0.25 * f.width, 5)
+        rows = P[0] + t[None, :, None] * D[:, 0, None, None] + v[None, None, :] * \
+            Nd[:, 0, None, None]
+        cols = P[1] + t[None, :, None] * D[:, 1, None, None] + v[None, None, :] * \
+            Nd[:, 1, None, None]
+        bands = self.ras.sample(rows, cols)
+        z = (bands - f.centre[:, None, None, None]) / f.spread[:, None, None, None]
+        m = colour_membership(z, *f.colour)
+        m = np.where(np.any(np.isfinite(z), axis=0), m, 0.0)
+        score = m.mean(axis=(1, 2)) / max(self.m0, 1e-9)
+        score_pen = score - 0.1 * np.abs(ang) / np.deg2rad(COLOUR_TURN_MAX)
+        k = int(np.argmax(score_pen))
+        if score[k] < COLOUR_ACCEPT:
+            return None
+        return D[k] / np.linalg.norm(D[k])
+
+    def _why_invalid(self, P: np.ndarray, T: np.ndarray) -> str | None:
+        """Why the curve cannot go on from P along T: "edge", "nodata", or None."""
+        W = self.W
+        Nn = np.array([-T[1], T[0]])
+        reach = np.arange(0, self.dt + 1, dtype=float)
+        vv = np.arange(-W - 1, W + 2, dtype=float)
+        uu, vg = np.meshgrid(reach, vv, indexing="ij")
+        rows = P[0] + uu * T[0] + vg * Nn[0]
+        cols = P[1] + uu * T[1] + vg * Nn[1]
+        outside = (rows < 0) | (rows > self.ras.h - 1) | (cols < 0) | (cols > self.ras.w - 1)
+        vals = self.ras.sample(rows, cols)
+        bad = ~np.any(np.isfinite(vals), axis=0)
+        first_out = np.where(outside.any(1))[0]
+        first_bad = np.where((bad & ~outside).any(1))[0]
+        if first_out.size and (not first_bad.size or first_out[0] <= first_bad[0]):
+            return "edge"
+        if first_bad.size:
+            return "nodata"
+        return None
+
+    def _loop_hit(self, pts_r, pts_c, n_new, other_pts):
+        """The index where the newest ``n_new`` points first come back within
+        ``loop_radius`` of the curve traced before (excluding the last stretch, which
+        the curve is still on), and whether that was at the seed; or None."""
+        n_all = len(pts_r)
+        excl = int(3 * max(self.W, self.dt))
+        if n_all <= excl:
+            return None
+        pts = np.stack([np.asarray(pts_r), np.asarray(pts_c)], 1)
+        for i in range(max(n_all - n_new, excl), n_all):
+            prev = pts[: i - excl]
+            if other_pts is not None:
+                prev = np.concatenate([prev, other_pts])
+            if prev.size == 0:
+                continue
+            d = np.hypot(prev[:, 0] - pts[i, 0], prev[:, 1] - pts[i, 1])
+            if d.min() <= self.loop_radius:
+                j = int(np.argmin(d))
+                # back at the start of this end (j among its first points): the loop
+                # is closed through the seed, and the other end has nothing to add
+                at_seed = j < excl
+                return i, bool(at_seed)
+        return None

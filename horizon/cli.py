@@ -371,7 +371,8 @@ def make_params(args: argparse.Namespace):
         if not sep:
             raise UsageError(f"--set {item!r}: expected KEY=VALUE")
         values[key.strip().replace("-", "_")] = _parse_value(val)
-    if getattr(args, "rrd", None):
+    if getattr(args, "rrd", None) and not getattr(args, "_free", False):
+        # the optimisation history (a free curve records its result, not its history)
         values.setdefault("record", True)
     known = {f.name for f in dataclasses.fields(TraceParams)}
     unknown = sorted(set(values) - known)
@@ -579,6 +580,7 @@ def _trace_raster(args, path: str, seed: dict):
     band = args.band if args.band is not None else ("all" if mode == "free" else 1)
     image = io.open_geotiff(path, band=band, lazy=mode == "free")
     args._kind = "raster"
+    args._free = mode == "free"
     params = make_params(args)
     if mode == "along-axis":
         if image.ndim != 2:
@@ -605,10 +607,8 @@ def _trace_raster(args, path: str, seed: dict):
         except ValueError:
             raise UsageError(f"--scale {args.scale!r}: expected a width in pixels or "
                              "'auto'") from None
-    if args.rrd:
-        raise UsageError("--rrd is not available for free-direction raster curves yet; "
-                         "use --mode along-axis for a recording")
-    curve = trace_curve(image, seed, params=params, scale=scale)
+    with _maybe_recorder(args) as rec:
+        curve = trace_curve(image, seed, params=params, scale=scale, recorder=rec)
     f = curve.feature
     src = curve.info.get("params_source", "")
     note = (f"parameters: {src}; feature: {f.kind}, {f.width:.1f} px wide; units: "

@@ -106,7 +106,7 @@ def trace_free(image, seed, *, params: TraceParams | None = None, scale=None,
     mask : ndarray of bool, shape (H, W), optional
         True where pixels must not be used.
     recorder : horizon.log.Recorder, optional
-        Not used by the free tracer yet (accepted for a uniform API).
+        Records the result in rerun (:meth:`horizon.log.Recorder.log_free_curve`).
     channel : {"bands", "colour"}
         What is traced: the band combination (default) or the seed colour's
         membership image (see :func:`measure_feature`; reported in
@@ -184,6 +184,8 @@ def trace_free(image, seed, *, params: TraceParams | None = None, scale=None,
         seconds=time.perf_counter() - t_start, length_px=curve.length,
         stop_meanings={k: STOP_MEANINGS.get(k, k) for k in stop.values()},
     )
+    if recorder is not None:
+        recorder.log_free_curve(image, curve)
     return curve
 
 

@@ -18,6 +18,8 @@ STOP_MEANINGS = {
                  "patience segments in a row)",
     "edge": "reached the edge of the raster",
     "nodata": "reached nodata, NaN or masked pixels",
+    "faded": "the feature ended: the ridge response along the best path ahead fell "
+             "below FADE_SHARE of the seed's (patience look-aheads in a row)",
     "loop": "closed a loop (came back to its own track)",
     "max_length": "traced params.max_length pixels",
     "diverged": "the optimisation could not continue (no admissible step)",

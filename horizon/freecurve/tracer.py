@@ -20,6 +20,26 @@ from .feature import (
     colour_membership,
 )
 from .raster import _Raster
+from .ridge import (
+    FADE_SHARE,
+    LOOK_BEND,
+    LOOK_TURN_MAX,
+    LOOK_TURN_PENALTY,
+    LOOK_TURN_STEP,
+    RidgeField,
+    choose_heading,
+    path_scores,
+)
+
+#: Lines are traced on the ridge response of their scale (False: on the smoothed band
+#: combination, as before).
+RIDGE_GUIDE = True
+#: The look-ahead reaches LOOK_SEGMENTS segment lengths, at most LOOK_REACH_MAX px.
+LOOK_SEGMENTS = 3
+LOOK_REACH_MAX = 120
+#: A run whose points stray more than this share of the width across the look-ahead
+#: heading has left the feature (see ``_Tracer._left_path``).
+LEAVE_SHARE = 0.5
 
 
 class _Strip:
@@ -127,6 +147,34 @@ class _Tracer:
         self.next_seg = 0
         self.segs: list[tuple] = []
         self._last: tuple = ()  # the last run's last segment, for _advance
+        # lines (not edges, not the colour channel) are traced on the ridge response of
+        # their scale, with a look-ahead for the heading and a fade stop (see .ridge)
+        self.ridge = None
+        self.r0 = 0.0
+        if RIDGE_GUIDE and feat.kind != "edge" and feat.colour is None:
+            self.ridge = RidgeField(self._line_channel, max(0.7, float(feat.sigma)),
+                                    (ras.h, ras.w))
+
+    def _line_channel(self, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
+        """The feature channel (sign-corrected band combination of the standardised
+        bands: brighter = more feature) of pixels ``[r0:r1, c0:c1]``, NaN where every
+        band is invalid."""
+        f = self.feat
+        win = self.ras.window(r0, r1, c0, c1)
+        z = (win - f.centre[:, None, None]) / f.spread[:, None, None]
+        valid = np.any(np.isfinite(z), axis=0)
+        chan = self.sign * np.tensordot(f.weights, np.nan_to_num(z), axes=1)
+        return np.where(valid, chan, np.nan)
+
+    def _look_ahead(self, P: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, float]:
+        """The heading from ``P`` that the ridge response supports best over the next
+        few segments (a small turn preferred), and that path's mean response."""
+        reach = float(min(LOOK_REACH_MAX, LOOK_SEGMENTS * self.dt))
+        ang, sc = path_scores(self.ridge.sample, P, T, reach, LOOK_TURN_MAX,
+                              LOOK_TURN_STEP, LOOK_BEND)
+        k, best = choose_heading(ang, sc, LOOK_TURN_PENALTY, LOOK_TURN_MAX)
+        b = math.atan2(T[1], T[0]) + float(ang[k])
+        return np.array([math.cos(b), math.sin(b)]), best
 
     # -- strips -------------------------------------------------------------------
     def strip(self, P: np.ndarray, T: np.ndarray, L: int) -> _Strip:
@@ -144,13 +192,18 @@ class _Tracer:
         # dark-water pixel with 0 in one band is not a hole); a missing band counts at
         # its typical value
         valid = np.any(np.isfinite(z), axis=0)
-        if f.colour is not None:
+        if self.ridge is not None:
+            # the ridge response of the feature's scale: one smooth crest on the
+            # centreline whatever the marks inside the band (see .ridge); it is
+            # already smooth at the feature's scale
+            chan = np.where(valid, self.ridge.sample(rows, cols), np.nan)
+        elif f.colour is not None:
             zs = np.stack([_nan_gauss(b, COLOUR_SMOOTH) for b in z])
             chan = colour_membership(zs, *f.colour)
         else:
             chan = self.sign * np.tensordot(f.weights, np.nan_to_num(z), axes=1)
         chan = np.where(valid, chan, np.nan)
-        if self.sigma[0] > 0 or self.sigma[1] > 0:
+        if self.ridge is None and (self.sigma[0] > 0 or self.sigma[1] > 0):
             sm = _nan_gauss(chan, self.sigma)
             chan = np.where(valid, sm, np.nan)
         sl = (slice(pu, pu + L + 1), slice(pv, pv + 2 * self.H + 1))
@@ -206,6 +259,8 @@ class _Tracer:
             b0 = self.ras.sample(np.array([[P[0]]]), np.array([[P[1]]]))
             z0 = (b0 - self.feat.centre[:, None, None]) / self.feat.spread[:, None, None]
             self.m0 = float(colour_membership(z0, *self.feat.colour)[0, 0])
+        if self.ridge is not None:
+            self.r0 = float(self.ridge.sample(np.array([P[0]]), np.array([P[1]]))[0])
         return float(P[0]), float(P[1])
 
     # -- one end ------------------------------------------------------------------
@@ -222,10 +277,17 @@ class _Tracer:
         reason = None
         stalls = 0
         turns = 0
+        fades = 0
         while reason is None:
             if len(end) >= max_pts:
                 reason = "max_length"
                 break
+            if self.ridge is not None and self.r0 > 0:
+                T, best = self._look_ahead(P, T)
+                fades = fades + 1 if best < FADE_SHARE * self.r0 else 0
+                if fades >= p.patience:
+                    reason = "faded"
+                    break
             L = int(min(self.L, max_pts - len(end)))
             Q, u_end = self._strip_start(P, T, end)
             Ls = L + math.ceil(u_end)
@@ -235,6 +297,12 @@ class _Tracer:
             kstop = run["stop"]
             Nn = np.array([-T[1], T[0]])
             n = self._commit(run, s, Q, T, u_end, end)
+            if n > 0 and self.ridge is not None and self._left_path(end, n, P, T):
+                # the march left the path the ridge response supports (onto a brighter
+                # crossing road, a tributary, a shadow's edge): go on along that path,
+                # flagged as bridged, and let the look-ahead and the fade stop decide
+                end.cut(len(end) - n)
+                n = self._bridge(P, T, end)
             if n > 0:
                 P, T = self._advance(run, Q, T, n, end)
                 hit = self._loop_hit(end.r, end.c, n, other_pts)
@@ -336,6 +404,35 @@ class _Tracer:
         end.flags.extend(run["flags"][k].tolist())
         self._last = (a[nseg - 1], float(run["seg_len"][nseg - 1]), rr, cc)
         return n
+
+    def _left_path(self, end: _End, n: int, P: np.ndarray, T: np.ndarray) -> bool:
+        """Whether the newest ``n`` points stray more than LEAVE_SHARE of the feature
+        width (at least 3 px) across the heading ``T`` from ``P``."""
+        Nn = np.array([-T[1], T[0]])
+        d = (np.asarray(end.r[-n:]) - P[0]) * Nn[0] + (np.asarray(end.c[-n:]) - P[1]) * Nn[1]
+        return bool(np.max(np.abs(d)) > max(3.0, LEAVE_SHARE * float(self.feat.width)))
+
+    def _bridge(self, P: np.ndarray, T: np.ndarray, end: _End) -> int:
+        """One straight segment of ``dt`` points from ``P`` along ``T`` (flag 4,
+        bridged; similarity carried over from the last point)."""
+        dt = self.dt
+        k = np.arange(1, dt + 1, dtype=float)
+        rr, cc = P[0] + k * T[0], P[1] + k * T[1]
+        coef = np.zeros(self.p.degree + 1)
+        self.segs.append((P.copy(), T.copy(), np.array([-T[1], T[0]]), coef, dt))
+        end.seg_fail.append(False)
+        end.seg_first.append(len(end))
+        end.seg.extend([self.next_seg] * dt)
+        self.next_seg += 1
+        last_sim = end.sim[-1] if end.sim else 1.0
+        last_san = end.san[-1] if end.san else 1.0
+        end.r.extend(rr.tolist())
+        end.c.extend(cc.tolist())
+        end.sim.extend([last_sim] * dt)
+        end.san.extend([last_san] * dt)
+        end.flags.extend([4] * dt)
+        self._last = (coef, float(dt), rr, cc)
+        return dt
 
     def _segment_fails(self, run: dict, s: _Strip, ids: np.ndarray) -> bool:
         """Whether the segment of the run's points ``ids`` fails the accept test."""

@@ -425,6 +425,26 @@ def coast(path):
     return c, on
 
 
+def coast_png(path, c, on, out):
+    """The traced coast (red) and its seed over the Landsat scene, as a PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from horizon.io import open_geotiff
+
+    a = np.nan_to_num(open_geotiff(path, band=[1, 2, 3]).values)
+    fig, ax = plt.subplots(figsize=(8, 8))
+    ax.imshow(np.clip(np.moveaxis(a, 0, -1) / 255.0 * 1.5, 0, 1))
+    ax.plot(c.col, c.row, "r-", lw=1.0)
+    ax.plot([404], [330], "c+", ms=14)
+    ax.set_title(f"{c.length:.0f} px, stops {c.stop_reason}, on boundary {on:.2f}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(out, dpi=80)
+    plt.close(fig)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
@@ -433,6 +453,8 @@ def main(argv=None):
     ap.add_argument("--landsat", default=DEFAULT_LANDSAT)
     ap.add_argument("--channel", choices=("bands", "colour"), default="bands",
                     help="what the tracer traces (trace_curve's channel)")
+    ap.add_argument("--coast-png", default=None,
+                    help="also draw the traced Landsat coast over the scene (a visual check)")
     ap.add_argument("--out", default=os.path.join(os.path.dirname(os.path.abspath(__file__)),
                                                   "results", "accuracy_rasters.md"))
     args = ap.parse_args(argv)
@@ -481,6 +503,9 @@ def main(argv=None):
                    "colour rule (blue > red + 8)."), ""]
         print(f"coast  {len(c)} points, {c.length:.0f} px, stops {c.stop_reason}, on boundary "
               f"{on:.3f}")
+        if args.coast_png:
+            coast_png(args.landsat, c, on, args.coast_png)
+            print(f"wrote {args.coast_png}")
     report += ["## Summary", "", ("| kind | generator | completeness | correctness | median px "
                "| baseline compl. | baseline corr. | baseline median px |"),
                "|---|---|---|---|---|---|---|---|"]

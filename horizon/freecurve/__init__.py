@@ -1,5 +1,9 @@
 """Curves in any direction through rasters: a tangent-frame tracer.
 
+Modules: :mod:`.raster` (tiled reads), :mod:`.feature` (the feature at the seed),
+:mod:`.ridge` (the ridge response that guides lines), :mod:`.tracer` (the march in
+strips), :mod:`.curve` (:class:`FreeCurve`), :mod:`.api` (:func:`trace_free`).
+
 A raster curve (a road, a river, a coastline) is not a function of either image axis.
 The tracer keeps the paper's method — polynomial segments whose coefficients minimise
 the soft (B-spline) cosine objective between neighbouring windows — but poses it in a
@@ -21,7 +25,11 @@ coarsest interior maximum over scale (1.6-64 px widths) that is at least
 ``MIN_SCALE_SHARE`` of the strongest gives the width, and the gradient at that scale
 decides between a line (bright ridge, dark valley) and an edge (an edge's direction
 comes from the colour structure tensor). Window, segment length and
-smoothing follow from the width unless the user sets them. The image is read in tiles
+smoothing follow from the width unless the user sets them. Lines (ridges, valleys) are
+then traced on the Hessian ridge response of their scale (:mod:`.ridge`): the strips are
+sampled from it, the heading at each step comes from a look-ahead path opening over it,
+a run that strays from that path is bridged along it, and an end stops ("faded") where
+the response ahead fades. The image is read in tiles
 around the advancing curve, so lazily opened rasters (``open_geotiff(..., lazy=True)``)
 are never loaded whole.
 """

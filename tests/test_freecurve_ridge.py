@@ -226,3 +226,50 @@ def test_cli_records_free_curves(tmp_path, capsys):
     assert rc == 0, out
     assert "raster defaults" in out  # --rrd does not turn the derived parameters off
     assert "/free_curve/raster_px/curve" in RrdReader(rrd).stream().collect().summary()
+
+
+def _painted_road(n=160, w=20.0):
+    """RGB: a grey road w px wide along the columns with a dashed white centre line
+    and solid white edge lines, on a green verge with noise."""
+    rng = np.random.default_rng(2)
+    rr, cc = np.mgrid[0:n, 0:n].astype(float)
+    d = np.abs(rr - n / 2)
+    img = np.empty((3, n, n))
+    # a verge close to the asphalt's grey: the paint is the strongest line
+    for b, (verge, asphalt) in enumerate(((0.30, 0.36), (0.34, 0.36), (0.28, 0.38))):
+        img[b] = np.where(d < w / 2, asphalt, verge)
+    paint = ((d < 0.9) & (np.mod(cc, 24) < 12)) | (np.abs(d - (w / 2 - 2)) < 0.6)
+    img[:, paint] = 0.9
+    return img + 0.02 * rng.standard_normal(img.shape)
+
+
+def test_paint_inside_a_road_does_not_set_its_width():
+    """Lane paint wins the bands' scale search; the seed colour's band gives the
+    road's width (and the tracer then follows its membership ridge)."""
+    import horizon.freecurve.feature as F
+    from horizon.freecurve import measure_feature
+
+    img = _painted_road()
+    f = measure_feature(img, (80.0, 80.0))
+    assert f.width == pytest.approx(20.0, rel=0.25), f
+    assert f.guide_colour is not None and f.kind == "ridge"
+    assert f.to_dict()["guide"] == "membership"
+    old = F.COLOUR_RESCUE
+    try:
+        F.COLOUR_RESCUE = False
+        fine = measure_feature(img, (80.0, 80.0))
+    finally:
+        F.COLOUR_RESCUE = old
+    assert fine.width < 10.0  # what the paint gives without the colour's band
+
+
+def test_a_step_between_two_colours_stays_an_edge():
+    from horizon.freecurve import measure_feature
+
+    rng = np.random.default_rng(4)
+    img = np.empty((3, 120, 120))
+    cc = np.arange(120)[None, :]
+    for b, (left, right) in enumerate(((0.2, 0.6), (0.5, 0.3), (0.1, 0.4))):
+        img[b] = np.where(cc < 60, left, right) + 0.02 * rng.standard_normal((120, 120))
+    f = measure_feature(img, (60.0, 60.0))
+    assert f.kind == "edge" and f.guide_colour is None

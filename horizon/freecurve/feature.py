@@ -27,6 +27,13 @@ _SCALES = np.geomspace(0.8, 32.0, 23)
 #: least this share of the strongest (finer) one; see :func:`measure_feature`.
 MIN_SCALE_SHARE = 0.4
 
+#: When the bands' scale search gives an edge or a line finer than RESCUE_SIGMA px
+#: (sigma) at a multi-band seed, the seed colour's band (its membership image) is the
+#: feature if it is at least RESCUE_RATIO times wider; COLOUR_RESCUE = False: never.
+COLOUR_RESCUE = True
+RESCUE_SIGMA = 3.0
+RESCUE_RATIO = 2.0
+
 #: Half-length (px) along the feature over which the scale profiles are averaged.
 PROFILE_AVERAGE = 24
 
@@ -56,6 +63,13 @@ class RasterFeature:
         Per-band median and robust spread around the seed.
     response : dict
         Normalised best responses ``{"ridge": .., "valley": .., "edge": ..}``.
+    colour : (ndarray (B,), ndarray (B, B)) or None
+        The seed colour's model (mean, inverse covariance) when the colour channel is
+        traced.
+    guide_colour : (ndarray (B,), ndarray (B, B)) or None
+        The seed colour's model when the width came from its membership band (fine
+        structure won the bands' scale search, see ``COLOUR_RESCUE``): the ridge that
+        guides the tracer is then that of the membership image.
     """
 
     kind: str
@@ -68,6 +82,7 @@ class RasterFeature:
     spread: np.ndarray
     response: dict[str, float] = field(default_factory=dict)
     colour: tuple[np.ndarray, np.ndarray] | None = None
+    guide_colour: tuple[np.ndarray, np.ndarray] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The feature as a JSON-safe dict (stored in the result's attrs).
@@ -83,6 +98,7 @@ class RasterFeature:
             "band_weights": [float(v) for v in self.weights],
             "response": {k: float(v) for k, v in self.response.items()},
             "channel": "colour" if self.colour is not None else "bands",
+            "guide": "membership" if self.guide_colour is not None else "bands",
         })
 
 
@@ -265,6 +281,9 @@ def measure_feature(image, seed_rc: tuple[float, float], *, weights=None,
     edge_strength = float(E[sel])
     response = {"ridge" if Rsign[sel] < 0 else "valley": ridge_strength,
                 "edge": edge_strength, "fine_ridge": float(R.max())}
+    auto_kind = kind is None
+    guide = None
+    ai_tangent = None
     if kind is None:
         kind = "edge" if edge_strength > ridge_strength else (
             "ridge" if Rsign[sel] < 0 else "valley")
@@ -278,19 +297,35 @@ def measure_feature(image, seed_rc: tuple[float, float], *, weights=None,
         w = Rw[sel]
         if width is None:
             sigma = _refine_peak(R, scales, sel, sigma)
+    if COLOUR_RESCUE and auto_kind and width is None and user_w is None and nb > 1 and \
+            (kind == "edge" or sigma < RESCUE_SIGMA):
+        # fine structure (lane paint, a glint, a kerb) won the scale search: the band
+        # of the seed's colour, measured on its membership image, is the feature when
+        # it is a band (not a step) much wider than what won
+        col = _measure_colour(ras, seed_rc, _bare(centre, spread, nb), None)
+        wide = col.width >= RESCUE_RATIO * (2.0 * sigma)
+        if wide and col.response.get("ridge", 0.0) > col.response.get("edge", 0.0):
+            i = int(np.argmin(np.abs(np.log(scales / col.sigma))))
+            sigma, w = float(col.sigma), Rw[i]
+            # the membership band is bright on the feature: its ridge is what the
+            # tracer follows (the bands' sign at this scale is not reliable: paint
+            # on asphalt is both brighter and darker than the verge)
+            kind, guide = "ridge", col.colour
+            ai_tangent = col.tangent
+            response["fine_width_px"] = float(2.0 * scales[sel])  # what won before
     if nb == 1:
         w = np.ones(1)
     w = np.asarray(w, dtype=float)
     w = w / np.linalg.norm(w)
     if kind != "edge":
         across = nvec[ai]
-        tangent = (-float(across[1]), float(across[0]))
+        tangent = ai_tangent or (-float(across[1]), float(across[0]))
         coherence = 1.0
     else:
         tangent, coherence = _edge_tangent(z, pr, pc, sigma)
     return RasterFeature(kind=kind, width=2.0 * sigma, sigma=sigma, tangent=tangent,
                          coherence=float(coherence), weights=w, centre=centre, spread=spread,
-                         response=response)
+                         response=response, guide_colour=guide)
 
 
 def _check_weights(weights, nb: int) -> np.ndarray | None:
@@ -383,6 +418,14 @@ def _coarse_peak(r: np.ndarray) -> int:
              and r[i] >= r[i + 1]] or [int(np.argmax(r))]
     top = max(r[i] for i in peaks)
     return max(i for i in peaks if r[i] >= MIN_SCALE_SHARE * top)
+
+
+def _bare(centre: np.ndarray, spread: np.ndarray, nb: int) -> RasterFeature:
+    """A placeholder feature carrying only the standardisation (for
+    :func:`_measure_colour`)."""
+    return RasterFeature(kind="ridge", width=1.0, sigma=0.5, tangent=(1.0, 0.0),
+                         coherence=0.0, weights=np.ones(nb) / math.sqrt(nb), centre=centre,
+                         spread=spread)
 
 
 def _refine_peak(R: np.ndarray, scales: np.ndarray, sel: int, sigma: float) -> float:

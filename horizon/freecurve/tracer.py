@@ -163,7 +163,11 @@ class _Tracer:
         win = self.ras.window(r0, r1, c0, c1)
         z = (win - f.centre[:, None, None]) / f.spread[:, None, None]
         valid = np.any(np.isfinite(z), axis=0)
-        chan = self.sign * np.tensordot(f.weights, np.nan_to_num(z), axes=1)
+        if f.guide_colour is not None:
+            zs = np.stack([_nan_gauss(b, COLOUR_SMOOTH) for b in z])
+            chan = colour_membership(zs, *f.guide_colour)
+        else:
+            chan = self.sign * np.tensordot(f.weights, np.nan_to_num(z), axes=1)
         return np.where(valid, chan, np.nan)
 
     def _look_ahead(self, P: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, float]:

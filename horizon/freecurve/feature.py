@@ -299,20 +299,11 @@ def measure_feature(image, seed_rc: tuple[float, float], *, weights=None,
             sigma = _refine_peak(R, scales, sel, sigma)
     if COLOUR_RESCUE and auto_kind and width is None and user_w is None and nb > 1 and \
             (kind == "edge" or sigma < RESCUE_SIGMA):
-        # fine structure (lane paint, a glint, a kerb) won the scale search: the band
-        # of the seed's colour, measured on its membership image, is the feature when
-        # it is a band (not a step) much wider than what won
-        col = _measure_colour(ras, seed_rc, _bare(centre, spread, nb), None)
-        wide = col.width >= RESCUE_RATIO * (2.0 * sigma)
-        if wide and col.response.get("ridge", 0.0) > col.response.get("edge", 0.0):
-            i = int(np.argmin(np.abs(np.log(scales / col.sigma))))
-            sigma, w = float(col.sigma), Rw[i]
-            # the membership band is bright on the feature: its ridge is what the
-            # tracer follows (the bands' sign at this scale is not reliable: paint
-            # on asphalt is both brighter and darker than the verge)
-            kind, guide = "ridge", col.colour
-            ai_tangent = col.tangent
-            response["fine_width_px"] = float(2.0 * scales[sel])  # what won before
+        rescued = _colour_rescue(ras, seed_rc, centre, spread, scales, Rw, sigma)
+        if rescued is not None:
+            response["fine_width_px"] = float(2.0 * sigma) if kind != "edge" else 0.0
+            sigma, w, ai_tangent, guide = rescued
+            kind = "ridge"
     if nb == 1:
         w = np.ones(1)
     w = np.asarray(w, dtype=float)
@@ -418,6 +409,23 @@ def _coarse_peak(r: np.ndarray) -> int:
              and r[i] >= r[i + 1]] or [int(np.argmax(r))]
     top = max(r[i] for i in peaks)
     return max(i for i in peaks if r[i] >= MIN_SCALE_SHARE * top)
+
+
+def _colour_rescue(ras: _Raster, seed_rc, centre, spread, scales, Rw, sigma: float):
+    """The feature from the seed colour's band, when fine structure (lane paint, a glint,
+    a kerb) won the bands' scale search: measured on its membership image, it is the
+    feature when it is a band (not a step) at least RESCUE_RATIO times wider than what
+    won. Returns ``(sigma, band weights, tangent, colour model)`` or None. The
+    membership band is bright on the feature: its ridge guides the tracer (the bands'
+    sign at the new scale is not reliable: paint on asphalt is both brighter and darker
+    than the verge)."""
+    col = _measure_colour(ras, seed_rc, _bare(centre, spread, ras.nb), None)
+    if col.width < RESCUE_RATIO * (2.0 * sigma):
+        return None
+    if col.response.get("ridge", 0.0) <= col.response.get("edge", 0.0):
+        return None
+    i = int(np.argmin(np.abs(np.log(scales / col.sigma))))
+    return float(col.sigma), Rw[i], col.tangent, col.colour
 
 
 def _bare(centre: np.ndarray, spread: np.ndarray, nb: int) -> RasterFeature:

@@ -54,6 +54,7 @@ def _trace_raster(args, path: str, seed: dict):
     band = args.band if args.band is not None else ("all" if mode == "free" else 1)
     image = io.open_geotiff(path, band=band, lazy=mode == "free")
     args._kind = "raster"
+    args._free = mode == "free"
     params = make_params(args)
     if mode == "along-axis":
         if image.ndim != 2:
@@ -80,10 +81,8 @@ def _trace_raster(args, path: str, seed: dict):
         except ValueError:
             raise UsageError(f"--scale {args.scale!r}: expected a width in pixels or "
                              "'auto'") from None
-    if args.rrd:
-        raise UsageError("--rrd is not available for free-direction raster curves yet; "
-                         "use --mode along-axis for a recording")
-    curve = trace_curve(image, seed, params=params, scale=scale)
+    with _maybe_recorder(args) as rec:
+        curve = trace_curve(image, seed, params=params, scale=scale, recorder=rec)
     f = curve.feature
     src = curve.info.get("params_source", "")
     note = (f"parameters: {src}; feature: {f.kind}, {f.width:.1f} px wide; units: "

@@ -122,7 +122,8 @@ def make_params(args: argparse.Namespace):
         if not sep:
             raise UsageError(f"--set {item!r}: expected KEY=VALUE")
         values[key.strip().replace("-", "_")] = _parse_value(val)
-    if getattr(args, "rrd", None):
+    if getattr(args, "rrd", None) and not getattr(args, "_free", False):
+        # the optimisation history (a free curve records its result, not its history)
         values.setdefault("record", True)
     known = {f.name for f in dataclasses.fields(TraceParams)}
     unknown = sorted(set(values) - known)

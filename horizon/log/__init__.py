@@ -49,11 +49,19 @@ same kind gets ``curve_2`` and so on)::
                                   flag_jump, flag_suspect, flag_disagree (0 / 1)
     surface/log, surface/summary
 
+    free_curve/raster_px/image    Image: the raster around a free-direction curve (three
+                                  bands or the first, stretched; decimated when large)
+    free_curve/raster_px/curve    LineStrips2D coloured by similarity; /seed, /flagged
+    free_curve/map/curve          LineStrips2D in map coordinates (the raster's CRS)
+    free_curve/profile/...        similarity, anchor_similarity on the ``arc_px`` timeline
+    free_curve/log, free_curve/summary
+
 Entities under ``*_px`` are in pixel index units of the displayed image (x = column,
 y = row); everything else is in the data's coordinates.
 
 The package: :mod:`~horizon.log.recorder` (the stream, its file or viewer, the layout),
-:mod:`~horizon.log.curves` (curves and tracks), :mod:`~horizon.log.surfaces` and
+:mod:`~horizon.log.curves` (curves and tracks), :mod:`~horizon.log.surfaces`,
+:mod:`~horizon.log.rasters` (free-direction raster curves) and
 :mod:`~horizon.log._draw` (colours).
 """
 from __future__ import annotations

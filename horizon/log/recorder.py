@@ -9,6 +9,7 @@ import numpy as np
 
 from ._draw import logger
 from .curves import _CurveLogging
+from .rasters import _RasterLogging
 from .surfaces import _SurfaceLogging
 
 __all__ = ["Recorder"]
@@ -16,7 +17,7 @@ __all__ = ["Recorder"]
 _DEFAULT_URL = "rerun+http://127.0.0.1:9876/proxy"
 
 
-class Recorder(_CurveLogging, _SurfaceLogging):
+class Recorder(_CurveLogging, _SurfaceLogging, _RasterLogging):
     """A rerun recording of traced curves, tracks and surfaces.
 
     Parameters

@@ -193,3 +193,159 @@ def path_consistency(data, valid, pos, gaps, halves, max_lag, todo, best_lag, ga
                     bl = li
         best_lag[k] = bl - max_lag
         gain[k] = bv - tot[max_lag] / cnt[max_lag]
+
+
+@jit_inline
+def _standardise(w, count):
+    """Mean 0, RMS 1 over the finite samples of ``w[:count]`` in place; the number of
+    finite samples (0: flat or empty, ``w`` left unscaled)."""
+    s = 0.0
+    m = 0
+    for i in range(count):
+        if not math.isnan(w[i]):
+            s += w[i]
+            m += 1
+    if m == 0:
+        return 0
+    mu = s / m
+    ss = 0.0
+    for i in range(count):
+        if not math.isnan(w[i]):
+            w[i] -= mu
+            ss += w[i] * w[i]
+    if ss <= 1e-12 * m:
+        return 0
+    r = 1.0 / math.sqrt(ss / m)
+    for i in range(count):
+        w[i] *= r
+    return m
+
+
+#: Alignment error of a sample pair where either sample is missing: that of two
+#: uncorrelated unit-variance samples (E (a - b)^2 = 2), so a gap favours no lag
+MISS_ERROR = 2.0
+
+
+@jit
+def dtw_through(a, b, i0, k, out, e, D, F):
+    """Dynamic warping of two windows: the best alignment through each lag at one sample.
+
+    ``a`` (``na`` samples) and ``b`` (``na + 2 L`` samples, ``L = (out.size - 1) / 2``)
+    are standardised (mean 0, RMS 1 over their finite samples); sample ``i`` of ``a``
+    at lag ``l`` faces ``b[i + l + L]``, with the squared difference as its error
+    (:data:`MISS_ERROR` where either is NaN). The lag may change by one every ``k``
+    samples at most (Hale's strain limit ``1 / k``: a shift varying with depth, as
+    across a dipping fault plane, is followed; an arbitrary wiggle is not). ``D`` and
+    ``F`` accumulate the least error from the top and from the bottom; the least total
+    error of an alignment through lag ``l`` at sample ``i0`` is ``D + F - e`` there.
+
+    ``out[l + L]`` = 1 - that error / (2 na): about the correlation along the best
+    alignment (1 = identical, 0 = uncorrelated). ``out`` all NaN when ``a`` or ``b``
+    is flat or has fewer than ``na // 2 + 1`` finite samples. ``e``, ``D``, ``F``: work
+    arrays of shape at least ``(na, 2 L + 1)``. ``a`` and ``b`` are modified.
+    """
+    na = a.shape[0]
+    nl = out.shape[0]
+    L = (nl - 1) // 2
+    ma = _standardise(a, na)
+    mb = _standardise(b, b.shape[0])
+    if ma < na // 2 + 1 or mb < na // 2 + 1:
+        for li in range(nl):
+            out[li] = math.nan
+        return
+    for i in range(na):
+        for li in range(nl):
+            x = a[i]
+            y = b[i + li]
+            if math.isnan(x) or math.isnan(y):
+                e[i, li] = MISS_ERROR
+            else:
+                e[i, li] = (x - y) * (x - y)
+    inf = math.inf
+    # from the top
+    for li in range(nl):
+        D[0, li] = e[0, li]
+    for i in range(1, na):
+        for li in range(nl):
+            best = D[i - 1, li]
+            if i >= k:
+                run = 0.0
+                for j in range(i - k + 1, i):
+                    run += e[j, li]
+                if li > 0:
+                    v = D[i - k, li - 1] + run
+                    if v < best:
+                        best = v
+                if li < nl - 1:
+                    v = D[i - k, li + 1] + run
+                    if v < best:
+                        best = v
+            D[i, li] = e[i, li] + best
+    # from the bottom
+    for li in range(nl):
+        F[na - 1, li] = e[na - 1, li]
+    for i in range(na - 2, -1, -1):
+        for li in range(nl):
+            best = F[i + 1, li]
+            if i + k <= na - 1:
+                run = 0.0
+                for j in range(i + 1, i + k):
+                    run += e[j, li]
+                if li > 0:
+                    v = F[i + k, li - 1] + run
+                    if v < best:
+                        best = v
+                if li < nl - 1:
+                    v = F[i + k, li + 1] + run
+                    if v < best:
+                        best = v
+            F[i, li] = e[i, li] + best
+    for li in range(nl):
+        c = D[i0, li] + F[i0, li] - e[i0, li]
+        out[li] = 1.0 - c / (2.0 * na) if c < inf else math.nan
+
+
+@jit
+def dtw_consensus_scores(data, valid, near_t, near_y, far_t, far_y, halves, max_lag, k,
+                         out, count):
+    """Like :func:`consensus_scores`, with the dynamic warping of :func:`dtw_through`
+    instead of the rigid-lag correlation: for every far trace ``f``, near trace ``i`` and
+    half height ``h``, the window of ``2 h + 1`` samples of ``near_t[i]`` centred on
+    ``near_y[i]`` is warped against trace ``far_t[f]`` around ``far_y[f]`` (the
+    near-side trend), lags ``-max_lag .. max_lag`` at the centre sample (the horizon),
+    strain ``1 / k``. ``out[f, l + max_lag]`` sums the scores (about correlations),
+    ``count`` the terms.
+    """
+    nl = 2 * max_lag + 1
+    hmax = 0
+    for h in range(halves.shape[0]):
+        if halves[h] > hmax:
+            hmax = halves[h]
+    na_max = 2 * hmax + 1
+    e = np.empty((na_max, nl))
+    D = np.empty((na_max, nl))
+    F = np.empty((na_max, nl))
+    tmp = np.empty(nl)
+    wa_all = np.empty(na_max)
+    wb_all = np.empty(na_max + 2 * max_lag)
+    for f in range(far_t.shape[0]):
+        for li in range(nl):
+            out[f, li] = 0.0
+            count[f, li] = 0
+        for i in range(near_t.shape[0]):
+            ra = data[near_t[i]]
+            va = valid[near_t[i]]
+            rb = data[far_t[f]]
+            vb = valid[far_t[f]]
+            for h in range(halves.shape[0]):
+                half = halves[h]
+                na = 2 * half + 1
+                wa = wa_all[:na]
+                wb = wb_all[:na + 2 * max_lag]
+                _window_into(ra, va, near_y[i] - half, na, wa)
+                _window_into(rb, vb, far_y[f] - half - max_lag, na + 2 * max_lag, wb)
+                dtw_through(wa, wb, half, k, tmp, e, D, F)
+                for li in range(nl):
+                    if not math.isnan(tmp[li]):
+                        out[f, li] += tmp[li]
+                        count[f, li] += 1

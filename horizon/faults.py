@@ -64,6 +64,25 @@ MARCH_MARGIN = 0.1
 MAX_SCANS = 4
 #: Near-side traces (steps back from the last trusted one) used for the throw
 NEAR_STEPS = (0, 4, 8)
+#: How the far side is matched with the near side: "dtw" (dynamic warping through the
+#: horizon sample, :func:`horizon._kernels_faults.dtw_through`: the shift may vary with
+#: depth, as across a dipping plane) or "ncc" (one rigid lag per window)
+SCORER = "ncc"
+#: Strain limit of the warping: the lag changes by one sample every DTW_STRAIN samples
+DTW_STRAIN = 2
+#: Start the zone where the march leaves the near trend (not at the last trace the
+#: path check trusted)
+LOCALISE = True
+#: Far side: every trace up to 4, then every other one (False: every trace, so the zone
+#: ends where it does, not one trace later)
+FAR_EVERY_OTHER = True
+#: Weight of a far trace in the vote: (distance / span) ** FAR_POWER
+FAR_POWER = 2.0
+#: Half height (samples), lag range and least match of the trace-by-trace side test that
+#: places the end of a zone (:func:`_zone_end_by_side`); 0 half height: not used
+SIDE_HALF = 12
+SIDE_LAG = 2
+SIDE_MIN = 0.5
 
 
 @dataclass
@@ -235,14 +254,20 @@ def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
     return jumps
 
 
-def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace, snap):
-    """The consensus at a break after step ``ka`` of ``run``; splice and report."""
-    from . import _kernels_faults as KF
+@dataclass
+class _Near:
+    """The near side of a break: the trend of the last trusted points and the traces
+    (several before the break, and the seed trace) the far side is compared with."""
 
-    n_along, n_across = data.shape
+    y_a: float
+    slope: float
+    t: np.ndarray
+    y: np.ndarray
+
+
+def _near_side(run, t_seed, y_seed, d, ka) -> _Near | None:
+    """The near side of a break after step ``ka`` of ``run`` (None: nothing trusted)."""
     pos = run["pos"]
-    n = run["n_pts"]
-    # the near side: the last trusted traces, and the seed trace as a reference
     lo = max(ka - 10, 0)
     # the trend from the trusted points only (not a zone interpolated before)
     trusted = np.where((run["flags"][lo: ka + 1] & FLAG_FAULT_ZONE) == 0, pos[lo: ka + 1],
@@ -252,102 +277,206 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
     y_a, slope = _trend(np.arange(lo, ka + 1), trusted)
     if not np.isfinite(y_a):
         return None
-    near_steps = [ka - s for s in NEAR_STEPS if ka - s >= 0 and np.isfinite(pos[ka - s])]
-    near_t = [t_seed + d * s for s in near_steps]
-    near_y = [float(pos[s]) for s in near_steps]
+    steps = [ka - s for s in NEAR_STEPS if ka - s >= 0 and np.isfinite(pos[ka - s])]
+    near_t = [t_seed + d * s for s in steps]
+    near_y = [float(pos[s]) for s in steps]
     if t_seed not in near_t:
         near_t.append(t_seed)
         near_y.append(float(y_seed))
-    last = n_along - 1 if d > 0 else 0
-    span = min(p.fault_span, abs(last - (t_seed + d * ka)))
-    if span < 1:
-        return None
-    far_steps = ka + np.arange(1, span + 1)
-    if span > 8:
-        # every trace up to 4, then every other one: as many votes per trace of the zone
-        # for half the cost
-        far_steps = far_steps[(far_steps - ka <= 4) | ((far_steps - ka) % 2 == 0)]
-    far_t = t_seed + d * far_steps
-    far_y = y_a + slope * (far_steps - ka)
+    return _Near(y_a, slope, np.asarray(near_t, np.int64), np.asarray(near_y))
+
+
+def _far_scores(data, valid, near: _Near, t_seed, d, ka, far_steps, halves, max_lag):
+    """Mean score versus lag (around the near trend) of every far step against the near
+    traces: (n_far, 2 max_lag + 1), NaN where nothing was compared."""
+    from . import _kernels_faults as KF
+
+    far_t = (t_seed + d * far_steps).astype(np.int64)
+    far_y = near.y_a + near.slope * (far_steps - ka)
     nl = 2 * max_lag + 1
     out = np.zeros((far_steps.size, nl))
     cnt = np.zeros((far_steps.size, nl), np.int64)
-    KF.consensus_scores(data, valid, np.asarray(near_t, np.int64), np.asarray(near_y),
-                        far_t.astype(np.int64), far_y, halves, max_lag, out, cnt)
-    per = np.where(cnt > 0, out / np.maximum(cnt, 1), np.nan)  # (far, lag) mean corr
-    if not np.isfinite(per).any():
-        return None
+    if SCORER == "dtw":
+        KF.dtw_consensus_scores(data, valid, near.t, near.y, far_t, far_y, halves, max_lag,
+                                DTW_STRAIN, out, cnt)
+    else:
+        KF.consensus_scores(data, valid, near.t, near.y, far_t, far_y, halves, max_lag, out,
+                            cnt)
+    return np.where(cnt > 0, out / np.maximum(cnt, 1), np.nan)
+
+
+def _consensus(per, far_steps, ka, span, max_lag):
+    """The throw all far steps vote for: (summed score per lag, best lag, second best
+    lag more than 2 samples away, margin)."""
     # the far traces weigh more the farther they are: the near ones may sit in the zone
     # (smeared, or at an intermediate throw); measured on faulted variants of
     # horizon.synthetic (benchmarks/faults_dev.py, 72 breaks, zones 1-10 traces wide):
     # weights (f / span)**2 pick the right throw on 0.97 of them at noise 0.2 (0.88 at
     # 0.5), equal weights on the best half of the far traces on 0.63 (0.51), with no
     # wrong pick whose margin exceeds 0.03 at noise 0.2
-    w = ((far_steps - ka) / span) ** 2
+    w = ((far_steps - ka) / span) ** FAR_POWER
     wm = np.where(np.isfinite(per), w[:, None], 0.0)
-    score = np.where(wm.sum(0) > 0, np.nansum(per * wm, axis=0) / np.maximum(wm.sum(0),
-                                                                            1e-12), np.nan)
+    tot = wm.sum(0)
+    score = np.where(tot > 0, np.nansum(per * wm, axis=0) / np.maximum(tot, 1e-12), np.nan)
     L1, s1, L2, s2 = _best_two(score, max_lag)
     margin = float(s1 - s2) if np.isfinite(s2) else float(s1 + 1.0)
-    # the zone ends at the first far trace that matches at the consensus throw as well
-    # as the far traces usually do
+    return score, L1, L2, margin
+
+
+def _zone_end(per, L1, max_lag, p):
+    """Index (into the far steps) of the first far trace that matches the near side at
+    the consensus throw as well as the far traces usually do, and keeps doing so on the
+    next two (a trace inside a smeared zone can match once); None: none does."""
     at = per[:, L1 + max_lag]
-    ok = np.isfinite(at) & (at >= p.fault_zone_match * np.nanmax(np.where(np.isfinite(at),
-                                                                         at, -np.inf)))
+    fin = np.isfinite(at)
+    if not fin.any():
+        return None
+    ok = fin & (at >= p.fault_zone_match * np.max(np.where(fin, at, -np.inf)))
     if not ok.any():
         return None
-    # ... and keeps doing so on the next two (a trace inside a smeared zone can match once)
     run3 = ok.copy()
     for i in (1, 2):
         run3[:-i] &= ok[i:]
         run3[-i:] &= False if ok.size > i else run3[-i:]
-    f0 = int(np.flatnonzero(run3)[0]) if run3.any() else int(np.flatnonzero(ok)[0])
+    return int(np.flatnonzero(run3)[0]) if run3.any() else int(np.flatnonzero(ok)[0])
+
+
+def _zone_start(run, near: _Near, ka, kb):
+    """The last step before ``kb`` up to which the march stays on the near trend
+    (within 1 sample) from ``ka`` on: where the zone really begins."""
+    pos = run["pos"]
+    k = ka
+    while k + 1 < kb and np.isfinite(pos[k + 1]) and \
+            abs(pos[k + 1] - (near.y_a + near.slope * (k + 1 - ka))) <= 1.0:
+        k += 1
+    return k
+
+
+def _zone_end_by_side(data, valid, run, near: _Near, t_seed, d, ka, kb, y_b, L1):
+    """The first step of the far side, found trace by trace back from ``kb``: a trace
+    belongs to the far side when its short window at the far prediction (the near trend
+    plus the throw) matches the far references better than its window at the near trend
+    matches the near references. Short windows (:data:`SIDE_HALF`) straddle a dipping
+    plane over a few traces only, where the tall windows of the vote span many."""
+    from . import _kernels_faults as KF
+
+    pos = run["pos"]
+    lag = SIDE_LAG
+    tmp = np.empty(2 * lag + 1)
+    refs_f = [(t_seed + d * ka, float(pos[ka]))]
+    if ka >= 2 and np.isfinite(pos[ka - 2]):
+        refs_f.append((t_seed + d * (ka - 2), float(pos[ka - 2])))
+    refs_h = [(t_seed + d * kb, y_b)]
+
+    def best(refs, t, y):
+        v = []
+        for tr, yr in refs:
+            KF.lag_ncc(data, valid, tr, yr, t, y, SIDE_HALF, lag, tmp)
+            if np.isfinite(tmp).any():
+                v.append(float(np.nanmax(tmp)))
+        return float(np.mean(v)) if v else np.nan
+
+    k = kb
+    while k - 1 > ka:
+        t = t_seed + d * (k - 1)
+        y_f = near.y_a + near.slope * (k - 1 - ka)
+        s_h, s_f = best(refs_h, t, y_f + L1), best(refs_f, t, y_f)
+        if not (np.isfinite(s_h) and s_h > SIDE_MIN and (not np.isfinite(s_f) or s_h > s_f)):
+            break
+        k -= 1
+    return k
+
+
+def _march_verdict(run, near: _Near, ka, kb, far_steps, score, L1, s1, max_lag):
+    """Does the march's own crossing stand? -> (march_ok, disputed, march lag)."""
+    pos = run["pos"]
+    n = run["n_pts"]
+    trend = near.y_a + near.slope * (np.arange(pos.size) - ka)
+    # does the march agree (within 1 sample) on the first few far traces?
+    chk = [kb + i for i in range(4) if kb + i <= n]
+    march_ok = bool(chk) and all(np.isfinite(pos[k]) and abs(pos[k] - trend[k] - L1) <= 1.0
+                                 for k in chk)
+    if march_ok or kb > n or not np.isfinite(pos[kb]):
+        return march_ok, False, None
+    # the march has its own answer: override it only when the consensus clearly prefers
+    # another throw (measured on faulted variants of horizon.synthetic with many
+    # reflectors and dipping zones: without this, a right crossing of the march was
+    # replaced by a wrong one on 3 of 12 horizons); the march's throw is read past the
+    # zone, at the farthest far trace it traced
+    traced = [int(k) for k in far_steps if k <= n and np.isfinite(pos[k])]
+    if not traced:
+        return False, False, None
+    kf = traced[-1]
+    L_m = round(pos[kf] - trend[kf])
+    if abs(L_m) <= max_lag and np.isfinite(score[L_m + max_lag]) and \
+            s1 - score[L_m + max_lag] < MARCH_MARGIN:
+        # the march and the consensus disagree and neither clearly wins
+        return True, abs(L_m - L1) >= 2, L_m
+    return False, False, None
+
+
+def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace, snap):
+    """The consensus at a break after step ``ka`` of ``run``; splice and report."""
+    n_across = data.shape[1]
+    pos = run["pos"]
+    n = run["n_pts"]
+    near = _near_side(run, t_seed, y_seed, d, ka)
+    if near is None:
+        return None
+    last = data.shape[0] - 1 if d > 0 else 0
+    span = min(p.fault_span, abs(last - (t_seed + d * ka)))
+    if span < 1:
+        return None
+    far_steps = ka + np.arange(1, span + 1)
+    if span > 8 and FAR_EVERY_OTHER:
+        # every trace up to 4, then every other one: as many votes per trace of the zone
+        # for half the cost
+        far_steps = far_steps[(far_steps - ka <= 4) | ((far_steps - ka) % 2 == 0)]
+    per = _far_scores(data, valid, near, t_seed, d, ka, far_steps, halves, max_lag)
+    if not np.isfinite(per).any():
+        return None
+    score, L1, L2, margin = _consensus(per, far_steps, ka, span, max_lag)
+    s1 = score[L1 + max_lag]
+    f0 = _zone_end(per, L1, max_lag, p)
+    if f0 is None:
+        return None
     kb = int(far_steps[f0])
     tb = t_seed + d * kb
-    y_b = float(far_y[f0] + L1)
+    far_y = near.y_a + near.slope * (kb - ka)
+    y_b = float(far_y + L1)
     if not 0.0 <= y_b <= n_across - 1:
         return None
     y_b = float(snap(tb, y_b))
-    # does the march agree (within 1 sample) on the first few far traces?
-    chk = [kb + i for i in range(4) if kb + i <= n]
-    march_ok = bool(chk) and all(
-        np.isfinite(pos[k]) and abs(pos[k] - (y_a + slope * (k - ka) + L1)) <= 1.0
-        for k in chk)
-    throw = float(y_b - far_y[f0])
-    disputed = False
-    if not march_ok and kb <= n and np.isfinite(pos[kb]):
-        # the march has its own answer: override it only when the consensus clearly
-        # prefers another throw (measured on faulted variants of horizon.synthetic with
-        # many reflectors and dipping zones: without this, a right crossing of the march
-        # was replaced by a wrong one on 3 of 12 horizons)
-        # (the march's throw read past the zone: at the farthest far trace it traced)
-        traced = [int(k) for k in far_steps if k <= n and np.isfinite(pos[k])]
-        if traced:
-            kf = traced[-1]
-            L_m = round(pos[kf] - (y_a + slope * (kf - ka)))
-            if abs(L_m) <= max_lag and np.isfinite(score[L_m + max_lag]) and \
-                    s1 - score[L_m + max_lag] < MARCH_MARGIN:
-                march_ok = True
-                if abs(L_m - L1) >= 2:
-                    # the march and the consensus disagree and neither clearly wins
-                    margin = float(s1 - score[L_m + max_lag])
-                    L2 = L_m
-                    disputed = True
+    if SIDE_HALF > 0 and abs(L1) >= 2:
+        k = _zone_end_by_side(data, valid, run, near, t_seed, d, ka, kb, y_b, L1)
+        if k < kb:
+            kb, tb = k, t_seed + d * k
+            far_y = near.y_a + near.slope * (kb - ka)
+            y_b = float(snap(tb, far_y + L1))
+    throw = float(y_b - far_y)
+    march_ok, disputed, L_m = _march_verdict(run, near, ka, kb, far_steps, score, L1, s1,
+                                             max_lag)
+    if disputed:
+        margin = float(s1 - score[L_m + max_lag])
+        L2 = L_m
     if march_ok and abs(L1) < 2 and not disputed:
         return None  # no fault, and the march is on the right reflector
     split = margin < p.fault_split_margin or disputed
-    if split and march_ok is False and kb <= n and np.isfinite(pos[kb]):
-        # split evidence: keep the march's own crossing, flag it, keep the candidates
-        march_ok = True
-    elif split and not march_ok:
-        return None
+    if split and not march_ok:
+        if kb <= n and np.isfinite(pos[kb]):
+            # split evidence: keep the march's own crossing, flag it, keep the candidates
+            march_ok = True
+        else:
+            return None
+    ka0 = ka  # the near trend's origin
+    if LOCALISE:
+        ka = _zone_start(run, near, ka, kb)
     retraced = False
     if not march_ok:
         last_step = abs(last - t_seed)
         if p.max_length is not None:
             last_step = min(last_step, p.max_length)
-        steps = last_step - kb
-        new = retrace(tb, y_b, d, steps, slope)
+        new = retrace(tb, y_b, d, last_step - kb, near.slope)
         _splice(run, new, kb, p)
         retraced = True
         _fill_zone(run, ka, kb, p)
@@ -355,7 +484,7 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
         # the march's crossing stands: its throw read past the zone, its points kept
         traced = [int(k) for k in far_steps if k <= n and np.isfinite(pos[k])]
         kf = traced[-1] if traced else kb
-        throw = float(pos[kf] - (y_a + slope * (kf - ka)))
+        throw = float(pos[kf] - (near.y_a + near.slope * (kf - ka0)))
         run["flags"][ka + 1: kb] |= FLAG_FAULT_ZONE
     fl = run["flags"]
     fl[kb] |= FLAG_JUMP

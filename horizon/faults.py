@@ -51,7 +51,7 @@ FLAG_DOUBT = _names.FLAG_DOUBT
 #: measured on faulted variants of horizon.synthetic (benchmarks/faults_dev.py): the
 #: right throw on 1.00 of 48 breaks at noise 0.2, 0.83 at 0.5, against 0.67 / 0.71 for
 #: (10, 20, 30)
-HALVES = (30, 45, 60)
+HALVES = (20, 30, 45)
 #: Trace-pair half gaps of the path check (traces)
 GAPS = (2, 4)
 #: The cheap screen before the lag scan: one pair gap, one height
@@ -63,7 +63,7 @@ MARCH_MARGIN = 0.1
 #: Largest number of full lag scans of the path check per run and pass
 MAX_SCANS = 4
 #: Near-side traces (steps back from the last trusted one) used for the throw
-NEAR_STEPS = (0, 4, 8)
+NEAR_STEPS = (0, 4, 8, 12, 16)
 #: How the far side is matched with the near side: "dtw" (dynamic warping through the
 #: horizon sample, :func:`horizon._kernels_faults.dtw_through`: the shift may vary with
 #: depth, as across a dipping plane) or "ncc" (one rigid lag per window)
@@ -75,14 +75,18 @@ DTW_STRAIN = 2
 LOCALISE = True
 #: Far side: every trace up to 4, then every other one (False: every trace, so the zone
 #: ends where it does, not one trace later)
-FAR_EVERY_OTHER = True
+FAR_EVERY_OTHER = False
 #: Weight of a far trace in the vote: (distance / span) ** FAR_POWER
-FAR_POWER = 2.0
+FAR_POWER = 4.0
 #: Half height (samples), lag range and least match of the trace-by-trace side test that
 #: places the end of a zone (:func:`_zone_end_by_side`); 0 half height: not used
 SIDE_HALF = 12
 SIDE_LAG = 2
 SIDE_MIN = 0.5
+#: The reported throw from the offset of two lines fitted either side of the zone
+#: (:func:`_throw_between`) over FAR_FIT traces of the far side
+THROW_FROM_FITS = True
+FAR_FIT = 14
 
 
 @dataclass
@@ -387,6 +391,27 @@ def _zone_end_by_side(data, valid, run, near: _Near, t_seed, d, ka, kb, y_b, L1)
     return k
 
 
+def _throw_between(run, near: _Near, ka0, ka, kb):
+    """The throw as the offset between the two sides' lines (the near trend, and a line
+    through the first :data:`FAR_FIT` traced points of the far side), both evaluated at
+    the middle of the zone: a throw read at one far trace carries that trace's pick
+    error and the near trend's extrapolation error over the zone."""
+    pos = run["pos"]
+    n = run["n_pts"]
+    hi = min(kb + FAR_FIT, n + 1)
+    if hi - kb < 3:
+        return np.nan
+    steps = np.arange(kb, hi)
+    pts = np.where((run["flags"][kb:hi] & FLAG_FAULT_ZONE) == 0, pos[kb:hi], np.nan)
+    ok = np.isfinite(pts)
+    if ok.sum() < 3:
+        return np.nan
+    s, y = steps[ok].astype(float), pts[ok]
+    c = np.polyfit(s - kb, y, 1)
+    mid = 0.5 * (ka + kb)
+    return float(np.polyval(c, mid - kb) - (near.y_a + near.slope * (mid - ka0)))
+
+
 def _march_verdict(run, near: _Near, ka, kb, far_steps, score, L1, s1, max_lag):
     """Does the march's own crossing stand? -> (march_ok, disputed, march lag)."""
     pos = run["pos"]
@@ -486,6 +511,10 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
         kf = traced[-1] if traced else kb
         throw = float(pos[kf] - (near.y_a + near.slope * (kf - ka0)))
         run["flags"][ka + 1: kb] |= FLAG_FAULT_ZONE
+    if THROW_FROM_FITS:
+        t_fit = _throw_between(run, near, ka0, ka, kb)
+        if np.isfinite(t_fit):
+            throw = t_fit
     fl = run["flags"]
     fl[kb] |= FLAG_JUMP
     if split:

@@ -202,7 +202,9 @@ class TraceParams:
         Largest throw (samples) the consensus considers, either sign. 1..200.
     fault_span : int
         Traces past the last trusted trace that the consensus compares (the widest
-        fault zone it can cross, and more traces to vote). 2..100.
+        fault zone it can cross, and more traces to vote). 2..100. Default 40: a
+        plane dipping 0.8 traces per sample with a throw of 40 samples cuts a horizon
+        over 32 traces.
     fault_split_margin : float
         A consensus whose best score leads the best lag more than 2 samples away by
         less than this (mean correlation) is split: flagged, candidates kept. 0..2.
@@ -267,7 +269,7 @@ class TraceParams:
     reacquire: float = 0.0
     fault_consensus: bool = False
     fault_max_throw: int = 45
-    fault_span: int = 14
+    fault_span: int = 40
     fault_split_margin: float = 0.03
     fault_zone_match: float = 0.8
     fault_check_gain: float = 0.25

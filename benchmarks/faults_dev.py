@@ -108,7 +108,7 @@ STEEP = [(t, w, d) for t in (6, 19, -12, -33) for w in (1, 7) for d in (0.0, 0.3
 GENTLE = [(t, w, d) for t in (5, 19, -30, 40) for w in (1, 6) for d in (0.0, 0.02)]
 
 
-def run(noise, n, params=None, cases=None, horizons=None, verbose=False):
+def run(noise, n, params=None, cases=None, horizons=None, verbose=False, shape="dipping"):
     import xarray as xr
 
     cases = cases or STEEP
@@ -117,7 +117,8 @@ def run(noise, n, params=None, cases=None, horizons=None, verbose=False):
     for (throw, width, dip) in cases:
         for s in range(n):
             data, truth, _pol, x0, ramp = faulted_section(
-                seed=s, throw=throw, width=width, dip=dip, noise=noise, return_ramp=True)
+                seed=s, throw=throw, width=width, dip=dip, noise=noise, return_ramp=True,
+                shape=shape)
             da = xr.DataArray(data.T, dims=("twt", "xline"),
                               coords={"twt": np.arange(data.shape[1]) * 4.0,
                                       "xline": np.arange(data.shape[0])})
@@ -162,5 +163,7 @@ if __name__ == "__main__":
     ap.add_argument("--n", type=int, default=2)
     ap.add_argument("--gentle", action="store_true", help="the nearly vertical planes")
     ap.add_argument("--verbose", action="store_true")
+    ap.add_argument("--shape", default="dipping", help="horizon.synthetic shape")
     args = ap.parse_args()
-    run(args.noise, args.n, cases=GENTLE if args.gentle else STEEP, verbose=args.verbose)
+    run(args.noise, args.n, cases=GENTLE if args.gentle else STEEP, verbose=args.verbose,
+        shape=args.shape)

@@ -51,7 +51,7 @@ FLAG_DOUBT = _names.FLAG_DOUBT
 #: measured on faulted variants of horizon.synthetic (benchmarks/faults_dev.py): the
 #: right throw on 1.00 of 48 breaks at noise 0.2, 0.83 at 0.5, against 0.67 / 0.71 for
 #: (10, 20, 30)
-HALVES = (20, 30, 45)
+HALVES = (30, 45, 60)
 #: Trace-pair half gaps of the path check (traces)
 GAPS = (2, 4)
 #: The cheap screen before the lag scan: one pair gap, one height
@@ -63,7 +63,7 @@ MARCH_MARGIN = 0.1
 #: Largest number of full lag scans of the path check per run and pass
 MAX_SCANS = 4
 #: Near-side traces (steps back from the last trusted one) used for the throw
-NEAR_STEPS = (0, 4, 8, 12, 16)
+NEAR_STEPS = (0, 4, 8)
 #: How the far side is matched with the near side: "dtw" (dynamic warping through the
 #: horizon sample, :func:`horizon._kernels_faults.dtw_through`: the shift may vary with
 #: depth, as across a dipping plane) or "ncc" (one rigid lag per window)
@@ -73,11 +73,12 @@ DTW_STRAIN = 2
 #: Start the zone where the march leaves the near trend (not at the last trace the
 #: path check trusted)
 LOCALISE = True
-#: Far side: every trace up to 4, then every other one (False: every trace, so the zone
-#: ends where it does, not one trace later)
-FAR_EVERY_OTHER = False
 #: Weight of a far trace in the vote: (distance / span) ** FAR_POWER
 FAR_POWER = 4.0
+#: The first, short vote (far traces) and the margin that settles the throw without the
+#: long one
+SHORT_SPAN = 14
+SHORT_MARGIN = 0.1
 #: Half height (samples), lag range and least match of the trace-by-trace side test that
 #: places the end of a zone (:func:`_zone_end_by_side`); 0 half height: not used
 SIDE_HALF = 12
@@ -86,6 +87,9 @@ SIDE_MIN = 0.5
 #: The reported throw from the offset of two lines fitted either side of the zone
 #: (:func:`_throw_between`) over FAR_FIT traces of the far side
 THROW_FROM_FITS = True
+#: Bend of the path (samples over the path-check gap either side) that makes a
+#: candidate for the consensus (:func:`_bends`); 0: none
+BEND = 2.5
 FAR_FIT = 14
 
 
@@ -146,6 +150,21 @@ def _best_two(score: np.ndarray, max_lag: int, sep: int = 3):
         return int(lags[i]), float(s[i]), int(lags[i]), -np.inf
     j = int(np.flatnonzero(far)[np.argmax(s[far])])
     return int(lags[i]), float(s[i]), int(lags[j]), float(s[j])
+
+
+def _bends(pos: np.ndarray, g: int) -> np.ndarray:
+    """Steps where the path bends by :data:`BEND` samples or more over ``g`` traces on
+    either side (the first of each run, moved ``g`` on): a zone several traces wide
+    that the march followed as if it were dip. The path check cannot see it (the path
+    stays on its reflector); the consensus then measures the throw."""
+    if BEND <= 0 or pos.size < 2 * g + 1:
+        return np.zeros(0, np.int64)
+    b = np.full(pos.size, np.nan)
+    b[g:-g] = (pos[2 * g:] - pos[g:-g]) - (pos[g:-g] - pos[: -2 * g])
+    hit = np.flatnonzero(np.abs(np.nan_to_num(b)) >= BEND)
+    if not hit.size:
+        return hit
+    return hit[np.r_[True, np.diff(hit) > g]] + g
 
 
 def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
@@ -227,7 +246,7 @@ def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
                 marked = np.flatnonzero((fl & (FLAG_JUMP | FLAG_SUSPECT)) != 0)
                 if marked.size:
                     marked = marked[np.r_[True, np.diff(marked) > g_max]] + g_max
-                cand = np.union1d(bad, marked)
+                cand = np.union1d(np.union1d(bad, marked), _bends(pos, g_max))
                 cand = cand[cand <= n]
                 stale = False
             c = cand[cand >= k_from]
@@ -309,7 +328,20 @@ def _far_scores(data, valid, near: _Near, t_seed, d, ka, far_steps, halves, max_
     return np.where(cnt > 0, out / np.maximum(cnt, 1), np.nan)
 
 
-def _consensus(per, far_steps, ka, span, max_lag):
+def _spans(span_max, room):
+    """(far span, weight power) of the votes to try in turn: the near far side first
+    (the near trend extrapolates well over a few traces, even on folded horizons), then
+    the whole ``span_max`` (a zone many traces wide, or a dipping plane whose tall
+    windows straddle it near the zone)."""
+    out = []
+    for span, power in ((SHORT_SPAN, 2.0), (span_max, FAR_POWER)):
+        span = min(span, span_max, room)
+        if span >= 1 and (not out or span > out[-1][0]):
+            out.append((span, power))
+    return out
+
+
+def _consensus(per, far_steps, ka, span, max_lag, power):
     """The throw all far steps vote for: (summed score per lag, best lag, second best
     lag more than 2 samples away, margin)."""
     # the far traces weigh more the farther they are: the near ones may sit in the zone
@@ -318,7 +350,7 @@ def _consensus(per, far_steps, ka, span, max_lag):
     # weights (f / span)**2 pick the right throw on 0.97 of them at noise 0.2 (0.88 at
     # 0.5), equal weights on the best half of the far traces on 0.63 (0.51), with no
     # wrong pick whose margin exceeds 0.03 at noise 0.2
-    w = ((far_steps - ka) / span) ** FAR_POWER
+    w = ((far_steps - ka) / span) ** power
     wm = np.where(np.isfinite(per), w[:, None], 0.0)
     tot = wm.sum(0)
     score = np.where(tot > 0, np.nansum(per * wm, axis=0) / np.maximum(tot, 1e-12), np.nan)
@@ -407,7 +439,15 @@ def _throw_between(run, near: _Near, ka0, ka, kb):
     if ok.sum() < 3:
         return np.nan
     s, y = steps[ok].astype(float), pts[ok]
-    c = np.polyfit(s - kb, y, 1)
+    # the offset most far points agree on (within 1 sample) against the near trend: a
+    # march that ramps into the far side after the zone leaves a few points off it
+    off = y - (near.y_a + near.slope * (s - ka0))
+    votes = (np.abs(off[:, None] - off[None, :]) <= 1.0).sum(0)
+    inl = np.abs(off - off[int(np.argmax(votes))]) <= 1.0
+    if inl.sum() < 3:
+        return np.nan
+    s, y = s[inl], y[inl]
+    c = np.polyfit(s - kb, y, 1) if np.ptp(s) > 0 else np.array([0.0, y.mean()])
     mid = 0.5 * (ka + kb)
     return float(np.polyval(c, mid - kb) - (near.y_a + near.slope * (mid - ka0)))
 
@@ -431,7 +471,7 @@ def _march_verdict(run, near: _Near, ka, kb, far_steps, score, L1, s1, max_lag):
     traced = [int(k) for k in far_steps if k <= n and np.isfinite(pos[k])]
     if not traced:
         return False, False, None
-    kf = traced[-1]
+    kf = min(traced[-1], ka + SHORT_SPAN)
     L_m = round(pos[kf] - trend[kf])
     if abs(L_m) <= max_lag and np.isfinite(score[L_m + max_lag]) and \
             s1 - score[L_m + max_lag] < MARCH_MARGIN:
@@ -449,22 +489,24 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
     if near is None:
         return None
     last = data.shape[0] - 1 if d > 0 else 0
-    span = min(p.fault_span, abs(last - (t_seed + d * ka)))
-    if span < 1:
+    room = abs(last - (t_seed + d * ka))
+    vote = None
+    for span, power in _spans(p.fault_span, room):
+        far_steps = ka + np.arange(1, span + 1)
+        per = _far_scores(data, valid, near, t_seed, d, ka, far_steps, halves, max_lag)
+        if not np.isfinite(per).any():
+            continue
+        score, L1, L2, margin = _consensus(per, far_steps, ka, span, max_lag, power)
+        f0 = _zone_end(per, L1, max_lag, p)
+        if f0 is None:
+            continue
+        vote = (far_steps, score, L1, L2, margin, f0)
+        if margin >= SHORT_MARGIN:
+            break  # clear on the near far side: the farther traces are not needed
+    if vote is None:
         return None
-    far_steps = ka + np.arange(1, span + 1)
-    if span > 8 and FAR_EVERY_OTHER:
-        # every trace up to 4, then every other one: as many votes per trace of the zone
-        # for half the cost
-        far_steps = far_steps[(far_steps - ka <= 4) | ((far_steps - ka) % 2 == 0)]
-    per = _far_scores(data, valid, near, t_seed, d, ka, far_steps, halves, max_lag)
-    if not np.isfinite(per).any():
-        return None
-    score, L1, L2, margin = _consensus(per, far_steps, ka, span, max_lag)
+    far_steps, score, L1, L2, margin, f0 = vote
     s1 = score[L1 + max_lag]
-    f0 = _zone_end(per, L1, max_lag, p)
-    if f0 is None:
-        return None
     kb = int(far_steps[f0])
     tb = t_seed + d * kb
     far_y = near.y_a + near.slope * (kb - ka)

@@ -197,3 +197,58 @@ def test_unsure_polarity_at_the_seed_flags_the_whole_curve():
     assert on_peak.info["dip_smoothing"] > 0 and not on_peak.info["polarity_doubt"]
     assert at_zero.info["polarity_doubt"]
     assert np.all(at_zero.flags != 0) and np.any((at_zero.flags & FLAG_DOUBT) != 0)
+
+
+def faulted_dipping(throw, slope, seed=0, noise=0.1, n_traces=130, x0=65):
+    """A horizon.synthetic section cut by a plane dipping ``slope`` traces per sample
+    (through trace ``x0`` at sample 150); the block right of the plane moves down by
+    ``throw``. -> (data, truth (NaN where the horizon is cut out), polarity)."""
+    sec = seismic_section(n_traces, 301, shape="dipping", dip=0.1, seed=seed, noise=0.0)
+    z = np.arange(301, dtype=float)
+
+    def d(x, zz):
+        return throw * (x >= x0 + slope * (zz - 150.0))
+
+    data = np.array([np.interp(z - d(x, z), z, sec.clean[x], left=0.0, right=0.0)
+                     for x in range(n_traces)])
+    truth = np.full(sec.horizons.shape, np.nan)
+    for r in range(truth.shape[0]):
+        for x in range(n_traces):
+            h = sec.horizons[r, x]
+            for hz in (h, h + throw):  # the output depth whose source is the horizon
+                if abs(hz - d(x, np.array([hz]))[0] - h) < 1e-9:
+                    truth[r, x] = hz
+    rng = np.random.default_rng(seed + 5)
+    data = data + noise * np.abs(sec.clean).max() * rng.standard_normal(data.shape)
+    return data, truth, sec.polarity
+
+
+@pytest.mark.parametrize("throw,slope", [(19, 0.5), (-12, -0.3)])
+def test_dipping_plane_is_crossed_and_its_throw_reported_where_it_is(throw, slope):
+    data, truth, _pol = faulted_dipping(throw, slope)
+    r = 2
+    cut = np.flatnonzero(np.isnan(truth[r]))
+    t_seed = 20
+    c, err = _trace(data, truth, r, t_seed)
+    fin = np.isfinite(truth[r])
+    assert np.mean(err[fin] <= 1.0) >= 0.95
+    # the crossing: a jump flagged at the far edge of where the horizon is cut out (or
+    # of the plane for a horizon cut nowhere), the throw right within 1 sample
+    side = np.flatnonzero(fin & (np.arange(truth.shape[1]) > (cut.max() if cut.size else 0)))
+    hw = side[0] if cut.size else None
+    js = [j for j in c.fault_jumps if abs(abs(j.throw) - abs(throw)) <= 1.0]
+    assert js, [(j.zone, j.throw) for j in c.fault_jumps]
+    if hw is not None:
+        assert any(abs(j.zone[1] - hw) <= 1 for j in js), [(j.zone, j.throw) for j in js]
+        near_hw = (c.along >= hw - 1) & (c.along <= hw + 1)
+        assert np.any(c.flags[near_hw] & FLAG_JUMP)
+
+
+def test_bends_find_a_ramp_the_march_followed():
+    from horizon.faults import _bends
+
+    pos = np.r_[np.full(30, 50.0), 50.0 + 2.0 * np.arange(1, 8), np.full(30, 64.0)]
+    pos = pos + 0.01 * np.arange(pos.size)  # a gentle dip is no bend
+    b = _bends(pos, 4)
+    assert b.size >= 1 and 30 <= b[0] <= 30 + 7 + 4
+    assert _bends(50.0 + 0.3 * np.arange(60), 4).size == 0

@@ -87,9 +87,6 @@ SIDE_MIN = 0.5
 #: The reported throw from the offset of two lines fitted either side of the zone
 #: (:func:`_throw_between`) over FAR_FIT traces of the far side
 THROW_FROM_FITS = True
-#: Bend of the path (samples over the path-check gap either side) that makes a
-#: candidate for the consensus (:func:`_bends`); 0: none
-BEND = 2.5
 FAR_FIT = 14
 
 
@@ -150,21 +147,6 @@ def _best_two(score: np.ndarray, max_lag: int, sep: int = 3):
         return int(lags[i]), float(s[i]), int(lags[i]), -np.inf
     j = int(np.flatnonzero(far)[np.argmax(s[far])])
     return int(lags[i]), float(s[i]), int(lags[j]), float(s[j])
-
-
-def _bends(pos: np.ndarray, g: int) -> np.ndarray:
-    """Steps where the path bends by :data:`BEND` samples or more over ``g`` traces on
-    either side (the first of each run, moved ``g`` on): a zone several traces wide
-    that the march followed as if it were dip. The path check cannot see it (the path
-    stays on its reflector); the consensus then measures the throw."""
-    if BEND <= 0 or pos.size < 2 * g + 1:
-        return np.zeros(0, np.int64)
-    b = np.full(pos.size, np.nan)
-    b[g:-g] = (pos[2 * g:] - pos[g:-g]) - (pos[g:-g] - pos[: -2 * g])
-    hit = np.flatnonzero(np.abs(np.nan_to_num(b)) >= BEND)
-    if not hit.size:
-        return hit
-    return hit[np.r_[True, np.diff(hit) > g]] + g
 
 
 def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
@@ -246,7 +228,7 @@ def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
                 marked = np.flatnonzero((fl & (FLAG_JUMP | FLAG_SUSPECT)) != 0)
                 if marked.size:
                     marked = marked[np.r_[True, np.diff(marked) > g_max]] + g_max
-                cand = np.union1d(np.union1d(bad, marked), _bends(pos, g_max))
+                cand = np.union1d(bad, marked)
                 cand = cand[cand <= n]
                 stale = False
             c = cand[cand >= k_from]

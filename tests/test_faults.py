@@ -243,12 +243,3 @@ def test_dipping_plane_is_crossed_and_its_throw_reported_where_it_is(throw, slop
         near_hw = (c.along >= hw - 1) & (c.along <= hw + 1)
         assert np.any(c.flags[near_hw] & FLAG_JUMP)
 
-
-def test_bends_find_a_ramp_the_march_followed():
-    from horizon.faults import _bends
-
-    pos = np.r_[np.full(30, 50.0), 50.0 + 2.0 * np.arange(1, 8), np.full(30, 64.0)]
-    pos = pos + 0.01 * np.arange(pos.size)  # a gentle dip is no bend
-    b = _bends(pos, 4)
-    assert b.size >= 1 and 30 <= b[0] <= 30 + 7 + 4
-    assert _bends(50.0 + 0.3 * np.arange(60), 4).size == 0

@@ -11,16 +11,25 @@ runs after the march, on the traced path of each direction:
    at 0; a path that slipped has not. The first such trace is a *break*.
 2. *Throw by consensus* (:func:`horizon._kernels_faults.consensus_scores`): the last
    trusted traces before the break (several, and the seed trace as a reference) are
-   correlated with every trace of the next ``fault_span`` traces across the zone (zones
-   can be several traces wide and dipping), at every height, around the near side's
-   trend. The lag of the best summed score is the throw; the lead of that score over the
-   best lag more than 2 samples away is the margin (how sure); a small margin means the
-   evidence is split: the point is flagged and the two candidate throws are kept.
+   correlated with every trace of the next traces across the zone, at every height,
+   around the near side's trend. The lag of the best summed score (far traces weigh
+   more) is the throw; the lead of that score over the best lag more than 2 samples
+   away is the margin (how sure); a small margin means the evidence is split: the point
+   is flagged and the two candidate throws are kept. The vote runs first over 14 far
+   traces (the near trend extrapolates well that far, even on folded horizons); when
+   its margin is not clear, over ``fault_span`` (40) traces: zones can be many traces
+   wide, and near a plane dipping 0.15-0.8 traces per sample every tall window
+   straddles it.
 3. *Zone and restart*: the zone ends at the first far trace that matches the near side
-   at that throw as well as the far traces usually do. If the march's path there is
-   within 1 sample of the consensus, it is kept; otherwise the far side is traced again
-   from there (the march itself, through the caller's ``retrace``) and spliced in. Zone
-   traces are interpolated and flagged.
+   at that throw as well as the far traces usually do, moved back trace by trace while
+   a short window (which straddles a dipping plane over a few traces only) still puts
+   the trace on the far side (:func:`_zone_end_by_side`); it starts where the march
+   leaves the near trend. If the march's path past the zone is within 1 sample of the
+   consensus, it is kept; otherwise the far side is traced again from the zone end (the
+   march itself, through the caller's ``retrace``) and spliced in. Zone traces are
+   interpolated and flagged. The reported throw is the offset, at the middle of the
+   zone, between the near trend and a line through the far points that agree
+   (:func:`_throw_between`).
 
 Every jump is reported (where, the throw, the margin, split or not, the candidates).
 """
@@ -64,16 +73,22 @@ MARCH_MARGIN = 0.1
 MAX_SCANS = 4
 #: Near-side traces (steps back from the last trusted one) used for the throw
 NEAR_STEPS = (0, 4, 8)
-#: How the far side is matched with the near side: "dtw" (dynamic warping through the
-#: horizon sample, :func:`horizon._kernels_faults.dtw_through`: the shift may vary with
-#: depth, as across a dipping plane) or "ncc" (one rigid lag per window)
+#: How the far side is matched with the near side: "ncc" (one rigid lag per window) or
+#: "dtw" (dynamic warping through the horizon sample,
+#: :func:`horizon._kernels_faults.dtw_through`: the shift may vary with depth, as across
+#: a dipping plane). Measured on benchmarks/faults_dev.py (planes dipping 0-0.6 traces
+#: per sample, 48 horizons, noise 0.2): P1 0.859 ncc, 0.827 / 0.859 / 0.863 dtw with
+#: strain 1/2, 1/1 (more near traces), 1/8 -- the warping's freedom also aligns the
+#: wrong reflector (the spacing differences that tell reflectors apart are absorbed)
 SCORER = "ncc"
 #: Strain limit of the warping: the lag changes by one sample every DTW_STRAIN samples
 DTW_STRAIN = 2
 #: Start the zone where the march leaves the near trend (not at the last trace the
 #: path check trusted)
 LOCALISE = True
-#: Weight of a far trace in the vote: (distance / span) ** FAR_POWER
+#: Weight of a far trace in the long vote: (distance / span) ** FAR_POWER (measured on
+#: benchmarks/faults_dev.py dipping planes: span 40 with power 4 P1 0.921, power 2
+#: 0.918, span 20 power 2 0.914, span 14 (before) 0.859)
 FAR_POWER = 4.0
 #: The first, short vote (far traces) and the margin that settles the throw without the
 #: long one
@@ -81,11 +96,14 @@ SHORT_SPAN = 14
 SHORT_MARGIN = 0.1
 #: Half height (samples), lag range and least match of the trace-by-trace side test that
 #: places the end of a zone (:func:`_zone_end_by_side`); 0 half height: not used
+#: (benchmarks/faults_dev.py dipping planes: P1 0.921 -> 0.946, throw reported right
+#: 4 -> 15 of 48 crossings; half heights 8 / 20: 0.946 / 0.938)
 SIDE_HALF = 12
 SIDE_LAG = 2
 SIDE_MIN = 0.5
 #: The reported throw from the offset of two lines fitted either side of the zone
-#: (:func:`_throw_between`) over FAR_FIT traces of the far side
+#: (:func:`_throw_between`) over FAR_FIT traces of the far side (faults_dev.py: throw
+#: right 15 -> 19 of 48 crossings)
 THROW_FROM_FITS = True
 FAR_FIT = 14
 

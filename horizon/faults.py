@@ -94,6 +94,9 @@ FAR_POWER = 4.0
 #: long one
 SHORT_SPAN = 14
 SHORT_MARGIN = 0.1
+SHORT_SAYS_NONE = True
+#: Least margin of the long vote to override the march (below: split)
+LONG_MARGIN = 0.1
 #: Half height (samples), lag range and least match of the trace-by-trace side test that
 #: places the end of a zone (:func:`_zone_end_by_side`); 0 half height: not used
 #: (benchmarks/faults_dev.py dipping planes: P1 0.921 -> 0.946, throw reported right
@@ -500,12 +503,17 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
         f0 = _zone_end(per, L1, max_lag, p)
         if f0 is None:
             continue
-        vote = (far_steps, score, L1, L2, margin, f0)
-        if margin >= SHORT_MARGIN:
-            break  # clear on the near far side: the farther traces are not needed
+        vote = (far_steps, score, L1, L2, margin, f0, span)
+        if margin >= SHORT_MARGIN or (SHORT_SAYS_NONE and abs(L1) < 2):
+            # clear on the near far side, or no throw there: the farther traces (whose
+            # trend extrapolation is worse) are not asked
+            break
     if vote is None:
         return None
-    far_steps, score, L1, L2, margin, f0 = vote
+    far_steps, score, L1, L2, margin, f0, span = vote
+    # the long vote reads far traces whose trend extrapolation is poor: it overrides the
+    # march only when clear
+    long_unsure = span > SHORT_SPAN and margin < LONG_MARGIN
     s1 = score[L1 + max_lag]
     kb = int(far_steps[f0])
     tb = t_seed + d * kb
@@ -528,7 +536,7 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
         L2 = L_m
     if march_ok and abs(L1) < 2 and not disputed:
         return None  # no fault, and the march is on the right reflector
-    split = margin < p.fault_split_margin or disputed
+    split = margin < p.fault_split_margin or disputed or long_unsure
     if split and not march_ok:
         if kb <= n and np.isfinite(pos[kb]):
             # split evidence: keep the march's own crossing, flag it, keep the candidates

@@ -223,7 +223,7 @@ def faulted_dipping(throw, slope, seed=0, noise=0.1, n_traces=130, x0=65):
     return data, truth, sec.polarity
 
 
-@pytest.mark.parametrize("throw,slope,r", [(12, 0.3, 3), (-12, -0.3, 1)])
+@pytest.mark.parametrize("throw,slope,r", [(8, -0.5, 2), (-12, -0.3, 1)])
 def test_dipping_plane_is_crossed_and_its_throw_reported_where_it_is(throw, slope, r):
     data, truth, _pol = faulted_dipping(throw, slope)
     cut = np.flatnonzero(np.isnan(truth[r]))

@@ -494,9 +494,18 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
     last = data.shape[0] - 1 if d > 0 else 0
     room = abs(last - (t_seed + d * ka))
     vote = None
+    far_steps = np.zeros(0, np.int64)
+    per = np.zeros((0, 2 * max_lag + 1))
     for span, power in _spans(p.fault_span, room):
-        far_steps = ka + np.arange(1, span + 1)
-        per = _far_scores(data, valid, near, t_seed, d, ka, far_steps, halves, max_lag)
+        # the long vote adds to the short one's traces: every other trace past them
+        # (as many votes per trace of a wide zone for half the cost)
+        done = int(far_steps[-1] - ka) if far_steps.size else 0
+        new = ka + np.arange(done + 1, span + 1)
+        if done:
+            new = new[(new - ka - done) % 2 == 1]
+        far_steps = np.concatenate([far_steps, new])
+        per = np.vstack([per, _far_scores(data, valid, near, t_seed, d, ka, new, halves,
+                                          max_lag)])
         if not np.isfinite(per).any():
             continue
         score, L1, L2, margin = _consensus(per, far_steps, ka, span, max_lag, power)

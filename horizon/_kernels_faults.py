@@ -246,7 +246,6 @@ def dtw_through(a, b, i0, k, out, e, D, F):
     """
     na = a.shape[0]
     nl = out.shape[0]
-    L = (nl - 1) // 2
     ma = _standardise(a, na)
     mb = _standardise(b, b.shape[0])
     if ma < na // 2 + 1 or mb < na // 2 + 1:
@@ -274,12 +273,10 @@ def dtw_through(a, b, i0, k, out, e, D, F):
                     run += e[j, li]
                 if li > 0:
                     v = D[i - k, li - 1] + run
-                    if v < best:
-                        best = v
+                    best = min(best, v)
                 if li < nl - 1:
                     v = D[i - k, li + 1] + run
-                    if v < best:
-                        best = v
+                    best = min(best, v)
             D[i, li] = e[i, li] + best
     # from the bottom
     for li in range(nl):
@@ -293,12 +290,10 @@ def dtw_through(a, b, i0, k, out, e, D, F):
                     run += e[j, li]
                 if li > 0:
                     v = F[i + k, li - 1] + run
-                    if v < best:
-                        best = v
+                    best = min(best, v)
                 if li < nl - 1:
                     v = F[i + k, li + 1] + run
-                    if v < best:
-                        best = v
+                    best = min(best, v)
             F[i, li] = e[i, li] + best
     for li in range(nl):
         c = D[i0, li] + F[i0, li] - e[i0, li]
@@ -319,8 +314,7 @@ def dtw_consensus_scores(data, valid, near_t, near_y, far_t, far_y, halves, max_
     nl = 2 * max_lag + 1
     hmax = 0
     for h in range(halves.shape[0]):
-        if halves[h] > hmax:
-            hmax = halves[h]
+        hmax = max(hmax, halves[h])
     na_max = 2 * hmax + 1
     e = np.empty((na_max, nl))
     D = np.empty((na_max, nl))

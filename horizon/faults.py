@@ -17,9 +17,10 @@ runs after the march, on the traced path of each direction:
    away is the margin (how sure); a small margin means the evidence is split: the point
    is flagged and the two candidate throws are kept. The vote runs first over 14 far
    traces (the near trend extrapolates well that far, even on folded horizons); when
-   its margin is not clear, over ``fault_span`` (40) traces: zones can be many traces
-   wide, and near a plane dipping 0.15-0.8 traces per sample every tall window
-   straddles it.
+   it sees a throw but its margin is not clear, over ``fault_span`` (40) traces
+   (adding every other trace past the first 14): zones can be many traces wide, and
+   near a plane dipping 0.15-0.8 traces per sample every tall window straddles it. The
+   long vote overrides the march only with a margin of 0.1 or more (else: split).
 3. *Zone and restart*: the zone ends at the first far trace that matches the near side
    at that throw as well as the far traces usually do, moved back trace by trace while
    a short window (which straddles a dipping plane over a few traces only) still puts

@@ -16,6 +16,16 @@ import numpy as np
 
 from . import _names
 from ._coldstart import announce
+from ._marchcore import (  # noqa: F401 - re-exported: surface, track, multi import them here
+    _EVENT_CODES,
+    _SCAN_CODES,
+    _choose_demean,
+    _global_coefficients,
+    _kernel_args,
+    _knobs,
+    _run_march,
+    _snap_event,
+)
 from .errors import DataError, HorizonWarning, ParameterError, SeedError
 from .params import TraceParams
 from .result import Curve, _Axes
@@ -24,8 +34,6 @@ __all__ = ["trace_curve"]
 
 _VERTICAL = (_names.TWT, _names.DEPTH, _names.SAMPLES, "time", "z")
 
-_EVENT_CODES = {"none": 0, "peak": 1, "trough": 2, "zc+": 3, "zc-": 3}
-_SCAN_CODES = {"never": 0, "always": 1, "auto": 2}
 
 
 # ----------------------------------------------------------------------------------
@@ -180,46 +188,6 @@ def _as_float_array(values: Any, what: str) -> np.ndarray:
 # ----------------------------------------------------------------------------------
 # shared preparation
 # ----------------------------------------------------------------------------------
-def _kernel_args(p: TraceParams) -> dict[str, Any]:
-    """Kernel codes of ``p``, and the knobs of the march that come from ``p`` alone
-    (``"knobs"``: keyword arguments of :func:`horizon.kernels.state.make_knobs`; every
-    caller of the march passes the same ones, see :func:`_knobs`)."""
-    from .kernels import codes as K
-
-    optimizer = {"adam": K.OPT_ADAM, "rmsprop": K.OPT_RMSPROP,
-                 "newton": K.OPT_NEWTON}[p.optimizer]
-    schedule = {"constant": K.SCHED_CONSTANT, "exponential": K.SCHED_EXPONENTIAL,
-                "cosine": K.SCHED_COSINE}[p.schedule]
-    return {
-        "optimizer": optimizer,
-        "schedule": schedule,
-        "event_code": _EVENT_CODES[p.event],
-        "knobs": {
-            "W": p.half_window, "omega": p.spline_degree, "anchor_w": p.anchor_weight,
-            "anchor_rate": p.anchor_rate, "event_code": _EVENT_CODES[p.event],
-            "event_w": p.event_weight, "dt": p.segment_length, "ncoef": p.degree,
-            "lam_reg": p.lambda_reg, "lam_cont": p.lambda_cont,
-            "cont_abs": p.continuity == "abs", "optimizer": optimizer,
-            "lr": p.learning_rate, "schedule": schedule, "decay": p.decay,
-            "E": p.iterations, "tol": p.tolerance, "keep_best": p.keep_best,
-            "scan": _SCAN_CODES[p.scan], "scan_range": p.scan_range,
-            "scan_step": p.scan_step, "max_jump": p.max_jump, "jump_drop": p.jump_drop,
-            "stop_threshold": p.stop_threshold, "patience": p.patience,
-            "bridge": p.bridge_gaps, "fade_ratio": p.fade_ratio,
-            "reacquire": round(p.reacquire), "motion_gate": p.motion_gate,
-            "warm": 1.0 if p.warm_start else 0.0, "record_every": p.record_every,
-        },
-    }
-
-
-def _knobs(kargs: dict[str, Any], demean: bool, amp: float, **changes: Any):
-    """The march's :class:`~horizon.kernels.state.Knobs`: those of ``kargs``
-    (:func:`_kernel_args`) with the seed's similarity (``demean``) and event scale
-    ``amp``, and ``changes``."""
-    from .kernels.state import make_knobs
-
-    return make_knobs(**{**kargs["knobs"], "demean": demean, "amp": amp, **changes})
-
 
 def _warn_omega0(p: TraceParams) -> None:
     if p.spline_degree == 0:
@@ -243,19 +211,6 @@ def _prefilter(data: np.ndarray, p: TraceParams, axes: tuple[int, ...]) -> np.nd
     return np.ascontiguousarray(out)
 
 
-def _choose_demean(p: TraceParams, patch: np.ndarray) -> bool:
-    if p.similarity == "cosine":
-        return False
-    if p.similarity == "pearson":
-        return True
-    patch = patch[np.isfinite(patch)]
-    if patch.size < 3:
-        return False
-    m = float(np.mean(patch))
-    s = float(np.std(patch))
-    return abs(m) > 0.5 * s
-
-
 # ----------------------------------------------------------------------------------
 # 2-D curves
 # ----------------------------------------------------------------------------------
@@ -272,7 +227,7 @@ def _is_raster(image) -> bool:
 def trace_curve(image, seed, *, axis: int | str | None = None, params: TraceParams | None = None,
                 mask=None, recorder=None, mode: str | None = None, scale=None,
                 band_weights=None, feature: str | None = None, channel: str | None = None,
-                _dip_band: bool = True):
+                _dip_band: bool | tuple = True):
     """Trace a curve ``across = y(along)`` through a 2-D array from one seed.
 
     Rasters (DataArrays with dims ``(y, x)`` or ``(band, y, x)``, as from
@@ -448,20 +403,22 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     dip_half = _dip_smoothing(data, valid, t_seed, y_seed, p)
     data_unsmoothed = data
     band = None
-    if dip_half > 0 and _dip_band:
+    if dip_half > 0 and _dip_band is not False:
         # smooth only a band around a first, plain pass (the averaging over the whole
         # section cost several times the march); a final path that leaves the band is
-        # traced again on the whole-section smoothing (below)
+        # traced again on the band widened around it, then on the whole section (below)
         from .structure import smooth_along_dip_band
 
-        band = _guide_band(data, valid, t_seed, y_seed, p)
+        band = _dip_band if isinstance(_dip_band, tuple) else \
+            _guide_band(data, valid, t_seed, y_seed, p)
         data = smooth_along_dip_band(data, valid, dip_half, *band)
     elif dip_half > 0:
         from .structure import smooth_along_dip
 
         data = smooth_along_dip(data, valid, dip_half)
-    spread, value = _robust_spread(data, valid if band is None else valid & _band_mask(
-        band, data.shape))
+    # the band's valid samples (built once: the spread and the polarity test both use it)
+    band_valid = valid if band is None else valid & _band_mask(band, data.shape)
+    spread, value = _robust_spread(data, band_valid)
     if not np.isfinite(spread) or spread <= 1e-12 * max(1.0, abs(value)):
         raise DataError(
             f"image is constant (all valid samples equal {value:g}); "
@@ -500,7 +457,8 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
         v0, _ = interp(data[t_seed], float(y_seed), max(p.spline_degree, 1))
         p = p.replace(event="peak" if v0 >= 0 else "trough")
         if dip_half > 0:
-            weak_polarity = _weak_polarity(v0, data_plain, data_sm, valid, band, dip_half)
+            weak_polarity = _weak_polarity(v0, data_plain, data_sm, band_valid, None,
+                                           dip_half)
         elif p.fault_consensus:
             weak_polarity = _weak_polarity_patch(data_unsmoothed, valid, t_seed, y_seed,
                                                  v0, p.half_window)
@@ -535,20 +493,36 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
 
     curve = _assemble_curve(runs, t_seed, y_seed, p, axes)
     if band is not None and not _inside_band(curve, band, p, n_across):
-        return trace_curve(image, seed, axis=axis, params=params, mask=mask,
-                           recorder=recorder, mode=mode, _dip_band=False)
+        # once: the band widened around the path that left it (that path read smoothed
+        # samples up to where it left, so the next one stays near it; measured on gen2
+        # and realtexture sections at noise 0.5, where the plain guide and the smoothed
+        # path part most often); if that too is left, the whole section
+        again = (_widen_band(band, _path_band(curve.along, curve.across, n_along,
+                                              n_across, p))
+                 if not isinstance(_dip_band, tuple) else False)
+        redo = trace_curve(image, seed, axis=axis, params=params, mask=mask,
+                           recorder=recorder, mode=mode, _dip_band=again)
+        if again is False:
+            redo.info["dip_band"] = "left the band: whole section"
+        elif redo.info.get("dip_band") == "band":
+            redo.info["dip_band"] = "left the band: widened band"
+        return redo
     curve.fault_jumps = fault_jumps
     if p.fault_consensus:
         from .faults import path_confidence
 
-        curve.confidence = path_confidence(data_plain, valid_u8, curve.along, curve.across,
-                                           curve.flags)
+        if dip_half > 0:
+            curve.confidence = _smoothed_confidence(data_sm, valid_u8, curve, dip_half)
+        else:
+            curve.confidence = path_confidence(data_plain, valid_u8, curve.along,
+                                               curve.across, curve.flags)
         _flag_doubt(curve, t_seed, p, weak_polarity)
     curve.info.update(
         similarity="pearson" if demean else "cosine",
         smoothing=float(smooth),
         smoothing_along=float(smooth_along),
         dip_smoothing=int(dip_half),
+        **({"dip_band": "band"} if band is not None else {}),
         amplitude_scale=float(amp * spread),
         data_scale=spread,
         data_offset=offset,
@@ -604,6 +578,25 @@ def _flag_doubt(curve, t_seed: int, p: TraceParams, everywhere: bool = False) ->
     curve.confidence = np.where(new, 0.5 * curve.confidence, curve.confidence)
 
 
+def _smoothed_confidence(smoothed, valid, curve, half: int) -> np.ndarray:
+    """:func:`horizon.faults.path_confidence` of a curve traced on a dip-smoothed
+    section, measured on that section (the data the march followed: on the plain one
+    the tall windows are mostly noise, and their low matches called right points
+    doubtful) with the pairs of traces ``k ± max(3, half)``: the smoothing averages
+    ``half`` traces either side, so nearer pairs share their averaged traces and match
+    whatever the path does; these do not."""
+    from . import _kernels_faults as KF
+    from .faults import SCREEN_GAPS, SCREEN_HALVES
+
+    pos = np.full(smoothed.shape[0], np.nan)
+    pos[curve.along] = curve.across
+    c0 = np.empty(smoothed.shape[0])
+    gaps = np.maximum(SCREEN_GAPS, int(half)).astype(np.int64)
+    KF.lag0_scores(smoothed, valid, pos, gaps, SCREEN_HALVES, 0, c0)
+    conf = np.clip(c0[curve.along], 0.0, 1.0)
+    return np.where(curve.flags != 0, 0.5 * conf, conf)
+
+
 def _weak_polarity(v0: float, plain: np.ndarray, smoothed: np.ndarray, valid, band,
                    half: int) -> bool:
     """Whether the seed's value ``v0`` on the dip-smoothed section is too close to 0 for
@@ -648,25 +641,42 @@ def _weak_polarity_patch(data, valid, t_seed: int, y_seed: float, v0: float, W: 
 def _guide_band(data, valid, t_seed: int, y_seed: float, p: TraceParams):
     """Band ``(lo, hi)`` (int64, one pair per trace) of the samples the march may read:
     ``±(half_window + max_jump + 10)`` around a first pass traced without the dip
-    smoothing and the fault consensus (over ``±segment_length`` traces), the whole
-    trace where that pass did not reach."""
+    smoothing and the fault consensus and with segments twice as long (over
+    ``±segment_length`` traces), the whole trace where that pass did not reach."""
     n, m = data.shape
+    # segments twice as long: the guide needs the path only to a few samples (the band
+    # is wider), and the longer segments average more of the reflector in heavy noise;
+    # measured on horizon.synthetic sections at noise 0.5 (seeds 7, 8: 20 sections), the
+    # final path left the band around a guide of the final segment length 5 times
+    # (each then traced again on the whole section), of twice that length never
     q = p.replace(dip_smoothing=0, fault_consensus=False, smoothing=0.0,
-                  smoothing_along=None, record=False)
+                  smoothing_along=None, record=False,
+                  segment_length=min(2 * p.segment_length, 256))
     g = trace_curve(data, (t_seed, y_seed), axis=0, params=q, mask=~valid)
+    return _path_band(g.along, g.across, n, m, p)
+
+
+def _path_band(along, across, n: int, m: int, p: TraceParams):
+    """Band ``(lo, hi)`` ``±(half_window + max_jump + 10)`` around a path (over
+    ``±segment_length`` traces); the whole trace where the path is not."""
     lo = np.zeros(n, np.int64)
     hi = np.full(n, m, np.int64)
-    if g.along.size == 0:
+    if along.size == 0:
         return lo, hi
     B = p.half_window + p.max_jump + 10
     from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
     size = 2 * p.segment_length + 1
-    ylo = minimum_filter1d(g.across, size, mode="nearest")
-    yhi = maximum_filter1d(g.across, size, mode="nearest")
-    lo[g.along] = np.maximum(np.floor(ylo).astype(np.int64) - B, 0)
-    hi[g.along] = np.minimum(np.ceil(yhi).astype(np.int64) + B + 1, m)
+    ylo = minimum_filter1d(across, size, mode="nearest")
+    yhi = maximum_filter1d(across, size, mode="nearest")
+    lo[along] = np.maximum(np.floor(ylo).astype(np.int64) - B, 0)
+    hi[along] = np.minimum(np.ceil(yhi).astype(np.int64) + B + 1, m)
     return lo, hi
+
+
+def _widen_band(a, b):
+    """The smallest band holding both bands ``a`` and ``b`` on every trace."""
+    return np.minimum(a[0], b[0]), np.maximum(a[1], b[1])
 
 
 def _band_mask(band, shape) -> np.ndarray:
@@ -776,52 +786,6 @@ def _robust_spread(data: np.ndarray, valid: np.ndarray) -> tuple[float, float]:
     return spread, float(sub[0])
 
 
-def _snap_event(row: np.ndarray, y: float, p: TraceParams) -> float:
-    """Move the seed to the nearest event of the chosen polarity (sub-sample)."""
-    if p.event in ("none", "auto"):
-        return y
-    from .kernels.curve import snap_event
-
-    return float(snap_event(np.ascontiguousarray(row, dtype=np.float64), float(y),
-                              max(p.spline_degree, 1), _EVENT_CODES[p.event],
-                              -1.0 if p.event == "zc+" else 1.0))
-
-
-def _run_march(K, data, valid, t_seed, y_seed, direction, steps, init_slope, ref0, demean,
-               amp, p: TraceParams, kargs) -> dict[str, Any]:
-    """One direction of a curve: preallocated outputs, the march, its stop reason.
-    ``K`` is :mod:`horizon.kernels.march`."""
-    from .kernels.codes import STOP_END, STOP_NAMES
-
-    N = p.degree
-    npts = steps + 1
-    nseg = max(steps, 1)
-    out = {
-        "pos": np.full(npts, np.nan), "sim_nb": np.ones(npts), "sim_an": np.ones(npts),
-        "flags": np.zeros(npts, np.uint8),
-        "seg_start": np.zeros(nseg, np.int64), "seg_len": np.zeros(nseg, np.int64),
-        "seg_y0": np.zeros(nseg), "seg_jump": np.zeros(nseg, np.bool_), "seg_coef": np.zeros((nseg, N)),
-        "seg_loss": np.zeros(nseg), "seg_iter": np.zeros(nseg, np.int64),
-    }
-    if p.record:
-        n_snap = (p.iterations + p.record_every - 1) // p.record_every
-        hist_loss = np.full((nseg, p.iterations), np.nan)
-        hist_coef = np.full((nseg, n_snap, N), np.nan)
-    else:
-        hist_loss = np.zeros((0, p.iterations))
-        hist_coef = np.zeros((0, 1, N))
-    if steps <= 0:
-        stop, n_pts, n_seg = STOP_END, 0, 0
-        out["pos"][0] = y_seed
-    else:
-        res = K.CurveOut(**out, hist_loss=hist_loss, hist_coef=hist_coef)
-        stop, n_pts, n_seg = K.march_curve(
-            data, valid, int(t_seed), float(y_seed), int(direction), int(steps),
-            float(init_slope), _knobs(kargs, demean, amp), ref0, res)
-    out.update(stop=STOP_NAMES[stop], n_pts=int(n_pts), n_seg=int(n_seg),
-               direction=direction, hist_loss=hist_loss, hist_coef=hist_coef)
-    return out
-
 
 def _cross_faults(K, data_plain, data, valid_u8, runs, t_seed, y_seed, ref0, demean, amp,
                   p: TraceParams, kargs) -> list:
@@ -838,16 +802,6 @@ def _cross_faults(K, data_plain, data, valid_u8, runs, t_seed, y_seed, ref0, dem
 
     return faults.cross_faults(data_plain, valid_u8, runs, t_seed, y_seed, p, retrace, snap)
 
-
-def _global_coefficients(seg_coef: np.ndarray, seg_y0: np.ndarray, direction: int,
-                         dt: int) -> np.ndarray:
-    """Local scaled coefficients -> ``sum_n a_n (t - knot)^n`` in index units."""
-    K_, N = seg_coef.shape
-    a = np.zeros((K_, N + 1))
-    a[:, 0] = seg_y0
-    for n in range(1, N + 1):
-        a[:, n] = seg_coef[:, n - 1] * (direction ** n) / float(dt) ** n
-    return a
 
 
 def _assemble_curve(runs: dict, t_seed: int, y_seed: float, p: TraceParams,

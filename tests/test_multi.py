@@ -83,14 +83,49 @@ def test_joint_step_repairs_an_uncertain_horizon_and_never_crosses(vol3):
     z1[20:26, 18:25] = np.nan  # not traced
     surfs = [_as_surface(z0, c0, v.period_samples, ev[0]),
              _as_surface(z1, c1, v.period_samples, ev[1])]
-    Z, _C, F, info = M.joint_step(v.data, surfs, ev, allowed=np.ones(z0.shape, bool),
-                                  min_separation=1.0, agree_fraction=0.5)
-    assert np.all(Z[1] - Z[0] >= 1.0)
-    assert np.abs(Z[1][3:9, 4:12] - v.horizons[1][3:9, 4:12]).max() < 1.0
-    assert np.abs(Z[1][20:26, 18:25] - v.horizons[1][20:26, 18:25]).max() < 1.0
-    assert np.all(F[1][3:9, 4:12] & M.FLAG_NEIGHBOUR)
-    assert info["repicked"][1] == 48 and info["filled"][1] == 42
-    np.testing.assert_array_equal(Z[0], z0)  # the certain one is untouched
+    for vote in (False, True):  # the isochron prior alone, and after the stack's vote
+        Z, _C, F, info = M.joint_step(v.data, surfs, ev, allowed=np.ones(z0.shape, bool),
+                                      min_separation=1.0, agree_fraction=0.5, vote=vote)
+        assert np.all(Z[1] - Z[0] >= 1.0)
+        assert np.abs(Z[1][3:9, 4:12] - v.horizons[1][3:9, 4:12]).max() < 1.0
+        assert np.abs(Z[1][20:26, 18:25] - v.horizons[1][20:26, 18:25]).max() < 1.0
+        assert np.all(F[1][3:9, 4:12] & M.FLAG_NEIGHBOUR)
+        if vote:
+            assert info["voted"][1] + info["repicked"][1] == 48
+            assert info["vote_filled"][1] + info["filled"][1] == 42
+            assert info["voted"][1] > 0 and info["vote_filled"][1] > 0
+        else:
+            assert info["repicked"][1] == 48 and info["filled"][1] == 42
+        np.testing.assert_array_equal(Z[0], z0)  # the certain one is untouched
+
+
+def test_stack_vote_certain_horizons_outvote_an_unsure_one(vol3):
+    """Three horizons: the middle one is a period off in one block and the top one in
+    another, each unsure there; the two others agree and put it back. A sure pick that
+    less sure neighbours contradict stays, and does not move them either."""
+    v = vol3
+    H = v.horizons.astype(float)
+    P = float(v.period_samples)
+    Z = H.copy()
+    C = np.full(Z.shape, 0.9)
+    F = np.zeros(Z.shape, np.uint16)
+    Z[1, 4:10, 4:10] += P  # a cycle skip of the middle horizon, unsure
+    C[1, 4:10, 4:10] = 0.15
+    Z[0, 18:24, 16:22] -= P  # the top one skipped up elsewhere, unsure
+    C[0, 18:24, 16:22] = 0.15
+    Z[2, 25:28, 2:5] += P  # the base one skipped but is sure of it; its two less sure
+    C[0, 25:28, 2:5] = C[1, 25:28, 2:5] = 0.35  # neighbours agree: nobody moves
+    refs = [reference_wavelet(v.data, H[k], np.ones(H[k].shape, bool), 8) for k in range(3)]
+    info = M.stack_vote(v.data, Z, C, F, [P] * 3, refs, allowed=np.ones(Z.shape[1:], bool))
+    assert np.abs(Z[1, 4:10, 4:10] - H[1, 4:10, 4:10]).max() < 1.0
+    assert np.abs(Z[0, 18:24, 16:22] - H[0, 18:24, 16:22]).max() < 1.0
+    assert np.all(F[1, 4:10, 4:10] & M.FLAG_NEIGHBOUR)
+    np.testing.assert_array_equal(Z[2, 25:28, 2:5], H[2, 25:28, 2:5] + P)
+    assert info["voted"][1] >= 36 and info["voted"][0] >= 36
+    # nothing else moved by more than a sample
+    moved = np.abs(Z - H) > 1.0
+    moved[1, 4:10, 4:10] = moved[0, 18:24, 16:22] = moved[2, 25:28, 2:5] = False
+    assert not moved.any()
 
 
 def test_order_enforced_without_the_joint_step(vol3):
@@ -126,6 +161,61 @@ def test_match_reference_against_loops():
                 best, bk = c, k
         assert ncc[n] == pytest.approx(best)
         assert abs(pos[n] - bk) <= 0.5
+
+
+def _match_reference_numpy(vol, ii, jj, pred, ref, radius):
+    """Plain-NumPy reference of the re-picking kernel (vectorised over the points)."""
+    pos = np.full(pred.size, np.nan)
+    ncc = np.full(pred.size, np.nan)
+    ok = np.isfinite(pred)
+    if not ok.any():
+        return pos, ncc
+    h = (ref.size - 1) // 2
+    ns = vol.shape[2]
+    ii, jj, p = ii[ok], jj[ok], pred[ok]
+    k0 = np.round(p).astype(np.int64)
+    shifts = np.arange(-radius - 1, radius + 2)
+    centres = k0[:, None] + shifts[None, :]
+    idx = centres[..., None] + np.arange(-h, h + 1)
+    valid = ((idx >= 0) & (idx < ns)).all(axis=-1)
+    w = vol[ii[:, None, None], jj[:, None, None], np.clip(idx, 0, ns - 1)].astype(float)
+    nw = np.linalg.norm(w, axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        c = np.where(valid & (nw > 0), (w @ ref) / nw, np.nan)
+    inner = np.abs(centres - p[:, None]) <= radius + 0.5
+    inner[:, 0] = inner[:, -1] = False
+    cc = np.where(inner & np.isfinite(c), c, -np.inf)
+    m = np.argmax(cc, axis=1)
+    rows = np.arange(p.size)
+    good = np.isfinite(cc[rows, m])
+    a, b, d = c[rows, m - 1], c[rows, m], c[rows, np.minimum(m + 1, shifts.size - 1)]
+    den = a - 2 * b + d
+    with np.errstate(invalid="ignore", divide="ignore"):
+        frac = np.where(np.isfinite(den) & (den < 0), 0.5 * (a - d) / den, 0.0)
+    pos[ok] = np.where(good, centres[rows, m] + np.clip(frac, -0.5, 0.5), np.nan)
+    ncc[ok] = np.where(good, b, np.nan)
+    return pos, ncc
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_match_reference_kernel_against_numpy(dtype):
+    rng = np.random.default_rng(3)
+    vol = rng.standard_normal((6, 5, 40)).astype(dtype)
+    vol[2, 3] = 0.0  # a dead trace: no correlation anywhere
+    vol[4, 1, 10:30] = 0.0  # a dead stretch
+    ii, jj = np.nonzero(np.ones((6, 5), bool))
+    ii, jj = np.repeat(ii, 3), np.repeat(jj, 3)
+    for radius, h in ((0, 3), (1, 4), (4, 2)):
+        ref = rng.standard_normal(2 * h + 1)
+        ref /= np.linalg.norm(ref)
+        pred = rng.uniform(-4, 44, ii.size)  # some near and beyond the ends
+        pred[::11] = np.nan
+        got = match_reference(vol, ii, jj, pred, ref, radius)
+        want = _match_reference_numpy(vol, ii, jj, pred, ref, radius)
+        for g, w in zip(got, want):
+            np.testing.assert_array_equal(np.isnan(g), np.isnan(w))
+            np.testing.assert_allclose(g[np.isfinite(g)], w[np.isfinite(w)], atol=1e-9)
+        assert np.isnan(got[1][(ii == 2) & (jj == 3)]).all()
 
 
 def test_reference_and_median_filter():

@@ -81,7 +81,7 @@ __all__ = [
 _LAZY = {
     "trace_curve": "horizon.trace",
     "trace_track": "horizon.track",
-    "trace_surface": "horizon.surface",
+    "trace_surface": "horizon.tracing.surface",
     "trace_surface_tiled": "horizon.tiles",
     "Curve": "horizon.result",
     "FreeCurve": "horizon.freecurve",
@@ -115,7 +115,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from .freecurve import FreeCurve
     from .multi import Surfaces, trace_surfaces
     from .result import Curve, Track
-    from .surface import Surface, trace_surface
+    from .surface import Surface
+    from .tracing.surface import trace_surface
     from .surface_attributes import attributes, isochrons
     from .tiles import trace_surface_tiled
     from .trace import trace_curve

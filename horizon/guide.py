@@ -1,6 +1,6 @@
 """Tracing from an existing horizon: the guide gives the seeds and a prior.
 
-``trace_surface(volume, guide=surface)`` calls :func:`trace_guided`:
+``horizon.trace_surface(volume, guide=surface)`` calls :func:`trace_guided`:
 
 1. The guide (a grid from :func:`horizon.io.open_surface`, a file path, a
    :class:`Surface`, a Dataset or an array of sample indices) is placed on the volume's

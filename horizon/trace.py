@@ -16,7 +16,7 @@ import numpy as np
 
 from . import _names
 from ._coldstart import announce
-from ._marchcore import (  # noqa: F401 - re-exported: surface, track, multi import them here
+from .tracing.march import (  # noqa: F401 - re-exported: surface, track, multi import them here
     _EVENT_CODES,
     _SCAN_CODES,
     _choose_demean,

@@ -16,7 +16,7 @@ MODULES = sorted(
 )
 #: the public tracers must each carry a runnable example
 TRACERS = {"horizon.trace": "trace_curve", "horizon.track": "trace_track",
-           "horizon.surface": "trace_surface"}
+           "horizon.tracing.surface": "trace_surface"}
 
 
 @pytest.mark.parametrize("name", MODULES)

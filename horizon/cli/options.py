@@ -218,9 +218,10 @@ def _write_result(args, ds, *, survey=None) -> None:
 
 
 def _surface_module():
-    """horizon.surface, or None while it is not available."""
+    """The module of the public surface tracer (``horizon.tracing.surface``: one seed or
+    ``guide=``), or None while it is not available."""
     try:
-        from .. import surface
+        from ..tracing import surface
     except ImportError:
         return None
     return surface if hasattr(surface, "trace_surface") else None

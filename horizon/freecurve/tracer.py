@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from .._marchcore import _choose_demean, _global_coefficients, _kernel_args, _run_march, _snap_event
+from ..tracing.march import _choose_demean, _global_coefficients, _kernel_args, _run_march, _snap_event
 from ..errors import DataError
 from ..params import TraceParams
 from .feature import (

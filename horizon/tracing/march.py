@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from .params import TraceParams
+from ..params import TraceParams
 
 _EVENT_CODES = {"none": 0, "peak": 1, "trough": 2, "zc+": 3, "zc-": 3}
 _SCAN_CODES = {"never": 0, "always": 1, "auto": 2}
@@ -22,7 +22,7 @@ def _kernel_args(p: TraceParams) -> dict[str, Any]:
     """Kernel codes of ``p``, and the knobs of the march that come from ``p`` alone
     (``"knobs"``: keyword arguments of :func:`horizon.kernels.state.make_knobs`; every
     caller of the march passes the same ones, see :func:`_knobs`)."""
-    from .kernels import codes as K
+    from ..kernels import codes as K
 
     optimizer = {"adam": K.OPT_ADAM, "rmsprop": K.OPT_RMSPROP,
                  "newton": K.OPT_NEWTON}[p.optimizer]
@@ -54,7 +54,7 @@ def _knobs(kargs: dict[str, Any], demean: bool, amp: float, **changes: Any):
     """The march's :class:`~horizon.kernels.state.Knobs`: those of ``kargs``
     (:func:`_kernel_args`) with the seed's similarity (``demean``) and event scale
     ``amp``, and ``changes``."""
-    from .kernels.state import make_knobs
+    from ..kernels.state import make_knobs
 
     return make_knobs(**{**kargs["knobs"], "demean": demean, "amp": amp, **changes})
 
@@ -77,7 +77,7 @@ def _snap_event(row: np.ndarray, y: float, p: TraceParams) -> float:
     """Move the seed to the nearest event of the chosen polarity (sub-sample)."""
     if p.event in ("none", "auto"):
         return y
-    from .kernels.curve import snap_event
+    from ..kernels.curve import snap_event
 
     return float(snap_event(np.ascontiguousarray(row, dtype=np.float64), float(y),
                               max(p.spline_degree, 1), _EVENT_CODES[p.event],
@@ -88,7 +88,7 @@ def _run_march(K, data, valid, t_seed, y_seed, direction, steps, init_slope, ref
                amp, p: TraceParams, kargs) -> dict[str, Any]:
     """One direction of a curve: preallocated outputs, the march, its stop reason.
     ``K`` is :mod:`horizon.kernels.march`."""
-    from .kernels.codes import STOP_END, STOP_NAMES
+    from ..kernels.codes import STOP_END, STOP_NAMES
 
     N = p.degree
     npts = steps + 1

@@ -1,0 +1,8 @@
+"""Shared preparation and public entry points that sit above the tracers.
+
+- :mod:`horizon.tracing.march`: kernel codes and knobs of a :class:`~horizon.TraceParams`,
+  the event snap at a seed, one run of the compiled march (used by the along-axis and the
+  any-direction tracers; imports neither).
+- :mod:`horizon.tracing.surface`: :func:`horizon.trace_surface`, which dispatches to the
+  one-seed march or to the guided tracer.
+"""

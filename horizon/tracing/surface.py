@@ -1,0 +1,112 @@
+"""The public surface tracer: one seed, or an existing horizon as a guide.
+
+:func:`trace_surface` calls :func:`horizon.surface.trace_surface` (the flood-fill march
+and its global step) or, given ``guide=``, :func:`horizon.guide.trace_guided` (which
+itself calls the march). It sits above both, so that neither imports the other back.
+"""
+
+from __future__ import annotations
+
+from ..guide import trace_guided
+from ..params import TraceParams
+from ..surface import Order, Surface
+from ..surface import trace_surface as _trace_unguided
+
+
+def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
+                  event: str = "auto", roi=None, mask=None, order: Order = "both",
+                  workers: int | None = None, agree_fraction: float = 0.5,
+                  fill_rounds: int = 3, recorder=None, progress=None,
+                  guide=None) -> Surface:
+    """Trace a horizon surface through a 3-D volume from one seed.
+
+    Parameters
+    ----------
+    volume : xarray.DataArray or ndarray of shape (n_il, n_xl, n_samples)
+        A DataArray with dims ``(iline, xline, twt|depth|samples)`` (as
+        :func:`horizon.io.open_segy` returns; other dim orders are transposed) or a plain
+        array ``(iline, xline, sample)``. NaN samples, dead (all-zero or constant) traces
+        and ``mask`` are invalid: tracing stops on them. A lazy DataArray (SEG-Y, MDIO,
+        Zarr, dask) is read in bricks, never whole.
+    seed : mapping or (int, int, float)
+        For a DataArray: ``{"iline": 120, "xline": 1050, "twt": 1504.0}`` in coordinates
+        (or an index triple). For an array: ``(i, j, sample)`` in index units (the sample
+        may be fractional). The seed is moved to the nearest event of the chosen kind
+        within ±2 samples.
+    params : TraceParams, optional
+        Default ``TraceParams.seismic(event=event)``. ``params.event`` wins over
+        ``event`` when both are given.
+    event : {"peak", "trough", "zc+", "zc-", "none", "auto"}
+        The event followed: a peak, a trough, a +/− or −/+ zero crossing (with
+        increasing sample), the waveform only, or ``"auto"`` (default): peak or trough
+        after the sign of the seed sample.
+    roi : optional
+        Region of interest: an index box ``(il0, il1, xl0, xl1)`` (inclusive), a
+        coordinate box ``{"iline": (a, b), "xline": (c, d)}`` (inclusive; either key
+        may be left out), or a polygon: a sequence of ``(iline, xline)`` vertices in
+        coordinates (index units for an array). Nothing outside is traced, and only the
+        region's bounding box is read (the data scale is taken from it).
+    mask : ndarray of bool, optional
+        True where data must not be used: shape (n_il, n_xl) (whole traces) or the
+        volume's shape (samples).
+    order : {"both", "iline", "xline"}
+        ``"iline"``: backbone along the seed's inline, ribs along crosslines;
+        ``"xline"``: the transpose; ``"both"`` (default): both, compared and merged.
+    workers : int, optional
+        Threads for the perpendicular sections; default ``os.cpu_count()``. The result
+        does not depend on it.
+    agree_fraction : float
+        The two orders disagree (a suspected cycle skip, ``FLAG_DISAGREE`` = 16) where they differ by more
+        than this fraction of the dominant period.
+    fill_rounds : int
+        Rounds of the hole-filling pass (0 disables it).
+    progress : callable, optional
+        Called as ``progress(done, total)`` from the calling thread as perpendicular
+        sections finish (``total`` counts the sections of every order; an estimate
+        until the backbones are traced).
+    recorder : optional
+        An object with a ``log_surface(volume, surface)`` method (e.g. a horizon.log
+        recorder); nothing is logged without one.
+    guide : optional
+        An existing horizon to extend or correct (a grid or point file, a Surface, a
+        twt DataArray over (iline, xline), ...): it gives the seeds (``seed`` may then
+        be left out) and a prior, and flags 32 / 64 mark where the data disagree with
+        it and where its value was used (see :func:`horizon.guide.trace_guided`).
+
+    Returns
+    -------
+    Surface
+        ``Surface.to_dataset()`` gives the :class:`xarray.Dataset`.
+
+    Raises
+    ------
+    DataError
+        Not a 3-D volume, no valid data, constant data.
+    SeedError
+        Seed outside the volume or the region of interest, on a dead trace, on NaN or
+        masked data, or badly specified.
+    ParameterError
+        Bad parameters.
+
+    Examples
+    --------
+    >>> import horizon
+    >>> from horizon.synthetic import seismic_volume
+    >>> v = seismic_volume(24, 24, 120, n_reflectors=3, noise=0.05, seed=2)
+    >>> da = v.to_dataarray()                         # dims (iline, xline, twt)
+    >>> il, xl = int(da.iline[12]), int(da.xline[12])
+    >>> seed = {"iline": il, "xline": xl, "twt": float(v.horizons[1, 12, 12] * v.dt_ms)}
+    >>> ev = "peak" if v.polarity[1] > 0 else "trough"
+    >>> surf = horizon.trace_surface(da, seed, event=ev)
+    >>> surf.sample_index.shape
+    (24, 24)
+    >>> ds = surf.to_dataset()                        # dims (iline, xline): twt, flags, ...
+    >>> sorted(ds.sizes.items())
+    [('iline', 24), ('xline', 24)]
+    """
+    kw = dict(params=params, event=event, roi=roi, mask=mask, order=order,
+              workers=workers, agree_fraction=agree_fraction, fill_rounds=fill_rounds,
+              recorder=recorder, progress=progress)
+    if guide is not None:
+        return trace_guided(volume, guide, seed, **kw)
+    return _trace_unguided(volume, seed, **kw)

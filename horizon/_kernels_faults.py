@@ -133,7 +133,7 @@ def lag0_scores(data, valid, pos, gaps, halves, k_start, out):
             if a < 0 or b >= n or math.isnan(pos[a]) or math.isnan(pos[b]):
                 continue
             for h in range(halves.shape[0]):
-                lag_ncc(data, valid, a, pos[a], b, pos[b], halves[h], 0, one)
+                lag_ncc(data, valid, a, pos[a], b, pos[b], halves[h], np.int64(0), one)
                 if not math.isnan(one[0]):
                     s0 += one[0]
                     c0 += 1.0

@@ -35,7 +35,7 @@ from .levels import (
     update_reference,
 )
 from .objective import curve_eval
-from .optimize import optimize_curve, scan_slope
+from .optimize import copy_into, optimize_curve, scan_slope
 
 
 @jit_inline
@@ -184,7 +184,7 @@ def curve_optimise(data, k, w, seg, n_seg, level, dev, hl, hc):
         aw_norm = 1.0 / (1.0 + k.anchor_w)
         if mean_quality(w.snb, w.san, nlen, k.anchor_w, aw_norm) < \
                 level - max(0.5 * k.jump_drop, 2.0 * dev):
-            w.saved[:] = coef
+            copy_into(w.saved, coef)
             c0 = scan_slope(data, k, w, seg, c_warm)
             for n in range(k.ncoef):
                 coef[n] = 0.0
@@ -194,7 +194,7 @@ def curve_optimise(data, k, w, seg, n_seg, level, dev, hl, hc):
             if l2 < loss:
                 loss = l2
             else:
-                coef[:] = w.saved
+                copy_into(coef, w.saved)
                 loss = curve_eval(data, k, w, seg, coef, True)
     return loss, it
 
@@ -264,10 +264,10 @@ def curve_cut_or_jump(data, k, w, seg, loss, level, dev):
     lj, itj = optimize_curve(data, k, w, sj, trial, w.nohl, w.nohc)
     q1 = point_quality(snb, san, 1, aw, aw_norm)
     if lj < loss - 0.5 * k.jump_drop * (1.0 + aw) / nlen and q1 >= thr:
-        coef[:] = trial
+        copy_into(coef, trial)
         return nlen, lj, itj, best_j, FLAG_JUMP, 1
     coef[0] = base_c
-    trial[:] = coef
+    copy_into(trial, coef)
     return nlen, curve_eval(data, k, w, seg, coef, True), 0, 0.0, FLAG_SUSPECT, 1
 
 
@@ -308,14 +308,14 @@ def curve_reacquire(data, k, w, seg, loss, ev_sign, e_level):
     best_p = p_here
     best_j = 0.0
     best_dc = 0.0
-    saved[:] = coef
+    copy_into(saved, coef)
     r = int(k.reacquire)
     for jj in range(-r, r + 1):
         if jj == 0 or y + jj < 0.0 or y + jj > n_across - 1:
             continue
         sj = (t, d, nlen, y, float(jj), seg[5], seg[6], seg[7])
         for kd in range(-2, 3):
-            trial[:] = saved
+            copy_into(trial, saved)
             trial[0] += kd * 0.125 * k.dt
             curve_eval(data, k, w, sj, trial, False)
             pj = mean_prominence(V, nlen, W, ev_sign)

@@ -93,7 +93,9 @@ def march_curve(data, valid, seed_t, seed_y, direction, max_steps, init_slope, k
     out.sim_an[0] = 1.0
     out.flags[0] = 0
     t, y, slope, good_slope, curv = seed_t, seed_y, init_slope, init_slope, 0.0
-    has_prev = False
+    # False, as a runtime bool: a literal False would type the first ``seg`` as
+    # Literal[bool] and compile every segment kernel once more for it
+    has_prev = direction == 0
     n_pts = n_seg = fails = good_pts = good_seg = 0
     level, dev = UNSET, 0.05
     while True:

@@ -24,6 +24,15 @@ TRACK_MOMENTS = (0.9, 0.1, 0.999, 0.001, 0.99, 0.01)
 
 
 @jit_inline
+def copy_into(dst, src):
+    """``dst[:] = src`` (equal-length 1-D arrays) as a loop: numba's slice assignment
+    from an array compiles a string-formatting error path (about 4 s of CPU per cold
+    process) into every kernel that uses it."""
+    for i in range(dst.shape[0]):
+        dst[i] = src[i]
+
+
+@jit_inline
 def lr_at(lr, schedule, decay, e, E):
     """The learning rate of iteration ``e`` of ``E``."""
     if schedule == SCHED_EXPONENTIAL:
@@ -154,7 +163,7 @@ def _hessian(data, k, w, seg, coef, g0, trial, H):
     h = 1e-4
     grad = w.grad
     for n in range(ncoef):
-        trial[:] = coef
+        copy_into(trial, coef)
         trial[n] += h
         curve_eval(data, k, w, seg, trial, True)
         for m in range(ncoef):
@@ -174,7 +183,7 @@ def _newton(data, k, w, seg, coef, hist_loss, hist_coef):
     z = np.zeros(ncoef)
     grad = w.grad
     loss = curve_eval(data, k, w, seg, coef, True)
-    g0[:] = grad
+    copy_into(g0, grad)
     it = 1
     # whether the buffers (windows, positions, similarities) hold the evaluation at
     # ``coef``: then the closing re-evaluation is not needed
@@ -209,9 +218,9 @@ def _newton(data, k, w, seg, coef, hist_loss, hist_coef):
                 accepted = True
                 current = True
                 fresh = ls > 0
-                coef[:] = trial
+                copy_into(coef, trial)
                 loss = lt
-                g0[:] = grad
+                copy_into(g0, grad)
                 break
             current = False
             for n in range(ncoef):

@@ -55,7 +55,7 @@ def main(argv=None) -> int:
     for name in a.only:
         t0 = time.perf_counter()
         c0 = time.process_time()
-        exec(compile(SNIPPETS[name], name, "exec"), {})
+        exec(compile(SNIPPETS[name], name, "exec"), {})  # noqa: S102 - our own snippets
         tot[name] = (time.perf_counter() - t0, time.process_time() - c0)
     print("| function | signatures | inclusive s | exclusive s |")
     print("|---|---|---|---|")

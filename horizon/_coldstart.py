@@ -23,7 +23,7 @@ import sys
 import threading
 import time
 
-__all__ = ["announce", "install"]
+__all__ = ["announce", "install", "precompile_in_background"]
 
 MESSAGE = "compiling kernels (first run only)…"
 _KERNEL_MODULES = tuple(f"horizon.kernels.{m}" for m in (
@@ -168,3 +168,56 @@ def announce(fn):
                     _NOTICE.finish()
 
     return wrapper
+
+
+#: a tiny trace per tracer: what it compiles is what the tracer compiles (one signature
+#: per kernel: the types are fixed at the boundary, whatever the data and parameters)
+_WARM = {
+    "track": (
+        "import horizon\n"
+        "from horizon.synthetic import particle_stack\n"
+        "s = particle_stack(20, 32, seed=0)\n"
+        "horizon.trace_track(s.stack, s.seed, params=horizon.TraceParams.for_tracks())\n"),
+}
+
+
+def _cache_is_cold(kind: str) -> bool:
+    """Whether the top kernel of ``kind`` has no entry in the numba disk cache."""
+    if kind != "track":
+        return False
+    from .kernels import march
+
+    try:
+        return not march.march_track._cache._cache_file._load_index()
+    except Exception:  # noqa: BLE001 - numba internals moved: assume warm (no spawn)
+        return False
+
+
+def precompile_in_background(kinds=("track",)):
+    """Compile the kernels of ``kinds`` in a subprocess, into the numba disk cache,
+    while this process compiles others.
+
+    Only where it shortens a first run: two or more usable cores, the JIT on, and a
+    cold cache for ``kinds``. Returns the :class:`subprocess.Popen` (``wait()`` for it
+    before the first call that needs those kernels: that call then loads them from
+    the cache) or None. A failing child costs nothing but its time: the kernels are
+    then compiled in this process, as without it.
+    """
+    import subprocess
+
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        cores = os.cpu_count() or 1
+    if cores < 2 or os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
+        return None
+    code = "".join(_WARM[k] for k in kinds if _cache_is_cold(k))
+    if not code:
+        return None
+    env = dict(os.environ, HORIZON_QUIET_COMPILE="1", NUMBA_NUM_THREADS="1")
+    try:
+        return subprocess.Popen([sys.executable, "-c", code], env=env,
+                                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)
+    except OSError:
+        return None

@@ -1020,6 +1020,10 @@ def cmd_demo(args) -> int:
             kind, _where, n, _m, _u, secs_k = rows[-1]
             print(f"         {kind}: {n} points in {secs_k:.1f} s", flush=True)
 
+    # a cold first run: the track kernels compile in a second process meanwhile
+    from ._coldstart import precompile_in_background
+
+    warming = precompile_in_background(("track",))
     try:
         # -- a curve along one crossline-direction section (shows the fault)
         stage(1, f"a curve in a {ni} x {ns} section of a synthetic volume")
@@ -1066,6 +1070,8 @@ def cmd_demo(args) -> int:
 
         # -- a particle track
         stage(4, "a particle track in an image stack")
+        if warming is not None:
+            warming.wait()  # its kernels are in the cache now: this loads them
         ps = synthetic.particle_stack(30 if small else 60, 32, noise=0.1, rng=3)
         tp = TraceParams.for_tracks(record=rec is not None)
         tr = trace_track(ps.stack, ps.seed, params=tp, recorder=rec)
@@ -1076,6 +1082,8 @@ def cmd_demo(args) -> int:
     finally:
         if rec is not None:
             rec.close()
+        if warming is not None and warming.poll() is None:  # the demo stopped early
+            warming.kill()
     secs = time.perf_counter() - t_all
     _say(args, f"horizon demo: results in {out}/ ({secs:.1f} s)")
     _say(args, f"  {'object':<8} {'where':<16} {'points':>7} {'P1':>6} {'D':>8}"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numba
+import pytest
 
 from horizon import _coldstart
 from horizon._coldstart import MESSAGE, announce
@@ -56,3 +57,25 @@ def test_without_announce_the_line_is_finished_at_once(capsys):
     assert k(1.0) == 3.0
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith(MESSAGE)
+
+
+def test_precompile_skipped_when_warm_or_without_jit(monkeypatch):
+    monkeypatch.setattr(_coldstart, "_cache_is_cold", lambda kind: False)
+    assert _coldstart.precompile_in_background(("track",)) is None
+    monkeypatch.setattr(_coldstart, "_cache_is_cold", lambda kind: True)
+    monkeypatch.setenv("NUMBA_DISABLE_JIT", "1")
+    assert _coldstart.precompile_in_background(("track",)) is None
+
+
+@pytest.mark.slow
+def test_precompile_fills_the_cache(monkeypatch, tmp_path):
+    """The child compiles the track kernels into the cache it is given, silently."""
+    monkeypatch.setattr(_coldstart, "_cache_is_cold", lambda kind: True)
+    monkeypatch.setattr(_coldstart.os, "sched_getaffinity", lambda pid: {0, 1},
+                        raising=False)
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    proc = _coldstart.precompile_in_background(("track",))
+    assert proc is not None
+    assert proc.wait(timeout=900) == 0
+    index = [p.name for p in tmp_path.rglob("*.nbi")]
+    assert any("march_track" in name for name in index), index

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 
-from .._numba import jit, jit_inline
+from .._numba import jit, jit_inline, jit_internal
 from .bspline import taps, taps_tuple
 from .codes import EPS_NORM, EVENT_NONE, EVENT_PEAK, EVENT_TROUGH
 
@@ -243,11 +243,13 @@ def curve_eval(data, k, w, seg, coef, want_grad):
     # inlined into its callers, which pass the compiled evaluation only the arrays it
     # uses: every array argument of a compiled call costs a reference count update
     # in and out (14 for the whole work struct, 10 this way)
+    # ``bool()``: a runtime flag, not a literal, so the evaluation compiles once, not
+    # once with and once without the gradient (same speed, measured)
     return _curve_eval(data, k, w.V, w.dV, w.ys, w.gy, w.snb, w.san, w.ref, w.grad, seg,
-                       coef, want_grad)
+                       coef, bool(want_grad))
 
 
-@jit
+@jit_internal
 def _curve_eval(data, k, V, dV, ys, gy, snb, san, ref, grad, seg, coef, want_grad):
     """:func:`curve_eval` on the work arrays it reads and fills."""
     t0, direction, nlen, y0, jump = seg[0], seg[1], seg[2], seg[3], seg[4]

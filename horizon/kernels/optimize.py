@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from .._numba import jit, jit_inline
+from .._numba import jit, jit_inline, jit_internal
 from .codes import NEWTON_TRUST, OPT_ADAM, OPT_NEWTON, SCHED_COSINE, SCHED_EXPONENTIAL
 from .objective import curve_eval, track_eval
 
@@ -233,7 +233,7 @@ def _newton(data, k, w, seg, coef, hist_loss, hist_coef):
     return loss, it
 
 
-@jit
+@jit_internal
 def optimize_curve(data, k, w, seg, coef, hist_loss, hist_coef):
     """Optimise one curve segment in place on ``coef``; returns (loss, iterations).
 
@@ -300,7 +300,7 @@ def _project_disc(cy, cx, box):
         cx[0] = box_x + rx * box_r / rr
 
 
-@jit
+@jit_internal
 def optimize_track(stack, k, w, seg, hist_loss, hist_coef, box):
     """Adam or RMSprop on one track segment, in place on ``w.cy``, ``w.cx``; returns
     (loss, iterations).

@@ -197,7 +197,7 @@ def scale_volume(arr, scale, allowed, valid, out):
                 out[i, j, s] = v * scale if ok else 0.0
 
 
-@jit_parallel
+@jit  # serial: the first pass is serial and the second skips nearly every point
 def lateral_steps(z, tol, radius, min_count):
     """Points with a finite 4-neighbour more than ``tol`` away, or more than ``tol``
     from the median of the finite values of their (2 radius + 1)^2 neighbourhood

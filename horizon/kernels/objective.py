@@ -243,10 +243,11 @@ def curve_eval(data, k, w, seg, coef, want_grad):
     # inlined into its callers, which pass the compiled evaluation only the arrays it
     # uses: every array argument of a compiled call costs a reference count update
     # in and out (14 for the whole work struct, 10 this way)
-    # ``bool()``: a runtime flag, not a literal, so the evaluation compiles once, not
-    # once with and once without the gradient (same speed, measured)
+    # ``want_grad`` stays a literal: the evaluation compiles twice, with and without the
+    # gradient (a runtime flag compiles once, 15 % less curve compile time, but moves
+    # traces by up to 4e-5: the fused multiply-adds are placed differently)
     return _curve_eval(data, k, w.V, w.dV, w.ys, w.gy, w.snb, w.san, w.ref, w.grad, seg,
-                       coef, bool(want_grad))
+                       coef, want_grad)
 
 
 @jit_internal

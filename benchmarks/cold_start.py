@@ -8,7 +8,13 @@ baseline in the same run: the time to import the package and numpy alone.
 Both wall time and the child's CPU time (user + sys, from ``resource.getrusage``) are
 reported: on a shared machine the CPU time is the steadier figure of the compile work.
 
-Usage: ``python benchmarks/cold_start.py [--runs N]`` (median of N runs, default 1).
+``all2`` is the first session on two cores: the curve and surface snippets in one
+process and the track snippet in a second one at the same time, on one fresh cache
+(what ``horizon demo`` does, :func:`horizon._coldstart.precompile_in_background`);
+wall time is the pair's, CPU the sum; its warm run is ``all`` in one process.
+
+Usage: ``python benchmarks/cold_start.py [--runs N] [--only curve surface track all
+all2]`` (median of N runs, default 1).
 """
 
 from __future__ import annotations
@@ -59,16 +65,33 @@ def _run(code: str, cache: str) -> tuple[float, float]:
     return time.perf_counter() - t0, _cpu() - c0
 
 
+def _run_pair(codes: tuple[str, str], cache: str) -> tuple[float, float]:
+    """(wall, CPU) seconds of two snippets run at the same time on one cache."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_NUM_THREADS="1")
+    c0 = _cpu()
+    t0 = time.perf_counter()
+    procs = [subprocess.Popen([sys.executable, "-c", c], env=env) for c in codes]
+    rcs = [p.wait() for p in procs]  # wait for both
+    if any(rcs):
+        raise SystemExit("a snippet failed")
+    return time.perf_counter() - t0, _cpu() - c0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=1)
-    ap.add_argument("--only", nargs="*", default=list(SNIPPETS))
+    ap.add_argument("--only", nargs="*", default=[*SNIPPETS, "all2"])
     a = ap.parse_args(argv)
     rows = []
     for name in a.only:
         cold, warm = [], []
         for _ in range(a.runs):
             with tempfile.TemporaryDirectory(prefix="nc_cold_") as cache:
+                if name == "all2":
+                    pair = (SNIPPETS["curve"] + SNIPPETS["surface"], SNIPPETS["track"])
+                    cold.append(_run_pair(pair, cache))
+                    warm.append(_run(SNIPPETS["all"], cache))
+                    continue
                 cold.append(_run(SNIPPETS[name], cache))
                 warm.append(_run(SNIPPETS[name], cache))
         med = [statistics.median(x[i] for x in v) for v in (cold, warm) for i in (0, 1)]

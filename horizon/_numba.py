@@ -8,8 +8,7 @@ do not depend on how a compilation vectorised them (measured: no slower without 
 Compile time (a cold cache): no kernel is called as a first-class function, so none
 gets the C-callable wrapper (``no_cfunc_wrapper``); kernels called only by other
 kernels (:data:`jit_internal`: ``_curve_eval``, ``optimize_curve``) get no Python
-wrapper either (measured per kernel: ``optimize_track`` without it made the track march
-25 % slower, so it keeps it). Each kernel compiles for
+wrapper either. Each kernel compiles for
 one signature: the Python side fixes dtypes and layouts, and the kernels pass no
 literal constants where a variable of the same type would do (``benchmarks/
 compile_profile.py`` lists what compiles).

@@ -300,7 +300,7 @@ def _project_disc(cy, cx, box):
         cx[0] = box_x + rx * box_r / rr
 
 
-@jit  # not jit_internal: without its Python wrapper the track march ran 25 % slower
+@jit
 def optimize_track(stack, k, w, seg, hist_loss, hist_coef, box):
     """Adam or RMSprop on one track segment, in place on ``w.cy``, ``w.cx``; returns
     (loss, iterations).

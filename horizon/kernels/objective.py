@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 
-from .._numba import jit, jit_inline
+from .._numba import jit, jit_inline, jit_internal
 from .bspline import taps, taps_tuple
 from .codes import EPS_NORM, EVENT_NONE, EVENT_PEAK, EVENT_TROUGH
 
@@ -243,11 +243,14 @@ def curve_eval(data, k, w, seg, coef, want_grad):
     # inlined into its callers, which pass the compiled evaluation only the arrays it
     # uses: every array argument of a compiled call costs a reference count update
     # in and out (14 for the whole work struct, 10 this way)
+    # ``want_grad`` stays a literal: the evaluation compiles twice, with and without the
+    # gradient (a runtime flag compiles once, 15 % less curve compile time, but moves
+    # traces by up to 4e-5: the fused multiply-adds are placed differently)
     return _curve_eval(data, k, w.V, w.dV, w.ys, w.gy, w.snb, w.san, w.ref, w.grad, seg,
                        coef, want_grad)
 
 
-@jit
+@jit_internal
 def _curve_eval(data, k, V, dV, ys, gy, snb, san, ref, grad, seg, coef, want_grad):
     """:func:`curve_eval` on the work arrays it reads and fills."""
     t0, direction, nlen, y0, jump = seg[0], seg[1], seg[2], seg[3], seg[4]

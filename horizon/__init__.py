@@ -116,8 +116,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from .multi import Surfaces, trace_surfaces
     from .result import Curve, Track
     from .surface import Surface
-    from .tracing.surface import trace_surface
     from .surface_attributes import attributes, isochrons
     from .tiles import trace_surface_tiled
     from .trace import trace_curve
+    from .tracing.surface import trace_surface
     from .track import trace_track

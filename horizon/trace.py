@@ -16,6 +16,9 @@ import numpy as np
 
 from . import _names
 from ._coldstart import announce
+from .errors import DataError, HorizonWarning, ParameterError, SeedError
+from .params import TraceParams
+from .result import Curve, _Axes
 from .tracing.march import (  # noqa: F401 - re-exported: surface, track, multi import them here
     _EVENT_CODES,
     _SCAN_CODES,
@@ -26,9 +29,6 @@ from .tracing.march import (  # noqa: F401 - re-exported: surface, track, multi 
     _run_march,
     _snap_event,
 )
-from .errors import DataError, HorizonWarning, ParameterError, SeedError
-from .params import TraceParams
-from .result import Curve, _Axes
 
 __all__ = ["trace_curve"]
 

@@ -7,9 +7,15 @@ import math
 
 import numpy as np
 
-from ..tracing.march import _choose_demean, _global_coefficients, _kernel_args, _run_march, _snap_event
 from ..errors import DataError
 from ..params import TraceParams
+from ..tracing.march import (
+    _choose_demean,
+    _global_coefficients,
+    _kernel_args,
+    _run_march,
+    _snap_event,
+)
 from .feature import (
     COLOUR_ACCEPT,
     COLOUR_SMOOTH,

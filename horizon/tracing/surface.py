@@ -104,9 +104,9 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
     >>> sorted(ds.sizes.items())
     [('iline', 24), ('xline', 24)]
     """
-    kw = dict(params=params, event=event, roi=roi, mask=mask, order=order,
-              workers=workers, agree_fraction=agree_fraction, fill_rounds=fill_rounds,
-              recorder=recorder, progress=progress)
+    kw = {"params": params, "event": event, "roi": roi, "mask": mask, "order": order,
+          "workers": workers, "agree_fraction": agree_fraction,
+          "fill_rounds": fill_rounds, "recorder": recorder, "progress": progress}
     if guide is not None:
         return trace_guided(volume, guide, seed, **kw)
     return _trace_unguided(volume, seed, **kw)

@@ -747,11 +747,23 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
                   workers: int | None = None, agree_fraction: float = 0.5,
                   fill_rounds: int = 3, recorder=None, progress=None,
                   _engine=None) -> Surface:
-    """Trace a horizon surface from one seed, without a guide (the engine behind
-    :func:`horizon.trace_surface`, which also takes ``guide=``; see it for the
-    parameters, the result and the errors).
+    """Trace a horizon surface from one seed, without a guide.
 
-    ``_engine`` is the section engine of a tiled surface (:mod:`horizon.tiles`).
+    The engine behind :func:`horizon.trace_surface`, which also takes ``guide=``; every
+    parameter, the result and the errors are described there.
+
+    Parameters
+    ----------
+    volume, seed, params, event, roi, mask, order, workers, agree_fraction, fill_rounds, recorder, progress
+        As for :func:`horizon.trace_surface`.
+    _engine : optional
+        The section engine of a tiled surface (:mod:`horizon.tiles`); None: this process.
+
+    Returns
+    -------
+    Surface
+        Picks in samples, shape (n_il, n_xl), with per-point similarity, confidence,
+        flags and the reason for every untraced point.
     """
     if seed is None:
         raise SeedError("trace_surface needs a seed (or guide=<an existing horizon>)")

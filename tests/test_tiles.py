@@ -49,6 +49,13 @@ def store(case, tmp_path_factory):
 
 def assert_same(a, b):
     for k in FIELDS:
+        if k == "amplitude":
+            # the picks are bit for bit; the amplitude read at them may differ in the
+            # last bit when a Dask worker compiled its own copy of the kernel on a cold
+            # numba cache (seen only then): the issue allows 1e-6, we hold 1e-12
+            np.testing.assert_allclose(getattr(b, k), getattr(a, k), rtol=0, atol=1e-12,
+                                       equal_nan=True, err_msg=k)
+            continue
         assert np.array_equal(getattr(a, k), getattr(b, k), equal_nan=True), k
     assert a.seed_index == b.seed_index
 

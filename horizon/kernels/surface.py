@@ -273,10 +273,14 @@ def cubic_at(vol, z, out):
             for off in range(-1, 3):
                 idx = min(max(k + off, 0), ns - 1)
                 d = abs(u - off)
+                # products, not ``**``: with pow the float32 and float64
+                # specialisations (tiles read on workers, the in-memory array) differed
+                # in the last bit (measured), and tiled surfaces must equal in-memory ones
+                d2 = d * d
                 if d <= 1:
-                    w = (a + 2) * d ** 3 - (a + 3) * d ** 2 + 1
+                    w = (a + 2) * (d2 * d) - (a + 3) * d2 + 1
                 elif d < 2:
-                    w = a * d ** 3 - 5 * a * d ** 2 + 8 * a * d - 4 * a
+                    w = a * (d2 * d) - 5 * a * d2 + 8 * a * d - 4 * a
                 else:
                     w = 0.0
                 val += w * float(vol[i, j, idx])

@@ -133,7 +133,20 @@ def dip_smooth_band_ref(data, valid, lo, hi, weights):
 def cubic_at(vol: np.ndarray, z: np.ndarray) -> np.ndarray:
     """Keys cubic interpolation (``a = -0.5``) of every trace ``vol[i, j, :]`` at
     ``z[i, j]`` (samples), NaN where ``z`` is not finite; taps beyond the ends read the
-    end sample. Mirrors :func:`horizon.kernels.surface.cubic_at`."""
+    end sample. Mirrors :func:`horizon.kernels.surface.cubic_at`.
+
+    Parameters
+    ----------
+    vol : ndarray of shape (n_il, n_xl, n_samples)
+        The volume (any float dtype).
+    z : ndarray of shape (n_il, n_xl)
+        Where to read each trace, in samples (fractional; NaN: not traced).
+
+    Returns
+    -------
+    ndarray of shape (n_il, n_xl), float64
+        The interpolated amplitude, in the volume's units.
+    """
     ni, nx, ns = vol.shape
     out = np.full((ni, nx), np.nan)
     ok = np.isfinite(z)

@@ -1,6 +1,7 @@
-"""Result objects of the tracer: :class:`Curve` (2-D) and :class:`Track` (X-Y-T).
+"""Result objects of the tracer: :class:`Curve` (2-D), :class:`Track` (X-Y-T) and
+:class:`Surface` (3-D, from :func:`horizon.trace_surface`).
 
-Both keep the parametric curve itself (per-segment polynomial coefficients and knots)
+Curve and Track keep the parametric curve itself (per-segment polynomial coefficients and knots)
 next to the sampled points, and convert to an :class:`xarray.Dataset` carrying the
 coordinates the user knows (inline/crossline/ms, map x/y) and provenance in attrs.
 """
@@ -16,8 +17,9 @@ import numpy as np
 from . import _names
 from ._jsonsafe import json_safe
 from ._names import FLAG_BRIDGED, FLAG_JUMP, FLAG_SUSPECT
+from .params import TraceParams
 
-__all__ = ["FLAG_BRIDGED", "FLAG_JUMP", "FLAG_SUSPECT", "Curve", "Track"]
+__all__ = ["FLAG_BRIDGED", "FLAG_JUMP", "FLAG_SUSPECT", "Curve", "Surface", "Track"]
 
 
 def _poly_eval(coef: np.ndarray, x: np.ndarray, deriv: int = 0) -> np.ndarray:
@@ -475,3 +477,183 @@ def _provenance_attrs(function: str, source_attrs: dict[str, Any]) -> dict[str, 
             items["source"] = str(source_attrs[key])
             break
     return provenance(**items)
+
+
+@dataclass
+class Surface:
+    """A traced horizon surface ``z(iline, xline)``.
+
+    Attributes
+    ----------
+    sample_index : ndarray of shape (n_il, n_xl)
+        Sub-sample position of the horizon (index units along the vertical axis), NaN
+        where not traced.
+    similarity : ndarray of shape (n_il, n_xl)
+        Tracer quality at each point: mean of the cosine to the previous window and the
+        cosine to the (slowly updated) reference window, in [-1, 1]; NaN where not traced.
+    confidence : ndarray of shape (n_il, n_xl)
+        In [0, 1]: clipped similarity times an agreement factor (1 when both orders agree
+        exactly, down to 0.5 at the agreement limit, 0.6 with one order only, 0.25 on
+        disagreement, halved for jump/suspect points); 0 where not traced.
+    flags : ndarray of uint8 of shape (n_il, n_xl)
+        Bit field, see :data:`horizon.surface.FLAG_MEANINGS`.
+    amplitude : ndarray of shape (n_il, n_xl)
+        Amplitude of the input volume at the horizon (cubic interpolation).
+    dip_iline, dip_xline : ndarray of shape (n_il, n_xl)
+        Dip along the iline / xline axis in vertical units per trace.
+    period : float
+        Dominant period in samples.
+    seed_index : tuple of (int, int, float)
+        The seed after snapping to the event, in index units.
+    params : TraceParams
+    event : str
+    info : dict
+        Timings, counts, per-order surfaces (``"orders"``), stop statistics.
+    backbone : ndarray of bool of shape (n_il, n_xl)
+        The backbone points (the seed's inline and/or crossline, per ``order``).
+    untraced_reason : ndarray of uint8 of shape (n_il, n_xl), optional
+        Why a point has no value: 0 traced, 1 invalid (dead / masked) trace, 2 outside
+        the region of interest, 3 stopped (every march stopped before it), 4 unreachable
+        (cut off from the seed by invalid traces); ``horizon._names.REASON_*``.
+    """
+
+    sample_index: np.ndarray
+    similarity: np.ndarray
+    confidence: np.ndarray
+    flags: np.ndarray
+    amplitude: np.ndarray
+    dip_iline: np.ndarray
+    dip_xline: np.ndarray
+    period: float
+    seed_index: tuple
+    params: TraceParams
+    event: str
+    info: dict = field(default_factory=dict)
+    backbone: np.ndarray | None = None
+    _geom: dict = field(default_factory=dict, repr=False)
+    #: ndarray of uint8 (n_il, n_xl) or None: why a point has no value, 0 where it has
+    #: (codes and meanings in horizon._names: REASON_*)
+    untraced_reason: np.ndarray | None = None
+
+    @property
+    def coverage(self) -> float:
+        """Fraction of the volume's traces with a horizon value."""
+        return float(np.isfinite(self.sample_index).mean())
+
+    @property
+    def vertical(self) -> np.ndarray:
+        """The horizon in the volume's vertical units (e.g. ms), NaN where not traced."""
+        return _index_to_coord(self._geom.get("vcoord"), self.sample_index)
+
+    def to_dataset(self):
+        """The surface as an :class:`xarray.Dataset` over ``(iline, xline)``.
+
+        Data variables: the vertical position (named after the volume's vertical
+        dimension, ``twt`` / ``depth``, or ``samples`` for a plain array), ``sample_index``,
+        ``amplitude``, ``similarity``, ``confidence``, ``dip_iline``, ``dip_xline``,
+        ``flags``. Coordinates ``iline``, ``xline`` (and ``cdp_x``, ``cdp_y`` when the
+        volume has them). Attrs: params (JSON), seed, event, period, flag meanings and
+        provenance.
+
+        Returns
+        -------
+        xarray.Dataset
+            As above, every variable ``(iline, xline)``; :func:`horizon.io.write` stores it.
+        """
+        import xarray as xr
+
+        g = self._geom
+        vdim = g.get("vdim", _names.SAMPLES)
+        vunits = g.get("vunits", "samples")
+        dims = (_names.ILINE, _names.XLINE)
+        coords: dict[str, Any] = {
+            _names.ILINE: np.asarray(g.get("il", np.arange(self.sample_index.shape[0]))),
+            _names.XLINE: np.asarray(g.get("xl", np.arange(self.sample_index.shape[1]))),
+        }
+        for name, values in g.get("aux", {}).items():
+            coords[name] = (dims, np.asarray(values))
+        vert = self.vertical
+        dvars = {
+            vdim: (dims, vert),
+            "sample_index": (dims, self.sample_index),
+            "amplitude": (dims, self.amplitude),
+            "similarity": (dims, self.similarity),
+            "confidence": (dims, self.confidence),
+            "dip_iline": (dims, self.dip_iline),
+            "dip_xline": (dims, self.dip_xline),
+            "flags": (dims, self.flags.astype(_names.FLAG_DTYPE)),
+        }
+        if self.backbone is not None:
+            dvars["backbone"] = (dims, self.backbone.astype(np.uint8))
+        if self.untraced_reason is not None:
+            dvars[_names.UNTRACED_REASON] = (dims, self.untraced_reason.astype(np.uint8))
+        seed_idx = [float(v) for v in self.seed_index]
+        seed_coord = {
+            _names.ILINE: float(coords[_names.ILINE][int(seed_idx[0])]),
+            _names.XLINE: float(coords[_names.XLINE][int(seed_idx[1])]),
+            vdim: float(_index_to_coord(g.get("vcoord"), np.array([seed_idx[2]]))[0]),
+        }
+        period_units = self.period * g.get("vstep", 1.0)
+        attrs: dict[str, Any] = {
+            "title": "horizon surface",
+            "kind": "surface",
+            "event": self.event,
+            "params": self.params.to_json(),
+            "seed": json.dumps(seed_coord),
+            "seed_index": json.dumps(seed_idx),
+            "period_samples": float(self.period),
+            "period": float(period_units),
+            "period_units": vunits,
+            "vertical_dim": vdim,
+            "Conventions": _names.CONVENTIONS,
+            "method": "backbone + perpendicular sections in both orders, merged, holes "
+                      "filled from neighbours",
+            "info": json.dumps(json_safe({k: v for k, v in self.info.items()
+                                           if k != "orders"})),
+        }
+        prov = _provenance(self, g, seed_coord)
+        attrs.update(prov)
+        ds = xr.Dataset(dvars, coords=coords, attrs=attrs)
+        ds[vdim].attrs.update(long_name=f"horizon {vdim}", units=vunits)
+        ds["sample_index"].attrs.update(long_name="horizon position", units="samples")
+        ds["amplitude"].attrs.update(long_name="amplitude of the volume at the horizon",
+                                     units=_names.UNITS_INDEX)
+        ds["similarity"].attrs.update(
+            long_name="tracer similarity (mean of neighbour and anchor cosine)",
+            units=_names.UNITS_INDEX)
+        ds["confidence"].attrs.update(long_name="confidence", valid_range=[0.0, 1.0],
+                                      units=_names.UNITS_INDEX)
+        dip_units = f"{vunits}/trace"
+        ds["dip_iline"].attrs.update(long_name="dip along iline axis", units=dip_units)
+        ds["dip_xline"].attrs.update(long_name="dip along xline axis", units=dip_units)
+        ds["flags"].attrs.update(_names.flag_attrs())
+        if self.untraced_reason is not None:
+            ds[_names.UNTRACED_REASON].attrs.update(_names.reason_attrs())
+        for name in (_names.ILINE, _names.XLINE):
+            ds[name].attrs.setdefault("units", _names.UNITS_INDEX)
+        for name in list(ds.data_vars) + list(ds.coords):
+            # CF: every variable has units (cdp_x / cdp_y in metres unless told)
+            ds[name].attrs.setdefault("units", _names.units_of(str(name)))
+        return ds
+
+
+def _provenance(s: Surface, g: dict, seed_coord: dict) -> dict:
+    from ._provenance import provenance
+
+    items = {"function": "horizon.trace_surface", "event": s.event}
+    if g.get("source"):
+        items["source"] = str(g["source"])
+    rec = provenance(**items)
+    return {k: (v if isinstance(v, (str, int, float)) else json.dumps(json_safe(v)))
+            for k, v in rec.items()}
+
+
+def _index_to_coord(vcoord, idx: np.ndarray) -> np.ndarray:
+    idx = np.asarray(idx, dtype=float)
+    if vcoord is None:
+        return idx.copy()
+    c = np.asarray(vcoord, dtype=float)
+    if c.size < 2:
+        return np.where(np.isfinite(idx), c[0] if c.size else 0.0, np.nan)
+    return np.interp(idx, np.arange(c.size), c, left=np.nan, right=np.nan) * np.where(
+        np.isfinite(idx), 1.0, np.nan)

@@ -365,7 +365,7 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
 
     is_da = _is_dataarray(volume)
     arr, g = _prepare_input(volume)
-    ni, nx, ns = arr.shape
+    ni, nx, _ns = arr.shape
     i0, j0, s0 = _seed_index(seed, arr.shape, g, is_da)
     if roi is not None:  # read only the region: trace its bounding box, then pad back
         crop = _roi_crop(roi, g, (ni, nx), i0, j0, s0)
@@ -376,6 +376,30 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
                                    "fill_rounds": fill_rounds, "progress": progress,
                                    "_engine": _engine})
 
+    (lazy, bricks, arr_c, valid, allowed, roi_m, ia, ib, ja, jb, loader, near_raw,
+     near_valid, k0, spread) = _prepare_volume(arr, g, roi, mask, p, i0, j0, s0, _engine)
+    p, s0, allowed_u8, valid_u8, src, ctx, demean, period = _prepare_source(
+        arr, arr_c, p, s0, i0, j0, bricks, valid, allowed, ia, ib, ja, jb, loader, near_raw,
+        near_valid, k0, spread, _engine)
+    t_prep = time.perf_counter()
+
+    (orders, n_ribs, z, q, f, conf, n_dis, n_both, n_filled, n_steps, n_doubt, g_info,
+     t_trace, t_fill) = _march_merge(
+        ctx, src, valid_u8, allowed_u8, allowed, arr_c, valid, lazy, loader, p, i0, j0, s0,
+        period, arr.shape, order, workers, agree_fraction, fill_rounds, progress)
+
+    return _surface_result(
+        volume, arr, g, p, src, bricks, loader, valid, allowed, roi_m, z, q, f, conf,
+        (i0, j0, s0), period, orders, n_ribs,
+        (n_both, n_dis, n_filled, n_steps, n_doubt), g_info, demean, spread, workers, order,
+        (t_start, t_prep, t_trace, t_fill), recorder)
+
+
+def _prepare_volume(arr, g, roi, mask, p, i0, j0, s0, _engine):
+    """Stage 1 of :func:`trace_surface`: trace statistics, validity (live, unmasked, inside
+    the ROI), the checks of the seed and the normalisation spread (a pure move out of
+    :func:`trace_surface`)."""
+    ni, nx, ns = arr.shape
     from .kernels import surface as KS
 
     # validity: finite, unmasked, live traces, inside the ROI. ``valid`` (per sample)
@@ -414,6 +438,7 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
     ia, ib = max(i0 - 3, 0), min(i0 + 4, ni)
     ja, jb = max(j0 - 3, 0), min(j0 + 4, nx)
     loader = None
+    near_raw = near_valid = None
     if bricks:
         loader = BrickLoader(arr_c if arr_c is not None else arr, allowed, all_finite,
                              sample_mask)
@@ -470,6 +495,17 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
     spread = float(np.std(sub)) if sub.size else 0.0
     if not np.isfinite(spread) or spread <= 1e-12 * max(1.0, float(np.max(np.abs(sub)))):
         raise DataError("volume is constant: there is no signal to trace")
+    return (lazy, bricks, arr_c, valid, allowed, roi_m, ia, ib, ja, jb, loader, near_raw,
+            near_valid, k0, spread)
+
+
+def _prepare_source(arr, arr_c, p, s0, i0, j0, bricks, valid, allowed, ia, ib, ja, jb, loader,
+                    near_raw, near_valid, k0, spread, _engine):
+    """Stage 2 of :func:`trace_surface`: the scaled section source, the event at the seed,
+    the similarity measure and the dominant period."""
+    from .kernels import surface as KS
+
+    ns = arr.shape[2]
     allowed_u8 = allowed.view(np.uint8)
     valid_u8 = _NO_VALID if valid is None else np.ascontiguousarray(valid).view(np.uint8)
     # the tracer reads sections from ``arr`` and scales them as it goes; only the
@@ -520,8 +556,16 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
     demean = _choose_demean(p, patch)
     ctx = _Ctx(p=p, kargs=_kernel_args(p), demean=demean, quality_w=p.anchor_weight)
     period = dominant_period(near, allowed[ia:ib, ja:jb], i0n, j0n, s0)
-    t_prep = time.perf_counter()
+    return p, s0, allowed_u8, valid_u8, src, ctx, demean, period
 
+
+def _march_merge(ctx, src, valid_u8, allowed_u8, allowed, arr_c, valid, lazy, loader, p, i0,
+                 j0, s0, period, shape, order, workers, agree_fraction, fill_rounds, progress):
+    """Stage 3 of :func:`trace_surface`: both orders, their merge, the hole fill, the global
+    step and the lateral and fault checks."""
+    from .kernels import surface as KS
+
+    ni, nx = shape[0], shape[1]
     orders = {}
     n_ribs = {}
     total = (nx if order in ("both", "iline") else 0) + (ni if order in ("both", "xline") else 0)
@@ -581,7 +625,19 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
 
         n_doubt = flag_doubt(z, conf, f, (i0, j0))
     t_fill = time.perf_counter()
+    return (orders, n_ribs, z, q, f, conf, n_dis, n_both, n_filled, n_steps, n_doubt,
+            g_info, t_trace, t_fill)
 
+
+def _surface_result(volume, arr, g, p, src, bricks, loader, valid, allowed, roi_m, z, q, f,
+                    conf, seed_idx, period, orders, n_ribs, counts, g_info, demean, spread,
+                    workers, order, times, recorder) -> Surface:
+    """Stage 4 of :func:`trace_surface`: amplitude, dips, backbone, info and the
+    :class:`Surface`."""
+    ni, nx, ns = arr.shape
+    i0, j0, s0 = seed_idx
+    n_both, n_dis, n_filled, n_steps, n_doubt = counts
+    t_start, t_prep, t_trace, t_fill = times
     if bricks:
         if hasattr(src, "close"):
             src.close()

@@ -18,7 +18,7 @@ import numpy as np
 from .. import _names
 from ..bricks import LazyVolume, is_lazy
 from ..errors import DataError, ParameterError, SeedError
-from ..trace import _is_dataarray, _seed_from_mapping, _seed_from_sequence
+from .inputs import _is_dataarray, _seed_from_mapping, _seed_from_sequence
 
 _VERTICAL = (_names.TWT, _names.DEPTH, _names.SAMPLES, "time", "z", "sample")
 

@@ -7,16 +7,25 @@
 from __future__ import annotations
 
 import time
-import warnings
 from collections.abc import Mapping
 
 import numpy as np
 
 from . import _names
 from ._coldstart import announce
-from .errors import DataError, HorizonWarning, ParameterError, SeedError
+from .errors import DataError, ParameterError, SeedError
 from .params import TraceParams
 from .result import Curve, _Axes
+from .tracing.conditioning import (  # noqa: F401 - re-exported: track, surface, bricks
+    NOISY_RATIO,
+    _dip_smoothing,
+    _prefilter,
+    _robust_spread,
+    _smooth,
+    _smoothing_along,
+    _smoothing_sigma,
+    _warn_omega0,
+)
 from .tracing.inputs import (
     _VERTICAL,
     _along_axis_of,
@@ -41,32 +50,6 @@ from .tracing.march import (  # noqa: F401 - re-exported: surface, track, multi 
 )
 
 __all__ = ["trace_curve"]
-
-# ----------------------------------------------------------------------------------
-# shared preparation
-# ----------------------------------------------------------------------------------
-
-def _warn_omega0(p: TraceParams) -> None:
-    if p.spline_degree == 0:
-        warnings.warn(
-            "spline_degree=0 (nearest neighbour) makes the objective a step function with "
-            "zero gradient: gradient descent cannot move the curve, only the coarse scan "
-            "(scan=True) does. Use spline_degree=2 or 3.",
-            HorizonWarning,
-            stacklevel=3,
-        )
-
-
-def _prefilter(data: np.ndarray, p: TraceParams, axes: tuple[int, ...]) -> np.ndarray:
-    if not p.prefilter or p.spline_degree < 2:
-        return data
-    from scipy.ndimage import spline_filter1d
-
-    out = data
-    for ax in axes:
-        out = spline_filter1d(out, order=p.spline_degree, axis=ax, mode="mirror")
-    return np.ascontiguousarray(out)
-
 
 # ----------------------------------------------------------------------------------
 # 2-D curves
@@ -553,97 +536,6 @@ def _inside_band(curve, band, p: TraceParams, m: int) -> bool:
     return bool(np.all(ok))
 
 
-def _dip_smoothing(data, valid, t_seed: int, y_seed: float, p: TraceParams) -> int:
-    """Half-length (traces) of the structure-oriented smoothing: ``p.dip_smoothing``,
-    or for ``"auto"`` 6 traces where the noise around the seed is heavy."""
-    if p.dip_smoothing != "auto":
-        return int(p.dip_smoothing)
-    from .structure import noise_ratio
-
-    return 6 if noise_ratio(data, valid, t_seed, y_seed) > NOISY_RATIO else 0
-
-
-#: ``noise_ratio`` above which ``dip_smoothing="auto"`` smooths (6 traces): noise of
-#: about 0.3 of the peak amplitude on horizon.synthetic sections (the smoothing of a
-#: whole section costs several times the march: only where it is needed). Measured there
-#: (benchmarks/faults_dev.py sections, faulted and not, 36 horizons): at noise 0.5 P1
-#: 0.850 -> 0.964 (half-length 2: 0.948, 4: 0.936), unflagged points right 0.932 ->
-#: 0.996; at noise 0.2 no change (0.976 -> 0.975 with 2 or 4). The real F3 inline 362
-#: (ratio ~0.47) loses nothing either (0.983 -> 0.986 of picks within 4 ms).
-NOISY_RATIO = 0.45
-
-
-def _smoothing_along(data, valid, t_seed, j_seed, p: TraceParams, smooth: float) -> float:
-    """The smoothing along the tracing axis (samples): ``p.smoothing_along``, or for
-    ``"auto"`` 3 samples where the contrast around the seed is low, else ``smooth``."""
-    if p.smoothing_along is None:
-        return smooth
-    if p.smoothing_along != "auto":
-        return float(p.smoothing_along)
-    # measured on dim lane images (benchmarks/paper_table2.py): along-axis smoothing of 3
-    # samples takes D from ~3.5 to ~2.2 px; on bright ones it costs ~0.1 px, so only
-    # where the contrast-to-noise ratio is low
-    return 3.0 if _low_contrast(data, valid, t_seed, j_seed, p) else smooth
-
-
-def _smoothing_sigma(data, valid, t_seed, j_seed, p: TraceParams) -> float:
-    """The Gaussian smoothing to apply: the user's, or from the contrast-to-noise ratio."""
-    if p.smoothing != "auto":
-        return float(p.smoothing)
-    return 1.0 if _low_contrast(data, valid, t_seed, j_seed, p) else 0.0
-
-
-def _low_contrast(data, valid, t_seed, j_seed, p: TraceParams) -> bool:
-    """Whether the contrast around the seed (95th percentile of |value - median| over
-    ``±3 segment_length`` x ``±half_window`` samples) is below 4 times the noise (from
-    the median absolute difference of neighbouring samples across)."""
-    d = np.diff(data, axis=1)
-    dv = valid[:, 1:] & valid[:, :-1]
-    step = max(1, -(-d.size // 65536))
-    diffs = d.ravel()[::step][dv.ravel()[::step]]
-    if diffs.size < 16:
-        return False
-    noise = 1.4826 * float(np.median(np.abs(diffs - np.median(diffs)))) / np.sqrt(2.0)
-    W = p.half_window
-    L = 3 * p.segment_length
-    win = data[max(0, t_seed - L): t_seed + L + 1, max(0, j_seed - W): j_seed + W + 1]
-    wv = valid[max(0, t_seed - L): t_seed + L + 1, max(0, j_seed - W): j_seed + W + 1]
-    win = win[wv]
-    if win.size < 4 or noise <= 0:
-        return False
-    contrast = float(np.percentile(np.abs(win - np.median(win)), 95))
-    return contrast < 4.0 * noise
-
-
-def _smooth(data, valid, sigma) -> np.ndarray:
-    """NaN-aware Gaussian smoothing (normalised convolution over the valid samples);
-    ``sigma`` a float or one value per axis (samples)."""
-    from scipy.ndimage import gaussian_filter
-
-    w = valid.astype(np.float64)
-    num = gaussian_filter(np.where(valid, data, 0.0), sigma, mode="nearest")
-    den = gaussian_filter(w, sigma, mode="nearest")
-    out = np.where(den > 1e-6, num / np.maximum(den, 1e-6), 0.0)
-    return np.where(valid, out, data)
-
-
-def _robust_spread(data: np.ndarray, valid: np.ndarray) -> tuple[float, float]:
-    """Standard deviation of the valid samples (from about 65k of them) and one
-    valid value (for messages)."""
-    k = max(1, -(-data.size // 65536))
-    flat = data.reshape(-1)
-    vflat = valid.reshape(-1)
-    sub = flat[::k][vflat[::k]]
-    if sub.size < 16:
-        sub = data[valid]
-    spread = float(np.std(sub))
-    if spread == 0.0 and sub.size < int(valid.sum()):
-        sub = data[valid]
-        spread = float(np.std(sub))
-    return spread, float(sub[0])
-
-
-
 def _cross_faults(K, data_plain, data, valid_u8, runs, t_seed, y_seed, ref0, demean, amp,
                   p: TraceParams, kargs) -> list:
     """The fault consensus of :mod:`horizon.faults` over the runs of a curve (spliced
@@ -658,7 +550,6 @@ def _cross_faults(K, data_plain, data, valid_u8, runs, t_seed, y_seed, ref0, dem
         return _snap_event(data_plain[int(t)], y, p)
 
     return faults.cross_faults(data_plain, valid_u8, runs, t_seed, y_seed, p, retrace, snap)
-
 
 
 def _assemble_curve(runs: dict, t_seed: int, y_seed: float, p: TraceParams,

@@ -1,5 +1,7 @@
 """Shared preparation and public entry points that sit above the tracers.
 
+- :mod:`horizon.tracing.conditioning`: the B-spline prefilter and the smoothing choices
+  before a march; :mod:`horizon.trace` re-imports every name.
 - :mod:`horizon.tracing.inputs`: input handling shared by the tracers (DataArray or
   array, axes, coordinates, seeds, masks); :mod:`horizon.trace` re-imports every name.
 - :mod:`horizon.tracing.march`: kernel codes and knobs of a :class:`~horizon.TraceParams`,

@@ -40,35 +40,39 @@ trace_surface_tiled` traces the same surface in tiles on Dask workers.
 
 from __future__ import annotations
 
-import json
-import math
 import os
 import time
 import warnings
-from collections.abc import Mapping
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
-from typing import Any, Literal
+from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
 from . import _names
 from ._coldstart import announce
-from ._jsonsafe import json_safe
 from ._names import FLAG_DISAGREE, FLAG_FILLED, FLAG_JUMP, FLAG_SUSPECT
-from .bricks import BrickCache, BrickLoader, LazyVolume, amplitude_at, is_lazy, stream_stats
+from .bricks import BrickCache, BrickLoader, LazyVolume, amplitude_at, stream_stats
 from .errors import DataError, ParameterError, SeedError
 from .params import TraceParams
+from .result import Surface, _index_to_coord
 from .trace import (
     _choose_demean,
     _is_dataarray,
     _kernel_args,
     _knobs,
     _prefilter,
-    _seed_from_mapping,
-    _seed_from_sequence,
     _snap_event,
     _warn_omega0,
+)
+from .tracing.surface_prep import (
+    _cubic_at,
+    _prepare_input,
+    _roi_crop,
+    _roi_mask,
+    _seed_index,
+    _seed_where,
+    dominant_period,
 )
 
 __all__ = [
@@ -87,423 +91,7 @@ FLAG_MEANINGS = _names.FLAG_DESCRIPTIONS
 #: "no per-sample validity": every sample of an allowed trace is valid
 _NO_VALID = np.zeros((0, 0, 0), np.uint8)
 
-_VERTICAL = (_names.TWT, _names.DEPTH, _names.SAMPLES, "time", "z", "sample")
-
 Order = Literal["both", "iline", "xline"]
-
-
-# ----------------------------------------------------------------------------------
-# result
-# ----------------------------------------------------------------------------------
-@dataclass
-class Surface:
-    """A traced horizon surface ``z(iline, xline)``.
-
-    Attributes
-    ----------
-    sample_index : ndarray of shape (n_il, n_xl)
-        Sub-sample position of the horizon (index units along the vertical axis), NaN
-        where not traced.
-    similarity : ndarray of shape (n_il, n_xl)
-        Tracer quality at each point: mean of the cosine to the previous window and the
-        cosine to the (slowly updated) reference window, in [-1, 1]; NaN where not traced.
-    confidence : ndarray of shape (n_il, n_xl)
-        In [0, 1]: clipped similarity times an agreement factor (1 when both orders agree
-        exactly, down to 0.5 at the agreement limit, 0.6 with one order only, 0.25 on
-        disagreement, halved for jump/suspect points); 0 where not traced.
-    flags : ndarray of uint8 of shape (n_il, n_xl)
-        Bit field, see :data:`FLAG_MEANINGS`.
-    amplitude : ndarray of shape (n_il, n_xl)
-        Amplitude of the input volume at the horizon (cubic interpolation).
-    dip_iline, dip_xline : ndarray of shape (n_il, n_xl)
-        Dip along the iline / xline axis in vertical units per trace.
-    period : float
-        Dominant period in samples.
-    seed_index : tuple of (int, int, float)
-        The seed after snapping to the event, in index units.
-    params : TraceParams
-    event : str
-    info : dict
-        Timings, counts, per-order surfaces (``"orders"``), stop statistics.
-    backbone : ndarray of bool of shape (n_il, n_xl)
-        The backbone points (the seed's inline and/or crossline, per ``order``).
-    untraced_reason : ndarray of uint8 of shape (n_il, n_xl), optional
-        Why a point has no value: 0 traced, 1 invalid (dead / masked) trace, 2 outside
-        the region of interest, 3 stopped (every march stopped before it), 4 unreachable
-        (cut off from the seed by invalid traces); ``horizon._names.REASON_*``.
-    """
-
-    sample_index: np.ndarray
-    similarity: np.ndarray
-    confidence: np.ndarray
-    flags: np.ndarray
-    amplitude: np.ndarray
-    dip_iline: np.ndarray
-    dip_xline: np.ndarray
-    period: float
-    seed_index: tuple
-    params: TraceParams
-    event: str
-    info: dict = field(default_factory=dict)
-    backbone: np.ndarray | None = None
-    _geom: dict = field(default_factory=dict, repr=False)
-    #: ndarray of uint8 (n_il, n_xl) or None: why a point has no value, 0 where it has
-    #: (codes and meanings in horizon._names: REASON_*)
-    untraced_reason: np.ndarray | None = None
-
-    @property
-    def coverage(self) -> float:
-        """Fraction of the volume's traces with a horizon value."""
-        return float(np.isfinite(self.sample_index).mean())
-
-    @property
-    def vertical(self) -> np.ndarray:
-        """The horizon in the volume's vertical units (e.g. ms), NaN where not traced."""
-        return _index_to_coord(self._geom.get("vcoord"), self.sample_index)
-
-    def to_dataset(self):
-        """The surface as an :class:`xarray.Dataset` over ``(iline, xline)``.
-
-        Data variables: the vertical position (named after the volume's vertical
-        dimension, ``twt`` / ``depth``, or ``samples`` for a plain array), ``sample_index``,
-        ``amplitude``, ``similarity``, ``confidence``, ``dip_iline``, ``dip_xline``,
-        ``flags``. Coordinates ``iline``, ``xline`` (and ``cdp_x``, ``cdp_y`` when the
-        volume has them). Attrs: params (JSON), seed, event, period, flag meanings and
-        provenance.
-
-        Returns
-        -------
-        xarray.Dataset
-            As above, every variable ``(iline, xline)``; :func:`horizon.io.write` stores it.
-        """
-        import xarray as xr
-
-        g = self._geom
-        vdim = g.get("vdim", _names.SAMPLES)
-        vunits = g.get("vunits", "samples")
-        dims = (_names.ILINE, _names.XLINE)
-        coords: dict[str, Any] = {
-            _names.ILINE: np.asarray(g.get("il", np.arange(self.sample_index.shape[0]))),
-            _names.XLINE: np.asarray(g.get("xl", np.arange(self.sample_index.shape[1]))),
-        }
-        for name, values in g.get("aux", {}).items():
-            coords[name] = (dims, np.asarray(values))
-        vert = self.vertical
-        dvars = {
-            vdim: (dims, vert),
-            "sample_index": (dims, self.sample_index),
-            "amplitude": (dims, self.amplitude),
-            "similarity": (dims, self.similarity),
-            "confidence": (dims, self.confidence),
-            "dip_iline": (dims, self.dip_iline),
-            "dip_xline": (dims, self.dip_xline),
-            "flags": (dims, self.flags.astype(_names.FLAG_DTYPE)),
-        }
-        if self.backbone is not None:
-            dvars["backbone"] = (dims, self.backbone.astype(np.uint8))
-        if self.untraced_reason is not None:
-            dvars[_names.UNTRACED_REASON] = (dims, self.untraced_reason.astype(np.uint8))
-        seed_idx = [float(v) for v in self.seed_index]
-        seed_coord = {
-            _names.ILINE: float(coords[_names.ILINE][int(seed_idx[0])]),
-            _names.XLINE: float(coords[_names.XLINE][int(seed_idx[1])]),
-            vdim: float(_index_to_coord(g.get("vcoord"), np.array([seed_idx[2]]))[0]),
-        }
-        period_units = self.period * g.get("vstep", 1.0)
-        attrs: dict[str, Any] = {
-            "title": "horizon surface",
-            "kind": "surface",
-            "event": self.event,
-            "params": self.params.to_json(),
-            "seed": json.dumps(seed_coord),
-            "seed_index": json.dumps(seed_idx),
-            "period_samples": float(self.period),
-            "period": float(period_units),
-            "period_units": vunits,
-            "vertical_dim": vdim,
-            "Conventions": _names.CONVENTIONS,
-            "method": "backbone + perpendicular sections in both orders, merged, holes "
-                      "filled from neighbours",
-            "info": json.dumps(json_safe({k: v for k, v in self.info.items()
-                                           if k != "orders"})),
-        }
-        prov = _provenance(self, g, seed_coord)
-        attrs.update(prov)
-        ds = xr.Dataset(dvars, coords=coords, attrs=attrs)
-        ds[vdim].attrs.update(long_name=f"horizon {vdim}", units=vunits)
-        ds["sample_index"].attrs.update(long_name="horizon position", units="samples")
-        ds["amplitude"].attrs.update(long_name="amplitude of the volume at the horizon",
-                                     units=_names.UNITS_INDEX)
-        ds["similarity"].attrs.update(
-            long_name="tracer similarity (mean of neighbour and anchor cosine)",
-            units=_names.UNITS_INDEX)
-        ds["confidence"].attrs.update(long_name="confidence", valid_range=[0.0, 1.0],
-                                      units=_names.UNITS_INDEX)
-        dip_units = f"{vunits}/trace"
-        ds["dip_iline"].attrs.update(long_name="dip along iline axis", units=dip_units)
-        ds["dip_xline"].attrs.update(long_name="dip along xline axis", units=dip_units)
-        ds["flags"].attrs.update(_names.flag_attrs())
-        if self.untraced_reason is not None:
-            ds[_names.UNTRACED_REASON].attrs.update(_names.reason_attrs())
-        for name in (_names.ILINE, _names.XLINE):
-            ds[name].attrs.setdefault("units", _names.UNITS_INDEX)
-        for name in list(ds.data_vars) + list(ds.coords):
-            # CF: every variable has units (cdp_x / cdp_y in metres unless told)
-            ds[name].attrs.setdefault("units", _names.units_of(str(name)))
-        return ds
-
-
-def _provenance(s: Surface, g: dict, seed_coord: dict) -> dict:
-    from ._provenance import provenance
-
-    items = {"function": "horizon.trace_surface", "event": s.event}
-    if g.get("source"):
-        items["source"] = str(g["source"])
-    rec = provenance(**items)
-    return {k: (v if isinstance(v, (str, int, float)) else json.dumps(json_safe(v)))
-            for k, v in rec.items()}
-
-
-def _index_to_coord(vcoord, idx: np.ndarray) -> np.ndarray:
-    idx = np.asarray(idx, dtype=float)
-    if vcoord is None:
-        return idx.copy()
-    c = np.asarray(vcoord, dtype=float)
-    if c.size < 2:
-        return np.where(np.isfinite(idx), c[0] if c.size else 0.0, np.nan)
-    return np.interp(idx, np.arange(c.size), c, left=np.nan, right=np.nan) * np.where(
-        np.isfinite(idx), 1.0, np.nan)
-
-
-# ----------------------------------------------------------------------------------
-# input handling
-# ----------------------------------------------------------------------------------
-def _prepare_input(volume) -> tuple[np.ndarray, dict]:
-    """-> (array (il, xl, sample) float, geometry dict)."""
-    g: dict[str, Any] = {}
-    if _is_dataarray(volume):
-        da = volume
-        if da.ndim != 3:
-            raise DataError(
-                f"trace_surface needs a 3-D volume (iline, xline, twt|depth|samples); "
-                f"got dims {tuple(da.dims)}")
-        dims = [str(d) for d in da.dims]
-        vert = [d for d in dims if d in _VERTICAL]
-        if _names.ILINE in dims and _names.XLINE in dims and len(vert) == 1:
-            da = da.transpose(_names.ILINE, _names.XLINE, vert[0])
-        elif len(vert) == 1 and dims[2] == vert[0]:
-            pass  # other names for the lateral dims: keep the order
-        else:
-            raise DataError(
-                f"cannot tell the axes of a volume with dims {tuple(dims)}: expected "
-                "(iline, xline, twt|depth|samples), as open_segy returns")
-        dims = [str(d) for d in da.dims]
-        g["dims"] = dims
-        g["vdim"] = dims[2]
-        g["il"] = _coord_values(da, dims[0])
-        g["xl"] = _coord_values(da, dims[1])
-        vc = _coord_values(da, dims[2])
-        g["vcoord"] = vc if dims[2] in da.coords else None
-        g["vstep"] = float(np.median(np.diff(vc))) if vc.size > 1 and dims[2] in da.coords \
-            else 1.0
-        units = (da[dims[2]].attrs.get("units") if dims[2] in da.coords else None) or \
-            da.attrs.get(f"units_{dims[2]}")
-        if not units:
-            units = {"twt": "ms", "depth": "m"}.get(dims[2], "samples")
-        if g["vcoord"] is None:
-            units = "samples"
-        g["vunits"] = str(units)
-        aux = {}
-        for name, c in da.coords.items():
-            if name in dims:
-                continue
-            if tuple(c.dims) == (dims[0], dims[1]):
-                aux[str(name)] = np.asarray(c.values)
-        g["aux"] = aux
-        for key in ("source", "source_path", "path"):
-            if key in da.attrs:
-                g["source"] = str(da.attrs[key])
-                break
-        if "source" not in g and "source" in getattr(da, "encoding", {}):
-            g["source"] = str(da.encoding["source"])
-        if is_lazy(da):
-            # a SEG-Y / Zarr / dask-backed volume stays where it is: the tracer reads
-            # bricks of it (horizon.bricks), never the whole volume
-            arr = LazyVolume(da)
-        else:
-            arr = _as_volume_array(da.values)
-    else:
-        arr = _as_volume_array(volume)
-        if arr.ndim != 3:
-            raise DataError(
-                f"trace_surface needs a 3-D array (iline, xline, sample); got shape "
-                f"{arr.shape}")
-        g["dims"] = [_names.ILINE, _names.XLINE, _names.SAMPLES]
-        g["vdim"] = _names.SAMPLES
-        g["il"] = np.arange(arr.shape[0])
-        g["xl"] = np.arange(arr.shape[1])
-        g["vcoord"] = None
-        g["vstep"] = 1.0
-        g["vunits"] = "samples"
-        g["aux"] = {}
-    if arr.size == 0 or arr.shape[0] < 1 or arr.shape[1] < 1 or arr.shape[2] < 4:
-        raise DataError(f"volume of shape {arr.shape} is too small to trace")
-    if arr.shape[0] < 2 and arr.shape[1] < 2:
-        raise DataError(f"volume of shape {arr.shape} has a single trace: nothing to trace")
-    return arr, g
-
-
-def _as_volume_array(values) -> np.ndarray:
-    """float32 / float64 kept as they are (no copy of a large volume), else float64."""
-    arr = np.asarray(values)
-    if arr.dtype.kind not in "fiub":
-        raise DataError(f"volume must be numeric; got dtype {arr.dtype}")
-    if arr.dtype not in (np.float32, np.float64):
-        arr = arr.astype(np.float64)
-    return arr
-
-
-def _coord_values(da, dim: str) -> np.ndarray:
-    if dim in da.coords:
-        return np.asarray(da[dim].values)
-    return np.arange(da.sizes[dim])
-
-
-def _seed_index(seed, shape, g, is_da: bool) -> tuple[int, int, float]:
-    dims = tuple(g["dims"])
-    if isinstance(seed, Mapping):
-        coords = [np.asarray(g["il"]), np.asarray(g["xl"]),
-                  g["vcoord"] if g["vcoord"] is not None else np.arange(shape[2])]
-        idx = _seed_from_mapping(seed, dims, coords, integer_dims=(0, 1))
-    else:
-        vals = _seed_from_sequence(
-            seed, shape, ("iline index", "xline index", "sample"), what="volume",
-            hint=f", e.g. {{'{dims[0]}': ..., '{dims[1]}': ..., '{dims[2]}': ...}}")
-        for v, name in zip(vals[:2], ("iline index", "xline index")):
-            if v != int(v):
-                raise SeedError(f"seed {name}={v:g} must be a whole trace index")
-        idx = vals
-    i0, j0 = round(idx[0]), round(idx[1])
-    s0 = min(max(float(idx[2]), 0.0), shape[2] - 1.0)
-    return i0, j0, s0
-
-
-def _roi_mask(roi, shape2, g) -> np.ndarray | None:
-    """Boolean (n_il, n_xl): True inside the region of interest."""
-    if roi is None:
-        return None
-    ni, nx = shape2
-    il = np.asarray(g["il"], dtype=float)
-    xl = np.asarray(g["xl"], dtype=float)
-    if isinstance(roi, Mapping):
-        d0, d1 = g["dims"][0], g["dims"][1]
-        unknown = set(roi) - {d0, d1}
-        if unknown:
-            raise ParameterError(f"roi has unknown dimension(s) {sorted(unknown)}; "
-                                 f"use {d0!r} and/or {d1!r}")
-        m = np.ones((ni, nx), bool)
-        for dim, c, ax in ((d0, il, 0), (d1, xl, 1)):
-            if dim not in roi:
-                continue
-            try:
-                a, b = (float(v) for v in roi[dim])
-            except (TypeError, ValueError):
-                raise ParameterError(f"roi[{dim!r}]={roi[dim]!r}: expected a (low, high) "
-                                     "pair of coordinates") from None
-            lo, hi = min(a, b), max(a, b)
-            inside = (c >= lo) & (c <= hi)
-            m &= inside[:, None] if ax == 0 else inside[None, :]
-        return m
-    try:
-        arr = np.asarray(roi, dtype=float)
-    except (TypeError, ValueError):
-        raise ParameterError(f"roi={roi!r}: expected an index box (il0, il1, xl0, xl1), "
-                             "a mapping {'iline': (a, b), 'xline': (c, d)} or a polygon of "
-                             "(iline, xline) vertices") from None
-    if arr.ndim == 1 and arr.size == 4:
-        il0, il1, xl0, xl1 = (round(v) for v in arr)
-        m = np.zeros((ni, nx), bool)
-        m[max(min(il0, il1), 0): max(il0, il1) + 1, max(min(xl0, xl1), 0): max(xl0, xl1) + 1] = True
-        return m
-    if arr.ndim == 2 and arr.shape[1] == 2 and arr.shape[0] >= 3:
-        I, X = np.meshgrid(il, xl, indexing="ij")
-        return _point_in_polygon(I.ravel(), X.ravel(), arr).reshape(ni, nx)
-    raise ParameterError(f"roi of shape {arr.shape}: expected an index box (il0, il1, xl0, "
-                         "xl1) (inclusive), a coordinate mapping or a polygon (N >= 3 "
-                         "vertices (iline, xline) in coordinates)")
-
-
-def _point_in_polygon(px: np.ndarray, py: np.ndarray, poly: np.ndarray) -> np.ndarray:
-    """Even-odd rule, points on the boundary count as inside (vectorised)."""
-    inside = np.zeros(px.shape, bool)
-    on_edge = np.zeros(px.shape, bool)
-    n = poly.shape[0]
-    for k in range(n):
-        x1, y1 = poly[k]
-        x2, y2 = poly[(k + 1) % n]
-        cond = (y1 > py) != (y2 > py)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            xint = x1 + (py - y1) * (x2 - x1) / (y2 - y1)
-        inside ^= cond & (px < xint)
-        # boundary
-        cross = (px - x1) * (y2 - y1) - (py - y1) * (x2 - x1)
-        within = ((px >= min(x1, x2) - 1e-9) & (px <= max(x1, x2) + 1e-9)
-                  & (py >= min(y1, y2) - 1e-9) & (py <= max(y1, y2) + 1e-9))
-        on_edge |= within & (np.abs(cross) <= 1e-9 * max(1.0, abs(x2 - x1) + abs(y2 - y1)))
-    return inside | on_edge
-
-
-# ----------------------------------------------------------------------------------
-# period
-# ----------------------------------------------------------------------------------
-def dominant_period(data: np.ndarray, valid_tr: np.ndarray, i0: int, j0: int,
-                    s0: float | None = None, radius: int = 3, half_length: int = 32) -> float:
-    """Dominant period (samples) from the mean amplitude spectrum of traces near a seed.
-
-    Parameters
-    ----------
-    data : ndarray of shape (n_il, n_xl, n_samples)
-        Normalised volume (invalid samples 0).
-    valid_tr : ndarray of bool of shape (n_il, n_xl)
-        Traces that may be used.
-    i0, j0 : int
-        Seed trace.
-    s0 : float, optional
-        Seed sample: the spectrum is taken over a Hann-tapered window of
-        ``2 * half_length + 1`` samples around it (the event the seed is on dominates),
-        else over the whole trace.
-    radius : int
-        Traces within this many lines of the seed are used.
-
-    Returns
-    -------
-    float
-        ``n_fft / k_peak`` with a parabolic refinement of the spectral peak; clipped to
-        [2, window length].
-    """
-    _ni, _nx, ns = data.shape
-    sl = (slice(max(i0 - radius, 0), i0 + radius + 1), slice(max(j0 - radius, 0), j0 + radius + 1))
-    tr = data[sl][valid_tr[sl]]
-    if tr.size == 0:
-        tr = data[i0, j0][None]
-    if s0 is not None and ns > 2 * half_length + 1:
-        a = round(s0) - half_length
-        a = min(max(a, 0), ns - 2 * half_length - 1)
-        tr = tr[:, a: a + 2 * half_length + 1]
-    n = tr.shape[1]
-    tr = tr - tr.mean(axis=1, keepdims=True)
-    tr = tr * np.hanning(n)[None]
-    nfft = max(512, 1 << math.ceil(math.log2(8 * n)))
-    spec = np.abs(np.fft.rfft(tr, n=nfft, axis=1)).mean(axis=0)
-    spec[0] = 0.0
-    k = int(np.argmax(spec))
-    if 0 < k < spec.size - 1:
-        a, b, c = spec[k - 1], spec[k], spec[k + 1]
-        den = a - 2 * b + c
-        kk = k + (0.5 * (a - c) / den if den != 0 else 0.0)
-    else:
-        kk = float(max(k, 1))
-    return float(min(max(nfft / max(kk, 1e-9), 2.0), float(n)))
 
 
 # ----------------------------------------------------------------------------------
@@ -722,22 +310,6 @@ def _fill_holes(ctx, src, valid, allowed_u8, allowed, z, q, f, conf, workers, ro
     return added
 
 
-def _cubic_at(vol: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """Keys cubic interpolation of every trace ``vol[i, j, :]`` at ``z[i, j]``.
-
-    One parallel kernel pass (:func:`horizon.kernels.surface.cubic_at`; the NumPy
-    version, :func:`horizon.reference.cubic_at`, built a dozen point-sized temporaries
-    and cost about as much as tracing the surface's inlines on 2 cores)."""
-    from .kernels import surface as KS
-
-    vol = np.asarray(vol)
-    if vol.dtype not in (np.float32, np.float64):
-        vol = vol.astype(np.float64)
-    out = np.empty(vol.shape[:2])
-    KS.cubic_at(np.ascontiguousarray(vol), np.ascontiguousarray(z, dtype=np.float64), out)
-    return out
-
-
 # ----------------------------------------------------------------------------------
 # public entry point
 # ----------------------------------------------------------------------------------
@@ -793,7 +365,7 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
 
     is_da = _is_dataarray(volume)
     arr, g = _prepare_input(volume)
-    ni, nx, ns = arr.shape
+    ni, nx, _ns = arr.shape
     i0, j0, s0 = _seed_index(seed, arr.shape, g, is_da)
     if roi is not None:  # read only the region: trace its bounding box, then pad back
         crop = _roi_crop(roi, g, (ni, nx), i0, j0, s0)
@@ -804,6 +376,30 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
                                    "fill_rounds": fill_rounds, "progress": progress,
                                    "_engine": _engine})
 
+    (lazy, bricks, arr_c, valid, allowed, roi_m, ia, ib, ja, jb, loader, near_raw,
+     near_valid, k0, spread) = _prepare_volume(arr, g, roi, mask, p, i0, j0, s0, _engine)
+    p, s0, allowed_u8, valid_u8, src, ctx, demean, period = _prepare_source(
+        arr, arr_c, p, s0, i0, j0, bricks, valid, allowed, ia, ib, ja, jb, loader, near_raw,
+        near_valid, k0, spread, _engine)
+    t_prep = time.perf_counter()
+
+    (orders, n_ribs, z, q, f, conf, n_dis, n_both, n_filled, n_steps, n_doubt, g_info,
+     t_trace, t_fill) = _march_merge(
+        ctx, src, valid_u8, allowed_u8, allowed, arr_c, valid, lazy, loader, p, i0, j0, s0,
+        period, arr.shape, order, workers, agree_fraction, fill_rounds, progress)
+
+    return _surface_result(
+        volume, arr, g, p, src, bricks, loader, valid, allowed, roi_m, z, q, f, conf,
+        (i0, j0, s0), period, orders, n_ribs,
+        (n_both, n_dis, n_filled, n_steps, n_doubt), g_info, demean, spread, workers, order,
+        (t_start, t_prep, t_trace, t_fill), recorder)
+
+
+def _prepare_volume(arr, g, roi, mask, p, i0, j0, s0, _engine):
+    """Stage 1 of :func:`trace_surface`: trace statistics, validity (live, unmasked, inside
+    the ROI), the checks of the seed and the normalisation spread (a pure move out of
+    :func:`trace_surface`)."""
+    ni, nx, ns = arr.shape
     from .kernels import surface as KS
 
     # validity: finite, unmasked, live traces, inside the ROI. ``valid`` (per sample)
@@ -842,6 +438,7 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
     ia, ib = max(i0 - 3, 0), min(i0 + 4, ni)
     ja, jb = max(j0 - 3, 0), min(j0 + 4, nx)
     loader = None
+    near_raw = near_valid = None
     if bricks:
         loader = BrickLoader(arr_c if arr_c is not None else arr, allowed, all_finite,
                              sample_mask)
@@ -898,6 +495,17 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
     spread = float(np.std(sub)) if sub.size else 0.0
     if not np.isfinite(spread) or spread <= 1e-12 * max(1.0, float(np.max(np.abs(sub)))):
         raise DataError("volume is constant: there is no signal to trace")
+    return (lazy, bricks, arr_c, valid, allowed, roi_m, ia, ib, ja, jb, loader, near_raw,
+            near_valid, k0, spread)
+
+
+def _prepare_source(arr, arr_c, p, s0, i0, j0, bricks, valid, allowed, ia, ib, ja, jb, loader,
+                    near_raw, near_valid, k0, spread, _engine):
+    """Stage 2 of :func:`trace_surface`: the scaled section source, the event at the seed,
+    the similarity measure and the dominant period."""
+    from .kernels import surface as KS
+
+    ns = arr.shape[2]
     allowed_u8 = allowed.view(np.uint8)
     valid_u8 = _NO_VALID if valid is None else np.ascontiguousarray(valid).view(np.uint8)
     # the tracer reads sections from ``arr`` and scales them as it goes; only the
@@ -948,8 +556,16 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
     demean = _choose_demean(p, patch)
     ctx = _Ctx(p=p, kargs=_kernel_args(p), demean=demean, quality_w=p.anchor_weight)
     period = dominant_period(near, allowed[ia:ib, ja:jb], i0n, j0n, s0)
-    t_prep = time.perf_counter()
+    return p, s0, allowed_u8, valid_u8, src, ctx, demean, period
 
+
+def _march_merge(ctx, src, valid_u8, allowed_u8, allowed, arr_c, valid, lazy, loader, p, i0,
+                 j0, s0, period, shape, order, workers, agree_fraction, fill_rounds, progress):
+    """Stage 3 of :func:`trace_surface`: both orders, their merge, the hole fill, the global
+    step and the lateral and fault checks."""
+    from .kernels import surface as KS
+
+    ni, nx = shape[0], shape[1]
     orders = {}
     n_ribs = {}
     total = (nx if order in ("both", "iline") else 0) + (ni if order in ("both", "xline") else 0)
@@ -1009,7 +625,19 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
 
         n_doubt = flag_doubt(z, conf, f, (i0, j0))
     t_fill = time.perf_counter()
+    return (orders, n_ribs, z, q, f, conf, n_dis, n_both, n_filled, n_steps, n_doubt,
+            g_info, t_trace, t_fill)
 
+
+def _surface_result(volume, arr, g, p, src, bricks, loader, valid, allowed, roi_m, z, q, f,
+                    conf, seed_idx, period, orders, n_ribs, counts, g_info, demean, spread,
+                    workers, order, times, recorder) -> Surface:
+    """Stage 4 of :func:`trace_surface`: amplitude, dips, backbone, info and the
+    :class:`Surface`."""
+    ni, nx, ns = arr.shape
+    i0, j0, s0 = seed_idx
+    n_both, n_dis, n_filled, n_steps, n_doubt = counts
+    t_start, t_prep, t_trace, t_fill = times
     if bricks:
         if hasattr(src, "close"):
             src.close()
@@ -1065,23 +693,6 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
     return surf
 
 
-def _roi_crop(roi, g, shape2, i0, j0, s0):
-    """-> (il slice, xl slice, roi mask of the box), or None when the box is the grid.
-
-    The seed must be inside the region (checked here, before anything is read)."""
-    roi_m = _roi_mask(roi, shape2, g)
-    if not roi_m[i0, j0]:
-        raise SeedError(f"seed {_seed_where(g, i0, j0, s0)} is outside the region of "
-                        "interest")
-    rows = np.flatnonzero(roi_m.any(axis=1))
-    cols = np.flatnonzero(roi_m.any(axis=0))
-    if rows.size == shape2[0] and cols.size == shape2[1]:
-        return None
-    a, b = int(rows[0]), int(rows[-1]) + 1
-    c, d = int(cols[0]), int(cols[-1]) + 1
-    return slice(a, b), slice(c, d), roi_m[a:b, c:d]
-
-
 def _trace_cropped(volume, arr, g, crop, i0, j0, s0, mask, recorder, kw) -> Surface:
     """Trace the ROI's bounding box (a view, or a lazy selection: only it is read) with
     the outside of the ROI masked, and give the surface on the whole grid."""
@@ -1133,8 +744,3 @@ def _trace_cropped(volume, arr, g, crop, i0, j0, s0, mask, recorder, kw) -> Surf
         recorder.log_surface(volume, surf)
     return surf
 
-
-def _seed_where(g, i0, j0, s0) -> str:
-    il, xl = g["il"], g["xl"]
-    return (f"({g['dims'][0]}={il[i0]}, {g['dims'][1]}={xl[j0]}, sample {s0:g}; "
-            f"index ({i0}, {j0}))")

@@ -6,19 +6,38 @@
 
 from __future__ import annotations
 
-import math
 import time
-import warnings
 from collections.abc import Mapping
-from typing import Any
 
 import numpy as np
 
 from . import _names
 from ._coldstart import announce
-from .errors import DataError, HorizonWarning, ParameterError, SeedError
+from .errors import DataError, ParameterError, SeedError
 from .params import TraceParams
 from .result import Curve, _Axes
+from .tracing.conditioning import (  # noqa: F401 - re-exported: track, surface, bricks
+    NOISY_RATIO,
+    _dip_smoothing,
+    _prefilter,
+    _robust_spread,
+    _smooth,
+    _smoothing_along,
+    _smoothing_sigma,
+    _warn_omega0,
+)
+from .tracing.inputs import (
+    _VERTICAL,
+    _along_axis_of,
+    _as_float_array,
+    _check_axis,
+    _check_coord,
+    _check_size,
+    _is_dataarray,
+    _seed_from_mapping,
+    _seed_from_sequence,
+    _valid_mask,
+)
 from .tracing.march import (  # noqa: F401 - re-exported: surface, track, multi import them here
     _EVENT_CODES,
     _SCAN_CODES,
@@ -31,185 +50,6 @@ from .tracing.march import (  # noqa: F401 - re-exported: surface, track, multi 
 )
 
 __all__ = ["trace_curve"]
-
-_VERTICAL = (_names.TWT, _names.DEPTH, _names.SAMPLES, "time", "z")
-
-
-
-# ----------------------------------------------------------------------------------
-# input handling
-# ----------------------------------------------------------------------------------
-def _is_dataarray(obj: Any) -> bool:
-    return type(obj).__name__ == "DataArray" and hasattr(obj, "dims")
-
-
-def _along_axis_of(da, axis) -> int:
-    dims = list(da.dims)
-    if axis is None:
-        vertical = [d for d in dims if d in _VERTICAL]
-        if len(vertical) == 1:
-            return 1 - dims.index(vertical[0])
-        return 1
-    if isinstance(axis, str):
-        if axis not in dims:
-            raise ParameterError(f"axis={axis!r} is not a dimension of the data; dims are {dims}")
-        return dims.index(axis)
-    return _check_axis(axis, 2)
-
-
-def _check_axis(axis: Any, ndim: int) -> int:
-    if isinstance(axis, bool) or not isinstance(axis, (int, np.integer)):
-        raise ParameterError(f"axis={axis!r} is invalid: expected 0 or 1 (or a dimension name)")
-    ax = int(axis)
-    if ax < 0:
-        ax += ndim
-    if ax not in (0, 1):
-        raise ParameterError(f"axis={axis!r} is invalid: expected 0 or 1 for a 2-D array")
-    return ax
-
-
-def _check_coord(coord: np.ndarray, dim: str) -> None:
-    """A numeric dimension coordinate must be finite and strictly monotonic: a twt
-    axis built from a sample rate of 0, a negative or a NaN one is refused here."""
-    c = np.asarray(coord)
-    if c.size < 2 or not np.issubdtype(c.dtype, np.number):
-        return
-    c = c.astype(float)
-    if not np.all(np.isfinite(c)):
-        raise DataError(f"the {dim} coordinate has NaN or infinite values: the axis (e.g. "
-                        "a twt built from a NaN sample rate) must be finite")
-    d = np.diff(c)
-    if not (np.all(d > 0) or np.all(d < 0)):
-        raise DataError(f"the {dim} coordinate is not strictly increasing or decreasing "
-                        f"(runs {c[0]:g}, {c[1]:g}, ... {c[-1]:g}): a sample rate of 0 or "
-                        "repeated values; give a valid axis (sample interval > 0)")
-
-
-_LINE_DIMS = ("iline", "xline", "cdp")  # trace numbers: a seed must name one exactly
-
-
-def _coord_to_index(coord: np.ndarray, value: float, dim: str, integer: bool) -> float:
-    c = np.asarray(coord, dtype=float)
-    if c.size == 1:
-        if not np.isclose(value, c[0]):
-            raise SeedError(f"seed {dim}={value} is outside the data ({dim} is {c[0]} only)")
-        return 0.0
-    lo, hi = float(np.nanmin(c)), float(np.nanmax(c))
-    step = abs(float(np.median(np.diff(c))))
-    if not (lo - 0.5 * step <= value <= hi + 0.5 * step):
-        raise SeedError(
-            f"seed {dim}={value} is outside the data: {dim} runs from {lo:g} to {hi:g}"
-        )
-    if integer:
-        idx = int(np.argmin(np.abs(c - value)))
-        if abs(c[idx] - value) > 0.5 * step + 1e-9:
-            raise SeedError(f"seed {dim}={value} falls between {dim} values of the data")
-        if dim in _LINE_DIMS and not np.isclose(c[idx], value, rtol=0, atol=1e-6 * step):
-            # a line number names one trace: 880.5 is not silently taken as 880 or 881
-            near = sorted(c[np.argsort(np.abs(c - value))[:2]])
-            raise SeedError(f"seed {dim}={value:g} is not a {dim} number of the data; the "
-                            f"nearest are {' and '.join(f'{v:g}' for v in near)}")
-        return float(idx)
-    order = np.argsort(c)
-    return float(np.interp(value, c[order], np.arange(c.size, dtype=float)[order]))
-
-
-def _seed_from_mapping(seed: Mapping, dims: tuple[str, ...], coords: list[np.ndarray],
-                       integer_dims: tuple[int, ...]) -> list[float]:
-    unknown = set(seed) - set(dims)
-    missing = [d for d in dims if d not in seed]
-    if unknown or missing:
-        raise SeedError(
-            f"seed {dict(seed)} must give exactly the dimensions {list(dims)}"
-            + (f"; unknown {sorted(unknown)}" if unknown else "")
-            + (f"; missing {missing}" if missing else "")
-        )
-    out = []
-    for i, d in enumerate(dims):
-        try:
-            v = float(seed[d])
-        except (TypeError, ValueError):
-            raise SeedError(f"seed {d}={seed[d]!r} is not a number") from None
-        if not math.isfinite(v):
-            raise SeedError(f"seed {d}={seed[d]!r} is not finite")
-        out.append(_coord_to_index(coords[i], v, d, i in integer_dims))
-    return out
-
-
-def _seed_from_sequence(seed: Any, shape: tuple[int, ...], names: tuple[str, ...], *,
-                        what: str = "data", hint: str = "") -> list[float]:
-    """A seed given as index numbers, one per dimension, checked: finite and inside
-    ``shape`` (the ``what`` of the messages); ``hint`` is appended to the message for a
-    seed that is not a sequence of numbers."""
-    try:
-        vals = [float(v) for v in seed]
-    except (TypeError, ValueError):
-        raise SeedError(
-            f"seed {seed!r} is invalid: expected {len(shape)} numbers ({', '.join(names)}) "
-            f"in index units, or a mapping of dimension name to coordinate{hint}"
-        ) from None
-    if len(vals) != len(shape):
-        raise SeedError(
-            f"seed {seed!r} has {len(vals)} values; expected {len(shape)} ({', '.join(names)})"
-        )
-    for v, n, name in zip(vals, shape, names):
-        if not math.isfinite(v):
-            raise SeedError(f"seed {name}={v} is not finite")
-        if not -0.5 <= v <= n - 0.5:
-            raise SeedError(f"seed {name}={v:g} is outside the {what} (valid 0 to {n - 1})")
-    return vals
-
-
-def _check_size(shape: tuple[int, ...]) -> None:
-    if 0 in shape or min(shape) < 2:
-        raise DataError(f"image of shape {shape} is too small to trace (needs ≥ 2 × 2)")
-
-
-def _valid_mask(arr: np.ndarray, mask: Any, what: str) -> np.ndarray:
-    """Finite and unmasked samples (``mask`` True = excluded); at least one required."""
-    valid = np.isfinite(arr)
-    if mask is not None:
-        m = np.asarray(mask)
-        if m.shape != arr.shape:
-            raise DataError(f"mask has shape {m.shape}; the {what} has shape {arr.shape}")
-        valid &= ~m.astype(bool)
-    if not valid.any():
-        raise DataError(f"{what} has no valid (finite, unmasked) samples")
-    return valid
-
-
-def _as_float_array(values: Any, what: str) -> np.ndarray:
-    arr = np.asarray(values)
-    if arr.dtype.kind not in "fiub":
-        raise DataError(f"{what} must be numeric; got dtype {arr.dtype}")
-    return np.asarray(arr, dtype=np.float64)
-
-
-# ----------------------------------------------------------------------------------
-# shared preparation
-# ----------------------------------------------------------------------------------
-
-def _warn_omega0(p: TraceParams) -> None:
-    if p.spline_degree == 0:
-        warnings.warn(
-            "spline_degree=0 (nearest neighbour) makes the objective a step function with "
-            "zero gradient: gradient descent cannot move the curve, only the coarse scan "
-            "(scan=True) does. Use spline_degree=2 or 3.",
-            HorizonWarning,
-            stacklevel=3,
-        )
-
-
-def _prefilter(data: np.ndarray, p: TraceParams, axes: tuple[int, ...]) -> np.ndarray:
-    if not p.prefilter or p.spline_degree < 2:
-        return data
-    from scipy.ndimage import spline_filter1d
-
-    out = data
-    for ax in axes:
-        out = spline_filter1d(out, order=p.spline_degree, axis=ax, mode="mirror")
-    return np.ascontiguousarray(out)
-
 
 # ----------------------------------------------------------------------------------
 # 2-D curves
@@ -696,97 +536,6 @@ def _inside_band(curve, band, p: TraceParams, m: int) -> bool:
     return bool(np.all(ok))
 
 
-def _dip_smoothing(data, valid, t_seed: int, y_seed: float, p: TraceParams) -> int:
-    """Half-length (traces) of the structure-oriented smoothing: ``p.dip_smoothing``,
-    or for ``"auto"`` 6 traces where the noise around the seed is heavy."""
-    if p.dip_smoothing != "auto":
-        return int(p.dip_smoothing)
-    from .structure import noise_ratio
-
-    return 6 if noise_ratio(data, valid, t_seed, y_seed) > NOISY_RATIO else 0
-
-
-#: ``noise_ratio`` above which ``dip_smoothing="auto"`` smooths (6 traces): noise of
-#: about 0.3 of the peak amplitude on horizon.synthetic sections (the smoothing of a
-#: whole section costs several times the march: only where it is needed). Measured there
-#: (benchmarks/faults_dev.py sections, faulted and not, 36 horizons): at noise 0.5 P1
-#: 0.850 -> 0.964 (half-length 2: 0.948, 4: 0.936), unflagged points right 0.932 ->
-#: 0.996; at noise 0.2 no change (0.976 -> 0.975 with 2 or 4). The real F3 inline 362
-#: (ratio ~0.47) loses nothing either (0.983 -> 0.986 of picks within 4 ms).
-NOISY_RATIO = 0.45
-
-
-def _smoothing_along(data, valid, t_seed, j_seed, p: TraceParams, smooth: float) -> float:
-    """The smoothing along the tracing axis (samples): ``p.smoothing_along``, or for
-    ``"auto"`` 3 samples where the contrast around the seed is low, else ``smooth``."""
-    if p.smoothing_along is None:
-        return smooth
-    if p.smoothing_along != "auto":
-        return float(p.smoothing_along)
-    # measured on dim lane images (benchmarks/paper_table2.py): along-axis smoothing of 3
-    # samples takes D from ~3.5 to ~2.2 px; on bright ones it costs ~0.1 px, so only
-    # where the contrast-to-noise ratio is low
-    return 3.0 if _low_contrast(data, valid, t_seed, j_seed, p) else smooth
-
-
-def _smoothing_sigma(data, valid, t_seed, j_seed, p: TraceParams) -> float:
-    """The Gaussian smoothing to apply: the user's, or from the contrast-to-noise ratio."""
-    if p.smoothing != "auto":
-        return float(p.smoothing)
-    return 1.0 if _low_contrast(data, valid, t_seed, j_seed, p) else 0.0
-
-
-def _low_contrast(data, valid, t_seed, j_seed, p: TraceParams) -> bool:
-    """Whether the contrast around the seed (95th percentile of |value - median| over
-    ``±3 segment_length`` x ``±half_window`` samples) is below 4 times the noise (from
-    the median absolute difference of neighbouring samples across)."""
-    d = np.diff(data, axis=1)
-    dv = valid[:, 1:] & valid[:, :-1]
-    step = max(1, -(-d.size // 65536))
-    diffs = d.ravel()[::step][dv.ravel()[::step]]
-    if diffs.size < 16:
-        return False
-    noise = 1.4826 * float(np.median(np.abs(diffs - np.median(diffs)))) / np.sqrt(2.0)
-    W = p.half_window
-    L = 3 * p.segment_length
-    win = data[max(0, t_seed - L): t_seed + L + 1, max(0, j_seed - W): j_seed + W + 1]
-    wv = valid[max(0, t_seed - L): t_seed + L + 1, max(0, j_seed - W): j_seed + W + 1]
-    win = win[wv]
-    if win.size < 4 or noise <= 0:
-        return False
-    contrast = float(np.percentile(np.abs(win - np.median(win)), 95))
-    return contrast < 4.0 * noise
-
-
-def _smooth(data, valid, sigma) -> np.ndarray:
-    """NaN-aware Gaussian smoothing (normalised convolution over the valid samples);
-    ``sigma`` a float or one value per axis (samples)."""
-    from scipy.ndimage import gaussian_filter
-
-    w = valid.astype(np.float64)
-    num = gaussian_filter(np.where(valid, data, 0.0), sigma, mode="nearest")
-    den = gaussian_filter(w, sigma, mode="nearest")
-    out = np.where(den > 1e-6, num / np.maximum(den, 1e-6), 0.0)
-    return np.where(valid, out, data)
-
-
-def _robust_spread(data: np.ndarray, valid: np.ndarray) -> tuple[float, float]:
-    """Standard deviation of the valid samples (from about 65k of them) and one
-    valid value (for messages)."""
-    k = max(1, -(-data.size // 65536))
-    flat = data.reshape(-1)
-    vflat = valid.reshape(-1)
-    sub = flat[::k][vflat[::k]]
-    if sub.size < 16:
-        sub = data[valid]
-    spread = float(np.std(sub))
-    if spread == 0.0 and sub.size < int(valid.sum()):
-        sub = data[valid]
-        spread = float(np.std(sub))
-    return spread, float(sub[0])
-
-
-
 def _cross_faults(K, data_plain, data, valid_u8, runs, t_seed, y_seed, ref0, demean, amp,
                   p: TraceParams, kargs) -> list:
     """The fault consensus of :mod:`horizon.faults` over the runs of a curve (spliced
@@ -801,7 +550,6 @@ def _cross_faults(K, data_plain, data, valid_u8, runs, t_seed, y_seed, ref0, dem
         return _snap_event(data_plain[int(t)], y, p)
 
     return faults.cross_faults(data_plain, valid_u8, runs, t_seed, y_seed, p, retrace, snap)
-
 
 
 def _assemble_curve(runs: dict, t_seed: int, y_seed: float, p: TraceParams,

@@ -801,9 +801,52 @@ def trace_surfaces(volume, seeds, *, params=None, event="auto", names=None,
     ParameterError
         Bad arguments.
     """
+    t0 = time.perf_counter()
+    seeds, plist, names = _check_surfaces_args(seeds, params, event, names, min_separation,
+                                               max_dip)
+    H = len(seeds)
+    arr, g, seeds_idx, _events = _resolve_seeds(volume, seeds, plist)
+    check_seed_order(g, seeds_idx, min_separation=float(min_separation),
+                     max_dip=float(max_dip),
+                     max_jump=float(max(p.max_jump for p in plist)))
+    t_check = time.perf_counter()
+    single = []
+    for k, (seed, p) in enumerate(zip(seeds, plist)):
+        single.append(trace_surface(volume, seed, params=p, agree_fraction=agree_fraction,
+                                    **kwargs))
+        if progress is not None:
+            progress(k + 1, H)
+    t_trace = time.perf_counter()
+    events_final = [s.event for s in single]
+    allowed = _allowed_traces(arr, g, kwargs)
+    vol = arr
+    if not np.isfinite(arr).all():
+        vol = np.nan_to_num(arr)
+    Z, C, F, info = joint_step(vol, single, events_final, allowed=allowed,
+                               min_separation=float(min_separation),
+                               agree_fraction=agree_fraction, radius=int(isochron_radius),
+                               rounds=int(rounds) if joint else 0)
+    valid_arr = arr if np.isfinite(arr).all() else np.where(np.isfinite(arr), arr, np.nan)
+    final = [_rebuild(s, vol, Z[k], C[k], F[k], valid_arr) for k, s in enumerate(single)]
+    t_end = time.perf_counter()
+    info.update(seconds=t_end - t0, seconds_check=t_check - t0,
+                seconds_trace=t_trace - t_check, seconds_joint=t_end - t_trace,
+                seconds_per_horizon=[s.info.get("seconds") for s in single],
+                crossings_before=int(np.sum(np.diff(np.stack([s.sample_index for s in
+                                                              single]), axis=0) <= 0)),
+                joint=bool(joint))
+    res = Surfaces(surfaces=final, names=names, independent=single, info=info)
+    if recorder is not None and hasattr(recorder, "log_surface"):
+        for name, s in zip(names, final):
+            recorder.log_surface(volume, s, name=f"surface_{name}")
+    return res
+
+
+def _check_surfaces_args(seeds, params, event, names, min_separation, max_dip):
+    """The seeds, one TraceParams per seed and the names of :func:`trace_surfaces`,
+    checked."""
     from .params import TraceParams
 
-    t0 = time.perf_counter()
     seeds = list(seeds) if not isinstance(seeds, dict) else [seeds]
     if len(seeds) < 1:
         raise SeedError("trace_surfaces needs at least one seed (one per horizon)")
@@ -832,20 +875,11 @@ def trace_surfaces(volume, seeds, *, params=None, event="auto", names=None,
         raise ParameterError(f"min_separation={min_separation!r}: expected a number >= 0")
     if not (isinstance(max_dip, (int, float)) and max_dip >= 0):
         raise ParameterError(f"max_dip={max_dip!r}: expected a number >= 0 (samples/trace)")
+    return seeds, plist, names
 
-    arr, g, seeds_idx, _events = _resolve_seeds(volume, seeds, plist)
-    check_seed_order(g, seeds_idx, min_separation=float(min_separation),
-                     max_dip=float(max_dip),
-                     max_jump=float(max(p.max_jump for p in plist)))
-    t_check = time.perf_counter()
-    single = []
-    for k, (seed, p) in enumerate(zip(seeds, plist)):
-        single.append(trace_surface(volume, seed, params=p, agree_fraction=agree_fraction,
-                                    **kwargs))
-        if progress is not None:
-            progress(k + 1, H)
-    t_trace = time.perf_counter()
-    events_final = [s.event for s in single]
+
+def _allowed_traces(arr, g, kwargs) -> np.ndarray:
+    """The traces the joint step may fill: in the ``roi``, not under the ``mask``."""
     allowed = np.ones(arr.shape[:2], bool)
     if kwargs.get("roi") is not None:
         from .surface import _roi_mask
@@ -854,24 +888,4 @@ def trace_surfaces(volume, seeds, *, params=None, event="auto", names=None,
     m = kwargs.get("mask")
     if m is not None and np.asarray(m).shape == arr.shape[:2]:
         allowed &= ~np.asarray(m, bool)
-    vol = arr
-    if not np.isfinite(arr).all():
-        vol = np.nan_to_num(arr)
-    Z, C, F, info = joint_step(vol, single, events_final, allowed=allowed,
-                               min_separation=float(min_separation),
-                               agree_fraction=agree_fraction, radius=int(isochron_radius),
-                               rounds=int(rounds) if joint else 0)
-    valid_arr = arr if np.isfinite(arr).all() else np.where(np.isfinite(arr), arr, np.nan)
-    final = [_rebuild(s, vol, Z[k], C[k], F[k], valid_arr) for k, s in enumerate(single)]
-    t_end = time.perf_counter()
-    info.update(seconds=t_end - t0, seconds_check=t_check - t0,
-                seconds_trace=t_trace - t_check, seconds_joint=t_end - t_trace,
-                seconds_per_horizon=[s.info.get("seconds") for s in single],
-                crossings_before=int(np.sum(np.diff(np.stack([s.sample_index for s in
-                                                              single]), axis=0) <= 0)),
-                joint=bool(joint))
-    res = Surfaces(surfaces=final, names=names, independent=single, info=info)
-    if recorder is not None and hasattr(recorder, "log_surface"):
-        for name, s in zip(names, final):
-            recorder.log_surface(volume, s, name=f"surface_{name}")
-    return res
+    return allowed

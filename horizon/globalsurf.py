@@ -471,9 +471,7 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
         ``patches``, ``groups``, ``moved_patches``, ``moved_points``, ``split_points``,
         and ``shift`` (ndarray (n_il, n_xl): samples each point moved, 0 elsewhere).
     """
-    from . import _kernels_globalsurf as KG
-    from ._repick import match_reference
-    from .faults import FLAG_SPLIT, MARCH_MARGIN
+    from .faults import FLAG_SPLIT
 
     shift = np.zeros(z.shape)
     info = {"patches": 0, "groups": 0, "moved_patches": 0, "moved_points": 0,
@@ -486,9 +484,44 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
         return info
     size = np.bincount(labels[labels >= 0], minlength=n)
     use = (labels >= 0) & (size[np.maximum(labels, 0)] >= MIN_PATCH)
+    groups = _group_lags(z, gather, labels, use, period)
+    if groups is None:
+        return info
+    lo, hi, lag, weight, margin, ns = groups
+    info["groups"] = lo.size
+    c, reached, _ = solve_offsets(n, lo, hi, lag, weight, int(labels[seed]),
+                                  delta=max(1.0, 0.2 * period))
+    # the weakest group on each patch's tree path is its support; here simply the
+    # strongest margin of a group touching the patch (split evidence: all weak)
+    support = np.zeros(n)
+    np.maximum.at(support, lo, margin)
+    np.maximum.at(support, hi, margin)
+    move = reached & (np.abs(c) >= 1.0)
+    move[labels[seed]] = False
+    if not move.any():
+        return info
+    mi, mj, new = _snap_moved(z, gather, labels, seed, c, move, half_window, period, ns)
+    shift[mi, mj] = new - z[mi, mj]
+    z[mi, mj] = new
+    weak = support[labels[mi, mj]] < SPLIT_MARGIN
+    flags[mi[weak], mj[weak]] |= FLAG_SPLIT
+    conf[mi[weak], mj[weak]] *= 0.5
+    info["moved_patches"] = int(move.sum())
+    info["moved_points"] = int(mi.size)
+    info["split_points"] = int(weak.sum())
+    return info
+
+
+def _group_lags(z, gather, labels, use, period):
+    """The consensus lag of every group of straddling trace pairs of
+    :func:`global_pass`: ``(lo, hi, lag, weight, margin, n_samples)``, or None
+    without a group."""
+    from . import _kernels_globalsurf as KG
+    from .faults import MARCH_MARGIN
+
     pa, pb, group, lo, hi = straddling_pairs(labels, use)
     if group.size == 0:
-        return info
+        return None
     pts = np.concatenate([pa, pb])
     uniq, inv = np.unique(pts[:, 0] * z.shape[1] + pts[:, 1], return_inverse=True)
     traces, valid = gather(uniq // z.shape[1], uniq % z.shape[1])
@@ -515,18 +548,15 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     lag[hold] = 0.0
     npairs = np.bincount(group, minlength=ng)
     weight = np.maximum(margin, 0.0) * np.sqrt(npairs)
-    info["groups"] = ng
-    c, reached, _ = solve_offsets(n, lo, hi, lag, weight, int(labels[seed]),
-                                  delta=max(1.0, 0.2 * period))
-    # the weakest group on each patch's tree path is its support; here simply the
-    # strongest margin of a group touching the patch (split evidence: all weak)
-    support = np.zeros(n)
-    np.maximum.at(support, lo, margin)
-    np.maximum.at(support, hi, margin)
-    move = reached & (np.abs(c) >= 1.0)
-    move[labels[seed]] = False
-    if not move.any():
-        return info
+    return lo, hi, lag, weight, margin, ns
+
+
+def _snap_moved(z, gather, labels, seed, c, move, half_window, period, ns):
+    """The points of the patches that move, ``(mi, mj, new)``: each patch shifted by its
+    offset ``c`` and snapped to the best match of the seed patch's waveform nearby
+    (points that would leave the trace dropped)."""
+    from ._repick import match_reference
+
     ref_ii, ref_jj = np.nonzero(labels == labels[seed])
     if ref_ii.size > 400:
         sel = np.linspace(0, ref_ii.size - 1, 400).round().astype(np.int64)
@@ -547,15 +577,7 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
             new[s:s + 4096] = np.where(np.isfinite(pos), pos, pred[s:s + 4096])
     inside = (new >= 0) & (new <= ns - 1)
     mi, mj, new = mi[inside], mj[inside], new[inside]
-    shift[mi, mj] = new - z[mi, mj]
-    z[mi, mj] = new
-    weak = support[labels[mi, mj]] < SPLIT_MARGIN
-    flags[mi[weak], mj[weak]] |= FLAG_SPLIT
-    conf[mi[weak], mj[weak]] *= 0.5
-    info["moved_patches"] = int(move.sum())
-    info["moved_points"] = int(mi.size)
-    info["split_points"] = int(weak.sum())
-    return info
+    return mi, mj, new
 
 
 #: Margin (mean correlation) below which a patch's move rests on split evidence

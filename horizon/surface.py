@@ -45,7 +45,7 @@ import time
 import warnings
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 
@@ -376,23 +376,78 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
                                    "fill_rounds": fill_rounds, "progress": progress,
                                    "_engine": _engine})
 
-    (lazy, bricks, arr_c, valid, allowed, roi_m, ia, ib, ja, jb, loader, near_raw,
-     near_valid, k0, spread) = _prepare_volume(arr, g, roi, mask, p, i0, j0, s0, _engine)
-    p, s0, allowed_u8, valid_u8, src, ctx, demean, period = _prepare_source(
-        arr, arr_c, p, s0, i0, j0, bricks, valid, allowed, ia, ib, ja, jb, loader, near_raw,
-        near_valid, k0, spread, _engine)
+    pv = _prepare_volume(arr, g, roi, mask, p, i0, j0, s0, _engine)
+    sv = _prepare_source(arr, pv, p, (i0, j0, s0), _engine)
     t_prep = time.perf_counter()
 
-    (orders, n_ribs, z, q, f, conf, n_dis, n_both, n_filled, n_steps, n_doubt, g_info,
-     t_trace, t_fill) = _march_merge(
-        ctx, src, valid_u8, allowed_u8, allowed, arr_c, valid, lazy, loader, p, i0, j0, s0,
-        period, arr.shape, order, workers, agree_fraction, fill_rounds, progress)
+    run = _Run(order=order, workers=workers, agree_fraction=agree_fraction,
+               fill_rounds=fill_rounds, progress=progress)
+    mv = _march_merge(pv, sv, (i0, j0), arr.shape, run)
 
-    return _surface_result(
-        volume, arr, g, p, src, bricks, loader, valid, allowed, roi_m, z, q, f, conf,
-        (i0, j0, s0), period, orders, n_ribs,
-        (n_both, n_dis, n_filled, n_steps, n_doubt), g_info, demean, spread, workers, order,
-        (t_start, t_prep, t_trace, t_fill), recorder)
+    return _surface_result(volume, arr, g, pv, sv, mv, (i0, j0), run, (t_start, t_prep),
+                           recorder)
+
+
+class _Prepared(NamedTuple):
+    """The prepared volume of :func:`trace_surface` (stage 1, :func:`_prepare_volume`)."""
+
+    lazy: bool
+    bricks: bool
+    arr_c: Any
+    valid: Any
+    allowed: np.ndarray
+    roi_m: Any
+    ia: int
+    ib: int
+    ja: int
+    jb: int
+    loader: Any
+    near_raw: Any
+    near_valid: Any
+    k0: int
+    spread: float
+
+
+class _Source(NamedTuple):
+    """The section source, snapped seed and measure (stage 2, :func:`_prepare_source`)."""
+
+    p: TraceParams
+    s0: float
+    allowed_u8: np.ndarray
+    valid_u8: np.ndarray
+    src: Any
+    ctx: Any
+    demean: bool
+    period: float
+
+
+class _Run(NamedTuple):
+    """The run options of :func:`trace_surface` the later stages use."""
+
+    order: str
+    workers: int
+    agree_fraction: float
+    fill_rounds: int
+    progress: Any
+
+
+class _Marched(NamedTuple):
+    """The marched, merged and checked surface (stage 3, :func:`_march_merge`)."""
+
+    orders: dict
+    n_ribs: dict
+    z: np.ndarray
+    q: np.ndarray
+    f: np.ndarray
+    conf: np.ndarray
+    n_dis: int
+    n_both: int
+    n_filled: int
+    n_steps: int
+    n_doubt: int
+    g_info: Any
+    t_trace: float
+    t_fill: float
 
 
 def _prepare_volume(arr, g, roi, mask, p, i0, j0, s0, _engine):
@@ -495,15 +550,18 @@ def _prepare_volume(arr, g, roi, mask, p, i0, j0, s0, _engine):
     spread = float(np.std(sub)) if sub.size else 0.0
     if not np.isfinite(spread) or spread <= 1e-12 * max(1.0, float(np.max(np.abs(sub)))):
         raise DataError("volume is constant: there is no signal to trace")
-    return (lazy, bricks, arr_c, valid, allowed, roi_m, ia, ib, ja, jb, loader, near_raw,
-            near_valid, k0, spread)
+    return _Prepared(lazy, bricks, arr_c, valid, allowed, roi_m, ia, ib, ja, jb, loader,
+                     near_raw, near_valid, k0, spread)
 
 
-def _prepare_source(arr, arr_c, p, s0, i0, j0, bricks, valid, allowed, ia, ib, ja, jb, loader,
-                    near_raw, near_valid, k0, spread, _engine):
+def _prepare_source(arr, pv: _Prepared, p, seed_idx, _engine) -> _Source:
     """Stage 2 of :func:`trace_surface`: the scaled section source, the event at the seed,
     the similarity measure and the dominant period."""
     from .kernels import surface as KS
+
+    i0, j0, s0 = seed_idx
+    (_lazy, bricks, arr_c, valid, allowed, _roi_m, ia, ib, ja, jb, loader, near_raw,
+     near_valid, k0, spread) = pv
 
     ns = arr.shape[2]
     allowed_u8 = allowed.view(np.uint8)
@@ -556,14 +614,18 @@ def _prepare_source(arr, arr_c, p, s0, i0, j0, bricks, valid, allowed, ia, ib, j
     demean = _choose_demean(p, patch)
     ctx = _Ctx(p=p, kargs=_kernel_args(p), demean=demean, quality_w=p.anchor_weight)
     period = dominant_period(near, allowed[ia:ib, ja:jb], i0n, j0n, s0)
-    return p, s0, allowed_u8, valid_u8, src, ctx, demean, period
+    return _Source(p, s0, allowed_u8, valid_u8, src, ctx, demean, period)
 
 
-def _march_merge(ctx, src, valid_u8, allowed_u8, allowed, arr_c, valid, lazy, loader, p, i0,
-                 j0, s0, period, shape, order, workers, agree_fraction, fill_rounds, progress):
+def _march_merge(pv: _Prepared, sv: _Source, seed_ij, shape, run: _Run) -> _Marched:
     """Stage 3 of :func:`trace_surface`: both orders, their merge, the hole fill, the global
     step and the lateral and fault checks."""
     from .kernels import surface as KS
+
+    i0, j0 = seed_ij
+    p, s0, allowed_u8, valid_u8, src, ctx, _demean, period = sv
+    allowed, arr_c, valid, lazy, loader = pv.allowed, pv.arr_c, pv.valid, pv.lazy, pv.loader
+    order, workers, agree_fraction, fill_rounds, progress = run
 
     ni, nx = shape[0], shape[1]
     orders = {}
@@ -625,19 +687,23 @@ def _march_merge(ctx, src, valid_u8, allowed_u8, allowed, arr_c, valid, lazy, lo
 
         n_doubt = flag_doubt(z, conf, f, (i0, j0))
     t_fill = time.perf_counter()
-    return (orders, n_ribs, z, q, f, conf, n_dis, n_both, n_filled, n_steps, n_doubt,
-            g_info, t_trace, t_fill)
+    return _Marched(orders, n_ribs, z, q, f, conf, n_dis, n_both, n_filled, n_steps,
+                    n_doubt, g_info, t_trace, t_fill)
 
 
-def _surface_result(volume, arr, g, p, src, bricks, loader, valid, allowed, roi_m, z, q, f,
-                    conf, seed_idx, period, orders, n_ribs, counts, g_info, demean, spread,
-                    workers, order, times, recorder) -> Surface:
+def _surface_result(volume, arr, g, pv: _Prepared, sv: _Source, mv: _Marched, seed_ij,
+                    run: _Run, times, recorder) -> Surface:
     """Stage 4 of :func:`trace_surface`: amplitude, dips, backbone, info and the
     :class:`Surface`."""
     ni, nx, ns = arr.shape
-    i0, j0, s0 = seed_idx
-    n_both, n_dis, n_filled, n_steps, n_doubt = counts
-    t_start, t_prep, t_trace, t_fill = times
+    i0, j0 = seed_ij
+    p, s0, src, demean, period = sv.p, sv.s0, sv.src, sv.demean, sv.period
+    bricks, loader, valid, allowed = pv.bricks, pv.loader, pv.valid, pv.allowed
+    roi_m, spread = pv.roi_m, pv.spread
+    (orders, n_ribs, z, q, f, conf, n_dis, n_both, n_filled, n_steps, n_doubt, g_info,
+     t_trace, t_fill) = mv
+    workers, order = run.workers, run.order
+    t_start, t_prep = times
     if bricks:
         if hasattr(src, "close"):
             src.close()

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
+from typing import NamedTuple
 
 import numpy as np
 
@@ -143,15 +144,8 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     >>> bool(abs(curve.across[curve.along == 60][0] - sec.horizons[1, 60]) < 1.0)
     True
     """
-    if mode is None:
-        # an explicit axis asks for a function of that axis (as before free mode)
-        mode = "free" if _is_raster(image) and axis is None else "along-axis"
-    if mode not in ("free", "along-axis"):
-        raise ParameterError(f"mode={mode!r}: expected 'free' or 'along-axis'")
+    mode = _curve_mode(image, axis, mode)
     if mode == "free":
-        if axis is not None:
-            raise ParameterError("axis is for mode='along-axis'; a free curve follows the "
-                                 "feature in any direction")
         from .freecurve import trace_free
 
         return trace_free(image, seed, params=params, scale=scale,
@@ -161,15 +155,49 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
             channel is not None:
         raise ParameterError("scale, band_weights, feature and channel are for "
                              "mode='free'")
+    params, seismic_input = _curve_params(image, params)
+    t_start = time.perf_counter()
+    arr, ax, seed_idx, axes = _curve_input(image, seed, axis)
+    c = _condition_curve(arr, ax, seed, seed_idx, axes, mask, params, seismic_input,
+                         _dip_band)
+    p, s = _seed_reference(c, params)
+    runs, fault_jumps = _march_curve(c, s, p)
+    curve = _assemble_curve(runs, c.t_seed, s.y_seed, p, axes)
+    if c.band is not None and not _inside_band(curve, c.band, p, c.n_across):
+        return _retrace_wider(image, seed, axis, params, mask, recorder, mode, _dip_band,
+                              curve, c, p)
+    _finish_curve(curve, fault_jumps, runs, c, s, p, t_start)
+    if recorder is not None:
+        recorder.log_curve(image, curve)
+    return curve
+
+
+def _curve_mode(image, axis, mode) -> str:
+    """The tracing mode of :func:`trace_curve`: "free" or "along-axis" (checked)."""
+    if mode is None:
+        # an explicit axis asks for a function of that axis (as before free mode)
+        mode = "free" if _is_raster(image) and axis is None else "along-axis"
+    if mode not in ("free", "along-axis"):
+        raise ParameterError(f"mode={mode!r}: expected 'free' or 'along-axis'")
+    if mode == "free" and axis is not None:
+        raise ParameterError("axis is for mode='along-axis'; a free curve follows the "
+                             "feature in any direction")
+    return mode
+
+
+def _curve_params(image, params):
+    """The (defaulted, checked) parameters and whether the input is a seismic section."""
     seismic_input = _is_dataarray(image) and any(d in _VERTICAL for d in image.dims)
     if params is None:
         params = TraceParams.seismic() if seismic_input else TraceParams()
-    p = params
-    if not isinstance(p, TraceParams):
-        raise ParameterError(f"params must be a TraceParams; got {type(p).__name__}")
-    _warn_omega0(p)
-    t_start = time.perf_counter()
+    if not isinstance(params, TraceParams):
+        raise ParameterError(f"params must be a TraceParams; got {type(params).__name__}")
+    _warn_omega0(params)
+    return params, seismic_input
 
+
+def _curve_input(image, seed, axis):
+    """The float array, the along axis, the seed in index units and the axes (coords)."""
     axes = _Axes()
     if _is_dataarray(image):
         da = image
@@ -214,7 +242,35 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
         seed_idx = _seed_from_sequence(seed, arr.shape, ("row", "column"))
         axes.along_dim = "column" if ax == 1 else "row"
         axes.across_dim = "row" if ax == 1 else "column"
+    return arr, ax, seed_idx, axes
 
+
+class _Conditioned(NamedTuple):
+    """The conditioned section of :func:`trace_curve` (kernels see (along, across))."""
+
+    data: np.ndarray  # normalised, smoothed, prefiltered
+    data_sm: np.ndarray  # normalised and smoothed, not prefiltered
+    data_plain: np.ndarray  # normalised, not smoothed along the dip
+    data_unsmoothed: np.ndarray  # before the smoothing along the dip
+    valid: np.ndarray
+    valid_u8: np.ndarray
+    band_valid: np.ndarray
+    band: tuple | None
+    t_seed: int
+    y_seed: float
+    j_seed: int
+    n_along: int
+    n_across: int
+    smooth: float
+    smooth_along: float
+    dip_half: int
+    spread: float
+    offset: float
+
+
+def _condition_curve(arr, ax, seed, seed_idx, axes, mask, p: TraceParams, seismic_input,
+                     dip_band) -> _Conditioned:
+    """Check the seed, smooth, normalise and prefilter the section."""
     valid = _valid_mask(arr, mask, "image")
     # kernels see (along, across)
     data = arr if ax == 0 else arr.T
@@ -243,13 +299,13 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     dip_half = _dip_smoothing(data, valid, t_seed, y_seed, p)
     data_unsmoothed = data
     band = None
-    if dip_half > 0 and _dip_band is not False:
+    if dip_half > 0 and dip_band is not False:
         # smooth only a band around a first, plain pass (the averaging over the whole
         # section cost several times the march); a final path that leaves the band is
-        # traced again on the band widened around it, then on the whole section (below)
+        # traced again on the band widened around it, then on the whole section
         from .structure import smooth_along_dip_band
 
-        band = _dip_band if isinstance(_dip_band, tuple) else \
+        band = dip_band if isinstance(dip_band, tuple) else \
             _guide_band(data, valid, t_seed, y_seed, p)
         data = smooth_along_dip_band(data, valid, dip_half, *band)
     elif dip_half > 0:
@@ -280,40 +336,62 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
         np.where(valid, data_unsmoothed, 0.0) / spread)
     data_sm = data
     data = _prefilter(data, p, (1,))
+    return _Conditioned(data, data_sm, data_plain, data_unsmoothed, valid, valid_u8,
+                        band_valid, band, t_seed, y_seed, j_seed, n_along, n_across,
+                        smooth, smooth_along, dip_half, spread, offset)
+
+
+class _SeedRef(NamedTuple):
+    """The seed's (snapped) position and reference window."""
+
+    y_seed: float
+    demean: bool
+    weak_polarity: bool
+    ref0: np.ndarray
+    amp: float
+
+
+def _seed_reference(c: _Conditioned, p: TraceParams):
+    """The similarity (cosine or Pearson), the event at the seed (for "auto"), the
+    snapped seed and its reference window; returns the parameters with the event set."""
+    from .kernels import curve as KC
 
     W = p.half_window
-    tl, th = max(0, t_seed - 4 * p.segment_length), min(n_along, t_seed + 4 * p.segment_length + 1)
-    jl, jh = max(0, j_seed - 3 * W), min(n_across, j_seed + 3 * W + 1)
-    patch = np.where(valid[tl:th, jl:jh], data[tl:th, jl:jh], np.nan)
+    tl = max(0, c.t_seed - 4 * p.segment_length)
+    th = min(c.n_along, c.t_seed + 4 * p.segment_length + 1)
+    jl, jh = max(0, c.j_seed - 3 * W), min(c.n_across, c.j_seed + 3 * W + 1)
+    patch = np.where(c.valid[tl:th, jl:jh], c.data[tl:th, jl:jh], np.nan)
     demean = _choose_demean(p, patch)
-
-    from .kernels import curve as KC
-    from .kernels import march as K
-
     weak_polarity = False
+    y_seed = c.y_seed
     if p.event == "auto":
         from .kernels.bspline import interp
 
-        v0, _ = interp(data[t_seed], float(y_seed), max(p.spline_degree, 1))
+        v0, _ = interp(c.data[c.t_seed], float(y_seed), max(p.spline_degree, 1))
         p = p.replace(event="peak" if v0 >= 0 else "trough")
-        if dip_half > 0:
-            weak_polarity = _weak_polarity(v0, data_plain, data_sm, band_valid, None,
-                                           dip_half)
+        if c.dip_half > 0:
+            weak_polarity = _weak_polarity(v0, c.data_plain, c.data_sm, c.band_valid, None,
+                                           c.dip_half)
         elif p.fault_consensus:
-            weak_polarity = _weak_polarity_patch(data_unsmoothed, valid, t_seed, y_seed,
-                                                 v0, p.half_window)
-    y_seed = _snap_event(data[t_seed], y_seed, p)
+            weak_polarity = _weak_polarity_patch(c.data_unsmoothed, c.valid, c.t_seed,
+                                                 y_seed, v0, p.half_window)
+    y_seed = _snap_event(c.data[c.t_seed], y_seed, p)
     ref0 = np.empty(2 * W + 1)
-    amp = float(KC.seed_window(data[t_seed], float(y_seed), W, p.spline_degree,
+    amp = float(KC.seed_window(c.data[c.t_seed], float(y_seed), W, p.spline_degree,
                                max(p.spline_degree, 1), demean, ref0))
+    return p, _SeedRef(y_seed, demean, weak_polarity, ref0, amp)
+
+
+def _march_curve(c: _Conditioned, s: _SeedRef, p: TraceParams):
+    """March forward and backward from the seed, then the fault consensus."""
+    from .kernels import march as K
 
     kargs = _kernel_args(p)
-    max_steps_fwd = n_along - 1 - t_seed
-    max_steps_bwd = t_seed
+    max_steps_fwd = c.n_along - 1 - c.t_seed
+    max_steps_bwd = c.t_seed
     if p.max_length is not None:
         max_steps_fwd = min(max_steps_fwd, p.max_length)
         max_steps_bwd = min(max_steps_bwd, p.max_length)
-
     runs = {}
     init_slope = 0.0
     order = []
@@ -322,57 +400,63 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     if p.direction in ("both", "backward"):
         order.append(("backward", -1, max_steps_bwd))
     for name, direction, steps in order:
-        runs[name] = _run_march(K, data, valid_u8, t_seed, y_seed, direction, steps,
-                                init_slope, ref0, demean, amp, p, kargs)
+        runs[name] = _run_march(K, c.data, c.valid_u8, c.t_seed, s.y_seed, direction,
+                                steps, init_slope, s.ref0, s.demean, s.amp, p, kargs)
         if name == "forward" and runs[name]["n_seg"] > 0:
             init_slope = -float(runs[name]["seg_coef"][0, 0]) / p.segment_length
     fault_jumps = []
     if p.fault_consensus:
-        fault_jumps = _cross_faults(K, data_plain, data, valid_u8, runs, t_seed, y_seed,
-                                    ref0, demean, amp, p, kargs)
+        fault_jumps = _cross_faults(K, c.data_plain, c.data, c.valid_u8, runs, c.t_seed,
+                                    s.y_seed, s.ref0, s.demean, s.amp, p, kargs)
+    return runs, fault_jumps
 
-    curve = _assemble_curve(runs, t_seed, y_seed, p, axes)
-    if band is not None and not _inside_band(curve, band, p, n_across):
-        # once: the band widened around the path that left it (that path read smoothed
-        # samples up to where it left, so the next one stays near it; measured on gen2
-        # and realtexture sections at noise 0.5, where the plain guide and the smoothed
-        # path part most often); if that too is left, the whole section
-        again = (_widen_band(band, _path_band(curve.along, curve.across, n_along,
-                                              n_across, p))
-                 if not isinstance(_dip_band, tuple) else False)
-        redo = trace_curve(image, seed, axis=axis, params=params, mask=mask,
-                           recorder=recorder, mode=mode, _dip_band=again)
-        if again is False:
-            redo.info["dip_band"] = "left the band: whole section"
-        elif redo.info.get("dip_band") == "band":
-            redo.info["dip_band"] = "left the band: widened band"
-        return redo
+
+def _retrace_wider(image, seed, axis, params, mask, recorder, mode, dip_band, curve,
+                   c: _Conditioned, p: TraceParams):
+    """Trace again when the final path left the dip-smoothing band."""
+    # once: the band widened around the path that left it (that path read smoothed
+    # samples up to where it left, so the next one stays near it; measured on gen2
+    # and realtexture sections at noise 0.5, where the plain guide and the smoothed
+    # path part most often); if that too is left, the whole section
+    again = (_widen_band(c.band, _path_band(curve.along, curve.across, c.n_along,
+                                            c.n_across, p))
+             if not isinstance(dip_band, tuple) else False)
+    redo = trace_curve(image, seed, axis=axis, params=params, mask=mask,
+                       recorder=recorder, mode=mode, _dip_band=again)
+    if again is False:
+        redo.info["dip_band"] = "left the band: whole section"
+    elif redo.info.get("dip_band") == "band":
+        redo.info["dip_band"] = "left the band: widened band"
+    return redo
+
+
+def _finish_curve(curve, fault_jumps, runs, c: _Conditioned, s: _SeedRef, p: TraceParams,
+                  t_start: float) -> None:
+    """The fault jumps, the confidence (fault consensus) and the info of the curve."""
     curve.fault_jumps = fault_jumps
     if p.fault_consensus:
         from .faults import path_confidence
 
-        if dip_half > 0:
-            curve.confidence = _smoothed_confidence(data_sm, valid_u8, curve, dip_half)
+        if c.dip_half > 0:
+            curve.confidence = _smoothed_confidence(c.data_sm, c.valid_u8, curve,
+                                                    c.dip_half)
         else:
-            curve.confidence = path_confidence(data_plain, valid_u8, curve.along,
+            curve.confidence = path_confidence(c.data_plain, c.valid_u8, curve.along,
                                                curve.across, curve.flags)
-        _flag_doubt(curve, t_seed, p, weak_polarity)
+        _flag_doubt(curve, c.t_seed, p, s.weak_polarity)
     curve.info.update(
-        similarity="pearson" if demean else "cosine",
-        smoothing=float(smooth),
-        smoothing_along=float(smooth_along),
-        dip_smoothing=int(dip_half),
-        **({"dip_band": "band"} if band is not None else {}),
-        amplitude_scale=float(amp * spread),
-        data_scale=spread,
-        data_offset=offset,
+        similarity="pearson" if s.demean else "cosine",
+        smoothing=float(c.smooth),
+        smoothing_along=float(c.smooth_along),
+        dip_smoothing=int(c.dip_half),
+        **({"dip_band": "band"} if c.band is not None else {}),
+        amplitude_scale=float(s.amp * c.spread),
+        data_scale=c.spread,
+        data_offset=c.offset,
         seconds=time.perf_counter() - t_start,
         iterations=int(sum(int(r["seg_iter"][: r["n_seg"]].sum()) for r in runs.values())),
-        shape=[int(n_along), int(n_across)],
+        shape=[int(c.n_along), int(c.n_across)],
     )
-    if recorder is not None:
-        recorder.log_curve(image, curve)
-    return curve
 
 
 def _dead_traces(data: np.ndarray, valid: np.ndarray) -> np.ndarray:

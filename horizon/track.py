@@ -142,7 +142,7 @@ def trace_track(stack, seed, *, params: TraceParams | None = None, mask=None,
                           max(0, ix - 3 * W): ix + 3 * W + 1], np.nan)
     demean = _choose_demean(p, patch)
     if p.event == "auto":
-        from .reference import interp_patch
+        from .tracing.patch import interp_patch
 
         v0, _, _ = interp_patch(data[t_seed], np.array([y_seed]), np.array([x_seed]),
                                 max(p.spline_degree, 1))
@@ -208,7 +208,7 @@ def trace_track(stack, seed, *, params: TraceParams | None = None, mask=None,
 
 
 def _seed_patch(frame, y, x, W, omega, demean):
-    from .reference import interp_patch
+    from .tracing.patch import interp_patch
 
     oy, ox = np.meshgrid(np.arange(-W, W + 1), np.arange(-W, W + 1), indexing="ij")
     v, _, _ = interp_patch(frame, y + oy.ravel(), x + ox.ravel(), max(omega, 1))
@@ -223,7 +223,7 @@ def _snap_blob(frame, y, x, p: TraceParams):
     """Move the seed to the nearby intensity extremum (peak/trough), sub-pixel."""
     if p.event not in ("peak", "trough"):
         return y, x
-    from .reference import interp_patch
+    from .tracing.patch import interp_patch
 
     H, Wd = frame.shape
     g = np.linspace(-1.5, 1.5, 31)

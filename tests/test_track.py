@@ -42,3 +42,21 @@ def test_track_errors():
         horizon.trace_track(np.random.rand(5, 10, 10), (0, 20, 3))
     with pytest.raises(DataError, match="constant"):
         horizon.trace_track(np.ones((5, 10, 10)), (0, 3, 3))
+
+
+def test_production_interp_patch_matches_the_reference():
+    """The tracker's own interp_patch is identical to the NumPy oracle."""
+    import numpy as np
+
+    from horizon import reference as R
+    from horizon.tracing.patch import interp_patch
+
+    rng = np.random.default_rng(5)
+    frame = rng.standard_normal((17, 23))
+    y = rng.uniform(-2, 19, 200)
+    x = rng.uniform(-2, 25, 200)
+    for omega in range(4):
+        got = interp_patch(frame, y, x, omega)
+        want = R.interp_patch(frame, y, x, omega)
+        for g, w in zip(got, want):
+            assert np.array_equal(g, w)

@@ -82,28 +82,7 @@ def trace_track(stack, seed, *, params: TraceParams | None = None, mask=None,
         raise ParameterError(f"params must be a TraceParams; got {type(p).__name__}")
     _warn_omega0(p)
     t_start = time.perf_counter()
-    coords: dict[str, Any] = {}
-    if _is_dataarray(stack):
-        da = stack
-        if da.ndim != 3:
-            raise DataError(f"trace_track needs a 3-D DataArray (t, y, x); got dims {da.dims}")
-        dims = tuple(str(d) for d in da.dims)
-        cvals = [np.asarray(da[d].values) if d in da.coords else np.arange(da.shape[i])
-                 for i, d in enumerate(dims)]
-        if isinstance(seed, Mapping):
-            sidx = _seed_from_mapping(seed, dims, cvals, integer_dims=(0,))
-        else:
-            sidx = _seed_from_sequence(seed, da.shape, dims)
-        arr = _as_float_array(da.values, "stack")
-        coords = {"dims": dims, "t": cvals[0], "y": cvals[1], "x": cvals[2],
-                  "attrs": dict(da.attrs),
-                  "units": {d: units_of(d, da[d].attrs if d in da.coords else None)
-                            for d in dims}}
-    else:
-        arr = _as_float_array(stack, "stack")
-        if arr.ndim != 3:
-            raise DataError(f"trace_track needs a 3-D array (T, H, W); got shape {arr.shape}")
-        sidx = _seed_from_sequence(seed, arr.shape, ("t", "y", "x"))
+    arr, sidx, coords = _track_input(stack, seed)
     if arr.size == 0 or min(arr.shape[1:]) < 2 or arr.shape[0] < 1:
         raise DataError(f"stack of shape {arr.shape} is too small to track")
     valid = _valid_mask(arr, mask, "stack")
@@ -150,12 +129,57 @@ def trace_track(stack, seed, *, params: TraceParams | None = None, mask=None,
     y_seed, x_seed = _snap_blob(data[t_seed], y_seed, x_seed, p)
     ref0, amp = _seed_patch(data[t_seed], y_seed, x_seed, W, p.spline_degree, demean)
 
-    from .kernels import march as K
-    from .kernels.codes import STOP_END, STOP_NAMES
-
     kargs = _kernel_args(p)
     # tracks scan unless told never, and search up to the (fractional) radius
     knobs = _knobs(kargs, demean, amp, scan=int(p.scan != "never"), reacquire=p.reacquire)
+    runs = _march_tracks(data, valid_u8, t_seed, y_seed, x_seed, T, knobs, ref0, p)
+
+    track = _assemble_track(runs, t_seed, y_seed, x_seed, p, coords)
+    track.info.update(
+        similarity="pearson" if demean else "cosine",
+        smoothing=smooth,
+        amplitude_scale=float(amp * spread),
+        seconds=time.perf_counter() - t_start,
+        iterations=int(sum(int(r["seg_iter"][: r["n_seg"]].sum()) for r in runs.values())),
+        shape=[int(T), int(H), int(Wd)],
+    )
+    if recorder is not None:
+        recorder.log_track(stack, track)
+    return track
+
+
+def _track_input(stack, seed):
+    """The float stack, the seed in index units and the coordinates of a DataArray."""
+    coords: dict[str, Any] = {}
+    if _is_dataarray(stack):
+        da = stack
+        if da.ndim != 3:
+            raise DataError(f"trace_track needs a 3-D DataArray (t, y, x); got dims {da.dims}")
+        dims = tuple(str(d) for d in da.dims)
+        cvals = [np.asarray(da[d].values) if d in da.coords else np.arange(da.shape[i])
+                 for i, d in enumerate(dims)]
+        if isinstance(seed, Mapping):
+            sidx = _seed_from_mapping(seed, dims, cvals, integer_dims=(0,))
+        else:
+            sidx = _seed_from_sequence(seed, da.shape, dims)
+        arr = _as_float_array(da.values, "stack")
+        coords = {"dims": dims, "t": cvals[0], "y": cvals[1], "x": cvals[2],
+                  "attrs": dict(da.attrs),
+                  "units": {d: units_of(d, da[d].attrs if d in da.coords else None)
+                            for d in dims}}
+    else:
+        arr = _as_float_array(stack, "stack")
+        if arr.ndim != 3:
+            raise DataError(f"trace_track needs a 3-D array (T, H, W); got shape {arr.shape}")
+        sidx = _seed_from_sequence(seed, arr.shape, ("t", "y", "x"))
+    return arr, sidx, coords
+
+
+def _march_tracks(data, valid_u8, t_seed, y_seed, x_seed, T, knobs, ref0, p):
+    """March forward and backward from the seed; the runs by direction."""
+    from .kernels import march as K
+    from .kernels.codes import STOP_END, STOP_NAMES
+
     steps_f = T - 1 - t_seed
     steps_b = t_seed
     if p.max_length is not None:
@@ -192,19 +216,7 @@ def trace_track(stack, seed, *, params: TraceParams | None = None, mask=None,
         r.update(stop=STOP_NAMES[stop], n_pts=int(n_pts), n_seg=int(n_seg), direction=d,
                  hist_loss=hl, hist_coef=hc)
         runs[name] = r
-
-    track = _assemble_track(runs, t_seed, y_seed, x_seed, p, coords)
-    track.info.update(
-        similarity="pearson" if demean else "cosine",
-        smoothing=smooth,
-        amplitude_scale=float(amp * spread),
-        seconds=time.perf_counter() - t_start,
-        iterations=int(sum(int(r["seg_iter"][: r["n_seg"]].sum()) for r in runs.values())),
-        shape=[int(T), int(H), int(Wd)],
-    )
-    if recorder is not None:
-        recorder.log_track(stack, track)
-    return track
+    return runs
 
 
 def _seed_patch(frame, y, x, W, omega, demean):

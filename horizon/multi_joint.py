@@ -1,0 +1,495 @@
+"""The joint step of several horizons (:func:`horizon.trace_surfaces`): order kept,
+crossings undone, unsure picks re-picked from confident neighbours and the isochron
+between them (``stack_vote``), flagged ``FLAG_NEIGHBOUR``.
+
+Split out of :mod:`horizon.multi` (which re-exports these names) to keep each module
+readable; it imports nothing from there.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from . import _names
+from .surface import (
+    FLAG_DISAGREE,
+    FLAG_SUSPECT,
+    Surface,
+)
+
+FLAG_NEIGHBOUR = _names.FLAG_NEIGHBOUR
+
+
+# ----------------------------------------------------------------------------------
+# joint step
+# ----------------------------------------------------------------------------------
+class _LazyRefs:
+    """Each horizon's reference waveform (:func:`horizon._repick.reference_wavelet` of
+    its trusted points as traced), computed the first time a re-pick needs it: where
+    nothing is re-picked (a clean stack) none is."""
+
+    def __init__(self, vol, Z, use, half_windows):
+        self._args = (vol, Z, use, half_windows)
+        self._cache: dict[int, Any] = {}
+
+    def __len__(self) -> int:
+        return len(self._args[3])
+
+    def __getitem__(self, k: int):
+        if k not in self._cache:
+            from ._repick import reference_wavelet
+
+            vol, Z, use, hw = self._args
+            # a mean waveform: 1000 evenly spread trusted points are as good as all
+            self._cache[k] = reference_wavelet(vol, Z[k], use[k], hw[k], max_points=1000)
+        return self._cache[k]
+
+
+def _trusted(s: Surface, c_min: float) -> np.ndarray:
+    return (np.isfinite(s.sample_index) & (s.confidence >= c_min)
+            & ((s.flags & (FLAG_DISAGREE | FLAG_SUSPECT)) == 0))
+
+
+def continuous_region(th: np.ndarray, step: float, anchor: tuple[int, int] | None
+                      ) -> np.ndarray:
+    """The part of a map reachable from ``anchor`` without a lateral step > ``step``.
+
+    The isochron between two correct horizons is continuous, also across a fault both
+    take; where one of them missed the throw (or skipped a cycle) it steps. The region
+    connected to the anchor (the seeds' trace) by steps of at most ``step`` (4-neighbour
+    moves between finite points) is the one the prior trusts; without an anchor on a
+    finite point, the largest such region.
+
+    Returns
+    -------
+    ndarray of bool, shape of ``th``
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    ni, nx = th.shape
+    fin = np.isfinite(th)
+    idx = np.arange(ni * nx).reshape(ni, nx)
+    rows, cols = [], []
+    with np.errstate(invalid="ignore"):
+        for a, b, d in ((idx[:-1], idx[1:], np.abs(th[1:] - th[:-1])),
+                        (idx[:, :-1], idx[:, 1:], np.abs(th[:, 1:] - th[:, :-1]))):
+            e = np.isfinite(d) & (d <= step)
+            rows.append(a[e])
+            cols.append(b[e])
+    r = np.concatenate(rows)
+    c = np.concatenate(cols)
+    g = coo_matrix((np.ones(r.size, np.int8), (r, c)), shape=(ni * nx, ni * nx))
+    _, lab = connected_components(g, directed=False)
+    lab = lab.reshape(ni, nx)
+    if anchor is not None and fin[anchor]:
+        return fin & (lab == lab[anchor])
+    if not fin.any():
+        return fin
+    counts = np.bincount(lab[fin])
+    return fin & (lab == int(np.argmax(counts)))
+
+
+def _expected_thickness(Z, trusted, k, radius, step=None, anchor=None):
+    th = Z[k + 1] - Z[k]
+    t_ok = trusted[k] & trusted[k + 1] & np.isfinite(th)
+    if step is not None:
+        t_ok &= continuous_region(np.where(trusted[k] & trusted[k + 1], th, np.nan),
+                                  step, anchor)
+    from ._repick import nan_median_filter
+
+    src = np.where(t_ok, th, np.nan)
+    med = nan_median_filter(src, radius)
+    # where the box has no trusted pair, the estimate of the nearest point that has one
+    # (the isochron varies slowly)
+    miss = np.isnan(med)
+    if miss.any() and not miss.all():
+        from scipy.ndimage import distance_transform_edt
+
+        _, (ni_, nj_) = distance_transform_edt(miss, return_indices=True)
+        med = med[ni_, nj_]
+    return th, med
+
+
+def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
+               allowed: np.ndarray, min_separation: float, agree_fraction: float,
+               radius: int = 3, rounds: int = 3, c_min: float = 0.5,
+               min_ncc: float = 0.3, ncc_margin: float = 0.05,
+               dev_fraction: float | None = None, continuity: bool = True,
+               anchors=None, vote: bool = True):
+    """Re-pick uncertain points of neighbouring horizons from the isochron prior.
+
+    Parameters
+    ----------
+    vol : ndarray of shape (n_il, n_xl, n_samples)
+    surfaces : list of Surface, top first
+    events : list of str
+        The event of each horizon (``peak``, ``trough``, ...), for the record.
+    allowed : ndarray of bool of shape (n_il, n_xl)
+        Traces that may be filled.
+    min_separation : float
+        Smallest allowed thickness (samples).
+    agree_fraction : float
+        A re-pick lies within this fraction of the period of its prediction.
+    continuity : bool
+        Trust only the part of each isochron connected to the anchor without a step
+        (see :func:`continuous_region`): a horizon that missed a throw over a whole
+        fault block is confident there, but its isochron steps at the fault.
+    vote : bool
+        First let the whole stack vote (:func:`stack_vote`).
+    anchors : list of (int, int), optional
+        Per neighbour pair, the trace the continuous region grows from (default: the
+        upper horizon's seed trace).
+    dev_fraction : float, optional
+        Isochron departures beyond this fraction of the period are re-picked (default
+        half of ``agree_fraction``: the isochron predicts to a fraction of a sample
+        where the layers are parallel).
+    radius : int
+        Half size of the box of the isochron's local median (traces).
+    rounds : int
+    c_min : float
+        Points with a lower confidence (or flagged) are not trusted for the prior.
+    min_ncc : float
+        A re-pick needs at least this correlation with the horizon's reference waveform
+        (the mean waveform over its trusted points).
+    ncc_margin : float
+        A re-pick of a traced point must correlate with the reference at least as well
+        as the old pick (a trusted one), or as well less this margin (an unsure one):
+        the prior proposes, the data decide.
+
+    Returns
+    -------
+    Z, C, F : ndarray of shape (n_h, n_il, n_xl)
+        Positions, confidences and flags after the step.
+    info : dict
+    """
+    H = len(surfaces)
+    if dev_fraction is None:
+        dev_fraction = 0.5 * agree_fraction
+    Z = np.stack([s.sample_index for s in surfaces]).astype(float)
+    C = np.stack([s.confidence for s in surfaces]).astype(float)
+    F = np.stack([s.flags for s in surfaces]).astype(_names.FLAG_DTYPE)
+    periods = [s.period for s in surfaces]
+    info: dict[str, Any] = {"repicked": [0] * H, "filled": [0] * H, "rounds": 0}
+    # a mean waveform: 1000 evenly spread trusted points are as good as all of them
+    refs = _LazyRefs(vol, Z.copy(), [_trusted(s, c_min) for s in surfaces],
+                     [s.params.half_window for s in surfaces])
+    if anchors is None:
+        anchors = [tuple(int(v) for v in s.seed_index[:2]) for s in surfaces[:-1]]
+    if vote and H >= 2 and rounds > 0:
+        info.update(stack_vote(vol, Z, C, F, periods, refs, allowed=allowed))
+    if H < 2:
+        info["removed_for_order"] = [0] * H
+        return Z, C, F, info
+    js = _Joint(vol=vol, Z=Z, C=C, F=F, periods=periods, refs=refs, allowed=allowed,
+                min_separation=min_separation, agree_fraction=agree_fraction,
+                dev_fraction=dev_fraction, min_ncc=min_ncc, ncc_margin=ncc_margin,
+                info=info)
+    for rnd in range(rounds):
+        changed = _joint_round(js, surfaces, radius=radius, c_min=c_min,
+                               continuity=continuity, anchors=anchors)
+        info["rounds"] = rnd + 1
+        if changed == 0:
+            break
+    info["removed_for_order"] = _enforce_order(Z, C, F, min_separation)
+    return Z, C, F, info
+
+
+class _Joint(NamedTuple):
+    """The state of the joint step shared by its stages (arrays edited in place)."""
+
+    vol: np.ndarray
+    Z: np.ndarray
+    C: np.ndarray
+    F: np.ndarray
+    periods: list
+    refs: _LazyRefs
+    allowed: np.ndarray
+    min_separation: float
+    agree_fraction: float
+    dev_fraction: float
+    min_ncc: float
+    ncc_margin: float
+    info: dict
+
+
+def _joint_round(js: _Joint, surfaces, *, radius, c_min, continuity, anchors) -> int:
+    """One round of the joint step over all neighbour pairs; the number of changes."""
+    Z, C, F, periods = js.Z, js.C, js.F, js.periods
+    H = Z.shape[0]
+    trusted = np.stack([_trusted(replace(s, sample_index=Z[k], confidence=C[k],
+                                         flags=F[k]), c_min)
+                        for k, s in enumerate(surfaces)])
+    exp = [_expected_thickness(
+        Z, trusted, k, radius,
+        step=(js.dev_fraction * max(periods[k], periods[k + 1]) if continuity else None),
+        anchor=anchors[k] if anchors is not None else None) for k in range(H - 1)]
+    dev = []
+    for k in range(H - 1):
+        th, med = exp[k]
+        tol = js.dev_fraction * max(periods[k], periods[k + 1])
+        with np.errstate(invalid="ignore"):
+            dev.append(np.isfinite(th) & np.isfinite(med)
+                       & ((np.abs(th - med) > tol) | (th < js.min_separation)))
+    changed = 0
+    for k in range(H - 1):
+        _th, med = exp[k]
+        tol = js.agree_fraction * max(periods[k], periods[k + 1])
+        blame_up, blame_lo = _blame(js, k, dev, med, tol)
+        fill_lo = ~np.isfinite(Z[k + 1]) & np.isfinite(Z[k]) & np.isfinite(med) & js.allowed
+        fill_up = ~np.isfinite(Z[k]) & np.isfinite(Z[k + 1]) & np.isfinite(med) & js.allowed
+        for target, helper, sign, mask, kind in (
+                (k + 1, k, +1.0, blame_lo, "repicked"), (k, k + 1, -1.0, blame_up,
+                                                         "repicked"),
+                (k + 1, k, +1.0, fill_lo, "filled"), (k, k + 1, -1.0, fill_up, "filled")):
+            if not mask.any():
+                continue
+            if js.refs[target] is None:
+                continue
+            changed += _repick_pair(js, target, helper, sign, mask, kind, med=med, tol=tol,
+                                    trusted=trusted, exp=exp)
+    return changed
+
+
+def _blame(js: _Joint, k: int, dev, med, tol):
+    """Which of the pair (k, k + 1) is wrong where their isochron departs."""
+    from ._repick import match_reference
+
+    Z, refs, vol = js.Z, js.refs, js.vol
+    H = Z.shape[0]
+    d = dev[k]
+    other_up = dev[k - 1] if k > 0 else np.zeros_like(d)
+    other_lo = dev[k + 1] if k + 1 < H - 1 else np.zeros_like(d)
+    blame_up = d & other_up & ~other_lo
+    blame_lo = d & other_lo & ~other_up
+    tie = d & ~blame_up & ~blame_lo
+    if tie.any():
+        # neither neighbour decides: the data do. The pick whose move to the
+        # prediction gains more correlation with its reference is the wrong one
+        ti, tj = np.nonzero(tie)
+        gain = []
+        for target, helper, sign in ((k, k + 1, -1.0), (k + 1, k, +1.0)):
+            if refs[target] is None:
+                gain.append(np.full(ti.size, -np.inf))
+                continue
+            pred = Z[helper][ti, tj] + sign * med[ti, tj]
+            _, c_new = match_reference(vol, ti, tj, pred, refs[target],
+                                       max(1, math.ceil(tol)))
+            _, c_old = match_reference(vol, ti, tj, Z[target][ti, tj],
+                                       refs[target], 0)
+            gain.append(np.nan_to_num(c_new - c_old, nan=-np.inf))
+        up_wins = gain[0] > gain[1]
+        blame_up[ti[up_wins], tj[up_wins]] = True
+        blame_lo[ti[~up_wins], tj[~up_wins]] = True
+    return blame_up, blame_lo
+
+
+def _repick_pair(js: _Joint, target, helper, sign, mask, kind, *, med, tol, trusted,
+                 exp) -> int:
+    """Re-pick (or fill) ``target`` at ``mask`` from ``helper`` and the isochron."""
+    from ._repick import match_reference
+
+    Z, C, F, vol, refs, periods = js.Z, js.C, js.F, js.vol, js.refs, js.periods
+    H = Z.shape[0]
+    min_separation, dev_fraction = js.min_separation, js.dev_fraction
+    ii, jj = np.nonzero(mask)
+    pred = Z[helper][ii, jj] + sign * med[ii, jj]
+    rad = max(1, math.ceil(tol))
+    new, ncc = match_reference(vol, ii, jj, pred, refs[target], rad)
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(new) & (np.abs(new - pred) <= tol) & (ncc >= js.min_ncc)
+        if kind == "repicked":
+            # the data must support the new pick at least as well as the old
+            _, old = match_reference(vol, ii, jj, Z[target][ii, jj],
+                                     refs[target], 0)
+            # a trusted pick only moves to a better match; an unsure one
+            # may move to one nearly as good (the prior decides)
+            slack = np.where(trusted[target][ii, jj], 0.0, js.ncc_margin)
+            ok &= ~(ncc < np.nan_to_num(old, nan=-1.0) - slack)
+        up = Z[target - 1][ii, jj] if target > 0 else np.full(ii.size, -np.inf)
+        lo = Z[target + 1][ii, jj] if target < H - 1 else np.full(ii.size, np.inf)
+        ok &= ~(np.nan_to_num(up, nan=-np.inf) + min_separation > new)
+        ok &= ~(np.nan_to_num(lo, nan=np.inf) - min_separation < new)
+        if kind == "repicked":  # only a real change counts
+            ok &= np.abs(new - Z[target][ii, jj]) > 1e-6
+        # the target's other neighbour must not object: a trusted pick is
+        # not moved where that breaks an isochron that was fine (e.g. the
+        # helper itself is wrong where it pinches out)
+        other = target + 1 if helper < target else target - 1
+        if 0 <= other < H:
+            pk = min(target, other)
+            m_o = exp[pk][1][ii, jj]
+            z_o = Z[other][ii, jj]
+            sgn = 1.0 if other > target else -1.0
+            dtol = dev_fraction * max(periods[target], periods[other])
+            bad_new = np.abs(sgn * (z_o - new) - m_o) > dtol
+            bad_old = np.abs(sgn * (z_o - Z[target][ii, jj]) - m_o) > dtol
+            known = np.isfinite(m_o) & np.isfinite(z_o)
+            ok &= ~(known & bad_new & ~bad_old & trusted[target][ii, jj])
+    ii, jj, new = ii[ok], jj[ok], new[ok]
+    if not ii.size:
+        return 0
+    Z[target][ii, jj] = new
+    F[target][ii, jj] = (F[target][ii, jj] & ~np.uint16(FLAG_DISAGREE)) | \
+        FLAG_NEIGHBOUR
+    C[target][ii, jj] = 0.5 * np.clip(C[helper][ii, jj], 0.0, 1.0)
+    js.info[kind][target] += int(ii.size)
+    return int(ii.size)
+
+
+def _enforce_order(Z, C, F, min_separation) -> list:
+    """Order: never cross, never touch (the less confident point goes); per horizon
+    the number of points removed."""
+    H = Z.shape[0]
+    removed = [0] * H
+    for _ in range(H):
+        any_v = False
+        for k in range(H - 1):
+            with np.errstate(invalid="ignore"):
+                v = np.isfinite(Z[k]) & np.isfinite(Z[k + 1]) & (
+                    Z[k + 1] - Z[k] < min_separation)
+            if not v.any():
+                continue
+            any_v = True
+            drop_up = v & (C[k] < C[k + 1])
+            drop_lo = v & ~drop_up
+            for t, m in ((k, drop_up), (k + 1, drop_lo)):
+                Z[t][m] = np.nan
+                C[t][m] = 0.0
+                F[t][m] = 0
+                removed[t] += int(m.sum())
+        if not any_v:
+            break
+    return removed
+
+
+def _fill_nearest(a: np.ndarray) -> np.ndarray:
+    """NaNs replaced by the value of the nearest finite point (all NaN stays NaN)."""
+    miss = np.isnan(a)
+    if not miss.any() or miss.all():
+        return a
+    from scipy.ndimage import distance_transform_edt
+
+    _, (ni_, nj_) = distance_transform_edt(miss, return_indices=True)
+    return a[ni_, nj_]
+
+
+def stack_vote(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, periods, refs,
+               *, allowed: np.ndarray, c_trust: float = 0.4, radius: int = 4,
+               tol_fraction: float = 0.25, margin: float = 1.5, min_score: float = 0.3,
+               min_ncc: float = 0.3, rounds: int = 2, max_reach: int = 2) -> dict:
+    """Every horizon votes for every other one; the certain ones out-vote the unsure.
+
+    Across a fault every horizon of the set takes the same throw, and away from faults
+    the isochrons vary slowly. So each horizon ``k`` predicts horizon ``m`` at every
+    trace as ``Z[k] + I_km``, with ``I_km`` the local isochron (median over a box of
+    ``radius`` traces of the points where both are trusted: confidence >= ``c_trust``,
+    not flagged suspect / disagree; the nearest trusted pair where the box has none),
+    computed where some horizon of the stack is unsure or missing. Each
+    prediction carries the predicting horizon's confidence (halved per step of distance
+    in the stack), the horizon's own pick its own confidence. The candidates within
+    ``tol_fraction`` of the period of each other form a cluster; where the heaviest
+    cluster does not hold the horizon's own pick and outweighs the cluster that does by
+    ``margin`` (and weighs at least ``min_score``), the horizon is re-picked at the best
+    match of its reference waveform near the cluster's weighted centre (flag
+    :data:`FLAG_NEIGHBOUR`). Untraced allowed points are filled the same way. This is
+    how one horizon that crossed a fault with the right throw carries the others that
+    did not, and how a horizon that is sure of a trace corrects a neighbour that is not.
+
+    ``Z``, ``C``, ``F`` (n_h, n_il, n_xl) are edited in place.
+
+    Returns
+    -------
+    dict
+        ``voted`` (re-picked per horizon), ``vote_filled``.
+    """
+    from ._repick import match_reference, nan_median_filter
+
+    H = Z.shape[0]
+    info = {"voted": [0] * H, "vote_filled": [0] * H}
+    if H < 2:
+        return info
+    for _ in range(rounds):
+        trusted = (np.isfinite(Z) & (C >= c_trust)
+                   & ((F & (FLAG_DISAGREE | FLAG_SUSPECT)) == 0))
+        # the vote runs where some horizon of the stack is unsure (or missing); where
+        # all are sure, the isochron continuity of the joint step checks them
+        need = (~trusted).any(axis=0) & allowed
+        if not need.any():
+            break
+        iso = {}
+        for k in range(H):
+            for m in range(k + 1, min(k + 1 + max_reach, H)):
+                both = trusted[k] & trusted[m]
+                th = np.where(both, Z[m] - Z[k], np.nan)
+                if not np.isfinite(th).any():
+                    continue
+                med = nan_median_filter(th, radius, where=need)
+                # no trusted pair in the box: the nearest trusted pair's isochron
+                iso[k, m] = np.where(np.isnan(med) & need, _fill_nearest(th), med)
+        changed = 0
+        for m in range(H):
+            tol = tol_fraction * periods[m]
+            cand, wts = [Z[m]], [np.where(np.isfinite(Z[m]), np.clip(C[m], 0, 1), 0.0)]
+            for k in range(H):
+                if k == m:
+                    continue
+                key = (min(k, m), max(k, m))
+                if key not in iso:
+                    continue
+                sign = 1.0 if k < m else -1.0
+                p = Z[k] + sign * iso[key]
+                w = np.where(np.isfinite(p), np.clip(C[k], 0, 1), 0.0) * 0.5 ** (abs(k - m) - 1)
+                cand.append(p)
+                wts.append(w)
+            if len(cand) < 2:
+                continue
+            P = np.stack(cand)
+            W = np.stack(wts)
+            with np.errstate(invalid="ignore"):
+                near = np.abs(P[:, None] - P[None, :]) <= tol  # (a, b, ni, nx)
+            score = np.sum(near * W[None, :], axis=1)  # weight of the cluster around a
+            score = np.where(np.isfinite(P), score, -np.inf)
+            best = np.argmax(score, axis=0)
+            s_best = np.take_along_axis(score, best[None], 0)[0]
+            own = np.where(np.isfinite(Z[m]), score[0], 0.0)
+            in_best = np.take_along_axis(near[:, 0], best[None], 0)[0]  # own pick in it
+            go = (~in_best | ~np.isfinite(Z[m])) & (s_best >= min_score) & (
+                s_best > margin * own) & need
+            if not go.any():
+                continue
+            # the cluster's weighted centre
+            mem = np.take_along_axis(near, best[None, None], 0)[0]  # (b, ni, nx)
+            wsum = np.sum(np.where(mem, W, 0.0), axis=0)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                centre = np.nansum(np.where(mem, W * P, 0.0), axis=0) / wsum
+            ii, jj = np.nonzero(go & np.isfinite(centre))
+            if not ii.size or refs[m] is None:
+                continue
+            new, ncc = match_reference(vol, ii, jj, centre[ii, jj], refs[m],
+                                       max(1, math.ceil(tol)))
+            with np.errstate(invalid="ignore"):
+                ok = (np.isfinite(new) & (ncc >= min_ncc)
+                      & (np.abs(new - centre[ii, jj]) <= tol))
+                old = Z[m][ii, jj]
+                ok &= ~(np.abs(new - old) <= 1e-6)
+            ii, jj, new = ii[ok], jj[ok], new[ok]
+            if not ii.size:
+                continue
+            filled = ~np.isfinite(Z[m][ii, jj])
+            Z[m][ii, jj] = new
+            tot = np.sum(W, axis=0)[ii, jj]
+            C[m][ii, jj] = 0.5 * np.clip(s_best[ii, jj] / np.maximum(tot, 1e-9), 0, 1) * \
+                np.clip(s_best[ii, jj], 0, 1)
+            F[m][ii, jj] = (F[m][ii, jj] & ~np.uint16(FLAG_DISAGREE | FLAG_SUSPECT)) | \
+                FLAG_NEIGHBOUR
+            info["voted"][m] += int((~filled).sum())
+            info["vote_filled"][m] += int(filled.sum())
+            changed += int(ii.size)
+        if changed == 0:
+            break
+    return info

@@ -96,13 +96,14 @@ def _open_section(args, path: str, seed: dict):
     """``(image, seed, survey)``: the 2-D section or raster to trace in (a section of
     a 3-D volume by --inline / --xline), the seed as the tracer takes it, and the
     volume the section came from (None for a 2-D input)."""
-    import numpy as np
 
     from ..errors import DataError
 
     survey = None
     if path.lower().endswith(".npy"):
-        data = np.load(path)
+        from ..io._util import read_npy
+
+        data = read_npy(path)
         seed_arg: Any = [seed[k] for k in ("row", "column")] if {"row", "column"} <= set(
             seed) else list(seed.values())
         image = data
@@ -343,7 +344,6 @@ def cmd_surface(args) -> int:
 
 
 def cmd_track(args) -> int:
-    import numpy as np
 
     from .. import trace_track
 
@@ -359,16 +359,9 @@ def cmd_track(args) -> int:
                         "in it with 'horizon surface' (or a section with 'horizon trace "
                         "--inline N')")
     if suffix == ".npy":
-        try:
-            stack: Any = np.load(path)
-        except FileNotFoundError:
-            from ..errors import HorizonIOError
+        from ..io._util import read_npy
 
-            raise HorizonIOError(f"{path}: no such file") from None
-        except ValueError as exc:
-            from ..errors import HorizonIOError
-
-            raise HorizonIOError(f"{path}: not a readable .npy file ({exc})") from None
+        stack: Any = read_npy(path)
         names = ("t", "y", "x")
         if set(seed) != set(names):
             raise UsageError(f"--seed {args.seed!r}: a .npy stack needs t=...,y=...,x=... "
@@ -378,14 +371,7 @@ def cmd_track(args) -> int:
         from .. import io
 
         if suffix in (".tif", ".tiff"):
-            import rasterio
-
-            try:
-                with rasterio.open(path) as src:
-                    count = src.count
-            except rasterio.errors.RasterioError:
-                count = 1  # let open_geotiff report the problem
-            stack = io.open_geotiff(path, band=list(range(1, count + 1)))
+            stack = io.open_geotiff(path, band="all")  # the bands are the frames
         else:
             stack = _pick_var(io.open(path), args.var, path, ndim=3)
         stack = stack.load()

@@ -373,3 +373,32 @@ def wrap_errors(path: PathLike, what: str, *, hint: str = ""):
         raise HorizonIOError(f"{display(path)}: {what} failed ({type(exc).__name__}: {msg})"
                              + (f" — {hint}" if hint else "")) from exc
 
+
+
+def read_npy(path):
+    """A ``.npy`` array (the CLI's plain-array inputs: sections, images, stacks).
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Returns
+    -------
+    numpy.ndarray
+        The array as saved (any shape and dtype; index units).
+
+    Raises
+    ------
+    HorizonIOError
+        The file is missing or is not a readable ``.npy`` file.
+    """
+    import numpy as np
+
+    from ..errors import HorizonIOError
+
+    try:
+        return np.load(path)
+    except FileNotFoundError:
+        raise HorizonIOError(f"{path}: no such file") from None
+    except ValueError as exc:
+        raise HorizonIOError(f"{path}: not a readable .npy file ({exc})") from None

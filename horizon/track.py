@@ -121,9 +121,9 @@ def trace_track(stack, seed, *, params: TraceParams | None = None, mask=None,
                           max(0, ix - 3 * W): ix + 3 * W + 1], np.nan)
     demean = _choose_demean(p, patch)
     if p.event == "auto":
-        from .tracing.patch import interp_patch
+        from .tracing.patch import patch_values
 
-        v0, _, _ = interp_patch(data[t_seed], np.array([y_seed]), np.array([x_seed]),
+        v0 = patch_values(data[t_seed], np.array([y_seed]), np.array([x_seed]),
                                 max(p.spline_degree, 1))
         p = p.replace(event="peak" if v0[0] >= 0 else "trough")
     y_seed, x_seed = _snap_blob(data[t_seed], y_seed, x_seed, p)
@@ -220,10 +220,10 @@ def _march_tracks(data, valid_u8, t_seed, y_seed, x_seed, T, knobs, ref0, p):
 
 
 def _seed_patch(frame, y, x, W, omega, demean):
-    from .tracing.patch import interp_patch
+    from .tracing.patch import patch_values
 
     oy, ox = np.meshgrid(np.arange(-W, W + 1), np.arange(-W, W + 1), indexing="ij")
-    v, _, _ = interp_patch(frame, y + oy.ravel(), x + ox.ravel(), max(omega, 1))
+    v = patch_values(frame, y + oy.ravel(), x + ox.ravel(), max(omega, 1))
     amp = float(np.max(np.abs(v)))
     if demean:
         v = v - v.mean()
@@ -235,14 +235,14 @@ def _snap_blob(frame, y, x, p: TraceParams):
     """Move the seed to the nearby intensity extremum (peak/trough), sub-pixel."""
     if p.event not in ("peak", "trough"):
         return y, x
-    from .tracing.patch import interp_patch
+    from .tracing.patch import patch_values
 
     H, Wd = frame.shape
     g = np.linspace(-1.5, 1.5, 31)
     gy, gx = np.meshgrid(g, g, indexing="ij")
     yy = np.clip(y + gy.ravel(), 0, H - 1)
     xx = np.clip(x + gx.ravel(), 0, Wd - 1)
-    v, _, _ = interp_patch(frame, yy, xx, max(p.spline_degree, 1))
+    v = patch_values(frame, yy, xx, max(p.spline_degree, 1))
     score = v if p.event == "peak" else -v
     k = int(np.argmax(score))
     return float(yy[k]), float(xx[k])

@@ -44,19 +44,23 @@ def test_track_errors():
         horizon.trace_track(np.ones((5, 10, 10)), (0, 3, 3))
 
 
-def test_production_interp_patch_matches_the_reference():
-    """The tracker's own interp_patch is identical to the NumPy oracle."""
+def test_production_patch_values_match_the_reference():
+    """The tracker's patch_values (scipy map_coordinates, no prefilter) equals the
+    NumPy oracle's soft B-spline values, off-frame positions included."""
     import numpy as np
 
     from horizon import reference as R
-    from horizon.tracing.patch import interp_patch
+    from horizon.tracing.patch import patch_values
 
     rng = np.random.default_rng(5)
     frame = rng.standard_normal((17, 23))
     y = rng.uniform(-2, 19, 200)
     x = rng.uniform(-2, 25, 200)
-    for omega in range(4):
-        got = interp_patch(frame, y, x, omega)
-        want = R.interp_patch(frame, y, x, omega)
-        for g, w in zip(got, want):
-            assert np.array_equal(g, w)
+    for omega in (1, 2, 3):
+        got = patch_values(frame, y, x, omega)
+        want, _, _ = R.interp_patch(frame, y, x, omega)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    # an interpolating (prefiltered) spline would not match: the test can fail
+    from scipy.ndimage import map_coordinates
+    pre = map_coordinates(frame, np.stack([y, x]), order=3, mode="nearest")
+    assert np.abs(pre - R.interp_patch(frame, y, x, 3)[0]).max() > 1e-3

@@ -17,7 +17,6 @@ from .options import (
     _recorder,
     _say,
     _segy_kwargs,
-    _surface_module,
     _write_result,
     make_params,
     parse_seed,
@@ -314,11 +313,8 @@ def _say_surface(args, res, ds) -> None:
 
 def cmd_surface(args) -> int:
     from ..errors import DataError
+    from ..tracing import surface as mod
 
-    mod = _surface_module()
-    if mod is None:
-        raise DataError("surface tracing is not available in this installation "
-                        "(horizon.surface is missing)")
     params = make_params(args)
     _check_outputs(args)
     seeds = _surface_seeds(args)

@@ -4,7 +4,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from .options import _recorder, _say, _surface_module
+from .options import _recorder, _say
 
 
 def cmd_demo(args) -> int:
@@ -66,23 +66,21 @@ def cmd_demo(args) -> int:
         stage_done()
 
         # -- a surface through the volume
-        mod = _surface_module()
-        if mod is None:
-            _say(args, "note: horizon.surface is not available yet: skipping the surface")
-        else:
-            stage(2, f"a surface through the {ni} x {nx} x {ns} volume")
-            ii, jj = ni // 3, nx // 2
-            sseed = {"iline": float(da.iline[ii]), "xline": float(da.xline[jj]),
-                     "twt": float(vol.horizons[r, ii, jj] * vol.dt_ms)}
-            surf = mod.trace_surface(da, sseed, event=ev, recorder=rec)
-            sds = surf.to_dataset()
-            io.write(sds, out / "surface.zarr", overwrite=True)
-            est = np.asarray(sds["sample_index"].values, dtype=float).ravel()
-            m = metrics.curve_metrics(np.arange(ni * nx), vol.horizons[r].ravel(),
-                                      np.arange(ni * nx), est)
-            rows.append(("surface", f"{ni}x{nx} grid", int(np.isfinite(est).sum()), m,
-                         "samples", lap()))
-            stage_done()
+        from ..tracing import surface as mod
+
+        stage(2, f"a surface through the {ni} x {nx} x {ns} volume")
+        ii, jj = ni // 3, nx // 2
+        sseed = {"iline": float(da.iline[ii]), "xline": float(da.xline[jj]),
+                 "twt": float(vol.horizons[r, ii, jj] * vol.dt_ms)}
+        surf = mod.trace_surface(da, sseed, event=ev, recorder=rec)
+        sds = surf.to_dataset()
+        io.write(sds, out / "surface.zarr", overwrite=True)
+        est = np.asarray(sds["sample_index"].values, dtype=float).ravel()
+        m = metrics.curve_metrics(np.arange(ni * nx), vol.horizons[r].ravel(),
+                                  np.arange(ni * nx), est)
+        rows.append(("surface", f"{ni}x{nx} grid", int(np.isfinite(est).sum()), m,
+                     "samples", lap()))
+        stage_done()
 
         # -- a lane line in a road image
         stage(3, "a lane line in a road image")

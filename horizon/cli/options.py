@@ -217,16 +217,6 @@ def _write_result(args, ds, *, survey=None) -> None:
         _say(args, f"wrote {args.export_geotiff}")
 
 
-def _surface_module():
-    """The module of the public surface tracer (``horizon.tracing.surface``: one seed or
-    ``guide=``), or None while it is not available."""
-    try:
-        from ..tracing import surface
-    except ImportError:
-        return None
-    return surface if hasattr(surface, "trace_surface") else None
-
-
 # ----------------------------------------------------------------------------------
 # commands
 # ----------------------------------------------------------------------------------

@@ -544,6 +544,7 @@ def run(args) -> dict:
                     calib[src].append(part)
                     calib_kind["volumes" if cs.ndim == 3 else "sections"][src].append(part)
                     unf = part[:, 1] == 0
+                    acc["scored_traced"] = acc.get("scored_traced", 0) + int(part.shape[0])
                     acc["unflagged"] = [acc.get("unflagged", [0, 0])[0] + int(unf.sum()),
                                         acc.get("unflagged", [0, 0])[1]
                                         + int(part[unf, 2].sum())]
@@ -556,12 +557,33 @@ def run(args) -> dict:
                   f"trace {acc['seconds']:.1f}s", file=sys.stderr, flush=True)
     results["calibration"] = _calibration(calib)
     results["calibration_by_kind"] = {k: _calibration(v) for k, v in calib_kind.items()}
+    results["calibration_buckets"] = _conf_buckets(calib)
     if not args.no_f3:
         try:
             results["f3_inline362"] = f3_line(args.f3)
         except FileNotFoundError as e:
             results["f3_inline362"] = {"error": str(e)}
     return results
+
+
+#: edges of the fixed confidence buckets of the calibration table
+CONF_BUCKETS = (0.0, 0.5, 0.8, 0.9, 0.95, 0.98, 1.0)
+
+
+def _conf_buckets(calib):
+    """Per source, [points, share within 1 sample] of each confidence bucket."""
+    out = {}
+    for src, parts in calib.items():
+        if not parts:
+            continue
+        a = np.concatenate(parts)
+        conf, right = a[:, 0], a[:, 2].astype(bool)
+        rows = []
+        for lo, hi in itertools.pairwise(CONF_BUCKETS):
+            m = (conf >= lo) & ((conf < hi) | (hi == CONF_BUCKETS[-1]))
+            rows.append([int(m.sum()), float(right[m].mean()) if m.any() else None])
+        out[src] = rows
+    return out
 
 
 def _calibration(calib):
@@ -708,7 +730,7 @@ def report(res: dict, sources) -> str:
                 n, v = c[key]
                 cells.append(f"{_fmt(v)} ({n})")
             L.append(f"| {key} | " + " | ".join(cells) + " |")
-        for kind, cname in (("sections", "similarity (curves have no confidence)"),
+        for kind, cname in (("sections", "confidence"),
                             ("volumes", "confidence")):
             ck = res.get("calibration_by_kind", {}).get(kind, {})
             if not ck:
@@ -733,15 +755,31 @@ def report(res: dict, sources) -> str:
                     lo, hi, n, v = c["deciles"][d]
                     cells.append(f"{v:.3f} [{lo:.2f}, {hi:.2f}] ({n})")
                 L.append(f"| decile {d + 1} | " + " | ".join(cells) + " |")
-        L.append("\nUnflagged points within 1 sample, per case (target ≥ 0.98 on every "
-                 "benchmark):\n")
+        pb = res.get("calibration_buckets", {})
+        if pb:
+            L.append("\nCalibration of the confidence (all cases pooled): confidence "
+                     "bucket → share within 1 sample (points); a calibrated confidence "
+                     "matches its bucket\n")
+            L.append("| confidence | " + " | ".join(sources) + " |")
+            L.append("|---|" + "---|" * len(sources))
+            for b, (lo, hi) in enumerate(itertools.pairwise(CONF_BUCKETS)):
+                cells = []
+                for s in sources:
+                    c = pb.get(s)
+                    n, v = c[b] if c else (0, None)
+                    cells.append("–" if not n else f"{v:.3f} ({n})")
+                L.append(f"| {lo:.2f}–{hi:.2f} | " + " | ".join(cells) + " |")
+        L.append("\nUnflagged points, per case: share of the traced points / share of "
+                 "them within 1 sample (target ≥ 0.98 on every benchmark):\n")
         L.append("| case | " + " | ".join(sources) + " |")
         L.append("|---|" + "---|" * len(sources))
         for case, per in res["cases"].items():
             cells = []
             for s in sources:
                 u = (per.get(s) or {}).get("unflagged")
-                cells.append("–" if not u or not u[0] else f"{u[1] / u[0]:.3f} ({u[0]})")
+                tr = (per.get(s) or {}).get("scored_traced", 0)
+                cells.append("–" if not u or not u[0] else
+                             f"{u[0] / max(tr, 1):.3f} / {u[1] / u[0]:.3f} ({u[0]})")
             L.append(f"| {CASES[case][0]} | " + " | ".join(cells) + " |")
     L.append("\n### Time per traced point (µs) — horizon / auto-tracker (ratio)\n")
     L.append("| case | " + " | ".join(sources) + " |")

@@ -51,7 +51,7 @@ import numpy as np
 
 from . import _names
 from ._coldstart import announce
-from ._names import FLAG_DISAGREE, FLAG_FILLED, FLAG_JUMP, FLAG_SUSPECT
+from ._names import FLAG_DISAGREE, FLAG_DOUBT, FLAG_FILLED, FLAG_JUMP, FLAG_SUSPECT
 from .bricks import BrickCache, BrickLoader, LazyVolume, amplitude_at, stream_stats
 from .errors import DataError, ParameterError, SeedError
 from .params import TraceParams
@@ -252,6 +252,28 @@ def _confidence(q, f, agreement):
     c = np.clip(np.nan_to_num(q, nan=0.0), 0.0, 1.0) * agreement
     c = np.where(f & (FLAG_JUMP | FLAG_SUSPECT), 0.5 * c, c)
     return np.where(np.isfinite(q), c, 0.0)
+
+
+def _calibrate(z, q, agreement, conf0, f0, f, conf, seed, n_doubt: int) -> int:
+    """With a fitted :data:`horizon.calibration.SURFACE_MODEL`: the confidence becomes
+    the calibrated probability that a point is within 1 sample, and the doubt flag
+    (:func:`horizon.globalsurf.flag_doubt`'s rule is one of the model's features)
+    marks the points below the model's threshold; in place. Returns the doubtful
+    points."""
+    from . import calibration as CAL
+
+    old = ((f & FLAG_DOUBT) != 0) & ((f0 & FLAG_DOUBT) == 0)
+    traced = np.isfinite(z)
+    feats = CAL.surface_features(z, q, agreement, conf0, f0, old, seed)
+    model = CAL.SURFACE_MODEL
+    if model is None or not traced.any():
+        return n_doubt
+    prob = CAL.probability(feats, model)
+    new = traced & (prob < float(model["threshold"])) & (f0 == 0)
+    new[seed] = False
+    f[...] = np.where(new, f0 | FLAG_DOUBT, f0)
+    conf[...] = np.where(traced, prob, 0.0)
+    return int(new.sum())
 
 
 def _fill_holes(ctx, src, valid, allowed_u8, allowed, z, q, f, conf, workers, rounds):
@@ -685,7 +707,9 @@ def _march_merge(pv: _Prepared, sv: _Source, seed_ij, shape, run: _Run) -> _Marc
     if p.fault_consensus:
         from .globalsurf import flag_doubt
 
+        f0, conf0 = f.copy(), conf.copy()
         n_doubt = flag_doubt(z, conf, f, (i0, j0))
+        n_doubt = _calibrate(z, q, agreement, conf0, f0, f, conf, (i0, j0), n_doubt)
     t_fill = time.perf_counter()
     return _Marched(orders, n_ribs, z, q, f, conf, n_dis, n_both, n_filled, n_steps,
                     n_doubt, g_info, t_trace, t_fill)

@@ -485,21 +485,40 @@ def _check_live_trace(data, valid, t_seed: int, seed_idx, axes: _Axes) -> None:
 
 
 def _flag_doubt(curve, t_seed: int, p: TraceParams, everywhere: bool = False) -> None:
-    """Flag (:data:`horizon.faults.FLAG_DOUBT`) and halve the confidence of the points
-    past a doubtful stretch or a jump (:func:`horizon.faults.doubt_flags`), or of every
-    point (``everywhere``: the seed's polarity is not sure)."""
+    """Flag (:data:`horizon.faults.FLAG_DOUBT`) the doubtful points and set the
+    confidence.
+
+    With a fitted :data:`horizon.calibration.CURVE_MODEL` the confidence becomes the
+    calibrated probability that the point is within 1 sample, and the points below the
+    model's threshold are flagged (the old rule, "past a doubtful stretch or a jump",
+    :func:`horizon.faults.doubt_flags`, is one of its features); without one, the old
+    rule flags and halves the confidence. ``everywhere`` (the seed's polarity is not
+    sure) flags every point either way."""
+    from . import calibration as CAL
     from .faults import FLAG_DOUBT, doubt_flags
 
     if curve.confidence is None or curve.along.size == 0:
         return
+    old = doubt_flags(curve.confidence, curve.along, curve.flags, t_seed,
+                      p.segment_length + 1)
+    model = CAL.CURVE_MODEL
+    feats = CAL.curve_features(curve.confidence, curve.similarity,
+                               curve.anchor_similarity, curve.along, curve.across,
+                               curve.flags, t_seed, old, curve.fault_jumps,
+                               p.segment_length + 1, everywhere)
     if everywhere:
         new = curve.flags == 0
+    elif model is None:
+        new = old & (curve.flags == 0)
     else:
-        new = doubt_flags(curve.confidence, curve.along, curve.flags, t_seed,
-                          p.segment_length + 1) & (curve.flags == 0)
+        prob = CAL.probability(feats, model)
+        new = (prob < float(model["threshold"])) & (curve.flags == 0)
     curve.info["polarity_doubt"] = bool(everywhere)
     curve.flags = np.where(new, curve.flags | FLAG_DOUBT, curve.flags).astype(np.uint8)
-    curve.confidence = np.where(new, 0.5 * curve.confidence, curve.confidence)
+    if model is None:
+        curve.confidence = np.where(new, 0.5 * curve.confidence, curve.confidence)
+    else:
+        curve.confidence = prob if not everywhere else CAL.probability(feats, model)
 
 
 def _smoothed_confidence(smoothed, valid, curve, half: int) -> np.ndarray:

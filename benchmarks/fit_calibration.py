@@ -1,0 +1,318 @@
+"""Fit the calibrated per-point confidence (:mod:`horizon.calibration`) on the tuning source.
+
+ONLY ``horizon.synthetic`` sections and volumes (plain and with a vertical fault) and the
+faulted sections of ``benchmarks/faults_dev.py`` (dipping planes, wide zones), built
+from seeds of their own stream: the reported figures come from the independent sources
+of ``benchmarks/generalise.py``. Every realisation is traced with the defaults from one
+seed on a true horizon; the per-point features the tracer computes
+(:func:`horizon.calibration.curve_features`, :func:`~horizon.calibration.surface_features`)
+are recorded with the label "within 1 sample of the truth". A logistic model (L2,
+standardised features) is fitted per kind (curves, surfaces); its threshold is the
+lowest probability at which every tuning group keeps unflagged points within 1 sample
+at least ``--target`` of the time. The coefficients are written to
+``horizon/_calibration_table.py``.
+
+Usage::
+
+    python benchmarks/fit_calibration.py [--n 6] [--collect-only] [--cache /tmp/calib.npz]
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import pprint
+import sys
+from pathlib import Path
+
+import numpy as np
+
+if __package__ in (None, ""):
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import horizon
+from horizon import _names
+from horizon import calibration as CAL
+
+TABLE = Path(__file__).resolve().parents[1] / "horizon" / "_calibration_table.py"
+_OTHER = ~np.uint16(_names.FLAG_DOUBT)
+
+
+class _Recorder:
+    """Wraps a feature function of :mod:`horizon.calibration` and keeps its last output."""
+
+    def __init__(self, name):
+        self.name = name
+        self.fn = getattr(CAL, name)
+        self.last = None
+
+    def __call__(self, *a, **kw):
+        self.last = self.fn(*a, **kw)
+        return self.last
+
+    def __enter__(self):
+        setattr(CAL, self.name, self)
+        return self
+
+    def __exit__(self, *exc):
+        setattr(CAL, self.name, self.fn)
+
+
+def _sections(n: int, rng):
+    """(group, data (n_traces, n_samples), truth (n_h, n_traces)) of the tuning sections."""
+    from benchmarks.faults_dev import STEEP, faulted_section
+    from horizon.synthetic import seismic_section
+
+    for noise in (0.1, 0.2, 0.35, 0.5):
+        for _ in range(n):
+            shp = str(rng.choice(["dipping", "folded", "sinusoidal"]))
+            thr = float(rng.uniform(5, 40) * rng.choice([-1, 1])) if rng.random() < 0.5 \
+                else 0.0
+            nt, ns = int(rng.integers(180, 300)), int(rng.integers(240, 340))
+            for nr in (6, 5, 4, 3):
+                try:
+                    s = seismic_section(nt, ns, shape=shp, n_reflectors=nr, noise=noise,
+                                        fault_throw=thr, fault_trace=int(nt * rng.uniform(
+                                            0.35, 0.65)) if thr else None,
+                                    frequency=float(rng.uniform(15, 40)),
+                                    dip=float(rng.uniform(0.05, 0.3)),
+                                        seed=int(rng.integers(1 << 30)) + 77_000)
+                    break
+                except horizon.errors.ParameterError:
+                    continue
+            else:
+                continue
+            yield (f"sec{noise}{'f' if thr else ''}", s.data, s.horizons)
+    for noise in (0.2, 0.5):
+        for k in range(max(1, n // 3)):
+            for (t, w, d) in STEEP:
+                if rng.random() > 0.34:
+                    continue
+                data, truth, _p, _x0 = faulted_section(
+                    seed=5000 + int(rng.integers(1 << 20)), throw=t, width=w, dip=d,
+                    noise=noise)
+                yield (f"dev{noise}", data, truth)
+
+
+def _volumes(n: int, rng):
+    from horizon.synthetic import seismic_volume
+
+    for _ in range(n):
+        for thr in (0.0, float(rng.uniform(5, 40) * rng.choice([-1, 1]))):
+            shp = str(rng.choice(["dipping", "folded", "sinusoidal"]))
+            for nr in (5, 4, 3):
+                try:
+                    v = seismic_volume(56, 56, 180, shape=shp, n_reflectors=nr,
+                                       fault_throw=thr, fault_iline=int(rng.integers(
+                                           30, 45)) if thr else None,
+                                       frequency=float(rng.uniform(15, 40)),
+                                       noise=float(rng.choice([0.2, 0.35])),
+                                       seed=int(rng.integers(1 << 30)) + 91_000)
+                    break
+                except horizon.errors.ParameterError:
+                    continue
+            else:
+                continue
+            yield (f"vol{'f' if thr else ''}", v.data, v.horizons)
+
+
+def collect(n: int, seed: int):
+    """Features, absolute errors (samples), groups and other flags of curve and surface
+    points."""
+    import xarray as xr
+
+    rng = np.random.default_rng([seed, 4242])
+    out = {"curve": ([], [], [], []), "surface": ([], [], [], [])}
+    for group, data, truth in _sections(n, rng):
+        da = xr.DataArray(np.asarray(data, np.float32), dims=("xline", "twt"),
+                          coords={"xline": np.arange(data.shape[0]),
+                                  "twt": 4.0 * np.arange(data.shape[1])})
+        for h in rng.permutation(truth.shape[0])[:2]:
+            row = truth[h]
+            ok = np.isfinite(row) & (row > 12) & (row < data.shape[1] - 13)
+            ok[: int(0.15 * row.size)] = False
+            ok[int(0.85 * row.size):] = False
+            if not ok.any():
+                continue
+            j = int(rng.choice(np.flatnonzero(ok)))
+            with _Recorder("curve_features") as rec:
+                try:
+                    c = horizon.trace_curve(da, {"xline": j, "twt": 4.0 * float(row[j])})
+                except horizon.errors.HorizonError:
+                    continue
+            if rec.last is None:
+                continue
+            t = row[c.along]
+            m = np.isfinite(t)
+            F, y, g, fl = out["curve"]
+            F.append(rec.last[m])
+            y.append(np.abs(c.across[m] - t[m]))
+            g.append(np.full(int(m.sum()), group))
+            fl.append((c.flags[m].astype(np.uint16) & _OTHER) != 0)
+        print(f"  {group}: {sum(a.shape[0] for a in out['curve'][0])} curve points",
+              file=sys.stderr, flush=True)
+    for group, data, truth in _volumes(max(1, n // 2), rng):
+        v = xr.DataArray(np.asarray(data, np.float32), dims=("iline", "xline", "twt"),
+                         coords={"iline": np.arange(data.shape[0]),
+                                 "xline": np.arange(data.shape[1]),
+                                 "twt": 4.0 * np.arange(data.shape[2])})
+        h = int(rng.integers(1, max(truth.shape[0] - 1, 2)))
+        hz = truth[h]
+        ok = np.isfinite(hz) & (hz > 12) & (hz < data.shape[2] - 13)
+        ii, jj = np.indices(hz.shape)
+        ok &= (ii > 0.15 * hz.shape[0]) & (ii < 0.5 * hz.shape[0])
+        ok &= (jj > 0.15 * hz.shape[1]) & (jj < 0.85 * hz.shape[1])
+        if not ok.any():
+            continue
+        i, j = (int(x) for x in np.argwhere(ok)[rng.integers(int(ok.sum()))])
+        with _Recorder("surface_features") as rec:
+            try:
+                s = horizon.trace_surface(v, {"iline": i, "xline": j,
+                                              "twt": 4.0 * float(hz[i, j])}, workers=1)
+            except horizon.errors.HorizonError:
+                continue
+        if rec.last is None:
+            continue
+        z = s.sample_index
+        m = np.isfinite(z) & np.isfinite(hz)
+        F, y, g, fl = out["surface"]
+        F.append(rec.last[m])
+        y.append(np.abs(z[m] - hz[m]))
+        g.append(np.full(int(m.sum()), group))
+        fl.append((s.flags[m].astype(np.uint16) & _OTHER) != 0)
+        print(f"  {group}: {sum(a.shape[0] for a in F)} surface points", file=sys.stderr,
+              flush=True)
+    return {k: tuple(np.concatenate(a) if a else np.zeros(0) for a in v)
+            for k, v in out.items()}
+
+
+def fit_logistic(F, y, l2=1e-3):
+    """Weights of an L2 logistic regression on standardised features."""
+    from scipy.optimize import minimize
+
+    mean = F.mean(axis=0)
+    scale = F.std(axis=0)
+    scale[scale < 1e-9] = 1.0
+    X = (F - mean) / scale
+    yy = y.astype(float)
+
+    def f(wb):
+        w, b = wb[:-1], wb[-1]
+        s = X @ w + b
+        # log(1 + exp(-s)) for y = 1, log(1 + exp(s)) for y = 0
+        loss = np.mean(np.logaddexp(0.0, -s) * yy + np.logaddexp(0.0, s) * (1 - yy))
+        p = 1.0 / (1.0 + np.exp(-s))
+        r = (p - yy) / yy.size
+        return loss + l2 * w @ w, np.concatenate([X.T @ r + 2 * l2 * w, [r.sum()]])
+
+    res = minimize(f, np.zeros(X.shape[1] + 1), jac=True, method="L-BFGS-B")
+    return {"mean": mean.tolist(), "scale": scale.tolist(),
+            "weights": res.x[:-1].tolist(), "bias": float(res.x[-1])}
+
+
+def fit_model(F, y, split: int) -> dict:
+    """Two logistic regressions, one per side of the binary feature ``split`` (the
+    uncalibrated doubt rule)."""
+    side = F[:, split] > 0.5
+    models = []
+    for k in (False, True):
+        m = side == k
+        models.append(fit_logistic(F[m], y[m]) if m.any() and 0 < y[m].mean() < 1 else
+                      {"mean": [0.0] * F.shape[1], "scale": [1.0] * F.shape[1],
+                       "weights": [0.0] * F.shape[1],
+                       "bias": 8.0 if (not m.any() or y[m].mean() >= 1) else -8.0})
+    return {"split": int(split), "models": models}
+
+
+def choose_threshold(prob, y, groups, other, target):
+    """The lowest threshold at which every group's unflagged points are right at least
+    ``target`` of the time."""
+    for t in np.linspace(0.0, 0.999, 1000):
+        good = True
+        for g in np.unique(groups):
+            m = (groups == g) & ~other & (prob >= t)
+            if m.sum() and y[m].mean() < target:
+                good = False
+                break
+        if good:
+            return float(t)
+    return 0.999
+
+
+def report(kind, prob, y, groups, other, t):
+    print(f"\n{kind}: threshold {t:.2f}")
+    print("| group | points | unflagged share | unflagged within 1 | all within 1 |")
+    print("|---|---|---|---|---|")
+    for g in np.unique(groups):
+        m = groups == g
+        u = m & ~other & (prob >= t)
+        print(f"| {g} | {int(m.sum())} | {u.sum() / max(m.sum(), 1):.3f} | "
+              f"{y[u].mean() if u.any() else float('nan'):.3f} | {y[m].mean():.3f} |")
+    edges = np.linspace(0, 1, 11)
+    print("| P bucket | points | share within 1 |")
+    print("|---|---|---|")
+    for lo, hi in itertools.pairwise(edges):
+        m = (prob >= lo) & ((prob < hi) | (hi == 1.0))
+        if m.any():
+            print(f"| {lo:.1f}–{hi:.1f} | {int(m.sum())} | {y[m].mean():.3f} |")
+
+
+def _rounded(v):
+    if isinstance(v, dict):
+        return {k: _rounded(x) for k, x in v.items()}
+    if isinstance(v, list):
+        return [_rounded(x) for x in v]
+    return round(v, 6) if isinstance(v, float) else v
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=6, help="realisations per group")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--target", type=float, default=0.99,
+                    help="unflagged within 1 sample on every tuning group (default 0.99)")
+    ap.add_argument("--cache", type=Path, help="features file (.npz): reuse / save")
+    ap.add_argument("--no-write", action="store_true", help="do not write the table")
+    args = ap.parse_args(argv)
+    # features do not depend on the model: collect with the table switched off
+    CAL.CURVE_MODEL = CAL.SURFACE_MODEL = None
+    if args.cache and args.cache.exists():
+        z = np.load(args.cache, allow_pickle=False)
+        data = {k: tuple(z[f"{k}_{i}"] for i in range(4)) for k in ("curve", "surface")}
+    else:
+        data = collect(args.n, args.seed)
+        if args.cache:
+            np.savez(args.cache, **{f"{k}_{i}": v[i] for k, v in data.items()
+                                    for i in range(4)})
+    models = {}
+    for kind, names in (("curve", CAL.CURVE_FEATURES), ("surface", CAL.SURFACE_FEATURES)):
+        F, y, g, other = data[kind]
+        if F.size == 0:
+            continue
+        y = y <= 1.0  # absolute errors (samples) -> within 1 sample
+        other = other.astype(bool)
+        model = fit_model(F, y, list(names).index("old_doubt"))
+        prob = CAL.probability(F, model)
+        model["threshold"] = choose_threshold(prob, y, g, other, args.target)
+        model["features"] = list(names)
+        models[kind] = model
+        report(kind, prob, y, g, other, model["threshold"])
+        for k, m in enumerate(model["models"]):
+            print(f"weights ({'past' if k else 'before'} the old doubt): " + ", ".join(
+                f"{n} {w:+.2f}" for n, w in zip(names, m["weights"], strict=True)))
+    if not args.no_write:
+        head = ('"""Calibration tables of :mod:`horizon.calibration`: written by '
+                "benchmarks/fit_calibration.py\n(fitted on horizon.synthetic and "
+                'benchmarks/faults_dev.py only; do not edit by hand)."""\n')
+        lines = [head]
+        for kind in ("curve", "surface"):
+            lines.append(f"{kind.upper()}_MODEL = " + pprint.pformat(
+                _rounded(models.get(kind)), width=88, compact=True, sort_dicts=False)
+                + "\n")
+        TABLE.write_text("\n".join(lines))
+        print(f"\nwrote {TABLE}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,209 @@
+"""Calibrated per-point confidence of curves and surfaces.
+
+The confidence of a traced point is the probability that it lies within 1 sample of the
+true event, from a logistic model on a few per-point features (its tall-window match
+with the neighbouring traces, its match with the seed window, the jumps and doubtful
+stretches the march passed from the seed, the distance to the nearest flagged point, the
+noise level of the whole trace). The model's coefficients are the small tables
+:data:`CURVE_MODEL` and :data:`SURFACE_MODEL`, fitted by ``benchmarks/fit_calibration.py``
+ONLY on the tuning source (``horizon.synthetic`` and its faulted variants of
+``benchmarks/faults_dev.py``); points whose probability is below the model's threshold
+get :data:`horizon._names.FLAG_DOUBT`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import _names
+
+#: names of the per-point features of a curve, in the order of the model's weights
+CURVE_FEATURES = ("tall", "tall_rel", "run_rel", "similarity", "anchor", "noise",
+                  "old_doubt", "jumps_passed", "margin_passed", "near_flag", "flagged",
+                  "weak_polarity", "seed_distance", "step_passed", "step_near")
+#: names of the per-point features of a surface, in the order of the model's weights
+SURFACE_FEATURES = ("similarity", "agreement", "conf_rel", "local_min", "noise",
+                    "old_doubt", "near_flag", "flagged", "roughness", "seed_distance",
+                    "step_cut", "step_near")
+
+# fitted by benchmarks/fit_calibration.py on horizon.synthetic + faults_dev (tuning
+# source only); {"mean", "scale": feature standardisation, "weights", "bias",
+# "threshold": probability below which a point is flagged doubt}
+try:
+    from ._calibration_table import CURVE_MODEL, SURFACE_MODEL
+except ImportError:  # no table fitted yet: the uncalibrated rules apply
+    CURVE_MODEL: dict | None = None
+    SURFACE_MODEL: dict | None = None
+
+_OTHER = ~np.uint16(_names.FLAG_DOUBT)
+
+
+def _logistic(x: np.ndarray, m: dict) -> np.ndarray:
+    u = (x - np.asarray(m["mean"])) / np.asarray(m["scale"])
+    s = u @ np.asarray(m["weights"]) + float(m["bias"])
+    return 1.0 / (1.0 + np.exp(-np.clip(s, -40.0, 40.0)))
+
+
+def probability(features: np.ndarray, model: dict) -> np.ndarray:
+    """P(within 1 sample) of each row of ``features`` (shape (..., F)) under ``model``.
+
+    The model is two logistic regressions on standardised features (``model["models"]``),
+    one for the points the uncalibrated doubt rule passes and one for those it flags
+    (feature ``model["split"]`` is 0 or 1): past a jump or a weak stretch the same match
+    means something else than before it.
+    """
+    x = np.asarray(features, float)
+    side = x[..., int(model["split"])] > 0.5
+    out = np.empty(x.shape[:-1])
+    for k, m in enumerate(model["models"]):
+        sel = side == bool(k)
+        out[sel] = _logistic(x[sel], m)
+    return out
+
+
+def _distance_to(mask: np.ndarray, shape_nd: int = 1) -> np.ndarray:
+    """Distance (points) to the nearest True of ``mask``; 1e3 where there is none."""
+    from scipy.ndimage import distance_transform_edt
+
+    if not mask.any():
+        return np.full(mask.shape, 1e3)
+    return distance_transform_edt(~mask)
+
+
+def _running_mean(c: np.ndarray, k: int) -> np.ndarray:
+    k = max(int(k), 1)
+    cp = np.concatenate((np.full(k // 2, c[0]), c, np.full(k - 1 - k // 2, c[-1])))
+    return np.convolve(cp, np.full(k, 1.0 / k), mode="valid")
+
+
+def _steps(along, across) -> np.ndarray:
+    """Per point, how far the step to the previous point departs from the local dip
+    (samples per trace, the median step over 11 points): a throw the march crossed
+    without a jump (onto another reflector) shows as one steep step."""
+    n = along.size
+    if n < 3:
+        return np.zeros(n)
+    from scipy.ndimage import median_filter
+
+    d = np.diff(across) / np.maximum(np.diff(along), 1)
+    dev = np.abs(d - median_filter(d, size=11, mode="nearest"))
+    return np.concatenate(([0.0], dev))
+
+
+def curve_features(conf, similarity, anchor, along, across, flags, t_seed: int,
+                   old_doubt, fault_jumps, smooth: int,
+                   weak_polarity: bool) -> np.ndarray:
+    """Per-point features of a curve (shape (n, len(CURVE_FEATURES))).
+
+    Parameters
+    ----------
+    conf : ndarray (n,)
+        Tall-window confidence of the points (:func:`horizon.faults.path_confidence`).
+    similarity, anchor : ndarray (n,)
+        Neighbour and seed-window cosines of the march.
+    along : ndarray of int (n,)
+        Traces of the points, increasing.
+    across : ndarray (n,)
+        Positions of the points (samples).
+    flags : ndarray (n,)
+        Flag bits before the doubt flag.
+    t_seed : int
+        Seed trace.
+    old_doubt : ndarray of bool (n,)
+        :func:`horizon.faults.doubt_flags` (past a jump or a weak stretch).
+    fault_jumps : list of horizon.faults.Jump
+        The crossings; their margins are how sure each throw is.
+    smooth : int
+        Points of the running mean of ``conf``.
+    weak_polarity : bool
+        The seed's polarity is not sure.
+    """
+    n = along.size
+    c = np.nan_to_num(np.asarray(conf, float), nan=0.0)
+    med = max(float(np.median(c)) if n else 0.0, 1e-3)
+    run = _running_mean(c, smooth) if n else c
+    fl = np.asarray(flags).astype(np.uint16)
+    jump = (fl & _names.FLAG_JUMP) != 0
+    # jumps (and the least sure of their margins) between the seed and each point
+    passed = np.zeros(n)
+    marg = np.full(n, 2.0)
+    fw = along >= t_seed
+    bw = along <= t_seed
+    passed[fw] = np.cumsum(jump[fw])
+    passed[bw] = np.cumsum(jump[bw][::-1])[::-1]
+    for j in fault_jumps:
+        pos = float(j.position)
+        beyond = (along > pos) if pos > t_seed else (along < pos)
+        marg[beyond] = np.minimum(marg[beyond], float(j.margin))
+    other = (fl & _OTHER) != 0
+    d = _distance_to(other)
+    # the steepest departure from the local dip between the seed and each point (the
+    # step into point k lies between k - 1 and k: on the far side of the seed)
+    st = np.minimum(_steps(along, np.asarray(across, float)), 10.0)
+    st_fw = np.where(fw, st, 0.0)
+    st_bw = np.concatenate((st[1:], [0.0]))  # step between k and k + 1
+    st_bw = np.where(along < t_seed, st_bw, 0.0)
+    passed_st = np.zeros(n)
+    passed_st[fw] = np.maximum.accumulate(st_fw[fw])
+    passed_st[bw] = np.maximum(passed_st[bw], np.maximum.accumulate(st_bw[bw][::-1])[::-1])
+    near_st = np.zeros(n)
+    if n:
+        from scipy.ndimage import maximum_filter1d
+
+        near_st = maximum_filter1d(st, size=9, mode="nearest")
+    return np.stack([
+        c, np.clip(c / med, 0.0, 3.0), np.clip(run / med, 0.0, 3.0),
+        np.clip(np.nan_to_num(similarity, nan=0.0), -1.0, 1.0),
+        np.clip(np.nan_to_num(anchor, nan=0.0), -1.0, 1.0),
+        np.full(n, med), np.asarray(old_doubt, float), np.minimum(passed, 3.0),
+        np.clip(marg, 0.0, 2.0), np.exp(-d / 5.0), other.astype(float),
+        np.full(n, float(weak_polarity)),
+        np.minimum(np.abs(along - t_seed) / 100.0, 3.0), np.minimum(passed_st, 5.0),
+        np.minimum(near_st, 5.0)], axis=-1)
+
+
+def surface_features(z, q, agreement, conf, flags, old_doubt, seed) -> np.ndarray:
+    """Per-point features of a surface (shape (n_il, n_xl, len(SURFACE_FEATURES))).
+
+    Parameters
+    ----------
+    z : ndarray (n_il, n_xl)
+        Picks (samples), NaN where untraced.
+    q, agreement, conf : ndarray (n_il, n_xl)
+        Similarity of the march, agreement of the two tracing orders and the
+        uncalibrated confidence.
+    flags : ndarray (n_il, n_xl)
+        Flag bits before the doubt flag.
+    old_doubt : ndarray of bool (n_il, n_xl)
+        :func:`horizon.globalsurf.flag_doubt`'s doubtful points.
+    seed : (int, int)
+        The seed's (iline, xline) index.
+    """
+    from scipy.ndimage import median_filter, minimum_filter
+
+    traced = np.isfinite(z)
+    c = np.where(traced, np.nan_to_num(conf, nan=0.0), 0.0)
+    med = max(float(np.median(c[traced])) if traced.any() else 0.0, 1e-3)
+    qq = np.clip(np.nan_to_num(q, nan=0.0), -1.0, 1.0)
+    lmin = minimum_filter(np.where(traced, c, med), size=5, mode="nearest")
+    zf = np.where(traced, z, np.nanmedian(z) if traced.any() else 0.0)
+    rough = np.abs(zf - median_filter(zf, size=5, mode="nearest"))
+    # a step (more than 1.5 samples off the local median surface) the march crossed
+    # without a flag: the points it cuts off from the seed
+    from scipy.ndimage import label
+
+    steps = traced & (rough > 1.5)
+    lab, _ = label(traced & ~steps)
+    cut = traced & (lab != lab[seed]) if lab[seed] else traced & steps
+    d_step = _distance_to(steps)
+    fl = np.asarray(flags).astype(np.uint16)
+    other = traced & ((fl & _OTHER) != 0)
+    d = _distance_to(other)
+    ii, jj = np.indices(z.shape)
+    ds = np.hypot(ii - seed[0], jj - seed[1])
+    return np.stack([
+        qq, np.asarray(agreement, float), np.clip(c / med, 0.0, 3.0),
+        np.clip(lmin / med, 0.0, 3.0), np.full(z.shape, med),
+        np.asarray(old_doubt, float), np.exp(-d / 5.0), other.astype(float),
+        np.minimum(rough, 5.0), np.minimum(ds / 100.0, 3.0), cut.astype(float),
+        np.exp(-d_step / 5.0)], axis=-1)

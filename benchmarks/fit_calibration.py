@@ -116,14 +116,14 @@ def _volumes(n: int, rng):
             yield (f"vol{'f' if thr else ''}", v.data, v.horizons)
 
 
-def collect(n: int, seed: int):
+def collect(n: int, seed: int, kinds=("curve", "surface")):
     """Features, absolute errors (samples), groups and other flags of curve and surface
     points."""
     import xarray as xr
 
     rng = np.random.default_rng([seed, 4242])
     out = {"curve": ([], [], [], []), "surface": ([], [], [], [])}
-    for group, data, truth in _sections(n, rng):
+    for group, data, truth in (_sections(n, rng) if "curve" in kinds else ()):
         da = xr.DataArray(np.asarray(data, np.float32), dims=("xline", "twt"),
                           coords={"xline": np.arange(data.shape[0]),
                                   "twt": 4.0 * np.arange(data.shape[1])})
@@ -151,7 +151,9 @@ def collect(n: int, seed: int):
             fl.append((c.flags[m].astype(np.uint16) & _OTHER) != 0)
         print(f"  {group}: {sum(a.shape[0] for a in out['curve'][0])} curve points",
               file=sys.stderr, flush=True)
-    for group, data, truth in _volumes(max(1, n // 2), rng):
+    rng = np.random.default_rng([seed, 4243])  # the volumes' own stream
+    for group, data, truth in (_volumes(max(1, n // 2), rng) if "surface" in kinds
+                               else ()):
         v = xr.DataArray(np.asarray(data, np.float32), dims=("iline", "xline", "twt"),
                          coords={"iline": np.arange(data.shape[0]),
                                  "xline": np.arange(data.shape[1]),
@@ -271,16 +273,27 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--target", type=float, default=0.99,
                     help="unflagged within 1 sample on every tuning group (default 0.99)")
+    ap.add_argument("--min-threshold", type=float, default=0.9,
+                    help="flag at least the points the model gives less than this "
+                         "chance (default 0.9): a group meeting the target without any "
+                         "doubt flag on the tuning source does not switch the flag off")
     ap.add_argument("--cache", type=Path, help="features file (.npz): reuse / save")
     ap.add_argument("--no-write", action="store_true", help="do not write the table")
+    ap.add_argument("--collect", default="",
+                    help="with an existing --cache: kinds (curve,surface) to collect "
+                         "again, the others read from it")
     args = ap.parse_args(argv)
     # features do not depend on the model: collect with the table switched off
     CAL.CURVE_MODEL = CAL.SURFACE_MODEL = None
+    kinds = ["curve", "surface"]
+    data = {}
     if args.cache and args.cache.exists():
         z = np.load(args.cache, allow_pickle=False)
         data = {k: tuple(z[f"{k}_{i}"] for i in range(4)) for k in ("curve", "surface")}
-    else:
-        data = collect(args.n, args.seed)
+        kinds = [k for k in args.collect.split(",") if k in kinds]
+    if kinds:
+        data.update({k: v for k, v in collect(args.n, args.seed, kinds).items()
+                     if k in kinds})
         if args.cache:
             np.savez(args.cache, **{f"{k}_{i}": v[i] for k, v in data.items()
                                     for i in range(4)})
@@ -293,7 +306,8 @@ def main(argv=None) -> int:
         other = other.astype(bool)
         model = fit_model(F, y, list(names).index("old_doubt"))
         prob = CAL.probability(F, model)
-        model["threshold"] = choose_threshold(prob, y, g, other, args.target)
+        model["threshold"] = max(choose_threshold(prob, y, g, other, args.target),
+                                 args.min_threshold)
         model["features"] = list(names)
         models[kind] = model
         report(kind, prob, y, g, other, model["threshold"])

@@ -188,11 +188,25 @@ def surface_features(z, q, agreement, conf, flags, old_doubt, seed) -> np.ndarra
     lmin = minimum_filter(np.where(traced, c, med), size=5, mode="nearest")
     zf = np.where(traced, z, np.nanmedian(z) if traced.any() else 0.0)
     rough = np.abs(zf - median_filter(zf, size=5, mode="nearest"))
-    # a step (more than 1.5 samples off the local median surface) the march crossed
-    # without a flag: the points it cuts off from the seed
+    # a step between neighbours (more than 1.5 samples off the local median step) the
+    # march crossed without a flag: the points it cuts off from the seed
     from scipy.ndimage import label
 
-    steps = traced & (rough > 1.5)
+    steps = np.zeros(z.shape, bool)
+    for ax in (0, 1):
+        if z.shape[ax] < 2:
+            continue
+        g = np.diff(zf, axis=ax)
+        size = [1, 1]
+        size[ax] = 5
+        dev = np.abs(g - median_filter(g, size=tuple(size), mode="nearest")) > 1.5
+        sl_a = [slice(None)] * 2
+        sl_b = [slice(None)] * 2
+        sl_a[ax] = slice(None, -1)
+        sl_b[ax] = slice(1, None)
+        steps[tuple(sl_a)] |= dev
+        steps[tuple(sl_b)] |= dev
+    steps &= traced
     lab, _ = label(traced & ~steps)
     cut = traced & (lab != lab[seed]) if lab[seed] else traced & steps
     d_step = _distance_to(steps)

@@ -304,8 +304,16 @@ def main(argv=None) -> int:
             continue
         y = y <= 1.0  # absolute errors (samples) -> within 1 sample
         other = other.astype(bool)
-        model = fit_model(F, y, list(names).index("old_doubt"))
+        split = list(names).index("old_doubt")
+        model = fit_model(F, y, split)
         prob = CAL.probability(F, model)
+        if kind == "surface":
+            # surfaces: the model only adds doubt flags to the old rule's -- 16 tuning
+            # volumes with vertical faults only are too few to say which points past a
+            # cut-off fault side are right
+            model["keep_old"] = True
+            model["old_cap"] = float(y[F[:, split] > 0.5].mean())
+            other = other | (F[:, split] > 0.5)
         model["threshold"] = max(choose_threshold(prob, y, g, other, args.target),
                                  args.min_threshold)
         model["features"] = list(names)

@@ -45,7 +45,7 @@ FLAG_FILLED = 8  # surfaces: filled by a later round from a traced neighbour
 FLAG_DISAGREE = 16  # surfaces: the two tracing orders disagreed; the more similar one kept
 FLAG_FAULT_ZONE = 32  # curves: inside a fault zone, interpolated between its two sides
 FLAG_SPLIT = 64  # curves: at or past a fault whose consensus on the throw was split
-FLAG_DOUBT = 128  # low confidence, or cut off from the seed by a jump / doubtful stretch
+FLAG_DOUBT = 128  # calibrated confidence below its threshold (horizon.calibration)
 FLAG_NEIGHBOUR = 256  # trace_surfaces: re-picked or filled from a neighbouring horizon
 FLAG_GUIDE_DISAGREE = 512  # guided surfaces: the data disagree with the guide (pick kept)
 FLAG_FROM_GUIDE = 1024  # guided surfaces: value from the guide, moved to its best match
@@ -69,8 +69,9 @@ FLAG_DESCRIPTIONS = (
     "of the dominant period (suspected cycle skip); "
     "32 fault_zone: curves, inside a fault zone (interpolated between its two sides); "
     "64 split: at or past a fault crossing whose consensus on the throw was split; "
-    "128 doubt: low confidence (below half the median), or cut off from the seed by a "
-    "jump or a doubtful stretch: do not trust without a look; "
+    "128 doubt: the calibrated confidence (the probability of being within 1 sample) "
+    "is below its threshold, e.g. past a jump, a step or a doubtful stretch: do not "
+    "trust without a look; "
     "256 neighbour: trace_surfaces re-picked or filled the point from a neighbouring "
     "horizon; "
     "512 guide_disagree: the data disagree with the guide (the traced value is kept); "

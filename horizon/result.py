@@ -147,8 +147,12 @@ class Curve:
     _axes: _Axes = field(default_factory=_Axes, repr=False)
     #: Fault crossings decided by consensus (:class:`horizon.faults.Jump`), in order.
     fault_jumps: list = field(default_factory=list)
-    #: Per-point confidence in [0, 1] (with ``fault_consensus``; see
-    #: :func:`horizon.faults.path_confidence`), else None.
+    #: Per-point confidence in [0, 1] (with ``fault_consensus``): the calibrated
+    #: probability that the point is within 1 sample of the event
+    #: (:mod:`horizon.calibration`, from the tall-window match of
+    #: :func:`horizon.faults.path_confidence`, the seed-window match, the jumps and
+    #: steps passed from the seed); below its threshold the point is flagged doubt.
+    #: None without ``fault_consensus``.
     confidence: np.ndarray | None = None
 
     def __len__(self) -> int:
@@ -492,9 +496,10 @@ class Surface:
         Tracer quality at each point: mean of the cosine to the previous window and the
         cosine to the (slowly updated) reference window, in [-1, 1]; NaN where not traced.
     confidence : ndarray of shape (n_il, n_xl)
-        In [0, 1]: clipped similarity times an agreement factor (1 when both orders agree
-        exactly, down to 0.5 at the agreement limit, 0.6 with one order only, 0.25 on
-        disagreement, halved for jump/suspect points); 0 where not traced.
+        In [0, 1]: the calibrated probability that the point is within 1 sample of the
+        event (:mod:`horizon.calibration`; from the similarity, the agreement of the two
+        tracing orders, steps, flags and the doubt rule), below its threshold flagged
+        doubt; 0 where not traced.
     flags : ndarray of uint8 of shape (n_il, n_xl)
         Bit field, see :data:`horizon.surface.FLAG_MEANINGS`.
     amplitude : ndarray of shape (n_il, n_xl)
@@ -621,7 +626,8 @@ class Surface:
         ds["similarity"].attrs.update(
             long_name="tracer similarity (mean of neighbour and anchor cosine)",
             units=_names.UNITS_INDEX)
-        ds["confidence"].attrs.update(long_name="confidence", valid_range=[0.0, 1.0],
+        ds["confidence"].attrs.update(long_name="confidence: calibrated probability of "
+                                      "being within 1 sample", valid_range=[0.0, 1.0],
                                       units=_names.UNITS_INDEX)
         dip_units = f"{vunits}/trace"
         ds["dip_iline"].attrs.update(long_name="dip along iline axis", units=dip_units)

@@ -257,9 +257,9 @@ def _confidence(q, f, agreement):
 def _calibrate(z, q, agreement, conf0, f0, f, conf, seed, n_doubt: int) -> int:
     """With a fitted :data:`horizon.calibration.SURFACE_MODEL`: the confidence becomes
     the calibrated probability that a point is within 1 sample, and the doubt flag
-    (:func:`horizon.globalsurf.flag_doubt`'s rule is one of the model's features)
-    marks the points below the model's threshold; in place. Returns the doubtful
-    points."""
+    marks the points below the model's threshold (:func:`horizon.globalsurf.flag_doubt`'s
+    rule is one of the model's features, and with ``keep_old`` its points stay
+    doubtful); in place. Returns the doubtful points."""
     from . import calibration as CAL
 
     old = ((f & FLAG_DOUBT) != 0) & ((f0 & FLAG_DOUBT) == 0)
@@ -269,7 +269,13 @@ def _calibrate(z, q, agreement, conf0, f0, f, conf, seed, n_doubt: int) -> int:
     if model is None or not traced.any():
         return n_doubt
     prob = CAL.probability(feats, model)
-    new = traced & (prob < float(model["threshold"])) & (f0 == 0)
+    low = prob < float(model["threshold"])
+    if model.get("keep_old", False):
+        low |= old  # the model only adds doubt flags (see the table's fit)
+        # there the model is not trusted either: at most the tuning share right of
+        # the points the old rule flags
+        prob = np.where(old, np.minimum(prob, float(model["old_cap"])), prob)
+    new = traced & low & (f0 == 0)
     new[seed] = False
     f[...] = np.where(new, f0 | FLAG_DOUBT, f0)
     conf[...] = np.where(traced, prob, 0.0)

@@ -115,4 +115,11 @@ def test_surface_confidence_is_a_probability_and_doubt_marks_the_low_ones():
     seed = np.zeros(s.sample_index.shape, bool)
     seed[5, 12] = True
     low &= ~seed[traced]
-    np.testing.assert_array_equal(doubt, low)
+    # every unflagged-otherwise point below the threshold is doubtful; with keep_old,
+    # the old rule's points stay doubtful too, else nothing else is
+    assert np.all(doubt[low])
+    if not CAL.SURFACE_MODEL.get("keep_old"):
+        np.testing.assert_array_equal(doubt, low)
+    # the confidence says what the flags say: the doubtful points are less sure
+    if doubt.any() and (~doubt & ~other).any():
+        assert c[doubt].mean() < c[~doubt & ~other].mean()

@@ -9,17 +9,29 @@ The default cases include planes that dip as real ones do (0.15 to 0.8 traces pe
 sample: tall windows near the zone straddle the plane). Per crossing of a traced
 horizon with the fault: is it flagged, is the throw reported within 1 sample, there.
 
+``--realistic`` runs the realistic set instead (``benchmarks/realistic_dev.py``:
+``horizon.synthetic`` with ``reflectivity="layered"`` -- dense blocky reflectivity, a
+drawn wavelet, dipping faults with drag zones, band-limited and coherent noise; throws 3
+to 40, normal and reverse, zones 1 to 10 traces, and unfaulted sections at sigma 0.2 and
+0.5), printing P1, the share of unflagged points within 1 sample and the flagged share.
+
 Usage::
 
     python benchmarks/faults_dev.py [--noise 0.2] [--n 2] [--steep]
+    python benchmarks/faults_dev.py --realistic [--seed 0] [--n 3] [--cases F19,U05]
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
+
+if __package__ in (None, ""):
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import horizon
 from horizon.synthetic import seismic_section
@@ -164,6 +176,16 @@ if __name__ == "__main__":
     ap.add_argument("--gentle", action="store_true", help="the nearly vertical planes")
     ap.add_argument("--verbose", action="store_true")
     ap.add_argument("--shape", default="dipping", help="horizon.synthetic shape")
+    ap.add_argument("--realistic", action="store_true",
+                    help="the layered realistic set (benchmarks/realistic_dev.py)")
+    ap.add_argument("--seed", type=int, default=0, help="--realistic: realisation seed")
+    ap.add_argument("--cases", default=None, help="--realistic: comma-separated cases")
     args = ap.parse_args()
+    if args.realistic:
+        from benchmarks.realistic_dev import run_sections
+
+        run_sections(args.seed, args.n if args.n != 2 else 3,
+                     args.cases.split(",") if args.cases else None, verbose=args.verbose)
+        raise SystemExit(0)
     run(args.noise, args.n, cases=GENTLE if args.gentle else STEEP, verbose=args.verbose,
         shape=args.shape)

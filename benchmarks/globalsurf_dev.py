@@ -8,17 +8,28 @@ striking along the crosslines, vertical or dipping (``dip`` inlines per sample),
 The true horizons follow from the displacement. Each configuration of window heights
 (``horizon.globalsurf.HALVES``) is run on the same volumes, in the same process.
 
+``--realistic`` runs the realistic volumes instead (``benchmarks/realistic_dev.py``:
+layered reflectivity, 80 x 80 x 200, faults of any strike with drag zones and tips inside
+the volume, and an unfaulted case), printing P1, the unflagged share within 1 sample and
+the flagged share, with the tracer's defaults.
+
 Usage::
 
     python benchmarks/globalsurf_dev.py [--n 2] [--noise 0.2]
+    python benchmarks/globalsurf_dev.py --realistic [--seed 0] [--n 1] [--cases V0,VT20]
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
+
+if __package__ in (None, ""):
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import horizon
 from horizon import globalsurf as GS
@@ -97,8 +108,19 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--n", type=int, default=2, help="volumes per configuration of fault")
     ap.add_argument("--noise", type=float, default=0.2)
+    ap.add_argument("--realistic", action="store_true",
+                    help="the layered realistic volumes (benchmarks/realistic_dev.py)")
+    ap.add_argument("--seed", type=int, default=0, help="--realistic: realisation seed")
+    ap.add_argument("--cases", default=None, help="--realistic: comma-separated cases")
+    ap.add_argument("--verbose", action="store_true")
     args = ap.parse_args(argv)
     t = time.perf_counter()
+    if args.realistic:
+        from benchmarks.realistic_dev import run_volumes
+
+        run_volumes(args.seed, args.n if args.n != 2 else 1,
+                    args.cases.split(",") if args.cases else None, verbose=args.verbose)
+        return 0
     run(args.n, args.noise)
     print(f"\n({time.perf_counter() - t:.0f} s)")
     return 0

@@ -12,6 +12,11 @@ Four generators, one per dataset family of the paper (Sec. 5.1) plus seismic:
 * :func:`particle_stack` -- a single fluorescent emitter doing a 2-D random walk, imaged
   through a Gaussian PSF (the paper's SPT/SMT case, X-Y-T).
 
+The seismic pair has a realistic mode, ``reflectivity="layered"``
+(:mod:`~horizon.synthetic.layered`): dense reflectivity from a blocky earth model, a
+drawn wavelet (Ricker or band-pass, phase-rotated), dipping :class:`Fault` planes with
+drag zones and tips, band-limited and coherent noise.
+
 Conventions
 -----------
 * Positions are in (fractional) array-index units: sample ``k`` of a trace sits at
@@ -31,6 +36,7 @@ from __future__ import annotations
 
 from .common import MARGIN_SAMPLES, MIN_SEPARATION_PERIODS, period_samples, ricker
 from .lane import SyntheticLane, lane_image
+from .layered import Fault, Wavelet, make_wavelet
 from .particle import SyntheticTrack, particle_stack
 from .section import SyntheticSection, seismic_section
 from .volume import SyntheticVolume, seismic_volume
@@ -38,11 +44,14 @@ from .volume import SyntheticVolume, seismic_volume
 __all__ = [
     "MARGIN_SAMPLES",
     "MIN_SEPARATION_PERIODS",
+    "Fault",
     "SyntheticLane",
     "SyntheticSection",
     "SyntheticTrack",
     "SyntheticVolume",
+    "Wavelet",
     "lane_image",
+    "make_wavelet",
     "particle_stack",
     "period_samples",
     "ricker",

@@ -54,6 +54,23 @@ class SyntheticSection:
         Ricker peak frequency in Hz.
     shape : str
         Structural style used.
+    reflectivity : str
+        ``"sparse"`` (isolated Ricker reflectors) or ``"layered"`` (a blocky earth model,
+        see :mod:`horizon.synthetic.layered`).
+    faults : tuple of Fault
+        Layered only: the applied faults (positions filled in).
+    fault_share : numpy.ndarray or None
+        Layered only: ``(n_faults, n_reflectors, n_traces)`` share (0..1) of each fault's
+        throw at every truth point (0 footwall, 1 hanging wall), NaN where the truth is.
+    fault_throws : numpy.ndarray or None
+        Layered only: same shape, the signed throw of each fault there (samples, + down).
+    undeformed : numpy.ndarray or None
+        Layered only: ``(n_reflectors, n_traces)`` the truth events before faulting.
+    wavelet : Wavelet or None
+        Layered only: the drawn wavelet (family, band, phase rotation, dominant period).
+    noise_reference : str
+        What ``noise`` is relative to: ``"peak"`` (max |clean|, sparse) or ``"p99"``
+        (99th percentile of |clean|, layered).
     """
 
     data: np.ndarray
@@ -69,6 +86,13 @@ class SyntheticSection:
     dt_ms: float
     frequency: float
     shape: str
+    reflectivity: str = "sparse"
+    faults: tuple = ()
+    fault_share: np.ndarray | None = None
+    fault_throws: np.ndarray | None = None
+    undeformed: np.ndarray | None = None
+    wavelet: object = None
+    noise_reference: str = "peak"
 
     @property
     def n_traces(self) -> int:
@@ -146,6 +170,11 @@ def seismic_section(
     frequency: float = 25.0,
     dt_ms: float = 4.0,
     seed=0,
+    reflectivity: str = "sparse",
+    faults=None,
+    wavelet: str = "random",
+    phase_deg: float | None = None,
+    coherent: float = 0.2,
 ) -> SyntheticSection:
     """Synthetic 2-D seismic section with known, sub-sample-exact horizons.
 
@@ -184,6 +213,27 @@ def seismic_section(
         Sample interval in ms.
     seed : int or numpy.random.Generator
         Randomness (depths, coefficients, shape phase, noise).
+    reflectivity : {"sparse", "layered"}
+        ``"sparse"`` (default, the construction above, unchanged) or ``"layered"``: dense
+        reflectivity of a blocky earth model (heavy-tailed layer thicknesses of 1 to 40
+        samples, mostly weak contrasts with a few strong ones, thin-bed doublets, wedges
+        and a pinch-out, lateral thickness and amplitude change) convolved with a drawn
+        wavelet, then faulted; see :mod:`horizon.synthetic.layered`. There,
+        ``n_reflectors`` truth horizons are the events (sub-sample extrema of the clean
+        undeformed trace, of the polarity in ``polarity``) nearest the strongest
+        interfaces, mapped exactly through the faults and NaN where ambiguous (reverse
+        repeats, normal cut-outs); ``noise`` is relative to the 99th percentile of
+        ``|clean|`` and is band-limited plus ``coherent`` dipping linear noise;
+        ``fault_throw`` / ``fault_trace`` add a vertical sharp fault to ``faults``.
+    faults : sequence of Fault, optional
+        Layered only: dipping faults with drag zones (:class:`~horizon.synthetic.Fault`).
+    wavelet : {"random", "ricker", "ormsby", "butterworth"}
+        Layered only: the wavelet family; ``"random"`` draws the family, a Ricker of 15 to
+        45 Hz or band-pass corners; ``"ricker"`` uses ``frequency``.
+    phase_deg : float, optional
+        Layered only: constant phase rotation in degrees (drawn in -40..40 when None).
+    coherent : float
+        Layered only: share (0..1) of the noise variance that is coherent dipping noise.
 
     Returns
     -------
@@ -193,6 +243,16 @@ def seismic_section(
     if n_traces < 2 or n_samples < 2 * MARGIN_SAMPLES + 2:
         raise ParameterError(f"section too small: {n_traces} x {n_samples}")
     _check_common(n_reflectors, noise, frequency, dt_ms)
+    if reflectivity == "layered":
+        return _layered_section(n_traces, n_samples, shape, n_reflectors, dip,
+                                amplitude_fold, fault_throw, fault_trace, noise, frequency,
+                                dt_ms, seed, faults, wavelet, phase_deg, coherent)
+    if reflectivity != "sparse":
+        raise ParameterError(f"reflectivity must be 'sparse' or 'layered', got "
+                             f"{reflectivity!r}")
+    if faults:
+        raise ParameterError("faults= needs reflectivity='layered' (the sparse generator "
+                             "has only the vertical fault_throw / fault_trace)")
     rng = _rng(seed)
     P = period_samples(frequency, dt_ms)
 
@@ -232,3 +292,45 @@ def seismic_section(
 
 
 # --------------------------------------------------------------------------- seismic 3-D
+
+
+def _legacy_fault(throw, at, n, ndim):
+    """The sparse generator's vertical sharp fault as a layered :class:`Fault`."""
+    from .layered import Fault
+
+    ft = int(0.7 * n) if at is None else int(at)
+    if not 0 < ft < n:
+        raise ParameterError(f"fault_{'trace' if ndim == 2 else 'iline'} must be in "
+                             f"1..{n - 1}, got {ft}")
+    kind = "normal" if throw > 0 else "reverse"
+    return ft, Fault(abs(float(throw)), kind=kind, dip=0.0, width=1.0,
+                     position=ft - 0.5 if ndim == 2 else (ft - 0.5, 0.0), azimuth=0.0)
+
+
+def _layered_section(n_traces, n_samples, shape, n_reflectors, dip, amplitude_fold,
+                     fault_throw, fault_trace, noise, frequency, dt_ms, seed, faults,
+                     wavelet, phase_deg, coherent):
+    from .layered import layered
+
+    if not (dt_ms > 0):
+        raise ParameterError(f"dt_ms must be > 0, got {dt_ms}")
+    rng = _rng(seed)
+    structure = _structure_1d(shape, n_traces, dip, amplitude_fold, rng)
+    faults = list(faults or ())
+    ft = None
+    if fault_throw:
+        ft, f = _legacy_fault(fault_throw, fault_trace, n_traces, 2)
+        faults.append(f)
+    r = layered((n_traces,), n_samples, structure, n_horizons=int(n_reflectors),
+                faults=faults, noise=noise, coherent=coherent, wavelet=wavelet,
+                frequency=frequency if wavelet == "ricker" else None, phase_deg=phase_deg,
+                dt_ms=dt_ms, rng=rng)
+    return SyntheticSection(
+        data=r.data, clean=r.clean, horizons=r.horizons, polarity=r.polarity,
+        coefficients=r.coefficients, peak_amplitude=float(np.abs(r.clean).max()),
+        noise_sigma=r.noise_sigma, period_samples=r.wavelet.period_samples,
+        fault_trace=ft, fault_throw=float(fault_throw) if ft is not None else 0.0,
+        dt_ms=float(dt_ms), frequency=r.wavelet.frequency, shape=shape,
+        reflectivity="layered", faults=r.faults, fault_share=r.fault_share,
+        fault_throws=r.fault_throw, undeformed=r.undeformed, wavelet=r.wavelet,
+        noise_reference="p99")

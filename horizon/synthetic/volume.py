@@ -50,6 +50,22 @@ class SyntheticVolume:
         Sample interval (ms) and Ricker peak frequency (Hz).
     shape : str
         Structural style used.
+    reflectivity : str
+        ``"sparse"`` or ``"layered"`` (see :mod:`horizon.synthetic.layered`).
+    faults : tuple of Fault
+        Layered only: the applied faults (positions filled in).
+    fault_share : numpy.ndarray or None
+        Layered only: ``(n_faults, n_reflectors, n_ilines, n_xlines)`` share (0..1) of
+        each fault's throw at every truth point, NaN where the truth is.
+    fault_throws : numpy.ndarray or None
+        Layered only: same shape, the signed local throw of each fault (samples, + down;
+        it dies out towards a fault's tips).
+    undeformed : numpy.ndarray or None
+        Layered only: ``(n_reflectors, n_ilines, n_xlines)`` the events before faulting.
+    wavelet : Wavelet or None
+        Layered only: the drawn wavelet.
+    noise_reference : str
+        ``"peak"`` (max |clean|, sparse) or ``"p99"`` (99th percentile of |clean|).
     """
 
     data: np.ndarray
@@ -64,6 +80,13 @@ class SyntheticVolume:
     dt_ms: float
     frequency: float
     shape: str
+    reflectivity: str = "sparse"
+    faults: tuple = ()
+    fault_share: np.ndarray | None = None
+    fault_throws: np.ndarray | None = None
+    undeformed: np.ndarray | None = None
+    wavelet: object = None
+    noise_reference: str = "peak"
 
     #: Survey geometry used by :meth:`to_dataarray` (metres, degrees).
     ORIGIN = (605000.0, 6073000.0)
@@ -168,6 +191,11 @@ def seismic_volume(
     dt_ms: float = 4.0,
     dtype=np.float32,
     seed=0,
+    reflectivity: str = "sparse",
+    faults=None,
+    wavelet: str = "random",
+    phase_deg: float | None = None,
+    coherent: float = 0.2,
 ) -> SyntheticVolume:
     """Synthetic 3-D seismic volume with known horizon surfaces.
 
@@ -210,6 +238,16 @@ def seismic_volume(
         Output dtype, float32 (default, memory) or float64.
     seed : int or numpy.random.Generator
         Randomness.
+    reflectivity : {"sparse", "layered"}
+        ``"sparse"`` (default, unchanged) or ``"layered"``: the dense blocky earth model
+        of :func:`seismic_section` in 3-D (wedges and pinch-outs at random azimuths),
+        faulted by ``faults`` (planes of any strike and dip, drag zones, throws that die
+        out at tips inside the volume); truth NaN where ambiguous; ``noise`` relative to
+        the 99th percentile of ``|clean|``.
+    faults : sequence of Fault, optional
+        Layered only (:class:`~horizon.synthetic.Fault`, ``position=(iline, xline)``).
+    wavelet, phase_deg, coherent
+        Layered only, as in :func:`seismic_section`.
 
     Returns
     -------
@@ -222,6 +260,16 @@ def seismic_volume(
     dtype = np.dtype(dtype)
     if dtype not in (np.dtype(np.float32), np.dtype(np.float64)):
         raise ParameterError(f"dtype must be float32 or float64, got {dtype}")
+    if reflectivity == "layered":
+        return _layered_volume(ni, nx, ns, shape, n_reflectors, dip, amplitude_fold,
+                               fault_throw, fault_iline, noise, frequency, dt_ms, dtype,
+                               seed, faults, wavelet, phase_deg, coherent)
+    if reflectivity != "sparse":
+        raise ParameterError(f"reflectivity must be 'sparse' or 'layered', got "
+                             f"{reflectivity!r}")
+    if faults:
+        raise ParameterError("faults= needs reflectivity='layered' (the sparse generator "
+                             "has only the vertical fault_throw / fault_iline)")
     rng = _rng(seed)
     P = period_samples(frequency, dt_ms)
 
@@ -264,3 +312,31 @@ def seismic_volume(
 
 
 # --------------------------------------------------------------------------- lane image
+
+
+def _layered_volume(ni, nx, ns, shape, n_reflectors, dip, amplitude_fold, fault_throw,
+                    fault_iline, noise, frequency, dt_ms, dtype, seed, faults, wavelet,
+                    phase_deg, coherent):
+    from .layered import layered
+    from .section import _legacy_fault
+
+    rng = _rng(seed)
+    structure = _structure_2d(shape, ni, nx, dip, amplitude_fold, rng)
+    faults = list(faults or ())
+    fi = None
+    if fault_throw:
+        fi, f = _legacy_fault(fault_throw, fault_iline, ni, 3)
+        faults.append(f)
+    r = layered((ni, nx), ns, structure, n_horizons=int(n_reflectors), faults=faults,
+                noise=noise, coherent=coherent, wavelet=wavelet,
+                frequency=frequency if wavelet == "ricker" else None, phase_deg=phase_deg,
+                dt_ms=dt_ms, rng=rng)
+    return SyntheticVolume(
+        data=r.data.astype(dtype), horizons=r.horizons, polarity=r.polarity,
+        coefficients=r.coefficients, peak_amplitude=float(np.abs(r.clean).max()),
+        noise_sigma=r.noise_sigma, period_samples=r.wavelet.period_samples,
+        fault_iline=fi, fault_throw=float(fault_throw) if fi is not None else 0.0,
+        dt_ms=float(dt_ms), frequency=r.wavelet.frequency, shape=shape,
+        reflectivity="layered", faults=r.faults, fault_share=r.fault_share,
+        fault_throws=r.fault_throw, undeformed=r.undeformed, wavelet=r.wavelet,
+        noise_reference="p99")

@@ -1,0 +1,342 @@
+"""Realistic development set: ``horizon.synthetic`` with ``reflectivity="layered"``.
+
+For tuning only (the reported figures come from the independent sources of
+``benchmarks/generalise.py``). Used by ``faults_dev.py --realistic`` (sections) and
+``globalsurf_dev.py --realistic`` (volumes); runnable on its own::
+
+    python benchmarks/realistic_dev.py sections --seed 0 [--n 2] [--cases F19,U05]
+    python benchmarks/realistic_dev.py volumes --seed 0 [--n 1]
+
+Every case is a fixed recipe (fault kinds, throws, dips, zone widths, noise); a
+realisation draws the earth model, the wavelet (Ricker 15-45 Hz or a band-pass, phase
+rotated up to +-40 degrees), the structure and the fault positions from
+``(seed, case, i)``. The tracer runs as a user would: defaults, on an
+``xarray.DataArray`` (dims (xline, twt) / (iline, xline, twt)), from one seed on a true
+horizon at least 15 traces from every fault zone and inside 15-85 % of the extent (the
+rule of ``generalise.py``). Printed per case:
+
+* ``P1`` -- share of the true horizon's points within 1 sample (untraced = wrong);
+* ``unflagged ok`` -- share of the traced, unflagged points within 1 sample;
+* ``flagged`` -- share of the traced points that carry a flag;
+* sections, per crossing of the traced horizon with a fault (|throw| >= 2): flagged
+  there, and the throw across the zone right within 1 sample (from the picks).
+
+Noise ``sigma`` is relative to the 99th percentile of ``|clean|`` (band-limited random
+plus 20 % of the variance in coherent dipping noise).
+
+The meaning of a case never changes once published; new recipes get new names.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import zlib
+
+import numpy as np
+
+import horizon
+from horizon.errors import HorizonError
+from horizon.synthetic import Fault, seismic_section, seismic_volume
+
+SHAPES = ("dipping", "folded", "sinusoidal")
+MIN_THROW = 2.0
+
+
+def _F(throw, kind="normal", dip=0.3, width=1, **kw):
+    return dict(throw=float(throw), kind=kind, dip=float(dip), width=float(width), **kw)
+
+
+#: name -> (description, noise, [fault recipes]); dips in traces per sample (sign = the
+#: side the plane dips toward), widths in traces, throws in samples
+SECTION_CASES = {
+    "U02": ("unfaulted, sigma 0.2", 0.2, []),
+    "U05": ("unfaulted, sigma 0.5", 0.5, []),
+    "F19": ("normal 19, dip 0.5, zone 7 (the issue's fault)", 0.2, [_F(19, dip=0.5, width=7)]),
+    "F05": ("normal 5, dip 0.15, sharp", 0.2, [_F(5, dip=0.15)]),
+    "R12": ("reverse 12, dip -0.3, sharp", 0.2, [_F(12, "reverse", dip=-0.3)]),
+    "F35": ("normal 35, dip 0.8, zone 3", 0.2, [_F(35, dip=0.8, width=3)]),
+    "R40": ("reverse 40, dip -1.0, zone 10", 0.2, [_F(40, "reverse", dip=-1.0, width=10)]),
+    "F03": ("normal 3, dip -0.2, zone 2", 0.2, [_F(3, dip=-0.2, width=2)]),
+    "FR2": ("normal 25 dip 0.4 zone 4 + reverse 8 dip -0.6 zone 2", 0.2,
+            [_F(25, dip=0.4, width=4), _F(8, "reverse", dip=-0.6, width=2)]),
+    "G3": ("graben: normal 15 dip 0.6 zone 5, normal 10 dip -0.6 zone 3, normal 28 dip 0.3",
+           0.2, [_F(15, dip=0.6, width=5), _F(10, dip=-0.6, width=3), _F(28, dip=0.3)]),
+}
+
+#: volumes: faults strike at a random azimuth; ``tip`` = the throw dies out inside
+VOLUME_CASES = {
+    "V0": ("unfaulted, sigma 0.2", 0.2, []),
+    "VT20": ("normal 20 dip 0.3 zone 3, one tip inside", 0.2, [_F(20, dip=0.3, width=3, tip=True)]),
+    "VR12": ("reverse 12 dip 0.5 zone 1, through-going", 0.2, [_F(12, "reverse", dip=0.5)]),
+    "VT2": ("normal 30 dip 0.6 zone 5 with a tip + normal 10 dip 0.2 through", 0.2,
+            [_F(30, dip=0.6, width=5, tip=True), _F(10, dip=0.2, width=2)]),
+}
+
+
+def _rng_for(seed, case, i):
+    key = zlib.crc32(f"{case}/{i}".encode())
+    return np.random.default_rng([int(seed), key])
+
+
+def _place_section_faults(recipes, n_traces, rng):
+    """Fault objects at drawn positions (spread across the middle of the section)."""
+    k = len(recipes)
+    if not k:
+        return []
+    edges = np.linspace(0.3 * n_traces, 0.7 * n_traces, k + 1)
+    order = rng.permutation(k)
+    out = []
+    for slot, r in zip(order, recipes):
+        pos = float(rng.uniform(edges[slot], edges[slot + 1]))
+        out.append(Fault(r["throw"], kind=r["kind"], dip=r["dip"], width=r["width"],
+                         position=pos))
+    return out
+
+
+def _place_volume_faults(recipes, shape, rng):
+    ni, nx = shape[:2]
+    out = []
+    for r in recipes:
+        az = float(rng.uniform(0, 360))
+        pos = (float(rng.uniform(0.35, 0.65) * ni), float(rng.uniform(0.35, 0.65) * nx))
+        length = None
+        if r.get("tip"):
+            # half-length so that one tip lies inside, 15-30 traces from the centre
+            length = float(rng.uniform(0.6, 0.9) * max(ni, nx))
+            # shift the centre along strike so one tip is inside the volume
+            a = np.deg2rad(az)
+            off = length - float(rng.uniform(0.25, 0.4) * max(ni, nx))
+            pos = (pos[0] - off * -np.sin(a), pos[1] - off * np.cos(a))
+        out.append(Fault(r["throw"], kind=r["kind"], dip=r["dip"], width=r["width"],
+                         position=pos, azimuth=az, length=length))
+    return out
+
+
+def section_case(name, seed, i, n_traces=240, n_samples=301):
+    """One realisation: ``(SyntheticSection, faults)`` of case ``name``."""
+    _, noise, recipes = SECTION_CASES[name]
+    rng = _rng_for(seed, name, i)
+    faults = _place_section_faults(recipes, n_traces, rng)
+    shp = str(rng.choice(SHAPES))
+    for nr in (4, 3):  # the strongest events: what a user would pick
+        try:
+            return seismic_section(n_traces, n_samples, shape=shp, n_reflectors=nr,
+                                   noise=noise, seed=rng, reflectivity="layered",
+                                   faults=faults)
+        except HorizonError:
+            continue
+    raise RuntimeError(f"case {name} seed {seed}/{i}: no horizons fit")
+
+
+def volume_case(name, seed, i, shape=(80, 80, 200)):
+    """One realisation: a ``SyntheticVolume`` of case ``name``."""
+    _, noise, recipes = VOLUME_CASES[name]
+    rng = _rng_for(seed, name, i)
+    faults = _place_volume_faults(recipes, shape, rng)
+    shp = str(rng.choice(SHAPES))
+    for nr in (3, 2):
+        try:
+            return seismic_volume(*shape, shape=shp, n_reflectors=nr, noise=noise, seed=rng,
+                                  reflectivity="layered", faults=faults,
+                                  amplitude_fold=6.0, dip=0.1)
+        except HorizonError:
+            continue
+    raise RuntimeError(f"case {name} seed {seed}/{i}: no horizons fit")
+
+
+def _near_fault(share, truth, radius=15):
+    """Points within ``radius`` traces (Chebyshev) of a zone, a NaN truth or a step."""
+    bad = ~np.isfinite(truth)
+    for s in share:
+        bad |= ~np.isfinite(s) | ((s > 1e-9) & (s < 1 - 1e-9))
+        for ax in range(s.ndim):  # sharp planes: a step between neighbours
+            d = np.abs(np.diff(np.nan_to_num(s), axis=ax)) > 0.5
+            pad_lo = [(0, 0)] * s.ndim
+            pad_hi = [(0, 0)] * s.ndim
+            pad_lo[ax] = (1, 0)
+            pad_hi[ax] = (0, 1)
+            bad |= np.pad(d, pad_lo) | np.pad(d, pad_hi)
+    from scipy.ndimage import binary_dilation
+
+    return binary_dilation(bad, iterations=radius) if bad.any() else bad
+
+
+def choose_seed(truth_all, share_all, n_samples, rng):
+    """``(k, index)`` of a seed: a horizon with >= 50 % truth, its point >= 15 traces from
+    faults, 12 samples from the top and bottom, inside 15-85 % of the extent."""
+    nh = truth_all.shape[0]
+    for k in rng.permutation(nh):
+        h = truth_all[k]
+        if np.isfinite(h).mean() < 0.5:
+            continue
+        ok = ~_near_fault(share_all[:, k] if share_all is not None and share_all.size
+                          else np.zeros((0, *h.shape)), h)
+        ok &= np.isfinite(h) & (h >= 12) & (h <= n_samples - 13)
+        grids = np.meshgrid(*[np.arange(s) for s in h.shape], indexing="ij")
+        for g, s in zip(grids, h.shape):
+            ok &= (g >= 0.15 * s) & (g <= 0.85 * s)
+        idx = np.argwhere(ok)
+        if idx.size:
+            return int(k), tuple(int(v) for v in idx[rng.integers(idx.shape[0])])
+    return None
+
+
+def _score(truth, pick, flags):
+    valid = np.isfinite(truth)
+    err = np.abs(pick - truth)
+    traced = valid & np.isfinite(pick)
+    right = traced & (err <= 1.0)
+    un = traced & (flags == 0)
+    return {"n": int(valid.sum()), "right": int(right.sum()), "traced": int(traced.sum()),
+            "unflagged": int(un.sum()), "unflagged_right": int((un & (err <= 1.0)).sum()),
+            "flagged": int((traced & (flags != 0)).sum())}
+
+
+def _crossings(truth, share, throws, pick, flags):
+    """Per fault crossed by this horizon row: (flagged, throw right within 1 sample)."""
+    out = []
+    for s, t in zip(share, throws):
+        side = np.where(~np.isfinite(s), 2, np.where(s <= 1e-9, 0, np.where(s >= 1 - 1e-9,
+                                                                            1, 2)))
+        fw, hw = np.flatnonzero(side == 0), np.flatnonzero(side == 1)
+        if not fw.size or not hw.size:
+            continue
+        # one fault's share is monotonic along the row: footwall, zone, hanging wall
+        if fw[-1] < hw[0]:
+            a, b = int(fw[-1]), int(hw[0])
+        elif hw[-1] < fw[0]:
+            a, b = int(fw[0]), int(hw[-1])
+        else:  # the horizon crosses this plane more than once: not scored
+            continue
+        true = truth[b] - truth[a]
+        if not np.isfinite(true) or abs(np.nan_to_num(t[b])) < MIN_THROW:
+            continue
+        lo, hi = sorted((a, b))
+        flagged = bool(np.any(flags[max(lo - 1, 0):hi + 2] != 0))
+        implied = pick[b] - pick[a]
+        out.append((flagged, bool(np.isfinite(implied) and abs(implied - true) <= 1.0)))
+    return out
+
+
+def run_sections(seed=0, n=2, cases=None, params=None, verbose=False):
+    """Trace every section case ``n`` times; returns ``{case: totals}`` (also printed)."""
+    cases = cases or list(SECTION_CASES)
+    tot = {}
+    t0 = time.perf_counter()
+    for name in cases:
+        acc = {"n": 0, "right": 0, "traced": 0, "unflagged": 0, "unflagged_right": 0,
+               "flagged": 0, "cross": 0, "cross_flagged": 0, "cross_ok": 0, "runs": 0}
+        for i in range(n):
+            sec = section_case(name, seed, i)
+            rng = _rng_for(seed, name + "/seed", i)
+            ch = choose_seed(sec.horizons, sec.fault_share, sec.n_samples, rng)
+            if ch is None:
+                continue
+            k, (j,) = ch
+            truth = sec.horizons[k]
+            da = sec.to_dataarray()
+            c = horizon.trace_curve(da, {"xline": int(1000 + j), "twt": float(truth[j]) * 4.0},
+                                    params=params)
+            ds = c.to_dataset()
+            pick = np.full(truth.shape, np.nan)
+            flags = np.zeros(truth.shape, np.int64)
+            ai = ds["along_index"].values.astype(int)
+            pick[ai] = ds["across_index"].values
+            flags[ai] = ds["flags"].values
+            sc = _score(truth, pick, flags)
+            cr = _crossings(truth, sec.fault_share[:, k], sec.fault_throws[:, k], pick, flags)
+            for key, v in sc.items():
+                acc[key] += v
+            acc["cross"] += len(cr)
+            acc["cross_flagged"] += sum(f for f, _ in cr)
+            acc["cross_ok"] += sum(o for _, o in cr)
+            acc["runs"] += 1
+            if verbose:
+                print(f"    {name} {i}: h{k} seed {j} P1 {sc['right'] / max(sc['n'], 1):.3f} "
+                      f"wavelet {sec.wavelet.kind} {sec.wavelet.frequency:.0f} Hz "
+                      f"{sec.wavelet.phase_deg:+.0f} deg crossings {cr}", flush=True)
+        tot[name] = acc
+    _print(tot, SECTION_CASES, "sections", seed, time.perf_counter() - t0, crossings=True)
+    return tot
+
+
+def run_volumes(seed=0, n=1, cases=None, params=None, verbose=False, shape=(80, 80, 200)):
+    """Trace every volume case ``n`` times with ``trace_surface``; ``{case: totals}``."""
+    cases = cases or list(VOLUME_CASES)
+    tot = {}
+    t0 = time.perf_counter()
+    for name in cases:
+        acc = {"n": 0, "right": 0, "traced": 0, "unflagged": 0, "unflagged_right": 0,
+               "flagged": 0, "runs": 0}
+        for i in range(n):
+            vol = volume_case(name, seed, i, shape)
+            rng = _rng_for(seed, name + "/seed", i)
+            ch = choose_seed(vol.horizons, vol.fault_share, vol.data.shape[2], rng)
+            if ch is None:
+                continue
+            k, (a, b) = ch
+            truth = vol.horizons[k]
+            da = vol.to_dataarray()
+            kw = {} if params is None else {"params": params}
+            srf = horizon.trace_surface(
+                da, {"iline": 100 + a, "xline": 300 + b, "twt": float(truth[a, b]) * 4.0},
+                workers=1, **kw)
+            ds = srf.to_dataset()
+            sc = _score(truth, ds["sample_index"].values, ds["flags"].values)
+            for key, v in sc.items():
+                acc[key] += v
+            acc["runs"] += 1
+            if verbose:
+                print(f"    {name} {i}: h{k} seed {(a, b)} P1 {sc['right'] / max(sc['n'], 1):.3f}"
+                      f" wavelet {vol.wavelet.kind} {vol.wavelet.frequency:.0f} Hz "
+                      f"{vol.wavelet.phase_deg:+.0f} deg", flush=True)
+        tot[name] = acc
+    _print(tot, VOLUME_CASES, "volumes", seed, time.perf_counter() - t0)
+    return tot
+
+
+def _print(tot, table, what, seed, el, crossings=False):
+    print(f"\nrealistic {what}, seed {seed} ({el:.0f} s)")
+    head = "| case | description | runs | P1 | unflagged ok | flagged |"
+    head += " crossings flagged | throw ok |" if crossings else ""
+    print(head)
+    print("|" + "---|" * (head.count("|") - 1))
+    allf = {k: 0 for k in next(iter(tot.values()))} if tot else {}
+    for name, a in tot.items():
+        for k in allf:
+            allf[k] += a[k]
+        print(_row(name, table[name][0], a, crossings))
+    fault_names = [nm for nm in tot if table[nm][2]]
+    if fault_names:
+        af = {k: sum(tot[nm][k] for nm in fault_names) for k in allf}
+        print(_row("faulted", "all faulted cases", af, crossings))
+
+
+def _row(name, desc, a, crossings):
+    r = (f"| {name} | {desc} | {a['runs']} | {a['right'] / max(a['n'], 1):.3f} | "
+         f"{a['unflagged_right'] / max(a['unflagged'], 1):.3f} | "
+         f"{a['flagged'] / max(a['traced'], 1):.3f} |")
+    if crossings:
+        r += f" {a['cross_flagged']}/{a['cross']} | {a['cross_ok']}/{a['cross']} |"
+    return r
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("what", choices=["sections", "volumes"])
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--n", type=int, default=None, help="realisations per case")
+    ap.add_argument("--cases", default=None, help="comma-separated case names")
+    ap.add_argument("--verbose", action="store_true")
+    a = ap.parse_args(argv)
+    cases = a.cases.split(",") if a.cases else None
+    if a.what == "sections":
+        run_sections(a.seed, a.n or 3, cases, verbose=a.verbose)
+    else:
+        run_volumes(a.seed, a.n or 1, cases, verbose=a.verbose)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

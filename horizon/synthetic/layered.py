@@ -24,9 +24,9 @@ data, used through ``seismic_section(..., reflectivity="layered")`` and
   the continuous trace, so no interpolation error enters. The truth is NaN where it is
   ambiguous: a reverse fault repeats the event on a trace (two solutions), a normal fault's
   heave cuts it out (none).
-* **Noise** -- band-limited random noise (white noise filtered by the wavelet's amplitude
-  spectrum, mildly correlated from trace to trace) plus coherent noise (dipping linear
-  events rendered with the wavelet), with a total ``sigma = noise * p99`` where ``p99``
+* **Noise** -- band-limited random noise (white noise through the processing band, 4 Hz
+  to 0.6 of Nyquist, mildly correlated from trace to trace) plus coherent noise (dipping
+  linear events rendered with the wavelet), with a total ``sigma = noise * p99`` where ``p99``
   is the 99th percentile of ``|clean|`` (robust to a few strong events, unlike the peak
   that the sparse generator uses).
 
@@ -569,23 +569,24 @@ def _map_truth(events, faults, lateral, n_samples, ndim, pad):
 # --------------------------------------------------------------------------- noise
 
 
-def _noise(shape, sigma, coherent, wavelet, rng):
+def _noise(shape, sigma, coherent, wavelet, rng, dt_ms=4.0):
     """Band-limited random plus coherent dipping noise, total std ``sigma``.
 
-    ``shape`` is ``(*lateral, n_samples)``; ``coherent`` is the share of the noise
-    variance in 6 to 12 dipping linear events (0.5 to 2 samples per trace, either sense,
-    strength varying smoothly along each).
+    ``shape`` is ``(*lateral, n_samples)``. The random part is white noise through the
+    processing band -- a 4th-order Butterworth band-pass from 4 Hz to 0.6 of Nyquist
+    (75 Hz at 4 ms), wider than the signal's, as recorded noise is not earth-filtered --
+    mildly correlated from trace to trace. ``coherent`` is the share of the noise variance
+    in 6 to 12 dipping linear events (0.5 to 2 samples per trace, either sense, strength
+    varying smoothly along each), rendered with the wavelet.
     """
     ns = shape[-1]
     lateral = shape[:-1]
-    n_fft = 1 << int(np.ceil(np.log2(ns + 2 * wavelet.half)))
+    n_fft = 1 << int(np.ceil(np.log2(ns + 64)))
     white = rng.standard_normal((*lateral, n_fft))
-    # the wavelet's amplitude spectrum: noise with the signal's band
-    w = np.zeros(n_fft)
-    tab = wavelet.table[:: round(1 / _TABLE_STEP)]
-    w[: tab.size] = tab
-    W = np.abs(np.fft.rfft(w))
-    rnd = np.fft.irfft(np.fft.rfft(white, axis=-1) * W, n=n_fft, axis=-1)[..., :ns]
+    f = np.fft.rfftfreq(n_fft, d=dt_ms * 1e-3)
+    lo, hi = 4.0, 0.6 * 500.0 / dt_ms
+    band = 1.0 / np.sqrt(1 + (lo / np.maximum(f, 1e-9)) ** 8) / np.sqrt(1 + (f / hi) ** 8)
+    rnd = np.fft.irfft(np.fft.rfft(white, axis=-1) * band, n=n_fft, axis=-1)[..., :ns]
     for ax in range(len(lateral)):  # mild trace-to-trace correlation
         rnd = 0.6 * rnd + 0.2 * (np.roll(rnd, 1, axis=ax) + np.roll(rnd, -1, axis=ax))
     rnd *= np.sqrt(1.0 - coherent) / max(float(rnd.std()), 1e-300)
@@ -738,7 +739,7 @@ def layered(lateral, n_samples, structure, *, n_horizons=6, faults=(), noise=0.0
             throw[fi, e] = np.where(np.isfinite(truth[e]), t, np.nan)
     p99 = float(np.percentile(np.abs(clean), 99))
     sigma = float(noise) * p99
-    data = clean + _noise(clean.shape, sigma, float(coherent), wav, rng) if sigma > 0 \
+    data = clean + _noise(clean.shape, sigma, float(coherent), wav, rng, dt_ms) if sigma > 0 \
         else clean.copy()
     coefs = np.array([float(np.median(coef[i])) for i in idx])
     return LayeredResult(data=data, clean=clean, horizons=truth, undeformed=ev,

@@ -62,7 +62,21 @@ SECTION_CASES = {
             [_F(25, dip=0.4, width=4), _F(8, "reverse", dip=-0.6, width=2)]),
     "G3": ("graben: normal 15 dip 0.6 zone 5, normal 10 dip -0.6 zone 3, normal 28 dip 0.3",
            0.2, [_F(15, dip=0.6, width=5), _F(10, dip=-0.6, width=3), _F(28, dip=0.3)]),
+    # added later (harder physics: growth faults, damaged zones, lateral change of the
+    # wavelet); the rows above keep their meaning
+    "U02L": ("unfaulted, sigma 0.2, wavelet changing along the line (+-30 %)", 0.2, [],
+             {"frequency_change": 0.3}),
+    "GD20": ("growth normal 20 (+60 %/100 samples), dip 0.6, zone 4, damaged 0.6; "
+             "wavelet +-25 %", 0.2, [_F(20, dip=0.6, width=4, growth=0.6, damage=0.6)],
+             {"frequency_change": 0.25}),
+    "RD15": ("reverse 15, dip -0.8, zone 6, damaged 0.7; wavelet +-25 %", 0.2,
+             [_F(15, "reverse", dip=-0.8, width=6, damage=0.7)], {"frequency_change": 0.25}),
+    "H2": ("normal 30 dip 1.0 zone 8 growth 0.4 damaged 0.5 + normal 6 dip -0.4 sharp; "
+           "wavelet +-25 %", 0.2, [_F(30, dip=1.0, width=8, growth=0.4, damage=0.5),
+                                   _F(6, dip=-0.4)], {"frequency_change": 0.25}),
 }
+#: the first faulted cases: the "faulted" row always means these
+FAULTED_V1 = ("F19", "F05", "R12", "F35", "R40", "F03", "FR2", "G3")
 
 #: volumes: faults strike at a random azimuth; ``tip`` = the throw dies out inside
 VOLUME_CASES = {
@@ -71,7 +85,12 @@ VOLUME_CASES = {
     "VR12": ("reverse 12 dip 0.5 zone 1, through-going", 0.2, [_F(12, "reverse", dip=0.5)]),
     "VT2": ("normal 30 dip 0.6 zone 5 with a tip + normal 10 dip 0.2 through", 0.2,
             [_F(30, dip=0.6, width=5, tip=True), _F(10, dip=0.2, width=2)]),
+    # added later (harder physics); the rows above keep their meaning
+    "VGD": ("growth normal 25 (+50 %/100 samples) dip 0.8 zone 6 with a tip, damaged 0.5; "
+            "wavelet +-25 %", 0.2, [_F(25, dip=0.8, width=6, tip=True, growth=0.5,
+                                       damage=0.5)], {"frequency_change": 0.25}),
 }
+VOLUME_FAULTED_V1 = ("VT20", "VR12", "VT2")
 
 
 def _rng_for(seed, case, i):
@@ -90,7 +109,8 @@ def _place_section_faults(recipes, n_traces, rng):
     for slot, r in zip(order, recipes):
         pos = float(rng.uniform(edges[slot], edges[slot + 1]))
         out.append(Fault(r["throw"], kind=r["kind"], dip=r["dip"], width=r["width"],
-                         position=pos))
+                         position=pos, growth=r.get("growth", 0.0),
+                         damage=r.get("damage", 0.0)))
     return out
 
 
@@ -109,13 +129,15 @@ def _place_volume_faults(recipes, shape, rng):
             off = length - float(rng.uniform(0.25, 0.4) * max(ni, nx))
             pos = (pos[0] - off * -np.sin(a), pos[1] - off * np.cos(a))
         out.append(Fault(r["throw"], kind=r["kind"], dip=r["dip"], width=r["width"],
-                         position=pos, azimuth=az, length=length))
+                         position=pos, azimuth=az, length=length,
+                         growth=r.get("growth", 0.0), damage=r.get("damage", 0.0)))
     return out
 
 
 def section_case(name, seed, i, n_traces=240, n_samples=301):
     """One realisation: ``(SyntheticSection, faults)`` of case ``name``."""
-    _, noise, recipes = SECTION_CASES[name]
+    _, noise, recipes, *extra = SECTION_CASES[name]
+    extra = extra[0] if extra else {}
     rng = _rng_for(seed, name, i)
     faults = _place_section_faults(recipes, n_traces, rng)
     shp = str(rng.choice(SHAPES))
@@ -123,7 +145,7 @@ def section_case(name, seed, i, n_traces=240, n_samples=301):
         try:
             return seismic_section(n_traces, n_samples, shape=shp, n_reflectors=nr,
                                    noise=noise, seed=rng, reflectivity="layered",
-                                   faults=faults)
+                                   faults=faults, **extra)
         except HorizonError:
             continue
     raise RuntimeError(f"case {name} seed {seed}/{i}: no horizons fit")
@@ -131,7 +153,8 @@ def section_case(name, seed, i, n_traces=240, n_samples=301):
 
 def volume_case(name, seed, i, shape=(80, 80, 200)):
     """One realisation: a ``SyntheticVolume`` of case ``name``."""
-    _, noise, recipes = VOLUME_CASES[name]
+    _, noise, recipes, *extra = VOLUME_CASES[name]
+    extra = extra[0] if extra else {}
     rng = _rng_for(seed, name, i)
     faults = _place_volume_faults(recipes, shape, rng)
     shp = str(rng.choice(SHAPES))
@@ -139,7 +162,7 @@ def volume_case(name, seed, i, shape=(80, 80, 200)):
         try:
             return seismic_volume(*shape, shape=shp, n_reflectors=nr, noise=noise, seed=rng,
                                   reflectivity="layered", faults=faults,
-                                  amplitude_fold=6.0, dip=0.1)
+                                  amplitude_fold=6.0, dip=0.1, **extra)
         except HorizonError:
             continue
     raise RuntimeError(f"case {name} seed {seed}/{i}: no horizons fit")
@@ -257,7 +280,8 @@ def run_sections(seed=0, n=2, cases=None, params=None, verbose=False):
                       f"wavelet {sec.wavelet.kind} {sec.wavelet.frequency:.0f} Hz "
                       f"{sec.wavelet.phase_deg:+.0f} deg crossings {cr}", flush=True)
         tot[name] = acc
-    _print(tot, SECTION_CASES, "sections", seed, time.perf_counter() - t0, crossings=True)
+    _print(tot, SECTION_CASES, "sections", seed, time.perf_counter() - t0, FAULTED_V1,
+           crossings=True)
     return tot
 
 
@@ -292,11 +316,11 @@ def run_volumes(seed=0, n=1, cases=None, params=None, verbose=False, shape=(80, 
                       f" wavelet {vol.wavelet.kind} {vol.wavelet.frequency:.0f} Hz "
                       f"{vol.wavelet.phase_deg:+.0f} deg", flush=True)
         tot[name] = acc
-    _print(tot, VOLUME_CASES, "volumes", seed, time.perf_counter() - t0)
+    _print(tot, VOLUME_CASES, "volumes", seed, time.perf_counter() - t0, VOLUME_FAULTED_V1)
     return tot
 
 
-def _print(tot, table, what, seed, el, crossings=False):
+def _print(tot, table, what, seed, el, v1, crossings=False):
     print(f"\nrealistic {what}, seed {seed} ({el:.0f} s)")
     head = "| case | description | runs | P1 | unflagged ok | flagged |"
     head += " crossings flagged | throw ok |" if crossings else ""
@@ -307,10 +331,13 @@ def _print(tot, table, what, seed, el, crossings=False):
         for k in allf:
             allf[k] += a[k]
         print(_row(name, table[name][0], a, crossings))
-    fault_names = [nm for nm in tot if table[nm][2]]
-    if fault_names:
-        af = {k: sum(tot[nm][k] for nm in fault_names) for k in allf}
-        print(_row("faulted", "all faulted cases", af, crossings))
+    groups = (("faulted", "the first faulted cases: " + ", ".join(v1),
+               [nm for nm in tot if nm in v1]),
+              ("faulted+", "every faulted case run", [nm for nm in tot if table[nm][2]]))
+    for label, desc, names in groups:
+        if names:
+            af = {k: sum(tot[nm][k] for nm in names) for k in allf}
+            print(_row(label, desc, af, crossings))
 
 
 def _row(name, desc, a, crossings):

@@ -197,3 +197,43 @@ def test_bad_arguments_raise_parameter_errors():
         make_wavelet("ricker", frequency=200, dt_ms=4.0)
     with pytest.raises(ParameterError, match="Ormsby"):
         make_wavelet("ormsby", band=(10, 5, 40, 50))
+
+
+def test_growth_fault_damage_and_lateral_frequency_change():
+    n, ns, t, g = 80, 200, 10.0, 0.8
+    zc = (ns - 1) / 2
+    s = seismic_section(n, ns, reflectivity="layered", n_reflectors=3, seed=6, shape="flat",
+                        faults=[Fault(t, dip=0.0, position=40.5, growth=g)])
+    u = s.undeformed[:, 41:]
+    # on the hanging wall z' = u + t (1 + g (z' - zc) / 100), solved for z'
+    expect = (u + t - t * g * zc / 100) / (1 - t * g / 100)
+    np.testing.assert_allclose(s.horizons[:, 41:], expect, atol=1e-6)
+    thr = s.horizons[:, 60] - s.undeformed[:, 60]
+    assert np.all(np.diff(thr) > 0)  # a growth fault: more throw deeper
+    plain = seismic_section(n, ns, reflectivity="layered", n_reflectors=3, seed=6,
+                            faults=[Fault(6, dip=0.0, width=5, position=40)])
+    dim = seismic_section(n, ns, reflectivity="layered", n_reflectors=3, seed=6,
+                          faults=[Fault(6, dip=0.0, width=5, position=40, damage=0.6)])
+    np.testing.assert_allclose(dim.clean[40], 0.4 * plain.clean[40], atol=1e-12)
+    np.testing.assert_allclose(dim.clean[5], plain.clean[5], atol=1e-6 * np.abs(plain.clean).max())
+    np.testing.assert_array_equal(dim.horizons, plain.horizons)
+    fc = seismic_section(60, 200, reflectivity="layered", n_reflectors=3, seed=2,
+                         frequency_change=0.3)
+    P = fc.period_samples
+    for k in range(3):
+        for x in (3, 30, 57):
+            h = fc.horizons[k, x]
+            pos = _upsampled_extremum(fc.clean[x], h, fc.polarity[k], 0.3 * P)
+            assert abs(pos - h) < 0.08
+    # the wavelet really changes along the line: lobe widths differ between traces
+    from scipy.signal import resample
+
+    def width(x):
+        k = int(round(fc.horizons[0, x]))
+        seg = resample(fc.clean[x] * fc.polarity[0], 16 * 200)[16 * (k - 6):16 * (k + 6)]
+        return np.sum(seg > 0.5 * seg.max())
+    assert max(width(x) for x in range(0, 60, 6)) > 1.15 * min(width(x) for x in range(0, 60, 6))
+    with pytest.raises(ParameterError, match="frequency_change"):
+        seismic_section(50, 120, reflectivity="layered", frequency_change=0.9)
+    with pytest.raises(ParameterError, match="damage"):
+        seismic_section(50, 120, reflectivity="layered", faults=[Fault(5, damage=2)])

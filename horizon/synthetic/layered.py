@@ -245,6 +245,16 @@ class Fault:
         Volumes: half-length along strike, traces, of the throw profile
         ``throw * (1 - (u / length)^2)^2`` (``u`` along strike from ``position``), so the
         throw dies out at two tips; None = constant throw along strike (no tip).
+    growth : float
+        Change of the throw with depth, share of ``throw`` per 100 samples (a growth
+        fault: positive = larger throw deeper); the throw at output depth ``z`` is
+        ``throw * max(0, 1 + growth * (z - depth) / 100)``. 0 = constant.
+    damage : float
+        Amplitude loss in the fault zone, 0..1: the clean image is multiplied by
+        ``1 - damage * exp(-s^2 / (2 h^2))`` (``s`` the distance from the zone's centre,
+        traces, ``h = max(width / 2, 1)``), as fault zones image poorly. The truth keeps
+        following the deformation (inside a dimmed zone it may sit slightly off the
+        extremum). 0 = none.
     """
 
     throw: float
@@ -255,9 +265,17 @@ class Fault:
     depth: float | None = None
     azimuth: float = 0.0
     length: float | None = None
+    growth: float = 0.0
+    damage: float = 0.0
 
     def check(self, ndim: int) -> None:
-        """Raise ``ParameterError`` when a field is out of range (``ndim`` 2 or 3)."""
+        """Raise ``ParameterError`` when a field is out of range.
+
+        Parameters
+        ----------
+        ndim : int
+            2 for a section, 3 for a volume (decides the form of ``position``).
+        """
         if not (np.isfinite(self.throw) and self.throw > 0):
             raise ParameterError(f"Fault throw must be a finite number of samples > 0, got "
                                  f"{self.throw}; use kind='reverse' for the other sense")
@@ -270,6 +288,11 @@ class Fault:
             raise ParameterError(f"Fault width must be >= 1 trace, got {self.width}")
         if self.length is not None and not self.length > 0:
             raise ParameterError(f"Fault length must be > 0 traces or None, got {self.length}")
+        if not (np.isfinite(self.growth) and abs(self.growth) <= 5):
+            raise ParameterError(f"Fault growth must be a share per 100 samples within "
+                                 f"+-5, got {self.growth}")
+        if not (np.isfinite(self.damage) and 0 <= self.damage <= 1):
+            raise ParameterError(f"Fault damage must be in [0, 1], got {self.damage}")
         if self.position is not None:
             p = np.atleast_1d(np.asarray(self.position, dtype=np.float64))
             if p.size != ndim - 1 or not np.all(np.isfinite(p)):
@@ -285,26 +308,30 @@ def _ramp(s, width):
     return r * r * (3.0 - 2.0 * r)  # smoothstep: drag bends the layers into the plane
 
 
-def _fault_fields(fault, coords, z, n_samples, ndim):
-    """``(share, throw)`` of one fault at output points; coords ``(..., ndim - 1)``."""
+def _signed_distance(fault, coords, z, n_samples, ndim):
+    """Horizontal distance (traces) of output points from the plane, > 0 on the hanging
+    wall; with the along-strike coordinate (volumes, else None) and the plane's depth."""
     zc = (n_samples - 1) / 2.0 if fault.depth is None else float(fault.depth)
-    sgn = 1.0 if fault.kind == "normal" else -1.0
     if ndim == 2:
-        x = coords[..., 0]
-        x0 = float(fault.position) if fault.position is not None else None
-        xf = x0 + fault.dip * (z - zc)
+        xf = float(fault.position) + fault.dip * (z - zc)
         side = 1.0 if fault.dip >= 0 else -1.0
-        s = side * (x - xf)
-        return _ramp(s, fault.width), sgn * fault.throw * np.ones_like(s)
+        return side * (coords[..., 0] - xf), None, zc
     i0, j0 = (float(v) for v in fault.position)
     az = np.deg2rad(fault.azimuth)
     di, dj = coords[..., 0] - i0, coords[..., 1] - j0
     s = di * np.cos(az) + dj * np.sin(az) - fault.dip * (z - zc)
-    t = sgn * fault.throw
-    if fault.length is not None:
-        u = -di * np.sin(az) + dj * np.cos(az)
+    return s, -di * np.sin(az) + dj * np.cos(az), zc
+
+
+def _fault_fields(fault, coords, z, n_samples, ndim):
+    """``(share, throw)`` of one fault at output points; coords ``(..., ndim - 1)``."""
+    s, u, zc = _signed_distance(fault, coords, z, n_samples, ndim)
+    t = (1.0 if fault.kind == "normal" else -1.0) * fault.throw
+    if u is not None and fault.length is not None:
         q = np.clip(1.0 - (u / fault.length) ** 2, 0.0, 1.0)
         t = t * q * q
+    if fault.growth:
+        t = t * np.maximum(0.0, 1.0 + fault.growth * (z - zc) / 100.0)
     return _ramp(s, fault.width), t * np.ones_like(s)
 
 
@@ -398,11 +425,13 @@ def _earth_model(lateral, z_top, z_bottom, structure, rng):
     return depth, coef, np.abs(r)
 
 
-def _render(depth, coef, positions, wavelet):
+def _render(depth, coef, positions, wavelet, stretch=None):
     """Exact continuous trace ``T(p) = sum_l coef_l w(p - depth_l)`` at ``positions``.
 
     ``depth``, ``coef``: ``(n_if, *lateral)``, depths non-decreasing along axis 0;
-    ``positions``: ``(*lateral, m)`` samples. Each position only visits the interfaces
+    ``positions``: ``(*lateral, m)`` samples; ``stretch`` (``lateral``-shaped or None)
+    stretches the wavelet per trace (``w(t / stretch)``: a lateral change of frequency).
+    Each position only visits the interfaces
     within the wavelet's support (found by one ``searchsorted`` on the rows laid end to
     end), so the cost is ``positions.size`` times the number of interfaces per support.
     """
@@ -416,6 +445,9 @@ def _render(depth, coef, positions, wavelet):
     off = (np.arange(n_rows, dtype=np.float64) * span)[:, None]
     flat = (df + off).reshape(-1)
     H = wavelet.half
+    if stretch is not None:
+        sr = np.asarray(stretch, dtype=np.float64).reshape(n_rows, 1)
+        H = H * float(sr.max())
     lo = np.searchsorted(flat, pf + off - H, side="left")
     hi = np.searchsorted(flat, pf + off + H, side="right")
     out = np.zeros(pf.shape)
@@ -425,35 +457,39 @@ def _render(depth, coef, positions, wavelet):
     for j in range(int((hi - lo).max(initial=0))):
         li = lo + j
         li = np.where(li < hi, li, sentinel)
-        out += cf[li] * wavelet(pf - depth_flat[li])
+        if stretch is None:
+            out += cf[li] * wavelet(pf - depth_flat[li])
+        else:
+            out += cf[li] * wavelet((pf - depth_flat[li]) / sr)
     return out.reshape(positions.shape)
 
 
-def _event_of(depth, coef, li, wavelet):
+def _event_of(depth, coef, li, wavelet, stretch=None):
     """The event of interface ``li``: ``(positions (*lateral), polarity)``.
 
     The sub-sample extremum of the continuous clean trace, of polarity
     ``sign(coef) * sign_main``, nearest the interface's main-lobe position; NaN where there
     is none within 0.45 of a period.
     """
-    P = wavelet.period_samples
+    st = np.ones(depth.shape[1:]) if stretch is None else np.asarray(stretch)
+    P = wavelet.period_samples * float(st.max())
     half = int(np.ceil(_SEARCH_PERIODS * P))
     offs = np.arange(-half - 1, half + 2, 0.25)
     sgn = int(np.sign(np.median(coef[li])) * wavelet.sign_main)
-    grid = (depth[li] + wavelet.t_main)[..., None] + offs  # (*lateral, m)
-    vals = sgn * _render(depth, coef, grid, wavelet)
+    grid = (depth[li] + wavelet.t_main * st)[..., None] + offs  # (*lateral, m)
+    vals = sgn * _render(depth, coef, grid, wavelet, stretch)
     inner = (vals[..., 1:-1] >= vals[..., :-2]) & (vals[..., 1:-1] > vals[..., 2:]) & (
         vals[..., 1:-1] > 0)
-    inner &= np.abs(offs[1:-1]) <= _SEARCH_PERIODS * P
+    inner &= np.abs(offs[1:-1]) <= _SEARCH_PERIODS * wavelet.period_samples * st[..., None]
     dist = np.where(inner, np.abs(offs[1:-1]), np.inf)
     k = np.argmin(dist, axis=-1)
     found = np.isfinite(np.take_along_axis(dist, k[..., None], -1)[..., 0])
     t = np.take_along_axis(grid[..., 1:-1], k[..., None], -1)[..., 0]
-    t = _newton(depth, coef, t, wavelet)
+    t = _newton(depth, coef, t, wavelet, stretch=stretch)
     return np.where(found & np.isfinite(t), t, np.nan), sgn
 
 
-def _events(depth, coef, strong, wavelet, n_events, n_samples, margin):
+def _events(depth, coef, strong, wavelet, n_events, n_samples, margin, stretch=None):
     """Truth events in undeformed coordinates: the strongest events.
 
     Candidates are the ``4 * n_events`` interfaces of largest contrast inside the margins;
@@ -474,13 +510,15 @@ def _events(depth, coef, strong, wavelet, n_events, n_samples, margin):
     cand = order[: 4 * n_events]
     sub = (slice(None),) + tuple(slice(None, None, 4) for _ in lateral)
     ds, cs = depth[sub], coef[sub]
+    ss = None if stretch is None else stretch[sub[1:]]
     score = {}
     for li in cand:
-        e, sgn = _event_of(ds, cs, li, wavelet)
+        e, sgn = _event_of(ds, cs, li, wavelet, ss)
         amp = np.zeros(e.shape)
         ok = np.isfinite(e)
         if ok.any():
-            amp[ok] = sgn * _render(ds, cs, np.where(ok, e, 0.0)[..., None], wavelet)[..., 0][ok]
+            amp[ok] = sgn * _render(ds, cs, np.where(ok, e, 0.0)[..., None], wavelet,
+                                    ss)[..., 0][ok]
         score[li] = float(np.median(np.clip(amp, 0, None)))
     chosen = []
     for li in sorted(cand, key=lambda c: -score[c]):
@@ -497,24 +535,26 @@ def _events(depth, coef, strong, wavelet, n_events, n_samples, margin):
     ev = np.full((len(chosen), *lateral), np.nan)
     pol = np.empty(len(chosen), dtype=np.int64)
     for e, li in enumerate(chosen):
-        ev[e], pol[e] = _event_of(depth, coef, li, wavelet)
+        ev[e], pol[e] = _event_of(depth, coef, li, wavelet, stretch)
     return ev, pol, np.array(chosen)
 
 
-def _newton(depth, coef, t, wavelet, iters=6):
+def _newton(depth, coef, t, wavelet, iters=6, stretch=None):
     """Refine extrema positions ``t`` (``lateral``-shaped) by Newton on ``T'(t) = 0``."""
     t = t.copy()
+    st = 1.0 if stretch is None else np.asarray(stretch)
     for _ in range(iters):
         g = np.zeros_like(t)
         h = np.zeros_like(t)
         for li in range(depth.shape[0]):
-            u = t - depth[li]
+            u = (t - depth[li]) / st
             near = np.abs(u) < wavelet.half
             if not near.any():
                 continue
             g += np.where(near, coef[li] * wavelet(u, 1), 0.0)
             h += np.where(near, coef[li] * wavelet(u, 2), 0.0)
-        stepv = np.where(np.abs(h) > 0, g / np.where(h == 0, 1.0, h), 0.0)
+        # T' = sum c w'(u) / st and T'' = sum c w''(u) / st^2: the step is st * g / h
+        stepv = st * np.where(np.abs(h) > 0, g / np.where(h == 0, 1.0, h), 0.0)
         t -= np.clip(stepv, -0.25, 0.25)
     return t
 
@@ -531,6 +571,7 @@ def _map_truth(events, faults, lateral, n_samples, ndim, pad):
     # steepest continuous slope of g (ramps of drag zones); a larger change over one grid
     # cell is a sharp plane's jump, next to which a solution can hide inside the cell
     slope = 1.0 + sum(f.throw * abs(f.dip) * 1.5 / f.width for f in faults if f.width > 1)
+    slope += sum(f.throw * abs(f.growth) / 100.0 for f in faults)
     lim = slope * step * 1.0001 + 1e-9
     jumpy = np.abs(np.diff(g, axis=-1)) > lim
     for e in range(events.shape[0]):
@@ -659,7 +700,7 @@ class LayeredResult:
 
 def layered(lateral, n_samples, structure, *, n_horizons=6, faults=(), noise=0.0,
             coherent=0.2, wavelet="random", frequency=None, phase_deg=None, dt_ms=4.0,
-            rng=None, margin=20) -> LayeredResult:
+            rng=None, margin=20, frequency_change=0.0) -> LayeredResult:
     """Build a layered, faulted, noisy image with its truth horizons.
 
     Parameters
@@ -689,6 +730,11 @@ def layered(lateral, n_samples, structure, *, n_horizons=6, faults=(), noise=0.0
     rng : numpy.random.Generator
     margin : int
         Truth horizons stay this many samples inside the trace before deformation.
+    frequency_change : float
+        Lateral change of the wavelet's frequency, 0..0.5: the wavelet is stretched per
+        trace by ``1 + frequency_change * tanh(field)`` (``field`` smooth, std about 1),
+        as attenuation and tuning change the spectrum along a line. 0 = the same wavelet
+        everywhere.
 
     Returns
     -------
@@ -702,6 +748,8 @@ def layered(lateral, n_samples, structure, *, n_horizons=6, faults=(), noise=0.0
         raise ParameterError(f"coherent must be a share in [0, 1], got {coherent}")
     if int(n_horizons) < 1:
         raise ParameterError(f"n_horizons (n_reflectors) must be >= 1, got {n_horizons}")
+    if not (np.isfinite(frequency_change) and 0 <= frequency_change <= 0.5):
+        raise ParameterError(f"frequency_change must be in [0, 0.5], got {frequency_change}")
     faults = tuple(faults or ())
     for f in faults:
         if not isinstance(f, Fault):
@@ -716,17 +764,27 @@ def layered(lateral, n_samples, structure, *, n_horizons=6, faults=(), noise=0.0
     else:
         ph = float(rng.uniform(-40, 40)) if phase_deg is None else float(phase_deg)
         wav = make_wavelet(wavelet, frequency=frequency, phase_deg=ph, dt_ms=dt_ms, rng=rng)
-    tmax = sum(f.throw for f in faults)
-    pad = int(np.ceil(tmax)) + wav.half + 4
+    # the largest displacement anywhere (growth faults throw more at depth)
+    tmax = sum(f.throw * (1 + abs(f.growth) * (n_samples + 100) / 100.0) for f in faults)
+    stretch = None
+    if frequency_change > 0:
+        stretch = 1.0 + frequency_change * np.tanh(_smooth_field(tuple(lateral), rng, 3))
+    pad = int(np.ceil(tmax + wav.half * (1 + frequency_change))) + 4
     depth, coef, strong = _earth_model(tuple(lateral), -pad - float(np.max(structure)),
                                        n_samples + pad, structure, rng)
-    ev, pol, idx = _events(depth, coef, strong, wav, int(n_horizons), n_samples, margin)
+    ev, pol, idx = _events(depth, coef, strong, wav, int(n_horizons), n_samples, margin,
+                           stretch)
     coords = np.stack(np.meshgrid(*[np.arange(m, dtype=np.float64) for m in lateral],
                                   indexing="ij"), axis=-1)
     z = np.arange(n_samples, dtype=np.float64)
     src = z - _displacement(faults, coords[..., None, :], z, n_samples, ndim) if faults \
         else np.broadcast_to(z, (*lateral, n_samples))
-    clean = _render(depth, coef, np.ascontiguousarray(src, dtype=np.float64), wav)
+    clean = _render(depth, coef, np.ascontiguousarray(src, dtype=np.float64), wav, stretch)
+    for f in faults:
+        if f.damage > 0:  # fault zones image poorly: dim the amplitude across the zone
+            sd = _signed_distance(f, coords[..., None, :], z, n_samples, ndim)[0]
+            h = max(f.width / 2.0, 1.0)
+            clean *= 1.0 - f.damage * np.exp(-0.5 * (sd / h) ** 2)
     truth = _map_truth(ev, faults, lateral, n_samples, ndim, pad) if faults else ev.copy()
     truth[(truth < 3) | (truth > n_samples - 4)] = np.nan
     share = np.full((len(faults), *truth.shape), np.nan)

@@ -175,6 +175,7 @@ def seismic_section(
     wavelet: str = "random",
     phase_deg: float | None = None,
     coherent: float = 0.2,
+    frequency_change: float = 0.0,
 ) -> SyntheticSection:
     """Synthetic 2-D seismic section with known, sub-sample-exact horizons.
 
@@ -234,6 +235,9 @@ def seismic_section(
         Layered only: constant phase rotation in degrees (drawn in -40..40 when None).
     coherent : float
         Layered only: share (0..1) of the noise variance that is coherent dipping noise.
+    frequency_change : float
+        Layered only: lateral change of the wavelet's frequency, 0..0.5 (the wavelet is
+        stretched per trace by up to ``1 +- frequency_change``).
 
     Returns
     -------
@@ -246,7 +250,8 @@ def seismic_section(
     if reflectivity == "layered":
         return _layered_section(n_traces, n_samples, shape, n_reflectors, dip,
                                 amplitude_fold, fault_throw, fault_trace, noise, frequency,
-                                dt_ms, seed, faults, wavelet, phase_deg, coherent)
+                                dt_ms, seed, faults, wavelet, phase_deg, coherent,
+                                frequency_change)
     if reflectivity != "sparse":
         raise ParameterError(f"reflectivity must be 'sparse' or 'layered', got "
                              f"{reflectivity!r}")
@@ -309,7 +314,7 @@ def _legacy_fault(throw, at, n, ndim):
 
 def _layered_section(n_traces, n_samples, shape, n_reflectors, dip, amplitude_fold,
                      fault_throw, fault_trace, noise, frequency, dt_ms, seed, faults,
-                     wavelet, phase_deg, coherent):
+                     wavelet, phase_deg, coherent, frequency_change=0.0):
     from .layered import layered
 
     if not (dt_ms > 0):
@@ -324,7 +329,7 @@ def _layered_section(n_traces, n_samples, shape, n_reflectors, dip, amplitude_fo
     r = layered((n_traces,), n_samples, structure, n_horizons=int(n_reflectors),
                 faults=faults, noise=noise, coherent=coherent, wavelet=wavelet,
                 frequency=frequency if wavelet == "ricker" else None, phase_deg=phase_deg,
-                dt_ms=dt_ms, rng=rng)
+                dt_ms=dt_ms, rng=rng, frequency_change=frequency_change)
     return SyntheticSection(
         data=r.data, clean=r.clean, horizons=r.horizons, polarity=r.polarity,
         coefficients=r.coefficients, peak_amplitude=float(np.abs(r.clean).max()),

@@ -196,6 +196,7 @@ def seismic_volume(
     wavelet: str = "random",
     phase_deg: float | None = None,
     coherent: float = 0.2,
+    frequency_change: float = 0.0,
 ) -> SyntheticVolume:
     """Synthetic 3-D seismic volume with known horizon surfaces.
 
@@ -246,7 +247,7 @@ def seismic_volume(
         the 99th percentile of ``|clean|``.
     faults : sequence of Fault, optional
         Layered only (:class:`~horizon.synthetic.Fault`, ``position=(iline, xline)``).
-    wavelet, phase_deg, coherent
+    wavelet, phase_deg, coherent, frequency_change
         Layered only, as in :func:`seismic_section`.
 
     Returns
@@ -263,7 +264,7 @@ def seismic_volume(
     if reflectivity == "layered":
         return _layered_volume(ni, nx, ns, shape, n_reflectors, dip, amplitude_fold,
                                fault_throw, fault_iline, noise, frequency, dt_ms, dtype,
-                               seed, faults, wavelet, phase_deg, coherent)
+                               seed, faults, wavelet, phase_deg, coherent, frequency_change)
     if reflectivity != "sparse":
         raise ParameterError(f"reflectivity must be 'sparse' or 'layered', got "
                              f"{reflectivity!r}")
@@ -316,7 +317,7 @@ def seismic_volume(
 
 def _layered_volume(ni, nx, ns, shape, n_reflectors, dip, amplitude_fold, fault_throw,
                     fault_iline, noise, frequency, dt_ms, dtype, seed, faults, wavelet,
-                    phase_deg, coherent):
+                    phase_deg, coherent, frequency_change=0.0):
     from .layered import layered
     from .section import _legacy_fault
 
@@ -330,7 +331,7 @@ def _layered_volume(ni, nx, ns, shape, n_reflectors, dip, amplitude_fold, fault_
     r = layered((ni, nx), ns, structure, n_horizons=int(n_reflectors), faults=faults,
                 noise=noise, coherent=coherent, wavelet=wavelet,
                 frequency=frequency if wavelet == "ricker" else None, phase_deg=phase_deg,
-                dt_ms=dt_ms, rng=rng)
+                dt_ms=dt_ms, rng=rng, frequency_change=frequency_change)
     return SyntheticVolume(
         data=r.data.astype(dtype), horizons=r.horizons, polarity=r.polarity,
         coefficients=r.coefficients, peak_amplitude=float(np.abs(r.clean).max()),

@@ -66,13 +66,13 @@ SECTION_CASES = {
     # wavelet); the rows above keep their meaning
     "U02L": ("unfaulted, sigma 0.2, wavelet changing along the line (+-30 %)", 0.2, [],
              {"frequency_change": 0.3}),
-    "GD20": ("growth normal 20 (+60 %/100 samples), dip 0.6, zone 4, damaged 0.6; "
-             "wavelet +-25 %", 0.2, [_F(20, dip=0.6, width=4, growth=0.6, damage=0.6)],
+    "GD20": (("growth normal 20 (+60 %/100 samples), dip 0.6, zone 4, damaged 0.6; "
+              "wavelet +-25 %"), 0.2, [_F(20, dip=0.6, width=4, growth=0.6, damage=0.6)],
              {"frequency_change": 0.25}),
     "RD15": ("reverse 15, dip -0.8, zone 6, damaged 0.7; wavelet +-25 %", 0.2,
              [_F(15, "reverse", dip=-0.8, width=6, damage=0.7)], {"frequency_change": 0.25}),
-    "H2": ("normal 30 dip 1.0 zone 8 growth 0.4 damaged 0.5 + normal 6 dip -0.4 sharp; "
-           "wavelet +-25 %", 0.2, [_F(30, dip=1.0, width=8, growth=0.4, damage=0.5),
+    "H2": (("normal 30 dip 1.0 zone 8 growth 0.4 damaged 0.5 + normal 6 dip -0.4 sharp; "
+            "wavelet +-25 %"), 0.2, [_F(30, dip=1.0, width=8, growth=0.4, damage=0.5),
                                    _F(6, dip=-0.4)], {"frequency_change": 0.25}),
 }
 #: the first faulted cases: the "faulted" row always means these
@@ -86,8 +86,8 @@ VOLUME_CASES = {
     "VT2": ("normal 30 dip 0.6 zone 5 with a tip + normal 10 dip 0.2 through", 0.2,
             [_F(30, dip=0.6, width=5, tip=True), _F(10, dip=0.2, width=2)]),
     # added later (harder physics); the rows above keep their meaning
-    "VGD": ("growth normal 25 (+50 %/100 samples) dip 0.8 zone 6 with a tip, damaged 0.5; "
-            "wavelet +-25 %", 0.2, [_F(25, dip=0.8, width=6, tip=True, growth=0.5,
+    "VGD": (("growth normal 25 (+50 %/100 samples) dip 0.8 zone 6 with a tip, damaged 0.5; "
+             "wavelet +-25 %"), 0.2, [_F(25, dip=0.8, width=6, tip=True, growth=0.5,
                                        damage=0.5)], {"frequency_change": 0.25}),
 }
 VOLUME_FAULTED_V1 = ("VT20", "VR12", "VT2")

@@ -229,7 +229,7 @@ def test_growth_fault_damage_and_lateral_frequency_change():
     from scipy.signal import resample
 
     def width(x):
-        k = int(round(fc.horizons[0, x]))
+        k = round(fc.horizons[0, x])
         seg = resample(fc.clean[x] * fc.polarity[0], 16 * 200)[16 * (k - 6):16 * (k + 6)]
         return np.sum(seg > 0.5 * seg.max())
     assert max(width(x) for x in range(0, 60, 6)) > 1.15 * min(width(x) for x in range(0, 60, 6))

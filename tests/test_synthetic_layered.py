@@ -237,3 +237,22 @@ def test_growth_fault_damage_and_lateral_frequency_change():
         seismic_section(50, 120, reflectivity="layered", frequency_change=0.9)
     with pytest.raises(ParameterError, match="damage"):
         seismic_section(50, 120, reflectivity="layered", faults=[Fault(5, damage=2)])
+
+
+def test_render_matches_a_direct_sum_over_every_interface():
+    """The support-limited renderer (searchsorted over the rows) against the plain sum."""
+    from horizon.synthetic import layered as L
+
+    rng = np.random.default_rng(3)
+    w = make_wavelet("butterworth", band=(8, 50), phase_deg=25.0)
+    depth = np.sort(rng.uniform(-20, 140, (40, 5, 3)), axis=0)
+    depth[10:13] = depth[10]  # a pinched-out pair of layers: equal depths
+    coef = rng.normal(0, 0.05, depth.shape)
+    pos = rng.uniform(-10, 130, (5, 3, 60))
+    stretch = rng.uniform(0.8, 1.25, (5, 3))
+    for st in (None, stretch):
+        s = np.ones((5, 3)) if st is None else st
+        ref = np.zeros(pos.shape)
+        for li in range(depth.shape[0]):
+            ref += coef[li][..., None] * w((pos - depth[li][..., None]) / s[..., None])
+        np.testing.assert_allclose(L._render(depth, coef, pos, w, st), ref, atol=1e-12)

@@ -14,14 +14,18 @@ from horizon.synthetic import (
 )
 
 
-def _upsampled_extremum(trace, h, sign, half):
-    """Position of the extremum of ``sign * trace`` nearest ``h`` on the band-limited
-    (FFT-interpolated, 16x) trace, searched within +-``half`` samples."""
+def _upsample(clean):
+    """``(grid, up)``: the band-limited (FFT-interpolated, 16x) traces of ``clean``."""
     from scipy.signal import resample
 
-    n = trace.size
-    up = resample(trace, 16 * n)
-    grid = np.arange(16 * n) / 16.0
+    n = clean.shape[-1]
+    return np.arange(16 * n) / 16.0, resample(clean, 16 * n, axis=-1)
+
+
+def _upsampled_extremum(trace, h, sign, half, up=None):
+    """Position of the extremum of ``sign * trace`` nearest ``h`` on the band-limited
+    trace (``up``: its upsampled version from :func:`_upsample`), within +-``half``."""
+    grid, up = _upsample(trace) if up is None else up
     m = (grid >= h - half) & (grid <= h + half)
     seg = sign * up[m]
     inner = np.flatnonzero((seg[1:-1] >= seg[:-2]) & (seg[1:-1] > seg[2:])) + 1
@@ -56,12 +60,14 @@ def test_truth_is_an_extremum_of_the_clean_trace_with_its_polarity():
         s = seismic_section(60, 200, reflectivity="layered", n_reflectors=4, seed=seed)
         P = s.period_samples
         checked = 0
+        grid, up = _upsample(s.clean)
         for k in range(s.horizons.shape[0]):
             for x in range(0, 60, 7):
                 h = s.horizons[k, x]
                 if not np.isfinite(h):
                     continue
-                pos = _upsampled_extremum(s.clean[x], h, s.polarity[k], 0.3 * P)
+                pos = _upsampled_extremum(s.clean[x], h, s.polarity[k], 0.3 * P,
+                                          (grid, up[x]))
                 assert abs(pos - h) < 0.08, (seed, k, x, pos, h)
                 # the stated polarity: a peak is positive, a trough negative
                 assert s.polarity[k] * np.interp(h, np.arange(200), s.clean[x]) > 0

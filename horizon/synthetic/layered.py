@@ -536,7 +536,41 @@ def _events(depth, coef, strong, wavelet, n_events, n_samples, margin, stretch=N
     pol = np.empty(len(chosen), dtype=np.int64)
     for e, li in enumerate(chosen):
         ev[e], pol[e] = _event_of(depth, coef, li, wavelet, stretch)
+        ev[e] = _connected(ev[e], depth[li], max(1.5, 0.25 * P))
     return ev, pol, np.array(chosen)
+
+
+def _connected(ev, interface, jump):
+    """The event's largest laterally connected piece; NaN elsewhere.
+
+    The extremum nearest an interface can switch lobes where interference changes (its
+    offset from the interface jumps by more than ``jump`` samples between neighbouring
+    traces); there the event is ambiguous, so only the largest piece whose neighbours
+    are all continuous keeps its truth. ``ev``, ``interface``: ``lateral``-shaped.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    off = ev - interface
+    ok = np.isfinite(off)
+    idx = np.arange(off.size).reshape(off.shape)
+    rows, cols = [], []
+    for ax in range(off.ndim):
+        a = [slice(None)] * off.ndim
+        b = [slice(None)] * off.ndim
+        a[ax], b[ax] = slice(None, -1), slice(1, None)
+        a, b = tuple(a), tuple(b)
+        link = ok[a] & ok[b] & (np.abs(np.nan_to_num(off[a] - off[b])) <= jump)
+        rows.append(idx[a][link])
+        cols.append(idx[b][link])
+    r, c = np.concatenate(rows), np.concatenate(cols)
+    graph = coo_matrix((np.ones(r.size), (r, c)), shape=(off.size, off.size))
+    _, lab = connected_components(graph, directed=False)
+    lab = lab.reshape(off.shape)
+    if not ok.any():
+        return ev
+    big = np.bincount(lab[ok]).argmax()
+    return np.where(ok & (lab == big), ev, np.nan)
 
 
 def _newton(depth, coef, t, wavelet, iters=6, stretch=None):

@@ -172,7 +172,8 @@ def run(noise, n, params=None, cases=None, horizons=None, verbose=False, shape="
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--noise", type=float, default=0.2)
-    ap.add_argument("--n", type=int, default=2)
+    ap.add_argument("--n", type=int, default=None,
+                    help="realisations per case (default 2; --realistic: 3)")
     ap.add_argument("--gentle", action="store_true", help="the nearly vertical planes")
     ap.add_argument("--verbose", action="store_true")
     ap.add_argument("--shape", default="dipping", help="horizon.synthetic shape")
@@ -184,8 +185,8 @@ if __name__ == "__main__":
     if args.realistic:
         from benchmarks.realistic_dev import run_sections
 
-        run_sections(args.seed, args.n if args.n != 2 else 3,
+        run_sections(args.seed, args.n or 3,
                      args.cases.split(",") if args.cases else None, verbose=args.verbose)
         raise SystemExit(0)
-    run(args.noise, args.n, cases=GENTLE if args.gentle else STEEP, verbose=args.verbose,
+    run(args.noise, args.n or 2, cases=GENTLE if args.gentle else STEEP, verbose=args.verbose,
         shape=args.shape)

@@ -106,7 +106,8 @@ def run(n: int, noise: float) -> None:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--n", type=int, default=2, help="volumes per configuration of fault")
+    ap.add_argument("--n", type=int, default=None,
+                    help="volumes per configuration of fault (default 2; --realistic: 1)")
     ap.add_argument("--noise", type=float, default=0.2)
     ap.add_argument("--realistic", action="store_true",
                     help="the layered realistic volumes (benchmarks/realistic_dev.py)")
@@ -118,10 +119,10 @@ def main(argv=None) -> int:
     if args.realistic:
         from benchmarks.realistic_dev import run_volumes
 
-        run_volumes(args.seed, args.n if args.n != 2 else 1,
+        run_volumes(args.seed, args.n or 1,
                     args.cases.split(",") if args.cases else None, verbose=args.verbose)
         return 0
-    run(args.n, args.noise)
+    run(args.n or 2, args.noise)
     print(f"\n({time.perf_counter() - t:.0f} s)")
     return 0
 

@@ -1,9 +1,11 @@
 """Fit the calibrated per-point confidence (:mod:`horizon.calibration`) on the tuning source.
 
-ONLY ``horizon.synthetic`` sections and volumes (plain and with a vertical fault) and the
-faulted sections of ``benchmarks/faults_dev.py`` (dipping planes, wide zones), built
-from seeds of their own stream: the reported figures come from the independent sources
-of ``benchmarks/generalise.py``. Every realisation is traced with the defaults from one
+ONLY ``horizon.synthetic`` sections and volumes (plain and with a vertical fault), the
+faulted sections of ``benchmarks/faults_dev.py`` (dipping planes, wide zones) and the
+realistic dev mode of ``benchmarks/realistic_dev.py`` (``faults_dev.py --realistic``,
+``globalsurf_dev.py --realistic``: layered reflectivity, dipping faults with drag and
+tips, coherent noise), built from seeds of their own stream: the reported figures come
+from the independent sources of ``benchmarks/generalise.py``. Every realisation is traced with the defaults from one
 seed on a true horizon; the per-point features the tracer computes
 (:func:`horizon.calibration.curve_features`, :func:`~horizon.calibration.surface_features`)
 are recorded with the label "within 1 sample of the truth". A logistic model (L2,
@@ -94,6 +96,33 @@ def _sections(n: int, rng):
                 yield (f"dev{noise}", data, truth)
 
 
+def _realistic_sections(n: int, seed: int):
+    """The realistic dev mode (``benchmarks/realistic_dev.py``: ``horizon.synthetic``
+    with layered reflectivity, dipping faults with drag, band-limited + coherent noise),
+    its seeds from its own rule."""
+    from benchmarks import realistic_dev as RD
+
+    for name in RD.SECTION_CASES:
+        for i in range(n):
+            sec = RD.section_case(name, 1000 + seed, i)
+            ch = RD.choose_seed(sec.horizons, sec.fault_share, sec.data.shape[1],
+                                RD._rng_for(1000 + seed, name + "/seed", i))
+            if ch is not None:
+                yield f"real-{name}", sec.data, sec.horizons, ch
+
+
+def _realistic_volumes(n: int, seed: int, shape=(64, 64, 180)):
+    from benchmarks import realistic_dev as RD
+
+    for name in RD.VOLUME_CASES:
+        for i in range(n):
+            vol = RD.volume_case(name, 1000 + seed, i, shape)
+            ch = RD.choose_seed(vol.horizons, vol.fault_share, vol.data.shape[2],
+                                RD._rng_for(1000 + seed, name + "/seed", i))
+            if ch is not None:
+                yield f"real-{name}", vol.data, vol.horizons, ch
+
+
 def _volumes(n: int, rng):
     from horizon.synthetic import seismic_volume
 
@@ -123,18 +152,24 @@ def collect(n: int, seed: int, kinds=("curve", "surface")):
 
     rng = np.random.default_rng([seed, 4242])
     out = {"curve": ([], [], [], []), "surface": ([], [], [], [])}
-    for group, data, truth in (_sections(n, rng) if "curve" in kinds else ()):
+    secs = ()
+    if "curve" in kinds:
+        secs = itertools.chain(((g, d, t, None) for g, d, t in _sections(n, rng)),
+                               _realistic_sections(max(1, n // 5), seed))
+    for group, data, truth, chosen in secs:
         da = xr.DataArray(np.asarray(data, np.float32), dims=("xline", "twt"),
                           coords={"xline": np.arange(data.shape[0]),
                                   "twt": 4.0 * np.arange(data.shape[1])})
-        for h in rng.permutation(truth.shape[0])[:2]:
+        picks = [(chosen[0], chosen[1][0])] if chosen else []
+        for h in ([] if chosen else rng.permutation(truth.shape[0])[:2]):
             row = truth[h]
             ok = np.isfinite(row) & (row > 12) & (row < data.shape[1] - 13)
             ok[: int(0.15 * row.size)] = False
             ok[int(0.85 * row.size):] = False
-            if not ok.any():
-                continue
-            j = int(rng.choice(np.flatnonzero(ok)))
+            if ok.any():
+                picks.append((h, int(rng.choice(np.flatnonzero(ok)))))
+        for h, j in picks:
+            row = truth[h]
             with _Recorder("curve_features") as rec:
                 try:
                     c = horizon.trace_curve(da, {"xline": j, "twt": 4.0 * float(row[j])})
@@ -152,21 +187,29 @@ def collect(n: int, seed: int, kinds=("curve", "surface")):
         print(f"  {group}: {sum(a.shape[0] for a in out['curve'][0])} curve points",
               file=sys.stderr, flush=True)
     rng = np.random.default_rng([seed, 4243])  # the volumes' own stream
-    for group, data, truth in (_volumes(max(1, n // 2), rng) if "surface" in kinds
-                               else ()):
+    vols = ()
+    if "surface" in kinds:
+        vols = itertools.chain(((g, d, t, None) for g, d, t in _volumes(max(1, n // 2),
+                                                                        rng)),
+                               _realistic_volumes(max(1, n // 8), seed))
+    for group, data, truth, chosen in vols:
         v = xr.DataArray(np.asarray(data, np.float32), dims=("iline", "xline", "twt"),
                          coords={"iline": np.arange(data.shape[0]),
                                  "xline": np.arange(data.shape[1]),
                                  "twt": 4.0 * np.arange(data.shape[2])})
-        h = int(rng.integers(1, max(truth.shape[0] - 1, 2)))
-        hz = truth[h]
-        ok = np.isfinite(hz) & (hz > 12) & (hz < data.shape[2] - 13)
-        ii, jj = np.indices(hz.shape)
-        ok &= (ii > 0.15 * hz.shape[0]) & (ii < 0.5 * hz.shape[0])
-        ok &= (jj > 0.15 * hz.shape[1]) & (jj < 0.85 * hz.shape[1])
-        if not ok.any():
-            continue
-        i, j = (int(x) for x in np.argwhere(ok)[rng.integers(int(ok.sum()))])
+        if chosen:
+            h, (i, j) = chosen
+            hz = truth[h]
+        else:
+            h = int(rng.integers(1, max(truth.shape[0] - 1, 2)))
+            hz = truth[h]
+            ok = np.isfinite(hz) & (hz > 12) & (hz < data.shape[2] - 13)
+            ii, jj = np.indices(hz.shape)
+            ok &= (ii > 0.15 * hz.shape[0]) & (ii < 0.5 * hz.shape[0])
+            ok &= (jj > 0.15 * hz.shape[1]) & (jj < 0.85 * hz.shape[1])
+            if not ok.any():
+                continue
+            i, j = (int(x) for x in np.argwhere(ok)[rng.integers(int(ok.sum()))])
         with _Recorder("surface_features") as rec:
             try:
                 s = horizon.trace_surface(v, {"iline": i, "xline": j,
@@ -226,23 +269,31 @@ def fit_model(F, y, split: int) -> dict:
     return {"split": int(split), "models": models}
 
 
-def choose_threshold(prob, y, groups, other, target):
+def choose_threshold(prob, y, groups, other, target, top=0.99):
     """The lowest threshold at which every group's unflagged points are right at least
-    ``target`` of the time."""
-    for t in np.linspace(0.0, 0.999, 1000):
-        good = True
-        for g in np.unique(groups):
-            m = (groups == g) & ~other & (prob >= t)
-            if m.sum() and y[m].mean() < target:
-                good = False
+    ``target`` of the time, and the groups left out: those that do not reach the target
+    even at ``top`` (their wrong points look right to every feature: a silent failure of
+    the tracer that no threshold separates, only flagging nearly everything)."""
+    grid = np.linspace(0.0, top, round(top * 1000) + 1)
+    need, out = [], []
+    for g in np.unique(groups):
+        sel = (groups == g) & ~other
+        t_g = None
+        for t in grid:
+            m = sel & (prob >= t)
+            if not m.any() or y[m].mean() >= target:
+                t_g = float(t)
                 break
-        if good:
-            return float(t)
-    return 0.999
+        if t_g is None:
+            out.append(str(g))
+        else:
+            need.append(t_g)
+    return (max(need) if need else top), out
 
 
-def report(kind, prob, y, groups, other, t):
-    print(f"\n{kind}: threshold {t:.2f}")
+def report(kind, prob, y, groups, other, t, left_out=()):
+    print(f"\n{kind}: threshold {t:.3f}; groups that no threshold below 0.99 brings to "
+          f"the target (left out): {', '.join(left_out) or 'none'}")
     print("| group | points | unflagged share | unflagged within 1 | all within 1 |")
     print("|---|---|---|---|---|")
     for g in np.unique(groups):
@@ -314,11 +365,12 @@ def main(argv=None) -> int:
             model["keep_old"] = True
             model["old_cap"] = float(y[F[:, split] > 0.5].mean())
             other = other | (F[:, split] > 0.5)
-        model["threshold"] = max(choose_threshold(prob, y, g, other, args.target),
-                                 args.min_threshold)
+        t, left_out = choose_threshold(prob, y, g, other, args.target)
+        model["threshold"] = max(t, args.min_threshold)
+        model["groups_left_out"] = left_out
         model["features"] = list(names)
         models[kind] = model
-        report(kind, prob, y, g, other, model["threshold"])
+        report(kind, prob, y, g, other, model["threshold"], left_out)
         for k, m in enumerate(model["models"]):
             print(f"weights ({'past' if k else 'before'} the old doubt): " + ", ".join(
                 f"{n} {w:+.2f}" for n, w in zip(names, m["weights"], strict=True)))

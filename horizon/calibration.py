@@ -6,9 +6,12 @@ with the neighbouring traces, its match with the seed window, the jumps and doub
 stretches the march passed from the seed, the distance to the nearest flagged point, the
 noise level of the whole trace). The model's coefficients are the small tables
 :data:`CURVE_MODEL` and :data:`SURFACE_MODEL`, fitted by ``benchmarks/fit_calibration.py``
-ONLY on the tuning source (``horizon.synthetic`` and its faulted variants of
-``benchmarks/faults_dev.py``); points whose probability is below the model's threshold
-get :data:`horizon._names.FLAG_DOUBT`.
+ONLY on the tuning source (``horizon.synthetic``, sparse and layered, and its faulted
+variants of ``benchmarks/faults_dev.py``); points whose probability is below the model's
+threshold get :data:`horizon._names.FLAG_DOUBT`. The model is two logistic regressions,
+one for the points the older rule (:func:`horizon.faults.doubt_flags`,
+:func:`horizon.globalsurf.flag_doubt`: past a jump or a weak stretch) passes and one
+for those it flags; for surfaces the older rule's points stay doubtful (``keep_old``).
 """
 
 from __future__ import annotations

@@ -425,8 +425,11 @@ def _earth_model(lateral, z_top, z_bottom, structure, rng):
     return depth, coef, np.abs(r)
 
 
-def _render(depth, coef, positions, wavelet, stretch=None):
+def _render(depth, coef, positions, wavelet, stretch=None, which=0):
     """Exact continuous trace ``T(p) = sum_l coef_l w(p - depth_l)`` at ``positions``.
+
+    ``which`` 1 or 2 sums the wavelet's derivative instead (``sum_l coef_l w^(which)(u)``
+    with ``u = (p - depth_l) / stretch``; divide by ``stretch^which`` for ``T``'s).
 
     ``depth``, ``coef``: ``(n_if, *lateral)``, depths non-decreasing along axis 0;
     ``positions``: ``(*lateral, m)`` samples; ``stretch`` (``lateral``-shaped or None)
@@ -458,9 +461,9 @@ def _render(depth, coef, positions, wavelet, stretch=None):
         li = lo + j
         li = np.where(li < hi, li, sentinel)
         if stretch is None:
-            out += cf[li] * wavelet(pf - depth_flat[li])
+            out += cf[li] * wavelet(pf - depth_flat[li], which)
         else:
-            out += cf[li] * wavelet((pf - depth_flat[li]) / sr)
+            out += cf[li] * wavelet((pf - depth_flat[li]) / sr, which)
     return out.reshape(positions.shape)
 
 
@@ -474,7 +477,7 @@ def _event_of(depth, coef, li, wavelet, stretch=None):
     st = np.ones(depth.shape[1:]) if stretch is None else np.asarray(stretch)
     P = wavelet.period_samples * float(st.max())
     half = int(np.ceil(_SEARCH_PERIODS * P))
-    offs = np.arange(-half - 1, half + 2, 0.25)
+    offs = np.arange(-half - 1, half + 2, 0.5)  # Newton refines the grid's extremum
     sgn = int(np.sign(np.median(coef[li])) * wavelet.sign_main)
     grid = (depth[li] + wavelet.t_main * st)[..., None] + offs  # (*lateral, m)
     vals = sgn * _render(depth, coef, grid, wavelet, stretch)
@@ -578,15 +581,8 @@ def _newton(depth, coef, t, wavelet, iters=6, stretch=None):
     t = t.copy()
     st = 1.0 if stretch is None else np.asarray(stretch)
     for _ in range(iters):
-        g = np.zeros_like(t)
-        h = np.zeros_like(t)
-        for li in range(depth.shape[0]):
-            u = (t - depth[li]) / st
-            near = np.abs(u) < wavelet.half
-            if not near.any():
-                continue
-            g += np.where(near, coef[li] * wavelet(u, 1), 0.0)
-            h += np.where(near, coef[li] * wavelet(u, 2), 0.0)
+        g = _render(depth, coef, t[..., None], wavelet, stretch, which=1)[..., 0]
+        h = _render(depth, coef, t[..., None], wavelet, stretch, which=2)[..., 0]
         # T' = sum c w'(u) / st and T'' = sum c w''(u) / st^2: the step is st * g / h
         stepv = st * np.where(np.abs(h) > 0, g / np.where(h == 0, 1.0, h), 0.0)
         t -= np.clip(stepv, -0.25, 0.25)
@@ -669,7 +665,6 @@ def _noise(shape, sigma, coherent, wavelet, rng, dt_ms=4.0):
     if coherent > 0:
         grids = np.meshgrid(*[np.arange(m, dtype=np.float64) for m in lateral], indexing="ij")
         coh = np.zeros(shape)
-        z = np.arange(ns, dtype=np.float64)
         for _ in range(int(rng.integers(6, 13))):
             # a dipping linear event (0.5 to 2 samples per trace, either sense) whose
             # strength varies smoothly along it, so it fades in and out
@@ -679,8 +674,13 @@ def _noise(shape, sigma, coherent, wavelet, rng, dt_ms=4.0):
             u = np.sum([g * c for g, c in zip(grids, direc)], axis=0)
             z0 = rng.uniform(0, ns) + slope * (u - u.mean())
             a = rng.uniform(0.3, 1.0) * np.clip(1 + _smooth_field(lateral, rng, 2), 0, None)
-            coh += (rng.choice([-1, 1]) * a[..., None]
-                    * wavelet(z[None] - z0.reshape(-1, 1)).reshape(shape))
+            sign = rng.choice([-1, 1])
+            # only the samples within the wavelet's support of the line
+            k = np.floor(z0)[..., None] + np.arange(-wavelet.half, wavelet.half + 2)
+            inside = (k >= 0) & (k < ns)
+            vals = sign * a[..., None] * wavelet(k - z0[..., None])
+            lat = np.broadcast_to(np.arange(z0.size).reshape(z0.shape)[..., None], k.shape)
+            coh.reshape(-1, ns)[lat[inside], k[inside].astype(np.int64)] += vals[inside]
         coh *= np.sqrt(coherent) / max(float(coh.std()), 1e-300)
         out = out + coh
     return sigma * out

@@ -47,8 +47,30 @@ def _F(throw, kind="normal", dip=0.3, width=1, **kw):
     return dict(throw=float(throw), kind=kind, dip=float(dip), width=float(width), **kw)
 
 
+def _random_section_faults(rng):
+    """The issue's benchmark recipe, drawn: 1-3 faults, normal or reverse, throws 5-40,
+    dips 0-1 traces per sample either way, zones 1-10 traces, noise 0, 0.2 or 0.5."""
+    out = []
+    for _ in range(int(rng.integers(1, 4))):
+        out.append(_F(rng.uniform(5, 40), str(rng.choice(["normal", "reverse"])),
+                      dip=rng.uniform(0.0, 1.0) * rng.choice([-1, 1]),
+                      width=int(rng.integers(1, 11))))
+    return float(rng.choice([0.0, 0.2, 0.5])), out, {}
+
+
+def _random_volume_faults(rng):
+    """1-2 faults of any strike, throws 5-40, dips 0-1, zones 1-8, half with a tip."""
+    out = []
+    for _ in range(int(rng.integers(1, 3))):
+        out.append(_F(rng.uniform(5, 40), str(rng.choice(["normal", "reverse"])),
+                      dip=rng.uniform(0.0, 1.0), width=int(rng.integers(1, 9)),
+                      tip=bool(rng.random() < 0.5)))
+    return 0.2, out, {}
+
+
 #: name -> (description, noise, [fault recipes]); dips in traces per sample (sign = the
-#: side the plane dips toward), widths in traces, throws in samples
+#: side the plane dips toward), widths in traces, throws in samples; a callable instead
+#: of the recipes draws ``(noise, recipes, generator options)`` per realisation
 SECTION_CASES = {
     "U02": ("unfaulted, sigma 0.2", 0.2, []),
     "U05": ("unfaulted, sigma 0.5", 0.5, []),
@@ -74,6 +96,8 @@ SECTION_CASES = {
     "H2": (("normal 30 dip 1.0 zone 8 growth 0.4 damaged 0.5 + normal 6 dip -0.4 sharp; "
             "wavelet +-25 %"), 0.2, [_F(30, dip=1.0, width=8, growth=0.4, damage=0.5),
                                    _F(6, dip=-0.4)], {"frequency_change": 0.25}),
+    "RND": (("drawn per realisation: 1-3 faults, normal/reverse, throws 5-40, dips 0-1 "
+             "either way, zones 1-10, noise 0 / 0.2 / 0.5"), None, _random_section_faults),
 }
 #: the first faulted cases: the "faulted" row always means these
 FAULTED_V1 = ("F19", "F05", "R12", "F35", "R40", "F03", "FR2", "G3")
@@ -89,6 +113,8 @@ VOLUME_CASES = {
     "VGD": (("growth normal 25 (+50 %/100 samples) dip 0.8 zone 6 with a tip, damaged 0.5; "
              "wavelet +-25 %"), 0.2, [_F(25, dip=0.8, width=6, tip=True, growth=0.5,
                                        damage=0.5)], {"frequency_change": 0.25}),
+    "VRND": (("drawn per realisation: 1-2 faults of any strike, throws 5-40, dips 0-1, "
+              "zones 1-8, half with a tip"), 0.2, _random_volume_faults),
 }
 VOLUME_FAULTED_V1 = ("VT20", "VR12", "VT2")
 
@@ -139,6 +165,8 @@ def section_case(name, seed, i, n_traces=240, n_samples=301):
     _, noise, recipes, *extra = SECTION_CASES[name]
     extra = extra[0] if extra else {}
     rng = _rng_for(seed, name, i)
+    if callable(recipes):
+        noise, recipes, extra = recipes(rng)
     faults = _place_section_faults(recipes, n_traces, rng)
     shp = str(rng.choice(SHAPES))
     for nr in (4, 3):  # the strongest events: what a user would pick
@@ -156,6 +184,8 @@ def volume_case(name, seed, i, shape=(80, 80, 200)):
     _, noise, recipes, *extra = VOLUME_CASES[name]
     extra = extra[0] if extra else {}
     rng = _rng_for(seed, name, i)
+    if callable(recipes):
+        noise, recipes, extra = recipes(rng)
     faults = _place_volume_faults(recipes, shape, rng)
     shp = str(rng.choice(SHAPES))
     for nr in (3, 2):

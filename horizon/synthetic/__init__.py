@@ -30,16 +30,19 @@ Only numpy is imported at module import; scipy and xarray are imported lazily.
 
 One module per family: :mod:`~horizon.synthetic.section`,
 :mod:`~horizon.synthetic.volume`, :mod:`~horizon.synthetic.lane`,
-:mod:`~horizon.synthetic.particle`, sharing :mod:`~horizon.synthetic.common`.
+:mod:`~horizon.synthetic.particle`, sharing :mod:`~horizon.synthetic.common`; the
+layered mode in :mod:`~horizon.synthetic.layered` with :mod:`~horizon.synthetic.wavelet`
+and :mod:`~horizon.synthetic.faulting`.
 """
 from __future__ import annotations
 
 from .common import MARGIN_SAMPLES, MIN_SEPARATION_PERIODS, period_samples, ricker
+from .faulting import Fault
 from .lane import SyntheticLane, lane_image
-from .layered import Fault, Wavelet, make_wavelet
 from .particle import SyntheticTrack, particle_stack
 from .section import SyntheticSection, seismic_section
 from .volume import SyntheticVolume, seismic_volume
+from .wavelet import Wavelet, make_wavelet
 
 __all__ = [
     "MARGIN_SAMPLES",

@@ -301,7 +301,7 @@ def seismic_section(
 
 def _legacy_fault(throw, at, n, ndim):
     """The sparse generator's vertical sharp fault as a layered :class:`Fault`."""
-    from .layered import Fault
+    from .faulting import Fault
 
     ft = int(0.7 * n) if at is None else int(at)
     if not 0 < ft < n:

@@ -159,17 +159,23 @@ def _render(depth, coef, positions, wavelet, stretch=None, which=0):
         H = H * float(sr.max())
     lo = np.searchsorted(flat, pf + off - H, side="left")
     hi = np.searchsorted(flat, pf + off + H, side="right")
-    out = np.zeros(pf.shape)
-    depth_flat = np.append(df.reshape(-1), 0.0)
-    cf = np.append(cf, 0.0)  # the sentinel: an interface with no contrast
-    sentinel = cf.size - 1
-    for j in range(int((hi - lo).max(initial=0))):
-        li = lo + j
-        li = np.where(li < hi, li, sentinel)
-        if stretch is None:
-            out += cf[li] * wavelet(pf - depth_flat[li], which)
-        else:
-            out += cf[li] * wavelet((pf - depth_flat[li]) / sr, which)
+    out = np.zeros(pf.size)
+    depth_flat = df.reshape(-1)
+    count = (hi - lo).reshape(-1)
+    lo = lo.reshape(-1)
+    p_all = pf.reshape(-1)
+    s_all = None if stretch is None else np.broadcast_to(sr, pf.shape).reshape(-1)
+    act = np.flatnonzero(count > 0)
+    j = 0
+    while act.size:
+        # only the positions with a j-th interface in their support
+        li = lo[act] + j
+        u = p_all[act] - depth_flat[li]
+        if s_all is not None:
+            u = u / s_all[act]
+        out[act] += cf[li] * wavelet(u, which)
+        j += 1
+        act = act[count[act] > j]
     return out.reshape(positions.shape)
 
 

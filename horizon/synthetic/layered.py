@@ -41,307 +41,13 @@ import numpy as np
 
 from horizon.errors import ParameterError
 
-#: Fine step of the tabulated wavelet, in samples (linear interpolation in it is exact
-#: to about 1e-5 of the peak for the periods allowed here).
-_TABLE_STEP = 1.0 / 64.0
-#: Wavelets are tapered to zero beyond this many dominant periods from the centre.
-_SUPPORT_PERIODS = 2.5
+from .faulting import Fault, _displacement, _fault_fields, _map_truth, _signed_distance
+from .wavelet import WAVELETS, Wavelet, make_wavelet
+
 #: Event search: the extremum must lie within this share of a period of the interface.
 _SEARCH_PERIODS = 0.45
-WAVELETS = ("ricker", "ormsby", "butterworth")
 
-
-# --------------------------------------------------------------------------- wavelet
-
-
-@dataclass(frozen=True)
-class Wavelet:
-    """A tabulated wavelet with its first two derivatives (on a 1/64-sample grid).
-
-    Attributes
-    ----------
-    kind : str
-        ``"ricker"``, ``"ormsby"`` or ``"butterworth"``.
-    phase_deg : float
-        Constant phase rotation applied to the zero-phase wavelet, degrees.
-    frequency : float
-        Dominant (peak of the amplitude spectrum) frequency, Hz.
-    band : tuple of float
-        Ricker ``(f,)``; Ormsby corners ``(f1, f2, f3, f4)``; Butterworth ``(low, high)``,
-        all Hz.
-    period_samples : float
-        Dominant period in samples.
-    half : int
-        Support half-length in samples (the wavelet is 0 beyond it).
-    t_main : float
-        Offset of the main lobe (largest ``|w|``) from the centre, samples.
-    sign_main : int
-        Sign of the main lobe (+1 or -1).
-    table, d1, d2 : numpy.ndarray
-        ``(2 * half * 64 + 1,)`` float64 values of ``w``, ``w'`` and ``w''`` (per sample,
-        per sample squared) at offsets ``-half + m / 64``; ``max |w| = 1``.
-    """
-
-    kind: str
-    phase_deg: float
-    frequency: float
-    band: tuple
-    period_samples: float
-    half: int
-    t_main: float
-    sign_main: int
-    table: np.ndarray
-    d1: np.ndarray
-    d2: np.ndarray
-
-    def __call__(self, t, which: int = 0) -> np.ndarray:
-        """The wavelet (``which=0``) or its derivative 1 or 2 at offsets ``t`` (samples).
-
-        Linear interpolation in the table; 0 outside ``[-half, half]`` (the table ends
-        are 0, so clipping the index is enough).
-        """
-        tab = (self.table, self.d1, self.d2)[which]
-        u = np.clip((np.asarray(t, dtype=np.float64) + self.half) * (1.0 / _TABLE_STEP),
-                    0.0, tab.size - 1.000001)
-        m = u.astype(np.int64)
-        u -= m
-        a = tab[m]
-        return a + u * (tab[m + 1] - a)
-
-
-def make_wavelet(kind: str = "ricker", *, frequency: float | None = None,
-                 phase_deg: float = 0.0, dt_ms: float = 4.0, rng=None,
-                 band: tuple | None = None) -> Wavelet:
-    """Build a (phase-rotated) wavelet, drawing what is not given.
-
-    Parameters
-    ----------
-    kind : {"ricker", "ormsby", "butterworth", "random"}
-        Family; ``"random"`` draws one (Ricker with probability 0.4).
-    frequency : float, optional
-        Ricker peak frequency in Hz (drawn in [15, 45] when None; ignored by band-passes).
-    phase_deg : float
-        Constant phase rotation in degrees (positive = ``cos(phi) w + sin(phi) H[w]``).
-    dt_ms : float
-        Sample interval in ms.
-    rng : numpy.random.Generator, optional
-        Draws the family, the frequency and the band corners.
-    band : tuple of float, optional
-        Ormsby ``(f1, f2, f3, f4)`` or Butterworth ``(low, high)`` in Hz (drawn when None).
-
-    Returns
-    -------
-    Wavelet
-    """
-    rng = np.random.default_rng(0) if rng is None else rng
-    if kind == "random":
-        kind = str(rng.choice(WAVELETS, p=[0.4, 0.3, 0.3]))
-    if kind not in WAVELETS:
-        raise ParameterError(f"wavelet must be one of {WAVELETS + ('random',)}; got {kind!r}")
-    if not (np.isfinite(phase_deg) and abs(phase_deg) <= 90):
-        raise ParameterError(f"phase_deg must be within +-90 degrees, got {phase_deg}")
-    if not dt_ms > 0:
-        raise ParameterError(f"dt_ms must be > 0, got {dt_ms}")
-    nyq = 500.0 / dt_ms
-    # a fine frequency grid for the spectrum's shape (dominant frequency, corners)
-    f = np.linspace(0.0, nyq, 4097)
-    if kind == "ricker":
-        fp = float(rng.uniform(15, 45)) if frequency is None else float(frequency)
-        if not 0 < fp < 0.45 * nyq:
-            raise ParameterError(f"Ricker frequency {fp} Hz must be in (0, {0.45 * nyq:g}) "
-                                 f"for dt = {dt_ms} ms")
-        amp = (f / fp) ** 2 * np.exp(-((f / fp) ** 2))
-        band = (fp,)
-    elif kind == "ormsby":
-        if band is None:
-            f1 = rng.uniform(3, 8)
-            f2 = f1 + rng.uniform(4, 10)
-            f3 = rng.uniform(32, 50)
-            f4 = f3 + rng.uniform(12, 25)
-            band = (f1, f2, f3, f4)
-        f1, f2, f3, f4 = map(float, band)
-        if not (0 <= f1 < f2 < f3 < f4 < nyq):
-            raise ParameterError(f"Ormsby corners must satisfy 0 <= f1 < f2 < f3 < f4 < "
-                                 f"{nyq:g} Hz, got {band}")
-        amp = np.interp(f, [f1, f2, f3, f4], [0.0, 1.0, 1.0, 0.0], left=0.0, right=0.0)
-        band = (f1, f2, f3, f4)
-    else:
-        if band is None:
-            band = (rng.uniform(6, 14), rng.uniform(35, 60))
-        lo, hi = map(float, band)
-        if not 0 < lo < hi < nyq:
-            raise ParameterError(f"Butterworth band must satisfy 0 < low < high < {nyq:g} "
-                                 f"Hz, got {band}")
-        amp = 1.0 / np.sqrt(1 + (lo / np.maximum(f, 1e-9)) ** 8) / np.sqrt(1 + (f / hi) ** 8)
-        band = (lo, hi)
-    fdom = float(f[np.argmax(amp)]) if kind != "ormsby" else float(
-        np.sum(f * amp) / np.sum(amp))
-    P = 1000.0 / (fdom * dt_ms)
-    half = int(np.ceil(_SUPPORT_PERIODS * P)) + 2
-    # synthesis by an inverse FFT on the 1/64-sample grid: bins up to the data's Nyquist
-    # (0.5 cycles per sample) carry the spectrum, the rest is zero (band-limited)
-    sub = round(1.0 / _TABLE_STEP)
-    n_fft = sub * (1 << int(np.ceil(np.log2(8 * half))))
-    fb = np.fft.rfftfreq(n_fft, d=_TABLE_STEP)  # cycles per sample
-    fb_hz = fb / (dt_ms * 1e-3)
-    spec = np.interp(fb_hz, f, amp, left=0.0, right=0.0)
-    ph = np.deg2rad(float(phase_deg))
-    # cos(2 pi f t - phi): a constant phase rotation of the zero-phase wavelet
-    full = np.fft.irfft(spec * np.exp(-1j * ph), n=n_fft)
-    full = np.roll(full, n_fft // 2)
-    c = n_fft // 2
-    w = full[c - half * sub: c + half * sub + 1].copy()
-    t = np.arange(-half * sub, half * sub + 1) * _TABLE_STEP  # samples
-    taper = np.ones_like(t)
-    edge = np.abs(t) > (half - 2) - P * 0.8
-    x = (np.abs(t[edge]) - ((half - 2) - P * 0.8)) / (P * 0.8)
-    taper[edge] = np.where(x < 1, 0.5 * (1 + np.cos(np.pi * np.clip(x, 0, 1))), 0.0)
-    w *= taper
-    w /= np.abs(w).max()
-    # the support actually used: |w| > 1e-5 (a Ricker is negligible beyond ~1.4 periods)
-    live = np.flatnonzero(np.abs(w) > 1e-5)
-    keep = int(np.ceil(max(abs(t[live[0]]), abs(t[live[-1]])))) + 1
-    if keep < half:
-        cut = (half - keep) * sub
-        w, t, half = w[cut:w.size - cut], t[cut:t.size - cut], keep
-    w[0] = w[-1] = 0.0
-    d1 = np.gradient(w, _TABLE_STEP)
-    d2 = np.gradient(d1, _TABLE_STEP)
-    m = int(np.argmax(np.abs(w)))
-    return Wavelet(kind=kind, phase_deg=float(phase_deg), frequency=fdom,
-                   band=tuple(float(b) for b in band), period_samples=P, half=half,
-                   t_main=float(t[m]), sign_main=int(np.sign(w[m])), table=w, d1=d1, d2=d2)
-
-
-# --------------------------------------------------------------------------- faults
-
-
-@dataclass(frozen=True)
-class Fault:
-    """A fault plane with a zone of drag, in array-index units.
-
-    Parameters
-    ----------
-    throw : float
-        Throw magnitude in samples (> 0), at the fault's centre.
-    kind : {"normal", "reverse"}
-        Normal: the hanging wall (the block above the plane) moves down; reverse: up.
-    dip : float
-        Horizontal run of the plane per sample of depth, traces per sample (0 = vertical).
-        In sections the sign gives the direction: positive = the plane moves to larger
-        trace index as it deepens. In volumes ``dip >= 0`` and ``azimuth`` gives it.
-    width : float
-        Zone width in traces (>= 1); the throw ramps smoothly from 0 to full across it
-        (drag). ``1`` is a sharp plane.
-    position : float or tuple of float
-        Where the plane is at ``depth``: a trace index (sections) or ``(iline, xline)``
-        indices (volumes). None = the middle of the section / volume.
-    depth : float, optional
-        Sample index at which the plane passes through ``position`` (default: middle).
-    azimuth : float
-        Volumes: the direction the plane dips toward (the hanging-wall side), degrees from
-        the iline-index axis towards the xline-index axis. Ignored in sections.
-    length : float, optional
-        Volumes: half-length along strike, traces, of the throw profile
-        ``throw * (1 - (u / length)^2)^2`` (``u`` along strike from ``position``), so the
-        throw dies out at two tips; None = constant throw along strike (no tip).
-    growth : float
-        Change of the throw with depth, share of ``throw`` per 100 samples (a growth
-        fault: positive = larger throw deeper); the throw at output depth ``z`` is
-        ``throw * max(0, 1 + growth * (z - depth) / 100)``. 0 = constant.
-    damage : float
-        Amplitude loss in the fault zone, 0..1: the clean image is multiplied by
-        ``1 - damage * exp(-s^2 / (2 h^2))`` (``s`` the distance from the zone's centre,
-        traces, ``h = max(width / 2, 1)``), as fault zones image poorly. The truth keeps
-        following the deformation (inside a dimmed zone it may sit slightly off the
-        extremum). 0 = none.
-    """
-
-    throw: float
-    kind: str = "normal"
-    dip: float = 0.3
-    width: float = 1.0
-    position: object = None
-    depth: float | None = None
-    azimuth: float = 0.0
-    length: float | None = None
-    growth: float = 0.0
-    damage: float = 0.0
-
-    def check(self, ndim: int) -> None:
-        """Raise ``ParameterError`` when a field is out of range.
-
-        Parameters
-        ----------
-        ndim : int
-            2 for a section, 3 for a volume (decides the form of ``position``).
-        """
-        if not (np.isfinite(self.throw) and self.throw > 0):
-            raise ParameterError(f"Fault throw must be a finite number of samples > 0, got "
-                                 f"{self.throw}; use kind='reverse' for the other sense")
-        if self.kind not in ("normal", "reverse"):
-            raise ParameterError(f"Fault kind must be 'normal' or 'reverse', got {self.kind!r}")
-        if not np.isfinite(self.dip) or (ndim == 3 and self.dip < 0):
-            raise ParameterError(f"Fault dip must be finite (and >= 0 in volumes, with "
-                                 f"azimuth giving the direction), got {self.dip}")
-        if not (np.isfinite(self.width) and self.width >= 1):
-            raise ParameterError(f"Fault width must be >= 1 trace, got {self.width}")
-        if self.length is not None and not self.length > 0:
-            raise ParameterError(f"Fault length must be > 0 traces or None, got {self.length}")
-        if not (np.isfinite(self.growth) and abs(self.growth) <= 5):
-            raise ParameterError(f"Fault growth must be a share per 100 samples within "
-                                 f"+-5, got {self.growth}")
-        if not (np.isfinite(self.damage) and 0 <= self.damage <= 1):
-            raise ParameterError(f"Fault damage must be in [0, 1], got {self.damage}")
-        if self.position is not None:
-            p = np.atleast_1d(np.asarray(self.position, dtype=np.float64))
-            if p.size != ndim - 1 or not np.all(np.isfinite(p)):
-                raise ParameterError(f"Fault position must be {ndim - 1} finite index(es), "
-                                     f"got {self.position}")
-
-
-def _ramp(s, width):
-    """Share of the throw at signed distance ``s`` (traces, > 0 on the hanging wall)."""
-    if width <= 1:
-        return (s >= 0).astype(np.float64)
-    r = np.clip(s / width + 0.5, 0.0, 1.0)
-    return r * r * (3.0 - 2.0 * r)  # smoothstep: drag bends the layers into the plane
-
-
-def _signed_distance(fault, coords, z, n_samples, ndim):
-    """Horizontal distance (traces) of output points from the plane, > 0 on the hanging
-    wall; with the along-strike coordinate (volumes, else None) and the plane's depth."""
-    zc = (n_samples - 1) / 2.0 if fault.depth is None else float(fault.depth)
-    if ndim == 2:
-        xf = float(fault.position) + fault.dip * (z - zc)
-        side = 1.0 if fault.dip >= 0 else -1.0
-        return side * (coords[..., 0] - xf), None, zc
-    i0, j0 = (float(v) for v in fault.position)
-    az = np.deg2rad(fault.azimuth)
-    di, dj = coords[..., 0] - i0, coords[..., 1] - j0
-    s = di * np.cos(az) + dj * np.sin(az) - fault.dip * (z - zc)
-    return s, -di * np.sin(az) + dj * np.cos(az), zc
-
-
-def _fault_fields(fault, coords, z, n_samples, ndim):
-    """``(share, throw)`` of one fault at output points; coords ``(..., ndim - 1)``."""
-    s, u, zc = _signed_distance(fault, coords, z, n_samples, ndim)
-    t = (1.0 if fault.kind == "normal" else -1.0) * fault.throw
-    if u is not None and fault.length is not None:
-        q = np.clip(1.0 - (u / fault.length) ** 2, 0.0, 1.0)
-        t = t * q * q
-    if fault.growth:
-        t = t * np.maximum(0.0, 1.0 + fault.growth * (z - zc) / 100.0)
-    return _ramp(s, fault.width), t * np.ones_like(s)
-
-
-def _displacement(faults, coords, z, n_samples, ndim):
-    """Total vertical displacement (samples, positive down) at output ``(coords, z)``."""
-    d = np.zeros(np.broadcast(coords[..., 0], z).shape)
-    for f in faults:
-        share, t = _fault_fields(f, coords, z, n_samples, ndim)
-        d += share * t
-    return d
+__all__ = ["WAVELETS", "Fault", "LayeredResult", "Wavelet", "layered", "make_wavelet"]
 
 
 # --------------------------------------------------------------------------- earth model
@@ -425,8 +131,11 @@ def _earth_model(lateral, z_top, z_bottom, structure, rng):
     return depth, coef, np.abs(r)
 
 
-def _render(depth, coef, positions, wavelet, stretch=None):
+def _render(depth, coef, positions, wavelet, stretch=None, which=0):
     """Exact continuous trace ``T(p) = sum_l coef_l w(p - depth_l)`` at ``positions``.
+
+    ``which`` 1 or 2 sums the wavelet's derivative instead (``sum_l coef_l w^(which)(u)``
+    with ``u = (p - depth_l) / stretch``; divide by ``stretch^which`` for ``T``'s).
 
     ``depth``, ``coef``: ``(n_if, *lateral)``, depths non-decreasing along axis 0;
     ``positions``: ``(*lateral, m)`` samples; ``stretch`` (``lateral``-shaped or None)
@@ -450,17 +159,23 @@ def _render(depth, coef, positions, wavelet, stretch=None):
         H = H * float(sr.max())
     lo = np.searchsorted(flat, pf + off - H, side="left")
     hi = np.searchsorted(flat, pf + off + H, side="right")
-    out = np.zeros(pf.shape)
-    depth_flat = np.append(df.reshape(-1), 0.0)
-    cf = np.append(cf, 0.0)  # the sentinel: an interface with no contrast
-    sentinel = cf.size - 1
-    for j in range(int((hi - lo).max(initial=0))):
-        li = lo + j
-        li = np.where(li < hi, li, sentinel)
-        if stretch is None:
-            out += cf[li] * wavelet(pf - depth_flat[li])
-        else:
-            out += cf[li] * wavelet((pf - depth_flat[li]) / sr)
+    out = np.zeros(pf.size)
+    depth_flat = df.reshape(-1)
+    count = (hi - lo).reshape(-1)
+    lo = lo.reshape(-1)
+    p_all = pf.reshape(-1)
+    s_all = None if stretch is None else np.broadcast_to(sr, pf.shape).reshape(-1)
+    act = np.flatnonzero(count > 0)
+    j = 0
+    while act.size:
+        # only the positions with a j-th interface in their support
+        li = lo[act] + j
+        u = p_all[act] - depth_flat[li]
+        if s_all is not None:
+            u = u / s_all[act]
+        out[act] += cf[li] * wavelet(u, which)
+        j += 1
+        act = act[count[act] > j]
     return out.reshape(positions.shape)
 
 
@@ -474,7 +189,7 @@ def _event_of(depth, coef, li, wavelet, stretch=None):
     st = np.ones(depth.shape[1:]) if stretch is None else np.asarray(stretch)
     P = wavelet.period_samples * float(st.max())
     half = int(np.ceil(_SEARCH_PERIODS * P))
-    offs = np.arange(-half - 1, half + 2, 0.25)
+    offs = np.arange(-half - 1, half + 2, 0.5)  # Newton refines the grid's extremum
     sgn = int(np.sign(np.median(coef[li])) * wavelet.sign_main)
     grid = (depth[li] + wavelet.t_main * st)[..., None] + offs  # (*lateral, m)
     vals = sgn * _render(depth, coef, grid, wavelet, stretch)
@@ -578,67 +293,12 @@ def _newton(depth, coef, t, wavelet, iters=6, stretch=None):
     t = t.copy()
     st = 1.0 if stretch is None else np.asarray(stretch)
     for _ in range(iters):
-        g = np.zeros_like(t)
-        h = np.zeros_like(t)
-        for li in range(depth.shape[0]):
-            u = (t - depth[li]) / st
-            near = np.abs(u) < wavelet.half
-            if not near.any():
-                continue
-            g += np.where(near, coef[li] * wavelet(u, 1), 0.0)
-            h += np.where(near, coef[li] * wavelet(u, 2), 0.0)
+        g = _render(depth, coef, t[..., None], wavelet, stretch, which=1)[..., 0]
+        h = _render(depth, coef, t[..., None], wavelet, stretch, which=2)[..., 0]
         # T' = sum c w'(u) / st and T'' = sum c w''(u) / st^2: the step is st * g / h
         stepv = st * np.where(np.abs(h) > 0, g / np.where(h == 0, 1.0, h), 0.0)
         t -= np.clip(stepv, -0.25, 0.25)
     return t
-
-
-def _map_truth(events, faults, lateral, n_samples, ndim, pad):
-    """Output positions ``z'`` with ``z' - d(x, z') = event``; NaN unless exactly one."""
-    grid = np.arange(-pad, n_samples + pad, 0.5)
-    coords = np.stack(np.meshgrid(*[np.arange(m, dtype=np.float64) for m in lateral],
-                                  indexing="ij"), axis=-1)
-    cz = coords[..., None, :]
-    g = grid - _displacement(faults, cz, grid, n_samples, ndim)  # (*lateral, m)
-    out = np.full(events.shape, np.nan)
-    step = float(grid[1] - grid[0])
-    # steepest continuous slope of g (ramps of drag zones); a larger change over one grid
-    # cell is a sharp plane's jump, next to which a solution can hide inside the cell
-    slope = 1.0 + sum(f.throw * abs(f.dip) * 1.5 / f.width for f in faults if f.width > 1)
-    slope += sum(f.throw * abs(f.growth) / 100.0 for f in faults)
-    lim = slope * step * 1.0001 + 1e-9
-    jumpy = np.abs(np.diff(g, axis=-1)) > lim
-    for e in range(events.shape[0]):
-        ev = events[e]
-        a = g[..., :-1] - ev[..., None]
-        b = g[..., 1:] - ev[..., None]
-        cross = ((a <= 0) & (b > 0)) | ((a >= 0) & (b < 0))
-        hidden = (jumpy & ((np.abs(a) <= lim) | (np.abs(b) <= lim))).any(axis=-1)
-        rank = np.cumsum(cross, axis=-1)
-        n_valid = np.zeros(ev.shape, dtype=np.int64)
-        first = np.full(ev.shape, np.nan)
-        for c in range(1, int(rank.max(initial=0)) + 1):
-            sel = cross & (rank == c)
-            has = sel.any(axis=-1)
-            k = np.argmax(sel, axis=-1)
-            lo, hi = grid[k], grid[k + 1]
-            fa = np.take_along_axis(a, k[..., None], -1)[..., 0]
-            for _ in range(30):  # bisection on the exact displacement (to 5e-10 samples)
-                mid = 0.5 * (lo + hi)
-                fm = mid - _displacement(faults, coords, mid, n_samples, ndim) - ev
-                left = np.sign(fm) == np.sign(fa)
-                lo = np.where(left, mid, lo)
-                fa = np.where(left, fm, fa)
-                hi = np.where(left, hi, mid)
-            z = 0.5 * (lo + hi)
-            res = np.abs(z - _displacement(faults, coords, z, n_samples, ndim) - ev)
-            # a sign change across a sharp plane's jump is no solution (the residual there
-            # is the jump): only continuous crossings count
-            valid = has & (res < 1e-6)
-            first = np.where(valid & (n_valid == 0), z, first)
-            n_valid += valid
-        out[e] = np.where((n_valid == 1) & ~hidden & np.isfinite(ev), first, np.nan)
-    return out
 
 
 # --------------------------------------------------------------------------- noise
@@ -669,7 +329,6 @@ def _noise(shape, sigma, coherent, wavelet, rng, dt_ms=4.0):
     if coherent > 0:
         grids = np.meshgrid(*[np.arange(m, dtype=np.float64) for m in lateral], indexing="ij")
         coh = np.zeros(shape)
-        z = np.arange(ns, dtype=np.float64)
         for _ in range(int(rng.integers(6, 13))):
             # a dipping linear event (0.5 to 2 samples per trace, either sense) whose
             # strength varies smoothly along it, so it fades in and out
@@ -679,8 +338,13 @@ def _noise(shape, sigma, coherent, wavelet, rng, dt_ms=4.0):
             u = np.sum([g * c for g, c in zip(grids, direc)], axis=0)
             z0 = rng.uniform(0, ns) + slope * (u - u.mean())
             a = rng.uniform(0.3, 1.0) * np.clip(1 + _smooth_field(lateral, rng, 2), 0, None)
-            coh += (rng.choice([-1, 1]) * a[..., None]
-                    * wavelet(z[None] - z0.reshape(-1, 1)).reshape(shape))
+            sign = rng.choice([-1, 1])
+            # only the samples within the wavelet's support of the line
+            k = np.floor(z0)[..., None] + np.arange(-wavelet.half, wavelet.half + 2)
+            inside = (k >= 0) & (k < ns)
+            vals = sign * a[..., None] * wavelet(k - z0[..., None])
+            lat = np.broadcast_to(np.arange(z0.size).reshape(z0.shape)[..., None], k.shape)
+            coh.reshape(-1, ns)[lat[inside], k[inside].astype(np.int64)] += vals[inside]
         coh *= np.sqrt(coherent) / max(float(coh.std()), 1e-300)
         out = out + coh
     return sigma * out

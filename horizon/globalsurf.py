@@ -37,8 +37,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["flag_doubt", "global_step", "patch_labels", "solve_offsets", "straddling_pairs",
-           "untraced_reason"]
+__all__ = ["flag_doubt", "global_step", "patch_labels", "repair_outliers", "solve_offsets",
+           "straddling_pairs", "untraced_reason"]
 
 
 def flag_doubt(z: np.ndarray, conf: np.ndarray, flags: np.ndarray,
@@ -91,6 +91,8 @@ HALVES = (30, 45, 60)
 GAPS = (1, 2, 4, 8)
 #: Most pairs per patch pair (an even subset along the boundary)
 MAX_PAIRS = 16
+#: Pairs only with both ends a quarter of the gap inside their own patch
+CENTRED = False
 #: Fewest pairs for a patch pair to vote, and fewest points for a patch to take part
 MIN_PAIRS = 3
 MIN_PATCH = 6
@@ -166,7 +168,8 @@ def patch_labels(z: np.ndarray, tol: float, keep_down: np.ndarray | None = None,
 
 
 def straddling_pairs(labels: np.ndarray, use: np.ndarray, gaps=GAPS,
-                     max_pairs: int = MAX_PAIRS, min_pairs: int = MIN_PAIRS):
+                     max_pairs: int = MAX_PAIRS, min_pairs: int = MIN_PAIRS,
+                     centred: bool = False):
     """Trace pairs that straddle the boundary between two patches.
 
     Every pair of points ``gap`` traces apart along an iline or an xline (``gap`` in
@@ -194,6 +197,15 @@ def straddling_pairs(labels: np.ndarray, use: np.ndarray, gaps=GAPS,
             a = (slice(None, -gap), slice(None)) if axis == 0 else (slice(None), slice(None, -gap))
             b = (slice(gap, None), slice(None)) if axis == 0 else (slice(None), slice(gap, None))
             ok = ok_lab[a] & ok_lab[b] & (labels[a] != labels[b])
+            q = gap // 4 if centred else 0
+            if q:
+                # both ends at least a quarter of the gap inside their own patch: near a
+                # dipping fault plane the tall windows of traces close to it straddle it
+                qa = (slice(q, ni - gap + q), slice(None)) if axis == 0 else \
+                    (slice(None), slice(q, nx - gap + q))
+                qb = (slice(gap - q, ni - q), slice(None)) if axis == 0 else \
+                    (slice(None), slice(gap - q, nx - q))
+                ok &= (labels[qa] == labels[a]) & (labels[qb] == labels[b])
             A.append(np.stack([ii[a][ok], jj[a][ok]], 1))
             B.append(np.stack([ii[b][ok], jj[b][ok]], 1))
     empty = np.zeros((0, 2), np.int64)
@@ -364,6 +376,8 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
             total["passes"] = k + 1
         if info["moved_points"] == 0:
             break
+    total["repaired_points"] = repair_outliers(z, gather, period, seed, half_window, tol,
+                                              REPAIR_ROUNDS, REPAIR_AGREE)
     # a line of steps the data still do not allow after the passes is a discontinuity
     # (a fault, or a crossing the consensus could not settle): flag it as the lateral
     # steps are, so that it is not trusted (and flag_doubt cuts what lies beyond it)
@@ -375,6 +389,127 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     conf[cut] *= 0.5
     total["line_cut_points"] = int(cut.sum())
     return total
+
+
+#: Rounds of :func:`repair_outliers` (each fixes the outer ring of a wrong cluster)
+REPAIR_ROUNDS = 6
+#: Fewest of the 8 neighbours that must agree for a point to be re-picked at their value
+REPAIR_AGREE = 5
+
+
+def _ring(z: np.ndarray, ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
+    """``z`` at the 8 neighbours of the points ``(ii, jj)``: (n, 8), NaN off the grid."""
+    ni, nx = z.shape
+    out = np.full((ii.size, 8), np.nan)
+    k = 0
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            if di == 0 and dj == 0:
+                continue
+            a, b = ii + di, jj + dj
+            ok = (a >= 0) & (a < ni) & (b >= 0) & (b < nx)
+            out[ok, k] = z[a[ok], b[ok]]
+            k += 1
+    return out
+
+
+def repair_outliers(z: np.ndarray, gather, period: float, seed: tuple[int, int],
+                    half_window: int, tol: float, rounds: int = REPAIR_ROUNDS,
+                    agree: int = REPAIR_AGREE) -> int:
+    """Re-pick, in place, the traced points that their neighbours agree are off.
+
+    The global step moves patches of at least :data:`MIN_PATCH` points; the small
+    islands a noisy march leaves (a few points a cycle off, cut out by the data cuts)
+    stay where they are. A point whose value differs by more than ``tol`` from the
+    median of its 8 neighbours, while at least ``agree`` of them lie within ``tol / 2``
+    of that median, is one point against a consistent neighbourhood: it is re-picked
+    at the neighbours' value (the best match of the seed region's waveform within a
+    quarter period, :func:`horizon._repick.match_reference`) and kept only when the
+    match stays within ``tol``. Along a fault the neighbours of the two sides disagree,
+    so nothing moves there. Each round fixes the outer ring of a wrong island, so
+    ``rounds`` rounds fix islands up to about ``2 rounds`` points across.
+
+    Parameters
+    ----------
+    z : ndarray (n_il, n_xl)
+        Sample index, NaN untraced; edited in place.
+    gather, period, seed, half_window, tol
+        As in :func:`global_pass`.
+
+    Returns
+    -------
+    int
+        Points moved.
+    """
+    from ._repick import match_reference
+
+    ni, nx = z.shape
+    if ni < 3 or nx < 3:
+        return 0
+    fin = np.isfinite(z)
+    lab, _ = patch_labels(z, tol)
+    if lab[seed] < 0:
+        return 0
+    ref_ii, ref_jj = np.nonzero(lab == lab[seed])
+    if ref_ii.size > 400:
+        sel = np.linspace(0, ref_ii.size - 1, 400).round().astype(np.int64)
+        ref_ii, ref_jj = ref_ii[sel], ref_jj[sel]
+    rt, _rv = gather(ref_ii, ref_jj)
+    ref = _reference(rt, z[ref_ii, ref_jj], half_window)
+    if ref is None:
+        return 0
+    radius = int(max(2, round(0.25 * period)))
+    ns = rt.shape[1]
+    moved = 0
+    # candidates: points beside a step of more than tol (only they can be off)
+    with np.errstate(invalid="ignore"):
+        sd = np.abs(np.diff(z, axis=0)) > tol
+        sr = np.abs(np.diff(z, axis=1)) > tol
+    cand = np.zeros(z.shape, bool)
+    cand[:-1] |= sd
+    cand[1:] |= sd
+    cand[:, :-1] |= sr
+    cand[:, 1:] |= sr
+    cand &= fin
+    cand[seed] = False
+    for _ in range(rounds):
+        ii, jj = np.nonzero(cand)
+        if ii.size == 0:
+            break
+        ring = _ring(z, ii, jj)
+        nfin = np.isfinite(ring).sum(axis=1)
+        ok = nfin >= agree
+        ii, jj, ring = ii[ok], jj[ok], ring[ok]
+        if ii.size == 0:
+            break
+        med = np.nanmedian(ring, axis=1)
+        with np.errstate(invalid="ignore"):
+            near = (np.abs(ring - med[:, None]) <= 0.5 * tol).sum(axis=1)
+        bad = (near >= agree) & (np.abs(z[ii, jj] - med) > tol)
+        ii, jj, med = ii[bad], jj[bad], med[bad]
+        if ii.size == 0:
+            break
+        tr, vv = gather(ii, jj)
+        tr = np.where(vv != 0, tr, 0.0)[:, None, :]
+        pos, _ncc = match_reference(tr, np.arange(ii.size), np.zeros(ii.size, np.int64),
+                                    med, ref, radius)
+        with np.errstate(invalid="ignore"):
+            acc = np.isfinite(pos) & (np.abs(pos - med) <= tol) & (pos >= 0) & (pos <= ns - 1)
+        ii, jj = ii[acc], jj[acc]
+        if ii.size == 0:
+            break
+        z[ii, jj] = pos[acc]
+        moved += int(ii.size)
+        # the next round looks at the moved points' neighbours
+        cand = np.zeros(z.shape, bool)
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                a = np.clip(ii + di, 0, ni - 1)
+                b = np.clip(jj + dj, 0, nx - 1)
+                cand[a, b] = True
+        cand &= np.isfinite(z)
+        cand[seed] = False
+    return moved
 
 
 def data_cuts(z: np.ndarray, gather, spread: int, level: float | None = None):
@@ -519,7 +654,7 @@ def _group_lags(z, gather, labels, use, period):
     from . import _kernels_globalsurf as KG
     from .faults import MARCH_MARGIN
 
-    pa, pb, group, lo, hi = straddling_pairs(labels, use)
+    pa, pb, group, lo, hi = straddling_pairs(labels, use, GAPS, MAX_PAIRS, MIN_PAIRS, CENTRED)
     if group.size == 0:
         return None
     pts = np.concatenate([pa, pb])

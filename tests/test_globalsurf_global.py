@@ -264,3 +264,24 @@ def test_data_cuts_spread_along_a_fault_line_but_not_from_a_lone_bad_trace():
     cut = GS.line_cuts(z, gather, 3, level)
     assert cut[11].all() and cut[12].all()
     assert not cut[5, 5] and cut.sum() == 2 * z.shape[1]
+
+
+def test_repair_outliers_fixes_islands_and_leaves_a_fault_alone():
+    vol, truth = _faulted_volume()
+    gather = GS.TraceGatherer(vol, None, np.ones(truth.shape, bool))
+    # a 2 x 3 island and a lone point a cycle (7 samples) off, away from the fault
+    z = truth.copy()
+    z[3:5, 8:11] += 7.0
+    z[8, 15] -= 7.0
+    moved = GS.repair_outliers(z, gather, period=7.0, seed=(3, 2), half_window=6, tol=3.5)
+    assert moved == 7
+    assert np.abs(z - truth).max() <= 1.0
+    # along the fault the neighbours of the two sides disagree: nothing moves
+    z2 = truth.copy()
+    assert GS.repair_outliers(z2, gather, 7.0, (3, 2), 6, 3.5) == 0
+    np.testing.assert_array_equal(z2, truth)
+    # a whole side off is not an outlier (that is the patch solve's job)
+    z3 = truth.copy()
+    z3[12:] = truth[0, 0]
+    GS.repair_outliers(z3, gather, 7.0, (3, 2), 6, 3.5)
+    assert np.abs(z3[14:] - truth[0, 0]).max() == 0.0

@@ -91,6 +91,12 @@ HALVES = (30, 45, 60)
 GAPS = (1, 2, 4, 8)
 #: Most pairs per patch pair (an even subset along the boundary)
 MAX_PAIRS = 16
+#: Tallest half window (samples) per trace of gap of a straddling pair (None: all
+#: heights for every pair)
+HALF_PER_GAP = None
+#: Weight of a patch pair: its margin times the square root of its whole border (all
+#: its straddling pairs) rather than of the pairs correlated
+BORDER_WEIGHT = False
 #: Pairs only with both ends a quarter of the gap inside their own patch
 CENTRED = False
 #: Fewest pairs for a patch pair to vote, and fewest points for a patch to take part
@@ -169,7 +175,7 @@ def patch_labels(z: np.ndarray, tol: float, keep_down: np.ndarray | None = None,
 
 def straddling_pairs(labels: np.ndarray, use: np.ndarray, gaps=GAPS,
                      max_pairs: int = MAX_PAIRS, min_pairs: int = MIN_PAIRS,
-                     centred: bool = False):
+                     centred: bool = False, return_counts: bool = False):
     """Trace pairs that straddle the boundary between two patches.
 
     Every pair of points ``gap`` traces apart along an iline or an xline (``gap`` in
@@ -185,6 +191,9 @@ def straddling_pairs(labels: np.ndarray, use: np.ndarray, gaps=GAPS,
         Group number of each pair.
     lo, hi : ndarray of int64 (n_groups,)
         The patch numbers of each group (lo < hi).
+    counts : ndarray of int64 (n_groups,)
+        Only with ``return_counts``: the pairs of each group before the subset (how
+        long the two patches' common border is, over all gaps).
     """
     ni, nx = labels.shape
     ii, jj = np.meshgrid(np.arange(ni), np.arange(nx), indexing="ij")
@@ -209,8 +218,9 @@ def straddling_pairs(labels: np.ndarray, use: np.ndarray, gaps=GAPS,
             A.append(np.stack([ii[a][ok], jj[a][ok]], 1))
             B.append(np.stack([ii[b][ok], jj[b][ok]], 1))
     empty = np.zeros((0, 2), np.int64)
+    none = np.zeros(0, np.int64)
     if not A or not sum(x.shape[0] for x in A):
-        return empty, empty, np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64)
+        return (empty, empty, none, none, none) + ((none,) if return_counts else ())
     pa = np.concatenate(A).astype(np.int64)
     pb = np.concatenate(B).astype(np.int64)
     la = labels[pa[:, 0], pa[:, 1]]
@@ -226,11 +236,12 @@ def straddling_pairs(labels: np.ndarray, use: np.ndarray, gaps=GAPS,
     keep = []
     glist = []
     g = 0
-    lo, hi = [], []
+    lo, hi, full = [], [], []
     n1 = int(labels.max()) + 1
     for u, s, c in zip(uk, start, cnt):
         if c < min_pairs:
             continue
+        full.append(int(c))
         sel = s + (np.arange(c) if c <= max_pairs else
                    np.linspace(0, c - 1, max_pairs).round().astype(np.int64))
         keep.append(sel)
@@ -239,10 +250,11 @@ def straddling_pairs(labels: np.ndarray, use: np.ndarray, gaps=GAPS,
         hi.append(int(u) % n1)
         g += 1
     if not keep:
-        return empty, empty, np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64)
+        return (empty, empty, none, none, none) + ((none,) if return_counts else ())
     sel = np.concatenate(keep)
-    return (pa[sel], pb[sel], np.concatenate(glist), np.array(lo, np.int64),
-            np.array(hi, np.int64))
+    out = (pa[sel], pb[sel], np.concatenate(glist), np.array(lo, np.int64),
+           np.array(hi, np.int64))
+    return out + ((np.array(full, np.int64),) if return_counts else ())
 
 
 def best_lags(score: np.ndarray, count: np.ndarray, max_lag: int, sep: float):
@@ -654,7 +666,8 @@ def _group_lags(z, gather, labels, use, period):
     from . import _kernels_globalsurf as KG
     from .faults import MARCH_MARGIN
 
-    pa, pb, group, lo, hi = straddling_pairs(labels, use, GAPS, MAX_PAIRS, MIN_PAIRS, CENTRED)
+    pa, pb, group, lo, hi, full = straddling_pairs(labels, use, GAPS, MAX_PAIRS, MIN_PAIRS,
+                                                   CENTRED, return_counts=True)
     if group.size == 0:
         return None
     pts = np.concatenate([pa, pb])
@@ -671,8 +684,25 @@ def _group_lags(z, gather, labels, use, period):
     ng = lo.size
     score = np.zeros((ng, 2 * max_lag + 1))
     count = np.zeros((ng, 2 * max_lag + 1), np.int64)
-    KG.group_scores(np.ascontiguousarray(traces, np.float64), np.ascontiguousarray(valid),
-                    ta, ya, tb, yb, group, halves, max_lag, score, count)
+    tr_c, va_c = np.ascontiguousarray(traces, np.float64), np.ascontiguousarray(valid)
+    if HALF_PER_GAP is None:
+        KG.group_scores(tr_c, va_c, ta, ya, tb, yb, group, halves, max_lag, score, count)
+    else:
+        # a window of half height h on a trace d traces from a fault plane of dip q
+        # (traces per sample) straddles the plane when h q > d: pairs close to the
+        # boundary use the short windows only, far pairs the tall ones too
+        gap = np.abs(pa - pb).sum(axis=1)
+        s_k = np.empty_like(score)
+        c_k = np.empty_like(count)
+        for g in np.unique(gap):
+            hs = halves[halves <= HALF_PER_GAP * g]
+            if hs.size == 0:
+                continue
+            sel = gap == g
+            KG.group_scores(tr_c, va_c, ta[sel], ya[sel], tb[sel], yb[sel], group[sel],
+                            np.ascontiguousarray(hs), max_lag, s_k, c_k)
+            score += s_k
+            count += c_k
     sep = max(3.0, 0.5 * period)
     lag, margin, best = best_lags(score, count, max_lag, sep)
     # the march's own crossing (lag 0) stands unless the consensus leads it clearly
@@ -681,7 +711,7 @@ def _group_lags(z, gather, labels, use, period):
         at0 = score[:, max_lag] / np.maximum(count[:, max_lag], 1)
     hold = (count[:, max_lag] > 0) & np.isfinite(best) & (best - at0 < MARCH_MARGIN)
     lag[hold] = 0.0
-    npairs = np.bincount(group, minlength=ng)
+    npairs = full if BORDER_WEIGHT else np.bincount(group, minlength=ng)
     weight = np.maximum(margin, 0.0) * np.sqrt(npairs)
     return lo, hi, lag, weight, margin, ns
 

@@ -373,11 +373,13 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     (``patches``, ``groups`` and ``edge_level`` of the first pass; ``passes`` run).
     """
     total = None
+    scores = None
     for k in range(passes):
         # the first pass spreads the cuts (long fault lines); later ones do not, so
         # that the narrow patches left (single wrong ribs) hold together
         info = global_pass(z, conf, flags, gather, period, seed, half_window, tol,
                            CUT_SPREAD if k == 0 else 0)
+        scores = info.pop("_edge_scores")
         if total is None:
             total = info
             total["passes"] = 1
@@ -390,12 +392,15 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
             break
     total["repaired_points"] = repair_outliers(z, gather, period, seed, half_window, tol,
                                               REPAIR_ROUNDS, REPAIR_AGREE)
+    if info["moved_points"] or total["repaired_points"]:
+        scores = None  # z changed since the last pass scored its steps
+    # (a clean surface, one patch and nothing moved, is scored once: the early exit)
     # a line of steps the data still do not allow after the passes is a discontinuity
     # (a fault, or a crossing the consensus could not settle): flag it as the lateral
     # steps are, so that it is not trusted (and flag_doubt cuts what lies beyond it)
     from .result import FLAG_SUSPECT
 
-    cut = line_cuts(z, gather, CUT_SPREAD, total["edge_level"]) & (flags == 0)
+    cut = line_cuts(z, gather, CUT_SPREAD, total["edge_level"], scores) & (flags == 0)
     cut[seed] = False
     flags[cut] |= FLAG_SUSPECT
     conf[cut] *= 0.5
@@ -459,6 +464,19 @@ def repair_outliers(z: np.ndarray, gather, period: float, seed: tuple[int, int],
     if ni < 3 or nx < 3:
         return 0
     fin = np.isfinite(z)
+    # candidates: points beside a step of more than tol (only they can be off)
+    with np.errstate(invalid="ignore"):
+        sd = np.abs(np.diff(z, axis=0)) > tol
+        sr = np.abs(np.diff(z, axis=1)) > tol
+    cand = np.zeros(z.shape, bool)
+    cand[:-1] |= sd
+    cand[1:] |= sd
+    cand[:, :-1] |= sr
+    cand[:, 1:] |= sr
+    cand &= fin
+    cand[seed] = False
+    if not cand.any():
+        return 0
     lab, _ = patch_labels(z, tol)
     if lab[seed] < 0:
         return 0
@@ -473,17 +491,6 @@ def repair_outliers(z: np.ndarray, gather, period: float, seed: tuple[int, int],
     radius = int(max(2, round(0.25 * period)))
     ns = rt.shape[1]
     moved = 0
-    # candidates: points beside a step of more than tol (only they can be off)
-    with np.errstate(invalid="ignore"):
-        sd = np.abs(np.diff(z, axis=0)) > tol
-        sr = np.abs(np.diff(z, axis=1)) > tol
-    cand = np.zeros(z.shape, bool)
-    cand[:-1] |= sd
-    cand[1:] |= sd
-    cand[:, :-1] |= sr
-    cand[:, 1:] |= sr
-    cand &= fin
-    cand[seed] = False
     for _ in range(rounds):
         ii, jj = np.nonzero(cand)
         if ii.size == 0:
@@ -524,7 +531,8 @@ def repair_outliers(z: np.ndarray, gather, period: float, seed: tuple[int, int],
     return moved
 
 
-def data_cuts(z: np.ndarray, gather, spread: int, level: float | None = None):
+def data_cuts(z: np.ndarray, gather, spread: int, level: float | None = None,
+              scores=None):
     """Steps of ``z`` the data allow: ``(keep_down, keep_right, level)``.
 
     A step is cut where the lag-0 tall-window correlation across it
@@ -533,11 +541,12 @@ def data_cuts(z: np.ndarray, gather, spread: int, level: float | None = None):
     matching, and one uncut step would join the two sides: so where most steps within
     ``spread`` along a line are cut (down steps along the xline, right steps along the
     iline), all of them are; the scattered cuts of noise (a few per cent of the steps)
-    do not spread. ``spread`` 0: no spreading.
+    do not spread. ``spread`` 0: no spreading. ``scores``: the :func:`edge_scores` of
+    ``z`` when already computed.
     """
     from scipy.ndimage import uniform_filter1d
 
-    down, right = edge_scores(z, gather, EDGE_HALF)
+    down, right = edge_scores(z, gather, EDGE_HALF) if scores is None else scores
     if level is None:
         vals = np.concatenate([down[np.isfinite(down)], right[np.isfinite(right)]])
         level = EDGE_CUT * float(np.median(vals)) if vals.size else 0.0
@@ -554,13 +563,14 @@ def data_cuts(z: np.ndarray, gather, spread: int, level: float | None = None):
     return keep_d, keep_r, level
 
 
-def line_cuts(z: np.ndarray, gather, spread: int, level: float) -> np.ndarray:
+def line_cuts(z: np.ndarray, gather, spread: int, level: float,
+              scores=None) -> np.ndarray:
     """Points beside a step the data do not allow that is part of a line of such steps
     (at least half of the ``2 spread + 1`` steps around it along the line; the scattered
     cuts of noise are left out). ``level`` as in :func:`data_cuts`."""
     from scipy.ndimage import uniform_filter1d
 
-    down, right = edge_scores(z, gather, EDGE_HALF)
+    down, right = edge_scores(z, gather, EDGE_HALF) if scores is None else scores
     out = np.zeros(z.shape, bool)
     with np.errstate(invalid="ignore"):
         cut_d = down < level
@@ -623,7 +633,9 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     shift = np.zeros(z.shape)
     info = {"patches": 0, "groups": 0, "moved_patches": 0, "moved_points": 0,
             "split_points": 0, "shift": shift}
-    keep_d, keep_r, level = data_cuts(z, gather, spread)
+    scores = edge_scores(z, gather, EDGE_HALF)
+    info["_edge_scores"] = scores  # reused while z is unchanged (popped by global_step)
+    keep_d, keep_r, level = data_cuts(z, gather, spread, scores=scores)
     info["edge_level"] = level
     labels, n = patch_labels(z, tol, keep_d, keep_r)
     info["patches"] = n

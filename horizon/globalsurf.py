@@ -91,14 +91,17 @@ HALVES = (30, 45, 60)
 GAPS = (1, 2, 4, 8)
 #: Most pairs per patch pair (an even subset along the boundary)
 MAX_PAIRS = 16
-#: Tallest half window (samples) per trace of gap of a straddling pair (None: all
-#: heights for every pair)
-HALF_PER_GAP = None
+#: Patch pairs joined both across a fault and around its tip (by steps the data allow)
+#: take their lag from the way around (:func:`_group_lags`). Off: measured on the
+#: development sets (benchmarks/globalsurf_dev.py, synthetic and --realistic seeds
+#: 0-2) it does not help: faulted P1 0.677 -> 0.646 (realistic), 0.689 -> 0.692
+#: (synthetic); a realistic VT2 volume 0.715 -> 0.931 with BORDER_WEIGHT, another
+#: 0.912 -> 0.480 (a long split border then outweighs right small patches)
+AROUND_TIPS = False
 #: Weight of a patch pair: its margin times the square root of its whole border (all
-#: its straddling pairs) rather than of the pairs correlated
+#: its straddling pairs) rather than of the pairs correlated. Off: measured as above,
+#: realistic faulted P1 0.677 -> 0.676, synthetic 0.689 -> 0.688
 BORDER_WEIGHT = False
-#: Pairs only with both ends a quarter of the gap inside their own patch
-CENTRED = False
 #: Fewest pairs for a patch pair to vote, and fewest points for a patch to take part
 MIN_PAIRS = 3
 MIN_PATCH = 6
@@ -175,7 +178,7 @@ def patch_labels(z: np.ndarray, tol: float, keep_down: np.ndarray | None = None,
 
 def straddling_pairs(labels: np.ndarray, use: np.ndarray, gaps=GAPS,
                      max_pairs: int = MAX_PAIRS, min_pairs: int = MIN_PAIRS,
-                     centred: bool = False, return_counts: bool = False):
+                     details: bool = False, allowed_steps=None):
     """Trace pairs that straddle the boundary between two patches.
 
     Every pair of points ``gap`` traces apart along an iline or an xline (``gap`` in
@@ -191,14 +194,27 @@ def straddling_pairs(labels: np.ndarray, use: np.ndarray, gaps=GAPS,
         Group number of each pair.
     lo, hi : ndarray of int64 (n_groups,)
         The patch numbers of each group (lo < hi).
-    counts : ndarray of int64 (n_groups,)
-        Only with ``return_counts``: the pairs of each group before the subset (how
-        long the two patches' common border is, over all gaps).
+    counts, clean : ndarray (n_groups,)
+        Only with ``details``: the pairs of each group before the subset (int64: how
+        long the two patches' common border is, over all gaps), and whether the group's
+        pairs cross only steps the data allow (bool). With ``allowed_steps``, a pair of
+        ``(keep_down, keep_right)`` as in :func:`patch_labels`, the pairs that cross only
+        allowed steps (around a fault tip, or across a cycle skip in continuous data)
+        and those that cross a disallowed one (a fault) form separate groups of the same
+        patch pair; without it every group is ``clean`` False.
     """
     ni, nx = labels.shape
     ii, jj = np.meshgrid(np.arange(ni), np.arange(nx), indexing="ij")
     ok_lab = use & (labels >= 0)
-    A, B = [], []
+    cums = None
+    if allowed_steps is not None:
+        # disallowed steps counted along each axis: a pair is clean when none lies between
+        cums = []
+        for axis, allow in enumerate(allowed_steps):
+            bad = (~np.asarray(allow, bool)).astype(np.int64)
+            pad = [(1, 0), (0, 0)] if axis == 0 else [(0, 0), (1, 0)]
+            cums.append(np.cumsum(np.pad(bad, pad), axis=axis))
+    A, B, C = [], [], []
     for gap in gaps:
         for axis in (0, 1):
             if labels.shape[axis] <= gap:
@@ -206,42 +222,42 @@ def straddling_pairs(labels: np.ndarray, use: np.ndarray, gaps=GAPS,
             a = (slice(None, -gap), slice(None)) if axis == 0 else (slice(None), slice(None, -gap))
             b = (slice(gap, None), slice(None)) if axis == 0 else (slice(None), slice(gap, None))
             ok = ok_lab[a] & ok_lab[b] & (labels[a] != labels[b])
-            q = gap // 4 if centred else 0
-            if q:
-                # both ends at least a quarter of the gap inside their own patch: near a
-                # dipping fault plane the tall windows of traces close to it straddle it
-                qa = (slice(q, ni - gap + q), slice(None)) if axis == 0 else \
-                    (slice(None), slice(q, nx - gap + q))
-                qb = (slice(gap - q, ni - q), slice(None)) if axis == 0 else \
-                    (slice(None), slice(gap - q, nx - q))
-                ok &= (labels[qa] == labels[a]) & (labels[qb] == labels[b])
             A.append(np.stack([ii[a][ok], jj[a][ok]], 1))
             B.append(np.stack([ii[b][ok], jj[b][ok]], 1))
+            if cums is None:
+                C.append(np.zeros(int(ok.sum()), bool))
+            else:
+                cu = cums[axis]
+                C.append((cu[b] - cu[a])[ok] == 0)
     empty = np.zeros((0, 2), np.int64)
     none = np.zeros(0, np.int64)
+    tail = (none, np.zeros(0, bool)) if details else ()
     if not A or not sum(x.shape[0] for x in A):
-        return (empty, empty, none, none, none) + ((none,) if return_counts else ())
+        return (empty, empty, none, none, none) + tail
     pa = np.concatenate(A).astype(np.int64)
     pb = np.concatenate(B).astype(np.int64)
+    clean_k = np.concatenate(C)
     la = labels[pa[:, 0], pa[:, 1]]
     lb = labels[pb[:, 0], pb[:, 1]]
     swap = la > lb
     pa[swap], pb[swap] = pb[swap].copy(), pa[swap].copy()
     lo_k = np.minimum(la, lb)
     hi_k = np.maximum(la, lb)
-    key = lo_k * (int(labels.max()) + 1) + hi_k
+    n1 = int(labels.max()) + 1
+    key = 2 * (lo_k * n1 + hi_k) + clean_k
     order = np.argsort(key, kind="stable")
     key, pa, pb = key[order], pa[order], pb[order]
     uk, start, cnt = np.unique(key, return_index=True, return_counts=True)
     keep = []
     glist = []
     g = 0
-    lo, hi, full = [], [], []
-    n1 = int(labels.max()) + 1
+    lo, hi, full, clean = [], [], [], []
     for u, s, c in zip(uk, start, cnt):
         if c < min_pairs:
             continue
         full.append(int(c))
+        clean.append(bool(u % 2))
+        u = u // 2
         sel = s + (np.arange(c) if c <= max_pairs else
                    np.linspace(0, c - 1, max_pairs).round().astype(np.int64))
         keep.append(sel)
@@ -250,11 +266,11 @@ def straddling_pairs(labels: np.ndarray, use: np.ndarray, gaps=GAPS,
         hi.append(int(u) % n1)
         g += 1
     if not keep:
-        return (empty, empty, none, none, none) + ((none,) if return_counts else ())
+        return (empty, empty, none, none, none) + tail
     sel = np.concatenate(keep)
     out = (pa[sel], pb[sel], np.concatenate(glist), np.array(lo, np.int64),
            np.array(hi, np.int64))
-    return out + ((np.array(full, np.int64),) if return_counts else ())
+    return out + ((np.array(full, np.int64), np.array(clean, bool)) if details else ())
 
 
 def best_lags(score: np.ndarray, count: np.ndarray, max_lag: int, sep: float):
@@ -643,7 +659,11 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
         return info
     size = np.bincount(labels[labels >= 0], minlength=n)
     use = (labels >= 0) & (size[np.maximum(labels, 0)] >= MIN_PATCH)
-    groups = _group_lags(z, gather, labels, use, period)
+    allowed = None
+    if AROUND_TIPS:
+        with np.errstate(invalid="ignore"):
+            allowed = (scores[0] >= level, scores[1] >= level)
+    groups = _group_lags(z, gather, labels, use, period, allowed)
     if groups is None:
         return info
     lo, hi, lag, weight, margin, ns = groups
@@ -671,15 +691,23 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     return info
 
 
-def _group_lags(z, gather, labels, use, period):
+def _group_lags(z, gather, labels, use, period, allowed_steps=None):
     """The consensus lag of every group of straddling trace pairs of
     :func:`global_pass`: ``(lo, hi, lag, weight, margin, n_samples)``, or None
-    without a group."""
+    without a group.
+
+    With ``allowed_steps`` (:func:`straddling_pairs`), a patch pair joined both across
+    a fault and by steps the data allow (the way around a fault tip, where the throw
+    dies out) takes its lag from the way around when that has evidence (a margin of at
+    least :data:`SPLIT_MARGIN`): there the windows do not straddle a fault plane, while
+    a dipping plane can make the cross-fault vote confidently wrong.
+    """
     from . import _kernels_globalsurf as KG
     from .faults import MARCH_MARGIN
 
-    pa, pb, group, lo, hi, full = straddling_pairs(labels, use, GAPS, MAX_PAIRS, MIN_PAIRS,
-                                                   CENTRED, return_counts=True)
+    pa, pb, group, lo, hi, full, clean = straddling_pairs(
+        labels, use, GAPS, MAX_PAIRS, MIN_PAIRS, details=True,
+        allowed_steps=allowed_steps)
     if group.size == 0:
         return None
     pts = np.concatenate([pa, pb])
@@ -696,25 +724,8 @@ def _group_lags(z, gather, labels, use, period):
     ng = lo.size
     score = np.zeros((ng, 2 * max_lag + 1))
     count = np.zeros((ng, 2 * max_lag + 1), np.int64)
-    tr_c, va_c = np.ascontiguousarray(traces, np.float64), np.ascontiguousarray(valid)
-    if HALF_PER_GAP is None:
-        KG.group_scores(tr_c, va_c, ta, ya, tb, yb, group, halves, max_lag, score, count)
-    else:
-        # a window of half height h on a trace d traces from a fault plane of dip q
-        # (traces per sample) straddles the plane when h q > d: pairs close to the
-        # boundary use the short windows only, far pairs the tall ones too
-        gap = np.abs(pa - pb).sum(axis=1)
-        s_k = np.empty_like(score)
-        c_k = np.empty_like(count)
-        for g in np.unique(gap):
-            hs = halves[halves <= HALF_PER_GAP * g]
-            if hs.size == 0:
-                continue
-            sel = gap == g
-            KG.group_scores(tr_c, va_c, ta[sel], ya[sel], tb[sel], yb[sel], group[sel],
-                            np.ascontiguousarray(hs), max_lag, s_k, c_k)
-            score += s_k
-            count += c_k
+    KG.group_scores(np.ascontiguousarray(traces, np.float64), np.ascontiguousarray(valid),
+                    ta, ya, tb, yb, group, halves, max_lag, score, count)
     sep = max(3.0, 0.5 * period)
     lag, margin, best = best_lags(score, count, max_lag, sep)
     # the march's own crossing (lag 0) stands unless the consensus leads it clearly
@@ -723,8 +734,23 @@ def _group_lags(z, gather, labels, use, period):
         at0 = score[:, max_lag] / np.maximum(count[:, max_lag], 1)
     hold = (count[:, max_lag] > 0) & np.isfinite(best) & (best - at0 < MARCH_MARGIN)
     lag[hold] = 0.0
-    npairs = full if BORDER_WEIGHT else np.bincount(group, minlength=ng)
+    key = lo * (int(max(lo.max(), hi.max())) + 1) + hi
+    if BORDER_WEIGHT:
+        # the whole common border of the patch pair (both kinds of pairs)
+        _uk, inv_k = np.unique(key, return_inverse=True)
+        npairs = np.bincount(inv_k, weights=full)[inv_k]
+    else:
+        npairs = np.bincount(group, minlength=ng)
     weight = np.maximum(margin, 0.0) * np.sqrt(npairs)
+    if clean.any():
+        # one edge per patch pair: the way around (clean) when it has evidence, else the
+        # stronger of the two
+        pref = np.where(clean & (margin >= SPLIT_MARGIN), 2.0, 0.0) + weight / (1 + weight)
+        order = np.lexsort((-pref, key))
+        first = np.ones(order.size, bool)
+        first[1:] = key[order][1:] != key[order][:-1]
+        pick = order[first]
+        lo, hi, lag, weight, margin = lo[pick], hi[pick], lag[pick], weight[pick], margin[pick]
     return lo, hi, lag, weight, margin, ns
 
 

@@ -285,3 +285,28 @@ def test_repair_outliers_fixes_islands_and_leaves_a_fault_alone():
     z3[12:] = truth[0, 0]
     GS.repair_outliers(z3, gather, 7.0, (3, 2), 6, 3.5)
     assert np.abs(z3[14:] - truth[0, 0]).max() == 0.0
+
+
+def test_straddling_pairs_split_the_way_around_from_the_fault_crossing():
+    # two patches side by side (rows 0-3 and 4-7); the data forbid the steps between
+    # them on columns 0-5 (a fault) and allow them on columns 6-9 (past its tip)
+    labels = np.zeros((8, 10), np.int64)
+    labels[4:] = 1
+    use = np.ones(labels.shape, bool)
+    allow_d = np.ones((7, 10), bool)
+    allow_d[3, :6] = False
+    allow_r = np.ones((8, 9), bool)
+    pa, pb, group, lo, hi, full, clean = GS.straddling_pairs(
+        labels, use, (1, 2), max_pairs=100, min_pairs=1, details=True,
+        allowed_steps=(allow_d, allow_r))
+    assert np.array_equal(lo, [0, 0]) and np.array_equal(hi, [1, 1])
+    assert sorted(clean.tolist()) == [False, True]
+    # gap 1: one pair per column; gap 2: two per column (rows 2-4 and 3-5)
+    g_clean = int(np.flatnonzero(clean)[0])
+    assert full[g_clean] == 4 * 3 and full[1 - g_clean] == 6 * 3
+    cols = pa[group == g_clean, 1]
+    assert cols.min() >= 6
+    np.testing.assert_array_equal(pa[:, 1], pb[:, 1])
+    # without the data's steps every pair is in one group
+    out = GS.straddling_pairs(labels, use, (1, 2), max_pairs=100, min_pairs=1, details=True)
+    assert out[3].size == 1 and out[5][0] == 30 and not out[6][0]

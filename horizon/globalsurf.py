@@ -18,7 +18,11 @@ must move are moved and snapped to the seed patch's waveform nearby; a few passe
 moved patches join their neighbours. Measured on faulted horizon.synthetic volumes
 (the ``volf`` case of benchmarks/generalise.py, 80x80x200, noise 0.2, 12 volumes at
 development seeds 5, 11, 12): P1 0.66 -> 0.99, unflagged points right 0.86 -> 1.00;
-unfaulted volumes unchanged (1.000). The step reads traces through the same gatherer
+unfaulted volumes unchanged (1.000). After the passes, :func:`repair_outliers`
+re-picks the points that their 8 neighbours agree are off: the islands of fewer than
+:data:`MIN_PATCH` points that noisy data cuts leave out of the solve (a realtexture
+volume at development seed 5: 1634 patches, P1 0.761 -> 0.847). On a clean surface
+(one patch, nothing moved) the steps are scored once. The step reads traces through the same gatherer
 for in-memory, lazy and tiled volumes (:class:`TraceGatherer`), so all give the same
 surface.
 
@@ -37,8 +41,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["flag_doubt", "global_step", "patch_labels", "solve_offsets", "straddling_pairs",
-           "untraced_reason"]
+__all__ = ["flag_doubt", "global_step", "patch_labels", "repair_outliers", "solve_offsets",
+           "straddling_pairs", "untraced_reason"]
 
 
 def flag_doubt(z: np.ndarray, conf: np.ndarray, flags: np.ndarray,
@@ -91,6 +95,17 @@ HALVES = (30, 45, 60)
 GAPS = (1, 2, 4, 8)
 #: Most pairs per patch pair (an even subset along the boundary)
 MAX_PAIRS = 16
+#: Patch pairs joined both across a fault and around its tip (by steps the data allow)
+#: take their lag from the way around (:func:`_group_lags`). Off: measured on the
+#: development sets (benchmarks/globalsurf_dev.py, synthetic and --realistic seeds
+#: 0-2) it does not help: faulted P1 0.677 -> 0.646 (realistic), 0.689 -> 0.692
+#: (synthetic); a realistic VT2 volume 0.715 -> 0.931 with BORDER_WEIGHT, another
+#: 0.912 -> 0.480 (a long split border then outweighs right small patches)
+AROUND_TIPS = False
+#: Weight of a patch pair: its margin times the square root of its whole border (all
+#: its straddling pairs) rather than of the pairs correlated. Off: measured as above,
+#: realistic faulted P1 0.677 -> 0.676, synthetic 0.689 -> 0.688
+BORDER_WEIGHT = False
 #: Fewest pairs for a patch pair to vote, and fewest points for a patch to take part
 MIN_PAIRS = 3
 MIN_PATCH = 6
@@ -166,7 +181,8 @@ def patch_labels(z: np.ndarray, tol: float, keep_down: np.ndarray | None = None,
 
 
 def straddling_pairs(labels: np.ndarray, use: np.ndarray, gaps=GAPS,
-                     max_pairs: int = MAX_PAIRS, min_pairs: int = MIN_PAIRS):
+                     max_pairs: int = MAX_PAIRS, min_pairs: int = MIN_PAIRS,
+                     details: bool = False, allowed_steps=None):
     """Trace pairs that straddle the boundary between two patches.
 
     Every pair of points ``gap`` traces apart along an iline or an xline (``gap`` in
@@ -182,11 +198,27 @@ def straddling_pairs(labels: np.ndarray, use: np.ndarray, gaps=GAPS,
         Group number of each pair.
     lo, hi : ndarray of int64 (n_groups,)
         The patch numbers of each group (lo < hi).
+    counts, clean : ndarray (n_groups,)
+        Only with ``details``: the pairs of each group before the subset (int64: how
+        long the two patches' common border is, over all gaps), and whether the group's
+        pairs cross only steps the data allow (bool). With ``allowed_steps``, a pair of
+        ``(keep_down, keep_right)`` as in :func:`patch_labels`, the pairs that cross only
+        allowed steps (around a fault tip, or across a cycle skip in continuous data)
+        and those that cross a disallowed one (a fault) form separate groups of the same
+        patch pair; without it every group is ``clean`` False.
     """
     ni, nx = labels.shape
     ii, jj = np.meshgrid(np.arange(ni), np.arange(nx), indexing="ij")
     ok_lab = use & (labels >= 0)
-    A, B = [], []
+    cums = None
+    if allowed_steps is not None:
+        # disallowed steps counted along each axis: a pair is clean when none lies between
+        cums = []
+        for axis, allow in enumerate(allowed_steps):
+            bad = (~np.asarray(allow, bool)).astype(np.int64)
+            pad = [(1, 0), (0, 0)] if axis == 0 else [(0, 0), (1, 0)]
+            cums.append(np.cumsum(np.pad(bad, pad), axis=axis))
+    A, B, C = [], [], []
     for gap in gaps:
         for axis in (0, 1):
             if labels.shape[axis] <= gap:
@@ -196,29 +228,40 @@ def straddling_pairs(labels: np.ndarray, use: np.ndarray, gaps=GAPS,
             ok = ok_lab[a] & ok_lab[b] & (labels[a] != labels[b])
             A.append(np.stack([ii[a][ok], jj[a][ok]], 1))
             B.append(np.stack([ii[b][ok], jj[b][ok]], 1))
+            if cums is None:
+                C.append(np.zeros(int(ok.sum()), bool))
+            else:
+                cu = cums[axis]
+                C.append((cu[b] - cu[a])[ok] == 0)
     empty = np.zeros((0, 2), np.int64)
+    none = np.zeros(0, np.int64)
+    tail = (none, np.zeros(0, bool)) if details else ()
     if not A or not sum(x.shape[0] for x in A):
-        return empty, empty, np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64)
+        return (empty, empty, none, none, none) + tail
     pa = np.concatenate(A).astype(np.int64)
     pb = np.concatenate(B).astype(np.int64)
+    clean_k = np.concatenate(C)
     la = labels[pa[:, 0], pa[:, 1]]
     lb = labels[pb[:, 0], pb[:, 1]]
     swap = la > lb
     pa[swap], pb[swap] = pb[swap].copy(), pa[swap].copy()
     lo_k = np.minimum(la, lb)
     hi_k = np.maximum(la, lb)
-    key = lo_k * (int(labels.max()) + 1) + hi_k
+    n1 = int(labels.max()) + 1
+    key = 2 * (lo_k * n1 + hi_k) + clean_k
     order = np.argsort(key, kind="stable")
     key, pa, pb = key[order], pa[order], pb[order]
     uk, start, cnt = np.unique(key, return_index=True, return_counts=True)
     keep = []
     glist = []
     g = 0
-    lo, hi = [], []
-    n1 = int(labels.max()) + 1
+    lo, hi, full, clean = [], [], [], []
     for u, s, c in zip(uk, start, cnt):
         if c < min_pairs:
             continue
+        full.append(int(c))
+        clean.append(bool(u % 2))
+        u = u // 2
         sel = s + (np.arange(c) if c <= max_pairs else
                    np.linspace(0, c - 1, max_pairs).round().astype(np.int64))
         keep.append(sel)
@@ -227,10 +270,11 @@ def straddling_pairs(labels: np.ndarray, use: np.ndarray, gaps=GAPS,
         hi.append(int(u) % n1)
         g += 1
     if not keep:
-        return empty, empty, np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64)
+        return (empty, empty, none, none, none) + tail
     sel = np.concatenate(keep)
-    return (pa[sel], pb[sel], np.concatenate(glist), np.array(lo, np.int64),
-            np.array(hi, np.int64))
+    out = (pa[sel], pb[sel], np.concatenate(glist), np.array(lo, np.int64),
+           np.array(hi, np.int64))
+    return out + ((np.array(full, np.int64), np.array(clean, bool)) if details else ())
 
 
 def best_lags(score: np.ndarray, count: np.ndarray, max_lag: int, sep: float):
@@ -349,11 +393,13 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     (``patches``, ``groups`` and ``edge_level`` of the first pass; ``passes`` run).
     """
     total = None
+    scores = None
     for k in range(passes):
         # the first pass spreads the cuts (long fault lines); later ones do not, so
         # that the narrow patches left (single wrong ribs) hold together
         info = global_pass(z, conf, flags, gather, period, seed, half_window, tol,
                            CUT_SPREAD if k == 0 else 0)
+        scores = info.pop("_edge_scores")
         if total is None:
             total = info
             total["passes"] = 1
@@ -364,12 +410,17 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
             total["passes"] = k + 1
         if info["moved_points"] == 0:
             break
+    total["repaired_points"] = repair_outliers(z, gather, period, seed, half_window, tol,
+                                              REPAIR_ROUNDS, REPAIR_AGREE)
+    if info["moved_points"] or total["repaired_points"]:
+        scores = None  # z changed since the last pass scored its steps
+    # (a clean surface, one patch and nothing moved, is scored once: the early exit)
     # a line of steps the data still do not allow after the passes is a discontinuity
     # (a fault, or a crossing the consensus could not settle): flag it as the lateral
     # steps are, so that it is not trusted (and flag_doubt cuts what lies beyond it)
     from .result import FLAG_SUSPECT
 
-    cut = line_cuts(z, gather, CUT_SPREAD, total["edge_level"]) & (flags == 0)
+    cut = line_cuts(z, gather, CUT_SPREAD, total["edge_level"], scores) & (flags == 0)
     cut[seed] = False
     flags[cut] |= FLAG_SUSPECT
     conf[cut] *= 0.5
@@ -377,7 +428,131 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     return total
 
 
-def data_cuts(z: np.ndarray, gather, spread: int, level: float | None = None):
+#: Rounds of :func:`repair_outliers` (each fixes the outer ring of a wrong cluster)
+REPAIR_ROUNDS = 6
+#: Fewest of the 8 neighbours that must agree for a point to be re-picked at their value
+REPAIR_AGREE = 5
+
+
+def _ring(z: np.ndarray, ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
+    """``z`` at the 8 neighbours of the points ``(ii, jj)``: (n, 8), NaN off the grid."""
+    ni, nx = z.shape
+    out = np.full((ii.size, 8), np.nan)
+    k = 0
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            if di == 0 and dj == 0:
+                continue
+            a, b = ii + di, jj + dj
+            ok = (a >= 0) & (a < ni) & (b >= 0) & (b < nx)
+            out[ok, k] = z[a[ok], b[ok]]
+            k += 1
+    return out
+
+
+def repair_outliers(z: np.ndarray, gather, period: float, seed: tuple[int, int],
+                    half_window: int, tol: float, rounds: int = REPAIR_ROUNDS,
+                    agree: int = REPAIR_AGREE) -> int:
+    """Re-pick, in place, the traced points that their neighbours agree are off.
+
+    The global step moves patches of at least :data:`MIN_PATCH` points; the small
+    islands a noisy march leaves (a few points a cycle off, cut out by the data cuts)
+    stay where they are. A point whose value differs by more than ``tol`` from the
+    median of its 8 neighbours, while at least ``agree`` of them lie within ``tol / 2``
+    of that median, is one point against a consistent neighbourhood: it is re-picked
+    at the neighbours' value (the best match of the seed region's waveform within a
+    quarter period, :func:`horizon._repick.match_reference`) and kept only when the
+    match stays within ``tol``. Along a fault the neighbours of the two sides disagree,
+    so nothing moves there. Each round fixes the outer ring of a wrong island, so
+    ``rounds`` rounds fix islands up to about ``2 rounds`` points across.
+
+    Parameters
+    ----------
+    z : ndarray (n_il, n_xl)
+        Sample index, NaN untraced; edited in place.
+    gather, period, seed, half_window, tol
+        As in :func:`global_pass`.
+
+    Returns
+    -------
+    int
+        Points moved.
+    """
+    from ._repick import match_reference
+
+    ni, nx = z.shape
+    if ni < 3 or nx < 3:
+        return 0
+    fin = np.isfinite(z)
+    # candidates: points beside a step of more than tol (only they can be off)
+    with np.errstate(invalid="ignore"):
+        sd = np.abs(np.diff(z, axis=0)) > tol
+        sr = np.abs(np.diff(z, axis=1)) > tol
+    cand = np.zeros(z.shape, bool)
+    cand[:-1] |= sd
+    cand[1:] |= sd
+    cand[:, :-1] |= sr
+    cand[:, 1:] |= sr
+    cand &= fin
+    cand[seed] = False
+    if not cand.any():
+        return 0
+    lab, _ = patch_labels(z, tol)
+    if lab[seed] < 0:
+        return 0
+    ref_ii, ref_jj = np.nonzero(lab == lab[seed])
+    if ref_ii.size > 400:
+        sel = np.linspace(0, ref_ii.size - 1, 400).round().astype(np.int64)
+        ref_ii, ref_jj = ref_ii[sel], ref_jj[sel]
+    rt, _rv = gather(ref_ii, ref_jj)
+    ref = _reference(rt, z[ref_ii, ref_jj], half_window)
+    if ref is None:
+        return 0
+    radius = int(max(2, round(0.25 * period)))
+    ns = rt.shape[1]
+    moved = 0
+    for _ in range(rounds):
+        ii, jj = np.nonzero(cand)
+        if ii.size == 0:
+            break
+        ring = _ring(z, ii, jj)
+        nfin = np.isfinite(ring).sum(axis=1)
+        ok = nfin >= agree
+        ii, jj, ring = ii[ok], jj[ok], ring[ok]
+        if ii.size == 0:
+            break
+        med = np.nanmedian(ring, axis=1)
+        with np.errstate(invalid="ignore"):
+            near = (np.abs(ring - med[:, None]) <= 0.5 * tol).sum(axis=1)
+        bad = (near >= agree) & (np.abs(z[ii, jj] - med) > tol)
+        ii, jj, med = ii[bad], jj[bad], med[bad]
+        if ii.size == 0:
+            break
+        tr, vv = gather(ii, jj)
+        tr = np.where(vv != 0, tr, 0.0)[:, None, :]
+        pos, _ncc = match_reference(tr, np.arange(ii.size), np.zeros(ii.size, np.int64),
+                                    med, ref, radius)
+        with np.errstate(invalid="ignore"):
+            acc = np.isfinite(pos) & (np.abs(pos - med) <= tol) & (pos >= 0) & (pos <= ns - 1)
+        ii, jj = ii[acc], jj[acc]
+        if ii.size == 0:
+            break
+        z[ii, jj] = pos[acc]
+        moved += int(ii.size)
+        # the next round looks at the moved points' neighbours
+        cand = np.zeros(z.shape, bool)
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                a = np.clip(ii + di, 0, ni - 1)
+                b = np.clip(jj + dj, 0, nx - 1)
+                cand[a, b] = True
+        cand &= np.isfinite(z)
+        cand[seed] = False
+    return moved
+
+
+def data_cuts(z: np.ndarray, gather, spread: int, level: float | None = None,
+              scores=None):
     """Steps of ``z`` the data allow: ``(keep_down, keep_right, level)``.
 
     A step is cut where the lag-0 tall-window correlation across it
@@ -386,11 +561,12 @@ def data_cuts(z: np.ndarray, gather, spread: int, level: float | None = None):
     matching, and one uncut step would join the two sides: so where most steps within
     ``spread`` along a line are cut (down steps along the xline, right steps along the
     iline), all of them are; the scattered cuts of noise (a few per cent of the steps)
-    do not spread. ``spread`` 0: no spreading.
+    do not spread. ``spread`` 0: no spreading. ``scores``: the :func:`edge_scores` of
+    ``z`` when already computed.
     """
     from scipy.ndimage import uniform_filter1d
 
-    down, right = edge_scores(z, gather, EDGE_HALF)
+    down, right = edge_scores(z, gather, EDGE_HALF) if scores is None else scores
     if level is None:
         vals = np.concatenate([down[np.isfinite(down)], right[np.isfinite(right)]])
         level = EDGE_CUT * float(np.median(vals)) if vals.size else 0.0
@@ -407,13 +583,14 @@ def data_cuts(z: np.ndarray, gather, spread: int, level: float | None = None):
     return keep_d, keep_r, level
 
 
-def line_cuts(z: np.ndarray, gather, spread: int, level: float) -> np.ndarray:
+def line_cuts(z: np.ndarray, gather, spread: int, level: float,
+              scores=None) -> np.ndarray:
     """Points beside a step the data do not allow that is part of a line of such steps
     (at least half of the ``2 spread + 1`` steps around it along the line; the scattered
     cuts of noise are left out). ``level`` as in :func:`data_cuts`."""
     from scipy.ndimage import uniform_filter1d
 
-    down, right = edge_scores(z, gather, EDGE_HALF)
+    down, right = edge_scores(z, gather, EDGE_HALF) if scores is None else scores
     out = np.zeros(z.shape, bool)
     with np.errstate(invalid="ignore"):
         cut_d = down < level
@@ -476,7 +653,9 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     shift = np.zeros(z.shape)
     info = {"patches": 0, "groups": 0, "moved_patches": 0, "moved_points": 0,
             "split_points": 0, "shift": shift}
-    keep_d, keep_r, level = data_cuts(z, gather, spread)
+    scores = edge_scores(z, gather, EDGE_HALF)
+    info["_edge_scores"] = scores  # reused while z is unchanged (popped by global_step)
+    keep_d, keep_r, level = data_cuts(z, gather, spread, scores=scores)
     info["edge_level"] = level
     labels, n = patch_labels(z, tol, keep_d, keep_r)
     info["patches"] = n
@@ -484,7 +663,11 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
         return info
     size = np.bincount(labels[labels >= 0], minlength=n)
     use = (labels >= 0) & (size[np.maximum(labels, 0)] >= MIN_PATCH)
-    groups = _group_lags(z, gather, labels, use, period)
+    allowed = None
+    if AROUND_TIPS:
+        with np.errstate(invalid="ignore"):
+            allowed = (scores[0] >= level, scores[1] >= level)
+    groups = _group_lags(z, gather, labels, use, period, allowed)
     if groups is None:
         return info
     lo, hi, lag, weight, margin, ns = groups
@@ -512,14 +695,23 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     return info
 
 
-def _group_lags(z, gather, labels, use, period):
+def _group_lags(z, gather, labels, use, period, allowed_steps=None):
     """The consensus lag of every group of straddling trace pairs of
     :func:`global_pass`: ``(lo, hi, lag, weight, margin, n_samples)``, or None
-    without a group."""
+    without a group.
+
+    With ``allowed_steps`` (:func:`straddling_pairs`), a patch pair joined both across
+    a fault and by steps the data allow (the way around a fault tip, where the throw
+    dies out) takes its lag from the way around when that has evidence (a margin of at
+    least :data:`SPLIT_MARGIN`): there the windows do not straddle a fault plane, while
+    a dipping plane can make the cross-fault vote confidently wrong.
+    """
     from . import _kernels_globalsurf as KG
     from .faults import MARCH_MARGIN
 
-    pa, pb, group, lo, hi = straddling_pairs(labels, use)
+    pa, pb, group, lo, hi, full, clean = straddling_pairs(
+        labels, use, GAPS, MAX_PAIRS, MIN_PAIRS, details=True,
+        allowed_steps=allowed_steps)
     if group.size == 0:
         return None
     pts = np.concatenate([pa, pb])
@@ -546,8 +738,23 @@ def _group_lags(z, gather, labels, use, period):
         at0 = score[:, max_lag] / np.maximum(count[:, max_lag], 1)
     hold = (count[:, max_lag] > 0) & np.isfinite(best) & (best - at0 < MARCH_MARGIN)
     lag[hold] = 0.0
-    npairs = np.bincount(group, minlength=ng)
+    key = lo * (int(max(lo.max(), hi.max())) + 1) + hi
+    if BORDER_WEIGHT:
+        # the whole common border of the patch pair (both kinds of pairs)
+        _uk, inv_k = np.unique(key, return_inverse=True)
+        npairs = np.bincount(inv_k, weights=full)[inv_k]
+    else:
+        npairs = np.bincount(group, minlength=ng)
     weight = np.maximum(margin, 0.0) * np.sqrt(npairs)
+    if clean.any():
+        # one edge per patch pair: the way around (clean) when it has evidence, else the
+        # stronger of the two
+        pref = np.where(clean & (margin >= SPLIT_MARGIN), 2.0, 0.0) + weight / (1 + weight)
+        order = np.lexsort((-pref, key))
+        first = np.ones(order.size, bool)
+        first[1:] = key[order][1:] != key[order][:-1]
+        pick = order[first]
+        lo, hi, lag, weight, margin = lo[pick], hi[pick], lag[pick], weight[pick], margin[pick]
     return lo, hi, lag, weight, margin, ns
 
 

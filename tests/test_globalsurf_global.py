@@ -264,3 +264,49 @@ def test_data_cuts_spread_along_a_fault_line_but_not_from_a_lone_bad_trace():
     cut = GS.line_cuts(z, gather, 3, level)
     assert cut[11].all() and cut[12].all()
     assert not cut[5, 5] and cut.sum() == 2 * z.shape[1]
+
+
+def test_repair_outliers_fixes_islands_and_leaves_a_fault_alone():
+    vol, truth = _faulted_volume()
+    gather = GS.TraceGatherer(vol, None, np.ones(truth.shape, bool))
+    # a 2 x 3 island and a lone point a cycle (7 samples) off, away from the fault
+    z = truth.copy()
+    z[3:5, 8:11] += 7.0
+    z[8, 15] -= 7.0
+    moved = GS.repair_outliers(z, gather, period=7.0, seed=(3, 2), half_window=6, tol=3.5)
+    assert moved == 7
+    assert np.abs(z - truth).max() <= 1.0
+    # along the fault the neighbours of the two sides disagree: nothing moves
+    z2 = truth.copy()
+    assert GS.repair_outliers(z2, gather, 7.0, (3, 2), 6, 3.5) == 0
+    np.testing.assert_array_equal(z2, truth)
+    # a whole side off is not an outlier (that is the patch solve's job)
+    z3 = truth.copy()
+    z3[12:] = truth[0, 0]
+    GS.repair_outliers(z3, gather, 7.0, (3, 2), 6, 3.5)
+    assert np.abs(z3[14:] - truth[0, 0]).max() == 0.0
+
+
+def test_straddling_pairs_split_the_way_around_from_the_fault_crossing():
+    # two patches side by side (rows 0-3 and 4-7); the data forbid the steps between
+    # them on columns 0-5 (a fault) and allow them on columns 6-9 (past its tip)
+    labels = np.zeros((8, 10), np.int64)
+    labels[4:] = 1
+    use = np.ones(labels.shape, bool)
+    allow_d = np.ones((7, 10), bool)
+    allow_d[3, :6] = False
+    allow_r = np.ones((8, 9), bool)
+    pa, pb, group, lo, hi, full, clean = GS.straddling_pairs(
+        labels, use, (1, 2), max_pairs=100, min_pairs=1, details=True,
+        allowed_steps=(allow_d, allow_r))
+    assert np.array_equal(lo, [0, 0]) and np.array_equal(hi, [1, 1])
+    assert sorted(clean.tolist()) == [False, True]
+    # gap 1: one pair per column; gap 2: two per column (rows 2-4 and 3-5)
+    g_clean = int(np.flatnonzero(clean)[0])
+    assert full[g_clean] == 4 * 3 and full[1 - g_clean] == 6 * 3
+    cols = pa[group == g_clean, 1]
+    assert cols.min() >= 6
+    np.testing.assert_array_equal(pa[:, 1], pb[:, 1])
+    # without the data's steps every pair is in one group
+    out = GS.straddling_pairs(labels, use, (1, 2), max_pairs=100, min_pairs=1, details=True)
+    assert out[3].size == 1 and out[5][0] == 30 and not out[6][0]

@@ -343,3 +343,74 @@ def dtw_consensus_scores(data, valid, near_t, near_y, far_t, far_y, halves, max_
                     if not math.isnan(tmp[li]):
                         out[f, li] += tmp[li]
                         count[f, li] += 1
+
+
+@jit
+def discontinuity_map(data, valid, t0, d, y0, slope, s_lo, n_pairs, gap, zs, half, max_lag,
+                      out):
+    """Break of continuity between neighbouring traces, row by row: where a fault is.
+
+    Step ``s`` is trace ``t0 + d s`` and the near-side trend there is ``y0 + slope s``.
+    ``out[i, j]`` (pair ``i``: steps ``s = s_lo + i`` and ``s + gap``; row ``j``: offset
+    ``zs[j]`` samples from the trend) is 1 minus the best :func:`lag_ncc` over lags
+    ``-max_lag .. max_lag`` of the windows (half height ``half``) of the two traces
+    centred at the trend plus ``zs[j]``: about 0 along continuous reflectors (a small
+    lag absorbs their dip against the trend), large across a fault at that depth. NaN
+    where a trace is outside the section or the windows cannot be compared.
+    """
+    n_along = data.shape[0]
+    nl = 2 * max_lag + 1
+    tmp = np.empty(nl)
+    for i in range(n_pairs):
+        s = s_lo + i
+        ta = t0 + d * s
+        tb = ta + d * gap
+        for j in range(zs.shape[0]):
+            out[i, j] = math.nan
+        if ta < 0 or ta >= n_along or tb < 0 or tb >= n_along:
+            continue
+        for j in range(zs.shape[0]):
+            ya = y0 + slope * s + zs[j]
+            lag_ncc(data, valid, ta, ya, tb, ya + slope * gap, half, max_lag, tmp)
+            best = -2.0
+            for li in range(nl):
+                if not math.isnan(tmp[li]) and tmp[li] > best:
+                    best = tmp[li]
+            if best > -2.0:
+                out[i, j] = 1.0 - best
+
+
+@jit
+def plane_scores(data, valid, t0, d, y0, slope, s_plane, dip, zs, half, dists, max_lag,
+                 out):
+    """Correlation versus lag of windows taken on either side of a fault plane, at equal
+    distance from it, depth by depth: no window straddles the plane, however it dips.
+
+    Step ``s`` is trace ``t0 + d s``, the near-side trend there ``y0 + slope s``; the
+    plane crosses the row at offset ``z`` from the trend at step ``s_plane + dip z``.
+    For row ``zs[j]``, distance ``D = dists[i]`` (steps) and lag ``l`` the near trace is
+    the step ``floor(s_plane + dip zs[j] - D)`` and its window (half height ``half``) is
+    centred at its trend plus ``zs[j]``; the far trace is the step ``ceil(s_plane +
+    dip (zs[j] + l) + D)`` -- the same reflector is ``l`` samples deeper past the
+    plane, where the plane has moved on by ``dip l`` -- and its window is centred at its
+    trend plus ``zs[j] + l``. ``out[i, j, l + max_lag]``: their correlation
+    (:func:`lag_ncc` at lag 0; NaN where a trace is outside the section or the windows
+    cannot be compared). The lag of the best summed score is the throw (positive: down).
+    """
+    n_along = data.shape[0]
+    one = np.empty(1)
+    zero = np.int64(0)
+    for i in range(dists.shape[0]):
+        for j in range(zs.shape[0]):
+            sn = math.floor(s_plane + dip * zs[j] - dists[i])
+            tn = t0 + d * sn
+            for li in range(2 * max_lag + 1):
+                out[i, j, li] = math.nan
+                lag = li - max_lag
+                sf = math.ceil(s_plane + dip * (zs[j] + lag) + dists[i])
+                tf = t0 + d * sf
+                if tn < 0 or tn >= n_along or tf < 0 or tf >= n_along:
+                    continue
+                lag_ncc(data, valid, tn, y0 + slope * sn + zs[j], tf,
+                        y0 + slope * sf + zs[j] + lag, half, zero, one)
+                out[i, j, li] = one[0]

@@ -112,6 +112,36 @@ THROW_FROM_FITS = True
 FAR_FIT = 14
 
 
+#: Locate the fault plane from the discontinuity of several events and take the throw
+#: from windows at equal distance either side of it (:func:`_plane_view`): "off" (not
+#: used), "gate" (a throw the march did not take is taken only where a plane is found),
+#: "split" (gate, and a plane-parallel throw that disagrees with the tall-window
+#: consensus splits the decision), "replace" (the plane-parallel throw decides where a
+#: plane is found)
+PLANE = "split"
+#: Rows (offsets from the near trend, samples) and half height of the discontinuity map
+PLANE_ROWS = np.arange(-60, 61, 3, dtype=np.float64)
+PLANE_HALF = 8
+#: Gap (traces) of the pairs of the discontinuity map: a zone over which the throw ramps
+#: in is continuous trace to trace (a few samples of shift each), not over this gap
+PLANE_GAP = 8
+#: Lags (samples) the continuity test absorbs: the reflectors' dip against the trend
+PLANE_LAG = 2
+#: Dips of the plane tried (steps along per sample down)
+PLANE_DIPS = np.linspace(-1.0, 1.0, 41)
+#: Least mean excess discontinuity along the plane (over the median of its rows) for a
+#: plane to be found
+PLANE_MIN = 0.15
+#: Plane-parallel windows: half height, rows, distances from the plane (steps)
+PP_HALF = 8
+PP_ROWS = np.arange(-56, 57, 8, dtype=np.float64)
+PP_DISTS = np.arange(2.0, 15.0)
+PP_POWER = 2.0
+#: Margin of the plane-parallel throw that overrides the tall-window consensus
+#: (PLANE = "confident")
+PLANE_SURE = 0.1
+
+
 @dataclass
 class Jump:
     """One fault crossing (or correction) decided by consensus.
@@ -456,6 +486,88 @@ def _throw_between(run, near: _Near, ka0, ka, kb):
     return float(np.polyval(c, mid - kb) - (near.y_a + near.slope * (mid - ka0)))
 
 
+@dataclass
+class _Plane:
+    """A fault plane found from the discontinuity of several events, and the throw
+    read across it by plane-parallel windows (steps counted from the break ``ka``)."""
+
+    s0: float  # step where the plane crosses the horizon
+    dip: float  # steps along per sample down
+    strength: float  # mean excess discontinuity along it
+    score: np.ndarray  # mean correlation versus lag
+    L1: int
+    L2: int
+    margin: float
+
+
+def _locate_plane(data, valid, near: _Near, t_seed, d, ka, span):
+    """The straight plane (through the horizon at step ``s0`` past the break, dipping
+    ``dip`` steps per sample) along which the continuity of the events above and below
+    the horizon breaks most: (s0, dip, strength) or None. A pinch-out or a noise burst
+    breaks one event, a fault all of them, so the plane is sought over the whole tall
+    window (:data:`PLANE_ROWS`) and its strength is the mean excess, over the rows,
+    of the discontinuity along it above each row's median."""
+    from . import _kernels_faults as KF
+
+    g = PLANE_GAP
+    s_lo = -6 - g // 2
+    n_pairs = span + 6
+    t0 = t_seed + d * ka
+    zs = PLANE_ROWS
+    dm = np.empty((n_pairs, zs.size))
+    KF.discontinuity_map(data, valid, int(t0), int(d), float(near.y_a), float(near.slope),
+                         s_lo, n_pairs, g, zs, PLANE_HALF, PLANE_LAG, dm)
+    if not np.isfinite(dm).any():
+        return None
+    rows = np.isfinite(dm).any(0)
+    med = np.full(zs.size, np.nan)
+    med[rows] = np.nanmedian(dm[:, rows], axis=0)
+    ex = dm - med[None, :]
+    ex = np.where(np.isfinite(ex), ex, np.nan)
+    s0s = np.arange(-2.0, span - 2.0, 0.5)
+    # pair index of every (dip, s0, row): the pair whose gap holds the plane there
+    sp = s0s[None, :, None] + PLANE_DIPS[:, None, None] * zs[None, None, :]
+    ip = np.round(sp - 0.5 * g).astype(np.int64) - s_lo
+    inside = (ip >= 0) & (ip < n_pairs)
+    vals = np.where(inside, ex[np.clip(ip, 0, n_pairs - 1), np.arange(zs.size)[None, None, :]],
+                    np.nan)
+    fin = np.isfinite(vals)
+    cnt = fin.sum(-1)
+    with np.errstate(all="ignore"):
+        mean = np.where(cnt >= zs.size // 2, np.nansum(vals, -1) / np.maximum(cnt, 1), -np.inf)
+    i, j = np.unravel_index(int(np.argmax(mean)), mean.shape)
+    if not np.isfinite(mean[i, j]):
+        return None
+    return float(s0s[j]), float(PLANE_DIPS[i]), float(mean[i, j])
+
+
+def _plane_view(data, valid, near: _Near, t_seed, d, ka, span, max_lag) -> _Plane | None:
+    """The throw from windows either side of the located plane (:func:`_locate_plane`),
+    at equal distance from it, row by row (:func:`horizon._kernels_faults.plane_scores`):
+    no window straddles the plane, however steeply it dips. None: no plane."""
+    from . import _kernels_faults as KF
+
+    loc = _locate_plane(data, valid, near, t_seed, d, ka, span)
+    if loc is None or loc[2] < PLANE_MIN:
+        return None
+    s0, dip, strength = loc
+    # farther from the plane than it moves over a window's height: no window straddles it
+    dists = PP_DISTS + np.ceil(abs(dip) * PP_HALF)
+    out = np.empty((dists.size, PP_ROWS.size, 2 * max_lag + 1))
+    KF.plane_scores(data, valid, int(t_seed + d * ka), int(d), float(near.y_a),
+                    float(near.slope), s0, dip, PP_ROWS, PP_HALF, dists, max_lag, out)
+    w = np.broadcast_to((PP_DISTS ** PP_POWER)[:, None, None], out.shape)
+    wm = np.where(np.isfinite(out), w, 0.0)
+    tot = wm.sum((0, 1))
+    score = np.where(tot > 0, np.nansum(out * wm, axis=(0, 1)) / np.maximum(tot, 1e-12),
+                     np.nan)
+    if not np.isfinite(score).any():
+        return None
+    L1, s1, L2, s2 = _best_two(score, max_lag)
+    margin = float(s1 - s2) if np.isfinite(s2) else float(s1 + 1.0)
+    return _Plane(s0, dip, strength, score, L1, L2, margin)
+
+
 def _march_verdict(run, near: _Near, ka, kb, far_steps, score, L1, s1, max_lag):
     """Does the march's own crossing stand? -> (march_ok, disputed, march lag)."""
     pos = run["pos"]
@@ -482,6 +594,18 @@ def _march_verdict(run, near: _Near, ka, kb, far_steps, score, L1, s1, max_lag):
         # the march and the consensus disagree and neither clearly wins
         return True, abs(L_m - L1) >= 2, L_m
     return False, False, None
+
+
+def _march_lag(run, near: _Near, ka, far_steps):
+    """The march's own offset from the near trend past the break (rounded), None when
+    it traced none of the far steps."""
+    pos = run["pos"]
+    n = run["n_pts"]
+    traced = [int(k) for k in far_steps if k <= n and np.isfinite(pos[k])]
+    if not traced:
+        return None
+    kf = min(traced[-1], ka + SHORT_SPAN)
+    return int(round(pos[kf] - (near.y_a + near.slope * (kf - ka))))
 
 
 def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace, snap):
@@ -521,6 +645,35 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
     if vote is None:
         return None
     far_steps, score, L1, L2, margin, f0, span = vote
+    plane = None
+    views_split = False
+    if PLANE != "off":
+        plane = _plane_view(data, valid, near, t_seed, d, ka, min(p.fault_span, room),
+                            max_lag)
+        if plane is not None and PLANE == "replace":
+            score, L1, L2, margin = plane.score, plane.L1, plane.L2, plane.margin
+            f0 = _zone_end(per, L1, max_lag, p)
+            if f0 is None:
+                return None
+        elif plane is not None and PLANE == "sum":
+            score = 0.5 * (score + plane.score)
+            L1, s1_, L2, s2_ = _best_two(score, max_lag)
+            margin = float(s1_ - s2_) if np.isfinite(s2_) else float(s1_ + 1.0)
+            f0 = _zone_end(per, L1, max_lag, p)
+            if f0 is None:
+                return None
+        elif plane is not None and PLANE == "confident" and abs(plane.L1 - L1) >= 2:
+            if plane.margin >= PLANE_SURE:
+                score, L1, L2, margin = plane.score, plane.L1, L1, plane.margin
+                f0 = _zone_end(per, L1, max_lag, p)
+                if f0 is None:
+                    return None
+            elif margin < PLANE_SURE:
+                views_split = True
+                L2 = plane.L1
+        elif plane is not None and PLANE == "split" and abs(plane.L1 - L1) >= 2:
+            views_split = True
+            L2 = plane.L1
     # the long vote reads far traces whose trend extrapolation is poor: it overrides the
     # march only when clear
     long_unsure = span > SHORT_SPAN and margin < LONG_MARGIN
@@ -546,7 +699,13 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
         L2 = L_m
     if march_ok and abs(L1) < 2 and not disputed:
         return None  # no fault, and the march is on the right reflector
-    split = margin < p.fault_split_margin or disputed or long_unsure
+    if PLANE != "off" and plane is None and not march_ok and L_m is None:
+        # no plane breaks the events here (a pinch-out, coherent noise): the march,
+        # which did not jump, stands
+        m_lag = _march_lag(run, near, ka, far_steps)
+        if m_lag is not None and abs(m_lag) < 2:
+            return None
+    split = margin < p.fault_split_margin or disputed or long_unsure or views_split
     if split and not march_ok:
         if kb <= n and np.isfinite(pos[kb]):
             # split evidence: keep the march's own crossing, flag it, keep the candidates
@@ -582,9 +741,15 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
         # says so
         fl[kb] |= FLAG_SUSPECT
         fl[kb: run["n_pts"] + 1] |= FLAG_SPLIT
+    info = {}
+    if plane is not None:
+        info = {"plane_step": t_seed + d * (ka0 + plane.s0), "plane_dip": plane.dip,
+                "plane_strength": plane.strength, "plane_throw": plane.L1,
+                "plane_margin": plane.margin}
     return Jump(position=t_seed + d * 0.5 * (ka + kb), zone=(t_seed + d * ka, tb),
                 throw=throw, margin=margin, split=split,
-                candidates=(float(L1), float(L2)), retraced=retraced, direction=d)
+                candidates=(float(L1), float(L2)), retraced=retraced, direction=d,
+                info=info)
 
 
 def _splice(run: dict, new: dict, kb: int, p) -> None:

@@ -150,3 +150,73 @@ def test_dip_smooth_band_matches_reference_and_full_smoothing():
     KB.dip_smooth_band(d, v, np.zeros(30, np.int64), np.full(30, 50, np.int64), 4, 6, 3.0,
                        w, full)
     np.testing.assert_allclose(full, smooth_along_dip(d, v.astype(bool), 2), atol=1e-9)
+
+
+@pytest.mark.parametrize("d,slope", [(1, 0.0), (-1, 0.4), (1, -0.7)])
+def test_discontinuity_map_matches_reference(section, d, slope):
+    dd, v = section
+    zs = np.array([-20.0, -3.5, 0.0, 7.25, 30.0])
+    t0 = 7
+    out = np.empty((9, zs.size))
+    KF.discontinuity_map(dd, v, t0, d, 45.0, slope, -4, 9, 3, zs, 6, 2, out)
+    ref = R.discontinuity_map_ref(dd, v, t0, d, 45.0, slope, -4, 9, 3, zs, 6, 2)
+    np.testing.assert_array_equal(np.isnan(out), np.isnan(ref))
+    np.testing.assert_allclose(out[np.isfinite(out)], ref[np.isfinite(ref)], atol=1e-12)
+    assert np.isfinite(out).any() and np.isnan(out).any()  # the section's edges
+
+
+def _faulted(throw, x0, dip, n_along=60, n_across=200, seed=0):
+    """Layered section (laterally constant) displaced down by ``throw`` past the plane
+    ``x = x0 + dip (z - 100)``."""
+    rng = np.random.default_rng(seed)
+    row = np.convolve(rng.standard_normal(n_across + 40), np.hanning(7), "same")[20:-20]
+    z = np.arange(n_across, dtype=float)
+    out = np.empty((n_along, n_across))
+    for x in range(n_along):
+        shift = np.where(x >= x0 + dip * (z - 100.0), throw, 0.0)
+        out[x] = np.interp(z - shift, z, row)
+    return out
+
+
+def test_discontinuity_map_breaks_along_a_dipping_plane():
+    data = _faulted(9.0, 30.0, 0.3)
+    v = np.ones(data.shape, np.uint8)
+    zs = np.arange(-40.0, 41.0, 5.0)
+    out = np.empty((50, zs.size))
+    KF.discontinuity_map(data, v, 0, 1, 100.0, 0.0, 0, 50, 1, zs, 8, 2, out)
+    # on every row the break is where the plane crosses it (within the traces the plane
+    # crosses over the window's height, 0.3 x 8 samples either way)
+    for j, z in enumerate(zs):
+        xp = 30.0 + 0.3 * z
+        i = int(np.nanargmax(out[:, j]))
+        assert abs(i + 0.5 - xp) <= 1.0 + 0.3 * 8
+        assert out[i, j] > 0.15 and np.nanmedian(out[:, j]) < 0.02
+
+
+@pytest.mark.parametrize("d", [1, -1])
+def test_plane_scores_match_reference(section, d):
+    dd, v = section
+    zs = np.array([-15.0, 0.0, 12.5])
+    dists = np.array([1.0, 2.5, 4.0])
+    out = np.empty((3, 3, 2 * 6 + 1))
+    KF.plane_scores(dd, v, 8, d, 40.0, 0.3, 0.5, -0.4, zs, 5, dists, 6, out)
+    ref = R.plane_scores_ref(dd, v, 8, d, 40.0, 0.3, 0.5, -0.4, zs, 5, dists, 6)
+    np.testing.assert_array_equal(np.isnan(out), np.isnan(ref))
+    np.testing.assert_allclose(out[np.isfinite(out)], ref[np.isfinite(ref)], atol=1e-12)
+
+
+def test_plane_scores_read_the_throw_across_a_dipping_plane():
+    data = _faulted(13.0, 30.0, 0.5)
+    v = np.ones(data.shape, np.uint8)
+    zs = np.arange(-32.0, 25.0, 8.0)
+    # farther from the plane than it moves over a window's height (0.5 x 6 samples)
+    dists = np.arange(4.0, 8.0)
+    out = np.empty((dists.size, zs.size, 2 * 20 + 1))
+    # the plane crosses row 0 (sample 100) at trace 30: step 30 from trace 0
+    KF.plane_scores(data, v, 0, 1, 100.0, 0.0, 30.0, 0.5, zs, 6, dists, 20, out)
+    assert np.isfinite(out).all()
+    assert (np.argmax(out, axis=-1) - 20 == 13).all()
+    # a vertical plane assumed instead: windows straddle the plane, lag 13 is no longer
+    # the answer everywhere
+    KF.plane_scores(data, v, 0, 1, 100.0, 0.0, 30.0, 0.0, zs, 6, dists, 20, out)
+    assert not (np.argmax(out, axis=-1) - 20 == 13).all()

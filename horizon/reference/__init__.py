@@ -13,7 +13,14 @@ One module per part of the method: :mod:`~horizon.reference.bspline`,
 from __future__ import annotations
 
 from .bspline import bspline, bspline_derivative, interp_patch, interp_row
-from .faults import consensus_scores_ref, lag0_scores_ref, lag_ncc_ref, path_consistency_ref
+from .faults import (
+    consensus_scores_ref,
+    discontinuity_map_ref,
+    lag0_scores_ref,
+    lag_ncc_ref,
+    path_consistency_ref,
+    plane_scores_ref,
+)
 from .march import event_prominence, first_back, first_faded, recent_fit
 from .objective import (
     anchor_score,
@@ -31,6 +38,7 @@ __all__ = [
     "consensus_scores_ref",
     "cubic_at",
     "dip_smooth_band_ref",
+    "discontinuity_map_ref",
     "dip_smooth_ref",
     "event_prominence",
     "first_back",
@@ -42,6 +50,7 @@ __all__ = [
     "lateral_steps",
     "patch_objective",
     "path_consistency_ref",
+    "plane_scores_ref",
     "reacquire_search",
     "recent_fit",
     "segment_gradient_fd",

@@ -186,3 +186,86 @@ def path_consistency_ref(data, valid, pos, gaps, halves, max_lag, todo):
         best[k] = li - max_lag
         gain[k] = mean[li] - mean[max_lag]
     return best, gain
+
+
+def discontinuity_map_ref(data, valid, t0, d, y0, slope, s_lo, n_pairs, gap, zs, half,
+                          max_lag):
+    """Break of continuity between the trace pairs ``(s, s + gap)`` row by row (twin of
+    :func:`horizon._kernels_faults.discontinuity_map`).
+
+    Parameters
+    ----------
+    data : ndarray, shape (n_along, n_across), float64
+        The section, data units.
+    valid : ndarray, shape (n_along, n_across), uint8
+        1 where a sample may be used.
+    t0, d : int
+        Trace of step 0 and the direction (+1 / -1): step ``s`` is trace ``t0 + d s``.
+    y0, slope : float
+        The trend: ``y0 + slope s`` on step ``s`` (samples).
+    s_lo, n_pairs, gap : int
+        First step, number of pairs and the steps between the two traces of a pair.
+    zs : ndarray, shape (n_rows,)
+        Row offsets from the trend (samples).
+    half, max_lag : int
+        Half height of the windows and the lags absorbed (samples).
+
+    Returns
+    -------
+    ndarray, shape (n_pairs, n_rows)
+        1 minus the best correlation over the lags, NaN where not computable.
+    """
+    n_along = data.shape[0]
+    out = np.full((n_pairs, len(zs)), np.nan)
+    for i in range(n_pairs):
+        s = s_lo + i
+        ta, tb = t0 + d * s, t0 + d * (s + gap)
+        if not (0 <= ta < n_along and 0 <= tb < n_along):
+            continue
+        for j, z in enumerate(zs):
+            ya = y0 + slope * s + z
+            c = lag_ncc_ref(data, valid, ta, ya, tb, ya + slope * gap, half, max_lag)
+            if np.isfinite(c).any():
+                out[i, j] = 1.0 - np.nanmax(c)
+    return out
+
+
+def plane_scores_ref(data, valid, t0, d, y0, slope, s_plane, dip, zs, half, dists,
+                     max_lag):
+    """Correlation versus lag of windows at equal distance either side of a plane, row by
+    row, the far one where the plane is at its depth (twin of
+    :func:`horizon._kernels_faults.plane_scores`).
+
+    Parameters
+    ----------
+    data, valid, t0, d, y0, slope
+        As in :func:`discontinuity_map_ref`.
+    s_plane, dip : float
+        The plane crosses row ``z`` at step ``s_plane + dip z``.
+    zs : ndarray, shape (n_rows,)
+        Row offsets from the trend (samples).
+    half, max_lag : int
+        Half height of the windows, largest lag (samples).
+    dists : ndarray, shape (n_dists,)
+        Distances (steps) of the two traces from the plane.
+
+    Returns
+    -------
+    ndarray, shape (n_dists, n_rows, 2 max_lag + 1)
+        Correlation (-1..1), NaN where not computable.
+    """
+    n_along = data.shape[0]
+    out = np.full((len(dists), len(zs), 2 * max_lag + 1), np.nan)
+    for i, D in enumerate(dists):
+        for j, z in enumerate(zs):
+            sn = int(np.floor(s_plane + dip * z - D))
+            for li, lag in enumerate(range(-max_lag, max_lag + 1)):
+                # the reflector is ``lag`` deeper past the plane, where the plane is
+                # ``dip lag`` steps further on
+                sf = int(np.ceil(s_plane + dip * (z + lag) + D))
+                tn, tf = t0 + d * sn, t0 + d * sf
+                if not (0 <= tn < n_along and 0 <= tf < n_along):
+                    continue
+                out[i, j, li] = lag_ncc_ref(data, valid, tn, y0 + slope * sn + z, tf,
+                                            y0 + slope * sf + z + lag, half, 0)[0]
+    return out

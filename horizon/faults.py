@@ -140,6 +140,11 @@ PP_POWER = 2.0
 #: Margin of the plane-parallel throw that overrides the tall-window consensus
 #: (PLANE = "confident")
 PLANE_SURE = 0.1
+#: Lead the plane-parallel throw needs over the march's own throw to replace the march's
+#: crossing (its scores are means over short windows: smaller leads than the tall ones)
+PLANE_MARCH_MARGIN = 0.1
+#: Least margin of the plane-parallel throw (PLANE = "replace") not to be split
+PLANE_LONG_MARGIN = 0.1
 
 
 @dataclass
@@ -568,7 +573,8 @@ def _plane_view(data, valid, near: _Near, t_seed, d, ka, span, max_lag) -> _Plan
     return _Plane(s0, dip, strength, score, L1, L2, margin)
 
 
-def _march_verdict(run, near: _Near, ka, kb, far_steps, score, L1, s1, max_lag):
+def _march_verdict(run, near: _Near, ka, kb, far_steps, score, L1, s1, max_lag,
+                   march_margin=None):
     """Does the march's own crossing stand? -> (march_ok, disputed, march lag)."""
     pos = run["pos"]
     n = run["n_pts"]
@@ -590,7 +596,8 @@ def _march_verdict(run, near: _Near, ka, kb, far_steps, score, L1, s1, max_lag):
     kf = min(traced[-1], ka + SHORT_SPAN)
     L_m = round(pos[kf] - trend[kf])
     if abs(L_m) <= max_lag and np.isfinite(score[L_m + max_lag]) and \
-            s1 - score[L_m + max_lag] < MARCH_MARGIN:
+            s1 - score[L_m + max_lag] < (MARCH_MARGIN if march_margin is None
+                                         else march_margin):
         # the march and the consensus disagree and neither clearly wins
         return True, abs(L_m - L1) >= 2, L_m
     return False, False, None
@@ -647,11 +654,13 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
     far_steps, score, L1, L2, margin, f0, span = vote
     plane = None
     views_split = False
+    march_margin = None
     if PLANE != "off":
         plane = _plane_view(data, valid, near, t_seed, d, ka, min(p.fault_span, room),
                             max_lag)
         if plane is not None and PLANE == "replace":
             score, L1, L2, margin = plane.score, plane.L1, plane.L2, plane.margin
+            march_margin = PLANE_MARCH_MARGIN
             f0 = _zone_end(per, L1, max_lag, p)
             if f0 is None:
                 return None
@@ -677,6 +686,8 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
     # the long vote reads far traces whose trend extrapolation is poor: it overrides the
     # march only when clear
     long_unsure = span > SHORT_SPAN and margin < LONG_MARGIN
+    if march_margin is not None:
+        long_unsure = margin < PLANE_LONG_MARGIN
     s1 = score[L1 + max_lag]
     kb = int(far_steps[f0])
     tb = t_seed + d * kb
@@ -693,7 +704,7 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
             y_b = float(snap(tb, far_y + L1))
     throw = float(y_b - far_y)
     march_ok, disputed, L_m = _march_verdict(run, near, ka, kb, far_steps, score, L1, s1,
-                                             max_lag)
+                                             max_lag, march_margin)
     if disputed:
         margin = float(s1 - score[L_m + max_lag])
         L2 = L_m

@@ -112,13 +112,19 @@ THROW_FROM_FITS = True
 FAR_FIT = 14
 
 
-#: Locate the fault plane from the discontinuity of several events and take the throw
-#: from windows at equal distance either side of it (:func:`_plane_view`): "off" (not
-#: used), "gate" (a throw the march did not take is taken only where a plane is found),
-#: "split" (gate, and a plane-parallel throw that disagrees with the tall-window
-#: consensus splits the decision), "replace" (the plane-parallel throw decides where a
-#: plane is found)
-PLANE = "split"
+#: The plane-parallel view (:func:`_plane_view`): the fault plane located from the
+#: discontinuity of the events over a tall window, the throw from windows at equal
+#: distance either side of it (no window straddles a dipping plane). How it joins the
+#: decision: "off" (not used), "sum" (its score is averaged with the tall-window
+#: consensus), "arbiter" (it settles which of the march's and the consensus's throws is
+#: followed when they disagree). Measured (P1 of the faulted cases): faults_dev.py
+#: noise 0.2 n 2 (192 horizons) off 0.911, sum 0.931; realistic_dev.py sections n 6
+#: seed 0 / 1 (48 horizons each) off 0.733 / 0.783, sum 0.730 / 0.766, arbiter 0.738 /
+#: 0.775 -- no gain on the realistic set, so off. In isolation, with the near side
+#: from the truth (benchmarks/fault_views.py --set dev, noise 0.2) the plane view picks
+#: the right cycle more often than the tall windows (0.95 against 0.83) but not at noise
+#: 0.5 (0.57 against 0.80: the plane is not found in the noise).
+PLANE = "off"
 #: Rows (offsets from the near trend, samples) and half height of the discontinuity map
 PLANE_ROWS = np.arange(-60, 61, 3, dtype=np.float64)
 PLANE_HALF = 8
@@ -137,13 +143,14 @@ PP_HALF = 8
 PP_ROWS = np.arange(-56, 57, 8, dtype=np.float64)
 PP_DISTS = np.arange(2.0, 15.0)
 PP_POWER = 2.0
-#: Margin of the plane-parallel throw that overrides the tall-window consensus
-#: (PLANE = "confident")
-PLANE_SURE = 0.1
+#: PLANE = "arbiter": when the tall-window consensus and the march disagree, the
+#: consensus's throw is followed when the plane-parallel view prefers it by this much
+#: (realistic_dev.py seed 0: 0.0 / 0.02 / 0.05 -> P1 0.732 / 0.738 / 0.724)
+ARB_MARGIN = 0.02
 #: Lead the plane-parallel throw needs over the march's own throw to replace the march's
 #: crossing (its scores are means over short windows: smaller leads than the tall ones)
 PLANE_MARCH_MARGIN = 0.1
-#: Least margin of the plane-parallel throw (PLANE = "replace") not to be split
+#: Least margin of the summed score (PLANE = "sum") not to be split
 PLANE_LONG_MARGIN = 0.1
 
 
@@ -612,7 +619,7 @@ def _march_lag(run, near: _Near, ka, far_steps):
     if not traced:
         return None
     kf = min(traced[-1], ka + SHORT_SPAN)
-    return int(round(pos[kf] - (near.y_a + near.slope * (kf - ka))))
+    return round(float(pos[kf] - (near.y_a + near.slope * (kf - ka))))
 
 
 def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace, snap):
@@ -653,36 +660,18 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
         return None
     far_steps, score, L1, L2, margin, f0, span = vote
     plane = None
-    views_split = False
     march_margin = None
     if PLANE != "off":
         plane = _plane_view(data, valid, near, t_seed, d, ka, min(p.fault_span, room),
                             max_lag)
-        if plane is not None and PLANE == "replace":
-            score, L1, L2, margin = plane.score, plane.L1, plane.L2, plane.margin
+        if plane is not None and PLANE == "sum":
+            score = 0.5 * (score + plane.score)
+            L1, s1_, L2, s2_ = _best_two(score, max_lag)
+            margin = float(s1_ - s2_) if np.isfinite(s2_) else float(s1_ + 1.0)
             march_margin = PLANE_MARCH_MARGIN
             f0 = _zone_end(per, L1, max_lag, p)
             if f0 is None:
                 return None
-        elif plane is not None and PLANE == "sum":
-            score = 0.5 * (score + plane.score)
-            L1, s1_, L2, s2_ = _best_two(score, max_lag)
-            margin = float(s1_ - s2_) if np.isfinite(s2_) else float(s1_ + 1.0)
-            f0 = _zone_end(per, L1, max_lag, p)
-            if f0 is None:
-                return None
-        elif plane is not None and PLANE == "confident" and abs(plane.L1 - L1) >= 2:
-            if plane.margin >= PLANE_SURE:
-                score, L1, L2, margin = plane.score, plane.L1, L1, plane.margin
-                f0 = _zone_end(per, L1, max_lag, p)
-                if f0 is None:
-                    return None
-            elif margin < PLANE_SURE:
-                views_split = True
-                L2 = plane.L1
-        elif plane is not None and PLANE == "split" and abs(plane.L1 - L1) >= 2:
-            views_split = True
-            L2 = plane.L1
     # the long vote reads far traces whose trend extrapolation is poor: it overrides the
     # march only when clear
     long_unsure = span > SHORT_SPAN and margin < LONG_MARGIN
@@ -716,13 +705,23 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
         m_lag = _march_lag(run, near, ka, far_steps)
         if m_lag is not None and abs(m_lag) < 2:
             return None
-    split = margin < p.fault_split_margin or disputed or long_unsure or views_split
+    split = margin < p.fault_split_margin or disputed or long_unsure
     if split and not march_ok:
         if kb <= n and np.isfinite(pos[kb]):
             # split evidence: keep the march's own crossing, flag it, keep the candidates
             march_ok = True
         else:
             return None
+    if PLANE == "arbiter" and split and plane is not None and kb <= n:
+        # the tall-window consensus and the march disagree: the plane-parallel view
+        # (a third, independent view) settles which of the two candidates is followed;
+        # the point stays flagged split, with both candidates
+        lm = L_m if L_m is not None else _march_lag(run, near, ka, far_steps)
+        if lm is not None and abs(lm - L1) >= 2 and abs(lm) <= max_lag and \
+                np.isfinite(plane.score[[L1 + max_lag, lm + max_lag]]).all():
+            lead = float(plane.score[L1 + max_lag] - plane.score[lm + max_lag])
+            if lead >= ARB_MARGIN:
+                march_ok = False
     ka0 = ka  # the near trend's origin
     if LOCALISE:
         ka = _zone_start(run, near, ka, kb)

@@ -242,3 +242,36 @@ def test_dipping_plane_is_crossed_and_its_throw_reported_where_it_is(throw, slop
         near_hw = (c.along >= hw - 1) & (c.along <= hw + 1)
         assert np.any(c.flags[near_hw] & FLAG_JUMP)
 
+
+
+@pytest.mark.parametrize("throw,slope,r", [(15, -0.5, 2), (-12, 0.4, 2)])
+def test_plane_view_locates_a_dipping_plane_and_reads_its_throw(throw, slope, r):
+    from horizon import faults
+
+    data, truth, _pol = faulted_dipping(throw, slope, noise=0.05)
+    dn = np.ascontiguousarray(data / data.std())
+    valid = np.ones(dn.shape, np.uint8)
+    # the near side: the true horizon on the 12 traces before the plane meets it
+    fin = np.flatnonzero(np.isfinite(truth[r]))
+    xp = fin[np.flatnonzero(np.diff(fin) > 1)[0]] if np.any(np.diff(fin) > 1) else None
+    if xp is None:  # cut nowhere: where the offset appears
+        xp = int(np.flatnonzero(np.abs(np.diff(truth[r])) > 2)[0])
+    t_seed, ka = int(xp) - 14, 11
+    run = {"pos": np.r_[truth[r, t_seed: t_seed + 12], np.full(200, np.nan)],
+           "flags": np.zeros(212, np.uint8)}
+    near = faults._near_side(run, t_seed, float(truth[r, t_seed]), 1, ka)
+    pl = faults._plane_view(dn, valid, near, t_seed, 1, ka, 40, 30)
+    assert pl is not None
+    # the plane where it crosses the horizon, with its dip (steps per sample), the
+    # throw against the near trend on the right cycle
+    y = near.y_a
+    x_plane = 65 + slope * (y - 150.0) if throw > 0 else 65 + slope * (y - throw - 150.0)
+    assert abs(t_seed + ka + pl.s0 - x_plane) <= 4, (pl.s0, x_plane)
+    assert abs(pl.dip - slope) <= 0.15
+    assert abs(pl.L1 - throw) <= 2 and pl.margin > 0.05
+    # without a fault nothing lines up: the strength is far lower
+    clean = np.ascontiguousarray(np.array(
+        [np.interp(np.arange(dn.shape[1]), np.arange(dn.shape[1]), dn[min(x, 30)])
+         for x in range(dn.shape[0])]))
+    loc = faults._locate_plane(clean, valid, near, t_seed, 1, ka, 40)
+    assert loc is None or loc[2] < 0.5 * pl.strength

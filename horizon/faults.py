@@ -115,16 +115,19 @@ FAR_FIT = 14
 #: The plane-parallel view (:func:`_plane_view`): the fault plane located from the
 #: discontinuity of the events over a tall window, the throw from windows at equal
 #: distance either side of it (no window straddles a dipping plane). How it joins the
-#: decision: "off" (not used), "sum" (its score is averaged with the tall-window
-#: consensus), "arbiter" (it settles which of the march's and the consensus's throws is
-#: followed when they disagree). Measured (P1 of the faulted cases): faults_dev.py
-#: noise 0.2 n 2 (192 horizons) off 0.911, sum 0.931; realistic_dev.py sections n 6
-#: seed 0 / 1 (48 horizons each) off 0.733 / 0.783, sum 0.730 / 0.766, arbiter 0.738 /
-#: 0.775 -- no gain on the realistic set, so off. In isolation, with the near side
-#: from the truth (benchmarks/fault_views.py --set dev, noise 0.2) the plane view picks
-#: the right cycle more often than the tall windows (0.95 against 0.83) but not at noise
-#: 0.5 (0.57 against 0.80: the plane is not found in the noise).
-PLANE = "off"
+#: decision: "off" (not used), "sum" (where its own margin is at least
+#: :data:`PLANE_SURE`, its score is averaged with the tall-window consensus),
+#: "arbiter" (it settles which of the march's and the consensus's throws is followed
+#: when they disagree). Measured, P1 of the faulted cases -- faults_dev.py noise 0.2
+#: n 2 (192 horizons): off 0.911, sum 0.931, sum with PLANE_SURE 0.1 0.937, arbiter
+#: 0.933; realistic_dev.py sections n 6 (48 horizons each), seeds 0 / 1 / 2: off
+#: 0.733 / 0.783 / 0.758, sum 0.730 / 0.766 / -, sum with PLANE_SURE 0.05 0.737 /
+#: 0.785 / -, 0.1 0.746 / 0.800 / 0.763, arbiter 0.738 / 0.775 / -. In isolation, with
+#: the near side from the truth (benchmarks/fault_views.py --set dev), the plane view
+#: picks the right cycle more often than the tall windows at noise 0.2 (0.95 against
+#: 0.83) but not at 0.5 (0.57 against 0.80: the plane is not found in the noise) --
+#: hence only where its margin is clear.
+PLANE = "sum"
 #: Rows (offsets from the near trend, samples) and half height of the discontinuity map
 PLANE_ROWS = np.arange(-60, 61, 3, dtype=np.float64)
 PLANE_HALF = 8
@@ -143,6 +146,8 @@ PP_HALF = 8
 PP_ROWS = np.arange(-56, 57, 8, dtype=np.float64)
 PP_DISTS = np.arange(2.0, 15.0)
 PP_POWER = 2.0
+#: PLANE = "sum": least margin of the plane-parallel view to be summed in (see PLANE)
+PLANE_SURE = 0.1
 #: PLANE = "arbiter": when the tall-window consensus and the march disagree, the
 #: consensus's throw is followed when the plane-parallel view prefers it by this much
 #: (realistic_dev.py seed 0: 0.0 / 0.02 / 0.05 -> P1 0.732 / 0.738 / 0.724)
@@ -664,7 +669,7 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
     if PLANE != "off":
         plane = _plane_view(data, valid, near, t_seed, d, ka, min(p.fault_span, room),
                             max_lag)
-        if plane is not None and PLANE == "sum":
+        if plane is not None and PLANE == "sum" and plane.margin >= PLANE_SURE:
             score = 0.5 * (score + plane.score)
             L1, s1_, L2, s2_ = _best_two(score, max_lag)
             margin = float(s1_ - s2_) if np.isfinite(s2_) else float(s1_ + 1.0)

@@ -126,8 +126,14 @@ FAR_FIT = 14
 #: the near side from the truth (benchmarks/fault_views.py --set dev), the plane view
 #: picks the right cycle more often than the tall windows at noise 0.2 (0.95 against
 #: 0.83) but not at 0.5 (0.57 against 0.80: the plane is not found in the noise) --
-#: hence only where its margin is clear.
-PLANE = "sum"
+#: hence only where its margin is clear. On the dev sets "sum" (with PLANE_SURE 0.1 and
+#: PLANE_VETO) is the best (faults_dev.py 0.943); held out (benchmarks/generalise.py
+#: --quick, seeds 0 and 1) it lifts the faulted gen2 / realtexture sections by up to
+#: 0.05 but two unfaulted gen2 sections of seed 0 (sec02) take a false jump (P1 0.916
+#: -> 0.833), a mechanism the dev sets do not show (realistic_dev.py U02: P1 0.995-1.0
+#: in every mode). The default stays "off" (the old behaviour) until a dev case
+#: reproduces it.
+PLANE = "off"
 #: Rows (offsets from the near trend, samples) and half height of the discontinuity map
 PLANE_ROWS = np.arange(-60, 61, 3, dtype=np.float64)
 PLANE_HALF = 8
@@ -148,6 +154,13 @@ PP_DISTS = np.arange(2.0, 15.0)
 PP_POWER = 2.0
 #: PLANE = "sum": least margin of the plane-parallel view to be summed in (see PLANE)
 PLANE_SURE = 0.1
+#: The march's crossing stands (flagged split) when the plane-parallel view agrees with
+#: it against the tall-window consensus: the tall windows can be swayed by a pinch-out
+#: or coherent noise in an unfaulted section and retrace onto another reflector (seen
+#: on gen2 sections); the plane view, whose windows are short and many, then sides with
+#: the march (realistic_dev.py faulted cases, seeds 0 / 1 / 2: 0.747 / 0.804 / 0.762
+#: with, 0.746 / 0.800 / 0.763 without)
+PLANE_VETO = True
 #: PLANE = "arbiter": when the tall-window consensus and the march disagree, the
 #: consensus's throw is followed when the plane-parallel view prefers it by this much
 #: (realistic_dev.py seed 0: 0.0 / 0.02 / 0.05 -> P1 0.732 / 0.738 / 0.724)
@@ -727,6 +740,14 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
             lead = float(plane.score[L1 + max_lag] - plane.score[lm + max_lag])
             if lead >= ARB_MARGIN:
                 march_ok = False
+    if PLANE_VETO and plane is not None and not march_ok and kb <= n and \
+            np.isfinite(pos[kb]):
+        # the plane-parallel view sides with the march against the consensus (a
+        # pinch-out or coherent noise can sway the tall windows): the march's crossing
+        # stands, flagged split with both candidates
+        lm = _march_lag(run, near, ka, far_steps)
+        if lm is not None and abs(plane.L1 - lm) <= 1 and abs(plane.L1 - L1) >= 2:
+            march_ok, split, L2 = True, True, lm
     ka0 = ka  # the near trend's origin
     if LOCALISE:
         ka = _zone_start(run, near, ka, kb)

@@ -345,9 +345,12 @@ def trace_surfaces(volume, seeds, *, params=None, event="auto", names=None,
                      max_jump=float(max(p.max_jump for p in plist)))
     t_check = time.perf_counter()
     single = []
+    # the work that is the same for every horizon (the input array, trace statistics,
+    # validity, the amplitude scale) is done once, by the first horizon's call
+    shared: dict = {"input": (arr, g)}
     for k, (seed, p) in enumerate(zip(seeds, plist)):
         single.append(trace_surface(volume, seed, params=p, agree_fraction=agree_fraction,
-                                    **kwargs))
+                                    _shared=shared, **kwargs))
         if progress is not None:
             progress(k + 1, H)
     t_trace = time.perf_counter()

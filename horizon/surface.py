@@ -318,7 +318,7 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
                   event: str = "auto", roi=None, mask=None, order: Order = "both",
                   workers: int | None = None, agree_fraction: float = 0.5,
                   fill_rounds: int = 3, recorder=None, progress=None,
-                  _engine=None) -> Surface:
+                  _engine=None, _shared: dict | None = None) -> Surface:
     """Trace a horizon surface from one seed, without a guide.
 
     The engine behind :func:`horizon.trace_surface`, which also takes ``guide=``; every
@@ -330,6 +330,10 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
         As for :func:`horizon.trace_surface`.
     _engine : optional
         The section engine of a tiled surface (:mod:`horizon.tiles`); None: this process.
+    _shared : dict, optional
+        Kept by the caller across calls on the same volume with the same ``roi`` and
+        ``mask`` (:func:`horizon.trace_surfaces`): the input array and the
+        seed-independent preparation are computed by the first call and reused.
 
     Returns
     -------
@@ -364,7 +368,12 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
     _warn_omega0(p)
 
     is_da = _is_dataarray(volume)
-    arr, g = _prepare_input(volume)
+    if _shared is not None and "input" in _shared:
+        arr, g = _shared["input"]
+    else:
+        arr, g = _prepare_input(volume)
+        if _shared is not None:
+            _shared["input"] = (arr, g)
     ni, nx, _ns = arr.shape
     i0, j0, s0 = _seed_index(seed, arr.shape, g, is_da)
     if roi is not None:  # read only the region: trace its bounding box, then pad back
@@ -376,7 +385,7 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
                                    "fill_rounds": fill_rounds, "progress": progress,
                                    "_engine": _engine})
 
-    pv = _prepare_volume(arr, g, roi, mask, p, i0, j0, s0, _engine)
+    pv = _prepare_volume(arr, g, roi, mask, p, i0, j0, s0, _engine, _shared)
     sv = _prepare_source(arr, pv, p, (i0, j0, s0), _engine)
     t_prep = time.perf_counter()
 
@@ -450,10 +459,25 @@ class _Marched(NamedTuple):
     t_fill: float
 
 
-def _prepare_volume(arr, g, roi, mask, p, i0, j0, s0, _engine):
-    """Stage 1 of :func:`trace_surface`: trace statistics, validity (live, unmasked, inside
-    the ROI), the checks of the seed and the normalisation spread (a pure move out of
-    :func:`trace_surface`)."""
+class _VolumePart(NamedTuple):
+    """What :func:`_prepare_volume` computes that does not depend on the seed: trace
+    statistics, validity, the region and the normalisation spread. Several horizons on
+    one volume (:func:`horizon.trace_surfaces`) compute it once (``_shared``)."""
+
+    lazy: bool
+    bricks: bool
+    arr_c: Any
+    valid: Any
+    allowed: np.ndarray
+    live: np.ndarray
+    roi_m: Any
+    loader: Any
+    spread: float
+    constant: bool
+
+
+def _volume_part(arr, g, roi, mask, _engine) -> _VolumePart:
+    """The seed-independent part of stage 1 (see :class:`_VolumePart`)."""
     ni, nx, ns = arr.shape
     from .kernels import surface as KS
 
@@ -490,39 +514,12 @@ def _prepare_volume(arr, g, roi, mask, p, i0, j0, s0, _engine):
                             f"{arr.shape} (samples)")
     if valid is not None:
         valid &= allowed[:, :, None]
-    ia, ib = max(i0 - 3, 0), min(i0 + 4, ni)
-    ja, jb = max(j0 - 3, 0), min(j0 + 4, nx)
     loader = None
-    near_raw = near_valid = None
     if bricks:
         loader = BrickLoader(arr_c if arr_c is not None else arr, allowed, all_finite,
                              sample_mask)
-        near_raw = loader.raw(slice(ia, ib), slice(ja, jb))
-        near_valid = loader.valid(slice(ia, ib), slice(ja, jb), near_raw)
         if lazy:
             valid = None  # per brick (the loader), never volume-sized
-
-    where = _seed_where(g, i0, j0, s0)
-    if not live[i0, j0]:
-        li, lj = np.nonzero(live)
-        if li.size == 0:
-            raise DataError("every trace of the volume is dead (all zero, constant or NaN)")
-        k = int(np.argmin((li - i0) ** 2 + (lj - j0) ** 2))
-        raise SeedError(f"seed {where} is on a dead trace (all zero, constant or NaN); "
-                        f"the nearest live trace is {g['dims'][0]}={g['il'][li[k]]}, "
-                        f"{g['dims'][1]}={g['xl'][lj[k]]}")
-    if roi_m is not None and not roi_m[i0, j0]:
-        raise SeedError(f"seed {where} is outside the region of interest")
-    if not allowed[i0, j0]:
-        raise SeedError(f"seed {where} is on a masked trace; pick a seed on unmasked data")
-    k0 = round(s0)
-    lo, hi = max(k0 - p.half_window, 0), min(k0 + p.half_window + 1, ns)
-    seed_valid = (valid[i0, j0, lo:hi] if valid is not None else
-                  near_valid[i0 - ia, j0 - ja, lo:hi] if lazy and near_valid is not None
-                  else None)
-    if seed_valid is not None and not seed_valid.all():
-        raise SeedError(f"seed {where} is on (or within half_window={p.half_window} samples "
-                        "of) NaN or masked samples; pick a seed on valid data")
 
     # normalise once (O(1) values keep the kernel's epsilon and event scale meaningful)
     if lazy:  # the same sample as below, from the streaming pass
@@ -548,10 +545,58 @@ def _prepare_volume(arr, g, roi, mask, p, i0, j0, s0, _engine):
             sub = arr_c[valid]
     sub = np.asarray(sub, dtype=np.float64)
     spread = float(np.std(sub)) if sub.size else 0.0
-    if not np.isfinite(spread) or spread <= 1e-12 * max(1.0, float(np.max(np.abs(sub)))):
+    constant = (not np.isfinite(spread)
+                or spread <= 1e-12 * max(1.0, float(np.max(np.abs(sub))) if sub.size
+                                         else 1.0))
+    return _VolumePart(lazy, bricks, arr_c, valid, allowed, live, roi_m, loader, spread,
+                       constant)
+
+
+def _prepare_volume(arr, g, roi, mask, p, i0, j0, s0, _engine, _shared=None):
+    """Stage 1 of :func:`trace_surface`: trace statistics, validity (live, unmasked, inside
+    the ROI), the checks of the seed and the normalisation spread. ``_shared``: a dict
+    kept by the caller across seeds on the same volume, ``roi`` and ``mask``, that holds
+    the seed-independent part (:func:`_volume_part`) after the first call."""
+    ni, nx, ns = arr.shape
+    if _shared is not None and "volume_part" in _shared:
+        vp = _shared["volume_part"]
+    else:
+        vp = _volume_part(arr, g, roi, mask, _engine)
+        if _shared is not None and not vp.bricks:  # a brick loader keeps per-run state
+            _shared["volume_part"] = vp
+    lazy, bricks, arr_c, valid, allowed, live, roi_m, loader = vp[:8]
+    ia, ib = max(i0 - 3, 0), min(i0 + 4, ni)
+    ja, jb = max(j0 - 3, 0), min(j0 + 4, nx)
+    near_raw = near_valid = None
+    if bricks:
+        near_raw = loader.raw(slice(ia, ib), slice(ja, jb))
+        near_valid = loader.valid(slice(ia, ib), slice(ja, jb), near_raw)
+
+    where = _seed_where(g, i0, j0, s0)
+    if not live[i0, j0]:
+        li, lj = np.nonzero(live)
+        if li.size == 0:
+            raise DataError("every trace of the volume is dead (all zero, constant or NaN)")
+        k = int(np.argmin((li - i0) ** 2 + (lj - j0) ** 2))
+        raise SeedError(f"seed {where} is on a dead trace (all zero, constant or NaN); "
+                        f"the nearest live trace is {g['dims'][0]}={g['il'][li[k]]}, "
+                        f"{g['dims'][1]}={g['xl'][lj[k]]}")
+    if roi_m is not None and not roi_m[i0, j0]:
+        raise SeedError(f"seed {where} is outside the region of interest")
+    if not allowed[i0, j0]:
+        raise SeedError(f"seed {where} is on a masked trace; pick a seed on unmasked data")
+    k0 = round(s0)
+    lo, hi = max(k0 - p.half_window, 0), min(k0 + p.half_window + 1, ns)
+    seed_valid = (valid[i0, j0, lo:hi] if valid is not None else
+                  near_valid[i0 - ia, j0 - ja, lo:hi] if lazy and near_valid is not None
+                  else None)
+    if seed_valid is not None and not seed_valid.all():
+        raise SeedError(f"seed {where} is on (or within half_window={p.half_window} samples "
+                        "of) NaN or masked samples; pick a seed on valid data")
+    if vp.constant:
         raise DataError("volume is constant: there is no signal to trace")
     return _Prepared(lazy, bricks, arr_c, valid, allowed, roi_m, ia, ib, ja, jb, loader,
-                     near_raw, near_valid, k0, spread)
+                     near_raw, near_valid, k0, vp.spread)
 
 
 def _prepare_source(arr, pv: _Prepared, p, seed_idx, _engine) -> _Source:

@@ -18,29 +18,18 @@ def nan_median_filter(a: np.ndarray, radius: int, where: np.ndarray | None = Non
     """Median of the finite values in the ``(2 radius + 1)^2`` box around each point.
 
     Returns NaN where the box has no finite value, and where ``where`` (bool, shape of
-    ``a``; default everywhere) is False: only those points are computed.
+    ``a``; default everywhere) is False: only those points are computed. The loop runs
+    in :func:`horizon.kernels.repick.box_nan_median` (the same numbers as
+    ``np.nanmedian`` of every box; reference :func:`horizon.reference.repick.
+    nan_median_filter`).
     """
-    from numpy.lib.stride_tricks import sliding_window_view
+    from .kernels.repick import box_nan_median
 
-    r = int(radius)
-    pad = np.pad(np.asarray(a, dtype=float), r, mode="constant", constant_values=np.nan)
-    win = sliding_window_view(pad, (2 * r + 1, 2 * r + 1))
-    if where is None:
-        flat = win.reshape(a.shape[0], a.shape[1], -1)
-    else:
-        flat = win[np.asarray(where, bool)].reshape(-1, (2 * r + 1) ** 2)
-    # one sort of every box (NaN sorts last) and the middle of its finite values: the
-    # same numbers as np.nanmedian, several times faster than its masked path
-    flat = np.sort(flat, axis=-1)
-    cnt = np.isfinite(flat).sum(axis=-1)
-    have = cnt > 0
-    lo = np.take_along_axis(flat, np.maximum(cnt - 1, 0)[..., None] // 2, axis=-1)[..., 0]
-    hi = np.take_along_axis(flat, (cnt // 2)[..., None], axis=-1)[..., 0]
-    med = np.where(have, 0.5 * (lo + hi), np.nan)
-    if where is None:
-        return med
-    out = np.full(a.shape, np.nan)
-    out[np.asarray(where, bool)] = med
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    w = (np.zeros((0, 0), np.uint8) if where is None else
+         np.ascontiguousarray(np.asarray(where, bool)).view(np.uint8))
+    out = np.empty(a.shape)
+    box_nan_median(a, int(radius), w, out)
     return out
 
 

@@ -348,11 +348,16 @@ def trace_surfaces(volume, seeds, *, params=None, event="auto", names=None,
     # the work that is the same for every horizon (the input array, trace statistics,
     # validity, the amplitude scale) is done once, by the first horizon's call
     shared: dict = {"input": (arr, g)}
-    for k, (seed, p) in enumerate(zip(seeds, plist)):
-        single.append(trace_surface(volume, seed, params=p, agree_fraction=agree_fraction,
-                                    _shared=shared, **kwargs))
-        if progress is not None:
-            progress(k + 1, H)
+    try:
+        for k, (seed, p) in enumerate(zip(seeds, plist)):
+            single.append(trace_surface(volume, seed, params=p,
+                                        agree_fraction=agree_fraction, _shared=shared,
+                                        **kwargs))
+            if progress is not None:
+                progress(k + 1, H)
+    finally:
+        if shared.get("pool") is not None:
+            shared["pool"].shutdown(wait=True)
     t_trace = time.perf_counter()
     events_final = [s.event for s in single]
     allowed = _allowed_traces(arr, g, kwargs)

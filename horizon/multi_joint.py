@@ -62,36 +62,23 @@ def continuous_region(th: np.ndarray, step: float, anchor: tuple[int, int] | Non
     take; where one of them missed the throw (or skipped a cycle) it steps. The region
     connected to the anchor (the seeds' trace) by steps of at most ``step`` (4-neighbour
     moves between finite points) is the one the prior trusts; without an anchor on a
-    finite point, the largest such region.
+    finite point, the largest such region. The flood fill runs in
+    :func:`horizon.kernels.repick.step_region` (reference: :func:`horizon.reference.
+    repick.continuous_region`).
 
     Returns
     -------
     ndarray of bool, shape of ``th``
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
+    from .kernels.repick import step_region
 
-    ni, nx = th.shape
-    fin = np.isfinite(th)
-    idx = np.arange(ni * nx).reshape(ni, nx)
-    rows, cols = [], []
-    with np.errstate(invalid="ignore"):
-        for a, b, d in ((idx[:-1], idx[1:], np.abs(th[1:] - th[:-1])),
-                        (idx[:, :-1], idx[:, 1:], np.abs(th[:, 1:] - th[:, :-1]))):
-            e = np.isfinite(d) & (d <= step)
-            rows.append(a[e])
-            cols.append(b[e])
-    r = np.concatenate(rows)
-    c = np.concatenate(cols)
-    g = coo_matrix((np.ones(r.size, np.int8), (r, c)), shape=(ni * nx, ni * nx))
-    _, lab = connected_components(g, directed=False)
-    lab = lab.reshape(ni, nx)
-    if anchor is not None and fin[anchor]:
-        return fin & (lab == lab[anchor])
-    if not fin.any():
-        return fin
-    counts = np.bincount(lab[fin])
-    return fin & (lab == int(np.argmax(counts)))
+    th = np.ascontiguousarray(th, dtype=np.float64)
+    out = np.empty(th.shape, np.uint8)
+    if anchor is not None and np.isfinite(th[anchor]):
+        step_region(th, float(step), int(anchor[0]), int(anchor[1]), out)
+    else:
+        step_region(th, float(step), -1, -1, out)
+    return out.view(bool)
 
 
 def _expected_thickness(Z, trusted, k, radius, step=None, anchor=None):

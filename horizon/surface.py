@@ -103,6 +103,9 @@ class _Ctx:
     kargs: dict
     demean: bool
     quality_w: float
+    #: a thread pool kept by the caller (several horizons share one: starting threads
+    #: for every call costs more CPU than a small surface's sections); None: one per call
+    pool: Any = None
 
 
 def _trace_sections(ctx: _Ctx, src: tuple[np.ndarray, float], valid: np.ndarray,
@@ -139,7 +142,9 @@ def _trace_sections(ctx: _Ctx, src: tuple[np.ndarray, float], valid: np.ndarray,
     else:  # a BrickCache: the lines grouped by brick, one brick in memory at a time
         scale = src.scale
         blocks = src.blocks(axis, lines)
-    ex = ThreadPoolExecutor(max_workers=workers) if workers > 1 else None
+    own = ctx.pool is None
+    ex = (ThreadPoolExecutor(max_workers=workers) if own else ctx.pool) if workers > 1 \
+        else None
     try:
         for sel, local, data, valid_b, allowed_b in blocks:
             mb = sel.size
@@ -164,7 +169,7 @@ def _trace_sections(ctx: _Ctx, src: tuple[np.ndarray, float], valid: np.ndarray,
             if mb != m:
                 pos[sel], qual[sel], flg[sel] = pb, qb, fb
     finally:
-        if ex is not None:
+        if ex is not None and own:
             ex.shutdown(wait=True)
     return pos, qual, flg
 
@@ -333,7 +338,9 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
     _shared : dict, optional
         Kept by the caller across calls on the same volume with the same ``roi`` and
         ``mask`` (:func:`horizon.trace_surfaces`): the input array and the
-        seed-independent preparation are computed by the first call and reused.
+        seed-independent preparation are computed by the first call and reused, and
+        the sections run in one thread pool (``_shared["pool"]``; the caller shuts it
+        down).
 
     Returns
     -------
@@ -387,6 +394,13 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
 
     pv = _prepare_volume(arr, g, roi, mask, p, i0, j0, s0, _engine, _shared)
     sv = _prepare_source(arr, pv, p, (i0, j0, s0), _engine)
+    if _shared is not None and workers > 1:  # one pool for every horizon of the caller
+        if _shared.get("pool") is None or _shared.get("pool_workers") != workers:
+            if _shared.get("pool") is not None:
+                _shared["pool"].shutdown(wait=True)
+            _shared["pool"] = ThreadPoolExecutor(max_workers=workers)
+            _shared["pool_workers"] = workers
+        sv.ctx.pool = _shared["pool"]
     t_prep = time.perf_counter()
 
     run = _Run(order=order, workers=workers, agree_fraction=agree_fraction,

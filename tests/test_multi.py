@@ -296,3 +296,27 @@ def test_continuous_region_against_a_flood_fill():
                 stack.append((a, b))
     np.testing.assert_array_equal(got, want)
     assert not got[:, 9:].any() and got[:, :9].sum() == 12 * 9 - 1
+
+
+def test_map_kernels_against_their_numpy_references():
+    from horizon.reference.repick import continuous_region as region_ref
+    from horizon.reference.repick import nan_median_filter as median_ref
+
+    rng = np.random.default_rng(11)
+    for trial in range(6):
+        ni, nx = rng.integers(1, 14, 2)
+        a = rng.normal(0, 3, (ni, nx)).round(1)  # ties: the median of equal values
+        a[rng.random((ni, nx)) < 0.3] = np.nan
+        where = rng.random((ni, nx)) < 0.6
+        for r in (1, 2, 3):
+            for w in (None, where):
+                got = nan_median_filter(a, r, where=w)
+                want = median_ref(a, r, where=w)
+                np.testing.assert_array_equal(np.isnan(got), np.isnan(want))
+                np.testing.assert_allclose(got[np.isfinite(got)], want[np.isfinite(want)],
+                                           rtol=0, atol=1e-12)
+        th = 40 + np.cumsum(rng.normal(0, 1.2, (ni, nx)), axis=1)
+        th[rng.random((ni, nx)) < 0.15] = np.nan
+        for anchor in (None, (int(ni // 2), int(nx // 2)), (0, 0)):
+            np.testing.assert_array_equal(M.continuous_region(th, 1.5, anchor),
+                                          region_ref(th, 1.5, anchor))

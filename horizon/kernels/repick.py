@@ -56,3 +56,85 @@ def match_reference(vol, ii, jj, p, k0, ref, radius, pos, ncc):
             frac = min(max(0.5 * (a - d) / den, -0.5), 0.5)
         pos[n] = k0[n] - radius - 1 + mb + frac
         ncc[n] = b
+
+
+@jit
+def box_nan_median(a, radius, where, out):
+    """Median of the finite values of ``a`` (2-D float64) in the ``(2 radius + 1)^2``
+    box around each point (the box clipped at the edges), written to ``out``; NaN where
+    the box has no finite value or where ``where`` (uint8, shape of ``a``, or of size 0:
+    everywhere) is 0. The middle two of the sorted values are averaged as
+    ``np.nanmedian`` does (the plain-NumPy reference: :func:`horizon.reference.
+    repick.nan_median_filter`)."""
+    ni, nx = a.shape
+    every = where.size == 0
+    buf = np.empty((2 * radius + 1) ** 2)
+    for i in range(ni):
+        for j in range(nx):
+            if not every and where[i, j] == 0:
+                out[i, j] = np.nan
+                continue
+            n = 0
+            for a_ in range(max(i - radius, 0), min(i + radius + 1, ni)):
+                for b_ in range(max(j - radius, 0), min(j + radius + 1, nx)):
+                    v = a[a_, b_]
+                    if np.isfinite(v):
+                        # insertion into the sorted buffer
+                        k = n
+                        while k > 0 and buf[k - 1] > v:
+                            buf[k] = buf[k - 1]
+                            k -= 1
+                        buf[k] = v
+                        n += 1
+            if n == 0:
+                out[i, j] = np.nan
+            else:
+                out[i, j] = 0.5 * (buf[(n - 1) // 2] + buf[n // 2])
+
+
+@jit
+def step_region(th, step, ai, aj, out):
+    """The points of ``th`` (2-D float64) reachable from ``(ai, aj)`` by inline / xline
+    moves between finite points that step by at most ``step``; written to ``out``
+    (uint8). ``ai < 0``: the largest such region (the first found on a tie, in row-major
+    order of the region's first point). The plain-NumPy reference (sparse connected
+    components): :func:`horizon.reference.repick.continuous_region`."""
+    ni, nx = th.shape
+    lab = np.full((ni, nx), -1, np.int64)
+    stack_i = np.empty(ni * nx, np.int64)
+    stack_j = np.empty(ni * nx, np.int64)
+    best, best_n, n_lab = -1, 0, 0
+    for i0 in range(ni):
+        for j0 in range(nx):
+            if lab[i0, j0] >= 0 or not np.isfinite(th[i0, j0]):
+                continue
+            if ai >= 0 and (i0 != ai or j0 != aj):
+                continue
+            lab[i0, j0] = n_lab
+            top = 0
+            stack_i[0] = i0
+            stack_j[0] = j0
+            top = 1
+            cnt = 0
+            while top > 0:
+                top -= 1
+                i = stack_i[top]
+                j = stack_j[top]
+                cnt += 1
+                for d in range(4):
+                    a = i + (1 if d == 0 else -1 if d == 1 else 0)
+                    b = j + (1 if d == 2 else -1 if d == 3 else 0)
+                    if a < 0 or a >= ni or b < 0 or b >= nx or lab[a, b] >= 0:
+                        continue
+                    v = th[a, b]
+                    if np.isfinite(v) and abs(v - th[i, j]) <= step:
+                        lab[a, b] = n_lab
+                        stack_i[top] = a
+                        stack_j[top] = b
+                        top += 1
+            if cnt > best_n:
+                best, best_n = n_lab, cnt
+            n_lab += 1
+    for i in range(ni):
+        for j in range(nx):
+            out[i, j] = 1 if (best >= 0 and lab[i, j] == best) else 0

@@ -255,14 +255,20 @@ def _rebuild(s: Surface, vol: np.ndarray, z: np.ndarray, c: np.ndarray, f: np.nd
     where the point is unchanged (NaN where it was re-picked)."""
     import warnings
 
-    from .surface import _cubic_at, _index_to_coord
+    from .surface import _index_to_coord
 
     changed = ~((z == s.sample_index) | (np.isnan(z) & np.isnan(s.sample_index)))
     sim = np.where(changed, np.nan, s.similarity)
     # the traced amplitudes where the point is unchanged; only re-picks are sampled
     amp = np.array(s.amplitude, dtype=float, copy=True)
     if changed.any():
-        amp[changed] = _cubic_at(valid_arr, np.where(changed, z, np.nan))[changed]
+        # the cubic at the changed points only (the same taps as the surface's
+        # amplitude, horizon.kernels.surface.cubic_at), not a pass over the whole map
+        from ._repick import _cubic_points
+
+        ci, cj = np.nonzero(changed & np.isfinite(z))
+        amp[changed] = np.nan
+        amp[ci, cj] = _cubic_points(valid_arr, ci, cj, z[ci, cj])
     vert = _index_to_coord(s._geom.get("vcoord"), z)
     ni, nx = z.shape
     with warnings.catch_warnings():
@@ -361,14 +367,13 @@ def trace_surfaces(volume, seeds, *, params=None, event="auto", names=None,
     t_trace = time.perf_counter()
     events_final = [s.event for s in single]
     allowed = _allowed_traces(arr, g, kwargs)
-    vol = arr
-    if not np.isfinite(arr).all():
-        vol = np.nan_to_num(arr)
+    finite = bool(np.isfinite(arr).all())
+    vol = arr if finite else np.nan_to_num(arr)
     Z, C, F, info = joint_step(vol, single, events_final, allowed=allowed,
                                min_separation=float(min_separation),
                                agree_fraction=agree_fraction, radius=int(isochron_radius),
                                rounds=int(rounds) if joint else 0)
-    valid_arr = arr if np.isfinite(arr).all() else np.where(np.isfinite(arr), arr, np.nan)
+    valid_arr = arr if finite else np.where(np.isfinite(arr), arr, np.nan)
     final = [_rebuild(s, vol, Z[k], C[k], F[k], valid_arr) for k, s in enumerate(single)]
     t_end = time.perf_counter()
     info.update(seconds=t_end - t0, seconds_check=t_check - t0,

@@ -59,13 +59,43 @@ def match_reference(vol, ii, jj, p, k0, ref, radius, pos, ncc):
 
 
 @jit
+def _select(buf, n, k):
+    """The ``k``-th smallest of ``buf[:n]`` (0-based), by Hoare's quickselect in place
+    (``buf[:n]`` is reordered; the middle element as the pivot)."""
+    lo = 0
+    hi = n - 1
+    while lo < hi:
+        piv = buf[(lo + hi) // 2]
+        i = lo
+        j = hi
+        while i <= j:
+            while buf[i] < piv:
+                i += 1
+            while buf[j] > piv:
+                j -= 1
+            if i <= j:
+                t = buf[i]
+                buf[i] = buf[j]
+                buf[j] = t
+                i += 1
+                j -= 1
+        if k <= j:
+            hi = j
+        elif k >= i:
+            lo = i
+        else:
+            break
+    return buf[k]
+
+
+@jit
 def box_nan_median(a, radius, where, out):
     """Median of the finite values of ``a`` (2-D float64) in the ``(2 radius + 1)^2``
     box around each point (the box clipped at the edges), written to ``out``; NaN where
     the box has no finite value or where ``where`` (uint8, shape of ``a``, or of size 0:
     everywhere) is 0. The middle two of the sorted values are averaged as
     ``np.nanmedian`` does (the plain-NumPy reference: :func:`horizon.reference.
-    repick.nan_median_filter`)."""
+    repick.nan_median_filter`); they are found by selection, not a sort."""
     ni, nx = a.shape
     every = where.size == 0
     buf = np.empty((2 * radius + 1) ** 2)
@@ -79,17 +109,23 @@ def box_nan_median(a, radius, where, out):
                 for b_ in range(max(j - radius, 0), min(j + radius + 1, nx)):
                     v = a[a_, b_]
                     if np.isfinite(v):
-                        # insertion into the sorted buffer
-                        k = n
-                        while k > 0 and buf[k - 1] > v:
-                            buf[k] = buf[k - 1]
-                            k -= 1
-                        buf[k] = v
+                        buf[n] = v
                         n += 1
             if n == 0:
                 out[i, j] = np.nan
+                continue
+            k = (n - 1) // 2
+            lo = _select(buf, n, k)
+            if n % 2 == 1:
+                out[i, j] = lo
             else:
-                out[i, j] = 0.5 * (buf[(n - 1) // 2] + buf[n // 2])
+                # after the selection every value above index k is >= lo: the upper
+                # middle is their smallest
+                hi = buf[k + 1]
+                for q in range(k + 2, n):
+                    if buf[q] < hi:
+                        hi = buf[q]
+                out[i, j] = 0.5 * (lo + hi)
 
 
 @jit

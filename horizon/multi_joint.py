@@ -107,7 +107,9 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
                radius: int = 3, rounds: int = 3, c_min: float = 0.5,
                min_ncc: float = 0.3, ncc_margin: float = 0.05,
                dev_fraction: float | None = None, continuity: bool = True,
-               anchors=None, vote: bool = True):
+               anchors=None, vote: bool = True, offsets: bool = True,
+               offset_passes: int = 2, offset_kw: dict | None = None,
+               pairs: bool = True):
     """Re-pick uncertain points of neighbouring horizons from the isochron prior.
 
     Parameters
@@ -167,6 +169,16 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
                      [s.params.half_window for s in surfaces])
     if anchors is None:
         anchors = [tuple(int(v) for v in s.seed_index[:2]) for s in surfaces[:-1]]
+    if offsets and H >= 2 and rounds > 0:
+        seeds_ij = [tuple(int(v) for v in s.seed_index[:2]) for s in surfaces]
+        for _ in range(offset_passes):  # moved patches join their neighbours
+            oi = joint_offsets(vol, Z, C, F, periods, refs, seeds_ij,
+                               agree_fraction=agree_fraction,
+                               min_separation=min_separation, **(offset_kw or {}))
+            for key, v in oi.items():
+                info[key] = [a + b for a, b in zip(info.get(key, [0] * H), v)]
+            if sum(oi["offset_moved"]) == 0:
+                break
     if vote and H >= 2 and rounds > 0:
         info.update(stack_vote(vol, Z, C, F, periods, refs, allowed=allowed))
     if H < 2:
@@ -176,7 +188,7 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
                 min_separation=min_separation, agree_fraction=agree_fraction,
                 dev_fraction=dev_fraction, min_ncc=min_ncc, ncc_margin=ncc_margin,
                 info=info)
-    for rnd in range(rounds):
+    for rnd in range(rounds if pairs else 0):
         changed = _joint_round(js, surfaces, radius=radius, c_min=c_min,
                                continuity=continuity, anchors=anchors)
         info["rounds"] = rnd + 1
@@ -479,4 +491,207 @@ def stack_vote(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, per
             changed += int(ii.size)
         if changed == 0:
             break
+    return info
+
+
+# ----------------------------------------------------------------------------------
+# joint patch offsets: every horizon takes the throw its neighbours take
+# ----------------------------------------------------------------------------------
+def _isochron_groups(La, Lb, th, small):
+    """Isochron steps between the patches of two horizons (labels ``La``, ``Lb``, -1
+    where not used; ``th`` their isochron): trace pairs 1, 2, 4 and 8 traces apart
+    along an inline or xline (:func:`horizon.globalsurf.straddling_pairs`, so that a
+    fault zone between two patches is bridged) whose two points lie in different patch
+    pairs ``(La, Lb)``, grouped by those. Returns ``(a1, b1, a2, b2, d, n)``: per group
+    the patches at the first and the second end, the median isochron step ``d`` (0 where
+    below ``small``: continuous within the tolerance) and the number of pairs."""
+    from .globalsurf import straddling_pairs
+
+    ok = (La >= 0) & (Lb >= 0)
+    nb = int(Lb.max()) + 1 if ok.any() else 1
+    comb = np.where(ok, La.astype(np.int64) * nb + Lb, -1)
+    uniq, inv = np.unique(comb[ok], return_inverse=True)
+    lab = np.full(La.shape, -1, np.int64)
+    lab[ok] = inv.ravel()
+    pa, pb, group, lo, hi = straddling_pairs(lab, ok)
+    e = np.zeros(0, np.int64)
+    if group.size == 0:
+        return e, e, e, e, np.zeros(0), e
+    d = th[pb[:, 0], pb[:, 1]] - th[pa[:, 0], pa[:, 1]]
+    ng = lo.size
+    order = np.argsort(group, kind="stable")
+    cnt = np.bincount(group, minlength=ng)
+    starts = np.concatenate([[0], np.cumsum(cnt)[:-1]])
+    ds = d[order]
+    med = np.array([np.median(ds[s_:s_ + c]) for s_, c in zip(starts, cnt)])
+    med[np.abs(med) < small] = 0.0
+    c1, c2 = uniq[lo], uniq[hi]
+    return c1 // nb, c1 % nb, c2 // nb, c2 % nb, med, cnt
+
+
+def _joint_cuts(Z, periods, agree_fraction, frac=0.25):
+    """Per horizon, the inline / xline steps kept inside its patches: not a step of more
+    than ``agree_fraction`` of its period (as :func:`horizon.globalsurf.patch_labels`),
+    and not where the isochron to a neighbour changes by more than ``frac`` of the
+    period (a horizon that ramps across a fault zone onto another cycle has no step of
+    its own there, but its isochron to a neighbour that took the throw changes)."""
+    H = Z.shape[0]
+    keep_d = [np.ones((Z.shape[1] - 1, Z.shape[2]), bool) for _ in range(H)]
+    keep_r = [np.ones((Z.shape[1], Z.shape[2] - 1), bool) for _ in range(H)]
+    with np.errstate(invalid="ignore"):
+        for k in range(H - 1):
+            th = Z[k + 1] - Z[k]
+            tol = frac * max(periods[k], periods[k + 1])
+            cd = np.abs(np.diff(th, axis=0)) > tol
+            cr = np.abs(np.diff(th, axis=1)) > tol
+            for m in (k, k + 1):
+                keep_d[m] &= ~cd
+                keep_r[m] &= ~cr
+    return keep_d, keep_r
+
+
+def joint_offsets(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, periods,
+                  refs, seeds, *, agree_fraction: float, min_separation: float,
+                  min_patch: int = 6, prior: float = 0.1, iterations: int = 8,
+                  min_ncc: float = 0.3, ncc_margin: float = 0.05,
+                  isochron_cuts: bool = False, snap_fraction: float = 0.25) -> dict:
+    """Patch offsets of all horizons at once, from the continuity of their isochrons.
+
+    Each horizon is cut into *patches* where it steps by more than ``agree_fraction``
+    of its period (:func:`horizon.globalsurf.patch_labels`): inside a patch the march
+    stayed on one reflector; at a patch boundary it crossed a fault, or skipped a cycle.
+    Across a fault every horizon of the set takes (nearly) the same throw, and the
+    isochron between two neighbours stays continuous. So where the isochron between
+    horizons ``k`` and ``k + 1`` steps as one of them changes patch, one of those
+    patches is off. With an unknown offset ``c`` per patch (the seed's patch of every
+    horizon fixed at 0), every such step gives an equation ``(c[k+1, p2] - c[k, q2]) -
+    (c[k+1, p1] - c[k, q1]) = -d`` (``d`` the median isochron step over the boundary);
+    a weak prior ``prior * sqrt(size) * (0.1 + mean confidence)`` holds each patch
+    where it is, so that of two horizons that disagree at a boundary the less certain
+    one moves. Solved in the L1 sense (iteratively reweighted least squares,
+    ``scipy.sparse.linalg.lsqr``): a wrong patch moves whole rather than half of it
+    and half of its neighbour. A patch whose offset is at least half its period is
+    moved there and snapped to its reference waveform's best match nearby
+    (:func:`horizon._repick.match_reference`); the data decide: only where the match
+    is as good as the old pick (less ``ncc_margin``) and at least ``min_ncc``, and the
+    order of the horizons is kept. Moved points are flagged :data:`FLAG_NEIGHBOUR`.
+
+    ``Z``, ``C``, ``F`` (n_h, n_il, n_xl) are edited in place; returns counts.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.linalg import lsqr
+
+    from ._repick import match_reference
+    from .globalsurf import patch_labels
+
+    H = Z.shape[0]
+    info = {"offset_patches": [0] * H, "offset_moved": [0] * H}
+    if H < 2:
+        return info
+    labels, base, sizes, confs = [], [], [], []
+    n_tot = 0
+    fixed = []
+    keep_d, keep_r = (_joint_cuts(Z, periods, agree_fraction) if isochron_cuts else
+                      ([None] * H, [None] * H))
+    for k in range(H):
+        lab, n = patch_labels(Z[k], agree_fraction * periods[k], keep_d[k], keep_r[k])
+        size = np.bincount(lab[lab >= 0], minlength=n)
+        lab = np.where((lab >= 0) & (size[np.maximum(lab, 0)] >= min_patch), lab, -1)
+        cs = np.bincount(lab[lab >= 0], weights=np.clip(C[k][lab >= 0], 0, 1), minlength=n)
+        labels.append(lab)
+        base.append(n_tot)
+        sizes.append(size)
+        confs.append(cs / np.maximum(size, 1))
+        i0, j0 = seeds[k]
+        fixed.append(n_tot + lab[i0, j0] if lab[i0, j0] >= 0 else -1)
+        n_tot += n
+    rows_c, rows_v, rhs, wts = [], [], [], []
+    for k in range(H - 1):
+        th = Z[k + 1] - Z[k]
+        small = 0.25 * max(periods[k], periods[k + 1])
+        q1, p1, q2, p2, d, cnt = _isochron_groups(labels[k], labels[k + 1], th, small)
+        for q1_, p1_, q2_, p2_, d_, c_ in zip(q1, p1, q2, p2, d, cnt):
+            cols = [base[k + 1] + p2_, base[k] + q2_, base[k + 1] + p1_, base[k] + q1_]
+            rows_c.append(cols)
+            rows_v.append([1.0, -1.0, -1.0, 1.0])
+            rhs.append(-d_)
+            wts.append(float(np.sqrt(c_)))
+    if not rhs:
+        return info
+    free = np.ones(n_tot, bool)
+    for f in fixed:
+        if f >= 0:
+            free[f] = False
+    # patches not in any equation stay (no unknown for them)
+    used = np.zeros(n_tot, bool)
+    used[np.array(rows_c).ravel()] = True
+    free &= used
+    col = np.full(n_tot, -1)
+    col[free] = np.arange(int(free.sum()))
+    nf = int(free.sum())
+    if nf == 0:
+        return info
+    R = np.array(rows_c)
+    V = np.array(rows_v)
+    b = np.array(rhs)
+    w0 = np.array(wts)
+    m = b.size
+    pw = np.zeros(n_tot)
+    for k in range(H):
+        n = sizes[k].size
+        pw[base[k]:base[k] + n] = prior * np.sqrt(sizes[k]) * (0.1 + confs[k])
+    fi = np.flatnonzero(free)
+    x = np.zeros(n_tot)
+    delta = 0.1 * min(periods)
+    for _ in range(iterations):
+        r_eq = (V * x[R]).sum(axis=1) - b
+        we = w0 / np.maximum(np.abs(r_eq), delta)
+        wp = pw[fi] / np.maximum(np.abs(x[fi]), delta)
+        sq = np.sqrt(we)
+        cc = col[R]
+        keep = cc >= 0
+        ri = np.repeat(np.arange(m), 4).reshape(m, 4)
+        A1 = coo_matrix(((V * sq[:, None])[keep], (ri[keep], cc[keep])), shape=(m, nf))
+        A2 = coo_matrix((np.sqrt(wp), (np.arange(nf), np.arange(nf))), shape=(nf, nf))
+        from scipy.sparse import vstack
+
+        A = vstack([A1, A2]).tocsr()
+        rhs_v = np.concatenate([sq * b, np.zeros(nf)])
+        x[fi] = lsqr(A, rhs_v, atol=1e-10, btol=1e-10)[0]
+    for k in range(H):
+        n = sizes[k].size
+        c = x[base[k]:base[k] + n]
+        lab = labels[k]
+        move = np.abs(c) >= 0.5 * periods[k]
+        info["offset_patches"][k] = int(move.sum())
+        if not move.any() or refs[k] is None:
+            continue
+        ii, jj = np.nonzero((lab >= 0) & move[np.maximum(lab, 0)])
+        pred = Z[k][ii, jj] + c[lab[ii, jj]]
+        rad = max(1, math.ceil(snap_fraction * periods[k]))
+        new, ncc = match_reference(vol, ii, jj, pred, refs[k], rad)
+        _, old = match_reference(vol, ii, jj, Z[k][ii, jj], refs[k], 0)
+        with np.errstate(invalid="ignore"):
+            # the data decide, patch by patch (one point's match is noisy; a patch
+            # moves whole or not at all): its median correlation with the reference
+            # at the new place at least ``min_ncc`` and not below the old one's less
+            # ``ncc_margin``
+            pl = lab[ii, jj]
+            gain = np.where(np.isfinite(ncc), ncc, -1.0) - np.nan_to_num(old, nan=-1.0)
+            good = np.zeros(c.size, bool)
+            for p_ in np.flatnonzero(move):
+                sel = pl == p_
+                if sel.any():
+                    good[p_] = (np.median(np.where(np.isfinite(ncc[sel]), ncc[sel], -1.0))
+                                >= min_ncc) and np.median(gain[sel]) >= -ncc_margin
+            ok = good[pl] & np.isfinite(new)
+            up = Z[k - 1][ii, jj] if k > 0 else np.full(ii.size, -np.inf)
+            lo = Z[k + 1][ii, jj] if k < H - 1 else np.full(ii.size, np.inf)
+            ok &= ~(np.nan_to_num(up, nan=-np.inf) + min_separation > new)
+            ok &= ~(np.nan_to_num(lo, nan=np.inf) - min_separation < new)
+        ii, jj, new = ii[ok], jj[ok], new[ok]
+        Z[k][ii, jj] = new
+        F[k][ii, jj] = (F[k][ii, jj] & ~np.uint16(FLAG_DISAGREE)) | FLAG_NEIGHBOUR
+        C[k][ii, jj] *= 0.5
+        info["offset_moved"][k] = int(ii.size)
     return info

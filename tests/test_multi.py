@@ -84,8 +84,10 @@ def test_joint_step_repairs_an_uncertain_horizon_and_never_crosses(vol3):
     surfs = [_as_surface(z0, c0, v.period_samples, ev[0]),
              _as_surface(z1, c1, v.period_samples, ev[1])]
     for vote in (False, True):  # the isochron prior alone, and after the stack's vote
+        # (the joint patch offsets, tested on their own below, would fix the patch first)
         Z, _C, F, info = M.joint_step(v.data, surfs, ev, allowed=np.ones(z0.shape, bool),
-                                      min_separation=1.0, agree_fraction=0.5, vote=vote)
+                                      min_separation=1.0, agree_fraction=0.5, vote=vote,
+                                      offsets=False)
         assert np.all(Z[1] - Z[0] >= 1.0)
         assert np.abs(Z[1][3:9, 4:12] - v.horizons[1][3:9, 4:12]).max() < 1.0
         assert np.abs(Z[1][20:26, 18:25] - v.horizons[1][20:26, 18:25]).max() < 1.0
@@ -320,3 +322,58 @@ def test_map_kernels_against_their_numpy_references():
         for anchor in (None, (int(ni // 2), int(nx // 2)), (0, 0)):
             np.testing.assert_array_equal(M.continuous_region(th, 1.5, anchor),
                                           region_ref(th, 1.5, anchor))
+
+
+def test_joint_offsets_give_a_horizon_the_throw_its_neighbours_take():
+    from horizon.multi_joint import _LazyRefs, joint_offsets
+
+    v = synthetic.seismic_volume(40, 36, 200, n_reflectors=3, noise=0.1, fault_throw=8.0,
+                                 amplitude_fold=4, seed=6)
+    vol = np.asarray(v.data, dtype=np.float64)
+    true = v.horizons[:3].astype(float)
+    period = float(v.period_samples)
+    Z = true.copy()
+    far = np.zeros(Z.shape[1:], bool)
+    far[v.fault_iline + 1:] = True  # beyond the fault
+    Z[1][far] += period  # the middle horizon took the wrong throw: one cycle off
+    C = np.full(Z.shape, 0.9)
+    C[1][far] = 0.3  # and is unsure there
+    F = np.zeros(Z.shape, np.uint16)
+    refs = _LazyRefs(vol, Z.copy(), [~far] * 3, [6, 6, 6])
+    seeds = [(5, 18)] * 3
+    info = joint_offsets(vol, Z, C, F, [period] * 3, refs, seeds, agree_fraction=0.5,
+                         min_separation=1.0)
+    assert info["offset_moved"][1] > 0.9 * far.sum()
+    assert np.mean(np.abs(Z[1][far] - true[1][far]) <= 1) > 0.95
+    assert np.all((F[1][far] & M.FLAG_NEIGHBOUR) != 0)
+    for k in (0, 2):  # the certain neighbours stay
+        np.testing.assert_array_equal(Z[k], true[k])
+    # without the wrong throw nothing moves
+    Z2, C2, F2 = true.copy(), np.full(Z.shape, 0.9), np.zeros(Z.shape, np.uint16)
+    info = joint_offsets(vol, Z2, C2, F2, [period] * 3, refs, seeds, agree_fraction=0.5,
+                         min_separation=1.0)
+    assert sum(info["offset_moved"]) == 0
+    np.testing.assert_array_equal(Z2, true)
+
+
+def test_shared_preparation_gives_the_same_surfaces_as_single_runs(vol3):
+    """trace_surfaces prepares the volume once (input, statistics, scale, one thread
+    pool): each horizon as traced is bit for bit the one trace_surface gives alone."""
+    from horizon.surface import trace_surface as engine
+
+    v = vol3
+    da = v.to_dataarray()
+    seeds = [(10, 12, float(v.horizons[k, 10, 12])) for k in range(2)]
+    res = horizon.trace_surfaces(da, seeds, workers=2)
+    shared: dict = {}
+    try:
+        again = [engine(da, s, workers=2, _shared=shared) for s in seeds]
+    finally:
+        shared["pool"].shutdown()
+    assert "volume_part" in shared
+    for a, b, s in zip(res.independent, again, seeds):
+        alone = horizon.trace_surface(da, s, workers=2)
+        for x in (a, b):
+            np.testing.assert_array_equal(x.sample_index, alone.sample_index)
+            np.testing.assert_array_equal(x.flags, alone.flags)
+            np.testing.assert_array_equal(x.confidence, alone.confidence)

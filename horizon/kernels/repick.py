@@ -123,8 +123,7 @@ def box_nan_median(a, radius, where, out):
                 # middle is their smallest
                 hi = buf[k + 1]
                 for q in range(k + 2, n):
-                    if buf[q] < hi:
-                        hi = buf[q]
+                    hi = min(hi, buf[q])
                 out[i, j] = 0.5 * (lo + hi)
 
 

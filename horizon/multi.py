@@ -1,9 +1,18 @@
 """Several horizons at once: traced one by one, then made consistent with each other.
 
 :func:`trace_surfaces` traces one horizon per seed with :func:`horizon.trace_surface`
-and then runs a *joint step* over neighbouring horizons (the seeds are listed top
-first, which fixes the order):
+(the work that is the same for every horizon -- the input array, trace statistics,
+validity, the amplitude scale, the thread pool -- done once: ``trace_surface(...,
+_shared=)``) and then runs a *joint step* over neighbouring horizons (the seeds are
+listed top first, which fixes the order):
 
+00. Joint patch offsets (:func:`horizon.multi_joint.joint_offsets`): every horizon is
+   cut into patches at its steps; where the isochron between two neighbours steps as
+   one of them changes patch, one of the two took another throw (or cycle) than the
+   other. One offset per patch of every horizon, solved for all horizons at once in
+   the L1 sense, with a prior that holds confident patches: the less certain horizon
+   takes the throw its neighbours take. Moved patches are snapped to their waveform
+   and kept only where the data match at least as well.
 0. The stack votes (:func:`stack_vote`): every horizon predicts the others through
    their local isochrons, weighted by its confidence; where the certain horizons agree
    on a position that an unsure one did not pick (it skipped a cycle, or missed the
@@ -70,7 +79,7 @@ class Surfaces:
     independent : list of Surface
         The horizons as traced alone (before the joint step), for comparison.
     info : dict
-        Timings and counts of the joint step (``voted``, ``vote_filled``, ``repicked``,
+        Timings and counts of the joint step (``offset_patches``, ``offset_moved``, ``voted``, ``vote_filled``, ``repicked``,
         ``filled``, ``removed_for_order``; per horizon).
     """
 

@@ -1,6 +1,7 @@
 """The joint step of several horizons (:func:`horizon.trace_surfaces`): order kept,
 crossings undone, unsure picks re-picked from confident neighbours and the isochron
-between them (``stack_vote``), flagged ``FLAG_NEIGHBOUR``.
+between them (``stack_vote``), patch offsets solved for all horizons at once from the
+continuity of their isochrons (``joint_offsets``), flagged ``FLAG_NEIGHBOUR``.
 
 Split out of :mod:`horizon.multi` (which re-exports these names) to keep each module
 readable; it imports nothing from there.
@@ -130,6 +131,13 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
         fault block is confident there, but its isochron steps at the fault.
     vote : bool
         First let the whole stack vote (:func:`stack_vote`).
+    offsets : bool
+        Before the vote, the joint patch offsets (:func:`joint_offsets`), up to
+        ``offset_passes`` times (moved patches join their neighbours); ``offset_kw``
+        passed to it.
+    pairs : bool
+        The rounds of neighbour-pair re-picks (False: only the offsets, the vote and
+        the order).
     anchors : list of (int, int), optional
         Per neighbour pair, the trace the continuous region grows from (default: the
         upper horizon's seed trace).

@@ -79,8 +79,9 @@ class Surfaces:
     independent : list of Surface
         The horizons as traced alone (before the joint step), for comparison.
     info : dict
-        Timings and counts of the joint step (``offset_patches``, ``offset_moved``, ``voted``, ``vote_filled``, ``repicked``,
-        ``filled``, ``removed_for_order``; per horizon).
+        Timings and counts of the joint step (``offset_patches``, ``offset_moved``,
+        ``voted``, ``vote_filled``, ``repicked``, ``filled``, ``removed_for_order``; per
+        horizon).
     """
 
     surfaces: list[Surface]

@@ -109,7 +109,7 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
                min_ncc: float = 0.3, ncc_margin: float = 0.05,
                dev_fraction: float | None = None, continuity: bool = True,
                anchors=None, vote: bool = True, offsets: bool = True,
-               offset_passes: int = 2, offset_kw: dict | None = None,
+               offset_passes: int = 1, offset_kw: dict | None = None,
                pairs: bool = True):
     """Re-pick uncertain points of neighbouring horizons from the isochron prior.
 
@@ -527,11 +527,11 @@ def _isochron_groups(La, Lb, th, small):
         return e, e, e, e, np.zeros(0), e
     d = th[pb[:, 0], pb[:, 1]] - th[pa[:, 0], pa[:, 1]]
     ng = lo.size
-    order = np.argsort(group, kind="stable")
+    # the median of every group at once: sorted by (group, d), the middle one or two
+    ds = d[np.lexsort((d, group))]
     cnt = np.bincount(group, minlength=ng)
     starts = np.concatenate([[0], np.cumsum(cnt)[:-1]])
-    ds = d[order]
-    med = np.array([np.median(ds[s_:s_ + c]) for s_, c in zip(starts, cnt)])
+    med = 0.5 * (ds[starts + (cnt - 1) // 2] + ds[starts + cnt // 2])
     med[np.abs(med) < small] = 0.0
     c1, c2 = uniq[lo], uniq[hi]
     return c1 // nb, c1 % nb, c2 // nb, c2 % nb, med, cnt
@@ -560,7 +560,7 @@ def _joint_cuts(Z, periods, agree_fraction, frac=0.25):
 
 def joint_offsets(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, periods,
                   refs, seeds, *, agree_fraction: float, min_separation: float,
-                  min_patch: int = 6, prior: float = 0.1, iterations: int = 8,
+                  min_patch: int = 6, prior: float = 0.1, iterations: int = 6,
                   min_ncc: float = 0.3, ncc_margin: float = 0.05,
                   isochron_cuts: bool = False, snap_fraction: float = 0.25) -> dict:
     """Patch offsets of all horizons at once, from the continuity of their isochrons.
@@ -576,8 +576,8 @@ def joint_offsets(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, 
     (c[k+1, p1] - c[k, q1]) = -d`` (``d`` the median isochron step over the boundary);
     a weak prior ``prior * sqrt(size) * (0.1 + mean confidence)`` holds each patch
     where it is, so that of two horizons that disagree at a boundary the less certain
-    one moves. Solved in the L1 sense (iteratively reweighted least squares,
-    ``scipy.sparse.linalg.lsqr``): a wrong patch moves whole rather than half of it
+    one moves. Solved in the L1 sense (iteratively reweighted least squares, the
+    normal equations by ``scipy.sparse.linalg.spsolve``): a wrong patch moves whole rather than half of it
     and half of its neighbour. A patch whose offset is at least half its period is
     moved there and snapped to its reference waveform's best match nearby
     (:func:`horizon._repick.match_reference`); the data decide: only where the match
@@ -587,7 +587,6 @@ def joint_offsets(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, 
     ``Z``, ``C``, ``F`` (n_h, n_il, n_xl) are edited in place; returns counts.
     """
     from scipy.sparse import coo_matrix
-    from scipy.sparse.linalg import lsqr
 
     from ._repick import match_reference
     from .globalsurf import patch_labels
@@ -651,21 +650,22 @@ def joint_offsets(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, 
     fi = np.flatnonzero(free)
     x = np.zeros(n_tot)
     delta = 0.1 * min(periods)
+    from scipy.sparse import diags
+    from scipy.sparse.linalg import spsolve
+
+    cc = col[R]
+    keep = cc >= 0
+    ri = np.repeat(np.arange(m), 4).reshape(m, 4)
+    Mx = coo_matrix((V[keep], (ri[keep], cc[keep])), shape=(m, nf)).tocsr()
+    MT = Mx.T.tocsr()
     for _ in range(iterations):
+        # reweighted least squares: the normal equations of the weighted rows (small:
+        # one unknown per patch), solved directly
         r_eq = (V * x[R]).sum(axis=1) - b
         we = w0 / np.maximum(np.abs(r_eq), delta)
         wp = pw[fi] / np.maximum(np.abs(x[fi]), delta)
-        sq = np.sqrt(we)
-        cc = col[R]
-        keep = cc >= 0
-        ri = np.repeat(np.arange(m), 4).reshape(m, 4)
-        A1 = coo_matrix(((V * sq[:, None])[keep], (ri[keep], cc[keep])), shape=(m, nf))
-        A2 = coo_matrix((np.sqrt(wp), (np.arange(nf), np.arange(nf))), shape=(nf, nf))
-        from scipy.sparse import vstack
-
-        A = vstack([A1, A2]).tocsr()
-        rhs_v = np.concatenate([sq * b, np.zeros(nf)])
-        x[fi] = lsqr(A, rhs_v, atol=1e-10, btol=1e-10)[0]
+        N = (MT @ diags(we) @ Mx + diags(wp)).tocsc()
+        x[fi] = np.atleast_1d(spsolve(N, MT @ (we * b)))
     for k in range(H):
         n = sizes[k].size
         c = x[base[k]:base[k] + n]

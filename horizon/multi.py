@@ -1,9 +1,18 @@
 """Several horizons at once: traced one by one, then made consistent with each other.
 
 :func:`trace_surfaces` traces one horizon per seed with :func:`horizon.trace_surface`
-and then runs a *joint step* over neighbouring horizons (the seeds are listed top
-first, which fixes the order):
+(the work that is the same for every horizon -- the input array, trace statistics,
+validity, the amplitude scale, the thread pool -- done once: ``trace_surface(...,
+_shared=)``) and then runs a *joint step* over neighbouring horizons (the seeds are
+listed top first, which fixes the order):
 
+00. Joint patch offsets (:func:`horizon.multi_joint.joint_offsets`): every horizon is
+   cut into patches at its steps; where the isochron between two neighbours steps as
+   one of them changes patch, one of the two took another throw (or cycle) than the
+   other. One offset per patch of every horizon, solved for all horizons at once in
+   the L1 sense, with a prior that holds confident patches: the less certain horizon
+   takes the throw its neighbours take. Moved patches are snapped to their waveform
+   and kept only where the data match at least as well.
 0. The stack votes (:func:`stack_vote`): every horizon predicts the others through
    their local isochrons, weighted by its confidence; where the certain horizons agree
    on a position that an unsure one did not pick (it skipped a cycle, or missed the
@@ -70,8 +79,9 @@ class Surfaces:
     independent : list of Surface
         The horizons as traced alone (before the joint step), for comparison.
     info : dict
-        Timings and counts of the joint step (``voted``, ``vote_filled``, ``repicked``,
-        ``filled``, ``removed_for_order``; per horizon).
+        Timings and counts of the joint step (``offset_patches``, ``offset_moved``,
+        ``voted``, ``vote_filled``, ``repicked``, ``filled``, ``removed_for_order``; per
+        horizon).
     """
 
     surfaces: list[Surface]
@@ -255,14 +265,20 @@ def _rebuild(s: Surface, vol: np.ndarray, z: np.ndarray, c: np.ndarray, f: np.nd
     where the point is unchanged (NaN where it was re-picked)."""
     import warnings
 
-    from .surface import _cubic_at, _index_to_coord
+    from .surface import _index_to_coord
 
     changed = ~((z == s.sample_index) | (np.isnan(z) & np.isnan(s.sample_index)))
     sim = np.where(changed, np.nan, s.similarity)
     # the traced amplitudes where the point is unchanged; only re-picks are sampled
     amp = np.array(s.amplitude, dtype=float, copy=True)
     if changed.any():
-        amp[changed] = _cubic_at(valid_arr, np.where(changed, z, np.nan))[changed]
+        # the cubic at the changed points only (the same taps as the surface's
+        # amplitude, horizon.kernels.surface.cubic_at), not a pass over the whole map
+        from ._repick import _cubic_points
+
+        ci, cj = np.nonzero(changed & np.isfinite(z))
+        amp[changed] = np.nan
+        amp[ci, cj] = _cubic_points(valid_arr, ci, cj, z[ci, cj])
     vert = _index_to_coord(s._geom.get("vcoord"), z)
     ni, nx = z.shape
     with warnings.catch_warnings():
@@ -345,22 +361,29 @@ def trace_surfaces(volume, seeds, *, params=None, event="auto", names=None,
                      max_jump=float(max(p.max_jump for p in plist)))
     t_check = time.perf_counter()
     single = []
-    for k, (seed, p) in enumerate(zip(seeds, plist)):
-        single.append(trace_surface(volume, seed, params=p, agree_fraction=agree_fraction,
-                                    **kwargs))
-        if progress is not None:
-            progress(k + 1, H)
+    # the work that is the same for every horizon (the input array, trace statistics,
+    # validity, the amplitude scale) is done once, by the first horizon's call
+    shared: dict = {"input": (arr, g)}
+    try:
+        for k, (seed, p) in enumerate(zip(seeds, plist)):
+            single.append(trace_surface(volume, seed, params=p,
+                                        agree_fraction=agree_fraction, _shared=shared,
+                                        **kwargs))
+            if progress is not None:
+                progress(k + 1, H)
+    finally:
+        if shared.get("pool") is not None:
+            shared["pool"].shutdown(wait=True)
     t_trace = time.perf_counter()
     events_final = [s.event for s in single]
     allowed = _allowed_traces(arr, g, kwargs)
-    vol = arr
-    if not np.isfinite(arr).all():
-        vol = np.nan_to_num(arr)
+    finite = bool(np.isfinite(arr).all())
+    vol = arr if finite else np.nan_to_num(arr)
     Z, C, F, info = joint_step(vol, single, events_final, allowed=allowed,
                                min_separation=float(min_separation),
                                agree_fraction=agree_fraction, radius=int(isochron_radius),
                                rounds=int(rounds) if joint else 0)
-    valid_arr = arr if np.isfinite(arr).all() else np.where(np.isfinite(arr), arr, np.nan)
+    valid_arr = arr if finite else np.where(np.isfinite(arr), arr, np.nan)
     final = [_rebuild(s, vol, Z[k], C[k], F[k], valid_arr) for k, s in enumerate(single)]
     t_end = time.perf_counter()
     info.update(seconds=t_end - t0, seconds_check=t_check - t0,

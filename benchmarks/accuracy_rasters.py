@@ -451,7 +451,7 @@ def main(argv=None):
     ap.add_argument("--seeds", type=int, default=0, help="first scene seed (default 0)")
     ap.add_argument("-n", type=int, default=8, help="scenes per kind and generator")
     ap.add_argument("--landsat", default=DEFAULT_LANDSAT)
-    ap.add_argument("--channel", choices=("bands", "colour"), default="bands",
+    ap.add_argument("--channel", choices=("bands", "colour", "model"), default="bands",
                     help="what the tracer traces (trace_curve's channel)")
     ap.add_argument("--coast-png", default=None,
                     help="also draw the traced Landsat coast over the scene (a visual check)")

@@ -160,6 +160,10 @@ def trace_free(image, seed, *, params: TraceParams | None = None, scale=None,
                       stacklevel=2)
     sign = -1.0 if feat.kind == "valley" else 1.0
     tr = _Tracer(ras, feat, p, sign)
+    if feat.model is not None and feat.offset:
+        # onto the centre (line) or boundary (edge) the learnt model found near the seed
+        r0 = min(max(r0 - feat.offset * feat.tangent[1], 0.0), ras.h - 1.0)
+        c0 = min(max(c0 + feat.offset * feat.tangent[0], 0.0), ras.w - 1.0)
     r0, c0 = tr.snap_seed(r0, c0)
     T0 = np.array(feat.tangent, dtype=float)
     branches = {}

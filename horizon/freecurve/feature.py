@@ -83,6 +83,8 @@ class RasterFeature:
     response: dict[str, float] = field(default_factory=dict)
     colour: tuple[np.ndarray, np.ndarray] | None = None
     guide_colour: tuple[np.ndarray, np.ndarray] | None = None
+    model: Any = None
+    offset: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         """The feature as a JSON-safe dict (stored in the result's attrs).
@@ -97,8 +99,11 @@ class RasterFeature:
             "tangent": [float(v) for v in self.tangent], "coherence": float(self.coherence),
             "band_weights": [float(v) for v in self.weights],
             "response": {k: float(v) for k, v in self.response.items()},
-            "channel": "colour" if self.colour is not None else "bands",
-            "guide": "membership" if self.guide_colour is not None else "bands",
+            "channel": "model" if self.model is not None else (
+                "colour" if self.colour is not None else "bands"),
+            "guide": "membership" if self.guide_colour is not None or self.model is not None
+            else "bands",
+            **({"model": self.model.to_dict()} if self.model is not None else {}),
         })
 
 
@@ -237,8 +242,16 @@ def measure_feature(image, seed_rc: tuple[float, float], *, weights=None,
     -------
     RasterFeature
     """
-    if channel not in ("colour", "bands"):
-        raise ParameterError(f"channel={channel!r}: expected 'colour' or 'bands'")
+    if channel not in ("colour", "bands", "model"):
+        raise ParameterError(f"channel={channel!r}: expected 'model', 'colour' or 'bands'")
+    if channel == "model":
+        if weights is not None:
+            channel = "bands"
+        else:
+            ras = _raster if _raster is not None else _Raster(image)
+            base = measure_feature(None, seed_rc, width=width, kind=kind, channel="bands",
+                                   _raster=ras)
+            return _measure_model(ras, seed_rc, base, width, kind)
     if channel == "colour" and weights is None and kind != "edge":
         ras = _raster if _raster is not None else _Raster(image)
         base = measure_feature(None, seed_rc, width=width, kind=kind, channel="bands",
@@ -507,7 +520,7 @@ def derived_params(feature: RasterFeature, base: TraceParams | None = None) -> T
     curve twice that (averages lane marks, cars and shadows along a road).
     """
     w = float(feature.width)
-    if feature.kind == "edge":
+    if feature.kind == "edge" and feature.model is None:
         # an edge is a step between two levels: the demeaned (Pearson) similarity,
         # since the plain cosine of two windows wholly on one side is ~1 (a flat
         # region looks like the edge) and the curve would run off into it
@@ -524,3 +537,46 @@ def derived_params(feature: RasterFeature, base: TraceParams | None = None) -> T
     if base is None:
         return TraceParams.lines(**over)
     return base.replace(**over)
+
+
+def _measure_model(ras: _Raster, seed_rc, base: RasterFeature, width: float | None,
+                   kind: str | None) -> RasterFeature:
+    """:func:`measure_feature` with the feature model learnt at the seed
+    (:func:`horizon.freecurve.model.learn_model`): a line (road, river) whose width is
+    measured on the membership profile across it, or an edge (a shore) between two
+    learnt regions."""
+    from .model import learn_model, model_features
+
+    r, c = float(seed_rc[0]), float(seed_rc[1])
+    R = 112
+    ri, ci = round(r), round(c)
+    patch = ras.window(ri - R, ri + R + 1, ci - R, ci + R + 1)
+    pr, pc = r - (ri - R), c - (ci - R)
+    z = (patch - base.centre[:, None, None]) / base.spread[:, None, None]
+    feats = model_features(z)
+    want = None if kind is None else ("edge" if kind == "edge" else "line")
+    if want == "edge":
+        guess_w, guess_t = 4.0, base.tangent
+    else:
+        col = _measure_colour(ras, seed_rc, base, width)
+        guess_w = float(width) if width is not None else col.width
+        guess_t = col.tangent
+    model, w, T, off, _p = learn_model(feats, pr, pc, guess_t, guess_w, want,
+                                       fixed_width=width is not None)
+    if model is None:
+        return base
+    if model.kind == "edge" and want is None:
+        # an edge found by the line model's test: learn it along the edge's direction
+        T0 = base.tangent if base.kind == "edge" else _edge_tangent(z, pr, pc, 1.5)[0]
+        model, w, T, off, _p = learn_model(feats, pr, pc, T0, 4.0, "edge",
+                                           fixed_width=width is not None)
+        if model is None:
+            return base
+    fkind = "edge" if model.kind == "edge" else "ridge"
+    sigma = 0.5 * w
+    response = dict(base.response)
+    response["model_separation"] = model.to_dict()["separation"]
+    return RasterFeature(kind=fkind, width=w, sigma=sigma, tangent=(float(T[0]), float(T[1])),
+                         coherence=1.0, weights=base.weights, centre=base.centre,
+                         spread=base.spread, response=response, model=model,
+                         offset=float(off))

@@ -60,6 +60,30 @@ def hessian_ridge(img: np.ndarray, sigma: float) -> np.ndarray:
     return sigma * sigma * np.maximum(0.0, -lmin)
 
 
+def edge_contrast(img: np.ndarray, sigma: float) -> np.ndarray:
+    """Scale-normalised two-sided contrast of a 2-D image: ``sigma * |grad(G_sigma *
+    img)|`` (scipy ``gaussian_filter`` derivatives, ``mode="nearest"``). Its crest is
+    the boundary between two regions; a unit step gives ``1 / sqrt(2 pi) = 0.399``
+    on it at every scale.
+
+    Parameters
+    ----------
+    img : ndarray of float, shape (H, W)
+        Finite values (a membership image: 1 on one side, 0 on the other).
+    sigma : float
+        Gaussian scale (px).
+
+    Returns
+    -------
+    ndarray of float, shape (H, W)
+    """
+    from scipy.ndimage import gaussian_filter
+
+    gr = gaussian_filter(img, sigma, order=(1, 0), mode="nearest")
+    gc = gaussian_filter(img, sigma, order=(0, 1), mode="nearest")
+    return sigma * np.hypot(gr, gc)
+
+
 def path_scores(sample, P: np.ndarray, T: np.ndarray, reach: float, turn_max: float,
                 turn_step: float, bend: float) -> tuple[np.ndarray, np.ndarray]:
     """Mean response along two-piece look-ahead paths from ``P`` around heading ``T``.
@@ -113,8 +137,10 @@ class RidgeField:
 
     PATCH = 192  # interior edge of a patch (px); the margin is 4 sigma
 
-    def __init__(self, channel, sigma: float, shape: tuple[int, int]) -> None:
+    def __init__(self, channel, sigma: float, shape: tuple[int, int],
+                 response: str = "ridge") -> None:
         self.channel = channel
+        self.response = response
         self.sigma = float(sigma)
         self.h, self.w = shape
         self.margin = math.ceil(4.0 * self.sigma) + 2
@@ -131,7 +157,11 @@ class RidgeField:
         raw = self.channel(pr - m, pr + P + m + 1, pc - m, pc + P + m + 1)
         ok = np.isfinite(raw)
         fill = float(np.median(raw[ok])) if ok.any() else 0.0
-        arr = hessian_ridge(np.where(ok, raw, fill), self.sigma)[m:-m, m:-m]
+        filled = np.where(ok, raw, fill)
+        if self.response == "edge":
+            arr = edge_contrast(filled, self.sigma)[m:-m, m:-m]
+        else:
+            arr = hessian_ridge(filled, self.sigma)[m:-m, m:-m]
         self._patches.append((pr, pc, arr))
         if len(self._patches) > 6:
             self._patches.pop(0)

@@ -157,7 +157,13 @@ class _Tracer:
         # their scale, with a look-ahead for the heading and a fade stop (see .ridge)
         self.ridge = None
         self.r0 = 0.0
-        if RIDGE_GUIDE and feat.kind != "edge" and feat.colour is None:
+        if feat.model is not None:
+            # the learnt model: lines on the ridge of their membership band, edges on
+            # the two-sided contrast of the membership (its gradient magnitude)
+            self.ridge = RidgeField(self._line_channel, max(0.7, float(feat.sigma)),
+                                    (ras.h, ras.w),
+                                    response="edge" if feat.kind == "edge" else "ridge")
+        elif RIDGE_GUIDE and feat.kind != "edge" and feat.colour is None:
             self.ridge = RidgeField(self._line_channel, max(0.7, float(feat.sigma)),
                                     (ras.h, ras.w))
 
@@ -169,7 +175,11 @@ class _Tracer:
         win = self.ras.window(r0, r1, c0, c1)
         z = (win - f.centre[:, None, None]) / f.spread[:, None, None]
         valid = np.any(np.isfinite(z), axis=0)
-        if f.guide_colour is not None:
+        if f.model is not None:
+            from .model import model_features, model_membership
+
+            chan = model_membership(model_features(z), f.model)
+        elif f.guide_colour is not None:
             zs = np.stack([_nan_gauss(b, COLOUR_SMOOTH) for b in z])
             chan = colour_membership(zs, *f.guide_colour)
         else:
@@ -245,7 +255,7 @@ class _Tracer:
         patch = np.where(s.valid[:, self.H - 3 * W: self.H + 3 * W + 1].astype(bool),
                          s.data[:, self.H - 3 * W: self.H + 3 * W + 1], np.nan)
         self.demean = _choose_demean(self.p, patch)
-        if self.feat.kind == "edge":
+        if self.feat.kind == "edge" and self.ridge is None:
             # onto the steepest point of the step within a few pixels
             row = s.data[0]
             g = np.abs(np.gradient(row))

@@ -1,0 +1,313 @@
+"""The feature model learnt at the seed: what the road, river or shore looks like across
+all bands (colour and texture) against its surroundings.
+
+A line feature (road, river) is a band of pixels that look alike and unlike their
+surroundings; a shore is the boundary between two such regions. At the seed the
+tracer learns two Gaussian classes over per-pixel features (every band smoothed a
+little, and every band's local texture energy): the feature (the pixels across the
+band within a share of its width, or one side of an edge) and its surroundings (the
+pixels beyond the band's sides, or the other side). Their quadratic discriminant
+(the log-likelihood ratio of the two Gaussians) gives every pixel its *membership*
+``p = P(feature | pixel)`` in (0, 1): a bright band whatever the marks on a road,
+whichever side is brighter, and whatever band carries the contrast. The width is
+measured on the membership profile across the feature (the distance between its two
+0.5 crossings, averaged along the feature with a median so that cars, shadows and
+dashes do not count), and model and width are refined together a few times.
+
+Kernels here take arrays; :func:`learn_model` orchestrates them on a patch at the seed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Gaussian sigma (px) the bands are smoothed with, and that of the local texture
+#: energy (the local standard deviation of each band about its smoothed value).
+MODEL_SMOOTH = 1.0
+MODEL_TEXTURE = 2.0
+#: Floor added to both classes' covariance diagonals (standardised units squared):
+#: variation along the feature that the seed's neighbourhood did not show.
+MODEL_FLOOR = 0.02
+#: The feature class is the band's central share of its width; the surroundings lie
+#: from MODEL_GAP px beyond its sides out to max(MODEL_BG_MIN, MODEL_BG_SHARE * width).
+MODEL_CORE = 0.3
+MODEL_GAP = 2.0
+MODEL_BG_MIN = 16.0
+MODEL_BG_SHARE = 1.5
+#: Feature-class samples beyond this quantile of their Mahalanobis distance are
+#: dropped and the class refitted (lane paint, a car, a glint under the seed).
+MODEL_TRIM = 0.85
+#: Half-length (px) along the feature over which the model is learnt and the width
+#: profile is taken (median along).
+MODEL_ALONG = 24
+#: Refinements of model, width and centre at the seed.
+MODEL_ITER = 3
+
+
+@dataclass
+class FeatureModel:
+    """Two Gaussian classes over the per-pixel features (see :func:`model_features`).
+
+    Attributes
+    ----------
+    mu_f, mu_b : ndarray of shape (F,)
+        Means of the feature and of its surroundings.
+    icov_f, icov_b : ndarray of shape (F, F)
+        Their inverse covariances.
+    bias : float
+        ``-0.5 (log det C_f - log det C_b)``: the log-likelihood ratio's constant.
+    kind : {"line", "edge"}
+        A band (feature between surroundings on both sides) or a boundary (the feature
+        class is one side).
+    """
+
+    mu_f: np.ndarray
+    icov_f: np.ndarray
+    mu_b: np.ndarray
+    icov_b: np.ndarray
+    bias: float
+    kind: str = "line"
+
+    def to_dict(self) -> dict:
+        """The model's size and separation (JSON-safe numbers)."""
+        d = self.mu_f - self.mu_b
+        return {"kind": self.kind, "features": int(self.mu_f.size),
+                "separation": float(math.sqrt(max(0.0, d @ (0.5 * (self.icov_f +
+                                                                   self.icov_b)) @ d)))}
+
+
+def model_features(z: np.ndarray) -> np.ndarray:
+    """Per-pixel features: every band smoothed by MODEL_SMOOTH px, and every band's
+    log local texture energy (``log(0.05 + sqrt(G_t * (z - G_s z)^2))``, t =
+    MODEL_TEXTURE px).
+
+    Parameters
+    ----------
+    z : ndarray of shape (B, H, W)
+        Standardised bands; NaN where invalid (filled with the band's median first).
+
+    Returns
+    -------
+    ndarray of shape (2 B, H, W)
+    """
+    from scipy.ndimage import gaussian_filter
+
+    out = []
+    tex = []
+    for b in z:
+        ok = np.isfinite(b)
+        fill = float(np.median(b[ok])) if ok.any() else 0.0
+        a = np.where(ok, b, fill)
+        s = gaussian_filter(a, MODEL_SMOOTH, mode="nearest")
+        e = gaussian_filter((a - s) ** 2, MODEL_TEXTURE, mode="nearest")
+        out.append(s)
+        tex.append(np.log(0.05 + np.sqrt(e)))
+    return np.stack(out + tex)
+
+
+def _gauss(X: np.ndarray, floor: float) -> tuple[np.ndarray, np.ndarray, float]:
+    mu = X.mean(0)
+    C = np.cov(X, rowvar=False).reshape(X.shape[1], X.shape[1]) + floor * np.eye(X.shape[1])
+    sign, logdet = np.linalg.slogdet(C)
+    return mu, np.linalg.inv(C), float(logdet)
+
+
+def fit_model(Xf: np.ndarray, Xb: np.ndarray, kind: str = "line") -> FeatureModel:
+    """Fit the two classes from samples ``Xf`` (n, F) of the feature and ``Xb`` (m, F)
+    of its surroundings; the feature class is refitted without its samples beyond the
+    MODEL_TRIM quantile of their Mahalanobis distance."""
+    mu_f, icf, ldf = _gauss(Xf, MODEL_FLOOR)
+    if Xf.shape[0] > 12 and kind == "line":
+        d = Xf - mu_f
+        d2 = np.einsum("nf,fg,ng->n", d, icf, d)
+        keep = d2 <= np.quantile(d2, MODEL_TRIM)
+        if keep.sum() > Xf.shape[1] + 2:
+            mu_f, icf, ldf = _gauss(Xf[keep], MODEL_FLOOR)
+    mu_b, icb, ldb = _gauss(Xb, MODEL_FLOOR)
+    return FeatureModel(mu_f, icf, mu_b, icb, -0.5 * (ldf - ldb), kind)
+
+
+def model_membership(feats: np.ndarray, m: FeatureModel) -> np.ndarray:
+    """``P(feature | pixel)`` of features ``feats`` (F, ...) under the two classes of
+    equal prior: the logistic of ``0.5 (d_b^2 - d_f^2) + bias`` (``d`` the Mahalanobis
+    distances), shape ``feats.shape[1:]``."""
+    nf = feats.shape[0]
+    shp = (nf,) + (1,) * (feats.ndim - 1)
+    df = feats - m.mu_f.reshape(shp)
+    db = feats - m.mu_b.reshape(shp)
+    d2f = np.einsum("f...,fg,g...->...", df, m.icov_f, df)
+    d2b = np.einsum("f...,fg,g...->...", db, m.icov_b, db)
+    llr = np.clip(0.5 * (d2b - d2f) + m.bias, -30.0, 30.0)
+    return 1.0 / (1.0 + np.exp(-llr))
+
+
+def band_run(profile: np.ndarray, v: np.ndarray, level: float = 0.5):
+    """The run of ``profile > level`` that contains (or is nearest to) ``v = 0``:
+    its sub-pixel ends ``(left, right)`` in units of ``v`` (linear interpolation of the
+    crossings), with ``None`` for an end that runs off the profile; None when no
+    sample is above ``level``."""
+    above = profile > level
+    if not above.any():
+        return None
+    idx = np.where(above)[0]
+    k = int(idx[np.argmin(np.abs(v[idx]))])
+    i0 = k
+    while i0 > 0 and above[i0 - 1]:
+        i0 -= 1
+    i1 = k
+    while i1 < above.size - 1 and above[i1 + 1]:
+        i1 += 1
+
+    def cross(a, b):
+        pa, pb = profile[a], profile[b]
+        t = (level - pa) / (pb - pa) if pb != pa else 0.5
+        return float(v[a] + t * (v[b] - v[a]))
+
+    left = cross(i0 - 1, i0) if i0 > 0 else None
+    right = cross(i1, i1 + 1) if i1 < above.size - 1 else None
+    return left, right
+
+
+def across_profile(img: np.ndarray, pr: float, pc: float, T, V: int,
+                   along: int = MODEL_ALONG) -> tuple[np.ndarray, np.ndarray]:
+    """The profile of ``img`` (H, W) across the direction ``T`` (d_row, d_col) at
+    ``(pr, pc)``: offsets ``v = -V..V`` px along ``N = (-T[1], T[0])`` and the median of
+    ``img`` over ``u = -along..along`` px along ``T`` at each (bilinear samples)."""
+    from scipy.ndimage import map_coordinates
+
+    T = np.asarray(T, float)
+    Nn = np.array([-T[1], T[0]])
+    vv = np.arange(-V, V + 1, dtype=float)
+    uu = np.arange(-along, along + 1, dtype=float)
+    rows = pr + vv[:, None] * Nn[0] + uu[None, :] * T[0]
+    cols = pc + vv[:, None] * Nn[1] + uu[None, :] * T[1]
+    vals = map_coordinates(np.nan_to_num(img), [rows, cols], order=1, mode="nearest")
+    return vv, np.median(vals, axis=1)
+
+
+def _frame(shape, pr, pc, T):
+    rr, cc = np.indices(shape, dtype=float)
+    T = np.asarray(T, float)
+    u = (rr - pr) * T[0] + (cc - pc) * T[1]
+    v = -(rr - pr) * T[1] + (cc - pc) * T[0]
+    return u, v
+
+
+def _direction(p: np.ndarray, pr: float, pc: float, reach: float):
+    """The direction (d_row, d_col) of the straight path through ``(pr, pc)``, ``reach``
+    px each way, along which the membership is highest (its median along the path:
+    a band's own direction stays on it, any other leaves it after about half a width
+    over the sine of the angle)."""
+    from scipy.ndimage import map_coordinates
+
+    ang = np.linspace(0.0, np.pi, 72, endpoint=False)
+    t = np.arange(-reach, reach + 1, dtype=float)
+    rows = pr + np.cos(ang)[:, None] * t[None, :]
+    cols = pc + np.sin(ang)[:, None] * t[None, :]
+    vals = map_coordinates(np.nan_to_num(p), [rows, cols], order=1, mode="nearest")
+    score = np.median(vals, axis=1) + 0.5 * vals.mean(axis=1)
+    a = float(ang[int(np.argmax(score))])
+    return (math.cos(a), math.sin(a))
+
+
+def learn_model(feats: np.ndarray, pr: float, pc: float, tangent, width: float,
+                kind: str | None = None, fixed_width: bool = False):
+    """Learn the feature model at ``(pr, pc)`` of a feature patch ``feats`` (F, H, W).
+
+    Parameters
+    ----------
+    feats : ndarray of shape (F, H, W)
+        :func:`model_features` of the patch.
+    pr, pc : float
+        The seed in the patch's pixel indices.
+    tangent : (float, float)
+        A first guess of the direction along the feature.
+    width : float
+        A first guess of its width (px).
+    kind : {"line", "edge"} or None
+        None: a line when the membership profile makes a band bounded on both sides,
+        else an edge.
+    fixed_width : bool
+        Keep ``width`` (the user's scale) instead of measuring it.
+
+    Returns
+    -------
+    model : FeatureModel
+    width : float
+        Measured width (px); for edges the smoothing scale of the contrast.
+    tangent : (float, float)
+    offset : float
+        The centre's (line) or boundary's (edge) offset from the seed along the
+        normal ``(-T[1], T[0])`` (px).
+    membership : ndarray of shape (H, W)
+    """
+    shape = feats.shape[1:]
+    X = feats.reshape(feats.shape[0], -1).T
+    half_patch = min(pr, pc, shape[0] - 1 - pr, shape[1] - 1 - pc)
+    T = tuple(float(t) for t in tangent)
+    w = float(np.clip(width, 2.0, 120.0))
+    off = 0.0
+    model = None
+    p = None
+    if kind in (None, "line"):
+        bounded = True
+        for _ in range(MODEL_ITER):
+            u, v = _frame(shape, pr, pc, T)
+            v = v - off
+            near = np.abs(u) <= MODEL_ALONG
+            core = near & (np.abs(v) <= max(1.5, MODEL_CORE * w))
+            out_lo = 0.5 * w + MODEL_GAP
+            out_hi = min(out_lo + max(MODEL_BG_MIN, MODEL_BG_SHARE * w), half_patch - 2)
+            ring = near & (np.abs(v) >= out_lo) & (np.abs(v) <= out_hi)
+            if core.sum() < 5 or ring.sum() < 10:
+                break
+            model = fit_model(X[core.ravel()], X[ring.ravel()], "line")
+            p = model_membership(feats, model)
+            T = _direction(p, pr - off * T[1], pc + off * T[0],
+                           min(half_patch - 2, max(MODEL_ALONG, w)))
+            reach = int(min(half_patch - 2, 96))
+            cr, cc = pr - off * T[1], pc + off * T[0]
+            vv, prof = across_profile(p, cr, cc, T, reach)
+            run = band_run(prof, vv)
+            if run is None or run[0] is None or run[1] is None or \
+                    run[1] - run[0] > 2 * reach - 4:
+                bounded = False
+                break
+            left, right = run
+            off += 0.5 * (left + right)
+            if not fixed_width:
+                w = float(np.clip(right - left, 2.0, 120.0))
+        if kind == "line" or (bounded and model is not None):
+            return model, w, T, off, p
+    # an edge: the feature class is the side left of the tangent (v < 0)
+    T = tuple(float(t) for t in tangent)
+    off = 0.0
+    reach = min(half_patch - 2, 40.0)
+    for _ in range(MODEL_ITER):
+        u, v = _frame(shape, pr, pc, T)
+        v = v - off
+        near = np.abs(u) <= MODEL_ALONG
+        a = near & (v <= -MODEL_GAP) & (v >= -reach)
+        b = near & (v >= MODEL_GAP) & (v <= reach)
+        if a.sum() < 10 or b.sum() < 10:
+            break
+        model = fit_model(X[a.ravel()], X[b.ravel()], "edge")
+        p = model_membership(feats, model)
+        cr, cc = pr - off * T[1], pc + off * T[0]
+        vv, prof = across_profile(p, cr, cc, T, int(reach), along=MODEL_ALONG // 2)
+        # the boundary: the 0.5 crossing of the (decreasing) profile nearest the seed
+        s = np.where((prof[:-1] > 0.5) & (prof[1:] <= 0.5))[0]
+        if s.size == 0:
+            break
+        j = int(s[np.argmin(np.abs(vv[s]))])
+        t = (0.5 - prof[j]) / (prof[j + 1] - prof[j])
+        step = float(vv[j] + t)
+        off += step
+        if abs(step) < 0.5:
+            break
+    if model is None:
+        return None, w, T, 0.0, None
+    return model, (w if fixed_width else 4.0), T, off, p

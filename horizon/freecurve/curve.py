@@ -19,7 +19,9 @@ STOP_MEANINGS = {
     "edge": "reached the edge of the raster",
     "nodata": "reached nodata, NaN or masked pixels",
     "faded": "the feature ended: the ridge response along the best path ahead fell "
-             "below FADE_SHARE of the seed's (patience look-aheads in a row)",
+             "below FADE_SHARE of the seed's (patience look-aheads in a row); with the "
+             "learnt model (channel='model'): no path ahead kept the feature's membership "
+             "profile (BAND_ACCEPT) over the coasting distance",
     "loop": "closed a loop (came back to its own track)",
     "max_length": "traced params.max_length pixels",
     "diverged": "the optimisation could not continue (no admissible step)",

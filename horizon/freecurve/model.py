@@ -20,7 +20,7 @@ Kernels here take arrays; :func:`learn_model` orchestrates them on a patch at th
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -37,6 +37,11 @@ MODEL_CORE = 0.3
 MODEL_GAP = 2.0
 MODEL_BG_MIN = 16.0
 MODEL_BG_SHARE = 1.5
+#: Each class's covariance is shrunk this share of the way to the pooled one (a
+#: regularised quadratic discriminant): the feature's colour and texture drift along
+#: it beyond what the seed's neighbourhood showed, and a class fitted that tightly
+#: would reject its own continuation.
+MODEL_SHRINK = 0.5
 #: Feature-class samples beyond this quantile of their Mahalanobis distance are
 #: dropped and the class refitted (lane paint, a car, a glint under the seed).
 MODEL_TRIM = 0.85
@@ -70,6 +75,9 @@ class FeatureModel:
     icov_b: np.ndarray
     bias: float
     kind: str = "line"
+    #: the samples the classes were fitted to (for the tracer's updates), (n, F), (m, F)
+    samples_f: np.ndarray | None = field(default=None, repr=False)
+    samples_b: np.ndarray | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict:
         """The model's size and separation (JSON-safe numbers)."""
@@ -108,26 +116,55 @@ def model_features(z: np.ndarray) -> np.ndarray:
     return np.stack(out + tex)
 
 
-def _gauss(X: np.ndarray, floor: float) -> tuple[np.ndarray, np.ndarray, float]:
-    mu = X.mean(0)
-    C = np.cov(X, rowvar=False).reshape(X.shape[1], X.shape[1]) + floor * np.eye(X.shape[1])
-    sign, logdet = np.linalg.slogdet(C)
-    return mu, np.linalg.inv(C), float(logdet)
+def _moments(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return X.mean(0), np.cov(X, rowvar=False).reshape(X.shape[1], X.shape[1])
+
+
+def _inv_logdet(C: np.ndarray) -> tuple[np.ndarray, float]:
+    C = C + MODEL_FLOOR * np.eye(C.shape[0])
+    _sign, logdet = np.linalg.slogdet(C)
+    return np.linalg.inv(C), float(logdet)
 
 
 def fit_model(Xf: np.ndarray, Xb: np.ndarray, kind: str = "line") -> FeatureModel:
     """Fit the two classes from samples ``Xf`` (n, F) of the feature and ``Xb`` (m, F)
-    of its surroundings; the feature class is refitted without its samples beyond the
-    MODEL_TRIM quantile of their Mahalanobis distance."""
-    mu_f, icf, ldf = _gauss(Xf, MODEL_FLOOR)
+    of its surroundings: means, covariances shrunk MODEL_SHRINK of the way to the
+    pooled one plus MODEL_FLOOR; for a line the feature class is refitted without its
+    samples beyond the MODEL_TRIM quantile of their Mahalanobis distance."""
+    mu_f, Cf = _moments(Xf)
     if Xf.shape[0] > 12 and kind == "line":
+        icf, _ = _inv_logdet(Cf)
         d = Xf - mu_f
         d2 = np.einsum("nf,fg,ng->n", d, icf, d)
         keep = d2 <= np.quantile(d2, MODEL_TRIM)
         if keep.sum() > Xf.shape[1] + 2:
-            mu_f, icf, ldf = _gauss(Xf[keep], MODEL_FLOOR)
-    mu_b, icb, ldb = _gauss(Xb, MODEL_FLOOR)
-    return FeatureModel(mu_f, icf, mu_b, icb, -0.5 * (ldf - ldb), kind)
+            mu_f, Cf = _moments(Xf[keep])
+    mu_b, Cb = _moments(Xb)
+    pooled = 0.5 * (Cf + Cb)
+    icf, ldf = _inv_logdet((1 - MODEL_SHRINK) * Cf + MODEL_SHRINK * pooled)
+    icb, ldb = _inv_logdet((1 - MODEL_SHRINK) * Cb + MODEL_SHRINK * pooled)
+    return FeatureModel(mu_f, icf, mu_b, icb, -0.5 * (ldf - ldb), kind, Xf, Xb)
+
+
+#: Most samples per class kept from the curve's updates (the seed's are always kept).
+MODEL_KEEP = 4000
+
+
+def update_model(seed_model: FeatureModel, model: FeatureModel, Xf: np.ndarray,
+                 Xb: np.ndarray) -> FeatureModel:
+    """The model refitted to the seed's samples, the samples of earlier updates
+    (``model``'s beyond the seed's, at most MODEL_KEEP per class, the newest kept) and
+    the new ones ``Xf`` (n, F), ``Xb`` (m, F) taken along the verified curve: the
+    classes follow the feature's drift in colour and texture while the seed's samples
+    anchor them."""
+    nf0 = seed_model.samples_f.shape[0]
+    nb0 = seed_model.samples_b.shape[0]
+    old_f = model.samples_f[nf0:]
+    old_b = model.samples_b[nb0:]
+    new_f = np.concatenate([old_f, Xf])[-MODEL_KEEP:]
+    new_b = np.concatenate([old_b, Xb])[-MODEL_KEEP:]
+    return fit_model(np.concatenate([seed_model.samples_f, new_f]),
+                     np.concatenate([seed_model.samples_b, new_b]), seed_model.kind)
 
 
 def model_membership(feats: np.ndarray, m: FeatureModel) -> np.ndarray:

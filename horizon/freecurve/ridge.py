@@ -116,6 +116,65 @@ def path_scores(sample, P: np.ndarray, T: np.ndarray, reach: float, turn_max: fl
     return ang, 0.5 * (s1 + s2.max(-1))
 
 
+def band_scores(sample, rows, cols, heading, inner: float, outer: float,
+                side: float = 0.0) -> np.ndarray:
+    """How much the points ``(rows, cols)`` with headings ``heading`` (radians, from
+    the row axis towards the column axis; broadcastable to ``rows``) sit on the feature
+    of a membership ``sample`` (a callable ``(rows, cols) -> values`` in [0, 1]),
+    judged on the profile across them.
+
+    A line (``side == 0``): ``mean(p(c), p(c + inner N), p(c - inner N)) - max(p(c +
+    outer N), p(c - outer N))``: the band's inner part is feature and both sides beyond it are
+    not (a narrower tributary fails the first, a crossing road or a widening into
+    the surroundings the second). An edge (``side = +-1``, the feature on the side of
+    ``-side N``): ``p(c - side inner N) - p(c + side inner N)``, the two-sided contrast.
+    ``N = (-sin, cos)`` of the heading in (row, col). Values in [-1, 1], shape of
+    ``rows``.
+    """
+    nr = -np.sin(heading) * np.ones_like(rows)
+    nc = np.cos(heading) * np.ones_like(rows)
+    if side != 0.0:
+        a = sample(rows - side * inner * nr, cols - side * inner * nc)
+        b = sample(rows + side * inner * nr, cols + side * inner * nc)
+        return np.asarray(a) - np.asarray(b)
+    c0 = np.asarray(sample(rows, cols))
+    ip = np.asarray(sample(rows + inner * nr, cols + inner * nc))
+    im = np.asarray(sample(rows - inner * nr, cols - inner * nc))
+    op = np.asarray(sample(rows + outer * nr, cols + outer * nc))
+    om = np.asarray(sample(rows - outer * nr, cols - outer * nc))
+    return (c0 + ip + im) / 3.0 - np.maximum(op, om)
+
+
+def band_path_scores(sample, P: np.ndarray, T: np.ndarray, reach: float, turn_max: float,
+                     turn_step: float, bend: float, inner: float, outer: float,
+                     side: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`path_scores` with :func:`band_scores` along the two-piece look-ahead
+    paths: the turn whose path the membership profile supports best.
+
+    Returns
+    -------
+    angles : ndarray, shape (A,)
+        The turns (radians, positive: from T towards N = (-T[1], T[0])).
+    scores : ndarray, shape (A,)
+        Mean band score of each turn's best path.
+    """
+    ang = np.deg2rad(np.arange(-turn_max, turn_max + 1e-9, turn_step))
+    bends = np.deg2rad(np.array([-bend, 0.0, bend]))
+    half = max(2, round(reach / 2))
+    t = np.arange(1, half + 1, dtype=float)
+    base = math.atan2(T[1], T[0])
+    a1 = base + ang
+    r1 = P[0] + t[None, :] * np.cos(a1)[:, None]
+    c1 = P[1] + t[None, :] * np.sin(a1)[:, None]
+    a2 = a1[:, None] + bends[None, :]
+    r2 = r1[:, -1, None, None] + t[None, None, :] * np.cos(a2)[..., None]
+    c2 = c1[:, -1, None, None] + t[None, None, :] * np.sin(a2)[..., None]
+    # the heading as an angle from the row axis: N = (-sin a, cos a) in (row, col)
+    s1 = band_scores(sample, r1, c1, a1[:, None], inner, outer, side).mean(-1)
+    s2 = band_scores(sample, r2, c2, a2[..., None], inner, outer, side).mean(-1)
+    return ang, 0.5 * (s1 + s2.max(-1))
+
+
 def choose_heading(angles: np.ndarray, scores: np.ndarray, penalty: float,
                    turn_max: float) -> tuple[int, float]:
     """The turn to take: the best score less ``penalty * best * |a| / turn_max`` (a
@@ -158,7 +217,9 @@ class RidgeField:
         ok = np.isfinite(raw)
         fill = float(np.median(raw[ok])) if ok.any() else 0.0
         filled = np.where(ok, raw, fill)
-        if self.response == "edge":
+        if self.response == "identity":
+            arr = filled[m:-m, m:-m]
+        elif self.response == "edge":
             arr = edge_contrast(filled, self.sigma)[m:-m, m:-m]
         else:
             arr = hessian_ridge(filled, self.sigma)[m:-m, m:-m]

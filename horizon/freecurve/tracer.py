@@ -33,6 +33,7 @@ from .ridge import (
     LOOK_TURN_PENALTY,
     LOOK_TURN_STEP,
     RidgeField,
+    band_path_scores,
     choose_heading,
     path_scores,
 )
@@ -46,6 +47,29 @@ LOOK_REACH_MAX = 120
 #: A run whose points stray more than this share of the width across the look-ahead
 #: heading has left the feature (see ``_Tracer._left_path``).
 LEAVE_SHARE = 0.5
+#: The learnt model's look-ahead (see ``_Tracer._look_band``): the largest turn
+#: (degrees) searched, the band score a path needs to count as on the feature, the
+#: profile offsets (shares of the width) of the band's inner part and of its
+#: surroundings (plus BAND_OUT_GAP px), and the distance (px: at least BAND_COAST_MIN, else
+#: BAND_COAST_SHARE widths) the curve goes on through unsupported stretches (a shadow,
+#: a car, tree cover, a junction) before it stops there ("faded").
+BAND_TURN_MAX = 45.0
+BAND_REACH_MIN = 24.0
+BAND_REACH_SHARE = 2.0
+BAND_ACCEPT = 0.3
+BAND_INNER = 0.25
+BAND_OUTER = 0.75
+BAND_OUT_GAP = 3.0
+BAND_EDGE_OFFSET = 4.0
+BAND_COAST_MIN = 32.0
+BAND_COAST_SHARE = 1.5
+#: The running width stays within these shares of the width at the seed.
+BAND_WIDTH_RANGE = (0.5, 2.0)
+#: The model is refitted with samples of the verified curve every so many px (at
+#: least BAND_UPDATE_MIN, else BAND_UPDATE_SHARE widths; BAND_UPDATE = False: never).
+BAND_UPDATE = True
+BAND_UPDATE_MIN = 32.0
+BAND_UPDATE_SHARE = 2.0
 
 
 class _Strip:
@@ -116,8 +140,8 @@ class _Tracer:
         self.feat = feat
         self.p = p
         self.sign = sign
-        if feat.colour is not None:
-            # the colour channel has its own accept test (do the points look like the
+        if feat.colour is not None or feat.model is not None:
+            # the colour channel and the learnt model have their own accept tests (do the points look like the
             # feature?), which a bend or a width change does not fail: the similarity
             # of neighbouring windows no longer stops the march
             self.kargs = _kernel_args(p.replace(stop_threshold=2.0))
@@ -156,8 +180,15 @@ class _Tracer:
         # lines (not edges, not the colour channel) are traced on the ridge response of
         # their scale, with a look-ahead for the heading and a fade stop (see .ridge)
         self.ridge = None
+        self.pfield = None
+        self.side = 0.0
+        self.w_run = float(feat.width)
         self.r0 = 0.0
+        self.model = feat.model
         if feat.model is not None:
+            # the membership itself, for the look-ahead's profile test
+            self.pfield = RidgeField(self._line_channel, max(0.7, float(feat.sigma)),
+                                     (ras.h, ras.w), response="identity")
             # the learnt model: lines on the ridge of their membership band, edges on
             # the two-sided contrast of the membership (its gradient magnitude)
             self.ridge = RidgeField(self._line_channel, max(0.7, float(feat.sigma)),
@@ -178,7 +209,7 @@ class _Tracer:
         if f.model is not None:
             from .model import model_features, model_membership
 
-            chan = model_membership(model_features(z), f.model)
+            chan = model_membership(model_features(z), self.model)
         elif f.guide_colour is not None:
             zs = np.stack([_nan_gauss(b, COLOUR_SMOOTH) for b in z])
             chan = colour_membership(zs, *f.guide_colour)
@@ -195,6 +226,99 @@ class _Tracer:
         k, best = choose_heading(ang, sc, LOOK_TURN_PENALTY, LOOK_TURN_MAX)
         b = math.atan2(T[1], T[0]) + float(ang[k])
         return np.array([math.cos(b), math.sin(b)]), best
+
+    def _look_band(self, P: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, float]:
+        """The heading from ``P`` whose look-ahead path the membership profile supports
+        best (:func:`.ridge.band_path_scores`; a small turn preferred), and that path's
+        band score."""
+        w = float(self.w_run)
+        reach = float(min(LOOK_REACH_MAX, max(BAND_REACH_MIN, BAND_REACH_SHARE * w)))
+        if self.feat.kind == "edge":
+            inner = outer = max(BAND_EDGE_OFFSET, w)
+        else:
+            inner, outer = BAND_INNER * w, BAND_OUTER * w + BAND_OUT_GAP
+        ang, sc = band_path_scores(self.pfield.sample, P, T, reach, BAND_TURN_MAX,
+                                   LOOK_TURN_STEP, LOOK_BEND, inner, outer, self.side)
+        k, best = choose_heading(ang, sc, LOOK_TURN_PENALTY, BAND_TURN_MAX)
+        b = math.atan2(T[1], T[0]) + float(ang[k])
+        return np.array([math.cos(b), math.sin(b)]), best
+
+    def _local_width(self, P: np.ndarray, T: np.ndarray) -> None:
+        """Measure the line's width on the membership profile across ``P`` (median
+        over half a segment along ``T``) and let the running width follow it (within
+        BAND_WIDTH_RANGE of the seed's: a river narrows and widens, a tributary or a
+        junction must not take over)."""
+        from .model import band_run
+
+        w0 = float(self.feat.width)
+        V = int(min(96, math.ceil(1.5 * BAND_WIDTH_RANGE[1] * w0) + 4))
+        Nn = np.array([-T[1], T[0]])
+        vv = np.arange(-V, V + 1, dtype=float)
+        uu = np.arange(-max(2, self.dt // 2), 1, dtype=float)
+        rows = P[0] + vv[:, None] * Nn[0] + uu[None, :] * T[0]
+        cols = P[1] + vv[:, None] * Nn[1] + uu[None, :] * T[1]
+        prof = np.median(self.pfield.sample(rows, cols), axis=1)
+        run = band_run(prof, vv)
+        if run is None or run[0] is None or run[1] is None or run[0] > 0 or run[1] < 0:
+            return
+        wl = float(np.clip(run[1] - run[0], BAND_WIDTH_RANGE[0] * w0,
+                           BAND_WIDTH_RANGE[1] * w0))
+        self.w_run = 0.5 * self.w_run + 0.5 * wl
+
+    def _update_model(self, end: _End, n_back: int) -> None:
+        """Refit the model with samples across the last ``n_back`` points of ``end``
+        (the feature's and its surroundings' colour and texture there), and drop the
+        cached responses."""
+        from scipy.ndimage import map_coordinates
+
+        from .model import model_features, update_model
+
+        if n_back < 4 or self.feat.model.samples_f is None:
+            return
+        r = np.asarray(end.r[-n_back:])
+        c = np.asarray(end.c[-n_back:])
+        tr, tc = np.gradient(r), np.gradient(c)
+        nrm = np.hypot(tr, tc)
+        ok = nrm > 1e-9
+        r, c, tr, tc = r[ok], c[ok], tr[ok] / nrm[ok], tc[ok] / nrm[ok]
+        nr, nc = -tc, tr
+        w = float(self.w_run)
+        if self.feat.kind == "edge":
+            reach = max(8.0, 5.0 * w)
+            vf = -self.side * np.linspace(3.0, reach, 6)
+            vb = self.side * np.linspace(3.0, reach, 6)
+        else:
+            vf = np.linspace(-BAND_INNER * w, BAND_INNER * w, 5)
+            lo = 0.5 * w + 2.0
+            hi = lo + max(16.0, 1.5 * w)
+            side = np.linspace(lo, hi, 4)
+            vb = np.concatenate([-side, side])
+        pts_f = (r[:, None] + vf[None] * nr[:, None], c[:, None] + vf[None] * nc[:, None])
+        pts_b = (r[:, None] + vb[None] * nr[:, None], c[:, None] + vb[None] * nc[:, None])
+        allr = np.concatenate([pts_f[0].ravel(), pts_b[0].ravel()])
+        allc = np.concatenate([pts_f[1].ravel(), pts_b[1].ravel()])
+        r0, r1 = math.floor(allr.min()) - 8, math.ceil(allr.max()) + 9
+        c0, c1 = math.floor(allc.min()) - 8, math.ceil(allc.max()) + 9
+        f = self.feat
+        win = self.ras.window(r0, r1, c0, c1)
+        z = (win - f.centre[:, None, None]) / f.spread[:, None, None]
+        valid = np.any(np.isfinite(z), axis=0)
+        feats = model_features(z)
+
+        def at(rr, cc):
+            coords = [rr.ravel() - r0, cc.ravel() - c0]
+            inside = map_coordinates(valid.astype(float), coords, order=0, mode="constant")
+            X = np.stack([map_coordinates(b, coords, order=1, mode="nearest")
+                          for b in feats], 1)
+            return X[inside > 0.5]
+
+        Xf, Xb = at(*pts_f), at(*pts_b)
+        if Xf.shape[0] < 10 or Xb.shape[0] < 10:
+            return
+        self.model = update_model(f.model, self.model, Xf, Xb)
+        self.pfield._patches = []
+        if self.ridge is not None:
+            self.ridge._patches = []
 
     # -- strips -------------------------------------------------------------------
     def strip(self, P: np.ndarray, T: np.ndarray, L: int) -> _Strip:
@@ -298,11 +422,42 @@ class _Tracer:
         stalls = 0
         turns = 0
         fades = 0
+        fade_from = None
+        if self.feat.kind == "edge":
+            # the learnt edge's feature side is left of the seed's tangent
+            self.side = 1.0 if float(T @ np.asarray(self.feat.tangent)) >= 0 else -1.0
+        coast = max(BAND_COAST_MIN, BAND_COAST_SHARE * float(self.feat.width))
+        self.w_run = float(self.feat.width)
+        if self.feat.model is not None and self.model is not self.feat.model:
+            # each end starts from the seed's model
+            self.model = self.feat.model
+            self.pfield._patches = []
+            if self.ridge is not None:
+                self.ridge._patches = []
+        every = max(BAND_UPDATE_MIN, BAND_UPDATE_SHARE * float(self.feat.width))
+        updated_at = 0
         while reason is None:
             if len(end) >= max_pts:
                 reason = "max_length"
                 break
-            if self.ridge is not None and self.r0 > 0:
+            if self.pfield is not None:
+                if self.feat.kind != "edge":
+                    self._local_width(P, T)
+                T, best = self._look_band(P, T)
+                if best < BAND_ACCEPT:
+                    fade_from = len(end) if fade_from is None else fade_from
+                    if len(end) - fade_from >= coast:
+                        # no support for the coasting distance: drop what was traced
+                        # since the support ended
+                        end.cut(fade_from)
+                        reason = "faded"
+                        break
+                else:
+                    fade_from = None
+                    if BAND_UPDATE and len(end) - updated_at >= every:
+                        self._update_model(end, len(end) - updated_at)
+                        updated_at = len(end)
+            elif self.ridge is not None and self.r0 > 0:
                 T, best = self._look_ahead(P, T)
                 fades = fades + 1 if best < FADE_SHARE * self.r0 else 0
                 if fades >= p.patience:
@@ -459,6 +614,9 @@ class _Tracer:
         p = self.p
         q = (run["sim_nb"][ids] + p.anchor_weight * run["sim_an"][ids]) * self.aw_norm
         bridged = bool(np.any(run["flags"][ids] & 4))
+        if self.feat.model is not None:
+            # the look-ahead's profile test accepts or stops the curve (_look_band)
+            return False
         if self.feat.colour is None:
             return bool(1.0 - q.mean() > p.stop_threshold or bridged)
         off = False

@@ -116,17 +116,18 @@ def path_scores(sample, P: np.ndarray, T: np.ndarray, reach: float, turn_max: fl
     return ang, 0.5 * (s1 + s2.max(-1))
 
 
-def band_scores(sample, rows, cols, heading, inner: float, outer: float,
+def band_scores(sample, rows, cols, heading, inner: float, outer: float | None,
                 side: float = 0.0) -> np.ndarray:
     """How much the points ``(rows, cols)`` with headings ``heading`` (radians, from
     the row axis towards the column axis; broadcastable to ``rows``) sit on the feature
     of a membership ``sample`` (a callable ``(rows, cols) -> values`` in [0, 1]),
     judged on the profile across them.
 
-    A line (``side == 0``): ``mean(p(c), p(c + inner N), p(c - inner N)) - max(p(c +
-    outer N), p(c - outer N))``: the band's inner part is feature and both sides beyond it are
-    not (a narrower tributary fails the first, a crossing road or a widening into
-    the surroundings the second). An edge (``side = +-1``, the feature on the side of
+    A line (``side == 0``): ``mean(p(c), p(c + inner N), p(c - inner N)) - mean(p(c +
+    outer N), p(c - outer N))``: the band's inner part is feature and the sides beyond
+    it are not (a narrower tributary fails the first, a crossing road or a widening
+    into the surroundings the second; a branch from one side costs half);
+    ``outer=None``: the inner part only (where the band is, through a crossing). An edge (``side = +-1``, the feature on the side of
     ``-side N``): ``p(c - side inner N) - p(c + side inner N)``, the two-sided contrast.
     ``N = (-sin, cos)`` of the heading in (row, col). Values in [-1, 1], shape of
     ``rows``.
@@ -140,13 +141,15 @@ def band_scores(sample, rows, cols, heading, inner: float, outer: float,
     c0 = np.asarray(sample(rows, cols))
     ip = np.asarray(sample(rows + inner * nr, cols + inner * nc))
     im = np.asarray(sample(rows - inner * nr, cols - inner * nc))
+    if outer is None:
+        return (c0 + ip + im) / 3.0
     op = np.asarray(sample(rows + outer * nr, cols + outer * nc))
     om = np.asarray(sample(rows - outer * nr, cols - outer * nc))
-    return (c0 + ip + im) / 3.0 - np.maximum(op, om)
+    return (c0 + ip + im) / 3.0 - 0.5 * (op + om)
 
 
 def band_path_scores(sample, P: np.ndarray, T: np.ndarray, reach: float, turn_max: float,
-                     turn_step: float, bend: float, inner: float, outer: float,
+                     turn_step: float, bend: float, inner: float, outer: float | None,
                      side: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """:func:`path_scores` with :func:`band_scores` along the two-piece look-ahead
     paths: the turn whose path the membership profile supports best.

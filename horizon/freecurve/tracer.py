@@ -57,12 +57,12 @@ BAND_TURN_MAX = 45.0
 BAND_REACH_MIN = 24.0
 BAND_REACH_SHARE = 2.0
 BAND_ACCEPT = 0.3
-BAND_INNER = 0.25
+BAND_INNER = 0.35
 BAND_OUTER = 0.75
 BAND_OUT_GAP = 3.0
 BAND_EDGE_OFFSET = 4.0
-BAND_COAST_MIN = 32.0
-BAND_COAST_SHARE = 1.5
+BAND_COAST_MIN = 48.0
+BAND_COAST_SHARE = 2.5
 #: The running width stays within these shares of the width at the seed.
 BAND_WIDTH_RANGE = (0.5, 2.0)
 #: The model is refitted with samples of the verified curve every so many px (at
@@ -227,16 +227,19 @@ class _Tracer:
         b = math.atan2(T[1], T[0]) + float(ang[k])
         return np.array([math.cos(b), math.sin(b)]), best
 
-    def _look_band(self, P: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, float]:
+    def _look_band(self, P: np.ndarray, T: np.ndarray,
+                   sides: bool = True) -> tuple[np.ndarray, float]:
         """The heading from ``P`` whose look-ahead path the membership profile supports
         best (:func:`.ridge.band_path_scores`; a small turn preferred), and that path's
-        band score."""
+        band score; ``sides=False``: judged on the band's inner part only."""
         w = float(self.w_run)
         reach = float(min(LOOK_REACH_MAX, max(BAND_REACH_MIN, BAND_REACH_SHARE * w)))
         if self.feat.kind == "edge":
             inner = outer = max(BAND_EDGE_OFFSET, w)
         else:
             inner, outer = BAND_INNER * w, BAND_OUTER * w + BAND_OUT_GAP
+            if not sides:
+                outer = None
         ang, sc = band_path_scores(self.pfield.sample, P, T, reach, BAND_TURN_MAX,
                                    LOOK_TURN_STEP, LOOK_BEND, inner, outer, self.side)
         k, best = choose_heading(ang, sc, LOOK_TURN_PENALTY, BAND_TURN_MAX)
@@ -443,8 +446,13 @@ class _Tracer:
             if self.pfield is not None:
                 if self.feat.kind != "edge":
                     self._local_width(P, T)
-                T, best = self._look_band(P, T)
+                Tb, best = self._look_band(P, T)
                 if best < BAND_ACCEPT:
+                    # no path ahead is supported (a shadow, a car, a crossing): coast
+                    # on the heading where the band's inner part leads (through a
+                    # crossing: the sides are feature too), the straightest in a tie
+                    if self.feat.kind != "edge":
+                        T, _ = self._look_band(P, T, sides=False)
                     fade_from = len(end) if fade_from is None else fade_from
                     if len(end) - fade_from >= coast:
                         # no support for the coasting distance: drop what was traced
@@ -453,6 +461,7 @@ class _Tracer:
                         reason = "faded"
                         break
                 else:
+                    T = Tb
                     fade_from = None
                     if BAND_UPDATE and len(end) - updated_at >= every:
                         self._update_model(end, len(end) - updated_at)

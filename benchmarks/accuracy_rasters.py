@@ -308,6 +308,8 @@ def _ends(truth):
 
 #: what the tracer traces (``--channel``): the band combination or the seed's colour
 CHANNEL = "bands"
+#: the coast's feature kind (``--coast-feature``; None: measured at the seed)
+COAST_FEATURE = None
 
 
 def run_tracer(img, seed_rc):
@@ -411,7 +413,7 @@ def coast(path):
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        c = trace_curve(da, seed, channel=CHANNEL)
+        c = trace_curve(da, seed, channel=CHANNEL, feature=COAST_FEATURE)
     a = np.nan_to_num(da.values)
     # sea: blue above red by 10 % of the value range, or dark (deep water); land: else
     sea = (a[2] > a[0] + 8) & (a.sum(0) > 0)

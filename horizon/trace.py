@@ -111,8 +111,8 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
         ``axis`` is given, else ``"along-axis"``.
     scale, band_weights, feature, channel
         Free mode only: the feature width in pixels (default measured at the seed),
-        the band combination, the feature kind and what is traced ("bands" or
-        "colour"); see :func:`horizon.freecurve.trace_free`.
+        the band combination, the feature kind and what is traced ("auto", "model",
+        "bands" or "colour"); see :func:`horizon.freecurve.trace_free`.
 
     Returns
     -------
@@ -150,7 +150,7 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
 
         return trace_free(image, seed, params=params, scale=scale,
                           band_weights=band_weights, feature=feature, mask=mask,
-                          recorder=recorder, channel=channel or "bands")
+                          recorder=recorder, channel=channel or "auto")
     if scale is not None or band_weights is not None or feature is not None or \
             channel is not None:
         raise ParameterError("scale, band_weights, feature and channel are for "

@@ -78,7 +78,7 @@ def _warn_crs(ras: _Raster) -> None:
 
 def trace_free(image, seed, *, params: TraceParams | None = None, scale=None,
                band_weights=None, feature: str | None = None, mask=None,
-               recorder=None, channel: str = "bands") -> FreeCurve:
+               recorder=None, channel: str = "auto") -> FreeCurve:
     """Trace a curve in any direction through a raster from one seed.
 
     Parameters
@@ -107,10 +107,15 @@ def trace_free(image, seed, *, params: TraceParams | None = None, scale=None,
         True where pixels must not be used.
     recorder : horizon.log.Recorder, optional
         Records the result in rerun (:meth:`horizon.log.Recorder.log_free_curve`).
-    channel : {"bands", "colour"}
-        What is traced: the band combination (default) or the seed colour's
-        membership image (see :func:`measure_feature`; reported in
-        ``info["scale"]["channel"]``).
+    channel : {"auto", "model", "bands", "colour"}
+        What is traced: "model", the membership of the feature model learnt at the
+        seed (colour and texture of every band against the surroundings, see
+        :mod:`horizon.freecurve.model`; lines are followed with a look-ahead that
+        checks the membership profile across them, edges on the membership's
+        two-sided contrast); "bands", the band combination; "colour", the seed
+        colour's membership image (see :func:`measure_feature`). "auto" (default):
+        "model" for rasters of two or more bands without ``band_weights``, else
+        "bands". Reported in ``info["scale"]["channel"]``.
 
     Returns
     -------

@@ -226,8 +226,11 @@ def measure_feature(image, seed_rc: tuple[float, float], *, weights=None,
         The feature width in pixels, if known (skips the scale search; 1..128).
     kind : {"ridge", "valley", "edge"}, optional
         The feature kind, if known.
-    channel : {"bands", "colour"}
-        What is traced. "bands" (default): a linear combination of the standardised
+    channel : {"auto", "model", "bands", "colour"}
+        What is traced. "model": the membership of the feature model learnt at the
+        seed (:func:`_measure_model`; width from its profile, kind line or edge);
+        "auto": "model" for two or more bands without ``weights``, else "bands".
+        "bands" (default): a linear combination of the standardised
         bands (``weights``). "colour": how much each pixel looks like the
         feature's colour at the seed (:func:`colour_membership`, all bands), a bright
         band whose centre is the feature's centreline whatever its marks and whatever
@@ -242,8 +245,12 @@ def measure_feature(image, seed_rc: tuple[float, float], *, weights=None,
     -------
     RasterFeature
     """
-    if channel not in ("colour", "bands", "model"):
-        raise ParameterError(f"channel={channel!r}: expected 'model', 'colour' or 'bands'")
+    if channel not in ("auto", "colour", "bands", "model"):
+        raise ParameterError(f"channel={channel!r}: expected 'auto', 'model', 'colour' or "
+                             "'bands'")
+    if channel == "auto":
+        nb = (_raster if _raster is not None else _Raster(image)).nb
+        channel = "model" if nb > 1 and weights is None else "bands"
     if channel == "model":
         if weights is not None:
             channel = "bands"

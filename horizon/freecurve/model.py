@@ -28,6 +28,9 @@ import numpy as np
 #: energy (the local standard deviation of each band about its smoothed value).
 MODEL_SMOOTH = 1.0
 MODEL_TEXTURE = 2.0
+#: Sigmas (px) of further, coarser texture energies (marks inside a road, ripples on
+#: water): empty for none.
+MODEL_TEXTURE_COARSE: tuple[float, ...] = ()
 #: Floor added to both classes' covariance diagonals (standardised units squared):
 #: variation along the feature that the seed's neighbourhood did not show.
 MODEL_FLOOR = 0.02
@@ -113,6 +116,9 @@ def model_features(z: np.ndarray) -> np.ndarray:
         e = gaussian_filter((a - s) ** 2, MODEL_TEXTURE, mode="nearest")
         out.append(s)
         tex.append(np.log(0.05 + np.sqrt(e)))
+        for tc in MODEL_TEXTURE_COARSE:
+            ec = gaussian_filter((a - s) ** 2, tc, mode="nearest")
+            tex.append(np.log(0.05 + np.sqrt(ec)))
     return np.stack(out + tex)
 
 

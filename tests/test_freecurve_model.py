@@ -80,7 +80,7 @@ def test_band_scores_match_a_pointwise_reference():
 
 def test_edge_contrast_matches_finite_differences():
     rng = np.random.default_rng(2)
-    img = rng.standard_normal((40, 50))
+    img = gaussian_filter(rng.standard_normal((60, 70)), 3.0)  # smooth: FD are exact
     sigma = 2.0
     sm = gaussian_filter(img, sigma, mode="nearest")
     gr, gc = np.gradient(sm)
@@ -88,6 +88,11 @@ def test_edge_contrast_matches_finite_differences():
     got = edge_contrast(img, sigma)
     inner = (slice(8, -8), slice(8, -8))
     assert np.median(np.abs(got - want)[inner]) < 0.05 * np.median(want[inner])
+    # a unit step: 1 / sqrt(2 pi) on it at any scale
+    step = np.zeros((40, 40))
+    step[:, 20:] = 1.0
+    assert edge_contrast(step, 3.0)[20, 19:21].mean() == pytest.approx(
+        1 / np.sqrt(2 * np.pi), rel=0.05)
 
 
 def _textured_road(width, h=220, w=220, angle=0.0, seed=0):

@@ -252,7 +252,10 @@ def _direction(p: np.ndarray, pr: float, pc: float, reach: float):
     cols = pc + np.sin(ang)[:, None] * t[None, :]
     vals = map_coordinates(np.nan_to_num(p), [rows, cols], order=1, mode="nearest")
     score = np.median(vals, axis=1) + 0.5 * vals.mean(axis=1)
-    a = float(ang[int(np.argmax(score))])
+    # the middle of the best plateau (a wide band holds many paths near its own
+    # direction): the circular mean of the doubled angles of the near-best ones
+    top = score >= score.max() - 0.02 * max(score.max(), 1e-9)
+    a = 0.5 * math.atan2(float(np.sin(2 * ang[top]).sum()), float(np.cos(2 * ang[top]).sum()))
     return (math.cos(a), math.sin(a))
 
 

@@ -307,7 +307,7 @@ def _ends(truth):
 
 
 #: what the tracer traces (``--channel``): the band combination or the seed's colour
-CHANNEL = "bands"
+CHANNEL = "auto"
 #: the coast's feature kind (``--coast-feature``; None: measured at the seed)
 COAST_FEATURE = None
 
@@ -453,15 +453,18 @@ def main(argv=None):
     ap.add_argument("--seeds", type=int, default=0, help="first scene seed (default 0)")
     ap.add_argument("-n", type=int, default=8, help="scenes per kind and generator")
     ap.add_argument("--landsat", default=DEFAULT_LANDSAT)
-    ap.add_argument("--channel", choices=("bands", "colour", "model"), default="bands",
+    ap.add_argument("--channel", choices=("auto", "bands", "colour", "model"), default="auto",
                     help="what the tracer traces (trace_curve's channel)")
+    ap.add_argument("--coast-feature", choices=("auto", "edge"), default="auto",
+                    help="the coast's feature kind (auto: measured at the seed)")
     ap.add_argument("--coast-png", default=None,
                     help="also draw the traced Landsat coast over the scene (a visual check)")
     ap.add_argument("--out", default=os.path.join(os.path.dirname(os.path.abspath(__file__)),
                                                   "results", "accuracy_rasters.md"))
     args = ap.parse_args(argv)
-    global CHANNEL
+    global CHANNEL, COAST_FEATURE
     CHANNEL = args.channel
+    COAST_FEATURE = None if args.coast_feature == "auto" else args.coast_feature
     n = 2 if args.quick else args.n
     base = args.seeds
     have_landsat = os.path.exists(args.landsat)
@@ -471,7 +474,7 @@ def main(argv=None):
     tex = LandsatTextures(args.landsat) if have_landsat else None
     report = ["# Free-direction raster tracing: roads and rivers from one seed", "",
               (f"command: `python benchmarks/accuracy_rasters.py -n {n} --seeds {base} "
-               f"--channel {CHANNEL}`"), "",
+               f"--channel {CHANNEL} --coast-feature {COAST_FEATURE or 'auto'}`"), "",
               (f"completeness / correctness within {TOL:g} px, median distance of traced "
               "points (px). Baseline: minimal path on the band mean given both true "
               "end points."), ""]

@@ -56,6 +56,9 @@ LEAVE_SHARE = 0.5
 BAND_TURN_MAX = 45.0
 BAND_REACH_MIN = 24.0
 BAND_REACH_SHARE = 2.0
+#: The look-ahead reach (px) of a learnt edge (a shore has no width to scale it by;
+#: chosen on the Landsat coast, see benchmarks/accuracy_rasters.py)
+BAND_EDGE_REACH = 48.0
 BAND_ACCEPT = 0.3
 BAND_INNER = 0.35
 BAND_OUTER = 0.75
@@ -234,6 +237,8 @@ class _Tracer:
         band score; ``sides=False``: judged on the band's inner part only."""
         w = float(self.w_run)
         reach = float(min(LOOK_REACH_MAX, max(BAND_REACH_MIN, BAND_REACH_SHARE * w)))
+        if self.feat.kind == "edge":
+            reach = BAND_EDGE_REACH
         if self.feat.kind == "edge":
             inner = outer = max(BAND_EDGE_OFFSET, w)
         else:

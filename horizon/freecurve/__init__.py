@@ -1,6 +1,7 @@
 """Curves in any direction through rasters: a tangent-frame tracer.
 
 Modules: :mod:`.raster` (tiled reads), :mod:`.feature` (the feature at the seed),
+:mod:`.model` (the feature model learnt at the seed: colour and texture of every band),
 :mod:`.ridge` (the ridge response that guides lines), :mod:`.tracer` (the march in
 strips), :mod:`.curve` (:class:`FreeCurve`), :mod:`.api` (:func:`trace_free`).
 
@@ -57,4 +58,11 @@ from .feature import (  # noqa: F401
 from .raster import MAX_TILES, TILE, _Raster  # noqa: F401
 from .tracer import _Strip, _Tracer  # noqa: F401
 
+# With two or more bands the default channel is the learnt model (:mod:`.model`): the
+# membership of the feature's class against its surroundings guides the tracer, its
+# width is measured on the membership profile and followed along the curve, the
+# look-ahead keeps the heading whose path the membership profile supports (inner part
+# feature, sides not; for an edge the two-sided contrast), coasts through unsupported
+# stretches for a set distance and otherwise stops ("faded"), and the model is refitted
+# with samples of the verified curve as it goes.
 __all__ = ["FreeCurve", "RasterFeature", "measure_feature", "trace_free"]

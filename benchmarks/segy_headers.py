@@ -92,13 +92,19 @@ def peak():  # VmHWM: the peak of this process image (ru_maxrss carries the fork
     for line in open("/proc/self/status"):
         if line.startswith("VmHWM"):
             return int(line.split()[1]) / 1024
+import xarray  # noqa: F401  (imported before the baseline, as open_segy needs it)
+import horizon.io.segy.reader  # noqa: F401
+base = peak()
 da = hio.open_segy(sys.argv[1])
 a = peak()
 sec = da.isel(xline=da.sizes["xline"] // 2).values
 b = peak()
-print(f"peak RSS (fresh process): {a:.0f} MB after open_segy, {b:.0f} MB after reading "
-      f"one crossline section ({sec.nbytes / 1e6:.1f} MB of samples, "
-      f"{da.sizes['iline']} traces spread through the file)")
+n = da.attrs["n_traces"]
+print(f"peak RSS (fresh process): {base:.0f} MB after imports, {a:.0f} MB after open_segy "
+      f"({(a - base) * 2**20 / n:.1f} bytes per trace above the imports; the result, trace "
+      f"map and CDP X / Y, is 24), {b:.0f} MB after reading one crossline section "
+      f"({sec.nbytes / 1e6:.1f} MB of samples, {da.sizes['iline']} traces spread through "
+      "the file)")
 """
 
 

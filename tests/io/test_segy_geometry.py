@@ -188,3 +188,58 @@ def test_unsorted_reads_match_sorted(tmp_path):
     assert da.attrs["sorting"] == "unsorted"
     np.testing.assert_array_equal(da.values, vals.reshape(3, 4, 3))
     np.testing.assert_array_equal(da.isel(xline=[3, 0]).values, vals.reshape(3, 4, 3)[:, [3, 0]])
+
+
+def _in_memory(p, **kw):
+    lay = hsegy.read_layout(p)
+    return hsegy.geometry._place_in_memory(
+        p, lay, kw.get("il", 189), kw.get("xl", 193), 181, 185, 21, 71, 37, None, "auto")
+
+
+@pytest.mark.parametrize("case", ["regular", "holes_shuffled", "xline_sorted", "scalars",
+                                  "irregular_steps"])
+@pytest.mark.parametrize("chunk", [1, 4, 1 << 20])
+def test_chunked_geometry_matches_in_memory(tmp_path, case, chunk):
+    # the bounded-memory geometry (two chunked passes) against the in-memory one on
+    # the same words: trace map, axes, sorting, coordinates, whatever the chunk borders
+    il, xl = ([1, 2, 3, 5], [10, 12, 14]) if case == "irregular_steps" else (IL, XL)
+    vals, hd = mf.raw_grid(il, xl, 3)
+    hd = {k: np.asarray(v) for k, v in hd.items()}
+    order = np.arange(vals.shape[0])
+    if case == "holes_shuffled":
+        order = np.random.default_rng(1).permutation(order)[:-3]  # 3 missing traces
+    elif case == "xline_sorted":
+        order = order.reshape(len(il), len(xl)).T.ravel()
+    elif case == "scalars":
+        hd[71] = np.where(order % 2, -100, 10)
+    p = mf.write_raw_segy(tmp_path / f"{case}.sgy", vals[order],
+                          {k: v[order] for k, v in hd.items()})
+    lay = hsegy.read_layout(p)
+    got = hsegy.geometry._stream_3d(p, lay, 189, 193, 181, 185, 71, chunk=chunk)
+    ref = _in_memory(p)
+    assert got is not None
+    place, gx, gy, sc0 = got
+    np.testing.assert_array_equal(place.tmap, ref[0].tmap)
+    for d in ("iline", "xline"):
+        np.testing.assert_array_equal(place.axes[d], ref[0].axes[d])
+    assert place.sorting == ref[0].sorting and place.full == ref[0].full
+    np.testing.assert_array_equal(gx, ref[1])  # NaN where a trace is missing
+    np.testing.assert_array_equal(gy, ref[2])
+    assert sc0 == ref[3]
+    if case == "holes_shuffled":
+        assert place.sorting == "unsorted" and int((place.tmap < 0).sum()) == 3
+
+
+@pytest.mark.parametrize("chunk", [1, 5, 1 << 20])
+def test_chunked_geometry_defers_repeated_pairs(tmp_path, chunk, monkeypatch):
+    # a pair repeated in another chunk or the same one: the chunked pass gives up and
+    # the in-memory path names the duplicate (and pre-stack files still get their error)
+    vals, hd = mf.raw_grid(IL, XL, 4)
+    vals = np.vstack([vals, vals[5:6]])
+    hd = {k: list(v) + [v[5]] for k, v in hd.items()}
+    p = mf.write_raw_segy(tmp_path / "dup.sgy", vals, hd)
+    assert hsegy.geometry._stream_3d(p, hsegy.read_layout(p), 189, 193, 181, 185, 71,
+                                     chunk=chunk) is None
+    monkeypatch.setattr(hsegy.headers, "CHUNK_TRACES", chunk)
+    with pytest.raises(HorizonIOError, match=r"traces 5, 12 \(0-based\) share inline 2"):
+        hio.open_segy(p)

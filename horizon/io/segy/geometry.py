@@ -16,6 +16,7 @@ from horizon import _names as N
 from horizon.errors import HorizonIOError, ParameterError
 
 from .._util import display
+from . import headers as _headers
 from .headers import _field_width, _read_words
 from .layout import (
     _DEPTH_TEXT,
@@ -41,12 +42,20 @@ DETECT_TRACES = 1 << 16
 # --------------------------------------------------------------------------------------
 def _axis(values: np.ndarray) -> np.ndarray:
     """Sorted line numbers of a grid axis: the unique values, gaps filled when regular."""
+    return _fill_axis(_unique_lines(values))
+
+
+def _unique_lines(values: np.ndarray) -> np.ndarray:
+    """Sorted unique int64 values of (a chunk of) line numbers."""
     lo, hi = int(values.min()), int(values.max())
     if hi - lo <= max(4 * values.size, 1 << 16):  # O(n + span) instead of a sort
-        u = np.flatnonzero(np.bincount(np.subtract(values, lo, dtype=np.int64),
-                                       minlength=hi - lo + 1)) + lo
-    else:
-        u = np.unique(np.asarray(values, dtype=np.int64))
+        return np.flatnonzero(np.bincount(np.subtract(values, lo, dtype=np.int64),
+                                          minlength=hi - lo + 1)) + lo
+    return np.unique(np.asarray(values, dtype=np.int64))
+
+
+def _fill_axis(u: np.ndarray) -> np.ndarray:
+    """The axis of sorted unique line numbers ``u``: gaps filled when regular."""
     if u.size < 3:
         return u
     step = int(np.gcd.reduce(np.diff(u)))
@@ -252,22 +261,13 @@ class _Placement(NamedTuple):
 
 def _line_words(path, lay: SegyLayout, iline, xline, cdp_x, cdp_y, cdp, coord_scalar,
                 offset_byte):
-    """The line and coordinate words of every trace: (il_b, xl_b, how, words, first)
-    with the line bytes given, detected or the default, and the first trace's short
-    words 109, 115, 117, 215."""
+    """The line bytes and the first trace's short words: (il_b, xl_b, how, first), with
+    the line bytes given, detected or the default, and words 109, 115, 117, 215 of the
+    first trace (all byte locations checked before anything is read)."""
     detect = iline is None and xline is None
     il_b = 189 if iline is None else int(iline)
     xl_b = 193 if xline is None else int(xline)
-
-    def needed(il_b, xl_b) -> dict[int, int]:  # {first byte: width} of the words read
-        return {il_b: _field_width(path, il_b, "inline numbers", "iline"),
-                xl_b: _field_width(path, xl_b, "crossline numbers", "xline"),
-                int(cdp_x): _field_width(path, cdp_x, "CDP X coordinates", "cdp_x"),
-                int(cdp_y): _field_width(path, cdp_y, "CDP Y coordinates", "cdp_y"),
-                int(coord_scalar): _field_width(path, coord_scalar, "the coordinate "
-                                                "scalar", "coord_scalar")}
-
-    needed(il_b, xl_b)  # bad byte locations fail before any reading
+    _needed(path, il_b, xl_b, cdp_x, cdp_y, coord_scalar)  # bad bytes fail before reading
     _field_width(path, cdp, "CDP numbers", "cdp")
     _field_width(path, offset_byte, "offsets", "offset_byte")
     # --- one pass; its first traces also give the candidate line words for detection
@@ -292,7 +292,114 @@ def _line_words(path, lay: SegyLayout, iline, xline, cdp_x, cdp_y, cdp, coord_sc
                         xl_b, how)
     # the prefix's candidate words are read twice when detecting: 64k traces, cheaper
     # than joining every word of the whole file afterwards
-    return il_b, xl_b, how, _read_words(lay, needed(il_b, xl_b)), first
+    return il_b, xl_b, how, first
+
+
+def _needed(path, il_b, xl_b, cdp_x, cdp_y, coord_scalar) -> dict[int, int]:
+    """``{first byte: width}`` of the line and coordinate words (checks the bytes)."""
+    return {int(il_b): _field_width(path, il_b, "inline numbers", "iline"),
+            int(xl_b): _field_width(path, xl_b, "crossline numbers", "xline"),
+            int(cdp_x): _field_width(path, cdp_x, "CDP X coordinates", "cdp_x"),
+            int(cdp_y): _field_width(path, cdp_y, "CDP Y coordinates", "cdp_y"),
+            int(coord_scalar): _field_width(path, coord_scalar, "the coordinate scalar",
+                                            "coord_scalar")}
+
+
+def _chunks(lay: SegyLayout, chunk: int | None = None):
+    """``(start, stop)`` trace ranges of the chunked geometry passes."""
+    n = chunk or min(_headers.CHUNK_TRACES, max(1, _headers.CHUNK_BYTES // lay.record_bytes))
+    return [(s, min(lay.n_traces, s + n)) for s in range(0, lay.n_traces, n)]
+
+
+class _Monotonic:
+    """Whether a sequence seen chunk by chunk never decreases / never increases."""
+
+    def __init__(self):
+        self.up = self.down = True
+        self.last = None
+
+    def add(self, v: np.ndarray) -> None:
+        if v.size == 0:
+            return
+        if self.last is not None:
+            self.up &= bool(v[0] >= self.last)
+            self.down &= bool(v[0] <= self.last)
+        if v.size > 1 and (self.up or self.down):
+            d = np.diff(v)
+            self.up = self.up and bool(np.all(d >= 0))
+            self.down = self.down and bool(np.all(d <= 0))
+        self.last = v[-1]
+
+    @property
+    def monotonic(self) -> bool:
+        return self.up or self.down
+
+
+def _stream_3d(path, lay: SegyLayout, il_b: int, xl_b: int, cdp_x: int, cdp_y: int,
+               coord_scalar: int, chunk: int | None = None):
+    """The 3-D placement of a post-stack survey in two chunked passes, or None.
+
+    Pass 1 reads the two line words chunk by chunk and keeps only the unique line
+    numbers (the axes) and the sorting; pass 2 reads the line and coordinate words
+    again chunk by chunk and writes each trace's index and coordinates straight into
+    the grid. Nothing per trace outlives a chunk, so the memory is the result (trace
+    map and CDP X / Y, 24 bytes per cell) plus one chunk, whatever the file size.
+    None when the values do not make a unique, non-empty grid (repeated pairs:
+    pre-stack, duplicates, a 2-D line; all-zero lines; too sparse): the caller then
+    takes the in-memory path, which tells those cases apart and words the errors.
+
+    Returns
+    -------
+    (placement, cdp_x grid, cdp_y grid, first trace's coordinate scalar) or None
+    """
+    wl = {il_b: FIELD_WIDTH[il_b], xl_b: FIELD_WIDTH[xl_b]}
+    parts = _chunks(lay, chunk)
+    u_il, u_xl = np.empty(0, np.int64), np.empty(0, np.int64)
+    m_il, m_xl = _Monotonic(), _Monotonic()
+    lines_ok = False
+    for s, e in parts:
+        w = _read_words(lay, wl, s, e, chunk=e - s)
+        il, xl = w[il_b], w[xl_b]
+        lines_ok = lines_ok or bool(il.any()) or bool(xl.any())
+        u_il = np.union1d(u_il, _unique_lines(il))
+        u_xl = np.union1d(u_xl, _unique_lines(xl))
+        m_il.add(il)
+        m_xl.add(xl)
+        del w, il, xl
+    if not lines_ok:
+        return None
+    ax_il, ax_xl = _fill_axis(u_il), _fill_axis(u_xl)
+    cells = ax_il.size * ax_xl.size
+    if cells > max(64 * lay.n_traces, 1 << 24):
+        return None
+    tmap = np.full(cells, -1, dtype=np.int64)
+    gx, gy = np.full(cells, np.nan), np.full(cells, np.nan)
+    words = _needed(path, il_b, xl_b, cdp_x, cdp_y, coord_scalar)
+    sc0 = None
+    for s, e in parts:
+        w = _read_words(lay, words, s, e, chunk=e - s)
+        flat = _positions(ax_il, w[il_b])
+        flat *= ax_xl.size
+        flat += _positions(ax_xl, w[xl_b])
+        tix = np.arange(s, e, dtype=np.int64)
+        if bool(np.any(tmap[flat] >= 0)):
+            return None  # a pair seen in an earlier chunk
+        tmap[flat] = tix
+        if not np.array_equal(tmap[flat], tix):
+            return None  # a pair repeated inside this chunk
+        sc = w[coord_scalar]
+        sc0 = int(sc[0]) if sc0 is None else sc0
+        # the same float64 products as one factor (or one per trace) over the whole file
+        f = _scalar_factor(sc[:1])[0] if sc.min() == sc.max() else _scalar_factor(sc)
+        gx[flat] = w[cdp_x] * f
+        gy[flat] = w[cdp_y] * f
+        del w, flat, tix
+    sorting = "iline" if m_il.monotonic else "xline" if m_xl.monotonic else "unsorted"
+    full = bool(tmap.size == lay.n_traces)  # unique pairs: every cell has its trace
+    shape = (ax_il.size, ax_xl.size)
+    place = _Placement("3d", tmap.reshape(shape), (N.ILINE, N.XLINE),
+                       {N.ILINE: ax_il, N.XLINE: ax_xl}, sorting, {}, None, full)
+    return place, gx.reshape(shape), gy.reshape(shape), sc0
 
 
 def _vertical(path, lay: SegyLayout, first: dict, sample_rate, domain) -> _Vertical:
@@ -454,16 +561,12 @@ def _map_coordinates(p: _Placement, t: _Lines) -> tuple[np.ndarray, np.ndarray]:
     return gx.reshape(p.tmap.shape), gy.reshape(p.tmap.shape)
 
 
-def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, offset,
-          domain, geometry, sample_rate, endian) -> _Survey:
-    if geometry not in ("auto", "3d", "2d"):
-        raise ParameterError(f"geometry={geometry!r}: expected 'auto', '3d' or '2d'")
-    if domain not in ("auto", "time", "twt", "depth"):
-        raise ParameterError(f"domain={domain!r}: expected 'auto', 'time' or 'depth'")
-    lay = read_layout(path, endian)
-    il_b, xl_b, how, words, first = _line_words(path, lay, iline, xline, cdp_x, cdp_y, cdp,
-                                                coord_scalar, offset_byte)
-    vert = _vertical(path, lay, first, sample_rate, domain)
+def _place_in_memory(path, lay: SegyLayout, il_b, xl_b, cdp_x, cdp_y, cdp, coord_scalar,
+                     offset_byte, offset, geometry):
+    """Placement from every trace's words held at once (pre-stack offsets, 2-D lines,
+    repeated pairs and the errors that name them): (placement, cdp_x grid, cdp_y grid,
+    first coordinate scalar, number of offsets)."""
+    words = _read_words(lay, _needed(path, il_b, xl_b, cdp_x, cdp_y, coord_scalar))
     il, xl = words[il_b], words[xl_b]
     keep, g, n_offsets = _select_offset(path, lay, il, xl, geometry, offset, offset_byte)
     cx, cy, sc = words[int(cdp_x)], words[int(cdp_y)], words[int(coord_scalar)]
@@ -482,6 +585,30 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, o
         place = _place_2d(path, t, g, lines_ok, cdps if keep is None else cdps[keep], cdp,
                           geometry)
     gx, gy = _map_coordinates(place, t)
+    return place, gx, gy, int(sc[0]), n_offsets
+
+
+def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, offset,
+          domain, geometry, sample_rate, endian) -> _Survey:
+    if geometry not in ("auto", "3d", "2d"):
+        raise ParameterError(f"geometry={geometry!r}: expected 'auto', '3d' or '2d'")
+    if domain not in ("auto", "time", "twt", "depth"):
+        raise ParameterError(f"domain={domain!r}: expected 'auto', 'time' or 'depth'")
+    lay = read_layout(path, endian)
+    il_b, xl_b, how, first = _line_words(path, lay, iline, xline, cdp_x, cdp_y, cdp,
+                                         coord_scalar, offset_byte)
+    vert = _vertical(path, lay, first, sample_rate, domain)
+    streamed = None
+    if offset is None and geometry != "2d":  # a post-stack 3-D grid: bounded memory
+        streamed = _stream_3d(path, lay, il_b, xl_b, int(cdp_x), int(cdp_y),
+                              int(coord_scalar))
+    if streamed is not None:
+        place, gx, gy, sc0 = streamed
+        n_offsets = 1
+    else:
+        place, gx, gy, sc0, n_offsets = _place_in_memory(
+            path, lay, il_b, xl_b, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, offset,
+            geometry)
     if lay.fmt == 4:
         _check_format4(path, lay)
     elif lay.fmt in (1, 5, 6):
@@ -514,7 +641,7 @@ def _scan(path, *, iline, xline, cdp_x, cdp_y, cdp, coord_scalar, offset_byte, o
         "cdp_x_byte": int(cdp_x),
         "cdp_y_byte": int(cdp_y),
         "coord_scalar_byte": int(coord_scalar),
-        "coord_scalar": int(sc[0]),
+        "coord_scalar": sc0,
         "offset_byte": int(offset_byte),
     }
     if offset is not None:

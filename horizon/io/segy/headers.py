@@ -11,7 +11,7 @@ from .samples import _map
 CHUNK_TRACES = 1 << 20
 #: bytes of file mapped at a time: a mapped page a pass has touched counts in the
 #: process's resident memory until it is unmapped, so each chunk is mapped on its own
-CHUNK_BYTES = 64 * 2**20
+CHUNK_BYTES = 16 * 2**20
 # --------------------------------------------------------------------------------------
 # trace headers: one chunked pass over a memmap holding only the words asked for
 # --------------------------------------------------------------------------------------

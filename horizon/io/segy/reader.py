@@ -147,7 +147,12 @@ def open_segy(
     backend = SegyBackendArray(sv.layout, sv.trace_map, sv.out_dtype)
     var = xr.Variable(sv.dims, indexing.LazilyIndexedArray(backend))
     coords = _coords(sv)
-    da = xr.DataArray(var, coords=coords, name=N.DATA_VAR, attrs=sv.attrs)
+    # the DataArray constructor deep-copies its coords (CDP X / Y: 16 bytes per trace);
+    # coords assigned afterwards as Variables are kept as they are
+    grid_names = [k for k in coords if k not in sv.axes and k != sv.vdim]
+    da = xr.DataArray(var, coords={k: v for k, v in coords.items() if k not in grid_names},
+                      name=N.DATA_VAR, attrs=sv.attrs)
+    da = da.assign_coords({k: xr.Variable(*coords[k]) for k in grid_names})
     da.set_close(backend.close)
     if chunks is not None:
         try:

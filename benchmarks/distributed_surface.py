@@ -58,7 +58,7 @@ def main(argv=None) -> None:
     from horizon import synthetic
     from horizon.distributed import local_cluster
     from horizon.surface import trace_surface
-    from horizon.tiles import trace_surface_tiled
+    from horizon.tiles import trace_surface_tiled, worker_cpu
 
     ni, nx, ns = a.size
     tmp = Path(tempfile.mkdtemp(prefix="horizon-dist-"))
@@ -96,10 +96,30 @@ def main(argv=None) -> None:
                                         roi={"iline": (seed["iline"] - 8, seed["iline"] + 8),
                                              "xline": (seed["xline"] - 8,
                                                        seed["xline"] + 8)})
+                    c.run(worker_cpu, True)
                     w0, c0, t = _worker_cpu(c), _cpu(), time.perf_counter()
                     s = trace_surface_tiled(str(store), seed, event=ev, client=c)
                     wall = time.perf_counter() - t
-                    cpu = _cpu() - c0 + _worker_cpu(c) - w0
+                    client_cpu = _cpu() - c0
+                    w_cpu = _worker_cpu(c) - w0
+                    cpu = client_cpu + w_cpu
+                    parts: dict[str, float] = {}
+                    for d in c.run(worker_cpu).values():
+                        for k, v in d.items():
+                            parts[k] = parts.get(k, 0.0) + v
+                    tt = s.info["tiles_time"]
+                    work = sum(v for k, v in parts.items() if k != "tasks")
+                    print(f"{case:>8}  client process {client_cpu:.1f} s CPU = main thread "
+                          f"{tt['cpu']:.1f} (own work {tt['own_cpu']:.1f}, submitting / "
+                          f"collecting tiles {tt['stages_cpu']:.1f}) + scheduler and comms "
+                          f"{client_cpu - tt['cpu']:.1f}; critical path in the client: "
+                          f"{tt['own_wall']:.1f} s of {tt['wall']:.1f} s wall alone, "
+                          f"{tt['stages_wall']:.1f} s waiting on the workers")
+                    print(f"{case:>8}  workers {w_cpu:.1f} s CPU = "
+                          + ", ".join(f"{k} {v:.1f}" for k, v in sorted(parts.items())
+                                      if k != "tasks")
+                          + f" + outside tile tasks {w_cpu - work:.1f} "
+                          f"({int(parts.get('tasks', 0))} trace tasks)")
             else:
                 threads = 1 if case == "serial" else 2
                 trace_surface(lazy(), seed, event=ev, workers=threads,
@@ -109,6 +129,12 @@ def main(argv=None) -> None:
                 s = trace_surface(lazy(), seed, event=ev, workers=threads)
                 wall = time.perf_counter() - t
                 cpu = _cpu() - c0
+                inf = s.info
+                print(f"{case:>8}  stages (wall): prepare (statistics pass) "
+                      f"{inf['seconds_prepare']:.1f} s, trace both orders "
+                      f"{inf['seconds_trace']:.1f} s, merge / fill / checks "
+                      f"{inf['seconds_fill']:.1f} s, amplitude and result "
+                      f"{inf['seconds'] - inf['seconds_prepare'] - inf['seconds_trace'] - inf['seconds_fill']:.1f} s")
             if ref is None:
                 ref = s
             same = bool(np.array_equal(ref.sample_index, s.sample_index, equal_nan=True)

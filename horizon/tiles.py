@@ -39,6 +39,7 @@ from __future__ import annotations
 import contextlib
 import os
 import threading
+import time
 import uuid
 from collections import OrderedDict
 from typing import Any
@@ -55,7 +56,7 @@ from .bricks import (
 )
 from .errors import DataError, ParameterError
 
-__all__ = ["TileSections", "trace_surface_tiled"]
+__all__ = ["TileSections", "trace_surface_tiled", "worker_cpu"]
 
 #: a stage over the whole volume is cut into at least this many tiles per worker
 TILES_PER_WORKER = 4
@@ -103,6 +104,27 @@ class _TileCache:
 
 
 _CACHE = _TileCache()
+
+#: CPU seconds (process time) this process spent in tile tasks, by part: ``read`` (the
+#: raw tile from the store, or the cache), ``prepare`` (validity / prefilter), ``trace``
+#: (the section kernel), ``stats`` and ``amplitude`` (their kernels), and ``tasks``
+#: (tile tasks run); see :func:`worker_cpu` (for the benchmarks and the logs)
+_CPU: dict[str, float] = {}
+
+
+def _count(part: str, t0: float) -> float:
+    t = time.process_time()
+    _CPU[part] = _CPU.get(part, 0.0) + (t - t0)
+    return t
+
+
+def worker_cpu(reset: bool = False) -> dict[str, float]:
+    """CPU seconds this process spent in tile tasks, by part (run it on the workers
+    with ``client.run(horizon.tiles.worker_cpu)``); ``reset``: start again from 0."""
+    out = dict(_CPU)
+    if reset:
+        _CPU.clear()
+    return out
 
 
 def _drop_cache(token) -> None:
@@ -175,9 +197,12 @@ def _run_tile(loader: BrickLoader, scale: float, args: tuple, axis: int, k: int,
 
         numba.set_num_threads(max(1, min(int(numba_threads),
                                          numba.config.NUMBA_NUM_THREADS)))
+    t = time.process_time()
     il, xl = brick_slices(loader.shape, axis, k, length)
     raw = _loader_raw(loader, token, il, xl, cache_bytes)
+    t = _count("read", t)
     data, valid_u8, allowed_u8 = loader.load(il, xl, raw)
+    t = _count("prepare", t)
     ni, nx, _ = loader.shape
     n = ni if axis == 0 else nx
     m = local.size
@@ -186,6 +211,8 @@ def _run_tile(loader: BrickLoader, scale: float, args: tuple, axis: int, k: int,
                       np.ascontiguousarray(local, dtype=np.int64),
                       np.ascontiguousarray(t_seeds, dtype=np.int64),
                       np.ascontiguousarray(y_seeds, dtype=np.float64), *args, pos, q, f)
+    _count("trace", t)
+    _CPU["tasks"] = _CPU.get("tasks", 0) + 1
     return pos, q, f
 
 
@@ -195,19 +222,26 @@ def _stats_tile(volume, b0: int, b1: int, step: int, token=None,
     (the tile stays in the worker's cache for the stages after)."""
     from .kernels import surface as KS
 
+    t = time.process_time()
     blk = _read_block(volume, token, slice(b0, b1), slice(None), cache_bytes)
+    t = _count("read", t)
     hi, lo, fin = KS.trace_stats(blk)
     r0, rows = subsample_rows(b0, blk, step)
+    _count("stats", t)
     return hi, lo, bool(fin), (r0, np.ascontiguousarray(rows))
 
 
 def _amplitude_tile(loader: BrickLoader, b0: int, b1: int, z: np.ndarray, cubic, token=None,
                     cache_bytes: int | None = None):
     """On a worker: the amplitude at the horizon for inlines ``b0:b1``."""
+    t = time.process_time()
     il = slice(b0, b1)
     raw = _loader_raw(loader, token, il, slice(None), cache_bytes)
+    t = _count("read", t)
     valid = loader.valid(il, slice(None), raw)
-    return cubic(raw if valid is None else np.where(valid, raw, np.nan), z)
+    out = cubic(raw if valid is None else np.where(valid, raw, np.nan), z)
+    _count("amplitude", t)
+    return out
 
 
 def _gather(client, futs: dict, describe) -> dict:
@@ -326,6 +360,11 @@ class TileSections:
         self.length = {a: _tile_length(self.shape, a, itemsize, chunks, n_workers, tile_bytes)
                        for a in (0, 1)}
         self.tiles_run = 0
+        #: wall seconds this process waited on tile stages, and its CPU (this thread)
+        #: spent submitting and collecting them: the rest of the surface's time in this
+        #: process is its own work (merge, fill bookkeeping, checks), on the critical path
+        self.stage_wall = 0.0
+        self.stage_cpu = 0.0
         self._run = uuid.uuid4().hex[:8]
         self._loader_ref: Any = loader
         if client is not None:
@@ -423,6 +462,16 @@ class TileSections:
                 if progress is not None:
                     progress(sel.size)
             return pos, qual, flg
+        w0, c0 = time.perf_counter(), time.thread_time()
+        try:
+            return self._trace_on_workers(args, axis, jobs, t_seeds, y_seeds, length, pos,
+                                          qual, flg, progress)
+        finally:
+            self.stage_wall += time.perf_counter() - w0
+            self.stage_cpu += time.thread_time() - c0
+
+    def _trace_on_workers(self, args, axis, jobs, t_seeds, y_seeds, length, pos, qual, flg,
+                          progress):
         from distributed import as_completed
 
         futs = {}
@@ -494,9 +543,12 @@ class TileSections:
                                    pure=False, key=f"horizon-amp-{self._run}-{b0}",
                                    **_home(self._addrs, b0 // length, n_tiles))
             futs[f.key] = ((b0, b1), f)
+        w0, c0 = time.perf_counter(), time.thread_time()
         res = _gather(self.client, futs,
                       lambda label, exc: self._fail(1, label[0] // length, exc,
                                                     self.retries + 1))
+        self.stage_wall += time.perf_counter() - w0
+        self.stage_cpu += time.thread_time() - c0
         for (b0, b1), a in res.items():
             out[b0:b1] = a
         return out
@@ -580,17 +632,36 @@ def trace_surface_tiled(volume, seed, *, client=None, scheduler: str | None = No
             engines.append(e)
             return e
 
+        stats_time = [0.0, 0.0]
+
+        def stats(vol, step):
+            w0, c0 = time.perf_counter(), time.thread_time()
+            try:
+                return distributed_stats(cl, vol, step, retries=retries,
+                                         tile_bytes=tile_bytes, token=token,
+                                         cache_bytes=cache_bytes)
+            finally:
+                stats_time[0] += time.perf_counter() - w0
+                stats_time[1] += time.thread_time() - c0
+
         if cl is not None:  # the statistics pass over the volume on the workers too
-            engine.stream_stats = lambda vol, step: distributed_stats(
-                cl, vol, step, retries=retries, tile_bytes=tile_bytes, token=token,
-                cache_bytes=cache_bytes)
+            engine.stream_stats = stats
+        w0, c0 = time.perf_counter(), time.thread_time()
         try:
             s = trace_surface(volume, seed, _engine=engine, **kwargs)
         finally:
             if cl is not None:  # freeing the workers' memory must not hide the result
                 with contextlib.suppress(Exception):
                     cl.run(_drop_cache, token)
+        wall, cpu = time.perf_counter() - w0, time.thread_time() - c0
         s.info["tiles"] = sum(e.tiles_run for e in engines)
+        on_tiles = (stats_time[0] + sum(e.stage_wall for e in engines),
+                    stats_time[1] + sum(e.stage_cpu for e in engines))
+        # where this process's time went: waiting on the workers' stages, or working
+        # alone (the critical path the workers cannot shorten)
+        s.info["tiles_time"] = {"wall": wall, "cpu": cpu, "stages_wall": on_tiles[0],
+                                "stages_cpu": on_tiles[1],
+                                "own_wall": wall - on_tiles[0], "own_cpu": cpu - on_tiles[1]}
         return s
 
     if client is False:

@@ -17,6 +17,7 @@ of 64 x 64 traces x all samples), chunk by chunk (memory stays bounded), atomica
 
 from __future__ import annotations
 
+import contextlib
 import os
 import warnings
 from pathlib import Path
@@ -240,17 +241,29 @@ def convert(src: str | os.PathLike, dst: str | os.PathLike, *, overwrite: bool =
 
 def _mdio_available() -> bool:
     try:
-        import mdio  # noqa: F401
+        with _mdio_deprecations():
+            import mdio  # noqa: F401
     except ImportError:
         return False
     return True
 
 
+@contextlib.contextmanager
+def _mdio_deprecations():
+    """MDIO 1.1 imports ``numcodecs.zarr3``, which numcodecs 0.16 deprecates (MDIO's
+    use, not ours: nothing to fix here); any other warning still shows."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="The numcodecs.zarr3 module is deprecated",
+                                category=DeprecationWarning)
+        yield
+
+
 def _ingest_with_mdio(src: Path, dst: Path, vdim: str) -> None:
     """MDIO's own SEG-Y ingestion (SEG-Y rev 1 header locations)."""
-    import mdio
-    from mdio.builder.template_registry import get_template
-    from segy.standards import get_segy_standard
+    with _mdio_deprecations():
+        import mdio
+        from mdio.builder.template_registry import get_template
+        from segy.standards import get_segy_standard
 
-    template = get_template("PostStack3DDepth" if vdim == N.DEPTH else "PostStack3DTime")
-    mdio.segy_to_mdio(get_segy_standard(1.0), template, src, dst, overwrite=False)
+        template = get_template("PostStack3DDepth" if vdim == N.DEPTH else "PostStack3DTime")
+        mdio.segy_to_mdio(get_segy_standard(1.0), template, src, dst, overwrite=False)

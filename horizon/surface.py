@@ -290,20 +290,17 @@ def _fill_holes(ctx, src, valid, allowed_u8, allowed, z, q, f, conf, workers, ro
             # filling along inline rows traces inlines (sections of kind 1), and back
             pos, qq, ff = _trace_sections(ctx, src, valid, allowed_u8, 1 - axis, ln_arr,
                                           t_arr, y_arr, workers)
-            for k, ln in enumerate(ln_arr):
-                if axis == 0:
-                    tgt = hole[ln] & np.isfinite(pos[k])
-                    z[ln, tgt] = pos[k, tgt]
-                    q[ln, tgt] = qq[k, tgt]
-                    f[ln, tgt] = ff[k, tgt] | FLAG_FILLED
-                    conf[ln, tgt] = 0.5 * np.clip(qq[k, tgt], 0.0, 1.0)
-                else:
-                    tgt = hole[:, ln] & np.isfinite(pos[k])
-                    z[tgt, ln] = pos[k, tgt]
-                    q[tgt, ln] = qq[k, tgt]
-                    f[tgt, ln] = ff[k, tgt] | FLAG_FILLED
-                    conf[tgt, ln] = 0.5 * np.clip(qq[k, tgt], 0.0, 1.0)
-                n_round += int(tgt.sum())
+            # all lines at once (the lines are distinct): row k of ``pos`` is line
+            # ln_arr[k], an inline row (axis 0) or a crossline column (axis 1)
+            hl = hole[ln_arr] if axis == 0 else hole[:, ln_arr].T
+            tgt = hl & np.isfinite(pos)
+            kk, tt = np.nonzero(tgt)
+            ii, jj = (ln_arr[kk], tt) if axis == 0 else (tt, ln_arr[kk])
+            z[ii, jj] = pos[kk, tt]
+            q[ii, jj] = qq[kk, tt]
+            f[ii, jj] = ff[kk, tt] | FLAG_FILLED
+            conf[ii, jj] = 0.5 * np.clip(qq[kk, tt], 0.0, 1.0)
+            n_round += int(kk.size)
         added += n_round
         if n_round == 0:
             break

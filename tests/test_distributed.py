@@ -135,6 +135,9 @@ def test_killed_worker_loses_nothing(data, serial, client):
     _assert_same(serial.output / "demo__middle.nc", cfg.output / "demo__middle.nc")
     saved = json.loads((cfg.output / "manifest.json").read_text())
     assert saved["run"]["mode"] == "client" and saved["complete"]
+    # the nanny restarts the dead worker; on a loaded machine that takes a while after
+    # the run has finished on the other one: wait for it (an error if it never comes)
+    client.wait_for_workers(2, timeout=300)
     assert len(client.scheduler_info()["workers"]) == 2  # the nanny restarted it
 
 

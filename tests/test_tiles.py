@@ -155,6 +155,9 @@ def test_killed_worker_loses_no_tile(case, store, client, tmp_path):
                               _tile_fn=_kill_once(str(marker)))
     assert marker.exists()
     assert_same(ref, got)
+    # the nanny restarts the dead worker: the tests after this one get both workers back
+    client.wait_for_workers(2, timeout=300)
+    assert len(client.scheduler_info()["workers"]) == 2
 
 
 def _always_fails(loader, scale, args, axis, k, *rest):

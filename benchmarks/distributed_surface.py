@@ -108,7 +108,7 @@ def main(argv=None) -> None:
                         for k, v in d.items():
                             parts[k] = parts.get(k, 0.0) + v
                     tt = s.info["tiles_time"]
-                    work = sum(v for k, v in parts.items() if k != "tasks")
+                    work = sum(v for k, v in parts.items() if k not in ("tasks", "read_mb"))
                     print(f"{case:>8}  client process {client_cpu:.1f} s CPU = main thread "
                           f"{tt['cpu']:.1f} (own work {tt['own_cpu']:.1f}, submitting / "
                           f"collecting tiles {tt['stages_cpu']:.1f}) + scheduler and comms "
@@ -117,9 +117,10 @@ def main(argv=None) -> None:
                           f"{tt['stages_wall']:.1f} s waiting on the workers")
                     print(f"{case:>8}  workers {w_cpu:.1f} s CPU = "
                           + ", ".join(f"{k} {v:.1f}" for k, v in sorted(parts.items())
-                                      if k != "tasks")
+                                      if k not in ("tasks", "read_mb"))
                           + f" + outside tile tasks {w_cpu - work:.1f} "
-                          f"({int(parts.get('tasks', 0))} trace tasks)")
+                          f"({int(parts.get('tasks', 0))} trace tasks; "
+                          f"{parts.get('read_mb', 0.0):.0f} MB read from the store)")
             else:
                 threads = 1 if case == "serial" else 2
                 trace_surface(lazy(), seed, event=ev, workers=threads,

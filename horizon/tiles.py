@@ -157,6 +157,7 @@ def _read_block(volume, token, il: slice, xl: slice, cache_bytes: int | None) ->
     raw = _CACHE.get(key)
     if raw is None:
         raw = volume.read(il, xl)
+        _CPU["read_mb"] = _CPU.get("read_mb", 0.0) + raw.nbytes / 2**20
         budget = _cache_budget(cache_bytes)
         if budget > 0:
             _CACHE.put(key, raw, budget)

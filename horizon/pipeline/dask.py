@@ -76,7 +76,17 @@ def local_cluster(workers: int = 2, *, numba_threads: int = 1, **kwargs: Any):
     opts: dict[str, Any] = {"n_workers": int(workers), "threads_per_worker": 1, "processes": True,
                                 "dashboard_address": ":0", "silence_logs": logging.ERROR, "env": env}
     opts.update(kwargs)
-    return distributed.LocalCluster(**opts)
+    import dask
+
+    # distributed starts its workers with MALLOC_TRIM_THRESHOLD_=65536, which turns off
+    # glibc's adaptive mmap threshold: every large array (a tile read, a traced block)
+    # is then a fresh mmap whose pages fault in, and a tile read in a worker cost
+    # 1.6-2x the CPU of the same read in this process (measured). Without it the
+    # workers allocate as any process does (freed memory is reused rather than given
+    # back at once; the tile cache stays within its budget). An exported
+    # MALLOC_TRIM_THRESHOLD_ is still inherited by the workers.
+    with dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
+        return distributed.LocalCluster(**opts)
 
 
 def _run_one(fn: Callable, task: Any, numba_threads: int | None) -> Any:

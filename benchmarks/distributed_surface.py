@@ -16,8 +16,12 @@ same store, from one seed:
 The clusters are started and warmed up (kernels loaded from the numba cache) before the
 timing. Wall time and CPU time (this process, plus the workers' ``getrusage`` deltas)
 are printed, with the load average before and after: the machine may be shared, and the
-wall-clock ratios only mean something when the load is low. The surfaces of every case
-are checked equal to the serial one.
+wall-clock ratios only mean something when the load is low. For the Dask cases the CPU is
+split: the client process into its main thread (its own work, the critical path the
+workers cannot shorten, and submitting / collecting tiles) and the scheduler and comms,
+the workers by part (read, prepare, trace, stats, amplitude; :func:`horizon.tiles.
+worker_cpu`) with the MB read from the store. The surfaces of every case are checked
+equal to the first one. About 2-3 minutes on a quiet 2-core machine.
 """
 
 from __future__ import annotations

@@ -368,13 +368,18 @@ def _seed_reference(c: _Conditioned, p: TraceParams):
         from .kernels.bspline import interp
 
         v0, _ = interp(c.data[c.t_seed], float(y_seed), max(p.spline_degree, 1))
-        p = p.replace(event="peak" if v0 >= 0 else "trough")
+        # the seed's one sample can have the wrong sign in heavy noise; the event stacked
+        # along the reflector decides then (and the polarity is called weak: split evidence)
+        vs = _stacked_polarity(c.data_sm, c.valid, c.t_seed, float(y_seed))
+        flip = vs * float(v0) < 0
+        p = p.replace(event="peak" if (vs if flip else v0) >= 0 else "trough")
         if c.dip_half > 0:
             weak_polarity = _weak_polarity(v0, c.data_plain, c.data_sm, c.band_valid, None,
                                            c.dip_half)
         elif p.fault_consensus:
             weak_polarity = _weak_polarity_patch(c.data_unsmoothed, c.valid, c.t_seed,
                                                  y_seed, v0, p.half_window)
+        weak_polarity = weak_polarity or flip
     y_seed = _snap_event(c.data[c.t_seed], y_seed, p)
     ref0 = np.empty(2 * W + 1)
     amp = float(KC.seed_window(c.data[c.t_seed], float(y_seed), W, p.spline_degree,
@@ -555,6 +560,58 @@ def _weak_polarity(v0: float, plain: np.ndarray, smoothed: np.ndarray, valid, ba
     n_eff = float(w.sum() ** 2 / (w * w).sum())
     sigma = float(np.std((plain - smoothed)[m])) / np.sqrt(max(n_eff - 1.0, 1.0))
     return abs(float(v0)) < 2.0 * sigma
+
+
+#: traces either side of the seed stacked along the local dip, and samples either side of
+#: the seed searched for the stack's largest |value|, by :func:`_stacked_polarity`.
+#: Chosen on horizon.synthetic sections (the layered realistic set, sigma 0.5, 48 runs,
+#: seeds 0-3, and 16 plain ones): the seed sample's sign was wrong in 3 of 64 runs, this
+#: stack's in 1 (±3 traces: 3, ±12: 1 but 2 others wrong with ±3 samples; ±3 samples or
+#: a quarter of the dominant period: 2-3 wrong); at sigma 0.2 none wrong either way.
+POLARITY_STACK = (6, 2)
+
+
+def _stacked_polarity(data, valid, t_seed: int, y_seed: float,
+                      half: int = POLARITY_STACK[0], reach: int = POLARITY_STACK[1]) -> float:
+    """The signed value that decides ``event="auto"``: the traces ``t_seed ± half`` of
+    ``data`` (n_along, n_across) are sampled along a path that follows the local dip
+    (:func:`horizon.structure.local_dip` of a patch around the seed) from
+    ``(t_seed, y_seed)``, averaged into one trace of offsets ``-reach..reach`` samples
+    around the path, and the value of largest magnitude is returned (0.0 where nothing
+    valid is there). The noise of one sample falls by about ``sqrt(2 half + 1)``, and the
+    search over ``±reach`` samples keeps the sign of the event the seed sits on when the
+    path is off by a sample or two."""
+    from .structure import local_dip
+
+    n, m = data.shape
+    span = 3 * half + reach + 8  # the dip is clipped to 3 samples per trace
+    t0, t1 = max(0, t_seed - half - 5), min(n, t_seed + half + 6)
+    j = round(y_seed)
+    j0, j1 = max(0, j - span), min(m, j + span + 1)
+    d = np.ascontiguousarray(data[t0:t1, j0:j1], dtype=np.float64)
+    v = np.ascontiguousarray(valid[t0:t1, j0:j1], dtype=bool)
+    dip = local_dip(np.where(v, d, 0.0), v)
+    grid = np.arange(j1 - j0, dtype=np.float64)
+    off = np.arange(-reach, reach + 1, dtype=np.float64)
+    acc = np.zeros(off.size)
+    count = 0
+    for sgn in (1, -1):
+        y = y_seed - j0
+        for t in range(t_seed, t_seed + sgn * (half + 1), sgn):
+            if t < t0 or t >= t1:
+                break
+            if t != t_seed:  # step along the dip of the trace before
+                k = min(max(round(y), 0), j1 - j0 - 1)
+                y += sgn * float(dip[t - sgn - t0, k])
+            if (t != t_seed or sgn == 1) and -0.5 <= y <= j1 - j0 - 0.5:
+                ys = y + off
+                ks = np.clip(np.round(ys).astype(np.int64), 0, j1 - j0 - 1)
+                if v[t - t0, ks].all() and ys[0] >= 0 and ys[-1] <= j1 - j0 - 1:
+                    acc += np.interp(ys, grid, d[t - t0])
+                    count += 1
+    if count == 0:
+        return 0.0
+    return float(acc[np.argmax(np.abs(acc))])
 
 
 def _weak_polarity_patch(data, valid, t_seed: int, y_seed: float, v0: float, W: int,

@@ -563,12 +563,14 @@ def _weak_polarity(v0: float, plain: np.ndarray, smoothed: np.ndarray, valid, ba
 
 
 #: traces either side of the seed stacked along the local dip, and samples either side of
-#: the seed searched for the stack's largest |value|, by :func:`_stacked_polarity`.
-#: Chosen on horizon.synthetic sections (the layered realistic set, sigma 0.5, 48 runs,
-#: seeds 0-3, and 16 plain ones): the seed sample's sign was wrong in 3 of 64 runs, this
-#: stack's in 1 (±3 traces: 3, ±12: 1 but 2 others wrong with ±3 samples; ±3 samples or
-#: a quarter of the dominant period: 2-3 wrong); at sigma 0.2 none wrong either way.
-POLARITY_STACK = (6, 2)
+#: the path searched for the stack's largest |value|, by :func:`_stacked_polarity`.
+#: Chosen on horizon.synthetic layered sections (160 x 251, seeds 0-7, 4 reflectors, a
+#: seed every 4th trace: 832 seeds): the polarity right at noise 0.5 / 0.2 for the seed
+#: sample alone 771 / 829; (half, reach) (3, 0) 795 / 830, (3, 1) 792 / 827, (3, 2)
+#: 750 / 815, (6, 0) 776 / 827, (6, 2) 750 / 814, (12, 0) 724 / 822 (a longer stack
+#: leaves the reflector where the dip is wrong; a reach picks the neighbouring lobe).
+#: Sparse reflectivity at 0.5: 832 / 832 for all.
+POLARITY_STACK = (3, 0)
 
 
 def _stacked_polarity(data, valid, t_seed: int, y_seed: float,

@@ -613,7 +613,7 @@ def _stacked_polarity(data, valid, t_seed: int, y_seed: float,
                     count += 1
     if count == 0:
         return 0.0
-    return float(acc[np.argmax(np.abs(acc))])
+    return float(acc[np.argmax(np.abs(acc))]) / count
 
 
 def _weak_polarity_patch(data, valid, t_seed: int, y_seed: float, v0: float, W: int,

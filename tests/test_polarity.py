@@ -57,7 +57,7 @@ def test_stacked_polarity_matches_a_plain_average_on_a_flat_and_a_dipping_event(
     z = np.arange(80, dtype=float)
     for dip in (0.0, 0.5):
         wav = np.exp(-(np.arange(-6, 7) / 3.0) ** 2)
-        data = np.array([np.interp(z - 40 - dip * (t - 20), 40 + np.arange(-6, 7), wav,
+        data = np.array([np.interp(z - dip * (t - 20), 40 + np.arange(-6, 7), wav,
                                    left=0.0, right=0.0) for t in range(41)])
         valid = np.ones(data.shape, bool)
         got = _stacked_polarity(data, valid, 20, 40.0, half=3, reach=2)

@@ -104,7 +104,10 @@ class TraceParams:
     event : {"none", "auto", "peak", "trough", "zc+", "zc-"}
         Amplitude event the curve is attracted to with sub-sample precision: a positive
         peak, a trough, the one the seed sits on (``"auto"``: peak where the
-        amplitude at the seed is positive, else trough), a zero crossing from + to −
+        amplitude at the seed is positive, else trough; for curves, where that sign
+        differs from the one of the average of the traces ``seed ± 3`` read along the
+        local dip, the average decides and every point is flagged doubtful), a zero
+        crossing from + to −
         (``"zc+"``) or − to + (``"zc-"``)
         in the increasing across direction, or none (follow the waveform only).
     event_weight : float

@@ -11,6 +11,13 @@ Two independent scene generators, reported side by side:
   ``../shared/data/landsat_coast/RGB.byte.tif``), rotated, zoomed and warped by a
   random smooth displacement field, with a road (a grey version of the scene's sea
   texture) or a river (its sea texture, varying width) painted along a random curve.
+- ``drawn`` edges (kind ``edge``, traced with ``feature="edge"``): a meandering
+  land/water boundary with small inlets; land a three-colour procedural noise texture
+  whose colours drift across the scene, water a dark noise texture with a shallow
+  (lighter) strip of varying width along the shore, soft clouds with offset shadows.
+  Nothing comes from the Landsat scene; the truth is the boundary polyline. The edge
+  mode's look-ahead reach (``BAND_EDGE_REACH``) is chosen on these scenes at seeds 0-3
+  (``--kinds edge --edge-reach R``); seeds 100 and 200 and the coast are reported.
 
 Plus the existing synthetic lanes (``horizon.synthetic.lane_image``, the
 ``paper_table2.py`` images; bright lighting) traced in free mode, and the real Landsat
@@ -29,6 +36,8 @@ centreline (the tracer gets one seed).
     python benchmarks/accuracy_rasters.py                 # 8 scenes per kind and generator
     python benchmarks/accuracy_rasters.py --quick         # 2 per kind
     python benchmarks/accuracy_rasters.py --seeds 100     # another set of scenes
+    python benchmarks/accuracy_rasters.py -n 4 --seeds 0 --kinds edge --edge-reach 32 \
+        --out /tmp/sweep32.md                             # the reach sweep (tuning seeds)
 
 Writes ``benchmarks/results/accuracy_rasters.md``.
 """
@@ -203,6 +212,89 @@ def drawn_river(seed):
     return np.moveaxis(np.clip(img, 0, 1), -1, 0), pts, _seed_on(pts, None, w0, rng), w0
 
 
+# ----------------------------------------------------------------------------------
+# generator C: a land/water (or field) boundary, procedural textures only
+# ----------------------------------------------------------------------------------
+def _boundary(rng, n=N):
+    """A meandering boundary through the image with a few small inlets (narrow
+    notches into the land): (M, 2) (row, col), sampled every 0.25 px."""
+    ang = rng.uniform(0, 2 * np.pi)
+    d = np.array([math.sin(ang), math.cos(ang)])
+    nrm = np.array([-d[1], d[0]])
+    c = np.array([n / 2, n / 2]) + rng.uniform(-n / 10, n / 10, 2)
+    s = np.arange(-1.2 * n, 1.2 * n, 0.25)
+    off = np.zeros_like(s)
+    for amp, wl in ((rng.uniform(20, 60), rng.uniform(160, 360)),
+                    (rng.uniform(4, 20), rng.uniform(50, 120)),
+                    (rng.uniform(1, 4), rng.uniform(15, 30))):
+        off += amp * np.sin(2 * np.pi * s / wl + rng.uniform(0, 6.3))
+    # inlets: smooth notches 6-18 px deep and 8-20 px wide, towards the land (+nrm)
+    for s0 in rng.uniform(-n / 2, n / 2, rng.integers(2, 5)):
+        off += rng.uniform(6, 18) * np.exp(-0.5 * ((s - s0) / rng.uniform(4, 10)) ** 2)
+    pts = c[None] + s[:, None] * d[None] + off[:, None] * nrm[None]
+    inside = np.all((pts > -60) & (pts < n + 60), axis=1)
+    return pts[inside]
+
+
+def _signed_side(pts, n=N):
+    """Per pixel: the distance to the boundary polyline and its side (+1: land, the
+    side its left normal points to; -1: water)."""
+    d, i = _distance(pts, n)
+    tang = np.gradient(pts, axis=0)
+    rr, cc = np.mgrid[0:n, 0:n]
+    dr, dc = rr - pts[i, 0], cc - pts[i, 1]
+    cross = tang[i, 0] * dc - tang[i, 1] * dr
+    return d, np.where(cross < 0, 1.0, -1.0)
+
+
+def drawn_edge(seed):
+    """A land/water boundary: land a three-colour noise texture (fields, soil, scrub)
+    whose colours drift across the scene, water a dark noise texture with its own drift
+    and a shallow (lighter, turquoise-brown) strip of varying width along the shore,
+    soft clouds with offset shadows, small inlets; truth: the boundary polyline."""
+    rng = np.random.default_rng(seed)
+    pts = _boundary(rng)
+    d, side = _signed_side(pts)
+    land_side = side > 0
+    drift = np.stack([_smooth_noise(rng, 60) for _ in range(3)], -1)
+    t1, t2 = _smooth_noise(rng, rng.uniform(5, 14)), _smooth_noise(rng, 2.5)
+    fine = _smooth_noise(rng, 1.0)
+    cols = np.array([[0.30, 0.38, 0.16], [0.50, 0.42, 0.30], [0.22, 0.27, 0.12]])
+    cols = cols * rng.uniform(0.8, 1.2, (3, 1))
+    wts = np.stack([np.clip(0.5 + 0.5 * t1, 0, 1), np.clip(0.5 - 0.5 * t1, 0, 1),
+                    np.clip(0.5 * t2, 0, 1)], -1)
+    land = (wts @ cols) / wts.sum(-1, keepdims=True).clip(1e-6)
+    land = land * (1 + 0.10 * fine[..., None]) + 0.05 * drift
+    deep = np.array([0.06, 0.12, 0.20]) * rng.uniform(0.8, 1.3)
+    water = deep * (1 + 0.12 * _smooth_noise(rng, 8)[..., None]) + 0.02 * drift
+    shallow = np.array([0.20, 0.30, 0.30]) * rng.uniform(0.8, 1.2)
+    sw = rng.uniform(3, 14) * (1 + 0.5 * _smooth_noise(rng, 25))
+    fade = np.exp(-np.maximum(d, 0) / np.maximum(sw, 1.0))[..., None] * (~land_side)[..., None]
+    water = fade * shallow + (1 - fade) * water
+    # a soft (1 px) shore between the two
+    cov = gaussian_filter(np.where(land_side, 1.0, 0.0), 0.8)[..., None]
+    img = cov * land + (1 - cov) * water
+    # clouds (soft white) and their shadows (offset, darker)
+    rr, cc = np.mgrid[0:N, 0:N]
+    sh = rng.uniform(8, 20, 2) * rng.choice([-1, 1], 2)
+    clouds = []
+    for _ in range(rng.integers(1, 4)):
+        ctr = rng.uniform(40, N - 40, 2)
+        rad = rng.uniform(10, 28)
+        shape = 1 + 0.3 * _smooth_noise(rng, 6)
+        a = np.clip(1.2 - np.hypot(rr - ctr[0], cc - ctr[1]) / (rad * shape), 0, 1)
+        a = rng.uniform(0.3, 0.7) * gaussian_filter(a, 2.0)
+        s_ = np.clip(1.2 - np.hypot(rr - ctr[0] - sh[0], cc - ctr[1] - sh[1]) /
+                     (rad * shape), 0, 1)
+        img = img * (1 - 0.4 * gaussian_filter(s_, 2.0)[..., None])
+        img = a[..., None] * 0.85 + (1 - a[..., None]) * img
+        clouds += [ctr, ctr + sh]
+    img = img + 0.025 * rng.standard_normal(img.shape)
+    w = 4.0
+    return (np.moveaxis(np.clip(img, 0, 1), -1, 0), pts,
+            _seed_on(pts, np.array(clouds), 30.0, rng), w)
+
+
 def _seed_on(pts, avoid, w, rng):
     """A seed on the centreline near the image centre, away from cars, trees, shadows."""
     inside = np.all((pts > 60) & (pts < N - 60), axis=1)
@@ -312,7 +404,7 @@ CHANNEL = "auto"
 COAST_FEATURE = None
 
 
-def run_tracer(img, seed_rc):
+def run_tracer(img, seed_rc, feature=None):
     import xarray as xr
 
     from horizon import trace_curve
@@ -323,7 +415,8 @@ def run_tracer(img, seed_rc):
                               "x": np.arange(img.shape[2], dtype=float)})
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        c = trace_curve(da, {"row": seed_rc[0], "col": seed_rc[1]}, channel=CHANNEL)
+        c = trace_curve(da, {"row": seed_rc[0], "col": seed_rc[1]}, channel=CHANNEL,
+                        feature=feature)
     return np.column_stack([c.row, c.col]), c
 
 
@@ -335,12 +428,12 @@ def run_baseline(img, truth):
     return minimal_path(gray, a, b, eps=0.01).astype(float)
 
 
-def evaluate(name, scenes):
+def evaluate(name, scenes, feature=None):
     rows = []
     t_tr = t_bl = 0.0
     for img, truth, seed_rc, w in scenes:
         t0 = time.perf_counter()
-        est, c = run_tracer(img, seed_rc)
+        est, c = run_tracer(img, seed_rc, feature)
         t_tr += time.perf_counter() - t0
         t0 = time.perf_counter()
         bl = run_baseline(img, truth)
@@ -457,6 +550,11 @@ def main(argv=None):
                     help="what the tracer traces (trace_curve's channel)")
     ap.add_argument("--coast-feature", choices=("auto", "edge"), default="auto",
                     help="the coast's feature kind (auto: measured at the seed)")
+    ap.add_argument("--kinds", default="road,river,edge,lanes,coast",
+                    help="which parts to run (comma list of road, river, edge, lanes, coast)")
+    ap.add_argument("--edge-reach", type=float, default=None,
+                    help="override the edge mode's look-ahead reach (px; a tuning sweep on "
+                    "the generated edge scenes, seeds 0-3 only)")
     ap.add_argument("--coast-png", default=None,
                     help="also draw the traced Landsat coast over the scene (a visual check)")
     ap.add_argument("--out", default=os.path.join(os.path.dirname(os.path.abspath(__file__)),
@@ -466,6 +564,11 @@ def main(argv=None):
     CHANNEL = args.channel
     COAST_FEATURE = None if args.coast_feature == "auto" else args.coast_feature
     n = 2 if args.quick else args.n
+    parts = set(args.kinds.split(","))
+    if args.edge_reach is not None:
+        from horizon.freecurve import tracer
+
+        tracer.BAND_EDGE_REACH = float(args.edge_reach)
     base = args.seeds
     have_landsat = os.path.exists(args.landsat)
     if not have_landsat:
@@ -474,32 +577,38 @@ def main(argv=None):
     tex = LandsatTextures(args.landsat) if have_landsat else None
     report = ["# Free-direction raster tracing: roads and rivers from one seed", "",
               (f"command: `python benchmarks/accuracy_rasters.py -n {n} --seeds {base} "
-               f"--channel {CHANNEL} --coast-feature {COAST_FEATURE or 'auto'}`"), "",
+               f"--channel {CHANNEL} --coast-feature {COAST_FEATURE or 'auto'} --kinds {args.kinds}"
+               + (f" --edge-reach {args.edge_reach:g}" if args.edge_reach is not None else "")
+               + "`"), "",
               (f"completeness / correctness within {TOL:g} px, median distance of traced "
               "points (px). Baseline: minimal path on the band mean given both true "
               "end points."), ""]
     summary = []
-    for kind in ("road", "river"):
-        gens = [("drawn", (lambda s, k=kind: drawn_road(s) if k == "road" else drawn_river(s)))]
-        if tex is not None:
+    drawn = {"road": drawn_road, "river": drawn_river, "edge": drawn_edge}
+    for kind in [k for k in ("road", "river", "edge") if k in parts]:
+        gens = [("drawn", drawn[kind])]
+        if tex is not None and kind != "edge":
             gens.append(("landsat", (lambda s, k=kind: tex.scene(s, k))))
         for gname, gen in gens:
             scenes = [gen(base + i) for i in range(n)]
-            rows, t_tr, t_bl = evaluate(f"{gname} {kind}", scenes)
+            # the boundary scenes test the edge mode (as --coast-feature edge on the coast)
+            rows, t_tr, t_bl = evaluate(f"{gname} {kind}", scenes,
+                                        "edge" if kind == "edge" else None)
             lines, summ = _fmt_rows(f"{kind}s, generator {gname}", rows, t_tr, t_bl)
             report += lines
             summary.append((kind, gname) + summ)
             print(f"{kind:6s} {gname:8s} completeness {summ[0]:.3f} correctness {summ[1]:.3f} "
                   f"median {summ[2]:.2f} px | baseline {summ[3]:.3f} {summ[4]:.3f} "
                   f"{summ[5]:.2f} px", flush=True)
-    lane_rows = lane_eval(lanes(n, 1000 + base))
-    report += ["### lanes (horizon.synthetic.lane_image, bright, free mode)", "",
-               (f"completeness {lane_rows[:, 0].mean():.3f}, correctness "
-               f"{lane_rows[:, 1].mean():.3f}, median {np.median(lane_rows[:, 2]):.2f} px "
-               f"({len(lane_rows)} images, seeds {1000 + base}..)"), ""]
-    print(f"lanes  completeness {lane_rows[:, 0].mean():.3f} correctness "
-          f"{lane_rows[:, 1].mean():.3f} median {np.median(lane_rows[:, 2]):.2f} px")
-    if have_landsat:
+    if "lanes" in parts:
+        lane_rows = lane_eval(lanes(n, 1000 + base))
+        report += ["### lanes (horizon.synthetic.lane_image, bright, free mode)", "",
+                   (f"completeness {lane_rows[:, 0].mean():.3f}, correctness "
+                    f"{lane_rows[:, 1].mean():.3f}, median {np.median(lane_rows[:, 2]):.2f} "
+                    f"px ({len(lane_rows)} images, seeds {1000 + base}..)"), ""]
+        print(f"lanes  completeness {lane_rows[:, 0].mean():.3f} correctness "
+              f"{lane_rows[:, 1].mean():.3f} median {np.median(lane_rows[:, 2]):.2f} px")
+    if have_landsat and "coast" in parts:
         c, on = coast(args.landsat)
         report += ["### Landsat coast (real, no reference line)", "",
                    (f"seed row 330, col 404: {len(c)} points, {c.length:.0f} px long, stops "

@@ -56,8 +56,10 @@ LEAVE_SHARE = 0.5
 BAND_TURN_MAX = 45.0
 BAND_REACH_MIN = 24.0
 BAND_REACH_SHARE = 2.0
-#: The look-ahead reach (px) of a learnt edge (a shore has no width to scale it by;
-#: chosen on the Landsat coast, see benchmarks/accuracy_rasters.py)
+#: The look-ahead reach (px) of a learnt edge (a shore has no width to scale it by:
+#: the measured edge width is the BAND_EDGE_OFFSET floor). Chosen by a sweep (16-64 px)
+#: on the generated land/water boundaries of benchmarks/accuracy_rasters.py (kind
+#: "edge", tuning seeds 0-3 only; benchmarks/results/accuracy_rasters_edge_sweep.md).
 BAND_EDGE_REACH = 48.0
 BAND_ACCEPT = 0.3
 BAND_INNER = 0.35

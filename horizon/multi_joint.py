@@ -103,51 +103,47 @@ def _expected_thickness(Z, trusted, k, radius, step=None, anchor=None):
     return th, med
 
 
-def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
-               allowed: np.ndarray, min_separation: float, agree_fraction: float,
-               radius: int = 3, rounds: int = 3, c_min: float = 0.5,
-               min_ncc: float = 0.3, ncc_margin: float = 0.05,
-               dev_fraction: float | None = None, continuity: bool = True,
-               anchors=None, vote: bool = True, offsets: bool = True,
-               offset_passes: int = 1, offset_kw: dict | None = None,
-               pairs: bool = True):
-    """Re-pick uncertain points of neighbouring horizons from the isochron prior.
+class Horizons(NamedTuple):
+    """The horizons of the joint step: the volume and the horizons' arrays.
 
-    Parameters
+    ``Z``, ``C`` and ``F`` are edited in place by the stages of the joint step.
+
+    Attributes
     ----------
     vol : ndarray of shape (n_il, n_xl, n_samples)
-    surfaces : list of Surface, top first
-    events : list of str
-        The event of each horizon (``peak``, ``trough``, ...), for the record.
-    allowed : ndarray of bool of shape (n_il, n_xl)
-        Traces that may be filled.
+    Z : ndarray of float, shape (n_h, n_il, n_xl)
+        Positions (samples), NaN where untraced; top horizon first.
+    C : ndarray of float, shape (n_h, n_il, n_xl)
+        Confidences (0..1).
+    F : ndarray of uint16, shape (n_h, n_il, n_xl)
+        Flags (:mod:`horizon._names`).
+    periods : list of float
+        Each horizon's dominant period (samples).
+    refs : sequence
+        Each horizon's reference waveform (or None), e.g. :class:`_LazyRefs`.
+    """
+
+    vol: np.ndarray
+    Z: np.ndarray
+    C: np.ndarray
+    F: np.ndarray
+    periods: list
+    refs: Any
+
+
+class JointSettings(NamedTuple):
+    """The settings of :func:`joint_step` (its keyword arguments besides ``allowed``).
+
+    Attributes
+    ----------
     min_separation : float
         Smallest allowed thickness (samples).
     agree_fraction : float
         A re-pick lies within this fraction of the period of its prediction.
-    continuity : bool
-        Trust only the part of each isochron connected to the anchor without a step
-        (see :func:`continuous_region`): a horizon that missed a throw over a whole
-        fault block is confident there, but its isochron steps at the fault.
-    vote : bool
-        First let the whole stack vote (:func:`stack_vote`).
-    offsets : bool
-        Before the vote, the joint patch offsets (:func:`joint_offsets`), up to
-        ``offset_passes`` times (moved patches join their neighbours); ``offset_kw``
-        passed to it.
-    pairs : bool
-        The rounds of neighbour-pair re-picks (False: only the offsets, the vote and
-        the order).
-    anchors : list of (int, int), optional
-        Per neighbour pair, the trace the continuous region grows from (default: the
-        upper horizon's seed trace).
-    dev_fraction : float, optional
-        Isochron departures beyond this fraction of the period are re-picked (default
-        half of ``agree_fraction``: the isochron predicts to a fraction of a sample
-        where the layers are parallel).
     radius : int
         Half size of the box of the isochron's local median (traces).
     rounds : int
+        Rounds of neighbour-pair re-picks (0: no joint step, only the order).
     c_min : float
         Points with a lower confidence (or flagged) are not trusted for the prior.
     min_ncc : float
@@ -157,6 +153,68 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
         A re-pick of a traced point must correlate with the reference at least as well
         as the old pick (a trusted one), or as well less this margin (an unsure one):
         the prior proposes, the data decide.
+    dev_fraction : float, optional
+        Isochron departures beyond this fraction of the period are re-picked (default
+        half of ``agree_fraction``: the isochron predicts to a fraction of a sample
+        where the layers are parallel).
+    continuity : bool
+        Trust only the part of each isochron connected to the anchor without a step
+        (see :func:`continuous_region`): a horizon that missed a throw over a whole
+        fault block is confident there, but its isochron steps at the fault.
+    anchors : list of (int, int), optional
+        Per neighbour pair, the trace the continuous region grows from (default: the
+        upper horizon's seed trace).
+    vote : bool
+        First let the whole stack vote (:func:`stack_vote`).
+    offsets : bool
+        Before the vote, the joint patch offsets (:func:`joint_offsets`), up to
+        ``offset_passes`` times (moved patches join their neighbours); ``offset_kw``
+        passed to it.
+    offset_passes : int
+    offset_kw : dict, optional
+        Fields of :class:`OffsetSettings` other than ``agree_fraction`` and
+        ``min_separation``.
+    pairs : bool
+        The rounds of neighbour-pair re-picks (False: only the offsets, the vote and
+        the order).
+    """
+
+    min_separation: float
+    agree_fraction: float
+    radius: int = 3
+    rounds: int = 3
+    c_min: float = 0.5
+    min_ncc: float = 0.3
+    ncc_margin: float = 0.05
+    dev_fraction: float | None = None
+    continuity: bool = True
+    anchors: Any = None
+    vote: bool = True
+    offsets: bool = True
+    offset_passes: int = 1
+    offset_kw: dict | None = None
+    pairs: bool = True
+
+
+def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
+               allowed: np.ndarray, **settings):
+    """Re-pick uncertain points of neighbouring horizons from the isochron prior.
+
+    In turn: the joint patch offsets (:func:`joint_offsets`), the stack's vote
+    (:func:`stack_vote`), rounds of neighbour-pair re-picks from their isochron, and
+    the order (never cross, never touch).
+
+    Parameters
+    ----------
+    vol : ndarray of shape (n_il, n_xl, n_samples)
+    surfaces : list of Surface, top first
+    events : list of str
+        The event of each horizon (``peak``, ``trough``, ...), for the record.
+    allowed : ndarray of bool of shape (n_il, n_xl)
+        Traces that may be filled.
+    **settings
+        The fields of :class:`JointSettings` (``min_separation`` and
+        ``agree_fraction`` required).
 
     Returns
     -------
@@ -164,9 +222,39 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
         Positions, confidences and flags after the step.
     info : dict
     """
+    st = JointSettings(**settings)
+    if st.dev_fraction is None:
+        st = st._replace(dev_fraction=0.5 * st.agree_fraction)
     H = len(surfaces)
-    if dev_fraction is None:
-        dev_fraction = 0.5 * agree_fraction
+    hz, info = _joint_start(vol, surfaces, st.c_min)
+    anchors = st.anchors
+    if anchors is None:
+        anchors = [tuple(int(v) for v in s.seed_index[:2]) for s in surfaces[:-1]]
+    if st.offsets and H >= 2 and st.rounds > 0:
+        _offset_passes(hz, surfaces, st, info)
+    if st.vote and H >= 2 and st.rounds > 0:
+        info.update(stack_vote(*hz, allowed=allowed))
+    if H < 2:
+        info["removed_for_order"] = [0] * H
+        return hz.Z, hz.C, hz.F, info
+    js = _Joint(vol=vol, Z=hz.Z, C=hz.C, F=hz.F, periods=hz.periods, refs=hz.refs,
+                allowed=allowed, min_separation=st.min_separation,
+                agree_fraction=st.agree_fraction, dev_fraction=st.dev_fraction,
+                min_ncc=st.min_ncc, ncc_margin=st.ncc_margin, info=info)
+    for rnd in range(st.rounds if st.pairs else 0):
+        changed = _joint_round(js, surfaces, radius=st.radius, c_min=st.c_min,
+                               continuity=st.continuity, anchors=anchors)
+        info["rounds"] = rnd + 1
+        if changed == 0:
+            break
+    info["removed_for_order"] = _enforce_order(hz.Z, hz.C, hz.F, st.min_separation)
+    return hz.Z, hz.C, hz.F, info
+
+
+def _joint_start(vol, surfaces, c_min) -> tuple[Horizons, dict]:
+    """The horizons' stacked arrays, their (lazy) reference waveforms and an empty
+    record of the joint step."""
+    H = len(surfaces)
     Z = np.stack([s.sample_index for s in surfaces]).astype(float)
     C = np.stack([s.confidence for s in surfaces]).astype(float)
     F = np.stack([s.flags for s in surfaces]).astype(_names.FLAG_DTYPE)
@@ -175,35 +263,22 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
     # a mean waveform: 1000 evenly spread trusted points are as good as all of them
     refs = _LazyRefs(vol, Z.copy(), [_trusted(s, c_min) for s in surfaces],
                      [s.params.half_window for s in surfaces])
-    if anchors is None:
-        anchors = [tuple(int(v) for v in s.seed_index[:2]) for s in surfaces[:-1]]
-    if offsets and H >= 2 and rounds > 0:
-        seeds_ij = [tuple(int(v) for v in s.seed_index[:2]) for s in surfaces]
-        for _ in range(offset_passes):  # moved patches join their neighbours
-            oi = joint_offsets(vol, Z, C, F, periods, refs, seeds_ij,
-                               agree_fraction=agree_fraction,
-                               min_separation=min_separation, **(offset_kw or {}))
-            for key, v in oi.items():
-                info[key] = [a + b for a, b in zip(info.get(key, [0] * H), v)]
-            if sum(oi["offset_moved"]) == 0:
-                break
-    if vote and H >= 2 and rounds > 0:
-        info.update(stack_vote(vol, Z, C, F, periods, refs, allowed=allowed))
-    if H < 2:
-        info["removed_for_order"] = [0] * H
-        return Z, C, F, info
-    js = _Joint(vol=vol, Z=Z, C=C, F=F, periods=periods, refs=refs, allowed=allowed,
-                min_separation=min_separation, agree_fraction=agree_fraction,
-                dev_fraction=dev_fraction, min_ncc=min_ncc, ncc_margin=ncc_margin,
-                info=info)
-    for rnd in range(rounds if pairs else 0):
-        changed = _joint_round(js, surfaces, radius=radius, c_min=c_min,
-                               continuity=continuity, anchors=anchors)
-        info["rounds"] = rnd + 1
-        if changed == 0:
+    return Horizons(vol, Z, C, F, periods, refs), info
+
+
+def _offset_passes(hz: Horizons, surfaces, st: JointSettings, info: dict) -> None:
+    """Up to ``st.offset_passes`` passes of :func:`joint_offsets` (moved patches join
+    their neighbours); their counts summed into ``info``."""
+    H = len(surfaces)
+    seeds_ij = [tuple(int(v) for v in s.seed_index[:2]) for s in surfaces]
+    ost = OffsetSettings(agree_fraction=st.agree_fraction,
+                         min_separation=st.min_separation, **(st.offset_kw or {}))
+    for _ in range(st.offset_passes):  # moved patches join their neighbours
+        oi = _joint_offsets(hz, seeds_ij, ost)
+        for key, v in oi.items():
+            info[key] = [a + b for a, b in zip(info.get(key, [0] * H), v)]
+        if sum(oi["offset_moved"]) == 0:
             break
-    info["removed_for_order"] = _enforce_order(Z, C, F, min_separation)
-    return Z, C, F, info
 
 
 class _Joint(NamedTuple):
@@ -385,10 +460,42 @@ def _fill_nearest(a: np.ndarray) -> np.ndarray:
     return a[ni_, nj_]
 
 
+class VoteSettings(NamedTuple):
+    """The settings of :func:`stack_vote` (its keyword arguments besides ``allowed``).
+
+    Attributes
+    ----------
+    c_trust : float
+        Points with a confidence at least this (and not flagged suspect / disagree)
+        are trusted for the isochrons.
+    radius : int
+        Half size of the box of the isochron's local median (traces).
+    tol_fraction : float
+        Candidates within this fraction of the period of each other form a cluster.
+    margin : float
+        The heaviest cluster must outweigh the one holding the horizon's own pick by
+        this factor.
+    min_score : float
+        ... and weigh at least this.
+    min_ncc : float
+        A re-pick needs at least this correlation with the horizon's reference waveform.
+    rounds : int
+    max_reach : int
+        A horizon predicts the ones up to this many places away in the stack.
+    """
+
+    c_trust: float = 0.4
+    radius: int = 4
+    tol_fraction: float = 0.25
+    margin: float = 1.5
+    min_score: float = 0.3
+    min_ncc: float = 0.3
+    rounds: int = 2
+    max_reach: int = 2
+
+
 def stack_vote(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, periods, refs,
-               *, allowed: np.ndarray, c_trust: float = 0.4, radius: int = 4,
-               tol_fraction: float = 0.25, margin: float = 1.5, min_score: float = 0.3,
-               min_ncc: float = 0.3, rounds: int = 2, max_reach: int = 2) -> dict:
+               *, allowed: np.ndarray, **settings) -> dict:
     """Every horizon votes for every other one; the certain ones out-vote the unsure.
 
     Across a fault every horizon of the set takes the same throw, and away from faults
@@ -407,99 +514,130 @@ def stack_vote(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, per
     how one horizon that crossed a fault with the right throw carries the others that
     did not, and how a horizon that is sure of a trace corrects a neighbour that is not.
 
-    ``Z``, ``C``, ``F`` (n_h, n_il, n_xl) are edited in place.
+    ``Z``, ``C``, ``F`` (n_h, n_il, n_xl) are edited in place (see :class:`Horizons`
+    for all the arrays); ``allowed`` (n_il, n_xl) the traces that may be filled;
+    ``settings`` the fields of :class:`VoteSettings`.
 
     Returns
     -------
     dict
         ``voted`` (re-picked per horizon), ``vote_filled``.
     """
-    from ._repick import match_reference, nan_median_filter
-
+    st = VoteSettings(**settings)
+    hz = Horizons(vol, Z, C, F, periods, refs)
     H = Z.shape[0]
     info = {"voted": [0] * H, "vote_filled": [0] * H}
     if H < 2:
         return info
-    for _ in range(rounds):
-        trusted = (np.isfinite(Z) & (C >= c_trust)
+    for _ in range(st.rounds):
+        trusted = (np.isfinite(Z) & (C >= st.c_trust)
                    & ((F & (FLAG_DISAGREE | FLAG_SUSPECT)) == 0))
         # the vote runs where some horizon of the stack is unsure (or missing); where
         # all are sure, the isochron continuity of the joint step checks them
         need = (~trusted).any(axis=0) & allowed
         if not need.any():
             break
-        iso = {}
-        for k in range(H):
-            for m in range(k + 1, min(k + 1 + max_reach, H)):
-                both = trusted[k] & trusted[m]
-                th = np.where(both, Z[m] - Z[k], np.nan)
-                if not np.isfinite(th).any():
-                    continue
-                med = nan_median_filter(th, radius, where=need)
-                # no trusted pair in the box: the nearest trusted pair's isochron
-                iso[k, m] = np.where(np.isnan(med) & need, _fill_nearest(th), med)
+        iso = _vote_isochrons(Z, trusted, need, st)
         changed = 0
         for m in range(H):
-            tol = tol_fraction * periods[m]
-            cand, wts = [Z[m]], [np.where(np.isfinite(Z[m]), np.clip(C[m], 0, 1), 0.0)]
-            for k in range(H):
-                if k == m:
-                    continue
-                key = (min(k, m), max(k, m))
-                if key not in iso:
-                    continue
-                sign = 1.0 if k < m else -1.0
-                p = Z[k] + sign * iso[key]
-                w = np.where(np.isfinite(p), np.clip(C[k], 0, 1), 0.0) * 0.5 ** (abs(k - m) - 1)
-                cand.append(p)
-                wts.append(w)
-            if len(cand) < 2:
-                continue
-            P = np.stack(cand)
-            W = np.stack(wts)
-            with np.errstate(invalid="ignore"):
-                near = np.abs(P[:, None] - P[None, :]) <= tol  # (a, b, ni, nx)
-            score = np.sum(near * W[None, :], axis=1)  # weight of the cluster around a
-            score = np.where(np.isfinite(P), score, -np.inf)
-            best = np.argmax(score, axis=0)
-            s_best = np.take_along_axis(score, best[None], 0)[0]
-            own = np.where(np.isfinite(Z[m]), score[0], 0.0)
-            in_best = np.take_along_axis(near[:, 0], best[None], 0)[0]  # own pick in it
-            go = (~in_best | ~np.isfinite(Z[m])) & (s_best >= min_score) & (
-                s_best > margin * own) & need
-            if not go.any():
-                continue
-            # the cluster's weighted centre
-            mem = np.take_along_axis(near, best[None, None], 0)[0]  # (b, ni, nx)
-            wsum = np.sum(np.where(mem, W, 0.0), axis=0)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                centre = np.nansum(np.where(mem, W * P, 0.0), axis=0) / wsum
-            ii, jj = np.nonzero(go & np.isfinite(centre))
-            if not ii.size or refs[m] is None:
-                continue
-            new, ncc = match_reference(vol, ii, jj, centre[ii, jj], refs[m],
-                                       max(1, math.ceil(tol)))
-            with np.errstate(invalid="ignore"):
-                ok = (np.isfinite(new) & (ncc >= min_ncc)
-                      & (np.abs(new - centre[ii, jj]) <= tol))
-                old = Z[m][ii, jj]
-                ok &= ~(np.abs(new - old) <= 1e-6)
-            ii, jj, new = ii[ok], jj[ok], new[ok]
-            if not ii.size:
-                continue
-            filled = ~np.isfinite(Z[m][ii, jj])
-            Z[m][ii, jj] = new
-            tot = np.sum(W, axis=0)[ii, jj]
-            C[m][ii, jj] = 0.5 * np.clip(s_best[ii, jj] / np.maximum(tot, 1e-9), 0, 1) * \
-                np.clip(s_best[ii, jj], 0, 1)
-            F[m][ii, jj] = (F[m][ii, jj] & ~np.uint16(FLAG_DISAGREE | FLAG_SUSPECT)) | \
-                FLAG_NEIGHBOUR
-            info["voted"][m] += int((~filled).sum())
-            info["vote_filled"][m] += int(filled.sum())
-            changed += int(ii.size)
+            changed += _vote_horizon(hz, m, iso, need, st, info)
         if changed == 0:
             break
     return info
+
+
+def _vote_isochrons(Z, trusted, need, st: VoteSettings) -> dict:
+    """The local isochron ``I_km`` of every pair ``k < m`` at most ``st.max_reach``
+    apart with a trusted pair somewhere, where ``need``: keyed ``(k, m)``."""
+    from ._repick import nan_median_filter
+
+    H = Z.shape[0]
+    iso = {}
+    for k in range(H):
+        for m in range(k + 1, min(k + 1 + st.max_reach, H)):
+            both = trusted[k] & trusted[m]
+            th = np.where(both, Z[m] - Z[k], np.nan)
+            if not np.isfinite(th).any():
+                continue
+            med = nan_median_filter(th, st.radius, where=need)
+            # no trusted pair in the box: the nearest trusted pair's isochron
+            iso[k, m] = np.where(np.isnan(med) & need, _fill_nearest(th), med)
+    return iso
+
+
+def _vote_candidates(Z, C, m: int, iso: dict):
+    """Horizon ``m``'s candidates (its own pick first, then each neighbour's
+    prediction) and their weights, stacked: ``(P, W)`` of shape (n_c, n_il, n_xl), or
+    None without a prediction."""
+    H = Z.shape[0]
+    cand, wts = [Z[m]], [np.where(np.isfinite(Z[m]), np.clip(C[m], 0, 1), 0.0)]
+    for k in range(H):
+        if k == m:
+            continue
+        key = (min(k, m), max(k, m))
+        if key not in iso:
+            continue
+        sign = 1.0 if k < m else -1.0
+        p = Z[k] + sign * iso[key]
+        w = np.where(np.isfinite(p), np.clip(C[k], 0, 1), 0.0) * 0.5 ** (abs(k - m) - 1)
+        cand.append(p)
+        wts.append(w)
+    if len(cand) < 2:
+        return None
+    return np.stack(cand), np.stack(wts)
+
+
+def _vote_horizon(hz: Horizons, m: int, iso: dict, need, st: VoteSettings,
+                  info: dict) -> int:
+    """One round of the vote for horizon ``m``; the number of points changed."""
+    from ._repick import match_reference
+
+    Z, C, F = hz.Z, hz.C, hz.F
+    tol = st.tol_fraction * hz.periods[m]
+    pw = _vote_candidates(Z, C, m, iso)
+    if pw is None:
+        return 0
+    P, W = pw
+    with np.errstate(invalid="ignore"):
+        near = np.abs(P[:, None] - P[None, :]) <= tol  # (a, b, ni, nx)
+    score = np.sum(near * W[None, :], axis=1)  # weight of the cluster around a
+    score = np.where(np.isfinite(P), score, -np.inf)
+    best = np.argmax(score, axis=0)
+    s_best = np.take_along_axis(score, best[None], 0)[0]
+    own = np.where(np.isfinite(Z[m]), score[0], 0.0)
+    in_best = np.take_along_axis(near[:, 0], best[None], 0)[0]  # own pick in it
+    go = (~in_best | ~np.isfinite(Z[m])) & (s_best >= st.min_score) & (
+        s_best > st.margin * own) & need
+    if not go.any():
+        return 0
+    # the cluster's weighted centre
+    mem = np.take_along_axis(near, best[None, None], 0)[0]  # (b, ni, nx)
+    wsum = np.sum(np.where(mem, W, 0.0), axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        centre = np.nansum(np.where(mem, W * P, 0.0), axis=0) / wsum
+    ii, jj = np.nonzero(go & np.isfinite(centre))
+    if not ii.size or hz.refs[m] is None:
+        return 0
+    new, ncc = match_reference(hz.vol, ii, jj, centre[ii, jj], hz.refs[m],
+                               max(1, math.ceil(tol)))
+    with np.errstate(invalid="ignore"):
+        ok = (np.isfinite(new) & (ncc >= st.min_ncc)
+              & (np.abs(new - centre[ii, jj]) <= tol))
+        old = Z[m][ii, jj]
+        ok &= ~(np.abs(new - old) <= 1e-6)
+    ii, jj, new = ii[ok], jj[ok], new[ok]
+    if not ii.size:
+        return 0
+    filled = ~np.isfinite(Z[m][ii, jj])
+    Z[m][ii, jj] = new
+    tot = np.sum(W, axis=0)[ii, jj]
+    C[m][ii, jj] = 0.5 * np.clip(s_best[ii, jj] / np.maximum(tot, 1e-9), 0, 1) * \
+        np.clip(s_best[ii, jj], 0, 1)
+    F[m][ii, jj] = (F[m][ii, jj] & ~np.uint16(FLAG_DISAGREE | FLAG_SUSPECT)) | \
+        FLAG_NEIGHBOUR
+    info["voted"][m] += int((~filled).sum())
+    info["vote_filled"][m] += int(filled.sum())
+    return int(ii.size)
 
 
 # ----------------------------------------------------------------------------------
@@ -558,11 +696,60 @@ def _joint_cuts(Z, periods, agree_fraction, frac=0.25):
     return keep_d, keep_r
 
 
+class OffsetSettings(NamedTuple):
+    """The settings of :func:`joint_offsets` (its keyword arguments).
+
+    Attributes
+    ----------
+    agree_fraction : float
+        A horizon is cut into patches where it steps by more than this fraction of its
+        period.
+    min_separation : float
+        Smallest allowed thickness (samples).
+    min_patch : int
+        Smaller patches (traces) take no part.
+    prior : float
+        Weight of the prior that holds each patch where it is.
+    iterations : int
+        Iterations of the reweighted least squares.
+    min_ncc : float
+        A moved patch's median correlation with its reference waveform at least this.
+    ncc_margin : float
+        ... and not below the old one's less this.
+    isochron_cuts : bool
+        Also cut patches where the isochron to a neighbour changes
+        (:func:`_joint_cuts`).
+    snap_fraction : float
+        A moved point is snapped to its reference waveform's best match within this
+        fraction of the period.
+    """
+
+    agree_fraction: float
+    min_separation: float
+    min_patch: int = 6
+    prior: float = 0.1
+    iterations: int = 6
+    min_ncc: float = 0.3
+    ncc_margin: float = 0.05
+    isochron_cuts: bool = False
+    snap_fraction: float = 0.25
+
+
+class _Patches(NamedTuple):
+    """Every horizon's patches: per horizon the labels (n_il, n_xl; -1 where not used),
+    the first unknown, the sizes and mean confidences; the fixed unknown (the seed's
+    patch, -1 if none) and the number of unknowns."""
+
+    labels: list
+    base: list
+    sizes: list
+    confs: list
+    fixed: list
+    n_tot: int
+
+
 def joint_offsets(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, periods,
-                  refs, seeds, *, agree_fraction: float, min_separation: float,
-                  min_patch: int = 6, prior: float = 0.1, iterations: int = 6,
-                  min_ncc: float = 0.3, ncc_margin: float = 0.05,
-                  isochron_cuts: bool = False, snap_fraction: float = 0.25) -> dict:
+                  refs, seeds, **settings) -> dict:
     """Patch offsets of all horizons at once, from the continuity of their isochrons.
 
     Each horizon is cut into *patches* where it steps by more than ``agree_fraction``
@@ -584,26 +771,48 @@ def joint_offsets(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, 
     is as good as the old pick (less ``ncc_margin``) and at least ``min_ncc``, and the
     order of the horizons is kept. Moved points are flagged :data:`FLAG_NEIGHBOUR`.
 
-    ``Z``, ``C``, ``F`` (n_h, n_il, n_xl) are edited in place; returns counts.
+    ``Z``, ``C``, ``F`` (n_h, n_il, n_xl) are edited in place (see :class:`Horizons`
+    for all the arrays); ``seeds`` the (iline, xline) index of each horizon's seed;
+    ``settings`` the fields of :class:`OffsetSettings` (``agree_fraction`` and
+    ``min_separation`` required). Returns counts.
     """
-    from scipy.sparse import coo_matrix
+    return _joint_offsets(Horizons(vol, Z, C, F, periods, refs), seeds,
+                          OffsetSettings(**settings))
 
-    from ._repick import match_reference
-    from .globalsurf import patch_labels
 
-    H = Z.shape[0]
+def _joint_offsets(hz: Horizons, seeds, st: OffsetSettings) -> dict:
+    """:func:`joint_offsets` of the horizons ``hz``."""
+    H = hz.Z.shape[0]
     info = {"offset_patches": [0] * H, "offset_moved": [0] * H}
     if H < 2:
         return info
+    pt = _offset_patches(hz, seeds, st)
+    eq = _offset_equations(hz.Z, hz.periods, pt)
+    if eq is None:
+        return info
+    x = _solve_offsets(pt, eq, hz.periods, st)
+    if x is None:
+        return info
+    for k in range(H):
+        _move_patches(hz, k, pt, x, st, info)
+    return info
+
+
+def _offset_patches(hz: Horizons, seeds, st: OffsetSettings) -> _Patches:
+    """Cut every horizon into patches (:func:`horizon.globalsurf.patch_labels`)."""
+    from .globalsurf import patch_labels
+
+    Z, C, periods = hz.Z, hz.C, hz.periods
+    H = Z.shape[0]
     labels, base, sizes, confs = [], [], [], []
     n_tot = 0
     fixed = []
-    keep_d, keep_r = (_joint_cuts(Z, periods, agree_fraction) if isochron_cuts else
+    keep_d, keep_r = (_joint_cuts(Z, periods, st.agree_fraction) if st.isochron_cuts else
                       ([None] * H, [None] * H))
     for k in range(H):
-        lab, n = patch_labels(Z[k], agree_fraction * periods[k], keep_d[k], keep_r[k])
+        lab, n = patch_labels(Z[k], st.agree_fraction * periods[k], keep_d[k], keep_r[k])
         size = np.bincount(lab[lab >= 0], minlength=n)
-        lab = np.where((lab >= 0) & (size[np.maximum(lab, 0)] >= min_patch), lab, -1)
+        lab = np.where((lab >= 0) & (size[np.maximum(lab, 0)] >= st.min_patch), lab, -1)
         cs = np.bincount(lab[lab >= 0], weights=np.clip(C[k][lab >= 0], 0, 1), minlength=n)
         labels.append(lab)
         base.append(n_tot)
@@ -612,8 +821,16 @@ def joint_offsets(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, 
         i0, j0 = seeds[k]
         fixed.append(n_tot + lab[i0, j0] if lab[i0, j0] >= 0 else -1)
         n_tot += n
+    return _Patches(labels, base, sizes, confs, fixed, n_tot)
+
+
+def _offset_equations(Z, periods, pt: _Patches):
+    """One equation per isochron step between patches of neighbours: ``(R, V, b, w0)``
+    (columns and coefficients of shape (m, 4), right-hand side and weight of shape
+    (m,)), or None without any."""
     rows_c, rows_v, rhs, wts = [], [], [], []
-    for k in range(H - 1):
+    labels, base = pt.labels, pt.base
+    for k in range(Z.shape[0] - 1):
         th = Z[k + 1] - Z[k]
         small = 0.25 * max(periods[k], periods[k + 1])
         q1, p1, q2, p2, d, cnt = _isochron_groups(labels[k], labels[k + 1], th, small)
@@ -624,41 +841,45 @@ def joint_offsets(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, 
             rhs.append(-d_)
             wts.append(float(np.sqrt(c_)))
     if not rhs:
-        return info
+        return None
+    return np.array(rows_c), np.array(rows_v), np.array(rhs), np.array(wts)
+
+
+def _solve_offsets(pt: _Patches, eq, periods, st: OffsetSettings):
+    """Every patch's offset (samples, shape (n_tot,)) in the L1 sense by iteratively
+    reweighted least squares; None when no patch is free."""
+    from scipy.sparse import coo_matrix, diags
+    from scipy.sparse.linalg import spsolve
+
+    R, V, b, w0 = eq
+    n_tot = pt.n_tot
     free = np.ones(n_tot, bool)
-    for f in fixed:
+    for f in pt.fixed:
         if f >= 0:
             free[f] = False
     # patches not in any equation stay (no unknown for them)
     used = np.zeros(n_tot, bool)
-    used[np.array(rows_c).ravel()] = True
+    used[R.ravel()] = True
     free &= used
     col = np.full(n_tot, -1)
     col[free] = np.arange(int(free.sum()))
     nf = int(free.sum())
     if nf == 0:
-        return info
-    R = np.array(rows_c)
-    V = np.array(rows_v)
-    b = np.array(rhs)
-    w0 = np.array(wts)
+        return None
     m = b.size
     pw = np.zeros(n_tot)
-    for k in range(H):
-        n = sizes[k].size
-        pw[base[k]:base[k] + n] = prior * np.sqrt(sizes[k]) * (0.1 + confs[k])
+    for k in range(len(pt.sizes)):
+        n = pt.sizes[k].size
+        pw[pt.base[k]:pt.base[k] + n] = st.prior * np.sqrt(pt.sizes[k]) * (0.1 + pt.confs[k])
     fi = np.flatnonzero(free)
     x = np.zeros(n_tot)
     delta = 0.1 * min(periods)
-    from scipy.sparse import diags
-    from scipy.sparse.linalg import spsolve
-
     cc = col[R]
     keep = cc >= 0
     ri = np.repeat(np.arange(m), 4).reshape(m, 4)
     Mx = coo_matrix((V[keep], (ri[keep], cc[keep])), shape=(m, nf)).tocsr()
     MT = Mx.T.tocsr()
-    for _ in range(iterations):
+    for _ in range(st.iterations):
         # reweighted least squares: the normal equations of the weighted rows (small:
         # one unknown per patch), solved directly
         r_eq = (V * x[R]).sum(axis=1) - b
@@ -666,40 +887,49 @@ def joint_offsets(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, 
         wp = pw[fi] / np.maximum(np.abs(x[fi]), delta)
         N = (MT @ diags(we) @ Mx + diags(wp)).tocsc()
         x[fi] = np.atleast_1d(spsolve(N, MT @ (we * b)))
-    for k in range(H):
-        n = sizes[k].size
-        c = x[base[k]:base[k] + n]
-        lab = labels[k]
-        move = np.abs(c) >= 0.5 * periods[k]
-        info["offset_patches"][k] = int(move.sum())
-        if not move.any() or refs[k] is None:
-            continue
-        ii, jj = np.nonzero((lab >= 0) & move[np.maximum(lab, 0)])
-        pred = Z[k][ii, jj] + c[lab[ii, jj]]
-        rad = max(1, math.ceil(snap_fraction * periods[k]))
-        new, ncc = match_reference(vol, ii, jj, pred, refs[k], rad)
-        _, old = match_reference(vol, ii, jj, Z[k][ii, jj], refs[k], 0)
-        with np.errstate(invalid="ignore"):
-            # the data decide, patch by patch (one point's match is noisy; a patch
-            # moves whole or not at all): its median correlation with the reference
-            # at the new place at least ``min_ncc`` and not below the old one's less
-            # ``ncc_margin``
-            pl = lab[ii, jj]
-            gain = np.where(np.isfinite(ncc), ncc, -1.0) - np.nan_to_num(old, nan=-1.0)
-            good = np.zeros(c.size, bool)
-            for p_ in np.flatnonzero(move):
-                sel = pl == p_
-                if sel.any():
-                    good[p_] = (np.median(np.where(np.isfinite(ncc[sel]), ncc[sel], -1.0))
-                                >= min_ncc) and np.median(gain[sel]) >= -ncc_margin
-            ok = good[pl] & np.isfinite(new)
-            up = Z[k - 1][ii, jj] if k > 0 else np.full(ii.size, -np.inf)
-            lo = Z[k + 1][ii, jj] if k < H - 1 else np.full(ii.size, np.inf)
-            ok &= ~(np.nan_to_num(up, nan=-np.inf) + min_separation > new)
-            ok &= ~(np.nan_to_num(lo, nan=np.inf) - min_separation < new)
-        ii, jj, new = ii[ok], jj[ok], new[ok]
-        Z[k][ii, jj] = new
-        F[k][ii, jj] = (F[k][ii, jj] & ~np.uint16(FLAG_DISAGREE)) | FLAG_NEIGHBOUR
-        C[k][ii, jj] *= 0.5
-        info["offset_moved"][k] = int(ii.size)
-    return info
+    return x
+
+
+def _move_patches(hz: Horizons, k: int, pt: _Patches, x, st: OffsetSettings,
+                  info: dict) -> None:
+    """Move horizon ``k``'s patches whose offset is at least half its period, snapped
+    to its reference waveform where the data agree, patch by patch."""
+    from ._repick import match_reference
+
+    Z, C, F, vol, refs, periods = hz.Z, hz.C, hz.F, hz.vol, hz.refs, hz.periods
+    H = Z.shape[0]
+    n = pt.sizes[k].size
+    c = x[pt.base[k]:pt.base[k] + n]
+    lab = pt.labels[k]
+    move = np.abs(c) >= 0.5 * periods[k]
+    info["offset_patches"][k] = int(move.sum())
+    if not move.any() or refs[k] is None:
+        return
+    ii, jj = np.nonzero((lab >= 0) & move[np.maximum(lab, 0)])
+    pred = Z[k][ii, jj] + c[lab[ii, jj]]
+    rad = max(1, math.ceil(st.snap_fraction * periods[k]))
+    new, ncc = match_reference(vol, ii, jj, pred, refs[k], rad)
+    _, old = match_reference(vol, ii, jj, Z[k][ii, jj], refs[k], 0)
+    with np.errstate(invalid="ignore"):
+        # the data decide, patch by patch (one point's match is noisy; a patch
+        # moves whole or not at all): its median correlation with the reference
+        # at the new place at least ``min_ncc`` and not below the old one's less
+        # ``ncc_margin``
+        pl = lab[ii, jj]
+        gain = np.where(np.isfinite(ncc), ncc, -1.0) - np.nan_to_num(old, nan=-1.0)
+        good = np.zeros(c.size, bool)
+        for p_ in np.flatnonzero(move):
+            sel = pl == p_
+            if sel.any():
+                good[p_] = (np.median(np.where(np.isfinite(ncc[sel]), ncc[sel], -1.0))
+                            >= st.min_ncc) and np.median(gain[sel]) >= -st.ncc_margin
+        ok = good[pl] & np.isfinite(new)
+        up = Z[k - 1][ii, jj] if k > 0 else np.full(ii.size, -np.inf)
+        lo = Z[k + 1][ii, jj] if k < H - 1 else np.full(ii.size, np.inf)
+        ok &= ~(np.nan_to_num(up, nan=-np.inf) + st.min_separation > new)
+        ok &= ~(np.nan_to_num(lo, nan=np.inf) - st.min_separation < new)
+    ii, jj, new = ii[ok], jj[ok], new[ok]
+    Z[k][ii, jj] = new
+    F[k][ii, jj] = (F[k][ii, jj] & ~np.uint16(FLAG_DISAGREE)) | FLAG_NEIGHBOUR
+    C[k][ii, jj] *= 0.5
+    info["offset_moved"][k] = int(ii.size)

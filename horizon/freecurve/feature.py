@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -248,21 +248,14 @@ def measure_feature(image, seed_rc: tuple[float, float], *, weights=None,
     if channel not in ("auto", "colour", "bands", "model"):
         raise ParameterError(f"channel={channel!r}: expected 'auto', 'model', 'colour' or "
                              "'bands'")
+    ras = _raster if _raster is not None else _Raster(image)
     if channel == "auto":
-        nb = (_raster if _raster is not None else _Raster(image)).nb
-        channel = "model" if nb > 1 and weights is None else "bands"
-    if channel == "model":
-        if weights is not None:
-            channel = "bands"
-        else:
-            ras = _raster if _raster is not None else _Raster(image)
-            base = measure_feature(None, seed_rc, width=width, kind=kind, channel="bands",
-                                   _raster=ras)
-            return _measure_model(ras, seed_rc, base, width, kind)
+        channel = "model" if ras.nb > 1 and weights is None else "bands"
+    if channel == "model" and weights is None:
+        base = _measure_bands(ras, seed_rc, None, width, kind)
+        return _measure_model(ras, seed_rc, base, width, kind)
     if channel == "colour" and weights is None and kind != "edge":
-        ras = _raster if _raster is not None else _Raster(image)
-        base = measure_feature(None, seed_rc, width=width, kind=kind, channel="bands",
-                               _raster=ras)
+        base = _measure_bands(ras, seed_rc, None, width, kind)
         if ras.nb < 2:
             # one band has no colour: its membership would only fold the band's values
             # about the seed's (a line and its darker surroundings alike). An "edge" in
@@ -270,7 +263,32 @@ def measure_feature(image, seed_rc: tuple[float, float], *, weights=None,
             # side often wins in the bands.
             return base
         return _measure_colour(ras, seed_rc, base, width)
-    ras = _raster if _raster is not None else _Raster(image)
+    return _measure_bands(ras, seed_rc, weights, width, kind)
+
+
+class _BandResponses(NamedTuple):
+    """The standardised bands around a seed and their responses over scale in the
+    feature's direction (index ``ai`` of the profiles' directions)."""
+
+    z: np.ndarray  # standardised window (nb, 2R + 1, 2R + 1)
+    pr: float  # the seed in the window (row, col)
+    pc: float
+    centre: np.ndarray  # per band centre and spread of the standardisation
+    spread: np.ndarray
+    user_w: np.ndarray | None
+    nvec: np.ndarray  # the profiles' across directions
+    ai: int  # the feature's direction
+    scales: np.ndarray
+    R: np.ndarray  # ridge / edge responses over scale and band weights (direction ai)
+    Rw: np.ndarray
+    Rsign: np.ndarray
+    E: np.ndarray
+    Ew: np.ndarray
+
+
+def _band_responses(ras: _Raster, seed_rc, weights, width) -> _BandResponses:
+    """Standardise the bands around the seed and measure their across-profile ridge
+    and edge responses over scale, in the direction of most contrast across."""
     r, c = float(seed_rc[0]), float(seed_rc[1])
     R = 112
     ri, ci = round(r), round(c)
@@ -289,7 +307,15 @@ def measure_feature(image, seed_rc: tuple[float, float], *, weights=None,
     V = (prof.shape[1] - 1) // 2
     near = prof[:, V - 48: V + 49]
     ai = int(np.argmax(near.var(axis=1).sum(-1)))
-    R, Rw, Rsign, E, Ew = R[ai], Rw[ai], Rsign[ai], E[ai], Ew[ai]
+    return _BandResponses(z, pr, pc, centre, spread, user_w, nvec, ai, scales,
+                          R[ai], Rw[ai], Rsign[ai], E[ai], Ew[ai])
+
+
+def _measure_bands(ras: _Raster, seed_rc, weights, width, kind) -> RasterFeature:
+    """:func:`measure_feature` on a linear combination of the standardised bands."""
+    b = _band_responses(ras, seed_rc, weights, width)
+    R, Rw, Rsign, E, Ew, scales = b.R, b.Rw, b.Rsign, b.E, b.Ew, b.scales
+    nb = ras.nb
     # the feature's scale: the coarsest local maximum of the ridge response over scale
     # that is at least MIN_SCALE_SHARE of the strongest one. A user seeds on the feature
     # to trace; finer structure inside it (lane marks on a road, cars, glints on water)
@@ -317,9 +343,9 @@ def measure_feature(image, seed_rc: tuple[float, float], *, weights=None,
         w = Rw[sel]
         if width is None:
             sigma = _refine_peak(R, scales, sel, sigma)
-    if COLOUR_RESCUE and auto_kind and width is None and user_w is None and nb > 1 and \
+    if COLOUR_RESCUE and auto_kind and width is None and b.user_w is None and nb > 1 and \
             (kind == "edge" or sigma < RESCUE_SIGMA):
-        rescued = _colour_rescue(ras, seed_rc, centre, spread, scales, Rw, sigma)
+        rescued = _colour_rescue(ras, seed_rc, b.centre, b.spread, scales, Rw, sigma)
         if rescued is not None:
             response["fine_width_px"] = float(2.0 * sigma) if kind != "edge" else 0.0
             sigma, w, ai_tangent, guide = rescued
@@ -329,14 +355,15 @@ def measure_feature(image, seed_rc: tuple[float, float], *, weights=None,
     w = np.asarray(w, dtype=float)
     w = w / np.linalg.norm(w)
     if kind != "edge":
-        across = nvec[ai]
+        across = b.nvec[b.ai]
         tangent = ai_tangent or (-float(across[1]), float(across[0]))
         coherence = 1.0
     else:
-        tangent, coherence = _edge_tangent(z, pr, pc, sigma)
+        tangent, coherence = _edge_tangent(b.z, b.pr, b.pc, sigma)
     return RasterFeature(kind=kind, width=2.0 * sigma, sigma=sigma, tangent=tangent,
-                         coherence=float(coherence), weights=w, centre=centre, spread=spread,
-                         response=response, guide_colour=guide)
+                         coherence=float(coherence), weights=w, centre=b.centre,
+                         spread=b.spread, response=response, guide_colour=guide)
+
 
 
 def _check_weights(weights, nb: int) -> np.ndarray | None:

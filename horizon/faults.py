@@ -170,6 +170,17 @@ ARB_MARGIN = 0.02
 PLANE_MARCH_MARGIN = 0.1
 #: Least margin of the summed score (PLANE = "sum") not to be split
 PLANE_LONG_MARGIN = 0.1
+#: How sure a vote is: "abs" (the lead of the best lag's mean correlation over the
+#: other candidate, compared with the fixed SHORT_ / LONG_ / MARCH_MARGIN and
+#: ``TraceParams.fault_split_margin``), or a scale-free margin from the agreement of
+#: the far traces (each one an independent view of the throw, see :func:`_rel_margin`):
+#: "votes" (2 x the weighted share of far traces whose own score prefers the best lag,
+#: minus 1: 0 a tie, 1 all agree) or "t" (the weighted mean of the per-trace leads over
+#: its standard error). The same statistic then replaces every fixed threshold:
+#: REL_SURE for the 0.1 ones (settle, override), REL_SPLIT for the split flag.
+MARGIN_MODE = "abs"
+REL_SURE = {"votes": 0.6, "t": 4.0}
+REL_SPLIT = {"votes": 0.2, "t": 1.5}
 
 
 @dataclass
@@ -423,6 +434,35 @@ def _consensus(per, far_steps, ka, span, max_lag, power):
     return score, L1, L2, margin
 
 
+def _rel_margin(per, far_steps, ka, span, power, La, Lb, max_lag, mode):
+    """Scale-free margin of lag ``La`` over lag ``Lb`` from the far traces' own scores.
+
+    Each far trace (row of ``per``, its mean over near traces and window heights) is a
+    view of the throw; the absolute lead of the mean correlation depends on the noise,
+    the reflector density and the wavelet, the agreement of the views does not.
+    mode "votes": 2 x weighted share of rows preferring ``La`` - 1 (in [-1, 1]);
+    "t": weighted mean lead over its standard error. +inf: no alternative."""
+    if La == Lb or abs(Lb) > max_lag:
+        return np.inf
+    a = per[:, La + max_lag]
+    b = per[:, Lb + max_lag]
+    ok = np.isfinite(a) & np.isfinite(b)
+    if not ok.any():
+        return 0.0
+    w = (((far_steps - ka) / span) ** power)[ok]
+    dd = (a - b)[ok]
+    if w.sum() <= 0:
+        return 0.0
+    w = w / w.sum()
+    if mode == "votes":
+        return float(2.0 * np.sum(w * ((dd > 0) + 0.5 * (dd == 0))) - 1.0)
+    mu = float(np.sum(w * dd))
+    var = float(np.sum(w * (dd - mu) ** 2))
+    n_eff = 1.0 / float(np.sum(w * w))
+    se = np.sqrt(var / max(n_eff - 1.0, 1.0))
+    return float(mu / se) if se > 1e-12 else (np.inf if mu > 0 else 0.0)
+
+
 def _zone_end(per, L1, max_lag, p):
     """Index (into the far steps) of the first far trace that matches the near side at
     the consensus throw as well as the far traces usually do, and keeps doing so on the
@@ -599,7 +639,7 @@ def _plane_view(data, valid, near: _Near, t_seed, d, ka, span, max_lag) -> _Plan
 
 
 def _march_verdict(run, near: _Near, ka, kb, far_steps, score, L1, s1, max_lag,
-                   march_margin=None):
+                   march_margin=None, rel=None):
     """Does the march's own crossing stand? -> (march_ok, disputed, march lag)."""
     pos = run["pos"]
     n = run["n_pts"]
@@ -620,9 +660,13 @@ def _march_verdict(run, near: _Near, ka, kb, far_steps, score, L1, s1, max_lag,
         return False, False, None
     kf = min(traced[-1], ka + SHORT_SPAN)
     L_m = round(pos[kf] - trend[kf])
-    if abs(L_m) <= max_lag and np.isfinite(score[L_m + max_lag]) and \
+    if rel is not None and abs(L_m) <= max_lag and np.isfinite(score[L_m + max_lag]):
+        unclear = rel(L1, L_m) < REL_SURE[MARGIN_MODE]
+    else:
+        unclear = abs(L_m) <= max_lag and np.isfinite(score[L_m + max_lag]) and \
             s1 - score[L_m + max_lag] < (MARCH_MARGIN if march_margin is None
-                                         else march_margin):
+                                         else march_margin)
+    if unclear:
         # the march and the consensus disagree and neither clearly wins
         return True, abs(L_m - L1) >= 2, L_m
     return False, False, None
@@ -669,14 +713,17 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
         f0 = _zone_end(per, L1, max_lag, p)
         if f0 is None:
             continue
-        vote = (far_steps, score, L1, L2, margin, f0, span)
-        if margin >= SHORT_MARGIN or (SHORT_SAYS_NONE and abs(L1) < 2):
+        vote = (far_steps, score, L1, L2, margin, f0, span, power)
+        clear = margin >= SHORT_MARGIN if MARGIN_MODE == "abs" else _rel_margin(
+            per, far_steps, ka, span, power, L1, L2, max_lag, MARGIN_MODE) >= \
+            REL_SURE[MARGIN_MODE]
+        if clear or (SHORT_SAYS_NONE and abs(L1) < 2):
             # clear on the near far side, or no throw there: the farther traces (whose
             # trend extrapolation is worse) are not asked
             break
     if vote is None:
         return None
-    far_steps, score, L1, L2, margin, f0, span = vote
+    far_steps, score, L1, L2, margin, f0, span, power = vote
     plane = None
     march_margin = None
     if PLANE != "off":
@@ -692,7 +739,14 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
                 return None
     # the long vote reads far traces whose trend extrapolation is poor: it overrides the
     # march only when clear
-    long_unsure = span > SHORT_SPAN and margin < LONG_MARGIN
+    rel = None
+    if MARGIN_MODE != "abs" and march_margin is None:
+        def rel(La, Lb):
+            return _rel_margin(per, far_steps, ka, span, power, La, Lb, max_lag,
+                               MARGIN_MODE)
+    rmargin = rel(L1, L2) if rel is not None else np.nan
+    long_unsure = span > SHORT_SPAN and (margin < LONG_MARGIN if rel is None else
+                                         rmargin < REL_SURE[MARGIN_MODE])
     if march_margin is not None:
         long_unsure = margin < PLANE_LONG_MARGIN
     s1 = score[L1 + max_lag]
@@ -711,10 +765,12 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
             y_b = float(snap(tb, far_y + L1))
     throw = float(y_b - far_y)
     march_ok, disputed, L_m = _march_verdict(run, near, ka, kb, far_steps, score, L1, s1,
-                                             max_lag, march_margin)
+                                             max_lag, march_margin, rel)
     if disputed:
         margin = float(s1 - score[L_m + max_lag])
         L2 = L_m
+        if rel is not None:
+            rmargin = rel(L1, L_m)
     if march_ok and abs(L1) < 2 and not disputed:
         return None  # no fault, and the march is on the right reflector
     if PLANE != "off" and plane is None and not march_ok and L_m is None:
@@ -723,7 +779,9 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
         m_lag = _march_lag(run, near, ka, far_steps)
         if m_lag is not None and abs(m_lag) < 2:
             return None
-    split = margin < p.fault_split_margin or disputed or long_unsure
+    weak = margin < p.fault_split_margin if rel is None else \
+        rmargin < REL_SPLIT[MARGIN_MODE]
+    split = weak or disputed or long_unsure
     if split and not march_ok:
         if kb <= n and np.isfinite(pos[kb]):
             # split evidence: keep the march's own crossing, flag it, keep the candidates
@@ -778,6 +836,8 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
         fl[kb] |= FLAG_SUSPECT
         fl[kb: run["n_pts"] + 1] |= FLAG_SPLIT
     info = {}
+    if rel is not None:
+        info["vote_margin"] = float(rmargin)
     if plane is not None:
         info = {"plane_step": t_seed + d * (ka0 + plane.s0), "plane_dip": plane.dip,
                 "plane_strength": plane.strength, "plane_throw": plane.L1,

@@ -275,3 +275,27 @@ def test_plane_view_locates_a_dipping_plane_and_reads_its_throw(throw, slope, r)
          for x in range(dn.shape[0])]))
     loc = faults._locate_plane(clean, valid, near, t_seed, 1, ka, 40)
     assert loc is None or loc[2] < 0.5 * pl.strength
+
+
+def test_scale_free_margin_counts_agreeing_far_traces_whatever_the_scale():
+    from horizon.faults import _rel_margin
+
+    max_lag = 3
+    far = np.array([1, 2, 3, 4])
+    per = np.zeros((4, 2 * max_lag + 1))
+    # lag +2 beats lag -1 on the three farthest traces, loses on the nearest one
+    per[:, 2 + max_lag] = [0.1, 0.5, 0.6, 0.7]
+    per[:, -1 + max_lag] = [0.3, 0.4, 0.4, 0.4]
+    w = (far / 4.0) ** 2
+    share = w[1:].sum() / w.sum()
+    v = _rel_margin(per, far, 0, 4, 2.0, 2, -1, max_lag, "votes")
+    assert v == pytest.approx(2 * share - 1)
+    assert _rel_margin(per, far, 0, 4, 2.0, -1, 2, max_lag, "votes") == pytest.approx(-v)
+    # scale-free: the same agreement at a tenth of the correlation lead
+    small = per * 0.1
+    assert _rel_margin(small, far, 0, 4, 2.0, 2, -1, max_lag, "votes") == pytest.approx(v)
+    t = _rel_margin(per, far, 0, 4, 2.0, 2, -1, max_lag, "t")
+    assert t > 0
+    assert _rel_margin(small, far, 0, 4, 2.0, 2, -1, max_lag, "t") == pytest.approx(t)
+    # no alternative candidate: sure
+    assert _rel_margin(per, far, 0, 4, 2.0, 2, 2, max_lag, "votes") == np.inf

@@ -32,6 +32,7 @@ def choose_seed(h, *a, **k):
     out = _ch(h, *a, **k)
     if out is not None:
         ST["truth"] = h[out[0]]
+        ST["cid"] = ST.get("cid", 0) + 1
     return out
 
 def decide(data, valid, run, t_seed, y_seed, d, *a, **k):
@@ -57,7 +58,8 @@ def verdict(run, near, ka, kb, far_steps, score, L1, s1, max_lag, march_margin=N
                         s1 - score[alt + max_lag],
                         F._rel_margin(per, fs, ka_c, span, power, L1, alt, max_lag, "votes"),
                         F._rel_margin(per, fs, ka_c, span, power, L1, alt, max_lag, "t"),
-                        bool(out[1]), true_lag, L1, alt, float(near.slope)))
+                        bool(out[1]), true_lag, L1, alt, float(near.slope),
+                        ST["cid"] * 2 + (d > 0)))
     return out
 
 F._consensus, F._march_verdict, F._decide, R.choose_seed = consensus, verdict, decide, choose_seed
@@ -89,3 +91,11 @@ print(" true within 2-3 of L1:", int(np.sum((np.abs(e) > 1) & (np.abs(e) <= 3)))
 dis = one & (r[:, 5] == 1)
 print("disputed with the march, exactly one right:", int(dis.sum()), " consensus right:",
       int(r[dis, 0].sum()), " march right:", int(r[dis, 1].sum()))
+first = np.zeros(len(r), bool)
+_, idx = np.unique(r[:, 10], return_index=True)
+first[idx] = True
+f1 = first & one
+print("first decision per curve and direction:", int(first.sum()), " consensus right",
+      int(r[first, 0].sum()), " alternative right", int(r[first, 1].sum()))
+for i, name in ((2, "abs"), (3, "votes"), (4, "t")):
+    print(f"  first decisions, {name}: AUC {auc(r[f1, i], r[f1, 0]):.3f} (n {int(f1.sum())})")

@@ -119,8 +119,22 @@ def _count(part: str, t0: float) -> float:
 
 
 def worker_cpu(reset: bool = False) -> dict[str, float]:
-    """CPU seconds this process spent in tile tasks, by part (run it on the workers
-    with ``client.run(horizon.tiles.worker_cpu)``); ``reset``: start again from 0."""
+    """CPU seconds this process spent in tile tasks, by part.
+
+    Run it on the workers with ``client.run(horizon.tiles.worker_cpu)``.
+
+    Parameters
+    ----------
+    reset : bool
+        Start the counters again from 0 after reading them.
+
+    Returns
+    -------
+    dict of str to float
+        CPU seconds (``time.process_time``) per part of the tile tasks (the parts
+        named by the tasks, for example the read and the trace), plus ``"read_mb"``
+        (megabytes read) and ``"tasks"`` (the number of tile tasks run).
+    """
     out = dict(_CPU)
     if reset:
         _CPU.clear()

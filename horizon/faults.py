@@ -684,16 +684,15 @@ def _march_lag(run, near: _Near, ka, far_steps):
     return round(float(pos[kf] - (near.y_a + near.slope * (kf - ka))))
 
 
-def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace, snap):
-    """The consensus at a break after step ``ka`` of ``run``; splice and report."""
-    n_across = data.shape[1]
-    pos = run["pos"]
-    n = run["n_pts"]
-    near = _near_side(run, t_seed, y_seed, d, ka)
-    if near is None:
-        return None
-    last = data.shape[0] - 1 if d > 0 else 0
-    room = abs(last - (t_seed + d * ka))
+def _vote(data, valid, near, t_seed: int, d: int, ka: int, max_lag: int, halves, p,
+          room: int):
+    """The tall-window vote of the far traces past step ``ka``: the short span first,
+    the long one only when the short is unclear.
+
+    Returns ``(vote, per)``: ``vote`` is ``(far_steps, score, L1, L2, margin, f0, span,
+    power)`` or None when no span gives a zone end; ``per`` (n_far, 2 max_lag + 1) holds
+    the per-trace lag scores of every far trace asked.
+    """
     vote = None
     far_steps = np.zeros(0, np.int64)
     per = np.zeros((0, 2 * max_lag + 1))
@@ -721,6 +720,40 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
             # clear on the near far side, or no throw there: the farther traces (whose
             # trend extrapolation is worse) are not asked
             break
+    return vote, per
+
+
+def _far_pick(data, valid, run, near, t_seed: int, d: int, ka: int, kb: int, L1: int,
+              snap):
+    """Where the far side is picked: step ``kb`` past the zone (moved nearer by the
+    trace-by-trace side test), its trace, the near trend there and the snapped pick
+    ``trend + L1``; None when the pick falls off the section."""
+    n_across = data.shape[1]
+    tb = t_seed + d * kb
+    far_y = near.y_a + near.slope * (kb - ka)
+    y_b = float(far_y + L1)
+    if not 0.0 <= y_b <= n_across - 1:
+        return None
+    y_b = float(snap(tb, y_b))
+    if SIDE_HALF > 0 and abs(L1) >= 2:
+        k = _zone_end_by_side(data, valid, run, near, t_seed, d, ka, kb, y_b, L1)
+        if k < kb:
+            kb, tb = k, t_seed + d * k
+            far_y = near.y_a + near.slope * (kb - ka)
+            y_b = float(snap(tb, far_y + L1))
+    return kb, tb, far_y, y_b
+
+
+def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace, snap):
+    """The consensus at a break after step ``ka`` of ``run``; splice and report."""
+    pos = run["pos"]
+    n = run["n_pts"]
+    near = _near_side(run, t_seed, y_seed, d, ka)
+    if near is None:
+        return None
+    last = data.shape[0] - 1 if d > 0 else 0
+    room = abs(last - (t_seed + d * ka))
+    vote, per = _vote(data, valid, near, t_seed, d, ka, max_lag, halves, p, room)
     if vote is None:
         return None
     far_steps, score, L1, L2, margin, f0, span, power = vote
@@ -750,19 +783,10 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
     if march_margin is not None:
         long_unsure = margin < PLANE_LONG_MARGIN
     s1 = score[L1 + max_lag]
-    kb = int(far_steps[f0])
-    tb = t_seed + d * kb
-    far_y = near.y_a + near.slope * (kb - ka)
-    y_b = float(far_y + L1)
-    if not 0.0 <= y_b <= n_across - 1:
+    far = _far_pick(data, valid, run, near, t_seed, d, ka, int(far_steps[f0]), L1, snap)
+    if far is None:
         return None
-    y_b = float(snap(tb, y_b))
-    if SIDE_HALF > 0 and abs(L1) >= 2:
-        k = _zone_end_by_side(data, valid, run, near, t_seed, d, ka, kb, y_b, L1)
-        if k < kb:
-            kb, tb = k, t_seed + d * k
-            far_y = near.y_a + near.slope * (kb - ka)
-            y_b = float(snap(tb, far_y + L1))
+    kb, tb, far_y, y_b = far
     throw = float(y_b - far_y)
     march_ok, disputed, L_m = _march_verdict(run, near, ka, kb, far_steps, score, L1, s1,
                                              max_lag, march_margin, rel)

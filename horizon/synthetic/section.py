@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -248,10 +249,10 @@ def seismic_section(
         raise ParameterError(f"section too small: {n_traces} x {n_samples}")
     _check_common(n_reflectors, noise, frequency, dt_ms)
     if reflectivity == "layered":
+        spec = LayeredSpec(faults, wavelet, phase_deg, coherent, frequency_change)
         return _layered_section(n_traces, n_samples, shape, n_reflectors, dip,
-                                amplitude_fold, fault_throw, fault_trace, noise, frequency,
-                                dt_ms, seed, faults, wavelet, phase_deg, coherent,
-                                frequency_change)
+                                amplitude_fold, (fault_throw, fault_trace), noise,
+                                frequency, dt_ms, seed, spec)
     if reflectivity != "sparse":
         raise ParameterError(f"reflectivity must be 'sparse' or 'layered', got "
                              f"{reflectivity!r}")
@@ -312,24 +313,49 @@ def _legacy_fault(throw, at, n, ndim):
                      position=ft - 0.5 if ndim == 2 else (ft - 0.5, 0.0), azimuth=0.0)
 
 
-def _layered_section(n_traces, n_samples, shape, n_reflectors, dip, amplitude_fold,
-                     fault_throw, fault_trace, noise, frequency, dt_ms, seed, faults,
-                     wavelet, phase_deg, coherent, frequency_change=0.0):
+class LayeredSpec(NamedTuple):
+    """The options of the layered mode of :func:`seismic_section` and
+    :func:`seismic_volume` (see there): extra faults, wavelet family, phase rotation
+    (degrees), share of coherent noise, lateral frequency change."""
+
+    faults: tuple | None
+    wavelet: str
+    phase_deg: float | None
+    coherent: float
+    frequency_change: float
+
+
+def _render_layered(grid, n_samples, structure, n_reflectors, legacy, noise, frequency,
+                    dt_ms, rng, spec: LayeredSpec):
+    """The layered realisation shared by sections and volumes: the spec's faults plus
+    the sparse generator's legacy fault ``legacy = (throw, at)`` (0 = none), rendered by
+    :func:`horizon.synthetic.layered.layered` on ``grid`` ((n_traces,) or (ni, nx)).
+    Returns the layered result and the legacy fault's trace / iline (None without)."""
     from .layered import layered
 
+    throw, at = legacy
+    faults = list(spec.faults or ())
+    ft = None
+    if throw:
+        ft, f = _legacy_fault(throw, at, grid[0], len(grid) + 1)
+        faults.append(f)
+    r = layered(grid, n_samples, structure, n_horizons=int(n_reflectors), faults=faults,
+                noise=noise, coherent=spec.coherent, wavelet=spec.wavelet,
+                frequency=frequency if spec.wavelet == "ricker" else None,
+                phase_deg=spec.phase_deg, dt_ms=dt_ms, rng=rng,
+                frequency_change=spec.frequency_change)
+    return r, ft
+
+
+def _layered_section(n_traces, n_samples, shape, n_reflectors, dip, amplitude_fold,
+                     legacy, noise, frequency, dt_ms, seed, spec: LayeredSpec):
     if not (dt_ms > 0):
         raise ParameterError(f"dt_ms must be > 0, got {dt_ms}")
     rng = _rng(seed)
     structure = _structure_1d(shape, n_traces, dip, amplitude_fold, rng)
-    faults = list(faults or ())
-    ft = None
-    if fault_throw:
-        ft, f = _legacy_fault(fault_throw, fault_trace, n_traces, 2)
-        faults.append(f)
-    r = layered((n_traces,), n_samples, structure, n_horizons=int(n_reflectors),
-                faults=faults, noise=noise, coherent=coherent, wavelet=wavelet,
-                frequency=frequency if wavelet == "ricker" else None, phase_deg=phase_deg,
-                dt_ms=dt_ms, rng=rng, frequency_change=frequency_change)
+    r, ft = _render_layered((n_traces,), n_samples, structure, n_reflectors, legacy,
+                            noise, frequency, dt_ms, rng, spec)
+    fault_throw = legacy[0]
     return SyntheticSection(
         data=r.data, clean=r.clean, horizons=r.horizons, polarity=r.polarity,
         coefficients=r.coefficients, peak_amplitude=float(np.abs(r.clean).max()),

@@ -262,9 +262,12 @@ def seismic_volume(
     if dtype not in (np.dtype(np.float32), np.dtype(np.float64)):
         raise ParameterError(f"dtype must be float32 or float64, got {dtype}")
     if reflectivity == "layered":
+        from .section import LayeredSpec
+
+        spec = LayeredSpec(faults, wavelet, phase_deg, coherent, frequency_change)
         return _layered_volume(ni, nx, ns, shape, n_reflectors, dip, amplitude_fold,
-                               fault_throw, fault_iline, noise, frequency, dt_ms, dtype,
-                               seed, faults, wavelet, phase_deg, coherent, frequency_change)
+                               (fault_throw, fault_iline), noise, frequency, dt_ms, dtype,
+                               seed, spec)
     if reflectivity != "sparse":
         raise ParameterError(f"reflectivity must be 'sparse' or 'layered', got "
                              f"{reflectivity!r}")
@@ -315,23 +318,15 @@ def seismic_volume(
 # --------------------------------------------------------------------------- lane image
 
 
-def _layered_volume(ni, nx, ns, shape, n_reflectors, dip, amplitude_fold, fault_throw,
-                    fault_iline, noise, frequency, dt_ms, dtype, seed, faults, wavelet,
-                    phase_deg, coherent, frequency_change=0.0):
-    from .layered import layered
-    from .section import _legacy_fault
+def _layered_volume(ni, nx, ns, shape, n_reflectors, dip, amplitude_fold, legacy, noise,
+                    frequency, dt_ms, dtype, seed, spec):
+    from .section import _render_layered
 
     rng = _rng(seed)
     structure = _structure_2d(shape, ni, nx, dip, amplitude_fold, rng)
-    faults = list(faults or ())
-    fi = None
-    if fault_throw:
-        fi, f = _legacy_fault(fault_throw, fault_iline, ni, 3)
-        faults.append(f)
-    r = layered((ni, nx), ns, structure, n_horizons=int(n_reflectors), faults=faults,
-                noise=noise, coherent=coherent, wavelet=wavelet,
-                frequency=frequency if wavelet == "ricker" else None, phase_deg=phase_deg,
-                dt_ms=dt_ms, rng=rng, frequency_change=frequency_change)
+    r, fi = _render_layered((ni, nx), ns, structure, n_reflectors, legacy, noise,
+                            frequency, dt_ms, rng, spec)
+    fault_throw = legacy[0]
     return SyntheticVolume(
         data=r.data.astype(dtype), horizons=r.horizons, polarity=r.polarity,
         coefficients=r.coefficients, peak_amplitude=float(np.abs(r.clean).max()),

@@ -744,6 +744,33 @@ def _far_pick(data, valid, run, near, t_seed: int, d: int, ka: int, kb: int, L1:
     return kb, tb, far_y, y_b
 
 
+def _plane_overrides(plane, run, near, ka: int, far_steps, kb: int, L1: int, L2, L_m,
+                     split: bool, march_ok: bool, max_lag: int):
+    """What the plane-parallel view (``PLANE`` "arbiter", ``PLANE_VETO``) changes in a
+    decision: whether the march's crossing stands, whether it is split, and the second
+    candidate. Returns ``(march_ok, split, L2)``."""
+    n, pos = run["n_pts"], run["pos"]
+    if PLANE == "arbiter" and split and kb <= n:
+        # the tall-window consensus and the march disagree: the plane-parallel view
+        # (a third, independent view) settles which of the two candidates is followed;
+        # the point stays flagged split, with both candidates
+        lm = L_m if L_m is not None else _march_lag(run, near, ka, far_steps)
+        if lm is not None and abs(lm - L1) >= 2 and abs(lm) <= max_lag and \
+                np.isfinite(plane.score[[L1 + max_lag, lm + max_lag]]).all():
+            lead = float(plane.score[L1 + max_lag] - plane.score[lm + max_lag])
+            if lead >= ARB_MARGIN:
+                march_ok = False
+    if PLANE_VETO and not march_ok and kb <= n and \
+            np.isfinite(pos[kb]):
+        # the plane-parallel view sides with the march against the consensus (a
+        # pinch-out or coherent noise can sway the tall windows): the march's crossing
+        # stands, flagged split with both candidates
+        lm = _march_lag(run, near, ka, far_steps)
+        if lm is not None and abs(plane.L1 - lm) <= 1 and abs(plane.L1 - L1) >= 2:
+            march_ok, split, L2 = True, True, lm
+    return march_ok, split, L2
+
+
 def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace, snap):
     """The consensus at a break after step ``ka`` of ``run``; splice and report."""
     pos = run["pos"]
@@ -812,24 +839,9 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
             march_ok = True
         else:
             return None
-    if PLANE == "arbiter" and split and plane is not None and kb <= n:
-        # the tall-window consensus and the march disagree: the plane-parallel view
-        # (a third, independent view) settles which of the two candidates is followed;
-        # the point stays flagged split, with both candidates
-        lm = L_m if L_m is not None else _march_lag(run, near, ka, far_steps)
-        if lm is not None and abs(lm - L1) >= 2 and abs(lm) <= max_lag and \
-                np.isfinite(plane.score[[L1 + max_lag, lm + max_lag]]).all():
-            lead = float(plane.score[L1 + max_lag] - plane.score[lm + max_lag])
-            if lead >= ARB_MARGIN:
-                march_ok = False
-    if PLANE_VETO and plane is not None and not march_ok and kb <= n and \
-            np.isfinite(pos[kb]):
-        # the plane-parallel view sides with the march against the consensus (a
-        # pinch-out or coherent noise can sway the tall windows): the march's crossing
-        # stands, flagged split with both candidates
-        lm = _march_lag(run, near, ka, far_steps)
-        if lm is not None and abs(plane.L1 - lm) <= 1 and abs(plane.L1 - L1) >= 2:
-            march_ok, split, L2 = True, True, lm
+    if plane is not None:
+        march_ok, split, L2 = _plane_overrides(plane, run, near, ka, far_steps, kb, L1, L2,
+                                               L_m, split, march_ok, max_lag)
     ka0 = ka  # the near trend's origin
     if LOCALISE:
         ka = _zone_start(run, near, ka, kb)

@@ -286,15 +286,26 @@ class _BandResponses(NamedTuple):
     Ew: np.ndarray
 
 
+#: Half-size (px) of the window around the seed in which the scale, the direction and
+#: the seed's feature model are measured.
+SEED_PATCH_HALF = 112
+
+
+def _seed_patch(ras, seed_rc):
+    """The raster's window of ``±SEED_PATCH_HALF`` px around the seed (``ras.window``
+    rules at the edges) and the seed's sub-pixel (row, column) in it."""
+    r, c = float(seed_rc[0]), float(seed_rc[1])
+    R = SEED_PATCH_HALF
+    ri, ci = round(r), round(c)
+    patch = ras.window(ri - R, ri + R + 1, ci - R, ci + R + 1)
+    return patch, r - (ri - R), c - (ci - R)
+
+
 def _band_responses(ras: _Raster, seed_rc, weights, width) -> _BandResponses:
     """Standardise the bands around the seed and measure their across-profile ridge
     and edge responses over scale, in the direction of most contrast across."""
-    r, c = float(seed_rc[0]), float(seed_rc[1])
-    R = 112
-    ri, ci = round(r), round(c)
-    patch = ras.window(ri - R, ri + R + 1, ci - R, ci + R + 1)
-    pr, pc = r - (ri - R), c - (ci - R)
-    centre, spread = _standardise(patch, R, R, 48.0)
+    patch, pr, pc = _seed_patch(ras, seed_rc)
+    centre, spread = _standardise(patch, SEED_PATCH_HALF, SEED_PATCH_HALF, 48.0)
     z = (patch - centre[:, None, None]) / spread[:, None, None]
     nb = ras.nb
     user_w = _check_weights(weights, nb)
@@ -525,11 +536,7 @@ def _measure_colour(ras: _Raster, seed_rc, base: RasterFeature,
                     width: float | None) -> RasterFeature:
     """:func:`measure_feature` on the colour-membership image of the seed's colour:
     the scale, direction and strength of the bright band it makes."""
-    r, c = float(seed_rc[0]), float(seed_rc[1])
-    R = 112
-    ri, ci = round(r), round(c)
-    patch = ras.window(ri - R, ri + R + 1, ci - R, ci + R + 1)
-    pr, pc = r - (ri - R), c - (ci - R)
+    patch, pr, pc = _seed_patch(ras, seed_rc)
     z = (patch - base.centre[:, None, None]) / base.spread[:, None, None]
     z = np.stack([_nan_gauss(b, COLOUR_SMOOTH) for b in z])
     mu, icov = colour_model(z, pr, pc)
@@ -581,11 +588,7 @@ def _measure_model(ras: _Raster, seed_rc, base: RasterFeature, width: float | No
     learnt regions."""
     from .model import learn_model, model_features
 
-    r, c = float(seed_rc[0]), float(seed_rc[1])
-    R = 112
-    ri, ci = round(r), round(c)
-    patch = ras.window(ri - R, ri + R + 1, ci - R, ci + R + 1)
-    pr, pc = r - (ri - R), c - (ci - R)
+    patch, pr, pc = _seed_patch(ras, seed_rc)
     z = (patch - base.centre[:, None, None]) / base.spread[:, None, None]
     feats = model_features(z)
     want = None if kind is None else ("edge" if kind == "edge" else "line")

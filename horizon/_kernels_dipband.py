@@ -116,10 +116,26 @@ def dip_smooth_band(data, valid, lo, hi, wa, wc, max_dip, weights, out):
         b = ahi[t]
         if b <= a:
             continue
-        for j in range(max(a - wc - 1, 0), min(b + wc + 1, m)):
-            ut, uy = _gradients(data, valid, t, j, n, m)
-            pyy[j] = uy * uy
-            pty[j] = ut * uy
+        g0 = max(a - wc - 1, 0)
+        g1 = min(b + wc + 1, m)
+        if all_valid and t >= 1 and t <= n - 2:
+            # no gaps, an inner trace: the differences without validity reads or edge
+            # tests (the same values; a loop the compiler vectorises)
+            for j in range(max(g0, 1), min(g1, m - 1)):
+                ut = 0.5 * (data[t + 1, j] - data[t - 1, j])
+                uy = 0.5 * (data[t, j + 1] - data[t, j - 1])
+                pyy[j] = uy * uy
+                pty[j] = ut * uy
+            for j in (g0, g1 - 1):  # the first and last sample of the trace
+                if j == 0 or j == m - 1:
+                    ut, uy = _gradients(data, valid, t, j, n, m)
+                    pyy[j] = uy * uy
+                    pty[j] = ut * uy
+        else:
+            for j in range(g0, g1):
+                ut, uy = _gradients(data, valid, t, j, n, m)
+                pyy[j] = uy * uy
+                pty[j] = ut * uy
         # box sums across, running (the window slides by one sample)
         s1 = 0.0
         s2 = 0.0
@@ -137,31 +153,44 @@ def dip_smooth_band(data, valid, lo, hi, wa, wc, max_dip, weights, out):
             s2 += pty[j_in] - pty[j_out]
             ryy[o + j] = s1
             rty[o + j] = s2
-    # the guard's scale first (the along-box sums are cheap; storing them is not)
+    # the box sums along on every trace's band, stored (the guard's scale needs all of
+    # them before the first dip); each is the sum over the traces t - wa .. t + wa in
+    # that order, looped over the samples innermost (vectorised)
+    bofs = np.empty(n + 1, np.int64)
+    bofs[0] = 0
+    for t in range(n):
+        bofs[t + 1] = bofs[t] + max(min(hi[t], m) - max(lo[t], 0), 0)
+    syy = np.zeros(bofs[n])
+    sty = np.zeros(bofs[n])
     big = 0.0
     for t in range(n):
-        for j in range(max(lo[t], 0), min(hi[t], m)):
-            s1 = 0.0
-            for d in range(-wa, wa + 1):
-                tt = _clamp(t + d, n)
-                s1 += ryy[ofs[tt] + j - alo[tt]]
-            big = max(big, s1)
+        j0 = max(lo[t], 0)
+        j1 = min(hi[t], m)
+        if j1 <= j0:
+            continue
+        o = bofs[t] - j0
+        for d in range(-wa, wa + 1):
+            tt = _clamp(t + d, n)
+            i = ofs[tt] - alo[tt]
+            for j in range(j0, j1):
+                syy[o + j] += ryy[i + j]
+                sty[o + j] += rty[i + j]
+        for j in range(j0, j1):
+            big = max(big, syy[o + j])
     eps = 1e-12 * max(big, 1e-300)
     for t in range(n):
         j0 = max(lo[t], 0)
         j1 = min(hi[t], m)
-        for j in range(m):
-            if j < j0 or j >= j1 or valid[t, j] == 0:
+        for j in range(0, min(j0, m)):
+            out[t, j] = data[t, j]
+        for j in range(max(j1, 0), m):
+            out[t, j] = data[t, j]
+        o = bofs[t] - j0
+        for j in range(j0, j1):
+            if valid[t, j] == 0:
                 out[t, j] = data[t, j]
                 continue
-            s1 = 0.0
-            s2 = 0.0
-            for d in range(-wa, wa + 1):
-                tt = _clamp(t + d, n)
-                i = ofs[tt] + j - alo[tt]
-                s1 += ryy[i]
-                s2 += rty[i]
-            p = -s2 / max(s1, eps)
+            p = -sty[o + j] / max(syy[o + j], eps)
             p = min(max(p, -max_dip), max_dip)
             if all_valid:
                 out[t, j] = _along_dip_valid(data, weights, t, j, p)

@@ -269,9 +269,11 @@ class _Conditioned(NamedTuple):
 
 
 def _condition_curve(arr, ax, seed, seed_idx, axes, mask, p: TraceParams, seismic_input,
-                     dip_band) -> _Conditioned:
-    """Check the seed, smooth, normalise and prefilter the section."""
-    valid = _valid_mask(arr, mask, "image")
+                     dip_band, valid=None) -> _Conditioned:
+    """Check the seed, smooth, normalise and prefilter the section (``valid``: the
+    valid samples when the caller has them, else from ``arr`` and ``mask``)."""
+    if valid is None:
+        valid = _valid_mask(arr, mask, "image")
     # kernels see (along, across)
     data = arr if ax == 0 else arr.T
     valid = valid if ax == 0 else valid.T
@@ -654,8 +656,40 @@ def _guide_band(data, valid, t_seed: int, y_seed: float, p: TraceParams):
     q = p.replace(dip_smoothing=0, fault_consensus=False, smoothing=0.0,
                   smoothing_along=None, record=False,
                   segment_length=min(2 * p.segment_length, 256))
-    g = trace_curve(data, (t_seed, y_seed), axis=0, params=q, mask=~valid)
-    return _path_band(g.along, g.across, n, m, p)
+    along, across = _guide_path(data, valid, t_seed, y_seed, q)
+    return _path_band(along, across, n, m, p)
+
+
+def _guide_path(data, valid, t_seed: int, y_seed: float, q: TraceParams):
+    """The points ``(along, across)`` of ``trace_curve(data, (t_seed, y_seed), axis=0,
+    params=q, mask=~valid)``: the same conditioning, seed reference and march, without
+    the checks and conversions the outer call has made (``valid`` is already the finite
+    and unmasked samples of ``data``) and without building a :class:`Curve`."""
+    seed = (t_seed, y_seed)
+    seed_idx = _seed_from_sequence(seed, data.shape, ("row", "column"))
+    c = _condition_curve(data, 0, seed, seed_idx, _Axes(), None, q, False, True,
+                         valid=valid)
+    q, s = _seed_reference(c, q)
+    runs, _ = _march_curve(c, s, q)
+    return _run_points(runs, c.t_seed, s.y_seed)
+
+
+def _run_points(runs: dict, t_seed: int, y_seed: float):
+    """``(along, across)`` of the runs of a march, in the order of
+    :func:`_assemble_curve` (backward reversed, the seed, forward)."""
+    along = [np.array([t_seed], np.int64)]
+    across = [np.array([y_seed])]
+    bwd, fwd = runs.get("backward"), runs.get("forward")
+    if bwd is not None and bwd["n_pts"] > 0:
+        sl = np.arange(bwd["n_pts"], 0, -1)
+        along.insert(0, t_seed - sl)
+        across.insert(0, bwd["pos"][sl])
+    if fwd is not None and fwd["n_pts"] > 0:
+        idx = np.arange(1, fwd["n_pts"] + 1)
+        along.append(t_seed + idx)
+        across.append(fwd["pos"][idx])
+    return (np.concatenate(along).astype(np.int64),
+            np.concatenate(across).astype(float))
 
 
 def _path_band(along, across, n: int, m: int, p: TraceParams):

@@ -254,7 +254,7 @@ class _Conditioned(NamedTuple):
     data_unsmoothed: np.ndarray  # before the smoothing along the dip
     valid: np.ndarray
     valid_u8: np.ndarray
-    band_valid: np.ndarray
+    band_index: np.ndarray | None  # flat indices of the band's valid samples (None: all)
     band: tuple | None
     t_seed: int
     y_seed: float
@@ -314,9 +314,10 @@ def _condition_curve(arr, ax, seed, seed_idx, axes, mask, p: TraceParams, seismi
         from .structure import smooth_along_dip
 
         data = smooth_along_dip(data, valid, dip_half)
-    # the band's valid samples (built once: the spread and the polarity test both use it)
-    band_valid = valid if band is None else valid & _band_mask(band, data.shape)
-    spread, value = _robust_spread(data, band_valid)
+    # the band's valid samples, as flat indices (built once: the spread and the polarity
+    # test both use them; a mask of the whole section cost more than both)
+    band_index = None if band is None else _band_index(band, valid)
+    spread, value = _robust_spread(data, valid, band_index)
     if not np.isfinite(spread) or spread <= 1e-12 * max(1.0, abs(value)):
         raise DataError(
             f"image is constant (all valid samples equal {value:g}); "
@@ -339,7 +340,7 @@ def _condition_curve(arr, ax, seed, seed_idx, axes, mask, p: TraceParams, seismi
     data_sm = data
     data = _prefilter(data, p, (1,))
     return _Conditioned(data, data_sm, data_plain, data_unsmoothed, valid, valid_u8,
-                        band_valid, band, t_seed, y_seed, j_seed, n_along, n_across,
+                        band_index, band, t_seed, y_seed, j_seed, n_along, n_across,
                         smooth, smooth_along, dip_half, spread, offset)
 
 
@@ -376,8 +377,8 @@ def _seed_reference(c: _Conditioned, p: TraceParams):
         flip = vs * float(v0) < 0
         p = p.replace(event="peak" if (vs if flip else v0) >= 0 else "trough")
         if c.dip_half > 0:
-            weak_polarity = _weak_polarity(v0, c.data_plain, c.data_sm, c.band_valid, None,
-                                           c.dip_half)
+            weak_polarity = _weak_polarity(v0, c.data_plain, c.data_sm, c.valid, None,
+                                           c.dip_half, c.band_index)
         elif p.fault_consensus:
             weak_polarity = _weak_polarity_patch(c.data_unsmoothed, c.valid, c.t_seed,
                                                  y_seed, v0, p.half_window)
@@ -548,19 +549,22 @@ def _smoothed_confidence(smoothed, valid, curve, half: int) -> np.ndarray:
 
 
 def _weak_polarity(v0: float, plain: np.ndarray, smoothed: np.ndarray, valid, band,
-                   half: int) -> bool:
+                   half: int, index=None) -> bool:
     """Whether the seed's value ``v0`` on the dip-smoothed section is too close to 0 for
     its sign (the polarity ``event="auto"`` follows) to be sure: ``|v0| < 2`` standard
     deviations of the noise left after the smoothing, estimated (inside the band, if
     any) from the residual ``plain - smoothed`` divided by ``sqrt(N_eff - 1)``, with
     ``N_eff`` the number of traces the triangular weights of half-length ``half``
-    average (10.4 for 6): a level from the data, no tuned number."""
-    m = valid if band is None else valid & _band_mask(band, plain.shape)
-    if m.sum() < 16:
+    average (10.4 for 6): a level from the data, no tuned number. ``index``: the flat
+    indices (row-major) of the samples to use, instead of ``valid`` and ``band``."""
+    if index is None:
+        index = np.flatnonzero(valid) if band is None else _band_index(band, valid)
+    if index.size < 16:
         return False
     w = half + 1.0 - np.abs(np.arange(-half, half + 1))
     n_eff = float(w.sum() ** 2 / (w * w).sum())
-    sigma = float(np.std((plain - smoothed)[m])) / np.sqrt(max(n_eff - 1.0, 1.0))
+    resid = plain.reshape(-1)[index] - smoothed.reshape(-1)[index]
+    sigma = float(np.std(resid)) / np.sqrt(max(n_eff - 1.0, 1.0))
     return abs(float(v0)) < 2.0 * sigma
 
 
@@ -715,9 +719,20 @@ def _widen_band(a, b):
     return np.minimum(a[0], b[0]), np.maximum(a[1], b[1])
 
 
-def _band_mask(band, shape) -> np.ndarray:
-    j = np.arange(shape[1])[None, :]
-    return (j >= band[0][:, None]) & (j < band[1][:, None])
+def _band_index(band, valid: np.ndarray) -> np.ndarray:
+    """Flat indices (row-major, ascending) of the valid samples of ``valid``
+    (n_along, n_across) inside ``band`` (``band[0][t] <= j < band[1][t]``), without
+    building a mask of the whole section."""
+    n, m = valid.shape
+    lo = np.clip(np.asarray(band[0], np.int64), 0, m)
+    hi = np.clip(np.asarray(band[1], np.int64), 0, m)
+    cnt = np.maximum(hi - lo, 0)
+    total = int(cnt.sum())
+    # per sample: its trace's first flat index plus its offset inside the band
+    start = np.repeat(np.arange(n, dtype=np.int64) * m + lo, cnt)
+    off = np.arange(total, dtype=np.int64) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    idx = start + off
+    return idx[valid.reshape(-1)[idx]]
 
 
 def _inside_band(curve, band, p: TraceParams, m: int) -> bool:

@@ -112,11 +112,23 @@ def _smooth(data, valid, sigma) -> np.ndarray:
     return np.where(valid, out, data)
 
 
-def _robust_spread(data: np.ndarray, valid: np.ndarray) -> tuple[float, float]:
+def _robust_spread(data: np.ndarray, valid: np.ndarray,
+                   index: np.ndarray | None = None) -> tuple[float, float]:
     """Standard deviation of the valid samples (from about 65k of them) and one
-    valid value (for messages)."""
+    valid value (for messages). ``index``: the flat indices (row-major, ascending) of
+    the samples to use instead of all valid ones (the same subsample of them: every
+    k-th flat position)."""
     k = max(1, -(-data.size // 65536))
     flat = data.reshape(-1)
+    if index is not None:
+        sub = flat[index[index % k == 0]] if k > 1 else flat[index]
+        if sub.size < 16:
+            sub = flat[index]
+        spread = float(np.std(sub))
+        if spread == 0.0 and sub.size < index.size:
+            sub = flat[index]
+            spread = float(np.std(sub))
+        return spread, float(sub[0])
     vflat = valid.reshape(-1)
     sub = flat[::k][vflat[::k]]
     if sub.size < 16:

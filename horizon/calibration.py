@@ -66,10 +66,14 @@ def probability(features: np.ndarray, model: dict) -> np.ndarray:
 
 def _distance_to(mask: np.ndarray, shape_nd: int = 1) -> np.ndarray:
     """Distance (points) to the nearest True of ``mask``; 1e3 where there is none."""
-    from scipy.ndimage import distance_transform_edt
-
     if not mask.any():
         return np.full(mask.shape, 1e3)
+    if mask.ndim == 1:  # a curve's points: no scipy.ndimage import on the curve path
+        from ._filters import distance_to_true
+
+        return distance_to_true(mask)
+    from scipy.ndimage import distance_transform_edt
+
     return distance_transform_edt(~mask)
 
 
@@ -86,10 +90,10 @@ def _steps(along, across) -> np.ndarray:
     n = along.size
     if n < 3:
         return np.zeros(n)
-    from scipy.ndimage import median_filter
+    from ._filters import running_median
 
     d = np.diff(across) / np.maximum(np.diff(along), 1)
-    dev = np.abs(d - median_filter(d, size=11, mode="nearest"))
+    dev = np.abs(d - running_median(d, 11))
     return np.concatenate(([0.0], dev))
 
 
@@ -151,9 +155,9 @@ def curve_features(conf, similarity, anchor, along, across, flags, t_seed: int,
     passed_st[bw] = np.maximum(passed_st[bw], np.maximum.accumulate(st_bw[bw][::-1])[::-1])
     near_st = np.zeros(n)
     if n:
-        from scipy.ndimage import maximum_filter1d
+        from ._filters import running_max
 
-        near_st = maximum_filter1d(st, size=9, mode="nearest")
+        near_st = running_max(st, 9)
     return np.stack([
         c, np.clip(c / med, 0.0, 3.0), np.clip(run / med, 0.0, 3.0),
         np.clip(np.nan_to_num(similarity, nan=0.0), -1.0, 1.0),

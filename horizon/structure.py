@@ -28,7 +28,7 @@ def local_dip(data: np.ndarray, valid: np.ndarray, sigma: float = 2.0,
     max_dip : float
         Dips are clipped to ``±max_dip``.
     """
-    from scipy.ndimage import uniform_filter
+    from ._filters import box_mean  # scipy.ndimage's uniform_filter, without its import
 
     u = np.where(valid, data, 0.0)
     # central differences, and box sums of the tensor products (running sums: the cost
@@ -38,8 +38,8 @@ def local_dip(data: np.ndarray, valid: np.ndarray, sigma: float = 2.0,
     ut[1:-1] = 0.5 * (u[2:] - u[:-2])
     uy[:, 1:-1] = 0.5 * (u[:, 2:] - u[:, :-2])
     size = (2 * round(window[0]) + 1, 2 * round(window[1]) + 1)
-    tyy = uniform_filter(uy * uy, size, mode="nearest")
-    tty = uniform_filter(ut * uy, size, mode="nearest")
+    tyy = box_mean(uy * uy, size)
+    tty = box_mean(ut * uy, size)
     dip = -tty / np.maximum(tyy, 1e-12 * max(float(tyy.max()), 1e-300))
     return np.clip(dip, -max_dip, max_dip)
 

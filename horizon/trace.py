@@ -704,11 +704,11 @@ def _path_band(along, across, n: int, m: int, p: TraceParams):
     if along.size == 0:
         return lo, hi
     B = p.half_window + p.max_jump + 10
-    from scipy.ndimage import maximum_filter1d, minimum_filter1d
+    from ._filters import running_max, running_min
 
     size = 2 * p.segment_length + 1
-    ylo = minimum_filter1d(across, size, mode="nearest")
-    yhi = maximum_filter1d(across, size, mode="nearest")
+    ylo = running_min(across, size)
+    yhi = running_max(across, size)
     lo[along] = np.maximum(np.floor(ylo).astype(np.int64) - B, 0)
     hi[along] = np.minimum(np.ceil(yhi).astype(np.int64) + B + 1, m)
     return lo, hi

@@ -1,0 +1,84 @@
+"""Small NumPy filters with "nearest" edges for the curve path, equal to the
+``scipy.ndimage`` ones they replace there (a curve then never imports
+``scipy.ndimage``, which with ``scipy.special`` costs about 0.2 s of a warm first call).
+
+- :func:`box_mean`: ``uniform_filter1d`` / ``uniform_filter`` (the same arithmetic as
+  scipy's: a running sum, divided by the size at each output; bit for bit on scipy
+  1.17);
+- :func:`running_max`, :func:`running_min`, :func:`running_median`:
+  ``maximum_filter1d``, ``minimum_filter1d``, ``median_filter`` of 1-D arrays (odd
+  sizes: exact, they pick values);
+- :func:`distance_to_true`: ``distance_transform_edt(~mask)`` of a 1-D mask (integer
+  distances, exact).
+
+Inputs are small (a patch around a seed, a curve's points): NumPy, no kernels.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def box_mean(a: np.ndarray, size, axes=None) -> np.ndarray:
+    """Mean over a box of ``size`` samples (an int, or one per axis of ``axes``),
+    edges replicated; axes of size 1 are left alone. float64, the shape of ``a``."""
+    out = np.asarray(a, dtype=np.float64)
+    axes = tuple(range(out.ndim)) if axes is None else tuple(axes)
+    sizes = (size,) * len(axes) if np.ndim(size) == 0 else tuple(size)
+    for ax, n in zip(axes, sizes):
+        if int(n) > 1:
+            out = _box_mean1d(out, int(n), ax)
+    return out
+
+
+def _box_mean1d(a: np.ndarray, size: int, axis: int) -> np.ndarray:
+    x = np.moveaxis(a, axis, 0)
+    s1 = size // 2
+    s2 = size - s1 - 1
+    L = x.shape[0]
+    pad = np.concatenate((np.repeat(x[:1], s1, 0), x, np.repeat(x[-1:], s2, 0)), 0)
+    # scipy's order of operations: the first window summed in order, then one sample in
+    # and one out per step (np.cumsum adds in sequence), each divided by the size
+    first = np.cumsum(pad[:size], axis=0)[-1:]
+    steps = pad[size:] - pad[:L - 1]
+    out = np.cumsum(np.concatenate((first, steps), 0), axis=0) / size
+    return np.ascontiguousarray(np.moveaxis(out, 0, axis))
+
+
+def _windows(a: np.ndarray, size: int) -> np.ndarray:
+    a = np.asarray(a)
+    s1 = size // 2
+    pad = np.concatenate((np.repeat(a[:1], s1), a, np.repeat(a[-1:], size - s1 - 1)))
+    return np.lib.stride_tricks.sliding_window_view(pad, size)
+
+
+def running_max(a: np.ndarray, size: int) -> np.ndarray:
+    """Maximum over ``size`` samples centred on each of a 1-D array (edges replicated)."""
+    return _windows(a, int(size)).max(axis=1)
+
+
+def running_min(a: np.ndarray, size: int) -> np.ndarray:
+    """Minimum over ``size`` samples centred on each of a 1-D array (edges replicated)."""
+    return _windows(a, int(size)).min(axis=1)
+
+
+def running_median(a: np.ndarray, size: int) -> np.ndarray:
+    """Median over ``size`` (odd) samples centred on each of a 1-D array (edges
+    replicated)."""
+    if int(size) % 2 != 1:
+        raise ValueError("running_median needs an odd size")
+    return np.median(_windows(a, int(size)), axis=1)
+
+
+def distance_to_true(mask: np.ndarray) -> np.ndarray:
+    """Per element of a 1-D boolean array, the distance (elements, float64) to the
+    nearest True; 0 on the True ones. At least one True is needed."""
+    mask = np.asarray(mask, bool)
+    where = np.flatnonzero(mask)
+    if where.size == 0:
+        raise ValueError("distance_to_true needs at least one True")
+    i = np.arange(mask.size)
+    k = np.searchsorted(where, i)
+    right = where[np.minimum(k, where.size - 1)]
+    left = where[np.maximum(k - 1, 0)]
+    return np.minimum(np.abs(i - left), np.abs(right - i)).astype(np.float64)

@@ -36,13 +36,15 @@ def _box_mean1d(a: np.ndarray, size: int, axis: int) -> np.ndarray:
     s1 = size // 2
     s2 = size - s1 - 1
     L = x.shape[0]
-    pad = np.concatenate((np.repeat(x[:1], s1, 0), x, np.repeat(x[-1:], s2, 0)), 0)
+    pad = x[np.clip(np.arange(-s1, L + s2), 0, L - 1)]
     # scipy's order of operations: the first window summed in order, then one sample in
     # and one out per step (np.cumsum adds in sequence), each divided by the size
-    first = np.cumsum(pad[:size], axis=0)[-1:]
-    steps = pad[size:] - pad[:L - 1]
-    out = np.cumsum(np.concatenate((first, steps), 0), axis=0) / size
-    return np.ascontiguousarray(np.moveaxis(out, 0, axis))
+    acc = np.empty(x.shape)
+    acc[0] = np.add.accumulate(pad[:size], axis=0)[-1]
+    np.subtract(pad[size:], pad[:L - 1], out=acc[1:])
+    np.cumsum(acc, axis=0, out=acc)
+    acc /= size
+    return np.moveaxis(acc, 0, axis)
 
 
 def _windows(a: np.ndarray, size: int) -> np.ndarray:

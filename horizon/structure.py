@@ -38,8 +38,8 @@ def local_dip(data: np.ndarray, valid: np.ndarray, sigma: float = 2.0,
     ut[1:-1] = 0.5 * (u[2:] - u[:-2])
     uy[:, 1:-1] = 0.5 * (u[:, 2:] - u[:, :-2])
     size = (2 * round(window[0]) + 1, 2 * round(window[1]) + 1)
-    tyy = box_mean(uy * uy, size)
-    tty = box_mean(ut * uy, size)
+    # both products in one pass (the filter's cost is its calls on small patches)
+    tyy, tty = box_mean(np.stack((uy * uy, ut * uy)), size, axes=(1, 2))
     dip = -tty / np.maximum(tyy, 1e-12 * max(float(tyy.max()), 1e-300))
     return np.clip(dip, -max_dip, max_dip)
 
@@ -77,7 +77,8 @@ def smooth_along_dip_band(data: np.ndarray, valid: np.ndarray, half_length: int,
     d = np.ascontiguousarray(data, dtype=np.float64)
     if K < 1:
         return d.copy()
-    v = np.ascontiguousarray(valid).astype(np.uint8)
+    v = np.ascontiguousarray(valid)
+    v = v.view(np.uint8) if v.dtype == bool else v.astype(np.uint8)  # no copy of a mask
     w = (K + 1.0 - np.abs(np.arange(-K, K + 1))).astype(np.float64)
     out = np.empty_like(d)
     KB.dip_smooth_band(d, v, np.ascontiguousarray(lo, dtype=np.int64),

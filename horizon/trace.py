@@ -335,8 +335,12 @@ def _condition_curve(arr, ax, seed, seed_idx, axes, mask, p: TraceParams, seismi
     valid_u8 = np.ascontiguousarray(valid).view(np.uint8)
     # the fault consensus correlates samples (not spline coefficients), unsmoothed along
     # the dip (that smears a fault zone)
-    data_plain = data if dip_half == 0 else np.ascontiguousarray(
-        np.where(valid, data_unsmoothed, 0.0) / spread)
+    if dip_half == 0:
+        data_plain = data
+    elif all_valid:  # the same values as below, one pass fewer
+        data_plain = np.ascontiguousarray(np.divide(data_unsmoothed, spread))
+    else:
+        data_plain = np.ascontiguousarray(np.where(valid, data_unsmoothed, 0.0) / spread)
     data_sm = data
     data = _prefilter(data, p, (1,))
     return _Conditioned(data, data_sm, data_plain, data_unsmoothed, valid, valid_u8,

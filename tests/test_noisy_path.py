@@ -1,0 +1,96 @@
+"""The noisy-section path's shortcuts give what the long way gives: the guide pass
+against a whole ``trace_curve``, the band's sample indices against a mask, the spread
+and the polarity test on those indices, the band smoothing with gaps against NumPy."""
+
+import numpy as np
+import pytest
+
+from horizon import TraceParams, trace_curve
+from horizon import _kernels_dipband as KB
+from horizon import reference as R
+from horizon import trace as T
+from horizon.synthetic import seismic_section
+from horizon.tracing.conditioning import _robust_spread
+
+
+def _mask(band, shape):
+    j = np.arange(shape[1])[None, :]
+    return (j >= band[0][:, None]) & (j < band[1][:, None])
+
+
+@pytest.mark.parametrize("gaps", [False, True])
+def test_guide_path_is_the_points_of_a_whole_trace(gaps):
+    sec = seismic_section(120, 160, noise=0.5, n_reflectors=3, shape="folded", seed=21)
+    data = sec.data.copy()
+    valid = np.ones(data.shape, bool)
+    if gaps:
+        valid[30:33, :] = False  # the backward run stops there
+        valid[:, :12] = False
+        data[~valid] = np.nan
+    t, y = 70, float(sec.horizons[1, 70])
+    valid[t, round(y)] = True
+    data[t, round(y)] = sec.data[t, round(y)]
+    p = TraceParams.seismic()
+    q = p.replace(dip_smoothing=0, fault_consensus=False, smoothing=0.0,
+                  smoothing_along=None, record=False, segment_length=2 * p.segment_length)
+    along, across = T._guide_path(data, valid, t, y, q)
+    g = trace_curve(data, (t, y), axis=0, params=q, mask=~valid)
+    assert along.size > 20
+    assert np.array_equal(along, g.along)
+    assert np.array_equal(across, g.across)
+
+
+def test_band_index_is_the_valid_samples_of_the_band():
+    rng = np.random.default_rng(5)
+    shape = (40, 57)
+    valid = rng.random(shape) > 0.2
+    lo = rng.integers(-6, 60, shape[0])
+    hi = lo + rng.integers(-4, 40, shape[0])  # empty, inverted and clipped bands too
+    idx = T._band_index((lo, hi), valid)
+    assert np.array_equal(idx, np.flatnonzero(valid & _mask((lo, hi), shape)))
+
+
+@pytest.mark.parametrize("shape", [(40, 57), (400, 301)])  # one flat step, then k = 2
+def test_spread_on_band_indices_is_the_spread_on_the_masked_band(shape):
+    rng = np.random.default_rng(6)
+    data = rng.standard_normal(shape)
+    valid = rng.random(shape) > 0.1
+    lo = rng.integers(0, shape[1] // 2, shape[0])
+    band = (lo, lo + shape[1] // 3)
+    idx = T._band_index(band, valid)
+    assert _robust_spread(data, valid, idx) == _robust_spread(data, valid & _mask(band, shape))
+
+
+def test_weak_polarity_on_band_indices_is_the_masked_test():
+    rng = np.random.default_rng(7)
+    plain = rng.standard_normal((60, 80))
+    smooth = 0.3 * plain + 0.1 * rng.standard_normal(plain.shape)
+    valid = rng.random(plain.shape) > 0.05
+    lo = rng.integers(0, 40, 60)
+    band = (lo, lo + 30)
+    idx = T._band_index(band, valid)
+    resid = (plain - smooth)[valid & _mask(band, plain.shape)]
+    level = 2.0 * np.std(resid) / np.sqrt(10.4 - 1.0)  # N_eff of half-length 6 ~ 10.4
+    for v0 in (0.5 * level, 2.0 * level):
+        by_index = T._weak_polarity(v0, plain, smooth, valid, None, 6, idx)
+        assert by_index == T._weak_polarity(v0, plain, smooth, valid, band, 6)
+        assert by_index == (v0 < level)
+
+
+def test_band_smoothing_with_gaps_and_ragged_bands_matches_reference():
+    rng = np.random.default_rng(13)
+    n, m = 36, 50
+    t = np.arange(n)[:, None]
+    j = np.arange(m)[None, :]
+    d = np.cos(2 * np.pi * (j - 0.9 * t) / 10.0) + 0.4 * rng.standard_normal((n, m))
+    v = (rng.random((n, m)) > 0.03).astype(np.uint8)
+    w = np.array([1.0, 2.0, 3.0, 2.0, 1.0])
+    lo = rng.integers(-5, 45, n)
+    hi = lo + rng.integers(-2, 30, n)
+    out = np.empty_like(d)
+    KB.dip_smooth_band(d, v, lo, hi, 4, 6, 3.0, w, out)
+    np.testing.assert_allclose(out, R.dip_smooth_band_ref(d, v, np.maximum(lo, 0), hi, w),
+                               atol=1e-9)
+    inside = _mask((lo, hi), d.shape) & (v == 1)
+    assert np.array_equal(out[~inside], d[~inside])
+    assert np.any(out[inside] != d[inside])

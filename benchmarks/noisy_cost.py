@@ -9,6 +9,8 @@ Modes:
   traces wide (seeded on a reflector in the middle, passed as a (xline, twt) DataArray
   so the seismic defaults apply); the defaults and the bare march run interleaved,
   the minimum CPU time of ``--repeats``; µs per traced point and the ratio;
+- ``phases``: the CPU time of the defaults' phases (guide pass, band smoothing, fault
+  consensus, marches, seed reference, confidence, ...) in units of the bare march;
 - ``profile``: cProfile of the defaults on those sections (top functions by own time);
 - ``pin save F`` / ``pin compare F``: every array of those traces (points, flags,
   confidence, segments, fault jumps, info without the timing) saved / compared bit
@@ -17,7 +19,7 @@ Modes:
   (10 per source and case; ``--cache``, ``--f3``), with the count of sections traced
   again on the whole-section smoothing.
 
-Usage: ``python benchmarks/noisy_cost.py [bench|profile|pin save F|pin compare F|
+Usage: ``python benchmarks/noisy_cost.py [bench|phases|profile|pin save F|pin compare F|
 generalise] [--repeats N] [--quick]``
 """
 
@@ -80,19 +82,23 @@ def bench(repeats: int, quick: bool) -> int:
     n = collections.Counter()
     for name, group, da, sd, truth in _sections(quick):
         n[group] += 1
-        for key, p in (("d", None), ("b", _bare())):
-            c = horizon.trace_curve(da, sd, params=p)  # warm
-            best = np.inf
-            for _ in range(repeats):
+        presets = (("d", None), ("b", _bare()))
+        best = dict.fromkeys("db", np.inf)
+        curves = {key: horizon.trace_curve(da, sd, params=p) for key, p in presets}  # warm
+        for _ in range(repeats):  # interleaved: both see the same load of the machine
+            for key, p in presets:
                 t0 = time.process_time()
                 horizon.trace_curve(da, sd, params=p)
-                best = min(best, time.process_time() - t0)
-            cpu[group, key] += best
+                best[key] = min(best[key], time.process_time() - t0)
+        for key, _ in presets:
+            c = curves[key]
+            cpu[group, key] += best[key]
             pts[group, key] += c.along.size
             right[group, key] += int(np.sum(np.abs(c.across - truth[c.along]) <= 1))
             if key == "d" and c.info["dip_smoothing"] > 0:
                 smoothed[group] += 1
-    print(f"CPU time, min of {repeats}, defaults and bare march interleaved\n")
+    print(f"CPU time, min of {repeats}, defaults and bare march interleaved "
+          f"(horizon from {Path(horizon.__file__).parent})\n")
     print("| generator | noise | traces | sections (dip-smoothed) | defaults µs/pt | "
           "bare µs/pt | ratio | P1 defaults / bare |")
     print("|---|---|---|---|---|---|---|---|")
@@ -106,6 +112,70 @@ def bench(repeats: int, quick: bool) -> int:
     tp = {k: sum(v for (g, kk), v in pts.items() if kk == k) for k in "db"}
     print(f"| all | | | {sum(n.values())} | {1e6 * tot['d'] / tp['d']:.2f} | "
           f"{1e6 * tot['b'] / tp['b']:.2f} | {tot['d'] / tot['b']:.2f}x | |")
+    return 0
+
+
+#: (module, function) timed by ``phases``; nested phases are inside their parents
+PHASES = (("horizon.trace", "_guide_band"), ("horizon.structure", "smooth_along_dip_band"),
+          ("horizon.faults", "cross_faults"), ("horizon.trace", "_run_march"),
+          ("horizon.trace", "_seed_reference"), ("horizon.trace", "_finish_curve"),
+          ("horizon.structure", "noise_ratio"), ("horizon.trace", "_curve_input"))
+
+
+def phases(repeats: int, quick: bool) -> int:
+    """CPU time of the defaults' phases (the minimum per section and phase of the
+    repeats), as shares of the defaults and against the bare march."""
+    import collections
+    import importlib
+
+    acc = collections.Counter()
+    saved = []
+    for mod_name, name in PHASES:
+        mod = importlib.import_module(mod_name)
+        f = getattr(mod, name)
+        saved.append((mod, name, f))
+
+        def timed(*a, _f=f, _name=name, **k):
+            t0 = time.process_time()
+            try:
+                return _f(*a, **k)
+            finally:
+                acc[_name] += time.process_time() - t0
+        setattr(mod, name, timed)
+    tot = collections.defaultdict(collections.Counter)
+    try:
+        for name, group, da, sd, _ in _sections(quick):
+            horizon.trace_curve(da, sd)
+            best = {"defaults": np.inf, "bare": np.inf}
+            best_ph = {}
+            for _ in range(repeats):
+                for key, p in (("defaults", None), ("bare", _bare())):
+                    acc.clear()
+                    t0 = time.process_time()
+                    horizon.trace_curve(da, sd, params=p)
+                    el = time.process_time() - t0
+                    if el < best[key]:
+                        best[key] = el
+                        if key == "defaults":
+                            best_ph = dict(acc)
+            g = (group[0], group[1])
+            tot[g]["defaults"] += best["defaults"]
+            tot[g]["bare"] += best["bare"]
+            for k, v in best_ph.items():
+                tot[g][k] += v
+    finally:
+        for mod, name, f in saved:
+            setattr(mod, name, f)
+    names = [n for _, n in PHASES]
+    print(f"CPU time of the defaults' phases, per generator and noise, in units of the bare "
+          f"march (min of {repeats}; _run_march counts every march: guide, final, fault "
+          f"re-traces; the guide's march is also inside _guide_band)\n")
+    print("| generator | noise | defaults | " + " | ".join(names) + " |")
+    print("|---|---|---|" + "---|" * len(names))
+    for g in sorted(tot):
+        b = tot[g]["bare"]
+        print(f"| {g[0]} | {g[1]} | {tot[g]['defaults'] / b:.2f} | "
+              + " | ".join(f"{tot[g][n] / b:.2f}" for n in names) + " |")
     return 0
 
 
@@ -226,8 +296,8 @@ def generalise(seed: int, cache, f3, repeats: int) -> int:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("mode", nargs="*", default=["bench"],
-                    help="bench | profile | pin save F | pin compare F | generalise")
-    ap.add_argument("--repeats", type=int, default=3)
+                    help="bench | phases | profile | pin save F | pin compare F | generalise")
+    ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--quick", action="store_true", help="400-trace sections only")
     ap.add_argument("--seed", type=int, default=0, help="generalise: the seed")
     ap.add_argument("--cache", default=None, help="generalise: the case cache")
@@ -236,6 +306,8 @@ def main(argv=None) -> int:
     mode = a.mode[0]
     if mode == "bench":
         return bench(a.repeats, a.quick)
+    if mode == "phases":
+        return phases(a.repeats, a.quick)
     if mode == "profile":
         return profile(a.quick)
     if mode == "pin" and len(a.mode) == 3 and a.mode[1] in ("save", "compare"):

@@ -4,7 +4,7 @@
 
 - :func:`box_mean`: ``uniform_filter1d`` / ``uniform_filter`` (the same arithmetic as
   scipy's: a running sum, divided by the size at each output; bit for bit on scipy
-  1.17);
+  1.17); large arrays (whole sections) go to scipy itself;
 - :func:`running_max`, :func:`running_min`, :func:`running_median`:
   ``maximum_filter1d``, ``minimum_filter1d``, ``median_filter`` of 1-D arrays (odd
   sizes: exact, they pick values);
@@ -25,10 +25,22 @@ def box_mean(a: np.ndarray, size, axes=None) -> np.ndarray:
     out = np.asarray(a, dtype=np.float64)
     axes = tuple(range(out.ndim)) if axes is None else tuple(axes)
     sizes = (size,) * len(axes) if np.ndim(size) == 0 else tuple(size)
+    big = out.size >= LARGE
     for ax, n in zip(axes, sizes):
         if int(n) > 1:
-            out = _box_mean1d(out, int(n), ax)
+            if big:  # a whole section: scipy's C loop (the same values), its import paid
+                from scipy.ndimage import uniform_filter1d
+
+                out = uniform_filter1d(out, int(n), axis=ax, mode="nearest")
+            else:
+                out = _box_mean1d(out, int(n), ax)
     return out
+
+
+#: arrays of at least this many samples are filtered by scipy.ndimage (the NumPy
+#: version's cost is its calls on small patches; on a whole section scipy's loop is
+#: 2.7x faster, measured on 2 x 400 x 301)
+LARGE = 1 << 15
 
 
 def _box_mean1d(a: np.ndarray, size: int, axis: int) -> np.ndarray:

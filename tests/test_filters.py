@@ -19,6 +19,15 @@ def test_box_mean_is_scipys_uniform_filter(shape, size):
     assert np.array_equal(out, ref)
 
 
+def test_box_mean_of_a_large_array_is_scipys_too():
+    a = np.random.default_rng(2).standard_normal((2, 200, 180))
+    assert a.size >= F.LARGE
+    out = F.box_mean(a, (9, 13), axes=(1, 2))
+    assert np.array_equal(out[1], ndimage.uniform_filter(a[1], (9, 13), mode="nearest"))
+    assert np.array_equal(out, np.stack([F._box_mean1d(F._box_mean1d(x, 9, 0), 13, 1)
+                                         for x in a]))
+
+
 def test_box_mean_against_brute_force():
     rng = np.random.default_rng(1)
     a = rng.standard_normal((11, 14))

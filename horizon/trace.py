@@ -206,7 +206,9 @@ def _curve_input(image, seed, axis):
         _check_size(da.shape)
         ax = _along_axis_of(da, axis)
         dims = tuple(str(d) for d in da.dims)
-        coords = [np.asarray(da[d].values) if d in da.coords else np.arange(da.shape[i])
+        # the coordinates' Variables: each da[name] builds a DataArray (~40 µs)
+        cvars = da.coords.variables
+        coords = [np.asarray(cvars[d].values) if d in cvars else np.arange(da.shape[i])
                   for i, d in enumerate(dims)]
         for d, c in zip(dims, coords):
             _check_coord(c, d)
@@ -220,14 +222,14 @@ def _curve_input(image, seed, axis):
         axes.along_coord = coords[ax]
         axes.across_coord = coords[1 - ax]
         axes.along_units, axes.across_units = (
-            _names.units_of(d, da[d].attrs if d in da.coords else None)
+            _names.units_of(d, cvars[d].attrs if d in cvars else None)
             for d in (dims[ax], dims[1 - ax]))
-        for name, c in da.coords.items():
+        for name, c in cvars.items():
             if name in dims:
                 continue
             if c.ndim == 0:
                 if name == _names.SPATIAL_REF:
-                    axes.spatial_ref = c
+                    axes.spatial_ref = da.coords[name]
                 else:
                     axes.scalar_coords[str(name)] = c.values.item()
             elif c.dims == (dims[ax],):

@@ -94,3 +94,38 @@ def test_band_smoothing_with_gaps_and_ragged_bands_matches_reference():
     inside = _mask((lo, hi), d.shape) & (v == 1)
     assert np.array_equal(out[~inside], d[~inside])
     assert np.any(out[inside] != d[inside])
+
+
+def _low_contrast_whole_image(data, valid, t_seed, j_seed, p):
+    """The contrast test with the differences of the whole image (as before)."""
+    d = np.diff(data, axis=1)
+    dv = valid[:, 1:] & valid[:, :-1]
+    step = max(1, -(-d.size // 65536))
+    diffs = d.ravel()[::step][dv.ravel()[::step]]
+    if diffs.size < 16:
+        return False
+    noise = 1.4826 * float(np.median(np.abs(diffs - np.median(diffs)))) / np.sqrt(2.0)
+    W, L = p.half_window, 3 * p.segment_length
+    sl = (slice(max(0, t_seed - L), t_seed + L + 1), slice(max(0, j_seed - W), j_seed + W + 1))
+    win = data[sl][valid[sl]]
+    if win.size < 4 or noise <= 0:
+        return False
+    return float(np.percentile(np.abs(win - np.median(win)), 95)) < 4.0 * noise
+
+
+@pytest.mark.parametrize("shape", [(300, 301), (1000, 140), (40, 30)])
+def test_contrast_test_on_sampled_differences_is_the_whole_image_test(shape):
+    from horizon.tracing.conditioning import _low_contrast
+
+    rng = np.random.default_rng(shape[0])
+    p = TraceParams.lines()
+    j = np.arange(shape[1])[None, :]
+    for amp in (0.3, 1.0, 3.0):  # both answers occur
+        data = amp * np.cos(j / 3.0) + rng.standard_normal(shape)
+        valid = rng.random(shape) > 0.05
+        t0, j0 = shape[0] // 2, shape[1] // 2
+        assert _low_contrast(data, valid, t0, j0, p) == \
+            _low_contrast_whole_image(data, valid, t0, j0, p)
+    answers = {_low_contrast(a * np.cos(j / 3.0) + rng.standard_normal(shape),
+                             np.ones(shape, bool), t0, j0, p) for a in (0.1, 10.0)}
+    assert answers == {True, False}

@@ -82,10 +82,15 @@ def _low_contrast(data, valid, t_seed, j_seed, p: TraceParams) -> bool:
     """Whether the contrast around the seed (95th percentile of |value - median| over
     ``±3 segment_length`` x ``±half_window`` samples) is below 4 times the noise (from
     the median absolute difference of neighbouring samples across)."""
-    d = np.diff(data, axis=1)
-    dv = valid[:, 1:] & valid[:, :-1]
-    step = max(1, -(-d.size // 65536))
-    diffs = d.ravel()[::step][dv.ravel()[::step]]
+    # every step-th difference across (row-major over the (n, m - 1) differences) of
+    # about 65k, computed only there: the whole-image difference cost more than the test
+    n, m = data.shape
+    size = n * (m - 1)
+    step = max(1, -(-size // 65536))
+    f = np.arange(0, size, step)
+    r, c = np.divmod(f, m - 1) if m > 1 else (f, f)
+    dv = valid[r, c + 1] & valid[r, c]
+    diffs = (data[r, c + 1] - data[r, c])[dv]
     if diffs.size < 16:
         return False
     noise = 1.4826 * float(np.median(np.abs(diffs - np.median(diffs)))) / np.sqrt(2.0)

@@ -101,12 +101,12 @@ def noise_ratio(data: np.ndarray, valid: np.ndarray, t_seed: int, y_seed: float,
     d = np.ascontiguousarray(data, dtype=np.float64)
     v = np.ascontiguousarray(valid).astype(np.uint8)
     lo = max(0, min(t_seed - pairs // 2, n - 1 - pairs))
-    out = np.empty(2 * max_lag + 1)
-    best = []
-    for t in range(lo, min(lo + pairs, n - 1)):
-        KF.lag_ncc(d, v, t, float(y_seed), t + 1, float(y_seed), half, max_lag, out)
-        if np.isfinite(out).any():
-            best.append(float(np.nanmax(out)))
-    if not best:
+    ts = range(lo, min(lo + pairs, n - 1))
+    # one row per pair (a C-contiguous row: the kernel's one signature), reduced at once
+    out = np.empty((len(ts), 2 * max_lag + 1))
+    for i, t in enumerate(ts):
+        KF.lag_ncc(d, v, t, float(y_seed), t + 1, float(y_seed), half, max_lag, out[i])
+    out = out[np.isfinite(out).any(axis=1)]
+    if out.shape[0] == 0:
         return 0.0
-    return float(1.0 - np.median(best))
+    return float(1.0 - np.median(np.nanmax(out, axis=1)))

@@ -129,3 +129,33 @@ def test_contrast_test_on_sampled_differences_is_the_whole_image_test(shape):
     answers = {_low_contrast(a * np.cos(j / 3.0) + rng.standard_normal(shape),
                              np.ones(shape, bool), t0, j0, p) for a in (0.1, 10.0)}
     assert answers == {True, False}
+
+
+def test_noise_ratio_is_one_minus_the_median_best_pair_correlation():
+    """Against the definition, pair by pair with the NumPy reference correlation."""
+    from horizon.reference import lag_ncc_ref
+    from horizon.structure import noise_ratio
+
+    rng = np.random.default_rng(9)
+    for noise, gaps in ((0.0, False), (0.5, False), (0.5, True)):
+        sec = seismic_section(60, 200, noise=noise, n_reflectors=3, seed=3)
+        valid = np.ones(sec.data.shape, bool)
+        if gaps:
+            valid[rng.random(valid.shape) < 0.2] = False
+            valid[30:34] = False  # pairs with no valid window: left out
+        v8 = valid.astype(np.uint8)
+        for t0 in (0, 30, 59):
+            lo = max(0, min(t0 - 12, 59 - 24))
+            best = []
+            for t in range(lo, min(lo + 24, 59)):
+                c = lag_ncc_ref(sec.data, v8, t, 100.0, t + 1, 100.0, 50, 3)
+                if np.isfinite(c).any():
+                    best.append(np.nanmax(c))
+            want = 1.0 - np.median(best) if best else 0.0
+            np.testing.assert_allclose(noise_ratio(sec.data, valid, t0, 100.0), want,
+                                       atol=1e-9)
+    clean = noise_ratio(seismic_section(60, 200, seed=3).data, np.ones((60, 200), bool),
+                        30, 100.0)
+    noisy = noise_ratio(seismic_section(60, 200, noise=0.5, seed=3).data,
+                        np.ones((60, 200), bool), 30, 100.0)
+    assert clean < 0.1 < 0.3 < noisy

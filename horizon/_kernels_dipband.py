@@ -181,7 +181,7 @@ def dip_smooth_band(data, valid, lo, hi, wa, wc, max_dip, weights, out):
     for t in range(n):
         j0 = max(lo[t], 0)
         j1 = min(hi[t], m)
-        for j in range(0, min(j0, m)):
+        for j in range(min(j0, m)):
             out[t, j] = data[t, j]
         for j in range(max(j1, 0), m):
             out[t, j] = data[t, j]

@@ -158,4 +158,5 @@ def test_noise_ratio_is_one_minus_the_median_best_pair_correlation():
                         30, 100.0)
     noisy = noise_ratio(seismic_section(60, 200, noise=0.5, seed=3).data,
                         np.ones((60, 200), bool), 30, 100.0)
-    assert clean < 0.1 < 0.3 < noisy
+    assert clean < 0.1
+    assert noisy > 0.3

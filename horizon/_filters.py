@@ -16,6 +16,8 @@ Inputs are small (a patch around a seed, a curve's points): NumPy, no kernels.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 
@@ -44,19 +46,28 @@ LARGE = 1 << 15
 
 
 def _box_mean1d(a: np.ndarray, size: int, axis: int) -> np.ndarray:
-    x = np.moveaxis(a, axis, 0)
-    s1 = size // 2
-    s2 = size - s1 - 1
-    L = x.shape[0]
-    pad = x[np.clip(np.arange(-s1, L + s2), 0, L - 1)]
+    L = a.shape[axis]
+    pad = np.take(a, _pad_index(L, size), axis=axis)  # edges replicated
+
+    def part(start, stop):
+        return tuple(slice(start, stop) if k == axis else slice(None)
+                     for k in range(a.ndim))
     # scipy's order of operations: the first window summed in order, then one sample in
     # and one out per step (np.cumsum adds in sequence), each divided by the size
-    acc = np.empty(x.shape)
-    acc[0] = np.add.accumulate(pad[:size], axis=0)[-1]
-    np.subtract(pad[size:], pad[:L - 1], out=acc[1:])
-    np.cumsum(acc, axis=0, out=acc)
+    acc = np.empty(a.shape)
+    acc[part(0, 1)] = np.add.accumulate(pad[part(0, size)], axis=axis)[part(size - 1, size)]
+    np.subtract(pad[part(size, None)], pad[part(0, L - 1)], out=acc[part(1, None)])
+    np.cumsum(acc, axis=axis, out=acc)
     acc /= size
-    return np.moveaxis(acc, 0, axis)
+    return acc
+
+
+@functools.lru_cache(maxsize=64)
+def _pad_index(L: int, size: int) -> np.ndarray:
+    """Indices of a line of ``L`` samples padded by ``size // 2`` before and
+    ``size - size // 2 - 1`` after ("nearest")."""
+    s1 = size // 2
+    return np.clip(np.arange(-s1, L + size - s1 - 1), 0, L - 1)
 
 
 def _windows(a: np.ndarray, size: int) -> np.ndarray:

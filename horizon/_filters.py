@@ -6,8 +6,8 @@
   scipy's: a running sum, divided by the size at each output; bit for bit on scipy
   1.17); large arrays (whole sections) go to scipy itself;
 - :func:`running_max`, :func:`running_min`, :func:`running_median`:
-  ``maximum_filter1d``, ``minimum_filter1d``, ``median_filter`` of 1-D arrays (odd
-  sizes: exact, they pick values);
+  ``maximum_filter1d``, ``minimum_filter1d``, ``median_filter`` of 1-D arrays of finite
+  values (exact: they pick values; the median for odd sizes);
 - :func:`distance_to_true`: ``distance_transform_edt(~mask)`` of a 1-D mask (integer
   distances, exact).
 
@@ -70,29 +70,43 @@ def _pad_index(L: int, size: int) -> np.ndarray:
     return np.clip(np.arange(-s1, L + size - s1 - 1), 0, L - 1)
 
 
-def _windows(a: np.ndarray, size: int) -> np.ndarray:
+def _padded(a: np.ndarray, size: int) -> np.ndarray:
     a = np.asarray(a)
     s1 = size // 2
-    pad = np.concatenate((np.repeat(a[:1], s1), a, np.repeat(a[-1:], size - s1 - 1)))
-    return np.lib.stride_tricks.sliding_window_view(pad, size)
+    return np.concatenate((np.repeat(a[:1], s1), a, np.repeat(a[-1:], size - s1 - 1)))
+
+
+def _running(a: np.ndarray, size: int, op) -> np.ndarray:
+    # the extreme of the size shifted copies of the padded line: size - 1 vectorised
+    # passes (a sliding-window reduction is several times slower on a curve's points)
+    n = np.asarray(a).size
+    p = _padded(a, size)
+    out = p[:n].copy()
+    for k in range(1, size):
+        op(out, p[k:k + n], out=out)
+    return out
 
 
 def running_max(a: np.ndarray, size: int) -> np.ndarray:
-    """Maximum over ``size`` samples centred on each of a 1-D array (edges replicated)."""
-    return _windows(a, int(size)).max(axis=1)
+    """Maximum over ``size`` samples centred on each of a 1-D array of finite values
+    (edges replicated)."""
+    return _running(a, int(size), np.maximum)
 
 
 def running_min(a: np.ndarray, size: int) -> np.ndarray:
-    """Minimum over ``size`` samples centred on each of a 1-D array (edges replicated)."""
-    return _windows(a, int(size)).min(axis=1)
+    """Minimum over ``size`` samples centred on each of a 1-D array of finite values
+    (edges replicated)."""
+    return _running(a, int(size), np.minimum)
 
 
 def running_median(a: np.ndarray, size: int) -> np.ndarray:
-    """Median over ``size`` (odd) samples centred on each of a 1-D array (edges
-    replicated)."""
-    if int(size) % 2 != 1:
+    """Median over ``size`` (odd) samples centred on each of a 1-D array of finite
+    values (edges replicated)."""
+    size = int(size)
+    if size % 2 != 1:
         raise ValueError("running_median needs an odd size")
-    return np.median(_windows(a, int(size)), axis=1)
+    w = np.lib.stride_tricks.sliding_window_view(_padded(a, size), size)
+    return np.partition(w, size // 2, axis=1)[:, size // 2]
 
 
 def distance_to_true(mask: np.ndarray) -> np.ndarray:

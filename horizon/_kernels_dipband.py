@@ -74,8 +74,10 @@ def dip_smooth_band(data, valid, lo, hi, wa, wc, max_dip, weights, out):
     0 elsewhere), clipped to ``±max_dip``; the average uses ``weights`` (``2K + 1``
     entries) with linear interpolation across, leaving out terms outside the array or on
     invalid samples. Invalid samples and samples outside the band are copied. The tensor
-    is computed only where the band needs it (box sums across as running sums); its
-    scale for the division guard is the largest box sum inside the band.
+    is computed only where the band needs it (box sums across as running sums; on a
+    section without gaps the differences of inner traces skip the validity reads); the
+    box sums along are stored for the band (each summed over ``t - wa .. t + wa`` in
+    that order), so the guard's scale, the largest of them, is found in the same pass.
     """
     n, m = data.shape
     all_valid = True

@@ -47,16 +47,15 @@ LARGE = 1 << 15
 
 def _box_mean1d(a: np.ndarray, size: int, axis: int) -> np.ndarray:
     L = a.shape[axis]
-    pad = np.take(a, _pad_index(L, size), axis=axis)  # edges replicated
-
-    def part(start, stop):
-        return tuple(slice(start, stop) if k == axis else slice(None)
-                     for k in range(a.ndim))
+    pre = (slice(None),) * (axis % a.ndim)  # index tuples: the cost here is the calls
+    pad = a[pre + (_pad_index(L, size),)]  # edges replicated
     # scipy's order of operations: the first window summed in order, then one sample in
     # and one out per step (np.cumsum adds in sequence), each divided by the size
     acc = np.empty(a.shape)
-    acc[part(0, 1)] = np.add.accumulate(pad[part(0, size)], axis=axis)[part(size - 1, size)]
-    np.subtract(pad[part(size, None)], pad[part(0, L - 1)], out=acc[part(1, None)])
+    acc[pre + (0,)] = np.add.accumulate(pad[pre + (slice(0, size),)], axis=axis)[
+        pre + (size - 1,)]
+    np.subtract(pad[pre + (slice(size, None),)], pad[pre + (slice(0, L - 1),)],
+                out=acc[pre + (slice(1, None),)])
     np.cumsum(acc, axis=axis, out=acc)
     acc /= size
     return acc

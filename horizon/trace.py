@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Mapping
 from typing import NamedTuple
@@ -381,7 +382,7 @@ def _seed_reference(c: _Conditioned, p: TraceParams):
         # along the reflector decides then (and the polarity is called weak: split evidence)
         vs = _stacked_polarity(c.data_sm, c.valid, c.t_seed, float(y_seed))
         flip = vs * float(v0) < 0
-        p = p.replace(event="peak" if (vs if flip else v0) >= 0 else "trough")
+        p = _replaced(p, event="peak" if (vs if flip else v0) >= 0 else "trough")
         if c.dip_half > 0:
             weak_polarity = _weak_polarity(v0, c.data_plain, c.data_sm, c.valid, None,
                                            c.dip_half, c.band_index)
@@ -663,11 +664,27 @@ def _guide_band(data, valid, t_seed: int, y_seed: float, p: TraceParams):
     # measured on horizon.synthetic sections at noise 0.5 (seeds 7, 8: 20 sections), the
     # final path left the band around a guide of the final segment length 5 times
     # (each then traced again on the whole section), of twice that length never
-    q = p.replace(dip_smoothing=0, fault_consensus=False, smoothing=0.0,
+    q = _replaced(p, dip_smoothing=0, fault_consensus=False, smoothing=0.0,
                   smoothing_along=None, record=False,
                   segment_length=min(2 * p.segment_length, 256))
     along, across = _guide_path(data, valid, t_seed, y_seed, q)
     return _path_band(along, across, n, m, p)
+
+
+def _replaced(p: TraceParams, **changes) -> TraceParams:
+    """``p.replace(**changes)``, remembered: the same few derived parameter sets (the
+    event chosen at the seed, the guide's) recur on every curve, and each validation
+    costs ~35 µs."""
+    key = tuple(sorted(changes.items()))
+    try:
+        return _replaced_cached(p, key)
+    except TypeError:  # an unhashable field value: validate it every time
+        return p.replace(**changes)
+
+
+@functools.lru_cache(maxsize=64)
+def _replaced_cached(p: TraceParams, changes: tuple) -> TraceParams:
+    return p.replace(**dict(changes))
 
 
 def _guide_path(data, valid, t_seed: int, y_seed: float, q: TraceParams):

@@ -160,3 +160,11 @@ def test_noise_ratio_is_one_minus_the_median_best_pair_correlation():
                         np.ones((60, 200), bool), 30, 100.0)
     assert clean < 0.1
     assert noisy > 0.3
+
+
+def test_replaced_parameters_are_remembered_and_equal_to_replace():
+    p = TraceParams.seismic()
+    a = T._replaced(p, event="trough", max_jump=8)
+    assert a == p.replace(event="trough", max_jump=8)
+    assert T._replaced(p, max_jump=8, event="trough") is a  # the order does not matter
+    assert T._replaced(p, event="peak") != a

@@ -608,6 +608,8 @@ def _stacked_polarity(data, valid, t_seed: int, y_seed: float,
     dip = local_dip(np.where(v, d, 0.0), v)
     grid = np.arange(j1 - j0, dtype=np.float64)
     off = np.arange(-reach, reach + 1, dtype=np.float64)
+    offs = [float(o) for o in off]
+    last = j1 - j0 - 1
     acc = np.zeros(off.size)
     count = 0
     for sgn in (1, -1):
@@ -616,13 +618,15 @@ def _stacked_polarity(data, valid, t_seed: int, y_seed: float,
             if t < t0 or t >= t1:
                 break
             if t != t_seed:  # step along the dip of the trace before
-                k = min(max(round(y), 0), j1 - j0 - 1)
+                k = min(max(round(y), 0), last)
                 y += sgn * float(dip[t - sgn - t0, k])
             if (t != t_seed or sgn == 1) and -0.5 <= y <= j1 - j0 - 0.5:
-                ys = y + off
-                ks = np.clip(np.round(ys).astype(np.int64), 0, j1 - j0 - 1)
-                if v[t - t0, ks].all() and ys[0] >= 0 and ys[-1] <= j1 - j0 - 1:
-                    acc += np.interp(ys, grid, d[t - t0])
+                # the samples the offsets round to, all valid (scalars: a few of them)
+                row = v[t - t0]
+                ok = (y + offs[0] >= 0 and y + offs[-1] <= last
+                      and all(row[min(max(round(y + o), 0), last)] for o in offs))
+                if ok:
+                    acc += np.interp(y + off, grid, d[t - t0])
                     count += 1
     if count == 0:
         return 0.0

@@ -168,3 +168,51 @@ def test_replaced_parameters_are_remembered_and_equal_to_replace():
     assert a == p.replace(event="trough", max_jump=8)
     assert T._replaced(p, max_jump=8, event="trough") is a  # the order does not matter
     assert T._replaced(p, event="peak") != a
+
+
+def _stacked_polarity_arrays(data, valid, t_seed, y_seed, half, reach):
+    """The stacked polarity with the offsets as arrays throughout (as before)."""
+    from horizon.structure import local_dip
+
+    n, m = data.shape
+    span = 3 * half + reach + 8
+    t0, t1 = max(0, t_seed - half - 5), min(n, t_seed + half + 6)
+    j = round(y_seed)
+    j0, j1 = max(0, j - span), min(m, j + span + 1)
+    d = np.ascontiguousarray(data[t0:t1, j0:j1], dtype=np.float64)
+    v = np.ascontiguousarray(valid[t0:t1, j0:j1], dtype=bool)
+    dip = local_dip(np.where(v, d, 0.0), v)
+    grid = np.arange(j1 - j0, dtype=np.float64)
+    off = np.arange(-reach, reach + 1, dtype=np.float64)
+    acc = np.zeros(off.size)
+    count = 0
+    for sgn in (1, -1):
+        y = y_seed - j0
+        for t in range(t_seed, t_seed + sgn * (half + 1), sgn):
+            if t < t0 or t >= t1:
+                break
+            if t != t_seed:
+                k = min(max(round(y), 0), j1 - j0 - 1)
+                y += sgn * float(dip[t - sgn - t0, k])
+            if (t != t_seed or sgn == 1) and -0.5 <= y <= j1 - j0 - 0.5:
+                ys = y + off
+                ks = np.clip(np.round(ys).astype(np.int64), 0, j1 - j0 - 1)
+                if v[t - t0, ks].all() and ys[0] >= 0 and ys[-1] <= j1 - j0 - 1:
+                    acc += np.interp(ys, grid, d[t - t0])
+                    count += 1
+    return 0.0 if count == 0 else float(acc[np.argmax(np.abs(acc))]) / count
+
+
+def test_stacked_polarity_with_scalar_checks_is_the_array_version():
+    rng = np.random.default_rng(10)
+    nonzero = 0
+    for _ in range(120):
+        n, m = int(rng.integers(5, 50)), int(rng.integers(10, 100))
+        d = rng.standard_normal((n, m))
+        v = rng.random((n, m)) > rng.choice([0.0, 0.05, 0.3])
+        t, y = int(rng.integers(0, n)), float(rng.uniform(-0.4, m - 0.6))
+        half, reach = int(rng.integers(0, 7)), int(rng.integers(0, 4))
+        got = T._stacked_polarity(d, v, t, y, half, reach)
+        assert got == _stacked_polarity_arrays(d, v, t, y, half, reach)
+        nonzero += got != 0.0
+    assert nonzero > 60

@@ -52,7 +52,7 @@ from scipy.spatial import cKDTree
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.datasets import city  # noqa: E402
+from benchmarks.datasets import city
 
 TOL = 3.0
 LANDSAT = Path("/work/shared/data/landsat_coast/RGB.byte.tif")
@@ -99,7 +99,7 @@ def truth_parts(scene, line, seed_idx):
 def score(trace_rc, scene, line, full, sec):
     tr = densify(trace_rc)
     truth = line.rc[full]
-    out = {"n": int(len(tr))}
+    out = {"n": len(tr)}
     if len(tr) < 2:
         return dict(out, compl=0.0, c_sec=0.0, corr=0.0, c_any=0.0, med=np.nan, length=0.0)
     tt = cKDTree(tr)
@@ -201,7 +201,7 @@ def pick_seeds(scene, n, rng):
             r, c = ln.rc[i]
             if not (20 <= r < h - 20 and 20 <= c < w - 20):
                 continue
-            ri, ci = int(round(r)), int(round(c))
+            ri, ci = round(r), round(c)
             if not scene.valid[max(ri - 25, 0):ri + 26, max(ci - 25, 0):ci + 26].all():
                 continue
             if scene.occluded[ri - 2:ri + 3, ci - 2:ci + 3].any():
@@ -229,7 +229,7 @@ def pick_seeds(scene, n, rng):
             t = np.gradient(ln.rc, axis=0)[i]
             t /= np.hypot(*t)
             rc = rc + np.array([-t[1], t[0]]) * rng.choice([-1, 1]) * rng.uniform(0.2, 0.4) * ln.hw[i]
-        ri, ci = int(round(rc[0])), int(round(rc[1]))
+        ri, ci = round(rc[0]), round(rc[1])
         label = want + ("+shadow" if scene.shadow[ri, ci] else "")
         out.append((ln, i, rc, label))
     return out
@@ -263,7 +263,7 @@ def run(kinds, scenes_per_kind, seeds_per_scene, workdir, texture, log):
                     trc = np.c_[curve.row, curve.col]
                     stop = f"{curve.stop_reason.get('backward')}/{curve.stop_reason.get('forward')}"
                     width = float(curve.feature.width)
-                except Exception as e:  # a failure is a result here: record it
+                except Exception as e:  # noqa: BLE001 -- a failure is a result here: record it
                     trc, stop, width, err = np.zeros((0, 2)), "error", np.nan, f"{type(e).__name__}: {e}"
                 t_tr = time.time() - t1
                 res = score(trc, scene, ln, full, sec)
@@ -286,8 +286,8 @@ def run(kinds, scenes_per_kind, seeds_per_scene, workdir, texture, log):
 
 def table(rows, title):
     lines = [f"### {title}", "",
-             "| kind | n | compl | c_sec | corr | c_any | med px | path compl/corr | line compl/corr | "
-             "compl>=0.9 & corr>=0.9 | stops (backward/forward) | s/trace |",
+             ("| kind | n | compl | c_sec | corr | c_any | med px | path compl/corr | line compl/corr | "
+             "compl>=0.9 & corr>=0.9 | stops (backward/forward) | s/trace |"),
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     kinds = list(dict.fromkeys(r["kind"] for r in rows))
     for kind in kinds + ["ALL"]:
@@ -295,7 +295,7 @@ def table(rows, title):
         if not rs:
             continue
 
-        def m(key):
+        def m(key, rs=rs):
             v = np.array([r[key] for r in rs], float)
             return np.nanmean(v)
         ok = sum(r["compl"] >= 0.9 and r["corr"] >= 0.9 for r in rs)
@@ -342,14 +342,14 @@ def cli_checks(workdir, texture, log):
 
     def cli(*args):
         cmd = [sys.executable, "-m", "horizon", *map(str, args)]
-        p = subprocess.run(cmd, capture_output=True, text=True, cwd=workdir)
+        p = subprocess.run(cmd, check=False, capture_output=True, text=True, cwd=workdir)
         return cmd, p
 
     def report(name, cmd, p, ok, expected, extra=""):
         out = (p.stdout + p.stderr).strip().splitlines()
         tail = " | ".join(out[-3:])
-        checks.append(dict(name=name, ok=bool(ok), cmd=" ".join(cmd[2:]), rc=p.returncode, out=tail,
-                           expected=expected, extra=extra))
+        checks.append({"name": name, "ok": bool(ok), "cmd": " ".join(cmd[2:]), "rc": p.returncode, "out": tail,
+                           "expected": expected, "extra": extra})
         log(f"[{'ok' if ok else 'DEFECT'}] {name}: rc={p.returncode} {tail[:300]} {extra}")
 
     gpkg = workdir / "x.gpkg"
@@ -425,7 +425,7 @@ def cli_checks(workdir, texture, log):
 
     # non-georeferenced: a TIFF without CRS/transform and a PNG
     plain = workdir / "plain.tif"
-    prof2 = dict(driver="GTiff", width=w, height=h, count=3, dtype="uint8")
+    prof2 = {"driver": "GTiff", "width": w, "height": h, "count": 3, "dtype": "uint8"}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         with rasterio.open(plain, "w", **prof2) as dst:
@@ -463,9 +463,9 @@ def cli_checks(workdir, texture, log):
         da = open_geotiff(plain, band=[1, 2, 3])
         cv = horizon.trace_curve(da, {"x": float(c0), "y": float(r0)})
     units = cv.info.get("units")
-    checks.append(dict(name="API: non-georeferenced TIFF", ok=units == "pixels", cmd="open_geotiff(plain.tif); trace_curve",
-                       rc=0, out=f"info['units']={units} warnings={[str(x.message)[:80] for x in wlist]}",
-                       expected="info['units'] == 'pixels'", extra=""))
+    checks.append({"name": "API: non-georeferenced TIFF", "ok": units == "pixels", "cmd": "open_geotiff(plain.tif); trace_curve",
+                       "rc": 0, "out": f"info['units']={units} warnings={[str(x.message)[:80] for x in wlist]}",
+                       "expected": "info['units'] == 'pixels'", "extra": ""})
     log(f"[{'ok' if units == 'pixels' else 'DEFECT'}] API non-georeferenced: units={units}")
     p2 = workdir / "api.geojson"
     p2.unlink(missing_ok=True)
@@ -497,7 +497,7 @@ def main(argv=None):
     workdir = Path(a.workdir) if a.workdir else Path(tempfile.mkdtemp(prefix="citygen_"))
     workdir.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
-    log = lambda s: print(s, flush=True)  # noqa: E731
+    log = lambda s: print(s, flush=True)
     rows, checks = [], []
     if not a.no_trace:
         rows = run(a.kinds.split(","), a.scenes, a.seeds, workdir, texture, log)
@@ -515,12 +515,11 @@ def main(argv=None):
             if checks:
                 fh.write("### CLI checks\n\n| check | ok | command | exit | output (last lines) | expected | details |\n"
                          "|---|---|---|---|---|---|---|\n")
-                for c in checks:
-                    fh.write(f"| {c['name']} | {'ok' if c['ok'] else '**DEFECT**'} | `{c['cmd']}` | {c['rc']} | "
-                             f"{c['out'][:240].replace('|', '/')} | {c['expected']} | {c['extra'][:240].replace('|', '/')} |\n")
+                fh.writelines(f"| {c['name']} | {'ok' if c['ok'] else '**DEFECT**'} | `{c['cmd']}` | {c['rc']} | "
+                             f"{c['out'][:240].replace('|', '/')} | {c['expected']} | {c['extra'][:240].replace('|', '/')} |\n" for c in checks)
                 fh.write("\n")
     if a.json:
-        Path(a.json).write_text(json.dumps(dict(rows=rows, checks=checks), indent=1, default=str))
+        Path(a.json).write_text(json.dumps({"rows": rows, "checks": checks}, indent=1, default=str))
     print(f"total {time.time() - t0:.0f} s; scenes in {workdir}")
 
 

@@ -588,7 +588,7 @@ class Painter:
         H = np.pad(self.height, pad)
         shadow = np.zeros(self.shape, bool)
         for k in range(1, kmax + 1):
-            dr, dc = int(round(k * sr)), int(round(k * sc))
+            dr, dc = round(k * sr), round(k * sc)
             src = H[pad + dr:pad + dr + h, pad + dc:pad + dc + w]
             shadow |= src > self.height + k * self.px * tan_e
         self.shadow = shadow

@@ -50,9 +50,21 @@ import numpy as np
 from scipy import ndimage as ndi
 from scipy.spatial import cKDTree
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks.datasets import city
+def _load_city():
+    """The generator, loaded by path beside this file: another branch can run this
+    script against its own ``horizon`` (from PYTHONPATH) without this branch's package."""
+    import importlib.util
+
+    here = Path(__file__).resolve().parent / "datasets" / "city.py"
+    spec = importlib.util.spec_from_file_location("citygen_city", here)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+city = _load_city()
 
 TOL = 3.0
 LANDSAT = Path("/work/shared/data/landsat_coast/RGB.byte.tif")
@@ -413,9 +425,9 @@ def cli_checks(workdir, texture, log):
     with rasterio.open(tif) as src:
         prof = src.profile.copy()
         data = src.read()
-    from rasterio.transform import from_origin
+    from affine import Affine
 
-    prof.update(crs="EPSG:4326", transform=from_origin(10.0, 50.0, 4e-6, 4e-6))
+    prof.update(crs="EPSG:4326", transform=Affine(4e-6, 0.0, 10.0, 0.0, -4e-6, 50.0))
     with rasterio.open(geo, "w", **prof) as dst:
         dst.write(data)
     gx, gy = 10.0 + (ln.rc[i, 1] + 0.5) * 4e-6, 50.0 - (ln.rc[i, 0] + 0.5) * 4e-6
@@ -491,6 +503,9 @@ def main(argv=None):
     a = ap.parse_args(argv)
     if a.quick:
         a.scenes, a.seeds = 1, 3
+    import horizon
+
+    print(f"horizon {getattr(horizon, '__version__', '?')} from {horizon.__file__}", flush=True)
     texture = city.landsat_texture(a.landsat)
     if texture is None:
         print(f"note: {a.landsat} not found: the ground is noise, not Landsat texture")

@@ -173,14 +173,14 @@ class Scene:
         (centrelines as LineStrings in map coordinates with ``name``, ``kind``,
         ``width_m`` (median), ``level``). Returns the GeoTIFF's path."""
         import rasterio
-        from rasterio.transform import from_origin
+        from affine import Affine
 
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
         name = name or f"city_{self.kind}_{self.seed}"
         path = directory / f"{name}.tif"
         h, w = self.shape
-        tr = from_origin(self.origin[0], self.origin[1], self.pixel_size, self.pixel_size)
+        tr = Affine(self.pixel_size, 0.0, self.origin[0], 0.0, -self.pixel_size, self.origin[1])
         with rasterio.open(path, "w", driver="GTiff", width=w, height=h, count=4,
                            dtype="uint8", crs=self.crs, transform=tr, nodata=0,
                            compress="deflate", photometric="minisblack") as dst:

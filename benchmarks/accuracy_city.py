@@ -232,8 +232,9 @@ def pick_seeds(scene, n, rng):
             continue
         if want == "marking":
             i, _ = max(tries, key=lambda t: t[1])
-        elif want == "centre":
-            i, _ = min(tries, key=lambda t: t[1])
+        elif want == "centre":   # a typical spot: the median brightness of the candidates
+            med = np.median([t[1] for t in tries])
+            i, _ = min(tries, key=lambda t: abs(t[1] - med))
         else:
             i = tries[0][0]
         rc = ln.rc[i].copy()

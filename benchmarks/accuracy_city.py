@@ -428,7 +428,7 @@ def cli_checks(workdir, texture, log):
         data = src.read()
     from affine import Affine
 
-    prof.update(crs="EPSG:4326", transform=Affine(4e-6, 0.0, 10.0, 0.0, -4e-6, 50.0))
+    prof.update(photometric="RGB", alpha="UNSPECIFIED", crs="EPSG:4326", transform=Affine(4e-6, 0.0, 10.0, 0.0, -4e-6, 50.0))
     with rasterio.open(geo, "w", **prof) as dst:
         dst.write(data)
     gx, gy = 10.0 + (ln.rc[i, 1] + 0.5) * 4e-6, 50.0 - (ln.rc[i, 0] + 0.5) * 4e-6

@@ -174,6 +174,7 @@ class Scene:
         ``width_m`` (median), ``level``). Returns the GeoTIFF's path."""
         import rasterio
         from affine import Affine
+        from rasterio.enums import ColorInterp
 
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
@@ -183,8 +184,10 @@ class Scene:
         tr = Affine(self.pixel_size, 0.0, self.origin[0], 0.0, -self.pixel_size, self.origin[1])
         with rasterio.open(path, "w", driver="GTiff", width=w, height=h, count=4,
                            dtype="uint8", crs=self.crs, transform=tr, nodata=0,
-                           compress="deflate", photometric="minisblack") as dst:
+                           compress="deflate", photometric="RGB", alpha="UNSPECIFIED") as dst:
             dst.write(self.image)
+            # band 4 is the near infrared, not an alpha band
+            dst.colorinterp = [ColorInterp.red, ColorInterp.green, ColorInterp.blue, ColorInterp.undefined]
             dst.set_band_description(1, "red")
             dst.set_band_description(2, "green")
             dst.set_band_description(3, "blue")

@@ -201,7 +201,7 @@ def pick_seeds(scene, n, rng):
     for k in range(n * 6):
         if len(out) >= n:
             break
-        want = kinds[len(out) % len(kinds)]
+        want = kinds[(len(out) + scene.seed) % len(kinds)]   # every kind over the scenes
         ln = cand[rng.choice(len(cand), p=weights / weights.sum())]
         jidx = [int(np.argmin(np.hypot(ln.rc[:, 0] - r, ln.rc[:, 1] - c)))
                 for a, b, r, c in scene.junctions if ln.name in (a, b)]

@@ -797,8 +797,10 @@ def _grid(p: Painter):
         else:
             p.markings(ln, centre="dashed" if rng.random() < 0.7 else None, zebra=rng.random() < 0.8)
     for ln, avenue in streets:
-        _traffic(p, ln, 0.04 if avenue else 0.02, 2 if avenue else 1, parked=not avenue)
-        _street_trees(p, ln, rng.uniform(9, 20), overhang=rng.uniform(0.2, 0.7))
+        # not every street has kerbside parking or street trees
+        _traffic(p, ln, 0.04 if avenue else 0.02, 2 if avenue else 1, parked=not avenue and rng.random() < 0.7)
+        if rng.random() < 0.65:
+            _street_trees(p, ln, rng.uniform(9, 20), overhang=rng.uniform(0.2, 0.7))
 
 
 def _suburb(p: Painter):

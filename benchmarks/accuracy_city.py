@@ -251,14 +251,14 @@ def pick_seeds(scene, n, rng):
 # --------------------------------------------------------------------------- run
 
 
-def run(kinds, scenes_per_kind, seeds_per_scene, workdir, texture, log):
+def run(kinds, scenes_per_kind, seeds_per_scene, workdir, texture, log, first=100):
     import horizon
     from horizon.io import open_geotiff
 
     rows = []
     for kind in kinds:
         for sidx in range(scenes_per_kind):
-            seed = 100 + sidx
+            seed = first + sidx
             t0 = time.time()
             scene = city.make_scene(kind, seed, texture=texture)
             path = scene.write(workdir)
@@ -495,6 +495,7 @@ def main(argv=None):
     ap.add_argument("--kinds", default=",".join(city.KINDS))
     ap.add_argument("--scenes", type=int, default=2)
     ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--first-scene", type=int, default=100, help="seed of the first scene of each kind")
     ap.add_argument("--landsat", default=str(LANDSAT))
     ap.add_argument("--workdir", default=None, help="where scenes are written (default: a temp dir)")
     ap.add_argument("--md", default=None, help="append the tables to this Markdown file")
@@ -516,9 +517,9 @@ def main(argv=None):
     log = lambda s: print(s, flush=True)
     rows, checks = [], []
     if not a.no_trace:
-        rows = run(a.kinds.split(","), a.scenes, a.seeds, workdir, texture, log)
+        rows = run(a.kinds.split(","), a.scenes, a.seeds, workdir, texture, log, first=a.first_scene)
         print()
-        title = (f"city scenes: {a.scenes} scene(s) x {a.seeds} seeds per kind, tolerance {TOL:g} px "
+        title = (f"city scenes {a.first_scene}..{a.first_scene + a.scenes - 1}: {a.scenes} scene(s) x {a.seeds} seeds per kind, tolerance {TOL:g} px "
                  f"({'Landsat texture' if texture is not None else 'noise ground'}); {time.time() - t0:.0f} s")
         md = table(rows, title)
         print(md)

@@ -44,12 +44,24 @@ def test_deterministic_from_the_seed():
     assert not np.array_equal(a.image, c.image)
 
 
+def _shifted(line, by):
+    """The line moved sideways by ``by`` half-widths."""
+    t = np.gradient(line.rc, axis=0)
+    t /= np.hypot(*t.T)[:, None]
+    nrm = np.c_[-t[:, 1], t[:, 0]]
+    return city.Line(line.name, line.kind, line.rc + nrm * by * line.hw[:, None], line.hw)
+
+
+NIR_DARK = ("street", "avenue", "highway", "ring", "river", "canal", "stream")
+
+
 @pytest.mark.parametrize("kind", city.KINDS)
 def test_truth_lies_on_the_drawn_feature(scenes, kind):
-    """Along each line, the pixels within half the half-width of the centre are the
-    feature's material (asphalt for paved roads, dark water for rivers and canals) and
-    differ from the pixels just outside its edges; a truth shifted or transposed by a
-    width would fail this."""
+    """Along each line, the pixels near the centre are the feature's material and differ
+    from those just outside its edges. Fresh asphalt and water are dark in the near
+    infrared next to vegetation, soil and concrete: most centre pixels are darker there
+    than the surroundings, and far fewer are once the truth is moved sideways by a width
+    (a truth shifted, transposed or mis-scaled fails this)."""
     scene = scenes[kind]
     assert scene.image.dtype == np.uint8 and scene.image.shape == (4, SIZE, SIZE)
     checked = 0
@@ -63,10 +75,17 @@ def test_truth_lies_on_the_drawn_feature(scenes, kind):
             assert 15 < lum_in < 130, (ln.name, lum_in)
         if ln.kind in ("river", "canal"):
             assert lum_in < 70, (ln.name, lum_in)
-            # water is dark in the near infrared, vegetation and soil are not
-            assert np.median(inner[3]) < np.median(outer[3]), ln.name
         diff = np.abs(np.median(inner[:3], axis=1) - np.median(outer[:3], axis=1)).max()
         assert diff > 8, (ln.name, diff)
+        if ln.kind in NIR_DARK:
+            thr = 0.75 * np.median(outer[3])
+
+            def dark_share(line, thr=thr):
+                v = _samples(scene, line, 0.4 * line.hw)[3]
+                return np.mean(v < thr) if v.size >= 40 else 0.0
+            true = dark_share(ln)
+            moved = max(dark_share(_shifted(ln, 2.0)), dark_share(_shifted(ln, -2.0)))
+            assert true >= 0.6 and true > moved + 0.25, (ln.name, true, moved)
         checked += 1
     assert checked >= 1
 

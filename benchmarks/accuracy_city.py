@@ -411,15 +411,17 @@ def cli_checks(workdir, texture, log):
     Xn, Yn = scene.to_map(rr, cc)
     cmd, p = cli("trace", tif, "--seed", f"x={Xn:.2f},y={Yn:.2f}", "--out", workdir / "nd.gpkg")
     msg = p.stderr + p.stdout
-    ok = p.returncode == 2 and f"{Xn:.0f}"[:5] in msg.replace(",", "") and (workdir / "nd.gpkg").exists() is False
-    report("seed on nodata", cmd, p, ok, "exit 2, one line naming the seed in map coordinates (x, y), nothing written")
+    ok = (p.returncode == 2 and f"{Xn:.0f}" in msg.replace(",", "") and f"{Yn:.0f}" in msg.replace(",", "")
+          and not (workdir / "nd.gpkg").exists())
+    report("seed on nodata", cmd, p, ok, "exit 2, one line naming the seed in map coordinates (x and y to the metre), nothing written")
 
     # seed outside
     Xo, Yo = X + w * scene.pixel_size * 2, Y
     cmd, p = cli("trace", tif, "--seed", f"x={Xo:.2f},y={Yo:.2f}", "--out", workdir / "out.gpkg")
     msg = p.stderr + p.stdout
-    ok = p.returncode == 2 and f"{Xo:.0f}"[:5] in msg.replace(",", "") and ("extent" in msg or "outside" in msg)
-    report("seed outside the raster", cmd, p, ok, "exit 2, the seed and the raster's extent in map coordinates")
+    ok = (p.returncode == 2 and f"{Xo:.0f}" in msg.replace(",", "") and f"{Yo:.0f}" in msg.replace(",", "")
+          and ("extent" in msg or "outside" in msg))
+    report("seed outside the raster", cmd, p, ok, "exit 2, the seed and the raster's extent in map coordinates (to the metre)")
 
     # geographic CRS: the same pixels in EPSG:4326
     geo = workdir / "geo.tif"
@@ -434,7 +436,11 @@ def cli_checks(workdir, texture, log):
     gx, gy = 10.0 + (ln.rc[i, 1] + 0.5) * 4e-6, 50.0 - (ln.rc[i, 0] + 0.5) * 4e-6
     cmd, p = cli("trace", geo, "--seed", f"x={gx:.7f},y={gy:.7f}", "--out", workdir / "geo.gpkg")
     msg = (p.stderr + p.stdout).lower()
-    report("geographic CRS", cmd, p, p.returncode == 0 and "degree" in msg, "exit 0 and a warning about distances in degrees")
+    report("geographic CRS", cmd, p, p.returncode == 0 and "degree" in msg and ("distance" in msg or "warn" in msg),
+           "exit 0 and a warning that distances are in degrees (as the API warns)")
+
+    cmd, p = cli("info", gpkg)
+    report("info on the .gpkg result", cmd, p, p.returncode == 0, "exit 0, a description of the traced curve")
 
     # non-georeferenced: a TIFF without CRS/transform and a PNG
     plain = workdir / "plain.tif"
@@ -456,8 +462,8 @@ def cli_checks(workdir, texture, log):
             msg = (p.stderr + p.stdout).lower()
             extra = ""
             if p.returncode == 0 and out.exists():
-                info = pyogrio.read_info(out)
-                _, _, geom, fields = pyogrio.raw.read(out)
+                info = pyogrio.read_info(out, layer="curve")
+                _, _, geom, fields = pyogrio.raw.read(out, layer="curve")
                 names = list(info["fields"])
                 units = fields[names.index("units")][0] if "units" in names else None
                 extra = f"crs={info['crs']} units={units}"

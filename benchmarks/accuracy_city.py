@@ -220,6 +220,11 @@ def pick_seeds(scene, n, rng):
                 continue
             jd = min([abs(i - j) * city.STEP for j in jidx], default=1e9)
             hw = float(ln.hw[i])
+            # not on another line (a bridge deck over the river, the road across it)
+            if want != "junction" and any(
+                    np.hypot(*(other.rc - ln.rc[i]).T).min() < other.hw.max() + 6
+                    for other in scene.lines if other is not ln):
+                continue
             if want == "junction":
                 if not (hw + 8 < jd < hw + 30 + 12):   # just outside the junction box
                     continue

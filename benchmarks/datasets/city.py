@@ -851,18 +851,24 @@ def _suburb(p: Painter):
         if dmin < ln.hw[0] + 6 / px or dmin > ln.hw[0] + 25 / px:
             continue
         f = p.fields[ln.name]
-        s0, o0 = f.s[ri, ci], f.off[ri, ci]
-        ds, do = f.s - s0, f.off - o0
+        # a straight house frame facing the nearest point of the road (u: towards it)
+        k = int(np.clip(f.s[ri, ci] / STEP, 0, len(ln.rc) - 1))
+        v = ln.rc[k] - np.array([ri, ci], float)
+        dist = float(np.hypot(*v))
+        u = v / (dist + 1e-9)
+        t = np.array([-u[1], u[0]])
+        rr, cc = np.mgrid[0:size, 0:size].astype(np.float32)
+        ds = (rr - ri) * t[0] + (cc - ci) * t[1]
+        dn = (rr - ri) * u[0] + (cc - ci) * u[1]
         Lh, Wh = rng.uniform(8, 14) / px, rng.uniform(7, 11) / px
-        m = (np.abs(np.nan_to_num(ds, nan=1e9)) < Lh / 2) & (np.abs(np.nan_to_num(do, nan=1e9)) < Wh / 2) & ~near
+        m = (np.abs(ds) < Lh / 2) & (np.abs(dn) < Wh / 2) & ~near
         if m.sum() < 0.7 * Lh * Wh or (p.height[m] > 0).any():
             continue
-        garden = (np.abs(np.nan_to_num(ds, nan=1e9)) < Lh * 0.9) & (np.abs(np.nan_to_num(do, nan=1e9)) < Wh) & ~near
+        garden = (np.abs(ds) < Lh * 0.9) & (np.abs(dn) < Wh) & ~near
         paint(p.img, garden.astype(np.float32) * 0.6, GRASS * 1.2, p.n1, 0.2)
-        p.building(m, rng.uniform(5, 9), ROOFS[rng.integers(0, len(ROOFS))], do if rng.random() < 0.8 else None)
+        p.building(m, rng.uniform(5, 9), ROOFS[rng.integers(0, len(ROOFS))], dn if rng.random() < 0.8 else None)
         # a driveway to the road
-        drive = (np.abs(np.nan_to_num(ds, nan=1e9)) < 1.5 / px) & (np.abs(np.nan_to_num(f.off, nan=1e9)) < abs(o0)) & \
-            (np.sign(np.nan_to_num(f.off)) == np.sign(o0)) & (np.nan_to_num(f.d, nan=1e9) > f.hw)
+        drive = (np.abs(ds - Lh / 4) < 1.5 / px) & (dn > Wh / 2) & (dn < dist) & (np.nan_to_num(f.d, nan=1e9) > f.hw)
         paint(p.img, drive.astype(np.float32), CONCRETE * 0.9, p.n1, 0.1)
     for ln in lines:
         p.road(ln, sidewalk=rng.uniform(1.5, 2.2) / px if ln.kind != "ring" else 0.0,

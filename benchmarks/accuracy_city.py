@@ -23,8 +23,10 @@ and scored by the buffer method of road-extraction studies (Wiedemann et al. 199
 Baselines in the same process, scored the same way:
 
 - ``path``: a minimal-cost path (``skimage.graph.route_through_array``) between the two
-  TRUE ends of the seeded line, over a cost from the image (colour distance to the seed's
-  colour, smoothed at the true width): an upper bound that is told the answer's ends;
+  TRUE ends of the seeded line, over a cost from the road's own colours (sunlit and
+  shadowed, read along the truth) that keeps to the medial ridge of the mask they give:
+  told the answer's ends, yet not a strict upper bound (markings, cars and shadows split
+  its mask, so the tracer beats it on highways);
 - ``line``: a straight line through the seed along the image's structure-tensor direction
   there, to the raster's edge (a floor that knows nothing but the seed).
 

@@ -755,9 +755,12 @@ def _march_merge(pv: _Prepared, sv: _Source, seed_ij, shape, run: _Run) -> _Marc
     if p.fault_consensus and p.surface_global:  # one wrong crossing must not spread
         from .globalsurf import TraceGatherer, global_step
 
-        g_info = global_step(z, conf, f, TraceGatherer(
-            arr_c, None if valid is None or lazy else valid, allowed, loader),
-            period, (i0, j0), p.half_window, tol)
+        # a tiled engine on workers serves the traces from the tiles they keep
+        gather = getattr(src, "trace_gatherer", lambda _allowed: None)(allowed)
+        if gather is None:
+            gather = TraceGatherer(arr_c, None if valid is None or lazy else valid, allowed,
+                                   loader)
+        g_info = global_step(z, conf, f, gather, period, (i0, j0), p.half_window, tol)
     # lateral consistency: a step of more than agree_fraction of the period to a traced
     # neighbour is a cycle skip or a fault: flag both sides as suspect
     step = KS.lateral_steps(z, tol, 2, 5)

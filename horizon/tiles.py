@@ -259,6 +259,143 @@ def _amplitude_tile(loader: BrickLoader, b0: int, b1: int, z: np.ndarray, cubic,
     return out
 
 
+def _tile_block(loader: BrickLoader, token, k: int, length: int, cache_bytes):
+    """On a worker: the raw inline tile ``k`` (from its cache when an earlier stage of
+    this surface read it there), for the global step in the client."""
+    t = time.process_time()
+    il, xl = brick_slices(loader.shape, 1, k, length)
+    raw = _loader_raw(loader, token, il, xl, cache_bytes)
+    _count("read", t)
+    return raw
+
+
+def _tile_traces(loader: BrickLoader, token, k: int, length: int, cache_bytes,
+                 ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
+    """On a worker: the raw traces ``(ii, jj)`` (inline ``ii`` counted from the tile's
+    first) of inline tile ``k``, shape (n, n_samples)."""
+    return _tile_block(loader, token, k, length, cache_bytes)[ii, jj]
+
+
+class _WorkerRows:
+    """What :class:`horizon.globalsurf.TraceGatherer` reads from a loader (``raw``,
+    ``valid``, ``shape``), served from the inline tiles the workers keep: the global
+    step in the client then receives each tile once per pass over the volume (no
+    decoding of the store in the client, whose strips of 33 inlines across 64-inline
+    chunks decoded every chunk two or three times), the next tile fetched while the
+    step works on the current one."""
+
+    def __init__(self, eng: TileSections, keep: int = 3) -> None:
+        self.eng = eng
+        self.loader = eng.loader
+        self.length = eng.length[1]
+        self.keep = keep
+        self._lru: OrderedDict[int, np.ndarray] = OrderedDict()
+        self._pending: dict[int, Any] = {}
+        self.fetched = 0
+
+    @property
+    def shape(self):
+        return self.loader.shape
+
+    @property
+    def per_sample(self) -> bool:
+        return self.loader.per_sample
+
+    def valid(self, il, xl, raw):
+        return self.loader.valid(il, xl, raw)
+
+    def _n_tiles(self) -> int:
+        return -(-self.shape[0] // self.length)
+
+    def _submit(self, fn, k: int, *extra):
+        e = self.eng
+        return e.client.submit(fn, e._loader_ref, e.token, k, self.length, e.cache_bytes,
+                               *extra, retries=e.retries, pure=False,
+                               key=f"horizon-rows-{e._run}-{k}-{uuid.uuid4().hex[:6]}",
+                               **_home(e._addrs, k, self._n_tiles()))
+
+    def _result(self, k: int, fut):
+        w0, c0 = time.perf_counter(), time.thread_time()
+        try:
+            return fut.result()
+        except Exception as exc:
+            raise self.eng._fail(1, k, exc, self.eng.retries + 1) from exc
+        finally:
+            self.eng.stage_wall += time.perf_counter() - w0
+            self.eng.stage_cpu += time.thread_time() - c0
+
+    def prefetch(self, k: int) -> None:
+        if 0 <= k < self._n_tiles() and k not in self._lru and k not in self._pending:
+            self._pending[k] = self._submit(_tile_block, k)
+
+    def tile(self, k: int) -> np.ndarray:
+        if k in self._lru:
+            self._lru.move_to_end(k)
+            return self._lru[k]
+        self.prefetch(k)
+        raw = self._result(k, self._pending.pop(k))
+        self.fetched += 1
+        self._lru[k] = raw
+        while len(self._lru) > self.keep:
+            self._lru.popitem(last=False)
+        return raw
+
+    def raw(self, il: slice, xl: slice) -> np.ndarray:
+        a, b, _ = il.indices(self.shape[0])
+        if b <= a:
+            return self.loader.raw(il, xl)
+        k0, k1 = a // self.length, (b - 1) // self.length
+        parts = []
+        for k in range(k0, k1 + 1):
+            t0 = k * self.length
+            parts.append(self.tile(k)[max(a - t0, 0): b - t0, xl])
+        self.prefetch(k1 + 1)  # the step reads the volume strip by strip, downwards
+        return np.ascontiguousarray(parts[0] if len(parts) == 1 else np.concatenate(parts))
+
+    def traces(self, ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
+        """Raw traces ``(ii, jj)``, shape (n, n_samples): from the tiles held here, the
+        others by one task per tile on its worker (a few traces, not the tile)."""
+        out = np.empty((ii.size, self.shape[2]), self.loader.volume.dtype)
+        kk = ii // self.length
+        futs = {}
+        for k in np.unique(kk):
+            sel = np.flatnonzero(kk == k)
+            k = int(k)
+            li = ii[sel] - k * self.length
+            if k in self._lru:
+                out[sel] = self._lru[k][li, jj[sel]]
+            else:
+                futs[k] = (sel, self._submit(_tile_traces, k, li, jj[sel]))
+        for k, (sel, fut) in futs.items():
+            out[sel] = self._result(k, fut)
+        return out
+
+
+def _tile_gatherer(eng: TileSections, allowed: np.ndarray):
+    """A :class:`horizon.globalsurf.TraceGatherer` reading through :class:`_WorkerRows`
+    (the same values as reading the loader: the raw tiles are the loader's)."""
+    from .globalsurf import TraceGatherer
+
+    class _TileGatherer(TraceGatherer):
+        def __call__(self, ii, jj):
+            ii = np.asarray(ii, np.int64)
+            jj = np.asarray(jj, np.int64)
+            rows: _WorkerRows = self.loader
+            raw = rows.traces(ii, jj)
+            tr = np.asarray(raw, dtype=np.float64)
+            ok = np.ones(tr.shape, bool)
+            if rows.per_sample:
+                for k, (i, j) in enumerate(zip(ii, jj)):
+                    sl = (slice(int(i), int(i) + 1), slice(int(j), int(j) + 1))
+                    v = rows.valid(*sl, raw[k][None, None])
+                    if v is not None:
+                        ok[k] = v[0, 0]
+            ok &= np.isfinite(tr) & self.allowed[ii, jj][:, None]
+            return np.where(ok, tr, 0.0), ok.astype(np.uint8)
+
+    return _TileGatherer(None, None, allowed, _WorkerRows(eng))
+
+
 def _gather(client, futs: dict, describe) -> dict:
     """Results of ``{key: (label, future)}`` as they come; a failure names its tile."""
     from distributed import as_completed
@@ -567,6 +704,20 @@ class TileSections:
         for (b0, b1), a in res.items():
             out[b0:b1] = a
         return out
+
+    def trace_gatherer(self, allowed: np.ndarray):
+        """The global step's trace gatherer (:class:`horizon.globalsurf.TraceGatherer`)
+        for a lazy volume on workers: it reads the inline tiles the workers keep; None
+        otherwise (the caller's default reads the loader in this process).
+
+        Parameters
+        ----------
+        allowed : ndarray of bool, shape (n_il, n_xl)
+            Traces that may be used.
+        """
+        if self.client is None or isinstance(self.loader.volume, np.ndarray):
+            return None
+        return _tile_gatherer(self, allowed)
 
     def close(self) -> None:
         """Release the engine (nothing to release: the caller owns the client)."""

@@ -57,6 +57,21 @@ def _main_thread_cpu() -> float:
     return 0.0
 
 
+def _thread_cpu() -> dict[str, float]:
+    """CPU seconds of this process's threads by name (the scheduler's event loop, the
+    client's, comms, zarr's I/O pool...), numbered names merged."""
+    import re
+
+    import psutil
+
+    names = {t.native_id: re.sub(r"[-_]?\d+$", "", t.name) for t in threading.enumerate()}
+    out: dict[str, float] = {}
+    for t in psutil.Process().threads():
+        name = names.get(t.id, "(native)")
+        out[name] = out.get(name, 0.0) + t.user_time + t.system_time
+    return out
+
+
 def _children_cpu() -> dict[int, float]:
     """CPU seconds of every process started by this one (workers, helpers)."""
     import psutil
@@ -111,16 +126,19 @@ def run_dask(n: int, store: Path, seed, ev, kw) -> tuple:
         trace_surface_tiled(str(store), seed, event=ev, client=c, roi=small, **kw)
         c.run(worker_cpu, True)
         pids = c.run(os.getpid)
+        th0 = _thread_cpu()
         k0, m0, p0, t = _children_cpu(), _main_thread_cpu(), _proc_cpu(), time.perf_counter()
         s = trace_surface_tiled(str(store), seed, event=ev, client=c, **kw)
         wall = time.perf_counter() - t
         k1, m1, p1 = _children_cpu(), _main_thread_cpu(), _proc_cpu()
+        th1 = _thread_cpu()
         parts = c.run(worker_cpu)
     wk = {addr: k1.get(pid, 0.0) - k0.get(pid, 0.0) for addr, pid in pids.items()}
     other = sum(k1[p] - k0.get(p, 0.0) for p in k1 if p not in pids.values())
     rec = {"wall": wall, "client_main": m1 - m0, "client_other": (p1 - p0) - (m1 - m0),
            "workers": wk, "other_procs": other, "parts": parts,
-           "own": s.info["tiles_time"]}
+           "own": s.info["tiles_time"],
+           "threads": {k: v - th0.get(k, 0.0) for k, v in th1.items()}}
     rec["cpu"] = (p1 - p0) + sum(wk.values()) + other
     return s, rec
 
@@ -164,7 +182,10 @@ def describe(case: str, rec: dict, s) -> str:
                  f"{int(parts.get('tasks', 0))} tasks, {parts.get('read_mb', 0.0):.0f} MB "
                  f"read\n{'':>10}client: {own['own_wall']:.1f} s of {own['wall']:.1f} s "
                  f"wall working alone ({own['own_cpu']:.1f} s CPU), "
-                 f"{own['stages_wall']:.1f} s waiting on the workers")
+                 f"{own['stages_wall']:.1f} s waiting on the workers"
+                 f"\n{'':>10}client threads: " + ", ".join(
+                     f"{k} {v:.1f}" for k, v in sorted(rec["threads"].items(),
+                                                       key=lambda kv: -kv[1]) if v >= 0.05))
     else:
         line += (f"\n{'':>10}stages (wall): statistics {inf['seconds_prepare']:.1f} s, "
                  f"both orders {inf['seconds_trace']:.1f} s, merge / fill / checks "

@@ -103,6 +103,118 @@ def _store_array(da):
     return a
 
 
+class _ChunkReader:
+    """Blocks ``[il, xl, :]`` of a Zarr array on local disk, each chunk file read and
+    decoded in this thread straight into the block (numcodecs), without zarr's async
+    codec pipeline; None from :meth:`of` for anything it does not know (sharding,
+    filters, remote stores, partial last axis chunks...): the caller reads with zarr."""
+
+    def __init__(self, root, keyfn, chunks, shape, dtype, codec, fill):
+        self.root, self.keyfn, self.chunks, self.shape = root, keyfn, chunks, shape
+        self.dtype, self.codec, self.fill = dtype, codec, fill
+
+    @classmethod
+    def of(cls, arr):
+        import os
+        from pathlib import Path
+
+        import numcodecs
+
+        try:
+            md = arr.metadata
+            root = getattr(arr.store, "root", None)
+            if root is None or arr.ndim != 3:
+                return None
+            root = Path(root) / arr.path if arr.path else Path(root)
+            chunks = tuple(int(c) for c in arr.chunks)
+            if chunks[2] != arr.shape[2]:
+                return None
+            dtype = np.dtype(arr.dtype)
+            if md.zarr_format == 3:
+                from zarr.codecs import BloscCodec, BytesCodec, GzipCodec, ZstdCodec
+
+                codecs = list(md.codecs)
+                if not codecs or not isinstance(codecs[0], BytesCodec):
+                    return None
+                endian = getattr(codecs[0].endian, "value", codecs[0].endian)
+                if dtype.itemsize > 1:
+                    dtype = dtype.newbyteorder("<" if endian == "little" else ">")
+                rest = codecs[1:]
+                if len(rest) > 1:
+                    return None
+                codec = None
+                if rest:
+                    c = rest[0]
+                    if isinstance(c, ZstdCodec):
+                        codec = numcodecs.Zstd(level=c.level)
+                    elif isinstance(c, BloscCodec):
+                        codec = numcodecs.Blosc()
+                    elif isinstance(c, GzipCodec):
+                        codec = numcodecs.GZip(level=c.level)
+                    else:
+                        return None
+                keyfn = md.encode_chunk_key
+            elif md.zarr_format == 2:
+                if md.filters or md.order != "C":
+                    return None
+                codec = md.compressor
+                keyfn = md.encode_chunk_key
+            else:
+                return None
+            fill = md.fill_value
+        except Exception:
+            return None
+        return cls(root, keyfn, chunks, tuple(arr.shape), dtype, codec, fill)
+
+    def read(self, il: slice, xl: slice) -> np.ndarray:
+        ni, nx, ns = self.shape
+        a0, a1, sa = il.indices(ni)
+        b0, b1, sb = xl.indices(nx)
+        ci, cj, _ = self.chunks
+        out = np.empty((max(a1 - a0, 0), max(b1 - b0, 0), ns), self.dtype.newbyteorder("="))
+        buf = np.empty(ci * cj * ns, self.dtype)
+        for i in range(a0 // ci, -(-a1 // ci)):
+            ra, rb = max(a0, i * ci), min(a1, (i + 1) * ci)
+            for j in range(b0 // cj, -(-b1 // cj)):
+                ca, cb = max(b0, j * cj), min(b1, (j + 1) * cj)
+                dst = out[ra - a0: rb - a0, ca - b0: cb - b0]
+                try:
+                    raw = (self.root / self.keyfn((i, j, 0))).read_bytes()
+                except FileNotFoundError:
+                    dst[...] = self.fill
+                    continue
+                if self.codec is None:
+                    chunk = np.frombuffer(raw, self.dtype)
+                else:
+                    self.codec.decode(raw, out=buf)
+                    chunk = buf
+                chunk = chunk.reshape(ci, cj, ns)
+                dst[...] = chunk[ra - i * ci: rb - i * ci, ca - j * cj: cb - j * cj]
+        return out
+
+
+def _zarr_array(backend):
+    """The ``zarr.Array`` under xarray's backend array when nothing but indexing wrappers
+    (no CF decoding: no scale, offset or fill masking) stand between them, else None."""
+    x = backend
+    for _ in range(8):
+        name = type(x).__name__
+        if name == "Array" and type(x).__module__.startswith("zarr"):
+            return x
+        if name == "ZarrArrayWrapper":
+            x = getattr(x, "_array", None)
+            continue
+        if name not in ("ImplicitToExplicitIndexingAdapter", "CopyOnWriteArray",
+                        "MemoryCachedArray", "LazilyIndexedArray"):
+            return None
+        if name == "LazilyIndexedArray" and any(
+                not (isinstance(k, slice) and k == slice(None))
+                for k in getattr(getattr(x, "key", None), "tuple", (None,))):
+            return None  # a view of part of the array
+        x = getattr(x, "array", None)
+    return None
+
+
 def kernel_dtype(dtype) -> np.dtype:
     """float32 and float64 stay as they are (the kernel is compiled for both); anything
     else is read as float64, as the in-memory path does."""
@@ -129,6 +241,15 @@ class LazyVolume:
         self.dtype = kernel_dtype(da.dtype)
         self.dims = tuple(str(d) for d in da.dims)
         self._direct = _store_array(da)
+        #: the store's chunk files read in this thread (for Dask workers: one thread
+        #: each, where zarr's own pool of decoding threads competes with the other
+        #: workers for the cores)
+        self._chunks = None
+        if self._direct is not None:
+            za = _zarr_array(self._direct)
+            if za is not None and np.dtype(za.dtype) == da.dtype and \
+                    tuple(za.shape) == self.shape:
+                self._chunks = _ChunkReader.of(za)
 
     @property
     def ndim(self) -> int:
@@ -146,6 +267,10 @@ class LazyVolume:
 
     def read(self, il=slice(None), xl=slice(None)) -> np.ndarray:
         """The block ``[il, xl, :]`` (slices; steps allowed), C-contiguous, kernel dtype."""
+        if self._chunks is not None and il.step in (None, 1) and xl.step in (None, 1) \
+                and _on_dask_worker():
+            arr = self._chunks.read(il, xl)
+            return np.ascontiguousarray(arr, dtype=self.dtype)
         if self._direct is not None:
             # a store's variable as xarray opened it: read the block from the store
             # directly (a dask graph per block cost 25-45% more CPU, and 1.5-2x inside a

@@ -1,10 +1,59 @@
 """Fan many tracing tasks out over Dask distributed workers.
 
 The code lives in :mod:`horizon.pipeline.dask` (the pipeline room); this module keeps
-the import path ``horizon.distributed`` working.
+the import path ``horizon.distributed`` working, and its :func:`local_cluster` starts a
+*quiet* cluster (:data:`QUIET`) for the tiled surfaces of :mod:`horizon.tiles`.
 """
 from __future__ import annotations
 
-from .pipeline.dask import _import_distributed, local_cluster, trace_many  # noqa: F401
+from typing import Any
 
-__all__ = ["local_cluster", "trace_many"]
+from .pipeline.dask import _import_distributed, trace_many  # noqa: F401
+from .pipeline.dask import local_cluster as _local_cluster
+
+__all__ = ["QUIET", "local_cluster", "trace_many"]
+
+#: Dask settings of :func:`local_cluster`: the background work a LocalCluster does for
+#: its diagnostics, which on a machine with as many cores as workers takes CPU from the
+#: tile tasks (a LocalCluster's scheduler and nannies run in the client process): the
+#: workers' statistical profiler (a stack sample of every thread each 10 ms), the
+#: event-loop health tick (each 20 ms), the system monitor (each 0.5 s), the memory
+#: monitors of the nannies and workers (each 0.1 s), and work stealing (it moves a
+#: tile off the worker that keeps its raw tiles: a second read of the store). Tasks of
+#: a dead worker are still rescheduled; a user's own scheduler keeps its settings.
+QUIET: dict[str, Any] = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "500ms",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.admin.system-monitor.disk": False,
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.scheduler.work-stealing": False,
+}
+
+
+def local_cluster(workers: int = 2, *, numba_threads: int = 1, quiet: bool = True,
+                  **kwargs: Any):
+    """A ``distributed.LocalCluster`` of ``workers`` single-threaded worker processes.
+
+    Parameters
+    ----------
+    workers : int
+        Number of worker processes.
+    numba_threads : int
+        ``NUMBA_NUM_THREADS`` (and ``OMP_NUM_THREADS``) of each worker.
+    quiet : bool
+        Start it with the settings of :data:`QUIET` (diagnostics and work stealing off).
+    **kwargs
+        Passed to ``LocalCluster``.
+
+    Returns
+    -------
+    distributed.LocalCluster
+        As :func:`horizon.pipeline.dask.local_cluster`; use it as a context manager.
+    """
+    if not quiet:
+        return _local_cluster(workers, numba_threads=numba_threads, **kwargs)
+    import dask
+
+    with dask.config.set(QUIET):
+        return _local_cluster(workers, numba_threads=numba_threads, **kwargs)

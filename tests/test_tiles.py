@@ -192,3 +192,77 @@ def test_cli_surface_on_dask(case, store, tmp_path, capsys):
 
     with xr.open_dataset(out) as ds:
         assert np.array_equal(ds["sample_index"].values, ref.sample_index, equal_nan=True)
+
+
+@pytest.fixture(scope="module")
+def holey_store(vol, tmp_path_factory):
+    """The volume with NaN samples and a dead trace, in a Zarr store (per-sample
+    validity: the gatherer's other branch)."""
+    da = vol.to_dataarray().copy()
+    v = da.values
+    v[3, 4, 10:40] = np.nan
+    v[20, 7, :] = np.nan
+    path = tmp_path_factory.mktemp("holey") / "vol.zarr"
+    da.chunk({"iline": 8, "xline": 8}).to_dataset(name="data").to_zarr(path,
+                                                                       consolidated=False)
+    return path
+
+
+@pytest.mark.parametrize("holes", [False, True])
+def test_global_step_reads_the_workers_tiles(store, holey_store, client, holes):
+    import xarray as xr
+
+    from horizon.bricks import BrickLoader, LazyVolume
+    from horizon.globalsurf import TraceGatherer
+    from horizon.tiles import TileSections
+
+    da = xr.open_zarr(holey_store if holes else store, consolidated=False)["data"]
+    allowed = np.ones(da.shape[:2], bool)
+    allowed[5, 6] = False
+    loader = BrickLoader(LazyVolume(da), allowed, all_finite=not holes)
+    eng = TileSections(loader, client, tile_bytes=TILE, token="gather-test")
+    tiled = eng.trace_gatherer(allowed)
+    plain = TraceGatherer(None, None, allowed, loader)
+    try:
+        for a, b in [(0, 33), (2, 9), (25, 30)]:  # across tile borders, the last tile
+            for x, y in zip(tiled.rows(a, b), plain.rows(a, b)):
+                assert x.dtype == y.dtype and np.array_equal(x, y, equal_nan=True)
+        assert tiled.loader.fetched >= 3
+        rng = np.random.default_rng(0)
+        ii = np.r_[rng.integers(0, 30, 40), 3, 20, 5]
+        jj = np.r_[rng.integers(0, 26, 40), 4, 7, 6]
+        tiled.loader._lru.clear()  # some tiles from the workers, some held here
+        tiled.rows(8, 12)
+        for x, y in zip(tiled(ii, jj), plain(ii, jj)):
+            assert x.dtype == y.dtype and np.array_equal(x, y)
+    finally:
+        from horizon.tiles import _drop_cache
+
+        client.run(_drop_cache, "gather-test")
+    assert TileSections(loader, None, tile_bytes=TILE).trace_gatherer(allowed) is None
+
+
+@pytest.mark.parametrize("fmt", [2, 3])
+def test_worker_chunk_reads_equal_zarr(vol, tmp_path, fmt):
+    import xarray as xr
+    import zarr
+
+    from horizon.bricks import LazyVolume
+
+    da = vol.to_dataarray()
+    ds = da.chunk({"iline": 8, "xline": 8}).to_dataset(name="data")
+    ds["data"][8:16, 0:8] = np.nan  # a chunk of fill values: zarr writes no file
+    enc = {}
+    if fmt == 3:
+        enc = {"data": {"compressors": [zarr.codecs.BloscCodec(cname="lz4")]}}
+    ds.to_zarr(tmp_path / "v.zarr", consolidated=False, zarr_format=fmt, encoding=enc)
+    lazy = xr.open_zarr(tmp_path / "v.zarr", consolidated=False)["data"]
+    lv = LazyVolume(lazy)
+    assert lv._chunks is not None
+    for il, xl in [(slice(None), slice(None)), (slice(3, 21), slice(5, 26)),
+                   (slice(9, 10), slice(2, 3))]:
+        got = lv._chunks.read(il, xl)
+        assert got.dtype == np.float32 and got.flags.c_contiguous
+        assert np.array_equal(got, lazy[il, xl].values, equal_nan=True)
+    # anything but plain indexing of the stored values is read by zarr
+    assert LazyVolume(lazy * 2)._chunks is None

@@ -76,6 +76,8 @@ class _TileCache:
         self.hits = 0
         self.misses = 0
         self._lock = threading.Lock()
+        #: surfaces whose tiles were dropped: a late prefetch must not bring them back
+        self._dropped: set = set()
 
     def get(self, key):
         with self._lock:
@@ -89,7 +91,7 @@ class _TileCache:
 
     def put(self, key, arr: np.ndarray, budget: int) -> None:
         with self._lock:
-            if key in self._d or arr.nbytes > budget:
+            if key in self._d or arr.nbytes > budget or key[0] in self._dropped:
                 return
             self._d[key] = arr
             self.nbytes += arr.nbytes
@@ -99,6 +101,7 @@ class _TileCache:
 
     def drop(self, token) -> None:
         with self._lock:
+            self._dropped.add(token)
             for key in [k for k in self._d if k[0] == token]:
                 self.nbytes -= self._d.pop(key).nbytes
 
@@ -429,24 +432,50 @@ def _home(addrs: list[str], k: int, n_tiles: int) -> dict:
             "allow_other_workers": True}
 
 
+def _prefetch_tile(volume, token, il: slice, xl: slice, cache_bytes) -> None:
+    """On a worker, when it has nothing else to do: read a tile into its cache."""
+    t = time.process_time()
+    _read_block(volume, token, il, xl, cache_bytes)
+    _count("read", t)
+
+
 def distributed_stats(client, volume, step: int, *, retries: int = 2,
                       tile_bytes: int | None = None, token=None,
-                      cache_bytes: int | None = None):
+                      cache_bytes: int | None = None, prefetch: list | None = None):
     """:func:`horizon.bricks.stream_stats` with the inline tiles read on the workers
-    (the tiles of :class:`TileSections`, on the workers that trace them later)."""
+    (the tiles of :class:`TileSections`, on the workers that trace them later).
+
+    ``prefetch``: a list that receives the futures of the crossline tiles each worker
+    then reads into its cache while it would otherwise wait (the client checks the
+    statistics and the seed, and traces the first backbone): the ribs of the first order
+    find them there. Keep the list until the surface is done (a released future is
+    cancelled); a failed prefetch is only a cache miss later."""
     ni, nx, ns = volume.shape
     addrs = _worker_addresses(client)
-    length = _tile_length(volume.shape, 1, volume.dtype.itemsize, volume_chunks(volume),
+    chunks = volume_chunks(volume)
+    length = _tile_length(volume.shape, 1, volume.dtype.itemsize, chunks,
                           max(1, len(addrs)), tile_bytes)
     n_tiles = -(-ni // length)
     run = uuid.uuid4().hex[:8]
+    # the volume (a path or small graph) is pickled once, not with every tile: as the
+    # result of a task, which the scheduler recomputes if its worker dies
+    vol_ref = client.submit(_same, volume, pure=False, key=f"horizon-volume-{run}")
     futs = {}
     for b0 in range(0, ni, length):
         b1 = min(b0 + length, ni)
-        f = client.submit(_stats_tile, volume, b0, b1, step, token, cache_bytes,
+        f = client.submit(_stats_tile, vol_ref, b0, b1, step, token, cache_bytes,
                           retries=retries, pure=False, key=f"horizon-stats-{run}-{b0}",
                           **_home(addrs, b0 // length, n_tiles))
         futs[f.key] = ((b0, b1), f)
+    if prefetch is not None and token is not None and cache_bytes != 0:
+        xlen = _tile_length(volume.shape, 0, volume.dtype.itemsize, chunks,
+                            max(1, len(addrs)), tile_bytes)
+        nxt = -(-nx // xlen)
+        for k in range(nxt):
+            il, xl = brick_slices(volume.shape, 0, k, xlen)
+            prefetch.append(client.submit(
+                _prefetch_tile, vol_ref, token, il, xl, cache_bytes, pure=False,
+                priority=-1, key=f"horizon-prefetch-{run}-{k}", **_home(addrs, k, nxt)))
 
     def fail(label, exc):
         msg = " ".join(f"{type(exc).__name__}: {exc}".split())
@@ -799,13 +828,14 @@ def trace_surface_tiled(volume, seed, *, client=None, scheduler: str | None = No
             return e
 
         stats_time = [0.0, 0.0]
+        prefetched: list = []  # futures kept until the surface is done
 
         def stats(vol, step):
             w0, c0 = time.perf_counter(), time.thread_time()
             try:
                 return distributed_stats(cl, vol, step, retries=retries,
                                          tile_bytes=tile_bytes, token=token,
-                                         cache_bytes=cache_bytes)
+                                         cache_bytes=cache_bytes, prefetch=prefetched)
             finally:
                 stats_time[0] += time.perf_counter() - w0
                 stats_time[1] += time.thread_time() - c0
@@ -818,6 +848,8 @@ def trace_surface_tiled(volume, seed, *, client=None, scheduler: str | None = No
         finally:
             if cl is not None:  # freeing the workers' memory must not hide the result
                 with contextlib.suppress(Exception):
+                    for f in prefetched:
+                        f.cancel()
                     cl.run(_drop_cache, token)
         wall, cpu = time.perf_counter() - w0, time.thread_time() - c0
         s.info["tiles"] = sum(e.tiles_run for e in engines)

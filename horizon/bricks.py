@@ -105,9 +105,10 @@ def _store_array(da):
 
 class _ChunkReader:
     """Blocks ``[il, xl, :]`` of a Zarr array on local disk, each chunk file read and
-    decoded in this thread straight into the block (numcodecs), without zarr's async
-    codec pipeline; None from :meth:`of` for anything it does not know (sharding,
-    filters, remote stores, partial last axis chunks...): the caller reads with zarr."""
+    decoded in this thread (numcodecs, into one reused buffer) and copied into the
+    block, without zarr's async codec pipeline; :meth:`of` gives None for anything it
+    does not know (sharding, filters, other stores, chunks across the last axis...):
+    the caller reads through zarr then."""
 
     def __init__(self, root, keyfn, chunks, shape, dtype, codec, fill):
         self.root, self.keyfn, self.chunks, self.shape = root, keyfn, chunks, shape
@@ -115,7 +116,6 @@ class _ChunkReader:
 
     @classmethod
     def of(cls, arr):
-        import os
         from pathlib import Path
 
         import numcodecs
@@ -162,14 +162,14 @@ class _ChunkReader:
             else:
                 return None
             fill = md.fill_value
-        except Exception:
+        except (AttributeError, ImportError, TypeError, ValueError):  # not a plain store
             return None
         return cls(root, keyfn, chunks, tuple(arr.shape), dtype, codec, fill)
 
     def read(self, il: slice, xl: slice) -> np.ndarray:
         ni, nx, ns = self.shape
-        a0, a1, sa = il.indices(ni)
-        b0, b1, sb = xl.indices(nx)
+        a0, a1, _ = il.indices(ni)  # steps of 1 (the caller checks)
+        b0, b1, _ = xl.indices(nx)
         ci, cj, _ = self.chunks
         out = np.empty((max(a1 - a0, 0), max(b1 - b0, 0), ns), self.dtype.newbyteorder("="))
         buf = np.empty(ci * cj * ns, self.dtype)

@@ -315,7 +315,7 @@ class _WorkerRows:
         return e.client.submit(fn, e._loader_ref, e.token, k, self.length, e.cache_bytes,
                                *extra, retries=e.retries, pure=False,
                                key=f"horizon-rows-{e._run}-{k}-{uuid.uuid4().hex[:6]}",
-                               **_home(e._addrs, k, self._n_tiles()))
+                               **e.home(1, k))
 
     def _result(self, k: int, fut):
         w0, c0 = time.perf_counter(), time.thread_time()
@@ -541,6 +541,9 @@ class TileSections:
         self.length = {a: _tile_length(self.shape, a, itemsize, chunks, n_workers, tile_bytes)
                        for a in (0, 1)}
         self.tiles_run = 0
+        self._active: dict[int, dict[int, int]] = {}
+        self._n_active: dict[int, int] = {}
+        self._n_tiles: dict[int, int] = {}
         #: wall seconds this process waited on tile stages, and its CPU (this thread)
         #: spent submitting and collecting them: the rest of the surface's time in this
         #: process is its own work (merge, fill bookkeeping, checks), on the critical path
@@ -560,6 +563,25 @@ class TileSections:
             else:
                 self._loader_ref = client.submit(_same, loader, pure=False,
                                                  key=f"horizon-loader-{self._run}")
+
+    def home(self, axis: int, k: int) -> dict:
+        """Where tile ``k`` of kind ``axis`` runs (``client.submit`` keywords): the
+        tiles holding traces to trace (inside the ROI, live, unmasked) are dealt out in
+        consecutive runs, the same way at every stage (so a worker finds the raw tiles
+        it read before; without work stealing, which would move them, an ROI in one
+        corner still keeps every worker busy); any other worker if that one is gone."""
+        if axis not in self._active:
+            n = self.shape[1] if axis == 0 else self.shape[0]
+            length = self.length[axis]
+            used = self.loader.allowed.any(axis=axis)  # per section of that kind
+            self._active[axis] = {int(t): r for r, t in enumerate(
+                np.unique(np.flatnonzero(used) // length))}
+            self._n_active[axis] = max(1, len(self._active[axis]))
+            self._n_tiles[axis] = -(-n // length)
+        rank = self._active[axis].get(k)
+        if rank is None:
+            return _home(self._addrs, k, self._n_tiles[axis])
+        return _home(self._addrs, rank, self._n_active[axis])
 
     def describe(self, axis: int, k: int) -> str:
         """A human name of one tile, for error messages.
@@ -656,15 +678,13 @@ class TileSections:
         from distributed import as_completed
 
         futs = {}
-        n = self.shape[1] if axis == 0 else self.shape[0]
-        n_tiles = -(-n // length)
         for k, sel, local in jobs:
             fut = self.client.submit(
                 self.tile_fn, self._loader_ref, self.scale, args, axis, k, length, local,
                 t_seeds[sel], y_seeds[sel], self.numba_threads, self.token,
                 self.cache_bytes, retries=self.retries, pure=False,
                 key=f"horizon-tile-{self._run}-{axis}-{k}-{uuid.uuid4().hex[:6]}",
-                **_home(self._addrs, k, n_tiles))
+                **self.home(axis, k))
             futs[fut.key] = (k, sel, fut)
         try:
             for fut in as_completed([f for _, _, f in futs.values()], loop=self.client.loop):
@@ -713,7 +733,6 @@ class TileSections:
         ni, nx, _ = self.shape
         out = np.full((ni, nx), np.nan)
         length = self.length[1]
-        n_tiles = -(-ni // length)
         futs = {}
         for b0 in range(0, ni, length):
             b1 = min(b0 + length, ni)
@@ -722,7 +741,7 @@ class TileSections:
             f = self.client.submit(_amplitude_tile, self._loader_ref, b0, b1, z[b0:b1], cubic,
                                    self.token, self.cache_bytes, retries=self.retries,
                                    pure=False, key=f"horizon-amp-{self._run}-{b0}",
-                                   **_home(self._addrs, b0 // length, n_tiles))
+                                   **self.home(1, b0 // length))
             futs[f.key] = ((b0, b1), f)
         w0, c0 = time.perf_counter(), time.thread_time()
         res = _gather(self.client, futs,

@@ -175,6 +175,9 @@ def describe(case: str, rec: dict, s) -> str:
                 parts[k] = parts.get(k, 0.0) + v
         work = sum(v for k, v in parts.items() if k not in ("tasks", "read_mb"))
         own = rec["own"]
+        rounds = inf.get("tiles_rounds", [])
+        line += (f"\n{'':>10}{len(rounds)} rounds of section tiles (kind, tiles, sections, "
+                 "wall s): " + ", ".join(f"({a}, {n}, {m}, {w:.2f})" for a, n, m, w in rounds))
         line += (f"\n{'':>10}workers by part: "
                  + ", ".join(f"{k} {v:.1f}" for k, v in sorted(parts.items())
                              if k not in ("tasks", "read_mb"))

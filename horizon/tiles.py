@@ -541,6 +541,8 @@ class TileSections:
         self.length = {a: _tile_length(self.shape, a, itemsize, chunks, n_workers, tile_bytes)
                        for a in (0, 1)}
         self.tiles_run = 0
+        #: the rounds of section tiles on the workers: (kind, tiles, sections, wall s)
+        self.rounds: list[tuple[int, int, int, float]] = []
         self._active: dict[int, dict[int, int]] = {}
         self._n_active: dict[int, int] = {}
         self._n_tiles: dict[int, int] = {}
@@ -670,8 +672,10 @@ class TileSections:
             return self._trace_on_workers(args, axis, jobs, t_seeds, y_seeds, length, pos,
                                           qual, flg, progress)
         finally:
-            self.stage_wall += time.perf_counter() - w0
+            dt = time.perf_counter() - w0
+            self.stage_wall += dt
             self.stage_cpu += time.thread_time() - c0
+            self.rounds.append((axis, len(jobs), m, dt))
 
     def _trace_on_workers(self, args, axis, jobs, t_seeds, y_seeds, length, pos, qual, flg,
                           progress):
@@ -872,6 +876,7 @@ def trace_surface_tiled(volume, seed, *, client=None, scheduler: str | None = No
                     cl.run(_drop_cache, token)
         wall, cpu = time.perf_counter() - w0, time.thread_time() - c0
         s.info["tiles"] = sum(e.tiles_run for e in engines)
+        s.info["tiles_rounds"] = [r for e in engines for r in e.rounds]
         on_tiles = (stats_time[0] + sum(e.stage_wall for e in engines),
                     stats_time[1] + sum(e.stage_cpu for e in engines))
         # where this process's time went: waiting on the workers' stages, or working

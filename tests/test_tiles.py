@@ -266,3 +266,17 @@ def test_worker_chunk_reads_equal_zarr(vol, tmp_path, fmt):
         assert np.array_equal(got, lazy[il, xl].values, equal_nan=True)
     # anything but plain indexing of the stored values is read by zarr
     assert LazyVolume(lazy * 2)._chunks is None
+
+
+def test_an_roi_keeps_every_worker_busy(client):
+    from horizon.bricks import BrickLoader
+    from horizon.tiles import TileSections
+
+    allowed = np.zeros((64, 40), bool)
+    allowed[:16] = True  # an ROI over the first 16 inlines: inline tiles 0-3 of 16
+    eng = TileSections(BrickLoader(np.zeros((64, 40, 5), np.float32), allowed), client,
+                       tile_bytes=4 * 40 * 5 * 4)
+    assert eng.length[1] == 4
+    homes = [eng.home(1, k)["workers"][0] for k in range(4)]
+    assert homes[0] == homes[1] != homes[2] == homes[3]  # both workers, in runs
+    assert all(eng.home(1, k)["allow_other_workers"] for k in range(16))

@@ -541,6 +541,11 @@ class TileSections:
         self.length = {a: _tile_length(self.shape, a, itemsize, chunks, n_workers, tile_bytes)
                        for a in (0, 1)}
         self.tiles_run = 0
+        #: predicted calls (see :meth:`_speculate`): inputs -> futures, or the result
+        self._spec: dict[tuple, Any] = {}
+        self._spec_bb = None
+        self._calls = 0
+        self.predicted = 0  # calls served by a prediction
         #: the rounds of section tiles on the workers: (kind, tiles, sections, wall s)
         self.rounds: list[tuple[int, int, int, float]] = []
         self._active: dict[int, dict[int, int]] = {}
@@ -649,11 +654,17 @@ class TileSections:
         if m == 0:
             return pos, qual, flg
         length = self.length[axis]
-        kk = lines // length
-        jobs = []
-        for k in np.unique(kk):
-            sel = np.flatnonzero(kk == k)
-            jobs.append((int(k), sel, lines[sel] - int(k) * length))
+        if self.client is not None:
+            w0, c0 = time.perf_counter(), time.thread_time()
+            try:
+                return self._trace_on_workers(args, axis, lines, t_seeds, y_seeds, pos, qual,
+                                              flg, progress)
+            finally:
+                dt = time.perf_counter() - w0
+                self.stage_wall += dt
+                self.stage_cpu += time.thread_time() - c0
+                self.rounds.append((axis, len(np.unique(lines // length)), m, dt))
+        jobs = self._jobs(axis, lines)
         self.tiles_run += len(jobs)
         if self.client is None:
             for k, sel, local in jobs:
@@ -666,30 +677,91 @@ class TileSections:
                 pos[sel], qual[sel], flg[sel] = res
                 if progress is not None:
                     progress(sel.size)
-            return pos, qual, flg
-        w0, c0 = time.perf_counter(), time.thread_time()
-        try:
-            return self._trace_on_workers(args, axis, jobs, t_seeds, y_seeds, length, pos,
-                                          qual, flg, progress)
-        finally:
-            dt = time.perf_counter() - w0
-            self.stage_wall += dt
-            self.stage_cpu += time.thread_time() - c0
-            self.rounds.append((axis, len(jobs), m, dt))
+        return pos, qual, flg
 
-    def _trace_on_workers(self, args, axis, jobs, t_seeds, y_seeds, length, pos, qual, flg,
-                          progress):
-        from distributed import as_completed
+    def _jobs(self, axis: int, lines: np.ndarray) -> list:
+        """``(tile, rows of lines in it, lines counted from the tile's first)``."""
+        length = self.length[axis]
+        kk = lines // length
+        jobs = []
+        for k in np.unique(kk):
+            sel = np.flatnonzero(kk == k)
+            jobs.append((int(k), sel, lines[sel] - int(k) * length))
+        return jobs
 
+    def _submit(self, args, axis, lines, t_seeds, y_seeds) -> dict:
+        """Submit the tiles of these sections: ``{key: (tile, rows, future)}``."""
+        jobs = self._jobs(axis, lines)
+        self.tiles_run += len(jobs)
         futs = {}
         for k, sel, local in jobs:
             fut = self.client.submit(
-                self.tile_fn, self._loader_ref, self.scale, args, axis, k, length, local,
-                t_seeds[sel], y_seeds[sel], self.numba_threads, self.token,
+                self.tile_fn, self._loader_ref, self.scale, args, axis, k, self.length[axis],
+                local, t_seeds[sel], y_seeds[sel], self.numba_threads, self.token,
                 self.cache_bytes, retries=self.retries, pure=False,
                 key=f"horizon-tile-{self._run}-{axis}-{k}-{uuid.uuid4().hex[:6]}",
                 **self.home(axis, k))
             futs[fut.key] = (k, sel, fut)
+        return futs
+
+    @staticmethod
+    def _spec_key(args, axis, lines, t_seeds, y_seeds) -> tuple:
+        import pickle
+
+        return (axis, lines.tobytes(), t_seeds.tobytes(), y_seeds.tobytes(),
+                pickle.dumps((args,)))
+
+    def _speculate(self, args, axis, lines, t_seeds, y_seeds) -> None:
+        """Submit now the sections ``trace_surface`` will ask for next, when they are
+        known already: with the first backbone (the seed's section of one kind) the
+        second order's backbone (the seed's section of the other kind: it needs only the
+        seed), and with the first order's ribs the second order's ribs (seeded on that
+        backbone), so the two orders' ribs share one round of tiles on the workers and
+        no worker waits at the border between the orders. A prediction is used only for
+        a call with exactly its inputs (sections, seeds, settings); else it is dropped."""
+        calls = self._calls
+        self._calls += 1
+        if calls == 0 and lines.size == 1:  # the first backbone -> the other one
+            other = (1 - axis, t_seeds.copy(), lines.copy(), y_seeds.copy())
+            key = self._spec_key(args, *other)
+            self._spec[key] = self._submit(args, *other)
+            self._spec_bb = (key, other)
+        elif calls == 1 and self._spec_bb is not None:  # the first ribs -> the others
+            key, (bb_axis, bb_line, _, _) = self._spec_bb
+            bpos = np.empty((1, self.shape[1] if bb_axis == 1 else self.shape[0]))
+            bq, bf = np.empty_like(bpos), np.empty(bpos.shape, np.uint8)
+            self._spec[key] = self._collect(self._spec.pop(key), bb_axis, bpos, bq, bf)
+            ts = np.flatnonzero(np.isfinite(bpos[0])).astype(np.int64)
+            if ts.size:
+                rib = (1 - bb_axis, ts, np.full(ts.shape, int(bb_line[0]), np.int64),
+                       np.ascontiguousarray(bpos[0, ts], dtype=np.float64))
+                self._spec[self._spec_key(args, *rib)] = self._submit(args, *rib)
+
+    def _trace_on_workers(self, args, axis, lines, t_seeds, y_seeds, pos, qual, flg,
+                          progress):
+        key = self._spec_key(args, axis, lines, t_seeds, y_seeds)
+        got = self._spec.pop(key, None)
+        self.predicted += got is not None
+        if got is None:
+            futs = self._submit(args, axis, lines, t_seeds, y_seeds)
+            self._speculate(args, axis, lines, t_seeds, y_seeds)
+        elif isinstance(got, tuple):  # traced already (a predicted backbone)
+            for a, b in zip((pos, qual, flg), got):
+                a[...] = b
+            if progress is not None:
+                progress(lines.size)
+            return pos, qual, flg
+        else:
+            futs = got
+            self._speculate(args, axis, lines, t_seeds, y_seeds)
+        self._collect(futs, axis, pos, qual, flg, progress)
+        return pos, qual, flg
+
+    def _collect(self, futs: dict, axis, pos, qual, flg, progress=None):
+        """Results of submitted tiles into ``pos, qual, flg`` as they come; a failed tile
+        stops everything with a one-line error naming it."""
+        from distributed import as_completed
+
         try:
             for fut in as_completed([f for _, _, f in futs.values()], loop=self.client.loop):
                 k, sel, _ = futs[fut.key]
@@ -704,6 +776,7 @@ class TileSections:
         except BaseException:
             for _, _, f in futs.values():
                 f.cancel()
+            self.close()
             raise
         return pos, qual, flg
 
@@ -772,7 +845,12 @@ class TileSections:
         return _tile_gatherer(self, allowed)
 
     def close(self) -> None:
-        """Release the engine (nothing to release: the caller owns the client)."""
+        """Cancel the predicted sections not asked for (the caller owns the client)."""
+        for got in self._spec.values():
+            if isinstance(got, dict):
+                for _, _, f in got.values():
+                    f.cancel()
+        self._spec.clear()
 
 
 def trace_surface_tiled(volume, seed, *, client=None, scheduler: str | None = None,
@@ -877,6 +955,7 @@ def trace_surface_tiled(volume, seed, *, client=None, scheduler: str | None = No
         wall, cpu = time.perf_counter() - w0, time.thread_time() - c0
         s.info["tiles"] = sum(e.tiles_run for e in engines)
         s.info["tiles_rounds"] = [r for e in engines for r in e.rounds]
+        s.info["tiles_predicted"] = sum(e.predicted for e in engines)
         on_tiles = (stats_time[0] + sum(e.stage_wall for e in engines),
                     stats_time[1] + sum(e.stage_cpu for e in engines))
         # where this process's time went: waiting on the workers' stages, or working

@@ -98,8 +98,16 @@ def client():
 def test_distributed_equals_in_memory(case, store, client):
     da, seed, ev, ref = case
     # a path: every worker opens the Zarr store and reads only its tiles
-    assert_same(ref, trace_surface_tiled(str(store), seed, event=ev, client=client,
-                                         tile_bytes=TILE))
+    got = trace_surface_tiled(str(store), seed, event=ev, client=client, tile_bytes=TILE)
+    assert_same(ref, got)
+    # the second order's backbone and ribs were traced with the first order's
+    assert got.info["tiles_predicted"] == 2
+    # one order only: the other backbone, predicted, is dropped unused
+    for order in ("iline", "xline"):
+        one = trace_surface_tiled(str(store), seed, event=ev, client=client,
+                                  tile_bytes=TILE, order=order)
+        assert_same(trace_surface(case[0], seed, event=ev, workers=1, order=order), one)
+        assert one.info["tiles_predicted"] == 0
     # an in-memory array, scattered once
     assert_same(ref, trace_surface_tiled(da, seed, event=ev, client=client,
                                          tile_bytes=TILE))

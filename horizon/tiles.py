@@ -3,26 +3,35 @@
 :func:`trace_surface_tiled` runs :func:`horizon.trace_surface` with its section tracing
 handed to :class:`TileSections`: the volume is cut into *tiles*, bands of consecutive
 whole sections (``data[:, b0:b1]`` for the crossline ribs, ``data[b0:b1]`` for the
-inline ribs, as :mod:`horizon.bricks` cuts bricks). The surface advances in stages —
-the backbones through the seed, then the ribs of each order, then each round of the
-hole filling — and at every stage the tiles that hold sections to trace are traced in
+inline ribs, as :mod:`horizon.bricks` cuts bricks). The surface advances in rounds —
+the backbones through the seed, then the ribs of both orders, then each round of the
+hole filling — and in every round the tiles that hold sections to trace are traced in
 parallel, each by one task that reads only its tile (a worker opens the SEG-Y / Zarr /
-MDIO itself: the volume travels as its path or dask graph, an in-memory array is
-scattered once). The seeds are handed across tile borders by the stage before: a rib's
+MDIO itself: the volume travels as its path or dask graph, once; an in-memory array is
+scattered once). The seeds are handed across tile borders by the round before: a rib's
 seed is its point on the backbone, a filled line's seed its best traced neighbour on the
 merged surface, which may lie in any tile. A tile reads its sections whole, so it
 needs no halo along the sections; across them, the cross-tile steps (merge, lateral
-check, amplitudes, dips) run on the merged 2-D surface in this process. Every section
-is traced from the same seed with the same data as in one process, so the surface is
-the same as :func:`horizon.trace_surface` gives, bit for bit (tested).
+check, global step, amplitudes, dips) run on the merged 2-D surface in this process.
+Every section is traced from the same seed with the same data as in one process, so
+the surface is the same as :func:`horizon.trace_surface` gives, bit for bit (tested).
+
+Rounds: the second order's backbone needs only the seed and its ribs only that
+backbone, so both are submitted with the first order's (:meth:`TileSections.
+_speculate`; used only for a call with exactly those inputs): the ribs of both orders
+are one round, and no worker waits at the border between the orders.
 
 Reading: a tile is a whole number of the store's chunks (no chunk is decoded for two
-tiles), and tile ``k`` of each kind runs on the same worker at every stage, which keeps
-the raw tiles it read in an LRU (a quarter of its memory limit by default,
-``cache_bytes``): the statistics pass reads the inline tiles once, the ribs of the
-crossline order, the hole filling and the amplitudes find them there, so each worker
-reads its share of the volume about twice (inline and crossline tiles) instead of once
-per stage. The cache is dropped when the surface is done.
+tiles); a worker reads a Zarr store's chunk files in its own thread
+(:mod:`horizon.bricks`). Tile ``k`` of each kind runs on the same worker at every round
+(the tiles with traces to trace dealt out evenly, work stealing off in
+:func:`horizon.distributed.local_cluster`), which keeps the raw tiles it read in an LRU
+(a quarter of its memory limit by default, ``cache_bytes``): the statistics pass reads
+the inline tiles, each worker then reads its crossline tiles while the client checks
+the statistics, and every later round (ribs, hole filling, the global step's traces,
+amplitudes) finds them there — each worker reads its share of the volume twice
+(inline and crossline tiles) and the client none of it. The cache is dropped when the
+surface is done.
 
 Resilience: a tile task that raises is retried (``retries``); a tile whose worker dies
 is rescheduled by the scheduler on another worker (distributed's ``allowed-failures``).

@@ -178,3 +178,23 @@ def test_local_cluster_settings():
     with local_cluster(1) as cluster:
         assert len(cluster.workers) == 1
         assert all(w.nthreads == 1 for w in cluster.workers.values())
+
+
+def _worker_settings():
+    import dask
+
+    return (dask.config.get("distributed.worker.profile.enabled"),
+            dask.config.get("distributed.admin.tick.interval"))
+
+
+def test_local_cluster_is_quiet():
+    from horizon.distributed import QUIET, local_cluster
+
+    with local_cluster(1) as cluster, distributed.Client(cluster,
+                                                         set_as_default=False) as c:
+        # the workers inherit the settings; the scheduler starts without work stealing
+        assert set(c.run(_worker_settings).values()) == {
+            (False, QUIET["distributed.admin.tick.interval"])}
+        assert "stealing" not in cluster.scheduler.extensions
+    with local_cluster(1, quiet=False) as cluster:
+        assert "stealing" in cluster.scheduler.extensions

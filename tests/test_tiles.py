@@ -288,3 +288,11 @@ def test_an_roi_keeps_every_worker_busy(client):
     homes = [eng.home(1, k)["workers"][0] for k in range(4)]
     assert homes[0] == homes[1] != homes[2] == homes[3]  # both workers, in runs
     assert all(eng.home(1, k)["allow_other_workers"] for k in range(16))
+
+
+def test_a_scheduler_address_gives_the_same_surface(case, store, client):
+    _da, seed, ev, ref = case
+    got = trace_surface_tiled(str(store), seed, event=ev, tile_bytes=TILE,
+                              scheduler=client.scheduler.address)
+    assert_same(ref, got)
+    assert got.info["tiles_predicted"] == 2

@@ -577,7 +577,8 @@ class TileSections:
             if isinstance(loader.volume, np.ndarray):
                 [self._loader_ref] = client.scatter([loader], broadcast=True, hash=False)
             else:
-                self._loader_ref = client.submit(_same, loader, pure=False,
+                # (ahead of the workers' queued prefetches: every tile task needs it)
+                self._loader_ref = client.submit(_same, loader, pure=False, priority=1,
                                                  key=f"horizon-loader-{self._run}")
 
     def home(self, axis: int, k: int) -> dict:

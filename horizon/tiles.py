@@ -3,26 +3,35 @@
 :func:`trace_surface_tiled` runs :func:`horizon.trace_surface` with its section tracing
 handed to :class:`TileSections`: the volume is cut into *tiles*, bands of consecutive
 whole sections (``data[:, b0:b1]`` for the crossline ribs, ``data[b0:b1]`` for the
-inline ribs, as :mod:`horizon.bricks` cuts bricks). The surface advances in stages —
-the backbones through the seed, then the ribs of each order, then each round of the
-hole filling — and at every stage the tiles that hold sections to trace are traced in
+inline ribs, as :mod:`horizon.bricks` cuts bricks). The surface advances in rounds —
+the backbones through the seed, then the ribs of both orders, then each round of the
+hole filling — and in every round the tiles that hold sections to trace are traced in
 parallel, each by one task that reads only its tile (a worker opens the SEG-Y / Zarr /
-MDIO itself: the volume travels as its path or dask graph, an in-memory array is
-scattered once). The seeds are handed across tile borders by the stage before: a rib's
+MDIO itself: the volume travels as its path or dask graph, once; an in-memory array is
+scattered once). The seeds are handed across tile borders by the round before: a rib's
 seed is its point on the backbone, a filled line's seed its best traced neighbour on the
 merged surface, which may lie in any tile. A tile reads its sections whole, so it
 needs no halo along the sections; across them, the cross-tile steps (merge, lateral
-check, amplitudes, dips) run on the merged 2-D surface in this process. Every section
-is traced from the same seed with the same data as in one process, so the surface is
-the same as :func:`horizon.trace_surface` gives, bit for bit (tested).
+check, global step, amplitudes, dips) run on the merged 2-D surface in this process.
+Every section is traced from the same seed with the same data as in one process, so
+the surface is the same as :func:`horizon.trace_surface` gives, bit for bit (tested).
+
+Rounds: the second order's backbone needs only the seed and its ribs only that
+backbone, so both are submitted with the first order's (:meth:`TileSections.
+_speculate`; used only for a call with exactly those inputs): the ribs of both orders
+are one round, and no worker waits at the border between the orders.
 
 Reading: a tile is a whole number of the store's chunks (no chunk is decoded for two
-tiles), and tile ``k`` of each kind runs on the same worker at every stage, which keeps
-the raw tiles it read in an LRU (a quarter of its memory limit by default,
-``cache_bytes``): the statistics pass reads the inline tiles once, the ribs of the
-crossline order, the hole filling and the amplitudes find them there, so each worker
-reads its share of the volume about twice (inline and crossline tiles) instead of once
-per stage. The cache is dropped when the surface is done.
+tiles); a worker reads a Zarr store's chunk files in its own thread
+(:mod:`horizon.bricks`). Tile ``k`` of each kind runs on the same worker at every round
+(the tiles with traces to trace dealt out evenly, work stealing off in
+:func:`horizon.distributed.local_cluster`), which keeps the raw tiles it read in an LRU
+(a quarter of its memory limit by default, ``cache_bytes``): the statistics pass reads
+the inline tiles, each worker then reads its crossline tiles while the client checks
+the statistics, and every later round (ribs, hole filling, the global step's traces,
+amplitudes) finds them there — each worker reads its share of the volume twice
+(inline and crossline tiles) and the client none of it. The cache is dropped when the
+surface is done.
 
 Resilience: a tile task that raises is retried (``retries``); a tile whose worker dies
 is rescheduled by the scheduler on another worker (distributed's ``allowed-failures``).
@@ -76,6 +85,8 @@ class _TileCache:
         self.hits = 0
         self.misses = 0
         self._lock = threading.Lock()
+        #: surfaces whose tiles were dropped: a late prefetch must not bring them back
+        self._dropped: set = set()
 
     def get(self, key):
         with self._lock:
@@ -89,7 +100,7 @@ class _TileCache:
 
     def put(self, key, arr: np.ndarray, budget: int) -> None:
         with self._lock:
-            if key in self._d or arr.nbytes > budget:
+            if key in self._d or arr.nbytes > budget or key[0] in self._dropped:
                 return
             self._d[key] = arr
             self.nbytes += arr.nbytes
@@ -99,6 +110,7 @@ class _TileCache:
 
     def drop(self, token) -> None:
         with self._lock:
+            self._dropped.add(token)
             for key in [k for k in self._d if k[0] == token]:
                 self.nbytes -= self._d.pop(key).nbytes
 
@@ -259,6 +271,143 @@ def _amplitude_tile(loader: BrickLoader, b0: int, b1: int, z: np.ndarray, cubic,
     return out
 
 
+def _tile_block(loader: BrickLoader, token, k: int, length: int, cache_bytes):
+    """On a worker: the raw inline tile ``k`` (from its cache when an earlier stage of
+    this surface read it there), for the global step in the client."""
+    t = time.process_time()
+    il, xl = brick_slices(loader.shape, 1, k, length)
+    raw = _loader_raw(loader, token, il, xl, cache_bytes)
+    _count("read", t)
+    return raw
+
+
+def _tile_traces(loader: BrickLoader, token, k: int, length: int, cache_bytes,
+                 ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
+    """On a worker: the raw traces ``(ii, jj)`` (inline ``ii`` counted from the tile's
+    first) of inline tile ``k``, shape (n, n_samples)."""
+    return _tile_block(loader, token, k, length, cache_bytes)[ii, jj]
+
+
+class _WorkerRows:
+    """What :class:`horizon.globalsurf.TraceGatherer` reads from a loader (``raw``,
+    ``valid``, ``shape``), served from the inline tiles the workers keep: the global
+    step in the client then receives each tile once per pass over the volume (no
+    decoding of the store in the client, whose strips of 33 inlines across 64-inline
+    chunks decoded every chunk two or three times), the next tile fetched while the
+    step works on the current one."""
+
+    def __init__(self, eng: TileSections, keep: int = 3) -> None:
+        self.eng = eng
+        self.loader = eng.loader
+        self.length = eng.length[1]
+        self.keep = keep
+        self._lru: OrderedDict[int, np.ndarray] = OrderedDict()
+        self._pending: dict[int, Any] = {}
+        self.fetched = 0
+
+    @property
+    def shape(self):
+        return self.loader.shape
+
+    @property
+    def per_sample(self) -> bool:
+        return self.loader.per_sample
+
+    def valid(self, il, xl, raw):
+        return self.loader.valid(il, xl, raw)
+
+    def _n_tiles(self) -> int:
+        return -(-self.shape[0] // self.length)
+
+    def _submit(self, fn, k: int, *extra):
+        e = self.eng
+        return e.client.submit(fn, e._loader_ref, e.token, k, self.length, e.cache_bytes,
+                               *extra, retries=e.retries, pure=False,
+                               key=f"horizon-rows-{e._run}-{k}-{uuid.uuid4().hex[:6]}",
+                               **e.home(1, k))
+
+    def _result(self, k: int, fut):
+        w0, c0 = time.perf_counter(), time.thread_time()
+        try:
+            return fut.result()
+        except Exception as exc:
+            raise self.eng._fail(1, k, exc, self.eng.retries + 1) from exc
+        finally:
+            self.eng.stage_wall += time.perf_counter() - w0
+            self.eng.stage_cpu += time.thread_time() - c0
+
+    def prefetch(self, k: int) -> None:
+        if 0 <= k < self._n_tiles() and k not in self._lru and k not in self._pending:
+            self._pending[k] = self._submit(_tile_block, k)
+
+    def tile(self, k: int) -> np.ndarray:
+        if k in self._lru:
+            self._lru.move_to_end(k)
+            return self._lru[k]
+        self.prefetch(k)
+        raw = self._result(k, self._pending.pop(k))
+        self.fetched += 1
+        self._lru[k] = raw
+        while len(self._lru) > self.keep:
+            self._lru.popitem(last=False)
+        return raw
+
+    def raw(self, il: slice, xl: slice) -> np.ndarray:
+        a, b, _ = il.indices(self.shape[0])
+        if b <= a:
+            return self.loader.raw(il, xl)
+        k0, k1 = a // self.length, (b - 1) // self.length
+        parts = []
+        for k in range(k0, k1 + 1):
+            t0 = k * self.length
+            parts.append(self.tile(k)[max(a - t0, 0): b - t0, xl])
+        self.prefetch(k1 + 1)  # the step reads the volume strip by strip, downwards
+        return np.ascontiguousarray(parts[0] if len(parts) == 1 else np.concatenate(parts))
+
+    def traces(self, ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
+        """Raw traces ``(ii, jj)``, shape (n, n_samples): from the tiles held here, the
+        others by one task per tile on its worker (a few traces, not the tile)."""
+        out = np.empty((ii.size, self.shape[2]), self.loader.volume.dtype)
+        kk = ii // self.length
+        futs = {}
+        for k in np.unique(kk):
+            sel = np.flatnonzero(kk == k)
+            k = int(k)
+            li = ii[sel] - k * self.length
+            if k in self._lru:
+                out[sel] = self._lru[k][li, jj[sel]]
+            else:
+                futs[k] = (sel, self._submit(_tile_traces, k, li, jj[sel]))
+        for k, (sel, fut) in futs.items():
+            out[sel] = self._result(k, fut)
+        return out
+
+
+def _tile_gatherer(eng: TileSections, allowed: np.ndarray):
+    """A :class:`horizon.globalsurf.TraceGatherer` reading through :class:`_WorkerRows`
+    (the same values as reading the loader: the raw tiles are the loader's)."""
+    from .globalsurf import TraceGatherer
+
+    class _TileGatherer(TraceGatherer):
+        def __call__(self, ii, jj):
+            ii = np.asarray(ii, np.int64)
+            jj = np.asarray(jj, np.int64)
+            rows: _WorkerRows = self.loader
+            raw = rows.traces(ii, jj)
+            tr = np.asarray(raw, dtype=np.float64)
+            ok = np.ones(tr.shape, bool)
+            if rows.per_sample:
+                for k, (i, j) in enumerate(zip(ii, jj)):
+                    sl = (slice(int(i), int(i) + 1), slice(int(j), int(j) + 1))
+                    v = rows.valid(*sl, raw[k][None, None])
+                    if v is not None:
+                        ok[k] = v[0, 0]
+            ok &= np.isfinite(tr) & self.allowed[ii, jj][:, None]
+            return np.where(ok, tr, 0.0), ok.astype(np.uint8)
+
+    return _TileGatherer(None, None, allowed, _WorkerRows(eng))
+
+
 def _gather(client, futs: dict, describe) -> dict:
     """Results of ``{key: (label, future)}`` as they come; a failure names its tile."""
     from distributed import as_completed
@@ -292,24 +441,50 @@ def _home(addrs: list[str], k: int, n_tiles: int) -> dict:
             "allow_other_workers": True}
 
 
+def _prefetch_tile(volume, token, il: slice, xl: slice, cache_bytes) -> None:
+    """On a worker, when it has nothing else to do: read a tile into its cache."""
+    t = time.process_time()
+    _read_block(volume, token, il, xl, cache_bytes)
+    _count("read", t)
+
+
 def distributed_stats(client, volume, step: int, *, retries: int = 2,
                       tile_bytes: int | None = None, token=None,
-                      cache_bytes: int | None = None):
+                      cache_bytes: int | None = None, prefetch: list | None = None):
     """:func:`horizon.bricks.stream_stats` with the inline tiles read on the workers
-    (the tiles of :class:`TileSections`, on the workers that trace them later)."""
+    (the tiles of :class:`TileSections`, on the workers that trace them later).
+
+    ``prefetch``: a list that receives the futures of the crossline tiles each worker
+    then reads into its cache while it would otherwise wait (the client checks the
+    statistics and the seed, and traces the first backbone): the ribs of the first order
+    find them there. Keep the list until the surface is done (a released future is
+    cancelled); a failed prefetch is only a cache miss later."""
     ni, nx, ns = volume.shape
     addrs = _worker_addresses(client)
-    length = _tile_length(volume.shape, 1, volume.dtype.itemsize, volume_chunks(volume),
+    chunks = volume_chunks(volume)
+    length = _tile_length(volume.shape, 1, volume.dtype.itemsize, chunks,
                           max(1, len(addrs)), tile_bytes)
     n_tiles = -(-ni // length)
     run = uuid.uuid4().hex[:8]
+    # the volume (a path or small graph) is pickled once, not with every tile: as the
+    # result of a task, which the scheduler recomputes if its worker dies
+    vol_ref = client.submit(_same, volume, pure=False, key=f"horizon-volume-{run}")
     futs = {}
     for b0 in range(0, ni, length):
         b1 = min(b0 + length, ni)
-        f = client.submit(_stats_tile, volume, b0, b1, step, token, cache_bytes,
+        f = client.submit(_stats_tile, vol_ref, b0, b1, step, token, cache_bytes,
                           retries=retries, pure=False, key=f"horizon-stats-{run}-{b0}",
                           **_home(addrs, b0 // length, n_tiles))
         futs[f.key] = ((b0, b1), f)
+    if prefetch is not None and token is not None and cache_bytes != 0:
+        xlen = _tile_length(volume.shape, 0, volume.dtype.itemsize, chunks,
+                            max(1, len(addrs)), tile_bytes)
+        nxt = -(-nx // xlen)
+        for k in range(nxt):
+            il, xl = brick_slices(volume.shape, 0, k, xlen)
+            prefetch.append(client.submit(
+                _prefetch_tile, vol_ref, token, il, xl, cache_bytes, pure=False,
+                priority=-1, key=f"horizon-prefetch-{run}-{k}", **_home(addrs, k, nxt)))
 
     def fail(label, exc):
         msg = " ".join(f"{type(exc).__name__}: {exc}".split())
@@ -375,6 +550,16 @@ class TileSections:
         self.length = {a: _tile_length(self.shape, a, itemsize, chunks, n_workers, tile_bytes)
                        for a in (0, 1)}
         self.tiles_run = 0
+        #: predicted calls (see :meth:`_speculate`): inputs -> futures, or the result
+        self._spec: dict[tuple, Any] = {}
+        self._spec_bb = None
+        self._calls = 0
+        self.predicted = 0  # calls served by a prediction
+        #: the rounds of section tiles on the workers: (kind, tiles, sections, wall s)
+        self.rounds: list[tuple[int, int, int, float]] = []
+        self._active: dict[int, dict[int, int]] = {}
+        self._n_active: dict[int, int] = {}
+        self._n_tiles: dict[int, int] = {}
         #: wall seconds this process waited on tile stages, and its CPU (this thread)
         #: spent submitting and collecting them: the rest of the surface's time in this
         #: process is its own work (merge, fill bookkeeping, checks), on the critical path
@@ -392,8 +577,28 @@ class TileSections:
             if isinstance(loader.volume, np.ndarray):
                 [self._loader_ref] = client.scatter([loader], broadcast=True, hash=False)
             else:
-                self._loader_ref = client.submit(_same, loader, pure=False,
+                # (ahead of the workers' queued prefetches: every tile task needs it)
+                self._loader_ref = client.submit(_same, loader, pure=False, priority=1,
                                                  key=f"horizon-loader-{self._run}")
+
+    def home(self, axis: int, k: int) -> dict:
+        """Where tile ``k`` of kind ``axis`` runs (``client.submit`` keywords): the
+        tiles holding traces to trace (inside the ROI, live, unmasked) are dealt out in
+        consecutive runs, the same way at every stage (so a worker finds the raw tiles
+        it read before; without work stealing, which would move them, an ROI in one
+        corner still keeps every worker busy); any other worker if that one is gone."""
+        if axis not in self._active:
+            n = self.shape[1] if axis == 0 else self.shape[0]
+            length = self.length[axis]
+            used = self.loader.allowed.any(axis=axis)  # per section of that kind
+            self._active[axis] = {int(t): r for r, t in enumerate(
+                np.unique(np.flatnonzero(used) // length))}
+            self._n_active[axis] = max(1, len(self._active[axis]))
+            self._n_tiles[axis] = -(-n // length)
+        rank = self._active[axis].get(k)
+        if rank is None:
+            return _home(self._addrs, k, self._n_tiles[axis])
+        return _home(self._addrs, rank, self._n_active[axis])
 
     def describe(self, axis: int, k: int) -> str:
         """A human name of one tile, for error messages.
@@ -459,11 +664,17 @@ class TileSections:
         if m == 0:
             return pos, qual, flg
         length = self.length[axis]
-        kk = lines // length
-        jobs = []
-        for k in np.unique(kk):
-            sel = np.flatnonzero(kk == k)
-            jobs.append((int(k), sel, lines[sel] - int(k) * length))
+        if self.client is not None:
+            w0, c0 = time.perf_counter(), time.thread_time()
+            try:
+                return self._trace_on_workers(args, axis, lines, t_seeds, y_seeds, pos, qual,
+                                              flg, progress)
+            finally:
+                dt = time.perf_counter() - w0
+                self.stage_wall += dt
+                self.stage_cpu += time.thread_time() - c0
+                self.rounds.append((axis, len(np.unique(lines // length)), m, dt))
+        jobs = self._jobs(axis, lines)
         self.tiles_run += len(jobs)
         if self.client is None:
             for k, sel, local in jobs:
@@ -476,30 +687,91 @@ class TileSections:
                 pos[sel], qual[sel], flg[sel] = res
                 if progress is not None:
                     progress(sel.size)
-            return pos, qual, flg
-        w0, c0 = time.perf_counter(), time.thread_time()
-        try:
-            return self._trace_on_workers(args, axis, jobs, t_seeds, y_seeds, length, pos,
-                                          qual, flg, progress)
-        finally:
-            self.stage_wall += time.perf_counter() - w0
-            self.stage_cpu += time.thread_time() - c0
+        return pos, qual, flg
 
-    def _trace_on_workers(self, args, axis, jobs, t_seeds, y_seeds, length, pos, qual, flg,
-                          progress):
-        from distributed import as_completed
+    def _jobs(self, axis: int, lines: np.ndarray) -> list:
+        """``(tile, rows of lines in it, lines counted from the tile's first)``."""
+        length = self.length[axis]
+        kk = lines // length
+        jobs = []
+        for k in np.unique(kk):
+            sel = np.flatnonzero(kk == k)
+            jobs.append((int(k), sel, lines[sel] - int(k) * length))
+        return jobs
 
+    def _submit(self, args, axis, lines, t_seeds, y_seeds) -> dict:
+        """Submit the tiles of these sections: ``{key: (tile, rows, future)}``."""
+        jobs = self._jobs(axis, lines)
+        self.tiles_run += len(jobs)
         futs = {}
-        n = self.shape[1] if axis == 0 else self.shape[0]
-        n_tiles = -(-n // length)
         for k, sel, local in jobs:
             fut = self.client.submit(
-                self.tile_fn, self._loader_ref, self.scale, args, axis, k, length, local,
-                t_seeds[sel], y_seeds[sel], self.numba_threads, self.token,
+                self.tile_fn, self._loader_ref, self.scale, args, axis, k, self.length[axis],
+                local, t_seeds[sel], y_seeds[sel], self.numba_threads, self.token,
                 self.cache_bytes, retries=self.retries, pure=False,
                 key=f"horizon-tile-{self._run}-{axis}-{k}-{uuid.uuid4().hex[:6]}",
-                **_home(self._addrs, k, n_tiles))
+                **self.home(axis, k))
             futs[fut.key] = (k, sel, fut)
+        return futs
+
+    @staticmethod
+    def _spec_key(args, axis, lines, t_seeds, y_seeds) -> tuple:
+        import pickle
+
+        return (axis, lines.tobytes(), t_seeds.tobytes(), y_seeds.tobytes(),
+                pickle.dumps((args,)))
+
+    def _speculate(self, args, axis, lines, t_seeds, y_seeds) -> None:
+        """Submit now the sections ``trace_surface`` will ask for next, when they are
+        known already: with the first backbone (the seed's section of one kind) the
+        second order's backbone (the seed's section of the other kind: it needs only the
+        seed), and with the first order's ribs the second order's ribs (seeded on that
+        backbone), so the two orders' ribs share one round of tiles on the workers and
+        no worker waits at the border between the orders. A prediction is used only for
+        a call with exactly its inputs (sections, seeds, settings); else it is dropped."""
+        calls = self._calls
+        self._calls += 1
+        if calls == 0 and lines.size == 1:  # the first backbone -> the other one
+            other = (1 - axis, t_seeds.copy(), lines.copy(), y_seeds.copy())
+            key = self._spec_key(args, *other)
+            self._spec[key] = self._submit(args, *other)
+            self._spec_bb = (key, other)
+        elif calls == 1 and self._spec_bb is not None:  # the first ribs -> the others
+            key, (bb_axis, bb_line, _, _) = self._spec_bb
+            bpos = np.empty((1, self.shape[1] if bb_axis == 1 else self.shape[0]))
+            bq, bf = np.empty_like(bpos), np.empty(bpos.shape, np.uint8)
+            self._spec[key] = self._collect(self._spec.pop(key), bb_axis, bpos, bq, bf)
+            ts = np.flatnonzero(np.isfinite(bpos[0])).astype(np.int64)
+            if ts.size:
+                rib = (1 - bb_axis, ts, np.full(ts.shape, int(bb_line[0]), np.int64),
+                       np.ascontiguousarray(bpos[0, ts], dtype=np.float64))
+                self._spec[self._spec_key(args, *rib)] = self._submit(args, *rib)
+
+    def _trace_on_workers(self, args, axis, lines, t_seeds, y_seeds, pos, qual, flg,
+                          progress):
+        key = self._spec_key(args, axis, lines, t_seeds, y_seeds)
+        got = self._spec.pop(key, None)
+        self.predicted += got is not None
+        if got is None:
+            futs = self._submit(args, axis, lines, t_seeds, y_seeds)
+            self._speculate(args, axis, lines, t_seeds, y_seeds)
+        elif isinstance(got, tuple):  # traced already (a predicted backbone)
+            for a, b in zip((pos, qual, flg), got):
+                a[...] = b
+            if progress is not None:
+                progress(lines.size)
+            return pos, qual, flg
+        else:
+            futs = got
+            self._speculate(args, axis, lines, t_seeds, y_seeds)
+        self._collect(futs, axis, pos, qual, flg, progress)
+        return pos, qual, flg
+
+    def _collect(self, futs: dict, axis, pos, qual, flg, progress=None):
+        """Results of submitted tiles into ``pos, qual, flg`` as they come; a failed tile
+        stops everything with a one-line error naming it."""
+        from distributed import as_completed
+
         try:
             for fut in as_completed([f for _, _, f in futs.values()], loop=self.client.loop):
                 k, sel, _ = futs[fut.key]
@@ -514,6 +786,7 @@ class TileSections:
         except BaseException:
             for _, _, f in futs.values():
                 f.cancel()
+            self.close()
             raise
         return pos, qual, flg
 
@@ -547,7 +820,6 @@ class TileSections:
         ni, nx, _ = self.shape
         out = np.full((ni, nx), np.nan)
         length = self.length[1]
-        n_tiles = -(-ni // length)
         futs = {}
         for b0 in range(0, ni, length):
             b1 = min(b0 + length, ni)
@@ -556,7 +828,7 @@ class TileSections:
             f = self.client.submit(_amplitude_tile, self._loader_ref, b0, b1, z[b0:b1], cubic,
                                    self.token, self.cache_bytes, retries=self.retries,
                                    pure=False, key=f"horizon-amp-{self._run}-{b0}",
-                                   **_home(self._addrs, b0 // length, n_tiles))
+                                   **self.home(1, b0 // length))
             futs[f.key] = ((b0, b1), f)
         w0, c0 = time.perf_counter(), time.thread_time()
         res = _gather(self.client, futs,
@@ -568,8 +840,27 @@ class TileSections:
             out[b0:b1] = a
         return out
 
+    def trace_gatherer(self, allowed: np.ndarray):
+        """The global step's trace gatherer (:class:`horizon.globalsurf.TraceGatherer`)
+        for a lazy volume on workers: it reads the inline tiles the workers keep; None
+        otherwise (the caller's default reads the loader in this process).
+
+        Parameters
+        ----------
+        allowed : ndarray of bool, shape (n_il, n_xl)
+            Traces that may be used.
+        """
+        if self.client is None or isinstance(self.loader.volume, np.ndarray):
+            return None
+        return _tile_gatherer(self, allowed)
+
     def close(self) -> None:
-        """Release the engine (nothing to release: the caller owns the client)."""
+        """Cancel the predicted sections not asked for (the caller owns the client)."""
+        for got in self._spec.values():
+            if isinstance(got, dict):
+                for _, _, f in got.values():
+                    f.cancel()
+        self._spec.clear()
 
 
 def trace_surface_tiled(volume, seed, *, client=None, scheduler: str | None = None,
@@ -648,13 +939,14 @@ def trace_surface_tiled(volume, seed, *, client=None, scheduler: str | None = No
             return e
 
         stats_time = [0.0, 0.0]
+        prefetched: list = []  # futures kept until the surface is done
 
         def stats(vol, step):
             w0, c0 = time.perf_counter(), time.thread_time()
             try:
                 return distributed_stats(cl, vol, step, retries=retries,
                                          tile_bytes=tile_bytes, token=token,
-                                         cache_bytes=cache_bytes)
+                                         cache_bytes=cache_bytes, prefetch=prefetched)
             finally:
                 stats_time[0] += time.perf_counter() - w0
                 stats_time[1] += time.thread_time() - c0
@@ -667,9 +959,13 @@ def trace_surface_tiled(volume, seed, *, client=None, scheduler: str | None = No
         finally:
             if cl is not None:  # freeing the workers' memory must not hide the result
                 with contextlib.suppress(Exception):
+                    for f in prefetched:
+                        f.cancel()
                     cl.run(_drop_cache, token)
         wall, cpu = time.perf_counter() - w0, time.thread_time() - c0
         s.info["tiles"] = sum(e.tiles_run for e in engines)
+        s.info["tiles_rounds"] = [r for e in engines for r in e.rounds]
+        s.info["tiles_predicted"] = sum(e.predicted for e in engines)
         on_tiles = (stats_time[0] + sum(e.stage_wall for e in engines),
                     stats_time[1] + sum(e.stage_cpu for e in engines))
         # where this process's time went: waiting on the workers' stages, or working

@@ -6,6 +6,8 @@ Prints markdown tables. Not a test.
     python benchmarks/multi_horizon.py            # 2 volumes per case, 64 x 64 x 200
     python benchmarks/multi_horizon.py --quick    # 1 volume per case, 48 x 48 x 200
     python benchmarks/multi_horizon.py --json out.json
+    python benchmarks/multi_horizon.py --dev --seed 5   # the tuning source only
+    python benchmarks/multi_horizon.py --sources gen2,realtexture --cases plain,faulted
 
 Sources, side by side (the joint step's defaults were set on ``horizon.synthetic``; the
 other two are independent of it):
@@ -15,6 +17,12 @@ other two are independent of it):
   reflectivity from a log, folds and normal / reverse faults as displacement fields);
 - ``realtexture``: the real F3 inline deformed by known folds and faults
   (``benchmarks/datasets/realtexture.py``; needs the shared F3 data, skipped without).
+
+``--dev`` replaces them by the *development* (tuning) source, kept apart from the
+held-out ones above: ``dev`` = the realistic mode of :mod:`horizon.synthetic`
+(``reflectivity="layered"``, ``benchmarks/realistic_dev.volume_case``: plain = ``V0``,
+faulted = ``VT20`` / ``VR12`` / ``VT2`` / ``VGD`` in turn, faults with tips, dipping
+planes; ``--seed`` draws the realisations). Choose numbers there only.
 
 Cases: ``plain`` (noise sigma 0.2 of the peak amplitude), ``faulted`` (sigma 0.2) and
 ``faulted@0.3`` (sigma 0.3; synthetic: throw 12 samples instead of 10).
@@ -50,9 +58,33 @@ N_MAX = 5
 CASES = ("plain", "faulted", "faulted@0.3")
 
 
-def _sources(quick: bool):
+#: dev cases (``benchmarks/realistic_dev.VOLUME_CASES``) per benchmark case, in turn
+DEV_CASES = {"plain": ("V0",), "faulted": ("VT20", "VR12", "VT2", "VGD"),
+             "faulted@0.3": ("VRND",)}
+
+
+def _dev_source(n: int, shape, seed: int):
+    """The development source: realistic layered volumes (tuning only)."""
+    from benchmarks import realistic_dev as RD
+
+    def dev(case):
+        names = DEV_CASES[case]
+        for k in range(n):
+            v = RD.volume_case(names[k % len(names)], seed, k, shape=shape)
+            share = v.fault_share
+            zone = (np.any((share > 1e-9) & (share < 1 - 1e-9), axis=0)
+                    if share is not None and share.size else np.zeros(v.horizons.shape, bool))
+            yield {"data": v.to_dataarray(), "horizons": v.horizons, "polarity": v.polarity,
+                   "fault_zone": zone}
+
+    return {"dev": dev}
+
+
+def _sources(quick: bool, dev: bool = False, seed: int = 5):
     n = 1 if quick else 2
     shape = (48, 48, 200) if quick else (64, 64, 200)
+    if dev:
+        return _dev_source(n, shape, seed)
     out = {}
 
     def synth(case):
@@ -135,6 +167,19 @@ def _p1(est, true):
     return float(np.mean(np.abs(est[m] - true[m]) <= 1.0)) if m.any() else float("nan")
 
 
+def _truth_reflector(true, seed_ij, step=1.5):
+    """The part of a truth map connected to its seed point by inline / xline steps of
+    at most ``step`` samples (across a gap of the truth: between the values of the
+    nearest defined points on either side): one continuous reflector. (A truth that is a fixed offset from
+    another, snapped to the nearest extremum -- realtexture's secondary horizons -- can
+    jump between events where its own event drifts away; a tracer follows the event.)
+    Meaningful for unfaulted cases only (a fault steps the truth too)."""
+    from horizon.multi_joint import _fill_nearest, continuous_region
+
+    t = np.asarray(true, float)
+    return continuous_region(_fill_nearest(t), step, seed_ij) & np.isfinite(t)
+
+
 def run_case(item, params):
     da, h, pol = item["data"], item["horizons"], item["polarity"]
     ni, nx = da.shape[:2]
@@ -182,9 +227,15 @@ def run_case(item, params):
         "flag32_in_wrong_patch": float(flag32[in_patch].mean()),
         "flag32_elsewhere": float(flag32[~in_patch].mean()), "seconds": t_guide,
     }
+    reach = [_truth_reflector(h[k], (i0, j0)) for k in ks]
     return {
         "guide": guide_row,
         "n": len(ks),
+        # share of each truth on the seed's continuous reflector, and P1 there
+        "truth_reflector": [float(r_.sum() / max(np.isfinite(h[k]).sum(), 1))
+                            for r_, k in zip(reach, ks)],
+        "p1_joint_reflector": [_p1(np.where(r_, z[r], np.nan), np.where(r_, h[k], np.nan))
+                               for r, (r_, k) in enumerate(zip(reach, ks))],
         "p1_independent": [_p1(zi[r], h[k]) for r, k in enumerate(ks)],
         "p1_joint": [_p1(z[r], h[k]) for r, k in enumerate(ks)],
         "crossings_independent": cross_i,
@@ -235,15 +286,24 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--json", metavar="FILE")
+    ap.add_argument("--dev", action="store_true",
+                    help="the development (tuning) source instead of the held-out ones")
+    ap.add_argument("--seed", type=int, default=5, help="--dev: realisations' seed")
+    ap.add_argument("--sources", help="comma-separated subset of the sources")
+    ap.add_argument("--cases", help="comma-separated subset of " + ",".join(CASES))
     args = ap.parse_args(argv)
-    srcs = _sources(args.quick)
+    srcs = _sources(args.quick, args.dev, args.seed)
+    if args.sources:
+        keep = args.sources.split(",")
+        srcs = {k: v for k, v in srcs.items() if k in keep}
+    cases = tuple(args.cases.split(",")) if args.cases else CASES
     # warm-up: compile the kernels outside the timings
     w = horizon.synthetic.seismic_volume(16, 16, 120, n_reflectors=2, seed=0)
     horizon.trace_surfaces(w.data, [(8, 8, float(w.horizons[r, 8, 8])) for r in range(2)])
     rows = []
     first_trip = {}
     for src, gen in srcs.items():
-        for case in CASES:
+        for case in cases:
             params = horizon.TraceParams.seismic(max_jump=0 if case == "plain" else 16)
             for k, item in enumerate(gen(case)):
                 r = run_case(item, params)
@@ -262,7 +322,7 @@ def main(argv=None) -> int:
           "| crossings alone | crossings joint | re-picked | filled | removed |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for src in srcs:
-        for case in CASES:
+        for case in cases:
             rs = [r for r in rows if r["source"] == src and r["case"] == case]
             if not rs:
                 continue
@@ -274,13 +334,22 @@ def main(argv=None) -> int:
                   f"{sum(r['crossings'] for r in rs)} | "
                   f"{sum(sum(r['repicked']) for r in rs)} | {sum(sum(r['filled']) for r in rs)} "
                   f"| {sum(sum(r['removed']) for r in rs)} |")
+    print("\n## Unfaulted truths on one reflector (share of each truth connected to its "
+          "seed point by steps <= 1.5 samples, and P1 joint there; per horizon, top first)\n")
+    print("| source | case | vol | truth on the seed's reflector | P1 joint there |")
+    print("|---|---|---|---|---|")
+    for r in rows:
+        if r["case"] == "plain":
+            print(f"| {r['source']} | plain | #{r['k']} | "
+                  f"{[round(x, 3) for x in r['truth_reflector']]} | "
+                  f"{[round(x, 3) for x in r['p1_joint_reflector']]} |")
     print("\n## Guides (top horizon; guide = truth + 0.5-sample noise, one patch a period "
           "off, last quarter of the ilines missing)\n")
     print("| source | case | P1 unguided | P1 guided | P1 guided, past the guide | "
           "flag 512 in the wrong patch | flag 512 elsewhere |")
     print("|---|---|---|---|---|---|---|")
     for src in srcs:
-        for case in CASES:
+        for case in cases:
             gs = [r["guide"] for r in rows if r["source"] == src and r["case"] == case]
             if not gs:
                 continue

@@ -104,6 +104,108 @@ def run(n: int, noise: float) -> None:
         print(f"| {name} | {r / max(m, 1):.3f} |")
 
 
+def _parse_variant(text):
+    """``name:KEY=V,KEY=V`` -> (name, {module attribute: value}); keys ``GS.X`` or ``LS.X``
+    (horizon.globalsurf / horizon.lsqsurf constants)."""
+    name, _, rest = text.partition(":")
+    out = {}
+    for kv in filter(None, rest.split(",")):
+        k, v = kv.split("=")
+        out[k] = eval(v, {})  # noqa: S307 - a developer's own command line
+    return name, out
+
+
+def compare(seeds, n, cases, variants, sparse=False):
+    """Trace each volume once (march only), then run every variant of the global step on
+    the same marched surface; P1 and the unflagged share within 1 sample per variant."""
+    from benchmarks.realistic_dev import VOLUME_CASES, _rng_for, choose_seed, volume_case
+    from horizon import lsqsurf as LS
+
+    mods = {"GS": GS, "LS": LS}
+    orig = GS.global_step
+    captured = []
+
+    def hook(z, conf, flags, gather, period, seed, half_window, tol, **kw):
+        captured.append((z.copy(), conf.copy(), flags.copy(), gather, period, seed,
+                         half_window, tol))
+        return orig(z, conf, flags, gather, period, seed, half_window, tol, **kw)
+
+    tot = {v[0]: [0, 0, 0, 0, 0.0] for v in variants}
+    for s in seeds:
+        for name in cases:
+            for i in range(n):
+                if sparse:
+                    cfg = [(t, w, d) for t in (12.0, 25.0, -20.0) for w in (1, 4)
+                           for d in (0.0, 0.6)]
+                    t_, w_, d_ = cfg[(s * 7 + i) % len(cfg)]
+                    data, tr, pol, x0 = faulted_volume(seed=101 + s * 10 + i, throw=t_,
+                                                       width=w_, dip=d_)
+                    truth = tr[1]
+                    i0, j0 = max(x0 - 20, 5), data.shape[1] // 2
+                    ev = "peak" if pol[1] > 0 else "trough"
+                    p = horizon.TraceParams.seismic(event=ev)
+                    args = (data, (i0, j0, float(truth[i0, j0])))
+                    kw = {"params": p}
+                    label = f"sparse {t_:+.0f}/{w_}/{d_}"
+                else:
+                    vol = volume_case(name, s, i)
+                    rng = _rng_for(s, name + "/seed", i)
+                    ch = choose_seed(vol.horizons, vol.fault_share, vol.data.shape[2], rng)
+                    if ch is None:
+                        continue
+                    k, (a, b) = ch
+                    truth = vol.horizons[k]
+                    args = (vol.to_dataarray(), {"iline": 100 + a, "xline": 300 + b,
+                                                 "twt": float(truth[a, b]) * 4.0})
+                    kw = {}
+                    label = f"{name} s{s} {i}"
+                captured.clear()
+                GS.global_step = hook
+                saved = GS.POINT_SOLVE
+                GS.POINT_SOLVE = "off"
+                try:
+                    horizon.trace_surface(*args, workers=1, **kw)
+                finally:
+                    GS.global_step = orig
+                    GS.POINT_SOLVE = saved
+                if not captured:
+                    continue
+                z0, c0, f0, gather, period, seed, hw, tol = captured[0]
+                ok = np.isfinite(truth)
+                line = [label]
+                for vname, sets in variants:
+                    old = {}
+                    for key, v in sets.items():
+                        m, attr = key.split(".")
+                        old[key] = getattr(mods[m], attr)
+                        setattr(mods[m], attr, v)
+                    z, c, f = z0.copy(), c0.copy(), f0.copy()
+                    t0 = time.perf_counter()
+                    try:
+                        if vname != "march":
+                            orig(z, c, f, gather, period, seed, hw, tol)
+                    finally:
+                        for key, v in old.items():
+                            m, attr = key.split(".")
+                            setattr(mods[m], attr, v)
+                    dt = time.perf_counter() - t0
+                    right = ok & (np.abs(z - truth) <= 1.0)
+                    un = ok & np.isfinite(z) & (f == 0)
+                    tt = tot[vname]
+                    tt[0] += int(right.sum())
+                    tt[1] += int(ok.sum())
+                    tt[2] += int((un & right).sum())
+                    tt[3] += int(un.sum())
+                    tt[4] += dt
+                    line.append(f"{vname} {right.sum() / max(ok.sum(), 1):.3f}")
+                print("  ".join(line), flush=True)
+    print("\n| variant | P1 | unflagged ok | unflagged share | seconds |\n|---|---|---|---|---|")
+    for vname, (r, m, ur, u, dt) in tot.items():
+        print(f"| {vname} | {r / max(m, 1):.3f} | {ur / max(u, 1):.3f} | {u / max(m, 1):.3f}"
+              f" | {dt:.1f} |")
+    return tot
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--n", type=int, default=None,
@@ -114,8 +216,25 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="--realistic: realisation seed")
     ap.add_argument("--cases", default=None, help="--realistic: comma-separated cases")
     ap.add_argument("--verbose", action="store_true")
+    ap.add_argument("--compare", action="append", default=None, metavar="NAME:K=V,..",
+                    help="variants of the global step run on the same marched surfaces "
+                         "(keys GS.X / LS.X; name 'march' = no global step); with "
+                         "--seeds, --realistic cases or --sparse")
+    ap.add_argument("--seeds", default=None, help="--compare: comma-separated seeds")
+    ap.add_argument("--sparse", action="store_true",
+                    help="--compare: the faulted horizon.synthetic volumes of the default mode")
     args = ap.parse_args(argv)
     t = time.perf_counter()
+    if args.compare:
+        from benchmarks.realistic_dev import VOLUME_CASES
+
+        seeds = [int(x) for x in (args.seeds or str(args.seed)).split(",")]
+        cases = (["sparse"] if args.sparse else
+                 args.cases.split(",") if args.cases else list(VOLUME_CASES))
+        compare(seeds, args.n or 2, cases, [_parse_variant(v) for v in args.compare],
+                args.sparse)
+        print(f"\n({time.perf_counter() - t:.0f} s)")
+        return 0
     if args.realistic:
         from benchmarks.realistic_dev import run_volumes
 

@@ -120,6 +120,9 @@ EDGE_CUT = 0.6
 CUT_SPREAD = 3
 #: Most passes of the global step
 PASSES = 3
+#: The point-level least-squares solve (:func:`horizon.lsqsurf.lsq_solve`): "after"
+#: the patch passes and the outlier repair, "replace" them, or "off"
+POINT_SOLVE = "after"
 #: Largest lag searched (samples): a march that did not follow a 40-sample throw is
 #: 40 samples off
 MAX_LAG = 48
@@ -394,6 +397,12 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     """
     total = None
     scores = None
+    if POINT_SOLVE == "replace":
+        passes = 0
+        total = {"patches": 0, "groups": 0, "moved_patches": 0, "moved_points": 0,
+                 "split_points": 0, "shift": np.zeros(z.shape), "passes": 0,
+                 "edge_level": _edge_level(z, gather)}
+        info = total
     for k in range(passes):
         # the first pass spreads the cuts (long fault lines); later ones do not, so
         # that the narrow patches left (single wrong ribs) hold together
@@ -412,6 +421,14 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
             break
     total["repaired_points"] = repair_outliers(z, gather, period, seed, half_window, tol,
                                               REPAIR_ROUNDS, REPAIR_AGREE)
+    if POINT_SOLVE in ("after", "replace"):
+        from .lsqsurf import lsq_solve
+
+        ls = lsq_solve(z, conf, flags, gather, period, seed, half_window, tol)
+        total["shift"] += ls.pop("shift")
+        total["point_solve"] = ls
+        if ls["moved_points"]:
+            scores = None
     if info["moved_points"] or total["repaired_points"]:
         scores = None  # z changed since the last pass scored its steps
     # (a clean surface, one patch and nothing moved, is scored once: the early exit)
@@ -581,6 +598,11 @@ def data_cuts(z: np.ndarray, gather, spread: int, level: float | None = None,
                                 mode="nearest")
         keep_r &= dens < 0.5
     return keep_d, keep_r, level
+
+
+def _edge_level(z: np.ndarray, gather) -> float:
+    """The level of :func:`data_cuts` for ``z`` (the steps scored once)."""
+    return data_cuts(z, gather, 0)[2]
 
 
 def line_cuts(z: np.ndarray, gather, spread: int, level: float,

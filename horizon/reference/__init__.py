@@ -21,6 +21,7 @@ from .faults import (
     path_consistency_ref,
     plane_scores_ref,
 )
+from .lsqsurf import edge_slopes_ref, grad_shift_ref, pair_lags_ref, peak_ref
 from .march import event_prominence, first_back, first_faded, recent_fit
 from .objective import (
     anchor_score,
@@ -38,6 +39,7 @@ __all__ = [
     "consensus_scores_ref",
     "cubic_at",
     "dip_smooth_band_ref",
+    "edge_slopes_ref",
     "dip_smooth_ref",
     "discontinuity_map_ref",
     "event_prominence",
@@ -46,10 +48,13 @@ __all__ = [
     "interp_patch",
     "interp_row",
     "lag0_scores_ref",
+    "grad_shift_ref",
     "lag_ncc_ref",
     "lateral_steps",
+    "pair_lags_ref",
     "patch_objective",
     "path_consistency_ref",
+    "peak_ref",
     "plane_scores_ref",
     "reacquire_search",
     "recent_fit",

@@ -1,0 +1,402 @@
+"""Point-level least-squares solve of a traced surface: local slopes and coarse-grid
+correlations (after Wu & Fomel 2018, Geophysics 83(4) IM29).
+
+The march, and the patch-level global step after it (:func:`horizon.globalsurf.global_step`),
+decide by steps and by patches; a patch cut out by noise, a small island, or a patch whose
+boundary is a dipping fault zone can stay on the wrong reflector. Here every traced point
+is an unknown ``z[i, j]`` and the surface is solved as a whole, by weighted least squares
+with the seed held fixed:
+
+* **local slopes** (fine grid): for every inline / xline step, ``z[b] - z[a] = s_ab``,
+  the lag at which the event at the surface on trace ``a`` appears on trace ``b``
+  (:func:`horizon._kernels_lsqsurf.edge_slopes`: short windows, lags up to half a period,
+  read at the surface, so a cycle skip of the surface does not change it), weighted by
+  the square of its correlation (the planarity weight of Wu & Fomel);
+* **coarse-grid correlations**: trace pairs ``s`` traces apart on grids of stride ``s``
+  (:data:`STRIDES`), ``z[b] - z[a] = z0[b] - z0[a] + l_ab`` with ``l_ab`` the best lag of
+  tall windows at several heights (:data:`HALVES`, lags up to :data:`MAX_LAG`;
+  :func:`horizon._kernels_lsqsurf.pair_lags`), weighted by their correlation and margin.
+  These carry the surface across faults and cycle skips, where the local slopes fail;
+
+iteratively reweighted (a Cauchy weight on the coarse equations: a pair one cycle off
+among many right ones loses its say), and re-read at the current surface for a few outer
+iterations (:data:`ITERATIONS`), as Wu & Fomel do. After each solve a point whose solved
+value is more than ``tol`` from the current one is moved there and snapped to the best
+match of the seed's waveform within a quarter period (the march's event, re-found); the
+other points keep the march's value (the solve integrates slopes and carries their noise;
+the march's pick is sharper where it is right).
+
+The traces are read through the same gatherer as the global step
+(:class:`horizon.globalsurf.TraceGatherer`): in-memory, lazy and tiled volumes give the
+same surface. The slopes are read in blocks of inlines, only at the surface (never the
+whole volume's slope field); the coarse pairs gather only their own traces.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["coarse_pairs", "edge_slope_field", "lsq_solve", "solve_weighted"]
+
+#: Strides (traces) of the coarse grids whose neighbouring nodes are correlated:
+#: several distances, so that a fault zone several traces wide is straddled
+STRIDES = (1, 2, 4, 8)
+#: Half heights (samples) of the tall windows of the coarse pairs (several reflectors)
+HALVES = (30, 45, 60)
+#: Largest lag (samples) of the coarse pairs
+MAX_LAG = 48
+#: Outer iterations: slopes and coarse lags re-read at the current surface
+ITERATIONS = 3
+#: Reweightings of each solve (Cauchy weights from the residuals)
+IRLS = 3
+#: Weight of a coarse equation relative to a local slope of the same correlation
+COARSE_WEIGHT = 1.0
+#: Scale of the Cauchy weight of the coarse equations, in periods
+ROBUST = 0.25
+#: Half height of the local-slope windows and their largest lag, in periods
+SLOPE_HALF = 0.75
+SLOPE_LAG = 0.5
+#: Sub-sample refinement of the local slopes: 0 a parabola through the correlation, 1
+#: the derivative fit (:func:`horizon._kernels_lsqsurf._grad_shift`)
+SLOPE_REFINE = 1
+#: Smallest weight of a local slope (Wu & Fomel's floor on the planarity)
+SLOPE_FLOOR = 0.05
+#: Points within this many traces of a step the data do not allow are active: their
+#: tall windows are correlated (elsewhere the march's steps stand on the slopes alone)
+ACTIVE_RADIUS = 8
+#: Half length (steps) of the lines of cuts that make points active (0: every cut)
+LINES = 3
+#: Margin (mean correlation) at which a tall-window pair has its full weight
+MARGIN_FULL = 0.1
+#: Power of the Cauchy factor by which a local slope loses weight where the tall
+#: windows of the same step disagree with it (0: never)
+SLOPE_DISTRUST = 1.0
+#: The fine equations: "keep" the march's steps where the data allow them (the local
+#: slope only across the others), or "slope" everywhere (Wu & Fomel)
+FINE = "keep"
+#: Tall-window lags below this many periods count as 0 (see :func:`lsq_solve`)
+DEADZONE = 0.5
+#: Tikhonov weight pulling every point to its current value (keeps points without
+#: equations, and regions not joined to the seed, where they are)
+EPS = 1e-9
+_DEBUG = None  # a list to collect each iteration's solve (development only)
+#: Largest problem solved by a direct factorisation; above it, conjugate gradients
+DIRECT_MAX = 150_000
+
+
+def coarse_pairs(traced: np.ndarray, seed: tuple[int, int], strides=STRIDES,
+                 active: np.ndarray | None = None):
+    """Neighbouring nodes of coarse grids of stride ``s`` (aligned on the seed) along
+    iline and xline, both traced (and, with ``active``, at least one of them active).
+
+    Returns
+    -------
+    pa, pb : ndarray of int64 (n, 2)
+        The two points (iline, xline index) of each pair.
+    stride : ndarray of int64 (n,)
+    """
+    ni, nx = traced.shape
+    A, B, S = [], [], []
+    for s in strides:
+        ii = np.arange(seed[0] % s, ni, s)
+        jj = np.arange(seed[1] % s, nx, s)
+        gi, gj = np.meshgrid(ii, jj, indexing="ij")
+        for di, dj in ((s, 0), (0, s)):
+            bi, bj = gi + di, gj + dj
+            ok = (bi < ni) & (bj < nx)
+            ai_, aj_, bi, bj = gi[ok], gj[ok], bi[ok], bj[ok]
+            ok = traced[ai_, aj_] & traced[bi, bj]
+            if active is not None:
+                ok &= active[ai_, aj_] | active[bi, bj]
+            A.append(np.stack([ai_[ok], aj_[ok]], 1))
+            B.append(np.stack([bi[ok], bj[ok]], 1))
+            S.append(np.full(int(ok.sum()), s, np.int64))
+    if not A:
+        e = np.zeros((0, 2), np.int64)
+        return e, e, np.zeros(0, np.int64)
+    return (np.concatenate(A).astype(np.int64), np.concatenate(B).astype(np.int64),
+            np.concatenate(S))
+
+
+def edge_slope_field(z: np.ndarray, gather, half: int, max_lag: int, rows: int = 32):
+    """Local slopes across every inline / xline step of ``z``
+    (:func:`horizon._kernels_lsqsurf.edge_slopes`), read ``rows`` inlines at a time.
+
+    Returns ``down`` (n_il - 1, n_xl, 2) and ``right`` (n_il, n_xl - 1, 2): (lag in
+    samples, correlation), NaN where a point is untraced.
+    """
+    from . import _kernels_lsqsurf as KL
+
+    ni, nx = z.shape
+    down = np.full((max(ni - 1, 0), nx, 2), np.nan)
+    right = np.full((ni, max(nx - 1, 0), 2), np.nan)
+    zz = np.ascontiguousarray(z, np.float64)
+    for a in range(0, ni, rows):
+        b = min(a + rows + 1, ni)
+        blk, vb = gather.rows(a, b)
+        d = np.full((b - a - 1, nx, 2), np.nan)
+        r = np.full((b - a, max(nx - 1, 0), 2), np.nan)
+        KL.edge_slopes(blk, vb, zz[a:b], int(half), int(max_lag), int(SLOPE_REFINE), d, r)
+        down[a:b - 1] = d
+        right[a:min(a + rows, ni)] = r[:min(rows, b - a)]
+    return down, right
+
+
+def solve_weighted(n: int, a: np.ndarray, b: np.ndarray, target: np.ndarray,
+                   weight: np.ndarray, x0: np.ndarray, fixed: int, eps: float = EPS):
+    """Minimise ``sum_k w_k (x[b_k] - x[a_k] - t_k)^2 + eps sum_i (x_i - x0_i)^2`` with
+    ``x[fixed] = x0[fixed]``.
+
+    The normal matrix is a weighted graph Laplacian (plus ``eps``): factorised directly
+    up to :data:`DIRECT_MAX` unknowns, else conjugate gradients (Jacobi preconditioner)
+    from ``x0``.
+
+    Returns
+    -------
+    ndarray (n,)
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.linalg import cg, spsolve
+
+    w = np.asarray(weight, np.float64)
+    diag = eps + np.bincount(a, w, n) + np.bincount(b, w, n)
+    rhs = eps * x0 + np.bincount(b, w * target, n) - np.bincount(a, w * target, n)
+    M = coo_matrix((np.concatenate([diag, -w, -w]),
+                    (np.concatenate([np.arange(n), a, b]),
+                     np.concatenate([np.arange(n), b, a]))), shape=(n, n)).tocsr()
+    free = np.ones(n, bool)
+    free[fixed] = False
+    x = x0.astype(np.float64).copy()
+    rhs_f = rhs[free] - M[free][:, [fixed]].toarray().ravel() * x0[fixed]
+    Mf = M[free][:, free]
+    if n <= DIRECT_MAX:
+        x[free] = spsolve(Mf.tocsc(), rhs_f)
+    else:
+        from scipy.sparse.linalg import LinearOperator
+
+        dinv = 1.0 / Mf.diagonal()
+        pre = LinearOperator(Mf.shape, matvec=lambda v: dinv * v)
+        x[free], _ = cg(Mf, rhs_f, x0=x0[free], M=pre, rtol=1e-6, maxiter=400)
+    return x
+
+
+def _seed_reference(z, gather, seed, half_window, radius=5):
+    """Mean unit-norm waveform of the traced points within ``radius`` traces of the seed."""
+    from .globalsurf import _reference
+
+    ni, nx = z.shape
+    i0, j0 = seed
+    sl = (slice(max(i0 - radius, 0), i0 + radius + 1), slice(max(j0 - radius, 0),
+                                                            j0 + radius + 1))
+    ii, jj = np.nonzero(np.isfinite(z[sl]))
+    ii = ii + sl[0].start
+    jj = jj + sl[1].start
+    if ii.size == 0:
+        return None
+    tr, _v = gather(ii, jj)
+    return _reference(tr, z[ii, jj], half_window)
+
+
+def _snap(gather, ii, jj, pred, ref, radius, ns):
+    """``pred`` snapped to the best match of ``ref`` within ``radius`` samples (the value
+    kept where no window fits); NaN where the result leaves the trace."""
+    from ._repick import match_reference
+
+    out = pred.copy()
+    if ref is not None:
+        for s in range(0, ii.size, 4096):
+            a, b = ii[s:s + 4096], jj[s:s + 4096]
+            tr, vv = gather(a, b)
+            tr = np.where(vv != 0, tr, 0.0)[:, None, :]
+            pos, _ncc = match_reference(tr, np.arange(a.size), np.zeros(a.size, np.int64),
+                                        pred[s:s + 4096], ref, radius)
+            out[s:s + 4096] = np.where(np.isfinite(pos), pos, pred[s:s + 4096])
+    out[(out < 0) | (out > ns - 1)] = np.nan
+    return out
+
+
+def lsq_solve(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, period: float,
+              seed: tuple[int, int], half_window: int, tol: float,
+              iterations: int = ITERATIONS, scores=None, level: float | None = None) -> dict:
+    """Solve a traced surface as a whole by least squares; edits ``z`` (and ``flags``,
+    ``conf``) in place.
+
+    Parameters
+    ----------
+    z, conf : ndarray (n_il, n_xl)
+        The surface (sample index, NaN untraced) and its confidence.
+    flags : ndarray of uint16 (n_il, n_xl)
+    gather : callable
+        :class:`horizon.globalsurf.TraceGatherer`.
+    period : float
+        Dominant period (samples).
+    seed : (int, int)
+        The seed's (iline, xline) index: held fixed.
+    half_window : int
+        Half height of the seed's waveform matched when snapping (samples).
+    tol : float
+        A point moves when the solve puts it more than ``tol`` samples away.
+    iterations : int
+        Outer iterations.
+    scores : (down, right), optional
+        :func:`horizon.globalsurf.edge_scores` of ``z`` when already computed.
+    level : float, optional
+        The level below which a step's score is a cut (default as
+        :func:`horizon.globalsurf.data_cuts`).
+
+    Returns
+    -------
+    dict
+        ``pairs`` (tall-window pairs), ``active_points`` (points near a step the data
+        do not allow: the only ones whose tall windows are correlated),
+        ``moved_points`` (points moved, over the iterations), ``iterations`` run, and
+        ``shift`` (ndarray (n_il, n_xl): samples each point moved).
+    """
+    from scipy.ndimage import binary_dilation
+
+    from . import _kernels_lsqsurf as KL
+    from .globalsurf import EDGE_CUT, EDGE_HALF, edge_scores
+
+    ni, nx = z.shape
+    traced = np.isfinite(z)
+    info = {"pairs": 0, "active_points": 0, "moved_points": 0, "iterations": 0,
+            "shift": np.zeros(z.shape)}
+    n = int(traced.sum())
+    if n < 3 or not traced[seed]:
+        return info
+    ref = _seed_reference(z, gather, seed, half_window)
+    radius = int(max(2, round(0.25 * period)))
+    c_scale = max(1.0, ROBUST * period)
+    slope_half = int(max(3, round(SLOPE_HALF * period)))
+    slope_lag = int(max(1, round(SLOPE_LAG * period)))
+    col = np.full(z.shape, -1, np.int64)
+    col[traced] = np.arange(n)
+    fixed = int(col[seed])
+    ok_d = traced[:-1] & traced[1:]
+    ok_r = traced[:, :-1] & traced[:, 1:]
+    fa = np.concatenate([col[:-1][ok_d], col[:, :-1][ok_r]])
+    fb = np.concatenate([col[1:][ok_d], col[:, 1:][ok_r]])
+    for it in range(iterations):
+        # where the data do not allow the surface's steps (lag-0 tall windows): only
+        # there can the surface be off, and only there are the tall windows correlated
+        down_s, right_s = edge_scores(z, gather, EDGE_HALF) if (it or scores is None) \
+            else scores
+        if level is None:
+            vals = np.concatenate([down_s[np.isfinite(down_s)], right_s[np.isfinite(right_s)]])
+            level = EDGE_CUT * float(np.median(vals)) if vals.size else 0.0
+        bad = np.zeros(z.shape, bool)
+        with np.errstate(invalid="ignore"):
+            cd, cr = down_s < level, right_s < level
+        if LINES:
+            # only lines of cuts (a fault, the edge of a region on the wrong cycle); the
+            # scattered cuts of noise are left to the local steps
+            from scipy.ndimage import uniform_filter1d
+
+            if cd.size:
+                cd = cd & (uniform_filter1d(cd.astype(np.float64), 2 * LINES + 1, axis=1,
+                                            mode="nearest") >= 0.5)
+            if cr.size:
+                cr = cr & (uniform_filter1d(cr.astype(np.float64), 2 * LINES + 1, axis=0,
+                                            mode="nearest") >= 0.5)
+        bad[:-1] |= cd
+        bad[1:] |= cd
+        bad[:, :-1] |= cr
+        bad[:, 1:] |= cr
+        if not bad.any():
+            break
+        info["iterations"] = it + 1
+        active = binary_dilation(bad, iterations=ACTIVE_RADIUS) & traced
+        info["active_points"] = max(info["active_points"], int(active.sum()))
+        # the local slopes (every step)
+        down, right = edge_slope_field(z, gather, slope_half, slope_lag)
+        s_lag = np.concatenate([down[..., 0][ok_d], right[..., 0][ok_r]])
+        s_q = np.concatenate([down[..., 1][ok_d], right[..., 1][ok_r]])
+        okf = np.isfinite(s_lag)
+        wf = np.maximum(np.nan_to_num(s_q, nan=0.0), SLOPE_FLOOR) ** 2
+        wf[~okf] = 0.0
+        s_lag = np.nan_to_num(s_lag)
+        if FINE == "keep":
+            # a step the data allow is kept (the march's pick, not the slope integral: the
+            # local slopes of real data are biased by coherent noise, and their integral
+            # drifts); a step they do not allow is replaced by the local slope
+            sc = np.concatenate([down_s[ok_d], right_s[ok_r]])
+            step = z[traced][fb] - z[traced][fa]
+            cut = ~(sc >= level)
+            s_lag = np.where(cut, s_lag, step)
+            wf = np.where(cut, wf, np.maximum(np.nan_to_num(sc, nan=0.0), SLOPE_FLOOR) ** 2)
+        # the tall-window pairs near the steps the data do not allow
+        pa, pb, stride = coarse_pairs(traced, seed, STRIDES, active)
+        info["pairs"] = max(info["pairs"], int(pa.shape[0]))
+        A, B, T, W = [fa], [fb], [s_lag], [wf]
+        coarse = slice(fa.size, fa.size)
+        if pa.shape[0]:
+            pts = np.concatenate([pa, pb])
+            uniq, inv = np.unique(pts[:, 0] * nx + pts[:, 1], return_inverse=True)
+            traces, valid = gather(uniq // nx, uniq % nx)
+            ns = traces.shape[1]
+            max_lag = int(min(MAX_LAG, max(ns // 4, 1)))
+            halves = np.array([h for h in HALVES if 2 * h + 1 <= ns] or
+                              [max((ns - 1) // 4, 1)], np.int64)
+            out = np.empty((pa.shape[0], 4))
+            ya = z[pa[:, 0], pa[:, 1]].astype(np.float64)
+            yb = z[pb[:, 0], pb[:, 1]].astype(np.float64)
+            KL.pair_lags(np.ascontiguousarray(traces, np.float64), np.ascontiguousarray(valid),
+                         inv[:pa.shape[0]].astype(np.int64), ya,
+                         inv[pa.shape[0]:].astype(np.int64), yb, halves, max_lag,
+                         float(max(3.0, 0.5 * period)), out)
+            lag, best, margin = out[:, 0], out[:, 1], out[:, 2]
+            okc = np.isfinite(lag) & (best > 0)
+            wc = COARSE_WEIGHT * np.where(
+                okc, np.maximum(best, 0.0) ** 2 *
+                np.minimum(1.0, np.maximum(margin, 0.0) / MARGIN_FULL), 0.0)
+            lag = np.nan_to_num(lag)
+            # the tall windows decide cycles, not the shape within one: a lag of less
+            # than DEADZONE periods is the windows' own bias (folded strata make rigid
+            # windows a few traces apart match at the mean dip), not an error of the
+            # surface, whose points sit on an event
+            lag = np.where(np.abs(lag) < DEADZONE * period, 0.0, lag)
+            tc = yb - ya + lag
+            ca, cb = col[pa[:, 0], pa[:, 1]], col[pb[:, 0], pb[:, 1]]
+            # a local slope the tall windows of the same step disagree with (by more
+            # than the robust scale) loses its say: across a fault the slope is aliased
+            one = (stride == 1) & okc
+            if one.any():
+                key_f = fa * n + fb
+                order = np.argsort(key_f)
+                pos = np.searchsorted(key_f[order], ca[one] * n + cb[one])
+                pos = np.minimum(pos, order.size - 1)
+                hit = key_f[order][pos] == ca[one] * n + cb[one]
+                e = order[pos[hit]]
+                dis = (s_lag[e] - tc[one][hit]) / c_scale
+                wf[e] *= 1.0 / (1.0 + dis * dis) ** SLOPE_DISTRUST
+            A.append(ca[okc])
+            B.append(cb[okc])
+            T.append(tc[okc])
+            W.append(wc[okc])
+            coarse = slice(fa.size, fa.size + int(okc.sum()))
+        A, B, T, W = (np.concatenate(v) for v in (A, B, T, W))
+        x0 = z[traced].astype(np.float64)
+        rw = np.ones(W.size)
+        for _ in range(IRLS):
+            x = solve_weighted(n, A, B, T, W * rw, x0, fixed)
+            r = x[B] - x[A] - T
+            rw = np.ones(W.size)
+            rw[coarse] = 1.0 / (1.0 + (r[coarse] / c_scale) ** 2)
+        zs = np.full(z.shape, np.nan)
+        zs[traced] = x
+        if _DEBUG is not None:
+            _DEBUG.append({"zs": zs.copy(), "z": z.copy(), "A": A, "B": B, "T": T, "W": W,
+                           "rw": rw, "coarse": coarse, "col": col, "active": active})
+        move = traced & (np.abs(zs - z) > tol)
+        move[seed] = False
+        if not move.any():
+            break
+        mi, mj = np.nonzero(move)
+        ns_ = gather(np.array([seed[0]]), np.array([seed[1]]))[0].shape[1]
+        new = _snap(gather, mi, mj, zs[mi, mj], ref, radius, ns_)
+        keep = np.isfinite(new)
+        mi, mj, new = mi[keep], mj[keep], new[keep]
+        info["shift"][mi, mj] += new - z[mi, mj]
+        z[mi, mj] = new
+        info["moved_points"] += int(mi.size)
+    return info

@@ -424,7 +424,9 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     if POINT_SOLVE in ("after", "replace"):
         from .lsqsurf import lsq_solve
 
-        ls = lsq_solve(z, conf, flags, gather, period, seed, half_window, tol)
+        same = not (info["moved_points"] or total["repaired_points"])  # z as last scored
+        ls = lsq_solve(z, conf, flags, gather, period, seed, half_window, tol,
+                       scores=scores if same else None, level=total["edge_level"])
         total["shift"] += ls.pop("shift")
         total["point_solve"] = ls
         if ls["moved_points"]:

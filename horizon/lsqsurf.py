@@ -76,6 +76,19 @@ SLOPE_DISTRUST = 1.0
 FINE = "keep"
 #: Tall-window lags below this many periods count as 0 (see :func:`lsq_solve`)
 DEADZONE = 0.5
+#: Lead (mean correlation) over lag 0 a tall-window pair needs to move the surface
+HOLD = 0.1
+#: Move whole patches by the solve's median shift (:func:`_patch_moves`) rather than
+#: points, and the share of a patch's points that must agree on the shift
+PER_PATCH = True
+PATCH_AGREE = 0.8
+#: Keep only the moves that the data match better (:func:`arbitrate`), and by how
+#: much (mean lag-0 tall-window correlation of the steps a move changed)
+ARBITER = True
+ARBITER_MARGIN = 0.05
+#: Across the steps the data do not allow, the local slope replaces the march's step
+#: (False: the steps are kept everywhere, and only the tall windows move the surface)
+CUT_SLOPES = False
 #: Tikhonov weight pulling every point to its current value (keeps points without
 #: equations, and regions not joined to the seed, where they are)
 EPS = 1e-9
@@ -276,6 +289,7 @@ def lsq_solve(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, period
     ok_r = traced[:, :-1] & traced[:, 1:]
     fa = np.concatenate([col[:-1][ok_d], col[:, :-1][ok_r]])
     fb = np.concatenate([col[1:][ok_d], col[:, 1:][ok_r]])
+    z_start = z.copy()
     for it in range(iterations):
         # where the data do not allow the surface's steps (lag-0 tall windows): only
         # there can the surface be off, and only there are the tall windows correlated
@@ -322,6 +336,9 @@ def lsq_solve(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, period
             sc = np.concatenate([down_s[ok_d], right_s[ok_r]])
             step = z[traced][fb] - z[traced][fa]
             cut = ~(sc >= level)
+            # and only a cycle's worth of difference counts: the slopes of real data are
+            # biased (coherent noise), and within a cycle the march's pick is sharper
+            cut &= (np.abs(s_lag - step) >= DEADZONE * period) & CUT_SLOPES
             s_lag = np.where(cut, s_lag, step)
             wf = np.where(cut, wf, np.maximum(np.nan_to_num(sc, nan=0.0), SLOPE_FLOOR) ** 2)
         # the tall-window pairs near the steps the data do not allow
@@ -355,6 +372,10 @@ def lsq_solve(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, period
             # windows a few traces apart match at the mean dip), not an error of the
             # surface, whose points sit on an event
             lag = np.where(np.abs(lag) < DEADZONE * period, 0.0, lag)
+            # the march's own step stands unless the pair's windows prefer another lag
+            # clearly (the lead the fault consensus asks for, horizon.faults.MARCH_MARGIN)
+            at0 = out[:, 3]
+            lag = np.where(np.isfinite(at0) & (best - at0 < HOLD), 0.0, lag)
             tc = yb - ya + lag
             ca, cb = col[pa[:, 0], pa[:, 1]], col[pb[:, 0], pb[:, 1]]
             # a local slope the tall windows of the same step disagree with (by more
@@ -387,16 +408,153 @@ def lsq_solve(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, period
         if _DEBUG is not None:
             _DEBUG.append({"zs": zs.copy(), "z": z.copy(), "A": A, "B": B, "T": T, "W": W,
                            "rw": rw, "coarse": coarse, "col": col, "active": active})
-        move = traced & (np.abs(zs - z) > tol)
+        if PER_PATCH:
+            pred = _patch_moves(z, zs, tol, down_s >= level, right_s >= level, seed)
+        else:
+            pred = np.where(traced & (np.abs(zs - z) > tol), zs, np.nan)
+        move = np.isfinite(pred)
         move[seed] = False
         if not move.any():
             break
         mi, mj = np.nonzero(move)
         ns_ = gather(np.array([seed[0]]), np.array([seed[1]]))[0].shape[1]
-        new = _snap(gather, mi, mj, zs[mi, mj], ref, radius, ns_)
+        new = _snap(gather, mi, mj, pred[mi, mj], ref, radius, ns_)
         keep = np.isfinite(new)
         mi, mj, new = mi[keep], mj[keep], new[keep]
         info["shift"][mi, mj] += new - z[mi, mj]
         z[mi, mj] = new
         info["moved_points"] += int(mi.size)
+    if ARBITER and info["moved_points"]:
+        z_solved = z.copy()
+        info["reverted_points"] = (
+            arbitrate_consensus(z_start, z, gather, period, tol) if ARBITER == "consensus"
+            else arbitrate(z_start, z, gather, tol, ARBITER_MARGIN))
+        # the solve and the data disagree there: the evidence is split (the reason, per
+        # point, why these points are not trusted)
+        from .faults import FLAG_SPLIT
+
+        split = np.isfinite(z) & (z_solved != z)
+        split[seed] = False
+        flags[split] |= FLAG_SPLIT
+        conf[split] *= 0.5
+        info["split_points"] = int(split.sum())
+        info["shift"] = np.where(np.isfinite(z) & np.isfinite(z_start), z - z_start, 0.0)
+        info["moved_points"] = int((info["shift"] != 0).sum())
     return info
+
+
+def _patch_moves(z, zs, tol, keep_d, keep_r, seed):
+    """Where the solve moves whole patches: ``z + median shift`` on every point of a patch
+    (:func:`horizon.globalsurf.patch_labels`, cut where the data do not allow a step)
+    whose points the solve ``zs`` moves by more than ``tol`` and agree on it (at least
+    :data:`PATCH_AGREE` of them within ``tol`` of the median), NaN elsewhere. The solve
+    decides; the patch moves rigidly (a smooth drift of the solve, which varies across a
+    patch, moves nothing)."""
+    from .globalsurf import patch_labels
+
+    with np.errstate(invalid="ignore"):
+        labels, npt = patch_labels(z, tol, keep_d, keep_r)
+    out = np.full(z.shape, np.nan)
+    d = zs - z
+    ok = (labels >= 0) & np.isfinite(d)
+    lab = labels[ok]
+    dd = d[ok]
+    order = np.argsort(lab, kind="stable")
+    lab, dd = lab[order], dd[order]
+    idx = np.flatnonzero(ok)[order]
+    starts = np.flatnonzero(np.r_[True, lab[1:] != lab[:-1]])
+    ends = np.r_[starts[1:], lab.size]
+    seed_lab = labels[seed]
+    flat = out.ravel()
+    for a, b in zip(starts, ends):
+        if lab[a] == seed_lab:
+            continue
+        seg = dd[a:b]
+        med = float(np.median(seg))
+        if abs(med) <= tol or np.mean(np.abs(seg - med) <= tol) < PATCH_AGREE:
+            continue
+        flat[idx[a:b]] = z.ravel()[idx[a:b]] + med
+    return out
+
+
+def arbitrate_consensus(z_before: np.ndarray, z: np.ndarray, gather, period: float,
+                        tol: float) -> int:
+    """Keep each region the solve moved only where the consensus of the trace pairs that
+    straddle its boundary agrees; revert the others in place. Returns the points reverted.
+
+    The regions (connected moved points) and the points that did not move are the
+    patches of :func:`horizon.globalsurf._group_lags` on the surface before the move:
+    many pairs at several distances and window heights, and the march's step standing
+    unless the consensus leads it clearly. A region's move stands when the consensus lag
+    between it and the points around it that did not move is within ``tol`` of its
+    median shift. One tall window pair near a dipping fault plane straddles it and
+    votes a cycle off; their consensus does not.
+    """
+    from scipy.ndimage import label
+
+    from .globalsurf import _group_lags
+
+    fin = np.isfinite(z) & np.isfinite(z_before)
+    sh = np.where(fin, z - z_before, 0.0)
+    moved = sh != 0
+    if not moved.any():
+        return 0
+    lab, nr = label(moved)
+    labels = np.where(fin, lab, -1).astype(np.int64)  # 0: did not move
+    groups = _group_lags(z_before, gather, labels, labels >= 0, period)
+    keep = np.zeros(nr + 1, bool)
+    if groups is not None:
+        lo, hi, lag, _w, _m, _ns = groups
+        for r in range(1, nr + 1):
+            med = float(np.median(sh[lab == r]))
+            # lag l: the event at the surface on patch lo is at the surface + l on patch
+            # hi (globalsurf.solve_offsets: c[hi] - c[lo] = l); lo = 0 (unmoved), hi = r
+            sel = (lo == 0) & (hi == r) & np.isfinite(lag)
+            keep[r] = bool(sel.any()) and abs(float(lag[sel][0]) - med) <= tol
+    revert = moved & ~keep[lab]
+    z[revert] = z_before[revert]
+    return int(revert.sum())
+
+
+def arbitrate(z_before: np.ndarray, z: np.ndarray, gather, tol: float,
+              margin: float) -> int:
+    """Keep each region the solve moved only where the data match better after the move;
+    revert the others in place. Returns the points reverted.
+
+    A region is a connected set (inline / xline steps) of moved points; its evidence is
+    the lag-0 tall-window correlation (:func:`horizon.globalsurf.edge_scores`) of the
+    steps whose two sides moved differently (by more than ``tol``): the steps the move
+    changed. The move stands when their mean correlation after it leads the one before
+    by at least ``margin``: a region carried one cycle off by the solve (biased pairs
+    near a dipping fault, a tilt from many small biases) matches its neighbours worse.
+    """
+    from scipy.ndimage import label
+
+    from .globalsurf import EDGE_HALF, edge_scores
+
+    sh = np.where(np.isfinite(z) & np.isfinite(z_before), z - z_before, 0.0)
+    moved = sh != 0
+    if not moved.any():
+        return 0
+    lab, nr = label(moved)
+    before = edge_scores(z_before, gather, EDGE_HALF)
+    after = edge_scores(z, gather, EDGE_HALF)
+    s_b = np.zeros(nr + 1)
+    s_a = np.zeros(nr + 1)
+    cnt = np.zeros(nr + 1)
+    for axis, (eb, ea) in enumerate(zip(before, after)):
+        a = (slice(None, -1), slice(None)) if axis == 0 else (slice(None), slice(None, -1))
+        b = (slice(1, None), slice(None)) if axis == 0 else (slice(None), slice(1, None))
+        changed = (np.abs(sh[a] - sh[b]) > tol) & np.isfinite(eb) & np.isfinite(ea)
+        for side in (a, b):
+            r = lab[side][changed]
+            np.add.at(s_b, r, eb[changed])
+            np.add.at(s_a, r, ea[changed])
+            np.add.at(cnt, r, 1.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        gain = (s_a - s_b) / cnt
+    keep = np.zeros(nr + 1, bool)
+    keep[1:] = (cnt[1:] == 0) | (gain[1:] >= margin)
+    revert = moved & ~keep[lab]
+    z[revert] = z_before[revert]
+    return int(revert.sum())

@@ -111,14 +111,14 @@ def _parse_variant(text):
     out = {}
     for kv in filter(None, rest.split(",")):
         k, v = kv.split("=")
-        out[k] = eval(v, {})  # noqa: S307 - a developer's own command line
+        out[k] = eval(v, {})  # a developer's own command line
     return name, out
 
 
 def compare(seeds, n, cases, variants, sparse=False):
     """Trace each volume once (march only), then run every variant of the global step on
     the same marched surface; P1 and the unflagged share within 1 sample per variant."""
-    from benchmarks.realistic_dev import VOLUME_CASES, _rng_for, choose_seed, volume_case
+    from benchmarks.realistic_dev import _rng_for, choose_seed, volume_case
     from horizon import lsqsurf as LS
 
     mods = {"GS": GS, "LS": LS}

@@ -167,8 +167,9 @@ def edge_slopes(block, vblock, z, half, max_lag, refine, down, right):
                     lag_ncc(pair, vpair, 0, float(t), 1, float(t), half, max_lag, tmp)
                     _peak(tmp, max_lag, nl + 1, res)
                     if not math.isnan(res[0]):
-                        k = int(math.floor(res[0] + 0.5))
-                        lag = res[0] if refine == 0 else k + _grad_shift(pair, vpair, int(t), k, half)
+                        k = math.floor(res[0] + 0.5)
+                        lag = (res[0] if refine == 0 else
+                               k + _grad_shift(pair, vpair, t, k, half))
                         q = res[1]
                 if d == 0:
                     down[i, j, 0] = lag

@@ -18,7 +18,9 @@ must move are moved and snapped to the seed patch's waveform nearby; a few passe
 moved patches join their neighbours. Measured on faulted horizon.synthetic volumes
 (the ``volf`` case of benchmarks/generalise.py, 80x80x200, noise 0.2, 12 volumes at
 development seeds 5, 11, 12): P1 0.66 -> 0.99, unflagged points right 0.86 -> 1.00;
-unfaulted volumes unchanged (1.000). After the passes, :func:`repair_outliers`
+unfaulted volumes unchanged (1.000). After the passes and :func:`repair_outliers`, the point-level least-squares solve
+(:func:`horizon.lsqsurf.lsq_solve`, :data:`POINT_SOLVE`) moves what the patches left.
+After the passes, :func:`repair_outliers`
 re-picks the points that their 8 neighbours agree are off: the islands of fewer than
 :data:`MIN_PATCH` points that noisy data cuts leave out of the solve (a realtexture
 volume at development seed 5: 1634 patches, P1 0.761 -> 0.847). On a clean surface

@@ -1,35 +1,51 @@
-"""Point-level least-squares solve of a traced surface: local slopes and coarse-grid
-correlations (after Wu & Fomel 2018, Geophysics 83(4) IM29).
+"""Point-level least-squares solve of a traced surface: local steps and tall-window
+trace pairs (after Wu & Fomel 2018, Geophysics 83(4) IM29).
 
 The march, and the patch-level global step after it (:func:`horizon.globalsurf.global_step`),
-decide by steps and by patches; a patch cut out by noise, a small island, or a patch whose
-boundary is a dipping fault zone can stay on the wrong reflector. Here every traced point
-is an unknown ``z[i, j]`` and the surface is solved as a whole, by weighted least squares
-with the seed held fixed:
+decide by steps and by patches. Here every traced point is an unknown ``z[i, j]`` and the
+surface is solved as a whole by weighted least squares with the seed held fixed
+(:func:`solve_weighted`: the normal matrix is a weighted graph Laplacian, factorised or
+solved by conjugate gradients):
 
-* **local slopes** (fine grid): for every inline / xline step, ``z[b] - z[a] = s_ab``,
-  the lag at which the event at the surface on trace ``a`` appears on trace ``b``
-  (:func:`horizon._kernels_lsqsurf.edge_slopes`: short windows, lags up to half a period,
-  read at the surface, so a cycle skip of the surface does not change it), weighted by
-  the square of its correlation (the planarity weight of Wu & Fomel);
-* **coarse-grid correlations**: trace pairs ``s`` traces apart on grids of stride ``s``
-  (:data:`STRIDES`), ``z[b] - z[a] = z0[b] - z0[a] + l_ab`` with ``l_ab`` the best lag of
-  tall windows at several heights (:data:`HALVES`, lags up to :data:`MAX_LAG`;
-  :func:`horizon._kernels_lsqsurf.pair_lags`), weighted by their correlation and margin.
-  These carry the surface across faults and cycle skips, where the local slopes fail;
+* **fine equations**, one per inline / xline step: ``z[b] - z[a]`` = the march's step,
+  weighted by the square of the step's lag-0 tall-window correlation
+  (:func:`horizon.globalsurf.edge_scores`); across the steps the data do not allow, the
+  weight is small. Wu & Fomel use the local slopes of the data here
+  (:func:`horizon._kernels_lsqsurf.edge_slopes`, read at the surface, refined to a
+  sub-sample by a derivative fit): measured on the realistic development volumes
+  (benchmarks/globalsurf_dev.py, ``--realistic``) they are biased (a 0.5 sample /
+  trace dip read as 0.3: coherent dipping noise), their integral drifts by cycles over
+  80 traces, and using them even only across the cut steps lowered faulted P1; so
+  :data:`FINE` "keep" and :data:`CUT_SLOPES` False by default, ``FINE = "slope"`` is the
+  paper's form;
+* **tall-window pairs** ``s`` traces apart on grids of stride ``s`` (:data:`STRIDES`),
+  only near lines of steps the data do not allow (:data:`ACTIVE_RADIUS`): ``z[b] - z[a] =
+  z0[b] - z0[a] + l_ab``, ``l_ab`` the best lag of windows at several heights
+  (:data:`HALVES`, lags up to :data:`MAX_LAG`; :func:`horizon._kernels_lsqsurf.pair_lags`),
+  weighted by correlation and margin, and counted only when it is at least half a period
+  (:data:`DEADZONE`: the windows decide cycles, the march's pick the shape within one)
+  and leads lag 0 clearly (:data:`HOLD`);
 
-iteratively reweighted (a Cauchy weight on the coarse equations: a pair one cycle off
-among many right ones loses its say), and re-read at the current surface for a few outer
-iterations (:data:`ITERATIONS`), as Wu & Fomel do. After each solve a point whose solved
-value is more than ``tol`` from the current one is moved there and snapped to the best
-match of the seed's waveform within a quarter period (the march's event, re-found); the
-other points keep the march's value (the solve integrates slopes and carries their noise;
-the march's pick is sharper where it is right).
+iteratively reweighted (a Cauchy weight on the pairs: a pair one cycle off among many
+right ones loses its say) and re-read at the current surface for a few outer
+iterations (:data:`ITERATIONS`). The solve then moves whole patches
+(:func:`horizon.globalsurf.patch_labels`) by its median shift where their points agree
+(:data:`PER_PATCH`; a smooth drift of the solve moves nothing), snapped to the seed's
+waveform; each moved region stays only where the data match better after the move
+(:func:`arbitrate`), and the points of a reverted region are flagged
+:data:`~horizon.faults.FLAG_SPLIT` (the solve and the data disagree there).
+
+Runs after the patch step (``horizon.globalsurf.POINT_SOLVE = "after"``; "replace" runs
+it instead of the patch passes, "off" not at all). Measured on the realistic development
+volumes (``globalsurf_dev`` captures, dev seeds 2 and 3, 24 volumes): unfaulted P1 0.967
+-> 0.972, faulted 0.669 -> 0.678 after the patch step; "replace" 0.974 / 0.647. On a
+surface without a line of cut steps it stops after one look at the step scores (no
+pair is correlated).
 
 The traces are read through the same gatherer as the global step
 (:class:`horizon.globalsurf.TraceGatherer`): in-memory, lazy and tiled volumes give the
-same surface. The slopes are read in blocks of inlines, only at the surface (never the
-whole volume's slope field); the coarse pairs gather only their own traces.
+same surface. The slopes and step scores are read in blocks of inlines, only at the
+surface; the pairs gather only their own traces.
 """
 
 from __future__ import annotations
@@ -197,7 +213,6 @@ def _seed_reference(z, gather, seed, half_window, radius=5):
     """Mean unit-norm waveform of the traced points within ``radius`` traces of the seed."""
     from .globalsurf import _reference
 
-    ni, nx = z.shape
     i0, j0 = seed
     sl = (slice(max(i0 - radius, 0), i0 + radius + 1), slice(max(j0 - radius, 0),
                                                             j0 + radius + 1))
@@ -270,7 +285,7 @@ def lsq_solve(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, period
     from . import _kernels_lsqsurf as KL
     from .globalsurf import EDGE_CUT, EDGE_HALF, edge_scores
 
-    ni, nx = z.shape
+    nx = z.shape[1]
     traced = np.isfinite(z)
     info = {"pairs": 0, "active_points": 0, "moved_points": 0, "iterations": 0,
             "shift": np.zeros(z.shape)}
@@ -453,7 +468,7 @@ def _patch_moves(z, zs, tol, keep_d, keep_r, seed):
     from .globalsurf import patch_labels
 
     with np.errstate(invalid="ignore"):
-        labels, npt = patch_labels(z, tol, keep_d, keep_r)
+        labels, _n = patch_labels(z, tol, keep_d, keep_r)
     out = np.full(z.shape, np.nan)
     d = zs - z
     ok = (labels >= 0) & np.isfinite(d)

@@ -177,3 +177,21 @@ def test_lsq_solve_carries_the_surface_across_a_fault_and_reads_bricks_alike():
         results.append(zz)
     assert np.mean(np.abs(results[0] - truth) <= 1.0) > 0.97
     np.testing.assert_allclose(results[0], results[1], atol=1e-4)
+
+
+@pytest.mark.parametrize("mode", ["after", "replace", "off"])
+def test_global_step_runs_the_point_solve_as_told(mode, monkeypatch):
+    monkeypatch.setattr(GS, "POINT_SOLVE", mode)
+    vol, truth = _layered(throw=11, fault=22)
+    z = truth.copy()
+    z[22:] -= 11
+    flags = np.zeros(z.shape, np.uint16)
+    info = GS.global_step(z, np.ones(z.shape), flags, GS.TraceGatherer(
+        vol, None, np.ones(z.shape, bool)), 7.0, (5, 5), 6, 3.5)
+    assert ("point_solve" in info) == (mode != "off")
+    if mode == "replace":
+        assert info["passes"] == 0 and info["point_solve"]["moved_points"] > 0
+    assert np.mean(np.abs(z - truth) <= 1.0) > 0.97
+    moved = info["shift"] != 0
+    assert moved.any() and not moved[:22].any()
+    np.testing.assert_allclose(info["shift"][moved], 11.0, atol=1.0)  # the throw

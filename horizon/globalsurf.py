@@ -19,7 +19,8 @@ moved patches join their neighbours. Measured on faulted horizon.synthetic volum
 (the ``volf`` case of benchmarks/generalise.py, 80x80x200, noise 0.2, 12 volumes at
 development seeds 5, 11, 12): P1 0.66 -> 0.99, unflagged points right 0.86 -> 1.00;
 unfaulted volumes unchanged (1.000). After the passes and :func:`repair_outliers`, the point-level least-squares solve
-(:func:`horizon.lsqsurf.lsq_solve`, :data:`POINT_SOLVE`) moves what the patches left.
+(:func:`horizon.lsqsurf.lsq_solve`) can move what the patches left (:data:`POINT_SOLVE`,
+off by default: measured, it gains little for its cost).
 After the passes, :func:`repair_outliers`
 re-picks the points that their 8 neighbours agree are off: the islands of fewer than
 :data:`MIN_PATCH` points that noisy data cuts leave out of the solve (a realtexture
@@ -123,8 +124,12 @@ CUT_SPREAD = 3
 #: Most passes of the global step
 PASSES = 3
 #: The point-level least-squares solve (:func:`horizon.lsqsurf.lsq_solve`): "after"
-#: the patch passes and the outlier repair, "replace" them, or "off"
-POINT_SOLVE = "after"
+#: the patch passes and the outlier repair, "replace" them, or "off". Off: measured on
+#: the realistic development volumes (dev seeds 2, 3; 24 volumes) "after" gains little
+#: (unfaulted P1 0.967 -> 0.972, faulted 0.669 -> 0.678; "replace" 0.974 / 0.647) and
+#: costs several seconds per 80 x 80 surface with cut lines (tall-window pairs at four
+#: strides, three outer iterations); on a clean surface it costs nothing
+POINT_SOLVE = "off"
 #: Largest lag searched (samples): a march that did not follow a 40-sample throw is
 #: 40 samples off
 MAX_LAG = 48

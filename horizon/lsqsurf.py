@@ -35,12 +35,14 @@ waveform; each moved region stays only where the data match better after the mov
 (:func:`arbitrate`), and the points of a reverted region are flagged
 :data:`~horizon.faults.FLAG_SPLIT` (the solve and the data disagree there).
 
-Runs after the patch step (``horizon.globalsurf.POINT_SOLVE = "after"``; "replace" runs
-it instead of the patch passes, "off" not at all). Measured on the realistic development
-volumes (``globalsurf_dev`` captures, dev seeds 2 and 3, 24 volumes): unfaulted P1 0.967
--> 0.972, faulted 0.669 -> 0.678 after the patch step; "replace" 0.974 / 0.647. On a
-surface without a line of cut steps it stops after one look at the step scores (no
-pair is correlated).
+Runs after the patch step with ``horizon.globalsurf.POINT_SOLVE = "after"`` ("replace"
+runs it instead of the patch passes; the default "off" not at all). Measured on the
+realistic development volumes (``globalsurf_dev`` captures, dev seeds 2 and 3, 24
+volumes): unfaulted P1 0.967 -> 0.972, faulted 0.669 -> 0.678 after the patch step;
+"replace" 0.974 / 0.647; held out (benchmarks/generalise.py, seeds 0 and 1) no source
+gains more than 0.004 and the realtexture faulted volumes at seed 0 lose 0.017, for
+several seconds per 80 x 80 surface with cut lines: hence off. On a surface without a
+line of cut steps it stops after one look at the step scores (no pair is correlated).
 
 The traces are read through the same gatherer as the global step
 (:class:`horizon.globalsurf.TraceGatherer`): in-memory, lazy and tiled volumes give the

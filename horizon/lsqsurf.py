@@ -63,8 +63,10 @@ STRIDES = (1, 2, 4, 8)
 HALVES = (30, 45, 60)
 #: Largest lag (samples) of the coarse pairs
 MAX_LAG = 48
-#: Outer iterations: slopes and coarse lags re-read at the current surface
-ITERATIONS = 3
+#: Outer iterations: slopes and coarse lags re-read at the current surface. One:
+#: measured on the development volumes (24, dev seeds 2, 3) three give the same P1
+#: (0.972 / 0.678) in 1.8 times the time
+ITERATIONS = 1
 #: Reweightings of each solve (Cauchy weights from the residuals)
 IRLS = 3
 #: Weight of a coarse equation relative to a local slope of the same correlation

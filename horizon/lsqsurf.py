@@ -27,8 +27,8 @@ solved by conjugate gradients):
   and leads lag 0 clearly (:data:`HOLD`);
 
 iteratively reweighted (a Cauchy weight on the pairs: a pair one cycle off among many
-right ones loses its say) and re-read at the current surface for a few outer
-iterations (:data:`ITERATIONS`). The solve then moves whole patches
+right ones loses its say), and re-read at the current surface for further outer
+iterations as Wu & Fomel do (:data:`ITERATIONS`; one by default, measured as good). The solve then moves whole patches
 (:func:`horizon.globalsurf.patch_labels`) by its median shift where their points agree
 (:data:`PER_PATCH`; a smooth drift of the solve moves nothing), snapped to the seed's
 waveform; each moved region stays only where the data match better after the move

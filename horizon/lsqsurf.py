@@ -112,7 +112,6 @@ CUT_SLOPES = False
 #: Tikhonov weight pulling every point to its current value (keeps points without
 #: equations, and regions not joined to the seed, where they are)
 EPS = 1e-9
-_DEBUG = None  # a list to collect each iteration's solve (development only)
 #: Largest problem solved by a direct factorisation; above it, conjugate gradients
 DIRECT_MAX = 150_000
 
@@ -424,9 +423,6 @@ def lsq_solve(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, period
             rw[coarse] = 1.0 / (1.0 + (r[coarse] / c_scale) ** 2)
         zs = np.full(z.shape, np.nan)
         zs[traced] = x
-        if _DEBUG is not None:
-            _DEBUG.append({"zs": zs.copy(), "z": z.copy(), "A": A, "B": B, "T": T, "W": W,
-                           "rw": rw, "coarse": coarse, "col": col, "active": active})
         if PER_PATCH:
             pred = _patch_moves(z, zs, tol, down_s >= level, right_s >= level, seed)
         else:

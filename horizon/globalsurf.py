@@ -18,7 +18,10 @@ must move are moved and snapped to the seed patch's waveform nearby; a few passe
 moved patches join their neighbours. Measured on faulted horizon.synthetic volumes
 (the ``volf`` case of benchmarks/generalise.py, 80x80x200, noise 0.2, 12 volumes at
 development seeds 5, 11, 12): P1 0.66 -> 0.99, unflagged points right 0.86 -> 1.00;
-unfaulted volumes unchanged (1.000). After the passes, :func:`repair_outliers`
+unfaulted volumes unchanged (1.000). After the passes and :func:`repair_outliers`, the point-level least-squares solve
+(:func:`horizon.lsqsurf.lsq_solve`) can move what the patches left (:data:`POINT_SOLVE`,
+off by default: measured, it gains little for its cost).
+After the passes, :func:`repair_outliers`
 re-picks the points that their 8 neighbours agree are off: the islands of fewer than
 :data:`MIN_PATCH` points that noisy data cuts leave out of the solve (a realtexture
 volume at development seed 5: 1634 patches, P1 0.761 -> 0.847). On a clean surface
@@ -120,6 +123,13 @@ EDGE_CUT = 0.6
 CUT_SPREAD = 3
 #: Most passes of the global step
 PASSES = 3
+#: The point-level least-squares solve (:func:`horizon.lsqsurf.lsq_solve`): "after"
+#: the patch passes and the outlier repair, "replace" them, or "off". Off: measured on
+#: the realistic development volumes (dev seeds 2, 3; 24 volumes) "after" gains little
+#: (unfaulted P1 0.967 -> 0.972, faulted 0.669 -> 0.678; "replace" 0.974 / 0.647) and
+#: costs several seconds per 80 x 80 surface with cut lines (tall-window pairs at four
+#: strides, three outer iterations); on a clean surface it costs nothing
+POINT_SOLVE = "off"
 #: Largest lag searched (samples): a march that did not follow a 40-sample throw is
 #: 40 samples off
 MAX_LAG = 48
@@ -394,6 +404,12 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     """
     total = None
     scores = None
+    if POINT_SOLVE == "replace":
+        passes = 0
+        total = {"patches": 0, "groups": 0, "moved_patches": 0, "moved_points": 0,
+                 "split_points": 0, "shift": np.zeros(z.shape), "passes": 0,
+                 "edge_level": _edge_level(z, gather)}
+        info = total
     for k in range(passes):
         # the first pass spreads the cuts (long fault lines); later ones do not, so
         # that the narrow patches left (single wrong ribs) hold together
@@ -412,6 +428,16 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
             break
     total["repaired_points"] = repair_outliers(z, gather, period, seed, half_window, tol,
                                               REPAIR_ROUNDS, REPAIR_AGREE)
+    if POINT_SOLVE in ("after", "replace"):
+        from .lsqsurf import lsq_solve
+
+        same = not (info["moved_points"] or total["repaired_points"])  # z as last scored
+        ls = lsq_solve(z, conf, flags, gather, period, seed, half_window, tol,
+                       scores=scores if same else None, level=total["edge_level"])
+        total["shift"] += ls.pop("shift")
+        total["point_solve"] = ls
+        if ls["moved_points"]:
+            scores = None
     if info["moved_points"] or total["repaired_points"]:
         scores = None  # z changed since the last pass scored its steps
     # (a clean surface, one patch and nothing moved, is scored once: the early exit)
@@ -581,6 +607,11 @@ def data_cuts(z: np.ndarray, gather, spread: int, level: float | None = None,
                                 mode="nearest")
         keep_r &= dens < 0.5
     return keep_d, keep_r, level
+
+
+def _edge_level(z: np.ndarray, gather) -> float:
+    """The level of :func:`data_cuts` for ``z`` (the steps scored once)."""
+    return data_cuts(z, gather, 0)[2]
 
 
 def line_cuts(z: np.ndarray, gather, spread: int, level: float,

@@ -109,8 +109,8 @@ def _open_section(args, path: str, seed: dict):
     else:
         from .. import io
 
-        kw = {"band": args.band or 1} if Path(path).suffix.lower() in (
-            ".tif", ".tiff") else {}
+        kw = {"band": args.band or 1} if Path(path).suffix.lower() in \
+            _RASTER_SUFFIXES else {}
         kw.update(_segy_kwargs(args, path))
         obj = io.open(path, **kw)
         image = _pick_var(obj, args.var, path)
@@ -366,7 +366,7 @@ def cmd_track(args) -> int:
     else:
         from .. import io
 
-        if suffix in (".tif", ".tiff"):
+        if suffix in _RASTER_SUFFIXES:
             stack = io.open_geotiff(path, band="all")  # the bands are the frames
         else:
             stack = _pick_var(io.open(path), args.var, path, ndim=3)

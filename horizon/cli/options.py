@@ -275,8 +275,8 @@ def _check_outputs(args, flags=None) -> None:
     check_outputs(inputs, outputs, overwrite=getattr(args, "overwrite", False))
 
 
-_VECTOR_SUFFIXES = (".gpkg", ".geojson", ".json")
-_RASTER_SUFFIXES = (".tif", ".tiff")
+from ..io._dispatch import RASTER_SUFFIXES as _RASTER_SUFFIXES  # noqa: E402
+from ..io._dispatch import VECTOR_SUFFIXES as _VECTOR_SUFFIXES  # noqa: E402
 
 def _multi_paths(path: str, names: list[str]) -> list[Path]:
     p = Path(path)

@@ -29,7 +29,7 @@ def _seed_index(ras: _Raster, seed) -> tuple[float, float]:
             if not (math.isfinite(x) and math.isfinite(y)):
                 raise SeedError(f"seed {dict(seed)} is not finite")
             r, c = ras.to_index(x, y)
-            where = f"seed x={x:.6g}, y={y:.6g}"
+            where = f"seed x={ras.fmt(x)}, y={ras.fmt(y)}"
         elif keys == {"row", "col"} or keys == {"row", "column"}:
             r = float(seed["row"])
             c = float(seed.get("col", seed.get("column")))

@@ -95,14 +95,27 @@ class _Raster:
         row = (-d * dx + a * dy) / det
         return row, col
 
+    def fmt(self, v) -> str:
+        """A map coordinate as fixed-point text to 1/100 of a pixel (no exponent: a
+        UTM northing printed with 6 significant digits would lose 5-50 m)."""
+        ps = self.pixel_size
+        dec = 0 if not (math.isfinite(ps) and ps > 0) else \
+            min(12, max(0, math.ceil(-math.log10(ps)) + 2))
+        text = f"{float(v):.{dec}f}"
+        if "." in text:
+            text = text.rstrip("0").rstrip(".")
+        return "0" if text in ("-0", "") else text
+
     def describe_xy(self, row, col) -> str:
         x, y = self.to_map(row, col)
-        return f"x={float(x):.6g}, y={float(y):.6g}"
+        return f"x={self.fmt(x)}, y={self.fmt(y)}"
 
     def extent(self) -> str:
-        xs, ys = self.to_map([0, 0, self.h - 1, self.h - 1], [0, self.w - 1, 0, self.w - 1])
-        return (f"x runs from {float(np.min(xs)):.6g} to {float(np.max(xs)):.6g}, "
-                f"y from {float(np.min(ys)):.6g} to {float(np.max(ys)):.6g}")
+        """The raster's outer bounds (pixel edges, the seeds accepted) in map units."""
+        lo_r, hi_r, lo_c, hi_c = -0.5, self.h - 0.5, -0.5, self.w - 0.5
+        xs, ys = self.to_map([lo_r, lo_r, hi_r, hi_r], [lo_c, hi_c, lo_c, hi_c])
+        return (f"x runs from {self.fmt(np.min(xs))} to {self.fmt(np.max(xs))}, "
+                f"y from {self.fmt(np.min(ys))} to {self.fmt(np.max(ys))}")
 
     @property
     def pixel_size(self) -> float:

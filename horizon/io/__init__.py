@@ -21,6 +21,7 @@ export_geotiff(dataset, path, var="twt", ...) -> Path
 export_surface(result, path, format=None, ...) -> Path  (IRAP, ZMAP, points, GeoTIFF, ...)
 open_surface(path, volume=None, ...) -> DataArray     (IRAP, ZMAP, points, .nc/.zarr)
 export_vector(curve, path, ...) -> Path       (GeoPackage / GeoJSON LineString)
+describe_vector(path) -> dict                  (layers, CRS, a curve's attributes)
 provenance(**items) -> dict
 
 The submodules (and xarray, segyio, rasterio) are imported on first use, so
@@ -35,6 +36,7 @@ from typing import TYPE_CHECKING
 __all__ = [
     "convert",
     "describe",
+    "describe_vector",
     "export_geotiff",
     "export_points",
     "export_surface",
@@ -64,6 +66,7 @@ _WHERE = {
     "export_surface": ".grids",
     "open_surface": ".grids",
     "export_vector": ".vector",
+    "describe_vector": ".vector",
 }
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
@@ -74,7 +77,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from .mdio import convert, open_seismic_zarr
     from .segy import open_segy
     from .store import provenance, read, write
-    from .vector import export_vector
+    from .vector import describe_vector, export_vector
 
 
 def __getattr__(name: str):

@@ -4,15 +4,24 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-
-import xarray as xr
+from typing import TYPE_CHECKING
 
 from horizon.errors import HorizonIOError
+
+if TYPE_CHECKING:  # light at import: the command line reads the suffix tables
+    import xarray as xr
 
 __all__ = ["describe", "open"]
 
 SEGY_SUFFIXES = (".sgy", ".segy")
 GEOTIFF_SUFFIXES = (".tif", ".tiff")
+#: Every raster suffix routed to :func:`open_geotiff` (GDAL via rasterio reads them;
+#: an image without a geotransform is in pixel units): GeoTIFF, PNG, JPEG, JPEG 2000,
+#: GIF, BMP, WebP, Erdas Imagine, VRT.
+RASTER_SUFFIXES = GEOTIFF_SUFFIXES + (".gtif", ".gtiff", ".png", ".jpg", ".jpeg", ".jp2",
+                                      ".j2k", ".gif", ".bmp", ".webp", ".img", ".vrt")
+#: Vector results (:func:`export_vector`), described by :func:`describe`.
+VECTOR_SUFFIXES = (".gpkg", ".geojson", ".json")
 STORE_SUFFIXES = (".nc", ".zarr")
 MDIO_SUFFIXES = (".mdio",)
 
@@ -21,8 +30,10 @@ def _kind(path) -> str:
     suf = Path(path).suffix.lower()
     if suf in SEGY_SUFFIXES:
         return "segy"
-    if suf in GEOTIFF_SUFFIXES:
+    if suf in RASTER_SUFFIXES:
         return "geotiff"
+    if suf in VECTOR_SUFFIXES:
+        return "vector"
     if suf in MDIO_SUFFIXES:
         return "seismic-zarr"
     if suf in STORE_SUFFIXES:
@@ -33,8 +44,9 @@ def _kind(path) -> str:
                 return "seismic-zarr"
         return "store"
     raise HorizonIOError(f"{os.fspath(path)}: unknown file type {suf or '(no suffix)'!r} — "
-                         "expected .sgy/.segy (SEG-Y), .tif/.tiff (GeoTIFF), .mdio (MDIO) or "
-                         ".nc/.zarr (a seismic Zarr volume or a store written by "
+                         "expected .sgy/.segy (SEG-Y), a raster (.tif/.tiff GeoTIFF, "
+                         ".png, .jpg, .jp2, ...), .gpkg/.geojson (a traced curve), .mdio "
+                         "(MDIO) or .nc/.zarr (a seismic Zarr volume or a store written by "
                          "horizon.io.write); call open_segy or "
                          "open_geotiff directly for other names")
 
@@ -42,8 +54,9 @@ def _kind(path) -> str:
 def open(path: str | os.PathLike, **kwargs) -> xr.DataArray | xr.Dataset:
     """Open a file by its suffix.
 
-    ``.sgy`` / ``.segy`` -> :func:`open_segy` (DataArray), ``.tif`` / ``.tiff`` ->
-    :func:`open_geotiff` (DataArray), ``.mdio`` and a ``.zarr`` holding a 3-D seismic
+    ``.sgy`` / ``.segy`` -> :func:`open_segy` (DataArray), rasters (``.tif``,
+    ``.tiff``, ``.png``, ``.jpg``, ``.jp2``, ... see ``RASTER_SUFFIXES``) ->
+    :func:`open_geotiff` (DataArray; pixel units without a geotransform), ``.mdio`` and a ``.zarr`` holding a 3-D seismic
     variable -> :func:`open_seismic_zarr` (lazy DataArray, dims ``iline, xline,
     twt|depth``), other ``.nc`` / ``.zarr`` -> :func:`read` (Dataset). Keyword arguments
     go to that function.
@@ -66,6 +79,10 @@ def open(path: str | os.PathLike, **kwargs) -> xr.DataArray | xr.Dataset:
         When the file cannot be read (raised by the reader chosen).
     """
     kind = _kind(path)
+    if kind == "vector":
+        raise HorizonIOError(f"{os.fspath(path)}: is a vector file (a traced curve), not "
+                             "data to open; describe it with horizon.io.describe (horizon "
+                             "info), read it with pyogrio or geopandas")
     if kind == "seismic-zarr":
         from .mdio import open_seismic_zarr
 
@@ -86,7 +103,9 @@ def open(path: str | os.PathLike, **kwargs) -> xr.DataArray | xr.Dataset:
 def describe(path: str | os.PathLike, **kwargs) -> dict:
     """A small JSON-safe dict describing a file (for ``horizon info FILE``).
 
-    Keys include ``path``, ``format`` ("segy", "geotiff" or "store"), ``dims``
+    A ``.gpkg`` / ``.geojson`` curve is described by :func:`describe_vector` (layers,
+    feature counts, CRS, the curve's attributes and parameters). Otherwise keys
+    include ``path``, ``format`` ("segy", "geotiff" or "store"), ``dims``
     (name -> length), coordinate ranges (``{"min", "max", ...}`` per axis), ``crs``
     (string or None) and ``value_range`` (``{"min", "max"}``, from a sample of
     traces or a decimated read, so cheap on big files).
@@ -114,6 +133,10 @@ def describe(path: str | os.PathLike, **kwargs) -> dict:
         from .geotiff import describe_geotiff
 
         return describe_geotiff(path, **kwargs)
+    if kind == "vector":
+        from .vector import describe_vector
+
+        return describe_vector(path)
     if kind == "seismic-zarr":
         from .mdio import open_seismic_zarr
 

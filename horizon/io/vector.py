@@ -1,7 +1,10 @@
 """Traced raster curves as GIS vectors: GeoPackage and GeoJSON LineStrings.
 
-Written with shapely geometries and ``pyogrio.raw.write`` (no geopandas), in the
-raster's CRS, atomically. Needs the ``gis`` extra (``pip install horizon[gis]``).
+Written with shapely geometries and ``pyogrio.raw.write`` (no geopandas), atomically:
+GeoPackage in the raster's CRS, GeoJSON as RFC 7946 (WGS 84 longitude/latitude,
+reprojected with pyproj) unless the raster's CRS is asked for. Needs the ``gis`` extra
+(``pip install horizon[gis]``). :func:`describe_vector` describes such a file
+(``horizon info``).
 """
 
 from __future__ import annotations
@@ -18,9 +21,16 @@ from horizon.errors import DataError, HorizonIOError
 
 from ._util import atomic_write, check_target, display
 
-__all__ = ["export_vector", "vector_table"]
+__all__ = ["describe_vector", "export_vector", "vector_table"]
 
 _DRIVERS = {".gpkg": "GPKG", ".geojson": "GeoJSON", ".json": "GeoJSON"}
+
+#: What the metadata says of a curve without a CRS (a raster without georeferencing).
+PIXEL_UNITS = ("pixel units (the raster is not georeferenced): x = column + 0.5, "
+               "y = row + 0.5, rasterio's identity transform; y grows downwards")
+
+#: Decimal degrees written in RFC 7946 GeoJSON (1e-8 deg ~ 1 mm).
+_GEOJSON_DECIMALS = 8
 
 #: Per-vertex fields (name, source variable, dtype) written where the format allows.
 _VERTEX_FIELDS = (
@@ -85,6 +95,12 @@ def vector_table(result) -> dict[str, Any]:
                 "seed_xy", "seed_index", "crs_note"):
         if key in ds.attrs:
             meta[key] = str(ds.attrs[key])
+    if crs is None:
+        meta["crs"] = PIXEL_UNITS if meta.get("units") in (None, "pixels") else \
+            "none (the raster has no CRS)"
+        meta.setdefault("units", "pixels")
+    else:
+        meta["crs"] = _crs_name(crs)
     if "info" in ds.attrs:
         try:
             info = json.loads(ds.attrs["info"])
@@ -94,13 +110,51 @@ def vector_table(result) -> dict[str, Any]:
     return {"x": x[ok], "y": y[ok], "vertex": vertex, "crs": crs, "metadata": meta}
 
 
+def _crs_name(wkt: str) -> str:
+    """``"EPSG:32637"`` when the WKT has an authority code, else the CRS's name."""
+    try:
+        from pyproj import CRS
+
+        c = CRS.from_user_input(wkt)
+        auth = c.to_authority(min_confidence=90)
+        return ":".join(auth) if auth else str(c.name)
+    except Exception:  # noqa: BLE001 - a name for the metadata only
+        return "custom"
+
+
+def _to_wgs84(x: np.ndarray, y: np.ndarray, crs_wkt: str, path) -> tuple:
+    """Longitude and latitude (degrees, WGS 84) of map coordinates in ``crs_wkt``."""
+    from pyproj import CRS, Transformer
+
+    try:
+        tr = Transformer.from_crs(CRS.from_user_input(crs_wkt), CRS.from_epsg(4326),
+                                  always_xy=True)
+        lon, lat = tr.transform(x, y)
+    except Exception as exc:  # noqa: BLE001 - pyproj's errors vary by version
+        raise HorizonIOError(f"{display(path)}: the curve's CRS cannot be reprojected to "
+                             f"WGS 84 for RFC 7946 GeoJSON ({exc}); write .gpkg, or pass "
+                             "geojson_crs='raster' (--geojson-crs raster)") from exc
+    lon, lat = np.asarray(lon, float), np.asarray(lat, float)
+    if not (np.all(np.isfinite(lon)) and np.all(np.isfinite(lat))):
+        raise HorizonIOError(f"{display(path)}: reprojecting the curve to WGS 84 gave "
+                             "non-finite coordinates; write .gpkg, or pass "
+                             "geojson_crs='raster' (--geojson-crs raster)")
+    return lon, lat
+
+
 def export_vector(result, path: str | os.PathLike, *, overwrite: bool = False,
-                  layer: str = "curve") -> Path:
+                  layer: str = "curve", geojson_crs: str = "wgs84") -> Path:
     """Write a raster curve as a GIS vector: GeoPackage (``.gpkg``) or GeoJSON
     (``.geojson``).
 
-    The curve is one LineString in the raster's CRS (no CRS for a raster without one;
-    its coordinates are then in pixel units, as the ``units`` field says). Its feature
+    A GeoPackage holds the curve as one LineString in the raster's CRS. A GeoJSON is
+    RFC 7946 by default: longitude and latitude in WGS 84 (reprojected with pyproj,
+    8 decimals), no ``crs`` member, so any GeoJSON reader places it; with
+    ``geojson_crs="raster"`` it keeps the raster's CRS (GDAL's legacy ``crs`` member,
+    read by GDAL/QGIS only). A raster without a CRS gives a file without one (both
+    formats, no warning): its coordinates are pixel units (``x = column + 0.5``,
+    ``y = row + 0.5``, rasterio's identity transform), as the ``units`` field and the
+    ``crs`` metadata say. Its feature
     carries the number of points, the length (map units), the mean and minimum
     similarity, the stop reason of each end, the feature scale and the tracing
     parameters (JSON). A GeoPackage also gets a second layer ``<layer>_vertices`` of
@@ -119,6 +173,9 @@ def export_vector(result, path: str | os.PathLike, *, overwrite: bool = False,
     overwrite : bool
     layer : str
         Layer name (GeoPackage) of the line.
+    geojson_crs : {"wgs84", "raster"}
+        GeoJSON only: RFC 7946 WGS 84 longitude/latitude (default), or the raster's
+        own CRS and coordinates.
 
     Returns
     -------
@@ -135,13 +192,24 @@ def export_vector(result, path: str | os.PathLike, *, overwrite: bool = False,
     except ImportError as exc:
         raise HorizonIOError(f"{display(path)}: writing vectors needs shapely and pyogrio "
                              "(pip install 'horizon[gis]')") from exc
+    if geojson_crs not in ("wgs84", "raster"):
+        raise HorizonIOError(f"geojson_crs={geojson_crs!r}: expected 'wgs84' (RFC 7946) "
+                             "or 'raster' (the raster's CRS)")
     check_target(p, overwrite=overwrite)
     tab = vector_table(result)
     x, y = tab["x"], tab["y"]
     if x.size < 2:
         raise DataError(f"{display(path)}: the curve has {x.size} point(s) with map "
                         "coordinates; a LineString needs at least 2")
-    line = shapely.LineString(np.column_stack([x, y]))
+    line = shapely.LineString(np.column_stack([x, y]))  # map units: its length
+    crs = tab["crs"]
+    layer_options = None
+    gx, gy = x, y
+    if driver == "GeoJSON" and crs is not None and geojson_crs == "wgs84":
+        gx, gy = _to_wgs84(x, y, crs, path)
+        crs = "EPSG:4326"
+        layer_options = {"RFC7946": "YES", "COORDINATE_PRECISION": str(_GEOJSON_DECIMALS)}
+    geom = shapely.LineString(np.column_stack([gx, gy]))
     v = tab["vertex"]
     meta = tab["metadata"]
     stop = json.loads(meta.get("stop_reason", "{}") or "{}")
@@ -159,6 +227,7 @@ def export_vector(result, path: str | os.PathLike, *, overwrite: bool = False,
         "scale": meta.get("scale", ""),
         "params": meta.get("params", ""),
         "source": meta.get("source", ""),
+        "crs": meta.get("crs", ""),
     }
     if driver == "GeoJSON":
         for name in ("similarity", "flags"):
@@ -178,7 +247,6 @@ def export_vector(result, path: str | os.PathLike, *, overwrite: bool = False,
         return names, arrays
 
     names, arrays = fields_of(props)
-    crs = tab["crs"]
 
     def _write(tmp: Path) -> None:
         # GDAL wants the format's suffix: write beside the temp, then move onto it
@@ -186,10 +254,15 @@ def export_vector(result, path: str | os.PathLike, *, overwrite: bool = False,
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
-                pyogrio.raw.write(work, shapely.to_wkb(np.array([line])), arrays, names,
+                # no CRS is the truth for a raster in pixel units (the metadata says
+                # so); pyogrio warns about it unconditionally
+                warnings.filterwarnings("ignore", message="'crs' was not provided",
+                                        category=UserWarning)
+                pyogrio.raw.write(work, shapely.to_wkb(np.array([geom])), arrays, names,
                                   driver=driver, layer=layer, geometry_type="LineString",
                                   crs=crs, layer_metadata=meta if driver == "GPKG" else None,
-                                  dataset_metadata=meta if driver == "GPKG" else None)
+                                  dataset_metadata=meta if driver == "GPKG" else None,
+                                  layer_options=layer_options)
                 if driver == "GPKG" and v:
                     pts = shapely.to_wkb(shapely.points(np.column_stack([x, y])))
                     pyogrio.raw.write(work, pts, [np.ascontiguousarray(a) for a in v.values()],
@@ -206,3 +279,86 @@ def export_vector(result, path: str | os.PathLike, *, overwrite: bool = False,
 
     atomic_write(p, _write, what=f"{driver} vector file")
     return p
+
+
+def describe_vector(path: str | os.PathLike) -> dict[str, Any]:
+    """A JSON-safe description of a vector file (for ``horizon info``): its layers
+    (geometry type, feature count, CRS, bounds, fields), and for a curve written by
+    :func:`export_vector` its attributes (points, length, units, similarity, stop
+    reasons, scale) and the tracing parameters of its metadata.
+
+    Parameters
+    ----------
+    path : str or path-like
+        A ``.gpkg`` or ``.geojson`` file.
+
+    Returns
+    -------
+    dict
+        Keys ``path``, ``format``, ``layers`` (name -> dict), ``crs`` (of the first
+        layer, ``"EPSG:..."`` or None), ``curve`` (the line's attributes) and
+        ``metadata`` (str -> str; GeoPackage), when present.
+    """
+    from ._util import check_readable
+
+    try:
+        import pyogrio
+    except ImportError as exc:
+        raise HorizonIOError(f"{display(path)}: reading vectors needs pyogrio "
+                             "(pip install 'horizon[gis]')") from exc
+    check_readable(path, "vector file", min_size=8)
+    try:
+        layers = [str(r[0]) for r in pyogrio.list_layers(os.fspath(path))]
+    except Exception as exc:  # noqa: BLE001 - GDAL's errors vary by driver
+        raise HorizonIOError(f"{display(path)}: not a readable GeoPackage or GeoJSON "
+                             f"(GDAL: {exc}) — the file is corrupt, truncated or of "
+                             "another format") from exc
+    out: dict[str, Any] = {"path": display(path), "format": None, "layers": {}, "crs": None}
+    for i, name in enumerate(layers):
+        info = pyogrio.read_info(os.fspath(path), layer=name, force_feature_count=True,
+                                 force_total_bounds=True)
+        out["format"] = out["format"] or str(info.get("driver"))
+        crs = info.get("crs")
+        b = info.get("total_bounds")
+        lay = {"geometry": info.get("geometry_type"), "features": int(info["features"]),
+               "crs": str(crs) if crs else None,
+               "bounds": None if b is None else [float(v) for v in b],
+               "fields": [str(f) for f in info.get("fields", [])]}
+        out["layers"][name] = lay
+        if i == 0:
+            out["crs"] = lay["crs"]
+            meta = info.get("layer_metadata") or info.get("dataset_metadata")
+            if meta:
+                out["metadata"] = {str(k): str(v) for k, v in meta.items()}
+            if lay["geometry"] == "LineString" and lay["features"] >= 1:
+                out["curve"] = _curve_attributes(path, name)
+    if out["crs"] is None and out["layers"]:
+        out["crs_note"] = (out.get("metadata", {}).get("crs")
+                           or out.get("curve", {}).get("crs")
+                           or "no CRS (pixel units or unknown)")
+    return out
+
+
+def _curve_attributes(path, layer: str) -> dict[str, Any]:
+    """The scalar attributes of the first feature of a curve layer (per-vertex lists
+    left out)."""
+    import pyogrio.raw
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        res = pyogrio.raw.read(os.fspath(path), layer=layer, max_features=1,
+                               read_geometry=False)
+    meta, fields = res[0], res[-1]
+    out: dict[str, Any] = {}
+    for name, arr in zip(meta["fields"], fields, strict=False):
+        if len(arr) == 0 or name in ("similarity", "flags"):
+            continue  # the per-vertex lists of a GeoJSON
+        val = arr[0]
+        if isinstance(val, np.integer):
+            val = int(val)
+        elif isinstance(val, (np.floating, float)):
+            val = float(val) if np.isfinite(val) else None
+        elif isinstance(val, bytes):
+            val = val.decode("utf-8", "replace")
+        out[str(name)] = val
+    return out

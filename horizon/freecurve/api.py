@@ -149,6 +149,7 @@ def trace_free(image, seed, *, params: TraceParams | None = None, scale=None,
             raise ParameterError(f"scale={scale!r}: expected a feature width in pixels "
                                  "between 1 and 128, or 'auto'")
     r0, c0 = _seed_index(ras, seed)
+    seed_in = (r0, c0)
     feat = measure_feature(None, (r0, c0), weights=band_weights, width=width, kind=feature,
                            channel=channel, _raster=ras)
     if params is None:
@@ -182,6 +183,7 @@ def trace_free(image, seed, *, params: TraceParams | None = None, scale=None,
             other = branches.get("forward")
             branches["backward"], stop["backward"] = tr.branch(np.array([r0, c0]), -T0,
                                                                other)
+    _check_not_stuck_at_edge(ras, tr, branches, stop, seed_in, (r0, c0), p)
     curve = _assemble(ras, tr, branches, stop, (r0, c0), feat, p)
     x0, y0 = ras.to_map(r0, c0)
     curve.info.update(
@@ -196,6 +198,26 @@ def trace_free(image, seed, *, params: TraceParams | None = None, scale=None,
     if recorder is not None:
         recorder.log_free_curve(image, curve)
     return curve
+
+
+def _check_not_stuck_at_edge(ras: _Raster, tr: _Tracer, branches: dict, stop: dict,
+                             seed_in, start, p: TraceParams) -> None:
+    """A seed so near the raster's edge that no window fits: an error, not a curve of
+    the seed alone that says "edge" both ways."""
+    ends = [k for k, v in stop.items() if v != "not traced"]
+    if not ends or any(stop[k] != "edge" for k in ends):
+        return
+    if any(np.asarray(branches[k]["row"]).size for k in ends if k in branches):
+        return
+    r, c = start  # where the march starts (on the feature found near the seed)
+    dist = min(r, c, ras.h - 1.0 - r, ras.w - 1.0 - c)
+    reach = int(tr.W) + 1
+    raise SeedError(
+        f"seed {ras.describe_xy(*seed_in)} (row {seed_in[0]:.1f}, col {seed_in[1]:.1f}) "
+        f"is {dist:.0f} px from the raster's edge, inside the tracing window (it spans {reach} px either side "
+        f"of the feature, half_window={p.half_window}): no step fits in the raster; "
+        f"pick a seed at least {reach} px inside, or trace with a smaller scale= "
+        f"(--scale) or half_window")
 
 
 def _units(ras: _Raster) -> str:

@@ -31,6 +31,8 @@ def cmd_info(args) -> int:
     if args.json:
         print(json.dumps(info, indent=2, default=str))
         return 0
+    if isinstance(info.get("layers"), dict):
+        info = _flat_vector_info(info)
     for key, val in info.items():
         if isinstance(val, dict):
             val = ", ".join(f"{k}={_num(v)}" for k, v in val.items())
@@ -42,6 +44,23 @@ def cmd_info(args) -> int:
         print(f"{key:>14}: {text}")
     return 0
 
+
+
+def _flat_vector_info(info: dict) -> dict:
+    """A vector file's description as one line per layer, attribute and metadata key."""
+    out: dict = {k: info[k] for k in ("path", "format", "crs", "crs_note") if k in info}
+    for name, lay in info["layers"].items():
+        b = lay.get("bounds")
+        text = f"{lay.get('geometry')}, {lay.get('features')} feature(s)"
+        if b:
+            text += f", bounds {', '.join(_num(v) for v in b)}"
+        out[f"layer {name}"] = text
+    for section in ("curve", "metadata"):
+        for k, v in (info.get(section) or {}).items():
+            if section == "metadata" and k in (info.get("curve") or {}):
+                continue  # said once
+            out[k] = _num(v) if isinstance(v, float) else v
+    return out
 
 
 def _trace_raster(args, path: str, seed: dict):
@@ -87,7 +106,8 @@ def _trace_raster(args, path: str, seed: dict):
     note = (f"parameters: {src}; feature: {f.kind}, {f.width:.1f} px wide; units: "
             f"{curve.info.get('units')}")
     if not curve.info.get("georeferenced"):
-        note += " (the raster is not georeferenced)"
+        note += (" (the raster is not georeferenced; x = column + 0.5, y = row + 0.5: "
+                 "rasterio's identity transform, pixel centres at half-integers)")
     return curve, note
 
 
@@ -187,7 +207,8 @@ def cmd_trace(args) -> int:
     if out_suffix in _VECTOR_SUFFIXES:
         from .. import io
 
-        io.export_vector(ds, args.out, overwrite=args.overwrite)
+        io.export_vector(ds, args.out, overwrite=args.overwrite,
+                         geojson_crs=getattr(args, "geojson_crs", "wgs84"))
         _say(args, f"wrote {args.out}")
         args.out = None
     _write_result(args, ds, survey=survey)

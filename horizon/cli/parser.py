@@ -199,7 +199,11 @@ def build_parser() -> argparse.ArgumentParser:
     t = sub.add_parser("trace", parents=[common], help="trace a curve in a section or raster",
                        epilog="seed: 'xline=1050,twt=1504' (coordinates of the file) or "
                        "'x=...,y=...' for rasters; for a .npy image, index units "
-                       "'row=...,column=...'. Stop reasons (forward/backward): "
+                       "'row=...,column=...'. Rasters also take 'row=...,column=...' "
+                       "(0-based, pixel centres at integers); a raster without "
+                       "georeferencing is in pixel units of rasterio's identity "
+                       "transform, x = column + 0.5, y = row + 0.5 (so x=10.5,y=20.5 "
+                       "is row=20,column=10). Stop reasons (forward/backward): "
                        + _stop_help())
     t.add_argument("file", metavar="FILE", help="SEG-Y, GeoTIFF, .nc/.zarr or .npy")
     sel = t.add_mutually_exclusive_group()
@@ -217,7 +221,12 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--var", help="variable of a .nc/.zarr file")
     t.add_argument("--along", metavar="DIM",
                    help="dimension the curve is a function of (default: the non-vertical one)")
-    t.add_argument("--seed", required=True, help="e.g. xline=1050,twt=1504")
+    t.add_argument("--seed", required=True,
+                   help="e.g. xline=1050,twt=1504, or x=..,y=.. / row=..,column=.. for "
+                   "rasters (see below)")
+    t.add_argument("--geojson-crs", choices=("wgs84", "raster"), default="wgs84",
+                   help="--out .geojson: RFC 7946 WGS 84 longitude/latitude (default), or "
+                   "the raster's CRS (GDAL's legacy crs member; GDAL/QGIS only)")
     _segy_flags(t)
     _param_flags(t, "auto")
     _outputs(t, points=True, geotiff=False)

@@ -88,7 +88,12 @@ def trace_free(image, seed, *, params: TraceParams | None = None, scale=None,
         :func:`horizon.io.open_geotiff`, lazily opened ones included).
     seed : mapping or (float, float)
         ``{"x": X, "y": Y}`` in map coordinates, ``{"row": r, "col": c}``, or
-        ``(row, col)`` in pixel indices.
+        ``(row, col)`` in pixel indices (0-based, pixel centres at integers). A raster
+        without georeferencing (an ndarray, or a file without a geotransform) is in
+        pixel units of rasterio's identity transform, whose integers are pixel
+        corners: ``x = col + 0.5``, ``y = row + 0.5``, so ``{"x": c + 0.5, "y": r +
+        0.5}`` and ``{"row": r, "col": c}`` are the same point (and the result's
+        ``x``, ``y`` and ``row``, ``col`` relate the same way).
     params : TraceParams, optional
         By default derived from the feature at the seed (:func:`derived_params`). When
         given, its window, segment length and smoothing are used as they are (unless

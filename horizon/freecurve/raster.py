@@ -21,7 +21,10 @@ class _Raster:
     ``image``: ndarray (H, W) or (B, H, W), or an xarray.DataArray with dims (y, x) or
     (band, y, x) (lazily indexed ones read only the tiles they are asked for). The
     affine ``(a, b, c, d, e, f)`` maps pixel-centre indices to map coordinates:
-    ``x = c + a col + b row``, ``y = f + d col + e row``.
+    ``x = c + a col + b row``, ``y = f + d col + e row``. Without georeferencing (an
+    ndarray, or a file without a geotransform) x and y are pixel units of rasterio's
+    identity transform: ``x = col + 0.5``, ``y = row + 0.5`` (row and col count pixel
+    centres from 0; x and y pixel corners).
     """
 
     def __init__(self, image, mask=None) -> None:
@@ -64,7 +67,9 @@ class _Raster:
                                 f"{arr.shape}")
             self.arr = arr
             self.nb, self.h, self.w = (int(v) for v in arr.shape)
-            self.affine = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0)  # x = col, y = row
+            # pixel units as rasterio's identity transform puts them (and open_geotiff
+            # for an image without georeferencing): pixel centres at x = col + 0.5
+            self.affine = (1.0, 0.0, 0.5, 0.0, 1.0, 0.5)
             self.georeferenced = False
             self.band_names = list(range(1, self.nb + 1))
         if min(self.h, self.w) < 2:

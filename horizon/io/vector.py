@@ -96,11 +96,11 @@ def vector_table(result) -> dict[str, Any]:
         if key in ds.attrs:
             meta[key] = str(ds.attrs[key])
     if crs is None:
-        meta["crs"] = PIXEL_UNITS if meta.get("units") in (None, "pixels") else \
+        meta["source_crs"] = PIXEL_UNITS if meta.get("units") in (None, "pixels") else \
             "none (the raster has no CRS)"
         meta.setdefault("units", "pixels")
     else:
-        meta["crs"] = _crs_name(crs)
+        meta["source_crs"] = _crs_name(crs)
     if "info" in ds.attrs:
         try:
             info = json.loads(ds.attrs["info"])
@@ -227,8 +227,11 @@ def export_vector(result, path: str | os.PathLike, *, overwrite: bool = False,
         "scale": meta.get("scale", ""),
         "params": meta.get("params", ""),
         "source": meta.get("source", ""),
-        "crs": meta.get("crs", ""),
+        "source_crs": meta.get("source_crs", ""),
     }
+    if layer_options is not None:
+        props["coordinates"] = ("WGS 84 longitude/latitude (RFC 7946), reprojected from "
+                                "source_crs; length in its units")
     if driver == "GeoJSON":
         for name in ("similarity", "flags"):
             if name in v:
@@ -333,8 +336,8 @@ def describe_vector(path: str | os.PathLike) -> dict[str, Any]:
             if lay["geometry"] == "LineString" and lay["features"] >= 1:
                 out["curve"] = _curve_attributes(path, name)
     if out["crs"] is None and out["layers"]:
-        out["crs_note"] = (out.get("metadata", {}).get("crs")
-                           or out.get("curve", {}).get("crs")
+        out["crs_note"] = (out.get("metadata", {}).get("source_crs")
+                           or out.get("curve", {}).get("source_crs")
                            or "no CRS (pixel units or unknown)")
     return out
 

@@ -151,10 +151,11 @@ def export_vector(result, path: str | os.PathLike, *, overwrite: bool = False,
     RFC 7946 by default: longitude and latitude in WGS 84 (reprojected with pyproj,
     8 decimals), no ``crs`` member, so any GeoJSON reader places it; with
     ``geojson_crs="raster"`` it keeps the raster's CRS (GDAL's legacy ``crs`` member,
-    read by GDAL/QGIS only). A raster without a CRS gives a file without one (both
-    formats, no warning): its coordinates are pixel units (``x = column + 0.5``,
-    ``y = row + 0.5``, rasterio's identity transform), as the ``units`` field and the
-    ``crs`` metadata say. Its feature
+    read by GDAL/QGIS only). A raster without a CRS gives a file without one (no
+    warning): its coordinates are pixel units (``x = column + 0.5``, ``y = row + 0.5``,
+    rasterio's identity transform), as the ``units`` and ``source_crs`` fields say
+    (GeoJSON cannot say "no CRS": readers take its coordinates as WGS 84 degrees, so
+    prefer ``.gpkg`` for such curves). Its feature
     carries the number of points, the length (map units), the mean and minimum
     similarity, the stop reason of each end, the feature scale and the tracing
     parameters (JSON). A GeoPackage also gets a second layer ``<layer>_vertices`` of

@@ -45,10 +45,83 @@ def test_geopackage_line_and_vertices_in_the_raster_crs(curve, tmp_path):
     np.testing.assert_array_equal(vfields[vn.index("flags")], curve.flags)
 
 
-def test_geojson_line_with_crs_and_per_vertex_lists(curve, tmp_path):
+def _coords(path):
+    import shapely
+
+    _, _, geom, _ = pyogrio.raw.read(path, layer="curve")
+    return np.asarray(shapely.from_wkb(geom[0]).coords)
+
+
+def test_geojson_is_rfc7946_wgs84_lon_lat_by_default(curve, tmp_path):
+    from pyproj import Transformer
+
     out = export_vector(curve.to_dataset(), tmp_path / "c.geojson")
+    doc = json.loads(out.read_text())
+    assert "crs" not in doc  # RFC 7946: WGS 84 only, no crs member
     info = pyogrio.read_info(out)
-    assert info["crs"] == "EPSG:32618" and info["geometry_type"] == "LineString"
+    assert info["crs"] in ("EPSG:4326", "OGC:CRS84") and info["geometry_type"] == "LineString"
+    lonlat = _coords(out)
+    lon, lat = Transformer.from_crs("EPSG:32618", "EPSG:4326", always_xy=True).transform(
+        curve.x, curve.y)
+    np.testing.assert_allclose(lonlat[:, 0], lon, atol=2e-8)
+    np.testing.assert_allclose(lonlat[:, 1], lat, atol=2e-8)
+    # back in the raster's CRS, GDAL's positions are those traced (to the centimetre)
+    bx, by = Transformer.from_crs("EPSG:4326", "EPSG:32618", always_xy=True).transform(
+        lonlat[:, 0], lonlat[:, 1])
+    np.testing.assert_allclose(bx, curve.x, atol=0.01)
+    np.testing.assert_allclose(by, curve.y, atol=0.01)
+    props = doc["features"][0]["properties"]
+    assert props["source_crs"] == "EPSG:32618" and "RFC 7946" in props["coordinates"]
+
+
+def test_geojson_keeps_the_raster_crs_when_asked(curve, tmp_path):
+    out = export_vector(curve, tmp_path / "c.geojson", geojson_crs="raster")
+    info = pyogrio.read_info(out)
+    assert info["crs"] == "EPSG:32618"
+    np.testing.assert_allclose(_coords(out), np.column_stack([curve.x, curve.y]))
+    with pytest.raises(HorizonIOError, match="geojson_crs"):
+        export_vector(curve, tmp_path / "d.geojson", geojson_crs="utm")
+
+
+def test_a_curve_without_crs_is_written_without_one_and_without_warnings(tmp_path):
+    # every warning is an error here: pyogrio's "'crs' was not provided" failed this
+    img, (cr, cc), rad = ring()
+    path = write_tif(tmp_path / "plain.tif", img, crs=None)
+    c = trace_curve(open_geotiff(path), {"row": cr, "col": cc + rad})
+    for name in ("p.gpkg", "p.geojson"):
+        out = export_vector(c, tmp_path / name)
+        info = pyogrio.read_info(out, layer="curve")
+        # a GeoJSON has no way to say "no CRS": readers take it as WGS 84
+        assert info["crs"] is None if name.endswith(".gpkg") else info["crs"] == "EPSG:4326"
+        np.testing.assert_allclose(_coords(out), np.column_stack([c.x, c.y]))
+    meta = pyogrio.read_info(tmp_path / "p.gpkg", layer="curve")["layer_metadata"]
+    assert meta["units"] == "pixels" and "pixel units" in meta["source_crs"]
+    props = json.loads((tmp_path / "p.geojson").read_text())["features"][0]["properties"]
+    assert props["units"] == "pixels" and "column + 0.5" in props["source_crs"]
+
+
+def test_describe_vector_gives_layers_crs_and_the_tracing_parameters(curve, tmp_path):
+    from horizon import io
+
+    out = export_vector(curve, tmp_path / "c.gpkg")
+    d = io.describe(out)
+    assert d["format"] == "GPKG" and d["crs"] == "EPSG:32618"
+    assert d["layers"]["curve"]["geometry"] == "LineString"
+    assert d["layers"]["curve"]["features"] == 1
+    assert d["layers"]["curve_vertices"]["features"] == len(curve)
+    assert d["curve"]["n_points"] == len(curve)
+    assert d["curve"]["stop_forward"] == curve.stop_reason["forward"]
+    assert json.loads(d["metadata"]["params"])["half_window"] == curve.params.half_window
+    g = io.describe(export_vector(curve, tmp_path / "c.geojson"))
+    assert g["format"] == "GeoJSON" and g["curve"]["n_points"] == len(curve)
+    lo, hi = np.array(g["layers"]["curve"]["bounds"][:2]), g["layers"]["curve"]["bounds"][2:]
+    assert -180 <= lo[0] <= hi[0] <= 180  # lon/lat
+    with pytest.raises(HorizonIOError, match="vector file"):
+        io.open(out)
+
+
+def test_geojson_per_vertex_lists(curve, tmp_path):
+    out = export_vector(curve.to_dataset(), tmp_path / "c.geojson")
     doc = json.loads(out.read_text())
     props = doc["features"][0]["properties"]
     sim = props["similarity"]  # GDAL writes the JSON list as a native array

@@ -95,7 +95,7 @@ def _png(path, img):
 
 
 def test_png_is_traced_in_pixel_units_and_both_seed_syntaxes_agree(tmp_path, capsys):
-    img, (cr, cc), rad = ring()
+    img, (_cr, cc), rad = ring()
     path = _png(tmp_path / "plain.png", img)
     r, c = 100.0, cc + rad
     rc = main(["trace", str(path), "--seed", f"x={c + 0.5},y={r + 0.5}",

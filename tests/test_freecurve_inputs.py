@@ -57,7 +57,7 @@ def test_a_seed_too_near_the_edge_for_the_window_is_a_one_line_error():
 def test_pixel_units_are_rasterios_identity_transform_for_arrays_and_files(tmp_path):
     from horizon.io import open_geotiff
 
-    img, (cr, cc), rad = ring()
+    img, (_cr, cc), rad = ring()
     r, c = 100.0, cc + rad
     # x = column + 0.5, y = row + 0.5 (pixel centres at half-integers), as open_geotiff
     # gives a file without georeferencing

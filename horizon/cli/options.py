@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ..io._dispatch import RASTER_SUFFIXES, VECTOR_SUFFIXES
 from .report import UsageError
 
 
@@ -275,8 +276,8 @@ def _check_outputs(args, flags=None) -> None:
     check_outputs(inputs, outputs, overwrite=getattr(args, "overwrite", False))
 
 
-from ..io._dispatch import RASTER_SUFFIXES as _RASTER_SUFFIXES  # noqa: E402
-from ..io._dispatch import VECTOR_SUFFIXES as _VECTOR_SUFFIXES  # noqa: E402
+_VECTOR_SUFFIXES = VECTOR_SUFFIXES
+_RASTER_SUFFIXES = RASTER_SUFFIXES  # every raster open_geotiff reads (png, jpg, jp2, ...)
 
 def _multi_paths(path: str, names: list[str]) -> list[Path]:
     p = Path(path)

@@ -130,7 +130,7 @@ def _to_wgs84(x: np.ndarray, y: np.ndarray, crs_wkt: str, path) -> tuple:
         tr = Transformer.from_crs(CRS.from_user_input(crs_wkt), CRS.from_epsg(4326),
                                   always_xy=True)
         lon, lat = tr.transform(x, y)
-    except Exception as exc:  # noqa: BLE001 - pyproj's errors vary by version
+    except Exception as exc:  # pyproj's errors vary by version
         raise HorizonIOError(f"{display(path)}: the curve's CRS cannot be reprojected to "
                              f"WGS 84 for RFC 7946 GeoJSON ({exc}); write .gpkg, or pass "
                              "geojson_crs='raster' (--geojson-crs raster)") from exc
@@ -313,7 +313,7 @@ def describe_vector(path: str | os.PathLike) -> dict[str, Any]:
     check_readable(path, "vector file", min_size=8)
     try:
         layers = [str(r[0]) for r in pyogrio.list_layers(os.fspath(path))]
-    except Exception as exc:  # noqa: BLE001 - GDAL's errors vary by driver
+    except Exception as exc:  # GDAL's errors vary by driver
         raise HorizonIOError(f"{display(path)}: not a readable GeoPackage or GeoJSON "
                              f"(GDAL: {exc}) — the file is corrupt, truncated or of "
                              "another format") from exc

@@ -115,9 +115,10 @@ def test_seed_on_nodata_or_outside_is_reported_in_map_coordinates():
     img, (_cr, _cc), _rad = ring()
     img[:20, :20] = np.nan
     da = _da(img)
-    with pytest.raises(SeedError, match=r"x=500050, y=3\.99995e\+06.*nodata"):
+    with pytest.raises(SeedError, match=r"x=500050, y=3999950 .*nodata"):
         trace_curve(da, {"x": 500050.0, "y": 3999950.0})
-    with pytest.raises(SeedError, match=r"outside the raster: x runs from 500005 to 501595"):
+    # the extent is the outer pixel edges
+    with pytest.raises(SeedError, match=r"outside the raster: x runs from 500000 to 501600"):
         trace_curve(da, {"x": 400000.0, "y": 3999950.0})
 
 

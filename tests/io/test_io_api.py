@@ -16,7 +16,8 @@ import horizon.io as hio
 def test_all_names_resolve():
     assert sorted(hio.__all__) == sorted(["open_segy", "open_geotiff", "open", "describe",
                                           "write", "read", "export_points",
-                                          "export_geotiff", "export_vector", "provenance",
+                                          "export_geotiff", "export_vector", "describe_vector",
+                                          "provenance",
                                           "export_surface", "open_surface",
                                           "open_seismic_zarr", "convert"])
     for name in hio.__all__:

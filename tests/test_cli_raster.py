@@ -64,14 +64,13 @@ def test_seed_errors_give_utm_northings_to_the_pixel(tmp_path, capsys):
 
 
 def test_geographic_crs_warns_on_stderr_in_one_line(tmp_path, capsys):
-    import warnings
+    from horizon.errors import HorizonWarning
 
     img, (cr, cc), rad = ring()
     path = write_tif(tmp_path / "geo.tif", np.stack([img, img, img]), crs="EPSG:4326",
                      origin=(10.0, 50.0), res=1e-4)
     seed = f"x={10.0 + 1e-4 * (cc + rad + 0.5):.7f},y={50.0 - 1e-4 * (cr + 0.5):.7f}"
-    with warnings.catch_warnings():
-        warnings.simplefilter("default")  # the suite turns warnings into errors
+    with pytest.warns(HorizonWarning, match="degrees"):  # re-issued to the caller too
         rc = main(["trace", str(path), "--seed", seed])
     cap = capsys.readouterr()
     assert rc == 0, cap.err

@@ -1,8 +1,11 @@
 """The tracing commands: ``info``, ``trace``, ``surface``, ``track``."""
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
+import sys
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +47,23 @@ def cmd_info(args) -> int:
         print(f"{key:>14}: {text}")
     return 0
 
+
+
+@contextlib.contextmanager
+def _warnings_on_stderr(args):
+    """The library's warnings (a geographic CRS, ...) as one line each on stderr
+    (logging.captureWarnings sends them to a silent logger), then re-issued to the
+    caller as well."""
+    from ..errors import HorizonWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", HorizonWarning)
+        yield
+    for w in caught:
+        if issubclass(w.category, HorizonWarning) and not getattr(args, "quiet", False):
+            print(f"horizon: warning: {' '.join(str(w.message).split())}", file=sys.stderr,
+                  flush=True)
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
 
 
 def _flat_vector_info(info: dict) -> dict:
@@ -99,7 +119,7 @@ def _trace_raster(args, path: str, seed: dict):
         except ValueError:
             raise UsageError(f"--scale {args.scale!r}: expected a width in pixels or "
                              "'auto'") from None
-    with _maybe_recorder(args) as rec:
+    with _maybe_recorder(args) as rec, _warnings_on_stderr(args):
         curve = trace_curve(image, seed, params=params, scale=scale, recorder=rec)
     f = curve.feature
     src = curve.info.get("params_source", "")

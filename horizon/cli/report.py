@@ -11,7 +11,6 @@ from __future__ import annotations
 import logging
 import sys
 import traceback
-import warnings
 from collections.abc import Callable
 
 
@@ -34,27 +33,7 @@ def _configure_logging(args) -> None:
     handler._horizon_cli = True  # type: ignore[attr-defined]
     log.addHandler(handler)
     log.setLevel(level)
-    # the library's warnings (a geographic CRS, ...) are one line on stderr; others
-    # (third-party) only with -vv. (logging.captureWarnings would send them all to a
-    # NullHandler of "py.warnings": the user saw none.)
-    warnings.showwarning = _show_warning_quietly if level >= logging.ERROR else \
-        _show_warning
-
-
-def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    from ..errors import HorizonWarning
-
-    text = " ".join(str(message).split())
-    if issubclass(category, HorizonWarning):
-        print(f"horizon: warning: {text}", file=sys.stderr, flush=True)
-    else:
-        logging.getLogger("horizon.cli").debug("%s: %s (%s:%s)", category.__name__, text,
-                                               filename, lineno)
-
-
-def _show_warning_quietly(message, category, filename, lineno, file=None,
-                          line=None) -> None:
-    """--quiet: errors only."""
+    logging.captureWarnings(True)
 
 
 def _error(msg: str) -> None:

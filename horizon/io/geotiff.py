@@ -69,7 +69,8 @@ def _rio_open(path):
     except Exception as exc:
         raise HorizonIOError(f"{display(path)}: not a readable GeoTIFF or raster "
                              f"(GDAL: {exc}) — the file is corrupt, truncated or of "
-                             "another format; expected a GeoTIFF (.tif)") from exc
+                             "another format; expected a GeoTIFF (.tif) or another "
+                             "raster GDAL reads (.png, .jpg, .jp2, ...)") from exc
 
 
 def gdal_geotransform(t) -> str:
@@ -348,6 +349,7 @@ def describe_geotiff(path, *, max_pixels: int = 1_000_000) -> dict:
         return {
             "path": display(path),
             "format": "geotiff",
+            "driver": src.driver,  # GTiff, PNG, JPEG, JP2OpenJPEG, ...
             "dims": {N.BAND: src.count, N.Y: src.height, N.X: src.width},
             "dtype": src.dtypes[0],
             "x": {"min": float(min(b.left, b.right)), "max": float(max(b.left, b.right))},

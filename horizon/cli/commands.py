@@ -1,8 +1,11 @@
 """The tracing commands: ``info``, ``trace``, ``surface``, ``track``."""
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
+import sys
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +34,8 @@ def cmd_info(args) -> int:
     if args.json:
         print(json.dumps(info, indent=2, default=str))
         return 0
+    if isinstance(info.get("layers"), dict):
+        info = _flat_vector_info(info)
     for key, val in info.items():
         if isinstance(val, dict):
             val = ", ".join(f"{k}={_num(v)}" for k, v in val.items())
@@ -42,6 +47,40 @@ def cmd_info(args) -> int:
         print(f"{key:>14}: {text}")
     return 0
 
+
+
+@contextlib.contextmanager
+def _warnings_on_stderr(args):
+    """The library's warnings (a geographic CRS, ...) as one line each on stderr
+    (logging.captureWarnings sends them to a silent logger), then re-issued to the
+    caller as well."""
+    from ..errors import HorizonWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", HorizonWarning)
+        yield
+    for w in caught:
+        if issubclass(w.category, HorizonWarning) and not getattr(args, "quiet", False):
+            print(f"horizon: warning: {' '.join(str(w.message).split())}", file=sys.stderr,
+                  flush=True)
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+
+
+def _flat_vector_info(info: dict) -> dict:
+    """A vector file's description as one line per layer, attribute and metadata key."""
+    out: dict = {k: info[k] for k in ("path", "format", "crs", "crs_note") if k in info}
+    for name, lay in info["layers"].items():
+        b = lay.get("bounds")
+        text = f"{lay.get('geometry')}, {lay.get('features')} feature(s)"
+        if b:
+            text += f", bounds {', '.join(_num(v) for v in b)}"
+        out[f"layer {name}"] = text
+    for section in ("curve", "metadata"):
+        for k, v in (info.get(section) or {}).items():
+            if section == "metadata" and k in (info.get("curve") or {}):
+                continue  # said once
+            out[k] = _num(v) if isinstance(v, float) else v
+    return out
 
 
 def _trace_raster(args, path: str, seed: dict):
@@ -80,14 +119,15 @@ def _trace_raster(args, path: str, seed: dict):
         except ValueError:
             raise UsageError(f"--scale {args.scale!r}: expected a width in pixels or "
                              "'auto'") from None
-    with _maybe_recorder(args) as rec:
+    with _maybe_recorder(args) as rec, _warnings_on_stderr(args):
         curve = trace_curve(image, seed, params=params, scale=scale, recorder=rec)
     f = curve.feature
     src = curve.info.get("params_source", "")
     note = (f"parameters: {src}; feature: {f.kind}, {f.width:.1f} px wide; units: "
             f"{curve.info.get('units')}")
     if not curve.info.get("georeferenced"):
-        note += " (the raster is not georeferenced)"
+        note += (" (the raster is not georeferenced; x = column + 0.5, y = row + 0.5: "
+                 "rasterio's identity transform, pixel centres at half-integers)")
     return curve, note
 
 
@@ -109,8 +149,8 @@ def _open_section(args, path: str, seed: dict):
     else:
         from .. import io
 
-        kw = {"band": args.band or 1} if Path(path).suffix.lower() in (
-            ".tif", ".tiff") else {}
+        kw = {"band": args.band or 1} if Path(path).suffix.lower() in \
+            _RASTER_SUFFIXES else {}
         kw.update(_segy_kwargs(args, path))
         obj = io.open(path, **kw)
         image = _pick_var(obj, args.var, path)
@@ -187,7 +227,8 @@ def cmd_trace(args) -> int:
     if out_suffix in _VECTOR_SUFFIXES:
         from .. import io
 
-        io.export_vector(ds, args.out, overwrite=args.overwrite)
+        io.export_vector(ds, args.out, overwrite=args.overwrite,
+                         geojson_crs=getattr(args, "geojson_crs", "wgs84"))
         _say(args, f"wrote {args.out}")
         args.out = None
     _write_result(args, ds, survey=survey)
@@ -366,7 +407,7 @@ def cmd_track(args) -> int:
     else:
         from .. import io
 
-        if suffix in (".tif", ".tiff"):
+        if suffix in _RASTER_SUFFIXES:
             stack = io.open_geotiff(path, band="all")  # the bands are the frames
         else:
             stack = _pick_var(io.open(path), args.var, path, ndim=3)

@@ -21,7 +21,10 @@ class _Raster:
     ``image``: ndarray (H, W) or (B, H, W), or an xarray.DataArray with dims (y, x) or
     (band, y, x) (lazily indexed ones read only the tiles they are asked for). The
     affine ``(a, b, c, d, e, f)`` maps pixel-centre indices to map coordinates:
-    ``x = c + a col + b row``, ``y = f + d col + e row``.
+    ``x = c + a col + b row``, ``y = f + d col + e row``. Without georeferencing (an
+    ndarray, or a file without a geotransform) x and y are pixel units of rasterio's
+    identity transform: ``x = col + 0.5``, ``y = row + 0.5`` (row and col count pixel
+    centres from 0; x and y pixel corners).
     """
 
     def __init__(self, image, mask=None) -> None:
@@ -64,7 +67,9 @@ class _Raster:
                                 f"{arr.shape}")
             self.arr = arr
             self.nb, self.h, self.w = (int(v) for v in arr.shape)
-            self.affine = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0)  # x = col, y = row
+            # pixel units as rasterio's identity transform puts them (and open_geotiff
+            # for an image without georeferencing): pixel centres at x = col + 0.5
+            self.affine = (1.0, 0.0, 0.5, 0.0, 1.0, 0.5)
             self.georeferenced = False
             self.band_names = list(range(1, self.nb + 1))
         if min(self.h, self.w) < 2:
@@ -95,14 +100,27 @@ class _Raster:
         row = (-d * dx + a * dy) / det
         return row, col
 
+    def fmt(self, v) -> str:
+        """A map coordinate as fixed-point text to 1/100 of a pixel (no exponent: a
+        UTM northing printed with 6 significant digits would lose 5-50 m)."""
+        ps = self.pixel_size
+        dec = 0 if not (math.isfinite(ps) and ps > 0) else \
+            min(12, max(0, math.ceil(-math.log10(ps)) + 2))
+        text = f"{float(v):.{dec}f}"
+        if "." in text:
+            text = text.rstrip("0").rstrip(".")
+        return "0" if text in ("-0", "") else text
+
     def describe_xy(self, row, col) -> str:
         x, y = self.to_map(row, col)
-        return f"x={float(x):.6g}, y={float(y):.6g}"
+        return f"x={self.fmt(x)}, y={self.fmt(y)}"
 
     def extent(self) -> str:
-        xs, ys = self.to_map([0, 0, self.h - 1, self.h - 1], [0, self.w - 1, 0, self.w - 1])
-        return (f"x runs from {float(np.min(xs)):.6g} to {float(np.max(xs)):.6g}, "
-                f"y from {float(np.min(ys)):.6g} to {float(np.max(ys)):.6g}")
+        """The raster's outer bounds (pixel edges, the seeds accepted) in map units."""
+        lo_r, hi_r, lo_c, hi_c = -0.5, self.h - 0.5, -0.5, self.w - 0.5
+        xs, ys = self.to_map([lo_r, lo_r, hi_r, hi_r], [lo_c, hi_c, lo_c, hi_c])
+        return (f"x runs from {self.fmt(np.min(xs))} to {self.fmt(np.max(xs))}, "
+                f"y from {self.fmt(np.min(ys))} to {self.fmt(np.max(ys))}")
 
     @property
     def pixel_size(self) -> float:

@@ -1,0 +1,335 @@
+"""A section-wide solve of a horizon: robust least squares of many shift measurements.
+
+Every decision of the march and of the fault consensus (:mod:`horizon.faults`) is local:
+one break at a time, against a near side that may itself have drifted after an earlier
+wrong crossing. This module solves for the whole horizon through the seed at once, in
+the spirit of Wu & Fomel (2018, "Least-squares horizons with local slopes and multigrid
+correlations", Geophysics 83(4) IM29), with the seed trace as a reference for every
+trace as OpendTect's tracker has it:
+
+* *local slopes* on every trace step, ``z[t+1] - z[t] = (p(t, z_t) + p(t+1, z_t+1)) / 2``
+  from the structure tensor (:func:`horizon.structure.local_dip`), weighted by the
+  short-window match of the two traces there (low in a fault zone, in noise);
+* *shifts of many trace pairs* ``(t, t + g)`` at several distances ``g`` (``GAPS``:
+  2 to 32 traces, so every fault zone up to 30 traces wide is straddled by many pairs),
+  each the best lag of the tall-window correlation averaged over several window heights
+  (:func:`horizon._kernels_sectionsolve.pair_scores`), centred on the current horizon:
+  ``z[t+g] - z[t] = z_cur[t+g] - z_cur[t] + lag``;
+* the *seed trace as a reference* for every trace: ``z[t] = z_cur[t] + lag`` of the
+  tall windows of trace ``t`` against the seed's;
+* the seed itself, fixed.
+
+Each measurement weighs ``max(peak, 0)**2`` times how clear its peak is (its lead over
+the best lag more than 2 samples away, over ``CLEAR``): a pair that sees two reflectors
+alike says little. The system is solved by iteratively reweighted least squares with a
+Huber loss (``scipy.sparse``), so the pairs that picked a lag one cycle away (many do on
+a real fault) are outvoted by those that did not; then the slopes and shifts are read
+again at the new horizon (a few nonlinear iterations; lags searched over the whole
+throw range first, then near the current horizon).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["SectionSolution", "pair_best", "solve_section"]
+
+#: Trace-pair distances of the shift measurements (traces)
+GAPS = (2, 4, 8, 16, 32)
+#: Window half heights of the shift measurements (samples): several reflectors at once
+HALVES = (30, 45, 60)
+#: Half height of the short window that weighs a slope (samples)
+SLOPE_HALF = 10
+#: Relative weights of the three kinds of measurement
+W_SLOPE = 1.0
+W_PAIR = 1.0
+W_REF = 1.0
+#: Lead of a peak (mean correlation) at which a measurement counts fully
+CLEAR = 0.15
+#: Huber threshold of the residuals (samples)
+HUBER = 0.5
+#: Nonlinear iterations (measurements read again at the new horizon) and IRLS
+#: iterations per solve
+OUTER = 4
+INNER = 8
+#: Lag range (samples) of the measurements after the first iteration
+NEAR_LAG = 6
+#: Pairs of distance g start every ``max(1, g // STRIDE_DIV)`` traces (weighted by the
+#: stride)
+STRIDE_DIV = 4
+#: Half height (samples) of the short window that refines every tall-window lag, and
+#: the lags it searches around it (None: not refined)
+REFINE_HALF = 6
+REFINE_LAG = 3
+#: Distance (traces) over which the seed reference's weight falls by e (0: it does not)
+REF_DIST = 80.0
+
+
+@dataclass
+class SectionSolution:
+    """The solved horizon of a section.
+
+    Attributes
+    ----------
+    lo, hi : int
+        First and last trace (along index) solved.
+    z : ndarray, shape (hi - lo + 1,)
+        The horizon, samples (across index), on traces ``lo .. hi``.
+    support : ndarray, shape (hi - lo + 1,)
+        Per trace: weighted share of the shift measurements touching it that agree with
+        the solution within 1 sample (0..1, NaN where none).
+    iterations : int
+        Nonlinear iterations run.
+    first : tuple of ndarray
+        The measurements of the first iteration (whole lag range): ``(ia, ib, rhs, w)``,
+        row ``r`` says ``z[ib] - z[ia] = rhs`` (``ia = -1``: ``z[ib] = rhs``) with weight
+        ``w`` (indices from ``lo``).
+    """
+
+    lo: int
+    hi: int
+    z: np.ndarray
+    support: np.ndarray
+    iterations: int
+    first: tuple = ()
+
+    def votes(self, t: np.ndarray, y: np.ndarray) -> float:
+        """Weighted share of the first measurements between the traces ``t`` and the
+        rest that agree (within 1 sample) with the horizon ``y`` on ``t`` (the solved
+        one elsewhere): how many independent trace pairs, and the seed, vote for this
+        placement of ``t``. NaN without such measurements."""
+        ia, ib, rhs, w = self.first
+        zz = self.z.copy()
+        idx = np.asarray(t, int) - self.lo
+        zz[idx] = y
+        inside = np.zeros(self.z.size + 1, bool)  # slot -1: the seed reference
+        inside[idx] = True
+        cross = inside[ib] != np.where(ia >= 0, inside[ia], False)
+        m = cross & (w > 0)
+        if not m.any():
+            return np.nan
+        za = np.where(ia >= 0, zz[np.maximum(ia, 0)], 0.0)
+        ok = np.abs(zz[ib] - za - rhs) <= 1.0
+        return float(np.sum(w[m] * ok[m]) / np.sum(w[m]))
+
+    def at(self, t: int) -> float:
+        """The solved horizon on trace ``t`` (NaN outside ``lo .. hi``)."""
+        return float(self.z[t - self.lo]) if self.lo <= t <= self.hi else np.nan
+
+
+def pair_best(scores: np.ndarray, max_lag: int, sep: int = 3):
+    """Per row of ``scores`` (n, 2 max_lag + 1): best lag (int), its score, the best score
+    at a lag ``sep`` or more away (``-inf`` if none). NaN rows: lag 0, score NaN."""
+    s = np.where(np.isfinite(scores), scores, -np.inf)
+    i = np.argmax(s, axis=1)
+    s1 = s[np.arange(s.shape[0]), i]
+    lags = np.arange(-max_lag, max_lag + 1)
+    far = np.abs(lags[None, :] - lags[i][:, None]) >= sep
+    s2 = np.where(far, s, -np.inf).max(axis=1) if s.shape[1] > 1 else \
+        np.full(s.shape[0], -np.inf)
+    s1 = np.where(np.isfinite(s1), s1, np.nan)
+    return lags[i], s1, s2
+
+
+def _scores(data, valid, ta, ya, tb, yb, halves, max_lag):
+    from . import _kernels_sectionsolve as KS
+
+    out = np.empty((ta.size, 2 * max_lag + 1))
+    KS.pair_scores(data, valid, ta.astype(np.int64), ya.astype(np.float64),
+                   tb.astype(np.int64), yb.astype(np.float64),
+                   np.asarray(halves, np.int64), int(max_lag), out)
+    return out
+
+
+def _measure(data, valid, ta, ya, tb, yb, halves, max_lag, refine=None):
+    """(lag, weight) of every pair: best lag of the averaged tall-window scores, weight
+    ``max(peak, 0)**2 * clip(lead / CLEAR, 0, 1)``. With ``refine`` (a half height),
+    the lag is then refined within ``REFINE_LAG`` samples by a short window at the
+    horizon, to a fraction of a sample (parabola through the peak): the tall windows
+    pick the cycle, but they measure the mean shift of many reflectors, which differs
+    from the horizon's where the layers thicken or the structure changes with depth."""
+    out = _scores(data, valid, ta, ya, tb, yb, halves, max_lag)
+    lag, s1, s2 = pair_best(out, max_lag)
+    lead = np.where(np.isfinite(s2), s1 - s2, 1.0)
+    w = np.where(np.isfinite(s1), np.maximum(s1, 0.0) ** 2 *
+                 np.clip(lead / CLEAR, 0.0, 1.0), 0.0)
+    lag = lag.astype(float)
+    if refine is not None and ta.size:
+        R = REFINE_LAG
+        fine = _scores(data, valid, ta, ya, tb, yb + lag, (int(refine),), R)
+        f = np.where(np.isfinite(fine), fine, -np.inf)
+        i = np.argmax(f, axis=1)
+        rows = np.arange(f.shape[0])
+        fin = np.isfinite(f[rows, i])
+        # parabolic peak between the neighbours (interior peaks only)
+        inner = fin & (i > 0) & (i < 2 * R)
+        # the neighbours as scores (NaN where undefined), not -inf: no inf - inf below
+        a = fine[rows, np.clip(i - 1, 0, 2 * R)]
+        c = fine[rows, np.clip(i + 1, 0, 2 * R)]
+        b = np.where(fin, f[rows, i], 0.0)
+        a = np.where(np.isfinite(a), a, 0.0)
+        c_ok = np.isfinite(c)
+        inner &= np.isfinite(fine[rows, np.clip(i - 1, 0, 2 * R)]) & c_ok
+        c = np.where(c_ok, c, 0.0)
+        den = a - 2 * b + c
+        ok = inner & np.isfinite(a) & np.isfinite(c) & (den < 0)
+        frac = np.where(ok, 0.5 * (a - c) / np.where(ok, den, 1.0), 0.0)
+        lag = np.where(fin, lag + (i - R) + np.clip(frac, -0.5, 0.5), lag)
+    return lag, w
+
+
+def _dip_at(dip, t, z):
+    """Local dip of the section at the fractional samples ``z`` of traces ``t``."""
+    n = dip.shape[1]
+    zc = np.clip(z, 0.0, n - 1.0)
+    k = np.clip(np.floor(zc).astype(int), 0, n - 2)
+    u = zc - k
+    return (1.0 - u) * dip[t, k] + u * dip[t, k + 1]
+
+
+def _irls(ia, ib, rhs, w0, n, i_seed, z_seed, inner):
+    """Huber IRLS of ``sum w (z[ib] - z[ia] - rhs)^2`` (``ia < 0``: ``z[ib] - rhs``),
+    ``z[i_seed] = z_seed`` held by a stiff spring. The normal matrix is banded (its
+    half bandwidth is the largest pair distance): ``scipy.linalg.solveh_banded``,
+    ~100x faster here than a general sparse factorisation on every reweighting."""
+    from scipy.linalg import solveh_banded
+
+    one = ia < 0
+    ia_c = np.where(one, ib, ia)
+    bw = int(np.max(np.abs(ib - ia_c))) if ib.size else 0
+    w = w0.copy()
+    z = np.full(n, float(z_seed))
+    stiff = 1e6 * max(float(np.max(w0)) if w0.size else 1.0, 1.0)
+    for _ in range(inner):
+        band = np.zeros((bw + 1, n))
+        rhs_v = np.zeros(n)
+        # diagonal: every end of every row; off-diagonal (lower form): -w at (b, a)
+        np.add.at(band[0], ib, w)
+        two = ~one
+        np.add.at(band[0], ia[two], w[two])
+        if bw > 0:
+            off = ib[two] - ia[two]
+            lo_i = np.minimum(ia[two], ib[two])
+            np.add.at(band, (np.abs(off), lo_i), -w[two])
+        np.add.at(rhs_v, ib, w * rhs)
+        np.add.at(rhs_v, ia[two], -(w * rhs)[two])
+        band[0] += 1e-6  # keeps a stretch without any weighted measurement solvable
+        rhs_v += 1e-6 * z_seed
+        band[0, i_seed] += stiff
+        rhs_v[i_seed] += stiff * z_seed
+        z = solveh_banded(band, rhs_v, lower=True, check_finite=False)
+        r = np.abs(z[ib] - np.where(one, 0.0, z[ia_c]) - rhs)
+        hub = np.where(r <= HUBER, 1.0, HUBER / np.maximum(r, 1e-12))
+        w_new = w0 * hub
+        if np.allclose(w_new, w, rtol=1e-3, atol=1e-9):
+            break
+        w = w_new
+    r = np.abs(z[ib] - np.where(one, 0.0, z[ia_c]) - rhs)
+    return z, r
+
+
+def solve_section(data: np.ndarray, valid: np.ndarray, t_seed: int, y_seed: float,
+                  z0: np.ndarray, lo: int, hi: int, max_lag: int,
+                  dip: np.ndarray | None = None) -> SectionSolution:
+    """Solve for the horizon through the seed on traces ``lo .. hi`` of a section.
+
+    Parameters
+    ----------
+    data : ndarray, shape (n_along, n_across), float64
+        The section (normalised data units).
+    valid : ndarray, shape (n_along, n_across), uint8
+        1 where a sample may be used.
+    t_seed : int
+        Seed trace (along index), ``lo <= t_seed <= hi``.
+    y_seed : float
+        Seed position (samples).
+    z0 : ndarray, shape (hi - lo + 1,)
+        Starting horizon (samples; NaN gaps are interpolated), e.g. the marched path.
+    lo, hi : int
+        Traces solved.
+    max_lag : int
+        Largest shift searched by the first measurements (samples): the largest throw.
+    dip : ndarray, shape (n_along, n_across), optional
+        Local dip (across samples per trace); computed when not given.
+
+    Returns
+    -------
+    SectionSolution
+    """
+    from .structure import local_dip
+
+    data = np.ascontiguousarray(data, dtype=np.float64)
+    valid = np.ascontiguousarray(valid, dtype=np.uint8)
+    if dip is None:
+        dip = local_dip(data, valid.astype(bool))
+    n = hi - lo + 1
+    t = np.arange(lo, hi + 1)
+    z = np.asarray(z0, float).copy()
+    ok = np.isfinite(z)
+    if not ok.any():
+        z[:] = y_seed
+    elif not ok.all():
+        z = np.interp(t, t[ok], z[ok])
+    i_seed = t_seed - lo
+    z[i_seed] = y_seed
+    n_it = 0
+    for it in range(OUTER):
+        L = int(max_lag) if it == 0 else min(NEAR_LAG, int(max_lag))
+        A, B, rhs, w0 = [], [], [], []
+        # slopes, weighted by the short-window match at the slope
+        if n > 1:
+            ia = np.arange(n - 1)
+            p = 0.5 * (_dip_at(dip, t[ia], z[ia]) + _dip_at(dip, t[ia + 1], z[ia + 1]))
+            _, q = _measure(data, valid, t[ia], z[ia], t[ia + 1], z[ia] + p, (SLOPE_HALF,),
+                            1)
+            A.append(ia)
+            B.append(ia + 1)
+            rhs.append(p)
+            w0.append(W_SLOPE * q)
+        # trace pairs at several distances, on a grid that coarsens with the distance
+        # (Wu & Fomel's multigrid correlations: a far pair adds little next to its
+        # neighbour)
+        for g in GAPS:
+            if g >= n:
+                continue
+            ia = np.arange(0, n - g, max(1, g // STRIDE_DIV))
+            lag, w = _measure(data, valid, t[ia], z[ia], t[ia + g], z[ia + g], HALVES, L,
+                              REFINE_HALF)
+            A.append(ia)
+            B.append(ia + g)
+            rhs.append(z[ia + g] - z[ia] + lag)
+            w0.append(W_PAIR * w * max(1, g // STRIDE_DIV))
+        # the seed trace as a reference for every trace
+        ia = np.flatnonzero(np.arange(n) != i_seed)
+        lag, w = _measure(data, valid, np.full(ia.size, t_seed), np.full(ia.size, y_seed),
+                          t[ia], z[ia], HALVES, L, REFINE_HALF)
+        A.append(np.full(ia.size, -1))
+        B.append(ia)
+        rhs.append(z[ia] + lag)
+        if REF_DIST:
+            # the seed's character fades with the distance (the wavelet, the layers change)
+            w = w * np.exp(-np.abs(t[ia] - t_seed) / REF_DIST)
+        w0.append(W_REF * w)
+        ia_a, ib_a = np.concatenate(A), np.concatenate(B)
+        w_all = np.concatenate(w0)
+        z_new, r = _irls(ia_a, ib_a, np.concatenate(rhs), w_all, n, i_seed, float(y_seed),
+                         INNER)
+        if it == 0:
+            first = (ia_a, ib_a, np.concatenate(rhs), w_all)
+        n_it = it + 1
+        moved = float(np.max(np.abs(z_new - z)))
+        z = z_new
+        if it > 0 and moved < 0.25:
+            break
+    # support: per trace, the weighted share of its measurements that agree within 1
+    agree = (r <= 1.0).astype(float)
+    num = np.zeros(n)
+    den = np.zeros(n)
+    for idx in (ib_a, ia_a):
+        m_ = idx >= 0
+        np.add.at(num, idx[m_], (w_all * agree)[m_])
+        np.add.at(den, idx[m_], w_all[m_])
+    support = np.where(den > 0, num / np.maximum(den, 1e-12), np.nan)
+    return SectionSolution(lo=lo, hi=hi, z=z, support=support, iterations=n_it, first=first)

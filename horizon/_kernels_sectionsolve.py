@@ -12,32 +12,166 @@ import math
 
 import numpy as np
 
-from ._kernels_faults import lag_ncc
-from ._numba import jit
+from ._kernels_faults import _window_into
+from ._numba import jit, jit_inline
+
+
+@jit_inline
+def _valid_run(w, n):
+    """``(first, end)`` of the valid (non-NaN) samples of ``w[:n]`` when they form one
+    run (gaps only at the ends), else ``(-1, -1)``; ``(0, 0)``: none valid."""
+    first = -1
+    end = -1
+    for i in range(n):
+        if not math.isnan(w[i]):
+            if first < 0:
+                first = i
+            elif end >= 0:
+                return -1, -1  # a valid sample after a gap: not one run
+        elif first >= 0 and end < 0:
+            end = i
+    if first < 0:
+        return 0, 0
+    if end < 0:
+        end = n
+    return first, end
 
 
 @jit
-def pair_scores(data, valid, ta, ya, tb, yb, halves, max_lag, out):
-    """Mean over heights of :func:`horizon._kernels_faults.lag_ncc` for many pairs.
+def pair_scores(data, valid, ta, ya, tb, yb, halves, max_lag, lag_step, out):
+    """Mean over heights of the tall-window correlation versus lag, for many pairs.
 
-    ``out[i, l + max_lag]`` is the mean over ``h`` (NaN terms left out; NaN if all
-    are) of ``lag_ncc(data, valid, ta[i], ya[i], tb[i], yb[i] + l, halves[h])``.
-    ``ta, tb`` (n,) int64 traces, ``ya, yb`` (n,) float64 window centres (samples),
-    ``halves`` (m,) int64 window half heights, ``out`` (n, 2 max_lag + 1) float64.
+    ``out[i, l + max_lag]`` is the mean over ``h`` (NaN terms left out; NaN if all are)
+    of the Pearson correlation between the ``2 halves[h] + 1`` samples of trace
+    ``ta[i]`` centred at ``ya[i]`` and those of trace ``tb[i]`` centred at ``yb[i] + l``
+    (linear interpolation; samples outside the trace or invalid in either window left
+    out; NaN where fewer than ``halves[h] + 1`` remain or a window is flat) -- the same
+    value as :func:`horizon._kernels_faults.lag_ncc`. The windows of all heights are
+    nested around one centre; the cross products of all lags are summed at once, one
+    accumulator per lag (no reduction is reordered), the other sums come from prefix
+    sums. ``ta, tb`` (n,) int64, ``ya, yb`` (n,) float64 (samples), ``halves`` (m,)
+    int64 ascending, ``out`` (n, 2 max_lag + 1) float64. Only the lags ``l`` with ``(l +
+    max_lag) % lag_step == 0`` are given (the others are NaN): a coarse scan.
     """
     nl = 2 * max_lag + 1
-    tmp = np.empty(nl)
+    nh = halves.shape[0]
+    H = halves[nh - 1]
+    nw = 2 * H + 1
+    nb = nw + 2 * max_lag
+    wa = np.empty(nw)
+    wb = np.empty(nb)
+    pa1 = np.empty(nw + 1)
+    pa2 = np.empty(nw + 1)
+    p1 = np.empty(nb + 1)
+    p2 = np.empty(nb + 1)
+    sab = np.empty(nl)
     acc = np.empty(nl)
     cnt = np.empty(nl, np.int64)
     for i in range(ta.shape[0]):
+        _window_into(data[ta[i]], valid[ta[i]], ya[i] - H, nw, wa)
+        _window_into(data[tb[i]], valid[tb[i]], yb[i] - H - max_lag, nb, wb)
+        ga0, ga1 = _valid_run(wa, nw)
+        gb0, gb1 = _valid_run(wb, nb)
+        if ga0 < 0 or gb0 < 0:
+            # a gap inside a window (an invalid sample): one lag at a time
+            for li in range(nl):
+                out[i, li] = _slow_lag(wa, wb, li, halves, H) if li % lag_step == 0 \
+                    else math.nan
+            continue
+        # gaps only at the ends: as zeros they add nothing to the cross products, and
+        # every lag's window of valid pairs is one run of samples
+        pa1[0] = 0.0
+        pa2[0] = 0.0
+        for w in range(nw):
+            v = wa[w]
+            if math.isnan(v):
+                v = 0.0
+                wa[w] = 0.0
+            pa1[w + 1] = pa1[w] + v
+            pa2[w + 1] = pa2[w] + v * v
+        p1[0] = 0.0
+        p2[0] = 0.0
+        for w in range(nb):
+            v = wb[w]
+            if math.isnan(v):
+                v = 0.0
+                wb[w] = 0.0
+            p1[w + 1] = p1[w] + v
+            p2[w + 1] = p2[w] + v * v
         for li in range(nl):
+            sab[li] = 0.0
             acc[li] = 0.0
             cnt[li] = 0
-        for h in range(halves.shape[0]):
-            lag_ncc(data, valid, ta[i], ya[i], tb[i], yb[i], halves[h], max_lag, tmp)
-            for li in range(nl):
-                if not math.isnan(tmp[li]):
-                    acc[li] += tmp[li]
+        prev = -1
+        for k in range(nh):
+            h = halves[k]
+            for w in range(H - h, H + h + 1):
+                if prev >= 0 and H - prev <= w <= H + prev:
+                    continue
+                aw = wa[w]
+                if lag_step == 1:
+                    for li in range(nl):
+                        sab[li] += aw * wb[w + li]
+                else:
+                    for li in range(0, nl, lag_step):
+                        sab[li] += aw * wb[w + li]
+            prev = h
+            for li in range(0, nl, lag_step):
+                # the samples w of this height whose pair is valid at lag li
+                w0 = max(H - h, ga0, gb0 - li)
+                w1 = min(H + h + 1, ga1, gb1 - li)
+                m = w1 - w0
+                if m < h + 1:
+                    continue
+                sa = pa1[w1] - pa1[w0]
+                saa = pa2[w1] - pa2[w0]
+                sb = p1[w1 + li] - p1[w0 + li]
+                sbb = p2[w1 + li] - p2[w0 + li]
+                ca = saa - sa * sa / m
+                cb = sbb - sb * sb / m
+                if ca > 1e-12 and cb > 1e-12:
+                    acc[li] += (sab[li] - sa * sb / m) / math.sqrt(ca * cb)
                     cnt[li] += 1
         for li in range(nl):
-            out[i, li] = acc[li] / cnt[li] if cnt[li] > 0 else math.nan
+            if li % lag_step != 0 or cnt[li] == 0:
+                out[i, li] = math.nan
+            else:
+                out[i, li] = acc[li] / cnt[li]
+
+
+@jit_inline
+def _slow_lag(wa, wb, li, halves, H):
+    """The mean over heights at one lag with gaps in the windows (samples left out)."""
+    sa = 0.0
+    sb = 0.0
+    saa = 0.0
+    sbb = 0.0
+    sab = 0.0
+    m = 0
+    acc = 0.0
+    cnt = 0
+    k = 0
+    for o in range(H + 1):
+        for sgn in range(2):
+            if o == 0 and sgn == 1:
+                continue
+            w = H + o if sgn == 0 else H - o
+            a = wa[w]
+            b = wb[w + li]
+            if math.isnan(a) or math.isnan(b):
+                continue
+            sa += a
+            sb += b
+            saa += a * a
+            sbb += b * b
+            sab += a * b
+            m += 1
+        while k < halves.shape[0] and halves[k] == o:
+            if m >= o + 1:
+                ca = saa - sa * sa / m
+                cb = sbb - sb * sb / m
+                if ca > 1e-12 and cb > 1e-12:
+                    acc += (sab - sa * sb / m) / math.sqrt(ca * cb)
+                    cnt += 1
+            k += 1
+    return acc / cnt if cnt > 0 else math.nan

@@ -1074,11 +1074,16 @@ GLOBAL_MARGIN = 0.05
 GLOBAL_SPLIT = 0.03
 #: Corrections per run
 GLOBAL_MAX = 3
+#: The step runs on a curve with a jump of the consensus or a point of the march
+#: flagged with one of these bits
+GLOBAL_TRIGGER = FLAG_JUMP | FLAG_SUSPECT | FLAG_FAULT_ZONE
 #: Widest zone (steps) between the parting and where the difference settles
 GLOBAL_ZONE = 15
 _DEBUG = False
-#: Candidate offsets (local maxima of the tall-window score) placed and scored
+#: Candidate offsets (local maxima of the tall-window score) placed and scored, and the
+#: step of the offsets scanned (samples)
 GLOBAL_CANDS = 4
+GLOBAL_LAG_STEP = 2
 
 
 def _place_score(data, valid, near_t, near_y, far_t, far_y, halves) -> float:
@@ -1117,20 +1122,27 @@ def _parting(dz: np.ndarray, k_from: int):
     median over 8): ``(k0, kb)``, or None."""
     n = dz.size
     bad = np.abs(np.nan_to_num(dz, nan=0.0)) > GLOBAL_DIFF
-    for k0 in range(max(k_from, 1), n):
-        if not bad[k0]:
-            continue
-        seg = bad[k0: k0 + GLOBAL_RUN]
-        if seg.size < 3 or seg.mean() < 0.8:
+    # share of bad steps in the GLOBAL_RUN steps from each one (fewer at the end)
+    cs = np.r_[0, np.cumsum(bad)]
+    k = np.arange(n)
+    stop = np.minimum(k + GLOBAL_RUN, n)
+    share = (cs[stop] - cs[k]) / np.maximum(stop - k, 1)
+    starts = np.flatnonzero(bad & (share >= 0.8) & (stop - k >= 3) & (k >= max(k_from, 1)))
+    k_next = -1
+    for k0 in starts:
+        if k0 < k_next:
             continue
         for kb in range(k0, min(n - 2, k0 + GLOBAL_ZONE + 1)):
             w = dz[kb: kb + 8]
             w = w[np.isfinite(w)]
             if w.size < 3:
                 break
-            if np.all(np.abs(dz[kb: kb + 5][np.isfinite(dz[kb: kb + 5])] - np.median(w))
-                      <= 1.0) and abs(np.median(w)) > GLOBAL_DIFF:
-                return k0, kb
+            w5 = dz[kb: kb + 5]
+            med = np.median(w)
+            if abs(med) > GLOBAL_DIFF and np.all(np.abs(w5[np.isfinite(w5)] - med) <= 1.0):
+                return int(k0), int(kb)
+        # no settling from here: the next try a few steps on
+        k_next = k0 + 3
     return None
 
 
@@ -1140,8 +1152,7 @@ def _global_step(data, valid, runs, t_seed, y_seed, p, retrace, snap, jumps):
     from . import sectionsolve as SS
 
     trig = bool(jumps) or any(
-        run is not None and np.any(run["flags"][: run["n_pts"] + 1] &
-                                   (FLAG_JUMP | FLAG_SUSPECT | FLAG_FAULT_ZONE))
+        run is not None and np.any(run["flags"][: run["n_pts"] + 1] & GLOBAL_TRIGGER)
         for run in runs.values())
     if not trig:
         return jumps
@@ -1198,7 +1209,7 @@ def _global_candidates(data, valid, run, t_seed, y_seed, d, ka, kb, zg, halves, 
     (:func:`_place_score`), ``votes`` the share of the solve's trace-pair and seed
     measurements that agree with them (:meth:`SectionSolution.votes`), ``same``
     whether they are the path (within 1 sample on 4 of 5 far traces)."""
-    from . import _kernels_faults as KF
+    from . import sectionsolve as SS
 
     pos = run["pos"]
     n = run["n_pts"]
@@ -1213,21 +1224,33 @@ def _global_candidates(data, valid, run, t_seed, y_seed, d, ka, kb, zg, halves, 
         near_t.append(t_seed)
         near_y.append(float(y_seed))
     far_t = (t_seed + d * far).astype(np.int64)
-    nl = 2 * max_lag + 1
-    out = np.zeros((far.size, nl))
-    cnt = np.zeros((far.size, nl), np.int64)
-    KF.consensus_scores(data, valid, np.asarray(near_t, np.int64), np.asarray(near_y),
-                        far_t, np.ascontiguousarray(zg[far]), halves, max_lag, out, cnt)
-    per = np.where(cnt > 0, out / np.maximum(cnt, 1), np.nan)
+    # the tall-window score of every offset from the solve's shape: near x far pairs,
+    # every GLOBAL_LAG_STEP-th offset (each candidate is placed on the event after)
+    nn = len(near_t)
+    per = SS._scores(data, valid, np.repeat(np.asarray(near_t, np.int64), far.size),
+                     np.repeat(np.asarray(near_y, float), far.size), np.tile(far_t, nn),
+                     np.tile(np.ascontiguousarray(zg[far]), nn), halves, max_lag,
+                     GLOBAL_LAG_STEP)
     ok = np.isfinite(per)
     score = np.where(ok.any(0), np.nansum(np.where(ok, per, 0.0), 0) /
                      np.maximum(ok.sum(0), 1), np.nan)
     lags = np.arange(-max_lag, max_lag + 1)
     s = np.where(np.isfinite(score), score, -np.inf)
+    if GLOBAL_LAG_STEP > 1:
+        keep = np.arange(s.size) % GLOBAL_LAG_STEP == 0
+        s = np.where(keep, s, -np.inf)
+        # a local maximum among the scanned offsets: compare with the scanned neighbours
+        sc = s[keep]
+        pk = (sc >= np.r_[-np.inf, sc[:-1]]) & (sc >= np.r_[sc[1:], -np.inf]) & \
+            np.isfinite(sc)
+        peak = np.zeros(s.size, bool)
+        peak[np.flatnonzero(keep)[pk]] = True
+    else:
+        peak = (s >= np.r_[-np.inf, s[:-1]]) & (s >= np.r_[s[1:], -np.inf]) & \
+            np.isfinite(s)
     # candidates: every local maximum of the tall windows' score, best first (several,
     # not two); each is then placed on the event trace by trace and scored again there
     # (the tall windows pick the cycle but measure the mean shift of many reflectors)
-    peak = (s >= np.r_[-np.inf, s[:-1]]) & (s >= np.r_[s[1:], -np.inf]) & np.isfinite(s)
     cands = lags[peak][np.argsort(-s[peak])][:GLOBAL_CANDS]
     if 0 not in cands:  # the solve itself is always a candidate
         cands = np.r_[cands, 0]

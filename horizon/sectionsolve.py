@@ -39,7 +39,7 @@ __all__ = ["SectionSolution", "pair_best", "solve_section"]
 #: Trace-pair distances of the shift measurements (traces)
 GAPS = (2, 4, 8, 16, 32)
 #: Window half heights of the shift measurements (samples): several reflectors at once
-HALVES = (30, 45, 60)
+HALVES = (30, 45)
 #: Half height of the short window that weighs a slope (samples)
 SLOPE_HALF = 10
 #: Relative weights of the three kinds of measurement
@@ -52,7 +52,7 @@ CLEAR = 0.15
 HUBER = 0.5
 #: Nonlinear iterations (measurements read again at the new horizon) and IRLS
 #: iterations per solve
-OUTER = 4
+OUTER = 3
 INNER = 8
 #: Lag range (samples) of the measurements after the first iteration
 NEAR_LAG = 6
@@ -63,6 +63,10 @@ STRIDE_DIV = 4
 #: the lags it searches around it (None: not refined)
 REFINE_HALF = 6
 REFINE_LAG = 3
+#: Lag step of the first (whole-range) scan of the tall windows (samples)
+LAG_STEP = 2
+#: The seed reference on every REF_STRIDE-th trace (weighted by the stride)
+REF_STRIDE = 1
 #: Distance (traces) over which the seed reference's weight falls by e (0: it does not)
 REF_DIST = 80.0
 
@@ -133,24 +137,28 @@ def pair_best(scores: np.ndarray, max_lag: int, sep: int = 3):
     return lags[i], s1, s2
 
 
-def _scores(data, valid, ta, ya, tb, yb, halves, max_lag):
+def _scores(data, valid, ta, ya, tb, yb, halves, max_lag, lag_step=1):
+    """:func:`horizon._kernels_sectionsolve.pair_scores` of the pairs: (n, 2 L + 1)."""
     from . import _kernels_sectionsolve as KS
 
     out = np.empty((ta.size, 2 * max_lag + 1))
     KS.pair_scores(data, valid, ta.astype(np.int64), ya.astype(np.float64),
                    tb.astype(np.int64), yb.astype(np.float64),
-                   np.asarray(halves, np.int64), int(max_lag), out)
+                   np.sort(np.asarray(halves, np.int64)), int(max_lag), int(lag_step),
+                   out)
     return out
 
 
-def _measure(data, valid, ta, ya, tb, yb, halves, max_lag, refine=None):
+def _measure(data, valid, ta, ya, tb, yb, halves, max_lag, refine=None, lag_step=1):
     """(lag, weight) of every pair: best lag of the averaged tall-window scores, weight
     ``max(peak, 0)**2 * clip(lead / CLEAR, 0, 1)``. With ``refine`` (a half height),
     the lag is then refined within ``REFINE_LAG`` samples by a short window at the
     horizon, to a fraction of a sample (parabola through the peak): the tall windows
     pick the cycle, but they measure the mean shift of many reflectors, which differs
-    from the horizon's where the layers thicken or the structure changes with depth."""
-    out = _scores(data, valid, ta, ya, tb, yb, halves, max_lag)
+    from the horizon's where the layers thicken or the structure changes with depth.
+    ``lag_step`` > 1: the tall windows scan every ``lag_step``-th lag only (the short
+    window's refinement then finds the event; ``REFINE_LAG`` must cover the step)."""
+    out = _scores(data, valid, ta, ya, tb, yb, halves, max_lag, lag_step)
     lag, s1, s2 = pair_best(out, max_lag)
     lead = np.where(np.isfinite(s2), s1 - s2, 1.0)
     w = np.where(np.isfinite(s1), np.maximum(s1, 0.0) ** 2 *
@@ -202,19 +210,19 @@ def _irls(ia, ib, rhs, w0, n, i_seed, z_seed, inner):
     w = w0.copy()
     z = np.full(n, float(z_seed))
     stiff = 1e6 * max(float(np.max(w0)) if w0.size else 1.0, 1.0)
+    two = ~one
+    ia2, ib2 = ia[two], ib[two]
+    off = np.abs(ib2 - ia2)
+    lo_i = np.minimum(ia2, ib2)
+    flat = off * n + lo_i  # (band row, column) of each pair's off-diagonal term
     for _ in range(inner):
-        band = np.zeros((bw + 1, n))
-        rhs_v = np.zeros(n)
         # diagonal: every end of every row; off-diagonal (lower form): -w at (b, a)
-        np.add.at(band[0], ib, w)
-        two = ~one
-        np.add.at(band[0], ia[two], w[two])
-        if bw > 0:
-            off = ib[two] - ia[two]
-            lo_i = np.minimum(ia[two], ib[two])
-            np.add.at(band, (np.abs(off), lo_i), -w[two])
-        np.add.at(rhs_v, ib, w * rhs)
-        np.add.at(rhs_v, ia[two], -(w * rhs)[two])
+        band = np.zeros((bw + 1) * n)
+        band[:n] = np.bincount(ib, w, n) + np.bincount(ia2, w[two], n)
+        if bw > 0 and flat.size:
+            band -= np.bincount(flat, w[two], (bw + 1) * n)  # flat >= n: off-diagonal
+        band = band.reshape(bw + 1, n)
+        rhs_v = np.bincount(ib, w * rhs, n) - np.bincount(ia2, (w * rhs)[two], n)
         band[0] += 1e-6  # keeps a stretch without any weighted measurement solvable
         rhs_v += 1e-6 * z_seed
         band[0, i_seed] += stiff
@@ -262,8 +270,6 @@ def solve_section(data: np.ndarray, valid: np.ndarray, t_seed: int, y_seed: floa
 
     data = np.ascontiguousarray(data, dtype=np.float64)
     valid = np.ascontiguousarray(valid, dtype=np.uint8)
-    if dip is None:
-        dip = local_dip(data, valid.astype(bool))
     n = hi - lo + 1
     t = np.arange(lo, hi + 1)
     z = np.asarray(z0, float).copy()
@@ -274,9 +280,17 @@ def solve_section(data: np.ndarray, valid: np.ndarray, t_seed: int, y_seed: floa
         z = np.interp(t, t[ok], z[ok])
     i_seed = t_seed - lo
     z[i_seed] = y_seed
+    if dip is None:
+        # the dip only where the horizon can go: the rows the path spans, the largest
+        # shift and a margin either side (the structure tensor is local)
+        j0 = max(int(np.floor(np.min(z))) - int(max_lag) - 12, 0)
+        j1 = min(int(np.ceil(np.max(z))) + int(max_lag) + 13, data.shape[1])
+        dip = np.zeros(data.shape)
+        dip[:, j0:j1] = local_dip(data[:, j0:j1], valid[:, j0:j1].astype(bool))
     n_it = 0
     for it in range(OUTER):
         L = int(max_lag) if it == 0 else min(NEAR_LAG, int(max_lag))
+        step = LAG_STEP if it == 0 else 1
         A, B, rhs, w0 = [], [], [], []
         # slopes, weighted by the short-window match at the slope
         if n > 1:
@@ -296,18 +310,20 @@ def solve_section(data: np.ndarray, valid: np.ndarray, t_seed: int, y_seed: floa
                 continue
             ia = np.arange(0, n - g, max(1, g // STRIDE_DIV))
             lag, w = _measure(data, valid, t[ia], z[ia], t[ia + g], z[ia + g], HALVES, L,
-                              REFINE_HALF)
+                              REFINE_HALF, step)
             A.append(ia)
             B.append(ia + g)
             rhs.append(z[ia + g] - z[ia] + lag)
             w0.append(W_PAIR * w * max(1, g // STRIDE_DIV))
         # the seed trace as a reference for every trace
-        ia = np.flatnonzero(np.arange(n) != i_seed)
+        ia = np.arange(0, n, REF_STRIDE)
+        ia = ia[ia != i_seed]
         lag, w = _measure(data, valid, np.full(ia.size, t_seed), np.full(ia.size, y_seed),
-                          t[ia], z[ia], HALVES, L, REFINE_HALF)
+                          t[ia], z[ia], HALVES, L, REFINE_HALF, step)
         A.append(np.full(ia.size, -1))
         B.append(ia)
         rhs.append(z[ia] + lag)
+        w = w * REF_STRIDE
         if REF_DIST:
             # the seed's character fades with the distance (the wavelet, the layers change)
             w = w * np.exp(-np.abs(t[ia] - t_seed) / REF_DIST)

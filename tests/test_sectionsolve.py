@@ -24,7 +24,8 @@ def faulted(throw, x0=60, n_traces=130, seed=0, noise=0.05):
     return data, sec.horizons + throw * step[None, :]
 
 
-def test_pair_scores_matches_reference():
+@pytest.mark.parametrize("step", [1, 2])
+def test_pair_scores_matches_reference(step):
     rng = np.random.default_rng(1)
     data = rng.standard_normal((12, 90))
     valid = np.ones(data.shape, np.uint8)
@@ -35,12 +36,32 @@ def test_pair_scores_matches_reference():
     yb = np.array([33.5, 44.0, 98.0, 58.2])
     halves = np.array([6, 10], np.int64)
     out = np.empty((4, 2 * 5 + 1))
-    KS.pair_scores(data, valid, ta, ya, tb, yb, halves, 5, out)
-    ref = pair_scores_ref(data, valid, ta, ya, tb, yb, halves, 5)
+    KS.pair_scores(data, valid, ta, ya, tb, yb, halves, 5, step, out)
+    ref = pair_scores_ref(data, valid, ta, ya, tb, yb, halves, 5, step)
     assert np.array_equal(np.isnan(out), np.isnan(ref))
     assert np.allclose(out[np.isfinite(ref)], ref[np.isfinite(ref)], atol=1e-10)
     # a window off the trace leaves NaN, not a number
     assert np.isnan(out[2]).any()
+
+
+def test_pair_scores_edge_gaps_match_reference():
+    # windows whose gaps are only at their ends take the all-lags path: the same values
+    rng = np.random.default_rng(4)
+    data = np.cumsum(rng.standard_normal((6, 200)), axis=1)
+    valid = np.ones(data.shape, np.uint8)
+    ta = np.array([0, 1, 4, 2, 3], np.int64)
+    tb = np.array([3, 5, 2, 1, 0], np.int64)
+    ya = np.array([100.0, 90.4, 120.0, 20.3, 185.0])
+    yb = np.array([97.2, 101.0, 110.6, 25.0, 170.2])
+    halves = np.array([8, 15, 30], np.int64)
+    out = np.empty((5, 2 * 12 + 1))
+    KS.pair_scores(data, valid, ta, ya, tb, yb, halves, 12, 1, out)
+    ref = pair_scores_ref(data, valid, ta, ya, tb, yb, halves, 12, 1)
+    assert np.isfinite(ref[:3]).all()
+    # the last two pairs' windows run off the trace (gaps at the ends only)
+    assert np.array_equal(np.isnan(out), np.isnan(ref))
+    fin = np.isfinite(ref)
+    assert np.allclose(out[fin], ref[fin], atol=1e-9)
 
 
 def test_pair_best_lags():

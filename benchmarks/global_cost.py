@@ -1,0 +1,73 @@
+"""Cost of the section-wide global step (:data:`horizon.faults.GLOBAL`): CPU time per
+traced point of the seismic defaults with the step against the same defaults without it
+(``GLOBAL = "off"``: the old behaviour), interleaved in the same process (the minimum of
+the repeats: the machine is shared), on sections of the realistic dev set.
+
+Usage: ``python benchmarks/global_cost.py [--seed 3] [--n 2] [--cases U02,U05,F19,G3,RND]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import benchmarks.realistic_dev as R
+import horizon
+import horizon.faults as F
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seed", type=int, default=3)
+    ap.add_argument("--n", type=int, default=2)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--cases", default="U02,U05,U02L,F19,G3,H2,RND")
+    a = ap.parse_args()
+    jobs = []
+    for name in a.cases.split(","):
+        for i in range(a.n):
+            sec = R.section_case(name, a.seed, i)
+            ch = R.choose_seed(sec.horizons, sec.fault_share, sec.n_samples,
+                               R._rng_for(a.seed, name + "/seed", i))
+            if ch is None:
+                continue
+            k, (j,) = ch
+            jobs.append((name, sec.to_dataarray(),
+                         {"xline": int(1000 + j), "twt": float(sec.horizons[k][j]) * 4.0}))
+    modes = ("off", F.GLOBAL)
+    best = {(m, q): float("inf") for m in modes for q in range(len(jobs))}
+    pts = {}
+    horizon.trace_curve(jobs[0][1], jobs[0][2])  # compile / warm
+    for _ in range(a.repeats):
+        for q, (_name, da, seed) in enumerate(jobs):
+            for m in modes:
+                F.GLOBAL = m
+                t0 = time.process_time()
+                c = horizon.trace_curve(da, seed)
+                best[(m, q)] = min(best[(m, q)], time.process_time() - t0)
+                pts[(m, q)] = c.along.size
+    F.GLOBAL = modes[1]
+    print("| case | runs | ms / 100 points off | with the global step | ratio |")
+    print("|---|---|---|---|---|")
+    names = sorted({j[0] for j in jobs}, key=[j[0] for j in jobs].index)
+    tot = {m: [0.0, 0] for m in modes}
+    for name in names + ["all"]:
+        qs = [q for q, j in enumerate(jobs) if name in ("all", j[0])]
+        r = {}
+        for m in modes:
+            t = sum(best[(m, q)] for q in qs)
+            p = sum(pts[(m, q)] for q in qs)
+            r[m] = 1e5 * t / max(p, 1)
+        print(f"| {name} | {len(qs)} | {r['off']:.2f} | {r[modes[1]]:.2f} | "
+              f"{r[modes[1]] / r['off']:.2f} |")
+    del tot
+
+
+if __name__ == "__main__":
+    main()

@@ -1072,8 +1072,17 @@ GLOBAL_SPAN = 20
 GLOBAL_VOTE_W = 0.2
 GLOBAL_MARGIN = 0.05
 GLOBAL_SPLIT = 0.03
+#: Least lead for a followed candidate not to be flagged split: on the dev partings
+#: (benchmarks/global_margins.py) the followed candidate is right on 13 of 35 with
+#: leads 0.05-0.1, 8 / 26 at 0.1-0.15, 5 / 15 at 0.15-0.2, 7 / 13 at 0.2-0.3, 10 / 14
+#: above (the path was right on 2 of all 103): better than the path, not sure
+GLOBAL_SURE = 0.3
 #: Corrections per run
 GLOBAL_MAX = 3
+#: Above this share of incoherent signal around the seed
+#: (:func:`horizon.structure.noise_ratio`: about 0.1-0.3 at noise 0.2 on the dev set,
+#: 0.3-0.45 at 0.5) the step is not run
+GLOBAL_NOISY = 0.33
 #: The step runs on a curve with a jump of the consensus or a point of the march
 #: flagged with one of these bits
 GLOBAL_TRIGGER = FLAG_JUMP | FLAG_SUSPECT | FLAG_FAULT_ZONE
@@ -1083,7 +1092,7 @@ _DEBUG = False
 #: Candidate offsets (local maxima of the tall-window score) placed and scored, and the
 #: step of the offsets scanned (samples)
 GLOBAL_CANDS = 4
-GLOBAL_LAG_STEP = 2
+GLOBAL_LAG_STEP = 1
 
 
 def _place_score(data, valid, near_t, near_y, far_t, far_y, halves) -> float:
@@ -1150,6 +1159,7 @@ def _global_step(data, valid, runs, t_seed, y_seed, p, retrace, snap, jumps):
     """Check the final path of both runs against the section-wide solve; where they part,
     follow the best of the candidate throws (see :data:`GLOBAL`)."""
     from . import sectionsolve as SS
+    from .structure import noise_ratio
 
     trig = bool(jumps) or any(
         run is not None and np.any(run["flags"][: run["n_pts"] + 1] & GLOBAL_TRIGGER)
@@ -1163,6 +1173,11 @@ def _global_step(data, valid, runs, t_seed, y_seed, p, retrace, snap, jumps):
         return jumps
     lo, hi = int(fin.min()), int(fin.max())
     max_lag = int(p.fault_max_throw)
+    if noise_ratio(data, valid, t_seed, float(y_seed)) > GLOBAL_NOISY:
+        # in heavy noise the solve and the placements are not sure enough to move the
+        # path, and flags of their own unsettle the calibrated confidence of the rest
+        # (realistic dev U05, seed 2: unflagged right 0.84 -> 0.57): not run
+        return jumps
     sol = SS.solve_section(data, valid, t_seed, float(y_seed), z[lo: hi + 1], lo, hi,
                            max_lag)
     halves = np.asarray(HALVES, np.int64)
@@ -1289,7 +1304,9 @@ def _global_decide(data, valid, run, t_seed, y_seed, d, k0, kb, zg, halves, max_
     c1 = int(cands[ib - 1])
     if lead <= -GLOBAL_SPLIT:
         return None  # the path is clearly the best placed candidate: it stands
-    split = lead < GLOBAL_MARGIN
+    # below GLOBAL_MARGIN the path stands, flagged split; up to GLOBAL_SURE the best
+    # candidate is followed but flagged split too (a guess, said so)
+    split = lead < GLOBAL_SURE
     retraced = False
     near_y_a, slope = _trend(np.arange(max(ka - 10, 0), ka + 1),
                              np.where((run["flags"][max(ka - 10, 0): ka + 1] &

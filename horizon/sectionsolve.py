@@ -39,7 +39,7 @@ __all__ = ["SectionSolution", "pair_best", "solve_section"]
 #: Trace-pair distances of the shift measurements (traces)
 GAPS = (2, 4, 8, 16, 32)
 #: Window half heights of the shift measurements (samples): several reflectors at once
-HALVES = (30, 45)
+HALVES = (30, 45, 60)
 #: Half height of the short window that weighs a slope (samples)
 SLOPE_HALF = 10
 #: Relative weights of the three kinds of measurement
@@ -63,8 +63,10 @@ STRIDE_DIV = 4
 #: the lags it searches around it (None: not refined)
 REFINE_HALF = 6
 REFINE_LAG = 3
-#: Lag step of the first (whole-range) scan of the tall windows (samples)
+#: Lag step of the first (whole-range) scan of the tall windows (samples), and the
+#: best coarse lags whose neighbours are scored too
 LAG_STEP = 2
+COARSE_TOP = 3
 #: The seed reference on every REF_STRIDE-th trace (weighted by the stride)
 REF_STRIDE = 1
 #: Distance (traces) over which the seed reference's weight falls by e (0: it does not)
@@ -159,6 +161,24 @@ def _measure(data, valid, ta, ya, tb, yb, halves, max_lag, refine=None, lag_step
     ``lag_step`` > 1: the tall windows scan every ``lag_step``-th lag only (the short
     window's refinement then finds the event; ``REFINE_LAG`` must cover the step)."""
     out = _scores(data, valid, ta, ya, tb, yb, halves, max_lag, lag_step)
+    if lag_step > 1 and ta.size:
+        # a coarse scan can miss a sharp peak (a wavelet of a few samples: the lags
+        # either side of the peak score below another cycle's): the lags next to the
+        # COARSE_TOP best coarse ones are scored too
+        s = np.where(np.isfinite(out), out, -np.inf)
+        top = np.argsort(-s, axis=1)[:, :COARSE_TOP]
+        rows = np.arange(ta.size)
+        for j in range(top.shape[1]):
+            li = top[:, j]
+            fin = np.isfinite(s[rows, li])
+            if not fin.any():
+                continue
+            nb = _scores(data, valid, ta[fin], ya[fin], tb[fin],
+                         yb[fin] + (li[fin] - max_lag), halves, 1)
+            for k, dl in ((0, -1), (2, 1)):
+                col = li[fin] + dl
+                ok = (col >= 0) & (col <= 2 * max_lag)
+                out[rows[fin][ok], col[ok]] = nb[ok, k]
     lag, s1, s2 = pair_best(out, max_lag)
     lead = np.where(np.isfinite(s2), s1 - s2, 1.0)
     w = np.where(np.isfinite(s1), np.maximum(s1, 0.0) ** 2 *

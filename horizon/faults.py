@@ -1088,7 +1088,6 @@ GLOBAL_NOISY = 0.33
 GLOBAL_TRIGGER = FLAG_JUMP | FLAG_SUSPECT | FLAG_FAULT_ZONE
 #: Widest zone (steps) between the parting and where the difference settles
 GLOBAL_ZONE = 15
-_DEBUG = False
 #: Candidate offsets (local maxima of the tall-window score) placed and scored, and the
 #: step of the offsets scanned (samples)
 GLOBAL_CANDS = 4
@@ -1199,8 +1198,22 @@ def _global_step(data, valid, runs, t_seed, y_seed, p, retrace, snap, jumps):
             if part is None:
                 break
             k0, kb = part
+            # a crossing the consensus settled (not split) near here: the solve must be
+            # sure to override it (the regular reflectors of a layer cake fool the tall
+            # windows of the solve and of the placements alike, a cycle away)
+            settled = any(q.direction == d and q.info.get("source") != "global" and
+                          not q.split and k0 - GLOBAL_RUN <= abs(q.zone[1] - t_seed) <=
+                          kb + GLOBAL_RUN for q in jumps)
             j = _global_decide(data, valid, run, t_seed, y_seed, d, k0, kb, zg, halves,
-                               max_lag, p, retrace, snap, sol)
+                               max_lag, p, retrace, snap, sol,
+                               GLOBAL_SURE if settled else GLOBAL_MARGIN)
+            if settled and (j is None or not j.retraced):
+                # the settled crossing stands: past it the solve is on another reflector
+                # and is not asked again in this direction
+                if j is not None:
+                    j.zone = (t_seed + d * j.zone[0], t_seed + d * j.zone[1])
+                    jumps.append(j)
+                break
             if j is None:
                 k_from = kb + 1
                 continue
@@ -1281,7 +1294,7 @@ def _global_candidates(data, valid, run, t_seed, y_seed, d, ka, kb, zg, halves, 
 
 
 def _global_decide(data, valid, run, t_seed, y_seed, d, k0, kb, zg, halves, max_lag, p,
-                   retrace, snap, sol):
+                   retrace, snap, sol, need=GLOBAL_MARGIN):
     """Where the path and the solve part (from step ``k0``, settled at ``kb``): follow
     the best candidate (:func:`_global_candidates`) -- retrace from it and splice --,
     flag a split, or let the path stand (None). Returns a Jump (steps in ``zone``)."""
@@ -1312,7 +1325,7 @@ def _global_decide(data, valid, run, t_seed, y_seed, d, k0, kb, zg, halves, max_
                              np.where((run["flags"][max(ka - 10, 0): ka + 1] &
                                        FLAG_FAULT_ZONE) == 0,
                                       pos[max(ka - 10, 0): ka + 1], np.nan))
-    if lead >= GLOBAL_MARGIN:
+    if lead >= need:
         tb = t_seed + d * kb
         y_b = float(ys[ib][0])
         if not 0.0 <= y_b <= data.shape[1] - 1:

@@ -1,0 +1,60 @@
+"""The section-wide global step of the fault crossing (horizon.faults.GLOBAL): where the
+marched path and the solve of horizon.sectionsolve part, the best placed candidate is
+followed, the jump is reported with its candidates and flagged."""
+
+import numpy as np
+import pytest
+from test_faults import faulted
+
+import horizon
+import horizon.faults as F
+from horizon import TraceParams
+from horizon.result import FLAG_JUMP
+
+
+def _trace(data, truth, r, t_seed):
+    c = horizon.trace_curve(data.T, (truth[r, t_seed], t_seed),
+                            params=TraceParams.seismic())
+    est = np.full(truth.shape[1], np.nan)
+    est[c.along] = c.across
+    return c, np.abs(est - truth[r])
+
+
+@pytest.mark.parametrize("throw,seed,r", [(-30, 0, 3)])
+def test_global_step_crosses_where_the_march_did_not(throw, seed, r):
+    # a fault of 30 samples over a 3-trace zone at trace 45, noise 0.1; seeded on the
+    # thrown block, the march goes back across it (and stays on the wrong reflector)
+    data, truth, _pol = faulted(throw, 3, seed=seed, noise=0.1)
+    c, err = _trace(data, truth, r, 90)
+    outside = np.abs(np.arange(truth.shape[1]) - 46) > 4
+    assert np.mean(err[outside] <= 1.0) >= 0.95
+    g = [j for j in c.fault_jumps if j.info.get("source") == "global" and j.retraced]
+    assert g, "the global step followed no candidate"
+    j = g[0]
+    # reported: where (near the fault), the throw (within 1.5 samples), how sure, the
+    # candidates (the followed one first, the march's second), flagged at the far end
+    assert 38 <= j.position <= 52
+    assert abs(abs(j.throw) - abs(throw)) <= 1.5
+    assert len(j.candidates) >= 2 and j.candidates[0] != j.candidates[1]
+    assert j.margin >= F.GLOBAL_MARGIN
+    far = int(np.flatnonzero(c.along == j.zone[1])[0])
+    assert c.flags[far] & FLAG_JUMP
+
+
+def test_global_step_leaves_an_unfaulted_path_alone():
+    data, truth, _pol = faulted(0, 1, seed=0, noise=0.2)
+    for r in (1, 3):
+        c, err = _trace(data, truth, r, 60)
+        assert np.mean(err <= 1.0) >= 0.98
+        assert not [j for j in c.fault_jumps if j.info.get("source") == "global"
+                    and j.retraced]
+
+
+def test_global_step_off_is_the_old_behaviour(monkeypatch):
+    # off: no global jump, and the march's wrong crossing of the case above stands
+    data, truth, _pol = faulted(-30, 3, seed=0, noise=0.1)
+    _, err_on = _trace(data, truth, 3, 90)
+    monkeypatch.setattr(F, "GLOBAL", "off")
+    c, err_off = _trace(data, truth, 3, 90)
+    assert not [j for j in c.fault_jumps if j.info.get("source") == "global"]
+    assert np.mean(err_off <= 1.0) < np.mean(err_on <= 1.0) - 0.2

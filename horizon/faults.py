@@ -1070,6 +1070,10 @@ GLOBAL_RUN = 6
 #: sum with weight 0.2 and lead 0.05 gains 42, loses 1 (weight 0.5: 44 / 12)
 GLOBAL_SPAN = 20
 GLOBAL_VOTE_W = 0.2
+#: A candidate is followed only with GLOBAL_VOTE_LEAD more of the votes than the path
+#: (the match alone can prefer a far side no pair supports: windows cut by the top of
+#: the section, lateral changes; dev partings: gains 42 -> 41, losses 1 -> 0)
+GLOBAL_VOTE_LEAD = 0.1
 GLOBAL_MARGIN = 0.05
 GLOBAL_SPLIT = 0.03
 #: Least lead for a followed candidate not to be flagged split: on the dev partings
@@ -1325,7 +1329,10 @@ def _global_decide(data, valid, run, t_seed, y_seed, d, k0, kb, zg, halves, max_
                              np.where((run["flags"][max(ka - 10, 0): ka + 1] &
                                        FLAG_FAULT_ZONE) == 0,
                                       pos[max(ka - 10, 0): ka + 1], np.nan))
-    if lead >= need:
+    backed = np.nan_to_num(votes[ib]) >= np.nan_to_num(votes[0]) + GLOBAL_VOTE_LEAD
+    if lead >= need and not backed:
+        split = True  # the match prefers it, the pairs and the seed do not: flagged
+    elif lead >= need:
         tb = t_seed + d * kb
         y_b = float(ys[ib][0])
         if not 0.0 <= y_b <= data.shape[1] - 1:

@@ -32,7 +32,21 @@ runs after the march, on the traced path of each direction:
    zone, between the near trend and a line through the far points that agree
    (:func:`_throw_between`).
 
-Every jump is reported (where, the throw, the margin, split or not, the candidates).
+4. *Global step* (:data:`GLOBAL`, :func:`_global_step`): on a curve where the march or
+   the consensus saw a break, the whole horizon through the seed is solved at once by
+   robust least squares of local slopes, tall-window shifts of many trace pairs at
+   distances 2-32 and the seed trace as a reference for every trace
+   (:func:`horizon.sectionsolve.solve_section`). Where the path and the solve part for
+   good, the candidate far sides -- the path, and the solve's shape at each of the best
+   offsets of a tall-window consensus over all offsets (several, not two), each placed
+   on the event trace by trace -- are scored by their tall-window match with the near
+   side and the seed plus their share of the solve's votes; the best is followed (the
+   far side traced again from it) when it leads clearly and the votes back it, the
+   evidence is flagged split when they do not agree, and a crossing the consensus
+   settled is overridden only with a large lead. Not run in heavy noise.
+
+Every jump is reported (where, the throw, the margin, split or not, the candidates);
+the global step's jumps carry ``info["source"] == "global"``.
 """
 
 from __future__ import annotations
@@ -203,7 +217,9 @@ class Jump:
     split : bool
         The margin is below ``TraceParams.fault_split_margin``: the evidence is split.
     candidates : tuple of float
-        The best and the second-best throw.
+        The candidate throws, the followed one first: the consensus's best and second
+        best; the global step's the followed far side, the other of the path and the
+        best alternative, then the other placed candidates.
     retraced : bool
         The march's own crossing disagreed and the far side was traced again.
     """

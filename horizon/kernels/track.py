@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from .._numba import jit_inline
+from .._numba import jit_inline, jit_internal
 from .codes import (
     EPS_NORM,
     EVENT_NONE,
@@ -53,12 +53,18 @@ def anchor_score(frame, k, w, y, x):
     :func:`~horizon.kernels.objective.track_eval` for one point). Returns
     ``(score, cos)``; dimensionless. Uses ``w.va``, ``w.dya``, ``w.dxa``.
     """
-    v = w.va
-    ref = w.ref
-    npx = (2 * k.W + 1) * (2 * k.W + 1)
-    patch(frame, y, x, k.W, k.omega, v, w.dya, w.dxa)
-    c = v[(npx - 1) // 2] / k.amp
-    if k.demean:
+    return _anchor_score(frame, y, x, k.W, k.omega, k.amp, k.demean, k.anchor_w,
+                         k.event_code, k.event_w, w.ref, w.va, w.dya, w.dxa)
+
+
+@jit_inline
+def _anchor_score(frame, y, x, W, omega, amp, demean, anchor_w, event_code, event_w, ref,
+                  v, dya, dxa):
+    """:func:`anchor_score` on the knobs and buffers it uses."""
+    npx = (2 * W + 1) * (2 * W + 1)
+    patch(frame, y, x, W, omega, v, dya, dxa)
+    c = v[(npx - 1) // 2] / amp
+    if demean:
         mv = 0.0
         for j in range(npx):
             mv += v[j]
@@ -73,14 +79,14 @@ def anchor_score(frame, k, w, y, x):
         rr += ref[j] * ref[j]
         vr += v[j] * ref[j]
     cs = vr / (math.sqrt(vv + EPS_NORM) * math.sqrt(rr + EPS_NORM))
-    score = (1.0 + k.anchor_w) * (1.0 - cs)
-    if k.event_code != EVENT_NONE and k.event_w > 0.0:
-        if k.event_code == EVENT_PEAK:
-            score -= k.event_w * c
-        elif k.event_code == EVENT_TROUGH:
-            score += k.event_w * c
+    score = (1.0 + anchor_w) * (1.0 - cs)
+    if event_code != EVENT_NONE and event_w > 0.0:
+        if event_code == EVENT_PEAK:
+            score -= event_w * c
+        elif event_code == EVENT_TROUGH:
+            score += event_w * c
         else:
-            score += k.event_w * c * c
+            score += event_w * c * c
     return score, cs
 
 
@@ -92,7 +98,17 @@ def reacquire_search(frame, valid, t, y, x, radius, step, k, w):
 
     Returns ``(score, y, x, cos)``; ``cos`` is -2 when no position qualifies.
     """
-    W = k.W
+    # compiled on its own, on the knobs and buffers it uses (no structs): inlined, it
+    # was the largest part of the track march's compile time
+    return _reacquire_search(frame, valid, t, y, x, radius, step, k.W, k.omega, k.amp,
+                             k.demean, k.anchor_w, k.event_code, k.event_w, w.ref, w.va,
+                             w.dya, w.dxa)
+
+
+@jit_internal
+def _reacquire_search(frame, valid, t, y, x, radius, step, W, omega, amp, demean, anchor_w,
+                      event_code, event_w, ref, va, dya, dxa):
+    """:func:`reacquire_search` on the knobs and buffers it uses."""
     H = frame.shape[0]
     Wd = frame.shape[1]
     kmax = math.floor(radius / step)
@@ -112,7 +128,8 @@ def reacquire_search(frame, valid, t, y, x, radius, step, k, w):
                 continue
             if not patch_valid(valid, t, yy, xx, W):
                 continue
-            sc, cs = anchor_score(frame, k, w, yy, xx)
+            sc, cs = _anchor_score(frame, yy, xx, W, omega, amp, demean, anchor_w,
+                                   event_code, event_w, ref, va, dya, dxa)
             if sc < best:
                 best = sc
                 by = yy

@@ -320,9 +320,12 @@ def _curve_eval(data, k, V, dV, ys, gy, snb, san, ref, grad, seg, coef, want_gra
 # ----------------------------------------------------------------------------------
 # tracks
 # ----------------------------------------------------------------------------------
-@jit_inline
+@jit_internal
 def patch(frame, y, x, W, omega, out, dy, dx):
-    """Fill ``out``, ``dy``, ``dx`` (flattened (2W+1)**2) with the patch at (y, x)."""
+    """Fill ``out``, ``dy``, ``dx`` (flattened (2W+1)**2) with the patch at (y, x).
+
+    Compiled once and called (not inlined at numba's IR level into every evaluation:
+    a patch is (2W+1)**2 (omega+1)**2 multiply-adds, against which a call is nothing)."""
     H = frame.shape[0]
     Wd = frame.shape[1]
     jy0, wy, dwy = taps_tuple(y, omega)

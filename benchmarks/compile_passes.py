@@ -8,7 +8,8 @@ and attributes CPU seconds (``time.process_time``, exclusive of nested compiles)
   ``native_lowering`` ...), in all and per function;
 - the LLVM stages inside the lowering: function passes on a function's own module
   (``add_ir_module``), module passes after its callees' modules are linked in
-  (``_optimize_final_module``) and machine-code emission (``finalize_object``);
+  (``_optimize_final_module``) and machine-code emission (``_finalize_final_module``),
+  in all and per library (a library's final module holds every callee it links);
 - each ``inline="always"`` callee (numba's IR-level inliner deep-copies the callee's
   flattened IR twice per call site, block by block: the cost grows with blocks x
   variables of the callee after its own inlining).
@@ -29,7 +30,7 @@ import time
 from collections import defaultdict
 
 
-def _wrap(cls, name, sink, key):
+def _wrap(cls, name, sink, key, per_lib=None):
     orig = getattr(cls, name)
 
     def f(self, *a, **kw):
@@ -37,7 +38,10 @@ def _wrap(cls, name, sink, key):
         try:
             return orig(self, *a, **kw)
         finally:
-            sink[key] += time.process_time() - t0
+            dt = time.process_time() - t0
+            sink[key] += dt
+            if per_lib is not None:
+                per_lib[(getattr(self, "name", "?").split("$")[0], key)] += dt
 
     setattr(cls, name, f)
 
@@ -76,9 +80,9 @@ def main(argv=None) -> int:
     cm.PassManager._runPass = _run_pass
 
     llvm = defaultdict(float)
-    for meth in ("add_ir_module", "_optimize_final_module"):
-        _wrap(codegen.CPUCodeLibrary, meth, llvm, meth)
-    _wrap(codegen.JitEngine, "finalize_object", llvm, "finalize_object")
+    llvm_lib = defaultdict(float)
+    for meth in ("add_ir_module", "_optimize_final_module", "_finalize_final_module"):
+        _wrap(codegen.CPUCodeLibrary, meth, llvm, meth, llvm_lib)
 
     inl = defaultdict(float)
     inl_n = defaultdict(int)
@@ -121,6 +125,9 @@ def main(argv=None) -> int:
     print("\n| LLVM stage (inside native_lowering) | CPU s | share |\n|---|---|---|")
     for k, v in llvm.items():
         print(f"| {k} | {v:.2f} | {v / total:.0%} |")
+    print("\n| library | LLVM stage | CPU s |\n|---|---|---|")
+    for k in sorted(llvm_lib, key=llvm_lib.get, reverse=True)[:a.top // 2]:
+        print(f"| {k[0]} | {k[1]} | {llvm_lib[k]:.2f} |")
     print("\n| function | pass | CPU s |\n|---|---|---|")
     for k in sorted(per_fn, key=per_fn.get, reverse=True)[:a.top]:
         print(f"| {k[0]} | {k[1]} | {per_fn[k]:.2f} |")

@@ -53,10 +53,22 @@ def _kernel_args(p: TraceParams) -> dict[str, Any]:
 def _knobs(kargs: dict[str, Any], demean: bool, amp: float, **changes: Any):
     """The march's :class:`~horizon.kernels.state.Knobs`: those of ``kargs``
     (:func:`_kernel_args`) with the seed's similarity (``demean``) and event scale
-    ``amp``, and ``changes``."""
+    ``amp``, and ``changes``.
+
+    Kept in ``kargs`` by their arguments: a trace (and a tracer of many short curves)
+    asks for the same knobs once per march call, and building them cost about as much
+    as numba's dispatch of the call (``benchmarks/call_overhead.py``)."""
     from ..kernels.state import make_knobs
 
-    return make_knobs(**{**kargs["knobs"], "demean": demean, "amp": amp, **changes})
+    key = (bool(demean), float(amp), *sorted(changes.items()))
+    cache = kargs.setdefault("knob_cache", {})
+    k = cache.get(key)
+    if k is None:
+        if len(cache) >= 256:  # many seeds (each its own amp): stay small
+            cache.clear()
+        k = cache[key] = make_knobs(**{**kargs["knobs"], "demean": demean, "amp": amp,
+                                       **changes})
+    return k
 
 
 def _choose_demean(p: TraceParams, patch: np.ndarray) -> bool:
@@ -111,7 +123,8 @@ def _run_march(K, data, valid, t_seed, y_seed, direction, steps, init_slope, ref
         stop, n_pts, n_seg = STOP_END, 0, 0
         out["pos"][0] = y_seed
     else:
-        res = K.CurveOut(**out, hist_loss=hist_loss, hist_coef=hist_coef)
+        # positional: the dict holds the fields in CurveOut's order (keywords cost ~5 us)
+        res = K.CurveOut(*out.values(), hist_loss, hist_coef)
         stop, n_pts, n_seg = K.march_curve(
             data, valid, int(t_seed), float(y_seed), int(direction), int(steps),
             float(init_slope), _knobs(kargs, demean, amp), ref0, res)

@@ -108,13 +108,10 @@ def _curve_descent(data, k, w, seg, coef, hist_loss, hist_coef):
     return loss, it
 
 
-@jit_internal
+@jit_inline
 def _damped_solve(H, g0, Lc, z, step):
     """Newton step ``step = -(H_sym + mu I)^-1 g0`` with Levenberg damping ``mu`` raised
-    until the Cholesky factorisation ``Lc`` succeeds; False when it never does.
-
-    A leaf on arrays alone, compiled on its own: inlined, it made :func:`_newton` (and
-    the copy numba's inliner makes of it) half again as large."""
+    until the Cholesky factorisation ``Lc`` succeeds; False when it never does."""
     ncoef = g0.shape[0]
     mu = 0.0
     scale = 0.0

@@ -51,6 +51,11 @@ SNIPPETS = {
 SNIPPETS["all"] = SNIPPETS["curve"] + SNIPPETS["surface"] + SNIPPETS["track"]
 
 
+# ``-P``: the working directory is not put before PYTHONPATH, so ``PYTHONPATH=/other/tree``
+# times that tree's package even when run from inside another checkout
+_PY = ("-P", "-c")
+
+
 def _cpu() -> float:
     r = resource.getrusage(resource.RUSAGE_CHILDREN)
     return r.ru_utime + r.ru_stime
@@ -61,7 +66,7 @@ def _run(code: str, cache: str) -> tuple[float, float]:
     env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_NUM_THREADS="1")
     c0 = _cpu()
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-c", code], env=env, check=True)
+    subprocess.run([sys.executable, *_PY, code], env=env, check=True)
     return time.perf_counter() - t0, _cpu() - c0
 
 
@@ -70,7 +75,7 @@ def _run_pair(codes: tuple[str, str], cache: str) -> tuple[float, float]:
     env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_NUM_THREADS="1")
     c0 = _cpu()
     t0 = time.perf_counter()
-    procs = [subprocess.Popen([sys.executable, "-c", c], env=env) for c in codes]
+    procs = [subprocess.Popen([sys.executable, *_PY, c], env=env) for c in codes]
     rcs = [p.wait() for p in procs]  # wait for both
     if any(rcs):
         raise SystemExit("a snippet failed")

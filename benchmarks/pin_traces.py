@@ -10,7 +10,14 @@ Usage::
 
     python benchmarks/pin_traces.py save /tmp/pin_before.npz
     python benchmarks/pin_traces.py compare /tmp/pin_before.npz [/tmp/pin_after.npz]
+    python benchmarks/pin_traces.py --faulted save /tmp/pin_faulted.npz
 
+``--faulted`` pins another set instead: 20 faulted sections of the layered (realistic)
+mode of ``horizon.synthetic`` (1-3 faults, normal and reverse, dipping, zones 1-8 traces
+wide, noise 0-0.5), traced with the seismic defaults and again with the plane-parallel
+view summed in (``horizon.faults_plane.PLANE = "sum"``): the points, flags, confidence
+and every fault jump (the section-wide global step and the plane view, which the default
+set does not reach).
 ``compare`` with one file traces now and compares against it; with two it compares the
 files. It prints the largest absolute difference per case (NaN patterns must match) and
 exits 1 when a case differs by more than 1e-9.
@@ -29,6 +36,7 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 from horizon import TraceParams, trace_curve, trace_surface, trace_track
 from horizon.synthetic import (
+    Fault,
     lane_image,
     particle_stack,
     seismic_section,
@@ -128,6 +136,77 @@ def _surface_cases():
     return out
 
 
+def _faulted_cases():
+    """20 faulted layered sections: (data, seed, name)."""
+    from horizon.errors import HorizonError
+
+    out = []
+    for i in range(20):
+        rng = np.random.default_rng(1000 + i)
+        faults = []
+        for _ in range(int(rng.integers(1, 4))):
+            faults.append(Fault(float(rng.uniform(5, 30)),
+                                kind=str(rng.choice(["normal", "reverse"])),
+                                dip=float(rng.uniform(0.0, 0.8) * rng.choice([-1, 1])),
+                                width=float(rng.integers(1, 9)),
+                                position=float(rng.uniform(40, 140))))
+        noise = float(rng.choice([0.0, 0.2, 0.5]))
+        shape = str(rng.choice(["dipping", "folded", "sinusoidal"]))
+        try:
+            s = seismic_section(180, 221, shape=shape, n_reflectors=4, noise=noise, seed=rng,
+                                reflectivity="layered", faults=faults)
+        except HorizonError:
+            continue
+        k = int(np.argmax(np.isfinite(s.horizons).sum(1)))
+        h = s.horizons[k]
+        t = next((t for t in (30, 150, 60, 120, 90) if np.isfinite(h[t])), None)
+        if t is None:
+            continue
+        out.append((s.data, (t, float(h[t])), f"faulted{i:02d}_{noise:g}"))
+    return out
+
+
+def _faults_plane_module():
+    """The module holding the plane-parallel view's knob ``PLANE`` (moved out of
+    horizon.faults into horizon.faults_plane)."""
+    try:
+        import horizon.faults_plane as M
+    except ImportError:
+        import horizon.faults as M
+    return M
+
+
+def trace_faulted() -> dict[str, np.ndarray]:
+    """The faulted set's arrays (defaults and ``PLANE = "sum"``), keyed ``case/array``."""
+    warnings.simplefilter("ignore")
+    M = _faults_plane_module()
+    out = {}
+    cases = _faulted_cases()
+    for mode in ("default", "sum"):
+        old = M.PLANE
+        if mode == "sum":
+            M.PLANE = "sum"
+        try:
+            for data, seed, name in cases:
+                c = trace_curve(data, seed, axis=0, params=TraceParams.seismic())
+                key = f"{name}_{mode}"
+                out[f"{key}/along"] = np.asarray(c.along)
+                out[f"{key}/across"] = np.asarray(c.across)
+                out[f"{key}/flags"] = np.asarray(c.flags)
+                out[f"{key}/confidence"] = np.asarray(
+                    c.confidence if c.confidence is not None else np.zeros(0))
+                js = c.fault_jumps
+                out[f"{key}/jumps_num"] = np.array(
+                    [[j.position, j.zone[0], j.zone[1], j.throw, j.margin, j.split,
+                      j.retraced, j.direction] for j in js], float).reshape(-1, 8)
+                out[f"{key}/jumps_text"] = np.array(
+                    [repr((tuple(j.candidates), sorted(j.info.items()))) for j in js]
+                    or [""])
+        finally:
+            M.PLANE = old
+    return out
+
+
 def _curve_arrays(c):
     return {"along": c.along, "across": c.across, "similarity": c.similarity,
             "anchor_similarity": c.anchor_similarity, "flags": c.flags, "knots": c.knots,
@@ -217,9 +296,12 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("mode", choices=["save", "compare"])
     ap.add_argument("files", nargs="+")
+    ap.add_argument("--faulted", action="store_true",
+                    help="the faulted layered set (global step, plane view) instead")
     a = ap.parse_args(argv)
+    run = trace_faulted if a.faulted else trace_all
     if a.mode == "save":
-        out = trace_all()
+        out = run()
         np.savez_compressed(a.files[0], **out)
         print(f"saved {len(out)} arrays to {a.files[0]}")
         return 0
@@ -227,7 +309,7 @@ def main(argv=None) -> int:
     if len(a.files) > 1:
         after = dict(np.load(a.files[1]))
     else:
-        after = trace_all()
+        after = run()
     return compare(before, after)
 
 

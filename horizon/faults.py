@@ -393,13 +393,21 @@ def _near_side(run, t_seed, y_seed, d, ka) -> _Near | None:
     y_a, slope = _trend(np.arange(lo, ka + 1), trusted)
     if not np.isfinite(y_a):
         return None
+    near_t, near_y = _near_traces(pos, t_seed, y_seed, d, ka)
+    return _Near(y_a, slope, np.asarray(near_t, np.int64), np.asarray(near_y))
+
+
+def _near_traces(pos, t_seed, y_seed, d, ka) -> tuple[list[int], list[float]]:
+    """The near traces a far side is compared with: the traced points :data:`NEAR_STEPS`
+    steps back from step ``ka`` of a run (``pos``), and the seed trace as a reference
+    (its traces, their positions)."""
     steps = [ka - s for s in NEAR_STEPS if ka - s >= 0 and np.isfinite(pos[ka - s])]
     near_t = [t_seed + d * s for s in steps]
     near_y = [float(pos[s]) for s in steps]
     if t_seed not in near_t:
         near_t.append(t_seed)
         near_y.append(float(y_seed))
-    return _Near(y_a, slope, np.asarray(near_t, np.int64), np.asarray(near_y))
+    return near_t, near_y
 
 
 def _far_scores(data, valid, near: _Near, t_seed, d, ka, far_steps, halves, max_lag):
@@ -1265,12 +1273,7 @@ def _global_candidates(data, valid, run, t_seed, y_seed, d, ka, kb, zg, halves, 
     far = far[np.isfinite(zg[far]) & np.isfinite(pos[far])]
     if far.size < 4:
         return None
-    steps = [ka - s for s in NEAR_STEPS if ka - s >= 0 and np.isfinite(pos[ka - s])]
-    near_t = [t_seed + d * s for s in steps]
-    near_y = [float(pos[s]) for s in steps]
-    if t_seed not in near_t:
-        near_t.append(t_seed)
-        near_y.append(float(y_seed))
+    near_t, near_y = _near_traces(pos, t_seed, y_seed, d, ka)
     far_t = (t_seed + d * far).astype(np.int64)
     # the tall-window score of every offset from the solve's shape: near x far pairs,
     # every GLOBAL_LAG_STEP-th offset (each candidate is placed on the event after)

@@ -1,4 +1,4 @@
-"""Cost of the section-wide global step (:data:`horizon.faults.GLOBAL`): CPU time per
+"""Cost of the section-wide global step (:data:`horizon.faults_global.GLOBAL`): CPU time per
 traced point of the seismic defaults with the step against the same defaults without it
 (``GLOBAL = "off"``: the old behaviour), interleaved in the same process (the minimum of
 the repeats: the machine is shared), on sections of the realistic dev set.
@@ -19,7 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import benchmarks.realistic_dev as R
 import horizon
-import horizon.faults as F
+import horizon.faults_global as G
 
 
 def main():
@@ -40,19 +40,19 @@ def main():
             k, (j,) = ch
             jobs.append((name, sec.to_dataarray(),
                          {"xline": int(1000 + j), "twt": float(sec.horizons[k][j]) * 4.0}))
-    modes = ("off", F.GLOBAL)
+    modes = ("off", G.GLOBAL)
     best = {(m, q): float("inf") for m in modes for q in range(len(jobs))}
     pts = {}
     horizon.trace_curve(jobs[0][1], jobs[0][2])  # compile / warm
     for _ in range(a.repeats):
         for q, (_name, da, seed) in enumerate(jobs):
             for m in modes:
-                F.GLOBAL = m
+                G.GLOBAL = m
                 t0 = time.process_time()
                 c = horizon.trace_curve(da, seed)
                 best[(m, q)] = min(best[(m, q)], time.process_time() - t0)
                 pts[(m, q)] = c.along.size
-    F.GLOBAL = modes[1]
+    G.GLOBAL = modes[1]
     print("| case | runs | ms / 100 points off | with the global step | ratio |")
     print("|---|---|---|---|---|")
     names = sorted({j[0] for j in jobs}, key=[j[0] for j in jobs].index)

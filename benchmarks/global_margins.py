@@ -1,7 +1,7 @@
 """Which rule tells the right far side where the path and the section-wide solve part?
 
 Development diagnostic on the realistic dev set (``benchmarks/realistic_dev.py``, seeds
-given; never on held-out data). Every call of :func:`horizon.faults._global_candidates`
+given; never on held-out data). Every call of :func:`horizon.faults_global._global_candidates`
 is recorded with, per candidate (the path, and the solve's shape at each candidate
 offset): its tall-window match (``s_c``), its share of the solve's votes, whether it is
 the path, and whether it is right (within 1 sample of the truth on 3 of 5 far traces).
@@ -26,11 +26,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import benchmarks.realistic_dev as R
-import horizon.faults as F
+import horizon.faults_global as G
 
 REC = []
 ST = {}
-_gc, _ch = F._global_candidates, R.choose_seed
+_gc, _ch = G._global_candidates, R.choose_seed
 
 
 def choose_seed(h, *a, **k):
@@ -62,7 +62,7 @@ def main():
     ap.add_argument("--cases", default=None)
     ap.add_argument("--out", default="/tmp/global_margins.pkl")
     a = ap.parse_args()
-    F._global_candidates, R.choose_seed = candidates, choose_seed
+    G._global_candidates, R.choose_seed = candidates, choose_seed
     cases = a.cases.split(",") if a.cases else [c for c in R.SECTION_CASES if c != "RND"]
     for S in [int(s) for s in a.seeds.split(",")]:
         for c in cases:

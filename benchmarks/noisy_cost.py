@@ -117,7 +117,8 @@ def bench(repeats: int, quick: bool) -> int:
 
 #: (module, function) timed by ``phases``; nested phases are inside their parents
 PHASES = (("horizon.trace", "_guide_band"), ("horizon.structure", "smooth_along_dip_band"),
-          ("horizon.faults", "cross_faults"), ("horizon.trace", "_run_march"),
+          ("horizon.faults", "cross_faults"),
+          ("horizon.faults_global", "global_step"), ("horizon.trace", "_run_march"),
           ("horizon.trace", "_seed_reference"), ("horizon.trace", "_finish_curve"),
           ("horizon.structure", "noise_ratio"), ("horizon.trace", "_curve_input"))
 

@@ -2,7 +2,7 @@
 own? Development diagnostic on the realistic dev set (never on held-out data).
 
 For every traced curve of the chosen cases, the data the fault consensus saw is kept
-(a hook on :func:`horizon.faults.cross_faults`) and the solve is run from the final
+(a hook on :func:`horizon.faults_global._global_step`) and the solve is run from the final
 path; printed per case: P1 of the path, P1 of the solve (within 1 sample), P1 of the
 solve snapped to the event, and the time of the solve against the whole trace.
 
@@ -24,11 +24,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import benchmarks.realistic_dev as R
 import horizon
-import horizon.faults as F
+import horizon.faults_global as G
 from horizon import sectionsolve as SS
 
 REC = {}
-_gs, _gd, _so = F._global_step, F._global_decide, SS.solve_section
+_gs, _gd, _so = G._global_step, G._global_decide, SS.solve_section
 
 
 def g_step(data, valid, runs, t_seed, y_seed, p, retrace, snap, jumps):
@@ -52,7 +52,7 @@ def solve(*a, **k):
     return s
 
 
-F._global_step, F._global_decide, SS.solve_section = g_step, g_decide, solve
+G._global_step, G._global_decide, SS.solve_section = g_step, g_decide, solve
 
 
 def path_of(runs, t_seed, n_along):

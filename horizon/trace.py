@@ -777,8 +777,9 @@ def _inside_band(curve, band, p: TraceParams, m: int) -> bool:
 def _cross_faults(K, data_plain, data, valid_u8, runs, t_seed, y_seed, ref0, demean, amp,
                   p: TraceParams, kargs) -> list:
     """The fault consensus of :mod:`horizon.faults` over the runs of a curve (spliced
-    in place); it re-runs the march only through :func:`_run_march`."""
-    from . import faults
+    in place), then the section-wide check of :mod:`horizon.faults_global`; they re-run
+    the march only through :func:`_run_march`."""
+    from . import faults, faults_global
 
     def retrace(t0, y0, direction, steps, slope):
         return _run_march(K, data, valid_u8, int(t0), float(y0), direction, int(steps),
@@ -787,7 +788,9 @@ def _cross_faults(K, data_plain, data, valid_u8, runs, t_seed, y_seed, ref0, dem
     def snap(t, y):
         return _snap_event(data_plain[int(t)], y, p)
 
-    return faults.cross_faults(data_plain, valid_u8, runs, t_seed, y_seed, p, retrace, snap)
+    jumps = faults.cross_faults(data_plain, valid_u8, runs, t_seed, y_seed, p, retrace, snap)
+    return faults_global.global_step(data_plain, valid_u8, runs, t_seed, y_seed, p, retrace,
+                                     snap, jumps)
 
 
 def _assemble_curve(runs: dict, t_seed: int, y_seed: float, p: TraceParams,

@@ -1,4 +1,4 @@
-"""The section-wide global step of the fault crossing (horizon.faults.GLOBAL): where the
+"""The section-wide global step of the fault crossing (horizon.faults_global.GLOBAL): where the
 marched path and the solve of horizon.sectionsolve part, the best placed candidate is
 followed, the jump is reported with its candidates and flagged."""
 
@@ -7,7 +7,7 @@ import pytest
 from test_faults import faulted
 
 import horizon
-import horizon.faults as F
+import horizon.faults_global as G
 from horizon import TraceParams
 from horizon.result import FLAG_JUMP
 
@@ -36,7 +36,7 @@ def test_global_step_crosses_where_the_march_did_not(throw, seed, r):
     assert 38 <= j.position <= 52
     assert abs(abs(j.throw) - abs(throw)) <= 1.5
     assert len(j.candidates) >= 2 and j.candidates[0] != j.candidates[1]
-    assert j.margin >= F.GLOBAL_MARGIN
+    assert j.margin >= G.GLOBAL_MARGIN
     far = int(np.flatnonzero(c.along == j.zone[1])[0])
     assert c.flags[far] & FLAG_JUMP
 
@@ -54,7 +54,7 @@ def test_global_step_off_is_the_old_behaviour(monkeypatch):
     # off: no global jump, and the march's wrong crossing of the case above stands
     data, truth, _pol = faulted(-30, 3, seed=0, noise=0.1)
     _, err_on = _trace(data, truth, 3, 90)
-    monkeypatch.setattr(F, "GLOBAL", "off")
+    monkeypatch.setattr(G, "GLOBAL", "off")
     c, err_off = _trace(data, truth, 3, 90)
     assert not [j for j in c.fault_jumps if j.info.get("source") == "global"]
     assert np.mean(err_off <= 1.0) < np.mean(err_on <= 1.0) - 0.2

@@ -1,0 +1,379 @@
+"""The section-wide global step of the fault crossing: the final path against one solve.
+
+On a curve where the march or the consensus saw a break, the whole horizon through the
+seed is solved at once by robust least squares of local slopes, tall-window shifts of
+many trace pairs at distances 2-32 and the seed trace as a reference for every trace
+(:func:`horizon.sectionsolve.solve_section`). Where the path and the solve part for
+good, the candidate far sides -- the path, and the solve's shape at each of the best
+offsets of a tall-window consensus over all offsets (several, not two), each placed on
+the event trace by trace -- are scored by their tall-window match with the near side and
+the seed plus their share of the solve's votes; the best is followed (the far side
+traced again from it) when it leads clearly and the votes back it, the evidence is
+flagged split when they do not agree, and a crossing the consensus settled is overridden
+only with a large lead. Not run in heavy noise.
+
+It runs after the consensus (:func:`horizon.faults.cross_faults`), through
+:func:`global_step`, on the runs the consensus spliced; the solve itself is
+:mod:`horizon.sectionsolve`. Its jumps (:class:`horizon.faults.Jump`) carry
+``info["source"] == "global"``. How each threshold was chosen is said at the knob (:data:`GLOBAL_VOTE_W`,
+:data:`GLOBAL_SURE`, :data:`GLOBAL_NOISY`: benchmarks/global_margins.py on the
+realistic dev set).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import faults
+from .faults import (
+    FLAG_FAULT_ZONE,
+    FLAG_SPLIT,
+    Jump,
+    _fill_zone,
+    _Near,
+    _near_traces,
+    _splice,
+    _throw_between,
+    _trend,
+)
+from .result import FLAG_JUMP, FLAG_SUSPECT
+
+#: The section-wide solve (:mod:`horizon.sectionsolve`) as the arbiter of the final
+#: path: "off" (not used), "check" (where the path and the solve part for good, the
+#: candidate throws -- the solve's, the path's, the best of the consensus around the
+#: solve's far side -- are scored against the near side and the seed; the best one is
+#: followed). Runs only on curves where the march or the consensus saw a break.
+GLOBAL = "check"
+#: Samples by which the path and the solve must differ, over GLOBAL_RUN steps (4 in 5),
+#: for the two to part
+GLOBAL_DIFF = 1.5
+GLOBAL_RUN = 6
+#: Far steps scored past the zone; the score of a candidate is its tall-window match
+#: plus GLOBAL_VOTE_W x its share of the solve's votes; the least lead of the best
+#: candidate over the path for the path to be replaced, and within (-GLOBAL_SPLIT,
+#: GLOBAL_MARGIN) the evidence is split (flagged, the candidates kept). Chosen on the
+#: realistic dev set, seeds 0-2 (benchmarks/global_margins.py, 247 partings, 72 where
+#: a candidate other than the path is right): the match alone with lead 0.05 gains
+#: 24, loses 1; votes alone (lead 0.3, match no worse by 0.1) gain 34, lose 0; the
+#: sum with weight 0.2 and lead 0.05 gains 42, loses 1 (weight 0.5: 44 / 12)
+GLOBAL_SPAN = 20
+GLOBAL_VOTE_W = 0.2
+#: A candidate is followed only with GLOBAL_VOTE_LEAD more of the votes than the path
+#: (the match alone can prefer a far side no pair supports: windows cut by the top of
+#: the section, lateral changes; dev partings: gains 42 -> 41, losses 1 -> 0)
+GLOBAL_VOTE_LEAD = 0.1
+GLOBAL_MARGIN = 0.05
+GLOBAL_SPLIT = 0.03
+#: Least lead for a followed candidate not to be flagged split: on the dev partings
+#: (benchmarks/global_margins.py) the followed candidate is right on 13 of 35 with
+#: leads 0.05-0.1, 8 / 26 at 0.1-0.15, 5 / 15 at 0.15-0.2, 7 / 13 at 0.2-0.3, 10 / 14
+#: above (the path was right on 2 of all 103): better than the path, not sure
+GLOBAL_SURE = 0.3
+#: Corrections per run
+GLOBAL_MAX = 3
+#: Above this share of incoherent signal around the seed
+#: (:func:`horizon.structure.noise_ratio`: about 0.1-0.3 at noise 0.2 on the dev set,
+#: 0.3-0.45 at 0.5) the step is not run
+GLOBAL_NOISY = 0.33
+#: The step runs on a curve with a jump of the consensus or a point of the march
+#: flagged with one of these bits
+GLOBAL_TRIGGER = FLAG_JUMP | FLAG_SUSPECT | FLAG_FAULT_ZONE
+#: Widest zone (steps) between the parting and where the difference settles
+GLOBAL_ZONE = 15
+#: Candidate offsets (local maxima of the tall-window score) placed and scored, and the
+#: step of the offsets scanned (samples)
+GLOBAL_CANDS = 4
+GLOBAL_LAG_STEP = 1
+
+
+
+def global_step(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
+                y_seed: float, p, retrace, snap, jumps: list) -> list:
+    """Check the final path of a curve against the section-wide solve (see
+    :data:`GLOBAL`; nothing when it is "off").
+
+    Parameters
+    ----------
+    data, valid, runs, t_seed, y_seed, p, retrace, snap
+        As :func:`horizon.faults.cross_faults` takes them (``runs`` spliced by it);
+        ``runs`` is modified in place.
+    jumps : list of Jump
+        The consensus's jumps (:func:`horizon.faults.cross_faults`).
+
+    Returns
+    -------
+    list of Jump
+        ``jumps`` with those the global step superseded removed and its own added.
+    """
+    if GLOBAL == "off":
+        return jumps
+    return _global_step(data, valid, runs, t_seed, y_seed, p, retrace, snap, jumps)
+
+
+def _place_score(data, valid, near_t, near_y, far_t, far_y, halves) -> float:
+    """Mean tall-window match (best of lags -1..1, over heights, near traces and far
+    traces) of far traces at the positions ``far_y`` against the near traces."""
+    from . import sectionsolve as SS
+
+    ta = np.repeat(np.asarray(near_t, np.int64), far_t.size)
+    ya = np.repeat(np.asarray(near_y, float), far_t.size)
+    tb = np.tile(far_t, len(near_t))
+    yb = np.tile(np.asarray(far_y, float), len(near_t))
+    ok = np.isfinite(yb)
+    if not ok.any():
+        return np.nan
+    sc = SS._scores(data, valid, ta[ok], ya[ok], tb[ok], yb[ok], halves, 1)
+    best = np.nanmax(np.where(np.isfinite(sc), sc, -np.inf), axis=1)
+    best = best[np.isfinite(best)]
+    return float(best.mean()) if best.size else np.nan
+
+
+def _path_of(runs: dict, t_seed: int, n_along: int) -> np.ndarray:
+    """The traced position of every trace (NaN: not traced), both runs."""
+    z = np.full(n_along, np.nan)
+    for run in runs.values():
+        if run is None:
+            continue
+        n, d = run["n_pts"], run["direction"]
+        z[t_seed + d * np.arange(n + 1)] = run["pos"][: n + 1]
+    return z
+
+
+def _parting(dz: np.ndarray, k_from: int):
+    """First step ``k0 >= k_from`` from which the path and the solve differ by more than
+    GLOBAL_DIFF on 4 of 5 of the next GLOBAL_RUN steps (or to the end), and the step
+    ``kb >= k0`` where the difference settles (the next 5 within 1 sample of its
+    median over 8): ``(k0, kb)``, or None."""
+    n = dz.size
+    bad = np.abs(np.nan_to_num(dz, nan=0.0)) > GLOBAL_DIFF
+    # share of bad steps in the GLOBAL_RUN steps from each one (fewer at the end)
+    cs = np.r_[0, np.cumsum(bad)]
+    k = np.arange(n)
+    stop = np.minimum(k + GLOBAL_RUN, n)
+    share = (cs[stop] - cs[k]) / np.maximum(stop - k, 1)
+    starts = np.flatnonzero(bad & (share >= 0.8) & (stop - k >= 3) & (k >= max(k_from, 1)))
+    k_next = -1
+    for k0 in starts:
+        if k0 < k_next:
+            continue
+        for kb in range(k0, min(n - 2, k0 + GLOBAL_ZONE + 1)):
+            w = dz[kb: kb + 8]
+            w = w[np.isfinite(w)]
+            if w.size < 3:
+                break
+            w5 = dz[kb: kb + 5]
+            med = np.median(w)
+            if abs(med) > GLOBAL_DIFF and np.all(np.abs(w5[np.isfinite(w5)] - med) <= 1.0):
+                return int(k0), int(kb)
+        # no settling from here: the next try a few steps on
+        k_next = k0 + 3
+    return None
+
+
+def _global_step(data, valid, runs, t_seed, y_seed, p, retrace, snap, jumps):
+    """Check the final path of both runs against the section-wide solve; where they part,
+    follow the best of the candidate throws (see :data:`GLOBAL`)."""
+    from . import sectionsolve as SS
+    from .structure import noise_ratio
+
+    trig = bool(jumps) or any(
+        run is not None and np.any(run["flags"][: run["n_pts"] + 1] & GLOBAL_TRIGGER)
+        for run in runs.values())
+    if not trig:
+        return jumps
+    n_along = data.shape[0]
+    z = _path_of(runs, t_seed, n_along)
+    fin = np.flatnonzero(np.isfinite(z))
+    if fin.size < 8:
+        return jumps
+    lo, hi = int(fin.min()), int(fin.max())
+    max_lag = int(p.fault_max_throw)
+    if noise_ratio(data, valid, t_seed, float(y_seed)) > GLOBAL_NOISY:
+        # in heavy noise the solve and the placements are not sure enough to move the
+        # path, and flags of their own unsettle the calibrated confidence of the rest
+        # (realistic dev U05, seed 2: unflagged right 0.84 -> 0.57): not run
+        return jumps
+    sol = SS.solve_section(data, valid, t_seed, float(y_seed), z[lo: hi + 1], lo, hi,
+                           max_lag)
+    halves = np.asarray(faults.HALVES, np.int64)
+    for name in ("forward", "backward"):
+        run = runs.get(name)
+        if run is None:
+            continue
+        d = run["direction"]
+        k_from = 1
+        for _ in range(GLOBAL_MAX):
+            n = run["n_pts"]
+            steps = np.arange(n + 1)
+            tt = t_seed + d * steps
+            inside = (tt >= lo) & (tt <= hi)
+            zg = np.full(n + 1, np.nan)
+            zg[inside] = sol.z[tt[inside] - lo]
+            dz = run["pos"][: n + 1] - zg
+            part = _parting(dz, k_from)
+            if part is None:
+                break
+            k0, kb = part
+            # a crossing the consensus settled (not split) near here: the solve must be
+            # sure to override it (the regular reflectors of a layer cake fool the tall
+            # windows of the solve and of the placements alike, a cycle away)
+            settled = any(q.direction == d and q.info.get("source") != "global" and
+                          not q.split and k0 - GLOBAL_RUN <= abs(q.zone[1] - t_seed) <=
+                          kb + GLOBAL_RUN for q in jumps)
+            j = _global_decide(data, valid, run, t_seed, y_seed, d, k0, kb, zg, halves,
+                               max_lag, p, retrace, snap, sol,
+                               GLOBAL_SURE if settled else GLOBAL_MARGIN)
+            if settled and (j is None or not j.retraced):
+                # the settled crossing stands: past it the solve is on another reflector
+                # and is not asked again in this direction
+                if j is not None:
+                    j.zone = (t_seed + d * j.zone[0], t_seed + d * j.zone[1])
+                    jumps.append(j)
+                break
+            if j is None:
+                k_from = kb + 1
+                continue
+            # the jumps the consensus reported past the new zone are superseded
+            t_a = t_seed + d * j.zone[0]
+            jumps = [q for q in jumps if q.direction != d or d * (q.zone[1] - t_a) < 0
+                     or not j.retraced]
+            j.zone = (t_a, t_seed + d * j.zone[1])
+            jumps.append(j)
+            k_from = kb + GLOBAL_RUN
+    return jumps
+
+
+def _global_candidates(data, valid, run, t_seed, y_seed, d, ka, kb, zg, halves, max_lag,
+                       snap, sol):
+    """The candidate far sides where the path and the solve part: ``None`` or
+    ``(near_t, near_y, far, far_t, ys, s_c, votes, same, cands)``; ``ys[0]`` is the path,
+    ``ys[i]`` the far traces placed on the event at the solve's shape plus the offset
+    ``cands[i - 1]`` (the local maxima of the tall-window consensus over all offsets,
+    best first); ``s_c`` their tall-window match with the near side and the seed
+    (:func:`_place_score`), ``votes`` the share of the solve's trace-pair and seed
+    measurements that agree with them (:meth:`SectionSolution.votes`), ``same``
+    whether they are the path (within 1 sample on 4 of 5 far traces)."""
+    from . import sectionsolve as SS
+
+    pos = run["pos"]
+    n = run["n_pts"]
+    far = np.arange(kb, min(kb + GLOBAL_SPAN, n) + 1)
+    far = far[np.isfinite(zg[far]) & np.isfinite(pos[far])]
+    if far.size < 4:
+        return None
+    near_t, near_y = _near_traces(pos, t_seed, y_seed, d, ka)
+    far_t = (t_seed + d * far).astype(np.int64)
+    # the tall-window score of every offset from the solve's shape: near x far pairs,
+    # every GLOBAL_LAG_STEP-th offset (each candidate is placed on the event after)
+    nn = len(near_t)
+    per = SS._scores(data, valid, np.repeat(np.asarray(near_t, np.int64), far.size),
+                     np.repeat(np.asarray(near_y, float), far.size), np.tile(far_t, nn),
+                     np.tile(np.ascontiguousarray(zg[far]), nn), halves, max_lag,
+                     GLOBAL_LAG_STEP)
+    ok = np.isfinite(per)
+    score = np.where(ok.any(0), np.nansum(np.where(ok, per, 0.0), 0) /
+                     np.maximum(ok.sum(0), 1), np.nan)
+    lags = np.arange(-max_lag, max_lag + 1)
+    s = np.where(np.isfinite(score), score, -np.inf)
+    if GLOBAL_LAG_STEP > 1:
+        keep = np.arange(s.size) % GLOBAL_LAG_STEP == 0
+        s = np.where(keep, s, -np.inf)
+        # a local maximum among the scanned offsets: compare with the scanned neighbours
+        sc = s[keep]
+        pk = (sc >= np.r_[-np.inf, sc[:-1]]) & (sc >= np.r_[sc[1:], -np.inf]) & \
+            np.isfinite(sc)
+        peak = np.zeros(s.size, bool)
+        peak[np.flatnonzero(keep)[pk]] = True
+    else:
+        peak = (s >= np.r_[-np.inf, s[:-1]]) & (s >= np.r_[s[1:], -np.inf]) & \
+            np.isfinite(s)
+    # candidates: every local maximum of the tall windows' score, best first (several,
+    # not two); each is then placed on the event trace by trace and scored again there
+    # (the tall windows pick the cycle but measure the mean shift of many reflectors)
+    cands = lags[peak][np.argsort(-s[peak])][:GLOBAL_CANDS]
+    if 0 not in cands:  # the solve itself is always a candidate
+        cands = np.r_[cands, 0]
+    path_y = pos[far].astype(float)
+    ys = [path_y]
+    for c in cands:
+        ys.append(np.array([snap(int(tf), float(zf + c)) for tf, zf in zip(far_t, zg[far])]))
+    s_c = np.array([_place_score(data, valid, near_t, near_y, far_t, y, halves)
+                    for y in ys])
+    votes = np.array([sol.votes(far_t, y) for y in ys])
+    same = np.array([np.mean(np.abs(y - path_y) <= 1.0) >= 0.8 for y in ys])
+    return near_t, near_y, far, far_t, ys, s_c, votes, same, cands
+
+
+def _global_decide(data, valid, run, t_seed, y_seed, d, k0, kb, zg, halves, max_lag, p,
+                   retrace, snap, sol, need=GLOBAL_MARGIN):
+    """Where the path and the solve part (from step ``k0``, settled at ``kb``): follow
+    the best candidate (:func:`_global_candidates`) -- retrace from it and splice --,
+    flag a split, or let the path stand (None). Returns a Jump (steps in ``zone``)."""
+    pos = run["pos"]
+    n = run["n_pts"]
+    ka = max(k0 - 1, 0)
+    got = _global_candidates(data, valid, run, t_seed, y_seed, d, ka, kb, zg, halves,
+                             max_lag, snap, sol)
+    if got is None:
+        return None
+    near_t, near_y, _far, _far_t, ys, s_c, votes, same, cands = got
+    alt = [i for i in range(1, len(ys)) if not same[i] and np.isfinite(s_c[i])]
+    if not alt or not np.isfinite(s_c[0]):
+        return None
+    # one score per candidate: the tall-window match of its placement plus the share
+    # of the pair and seed measurements that vote for it (benchmarks/global_margins.py)
+    comb = s_c + GLOBAL_VOTE_W * np.nan_to_num(votes)
+    ib = max(alt, key=lambda i: comb[i])
+    lead = float(comb[ib] - comb[0])
+    c1 = int(cands[ib - 1])
+    if lead <= -GLOBAL_SPLIT:
+        return None  # the path is clearly the best placed candidate: it stands
+    # below GLOBAL_MARGIN the path stands, flagged split; up to GLOBAL_SURE the best
+    # candidate is followed but flagged split too (a guess, said so)
+    split = lead < GLOBAL_SURE
+    retraced = False
+    near_y_a, slope = _trend(np.arange(max(ka - 10, 0), ka + 1),
+                             np.where((run["flags"][max(ka - 10, 0): ka + 1] &
+                                       FLAG_FAULT_ZONE) == 0,
+                                      pos[max(ka - 10, 0): ka + 1], np.nan))
+    backed = np.nan_to_num(votes[ib]) >= np.nan_to_num(votes[0]) + GLOBAL_VOTE_LEAD
+    if lead >= need and not backed:
+        split = True  # the match prefers it, the pairs and the seed do not: flagged
+    elif lead >= need:
+        tb = t_seed + d * kb
+        y_b = float(ys[ib][0])
+        if not 0.0 <= y_b <= data.shape[1] - 1:
+            return None
+        last = data.shape[0] - 1 if d > 0 else 0
+        last_step = abs(last - t_seed)
+        if p.max_length is not None:
+            last_step = min(last_step, p.max_length)
+        sl = float(zg[min(kb + 1, n)] - zg[kb]) if np.isfinite(zg[min(kb + 1, n)]) else \
+            slope
+        new = retrace(tb, y_b, d, last_step - kb, sl)
+        _splice(run, new, kb, p)
+        _fill_zone(run, ka, kb, p)
+        retraced = True
+    fl = run["flags"]
+    fl[kb] |= FLAG_JUMP
+    if split:
+        fl[kb] |= FLAG_SUSPECT
+        fl[kb: run["n_pts"] + 1] |= FLAG_SPLIT
+    throw = float(run["pos"][kb] - (near_y_a + slope * (kb - ka))) if np.isfinite(
+        near_y_a) else float(c1)
+    near = _Near(near_y_a, slope, np.asarray(near_t, np.int64), np.asarray(near_y))
+    t_fit = _throw_between(run, near, ka, ka, kb) if np.isfinite(near_y_a) else np.nan
+    if np.isfinite(t_fit):
+        throw = t_fit
+    # the candidates as throws against the near trend (the followed one first)
+    base = near_y_a + slope * (kb - ka) if np.isfinite(near_y_a) else float(zg[ka])
+    thr = [float(ys[i][0] - base) for i in range(len(ys))]
+    first = thr[ib] if retraced else thr[0]
+    second = thr[0] if retraced else thr[ib]
+    others = tuple(round(v, 1) for i, v in enumerate(thr) if i not in (0, ib) and
+                   not same[i])
+    return Jump(position=t_seed + d * 0.5 * (ka + kb), zone=(ka, kb), throw=throw,
+                margin=lead, split=split,
+                candidates=(first, second) + others, retraced=retraced,
+                direction=d, info={"source": "global", "candidates_from": "solve offsets",
+                                   "solve_throw": float(zg[kb] - zg[ka])})

@@ -21,7 +21,8 @@ import textwrap
 
 MODULES = ["horizon.synthetic", "horizon.metrics", "horizon.reference", "horizon.multi",
            "horizon.plot", "horizon.surface_attributes", "horizon.tiles",
-           "horizon.freecurve", "horizon.faults", "horizon.log", "horizon.pipeline",
+           "horizon.freecurve", "horizon.faults", "horizon.faults_global", "horizon.log",
+           "horizon.pipeline",
            "horizon.distributed", "horizon.params", "horizon.trace", "horizon.track",
            "horizon.surface", "horizon.result"]
 

@@ -6,7 +6,7 @@ consensus decision that has an alternative candidate (the consensus's second lag
 march's own lag when they dispute) is scored against the truth lag at the far end of the
 zone (truth minus the near trend); where exactly one of the two candidates is right, the
 AUC of each margin -- "abs" (lead of the mean correlation), "votes" and "t" (the
-scale-free margins of :func:`horizon.faults._rel_margin`) -- for "the consensus lag is
+scale-free margins of :func:`horizon.faults_plane._rel_margin`) -- for "the consensus lag is
 the right one" is printed. The hooks wrap private functions of ``horizon.faults``.
 
 Usage::
@@ -23,6 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import benchmarks.realistic_dev as R
 import horizon.faults as F
+import horizon.faults_plane as FP
 
 REC = []
 ST = {}
@@ -56,8 +57,8 @@ def verdict(run, near, ka, kb, far_steps, score, L1, s1, max_lag, march_margin=N
         if abs(alt) <= max_lag and alt != L1 and np.isfinite(score[alt + max_lag]):
             REC.append((abs(L1 - true_lag) <= 1, abs(alt - true_lag) <= 1,
                         s1 - score[alt + max_lag],
-                        F._rel_margin(per, fs, ka_c, span, power, L1, alt, max_lag, "votes"),
-                        F._rel_margin(per, fs, ka_c, span, power, L1, alt, max_lag, "t"),
+                        FP._rel_margin(per, fs, ka_c, span, power, L1, alt, max_lag, "votes"),
+                        FP._rel_margin(per, fs, ka_c, span, power, L1, alt, max_lag, "t"),
                         bool(out[1]), true_lag, L1, alt, float(near.slope),
                         ST["cid"] * 2 + (d > 0)))
     return out

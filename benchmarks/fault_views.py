@@ -8,7 +8,7 @@ check or the splice (:mod:`horizon.faults`):
 * ``tall``: the tall-window consensus (far traces against near traces and the seed
   trace, several heights; :func:`horizon.faults._far_scores` / ``_consensus``);
 * ``plane``: the plane located from the discontinuity of the events, throw from
-  plane-parallel windows (:func:`horizon.faults._plane_view`);
+  plane-parallel windows (:func:`horizon.faults_plane._plane_view`);
 * ``sum``: the mean of the two scores.
 
 A view is right when its best lag is within 3.5 samples of the true offset against the
@@ -57,7 +57,8 @@ def _crossings_realistic(seed, n):
 
 
 def run(source, offset=0, max_lag=45):
-    from horizon import faults
+    from horizon import faults, faults_plane
+    from horizon.sectionsolve import best_two
 
     rows = []
     for label, data, truth, shares in source:
@@ -100,10 +101,10 @@ def run(source, offset=0, max_lag=45):
                     continue
                 sc, L_t, _L2, m_t = faults._consensus(per, fs, ka, span, max_lag,
                                                       faults.FAR_POWER)
-                pl = faults._plane_view(dn, valid, near, t_seed, d, ka, span, max_lag)
+                pl = faults_plane._plane_view(dn, valid, near, t_seed, d, ka, span, max_lag)
                 L_p = pl.L1 if pl is not None else L_t
                 both = 0.5 * (sc + pl.score) if pl is not None else sc
-                L_s = faults._best_two(both, max_lag)[0]
+                L_s = best_two(both, max_lag)[0]
                 rows.append((label, L_true, L_t, L_p, L_s, m_t,
                              pl.margin if pl is not None else np.nan))
     return rows

@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["SectionSolution", "pair_best", "solve_section"]
+__all__ = ["SectionSolution", "best_two", "pair_best", "solve_section"]
 
 #: Trace-pair distances of the shift measurements (traces)
 GAPS = (2, 4, 8, 16, 32)
@@ -137,6 +137,20 @@ def pair_best(scores: np.ndarray, max_lag: int, sep: int = 3):
         np.full(s.shape[0], -np.inf)
     s1 = np.where(np.isfinite(s1), s1, np.nan)
     return lags[i], s1, s2
+
+
+def best_two(score: np.ndarray, max_lag: int, sep: int = 3):
+    """Best lag, its score, the best local maximum more than ``sep - 1`` lags away (and its
+    score) of one score curve over the lags ``-max_lag .. max_lag`` (:func:`pair_best`:
+    per row)."""
+    lags = np.arange(-max_lag, max_lag + 1)
+    s = np.where(np.isfinite(score), score, -np.inf)
+    i = int(np.argmax(s))
+    far = np.abs(lags - lags[i]) >= sep
+    if not far.any() or not np.isfinite(s[far]).any():
+        return int(lags[i]), float(s[i]), int(lags[i]), -np.inf
+    j = int(np.flatnonzero(far)[np.argmax(s[far])])
+    return int(lags[i]), float(s[i]), int(lags[j]), float(s[j])
 
 
 def _scores(data, valid, ta, ya, tb, yb, halves, max_lag, lag_step=1):

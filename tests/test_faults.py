@@ -246,7 +246,7 @@ def test_dipping_plane_is_crossed_and_its_throw_reported_where_it_is(throw, slop
 
 @pytest.mark.parametrize("throw,slope,r", [(15, -0.5, 2), (-12, 0.4, 2)])
 def test_plane_view_locates_a_dipping_plane_and_reads_its_throw(throw, slope, r):
-    from horizon import faults
+    from horizon import faults, faults_plane
 
     data, truth, _pol = faulted_dipping(throw, slope, noise=0.05)
     dn = np.ascontiguousarray(data / data.std())
@@ -260,7 +260,7 @@ def test_plane_view_locates_a_dipping_plane_and_reads_its_throw(throw, slope, r)
     run = {"pos": np.r_[truth[r, t_seed: t_seed + 12], np.full(200, np.nan)],
            "flags": np.zeros(212, np.uint8)}
     near = faults._near_side(run, t_seed, float(truth[r, t_seed]), 1, ka)
-    pl = faults._plane_view(dn, valid, near, t_seed, 1, ka, 40, 30)
+    pl = faults_plane._plane_view(dn, valid, near, t_seed, 1, ka, 40, 30)
     assert pl is not None
     # the plane where it crosses the horizon, with its dip (steps per sample), the
     # throw against the near trend on the right cycle
@@ -273,12 +273,12 @@ def test_plane_view_locates_a_dipping_plane_and_reads_its_throw(throw, slope, r)
     clean = np.ascontiguousarray(np.array(
         [np.interp(np.arange(dn.shape[1]), np.arange(dn.shape[1]), dn[min(x, 30)])
          for x in range(dn.shape[0])]))
-    loc = faults._locate_plane(clean, valid, near, t_seed, 1, ka, 40)
+    loc = faults_plane._locate_plane(clean, valid, near, t_seed, 1, ka, 40)
     assert loc is None or loc[2] < 0.5 * pl.strength
 
 
 def test_scale_free_margin_counts_agreeing_far_traces_whatever_the_scale():
-    from horizon.faults import _rel_margin
+    from horizon.faults_plane import _rel_margin
 
     max_lag = 3
     far = np.array([1, 2, 3, 4])

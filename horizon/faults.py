@@ -32,21 +32,12 @@ runs after the march, on the traced path of each direction:
    zone, between the near trend and a line through the far points that agree
    (:func:`_throw_between`).
 
-4. *Global step* (:data:`GLOBAL`, :func:`_global_step`): on a curve where the march or
-   the consensus saw a break, the whole horizon through the seed is solved at once by
-   robust least squares of local slopes, tall-window shifts of many trace pairs at
-   distances 2-32 and the seed trace as a reference for every trace
-   (:func:`horizon.sectionsolve.solve_section`). Where the path and the solve part for
-   good, the candidate far sides -- the path, and the solve's shape at each of the best
-   offsets of a tall-window consensus over all offsets (several, not two), each placed
-   on the event trace by trace -- are scored by their tall-window match with the near
-   side and the seed plus their share of the solve's votes; the best is followed (the
-   far side traced again from it) when it leads clearly and the votes back it, the
-   evidence is flagged split when they do not agree, and a crossing the consensus
-   settled is overridden only with a large lead. Not run in heavy noise.
+Two more rooms join this one: the plane-parallel view and the scale-free margins that
+:func:`_decide` may consult (:mod:`horizon.faults_plane`, off by default), and the
+section-wide global step run after :func:`cross_faults` on the final path
+(:mod:`horizon.faults_global`).
 
-Every jump is reported (where, the throw, the margin, split or not, the candidates);
-the global step's jumps carry ``info["source"] == "global"``.
+Every jump is reported (where, the throw, the margin, split or not, the candidates).
 """
 
 from __future__ import annotations
@@ -58,7 +49,9 @@ from typing import Any
 import numpy as np
 
 from . import _names
+from . import faults_plane as FP
 from .result import FLAG_JUMP, FLAG_SUSPECT
+from .sectionsolve import best_two
 
 #: Point flag: inside a fault zone (interpolated between the two sides of a jump).
 FLAG_FAULT_ZONE = _names.FLAG_FAULT_ZONE
@@ -126,77 +119,6 @@ THROW_FROM_FITS = True
 FAR_FIT = 14
 
 
-#: The plane-parallel view (:func:`_plane_view`): the fault plane located from the
-#: discontinuity of the events over a tall window, the throw from windows at equal
-#: distance either side of it (no window straddles a dipping plane). How it joins the
-#: decision: "off" (not used), "sum" (where its own margin is at least
-#: :data:`PLANE_SURE`, its score is averaged with the tall-window consensus),
-#: "arbiter" (it settles which of the march's and the consensus's throws is followed
-#: when they disagree). Measured, P1 of the faulted cases -- faults_dev.py noise 0.2
-#: n 2 (192 horizons): off 0.911, sum 0.931, sum with PLANE_SURE 0.1 0.937, arbiter
-#: 0.933; realistic_dev.py sections n 6 (48 horizons each), seeds 0 / 1 / 2: off
-#: 0.733 / 0.783 / 0.758, sum 0.730 / 0.766 / -, sum with PLANE_SURE 0.05 0.737 /
-#: 0.785 / -, 0.1 0.746 / 0.800 / 0.763, arbiter 0.738 / 0.775 / -. In isolation, with
-#: the near side from the truth (benchmarks/fault_views.py --set dev), the plane view
-#: picks the right cycle more often than the tall windows at noise 0.2 (0.95 against
-#: 0.83) but not at 0.5 (0.57 against 0.80: the plane is not found in the noise) --
-#: hence only where its margin is clear. On the dev sets "sum" (with PLANE_SURE 0.1 and
-#: PLANE_VETO) is the best (faults_dev.py 0.943); held out (benchmarks/generalise.py
-#: --quick, seeds 0 and 1) it lifts the faulted gen2 / realtexture sections by up to
-#: 0.05 but two unfaulted gen2 sections of seed 0 (sec02) take a false jump (P1 0.916
-#: -> 0.833), a mechanism the dev sets do not show (realistic_dev.py U02: P1 0.995-1.0
-#: in every mode). The default stays "off" (the old behaviour) until a dev case
-#: reproduces it.
-PLANE = "off"
-#: Rows (offsets from the near trend, samples) and half height of the discontinuity map
-PLANE_ROWS = np.arange(-60, 61, 3, dtype=np.float64)
-PLANE_HALF = 8
-#: Gap (traces) of the pairs of the discontinuity map: a zone over which the throw ramps
-#: in is continuous trace to trace (a few samples of shift each), not over this gap
-PLANE_GAP = 8
-#: Lags (samples) the continuity test absorbs: the reflectors' dip against the trend
-PLANE_LAG = 2
-#: Dips of the plane tried (steps along per sample down)
-PLANE_DIPS = np.linspace(-1.0, 1.0, 41)
-#: Least mean excess discontinuity along the plane (over the median of its rows) for a
-#: plane to be found
-PLANE_MIN = 0.15
-#: Plane-parallel windows: half height, rows, distances from the plane (steps)
-PP_HALF = 8
-PP_ROWS = np.arange(-56, 57, 8, dtype=np.float64)
-PP_DISTS = np.arange(2.0, 15.0)
-PP_POWER = 2.0
-#: PLANE = "sum": least margin of the plane-parallel view to be summed in (see PLANE)
-PLANE_SURE = 0.1
-#: The march's crossing stands (flagged split) when the plane-parallel view agrees with
-#: it against the tall-window consensus: the tall windows can be swayed by a pinch-out
-#: or coherent noise in an unfaulted section and retrace onto another reflector (seen
-#: on gen2 sections); the plane view, whose windows are short and many, then sides with
-#: the march (realistic_dev.py faulted cases, seeds 0 / 1 / 2: 0.747 / 0.804 / 0.762
-#: with, 0.746 / 0.800 / 0.763 without)
-PLANE_VETO = True
-#: PLANE = "arbiter": when the tall-window consensus and the march disagree, the
-#: consensus's throw is followed when the plane-parallel view prefers it by this much
-#: (realistic_dev.py seed 0: 0.0 / 0.02 / 0.05 -> P1 0.732 / 0.738 / 0.724)
-ARB_MARGIN = 0.02
-#: Lead the plane-parallel throw needs over the march's own throw to replace the march's
-#: crossing (its scores are means over short windows: smaller leads than the tall ones)
-PLANE_MARCH_MARGIN = 0.1
-#: Least margin of the summed score (PLANE = "sum") not to be split
-PLANE_LONG_MARGIN = 0.1
-#: How sure a vote is: "abs" (the lead of the best lag's mean correlation over the
-#: other candidate, compared with the fixed SHORT_ / LONG_ / MARCH_MARGIN and
-#: ``TraceParams.fault_split_margin``), or a scale-free margin from the agreement of
-#: the far traces (each one an independent view of the throw, see :func:`_rel_margin`):
-#: "votes" (2 x the weighted share of far traces whose own score prefers the best lag,
-#: minus 1: 0 a tie, 1 all agree) or "t" (the weighted mean of the per-trace leads over
-#: its standard error). The same statistic then replaces every fixed threshold:
-#: REL_SURE for the 0.1 ones (settle, override), REL_SPLIT for the split flag.
-MARGIN_MODE = "abs"
-REL_SURE = {"votes": 0.6, "t": 4.0}
-REL_SPLIT = {"votes": 0.2, "t": 1.5}
-
-
 @dataclass
 class Jump:
     """One fault crossing (or correction) decided by consensus.
@@ -246,21 +168,12 @@ def _trend(steps: np.ndarray, pos: np.ndarray) -> tuple[float, float]:
     return float(c[0]), float(c[1])
 
 
-def _best_two(score: np.ndarray, max_lag: int, sep: int = 3):
-    """Best lag, its score, the best local maximum more than ``sep - 1`` lags away."""
-    lags = np.arange(-max_lag, max_lag + 1)
-    s = np.where(np.isfinite(score), score, -np.inf)
-    i = int(np.argmax(s))
-    far = np.abs(lags - lags[i]) >= sep
-    if not far.any() or not np.isfinite(s[far]).any():
-        return int(lags[i]), float(s[i]), int(lags[i]), -np.inf
-    j = int(np.flatnonzero(far)[np.argmax(s[far])])
-    return int(lags[i]), float(s[i]), int(lags[j]), float(s[j])
-
-
 def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
                  y_seed: float, p, retrace: Callable, snap: Callable) -> list[Jump]:
     """Check both runs of a curve and re-decide their fault crossings by consensus.
+
+    The curve tracer then runs the section-wide check of the final path
+    (:func:`horizon.faults_global.global_step`) on the jumps returned here.
 
     Parameters
     ----------
@@ -365,8 +278,6 @@ def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
             jumps.append(j)
             k_from = abs(j.zone[1] - t_seed) + g_max + 1
             stale = True
-    if GLOBAL != "off":
-        jumps = _global_step(data, valid, runs, t_seed, y_seed, p, retrace, snap, jumps)
     return jumps
 
 
@@ -393,13 +304,21 @@ def _near_side(run, t_seed, y_seed, d, ka) -> _Near | None:
     y_a, slope = _trend(np.arange(lo, ka + 1), trusted)
     if not np.isfinite(y_a):
         return None
+    near_t, near_y = _near_traces(pos, t_seed, y_seed, d, ka)
+    return _Near(y_a, slope, np.asarray(near_t, np.int64), np.asarray(near_y))
+
+
+def _near_traces(pos, t_seed, y_seed, d, ka) -> tuple[list[int], list[float]]:
+    """The near traces a far side is compared with: the traced points :data:`NEAR_STEPS`
+    steps back from step ``ka`` of a run (``pos``), and the seed trace as a reference
+    (its traces, their positions)."""
     steps = [ka - s for s in NEAR_STEPS if ka - s >= 0 and np.isfinite(pos[ka - s])]
     near_t = [t_seed + d * s for s in steps]
     near_y = [float(pos[s]) for s in steps]
     if t_seed not in near_t:
         near_t.append(t_seed)
         near_y.append(float(y_seed))
-    return _Near(y_a, slope, np.asarray(near_t, np.int64), np.asarray(near_y))
+    return near_t, near_y
 
 
 def _far_scores(data, valid, near: _Near, t_seed, d, ka, far_steps, halves, max_lag):
@@ -447,38 +366,9 @@ def _consensus(per, far_steps, ka, span, max_lag, power):
     wm = np.where(np.isfinite(per), w[:, None], 0.0)
     tot = wm.sum(0)
     score = np.where(tot > 0, np.nansum(per * wm, axis=0) / np.maximum(tot, 1e-12), np.nan)
-    L1, s1, L2, s2 = _best_two(score, max_lag)
+    L1, s1, L2, s2 = best_two(score, max_lag)
     margin = float(s1 - s2) if np.isfinite(s2) else float(s1 + 1.0)
     return score, L1, L2, margin
-
-
-def _rel_margin(per, far_steps, ka, span, power, La, Lb, max_lag, mode):
-    """Scale-free margin of lag ``La`` over lag ``Lb`` from the far traces' own scores.
-
-    Each far trace (row of ``per``, its mean over near traces and window heights) is a
-    view of the throw; the absolute lead of the mean correlation depends on the noise,
-    the reflector density and the wavelet, the agreement of the views does not.
-    mode "votes": 2 x weighted share of rows preferring ``La`` - 1 (in [-1, 1]);
-    "t": weighted mean lead over its standard error. +inf: no alternative."""
-    if La == Lb or abs(Lb) > max_lag:
-        return np.inf
-    a = per[:, La + max_lag]
-    b = per[:, Lb + max_lag]
-    ok = np.isfinite(a) & np.isfinite(b)
-    if not ok.any():
-        return 0.0
-    w = (((far_steps - ka) / span) ** power)[ok]
-    dd = (a - b)[ok]
-    if w.sum() <= 0:
-        return 0.0
-    w = w / w.sum()
-    if mode == "votes":
-        return float(2.0 * np.sum(w * ((dd > 0) + 0.5 * (dd == 0))) - 1.0)
-    mu = float(np.sum(w * dd))
-    var = float(np.sum(w * (dd - mu) ** 2))
-    n_eff = 1.0 / float(np.sum(w * w))
-    se = np.sqrt(var / max(n_eff - 1.0, 1.0))
-    return float(mu / se) if se > 1e-12 else (np.inf if mu > 0 else 0.0)
 
 
 def _zone_end(per, L1, max_lag, p):
@@ -574,88 +464,6 @@ def _throw_between(run, near: _Near, ka0, ka, kb):
     return float(np.polyval(c, mid - kb) - (near.y_a + near.slope * (mid - ka0)))
 
 
-@dataclass
-class _Plane:
-    """A fault plane found from the discontinuity of several events, and the throw
-    read across it by plane-parallel windows (steps counted from the break ``ka``)."""
-
-    s0: float  # step where the plane crosses the horizon
-    dip: float  # steps along per sample down
-    strength: float  # mean excess discontinuity along it
-    score: np.ndarray  # mean correlation versus lag
-    L1: int
-    L2: int
-    margin: float
-
-
-def _locate_plane(data, valid, near: _Near, t_seed, d, ka, span):
-    """The straight plane (through the horizon at step ``s0`` past the break, dipping
-    ``dip`` steps per sample) along which the continuity of the events above and below
-    the horizon breaks most: (s0, dip, strength) or None. A pinch-out or a noise burst
-    breaks one event, a fault all of them, so the plane is sought over the whole tall
-    window (:data:`PLANE_ROWS`) and its strength is the mean excess, over the rows,
-    of the discontinuity along it above each row's median."""
-    from . import _kernels_faults as KF
-
-    g = PLANE_GAP
-    s_lo = -6 - g // 2
-    n_pairs = span + 6
-    t0 = t_seed + d * ka
-    zs = PLANE_ROWS
-    dm = np.empty((n_pairs, zs.size))
-    KF.discontinuity_map(data, valid, int(t0), int(d), float(near.y_a), float(near.slope),
-                         s_lo, n_pairs, g, zs, PLANE_HALF, PLANE_LAG, dm)
-    if not np.isfinite(dm).any():
-        return None
-    rows = np.isfinite(dm).any(0)
-    med = np.full(zs.size, np.nan)
-    med[rows] = np.nanmedian(dm[:, rows], axis=0)
-    ex = dm - med[None, :]
-    ex = np.where(np.isfinite(ex), ex, np.nan)
-    s0s = np.arange(-2.0, span - 2.0, 0.5)
-    # pair index of every (dip, s0, row): the pair whose gap holds the plane there
-    sp = s0s[None, :, None] + PLANE_DIPS[:, None, None] * zs[None, None, :]
-    ip = np.round(sp - 0.5 * g).astype(np.int64) - s_lo
-    inside = (ip >= 0) & (ip < n_pairs)
-    vals = np.where(inside, ex[np.clip(ip, 0, n_pairs - 1), np.arange(zs.size)[None, None, :]],
-                    np.nan)
-    fin = np.isfinite(vals)
-    cnt = fin.sum(-1)
-    with np.errstate(all="ignore"):
-        mean = np.where(cnt >= zs.size // 2, np.nansum(vals, -1) / np.maximum(cnt, 1), -np.inf)
-    i, j = np.unravel_index(int(np.argmax(mean)), mean.shape)
-    if not np.isfinite(mean[i, j]):
-        return None
-    return float(s0s[j]), float(PLANE_DIPS[i]), float(mean[i, j])
-
-
-def _plane_view(data, valid, near: _Near, t_seed, d, ka, span, max_lag) -> _Plane | None:
-    """The throw from windows either side of the located plane (:func:`_locate_plane`),
-    at equal distance from it, row by row (:func:`horizon._kernels_faults.plane_scores`):
-    no window straddles the plane, however steeply it dips. None: no plane."""
-    from . import _kernels_faults as KF
-
-    loc = _locate_plane(data, valid, near, t_seed, d, ka, span)
-    if loc is None or loc[2] < PLANE_MIN:
-        return None
-    s0, dip, strength = loc
-    # farther from the plane than it moves over a window's height: no window straddles it
-    dists = PP_DISTS + np.ceil(abs(dip) * PP_HALF)
-    out = np.empty((dists.size, PP_ROWS.size, 2 * max_lag + 1))
-    KF.plane_scores(data, valid, int(t_seed + d * ka), int(d), float(near.y_a),
-                    float(near.slope), s0, dip, PP_ROWS, PP_HALF, dists, max_lag, out)
-    w = np.broadcast_to((PP_DISTS ** PP_POWER)[:, None, None], out.shape)
-    wm = np.where(np.isfinite(out), w, 0.0)
-    tot = wm.sum((0, 1))
-    score = np.where(tot > 0, np.nansum(out * wm, axis=(0, 1)) / np.maximum(tot, 1e-12),
-                     np.nan)
-    if not np.isfinite(score).any():
-        return None
-    L1, s1, L2, s2 = _best_two(score, max_lag)
-    margin = float(s1 - s2) if np.isfinite(s2) else float(s1 + 1.0)
-    return _Plane(s0, dip, strength, score, L1, L2, margin)
-
-
 def _march_verdict(run, near: _Near, ka, kb, far_steps, score, L1, s1, max_lag,
                    march_margin=None, rel=None):
     """Does the march's own crossing stand? -> (march_ok, disputed, march lag)."""
@@ -679,7 +487,7 @@ def _march_verdict(run, near: _Near, ka, kb, far_steps, score, L1, s1, max_lag,
     kf = min(traced[-1], ka + SHORT_SPAN)
     L_m = round(pos[kf] - trend[kf])
     if rel is not None and abs(L_m) <= max_lag and np.isfinite(score[L_m + max_lag]):
-        unclear = rel(L1, L_m) < REL_SURE[MARGIN_MODE]
+        unclear = rel(L1, L_m) < FP.REL_SURE[FP.MARGIN_MODE]
     else:
         unclear = abs(L_m) <= max_lag and np.isfinite(score[L_m + max_lag]) and \
             s1 - score[L_m + max_lag] < (MARCH_MARGIN if march_margin is None
@@ -731,9 +539,9 @@ def _vote(data, valid, near, t_seed: int, d: int, ka: int, max_lag: int, halves,
         if f0 is None:
             continue
         vote = (far_steps, score, L1, L2, margin, f0, span, power)
-        clear = margin >= SHORT_MARGIN if MARGIN_MODE == "abs" else _rel_margin(
-            per, far_steps, ka, span, power, L1, L2, max_lag, MARGIN_MODE) >= \
-            REL_SURE[MARGIN_MODE]
+        clear = margin >= SHORT_MARGIN if FP.MARGIN_MODE == "abs" else FP._rel_margin(
+            per, far_steps, ka, span, power, L1, L2, max_lag, FP.MARGIN_MODE) >= \
+            FP.REL_SURE[FP.MARGIN_MODE]
         if clear or (SHORT_SAYS_NONE and abs(L1) < 2):
             # clear on the near far side, or no throw there: the farther traces (whose
             # trend extrapolation is worse) are not asked
@@ -762,33 +570,6 @@ def _far_pick(data, valid, run, near, t_seed: int, d: int, ka: int, kb: int, L1:
     return kb, tb, far_y, y_b
 
 
-def _plane_overrides(plane, run, near, ka: int, far_steps, kb: int, L1: int, L2, L_m,
-                     split: bool, march_ok: bool, max_lag: int):
-    """What the plane-parallel view (``PLANE`` "arbiter", ``PLANE_VETO``) changes in a
-    decision: whether the march's crossing stands, whether it is split, and the second
-    candidate. Returns ``(march_ok, split, L2)``."""
-    n, pos = run["n_pts"], run["pos"]
-    if PLANE == "arbiter" and split and kb <= n:
-        # the tall-window consensus and the march disagree: the plane-parallel view
-        # (a third, independent view) settles which of the two candidates is followed;
-        # the point stays flagged split, with both candidates
-        lm = L_m if L_m is not None else _march_lag(run, near, ka, far_steps)
-        if lm is not None and abs(lm - L1) >= 2 and abs(lm) <= max_lag and \
-                np.isfinite(plane.score[[L1 + max_lag, lm + max_lag]]).all():
-            lead = float(plane.score[L1 + max_lag] - plane.score[lm + max_lag])
-            if lead >= ARB_MARGIN:
-                march_ok = False
-    if PLANE_VETO and not march_ok and kb <= n and \
-            np.isfinite(pos[kb]):
-        # the plane-parallel view sides with the march against the consensus (a
-        # pinch-out or coherent noise can sway the tall windows): the march's crossing
-        # stands, flagged split with both candidates
-        lm = _march_lag(run, near, ka, far_steps)
-        if lm is not None and abs(plane.L1 - lm) <= 1 and abs(plane.L1 - L1) >= 2:
-            march_ok, split, L2 = True, True, lm
-    return march_ok, split, L2
-
-
 def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace, snap):
     """The consensus at a break after step ``ka`` of ``run``; splice and report."""
     pos = run["pos"]
@@ -804,29 +585,29 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
     far_steps, score, L1, L2, margin, f0, span, power = vote
     plane = None
     march_margin = None
-    if PLANE != "off":
-        plane = _plane_view(data, valid, near, t_seed, d, ka, min(p.fault_span, room),
+    if FP.PLANE != "off":
+        plane = FP._plane_view(data, valid, near, t_seed, d, ka, min(p.fault_span, room),
                             max_lag)
-        if plane is not None and PLANE == "sum" and plane.margin >= PLANE_SURE:
+        if plane is not None and FP.PLANE == "sum" and plane.margin >= FP.PLANE_SURE:
             score = 0.5 * (score + plane.score)
-            L1, s1_, L2, s2_ = _best_two(score, max_lag)
+            L1, s1_, L2, s2_ = best_two(score, max_lag)
             margin = float(s1_ - s2_) if np.isfinite(s2_) else float(s1_ + 1.0)
-            march_margin = PLANE_MARCH_MARGIN
+            march_margin = FP.PLANE_MARCH_MARGIN
             f0 = _zone_end(per, L1, max_lag, p)
             if f0 is None:
                 return None
     # the long vote reads far traces whose trend extrapolation is poor: it overrides the
     # march only when clear
     rel = None
-    if MARGIN_MODE != "abs" and march_margin is None:
+    if FP.MARGIN_MODE != "abs" and march_margin is None:
         def rel(La, Lb):
-            return _rel_margin(per, far_steps, ka, span, power, La, Lb, max_lag,
-                               MARGIN_MODE)
+            return FP._rel_margin(per, far_steps, ka, span, power, La, Lb, max_lag,
+                                  FP.MARGIN_MODE)
     rmargin = rel(L1, L2) if rel is not None else np.nan
     long_unsure = span > SHORT_SPAN and (margin < LONG_MARGIN if rel is None else
-                                         rmargin < REL_SURE[MARGIN_MODE])
+                                         rmargin < FP.REL_SURE[FP.MARGIN_MODE])
     if march_margin is not None:
-        long_unsure = margin < PLANE_LONG_MARGIN
+        long_unsure = margin < FP.PLANE_LONG_MARGIN
     s1 = score[L1 + max_lag]
     far = _far_pick(data, valid, run, near, t_seed, d, ka, int(far_steps[f0]), L1, snap)
     if far is None:
@@ -842,14 +623,14 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
             rmargin = rel(L1, L_m)
     if march_ok and abs(L1) < 2 and not disputed:
         return None  # no fault, and the march is on the right reflector
-    if PLANE != "off" and plane is None and not march_ok and L_m is None:
+    if FP.PLANE != "off" and plane is None and not march_ok and L_m is None:
         # no plane breaks the events here (a pinch-out, coherent noise): the march,
         # which did not jump, stands
         m_lag = _march_lag(run, near, ka, far_steps)
         if m_lag is not None and abs(m_lag) < 2:
             return None
     weak = margin < p.fault_split_margin if rel is None else \
-        rmargin < REL_SPLIT[MARGIN_MODE]
+        rmargin < FP.REL_SPLIT[FP.MARGIN_MODE]
     split = weak or disputed or long_unsure
     if split and not march_ok:
         if kb <= n and np.isfinite(pos[kb]):
@@ -858,8 +639,9 @@ def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace
         else:
             return None
     if plane is not None:
-        march_ok, split, L2 = _plane_overrides(plane, run, near, ka, far_steps, kb, L1, L2,
-                                               L_m, split, march_ok, max_lag)
+        m_lag = _march_lag(run, near, ka, far_steps)
+        march_ok, split, L2 = FP._plane_overrides(plane, run, m_lag, kb, L1, L2, L_m, split,
+                                                  march_ok, max_lag)
     ka0 = ka  # the near trend's origin
     if LOCALISE:
         ka = _zone_start(run, near, ka, kb)
@@ -1064,325 +846,3 @@ def doubt_flags(conf: np.ndarray, along: np.ndarray, flags: np.ndarray, t_seed: 
     out[fw] = np.logical_or.accumulate(bad[fw])
     out[bw] = np.logical_or.accumulate(bad[bw][::-1])[::-1]
     return out
-
-
-#: The section-wide solve (:mod:`horizon.sectionsolve`) as the arbiter of the final
-#: path: "off" (not used), "check" (where the path and the solve part for good, the
-#: candidate throws -- the solve's, the path's, the best of the consensus around the
-#: solve's far side -- are scored against the near side and the seed; the best one is
-#: followed). Runs only on curves where the march or the consensus saw a break.
-GLOBAL = "check"
-#: Samples by which the path and the solve must differ, over GLOBAL_RUN steps (4 in 5),
-#: for the two to part
-GLOBAL_DIFF = 1.5
-GLOBAL_RUN = 6
-#: Far steps scored past the zone; the score of a candidate is its tall-window match
-#: plus GLOBAL_VOTE_W x its share of the solve's votes; the least lead of the best
-#: candidate over the path for the path to be replaced, and within (-GLOBAL_SPLIT,
-#: GLOBAL_MARGIN) the evidence is split (flagged, the candidates kept). Chosen on the
-#: realistic dev set, seeds 0-2 (benchmarks/global_margins.py, 247 partings, 72 where
-#: a candidate other than the path is right): the match alone with lead 0.05 gains
-#: 24, loses 1; votes alone (lead 0.3, match no worse by 0.1) gain 34, lose 0; the
-#: sum with weight 0.2 and lead 0.05 gains 42, loses 1 (weight 0.5: 44 / 12)
-GLOBAL_SPAN = 20
-GLOBAL_VOTE_W = 0.2
-#: A candidate is followed only with GLOBAL_VOTE_LEAD more of the votes than the path
-#: (the match alone can prefer a far side no pair supports: windows cut by the top of
-#: the section, lateral changes; dev partings: gains 42 -> 41, losses 1 -> 0)
-GLOBAL_VOTE_LEAD = 0.1
-GLOBAL_MARGIN = 0.05
-GLOBAL_SPLIT = 0.03
-#: Least lead for a followed candidate not to be flagged split: on the dev partings
-#: (benchmarks/global_margins.py) the followed candidate is right on 13 of 35 with
-#: leads 0.05-0.1, 8 / 26 at 0.1-0.15, 5 / 15 at 0.15-0.2, 7 / 13 at 0.2-0.3, 10 / 14
-#: above (the path was right on 2 of all 103): better than the path, not sure
-GLOBAL_SURE = 0.3
-#: Corrections per run
-GLOBAL_MAX = 3
-#: Above this share of incoherent signal around the seed
-#: (:func:`horizon.structure.noise_ratio`: about 0.1-0.3 at noise 0.2 on the dev set,
-#: 0.3-0.45 at 0.5) the step is not run
-GLOBAL_NOISY = 0.33
-#: The step runs on a curve with a jump of the consensus or a point of the march
-#: flagged with one of these bits
-GLOBAL_TRIGGER = FLAG_JUMP | FLAG_SUSPECT | FLAG_FAULT_ZONE
-#: Widest zone (steps) between the parting and where the difference settles
-GLOBAL_ZONE = 15
-#: Candidate offsets (local maxima of the tall-window score) placed and scored, and the
-#: step of the offsets scanned (samples)
-GLOBAL_CANDS = 4
-GLOBAL_LAG_STEP = 1
-
-
-def _place_score(data, valid, near_t, near_y, far_t, far_y, halves) -> float:
-    """Mean tall-window match (best of lags -1..1, over heights, near traces and far
-    traces) of far traces at the positions ``far_y`` against the near traces."""
-    from . import sectionsolve as SS
-
-    ta = np.repeat(np.asarray(near_t, np.int64), far_t.size)
-    ya = np.repeat(np.asarray(near_y, float), far_t.size)
-    tb = np.tile(far_t, len(near_t))
-    yb = np.tile(np.asarray(far_y, float), len(near_t))
-    ok = np.isfinite(yb)
-    if not ok.any():
-        return np.nan
-    sc = SS._scores(data, valid, ta[ok], ya[ok], tb[ok], yb[ok], halves, 1)
-    best = np.nanmax(np.where(np.isfinite(sc), sc, -np.inf), axis=1)
-    best = best[np.isfinite(best)]
-    return float(best.mean()) if best.size else np.nan
-
-
-def _path_of(runs: dict, t_seed: int, n_along: int) -> np.ndarray:
-    """The traced position of every trace (NaN: not traced), both runs."""
-    z = np.full(n_along, np.nan)
-    for run in runs.values():
-        if run is None:
-            continue
-        n, d = run["n_pts"], run["direction"]
-        z[t_seed + d * np.arange(n + 1)] = run["pos"][: n + 1]
-    return z
-
-
-def _parting(dz: np.ndarray, k_from: int):
-    """First step ``k0 >= k_from`` from which the path and the solve differ by more than
-    GLOBAL_DIFF on 4 of 5 of the next GLOBAL_RUN steps (or to the end), and the step
-    ``kb >= k0`` where the difference settles (the next 5 within 1 sample of its
-    median over 8): ``(k0, kb)``, or None."""
-    n = dz.size
-    bad = np.abs(np.nan_to_num(dz, nan=0.0)) > GLOBAL_DIFF
-    # share of bad steps in the GLOBAL_RUN steps from each one (fewer at the end)
-    cs = np.r_[0, np.cumsum(bad)]
-    k = np.arange(n)
-    stop = np.minimum(k + GLOBAL_RUN, n)
-    share = (cs[stop] - cs[k]) / np.maximum(stop - k, 1)
-    starts = np.flatnonzero(bad & (share >= 0.8) & (stop - k >= 3) & (k >= max(k_from, 1)))
-    k_next = -1
-    for k0 in starts:
-        if k0 < k_next:
-            continue
-        for kb in range(k0, min(n - 2, k0 + GLOBAL_ZONE + 1)):
-            w = dz[kb: kb + 8]
-            w = w[np.isfinite(w)]
-            if w.size < 3:
-                break
-            w5 = dz[kb: kb + 5]
-            med = np.median(w)
-            if abs(med) > GLOBAL_DIFF and np.all(np.abs(w5[np.isfinite(w5)] - med) <= 1.0):
-                return int(k0), int(kb)
-        # no settling from here: the next try a few steps on
-        k_next = k0 + 3
-    return None
-
-
-def _global_step(data, valid, runs, t_seed, y_seed, p, retrace, snap, jumps):
-    """Check the final path of both runs against the section-wide solve; where they part,
-    follow the best of the candidate throws (see :data:`GLOBAL`)."""
-    from . import sectionsolve as SS
-    from .structure import noise_ratio
-
-    trig = bool(jumps) or any(
-        run is not None and np.any(run["flags"][: run["n_pts"] + 1] & GLOBAL_TRIGGER)
-        for run in runs.values())
-    if not trig:
-        return jumps
-    n_along = data.shape[0]
-    z = _path_of(runs, t_seed, n_along)
-    fin = np.flatnonzero(np.isfinite(z))
-    if fin.size < 8:
-        return jumps
-    lo, hi = int(fin.min()), int(fin.max())
-    max_lag = int(p.fault_max_throw)
-    if noise_ratio(data, valid, t_seed, float(y_seed)) > GLOBAL_NOISY:
-        # in heavy noise the solve and the placements are not sure enough to move the
-        # path, and flags of their own unsettle the calibrated confidence of the rest
-        # (realistic dev U05, seed 2: unflagged right 0.84 -> 0.57): not run
-        return jumps
-    sol = SS.solve_section(data, valid, t_seed, float(y_seed), z[lo: hi + 1], lo, hi,
-                           max_lag)
-    halves = np.asarray(HALVES, np.int64)
-    for name in ("forward", "backward"):
-        run = runs.get(name)
-        if run is None:
-            continue
-        d = run["direction"]
-        k_from = 1
-        for _ in range(GLOBAL_MAX):
-            n = run["n_pts"]
-            steps = np.arange(n + 1)
-            tt = t_seed + d * steps
-            inside = (tt >= lo) & (tt <= hi)
-            zg = np.full(n + 1, np.nan)
-            zg[inside] = sol.z[tt[inside] - lo]
-            dz = run["pos"][: n + 1] - zg
-            part = _parting(dz, k_from)
-            if part is None:
-                break
-            k0, kb = part
-            # a crossing the consensus settled (not split) near here: the solve must be
-            # sure to override it (the regular reflectors of a layer cake fool the tall
-            # windows of the solve and of the placements alike, a cycle away)
-            settled = any(q.direction == d and q.info.get("source") != "global" and
-                          not q.split and k0 - GLOBAL_RUN <= abs(q.zone[1] - t_seed) <=
-                          kb + GLOBAL_RUN for q in jumps)
-            j = _global_decide(data, valid, run, t_seed, y_seed, d, k0, kb, zg, halves,
-                               max_lag, p, retrace, snap, sol,
-                               GLOBAL_SURE if settled else GLOBAL_MARGIN)
-            if settled and (j is None or not j.retraced):
-                # the settled crossing stands: past it the solve is on another reflector
-                # and is not asked again in this direction
-                if j is not None:
-                    j.zone = (t_seed + d * j.zone[0], t_seed + d * j.zone[1])
-                    jumps.append(j)
-                break
-            if j is None:
-                k_from = kb + 1
-                continue
-            # the jumps the consensus reported past the new zone are superseded
-            t_a = t_seed + d * j.zone[0]
-            jumps = [q for q in jumps if q.direction != d or d * (q.zone[1] - t_a) < 0
-                     or not j.retraced]
-            j.zone = (t_a, t_seed + d * j.zone[1])
-            jumps.append(j)
-            k_from = kb + GLOBAL_RUN
-    return jumps
-
-
-def _global_candidates(data, valid, run, t_seed, y_seed, d, ka, kb, zg, halves, max_lag,
-                       snap, sol):
-    """The candidate far sides where the path and the solve part: ``None`` or
-    ``(near_t, near_y, far, far_t, ys, s_c, votes, same, cands)``; ``ys[0]`` is the path,
-    ``ys[i]`` the far traces placed on the event at the solve's shape plus the offset
-    ``cands[i - 1]`` (the local maxima of the tall-window consensus over all offsets,
-    best first); ``s_c`` their tall-window match with the near side and the seed
-    (:func:`_place_score`), ``votes`` the share of the solve's trace-pair and seed
-    measurements that agree with them (:meth:`SectionSolution.votes`), ``same``
-    whether they are the path (within 1 sample on 4 of 5 far traces)."""
-    from . import sectionsolve as SS
-
-    pos = run["pos"]
-    n = run["n_pts"]
-    far = np.arange(kb, min(kb + GLOBAL_SPAN, n) + 1)
-    far = far[np.isfinite(zg[far]) & np.isfinite(pos[far])]
-    if far.size < 4:
-        return None
-    steps = [ka - s for s in NEAR_STEPS if ka - s >= 0 and np.isfinite(pos[ka - s])]
-    near_t = [t_seed + d * s for s in steps]
-    near_y = [float(pos[s]) for s in steps]
-    if t_seed not in near_t:
-        near_t.append(t_seed)
-        near_y.append(float(y_seed))
-    far_t = (t_seed + d * far).astype(np.int64)
-    # the tall-window score of every offset from the solve's shape: near x far pairs,
-    # every GLOBAL_LAG_STEP-th offset (each candidate is placed on the event after)
-    nn = len(near_t)
-    per = SS._scores(data, valid, np.repeat(np.asarray(near_t, np.int64), far.size),
-                     np.repeat(np.asarray(near_y, float), far.size), np.tile(far_t, nn),
-                     np.tile(np.ascontiguousarray(zg[far]), nn), halves, max_lag,
-                     GLOBAL_LAG_STEP)
-    ok = np.isfinite(per)
-    score = np.where(ok.any(0), np.nansum(np.where(ok, per, 0.0), 0) /
-                     np.maximum(ok.sum(0), 1), np.nan)
-    lags = np.arange(-max_lag, max_lag + 1)
-    s = np.where(np.isfinite(score), score, -np.inf)
-    if GLOBAL_LAG_STEP > 1:
-        keep = np.arange(s.size) % GLOBAL_LAG_STEP == 0
-        s = np.where(keep, s, -np.inf)
-        # a local maximum among the scanned offsets: compare with the scanned neighbours
-        sc = s[keep]
-        pk = (sc >= np.r_[-np.inf, sc[:-1]]) & (sc >= np.r_[sc[1:], -np.inf]) & \
-            np.isfinite(sc)
-        peak = np.zeros(s.size, bool)
-        peak[np.flatnonzero(keep)[pk]] = True
-    else:
-        peak = (s >= np.r_[-np.inf, s[:-1]]) & (s >= np.r_[s[1:], -np.inf]) & \
-            np.isfinite(s)
-    # candidates: every local maximum of the tall windows' score, best first (several,
-    # not two); each is then placed on the event trace by trace and scored again there
-    # (the tall windows pick the cycle but measure the mean shift of many reflectors)
-    cands = lags[peak][np.argsort(-s[peak])][:GLOBAL_CANDS]
-    if 0 not in cands:  # the solve itself is always a candidate
-        cands = np.r_[cands, 0]
-    path_y = pos[far].astype(float)
-    ys = [path_y]
-    for c in cands:
-        ys.append(np.array([snap(int(tf), float(zf + c)) for tf, zf in zip(far_t, zg[far])]))
-    s_c = np.array([_place_score(data, valid, near_t, near_y, far_t, y, halves)
-                    for y in ys])
-    votes = np.array([sol.votes(far_t, y) for y in ys])
-    same = np.array([np.mean(np.abs(y - path_y) <= 1.0) >= 0.8 for y in ys])
-    return near_t, near_y, far, far_t, ys, s_c, votes, same, cands
-
-
-def _global_decide(data, valid, run, t_seed, y_seed, d, k0, kb, zg, halves, max_lag, p,
-                   retrace, snap, sol, need=GLOBAL_MARGIN):
-    """Where the path and the solve part (from step ``k0``, settled at ``kb``): follow
-    the best candidate (:func:`_global_candidates`) -- retrace from it and splice --,
-    flag a split, or let the path stand (None). Returns a Jump (steps in ``zone``)."""
-    pos = run["pos"]
-    n = run["n_pts"]
-    ka = max(k0 - 1, 0)
-    got = _global_candidates(data, valid, run, t_seed, y_seed, d, ka, kb, zg, halves,
-                             max_lag, snap, sol)
-    if got is None:
-        return None
-    near_t, near_y, _far, _far_t, ys, s_c, votes, same, cands = got
-    alt = [i for i in range(1, len(ys)) if not same[i] and np.isfinite(s_c[i])]
-    if not alt or not np.isfinite(s_c[0]):
-        return None
-    # one score per candidate: the tall-window match of its placement plus the share
-    # of the pair and seed measurements that vote for it (benchmarks/global_margins.py)
-    comb = s_c + GLOBAL_VOTE_W * np.nan_to_num(votes)
-    ib = max(alt, key=lambda i: comb[i])
-    lead = float(comb[ib] - comb[0])
-    c1 = int(cands[ib - 1])
-    if lead <= -GLOBAL_SPLIT:
-        return None  # the path is clearly the best placed candidate: it stands
-    # below GLOBAL_MARGIN the path stands, flagged split; up to GLOBAL_SURE the best
-    # candidate is followed but flagged split too (a guess, said so)
-    split = lead < GLOBAL_SURE
-    retraced = False
-    near_y_a, slope = _trend(np.arange(max(ka - 10, 0), ka + 1),
-                             np.where((run["flags"][max(ka - 10, 0): ka + 1] &
-                                       FLAG_FAULT_ZONE) == 0,
-                                      pos[max(ka - 10, 0): ka + 1], np.nan))
-    backed = np.nan_to_num(votes[ib]) >= np.nan_to_num(votes[0]) + GLOBAL_VOTE_LEAD
-    if lead >= need and not backed:
-        split = True  # the match prefers it, the pairs and the seed do not: flagged
-    elif lead >= need:
-        tb = t_seed + d * kb
-        y_b = float(ys[ib][0])
-        if not 0.0 <= y_b <= data.shape[1] - 1:
-            return None
-        last = data.shape[0] - 1 if d > 0 else 0
-        last_step = abs(last - t_seed)
-        if p.max_length is not None:
-            last_step = min(last_step, p.max_length)
-        sl = float(zg[min(kb + 1, n)] - zg[kb]) if np.isfinite(zg[min(kb + 1, n)]) else \
-            slope
-        new = retrace(tb, y_b, d, last_step - kb, sl)
-        _splice(run, new, kb, p)
-        _fill_zone(run, ka, kb, p)
-        retraced = True
-    fl = run["flags"]
-    fl[kb] |= FLAG_JUMP
-    if split:
-        fl[kb] |= FLAG_SUSPECT
-        fl[kb: run["n_pts"] + 1] |= FLAG_SPLIT
-    throw = float(run["pos"][kb] - (near_y_a + slope * (kb - ka))) if np.isfinite(
-        near_y_a) else float(c1)
-    near = _Near(near_y_a, slope, np.asarray(near_t, np.int64), np.asarray(near_y))
-    t_fit = _throw_between(run, near, ka, ka, kb) if np.isfinite(near_y_a) else np.nan
-    if np.isfinite(t_fit):
-        throw = t_fit
-    # the candidates as throws against the near trend (the followed one first)
-    base = near_y_a + slope * (kb - ka) if np.isfinite(near_y_a) else float(zg[ka])
-    thr = [float(ys[i][0] - base) for i in range(len(ys))]
-    first = thr[ib] if retraced else thr[0]
-    second = thr[0] if retraced else thr[ib]
-    others = tuple(round(v, 1) for i, v in enumerate(thr) if i not in (0, ib) and
-                   not same[i])
-    return Jump(position=t_seed + d * 0.5 * (ka + kb), zone=(ka, kb), throw=throw,
-                margin=lead, split=split,
-                candidates=(first, second) + others, retraced=retraced,
-                direction=d, info={"source": "global", "candidates_from": "solve offsets",
-                                   "solve_throw": float(zg[kb] - zg[ka])})

@@ -586,7 +586,21 @@ class TileSections:
         tiles holding traces to trace (inside the ROI, live, unmasked) are dealt out in
         consecutive runs, the same way at every stage (so a worker finds the raw tiles
         it read before; without work stealing, which would move them, an ROI in one
-        corner still keeps every worker busy); any other worker if that one is gone."""
+        corner still keeps every worker busy); any other worker if that one is gone.
+
+        Parameters
+        ----------
+        axis : int
+            0 for inline tiles, 1 for crossline tiles.
+        k : int
+            Tile number along that axis.
+
+        Returns
+        -------
+        dict
+            Keywords for ``client.submit`` (``workers``, ``allow_other_workers``), empty
+            without a cluster.
+        """
         if axis not in self._active:
             n = self.shape[1] if axis == 0 else self.shape[0]
             length = self.length[axis]
@@ -849,6 +863,11 @@ class TileSections:
         ----------
         allowed : ndarray of bool, shape (n_il, n_xl)
             Traces that may be used.
+
+        Returns
+        -------
+        TraceGatherer or None
+            The gatherer reading the workers' tiles, or None for the caller's default.
         """
         if self.client is None or isinstance(self.loader.volume, np.ndarray):
             return None

@@ -53,6 +53,15 @@ from scipy import ndimage as ndi
 from scipy.spatial import cKDTree
 
 
+def _names_xy(msg: str, x: float, y: float, tol: float = 1.0) -> bool:
+    """Whether a message names both map coordinates to ``tol`` metres (the numbers in it
+    parsed, so ``5601228.75`` counts for ``5601229``)."""
+    import re
+
+    nums = [float(t) for t in re.findall(r"-?\d+(?:\.\d+)?(?:[eE][-+]?\d+)?", msg.replace(",", ""))]
+    return any(abs(v - x) <= tol for v in nums) and any(abs(v - y) <= tol for v in nums)
+
+
 def _load_city():
     """The generator, loaded by path beside this file: another branch can run this
     script against its own ``horizon`` (from PYTHONPATH) without this branch's package."""
@@ -418,7 +427,7 @@ def cli_checks(workdir, texture, log):
     Xn, Yn = scene.to_map(rr, cc)
     cmd, p = cli("trace", tif, "--seed", f"x={Xn:.2f},y={Yn:.2f}", "--out", workdir / "nd.gpkg")
     msg = p.stderr + p.stdout
-    ok = (p.returncode == 2 and f"{Xn:.0f}" in msg.replace(",", "") and f"{Yn:.0f}" in msg.replace(",", "")
+    ok = (p.returncode == 2 and _names_xy(msg, Xn, Yn)
           and not (workdir / "nd.gpkg").exists())
     report("seed on nodata", cmd, p, ok, "exit 2, one line naming the seed in map coordinates (x and y to the metre), nothing written")
 
@@ -426,7 +435,7 @@ def cli_checks(workdir, texture, log):
     Xo, Yo = X + w * scene.pixel_size * 2, Y
     cmd, p = cli("trace", tif, "--seed", f"x={Xo:.2f},y={Yo:.2f}", "--out", workdir / "out.gpkg")
     msg = p.stderr + p.stdout
-    ok = (p.returncode == 2 and f"{Xo:.0f}" in msg.replace(",", "") and f"{Yo:.0f}" in msg.replace(",", "")
+    ok = (p.returncode == 2 and _names_xy(msg, Xo, Yo)
           and ("extent" in msg or "outside" in msg))
     report("seed outside the raster", cmd, p, ok, "exit 2, the seed and the raster's extent in map coordinates (to the metre)")
 

@@ -18,6 +18,10 @@ wide, noise 0-0.5), traced with the seismic defaults and again with the plane-pa
 view summed in (``horizon.faults_plane.PLANE = "sum"``): the points, flags, confidence
 and every fault jump (the section-wide global step and the plane view, which the default
 set does not reach).
+``--point-solve`` pins the point-level least-squares solve (:func:`horizon.lsqsurf.lsq_solve`,
+off by default): 4 small faulted layered volumes of ``horizon.synthetic``, traced with
+``horizon.globalsurf.POINT_SOLVE = "after"`` and ``"replace"`` (sample index, flags,
+confidence, and what each solve reported).
 ``compare`` with one file traces now and compares against it; with two it compares the
 files. It prints the largest absolute difference per case (NaN patterns must match) and
 exits 1 when a case differs by more than 1e-9.
@@ -207,6 +211,73 @@ def trace_faulted() -> dict[str, np.ndarray]:
     return out
 
 
+def _point_solve_cases():
+    """4 small faulted layered volumes: (data, seed, name)."""
+    from horizon.errors import HorizonError
+
+    out = []
+    for i in range(8):
+        rng = np.random.default_rng(2000 + i)
+        faults = [Fault(float(rng.uniform(8, 25)), kind=str(rng.choice(["normal", "reverse"])),
+                        dip=float(rng.uniform(0.0, 0.5)), width=float(rng.integers(1, 5)),
+                        position=(float(rng.uniform(16, 24)), float(rng.uniform(16, 24))),
+                        azimuth=float(rng.uniform(0, 360)))]
+        noise = float(rng.choice([0.0, 0.2]))
+        try:
+            v = seismic_volume(40, 40, 160, shape=str(rng.choice(["dipping", "folded"])),
+                               n_reflectors=3, noise=noise, seed=rng, reflectivity="layered",
+                               faults=faults, amplitude_fold=6.0, dip=0.1)
+        except HorizonError:
+            continue
+        k = int(np.argmax(np.isfinite(v.horizons).reshape(v.horizons.shape[0], -1).sum(1)))
+        h = v.horizons[k]
+        seed = next(((a, b) for a, b in ((8, 8), (30, 30), (8, 30), (30, 8))
+                     if np.isfinite(h[a, b])), None)
+        if seed is None:
+            continue
+        out.append((v.data, (*seed, float(h[seed])), f"pointsolve{i}_{noise:g}"))
+        if len(out) == 4:
+            break
+    return out
+
+
+def trace_point_solve() -> dict[str, np.ndarray]:
+    """The point-solve set's arrays (``POINT_SOLVE`` "after" and "replace"), keyed
+    ``case/array``; ``calls`` / ``moved`` count what :func:`horizon.lsqsurf.lsq_solve`
+    did, so that a set the solve never reaches shows."""
+    import horizon.globalsurf as GS
+    import horizon.lsqsurf as LS
+
+    warnings.simplefilter("ignore")
+    out = {}
+    real = LS.lsq_solve
+    log = []
+
+    def counted(*a, **k):
+        info = real(*a, **k)
+        log.append((info["iterations"], info["pairs"], info["moved_points"]))
+        return info
+
+    old = GS.POINT_SOLVE
+    LS.lsq_solve = counted
+    try:
+        for mode in ("after", "replace"):
+            GS.POINT_SOLVE = mode
+            for data, seed, name in _point_solve_cases():
+                log.clear()
+                s = trace_surface(data, seed, workers=1)
+                key = f"{name}_{mode}"
+                out[f"{key}/sample_index"] = np.asarray(s.sample_index)
+                out[f"{key}/flags"] = np.asarray(s.flags)
+                out[f"{key}/confidence"] = np.asarray(s.confidence)
+                out[f"{key}/solves"] = np.array(log, float).reshape(-1, 3)
+                print(key, "lsq_solve (iterations, pairs, moved):", log)
+    finally:
+        GS.POINT_SOLVE = old
+        LS.lsq_solve = real
+    return out
+
+
 def _curve_arrays(c):
     return {"along": c.along, "across": c.across, "similarity": c.similarity,
             "anchor_similarity": c.anchor_similarity, "flags": c.flags, "knots": c.knots,
@@ -298,8 +369,10 @@ def main(argv=None) -> int:
     ap.add_argument("files", nargs="+")
     ap.add_argument("--faulted", action="store_true",
                     help="the faulted layered set (global step, plane view) instead")
+    ap.add_argument("--point-solve", action="store_true",
+                    help="the point-level least-squares solve set instead")
     a = ap.parse_args(argv)
-    run = trace_faulted if a.faulted else trace_all
+    run = trace_faulted if a.faulted else trace_point_solve if a.point_solve else trace_all
     if a.mode == "save":
         out = run()
         np.savez_compressed(a.files[0], **out)

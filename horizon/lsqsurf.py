@@ -52,6 +52,8 @@ surface; the pairs gather only their own traces.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 __all__ = ["coarse_pairs", "edge_slope_field", "lsq_solve", "solve_weighted"]
@@ -246,11 +248,505 @@ def _snap(gather, ii, jj, pred, ref, radius, ns):
     return out
 
 
+class SolveScales(NamedTuple):
+    """The sizes of one solve, in samples, derived from the dominant period
+    (:func:`_scales`).
+
+    Attributes
+    ----------
+    period : float
+        Dominant period (samples).
+    tol : float
+        A point moves when the solve puts it more than ``tol`` samples away.
+    snap_radius : int
+        Radius (samples) within which a moved point is snapped to the seed's waveform.
+    robust : float
+        Scale (samples) of the Cauchy weight of the tall-window pairs (:data:`ROBUST`).
+    slope_half, slope_lag : int
+        Half height and largest lag (samples) of the local-slope windows
+        (:data:`SLOPE_HALF`, :data:`SLOPE_LAG`).
+    """
+
+    period: float
+    tol: float
+    snap_radius: int
+    robust: float
+    slope_half: int
+    slope_lag: int
+
+
+class Unknowns(NamedTuple):
+    """The unknowns of the solve and the inline / xline steps between them
+    (:func:`_unknowns`).
+
+    Attributes
+    ----------
+    traced : ndarray of bool (n_il, n_xl)
+        The points that are unknowns.
+    col : ndarray of int64 (n_il, n_xl)
+        Each traced point's unknown number (-1 untraced).
+    n : int
+        Number of unknowns.
+    fixed : int
+        The seed's unknown number (held fixed).
+    ok_d, ok_r : ndarray of bool (n_il - 1, n_xl), (n_il, n_xl - 1)
+        The inline (down) and xline (right) steps whose two points are traced.
+    fa, fb : ndarray of int64 (n_steps,)
+        The two unknowns of each step: the down steps, then the right steps.
+    """
+
+    traced: np.ndarray
+    col: np.ndarray
+    n: int
+    fixed: int
+    ok_d: np.ndarray
+    ok_r: np.ndarray
+    fa: np.ndarray
+    fb: np.ndarray
+
+
+class Equations(NamedTuple):
+    """The weighted difference equations ``x[b] - x[a] = target`` of one solve.
+
+    Attributes
+    ----------
+    a, b : ndarray of int64 (n_eq,)
+        Unknown numbers.
+    target : ndarray of float64 (n_eq,)
+        Samples.
+    weight : ndarray of float64 (n_eq,)
+    coarse : slice
+        The tall-window pairs among them (Cauchy reweighted); the fine equations
+        come first.
+    """
+
+    a: np.ndarray
+    b: np.ndarray
+    target: np.ndarray
+    weight: np.ndarray
+    coarse: slice
+
+
+def _scales(period: float, tol: float) -> SolveScales:
+    """The solve's sizes in samples for a dominant ``period`` (samples).
+
+    Parameters
+    ----------
+    period : float
+        Dominant period (samples).
+    tol : float
+        Move tolerance (samples).
+
+    Returns
+    -------
+    SolveScales
+    """
+    return SolveScales(period, tol, int(max(2, round(0.25 * period))),
+                       max(1.0, ROBUST * period), int(max(3, round(SLOPE_HALF * period))),
+                       int(max(1, round(SLOPE_LAG * period))))
+
+
+def _unknowns(z: np.ndarray, seed: tuple[int, int]) -> Unknowns:
+    """Number the traced points of ``z`` and list the steps between them.
+
+    Parameters
+    ----------
+    z : ndarray (n_il, n_xl)
+        The surface (sample index, NaN untraced).
+    seed : (int, int)
+        The seed's (iline, xline) index; must be traced.
+
+    Returns
+    -------
+    Unknowns
+    """
+    traced = np.isfinite(z)
+    n = int(traced.sum())
+    col = np.full(z.shape, -1, np.int64)
+    col[traced] = np.arange(n)
+    ok_d = traced[:-1] & traced[1:]
+    ok_r = traced[:, :-1] & traced[:, 1:]
+    fa = np.concatenate([col[:-1][ok_d], col[:, :-1][ok_r]])
+    fb = np.concatenate([col[1:][ok_d], col[:, 1:][ok_r]])
+    return Unknowns(traced, col, n, int(col[seed]), ok_d, ok_r, fa, fb)
+
+
+def _cut_level(down_s: np.ndarray, right_s: np.ndarray) -> float:
+    """The default level below which a step's score is a cut: :data:`EDGE_CUT
+    <horizon.globalsurf.EDGE_CUT>` times the median score (0 without scores).
+
+    Parameters
+    ----------
+    down_s, right_s : ndarray (n_il - 1, n_xl), (n_il, n_xl - 1)
+        :func:`horizon.globalsurf.edge_scores` (NaN where a side is untraced).
+
+    Returns
+    -------
+    float
+    """
+    from .globalsurf import EDGE_CUT
+
+    vals = np.concatenate([down_s[np.isfinite(down_s)], right_s[np.isfinite(right_s)]])
+    return EDGE_CUT * float(np.median(vals)) if vals.size else 0.0
+
+
+def _cut_points(shape: tuple[int, int], down_s: np.ndarray, right_s: np.ndarray,
+                level: float) -> np.ndarray:
+    """The points beside a step the data do not allow (score below ``level``); with
+    :data:`LINES`, only steps on a line of such cuts.
+
+    Parameters
+    ----------
+    shape : (int, int)
+        (n_il, n_xl).
+    down_s, right_s : ndarray (n_il - 1, n_xl), (n_il, n_xl - 1)
+        Step scores (:func:`horizon.globalsurf.edge_scores`).
+    level : float
+        Cut level.
+
+    Returns
+    -------
+    ndarray of bool (n_il, n_xl)
+    """
+    bad = np.zeros(shape, bool)
+    with np.errstate(invalid="ignore"):
+        cd, cr = down_s < level, right_s < level
+    if LINES:
+        # only lines of cuts (a fault, the edge of a region on the wrong cycle); the
+        # scattered cuts of noise are left to the local steps
+        from scipy.ndimage import uniform_filter1d
+
+        if cd.size:
+            cd = cd & (uniform_filter1d(cd.astype(np.float64), 2 * LINES + 1, axis=1,
+                                        mode="nearest") >= 0.5)
+        if cr.size:
+            cr = cr & (uniform_filter1d(cr.astype(np.float64), 2 * LINES + 1, axis=0,
+                                        mode="nearest") >= 0.5)
+    bad[:-1] |= cd
+    bad[1:] |= cd
+    bad[:, :-1] |= cr
+    bad[:, 1:] |= cr
+    return bad
+
+
+def _fine_equations(z: np.ndarray, u: Unknowns, gather, scores, level: float,
+                    sc: SolveScales) -> tuple[np.ndarray, np.ndarray]:
+    """The fine equations, one per traced step (:data:`FINE`): targets and weights.
+
+    Parameters
+    ----------
+    z : ndarray (n_il, n_xl)
+        The current surface (samples).
+    u : Unknowns
+    gather : callable
+        :class:`horizon.globalsurf.TraceGatherer`.
+    scores : (down_s, right_s)
+        Step scores of ``z`` (:func:`horizon.globalsurf.edge_scores`).
+    level : float
+        Cut level.
+    sc : SolveScales
+
+    Returns
+    -------
+    target, weight : ndarray of float64 (n_steps,)
+        Samples; the steps in :attr:`Unknowns.fa` order.
+    """
+    down_s, right_s = scores
+    # the local slopes (every step)
+    down, right = edge_slope_field(z, gather, sc.slope_half, sc.slope_lag)
+    s_lag = np.concatenate([down[..., 0][u.ok_d], right[..., 0][u.ok_r]])
+    s_q = np.concatenate([down[..., 1][u.ok_d], right[..., 1][u.ok_r]])
+    okf = np.isfinite(s_lag)
+    wf = np.maximum(np.nan_to_num(s_q, nan=0.0), SLOPE_FLOOR) ** 2
+    wf[~okf] = 0.0
+    s_lag = np.nan_to_num(s_lag)
+    if FINE == "keep":
+        # a step the data allow is kept (the march's pick, not the slope integral: the
+        # local slopes of real data are biased by coherent noise, and their integral
+        # drifts); a step they do not allow is replaced by the local slope
+        s = np.concatenate([down_s[u.ok_d], right_s[u.ok_r]])
+        step = z[u.traced][u.fb] - z[u.traced][u.fa]
+        cut = ~(s >= level)
+        # and only a cycle's worth of difference counts: the slopes of real data are
+        # biased (coherent noise), and within a cycle the march's pick is sharper
+        cut &= (np.abs(s_lag - step) >= DEADZONE * sc.period) & CUT_SLOPES
+        s_lag = np.where(cut, s_lag, step)
+        wf = np.where(cut, wf, np.maximum(np.nan_to_num(s, nan=0.0), SLOPE_FLOOR) ** 2)
+    return s_lag, wf
+
+
+def _pair_equations(z: np.ndarray, u: Unknowns, gather, seed: tuple[int, int],
+                    active: np.ndarray, sc: SolveScales):
+    """The tall-window pairs near the steps the data do not allow
+    (:func:`coarse_pairs`, :func:`horizon._kernels_lsqsurf.pair_lags`).
+
+    Parameters
+    ----------
+    z : ndarray (n_il, n_xl)
+        The current surface (samples).
+    u : Unknowns
+    gather : callable
+        :class:`horizon.globalsurf.TraceGatherer`.
+    seed : (int, int)
+        The seed's (iline, xline) index (aligns the coarse grids).
+    active : ndarray of bool (n_il, n_xl)
+        The points whose tall windows are correlated.
+    sc : SolveScales
+
+    Returns
+    -------
+    n_pairs : int
+        Pairs correlated.
+    pairs : tuple or None
+        ``(ca, cb, target, weight, ok, stride)``, all (n_pairs,): the unknowns, the
+        target (samples) and weight of each pair, whether it counts, and its stride
+        (traces); None without pairs.
+    """
+    from . import _kernels_lsqsurf as KL
+
+    nx = z.shape[1]
+    pa, pb, stride = coarse_pairs(u.traced, seed, STRIDES, active)
+    if not pa.shape[0]:
+        return int(pa.shape[0]), None
+    pts = np.concatenate([pa, pb])
+    uniq, inv = np.unique(pts[:, 0] * nx + pts[:, 1], return_inverse=True)
+    traces, valid = gather(uniq // nx, uniq % nx)
+    ns = traces.shape[1]
+    max_lag = int(min(MAX_LAG, max(ns // 4, 1)))
+    halves = np.array([h for h in HALVES if 2 * h + 1 <= ns] or
+                      [max((ns - 1) // 4, 1)], np.int64)
+    out = np.empty((pa.shape[0], 4))
+    ya = z[pa[:, 0], pa[:, 1]].astype(np.float64)
+    yb = z[pb[:, 0], pb[:, 1]].astype(np.float64)
+    KL.pair_lags(np.ascontiguousarray(traces, np.float64), np.ascontiguousarray(valid),
+                 inv[:pa.shape[0]].astype(np.int64), ya,
+                 inv[pa.shape[0]:].astype(np.int64), yb, halves, max_lag,
+                 float(max(3.0, 0.5 * sc.period)), out)
+    lag, best, margin = out[:, 0], out[:, 1], out[:, 2]
+    okc = np.isfinite(lag) & (best > 0)
+    wc = COARSE_WEIGHT * np.where(
+        okc, np.maximum(best, 0.0) ** 2 *
+        np.minimum(1.0, np.maximum(margin, 0.0) / MARGIN_FULL), 0.0)
+    lag = np.nan_to_num(lag)
+    # the tall windows decide cycles, not the shape within one: a lag of less
+    # than DEADZONE periods is the windows' own bias (folded strata make rigid
+    # windows a few traces apart match at the mean dip), not an error of the
+    # surface, whose points sit on an event
+    lag = np.where(np.abs(lag) < DEADZONE * sc.period, 0.0, lag)
+    # the march's own step stands unless the pair's windows prefer another lag
+    # clearly (the lead the fault consensus asks for, horizon.faults.MARCH_MARGIN)
+    at0 = out[:, 3]
+    lag = np.where(np.isfinite(at0) & (best - at0 < HOLD), 0.0, lag)
+    tc = yb - ya + lag
+    ca, cb = u.col[pa[:, 0], pa[:, 1]], u.col[pb[:, 0], pb[:, 1]]
+    return int(pa.shape[0]), (ca, cb, tc, wc, okc, stride)
+
+
+def _distrust_slopes(u: Unknowns, s_lag: np.ndarray, wf: np.ndarray, pairs,
+                     sc: SolveScales) -> None:
+    """Lower, in place, the weight ``wf`` of each fine equation the tall windows of the
+    same step (stride-1 pairs) disagree with by more than the robust scale: across a
+    fault the local slope is aliased (:data:`SLOPE_DISTRUST`).
+
+    Parameters
+    ----------
+    u : Unknowns
+    s_lag, wf : ndarray of float64 (n_steps,)
+        Fine targets (samples) and weights (:func:`_fine_equations`); ``wf`` is edited.
+    pairs : tuple
+        ``(ca, cb, target, weight, ok, stride)`` of :func:`_pair_equations`.
+    sc : SolveScales
+    """
+    ca, cb, tc, _wc, okc, stride = pairs
+    one = (stride == 1) & okc
+    if not one.any():
+        return
+    n = u.n
+    key_f = u.fa * n + u.fb
+    order = np.argsort(key_f)
+    pos = np.searchsorted(key_f[order], ca[one] * n + cb[one])
+    pos = np.minimum(pos, order.size - 1)
+    hit = key_f[order][pos] == ca[one] * n + cb[one]
+    e = order[pos[hit]]
+    dis = (s_lag[e] - tc[one][hit]) / sc.robust
+    wf[e] *= 1.0 / (1.0 + dis * dis) ** SLOPE_DISTRUST
+
+
+def _equations(z: np.ndarray, u: Unknowns, gather, seed: tuple[int, int],
+               active: np.ndarray, scores, level: float,
+               sc: SolveScales) -> tuple[Equations, int]:
+    """Build one solve's equations: the fine steps (:func:`_fine_equations`), then the
+    tall-window pairs (:func:`_pair_equations`) that count, the fine weights lowered
+    where the pairs disagree (:func:`_distrust_slopes`).
+
+    Parameters
+    ----------
+    z : ndarray (n_il, n_xl)
+        The current surface (samples).
+    u : Unknowns
+    gather : callable
+        :class:`horizon.globalsurf.TraceGatherer`.
+    seed : (int, int)
+    active : ndarray of bool (n_il, n_xl)
+        The points whose tall windows are correlated.
+    scores : (down_s, right_s)
+        Step scores of ``z``.
+    level : float
+        Cut level.
+    sc : SolveScales
+
+    Returns
+    -------
+    Equations
+    n_pairs : int
+        Tall-window pairs correlated.
+    """
+    s_lag, wf = _fine_equations(z, u, gather, scores, level, sc)
+    n_pairs, pairs = _pair_equations(z, u, gather, seed, active, sc)
+    A, B, T, W = [u.fa], [u.fb], [s_lag], [wf]
+    coarse = slice(u.fa.size, u.fa.size)
+    if pairs is not None:
+        _distrust_slopes(u, s_lag, wf, pairs, sc)
+        ca, cb, tc, wc, okc, _stride = pairs
+        A.append(ca[okc])
+        B.append(cb[okc])
+        T.append(tc[okc])
+        W.append(wc[okc])
+        coarse = slice(u.fa.size, u.fa.size + int(okc.sum()))
+    A, B, T, W = (np.concatenate(v) for v in (A, B, T, W))
+    return Equations(A, B, T, W, coarse), n_pairs
+
+
+def _solve_robust(z: np.ndarray, u: Unknowns, eq: Equations, sc: SolveScales) -> np.ndarray:
+    """Solve the equations with the seed fixed (:func:`solve_weighted`), reweighting the
+    tall-window pairs :data:`IRLS` times by a Cauchy weight of their residuals.
+
+    Parameters
+    ----------
+    z : ndarray (n_il, n_xl)
+        The current surface (samples): the start, and where points without equations
+        stay.
+    u : Unknowns
+    eq : Equations
+    sc : SolveScales
+
+    Returns
+    -------
+    ndarray (n_il, n_xl)
+        The solved surface (samples, NaN untraced).
+    """
+    x0 = z[u.traced].astype(np.float64)
+    rw = np.ones(eq.weight.size)
+    for _ in range(IRLS):
+        x = solve_weighted(u.n, eq.a, eq.b, eq.target, eq.weight * rw, x0, u.fixed)
+        r = x[eq.b] - x[eq.a] - eq.target
+        rw = np.ones(eq.weight.size)
+        rw[eq.coarse] = 1.0 / (1.0 + (r[eq.coarse] / sc.robust) ** 2)
+    zs = np.full(z.shape, np.nan)
+    zs[u.traced] = x
+    return zs
+
+
+def _apply_moves(z: np.ndarray, zs: np.ndarray, u: Unknowns, gather, seed: tuple[int, int],
+                 ref, scores, level: float, sc: SolveScales, shift: np.ndarray) -> int | None:
+    """Move the points the solve ``zs`` moves (whole patches with :data:`PER_PATCH`,
+    :func:`_patch_moves`), snapped to the seed's waveform (:func:`_snap`); edits ``z``
+    and adds the moves to ``shift`` in place.
+
+    Parameters
+    ----------
+    z, zs : ndarray (n_il, n_xl)
+        The surface (edited) and the solve's (samples, NaN untraced).
+    u : Unknowns
+    gather : callable
+        :class:`horizon.globalsurf.TraceGatherer`.
+    seed : (int, int)
+        Never moves.
+    ref : ndarray or None
+        The seed's waveform (:func:`_seed_reference`).
+    scores : (down_s, right_s)
+        Step scores of ``z`` (cut the patches).
+    level : float
+        Cut level.
+    sc : SolveScales
+    shift : ndarray (n_il, n_xl)
+        Samples each point moved (edited).
+
+    Returns
+    -------
+    int or None
+        Points moved; None when the solve moves none (the iterations stop).
+    """
+    down_s, right_s = scores
+    if PER_PATCH:
+        pred = _patch_moves(z, zs, sc.tol, down_s >= level, right_s >= level, seed)
+    else:
+        pred = np.where(u.traced & (np.abs(zs - z) > sc.tol), zs, np.nan)
+    move = np.isfinite(pred)
+    move[seed] = False
+    if not move.any():
+        return None
+    mi, mj = np.nonzero(move)
+    ns_ = gather(np.array([seed[0]]), np.array([seed[1]]))[0].shape[1]
+    new = _snap(gather, mi, mj, pred[mi, mj], ref, sc.snap_radius, ns_)
+    keep = np.isfinite(new)
+    mi, mj, new = mi[keep], mj[keep], new[keep]
+    shift[mi, mj] += new - z[mi, mj]
+    z[mi, mj] = new
+    return int(mi.size)
+
+
+def _arbitrate_solve(z: np.ndarray, z_start: np.ndarray, conf: np.ndarray,
+                     flags: np.ndarray, gather, seed: tuple[int, int], sc: SolveScales,
+                     info: dict) -> None:
+    """Keep the solve's moves only where the data agree (:func:`arbitrate`, or
+    :func:`arbitrate_consensus` with ``ARBITER = "consensus"``); flag the reverted points
+    :data:`~horizon.faults.FLAG_SPLIT` and halve their confidence. Edits ``z``,
+    ``conf``, ``flags`` and ``info`` in place.
+
+    Parameters
+    ----------
+    z, z_start : ndarray (n_il, n_xl)
+        The surface after the solve (edited) and before it (samples).
+    conf : ndarray (n_il, n_xl)
+    flags : ndarray of uint16 (n_il, n_xl)
+    gather : callable
+        :class:`horizon.globalsurf.TraceGatherer`.
+    seed : (int, int)
+        Never flagged.
+    sc : SolveScales
+    info : dict
+        :func:`lsq_solve`'s report: ``reverted_points`` and ``split_points`` are set,
+        ``shift`` and ``moved_points`` recomputed against ``z_start``.
+    """
+    z_solved = z.copy()
+    info["reverted_points"] = (
+        arbitrate_consensus(z_start, z, gather, sc.period, sc.tol) if ARBITER == "consensus"
+        else arbitrate(z_start, z, gather, sc.tol, ARBITER_MARGIN))
+    # the solve and the data disagree there: the evidence is split (the reason, per
+    # point, why these points are not trusted)
+    from .faults import FLAG_SPLIT
+
+    split = np.isfinite(z) & (z_solved != z)
+    split[seed] = False
+    flags[split] |= FLAG_SPLIT
+    conf[split] *= 0.5
+    info["split_points"] = int(split.sum())
+    info["shift"] = np.where(np.isfinite(z) & np.isfinite(z_start), z - z_start, 0.0)
+    info["moved_points"] = int((info["shift"] != 0).sum())
+
+
 def lsq_solve(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, period: float,
               seed: tuple[int, int], half_window: int, tol: float,
               iterations: int = ITERATIONS, scores=None, level: float | None = None) -> dict:
     """Solve a traced surface as a whole by least squares; edits ``z`` (and ``flags``,
     ``conf``) in place.
+
+    Each outer iteration scores the steps, finds the lines of cuts
+    (:func:`_cut_points`; none: stop), builds the equations near them
+    (:func:`_equations`), solves (:func:`_solve_robust`) and moves the patches the solve
+    moves (:func:`_apply_moves`; none: stop); the moves are then arbitrated
+    (:func:`_arbitrate_solve`).
 
     Parameters
     ----------
@@ -285,176 +781,38 @@ def lsq_solve(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, period
     """
     from scipy.ndimage import binary_dilation
 
-    from . import _kernels_lsqsurf as KL
-    from .globalsurf import EDGE_CUT, EDGE_HALF, edge_scores
+    from .globalsurf import EDGE_HALF, edge_scores
 
-    nx = z.shape[1]
-    traced = np.isfinite(z)
     info = {"pairs": 0, "active_points": 0, "moved_points": 0, "iterations": 0,
             "shift": np.zeros(z.shape)}
-    n = int(traced.sum())
-    if n < 3 or not traced[seed]:
+    traced = np.isfinite(z)
+    if int(traced.sum()) < 3 or not traced[seed]:
         return info
     ref = _seed_reference(z, gather, seed, half_window)
-    radius = int(max(2, round(0.25 * period)))
-    c_scale = max(1.0, ROBUST * period)
-    slope_half = int(max(3, round(SLOPE_HALF * period)))
-    slope_lag = int(max(1, round(SLOPE_LAG * period)))
-    col = np.full(z.shape, -1, np.int64)
-    col[traced] = np.arange(n)
-    fixed = int(col[seed])
-    ok_d = traced[:-1] & traced[1:]
-    ok_r = traced[:, :-1] & traced[:, 1:]
-    fa = np.concatenate([col[:-1][ok_d], col[:, :-1][ok_r]])
-    fb = np.concatenate([col[1:][ok_d], col[:, 1:][ok_r]])
+    sc = _scales(period, tol)
+    u = _unknowns(z, seed)
     z_start = z.copy()
     for it in range(iterations):
         # where the data do not allow the surface's steps (lag-0 tall windows): only
         # there can the surface be off, and only there are the tall windows correlated
-        down_s, right_s = edge_scores(z, gather, EDGE_HALF) if (it or scores is None) \
-            else scores
+        s = edge_scores(z, gather, EDGE_HALF) if (it or scores is None) else scores
         if level is None:
-            vals = np.concatenate([down_s[np.isfinite(down_s)], right_s[np.isfinite(right_s)]])
-            level = EDGE_CUT * float(np.median(vals)) if vals.size else 0.0
-        bad = np.zeros(z.shape, bool)
-        with np.errstate(invalid="ignore"):
-            cd, cr = down_s < level, right_s < level
-        if LINES:
-            # only lines of cuts (a fault, the edge of a region on the wrong cycle); the
-            # scattered cuts of noise are left to the local steps
-            from scipy.ndimage import uniform_filter1d
-
-            if cd.size:
-                cd = cd & (uniform_filter1d(cd.astype(np.float64), 2 * LINES + 1, axis=1,
-                                            mode="nearest") >= 0.5)
-            if cr.size:
-                cr = cr & (uniform_filter1d(cr.astype(np.float64), 2 * LINES + 1, axis=0,
-                                            mode="nearest") >= 0.5)
-        bad[:-1] |= cd
-        bad[1:] |= cd
-        bad[:, :-1] |= cr
-        bad[:, 1:] |= cr
+            level = _cut_level(*s)
+        bad = _cut_points(z.shape, *s, level)
         if not bad.any():
             break
         info["iterations"] = it + 1
-        active = binary_dilation(bad, iterations=ACTIVE_RADIUS) & traced
+        active = binary_dilation(bad, iterations=ACTIVE_RADIUS) & u.traced
         info["active_points"] = max(info["active_points"], int(active.sum()))
-        # the local slopes (every step)
-        down, right = edge_slope_field(z, gather, slope_half, slope_lag)
-        s_lag = np.concatenate([down[..., 0][ok_d], right[..., 0][ok_r]])
-        s_q = np.concatenate([down[..., 1][ok_d], right[..., 1][ok_r]])
-        okf = np.isfinite(s_lag)
-        wf = np.maximum(np.nan_to_num(s_q, nan=0.0), SLOPE_FLOOR) ** 2
-        wf[~okf] = 0.0
-        s_lag = np.nan_to_num(s_lag)
-        if FINE == "keep":
-            # a step the data allow is kept (the march's pick, not the slope integral: the
-            # local slopes of real data are biased by coherent noise, and their integral
-            # drifts); a step they do not allow is replaced by the local slope
-            sc = np.concatenate([down_s[ok_d], right_s[ok_r]])
-            step = z[traced][fb] - z[traced][fa]
-            cut = ~(sc >= level)
-            # and only a cycle's worth of difference counts: the slopes of real data are
-            # biased (coherent noise), and within a cycle the march's pick is sharper
-            cut &= (np.abs(s_lag - step) >= DEADZONE * period) & CUT_SLOPES
-            s_lag = np.where(cut, s_lag, step)
-            wf = np.where(cut, wf, np.maximum(np.nan_to_num(sc, nan=0.0), SLOPE_FLOOR) ** 2)
-        # the tall-window pairs near the steps the data do not allow
-        pa, pb, stride = coarse_pairs(traced, seed, STRIDES, active)
-        info["pairs"] = max(info["pairs"], int(pa.shape[0]))
-        A, B, T, W = [fa], [fb], [s_lag], [wf]
-        coarse = slice(fa.size, fa.size)
-        if pa.shape[0]:
-            pts = np.concatenate([pa, pb])
-            uniq, inv = np.unique(pts[:, 0] * nx + pts[:, 1], return_inverse=True)
-            traces, valid = gather(uniq // nx, uniq % nx)
-            ns = traces.shape[1]
-            max_lag = int(min(MAX_LAG, max(ns // 4, 1)))
-            halves = np.array([h for h in HALVES if 2 * h + 1 <= ns] or
-                              [max((ns - 1) // 4, 1)], np.int64)
-            out = np.empty((pa.shape[0], 4))
-            ya = z[pa[:, 0], pa[:, 1]].astype(np.float64)
-            yb = z[pb[:, 0], pb[:, 1]].astype(np.float64)
-            KL.pair_lags(np.ascontiguousarray(traces, np.float64), np.ascontiguousarray(valid),
-                         inv[:pa.shape[0]].astype(np.int64), ya,
-                         inv[pa.shape[0]:].astype(np.int64), yb, halves, max_lag,
-                         float(max(3.0, 0.5 * period)), out)
-            lag, best, margin = out[:, 0], out[:, 1], out[:, 2]
-            okc = np.isfinite(lag) & (best > 0)
-            wc = COARSE_WEIGHT * np.where(
-                okc, np.maximum(best, 0.0) ** 2 *
-                np.minimum(1.0, np.maximum(margin, 0.0) / MARGIN_FULL), 0.0)
-            lag = np.nan_to_num(lag)
-            # the tall windows decide cycles, not the shape within one: a lag of less
-            # than DEADZONE periods is the windows' own bias (folded strata make rigid
-            # windows a few traces apart match at the mean dip), not an error of the
-            # surface, whose points sit on an event
-            lag = np.where(np.abs(lag) < DEADZONE * period, 0.0, lag)
-            # the march's own step stands unless the pair's windows prefer another lag
-            # clearly (the lead the fault consensus asks for, horizon.faults.MARCH_MARGIN)
-            at0 = out[:, 3]
-            lag = np.where(np.isfinite(at0) & (best - at0 < HOLD), 0.0, lag)
-            tc = yb - ya + lag
-            ca, cb = col[pa[:, 0], pa[:, 1]], col[pb[:, 0], pb[:, 1]]
-            # a local slope the tall windows of the same step disagree with (by more
-            # than the robust scale) loses its say: across a fault the slope is aliased
-            one = (stride == 1) & okc
-            if one.any():
-                key_f = fa * n + fb
-                order = np.argsort(key_f)
-                pos = np.searchsorted(key_f[order], ca[one] * n + cb[one])
-                pos = np.minimum(pos, order.size - 1)
-                hit = key_f[order][pos] == ca[one] * n + cb[one]
-                e = order[pos[hit]]
-                dis = (s_lag[e] - tc[one][hit]) / c_scale
-                wf[e] *= 1.0 / (1.0 + dis * dis) ** SLOPE_DISTRUST
-            A.append(ca[okc])
-            B.append(cb[okc])
-            T.append(tc[okc])
-            W.append(wc[okc])
-            coarse = slice(fa.size, fa.size + int(okc.sum()))
-        A, B, T, W = (np.concatenate(v) for v in (A, B, T, W))
-        x0 = z[traced].astype(np.float64)
-        rw = np.ones(W.size)
-        for _ in range(IRLS):
-            x = solve_weighted(n, A, B, T, W * rw, x0, fixed)
-            r = x[B] - x[A] - T
-            rw = np.ones(W.size)
-            rw[coarse] = 1.0 / (1.0 + (r[coarse] / c_scale) ** 2)
-        zs = np.full(z.shape, np.nan)
-        zs[traced] = x
-        if PER_PATCH:
-            pred = _patch_moves(z, zs, tol, down_s >= level, right_s >= level, seed)
-        else:
-            pred = np.where(traced & (np.abs(zs - z) > tol), zs, np.nan)
-        move = np.isfinite(pred)
-        move[seed] = False
-        if not move.any():
+        eq, n_pairs = _equations(z, u, gather, seed, active, s, level, sc)
+        info["pairs"] = max(info["pairs"], n_pairs)
+        moved = _apply_moves(z, _solve_robust(z, u, eq, sc), u, gather, seed, ref, s,
+                             level, sc, info["shift"])
+        if moved is None:
             break
-        mi, mj = np.nonzero(move)
-        ns_ = gather(np.array([seed[0]]), np.array([seed[1]]))[0].shape[1]
-        new = _snap(gather, mi, mj, pred[mi, mj], ref, radius, ns_)
-        keep = np.isfinite(new)
-        mi, mj, new = mi[keep], mj[keep], new[keep]
-        info["shift"][mi, mj] += new - z[mi, mj]
-        z[mi, mj] = new
-        info["moved_points"] += int(mi.size)
+        info["moved_points"] += moved
     if ARBITER and info["moved_points"]:
-        z_solved = z.copy()
-        info["reverted_points"] = (
-            arbitrate_consensus(z_start, z, gather, period, tol) if ARBITER == "consensus"
-            else arbitrate(z_start, z, gather, tol, ARBITER_MARGIN))
-        # the solve and the data disagree there: the evidence is split (the reason, per
-        # point, why these points are not trusted)
-        from .faults import FLAG_SPLIT
-
-        split = np.isfinite(z) & (z_solved != z)
-        split[seed] = False
-        flags[split] |= FLAG_SPLIT
-        conf[split] *= 0.5
-        info["split_points"] = int(split.sum())
-        info["shift"] = np.where(np.isfinite(z) & np.isfinite(z_start), z - z_start, 0.0)
-        info["moved_points"] = int((info["shift"] != 0).sum())
+        _arbitrate_solve(z, z_start, conf, flags, gather, seed, sc, info)
     return info
 
 

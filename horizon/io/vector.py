@@ -142,6 +142,234 @@ def _to_wgs84(x: np.ndarray, y: np.ndarray, crs_wkt: str, path) -> tuple:
     return lon, lat
 
 
+def _vector_libs(path):
+    """``(pyogrio, shapely)``, or a one-line error naming ``path`` and the extra to
+    install.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file being written (for the message).
+
+    Returns
+    -------
+    tuple of modules
+    """
+    try:
+        import pyogrio
+        import shapely
+    except ImportError as exc:
+        raise HorizonIOError(f"{display(path)}: writing vectors needs shapely and pyogrio "
+                             "(pip install 'horizon[gis]')") from exc
+    return pyogrio, shapely
+
+
+def _line_geometry(tab: dict[str, Any], driver: str, geojson_crs: str, path):
+    """The line as written: in the raster's CRS, or for an RFC 7946 GeoJSON reprojected
+    to WGS 84 longitude/latitude (:func:`_to_wgs84`).
+
+    Parameters
+    ----------
+    tab : dict
+        :func:`vector_table` of the curve.
+    driver : {"GPKG", "GeoJSON"}
+    geojson_crs : {"wgs84", "raster"}
+    path : str or path-like
+        The file being written (for messages).
+
+    Returns
+    -------
+    geom : shapely.LineString
+        In the written CRS.
+    crs : str or None
+        The written CRS (WKT, ``"EPSG:4326"``, or None without one).
+    layer_options : dict or None
+        GDAL layer creation options (RFC 7946 GeoJSON only).
+    """
+    import shapely
+
+    x, y = tab["x"], tab["y"]
+    crs = tab["crs"]
+    layer_options = None
+    gx, gy = x, y
+    if driver == "GeoJSON" and crs is not None and geojson_crs == "wgs84":
+        gx, gy = _to_wgs84(x, y, crs, path)
+        crs = "EPSG:4326"
+        layer_options = {"RFC7946": "YES", "COORDINATE_PRECISION": str(_GEOJSON_DECIMALS)}
+    return shapely.LineString(np.column_stack([gx, gy])), crs, layer_options
+
+
+def _line_properties(tab: dict[str, Any], layer: str, length: float, driver: str,
+                     reprojected: bool) -> dict[str, Any]:
+    """The attributes of the line feature: points, length, similarity, stop reasons,
+    scale, parameters and CRS notes from the curve's metadata; for a GeoJSON also the
+    per-vertex similarity and flags as JSON lists.
+
+    Parameters
+    ----------
+    tab : dict
+        :func:`vector_table` of the curve.
+    layer : str
+        Layer name (the feature's ``name``).
+    length : float
+        Length of the line in map units (of the raster's CRS).
+    driver : {"GPKG", "GeoJSON"}
+    reprojected : bool
+        The coordinates were reprojected to WGS 84 (RFC 7946): say so.
+
+    Returns
+    -------
+    dict
+        Field name -> value (str, float or int).
+    """
+    v = tab["vertex"]
+    meta = tab["metadata"]
+    stop = json.loads(meta.get("stop_reason", "{}") or "{}")
+    sim = v.get("similarity")
+    props: dict[str, Any] = {
+        "name": layer,
+        "kind": meta.get("kind", "curve"),
+        "n_points": np.int32(tab["x"].size),
+        "length": length,
+        "units": meta.get("units", ""),
+        "mean_similarity": float(np.nanmean(sim)) if sim is not None else np.nan,
+        "min_similarity": float(np.nanmin(sim)) if sim is not None else np.nan,
+        "stop_forward": str(stop.get("forward", "")),
+        "stop_backward": str(stop.get("backward", "")),
+        "scale": meta.get("scale", ""),
+        "params": meta.get("params", ""),
+        "source": meta.get("source", ""),
+        "source_crs": meta.get("source_crs", ""),
+    }
+    if reprojected:
+        props["coordinates"] = ("WGS 84 longitude/latitude (RFC 7946), reprojected from "
+                                "source_crs; length in its units")
+    if driver == "GeoJSON":
+        for name in ("similarity", "flags"):
+            if name in v:
+                vals = v[name]
+                props[name] = json.dumps([round(float(a), 4) if name == "similarity"
+                                          else int(a) for a in vals])
+    return props
+
+
+def _fields_of(props: dict[str, Any]) -> tuple[list[str], list[np.ndarray]]:
+    """One feature's attributes as pyogrio's field names and one-element arrays
+    (strings as object arrays).
+
+    Parameters
+    ----------
+    props : dict
+        Field name -> value.
+
+    Returns
+    -------
+    names : list of str
+    arrays : list of ndarray (1,)
+    """
+    names, arrays = [], []
+    for k, val in props.items():
+        names.append(k)
+        if isinstance(val, str):
+            arrays.append(np.array([val], dtype=object))
+        else:
+            arrays.append(np.array([val]))
+    return names, arrays
+
+
+def _write_gpkg(work: Path, layer: str, geom, fields, crs, tab: dict[str, Any]) -> None:
+    """Write a GeoPackage: the line layer, then ``<layer>_vertices`` (Points with the
+    per-vertex attributes), the metadata on both layers and the dataset.
+
+    Parameters
+    ----------
+    work : pathlib.Path
+        The file written (ends in ``.gpkg``).
+    layer : str
+    geom : shapely.LineString
+        In the raster's CRS.
+    fields : (names, arrays)
+        :func:`_fields_of` the line's properties.
+    crs : str or None
+    tab : dict
+        :func:`vector_table` of the curve (vertices, metadata).
+    """
+    import pyogrio
+    import shapely
+
+    names, arrays = fields
+    meta, v = tab["metadata"], tab["vertex"]
+    pyogrio.raw.write(work, shapely.to_wkb(np.array([geom])), arrays, names,
+                      driver="GPKG", layer=layer, geometry_type="LineString",
+                      crs=crs, layer_metadata=meta, dataset_metadata=meta,
+                      layer_options=None)
+    if v:
+        pts = shapely.to_wkb(shapely.points(np.column_stack([tab["x"], tab["y"]])))
+        pyogrio.raw.write(work, pts, [np.ascontiguousarray(a) for a in v.values()],
+                          list(v), driver="GPKG", layer=f"{layer}_vertices",
+                          geometry_type="Point", crs=crs, append=True,
+                          layer_metadata=meta)
+
+
+def _write_geojson(work: Path, layer: str, geom, fields, crs, layer_options) -> None:
+    """Write a GeoJSON: one LineString feature (GeoJSON has no metadata or per-vertex
+    attributes).
+
+    Parameters
+    ----------
+    work : pathlib.Path
+        The file written (ends in ``.geojson`` or ``.json``).
+    layer : str
+    geom : shapely.LineString
+        In ``crs``.
+    fields : (names, arrays)
+        :func:`_fields_of` the line's properties.
+    crs : str or None
+    layer_options : dict or None
+        RFC 7946 options (:func:`_line_geometry`).
+    """
+    import pyogrio
+    import shapely
+
+    names, arrays = fields
+    pyogrio.raw.write(work, shapely.to_wkb(np.array([geom])), arrays, names,
+                      driver="GeoJSON", layer=layer, geometry_type="LineString",
+                      crs=crs, layer_metadata=None, dataset_metadata=None,
+                      layer_options=layer_options)
+
+
+def _write_with_suffix(tmp: Path, suffix: str, write) -> None:
+    """Call ``write(work)`` on ``tmp`` + ``suffix`` (GDAL picks formats by suffix), then
+    move it onto ``tmp``; the work file and SQLite's side files never stay behind.
+
+    Parameters
+    ----------
+    tmp : pathlib.Path
+        :func:`~horizon.io._util.atomic_write`'s temporary.
+    suffix : str
+        The format's suffix (lower case).
+    write : callable
+        ``write(work: Path) -> None``.
+    """
+    # GDAL wants the format's suffix: write beside the temp, then move onto it
+    work = tmp.with_name(tmp.name + suffix)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            # no CRS is the truth for a raster in pixel units (the metadata says
+            # so); pyogrio warns about it unconditionally
+            warnings.filterwarnings("ignore", message="'crs' was not provided",
+                                    category=UserWarning)
+            write(work)
+        os.replace(work, tmp)
+    finally:
+        for extra in (work, work.with_name(work.name + "-journal"),
+                      work.with_name(work.name + "-wal"),
+                      work.with_name(work.name + "-shm")):
+            if extra.exists():
+                extra.unlink()
+
+
 def export_vector(result, path: str | os.PathLike, *, overwrite: bool = False,
                   layer: str = "curve", geojson_crs: str = "wgs84") -> Path:
     """Write a raster curve as a GIS vector: GeoPackage (``.gpkg``) or GeoJSON
@@ -187,12 +415,7 @@ def export_vector(result, path: str | os.PathLike, *, overwrite: bool = False,
     if driver is None:
         raise HorizonIOError(f"{display(path)}: unknown vector format {p.suffix!r}; use "
                              ".gpkg (GeoPackage) or .geojson")
-    try:
-        import pyogrio
-        import shapely
-    except ImportError as exc:
-        raise HorizonIOError(f"{display(path)}: writing vectors needs shapely and pyogrio "
-                             "(pip install 'horizon[gis]')") from exc
+    _pyogrio, shapely = _vector_libs(path)
     if geojson_crs not in ("wgs84", "raster"):
         raise HorizonIOError(f"geojson_crs={geojson_crs!r}: expected 'wgs84' (RFC 7946) "
                              "or 'raster' (the raster's CRS)")
@@ -203,85 +426,18 @@ def export_vector(result, path: str | os.PathLike, *, overwrite: bool = False,
         raise DataError(f"{display(path)}: the curve has {x.size} point(s) with map "
                         "coordinates; a LineString needs at least 2")
     line = shapely.LineString(np.column_stack([x, y]))  # map units: its length
-    crs = tab["crs"]
-    layer_options = None
-    gx, gy = x, y
-    if driver == "GeoJSON" and crs is not None and geojson_crs == "wgs84":
-        gx, gy = _to_wgs84(x, y, crs, path)
-        crs = "EPSG:4326"
-        layer_options = {"RFC7946": "YES", "COORDINATE_PRECISION": str(_GEOJSON_DECIMALS)}
-    geom = shapely.LineString(np.column_stack([gx, gy]))
-    v = tab["vertex"]
-    meta = tab["metadata"]
-    stop = json.loads(meta.get("stop_reason", "{}") or "{}")
-    sim = v.get("similarity")
-    props: dict[str, Any] = {
-        "name": layer,
-        "kind": meta.get("kind", "curve"),
-        "n_points": np.int32(x.size),
-        "length": float(line.length),
-        "units": meta.get("units", ""),
-        "mean_similarity": float(np.nanmean(sim)) if sim is not None else np.nan,
-        "min_similarity": float(np.nanmin(sim)) if sim is not None else np.nan,
-        "stop_forward": str(stop.get("forward", "")),
-        "stop_backward": str(stop.get("backward", "")),
-        "scale": meta.get("scale", ""),
-        "params": meta.get("params", ""),
-        "source": meta.get("source", ""),
-        "source_crs": meta.get("source_crs", ""),
-    }
-    if layer_options is not None:
-        props["coordinates"] = ("WGS 84 longitude/latitude (RFC 7946), reprojected from "
-                                "source_crs; length in its units")
-    if driver == "GeoJSON":
-        for name in ("similarity", "flags"):
-            if name in v:
-                vals = v[name]
-                props[name] = json.dumps([round(float(a), 4) if name == "similarity"
-                                          else int(a) for a in vals])
+    geom, crs, layer_options = _line_geometry(tab, driver, geojson_crs, path)
+    fields = _fields_of(_line_properties(tab, layer, float(line.length), driver,
+                                         layer_options is not None))
 
-    def fields_of(d: dict[str, Any]):
-        names, arrays = [], []
-        for k, val in d.items():
-            names.append(k)
-            if isinstance(val, str):
-                arrays.append(np.array([val], dtype=object))
-            else:
-                arrays.append(np.array([val]))
-        return names, arrays
+    def write(work: Path) -> None:
+        if driver == "GPKG":
+            _write_gpkg(work, layer, geom, fields, crs, tab)
+        else:
+            _write_geojson(work, layer, geom, fields, crs, layer_options)
 
-    names, arrays = fields_of(props)
-
-    def _write(tmp: Path) -> None:
-        # GDAL wants the format's suffix: write beside the temp, then move onto it
-        work = tmp.with_name(tmp.name + p.suffix.lower())
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)
-                # no CRS is the truth for a raster in pixel units (the metadata says
-                # so); pyogrio warns about it unconditionally
-                warnings.filterwarnings("ignore", message="'crs' was not provided",
-                                        category=UserWarning)
-                pyogrio.raw.write(work, shapely.to_wkb(np.array([geom])), arrays, names,
-                                  driver=driver, layer=layer, geometry_type="LineString",
-                                  crs=crs, layer_metadata=meta if driver == "GPKG" else None,
-                                  dataset_metadata=meta if driver == "GPKG" else None,
-                                  layer_options=layer_options)
-                if driver == "GPKG" and v:
-                    pts = shapely.to_wkb(shapely.points(np.column_stack([x, y])))
-                    pyogrio.raw.write(work, pts, [np.ascontiguousarray(a) for a in v.values()],
-                                      list(v), driver=driver, layer=f"{layer}_vertices",
-                                      geometry_type="Point", crs=crs, append=True,
-                                      layer_metadata=meta)
-            os.replace(work, tmp)
-        finally:
-            for extra in (work, work.with_name(work.name + "-journal"),
-                          work.with_name(work.name + "-wal"),
-                          work.with_name(work.name + "-shm")):
-                if extra.exists():
-                    extra.unlink()
-
-    atomic_write(p, _write, what=f"{driver} vector file")
+    atomic_write(p, lambda tmp: _write_with_suffix(tmp, p.suffix.lower(), write),
+                 what=f"{driver} vector file")
     return p
 
 

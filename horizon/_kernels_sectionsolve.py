@@ -67,28 +67,44 @@ def pair_scores(data, valid, ta, ya, tb, yb, halves, max_lag, lag_step, out):
     sab = np.empty(nl)
     acc = np.empty(nl)
     cnt = np.empty(nl, np.int64)
+    # the window of trace a (and its prefix sums) is kept from one pair to the next
+    # when the pair starts from the same trace and position (the seed reference, the
+    # near x far pairs of the fault crossing): ``a_zero`` says whether its NaNs have
+    # been set to 0 (the fast path), which the one-lag path must not see
+    a_zero = False
+    ga0 = 0
+    ga1 = 0
     for i in range(ta.shape[0]):
-        _window_into(data[ta[i]], valid[ta[i]], ya[i] - H, nw, wa)
+        same_a = i > 0 and ta[i] == ta[i - 1] and ya[i] == ya[i - 1]
+        if not same_a:
+            _window_into(data[ta[i]], valid[ta[i]], ya[i] - H, nw, wa)
+            a_zero = False
         _window_into(data[tb[i]], valid[tb[i]], yb[i] - H - max_lag, nb, wb)
-        ga0, ga1 = _valid_run(wa, nw)
+        if not same_a:
+            ga0, ga1 = _valid_run(wa, nw)
         gb0, gb1 = _valid_run(wb, nb)
         if ga0 < 0 or gb0 < 0:
             # a gap inside a window (an invalid sample): one lag at a time
+            if a_zero:
+                _window_into(data[ta[i]], valid[ta[i]], ya[i] - H, nw, wa)
+                a_zero = False
             for li in range(nl):
                 out[i, li] = _slow_lag(wa, wb, li, halves, H) if li % lag_step == 0 \
                     else math.nan
             continue
         # gaps only at the ends: as zeros they add nothing to the cross products, and
         # every lag's window of valid pairs is one run of samples
-        pa1[0] = 0.0
-        pa2[0] = 0.0
-        for w in range(nw):
-            v = wa[w]
-            if math.isnan(v):
-                v = 0.0
-                wa[w] = 0.0
-            pa1[w + 1] = pa1[w] + v
-            pa2[w + 1] = pa2[w] + v * v
+        if not a_zero:
+            pa1[0] = 0.0
+            pa2[0] = 0.0
+            for w in range(nw):
+                v = wa[w]
+                if math.isnan(v):
+                    v = 0.0
+                    wa[w] = 0.0
+                pa1[w + 1] = pa1[w] + v
+                pa2[w + 1] = pa2[w] + v * v
+            a_zero = True
         p1[0] = 0.0
         p2[0] = 0.0
         for w in range(nb):

@@ -110,22 +110,38 @@ def global_step(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
     return _global_step(data, valid, runs, t_seed, y_seed, p, retrace, snap, jumps)
 
 
-def _place_score(data, valid, near_t, near_y, far_t, far_y, halves) -> float:
-    """Mean tall-window match (best of lags -1..1, over heights, near traces and far
-    traces) of far traces at the positions ``far_y`` against the near traces."""
+def _place_scores(data, valid, near_t, near_y, far_t, ys, halves) -> np.ndarray:
+    """Per placement ``far_y`` of ``ys``: the mean tall-window match (best of lags -1..1,
+    over heights, near traces and far traces) of the far traces at the positions
+    ``far_y`` against the near traces (NaN without any). All the placements' pairs go
+    to one kernel call (each pair's score is its own: the same as one call each)."""
     from . import sectionsolve as SS
 
     ta = np.repeat(np.asarray(near_t, np.int64), far_t.size)
     ya = np.repeat(np.asarray(near_y, float), far_t.size)
     tb = np.tile(far_t, len(near_t))
-    yb = np.tile(np.asarray(far_y, float), len(near_t))
-    ok = np.isfinite(yb)
-    if not ok.any():
-        return np.nan
-    sc = SS._scores(data, valid, ta[ok], ya[ok], tb[ok], yb[ok], halves, 1)
-    best = np.nanmax(np.where(np.isfinite(sc), sc, -np.inf), axis=1)
-    best = best[np.isfinite(best)]
-    return float(best.mean()) if best.size else np.nan
+    sel, yb = [], []
+    for far_y in ys:
+        y = np.tile(np.asarray(far_y, float), len(near_t))
+        ok = np.isfinite(y)
+        sel.append(ok)
+        yb.append(y[ok])
+    cnt = [int(ok.sum()) for ok in sel]
+    ok_all = np.concatenate(sel)
+    nrep = len(ys)
+    sc = SS._scores(data, valid, np.tile(ta, nrep)[ok_all], np.tile(ya, nrep)[ok_all],
+                    np.tile(tb, nrep)[ok_all], np.concatenate(yb), halves, 1)
+    out = np.full(nrep, np.nan)
+    start = 0
+    for i, c in enumerate(cnt):
+        if c:
+            best = np.nanmax(np.where(np.isfinite(sc[start: start + c]),
+                                      sc[start: start + c], -np.inf), axis=1)
+            best = best[np.isfinite(best)]
+            if best.size:
+                out[i] = float(best.mean())
+        start += c
+    return out
 
 
 def _path_of(runs: dict, t_seed: int, n_along: int) -> np.ndarray:
@@ -250,7 +266,7 @@ def _global_candidates(data, valid, run, t_seed, y_seed, d, ka, kb, zg, halves, 
     ``ys[i]`` the far traces placed on the event at the solve's shape plus the offset
     ``cands[i - 1]`` (the local maxima of the tall-window consensus over all offsets,
     best first); ``s_c`` their tall-window match with the near side and the seed
-    (:func:`_place_score`), ``votes`` the share of the solve's trace-pair and seed
+    (:func:`_place_scores`), ``votes`` the share of the solve's trace-pair and seed
     measurements that agree with them (:meth:`SectionSolution.votes`), ``same``
     whether they are the path (within 1 sample on 4 of 5 far traces)."""
     from . import sectionsolve as SS
@@ -297,8 +313,7 @@ def _global_candidates(data, valid, run, t_seed, y_seed, d, ka, kb, zg, halves, 
     ys = [path_y]
     for c in cands:
         ys.append(np.array([snap(int(tf), float(zf + c)) for tf, zf in zip(far_t, zg[far])]))
-    s_c = np.array([_place_score(data, valid, near_t, near_y, far_t, y, halves)
-                    for y in ys])
+    s_c = _place_scores(data, valid, near_t, near_y, far_t, ys, halves)
     votes = np.array([sol.votes(far_t, y) for y in ys])
     same = np.array([np.mean(np.abs(y - path_y) <= 1.0) >= 0.8 for y in ys])
     return near_t, near_y, far, far_t, ys, s_c, votes, same, cands

@@ -181,18 +181,21 @@ def _measure(data, valid, ta, ya, tb, yb, halves, max_lag, refine=None, lag_step
         # COARSE_TOP best coarse ones are scored too
         s = np.where(np.isfinite(out), out, -np.inf)
         top = np.argsort(-s, axis=1)[:, :COARSE_TOP]
-        rows = np.arange(ta.size)
-        for j in range(top.shape[1]):
-            li = top[:, j]
-            fin = np.isfinite(s[rows, li])
-            if not fin.any():
-                continue
-            nb = _scores(data, valid, ta[fin], ya[fin], tb[fin],
-                         yb[fin] + (li[fin] - max_lag), halves, 1)
-            for k, dl in ((0, -1), (2, 1)):
-                col = li[fin] + dl
-                ok = (col >= 0) & (col <= 2 * max_lag)
-                out[rows[fin][ok], col[ok]] = nb[ok, k]
+        # all the neighbours in one kernel call, pair by pair (the pairs of one row in a
+        # row: the kernel keeps the window of trace a), written back best lag first as
+        # one call per best lag would (where two overlap the later one stands)
+        rr, jj = np.nonzero(np.isfinite(np.take_along_axis(s, top, axis=1)))
+        if rr.size:
+            li_all = top[rr, jj]
+            nb_all = _scores(data, valid, ta[rr], ya[rr], tb[rr],
+                             yb[rr] + (li_all - max_lag), halves, 1)
+            for j in range(top.shape[1]):
+                m = jj == j
+                r_j, li, nb = rr[m], li_all[m], nb_all[m]
+                for k, dl in ((0, -1), (2, 1)):
+                    col = li + dl
+                    ok = (col >= 0) & (col <= 2 * max_lag)
+                    out[r_j[ok], col[ok]] = nb[ok, k]
     lag, s1, s2 = pair_best(out, max_lag)
     lead = np.where(np.isfinite(s2), s1 - s2, 1.0)
     w = np.where(np.isfinite(s1), np.maximum(s1, 0.0) ** 2 *
@@ -265,7 +268,9 @@ def _irls(ia, ib, rhs, w0, n, i_seed, z_seed, inner):
         r = np.abs(z[ib] - np.where(one, 0.0, z[ia_c]) - rhs)
         hub = np.where(r <= HUBER, 1.0, HUBER / np.maximum(r, 1e-12))
         w_new = w0 * hub
-        if np.allclose(w_new, w, rtol=1e-3, atol=1e-9):
+        # np.allclose(w_new, w, rtol=1e-3, atol=1e-9) of finite weights (NaN: not close
+        # either way), without its checks and temporaries
+        if np.all(np.abs(w_new - w) <= 1e-9 + 1e-3 * np.abs(w)):
             break
         w = w_new
     r = np.abs(z[ib] - np.where(one, 0.0, z[ia_c]) - rhs)

@@ -67,6 +67,13 @@ def pair_scores(data, valid, ta, ya, tb, yb, halves, max_lag, lag_step, out):
     sab = np.empty(nl)
     acc = np.empty(nl)
     cnt = np.empty(nl, np.int64)
+    # a coarse scan (lag_step > 1) accumulates its cross products in a compact array
+    # over the trace-b window split by phase (sample m at [m % step, m // step]): the
+    # loop over the lags reads and writes contiguous memory; the products and their
+    # order are those of the one-lag-at-a-time sums
+    ncl = (nl - 1) // lag_step + 1
+    wbp = np.empty((lag_step, nb // lag_step + 1))
+    sabc = np.empty(ncl)
     # the window of trace a (and its prefix sums) is kept from one pair to the next
     # when the pair starts from the same trace and position (the seed reference, the
     # near x far pairs of the fault crossing): ``a_zero`` says whether its NaNs have
@@ -114,6 +121,11 @@ def pair_scores(data, valid, ta, ya, tb, yb, halves, max_lag, lag_step, out):
                 wb[w] = 0.0
             p1[w + 1] = p1[w] + v
             p2[w + 1] = p2[w] + v * v
+        if lag_step > 1:
+            for w in range(nb):
+                wbp[w % lag_step, w // lag_step] = wb[w]
+            for j in range(ncl):
+                sabc[j] = 0.0
         for li in range(nl):
             sab[li] = 0.0
             acc[li] = 0.0
@@ -129,8 +141,13 @@ def pair_scores(data, valid, ta, ya, tb, yb, halves, max_lag, lag_step, out):
                     for li in range(nl):
                         sab[li] += aw * wb[w + li]
                 else:
-                    for li in range(0, nl, lag_step):
-                        sab[li] += aw * wb[w + li]
+                    ph = w % lag_step
+                    b0 = w // lag_step
+                    for j in range(ncl):
+                        sabc[j] += aw * wbp[ph, b0 + j]
+            if lag_step > 1:
+                for j in range(ncl):
+                    sab[j * lag_step] = sabc[j]
             prev = h
             for li in range(0, nl, lag_step):
                 # the samples w of this height whose pair is valid at lag li

@@ -44,6 +44,37 @@ def test_pair_scores_matches_reference(step):
     assert np.isnan(out[2]).any()
 
 
+
+@pytest.mark.parametrize("step", [1, 2, 3])
+def test_pair_scores_repeated_trace_a_matches_reference(step):
+    # consecutive pairs from the same trace a and position reuse its window: a pair
+    # whose trace-b window has a gap inside (the one-lag path, which must see trace a's
+    # invalid samples as such) between two that do not, and trace a with a gap inside
+    rng = np.random.default_rng(7)
+    data = rng.standard_normal((8, 120))
+    valid = np.ones(data.shape, np.uint8)
+    valid[2, 50:53] = 0  # inside trace b's window of the second pair
+    valid[6, 58:60] = 0  # inside trace a's window of the last pairs
+    ta = np.array([4, 4, 4, 4, 1, 6, 6], np.int64)
+    ya = np.array([60.2, 60.2, 60.2, 60.2, 40.0, 55.5, 55.5])
+    tb = np.array([3, 2, 5, 0, 7, 1, 3], np.int64)
+    yb = np.array([62.0, 55.4, 58.9, 100.5, 42.0, 57.0, 53.1])
+    halves = np.array([8, 12], np.int64)
+    out = np.empty((ta.size, 2 * 7 + 1))
+    KS.pair_scores(data, valid, ta, ya, tb, yb, halves, 7, step, out)
+    ref = pair_scores_ref(data, valid, ta, ya, tb, yb, halves, 7, step)
+    assert np.isfinite(ref[[0, 1, 2, 4, 5, 6]]).any(axis=1).all()
+    assert np.array_equal(np.isnan(out), np.isnan(ref))
+    fin = np.isfinite(ref)
+    assert np.allclose(out[fin], ref[fin], atol=1e-10)
+    # one call per pair: the same numbers, bit for bit
+    for i in range(ta.size):
+        one = np.empty((1, out.shape[1]))
+        KS.pair_scores(data, valid, ta[i: i + 1], ya[i: i + 1], tb[i: i + 1],
+                       yb[i: i + 1], halves, 7, step, one)
+        assert np.array_equal(one[0], out[i], equal_nan=True)
+
+
 def test_pair_scores_edge_gaps_match_reference():
     # windows whose gaps are only at their ends take the all-lags path: the same values
     rng = np.random.default_rng(4)

@@ -121,9 +121,13 @@ def _place_scores(data, valid, near_t, near_y, far_t, ys, halves) -> np.ndarray:
     ya = np.repeat(np.asarray(near_y, float), far_t.size)
     tb = np.tile(far_t, len(near_t))
     sel, yb = [], []
-    for far_y in ys:
+    # a placement equal to an earlier one (two offsets snapped to the same event) has
+    # its score: its pairs are not scored again
+    twin = [next((j for j in range(i) if np.array_equal(ys[j], ys[i], equal_nan=True)),
+                 -1) for i in range(len(ys))]
+    for far_y, tw in zip(ys, twin):
         y = np.tile(np.asarray(far_y, float), len(near_t))
-        ok = np.isfinite(y)
+        ok = np.isfinite(y) & (tw < 0)
         sel.append(ok)
         yb.append(y[ok])
     cnt = [int(ok.sum()) for ok in sel]
@@ -134,7 +138,9 @@ def _place_scores(data, valid, near_t, near_y, far_t, ys, halves) -> np.ndarray:
     out = np.full(nrep, np.nan)
     start = 0
     for i, c in enumerate(cnt):
-        if c:
+        if twin[i] >= 0:
+            out[i] = out[twin[i]]
+        elif c:
             best = np.nanmax(np.where(np.isfinite(sc[start: start + c]),
                                       sc[start: start + c], -np.inf), axis=1)
             best = best[np.isfinite(best)]
@@ -178,7 +184,11 @@ def _parting(dz: np.ndarray, k_from: int):
             if w.size < 3:
                 break
             w5 = dz[kb: kb + 5]
-            med = np.median(w)
+            # np.median of these few finite values (the same two middle values and the
+            # same mean of them), without its generic machinery
+            srt = np.sort(w)
+            h = srt.size // 2
+            med = srt[h] if srt.size % 2 else (srt[h - 1] + srt[h]) / 2.0
             if abs(med) > GLOBAL_DIFF and np.all(np.abs(w5[np.isfinite(w5)] - med) <= 1.0):
                 return int(k0), int(kb)
         # no settling from here: the next try a few steps on

@@ -58,3 +58,28 @@ def test_global_step_off_is_the_old_behaviour(monkeypatch):
     c, err_off = _trace(data, truth, 3, 90)
     assert not [j for j in c.fault_jumps if j.info.get("source") == "global"]
     assert np.mean(err_off <= 1.0) < np.mean(err_on <= 1.0) - 0.2
+
+
+def test_place_scores_of_all_placements_at_once():
+    # the placements' pairs scored in one kernel call, a repeated placement not scored
+    # again: the same numbers as one placement at a time, and the match is best at the
+    # placement on the reflector (the far traces are the near ones shifted by 5)
+    rng = np.random.default_rng(3)
+    base = np.cumsum(rng.standard_normal(200))
+    z = np.arange(200.0)
+    data = np.array([np.interp(z - (5.0 if t >= 6 else 0.0), z, base) for t in range(12)])
+    data /= np.abs(data).max()
+    valid = np.ones(data.shape, np.uint8)
+    near_t, near_y = np.array([3, 4, 5]), np.array([100.0, 100.0, 100.0])
+    far_t = np.arange(6, 11)
+    right = np.full(far_t.size, 105.0)
+    off = right + 9.0
+    gap = right.copy()
+    gap[1] = np.nan
+    ys = [off, right, off.copy(), gap, np.full(far_t.size, np.nan)]
+    halves = np.array([20, 30], np.int64)
+    got = G._place_scores(data, valid, near_t, near_y, far_t, ys, halves)
+    one = [G._place_scores(data, valid, near_t, near_y, far_t, [y], halves)[0] for y in ys]
+    assert np.array_equal(got, np.array(one), equal_nan=True)
+    assert got[1] > got[0] and got[2] == got[0] and np.isnan(got[4])
+    assert got[1] > 0.99

@@ -133,14 +133,30 @@ def pair_scores(data, valid, ta, ya, tb, yb, halves, max_lag, lag_step, out):
         prev = -1
         for k in range(nh):
             h = halves[k]
-            for w in range(H - h, H + h + 1):
-                if prev >= 0 and H - prev <= w <= H + prev:
-                    continue
-                aw = wa[w]
-                if lag_step == 1:
+            # the samples of this height not in the previous one, in ascending order:
+            # the whole window first, then the two rings either side of the previous
+            if prev < 0:
+                r0, r1, r2, r3 = H - h, H + h + 1, 0, 0
+            else:
+                r0, r1, r2, r3 = H - h, H - prev, H + prev + 1, H + h + 1
+            if lag_step == 1:
+                for w in range(r0, r1):
+                    aw = wa[w]
                     for li in range(nl):
                         sab[li] += aw * wb[w + li]
-                else:
+                for w in range(r2, r3):
+                    aw = wa[w]
+                    for li in range(nl):
+                        sab[li] += aw * wb[w + li]
+            else:
+                for w in range(r0, r1):
+                    aw = wa[w]
+                    ph = w % lag_step
+                    b0 = w // lag_step
+                    for j in range(ncl):
+                        sabc[j] += aw * wbp[ph, b0 + j]
+                for w in range(r2, r3):
+                    aw = wa[w]
                     ph = w % lag_step
                     b0 = w // lag_step
                     for j in range(ncl):

@@ -344,21 +344,28 @@ def solve_section(data: np.ndarray, valid: np.ndarray, t_seed: int, y_seed: floa
         # trace pairs at several distances, on a grid that coarsens with the distance
         # (Wu & Fomel's multigrid correlations: a far pair adds little next to its
         # neighbour)
-        for g in GAPS:
-            if g >= n:
-                continue
-            ia = np.arange(0, n - g, max(1, g // STRIDE_DIV))
-            lag, w = _measure(data, valid, t[ia], z[ia], t[ia + g], z[ia + g], HALVES, L,
-                              REFINE_HALF, step)
-            A.append(ia)
-            B.append(ia + g)
-            rhs.append(z[ia + g] - z[ia] + lag)
-            w0.append(W_PAIR * w * max(1, g // STRIDE_DIV))
+        # (the pairs of all distances and the seed reference are measured in one call:
+        # every pair's lag and weight are its own)
+        gaps = [g for g in GAPS if g < n]
+        i_pairs = [np.arange(0, n - g, max(1, g // STRIDE_DIV)) for g in gaps]
         # the seed trace as a reference for every trace
         ia = np.arange(0, n, REF_STRIDE)
         ia = ia[ia != i_seed]
-        lag, w = _measure(data, valid, np.full(ia.size, t_seed), np.full(ia.size, y_seed),
-                          t[ia], z[ia], HALVES, L, REFINE_HALF, step)
+        m_ta = np.concatenate([t[i] for i in i_pairs] + [np.full(ia.size, t_seed)])
+        m_ya = np.concatenate([z[i] for i in i_pairs] + [np.full(ia.size, y_seed)])
+        m_tb = np.concatenate([t[i + g] for i, g in zip(i_pairs, gaps)] + [t[ia]])
+        m_yb = np.concatenate([z[i + g] for i, g in zip(i_pairs, gaps)] + [z[ia]])
+        lag_m, w_m = _measure(data, valid, m_ta, m_ya, m_tb, m_yb, HALVES, L, REFINE_HALF,
+                              step)
+        start = 0
+        for i_g, g in zip(i_pairs, gaps):
+            lag, w = lag_m[start: start + i_g.size], w_m[start: start + i_g.size]
+            start += i_g.size
+            A.append(i_g)
+            B.append(i_g + g)
+            rhs.append(z[i_g + g] - z[i_g] + lag)
+            w0.append(W_PAIR * w * max(1, g // STRIDE_DIV))
+        lag, w = lag_m[start:], w_m[start:]
         A.append(np.full(ia.size, -1))
         B.append(ia)
         rhs.append(z[ia] + lag)

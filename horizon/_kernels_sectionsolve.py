@@ -17,23 +17,47 @@ from ._numba import jit, jit_inline
 
 
 @jit_inline
-def _valid_run(w, n):
-    """``(first, end)`` of the valid (non-NaN) samples of ``w[:n]`` when they form one
-    run (gaps only at the ends), else ``(-1, -1)``; ``(0, 0)``: none valid."""
+def _window_run_sums(row, vrow, y0, count, out, c1, c2):
+    """:func:`horizon._kernels_faults._window_into` (the same values, NaN kept), the
+    prefix sums of the window and of its squares with NaN as 0 (``c1``, ``c2``, size
+    ``count + 1``) and its run of valid samples, in one pass: ``(first, end)`` of the
+    valid (non-NaN) samples when they form one run (gaps only at the ends), else
+    ``(-1, -1)``; ``(0, 0)``: none valid."""
+    n = row.shape[0]
+    k0 = math.floor(y0)
+    u = y0 - k0
+    c1[0] = 0.0
+    c2[0] = 0.0
     first = -1
     end = -1
-    for i in range(n):
-        if not math.isnan(w[i]):
-            if first < 0:
-                first = i
-            elif end >= 0:
-                return -1, -1  # a valid sample after a gap: not one run
-        elif first >= 0 and end < 0:
-            end = i
+    broken = False
+    for i in range(count):
+        k = k0 + i
+        if k < 0 or k > n - 1 or (k == n - 1 and u > 0.0):
+            x = math.nan
+        elif k == n - 1:
+            x = row[k] if vrow[k] != 0 else math.nan
+        elif vrow[k] == 0 or vrow[k + 1] == 0:
+            x = math.nan
+        else:
+            x = (1.0 - u) * row[k] + u * row[k + 1]
+        out[i] = x
+        if math.isnan(x):
+            if first >= 0 and end < 0:
+                end = i
+            x = 0.0
+        elif first < 0:
+            first = i
+        elif end >= 0:
+            broken = True
+        c1[i + 1] = c1[i] + x
+        c2[i + 1] = c2[i] + x * x
+    if broken:
+        return -1, -1
     if first < 0:
         return 0, 0
     if end < 0:
-        end = n
+        end = count
     return first, end
 
 
@@ -83,13 +107,13 @@ def pair_scores(data, valid, ta, ya, tb, yb, halves, max_lag, lag_step, out):
     ga1 = 0
     for i in range(ta.shape[0]):
         same_a = i > 0 and ta[i] == ta[i - 1] and ya[i] == ya[i - 1]
+        # the windows, their runs of valid samples and their prefix sums in one pass
         if not same_a:
-            _window_into(data[ta[i]], valid[ta[i]], ya[i] - H, nw, wa)
+            ga0, ga1 = _window_run_sums(data[ta[i]], valid[ta[i]], ya[i] - H, nw, wa, pa1,
+                                        pa2)
             a_zero = False
-        _window_into(data[tb[i]], valid[tb[i]], yb[i] - H - max_lag, nb, wb)
-        if not same_a:
-            ga0, ga1 = _valid_run(wa, nw)
-        gb0, gb1 = _valid_run(wb, nb)
+        gb0, gb1 = _window_run_sums(data[tb[i]], valid[tb[i]], yb[i] - H - max_lag, nb, wb,
+                                    p1, p2)
         if ga0 < 0 or gb0 < 0:
             # a gap inside a window (an invalid sample): one lag at a time
             if a_zero:
@@ -100,27 +124,17 @@ def pair_scores(data, valid, ta, ya, tb, yb, halves, max_lag, lag_step, out):
                     else math.nan
             continue
         # gaps only at the ends: as zeros they add nothing to the cross products, and
-        # every lag's window of valid pairs is one run of samples
+        # every lag's window of valid pairs is one run of samples (NaN outside it)
         if not a_zero:
-            pa1[0] = 0.0
-            pa2[0] = 0.0
-            for w in range(nw):
-                v = wa[w]
-                if math.isnan(v):
-                    v = 0.0
-                    wa[w] = 0.0
-                pa1[w + 1] = pa1[w] + v
-                pa2[w + 1] = pa2[w] + v * v
+            for w in range(ga0):
+                wa[w] = 0.0
+            for w in range(ga1, nw):
+                wa[w] = 0.0
             a_zero = True
-        p1[0] = 0.0
-        p2[0] = 0.0
-        for w in range(nb):
-            v = wb[w]
-            if math.isnan(v):
-                v = 0.0
-                wb[w] = 0.0
-            p1[w + 1] = p1[w] + v
-            p2[w + 1] = p2[w] + v * v
+        for w in range(gb0):
+            wb[w] = 0.0
+        for w in range(gb1, nb):
+            wb[w] = 0.0
         if lag_step > 1:
             for w in range(nb):
                 wbp[w % lag_step, w // lag_step] = wb[w]

@@ -239,7 +239,7 @@ def _irls(ia, ib, rhs, w0, n, i_seed, z_seed, inner):
     ``z[i_seed] = z_seed`` held by a stiff spring. The normal matrix is banded (its
     half bandwidth is the largest pair distance): ``scipy.linalg.solveh_banded``,
     ~100x faster here than a general sparse factorisation on every reweighting."""
-    from scipy.linalg import solveh_banded
+    from scipy.linalg import LinAlgError, get_lapack_funcs, solveh_banded
 
     one = ia < 0
     ia_c = np.where(one, ib, ia)
@@ -252,6 +252,10 @@ def _irls(ia, ib, rhs, w0, n, i_seed, z_seed, inner):
     off = np.abs(ib2 - ia2)
     lo_i = np.minimum(ia2, ib2)
     flat = off * n + lo_i  # (band row, column) of each pair's off-diagonal term
+    # LAPACK's pbsv, which solveh_banded calls (but for a tridiagonal band: ptsv), looked
+    # up once and called on the fresh band and right-hand side of every reweighting
+    pbsv = get_lapack_funcs(("pbsv",), (np.zeros((1, 1)), np.zeros(1)))[0] \
+        if bw != 1 and n > 0 else None
     for _ in range(inner):
         # diagonal: every end of every row; off-diagonal (lower form): -w at (b, a)
         band = np.zeros((bw + 1) * n)
@@ -264,7 +268,14 @@ def _irls(ia, ib, rhs, w0, n, i_seed, z_seed, inner):
         rhs_v += 1e-6 * z_seed
         band[0, i_seed] += stiff
         rhs_v[i_seed] += stiff * z_seed
-        z = solveh_banded(band, rhs_v, lower=True, check_finite=False)
+        if pbsv is None:
+            z = solveh_banded(band, rhs_v, lower=True, check_finite=False)
+        else:
+            _c, z, info = pbsv(band, rhs_v, lower=1, overwrite_ab=1, overwrite_b=1)
+            if info > 0:
+                raise LinAlgError(f"{info}th leading minor not positive definite")
+            if info < 0:
+                raise ValueError(f"illegal value in {-info}th argument of internal pbsv")
         r = np.abs(z[ib] - np.where(one, 0.0, z[ia_c]) - rhs)
         hub = np.where(r <= HUBER, 1.0, HUBER / np.maximum(r, 1e-12))
         w_new = w0 * hub

@@ -17,23 +17,47 @@ from ._numba import jit, jit_inline
 
 
 @jit_inline
-def _valid_run(w, n):
-    """``(first, end)`` of the valid (non-NaN) samples of ``w[:n]`` when they form one
-    run (gaps only at the ends), else ``(-1, -1)``; ``(0, 0)``: none valid."""
+def _window_run_sums(row, vrow, y0, count, out, c1, c2):
+    """:func:`horizon._kernels_faults._window_into` (the same values, NaN kept), the
+    prefix sums of the window and of its squares with NaN as 0 (``c1``, ``c2``, size
+    ``count + 1``) and its run of valid samples, in one pass: ``(first, end)`` of the
+    valid (non-NaN) samples when they form one run (gaps only at the ends), else
+    ``(-1, -1)``; ``(0, 0)``: none valid."""
+    n = row.shape[0]
+    k0 = math.floor(y0)
+    u = y0 - k0
+    c1[0] = 0.0
+    c2[0] = 0.0
     first = -1
     end = -1
-    for i in range(n):
-        if not math.isnan(w[i]):
-            if first < 0:
-                first = i
-            elif end >= 0:
-                return -1, -1  # a valid sample after a gap: not one run
-        elif first >= 0 and end < 0:
-            end = i
+    broken = False
+    for i in range(count):
+        k = k0 + i
+        if k < 0 or k > n - 1 or (k == n - 1 and u > 0.0):
+            x = math.nan
+        elif k == n - 1:
+            x = row[k] if vrow[k] != 0 else math.nan
+        elif vrow[k] == 0 or vrow[k + 1] == 0:
+            x = math.nan
+        else:
+            x = (1.0 - u) * row[k] + u * row[k + 1]
+        out[i] = x
+        if math.isnan(x):
+            if first >= 0 and end < 0:
+                end = i
+            x = 0.0
+        elif first < 0:
+            first = i
+        elif end >= 0:
+            broken = True
+        c1[i + 1] = c1[i] + x
+        c2[i + 1] = c2[i] + x * x
+    if broken:
+        return -1, -1
     if first < 0:
         return 0, 0
     if end < 0:
-        end = n
+        end = count
     return first, end
 
 
@@ -67,37 +91,55 @@ def pair_scores(data, valid, ta, ya, tb, yb, halves, max_lag, lag_step, out):
     sab = np.empty(nl)
     acc = np.empty(nl)
     cnt = np.empty(nl, np.int64)
+    # a coarse scan (lag_step > 1) accumulates its cross products in a compact array
+    # over the trace-b window split by phase (sample m at [m % step, m // step]): the
+    # loop over the lags reads and writes contiguous memory; the products and their
+    # order are those of the one-lag-at-a-time sums
+    ncl = (nl - 1) // lag_step + 1
+    wbp = np.empty((lag_step, nb // lag_step + 1))
+    sabc = np.empty(ncl)
+    # the window of trace a (and its prefix sums) is kept from one pair to the next
+    # when the pair starts from the same trace and position (the seed reference, the
+    # near x far pairs of the fault crossing): ``a_zero`` says whether its NaNs have
+    # been set to 0 (the fast path), which the one-lag path must not see
+    a_zero = False
+    ga0 = 0
+    ga1 = 0
     for i in range(ta.shape[0]):
-        _window_into(data[ta[i]], valid[ta[i]], ya[i] - H, nw, wa)
-        _window_into(data[tb[i]], valid[tb[i]], yb[i] - H - max_lag, nb, wb)
-        ga0, ga1 = _valid_run(wa, nw)
-        gb0, gb1 = _valid_run(wb, nb)
+        same_a = i > 0 and ta[i] == ta[i - 1] and ya[i] == ya[i - 1]
+        # the windows, their runs of valid samples and their prefix sums in one pass
+        if not same_a:
+            ga0, ga1 = _window_run_sums(data[ta[i]], valid[ta[i]], ya[i] - H, nw, wa, pa1,
+                                        pa2)
+            a_zero = False
+        gb0, gb1 = _window_run_sums(data[tb[i]], valid[tb[i]], yb[i] - H - max_lag, nb, wb,
+                                    p1, p2)
         if ga0 < 0 or gb0 < 0:
             # a gap inside a window (an invalid sample): one lag at a time
+            if a_zero:
+                _window_into(data[ta[i]], valid[ta[i]], ya[i] - H, nw, wa)
+                a_zero = False
             for li in range(nl):
                 out[i, li] = _slow_lag(wa, wb, li, halves, H) if li % lag_step == 0 \
                     else math.nan
             continue
         # gaps only at the ends: as zeros they add nothing to the cross products, and
-        # every lag's window of valid pairs is one run of samples
-        pa1[0] = 0.0
-        pa2[0] = 0.0
-        for w in range(nw):
-            v = wa[w]
-            if math.isnan(v):
-                v = 0.0
+        # every lag's window of valid pairs is one run of samples (NaN outside it)
+        if not a_zero:
+            for w in range(ga0):
                 wa[w] = 0.0
-            pa1[w + 1] = pa1[w] + v
-            pa2[w + 1] = pa2[w] + v * v
-        p1[0] = 0.0
-        p2[0] = 0.0
-        for w in range(nb):
-            v = wb[w]
-            if math.isnan(v):
-                v = 0.0
-                wb[w] = 0.0
-            p1[w + 1] = p1[w] + v
-            p2[w + 1] = p2[w] + v * v
+            for w in range(ga1, nw):
+                wa[w] = 0.0
+            a_zero = True
+        for w in range(gb0):
+            wb[w] = 0.0
+        for w in range(gb1, nb):
+            wb[w] = 0.0
+        if lag_step > 1:
+            for w in range(nb):
+                wbp[w % lag_step, w // lag_step] = wb[w]
+            for j in range(ncl):
+                sabc[j] = 0.0
         for li in range(nl):
             sab[li] = 0.0
             acc[li] = 0.0
@@ -105,16 +147,37 @@ def pair_scores(data, valid, ta, ya, tb, yb, halves, max_lag, lag_step, out):
         prev = -1
         for k in range(nh):
             h = halves[k]
-            for w in range(H - h, H + h + 1):
-                if prev >= 0 and H - prev <= w <= H + prev:
-                    continue
-                aw = wa[w]
-                if lag_step == 1:
+            # the samples of this height not in the previous one, in ascending order:
+            # the whole window first, then the two rings either side of the previous
+            if prev < 0:
+                r0, r1, r2, r3 = H - h, H + h + 1, 0, 0
+            else:
+                r0, r1, r2, r3 = H - h, H - prev, H + prev + 1, H + h + 1
+            if lag_step == 1:
+                for w in range(r0, r1):
+                    aw = wa[w]
                     for li in range(nl):
                         sab[li] += aw * wb[w + li]
-                else:
-                    for li in range(0, nl, lag_step):
+                for w in range(r2, r3):
+                    aw = wa[w]
+                    for li in range(nl):
                         sab[li] += aw * wb[w + li]
+            else:
+                for w in range(r0, r1):
+                    aw = wa[w]
+                    ph = w % lag_step
+                    b0 = w // lag_step
+                    for j in range(ncl):
+                        sabc[j] += aw * wbp[ph, b0 + j]
+                for w in range(r2, r3):
+                    aw = wa[w]
+                    ph = w % lag_step
+                    b0 = w // lag_step
+                    for j in range(ncl):
+                        sabc[j] += aw * wbp[ph, b0 + j]
+            if lag_step > 1:
+                for j in range(ncl):
+                    sab[j * lag_step] = sabc[j]
             prev = h
             for li in range(0, nl, lag_step):
                 # the samples w of this height whose pair is valid at lag li

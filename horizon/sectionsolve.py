@@ -181,18 +181,21 @@ def _measure(data, valid, ta, ya, tb, yb, halves, max_lag, refine=None, lag_step
         # COARSE_TOP best coarse ones are scored too
         s = np.where(np.isfinite(out), out, -np.inf)
         top = np.argsort(-s, axis=1)[:, :COARSE_TOP]
-        rows = np.arange(ta.size)
-        for j in range(top.shape[1]):
-            li = top[:, j]
-            fin = np.isfinite(s[rows, li])
-            if not fin.any():
-                continue
-            nb = _scores(data, valid, ta[fin], ya[fin], tb[fin],
-                         yb[fin] + (li[fin] - max_lag), halves, 1)
-            for k, dl in ((0, -1), (2, 1)):
-                col = li[fin] + dl
-                ok = (col >= 0) & (col <= 2 * max_lag)
-                out[rows[fin][ok], col[ok]] = nb[ok, k]
+        # all the neighbours in one kernel call, pair by pair (the pairs of one row in a
+        # row: the kernel keeps the window of trace a), written back best lag first as
+        # one call per best lag would (where two overlap the later one stands)
+        rr, jj = np.nonzero(np.isfinite(np.take_along_axis(s, top, axis=1)))
+        if rr.size:
+            li_all = top[rr, jj]
+            nb_all = _scores(data, valid, ta[rr], ya[rr], tb[rr],
+                             yb[rr] + (li_all - max_lag), halves, 1)
+            for j in range(top.shape[1]):
+                m = jj == j
+                r_j, li, nb = rr[m], li_all[m], nb_all[m]
+                for k, dl in ((0, -1), (2, 1)):
+                    col = li + dl
+                    ok = (col >= 0) & (col <= 2 * max_lag)
+                    out[r_j[ok], col[ok]] = nb[ok, k]
     lag, s1, s2 = pair_best(out, max_lag)
     lead = np.where(np.isfinite(s2), s1 - s2, 1.0)
     w = np.where(np.isfinite(s1), np.maximum(s1, 0.0) ** 2 *
@@ -236,7 +239,7 @@ def _irls(ia, ib, rhs, w0, n, i_seed, z_seed, inner):
     ``z[i_seed] = z_seed`` held by a stiff spring. The normal matrix is banded (its
     half bandwidth is the largest pair distance): ``scipy.linalg.solveh_banded``,
     ~100x faster here than a general sparse factorisation on every reweighting."""
-    from scipy.linalg import solveh_banded
+    from scipy.linalg import LinAlgError, get_lapack_funcs, solveh_banded
 
     one = ia < 0
     ia_c = np.where(one, ib, ia)
@@ -249,6 +252,10 @@ def _irls(ia, ib, rhs, w0, n, i_seed, z_seed, inner):
     off = np.abs(ib2 - ia2)
     lo_i = np.minimum(ia2, ib2)
     flat = off * n + lo_i  # (band row, column) of each pair's off-diagonal term
+    # LAPACK's pbsv, which solveh_banded calls (but for a tridiagonal band: ptsv), looked
+    # up once and called on the fresh band and right-hand side of every reweighting
+    pbsv = get_lapack_funcs(("pbsv",), (np.zeros((1, 1)), np.zeros(1)))[0] \
+        if bw != 1 and n > 0 else None
     for _ in range(inner):
         # diagonal: every end of every row; off-diagonal (lower form): -w at (b, a)
         band = np.zeros((bw + 1) * n)
@@ -261,11 +268,20 @@ def _irls(ia, ib, rhs, w0, n, i_seed, z_seed, inner):
         rhs_v += 1e-6 * z_seed
         band[0, i_seed] += stiff
         rhs_v[i_seed] += stiff * z_seed
-        z = solveh_banded(band, rhs_v, lower=True, check_finite=False)
+        if pbsv is None:
+            z = solveh_banded(band, rhs_v, lower=True, check_finite=False)
+        else:
+            _c, z, info = pbsv(band, rhs_v, lower=1, overwrite_ab=1, overwrite_b=1)
+            if info > 0:
+                raise LinAlgError(f"{info}th leading minor not positive definite")
+            if info < 0:
+                raise ValueError(f"illegal value in {-info}th argument of internal pbsv")
         r = np.abs(z[ib] - np.where(one, 0.0, z[ia_c]) - rhs)
         hub = np.where(r <= HUBER, 1.0, HUBER / np.maximum(r, 1e-12))
         w_new = w0 * hub
-        if np.allclose(w_new, w, rtol=1e-3, atol=1e-9):
+        # np.allclose(w_new, w, rtol=1e-3, atol=1e-9) of finite weights (NaN: not close
+        # either way), without its checks and temporaries
+        if np.all(np.abs(w_new - w) <= 1e-9 + 1e-3 * np.abs(w)):
             break
         w = w_new
     r = np.abs(z[ib] - np.where(one, 0.0, z[ia_c]) - rhs)
@@ -339,21 +355,28 @@ def solve_section(data: np.ndarray, valid: np.ndarray, t_seed: int, y_seed: floa
         # trace pairs at several distances, on a grid that coarsens with the distance
         # (Wu & Fomel's multigrid correlations: a far pair adds little next to its
         # neighbour)
-        for g in GAPS:
-            if g >= n:
-                continue
-            ia = np.arange(0, n - g, max(1, g // STRIDE_DIV))
-            lag, w = _measure(data, valid, t[ia], z[ia], t[ia + g], z[ia + g], HALVES, L,
-                              REFINE_HALF, step)
-            A.append(ia)
-            B.append(ia + g)
-            rhs.append(z[ia + g] - z[ia] + lag)
-            w0.append(W_PAIR * w * max(1, g // STRIDE_DIV))
+        # (the pairs of all distances and the seed reference are measured in one call:
+        # every pair's lag and weight are its own)
+        gaps = [g for g in GAPS if g < n]
+        i_pairs = [np.arange(0, n - g, max(1, g // STRIDE_DIV)) for g in gaps]
         # the seed trace as a reference for every trace
         ia = np.arange(0, n, REF_STRIDE)
         ia = ia[ia != i_seed]
-        lag, w = _measure(data, valid, np.full(ia.size, t_seed), np.full(ia.size, y_seed),
-                          t[ia], z[ia], HALVES, L, REFINE_HALF, step)
+        m_ta = np.concatenate([t[i] for i in i_pairs] + [np.full(ia.size, t_seed)])
+        m_ya = np.concatenate([z[i] for i in i_pairs] + [np.full(ia.size, y_seed)])
+        m_tb = np.concatenate([t[i + g] for i, g in zip(i_pairs, gaps)] + [t[ia]])
+        m_yb = np.concatenate([z[i + g] for i, g in zip(i_pairs, gaps)] + [z[ia]])
+        lag_m, w_m = _measure(data, valid, m_ta, m_ya, m_tb, m_yb, HALVES, L, REFINE_HALF,
+                              step)
+        start = 0
+        for i_g, g in zip(i_pairs, gaps):
+            lag, w = lag_m[start: start + i_g.size], w_m[start: start + i_g.size]
+            start += i_g.size
+            A.append(i_g)
+            B.append(i_g + g)
+            rhs.append(z[i_g + g] - z[i_g] + lag)
+            w0.append(W_PAIR * w * max(1, g // STRIDE_DIV))
+        lag, w = lag_m[start:], w_m[start:]
         A.append(np.full(ia.size, -1))
         B.append(ia)
         rhs.append(z[ia] + lag)

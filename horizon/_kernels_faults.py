@@ -37,29 +37,22 @@ def _window_into(row, vrow, y0, count, out):
             out[i] = (1.0 - u) * row[k] + u * row[k + 1]
 
 
-@jit
-def lag_ncc(data, valid, ta, ya, tb, yb, half, max_lag, out):
-    """Pearson correlation of two tall windows as a function of the lag.
+@jit_inline
+def _has_nan(w, n):
+    """Whether any of ``w[:n]`` is NaN."""
+    for i in range(n):
+        if math.isnan(w[i]):
+            return True
+    return False
 
-    ``out[l + max_lag]`` (``l = -max_lag .. max_lag``) is the correlation between the
-    ``2 half + 1`` samples of trace ``ta`` centred at ``ya`` and those of trace ``tb``
-    centred at ``yb + l`` (linear interpolation; samples outside the trace or invalid in
-    either window are left out). NaN where fewer than ``half + 1`` samples remain or a
-    window is flat. ``data``, ``valid``: (n_along, n_across) float64 / uint8.
-    """
-    ra = data[ta]
-    rb = data[tb]
-    va = valid[ta]
-    vb = valid[tb]
-    nw = 2 * half + 1
-    nb = nw + 2 * max_lag
-    wa = np.empty(nw)
-    _window_into(ra, va, ya - half, nw, wa)
-    # the lags are whole samples: every window of trace b is a slice of one row of
-    # samples interpolated once at the fractional part of yb
-    wb = np.empty(nb)
-    _window_into(rb, vb, yb - half - max_lag, nb, wb)
-    for li in range(2 * max_lag + 1):
+
+@jit_inline
+def _sums_masked(wa, wb, nw, nl, S, mm):
+    """Per lag ``li``, the sums of the samples pairs of ``wa[:nw]`` and ``wb[li: li +
+    nw]`` where neither is NaN, one lag at a time: ``S[0..4, li]`` = sum a, sum b, sum
+    a^2, sum b^2, sum a b (ascending sample), ``mm[li]`` the number of pairs (as a
+    float64: exact)."""
+    for li in range(nl):
         sa = 0.0
         sb = 0.0
         saa = 0.0
@@ -77,15 +70,108 @@ def lag_ncc(data, valid, ta, ya, tb, yb, half, max_lag, out):
             sbb += b * b
             sab += a * b
             m += 1
+        S[0, li] = sa
+        S[1, li] = sb
+        S[2, li] = saa
+        S[3, li] = sbb
+        S[4, li] = sab
+        mm[li] = m
+
+
+@jit_inline
+def _b_sums(wb, nw, nl, S):
+    """``S[1, li]``, ``S[3, li]`` of :func:`_sums_masked` for a ``wb`` without NaN: the
+    same sums in the same order (ascending sample), one accumulator per lag and the lags
+    innermost (they vectorise; no sum is reordered)."""
+    for li in range(nl):
+        S[1, li] = 0.0
+        S[3, li] = 0.0
+    for w in range(nw):
+        for li in range(nl):
+            b = wb[w + li]
+            S[1, li] += b
+            S[3, li] += b * b
+
+
+@jit_inline
+def _sums_clean(wa, wb, nw, nl, S, mm):
+    """The rest of :func:`_sums_masked` (``S[0]``, ``S[2]``, ``S[4]``, ``mm``) for
+    windows without NaN, the lags innermost; ``S[1]``, ``S[3]`` from :func:`_b_sums`."""
+    sa = 0.0
+    saa = 0.0
+    for li in range(nl):
+        S[4, li] = 0.0
+    for w in range(nw):
+        a = wa[w]
+        sa += a
+        saa += a * a
+        for li in range(nl):
+            S[4, li] += a * wb[w + li]
+    for li in range(nl):
+        S[0, li] = sa
+        S[2, li] = saa
+        mm[li] = nw
+
+
+@jit_inline
+def _ncc_finish(S, mm, half, nl, out):
+    """``out[li]``: the correlation from the sums of :func:`_sums_masked`; NaN where
+    fewer than ``half + 1`` pairs or a window is flat."""
+    for li in range(nl):
+        m = mm[li]
         if m < half + 1:
             out[li] = math.nan
             continue
-        ca = saa - sa * sa / m
-        cb = sbb - sb * sb / m
+        sa = S[0, li]
+        sb = S[1, li]
+        ca = S[2, li] - sa * sa / m
+        cb = S[3, li] - sb * sb / m
         if ca <= 1e-12 or cb <= 1e-12:
             out[li] = math.nan
             continue
-        out[li] = (sab - sa * sb / m) / math.sqrt(ca * cb)
+        out[li] = (S[4, li] - sa * sb / m) / math.sqrt(ca * cb)
+
+
+#: Fewest lags for which the lag-innermost sums (:func:`_sums_clean`) are used
+MIN_CLEAN_LAGS = 4
+
+
+@jit_inline
+def _lag_ncc_work(data, valid, ta, ya, tb, yb, half, max_lag, out, wa, wb, S, mm):
+    """:func:`lag_ncc` with work arrays: ``wa`` (>= 2 half + 1), ``wb`` (>= 2 half + 1 +
+    2 max_lag), ``S`` (5, >= 2 max_lag + 1), ``mm`` (>= 2 max_lag + 1), float64."""
+    nw = 2 * half + 1
+    nl = 2 * max_lag + 1
+    nb = nw + 2 * max_lag
+    _window_into(data[ta], valid[ta], ya - half, nw, wa)
+    # the lags are whole samples: every window of trace b is a slice of one row of
+    # samples interpolated once at the fractional part of yb
+    _window_into(data[tb], valid[tb], yb - half - max_lag, nb, wb)
+    if nl >= MIN_CLEAN_LAGS and not _has_nan(wa, nw) and not _has_nan(wb, nb):
+        _b_sums(wb, nw, nl, S)
+        _sums_clean(wa, wb, nw, nl, S, mm)
+    else:
+        _sums_masked(wa, wb, nw, nl, S, mm)
+    _ncc_finish(S, mm, half, nl, out)
+
+
+@jit
+def lag_ncc(data, valid, ta, ya, tb, yb, half, max_lag, out):
+    """Pearson correlation of two tall windows as a function of the lag.
+
+    ``out[l + max_lag]`` (``l = -max_lag .. max_lag``) is the correlation between the
+    ``2 half + 1`` samples of trace ``ta`` centred at ``ya`` and those of trace ``tb``
+    centred at ``yb + l`` (linear interpolation; samples outside the trace or invalid in
+    either window are left out). NaN where fewer than ``half + 1`` samples remain or a
+    window is flat. ``data``, ``valid``: (n_along, n_across) float64 / uint8.
+    """
+    nw = 2 * half + 1
+    nl = 2 * max_lag + 1
+    # two allocations per call, as many as before the work arrays were shared
+    w = np.empty(2 * nw + 2 * max_lag)
+    S = np.empty((6, nl))
+    _lag_ncc_work(data, valid, ta, ya, tb, yb, half, max_lag, out, w[:nw], w[nw:], S[:5],
+                  S[5])
 
 
 @jit
@@ -97,20 +183,51 @@ def consensus_scores(data, valid, near_t, near_y, far_t, far_y, halves, max_lag,
     (NaN terms skipped), ``count[f, l + max_lag]`` the number of terms summed.
     ``far_y`` is where the horizon would be on the far trace without a fault (the
     near-side trend); the lag of the best summed score is the throw.
+
+    Every term is the value of :func:`lag_ncc`, bit for bit: the far window of a height
+    and its per-lag sums are shared by all near traces (the same sums in the same
+    order), and the terms are added in the order (near trace, height).
     """
     nl = 2 * max_lag + 1
-    tmp = np.empty(nl)
+    n_near = near_t.shape[0]
+    nh = halves.shape[0]
+    hmax = 0
+    for h in range(nh):
+        hmax = max(hmax, halves[h])
+    wa = np.empty(2 * hmax + 1)
+    wb = np.empty(2 * hmax + 1 + 2 * max_lag)
+    S = np.empty((5, nl))  # the far window's sums (rows 1, 3) are kept across near traces
+    Sm = np.empty((5, nl))
+    mm = np.empty(nl)
+    terms = np.empty((n_near, nh, nl))
     for f in range(far_t.shape[0]):
+        rb = data[far_t[f]]
+        vb = valid[far_t[f]]
+        for h in range(nh):
+            half = halves[h]
+            nw = 2 * half + 1
+            nb = nw + 2 * max_lag
+            _window_into(rb, vb, far_y[f] - half - max_lag, nb, wb)
+            b_clean = nl >= MIN_CLEAN_LAGS and not _has_nan(wb, nb)
+            if b_clean:
+                _b_sums(wb, nw, nl, S)
+            for i in range(n_near):
+                _window_into(data[near_t[i]], valid[near_t[i]], near_y[i] - half, nw, wa)
+                if b_clean and not _has_nan(wa, nw):
+                    _sums_clean(wa, wb, nw, nl, S, mm)
+                    _ncc_finish(S, mm, half, nl, terms[i, h])
+                else:
+                    _sums_masked(wa, wb, nw, nl, Sm, mm)
+                    _ncc_finish(Sm, mm, half, nl, terms[i, h])
         for li in range(nl):
             out[f, li] = 0.0
             count[f, li] = 0
-        for i in range(near_t.shape[0]):
-            for h in range(halves.shape[0]):
-                lag_ncc(data, valid, near_t[i], near_y[i], far_t[f], far_y[f], halves[h],
-                        max_lag, tmp)
+        for i in range(n_near):
+            for h in range(nh):
                 for li in range(nl):
-                    if not math.isnan(tmp[li]):
-                        out[f, li] += tmp[li]
+                    v = terms[i, h, li]
+                    if not math.isnan(v):
+                        out[f, li] += v
                         count[f, li] += 1
 
 
@@ -121,6 +238,14 @@ def lag0_scores(data, valid, pos, gaps, halves, k_start, out):
     cheap first pass of :func:`path_consistency`."""
     n = pos.shape[0]
     one = np.empty(1)
+    hmax = 0
+    for h in range(halves.shape[0]):
+        hmax = max(hmax, halves[h])
+    wa = np.empty(2 * hmax + 1)
+    wb = np.empty(2 * hmax + 1)
+    S = np.empty((5, 1))
+    mm = np.empty(1)
+    zero = np.int64(0)
     for k in range(n):
         out[k] = math.nan
         if k < k_start:
@@ -133,7 +258,8 @@ def lag0_scores(data, valid, pos, gaps, halves, k_start, out):
             if a < 0 or b >= n or math.isnan(pos[a]) or math.isnan(pos[b]):
                 continue
             for h in range(halves.shape[0]):
-                lag_ncc(data, valid, a, pos[a], b, pos[b], halves[h], np.int64(0), one)
+                _lag_ncc_work(data, valid, a, pos[a], b, pos[b], halves[h], zero, one, wa,
+                              wb, S, mm)
                 if not math.isnan(one[0]):
                     s0 += one[0]
                     c0 += 1.0
@@ -159,6 +285,13 @@ def path_consistency(data, valid, pos, gaps, halves, max_lag, todo, best_lag, ga
     tmp = np.empty(nl)
     tot = np.empty(nl)
     cnt = np.empty(nl)
+    hmax = 0
+    for h in range(halves.shape[0]):
+        hmax = max(hmax, halves[h])
+    wa = np.empty(2 * hmax + 1)
+    wb = np.empty(2 * hmax + 1 + 2 * max_lag)
+    S = np.empty((5, nl))
+    mm = np.empty(nl)
     for k in range(n):
         best_lag[k] = 0
         gain[k] = 0.0
@@ -176,7 +309,8 @@ def path_consistency(data, valid, pos, gaps, halves, max_lag, todo, best_lag, ga
             if math.isnan(pos[a]) or math.isnan(pos[b]):
                 continue
             for h in range(halves.shape[0]):
-                lag_ncc(data, valid, a, pos[a], b, pos[b], halves[h], max_lag, tmp)
+                _lag_ncc_work(data, valid, a, pos[a], b, pos[b], halves[h], max_lag, tmp,
+                              wa, wb, S, mm)
                 for li in range(nl):
                     if not math.isnan(tmp[li]):
                         tot[li] += tmp[li]

@@ -61,6 +61,40 @@ def test_consensus_scores_match_reference(section):
     np.testing.assert_array_equal(cnt, rc)
 
 
+@pytest.mark.parametrize("max_lag", [1, 2, 12])
+def test_consensus_scores_are_the_sum_of_lag_ncc(max_lag):
+    """Every term of the consensus is lag_ncc's value bit for bit, whichever way the
+    kernel sums it (far-window sums shared by the near traces when no sample is missing,
+    one lag at a time otherwise), added in the order (near trace, height)."""
+    rng = np.random.default_rng(7)
+    d = rng.standard_normal((20, 140))
+    v = np.ones(d.shape, np.uint8)
+    v[4, 70] = 0  # an invalid sample inside a window
+    near_t = np.array([2, 4, 11])
+    near_y = np.array([70.2, 66.0, 71.7])
+    far_t = np.array([4, 6, 15, 17, 19])
+    far_y = np.array([68.4, 70.0, 12.5, 71.1, 131.0])  # window ends off the trace too
+    halves = np.array([8, 14, 20])
+    nl = 2 * max_lag + 1
+    out = np.empty((5, nl))
+    cnt = np.empty((5, nl), np.int64)
+    KF.consensus_scores(d, v, near_t, near_y, far_t, far_y, halves, max_lag, out, cnt)
+    tmp = np.empty(nl)
+    for f in range(5):
+        tot = np.zeros(nl)
+        n = np.zeros(nl, np.int64)
+        for i in range(3):
+            for h in halves:
+                KF.lag_ncc(d, v, near_t[i], near_y[i], far_t[f], far_y[f], h, max_lag, tmp)
+                ok = np.isfinite(tmp)
+                tot[ok] += tmp[ok]
+                n += ok
+        assert np.array_equal(out[f], tot) and np.array_equal(cnt[f], n)
+    ro, rc = R.consensus_scores_ref(d, v, near_t, near_y, far_t, far_y, halves, max_lag)
+    np.testing.assert_allclose(out, ro, atol=1e-12)
+    np.testing.assert_array_equal(cnt, rc)
+
+
 def test_path_checks_match_reference(section):
     d, v = section
     pos = 45.0 + 0.3 * np.arange(16)

@@ -38,15 +38,6 @@ def _window_into(row, vrow, y0, count, out):
 
 
 @jit_inline
-def _has_nan(w, n):
-    """Whether any of ``w[:n]`` is NaN."""
-    for i in range(n):
-        if math.isnan(w[i]):
-            return True
-    return False
-
-
-@jit_inline
 def _sums_masked(wa, wb, nw, nl, S, mm):
     """Per lag ``li``, the sums of the samples pairs of ``wa[:nw]`` and ``wb[li: li +
     nw]`` where neither is NaN, one lag at a time: ``S[0..4, li]`` = sum a, sum b, sum
@@ -79,10 +70,32 @@ def _sums_masked(wa, wb, nw, nl, S, mm):
 
 
 @jit_inline
-def _b_sums(wb, nw, nl, S):
-    """``S[1, li]``, ``S[3, li]`` of :func:`_sums_masked` for a ``wb`` without NaN: the
-    same sums in the same order (ascending sample), one accumulator per lag and the lags
-    innermost (they vectorise; no sum is reordered)."""
+def _zero_gaps(w, n, mask):
+    """The NaN of ``w[:n]`` set to 0 in place, ``mask[i]`` 1.0 where ``w[i]`` was a
+    number and 0.0 where NaN; whether none was NaN."""
+    full = True
+    for i in range(n):
+        if math.isnan(w[i]):
+            w[i] = 0.0
+            mask[i] = 0.0
+            full = False
+        else:
+            mask[i] = 1.0
+    return full
+
+
+# The lag-innermost sums below give the sums of :func:`_sums_masked` bit for bit: every
+# lag has its own accumulators, each summed in ascending sample order, and every term
+# is that of the one-lag loop (``x + 0`` and ``x * 1`` are exact, so a pair with a NaN
+# adds nothing; a product is always formed from values that vary with the lag, so it is
+# fused into the sum as in the one-lag loop -- a loop-invariant ``a * a`` would be
+# hoisted and added unfused, one rounding more). The lags vectorise.
+
+
+@jit_inline
+def _b_sums_full(wb, nw, nl, S):
+    """``S[1, li]``, ``S[3, li]`` (sum b, sum b^2) of :func:`_sums_masked` for windows
+    without NaN."""
     for li in range(nl):
         S[1, li] = 0.0
         S[3, li] = 0.0
@@ -94,9 +107,10 @@ def _b_sums(wb, nw, nl, S):
 
 
 @jit_inline
-def _sums_clean(wa, wb, nw, nl, S, mm):
-    """The rest of :func:`_sums_masked` (``S[0]``, ``S[2]``, ``S[4]``, ``mm``) for
-    windows without NaN, the lags innermost; ``S[1]``, ``S[3]`` from :func:`_b_sums`."""
+def _a_sums_full(wa, wb, nw, nl, S, mm):
+    """``S[0]``, ``S[2]``, ``S[4]`` (sum a, sum a^2, sum a b) and ``mm`` of
+    :func:`_sums_masked` for windows without NaN: the sums of ``wa`` are the same for
+    every lag (one scalar each)."""
     sa = 0.0
     saa = 0.0
     for li in range(nl):
@@ -111,6 +125,40 @@ def _sums_clean(wa, wb, nw, nl, S, mm):
         S[0, li] = sa
         S[2, li] = saa
         mm[li] = nw
+
+
+@jit_inline
+def _b_sums_gaps(wb, mb, ma, nw, nl, S, mm):
+    """``S[1]``, ``S[3]`` and ``mm`` of :func:`_sums_masked` for windows with NaN set
+    to 0 and masks ``ma``, ``mb`` (:func:`_zero_gaps`)."""
+    for li in range(nl):
+        S[1, li] = 0.0
+        S[3, li] = 0.0
+        mm[li] = 0.0
+    for w in range(nw):
+        c = ma[w]
+        for li in range(nl):
+            b = wb[w + li] * c
+            S[1, li] += b
+            S[3, li] += b * b
+            mm[li] += mb[w + li] * c
+
+
+@jit_inline
+def _a_sums_gaps(wa, wb, mb, nw, nl, S):
+    """``S[0]``, ``S[2]``, ``S[4]`` of :func:`_sums_masked` for windows with NaN set to
+    0 and the mask ``mb`` of ``wb`` (:func:`_zero_gaps`)."""
+    for li in range(nl):
+        S[0, li] = 0.0
+        S[2, li] = 0.0
+        S[4, li] = 0.0
+    for w in range(nw):
+        a = wa[w]
+        for li in range(nl):
+            t = a * mb[w + li]
+            S[0, li] += t
+            S[2, li] += a * t
+            S[4, li] += a * wb[w + li]
 
 
 @jit_inline
@@ -132,14 +180,15 @@ def _ncc_finish(S, mm, half, nl, out):
         out[li] = (S[4, li] - sa * sb / m) / math.sqrt(ca * cb)
 
 
-#: Fewest lags for which the lag-innermost sums (:func:`_sums_clean`) are used
+#: Fewest lags for which the lag-innermost sums are used (below: :func:`_sums_masked`)
 MIN_CLEAN_LAGS = 4
 
 
 @jit_inline
-def _lag_ncc_work(data, valid, ta, ya, tb, yb, half, max_lag, out, wa, wb, S, mm):
-    """:func:`lag_ncc` with work arrays: ``wa`` (>= 2 half + 1), ``wb`` (>= 2 half + 1 +
-    2 max_lag), ``S`` (5, >= 2 max_lag + 1), ``mm`` (>= 2 max_lag + 1), float64."""
+def _lag_ncc_work(data, valid, ta, ya, tb, yb, half, max_lag, out, wa, wb, ma, mb, S, mm):
+    """:func:`lag_ncc` with work arrays: ``wa``, ``ma`` (>= 2 half + 1), ``wb``, ``mb``
+    (>= 2 half + 1 + 2 max_lag), ``S`` (5, >= 2 max_lag + 1), ``mm`` (>= 2 max_lag +
+    1), float64."""
     nw = 2 * half + 1
     nl = 2 * max_lag + 1
     nb = nw + 2 * max_lag
@@ -147,11 +196,17 @@ def _lag_ncc_work(data, valid, ta, ya, tb, yb, half, max_lag, out, wa, wb, S, mm
     # the lags are whole samples: every window of trace b is a slice of one row of
     # samples interpolated once at the fractional part of yb
     _window_into(data[tb], valid[tb], yb - half - max_lag, nb, wb)
-    if nl >= MIN_CLEAN_LAGS and not _has_nan(wa, nw) and not _has_nan(wb, nb):
-        _b_sums(wb, nw, nl, S)
-        _sums_clean(wa, wb, nw, nl, S, mm)
-    else:
+    if nl < MIN_CLEAN_LAGS:
         _sums_masked(wa, wb, nw, nl, S, mm)
+    else:
+        full_a = _zero_gaps(wa, nw, ma)
+        full_b = _zero_gaps(wb, nb, mb)
+        if full_a and full_b:
+            _b_sums_full(wb, nw, nl, S)
+            _a_sums_full(wa, wb, nw, nl, S, mm)
+        else:
+            _b_sums_gaps(wb, mb, ma, nw, nl, S, mm)
+            _a_sums_gaps(wa, wb, mb, nw, nl, S)
     _ncc_finish(S, mm, half, nl, out)
 
 
@@ -167,11 +222,12 @@ def lag_ncc(data, valid, ta, ya, tb, yb, half, max_lag, out):
     """
     nw = 2 * half + 1
     nl = 2 * max_lag + 1
+    nb = nw + 2 * max_lag
     # two allocations per call, as many as before the work arrays were shared
-    w = np.empty(2 * nw + 2 * max_lag)
+    w = np.empty(2 * (nw + nb))
     S = np.empty((6, nl))
-    _lag_ncc_work(data, valid, ta, ya, tb, yb, half, max_lag, out, w[:nw], w[nw:], S[:5],
-                  S[5])
+    _lag_ncc_work(data, valid, ta, ya, tb, yb, half, max_lag, out, w[:nw], w[nw: nw + nb],
+                  w[nw + nb: 2 * nw + nb], w[2 * nw + nb:], S[:5], S[5])
 
 
 @jit
@@ -185,8 +241,9 @@ def consensus_scores(data, valid, near_t, near_y, far_t, far_y, halves, max_lag,
     near-side trend); the lag of the best summed score is the throw.
 
     Every term is the value of :func:`lag_ncc`, bit for bit: the far window of a height
-    and its per-lag sums are shared by all near traces (the same sums in the same
-    order), and the terms are added in the order (near trace, height).
+    and its per-lag sums are shared by all near traces whose window has no NaN (the
+    same sums in the same order), and the terms are added in the order (near trace,
+    height).
     """
     nl = 2 * max_lag + 1
     n_near = near_t.shape[0]
@@ -194,11 +251,16 @@ def consensus_scores(data, valid, near_t, near_y, far_t, far_y, halves, max_lag,
     hmax = 0
     for h in range(nh):
         hmax = max(hmax, halves[h])
-    wa = np.empty(2 * hmax + 1)
-    wb = np.empty(2 * hmax + 1 + 2 * max_lag)
-    S = np.empty((5, nl))  # the far window's sums (rows 1, 3) are kept across near traces
-    Sm = np.empty((5, nl))
+    nw_max = 2 * hmax + 1
+    wa = np.empty(nw_max)
+    ma = np.empty(nw_max)
+    ones = np.ones(nw_max)
+    wb = np.empty(nw_max + 2 * max_lag)
+    mb = np.empty(nw_max + 2 * max_lag)
+    S = np.empty((5, nl))  # the far window's sums (rows 1, 3, mm) kept across near traces
     mm = np.empty(nl)
+    Sm = np.empty((5, nl))
+    mmm = np.empty(nl)
     terms = np.empty((n_near, nh, nl))
     for f in range(far_t.shape[0]):
         rb = data[far_t[f]]
@@ -208,17 +270,29 @@ def consensus_scores(data, valid, near_t, near_y, far_t, far_y, halves, max_lag,
             nw = 2 * half + 1
             nb = nw + 2 * max_lag
             _window_into(rb, vb, far_y[f] - half - max_lag, nb, wb)
-            b_clean = nl >= MIN_CLEAN_LAGS and not _has_nan(wb, nb)
-            if b_clean:
-                _b_sums(wb, nw, nl, S)
+            full_b = True
+            if nl >= MIN_CLEAN_LAGS:
+                full_b = _zero_gaps(wb, nb, mb)
+                # the far window's sums against a near window without NaN
+                if full_b:
+                    _b_sums_full(wb, nw, nl, S)
+                else:
+                    _b_sums_gaps(wb, mb, ones, nw, nl, S, mm)
             for i in range(n_near):
                 _window_into(data[near_t[i]], valid[near_t[i]], near_y[i] - half, nw, wa)
-                if b_clean and not _has_nan(wa, nw):
-                    _sums_clean(wa, wb, nw, nl, S, mm)
+                if nl < MIN_CLEAN_LAGS:
+                    _sums_masked(wa, wb, nw, nl, Sm, mmm)
+                    _ncc_finish(Sm, mmm, half, nl, terms[i, h])
+                elif _zero_gaps(wa, nw, ma):
+                    if full_b:
+                        _a_sums_full(wa, wb, nw, nl, S, mm)
+                    else:
+                        _a_sums_gaps(wa, wb, mb, nw, nl, S)
                     _ncc_finish(S, mm, half, nl, terms[i, h])
                 else:
-                    _sums_masked(wa, wb, nw, nl, Sm, mm)
-                    _ncc_finish(Sm, mm, half, nl, terms[i, h])
+                    _b_sums_gaps(wb, mb, ma, nw, nl, Sm, mmm)
+                    _a_sums_gaps(wa, wb, mb, nw, nl, Sm)
+                    _ncc_finish(Sm, mmm, half, nl, terms[i, h])
         for li in range(nl):
             out[f, li] = 0.0
             count[f, li] = 0
@@ -259,7 +333,7 @@ def lag0_scores(data, valid, pos, gaps, halves, k_start, out):
                 continue
             for h in range(halves.shape[0]):
                 _lag_ncc_work(data, valid, a, pos[a], b, pos[b], halves[h], zero, one, wa,
-                              wb, S, mm)
+                              wb, wa, wb, S, mm)
                 if not math.isnan(one[0]):
                     s0 += one[0]
                     c0 += 1.0
@@ -289,7 +363,9 @@ def path_consistency(data, valid, pos, gaps, halves, max_lag, todo, best_lag, ga
     for h in range(halves.shape[0]):
         hmax = max(hmax, halves[h])
     wa = np.empty(2 * hmax + 1)
+    ma = np.empty(2 * hmax + 1)
     wb = np.empty(2 * hmax + 1 + 2 * max_lag)
+    mb = np.empty(2 * hmax + 1 + 2 * max_lag)
     S = np.empty((5, nl))
     mm = np.empty(nl)
     for k in range(n):
@@ -310,7 +386,7 @@ def path_consistency(data, valid, pos, gaps, halves, max_lag, todo, best_lag, ga
                 continue
             for h in range(halves.shape[0]):
                 _lag_ncc_work(data, valid, a, pos[a], b, pos[b], halves[h], max_lag, tmp,
-                              wa, wb, S, mm)
+                              wa, wb, ma, mb, S, mm)
                 for li in range(nl):
                     if not math.isnan(tmp[li]):
                         tot[li] += tmp[li]

@@ -25,7 +25,7 @@ def main() -> int:
 
     s = seismic_section(160, 220, seed=0)
     v = seismic_volume(16, 16, 120, n_reflectors=3, seed=0)
-    p = particle_stack(20, 32, seed=0)
+    p = particle_stack(20, 32, rng=0)
     stages.append(("data", cpu() - t))
     t = cpu()
     horizon.trace_curve(s.data, (60, float(s.horizons[2, 60])), axis=0,

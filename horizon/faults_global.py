@@ -22,6 +22,9 @@ realistic dev set).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
 import numpy as np
 
 from . import faults
@@ -222,6 +225,7 @@ def _global_step(data, valid, runs, t_seed, y_seed, p, retrace, snap, jumps):
     sol = SS.solve_section(data, valid, t_seed, float(y_seed), z[lo: hi + 1], lo, hi,
                            max_lag)
     halves = np.asarray(faults.HALVES, np.int64)
+    sec = _Section(data, valid, t_seed, y_seed, halves, max_lag, p, retrace, snap, sol)
     for name in ("forward", "backward"):
         run = runs.get(name)
         if run is None:
@@ -246,8 +250,7 @@ def _global_step(data, valid, runs, t_seed, y_seed, p, retrace, snap, jumps):
             settled = any(q.direction == d and q.info.get("source") != "global" and
                           not q.split and k0 - GLOBAL_RUN <= abs(q.zone[1] - t_seed) <=
                           kb + GLOBAL_RUN for q in jumps)
-            j = _global_decide(data, valid, run, t_seed, y_seed, d, k0, kb, zg, halves,
-                               max_lag, p, retrace, snap, sol,
+            j = _global_decide(sec, run, d, k0, kb, zg,
                                GLOBAL_SURE if settled else GLOBAL_MARGIN)
             if settled and (j is None or not j.retraced):
                 # the settled crossing stands: past it the solve is on another reflector
@@ -269,8 +272,26 @@ def _global_step(data, valid, runs, t_seed, y_seed, p, retrace, snap, jumps):
     return jumps
 
 
-def _global_candidates(data, valid, run, t_seed, y_seed, d, ka, kb, zg, halves, max_lag,
-                       snap, sol):
+class _Section(NamedTuple):
+    """What every decision of one section's global step reads: the section ``data``
+    (n_along, n_samples) and its ``valid`` mask, the seed (``t_seed`` trace, ``y_seed``
+    sample), the consensus window half-heights ``halves`` and ``max_lag`` (samples), the
+    parameters ``p``, the caller's ``retrace`` / ``snap``, and the solve ``sol``
+    (:class:`horizon.sectionsolve.SectionSolution`)."""
+
+    data: np.ndarray
+    valid: np.ndarray
+    t_seed: int
+    y_seed: float
+    halves: np.ndarray
+    max_lag: int
+    p: Any
+    retrace: Callable
+    snap: Callable
+    sol: Any
+
+
+def _global_candidates(sec: _Section, run, d, ka, kb, zg):
     """The candidate far sides where the path and the solve part: ``None`` or
     ``(near_t, near_y, far, far_t, ys, s_c, votes, same, cands)``; ``ys[0]`` is the path,
     ``ys[i]`` the far traces placed on the event at the solve's shape plus the offset
@@ -280,6 +301,8 @@ def _global_candidates(data, valid, run, t_seed, y_seed, d, ka, kb, zg, halves, 
     measurements that agree with them (:meth:`SectionSolution.votes`), ``same``
     whether they are the path (within 1 sample on 4 of 5 far traces)."""
     from . import sectionsolve as SS
+
+    data, valid, t_seed, y_seed, halves, max_lag, _p, _retrace, snap, sol = sec
 
     pos = run["pos"]
     n = run["n_pts"]
@@ -329,16 +352,15 @@ def _global_candidates(data, valid, run, t_seed, y_seed, d, ka, kb, zg, halves, 
     return near_t, near_y, far, far_t, ys, s_c, votes, same, cands
 
 
-def _global_decide(data, valid, run, t_seed, y_seed, d, k0, kb, zg, halves, max_lag, p,
-                   retrace, snap, sol, need=GLOBAL_MARGIN):
+def _global_decide(sec: _Section, run, d, k0, kb, zg, need=GLOBAL_MARGIN):
     """Where the path and the solve part (from step ``k0``, settled at ``kb``): follow
     the best candidate (:func:`_global_candidates`) -- retrace from it and splice --,
     flag a split, or let the path stand (None). Returns a Jump (steps in ``zone``)."""
+    data, _valid, t_seed, _y_seed, _halves, _max_lag, p, retrace, _snap, _sol = sec
     pos = run["pos"]
     n = run["n_pts"]
     ka = max(k0 - 1, 0)
-    got = _global_candidates(data, valid, run, t_seed, y_seed, d, ka, kb, zg, halves,
-                             max_lag, snap, sol)
+    got = _global_candidates(sec, run, d, ka, kb, zg)
     if got is None:
         return None
     near_t, near_y, _far, _far_t, ys, s_c, votes, same, cands = got

@@ -143,29 +143,12 @@ def trace_free(image, seed, *, params: TraceParams | None = None, scale=None,
     _warn_crs(ras)
     if params is not None and not isinstance(params, TraceParams):
         raise ParameterError(f"params must be a TraceParams; got {type(params).__name__}")
-    width = None
-    if scale is not None and scale != "auto":
-        try:
-            width = float(scale)
-        except (TypeError, ValueError):
-            raise ParameterError(f"scale={scale!r}: expected a feature width in pixels "
-                                 "or 'auto'") from None
-        if not (math.isfinite(width) and 1.0 <= width <= 128.0):
-            raise ParameterError(f"scale={scale!r}: expected a feature width in pixels "
-                                 "between 1 and 128, or 'auto'")
+    width = _scale_width(scale)
     r0, c0 = _seed_index(ras, seed)
     seed_in = (r0, c0)
     feat = measure_feature(None, (r0, c0), weights=band_weights, width=width, kind=feature,
                            channel=channel, _raster=ras)
-    if params is None:
-        p = derived_params(feat)
-        params_source = "raster defaults (TraceParams.lines, scaled to the feature)"
-    elif scale is not None:
-        p = derived_params(feat, params)
-        params_source = "given, scaled to the feature"
-    else:
-        p = params
-        params_source = "given"
+    p, params_source = _choose_params(feat, params, scale)
     if p.spline_degree == 0:
         warnings.warn("spline_degree=0 has no gradient; use 2 or 3", HorizonWarning,
                       stacklevel=2)
@@ -176,18 +159,7 @@ def trace_free(image, seed, *, params: TraceParams | None = None, scale=None,
         r0 = min(max(r0 - feat.offset * feat.tangent[1], 0.0), ras.h - 1.0)
         c0 = min(max(c0 + feat.offset * feat.tangent[0], 0.0), ras.w - 1.0)
     r0, c0 = tr.snap_seed(r0, c0)
-    T0 = np.array(feat.tangent, dtype=float)
-    branches = {}
-    stop = {"forward": "not traced", "backward": "not traced"}
-    if p.direction in ("both", "forward"):
-        branches["forward"], stop["forward"] = tr.branch(np.array([r0, c0]), T0, None)
-    if p.direction in ("both", "backward"):
-        if stop["forward"] == "loop" and tr.closed_at_seed:
-            stop["backward"] = "not traced"
-        else:
-            other = branches.get("forward")
-            branches["backward"], stop["backward"] = tr.branch(np.array([r0, c0]), -T0,
-                                                               other)
+    branches, stop = _trace_branches(tr, r0, c0, np.array(feat.tangent, dtype=float), p)
     _check_not_stuck_at_edge(ras, tr, branches, stop, seed_in, (r0, c0), p)
     curve = _assemble(ras, tr, branches, stop, (r0, c0), feat, p)
     x0, y0 = ras.to_map(r0, c0)
@@ -203,6 +175,50 @@ def trace_free(image, seed, *, params: TraceParams | None = None, scale=None,
     if recorder is not None:
         recorder.log_free_curve(image, curve)
     return curve
+
+
+def _scale_width(scale) -> float | None:
+    """The user's feature width in pixels from ``scale`` (None for "auto" or unset)."""
+    if scale is None or scale == "auto":
+        return None
+    try:
+        width = float(scale)
+    except (TypeError, ValueError):
+        raise ParameterError(f"scale={scale!r}: expected a feature width in pixels "
+                             "or 'auto'") from None
+    if not (math.isfinite(width) and 1.0 <= width <= 128.0):
+        raise ParameterError(f"scale={scale!r}: expected a feature width in pixels "
+                             "between 1 and 128, or 'auto'")
+    return width
+
+
+def _choose_params(feat, params: TraceParams | None, scale) -> tuple[TraceParams, str]:
+    """The parameters traced with, and where they came from (``info["params_source"]``):
+    derived from the feature, the user's scaled to it, or the user's as given."""
+    if params is None:
+        return derived_params(feat), "raster defaults (TraceParams.lines, scaled to the feature)"
+    if scale is not None:
+        return derived_params(feat, params), "given, scaled to the feature"
+    return params, "given"
+
+
+def _trace_branches(tr: _Tracer, r0: float, c0: float, T0: np.ndarray,
+                    p: TraceParams) -> tuple[dict, dict]:
+    """Both branches from the seed ``(r0, c0)`` (pixels) along ``T0`` and ``-T0``, as
+    ``p.direction`` asks: ``(branches, stop reasons)``; the backward branch is not
+    traced when the forward one closed a loop at the seed."""
+    branches = {}
+    stop = {"forward": "not traced", "backward": "not traced"}
+    if p.direction in ("both", "forward"):
+        branches["forward"], stop["forward"] = tr.branch(np.array([r0, c0]), T0, None)
+    if p.direction in ("both", "backward"):
+        if stop["forward"] == "loop" and tr.closed_at_seed:
+            stop["backward"] = "not traced"
+        else:
+            other = branches.get("forward")
+            branches["backward"], stop["backward"] = tr.branch(np.array([r0, c0]), -T0,
+                                                               other)
+    return branches, stop
 
 
 def _check_not_stuck_at_edge(ras: _Raster, tr: _Tracer, branches: dict, stop: dict,

@@ -80,7 +80,7 @@ def _dev_source(n: int, shape, seed: int):
     return {"dev": dev}
 
 
-def _sources(quick: bool, dev: bool = False, seed: int = 5):
+def _sources(quick: bool, dev: bool = False, seed: int = 5, truth: str = "tracked"):
     n = 1 if quick else 2
     shape = (48, 48, 200) if quick else (64, 64, 200)
     if dev:
@@ -108,7 +108,8 @@ def _sources(quick: bool, dev: bool = False, seed: int = 5):
         def g2(case):
             for c in gen2.volumes(case, n, seed=11, shape=shape):
                 yield {"data": c.to_dataarray(), "horizons": c.horizons,
-                       "polarity": c.polarity, "fault_zone": c.fault_zone}
+                       "polarity": c.polarity, "fault_zone": c.fault_zone,
+                       "clean": c.clean}
 
         out["gen2"] = g2
     except Exception as exc:  # noqa: BLE001 - an optional source
@@ -118,15 +119,193 @@ def _sources(quick: bool, dev: bool = False, seed: int = 5):
 
         if Path(realtexture.DEFAULT_F3).exists():
             def rt(case):
-                for c in realtexture.volumes(case, n, seed=12, shape=shape):
+                for c in _realtexture_volumes(case, n, 12, shape, truth):
                     yield {"data": c.to_dataarray(), "horizons": c.horizons,
-                           "polarity": c.polarity, "fault_zone": c.fault_zone}
+                           "polarity": c.polarity, "fault_zone": c.fault_zone,
+                           "clean": c.clean}
 
             out["realtexture"] = rt
         else:
             print(f"(realtexture source skipped: no data at {realtexture.DEFAULT_F3})")
     except Exception as exc:  # noqa: BLE001
         print(f"(realtexture source not available: {exc})")
+    return out
+
+
+# ------------------------------------------------------------------ truths (audit, fix)
+def _lag_ncc(a, b, c, half=4, search=3):
+    """The lag (samples, sub-sample by a parabola) that best aligns trace ``b`` to
+    trace ``a`` in a window of ``+-half`` samples around sample ``c`` of ``a``, and the
+    normalised correlation there; searched over ``+-search`` samples."""
+    n = a.size
+    ci = int(round(float(c)))
+    w = np.arange(ci - half, ci + half + 1)
+    if w[0] - search - 1 < 0 or w[-1] + search + 1 >= n:
+        return np.nan, np.nan
+    A = a[w] - a[w].mean()
+    lags = np.arange(-search, search + 1)
+    B = np.stack([b[w + L] for L in lags])
+    B = B - B.mean(1, keepdims=True)
+    cc = (B @ A) / (np.linalg.norm(A) * np.linalg.norm(B, axis=1) + 1e-12)
+    k = int(np.argmax(cc))
+    off = 0.0
+    if 0 < k < lags.size - 1:
+        den = cc[k - 1] - 2 * cc[k] + cc[k + 1]
+        if den < 0:
+            off = 0.5 * (cc[k - 1] - cc[k + 1]) / den
+    return float(lags[k] + off), float(cc[k])
+
+
+def section_switches(sec, h, period, max_gap=10):
+    """Event switches of a truth along a 2-D section (trace-major ``sec``).
+
+    Between consecutive defined traces ``a < b`` (adjacent, or across a gap of at most
+    ``max_gap`` traces) the data's own step is the sum of the trace-to-trace lags of
+    :func:`_lag_ncc` followed from ``h[a]``; the truth switched event where its step
+    departs from the data's by more than half a period.
+
+    Returns
+    -------
+    dict with ``pairs``, ``switches`` (adjacent traces), ``gaps``, ``gap_switches`` and
+    ``where`` (the switching (a, b, truth step, data step)).
+    """
+    idx = np.flatnonzero(np.isfinite(h))
+    out = {"pairs": 0, "switches": 0, "gaps": 0, "gap_switches": 0, "where": []}
+    for a, b in zip(idx[:-1], idx[1:]):
+        if b - a - 1 > max_gap:
+            continue
+        cum, pos = 0.0, float(h[a])
+        for t in range(a, b):
+            lag, _ = _lag_ncc(sec[t], sec[t + 1], pos)
+            if not np.isfinite(lag):
+                break
+            cum += lag
+            pos += lag
+        else:
+            bad = abs(h[b] - h[a] - cum) > period / 2
+            key = "pairs" if b == a + 1 else "gaps"
+            out[key] += 1
+            out["switches" if b == a + 1 else "gap_switches"] += int(bad)
+            if bad:
+                out["where"].append((int(a), int(b), round(float(h[b] - h[a]), 2),
+                                     round(float(cum), 2)))
+    return out
+
+
+def tracked_truth(sec, h0, old, polarity, *, radius=1.5, accept=0.75, memory=7):
+    """A secondary truth as one followable event of a real section.
+
+    realtexture's secondary truths are the base truth ``h0`` plus a *fixed* offset,
+    snapped to the nearest extremum within 1.5 samples: where the real isochron drifts
+    by more than about a sample, the snap lands on another event (the other trough of
+    a doublet, the next cycle), mostly across a gap. Here the event is followed trace
+    by trace instead, both ways from the middle of the longest defined run of ``old``:
+    the prediction is ``h0`` plus the median isochron of the last ``memory`` accepted
+    traces, snapped to the nearest extremum of ``polarity`` within ``radius``, accepted
+    within ``accept`` samples of the prediction, else NaN (the prediction is kept, so
+    a gap is crossed on the isochron, never onto another event). (A prediction from the
+    data's own trace-to-trace lags as well was tried: it wanders onto other events,
+    2-3 switches per truth by :func:`section_switches`.)
+
+    Parameters
+    ----------
+    sec : ndarray (n_traces, n_samples)
+    h0 : ndarray (n_traces,)
+        The base truth (samples); NaN points are bridged linearly.
+    old : ndarray (n_traces,)
+        The fixed-offset truth (its longest run's middle is the start).
+    polarity : int
+
+    Returns
+    -------
+    ndarray (n_traces,), NaN where the event is not followed.
+    """
+    from benchmarks.datasets.common import snap_to_extremum
+
+    n = h0.size
+    t = np.arange(n)
+    f0 = np.isfinite(h0)
+    ref = np.interp(t, t[f0], h0[f0])
+    fin = np.isfinite(old)
+    best, run = (0, 0, 0), 0
+    for k in range(n):
+        run = run + 1 if fin[k] else 0
+        if run > best[0]:
+            best = (run, k - run + 1, k)
+    t0 = (best[1] + best[2]) // 2
+    out = np.full(n, np.nan)
+    out[t0] = old[t0]
+    for step in (1, -1):
+        hist = [old[t0] - ref[t0]]
+        k = t0 + step
+        while 0 <= k < n:
+            pred = ref[k] + float(np.median(hist[-memory:]))
+            s = float(snap_to_extremum(sec[k], np.array(pred), polarity, radius))
+            if np.isfinite(s) and abs(s - pred) <= accept:
+                out[k] = s
+                hist.append(s - ref[k])
+            k += step
+    return out
+
+
+def realtexture_truths(path=None, mode="tracked"):
+    """The source section, its truths (index 0 the base) and polarities.
+
+    ``mode="offset"``: realtexture's own (fixed offsets from the base, snapped);
+    ``"tracked"``: the secondary truths re-derived by :func:`tracked_truth` (the base
+    truth unchanged). Either is then carried through the same applied deformation.
+    """
+    from benchmarks.datasets import realtexture as RT
+
+    sec, hs, pol, xl0, dt = RT._cached(path or RT.DEFAULT_F3)
+    if mode == "offset":
+        return sec, hs, pol
+    new = [hs[0]] + [tracked_truth(sec, hs[0], hs[k], int(pol[k]))
+                     for k in range(1, hs.shape[0])]
+    return sec, np.array(new), pol
+
+
+def _realtexture_volumes(case, n, seed, shape, mode):
+    """``realtexture.volumes`` with the truths of ``mode``: the same draws and data
+    (the window choice reads the base truth only, which both modes share), only the
+    secondary truths differ."""
+    from benchmarks.datasets import realtexture as RT
+
+    key = str(RT.DEFAULT_F3)
+    orig = RT._cached(RT.DEFAULT_F3)
+    if mode != "offset":
+        _sec, hs, _pol = realtexture_truths(mode=mode)
+        RT._CACHE[key] = (orig[0], hs) + tuple(orig[2:])
+    try:
+        yield from RT.volumes(case, n, seed=seed, shape=shape)
+    finally:
+        RT._CACHE[key] = orig
+
+
+def pair_switches(clean, h, polarity, zone, period):
+    """Share of 4-neighbour pairs (both defined, outside the fault zone) where the truth
+    steps by more than half a period away from the clean data's local lag
+    (:func:`_lag_ncc`), and share of truth points where the clean sample has the wrong
+    sign. Per horizon."""
+    ni, nx, _ = clean.shape
+    out = []
+    for k in range(h.shape[0]):
+        hk = h[k]
+        bad = tot = 0
+        for di, dj in ((1, 0), (0, 1)):
+            a = np.isfinite(hk[:ni - di, :nx - dj]) & np.isfinite(hk[di:, dj:])
+            if zone is not None:
+                a &= ~zone[k][:ni - di, :nx - dj] & ~zone[k][di:, dj:]
+            for i, j in zip(*np.nonzero(a)):
+                lag, _ = _lag_ncc(clean[i, j], clean[i + di, j + dj], hk[i, j])
+                if np.isfinite(lag):
+                    tot += 1
+                    bad += abs(hk[i + di, j + dj] - hk[i, j] - lag) > period[k] / 2
+        f = np.isfinite(hk)
+        ii, jj = np.nonzero(f)
+        s = np.clip(np.round(hk[f]).astype(int), 0, clean.shape[2] - 1)
+        wrong = float(np.mean(np.sign(clean[ii, jj, s]) != polarity[k])) if f.any() else 0.0
+        out.append({"switch_share": bad / max(tot, 1), "pairs": tot, "wrong_sign": wrong})
     return out
 
 
@@ -180,7 +359,7 @@ def _truth_reflector(true, seed_ij, step=1.5):
     return continuous_region(_fill_nearest(t), step, seed_ij) & np.isfinite(t)
 
 
-def run_case(item, params):
+def run_case(item, params, do_audit=False):
     da, h, pol = item["data"], item["horizons"], item["polarity"]
     ni, nx = da.shape[:2]
     ks, (i0, j0) = _choose(h, pol, ni, nx, item.get("fault_zone"))
@@ -228,7 +407,13 @@ def run_case(item, params):
         "flag32_elsewhere": float(flag32[~in_patch].mean()), "seconds": t_guide,
     }
     reach = [_truth_reflector(h[k], (i0, j0)) for k in ks]
+    audit = None
+    if do_audit and item.get("clean") is not None:
+        audit = pair_switches(np.asarray(item["clean"], float), h[ks], pol[ks],
+                              None if item.get("fault_zone") is None else
+                              item["fault_zone"][ks], [s.period for s in res.surfaces])
     return {
+        "audit": audit,
         "guide": guide_row,
         "n": len(ks),
         # share of each truth on the seed's continuous reflector, and P1 there
@@ -282,6 +467,38 @@ def round_trips(res, da) -> dict:
     return out
 
 
+def print_audit(rows, srcs) -> None:
+    """The truth audit: realtexture's section (both truth definitions) and every chosen
+    truth of the run between neighbouring traces."""
+    if "realtexture" in srcs:
+        print("\n## Truth audit: realtexture's source section (F3 inline 362), event "
+              "switches per truth (adjacent traces / across gaps <= 10 traces; a switch: "
+              "the truth's step departs from the data's own by > P/2, P = 4.3 samples)\n")
+        print("| truth | defined (offset) | switches (offset) | defined (tracked) | "
+              "switches (tracked) | agree within 0.5 where both |")
+        print("|---|---|---|---|---|---|")
+        sec, old, pol = realtexture_truths(mode="offset")
+        _, new, _ = realtexture_truths(mode="tracked")
+        for k in range(old.shape[0]):
+            a, b = section_switches(sec, old[k], 4.3), section_switches(sec, new[k], 4.3)
+            both = np.isfinite(old[k]) & np.isfinite(new[k])
+            agree = float(np.mean(np.abs(old[k][both] - new[k][both]) < 0.5))
+            print(f"| h{k} ({'peak' if pol[k] > 0 else 'trough'}) | "
+                  f"{np.isfinite(old[k]).mean():.3f} | {a['switches']} / {a['pairs']}, "
+                  f"{a['gap_switches']} / {a['gaps']} | {np.isfinite(new[k]).mean():.3f} | "
+                  f"{b['switches']} / {b['pairs']}, {b['gap_switches']} / {b['gaps']} | "
+                  f"{agree:.3f} |")
+    print("\n## Truth audit per volume: share of neighbour pairs (outside fault zones) where "
+          "the truth steps > P/2 away from the clean data's lag; wrong-sign share\n")
+    print("| source | case | vol | switch share per horizon | wrong sign |")
+    print("|---|---|---|---|---|")
+    for r in rows:
+        if r.get("audit"):
+            print(f"| {r['source']} | {r['case']} | #{r['k']} | "
+                  f"{[round(a['switch_share'], 4) for a in r['audit']]} | "
+                  f"{[round(a['wrong_sign'], 3) for a in r['audit']]} |")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true")
@@ -291,8 +508,15 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=5, help="--dev: realisations' seed")
     ap.add_argument("--sources", help="comma-separated subset of the sources")
     ap.add_argument("--cases", help="comma-separated subset of " + ",".join(CASES))
+    ap.add_argument("--truth", choices=("tracked", "offset"), default="tracked",
+                    help="realtexture's secondary truths: followed as one event of the "
+                         "real section (default) or realtexture's fixed offsets from the "
+                         "base, snapped (the definition before the audit)")
+    ap.add_argument("--audit", action="store_true",
+                    help="audit the truths: event switches along realtexture's section "
+                         "and between neighbouring traces of every chosen truth")
     args = ap.parse_args(argv)
-    srcs = _sources(args.quick, args.dev, args.seed)
+    srcs = _sources(args.quick, args.dev, args.seed, args.truth)
     if args.sources:
         keep = args.sources.split(",")
         srcs = {k: v for k, v in srcs.items() if k in keep}
@@ -306,7 +530,7 @@ def main(argv=None) -> int:
         for case in cases:
             params = horizon.TraceParams.seismic(max_jump=0 if case == "plain" else 16)
             for k, item in enumerate(gen(case)):
-                r = run_case(item, params)
+                r = run_case(item, params, args.audit)
                 if not first_trip and item["data"].coords.get("cdp_x") is not None:
                     first_trip = round_trips(r["res"], item["data"])
                 r.pop("res")
@@ -334,6 +558,8 @@ def main(argv=None) -> int:
                   f"{sum(r['crossings'] for r in rs)} | "
                   f"{sum(sum(r['repicked']) for r in rs)} | {sum(sum(r['filled']) for r in rs)} "
                   f"| {sum(sum(r['removed']) for r in rs)} |")
+    if args.audit:
+        print_audit(rows, srcs)
     print("\n## Unfaulted truths on one reflector (share of each truth connected to its "
           "seed point by steps <= 1.5 samples, and P1 joint there; per horizon, top first)\n")
     print("| source | case | vol | truth on the seed's reflector | P1 joint there |")

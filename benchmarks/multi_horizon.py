@@ -39,6 +39,7 @@ below the upper one. Guides: the top horizon traced from a damaged copy of its t
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import sys
 import tempfile
@@ -138,7 +139,7 @@ def _lag_ncc(a, b, c, half=4, search=3):
     trace ``a`` in a window of ``+-half`` samples around sample ``c`` of ``a``, and the
     normalised correlation there; searched over ``+-search`` samples."""
     n = a.size
-    ci = int(round(float(c)))
+    ci = round(float(c))
     w = np.arange(ci - half, ci + half + 1)
     if w[0] - search - 1 < 0 or w[-1] + search + 1 >= n:
         return np.nan, np.nan
@@ -171,7 +172,7 @@ def section_switches(sec, h, period, max_gap=10):
     """
     idx = np.flatnonzero(np.isfinite(h))
     out = {"pairs": 0, "switches": 0, "gaps": 0, "gap_switches": 0, "where": []}
-    for a, b in zip(idx[:-1], idx[1:]):
+    for a, b in itertools.pairwise(idx):
         if b - a - 1 > max_gap:
             continue
         cum, pos = 0.0, float(h[a])
@@ -257,7 +258,7 @@ def realtexture_truths(path=None, mode="tracked"):
     """
     from benchmarks.datasets import realtexture as RT
 
-    sec, hs, pol, xl0, dt = RT._cached(path or RT.DEFAULT_F3)
+    sec, hs, pol, _xl0, _dt = RT._cached(path or RT.DEFAULT_F3)
     if mode == "offset":
         return sec, hs, pol
     new = [hs[0]] + [tracked_truth(sec, hs[0], hs[k], int(pol[k]))
@@ -359,7 +360,7 @@ def _truth_reflector(true, seed_ij, step=1.5):
     return continuous_region(_fill_nearest(t), step, seed_ij) & np.isfinite(t)
 
 
-def run_case(item, params, do_audit=False):
+def run_case(item, params, do_audit=False, opts=None):
     da, h, pol = item["data"], item["horizons"], item["polarity"]
     ni, nx = da.shape[:2]
     ks, (i0, j0) = _choose(h, pol, ni, nx, item.get("fault_zone"))
@@ -368,7 +369,8 @@ def run_case(item, params, do_audit=False):
     # a volume of another dtype / layout compiles new kernel signatures: not timed
     horizon.trace_surface(da, seeds[0], params=params, event=events[0], workers=2)
     t, c = time.perf_counter(), time.process_time()
-    res = horizon.trace_surfaces(da, seeds, params=params, event=events, workers=2)
+    res = horizon.trace_surfaces(da, seeds, params=params, event=events, workers=2,
+                                 **(opts or {}))
     t_multi, c_multi = time.perf_counter() - t, time.process_time() - c
     t, c = time.perf_counter(), time.process_time()
     for s, e in zip(seeds, events):
@@ -515,7 +517,10 @@ def main(argv=None) -> int:
     ap.add_argument("--audit", action="store_true",
                     help="audit the truths: event switches along realtexture's section "
                          "and between neighbouring traces of every chosen truth")
+    ap.add_argument("--seed-stack", type=int, default=None,
+                    help="trace_surfaces(seed_stack=N) (default: the library's)")
     args = ap.parse_args(argv)
+    opts = {} if args.seed_stack is None else {"seed_stack": args.seed_stack}
     srcs = _sources(args.quick, args.dev, args.seed, args.truth)
     if args.sources:
         keep = args.sources.split(",")
@@ -530,7 +535,7 @@ def main(argv=None) -> int:
         for case in cases:
             params = horizon.TraceParams.seismic(max_jump=0 if case == "plain" else 16)
             for k, item in enumerate(gen(case)):
-                r = run_case(item, params, args.audit)
+                r = run_case(item, params, args.audit, opts)
                 if not first_trip and item["data"].coords.get("cdp_x") is not None:
                     first_trip = round_trips(r["res"], item["data"])
                 r.pop("res")

@@ -182,8 +182,9 @@ class Surfaces:
 # ----------------------------------------------------------------------------------
 # seeds
 # ----------------------------------------------------------------------------------
-def _resolve_seeds(volume, seeds, params_list):
-    """Seed indices (i, j, s), snapped to their events, before any tracing."""
+def _resolve_seeds(volume, seeds, params_list, stack_radius: int = 0):
+    """Seed indices (i, j, s), snapped to their events, before any tracing; and per
+    seed the seed :func:`seed_on_event` gives (``stack_radius`` > 0), else None."""
     from . import surface as S
     from .bricks import LazyVolume
     from .trace import _is_dataarray, _snap_event
@@ -196,6 +197,7 @@ def _resolve_seeds(volume, seeds, params_list):
     is_da = _is_dataarray(volume)
     out = []
     events = []
+    moved = []
     for k, (seed, p) in enumerate(zip(seeds, params_list)):
         try:
             i0, j0, s0 = S._seed_index(seed, arr.shape, g, is_da)
@@ -210,7 +212,131 @@ def _resolve_seeds(volume, seeds, params_list):
         s1 = _snap_event(row, s0, p.replace(event=ev)) if ev != "none" else s0
         out.append((i0, j0, float(s1)))
         events.append(ev)
-    return arr, g, out, events
+        if stack_radius > 0 and ev in ("peak", "trough"):
+            moved.append(seed_on_event(arr, i0, j0, s0, p.replace(event=ev),
+                                       radius=stack_radius))
+        else:
+            moved.append(None)
+    return arr, g, out, events, moved
+
+
+def _lag_ncc(a: np.ndarray, b: np.ndarray, c: float, half: int, search: int) -> float:
+    """The lag (samples; parabola-refined) that best aligns trace ``b`` to trace ``a``
+    by normalised correlation in ``+-half`` samples around sample ``c`` of ``a``,
+    searched over ``+-search`` samples; NaN near the ends or on a flat window."""
+    n = a.size
+    ci = round(c)
+    if ci - half - search - 1 < 0 or ci + half + search + 1 >= n:
+        return float("nan")
+    w = np.arange(ci - half, ci + half + 1)
+    A = a[w] - a[w].mean()
+    lags = np.arange(-search, search + 1)
+    B = b[w[None, :] + lags[:, None]]
+    B = B - B.mean(1, keepdims=True)
+    den = np.linalg.norm(A) * np.linalg.norm(B, axis=1)
+    if not np.all(den > 0):
+        return float("nan")
+    cc = (B @ A) / den
+    k = int(np.argmax(cc))
+    off = 0.0
+    if 0 < k < lags.size - 1:
+        d2 = cc[k - 1] - 2 * cc[k] + cc[k + 1]
+        if d2 < 0:
+            off = 0.5 * (cc[k - 1] - cc[k + 1]) / d2
+    return float(lags[k] + off)
+
+
+def seed_on_event(arr, i0: int, j0: int, s0: float, p, *, radius: int = 2,
+                  tol: float = 0.5):
+    """A seed the one-horizon tracer reads as the event the user's sample names.
+
+    :func:`trace_surface` snaps its seed to the highest value of the chosen polarity
+    within +-2 samples *on the seed's trace*; noise can move that extremum by a sample
+    or two (or make a farther lobe the highest), and the horizon then keeps that offset
+    (it matches the seed trace's waveform). The event's position is read instead from
+    the traces within ``radius`` lines of the seed, each aligned to the seed trace by
+    correlation and stacked: the extremum of the polarity nearest the user's sample
+    ``s0`` (never a farther one) within half a period. The seed is the trace nearest
+    the user's (the user's first) whose own snap lands within ``tol`` samples of the
+    event there, so the tracer starts on it.
+
+    Parameters
+    ----------
+    arr : ndarray (n_il, n_xl, n_samples)
+    i0, j0 : int
+    s0 : float
+        The user's sample (index units), before any snap.
+    p : TraceParams
+        ``p.event`` is ``"peak"`` or ``"trough"``.
+    radius : int
+        Half size (lines) of the stacked neighbourhood.
+    tol : float
+        Samples.
+
+    Returns
+    -------
+    (int, int, float) or None
+        The seed (index units), or None where the neighbourhood has no such event or
+        no trace agrees (the user's seed is used as given).
+    """
+    from .tracing.march import _snap_event
+    from .tracing.surface_prep import dominant_period
+
+    ns = arr.shape[2]
+    sl = (slice(max(i0 - radius, 0), i0 + radius + 1),
+          slice(max(j0 - radius, 0), j0 + radius + 1))
+    blk = np.nan_to_num(np.asarray(arr[sl], dtype=np.float64))
+    live = np.any(blk != 0, axis=2)
+    if not live[i0 - sl[0].start, j0 - sl[1].start]:
+        return None
+    period = float(dominant_period(blk, live, i0 - sl[0].start, j0 - sl[1].start, s0))
+    half = max(round(period / 2), 3)
+    search = max(round(period / 2), 2)
+    a = blk[i0 - sl[0].start, j0 - sl[1].start]
+    t = np.arange(ns, dtype=np.float64)
+    stack = np.zeros(ns)
+    cands = []
+    for bi in range(blk.shape[0]):
+        for bj in range(blk.shape[1]):
+            if not live[bi, bj]:
+                continue
+            lag = _lag_ncc(a, blk[bi, bj], s0, half, search)
+            if not np.isfinite(lag):
+                continue
+            stack += np.interp(t + lag, t, blk[bi, bj])
+            cands.append((bi + sl[0].start - i0, bj + sl[1].start - j0, lag))
+    others = np.array([c for c in cands if c[:2] != (0, 0)], dtype=np.float64)
+    if others.shape[0] < 3:
+        return None
+    # the event's trend over the neighbours (a plane of their lags to the seed trace,
+    # one pass without lags more than a sample off): where the seed trace's own event
+    # is displaced (noise), the plane's value at the seed, ``c``, says by how much
+    G = np.column_stack([np.ones(others.shape[0]), others[:, 0], others[:, 1]])
+    coef = np.linalg.lstsq(G, others[:, 2], rcond=None)[0]
+    keep = np.abs(G @ coef - others[:, 2]) <= 1.0
+    if keep.sum() >= 3:
+        coef = np.linalg.lstsq(G[keep], others[keep, 2], rcond=None)[0]
+    c = float(coef[0])
+    sgn = 1.0 if p.event == "peak" else -1.0
+    # the stack is in the seed trace's frame; the user's sample is on the event's trend
+    x = np.arange(max(s0 - c - period / 2, 1.0), min(s0 - c + period / 2, ns - 2.0), 0.025)
+    if x.size < 3:
+        return None
+    from scipy.interpolate import CubicSpline
+
+    v = sgn * CubicSpline(t, stack)(x)
+    ext = np.flatnonzero((v[1:-1] >= v[:-2]) & (v[1:-1] >= v[2:]) & (v[1:-1] > 0)) + 1
+    if ext.size == 0:
+        return None
+    e = float(x[ext[np.argmin(np.abs(x[ext] - (s0 - c)))]])
+    order = sorted(((max(abs(di), abs(dj)), abs(di) + abs(dj), int(di), int(dj))
+                    for di, dj, _ in cands))
+    for _d, _m, di, dj in order:
+        et = e + float(coef[0] + coef[1] * di + coef[2] * dj)
+        row = np.nan_to_num(np.asarray(arr[i0 + di, j0 + dj], dtype=np.float64))
+        if abs(_snap_event(row, et, p) - et) <= tol:
+            return i0 + di, j0 + dj, et
+    return None
 
 
 def _describe_seed(g, k, sd) -> str:
@@ -300,7 +426,8 @@ def _rebuild(s: Surface, vol: np.ndarray, z: np.ndarray, c: np.ndarray, f: np.nd
 def trace_surfaces(volume, seeds, *, params=None, event="auto", names=None,
                    min_separation: float = 1.0, max_dip: float = 1.0, joint: bool = True,
                    isochron_radius: int = 3, rounds: int = 3, agree_fraction: float = 0.5,
-                   recorder=None, progress=None, **kwargs) -> Surfaces:
+                   seed_stack: int = 2, recorder=None, progress=None,
+                   **kwargs) -> Surfaces:
     """Trace several horizons, one seed each, that never cross.
 
     Parameters
@@ -330,6 +457,13 @@ def trace_surfaces(volume, seeds, *, params=None, event="auto", names=None,
     agree_fraction : float
         As for :func:`trace_surface`; also the isochron departure (fraction of the
         period) beyond which a point is re-picked.
+    seed_stack : int
+        Half size (lines) of the neighbourhood stacked to place each seed on its event
+        (:func:`seed_on_event`): where the seed's own trace puts the extremum more than
+        half a sample from where the aligned stack of its neighbours puts the one
+        nearest the given sample, the seed moves to the nearest trace (at most this
+        many lines away) that agrees (``info["seeds_moved"]``: (d_iline, d_xline,
+        d_sample) per seed, index units, or None). 0: the seeds as given.
     recorder : optional
         A :class:`horizon.log.Recorder`: every final horizon is logged.
     progress : callable, optional
@@ -352,10 +486,30 @@ def trace_surfaces(volume, seeds, *, params=None, event="auto", names=None,
         Bad arguments.
     """
     t0 = time.perf_counter()
+    if isinstance(seed_stack, bool) or not isinstance(seed_stack, (int, np.integer)) \
+            or seed_stack < 0:
+        raise ParameterError(f"seed_stack={seed_stack!r}: expected an integer >= 0 (lines)")
     seeds, plist, names = _check_surfaces_args(seeds, params, event, names, min_separation,
                                                max_dip)
     H = len(seeds)
-    arr, g, seeds_idx, _events = _resolve_seeds(volume, seeds, plist)
+    arr, g, seeds_idx, _events, on_event = _resolve_seeds(volume, seeds, plist,
+                                                          int(seed_stack))
+    # a seed whose own trace puts the event elsewhere than its neighbourhood does is
+    # handed to the tracer on the nearest trace that agrees (seed_on_event)
+    seeds = list(seeds)
+    seeds_moved = []
+    for k, mv in enumerate(on_event):
+        i0, j0, s1 = seeds_idx[k]
+        if mv is None or (mv[:2] == (i0, j0) and abs(mv[2] - s1) <= 0.5):
+            seeds_moved.append(None)
+            continue
+        from .tracing.march import _snap_event
+
+        row = np.nan_to_num(np.asarray(arr[mv[0], mv[1]], dtype=np.float64))
+        seeds[k] = mv
+        seeds_idx[k] = (mv[0], mv[1], float(_snap_event(row, mv[2],
+                                                        plist[k].replace(event=_events[k]))))
+        seeds_moved.append([mv[0] - i0, mv[1] - j0, round(mv[2] - s1, 3)])
     check_seed_order(g, seeds_idx, min_separation=float(min_separation),
                      max_dip=float(max_dip),
                      max_jump=float(max(p.max_jump for p in plist)))
@@ -391,7 +545,7 @@ def trace_surfaces(volume, seeds, *, params=None, event="auto", names=None,
                 seconds_per_horizon=[s.info.get("seconds") for s in single],
                 crossings_before=int(np.sum(np.diff(np.stack([s.sample_index for s in
                                                               single]), axis=0) <= 0)),
-                joint=bool(joint))
+                joint=bool(joint), seeds_moved=seeds_moved)
     res = Surfaces(surfaces=final, names=names, independent=single, info=info)
     if recorder is not None and hasattr(recorder, "log_surface"):
         for name, s in zip(names, final):

@@ -12,7 +12,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 if ROOT not in sys.path:
     sys.path.insert(0, ROOT)
 
-from benchmarks import multi_horizon as MH  # noqa: E402
+from benchmarks import multi_horizon as MH
 
 
 def _ricker(t, f):
@@ -51,7 +51,7 @@ def test_switch_found_and_tracked_truth_follows_one_event():
 
 
 def test_pair_switches_on_a_volume():
-    sec, h0, a, b = _section(n=40)
+    sec, _h0, a, b = _section(n=40)
     clean = np.repeat(sec[None], 6, axis=0)  # (6, 40, ns): iline copies
     h = np.stack([np.repeat(a[None], 6, 0), np.repeat(a[None], 6, 0)])
     h[1][:, 20:] = np.repeat(b[None, 20:], 6, 0)  # truth 2 switches from A to B

@@ -24,6 +24,14 @@ held-out ones above: ``dev`` = the realistic mode of :mod:`horizon.synthetic`
 faulted = ``VT20`` / ``VR12`` / ``VT2`` / ``VGD`` in turn, faults with tips, dipping
 planes; ``--seed`` draws the realisations). Choose numbers there only.
 
+Truths: realtexture's secondary truths are by default followed as one event along the
+real section (:func:`tracked_truth`, ``--truth tracked``) and carried through the same
+applied deformation as the base truth; ``--truth offset`` keeps realtexture's own (a
+fixed offset from the base, snapped to the nearest extremum: they switch events where
+the real isochron drifts, see ``--audit``). The data are identical in both modes.
+``--audit`` prints the event switches of every truth (along realtexture's section, and
+between neighbouring traces of every chosen truth against the clean data).
+
 Cases: ``plain`` (noise sigma 0.2 of the peak amplitude), ``faulted`` (sigma 0.2) and
 ``faulted@0.3`` (sigma 0.3; synthetic: throw 12 samples instead of 10).
 

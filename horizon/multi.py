@@ -4,7 +4,10 @@
 (the work that is the same for every horizon -- the input array, trace statistics,
 validity, the amplitude scale, the thread pool -- done once: ``trace_surface(...,
 _shared=)``) and then runs a *joint step* over neighbouring horizons (the seeds are
-listed top first, which fixes the order):
+listed top first, which fixes the order). Before tracing, each seed is placed on the
+event its sample names (:func:`seed_on_event`: the extremum nearest the sample in the
+aligned stack of its neighbourhood, on a trace whose own data agree), so noise on the
+seed's trace does not shift the whole horizon.
 
 00. Joint patch offsets (:func:`horizon.multi_joint.joint_offsets`): every horizon is
    cut into patches at its steps; where the isochron between two neighbours steps as

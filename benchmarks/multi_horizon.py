@@ -314,7 +314,8 @@ def pair_switches(clean, h, polarity, zone, period):
         ii, jj = np.nonzero(f)
         s = np.clip(np.round(hk[f]).astype(int), 0, clean.shape[2] - 1)
         wrong = float(np.mean(np.sign(clean[ii, jj, s]) != polarity[k])) if f.any() else 0.0
-        out.append({"switch_share": bad / max(tot, 1), "pairs": tot, "wrong_sign": wrong})
+        out.append({"switch_share": float(bad / max(tot, 1)), "pairs": int(tot),
+                    "wrong_sign": wrong})
     return out
 
 

@@ -84,7 +84,7 @@ class Surfaces:
     info : dict
         Timings and counts of the joint step (``offset_patches``, ``offset_moved``,
         ``voted``, ``vote_filled``, ``repicked``, ``filled``, ``removed_for_order``; per
-        horizon).
+        horizon), and ``seeds_moved`` (per seed, see ``trace_surfaces(seed_stack=)``).
     """
 
     surfaces: list[Surface]

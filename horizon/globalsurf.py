@@ -426,6 +426,12 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
             total["passes"] = k + 1
         if info["moved_points"] == 0:
             break
+    total["absorbed_points"] = 0
+    if ABSORB:
+        total["absorbed_points"] = absorb_fragments(z, gather, period, seed, half_window,
+                                                    tol, total["edge_level"])
+        if total["absorbed_points"]:
+            scores = None
     total["repaired_points"] = repair_outliers(z, gather, period, seed, half_window, tol,
                                               REPAIR_ROUNDS, REPAIR_AGREE)
     if POINT_SOLVE in ("after", "replace"):
@@ -452,6 +458,150 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     conf[cut] *= 0.5
     total["line_cut_points"] = int(cut.sum())
     return total
+
+
+#: Grow the trusted surface into the fragments the patch passes leave
+#: (:func:`absorb_fragments`)
+ABSORB = True
+#: Most rounds of :func:`absorb_fragments` (each takes the ring of fragment points next to
+#: the trusted surface)
+ABSORB_ROUNDS = 40
+
+
+def absorb_fragments(z: np.ndarray, gather, period: float, seed: tuple[int, int],
+                     half_window: int, tol: float, level: float,
+                     rounds: int = ABSORB_ROUNDS) -> int:
+    """Re-pick, in place, the fragments of a surface from the trusted patches around them.
+
+    Where the march lost the event (beyond a fault it crossed wrongly, or in noise) it
+    wanders from reflector to reflector, and the surface there breaks into many patches
+    of a few points each: too small to take part in :func:`global_pass` (fewer than
+    :data:`MIN_PATCH` points), too many and too wide for :func:`repair_outliers` (whose
+    neighbours must agree). Here they are taken from outside in: every fragment point
+    next to a trusted point (a patch of at least :data:`MIN_PATCH` points, or a point
+    already taken) gets its lag by the consensus of all the trusted points at the
+    distances :data:`GAPS` along its iline and xline, over the window heights
+    :data:`HALVES` (the tall-window consensus of the patch pairs,
+    :func:`horizon._kernels_globalsurf.group_scores`, with one point as the group), is
+    moved by it and snapped to the seed patch's waveform within a quarter period; then it
+    is trusted, and the next ring follows. A lag the consensus does not lead clearly
+    (a margin below :data:`SPLIT_MARGIN`) leaves the point where it is, untrusted; the
+    march's own position stands unless the consensus leads it by
+    :data:`horizon.faults.MARCH_MARGIN`.
+
+    Parameters
+    ----------
+    z : ndarray (n_il, n_xl)
+        Sample index, NaN untraced; edited in place.
+    gather, period, seed, half_window, tol
+        As in :func:`global_pass`.
+    level : float
+        The level of the data cuts (:func:`data_cuts`) that separate the patches.
+
+    Returns
+    -------
+    int
+        Points moved.
+    """
+    from . import _kernels_globalsurf as KG
+    from ._repick import match_reference
+    from .faults import MARCH_MARGIN
+
+    ni, nx = z.shape
+    fin = np.isfinite(z)
+    if not fin.any():
+        return 0
+    keep_d, keep_r, _ = data_cuts(z, gather, 0, level)
+    lab, n = patch_labels(z, tol, keep_d, keep_r)
+    if lab[seed] < 0:
+        return 0
+    size = np.bincount(lab[fin], minlength=n)
+    trusted = fin & (size[np.maximum(lab, 0)] >= MIN_PATCH)
+    trusted[seed] = True
+    frag = fin & ~trusted
+    if not frag.any():
+        return 0
+    ref_ii, ref_jj = np.nonzero(lab == lab[seed])
+    if ref_ii.size > 400:
+        sel = np.linspace(0, ref_ii.size - 1, 400).round().astype(np.int64)
+        ref_ii, ref_jj = ref_ii[sel], ref_jj[sel]
+    rt, _rv = gather(ref_ii, ref_jj)
+    ref = _reference(rt, z[ref_ii, ref_jj], half_window)
+    ns = rt.shape[1]
+    max_lag = int(min(MAX_LAG, max(ns // 4, 1)))
+    halves = np.array([h for h in HALVES if 2 * h + 1 <= ns] or [max((ns - 1) // 4, 1)],
+                      np.int64)
+    radius = int(max(2, round(0.25 * period)))
+    sep = max(3.0, 0.5 * period)
+    tried = np.zeros(z.shape, np.int64)  # trusted points seen when last tried
+    moved = 0
+    for _ in range(rounds):
+        nbr = np.zeros(z.shape, bool)
+        nbr[1:] |= trusted[:-1]
+        nbr[:-1] |= trusted[1:]
+        nbr[:, 1:] |= trusted[:, :-1]
+        nbr[:, :-1] |= trusted[:, 1:]
+        ci, cj = np.nonzero(frag & nbr)
+        if ci.size == 0:
+            break
+        # the pairs: every trusted point at a distance of GAPS along the two axes
+        qa, pb, grp = [], [], []
+        for gap in GAPS:
+            for di, dj in ((gap, 0), (-gap, 0), (0, gap), (0, -gap)):
+                a, b = ci + di, cj + dj
+                ok = (a >= 0) & (a < ni) & (b >= 0) & (b < nx)
+                ok[ok] = trusted[a[ok], b[ok]]
+                qa.append(np.stack([a[ok], b[ok]], 1))
+                pb.append(np.stack([ci[ok], cj[ok]], 1))
+                grp.append(np.flatnonzero(ok))
+        qa, pb, grp = np.concatenate(qa), np.concatenate(pb), np.concatenate(grp)
+        npair = np.bincount(grp, minlength=ci.size)
+        # a point is tried again only when more trusted points see it than last time
+        fresh = npair > tried[ci, cj]
+        tried[ci, cj] = np.maximum(tried[ci, cj], npair)
+        keep = fresh[grp] & (npair[grp] >= MIN_PAIRS)
+        if not keep.any():
+            break
+        qa, pb = qa[keep], pb[keep]
+        gid = np.unique(grp[keep], return_inverse=True)[1]
+        pts = np.concatenate([qa, pb])
+        uniq, inv = np.unique(pts[:, 0] * nx + pts[:, 1], return_inverse=True)
+        traces, valid = gather(uniq // nx, uniq % nx)
+        ng = int(gid.max()) + 1
+        score = np.zeros((ng, 2 * max_lag + 1))
+        count = np.zeros((ng, 2 * max_lag + 1), np.int64)
+        KG.group_scores(np.ascontiguousarray(traces, np.float64), np.ascontiguousarray(valid),
+                        inv[:qa.shape[0]].astype(np.int64),
+                        z[qa[:, 0], qa[:, 1]].astype(np.float64),
+                        inv[qa.shape[0]:].astype(np.int64),
+                        z[pb[:, 0], pb[:, 1]].astype(np.float64),
+                        gid.astype(np.int64), halves, max_lag, score, count)
+        lag, margin, best = best_lags(score, count, max_lag, sep)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            at0 = score[:, max_lag] / np.maximum(count[:, max_lag], 1)
+        hold = (count[:, max_lag] > 0) & np.isfinite(best) & (best - at0 < MARCH_MARGIN)
+        lag[hold] = 0.0
+        gi = np.unique(grp[keep])  # candidate index of each group
+        pi, pj = ci[gi], cj[gi]
+        acc = np.isfinite(lag) & (margin >= SPLIT_MARGIN)
+        pi, pj, lag = pi[acc], pj[acc], lag[acc]
+        if pi.size == 0:
+            continue
+        pred = z[pi, pj] + lag
+        new = pred.copy()
+        if ref is not None:
+            tr, vv = gather(pi, pj)
+            tr = np.where(vv != 0, tr, 0.0)[:, None, :]
+            pos, _ncc = match_reference(tr, np.arange(pi.size), np.zeros(pi.size, np.int64),
+                                        pred, ref, radius)
+            new = np.where(np.isfinite(pos), pos, pred)
+        inside = (new >= 0) & (new <= ns - 1)
+        pi, pj, new = pi[inside], pj[inside], new[inside]
+        moved += int((new != z[pi, pj]).sum())
+        z[pi, pj] = new
+        trusted[pi, pj] = True
+        frag[pi, pj] = False
+    return moved
 
 
 #: Rounds of :func:`repair_outliers` (each fixes the outer ring of a wrong cluster)

@@ -27,9 +27,8 @@ import numpy as np
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import horizon
-from horizon import globalsurf as GS
 from benchmarks import generalise as G
+from horizon import globalsurf as GS
 
 
 def _record():

@@ -310,3 +310,31 @@ def test_straddling_pairs_split_the_way_around_from_the_fault_crossing():
     # without the data's steps every pair is in one group
     out = GS.straddling_pairs(labels, use, (1, 2), max_pairs=100, min_pairs=1, details=True)
     assert out[3].size == 1 and out[5][0] == 30 and not out[6][0]
+
+
+def test_absorb_fragments_takes_a_shattered_side_from_the_trusted_one():
+    vol, truth = _faulted_volume()
+    gather = GS.TraceGatherer(vol, None, np.ones(truth.shape, bool))
+    # past the fault the march wandered from reflector to reflector: 2 x 2 fragments,
+    # each a different whole number of cycles (7 samples) and the throw off
+    z = truth.copy()
+    bi, bj = np.meshgrid(np.arange(12) // 2, np.arange(20) // 2, indexing="ij")
+    z[12:] = truth[0, 0] + 7.0 * ((bi + 2 * bj) % 5) - 14.0
+    level = GS._edge_level(z, gather)  # the fault's steps are cut (lag-0 tall windows)
+    keep_d, keep_r, _ = GS.data_cuts(z, gather, 0, level)
+    lab, _n = GS.patch_labels(z, 3.5, keep_d, keep_r)
+    assert np.bincount(lab[12:].ravel()).max() < GS.MIN_PATCH  # too small for the solve
+    moved = GS.absorb_fragments(z, gather, period=7.0, seed=(3, 5), half_window=6,
+                                tol=3.5, level=level)
+    assert moved >= 200
+    assert np.abs(z - truth).max() <= 1.0
+    # a surface that is right as a whole is left alone, fragments of right points too
+    z2 = truth.copy()
+    assert GS.absorb_fragments(z2, gather, 7.0, (3, 5), 6, 3.5, 0.0) == 0
+    np.testing.assert_array_equal(z2, truth)
+    z3 = truth.copy()
+    z3[5, 7] = np.nan  # holes leave a few points in small patches: they stay right
+    z3[6, 6] = np.nan
+    GS.absorb_fragments(z3, gather, 7.0, (3, 5), 6, 3.5, 0.0)
+    fin = np.isfinite(z3)
+    assert np.abs(z3[fin] - truth[fin]).max() <= 1.0

@@ -427,11 +427,28 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
         if info["moved_points"] == 0:
             break
     total["absorbed_points"] = 0
-    if ABSORB:
-        total["absorbed_points"] = absorb_fragments(z, gather, period, seed, half_window,
-                                                    tol, total["edge_level"])
-        if total["absorbed_points"]:
-            scores = None
+    for _r in range(ABSORB_REPASS + 1 if ABSORB else 0):
+        before = z.copy()
+        n_abs = absorb_fragments(z, gather, period, seed, half_window, tol,
+                                 total["edge_level"],
+                                 scores=scores if info["moved_points"] == 0 else None)
+        if not n_abs:
+            break
+        scores = None
+        with np.errstate(invalid="ignore"):
+            total["shift"] += np.where(np.isfinite(z) & np.isfinite(before), z - before, 0.0)
+        total["absorbed_points"] += n_abs
+        if _r == ABSORB_REPASS:
+            break
+        # the absorbed points join patches: the solve sees the larger ones again
+        info = global_pass(z, conf, flags, gather, period, seed, half_window, tol, 0)
+        info.pop("_edge_scores")
+        for key in ("moved_patches", "moved_points", "split_points"):
+            total[key] += info[key]
+        total["shift"] += info["shift"]
+        total["passes"] += 1
+        if info["moved_points"] == 0:
+            break
     total["repaired_points"] = repair_outliers(z, gather, period, seed, half_window, tol,
                                               REPAIR_ROUNDS, REPAIR_AGREE)
     if POINT_SOLVE in ("after", "replace"):
@@ -466,11 +483,21 @@ ABSORB = True
 #: Most rounds of :func:`absorb_fragments` (each takes the ring of fragment points next to
 #: the trusted surface)
 ABSORB_ROUNDS = 40
+#: Window half-heights of :func:`absorb_fragments` (None: :data:`HALVES`). One height:
+#: measured on the realistic development volumes (globalsurf_dev --compare, seeds 0 and
+#: 1, 24 volumes) P1 0.750 either way, unflagged within 1 sample 0.910 either way, the
+#: global step's time 45.8 -> 29.7 s
+ABSORB_HALVES = (45,)
+#: Patch passes again after an absorption (each followed by another absorption). None:
+#: measured on faulted development volumes (realistic seed 0 VR12 / VT2) and on seed-5
+#: diagnostic volumes it gains nothing (P1 0.396 -> 0.384 -> 0.361 with 0, 1, 2 on a
+#: realistic VT2) and costs a pass each
+ABSORB_REPASS = 0
 
 
 def absorb_fragments(z: np.ndarray, gather, period: float, seed: tuple[int, int],
                      half_window: int, tol: float, level: float,
-                     rounds: int = ABSORB_ROUNDS) -> int:
+                     rounds: int = ABSORB_ROUNDS, scores=None) -> int:
     """Re-pick, in place, the fragments of a surface from the trusted patches around them.
 
     Where the march lost the event (beyond a fault it crossed wrongly, or in noise) it
@@ -497,6 +524,10 @@ def absorb_fragments(z: np.ndarray, gather, period: float, seed: tuple[int, int]
         As in :func:`global_pass`.
     level : float
         The level of the data cuts (:func:`data_cuts`) that separate the patches.
+    rounds : int
+        Most rings taken.
+    scores : optional
+        The :func:`edge_scores` of ``z`` when already computed.
 
     Returns
     -------
@@ -511,7 +542,7 @@ def absorb_fragments(z: np.ndarray, gather, period: float, seed: tuple[int, int]
     fin = np.isfinite(z)
     if not fin.any():
         return 0
-    keep_d, keep_r, _ = data_cuts(z, gather, 0, level)
+    keep_d, keep_r, _ = data_cuts(z, gather, 0, level, scores)
     lab, n = patch_labels(z, tol, keep_d, keep_r)
     if lab[seed] < 0:
         return 0
@@ -529,8 +560,8 @@ def absorb_fragments(z: np.ndarray, gather, period: float, seed: tuple[int, int]
     ref = _reference(rt, z[ref_ii, ref_jj], half_window)
     ns = rt.shape[1]
     max_lag = int(min(MAX_LAG, max(ns // 4, 1)))
-    halves = np.array([h for h in HALVES if 2 * h + 1 <= ns] or [max((ns - 1) // 4, 1)],
-                      np.int64)
+    halves = np.array([h for h in (ABSORB_HALVES or HALVES) if 2 * h + 1 <= ns]
+                      or [max((ns - 1) // 4, 1)], np.int64)
     radius = int(max(2, round(0.25 * period)))
     sep = max(3.0, 0.5 * period)
     tried = np.zeros(z.shape, np.int64)  # trusted points seen when last tried

@@ -21,7 +21,15 @@ development seeds 5, 11, 12): P1 0.66 -> 0.99, unflagged points right 0.86 -> 1.
 unfaulted volumes unchanged (1.000). After the passes and :func:`repair_outliers`, the point-level least-squares solve
 (:func:`horizon.lsqsurf.lsq_solve`) can move what the patches left (:data:`POINT_SOLVE`,
 off by default: measured, it gains little for its cost).
-After the passes, :func:`repair_outliers`
+After the passes, :func:`absorb_fragments`
+grows the trusted patches into what the march left in pieces: where the march lost the
+event (past a fault it crossed wrongly) it wanders from reflector to reflector and the
+surface breaks into patches of a few points, too small for the solve; each of their
+points, from outside in, takes its lag by the tall-window consensus of every trusted
+point at the distances :data:`GAPS` along its iline and xline (a realtexture volume at
+diagnostic seed 5, 1634 patches of which 68 take part in the solve: P1 0.847 -> 0.995;
+the realistic development volumes, dev seeds 0 and 1, 24 volumes: 0.739 -> 0.750).
+Then :func:`repair_outliers`
 re-picks the points that their 8 neighbours agree are off: the islands of fewer than
 :data:`MIN_PATCH` points that noisy data cuts leave out of the solve (a realtexture
 volume at development seed 5: 1634 patches, P1 0.761 -> 0.847). On a clean surface

@@ -29,10 +29,18 @@ Usage::
 
 from __future__ import annotations
 
+import os
+
+if __name__ == "__main__":
+    # one thread: per-point times comparable with the single-threaded baseline. Set
+    # before anything imports numba (numba reads it at import; changing it later stops
+    # the first parallel kernel with "Cannot set NUMBA_NUM_THREADS"); not in main():
+    # tests call main() in a process whose numba threads are up.
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
 import argparse
 import itertools
 import json
-import os
 import sys
 import time
 from pathlib import Path
@@ -930,7 +938,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    # one thread: per-point times comparable with the single-threaded baseline (set
-    # here, not in main(): tests call main() in a process whose numba threads are up)
-    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     raise SystemExit(main())

@@ -905,6 +905,9 @@ def edge_scores(z: np.ndarray, gather, half: int = 30, rows: int = 32):
     """
     from . import _kernels_globalsurf as KG
 
+    own = getattr(gather, "edge_scores", None)
+    if own is not None:  # scored where the volume is (horizon.tiles: the Dask workers)
+        return own(z, half, rows)
     ni, nx = z.shape
     down = np.full((max(ni - 1, 0), nx), np.nan)
     right = np.full((ni, max(nx - 1, 0)), np.nan)

@@ -108,6 +108,10 @@ class _TileCache:
                 _, old = self._d.popitem(last=False)
                 self.nbytes -= old.nbytes
 
+    def holds(self, arr) -> bool:
+        with self._lock:
+            return any(a is arr for a in self._d.values())
+
     def drop(self, token) -> None:
         with self._lock:
             self._dropped.add(token)
@@ -116,6 +120,34 @@ class _TileCache:
 
 
 _CACHE = _TileCache()
+
+
+class _BufferPool:
+    """Tile buffers this process decodes into again and again (the tiles it does not
+    keep): fresh memory costs more than decoding into it (on the 2-core VM measured
+    5-10 ms per MB to fault in, against ~1.5 ms per MB to read and decode a Zarr chunk),
+    and a freed tile goes back to the system; at most ``keep`` buffers per shape."""
+
+    def __init__(self, keep: int = 2) -> None:
+        self.keep = keep
+        self._free: dict[tuple, list[np.ndarray]] = {}
+        self._lock = threading.Lock()
+
+    def take(self, shape, dtype) -> np.ndarray | None:
+        with self._lock:
+            got = self._free.get((tuple(shape), np.dtype(dtype).str))
+            return got.pop() if got else None
+
+    def give(self, arr: np.ndarray) -> None:
+        if not (isinstance(arr, np.ndarray) and arr.flags.c_contiguous and arr.flags.owndata):
+            return
+        with self._lock:
+            got = self._free.setdefault((arr.shape, arr.dtype.str), [])
+            if len(got) < self.keep and not any(a is arr for a in got):
+                got.append(arr)
+
+
+_POOL = _BufferPool()
 
 #: CPU seconds (process time) this process spent in tile tasks, by part: ``read`` (the
 #: raw tile from the store, or the cache), ``prepare`` (validity / prefilter), ``trace``
@@ -173,27 +205,66 @@ def _cache_budget(cache_bytes: int | None) -> int:
     return int(0.25 * limit) if limit else 2**30
 
 
-def _read_block(volume, token, il: slice, xl: slice, cache_bytes: int | None) -> np.ndarray:
+def _block_shape(volume, il: slice, xl: slice) -> tuple[int, int, int]:
+    ni, nx, ns = volume.shape
+    return (len(range(*il.indices(ni))), len(range(*xl.indices(nx))), ns)
+
+
+def _read_block(volume, token, il: slice, xl: slice, cache_bytes: int | None,
+                keep: bool = True) -> np.ndarray:
     """The raw block ``volume[il, xl]`` of a lazy volume, from this process's cache when
-    the same surface read it at an earlier stage."""
+    the same surface read it at an earlier stage.
+
+    ``keep``: put a block read from the store into the cache (within its budget). A
+    block not kept is decoded into a buffer of :data:`_POOL` (give it back with
+    ``_POOL.give`` when done: see :func:`_raw_block`)."""
     if token is None or isinstance(volume, np.ndarray):
         return volume.read(il, xl)
     ni, nx, _ = volume.shape
     key = (token, *il.indices(ni)[:2], *xl.indices(nx)[:2])
     raw = _CACHE.get(key)
     if raw is None:
-        raw = volume.read(il, xl)
+        budget = _cache_budget(cache_bytes) if keep else 0
+        out = None if budget > 0 else _POOL.take(_block_shape(volume, il, xl), volume.dtype)
+        raw = volume.read(il, xl, out=out) if out is not None else volume.read(il, xl)
         _CPU["read_mb"] = _CPU.get("read_mb", 0.0) + raw.nbytes / 2**20
-        budget = _cache_budget(cache_bytes)
+        if out is None:
+            _CPU["fresh_mb"] = _CPU.get("fresh_mb", 0.0) + raw.nbytes / 2**20
         if budget > 0:
             _CACHE.put(key, raw, budget)
     return raw
 
 
-def _loader_raw(loader: BrickLoader, token, il: slice, xl: slice, cache_bytes):
+@contextlib.contextmanager
+def _raw_block(volume, token, il: slice, xl: slice, cache_bytes: int | None,
+               keep: bool = True):
+    """:func:`_read_block` as a context: a block that is not in the cache afterwards
+    (not kept, over the budget, no cache) goes back to :data:`_POOL` on exit, so the
+    next such read decodes into the same memory. Use the block only inside."""
+    raw = _read_block(volume, token, il, xl, cache_bytes, keep)
+    try:
+        yield raw
+    finally:
+        if token is not None and not isinstance(volume, np.ndarray) and \
+                not _CACHE.holds(raw):
+            _POOL.give(raw)
+
+
+def _loader_raw(loader: BrickLoader, token, il: slice, xl: slice, cache_bytes,
+                keep: bool = True):
+    """:func:`_raw_block` of the loader's volume (a context); an in-memory volume's
+    block is a copy."""
     if isinstance(loader.volume, np.ndarray):
-        return loader.raw(il, xl)
-    return _read_block(loader.volume, token, il, xl, cache_bytes)
+        return contextlib.nullcontext(loader.raw(il, xl))
+    return _raw_block(loader.volume, token, il, xl, cache_bytes, keep)
+
+
+#: the kind of tile each worker keeps in its cache: the inline tiles (``data[b0:b1]``),
+#: which the statistics pass reads and the inline ribs, the hole filling, the global
+#: step and the amplitudes read again; the crossline tiles, read for their ribs (and a
+#: few filled lines), are decoded into a reused buffer each time (cheaper here than
+#: faulting in fresh memory to keep them, see :class:`_BufferPool`)
+KEEP_KIND = 1
 
 
 def _tile_length(shape, axis: int, itemsize: int, chunks, n_workers: int | None,
@@ -226,19 +297,20 @@ def _run_tile(loader: BrickLoader, scale: float, args: tuple, axis: int, k: int,
                                          numba.config.NUMBA_NUM_THREADS)))
     t = time.process_time()
     il, xl = brick_slices(loader.shape, axis, k, length)
-    raw = _loader_raw(loader, token, il, xl, cache_bytes)
-    t = _count("read", t)
-    data, valid_u8, allowed_u8 = loader.load(il, xl, raw)
-    t = _count("prepare", t)
-    ni, nx, _ = loader.shape
-    n = ni if axis == 0 else nx
-    m = local.size
-    pos, q, f = np.empty((m, n)), np.empty((m, n)), np.empty((m, n), np.uint8)
-    KS.trace_sections(data, float(scale), valid_u8, allowed_u8, axis,
-                      np.ascontiguousarray(local, dtype=np.int64),
-                      np.ascontiguousarray(t_seeds, dtype=np.int64),
-                      np.ascontiguousarray(y_seeds, dtype=np.float64), *args, pos, q, f)
-    _count("trace", t)
+    with _loader_raw(loader, token, il, xl, cache_bytes, keep=axis == KEEP_KIND) as raw:
+        t = _count("read", t)
+        data, valid_u8, allowed_u8 = loader.load(il, xl, raw)
+        t = _count("prepare", t)
+        ni, nx, _ = loader.shape
+        n = ni if axis == 0 else nx
+        m = local.size
+        pos, q, f = np.empty((m, n)), np.empty((m, n)), np.empty((m, n), np.uint8)
+        KS.trace_sections(data, float(scale), valid_u8, allowed_u8, axis,
+                          np.ascontiguousarray(local, dtype=np.int64),
+                          np.ascontiguousarray(t_seeds, dtype=np.int64),
+                          np.ascontiguousarray(y_seeds, dtype=np.float64), *args, pos, q, f)
+        del data
+        _count("trace", t)
     _CPU["tasks"] = _CPU.get("tasks", 0) + 1
     return pos, q, f
 
@@ -250,12 +322,13 @@ def _stats_tile(volume, b0: int, b1: int, step: int, token=None,
     from .kernels import surface as KS
 
     t = time.process_time()
-    blk = _read_block(volume, token, slice(b0, b1), slice(None), cache_bytes)
-    t = _count("read", t)
-    hi, lo, fin = KS.trace_stats(blk)
-    r0, rows = subsample_rows(b0, blk, step)
-    _count("stats", t)
-    return hi, lo, bool(fin), (r0, np.ascontiguousarray(rows))
+    with _raw_block(volume, token, slice(b0, b1), slice(None), cache_bytes) as blk:
+        t = _count("read", t)
+        hi, lo, fin = KS.trace_stats(blk)
+        r0, rows = subsample_rows(b0, blk, step)
+        rows = np.array(rows, order="C")  # a copy: the block may go back to the pool
+        _count("stats", t)
+    return hi, lo, bool(fin), (r0, rows)
 
 
 def _amplitude_tile(loader: BrickLoader, b0: int, b1: int, z: np.ndarray, cubic, token=None,
@@ -263,11 +336,11 @@ def _amplitude_tile(loader: BrickLoader, b0: int, b1: int, z: np.ndarray, cubic,
     """On a worker: the amplitude at the horizon for inlines ``b0:b1``."""
     t = time.process_time()
     il = slice(b0, b1)
-    raw = _loader_raw(loader, token, il, slice(None), cache_bytes)
-    t = _count("read", t)
-    valid = loader.valid(il, slice(None), raw)
-    out = cubic(raw if valid is None else np.where(valid, raw, np.nan), z)
-    _count("amplitude", t)
+    with _loader_raw(loader, token, il, slice(None), cache_bytes) as raw:
+        t = _count("read", t)
+        valid = loader.valid(il, slice(None), raw)
+        out = cubic(raw if valid is None else np.where(valid, raw, np.nan), z)
+        _count("amplitude", t)
     return out
 
 
@@ -276,7 +349,10 @@ def _tile_block(loader: BrickLoader, token, k: int, length: int, cache_bytes):
     this surface read it there), for the global step in the client."""
     t = time.process_time()
     il, xl = brick_slices(loader.shape, 1, k, length)
-    raw = _loader_raw(loader, token, il, xl, cache_bytes)
+    if isinstance(loader.volume, np.ndarray):
+        raw = loader.raw(il, xl)
+    else:  # a result sent away: not a pooled buffer
+        raw = _read_block(loader.volume, token, il, xl, cache_bytes)
     _count("read", t)
     return raw
 
@@ -285,7 +361,74 @@ def _tile_traces(loader: BrickLoader, token, k: int, length: int, cache_bytes,
                  ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
     """On a worker: the raw traces ``(ii, jj)`` (inline ``ii`` counted from the tile's
     first) of inline tile ``k``, shape (n, n_samples)."""
-    return _tile_block(loader, token, k, length, cache_bytes)[ii, jj]
+    t = time.process_time()
+    il, xl = brick_slices(loader.shape, 1, k, length)
+    with _loader_raw(loader, token, il, xl, cache_bytes) as raw:
+        out = raw[ii, jj]
+    _count("read", t)
+    return out
+
+
+class _BlockRows:
+    """A loader for :meth:`horizon.globalsurf.TraceGatherer.rows` over one block already
+    read (inlines ``b0:``), so the worker scores the edges with the gatherer's own
+    validity rule."""
+
+    def __init__(self, loader: BrickLoader, b0: int, blk: np.ndarray) -> None:
+        self.loader, self.b0, self.blk = loader, b0, blk
+
+    def raw(self, il: slice, xl: slice) -> np.ndarray:
+        return self.blk[il.start - self.b0: il.stop - self.b0, xl]
+
+    def valid(self, il: slice, xl: slice, raw: np.ndarray):
+        return self.loader.valid(il, xl, raw)
+
+
+def _edge_tile(loader: BrickLoader, token, k: int, length: int, cache_bytes,
+               z: np.ndarray, half: int):
+    """On a worker: :func:`horizon.globalsurf.edge_scores` of inline tile ``k`` —
+    ``down`` (rows ``b0:e - 1``, the steps down to the next tile's first inline included)
+    and ``right`` (rows ``b0:b1``); ``z`` holds rows ``b0:e``, ``e = min(b1 + 1, n_il)``.
+    Each score depends only on its two traces, so the values equal the client's."""
+    from . import _kernels_globalsurf as KG
+    from .globalsurf import TraceGatherer
+
+    t = time.process_time()
+    ni, nx, _ = loader.shape
+    b0, b1 = k * length, min((k + 1) * length, ni)
+    e = min(b1 + 1, ni)
+    zz = np.ascontiguousarray(z, np.float64)
+    down = np.full((e - b0 - 1, nx), np.nan)
+    right = np.full((b1 - b0, max(nx - 1, 0)), np.nan)
+    with _loader_raw(loader, token, slice(b0, b1), slice(None), cache_bytes) as raw:
+        t = _count("read", t)
+        blk, vb = TraceGatherer(None, None, None, _BlockRows(loader, b0, raw)).rows(b0, b1)
+        KG.edge_ncc(blk, vb, zz[:b1 - b0], int(half), down[:b1 - b0 - 1], right)
+        if e > b1:  # the steps down to the next tile: its first inline, read alone
+            last = raw[b1 - b0 - 1: b1 - b0]
+            t = _count("edges", t)
+            nxt = _next_row(loader, token, k + 1, length, b1, cache_bytes)
+            t = _count("read", t)
+            pair = np.concatenate([last, nxt])
+            blk, vb = TraceGatherer(None, None, None,
+                                    _BlockRows(loader, b1 - 1, pair)).rows(b1 - 1, e)
+            r2 = np.full((2, max(nx - 1, 0)), np.nan)
+            KG.edge_ncc(blk, vb, zz[b1 - b0 - 1:], int(half), down[b1 - b0 - 1:], r2)
+    _count("edges", t)
+    return down, right
+
+
+def _next_row(loader: BrickLoader, token, k: int, length: int, b1: int, cache_bytes):
+    """Inline ``b1`` (the first of tile ``k``): from this worker's cache when it keeps
+    that tile, else read alone from the store (its chunks only)."""
+    il = slice(b1, b1 + 1)
+    if token is not None and not isinstance(loader.volume, np.ndarray):
+        ni, nx, _ = loader.shape
+        held = _CACHE.get((token, b1, min(b1 + length, ni), 0, nx))
+        if held is not None:
+            return held[:1]
+        return loader.volume.read(il, slice(None))
+    return loader.raw(il, slice(None))
 
 
 class _WorkerRows:
@@ -405,7 +548,43 @@ def _tile_gatherer(eng: TileSections, allowed: np.ndarray):
             ok &= np.isfinite(tr) & self.allowed[ii, jj][:, None]
             return np.where(ok, tr, 0.0), ok.astype(np.uint8)
 
+        def edge_scores(self, z, half, rows):
+            """:func:`horizon.globalsurf.edge_scores` computed on the workers, each
+            inline tile where it is kept (``rows`` is the client's strip height:
+            unused); the same values."""
+            return _edge_scores_on_workers(eng, z, half)
+
     return _TileGatherer(None, None, allowed, _WorkerRows(eng))
+
+
+def _edge_scores_on_workers(eng: TileSections, z: np.ndarray, half: int):
+    ni, nx = z.shape
+    down = np.full((max(ni - 1, 0), nx), np.nan)
+    right = np.full((ni, max(nx - 1, 0)), np.nan)
+    length = eng.length[1]
+    futs = {}
+    for k in range(-(-ni // length)):
+        b0, b1 = k * length, min((k + 1) * length, ni)
+        e = min(b1 + 1, ni)
+        if not np.isfinite(z[b0:e]).any():
+            continue  # nothing traced there: every score NaN
+        f = eng.client.submit(_edge_tile, eng._loader_ref, eng.token, k, length,
+                              eng.cache_bytes, np.ascontiguousarray(z[b0:e]), int(half),
+                              retries=eng.retries, pure=False,
+                              key=f"horizon-edges-{eng._run}-{k}-{uuid.uuid4().hex[:6]}",
+                              **eng.home(1, k))
+        futs[f.key] = ((k, b0, b1, e), f)
+    w0, c0 = time.perf_counter(), time.thread_time()
+    try:
+        res = _gather(eng.client, futs,
+                      lambda label, exc: eng._fail(1, label[0], exc, eng.retries + 1))
+    finally:
+        eng.stage_wall += time.perf_counter() - w0
+        eng.stage_cpu += time.thread_time() - c0
+    for (_k, b0, b1, e), (d, r) in res.items():
+        down[b0:e - 1] = d
+        right[b0:b1] = r
+    return down, right
 
 
 def _gather(client, futs: dict, describe) -> dict:
@@ -441,24 +620,12 @@ def _home(addrs: list[str], k: int, n_tiles: int) -> dict:
             "allow_other_workers": True}
 
 
-def _prefetch_tile(volume, token, il: slice, xl: slice, cache_bytes) -> None:
-    """On a worker, when it has nothing else to do: read a tile into its cache."""
-    t = time.process_time()
-    _read_block(volume, token, il, xl, cache_bytes)
-    _count("read", t)
-
-
 def distributed_stats(client, volume, step: int, *, retries: int = 2,
                       tile_bytes: int | None = None, token=None,
-                      cache_bytes: int | None = None, prefetch: list | None = None):
+                      cache_bytes: int | None = None):
     """:func:`horizon.bricks.stream_stats` with the inline tiles read on the workers
-    (the tiles of :class:`TileSections`, on the workers that trace them later).
-
-    ``prefetch``: a list that receives the futures of the crossline tiles each worker
-    then reads into its cache while it would otherwise wait (the client checks the
-    statistics and the seed, and traces the first backbone): the ribs of the first order
-    find them there. Keep the list until the surface is done (a released future is
-    cancelled); a failed prefetch is only a cache miss later."""
+    (the tiles of :class:`TileSections`, on the workers that trace them later, which
+    keep them in their caches: :data:`KEEP_KIND`)."""
     ni, nx, ns = volume.shape
     addrs = _worker_addresses(client)
     chunks = volume_chunks(volume)
@@ -476,15 +643,6 @@ def distributed_stats(client, volume, step: int, *, retries: int = 2,
                           retries=retries, pure=False, key=f"horizon-stats-{run}-{b0}",
                           **_home(addrs, b0 // length, n_tiles))
         futs[f.key] = ((b0, b1), f)
-    if prefetch is not None and token is not None and cache_bytes != 0:
-        xlen = _tile_length(volume.shape, 0, volume.dtype.itemsize, chunks,
-                            max(1, len(addrs)), tile_bytes)
-        nxt = -(-nx // xlen)
-        for k in range(nxt):
-            il, xl = brick_slices(volume.shape, 0, k, xlen)
-            prefetch.append(client.submit(
-                _prefetch_tile, vol_ref, token, il, xl, cache_bytes, pure=False,
-                priority=-1, key=f"horizon-prefetch-{run}-{k}", **_home(addrs, k, nxt)))
 
     def fail(label, exc):
         msg = " ".join(f"{type(exc).__name__}: {exc}".split())
@@ -958,14 +1116,13 @@ def trace_surface_tiled(volume, seed, *, client=None, scheduler: str | None = No
             return e
 
         stats_time = [0.0, 0.0]
-        prefetched: list = []  # futures kept until the surface is done
 
         def stats(vol, step):
             w0, c0 = time.perf_counter(), time.thread_time()
             try:
                 return distributed_stats(cl, vol, step, retries=retries,
                                          tile_bytes=tile_bytes, token=token,
-                                         cache_bytes=cache_bytes, prefetch=prefetched)
+                                         cache_bytes=cache_bytes)
             finally:
                 stats_time[0] += time.perf_counter() - w0
                 stats_time[1] += time.thread_time() - c0
@@ -978,8 +1135,6 @@ def trace_surface_tiled(volume, seed, *, client=None, scheduler: str | None = No
         finally:
             if cl is not None:  # freeing the workers' memory must not hide the result
                 with contextlib.suppress(Exception):
-                    for f in prefetched:
-                        f.cancel()
                     cl.run(_drop_cache, token)
         wall, cpu = time.perf_counter() - w0, time.thread_time() - c0
         s.info["tiles"] = sum(e.tiles_run for e in engines)

@@ -296,3 +296,35 @@ def test_a_scheduler_address_gives_the_same_surface(case, store, client):
                               scheduler=client.scheduler.address)
     assert_same(ref, got)
     assert got.info["tiles_predicted"] == 2
+
+
+@pytest.mark.parametrize("holes", [False, True])
+def test_edge_scores_on_the_workers_equal_the_clients(case, store, holey_store, client,
+                                                      holes):
+    """The global step's edge scores, computed on the workers from the tiles they keep
+    (down steps across every tile border included), equal the client's bit for bit."""
+    import xarray as xr
+
+    from horizon.bricks import BrickLoader, LazyVolume
+    from horizon.globalsurf import EDGE_HALF, TraceGatherer, edge_scores
+    from horizon.tiles import TileSections, _drop_cache
+
+    da = xr.open_zarr(holey_store if holes else store, consolidated=False)["data"]
+    allowed = np.ones(da.shape[:2], bool)
+    allowed[5, 6] = False
+    loader = BrickLoader(LazyVolume(da), allowed, all_finite=not holes)
+    z = case[3].sample_index.copy()
+    z[9:13, 3:8] = np.nan  # a hole, and a whole untraced tile of inlines
+    z[24:28] = np.nan
+    for cache in (None, 0):  # tiles kept by the workers, or read again
+        eng = TileSections(loader, client, tile_bytes=TILE, token="edges-test",
+                           cache_bytes=cache)
+        try:
+            assert eng.length[1] == 4  # many tile borders
+            got = edge_scores(z, eng.trace_gatherer(allowed), EDGE_HALF)
+        finally:
+            client.run(_drop_cache, "edges-test")
+        want = edge_scores(z, TraceGatherer(None, None, allowed, loader), EDGE_HALF)
+        for g, w in zip(got, want):
+            assert g.shape == w.shape and np.array_equal(g, w, equal_nan=True)
+        assert np.isfinite(want[0]).sum() > 400 and np.isnan(want[0][24:27]).all()

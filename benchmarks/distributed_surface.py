@@ -12,7 +12,8 @@ reused by the next run). Cases, each on the same store, from one seed:
   baseline);
 - ``threads``: the same with 2 threads (what one process on this machine does);
 - ``dask-1``, ``dask-2``: ``trace_surface_tiled`` on a LocalCluster of 1 / 2
-  single-threaded worker processes, each reading its tiles from the store.
+  single-threaded worker processes, each reading its tiles from the store;
+  ``dask-2-nocache``: the same, the workers keeping no tile between stages.
 
 The cases run alternately (``--repeats`` rounds of all of them, so a change of the
 machine's load hits every case alike) and the ratios are of the medians. Each Dask case
@@ -112,6 +113,9 @@ def build_store(store: Path, size) -> dict:
             "built": time.perf_counter() - t0}
 
 
+NOT_CPU = ("tasks", "read_mb", "fresh_mb", "read_sys")
+
+
 def run_dask(n: int, store: Path, seed, ev, kw) -> tuple:
     import distributed
 
@@ -133,10 +137,11 @@ def run_dask(n: int, store: Path, seed, ev, kw) -> tuple:
         k1, m1, p1 = _children_cpu(), _main_thread_cpu(), _proc_cpu()
         th1 = _thread_cpu()
         parts = c.run(worker_cpu)
+        busy = {a: sum(v for k, v in d.items() if k not in NOT_CPU) for a, d in parts.items()}
     wk = {addr: k1.get(pid, 0.0) - k0.get(pid, 0.0) for addr, pid in pids.items()}
     other = sum(k1[p] - k0.get(p, 0.0) for p in k1 if p not in pids.values())
     rec = {"wall": wall, "client_main": m1 - m0, "client_other": (p1 - p0) - (m1 - m0),
-           "workers": wk, "other_procs": other, "parts": parts,
+           "workers": wk, "other_procs": other, "parts": parts, "busy": busy,
            "own": s.info["tiles_time"],
            "threads": {k: v - th0.get(k, 0.0) for k, v in th1.items()}}
     rec["cpu"] = (p1 - p0) + sum(wk.values()) + other
@@ -173,17 +178,23 @@ def describe(case: str, rec: dict, s) -> str:
         for d in rec["parts"].values():
             for k, v in d.items():
                 parts[k] = parts.get(k, 0.0) + v
-        work = sum(v for k, v in parts.items() if k not in ("tasks", "read_mb"))
+        work = sum(v for k, v in parts.items() if k not in NOT_CPU)
         own = rec["own"]
         rounds = inf.get("tiles_rounds", [])
         line += (f"\n{'':>10}{len(rounds)} rounds of section tiles (kind, tiles, sections, "
                  "wall s): " + ", ".join(f"({a}, {n}, {m}, {w:.2f})" for a, n, m, w in rounds))
         line += (f"\n{'':>10}workers by part: "
                  + ", ".join(f"{k} {v:.1f}" for k, v in sorted(parts.items())
-                             if k not in ("tasks", "read_mb"))
+                             if k not in NOT_CPU)
                  + f", outside tile tasks {sum(rec['workers'].values()) - work:.1f}; "
                  f"{int(parts.get('tasks', 0))} tasks, {parts.get('read_mb', 0.0):.0f} MB "
-                 f"read\n{'':>10}client: {own['own_wall']:.1f} s of {own['wall']:.1f} s "
+                 f"read, {parts.get('fresh_mb', 0.0):.0f} MB of it into fresh memory "
+                 f"(system CPU of the reads {parts.get('read_sys', 0.0):.1f} s)"
+                 f"\n{'':>10}critical path (CPU): client alone {own['own_cpu']:.1f} s + "
+                 f"busiest worker's tile tasks {max(rec['busy'].values()):.1f} s = "
+                 f"{own['own_cpu'] + max(rec['busy'].values()):.1f} s (workers' tile tasks: "
+                 + ", ".join(f"{v:.1f}" for v in rec["busy"].values()) + " s)"
+                 f"\n{'':>10}client: {own['own_wall']:.1f} s of {own['wall']:.1f} s "
                  f"wall working alone ({own['own_cpu']:.1f} s CPU), "
                  f"{own['stages_wall']:.1f} s waiting on the workers"
                  f"\n{'':>10}client threads: " + ", ".join(
@@ -228,7 +239,10 @@ def main(argv=None) -> None:
             for case in cases:
                 la = os.getloadavg()[0]
                 if case.startswith("dask-"):
-                    s, rec = run_dask(int(case.split("-")[1]), store, seed, ev, {})
+                    # "dask-2-nocache": the workers keep no tile (every stage decodes
+                    # its tiles again, into reused buffers)
+                    kw = {"cache_bytes": 0} if case.endswith("-nocache") else {}
+                    s, rec = run_dask(int(case.split("-")[1]), store, seed, ev, kw)
                 else:
                     s, rec = run_serial(1 if case == "serial" else 2, store, seed, ev)
                 if ref is None:

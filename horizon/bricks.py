@@ -281,6 +281,8 @@ class LazyVolume:
         if self._chunks is not None and il.step in (None, 1) and xl.step in (None, 1) \
                 and _on_dask_worker():
             arr = self._chunks.read(il, xl, out)
+            if arr.dtype == self.dtype:
+                return arr  # the buffer itself (ascontiguousarray gives a view)
             return np.ascontiguousarray(arr, dtype=self.dtype)
         if self._direct is not None:
             # a store's variable as xarray opened it: read the block from the store

@@ -41,8 +41,11 @@ except ImportError:  # no table fitted yet: the uncalibrated rules apply
 _OTHER = ~np.uint16(_names.FLAG_DOUBT)
 
 
-def _logistic(x: np.ndarray, m: dict) -> np.ndarray:
-    u = (x - np.asarray(m["mean"])) / np.asarray(m["scale"])
+def _logistic(x: np.ndarray, m: dict, inplace: bool = False) -> np.ndarray:
+    # ``inplace``: standardise ``x`` itself (a copy the caller made): a surface's
+    # features are ~100 MB, and fresh memory is slow to fault in (the same values)
+    u = np.subtract(x, np.asarray(m["mean"]), out=x if inplace else None)
+    u /= np.asarray(m["scale"])
     s = u @ np.asarray(m["weights"]) + float(m["bias"])
     return 1.0 / (1.0 + np.exp(-np.clip(s, -40.0, 40.0)))
 
@@ -60,7 +63,7 @@ def probability(features: np.ndarray, model: dict) -> np.ndarray:
     out = np.empty(x.shape[:-1])
     for k, m in enumerate(model["models"]):
         sel = side == bool(k)
-        out[sel] = _logistic(x[sel], m)
+        out[sel] = _logistic(x[sel], m, inplace=True)  # x[sel] is a copy
     return out
 
 

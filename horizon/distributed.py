@@ -11,7 +11,7 @@ from typing import Any
 from .pipeline.dask import _import_distributed, trace_many  # noqa: F401
 from .pipeline.dask import local_cluster as _local_cluster
 
-__all__ = ["QUIET", "local_cluster", "trace_many"]
+__all__ = ["QUIET", "WORKER_MALLOC", "local_cluster", "trace_many"]
 
 #: Dask settings of :func:`local_cluster`: the background work a LocalCluster does for
 #: its diagnostics, which on a machine with as many cores as workers takes CPU from the
@@ -31,8 +31,18 @@ QUIET: dict[str, Any] = {
 }
 
 
+#: glibc malloc settings of the workers of :func:`local_cluster` (``GLIBC_TUNABLES``,
+#: read when a worker process starts): arrays up to 64 MB come from the heap and up to
+#: 256 MB of freed heap stay with the process, so a worker reuses its memory for the
+#: next tile, traced block or result instead of faulting fresh pages in, which on a
+#: small VM costs 5-10 ms per MB (measured: allocating and filling a 30 MB tile and an
+#: 8 MB block 40 times, 0.33 s of system CPU with glibc's defaults, 0.01 s with these).
+#: The cost: a worker's resident memory stays near its peak (its tile cache is bounded).
+WORKER_MALLOC = "glibc.malloc.mmap_threshold=67108864:glibc.malloc.trim_threshold=268435456"
+
+
 def local_cluster(workers: int = 2, *, numba_threads: int = 1, quiet: bool = True,
-                  **kwargs: Any):
+                  keep_memory: bool = True, **kwargs: Any):
     """A ``distributed.LocalCluster`` of ``workers`` single-threaded worker processes.
 
     Parameters
@@ -43,6 +53,9 @@ def local_cluster(workers: int = 2, *, numba_threads: int = 1, quiet: bool = Tru
         ``NUMBA_NUM_THREADS`` (and ``OMP_NUM_THREADS``) of each worker.
     quiet : bool
         Start it with the settings of :data:`QUIET` (diagnostics and work stealing off).
+    keep_memory : bool
+        Start the workers with the malloc settings of :data:`WORKER_MALLOC` (unless
+        ``GLIBC_TUNABLES`` is set already).
     **kwargs
         Passed to ``LocalCluster``.
 
@@ -51,9 +64,20 @@ def local_cluster(workers: int = 2, *, numba_threads: int = 1, quiet: bool = Tru
     distributed.LocalCluster
         As :func:`horizon.pipeline.dask.local_cluster`; use it as a context manager.
     """
-    if not quiet:
-        return _local_cluster(workers, numba_threads=numba_threads, **kwargs)
+    import os
+
     import dask
 
-    with dask.config.set(QUIET):
-        return _local_cluster(workers, numba_threads=numba_threads, **kwargs)
+    settings: dict[str, Any] = dict(QUIET) if quiet else {}
+    mine = keep_memory and "GLIBC_TUNABLES" not in os.environ
+    if mine:
+        env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {})
+        env["GLIBC_TUNABLES"] = WORKER_MALLOC
+        settings["distributed.nanny.pre-spawn-environ"] = env
+    try:
+        with dask.config.set(settings):
+            return _local_cluster(workers, numba_threads=numba_threads, **kwargs)
+    finally:
+        if mine:  # a nanny sets it in this process to spawn its worker (and again to
+            # restart one): not for this process's other children
+            os.environ.pop("GLIBC_TUNABLES", None)

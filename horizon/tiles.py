@@ -85,7 +85,7 @@ class _TileCache:
         self.hits = 0
         self.misses = 0
         self._lock = threading.Lock()
-        #: surfaces whose tiles were dropped: a late prefetch must not bring them back
+        #: surfaces whose tiles were dropped: a late task must not bring them back
         self._dropped: set = set()
 
     def get(self, key):
@@ -151,8 +151,10 @@ _POOL = _BufferPool()
 
 #: CPU seconds (process time) this process spent in tile tasks, by part: ``read`` (the
 #: raw tile from the store, or the cache), ``prepare`` (validity / prefilter), ``trace``
-#: (the section kernel), ``stats`` and ``amplitude`` (their kernels), and ``tasks``
-#: (tile tasks run); see :func:`worker_cpu` (for the benchmarks and the logs)
+#: (the section kernel), ``stats``, ``edges`` and ``amplitude`` (their kernels), and
+#: ``tasks`` (tile tasks run), ``read_mb`` (MB decoded from the store), ``fresh_mb``
+#: (of which into fresh memory, not a reused buffer) and ``read_sys`` (system CPU
+#: seconds while reading, inside ``read``); see :func:`worker_cpu`
 _CPU: dict[str, float] = {}
 
 
@@ -177,7 +179,9 @@ def worker_cpu(reset: bool = False) -> dict[str, float]:
     dict of str to float
         CPU seconds (``time.process_time``) per part of the tile tasks (the parts
         named by the tasks, for example the read and the trace), plus ``"read_mb"``
-        (megabytes read) and ``"tasks"`` (the number of tile tasks run).
+        (megabytes read), ``"fresh_mb"`` (of which into new memory), ``"read_sys"``
+        (system seconds of the reads, part of ``"read"``) and ``"tasks"`` (the number
+        of tile tasks run).
     """
     out = dict(_CPU)
     if reset:
@@ -226,9 +230,12 @@ def _read_block(volume, token, il: slice, xl: slice, cache_bytes: int | None,
     if raw is None:
         budget = _cache_budget(cache_bytes) if keep else 0
         out = None if budget > 0 else _POOL.take(_block_shape(volume, il, xl), volume.dtype)
+        s0 = os.times().system
         raw = volume.read(il, xl, out=out) if out is not None else volume.read(il, xl)
         _CPU["read_mb"] = _CPU.get("read_mb", 0.0) + raw.nbytes / 2**20
-        if out is None:
+        # system time of this process while it read (mostly faulting fresh memory in)
+        _CPU["read_sys"] = _CPU.get("read_sys", 0.0) + os.times().system - s0
+        if out is None or raw is not out:
             _CPU["fresh_mb"] = _CPU.get("fresh_mb", 0.0) + raw.nbytes / 2**20
         if budget > 0:
             _CACHE.put(key, raw, budget)
@@ -735,7 +742,7 @@ class TileSections:
             if isinstance(loader.volume, np.ndarray):
                 [self._loader_ref] = client.scatter([loader], broadcast=True, hash=False)
             else:
-                # (ahead of the workers' queued prefetches: every tile task needs it)
+                # (ahead of the queued tile tasks: every one needs it)
                 self._loader_ref = client.submit(_same, loader, pure=False, priority=1,
                                                  key=f"horizon-loader-{self._run}")
 

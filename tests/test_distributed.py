@@ -198,3 +198,18 @@ def test_local_cluster_is_quiet():
         assert "stealing" not in cluster.scheduler.extensions
     with local_cluster(1, quiet=False) as cluster:
         assert "stealing" in cluster.scheduler.extensions
+
+
+def _tunables():
+    return os.environ.get("GLIBC_TUNABLES")
+
+
+def test_local_cluster_workers_keep_their_memory(monkeypatch):
+    from horizon.distributed import WORKER_MALLOC, local_cluster
+
+    monkeypatch.delenv("GLIBC_TUNABLES", raising=False)
+    for keep, want in ((True, WORKER_MALLOC), (False, None)):
+        with local_cluster(1, keep_memory=keep) as cluster, \
+                distributed.Client(cluster, set_as_default=False) as c:
+            assert set(c.run(_tunables).values()) == {want}
+        assert "GLIBC_TUNABLES" not in os.environ  # not left to this process's children

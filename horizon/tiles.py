@@ -12,7 +12,9 @@ scattered once). The seeds are handed across tile borders by the round before: a
 seed is its point on the backbone, a filled line's seed its best traced neighbour on the
 merged surface, which may lie in any tile. A tile reads its sections whole, so it
 needs no halo along the sections; across them, the cross-tile steps (merge, lateral
-check, global step, amplitudes, dips) run on the merged 2-D surface in this process.
+check, global step, calibration, dips) run on the merged 2-D surface in this process,
+the parts of them that read the volume (the global step's edge scores and traces, the
+amplitudes) on the workers, tile by tile.
 Every section is traced from the same seed with the same data as in one process, so
 the surface is the same as :func:`horizon.trace_surface` gives, bit for bit (tested).
 
@@ -25,13 +27,18 @@ Reading: a tile is a whole number of the store's chunks (no chunk is decoded for
 tiles); a worker reads a Zarr store's chunk files in its own thread
 (:mod:`horizon.bricks`). Tile ``k`` of each kind runs on the same worker at every round
 (the tiles with traces to trace dealt out evenly, work stealing off in
-:func:`horizon.distributed.local_cluster`), which keeps the raw tiles it read in an LRU
-(a quarter of its memory limit by default, ``cache_bytes``): the statistics pass reads
-the inline tiles, each worker then reads its crossline tiles while the client checks
-the statistics, and every later round (ribs, hole filling, the global step's traces,
-amplitudes) finds them there — each worker reads its share of the volume twice
-(inline and crossline tiles) and the client none of it. The cache is dropped when the
-surface is done.
+:func:`horizon.distributed.local_cluster`). A worker keeps the inline tiles it read
+(:data:`KEEP_KIND`) in an LRU (a quarter of its memory limit by default,
+``cache_bytes``; over it, a tile is read again when needed): the statistics pass reads
+them, and the inline ribs, the hole filling, the global step's edge scores and traces
+and the amplitudes find them there. The crossline tiles, needed for their ribs (and a
+few filled lines), are decoded into a buffer the worker reuses (:class:`_BufferPool`):
+on the 2-core VM this was measured on, faulting fresh memory in costs 5-10 ms per MB,
+3-5x reading and decoding a chunk, so keeping them cost more than reading them again.
+Each worker decodes its share of the volume once per kind and keeps one share, and the
+client reads none of it: the global step's edge scores (the one pass over the whole
+volume after the ribs) are computed on the workers (:func:`_edge_tile`) and only the
+2-D scores travel. The cache is dropped when the surface is done.
 
 Resilience: a tile task that raises is retried (``retries``); a tile whose worker dies
 is rescheduled by the scheduler on another worker (distributed's ``allowed-failures``).
@@ -1078,9 +1085,11 @@ def trace_surface_tiled(volume, seed, *, client=None, scheduler: str | None = No
         Write ``Surface.to_dataset()`` here (``.nc`` / ``.zarr``, atomically) once the
         whole surface is traced.
     cache_bytes : int, optional
-        Bytes of raw tiles each worker keeps between the stages of this surface (so it
-        reads its share of a lazy volume about twice, not once per stage); default a
-        quarter of the worker's memory limit, 0 to read every tile at every stage.
+        Bytes of raw inline tiles each worker keeps between the stages of this surface
+        (so it decodes its share of a lazy volume once per kind of tile, not once per
+        stage); default a quarter of the worker's memory limit; 0 or a smaller budget:
+        the tiles that do not fit are decoded again at each stage, into a reused
+        buffer (the same surface).
     **kwargs
         Passed to :func:`horizon.trace_surface` (``params``, ``event``, ``roi``,
         ``mask``, ``order``, ``agree_fraction``, ``fill_rounds``, ...).

@@ -134,6 +134,24 @@ def test_workers_reuse_their_tiles_and_free_them(case, store, client):
                                          cache_bytes=0, tile_bytes=TILE))
 
 
+def test_workers_decode_each_kind_of_tile_once(case, store, client):
+    """With the default cache each worker decodes its inline tiles once (kept) and its
+    crossline tiles once per stage that needs them, into a reused buffer."""
+    from horizon.tiles import worker_cpu
+
+    _da, seed, ev, ref = case
+    client.run(worker_cpu, True)
+    assert_same(ref, trace_surface_tiled(str(store), seed, event=ev, client=client))
+    parts = list(client.run(worker_cpu).values())
+    read = sum(p.get("read_mb", 0.0) for p in parts)
+    fresh = sum(p.get("fresh_mb", 0.0) for p in parts)
+    vol_mb = case[0].size * 4 / 2**20
+    # both kinds once, plus the crossline tile of the second backbone (read again for
+    # its ribs) and the first inline of the next tile across the workers' border
+    assert 2 * vol_mb <= read < 2.5 * vol_mb
+    assert fresh < 1.5 * vol_mb  # the kept inline tiles, and few buffers more
+
+
 def test_tile_lengths_follow_the_store_chunks():
     from horizon.bricks import brick_length, chunk_aligned
     from horizon.tiles import _tile_length

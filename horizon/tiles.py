@@ -47,7 +47,9 @@ tile; nothing is written (``out`` is written atomically at the very end).
 
 The same code runs on a ``LocalCluster`` it starts (``workers=N``), on a scheduler
 address (``scheduler="tcp://host:8786"``) or on a given ``client``; with
-``client=False`` the tiles run one after the other in this process.
+``client=False`` the tiles run one after the other in this process. Workers started
+elsewhere run faster with the malloc settings the local cluster gives its workers
+(``GLIBC_TUNABLES`` = :data:`horizon.distributed.WORKER_MALLOC` in their environment).
 """
 
 from __future__ import annotations
@@ -226,41 +228,52 @@ def _read_block(volume, token, il: slice, xl: slice, cache_bytes: int | None,
     """The raw block ``volume[il, xl]`` of a lazy volume, from this process's cache when
     the same surface read it at an earlier stage.
 
-    ``keep``: put a block read from the store into the cache (within its budget). A
-    block not kept is decoded into a buffer of :data:`_POOL` (give it back with
-    ``_POOL.give`` when done: see :func:`_raw_block`)."""
+    ``keep``: put a block read from the store into the cache (within its budget)."""
+    return _read_owned(volume, token, il, xl, cache_bytes, keep)[0]
+
+
+def _read_owned(volume, token, il: slice, xl: slice, cache_bytes: int | None,
+                keep: bool = True) -> tuple[np.ndarray, bool]:
+    """:func:`_read_block`, and whether the caller alone holds the block (read from the
+    store, not into the cache: the block may go back to :data:`_POOL` after use). A
+    block not kept is decoded into a buffer of the pool when it has one."""
     if token is None or isinstance(volume, np.ndarray):
-        return volume.read(il, xl)
+        return volume.read(il, xl), False
     ni, nx, _ = volume.shape
     key = (token, *il.indices(ni)[:2], *xl.indices(nx)[:2])
     raw = _CACHE.get(key)
-    if raw is None:
-        budget = _cache_budget(cache_bytes) if keep else 0
-        out = None if budget > 0 else _POOL.take(_block_shape(volume, il, xl), volume.dtype)
-        s0 = os.times().system
-        raw = volume.read(il, xl, out=out) if out is not None else volume.read(il, xl)
-        _CPU["read_mb"] = _CPU.get("read_mb", 0.0) + raw.nbytes / 2**20
-        # system time of this process while it read (mostly faulting fresh memory in)
-        _CPU["read_sys"] = _CPU.get("read_sys", 0.0) + os.times().system - s0
-        if out is None or raw is not out:
-            _CPU["fresh_mb"] = _CPU.get("fresh_mb", 0.0) + raw.nbytes / 2**20
-        if budget > 0:
-            _CACHE.put(key, raw, budget)
-    return raw
+    if raw is not None:
+        return raw, False  # shared (another task may hold it too): never pooled
+    budget = _cache_budget(cache_bytes) if keep else 0
+    shape = _block_shape(volume, il, xl)
+    if int(np.prod(shape)) * np.dtype(volume.dtype).itemsize > budget:
+        budget = 0  # it cannot be kept: into a reused buffer
+    out = None if budget > 0 else _POOL.take(shape, volume.dtype)
+    s0 = os.times().system
+    raw = volume.read(il, xl, out=out) if out is not None else volume.read(il, xl)
+    _CPU["read_mb"] = _CPU.get("read_mb", 0.0) + raw.nbytes / 2**20
+    # system time of this process while it read (mostly faulting fresh memory in)
+    _CPU["read_sys"] = _CPU.get("read_sys", 0.0) + os.times().system - s0
+    if out is None or raw is not out:
+        _CPU["fresh_mb"] = _CPU.get("fresh_mb", 0.0) + raw.nbytes / 2**20
+    if budget > 0:
+        _CACHE.put(key, raw, budget)
+        if _CACHE.holds(raw):
+            return raw, False
+    return raw, True
 
 
 @contextlib.contextmanager
 def _raw_block(volume, token, il: slice, xl: slice, cache_bytes: int | None,
                keep: bool = True):
-    """:func:`_read_block` as a context: a block that is not in the cache afterwards
-    (not kept, over the budget, no cache) goes back to :data:`_POOL` on exit, so the
+    """:func:`_read_block` as a context: a block read from the store and not kept (not
+    asked to, over the budget, no cache) goes back to :data:`_POOL` on exit, so the
     next such read decodes into the same memory. Use the block only inside."""
-    raw = _read_block(volume, token, il, xl, cache_bytes, keep)
+    raw, owned = _read_owned(volume, token, il, xl, cache_bytes, keep)
     try:
         yield raw
     finally:
-        if token is not None and not isinstance(volume, np.ndarray) and \
-                not _CACHE.holds(raw):
+        if owned:
             _POOL.give(raw)
 
 

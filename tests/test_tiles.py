@@ -152,6 +152,47 @@ def test_workers_decode_each_kind_of_tile_once(case, store, client):
     assert fresh < 1.5 * vol_mb  # the kept inline tiles, and few buffers more
 
 
+class _Store:
+    """A lazy volume (``shape``, ``dtype``, ``read(il, xl, out=)``) over an array."""
+
+    def __init__(self, a):
+        self.a, self.shape, self.dtype = a, a.shape, a.dtype
+
+    def read(self, il, xl, out=None):
+        blk = self.a[il, xl]
+        if out is None:
+            return blk.copy()
+        out[...] = blk
+        return out
+
+
+def test_tiles_not_kept_reuse_one_buffer_and_kept_ones_are_never_reused():
+    from horizon.tiles import _CACHE, _raw_block
+
+    vol = _Store(np.arange(6 * 5 * 3, dtype=np.float32).reshape(6, 5, 3))
+    il, xl = slice(0, 6), slice(1, 3)
+    seen = []
+    for _ in range(3):  # not kept: decoded into the same buffer each time
+        with _raw_block(vol, "pool-test", il, xl, None, keep=False) as raw:
+            assert np.array_equal(raw, vol.a[il, xl])
+            seen.append(raw)
+    assert seen[1] is seen[2] and not _CACHE.holds(seen[0])
+    try:  # kept: in the cache, the same array at every stage, never a pool buffer
+        with _raw_block(vol, "pool-test", il, xl, 2**20) as kept:
+            assert _CACHE.holds(kept) and kept is not seen[2]
+        with _raw_block(vol, "pool-test", il, xl, 2**20, keep=False) as again:
+            assert again is kept
+        with _raw_block(vol, "pool-test", slice(0, 2), xl, None, keep=False) as other:
+            assert other is not kept and np.array_equal(other, vol.a[:2, xl])
+        # over the budget: read, not kept, and the buffer reused afterwards
+        with _raw_block(vol, "pool-test", il, slice(0, 5), 8) as big:
+            assert not _CACHE.holds(big)
+        with _raw_block(vol, "pool-test", il, slice(0, 5), 8) as big2:
+            assert big2 is big and np.array_equal(big2, vol.a[il])
+    finally:
+        _CACHE.drop("pool-test")
+
+
 def test_tile_lengths_follow_the_store_chunks():
     from horizon.bricks import brick_length, chunk_aligned
     from horizon.tiles import _tile_length

@@ -122,13 +122,16 @@ def run_dask(n: int, store: Path, seed, ev, kw) -> tuple:
     from horizon.distributed import local_cluster
     from horizon.tiles import trace_surface_tiled, worker_cpu
 
-    small = {"iline": (seed["iline"] - 8, seed["iline"] + 8),
-             "xline": (seed["xline"] - 8, seed["xline"] + 8)}
+    # the warm-up's ROI spans 2-3 tiles of each kind, so that every worker (not only
+    # the one holding the seed's tiles) loads every kernel before the timing
+    small = {"iline": (seed["iline"] - 60, seed["iline"] + 60),
+             "xline": (seed["xline"] - 60, seed["xline"] + 60)}
     with local_cluster(n, silence_logs=logging.ERROR) as cluster, \
             distributed.Client(cluster, set_as_default=False) as c:
         # warm-up (kernels loaded in every worker), not timed
         trace_surface_tiled(str(store), seed, event=ev, client=c, roi=small, **kw)
-        c.run(worker_cpu, True)
+        warm = c.run(worker_cpu, True)
+        assert all(d.get("tasks", 0) > 0 for d in warm.values()), warm
         pids = c.run(os.getpid)
         th0 = _thread_cpu()
         k0, m0, p0, t = _children_cpu(), _main_thread_cpu(), _proc_cpu(), time.perf_counter()

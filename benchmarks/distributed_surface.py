@@ -24,6 +24,15 @@ a LocalCluster's scheduler runs in the client process) and each worker process â
 the workers' CPU by part (read, prepare, trace, stats, amplitude;
 :func:`horizon.tiles.worker_cpu`), the tasks and the MB read from the store, and the
 load average. The surfaces of every run are checked equal to the first one's.
+
+How to read a Dask case: ``critical path (CPU)`` is the client's CPU working alone
+(merge, global step, calibration: nothing runs on the workers meanwhile) plus the
+busiest worker's CPU in tile tasks; on a quiet machine the wall time is about that plus
+the scheduling latencies, so it is the figure to compare when other jobs share the
+cores (wall times then mostly measure the load). ``MB read`` counts blocks decoded
+from the store, ``fresh memory`` the part decoded into newly allocated memory (on a
+small VM faulting fresh pages in costs 5-10 ms per MB, several times the decoding:
+its system CPU is printed).
 """
 
 from __future__ import annotations
@@ -191,9 +200,10 @@ def describe(case: str, rec: dict, s) -> str:
                              if k not in NOT_CPU)
                  + f", outside tile tasks {sum(rec['workers'].values()) - work:.1f}; "
                  f"{int(parts.get('tasks', 0))} tasks, {parts.get('read_mb', 0.0):.0f} MB "
-                 f"read, {parts.get('fresh_mb', 0.0):.0f} MB of it into fresh memory "
-                 f"(system CPU of the reads {parts.get('read_sys', 0.0):.1f} s)"
-                 f"\n{'':>10}critical path (CPU): client alone {own['own_cpu']:.1f} s + "
+                 + (f"read, {parts['fresh_mb']:.0f} MB of it into fresh memory (system "
+                    f"CPU of the reads {parts.get('read_sys', 0.0):.1f} s)"
+                    if "fresh_mb" in parts else "read")
+                 + f"\n{'':>10}critical path (CPU): client alone {own['own_cpu']:.1f} s + "
                  f"busiest worker's tile tasks {max(rec['busy'].values()):.1f} s = "
                  f"{own['own_cpu'] + max(rec['busy'].values()):.1f} s (workers' tile tasks: "
                  + ", ".join(f"{v:.1f}" for v in rec["busy"].values()) + " s)"

@@ -12,7 +12,8 @@ reused by the next run). Cases, each on the same store, from one seed:
   baseline);
 - ``threads``: the same with 2 threads (what one process on this machine does);
 - ``dask-1``, ``dask-2``: ``trace_surface_tiled`` on a LocalCluster of 1 / 2
-  single-threaded worker processes, each reading its tiles from the store.
+  single-threaded worker processes, each reading its tiles from the store;
+  ``dask-2-nocache``: the same, the workers keeping no tile between stages.
 
 The cases run alternately (``--repeats`` rounds of all of them, so a change of the
 machine's load hits every case alike) and the ratios are of the medians. Each Dask case
@@ -23,6 +24,15 @@ a LocalCluster's scheduler runs in the client process) and each worker process â
 the workers' CPU by part (read, prepare, trace, stats, amplitude;
 :func:`horizon.tiles.worker_cpu`), the tasks and the MB read from the store, and the
 load average. The surfaces of every run are checked equal to the first one's.
+
+How to read a Dask case: ``critical path (CPU)`` is the client's CPU working alone
+(merge, global step, calibration: nothing runs on the workers meanwhile) plus the
+busiest worker's CPU in tile tasks; on a quiet machine the wall time is about that plus
+the scheduling latencies, so it is the figure to compare when other jobs share the
+cores (wall times then mostly measure the load). ``MB read`` counts blocks decoded
+from the store, ``fresh memory`` the part decoded into newly allocated memory (on a
+small VM faulting fresh pages in costs 5-10 ms per MB, several times the decoding:
+its system CPU is printed).
 """
 
 from __future__ import annotations
@@ -112,19 +122,25 @@ def build_store(store: Path, size) -> dict:
             "built": time.perf_counter() - t0}
 
 
+NOT_CPU = ("tasks", "read_mb", "fresh_mb", "read_sys")
+
+
 def run_dask(n: int, store: Path, seed, ev, kw) -> tuple:
     import distributed
 
     from horizon.distributed import local_cluster
     from horizon.tiles import trace_surface_tiled, worker_cpu
 
-    small = {"iline": (seed["iline"] - 8, seed["iline"] + 8),
-             "xline": (seed["xline"] - 8, seed["xline"] + 8)}
+    # the warm-up's ROI spans 2-3 tiles of each kind, so that every worker (not only
+    # the one holding the seed's tiles) loads every kernel before the timing
+    small = {"iline": (seed["iline"] - 60, seed["iline"] + 60),
+             "xline": (seed["xline"] - 60, seed["xline"] + 60)}
     with local_cluster(n, silence_logs=logging.ERROR) as cluster, \
             distributed.Client(cluster, set_as_default=False) as c:
         # warm-up (kernels loaded in every worker), not timed
         trace_surface_tiled(str(store), seed, event=ev, client=c, roi=small, **kw)
-        c.run(worker_cpu, True)
+        warm = c.run(worker_cpu, True)
+        assert all(d.get("tasks", 0) > 0 for d in warm.values()), warm
         pids = c.run(os.getpid)
         th0 = _thread_cpu()
         k0, m0, p0, t = _children_cpu(), _main_thread_cpu(), _proc_cpu(), time.perf_counter()
@@ -133,10 +149,11 @@ def run_dask(n: int, store: Path, seed, ev, kw) -> tuple:
         k1, m1, p1 = _children_cpu(), _main_thread_cpu(), _proc_cpu()
         th1 = _thread_cpu()
         parts = c.run(worker_cpu)
+        busy = {a: sum(v for k, v in d.items() if k not in NOT_CPU) for a, d in parts.items()}
     wk = {addr: k1.get(pid, 0.0) - k0.get(pid, 0.0) for addr, pid in pids.items()}
     other = sum(k1[p] - k0.get(p, 0.0) for p in k1 if p not in pids.values())
     rec = {"wall": wall, "client_main": m1 - m0, "client_other": (p1 - p0) - (m1 - m0),
-           "workers": wk, "other_procs": other, "parts": parts,
+           "workers": wk, "other_procs": other, "parts": parts, "busy": busy,
            "own": s.info["tiles_time"],
            "threads": {k: v - th0.get(k, 0.0) for k, v in th1.items()}}
     rec["cpu"] = (p1 - p0) + sum(wk.values()) + other
@@ -173,17 +190,24 @@ def describe(case: str, rec: dict, s) -> str:
         for d in rec["parts"].values():
             for k, v in d.items():
                 parts[k] = parts.get(k, 0.0) + v
-        work = sum(v for k, v in parts.items() if k not in ("tasks", "read_mb"))
+        work = sum(v for k, v in parts.items() if k not in NOT_CPU)
         own = rec["own"]
         rounds = inf.get("tiles_rounds", [])
         line += (f"\n{'':>10}{len(rounds)} rounds of section tiles (kind, tiles, sections, "
                  "wall s): " + ", ".join(f"({a}, {n}, {m}, {w:.2f})" for a, n, m, w in rounds))
         line += (f"\n{'':>10}workers by part: "
                  + ", ".join(f"{k} {v:.1f}" for k, v in sorted(parts.items())
-                             if k not in ("tasks", "read_mb"))
+                             if k not in NOT_CPU)
                  + f", outside tile tasks {sum(rec['workers'].values()) - work:.1f}; "
                  f"{int(parts.get('tasks', 0))} tasks, {parts.get('read_mb', 0.0):.0f} MB "
-                 f"read\n{'':>10}client: {own['own_wall']:.1f} s of {own['wall']:.1f} s "
+                 + (f"read, {parts['fresh_mb']:.0f} MB of it into fresh memory (system "
+                    f"CPU of the reads {parts.get('read_sys', 0.0):.1f} s)"
+                    if "fresh_mb" in parts else "read")
+                 + f"\n{'':>10}critical path (CPU): client alone {own['own_cpu']:.1f} s + "
+                 f"busiest worker's tile tasks {max(rec['busy'].values()):.1f} s = "
+                 f"{own['own_cpu'] + max(rec['busy'].values()):.1f} s (workers' tile tasks: "
+                 + ", ".join(f"{v:.1f}" for v in rec["busy"].values()) + " s)"
+                 f"\n{'':>10}client: {own['own_wall']:.1f} s of {own['wall']:.1f} s "
                  f"wall working alone ({own['own_cpu']:.1f} s CPU), "
                  f"{own['stages_wall']:.1f} s waiting on the workers"
                  f"\n{'':>10}client threads: " + ", ".join(
@@ -228,7 +252,10 @@ def main(argv=None) -> None:
             for case in cases:
                 la = os.getloadavg()[0]
                 if case.startswith("dask-"):
-                    s, rec = run_dask(int(case.split("-")[1]), store, seed, ev, {})
+                    # "dask-2-nocache": the workers keep no tile (every stage decodes
+                    # its tiles again, into reused buffers)
+                    kw = {"cache_bytes": 0} if case.endswith("-nocache") else {}
+                    s, rec = run_dask(int(case.split("-")[1]), store, seed, ev, kw)
                 else:
                     s, rec = run_serial(1 if case == "serial" else 2, store, seed, ev)
                 if ref is None:

@@ -134,6 +134,65 @@ def test_workers_reuse_their_tiles_and_free_them(case, store, client):
                                          cache_bytes=0, tile_bytes=TILE))
 
 
+def test_workers_decode_each_kind_of_tile_once(case, store, client):
+    """With the default cache each worker decodes its inline tiles once (kept) and its
+    crossline tiles once per stage that needs them, into a reused buffer."""
+    from horizon.tiles import worker_cpu
+
+    _da, seed, ev, ref = case
+    client.run(worker_cpu, True)
+    assert_same(ref, trace_surface_tiled(str(store), seed, event=ev, client=client))
+    parts = list(client.run(worker_cpu).values())
+    read = sum(p.get("read_mb", 0.0) for p in parts)
+    fresh = sum(p.get("fresh_mb", 0.0) for p in parts)
+    vol_mb = case[0].size * 4 / 2**20
+    # both kinds once, plus the crossline tile of the second backbone (read again for
+    # its ribs) and the first inline of the next tile across the workers' border
+    assert 2 * vol_mb <= read < 2.5 * vol_mb
+    assert fresh < 1.5 * vol_mb  # the kept inline tiles, and few buffers more
+
+
+class _Store:
+    """A lazy volume (``shape``, ``dtype``, ``read(il, xl, out=)``) over an array."""
+
+    def __init__(self, a):
+        self.a, self.shape, self.dtype = a, a.shape, a.dtype
+
+    def read(self, il, xl, out=None):
+        blk = self.a[il, xl]
+        if out is None:
+            return blk.copy()
+        out[...] = blk
+        return out
+
+
+def test_tiles_not_kept_reuse_one_buffer_and_kept_ones_are_never_reused():
+    from horizon.tiles import _CACHE, _raw_block
+
+    vol = _Store(np.arange(6 * 5 * 3, dtype=np.float32).reshape(6, 5, 3))
+    il, xl = slice(0, 6), slice(1, 3)
+    seen = []
+    for _ in range(3):  # not kept: decoded into the same buffer each time
+        with _raw_block(vol, "pool-test", il, xl, None, keep=False) as raw:
+            assert np.array_equal(raw, vol.a[il, xl])
+            seen.append(raw)
+    assert seen[1] is seen[2] and not _CACHE.holds(seen[0])
+    try:  # kept: in the cache, the same array at every stage, never a pool buffer
+        with _raw_block(vol, "pool-test", il, xl, 2**20) as kept:
+            assert _CACHE.holds(kept) and kept is not seen[2]
+        with _raw_block(vol, "pool-test", il, xl, 2**20, keep=False) as again:
+            assert again is kept
+        with _raw_block(vol, "pool-test", slice(0, 2), xl, None, keep=False) as other:
+            assert other is not kept and np.array_equal(other, vol.a[:2, xl])
+        # over the budget: read, not kept, and the buffer reused afterwards
+        with _raw_block(vol, "pool-test", il, slice(0, 5), 8) as big:
+            assert not _CACHE.holds(big)
+        with _raw_block(vol, "pool-test", il, slice(0, 5), 8) as big2:
+            assert big2 is big and np.array_equal(big2, vol.a[il])
+    finally:
+        _CACHE.drop("pool-test")
+
+
 def test_tile_lengths_follow_the_store_chunks():
     from horizon.bricks import brick_length, chunk_aligned
     from horizon.tiles import _tile_length
@@ -296,3 +355,35 @@ def test_a_scheduler_address_gives_the_same_surface(case, store, client):
                               scheduler=client.scheduler.address)
     assert_same(ref, got)
     assert got.info["tiles_predicted"] == 2
+
+
+@pytest.mark.parametrize("holes", [False, True])
+def test_edge_scores_on_the_workers_equal_the_clients(case, store, holey_store, client,
+                                                      holes):
+    """The global step's edge scores, computed on the workers from the tiles they keep
+    (down steps across every tile border included), equal the client's bit for bit."""
+    import xarray as xr
+
+    from horizon.bricks import BrickLoader, LazyVolume
+    from horizon.globalsurf import EDGE_HALF, TraceGatherer, edge_scores
+    from horizon.tiles import TileSections, _drop_cache
+
+    da = xr.open_zarr(holey_store if holes else store, consolidated=False)["data"]
+    allowed = np.ones(da.shape[:2], bool)
+    allowed[5, 6] = False
+    loader = BrickLoader(LazyVolume(da), allowed, all_finite=not holes)
+    z = case[3].sample_index.copy()
+    z[9:13, 3:8] = np.nan  # a hole, and a whole untraced tile of inlines
+    z[24:28] = np.nan
+    for cache in (None, 0):  # tiles kept by the workers, or read again
+        eng = TileSections(loader, client, tile_bytes=TILE, token="edges-test",
+                           cache_bytes=cache)
+        try:
+            assert eng.length[1] == 4  # many tile borders
+            got = edge_scores(z, eng.trace_gatherer(allowed), EDGE_HALF)
+        finally:
+            client.run(_drop_cache, "edges-test")
+        want = edge_scores(z, TraceGatherer(None, None, allowed, loader), EDGE_HALF)
+        for g, w in zip(got, want):
+            assert g.shape == w.shape and np.array_equal(g, w, equal_nan=True)
+        assert np.isfinite(want[0]).sum() > 400 and np.isnan(want[0][24:27]).all()

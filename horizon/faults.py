@@ -168,8 +168,105 @@ def _trend(steps: np.ndarray, pos: np.ndarray) -> tuple[float, float]:
     return float(c[0]), float(c[1])
 
 
+#: The entry gate (:func:`_gate`): far steps past the break (each with every window
+#: height of :data:`HALVES` is one view of the throw), the least share of the views whose
+#: own best lag agrees (within 1 sample) with the throw of them all for a break to be a
+#: credible fault, and the lags (samples) a break that is not credible may still be put
+#: back by (its far side returned to the near trend: a slip of the march)
+GATE = True
+GATE_FAR = (4, 8, 14, 20, 28, 40)
+GATE_AGREE = 0.0
+GATE_COHERENCE = 0.3
+NOFAULT = "skip"
+NOISE_FLAG = True
+NOFAULT_LAG = 2
+#: None, or a list each gate decision is appended to (benchmarks/noise_gate_dev.py)
+GATE_LOG = None
+
+
+@dataclass
+class _GateView:
+    """What the entry gate saw at a break: the throw all views vote for (samples), the
+    share of views that agree with it, the share that see no throw (best lag within 1
+    of 0), the views counted, and the decision."""
+
+    throw: int
+    agree: float
+    zero: float
+    views: int
+    credible: bool
+    coherence: float = np.nan
+
+
+def _gate(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves) -> _GateView | None:
+    """Is the break after step ``ka`` of ``run`` a fault at all?
+
+    First the local noise level: the coherence of the near side itself, the mean best
+    (lags -1..1) tall-window match of the near traces (:func:`_near_traces`: several
+    before the break, and the seed) with the last trusted one, at every height of
+    ``halves``. Below :data:`GATE_COHERENCE` the data cannot show a throw any better
+    than noise does: not credible. Then the throw: the far traces :data:`GATE_FAR` steps
+    past the break are matched with the near traces around the near trend, one height
+    at a time; each (far trace, height) is one view with its own best lag, and the
+    lag of their mean is the throw; a fault moves the events by at least 2 samples,
+    and (with :data:`GATE_AGREE` > 0) that share of the views agree on it within 1
+    sample. None when there is no near side."""
+    from . import _kernels_faults as KF
+
+    near = _near_side(run, t_seed, y_seed, d, ka)
+    if near is None:
+        return None
+    nn = []
+    tmp = np.empty(3)
+    for i in range(1, len(near.t)):
+        for h in halves:
+            KF.lag_ncc(data, valid, int(near.t[0]), float(near.y[0]), int(near.t[i]),
+                       float(near.y[i]), int(h), 1, tmp)
+            if np.isfinite(tmp).any():
+                nn.append(float(np.nanmax(tmp)))
+    coh = float(np.mean(nn)) if nn else np.nan
+    if not coh >= GATE_COHERENCE and GATE_LOG is None:
+        return _GateView(0, 0.0, 0.0, 0, False, coh)
+    last = data.shape[0] - 1 if d > 0 else 0
+    room = abs(last - (t_seed + d * ka))
+    fs = np.asarray([f for f in GATE_FAR if f <= room], np.int64)
+    if fs.size < 2:
+        return None
+    far_steps = ka + fs
+    far_t = (t_seed + d * far_steps).astype(np.int64)
+    far_y = near.y_a + near.slope * (far_steps - ka)
+    nl = 2 * max_lag + 1
+    views = []
+    for h in halves:
+        out = np.zeros((fs.size, nl))
+        cnt = np.zeros((fs.size, nl), np.int64)
+        KF.consensus_scores(data, valid, near.t, near.y, far_t, far_y,
+                            np.asarray([h], np.int64), max_lag, out, cnt)
+        views.append(np.where(cnt > 0, out / np.maximum(cnt, 1), np.nan))
+    per = np.concatenate(views)
+    fin = np.isfinite(per).any(1)
+    per = per[fin]
+    if per.shape[0] < 2:
+        return None
+    s = np.where(np.isfinite(per), per, -np.inf)
+    own = np.argmax(s, axis=1) - max_lag
+    ok = np.isfinite(per)
+    tot = np.where(ok, per, 0.0).sum(0) / np.maximum(ok.sum(0), 1)
+    tot = np.where(ok.any(0), tot, -np.inf)
+    L = int(np.argmax(tot)) - max_lag
+    agree = float(np.mean(np.abs(own - L) <= 1))
+    zero = float(np.mean(np.abs(own) <= 1))
+    g = _GateView(L, agree, zero, int(per.shape[0]),
+                  bool(coh >= GATE_COHERENCE and abs(L) >= 2 and agree >= GATE_AGREE), coh)
+    if GATE_LOG is not None:
+        GATE_LOG.append((g, t_seed, d, ka, own, np.tile(fs, len(halves))[fin], tot, coh,
+                         per))
+    return g
+
+
 def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
-                 y_seed: float, p, retrace: Callable, snap: Callable) -> list[Jump]:
+                 y_seed: float, p, retrace: Callable, snap: Callable,
+                 start: dict | None = None) -> list[Jump]:
     """Check both runs of a curve and re-decide their fault crossings by consensus.
 
     The curve tracer then runs the section-wide check of the final path
@@ -191,6 +288,9 @@ def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
         from a new start (the caller's wrapper of the kernel).
     snap : callable
         ``snap(t, y) -> y``: the nearest event of the traced polarity on trace ``t``.
+    start : dict, optional
+        ``{name: step}``: check only these runs, from this step on (the far side the
+        global step traced again); default: both runs from the seed.
 
     Returns
     -------
@@ -209,7 +309,9 @@ def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
         if run is None:
             continue
         d = run["direction"]
-        k_from = 1
+        if start is not None and name not in start:
+            continue
+        k_from = 1 if start is None else max(int(start[name]), 1)
         stale = True
         cand = np.zeros(0, np.int64)
         for _ in range(p.fault_max_jumps):
@@ -263,8 +365,26 @@ def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
                 kb = ka = n
             else:
                 break
-            j = _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace,
-                        snap)
+            # the entry gate: is this break a fault at all? Only a credible one is
+            # offered every throw; any other break only the near trend (a slip of the
+            # march is put back, no throw is taken from noise)
+            gate = _gate(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves) \
+                if GATE else None
+            if gate is None or gate.credible or NOFAULT == "full":
+                j = _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p,
+                            retrace, snap)
+            elif NOFAULT == "trend":
+                j = _decide(data, valid, run, t_seed, y_seed, d, ka, NOFAULT_LAG, halves,
+                            p, retrace, snap)
+            else:
+                j = None
+                if NOISE_FLAG and not gate.coherence >= GATE_COHERENCE and kb <= n:
+                    # too noisy to tell a fault from a slip: the march stands, and every
+                    # point past the break says it rests on a guess
+                    run["flags"][kb] |= FLAG_SUSPECT
+                    run["flags"][kb: n + 1] |= FLAG_SPLIT
+            if j is not None:
+                j.info["credible"] = bool(gate is None or gate.credible)
             if j is None or not j.retraced:
                 # the march stands here: go on to the next candidate
                 if j is not None:

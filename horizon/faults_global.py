@@ -1,23 +1,26 @@
 """The section-wide global step of the fault crossing: the final path against one solve.
 
-On a curve where the march or the consensus saw a break, the whole horizon through the
-seed is solved at once by robust least squares of local slopes, tall-window shifts of
-many trace pairs at distances 2-32 and the seed trace as a reference for every trace
-(:func:`horizon.sectionsolve.solve_section`). Where the path and the solve part for
+Around every credible fault of a curve (a jump of the consensus whose break the entry
+gate of :func:`horizon.faults.cross_faults` found credible: the one decision "is this
+break a fault at all"), a window of the horizon -- from :data:`GLOBAL_NEAR` steps before
+the zone, or from the seed when that is near, to :data:`GLOBAL_FAR` past it -- is solved
+at once by robust least squares of local slopes, tall-window shifts of many trace pairs
+at distances 2-32 and its near end as a reference for every trace
+(:func:`horizon.sectionsolve.solve_section`); nothing is solved without a credible
+fault. Where the path and the solve part for
 good, the candidate far sides -- the path, and the solve's shape at each of the best
 offsets of a tall-window consensus over all offsets (several, not two), each placed on
 the event trace by trace -- are scored by their tall-window match with the near side and
 the seed plus their share of the solve's votes; the best is followed (the far side
 traced again from it) when it leads clearly and the votes back it, the evidence is
 flagged split when they do not agree, and a crossing the consensus settled is overridden
-only with a large lead. Not run in heavy noise.
+only with a large lead; a far side traced again is checked again by the consensus.
 
 It runs after the consensus (:func:`horizon.faults.cross_faults`), through
 :func:`global_step`, on the runs the consensus spliced; the solve itself is
 :mod:`horizon.sectionsolve`. Its jumps (:class:`horizon.faults.Jump`) carry
 ``info["source"] == "global"``. How each threshold was chosen is said at the knob (:data:`GLOBAL_VOTE_W`,
-:data:`GLOBAL_SURE`, :data:`GLOBAL_NOISY`: benchmarks/global_margins.py on the
-realistic dev set).
+:data:`GLOBAL_SURE`: benchmarks/global_margins.py on the realistic dev set).
 """
 
 from __future__ import annotations
@@ -74,13 +77,15 @@ GLOBAL_SPLIT = 0.03
 GLOBAL_SURE = 0.3
 #: Corrections per run
 GLOBAL_MAX = 3
-#: Above this share of incoherent signal around the seed
-#: (:func:`horizon.structure.noise_ratio`: about 0.1-0.3 at noise 0.2 on the dev set,
-#: 0.3-0.45 at 0.5) the step is not run
-GLOBAL_NOISY = 0.33
-#: The step runs on a curve with a jump of the consensus or a point of the march
-#: flagged with one of these bits
-GLOBAL_TRIGGER = FLAG_JUMP | FLAG_SUSPECT | FLAG_FAULT_ZONE
+#: The step solves the path from GLOBAL_NEAR steps before the zone of each credible
+#: fault (the entry gate of :func:`horizon.faults.cross_faults` decides: the one noise
+#: decision) to GLOBAL_FAR steps past it; nothing else of the section
+GLOBAL_NEAR = 40
+GLOBAL_FAR = 80
+#: After the step traced a far side again, the consensus checks it again (from past the
+#: new zone): gen2-style pinch-outs (seed 5, looked at, not tuned on) showed the step's
+#: retrace slipping a cycle farther out where the consensus had put the old path back
+RECHECK = True
 #: Widest zone (steps) between the parting and where the difference settles
 GLOBAL_ZONE = 15
 #: Candidate offsets (local maxima of the tall-window score) placed and scored, and the
@@ -199,46 +204,75 @@ def _parting(dz: np.ndarray, k_from: int):
     return None
 
 
-def _global_step(data, valid, runs, t_seed, y_seed, p, retrace, snap, jumps):
-    """Check the final path of both runs against the section-wide solve; where they part,
-    follow the best of the candidate throws (see :data:`GLOBAL`)."""
+def _near_end(k_zone: int) -> int:
+    """The near end (steps from the seed) of the window solved around a zone starting at
+    step ``k_zone``: GLOBAL_NEAR steps before it, or the seed itself when that is
+    within the distance over which the seed still counts as a reference
+    (:data:`horizon.sectionsolve.REF_DIST`)."""
     from . import sectionsolve as SS
-    from .structure import noise_ratio
 
-    trig = bool(jumps) or any(
-        run is not None and np.any(run["flags"][: run["n_pts"] + 1] & GLOBAL_TRIGGER)
-        for run in runs.values())
-    if not trig:
-        return jumps
-    n_along = data.shape[0]
-    z = _path_of(runs, t_seed, n_along)
-    fin = np.flatnonzero(np.isfinite(z))
-    if fin.size < 8:
-        return jumps
-    lo, hi = int(fin.min()), int(fin.max())
-    max_lag = int(p.fault_max_throw)
-    if noise_ratio(data, valid, t_seed, float(y_seed)) > GLOBAL_NOISY:
-        # in heavy noise the solve and the placements are not sure enough to move the
-        # path, and flags of their own unsettle the calibrated confidence of the rest
-        # (realistic dev U05, seed 2: unflagged right 0.84 -> 0.57): not run
-        return jumps
-    sol = SS.solve_section(data, valid, t_seed, float(y_seed), z[lo: hi + 1], lo, hi,
-                           max_lag)
-    halves = np.asarray(faults.HALVES, np.int64)
-    sec = _Section(data, valid, t_seed, y_seed, halves, max_lag, p, retrace, snap, sol)
+    k = k_zone - GLOBAL_NEAR
+    return 0 if k <= SS.REF_DIST else k
+
+
+def _windows(runs: dict, t_seed: int, jumps: list) -> list:
+    """The stretches of each run the global step solves: ``(name, k_lo, k_hi)`` in steps
+    from the seed, from :data:`GLOBAL_NEAR` steps before each credible fault's zone
+    (a jump of the consensus whose break the entry gate of :func:`horizon.faults.
+    cross_faults` found credible) to :data:`GLOBAL_FAR` past it, overlapping ones
+    merged; none without a credible fault."""
+    out = []
     for name in ("forward", "backward"):
         run = runs.get(name)
         if run is None:
             continue
+        d, n = run["direction"], run["n_pts"]
+        spans = sorted((_near_end(abs(q.zone[0] - t_seed)),
+                        min(abs(q.zone[1] - t_seed) + GLOBAL_FAR, n))
+                       for q in jumps if q.direction == d and q.info.get("credible"))
+        for lo_k, hi_k in spans:
+            if out and out[-1][0] == name and lo_k <= out[-1][2]:
+                out[-1] = (name, out[-1][1], max(out[-1][2], hi_k))
+            elif hi_k - lo_k >= 8:
+                out.append((name, lo_k, hi_k))
+    return out
+
+
+def _global_step(data, valid, runs, t_seed, y_seed, p, retrace, snap, jumps):
+    """Check the final path of both runs against the section-wide solve around each
+    credible fault; where they part, follow the best of the candidate throws (see
+    :data:`GLOBAL`)."""
+    from . import sectionsolve as SS
+
+    wins = _windows(runs, t_seed, jumps)
+    if not wins:
+        return jumps
+    max_lag = int(p.fault_max_throw)
+    halves = np.asarray(faults.HALVES, np.int64)
+    for name, k_lo, k_hi in wins:
+        run = runs[name]
         d = run["direction"]
-        k_from = 1
+        # the solve of the window, anchored on its near end (the seed, or the path
+        # there: before the fault, trusted); its seed reference is that trace
+        t_a = t_seed + d * k_lo
+        y_a = float(y_seed) if k_lo == 0 else float(run["pos"][k_lo])
+        if not np.isfinite(y_a):
+            continue
+        t0, t1 = sorted((t_a, t_seed + d * k_hi))
+        steps = np.abs(np.arange(t0, t1 + 1) - t_seed)
+        z = run["pos"][steps].astype(float)
+        if np.isfinite(z).sum() < 8:
+            continue
+        sol = SS.solve_section(data, valid, t_a, y_a, z, t0, t1, max_lag)
+        sec = _Section(data, valid, t_seed, y_seed, halves, max_lag, p, retrace, snap, sol)
+        k_from = max(k_lo, 1)
         for _ in range(GLOBAL_MAX):
             n = run["n_pts"]
             steps = np.arange(n + 1)
             tt = t_seed + d * steps
-            inside = (tt >= lo) & (tt <= hi)
+            inside = (tt >= t0) & (tt <= t1)
             zg = np.full(n + 1, np.nan)
-            zg[inside] = sol.z[tt[inside] - lo]
+            zg[inside] = sol.z[tt[inside] - t0]
             dz = run["pos"][: n + 1] - zg
             part = _parting(dz, k_from)
             if part is None:
@@ -254,7 +288,7 @@ def _global_step(data, valid, runs, t_seed, y_seed, p, retrace, snap, jumps):
                                GLOBAL_SURE if settled else GLOBAL_MARGIN)
             if settled and (j is None or not j.retraced):
                 # the settled crossing stands: past it the solve is on another reflector
-                # and is not asked again in this direction
+                # and is not asked again in this window
                 if j is not None:
                     j.zone = (t_seed + d * j.zone[0], t_seed + d * j.zone[1])
                     jumps.append(j)
@@ -263,12 +297,20 @@ def _global_step(data, valid, runs, t_seed, y_seed, p, retrace, snap, jumps):
                 k_from = kb + 1
                 continue
             # the jumps the consensus reported past the new zone are superseded
-            t_a = t_seed + d * j.zone[0]
-            jumps = [q for q in jumps if q.direction != d or d * (q.zone[1] - t_a) < 0
+            t_b = t_seed + d * j.zone[0]
+            jumps = [q for q in jumps if q.direction != d or d * (q.zone[1] - t_b) < 0
                      or not j.retraced]
-            j.zone = (t_a, t_seed + d * j.zone[1])
+            j.zone = (t_b, t_seed + d * j.zone[1])
             jumps.append(j)
             k_from = kb + GLOBAL_RUN
+            if j.retraced and RECHECK:
+                # the far side was traced again: the consensus checks it again (its
+                # checks of the old far side were superseded with it, and a slip of
+                # the new march past the zone would otherwise stand)
+                g_max = int(max(faults.GAPS))
+                jumps = jumps + faults.cross_faults(data, valid, {name: run}, t_seed,
+                                                    y_seed, p, retrace, snap,
+                                                    start={name: kb + g_max + 1})
     return jumps
 
 

@@ -71,6 +71,9 @@ COARSE_TOP = 3
 REF_STRIDE = 1
 #: Distance (traces) over which the seed reference's weight falls by e (0: it does not)
 REF_DIST = 80.0
+#: Traces either side of the solved ones the local dip is computed on (more than the
+#: half width of :func:`horizon.structure.local_dip`'s smoothing plus its difference)
+DIP_MARGIN = 8
 
 
 @dataclass
@@ -335,8 +338,11 @@ def solve_section(data: np.ndarray, valid: np.ndarray, t_seed: int, y_seed: floa
         # shift and a margin either side (the structure tensor is local)
         j0 = max(int(np.floor(np.min(z))) - int(max_lag) - 12, 0)
         j1 = min(int(np.ceil(np.max(z))) + int(max_lag) + 13, data.shape[1])
+        # and the traces solved, with a margin wider than the tensor's smoothing (a
+        # window of a long section costs its own traces only)
+        a0, a1 = max(lo - DIP_MARGIN, 0), min(hi + DIP_MARGIN + 1, data.shape[0])
         dip = np.zeros(data.shape)
-        dip[:, j0:j1] = local_dip(data[:, j0:j1], valid[:, j0:j1].astype(bool))
+        dip[a0:a1, j0:j1] = local_dip(data[a0:a1, j0:j1], valid[a0:a1, j0:j1].astype(bool))
     n_it = 0
     for it in range(OUTER):
         L = int(max_lag) if it == 0 else min(NEAR_LAG, int(max_lag))

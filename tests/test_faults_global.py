@@ -83,3 +83,68 @@ def test_place_scores_of_all_placements_at_once():
     assert np.array_equal(got, np.array(one), equal_nan=True)
     assert got[1] > got[0] and got[2] == got[0] and np.isnan(got[4])
     assert got[1] > 0.99
+
+
+def _run_of(pos):
+    """A run record of a straight path (what _gate and _windows read of one)."""
+    n = pos.size - 1
+    return {"pos": np.asarray(pos, float), "flags": np.zeros(n + 1, np.int64),
+            "n_pts": n, "direction": 1}
+
+
+def test_gate_calls_a_throw_credible_and_noise_not():
+    # the entry gate of the consensus: a 12-sample throw on a coherent section is a
+    # credible fault with its throw; the same break on incoherent noise is not
+    import horizon.faults as F
+
+    data, truth, _pol = faulted(12, 1, seed=0, noise=0.05)
+    valid = np.ones(data.shape, np.uint8)
+    run = _run_of(truth[3, 10:])  # traced from trace 10 on, forward
+    ka = 45 - 10 - 1  # the last step before the fault
+    g = F._gate(data, valid, run, 10, float(truth[3, 10]), 1, ka, 45,
+                np.asarray(F.HALVES, np.int64))
+    assert g.credible and abs(g.throw - 12) <= 1 and g.coherence > 0.8
+    noise = np.random.default_rng(1).standard_normal(data.shape)
+    g = F._gate(noise, valid, run, 10, float(truth[3, 10]), 1, ka, 45,
+                np.asarray(F.HALVES, np.int64))
+    assert not g.credible and g.coherence < F.GATE_COHERENCE
+
+
+def test_windows_only_around_credible_faults():
+    # the global step solves from GLOBAL_NEAR before a credible zone (or from the seed
+    # when that is near) to GLOBAL_FAR past it; a jump that is not credible opens none
+    from horizon.faults import Jump
+
+    runs = {"forward": _run_of(np.zeros(600))}
+
+    def jump(a, b, credible):
+        return Jump(position=0.5 * (a + b), zone=(a, b), throw=5.0, margin=0.2,
+                    split=False, candidates=(5.0, 0.0), retraced=True, direction=1,
+                    info={"credible": credible})
+
+    far = jump(400, 404, True)
+    assert G._windows(runs, 0, [far, jump(200, 203, False)]) == [
+        ("forward", 400 - G.GLOBAL_NEAR, 404 + G.GLOBAL_FAR)]
+    near = jump(60, 62, True)
+    assert G._windows(runs, 0, [near])[0][1] == 0  # from the seed
+    assert G._windows(runs, 0, [jump(200, 203, False)]) == []
+    # overlapping windows are merged
+    w = G._windows(runs, 0, [far, jump(450, 452, True)])
+    assert w == [("forward", 400 - G.GLOBAL_NEAR, 452 + G.GLOBAL_FAR)]
+
+
+def test_no_solve_without_a_credible_fault(monkeypatch):
+    # an unfaulted noisy section: whatever the march flags, the section solve is not run
+    import horizon.sectionsolve as SS
+
+    calls = []
+    real = SS.solve_section
+    monkeypatch.setattr(SS, "solve_section",
+                        lambda *a, **k: calls.append(a[5:7]) or real(*a, **k))
+    data, truth, _pol = faulted(0, 1, seed=2, noise=0.6)
+    _trace(data, truth, 3, 60)
+    assert calls == []
+    # a faulted one: solved, on a window around the fault only
+    data, truth, _pol = faulted(-30, 3, seed=0, noise=0.1, n_traces=400, x0=300)
+    _trace(data, truth, 3, 100)
+    assert calls and all(hi - lo < 300 for lo, hi in calls)

@@ -168,18 +168,30 @@ def _trend(steps: np.ndarray, pos: np.ndarray) -> tuple[float, float]:
     return float(c[0]), float(c[1])
 
 
-#: The entry gate (:func:`_gate`): far steps past the break (each with every window
-#: height of :data:`HALVES` is one view of the throw), the least share of the views whose
-#: own best lag agrees (within 1 sample) with the throw of them all for a break to be a
-#: credible fault, and the lags (samples) a break that is not credible may still be put
-#: back by (its far side returned to the near trend: a slip of the march)
+#: The entry gate (:func:`_gate`), the one decision "is this break a fault at all"
+#: (GATE False: every break goes to the consensus and counts as credible). A break is
+#: a credible fault when its near side matches itself (tall windows, lags -1..1) at
+#: GATE_COHERENCE or more -- below, the data cannot show a throw better than noise --
+#: and the throw of its far views (the far traces GATE_FAR steps past it, one window
+#: height at a time) is 2 samples or more (with GATE_AGREE > 0, that share of the
+#: views agreeing on it within 1). Only a credible fault goes to the consensus and
+#: opens a window of the global step; past an incoherent break, with NOISE_FLAG, the
+#: points are flagged split (the march's guess stands). Chosen on
+#: the realistic dev set (benchmarks/faults_dev.py --realistic, seeds 0-2) and the
+#: layered sections of benchmarks/noise_gate_dev.py (seeds 0-2): near-side coherence
+#: at 151 breaks near true faults / 62 breaks on sigma-0.5 layered sections without a
+#: fault: >= 0.3 on 94 / 11, >= 0.35 on 80 / 6, >= 0.25 on 106 / 18 (0.25 let the
+#: global step follow a false 40-sample throw: P1 0.62 -> 0.00); the agreement of the
+#: views separated nothing (>= 0.5: 30 / 151 near faults, 9 / 89 without) and cost
+#: faulted P1 (0.799 -> 0.760). A coherent break without a throw sent to the
+#: consensus anyway, or an incoherent one to a consensus over lags -2..2 / -3..3 only:
+#: faulted P1 0.808 / 0.804 / 0.807 against 0.811 not sent, noise-set P1 0.632 /
+#: 0.620 / 0.679 against 0.660
 GATE = True
 GATE_FAR = (4, 8, 14, 20, 28, 40)
 GATE_AGREE = 0.0
 GATE_COHERENCE = 0.3
-NOFAULT = "skip"
 NOISE_FLAG = True
-NOFAULT_LAG = 2
 #: None, or a list each gate decision is appended to (benchmarks/noise_gate_dev.py)
 GATE_LOG = None
 
@@ -365,22 +377,21 @@ def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
                 kb = ka = n
             else:
                 break
-            # the entry gate: is this break a fault at all? Only a credible one is
-            # offered every throw; any other break only the near trend (a slip of the
-            # march is put back, no throw is taken from noise)
+            # the entry gate: is this break a fault at all? Only a credible one goes
+            # to the consensus (and opens a window of the global step,
+            # :func:`horizon.faults_global.global_step`); at any other the march
+            # stands -- where the near side is too incoherent to tell a fault from
+            # noise, flagged (the consensus would take a throw from noise)
             gate = _gate(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves) \
                 if GATE else None
-            if gate is None or gate.credible or NOFAULT == "full":
+            if gate is None or gate.credible:
                 j = _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p,
                             retrace, snap)
-            elif NOFAULT == "trend":
-                j = _decide(data, valid, run, t_seed, y_seed, d, ka, NOFAULT_LAG, halves,
-                            p, retrace, snap)
             else:
                 j = None
                 if NOISE_FLAG and not gate.coherence >= GATE_COHERENCE and kb <= n:
-                    # too noisy to tell a fault from a slip: the march stands, and every
-                    # point past the break says it rests on a guess
+                    # too noisy to tell a fault from a slip: every point past the break
+                    # says it rests on the march's guess
                     run["flags"][kb] |= FLAG_SUSPECT
                     run["flags"][kb: n + 1] |= FLAG_SPLIT
             if j is not None:

@@ -81,7 +81,7 @@ GLOBAL_MAX = 3
 #: fault (the entry gate of :func:`horizon.faults.cross_faults` decides: the one noise
 #: decision) to GLOBAL_FAR steps past it; nothing else of the section
 GLOBAL_NEAR = 40
-GLOBAL_FAR = 80
+GLOBAL_FAR = 120
 #: After the step traced a far side again, the consensus checks it again (from past the
 #: new zone): gen2-style pinch-outs (seed 5, looked at, not tuned on) showed the step's
 #: retrace slipping a cycle farther out where the consensus had put the old path back
@@ -156,17 +156,6 @@ def _place_scores(data, valid, near_t, near_y, far_t, ys, halves) -> np.ndarray:
                 out[i] = float(best.mean())
         start += c
     return out
-
-
-def _path_of(runs: dict, t_seed: int, n_along: int) -> np.ndarray:
-    """The traced position of every trace (NaN: not traced), both runs."""
-    z = np.full(n_along, np.nan)
-    for run in runs.values():
-        if run is None:
-            continue
-        n, d = run["n_pts"], run["direction"]
-        z[t_seed + d * np.arange(n + 1)] = run["pos"][: n + 1]
-    return z
 
 
 def _parting(dz: np.ndarray, k_from: int):

@@ -174,24 +174,29 @@ def _trend(steps: np.ndarray, pos: np.ndarray) -> tuple[float, float]:
 #: GATE_COHERENCE or more -- below, the data cannot show a throw better than noise --
 #: and the throw of its far views (the far traces GATE_FAR steps past it, one window
 #: height at a time) is 2 samples or more (with GATE_AGREE > 0, that share of the
-#: views agreeing on it within 1). Only a credible fault goes to the consensus and
-#: opens a window of the global step; past an incoherent break, with NOISE_FLAG, the
-#: points are flagged split (the march's guess stands). Chosen on
+#: views agreeing on it within 1). Only a credible fault goes to the whole consensus
+#: and opens a window of the global step; a coherent break without a throw goes to a
+#: consensus over the lags -PUT_BACK_LAG..PUT_BACK_LAG only (it may put a slip of the
+#: march back, not take a throw; 0: not asked); past an incoherent break, with
+#: NOISE_FLAG, the points are flagged split (the march's guess stands). Chosen on
 #: the realistic dev set (benchmarks/faults_dev.py --realistic, seeds 0-2) and the
 #: layered sections of benchmarks/noise_gate_dev.py (seeds 0-2): near-side coherence
 #: at 151 breaks near true faults / 62 breaks on sigma-0.5 layered sections without a
 #: fault: >= 0.3 on 94 / 11, >= 0.35 on 80 / 6, >= 0.25 on 106 / 18 (0.25 let the
 #: global step follow a false 40-sample throw: P1 0.62 -> 0.00); the agreement of the
 #: views separated nothing (>= 0.5: 30 / 151 near faults, 9 / 89 without) and cost
-#: faulted P1 (0.799 -> 0.760). A coherent break without a throw sent to the
-#: consensus anyway, or an incoherent one to a consensus over lags -2..2 / -3..3 only:
-#: faulted P1 0.808 / 0.804 / 0.807 against 0.811 not sent, noise-set P1 0.632 /
-#: 0.620 / 0.679 against 0.660
+#: faulted P1 (0.799 -> 0.760). A coherent break without a throw sent to the whole
+#: consensus, not sent, or sent with PUT_BACK_LAG 3 (4: the same): faulted P1 0.808 /
+#: 0.811 / 0.811 (all faulted cases 0.771 / 0.778 / 0.774), unfaulted sigma 0.2 P1
+#: 0.921 / 0.922 / 0.939, noise-set P1 0.632 / 0.660 / 0.660 (main: 0.814, 0.776,
+#: 0.921, 0.533); an incoherent break sent to a consensus over -2..2 / -3..3: faulted
+#: 0.804 / 0.807, noise-set 0.620 / 0.679
 GATE = True
 GATE_FAR = (4, 8, 14, 20, 28, 40)
 GATE_AGREE = 0.0
 GATE_COHERENCE = 0.3
 NOISE_FLAG = True
+PUT_BACK_LAG = 3
 #: None, or a list each gate decision is appended to (benchmarks/noise_gate_dev.py)
 GATE_LOG = None
 
@@ -387,6 +392,11 @@ def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
             if gate is None or gate.credible:
                 j = _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p,
                             retrace, snap)
+            elif PUT_BACK_LAG > 0 and gate.coherence >= GATE_COHERENCE:
+                # coherent, but no throw: at most a slip of the march, which the
+                # consensus over a few lags may put back (it cannot take a throw)
+                j = _decide(data, valid, run, t_seed, y_seed, d, ka, PUT_BACK_LAG, halves,
+                            p, retrace, snap)
             else:
                 j = None
                 if NOISE_FLAG and not gate.coherence >= GATE_COHERENCE and kb <= n:

@@ -8,7 +8,11 @@ runs after the march, on the traced path of each direction:
    windows (several heights: several reflectors at once) on trace pairs a few traces
    apart on either side, each centred on the path, are correlated over vertical lags. A
    path on the same reflector -- across a correctly crossed fault too -- has its best lag
-   at 0; a path that slipped has not. The first such trace is a *break*.
+   at 0; a path that slipped has not. The first such trace is a *break*. An entry
+   gate (:func:`_gate`) then decides whether the break is a fault at all: a near side
+   too incoherent to show a throw (noise) is not asked further (flagged), a coherent
+   one without a throw goes to a consensus over a few lags only (a slip put back),
+   a credible fault to the whole consensus below.
 2. *Throw by consensus* (:func:`horizon._kernels_faults.consensus_scores`): the last
    trusted traces before the break (several, and the seed trace as a reference) are
    correlated with every trace of the next traces across the zone, at every height,
@@ -312,6 +316,8 @@ def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
     Returns
     -------
     list of Jump
+        ``info["credible"]``: whether the entry gate found the break a credible fault
+        (only those open windows of the global step).
     """
     from . import _kernels_faults as KF
 

@@ -8,7 +8,11 @@ runs after the march, on the traced path of each direction:
    windows (several heights: several reflectors at once) on trace pairs a few traces
    apart on either side, each centred on the path, are correlated over vertical lags. A
    path on the same reflector -- across a correctly crossed fault too -- has its best lag
-   at 0; a path that slipped has not. The first such trace is a *break*.
+   at 0; a path that slipped has not. The first such trace is a *break*. An entry
+   gate (:func:`_gate`) then decides whether the break is a fault at all: a near side
+   too incoherent to show a throw (noise) is not asked further (flagged), a coherent
+   one without a throw goes to a consensus over a few lags only (a slip put back),
+   a credible fault to the whole consensus below.
 2. *Throw by consensus* (:func:`horizon._kernels_faults.consensus_scores`): the last
    trusted traces before the break (several, and the seed trace as a reference) are
    correlated with every trace of the next traces across the zone, at every height,
@@ -168,8 +172,122 @@ def _trend(steps: np.ndarray, pos: np.ndarray) -> tuple[float, float]:
     return float(c[0]), float(c[1])
 
 
+#: The entry gate (:func:`_gate`), the one decision "is this break a fault at all"
+#: (GATE False: every break goes to the consensus and counts as credible). A break is
+#: a credible fault when its near side matches itself (tall windows, lags -1..1) at
+#: GATE_COHERENCE or more -- below, the data cannot show a throw better than noise --
+#: and the throw of its far views (the far traces GATE_FAR steps past it, one window
+#: height at a time) is 2 samples or more (with GATE_AGREE > 0, that share of the
+#: views agreeing on it within 1). Only a credible fault goes to the whole consensus
+#: and opens a window of the global step; a coherent break without a throw goes to a
+#: consensus over the lags -PUT_BACK_LAG..PUT_BACK_LAG only (it may put a slip of the
+#: march back, not take a throw; 0: not asked); past an incoherent break, with
+#: NOISE_FLAG, the points are flagged split (the march's guess stands). Chosen on
+#: the realistic dev set (benchmarks/faults_dev.py --realistic, seeds 0-2) and the
+#: layered sections of benchmarks/noise_gate_dev.py (seeds 0-2): near-side coherence
+#: at 151 breaks near true faults / 62 breaks on sigma-0.5 layered sections without a
+#: fault: >= 0.3 on 94 / 11, >= 0.35 on 80 / 6, >= 0.25 on 106 / 18 (0.25 let the
+#: global step follow a false 40-sample throw: P1 0.62 -> 0.00); the agreement of the
+#: views separated nothing (>= 0.5: 30 / 151 near faults, 9 / 89 without) and cost
+#: faulted P1 (0.799 -> 0.760). A coherent break without a throw sent to the whole
+#: consensus, not sent, or sent with PUT_BACK_LAG 3 (4: the same): faulted P1 0.808 /
+#: 0.811 / 0.811 (all faulted cases 0.771 / 0.778 / 0.774), unfaulted sigma 0.2 P1
+#: 0.921 / 0.922 / 0.939, noise-set P1 0.632 / 0.660 / 0.660 (main: 0.814, 0.776,
+#: 0.921, 0.533); an incoherent break sent to a consensus over -2..2 / -3..3: faulted
+#: 0.804 / 0.807, noise-set 0.620 / 0.679
+GATE = True
+GATE_FAR = (4, 8, 14, 20, 28, 40)
+GATE_AGREE = 0.0
+GATE_COHERENCE = 0.3
+NOISE_FLAG = True
+PUT_BACK_LAG = 3
+#: None, or a list each gate decision is appended to (benchmarks/noise_gate_dev.py)
+GATE_LOG = None
+
+
+@dataclass
+class _GateView:
+    """What the entry gate saw at a break: the throw all views vote for (samples), the
+    share of views that agree with it, the share that see no throw (best lag within 1
+    of 0), the views counted, and the decision."""
+
+    throw: int
+    agree: float
+    zero: float
+    views: int
+    credible: bool
+    coherence: float = np.nan
+
+
+def _gate(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves) -> _GateView | None:
+    """Is the break after step ``ka`` of ``run`` a fault at all?
+
+    First the local noise level: the coherence of the near side itself, the mean best
+    (lags -1..1) tall-window match of the near traces (:func:`_near_traces`: several
+    before the break, and the seed) with the last trusted one, at every height of
+    ``halves``. Below :data:`GATE_COHERENCE` the data cannot show a throw any better
+    than noise does: not credible. Then the throw: the far traces :data:`GATE_FAR` steps
+    past the break are matched with the near traces around the near trend, one height
+    at a time; each (far trace, height) is one view with its own best lag, and the
+    lag of their mean is the throw; a fault moves the events by at least 2 samples,
+    and (with :data:`GATE_AGREE` > 0) that share of the views agree on it within 1
+    sample. None when there is no near side."""
+    from . import _kernels_faults as KF
+
+    near = _near_side(run, t_seed, y_seed, d, ka)
+    if near is None:
+        return None
+    nn = []
+    tmp = np.empty(3)
+    for i in range(1, len(near.t)):
+        for h in halves:
+            KF.lag_ncc(data, valid, int(near.t[0]), float(near.y[0]), int(near.t[i]),
+                       float(near.y[i]), int(h), 1, tmp)
+            if np.isfinite(tmp).any():
+                nn.append(float(np.nanmax(tmp)))
+    coh = float(np.mean(nn)) if nn else np.nan
+    if not coh >= GATE_COHERENCE and GATE_LOG is None:
+        return _GateView(0, 0.0, 0.0, 0, False, coh)
+    last = data.shape[0] - 1 if d > 0 else 0
+    room = abs(last - (t_seed + d * ka))
+    fs = np.asarray([f for f in GATE_FAR if f <= room], np.int64)
+    if fs.size < 2:
+        return None
+    far_steps = ka + fs
+    far_t = (t_seed + d * far_steps).astype(np.int64)
+    far_y = near.y_a + near.slope * (far_steps - ka)
+    nl = 2 * max_lag + 1
+    views = []
+    for h in halves:
+        out = np.zeros((fs.size, nl))
+        cnt = np.zeros((fs.size, nl), np.int64)
+        KF.consensus_scores(data, valid, near.t, near.y, far_t, far_y,
+                            np.asarray([h], np.int64), max_lag, out, cnt)
+        views.append(np.where(cnt > 0, out / np.maximum(cnt, 1), np.nan))
+    per = np.concatenate(views)
+    fin = np.isfinite(per).any(1)
+    per = per[fin]
+    if per.shape[0] < 2:
+        return None
+    s = np.where(np.isfinite(per), per, -np.inf)
+    own = np.argmax(s, axis=1) - max_lag
+    ok = np.isfinite(per)
+    tot = np.where(ok, per, 0.0).sum(0) / np.maximum(ok.sum(0), 1)
+    tot = np.where(ok.any(0), tot, -np.inf)
+    L = int(np.argmax(tot)) - max_lag
+    agree = float(np.mean(np.abs(own - L) <= 1))
+    zero = float(np.mean(np.abs(own) <= 1))
+    g = _GateView(L, agree, zero, int(per.shape[0]),
+                  bool(coh >= GATE_COHERENCE and abs(L) >= 2 and agree >= GATE_AGREE), coh)
+    if GATE_LOG is not None:
+        GATE_LOG.append((g, t_seed, d, ka, own, np.tile(fs, len(halves))[fin], tot, coh,
+                         per))
+    return g
+
+
 def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
-                 y_seed: float, p, retrace: Callable, snap: Callable) -> list[Jump]:
+                 y_seed: float, p, retrace: Callable, snap: Callable,
+                 start: dict | None = None) -> list[Jump]:
     """Check both runs of a curve and re-decide their fault crossings by consensus.
 
     The curve tracer then runs the section-wide check of the final path
@@ -191,10 +309,15 @@ def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
         from a new start (the caller's wrapper of the kernel).
     snap : callable
         ``snap(t, y) -> y``: the nearest event of the traced polarity on trace ``t``.
+    start : dict, optional
+        ``{name: step}``: check only these runs, from this step on (the far side the
+        global step traced again); default: both runs from the seed.
 
     Returns
     -------
     list of Jump
+        ``info["credible"]``: whether the entry gate found the break a credible fault
+        (only those open windows of the global step).
     """
     from . import _kernels_faults as KF
 
@@ -209,7 +332,9 @@ def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
         if run is None:
             continue
         d = run["direction"]
-        k_from = 1
+        if start is not None and name not in start:
+            continue
+        k_from = 1 if start is None else max(int(start[name]), 1)
         stale = True
         cand = np.zeros(0, np.int64)
         for _ in range(p.fault_max_jumps):
@@ -263,8 +388,30 @@ def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
                 kb = ka = n
             else:
                 break
-            j = _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace,
-                        snap)
+            # the entry gate: is this break a fault at all? Only a credible one goes
+            # to the consensus (and opens a window of the global step,
+            # :func:`horizon.faults_global.global_step`); at any other the march
+            # stands -- where the near side is too incoherent to tell a fault from
+            # noise, flagged (the consensus would take a throw from noise)
+            gate = _gate(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves) \
+                if GATE else None
+            if gate is None or gate.credible:
+                j = _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p,
+                            retrace, snap)
+            elif PUT_BACK_LAG > 0 and gate.coherence >= GATE_COHERENCE:
+                # coherent, but no throw: at most a slip of the march, which the
+                # consensus over a few lags may put back (it cannot take a throw)
+                j = _decide(data, valid, run, t_seed, y_seed, d, ka, PUT_BACK_LAG, halves,
+                            p, retrace, snap)
+            else:
+                j = None
+                if NOISE_FLAG and not gate.coherence >= GATE_COHERENCE and kb <= n:
+                    # too noisy to tell a fault from a slip: every point past the break
+                    # says it rests on the march's guess
+                    run["flags"][kb] |= FLAG_SUSPECT
+                    run["flags"][kb: n + 1] |= FLAG_SPLIT
+            if j is not None:
+                j.info["credible"] = bool(gate is None or gate.credible)
             if j is None or not j.retraced:
                 # the march stands here: go on to the next candidate
                 if j is not None:

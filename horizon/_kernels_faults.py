@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from ._numba import jit, jit_inline
+from ._numba import jit, jit_inline, jit_internal
 
 
 @jit_inline
@@ -184,11 +184,15 @@ def _ncc_finish(S, mm, half, nl, out):
 MIN_CLEAN_LAGS = 4
 
 
-@jit_inline
+@jit_internal
 def _lag_ncc_work(data, valid, ta, ya, tb, yb, half, max_lag, out, wa, wb, ma, mb, S, mm):
     """:func:`lag_ncc` with work arrays: ``wa``, ``ma`` (>= 2 half + 1), ``wb``, ``mb``
     (>= 2 half + 1 + 2 max_lag), ``S`` (5, >= 2 max_lag + 1), ``mm`` (>= 2 max_lag +
-    1), float64."""
+    1), float64.
+
+    Compiled once and called, not inlined into its three callers: numba's IR inliner
+    copies its flattened body (111 blocks) once per block and site, ~5 s of CPU on a
+    cold cache; against a window pair's sums a call costs nothing."""
     nw = 2 * half + 1
     nl = 2 * max_lag + 1
     nb = nw + 2 * max_lag

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 
-from .._numba import jit, jit_inline, jit_internal
+from .._numba import jit, jit_inline, jit_internal, jit_internal_literal
 from .bspline import taps, taps_tuple
 from .codes import EPS_NORM, EVENT_NONE, EVENT_PEAK, EVENT_TROUGH
 
@@ -250,7 +250,7 @@ def curve_eval(data, k, w, seg, coef, want_grad):
                        coef, want_grad)
 
 
-@jit_internal
+@jit_internal_literal
 def _curve_eval(data, k, V, dV, ys, gy, snb, san, ref, grad, seg, coef, want_grad):
     """:func:`curve_eval` on the work arrays it reads and fills."""
     t0, direction, nlen, y0, jump = seg[0], seg[1], seg[2], seg[3], seg[4]

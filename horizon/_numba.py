@@ -29,7 +29,9 @@ def _by_type(dispatcher):
     ``Literal[int](0)`` and compiles the callee once more for it (and for every other
     constant), next to the signature Python's calls compile. Calls from Python are
     typed by value already."""
-    get_call_template = dispatcher.get_call_template
+    get_call_template = getattr(dispatcher, "get_call_template", None)
+    if get_call_template is None:  # NUMBA_DISABLE_JIT: the plain function
+        return dispatcher
 
     def by_type(args, kws):
         return get_call_template(tuple(types.unliteral(a) for a in args),

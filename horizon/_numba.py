@@ -16,6 +16,9 @@ compile_profile.py`` lists what compiles).
 
 from __future__ import annotations
 
+import functools
+import types as pytypes
+
 import numba
 from numba.core import types
 
@@ -69,3 +72,33 @@ def jit_parallel(func):
     """Decorator for kernels with a ``numba.prange`` outer loop."""
     return _by_type(numba.njit(**_OPTS, parallel=True)(func))
 
+
+def jit_parallel_sized(min_size):
+    """Decorator for a ``numba.prange`` kernel that pays only on large inputs: one body,
+    two kernels, chosen per call by the size of the first argument (an array): serial
+    below ``min_size`` elements, parallel from it. A small input (every first session,
+    the tests, small volumes) compiles only the serial kernel, ~3x cheaper than the
+    parallel one; results are the same (each prange iteration writes its own outputs).
+
+    The serial kernel is compiled from a copy of the function under its own qualified
+    name, so that the two have separate disk-cache entries (numba keys a cache entry by
+    the function's name, signature and bytecode, not by ``parallel``).
+    """
+    def decorate(func):
+        twin = pytypes.FunctionType(func.__code__, func.__globals__, func.__name__,
+                                    func.__defaults__, func.__closure__)
+        twin.__qualname__ = func.__qualname__ + "_serial"
+        twin.__module__ = func.__module__
+        twin.__doc__ = func.__doc__
+        serial = jit(twin)
+        parallel = jit_parallel(func)
+
+        @functools.wraps(func)
+        def kernel(*args):
+            return (parallel if args[0].size >= min_size else serial)(*args)
+
+        kernel.serial = serial
+        kernel.parallel = parallel
+        return kernel
+
+    return decorate

@@ -188,3 +188,23 @@ def test_cubic_at_matches_reference(dtype):
     ii, jj = np.mgrid[0:9, 0:7]
     exact = vol[ii, jj, zi.astype(int)].astype(float)
     np.testing.assert_allclose(S._cubic_at(vol, zi), exact, rtol=1e-12, atol=1e-12)
+
+
+def test_parallel_and_serial_twins_agree():
+    # small volumes take the serial twin of the whole-volume passes, large ones the
+    # parallel kernel (horizon._numba.jit_parallel_sized): the same outputs, bit for bit
+    rng = np.random.default_rng(11)
+    arr = rng.normal(size=(7, 5, 33)).astype(np.float32)
+    arr[1, 2, 3] = np.nan
+    arr[4, 0] = np.nan
+    allowed = (rng.random((7, 5)) > 0.2).astype(np.uint8)
+    for kernel, args, outs in (
+            (KS.trace_stats, (arr,), ()),
+            (KS.scale_volume, (arr, 0.7, allowed, S._NO_VALID), (np.empty(arr.shape),))):
+        got = []
+        for twin in (kernel.serial, kernel.parallel):
+            o = tuple(np.full_like(x, -1.0) for x in outs)
+            r = twin(*args, *o)
+            got.append(o if r is None else r)
+        for a, b in zip(*got, strict=True):
+            np.testing.assert_array_equal(a, b)

@@ -26,10 +26,17 @@ import math
 import numpy as np
 from numba import prange
 
-from .._numba import jit, jit_inline, jit_parallel
+from .._numba import jit, jit_inline, jit_parallel, jit_parallel_sized
 from .curve import seed_window
 from .march import CurveOut, march_curve
 from .state import with_amp
+
+#: Volumes of fewer samples take the serial twin of the whole-volume passes
+#: (:func:`trace_stats`, :func:`scale_volume`: exact operations, the same outputs either
+#: way): a pass over them takes milliseconds, and the parallel kernel costs ~3x more to
+#: compile on a cold cache. Not :func:`cubic_at`: its serial twin fuses the taps'
+#: multiply-adds differently (1e-15 apart, measured), and tiles must equal in-memory
+PARALLEL_MIN_SAMPLES = 1 << 22
 
 
 @jit_inline
@@ -147,7 +154,7 @@ def trace_sections(data, scale, valid, allowed, axis, lines, t_seeds, y_seeds, m
                    out_f[kk])
 
 
-@jit_parallel
+@jit_parallel_sized(PARALLEL_MIN_SAMPLES)
 def trace_stats(arr):
     """Per-trace maximum and minimum over the non-NaN samples of ``arr`` (n_il, n_xl,
     n_samples) (NaN where a trace has none; an infinite sample shows as such), and
@@ -180,7 +187,7 @@ def trace_stats(arr):
     return tmax, tmin, bad.sum() == 0
 
 
-@jit_parallel
+@jit_parallel_sized(PARALLEL_MIN_SAMPLES)
 def scale_volume(arr, scale, allowed, valid, out):
     """``out = arr * scale`` where usable, 0 elsewhere (float64, C-contiguous).
 

@@ -7,11 +7,14 @@ do not depend on how a compilation vectorised them (measured: no slower without 
 
 Compile time (a cold cache): no kernel is called as a first-class function, so none
 gets the C-callable wrapper (``no_cfunc_wrapper``); kernels called only by other
-kernels (:data:`jit_internal`: ``_curve_eval``, ``optimize_curve``) get no Python
-wrapper either. Each kernel compiles for
-one signature: the Python side fixes dtypes and layouts, and the kernels pass no
-literal constants where a variable of the same type would do (``benchmarks/
-compile_profile.py`` lists what compiles).
+kernels (:func:`jit_internal`: ``_curve_eval``, ``optimize_curve``, ``_lag_ncc_work``
+...) get no Python wrapper either. Each kernel compiles for one signature: the Python
+side fixes dtypes and layouts, and a kernel called from another compiles for the
+argument types, never for literal constants (:func:`_by_type`). Whole-volume
+``prange`` passes whose outputs do not depend on the schedule compile their parallel
+kernel only for large inputs (:func:`jit_parallel_sized`). ``benchmarks/
+compile_profile.py`` lists what compiles, ``benchmarks/compile_passes.py`` where the
+time goes.
 """
 
 from __future__ import annotations

@@ -56,6 +56,7 @@ from .surface import (
     Surface,
     trace_surface,
 )
+from .tracing.seeds import _lag_ncc, check_seed_stack, seed_on_event  # noqa: F401
 
 __all__ = ["FLAG_NEIGHBOUR", "Surfaces", "trace_surfaces"]
 
@@ -223,125 +224,6 @@ def _resolve_seeds(volume, seeds, params_list, stack_radius: int = 0):
     return arr, g, out, events, moved
 
 
-def _lag_ncc(a: np.ndarray, b: np.ndarray, c: float, half: int, search: int) -> float:
-    """The lag (samples; parabola-refined) that best aligns trace ``b`` to trace ``a``
-    by normalised correlation in ``+-half`` samples around sample ``c`` of ``a``,
-    searched over ``+-search`` samples; NaN near the ends or on a flat window."""
-    n = a.size
-    ci = round(c)
-    if ci - half - search - 1 < 0 or ci + half + search + 1 >= n:
-        return float("nan")
-    w = np.arange(ci - half, ci + half + 1)
-    A = a[w] - a[w].mean()
-    lags = np.arange(-search, search + 1)
-    B = b[w[None, :] + lags[:, None]]
-    B = B - B.mean(1, keepdims=True)
-    den = np.linalg.norm(A) * np.linalg.norm(B, axis=1)
-    if not np.all(den > 0):
-        return float("nan")
-    cc = (B @ A) / den
-    k = int(np.argmax(cc))
-    off = 0.0
-    if 0 < k < lags.size - 1:
-        d2 = cc[k - 1] - 2 * cc[k] + cc[k + 1]
-        if d2 < 0:
-            off = 0.5 * (cc[k - 1] - cc[k + 1]) / d2
-    return float(lags[k] + off)
-
-
-def seed_on_event(arr, i0: int, j0: int, s0: float, p, *, radius: int = 2,
-                  tol: float = 0.5):
-    """A seed the one-horizon tracer reads as the event the user's sample names.
-
-    :func:`trace_surface` snaps its seed to the highest value of the chosen polarity
-    within +-2 samples *on the seed's trace*; noise can move that extremum by a sample
-    or two (or make a farther lobe the highest), and the horizon then keeps that offset
-    (it matches the seed trace's waveform). The event's position is read instead from
-    the traces within ``radius`` lines of the seed, each aligned to the seed trace by
-    correlation and stacked: the extremum of the polarity nearest the user's sample
-    ``s0`` (never a farther one) within half a period. The seed is the trace nearest
-    the user's (the user's first) whose own snap lands within ``tol`` samples of the
-    event there, so the tracer starts on it.
-
-    Parameters
-    ----------
-    arr : ndarray (n_il, n_xl, n_samples)
-    i0, j0 : int
-    s0 : float
-        The user's sample (index units), before any snap.
-    p : TraceParams
-        ``p.event`` is ``"peak"`` or ``"trough"``.
-    radius : int
-        Half size (lines) of the stacked neighbourhood.
-    tol : float
-        Samples.
-
-    Returns
-    -------
-    (int, int, float) or None
-        The seed (index units), or None where the neighbourhood has no such event or
-        no trace agrees (the user's seed is used as given).
-    """
-    from .tracing.march import _snap_event
-    from .tracing.surface_prep import dominant_period
-
-    ns = arr.shape[2]
-    sl = (slice(max(i0 - radius, 0), i0 + radius + 1),
-          slice(max(j0 - radius, 0), j0 + radius + 1))
-    blk = np.nan_to_num(np.asarray(arr[sl], dtype=np.float64))
-    live = np.any(blk != 0, axis=2)
-    if not live[i0 - sl[0].start, j0 - sl[1].start]:
-        return None
-    period = float(dominant_period(blk, live, i0 - sl[0].start, j0 - sl[1].start, s0))
-    half = max(round(period / 2), 3)
-    search = max(round(period / 2), 2)
-    a = blk[i0 - sl[0].start, j0 - sl[1].start]
-    t = np.arange(ns, dtype=np.float64)
-    stack = np.zeros(ns)
-    cands = []
-    for bi in range(blk.shape[0]):
-        for bj in range(blk.shape[1]):
-            if not live[bi, bj]:
-                continue
-            lag = _lag_ncc(a, blk[bi, bj], s0, half, search)
-            if not np.isfinite(lag):
-                continue
-            stack += np.interp(t + lag, t, blk[bi, bj])
-            cands.append((bi + sl[0].start - i0, bj + sl[1].start - j0, lag))
-    others = np.array([c for c in cands if c[:2] != (0, 0)], dtype=np.float64)
-    if others.shape[0] < 3:
-        return None
-    # the event's trend over the neighbours (a plane of their lags to the seed trace,
-    # one pass without lags more than a sample off): where the seed trace's own event
-    # is displaced (noise), the plane's value at the seed, ``c``, says by how much
-    G = np.column_stack([np.ones(others.shape[0]), others[:, 0], others[:, 1]])
-    coef = np.linalg.lstsq(G, others[:, 2], rcond=None)[0]
-    keep = np.abs(G @ coef - others[:, 2]) <= 1.0
-    if keep.sum() >= 3:
-        coef = np.linalg.lstsq(G[keep], others[keep, 2], rcond=None)[0]
-    c = float(coef[0])
-    sgn = 1.0 if p.event == "peak" else -1.0
-    # the stack is in the seed trace's frame; the user's sample is on the event's trend
-    x = np.arange(max(s0 - c - period / 2, 1.0), min(s0 - c + period / 2, ns - 2.0), 0.025)
-    if x.size < 3:
-        return None
-    from scipy.interpolate import CubicSpline
-
-    v = sgn * CubicSpline(t, stack)(x)
-    ext = np.flatnonzero((v[1:-1] >= v[:-2]) & (v[1:-1] >= v[2:]) & (v[1:-1] > 0)) + 1
-    if ext.size == 0:
-        return None
-    e = float(x[ext[np.argmin(np.abs(x[ext] - (s0 - c)))]])
-    order = sorted(((max(abs(di), abs(dj)), abs(di) + abs(dj), int(di), int(dj))
-                    for di, dj, _ in cands))
-    for _d, _m, di, dj in order:
-        et = e + float(coef[0] + coef[1] * di + coef[2] * dj)
-        row = np.nan_to_num(np.asarray(arr[i0 + di, j0 + dj], dtype=np.float64))
-        if abs(_snap_event(row, et, p) - et) <= tol:
-            return i0 + di, j0 + dj, et
-    return None
-
-
 def _describe_seed(g, k, sd) -> str:
     i0, j0, s0 = sd
     d = g["dims"]
@@ -489,9 +371,7 @@ def trace_surfaces(volume, seeds, *, params=None, event="auto", names=None,
         Bad arguments.
     """
     t0 = time.perf_counter()
-    if isinstance(seed_stack, bool) or not isinstance(seed_stack, (int, np.integer)) \
-            or seed_stack < 0:
-        raise ParameterError(f"seed_stack={seed_stack!r}: expected an integer >= 0 (lines)")
+    seed_stack = check_seed_stack(seed_stack)
     seeds, plist, names = _check_surfaces_args(seeds, params, event, names, min_separation,
                                                max_dip)
     H = len(seeds)

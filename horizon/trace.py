@@ -69,7 +69,7 @@ def _is_raster(image) -> bool:
 def trace_curve(image, seed, *, axis: int | str | None = None, params: TraceParams | None = None,
                 mask=None, recorder=None, mode: str | None = None, scale=None,
                 band_weights=None, feature: str | None = None, channel: str | None = None,
-                _dip_band: bool | tuple = True):
+                seed_stack: int = 2, _dip_band: bool | tuple = True):
     """Trace a curve ``across = y(along)`` through a 2-D array from one seed.
 
     Rasters (DataArrays with dims ``(y, x)`` or ``(band, y, x)``, as from
@@ -114,6 +114,17 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
         Free mode only: the feature width in pixels (default measured at the seed),
         the band combination, the feature kind and what is traced ("auto", "model",
         "bands" or "colour"); see :func:`horizon.freecurve.trace_free`.
+    seed_stack : int
+        Along-axis mode, events ``"peak"`` / ``"trough"``: half size (traces) of the
+        neighbourhood that places the seed on its event
+        (:func:`horizon.tracing.seeds.seed_on_event`): the traces on both sides of the
+        seed (this many each side) are aligned to it by correlation and stacked, and
+        the event is the extremum of the seed's polarity nearest the given sample.
+        Where the seed's own trace puts its extremum more than half a sample away
+        (noise), the seed moves to the nearest trace whose own snap agrees;
+        ``Curve.info["seed_moved"]`` is then ``[d_along, d_across]`` (index units,
+        against the one-trace snap), else None. 0: the one-trace snap only (the
+        behaviour before).
 
     Returns
     -------
@@ -156,21 +167,54 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
             channel is not None:
         raise ParameterError("scale, band_weights, feature and channel are for "
                              "mode='free'")
+    from .tracing.seeds import check_seed_stack
+
+    seed_stack = check_seed_stack(seed_stack)
     params, seismic_input = _curve_params(image, params)
     t_start = time.perf_counter()
     arr, ax, seed_idx, axes = _curve_input(image, seed, axis)
     c = _condition_curve(arr, ax, seed, seed_idx, axes, mask, params, seismic_input,
                          _dip_band)
     p, s = _seed_reference(c, params)
+    c, s, seed_moved = _place_curve_seed(c, s, p, seed_stack)
     runs, fault_jumps = _march_curve(c, s, p)
     curve = _assemble_curve(runs, c.t_seed, s.y_seed, p, axes)
     if c.band is not None and not _inside_band(curve, c.band, p, c.n_across):
         return _retrace_wider(image, seed, axis, params, mask, recorder, mode, _dip_band,
-                              curve, c, p)
+                              curve, c, p, seed_stack)
     _finish_curve(curve, fault_jumps, runs, c, s, p, t_start)
+    curve.info["seed_moved"] = seed_moved
     if recorder is not None:
         recorder.log_curve(image, curve)
     return curve
+
+
+def _place_curve_seed(c: _Conditioned, s: _SeedRef, p: TraceParams, seed_stack: int):
+    """The seed placed on its event by the traces either side of it
+    (:func:`horizon.tracing.seeds.place_seed` on the smoothed section, checked with the
+    tracer's own snap): the conditioned section and seed reference to march from, and
+    the move ``[d_along, d_across]`` (None: the seed as snapped)."""
+    from .tracing.seeds import place_seed
+
+    if seed_stack <= 0 or p.event not in ("peak", "trough"):
+        return c, s, None
+
+    def snap(di: int, _dj: int, y: float) -> float:
+        t = c.t_seed + di
+        j = round(y)
+        if not (0 <= t < c.n_along and 0 <= j < c.n_across and c.valid[t, j]):
+            return float("nan")
+        return _snap_event(c.data[t], y, p)
+
+    placed, _ = place_seed(c.data_sm[:, None, :], c.t_seed, 0, c.y_seed, p, seed_stack,
+                           snap=snap)
+    if placed is None:
+        return c, s, None
+    t_new, y_new = int(placed[0]), float(placed[2])
+    c2 = c._replace(t_seed=t_new, y_seed=y_new, j_seed=round(y_new))
+    _, s2 = _seed_reference(c2, p)
+    moved = [t_new - c.t_seed, round(float(s2.y_seed - s.y_seed), 3)]
+    return c2, s2._replace(weak_polarity=s.weak_polarity), moved
 
 
 def _curve_mode(image, axis, mode) -> str:
@@ -427,7 +471,7 @@ def _march_curve(c: _Conditioned, s: _SeedRef, p: TraceParams):
 
 
 def _retrace_wider(image, seed, axis, params, mask, recorder, mode, dip_band, curve,
-                   c: _Conditioned, p: TraceParams):
+                   c: _Conditioned, p: TraceParams, seed_stack: int = 2):
     """Trace again when the final path left the dip-smoothing band."""
     # once: the band widened around the path that left it (that path read smoothed
     # samples up to where it left, so the next one stays near it; measured on gen2
@@ -437,7 +481,8 @@ def _retrace_wider(image, seed, axis, params, mask, recorder, mode, dip_band, cu
                                             c.n_across, p))
              if not isinstance(dip_band, tuple) else False)
     redo = trace_curve(image, seed, axis=axis, params=params, mask=mask,
-                       recorder=recorder, mode=mode, _dip_band=again)
+                       recorder=recorder, mode=mode, seed_stack=seed_stack,
+                       _dip_band=again)
     if again is False:
         redo.info["dip_band"] = "left the band: whole section"
     elif redo.info.get("dip_band") == "band":

@@ -7,6 +7,9 @@ itself calls the march). It sits above both, so that neither imports the other b
 
 from __future__ import annotations
 
+import numpy as np
+
+from ..errors import HorizonError, SeedError
 from ..guide import trace_guided
 from ..params import TraceParams
 from ..surface import Order, Surface
@@ -17,7 +20,7 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
                   event: str = "auto", roi=None, mask=None, order: Order = "both",
                   workers: int | None = None, agree_fraction: float = 0.5,
                   fill_rounds: int = 3, recorder=None, progress=None,
-                  guide=None) -> Surface:
+                  guide=None, seed_stack: int = 2) -> Surface:
     """Trace a horizon surface through a 3-D volume from one seed.
 
     Parameters
@@ -72,6 +75,17 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
         twt DataArray over (iline, xline), ...): it gives the seeds (``seed`` may then
         be left out) and a prior, and flags 32 / 64 mark where the data disagree with
         it and where its value was used (see :func:`horizon.guide.trace_guided`).
+    seed_stack : int
+        Half size (traces) of the neighbourhood that places the seed on its event
+        (peak or trough; :func:`horizon.tracing.seeds.seed_on_event`): the traces within
+        this many inlines and crosslines of the seed are aligned to it by correlation
+        and stacked, and the event is the extremum of the seed's polarity nearest the
+        given sample on the stack. Where the seed's own trace puts its extremum more
+        than half a sample away (noise), the seed moves to the nearest trace (at most
+        ``seed_stack`` traces away) whose own snap agrees;
+        ``Surface.info["seed_moved"]`` is then ``[d_iline, d_xline, d_sample]`` (index
+        units, against the one-trace snap), else None. 0: the one-trace snap only (the
+        behaviour before). Not used with ``guide``.
 
     Returns
     -------
@@ -104,9 +118,55 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
     >>> sorted(ds.sizes.items())
     [('iline', 24), ('xline', 24)]
     """
+    from .seeds import check_seed_stack
+
+    seed_stack = check_seed_stack(seed_stack)
     kw = {"params": params, "event": event, "roi": roi, "mask": mask, "order": order,
           "workers": workers, "agree_fraction": agree_fraction,
           "fill_rounds": fill_rounds, "recorder": recorder, "progress": progress}
     if guide is not None:
         return trace_guided(volume, guide, seed, **kw)
-    return _trace_unguided(volume, seed, **kw)
+    placed, moved, p = _placed_seed(volume, seed, params, event, seed_stack)
+    if placed is not None:
+        try:
+            # the event the seed was placed on (the tracer would choose the same)
+            surf = _trace_unguided(volume, placed, **{**kw, "params": p})
+        except SeedError:
+            # the moved seed is outside the region of interest or masked: the user's
+            placed, moved = None, None
+    if placed is None:
+        surf = _trace_unguided(volume, seed, **kw)
+    surf.info["seed_moved"] = moved
+    return surf
+
+
+def _placed_seed(volume, seed, params, event, seed_stack):
+    """The seed on its event (:func:`horizon.tracing.seeds.place_seed`) as an index
+    triple, its move and the parameters with the event resolved; or (None, None, None):
+    trace from the user's seed. Bad seeds and parameters are left to the tracer."""
+    from .inputs import _is_dataarray
+    from .seeds import place_seed
+    from .surface_prep import _prepare_input, _seed_index
+
+    if seed_stack <= 0 or seed is None:
+        return None, None, None
+    if params is not None and not isinstance(params, TraceParams):
+        return None, None, None
+    try:
+        p = params if params is not None else TraceParams.seismic(event=event)
+        arr, g = _prepare_input(volume)
+        i0, j0, s0 = _seed_index(seed, arr.shape, g, _is_dataarray(volume))
+    except HorizonError:
+        return None, None, None
+    if not (0 <= i0 < arr.shape[0] and 0 <= j0 < arr.shape[1]):
+        return None, None, None
+    if p.event == "auto":  # as the tracer decides it: the sign of the seed sample
+        row = np.asarray(arr[i0, j0] if isinstance(arr, np.ndarray) else
+                         arr.read(slice(i0, i0 + 1), slice(j0, j0 + 1))[0, 0],
+                         dtype=np.float64)
+        v = row[min(max(round(s0), 0), row.size - 1)]
+        if not np.isfinite(v):
+            return None, None, None
+        p = p.replace(event="peak" if v >= 0 else "trough")
+    placed, moved = place_seed(arr, i0, j0, s0, p, seed_stack)
+    return placed, moved, p

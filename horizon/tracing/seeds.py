@@ -1,0 +1,214 @@
+"""Seed placement: put a seed on the event its sample names, using its neighbourhood.
+
+The tracers snap their seed to the highest value of the chosen polarity (lowest for a
+trough) within +-2 samples *on the seed's own trace*
+(:func:`horizon.tracing.march._snap_event`). Noise can move that extremum by a sample or
+two, or make a farther lobe the highest, and the whole horizon then keeps the offset (it
+matches the seed trace's waveform). :func:`seed_on_event` reads the event's position
+from the traces around the seed instead, aligned by correlation and stacked, and
+:func:`place_seed` hands the tracer a seed on the nearest trace that agrees with it.
+
+One place for every tracer: :func:`horizon.trace_surface` (volumes),
+:func:`horizon.trace_curve` (seismic sections: the neighbouring traces on both sides)
+and :func:`horizon.trace_surfaces` (one seed per horizon). Rasters and tracks keep their
+own seeds.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from ..errors import ParameterError
+
+#: Default half size (traces) of the stacked neighbourhood; 0 switches the placement off.
+SEED_STACK = 2
+#: A trace agrees with the stacked event when its own snap lands within this many
+#: samples of it.
+SEED_TOL = 0.5
+
+
+def check_seed_stack(seed_stack) -> int:
+    """``seed_stack`` as an int, or a one-line :class:`ParameterError`."""
+    if isinstance(seed_stack, bool) or not isinstance(seed_stack, (int, np.integer)) \
+            or seed_stack < 0:
+        raise ParameterError(f"seed_stack={seed_stack!r}: expected an integer >= 0 "
+                             "(traces either side of the seed; 0 = the seed as given)")
+    return int(seed_stack)
+
+
+def _lag_ncc(a: np.ndarray, b: np.ndarray, c: float, half: int, search: int) -> float:
+    """The lag (samples; parabola-refined) that best aligns trace ``b`` to trace ``a``
+    by normalised correlation in ``+-half`` samples around sample ``c`` of ``a``,
+    searched over ``+-search`` samples; NaN near the ends or on a flat window."""
+    n = a.size
+    ci = round(c)
+    if ci - half - search - 1 < 0 or ci + half + search + 1 >= n:
+        return float("nan")
+    w = np.arange(ci - half, ci + half + 1)
+    A = a[w] - a[w].mean()
+    lags = np.arange(-search, search + 1)
+    B = b[w[None, :] + lags[:, None]]
+    B = B - B.mean(1, keepdims=True)
+    den = np.linalg.norm(A) * np.linalg.norm(B, axis=1)
+    if not np.all(den > 0):
+        return float("nan")
+    cc = (B @ A) / den
+    k = int(np.argmax(cc))
+    off = 0.0
+    if 0 < k < lags.size - 1:
+        d2 = cc[k - 1] - 2 * cc[k] + cc[k + 1]
+        if d2 < 0:
+            off = 0.5 * (cc[k - 1] - cc[k + 1]) / d2
+    return float(lags[k] + off)
+
+
+def _read_block(arr, sl) -> np.ndarray:
+    """The block ``arr[sl]`` as float64 (NaN -> 0); a lazy volume reads only it."""
+    if hasattr(arr, "read") and not isinstance(arr, np.ndarray):
+        blk = arr.read(sl[0], sl[1])
+    else:
+        blk = arr[sl]
+    return np.nan_to_num(np.asarray(blk, dtype=np.float64))
+
+
+def seed_on_event(arr, i0: int, j0: int, s0: float, p, *, radius: int = SEED_STACK,
+                  tol: float = SEED_TOL,
+                  snap: Callable[[int, int, float], float] | None = None):
+    """A seed the one-trace snap reads as the event the user's sample names.
+
+    The event's position is read from the traces within ``radius`` traces of the seed,
+    each aligned to the seed trace by correlation and stacked: the extremum of the
+    polarity nearest the user's sample ``s0`` (never a farther one) within half a
+    period, on the trend (a plane) of the neighbours' lags. The seed is the trace
+    nearest the user's (the user's first) whose own snap lands within ``tol`` samples
+    of the event there, so the tracer starts on it.
+
+    Parameters
+    ----------
+    arr : ndarray of shape (n_il, n_xl, n_samples), or a lazy volume
+        The volume (a section as ``(n_traces, 1, n_samples)``). A lazy volume (with a
+        ``read(il_slice, xl_slice)`` method) is read only around the seed.
+    i0, j0 : int
+        The seed trace (index units).
+    s0 : float
+        The user's sample (index units), before any snap.
+    p : TraceParams
+        ``p.event`` is ``"peak"`` or ``"trough"``.
+    radius : int
+        Half size (traces) of the stacked neighbourhood.
+    tol : float
+        Samples.
+    snap : callable, optional
+        ``snap(di, dj, y) -> float``: the tracer's own snap on the trace
+        ``(i0 + di, j0 + dj)`` from sample ``y`` (NaN: that trace may not carry the
+        seed). Default: :func:`horizon.tracing.march._snap_event` on the trace of ``arr``.
+
+    Returns
+    -------
+    (int, int, float) or None
+        The seed (index units), or None where the neighbourhood has no such event or
+        no trace agrees (the user's seed is then used as given).
+    """
+    from scipy.interpolate import CubicSpline
+
+    from .march import _snap_event
+    from .surface_prep import dominant_period
+
+    ns = arr.shape[2]
+    sl = (slice(max(i0 - radius, 0), i0 + radius + 1),
+          slice(max(j0 - radius, 0), j0 + radius + 1))
+    blk = _read_block(arr, sl)
+    bi0, bj0 = i0 - sl[0].start, j0 - sl[1].start
+    live = np.any(blk != 0, axis=2)
+    if not live[bi0, bj0]:
+        return None
+    period = float(dominant_period(blk, live, bi0, bj0, s0))
+    half = max(round(period / 2), 3)
+    search = max(round(period / 2), 2)
+    a = blk[bi0, bj0]
+    t = np.arange(ns, dtype=np.float64)
+    stack = np.zeros(ns)
+    cands = []
+    for bi in range(blk.shape[0]):
+        for bj in range(blk.shape[1]):
+            if not live[bi, bj]:
+                continue
+            lag = _lag_ncc(a, blk[bi, bj], s0, half, search)
+            if not np.isfinite(lag):
+                continue
+            stack += np.interp(t + lag, t, blk[bi, bj])
+            cands.append((bi - bi0, bj - bj0, lag))
+    others = np.array([c for c in cands if c[:2] != (0, 0)], dtype=np.float64)
+    if others.shape[0] < 3:
+        return None
+    # the event's trend over the neighbours (a plane of their lags to the seed trace,
+    # one pass without lags more than a sample off): where the seed trace's own event
+    # is displaced (noise), the plane's value at the seed, ``c``, says by how much
+    # (a section has dj = 0 throughout: lstsq gives the line, coef[2] = 0)
+    G = np.column_stack([np.ones(others.shape[0]), others[:, 0], others[:, 1]])
+    coef = np.linalg.lstsq(G, others[:, 2], rcond=None)[0]
+    keep = np.abs(G @ coef - others[:, 2]) <= 1.0
+    if keep.sum() >= 3:
+        coef = np.linalg.lstsq(G[keep], others[keep, 2], rcond=None)[0]
+    c = float(coef[0])
+    sgn = 1.0 if p.event == "peak" else -1.0
+    # the stack is in the seed trace's frame; the user's sample is on the event's trend
+    x = np.arange(max(s0 - c - period / 2, 1.0), min(s0 - c + period / 2, ns - 2.0), 0.025)
+    if x.size < 3:
+        return None
+    v = sgn * CubicSpline(t, stack)(x)
+    ext = np.flatnonzero((v[1:-1] >= v[:-2]) & (v[1:-1] >= v[2:]) & (v[1:-1] > 0)) + 1
+    if ext.size == 0:
+        return None
+    e = float(x[ext[np.argmin(np.abs(x[ext] - (s0 - c)))]])
+    order = sorted(((max(abs(di), abs(dj)), abs(di) + abs(dj), int(di), int(dj))
+                    for di, dj, _ in cands))
+    for _d, _m, di, dj in order:
+        et = e + float(coef[0] + coef[1] * di + coef[2] * dj)
+        if snap is None:
+            got = _snap_event(blk[bi0 + di, bj0 + dj], et, p)
+        else:
+            got = snap(di, dj, et)
+        if abs(got - et) <= tol:
+            return i0 + di, j0 + dj, et
+    return None
+
+
+def place_seed(arr, i0: int, j0: int, s0: float, p, seed_stack: int = SEED_STACK,
+               snap: Callable[[int, int, float], float] | None = None):
+    """Where a tracer should start, and how far that is from the one-trace snap.
+
+    Parameters
+    ----------
+    arr, i0, j0, s0, p, snap
+        As for :func:`seed_on_event` (``p.event`` already resolved; other events than
+        ``"peak"`` and ``"trough"`` are never moved).
+    seed_stack : int
+        Half size (traces) of the neighbourhood; 0: the seed as given.
+
+    Returns
+    -------
+    seed : (int, int, float) or None
+        The seed to trace from (index units), or None: the user's seed as given (its
+        trace agrees with the neighbourhood, or no placement was possible).
+    moved : list or None
+        ``[d_iline, d_xline, d_sample]`` (index units; ``d_sample`` against the
+        one-trace snap of the user's seed), or None where the seed did not move.
+    """
+    if seed_stack <= 0 or p.event not in ("peak", "trough"):
+        return None, None
+    from .march import _snap_event
+
+    mv = seed_on_event(arr, i0, j0, s0, p, radius=seed_stack, snap=snap)
+    if mv is None:
+        return None, None
+    if snap is None:
+        row = _read_block(arr, (slice(i0, i0 + 1), slice(j0, j0 + 1)))[0, 0]
+        s1 = _snap_event(row, s0, p)
+    else:
+        s1 = snap(0, 0, s0)
+    if mv[:2] == (i0, j0) and abs(mv[2] - s1) <= SEED_TOL:
+        return None, None
+    return mv, [int(mv[0] - i0), int(mv[1] - j0), round(float(mv[2] - s1), 3)]

@@ -86,13 +86,25 @@ def test_surface_unchanged_where_the_seed_trace_agrees():
 
 def test_lazy_volume_reads_only_the_neighbourhood():
     import xarray as xr
+
     from horizon.bricks import LazyVolume
 
     vol = _volume()
     da = xr.DataArray(vol, dims=("iline", "xline", "twt"))
     lazy = LazyVolume(da)
+    reads = []
+    read = lazy.read
+
+    def spy(il=slice(None), xl=slice(None)):
+        out = read(il, xl)
+        reads.append(out.shape[:2])
+        return out
+
+    lazy.read = spy
     p = horizon.TraceParams.seismic(event="trough")
-    assert SD.seed_on_event(lazy, 8, 9, 51.6, p) == SD.seed_on_event(vol, 8, 9, 51.6, p)
+    got = SD.seed_on_event(lazy, 8, 9, 51.6, p)
+    assert got is not None and got == SD.seed_on_event(vol, 8, 9, 51.6, p)
+    assert reads and all(a <= 5 and b <= 5 for a, b in reads)
 
 
 # --------------------------------------------------------------------------- sections

@@ -34,8 +34,9 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
     seed : mapping or (int, int, float)
         For a DataArray: ``{"iline": 120, "xline": 1050, "twt": 1504.0}`` in coordinates
         (or an index triple). For an array: ``(i, j, sample)`` in index units (the sample
-        may be fractional). The seed is moved to the nearest event of the chosen kind
-        within ±2 samples.
+        may be fractional). The seed is moved to the event of the chosen kind its
+        neighbourhood puts nearest the sample (see ``seed_stack``), then to the
+        extremum within ±2 samples on its trace.
     params : TraceParams, optional
         Default ``TraceParams.seismic(event=event)``. ``params.event`` wins over
         ``event`` when both are given.

@@ -69,7 +69,7 @@ def _is_raster(image) -> bool:
 def trace_curve(image, seed, *, axis: int | str | None = None, params: TraceParams | None = None,
                 mask=None, recorder=None, mode: str | None = None, scale=None,
                 band_weights=None, feature: str | None = None, channel: str | None = None,
-                seed_stack: int = 2, _dip_band: bool | tuple = True):
+                seed_stack: int = 0, _dip_band: bool | tuple = True):
     """Trace a curve ``across = y(along)`` through a 2-D array from one seed.
 
     Rasters (DataArrays with dims ``(y, x)`` or ``(band, y, x)``, as from
@@ -123,8 +123,9 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
         Where the seed's own trace puts its extremum more than half a sample away
         (noise), the seed moves to the nearest trace whose own snap agrees;
         ``Curve.info["seed_moved"]`` is then ``[d_along, d_across]`` (index units,
-        against the one-trace snap), else None. 0: the one-trace snap only (the
-        behaviour before).
+        against the one-trace snap), else None. 0 (default): the one-trace snap only.
+        Off by default: on the tuning sets (realistic ``horizon.synthetic`` sections)
+        it did not raise the share within 1 sample; try 2.
 
     Returns
     -------
@@ -471,7 +472,7 @@ def _march_curve(c: _Conditioned, s: _SeedRef, p: TraceParams):
 
 
 def _retrace_wider(image, seed, axis, params, mask, recorder, mode, dip_band, curve,
-                   c: _Conditioned, p: TraceParams, seed_stack: int = 2):
+                   c: _Conditioned, p: TraceParams, seed_stack: int = 0):
     """Trace again when the final path left the dip-smoothing band."""
     # once: the band widened around the path that left it (that path read smoothed
     # samples up to where it left, so the next one stays near it; measured on gen2

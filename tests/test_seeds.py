@@ -42,7 +42,8 @@ def test_surface_seed_goes_to_the_trough_it_names_not_the_stronger_one():
     vol = _volume()
     i0, j0, s_user = 8, 9, 51.6  # nearer the weak trough (50.4 here) than the strong one
     want = 50.0 + 0.05 * np.arange(vol.shape[0])[:, None] + np.zeros(vol.shape[:2])
-    new = horizon.trace_surface(vol, (i0, j0, s_user), event="trough", workers=1)
+    new = horizon.trace_surface(vol, (i0, j0, s_user), event="trough", workers=1,
+                                seed_stack=2)
     old = horizon.trace_surface(vol, (i0, j0, s_user), event="trough", workers=1,
                                 seed_stack=0)
     # the one-trace snap takes the stronger trough 3.5 samples down
@@ -62,7 +63,8 @@ def test_surface_seed_moves_off_a_trace_whose_noise_shifted_the_event():
     t = np.arange(vol.shape[2], dtype=float)
     vol[i0, j0] = -_ricker(t - (true - 2.0), 0.2) + _ricker(t - 90.0 - 0.05 * i0, 0.12)
     want = 53.5 + 0.05 * np.arange(vol.shape[0])[:, None] + np.zeros(vol.shape[:2])
-    res = horizon.trace_surface(vol, (i0, j0, true), event="trough", workers=1)
+    res = horizon.trace_surface(vol, (i0, j0, true), event="trough", workers=1,
+                                seed_stack=2)
     di, dj, _ = res.info["seed_moved"]
     assert max(abs(di), abs(dj)) == 1
     ok = np.abs(res.sample_index - want) < 0.5
@@ -77,8 +79,8 @@ def test_surface_unchanged_where_the_seed_trace_agrees():
     v = horizon.synthetic.seismic_volume(24, 22, 160, n_reflectors=2, noise=0.05,
                                          amplitude_fold=3, seed=3)
     seed = (10, 11, float(v.horizons[1, 10, 11]))
-    a = horizon.trace_surface(v.data, seed, workers=1)
-    b = horizon.trace_surface(v.data, seed, workers=1, seed_stack=0)
+    a = horizon.trace_surface(v.data, seed, workers=1, seed_stack=2)
+    b = horizon.trace_surface(v.data, seed, workers=1)  # the default: off
     assert a.info["seed_moved"] is None
     np.testing.assert_array_equal(a.sample_index, b.sample_index)
     np.testing.assert_array_equal(a.flags, b.flags)
@@ -113,7 +115,7 @@ def test_curve_seed_goes_to_the_trough_it_names_not_the_stronger_one():
     t0, y_user = 30, 51.6 + 0.05 * 30
     want = 50.0 + 0.05 * np.arange(60)
     p = horizon.TraceParams.seismic(event="trough")
-    new = horizon.trace_curve(sec, (t0, y_user), axis=0, params=p)
+    new = horizon.trace_curve(sec, (t0, y_user), axis=0, params=p, seed_stack=2)
     old = horizon.trace_curve(sec, (t0, y_user), axis=0, params=p, seed_stack=0)
     assert old.info["seed_moved"] is None
     a = old.along.astype(int)
@@ -130,7 +132,7 @@ def test_curve_seed_moves_to_a_neighbouring_trace_that_agrees():
     true = 53.5 + 0.05 * t0
     _noisy_seed_trace(sec, t0, true, sec.shape[1])
     p = horizon.TraceParams.seismic(event="trough")
-    new = horizon.trace_curve(sec, (t0, true), axis=0, params=p)
+    new = horizon.trace_curve(sec, (t0, true), axis=0, params=p, seed_stack=2)
     d_along, _ = new.info["seed_moved"]
     assert abs(d_along) == 1
     want = 53.5 + 0.05 * new.along
@@ -145,8 +147,8 @@ def test_curve_unchanged_where_the_seed_trace_agrees():
     da = s.to_dataarray()
     x0 = int(da.xline[60])
     seed = {"xline": x0, "twt": float(da.twt[round(float(s.horizons[1, 60]))])}
-    a = horizon.trace_curve(da, seed)
-    b = horizon.trace_curve(da, seed, seed_stack=0)
+    a = horizon.trace_curve(da, seed, seed_stack=2)
+    b = horizon.trace_curve(da, seed)  # the default: off
     assert a.info["seed_moved"] is None
     np.testing.assert_array_equal(a.across, b.across)
     np.testing.assert_array_equal(a.flags, b.flags)

@@ -22,7 +22,9 @@ import numpy as np
 
 from ..errors import ParameterError
 
-#: Default half size (traces) of the stacked neighbourhood; 0 switches the placement off.
+#: Half size (traces) of the stacked neighbourhood when the placement is on (the default
+#: of :func:`horizon.trace_surfaces`; :func:`horizon.trace_surface` and
+#: :func:`horizon.trace_curve` default to 0, off: no gain measured on the tuning sets).
 SEED_STACK = 2
 #: A trace agrees with the stacked event when its own snap lands within this many
 #: samples of it.

@@ -20,7 +20,7 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
                   event: str = "auto", roi=None, mask=None, order: Order = "both",
                   workers: int | None = None, agree_fraction: float = 0.5,
                   fill_rounds: int = 3, recorder=None, progress=None,
-                  guide=None, seed_stack: int = 2) -> Surface:
+                  guide=None, seed_stack: int = 0) -> Surface:
     """Trace a horizon surface through a 3-D volume from one seed.
 
     Parameters
@@ -34,9 +34,9 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
     seed : mapping or (int, int, float)
         For a DataArray: ``{"iline": 120, "xline": 1050, "twt": 1504.0}`` in coordinates
         (or an index triple). For an array: ``(i, j, sample)`` in index units (the sample
-        may be fractional). The seed is moved to the event of the chosen kind its
-        neighbourhood puts nearest the sample (see ``seed_stack``), then to the
-        extremum within ±2 samples on its trace.
+        may be fractional). The seed is moved to the nearest event of the chosen kind
+        within ±2 samples (with ``seed_stack`` > 0, first to the event its
+        neighbourhood puts nearest the sample).
     params : TraceParams, optional
         Default ``TraceParams.seismic(event=event)``. ``params.event`` wins over
         ``event`` when both are given.
@@ -85,8 +85,10 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
         than half a sample away (noise), the seed moves to the nearest trace (at most
         ``seed_stack`` traces away) whose own snap agrees;
         ``Surface.info["seed_moved"]`` is then ``[d_iline, d_xline, d_sample]`` (index
-        units, against the one-trace snap), else None. 0: the one-trace snap only (the
-        behaviour before). Not used with ``guide``.
+        units, against the one-trace snap), else None. 0 (default): the one-trace snap
+        only. Off by default: on the tuning sets (realistic ``horizon.synthetic``
+        volumes) it moved few seeds and did not raise the share within 1 sample; 2 is
+        the neighbourhood :func:`horizon.trace_surfaces` uses. Not used with ``guide``.
 
     Returns
     -------

@@ -48,7 +48,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -219,56 +219,97 @@ class _GateView:
     coherence: float = np.nan
 
 
-def _gate(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves) -> _GateView | None:
-    """Is the break after step ``ka`` of ``run`` a fault at all?
+class _Cross(NamedTuple):
+    """What every stage of one section's consensus reads: the normalised section
+    ``data`` (n_along, n_across) and its ``valid`` mask, the seed (``t_seed`` trace,
+    ``y_seed`` sample), the window half-heights ``halves`` and the largest throw
+    ``max_lag`` (samples), the parameters ``p`` and the caller's ``retrace`` / ``snap``
+    (as :func:`cross_faults` takes them). One bundle, so each stage reads the section
+    the same way (the global step's :class:`horizon.faults_global._Section` adds the
+    solve to the same fields)."""
 
-    First the local noise level: the coherence of the near side itself, the mean best
-    (lags -1..1) tall-window match of the near traces (:func:`_near_traces`: several
-    before the break, and the seed) with the last trusted one, at every height of
-    ``halves``. Below :data:`GATE_COHERENCE` the data cannot show a throw any better
-    than noise does: not credible. Then the throw: the far traces :data:`GATE_FAR` steps
-    past the break are matched with the near traces around the near trend, one height
-    at a time; each (far trace, height) is one view with its own best lag, and the
-    lag of their mean is the throw; a fault moves the events by at least 2 samples,
-    and (with :data:`GATE_AGREE` > 0) that share of the views agree on it within 1
-    sample. None when there is no near side."""
+    data: np.ndarray
+    valid: np.ndarray
+    t_seed: int
+    y_seed: float
+    halves: np.ndarray
+    max_lag: int
+    p: Any
+    retrace: Callable
+    snap: Callable
+
+
+def _near_coherence(cx: _Cross, near: _Near) -> float:
+    """The noise level of a near side: the mean best (lags -1..1) tall-window match of
+    the near traces with the last trusted one, at every height of ``cx.halves``
+    (NaN: no pair could be matched)."""
     from . import _kernels_faults as KF
 
-    near = _near_side(run, t_seed, y_seed, d, ka)
-    if near is None:
-        return None
     nn = []
     tmp = np.empty(3)
     for i in range(1, len(near.t)):
-        for h in halves:
-            KF.lag_ncc(data, valid, int(near.t[0]), float(near.y[0]), int(near.t[i]),
+        for h in cx.halves:
+            KF.lag_ncc(cx.data, cx.valid, int(near.t[0]), float(near.y[0]), int(near.t[i]),
                        float(near.y[i]), int(h), 1, tmp)
             if np.isfinite(tmp).any():
                 nn.append(float(np.nanmax(tmp)))
-    coh = float(np.mean(nn)) if nn else np.nan
-    if not coh >= GATE_COHERENCE and GATE_LOG is None:
-        return _GateView(0, 0.0, 0.0, 0, False, coh)
-    last = data.shape[0] - 1 if d > 0 else 0
-    room = abs(last - (t_seed + d * ka))
+    return float(np.mean(nn)) if nn else np.nan
+
+
+def _gate_views(cx: _Cross, near: _Near, d, ka):
+    """The views of the throw at a break after step ``ka``: the far traces
+    :data:`GATE_FAR` steps past it (those on the section) matched with the near traces
+    around the near trend, one height at a time. ``None`` when fewer than 2 far traces
+    fit, else ``(fs, per, fin)``: the far steps used, the mean match per (height, far
+    trace) view and lag (views without any match dropped), and which views were kept."""
+    from . import _kernels_faults as KF
+
+    last = cx.data.shape[0] - 1 if d > 0 else 0
+    room = abs(last - (cx.t_seed + d * ka))
     fs = np.asarray([f for f in GATE_FAR if f <= room], np.int64)
     if fs.size < 2:
         return None
     far_steps = ka + fs
-    far_t = (t_seed + d * far_steps).astype(np.int64)
+    far_t = (cx.t_seed + d * far_steps).astype(np.int64)
     far_y = near.y_a + near.slope * (far_steps - ka)
-    nl = 2 * max_lag + 1
+    nl = 2 * cx.max_lag + 1
     views = []
-    for h in halves:
+    for h in cx.halves:
         out = np.zeros((fs.size, nl))
         cnt = np.zeros((fs.size, nl), np.int64)
-        KF.consensus_scores(data, valid, near.t, near.y, far_t, far_y,
-                            np.asarray([h], np.int64), max_lag, out, cnt)
+        KF.consensus_scores(cx.data, cx.valid, near.t, near.y, far_t, far_y,
+                            np.asarray([h], np.int64), cx.max_lag, out, cnt)
         views.append(np.where(cnt > 0, out / np.maximum(cnt, 1), np.nan))
     per = np.concatenate(views)
     fin = np.isfinite(per).any(1)
-    per = per[fin]
+    return fs, per[fin], fin
+
+
+def _gate(cx: _Cross, run, d, ka) -> _GateView | None:
+    """Is the break after step ``ka`` of ``run`` (marching in direction ``d``) a fault
+    at all?
+
+    First the local noise level: the coherence of the near side itself
+    (:func:`_near_coherence`, over the near traces of :func:`_near_traces`: several
+    before the break, and the seed). Below :data:`GATE_COHERENCE` the data cannot show
+    a throw any better than noise does: not credible. Then the throw: each (far trace,
+    height) of :func:`_gate_views` is one view with its own best lag, and the lag of
+    their mean is the throw; a fault moves the events by at least 2 samples, and (with
+    :data:`GATE_AGREE` > 0) that share of the views agree on it within 1 sample. None
+    when there is no near side or too few views."""
+    near = _near_side(run, cx.t_seed, cx.y_seed, d, ka)
+    if near is None:
+        return None
+    coh = _near_coherence(cx, near)
+    if not coh >= GATE_COHERENCE and GATE_LOG is None:
+        return _GateView(0, 0.0, 0.0, 0, False, coh)
+    got = _gate_views(cx, near, d, ka)
+    if got is None:
+        return None
+    fs, per, fin = got
     if per.shape[0] < 2:
         return None
+    max_lag = cx.max_lag
     s = np.where(np.isfinite(per), per, -np.inf)
     own = np.argmax(s, axis=1) - max_lag
     ok = np.isfinite(per)
@@ -280,8 +321,8 @@ def _gate(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves) -> _GateView
     g = _GateView(L, agree, zero, int(per.shape[0]),
                   bool(coh >= GATE_COHERENCE and abs(L) >= 2 and agree >= GATE_AGREE), coh)
     if GATE_LOG is not None:
-        GATE_LOG.append((g, t_seed, d, ka, own, np.tile(fs, len(halves))[fin], tot, coh,
-                         per))
+        GATE_LOG.append((g, cx.t_seed, d, ka, own, np.tile(fs, len(cx.halves))[fin], tot,
+                         coh, per))
     return g
 
 
@@ -319,113 +360,159 @@ def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
         ``info["credible"]``: whether the entry gate found the break a credible fault
         (only those open windows of the global step).
     """
-    from . import _kernels_faults as KF
-
-    n_along = data.shape[0]
-    max_lag = int(p.fault_max_throw)
-    halves = np.asarray(HALVES, np.int64)
-    gaps = np.asarray(GAPS, np.int64)
-    g_max = int(gaps.max())
+    cx = _Cross(data, valid, t_seed, y_seed, np.asarray(HALVES, np.int64),
+                int(p.fault_max_throw), p, retrace, snap)
     jumps: list[Jump] = []
     for name in ("forward", "backward"):
         run = runs.get(name)
         if run is None:
             continue
-        d = run["direction"]
         if start is not None and name not in start:
             continue
         k_from = 1 if start is None else max(int(start[name]), 1)
-        stale = True
-        cand = np.zeros(0, np.int64)
-        for _ in range(p.fault_max_jumps):
-            n = run["n_pts"]
-            if n < 2:
-                break
-            if stale:
-                # the path check over this run, from where it may have changed
-                traces = t_seed + d * np.arange(n + 1)
-                pos = run["pos"][: n + 1].copy()
-                rows = np.ascontiguousarray(data[traces])
-                vrows = np.ascontiguousarray(valid[traces])
-                c0 = np.empty(n + 1)
-                KF.lag0_scores(rows, vrows, pos, SCREEN_GAPS, SCREEN_HALVES, k_from, c0)
-                # the full lag scan only where the lag-0 match falls below the run's
-                # usual level (a slip makes it fall: the windows straddle two reflectors)
-                level = np.nanmedian(c0) if np.isfinite(c0).any() else 1.0
-                low = np.isfinite(c0) & (c0 < level - 0.5 * p.fault_check_gain)
-                # a slip lowers c0 over the 2 g traces whose pairs straddle it: scanning
-                # the lowest of each such stretch is enough
-                cc = np.where(low, c0, np.inf)
-                left = np.r_[np.inf, cc[:-1]]
-                right = np.r_[cc[1:], np.inf]
-                todo = low & (cc <= left) & (cc <= right)
-                idx = np.flatnonzero(todo)
-                if idx.size > MAX_SCANS:  # the lowest ones: bounded cost per run
-                    todo[:] = False
-                    todo[idx[np.argsort(c0[idx])[:MAX_SCANS]]] = True
-                todo = todo.astype(np.uint8)
-                bl = np.zeros(n + 1, np.int64)
-                gain = np.zeros(n + 1)
-                KF.path_consistency(rows, vrows, pos, gaps, halves, max_lag, todo, bl, gain)
-                bad = np.flatnonzero((np.abs(bl) >= 2) & (gain > p.fault_check_gain))
-                # the march's own jumps and suspect points are checked too (the first
-                # of each run of them): a tall window on a few pairs cannot tell
-                # regularly spaced reflectors apart, the consensus can
-                fl = run["flags"][: n + 1]
-                marked = np.flatnonzero((fl & (FLAG_JUMP | FLAG_SUSPECT)) != 0)
-                if marked.size:
-                    marked = marked[np.r_[True, np.diff(marked) > g_max]] + g_max
-                cand = np.union1d(bad, marked)
-                cand = cand[cand <= n]
-                stale = False
-            c = cand[cand >= k_from]
-            at_end = n < (n_along - 1 - t_seed if d > 0 else t_seed) and \
-                run["stop"] != "max_length"
-            if c.size:
-                kb = int(c[0])
-                ka = max(kb - g_max - 1, 0)
-            elif at_end and n >= k_from:
-                kb = ka = n
-            else:
-                break
-            # the entry gate: is this break a fault at all? Only a credible one goes
-            # to the consensus (and opens a window of the global step,
-            # :func:`horizon.faults_global.global_step`); at any other the march
-            # stands -- where the near side is too incoherent to tell a fault from
-            # noise, flagged (the consensus would take a throw from noise)
-            gate = _gate(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves) \
-                if GATE else None
-            if gate is None or gate.credible:
-                j = _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p,
-                            retrace, snap)
-            elif PUT_BACK_LAG > 0 and gate.coherence >= GATE_COHERENCE:
-                # coherent, but no throw: at most a slip of the march, which the
-                # consensus over a few lags may put back (it cannot take a throw)
-                j = _decide(data, valid, run, t_seed, y_seed, d, ka, PUT_BACK_LAG, halves,
-                            p, retrace, snap)
-            else:
-                j = None
-                if NOISE_FLAG and not gate.coherence >= GATE_COHERENCE and kb <= n:
-                    # too noisy to tell a fault from a slip: every point past the break
-                    # says it rests on the march's guess
-                    run["flags"][kb] |= FLAG_SUSPECT
-                    run["flags"][kb: n + 1] |= FLAG_SPLIT
-            if j is not None:
-                j.info["credible"] = bool(gate is None or gate.credible)
-            if j is None or not j.retraced:
-                # the march stands here: go on to the next candidate
-                if j is not None:
-                    jumps.append(j)
-                    k_from = max(kb, abs(j.zone[1] - t_seed)) + 1
-                else:
-                    k_from = kb + 1
-                if kb == n and not c.size:
-                    break
-                continue
-            jumps.append(j)
-            k_from = abs(j.zone[1] - t_seed) + g_max + 1
-            stale = True
+        jumps.extend(_cross_run(cx, run, k_from))
     return jumps
+
+
+def _cross_run(cx: _Cross, run: dict, k_from: int) -> list[Jump]:
+    """The consensus along one run, from step ``k_from`` on: the breaks one after the
+    other (at most ``p.fault_max_jumps``), each through the entry gate and the consensus;
+    the path is checked again only where a retrace changed it."""
+    g_max = int(max(GAPS))
+    jumps: list[Jump] = []
+    stale = True
+    cand = np.zeros(0, np.int64)
+    for _ in range(cx.p.fault_max_jumps):
+        if run["n_pts"] < 2:
+            break
+        if stale:
+            cand = _break_candidates(cx, run, k_from)
+            stale = False
+        brk = _next_break(cx, run, cand, k_from, g_max)
+        if brk is None:
+            break
+        ka, kb, last = brk
+        j = _gated_decide(cx, run, ka, kb)
+        if j is not None:
+            jumps.append(j)
+        k_from, stale = _resume_from(cx, j, kb, g_max)
+        if not stale and last:
+            # the run's end was checked and the march stands there: nothing is left
+            break
+    return jumps
+
+
+def _break_candidates(cx: _Cross, run: dict, k_from: int) -> np.ndarray:
+    """The steps of ``run`` (from ``k_from`` on) the consensus is asked about: where the
+    path check finds a better match at another lag, and the march's own jumps and
+    suspect points (sorted, unique, at most ``n_pts``)."""
+    from . import _kernels_faults as KF
+
+    data, valid, t_seed, _y, halves, max_lag, p, _r, _s = cx
+    gaps = np.asarray(GAPS, np.int64)
+    g_max = int(gaps.max())
+    n = run["n_pts"]
+    d = run["direction"]
+    # the path check over this run, from where it may have changed
+    traces = t_seed + d * np.arange(n + 1)
+    pos = run["pos"][: n + 1].copy()
+    rows = np.ascontiguousarray(data[traces])
+    vrows = np.ascontiguousarray(valid[traces])
+    c0 = np.empty(n + 1)
+    KF.lag0_scores(rows, vrows, pos, SCREEN_GAPS, SCREEN_HALVES, k_from, c0)
+    # the full lag scan only where the lag-0 match falls below the run's
+    # usual level (a slip makes it fall: the windows straddle two reflectors)
+    level = np.nanmedian(c0) if np.isfinite(c0).any() else 1.0
+    low = np.isfinite(c0) & (c0 < level - 0.5 * p.fault_check_gain)
+    # a slip lowers c0 over the 2 g traces whose pairs straddle it: scanning
+    # the lowest of each such stretch is enough
+    cc = np.where(low, c0, np.inf)
+    left = np.r_[np.inf, cc[:-1]]
+    right = np.r_[cc[1:], np.inf]
+    todo = low & (cc <= left) & (cc <= right)
+    idx = np.flatnonzero(todo)
+    if idx.size > MAX_SCANS:  # the lowest ones: bounded cost per run
+        todo[:] = False
+        todo[idx[np.argsort(c0[idx])[:MAX_SCANS]]] = True
+    todo = todo.astype(np.uint8)
+    bl = np.zeros(n + 1, np.int64)
+    gain = np.zeros(n + 1)
+    KF.path_consistency(rows, vrows, pos, gaps, halves, max_lag, todo, bl, gain)
+    bad = np.flatnonzero((np.abs(bl) >= 2) & (gain > p.fault_check_gain))
+    # the march's own jumps and suspect points are checked too (the first
+    # of each run of them): a tall window on a few pairs cannot tell
+    # regularly spaced reflectors apart, the consensus can
+    fl = run["flags"][: n + 1]
+    marked = np.flatnonzero((fl & (FLAG_JUMP | FLAG_SUSPECT)) != 0)
+    if marked.size:
+        marked = marked[np.r_[True, np.diff(marked) > g_max]] + g_max
+    cand = np.union1d(bad, marked)
+    return cand[cand <= n]
+
+
+def _next_break(cx: _Cross, run: dict, cand: np.ndarray, k_from: int, g_max: int):
+    """The next break to decide: ``(ka, kb, last)``, the last trusted step before it and
+    the candidate step (``ka = kb = n_pts`` for the end of a run that stopped short of
+    the section's edge: a fault may have stopped it), ``last`` when no candidate is left
+    (the end is being checked); None when nothing is left to check."""
+    n = run["n_pts"]
+    d = run["direction"]
+    c = cand[cand >= k_from]
+    at_end = n < (cx.data.shape[0] - 1 - cx.t_seed if d > 0 else cx.t_seed) and \
+        run["stop"] != "max_length"
+    if c.size:
+        kb = int(c[0])
+        ka = max(kb - g_max - 1, 0)
+    elif at_end and n >= k_from:
+        kb = ka = n
+    else:
+        return None
+    return ka, kb, not c.size
+
+
+def _gated_decide(cx: _Cross, run: dict, ka: int, kb: int) -> Jump | None:
+    """The entry gate, then the consensus, at the break between steps ``ka`` and ``kb``:
+    the jump decided (``info["credible"]`` set), or None where the march stands."""
+    data, valid, t_seed, y_seed, halves, max_lag, p, retrace, snap = cx
+    d = run["direction"]
+    n = run["n_pts"]
+    # the entry gate: is this break a fault at all? Only a credible one goes
+    # to the consensus (and opens a window of the global step,
+    # :func:`horizon.faults_global.global_step`); at any other the march
+    # stands -- where the near side is too incoherent to tell a fault from
+    # noise, flagged (the consensus would take a throw from noise)
+    gate = _gate(cx, run, d, ka) if GATE else None
+    if gate is None or gate.credible:
+        j = _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p,
+                    retrace, snap)
+    elif PUT_BACK_LAG > 0 and gate.coherence >= GATE_COHERENCE:
+        # coherent, but no throw: at most a slip of the march, which the
+        # consensus over a few lags may put back (it cannot take a throw)
+        j = _decide(data, valid, run, t_seed, y_seed, d, ka, PUT_BACK_LAG, halves,
+                    p, retrace, snap)
+    else:
+        j = None
+        if NOISE_FLAG and not gate.coherence >= GATE_COHERENCE and kb <= n:
+            # too noisy to tell a fault from a slip: every point past the break
+            # says it rests on the march's guess
+            run["flags"][kb] |= FLAG_SUSPECT
+            run["flags"][kb: n + 1] |= FLAG_SPLIT
+    if j is not None:
+        j.info["credible"] = bool(gate is None or gate.credible)
+    return j
+
+
+def _resume_from(cx: _Cross, j: Jump | None, kb: int, g_max: int) -> tuple[int, bool]:
+    """Where the check of a run goes on after the break at step ``kb`` decided ``j``,
+    and whether the path changed there (``stale``: checked again from that step)."""
+    if j is None:
+        # the march stands here: go on to the next candidate
+        return kb + 1, False
+    if not j.retraced:
+        # the march stands, past the zone the consensus looked at
+        return max(kb, abs(j.zone[1] - cx.t_seed)) + 1, False
+    # retraced: the far side is a new path, checked from just past the zone
+    return abs(j.zone[1] - cx.t_seed) + g_max + 1, True
 
 
 @dataclass

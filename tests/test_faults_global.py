@@ -101,12 +101,13 @@ def test_gate_calls_a_throw_credible_and_noise_not():
     valid = np.ones(data.shape, np.uint8)
     run = _run_of(truth[3, 10:])  # traced from trace 10 on, forward
     ka = 45 - 10 - 1  # the last step before the fault
-    g = F._gate(data, valid, run, 10, float(truth[3, 10]), 1, ka, 45,
-                np.asarray(F.HALVES, np.int64))
+    halves = np.asarray(F.HALVES, np.int64)
+    g = F._gate(F._Cross(data, valid, 10, float(truth[3, 10]), halves, 45, None, None,
+                         None), run, 1, ka)
     assert g.credible and abs(g.throw - 12) <= 1 and g.coherence > 0.8
     noise = np.random.default_rng(1).standard_normal(data.shape)
-    g = F._gate(noise, valid, run, 10, float(truth[3, 10]), 1, ka, 45,
-                np.asarray(F.HALVES, np.int64))
+    g = F._gate(F._Cross(noise, valid, 10, float(truth[3, 10]), halves, 45, None, None,
+                         None), run, 1, ka)
     assert not g.credible and g.coherence < F.GATE_COHERENCE
 
 

@@ -31,6 +31,7 @@ throw range first, then near the current horizon).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -291,6 +292,23 @@ def _irls(ia, ib, rhs, w0, n, i_seed, z_seed, inner):
     return z, r
 
 
+class _SolveView(NamedTuple):
+    """What every nonlinear iteration of :func:`solve_section` reads: the section
+    ``data`` (n_along, n_across) float64 and its ``valid`` mask (uint8, both
+    contiguous), the local ``dip`` (across samples per trace, same shape), the traces
+    solved ``t`` (``lo .. hi``), the seed (``t_seed`` trace, ``y_seed`` sample, its
+    index ``i_seed`` in ``t``) and ``max_lag`` (samples, the largest throw)."""
+
+    data: np.ndarray
+    valid: np.ndarray
+    dip: np.ndarray
+    t: np.ndarray
+    t_seed: int
+    y_seed: float
+    i_seed: int
+    max_lag: int
+
+
 def solve_section(data: np.ndarray, valid: np.ndarray, t_seed: int, y_seed: float,
                   z0: np.ndarray, lo: int, hi: int, max_lag: int,
                   dip: np.ndarray | None = None) -> SectionSolution:
@@ -319,96 +337,130 @@ def solve_section(data: np.ndarray, valid: np.ndarray, t_seed: int, y_seed: floa
     -------
     SectionSolution
     """
-    from .structure import local_dip
-
     data = np.ascontiguousarray(data, dtype=np.float64)
     valid = np.ascontiguousarray(valid, dtype=np.uint8)
     n = hi - lo + 1
     t = np.arange(lo, hi + 1)
+    i_seed = t_seed - lo
+    z = _start_path(z0, t, i_seed, y_seed)
+    if dip is None:
+        dip = _section_dip(data, valid, z, lo, hi, max_lag)
+    sv = _SolveView(data, valid, dip, t, t_seed, y_seed, i_seed, max_lag)
+    n_it = 0
+    for it in range(OUTER):
+        # the measurements are read again at the current horizon each time
+        ia_a, ib_a, rhs, w_all = _equations(sv, z, it)
+        z_new, r = _irls(ia_a, ib_a, rhs, w_all, n, i_seed, float(y_seed), INNER)
+        if it == 0:
+            first = (ia_a, ib_a, rhs, w_all)
+        n_it = it + 1
+        moved = float(np.max(np.abs(z_new - z)))
+        z = z_new
+        if it > 0 and moved < 0.25:
+            break
+    return SectionSolution(lo=lo, hi=hi, z=z, support=_support(r, ia_a, ib_a, w_all, n),
+                           iterations=n_it, first=first)
+
+
+def _start_path(z0, t, i_seed, y_seed) -> np.ndarray:
+    """The starting horizon on traces ``t``: ``z0`` with its NaN gaps interpolated (the
+    seed's depth where it has none), through the seed (index ``i_seed``)."""
     z = np.asarray(z0, float).copy()
     ok = np.isfinite(z)
     if not ok.any():
         z[:] = y_seed
     elif not ok.all():
         z = np.interp(t, t[ok], z[ok])
-    i_seed = t_seed - lo
     z[i_seed] = y_seed
-    if dip is None:
-        # the dip only where the horizon can go: the rows the path spans, the largest
-        # shift and a margin either side (the structure tensor is local)
-        j0 = max(int(np.floor(np.min(z))) - int(max_lag) - 12, 0)
-        j1 = min(int(np.ceil(np.max(z))) + int(max_lag) + 13, data.shape[1])
-        # and the traces solved, with a margin wider than the tensor's smoothing (a
-        # window of a long section costs its own traces only)
-        a0, a1 = max(lo - DIP_MARGIN, 0), min(hi + DIP_MARGIN + 1, data.shape[0])
-        dip = np.zeros(data.shape)
-        dip[a0:a1, j0:j1] = local_dip(data[a0:a1, j0:j1], valid[a0:a1, j0:j1].astype(bool))
-    n_it = 0
-    for it in range(OUTER):
-        L = int(max_lag) if it == 0 else min(NEAR_LAG, int(max_lag))
-        step = LAG_STEP if it == 0 else 1
-        A, B, rhs, w0 = [], [], [], []
-        # slopes, weighted by the short-window match at the slope
-        if n > 1:
-            ia = np.arange(n - 1)
-            p = 0.5 * (_dip_at(dip, t[ia], z[ia]) + _dip_at(dip, t[ia + 1], z[ia + 1]))
-            _, q = _measure(data, valid, t[ia], z[ia], t[ia + 1], z[ia] + p, (SLOPE_HALF,),
-                            1)
-            A.append(ia)
-            B.append(ia + 1)
-            rhs.append(p)
-            w0.append(W_SLOPE * q)
-        # trace pairs at several distances, on a grid that coarsens with the distance
-        # (Wu & Fomel's multigrid correlations: a far pair adds little next to its
-        # neighbour)
-        # (the pairs of all distances and the seed reference are measured in one call:
-        # every pair's lag and weight are its own)
-        gaps = [g for g in GAPS if g < n]
-        i_pairs = [np.arange(0, n - g, max(1, g // STRIDE_DIV)) for g in gaps]
-        # the seed trace as a reference for every trace
-        ia = np.arange(0, n, REF_STRIDE)
-        ia = ia[ia != i_seed]
-        m_ta = np.concatenate([t[i] for i in i_pairs] + [np.full(ia.size, t_seed)])
-        m_ya = np.concatenate([z[i] for i in i_pairs] + [np.full(ia.size, y_seed)])
-        m_tb = np.concatenate([t[i + g] for i, g in zip(i_pairs, gaps)] + [t[ia]])
-        m_yb = np.concatenate([z[i + g] for i, g in zip(i_pairs, gaps)] + [z[ia]])
-        lag_m, w_m = _measure(data, valid, m_ta, m_ya, m_tb, m_yb, HALVES, L, REFINE_HALF,
-                              step)
-        start = 0
-        for i_g, g in zip(i_pairs, gaps):
-            lag, w = lag_m[start: start + i_g.size], w_m[start: start + i_g.size]
-            start += i_g.size
-            A.append(i_g)
-            B.append(i_g + g)
-            rhs.append(z[i_g + g] - z[i_g] + lag)
-            w0.append(W_PAIR * w * max(1, g // STRIDE_DIV))
-        lag, w = lag_m[start:], w_m[start:]
-        A.append(np.full(ia.size, -1))
-        B.append(ia)
-        rhs.append(z[ia] + lag)
-        w = w * REF_STRIDE
-        if REF_DIST:
-            # the seed's character fades with the distance (the wavelet, the layers change)
-            w = w * np.exp(-np.abs(t[ia] - t_seed) / REF_DIST)
-        w0.append(W_REF * w)
-        ia_a, ib_a = np.concatenate(A), np.concatenate(B)
-        w_all = np.concatenate(w0)
-        z_new, r = _irls(ia_a, ib_a, np.concatenate(rhs), w_all, n, i_seed, float(y_seed),
-                         INNER)
-        if it == 0:
-            first = (ia_a, ib_a, np.concatenate(rhs), w_all)
-        n_it = it + 1
-        moved = float(np.max(np.abs(z_new - z)))
-        z = z_new
-        if it > 0 and moved < 0.25:
-            break
-    # support: per trace, the weighted share of its measurements that agree within 1
+    return z
+
+
+def _section_dip(data, valid, z, lo, hi, max_lag) -> np.ndarray:
+    """The local dip of ``data`` (its shape; zero outside) where the horizon ``z`` of
+    traces ``lo .. hi`` can go."""
+    from .structure import local_dip
+
+    # the dip only where the horizon can go: the rows the path spans, the largest
+    # shift and a margin either side (the structure tensor is local)
+    j0 = max(int(np.floor(np.min(z))) - int(max_lag) - 12, 0)
+    j1 = min(int(np.ceil(np.max(z))) + int(max_lag) + 13, data.shape[1])
+    # and the traces solved, with a margin wider than the tensor's smoothing (a
+    # window of a long section costs its own traces only)
+    a0, a1 = max(lo - DIP_MARGIN, 0), min(hi + DIP_MARGIN + 1, data.shape[0])
+    dip = np.zeros(data.shape)
+    dip[a0:a1, j0:j1] = local_dip(data[a0:a1, j0:j1], valid[a0:a1, j0:j1].astype(bool))
+    return dip
+
+
+def _equations(sv: _SolveView, z: np.ndarray, it: int):
+    """The rows of the least squares of iteration ``it`` at the horizon ``z``:
+    ``(ia, ib, rhs, w)``, the slopes first, then the trace pairs of every distance,
+    then the seed reference (``ia = -1``). The first iteration searches the whole
+    throw range on a coarse lag grid, the later ones near the current horizon."""
+    L = int(sv.max_lag) if it == 0 else min(NEAR_LAG, int(sv.max_lag))
+    step = LAG_STEP if it == 0 else 1
+    rows = [_slope_rows(sv, z)] if sv.t.size > 1 else []
+    rows += _shift_rows(sv, z, L, step)
+    A, B, rhs, w0 = zip(*rows)
+    return np.concatenate(A), np.concatenate(B), np.concatenate(rhs), np.concatenate(w0)
+
+
+def _slope_rows(sv: _SolveView, z: np.ndarray):
+    """The slope rows of every trace step, weighted by the short-window match at the
+    slope (low in a fault zone, in noise)."""
+    t = sv.t
+    ia = np.arange(t.size - 1)
+    p = 0.5 * (_dip_at(sv.dip, t[ia], z[ia]) + _dip_at(sv.dip, t[ia + 1], z[ia + 1]))
+    _, q = _measure(sv.data, sv.valid, t[ia], z[ia], t[ia + 1], z[ia] + p, (SLOPE_HALF,),
+                    1)
+    return ia, ia + 1, p, W_SLOPE * q
+
+
+def _shift_rows(sv: _SolveView, z: np.ndarray, L: int, step: int) -> list:
+    """The shift rows, lags searched within ``L`` on every ``step``-th lag: one
+    ``(ia, ib, rhs, w)`` per pair distance, then the seed reference's."""
+    t, t_seed, y_seed, i_seed = sv.t, sv.t_seed, sv.y_seed, sv.i_seed
+    n = t.size
+    # trace pairs at several distances, on a grid that coarsens with the distance
+    # (Wu & Fomel's multigrid correlations: a far pair adds little next to its
+    # neighbour)
+    # (the pairs of all distances and the seed reference are measured in one call:
+    # every pair's lag and weight are its own)
+    gaps = [g for g in GAPS if g < n]
+    i_pairs = [np.arange(0, n - g, max(1, g // STRIDE_DIV)) for g in gaps]
+    # the seed trace as a reference for every trace
+    ia = np.arange(0, n, REF_STRIDE)
+    ia = ia[ia != i_seed]
+    m_ta = np.concatenate([t[i] for i in i_pairs] + [np.full(ia.size, t_seed)])
+    m_ya = np.concatenate([z[i] for i in i_pairs] + [np.full(ia.size, y_seed)])
+    m_tb = np.concatenate([t[i + g] for i, g in zip(i_pairs, gaps)] + [t[ia]])
+    m_yb = np.concatenate([z[i + g] for i, g in zip(i_pairs, gaps)] + [z[ia]])
+    lag_m, w_m = _measure(sv.data, sv.valid, m_ta, m_ya, m_tb, m_yb, HALVES, L,
+                          REFINE_HALF, step)
+    rows = []
+    start = 0
+    for i_g, g in zip(i_pairs, gaps):
+        lag, w = lag_m[start: start + i_g.size], w_m[start: start + i_g.size]
+        start += i_g.size
+        rows.append((i_g, i_g + g, z[i_g + g] - z[i_g] + lag,
+                     W_PAIR * w * max(1, g // STRIDE_DIV)))
+    lag, w = lag_m[start:], w_m[start:]
+    w = w * REF_STRIDE
+    if REF_DIST:
+        # the seed's character fades with the distance (the wavelet, the layers change)
+        w = w * np.exp(-np.abs(t[ia] - t_seed) / REF_DIST)
+    rows.append((np.full(ia.size, -1), ia, z[ia] + lag, W_REF * w))
+    return rows
+
+
+def _support(r, ia, ib, w, n) -> np.ndarray:
+    """Per trace (``n``), the weighted share of its measurements (rows ``ia``, ``ib``,
+    weights ``w``) whose residual ``r`` is within 1 sample (NaN: none)."""
     agree = (r <= 1.0).astype(float)
     num = np.zeros(n)
     den = np.zeros(n)
-    for idx in (ib_a, ia_a):
+    for idx in (ib, ia):
         m_ = idx >= 0
-        np.add.at(num, idx[m_], (w_all * agree)[m_])
-        np.add.at(den, idx[m_], w_all[m_])
-    support = np.where(den > 0, num / np.maximum(den, 1e-12), np.nan)
-    return SectionSolution(lo=lo, hi=hi, z=z, support=support, iterations=n_it, first=first)
+        np.add.at(num, idx[m_], (w * agree)[m_])
+        np.add.at(den, idx[m_], w[m_])
+    return np.where(den > 0, num / np.maximum(den, 1e-12), np.nan)

@@ -60,7 +60,7 @@ import threading
 import time
 import uuid
 from collections import OrderedDict
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -1118,10 +1118,44 @@ def trace_surface_tiled(volume, seed, *, client=None, scheduler: str | None = No
     DataError
         A tile failed on every attempt (the message names it).
     """
-    from .surface import trace_surface
-
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ParameterError(f"workers={workers!r} is invalid: expected an integer >= 1")
+    volume = _tiled_volume(volume)
+    if out is not None:
+        from .io._util import check_target
+
+        check_target(out, overwrite=overwrite)
+    opts = _TileOpts(tile_bytes, retries, numba_threads, _tile_fn,
+                     uuid.uuid4().hex,  # this surface's tiles in the workers' caches
+                     cache_bytes)
+
+    def run(cl):
+        return _trace_tiled_on(cl, volume, seed, opts, kwargs)
+
+    surf = _with_client(client, scheduler, workers, numba_threads, run)
+    if out is not None:
+        from . import io
+
+        io.write(surf.to_dataset(), out, overwrite=overwrite)
+    return surf
+
+
+class _TileOpts(NamedTuple):
+    """How one surface's sections are tiled on the workers (as
+    :func:`trace_surface_tiled` takes them: ``tile_bytes``, ``retries``,
+    ``numba_threads``, ``tile_fn``, ``cache_bytes``) and ``token``, the surface's key in
+    the workers' tile caches."""
+
+    tile_bytes: int | None
+    retries: int
+    numba_threads: int | None
+    tile_fn: Any
+    token: str
+    cache_bytes: int | None
+
+
+def _tiled_volume(volume):
+    """``volume`` itself, or the volume a path names (:func:`horizon.io.open`)."""
     if isinstance(volume, (str, os.PathLike)):
         from . import io
 
@@ -1129,72 +1163,80 @@ def trace_surface_tiled(volume, seed, *, client=None, scheduler: str | None = No
         if type(volume).__name__ == "Dataset":
             raise DataError("trace_surface_tiled needs a volume: open the Dataset and "
                             "pass its 3-D variable")
-    if out is not None:
-        from .io._util import check_target
+    return volume
 
-        check_target(out, overwrite=overwrite)
+
+def _with_client(client, scheduler, workers, numba_threads, run):
+    """``run(cl)`` with the client :func:`trace_surface_tiled` was told to use: none
+    (``client=False``: this process), the caller's, one of a running ``scheduler``, or
+    one of a local cluster of ``workers`` processes (the last two closed after)."""
+    if client is False:
+        return run(None)
+    if client is not None:
+        return run(client)
+    from .distributed import _import_distributed, local_cluster
+
+    distributed = _import_distributed()
+    if scheduler is not None:
+        with distributed.Client(scheduler, set_as_default=False) as c:
+            return run(c)
+    with local_cluster(workers, numba_threads=numba_threads or 1) as cluster, \
+            distributed.Client(cluster, set_as_default=False) as c:
+        return run(c)
+
+
+def _trace_tiled_on(cl, volume, seed, opts: _TileOpts, kwargs):
+    """:func:`horizon.trace_surface` with its sections (and, with a client ``cl``, its
+    statistics pass) on the tiles of ``opts``; the tile counts and times in the
+    surface's ``info`` (:func:`_tiles_info`)."""
+    from .surface import trace_surface
+
     engines: list[TileSections] = []
-    token = uuid.uuid4().hex  # this surface's tiles in the workers' caches
 
-    def run(cl):
-        def engine(loader):
-            e = TileSections(loader, cl, tile_bytes=tile_bytes, retries=retries,
-                             numba_threads=numba_threads, tile_fn=_tile_fn, token=token,
-                             cache_bytes=cache_bytes)
-            engines.append(e)
-            return e
+    def engine(loader):
+        e = TileSections(loader, cl, tile_bytes=opts.tile_bytes, retries=opts.retries,
+                         numba_threads=opts.numba_threads, tile_fn=opts.tile_fn,
+                         token=opts.token, cache_bytes=opts.cache_bytes)
+        engines.append(e)
+        return e
 
-        stats_time = [0.0, 0.0]
+    stats_time = [0.0, 0.0]
 
-        def stats(vol, step):
-            w0, c0 = time.perf_counter(), time.thread_time()
-            try:
-                return distributed_stats(cl, vol, step, retries=retries,
-                                         tile_bytes=tile_bytes, token=token,
-                                         cache_bytes=cache_bytes)
-            finally:
-                stats_time[0] += time.perf_counter() - w0
-                stats_time[1] += time.thread_time() - c0
-
-        if cl is not None:  # the statistics pass over the volume on the workers too
-            engine.stream_stats = stats
+    def stats(vol, step):
         w0, c0 = time.perf_counter(), time.thread_time()
         try:
-            s = trace_surface(volume, seed, _engine=engine, **kwargs)
+            return distributed_stats(cl, vol, step, retries=opts.retries,
+                                     tile_bytes=opts.tile_bytes, token=opts.token,
+                                     cache_bytes=opts.cache_bytes)
         finally:
-            if cl is not None:  # freeing the workers' memory must not hide the result
-                with contextlib.suppress(Exception):
-                    cl.run(_drop_cache, token)
-        wall, cpu = time.perf_counter() - w0, time.thread_time() - c0
-        s.info["tiles"] = sum(e.tiles_run for e in engines)
-        s.info["tiles_rounds"] = [r for e in engines for r in e.rounds]
-        s.info["tiles_predicted"] = sum(e.predicted for e in engines)
-        on_tiles = (stats_time[0] + sum(e.stage_wall for e in engines),
-                    stats_time[1] + sum(e.stage_cpu for e in engines))
-        # where this process's time went: waiting on the workers' stages, or working
-        # alone (the critical path the workers cannot shorten)
-        s.info["tiles_time"] = {"wall": wall, "cpu": cpu, "stages_wall": on_tiles[0],
-                                "stages_cpu": on_tiles[1],
-                                "own_wall": wall - on_tiles[0], "own_cpu": cpu - on_tiles[1]}
-        return s
+            stats_time[0] += time.perf_counter() - w0
+            stats_time[1] += time.thread_time() - c0
 
-    if client is False:
-        surf = run(None)
-    elif client is not None:
-        surf = run(client)
-    else:
-        from .distributed import _import_distributed, local_cluster
+    if cl is not None:  # the statistics pass over the volume on the workers too
+        engine.stream_stats = stats
+    w0, c0 = time.perf_counter(), time.thread_time()
+    try:
+        s = trace_surface(volume, seed, _engine=engine, **kwargs)
+    finally:
+        if cl is not None:  # freeing the workers' memory must not hide the result
+            with contextlib.suppress(Exception):
+                cl.run(_drop_cache, opts.token)
+    _tiles_info(s.info, engines, stats_time, time.perf_counter() - w0,
+                time.thread_time() - c0)
+    return s
 
-        distributed = _import_distributed()
-        if scheduler is not None:
-            with distributed.Client(scheduler, set_as_default=False) as c:
-                surf = run(c)
-        else:
-            with local_cluster(workers, numba_threads=numba_threads or 1) as cluster, \
-                    distributed.Client(cluster, set_as_default=False) as c:
-                surf = run(c)
-    if out is not None:
-        from . import io
 
-        io.write(surf.to_dataset(), out, overwrite=overwrite)
-    return surf
+def _tiles_info(info: dict, engines, stats_time, wall: float, cpu: float) -> None:
+    """The tile tasks of a surface's ``engines`` and where the time went (``wall`` /
+    ``cpu`` of the whole trace, ``stats_time`` of the statistics pass, seconds) into its
+    ``info``."""
+    info["tiles"] = sum(e.tiles_run for e in engines)
+    info["tiles_rounds"] = [r for e in engines for r in e.rounds]
+    info["tiles_predicted"] = sum(e.predicted for e in engines)
+    on_tiles = (stats_time[0] + sum(e.stage_wall for e in engines),
+                stats_time[1] + sum(e.stage_cpu for e in engines))
+    # where this process's time went: waiting on the workers' stages, or working
+    # alone (the critical path the workers cannot shorten)
+    info["tiles_time"] = {"wall": wall, "cpu": cpu, "stages_wall": on_tiles[0],
+                          "stages_cpu": on_tiles[1],
+                          "own_wall": wall - on_tiles[0], "own_cpu": cpu - on_tiles[1]}

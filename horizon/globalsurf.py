@@ -958,6 +958,9 @@ def _group_lags(z, gather, labels, use, period, allowed_steps=None):
         at0 = score[:, max_lag] / np.maximum(count[:, max_lag], 1)
     hold = (count[:, max_lag] > 0) & np.isfinite(best) & (best - at0 < MARCH_MARGIN)
     lag[hold] = 0.0
+    if SHORT_CHECK != "off":
+        lag, margin = _short_check(traces, valid, ta, ya, tb, yb, group, ng, max_lag, sep,
+                                   lag, margin, ns)
     key = lo * (int(max(lo.max(), hi.max())) + 1) + hi
     if BORDER_WEIGHT:
         # the whole common border of the patch pair (both kinds of pairs)
@@ -976,6 +979,50 @@ def _group_lags(z, gather, labels, use, period, allowed_steps=None):
         pick = order[first]
         lo, hi, lag, weight, margin = lo[pick], hi[pick], lag[pick], weight[pick], margin[pick]
     return lo, hi, lag, weight, margin, ns
+
+
+#: The short-window check of the patch-pair lags (:func:`_short_check`): "hold" (a tall
+#: vote that a short window contradicts while it confirms the march keeps the march's
+#: lag), "drop" (as "hold", and a group whose short and tall windows disagree otherwise
+#: does not vote) or "off"
+SHORT_CHECK = "hold"
+#: Window half-heights (samples) of the short-window check: windows that stay on one
+#: side of a dipping fault plane near the boundary (the tall ones straddle it)
+SHORT_HALVES = (10,)
+
+
+def _short_check(traces, valid, ta, ya, tb, yb, group, ng, max_lag, sep, lag, margin, ns):
+    """The patch-pair lags checked by short windows: ``(lag, margin)``.
+
+    Next to a dipping fault plane the tall windows of a trace pair straddle it: the
+    reflectors above (or below) the event on one trace sit on the other side of the
+    plane on the other trace, displaced by the throw, so the tall vote is biased toward
+    the throw even where the march crossed right. Short windows (:data:`SHORT_HALVES`)
+    stay on one side near the event. Where their consensus confirms the march's lag 0
+    (a margin of at least :data:`SPLIT_MARGIN`) and the tall vote is a cycle or more
+    away (``sep``), the disagreement is evidence of a straddled plane: the march's lag
+    stands, with the short windows' margin. With ``SHORT_CHECK == "drop"`` the other
+    disagreements leave the group out (lag NaN).
+    """
+    from . import _kernels_globalsurf as KG
+
+    halves = np.array([h for h in SHORT_HALVES if 2 * h + 1 <= ns] or [max((ns - 1) // 8, 1)],
+                      np.int64)
+    score = np.zeros((ng, 2 * max_lag + 1))
+    count = np.zeros((ng, 2 * max_lag + 1), np.int64)
+    KG.group_scores(np.ascontiguousarray(traces, np.float64), np.ascontiguousarray(valid),
+                    ta, ya, tb, yb, group, halves, max_lag, score, count)
+    slag, smargin, _ = best_lags(score, count, max_lag, sep)
+    with np.errstate(invalid="ignore"):
+        apart = np.isfinite(lag) & np.isfinite(slag) & (np.abs(lag - slag) >= sep)
+        confirm = apart & (np.abs(slag) < 0.5 * sep) & (smargin >= SPLIT_MARGIN)
+    lag = lag.copy()
+    margin = margin.copy()
+    lag[confirm] = 0.0
+    margin[confirm] = smargin[confirm]
+    if SHORT_CHECK == "drop":
+        lag[apart & ~confirm] = np.nan
+    return lag, margin
 
 
 def _snap_moved(z, gather, labels, seed, c, move, half_window, period, ns):

@@ -338,3 +338,51 @@ def test_absorb_fragments_takes_a_shattered_side_from_the_trusted_one():
     GS.absorb_fragments(z3, gather, 7.0, (3, 5), 6, 3.5, 0.0)
     fin = np.isfinite(z3)
     assert np.abs(z3[fin] - truth[fin]).max() <= 1.0
+
+
+def _dipping_fault_volume(ni=40, nx=8, ns=260, x0=20, dip=0.3, throw=12.0, zc=130.0, seed=1):
+    """A laterally continuous reflectivity displaced by ``throw`` samples on the hanging
+    side of a plane dipping ``dip`` inlines per sample through inline ``x0`` at ``zc``;
+    the true surface (NaN in the gap the dipping plane leaves) -> (data, z)."""
+    rng = np.random.default_rng(seed)
+    f = np.convolve(rng.standard_normal(ns + 200), np.hanning(9), mode="same")
+    zz = np.arange(ns, dtype=float)
+    data = np.empty((ni, nx, ns))
+    z = np.full((ni, nx), np.nan)
+    for i in range(ni):
+        hang = i > x0 + dip * (zz - zc)
+        data[i, :] = np.interp(zz - np.where(hang, throw, 0.0) + 100, np.arange(ns + 200), f)
+        if i <= x0:
+            z[i] = zc  # footwall
+        elif i > x0 + dip * throw:
+            z[i] = zc + throw  # hanging wall
+    return data, z
+
+
+def test_short_window_check_keeps_a_right_crossing_of_a_dipping_plane(monkeypatch):
+    # both sides are traced right (true lag 0 between the patches), but the tall windows
+    # of the pairs straddle the dipping plane: above and below the event the other side's
+    # reflectors are displaced by the throw, so the tall vote says -throw
+    data, z = _dipping_fault_volume()
+    g = GS.TraceGatherer(data, None, np.ones(data.shape[:2], bool))
+    lab, n = GS.patch_labels(z, 3.0)
+    assert n == 2
+    monkeypatch.setattr(GS, "SHORT_CHECK", "off")
+    lag_old = GS._group_lags(z, g, lab, lab >= 0, 10.0)[2]
+    assert abs(lag_old[0] + 12.0) < 1.0  # the tall windows alone: biased by the throw
+    for mode in ("hold", "drop"):
+        monkeypatch.setattr(GS, "SHORT_CHECK", mode)
+        lo, hi, lag, weight, margin, _ = GS._group_lags(z, g, lab, lab >= 0, 10.0)
+        assert lag[0] == 0.0 and margin[0] >= GS.SPLIT_MARGIN and weight[0] > 0
+    # a vertical plane, the hanging side traced flat across it (really 12 samples off):
+    # short and tall windows agree, and the lag stands
+    data, z = _dipping_fault_volume(dip=0.0)
+    g = GS.TraceGatherer(data, None, np.ones(data.shape[:2], bool))
+    z[np.isfinite(z)] = 130.0
+    z[20, :] = np.nan  # keep the two sides apart as patches
+    lab, n = GS.patch_labels(z, 3.0)
+    assert n == 2
+    for mode in ("off", "hold", "drop"):
+        monkeypatch.setattr(GS, "SHORT_CHECK", mode)
+        lag = GS._group_lags(z, g, lab, lab >= 0, 10.0)[2]
+        assert abs(lag[0] - 12.0) < 1.0

@@ -422,7 +422,8 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
         # the first pass spreads the cuts (long fault lines); later ones do not, so
         # that the narrow patches left (single wrong ribs) hold together
         info = global_pass(z, conf, flags, gather, period, seed, half_window, tol,
-                           CUT_SPREAD if k == 0 else 0)
+                           CUT_SPREAD if k == 0 else 0,
+                           short_check=SHORT_PASSES is None or k < SHORT_PASSES)
         scores = info.pop("_edge_scores")
         if total is None:
             total = info
@@ -830,7 +831,7 @@ def line_cuts(z: np.ndarray, gather, spread: int, level: float,
 
 def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, period: float,
                 seed: tuple[int, int], half_window: int, tol: float,
-                spread: int = CUT_SPREAD) -> dict:
+                spread: int = CUT_SPREAD, short_check: bool = True) -> dict:
     """Make a marched surface consistent as a whole; edits ``z``, ``conf``, ``flags``.
 
     The march decides every step locally, so one wrong crossing (of a fault, or a cycle
@@ -887,7 +888,7 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     if AROUND_TIPS:
         with np.errstate(invalid="ignore"):
             allowed = (scores[0] >= level, scores[1] >= level)
-    groups = _group_lags(z, gather, labels, use, period, allowed)
+    groups = _group_lags(z, gather, labels, use, period, allowed, short_check)
     if groups is None:
         return info
     lo, hi, lag, weight, margin, ns = groups
@@ -915,7 +916,7 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     return info
 
 
-def _group_lags(z, gather, labels, use, period, allowed_steps=None):
+def _group_lags(z, gather, labels, use, period, allowed_steps=None, short_check=True):
     """The consensus lag of every group of straddling trace pairs of
     :func:`global_pass`: ``(lo, hi, lag, weight, margin, n_samples)``, or None
     without a group.
@@ -958,7 +959,7 @@ def _group_lags(z, gather, labels, use, period, allowed_steps=None):
         at0 = score[:, max_lag] / np.maximum(count[:, max_lag], 1)
     hold = (count[:, max_lag] > 0) & np.isfinite(best) & (best - at0 < MARCH_MARGIN)
     lag[hold] = 0.0
-    if SHORT_CHECK != "off":
+    if short_check and SHORT_CHECK != "off":
         lag, margin = _short_check(traces, valid, ta, ya, tb, yb, group, ng, max_lag, sep,
                                    lag, margin, ns)
     key = lo * (int(max(lo.max(), hi.max())) + 1) + hi
@@ -985,10 +986,17 @@ def _group_lags(z, gather, labels, use, period, allowed_steps=None):
 #: vote that a short window contradicts while it confirms the march keeps the march's
 #: lag), "drop" (as "hold", and a group whose short and tall windows disagree otherwise
 #: does not vote) or "off"
-SHORT_CHECK = "hold"
+SHORT_CHECK = "drop"
 #: Window half-heights (samples) of the short-window check: windows that stay on one
 #: side of a dipping fault plane near the boundary (the tall ones straddle it)
 SHORT_HALVES = (10,)
+#: Passes of :func:`global_step` that run the short-window check (None: all). On the
+#: first pass lag 0 is the march's own crossing, which the check may keep; later, lag 0
+#: is where a tall vote of the previous pass put a patch
+SHORT_PASSES = None
+#: Least margin of the short windows' vote, as a fraction of the tall windows' margin,
+#: for it to count against the tall vote
+SHORT_LEAD = 0.0
 
 
 def _short_check(traces, valid, ta, ya, tb, yb, group, ng, max_lag, sep, lag, margin, ns):
@@ -1015,7 +1023,10 @@ def _short_check(traces, valid, ta, ya, tb, yb, group, ng, max_lag, sep, lag, ma
     slag, smargin, _ = best_lags(score, count, max_lag, sep)
     with np.errstate(invalid="ignore"):
         apart = np.isfinite(lag) & np.isfinite(slag) & (np.abs(lag - slag) >= sep)
-        confirm = apart & (np.abs(slag) < 0.5 * sep) & (smargin >= SPLIT_MARGIN)
+        # the march's lag is kept on a clear short vote (a margin of at least
+        # SPLIT_MARGIN and SHORT_LEAD times the tall one's)
+        confirm = (apart & (np.abs(slag) < 0.5 * sep)
+                   & (smargin >= np.maximum(SPLIT_MARGIN, SHORT_LEAD * margin)))
     lag = lag.copy()
     margin = margin.copy()
     lag[confirm] = 0.0

@@ -372,7 +372,7 @@ def test_short_window_check_keeps_a_right_crossing_of_a_dipping_plane(monkeypatc
     assert abs(lag_old[0] + 12.0) < 1.0  # the tall windows alone: biased by the throw
     for mode in ("hold", "drop"):
         monkeypatch.setattr(GS, "SHORT_CHECK", mode)
-        lo, hi, lag, weight, margin, _ = GS._group_lags(z, g, lab, lab >= 0, 10.0)
+        _lo, _hi, lag, weight, margin, _ = GS._group_lags(z, g, lab, lab >= 0, 10.0)
         assert lag[0] == 0.0 and margin[0] >= GS.SPLIT_MARGIN and weight[0] > 0
     # a vertical plane, the hanging side traced flat across it (really 12 samples off):
     # short and tall windows agree, and the lag stands

@@ -21,6 +21,10 @@ development seeds 5, 11, 12): P1 0.66 -> 0.99, unflagged points right 0.86 -> 1.
 unfaulted volumes unchanged (1.000). After the passes and :func:`repair_outliers`, the point-level least-squares solve
 (:func:`horizon.lsqsurf.lsq_solve`) can move what the patches left (:data:`POINT_SOLVE`,
 off by default: measured, it gains little for its cost).
+Next to a dipping fault plane the tall windows of a pair straddle the plane and vote
+the throw where the march crossed right; every patch-pair vote is checked by short
+windows (:func:`_short_check`), and a pair whose short and tall votes disagree by a
+cycle keeps the march's lag (when the short windows confirm it) or does not vote.
 After the passes, :func:`absorb_fragments`
 grows the trusted patches into what the march left in pieces: where the march lost the
 event (past a fault it crossed wrongly) it wanders from reflector to reflector and the
@@ -422,8 +426,7 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
         # the first pass spreads the cuts (long fault lines); later ones do not, so
         # that the narrow patches left (single wrong ribs) hold together
         info = global_pass(z, conf, flags, gather, period, seed, half_window, tol,
-                           CUT_SPREAD if k == 0 else 0,
-                           short_check=SHORT_PASSES is None or k < SHORT_PASSES)
+                           CUT_SPREAD if k == 0 else 0)
         scores = info.pop("_edge_scores")
         if total is None:
             total = info
@@ -831,7 +834,7 @@ def line_cuts(z: np.ndarray, gather, spread: int, level: float,
 
 def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, period: float,
                 seed: tuple[int, int], half_window: int, tol: float,
-                spread: int = CUT_SPREAD, short_check: bool = True) -> dict:
+                spread: int = CUT_SPREAD) -> dict:
     """Make a marched surface consistent as a whole; edits ``z``, ``conf``, ``flags``.
 
     The march decides every step locally, so one wrong crossing (of a fault, or a cycle
@@ -888,7 +891,7 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     if AROUND_TIPS:
         with np.errstate(invalid="ignore"):
             allowed = (scores[0] >= level, scores[1] >= level)
-    groups = _group_lags(z, gather, labels, use, period, allowed, short_check)
+    groups = _group_lags(z, gather, labels, use, period, allowed)
     if groups is None:
         return info
     lo, hi, lag, weight, margin, ns = groups
@@ -916,7 +919,7 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     return info
 
 
-def _group_lags(z, gather, labels, use, period, allowed_steps=None, short_check=True):
+def _group_lags(z, gather, labels, use, period, allowed_steps=None):
     """The consensus lag of every group of straddling trace pairs of
     :func:`global_pass`: ``(lo, hi, lag, weight, margin, n_samples)``, or None
     without a group.
@@ -959,7 +962,7 @@ def _group_lags(z, gather, labels, use, period, allowed_steps=None, short_check=
         at0 = score[:, max_lag] / np.maximum(count[:, max_lag], 1)
     hold = (count[:, max_lag] > 0) & np.isfinite(best) & (best - at0 < MARCH_MARGIN)
     lag[hold] = 0.0
-    if short_check and SHORT_CHECK != "off":
+    if SHORT_CHECK != "off":
         lag, margin = _short_check(traces, valid, ta, ya, tb, yb, group, ng, max_lag, sep,
                                    lag, margin, ns)
     key = lo * (int(max(lo.max(), hi.max())) + 1) + hi
@@ -985,18 +988,15 @@ def _group_lags(z, gather, labels, use, period, allowed_steps=None, short_check=
 #: The short-window check of the patch-pair lags (:func:`_short_check`): "hold" (a tall
 #: vote that a short window contradicts while it confirms the march keeps the march's
 #: lag), "drop" (as "hold", and a group whose short and tall windows disagree otherwise
-#: does not vote) or "off"
+#: does not vote) or "off". Measured on the development sets (globalsurf_dev --compare,
+#: same marched surfaces; realistic seeds 0-3, 48 volumes: P1 0.743 -> 0.757 "drop",
+#: 0.729 "hold"; unflagged within 1 sample 0.901 -> 0.900; the faulted horizon.synthetic
+#: volumes, --sparse seeds 0-2: P1 0.773 -> 0.887, unflagged right 0.917 -> 0.981; the
+#: dipping reverse fault VR12: 0.427 -> 0.944, 0.810 -> 0.980, 0.745 -> 0.959)
 SHORT_CHECK = "drop"
 #: Window half-heights (samples) of the short-window check: windows that stay on one
 #: side of a dipping fault plane near the boundary (the tall ones straddle it)
 SHORT_HALVES = (10,)
-#: Passes of :func:`global_step` that run the short-window check (None: all). On the
-#: first pass lag 0 is the march's own crossing, which the check may keep; later, lag 0
-#: is where a tall vote of the previous pass put a patch
-SHORT_PASSES = None
-#: Least margin of the short windows' vote, as a fraction of the tall windows' margin,
-#: for it to count against the tall vote
-SHORT_LEAD = 0.0
 
 
 def _short_check(traces, valid, ta, ya, tb, yb, group, ng, max_lag, sep, lag, margin, ns):
@@ -1006,11 +1006,13 @@ def _short_check(traces, valid, ta, ya, tb, yb, group, ng, max_lag, sep, lag, ma
     reflectors above (or below) the event on one trace sit on the other side of the
     plane on the other trace, displaced by the throw, so the tall vote is biased toward
     the throw even where the march crossed right. Short windows (:data:`SHORT_HALVES`)
-    stay on one side near the event. Where their consensus confirms the march's lag 0
-    (a margin of at least :data:`SPLIT_MARGIN`) and the tall vote is a cycle or more
-    away (``sep``), the disagreement is evidence of a straddled plane: the march's lag
-    stands, with the short windows' margin. With ``SHORT_CHECK == "drop"`` the other
-    disagreements leave the group out (lag NaN).
+    stay on one side near the event. Where the two votes are a cycle or more apart
+    (``sep``) the disagreement is itself evidence (of a straddled plane, or of windows
+    too short for the noise): a short vote that confirms the march's lag 0 (a margin of
+    at least :data:`SPLIT_MARGIN`) keeps it, with the short windows' margin; with
+    ``SHORT_CHECK == "drop"`` (the default) any other disagreement leaves the group out
+    of the solve (lag NaN), so that the patch takes its offset from the groups that
+    agree. ``lag``, ``margin``: the tall windows' votes (n_groups,); returns copies.
     """
     from . import _kernels_globalsurf as KG
 
@@ -1023,10 +1025,7 @@ def _short_check(traces, valid, ta, ya, tb, yb, group, ng, max_lag, sep, lag, ma
     slag, smargin, _ = best_lags(score, count, max_lag, sep)
     with np.errstate(invalid="ignore"):
         apart = np.isfinite(lag) & np.isfinite(slag) & (np.abs(lag - slag) >= sep)
-        # the march's lag is kept on a clear short vote (a margin of at least
-        # SPLIT_MARGIN and SHORT_LEAD times the tall one's)
-        confirm = (apart & (np.abs(slag) < 0.5 * sep)
-                   & (smargin >= np.maximum(SPLIT_MARGIN, SHORT_LEAD * margin)))
+        confirm = apart & (np.abs(slag) < 0.5 * sep) & (smargin >= SPLIT_MARGIN)
     lag = lag.copy()
     margin = margin.copy()
     lag[confirm] = 0.0

@@ -21,6 +21,10 @@ development seeds 5, 11, 12): P1 0.66 -> 0.99, unflagged points right 0.86 -> 1.
 unfaulted volumes unchanged (1.000). After the passes and :func:`repair_outliers`, the point-level least-squares solve
 (:func:`horizon.lsqsurf.lsq_solve`) can move what the patches left (:data:`POINT_SOLVE`,
 off by default: measured, it gains little for its cost).
+Next to a dipping fault plane the tall windows of a pair straddle the plane and vote
+the throw where the march crossed right; every patch-pair vote is checked by short
+windows (:func:`_short_check`), and a pair whose short and tall votes disagree by a
+cycle keeps the march's lag (when the short windows confirm it) or does not vote.
 After the passes, :func:`absorb_fragments`
 grows the trusted patches into what the march left in pieces: where the march lost the
 event (past a fault it crossed wrongly) it wanders from reflector to reflector and the
@@ -958,6 +962,9 @@ def _group_lags(z, gather, labels, use, period, allowed_steps=None):
         at0 = score[:, max_lag] / np.maximum(count[:, max_lag], 1)
     hold = (count[:, max_lag] > 0) & np.isfinite(best) & (best - at0 < MARCH_MARGIN)
     lag[hold] = 0.0
+    if SHORT_CHECK != "off":
+        lag, margin = _short_check(traces, valid, ta, ya, tb, yb, group, ng, max_lag, sep,
+                                   lag, margin, ns)
     key = lo * (int(max(lo.max(), hi.max())) + 1) + hi
     if BORDER_WEIGHT:
         # the whole common border of the patch pair (both kinds of pairs)
@@ -976,6 +983,56 @@ def _group_lags(z, gather, labels, use, period, allowed_steps=None):
         pick = order[first]
         lo, hi, lag, weight, margin = lo[pick], hi[pick], lag[pick], weight[pick], margin[pick]
     return lo, hi, lag, weight, margin, ns
+
+
+#: The short-window check of the patch-pair lags (:func:`_short_check`): "hold" (a tall
+#: vote that a short window contradicts while it confirms the march keeps the march's
+#: lag), "drop" (as "hold", and a group whose short and tall windows disagree otherwise
+#: does not vote) or "off". Measured on the development sets (globalsurf_dev --compare,
+#: same marched surfaces; realistic seeds 0-3, 48 volumes: P1 0.743 -> 0.757 "drop",
+#: 0.729 "hold"; unflagged within 1 sample 0.901 -> 0.900; the faulted horizon.synthetic
+#: volumes, --sparse seeds 0-2: P1 0.773 -> 0.887, unflagged right 0.917 -> 0.981; the
+#: dipping reverse fault VR12: 0.427 -> 0.944, 0.810 -> 0.980, 0.745 -> 0.959)
+SHORT_CHECK = "drop"
+#: Window half-heights (samples) of the short-window check: windows that stay on one
+#: side of a dipping fault plane near the boundary (the tall ones straddle it)
+SHORT_HALVES = (10,)
+
+
+def _short_check(traces, valid, ta, ya, tb, yb, group, ng, max_lag, sep, lag, margin, ns):
+    """The patch-pair lags checked by short windows: ``(lag, margin)``.
+
+    Next to a dipping fault plane the tall windows of a trace pair straddle it: the
+    reflectors above (or below) the event on one trace sit on the other side of the
+    plane on the other trace, displaced by the throw, so the tall vote is biased toward
+    the throw even where the march crossed right. Short windows (:data:`SHORT_HALVES`)
+    stay on one side near the event. Where the two votes are a cycle or more apart
+    (``sep``) the disagreement is itself evidence (of a straddled plane, or of windows
+    too short for the noise): a short vote that confirms the march's lag 0 (a margin of
+    at least :data:`SPLIT_MARGIN`) keeps it, with the short windows' margin; with
+    ``SHORT_CHECK == "drop"`` (the default) any other disagreement leaves the group out
+    of the solve (lag NaN), so that the patch takes its offset from the groups that
+    agree. ``lag``, ``margin``: the tall windows' votes (n_groups,); returns copies.
+    """
+    from . import _kernels_globalsurf as KG
+
+    halves = np.array([h for h in SHORT_HALVES if 2 * h + 1 <= ns] or [max((ns - 1) // 8, 1)],
+                      np.int64)
+    score = np.zeros((ng, 2 * max_lag + 1))
+    count = np.zeros((ng, 2 * max_lag + 1), np.int64)
+    KG.group_scores(np.ascontiguousarray(traces, np.float64), np.ascontiguousarray(valid),
+                    ta, ya, tb, yb, group, halves, max_lag, score, count)
+    slag, smargin, _ = best_lags(score, count, max_lag, sep)
+    with np.errstate(invalid="ignore"):
+        apart = np.isfinite(lag) & np.isfinite(slag) & (np.abs(lag - slag) >= sep)
+        confirm = apart & (np.abs(slag) < 0.5 * sep) & (smargin >= SPLIT_MARGIN)
+    lag = lag.copy()
+    margin = margin.copy()
+    lag[confirm] = 0.0
+    margin[confirm] = smargin[confirm]
+    if SHORT_CHECK == "drop":
+        lag[apart & ~confirm] = np.nan
+    return lag, margin
 
 
 def _snap_moved(z, gather, labels, seed, c, move, half_window, period, ns):

@@ -7,6 +7,18 @@ Two independent scene generators, reported side by side:
   it, tree crowns over its edges and a crossing road (an intersection); or a
   meandering river 8-30 px wide whose width varies along it, with sandy banks and a
   tributary. Land is a two-colour smooth-noise vegetation texture.
+- ``drawn`` city clutter (kinds ``street`` and ``meander``, the tuning source of the
+  learnt model's gap, junction, centring and scale rules, seeds 0-3): a street 10-40 px
+  wide with two or three crossing streets of similar width (junctions, some T),
+  pavements, buildings with shadows cast across the street, paved yards and a parking
+  lot touching the pavement (road-like), rows of parked cars and moving ones, tree
+  crowns over its edges (sometimes one over all of it), a double yellow centre line and
+  dashed lane lines on wide streets (a dashed centre line on narrow ones), zebra
+  crossings; the seed on the centre, on the centre marking or 0.2-0.4 half-widths off;
+  and a meandering river 8-40 px wide (tightest bend 1.5 widths, width varying along
+  it) with point bars of sand on the inside of the bends, mid-channel bars, muddy
+  banks, riparian crowns over the banks, a bridge across it, a sediment plume and
+  glints; the seed on or off the centre.
 - ``landsat``: real texture: the land of the Landsat 7 scene (``--landsat``, default
   ``../shared/data/landsat_coast/RGB.byte.tif``), rotated, zoomed and warped by a
   random smooth displacement field, with a road (a grey version of the scene's sea
@@ -210,6 +222,291 @@ def drawn_river(seed):
         img = cov * water + (1 - cov) * img
     img = img + 0.03 * rng.standard_normal(img.shape)
     return np.moveaxis(np.clip(img, 0, 1), -1, 0), pts, _seed_on(pts, None, w0, rng), w0
+
+
+# ----------------------------------------------------------------------------------
+# generator A, city clutter: streets with junctions, pavements, yards, parked cars,
+# trees, building shadows and lane markings; meandering rivers with bars
+# ----------------------------------------------------------------------------------
+def _oriented_box(rr, cc, ctr, t, length, width):
+    """Pixels of the box centred on ``ctr`` with its length along unit ``t``."""
+    u = (rr - ctr[0]) * t[0] + (cc - ctr[1]) * t[1]
+    v = -(rr - ctr[0]) * t[1] + (cc - ctr[1]) * t[0]
+    return (np.abs(u) < length / 2) & (np.abs(v) < width / 2)
+
+
+def _straightish(rng, c, ang, n=N, bend=(0, 20)):
+    """A gently curving street through ``c`` at heading ``ang`` (radians)."""
+    d = np.array([math.sin(ang), math.cos(ang)])
+    nrm = np.array([-d[1], d[0]])
+    s = np.arange(-1.2 * n, 1.2 * n, 0.25)
+    a = rng.uniform(*bend)
+    off = a * np.sin(2 * np.pi * s / rng.uniform(500, 900) + rng.uniform(0, 6.3))
+    off -= np.interp(0.0, s, off)  # through c
+    pts = c[None] + s[:, None] * d[None] + off[:, None] * nrm[None]
+    inside = np.all((pts > -60) & (pts < n + 60), axis=1)
+    seg = np.hypot(*np.diff(pts, axis=0).T)
+    arc = np.concatenate([[0.0], np.cumsum(seg)])
+    return pts[inside], arc[inside]
+
+
+def drawn_street(seed):
+    """A city street (10-40 px) with 2-3 crossing streets of similar width (junctions),
+    pavements on both sides, yards and a parking lot that look like the road, buildings
+    whose shadows fall across it, parked and moving cars, tree crowns (one may cover it
+    whole), lane and double centre lines on wide streets and zebra crossings; the seed
+    on the centre, on the centre marking or off the centre. Truth: the street's
+    centreline."""
+    rng = np.random.default_rng(seed)
+    w = rng.uniform(10, 40)
+    ang = rng.uniform(0, 2 * np.pi)
+    c0 = np.array([N / 2, N / 2]) + rng.uniform(-N / 10, N / 10, 2)
+    pts, arc = _straightish(rng, c0, ang)
+    d, idx = _distance(pts)
+    tang = np.gradient(pts, axis=0)
+    tang /= np.linalg.norm(tang, axis=1, keepdims=True)
+    s = arc[idx]
+    rr, cc = np.mgrid[0:N, 0:N]
+    tex = _smooth_noise(rng, 3)[..., None]
+    lawn = _vegetation(rng)
+    concrete = np.array([0.56, 0.55, 0.52]) * rng.uniform(0.85, 1.1)
+    asphalt = np.array([0.34, 0.34, 0.36]) * rng.uniform(0.85, 1.15)
+    img = lawn.copy()
+    # crossing streets through points on the main one, 2.5 widths apart at least
+    inner = np.where(np.all((pts > 40) & (pts < N - 40), axis=1))[0]
+    cross = []
+    for _ in range(rng.integers(2, 4)):
+        k = int(rng.choice(inner))
+        if any(abs(arc[k] - arc[j]) < 2.5 * w + 40 for j, _w in cross):
+            continue
+        cross.append((k, rng.uniform(0.6, 1.1) * w))
+    streets = []
+    for k, w2 in cross:
+        a2 = math.atan2(tang[k][1], tang[k][0]) + math.pi / 2 + rng.uniform(-0.5, 0.5)
+        p2, _ = _straightish(rng, pts[k], math.pi / 2 - a2 + math.pi, bend=(0, 8))
+        p2 = p2 if rng.uniform() < 0.7 else p2[len(p2) // 2:]  # a T junction
+        d2, _ = _distance(p2)
+        streets.append((d2, w2))
+    pw = rng.uniform(2.0, 6.0)
+    # blocks: buildings set back from the street, and yards (lawn, paving, a parking lot)
+    rough = d - w / 2 - pw
+    for d2, w2 in streets:
+        rough = np.minimum(rough, d2 - w2 / 2 - pw)
+    sun = rng.uniform(0, 2 * np.pi)
+    sv = np.array([math.sin(sun), math.cos(sun)])
+    bld = np.zeros((N, N), bool)
+    shadow = np.zeros((N, N), bool)
+    for _ in range(rng.integers(6, 12)):
+        k = int(rng.integers(0, len(pts)))
+        t = tang[k]
+        nrm = np.array([-t[1], t[0]])
+        side = rng.choice([-1, 1])
+        depth = rng.uniform(15, 45)
+        setback = rng.uniform(3, 14)
+        ctr = pts[k] + side * (w / 2 + pw + setback + depth / 2) * nrm
+        L = rng.uniform(20, 60)
+        m = _oriented_box(rr, cc, ctr, t, L, depth) & (rough > 2)
+        h = rng.uniform(8, 30)  # shadow length (px)
+        ms = _oriented_box(rr, cc, ctr + h * sv, t, L, depth)
+        bld |= m
+        shadow |= ms
+    shadow &= ~bld
+    roof = rng.uniform(0.3, 0.7, 3)
+    img[bld] = roof * (1 + 0.05 * tex[bld])
+    # paved yards, driveways and one parking lot touching the pavement (road-like)
+    for _ in range(rng.integers(1, 3)):
+        k = int(rng.integers(0, len(pts)))
+        t = tang[k]
+        nrm = np.array([-t[1], t[0]])
+        side = rng.choice([-1, 1])
+        depth = rng.uniform(0.8, 2.0) * w
+        ctr = pts[k] + side * (w / 2 + pw + depth / 2) * nrm
+        m = _oriented_box(rr, cc, ctr, t, rng.uniform(1.5, 4.0) * w, depth) & (rough > -0.5)
+        img[m] = (asphalt * rng.uniform(0.95, 1.15)) * (1 + 0.05 * tex[m])
+        # parking bays: white lines across the lot
+        u = (rr - ctr[0]) * t[0] + (cc - ctr[1]) * t[1]
+        bay = m & (np.mod(u, 11.0) < 1.0)
+        img[bay] = 0.85
+    # pavements, then the streets (the crossings over the main one's pavement)
+    for dd, ww in [(d2, w2) for d2, w2 in streets] + [(d, w)]:
+        pav = _cover(dd, ww / 2 + pw)[..., None]
+        img = pav * concrete + (1 - pav) * img
+    for dd, ww in [(d2, w2) for d2, w2 in streets] + [(d, w)]:
+        cov = _cover(dd, ww / 2)[..., None]
+        img = cov * (asphalt * (1 + 0.05 * tex)) + (1 - cov) * img
+    # markings on the main street: a dashed centre line, or on wide streets a double
+    # yellow centre line and dashed lane lines; none inside the junctions
+    in_junction = np.zeros((N, N), bool)
+    for d2, w2 in streets:
+        in_junction |= d2 < w2 / 2 + pw
+    if w > 22:
+        yellow = np.array([0.85, 0.75, 0.2])
+        dbl = (_cover(np.abs(d - 1.5), 0.6))[..., None] * (~in_junction)[..., None]
+        img = dbl * yellow + (1 - dbl) * img
+        lanes = _cover(np.abs(d - w / 4), 0.6) * (np.mod(s, 20.0) < 9.0) * ~in_junction
+        img = lanes[..., None] * 0.9 + (1 - lanes[..., None]) * img
+    else:
+        cl = _cover(d, 0.7) * (np.mod(s, 24.0) < 12.0) * ~in_junction
+        img = cl[..., None] * 0.9 + (1 - cl[..., None]) * img
+    # zebra crossings before the junctions
+    for k, w2 in cross:
+        t = tang[k]
+        for sgn in (-1, 1):
+            ctr = pts[k] + sgn * (w2 / 2 + pw + 4) * t
+            m = _oriented_box(rr, cc, ctr, t, 6, w) & (d < w / 2)
+            v = -(rr - ctr[0]) * t[1] + (cc - ctr[1]) * t[0]
+            img[m & (np.mod(v, 4.0) < 2.0)] = 0.9
+    # building shadows (over street, pavement and yards)
+    img[shadow] *= 0.5
+    # cars: parked rows along the kerbs and moving ones in the lanes
+    car_cols = [np.array([0.8, 0.1, 0.1]), np.array([0.92, 0.92, 0.92]),
+                np.array([0.1, 0.15, 0.5]), np.array([0.05, 0.05, 0.05]),
+                np.array([0.6, 0.6, 0.62])]
+    avoid = []
+    Lc, Wc = 9.0 + 0.1 * w, 4.0 + 0.05 * w
+    for _ in range(rng.integers(1, 4)):
+        k = int(rng.integers(0, len(pts)))
+        side = rng.choice([-1, 1])
+        for j in range(rng.integers(2, 6)):
+            kk = min(len(pts) - 1, k + int(j * (Lc + 2) / 0.25))
+            t, nrm = tang[kk], np.array([-tang[kk][1], tang[kk][0]])
+            ctr = pts[kk] + side * (w / 2 - Wc / 2 - 0.5) * nrm
+            m = _oriented_box(rr, cc, ctr, t, Lc, Wc) & ~in_junction
+            img[m] = car_cols[rng.integers(len(car_cols))]
+            avoid.append(ctr)
+    for _ in range(rng.integers(2, 6)):
+        k = int(rng.integers(0, len(pts)))
+        t, nrm = tang[k], np.array([-tang[k][1], tang[k][0]])
+        ctr = pts[k] + rng.choice([-1, 1]) * w / 4 * nrm
+        m = _oriented_box(rr, cc, ctr, t, Lc, Wc)
+        img[m] = car_cols[rng.integers(len(car_cols))]
+        avoid.append(ctr)
+    # tree crowns along the pavements, over the street's edges; sometimes one over all
+    for j in range(rng.integers(3, 8)):
+        k = int(rng.integers(0, len(pts)))
+        t, nrm = tang[k], np.array([-tang[k][1], tang[k][0]])
+        if j == 0 and rng.uniform() < 0.5:
+            r_, off = rng.uniform(0.55, 0.75) * w + 2, 0.0
+        else:
+            r_ = rng.uniform(4, 0.5 * w + 6)
+            off = rng.choice([-1, 1]) * (w / 2 + pw * rng.uniform(0, 1))
+        ctr = pts[k] + off * nrm
+        shape = 1 + 0.15 * _smooth_noise(rng, 2)
+        m = np.hypot(rr - ctr[0], cc - ctr[1]) < r_ * shape
+        crown = np.array([0.12, 0.26, 0.09]) * (1 + 0.25 * _smooth_noise(rng, 1.2))[..., None]
+        img[m] = crown[m]
+        avoid.append(ctr)
+    img = img + 0.03 * rng.standard_normal(img.shape)
+    img = np.moveaxis(np.clip(img, 0, 1), -1, 0)
+    for k, _w2 in cross:
+        avoid.append(pts[k])
+    seed = _seed_on(pts, np.array(avoid), w, rng)
+    how = rng.choice(["centre", "marking", "offset"])
+    if how != "centre":
+        k = int(np.argmin(np.hypot(pts[:, 0] - seed[0], pts[:, 1] - seed[1])))
+        nrm = np.array([-tang[k][1], tang[k][0]])
+        v = (1.5 if w > 22 else 0.0) if how == "marking" else \
+            rng.choice([-1, 1]) * rng.uniform(0.2, 0.4) * w / 2
+        seed = (float(pts[k][0] + v * nrm[0]), float(pts[k][1] + v * nrm[1]))
+    return img, pts, seed, w
+
+
+def _meander_line(rng, w, n=N):
+    """A meandering centreline whose tightest bend radius is at least 1.5 widths."""
+    ang = rng.uniform(0, 2 * np.pi)
+    d = np.array([math.sin(ang), math.cos(ang)])
+    nrm = np.array([-d[1], d[0]])
+    c = np.array([n / 2, n / 2]) + rng.uniform(-n / 10, n / 10, 2)
+    s = np.arange(-1.4 * n, 1.4 * n, 0.25)
+    lam = rng.uniform(140, 260)
+    amp = min(rng.uniform(0.12, 0.3) * lam, lam ** 2 / (4 * np.pi ** 2 * 1.5 * w))
+    ph = rng.uniform(0, 6.3)
+    off = amp * np.sin(2 * np.pi * s / lam + ph) + 0.3 * amp * np.sin(
+        2 * np.pi * s / (0.5 * lam) + rng.uniform(0, 6.3))
+    pts = c[None] + s[:, None] * d[None] + off[:, None] * nrm[None]
+    # resample by arc length (the meanders stretch it)
+    seg = np.hypot(*np.diff(pts, axis=0).T)
+    arc = np.concatenate([[0.0], np.cumsum(seg)])
+    a2 = np.arange(0, arc[-1], 0.25)
+    pts = np.column_stack([np.interp(a2, arc, pts[:, 0]), np.interp(a2, arc, pts[:, 1])])
+    inside = np.all((pts > -60) & (pts < n + 60), axis=1)
+    return pts[inside], a2[inside]
+
+
+def drawn_meander(seed):
+    """A meandering river (8-40 px, width varying along it) with tight bends, point bars
+    of sand on the inside of the bends and small mid-channel bars, muddy banks, riparian
+    tree crowns over the banks, a bridge across it, a sediment plume and glints; the
+    seed on the centre or off it. Truth: the channel's centreline."""
+    rng = np.random.default_rng(seed)
+    w0 = rng.uniform(8, 40)
+    pts, arc = _meander_line(rng, 1.4 * w0)
+    d, idx = _distance(pts)
+    s = arc[idx]
+    width = w0 * (1 + 0.3 * np.sin(2 * np.pi * s / rng.uniform(200, 500) + rng.uniform(0, 6.3)))
+    tang = np.gradient(pts, axis=0)
+    tang /= np.linalg.norm(tang, axis=1, keepdims=True)
+    # signed curvature along the line and the side of each pixel
+    kap = np.gradient(np.arctan2(tang[:, 1], tang[:, 0]))
+    kap = np.angle(np.exp(1j * kap)) / 0.25
+    kap = gaussian_filter(kap, 20)
+    rr, cc = np.mgrid[0:N, 0:N]
+    nr, nc = -tang[idx, 1], tang[idx, 0]
+    v = (rr - pts[idx, 0]) * nr + (cc - pts[idx, 1]) * nc
+    # the normal side towards the bend's centre (heading turning towards +N: kap > 0)
+    inside = np.sign(v) == np.sign(kap[idx])
+    kmax = np.abs(kap).max() + 1e-9
+    barw = np.minimum(0.2 * width, 5.0) * np.clip(np.abs(kap[idx]) / kmax, 0, 1) ** 1.5
+    img = _vegetation(rng)
+    water = np.array([0.10, 0.19, 0.28]) * rng.uniform(0.8, 1.2) * \
+        (1 + 0.15 * _smooth_noise(rng, 6)[..., None])
+    plume = np.clip(_smooth_noise(rng, 25), 0, None)[..., None]
+    water = water + 0.08 * plume * np.array([0.5, 0.4, 0.2])
+    sand = np.array([0.58, 0.52, 0.40]) * (1 + 0.06 * _smooth_noise(rng, 2)[..., None])
+    mud = np.array([0.35, 0.30, 0.22])
+    bank = _cover(d, width / 2 + rng.uniform(1.5, 4.0))[..., None]
+    img = bank * mud + (1 - bank) * img
+    cov = _cover(d, width / 2)[..., None]
+    img = cov * water + (1 - cov) * img
+    bar = (d < width / 2) & inside & (np.abs(v) > width / 2 - barw)
+    img[bar] = sand[bar]
+    # small mid-channel bars (islands of sand)
+    for _ in range(rng.integers(0, 3)):
+        k = int(rng.integers(0, len(pts)))
+        t = tang[k]
+        m = _oriented_box(rr, cc, pts[k], t, rng.uniform(1.0, 2.5) * w0, 0.15 * w0 + 1)
+        img[m] = sand[m]
+    # glints on the water
+    gl = (rng.uniform(size=(N, N)) < 0.002) & (d < width / 2)
+    img[gl] = 0.9
+    avoid = []
+    # riparian trees over the banks
+    for _ in range(rng.integers(4, 10)):
+        k = int(rng.integers(0, len(pts)))
+        nrm = np.array([-tang[k][1], tang[k][0]])
+        r_ = rng.uniform(4, 0.4 * w0 + 6)
+        ctr = pts[k] + rng.choice([-1, 1]) * (w0 / 2 + r_ * rng.uniform(-0.2, 0.8)) * nrm
+        m = np.hypot(rr - ctr[0], cc - ctr[1]) < r_
+        crown = np.array([0.12, 0.26, 0.09]) * (1 + 0.25 * _smooth_noise(rng, 1.2))[..., None]
+        img[m] = crown[m]
+        avoid.append(ctr)
+    # a bridge across the river
+    if rng.uniform() < 0.7:
+        k = int(rng.integers(len(pts) // 4, 3 * len(pts) // 4))
+        t = tang[k]
+        bw = rng.uniform(6, 14)
+        m = _oriented_box(rr, cc, pts[k], np.array([-t[1], t[0]]), 4 * w0 + 80, bw)
+        img[m] = np.array([0.45, 0.44, 0.42])
+        avoid.append(pts[k])
+    img = img + 0.03 * rng.standard_normal(img.shape)
+    img = np.moveaxis(np.clip(img, 0, 1), -1, 0)
+    sd = _seed_on(pts, np.array(avoid) if avoid else None, w0, rng)
+    if rng.uniform() < 0.5:
+        k = int(np.argmin(np.hypot(pts[:, 0] - sd[0], pts[:, 1] - sd[1])))
+        nrm = np.array([-tang[k][1], tang[k][0]])
+        o = rng.choice([-1, 1]) * rng.uniform(0.1, 0.3) * w0 / 2
+        sd = (float(pts[k][0] + o * nrm[0]), float(pts[k][1] + o * nrm[1]))
+    return img, pts, sd, w0
 
 
 # ----------------------------------------------------------------------------------
@@ -550,8 +847,8 @@ def main(argv=None):
                     help="what the tracer traces (trace_curve's channel)")
     ap.add_argument("--coast-feature", choices=("auto", "edge"), default="auto",
                     help="the coast's feature kind (auto: measured at the seed)")
-    ap.add_argument("--kinds", default="road,river,edge,lanes,coast",
-                    help="which parts to run (comma list of road, river, edge, lanes, coast)")
+    ap.add_argument("--kinds", default="road,river,street,meander,edge,lanes,coast",
+                    help="which parts to run (comma list of road, river, street, meander, edge, lanes, coast)")
     ap.add_argument("--edge-reach", type=float, default=None,
                     help="override the edge mode's look-ahead reach (px; a tuning sweep on "
                     "the generated edge scenes, seeds 0-3 only)")
@@ -584,10 +881,11 @@ def main(argv=None):
               "points (px). Baseline: minimal path on the band mean given both true "
               "end points."), ""]
     summary = []
-    drawn = {"road": drawn_road, "river": drawn_river, "edge": drawn_edge}
-    for kind in [k for k in ("road", "river", "edge") if k in parts]:
+    drawn = {"road": drawn_road, "river": drawn_river, "edge": drawn_edge,
+             "street": drawn_street, "meander": drawn_meander}
+    for kind in [k for k in ("road", "river", "street", "meander", "edge") if k in parts]:
         gens = [("drawn", drawn[kind])]
-        if tex is not None and kind != "edge":
+        if tex is not None and kind in ("road", "river"):
             gens.append(("landsat", (lambda s, k=kind: tex.scene(s, k))))
         for gname, gen in gens:
             scenes = [gen(base + i) for i in range(n)]

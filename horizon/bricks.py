@@ -371,7 +371,7 @@ class BrickLoader:
         valid_u8 = _NO_VALID if valid is None else np.ascontiguousarray(valid).view(np.uint8)
         allowed_u8 = np.ascontiguousarray(self._allowed_u8[il, xl])
         if self.prefilter is not None:
-            from .trace import _prefilter
+            from .tracing.conditioning import _prefilter
 
             scale, p = self.prefilter
             data = np.empty(raw.shape, np.float64)

@@ -18,7 +18,7 @@ from ._coldstart import announce
 from .errors import DataError, ParameterError, SeedError
 from .params import TraceParams
 from .result import Curve, _Axes
-from .tracing.conditioning import (  # noqa: F401 - re-exported: track, surface, bricks
+from .tracing.conditioning import (  # noqa: F401 - re-exported: track, surface
     NOISY_RATIO,
     _dip_smoothing,
     _prefilter,

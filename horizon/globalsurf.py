@@ -54,6 +54,8 @@ regions, 1.000 with these.
 
 from __future__ import annotations
 
+from typing import Any, NamedTuple
+
 import numpy as np
 
 __all__ = ["flag_doubt", "global_step", "patch_labels", "repair_outliers", "solve_offsets",
@@ -414,34 +416,84 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     Same parameters and result as :func:`global_pass`, summed over the passes
     (``patches``, ``groups`` and ``edge_level`` of the first pass; ``passes`` run).
     """
+    st = _Step(z, conf, flags, gather, period, seed, half_window, tol)
+    # the stages in order; ``info`` is the last pass's result and ``scores`` the edge
+    # scores of ``z`` as it stands (None once z changed since they were computed)
+    total, info, scores = _patch_passes(st, passes)
+    info, scores = _absorb_passes(st, total, info, scores)
+    total["repaired_points"] = repair_outliers(z, gather, period, seed, half_window, tol,
+                                              REPAIR_ROUNDS, REPAIR_AGREE)
+    scores = _point_solve(st, total, info, scores)
+    if info["moved_points"] or total["repaired_points"]:
+        scores = None  # z changed since the last pass scored its steps
+    # (a clean surface, one patch and nothing moved, is scored once: the early exit)
+    _flag_line_cuts(st, total, scores)
+    return total
+
+
+class _Step(NamedTuple):
+    """The inputs of :func:`global_step`, as its stages read them (edited in place:
+    ``z``, ``conf``, ``flags``)."""
+
+    z: np.ndarray
+    conf: np.ndarray
+    flags: np.ndarray
+    gather: Any
+    period: float
+    seed: tuple[int, int]
+    half_window: int
+    tol: float
+
+    def run_pass(self, spread: int) -> dict:
+        """One :func:`global_pass` with cut spread ``spread``."""
+        return global_pass(self.z, self.conf, self.flags, self.gather, self.period,
+                           self.seed, self.half_window, self.tol, spread)
+
+
+def _add_pass(total: dict, info: dict) -> None:
+    """Sum one later pass's moves into ``total`` (the counts of the first pass stand)."""
+    for key in ("moved_patches", "moved_points", "split_points"):
+        total[key] += info[key]
+    total["shift"] += info["shift"]
+
+
+def _patch_passes(st: _Step, passes: int):
+    """The patch passes until nothing moves: ``(total, info, scores)``. With
+    :data:`POINT_SOLVE` ``"replace"`` none runs (the point solve does their work)."""
     total = None
     scores = None
     if POINT_SOLVE == "replace":
         passes = 0
         total = {"patches": 0, "groups": 0, "moved_patches": 0, "moved_points": 0,
-                 "split_points": 0, "shift": np.zeros(z.shape), "passes": 0,
-                 "edge_level": _edge_level(z, gather)}
+                 "split_points": 0, "shift": np.zeros(st.z.shape), "passes": 0,
+                 "edge_level": _edge_level(st.z, st.gather)}
         info = total
     for k in range(passes):
         # the first pass spreads the cuts (long fault lines); later ones do not, so
         # that the narrow patches left (single wrong ribs) hold together
-        info = global_pass(z, conf, flags, gather, period, seed, half_window, tol,
-                           CUT_SPREAD if k == 0 else 0)
+        info = st.run_pass(CUT_SPREAD if k == 0 else 0)
         scores = info.pop("_edge_scores")
         if total is None:
             total = info
             total["passes"] = 1
         else:
-            for key in ("moved_patches", "moved_points", "split_points"):
-                total[key] += info[key]
-            total["shift"] += info["shift"]
+            _add_pass(total, info)
             total["passes"] = k + 1
         if info["moved_points"] == 0:
             break
+    return total, info, scores
+
+
+def _absorb_passes(st: _Step, total: dict, info: dict, scores):
+    """:func:`absorb_fragments`, each followed (up to :data:`ABSORB_REPASS` times) by a
+    patch pass, as the absorbed points join patches; sums into ``total`` and returns the
+    last pass's ``info`` and the ``scores`` still valid."""
+    z = st.z
     total["absorbed_points"] = 0
     for _r in range(ABSORB_REPASS + 1 if ABSORB else 0):
         before = z.copy()
-        n_abs = absorb_fragments(z, gather, period, seed, half_window, tol,
+        # the last pass's scores hold only if it moved nothing
+        n_abs = absorb_fragments(z, st.gather, st.period, st.seed, st.half_window, st.tol,
                                  total["edge_level"],
                                  scores=scores if info["moved_points"] == 0 else None)
         if not n_abs:
@@ -453,40 +505,43 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
         if _r == ABSORB_REPASS:
             break
         # the absorbed points join patches: the solve sees the larger ones again
-        info = global_pass(z, conf, flags, gather, period, seed, half_window, tol, 0)
+        info = st.run_pass(0)
         info.pop("_edge_scores")
-        for key in ("moved_patches", "moved_points", "split_points"):
-            total[key] += info[key]
-        total["shift"] += info["shift"]
+        _add_pass(total, info)
         total["passes"] += 1
         if info["moved_points"] == 0:
             break
-    total["repaired_points"] = repair_outliers(z, gather, period, seed, half_window, tol,
-                                              REPAIR_ROUNDS, REPAIR_AGREE)
+    return info, scores
+
+
+def _point_solve(st: _Step, total: dict, info: dict, scores):
+    """The point-level solve (:func:`horizon.lsqsurf.lsq_solve`) when :data:`POINT_SOLVE`
+    asks for it; returns the ``scores`` still valid."""
     if POINT_SOLVE in ("after", "replace"):
         from .lsqsurf import lsq_solve
 
         same = not (info["moved_points"] or total["repaired_points"])  # z as last scored
-        ls = lsq_solve(z, conf, flags, gather, period, seed, half_window, tol,
-                       scores=scores if same else None, level=total["edge_level"])
+        ls = lsq_solve(st.z, st.conf, st.flags, st.gather, st.period, st.seed,
+                       st.half_window, st.tol, scores=scores if same else None,
+                       level=total["edge_level"])
         total["shift"] += ls.pop("shift")
         total["point_solve"] = ls
         if ls["moved_points"]:
             scores = None
-    if info["moved_points"] or total["repaired_points"]:
-        scores = None  # z changed since the last pass scored its steps
-    # (a clean surface, one patch and nothing moved, is scored once: the early exit)
-    # a line of steps the data still do not allow after the passes is a discontinuity
-    # (a fault, or a crossing the consensus could not settle): flag it as the lateral
-    # steps are, so that it is not trusted (and flag_doubt cuts what lies beyond it)
+    return scores
+
+
+def _flag_line_cuts(st: _Step, total: dict, scores) -> None:
+    """A line of steps the data still do not allow after the passes is a discontinuity
+    (a fault, or a crossing the consensus could not settle): flag it as the lateral
+    steps are, so that it is not trusted (and flag_doubt cuts what lies beyond it)."""
     from .result import FLAG_SUSPECT
 
-    cut = line_cuts(z, gather, CUT_SPREAD, total["edge_level"], scores) & (flags == 0)
-    cut[seed] = False
-    flags[cut] |= FLAG_SUSPECT
-    conf[cut] *= 0.5
+    cut = line_cuts(st.z, st.gather, CUT_SPREAD, total["edge_level"], scores) & (st.flags == 0)
+    cut[st.seed] = False
+    st.flags[cut] |= FLAG_SUSPECT
+    st.conf[cut] *= 0.5
     total["line_cut_points"] = int(cut.sum())
-    return total
 
 
 #: Grow the trusted surface into the fragments the patch passes leave
@@ -546,25 +601,75 @@ def absorb_fragments(z: np.ndarray, gather, period: float, seed: tuple[int, int]
     int
         Points moved.
     """
-    from . import _kernels_globalsurf as KG
-    from ._repick import match_reference
-    from .faults import MARCH_MARGIN
+    start = _absorb_start(z, gather, seed, tol, level, scores)
+    if start is None:
+        return 0
+    lab, trusted, frag = start
+    ctx = _absorb_context(z, gather, period, lab == lab[seed], half_window)
+    tried = np.zeros(z.shape, np.int64)  # trusted points seen when last tried
+    moved = 0
+    for _ in range(rounds):
+        ring = _ring_pairs(frag, trusted, tried)
+        if ring is None:
+            break
+        ci, cj, qa, pb, grp = ring
+        lag, margin = _ring_lags(ctx, z, qa, pb, grp)
+        gi = np.unique(grp)  # candidate index of each group
+        pi, pj = ci[gi], cj[gi]
+        acc = np.isfinite(lag) & (margin >= SPLIT_MARGIN)
+        pi, pj, lag = pi[acc], pj[acc], lag[acc]
+        if pi.size == 0:
+            continue
+        pi, pj, new = _absorb_place(ctx, z, pi, pj, lag)
+        moved += int((new != z[pi, pj]).sum())
+        z[pi, pj] = new
+        trusted[pi, pj] = True
+        frag[pi, pj] = False
+    return moved
 
-    ni, nx = z.shape
+
+class _Absorb(NamedTuple):
+    """What every ring of :func:`absorb_fragments` reads: the trace ``gather``, the seed
+    patch's waveform ``ref`` (:func:`_reference`, None when it has none), the trace
+    length ``ns``, the consensus ``max_lag`` and window half-heights ``halves``
+    (samples), the snap ``radius`` (samples) and the lag separation ``sep`` of
+    :func:`best_lags`."""
+
+    gather: Any
+    ref: np.ndarray | None
+    ns: int
+    max_lag: int
+    halves: np.ndarray
+    radius: int
+    sep: float
+
+
+def _absorb_start(z, gather, seed, tol, level, scores):
+    """The patches of ``z`` cut by the data (level ``level``) and the trusted / fragment
+    masks: ``(labels, trusted, frag)``, or None when there is nothing to absorb (no
+    traced point, the seed in no patch, or no fragment)."""
     fin = np.isfinite(z)
     if not fin.any():
-        return 0
+        return None
     keep_d, keep_r, _ = data_cuts(z, gather, 0, level, scores)
     lab, n = patch_labels(z, tol, keep_d, keep_r)
     if lab[seed] < 0:
-        return 0
+        return None
     size = np.bincount(lab[fin], minlength=n)
+    # trusted: the patches large enough for the solve, and the seed whatever its patch
     trusted = fin & (size[np.maximum(lab, 0)] >= MIN_PATCH)
     trusted[seed] = True
     frag = fin & ~trusted
     if not frag.any():
-        return 0
-    ref_ii, ref_jj = np.nonzero(lab == lab[seed])
+        return None
+    return lab, trusted, frag
+
+
+def _absorb_context(z, gather, period, in_seed_patch, half_window) -> _Absorb:
+    """The fixed context of the rings: the reference waveform from at most 400 points of
+    the seed's patch (evenly spread, so a big patch costs no more), and the lag / window
+    limits the trace length allows."""
+    ref_ii, ref_jj = np.nonzero(in_seed_patch)
     if ref_ii.size > 400:
         sel = np.linspace(0, ref_ii.size - 1, 400).round().astype(np.int64)
         ref_ii, ref_jj = ref_ii[sel], ref_jj[sel]
@@ -572,79 +677,99 @@ def absorb_fragments(z: np.ndarray, gather, period: float, seed: tuple[int, int]
     ref = _reference(rt, z[ref_ii, ref_jj], half_window)
     ns = rt.shape[1]
     max_lag = int(min(MAX_LAG, max(ns // 4, 1)))
+    # window heights that fit the traces; on very short traces one of a quarter of them
     halves = np.array([h for h in (ABSORB_HALVES or HALVES) if 2 * h + 1 <= ns]
                       or [max((ns - 1) // 4, 1)], np.int64)
     radius = int(max(2, round(0.25 * period)))
     sep = max(3.0, 0.5 * period)
-    tried = np.zeros(z.shape, np.int64)  # trusted points seen when last tried
-    moved = 0
-    for _ in range(rounds):
-        nbr = np.zeros(z.shape, bool)
-        nbr[1:] |= trusted[:-1]
-        nbr[:-1] |= trusted[1:]
-        nbr[:, 1:] |= trusted[:, :-1]
-        nbr[:, :-1] |= trusted[:, 1:]
-        ci, cj = np.nonzero(frag & nbr)
-        if ci.size == 0:
-            break
-        # the pairs: every trusted point at a distance of GAPS along the two axes
-        qa, pb, grp = [], [], []
-        for gap in GAPS:
-            for di, dj in ((gap, 0), (-gap, 0), (0, gap), (0, -gap)):
-                a, b = ci + di, cj + dj
-                ok = (a >= 0) & (a < ni) & (b >= 0) & (b < nx)
-                ok[ok] = trusted[a[ok], b[ok]]
-                qa.append(np.stack([a[ok], b[ok]], 1))
-                pb.append(np.stack([ci[ok], cj[ok]], 1))
-                grp.append(np.flatnonzero(ok))
-        qa, pb, grp = np.concatenate(qa), np.concatenate(pb), np.concatenate(grp)
-        npair = np.bincount(grp, minlength=ci.size)
-        # a point is tried again only when more trusted points see it than last time
-        fresh = npair > tried[ci, cj]
-        tried[ci, cj] = np.maximum(tried[ci, cj], npair)
-        keep = fresh[grp] & (npair[grp] >= MIN_PAIRS)
-        if not keep.any():
-            break
-        qa, pb = qa[keep], pb[keep]
-        gid = np.unique(grp[keep], return_inverse=True)[1]
-        pts = np.concatenate([qa, pb])
-        uniq, inv = np.unique(pts[:, 0] * nx + pts[:, 1], return_inverse=True)
-        traces, valid = gather(uniq // nx, uniq % nx)
-        ng = int(gid.max()) + 1
-        score = np.zeros((ng, 2 * max_lag + 1))
-        count = np.zeros((ng, 2 * max_lag + 1), np.int64)
-        KG.group_scores(np.ascontiguousarray(traces, np.float64), np.ascontiguousarray(valid),
-                        inv[:qa.shape[0]].astype(np.int64),
-                        z[qa[:, 0], qa[:, 1]].astype(np.float64),
-                        inv[qa.shape[0]:].astype(np.int64),
-                        z[pb[:, 0], pb[:, 1]].astype(np.float64),
-                        gid.astype(np.int64), halves, max_lag, score, count)
-        lag, margin, best = best_lags(score, count, max_lag, sep)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            at0 = score[:, max_lag] / np.maximum(count[:, max_lag], 1)
-        hold = (count[:, max_lag] > 0) & np.isfinite(best) & (best - at0 < MARCH_MARGIN)
-        lag[hold] = 0.0
-        gi = np.unique(grp[keep])  # candidate index of each group
-        pi, pj = ci[gi], cj[gi]
-        acc = np.isfinite(lag) & (margin >= SPLIT_MARGIN)
-        pi, pj, lag = pi[acc], pj[acc], lag[acc]
-        if pi.size == 0:
-            continue
-        pred = z[pi, pj] + lag
-        new = pred.copy()
-        if ref is not None:
-            tr, vv = gather(pi, pj)
-            tr = np.where(vv != 0, tr, 0.0)[:, None, :]
-            pos, _ncc = match_reference(tr, np.arange(pi.size), np.zeros(pi.size, np.int64),
-                                        pred, ref, radius)
-            new = np.where(np.isfinite(pos), pos, pred)
-        inside = (new >= 0) & (new <= ns - 1)
-        pi, pj, new = pi[inside], pj[inside], new[inside]
-        moved += int((new != z[pi, pj]).sum())
-        z[pi, pj] = new
-        trusted[pi, pj] = True
-        frag[pi, pj] = False
-    return moved
+    return _Absorb(gather, ref, ns, max_lag, halves, radius, sep)
+
+
+def _ring_pairs(frag, trusted, tried):
+    """The next ring: the fragment points next to a trusted one (inline / xline steps)
+    and their pairs, every trusted point at a distance of :data:`GAPS` along the two
+    axes. Returns ``(ci, cj, qa, pb, grp)`` (candidate indices; trusted ends ``qa`` and
+    candidate ends ``pb`` (n_pair, 2); the candidate number of each pair), keeping only
+    candidates with at least :data:`MIN_PAIRS` pairs that more trusted points see than
+    when last tried (``tried``, updated in place); None when the ring is done."""
+    ni, nx = trusted.shape
+    nbr = np.zeros(trusted.shape, bool)
+    nbr[1:] |= trusted[:-1]
+    nbr[:-1] |= trusted[1:]
+    nbr[:, 1:] |= trusted[:, :-1]
+    nbr[:, :-1] |= trusted[:, 1:]
+    ci, cj = np.nonzero(frag & nbr)
+    if ci.size == 0:
+        return None
+    qa, pb, grp = [], [], []
+    for gap in GAPS:
+        for di, dj in ((gap, 0), (-gap, 0), (0, gap), (0, -gap)):
+            a, b = ci + di, cj + dj
+            ok = (a >= 0) & (a < ni) & (b >= 0) & (b < nx)
+            ok[ok] = trusted[a[ok], b[ok]]
+            qa.append(np.stack([a[ok], b[ok]], 1))
+            pb.append(np.stack([ci[ok], cj[ok]], 1))
+            grp.append(np.flatnonzero(ok))
+    qa, pb, grp = np.concatenate(qa), np.concatenate(pb), np.concatenate(grp)
+    npair = np.bincount(grp, minlength=ci.size)
+    # a point is tried again only when more trusted points see it than last time
+    fresh = npair > tried[ci, cj]
+    tried[ci, cj] = np.maximum(tried[ci, cj], npair)
+    keep = fresh[grp] & (npair[grp] >= MIN_PAIRS)
+    if not keep.any():
+        return None
+    return ci, cj, qa[keep], pb[keep], grp[keep]
+
+
+def _ring_lags(ctx: _Absorb, z, qa, pb, grp):
+    """Each candidate's lag and margin by the tall-window consensus of its pairs
+    (:func:`horizon._kernels_globalsurf.group_scores`, one candidate a group); the
+    march's own position (lag 0) stands unless the best lag leads it by
+    :data:`horizon.faults.MARCH_MARGIN`."""
+    from . import _kernels_globalsurf as KG
+    from .faults import MARCH_MARGIN
+
+    nx = z.shape[1]
+    max_lag = ctx.max_lag
+    gid = np.unique(grp, return_inverse=True)[1]
+    # every trace once: both ends of all pairs gathered together
+    pts = np.concatenate([qa, pb])
+    uniq, inv = np.unique(pts[:, 0] * nx + pts[:, 1], return_inverse=True)
+    traces, valid = ctx.gather(uniq // nx, uniq % nx)
+    ng = int(gid.max()) + 1
+    score = np.zeros((ng, 2 * max_lag + 1))
+    count = np.zeros((ng, 2 * max_lag + 1), np.int64)
+    KG.group_scores(np.ascontiguousarray(traces, np.float64), np.ascontiguousarray(valid),
+                    inv[:qa.shape[0]].astype(np.int64),
+                    z[qa[:, 0], qa[:, 1]].astype(np.float64),
+                    inv[qa.shape[0]:].astype(np.int64),
+                    z[pb[:, 0], pb[:, 1]].astype(np.float64),
+                    gid.astype(np.int64), ctx.halves, max_lag, score, count)
+    lag, margin, best = best_lags(score, count, max_lag, ctx.sep)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        at0 = score[:, max_lag] / np.maximum(count[:, max_lag], 1)
+    hold = (count[:, max_lag] > 0) & np.isfinite(best) & (best - at0 < MARCH_MARGIN)
+    lag[hold] = 0.0
+    return lag, margin
+
+
+def _absorb_place(ctx: _Absorb, z, pi, pj, lag):
+    """The new positions of the accepted candidates: moved by ``lag`` and snapped to the
+    seed patch's waveform within ``ctx.radius`` (:func:`horizon._repick.match_reference`;
+    the moved position where it finds none); those that leave the trace are dropped.
+    Returns ``(pi, pj, new)``."""
+    from ._repick import match_reference
+
+    pred = z[pi, pj] + lag
+    new = pred.copy()
+    if ctx.ref is not None:
+        tr, vv = ctx.gather(pi, pj)
+        tr = np.where(vv != 0, tr, 0.0)[:, None, :]
+        pos, _ncc = match_reference(tr, np.arange(pi.size), np.zeros(pi.size, np.int64),
+                                    pred, ctx.ref, ctx.radius)
+        new = np.where(np.isfinite(pos), pos, pred)
+    inside = (new >= 0) & (new <= ctx.ns - 1)
+    return pi[inside], pj[inside], new[inside]
 
 
 #: Rounds of :func:`repair_outliers` (each fixes the outer ring of a wrong cluster)

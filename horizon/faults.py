@@ -473,7 +473,6 @@ def _next_break(cx: _Cross, run: dict, cand: np.ndarray, k_from: int, g_max: int
 def _gated_decide(cx: _Cross, run: dict, ka: int, kb: int) -> Jump | None:
     """The entry gate, then the consensus, at the break between steps ``ka`` and ``kb``:
     the jump decided (``info["credible"]`` set), or None where the march stands."""
-    data, valid, t_seed, y_seed, halves, max_lag, p, retrace, snap = cx
     d = run["direction"]
     n = run["n_pts"]
     # the entry gate: is this break a fault at all? Only a credible one goes
@@ -483,13 +482,11 @@ def _gated_decide(cx: _Cross, run: dict, ka: int, kb: int) -> Jump | None:
     # noise, flagged (the consensus would take a throw from noise)
     gate = _gate(cx, run, d, ka) if GATE else None
     if gate is None or gate.credible:
-        j = _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p,
-                    retrace, snap)
+        j = _decide(cx, run, d, ka)
     elif PUT_BACK_LAG > 0 and gate.coherence >= GATE_COHERENCE:
         # coherent, but no throw: at most a slip of the march, which the
         # consensus over a few lags may put back (it cannot take a throw)
-        j = _decide(data, valid, run, t_seed, y_seed, d, ka, PUT_BACK_LAG, halves,
-                    p, retrace, snap)
+        j = _decide(cx._replace(max_lag=PUT_BACK_LAG), run, d, ka)
     else:
         j = None
         if NOISE_FLAG and not gate.coherence >= GATE_COHERENCE and kb <= n:
@@ -804,8 +801,10 @@ def _far_pick(data, valid, run, near, t_seed: int, d: int, ka: int, kb: int, L1:
     return kb, tb, far_y, y_b
 
 
-def _decide(data, valid, run, t_seed, y_seed, d, ka, max_lag, halves, p, retrace, snap):
-    """The consensus at a break after step ``ka`` of ``run``; splice and report."""
+def _decide(cx: _Cross, run: dict, d: int, ka: int) -> Jump | None:
+    """The consensus at a break after step ``ka`` of ``run`` (direction ``d``), over lags
+    up to ``cx.max_lag``; splice and report."""
+    data, valid, t_seed, y_seed, halves, max_lag, p, retrace, snap = cx
     pos = run["pos"]
     n = run["n_pts"]
     near = _near_side(run, t_seed, y_seed, d, ka)

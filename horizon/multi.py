@@ -374,54 +374,17 @@ def trace_surfaces(volume, seeds, *, params=None, event="auto", names=None,
     seed_stack = check_seed_stack(seed_stack)
     seeds, plist, names = _check_surfaces_args(seeds, params, event, names, min_separation,
                                                max_dip)
-    H = len(seeds)
     arr, g, seeds_idx, _events, on_event = _resolve_seeds(volume, seeds, plist,
                                                           int(seed_stack))
-    # a seed whose own trace puts the event elsewhere than its neighbourhood does is
-    # handed to the tracer on the nearest trace that agrees (seed_on_event)
-    seeds = list(seeds)
-    seeds_moved = []
-    for k, mv in enumerate(on_event):
-        i0, j0, s1 = seeds_idx[k]
-        if mv is None or (mv[:2] == (i0, j0) and abs(mv[2] - s1) <= 0.5):
-            seeds_moved.append(None)
-            continue
-        from .tracing.march import _snap_event
-
-        row = np.nan_to_num(np.asarray(arr[mv[0], mv[1]], dtype=np.float64))
-        seeds[k] = mv
-        seeds_idx[k] = (mv[0], mv[1], float(_snap_event(row, mv[2],
-                                                        plist[k].replace(event=_events[k]))))
-        seeds_moved.append([mv[0] - i0, mv[1] - j0, round(mv[2] - s1, 3)])
+    seeds, seeds_moved = _seeds_on_event(arr, seeds, seeds_idx, on_event, plist, _events)
     check_seed_order(g, seeds_idx, min_separation=float(min_separation),
                      max_dip=float(max_dip),
                      max_jump=float(max(p.max_jump for p in plist)))
     t_check = time.perf_counter()
-    single = []
-    # the work that is the same for every horizon (the input array, trace statistics,
-    # validity, the amplitude scale) is done once, by the first horizon's call
-    shared: dict = {"input": (arr, g)}
-    try:
-        for k, (seed, p) in enumerate(zip(seeds, plist)):
-            single.append(trace_surface(volume, seed, params=p,
-                                        agree_fraction=agree_fraction, _shared=shared,
-                                        **kwargs))
-            if progress is not None:
-                progress(k + 1, H)
-    finally:
-        if shared.get("pool") is not None:
-            shared["pool"].shutdown(wait=True)
+    single = _trace_each(volume, seeds, plist, arr, g, agree_fraction, progress, kwargs)
     t_trace = time.perf_counter()
-    events_final = [s.event for s in single]
-    allowed = _allowed_traces(arr, g, kwargs)
-    finite = bool(np.isfinite(arr).all())
-    vol = arr if finite else np.nan_to_num(arr)
-    Z, C, F, info = joint_step(vol, single, events_final, allowed=allowed,
-                               min_separation=float(min_separation),
-                               agree_fraction=agree_fraction, radius=int(isochron_radius),
-                               rounds=int(rounds) if joint else 0)
-    valid_arr = arr if finite else np.where(np.isfinite(arr), arr, np.nan)
-    final = [_rebuild(s, vol, Z[k], C[k], F[k], valid_arr) for k, s in enumerate(single)]
+    final, info = _joint(arr, g, single, kwargs, float(min_separation), agree_fraction,
+                         int(isochron_radius), int(rounds) if joint else 0)
     t_end = time.perf_counter()
     info.update(seconds=t_end - t0, seconds_check=t_check - t0,
                 seconds_trace=t_trace - t_check, seconds_joint=t_end - t_trace,
@@ -434,6 +397,65 @@ def trace_surfaces(volume, seeds, *, params=None, event="auto", names=None,
         for name, s in zip(names, final):
             recorder.log_surface(volume, s, name=f"surface_{name}")
     return res
+
+
+def _seeds_on_event(arr, seeds, seeds_idx, on_event, plist, events):
+    """The seeds handed to the tracer, and ``info["seeds_moved"]``: a seed whose own
+    trace puts the event elsewhere than its neighbourhood does (``on_event``, from
+    :func:`seed_on_event`) moves to the nearest trace that agrees, snapped to its event
+    there; ``seeds_idx`` is updated in place (the order check reads the moved seeds)."""
+    seeds = list(seeds)
+    seeds_moved = []
+    for k, mv in enumerate(on_event):
+        i0, j0, s1 = seeds_idx[k]
+        if mv is None or (mv[:2] == (i0, j0) and abs(mv[2] - s1) <= 0.5):
+            seeds_moved.append(None)
+            continue
+        from .tracing.march import _snap_event
+
+        row = np.nan_to_num(np.asarray(arr[mv[0], mv[1]], dtype=np.float64))
+        seeds[k] = mv
+        seeds_idx[k] = (mv[0], mv[1], float(_snap_event(row, mv[2],
+                                                        plist[k].replace(event=events[k]))))
+        seeds_moved.append([mv[0] - i0, mv[1] - j0, round(mv[2] - s1, 3)])
+    return seeds, seeds_moved
+
+
+def _trace_each(volume, seeds, plist, arr, g, agree_fraction, progress, kwargs) -> list:
+    """Every horizon traced alone (:func:`trace_surface`), top first."""
+    single = []
+    # the work that is the same for every horizon (the input array, trace statistics,
+    # validity, the amplitude scale) is done once, by the first horizon's call
+    shared: dict = {"input": (arr, g)}
+    try:
+        for k, (seed, p) in enumerate(zip(seeds, plist)):
+            single.append(trace_surface(volume, seed, params=p,
+                                        agree_fraction=agree_fraction, _shared=shared,
+                                        **kwargs))
+            if progress is not None:
+                progress(k + 1, len(seeds))
+    finally:
+        # the first call may have started a worker pool that the others reused
+        if shared.get("pool") is not None:
+            shared["pool"].shutdown(wait=True)
+    return single
+
+
+def _joint(arr, g, single, kwargs, min_separation, agree_fraction, radius, rounds):
+    """The joint step over the horizons traced alone (:func:`joint_step`; ``rounds`` 0:
+    only the order enforced), each rebuilt on its final surface: ``(final, info)``."""
+    events_final = [s.event for s in single]
+    allowed = _allowed_traces(arr, g, kwargs)
+    # the joint step reads NaN-free amplitudes; the rebuild's validity keeps the NaNs
+    finite = bool(np.isfinite(arr).all())
+    vol = arr if finite else np.nan_to_num(arr)
+    Z, C, F, info = joint_step(vol, single, events_final, allowed=allowed,
+                               min_separation=min_separation,
+                               agree_fraction=agree_fraction, radius=radius,
+                               rounds=rounds)
+    valid_arr = arr if finite else np.where(np.isfinite(arr), arr, np.nan)
+    final = [_rebuild(s, vol, Z[k], C[k], F[k], valid_arr) for k, s in enumerate(single)]
+    return final, info
 
 
 def _check_surfaces_args(seeds, params, event, names, min_separation, max_dip):

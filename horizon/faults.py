@@ -804,7 +804,7 @@ def _far_pick(data, valid, run, near, t_seed: int, d: int, ka: int, kb: int, L1:
 def _decide(cx: _Cross, run: dict, d: int, ka: int) -> Jump | None:
     """The consensus at a break after step ``ka`` of ``run`` (direction ``d``), over lags
     up to ``cx.max_lag``; splice and report."""
-    data, valid, t_seed, y_seed, halves, max_lag, p, retrace, snap = cx
+    data, valid, t_seed, y_seed, halves, max_lag, p, _retrace, snap = cx  # retrace: _apply_crossing
     pos = run["pos"]
     n = run["n_pts"]
     near = _near_side(run, t_seed, y_seed, d, ka)
@@ -876,6 +876,37 @@ def _decide(cx: _Cross, run: dict, d: int, ka: int) -> Jump | None:
         march_ok, split, L2 = FP._plane_overrides(plane, run, m_lag, kb, L1, L2, L_m, split,
                                                   march_ok, max_lag)
     ka0 = ka  # the near trend's origin
+    ka, retraced, throw = _apply_crossing(cx, run, near, ka, far, far_steps, n, march_ok,
+                                          throw)
+    fl = run["flags"]
+    fl[kb] |= FLAG_JUMP
+    if split:
+        # the far side rests on a guess between the candidates: every point past it
+        # says so
+        fl[kb] |= FLAG_SUSPECT
+        fl[kb: run["n_pts"] + 1] |= FLAG_SPLIT
+    info = _jump_info(t_seed, d, ka0, plane, rmargin if rel is not None else None)
+    return Jump(position=t_seed + d * 0.5 * (ka + kb), zone=(t_seed + d * ka, tb),
+                throw=throw, margin=margin, split=split,
+                candidates=(float(L1), float(L2)), retraced=retraced, direction=d,
+                info=info)
+
+
+def _apply_crossing(cx: _Cross, run: dict, near, ka: int, far, far_steps, n: int,
+                    march_ok: bool, throw: float):
+    """Carry out the crossing :func:`_decide` chose at the break after step ``ka``:
+    ``far`` = ``(kb, tb, far_y, y_b)`` of :func:`_far_pick`, ``n`` the run's length
+    before it. Where the march is wrong the far side is traced again from ``(tb, y_b)``
+    and spliced in, the zone filled by a straight line; where it stands its points are
+    kept, the zone flagged, and the throw read from its last traced far step. Returns
+    ``(ka, retraced, throw)``: ``ka`` the zone's start (moved on by :func:`_zone_start`
+    when :data:`LOCALISE`)."""
+    t_seed, p = cx.t_seed, cx.p
+    d = run["direction"]
+    kb, tb, _far_y, y_b = far
+    pos = run["pos"]
+    last = cx.data.shape[0] - 1 if d > 0 else 0
+    ka0 = ka  # the near trend's origin
     if LOCALISE:
         ka = _zone_start(run, near, ka, kb)
     retraced = False
@@ -883,7 +914,7 @@ def _decide(cx: _Cross, run: dict, d: int, ka: int) -> Jump | None:
         last_step = abs(last - t_seed)
         if p.max_length is not None:
             last_step = min(last_step, p.max_length)
-        new = retrace(tb, y_b, d, last_step - kb, near.slope)
+        new = cx.retrace(tb, y_b, d, last_step - kb, near.slope)
         _splice(run, new, kb, p)
         retraced = True
         _fill_zone(run, ka, kb, p)
@@ -897,24 +928,20 @@ def _decide(cx: _Cross, run: dict, d: int, ka: int) -> Jump | None:
         t_fit = _throw_between(run, near, ka0, ka, kb)
         if np.isfinite(t_fit):
             throw = t_fit
-    fl = run["flags"]
-    fl[kb] |= FLAG_JUMP
-    if split:
-        # the far side rests on a guess between the candidates: every point past it
-        # says so
-        fl[kb] |= FLAG_SUSPECT
-        fl[kb: run["n_pts"] + 1] |= FLAG_SPLIT
+    return ka, retraced, throw
+
+
+def _jump_info(t_seed: int, d: int, ka0: int, plane, vote_margin) -> dict:
+    """``Jump.info`` of :func:`_decide`: the plane view's reading where it was consulted
+    (it replaces the rest), else the relative vote margin where one was used."""
     info = {}
-    if rel is not None:
-        info["vote_margin"] = float(rmargin)
+    if vote_margin is not None:
+        info["vote_margin"] = float(vote_margin)
     if plane is not None:
         info = {"plane_step": t_seed + d * (ka0 + plane.s0), "plane_dip": plane.dip,
                 "plane_strength": plane.strength, "plane_throw": plane.L1,
                 "plane_margin": plane.margin}
-    return Jump(position=t_seed + d * 0.5 * (ka + kb), zone=(t_seed + d * ka, tb),
-                throw=throw, margin=margin, split=split,
-                candidates=(float(L1), float(L2)), retraced=retraced, direction=d,
-                info=info)
+    return info
 
 
 def _splice(run: dict, new: dict, kb: int, p) -> None:

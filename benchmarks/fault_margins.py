@@ -36,9 +36,9 @@ def choose_seed(h, *a, **k):
         ST["cid"] = ST.get("cid", 0) + 1
     return out
 
-def decide(data, valid, run, t_seed, y_seed, d, *a, **k):
-    ST["td"] = (t_seed, d)
-    return _dc(data, valid, run, t_seed, y_seed, d, *a, **k)
+def decide(cx, run, d, ka):
+    ST["td"] = (cx.t_seed, d)
+    return _dc(cx, run, d, ka)
 
 def consensus(per, far_steps, ka, span, max_lag, power):
     out = _cs(per, far_steps, ka, span, max_lag, power)

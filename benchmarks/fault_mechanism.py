@@ -66,11 +66,11 @@ def _install():
     cf, gs, vote, decide = (faults.cross_faults, faults_global.global_step, faults._vote,
                             faults._decide)
 
-    def cross_faults(data, valid, runs, t_seed, y_seed, p, retrace, snap):
+    def cross_faults(data, valid, runs, t_seed, y_seed, p, retrace, snap, **kw):
         _rec.clear()
         _rec.update(votes=[], n_along=data.shape[0], t_seed=t_seed)
         _rec["march"] = _path(runs, t_seed, data.shape[0])
-        out = cf(data, valid, runs, t_seed, y_seed, p, retrace, snap)
+        out = cf(data, valid, runs, t_seed, y_seed, p, retrace, snap, **kw)
         _rec["cons"] = _path(runs, t_seed, data.shape[0])
         return out
 
@@ -86,8 +86,8 @@ def _install():
                                              "near": near, "vote": v, "max_lag": max_lag})
         return v, per
 
-    def _decide(data, valid, run, t_seed, y_seed, d, ka, *a):
-        j = decide(data, valid, run, t_seed, y_seed, d, ka, *a)
+    def _decide(cx, run, d, ka):
+        j = decide(cx, run, d, ka)
         if _rec.get("votes") and _rec["votes"][-1]["ka"] == ka and \
                 _rec["votes"][-1]["d"] == d:
             _rec["votes"][-1]["jump"] = j

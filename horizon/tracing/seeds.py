@@ -75,6 +75,110 @@ def _read_block(arr, sl) -> np.ndarray:
     return np.nan_to_num(np.asarray(blk, dtype=np.float64))
 
 
+def _gather(arr, i0: int, j0: int, radius: int):
+    """The block of traces within ``radius`` of the seed (float64), the seed's position
+    in it and which of its traces are live (not all zero)."""
+    # clipped at the volume's start (a negative start would wrap round); the seed's
+    # index in the block is then offset by that clipped start
+    sl = (slice(max(i0 - radius, 0), i0 + radius + 1),
+          slice(max(j0 - radius, 0), j0 + radius + 1))
+    blk = _read_block(arr, sl)
+    live = np.any(blk != 0, axis=2)
+    return blk, i0 - sl[0].start, j0 - sl[1].start, live
+
+
+def _align_and_stack(blk, live, bi0: int, bj0: int, s0: float, period: float):
+    """Every live trace aligned to the seed trace around ``s0`` and summed.
+
+    Returns the stack (in the seed trace's frame, shape ``(n_samples,)``) and the
+    traces that aligned, ``(di, dj, lag)`` relative to the seed (the seed itself at
+    lag 0 included).
+    """
+    # half a period either way: wide enough to hold the event's lobe, narrow enough
+    # that the correlation sees only it (and at least a few samples on short periods)
+    half = max(round(period / 2), 3)
+    search = max(round(period / 2), 2)
+    ns = blk.shape[2]
+    a = blk[bi0, bj0]
+    t = np.arange(ns, dtype=np.float64)
+    stack = np.zeros(ns)
+    cands = []
+    for bi in range(blk.shape[0]):
+        for bj in range(blk.shape[1]):
+            if not live[bi, bj]:
+                continue
+            lag = _lag_ncc(a, blk[bi, bj], s0, half, search)
+            # a trace the correlation cannot align (ends, flat window) would smear
+            # the stack: left out of both the stack and the candidates
+            if not np.isfinite(lag):
+                continue
+            stack += np.interp(t + lag, t, blk[bi, bj])
+            cands.append((bi - bi0, bj - bj0, lag))
+    return stack, cands
+
+
+def _lag_plane(cands):
+    """The plane ``lag = c0 + c1 di + c2 dj`` of the neighbours' lags, or None (fewer
+    than 3 neighbours aligned)."""
+    # the seed trace is left out: its lag is 0 by construction and would pull the
+    # plane onto the very displacement it is meant to measure
+    others = np.array([c for c in cands if c[:2] != (0, 0)], dtype=np.float64)
+    if others.shape[0] < 3:
+        return None
+    # one pass without lags more than a sample off: where the seed trace's own event
+    # is displaced (noise), the plane's value at the seed, ``c0``, says by how much
+    # (a section has dj = 0 throughout: lstsq gives the line, c2 = 0)
+    G = np.column_stack([np.ones(others.shape[0]), others[:, 0], others[:, 1]])
+    coef = np.linalg.lstsq(G, others[:, 2], rcond=None)[0]
+    keep = np.abs(G @ coef - others[:, 2]) <= 1.0
+    if keep.sum() >= 3:
+        coef = np.linalg.lstsq(G[keep], others[keep, 2], rcond=None)[0]
+    return coef
+
+
+def _stacked_event(stack, s0: float, c: float, period: float, event: str):
+    """The sample (seed trace's frame) of the stack's extremum of ``event``'s polarity
+    nearest the user's sample on the trend, within half a period; None if there is
+    none."""
+    from scipy.interpolate import CubicSpline
+
+    ns = stack.size
+    t = np.arange(ns, dtype=np.float64)
+    sgn = 1.0 if event == "peak" else -1.0
+    # the stack is in the seed trace's frame; the user's sample is on the event's
+    # trend, so it sits at s0 - c there. Half a period keeps to the user's lobe (the
+    # next one of that polarity is a period away); the grid is 1/40 sample
+    x = np.arange(max(s0 - c - period / 2, 1.0), min(s0 - c + period / 2, ns - 2.0), 0.025)
+    if x.size < 3:
+        return None
+    v = sgn * CubicSpline(t, stack)(x)
+    # local maxima of the signed stack that are of the right polarity (> 0): the
+    # nearest one wins, never a farther stronger one
+    ext = np.flatnonzero((v[1:-1] >= v[:-2]) & (v[1:-1] >= v[2:]) & (v[1:-1] > 0)) + 1
+    if ext.size == 0:
+        return None
+    return float(x[ext[np.argmin(np.abs(x[ext] - (s0 - c)))]])
+
+
+def _nearest_agreeing(cands, coef, e: float, tol: float, snap):
+    """The first trace, nearest the seed first, whose own snap lands within ``tol``
+    samples of the event there: ``(di, dj, sample)`` or None."""
+    # nearest by Chebyshev then Manhattan distance (then index, for a fixed order), so
+    # the seed moves as little as it can; the user's trace (0, 0), when it aligned, is tried
+    # first
+    order = sorted(((max(abs(di), abs(dj)), abs(di) + abs(dj), int(di), int(dj))
+                    for di, dj, _ in cands))
+    for _d, _m, di, dj in order:
+        # the event on that trace: the stacked event carried along the lag plane
+        et = e + float(coef[0] + coef[1] * di + coef[2] * dj)
+        got = snap(di, dj, et)
+        # the tracer snaps its seed itself: starting where that snap agrees with the
+        # event is what makes it start on the event
+        if abs(got - et) <= tol:
+            return di, dj, et
+    return None
+
+
 def seed_on_event(arr, i0: int, j0: int, s0: float, p, *, radius: int = SEED_STACK,
                   tol: float = SEED_TOL,
                   snap: Callable[[int, int, float], float] | None = None):
@@ -113,69 +217,32 @@ def seed_on_event(arr, i0: int, j0: int, s0: float, p, *, radius: int = SEED_STA
         The seed (index units), or None where the neighbourhood has no such event or
         no trace agrees (the user's seed is then used as given).
     """
-    from scipy.interpolate import CubicSpline
-
     from .march import _snap_event
     from .surface_prep import dominant_period
 
-    ns = arr.shape[2]
-    sl = (slice(max(i0 - radius, 0), i0 + radius + 1),
-          slice(max(j0 - radius, 0), j0 + radius + 1))
-    blk = _read_block(arr, sl)
-    bi0, bj0 = i0 - sl[0].start, j0 - sl[1].start
-    live = np.any(blk != 0, axis=2)
+    # stage 1: the neighbourhood, read only around the seed
+    blk, bi0, bj0, live = _gather(arr, i0, j0, radius)
     if not live[bi0, bj0]:
         return None
+    # stage 2: the stacked event. Aligning the neighbours on the seed trace and
+    # stacking them averages the noise out of the event's shape, and the plane of
+    # their lags says where the event's trend crosses the seed trace
     period = float(dominant_period(blk, live, bi0, bj0, s0))
-    half = max(round(period / 2), 3)
-    search = max(round(period / 2), 2)
-    a = blk[bi0, bj0]
-    t = np.arange(ns, dtype=np.float64)
-    stack = np.zeros(ns)
-    cands = []
-    for bi in range(blk.shape[0]):
-        for bj in range(blk.shape[1]):
-            if not live[bi, bj]:
-                continue
-            lag = _lag_ncc(a, blk[bi, bj], s0, half, search)
-            if not np.isfinite(lag):
-                continue
-            stack += np.interp(t + lag, t, blk[bi, bj])
-            cands.append((bi - bi0, bj - bj0, lag))
-    others = np.array([c for c in cands if c[:2] != (0, 0)], dtype=np.float64)
-    if others.shape[0] < 3:
+    stack, cands = _align_and_stack(blk, live, bi0, bj0, s0, period)
+    coef = _lag_plane(cands)
+    if coef is None:
         return None
-    # the event's trend over the neighbours (a plane of their lags to the seed trace,
-    # one pass without lags more than a sample off): where the seed trace's own event
-    # is displaced (noise), the plane's value at the seed, ``c``, says by how much
-    # (a section has dj = 0 throughout: lstsq gives the line, coef[2] = 0)
-    G = np.column_stack([np.ones(others.shape[0]), others[:, 0], others[:, 1]])
-    coef = np.linalg.lstsq(G, others[:, 2], rcond=None)[0]
-    keep = np.abs(G @ coef - others[:, 2]) <= 1.0
-    if keep.sum() >= 3:
-        coef = np.linalg.lstsq(G[keep], others[keep, 2], rcond=None)[0]
-    c = float(coef[0])
-    sgn = 1.0 if p.event == "peak" else -1.0
-    # the stack is in the seed trace's frame; the user's sample is on the event's trend
-    x = np.arange(max(s0 - c - period / 2, 1.0), min(s0 - c + period / 2, ns - 2.0), 0.025)
-    if x.size < 3:
+    e = _stacked_event(stack, s0, float(coef[0]), period, p.event)
+    if e is None:
         return None
-    v = sgn * CubicSpline(t, stack)(x)
-    ext = np.flatnonzero((v[1:-1] >= v[:-2]) & (v[1:-1] >= v[2:]) & (v[1:-1] > 0)) + 1
-    if ext.size == 0:
+    # stage 3: the placement on the nearest trace whose own snap agrees with the event
+    if snap is None:
+        def snap(di, dj, y):
+            return _snap_event(blk[bi0 + di, bj0 + dj], y, p)
+    got = _nearest_agreeing(cands, coef, e, tol, snap)
+    if got is None:
         return None
-    e = float(x[ext[np.argmin(np.abs(x[ext] - (s0 - c)))]])
-    order = sorted(((max(abs(di), abs(dj)), abs(di) + abs(dj), int(di), int(dj))
-                    for di, dj, _ in cands))
-    for _d, _m, di, dj in order:
-        et = e + float(coef[0] + coef[1] * di + coef[2] * dj)
-        if snap is None:
-            got = _snap_event(blk[bi0 + di, bj0 + dj], et, p)
-        else:
-            got = snap(di, dj, et)
-        if abs(got - et) <= tol:
-            return i0 + di, j0 + dj, et
-    return None
+    return i0 + got[0], j0 + got[1], got[2]
 
 
 def place_seed(arr, i0: int, j0: int, s0: float, p, seed_stack: int = SEED_STACK,

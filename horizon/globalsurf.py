@@ -1088,8 +1088,8 @@ def _group_lags(z, gather, labels, use, period, allowed_steps=None):
     hold = (count[:, max_lag] > 0) & np.isfinite(best) & (best - at0 < MARCH_MARGIN)
     lag[hold] = 0.0
     if SHORT_CHECK != "off":
-        lag, margin = _short_check(traces, valid, ta, ya, tb, yb, group, ng, max_lag, sep,
-                                   lag, margin, ns)
+        pairs = _PairWindows(traces, valid, ta, ya, tb, yb, group, ng, max_lag, sep, ns)
+        lag, margin = _short_check(pairs, lag, margin)
     key = lo * (int(max(lo.max(), hi.max())) + 1) + hi
     if BORDER_WEIGHT:
         # the whole common border of the patch pair (both kinds of pairs)
@@ -1124,7 +1124,28 @@ SHORT_CHECK = "drop"
 SHORT_HALVES = (10,)
 
 
-def _short_check(traces, valid, ta, ya, tb, yb, group, ng, max_lag, sep, lag, margin, ns):
+class _PairWindows(NamedTuple):
+    """The straddling trace pairs of :func:`_group_lags` as its window votes read them:
+    the gathered ``traces`` (n_traces, n_samples) and their ``valid`` mask, each pair's
+    trace indices ``ta``/``tb`` and event samples ``ya``/``yb`` (n_pairs,), its
+    ``group`` (n_pairs,) of ``ng`` groups, the consensus ``max_lag`` and lag separation
+    ``sep`` (samples) of :func:`best_lags`, and the trace length ``ns``. One bundle so a
+    second vote (:func:`_short_check`) scores exactly the pairs the first one did."""
+
+    traces: np.ndarray
+    valid: np.ndarray
+    ta: np.ndarray
+    ya: np.ndarray
+    tb: np.ndarray
+    yb: np.ndarray
+    group: np.ndarray
+    ng: int
+    max_lag: int
+    sep: float
+    ns: int
+
+
+def _short_check(pairs: _PairWindows, lag, margin):
     """The patch-pair lags checked by short windows: ``(lag, margin)``.
 
     Next to a dipping fault plane the tall windows of a trace pair straddle it: the
@@ -1137,16 +1158,19 @@ def _short_check(traces, valid, ta, ya, tb, yb, group, ng, max_lag, sep, lag, ma
     at least :data:`SPLIT_MARGIN`) keeps it, with the short windows' margin; with
     ``SHORT_CHECK == "drop"`` (the default) any other disagreement leaves the group out
     of the solve (lag NaN), so that the patch takes its offset from the groups that
-    agree. ``lag``, ``margin``: the tall windows' votes (n_groups,); returns copies.
+    agree. ``pairs``: the pairs the tall windows scored; ``lag``, ``margin``: the tall
+    windows' votes (n_groups,); returns copies.
     """
     from . import _kernels_globalsurf as KG
 
+    ns, ng, max_lag, sep = pairs.ns, pairs.ng, pairs.max_lag, pairs.sep
     halves = np.array([h for h in SHORT_HALVES if 2 * h + 1 <= ns] or [max((ns - 1) // 8, 1)],
                       np.int64)
     score = np.zeros((ng, 2 * max_lag + 1))
     count = np.zeros((ng, 2 * max_lag + 1), np.int64)
-    KG.group_scores(np.ascontiguousarray(traces, np.float64), np.ascontiguousarray(valid),
-                    ta, ya, tb, yb, group, halves, max_lag, score, count)
+    KG.group_scores(np.ascontiguousarray(pairs.traces, np.float64),
+                    np.ascontiguousarray(pairs.valid), pairs.ta, pairs.ya, pairs.tb, pairs.yb,
+                    pairs.group, halves, max_lag, score, count)
     slag, smargin, _ = best_lags(score, count, max_lag, sep)
     with np.errstate(invalid="ignore"):
         apart = np.isfinite(lag) & np.isfinite(slag) & (np.abs(lag - slag) >= sep)

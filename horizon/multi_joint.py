@@ -24,6 +24,10 @@ from .surface import (
 
 FLAG_NEIGHBOUR = _names.FLAG_NEIGHBOUR
 
+#: Protect only the data-connected points that are also trusted (confidence >=
+#: ``c_min``, unflagged)
+PROTECT_TRUSTED = False
+
 
 # ----------------------------------------------------------------------------------
 # joint step
@@ -177,6 +181,12 @@ class JointSettings(NamedTuple):
     pairs : bool
         The rounds of neighbour-pair re-picks (False: only the offsets, the vote and
         the order).
+    protect : bool
+        Points of a horizon joined to its seed by steps its data allow
+        (:func:`data_connected`) are not moved by the neighbours (only the order is
+        enforced there): across a dipping fault the isochron between two right
+        horizons steps where one of them has crossed the fault and the other not yet,
+        and its extrapolation would move right points by the throw.
     """
 
     min_separation: float
@@ -194,6 +204,7 @@ class JointSettings(NamedTuple):
     offset_passes: int = 1
     offset_kw: dict | None = None
     pairs: bool = True
+    protect: bool = True
 
 
 def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
@@ -227,6 +238,9 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
         st = st._replace(dev_fraction=0.5 * st.agree_fraction)
     H = len(surfaces)
     hz, info = _joint_start(vol, surfaces, st.c_min)
+    keep = None
+    if st.protect and H >= 2 and st.rounds > 0:
+        keep = _Protected(hz, [_protected(vol, s, allowed, st) for s in surfaces])
     anchors = st.anchors
     if anchors is None:
         anchors = [tuple(int(v) for v in s.seed_index[:2]) for s in surfaces[:-1]]
@@ -247,8 +261,196 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
         info["rounds"] = rnd + 1
         if changed == 0:
             break
+    if keep is not None:
+        info["protected_restored"], info["moves_refused"] = keep.restore(hz, vol)
     info["removed_for_order"] = _enforce_order(hz.Z, hz.C, hz.F, st.min_separation)
     return hz.Z, hz.C, hz.F, info
+
+
+def data_connected(vol: np.ndarray, z: np.ndarray, allowed: np.ndarray,
+                   seed: tuple[int, int], tol: float) -> np.ndarray:
+    """The points of a surface joined to its seed by steps its data allow.
+
+    A step of at most ``tol`` samples whose lag-0 tall-window correlation is not cut
+    (:func:`horizon.globalsurf.data_cuts`: below a fraction of the surface's median,
+    in lines of such steps) keeps the march on one reflector; the patch of the seed
+    under those cuts (:func:`horizon.globalsurf.patch_labels`) is what the march and
+    the data agree on. A cycle skip, or a flat march across a fault, is a cut step or
+    a step larger than ``tol``, and leaves the seed's patch.
+
+    Parameters
+    ----------
+    vol : ndarray of shape (n_il, n_xl, n_samples)
+    z : ndarray of shape (n_il, n_xl)
+        Positions (samples), NaN where untraced.
+    allowed : ndarray of bool of shape (n_il, n_xl)
+        Traces whose samples may be read.
+    seed : (int, int)
+    tol : float
+        Largest step inside a patch (samples).
+
+    Returns
+    -------
+    ndarray of bool, shape of ``z``
+    """
+    from .globalsurf import CUT_SPREAD, TraceGatherer, data_cuts, patch_labels
+
+    z = np.asarray(z, np.float64)
+    if not np.isfinite(z[seed]):
+        return np.zeros(z.shape, bool)
+    gather = TraceGatherer(np.asarray(vol), None, np.asarray(allowed, bool))
+    keep_d, keep_r, _level = data_cuts(z, gather, CUT_SPREAD)
+    lab, _n = patch_labels(z, float(tol), keep_d, keep_r)
+    return (lab == lab[seed]) & (lab >= 0)
+
+
+#: Half height (samples) of the tall windows that check the joint step's moves against
+#: the protected points nearby (:func:`_check_moves`), and how far along the lines
+#: (traces) such a point is looked for
+CHECK_HALF = 30
+CHECK_REACH = 8
+#: Check the joint step's moves of the points that are not protected (False: only the
+#: protected points are put back)
+CHECK_MOVES = True
+
+
+def window_ncc(vol: np.ndarray, ia, ja, za, ib, jb, zb, half: int) -> np.ndarray:
+    """Lag-0 correlation of tall windows: trace ``(ia, ja)`` around ``za`` against trace
+    ``(ib, jb)`` around ``zb``.
+
+    Pearson correlation of the ``2 half + 1`` samples centred at each (fractional)
+    position, linearly interpolated -- the value of :func:`horizon._kernels_faults.
+    lag_ncc` at lag 0 where both windows lie inside the traces. NaN where a window
+    leaves its trace, a position is NaN, or a window is flat.
+
+    Parameters
+    ----------
+    vol : ndarray of shape (n_il, n_xl, n_samples)
+    ia, ja, ib, jb : ndarray of int, shape (n,)
+    za, zb : ndarray of float, shape (n,)
+        Window centres (samples).
+    half : int
+
+    Returns
+    -------
+    ndarray of float, shape (n,)
+    """
+    ns = vol.shape[2]
+    grid = np.arange(-half, half + 1, dtype=np.float64)
+    out = np.full(np.size(za), np.nan)
+    za = np.asarray(za, np.float64)
+    zb = np.asarray(zb, np.float64)
+    with np.errstate(invalid="ignore"):
+        ok = (np.isfinite(za) & np.isfinite(zb) & (za - half >= 0) & (za + half <= ns - 1)
+              & (zb - half >= 0) & (zb + half <= ns - 1))
+    if not ok.any():
+        return out
+
+    def windows(i, j, z):
+        pos = z[:, None] + grid[None, :]
+        k = np.clip(np.floor(pos).astype(np.int64), 0, ns - 2)
+        u = pos - k
+        tr = np.asarray(vol[i, j], dtype=np.float64)
+        rows = np.arange(tr.shape[0])[:, None]
+        w = (1 - u) * tr[rows, k] + u * tr[rows, k + 1]
+        return w - w.mean(axis=1, keepdims=True)
+
+    a = windows(np.asarray(ia)[ok], np.asarray(ja)[ok], za[ok])
+    b = windows(np.asarray(ib)[ok], np.asarray(jb)[ok], zb[ok])
+    den = np.sqrt(np.sum(a * a, axis=1) * np.sum(b * b, axis=1))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out[ok] = np.where(den > 0, np.sum(a * b, axis=1) / den, np.nan)
+    return out
+
+
+def _check_moves(vol, z_new, z_old, anchor, ii, jj, half=CHECK_HALF, reach=CHECK_REACH):
+    """Which moves ``z_old -> z_new`` at points ``(ii, jj)`` the data accept.
+
+    Along the iline and the xline, both ways, the nearest ``anchor`` point (at most
+    ``reach`` traces away) is a witness: the tall window (``2 half + 1`` samples:
+    several reflectors, so a throw or a cycle is told apart) of the moved trace at its
+    new position must correlate with the witnesses' windows at least as well, on
+    average, as at its old one. A point with no witness keeps its move.
+
+    Returns
+    -------
+    ndarray of bool, shape (n,)
+    """
+    ni, nx = z_new.shape
+    n = ii.size
+    s_new = np.zeros(n)
+    s_old = np.zeros(n)
+    cnt = np.zeros(n)
+    for di, dj in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+        found = np.zeros(n, bool)
+        wi = np.zeros(n, np.int64)
+        wj = np.zeros(n, np.int64)
+        for d in range(1, reach + 1):
+            ti, tj = ii + d * di, jj + d * dj
+            inside = (ti >= 0) & (ti < ni) & (tj >= 0) & (tj < nx)
+            hit = np.zeros(n, bool)
+            hit[inside] = anchor[ti[inside], tj[inside]]
+            new_hit = hit & ~found
+            wi[new_hit], wj[new_hit] = ti[new_hit], tj[new_hit]
+            found |= hit
+        if not found.any():
+            continue
+        f = np.flatnonzero(found)
+        zw = z_old[wi[f], wj[f]]
+        cn = window_ncc(vol, ii[f], jj[f], z_new[ii[f], jj[f]], wi[f], wj[f], zw, half)
+        co = window_ncc(vol, ii[f], jj[f], z_old[ii[f], jj[f]], wi[f], wj[f], zw, half)
+        both = np.isfinite(cn) & np.isfinite(co)
+        s_new[f[both]] += cn[both]
+        s_old[f[both]] += co[both]
+        cnt[f[both]] += 1
+    return (cnt == 0) | (s_new >= s_old)
+
+
+def _protected(vol, s: Surface, allowed, st: JointSettings) -> np.ndarray:
+    """The points of ``s`` the joint step must not move: joined to the seed by steps
+    the data allow (:func:`data_connected`), and trusted with :data:`PROTECT_TRUSTED`."""
+    m = data_connected(vol, s.sample_index, allowed,
+                       tuple(int(v) for v in s.seed_index[:2]),
+                       st.agree_fraction * s.period)
+    if PROTECT_TRUSTED:
+        m &= _trusted(s, st.c_min)
+    return m
+
+
+class _Protected:
+    """The points the joint step must not move (:func:`data_connected` per horizon),
+    and the horizons as traced."""
+
+    def __init__(self, hz: Horizons, masks):
+        self.mask = np.stack(masks)
+        self.Z = hz.Z.copy()
+        self.C = hz.C.copy()
+        self.F = hz.F.copy()
+
+    def restore(self, hz: Horizons, vol: np.ndarray) -> tuple[list, list]:
+        """Put the protected points back, and undo the other moves the data refuse
+        (:func:`_check_moves`, the protected points the witnesses); per horizon the
+        numbers of both."""
+        m = self.mask
+        with np.errstate(invalid="ignore"):
+            moved = np.isfinite(self.Z) & np.isfinite(hz.Z) & (np.abs(hz.Z - self.Z) > 0.5)
+        restored = [int(v) for v in (m & moved).sum(axis=(1, 2))]
+        hz.Z[m] = self.Z[m]
+        hz.C[m] = self.C[m]
+        hz.F[m] = self.F[m]
+        refused = []
+        for k in range(hz.Z.shape[0]):
+            ii, jj = np.nonzero(moved[k] & ~m[k])
+            if not ii.size or not CHECK_MOVES:
+                refused.append(0)
+                continue
+            ok = _check_moves(vol, hz.Z[k], self.Z[k], m[k], ii, jj, half=CHECK_HALF)
+            bi, bj = ii[~ok], jj[~ok]
+            hz.Z[k][bi, bj] = self.Z[k][bi, bj]
+            hz.C[k][bi, bj] = self.C[k][bi, bj]
+            hz.F[k][bi, bj] = self.F[k][bi, bj]
+            refused.append(int(bi.size))
+        return restored, refused
 
 
 def _joint_start(vol, surfaces, c_min) -> tuple[Horizons, dict]:

@@ -35,7 +35,15 @@ seed's trace does not shift the whole horizon.
    match, and not where that breaks its other isochron.
 3. Where one horizon is traced and its neighbour is not (it stopped at a fault, a
    noisy patch), the neighbour is filled the same way.
-4. Finally the order is enforced: wherever two horizons still come closer than
+4. Across faults the isochron does not hold: where a fault dips, one horizon has
+   crossed it and its neighbour not yet, and between the two the isochron of two right
+   horizons is off by the throw. So the points of a horizon joined to its seed by
+   steps its own data allow (:func:`horizon.multi_joint.data_connected`: the seed's
+   patch under the tall-window cuts of the global step) are put back where the stages
+   above moved them, and every other move is kept only where the tall window of the
+   moved trace at its new place matches those points nearby at least as well as at
+   its old place (``info["protected_restored"]``, ``info["moves_refused"]``).
+5. Finally the order is enforced: wherever two horizons still come closer than
    ``min_separation`` the less confident point is removed, so the result never has a
    crossing or a contact.
 
@@ -84,8 +92,8 @@ class Surfaces:
         The horizons as traced alone (before the joint step), for comparison.
     info : dict
         Timings and counts of the joint step (``offset_patches``, ``offset_moved``,
-        ``voted``, ``vote_filled``, ``repicked``, ``filled``, ``removed_for_order``; per
-        horizon), and ``seeds_moved`` (per seed, see ``trace_surfaces(seed_stack=)``).
+        ``voted``, ``vote_filled``, ``repicked``, ``filled``, ``protected_restored``,
+        ``moves_refused``, ``removed_for_order``; per horizon), and ``seeds_moved`` (per seed, see ``trace_surfaces(seed_stack=)``).
     """
 
     surfaces: list[Surface]

@@ -25,7 +25,10 @@ from .surface import (
 FLAG_NEIGHBOUR = _names.FLAG_NEIGHBOUR
 
 #: Protect only the data-connected points that are also trusted (confidence >=
-#: ``c_min``, unflagged)
+#: ``c_min``, unflagged). Off: measured on the development volumes
+#: (``benchmarks/multi_horizon.py --dev``, realistic ``horizon.synthetic``; faulted seeds
+#: 5-7, plain seed 5; 17 horizons, same traced surfaces) P1 min / mean 0.403 / 0.852
+#: against 0.364 / 0.861 (the joint step before the protection: 0.451 / 0.848)
 PROTECT_TRUSTED = False
 
 
@@ -212,8 +215,10 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
     """Re-pick uncertain points of neighbouring horizons from the isochron prior.
 
     In turn: the joint patch offsets (:func:`joint_offsets`), the stack's vote
-    (:func:`stack_vote`), rounds of neighbour-pair re-picks from their isochron, and
-    the order (never cross, never touch).
+    (:func:`stack_vote`), rounds of neighbour-pair re-picks from their isochron, the
+    protection (``protect``: data-connected points put back, other moves checked by
+    tall windows against them, :func:`_check_moves`), and the order (never cross,
+    never touch).
 
     Parameters
     ----------
@@ -310,7 +315,9 @@ def data_connected(vol: np.ndarray, z: np.ndarray, allowed: np.ndarray,
 CHECK_HALF = 30
 CHECK_REACH = 8
 #: Check the joint step's moves of the points that are not protected (False: only the
-#: protected points are put back)
+#: protected points are put back). Measured as for :data:`PROTECT_TRUSTED`: 0.364 /
+#: 0.861 against 0.375 / 0.860 without the check (half height 15: the same; reach 4:
+#: the same)
 CHECK_MOVES = True
 
 

@@ -42,7 +42,9 @@ seed's trace does not shift the whole horizon.
    patch under the tall-window cuts of the global step) are put back where the stages
    above moved them, and every other move is kept only where the tall window of the
    moved trace at its new place matches those points nearby at least as well as at
-   its old place (``info["protected_restored"]``, ``info["moves_refused"]``).
+   its old place (``info["protected_restored"]``, ``info["moves_refused"]``; a refused
+   point keeps its pick, flagged :data:`horizon._names.FLAG_SPLIT`: the neighbours
+   and the data disagree there).
 5. Finally the order is enforced: wherever two horizons still come closer than
    ``min_separation`` the less confident point is removed, so the result never has a
    crossing or a contact.

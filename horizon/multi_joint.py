@@ -23,6 +23,7 @@ from .surface import (
 )
 
 FLAG_NEIGHBOUR = _names.FLAG_NEIGHBOUR
+FLAG_SPLIT = _names.FLAG_SPLIT
 
 #: Protect only the data-connected points that are also trusted (confidence >=
 #: ``c_min``, unflagged). Off: measured on the development volumes
@@ -436,8 +437,9 @@ class _Protected:
 
     def restore(self, hz: Horizons, vol: np.ndarray) -> tuple[list, list]:
         """Put the protected points back, and undo the other moves the data refuse
-        (:func:`_check_moves`, the protected points the witnesses); per horizon the
-        numbers of both."""
+        (:func:`_check_moves`, the protected points the witnesses; those points keep
+        their pick, flagged :data:`horizon._names.FLAG_SPLIT`: the neighbours and the
+        data disagree); per horizon the numbers of both."""
         m = self.mask
         with np.errstate(invalid="ignore"):
             moved = np.isfinite(self.Z) & np.isfinite(hz.Z) & (np.abs(hz.Z - self.Z) > 0.5)
@@ -455,7 +457,8 @@ class _Protected:
             bi, bj = ii[~ok], jj[~ok]
             hz.Z[k][bi, bj] = self.Z[k][bi, bj]
             hz.C[k][bi, bj] = self.C[k][bi, bj]
-            hz.F[k][bi, bj] = self.F[k][bi, bj]
+            # the neighbours and the data disagree here: the pick stays, flagged split
+            hz.F[k][bi, bj] = self.F[k][bi, bj] | FLAG_SPLIT
             refused.append(int(bi.size))
         return restored, refused
 

@@ -64,8 +64,9 @@ def test_right_horizons_are_not_moved_across_a_dipping_fault(seed, kind, throw):
     Z0, _, _, _ = run(False)
     wrong_before = np.abs(Z0[1] - H[1])[fin] > 1.0
     assert wrong_before.mean() > 0.04  # the fixture shows the harm
-    Z, _, _, info = run(True)
+    Z, _, F, info = run(True)
     assert np.mean(np.abs(Z[1] - H[1])[fin] <= 1.0) >= 0.99
+    assert not ((F[0] & MJ.FLAG_SPLIT) != 0).any()
     assert np.all(np.diff(Z, axis=0)[np.isfinite(np.diff(Z, axis=0))] >= 1.0)
     assert sum(info["protected_restored"]) + sum(info["moves_refused"]) > 0
     # the certain upper horizon stays on its event (re-picks snap by < half a sample)
@@ -149,3 +150,29 @@ def test_check_moves_refuses_a_cycle_and_accepts_the_way_back(layered):
     assert MJ._check_moves(vol, H, z_old, anchor, ii, jj).all()
     # no witness within reach: the move stands
     assert MJ._check_moves(vol, z_new, H, np.zeros(H.shape, bool), ii, jj).all()
+
+
+def test_restore_puts_protected_points_back_and_flags_refused_moves(layered):
+    """Protected points return to their traced values; a move of another point that
+    the tall windows refuse is undone and flagged split, one they accept stays."""
+    v = layered
+    vol = np.asarray(v.data, np.float64)
+    H = v.horizons.astype(float)
+    P = float(v.period_samples)
+    Z = H.copy()
+    Z[1, 6, 6] -= P  # traced a period off (not protected)
+    hz = MJ.Horizons(vol, Z, np.full(Z.shape, 0.5), np.zeros(Z.shape, np.uint16),
+                     [P, P], [None, None])
+    mask = np.ones(Z.shape, bool)
+    mask[1, 6, 6] = mask[1, 12, 12] = False
+    keep = MJ._Protected(hz, list(mask))
+    hz.Z[0, 3, 3] += P  # a protected point moved by the joint step
+    hz.Z[1, 6, 6] = H[1, 6, 6]  # moved back onto its event: the data accept
+    hz.Z[1, 12, 12] += P  # a right point moved a period away: refused
+    restored, refused = keep.restore(hz, vol)
+    assert restored == [1, 0] and refused == [0, 1]
+    assert hz.Z[0, 3, 3] == H[0, 3, 3]
+    assert hz.Z[1, 6, 6] == H[1, 6, 6]
+    assert hz.Z[1, 12, 12] == H[1, 12, 12]
+    split = (hz.F & MJ.FLAG_SPLIT) != 0
+    assert split[1, 12, 12] and split.sum() == 1

@@ -182,7 +182,9 @@ class Surfaces:
         ds.attrs["method"] = ("each horizon traced from its seed; joint step: the stack "
                               "votes (confidence-weighted predictions through the "
                               "isochrons), the isochron prior between neighbours re-picks "
-                              "uncertain points; order enforced (no crossing, no contact)")
+                              "uncertain points; points joined to their seed by steps the "
+                              "data allow are kept, other moves checked by tall windows; "
+                              "order enforced (no crossing, no contact)")
         from ._jsonsafe import json_safe
 
         ds.attrs["info"] = json.dumps(json_safe(self.info))

@@ -11,9 +11,15 @@ the pick. Then, per run of such picks, a summary; and two ceilings:
 * ``pick on its nearest peak`` -- the share within 1 sample if every pick moved to the
   data's nearest peak (within 1.5 samples).
 
+With ``--generator``, the near-miss part on the tuning generator instead: unfaulted
+realistic dev lines (U02, U02L; seeds 0-2, 3 runs; seed at the rounded truth) that the
+tracer holds (P1 >= 0.97) scored against the exact truth and against the truth rounded
+to the sample (a reference quantised as the F3 picks are), and the spread of pick - truth.
+
 Nothing here chooses a number: F3 is reported data.
 
     python benchmarks/f3_mechanism.py [--data DIR] [--seed-xline 775]
+    python benchmarks/f3_mechanism.py --generator
 """
 
 from __future__ import annotations
@@ -46,13 +52,54 @@ def nearest(pk, y):
     return min(pk, key=lambda q: abs(q[0] - y))[0] if pk else float("nan")
 
 
+def generator() -> int:
+    """Exact vs rounded truth on the unfaulted dev lines the tracer holds."""
+    import horizon
+    from benchmarks.realistic_dev import _rng_for, choose_seed, section_case
+
+    acc = {"exact": [0, 0], "rounded": [0, 0]}
+    errs = []
+    for s in (0, 1, 2):
+        for name in ("U02", "U02L"):
+            for i in range(3):
+                sec = section_case(name, s, i)
+                k, (j,) = choose_seed(sec.horizons, sec.fault_share, sec.n_samples,
+                                      _rng_for(s, name + "/seed", i))
+                truth = sec.horizons[k]
+                ok = np.isfinite(truth)
+                c = horizon.trace_curve(sec.to_dataarray(),
+                                        {"xline": int(1000 + j),
+                                         "twt": float(np.round(truth[j])) * 4.0})
+                ds = c.to_dataset()
+                pick = np.full(truth.shape, np.nan)
+                pick[ds["along_index"].values.astype(int)] = ds["across_index"].values
+                e = pick - truth
+                if np.mean(np.abs(e[ok]) <= 1.0) < 0.97:
+                    continue  # a lost line: not a near miss
+                errs.append(e[ok])
+                for key, tr in (("exact", truth), ("rounded", np.round(truth))):
+                    acc[key][0] += int(np.sum(ok & (np.abs(pick - tr) <= 1.0)))
+                    acc[key][1] += int(ok.sum())
+    e = np.concatenate(errs)
+    print(f"{len(errs)} held lines: P1 against the exact truth "
+          f"{acc['exact'][0] / acc['exact'][1]:.4f}, against the rounded truth "
+          f"{acc['rounded'][0] / acc['rounded'][1]:.4f}")
+    print(f"pick - truth: 5-95 % {np.percentile(e, 5):+.2f} .. {np.percentile(e, 95):+.2f}, "
+          f"1-99 % {np.percentile(e, 1):+.2f} .. {np.percentile(e, 99):+.2f} samples")
+    return 0
+
+
 def main() -> int:
     import horizon
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--data", type=Path, default=DEFAULT)
     ap.add_argument("--seed-xline", type=int, default=775)
+    ap.add_argument("--generator", action="store_true",
+                    help="the near misses on the tuning generator (no F3)")
     a = ap.parse_args()
+    if a.generator:
+        return generator()
     sgy, csv = a.data / "f3_inline362.sgy", a.data / "f3_il362_bounding_horizons.csv"
     if not sgy.exists() or not csv.exists():
         print(f"F3 inline files not found in {a.data}; pass --data DIR", file=sys.stderr)

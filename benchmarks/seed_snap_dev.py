@@ -7,7 +7,9 @@ sparse ``horizon.synthetic`` sections at sigma 0.5:
 * ``highest`` -- the tracer's snap (:func:`horizon.kernels.curve.snap_event`): the
   highest value of the polarity within +-2 samples of the user's sample;
 * ``nearest`` -- the extremum of the polarity nearest the user's sample (within +-2);
-* ``stacked`` -- ``seed_stack=2`` (:mod:`horizon.tracing.seeds`), then the tracer's snap.
+* ``stacked`` -- ``seed_stack=2`` (:mod:`horizon.tracing.seeds`), then the tracer's snap;
+* ``interior`` -- the highest *local* extremum of the polarity within +-2 (never the
+  edge of the reach, where a steep flank is highest; the sample as given if none).
 
 The user's sample is the truth rounded to the sample (a click) or the truth +-1 sample
 (a sloppy click). Printed per placement: seeds more than 1 sample off at the seed trace,
@@ -30,12 +32,13 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-PLACEMENTS = ("highest", "nearest", "stacked")
+PLACEMENTS = ("highest", "nearest", "stacked", "interior")
 
 
-def nearest_extremum(row, y, sign, reach=2.0):
+def nearest_extremum(row, y, sign, reach=2.0, highest=False):
     """The extremum of ``sign`` (+1 peak, -1 trough) of the cubic spline of ``row``
-    nearest ``y`` within ``reach`` samples (``y`` where there is none)."""
+    nearest ``y`` (``highest``: the highest one) within ``reach`` samples (``y`` where
+    there is none)."""
     from scipy.interpolate import CubicSpline
 
     n = row.size
@@ -48,6 +51,8 @@ def nearest_extremum(row, y, sign, reach=2.0):
     ext = np.flatnonzero((v[1:-1] >= v[:-2]) & (v[1:-1] >= v[2:])) + 1
     if ext.size == 0:
         return y
+    if highest:
+        return float(x[ext[np.argmax(v[ext])]])
     return float(x[ext[np.argmin(np.abs(x[ext] - y))]])
 
 
@@ -57,7 +62,7 @@ def seed_snap(mode):
     import horizon.surface as S
     import horizon.trace as T
 
-    if mode != "nearest":
+    if mode not in ("nearest", "interior"):
         yield
         return
     orig_ref, orig_snap, orig_surf = T._seed_reference, T._snap_event, S._snap_event
@@ -66,7 +71,8 @@ def seed_snap(mode):
         if p.event not in ("peak", "trough"):
             return orig_snap(row, y, p)
         return nearest_extremum(np.asarray(row, float), float(y),
-                                1.0 if p.event == "peak" else -1.0)
+                                1.0 if p.event == "peak" else -1.0,
+                                highest=mode == "interior")
 
     def seed_reference(c, p):
         T._snap_event = snap
@@ -137,7 +143,8 @@ def run(seeds, n, cases, sparse_n, offsets):
                 mv = c.info.get("seed_moved")
                 ts = j + (0 if mv is None else int(mv[0]))
                 rows.append({"name": name, "off": off, "mode": mode, "truth": truth,
-                             "pick": pick, "ts": ts, "j": j, "clean": clean, "event": sign})
+                             "pick": pick, "ts": ts, "j": j, "clean": clean, "event": sign,
+                             "y_user": y_user})
     return rows
 
 
@@ -184,8 +191,8 @@ def _paired(rows):
         by.setdefault((r["name"], r["off"]), {})[r["mode"]] = (se, float(np.mean(e[ok] <= 1)))
     print("\n| pair | seeds where only A's seed is within 1 | P1 A | P1 B | A better / worse |")
     print("|---|---|---|---|---|")
-    for a_, b_ in (("nearest", "highest"), ("stacked", "highest"), ("highest", "nearest"),
-                   ("highest", "stacked")):
+    others = [m for m in PLACEMENTS if m != "highest"]
+    for a_, b_ in [(m, "highest") for m in others] + [("highest", m) for m in others]:
         sel = [v for v in by.values() if v[a_][0] <= 1.0 < v[b_][0]]
         if not sel:
             print(f"| {a_} vs {b_} | 0 | - | - | - |")
@@ -197,7 +204,7 @@ def _paired(rows):
     print("\n| A vs highest, every seed | seeds | A better / worse (P1 by > 0.01) | mean P1 "
           "change | of the wrong points, share on lines whose seed is within 1 (A) |")
     print("|---|---|---|---|---|")
-    for a_ in ("nearest", "stacked", "highest"):
+    for a_ in PLACEMENTS:
         v = list(by.values())
         d = np.array([x[a_][1] - x["highest"][1] for x in v])
         print(f"| {a_} | {len(v)} | {int(np.sum(d > 0.01))} / {int(np.sum(d < -0.01))} | "
@@ -237,8 +244,9 @@ def _summary(rows, key):
         return int((ok & (e <= 1.0)).sum()), int(ok.sum())
 
     print(f"\n| placement | seeds > 1 off | seeds > 0.5 off | P1 | P1 within 10 tr | "
-          f"P1 beyond 20 tr | bad seeds: line > 1 off | ({key})")
-    print("|---|---|---|---|---|---|---|")
+          f"P1 beyond 20 tr | bad seeds: line > 1 off | seed 2 samples from the user's | "
+          f"({key})")
+    print("|---|---|---|---|---|---|---|---|")
     for mode in PLACEMENTS:
         rr = [r for r in rows if r["mode"] == mode]
         se = np.array([abs(r["pick"][r["ts"]] - r[key][r["ts"]]) for r in rr])
@@ -247,6 +255,9 @@ def _summary(rows, key):
         near = np.array([p1(r, d <= 10) for r, d in zip(rr, idx)]).sum(0)
         far = np.array([p1(r, d > 20) for r, d in zip(rr, idx)]).sum(0)
         bad = [r for r, e in zip(rr, se) if e > 1.0]
+        # the seed at the edge of the +-2 reach: a steep flank's end, no extremum
+        edge = sum(1 for r in rr if "y_user" in r and r["ts"] == r["j"]
+                   and abs(r["pick"][r["ts"]] - r["y_user"]) >= 1.95)
         if bad:
             bt = np.array([p1(r) for r in bad]).sum(0)
             persist = f"{1 - bt[0] / max(bt[1], 1):.3f} ({len(bad)})"
@@ -254,21 +265,24 @@ def _summary(rows, key):
             persist = "- (0)"
         print(f"| {mode} | {int(np.sum(se > 1.0))} | {int(np.sum(se > 0.5))} | "
               f"{tot[0] / tot[1]:.4f} | {near[0] / near[1]:.4f} | {far[0] / far[1]:.4f} "
-              f"| {persist} |")
+              f"| {persist} | {edge} |")
 
 
 def main():
+    global PLACEMENTS
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="0,1")
     ap.add_argument("--n", type=int, default=3)
     ap.add_argument("--cases", default="U02,U05,U02L,F05,R12,F19")
     ap.add_argument("--sparse", type=int, default=4, help="sparse sigma-0.5 sections per seed")
     ap.add_argument("--offsets", default="round,1,-1")
+    ap.add_argument("--modes", default=",".join(PLACEMENTS))
     ap.add_argument("--verbose", action="store_true")
     ap.add_argument("--volumes", default="", help="volume cases, e.g. V0,VT20 (n=1 each)")
     a = ap.parse_args()
     seeds = [int(x) for x in a.seeds.split(",")]
     offsets = [o if o == "round" else float(o) for o in a.offsets.split(",")]
+    PLACEMENTS = tuple(a.modes.split(","))
     rows = run(seeds, a.n, a.cases.split(","), a.sparse, offsets)
     for r in rows:
         r["truth_ext"] = _shifted_truth(r["truth"], r["clean"], r["event"])

@@ -9,7 +9,9 @@ sparse ``horizon.synthetic`` sections at sigma 0.5:
 * ``nearest`` -- the extremum of the polarity nearest the user's sample (within +-2);
 * ``stacked`` -- ``seed_stack=2`` (:mod:`horizon.tracing.seeds`), then the tracer's snap;
 * ``interior`` -- the highest *local* extremum of the polarity within +-2 (never the
-  edge of the reach, where a steep flank is highest; the sample as given if none).
+  edge of the reach, where a steep flank is highest; the sample as given if none);
+* ``edge`` -- the tracer's snap, except where it lands on the edge of its reach: there
+  the highest local extremum inside the reach (the kernel's own B-spline), if any.
 
 The user's sample is the truth rounded to the sample (a click) or the truth +-1 sample
 (a sloppy click). Printed per placement: seeds more than 1 sample off at the seed trace,
@@ -32,7 +34,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-PLACEMENTS = ("highest", "nearest", "stacked", "interior")
+PLACEMENTS = ("highest", "nearest", "stacked", "interior", "edge")
 
 
 def nearest_extremum(row, y, sign, reach=2.0, highest=False):
@@ -56,13 +58,29 @@ def nearest_extremum(row, y, sign, reach=2.0, highest=False):
     return float(x[ext[np.argmin(np.abs(x[ext] - y))]])
 
 
+def edge_snap(row, y, p, snap):
+    """``snap(row, y, p)`` unless it is at the edge of its +-2 reach; there the highest
+    interior local maximum of the signed B-spline value on the same 1/40 grid."""
+    from horizon.kernels.bspline import interp
+
+    s1 = snap(row, y, p)
+    if abs(s1 - y) < 2.0 - 0.03:
+        return s1
+    sgn = 1.0 if p.event == "peak" else -1.0
+    x = y - 2.0 + 0.025 * np.arange(161)
+    x = x[(x >= 0) & (x <= row.size - 1)]
+    v = np.array([sgn * interp(row, float(xx), max(p.spline_degree, 1))[0] for xx in x])
+    ext = np.flatnonzero((v[1:-1] > v[:-2]) & (v[1:-1] >= v[2:])) + 1
+    return float(x[ext[np.argmax(v[ext])]]) if ext.size else s1
+
+
 @contextlib.contextmanager
 def seed_snap(mode):
     """Within the block, :func:`horizon.trace_curve` snaps its seed by ``mode``."""
     import horizon.surface as S
     import horizon.trace as T
 
-    if mode not in ("nearest", "interior"):
+    if mode not in ("nearest", "interior", "edge"):
         yield
         return
     orig_ref, orig_snap, orig_surf = T._seed_reference, T._snap_event, S._snap_event
@@ -70,6 +88,8 @@ def seed_snap(mode):
     def snap(row, y, p):
         if p.event not in ("peak", "trough"):
             return orig_snap(row, y, p)
+        if mode == "edge":
+            return edge_snap(np.asarray(row, float), float(y), p, orig_snap)
         return nearest_extremum(np.asarray(row, float), float(y),
                                 1.0 if p.event == "peak" else -1.0,
                                 highest=mode == "interior")

@@ -69,3 +69,21 @@ def test_f3_peaks_are_the_spline_maxima():
     assert [round(p, 1) for p, _ in pk] == [20.3, 28.3]
     assert FM.nearest(pk, 25.0) == pytest.approx(28.3, abs=0.05)
     assert np.isnan(FM.nearest([], 3.0))
+
+
+def test_edge_snap_moves_only_a_seed_on_the_reach_edge():
+    import horizon
+    from horizon.tracing.march import _snap_event
+
+    row = _row()
+    p = horizon.TraceParams.seismic(event="peak")
+    # the strong lobe's flank is highest at the edge of +-2 from 51.5: the weak peak
+    # inside the reach is taken instead
+    assert _snap_event(row, 51.5, p) == pytest.approx(53.5, abs=0.01)
+    assert SS.edge_snap(row, 51.5, p, _snap_event) == pytest.approx(50.0, abs=0.1)
+    # an interior highest value is left as the tracer's snap has it
+    s = _snap_event(row, 49.5, p)
+    assert abs(s - 49.5) < 1.5 and SS.edge_snap(row, 49.5, p, _snap_event) == s
+    # a flank with no extremum inside: the edge stays
+    ramp = np.arange(100.0)
+    assert SS.edge_snap(ramp, 40.0, p, _snap_event) == _snap_event(ramp, 40.0, p)

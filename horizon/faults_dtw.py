@@ -1,0 +1,117 @@
+"""The dynamic-warping view of the fault consensus: many trace pairs across the zone vote.
+
+One trace pair warped across a fault picks a shift one cycle away on about half of
+the pairs of a real fault (issue 11); the right shift wins when pairs at several
+distances across the zone vote. :func:`warp_view` warps every near trace (before the
+zone) against every far trace (past it, several distances) with the strain-limited
+dynamic warping of :func:`horizon._kernels_dtw.pair_warp_scores`; each pair votes for
+its best shift at the event, weighted by its margin (its best score minus its best
+score at a shift more than 2 samples away: a pair that cannot tell two cycles apart
+barely votes). The vote's lead over the best other throw is the view's margin.
+:func:`horizon.faults._decide` consults it at credible breaks (:data:`USE`).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from .sectionsolve import best_two
+
+#: How the view enters the consensus (:func:`horizon.faults._decide`): "off", or "vote"
+USE = "off"
+#: Strain limit 1/K of the warping (the shift changes by 1 sample every K samples)
+K = 2
+#: Window half heights (samples): several reflectors at once
+HALVES = (30, 45)
+#: Near traces: steps back from the last trusted one
+NEAR_STEPS = (0, 2, 4, 8)
+#: Far traces: steps past the last trusted one (those within the vote's span)
+FAR_STEPS = (3, 5, 8, 11, 14, 18, 22, 28, 34, 40)
+#: A pair's vote spreads over its best shift +-SPREAD samples
+SPREAD = 1
+#: Weight of a far trace: (distance / span) ** POWER
+POWER = 1.0
+#: Least vote margin (share of the votes) for the view to be sure
+SURE = 0.25
+
+
+class WarpView(NamedTuple):
+    """The warping view at a break: ``score`` the vote per lag (-max_lag..max_lag, a
+    share of the total weight), ``L1``/``L2`` the best and the best other throw (more
+    than 2 samples away), ``margin`` the share of the votes between them, ``lags`` /
+    ``margins`` (n_near, n_far) each pair's own best shift and margin (NaN: no score),
+    ``far_steps`` the far steps used."""
+
+    score: np.ndarray
+    L1: int
+    L2: int
+    margin: float
+    lags: np.ndarray
+    margins: np.ndarray
+    far_steps: np.ndarray
+
+
+def pair_shifts(scores: np.ndarray, max_lag: int):
+    """Each pair's best shift and margin from its score curve: ``scores`` (..., 2
+    max_lag + 1) -> (lags, margins) of shape ``scores.shape[:-1]``, NaN where a pair has
+    no score; the margin is 1 + best where there is no other local maximum."""
+    flat = scores.reshape(-1, scores.shape[-1])
+    lags = np.full(flat.shape[0], np.nan)
+    marg = np.full(flat.shape[0], np.nan)
+    for r in range(flat.shape[0]):
+        if not np.isfinite(flat[r]).any():
+            continue
+        L1, s1, _L2, s2 = best_two(flat[r], max_lag)
+        lags[r] = L1
+        marg[r] = s1 - s2 if np.isfinite(s2) else s1 + 1.0
+    return lags.reshape(scores.shape[:-1]), marg.reshape(scores.shape[:-1])
+
+
+def vote(lags, margins, weights, max_lag: int, spread: int = SPREAD):
+    """The margin-weighted vote of the pairs: (score per lag as a share of the total
+    weight, L1, L2, margin). ``weights`` broadcasts against ``lags`` (n_near, n_far)."""
+    nl = 2 * max_lag + 1
+    w = np.broadcast_to(weights, lags.shape) * np.nan_to_num(np.clip(margins, 0, None))
+    ok = np.isfinite(lags) & (w > 0)
+    score = np.zeros(nl)
+    for L, wi in zip(lags[ok].astype(int), w[ok]):
+        lo, hi = max(L - spread, -max_lag), min(L + spread, max_lag)
+        score[lo + max_lag: hi + max_lag + 1] += wi
+    tot = float(w[ok].sum())
+    if tot <= 0:
+        return None
+    score /= tot
+    L1, s1, L2, s2 = best_two(score, max_lag)
+    return score, L1, L2, float(s1 - max(s2, 0.0))
+
+
+def warp_view(data, valid, pos, t_seed: int, d: int, ka: int, y_a: float, slope: float,
+              span: int, max_lag: int) -> WarpView | None:
+    """The warping view of the break after step ``ka`` of a run (direction ``d``, path
+    ``pos`` per step) with near trend ``y_a + slope * (step - ka)``: near traces
+    :data:`NEAR_STEPS` back, far traces :data:`FAR_STEPS` on (within ``span`` and the
+    section); None when there is nothing to vote with."""
+    from . import _kernels_dtw as KD
+
+    n_along = data.shape[0]
+    nsteps = [ka - s for s in NEAR_STEPS if ka - s >= 0 and np.isfinite(pos[ka - s])]
+    fs = np.asarray([f for f in FAR_STEPS if f <= span and
+                     0 <= t_seed + d * (ka + f) < n_along], np.int64)
+    if not nsteps or fs.size == 0:
+        return None
+    near_t = np.asarray([t_seed + d * s for s in nsteps], np.int64)
+    near_y = np.asarray([float(pos[s]) for s in nsteps])
+    far_t = (t_seed + d * (ka + fs)).astype(np.int64)
+    far_y = y_a + slope * fs.astype(float)
+    out = np.empty((near_t.size, far_t.size, 2 * max_lag + 1))
+    KD.pair_warp_scores(data, valid, near_t, near_y, far_t, far_y,
+                        np.asarray(HALVES, np.int64), int(max_lag), int(K), out)
+    lags, marg = pair_shifts(out, max_lag)
+    w = (fs / float(max(fs.max(), 1))) ** POWER
+    got = vote(lags, marg, w[None, :], max_lag)
+    if got is None:
+        return None
+    score, L1, L2, margin = got
+    return WarpView(score, int(L1), int(L2), margin, lags, marg, fs)

@@ -1,0 +1,72 @@
+"""The warping view of the fault consensus: kernel against its NumPy twin, a shift that
+varies with depth, the vote of many pairs, and a faulted section."""
+
+import numpy as np
+import pytest
+
+from horizon import _kernels_dtw as KD
+from horizon import faults_dtw as FD
+from horizon.reference.dtw import dtw_through_ref, pair_warp_scores_ref
+
+
+@pytest.mark.parametrize("k", [1, 2, 3])
+def test_pair_warp_scores_match_reference(k):
+    rng = np.random.default_rng(10 + k)
+    d = rng.standard_normal((14, 90))
+    v = np.ones(d.shape, np.uint8)
+    v[5, 30:36] = 0  # a gap in one far trace
+    near_t, near_y = np.array([0, 2, 3]), np.array([44.0, 41.3, 46.0])
+    far_t, far_y = np.array([5, 9, 13]), np.array([40.5, 47.0, 8.0])  # the last near the top
+    halves, L = np.array([6, 11]), 7
+    out = np.empty((3, 3, 2 * L + 1))
+    KD.pair_warp_scores(d, v, near_t, near_y, far_t, far_y, halves, L, k, out)
+    ref = pair_warp_scores_ref(d, v, near_t, near_y, far_t, far_y, halves, L, k)
+    np.testing.assert_array_equal(np.isnan(out), np.isnan(ref))
+    np.testing.assert_allclose(out, ref, atol=1e-10, equal_nan=True)
+    assert np.isfinite(out).any()
+
+
+def _wavelet_trace(rng, n):
+    return np.convolve(rng.standard_normal(n), np.hanning(5), "same")
+
+
+def test_warping_recovers_a_shift_that_varies_with_depth():
+    # far trace = near trace shifted by 14 samples at the top, ramping to 6 at the bottom
+    # (slope 1/10 < strain 1/2): the event in the middle lands 9 below; a rigid lag cannot
+    # fit the whole window, the warping follows it
+    rng = np.random.default_rng(3)
+    n = 260
+    src = _wavelet_trace(rng, n)
+    y0, half, L = 130.0, 40, 20
+    z = np.arange(n, dtype=float)
+    shift = 10.0 - (z - y0) / 10.0  # 14 at z = 90, 10 at 130, 6 at 170
+    far = np.interp(z - shift, z, src)
+    data = np.vstack([src, far])
+    valid = np.ones(data.shape, np.uint8)
+    out = np.empty((1, 1, 2 * L + 1))
+    KD.pair_warp_scores(data, valid, np.array([0]), np.array([y0]), np.array([1]),
+                        np.array([y0]), np.array([half]), L, 2, out)
+    lags, marg = FD.pair_shifts(out, L)
+    # the event (source sample y0) shows on the far trace where z - shift(z) = y0
+    want = np.interp(0.0, z - shift, z) - y0  # 9.09
+    assert abs(lags[0, 0] - want) <= 0.5
+    assert marg[0, 0] > 0.05
+    # the plain-NumPy twin agrees on the score curve
+    wa = data[0, int(y0) - half: int(y0) + half + 1]
+    wb = data[1, int(y0) - half - L: int(y0) + half + L + 1]
+    np.testing.assert_allclose(out[0, 0], dtw_through_ref(wa, wb, half, 2, L), atol=1e-10)
+
+
+def test_vote_of_many_pairs_outweighs_wrong_ones():
+    # 6 pairs say 12 with clear margins, 3 say -7 (one cycle off) with small ones
+    lags = np.array([[12, 12, 12, -7, 13, 12, -7, 11, -7]], float)
+    marg = np.array([[0.3, 0.2, 0.3, 0.05, 0.2, 0.1, 0.05, 0.2, 0.05]])
+    score, L1, L2, m = FD.vote(lags, marg, np.ones((1, 9)), 20)
+    assert abs(L1 - 12) <= 1
+    assert abs(L2 - (-7)) <= 1
+    assert 0.5 < m <= 1.0
+    # the same split evenly: no margin
+    lags = np.array([[12, 12, -7, -7]], float)
+    marg = np.full((1, 4), 0.2)
+    _s, _L1, _L2, m = FD.vote(lags, marg, np.ones((1, 4)), 20)
+    assert m == pytest.approx(0.0)

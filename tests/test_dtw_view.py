@@ -48,7 +48,7 @@ def test_warping_recovers_a_shift_that_varies_with_depth():
                         np.array([y0]), np.array([half]), L, 2, out)
     lags, marg = FD.pair_shifts(out, L)
     # the event (source sample y0) shows on the far trace where z - shift(z) = y0
-    want = np.interp(0.0, z - shift, z) - y0  # 9.09
+    want = np.interp(y0, z - shift, z) - y0  # 9.09
     assert abs(lags[0, 0] - want) <= 0.5
     assert marg[0, 0] > 0.05
     # the plain-NumPy twin agrees on the score curve

@@ -103,20 +103,33 @@ def evaluate(votes, cfg):
                          v["span"], v["max_lag"])
         _fs, _sc, L1, L2, margin = v["vote"][:5]
         Lt = v["Lt"]
+        comb = []
+        for wt in WEIGHTS:
+            if w is None:
+                comb.append(L1)
+            else:
+                FD.WEIGHT = wt
+                comb.append(FD.combine(v["vote"][1], w, v["max_lag"])[1])
         rows.append((Lt, L1, margin, np.nan if w is None else w.L1,
-                     np.nan if w is None else w.margin, np.nan if w is None else w.L2))
+                     np.nan if w is None else w.margin, np.nan if w is None else w.L2,
+                     *comb))
     return np.array(rows, float)
 
 
+WEIGHTS = (0.25, 0.5, 1.0, 2.0)
+
+
 def report(r, name):
-    Lt, Ln, mn, Lw, mw, L2w = r.T
+    Lt, Ln, mn, Lw, mw, L2w = r.T[:6]
+    comb = " ".join(f"w{wt} {np.mean(np.abs(r[:, 6 + i] - Lt) <= 1.5):.3f}"
+                    for i, wt in enumerate(WEIGHTS))
     big = np.abs(Lt) >= 2
     nok = np.abs(Ln - Lt) <= 1.5
     wok = np.abs(Lw - Lt) <= 1.5
     print(f"{name}: breaks {len(r)} (throw>=2: {big.sum()})  ncc right {nok.mean():.3f} "
           f"({nok[big].mean():.3f})  dtw right {wok.mean():.3f} ({wok[big].mean():.3f})  "
           f"ncc ok/dtw ok {np.sum(nok & wok)}  ncc only {np.sum(nok & ~wok)}  "
-          f"dtw only {np.sum(~nok & wok)}  neither {np.sum(~nok & ~wok)}")
+          f"dtw only {np.sum(~nok & wok)}  neither {np.sum(~nok & ~wok)}  sum: {comb}")
     for lo, hi in ((0, 0.1), (0.1, 0.25), (0.25, 0.5), (0.5, 9)):
         m = (mw >= lo) & (mw < hi)
         if m.any():
@@ -130,12 +143,21 @@ def main(argv=None):
     ap.add_argument("--n", type=int, default=3)
     ap.add_argument("--cases", default=None)
     ap.add_argument("--grid", default="default")
+    ap.add_argument("--verbose", action="store_true")
+    ap.add_argument("--reuse", action="store_true", help="reuse the votes of a last run")
     a = ap.parse_args(argv)
     from benchmarks import realistic_dev as R
 
     _install()
     names = a.cases.split(",") if a.cases else [k for k, v in R.SECTION_CASES.items() if v[2]]
-    votes = collect([int(s) for s in a.seeds.split(",")], a.n, names)
+    import pickle
+
+    cache = Path(f"/tmp/faults_dtw_dev_{a.seeds}_{a.n}.pkl")
+    if a.reuse and cache.exists():
+        votes = pickle.loads(cache.read_bytes())
+    else:
+        votes = collect([int(s) for s in a.seeds.split(",")], a.n, names)
+        cache.write_bytes(pickle.dumps(votes))
     grids = {
         "default": [{}],
         "k": [{"K": k} for k in (2, 4, 8)],
@@ -146,10 +168,16 @@ def main(argv=None):
     }
     base = dict(K=FD.K, HALVES=FD.HALVES, POWER=FD.POWER, FAR_STEPS=FD.FAR_STEPS,
                 NEAR_STEPS=FD.NEAR_STEPS, SPREAD=FD.SPREAD)
-    for g in a.grid.split(","):
-        for cfg in grids[g]:
+    for g in a.grid.split(";"):
+        for cfg in (grids[g] if g in grids else [eval("dict(" + g + ")")]):
             c = dict(base, **cfg)
-            report(evaluate(votes, c), str(cfg or "default"))
+            r = evaluate(votes, c)
+            report(r, str(cfg or "default"))
+            if a.verbose:
+                for v, row in zip(votes, r):
+                    print(f"      {v['label']} ka {v['ka']} d {v['d']}: true {row[0]:+.1f} "
+                          f"ncc {row[1]:+.0f} ({row[2]:.3f}) dtw {row[3]:+.0f} / {row[5]:+.0f}"
+                          f" ({row[4]:.2f})")
     return 0
 
 

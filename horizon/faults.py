@@ -53,6 +53,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from . import _names
+from . import faults_dtw as FD
 from . import faults_plane as FP
 from .result import FLAG_JUMP, FLAG_SUSPECT
 from .sectionsolve import best_two
@@ -829,6 +830,17 @@ def _decide(cx: _Cross, run: dict, d: int, ka: int) -> Jump | None:
             f0 = _zone_end(per, L1, max_lag, p)
             if f0 is None:
                 return None
+    wv = None
+    if FD.USE != "off" and max_lag > PUT_BACK_LAG:
+        # the warping view: many trace pairs across the zone, each warped (the shift may
+        # change with depth, as across a dipping plane), vote on the throw
+        wv = FD.warp_view(data, valid, pos, t_seed, d, ka, near.y_a, near.slope,
+                          min(p.fault_span, room), max_lag)
+        if wv is not None:
+            score, L1, L2, margin = FD.combine(score, wv, max_lag, margin)
+            f0 = _zone_end(per, L1, max_lag, p)
+            if f0 is None:
+                return None
     # the long vote reads far traces whose trend extrapolation is poor: it overrides the
     # march only when clear
     rel = None
@@ -886,6 +898,8 @@ def _decide(cx: _Cross, run: dict, d: int, ka: int) -> Jump | None:
         fl[kb] |= FLAG_SUSPECT
         fl[kb: run["n_pts"] + 1] |= FLAG_SPLIT
     info = _jump_info(t_seed, d, ka0, plane, rmargin if rel is not None else None)
+    if wv is not None:
+        info.update(warp_throw=float(wv.L1), warp_margin=float(wv.margin))
     return Jump(position=t_seed + d * 0.5 * (ka + kb), zone=(t_seed + d * ka, tb),
                 throw=throw, margin=margin, split=split,
                 candidates=(float(L1), float(L2)), retraced=retraced, direction=d,

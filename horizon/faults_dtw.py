@@ -19,7 +19,8 @@ import numpy as np
 
 from .sectionsolve import best_two
 
-#: How the view enters the consensus (:func:`horizon.faults._decide`): "off", or "vote"
+#: How the view enters the consensus (:func:`horizon.faults._decide`): "off", "sum"
+#: (its vote added to the tall-window score) or "override" (:func:`combine`)
 USE = "off"
 #: Strain limit 1/K of the warping (the shift changes by 1 sample every K samples)
 K = 2
@@ -32,7 +33,7 @@ FAR_STEPS = (3, 5, 8, 11, 14, 18, 22, 28, 34, 40)
 #: A pair's vote spreads over its best shift +-SPREAD samples
 SPREAD = 1
 #: Weight of a far trace: (distance / span) ** POWER
-POWER = 1.0
+POWER = 0.0
 #: Least vote margin (share of the votes) for the view to be sure
 SURE = 0.25
 
@@ -69,9 +70,10 @@ def pair_shifts(scores: np.ndarray, max_lag: int):
     return lags.reshape(scores.shape[:-1]), marg.reshape(scores.shape[:-1])
 
 
-def vote(lags, margins, weights, max_lag: int, spread: int = SPREAD):
+def vote(lags, margins, weights, max_lag: int, spread: int | None = None):
     """The margin-weighted vote of the pairs: (score per lag as a share of the total
     weight, L1, L2, margin). ``weights`` broadcasts against ``lags`` (n_near, n_far)."""
+    spread = SPREAD if spread is None else spread
     nl = 2 * max_lag + 1
     w = np.broadcast_to(weights, lags.shape) * np.nan_to_num(np.clip(margins, 0, None))
     ok = np.isfinite(lags) & (w > 0)
@@ -115,3 +117,31 @@ def warp_view(data, valid, pos, t_seed: int, d: int, ka: int, y_a: float, slope:
         return None
     score, L1, L2, margin = got
     return WarpView(score, int(L1), int(L2), margin, lags, marg, fs)
+
+
+#: Weight of the warping vote against the tall-window NCC score (USE "sum")
+WEIGHT = 0.5
+#: USE "override": the warping vote replaces the NCC score where its margin is
+#: OVERRIDE_SURE or more and the NCC margin below OVERRIDE_NCC
+OVERRIDE_SURE = 0.15
+OVERRIDE_NCC = 0.2
+
+
+def combine(score: np.ndarray, wv: WarpView, max_lag: int, margin: float):
+    """The consensus score with the warping view, by :data:`USE` -> (score, L1, L2,
+    margin) as :func:`horizon.faults._consensus` gives them (``score`` and ``margin``:
+    the tall-window NCC vote's).
+
+    "sum": ``(score + WEIGHT * wv.score) / (1 + WEIGHT)`` (NaN lags of ``score`` stay
+    NaN): a vote the pairs agree on moves the throw, a split one (flat over two cycles)
+    leaves the NCC score to decide. "override": the warping vote itself where it is
+    sure and the NCC vote is not (else the NCC vote unchanged)."""
+    if USE == "override":
+        if wv.margin >= OVERRIDE_SURE and margin < OVERRIDE_NCC:
+            c = np.where(np.isfinite(score), wv.score, np.nan)
+        else:
+            c = score
+    else:
+        c = (score + WEIGHT * wv.score) / (1.0 + WEIGHT)
+    L1, s1, L2, s2 = best_two(c, max_lag)
+    return c, L1, L2, float(s1 - s2) if np.isfinite(s2) else float(s1 + 1.0)

@@ -21,7 +21,7 @@ from .sectionsolve import best_two
 
 #: How the view enters the consensus (:func:`horizon.faults._decide`): "off", "sum"
 #: (its vote added to the tall-window score) or "override" (:func:`combine`)
-USE = "off"
+USE = "sum"
 #: Strain limit 1/K of the warping (the shift changes by 1 sample every K samples)
 K = 2
 #: Window half heights (samples): several reflectors at once

@@ -70,3 +70,40 @@ def test_vote_of_many_pairs_outweighs_wrong_ones():
     marg = np.full((1, 4), 0.2)
     _s, _L1, _L2, m = FD.vote(lags, marg, np.ones((1, 4)), 20)
     assert m == pytest.approx(0.0)
+
+
+def _rd15_section():
+    """A layered horizon.synthetic section with a damaged reverse fault (throw 15,
+    plane dipping -0.8 traces per sample, zone 6 traces, wavelet changing by 25 % along
+    the line): the recipe RD15 of benchmarks/realistic_dev.py, realisation 0 of seed 0,
+    drawn here the same way."""
+    import zlib
+
+    from horizon.synthetic import Fault, seismic_section
+
+    rng = np.random.default_rng([0, zlib.crc32(b"RD15/0")])
+    rng.permutation(1)
+    pos = float(rng.uniform(0.3 * 240, 0.7 * 240))
+    fault = Fault(15.0, kind="reverse", dip=-0.8, width=6.0, position=pos, growth=0.0,
+                  damage=0.7)
+    shape = str(rng.choice(("dipping", "folded", "sinusoidal")))
+    return seismic_section(240, 301, shape=shape, n_reflectors=4, noise=0.2, seed=rng,
+                           reflectivity="layered", faults=[fault], frequency_change=0.25)
+
+
+def test_section_across_a_dipping_damaged_fault():
+    # the tall-window NCC consensus alone follows the wrong reflector past this fault
+    # (P1 0.42 without the warping view); with it the tracer crosses right
+    import horizon
+
+    sec = _rd15_section()
+    truth = sec.horizons[3]
+    j = 166
+    assert FD.USE != "off"
+    c = horizon.trace_curve(sec.to_dataarray(), {"xline": 1000 + j, "twt": 4.0 * truth[j]})
+    ds = c.to_dataset()
+    est = np.full(truth.size, np.nan)
+    est[ds["along_index"].values.astype(int)] = ds["across_index"].values
+    ok = np.isfinite(truth)
+    p1 = float(np.mean(np.abs(est[ok] - truth[ok]) <= 1.0))
+    assert p1 >= 0.85, p1

@@ -17,7 +17,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import itertools
 import sys
 from pathlib import Path
 
@@ -46,10 +45,10 @@ def _install():
     def _vote(data, valid, near, t_seed, d, ka, max_lag, halves, p, room):
         v, per = vote(data, valid, near, t_seed, d, ka, max_lag, halves, p, room)
         if v is not None and max_lag > faults.PUT_BACK_LAG and _rec:
-            _rec[-1]["votes"].append(dict(data=data, valid=valid, near=near, t_seed=t_seed,
-                                          d=d, ka=ka, max_lag=max_lag, vote=v,
-                                          span=min(p.fault_span, room),
-                                          pos=_cur.get("pos")))
+            _rec[-1]["votes"].append({"data": data, "valid": valid, "near": near, "t_seed": t_seed,
+                                          "d": d, "ka": ka, "max_lag": max_lag, "vote": v,
+                                          "span": min(p.fault_span, room),
+                                          "pos": _cur.get("pos")})
         return v, per
 
     faults._vote, faults._decide = _vote, _decide
@@ -101,7 +100,7 @@ def evaluate(votes, cfg):
         pos = v["pos"]
         w = FD.warp_view(v["data"], v["valid"], pos, t_seed, d, ka, near.y_a, near.slope,
                          v["span"], v["max_lag"])
-        _fs, _sc, L1, L2, margin = v["vote"][:5]
+        _fs, _sc, L1, _L2, margin = v["vote"][:5]
         Lt = v["Lt"]
         comb = []
         for wt in WEIGHTS:
@@ -120,7 +119,7 @@ WEIGHTS = (0.25, 0.5, 1.0, 2.0)
 
 
 def report(r, name):
-    Lt, Ln, mn, Lw, mw, L2w = r.T[:6]
+    Lt, Ln, _mn, Lw, mw, _L2w = r.T[:6]
     comb = " ".join(f"w{wt} {np.mean(np.abs(r[:, 6 + i] - Lt) <= 1.5):.3f}"
                     for i, wt in enumerate(WEIGHTS))
     big = np.abs(Lt) >= 2
@@ -166,8 +165,8 @@ def main(argv=None):
         "far": [{"FAR_STEPS": f} for f in ((3, 5, 8, 11, 14, 18, 22, 28, 34, 40),
                                            (2, 4, 6, 8, 10, 12, 14), (8, 11, 14, 18, 22, 28, 34, 40))],
     }
-    base = dict(K=FD.K, HALVES=FD.HALVES, POWER=FD.POWER, FAR_STEPS=FD.FAR_STEPS,
-                NEAR_STEPS=FD.NEAR_STEPS, SPREAD=FD.SPREAD)
+    base = {"K": FD.K, "HALVES": FD.HALVES, "POWER": FD.POWER, "FAR_STEPS": FD.FAR_STEPS,
+                "NEAR_STEPS": FD.NEAR_STEPS, "SPREAD": FD.SPREAD}
     for g in a.grid.split(";"):
         for cfg in (grids[g] if g in grids else [eval("dict(" + g + ")")]):
             c = dict(base, **cfg)

@@ -61,7 +61,7 @@ def test_vote_of_many_pairs_outweighs_wrong_ones():
     # 6 pairs say 12 with clear margins, 3 say -7 (one cycle off) with small ones
     lags = np.array([[12, 12, 12, -7, 13, 12, -7, 11, -7]], float)
     marg = np.array([[0.3, 0.2, 0.3, 0.05, 0.2, 0.1, 0.05, 0.2, 0.05]])
-    score, L1, L2, m = FD.vote(lags, marg, np.ones((1, 9)), 20)
+    _score, L1, L2, m = FD.vote(lags, marg, np.ones((1, 9)), 20)
     assert abs(L1 - 12) <= 1
     assert abs(L2 - (-7)) <= 1
     assert 0.5 < m <= 1.0

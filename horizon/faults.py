@@ -837,6 +837,7 @@ def _decide(cx: _Cross, run: dict, d: int, ka: int) -> Jump | None:
         wv = FD.warp_view(data, valid, pos, t_seed, d, ka, near.y_a, near.slope,
                           min(p.fault_span, room), max_lag)
         if wv is not None:
+            L_ncc = L1
             score, L1, L2, margin = FD.combine(score, wv, max_lag, margin)
             f0 = _zone_end(per, L1, max_lag, p)
             if f0 is None:
@@ -883,6 +884,11 @@ def _decide(cx: _Cross, run: dict, d: int, ka: int) -> Jump | None:
             march_ok = True
         else:
             return None
+    if wv is not None and FD.views_split(wv, L_ncc):
+        # the warping view and the tall-window vote each see another throw, the
+        # warping view clearly: the crossing stands as decided, flagged split
+        split = True
+        L2 = wv.L1 if abs(wv.L1 - L1) >= 2 else L_ncc
     if plane is not None:
         m_lag = _march_lag(run, near, ka, far_steps)
         march_ok, split, L2 = FP._plane_overrides(plane, run, m_lag, kb, L1, L2, L_m, split,

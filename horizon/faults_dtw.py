@@ -34,8 +34,13 @@ FAR_STEPS = (3, 5, 8, 11, 14, 18, 22, 28, 34, 40)
 SPREAD = 1
 #: Weight of a far trace: (distance / span) ** POWER
 POWER = 0.0
-#: Least vote margin (share of the votes) for the view to be sure
+#: Least vote margin (share of the votes) for the view to be sure: a sure view that
+#: disagrees with the tall-window vote flags the crossing split (:func:`views_split`;
+#: benchmarks/faults_dtw_dev.py, 91 breaks of the dev set: margin >= 0.25 right on 0.70
+#: to 0.90 of them, below on 0.3)
 SURE = 0.25
+#: Flag a crossing split where the two views disagree (:func:`views_split`)
+FLAG_DISAGREE = True
 
 
 class WarpView(NamedTuple):
@@ -145,3 +150,10 @@ def combine(score: np.ndarray, wv: WarpView, max_lag: int, margin: float):
         c = (score + WEIGHT * wv.score) / (1.0 + WEIGHT)
     L1, s1, L2, s2 = best_two(c, max_lag)
     return c, L1, L2, float(s1 - s2) if np.isfinite(s2) else float(s1 + 1.0)
+
+
+def views_split(wv: WarpView, L_ncc: int) -> bool:
+    """Do the warping view (sure: margin >= :data:`SURE`) and the tall-window vote
+    (best throw ``L_ncc``) see throws 2 samples or more apart? Then the evidence is
+    split (:data:`FLAG_DISAGREE`)."""
+    return bool(FLAG_DISAGREE and wv.margin >= SURE and abs(wv.L1 - L_ncc) >= 2)

@@ -107,3 +107,24 @@ def test_section_across_a_dipping_damaged_fault():
     ok = np.isfinite(truth)
     p1 = float(np.mean(np.abs(est[ok] - truth[ok]) <= 1.0))
     assert p1 >= 0.85, p1
+
+
+def test_consensus_crosses_with_the_warping_view():
+    # the case of tests/test_faults_global.py: a fault of 30 samples over a 3-trace zone,
+    # seeded on the thrown block; the march goes back across it on the wrong reflector,
+    # and with the warping view the consensus itself retraces the far side right
+    from test_faults import faulted
+
+    import horizon
+    from horizon import TraceParams
+
+    data, truth, _pol = faulted(-30, 3, seed=0, noise=0.1)
+    c = horizon.trace_curve(data.T, (truth[3, 90], 90), params=TraceParams.seismic())
+    est = np.full(truth.shape[1], np.nan)
+    est[c.along] = c.across
+    outside = np.abs(np.arange(truth.shape[1]) - 46) > 4
+    assert np.mean(np.abs(est - truth[3])[outside] <= 1.0) >= 0.95
+    j = [j for j in c.fault_jumps if "warp_throw" in j.info and j.retraced]
+    assert j, "the consensus did not retrace with the warping view"
+    assert abs(abs(j[0].info["warp_throw"]) - 30) <= 2
+    assert abs(abs(j[0].throw) - 30) <= 1.5

@@ -7,6 +7,7 @@ import pytest
 from test_faults import faulted
 
 import horizon
+import horizon.faults_dtw as FD
 import horizon.faults_global as G
 from horizon import TraceParams
 from horizon.result import FLAG_JUMP
@@ -21,9 +22,11 @@ def _trace(data, truth, r, t_seed):
 
 
 @pytest.mark.parametrize("throw,seed,r", [(-30, 0, 3)])
-def test_global_step_crosses_where_the_march_did_not(throw, seed, r):
+def test_global_step_crosses_where_the_march_did_not(throw, seed, r, monkeypatch):
     # a fault of 30 samples over a 3-trace zone at trace 45, noise 0.1; seeded on the
-    # thrown block, the march goes back across it (and stays on the wrong reflector)
+    # thrown block, the march goes back across it (and stays on the wrong reflector);
+    # without the warping view the consensus does not put it back, the global step does
+    monkeypatch.setattr(FD, "USE", "off")
     data, truth, _pol = faulted(throw, 3, seed=seed, noise=0.1)
     c, err = _trace(data, truth, r, 90)
     outside = np.abs(np.arange(truth.shape[1]) - 46) > 4
@@ -52,6 +55,8 @@ def test_global_step_leaves_an_unfaulted_path_alone():
 
 def test_global_step_off_is_the_old_behaviour(monkeypatch):
     # off: no global jump, and the march's wrong crossing of the case above stands
+    # (the warping view off too: it puts this crossing back in the consensus already)
+    monkeypatch.setattr(FD, "USE", "off")
     data, truth, _pol = faulted(-30, 3, seed=0, noise=0.1)
     _, err_on = _trace(data, truth, 3, 90)
     monkeypatch.setattr(G, "GLOBAL", "off")

@@ -36,7 +36,10 @@ runs after the march, on the traced path of each direction:
    zone, between the near trend and a line through the far points that agree
    (:func:`_throw_between`).
 
-Two more rooms join this one: the plane-parallel view and the scale-free margins that
+Three more rooms join this one: the warping view (:mod:`horizon.faults_dtw`, on by
+default: many trace pairs across the zone, each dynamically warped, vote on the throw;
+their vote is added to the tall-window score, and where it clearly disagrees the
+crossing is flagged split), the plane-parallel view and the scale-free margins that
 :func:`_decide` may consult (:mod:`horizon.faults_plane`, off by default), and the
 section-wide global step run after :func:`cross_faults` on the final path
 (:mod:`horizon.faults_global`).

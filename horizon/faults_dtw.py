@@ -20,11 +20,18 @@ import numpy as np
 from .sectionsolve import best_two
 
 #: How the view enters the consensus (:func:`horizon.faults._decide`): "off", "sum"
-#: (its vote added to the tall-window score) or "override" (:func:`combine`)
+#: (its vote added to the tall-window score) or "override" (:func:`combine`). Chosen on
+#: the realistic dev set (benchmarks/faults_dev.py --realistic --n 3, seeds 0-2, P1 of
+#: every faulted case, mean of the seeds): off 0.774, sum 0.790, override 0.787; the
+#: unfaulted cases unchanged
 USE = "sum"
-#: Strain limit 1/K of the warping (the shift changes by 1 sample every K samples)
+#: Strain limit 1/K of the warping (the shift changes by 1 sample every K samples).
+#: The views below were chosen on the 91 breaks of the dev set whose near side is
+#: right (benchmarks/faults_dtw_dev.py, seeds 0-2): the view's throw right on 0.473
+#: of them (the NCC vote: 0.440); K 1 / 4: 0.418 / 0.451
 K = 2
-#: Window half heights (samples): several reflectors at once
+#: Window half heights (samples): several reflectors at once ((20, 30) 0.385, (45, 60)
+#: 0.462, (30, 45, 60) 0.330 with POWER 1)
 HALVES = (30, 45)
 #: Near traces: steps back from the last trusted one
 NEAR_STEPS = (0, 2, 4, 8)
@@ -32,14 +39,17 @@ NEAR_STEPS = (0, 2, 4, 8)
 FAR_STEPS = (3, 5, 8, 11, 14, 18, 22, 28, 34, 40)
 #: A pair's vote spreads over its best shift +-SPREAD samples
 SPREAD = 1
-#: Weight of a far trace: (distance / span) ** POWER
+#: Weight of a far trace: (distance / span) ** POWER (every pair the same: 0.473; 1 / 2
+#: / 4: 0.319 / 0.242 / 0.242 -- unlike the NCC vote, the warping of a near far trace
+#: is as good as that of a far one)
 POWER = 0.0
 #: Least vote margin (share of the votes) for the view to be sure: a sure view that
 #: disagrees with the tall-window vote flags the crossing split (:func:`views_split`;
 #: benchmarks/faults_dtw_dev.py, 91 breaks of the dev set: margin >= 0.25 right on 0.70
 #: to 0.90 of them, below on 0.3)
 SURE = 0.25
-#: Flag a crossing split where the two views disagree (:func:`views_split`)
+#: Flag a crossing split where the two views disagree (:func:`views_split`; dev set:
+#: faulted P1 0.790 -> 0.792, the flagged share unchanged to 0.01)
 FLAG_DISAGREE = True
 
 
@@ -124,7 +134,9 @@ def warp_view(data, valid, pos, t_seed: int, d: int, ka: int, y_a: float, slope:
     return WarpView(score, int(L1), int(L2), margin, lags, marg, fs)
 
 
-#: Weight of the warping vote against the tall-window NCC score (USE "sum")
+#: Weight of the warping vote against the tall-window NCC score (USE "sum"; dev set as
+#: for USE: 0.25 / 0.5 / 1.0: 0.783 / 0.790 / 0.787, and 1.0 lost an unfaulted case,
+#: U02L seed 1 0.804 -> 0.756)
 WEIGHT = 0.5
 #: USE "override": the warping vote replaces the NCC score where its margin is
 #: OVERRIDE_SURE or more and the NCC margin below OVERRIDE_NCC

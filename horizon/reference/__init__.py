@@ -6,8 +6,9 @@ the method's equations (README, "What it does") literally, without the algebraic
 
 One module per part of the method: :mod:`~horizon.reference.bspline`,
 :mod:`~horizon.reference.objective`, :mod:`~horizon.reference.march`,
-:mod:`~horizon.reference.structure` (surfaces, dip smoothing) and
-:mod:`~horizon.reference.faults`.
+:mod:`~horizon.reference.structure` (surfaces, dip smoothing),
+:mod:`~horizon.reference.faults` and :mod:`~horizon.reference.dtw` (dynamic warping of
+trace pairs).
 """
 
 from __future__ import annotations

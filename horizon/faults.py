@@ -36,7 +36,10 @@ runs after the march, on the traced path of each direction:
    zone, between the near trend and a line through the far points that agree
    (:func:`_throw_between`).
 
-Two more rooms join this one: the plane-parallel view and the scale-free margins that
+Three more rooms join this one: the warping view (:mod:`horizon.faults_dtw`, on by
+default: many trace pairs across the zone, each dynamically warped, vote on the throw;
+their vote is added to the tall-window score, and where it clearly disagrees the
+crossing is flagged split), the plane-parallel view and the scale-free margins that
 :func:`_decide` may consult (:mod:`horizon.faults_plane`, off by default), and the
 section-wide global step run after :func:`cross_faults` on the final path
 (:mod:`horizon.faults_global`).
@@ -53,6 +56,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from . import _names
+from . import faults_dtw as FD
 from . import faults_plane as FP
 from .result import FLAG_JUMP, FLAG_SUSPECT
 from .sectionsolve import best_two
@@ -829,6 +833,18 @@ def _decide(cx: _Cross, run: dict, d: int, ka: int) -> Jump | None:
             f0 = _zone_end(per, L1, max_lag, p)
             if f0 is None:
                 return None
+    wv = None
+    if FD.USE != "off" and max_lag > PUT_BACK_LAG:
+        # the warping view: many trace pairs across the zone, each warped (the shift may
+        # change with depth, as across a dipping plane), vote on the throw
+        wv = FD.warp_view(data, valid, pos, t_seed, d, ka, near.y_a, near.slope,
+                          min(p.fault_span, room), max_lag)
+        if wv is not None:
+            L_ncc = L1
+            score, L1, L2, margin = FD.combine(score, wv, max_lag, margin)
+            f0 = _zone_end(per, L1, max_lag, p)
+            if f0 is None:
+                return None
     # the long vote reads far traces whose trend extrapolation is poor: it overrides the
     # march only when clear
     rel = None
@@ -871,6 +887,11 @@ def _decide(cx: _Cross, run: dict, d: int, ka: int) -> Jump | None:
             march_ok = True
         else:
             return None
+    if wv is not None and FD.views_split(wv, L_ncc):
+        # the warping view and the tall-window vote each see another throw, the
+        # warping view clearly: the crossing stands as decided, flagged split
+        split = True
+        L2 = wv.L1 if abs(wv.L1 - L1) >= 2 else L_ncc
     if plane is not None:
         m_lag = _march_lag(run, near, ka, far_steps)
         march_ok, split, L2 = FP._plane_overrides(plane, run, m_lag, kb, L1, L2, L_m, split,
@@ -886,6 +907,8 @@ def _decide(cx: _Cross, run: dict, d: int, ka: int) -> Jump | None:
         fl[kb] |= FLAG_SUSPECT
         fl[kb: run["n_pts"] + 1] |= FLAG_SPLIT
     info = _jump_info(t_seed, d, ka0, plane, rmargin if rel is not None else None)
+    if wv is not None:
+        info.update(warp_throw=float(wv.L1), warp_margin=float(wv.margin))
     return Jump(position=t_seed + d * 0.5 * (ka + kb), zone=(t_seed + d * ka, tb),
                 throw=throw, margin=margin, split=split,
                 candidates=(float(L1), float(L2)), retraced=retraced, direction=d,

@@ -115,9 +115,13 @@ def _parse_variant(text):
     return name, out
 
 
-def compare(seeds, n, cases, variants, sparse=False):
+def compare(seeds, n, cases, variants, sparse=False, store=None):
     """Trace each volume once (march only), then run every variant of the global step on
-    the same marched surface; P1 and the unflagged share within 1 sample per variant."""
+    the same marched surface; P1 and the unflagged share within 1 sample per variant.
+    ``store``: a folder where the marched surfaces (and their gatherers) are kept, so a
+    later run with the same folder skips the march."""
+    import pickle
+
     from benchmarks.realistic_dev import _rng_for, choose_seed, volume_case
     from horizon import lsqsurf as LS
 
@@ -147,6 +151,8 @@ def compare(seeds, n, cases, variants, sparse=False):
                     args = (data, (i0, j0, float(truth[i0, j0])))
                     kw = {"params": p}
                     label = f"sparse {t_:+.0f}/{w_}/{d_}"
+                elif store is not None and (Path(store) / f"{name}_{s}_{i}.pkl").exists():
+                    label = f"{name} s{s} {i}"
                 else:
                     vol = volume_case(name, s, i)
                     rng = _rng_for(s, name + "/seed", i)
@@ -159,17 +165,28 @@ def compare(seeds, n, cases, variants, sparse=False):
                                                  "twt": float(truth[a, b]) * 4.0})
                     kw = {}
                     label = f"{name} s{s} {i}"
+                pkl = None if store is None else Path(store) / f"{name}_{s}_{i}.pkl"
                 captured.clear()
+                if pkl is not None and pkl.exists():
+                    with open(pkl, "rb") as fh:
+                        truth, cap = pickle.load(fh)
+                    captured.append(cap)
+                    args = None
                 GS.global_step = hook
                 saved = GS.POINT_SOLVE
                 GS.POINT_SOLVE = "off"
                 try:
-                    horizon.trace_surface(*args, workers=1, **kw)
+                    if args is not None:
+                        horizon.trace_surface(*args, workers=1, **kw)
                 finally:
                     GS.global_step = orig
                     GS.POINT_SOLVE = saved
                 if not captured:
                     continue
+                if pkl is not None and not pkl.exists():
+                    Path(store).mkdir(parents=True, exist_ok=True)
+                    with open(pkl, "wb") as fh:
+                        pickle.dump((truth, captured[0]), fh)
                 z0, c0, f0, gather, period, seed, hw, tol = captured[0]
                 ok = np.isfinite(truth)
                 line = [label]
@@ -221,6 +238,8 @@ def main(argv=None) -> int:
                          "(keys GS.X / LS.X; name 'march' = no global step); with "
                          "--seeds, --realistic cases or --sparse")
     ap.add_argument("--seeds", default=None, help="--compare: comma-separated seeds")
+    ap.add_argument("--store", default=None,
+                    help="--compare: keep the marched surfaces in this folder (reused)")
     ap.add_argument("--sparse", action="store_true",
                     help="--compare: the faulted horizon.synthetic volumes of the default mode")
     args = ap.parse_args(argv)
@@ -232,7 +251,7 @@ def main(argv=None) -> int:
         cases = (["sparse"] if args.sparse else
                  args.cases.split(",") if args.cases else list(VOLUME_CASES))
         compare(seeds, args.n or 2, cases, [_parse_variant(v) for v in args.compare],
-                args.sparse)
+                args.sparse, args.store)
         print(f"\n({time.perf_counter() - t:.0f} s)")
         return 0
     if args.realistic:

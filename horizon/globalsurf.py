@@ -341,8 +341,15 @@ def best_lags(score: np.ndarray, count: np.ndarray, max_lag: int, sep: float):
     return lag, margin, best
 
 
+#: Most reweighting iterations of :func:`solve_offsets`; they stop earlier once no
+#: offset changes by more than :data:`SOLVE_TOL` samples
+SOLVE_ITERATIONS = 4
+SOLVE_TOL = 0.0
+
+
 def solve_offsets(n: int, lo: np.ndarray, hi: np.ndarray, lag: np.ndarray,
-                  weight: np.ndarray, fixed: int, delta: float, iterations: int = 4):
+                  weight: np.ndarray, fixed: int, delta: float,
+                  iterations: int | None = None):
     """Offsets of the patches from the consensus lags between them, the seed's fixed.
 
     Solves ``c[hi_g] - c[lo_g] = lag_g`` for every group ``g`` by weighted least squares
@@ -395,7 +402,7 @@ def solve_offsets(n: int, lo: np.ndarray, hi: np.ndarray, lag: np.ndarray,
     cols = np.concatenate([col[hi], col[lo]])
     vals = np.concatenate([np.ones(m), -np.ones(m)])
     keep = cols >= 0
-    for _ in range(iterations):
+    for _ in range(SOLVE_ITERATIONS if iterations is None else iterations):
         r = c[hi] - c[lo] - lag
         w = weight * np.minimum(1.0, delta / np.maximum(np.abs(r), 1e-9))
         sw = np.sqrt(w)
@@ -404,6 +411,8 @@ def solve_offsets(n: int, lo: np.ndarray, hi: np.ndarray, lag: np.ndarray,
         x0 = c[free]
         sol = lsqr(A, sw * lag - A @ x0, atol=1e-10, btol=1e-10)[0]
         c[free] = x0 + sol
+        if SOLVE_TOL > 0 and np.abs(sol).max() <= SOLVE_TOL:
+            break  # converged
     return c, reached, c[hi] - c[lo] - lag
 
 
@@ -1016,10 +1025,10 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     if AROUND_TIPS:
         with np.errstate(invalid="ignore"):
             allowed = (scores[0] >= level, scores[1] >= level)
-    groups = _group_lags(z, gather, labels, use, period, allowed)
+    groups = _group_lags(z, gather, labels, use, period, allowed, curves=SCORE_CHECK)
     if groups is None:
         return info
-    lo, hi, lag, weight, margin, ns = groups
+    lo, hi, lag, weight, margin, ns = groups[:6]
     info["groups"] = lo.size
     c, reached, _ = solve_offsets(n, lo, hi, lag, weight, int(labels[seed]),
                                   delta=max(1.0, 0.2 * period))
@@ -1030,6 +1039,11 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     np.maximum.at(support, hi, margin)
     move = reached & (np.abs(c) >= 1.0)
     move[labels[seed]] = False
+    if SCORE_CHECK and move.any():
+        curve, npairs, max_lag = groups[6:]
+        kept = score_check(lo, hi, curve, npairs, c, move, max_lag, size, int(labels[seed]))
+        info["vetoed_patches"] = int(move.sum() - kept.sum())
+        move = kept
     if not move.any():
         return info
     mi, mj, new = _snap_moved(z, gather, labels, seed, c, move, half_window, period, ns)
@@ -1044,10 +1058,14 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     return info
 
 
-def _group_lags(z, gather, labels, use, period, allowed_steps=None):
+def _group_lags(z, gather, labels, use, period, allowed_steps=None, curves=False):
     """The consensus lag of every group of straddling trace pairs of
     :func:`global_pass`: ``(lo, hi, lag, weight, margin, n_samples)``, or None
-    without a group.
+    without a group. With ``curves`` also ``(curve, npairs, max_lag)``: each group's
+    mean correlation versus lag (n_groups, 2 max_lag + 1; NaN where the windows ran off
+    the data, and for a group the short-window check left out; the short windows'
+    curve where they confirmed the march) and its number of pairs, for
+    :func:`score_check`.
 
     With ``allowed_steps`` (:func:`straddling_pairs`), a patch pair joined both across
     a fault and by steps the data allow (the way around a fault tip, where the throw
@@ -1087,9 +1105,10 @@ def _group_lags(z, gather, labels, use, period, allowed_steps=None):
         at0 = score[:, max_lag] / np.maximum(count[:, max_lag], 1)
     hold = (count[:, max_lag] > 0) & np.isfinite(best) & (best - at0 < MARCH_MARGIN)
     lag[hold] = 0.0
+    curve = _mean_curves(score, count) if curves else None
     if SHORT_CHECK != "off":
         pairs = _PairWindows(traces, valid, ta, ya, tb, yb, group, ng, max_lag, sep, ns)
-        lag, margin = _short_check(pairs, lag, margin)
+        lag, margin = _short_check(pairs, lag, margin, curve)
     key = lo * (int(max(lo.max(), hi.max())) + 1) + hi
     if BORDER_WEIGHT:
         # the whole common border of the patch pair (both kinds of pairs)
@@ -1107,6 +1126,10 @@ def _group_lags(z, gather, labels, use, period, allowed_steps=None):
         first[1:] = key[order][1:] != key[order][:-1]
         pick = order[first]
         lo, hi, lag, weight, margin = lo[pick], hi[pick], lag[pick], weight[pick], margin[pick]
+        if curves:
+            curve, npairs = curve[pick], npairs[pick]
+    if curves:
+        return lo, hi, lag, weight, margin, ns, curve, npairs, max_lag
     return lo, hi, lag, weight, margin, ns
 
 
@@ -1145,7 +1168,7 @@ class _PairWindows(NamedTuple):
     ns: int
 
 
-def _short_check(pairs: _PairWindows, lag, margin):
+def _short_check(pairs: _PairWindows, lag, margin, curve=None):
     """The patch-pair lags checked by short windows: ``(lag, margin)``.
 
     Next to a dipping fault plane the tall windows of a trace pair straddle it: the
@@ -1159,7 +1182,10 @@ def _short_check(pairs: _PairWindows, lag, margin):
     ``SHORT_CHECK == "drop"`` (the default) any other disagreement leaves the group out
     of the solve (lag NaN), so that the patch takes its offset from the groups that
     agree. ``pairs``: the pairs the tall windows scored; ``lag``, ``margin``: the tall
-    windows' votes (n_groups,); returns copies.
+    windows' votes (n_groups,); returns copies. ``curve``: the tall windows' mean curves
+    (:func:`_mean_curves`), when given edited in place to what the votes now rest on
+    (the short windows' curve where they confirm the march, NaN where the group is left
+    out).
     """
     from . import _kernels_globalsurf as KG
 
@@ -1179,9 +1205,107 @@ def _short_check(pairs: _PairWindows, lag, margin):
     margin = margin.copy()
     lag[confirm] = 0.0
     margin[confirm] = smargin[confirm]
+    if curve is not None:
+        curve[confirm] = _mean_curves(score, count)[confirm]
     if SHORT_CHECK == "drop":
         lag[apart & ~confirm] = np.nan
+        if curve is not None:
+            curve[apart & ~confirm] = np.nan
     return lag, margin
+
+
+#: Check every patch move of the solve against the summed correlation of its groups
+#: (:func:`score_check`)
+SCORE_CHECK = False
+
+
+def _mean_curves(score, count):
+    """Mean correlation versus lag of every group, NaN at the lags with fewer than half
+    the group's most terms (as :func:`best_lags` leaves them out)."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where((count > 0) & (count >= 0.5 * count.max(axis=1, keepdims=True)),
+                        score / np.maximum(count, 1), np.nan)
+
+
+def score_check(lo, hi, curve, npairs, c, move, max_lag, size, fixed, sweeps: int = 3):
+    """The moves of a patch solve that the correlations themselves support.
+
+    The least squares of :func:`solve_offsets` settle the offsets of patches joined by
+    votes that do not close (a wrong patch held at the march's lag against one side, a
+    right one moved against the other): a patch then gets a compromise offset that no
+    group voted for, and a big right patch moves by a fraction of a cycle. Here each
+    patch that would move keeps its move only if its groups, summed, correlate better
+    with it than without: ``sum_g npairs_g curve_g(c_hi - c_lo)`` over the groups that
+    touch it, the other patches at their offsets, at its offset ``c`` against at 0 (the
+    march's position); largest patches first, repeated (``sweeps``) as a vetoed patch
+    changes what its neighbours see.
+
+    Parameters
+    ----------
+    lo, hi : ndarray of int64 (n_groups,)
+        Patch numbers of each group.
+    curve : ndarray (n_groups, 2 max_lag + 1)
+        Mean correlation versus lag (``curve[g, l + max_lag]``: the event of patch ``lo``
+        at lag ``l`` on patch ``hi``), NaN where unknown.
+    npairs : ndarray (n_groups,)
+        Pairs behind each curve (its weight).
+    c : ndarray (n_patches,)
+        Offsets of the solve (samples).
+    move : ndarray of bool (n_patches,)
+        The patches the solve moves.
+    max_lag : int
+    size : ndarray (n_patches,)
+        Points per patch (the order).
+    fixed : int
+        The seed's patch (never moves).
+
+    Returns
+    -------
+    ndarray of bool (n_patches,)
+        The moves kept.
+    """
+    move = move.copy()
+    move[fixed] = False
+    ok = np.isfinite(curve).any(axis=1)
+    lo, hi, curve, w = lo[ok], hi[ok], curve[ok], np.asarray(npairs, float)[ok]
+    if lo.size == 0:
+        return move
+    nl = curve.shape[1]
+    touching = {}
+    for g, (a, b) in enumerate(zip(lo, hi)):
+        touching.setdefault(int(a), []).append(g)
+        touching.setdefault(int(b), []).append(g)
+
+    def at(g, r):
+        """``curve[g]`` at the lags ``r`` (linear interpolation, NaN outside)."""
+        x = r + max_lag
+        k = np.clip(np.floor(x).astype(np.int64), 0, nl - 2)
+        u = x - k
+        val = (1 - u) * curve[g, k] + u * curve[g, k + 1]
+        return np.where((x >= 0) & (x <= nl - 1), val, np.nan)
+
+    eff = np.where(move, c, 0.0)
+    for _ in range(sweeps):
+        changed = False
+        for p in sorted(np.flatnonzero(move), key=lambda q: -size[q]):
+            gs = np.array(touching.get(int(p), []), np.int64)
+            if gs.size == 0:
+                continue
+            sign = np.where(hi[gs] == p, 1.0, -1.0)
+            other = np.where(hi[gs] == p, lo[gs], hi[gs])
+            r_move = sign * (eff[p] - eff[other])
+            r_stay = sign * (0.0 - eff[other])
+            s_move, s_stay = at(gs, r_move), at(gs, r_stay)
+            both = np.isfinite(s_move) & np.isfinite(s_stay)
+            if not both.any():
+                continue
+            if (w[gs][both] * (s_move - s_stay)[both]).sum() <= 0.0:
+                move[p] = False
+                eff[p] = 0.0
+                changed = True
+        if not changed:
+            break
+    return move
 
 
 def _snap_moved(z, gather, labels, seed, c, move, half_window, period, ns):

@@ -343,8 +343,8 @@ def best_lags(score: np.ndarray, count: np.ndarray, max_lag: int, sep: float):
 
 #: Most reweighting iterations of :func:`solve_offsets`; they stop earlier once no
 #: offset changes by more than :data:`SOLVE_TOL` samples
-SOLVE_ITERATIONS = 4
-SOLVE_TOL = 0.0
+SOLVE_ITERATIONS = 30
+SOLVE_TOL = 0.01
 
 
 def solve_offsets(n: int, lo: np.ndarray, hi: np.ndarray, lag: np.ndarray,
@@ -1216,7 +1216,7 @@ def _short_check(pairs: _PairWindows, lag, margin, curve=None):
 
 #: Check every patch move of the solve against the summed correlation of its groups
 #: (:func:`score_check`)
-SCORE_CHECK = False
+SCORE_CHECK = True
 
 
 def _mean_curves(score, count):
@@ -1233,12 +1233,12 @@ def score_check(lo, hi, curve, npairs, c, move, max_lag, size, fixed, sweeps: in
     The least squares of :func:`solve_offsets` settle the offsets of patches joined by
     votes that do not close (a wrong patch held at the march's lag against one side, a
     right one moved against the other): a patch then gets a compromise offset that no
-    group voted for, and a big right patch moves by a fraction of a cycle. Here each
-    patch that would move keeps its move only if its groups, summed, correlate better
-    with it than without: ``sum_g npairs_g curve_g(c_hi - c_lo)`` over the groups that
-    touch it, the other patches at their offsets, at its offset ``c`` against at 0 (the
-    march's position); largest patches first, repeated (``sweeps``) as a vetoed patch
-    changes what its neighbours see.
+    group voted for, and a big right patch moves by a fraction of a cycle. Here a move
+    is kept only if the groups it changes, summed, correlate better with it than
+    without: ``sum_g npairs_g curve_g(c_hi - c_lo)``, the other patches at their
+    offsets, with the move against at 0 (the march's position); every patch that
+    moves, largest first, repeated (``sweeps``) as a vetoed patch changes what its
+    neighbours see.
 
     Parameters
     ----------
@@ -1266,15 +1266,11 @@ def score_check(lo, hi, curve, npairs, c, move, max_lag, size, fixed, sweeps: in
     """
     move = move.copy()
     move[fixed] = False
+    n = move.size
     ok = np.isfinite(curve).any(axis=1)
-    lo, hi, curve, w = lo[ok], hi[ok], curve[ok], np.asarray(npairs, float)[ok]
-    if lo.size == 0:
-        return move
     nl = curve.shape[1]
-    touching = {}
-    for g, (a, b) in enumerate(zip(lo, hi)):
-        touching.setdefault(int(a), []).append(g)
-        touching.setdefault(int(b), []).append(g)
+    w = np.asarray(npairs, float)
+    eff = np.where(move, c, 0.0)
 
     def at(g, r):
         """``curve[g]`` at the lags ``r`` (linear interpolation, NaN outside)."""
@@ -1284,22 +1280,33 @@ def score_check(lo, hi, curve, npairs, c, move, max_lag, size, fixed, sweeps: in
         val = (1 - u) * curve[g, k] + u * curve[g, k + 1]
         return np.where((x >= 0) & (x <= nl - 1), val, np.nan)
 
-    eff = np.where(move, c, 0.0)
+    def gain(gs, members):
+        """Summed correlation of the groups ``gs`` with the patches ``members`` moved
+        against at 0; NaN without a group known at both."""
+        rel = eff[hi[gs]] - eff[lo[gs]]
+        e_hi = np.where(members[hi[gs]], 0.0, eff[hi[gs]])
+        e_lo = np.where(members[lo[gs]], 0.0, eff[lo[gs]])
+        s_move, s_stay = at(gs, rel), at(gs, e_hi - e_lo)
+        both = np.isfinite(s_move) & np.isfinite(s_stay)
+        if not both.any():
+            return np.nan
+        return float((w[gs][both] * (s_move - s_stay)[both]).sum())
+
+    touching = {}
+    for gi in np.flatnonzero(ok):
+        touching.setdefault(int(lo[gi]), []).append(gi)
+        touching.setdefault(int(hi[gi]), []).append(gi)
+    one = np.zeros(n, bool)
     for _ in range(sweeps):
         changed = False
         for p in sorted(np.flatnonzero(move), key=lambda q: -size[q]):
             gs = np.array(touching.get(int(p), []), np.int64)
             if gs.size == 0:
                 continue
-            sign = np.where(hi[gs] == p, 1.0, -1.0)
-            other = np.where(hi[gs] == p, lo[gs], hi[gs])
-            r_move = sign * (eff[p] - eff[other])
-            r_stay = sign * (0.0 - eff[other])
-            s_move, s_stay = at(gs, r_move), at(gs, r_stay)
-            both = np.isfinite(s_move) & np.isfinite(s_stay)
-            if not both.any():
-                continue
-            if (w[gs][both] * (s_move - s_stay)[both]).sum() <= 0.0:
+            one[p] = True
+            gn = gain(gs, one)
+            one[p] = False
+            if gn <= 0.0:
                 move[p] = False
                 eff[p] = 0.0
                 changed = True

@@ -386,3 +386,96 @@ def test_short_window_check_keeps_a_right_crossing_of_a_dipping_plane(monkeypatc
         monkeypatch.setattr(GS, "SHORT_CHECK", mode)
         lag = GS._group_lags(z, g, lab, lab >= 0, 10.0)[2]
         assert abs(lag[0] - 12.0) < 1.0
+
+
+def _huber_cost(c, lo, hi, lag, w, delta):
+    r = np.abs(c[hi] - c[lo] - lag)
+    return float(np.sum(w * np.where(r <= delta, 0.5 * r ** 2, delta * r - 0.5 * delta ** 2)))
+
+
+def _one_wrong_strong_group():
+    """Patch 1 joined to the seed's patch 0 by one strong wrong vote (+29) and by six
+    weaker right paths through patches 2..7 (votes 0): the spanning tree of the
+    strongest groups starts patch 1 at +29."""
+    lo, hi, lag, w = [0], [1], [29.0], [1.0]
+    for k in range(2, 8):
+        lo += [0, 1]
+        hi += [k, k]
+        lag += [0.0, 0.0]
+        w += [0.5, 0.5]
+    return np.array(lo), np.array(hi), np.array(lag), np.array(w)
+
+
+def test_solve_offsets_reweights_until_the_robust_optimum(monkeypatch):
+    lo, hi, lag, w = _one_wrong_strong_group()
+    c, reached, _ = GS.solve_offsets(8, lo, hi, lag, w, 0, delta=1.0)
+    assert reached.all()
+    # the right paths outweigh the one wrong group: patch 1 does not move (|c| < 1)
+    assert abs(c[1]) < 1.0
+    # the Huber optimum: its gradient (finite differences over the free offsets) is zero
+    eps = 1e-5
+    for k in range(1, 8):
+        e = np.zeros(8)
+        e[k] = eps
+        g = (_huber_cost(c + e, lo, hi, lag, w, 1.0)
+             - _huber_cost(c - e, lo, hi, lag, w, 1.0)) / (2 * eps)
+        assert abs(g) < 1e-3
+    # four reweightings from the tree's start (the former fixed count) stop half-way:
+    # a right patch moved by a compromise no group voted for
+    monkeypatch.setattr(GS, "SOLVE_ITERATIONS", 4)
+    monkeypatch.setattr(GS, "SOLVE_TOL", 0.0)
+    c4, *_ = GS.solve_offsets(8, lo, hi, lag, w, 0, delta=1.0)
+    assert c4[1] > 5.0
+
+
+def _peak(max_lag, at, height, width=2.0, base=0.0):
+    lags = np.arange(-max_lag, max_lag + 1)
+    return base + height * np.exp(-0.5 * ((lags - at) / width) ** 2)
+
+
+def test_score_check_vetoes_a_compromise_and_keeps_a_supported_move():
+    ml = 30
+    # patches: 0 the seed's, 1 big and right, 2 small and held at the march's lag
+    # against 1 (its vote 0, though it is off), 3 beyond a fault, 20 samples off
+    lo = np.array([0, 1, 0])
+    hi = np.array([1, 2, 3])
+    curve = np.stack([_peak(ml, 0.0, 0.6),     # 0-1: right at lag 0
+                      _peak(ml, 0.0, 0.5),     # 1-2: lag 0 (a held vote)
+                      _peak(ml, -20.0, 0.7)])  # 0-3: the throw
+    npairs = np.array([16, 6, 16])
+    size = np.array([900, 800, 20, 300])
+    # the solve's compromise: 1 and 2 moved together by 6.8, 3 by its throw
+    c = np.array([0.0, 6.8, 6.8, -20.0])
+    move = np.array([False, True, True, True])
+    kept = GS.score_check(lo, hi, curve, npairs, c, move, ml, size, 0)
+    assert kept.tolist() == [False, False, False, True]
+    # a move its groups support is kept whatever its neighbours
+    c2 = np.array([0.0, 0.0, 0.0, -20.0])
+    kept2 = GS.score_check(lo, hi, curve, npairs, c2, np.array([False, False, False, True]),
+                           ml, size, 0)
+    assert kept2.tolist() == [False, False, False, True]
+    # unknown curves (windows off the data) leave the solve's move as it is
+    nan_curve = np.full_like(curve, np.nan)
+    kept3 = GS.score_check(lo, hi, nan_curve, npairs, c, move, ml, size, 0)
+    assert kept3.tolist() == [False, True, True, True]
+
+
+def test_group_lags_curves_are_the_mean_scores_of_the_votes():
+    vol, truth = _faulted_volume(seed=5)
+    z = truth.copy()
+    z[12:] -= 13.0  # the march carried flat across the fault
+    lab = np.zeros(z.shape, np.int64)
+    lab[12:] = 1
+    g = GS.TraceGatherer(vol, None, np.ones(z.shape, bool))
+    plain = GS._group_lags(z, g, lab, lab >= 0, 10.0)
+    lo, hi, lag, _w, _m, _ns, curve, npairs, ml = GS._group_lags(z, g, lab, lab >= 0, 10.0,
+                                                                curves=True)
+    # the same votes with or without the curves
+    np.testing.assert_array_equal(plain[2], lag)
+    assert lo.tolist() == [0] and hi.tolist() == [1] and npairs[0] >= GS.MIN_PAIRS
+    assert curve.shape == (1, 2 * ml + 1)
+    # the vote is the throw and the curve's best lag (refined within half a sample)
+    assert abs(lag[0] - 13.0) <= 0.5
+    assert abs(lag[0] - (np.nanargmax(curve[0]) - ml)) <= 0.5
+    # the curve is the mean correlation of the pairs: at most 1, near 1 at the throw
+    assert np.nanmax(curve) <= 1.0 + 1e-9 and curve[0, ml + 13] > 0.8

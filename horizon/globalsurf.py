@@ -13,7 +13,12 @@ straddling the boundary, at several distances and several window heights
 (:func:`horizon._kernels_globalsurf.group_scores`; as Wu & Fomel 2018 correlate many
 trace pairs over tall windows); the patch offsets follow by robust least squares
 (scipy.sparse lsqr, a spanning tree of the strongest pairs as the start, Huber
-reweighting) with the seed's patch held fixed (:func:`solve_offsets`). Patches that
+reweighting until the offsets settle) with the seed's patch held fixed
+(:func:`solve_offsets`). Where the votes do not close, the least squares can give a
+patch a compromise offset no group voted for (a big right patch moved by a fraction of
+a cycle): every move is checked against the correlations themselves, and kept only if
+the patch's groups, summed, correlate better with it than without
+(:func:`score_check`). Patches that
 must move are moved and snapped to the seed patch's waveform nearby; a few passes let
 moved patches join their neighbours. Measured on faulted horizon.synthetic volumes
 (the ``volf`` case of benchmarks/generalise.py, 80x80x200, noise 0.2, 12 volumes at
@@ -58,8 +63,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-__all__ = ["flag_doubt", "global_step", "patch_labels", "repair_outliers", "solve_offsets",
-           "straddling_pairs", "untraced_reason"]
+__all__ = ["flag_doubt", "global_step", "patch_labels", "repair_outliers", "score_check",
+           "solve_offsets", "straddling_pairs", "untraced_reason"]
 
 
 def flag_doubt(z: np.ndarray, conf: np.ndarray, flags: np.ndarray,
@@ -357,8 +362,12 @@ def solve_offsets(n: int, lo: np.ndarray, hi: np.ndarray, lag: np.ndarray,
     the start is the solution along the spanning tree of the strongest groups from the
     fixed patch (as phase unwrapping does: a wrong lag on a weak group cannot move a
     patch held by stronger ones), then iteratively reweighted least squares with a Huber
-    weight of scale ``delta``. Patches not connected to ``fixed`` keep offset 0 and
-    ``reached`` False.
+    weight of scale ``delta``, until no offset changes by more than :data:`SOLVE_TOL`
+    samples (at most ``iterations``, default :data:`SOLVE_ITERATIONS`): from a tree that
+    ran through one strong wrong group, a few reweightings leave the patches half-way,
+    at offsets no group voted for (a realistic development volume, VT2 seed 0 #0: a
+    right patch of 2943 points moved by 6.8 samples after 4, 0.5 once converged).
+    Patches not connected to ``fixed`` keep offset 0 and ``reached`` False.
 
     Returns
     -------

@@ -1050,7 +1050,8 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     move[labels[seed]] = False
     if SCORE_CHECK and move.any():
         curve, npairs, max_lag = groups[6:]
-        kept = score_check(lo, hi, curve, npairs, c, move, max_lag, size, int(labels[seed]))
+        kept = score_check(lo, hi, curve, npairs, c, move, max_lag, size, int(labels[seed]),
+                           int(max(2, round(0.25 * period))) if SCORE_RADIUS else 0)
         info["vetoed_patches"] = int(move.sum() - kept.sum())
         move = kept
     if not move.any():
@@ -1226,6 +1227,8 @@ def _short_check(pairs: _PairWindows, lag, margin, curve=None):
 #: Check every patch move of the solve against the summed correlation of its groups
 #: (:func:`score_check`)
 SCORE_CHECK = True
+#: :func:`score_check` takes a move at the best offset within the snap radius of the solve's
+SCORE_RADIUS = True
 
 
 def _mean_curves(score, count):
@@ -1236,7 +1239,8 @@ def _mean_curves(score, count):
                         score / np.maximum(count, 1), np.nan)
 
 
-def score_check(lo, hi, curve, npairs, c, move, max_lag, size, fixed, sweeps: int = 3):
+def score_check(lo, hi, curve, npairs, c, move, max_lag, size, fixed, radius: int = 0,
+                sweeps: int = 3):
     """The moves of a patch solve that the correlations themselves support.
 
     The least squares of :func:`solve_offsets` settle the offsets of patches joined by
@@ -1245,9 +1249,10 @@ def score_check(lo, hi, curve, npairs, c, move, max_lag, size, fixed, sweeps: in
     group voted for, and a big right patch moves by a fraction of a cycle. Here a move
     is kept only if the groups it changes, summed, correlate better with it than
     without: ``sum_g npairs_g curve_g(c_hi - c_lo)``, the other patches at their
-    offsets, with the move against at 0 (the march's position); every patch that
-    moves, largest first, repeated (``sweeps``) as a vetoed patch changes what its
-    neighbours see.
+    offsets, with the move (at its offset ``c`` or the best within ``radius``
+    samples of it: the moved patch is snapped to the waveform that near) against at 0
+    (the march's position); every patch that moves, largest first, repeated
+    (``sweeps``) as a vetoed patch changes what its neighbours see.
 
     Parameters
     ----------
@@ -1267,6 +1272,8 @@ def score_check(lo, hi, curve, npairs, c, move, max_lag, size, fixed, sweeps: in
         Points per patch (the order).
     fixed : int
         The seed's patch (never moves).
+    radius : int
+        Samples around ``c`` where the move may end (the snap radius).
 
     Returns
     -------
@@ -1275,7 +1282,6 @@ def score_check(lo, hi, curve, npairs, c, move, max_lag, size, fixed, sweeps: in
     """
     move = move.copy()
     move[fixed] = False
-    n = move.size
     ok = np.isfinite(curve).any(axis=1)
     nl = curve.shape[1]
     w = np.asarray(npairs, float)
@@ -1289,32 +1295,33 @@ def score_check(lo, hi, curve, npairs, c, move, max_lag, size, fixed, sweeps: in
         val = (1 - u) * curve[g, k] + u * curve[g, k + 1]
         return np.where((x >= 0) & (x <= nl - 1), val, np.nan)
 
-    def gain(gs, members):
-        """Summed correlation of the groups ``gs`` with the patches ``members`` moved
-        against at 0; NaN without a group known at both."""
-        rel = eff[hi[gs]] - eff[lo[gs]]
-        e_hi = np.where(members[hi[gs]], 0.0, eff[hi[gs]])
-        e_lo = np.where(members[lo[gs]], 0.0, eff[lo[gs]])
-        s_move, s_stay = at(gs, rel), at(gs, e_hi - e_lo)
-        both = np.isfinite(s_move) & np.isfinite(s_stay)
-        if not both.any():
-            return np.nan
-        return float((w[gs][both] * (s_move - s_stay)[both]).sum())
+    def gain(gs, p):
+        """Summed correlation of the groups ``gs`` (all touching ``p``) with ``p`` at its
+        offset, the best within ``radius`` of it, against at 0; NaN without a group
+        known at both."""
+        sign = np.where(hi[gs] == p, 1.0, -1.0)
+        other = eff[np.where(hi[gs] == p, lo[gs], hi[gs])]
+        s_stay = at(gs, -sign * other)
+        best = np.nan
+        for d in np.arange(-radius, radius + 1):
+            s_move = at(gs, sign * (eff[p] + d - other))
+            both = np.isfinite(s_move) & np.isfinite(s_stay)
+            if both.any():
+                v = float((w[gs][both] * (s_move - s_stay)[both]).sum())
+                best = v if not np.isfinite(best) else max(best, v)
+        return best
 
     touching = {}
     for gi in np.flatnonzero(ok):
         touching.setdefault(int(lo[gi]), []).append(gi)
         touching.setdefault(int(hi[gi]), []).append(gi)
-    one = np.zeros(n, bool)
     for _ in range(sweeps):
         changed = False
         for p in sorted(np.flatnonzero(move), key=lambda q: -size[q]):
             gs = np.array(touching.get(int(p), []), np.int64)
             if gs.size == 0:
                 continue
-            one[p] = True
-            gn = gain(gs, one)
-            one[p] = False
+            gn = gain(gs, p)
             if gn <= 0.0:
                 move[p] = False
                 eff[p] = 0.0

@@ -470,7 +470,7 @@ class _Step(NamedTuple):
 
 def _add_pass(total: dict, info: dict) -> None:
     """Sum one later pass's moves into ``total`` (the counts of the first pass stand)."""
-    for key in ("moved_patches", "moved_points", "split_points"):
+    for key in ("moved_patches", "moved_points", "split_points", "vetoed_patches"):
         total[key] += info[key]
     total["shift"] += info["shift"]
 
@@ -483,7 +483,8 @@ def _patch_passes(st: _Step, passes: int):
     if POINT_SOLVE == "replace":
         passes = 0
         total = {"patches": 0, "groups": 0, "moved_patches": 0, "moved_points": 0,
-                 "split_points": 0, "shift": np.zeros(st.z.shape), "passes": 0,
+                 "split_points": 0, "vetoed_patches": 0, "shift": np.zeros(st.z.shape),
+                 "passes": 0,
                  "edge_level": _edge_level(st.z, st.gather)}
         info = total
     for k in range(passes):
@@ -1013,13 +1014,14 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     -------
     dict
         ``patches``, ``groups``, ``moved_patches``, ``moved_points``, ``split_points``,
-        and ``shift`` (ndarray (n_il, n_xl): samples each point moved, 0 elsewhere).
+        ``vetoed_patches`` (moves :func:`score_check` refused), and ``shift`` (ndarray
+        (n_il, n_xl): samples each point moved, 0 elsewhere).
     """
     from .faults import FLAG_SPLIT
 
     shift = np.zeros(z.shape)
     info = {"patches": 0, "groups": 0, "moved_patches": 0, "moved_points": 0,
-            "split_points": 0, "shift": shift}
+            "split_points": 0, "vetoed_patches": 0, "shift": shift}
     scores = edge_scores(z, gather, EDGE_HALF)
     info["_edge_scores"] = scores  # reused while z is unchanged (popped by global_step)
     keep_d, keep_r, level = data_cuts(z, gather, spread, scores=scores)
@@ -1225,9 +1227,14 @@ def _short_check(pairs: _PairWindows, lag, margin, curve=None):
 
 
 #: Check every patch move of the solve against the summed correlation of its groups
-#: (:func:`score_check`)
+#: (:func:`score_check`). Measured on the realistic development volumes (globalsurf_dev
+#: --compare, same marched surfaces, seeds 0-3, 48 volumes): P1 0.757 -> 0.768 with the
+#: converged solve, unflagged within 1 sample 0.901 -> 0.909 (seeds 0 and 1: 0.773 ->
+#: 0.782 converged solve alone, 0.794 with the check)
 SCORE_CHECK = True
-#: :func:`score_check` takes a move at the best offset within the snap radius of the solve's
+#: :func:`score_check` takes a move at the best offset within the snap radius of the
+#: solve's (the moved patch is snapped that far): seeds 0-3 P1 0.767 -> 0.768; a VT2
+#: volume whose right moves were a few samples short, 0.785 -> 0.840
 SCORE_RADIUS = True
 
 

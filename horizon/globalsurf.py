@@ -350,6 +350,11 @@ def best_lags(score: np.ndarray, count: np.ndarray, max_lag: int, sep: float):
 #: offset changes by more than :data:`SOLVE_TOL` samples
 SOLVE_ITERATIONS = 30
 SOLVE_TOL = 0.01
+#: Huber scale of the patch solve, in periods (at least 1 sample). Measured on the
+#: realistic development volumes (globalsurf_dev --compare, seeds 0-3, 48 volumes, with
+#: the converged solve and the score check): P1 0.766 / 0.768 / 0.776 / 0.776 with 0.4 /
+#: 0.2 (before) / 0.1 / 0.05 (most of the gain from one VRND volume, 0.600 -> 0.926)
+SOLVE_DELTA = 0.1
 
 
 def solve_offsets(n: int, lo: np.ndarray, hi: np.ndarray, lag: np.ndarray,
@@ -1042,7 +1047,7 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     lo, hi, lag, weight, margin, ns = groups[:6]
     info["groups"] = lo.size
     c, reached, _ = solve_offsets(n, lo, hi, lag, weight, int(labels[seed]),
-                                  delta=max(1.0, 0.2 * period))
+                                  delta=max(1.0, SOLVE_DELTA * period))
     # the weakest group on each patch's tree path is its support; here simply the
     # strongest margin of a group touching the patch (split evidence: all weak)
     support = np.zeros(n)

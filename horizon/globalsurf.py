@@ -13,7 +13,12 @@ straddling the boundary, at several distances and several window heights
 (:func:`horizon._kernels_globalsurf.group_scores`; as Wu & Fomel 2018 correlate many
 trace pairs over tall windows); the patch offsets follow by robust least squares
 (scipy.sparse lsqr, a spanning tree of the strongest pairs as the start, Huber
-reweighting) with the seed's patch held fixed (:func:`solve_offsets`). Patches that
+reweighting until the offsets settle) with the seed's patch held fixed
+(:func:`solve_offsets`). Where the votes do not close, the least squares can give a
+patch a compromise offset no group voted for (a big right patch moved by a fraction of
+a cycle): every move is checked against the correlations themselves, and kept only if
+the patch's groups, summed, correlate better with it than without
+(:func:`score_check`). Patches that
 must move are moved and snapped to the seed patch's waveform nearby; a few passes let
 moved patches join their neighbours. Measured on faulted horizon.synthetic volumes
 (the ``volf`` case of benchmarks/generalise.py, 80x80x200, noise 0.2, 12 volumes at
@@ -58,8 +63,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-__all__ = ["flag_doubt", "global_step", "patch_labels", "repair_outliers", "solve_offsets",
-           "straddling_pairs", "untraced_reason"]
+__all__ = ["flag_doubt", "global_step", "patch_labels", "repair_outliers", "score_check",
+           "solve_offsets", "straddling_pairs", "untraced_reason"]
 
 
 def flag_doubt(z: np.ndarray, conf: np.ndarray, flags: np.ndarray,
@@ -341,8 +346,20 @@ def best_lags(score: np.ndarray, count: np.ndarray, max_lag: int, sep: float):
     return lag, margin, best
 
 
+#: Most reweighting iterations of :func:`solve_offsets`; they stop earlier once no
+#: offset changes by more than :data:`SOLVE_TOL` samples
+SOLVE_ITERATIONS = 30
+SOLVE_TOL = 0.01
+#: Huber scale of the patch solve, in periods (at least 1 sample). Measured on the
+#: realistic development volumes (globalsurf_dev --compare, seeds 0-3, 48 volumes, with
+#: the converged solve and the score check): P1 0.766 / 0.768 / 0.776 / 0.776 with 0.4 /
+#: 0.2 (before) / 0.1 / 0.05 (most of the gain from one VRND volume, 0.600 -> 0.926)
+SOLVE_DELTA = 0.1
+
+
 def solve_offsets(n: int, lo: np.ndarray, hi: np.ndarray, lag: np.ndarray,
-                  weight: np.ndarray, fixed: int, delta: float, iterations: int = 4):
+                  weight: np.ndarray, fixed: int, delta: float,
+                  iterations: int | None = None):
     """Offsets of the patches from the consensus lags between them, the seed's fixed.
 
     Solves ``c[hi_g] - c[lo_g] = lag_g`` for every group ``g`` by weighted least squares
@@ -350,8 +367,12 @@ def solve_offsets(n: int, lo: np.ndarray, hi: np.ndarray, lag: np.ndarray,
     the start is the solution along the spanning tree of the strongest groups from the
     fixed patch (as phase unwrapping does: a wrong lag on a weak group cannot move a
     patch held by stronger ones), then iteratively reweighted least squares with a Huber
-    weight of scale ``delta``. Patches not connected to ``fixed`` keep offset 0 and
-    ``reached`` False.
+    weight of scale ``delta``, until no offset changes by more than :data:`SOLVE_TOL`
+    samples (at most ``iterations``, default :data:`SOLVE_ITERATIONS`): from a tree that
+    ran through one strong wrong group, a few reweightings leave the patches half-way,
+    at offsets no group voted for (a realistic development volume, VT2 seed 0 #0: a
+    right patch of 2943 points moved by 6.8 samples after 4, 0.5 once converged).
+    Patches not connected to ``fixed`` keep offset 0 and ``reached`` False.
 
     Returns
     -------
@@ -395,7 +416,7 @@ def solve_offsets(n: int, lo: np.ndarray, hi: np.ndarray, lag: np.ndarray,
     cols = np.concatenate([col[hi], col[lo]])
     vals = np.concatenate([np.ones(m), -np.ones(m)])
     keep = cols >= 0
-    for _ in range(iterations):
+    for _ in range(SOLVE_ITERATIONS if iterations is None else iterations):
         r = c[hi] - c[lo] - lag
         w = weight * np.minimum(1.0, delta / np.maximum(np.abs(r), 1e-9))
         sw = np.sqrt(w)
@@ -404,6 +425,8 @@ def solve_offsets(n: int, lo: np.ndarray, hi: np.ndarray, lag: np.ndarray,
         x0 = c[free]
         sol = lsqr(A, sw * lag - A @ x0, atol=1e-10, btol=1e-10)[0]
         c[free] = x0 + sol
+        if SOLVE_TOL > 0 and np.abs(sol).max() <= SOLVE_TOL:
+            break  # converged
     return c, reached, c[hi] - c[lo] - lag
 
 
@@ -452,7 +475,7 @@ class _Step(NamedTuple):
 
 def _add_pass(total: dict, info: dict) -> None:
     """Sum one later pass's moves into ``total`` (the counts of the first pass stand)."""
-    for key in ("moved_patches", "moved_points", "split_points"):
+    for key in ("moved_patches", "moved_points", "split_points", "vetoed_patches"):
         total[key] += info[key]
     total["shift"] += info["shift"]
 
@@ -465,7 +488,8 @@ def _patch_passes(st: _Step, passes: int):
     if POINT_SOLVE == "replace":
         passes = 0
         total = {"patches": 0, "groups": 0, "moved_patches": 0, "moved_points": 0,
-                 "split_points": 0, "shift": np.zeros(st.z.shape), "passes": 0,
+                 "split_points": 0, "vetoed_patches": 0, "shift": np.zeros(st.z.shape),
+                 "passes": 0,
                  "edge_level": _edge_level(st.z, st.gather)}
         info = total
     for k in range(passes):
@@ -995,13 +1019,14 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     -------
     dict
         ``patches``, ``groups``, ``moved_patches``, ``moved_points``, ``split_points``,
-        and ``shift`` (ndarray (n_il, n_xl): samples each point moved, 0 elsewhere).
+        ``vetoed_patches`` (moves :func:`score_check` refused), and ``shift`` (ndarray
+        (n_il, n_xl): samples each point moved, 0 elsewhere).
     """
     from .faults import FLAG_SPLIT
 
     shift = np.zeros(z.shape)
     info = {"patches": 0, "groups": 0, "moved_patches": 0, "moved_points": 0,
-            "split_points": 0, "shift": shift}
+            "split_points": 0, "vetoed_patches": 0, "shift": shift}
     scores = edge_scores(z, gather, EDGE_HALF)
     info["_edge_scores"] = scores  # reused while z is unchanged (popped by global_step)
     keep_d, keep_r, level = data_cuts(z, gather, spread, scores=scores)
@@ -1016,13 +1041,13 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     if AROUND_TIPS:
         with np.errstate(invalid="ignore"):
             allowed = (scores[0] >= level, scores[1] >= level)
-    groups = _group_lags(z, gather, labels, use, period, allowed)
+    groups = _group_lags(z, gather, labels, use, period, allowed, curves=SCORE_CHECK)
     if groups is None:
         return info
-    lo, hi, lag, weight, margin, ns = groups
+    lo, hi, lag, weight, margin, ns = groups[:6]
     info["groups"] = lo.size
     c, reached, _ = solve_offsets(n, lo, hi, lag, weight, int(labels[seed]),
-                                  delta=max(1.0, 0.2 * period))
+                                  delta=max(1.0, SOLVE_DELTA * period))
     # the weakest group on each patch's tree path is its support; here simply the
     # strongest margin of a group touching the patch (split evidence: all weak)
     support = np.zeros(n)
@@ -1030,6 +1055,12 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     np.maximum.at(support, hi, margin)
     move = reached & (np.abs(c) >= 1.0)
     move[labels[seed]] = False
+    if SCORE_CHECK and move.any():
+        curve, npairs, max_lag = groups[6:]
+        kept = score_check(lo, hi, curve, npairs, c, move, max_lag, size, int(labels[seed]),
+                           int(max(2, round(0.25 * period))) if SCORE_RADIUS else 0)
+        info["vetoed_patches"] = int(move.sum() - kept.sum())
+        move = kept
     if not move.any():
         return info
     mi, mj, new = _snap_moved(z, gather, labels, seed, c, move, half_window, period, ns)
@@ -1044,10 +1075,14 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     return info
 
 
-def _group_lags(z, gather, labels, use, period, allowed_steps=None):
+def _group_lags(z, gather, labels, use, period, allowed_steps=None, curves=False):
     """The consensus lag of every group of straddling trace pairs of
     :func:`global_pass`: ``(lo, hi, lag, weight, margin, n_samples)``, or None
-    without a group.
+    without a group. With ``curves`` also ``(curve, npairs, max_lag)``: each group's
+    mean correlation versus lag (n_groups, 2 max_lag + 1; NaN where the windows ran off
+    the data, and for a group the short-window check left out; the short windows'
+    curve where they confirmed the march) and its number of pairs, for
+    :func:`score_check`.
 
     With ``allowed_steps`` (:func:`straddling_pairs`), a patch pair joined both across
     a fault and by steps the data allow (the way around a fault tip, where the throw
@@ -1087,9 +1122,10 @@ def _group_lags(z, gather, labels, use, period, allowed_steps=None):
         at0 = score[:, max_lag] / np.maximum(count[:, max_lag], 1)
     hold = (count[:, max_lag] > 0) & np.isfinite(best) & (best - at0 < MARCH_MARGIN)
     lag[hold] = 0.0
+    curve = _mean_curves(score, count) if curves else None
     if SHORT_CHECK != "off":
         pairs = _PairWindows(traces, valid, ta, ya, tb, yb, group, ng, max_lag, sep, ns)
-        lag, margin = _short_check(pairs, lag, margin)
+        lag, margin = _short_check(pairs, lag, margin, curve)
     key = lo * (int(max(lo.max(), hi.max())) + 1) + hi
     if BORDER_WEIGHT:
         # the whole common border of the patch pair (both kinds of pairs)
@@ -1107,6 +1143,10 @@ def _group_lags(z, gather, labels, use, period, allowed_steps=None):
         first[1:] = key[order][1:] != key[order][:-1]
         pick = order[first]
         lo, hi, lag, weight, margin = lo[pick], hi[pick], lag[pick], weight[pick], margin[pick]
+        if curves:
+            curve, npairs = curve[pick], npairs[pick]
+    if curves:
+        return lo, hi, lag, weight, margin, ns, curve, npairs, max_lag
     return lo, hi, lag, weight, margin, ns
 
 
@@ -1145,7 +1185,7 @@ class _PairWindows(NamedTuple):
     ns: int
 
 
-def _short_check(pairs: _PairWindows, lag, margin):
+def _short_check(pairs: _PairWindows, lag, margin, curve=None):
     """The patch-pair lags checked by short windows: ``(lag, margin)``.
 
     Next to a dipping fault plane the tall windows of a trace pair straddle it: the
@@ -1159,7 +1199,10 @@ def _short_check(pairs: _PairWindows, lag, margin):
     ``SHORT_CHECK == "drop"`` (the default) any other disagreement leaves the group out
     of the solve (lag NaN), so that the patch takes its offset from the groups that
     agree. ``pairs``: the pairs the tall windows scored; ``lag``, ``margin``: the tall
-    windows' votes (n_groups,); returns copies.
+    windows' votes (n_groups,); returns copies. ``curve``: the tall windows' mean curves
+    (:func:`_mean_curves`), when given edited in place to what the votes now rest on
+    (the short windows' curve where they confirm the march, NaN where the group is left
+    out).
     """
     from . import _kernels_globalsurf as KG
 
@@ -1179,9 +1222,125 @@ def _short_check(pairs: _PairWindows, lag, margin):
     margin = margin.copy()
     lag[confirm] = 0.0
     margin[confirm] = smargin[confirm]
+    if curve is not None:
+        curve[confirm] = _mean_curves(score, count)[confirm]
     if SHORT_CHECK == "drop":
         lag[apart & ~confirm] = np.nan
+        if curve is not None:
+            curve[apart & ~confirm] = np.nan
     return lag, margin
+
+
+#: Check every patch move of the solve against the summed correlation of its groups
+#: (:func:`score_check`). Measured on the realistic development volumes (globalsurf_dev
+#: --compare, same marched surfaces, seeds 0-3, 48 volumes): P1 0.757 -> 0.768 with the
+#: converged solve, unflagged within 1 sample 0.901 -> 0.909 (seeds 0 and 1: 0.773 ->
+#: 0.782 converged solve alone, 0.794 with the check)
+SCORE_CHECK = True
+#: :func:`score_check` takes a move at the best offset within the snap radius of the
+#: solve's (the moved patch is snapped that far): seeds 0-3 P1 0.767 -> 0.768; a VT2
+#: volume whose right moves were a few samples short, 0.785 -> 0.840
+SCORE_RADIUS = True
+
+
+def _mean_curves(score, count):
+    """Mean correlation versus lag of every group, NaN at the lags with fewer than half
+    the group's most terms (as :func:`best_lags` leaves them out)."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where((count > 0) & (count >= 0.5 * count.max(axis=1, keepdims=True)),
+                        score / np.maximum(count, 1), np.nan)
+
+
+def score_check(lo, hi, curve, npairs, c, move, max_lag, size, fixed, radius: int = 0,
+                sweeps: int = 3):
+    """The moves of a patch solve that the correlations themselves support.
+
+    The least squares of :func:`solve_offsets` settle the offsets of patches joined by
+    votes that do not close (a wrong patch held at the march's lag against one side, a
+    right one moved against the other): a patch then gets a compromise offset that no
+    group voted for, and a big right patch moves by a fraction of a cycle. Here a move
+    is kept only if the groups it changes, summed, correlate better with it than
+    without: ``sum_g npairs_g curve_g(c_hi - c_lo)``, the other patches at their
+    offsets, with the move (at its offset ``c`` or the best within ``radius``
+    samples of it: the moved patch is snapped to the waveform that near) against at 0
+    (the march's position); every patch that moves, largest first, repeated
+    (``sweeps``) as a vetoed patch changes what its neighbours see.
+
+    Parameters
+    ----------
+    lo, hi : ndarray of int64 (n_groups,)
+        Patch numbers of each group.
+    curve : ndarray (n_groups, 2 max_lag + 1)
+        Mean correlation versus lag (``curve[g, l + max_lag]``: the event of patch ``lo``
+        at lag ``l`` on patch ``hi``), NaN where unknown.
+    npairs : ndarray (n_groups,)
+        Pairs behind each curve (its weight).
+    c : ndarray (n_patches,)
+        Offsets of the solve (samples).
+    move : ndarray of bool (n_patches,)
+        The patches the solve moves.
+    max_lag : int
+    size : ndarray (n_patches,)
+        Points per patch (the order).
+    fixed : int
+        The seed's patch (never moves).
+    radius : int
+        Samples around ``c`` where the move may end (the snap radius).
+
+    Returns
+    -------
+    ndarray of bool (n_patches,)
+        The moves kept.
+    """
+    move = move.copy()
+    move[fixed] = False
+    ok = np.isfinite(curve).any(axis=1)
+    nl = curve.shape[1]
+    w = np.asarray(npairs, float)
+    eff = np.where(move, c, 0.0)
+
+    def at(g, r):
+        """``curve[g]`` at the lags ``r`` (linear interpolation, NaN outside)."""
+        x = r + max_lag
+        k = np.clip(np.floor(x).astype(np.int64), 0, nl - 2)
+        u = x - k
+        val = (1 - u) * curve[g, k] + u * curve[g, k + 1]
+        return np.where((x >= 0) & (x <= nl - 1), val, np.nan)
+
+    def gain(gs, p):
+        """Summed correlation of the groups ``gs`` (all touching ``p``) with ``p`` at its
+        offset, the best within ``radius`` of it, against at 0; NaN without a group
+        known at both."""
+        sign = np.where(hi[gs] == p, 1.0, -1.0)
+        other = eff[np.where(hi[gs] == p, lo[gs], hi[gs])]
+        s_stay = at(gs, -sign * other)
+        best = np.nan
+        for d in np.arange(-radius, radius + 1):
+            s_move = at(gs, sign * (eff[p] + d - other))
+            both = np.isfinite(s_move) & np.isfinite(s_stay)
+            if both.any():
+                v = float((w[gs][both] * (s_move - s_stay)[both]).sum())
+                best = v if not np.isfinite(best) else max(best, v)
+        return best
+
+    touching = {}
+    for gi in np.flatnonzero(ok):
+        touching.setdefault(int(lo[gi]), []).append(gi)
+        touching.setdefault(int(hi[gi]), []).append(gi)
+    for _ in range(sweeps):
+        changed = False
+        for p in sorted(np.flatnonzero(move), key=lambda q: -size[q]):
+            gs = np.array(touching.get(int(p), []), np.int64)
+            if gs.size == 0:
+                continue
+            gn = gain(gs, p)
+            if gn <= 0.0:
+                move[p] = False
+                eff[p] = 0.0
+                changed = True
+        if not changed:
+            break
+    return move
 
 
 def _snap_moved(z, gather, labels, seed, c, move, half_window, period, ns):

@@ -256,6 +256,7 @@ def main(argv=None) -> int:
     tally: Counter = Counter()
     by_group: dict = {}
     votes: Counter = Counter()
+    peaks: Counter = Counter()
     for label, da, seed, truth, cr in gen:
         horizon.trace_curve(da, seed)
         for r in decisions(truth, _rec["t_seed"], _rec):
@@ -263,6 +264,8 @@ def main(argv=None) -> int:
                 votes[("split" if r["split"] else "sure",
                        "vote right" if r["l1_ok"] else "vote wrong",
                        "march right" if r["march_ok"] else "march wrong")] += 1
+            if not r["l1_ok"] and abs(r["Lt"]) >= 2:
+                peaks[false_peak(r["L1"], r["Lt"])] += 1
         got = classify(truth, cr, _rec["t_seed"], _rec)
         grp = label.rsplit("/", 1)[0]
         for lab, info in got:
@@ -276,7 +279,18 @@ def main(argv=None) -> int:
     print("votes that disagree with the march (all jumps of the consensus):")
     for k, n in sorted(votes.items()):
         print(f"  {' / '.join(k)}: {n}")
+    print("wrong votes at a true throw (|throw| >= 2), by the lag they chose:",
+          dict(sorted(peaks.items())))
     return 0
+
+
+def false_peak(L1, Lt):
+    """Kind of a wrong vote's lag ``L1`` against the true lag ``Lt``: "zero" (within 1 of
+    lag 0: windows straddling the plane), "opposite" (the other sign: the throw a cycle
+    away on the other side), "same side" (the right sign, a cycle off)."""
+    if abs(L1) <= 1:
+        return "zero"
+    return "opposite" if np.sign(L1) != np.sign(Lt) else "same side"
 
 
 

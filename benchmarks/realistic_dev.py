@@ -58,6 +58,17 @@ def _random_section_faults(rng):
     return float(rng.choice([0.0, 0.2, 0.5])), out, {}
 
 
+def _wide_dipping_faults(rng):
+    """The false peaks of the tall-window vote, reproduced: one fault whose zone is wide
+    (5-10 traces of drag) and whose plane dips (0.3-1.0 traces per sample either way),
+    normal or reverse, throw 8-30 samples (1-2 periods of the drawn wavelets), noise 0.2.
+    Tall windows near such a zone straddle the plane (a false peak at lag 0) and cannot
+    tell the throw from the one a cycle away."""
+    return 0.2, [_F(rng.uniform(8, 30), str(rng.choice(["normal", "reverse"])),
+                    dip=rng.uniform(0.3, 1.0) * rng.choice([-1, 1]),
+                    width=int(rng.integers(5, 11)))], {}
+
+
 def _random_volume_faults(rng):
     """1-2 faults of any strike, throws 5-40, dips 0-1, zones 1-8, half with a tip."""
     out = []
@@ -98,6 +109,8 @@ SECTION_CASES = {
                                    _F(6, dip=-0.4)], {"frequency_change": 0.25}),
     "RND": (("drawn per realisation: 1-3 faults, normal/reverse, throws 5-40, dips 0-1 "
              "either way, zones 1-10, noise 0 / 0.2 / 0.5"), None, _random_section_faults),
+    "WDZ": (("drawn per realisation: one fault, zone 5-10 traces wide, dip 0.3-1.0 either "
+             "way, normal/reverse, throw 8-30, noise 0.2"), None, _wide_dipping_faults),
 }
 #: the first faulted cases: the "faulted" row always means these
 FAULTED_V1 = ("F19", "F05", "R12", "F35", "R40", "F03", "FR2", "G3")

@@ -19,11 +19,16 @@ time goes.
 
 from __future__ import annotations
 
+import copy
 import functools
 import types as pytypes
 
 import numba
-from numba.core import types
+from numba.core import compiler, ir, ir_utils, postproc, types
+from numba.core import inline_closurecall as _icc
+from numba.core import untyped_passes as _up
+from numba.core.analysis import compute_cfg_from_blocks
+from numba.core.compiler_machinery import register_pass
 
 FASTMATH = {"nsz", "arcp", "contract", "afn"}
 _OPTS = {"cache": True, "fastmath": FASTMATH, "nogil": True, "no_cfunc_wrapper": True}
@@ -46,6 +51,149 @@ def _by_type(dispatcher):
     dispatcher.get_call_template = by_type
     return dispatcher
 
+
+# -- a linear inliner ---------------------------------------------------------------------
+# numba's ``inline="always"`` pass (``InlineInlinables``) re-runs the callee's untyped
+# pipeline at every call site (inlining the callee's own inline callees again, so a
+# helper inside a helper is processed once per site of each) and deep-copies the
+# callee's IR twice per site, block by block with a fresh memo each, so the callee's
+# whole variable scope once per block (numba issue #8989): quadratic in the flattened
+# size of the callee. The pass below produces the same IR (the same untyped pipeline,
+# the same renaming and relabelling) with the untyped IR of each callee built once per
+# process and copied once per site with one memo. It is used only by horizon's kernels
+# (their ``pipeline_class``), never installed into numba.
+
+_UNTYPED_IR = {}  # (function, enable_ssa, no_rewrites) -> the callee's untyped IR
+
+
+def _untyped_pipeline(state):
+    pm = compiler.DefaultPassBuilder.define_untyped_pipeline(state)
+    pm.passes = [(_InlineOnce if p is _up.InlineInlinables else p, d) for p, d in pm.passes]
+    return pm
+
+
+def _copy_ir(the_ir):
+    kernel_copy = the_ir.copy()
+    kernel_copy.blocks = copy.deepcopy(the_ir.blocks)  # one memo: the scope copied once
+    return kernel_copy
+
+
+class _InlineWorker(_icc.InlineWorker):
+    """numba's :class:`InlineWorker` with the callee's untyped IR cached and copied once."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._compiler_pipeline = _untyped_pipeline
+
+    def run_untyped_passes(self, func, enable_ssa=False):
+        key = (func, enable_ssa, self.flags.no_rewrites)
+        cached = _UNTYPED_IR.get(key)
+        if cached is None:
+            cached = _UNTYPED_IR[key] = super().run_untyped_passes(func, enable_ssa)
+        self.flags.enable_ssa = enable_ssa  # what the uncached call does to the flags
+        return cached
+
+    def inline_ir(self, caller_ir, block, i, callee_ir, callee_freevars, arg_typs=None):
+        # numba's ``InlineWorker.inline_ir`` (0.68) with ``_copy_ir`` and without the
+        # second, unmutated copy it returns (which the inlining pass drops)
+        callee_ir = _copy_ir(callee_ir)
+        if self.validator is not None:
+            self.validator(callee_ir)
+        scope = block.scope
+        instr = block.body[i]
+        call_expr = instr.value
+        callee_blocks = callee_ir.blocks
+        max_label = max(ir_utils._the_max_label.next(), max(caller_ir.blocks.keys()))
+        callee_blocks = _icc.add_offset_to_labels(callee_blocks, max_label + 1)
+        callee_blocks = _icc.simplify_CFG(callee_blocks)
+        callee_ir.blocks = callee_blocks
+        min_label = min(callee_blocks.keys())
+        max_label = max(callee_blocks.keys())
+        ir_utils._the_max_label.update(max_label)
+        callee_scopes = _icc._get_all_scopes(callee_blocks)
+        assert len(callee_scopes) == 1
+        callee_scope = callee_scopes[0]
+        var_dict = {}
+        for var in tuple(callee_scope.localvars._con.values()):
+            if var.name not in callee_freevars:
+                inlined_name = _icc._created_inlined_var_name(
+                    callee_ir.func_id.unique_name, var.name)
+                new_var = scope.redefine(inlined_name, loc=var.loc)
+                callee_scope.redefine(inlined_name, loc=var.loc)
+                var_dict[var.name] = new_var
+        _icc.replace_vars(callee_blocks, var_dict)
+        args = _icc._get_callee_args(call_expr, callee_ir.func_id.func, block.body[i].loc,
+                                     caller_ir)
+        if self._permit_update_type_and_call_maps:
+            if arg_typs is None:
+                raise TypeError("arg_typs should have a value not None")
+            self.update_type_and_call_maps(callee_ir, arg_typs)
+            callee_blocks = callee_ir.blocks
+        _icc._replace_args_with(callee_blocks, args)
+        new_blocks = []
+        new_block = ir.Block(scope, block.loc)
+        new_block.body = block.body[i + 1:]
+        new_label = _icc.next_label()
+        caller_ir.blocks[new_label] = new_block
+        new_blocks.append((new_label, new_block))
+        block.body = block.body[:i]
+        block.body.append(ir.Jump(min_label, instr.loc))
+        topo_order = _icc.find_topo_order(callee_blocks)
+        _icc._replace_returns(callee_blocks, instr.target, new_label)
+        if (instr.target.name in caller_ir._definitions
+                and call_expr in caller_ir._definitions[instr.target.name]):
+            caller_ir._definitions[instr.target.name].remove(call_expr)
+        for label in topo_order:
+            blk = callee_blocks[label]
+            blk.scope = scope
+            _icc._add_definitions(caller_ir, blk)
+            caller_ir.blocks[label] = blk
+            new_blocks.append((label, blk))
+        return None, callee_blocks, var_dict, new_blocks
+
+
+@register_pass(mutates_CFG=True, analysis_only=False)
+class _InlineOnce(_up.InlineInlinables):
+    """``InlineInlinables`` with :class:`_InlineWorker` (same name, same decisions)."""
+
+    _name = "inline_inlinables"
+
+    def run_pass(self, state):
+        worker = _InlineWorker(state.typingctx, state.targetctx, state.locals,
+                               state.pipeline, state.flags,
+                               validator=_icc.callee_ir_validator)
+        modified = False
+        work_list = list(state.func_ir.blocks.items())
+        while work_list:
+            label, block = work_list.pop()
+            for i, instr in enumerate(block.body):
+                if isinstance(instr, ir.Assign):
+                    expr = instr.value
+                    if isinstance(expr, ir.Expr) and expr.op == "call":
+                        if ir_utils.guard(self._do_work, state, work_list, block, i,
+                                          expr, worker):
+                            modified = True
+                            break  # the block structure changed
+        if modified:
+            cfg = compute_cfg_from_blocks(state.func_ir.blocks)
+            for dead in cfg.dead_nodes():
+                del state.func_ir.blocks[dead]
+            postproc.PostProcessor(state.func_ir).run()
+            state.func_ir.blocks = ir_utils.simplify_CFG(state.func_ir.blocks)
+        return True
+
+
+class _Compiler(compiler.CompilerBase):
+    """numba's default nopython pipeline with :class:`_InlineOnce` for its inliner."""
+
+    def define_pipelines(self):
+        pm = compiler.DefaultPassBuilder.define_nopython_pipeline(self.state)
+        pm.passes = [(_InlineOnce if p is _up.InlineInlinables else p, d) for p, d in pm.passes]
+        pm.finalize()
+        return [pm]
+
+
+_OPTS["pipeline_class"] = _Compiler
 
 _jit = numba.njit(**_OPTS)
 _jit_internal = numba.njit(**_OPTS, no_cpython_wrapper=True)

@@ -165,15 +165,16 @@ class _InlineOnce(_up.InlineInlinables):
         modified = False
         work_list = list(state.func_ir.blocks.items())
         while work_list:
-            label, block = work_list.pop()
+            _label, block = work_list.pop()
             for i, instr in enumerate(block.body):
-                if isinstance(instr, ir.Assign):
-                    expr = instr.value
-                    if isinstance(expr, ir.Expr) and expr.op == "call":
-                        if ir_utils.guard(self._do_work, state, work_list, block, i,
-                                          expr, worker):
-                            modified = True
-                            break  # the block structure changed
+                if not isinstance(instr, ir.Assign):
+                    continue
+                expr = instr.value
+                if (isinstance(expr, ir.Expr) and expr.op == "call"
+                        and ir_utils.guard(self._do_work, state, work_list, block, i, expr,
+                                           worker)):
+                    modified = True
+                    break  # the block structure changed
         if modified:
             cfg = compute_cfg_from_blocks(state.func_ir.blocks)
             for dead in cfg.dead_nodes():

@@ -12,9 +12,11 @@ kernels (:func:`jit_internal`: ``_curve_eval``, ``optimize_curve``, ``_lag_ncc_w
 side fixes dtypes and layouts, and a kernel called from another compiles for the
 argument types, never for literal constants (:func:`_by_type`). Whole-volume
 ``prange`` passes whose outputs do not depend on the schedule compile their parallel
-kernel only for large inputs (:func:`jit_parallel_sized`). ``benchmarks/
-compile_profile.py`` lists what compiles, ``benchmarks/compile_passes.py`` where the
-time goes.
+kernel only for large inputs (:func:`jit_parallel_sized`). Every kernel compiles through
+:class:`_Compiler`: numba's own pipeline with a linear ``inline="always"`` pass (each
+inlined helper's untyped IR built once per process and copied once per call site; the
+same code as numba's inliner). ``benchmarks/compile_profile.py`` lists what compiles,
+``benchmarks/compile_passes.py`` where the time goes.
 """
 
 from __future__ import annotations

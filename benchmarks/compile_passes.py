@@ -12,7 +12,8 @@ and attributes CPU seconds (``time.process_time``, exclusive of nested compiles)
   in all and per library (a library's final module holds every callee it links);
 - each ``inline="always"`` callee (numba's IR-level inliner deep-copies the callee's
   flattened IR twice per call site, block by block: the cost grows with blocks x
-  variables of the callee after its own inlining).
+  variables of the callee after its own inlining; horizon's pipeline builds a callee's
+  IR once, at its first site, and copies it once per site).
 
 The wrappers are installed on numba's classes for this process only (a measurement
 harness, never imported by the package).
@@ -103,14 +104,21 @@ def main(argv=None) -> int:
             if istack:
                 istack[-1] += dt
 
-    def _inline_ir(self, caller_ir, block, i, callee_ir, freevars, arg_typs=None):
-        first = callee_ir.blocks[min(callee_ir.blocks)]
-        inl_size[callee_ir.func_id.func_qualname] = (len(callee_ir.blocks),
-                                                      len(first.scope.localvars._con))
-        return inline_ir(self, caller_ir, block, i, callee_ir, freevars, arg_typs)
+    def _sized(inline_ir):
+        def _inline_ir(self, caller_ir, block, i, callee_ir, freevars, arg_typs=None):
+            first = callee_ir.blocks[min(callee_ir.blocks)]
+            inl_size[callee_ir.func_id.func_qualname] = (len(callee_ir.blocks),
+                                                          len(first.scope.localvars._con))
+            return inline_ir(self, caller_ir, block, i, callee_ir, freevars, arg_typs)
+        return _inline_ir
 
     ic.InlineWorker.inline_function = _inline_function
-    ic.InlineWorker.inline_ir = _inline_ir
+    ic.InlineWorker.inline_ir = _sized(inline_ir)
+    from horizon import _numba  # horizon's own inliner (a subclass) copies the IR itself
+
+    worker = getattr(_numba, "_InlineWorker", None)
+    if worker is not None:
+        worker.inline_ir = _sized(worker.inline_ir)
 
     c_all = time.process_time()
     for name in a.only:

@@ -65,7 +65,7 @@ def _by_type(dispatcher):
 # process and copied once per site with one memo. It is used only by horizon's kernels
 # (their ``pipeline_class``), never installed into numba.
 
-_UNTYPED_IR = {}  # (function, enable_ssa, no_rewrites) -> the callee's untyped IR
+_UNTYPED_IR = {}  # (function, the flags the untyped passes read) -> its untyped IR
 
 
 def _untyped_pipeline(state):
@@ -88,7 +88,9 @@ class _InlineWorker(_icc.InlineWorker):
         self._compiler_pipeline = _untyped_pipeline
 
     def run_untyped_passes(self, func, enable_ssa=False):
-        key = (func, enable_ssa, self.flags.no_rewrites)
+        par = self.flags.auto_parallel  # closures / prange are inlined by these options
+        key = (func, enable_ssa, self.flags.no_rewrites,
+               tuple(getattr(par, name) for name in par.__slots__))
         cached = _UNTYPED_IR.get(key)
         if cached is None:
             cached = _UNTYPED_IR[key] = super().run_untyped_passes(func, enable_ssa)

@@ -63,7 +63,8 @@ def _by_type(dispatcher):
 # size of the callee. The pass below produces the same IR (the same untyped pipeline,
 # the same renaming and relabelling) with the untyped IR of each callee built once per
 # process and copied once per site with one memo. It is used only by horizon's kernels
-# (their ``pipeline_class``), never installed into numba.
+# (their ``pipeline_class``), never installed into numba. Like numba, it reads a callee's
+# globals when it builds its IR (here once per process).
 
 _UNTYPED_IR = {}  # (function, the flags the untyped passes read) -> its untyped IR
 
@@ -198,7 +199,14 @@ class _Compiler(compiler.CompilerBase):
         return [pm]
 
 
-_OPTS["pipeline_class"] = _Compiler
+# numba's internals the pass reuses (present from 0.59 to 0.68 at least); without one of
+# them, numba's own pipeline (slower to compile, the same code)
+_NEEDS = ("add_offset_to_labels", "simplify_CFG", "_get_all_scopes",
+          "_created_inlined_var_name", "replace_vars", "_get_callee_args",
+          "_replace_args_with", "next_label", "find_topo_order", "_replace_returns",
+          "_add_definitions", "callee_ir_validator")
+if all(hasattr(_icc, name) for name in _NEEDS) and hasattr(ir_utils, "_the_max_label"):
+    _OPTS["pipeline_class"] = _Compiler
 
 _jit = numba.njit(**_OPTS)
 _jit_internal = numba.njit(**_OPTS, no_cpython_wrapper=True)

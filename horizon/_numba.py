@@ -200,12 +200,18 @@ class _Compiler(compiler.CompilerBase):
 
 
 # numba's internals the pass reuses (present from 0.59 to 0.68 at least); without one of
-# them, numba's own pipeline (slower to compile, the same code)
+# them, numba's own pipeline (slower to compile, the same code). The pass copies numba
+# 0.68's ``inline_ir`` line for line, so it is used only on the numba minor version it was
+# checked against (``tests/test_numba_pipeline.py`` compares the LLVM code with numba's);
+# on any other version numba's own inliner runs.
+_CHECKED_NUMBA = ("0.68",)
 _NEEDS = ("add_offset_to_labels", "simplify_CFG", "_get_all_scopes",
           "_created_inlined_var_name", "replace_vars", "_get_callee_args",
           "_replace_args_with", "next_label", "find_topo_order", "_replace_returns",
           "_add_definitions", "callee_ir_validator")
-if all(hasattr(_icc, name) for name in _NEEDS) and hasattr(ir_utils, "_the_max_label"):
+if (numba.__version__.startswith(_CHECKED_NUMBA)
+        and all(hasattr(_icc, name) for name in _NEEDS)
+        and hasattr(ir_utils, "_the_max_label")):
     _OPTS["pipeline_class"] = _Compiler
 
 _jit = numba.njit(**_OPTS)

@@ -328,7 +328,7 @@ def _gate(cx: _Cross, run, d, ka) -> _GateView | None:
 
 def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
                  y_seed: float, p, retrace: Callable, snap: Callable,
-                 start: dict | None = None) -> list[Jump]:
+                 start: dict | None = None, stop: dict | None = None) -> list[Jump]:
     """Check both runs of a curve and re-decide their fault crossings by consensus.
 
     The curve tracer then runs the section-wide check of the final path
@@ -353,6 +353,9 @@ def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
     start : dict, optional
         ``{name: step}``: check only these runs, from this step on (the far side the
         global step traced again); default: both runs from the seed.
+    stop : dict, optional
+        ``{name: step}``: decide no break past this step of the run (the end of the
+        global step's window); default: to the end of each run.
 
     Returns
     -------
@@ -370,14 +373,15 @@ def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
         if start is not None and name not in start:
             continue
         k_from = 1 if start is None else max(int(start[name]), 1)
-        jumps.extend(_cross_run(cx, run, k_from))
+        k_to = None if stop is None or name not in stop else int(stop[name])
+        jumps.extend(_cross_run(cx, run, k_from, k_to))
     return jumps
 
 
-def _cross_run(cx: _Cross, run: dict, k_from: int) -> list[Jump]:
-    """The consensus along one run, from step ``k_from`` on: the breaks one after the
-    other (at most ``p.fault_max_jumps``), each through the entry gate and the consensus;
-    the path is checked again only where a retrace changed it."""
+def _cross_run(cx: _Cross, run: dict, k_from: int, k_to: int | None = None) -> list[Jump]:
+    """The consensus along one run, from step ``k_from`` on (up to step ``k_to``): the
+    breaks one after the other (at most ``p.fault_max_jumps``), each through the entry
+    gate and the consensus; the path is checked again only where a retrace changed it."""
     g_max = int(max(GAPS))
     jumps: list[Jump] = []
     stale = True
@@ -389,7 +393,7 @@ def _cross_run(cx: _Cross, run: dict, k_from: int) -> list[Jump]:
             cand = _break_candidates(cx, run, k_from)
             stale = False
         brk = _next_break(cx, run, cand, k_from, g_max)
-        if brk is None:
+        if brk is None or (k_to is not None and brk[1] > k_to):
             break
         ka, kb, last = brk
         j = _gated_decide(cx, run, ka, kb)

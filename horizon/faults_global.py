@@ -84,8 +84,12 @@ GLOBAL_NEAR = 40
 GLOBAL_FAR = 120
 #: After the step traced a far side again, the consensus checks it again (from past the
 #: new zone): gen2-style pinch-outs (seed 5, looked at, not tuned on) showed the step's
-#: retrace slipping a cycle farther out where the consensus had put the old path back
-RECHECK = True
+#: retrace slipping a cycle farther out where the consensus had put the old path back.
+#: "window": up to the end of the window solved (the slip is near the zone; past the
+#: window no credible fault opened one); "run": to the end of the run (on unfaulted
+#: layered sections, a cascade of retraces far past the window, most of the step's
+#: cost); "off": not checked again
+RECHECK = "window"
 #: Widest zone (steps) between the parting and where the difference settles
 GLOBAL_ZONE = 15
 #: Candidate offsets (local maxima of the tall-window score) placed and scored, and the
@@ -292,14 +296,16 @@ def _global_step(data, valid, runs, t_seed, y_seed, p, retrace, snap, jumps):
             j.zone = (t_b, t_seed + d * j.zone[1])
             jumps.append(j)
             k_from = kb + GLOBAL_RUN
-            if j.retraced and RECHECK:
+            if j.retraced and RECHECK in ("window", "run", True):
                 # the far side was traced again: the consensus checks it again (its
                 # checks of the old far side were superseded with it, and a slip of
                 # the new march past the zone would otherwise stand)
                 g_max = int(max(faults.GAPS))
+                stop = {name: k_hi} if RECHECK == "window" else None
                 jumps = jumps + faults.cross_faults(data, valid, {name: run}, t_seed,
                                                     y_seed, p, retrace, snap,
-                                                    start={name: kb + g_max + 1})
+                                                    start={name: kb + g_max + 1},
+                                                    stop=stop)
     return jumps
 
 

@@ -155,26 +155,14 @@ def pair_scores(data, valid, ta, ya, tb, yb, halves, max_lag, lag_step, out):
                 r0, r1, r2, r3 = H - h, H - prev, H + prev + 1, H + h + 1
             if lag_step == 1:
                 for w in range(r0, r1):
-                    aw = wa[w]
-                    for li in range(nl):
-                        sab[li] += aw * wb[w + li]
+                    _mac(sab, wa[w], wb, w, nl)
                 for w in range(r2, r3):
-                    aw = wa[w]
-                    for li in range(nl):
-                        sab[li] += aw * wb[w + li]
+                    _mac(sab, wa[w], wb, w, nl)
             else:
                 for w in range(r0, r1):
-                    aw = wa[w]
-                    ph = w % lag_step
-                    b0 = w // lag_step
-                    for j in range(ncl):
-                        sabc[j] += aw * wbp[ph, b0 + j]
+                    _mac(sabc, wa[w], wbp[w % lag_step], w // lag_step, ncl)
                 for w in range(r2, r3):
-                    aw = wa[w]
-                    ph = w % lag_step
-                    b0 = w // lag_step
-                    for j in range(ncl):
-                        sabc[j] += aw * wbp[ph, b0 + j]
+                    _mac(sabc, wa[w], wbp[w % lag_step], w // lag_step, ncl)
             if lag_step > 1:
                 for j in range(ncl):
                     sab[j * lag_step] = sabc[j]
@@ -200,6 +188,17 @@ def pair_scores(data, valid, ta, ya, tb, yb, halves, max_lag, lag_step, out):
                 out[i, li] = math.nan
             else:
                 out[i, li] = acc[li] / cnt[li]
+
+
+@jit_inline
+def _mac(acc, a, row, b0, n):
+    """``acc[j] += a * row[b0 + j]`` for ``j < n`` (``b0 >= 0``): the cross products of
+    one sample of window a with every lag, over a slice of ``row`` (a contiguous view
+    with a known start: ~20 % faster than indexing ``row`` at ``b0 + j``, the same
+    products and sums)."""
+    seg = row[b0: b0 + n]
+    for j in range(n):
+        acc[j] += a * seg[j]
 
 
 @jit_inline

@@ -149,3 +149,87 @@ def test_no_solve_without_a_credible_fault(monkeypatch):
     data, truth, _pol = faulted(-30, 3, seed=0, noise=0.1, n_traces=400, x0=300)
     _trace(data, truth, 3, 100)
     assert calls and all(hi - lo < 300 for lo, hi in calls)
+
+
+def _consensus_inputs(monkeypatch, data, truth, r, t_seed):
+    """The arguments of the first consensus call of a trace, its runs copied before the
+    consensus spliced them."""
+    import copy
+
+    import horizon.faults as F
+
+    got = []
+    real = F.cross_faults
+
+    def spy(data, valid, runs, *a, **k):
+        if not got:
+            got.append((data, valid, copy.deepcopy(runs), a, k))
+        return real(data, valid, runs, *a, **k)
+    monkeypatch.setattr(F, "cross_faults", spy)
+    _trace(data, truth, r, t_seed)
+    monkeypatch.setattr(F, "cross_faults", real)
+    return got[0]
+
+
+def test_consensus_decides_no_break_past_stop(monkeypatch):
+    # the fault of the first test: the consensus decides a jump there; asked to stop
+    # before it, it decides nothing and leaves the run as marched; asked to stop past
+    # the run's end, it decides what it decides without a stop
+    import copy
+
+    import horizon.faults as F
+
+    data, truth, _pol = faulted(-30, 3, seed=0, noise=0.1)
+    d, v, runs0, a, _k = _consensus_inputs(monkeypatch, data, truth, 3, 90)
+    free = copy.deepcopy(runs0)
+    j_free = F.cross_faults(d, v, free, *a)
+    assert j_free, "the consensus decided nothing at the fault"
+    for name in runs0:
+        dn = runs0[name]["direction"]
+        mine = [j for j in j_free if j.direction == dn]
+        if not mine:
+            continue
+        k_first = min(abs(j.zone[0] - 90) for j in mine)
+        runs = copy.deepcopy(runs0)
+        stop = {n: (k_first - max(F.GAPS) - 2 if n == name else 10 ** 6) for n in runs}
+        got = F.cross_faults(d, v, runs, *a, stop=stop)
+        # that run: nothing decided, the march stands; the other as without a stop
+        assert not [j for j in got if j.direction == dn]
+        assert np.array_equal(runs[name]["pos"], runs0[name]["pos"], equal_nan=True)
+        assert [(j.zone, j.throw) for j in got] == [(j.zone, j.throw) for j in j_free
+                                                    if j.direction != dn]
+    runs = copy.deepcopy(runs0)
+    got = F.cross_faults(d, v, runs, *a, stop={n: 10 ** 6 for n in runs})
+    assert [(j.zone, j.throw) for j in got] == [(j.zone, j.throw) for j in j_free]
+    for name in runs:
+        assert np.array_equal(runs[name]["pos"], free[name]["pos"], equal_nan=True)
+
+
+def test_recheck_of_a_retraced_far_side_stops_at_the_window_end(monkeypatch):
+    # where the global step traces a far side again, the consensus checks it again up
+    # to the end of the window solved ("window"), or to the end of the run ("run")
+    import horizon.faults as F
+
+    data, truth, _pol = faulted(-30, 3, seed=0, noise=0.1)
+    calls = []
+    real = F.cross_faults
+    wins = []
+    real_w = G._windows
+    monkeypatch.setattr(G, "_windows", lambda *a: wins.extend(real_w(*a)) or real_w(*a))
+
+    def spy(*a, **k):
+        if k.get("start") is not None:
+            calls.append((k["start"], k.get("stop")))
+        return real(*a, **k)
+    monkeypatch.setattr(F, "cross_faults", spy)
+    assert G.RECHECK == "window"
+    _trace(data, truth, 3, 90)
+    assert calls, "the global step traced no far side again"
+    ends = {(name, hi) for name, _lo, hi in wins}
+    for start, stop in calls:
+        (name, k0), = start.items()
+        assert stop is not None and (name, stop[name]) in ends and k0 <= stop[name]
+    calls.clear()
+    monkeypatch.setattr(G, "RECHECK", "run")
+    _trace(data, truth, 3, 90)
+    assert calls and all(stop is None for _s, stop in calls)

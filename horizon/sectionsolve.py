@@ -435,8 +435,16 @@ def _shift_rows(sv: _SolveView, z: np.ndarray, L: int, step: int) -> list:
     m_ya = np.concatenate([z[i] for i in i_pairs] + [np.full(ia.size, y_seed)])
     m_tb = np.concatenate([t[i + g] for i, g in zip(i_pairs, gaps)] + [t[ia]])
     m_yb = np.concatenate([z[i + g] for i, g in zip(i_pairs, gaps)] + [z[ia]])
-    lag_m, w_m = _measure(sv.data, sv.valid, m_ta, m_ya, m_tb, m_yb, HALVES, L,
-                          REFINE_HALF, step)
+    # measured in the order of their first trace: the pairs of all distances that start
+    # from one trace follow each other, and the kernel reads that trace's window once
+    # for them (each pair's lag and weight are its own: the same values in any order)
+    order = np.argsort(m_ta, kind="stable")
+    lag_s, w_s = _measure(sv.data, sv.valid, m_ta[order], m_ya[order], m_tb[order],
+                          m_yb[order], HALVES, L, REFINE_HALF, step)
+    lag_m = np.empty_like(lag_s)
+    w_m = np.empty_like(w_s)
+    lag_m[order] = lag_s
+    w_m[order] = w_s
     rows = []
     start = 0
     for i_g, g in zip(i_pairs, gaps):

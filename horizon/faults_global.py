@@ -381,8 +381,13 @@ def _global_candidates(sec: _Section, run, d, ka, kb, zg):
         cands = np.r_[cands, 0]
     path_y = pos[far].astype(float)
     ys = [path_y]
+    many = getattr(snap, "many", None)  # the caller's snap of many points at once
     for c in cands:
-        ys.append(np.array([snap(int(tf), float(zf + c)) for tf, zf in zip(far_t, zg[far])]))
+        if many is not None:
+            ys.append(np.asarray(many(far_t, zg[far] + c), float))
+        else:
+            ys.append(np.array([snap(int(tf), float(zf + c))
+                                for tf, zf in zip(far_t, zg[far])]))
     s_c = _place_scores(data, valid, near_t, near_y, far_t, ys, halves)
     votes = np.array([sol.votes(far_t, y) for y in ys])
     same = np.array([np.mean(np.abs(y - path_y) <= 1.0) >= 0.8 for y in ys])

@@ -49,6 +49,7 @@ from .tracing.march import (  # noqa: F401 - re-exported: surface, track, multi 
     _knobs,
     _run_march,
     _snap_event,
+    _snap_events,
 )
 
 __all__ = ["trace_curve"]
@@ -833,6 +834,9 @@ def _cross_faults(K, data_plain, data, valid_u8, runs, t_seed, y_seed, ref0, dem
 
     def snap(t, y):
         return _snap_event(data_plain[int(t)], y, p)
+
+    # many points at once (the global step places every candidate far side)
+    snap.many = lambda ts, ys: _snap_events(data_plain, ts, ys, p)
 
     jumps = faults.cross_faults(data_plain, valid_u8, runs, t_seed, y_seed, p, retrace, snap)
     return faults_global.global_step(data_plain, valid_u8, runs, t_seed, y_seed, p, retrace,

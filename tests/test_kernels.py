@@ -259,3 +259,37 @@ def test_recent_fit_equals_polyfit_reference(quad_min):
     b1, b2 = KC.recent_fit(clean, np.zeros(k.size, np.uint8), n_pts, 48, 3)
     assert b1 == pytest.approx(0.4 - 0.02 * n_pts, abs=1e-9)
     assert b2 == pytest.approx(-0.01, abs=1e-10)
+
+
+def _snap_ref(row, y, omega, code, want):
+    """NumPy oracle of KC.snap_event: the best of the 1/40-sample grid within 2 samples
+    of ``y`` (on the row), nearest first on ties."""
+    x = y - 2.0 + 0.025 * np.arange(161)
+    x = x[(x >= 0.0) & (x <= row.size - 1)]
+    from horizon.reference.bspline import interp_row
+
+    v, d = interp_row(row, x, omega)
+    if code == K.EVENT_PEAK:
+        sc = v
+    elif code == K.EVENT_TROUGH:
+        sc = -v
+    else:
+        sc = -np.abs(v) - np.where(np.sign(d) != want, 10.0, 0.0)
+    sc = sc - 1e-6 * np.abs(x - y)
+    return float(x[np.argmax(sc)])
+
+
+@pytest.mark.parametrize("code,want", [(K.EVENT_PEAK, 1.0), (K.EVENT_TROUGH, 1.0),
+                                       (K.EVENT_ZC, -1.0), (K.EVENT_ZC, 1.0)])
+def test_snap_events_equal_snap_event_and_reference(code, want):
+    # many points at once: the value of one call each, bit for bit, and the oracle's
+    rng = np.random.default_rng(3)
+    data = np.ascontiguousarray(np.cumsum(rng.standard_normal((6, 80)), axis=1))
+    ts = rng.integers(0, 6, 40).astype(np.int64)
+    ys = rng.uniform(-1.0, 80.0, 40)  # some near and past the ends
+    out = np.empty(40)
+    KC.snap_events(data, ts, ys, 3, code, want, out)
+    one = np.array([KC.snap_event(data[t], y, 3, code, want) for t, y in zip(ts, ys)])
+    assert np.array_equal(out, one)
+    ref = np.array([_snap_ref(data[t], y, 3, code, want) for t, y in zip(ts, ys)])
+    assert np.allclose(out, ref, atol=1e-9)

@@ -528,3 +528,14 @@ def snap_event(row, y, omega, code, want):
             best_score = sc
             best = x
     return best
+
+
+
+@jit
+def snap_events(data, ts, ys, omega, code, want, out):
+    """:func:`snap_event` of many points at once: ``out[i]`` is the nearest event
+    within ±2 samples of ``ys[i]`` on trace ``data[ts[i]]`` (the same value as one call
+    each; ``data`` (n_along, n_across) float64 C-contiguous, ``ts`` (n,) int64, ``ys``,
+    ``out`` (n,) float64)."""
+    for i in range(ts.shape[0]):
+        out[i] = snap_event(data[ts[i]], ys[i], omega, code, want)

@@ -96,6 +96,23 @@ def _snap_event(row: np.ndarray, y: float, p: TraceParams) -> float:
                               -1.0 if p.event == "zc+" else 1.0))
 
 
+def _snap_events(data: np.ndarray, ts: np.ndarray, ys: np.ndarray,
+                 p: TraceParams) -> np.ndarray:
+    """:func:`_snap_event` of the points ``(ts[i], ys[i])`` of ``data`` (n_along,
+    n_across) at once (one kernel call: the same values as one call each)."""
+    ys = np.asarray(ys, dtype=np.float64)
+    if p.event in ("none", "auto"):
+        return ys.copy()
+    from ..kernels.curve import snap_events
+
+    out = np.empty(ys.shape[0])
+    snap_events(np.ascontiguousarray(data, dtype=np.float64),
+                np.asarray(ts, dtype=np.int64), np.ascontiguousarray(ys),
+                max(p.spline_degree, 1), _EVENT_CODES[p.event],
+                -1.0 if p.event == "zc+" else 1.0, out)
+    return out
+
+
 def _run_march(K, data, valid, t_seed, y_seed, direction, steps, init_slope, ref0, demean,
                amp, p: TraceParams, kargs) -> dict[str, Any]:
     """One direction of a curve: preallocated outputs, the march, its stop reason.

@@ -14,7 +14,8 @@ the event trace by trace -- are scored by their tall-window match with the near 
 the seed plus their share of the solve's votes; the best is followed (the far side
 traced again from it) when it leads clearly and the votes back it, the evidence is
 flagged split when they do not agree, and a crossing the consensus settled is overridden
-only with a large lead; a far side traced again is checked again by the consensus.
+only with a large lead; a far side traced again is checked again by the consensus, up
+to the end of the window solved (:data:`RECHECK`).
 
 It runs after the consensus (:func:`horizon.faults.cross_faults`), through
 :func:`global_step`, on the runs the consensus spliced; the solve itself is
@@ -86,9 +87,11 @@ GLOBAL_FAR = 120
 #: new zone): gen2-style pinch-outs (seed 5, looked at, not tuned on) showed the step's
 #: retrace slipping a cycle farther out where the consensus had put the old path back.
 #: "window": up to the end of the window solved (the slip is near the zone; past the
-#: window no credible fault opened one); "run": to the end of the run (on unfaulted
-#: layered sections, a cascade of retraces far past the window, most of the step's
-#: cost); "off": not checked again
+#: window no credible fault opened one); "run": to the end of the run (on the unfaulted
+#: layered 1000-trace section of benchmarks/noisy_cost.py: 8 breaks decided, 6 far
+#: sides retraced out to 290 traces past the window, a quarter of the curve's time);
+#: "off": not checked again. "window" and "run" trace the same on the realistic dev
+#: set (benchmarks/faults_dev.py --realistic, seed 0) and on the faulted pins
 RECHECK = "window"
 #: Widest zone (steps) between the parting and where the difference settles
 GLOBAL_ZONE = 15

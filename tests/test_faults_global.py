@@ -184,6 +184,7 @@ def test_consensus_decides_no_break_past_stop(monkeypatch):
 
     import horizon.faults as F
 
+    monkeypatch.setattr(FD, "USE", "off")  # the case of the first test, as there
     data, truth, _pol = faulted(-30, 3, seed=0, noise=0.1)
     d, v, runs0, a, _k = _consensus_inputs(monkeypatch, data, truth, 3, 90)
     free = copy.deepcopy(runs0)
@@ -215,6 +216,7 @@ def test_recheck_of_a_retraced_far_side_stops_at_the_window_end(monkeypatch):
     # to the end of the window solved ("window"), or to the end of the run ("run")
     import horizon.faults as F
 
+    monkeypatch.setattr(FD, "USE", "off")  # as in the first test: the step retraces
     data, truth, _pol = faulted(-30, 3, seed=0, noise=0.1)
     calls = []
     real = F.cross_faults

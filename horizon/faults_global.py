@@ -14,7 +14,8 @@ the event trace by trace -- are scored by their tall-window match with the near 
 the seed plus their share of the solve's votes; the best is followed (the far side
 traced again from it) when it leads clearly and the votes back it, the evidence is
 flagged split when they do not agree, and a crossing the consensus settled is overridden
-only with a large lead; a far side traced again is checked again by the consensus.
+only with a large lead; a far side traced again is checked again by the consensus, up
+to the end of the window solved (:data:`RECHECK`).
 
 It runs after the consensus (:func:`horizon.faults.cross_faults`), through
 :func:`global_step`, on the runs the consensus spliced; the solve itself is
@@ -84,8 +85,14 @@ GLOBAL_NEAR = 40
 GLOBAL_FAR = 120
 #: After the step traced a far side again, the consensus checks it again (from past the
 #: new zone): gen2-style pinch-outs (seed 5, looked at, not tuned on) showed the step's
-#: retrace slipping a cycle farther out where the consensus had put the old path back
-RECHECK = True
+#: retrace slipping a cycle farther out where the consensus had put the old path back.
+#: "window": up to the end of the window solved (the slip is near the zone; past the
+#: window no credible fault opened one); "run": to the end of the run (on the unfaulted
+#: layered 1000-trace section of benchmarks/noisy_cost.py: 8 breaks decided, 6 far
+#: sides retraced out to 290 traces past the window, a quarter of the curve's time);
+#: "off": not checked again. "window" and "run" trace the same on the realistic dev
+#: set (benchmarks/faults_dev.py --realistic, seed 0) and on the faulted pins
+RECHECK = "window"
 #: Widest zone (steps) between the parting and where the difference settles
 GLOBAL_ZONE = 15
 #: Candidate offsets (local maxima of the tall-window score) placed and scored, and the
@@ -292,14 +299,16 @@ def _global_step(data, valid, runs, t_seed, y_seed, p, retrace, snap, jumps):
             j.zone = (t_b, t_seed + d * j.zone[1])
             jumps.append(j)
             k_from = kb + GLOBAL_RUN
-            if j.retraced and RECHECK:
+            if j.retraced and RECHECK in ("window", "run", True):
                 # the far side was traced again: the consensus checks it again (its
                 # checks of the old far side were superseded with it, and a slip of
                 # the new march past the zone would otherwise stand)
                 g_max = int(max(faults.GAPS))
+                stop = {name: k_hi} if RECHECK == "window" else None
                 jumps = jumps + faults.cross_faults(data, valid, {name: run}, t_seed,
                                                     y_seed, p, retrace, snap,
-                                                    start={name: kb + g_max + 1})
+                                                    start={name: kb + g_max + 1},
+                                                    stop=stop)
     return jumps
 
 
@@ -375,8 +384,13 @@ def _global_candidates(sec: _Section, run, d, ka, kb, zg):
         cands = np.r_[cands, 0]
     path_y = pos[far].astype(float)
     ys = [path_y]
+    many = getattr(snap, "many", None)  # the caller's snap of many points at once
     for c in cands:
-        ys.append(np.array([snap(int(tf), float(zf + c)) for tf, zf in zip(far_t, zg[far])]))
+        if many is not None:
+            ys.append(np.asarray(many(far_t, zg[far] + c), float))
+        else:
+            ys.append(np.array([snap(int(tf), float(zf + c))
+                                for tf, zf in zip(far_t, zg[far])]))
     s_c = _place_scores(data, valid, near_t, near_y, far_t, ys, halves)
     votes = np.array([sol.votes(far_t, y) for y in ys])
     same = np.array([np.mean(np.abs(y - path_y) <= 1.0) >= 0.8 for y in ys])

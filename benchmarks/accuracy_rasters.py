@@ -411,6 +411,120 @@ def drawn_street(seed):
     return img, pts, seed, w
 
 
+def drawn_avenue(seed):
+    """A tree-lined street (12-30 px) as the city scenes showed it failing: crowns
+    overhanging both kerbs every 10-20 px (their shadows offset by the sun), a row of
+    buildings whose shadow covers one side of the carriageway over long stretches, a
+    stretch where the canopy closes over the whole street, one or two crossing streets
+    of similar width with zebra crossings, parked cars; the seed on the centre, off it
+    or in the side shadow. Truth: the street's centreline."""
+    rng = np.random.default_rng(seed)
+    w = rng.uniform(12, 30)
+    ang = rng.uniform(0, 2 * np.pi)
+    c0 = np.array([N / 2, N / 2]) + rng.uniform(-N / 10, N / 10, 2)
+    pts, arc = _straightish(rng, c0, ang, bend=(0, 12))
+    d, idx = _distance(pts)
+    tang = np.gradient(pts, axis=0)
+    tang /= np.linalg.norm(tang, axis=1, keepdims=True)
+    s = arc[idx]
+    rr, cc = np.mgrid[0:N, 0:N]
+    nr, nc = -tang[idx, 1], tang[idx, 0]
+    v = (rr - pts[idx, 0]) * nr + (cc - pts[idx, 1]) * nc      # signed offset
+    tex = _smooth_noise(rng, 3)[..., None]
+    img = _vegetation(rng)
+    concrete = np.array([0.56, 0.55, 0.52]) * rng.uniform(0.85, 1.1)
+    asphalt = np.array([0.34, 0.34, 0.36]) * rng.uniform(0.85, 1.15)
+    pw = rng.uniform(2.0, 5.0)
+    inner = np.where(np.all((pts > 40) & (pts < N - 40), axis=1))[0]
+    streets, cross = [], []
+    for _ in range(rng.integers(1, 3)):
+        k = int(rng.choice(inner))
+        if any(abs(arc[k] - arc[j]) < 3 * w + 60 for j in cross):
+            continue
+        a2 = math.atan2(tang[k][1], tang[k][0]) + math.pi / 2 + rng.uniform(-0.4, 0.4)
+        p2, _ = _straightish(rng, pts[k], math.pi / 2 - a2 + math.pi, bend=(0, 6))
+        d2, _ = _distance(p2)
+        streets.append((d2, rng.uniform(0.7, 1.1) * w))
+        cross.append(k)
+    in_junction = np.zeros((N, N), bool)
+    for d2, w2 in streets:
+        in_junction |= d2 < w2 / 2 + pw
+    for dd, ww in [(d2, w2) for d2, w2 in streets] + [(d, w)]:
+        pav = _cover(dd, ww / 2 + pw)[..., None]
+        img = pav * concrete + (1 - pav) * img
+    for dd, ww in [(d2, w2) for d2, w2 in streets] + [(d, w)]:
+        cov = _cover(dd, ww / 2)[..., None]
+        img = cov * (asphalt * (1 + 0.05 * tex)) + (1 - cov) * img
+    cl = _cover(d, 0.7) * (np.mod(s, 24.0) < 12.0) * ~in_junction
+    img = cl[..., None] * 0.9 + (1 - cl[..., None]) * img
+    for k in cross:
+        t = tang[k]
+        for sgn in (-1, 1):
+            ctr = pts[k] + sgn * (w / 2 + pw + 4) * t
+            m = _oriented_box(rr, cc, ctr, t, 6, w) & (d < w / 2)
+            vv = -(rr - ctr[0]) * t[1] + (cc - ctr[1]) * t[0]
+            img[m & (np.mod(vv, 4.0) < 2.0)] = 0.9
+    # parked cars along one kerb
+    car_cols = [np.array([0.8, 0.1, 0.1]), np.array([0.92, 0.92, 0.92]),
+                np.array([0.1, 0.15, 0.5]), np.array([0.05, 0.05, 0.05])]
+    Lc, Wc = 9.0 + 0.1 * w, 4.0 + 0.05 * w
+    avoid = []
+    for _ in range(rng.integers(4, 10)):
+        k = int(rng.integers(0, len(pts)))
+        t, nrm = tang[k], np.array([-tang[k][1], tang[k][0]])
+        ctr = pts[k] + rng.choice([-1, 1]) * (w / 2 - Wc / 2 - 0.5) * nrm
+        img[_oriented_box(rr, cc, ctr, t, Lc, Wc) & ~in_junction] = \
+            car_cols[rng.integers(len(car_cols))]
+        avoid.append(ctr)
+    # a building row's shadow over one side of the carriageway, in long stretches
+    side = rng.choice([-1, 1])
+    cover_share = rng.uniform(0.3, 0.6)
+    runs = np.mod(s + rng.uniform(0, 200), rng.uniform(120, 220)) < rng.uniform(60, 110)
+    shadow = runs & (side * v > w / 2 - cover_share * w) & (side * v < w / 2 + pw + 30)
+    # street trees over both kerbs, their shadows offset by the sun
+    sun = rng.uniform(0, 2 * np.pi)
+    sv = np.array([math.sin(sun), math.cos(sun)])
+    crowns = np.zeros((N, N), bool)
+    crown_sh = np.zeros((N, N), bool)
+    spacing = rng.uniform(10, 20)
+    k_close = int(rng.integers(len(pts) // 4, 3 * len(pts) // 4))
+    for sgn in (-1, 1):
+        a0 = rng.uniform(0, spacing)
+        for a_ in np.arange(arc[0] + a0, arc[-1], spacing * rng.uniform(0.8, 1.2)):
+            k = int(np.searchsorted(arc, a_))
+            if k >= len(pts):
+                break
+            closed = abs(arc[k] - arc[k_close]) < rng.uniform(20, 35)
+            if not closed and rng.uniform() < 0.35:
+                continue  # a gap in the row
+            r_ = rng.uniform(0.2, 0.4) * w + 2 if not closed else 0.6 * w + 3
+            nrm = np.array([-tang[k][1], tang[k][0]])
+            ctr = pts[k] + sgn * (w / 2 + pw + rng.uniform(-0.5, 1.0) * r_ * 0.5) * nrm
+            shape = 1 + 0.15 * _smooth_noise(rng, 2)
+            crowns |= np.hypot(rr - ctr[0], cc - ctr[1]) < r_ * shape
+            sc = ctr + rng.uniform(4, 10) * sv
+            crown_sh |= np.hypot(rr - sc[0], cc - sc[1]) < r_
+            avoid.append(ctr)
+    img[(shadow | crown_sh) & ~crowns] *= 0.5
+    crown = np.array([0.12, 0.26, 0.09]) * (1 + 0.25 * _smooth_noise(rng, 1.2))[..., None]
+    img[crowns] = crown[crowns]
+    img = img + 0.03 * rng.standard_normal(img.shape)
+    img = np.moveaxis(np.clip(img, 0, 1), -1, 0)
+    for k in cross:
+        avoid.append(pts[k])
+    # seeds on the visible carriageway only (as a user clicks)
+    ri = np.clip(np.round(pts).astype(int), 0, N - 1)
+    ok = np.all((pts >= 0) & (pts <= N - 1), axis=1) & ~crowns[ri[:, 0], ri[:, 1]]
+    pts_ok = np.where(ok[:, None], pts, -1e6)
+    seed = _seed_on(pts_ok, np.array(avoid), min(w, 12.0), rng)
+    if rng.uniform() < 0.5:
+        k = int(np.argmin(np.hypot(pts[:, 0] - seed[0], pts[:, 1] - seed[1])))
+        nrm = np.array([-tang[k][1], tang[k][0]])
+        o = rng.choice([-1, 1]) * rng.uniform(0.2, 0.4) * w / 2
+        seed = (float(pts[k][0] + o * nrm[0]), float(pts[k][1] + o * nrm[1]))
+    return img, pts, seed, w
+
+
 def _meander_line(rng, w, n=N):
     """A meandering centreline whose tightest bend radius is at least 1.5 widths."""
     ang = rng.uniform(0, 2 * np.pi)
@@ -847,8 +961,9 @@ def main(argv=None):
                     help="what the tracer traces (trace_curve's channel)")
     ap.add_argument("--coast-feature", choices=("auto", "edge"), default="auto",
                     help="the coast's feature kind (auto: measured at the seed)")
-    ap.add_argument("--kinds", default="road,river,street,meander,edge,lanes,coast",
-                    help="which parts to run (comma list of road, river, street, meander, edge, lanes, coast)")
+    ap.add_argument("--kinds", default="road,river,street,avenue,meander,edge,lanes,coast",
+                    help="which parts to run (comma list of road, river, street, avenue, "
+                    "meander, edge, lanes, coast)")
     ap.add_argument("--edge-reach", type=float, default=None,
                     help="override the edge mode's look-ahead reach (px; a tuning sweep on "
                     "the generated edge scenes, seeds 0-3 only)")
@@ -882,8 +997,9 @@ def main(argv=None):
               "end points."), ""]
     summary = []
     drawn = {"road": drawn_road, "river": drawn_river, "edge": drawn_edge,
-             "street": drawn_street, "meander": drawn_meander}
-    for kind in [k for k in ("road", "river", "street", "meander", "edge") if k in parts]:
+             "street": drawn_street, "meander": drawn_meander, "avenue": drawn_avenue}
+    for kind in [k for k in ("road", "river", "street", "avenue", "meander", "edge")
+                 if k in parts]:
         gens = [("drawn", drawn[kind])]
         if tex is not None and kind in ("road", "river"):
             gens.append(("landsat", (lambda s, k=kind: tex.scene(s, k))))

@@ -148,6 +148,19 @@ def band_scores(sample, rows, cols, heading, inner: float, outer: float | None,
     return (c0 + ip + im) / 3.0 - 0.5 * (op + om)
 
 
+def band_run_score(sample, rows: np.ndarray, cols: np.ndarray, inner: float,
+                   outer: float | None, side: float = 0.0) -> float:
+    """Mean :func:`band_scores` along a polyline ``(rows, cols)`` (shape (n,), n >= 2),
+    each point judged across the polyline's own local tangent (central differences;
+    the first and last point one-sided); the first point (where the polyline starts
+    from) is not counted."""
+    rows = np.asarray(rows, dtype=float)
+    cols = np.asarray(cols, dtype=float)
+    heading = np.arctan2(np.gradient(cols), np.gradient(rows))
+    return float(np.mean(band_scores(sample, rows[1:], cols[1:], heading[1:], inner, outer,
+                                     side)))
+
+
 def band_path_scores(sample, P: np.ndarray, T: np.ndarray, reach: float, turn_max: float,
                      turn_step: float, bend: float, inner: float, outer: float | None,
                      side: float = 0.0) -> tuple[np.ndarray, np.ndarray]:

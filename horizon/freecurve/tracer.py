@@ -34,6 +34,7 @@ from .ridge import (
     LOOK_TURN_STEP,
     RidgeField,
     band_path_scores,
+    band_scores,
     choose_heading,
     path_scores,
 )
@@ -68,6 +69,27 @@ BAND_OUT_GAP = 3.0
 BAND_EDGE_OFFSET = 4.0
 BAND_COAST_MIN = 48.0
 BAND_COAST_SHARE = 2.5
+#: When a run strays from the look-ahead heading (``_left_path``), keep the run if the
+#: membership profile supports its points at least as well as the straight bridge
+#: along the heading (the heading was off, the march followed the band); False: always
+#: bridge. Chosen on the tuning scenes of benchmarks/accuracy_rasters.py (seeds 0-3,
+#: benchmarks/freecurve_dev.py): meanders 0.73/0.75 -> 0.90/0.88.
+LEAVE_VERIFY = True
+#: Crossings (learnt lines): when the look-ahead turns by more than JCT_TURN degrees from
+#: the history tangent (the chord of the last max(BAND_REACH_MIN, JCT_HISTORY_SHARE
+#: widths) px), or finds no support, the straight continuation is tested over a longer
+#: look-ahead of max(2 BAND_REACH_MIN, JCT_REACH_SHARE widths) px (headings within
+#: +-JCT_FAN degrees of the history tangent): the band's inner part must be feature all
+#: the way (mean inner score >= JCT_INNER: a junction box is road) and the band with its
+#: sides must be found again over the last look-ahead reach (>= BAND_ACCEPT). Then the
+#: curve goes straight through (JCT_TURN = None: never). JCT_TURN chosen on the tuning
+#: scenes (seeds 0-3, benchmarks/freecurve_dev.py; 20 and 30 alike): streets 0.68/0.62
+#: -> 0.72/0.71 (a turn onto the crossing street at a zebra crossing).
+JCT_TURN: float | None = 20.0
+JCT_HISTORY_SHARE = 2.0
+JCT_REACH_SHARE = 4.0
+JCT_FAN = 10.0
+JCT_INNER = 0.5
 #: The running width stays within these shares of the width at the seed.
 BAND_WIDTH_RANGE = (0.5, 2.0)
 #: The model is refitted with samples of the verified curve every so many px (at
@@ -232,6 +254,15 @@ class _Tracer:
         b = math.atan2(T[1], T[0]) + float(ang[k])
         return np.array([math.cos(b), math.sin(b)]), best
 
+    def _band_offsets(self, sides: bool = True) -> tuple[float, float | None]:
+        """The profile offsets (px) of the band test: its inner part and its
+        surroundings (None with ``sides=False``; an edge: both the edge offset)."""
+        w = float(self.w_run)
+        if self.feat.kind == "edge":
+            inner = max(BAND_EDGE_OFFSET, w)
+            return inner, inner
+        return BAND_INNER * w, (BAND_OUTER * w + BAND_OUT_GAP) if sides else None
+
     def _look_band(self, P: np.ndarray, T: np.ndarray,
                    sides: bool = True) -> tuple[np.ndarray, float]:
         """The heading from ``P`` whose look-ahead path the membership profile supports
@@ -241,12 +272,7 @@ class _Tracer:
         reach = float(min(LOOK_REACH_MAX, max(BAND_REACH_MIN, BAND_REACH_SHARE * w)))
         if self.feat.kind == "edge":
             reach = BAND_EDGE_REACH
-        if self.feat.kind == "edge":
-            inner = outer = max(BAND_EDGE_OFFSET, w)
-        else:
-            inner, outer = BAND_INNER * w, BAND_OUTER * w + BAND_OUT_GAP
-            if not sides:
-                outer = None
+        inner, outer = self._band_offsets(sides)
         ang, sc = band_path_scores(self.pfield.sample, P, T, reach, BAND_TURN_MAX,
                                    LOOK_TURN_STEP, LOOK_BEND, inner, outer, self.side)
         k, best = choose_heading(ang, sc, LOOK_TURN_PENALTY, BAND_TURN_MAX)
@@ -454,7 +480,18 @@ class _Tracer:
                 if self.feat.kind != "edge":
                     self._local_width(P, T)
                 Tb, best = self._look_band(P, T)
-                if best < BAND_ACCEPT:
+                Ts = None
+                if JCT_TURN is not None and self.feat.kind != "edge":
+                    Th = self._history_tangent(end, T)
+                    turn = math.degrees(math.acos(float(np.clip(Tb @ Th, -1.0, 1.0))))
+                    if best < BAND_ACCEPT or turn > JCT_TURN:
+                        # a crossing (the sides are feature), a zebra, a shadow: does the
+                        # band go on straight beyond it?
+                        Ts = self._straight_through(P, Th)
+                if Ts is not None:
+                    T = Ts
+                    fade_from = None
+                elif best < BAND_ACCEPT:
                     # no path ahead is supported (a shadow, a car, a crossing): coast
                     # on the heading where the band's inner part leads (through a
                     # crossing: the sides are feature too), the straightest in a tie
@@ -488,7 +525,9 @@ class _Tracer:
             kstop = run["stop"]
             Nn = np.array([-T[1], T[0]])
             n = self._commit(run, s, Q, T, u_end, end)
-            if n > 0 and self.ridge is not None and self._left_path(end, n, P, T):
+            if n > 0 and self.ridge is not None and self._left_path(end, n, P, T) and \
+                    not (LEAVE_VERIFY and self.pfield is not None
+                         and self._run_on_band(end, n, P, T)):
                 # the march left the path the ridge response supports (onto a brighter
                 # crossing road, a tributary, a shadow's edge): go on along that path,
                 # flagged as bridged, and let the look-ahead and the fade stop decide
@@ -602,6 +641,65 @@ class _Tracer:
         Nn = np.array([-T[1], T[0]])
         d = (np.asarray(end.r[-n:]) - P[0]) * Nn[0] + (np.asarray(end.c[-n:]) - P[1]) * Nn[1]
         return bool(np.max(np.abs(d)) > max(3.0, LEAVE_SHARE * float(self.feat.width)))
+
+    def _history_tangent(self, end: _End, T: np.ndarray) -> np.ndarray:
+        """The chord direction of the last max(BAND_REACH_MIN, JCT_HISTORY_SHARE widths)
+        px of ``end`` (``T`` while the end is shorter than half of that)."""
+        span = max(BAND_REACH_MIN, JCT_HISTORY_SHARE * float(self.w_run))
+        n = len(end)
+        if n < 2:
+            return T
+        r = np.asarray(end.r)
+        c = np.asarray(end.c)
+        back = np.hypot(r - r[-1], c - c[-1])
+        far = np.where(back >= span)[0]
+        if far.size:
+            k = int(far[-1])
+        elif back.max() >= 0.5 * span:
+            k = 0
+        else:
+            return T
+        ch = np.array([r[-1] - r[k], c[-1] - c[k]])
+        nrm = float(np.hypot(*ch))
+        return ch / nrm if nrm > 1e-9 else T
+
+    def _straight_through(self, P: np.ndarray, Th: np.ndarray) -> np.ndarray | None:
+        """The heading within +-JCT_FAN degrees of ``Th`` along which the band goes on
+        straight from ``P`` (see JCT_TURN), the best-supported one; or None."""
+        w = float(self.w_run)
+        reach = float(min(LOOK_REACH_MAX, max(BAND_REACH_MIN, BAND_REACH_SHARE * w)))
+        reach2 = max(2.0 * BAND_REACH_MIN, JCT_REACH_SHARE * w)
+        inner, outer = self._band_offsets()
+        ang = np.deg2rad(np.arange(-JCT_FAN, JCT_FAN + 1e-9, 2.5))
+        a = math.atan2(Th[1], Th[0]) + ang
+        t = np.arange(1.0, reach2 + 1.0)
+        rows = P[0] + t[None, :] * np.cos(a)[:, None]
+        cols = P[1] + t[None, :] * np.sin(a)[:, None]
+        s_in = band_scores(self.pfield.sample, rows, cols, a[:, None], inner, None).mean(-1)
+        farm = t >= reach2 - reach
+        s_far = band_scores(self.pfield.sample, rows[:, farm], cols[:, farm], a[:, None],
+                            inner, outer).mean(-1)
+        ok = (s_in >= JCT_INNER) & (s_far >= BAND_ACCEPT)
+        if not ok.any():
+            return None
+        k = int(np.argmax(np.where(ok, s_far, -np.inf)))
+        return np.array([math.cos(a[k]), math.sin(a[k])])
+
+    def _run_on_band(self, end: _End, n: int, P: np.ndarray, T: np.ndarray) -> bool:
+        """Whether the membership profile supports the newest ``n`` points of ``end``
+        (band score along them, each across its own tangent) at least as well as the
+        straight bridge of ``n`` points from ``P`` along ``T`` would be, and at least
+        BAND_ACCEPT: a run that strayed from a wrong heading yet kept to the band."""
+        from .ridge import band_run_score
+
+        rr = np.concatenate([[P[0]], np.asarray(end.r[-n:], float)])
+        cc = np.concatenate([[P[1]], np.asarray(end.c[-n:], float)])
+        k = np.arange(1, n + 1, dtype=float)
+        inner, outer = self._band_offsets()
+        s_run = band_run_score(self.pfield.sample, rr, cc, inner, outer, self.side)
+        s_bridge = band_run_score(self.pfield.sample, np.r_[P[0], P[0] + k * T[0]],
+                                  np.r_[P[1], P[1] + k * T[1]], inner, outer, self.side)
+        return bool(s_run >= BAND_ACCEPT and s_run >= s_bridge)
 
     def _bridge(self, P: np.ndarray, T: np.ndarray, end: _End) -> int:
         """One straight segment of ``dt`` points from ``P`` along ``T`` (flag 4,

@@ -1,0 +1,189 @@
+"""The learnt-model tracer at crossings and where a run strays from its heading
+(horizon.freecurve.tracer: _straight_through, _history_tangent, _run_on_band;
+horizon.freecurve.ridge.band_run_score): kernels against plain-NumPy references and
+the decisions on small membership images."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from horizon.freecurve.ridge import band_run_score
+from horizon.freecurve.tracer import _End, _Tracer
+
+
+def _bilinear(img: np.ndarray, r: float, c: float) -> float:
+    """Plain bilinear interpolation (edge values beyond the image)."""
+    h, w = img.shape
+    r = min(max(r, 0.0), h - 1.0)
+    c = min(max(c, 0.0), w - 1.0)
+    r0, c0 = min(math.floor(r), h - 2), min(math.floor(c), w - 2)
+    fr, fc = r - r0, c - c0
+    return float((1 - fr) * (1 - fc) * img[r0, c0] + (1 - fr) * fc * img[r0, c0 + 1]
+                 + fr * (1 - fc) * img[r0 + 1, c0] + fr * fc * img[r0 + 1, c0 + 1])
+
+
+def _sampler(img: np.ndarray):
+    from scipy.ndimage import map_coordinates
+
+    def sample(rows, cols):
+        rows = np.asarray(rows, float)
+        return map_coordinates(img, [rows.ravel(), np.asarray(cols, float).ravel()], order=1,
+                               mode="nearest").reshape(rows.shape)
+    return sample
+
+
+def _band_run_score_reference(img, rows, cols, inner, outer):
+    """Point by point: the tangent by central differences (one-sided at the ends), the
+    normal (-t_col, t_row), the profile samples, the band score, their mean from the
+    second point on."""
+    n = len(rows)
+    out = []
+    for i in range(1, n):
+        a, b = max(i - 1, 0), min(i + 1, n - 1)
+        tr, tc = rows[b] - rows[a], cols[b] - cols[a]
+        nrm = math.hypot(tr, tc)
+        nr, nc = -tc / nrm, tr / nrm
+        p = [_bilinear(img, rows[i] + k * nr, cols[i] + k * nc) for k in (0.0, inner, -inner)]
+        score = sum(p) / 3.0
+        if outer is not None:
+            score -= 0.5 * (_bilinear(img, rows[i] + outer * nr, cols[i] + outer * nc)
+                            + _bilinear(img, rows[i] - outer * nr, cols[i] - outer * nc))
+        out.append(score)
+    return float(np.mean(out))
+
+
+@pytest.mark.parametrize("outer", [None, 11.0])
+def test_band_run_score_matches_a_numpy_reference(outer):
+    from scipy.ndimage import gaussian_filter
+
+    rng = np.random.default_rng(4)
+    img = np.clip(gaussian_filter(rng.uniform(size=(90, 100)), 3.0) * 4 - 1.5, 0, 1)
+    s = np.linspace(0, 1, 40)
+    rows = 45 + 25 * np.sin(2.5 * s) - 10 * s
+    cols = 15 + 70 * s + 6 * np.cos(7 * s)
+    got = band_run_score(_sampler(img), rows, cols, 3.5, outer)
+    assert got == pytest.approx(_band_run_score_reference(img, rows, cols, 3.5, outer),
+                                abs=1e-9)
+
+
+def _membership(kind: str, n: int = 200, w: float = 16.0) -> np.ndarray:
+    """1 on the bands, 0 beside them: ``cross`` (a horizontal band at row 100 crossed
+    by a vertical one at col 100), ``corner`` (the horizontal band ends at col 100 and
+    the vertical one goes on from there), ``tee`` (the horizontal band ends at the
+    vertical one)."""
+    rr, cc = np.mgrid[0:n, 0:n].astype(float)
+    horiz = np.abs(rr - 100) <= w / 2
+    vert = np.abs(cc - 100) <= w / 2
+    if kind == "corner":
+        horiz &= cc <= 100 + w / 2
+        vert &= rr >= 100 - w / 2
+    elif kind == "tee":
+        horiz &= cc <= 100
+    return (horiz | vert).astype(float)
+
+
+def _bare_tracer(img: np.ndarray, w: float = 16.0) -> _Tracer:
+    """A tracer with just what the crossing decisions read: the running width, the
+    feature kind and the membership sampler."""
+    tr = object.__new__(_Tracer)
+    tr.w_run = w
+    tr.feat = SimpleNamespace(kind="line", width=w)
+    tr.pfield = SimpleNamespace(sample=_sampler(img))
+    tr.side = 0.0
+    return tr
+
+
+def test_straight_through_goes_on_through_a_crossing_only():
+    Th = np.array([0.0, 1.0])  # along the columns
+    P = np.array([101.5, 84.0])  # just before the junction box, a little off centre
+    Ts = _bare_tracer(_membership("cross"))._straight_through(P, Th)
+    assert Ts is not None
+    assert abs(math.degrees(math.atan2(Ts[1], Ts[0])) - 90.0) <= 5.0
+    # a corner (the band turns, nothing goes on straight) and a T (the band ends at
+    # the crossing band): no straight continuation
+    assert _bare_tracer(_membership("corner"))._straight_through(P, Th) is None
+    assert _bare_tracer(_membership("tee"))._straight_through(P, Th) is None
+
+
+def test_history_tangent_is_the_chord_of_the_last_widths():
+    tr = _bare_tracer(_membership("cross"))
+    end = _End(np.array([0.0, 0.0]))
+    a = math.radians(30.0)
+    t = np.arange(1, 80, dtype=float)
+    end.r = list(t * math.cos(a))
+    end.c = list(t * math.sin(a))
+    # a last hook of a few px must not turn the history tangent
+    end.r += [end.r[-1] + 3.0, end.r[-1] + 6.0]
+    end.c += [end.c[-1] - 1.0, end.c[-1] - 2.0]
+    T = np.array([1.0, 0.0])
+    Th = tr._history_tangent(end, T)
+    span = max(24.0, 2.0 * 16.0)
+    r, c = np.asarray(end.r), np.asarray(end.c)
+    k = np.where(np.hypot(r - r[-1], c - c[-1]) >= span)[0][-1]
+    ref = np.array([r[-1] - r[k], c[-1] - c[k]])
+    np.testing.assert_allclose(Th, ref / np.hypot(*ref), atol=1e-12)
+    assert abs(math.degrees(math.atan2(Th[1], Th[0])) - 30.0) < 12.0
+    # too short a history: the tangent it was given
+    short = _End(np.array([0.0, 0.0]))
+    short.r, short.c = [1.0, 2.0], [0.0, 0.0]
+    np.testing.assert_array_equal(tr._history_tangent(short, T), T)
+
+
+def test_a_run_that_kept_to_a_bending_band_is_kept_and_one_off_it_is_not():
+    n, R, w = 220, 70.0, 14.0
+    rr, cc = np.mgrid[0:n, 0:n].astype(float)
+    ring_d = np.abs(np.hypot(rr - 110, cc - 110) - R)
+    img = (ring_d <= w / 2).astype(float)
+    tr = _bare_tracer(img, w)
+    # from the top of the ring heading along +col; the band bends down (clockwise)
+    P = np.array([110.0 - R, 110.0])
+    T = np.array([0.0, 1.0])
+    ang = np.linspace(0.0, 0.45, 31)[1:]   # 30 points, ~31 px of arc
+    on = _End(P)
+    on.r = list(110.0 - R * np.cos(ang))
+    on.c = list(110.0 + R * np.sin(ang))
+    assert tr._run_on_band(on, len(on.r), P, T)
+    # the same run pushed outside the band: the straight bridge is no worse
+    off = _End(P)
+    off.r = list(110.0 - (R + 2.0 * w) * np.cos(ang))
+    off.c = list(110.0 + (R + 2.0 * w) * np.sin(ang))
+    assert not tr._run_on_band(off, len(off.r), P, T)
+
+
+def _meander(n=260, w=14.0, amp=40.0, lam=160.0, seed=2):
+    """A dark river of width ``w`` meandering left to right (a sine of amplitude
+    ``amp`` and wavelength ``lam`` px: bends of radius about one width) through
+    green-brown land, 3 bands; its centreline (M, 2)."""
+    from scipy.spatial import cKDTree
+
+    x = np.arange(-20, n + 20, 0.25)
+    pts = np.c_[130 + amp * np.sin(2 * np.pi * x / lam), x]
+    rr, cc = np.mgrid[0:n, 0:n]
+    d = cKDTree(pts).query(np.c_[rr.ravel(), cc.ravel()])[0].reshape(n, n)
+    rng = np.random.default_rng(seed)
+    land = np.array([0.25, 0.4, 0.18])[:, None, None] * (1 + 0.08 * rng.standard_normal((1, n, n)))
+    water = np.array([0.1, 0.18, 0.3])[:, None, None] * np.ones((1, n, n))
+    img = np.where((d <= w / 2)[None], water, land) + 0.01 * rng.standard_normal((3, n, n))
+    return img, pts
+
+
+@pytest.mark.parametrize("amp,lam,w", [(40.0, 160.0, 14.0), (30.0, 140.0, 10.0)])
+def test_tight_meanders_are_followed_bend_after_bend(amp, lam, w):
+    """Bends of about one width: the march keeps to the band where the look-ahead's
+    straight heading would leave it (the run is kept, not replaced by a bridge)."""
+    from scipy.spatial import cKDTree
+
+    from horizon import trace_curve
+
+    img, pts = _meander(amp=amp, lam=lam, w=w)
+    k = int(np.argmin(np.abs(pts[:, 1] - 130)))
+    c = trace_curve(img, (float(pts[k, 0]), float(pts[k, 1])), mode="free")
+    assert c.info["scale"]["channel"] == "model"
+    d = cKDTree(pts).query(np.c_[c.row, c.col])[0]
+    assert np.mean(d <= 3.0) >= 0.95
+    assert c.col.min() < 20 and c.col.max() > 240  # edge to edge through every bend
+    assert set(c.stop_reason.values()) == {"edge"}

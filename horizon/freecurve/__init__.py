@@ -64,5 +64,9 @@ from .tracer import _Strip, _Tracer  # noqa: F401
 # look-ahead keeps the heading whose path the membership profile supports (inner part
 # feature, sides not; for an edge the two-sided contrast), coasts through unsupported
 # stretches for a set distance and otherwise stops ("faded"), and the model is refitted
-# with samples of the verified curve as it goes.
+# with samples of the verified curve as it goes. A run that strays from the look-ahead
+# heading is kept when the membership supports it at least as well as the straight
+# bridge (a tight bend the heading missed); where the look-ahead would turn sharply or
+# finds no support (a crossing street, a zebra crossing, a shadow) and the band goes on
+# straight beyond it over a longer look-ahead, the curve goes straight through.
 __all__ = ["FreeCurve", "RasterFeature", "measure_feature", "trace_free"]

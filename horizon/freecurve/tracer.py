@@ -476,6 +476,7 @@ class _Tracer:
             if len(end) >= max_pts:
                 reason = "max_length"
                 break
+            Th = None
             if self.pfield is not None:
                 if self.feat.kind != "edge":
                     self._local_width(P, T)
@@ -526,8 +527,7 @@ class _Tracer:
             Nn = np.array([-T[1], T[0]])
             n = self._commit(run, s, Q, T, u_end, end)
             if n > 0 and self.ridge is not None and self._left_path(end, n, P, T) and \
-                    not (LEAVE_VERIFY and self.pfield is not None
-                         and self._run_on_band(end, n, P, T)):
+                    not self._keep_run(end, n, P, T, Th):
                 # the march left the path the ridge response supports (onto a brighter
                 # crossing road, a tributary, a shadow's edge): go on along that path,
                 # flagged as bridged, and let the look-ahead and the fade stop decide
@@ -684,6 +684,16 @@ class _Tracer:
             return None
         k = int(np.argmax(np.where(ok, s_far, -np.inf)))
         return np.array([math.cos(a[k]), math.sin(a[k])])
+
+    def _keep_run(self, end: _End, n: int, P: np.ndarray, T: np.ndarray,
+                  Th: np.ndarray | None) -> bool:
+        """Whether a run that strayed from the heading ``T`` is kept (LEAVE_VERIFY): the
+        membership supports it (``_run_on_band``) and, with the crossing rule on (``Th``,
+        the history tangent, given), the band does not also go on straight from ``P``
+        (then the run turned onto a crossing street: bridge straight instead)."""
+        if not LEAVE_VERIFY or self.pfield is None or not self._run_on_band(end, n, P, T):
+            return False
+        return Th is None or self._straight_through(P, Th) is None
 
     def _run_on_band(self, end: _End, n: int, P: np.ndarray, T: np.ndarray) -> bool:
         """Whether the membership profile supports the newest ``n`` points of ``end``

@@ -19,6 +19,11 @@ Two independent scene generators, reported side by side:
   it) with point bars of sand on the inside of the bends, mid-channel bars, muddy
   banks, riparian crowns over the banks, a bridge across it, a sediment plume and
   glints; the seed on or off the centre.
+- ``drawn`` kind ``avenue`` (tuning, seeds 0-3; the mechanisms the held-out city scenes
+  showed): a tree-lined street 12-30 px wide with crowns over both kerbs and their
+  shadows, a stretch under a closed canopy, a building row's shadow over one side of
+  the carriageway, one or two crossing streets of similar width with zebra crossings,
+  parked cars; the seed on the visible carriageway, on or off the centre.
 - ``landsat``: real texture: the land of the Landsat 7 scene (``--landsat``, default
   ``../shared/data/landsat_coast/RGB.byte.tif``), rotated, zoomed and warped by a
   random smooth displacement field, with a road (a grey version of the scene's sea

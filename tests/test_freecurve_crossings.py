@@ -187,3 +187,23 @@ def test_tight_meanders_are_followed_bend_after_bend(amp, lam, w):
     assert np.mean(d <= 3.0) >= 0.95
     assert c.col.min() < 20 and c.col.max() > 240  # edge to edge through every bend
     assert set(c.stop_reason.values()) == {"edge"}
+
+
+def test_a_run_onto_a_crossing_street_is_not_kept_but_round_a_corner_it_is():
+    """The run turned from the horizontal band onto the vertical one at col 100: at a
+    crossing (the horizontal band goes on) it is bridged straight, at a corner (it does
+    not) the run is kept."""
+    P = np.array([100.0, 90.0])
+    T = np.array([0.0, 1.0])
+    Th = np.array([0.0, 1.0])
+    ang = np.linspace(0.0, math.pi / 2, 31)[1:]   # a quarter circle of radius 10 px
+    run_r = list(P[0] + 10.0 * (1 - np.cos(ang)))
+    run_c = list(P[1] + 10.0 * np.sin(ang))
+    for kind, kept in (("cross", False), ("corner", True)):
+        tr = _bare_tracer(_membership(kind))
+        end = _End(P)
+        end.r, end.c = list(run_r), list(run_c)
+        assert tr._run_on_band(end, len(run_r), P, T)
+        assert tr._keep_run(end, len(run_r), P, T, Th) is kept
+        # without the crossing rule (no history tangent) a supported run is kept
+        assert tr._keep_run(end, len(run_r), P, T, None)

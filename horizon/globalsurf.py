@@ -63,6 +63,18 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+# the patch primitives the point solve (horizon.lsqsurf) shares; re-exported here under
+# their old names (horizon.globalsurf.patch_labels, .edge_scores, .EDGE_HALF, ...)
+from ._patches import (  # noqa: F401 (EDGE_CUT: re-exported)
+    EDGE_CUT,
+    EDGE_HALF,
+    cut_level,
+    edge_scores,
+    patch_labels,
+    snap_to_reference,
+)
+from ._patches import reference_waveform as _reference
+
 __all__ = ["flag_doubt", "global_step", "patch_labels", "repair_outliers", "score_check",
            "solve_offsets", "straddling_pairs", "untraced_reason"]
 
@@ -131,13 +143,6 @@ BORDER_WEIGHT = False
 #: Fewest pairs for a patch pair to vote, and fewest points for a patch to take part
 MIN_PAIRS = 3
 MIN_PATCH = 6
-#: Half height (samples) of the lag-0 tall windows that check every step of the surface
-EDGE_HALF = 30
-#: A step whose lag-0 tall-window correlation is below this fraction of the surface's
-#: median is cut (the two sides do not match: a flat march across a fault). Measured on
-#: faulted horizon.synthetic volumes: steps between a right and a wrong point 0.0-0.3 of
-#: correlation, steps between right points above 0.6 of the median in 99 % of cases
-EDGE_CUT = 0.6
 #: Steps either side along the line to which a cut spreads
 CUT_SPREAD = 3
 #: Most passes of the global step
@@ -152,61 +157,6 @@ POINT_SOLVE = "off"
 #: Largest lag searched (samples): a march that did not follow a 40-sample throw is
 #: 40 samples off
 MAX_LAG = 48
-
-
-def patch_labels(z: np.ndarray, tol: float, keep_down: np.ndarray | None = None,
-                 keep_right: np.ndarray | None = None) -> tuple[np.ndarray, int]:
-    """Patches of a surface: points joined by inline / xline steps of at most ``tol``
-    (and, when given, only across the steps ``keep_down`` / ``keep_right`` allow).
-
-    Within a patch the march moved smoothly, so it stayed on one reflector; a cycle
-    skip or a fault crossing is a step of more than ``tol`` and separates patches.
-
-    Parameters
-    ----------
-    z : ndarray (n_il, n_xl)
-        Sample index, NaN where untraced.
-    tol : float
-        Largest step (samples) inside a patch.
-    keep_down, keep_right : ndarray of bool, optional
-        Shapes (n_il - 1, n_xl) and (n_il, n_xl - 1): False cuts the step from
-        ``(i, j)`` to ``(i + 1, j)`` / ``(i, j + 1)`` (where the data disagree).
-
-    Returns
-    -------
-    labels : ndarray of int64 (n_il, n_xl)
-        Patch number, -1 where untraced.
-    n : int
-        Number of patches.
-    """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    ni, nx = z.shape
-    idx = np.arange(ni * nx).reshape(ni, nx)
-    fin = np.isfinite(z)
-    rows, cols = [], []
-    for (a, b), keep in ((((slice(None, -1), slice(None)), (slice(1, None), slice(None))),
-                          keep_down),
-                         (((slice(None), slice(None, -1)), (slice(None), slice(1, None))),
-                          keep_right)):
-        with np.errstate(invalid="ignore"):
-            ok = fin[a] & fin[b] & (np.abs(z[a] - z[b]) <= tol)
-        if keep is not None:
-            ok &= keep
-        rows.append(idx[a][ok])
-        cols.append(idx[b][ok])
-    r = np.concatenate(rows)
-    c = np.concatenate(cols)
-    g = coo_matrix((np.ones(r.size, np.int8), (r, c)), shape=(ni * nx, ni * nx))
-    _, lab = connected_components(g, directed=False)
-    lab = lab.reshape(ni, nx).astype(np.int64)
-    lab[~fin] = -1
-    # renumber the traced patches 0..n-1
-    uniq, inv = np.unique(lab[fin], return_inverse=True)
-    out = np.full((ni, nx), -1, np.int64)
-    out[fin] = inv
-    return out, int(uniq.size)
 
 
 def straddling_pairs(labels: np.ndarray, use: np.ndarray, gaps=GAPS,
@@ -936,8 +886,7 @@ def data_cuts(z: np.ndarray, gather, spread: int, level: float | None = None,
 
     down, right = edge_scores(z, gather, EDGE_HALF) if scores is None else scores
     if level is None:
-        vals = np.concatenate([down[np.isfinite(down)], right[np.isfinite(right)]])
-        level = EDGE_CUT * float(np.median(vals)) if vals.size else 0.0
+        level = cut_level(down, right)
     with np.errstate(invalid="ignore"):
         keep_d, keep_r = down >= level, right >= level
     if keep_d.size and spread:
@@ -1150,6 +1099,43 @@ def _group_lags(z, gather, labels, use, period, allowed_steps=None, curves=False
     return lo, hi, lag, weight, margin, ns
 
 
+def arbitrate_consensus(z_before: np.ndarray, z: np.ndarray, gather, period: float,
+                        tol: float) -> int:
+    """Keep each region the solve moved only where the consensus of the trace pairs that
+    straddle its boundary agrees; revert the others in place. Returns the points reverted.
+
+    The regions (connected moved points) and the points that did not move are the
+    patches of :func:`_group_lags` on the surface before the move:
+    many pairs at several distances and window heights, and the march's step standing
+    unless the consensus leads it clearly. A region's move stands when the consensus lag
+    between it and the points around it that did not move is within ``tol`` of its
+    median shift. One tall window pair near a dipping fault plane straddles it and
+    votes a cycle off; their consensus does not.
+    """
+    from scipy.ndimage import label
+
+    fin = np.isfinite(z) & np.isfinite(z_before)
+    sh = np.where(fin, z - z_before, 0.0)
+    moved = sh != 0
+    if not moved.any():
+        return 0
+    lab, nr = label(moved)
+    labels = np.where(fin, lab, -1).astype(np.int64)  # 0: did not move
+    groups = _group_lags(z_before, gather, labels, labels >= 0, period)
+    keep = np.zeros(nr + 1, bool)
+    if groups is not None:
+        lo, hi, lag, _w, _m, _ns = groups
+        for r in range(1, nr + 1):
+            med = float(np.median(sh[lab == r]))
+            # lag l: the event at the surface on patch lo is at the surface + l on patch
+            # hi (solve_offsets: c[hi] - c[lo] = l); lo = 0 (unmoved), hi = r
+            sel = (lo == 0) & (hi == r) & np.isfinite(lag)
+            keep[r] = bool(sel.any()) and abs(float(lag[sel][0]) - med) <= tol
+    revert = moved & ~keep[lab]
+    z[revert] = z_before[revert]
+    return int(revert.sum())
+
+
 #: The short-window check of the patch-pair lags (:func:`_short_check`): "hold" (a tall
 #: vote that a short window contradicts while it confirms the march keeps the march's
 #: lag), "drop" (as "hold", and a group whose short and tall windows disagree otherwise
@@ -1347,8 +1333,6 @@ def _snap_moved(z, gather, labels, seed, c, move, half_window, period, ns):
     """The points of the patches that move, ``(mi, mj, new)``: each patch shifted by its
     offset ``c`` and snapped to the best match of the seed patch's waveform nearby
     (points that would leave the trace dropped)."""
-    from ._repick import match_reference
-
     ref_ii, ref_jj = np.nonzero(labels == labels[seed])
     if ref_ii.size > 400:
         sel = np.linspace(0, ref_ii.size - 1, 400).round().astype(np.int64)
@@ -1357,16 +1341,7 @@ def _snap_moved(z, gather, labels, seed, c, move, half_window, period, ns):
     ref = _reference(rt, z[ref_ii, ref_jj], half_window)
     radius = int(max(2, round(0.25 * period)))
     mi, mj = np.nonzero(move[np.maximum(labels, 0)] & (labels >= 0))
-    pred = z[mi, mj] + c[labels[mi, mj]]
-    new = pred.copy()
-    if ref is not None:
-        for s in range(0, mi.size, 4096):
-            ii, jj = mi[s:s + 4096], mj[s:s + 4096]
-            tr, vv = gather(ii, jj)
-            tr = np.where(vv != 0, tr, 0.0)[:, None, :]
-            pos, _ncc = match_reference(tr, np.arange(ii.size), np.zeros(ii.size, np.int64),
-                                        pred[s:s + 4096], ref, radius)
-            new[s:s + 4096] = np.where(np.isfinite(pos), pos, pred[s:s + 4096])
+    new = snap_to_reference(gather, mi, mj, z[mi, mj] + c[labels[mi, mj]], ref, radius)
     inside = (new >= 0) & (new <= ns - 1)
     mi, mj, new = mi[inside], mj[inside], new[inside]
     return mi, mj, new
@@ -1374,30 +1349,6 @@ def _snap_moved(z, gather, labels, seed, c, move, half_window, period, ns):
 
 #: Margin (mean correlation) below which a patch's move rests on split evidence
 SPLIT_MARGIN = 0.05
-
-
-def _reference(traces: np.ndarray, z: np.ndarray, h: int) -> np.ndarray | None:
-    """Mean unit-norm waveform (2h+1 samples, linear interpolation) at ``z`` on
-    ``traces`` (n, n_samples)."""
-    ns = traces.shape[1]
-    grid = np.arange(-h, h + 1)
-    pos = z[:, None] + grid[None, :]
-    ok = np.isfinite(z) & (pos[:, 0] >= 0) & (pos[:, -1] <= ns - 1)
-    if not ok.any():
-        return None
-    pos = pos[ok]
-    t = traces[ok]
-    k = np.clip(np.floor(pos).astype(np.int64), 0, ns - 2)
-    u = pos - k
-    rows = np.arange(t.shape[0])[:, None]
-    w = (1 - u) * t[rows, k] + u * t[rows, k + 1]
-    nrm = np.linalg.norm(w, axis=1)
-    w = w[nrm > 0] / nrm[nrm > 0, None]
-    if not len(w):
-        return None
-    ref = w.mean(axis=0)
-    nr = np.linalg.norm(ref)
-    return ref / nr if nr > 0 else None
 
 
 class TraceGatherer:
@@ -1449,32 +1400,6 @@ class TraceGatherer:
                     ok[k] = v[0, 0]
         ok &= np.isfinite(tr) & self.allowed[ii, jj][:, None]
         return np.where(ok, tr, 0.0), ok.astype(np.uint8)
-
-
-def edge_scores(z: np.ndarray, gather, half: int = 30, rows: int = 32):
-    """Lag-0 tall-window correlation across every inline / xline step of ``z``
-    (:func:`horizon._kernels_globalsurf.edge_ncc`), read ``rows`` inlines at a time.
-
-    Returns ``down`` (n_il - 1, n_xl) and ``right`` (n_il, n_xl - 1).
-    """
-    from . import _kernels_globalsurf as KG
-
-    own = getattr(gather, "edge_scores", None)
-    if own is not None:  # scored where the volume is (horizon.tiles: the Dask workers)
-        return own(z, half, rows)
-    ni, nx = z.shape
-    down = np.full((max(ni - 1, 0), nx), np.nan)
-    right = np.full((ni, max(nx - 1, 0)), np.nan)
-    zz = np.ascontiguousarray(z, np.float64)
-    for a in range(0, ni, rows):
-        b = min(a + rows + 1, ni)  # one inline of overlap: the steps down from row b-2
-        blk, vb = gather.rows(a, b)
-        d = np.full((b - a - 1, nx), np.nan)
-        r = np.full((b - a, max(nx - 1, 0)), np.nan)
-        KG.edge_ncc(blk, vb, zz[a:b], int(half), d, r)
-        down[a:b - 1] = d
-        right[a:min(a + rows, ni)] = r[:min(rows, b - a)]
-    return down, right
 
 
 def untraced_reason(z: np.ndarray, allowed: np.ndarray, roi: np.ndarray | None,

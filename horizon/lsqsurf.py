@@ -216,7 +216,7 @@ def solve_weighted(n: int, a: np.ndarray, b: np.ndarray, target: np.ndarray,
 
 def _seed_reference(z, gather, seed, half_window, radius=5):
     """Mean unit-norm waveform of the traced points within ``radius`` traces of the seed."""
-    from .globalsurf import _reference
+    from ._patches import reference_waveform
 
     i0, j0 = seed
     sl = (slice(max(i0 - radius, 0), i0 + radius + 1), slice(max(j0 - radius, 0),
@@ -227,23 +227,16 @@ def _seed_reference(z, gather, seed, half_window, radius=5):
     if ii.size == 0:
         return None
     tr, _v = gather(ii, jj)
-    return _reference(tr, z[ii, jj], half_window)
+    return reference_waveform(tr, z[ii, jj], half_window)
 
 
 def _snap(gather, ii, jj, pred, ref, radius, ns):
     """``pred`` snapped to the best match of ``ref`` within ``radius`` samples (the value
-    kept where no window fits); NaN where the result leaves the trace."""
-    from ._repick import match_reference
+    kept where no window fits, :func:`horizon._patches.snap_to_reference`); NaN where
+    the result leaves the trace."""
+    from ._patches import snap_to_reference
 
-    out = pred.copy()
-    if ref is not None:
-        for s in range(0, ii.size, 4096):
-            a, b = ii[s:s + 4096], jj[s:s + 4096]
-            tr, vv = gather(a, b)
-            tr = np.where(vv != 0, tr, 0.0)[:, None, :]
-            pos, _ncc = match_reference(tr, np.arange(a.size), np.zeros(a.size, np.int64),
-                                        pred[s:s + 4096], ref, radius)
-            out[s:s + 4096] = np.where(np.isfinite(pos), pos, pred[s:s + 4096])
+    out = snap_to_reference(gather, ii, jj, pred, ref, radius)
     out[(out < 0) | (out > ns - 1)] = np.nan
     return out
 
@@ -373,7 +366,8 @@ def _unknowns(z: np.ndarray, seed: tuple[int, int]) -> Unknowns:
 
 def _cut_level(down_s: np.ndarray, right_s: np.ndarray) -> float:
     """The default level below which a step's score is a cut: :data:`EDGE_CUT
-    <horizon.globalsurf.EDGE_CUT>` times the median score (0 without scores).
+    <horizon._patches.EDGE_CUT>` times the median score (0 without scores):
+    :func:`horizon._patches.cut_level`.
 
     Parameters
     ----------
@@ -384,10 +378,9 @@ def _cut_level(down_s: np.ndarray, right_s: np.ndarray) -> float:
     -------
     float
     """
-    from .globalsurf import EDGE_CUT
+    from ._patches import cut_level
 
-    vals = np.concatenate([down_s[np.isfinite(down_s)], right_s[np.isfinite(right_s)]])
-    return EDGE_CUT * float(np.median(vals)) if vals.size else 0.0
+    return cut_level(down_s, right_s)
 
 
 def _cut_points(shape: tuple[int, int], down_s: np.ndarray, right_s: np.ndarray,
@@ -699,10 +692,11 @@ def _apply_moves(z: np.ndarray, zs: np.ndarray, u: Unknowns, gather, seed: tuple
 def _arbitrate_solve(z: np.ndarray, z_start: np.ndarray, conf: np.ndarray,
                      flags: np.ndarray, gather, seed: tuple[int, int], sc: SolveScales,
                      info: dict) -> None:
-    """Keep the solve's moves only where the data agree (:func:`arbitrate`, or
-    :func:`arbitrate_consensus` with ``ARBITER = "consensus"``); flag the reverted points
-    :data:`~horizon.faults.FLAG_SPLIT` and halve their confidence. Edits ``z``,
-    ``conf``, ``flags`` and ``info`` in place.
+    """Keep the solve's moves only where the data agree (:func:`arbitrate`); flag the
+    reverted points :data:`~horizon.faults.FLAG_SPLIT` and halve their confidence.
+    Edits ``z``, ``conf``, ``flags`` and ``info`` in place. (The patch-pair consensus
+    is another arbiter, :func:`horizon.globalsurf.arbitrate_consensus`; not wired here,
+    so that the point solve stays below the patch step.)
 
     Parameters
     ----------
@@ -720,9 +714,7 @@ def _arbitrate_solve(z: np.ndarray, z_start: np.ndarray, conf: np.ndarray,
         ``shift`` and ``moved_points`` recomputed against ``z_start``.
     """
     z_solved = z.copy()
-    info["reverted_points"] = (
-        arbitrate_consensus(z_start, z, gather, sc.period, sc.tol) if ARBITER == "consensus"
-        else arbitrate(z_start, z, gather, sc.tol, ARBITER_MARGIN))
+    info["reverted_points"] = arbitrate(z_start, z, gather, sc.tol, ARBITER_MARGIN)
     # the solve and the data disagree there: the evidence is split (the reason, per
     # point, why these points are not trusted)
     from .faults import FLAG_SPLIT
@@ -781,7 +773,7 @@ def lsq_solve(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, period
     """
     from scipy.ndimage import binary_dilation
 
-    from .globalsurf import EDGE_HALF, edge_scores
+    from ._patches import EDGE_HALF, edge_scores
 
     info = {"pairs": 0, "active_points": 0, "moved_points": 0, "iterations": 0,
             "shift": np.zeros(z.shape)}
@@ -823,7 +815,7 @@ def _patch_moves(z, zs, tol, keep_d, keep_r, seed):
     :data:`PATCH_AGREE` of them within ``tol`` of the median), NaN elsewhere. The solve
     decides; the patch moves rigidly (a smooth drift of the solve, which varies across a
     patch, moves nothing)."""
-    from .globalsurf import patch_labels
+    from ._patches import patch_labels
 
     with np.errstate(invalid="ignore"):
         labels, _n = patch_labels(z, tol, keep_d, keep_r)
@@ -850,45 +842,6 @@ def _patch_moves(z, zs, tol, keep_d, keep_r, seed):
     return out
 
 
-def arbitrate_consensus(z_before: np.ndarray, z: np.ndarray, gather, period: float,
-                        tol: float) -> int:
-    """Keep each region the solve moved only where the consensus of the trace pairs that
-    straddle its boundary agrees; revert the others in place. Returns the points reverted.
-
-    The regions (connected moved points) and the points that did not move are the
-    patches of :func:`horizon.globalsurf._group_lags` on the surface before the move:
-    many pairs at several distances and window heights, and the march's step standing
-    unless the consensus leads it clearly. A region's move stands when the consensus lag
-    between it and the points around it that did not move is within ``tol`` of its
-    median shift. One tall window pair near a dipping fault plane straddles it and
-    votes a cycle off; their consensus does not.
-    """
-    from scipy.ndimage import label
-
-    from .globalsurf import _group_lags
-
-    fin = np.isfinite(z) & np.isfinite(z_before)
-    sh = np.where(fin, z - z_before, 0.0)
-    moved = sh != 0
-    if not moved.any():
-        return 0
-    lab, nr = label(moved)
-    labels = np.where(fin, lab, -1).astype(np.int64)  # 0: did not move
-    groups = _group_lags(z_before, gather, labels, labels >= 0, period)
-    keep = np.zeros(nr + 1, bool)
-    if groups is not None:
-        lo, hi, lag, _w, _m, _ns = groups
-        for r in range(1, nr + 1):
-            med = float(np.median(sh[lab == r]))
-            # lag l: the event at the surface on patch lo is at the surface + l on patch
-            # hi (globalsurf.solve_offsets: c[hi] - c[lo] = l); lo = 0 (unmoved), hi = r
-            sel = (lo == 0) & (hi == r) & np.isfinite(lag)
-            keep[r] = bool(sel.any()) and abs(float(lag[sel][0]) - med) <= tol
-    revert = moved & ~keep[lab]
-    z[revert] = z_before[revert]
-    return int(revert.sum())
-
-
 def arbitrate(z_before: np.ndarray, z: np.ndarray, gather, tol: float,
               margin: float) -> int:
     """Keep each region the solve moved only where the data match better after the move;
@@ -903,7 +856,7 @@ def arbitrate(z_before: np.ndarray, z: np.ndarray, gather, tol: float,
     """
     from scipy.ndimage import label
 
-    from .globalsurf import EDGE_HALF, edge_scores
+    from ._patches import EDGE_HALF, edge_scores
 
     sh = np.where(np.isfinite(z) & np.isfinite(z_before), z - z_before, 0.0)
     moved = sh != 0

@@ -57,6 +57,7 @@ from __future__ import annotations
 import json
 import time
 from dataclasses import dataclass, field, replace
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -393,10 +394,11 @@ def trace_surfaces(volume, seeds, *, params=None, event="auto", names=None,
                      max_dip=float(max_dip),
                      max_jump=float(max(p.max_jump for p in plist)))
     t_check = time.perf_counter()
-    single = _trace_each(volume, seeds, plist, arr, g, agree_fraction, progress, kwargs)
+    run = _Run(volume, arr, g, agree_fraction, kwargs)
+    single = _trace_each(run, seeds, plist, progress)
     t_trace = time.perf_counter()
-    final, info = _joint(arr, g, single, kwargs, float(min_separation), agree_fraction,
-                         int(isochron_radius), int(rounds) if joint else 0)
+    final, info = _joint(run, single, float(min_separation), int(isochron_radius),
+                         int(rounds) if joint else 0)
     t_end = time.perf_counter()
     info.update(seconds=t_end - t0, seconds_check=t_check - t0,
                 seconds_trace=t_trace - t_check, seconds_joint=t_end - t_trace,
@@ -433,17 +435,31 @@ def _seeds_on_event(arr, seeds, seeds_idx, on_event, plist, events):
     return seeds, seeds_moved
 
 
-def _trace_each(volume, seeds, plist, arr, g, agree_fraction, progress, kwargs) -> list:
+class _Run(NamedTuple):
+    """What both stages of :func:`trace_surfaces` (:func:`_trace_each`, :func:`_joint`)
+    read of the call: the ``volume`` as given, its amplitudes ``arr`` (n_il, n_xl,
+    n_samples) and geometry ``g`` (:func:`_resolve_seeds`), the ``agree_fraction`` and
+    the ``kwargs`` passed on to :func:`trace_surface`. One bundle, so the stages see the
+    same call."""
+
+    volume: Any
+    arr: np.ndarray
+    g: Any
+    agree_fraction: float
+    kwargs: dict
+
+
+def _trace_each(run: _Run, seeds, plist, progress) -> list:
     """Every horizon traced alone (:func:`trace_surface`), top first."""
     single = []
     # the work that is the same for every horizon (the input array, trace statistics,
     # validity, the amplitude scale) is done once, by the first horizon's call
-    shared: dict = {"input": (arr, g)}
+    shared: dict = {"input": (run.arr, run.g)}
     try:
         for k, (seed, p) in enumerate(zip(seeds, plist)):
-            single.append(trace_surface(volume, seed, params=p,
-                                        agree_fraction=agree_fraction, _shared=shared,
-                                        **kwargs))
+            single.append(trace_surface(run.volume, seed, params=p,
+                                        agree_fraction=run.agree_fraction, _shared=shared,
+                                        **run.kwargs))
             if progress is not None:
                 progress(k + 1, len(seeds))
     finally:
@@ -453,17 +469,18 @@ def _trace_each(volume, seeds, plist, arr, g, agree_fraction, progress, kwargs) 
     return single
 
 
-def _joint(arr, g, single, kwargs, min_separation, agree_fraction, radius, rounds):
+def _joint(run: _Run, single, min_separation, radius, rounds):
     """The joint step over the horizons traced alone (:func:`joint_step`; ``rounds`` 0:
     only the order enforced), each rebuilt on its final surface: ``(final, info)``."""
+    arr = run.arr
     events_final = [s.event for s in single]
-    allowed = _allowed_traces(arr, g, kwargs)
+    allowed = _allowed_traces(arr, run.g, run.kwargs)
     # the joint step reads NaN-free amplitudes; the rebuild's validity keeps the NaNs
     finite = bool(np.isfinite(arr).all())
     vol = arr if finite else np.nan_to_num(arr)
     Z, C, F, info = joint_step(vol, single, events_final, allowed=allowed,
                                min_separation=min_separation,
-                               agree_fraction=agree_fraction, radius=radius,
+                               agree_fraction=run.agree_fraction, radius=radius,
                                rounds=rounds)
     valid_arr = arr if finite else np.where(np.isfinite(arr), arr, np.nan)
     final = [_rebuild(s, vol, Z[k], C[k], F[k], valid_arr) for k, s in enumerate(single)]

@@ -43,21 +43,20 @@ WORKER_MALLOC = "glibc.malloc.mmap_threshold=67108864:glibc.malloc.trim_threshol
 
 def local_cluster(workers: int = 2, *, numba_threads: int = 1, quiet: bool = True,
                   keep_memory: bool = True, **kwargs: Any):
-    """A ``distributed.LocalCluster`` of ``workers`` single-threaded worker processes.
+    """:func:`horizon.pipeline.dask.local_cluster`, started quiet and with workers that
+    keep their memory (the settings the tiled surfaces of :mod:`horizon.tiles` want).
+
+    ``workers``, ``numba_threads`` and ``**kwargs`` are those of
+    :func:`horizon.pipeline.dask.local_cluster` (documented there, not repeated here);
+    this wrapper adds only two switches.
 
     Parameters
     ----------
-    workers : int
-        Number of worker processes.
-    numba_threads : int
-        ``NUMBA_NUM_THREADS`` (and ``OMP_NUM_THREADS``) of each worker.
     quiet : bool
         Start it with the settings of :data:`QUIET` (diagnostics and work stealing off).
     keep_memory : bool
         Start the workers with the malloc settings of :data:`WORKER_MALLOC` (unless
         ``GLIBC_TUNABLES`` is set already).
-    **kwargs
-        Passed to ``LocalCluster``.
 
     Returns
     -------

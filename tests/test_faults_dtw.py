@@ -4,50 +4,7 @@ import numpy as np
 import pytest
 
 from horizon import _kernels_faults as KF
-
-
-def _standardise_ref(w):
-    w = np.asarray(w, float).copy()
-    ok = np.isfinite(w)
-    if not ok.any():
-        return w, 0
-    w[ok] -= w[ok].mean()
-    rms = np.sqrt(np.mean(w[ok] ** 2))
-    if rms ** 2 <= 1e-12:
-        return w, 0
-    return w / rms, int(ok.sum())
-
-
-def dtw_through_ref(a, b, i0, k, max_lag):
-    """Plain-NumPy twin of ``dtw_through``: errors of every (sample, lag), the least
-    accumulated error from the top and from the bottom under the strain limit 1/k,
-    whole rows at a time."""
-    na, nl = a.size, 2 * max_lag + 1
-    a, ma = _standardise_ref(a)
-    b, mb = _standardise_ref(b)
-    if ma < na // 2 + 1 or mb < na // 2 + 1:
-        return np.full(nl, np.nan)
-    win = np.lib.stride_tricks.sliding_window_view(b, nl)[:na]  # win[i, l] = b[i + l]
-    e = (a[:, None] - win) ** 2
-    e[~np.isfinite(e)] = KF.MISS_ERROR
-
-    def accumulate(e):
-        D = np.empty_like(e)
-        D[0] = e[0]
-        for i in range(1, na):
-            best = D[i - 1].copy()
-            if i >= k:
-                run = e[i - k + 1: i].sum(axis=0)
-                from_lo = np.r_[np.inf, D[i - k, :-1]] + run  # from lag l - 1
-                from_hi = np.r_[D[i - k, 1:], np.inf] + run  # from lag l + 1
-                best = np.minimum(best, np.minimum(from_lo, from_hi))
-            D[i] = e[i] + best
-        return D
-
-    D = accumulate(e)
-    F = accumulate(e[::-1])[::-1]
-    c = D[i0] + F[i0] - e[i0]
-    return 1.0 - c / (2.0 * na)
+from horizon.reference.dtw import dtw_through_ref
 
 
 def _run(a, b, i0, k, L):

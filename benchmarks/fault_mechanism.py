@@ -67,6 +67,10 @@ def _install():
                             faults._decide)
 
     def cross_faults(data, valid, runs, t_seed, y_seed, p, retrace, snap, **kw):
+        if kw.get("start") is not None:
+            # the global step checking a far side it traced again: same curve, its
+            # votes are added (the march and consensus paths stay the first ones)
+            return cf(data, valid, runs, t_seed, y_seed, p, retrace, snap, **kw)
         _rec.clear()
         _rec.update(votes=[], n_along=data.shape[0], t_seed=t_seed)
         _rec["march"] = _path(runs, t_seed, data.shape[0])

@@ -212,8 +212,6 @@ PUT_BACK_LAG = 3
 #: step the run is checked from. () : never. Chosen on the realistic dev set (see
 #: benchmarks/results/gatebreak.md)
 GATE_BACK = (4, 8)
-#: whether the near-side coherence counts the pair (last trusted trace, seed trace)
-COHERENCE_SEED = False
 #: None, or a list each gate decision is appended to (benchmarks/noise_gate_dev.py)
 GATE_LOG = None
 
@@ -261,11 +259,6 @@ def _near_coherence(cx: _Cross, near: _Near) -> float:
     nn = []
     tmp = np.empty(3)
     for i in range(1, len(near.t)):
-        if not COHERENCE_SEED and near.t[i] == cx.t_seed and len(near.t) > 2 and \
-                abs(int(near.t[0]) - cx.t_seed) > max(NEAR_STEPS):
-            # the seed trace may be far: its match with the break's near trace falls
-            # with the lateral change of the events, not with the noise
-            continue
         for h in cx.halves:
             KF.lag_ncc(cx.data, cx.valid, int(near.t[0]), float(near.y[0]), int(near.t[i]),
                        float(near.y[i]), int(h), 1, tmp)

@@ -205,13 +205,6 @@ GATE_AGREE = 0.0
 GATE_COHERENCE = 0.3
 NOISE_FLAG = True
 PUT_BACK_LAG = 3
-#: where the near side at a break is too incoherent, the gate asks again this many steps
-#: further back (the first that is coherent decides, and the consensus reads its near
-#: side there): a break is often found only a few traces into a wide or damaged zone,
-#: whose ramped, smeared traces make the near side look like noise. Not before the
-#: step the run is checked from. () : never. Chosen on the realistic dev set (see
-#: benchmarks/results/gatebreak.md)
-GATE_BACK = (4, 8)
 #: None, or a list each gate decision is appended to (benchmarks/noise_gate_dev.py)
 GATE_LOG = None
 
@@ -403,7 +396,7 @@ def _cross_run(cx: _Cross, run: dict, k_from: int) -> list[Jump]:
         if brk is None:
             break
         ka, kb, last = brk
-        j = _gated_decide(cx, run, ka, kb, k_from)
+        j = _gated_decide(cx, run, ka, kb)
         if j is not None:
             jumps.append(j)
         k_from, stale = _resume_from(cx, j, kb, g_max)
@@ -481,27 +474,9 @@ def _next_break(cx: _Cross, run: dict, cand: np.ndarray, k_from: int, g_max: int
     return ka, kb, not c.size
 
 
-def _gate_back(cx: _Cross, run: dict, d: int, ka: int, k_lo: int):
-    """The entry gate at the break after step ``ka``, asked again :data:`GATE_BACK`
-    steps further back (not before step ``k_lo``) while the near side is incoherent:
-    ``(gate, ka)``, the first coherent one (else the gate at ``ka``)."""
-    gate = _gate(cx, run, d, ka)
-    if gate is None or gate.coherence >= GATE_COHERENCE:
-        return gate, ka
-    for back in GATE_BACK:
-        k = ka - back
-        if k < max(k_lo, 1):
-            break
-        g = _gate(cx, run, d, k)
-        if g is not None and g.coherence >= GATE_COHERENCE:
-            return g, k
-    return gate, ka
-
-
-def _gated_decide(cx: _Cross, run: dict, ka: int, kb: int, k_lo: int = 1) -> Jump | None:
-    """The entry gate, then the consensus, at the break between steps ``ka`` and ``kb``
-    (the gate may read its near side further back, not before step ``k_lo``): the jump
-    decided (``info["credible"]`` set), or None where the march stands."""
+def _gated_decide(cx: _Cross, run: dict, ka: int, kb: int) -> Jump | None:
+    """The entry gate, then the consensus, at the break between steps ``ka`` and ``kb``:
+    the jump decided (``info["credible"]`` set), or None where the march stands."""
     d = run["direction"]
     n = run["n_pts"]
     # the entry gate: is this break a fault at all? Only a credible one goes
@@ -509,7 +484,7 @@ def _gated_decide(cx: _Cross, run: dict, ka: int, kb: int, k_lo: int = 1) -> Jum
     # :func:`horizon.faults_global.global_step`); at any other the march
     # stands -- where the near side is too incoherent to tell a fault from
     # noise, flagged (the consensus would take a throw from noise)
-    gate, ka = _gate_back(cx, run, d, ka, k_lo) if GATE else (None, ka)
+    gate = _gate(cx, run, d, ka) if GATE else None
     if gate is None or gate.credible:
         j = _decide(cx, run, d, ka)
     elif PUT_BACK_LAG > 0 and gate.coherence >= GATE_COHERENCE:

@@ -116,32 +116,6 @@ def test_gate_calls_a_throw_credible_and_noise_not():
     assert not g.credible and g.coherence < F.GATE_COHERENCE
 
 
-def test_gate_asks_again_further_back_when_the_near_side_is_smeared(monkeypatch):
-    # a break found a few traces into a damaged zone: the last traces before it are
-    # noise, so the near side there looks incoherent (not credible); GATE_BACK steps back
-    # to a coherent near side, which sees the 12-sample throw; never before k_lo
-    import horizon.faults as F
-
-    data, truth, _pol = faulted(12, 1, seed=0, noise=0.05)
-    data = data.copy()
-    data[41:45] = np.random.default_rng(2).standard_normal((4, data.shape[1]))
-    valid = np.ones(data.shape, np.uint8)
-    run = _run_of(truth[3, 10:])
-    ka = 45 - 10 - 1
-    cx = F._Cross(data, valid, 10, float(truth[3, 10]), np.asarray(F.HALVES, np.int64),
-                  45, None, None, None)
-    g0 = F._gate(cx, run, 1, ka)
-    assert not g0.credible and g0.coherence < F.GATE_COHERENCE
-    g, k = F._gate_back(cx, run, 1, ka, 1)
-    assert k == ka - F.GATE_BACK[0] and g.coherence >= F.GATE_COHERENCE
-    assert g.credible and abs(g.throw - 12) <= 1
-    g, k = F._gate_back(cx, run, 1, ka, ka - 2)  # the run is checked from ka - 2 only
-    assert k == ka and not g.credible
-    monkeypatch.setattr(F, "GATE_BACK", ())
-    g, k = F._gate_back(cx, run, 1, ka, 1)
-    assert k == ka and not g.credible
-
-
 def test_windows_only_around_credible_faults():
     # the global step solves from GLOBAL_NEAR before a credible zone (or from the seed
     # when that is near) to GLOBAL_FAR past it; a jump that is not credible opens none

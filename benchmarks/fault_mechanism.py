@@ -9,7 +9,11 @@ gets one label:
 
 - ``before``: the path was already wrong on the near side (an earlier crossing);
 - ``a``: no consensus vote at the zone (the break was not detected), or only one whose
-  near side was already past the zone (detected at the wrong trace);
+  near side was already past the zone (detected at the wrong trace); split by why
+  (``a:nodetect`` no break candidate from 14 traces before the zone to 6 past it,
+  ``a:nogate`` a candidate there but no gate asked, ``a:incoherent`` / ``a:nothrow`` the
+  entry gate's last word there (:func:`horizon.faults._gate`), ``a:novote`` the gate
+  found it credible but the vote gave no far side or read none past the zone);
 - ``b``: the true throw is the vote's second-best peak (outvoted, often one cycle off);
 - ``c``: the true throw is not among the vote's two best peaks (absent);
 - ``d``: the vote's best throw is right, but the path past the zone is not (the
@@ -97,8 +101,37 @@ def _install():
             _rec["votes"][-1]["jump"] = j
         return j
 
+    bc, gate = faults._break_candidates, faults._gate
+
+    def _break_candidates(cx, run, k_from):
+        c = bc(cx, run, k_from)
+        _rec.setdefault("cands", []).extend((run["direction"], cx.t_seed + run["direction"] * k)
+                                            for k in c)
+        return c
+
+    def _gate(cx, run, d, ka):
+        g = gate(cx, run, d, ka)
+        _rec.setdefault("gates", []).append((d, cx.t_seed + d * ka, g))
+        return g
+
     faults.cross_faults, faults_global.global_step = cross_faults, global_step
     faults._vote, faults._decide = _vote, _decide
+    faults._break_candidates, faults._gate = _break_candidates, _gate
+
+
+def _why_a(a, b, d, rec):
+    """Why no consensus vote reached the crossing ``a -> b`` (direction ``d``)."""
+    near = [t for dd, t in rec.get("cands", []) if dd == d and -14 <= (t - a) * d and
+            (t - b) * d <= 6]
+    gs = [g for dd, t, g in rec.get("gates", []) if dd == d and -14 <= (t - a) * d <= 6]
+    if not near:
+        return "a:nodetect"
+    if not gs:
+        return "a:nogate"
+    g = gs[-1]
+    if g is None or g.credible:
+        return "a:novote"
+    return "a:incoherent" if not g.coherence >= faults.GATE_COHERENCE else "a:nothrow"
 
 
 def _peaks(score, max_lag):
@@ -149,6 +182,7 @@ def classify(truth, crossings, t_seed, rec):
                 0 < (v["t_ka"] - b) * d <= 20]
         if not vs:
             info["late"] = [v["t_ka"] for v in late]
+            info["why"] = _why_a(a, b, d, rec)
             out.append(("a", info))
             continue
         v = vs[-1] if any((v["t_ka"] - a) * d <= 0 for v in vs) else vs[0]
@@ -159,7 +193,8 @@ def classify(truth, crossings, t_seed, rec):
         ks = [k for k in far_steps if (t_seed + d * k - b) * d >= 0]
         tl = [truth[t_seed + d * k] - (near.y_a + near.slope * (k - ka)) for k in ks
               if np.isfinite(truth[t_seed + d * k])]
-        if not tl:
+        if not tl:  # the vote's far traces all end before the zone does
+            info["why"] = _why_a(a, b, d, rec)
             out.append(("a", info))
             continue
         Lt = round(float(np.median(tl)))
@@ -271,6 +306,8 @@ def main(argv=None) -> int:
         grp = label.rsplit("/", 1)[0]
         for lab, info in got:
             tally[lab] += 1
+            if "why" in info:
+                tally[info["why"]] += 1
             by_group.setdefault(grp, Counter())[lab] += 1
             if a.verbose and lab != "ok":
                 print(f"  {label}: {lab} {info}", flush=True)

@@ -837,18 +837,10 @@ def _decide(cx: _Cross, run: dict, d: int, ka: int) -> Jump | None:
             f0 = _zone_end(per, L1, max_lag, p)
             if f0 is None:
                 return None
-    wv = None
-    if FD.USE != "off" and max_lag > PUT_BACK_LAG:
-        # the warping view: many trace pairs across the zone, each warped (the shift may
-        # change with depth, as across a dipping plane), vote on the throw
-        wv = FD.warp_view(data, valid, pos, t_seed, d, ka, near.y_a, near.slope,
-                          min(p.fault_span, room), max_lag)
-        if wv is not None:
-            L_ncc = L1
-            score, L1, L2, margin = FD.combine(score, wv, max_lag, margin)
-            f0 = _zone_end(per, L1, max_lag, p)
-            if f0 is None:
-                return None
+    warp = _warp_vote(cx, run, d, ka, near, room, per, (score, L1, L2, margin, f0))
+    if warp is None:
+        return None
+    wv, L_ncc, (score, L1, L2, margin, f0) = warp
     # the long vote reads far traces whose trend extrapolation is poor: it overrides the
     # march only when clear
     rel = None
@@ -891,11 +883,7 @@ def _decide(cx: _Cross, run: dict, d: int, ka: int) -> Jump | None:
             march_ok = True
         else:
             return None
-    if wv is not None and FD.views_split(wv, L_ncc):
-        # the warping view and the tall-window vote each see another throw, the
-        # warping view clearly: the crossing stands as decided, flagged split
-        split = True
-        L2 = wv.L1 if abs(wv.L1 - L1) >= 2 else L_ncc
+    split, L2 = _warp_split(wv, L_ncc, L1, L2, split)
     if plane is not None:
         m_lag = _march_lag(run, near, ka, far_steps)
         march_ok, split, L2 = FP._plane_overrides(plane, run, m_lag, kb, L1, L2, L_m, split,
@@ -917,6 +905,42 @@ def _decide(cx: _Cross, run: dict, d: int, ka: int) -> Jump | None:
                 throw=throw, margin=margin, split=split,
                 candidates=(float(L1), float(L2)), retraced=retraced, direction=d,
                 info=info)
+
+
+def _warp_vote(cx: _Cross, run: dict, d: int, ka: int, near, room: int, per, vote):
+    """The dynamic-warping view (:mod:`horizon.faults_dtw`) of the break after step
+    ``ka`` of ``run`` summed into the consensus ``vote`` = ``(score, L1, L2, margin, f0)``
+    of :func:`_decide` (``near`` its near side, ``room`` the steps left in the section,
+    ``per`` the per-height votes :func:`_zone_end` reads) -> ``(wv, L_ncc, vote)``:
+    ``wv`` the :class:`~horizon.faults_dtw.WarpView` (None when off or nothing to vote
+    with, ``vote`` then unchanged), ``L_ncc`` the tall-window vote's best throw before
+    the sum; None when the summed vote leaves no zone end (no crossing)."""
+    score, L1, L2, margin, f0 = vote
+    max_lag, p = cx.max_lag, cx.p
+    if FD.USE == "off" or max_lag <= PUT_BACK_LAG:
+        return None, None, vote
+    # the warping view: many trace pairs across the zone, each warped (the shift may
+    # change with depth, as across a dipping plane), vote on the throw
+    wv = FD.warp_view(cx.data, cx.valid, run["pos"], cx.t_seed, d, ka, near.y_a,
+                      near.slope, min(p.fault_span, room), max_lag)
+    if wv is None:
+        return None, None, vote
+    L_ncc = L1
+    score, L1, L2, margin = FD.combine(score, wv, max_lag, margin)
+    f0 = _zone_end(per, L1, max_lag, p)
+    if f0 is None:
+        return None
+    return wv, L_ncc, (score, L1, L2, margin, f0)
+
+
+def _warp_split(wv, L_ncc: int | None, L1: int, L2: int, split: bool):
+    """Where the sure warping view ``wv`` (of :func:`_warp_vote`) and the tall-window
+    vote (best throw ``L_ncc``) each see another throw, the crossing stands as
+    :func:`_decide` chose it (best throw ``L1``) but is flagged split -> ``(split, L2)``
+    (unchanged without a view or without disagreement)."""
+    if wv is not None and FD.views_split(wv, L_ncc):
+        return True, (wv.L1 if abs(wv.L1 - L1) >= 2 else L_ncc)
+    return split, L2
 
 
 def _apply_crossing(cx: _Cross, run: dict, near, ka: int, far, far_steps, n: int,

@@ -1005,8 +1005,7 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     move = reached & (np.abs(c) >= 1.0)
     move[labels[seed]] = False
     if SCORE_CHECK and move.any():
-        curve, npairs, max_lag = groups[6:]
-        kept = score_check(lo, hi, curve, npairs, c, move, max_lag, size, int(labels[seed]),
+        kept = score_check(_Groups(lo, hi, *groups[6:]), c, move, size, int(labels[seed]),
                            int(max(2, round(0.25 * period))) if SCORE_RADIUS else 0)
         info["vetoed_patches"] = int(move.sum() - kept.sum())
         move = kept
@@ -1237,7 +1236,21 @@ def _mean_curves(score, count):
                         score / np.maximum(count, 1), np.nan)
 
 
-def score_check(lo, hi, curve, npairs, c, move, max_lag, size, fixed, radius: int = 0,
+class _Groups(NamedTuple):
+    """The patch-pair groups :func:`score_check` weighs, as :func:`_group_lags` gives them
+    with ``curves``: patch numbers ``lo``, ``hi`` (n_groups,) of each group, its mean
+    correlation versus lag ``curve`` (n_groups, 2 max_lag + 1; ``curve[g, l + max_lag]``:
+    the event of patch ``lo`` at lag ``l`` on patch ``hi``, NaN where unknown), the pairs
+    behind each curve ``npairs`` (n_groups,; its weight) and ``max_lag`` (samples)."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+    curve: np.ndarray
+    npairs: np.ndarray
+    max_lag: int
+
+
+def score_check(groups: _Groups, c, move, size, fixed, radius: int = 0,
                 sweeps: int = 3):
     """The moves of a patch solve that the correlations themselves support.
 
@@ -1254,18 +1267,13 @@ def score_check(lo, hi, curve, npairs, c, move, max_lag, size, fixed, radius: in
 
     Parameters
     ----------
-    lo, hi : ndarray of int64 (n_groups,)
-        Patch numbers of each group.
-    curve : ndarray (n_groups, 2 max_lag + 1)
-        Mean correlation versus lag (``curve[g, l + max_lag]``: the event of patch ``lo``
-        at lag ``l`` on patch ``hi``), NaN where unknown.
-    npairs : ndarray (n_groups,)
-        Pairs behind each curve (its weight).
+    groups : _Groups
+        The groups of :func:`_group_lags` (``lo``, ``hi``, ``curve``, ``npairs``,
+        ``max_lag``).
     c : ndarray (n_patches,)
         Offsets of the solve (samples).
     move : ndarray of bool (n_patches,)
         The patches the solve moves.
-    max_lag : int
     size : ndarray (n_patches,)
         Points per patch (the order).
     fixed : int
@@ -1280,53 +1288,69 @@ def score_check(lo, hi, curve, npairs, c, move, max_lag, size, fixed, radius: in
     """
     move = move.copy()
     move[fixed] = False
-    ok = np.isfinite(curve).any(axis=1)
-    nl = curve.shape[1]
-    w = np.asarray(npairs, float)
     eff = np.where(move, c, 0.0)
-
-    def at(g, r):
-        """``curve[g]`` at the lags ``r`` (linear interpolation, NaN outside)."""
-        x = r + max_lag
-        k = np.clip(np.floor(x).astype(np.int64), 0, nl - 2)
-        u = x - k
-        val = (1 - u) * curve[g, k] + u * curve[g, k + 1]
-        return np.where((x >= 0) & (x <= nl - 1), val, np.nan)
-
-    def gain(gs, p):
-        """Summed correlation of the groups ``gs`` (all touching ``p``) with ``p`` at its
-        offset, the best within ``radius`` of it, against at 0; NaN without a group
-        known at both."""
-        sign = np.where(hi[gs] == p, 1.0, -1.0)
-        other = eff[np.where(hi[gs] == p, lo[gs], hi[gs])]
-        s_stay = at(gs, -sign * other)
-        best = np.nan
-        for d in np.arange(-radius, radius + 1):
-            s_move = at(gs, sign * (eff[p] + d - other))
-            both = np.isfinite(s_move) & np.isfinite(s_stay)
-            if both.any():
-                v = float((w[gs][both] * (s_move - s_stay)[both]).sum())
-                best = v if not np.isfinite(best) else max(best, v)
-        return best
-
-    touching = {}
-    for gi in np.flatnonzero(ok):
-        touching.setdefault(int(lo[gi]), []).append(gi)
-        touching.setdefault(int(hi[gi]), []).append(gi)
+    touching = _touching(groups)
     for _ in range(sweeps):
-        changed = False
-        for p in sorted(np.flatnonzero(move), key=lambda q: -size[q]):
-            gs = np.array(touching.get(int(p), []), np.int64)
-            if gs.size == 0:
-                continue
-            gn = gain(gs, p)
-            if gn <= 0.0:
-                move[p] = False
-                eff[p] = 0.0
-                changed = True
-        if not changed:
+        if not _veto_sweep(groups, touching, eff, move, size, radius):
             break
     return move
+
+
+def _touching(groups: _Groups) -> dict:
+    """Patch number -> the groups with a known curve (some finite lag) touching it."""
+    touching = {}
+    for gi in np.flatnonzero(np.isfinite(groups.curve).any(axis=1)):
+        touching.setdefault(int(groups.lo[gi]), []).append(gi)
+        touching.setdefault(int(groups.hi[gi]), []).append(gi)
+    return touching
+
+
+def _veto_sweep(groups: _Groups, touching: dict, eff, move, size, radius: int) -> bool:
+    """One sweep of :func:`score_check`: every moving patch, largest first, whose move
+    its groups do not support (:func:`_move_gain` <= 0) is put back (``move`` False,
+    offset ``eff`` 0, both edited in place) -> whether any was."""
+    changed = False
+    for p in sorted(np.flatnonzero(move), key=lambda q: -size[q]):
+        gs = np.array(touching.get(int(p), []), np.int64)
+        if gs.size == 0:
+            continue
+        gn = _move_gain(groups, gs, p, eff, radius)
+        if gn <= 0.0:
+            move[p] = False
+            eff[p] = 0.0
+            changed = True
+    return changed
+
+
+def _move_gain(groups: _Groups, gs, p, eff, radius: int) -> float:
+    """Summed correlation (weights ``npairs``) of the groups ``gs`` (all touching patch
+    ``p``) with ``p`` at its offset ``eff[p]``, the best within ``radius`` of it, against
+    at 0, the other patches at their offsets ``eff``; NaN without a group known at
+    both."""
+    lo, hi = groups.lo, groups.hi
+    w = np.asarray(groups.npairs, float)
+    sign = np.where(hi[gs] == p, 1.0, -1.0)
+    other = eff[np.where(hi[gs] == p, lo[gs], hi[gs])]
+    s_stay = _curve_at(groups, gs, -sign * other)
+    best = np.nan
+    for d in np.arange(-radius, radius + 1):
+        s_move = _curve_at(groups, gs, sign * (eff[p] + d - other))
+        both = np.isfinite(s_move) & np.isfinite(s_stay)
+        if both.any():
+            v = float((w[gs][both] * (s_move - s_stay)[both]).sum())
+            best = v if not np.isfinite(best) else max(best, v)
+    return best
+
+
+def _curve_at(groups: _Groups, g, r):
+    """``groups.curve[g]`` at the lags ``r`` (linear interpolation, NaN outside)."""
+    curve = groups.curve
+    nl = curve.shape[1]
+    x = r + groups.max_lag
+    k = np.clip(np.floor(x).astype(np.int64), 0, nl - 2)
+    u = x - k
+    val = (1 - u) * curve[g, k] + u * curve[g, k + 1]
+    return np.where((x >= 0) & (x <= nl - 1), val, np.nan)
 
 
 def _snap_moved(z, gather, labels, seed, c, move, half_window, period, ns):

@@ -447,16 +447,16 @@ def test_score_check_vetoes_a_compromise_and_keeps_a_supported_move():
     # the solve's compromise: 1 and 2 moved together by 6.8, 3 by its throw
     c = np.array([0.0, 6.8, 6.8, -20.0])
     move = np.array([False, True, True, True])
-    kept = GS.score_check(lo, hi, curve, npairs, c, move, ml, size, 0)
+    kept = GS.score_check(GS._Groups(lo, hi, curve, npairs, ml), c, move, size, 0)
     assert kept.tolist() == [False, False, False, True]
     # a move its groups support is kept whatever its neighbours
     c2 = np.array([0.0, 0.0, 0.0, -20.0])
-    kept2 = GS.score_check(lo, hi, curve, npairs, c2, np.array([False, False, False, True]),
-                           ml, size, 0)
+    kept2 = GS.score_check(GS._Groups(lo, hi, curve, npairs, ml), c2,
+                           np.array([False, False, False, True]), size, 0)
     assert kept2.tolist() == [False, False, False, True]
     # unknown curves (windows off the data) leave the solve's move as it is
     nan_curve = np.full_like(curve, np.nan)
-    kept3 = GS.score_check(lo, hi, nan_curve, npairs, c, move, ml, size, 0)
+    kept3 = GS.score_check(GS._Groups(lo, hi, nan_curve, npairs, ml), c, move, size, 0)
     assert kept3.tolist() == [False, True, True, True]
 
 

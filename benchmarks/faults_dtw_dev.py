@@ -98,8 +98,8 @@ def evaluate(votes, cfg):
     for v in votes:
         near, ka, d, t_seed = v["near"], v["ka"], v["d"], v["t_seed"]
         pos = v["pos"]
-        w = FD.warp_view(v["data"], v["valid"], pos, t_seed, d, ka, near.y_a, near.slope,
-                         v["span"], v["max_lag"])
+        w = FD.warp_view(FD.WarpSite(v["data"], v["valid"], pos, t_seed, d, ka, near.y_a,
+                                     near.slope), v["span"], v["max_lag"])
         _fs, _sc, L1, _L2, margin = v["vote"][:5]
         Lt = v["Lt"]
         comb = []

@@ -921,8 +921,9 @@ def _warp_vote(cx: _Cross, run: dict, d: int, ka: int, near, room: int, per, vot
         return None, None, vote
     # the warping view: many trace pairs across the zone, each warped (the shift may
     # change with depth, as across a dipping plane), vote on the throw
-    wv = FD.warp_view(cx.data, cx.valid, run["pos"], cx.t_seed, d, ka, near.y_a,
-                      near.slope, min(p.fault_span, room), max_lag)
+    site = FD.WarpSite(cx.data, cx.valid, run["pos"], cx.t_seed, d, ka, near.y_a,
+                       near.slope)
+    wv = FD.warp_view(site, min(p.fault_span, room), max_lag)
     if wv is None:
         return None, None, vote
     L_ncc = L1

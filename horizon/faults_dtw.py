@@ -104,14 +104,30 @@ def vote(lags, margins, weights, max_lag: int, spread: int | None = None):
     return score, L1, L2, float(s1 - max(s2, 0.0))
 
 
-def warp_view(data, valid, pos, t_seed: int, d: int, ka: int, y_a: float, slope: float,
-              span: int, max_lag: int) -> WarpView | None:
-    """The warping view of the break after step ``ka`` of a run (direction ``d``, path
-    ``pos`` per step) with near trend ``y_a + slope * (step - ka)``: near traces
-    :data:`NEAR_STEPS` back, far traces :data:`FAR_STEPS` on (within ``span`` and the
-    section); None when there is nothing to vote with."""
+class WarpSite(NamedTuple):
+    """The break :func:`warp_view` reads, as the section consensus holds it: the section
+    ``data`` (n_along, n_across) and its ``valid`` mask, the run's path ``pos`` (sample
+    per step, NaN untraced) from seed trace ``t_seed`` in direction ``d`` (+1 / -1), the
+    break after step ``ka``, and the near trend ``y_a + slope * (step - ka)`` (samples)."""
+
+    data: np.ndarray
+    valid: np.ndarray
+    pos: np.ndarray
+    t_seed: int
+    d: int
+    ka: int
+    y_a: float
+    slope: float
+
+
+def warp_view(site: WarpSite, span: int, max_lag: int) -> WarpView | None:
+    """The warping view of the break ``site`` (:class:`WarpSite`): near traces
+    :data:`NEAR_STEPS` back, far traces :data:`FAR_STEPS` on (within ``span`` steps and
+    the section), throws up to ``max_lag`` samples; None when there is nothing to vote
+    with."""
     from . import _kernels_dtw as KD
 
+    data, valid, pos, t_seed, d, ka, y_a, slope = site
     n_along = data.shape[0]
     nsteps = [ka - s for s in NEAR_STEPS if ka - s >= 0 and np.isfinite(pos[ka - s])]
     fs = np.asarray([f for f in FAR_STEPS if f <= span and

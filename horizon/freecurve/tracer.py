@@ -481,14 +481,7 @@ class _Tracer:
                 if self.feat.kind != "edge":
                     self._local_width(P, T)
                 Tb, best = self._look_band(P, T)
-                Ts = None
-                if JCT_TURN is not None and self.feat.kind != "edge":
-                    Th = self._history_tangent(end, T)
-                    turn = math.degrees(math.acos(float(np.clip(Tb @ Th, -1.0, 1.0))))
-                    if best < BAND_ACCEPT or turn > JCT_TURN:
-                        # a crossing (the sides are feature), a zebra, a shadow: does the
-                        # band go on straight beyond it?
-                        Ts = self._straight_through(P, Th)
+                Th, Ts = self._crossing(end, P, T, Tb, best)
                 if Ts is not None:
                     T = Ts
                     fade_from = None
@@ -576,6 +569,23 @@ class _Tracer:
                 T = np.array([T[0] + 0.5 * Nn[0], T[1] + 0.5 * Nn[1]])
                 T /= np.linalg.norm(T)
         return end.arrays(), reason
+
+    def _crossing(self, end: _End, P: np.ndarray, T: np.ndarray, Tb: np.ndarray,
+                  best: float):
+        """The crossing rule (:data:`JCT_TURN`) at ``P`` (heading ``T``), where the
+        look-ahead found ``Tb`` with band score ``best`` -> ``(Th, Ts)``: the history
+        tangent ``Th`` (None with the rule off or on an edge feature) and the heading
+        straight through ``Ts`` where the look-ahead is unsupported or turns by more than
+        :data:`JCT_TURN` degrees and the band goes on straight beyond (else None)."""
+        if JCT_TURN is None or self.feat.kind == "edge":
+            return None, None
+        Th = self._history_tangent(end, T)
+        turn = math.degrees(math.acos(float(np.clip(Tb @ Th, -1.0, 1.0))))
+        if best < BAND_ACCEPT or turn > JCT_TURN:
+            # a crossing (the sides are feature), a zebra, a shadow: does the band go on
+            # straight beyond it?
+            return Th, self._straight_through(P, Th)
+        return Th, None
 
     def _strip_start(self, P: np.ndarray, T: np.ndarray, end: _End):
         """Where the next strip starts, and the end point's distance along it.

@@ -33,18 +33,18 @@ SNIPPETS = {
     "curve": (
         "import horizon\n"
         "from horizon.synthetic import seismic_section\n"
-        "s = seismic_section(160, 220, rng=0)\n"
+        "s = seismic_section(160, 220, seed=0)\n"
         "horizon.trace_curve(s.data, (60, float(s.horizons[2, 60])), axis=0,"
         " params=horizon.TraceParams.seismic())\n"),
     "surface": (
         "import horizon\n"
         "from horizon.synthetic import seismic_volume\n"
-        "v = seismic_volume(16, 16, 120, n_reflectors=3, rng=0)\n"
+        "v = seismic_volume(16, 16, 120, n_reflectors=3, seed=0)\n"
         "horizon.trace_surface(v.data, (8, 8, float(v.horizons[2, 8, 8])), workers=1)\n"),
     "track": (
         "import horizon\n"
         "from horizon.synthetic import particle_stack\n"
-        "s = particle_stack(20, 32, rng=0)\n"
+        "s = particle_stack(20, 32, seed=0)\n"
         "horizon.trace_track(s.stack, s.seed, params=horizon.TraceParams.for_tracks())\n"),
 }
 # all three in one process: what a new user's first session compiles

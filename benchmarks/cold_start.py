@@ -44,7 +44,7 @@ SNIPPETS = {
     "track": (
         "import horizon\n"
         "from horizon.synthetic import particle_stack\n"
-        "s = particle_stack(20, 32, seed=0)\n"
+        "s = particle_stack(20, 32, rng=0)\n"
         "horizon.trace_track(s.stack, s.seed, params=horizon.TraceParams.for_tracks())\n"),
 }
 # all three in one process: what a new user's first session compiles

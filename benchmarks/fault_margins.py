@@ -7,7 +7,7 @@ march's own lag when they dispute) is scored against the truth lag at the far en
 zone (truth minus the near trend); where exactly one of the two candidates is right, the
 AUC of each margin -- "abs" (lead of the mean correlation), "votes" and "t" (the
 scale-free margins of :func:`horizon.faults_plane._rel_margin`) -- for "the consensus lag is
-the right one" is printed. The hooks wrap private functions of ``horizon.faults``.
+the right one" is printed. The decisions are read from :func:`horizon.faults.record`.
 
 Usage::
 
@@ -27,45 +27,52 @@ import horizon.faults_plane as FP
 
 REC = []
 ST = {}
-_cs, _mv, _dc, _ch = F._consensus, F._march_verdict, F._decide, R.choose_seed
+_ch = R.choose_seed
+
 
 def choose_seed(h, *a, **k):
     out = _ch(h, *a, **k)
     if out is not None:
+        # the records so far belong to the last curve; those from here on to this one
+        collect(ST["recs"], ST.get("truth"), ST.get("cid", 0))
+        ST["recs"].clear()
         ST["truth"] = h[out[0]]
         ST["cid"] = ST.get("cid", 0) + 1
     return out
 
-def decide(cx, run, d, ka):
-    ST["td"] = (cx.t_seed, d)
-    return _dc(cx, run, d, ka)
 
-def consensus(per, far_steps, ka, span, max_lag, power):
-    out = _cs(per, far_steps, ka, span, max_lag, power)
-    ST["cons"] = (per.copy(), far_steps.copy(), ka, span, power, out)
-    return out
-
-def verdict(run, near, ka, kb, far_steps, score, L1, s1, max_lag, march_margin=None, rel=None):
-    out = _mv(run, near, ka, kb, far_steps, score, L1, s1, max_lag, march_margin, rel)
-    per, fs, ka_c, span, power, (_sc, _l1, L2c, _m) = ST["cons"]
-    t_seed, d = ST["td"]
-    tb = t_seed + d * kb
-    truth = ST["truth"]
-    if 0 <= tb < truth.size and np.isfinite(truth[tb]):
-        true_lag = truth[tb] - (near.y_a + near.slope * (kb - ka))
-        alt = out[2] if out[1] else L2c
+def collect(recs, truth, cid):
+    """One row per consensus decision of a curve with an alternative candidate (the
+    vote's second lag, or the march's own lag when they dispute), from its records
+    (:func:`horizon.faults.record`)."""
+    vote = None
+    for r in recs:
+        if r["kind"] == "vote":
+            vote = r
+        if r["kind"] != "verdict":
+            continue
+        near, kb, L1, max_lag, score = r["near"], r["kb"], r["L1"], r["max_lag"], r["score"]
+        fs, _score, _l1, L2c, _m, _f0, span, power = vote["vote"]
+        per, ka_c, d = vote["per"], vote["step"], r["direction"]
+        tb = vote["t_seed"] + d * kb
+        if not (0 <= tb < truth.size and np.isfinite(truth[tb])):
+            continue
+        true_lag = truth[tb] - (near.y_a + near.slope * (kb - r["step"]))
+        alt = r["march_lag"] if r["disputed"] else L2c
         if abs(alt) <= max_lag and alt != L1 and np.isfinite(score[alt + max_lag]):
             REC.append((abs(L1 - true_lag) <= 1, abs(alt - true_lag) <= 1,
-                        s1 - score[alt + max_lag],
+                        r["s1"] - score[alt + max_lag],
                         FP._rel_margin(per, fs, ka_c, span, power, L1, alt, max_lag, "votes"),
                         FP._rel_margin(per, fs, ka_c, span, power, L1, alt, max_lag, "t"),
-                        bool(out[1]), true_lag, L1, alt, float(near.slope),
-                        ST["cid"] * 2 + (d > 0)))
-    return out
+                        bool(r["disputed"]), true_lag, L1, alt, float(near.slope),
+                        cid * 2 + (d > 0)))
 
-F._consensus, F._march_verdict, F._decide, R.choose_seed = consensus, verdict, decide, choose_seed
-for S in (0, 1, 2):
-    R.run_sections(S, 3, [c for c in R.SECTION_CASES if not c.startswith("U")])
+
+R.choose_seed = choose_seed
+with F.record() as ST["recs"]:
+    for S in (0, 1, 2):
+        R.run_sections(S, 3, [c for c in R.SECTION_CASES if not c.startswith("U")])
+collect(ST["recs"], ST.get("truth"), ST.get("cid", 0))
 r = np.array(REC, float)
 print("decisions with an alternative:", len(r), " L1 right", int(r[:, 0].sum()),
       " alt right", int(r[:, 1].sum()), " disputed (march alt)", int(r[:, 5].sum()))

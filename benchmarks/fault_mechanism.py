@@ -4,7 +4,7 @@ For every crossing of the traced horizon with a true fault (|throw| >= 2 samples
 path is read at three stages -- the march alone, after the consensus
 (:func:`horizon.faults.cross_faults`) and after the section-wide global step
 (:func:`horizon.faults_global.global_step`) -- and the consensus votes near the crossing
-are recorded (:func:`horizon.faults._vote`). A crossing whose final far side is wrong
+are recorded (:func:`horizon.faults.record`). A crossing whose final far side is wrong
 gets one label:
 
 - ``before``: the path was already wrong on the near side (an earlier crossing);
@@ -44,79 +44,40 @@ if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import horizon
-from horizon import faults, faults_global
+from horizon import faults
 
 #: far traces (past the zone) over which a far side is scored, and the share of them
 #: within 1 sample for it to count as right
 FAR_SCORED = 15
 RIGHT_SHARE = 0.8
 
-_rec: dict = {}
-
-
-def _path(runs, t_seed, n_along):
-    """Per-trace positions (NaN: untraced) of the runs of a curve."""
-    out = np.full(n_along, np.nan)
-    for run in runs.values():
-        if run is None:
-            continue
-        d, n = run["direction"], run["n_pts"]
-        t = t_seed + d * np.arange(n + 1)
-        out[t] = run["pos"][: n + 1]
-    return out
-
-
-def _install():
-    cf, gs, vote, decide = (faults.cross_faults, faults_global.global_step, faults._vote,
-                            faults._decide)
-
-    def cross_faults(data, valid, runs, t_seed, y_seed, p, retrace, snap, **kw):
-        if kw.get("start") is not None:
-            # the global step checking a far side it traced again: same curve, its
-            # votes are added (the march and consensus paths stay the first ones)
-            return cf(data, valid, runs, t_seed, y_seed, p, retrace, snap, **kw)
-        _rec.clear()
-        _rec.update(votes=[], n_along=data.shape[0], t_seed=t_seed)
-        _rec["march"] = _path(runs, t_seed, data.shape[0])
-        out = cf(data, valid, runs, t_seed, y_seed, p, retrace, snap, **kw)
-        _rec["cons"] = _path(runs, t_seed, data.shape[0])
-        return out
-
-    def global_step(data, valid, runs, t_seed, y_seed, p, retrace, snap, jumps):
-        out = gs(data, valid, runs, t_seed, y_seed, p, retrace, snap, jumps)
-        _rec["final"] = _path(runs, t_seed, data.shape[0])
-        return out
-
-    def _vote(data, valid, near, t_seed, d, ka, *a):
-        max_lag = a[0]
-        v, per = vote(data, valid, near, t_seed, d, ka, *a)
-        _rec.setdefault("votes", []).append({"d": d, "ka": ka, "t_ka": t_seed + d * ka,
-                                             "near": near, "vote": v, "max_lag": max_lag})
-        return v, per
-
-    def _decide(cx, run, d, ka):
-        j = decide(cx, run, d, ka)
-        if _rec.get("votes") and _rec["votes"][-1]["ka"] == ka and \
-                _rec["votes"][-1]["d"] == d:
-            _rec["votes"][-1]["jump"] = j
-        return j
-
-    bc, gate = faults._break_candidates, faults._gate
-
-    def _break_candidates(cx, run, k_from):
-        c = bc(cx, run, k_from)
-        _rec.setdefault("cands", []).extend((run["direction"], cx.t_seed + run["direction"] * k)
-                                            for k in c)
-        return c
-
-    def _gate(cx, run, d, ka):
-        g = gate(cx, run, d, ka)
-        _rec.setdefault("gates", []).append((d, cx.t_seed + d * ka, g))
-        return g
-
-    faults.cross_faults, faults_global.global_step = cross_faults, global_step
-    faults._vote, faults._decide = _vote, _decide
-    faults._break_candidates, faults._gate = _break_candidates, _gate
+def curve_records(recs: list) -> dict:
+    """The records of one traced curve (:func:`horizon.faults.record`) as the tables
+    below read them: ``march`` / ``cons`` / ``final`` (the path before and after the
+    consensus and after the global step), ``votes`` (each vote with the jump decided
+    there), ``cands`` and ``gates`` (direction, trace, ...), from the curve's first
+    consensus check on (the global step's checks of far sides add their votes)."""
+    i0 = max(i for i, r in enumerate(recs) if r["kind"] == "cross_faults" and
+             r["start"] is None)
+    cf = recs[i0]
+    rec = {"votes": [], "cands": [], "gates": [], "n_along": cf["n_along"],
+           "t_seed": cf["t_seed"], "march": cf["before"], "cons": cf["after"]}
+    for r in recs[i0 + 1:]:
+        k, d = r["kind"], r["direction"]
+        if k == "vote":
+            rec["votes"].append({"d": d, "ka": r["step"], "t_ka": r["trace"],
+                                 "near": r["near"], "vote": r["vote"],
+                                 "max_lag": r["max_lag"]})
+        elif k == "crossing" and r["max_lag"] and rec["votes"] and \
+                rec["votes"][-1]["ka"] == r["step"] and rec["votes"][-1]["d"] == d:
+            rec["votes"][-1]["jump"] = r["jump"]
+        elif k == "candidates":
+            rec["cands"].extend((d, int(t)) for t in r["traces"])
+        elif k == "gate":
+            rec["gates"].append((d, r["trace"], r["view"]))
+        elif k == "global_step":
+            rec["final"] = r["after"]
+    return rec
 
 
 def _why_a(a, b, d, rec):
@@ -282,7 +243,6 @@ def main(argv=None) -> int:
     ap.add_argument("--sources", default="realtexture,gen2")
     ap.add_argument("--verbose", action="store_true")
     a = ap.parse_args(argv)
-    _install()
     if a.what == "generalise":
         gen = _generalise_runs(a.seed, (a.cases or "fault,fault19").split(","),
                                a.sources.split(","))
@@ -297,15 +257,17 @@ def main(argv=None) -> int:
     votes: Counter = Counter()
     peaks: Counter = Counter()
     for label, da, seed, truth, cr in gen:
-        horizon.trace_curve(da, seed)
-        for r in decisions(truth, _rec["t_seed"], _rec):
+        with faults.record() as recs:
+            horizon.trace_curve(da, seed)
+        rec = curve_records(recs)
+        for r in decisions(truth, rec["t_seed"], rec):
             if not r["same"]:  # the vote and the march disagree: who is right?
                 votes[("split" if r["split"] else "sure",
                        "vote right" if r["l1_ok"] else "vote wrong",
                        "march right" if r["march_ok"] else "march wrong")] += 1
             if not r["l1_ok"] and abs(r["Lt"]) >= 2:
                 peaks[false_peak(r["L1"], r["Lt"])] += 1
-        got = classify(truth, cr, _rec["t_seed"], _rec)
+        got = classify(truth, cr, rec["t_seed"], rec)
         grp = label.rsplit("/", 1)[0]
         for lab, info in got:
             tally[lab] += 1

@@ -2,7 +2,7 @@
 
 On the realistic ``horizon.synthetic`` sections (benchmarks/realistic_dev.py, the
 tuning set; never the held-out sources of benchmarks/generalise.py), every full
-consensus vote of :func:`horizon.faults._vote` at a break whose near side is on the
+consensus vote (:func:`horizon.faults.record`) at a break whose near side is on the
 true horizon is recorded; then the tall-window NCC vote and the warping view
 (:func:`horizon.faults_dtw.warp_view`, in each configuration asked) are scored against
 the true throw (the truth's offset from the near trend on the far half of the far
@@ -29,29 +29,22 @@ import horizon
 from horizon import faults
 from horizon import faults_dtw as FD
 
-_rec: list = []
 
-
-_cur: dict = {}
-
-
-def _install():
-    vote, decide = faults._vote, faults._decide
-
-    def _decide(cx, run, d, ka):
-        _cur["pos"] = run["pos"].copy()
-        return decide(cx, run, d, ka)
-
-    def _vote(data, valid, near, t_seed, d, ka, max_lag, halves, p, room):
-        v, per = vote(data, valid, near, t_seed, d, ka, max_lag, halves, p, room)
-        if v is not None and max_lag > faults.PUT_BACK_LAG and _rec:
-            _rec[-1]["votes"].append({"data": data, "valid": valid, "near": near, "t_seed": t_seed,
-                                          "d": d, "ka": ka, "max_lag": max_lag, "vote": v,
-                                          "span": min(p.fault_span, room),
-                                          "pos": _cur.get("pos")})
-        return v, per
-
-    faults._vote, faults._decide = _vote, _decide
+def _votes(recs):
+    """The full consensus votes (a far side found, lags beyond the put-back consensus) of
+    one curve's records (:func:`horizon.faults.record`), as :func:`evaluate` reads them
+    (``pos``: the run's path the vote saw, before any splice of this break)."""
+    data = valid = None
+    out = []
+    for r in recs:
+        if r["kind"] == "cross_faults":
+            data, valid = r["data"], r["valid"]
+        elif r["kind"] == "vote" and r["vote"] is not None and \
+                r["max_lag"] > faults.PUT_BACK_LAG:
+            out.append({"data": data, "valid": valid, "near": r["near"], "t_seed": r["t_seed"],
+                        "d": r["direction"], "ka": r["step"], "max_lag": r["max_lag"],
+                        "vote": r["vote"], "span": r["span_max"], "pos": r["pos"]})
+    return out
 
 
 def _truth_lag(v, truth, pos_ok):
@@ -74,9 +67,10 @@ def collect(seeds, n, cases):
     out = []
     for seed in seeds:
         for label, da, sd, truth, _cr in FM._dev_runs(seed, n, cases):
-            _rec.append({"votes": [], "truth": truth, "label": f"{seed}/{label}"})
-            horizon.trace_curve(da, sd)
-            r = _rec[-1]
+            with faults.record() as recs:
+                horizon.trace_curve(da, sd)
+            r = {"votes": _votes(recs), "truth": truth, "label": f"{seed}/{label}"}
+            del recs
             for v in r["votes"]:
                 ta = v["t_seed"] + v["d"] * v["ka"]
                 if not (np.isfinite(truth[ta]) and abs(v["near"].y_a - truth[ta]) <= 1.5):
@@ -147,7 +141,6 @@ def main(argv=None):
     a = ap.parse_args(argv)
     from benchmarks import realistic_dev as R
 
-    _install()
     names = a.cases.split(",") if a.cases else [k for k, v in R.SECTION_CASES.items() if v[2]]
     import pickle
 

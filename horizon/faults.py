@@ -50,6 +50,7 @@ Every jump is reported (where, the throw, the margin, split or not, the candidat
 from __future__ import annotations
 
 from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -205,8 +206,87 @@ GATE_AGREE = 0.0
 GATE_COHERENCE = 0.3
 NOISE_FLAG = True
 PUT_BACK_LAG = 3
-#: None, or a list each gate decision is appended to (benchmarks/noise_gate_dev.py)
-GATE_LOG = None
+#: The records of :func:`record` (None: nothing is recorded; every hook is one check)
+_RECORDS: list | None = None
+
+
+@contextmanager
+def record():
+    """Record what the fault consensus decides, for diagnostics and benchmarks.
+
+    Inside the ``with`` block every :func:`cross_faults` (and the section global step,
+    :func:`horizon.faults_global.global_step`) of this process appends plain dicts to
+    the list it yields, in the order the decisions are taken; outside it nothing is
+    recorded and nothing is computed for it. Recording never changes a traced output.
+    Nested blocks: the innermost one gets the records. Not thread-safe (one module-level
+    list): record single-threaded traces only.
+
+    Yields
+    ------
+    list of dict
+        Each record has ``kind`` and ``direction`` (+1 / -1, the run's direction;
+        ``step`` counts traces from the seed, ``trace`` is the along index
+        ``t_seed + direction * step``):
+
+        - ``"cross_faults"``: one call of :func:`cross_faults`: ``t_seed``, ``y_seed``
+          (samples), ``n_along``, ``start`` / ``stop`` (as passed: None for the first
+          check of a curve), ``data`` / ``valid`` (the arrays checked, not copied),
+          ``before`` / ``after`` (n_along,) the path (across positions, NaN untraced)
+          before and after it (``direction`` is 0).
+        - ``"candidates"``: the break candidates of one run: ``steps``, ``traces``.
+        - ``"gate"``: the entry gate at the break after ``step``: ``view`` (the gate's
+          view or None: no near side, too few far traces) and its fields ``throw``
+          (samples), ``agree``, ``zero``, ``views``, ``credible``, ``coherence``
+          (NaN without a view), and where the views were read (None: too incoherent
+          to read them) ``lags`` (each view's best lag), ``far_steps`` (each view's far
+          step) and ``score`` (the mean match per lag, -inf where none).
+        - ``"vote"``: the tall-window vote at the break after ``step``: ``max_lag``,
+          ``near`` (the near side: ``y_a``, ``slope``, its traces), ``span_max``
+          (traces the vote may read), ``pos`` (the run's path before the decision,
+          a copy), ``vote`` (None: no far side, else the tuple ``(far_steps, score,
+          L1, L2, margin, f0, span, power)``: the far steps read, the summed score per
+          lag, the best and second lag, the margin, the zone end's index in
+          ``far_steps``, the span and far weight power) and ``per`` (the per-far-trace
+          lag scores behind it, (len(far_steps), 2 max_lag + 1)).
+        - ``"verdict"``: the march's own crossing against the vote: ``step``, ``kb``
+          (the far pick's step), ``near``, ``far_steps``, ``score`` (the final
+          summed score, warping view included), ``L1``, ``s1`` (its score),
+          ``max_lag``, ``march_ok``, ``disputed``, ``march_lag`` (None: not asked),
+          ``warp_throw`` / ``warp_margin`` (the warping view's, None when off).
+        - ``"crossing"``: the decision at the break after ``step`` (``kb`` the
+          candidate step): ``credible`` (the gate's word, None without a gate view),
+          ``max_lag`` used (0: not asked), ``jump`` (the :class:`Jump`, None: the
+          march stands) and from it ``throw``, ``split``, ``candidates``, ``margin``,
+          ``retraced`` (None without a jump).
+        - ``"global_step"``: after the section global step: ``t_seed``, ``after``
+          (n_along,) the final path (``direction`` 0).
+    """
+    global _RECORDS
+    outer = _RECORDS
+    out: list = []
+    _RECORDS = out
+    try:
+        yield out
+    finally:
+        _RECORDS = outer
+
+
+def _note(kind: str, direction: int, **fields) -> dict:
+    """Append one record (only called while :func:`record` is active)."""
+    rec = {"kind": kind, "direction": int(direction), **fields}
+    _RECORDS.append(rec)
+    return rec
+
+
+def _path_of(runs: dict, t_seed: int, n_along: int) -> np.ndarray:
+    """The per-trace positions (NaN: untraced) of the runs of a curve, for a record."""
+    out = np.full(n_along, np.nan)
+    for run in runs.values():
+        if run is None:
+            continue
+        d, n = run["direction"], run["n_pts"]
+        out[t_seed + d * np.arange(n + 1)] = run["pos"][: n + 1]
+    return out
 
 
 @dataclass
@@ -221,6 +301,9 @@ class _GateView:
     views: int
     credible: bool
     coherence: float = np.nan
+    #: only while :func:`record` is active: ``(lags, far_steps, score)``, each view's
+    #: best lag and far step, and the mean match per lag the throw is read from
+    detail: tuple | None = None
 
 
 class _Cross(NamedTuple):
@@ -305,7 +388,7 @@ def _gate(cx: _Cross, run, d, ka) -> _GateView | None:
     if near is None:
         return None
     coh = _near_coherence(cx, near)
-    if not coh >= GATE_COHERENCE and GATE_LOG is None:
+    if not coh >= GATE_COHERENCE:
         return _GateView(0, 0.0, 0.0, 0, False, coh)
     got = _gate_views(cx, near, d, ka)
     if got is None:
@@ -324,9 +407,8 @@ def _gate(cx: _Cross, run, d, ka) -> _GateView | None:
     zero = float(np.mean(np.abs(own) <= 1))
     g = _GateView(L, agree, zero, int(per.shape[0]),
                   bool(coh >= GATE_COHERENCE and abs(L) >= 2 and agree >= GATE_AGREE), coh)
-    if GATE_LOG is not None:
-        GATE_LOG.append((g, cx.t_seed, d, ka, own, np.tile(fs, len(cx.halves))[fin], tot,
-                         coh, per))
+    if _RECORDS is not None:
+        g.detail = (own, np.tile(fs, len(cx.halves))[fin], tot)
     return g
 
 
@@ -369,6 +451,11 @@ def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
     """
     cx = _Cross(data, valid, t_seed, y_seed, np.asarray(HALVES, np.int64),
                 int(p.fault_max_throw), p, retrace, snap)
+    rec = None
+    if _RECORDS is not None:
+        rec = _note("cross_faults", 0, t_seed=t_seed, y_seed=y_seed, n_along=data.shape[0],
+                    start=start, stop=stop, data=data, valid=valid,
+                    before=_path_of(runs, t_seed, data.shape[0]))
     jumps: list[Jump] = []
     for name in ("forward", "backward"):
         run = runs.get(name)
@@ -379,6 +466,8 @@ def cross_faults(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
         k_from = 1 if start is None else max(int(start[name]), 1)
         k_to = None if stop is None or name not in stop else int(stop[name])
         jumps.extend(_cross_run(cx, run, k_from, k_to))
+    if rec is not None:
+        rec["after"] = _path_of(runs, t_seed, data.shape[0])
     return jumps
 
 
@@ -396,6 +485,9 @@ def _cross_run(cx: _Cross, run: dict, k_from: int, k_to: int | None = None) -> l
         if stale:
             cand = _break_candidates(cx, run, k_from)
             stale = False
+            if _RECORDS is not None:
+                d = run["direction"]
+                _note("candidates", d, steps=cand.copy(), traces=cx.t_seed + d * cand)
         brk = _next_break(cx, run, cand, k_from, g_max)
         if brk is None or (k_to is not None and brk[1] > k_to):
             break
@@ -489,13 +581,18 @@ def _gated_decide(cx: _Cross, run: dict, ka: int, kb: int) -> Jump | None:
     # stands -- where the near side is too incoherent to tell a fault from
     # noise, flagged (the consensus would take a throw from noise)
     gate = _gate(cx, run, d, ka) if GATE else None
+    if GATE and _RECORDS is not None:
+        _note_gate(cx, d, ka, gate)
+    asked = cx.max_lag
     if gate is None or gate.credible:
         j = _decide(cx, run, d, ka)
     elif PUT_BACK_LAG > 0 and gate.coherence >= GATE_COHERENCE:
         # coherent, but no throw: at most a slip of the march, which the
         # consensus over a few lags may put back (it cannot take a throw)
+        asked = PUT_BACK_LAG
         j = _decide(cx._replace(max_lag=PUT_BACK_LAG), run, d, ka)
     else:
+        asked = 0
         j = None
         if NOISE_FLAG and not gate.coherence >= GATE_COHERENCE and kb <= n:
             # too noisy to tell a fault from a slip: every point past the break
@@ -504,7 +601,32 @@ def _gated_decide(cx: _Cross, run: dict, ka: int, kb: int) -> Jump | None:
             run["flags"][kb: n + 1] |= FLAG_SPLIT
     if j is not None:
         j.info["credible"] = bool(gate is None or gate.credible)
+    if _RECORDS is not None:
+        _note_crossing(cx, d, ka, kb, gate, asked, j)
     return j
+
+
+def _note_gate(cx: _Cross, d: int, ka: int, gate: _GateView | None) -> None:
+    """The ``"gate"`` record of :func:`record`."""
+    g = gate
+    lags, far_steps, score = (None, None, None) if g is None or g.detail is None else \
+        g.detail
+    _note("gate", d, step=int(ka), trace=int(cx.t_seed + d * ka), view=g,
+          throw=None if g is None else int(g.throw), agree=None if g is None else g.agree,
+          zero=None if g is None else g.zero, views=0 if g is None else g.views,
+          credible=None if g is None else g.credible,
+          coherence=np.nan if g is None else float(g.coherence), lags=lags,
+          far_steps=far_steps, score=score)
+
+
+def _note_crossing(cx: _Cross, d: int, ka: int, kb: int, gate, asked: int, j) -> None:
+    """The ``"crossing"`` record of :func:`record`."""
+    _note("crossing", d, step=int(ka), kb=int(kb), trace=int(cx.t_seed + d * ka),
+          credible=None if gate is None else gate.credible, max_lag=int(asked), jump=j,
+          throw=None if j is None else j.throw, split=None if j is None else j.split,
+          candidates=None if j is None else j.candidates,
+          margin=None if j is None else j.margin,
+          retraced=None if j is None else j.retraced)
 
 
 def _resume_from(cx: _Cross, j: Jump | None, kb: int, g_max: int) -> tuple[int, bool]:
@@ -821,6 +943,10 @@ def _decide(cx: _Cross, run: dict, d: int, ka: int) -> Jump | None:
     last = data.shape[0] - 1 if d > 0 else 0
     room = abs(last - (t_seed + d * ka))
     vote, per = _vote(data, valid, near, t_seed, d, ka, max_lag, halves, p, room)
+    if _RECORDS is not None:
+        _note("vote", d, step=int(ka), trace=int(t_seed + d * ka), t_seed=t_seed,
+              max_lag=max_lag, near=near, span_max=min(p.fault_span, room),
+              pos=pos.copy(), vote=vote, per=None if vote is None else per[: vote[0].size])
     if vote is None:
         return None
     far_steps, score, L1, L2, margin, f0, span, power = vote
@@ -861,6 +987,12 @@ def _decide(cx: _Cross, run: dict, d: int, ka: int) -> Jump | None:
     throw = float(y_b - far_y)
     march_ok, disputed, L_m = _march_verdict(run, near, ka, kb, far_steps, score, L1, s1,
                                              max_lag, march_margin, rel)
+    if _RECORDS is not None:
+        _note("verdict", d, step=int(ka), kb=int(kb), trace=int(t_seed + d * ka), near=near,
+              far_steps=far_steps, score=score, L1=int(L1), s1=float(s1), max_lag=max_lag,
+              march_ok=march_ok, disputed=disputed, march_lag=L_m,
+              warp_throw=None if wv is None else float(wv.L1),
+              warp_margin=None if wv is None else float(wv.margin))
     if disputed:
         margin = float(s1 - score[L_m + max_lag])
         L2 = L_m

@@ -120,9 +120,12 @@ def global_step(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
     list of Jump
         ``jumps`` with those the global step superseded removed and its own added.
     """
-    if GLOBAL == "off":
-        return jumps
-    return _global_step(data, valid, runs, t_seed, y_seed, p, retrace, snap, jumps)
+    if GLOBAL != "off":
+        jumps = _global_step(data, valid, runs, t_seed, y_seed, p, retrace, snap, jumps)
+    if faults._RECORDS is not None:  # horizon.faults.record: the final path
+        faults._note("global_step", 0, t_seed=t_seed,
+                     after=faults._path_of(runs, t_seed, data.shape[0]))
+    return jumps
 
 
 def _place_scores(data, valid, near_t, near_y, far_t, ys, halves) -> np.ndarray:

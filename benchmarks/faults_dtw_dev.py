@@ -102,7 +102,7 @@ def evaluate(votes, cfg):
                 comb.append(L1)
             else:
                 FD.WEIGHT = wt
-                comb.append(FD.combine(v["vote"][1], w, v["max_lag"])[1])
+                comb.append(FD.combine(v["vote"][1], w, v["max_lag"], margin)[1])
         rows.append((Lt, L1, margin, np.nan if w is None else w.L1,
                      np.nan if w is None else w.margin, np.nan if w is None else w.L2,
                      *comb))

@@ -45,6 +45,8 @@ section-wide global step run after :func:`cross_faults` on the final path
 (:mod:`horizon.faults_global`).
 
 Every jump is reported (where, the throw, the margin, split or not, the candidates).
+For diagnostics, :func:`record` collects what each stage decided (the gate's view, the
+votes, the march's verdict, the crossing) as plain dicts, without changing any output.
 """
 
 from __future__ import annotations

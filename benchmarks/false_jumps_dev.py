@@ -33,7 +33,7 @@ def _p1(c, truth):
 
 def main() -> int:
     import horizon
-    from benchmarks.realistic_dev import _rng_for, choose_seed, section_case
+    from benchmarks.realistic_dev import section_lines
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="0,1,2,3")
@@ -48,33 +48,26 @@ def main() -> int:
         variants["no jumps"] = horizon.TraceParams.seismic(fault_consensus=False, max_jump=0)
     tot = {k: [0, 0] for k in variants}
     lines = n_jumps = lines_with = 0
-    for s in (int(x) for x in a.seeds.split(",")):
-        for name in a.cases.split(","):
-            for i in range(a.n):
-                sec = section_case(name, s, i)
-                ch = choose_seed(sec.horizons, sec.fault_share, sec.n_samples,
-                                 _rng_for(s, name + "/seed", i))
-                if ch is None:
-                    continue
-                k, (j,) = ch
-                truth = sec.horizons[k]
-                seed = {"xline": int(1000 + j), "twt": float(truth[j]) * 4.0}
-                row = []
-                for vn, p in variants.items():
-                    c = horizon.trace_curve(sec.to_dataarray(), seed, params=p)
-                    r, nn = _p1(c, truth)
-                    tot[vn][0] += r
-                    tot[vn][1] += nn
-                    row.append(f"{vn} {r / max(nn, 1):.3f}")
-                    if vn == "defaults":
-                        big = [fj for fj in c.fault_jumps if abs(fj.throw) >= 2]
-                        jumps = [(round(fj.position), round(fj.throw, 1),
-                                  fj.info.get("source", "consensus")) for fj in big]
-                lines += 1
-                n_jumps += len(jumps)
-                lines_with += bool(jumps)
-                print(f"{name} seed {s} run {i}: P1 {' | '.join(row)}; jumps {jumps}",
-                      flush=True)
+    seeds = [int(x) for x in a.seeds.split(",")]
+    for s, name, i, sec, k, j in section_lines(seeds, a.cases.split(","), a.n):
+        truth = sec.horizons[k]
+        seed = {"xline": int(1000 + j), "twt": float(truth[j]) * 4.0}
+        row = []
+        for vn, p in variants.items():
+            c = horizon.trace_curve(sec.to_dataarray(), seed, params=p)
+            r, nn = _p1(c, truth)
+            tot[vn][0] += r
+            tot[vn][1] += nn
+            row.append(f"{vn} {r / max(nn, 1):.3f}")
+            if vn == "defaults":
+                big = [fj for fj in c.fault_jumps if abs(fj.throw) >= 2]
+                jumps = [(round(fj.position), round(fj.throw, 1),
+                          fj.info.get("source", "consensus")) for fj in big]
+        lines += 1
+        n_jumps += len(jumps)
+        lines_with += bool(jumps)
+        print(f"{name} seed {s} run {i}: P1 {' | '.join(row)}; jumps {jumps}",
+              flush=True)
     print(f"\n{lines} unfaulted lines: {n_jumps} jumps of >= 2 samples on {lines_with} "
           "of them")
     for vn, (r, nn) in tot.items():

@@ -22,7 +22,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 def main() -> int:
     import horizon
-    from benchmarks.realistic_dev import _rng_for, choose_seed, section_case
+    from benchmarks.realistic_dev import section_lines
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", default="U02,U02L,U05,F05,R12,F19,GD20")
@@ -33,34 +33,27 @@ def main() -> int:
     a = ap.parse_args()
     variants = json.loads(a.variants)
     tot = {k: np.zeros(4) for k in variants}
-    for s in (int(x) for x in a.seeds.split(",")):
-        for name in a.cases.split(","):
-            for i in range(a.n):
-                sec = section_case(name, s, i)
-                ch = choose_seed(sec.horizons, sec.fault_share, sec.n_samples,
-                                 _rng_for(s, name + "/seed", i))
-                if ch is None:
-                    continue
-                k, (j,) = ch
-                truth = sec.horizons[k]
-                ok = np.isfinite(truth)
-                da = sec.to_dataarray()
-                row = []
-                for vn, kw in variants.items():
-                    c = horizon.trace_curve(da, {"xline": int(1000 + j),
-                                                 "twt": float(truth[j]) * 4.0},
-                                            params=horizon.TraceParams.seismic(**kw))
-                    ds = c.to_dataset()
-                    at = ds["along_index"].values.astype(int)
-                    pick = np.full(truth.shape, np.nan)
-                    pick[at] = ds["across_index"].values
-                    fl = np.zeros(truth.shape, np.int64)
-                    fl[at] = ds["flags"].values
-                    right = ok & (np.abs(pick - truth) <= 1.0)
-                    un = ok & np.isfinite(pick) & (fl == 0)
-                    tot[vn] += [right.sum(), ok.sum(), un.sum(), (un & right).sum()]
-                    row.append(f"{vn}:{right.sum() / max(ok.sum(), 1):.3f}")
-                print(name, s, i, " ".join(row), flush=True)
+    seeds = [int(x) for x in a.seeds.split(",")]
+    for s, name, i, sec, k, j in section_lines(seeds, a.cases.split(","), a.n):
+        truth = sec.horizons[k]
+        ok = np.isfinite(truth)
+        da = sec.to_dataarray()
+        row = []
+        for vn, kw in variants.items():
+            c = horizon.trace_curve(da, {"xline": int(1000 + j),
+                                         "twt": float(truth[j]) * 4.0},
+                                    params=horizon.TraceParams.seismic(**kw))
+            ds = c.to_dataset()
+            at = ds["along_index"].values.astype(int)
+            pick = np.full(truth.shape, np.nan)
+            pick[at] = ds["across_index"].values
+            fl = np.zeros(truth.shape, np.int64)
+            fl[at] = ds["flags"].values
+            right = ok & (np.abs(pick - truth) <= 1.0)
+            un = ok & np.isfinite(pick) & (fl == 0)
+            tot[vn] += [right.sum(), ok.sum(), un.sum(), (un & right).sum()]
+            row.append(f"{vn}:{right.sum() / max(ok.sum(), 1):.3f}")
+        print(name, s, i, " ".join(row), flush=True)
     for vn, t in tot.items():
         print(f"{vn}: P1 {t[0] / max(t[1], 1):.4f}  unflagged ok {t[3] / max(t[2], 1):.4f}")
     return 0

@@ -248,6 +248,37 @@ def choose_seed(truth_all, share_all, n_samples, rng):
     return None
 
 
+def section_lines(seeds, cases, n):
+    """Every dev section line with its chosen seed, the loop the section dev scripts share.
+
+    Yields ``(seed, name, i, sec, k, j)`` for realisations ``0 .. n - 1`` of each case
+    and seed, in that order: ``sec`` the generated section, ``k`` the seeded horizon,
+    ``j`` the seed trace; realisations with no seedable horizon are skipped.
+    """
+    for s in seeds:
+        for name in cases:
+            for i in range(n):
+                sec = section_case(name, s, i)
+                ch = choose_seed(sec.horizons, sec.fault_share, sec.n_samples,
+                                 _rng_for(s, name + "/seed", i))
+                if ch is not None:
+                    k, (j,) = ch
+                    yield s, name, i, sec, k, j
+
+
+def volume_lines(seeds, cases, n):
+    """Every dev volume with its chosen seed: yields ``(seed, name, i, vol, k, (a, b))``
+    like :func:`section_lines` (``(a, b)`` the seed's inline and crossline index)."""
+    for s in seeds:
+        for name in cases:
+            for i in range(n):
+                vol = volume_case(name, s, i)
+                ch = choose_seed(vol.horizons, vol.fault_share, vol.data.shape[2],
+                                 _rng_for(s, name + "/seed", i))
+                if ch is not None:
+                    yield s, name, i, vol, ch[0], ch[1]
+
+
 def _score(truth, pick, flags):
     valid = np.isfinite(truth)
     err = np.abs(pick - truth)

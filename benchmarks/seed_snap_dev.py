@@ -172,31 +172,23 @@ def run_volumes(seeds, n, cases):
     """The same three placements for :func:`horizon.trace_surface` on the realistic dev
     volumes (user's sample: the truth rounded)."""
     import horizon
-    from benchmarks.realistic_dev import _rng_for, choose_seed, volume_case
+    from benchmarks.realistic_dev import volume_lines
 
     rows = []
-    for s in seeds:
-        for name in cases:
-            for i in range(n):
-                vol = volume_case(name, s, i)
-                ch = choose_seed(vol.horizons, vol.fault_share, vol.data.shape[2],
-                                 _rng_for(s, name + "/seed", i))
-                if ch is None:
-                    continue
-                k, (a, b) = ch
-                truth = vol.horizons[k]
-                da = vol.to_dataarray()
-                for mode in PLACEMENTS:
-                    with seed_snap(mode):
-                        srf = horizon.trace_surface(
-                            da, {"iline": 100 + a, "xline": 300 + b,
-                                 "twt": float(np.round(truth[a, b])) * 4.0},
-                            workers=1, seed_stack=2 if mode == "stacked" else 0)
-                    pick = srf.to_dataset()["sample_index"].values
-                    mv = srf.info.get("seed_moved")
-                    ts = (a, b) if mv is None else (a + int(mv[0]), b + int(mv[1]))
-                    rows.append({"name": f"{name}/{s}/{i}", "off": "round", "mode": mode,
-                                 "truth": truth, "pick": pick, "ts": ts})
+    for s, name, i, vol, k, (a, b) in volume_lines(seeds, cases, n):
+        truth = vol.horizons[k]
+        da = vol.to_dataarray()
+        for mode in PLACEMENTS:
+            with seed_snap(mode):
+                srf = horizon.trace_surface(
+                    da, {"iline": 100 + a, "xline": 300 + b,
+                         "twt": float(np.round(truth[a, b])) * 4.0},
+                    workers=1, seed_stack=2 if mode == "stacked" else 0)
+            pick = srf.to_dataset()["sample_index"].values
+            mv = srf.info.get("seed_moved")
+            ts = (a, b) if mv is None else (a + int(mv[0]), b + int(mv[1]))
+            rows.append({"name": f"{name}/{s}/{i}", "off": "round", "mode": mode,
+                         "truth": truth, "pick": pick, "ts": ts})
     return rows
 
 

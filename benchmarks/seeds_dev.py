@@ -23,65 +23,49 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 def _vol(seeds, n):
     import horizon
-    from benchmarks.realistic_dev import VOLUME_CASES, _rng_for, choose_seed, volume_case
+    from benchmarks.realistic_dev import VOLUME_CASES, volume_lines
     from horizon.tracing.march import _snap_event
     from horizon.tracing.surface import _placed_seed
 
     rows = []
-    for s in seeds:
-        for name in VOLUME_CASES:
-            for i in range(n):
-                vol = volume_case(name, s, i)
-                ch = choose_seed(vol.horizons, vol.fault_share, vol.data.shape[2],
-                                 _rng_for(s, name + "/seed", i))
-                if ch is None:
-                    continue
-                k, (a, b) = ch
-                h = vol.horizons[k]
-                seed = (a, b, float(h[a, b]))
-                p = horizon.TraceParams.seismic()
-                placed, moved, pp = _placed_seed(vol.data, seed, None, "auto", 2)
-                ev = pp.event if pp is not None else None
-                if ev is None:
-                    v = vol.data[a, b, round(seed[2])]
-                    ev = "peak" if v >= 0 else "trough"
-                old = _snap_event(np.asarray(vol.data[a, b], float), seed[2],
-                                  p.replace(event=ev))
-                e_old = abs(old - h[a, b])
-                e_new = e_old if placed is None else abs(placed[2] - h[placed[0], placed[1]])
-                rows.append((name, s, i, moved is not None, e_old, e_new))
+    for s, name, i, vol, k, (a, b) in volume_lines(seeds, VOLUME_CASES, n):
+        h = vol.horizons[k]
+        seed = (a, b, float(h[a, b]))
+        p = horizon.TraceParams.seismic()
+        placed, moved, pp = _placed_seed(vol.data, seed, None, "auto", 2)
+        ev = pp.event if pp is not None else None
+        if ev is None:
+            v = vol.data[a, b, round(seed[2])]
+            ev = "peak" if v >= 0 else "trough"
+        old = _snap_event(np.asarray(vol.data[a, b], float), seed[2],
+                          p.replace(event=ev))
+        e_old = abs(old - h[a, b])
+        e_new = e_old if placed is None else abs(placed[2] - h[placed[0], placed[1]])
+        rows.append((name, s, i, moved is not None, e_old, e_new))
     return rows
 
 
 def _sec(seeds, n):
     import horizon
-    from benchmarks.realistic_dev import SECTION_CASES, _rng_for, choose_seed, section_case
+    from benchmarks.realistic_dev import SECTION_CASES, section_lines
 
     rows = []
-    for s in seeds:
-        for name in SECTION_CASES:
-            for i in range(n):
-                sec = section_case(name, s, i)
-                ch = choose_seed(sec.horizons, sec.fault_share, sec.n_samples,
-                                 _rng_for(s, name + "/seed", i))
-                if ch is None:
-                    continue
-                k, (j,) = ch
-                h = sec.horizons[k]
-                da = sec.to_dataarray()
-                c = horizon.trace_curve(da, {"xline": int(1000 + j),
-                                             "twt": float(h[j]) * 4.0}, seed_stack=2)
-                mv = c.info.get("seed_moved")
-                d = 0 if mv is None else int(mv[0])
-                ds = c.to_dataset()
-                at = np.flatnonzero(ds["along_index"].values.astype(int) == j + d)
-                if at.size == 0:
-                    continue
-                y_new = float(ds["across_index"].values[at[0]])
-                y_old = y_new - (0.0 if mv is None else float(mv[1]))
-                # the old seed trace is j (d = 0 there)
-                rows.append((name, s, i, mv is not None, abs(y_old - h[j]),
-                             abs(y_new - h[j + d])))
+    for s, name, i, sec, k, j in section_lines(seeds, SECTION_CASES, n):
+        h = sec.horizons[k]
+        da = sec.to_dataarray()
+        c = horizon.trace_curve(da, {"xline": int(1000 + j),
+                                     "twt": float(h[j]) * 4.0}, seed_stack=2)
+        mv = c.info.get("seed_moved")
+        d = 0 if mv is None else int(mv[0])
+        ds = c.to_dataset()
+        at = np.flatnonzero(ds["along_index"].values.astype(int) == j + d)
+        if at.size == 0:
+            continue
+        y_new = float(ds["across_index"].values[at[0]])
+        y_old = y_new - (0.0 if mv is None else float(mv[1]))
+        # the old seed trace is j (d = 0 there)
+        rows.append((name, s, i, mv is not None, abs(y_old - h[j]),
+                     abs(y_new - h[j + d])))
     return rows
 
 

@@ -13,8 +13,8 @@ import math
 
 import numpy as np
 
-from ._kernels_faults import lag_ncc
-from ._numba import jit
+from ._kernels_faults import _ncc_finish, _sums_masked, _window_into, lag_ncc
+from ._numba import jit, jit_inline
 
 
 @jit
@@ -45,6 +45,21 @@ def group_scores(traces, valid, ta, ya, tb, yb, group, halves, max_lag, out, cou
                     count[g, li] += 1
 
 
+@jit_inline
+def _copy_window(row, vrow, full, y0, nw, buf, vbuf):
+    """The samples of ``row`` (and ``vrow`` when ``full``) that :func:`_window_into`
+    reads for a window of ``nw`` samples from ``y0``, copied into the same places of
+    the float64 ``buf`` (uint8 ``vbuf``): the rest of ``buf`` is never read."""
+    ns = row.shape[0]
+    k0 = math.floor(y0)
+    lo = max(k0, 0)
+    hi = min(k0 + nw, ns - 1)
+    for s in range(lo, hi + 1):
+        buf[s] = row[s]
+        if full:
+            vbuf[s] = vrow[s]
+
+
 @jit
 def edge_ncc(block, vblock, z, half, down, right):
     """Lag-0 tall-window correlation across every inline and xline step of a surface.
@@ -59,11 +74,23 @@ def edge_ncc(block, vblock, z, half, down, right):
 
     A march that carried the surface flat across a fault (onto another reflector, with
     no step in ``z``) shows here: the tall windows of the two sides no longer match.
+
+    The same values as ``lag_ncc`` bit for bit (its steps at lag 0: the windows, the
+    masked sums, the finish), without its per-call work: only the samples a window
+    reads are copied (as float64, as ``lag_ncc`` reads them), and the window of
+    ``(i, j)`` is interpolated once for its two steps.
     """
     m, n, ns = block.shape
     full = vblock.shape[0] > 0
-    pair = np.empty((2, ns))
-    vpair = np.ones((2, ns), np.uint8)
+    nw = 2 * half + 1
+    ra = np.empty(ns)
+    rb = np.empty(ns)
+    va = np.ones(ns, np.uint8)
+    vb = np.ones(ns, np.uint8)
+    wa = np.empty(nw)
+    wb = np.empty(nw)
+    S = np.empty((5, 1))
+    mm = np.empty(1)
     tmp = np.empty(1)
     for i in range(m):
         for j in range(n):
@@ -74,6 +101,7 @@ def edge_ncc(block, vblock, z, half, down, right):
                 if j + 1 < n:
                     right[i, j] = math.nan
                 continue
+            have_a = False
             for d in range(2):
                 ib = i + 1 if d == 0 else i
                 jb = j if d == 0 else j + 1
@@ -82,15 +110,76 @@ def edge_ncc(block, vblock, z, half, down, right):
                 zb = z[ib, jb]
                 res = math.nan
                 if math.isfinite(zb):
-                    for s in range(ns):
-                        pair[0, s] = block[i, j, s]
-                        pair[1, s] = block[ib, jb, s]
-                        if full:
-                            vpair[0, s] = vblock[i, j, s]
-                            vpair[1, s] = vblock[ib, jb, s]
-                    lag_ncc(pair, vpair, 0, za, 1, zb, half, 0, tmp)
+                    if not have_a:
+                        _copy_window(block[i, j], vblock[i, j] if full else va, full,
+                                     za - half, nw, ra, va)
+                        _window_into(ra, va, za - half, nw, wa)
+                        have_a = True
+                    _copy_window(block[ib, jb], vblock[ib, jb] if full else vb, full,
+                                 zb - half, nw, rb, vb)
+                    _window_into(rb, vb, zb - half, nw, wb)
+                    _sums_masked(wa, wb, nw, 1, S, mm)
+                    _ncc_finish(S, mm, half, 1, tmp)
                     res = tmp[0]
                 if d == 0:
                     down[i, j] = res
                 else:
                     right[i, j] = res
+
+
+@jit_inline
+def _root(parent, p):
+    """Root of ``p`` in the union-find forest ``parent`` (paths halved on the way)."""
+    while parent[p] != p:
+        parent[p] = parent[parent[p]]
+        p = parent[p]
+    return p
+
+
+@jit
+def component_labels(fin, ok_down, ok_right, out):
+    """Connected components of the traced points ``fin`` (n_i, n_j) joined by the steps
+    ``ok_down`` (n_i - 1, n_j: ``(i, j)``-``(i + 1, j)``) and ``ok_right`` (n_i, n_j - 1),
+    bool; a step joins two traced points only.
+
+    ``out`` (n_i, n_j) int64 gets the component number, -1 where not ``fin``; components
+    are numbered 0, 1, ... in the order of their first point in C order (what
+    ``scipy.sparse.csgraph.connected_components`` followed by ``np.unique`` over the
+    traced points gives). Returns the number of components.
+    """
+    ni, nj = fin.shape
+    parent = np.arange(ni * nj)
+    for i in range(ni):
+        for j in range(nj):
+            if not fin[i, j]:
+                continue
+            p = i * nj + j
+            if i + 1 < ni and ok_down[i, j] and fin[i + 1, j]:
+                a = _root(parent, p)
+                b = _root(parent, p + nj)
+                if a != b:  # the smaller index becomes the root (any rule would do)
+                    if a < b:
+                        parent[b] = a
+                    else:
+                        parent[a] = b
+            if j + 1 < nj and ok_right[i, j] and fin[i, j + 1]:
+                a = _root(parent, p)
+                b = _root(parent, p + 1)
+                if a != b:
+                    if a < b:
+                        parent[b] = a
+                    else:
+                        parent[a] = b
+    lab = np.full(ni * nj, -1, np.int64)
+    n = 0
+    for i in range(ni):
+        for j in range(nj):
+            if not fin[i, j]:
+                out[i, j] = -1
+                continue
+            r = _root(parent, i * nj + j)
+            if lab[r] < 0:
+                lab[r] = n
+                n += 1
+            out[i, j] = lab[r]
+    return n

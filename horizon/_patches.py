@@ -54,13 +54,11 @@ def patch_labels(z: np.ndarray, tol: float, keep_down: np.ndarray | None = None,
     n : int
         Number of patches.
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
+    from . import _kernels_globalsurf as KG
 
     ni, nx = z.shape
-    idx = np.arange(ni * nx).reshape(ni, nx)
     fin = np.isfinite(z)
-    rows, cols = [], []
+    oks = []
     for (a, b), keep in ((((slice(None, -1), slice(None)), (slice(1, None), slice(None))),
                           keep_down),
                          (((slice(None), slice(None, -1)), (slice(None), slice(1, None))),
@@ -69,19 +67,12 @@ def patch_labels(z: np.ndarray, tol: float, keep_down: np.ndarray | None = None,
             ok = fin[a] & fin[b] & (np.abs(z[a] - z[b]) <= tol)
         if keep is not None:
             ok &= keep
-        rows.append(idx[a][ok])
-        cols.append(idx[b][ok])
-    r = np.concatenate(rows)
-    c = np.concatenate(cols)
-    g = coo_matrix((np.ones(r.size, np.int8), (r, c)), shape=(ni * nx, ni * nx))
-    _, lab = connected_components(g, directed=False)
-    lab = lab.reshape(ni, nx).astype(np.int64)
-    lab[~fin] = -1
-    # renumber the traced patches 0..n-1
-    uniq, inv = np.unique(lab[fin], return_inverse=True)
-    out = np.full((ni, nx), -1, np.int64)
-    out[fin] = inv
-    return out, int(uniq.size)
+        oks.append(np.ascontiguousarray(ok))
+    # a union-find over the steps (one kernel pass), numbered in the order of each
+    # patch's first point, as scipy's connected components + np.unique numbered them
+    out = np.empty((ni, nx), np.int64)
+    n = KG.component_labels(np.ascontiguousarray(fin), oks[0], oks[1], out)
+    return out, int(n)
 
 
 def reference_waveform(traces: np.ndarray, z: np.ndarray, h: int) -> np.ndarray | None:

@@ -172,6 +172,20 @@ def curve_features(conf, similarity, anchor, along, across, flags, t_seed: int,
         np.minimum(near_st, 5.0)], axis=-1)
 
 
+def _median(x: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """``scipy.ndimage.median_filter(x, size=size, mode="nearest")`` of a 2-D array of
+    finite values, by :func:`horizon._kernels_calibration.median_nearest` (the same
+    values: a median of an odd count picks one of them; scipy's rank filter cost a
+    quarter of the march on a large surface)."""
+    from ._kernels_calibration import median_nearest
+
+    xx = np.ascontiguousarray(x, dtype=np.float64)
+    out = np.empty(xx.shape)
+    if xx.size:
+        median_nearest(xx, int(size[0]), int(size[1]), out)
+    return out
+
+
 def surface_features(z, q, agreement, conf, flags, old_doubt, seed) -> np.ndarray:
     """Per-point features of a surface (shape (n_il, n_xl, len(SURFACE_FEATURES))).
 
@@ -189,7 +203,7 @@ def surface_features(z, q, agreement, conf, flags, old_doubt, seed) -> np.ndarra
     seed : (int, int)
         The seed's (iline, xline) index.
     """
-    from scipy.ndimage import median_filter, minimum_filter
+    from scipy.ndimage import minimum_filter
 
     traced = np.isfinite(z)
     c = np.where(traced, np.nan_to_num(conf, nan=0.0), 0.0)
@@ -197,7 +211,7 @@ def surface_features(z, q, agreement, conf, flags, old_doubt, seed) -> np.ndarra
     qq = np.clip(np.nan_to_num(q, nan=0.0), -1.0, 1.0)
     lmin = minimum_filter(np.where(traced, c, med), size=5, mode="nearest")
     zf = np.where(traced, z, np.nanmedian(z) if traced.any() else 0.0)
-    rough = np.abs(zf - median_filter(zf, size=5, mode="nearest"))
+    rough = np.abs(zf - _median(zf, (5, 5)))
     # a step between neighbours (more than 1.5 samples off the local median step) the
     # march crossed without a flag: the points it cuts off from the seed
     from scipy.ndimage import label
@@ -209,7 +223,7 @@ def surface_features(z, q, agreement, conf, flags, old_doubt, seed) -> np.ndarra
         g = np.diff(zf, axis=ax)
         size = [1, 1]
         size[ax] = 5
-        dev = np.abs(g - median_filter(g, size=tuple(size), mode="nearest")) > 1.5
+        dev = np.abs(g - _median(g, tuple(size))) > 1.5
         sl_a = [slice(None)] * 2
         sl_b = [slice(None)] * 2
         sl_a[ax] = slice(None, -1)

@@ -77,6 +77,88 @@ def test_edge_ncc_matches_reference():
             np.testing.assert_allclose(a[np.isfinite(a)], b[np.isfinite(b)], atol=1e-6)
 
 
+def test_edge_ncc_is_lag_ncc_bit_for_bit():
+    # the kernel copies only the samples a window reads: the values must stay those of
+    # lag_ncc on the whole pair of traces (float32 and float64, masks, edges of the trace)
+    from horizon._kernels_faults import lag_ncc
+
+    rng = np.random.default_rng(4)
+    for dtype in (np.float32, np.float64):
+        block = rng.standard_normal((5, 6, 60)).astype(dtype)
+        z = rng.uniform(-3, 63, (5, 6))
+        z[2, 3] = np.nan
+        z[0, 0] = 59.0
+        z[0, 1] = 0.0
+        for vb in (np.zeros((0, 0, 0), np.uint8),
+                   (rng.uniform(size=block.shape) > 0.05).astype(np.uint8)):
+            d = np.empty((4, 6))
+            r = np.empty((5, 5))
+            KG.edge_ncc(block, vb, z, 9, d, r)
+            v = np.ones(block.shape, np.uint8) if vb.size == 0 else vb
+            tmp = np.empty(1)
+            for i in range(5):
+                for j in range(6):
+                    for (ib, jb), out in (((i + 1, j), d), ((i, j + 1), r)):
+                        if ib >= 5 or jb >= 6:
+                            continue
+                        want = np.nan
+                        if np.isfinite(z[i, j]) and np.isfinite(z[ib, jb]):
+                            pair = np.stack([block[i, j], block[ib, jb]]).astype(float)
+                            vp = np.ascontiguousarray(np.stack([v[i, j], v[ib, jb]]))
+                            lag_ncc(pair, vp, 0, z[i, j], 1, z[ib, jb], 9, 0, tmp)
+                            want = tmp[0]
+                        np.testing.assert_array_equal(out[i, j], want)
+            assert np.isfinite(d).sum() > 10
+
+
+def patch_labels_ref(z, tol, keep_down=None, keep_right=None):
+    """Patches by a breadth-first flood from each unlabelled traced point in C order."""
+    ni, nx = z.shape
+    fin = np.isfinite(z)
+    kd = np.ones((max(ni - 1, 0), nx), bool) if keep_down is None else keep_down
+    kr = np.ones((ni, max(nx - 1, 0)), bool) if keep_right is None else keep_right
+
+    def joined(i, j, ib, jb):
+        if not (0 <= ib < ni and 0 <= jb < nx and fin[i, j] and fin[ib, jb]):
+            return False
+        if abs(z[i, j] - z[ib, jb]) > tol:
+            return False
+        if ib != i:
+            return bool(kd[min(i, ib), j])
+        return bool(kr[i, min(j, jb)])
+
+    lab = np.full((ni, nx), -1, np.int64)
+    n = 0
+    for i0 in range(ni):
+        for j0 in range(nx):
+            if not fin[i0, j0] or lab[i0, j0] >= 0:
+                continue
+            lab[i0, j0] = n
+            todo = [(i0, j0)]
+            while todo:
+                i, j = todo.pop()
+                for ib, jb in ((i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1)):
+                    if joined(i, j, ib, jb) and lab[ib, jb] < 0:
+                        lab[ib, jb] = n
+                        todo.append((ib, jb))
+            n += 1
+    return lab, n
+
+
+def test_patch_labels_match_flood_reference():
+    rng = np.random.default_rng(5)
+    for shape in ((1, 1), (1, 9), (7, 1), (12, 17), (30, 25)):
+        z = np.round(rng.normal(0.0, 1.5, shape).cumsum(axis=-1), 1)
+        z[rng.uniform(size=shape) < 0.15] = np.nan
+        kd = rng.uniform(size=(shape[0] - 1, shape[1])) > 0.1
+        kr = rng.uniform(size=(shape[0], shape[1] - 1)) > 0.1
+        for keep in ((None, None), (kd, kr)):
+            lab, n = GS.patch_labels(z, 1.0, *keep)
+            rl, rn = patch_labels_ref(z, 1.0, *keep)
+            assert n == rn
+            np.testing.assert_array_equal(lab, rl)
+
+
 def test_patch_labels_cut_at_steps_and_at_cut_edges():
     z = np.zeros((6, 6))
     z[:, 3:] = 20.0  # a step between columns 2 and 3

@@ -30,7 +30,7 @@ _KERNEL_MODULES = tuple(f"horizon.kernels.{m}" for m in (
     "bspline", "objective", "optimize", "state", "levels", "curve", "track", "march",
     "surface", "repick")) + (
     "horizon._kernels_faults", "horizon._kernels_structure", "horizon._kernels_dipband",
-    "horizon._kernels_globalsurf")
+    "horizon._kernels_globalsurf", "horizon._kernels_calibration")
 
 
 class _Notice:

@@ -42,3 +42,18 @@ def median_nearest(x, si, sj, out):
                     buf[p] = v
                     c += 1
             out[i, j] = buf[mid]
+
+
+@jit
+def take_rows(x, mask, out):
+    """``out[:k]`` = the rows ``x[r]`` (n, F) where ``mask[r]`` (n,) is set, in order:
+    ``x[mask]``, the same values (NumPy's boolean take copied ~100 MB of surface
+    features row by row at a tenth of memory speed). Returns ``k``."""
+    k = 0
+    F = x.shape[1]
+    for r in range(x.shape[0]):
+        if mask[r]:
+            for c in range(F):
+                out[k, c] = x[r, c]
+            k += 1
+    return k

@@ -60,6 +60,20 @@ def _copy_window(row, vrow, full, y0, nw, buf, vbuf):
             vbuf[s] = vrow[s]
 
 
+@jit_inline
+def _edge_windows(block, vblock, full, z, i, half, buf, vbuf, out):
+    """``out[j]``: the window (:func:`_window_into`, ``2 half + 1`` samples) of every
+    traced point ``(i, j)`` of row ``i``, from its samples copied as float64 (``buf``,
+    ``vbuf``: work rows of the trace's length; ``vbuf`` all ones unless ``full``)."""
+    nw = 2 * half + 1
+    for j in range(block.shape[1]):
+        y0 = z[i, j] - half
+        if math.isfinite(y0):
+            _copy_window(block[i, j], vblock[i, j] if full else vbuf, full, y0, nw,
+                         buf, vbuf)
+            _window_into(buf, vbuf, y0, nw, out[j])
+
+
 @jit
 def edge_ncc(block, vblock, z, half, down, right):
     """Lag-0 tall-window correlation across every inline and xline step of a surface.
@@ -77,22 +91,27 @@ def edge_ncc(block, vblock, z, half, down, right):
 
     The same values as ``lag_ncc`` bit for bit (its steps at lag 0: the windows, the
     masked sums, the finish), without its per-call work: only the samples a window
-    reads are copied (as float64, as ``lag_ncc`` reads them), and the window of
-    ``(i, j)`` is interpolated once for its two steps.
+    reads are copied (as float64, as ``lag_ncc`` reads them), and each point's window
+    is interpolated once for the (up to four) steps it takes part in.
     """
     m, n, ns = block.shape
     full = vblock.shape[0] > 0
     nw = 2 * half + 1
     ra = np.empty(ns)
-    rb = np.empty(ns)
     va = np.ones(ns, np.uint8)
-    vb = np.ones(ns, np.uint8)
-    wa = np.empty(nw)
-    wb = np.empty(nw)
+    # the windows of rows i and i + 1 (each point's window interpolated once, for its
+    # own two steps and for the steps into it)
+    W = np.empty((2, n, nw))
     S = np.empty((5, 1))
     mm = np.empty(1)
     tmp = np.empty(1)
+    for i in range(min(m, 2)):
+        _edge_windows(block, vblock, full, z, i, half, ra, va, W[i])
     for i in range(m):
+        cur = W[i % 2]
+        nxt = W[(i + 1) % 2]
+        if i >= 1 and i + 1 < m:
+            _edge_windows(block, vblock, full, z, i + 1, half, ra, va, nxt)
         for j in range(n):
             za = z[i, j]
             if not math.isfinite(za):
@@ -101,24 +120,14 @@ def edge_ncc(block, vblock, z, half, down, right):
                 if j + 1 < n:
                     right[i, j] = math.nan
                 continue
-            have_a = False
             for d in range(2):
                 ib = i + 1 if d == 0 else i
                 jb = j if d == 0 else j + 1
                 if ib >= m or jb >= n:
                     continue
-                zb = z[ib, jb]
                 res = math.nan
-                if math.isfinite(zb):
-                    if not have_a:
-                        _copy_window(block[i, j], vblock[i, j] if full else va, full,
-                                     za - half, nw, ra, va)
-                        _window_into(ra, va, za - half, nw, wa)
-                        have_a = True
-                    _copy_window(block[ib, jb], vblock[ib, jb] if full else vb, full,
-                                 zb - half, nw, rb, vb)
-                    _window_into(rb, vb, zb - half, nw, wb)
-                    _sums_masked(wa, wb, nw, 1, S, mm)
+                if math.isfinite(z[ib, jb]):
+                    _sums_masked(cur[j], nxt[jb] if d == 0 else cur[jb], nw, 1, S, mm)
                     _ncc_finish(S, mm, half, 1, tmp)
                     res = tmp[0]
                 if d == 0:

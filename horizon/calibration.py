@@ -58,12 +58,20 @@ def probability(features: np.ndarray, model: dict) -> np.ndarray:
     (feature ``model["split"]`` is 0 or 1): past a jump or a weak stretch the same match
     means something else than before it.
     """
+    from ._kernels_calibration import take_rows
+
     x = np.asarray(features, float)
     side = x[..., int(model["split"])] > 0.5
     out = np.empty(x.shape[:-1])
+    # the rows of each side as one (k, F) array: x[sel], copied by a kernel
+    x2 = np.ascontiguousarray(x.reshape(-1, x.shape[-1]))
+    side2 = side.reshape(-1)
+    out2 = out.reshape(-1)
     for k, m in enumerate(model["models"]):
-        sel = side == bool(k)
-        out[sel] = _logistic(x[sel], m, inplace=True)  # x[sel] is a copy
+        sel = side2 == bool(k)
+        rows = np.empty((int(np.count_nonzero(sel)), x2.shape[1]))
+        take_rows(x2, sel, rows)
+        out2[sel] = _logistic(rows, m, inplace=True)
     return out
 
 
@@ -172,6 +180,17 @@ def curve_features(conf, similarity, anchor, along, across, flags, t_seed: int,
         np.minimum(near_st, 5.0)], axis=-1)
 
 
+def _stack_last(arrays) -> np.ndarray:
+    """``np.stack(arrays, axis=-1)`` of same-shape arrays, written one feature at a
+    time (the same values; np.stack on the last axis wrote a surface's ~100 MB of
+    features at a fraction of memory speed)."""
+    a0 = np.asarray(arrays[0])
+    out = np.empty(a0.shape + (len(arrays),), np.result_type(*arrays))
+    for k, a in enumerate(arrays):
+        out[..., k] = a
+    return out
+
+
 def _median(x: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     """``scipy.ndimage.median_filter(x, size=size, mode="nearest")`` of a 2-D array of
     finite values, by :func:`horizon._kernels_calibration.median_nearest` (the same
@@ -239,9 +258,9 @@ def surface_features(z, q, agreement, conf, flags, old_doubt, seed) -> np.ndarra
     d = _distance_to(other)
     ii, jj = np.indices(z.shape)
     ds = np.hypot(ii - seed[0], jj - seed[1])
-    return np.stack([
+    return _stack_last([
         qq, np.asarray(agreement, float), np.clip(c / med, 0.0, 3.0),
         np.clip(lmin / med, 0.0, 3.0), np.full(z.shape, med),
         np.asarray(old_doubt, float), np.exp(-d / 5.0), other.astype(float),
         np.minimum(rough, 5.0), np.minimum(ds / 100.0, 3.0), cut.astype(float),
-        np.exp(-d_step / 5.0)], axis=-1)
+        np.exp(-d_step / 5.0)])

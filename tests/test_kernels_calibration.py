@@ -36,3 +36,36 @@ def test_surface_median_helper_is_scipy_bit_for_bit():
     np.testing.assert_array_equal(CAL._median(g, (5, 1)),
                                   median_filter(g, size=(5, 1), mode="nearest"))
     assert CAL._median(np.empty((0, 4)), (5, 5)).shape == (0, 4)
+
+
+def test_take_rows_is_boolean_take():
+    rng = np.random.default_rng(8)
+    from horizon._kernels_calibration import take_rows
+
+    for n in (0, 1, 17):
+        x = rng.normal(size=(n, 5))
+        m = rng.uniform(size=n) > 0.4
+        out = np.full((int(m.sum()), 5), np.nan)
+        assert take_rows(x, m, out) == m.sum()
+        np.testing.assert_array_equal(out, x[m])
+
+
+def test_probability_and_stack_equal_the_numpy_spelling():
+    # probability() gathers each side's rows with the kernel: the values of x[sel]
+    rng = np.random.default_rng(9)
+    F = 4
+    model = {"split": 1, "models": [
+        {"mean": rng.normal(size=F), "scale": rng.uniform(0.5, 2, F),
+         "weights": rng.normal(size=F), "bias": 0.3} for _ in range(2)]}
+    x = rng.normal(size=(6, 7, F))
+    x[..., 1] = rng.uniform(size=(6, 7)) > 0.5
+    want = np.empty((6, 7))
+    for k, m in enumerate(model["models"]):
+        sel = (x[..., 1] > 0.5) == bool(k)
+        want[sel] = CAL._logistic(x[sel], m)
+    np.testing.assert_array_equal(CAL.probability(x, model), want)
+    np.testing.assert_array_equal(CAL.probability(x[0], model), want[0])
+    parts = [rng.normal(size=(3, 4)), np.ones((3, 4), np.float32), np.zeros((3, 4), bool)]
+    got = CAL._stack_last(parts)
+    np.testing.assert_array_equal(got, np.stack(parts, axis=-1))
+    assert got.dtype == np.stack(parts, axis=-1).dtype

@@ -11,7 +11,72 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._numba import jit
+from ._numba import jit, jit_inline
+
+
+@jit_inline
+def _sort5(a, b, c, d, e):
+    """The five values in ascending order (a 9-exchange sorting network, no branches)."""
+    a, b = min(a, b), max(a, b)
+    d, e = min(d, e), max(d, e)
+    c, e = min(c, e), max(c, e)
+    c, d = min(c, d), max(c, d)
+    a, d = min(a, d), max(a, d)
+    a, c = min(a, c), max(a, c)
+    b, e = min(b, e), max(b, e)
+    b, d = min(b, d), max(b, d)
+    b, c = min(b, c), max(b, c)
+    return a, b, c, d, e
+
+
+@jit_inline
+def _median25_row(x, i, cs, out):
+    """Row ``i`` of the 5 x 5 median (edges replicated) by sorted columns: with the
+    columns of a 5 x 5 box sorted and then its rows, entry (r, c) is at least the
+    (r + 1)(c + 1) - 1 entries above-left of it and at most the (5 - r)(5 - c) - 1
+    below-right: six entries are among the 12 smallest, six among the 12 largest, and
+    the median of the 25 is the median of the 13 others."""
+    ni, nj = x.shape
+    r0 = max(i - 2, 0)
+    r1 = max(i - 1, 0)
+    r3 = min(i + 1, ni - 1)
+    r4 = min(i + 2, ni - 1)
+    for j in range(nj):  # each column's five values, sorted once for the row
+        s = _sort5(x[r0, j], x[r1, j], x[i, j], x[r3, j], x[r4, j])
+        for k in range(5):
+            cs[j, k] = s[k]
+    cand = np.empty(13)
+    for j in range(nj):
+        c0 = max(j - 2, 0)
+        c1 = max(j - 1, 0)
+        c3 = min(j + 1, nj - 1)
+        c4 = min(j + 2, nj - 1)
+        m0 = _sort5(cs[c0, 0], cs[c1, 0], cs[j, 0], cs[c3, 0], cs[c4, 0])
+        m1 = _sort5(cs[c0, 1], cs[c1, 1], cs[j, 1], cs[c3, 1], cs[c4, 1])
+        m2 = _sort5(cs[c0, 2], cs[c1, 2], cs[j, 2], cs[c3, 2], cs[c4, 2])
+        m3 = _sort5(cs[c0, 3], cs[c1, 3], cs[j, 3], cs[c3, 3], cs[c4, 3])
+        m4 = _sort5(cs[c0, 4], cs[c1, 4], cs[j, 4], cs[c3, 4], cs[c4, 4])
+        cand[0] = m0[3]
+        cand[1] = m0[4]
+        cand[2] = m1[2]
+        cand[3] = m1[3]
+        cand[4] = m1[4]
+        cand[5] = m2[1]
+        cand[6] = m2[2]
+        cand[7] = m2[3]
+        cand[8] = m3[0]
+        cand[9] = m3[1]
+        cand[10] = m3[2]
+        cand[11] = m4[0]
+        cand[12] = m4[1]
+        for a in range(1, 13):  # insertion sort of the 13
+            v = cand[a]
+            p = a
+            while p > 0 and cand[p - 1] > v:
+                cand[p] = cand[p - 1]
+                p -= 1
+            cand[p] = v
+        out[i, j] = cand[6]
 
 
 @jit
@@ -22,6 +87,11 @@ def median_nearest(x, si, sj, out):
     ``x``, ``out``: (n_i, n_j) float64, ``x`` finite (NaN would not order).
     """
     ni, nj = x.shape
+    if si == 5 and sj == 5:
+        cs = np.empty((nj, 5))
+        for i in range(ni):
+            _median25_row(x, i, cs, out)
+        return
     hi = si // 2
     hj = sj // 2
     k = si * sj

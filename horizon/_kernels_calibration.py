@@ -127,3 +127,16 @@ def take_rows(x, mask, out):
                 out[k, c] = x[r, c]
             k += 1
     return k
+
+
+@jit
+def stack_last(arrays, out):
+    """``out[i, j, k] = arrays[k][i, j]``: ``np.stack(arrays, axis=-1)`` of a tuple of
+    same-shape (n_i, n_j) float64 arrays into ``out`` (n_i, n_j, len(arrays)), written
+    one point's features at a time (one pass over ``out``: NumPy's stack on the last
+    axis made one strided pass per feature, seconds on a million-point surface)."""
+    ni, nj, nf = out.shape
+    for i in range(ni):
+        for j in range(nj):
+            for k in range(nf):
+                out[i, j, k] = arrays[k][i, j]

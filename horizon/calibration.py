@@ -181,11 +181,16 @@ def curve_features(conf, similarity, anchor, along, across, flags, t_seed: int,
 
 
 def _stack_last(arrays) -> np.ndarray:
-    """``np.stack(arrays, axis=-1)`` of same-shape arrays, written one feature at a
-    time (the same values; np.stack on the last axis wrote a surface's ~100 MB of
-    features at a fraction of memory speed)."""
+    """``np.stack(arrays, axis=-1)`` of same-shape arrays (the same values): float64
+    2-D ones by :func:`horizon._kernels_calibration.stack_last` in one pass (np.stack
+    on the last axis made one strided pass over a surface's ~140 MB per feature)."""
     a0 = np.asarray(arrays[0])
     out = np.empty(a0.shape + (len(arrays),), np.result_type(*arrays))
+    if out.dtype == np.float64 and a0.ndim == 2:  # a surface's features: one kernel pass
+        from ._kernels_calibration import stack_last
+
+        stack_last(tuple(np.ascontiguousarray(a, np.float64) for a in arrays), out)
+        return out
     for k, a in enumerate(arrays):
         out[..., k] = a
     return out

@@ -65,7 +65,14 @@ def test_probability_and_stack_equal_the_numpy_spelling():
         want[sel] = CAL._logistic(x[sel], m)
     np.testing.assert_array_equal(CAL.probability(x, model), want)
     np.testing.assert_array_equal(CAL.probability(x[0], model), want[0])
-    parts = [rng.normal(size=(3, 4)), np.ones((3, 4), np.float32), np.zeros((3, 4), bool)]
-    got = CAL._stack_last(parts)
-    np.testing.assert_array_equal(got, np.stack(parts, axis=-1))
-    assert got.dtype == np.stack(parts, axis=-1).dtype
+    for parts in ([rng.normal(size=(3, 4)), np.ones((3, 4), np.float32),
+                   np.zeros((3, 4), bool)],  # float64 2-D: the kernel
+                  [rng.normal(size=(5, 2)).astype(np.float32)] * 3,  # NumPy
+                  [rng.normal(size=7), rng.normal(size=7)]):  # 1-D: NumPy
+        got = CAL._stack_last(parts)
+        np.testing.assert_array_equal(got, np.stack(parts, axis=-1))
+        assert got.dtype == np.stack(parts, axis=-1).dtype
+    # non-contiguous inputs: the kernel reads values, not memory
+    a = rng.normal(size=(6, 8))
+    parts = [a[::2], a[1::2].T.copy().T, np.full((3, 8), 2.5)]
+    np.testing.assert_array_equal(CAL._stack_last(parts), np.stack(parts, axis=-1))

@@ -58,12 +58,20 @@ def probability(features: np.ndarray, model: dict) -> np.ndarray:
     (feature ``model["split"]`` is 0 or 1): past a jump or a weak stretch the same match
     means something else than before it.
     """
+    from ._kernels_calibration import take_rows
+
     x = np.asarray(features, float)
     side = x[..., int(model["split"])] > 0.5
     out = np.empty(x.shape[:-1])
+    # the rows of each side as one (k, F) array: x[sel], copied by a kernel
+    x2 = np.ascontiguousarray(x.reshape(-1, x.shape[-1]))
+    side2 = side.reshape(-1)
+    out2 = out.reshape(-1)
     for k, m in enumerate(model["models"]):
-        sel = side == bool(k)
-        out[sel] = _logistic(x[sel], m, inplace=True)  # x[sel] is a copy
+        sel = side2 == bool(k)
+        rows = np.empty((int(np.count_nonzero(sel)), x2.shape[1]))
+        take_rows(x2, sel, rows)
+        out2[sel] = _logistic(rows, m, inplace=True)
     return out
 
 
@@ -172,6 +180,36 @@ def curve_features(conf, similarity, anchor, along, across, flags, t_seed: int,
         np.minimum(near_st, 5.0)], axis=-1)
 
 
+def _stack_last(arrays) -> np.ndarray:
+    """``np.stack(arrays, axis=-1)`` of same-shape arrays (the same values): float64
+    2-D ones by :func:`horizon._kernels_calibration.stack_last` in one pass (np.stack
+    on the last axis made one strided pass over a surface's ~140 MB per feature)."""
+    a0 = np.asarray(arrays[0])
+    out = np.empty(a0.shape + (len(arrays),), np.result_type(*arrays))
+    if out.dtype == np.float64 and a0.ndim == 2:  # a surface's features: one kernel pass
+        from ._kernels_calibration import stack_last
+
+        stack_last(tuple(np.ascontiguousarray(a, np.float64) for a in arrays), out)
+        return out
+    for k, a in enumerate(arrays):
+        out[..., k] = a
+    return out
+
+
+def _median(x: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """``scipy.ndimage.median_filter(x, size=size, mode="nearest")`` of a 2-D array of
+    finite values, by :func:`horizon._kernels_calibration.median_nearest` (the same
+    values: a median of an odd count picks one of them; scipy's rank filter cost a
+    quarter of the march on a large surface)."""
+    from ._kernels_calibration import median_nearest
+
+    xx = np.ascontiguousarray(x, dtype=np.float64)
+    out = np.empty(xx.shape)
+    if xx.size:
+        median_nearest(xx, int(size[0]), int(size[1]), out)
+    return out
+
+
 def surface_features(z, q, agreement, conf, flags, old_doubt, seed) -> np.ndarray:
     """Per-point features of a surface (shape (n_il, n_xl, len(SURFACE_FEATURES))).
 
@@ -189,7 +227,7 @@ def surface_features(z, q, agreement, conf, flags, old_doubt, seed) -> np.ndarra
     seed : (int, int)
         The seed's (iline, xline) index.
     """
-    from scipy.ndimage import median_filter, minimum_filter
+    from scipy.ndimage import minimum_filter
 
     traced = np.isfinite(z)
     c = np.where(traced, np.nan_to_num(conf, nan=0.0), 0.0)
@@ -197,7 +235,7 @@ def surface_features(z, q, agreement, conf, flags, old_doubt, seed) -> np.ndarra
     qq = np.clip(np.nan_to_num(q, nan=0.0), -1.0, 1.0)
     lmin = minimum_filter(np.where(traced, c, med), size=5, mode="nearest")
     zf = np.where(traced, z, np.nanmedian(z) if traced.any() else 0.0)
-    rough = np.abs(zf - median_filter(zf, size=5, mode="nearest"))
+    rough = np.abs(zf - _median(zf, (5, 5)))
     # a step between neighbours (more than 1.5 samples off the local median step) the
     # march crossed without a flag: the points it cuts off from the seed
     from scipy.ndimage import label
@@ -209,7 +247,7 @@ def surface_features(z, q, agreement, conf, flags, old_doubt, seed) -> np.ndarra
         g = np.diff(zf, axis=ax)
         size = [1, 1]
         size[ax] = 5
-        dev = np.abs(g - median_filter(g, size=tuple(size), mode="nearest")) > 1.5
+        dev = np.abs(g - _median(g, tuple(size))) > 1.5
         sl_a = [slice(None)] * 2
         sl_b = [slice(None)] * 2
         sl_a[ax] = slice(None, -1)
@@ -225,9 +263,9 @@ def surface_features(z, q, agreement, conf, flags, old_doubt, seed) -> np.ndarra
     d = _distance_to(other)
     ii, jj = np.indices(z.shape)
     ds = np.hypot(ii - seed[0], jj - seed[1])
-    return np.stack([
+    return _stack_last([
         qq, np.asarray(agreement, float), np.clip(c / med, 0.0, 3.0),
         np.clip(lmin / med, 0.0, 3.0), np.full(z.shape, med),
         np.asarray(old_doubt, float), np.exp(-d / 5.0), other.astype(float),
         np.minimum(rough, 5.0), np.minimum(ds / 100.0, 3.0), cut.astype(float),
-        np.exp(-d_step / 5.0)], axis=-1)
+        np.exp(-d_step / 5.0)])

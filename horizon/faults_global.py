@@ -26,7 +26,6 @@ It runs after the consensus (:func:`horizon.faults.cross_faults`), through
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -315,23 +314,16 @@ def _global_step(data, valid, runs, t_seed, y_seed, p, retrace, snap, jumps):
     return jumps
 
 
-class _Section(NamedTuple):
-    """What every decision of one section's global step reads: the section ``data``
-    (n_along, n_samples) and its ``valid`` mask, the seed (``t_seed`` trace, ``y_seed``
-    sample), the consensus window half-heights ``halves`` and ``max_lag`` (samples), the
-    parameters ``p``, the caller's ``retrace`` / ``snap``, and the solve ``sol``
-    (:class:`horizon.sectionsolve.SectionSolution`)."""
-
-    data: np.ndarray
-    valid: np.ndarray
-    t_seed: int
-    y_seed: float
-    halves: np.ndarray
-    max_lag: int
-    p: Any
-    retrace: Callable
-    snap: Callable
-    sol: Any
+# the consensus's section bundle plus the solve: the field list is taken from
+# ``faults._Cross`` so the two cannot drift apart (a NamedTuple cannot extend another)
+_Section = NamedTuple(
+    "_Section",
+    [(f, faults._Cross.__annotations__[f]) for f in faults._Cross._fields] + [("sol", Any)])
+_Section.__doc__ = """What every decision of one section's global step reads: the fields of
+:class:`horizon.faults._Cross` (the section ``data`` (n_along, n_samples) and its ``valid``
+mask, the seed ``t_seed`` / ``y_seed``, the window half-heights ``halves`` and ``max_lag``
+(samples), the parameters ``p``, the caller's ``retrace`` / ``snap``) and the solve ``sol``
+(:class:`horizon.sectionsolve.SectionSolution`)."""
 
 
 def _global_candidates(sec: _Section, run, d, ka, kb, zg):

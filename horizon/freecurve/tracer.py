@@ -459,18 +459,7 @@ class _Tracer:
         turns = 0
         fades = 0
         fade_from = None
-        if self.feat.kind == "edge":
-            # the learnt edge's feature side is left of the seed's tangent
-            self.side = 1.0 if float(T @ np.asarray(self.feat.tangent)) >= 0 else -1.0
-        coast = max(BAND_COAST_MIN, BAND_COAST_SHARE * float(self.feat.width))
-        self.w_run = float(self.feat.width)
-        if self.feat.model is not None and self.model is not self.feat.model:
-            # each end starts from the seed's model
-            self.model = self.feat.model
-            self.pfield._patches = []
-            if self.ridge is not None:
-                self.ridge._patches = []
-        every = max(BAND_UPDATE_MIN, BAND_UPDATE_SHARE * float(self.feat.width))
+        coast, every = self._start_end(T)
         updated_at = 0
         while reason is None:
             if len(end) >= max_pts:
@@ -569,6 +558,23 @@ class _Tracer:
                 T = np.array([T[0] + 0.5 * Nn[0], T[1] + 0.5 * Nn[1]])
                 T /= np.linalg.norm(T)
         return end.arrays(), reason
+
+    def _start_end(self, T: np.ndarray) -> tuple[float, float]:
+        """Reset what each end starts from (the edge's side, the running width, the
+        seed's model); returns the coasting distance and the model-update spacing (px)."""
+        if self.feat.kind == "edge":
+            # the learnt edge's feature side is left of the seed's tangent
+            self.side = 1.0 if float(T @ np.asarray(self.feat.tangent)) >= 0 else -1.0
+        coast = max(BAND_COAST_MIN, BAND_COAST_SHARE * float(self.feat.width))
+        self.w_run = float(self.feat.width)
+        if self.feat.model is not None and self.model is not self.feat.model:
+            # each end starts from the seed's model
+            self.model = self.feat.model
+            self.pfield._patches = []
+            if self.ridge is not None:
+                self.ridge._patches = []
+        every = max(BAND_UPDATE_MIN, BAND_UPDATE_SHARE * float(self.feat.width))
+        return coast, every
 
     def _crossing(self, end: _End, P: np.ndarray, T: np.ndarray, Tb: np.ndarray,
                   best: float):

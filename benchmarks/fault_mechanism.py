@@ -216,17 +216,10 @@ def _dev_runs(seed, n, cases):
             truth = sec.horizons[k]
             cr = []
             for s, t in zip(sec.fault_share[:, k], sec.fault_throws[:, k]):
-                side = np.where(~np.isfinite(s), 2, np.where(s <= 1e-9, 0,
-                                                             np.where(s >= 1 - 1e-9, 1, 2)))
-                fw, hw = np.flatnonzero(side == 0), np.flatnonzero(side == 1)
-                if not fw.size or not hw.size:
+                ab = R.fault_sides(s)
+                if ab is None:
                     continue
-                if fw[-1] < hw[0]:
-                    a, b = int(fw[-1]), int(hw[0])
-                elif hw[-1] < fw[0]:
-                    a, b = int(fw[0]), int(hw[-1])
-                else:
-                    continue
+                a, b = ab
                 true = truth[b] - truth[a]
                 if np.isfinite(true) and abs(np.nan_to_num(t[b])) >= 2:
                     cr.append((a, b, float(true)))

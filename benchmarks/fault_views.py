@@ -47,7 +47,7 @@ def _crossings_dev(noise, n):
 def _crossings_realistic(seed, n):
     from benchmarks import realistic_dev as RD
 
-    for name, (_d, _noise, recipes) in RD.SECTION_CASES.items():
+    for name, (_d, _noise, recipes, *_x) in RD.SECTION_CASES.items():
         if not recipes:
             continue
         for i in range(n):
@@ -57,6 +57,7 @@ def _crossings_realistic(seed, n):
 
 
 def run(source, offset=0, max_lag=45):
+    from benchmarks.realistic_dev import fault_sides
     from horizon import faults, faults_plane
     from horizon.sectionsolve import best_two
 
@@ -66,16 +67,10 @@ def run(source, offset=0, max_lag=45):
         valid = np.ones(dn.shape, np.uint8)
         n_along = dn.shape[0]
         for share in shares:
-            r = np.where(np.isfinite(share), share, 0.5)
-            fw, hw = np.flatnonzero(r <= 1e-9), np.flatnonzero(r >= 1 - 1e-9)
-            if not fw.size or not hw.size:
+            ab = fault_sides(share)
+            if ab is None:
                 continue
-            if fw[-1] < hw[0]:
-                a, b = int(fw[-1]), int(hw[0])
-            elif hw[-1] < fw[0]:
-                a, b = int(fw[0]), int(hw[-1])
-            else:
-                continue
+            a, b = ab
             for t_last, t_other in ((a, b), (b, a)):
                 d = 1 if t_other > t_last else -1
                 ts = t_last - d * offset - d * np.arange(11, -1, -1)

@@ -290,22 +290,32 @@ def _score(truth, pick, flags):
             "flagged": int((traced & (flags != 0)).sum())}
 
 
+def fault_sides(share):
+    """The traces either side of one fault along a row: ``(a, b)``, the footwall trace
+    next to the zone and the first hanging-wall trace past it, from the fault's share
+    (n_along,) of the hanging wall (0 footwall, 1 hanging wall, between: the zone, NaN:
+    no data); None when a side is missing or the row crosses the plane more than once."""
+    s = np.asarray(share, float)
+    fw = np.flatnonzero(np.isfinite(s) & (s <= 1e-9))
+    hw = np.flatnonzero(np.isfinite(s) & (s >= 1 - 1e-9))
+    if not fw.size or not hw.size:
+        return None
+    # one fault's share is monotonic along the row: footwall, zone, hanging wall
+    if fw[-1] < hw[0]:
+        return int(fw[-1]), int(hw[0])
+    if hw[-1] < fw[0]:
+        return int(fw[0]), int(hw[-1])
+    return None
+
+
 def _crossings(truth, share, throws, pick, flags):
     """Per fault crossed by this horizon row: (flagged, throw right within 1 sample)."""
     out = []
     for s, t in zip(share, throws):
-        side = np.where(~np.isfinite(s), 2, np.where(s <= 1e-9, 0, np.where(s >= 1 - 1e-9,
-                                                                            1, 2)))
-        fw, hw = np.flatnonzero(side == 0), np.flatnonzero(side == 1)
-        if not fw.size or not hw.size:
+        ab = fault_sides(s)
+        if ab is None:
             continue
-        # one fault's share is monotonic along the row: footwall, zone, hanging wall
-        if fw[-1] < hw[0]:
-            a, b = int(fw[-1]), int(hw[0])
-        elif hw[-1] < fw[0]:
-            a, b = int(fw[0]), int(hw[-1])
-        else:  # the horizon crosses this plane more than once: not scored
-            continue
+        a, b = ab
         true = truth[b] - truth[a]
         if not np.isfinite(true) or abs(np.nan_to_num(t[b])) < MIN_THROW:
             continue

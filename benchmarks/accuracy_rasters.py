@@ -255,6 +255,18 @@ def _straightish(rng, c, ang, n=N, bend=(0, 20)):
     return pts[inside], arc[inside]
 
 
+def _pave(img, streets, pw, concrete, asphalt, tex):
+    """Paint the pavements (``pw`` px each side) of every ``(distance, width)`` street,
+    then their asphalt, so crossings lie over the other streets' pavements."""
+    for dd, ww in streets:
+        pav = _cover(dd, ww / 2 + pw)[..., None]
+        img = pav * concrete + (1 - pav) * img
+    for dd, ww in streets:
+        cov = _cover(dd, ww / 2)[..., None]
+        img = cov * (asphalt * (1 + 0.05 * tex)) + (1 - cov) * img
+    return img
+
+
 def drawn_street(seed):
     """A city street (10-40 px) with 2-3 crossing streets of similar width (junctions),
     pavements on both sides, yards and a parking lot that look like the road, buildings
@@ -333,12 +345,7 @@ def drawn_street(seed):
         bay = m & (np.mod(u, 11.0) < 1.0)
         img[bay] = 0.85
     # pavements, then the streets (the crossings over the main one's pavement)
-    for dd, ww in [(d2, w2) for d2, w2 in streets] + [(d, w)]:
-        pav = _cover(dd, ww / 2 + pw)[..., None]
-        img = pav * concrete + (1 - pav) * img
-    for dd, ww in [(d2, w2) for d2, w2 in streets] + [(d, w)]:
-        cov = _cover(dd, ww / 2)[..., None]
-        img = cov * (asphalt * (1 + 0.05 * tex)) + (1 - cov) * img
+    img = _pave(img, streets + [(d, w)], pw, concrete, asphalt, tex)
     # markings on the main street: a dashed centre line, or on wide streets a double
     # yellow centre line and dashed lane lines; none inside the junctions
     in_junction = np.zeros((N, N), bool)
@@ -454,12 +461,7 @@ def drawn_avenue(seed):
     in_junction = np.zeros((N, N), bool)
     for d2, w2 in streets:
         in_junction |= d2 < w2 / 2 + pw
-    for dd, ww in [(d2, w2) for d2, w2 in streets] + [(d, w)]:
-        pav = _cover(dd, ww / 2 + pw)[..., None]
-        img = pav * concrete + (1 - pav) * img
-    for dd, ww in [(d2, w2) for d2, w2 in streets] + [(d, w)]:
-        cov = _cover(dd, ww / 2)[..., None]
-        img = cov * (asphalt * (1 + 0.05 * tex)) + (1 - cov) * img
+    img = _pave(img, streets + [(d, w)], pw, concrete, asphalt, tex)
     cl = _cover(d, 0.7) * (np.mod(s, 24.0) < 12.0) * ~in_junction
     img = cl[..., None] * 0.9 + (1 - cl[..., None]) * img
     for k in cross:

@@ -122,7 +122,7 @@ def build_store(store: Path, size) -> dict:
             "built": time.perf_counter() - t0}
 
 
-NOT_CPU = ("tasks", "read_mb", "fresh_mb", "read_sys")
+NOT_CPU = ("tasks", "read_mb", "fresh_mb", "read_sys", "copied_mb")
 
 
 def run_dask(n: int, store: Path, seed, ev, kw) -> tuple:

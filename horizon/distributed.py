@@ -11,7 +11,7 @@ from typing import Any
 from .pipeline.dask import _import_distributed, trace_many  # noqa: F401
 from .pipeline.dask import local_cluster as _local_cluster
 
-__all__ = ["QUIET", "WORKER_MALLOC", "local_cluster", "trace_many"]
+__all__ = ["QUIET", "WORKER_MALLOC", "WORKER_NUMPY", "local_cluster", "trace_many"]
 
 #: Dask settings of :func:`local_cluster`: the background work a LocalCluster does for
 #: its diagnostics, which on a machine with as many cores as workers takes CPU from the
@@ -40,6 +40,14 @@ QUIET: dict[str, Any] = {
 #: The cost: a worker's resident memory stays near its peak (its tile cache is bounded).
 WORKER_MALLOC = "glibc.malloc.mmap_threshold=67108864:glibc.malloc.trim_threshold=268435456"
 
+#: environment of the workers of :func:`local_cluster` for numpy: no transparent huge
+#: pages asked for (numpy's ``madvise(MADV_HUGEPAGE)`` on every array of 4 MB or more).
+#: Where the kernel compacts memory on such a fault (``defrag=madvise``, as on the VM
+#: this was measured on), faulting a fresh tile in cost 3-6x more system CPU than with
+#: small pages: 945 MB read by two workers for a 1M-trace surface, 3.1 -> 0.5 s of
+#: system CPU in the reads (``benchmarks/distributed_surface.py``).
+WORKER_NUMPY = {"NUMPY_MADVISE_HUGEPAGE": "0"}
+
 
 def local_cluster(workers: int = 2, *, numba_threads: int = 1, quiet: bool = True,
                   keep_memory: bool = True, **kwargs: Any):
@@ -56,7 +64,8 @@ def local_cluster(workers: int = 2, *, numba_threads: int = 1, quiet: bool = Tru
         Start it with the settings of :data:`QUIET` (diagnostics and work stealing off).
     keep_memory : bool
         Start the workers with the malloc settings of :data:`WORKER_MALLOC` (unless
-        ``GLIBC_TUNABLES`` is set already).
+        ``GLIBC_TUNABLES`` is set already) and numpy's of :data:`WORKER_NUMPY` (each
+        unless this process's environment sets it).
 
     Returns
     -------
@@ -68,15 +77,17 @@ def local_cluster(workers: int = 2, *, numba_threads: int = 1, quiet: bool = Tru
     import dask
 
     settings: dict[str, Any] = dict(QUIET) if quiet else {}
-    mine = keep_memory and "GLIBC_TUNABLES" not in os.environ
+    mine = [] if not keep_memory else [
+        k for k in ("GLIBC_TUNABLES", *WORKER_NUMPY) if k not in os.environ]
     if mine:
         env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {})
-        env["GLIBC_TUNABLES"] = WORKER_MALLOC
+        env.update({k: v for k, v in {"GLIBC_TUNABLES": WORKER_MALLOC, **WORKER_NUMPY}.items()
+                    if k in mine})
         settings["distributed.nanny.pre-spawn-environ"] = env
     try:
         with dask.config.set(settings):
             return _local_cluster(workers, numba_threads=numba_threads, **kwargs)
     finally:
-        if mine:  # a nanny sets it in this process to spawn its worker (and again to
-            # restart one): not for this process's other children
-            os.environ.pop("GLIBC_TUNABLES", None)
+        for k in mine:  # a nanny sets them in this process to spawn its worker (and
+            # again to restart one): not for this process's other children
+            os.environ.pop(k, None)

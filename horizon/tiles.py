@@ -34,7 +34,9 @@ them, and the inline ribs, the hole filling, the global step's edge scores and t
 and the amplitudes find them there. The crossline tiles, needed for their ribs (and a
 few filled lines), are decoded into a buffer the worker reuses (:class:`_BufferPool`):
 on the 2-core VM this was measured on, faulting fresh memory in costs 5-10 ms per MB,
-3-5x reading and decoding a chunk, so keeping them cost more than reading them again.
+3-5x reading and decoding a chunk, so keeping them cost more than reading them again;
+the inlines of a crossline tile that the worker keeps in its inline tiles are copied
+from them, and only the others decoded (:func:`_read_across`).
 Each worker decodes its share of the volume once per kind and keeps one share, and the
 client reads none of it: the global step's edge scores (the one pass over the whole
 volume after the ribs) are computed on the workers (:func:`_edge_tile`) and only the
@@ -48,8 +50,10 @@ tile; nothing is written (``out`` is written atomically at the very end).
 The same code runs on a ``LocalCluster`` it starts (``workers=N``), on a scheduler
 address (``scheduler="tcp://host:8786"``) or on a given ``client``; with
 ``client=False`` the tiles run one after the other in this process. Workers started
-elsewhere run faster with the malloc settings the local cluster gives its workers
-(``GLIBC_TUNABLES`` = :data:`horizon.distributed.WORKER_MALLOC` in their environment).
+elsewhere run faster with the malloc and numpy settings the local cluster gives its
+workers (``GLIBC_TUNABLES`` = :data:`horizon.distributed.WORKER_MALLOC` and
+:data:`horizon.distributed.WORKER_NUMPY` in their environment). This process asks
+numpy for no huge pages while it traces (:func:`_small_pages`).
 """
 
 from __future__ import annotations
@@ -120,6 +124,13 @@ class _TileCache:
     def holds(self, arr) -> bool:
         with self._lock:
             return any(a is arr for a in self._d.values())
+
+    def row_blocks(self, token, nx: int) -> list[tuple[int, int, np.ndarray]]:
+        """``(first, end, block)`` of every block of whole inlines (all ``nx``
+        crosslines) of surface ``token`` held here, by first inline."""
+        with self._lock:
+            return sorted((k[1], k[2], a) for k, a in self._d.items()
+                          if k[0] == token and k[3] == 0 and k[4] == nx)
 
     def drop(self, token) -> None:
         with self._lock:
@@ -250,7 +261,11 @@ def _read_owned(volume, token, il: slice, xl: slice, cache_bytes: int | None,
         budget = 0  # it cannot be kept: into a reused buffer
     out = None if budget > 0 else _POOL.take(shape, volume.dtype)
     s0 = os.times().system
-    raw = volume.read(il, xl, out=out) if out is not None else volume.read(il, xl)
+    raw = None
+    if budget == 0 and il.indices(ni)[:2] == (0, ni):
+        raw = _read_across(volume, token, xl, out)
+    if raw is None:
+        raw = volume.read(il, xl, out=out) if out is not None else volume.read(il, xl)
     _CPU["read_mb"] = _CPU.get("read_mb", 0.0) + raw.nbytes / 2**20
     # system time of this process while it read (mostly faulting fresh memory in)
     _CPU["read_sys"] = _CPU.get("read_sys", 0.0) + os.times().system - s0
@@ -261,6 +276,39 @@ def _read_owned(volume, token, il: slice, xl: slice, cache_bytes: int | None,
         if _CACHE.holds(raw):
             return raw, False
     return raw, True
+
+
+def _read_across(volume, token, xl: slice, out: np.ndarray | None):
+    """The block ``volume[:, xl]`` (a crossline tile, all inlines), its inlines that
+    this process keeps in inline tiles of surface ``token`` copied from them and only
+    the others decoded from the store (into ``out`` when given); None when it keeps
+    none (the caller reads the whole block). The same values as reading it whole: the
+    kept tiles are the raw blocks of the store, and a kept tile is a whole number of
+    the store's chunks, so no chunk is decoded for two parts."""
+    ni, nx, ns = volume.shape
+    held = _CACHE.row_blocks(token, nx)
+    if not held:
+        return None
+    b0, b1, _ = xl.indices(nx)
+    shape = (ni, max(b1 - b0, 0), ns)
+    given = out is not None and out.shape == shape and out.dtype == volume.dtype
+    if not given:
+        out = np.empty(shape, volume.dtype)
+    fresh, copied, at = 0.0, 0.0, 0
+    for a0, a1, blk in held + [(ni, ni, None)]:
+        if a0 > at:  # the inlines no kept tile holds: from the store
+            part = volume.read(slice(at, a0), xl, out=out[at:a0])
+            if not np.shares_memory(part, out):  # not decoded in place
+                out[at:a0] = part
+                fresh += part.nbytes / 2**20 if given else 0.0
+        if blk is not None:
+            out[a0:a1] = blk[:, b0:b1]
+            copied += out[a0:a1].nbytes / 2**20
+        at = max(at, a1)
+    _CPU["read_mb"] = _CPU.get("read_mb", 0.0) - copied  # counted below as read whole
+    _CPU["copied_mb"] = _CPU.get("copied_mb", 0.0) + copied
+    _CPU["fresh_mb"] = _CPU.get("fresh_mb", 0.0) + fresh
+    return out
 
 
 @contextlib.contextmanager
@@ -1185,6 +1233,32 @@ def _with_client(client, scheduler, workers, numba_threads, run):
         return run(c)
 
 
+@contextlib.contextmanager
+def _small_pages():
+    """numpy asks for no transparent huge pages while inside (its
+    ``madvise(MADV_HUGEPAGE)`` on arrays of 4 MB or more; the setting before is put
+    back on exit). The merge, global step and calibration of a large surface in this
+    process allocate ~40 arrays of the surface's size and a ~100 MB feature stack;
+    where the kernel compacts memory on a huge-page fault (``defrag=madvise``) their
+    first touch cost ~1.5x the CPU (1.8 -> 1.2 s for a 1M-trace surface,
+    ``benchmarks/distributed_surface.py``). The workers of
+    :func:`horizon.distributed.local_cluster` start with it off
+    (:data:`horizon.distributed.WORKER_NUMPY`)."""
+    try:
+        from numpy._core import multiarray
+    except ImportError:  # pragma: no cover - numpy < 2
+        from numpy.core import multiarray
+    setter = getattr(multiarray, "_set_madvise_hugepage", None)
+    if setter is None:  # pragma: no cover - a numpy without the switch
+        yield
+        return
+    before = setter(False)
+    try:
+        yield
+    finally:
+        setter(before)
+
+
 def _trace_tiled_on(cl, volume, seed, opts: _TileOpts, kwargs):
     """:func:`horizon.trace_surface` with its sections (and, with a client ``cl``, its
     statistics pass) on the tiles of ``opts``; the tile counts and times in the
@@ -1216,7 +1290,8 @@ def _trace_tiled_on(cl, volume, seed, opts: _TileOpts, kwargs):
         engine.stream_stats = stats
     w0, c0 = time.perf_counter(), time.thread_time()
     try:
-        s = trace_surface(volume, seed, _engine=engine, **kwargs)
+        with _small_pages():
+            s = trace_surface(volume, seed, _engine=engine, **kwargs)
     finally:
         if cl is not None:  # freeing the workers' memory must not hide the result
             with contextlib.suppress(Exception):

@@ -201,15 +201,25 @@ def test_local_cluster_is_quiet():
 
 
 def _tunables():
-    return os.environ.get("GLIBC_TUNABLES")
+    return os.environ.get("GLIBC_TUNABLES"), _numpy_huge_pages()
+
+
+def _numpy_huge_pages():
+    from numpy._core import multiarray
+
+    return bool(multiarray._get_madvise_hugepage())
 
 
 def test_local_cluster_workers_keep_their_memory(monkeypatch):
     from horizon.distributed import WORKER_MALLOC, local_cluster
 
     monkeypatch.delenv("GLIBC_TUNABLES", raising=False)
-    for keep, want in ((True, WORKER_MALLOC), (False, None)):
+    monkeypatch.delenv("NUMPY_MADVISE_HUGEPAGE", raising=False)
+    for keep, want in ((True, (WORKER_MALLOC, False)), (False, (None, _numpy_huge_pages()))):
         with local_cluster(1, keep_memory=keep) as cluster, \
                 distributed.Client(cluster, set_as_default=False) as c:
+            # with keep_memory the workers' numpy asks for no huge pages
             assert set(c.run(_tunables).values()) == {want}
-        assert "GLIBC_TUNABLES" not in os.environ  # not left to this process's children
+        # not left to this process's children
+        assert "GLIBC_TUNABLES" not in os.environ
+        assert "NUMPY_MADVISE_HUGEPAGE" not in os.environ

@@ -144,11 +144,14 @@ def test_workers_decode_each_kind_of_tile_once(case, store, client):
     assert_same(ref, trace_surface_tiled(str(store), seed, event=ev, client=client))
     parts = list(client.run(worker_cpu).values())
     read = sum(p.get("read_mb", 0.0) for p in parts)
+    copied = sum(p.get("copied_mb", 0.0) for p in parts)
     fresh = sum(p.get("fresh_mb", 0.0) for p in parts)
     vol_mb = case[0].size * 4 / 2**20
     # both kinds once, plus the crossline tile of the second backbone (read again for
-    # its ribs) and the first inline of the next tile across the workers' border
-    assert 2 * vol_mb <= read < 2.5 * vol_mb
+    # its ribs) and the first inline of the next tile across the workers' border; a
+    # crossline tile's inlines that its worker keeps are copied from its inline tiles
+    assert 2 * vol_mb <= read + copied < 2.5 * vol_mb
+    assert copied > 0.3 * vol_mb and read < 2 * vol_mb
     assert fresh < 1.5 * vol_mb  # the kept inline tiles, and few buffers more
 
 
@@ -191,6 +194,39 @@ def test_tiles_not_kept_reuse_one_buffer_and_kept_ones_are_never_reused():
             assert big2 is big and np.array_equal(big2, vol.a[il])
     finally:
         _CACHE.drop("pool-test")
+
+
+def test_a_crossline_tile_copies_the_inlines_kept_and_reads_only_the_others():
+    from horizon.tiles import _CACHE, _CPU, _raw_block
+
+    a = np.arange(6 * 5 * 3, dtype=np.float32).reshape(6, 5, 3)
+    reads = []
+
+    class Counting(_Store):
+        def read(self, il, xl, out=None):
+            reads.append((il.indices(6)[:2], xl.indices(5)[:2]))
+            return super().read(il, xl, out)
+
+    vol = Counting(a)
+    try:
+        for b0, b1 in ((0, 2), (4, 6)):  # two inline tiles kept (all crosslines)
+            with _raw_block(vol, "across-test", slice(b0, b1), slice(None), 2**20) as kept:
+                assert _CACHE.holds(kept)
+        reads.clear()
+        copied = _CPU.get("copied_mb", 0.0)
+        for _ in range(2):  # not kept: the kept inlines copied, inlines 2-3 read
+            with _raw_block(vol, "across-test", slice(0, 6), slice(1, 3), None,
+                            keep=False) as raw:
+                assert np.array_equal(raw, a[:, 1:3]) and not _CACHE.holds(raw)
+        assert reads == [((2, 4), (1, 3))] * 2
+        assert _CPU["copied_mb"] - copied == pytest.approx(2 * 4 * 2 * 3 * 4 / 2**20)
+        reads.clear()  # another surface's tiles are not used
+        with _raw_block(vol, "other-test", slice(0, 6), slice(1, 3), None,
+                        keep=False) as raw:
+            assert np.array_equal(raw, a[:, 1:3])
+        assert reads == [((0, 6), (1, 3))]
+    finally:
+        _CACHE.drop("across-test")
 
 
 def test_tile_lengths_follow_the_store_chunks():

@@ -11,6 +11,9 @@ reused by the next run). Cases, each on the same store, from one seed:
 - ``serial``: ``trace_surface`` in this process on the lazy store, 1 thread (the
   baseline);
 - ``threads``: the same with 2 threads (what one process on this machine does);
+- ``serial-small``: ``serial`` with numpy asking for no transparent huge pages (as the
+  tiled path's client and workers do, :func:`horizon.tiles._small_pages`): the
+  baseline with the same memory setting;
 - ``dask-1``, ``dask-2``: ``trace_surface_tiled`` on a LocalCluster of 1 / 2
   single-threaded worker processes, each reading its tiles from the store;
   ``dask-2-nocache``: the same, the workers keeping no tile between stages.
@@ -256,6 +259,11 @@ def main(argv=None) -> None:
                     # its tiles again, into reused buffers)
                     kw = {"cache_bytes": 0} if case.endswith("-nocache") else {}
                     s, rec = run_dask(int(case.split("-")[1]), store, seed, ev, kw)
+                elif case == "serial-small":
+                    from horizon.tiles import _small_pages
+
+                    with _small_pages():
+                        s, rec = run_serial(1, store, seed, ev)
                 else:
                     s, rec = run_serial(1 if case == "serial" else 2, store, seed, ev)
                 if ref is None:
@@ -278,6 +286,11 @@ def main(argv=None) -> None:
         for c, (w, cpu) in med.items():
             if base and c != "serial":
                 print(f"  {c} vs serial: {base[0] / w:.2f}x wall, CPU {cpu / base[1]:.2f}x")
+        small = med.get("serial-small")
+        for c, (w, cpu) in med.items():
+            if small and c.startswith("dask-"):
+                print(f"  {c} vs serial-small: {small[0] / w:.2f}x wall, "
+                      f"CPU {cpu / small[1]:.2f}x")
         if "dask-1" in med and "dask-2" in med:
             print(f"  dask-2 vs dask-1: {med['dask-1'][0] / med['dask-2'][0]:.2f}x wall")
     finally:

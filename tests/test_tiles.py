@@ -423,3 +423,22 @@ def test_edge_scores_on_the_workers_equal_the_clients(case, store, holey_store, 
         for g, w in zip(got, want):
             assert g.shape == w.shape and np.array_equal(g, w, equal_nan=True)
         assert np.isfinite(want[0]).sum() > 400 and np.isnan(want[0][24:27]).all()
+
+
+def test_small_pages_is_scoped():
+    from numpy._core import multiarray
+
+    from horizon.tiles import _small_pages
+
+    before = multiarray._get_madvise_hugepage()
+    try:
+        for start in (True, False):
+            multiarray._set_madvise_hugepage(start)
+            with _small_pages():
+                assert not multiarray._get_madvise_hugepage()
+            assert multiarray._get_madvise_hugepage() == start  # put back
+            with pytest.raises(RuntimeError), _small_pages():
+                raise RuntimeError("inside")
+            assert multiarray._get_madvise_hugepage() == start
+    finally:
+        multiarray._set_madvise_hugepage(before)

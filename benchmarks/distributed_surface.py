@@ -202,7 +202,10 @@ def describe(case: str, rec: dict, s) -> str:
                  + ", ".join(f"{k} {v:.1f}" for k, v in sorted(parts.items())
                              if k not in NOT_CPU)
                  + f", outside tile tasks {sum(rec['workers'].values()) - work:.1f}; "
-                 f"{int(parts.get('tasks', 0))} tasks, {parts.get('read_mb', 0.0):.0f} MB "
+                 f"{int(parts.get('tasks', 0))} tasks, "
+                 + (f"{parts['copied_mb']:.0f} MB copied from kept tiles, "
+                    if "copied_mb" in parts else "")
+                 + f"{parts.get('read_mb', 0.0):.0f} MB "
                  + (f"read, {parts['fresh_mb']:.0f} MB of it into fresh memory (system "
                     f"CPU of the reads {parts.get('read_sys', 0.0):.1f} s)"
                     if "fresh_mb" in parts else "read")

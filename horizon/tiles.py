@@ -173,7 +173,8 @@ _POOL = _BufferPool()
 #: raw tile from the store, or the cache), ``prepare`` (validity / prefilter), ``trace``
 #: (the section kernel), ``stats``, ``edges`` and ``amplitude`` (their kernels), and
 #: ``tasks`` (tile tasks run), ``read_mb`` (MB decoded from the store), ``fresh_mb``
-#: (of which into fresh memory, not a reused buffer) and ``read_sys`` (system CPU
+#: (of which into fresh memory, not a reused buffer), ``copied_mb`` (crossline tiles'
+#: inlines copied from the kept inline tiles instead) and ``read_sys`` (system CPU
 #: seconds while reading, inside ``read``); see :func:`worker_cpu`
 _CPU: dict[str, float] = {}
 
@@ -199,7 +200,8 @@ def worker_cpu(reset: bool = False) -> dict[str, float]:
     dict of str to float
         CPU seconds (``time.process_time``) per part of the tile tasks (the parts
         named by the tasks, for example the read and the trace), plus ``"read_mb"``
-        (megabytes read), ``"fresh_mb"`` (of which into new memory), ``"read_sys"``
+        (megabytes read), ``"fresh_mb"`` (of which into new memory), ``"copied_mb"``
+        (megabytes of crossline tiles copied from kept inline tiles), ``"read_sys"``
         (system seconds of the reads, part of ``"read"``) and ``"tasks"`` (the number
         of tile tasks run).
     """

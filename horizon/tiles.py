@@ -33,8 +33,10 @@ tiles); a worker reads a Zarr store's chunk files in its own thread
 them, and the inline ribs, the hole filling, the global step's edge scores and traces
 and the amplitudes find them there. The crossline tiles, needed for their ribs (and a
 few filled lines), are decoded into a buffer the worker reuses (:class:`_BufferPool`):
-on the 2-core VM this was measured on, faulting fresh memory in costs 5-10 ms per MB,
-3-5x reading and decoding a chunk, so keeping them cost more than reading them again;
+on the 2-core VM this was measured on, faulting fresh memory in cost 5-10 ms per MB,
+3-5x reading and decoding a chunk, so keeping them cost more than reading them again
+(most of that cost was numpy's huge pages, now off in the workers of
+:func:`horizon.distributed.local_cluster`: :data:`~horizon.distributed.WORKER_NUMPY`);
 the inlines of a crossline tile that the worker keeps in its inline tiles are copied
 from them, and only the others decoded (:func:`_read_across`).
 Each worker decodes its share of the volume once per kind and keeps one share, and the

@@ -205,8 +205,10 @@ def _tunables():
 
 
 def _numpy_huge_pages():
-    from numpy._core import multiarray
-
+    try:
+        from numpy._core import multiarray
+    except ImportError:  # numpy < 2
+        from numpy.core import multiarray
     return bool(multiarray._get_madvise_hugepage())
 
 

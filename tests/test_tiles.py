@@ -426,9 +426,12 @@ def test_edge_scores_on_the_workers_equal_the_clients(case, store, holey_store, 
 
 
 def test_small_pages_is_scoped():
-    from numpy._core import multiarray
-
     from horizon.tiles import _small_pages
+
+    try:
+        from numpy._core import multiarray
+    except ImportError:  # numpy < 2
+        from numpy.core import multiarray
 
     before = multiarray._get_madvise_hugepage()
     try:

@@ -11,6 +11,9 @@ reused by the next run). Cases, each on the same store, from one seed:
 - ``serial``: ``trace_surface`` in this process on the lazy store, 1 thread (the
   baseline);
 - ``threads``: the same with 2 threads (what one process on this machine does);
+- ``serial-small``: ``serial`` with numpy asking for no transparent huge pages (as the
+  tiled path's client and workers do, :func:`horizon.tiles._small_pages`): the
+  baseline with the same memory setting;
 - ``dask-1``, ``dask-2``: ``trace_surface_tiled`` on a LocalCluster of 1 / 2
   single-threaded worker processes, each reading its tiles from the store;
   ``dask-2-nocache``: the same, the workers keeping no tile between stages.
@@ -122,7 +125,7 @@ def build_store(store: Path, size) -> dict:
             "built": time.perf_counter() - t0}
 
 
-NOT_CPU = ("tasks", "read_mb", "fresh_mb", "read_sys")
+NOT_CPU = ("tasks", "read_mb", "fresh_mb", "read_sys", "copied_mb")
 
 
 def run_dask(n: int, store: Path, seed, ev, kw) -> tuple:
@@ -199,7 +202,10 @@ def describe(case: str, rec: dict, s) -> str:
                  + ", ".join(f"{k} {v:.1f}" for k, v in sorted(parts.items())
                              if k not in NOT_CPU)
                  + f", outside tile tasks {sum(rec['workers'].values()) - work:.1f}; "
-                 f"{int(parts.get('tasks', 0))} tasks, {parts.get('read_mb', 0.0):.0f} MB "
+                 f"{int(parts.get('tasks', 0))} tasks, "
+                 + (f"{parts['copied_mb']:.0f} MB copied from kept tiles, "
+                    if "copied_mb" in parts else "")
+                 + f"{parts.get('read_mb', 0.0):.0f} MB "
                  + (f"read, {parts['fresh_mb']:.0f} MB of it into fresh memory (system "
                     f"CPU of the reads {parts.get('read_sys', 0.0):.1f} s)"
                     if "fresh_mb" in parts else "read")
@@ -256,6 +262,11 @@ def main(argv=None) -> None:
                     # its tiles again, into reused buffers)
                     kw = {"cache_bytes": 0} if case.endswith("-nocache") else {}
                     s, rec = run_dask(int(case.split("-")[1]), store, seed, ev, kw)
+                elif case == "serial-small":
+                    from horizon.tiles import _small_pages
+
+                    with _small_pages():
+                        s, rec = run_serial(1, store, seed, ev)
                 else:
                     s, rec = run_serial(1 if case == "serial" else 2, store, seed, ev)
                 if ref is None:
@@ -278,6 +289,11 @@ def main(argv=None) -> None:
         for c, (w, cpu) in med.items():
             if base and c != "serial":
                 print(f"  {c} vs serial: {base[0] / w:.2f}x wall, CPU {cpu / base[1]:.2f}x")
+        small = med.get("serial-small")
+        for c, (w, cpu) in med.items():
+            if small and c.startswith("dask-"):
+                print(f"  {c} vs serial-small: {small[0] / w:.2f}x wall, "
+                      f"CPU {cpu / small[1]:.2f}x")
         if "dask-1" in med and "dask-2" in med:
             print(f"  dask-2 vs dask-1: {med['dask-1'][0] / med['dask-2'][0]:.2f}x wall")
     finally:

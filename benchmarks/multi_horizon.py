@@ -319,10 +319,24 @@ def pair_switches(clean, h, polarity, zone, period):
     return out
 
 
+#: Least separation (samples) of the chosen truths, and whether it is measured outside
+#: the fault zones (dilated by 2 traces) only: realtexture's secondary truths are the
+#: neighbouring cycles of its base one (3.5-4.4 samples apart) and its smeared fault
+#: zones bring them within 0.5 sample, so 5 samples everywhere keeps one of them
+#: (``--min-sep``, ``--sep-outside-zones``)
+MIN_SEP = 5.0
+SEP_OUTSIDE_ZONES = False
+
+
 def _choose(h, pol, ni, nx, zone=None):
     """(horizon indices top first, seed trace) for up to N_MAX separated horizons; the
     seed trace is the one nearest the centre that is at least 6 traces from any fault
     zone (where the truth itself is smeared)."""
+    away = np.ones((ni, nx), bool)
+    if SEP_OUTSIDE_ZONES and zone is not None and np.any(zone):
+        from scipy.ndimage import binary_dilation
+
+        away = ~binary_dilation(np.any(zone, axis=0), iterations=2)
     med = [np.nanmedian(x) if np.isfinite(x).any() else np.inf for x in h]
     order = [k for k in np.argsort(med) if np.isfinite(med[k])]
     # a seed trace near the centre where every horizon is defined
@@ -333,8 +347,9 @@ def _choose(h, pol, ni, nx, zone=None):
         cand = chosen + [k]
         ok = np.all([np.isfinite(h[c]) for c in cand], axis=0)
         with np.errstate(invalid="ignore"):
-            sep = np.nanmin(np.diff(h[cand], axis=0)) if len(cand) > 1 else np.inf
-        if ok.sum() < 0.8 * ni * nx or sep < 5.0:
+            dz = np.where(away, np.diff(h[cand], axis=0), np.nan) if len(cand) > 1 else None
+            sep = np.nanmin(dz) if dz is not None and np.isfinite(dz).any() else np.inf
+        if ok.sum() < 0.8 * ni * nx or sep < MIN_SEP:
             continue
         chosen = cand
         if len(chosen) == N_MAX:
@@ -442,6 +457,8 @@ def run_case(item, params, do_audit=False, opts=None):
             "vote_filled", [0] * len(ks)))],
         "c_multi": c_multi, "c_single": c_single, "t_joint": res.info["seconds_joint"],
         "removed": res.info["removed_for_order"],
+        # points the fault-block re-pick moved (horizon.multi_faults), per horizon
+        "fault_moved": res.info.get("fault_moved", [0] * len(ks)),
         "t_multi": t_multi, "t_single": t_single, "res": res,
     }
 
@@ -526,10 +543,16 @@ def main(argv=None) -> int:
     ap.add_argument("--audit", action="store_true",
                     help="audit the truths: event switches along realtexture's section "
                          "and between neighbouring traces of every chosen truth")
+    ap.add_argument("--min-sep", type=float, default=MIN_SEP,
+                    help="least separation of the chosen truths (samples)")
+    ap.add_argument("--sep-outside-zones", action="store_true",
+                    help="measure that separation outside the fault zones only")
     ap.add_argument("--seed-stack", type=int, default=None,
                     help="trace_surfaces(seed_stack=N) (default: the library's)")
     args = ap.parse_args(argv)
     opts = {} if args.seed_stack is None else {"seed_stack": args.seed_stack}
+    globals().update(MIN_SEP=float(args.min_sep),
+                     SEP_OUTSIDE_ZONES=bool(args.sep_outside_zones))
     srcs = _sources(args.quick, args.dev, args.seed, args.truth)
     if args.sources:
         keep = args.sources.split(",")
@@ -554,7 +577,8 @@ def main(argv=None) -> int:
                       f"{[round(x, 3) for x in r['p1_independent']]} -> joint "
                       f"{[round(x, 3) for x in r['p1_joint']]}; crossings "
                       f"{r['crossings_independent']} -> {r['crossings']}; "
-                      f"{r['t_multi']:.1f}s vs {r['t_single']:.1f}s", flush=True)
+                      f"{r['t_multi']:.1f}s vs {r['t_single']:.1f}s; fault blocks moved "
+                      f"{r['fault_moved']}", flush=True)
     print("\n## Multi-horizon accuracy (P1 per horizon, top first; min over the set)\n")
     print("| source | case | vols | horizons | P1 alone (min / mean) | P1 joint (min / mean) "
           "| crossings alone | crossings joint | re-picked | filled | removed |")

@@ -9,9 +9,20 @@
   ``maximum_filter1d``, ``minimum_filter1d``, ``median_filter`` of 1-D arrays of finite
   values (exact: they pick values; the median for odd sizes);
 - :func:`distance_to_true`: ``distance_transform_edt(~mask)`` of a 1-D mask (integer
-  distances, exact).
+  distances, exact);
+- :func:`box_min`: ``minimum_filter(a, size, mode="nearest")`` of an N-D array of finite
+  values (exact: it picks values);
+- :func:`gaussian`: ``gaussian_filter(a, sigma, mode="nearest")`` (scipy's weights and
+  its order of operations for a symmetric kernel: bit for bit on scipy 1.17); large
+  arrays go to scipy itself;
+- :func:`spline_at`: ``map_coordinates(frame, (y, x), order, prefilter=False,
+  mode="nearest")`` of a 2-D frame (scipy's clamping, spline weights and summation
+  order: bit for bit on scipy 1.17).
 
-Inputs are small (a patch around a seed, a curve's points): NumPy, no kernels.
+The surface and track paths use them too, so that a first session never imports
+``scipy.ndimage`` (+ ``scipy.special``: ~0.1 s CPU of a warm first call). Inputs are
+small (a patch around a seed, a curve's points, a small volume's maps): NumPy, no
+kernels.
 """
 
 from __future__ import annotations
@@ -120,3 +131,108 @@ def distance_to_true(mask: np.ndarray) -> np.ndarray:
     right = where[np.minimum(k, where.size - 1)]
     left = where[np.maximum(k - 1, 0)]
     return np.minimum(np.abs(i - left), np.abs(right - i)).astype(np.float64)
+
+
+def box_min(a: np.ndarray, size: int) -> np.ndarray:
+    """Minimum over a box of ``size`` samples along every axis, edges replicated, of an
+    array of finite values (``scipy.ndimage.minimum_filter(a, size, mode="nearest")``,
+    which is separable too). The dtype and shape of ``a``."""
+    out = np.asarray(a)
+    size = int(size)
+    if size <= 1:
+        return out.copy()
+    for ax in range(out.ndim):
+        L = out.shape[ax]
+        p = np.take(out, _pad_index(L, size), axis=ax)
+        pre = (slice(None),) * ax
+        res = p[pre + (slice(0, L),)].copy()
+        for k in range(1, size):
+            np.minimum(res, p[pre + (slice(k, k + L),)], out=res)
+        out = res
+    return out
+
+
+def _gaussian_weights(sigma: float, radius: int) -> np.ndarray:
+    # scipy.ndimage._filters._gaussian_kernel1d (order 0), the same NumPy calls
+    x = np.arange(-radius, radius + 1)
+    phi_x = np.exp(-0.5 / (sigma * sigma) * x ** 2)
+    return phi_x / phi_x.sum()
+
+
+def gaussian(a: np.ndarray, sigma, truncate: float = 4.0) -> np.ndarray:
+    """``scipy.ndimage.gaussian_filter(a, sigma, mode="nearest", truncate=truncate)``:
+    one 1-D Gaussian per axis whose ``sigma`` (samples; a float or one per axis) exceeds
+    1e-15, in axis order, each pass rounded to ``a``'s dtype as scipy's output array is.
+    """
+    a = np.asarray(a)
+    sigmas = (float(sigma),) * a.ndim if np.ndim(sigma) == 0 else tuple(map(float, sigma))
+    if a.size >= LARGE:  # a whole stack: scipy's C loop (the same values), its import paid
+        from scipy.ndimage import gaussian_filter
+
+        return gaussian_filter(a, sigmas, mode="nearest", truncate=truncate)
+    out = a.copy()
+    for ax, sd in enumerate(sigmas):
+        if sd <= 1e-15:
+            continue
+        r = int(truncate * sd + 0.5)
+        w = _gaussian_weights(sd, r)[::-1]
+        L = out.shape[ax]
+        pre = (slice(None),) * ax
+        p = np.take(out.astype(np.float64), _pad_index(L, 2 * r + 1), axis=ax)
+
+        def tap(k, p=p, pre=pre, L=L):  # sample k - r of each output's window
+            return p[pre + (slice(k, k + L),)]
+
+        # scipy's symmetric-kernel loop: the centre tap, then the outermost pair first
+        acc = tap(r) * w[r]
+        for j in range(r):
+            acc += (tap(j) + tap(2 * r - j)) * w[j]
+        out = acc.astype(a.dtype, copy=False)
+    return out
+
+
+def _spline_weights(c: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
+    """First tap index and the ``order + 1`` B-spline weights at ``c`` (scipy's
+    ``get_spline_interpolation_weights``: the last weight is one minus the others)."""
+    base = np.floor(c) if order & 1 else np.floor(c + 0.5)
+    x = c - base
+    w = np.empty((order + 1,) + c.shape)
+    if order == 1:
+        w[0] = 1.0 - x
+    elif order == 2:
+        w[1] = 0.75 - x * x
+        y = 0.5 - x
+        w[0] = 0.5 * y * y
+    elif order == 3:
+        z = 1.0 - x
+        w[1] = (x * x * (x - 2.0) * 3.0 + 4.0) / 6.0
+        w[2] = (z * z * (z - 2.0) * 3.0 + 4.0) / 6.0
+        w[0] = z * z * z / 6.0
+    else:
+        raise ValueError("spline_at needs an order of 1, 2 or 3")
+    w[order] = 1.0
+    for i in range(order):
+        w[order] -= w[i]
+    return base.astype(np.intp) - order // 2, w
+
+
+def spline_at(frame: np.ndarray, y: np.ndarray, x: np.ndarray, order: int) -> np.ndarray:
+    """The frame's samples weighted by the centred B-spline basis of degree ``order``
+    (1..3) at points ``(y, x)`` (1-D, index units), positions and taps clamped to the
+    frame: ``map_coordinates(frame, (y, x), order=order, prefilter=False,
+    mode="nearest")`` of a 2-D float64 frame. float64, the shape of ``y``."""
+    frame = np.asarray(frame, dtype=np.float64)
+    order = int(order)
+    ny, nx = frame.shape
+    cy = np.asarray(y, dtype=np.float64)
+    cx = np.asarray(x, dtype=np.float64)
+    y0, wy = _spline_weights(cy, order)
+    x0, wx = _spline_weights(cx, order)
+    # scipy's loop: one term per tap in C order (x fastest), each sample times the y
+    # then the x weight, summed from 0.0 in that order
+    t = np.zeros(cy.shape)
+    for i in range(order + 1):
+        iy = np.clip(y0 + i, 0, ny - 1)
+        for j in range(order + 1):
+            t += frame[iy, np.clip(x0 + j, 0, nx - 1)] * wy[i] * wx[j]
+    return t

@@ -75,6 +75,21 @@ def patch_labels(z: np.ndarray, tol: float, keep_down: np.ndarray | None = None,
     return out, int(n)
 
 
+def label(mask: np.ndarray) -> tuple[np.ndarray, int]:
+    """``scipy.ndimage.label(mask)`` of a 2-D mask (inline / xline neighbours): labels
+    1, 2, ... in the order of each component's first point in C order, 0 outside the
+    mask, and their number. The union-find kernel :func:`patch_labels` runs (a first
+    surface then needs no ``scipy.ndimage``)."""
+    from . import _kernels_globalsurf as KG
+
+    fin = np.ascontiguousarray(mask, dtype=bool)
+    out = np.empty(fin.shape, np.int64)
+    n = KG.component_labels(fin, np.ascontiguousarray(fin[:-1] & fin[1:]),
+                            np.ascontiguousarray(fin[:, :-1] & fin[:, 1:]), out)
+    out += 1
+    return out, int(n)
+
+
 def reference_waveform(traces: np.ndarray, z: np.ndarray, h: int) -> np.ndarray | None:
     """Mean unit-norm waveform (2h+1 samples, linear interpolation) at ``z`` on
     ``traces`` (n, n_samples)."""

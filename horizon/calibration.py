@@ -227,18 +227,18 @@ def surface_features(z, q, agreement, conf, flags, old_doubt, seed) -> np.ndarra
     seed : (int, int)
         The seed's (iline, xline) index.
     """
-    from scipy.ndimage import minimum_filter
+    from ._filters import box_min
 
     traced = np.isfinite(z)
     c = np.where(traced, np.nan_to_num(conf, nan=0.0), 0.0)
     med = max(float(np.median(c[traced])) if traced.any() else 0.0, 1e-3)
     qq = np.clip(np.nan_to_num(q, nan=0.0), -1.0, 1.0)
-    lmin = minimum_filter(np.where(traced, c, med), size=5, mode="nearest")
+    lmin = box_min(np.where(traced, c, med), 5)
     zf = np.where(traced, z, np.nanmedian(z) if traced.any() else 0.0)
     rough = np.abs(zf - _median(zf, (5, 5)))
     # a step between neighbours (more than 1.5 samples off the local median step) the
     # march crossed without a flag: the points it cuts off from the seed
-    from scipy.ndimage import label
+    from ._patches import label
 
     steps = np.zeros(z.shape, bool)
     for ax in (0, 1):

@@ -98,8 +98,7 @@ def flag_doubt(z: np.ndarray, conf: np.ndarray, flags: np.ndarray,
     points at this noise (most points are right), so half of it separates from clean
     to heavy noise without a tuned number.
     """
-    from scipy.ndimage import label
-
+    from ._patches import label
     from .faults import FLAG_DOUBT
 
     traced = np.isfinite(z)
@@ -882,7 +881,7 @@ def data_cuts(z: np.ndarray, gather, spread: int, level: float | None = None,
     do not spread. ``spread`` 0: no spreading. ``scores``: the :func:`edge_scores` of
     ``z`` when already computed.
     """
-    from scipy.ndimage import uniform_filter1d
+    from ._filters import box_mean
 
     down, right = edge_scores(z, gather, EDGE_HALF) if scores is None else scores
     if level is None:
@@ -890,12 +889,10 @@ def data_cuts(z: np.ndarray, gather, spread: int, level: float | None = None,
     with np.errstate(invalid="ignore"):
         keep_d, keep_r = down >= level, right >= level
     if keep_d.size and spread:
-        dens = uniform_filter1d((~keep_d).astype(np.float64), 2 * spread + 1, axis=1,
-                                mode="nearest")
+        dens = box_mean((~keep_d).astype(np.float64), 2 * spread + 1, axes=(1,))
         keep_d &= dens < 0.5
     if keep_r.size and spread:
-        dens = uniform_filter1d((~keep_r).astype(np.float64), 2 * spread + 1, axis=0,
-                                mode="nearest")
+        dens = box_mean((~keep_r).astype(np.float64), 2 * spread + 1, axes=(0,))
         keep_r &= dens < 0.5
     return keep_d, keep_r, level
 
@@ -910,7 +907,7 @@ def line_cuts(z: np.ndarray, gather, spread: int, level: float,
     """Points beside a step the data do not allow that is part of a line of such steps
     (at least half of the ``2 spread + 1`` steps around it along the line; the scattered
     cuts of noise are left out). ``level`` as in :func:`data_cuts`."""
-    from scipy.ndimage import uniform_filter1d
+    from ._filters import box_mean
 
     down, right = edge_scores(z, gather, EDGE_HALF) if scores is None else scores
     out = np.zeros(z.shape, bool)
@@ -918,13 +915,11 @@ def line_cuts(z: np.ndarray, gather, spread: int, level: float,
         cut_d = down < level
         cut_r = right < level
     if cut_d.size:
-        cut_d &= uniform_filter1d(cut_d.astype(np.float64), 2 * spread + 1, axis=1,
-                                  mode="nearest") >= 0.5
+        cut_d &= box_mean(cut_d.astype(np.float64), 2 * spread + 1, axes=(1,)) >= 0.5
         out[:-1] |= cut_d
         out[1:] |= cut_d
     if cut_r.size:
-        cut_r &= uniform_filter1d(cut_r.astype(np.float64), 2 * spread + 1, axis=0,
-                                  mode="nearest") >= 0.5
+        cut_r &= box_mean(cut_r.astype(np.float64), 2 * spread + 1, axes=(0,)) >= 0.5
         out[:, :-1] |= cut_r
         out[:, 1:] |= cut_r
     return out & np.isfinite(z)
@@ -1111,7 +1106,7 @@ def arbitrate_consensus(z_before: np.ndarray, z: np.ndarray, gather, period: flo
     median shift. One tall window pair near a dipping fault plane straddles it and
     votes a cycle off; their consensus does not.
     """
-    from scipy.ndimage import label
+    from ._patches import label
 
     fin = np.isfinite(z) & np.isfinite(z_before)
     sh = np.where(fin, z - z_before, 0.0)
@@ -1447,9 +1442,8 @@ def untraced_reason(z: np.ndarray, allowed: np.ndarray, roi: np.ndarray | None,
         seed through live traces, but no march reached it), 4 unreachable (cut off from
         the seed by invalid traces; inline / xline steps, as the march takes them).
     """
-    from scipy.ndimage import label
-
     from . import _names as N
+    from ._patches import label
 
     out = np.full(z.shape, N.REASON_STOPPED, np.uint8)
     out[~allowed] = N.REASON_INVALID

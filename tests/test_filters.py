@@ -63,3 +63,70 @@ def test_distance_to_true_is_scipys_edt():
         assert np.array_equal(F.distance_to_true(m), ndimage.distance_transform_edt(~m))
     with pytest.raises(ValueError):
         F.distance_to_true(np.zeros(4, bool))
+
+
+@pytest.mark.parametrize("shape", [(16, 16), (1, 7), (7, 1), (5, 6, 4), (23,)])
+@pytest.mark.parametrize("size", [1, 2, 5])
+def test_box_min_is_scipys_minimum_filter(shape, size):
+    a = np.random.default_rng(sum(shape) + size).standard_normal(shape)
+    assert np.array_equal(F.box_min(a, size),
+                          ndimage.minimum_filter(a, size=size, mode="nearest"))
+
+
+@pytest.mark.parametrize("shape", [(20, 32, 32), (9, 1, 14), (40, 37), (1,), (3, 4, 5)])
+@pytest.mark.parametrize("sigma", [(0.0, 1.5, 1.5), 0.7, (2.5, 0.0, 3.0)])
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_gaussian_is_scipys_gaussian_filter(shape, sigma, dtype):
+    if np.ndim(sigma) and len(sigma) != len(shape):
+        sigma = sigma[:len(shape)] + (1.0,) * (len(shape) - len(sigma))
+    a = np.random.default_rng(len(shape)).standard_normal(shape).astype(dtype)
+    ref = ndimage.gaussian_filter(a, sigma, mode="nearest")
+    out = F.gaussian(a, sigma)
+    assert out.dtype == ref.dtype
+    # scipy's weights and its symmetric-kernel order of operations: bit for bit
+    assert np.array_equal(out, ref)
+
+
+def test_gaussian_against_brute_force_and_of_a_large_array():
+    rng = np.random.default_rng(3)
+    a = rng.standard_normal(30)
+    x = np.arange(-4, 5)
+    w = np.exp(-0.5 * x ** 2)
+    w /= w.sum()
+    pad = np.pad(a, 4, mode="edge")
+    brute = np.array([pad[i:i + 9] @ w for i in range(30)])
+    np.testing.assert_allclose(F.gaussian(a, 1.0), brute, atol=1e-13)
+    big = rng.standard_normal((4, 100, 100))
+    assert big.size >= F.LARGE
+    assert np.array_equal(F.gaussian(big, (0.0, 2.0, 2.0)),
+                          ndimage.gaussian_filter(big, (0.0, 2.0, 2.0), mode="nearest"))
+
+
+@pytest.mark.parametrize("order", [1, 2, 3])
+def test_spline_at_is_scipys_map_coordinates(order):
+    rng = np.random.default_rng(order)
+    for ny, nx in ((32, 32), (1, 9), (7, 1), (5, 13)):
+        frame = rng.standard_normal((ny, nx))
+        y = rng.uniform(-6.0, ny + 6.0, 200)
+        x = rng.uniform(-6.0, nx + 6.0, 200)
+        y[:40] = np.round(y[:40])  # on a knot, and half way between knots
+        x[20:60] = np.round(x[20:60]) + 0.5
+        ref = ndimage.map_coordinates(frame, np.stack([y, x]), order=order,
+                                      prefilter=False, mode="nearest")
+        assert np.array_equal(F.spline_at(frame, y, x, order), ref)
+
+
+def test_spline_at_against_the_basis():
+    # degree 1 inside the frame: bilinear interpolation
+    frame = np.arange(20.0).reshape(4, 5) ** 2
+    y, x = np.array([1.25, 2.5]), np.array([0.5, 3.75])
+    bil = [(1 - fy) * ((1 - fx) * frame[iy, ix] + fx * frame[iy, ix + 1])
+           + fy * ((1 - fx) * frame[iy + 1, ix] + fx * frame[iy + 1, ix + 1])
+           for iy, ix, fy, fx in zip(np.floor(y).astype(int), np.floor(x).astype(int),
+                                     y % 1, x % 1)]
+    np.testing.assert_allclose(F.spline_at(frame, y, x, 1), bil, atol=1e-12)
+    # every degree reproduces a constant, and weights sum to one
+    for order in (1, 2, 3):
+        np.testing.assert_allclose(F.spline_at(np.full((6, 6), 2.5), y, x, order), 2.5)
+    with pytest.raises(ValueError):
+        F.spline_at(frame, y, x, 4)

@@ -108,11 +108,11 @@ def _low_contrast(data, valid, t_seed, j_seed, p: TraceParams) -> bool:
 def _smooth(data, valid, sigma) -> np.ndarray:
     """NaN-aware Gaussian smoothing (normalised convolution over the valid samples);
     ``sigma`` a float or one value per axis (samples)."""
-    from scipy.ndimage import gaussian_filter
+    from .._filters import gaussian
 
     w = valid.astype(np.float64)
-    num = gaussian_filter(np.where(valid, data, 0.0), sigma, mode="nearest")
-    den = gaussian_filter(w, sigma, mode="nearest")
+    num = gaussian(np.where(valid, data, 0.0), sigma)  # scipy's gaussian_filter, "nearest"
+    den = gaussian(w, sigma)
     out = np.where(den > 1e-6, num / np.maximum(den, 1e-6), 0.0)
     return np.where(valid, out, data)
 

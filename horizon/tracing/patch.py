@@ -1,7 +1,8 @@
 """B-spline values of a frame at points, for the tracker's seed patch and snap.
 
-Uses :func:`scipy.ndimage.map_coordinates` without the interpolating prefilter: with
-``prefilter=False`` it sums the frame's samples weighted by the centred B-spline basis of
+Computes :func:`scipy.ndimage.map_coordinates` without the interpolating prefilter
+(:func:`horizon._filters.spline_at`, the same values bit for bit, without importing
+``scipy.ndimage``): with ``prefilter=False`` it sums the frame's samples weighted by the centred B-spline basis of
 degree ``omega``, and ``mode="nearest"`` clamps at the edges -- exactly the soft
 (non-interpolating) B-spline of the method and of the oracle
 :func:`horizon.reference.interp_patch` (the tests compare the two).
@@ -30,11 +31,10 @@ def patch_values(frame: np.ndarray, y: np.ndarray, x: np.ndarray, omega: int) ->
     ndarray, shape of ``y``, float64
         Values, data units.
     """
-    from scipy.ndimage import map_coordinates
+    from .._filters import spline_at
 
     y = np.asarray(y, dtype=float)
     x = np.asarray(x, dtype=float)
-    coords = np.stack([y.ravel(), x.ravel()])
-    v = map_coordinates(np.asarray(frame, dtype=float), coords, order=int(omega),
-                        prefilter=False, mode="nearest")
-    return v.reshape(y.shape)
+    # scipy's map_coordinates(order=omega, prefilter=False, mode="nearest"), bit for bit,
+    # without importing scipy.ndimage
+    return spline_at(frame, y.ravel(), x.ravel(), int(omega)).reshape(y.shape)

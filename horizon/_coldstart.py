@@ -13,11 +13,24 @@ compiled function; the line is finished (``… done: 18 functions in 35 s``) whe
 outermost :func:`announce`-decorated call (the public tracers, the CLI) returns, so a
 run gives one line, however many kernels it compiles. ``HORIZON_QUIET_COMPILE=1``
 silences it.
+
+A warm first call (the kernels in the disk cache) spends most of its time creating
+Python objects that live as long as the process: numba's import and its typing and
+lowering registries (~120k objects, filled when the first kernel loads), scipy's,
+horizon's modules. Python's cyclic garbage collector scans them again and again while
+they are made and then several times while the interpreter exits (~0.3 s CPU of a
+~1.4 s warm session, measured). So the first :func:`announce`-decorated call
+(:func:`_startup`) imports numba and fills its registries with the collector paused,
+and registers an exit hook (:func:`_exit_freeze`) that collects once and freezes what
+is left, so that the interpreter's own collections at exit skip it.
+``HORIZON_EXIT_GC=1`` keeps Python's own exit.
 """
 
 from __future__ import annotations
 
+import atexit
 import functools
+import gc
 import os
 import sys
 import threading
@@ -151,12 +164,54 @@ def install() -> None:
     _INSTALLED = True
 
 
+_STARTED = False
+
+
+def _exit_freeze() -> None:
+    """At exit: collect the garbage once (finalizers run as at a normal exit), then
+    freeze the survivors, so that the interpreter's several collections while it tears
+    the modules down do not scan numba's registries again (~0.2-0.3 s CPU). Objects
+    made after this hook still are collected as usual."""
+    if os.environ.get("HORIZON_EXIT_GC", "0") not in ("", "0"):
+        return
+    gc.collect()
+    gc.freeze()
+
+
+def _startup() -> None:
+    """Once per process, before the first traced call: import numba and fill its
+    registries (what its first kernel load or compilation does: ``refresh()`` of the
+    CPU target) with the cyclic collector paused -- ~120k objects that live as long as
+    the process, so collections while they are made find nothing to free -- and
+    register :func:`_exit_freeze`."""
+    global _STARTED
+    if _STARTED:
+        return
+    _STARTED = True
+    paused = gc.isenabled()
+    gc.disable()
+    try:
+        try:
+            from numba.core.registry import cpu_target
+
+            refresh = cpu_target.target_context.refresh
+        except (ImportError, AttributeError):  # numba internals moved: the first load
+            refresh = None  # fills the registries, as without this
+        if refresh is not None and os.environ.get("NUMBA_DISABLE_JIT", "0") in ("", "0"):
+            refresh()
+    finally:
+        if paused:
+            gc.enable()
+    atexit.register(_exit_freeze)
+
+
 def announce(fn):
     """Decorator: the compile notice of everything ``fn`` compiles is one line, finished
     when the outermost decorated call returns."""
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
+        _startup()
         install()
         with _NOTICE.lock:
             _NOTICE.depth += 1

@@ -79,3 +79,44 @@ def test_precompile_fills_the_cache(monkeypatch, tmp_path):
     assert proc.wait(timeout=900) == 0
     index = [p.name for p in tmp_path.rglob("*.nbi")]
     assert any("march_track" in name for name in index), index
+
+
+def test_startup_once_registers_the_exit_freeze(monkeypatch):
+    import gc
+
+    registered = []
+    monkeypatch.setattr(_coldstart, "_STARTED", False)
+    monkeypatch.setattr(_coldstart.atexit, "register", registered.append)
+    was = gc.isenabled()
+    _coldstart._startup()
+    _coldstart._startup()
+    assert registered.count(_coldstart._exit_freeze) == 1
+    assert gc.isenabled() == was  # the collector is paused only while numba starts
+    from numba.core.registry import cpu_target
+
+    assert cpu_target.target_context._registries  # numba's registries are filled
+
+
+def test_exit_freeze_collects_then_freezes_unless_told_not_to(monkeypatch):
+    import gc
+
+    class Cyclic:
+        freed = 0
+
+        def __init__(self):
+            self.me = self
+
+        def __del__(self):
+            Cyclic.freed += 1
+
+    try:
+        monkeypatch.setenv("HORIZON_EXIT_GC", "1")
+        _coldstart._exit_freeze()
+        assert gc.get_freeze_count() == 0
+        monkeypatch.delenv("HORIZON_EXIT_GC")
+        Cyclic()  # garbage in a cycle: collected (its finalizer runs) before the freeze
+        _coldstart._exit_freeze()
+        assert Cyclic.freed == 1
+        assert gc.get_freeze_count() > 0
+    finally:
+        gc.unfreeze()

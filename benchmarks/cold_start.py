@@ -13,8 +13,14 @@ process and the track snippet in a second one at the same time, on one fresh cac
 (what ``horizon demo`` does, :func:`horizon._coldstart.precompile_in_background`);
 wall time is the pair's, CPU the sum; its warm run is ``all`` in one process.
 
+Bytecode: an installed package has its ``.pyc`` files (pip writes them), but a checkout
+run with ``PYTHONDONTWRITEBYTECODE=1`` (as on this project's machines) compiles every
+horizon module from source in every process (~0.1-0.2 s CPU of a warm first call). So
+by default the package under test is byte-compiled first (``compileall`` into its own
+``__pycache__``, what an install does); ``--bytecode none`` times the checkout as it is.
+
 Usage: ``python benchmarks/cold_start.py [--runs N] [--only curve surface track all
-all2]`` (median of N runs, default 1).
+all2] [--bytecode installed|none]`` (median of N runs, default 1).
 """
 
 from __future__ import annotations
@@ -82,11 +88,31 @@ def _run_pair(codes: tuple[str, str], cache: str) -> tuple[float, float]:
     return time.perf_counter() - t0, _cpu() - c0
 
 
+def _byte_compile() -> str:
+    """Byte-compile the horizon package the children import (the same PYTHONPATH);
+    returns its directory."""
+    code = ("import compileall, os, horizon\n"
+            "d = os.path.dirname(horizon.__file__)\n"
+            "compileall.compile_dir(d, quiet=1)\n"
+            "print(d)\n")
+    out = subprocess.run([sys.executable, *_PY, code], check=True, capture_output=True,
+                         text=True)
+    return out.stdout.strip()
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=1)
     ap.add_argument("--only", nargs="*", default=[*SNIPPETS, "all2"])
+    ap.add_argument("--bytecode", choices=["installed", "none"], default="installed",
+                    help="byte-compile the package first, as an install does (default), "
+                         "or time the checkout as it is")
     a = ap.parse_args(argv)
+    if a.bytecode == "installed":
+        print(f"bytecode: compiled {_byte_compile()}", flush=True)
+    else:
+        print("bytecode: as the checkout is (PYTHONDONTWRITEBYTECODE="
+              f"{os.environ.get('PYTHONDONTWRITEBYTECODE', '')!r})", flush=True)
     rows = []
     for name in a.only:
         cold, warm = [], []

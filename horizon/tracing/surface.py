@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import HorizonError, SeedError
-from ..guide import trace_guided
 from ..params import TraceParams
 from ..surface import Order, Surface
 from ..surface import trace_surface as _trace_unguided
@@ -128,6 +127,8 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
           "workers": workers, "agree_fraction": agree_fraction,
           "fill_rounds": fill_rounds, "recorder": recorder, "progress": progress}
     if guide is not None:
+        from ..guide import trace_guided  # only with a guide: not on a first plain call
+
         return trace_guided(volume, guide, seed, **kw)
     placed, moved, p = _placed_seed(volume, seed, params, event, seed_stack)
     if placed is not None:

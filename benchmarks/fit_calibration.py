@@ -16,7 +16,13 @@ at least ``--target`` of the time. The coefficients are written to
 
 Usage::
 
-    python benchmarks/fit_calibration.py [--n 6] [--collect-only] [--cache /tmp/calib.npz]
+    python benchmarks/fit_calibration.py [--n 16] [--kinds curve,surface]
+        [--cache /tmp/calib.npz] [--no-write]
+
+``--kinds curve`` refits the curve model only and writes the surface model back as the
+table holds it (and the other way round). Each model also keeps its calibration table
+(probability bucket -> share of the tuning points within 1 sample), which
+``python -m horizon calibration`` prints.
 """
 
 from __future__ import annotations
@@ -301,13 +307,7 @@ def report(kind, prob, y, groups, other, t, left_out=()):
         u = m & ~other & (prob >= t)
         print(f"| {g} | {int(m.sum())} | {u.sum() / max(m.sum(), 1):.3f} | "
               f"{y[u].mean() if u.any() else float('nan'):.3f} | {y[m].mean():.3f} |")
-    edges = np.linspace(0, 1, 11)
-    print("| P bucket | points | share within 1 |")
-    print("|---|---|---|")
-    for lo, hi in itertools.pairwise(edges):
-        m = (prob >= lo) & ((prob < hi) | (hi == 1.0))
-        if m.any():
-            print(f"| {lo:.1f}–{hi:.1f} | {int(m.sum())} | {y[m].mean():.3f} |")
+    print(CAL.format_table(CAL.bucket_table(prob, y), "P bucket"))
 
 
 def _rounded(v):
@@ -316,6 +316,27 @@ def _rounded(v):
     if isinstance(v, list):
         return [_rounded(x) for x in v]
     return round(v, 6) if isinstance(v, float) else v
+
+
+def table_text(models: dict) -> str:
+    """The text of ``horizon/_calibration_table.py`` holding ``models`` ({"curve": ...,
+    "surface": ...}, None where there is none), their floats rounded to 6 digits."""
+    head = ('"""Calibration tables of :mod:`horizon.calibration`: written by '
+            "benchmarks/fit_calibration.py\n(fitted on horizon.synthetic and "
+            'benchmarks/faults_dev.py only; do not edit by hand)."""\n')
+    lines = [head]
+    for kind in ("curve", "surface"):
+        lines.append(f"{kind.upper()}_MODEL = " + pprint.pformat(
+            _rounded(models.get(kind)), width=88, compact=True, sort_dicts=False) + "\n")
+    return "\n".join(lines)
+
+
+def write_table(models: dict, path: Path) -> None:
+    """Write :func:`table_text` to ``path`` (a temporary file renamed over it: a
+    half-written table would break ``import horizon.calibration``)."""
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(table_text(models))
+    tmp.replace(path)
 
 
 def main(argv=None) -> int:
@@ -333,26 +354,38 @@ def main(argv=None) -> int:
     ap.add_argument("--collect", default="",
                     help="with an existing --cache: kinds (curve,surface) to collect "
                          "again, the others read from it")
+    ap.add_argument("--kinds", default="curve,surface",
+                    help="models to fit (curve,surface); the others are written back "
+                         "as the table holds them")
     args = ap.parse_args(argv)
+    fit = [k for k in args.kinds.split(",") if k in ("curve", "surface")]
+    kept = {"curve": CAL.CURVE_MODEL, "surface": CAL.SURFACE_MODEL}
     # features do not depend on the model: collect with the table switched off
     CAL.CURVE_MODEL = CAL.SURFACE_MODEL = None
-    kinds = ["curve", "surface"]
+    kinds = list(fit)
     data = {}
     if args.cache and args.cache.exists():
         z = np.load(args.cache, allow_pickle=False)
-        data = {k: tuple(z[f"{k}_{i}"] for i in range(4)) for k in ("curve", "surface")}
-        kinds = [k for k in args.collect.split(",") if k in kinds]
+        data = {k: tuple(z[f"{k}_{i}"] for i in range(4)) for k in ("curve", "surface")
+                if f"{k}_0" in z}
+        kinds = [k for k in fit if k in args.collect.split(",") or k not in data]
     if kinds:
         data.update({k: v for k, v in collect(args.n, args.seed, kinds).items()
                      if k in kinds})
         if args.cache:
             np.savez(args.cache, **{f"{k}_{i}": v[i] for k, v in data.items()
                                     for i in range(4)})
-    models = {}
+    models = {k: v for k, v in kept.items() if k not in fit}
     for kind, names in (("curve", CAL.CURVE_FEATURES), ("surface", CAL.SURFACE_FEATURES)):
+        if kind not in fit:
+            continue
         F, y, g, other = data[kind]
         if F.size == 0:
             continue
+        if F.shape[1] != len(names):
+            raise SystemExit(f"{args.cache}: {kind} features have {F.shape[1]} columns, "
+                             f"{len(names)} expected; collect them again (--collect "
+                             f"{kind})")
         y = y <= 1.0  # absolute errors (samples) -> within 1 sample
         other = other.astype(bool)
         split = list(names).index("old_doubt")
@@ -369,21 +402,19 @@ def main(argv=None) -> int:
         model["threshold"] = max(t, args.min_threshold)
         model["groups_left_out"] = left_out
         model["features"] = list(names)
+        # probability bucket -> share within 1 sample of the tuning points: what the
+        # confidence means (python -m horizon calibration prints it)
+        conf = prob
+        if model.get("keep_old"):  # as horizon.surface reports it
+            conf = np.where(F[:, split] > 0.5, np.minimum(prob, model["old_cap"]), prob)
+        model["table"] = CAL.bucket_table(conf, y)
         models[kind] = model
         report(kind, prob, y, g, other, model["threshold"], left_out)
         for k, m in enumerate(model["models"]):
             print(f"weights ({'past' if k else 'before'} the old doubt): " + ", ".join(
                 f"{n} {w:+.2f}" for n, w in zip(names, m["weights"], strict=True)))
     if not args.no_write:
-        head = ('"""Calibration tables of :mod:`horizon.calibration`: written by '
-                "benchmarks/fit_calibration.py\n(fitted on horizon.synthetic and "
-                'benchmarks/faults_dev.py only; do not edit by hand)."""\n')
-        lines = [head]
-        for kind in ("curve", "surface"):
-            lines.append(f"{kind.upper()}_MODEL = " + pprint.pformat(
-                _rounded(models.get(kind)), width=88, compact=True, sort_dicts=False)
-                + "\n")
-        TABLE.write_text("\n".join(lines))
+        write_table(models, TABLE)
         print(f"\nwrote {TABLE}")
     return 0
 

@@ -65,6 +65,7 @@ __all__ = [
     "Track",
     "__version__",
     "attributes",
+    "calibration_table",
     "io",
     "isochrons",
     "metrics",
@@ -91,6 +92,7 @@ _LAZY = {
     "Surfaces": "horizon.multi",
     "attributes": "horizon.surface_attributes",
     "isochrons": "horizon.surface_attributes",
+    "calibration_table": "horizon.calibration",
 }
 _SUBMODULES = {"io", "synthetic", "metrics", "reference", "distributed", "log", "plot",
                "multi", "guide"}

@@ -16,14 +16,19 @@ for those it flags; for surfaces the older rule's points stay doubtful (``keep_o
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from . import _names
+from .errors import ParameterError
 
 #: names of the per-point features of a curve, in the order of the model's weights
 CURVE_FEATURES = ("tall", "tall_rel", "run_rel", "similarity", "anchor", "noise",
                   "old_doubt", "jumps_passed", "margin_passed", "near_flag", "flagged",
-                  "weak_polarity", "seed_distance", "step_passed", "step_near")
+                  "weak_polarity", "seed_distance", "step_passed", "step_near",
+                  "cross_near", "cross_margin", "warp_margin", "warp_agree", "warp_seen",
+                  "cross_candidates", "cross_global", "cross_credible")
 #: names of the per-point features of a surface, in the order of the model's weights
 SURFACE_FEATURES = ("similarity", "agreement", "conf_rel", "local_min", "noise",
                     "old_doubt", "near_flag", "flagged", "roughness", "seed_distance",
@@ -73,6 +78,70 @@ def probability(features: np.ndarray, model: dict) -> np.ndarray:
         take_rows(x2, sel, rows)
         out2[sel] = _logistic(rows, m, inplace=True)
     return out
+
+
+#: Confidence buckets of the calibration table (:func:`bucket_table`)
+BUCKETS = (0.0, 0.5, 0.8, 0.9, 0.95, 0.98, 1.0)
+
+
+def bucket_table(confidence, right, edges=BUCKETS) -> list:
+    """The calibration table of points with a known truth: per confidence bucket
+    ``[lo, hi)`` (the last one closed) that holds points, ``[lo, hi, points, share of
+    them right]``.
+
+    Parameters
+    ----------
+    confidence : array_like (n,)
+        Per-point confidence (probability, 0..1).
+    right : array_like of bool (n,)
+        Whether each point is right (within 1 sample of the truth).
+    edges : sequence of float
+        Bucket edges, increasing.
+
+    Returns
+    -------
+    list of [float, float, int, float]
+    """
+    c = np.asarray(confidence, float).ravel()
+    r = np.asarray(right, bool).ravel()
+    if c.shape != r.shape:
+        raise ParameterError(f"bucket_table: confidence has {c.size} points and right "
+                             f"{r.size}; pass one value of each per point")
+    rows = []
+    for lo, hi in itertools.pairwise(edges):
+        m = (c >= lo) & ((c < hi) | (hi == edges[-1]))
+        if m.any():
+            rows.append([float(lo), float(hi), int(m.sum()), round(float(r[m].mean()), 4)])
+    return rows
+
+
+def calibration_table(kind: str = "curve") -> list:
+    """The calibration table stored with the fitted model of ``kind`` ("curve" or
+    "surface"): :func:`bucket_table` of the tuning points it was fitted on
+    (``benchmarks/fit_calibration.py``), ``[lo, hi, points, share within 1 sample]``
+    per probability bucket; empty when the model or its table is missing.
+
+    Parameters
+    ----------
+    kind : {"curve", "surface"}
+
+    Returns
+    -------
+    list of [float, float, int, float]
+    """
+    models = {"curve": CURVE_MODEL, "surface": SURFACE_MODEL}
+    if kind not in models:
+        raise ParameterError(f"calibration_table: kind {kind!r} is not one of 'curve', "
+                             f"'surface'")
+    m = models[kind]
+    return [list(r) for r in (m or {}).get("table", [])]
+
+
+def format_table(rows, title: str = "confidence") -> str:
+    """A markdown table of :func:`bucket_table` rows (``title``: the first column)."""
+    lines = [f"| {title} | points | share within 1 sample |", "|---|---|---|"]
+    lines += [f"| {lo:.2f}–{hi:.2f} | {int(k)} | {share:.3f} |" for lo, hi, k, share in rows]
+    return "\n".join(lines)
 
 
 def _distance_to(mask: np.ndarray, shape_nd: int = 1) -> np.ndarray:
@@ -135,6 +204,11 @@ def curve_features(conf, similarity, anchor, along, across, flags, t_seed: int,
         Points of the running mean of ``conf``.
     weak_polarity : bool
         The seed's polarity is not sure.
+
+    Notes
+    -----
+    The ``cross_*`` and ``warp_*`` features describe, per point, the crossing nearest
+    to it among those between the seed and the point (:func:`crossing_features`).
     """
     n = along.size
     c = np.nan_to_num(np.asarray(conf, float), nan=0.0)
@@ -177,7 +251,71 @@ def curve_features(conf, similarity, anchor, along, across, flags, t_seed: int,
         np.clip(marg, 0.0, 2.0), np.exp(-d / 5.0), other.astype(float),
         np.full(n, float(weak_polarity)),
         np.minimum(np.abs(along - t_seed) / 100.0, 3.0), np.minimum(passed_st, 5.0),
-        np.minimum(near_st, 5.0)], axis=-1)
+        np.minimum(near_st, 5.0), *crossing_features(along, t_seed, fault_jumps)],
+        axis=-1)
+
+
+#: Per-point features of the crossing nearest to each point among those it lies past
+#: (:func:`crossing_features`), where it lies past none: far from any crossing, sure
+_NO_CROSSING = (0.0, 2.0, 1.0, 1.0, 1.0, 0.0, 0.0, 1.0)
+
+
+def _jump_values(j) -> tuple:
+    """:data:`_NO_CROSSING`'s values for one crossing ``j`` (a Jump) but ``cross_near``:
+    its vote margin, the warping view's margin, whether the view's throw agrees with the
+    tall-window vote's within 1 sample (0.5: no view), whether there was a view, how
+    many candidate throws it has, whether the global step placed it (a far side the
+    solve re-checked), whether the gate found the break credible."""
+    info = getattr(j, "info", None) or {}
+    wm, wt, nt = info.get("warp_margin"), info.get("warp_throw"), info.get("ncc_throw")
+    seen = wm is not None
+    if seen and wt is not None and nt is not None:
+        agree = float(abs(float(wt) - float(nt)) <= 1.0)
+    else:
+        agree = 0.5
+    return (float(np.clip(j.margin, 0.0, 2.0)),
+            float(np.clip(wm, 0.0, 1.0)) if seen else 0.0, agree, float(seen),
+            float(min(len(getattr(j, "candidates", ())), 5)), float(info.get("source") == "global"),
+            float(bool(info.get("credible", info.get("source") == "global"))))
+
+
+def crossing_features(along, t_seed: int, fault_jumps) -> list:
+    """Per point, the features of the fault crossing nearest to it among those between
+    the seed and the point (the last one the curve crossed to reach it): ``cross_near``
+    exp(-distance / 10) (distance in traces from the crossing's middle, 0 past none)
+    and the values of :func:`_jump_values` (:data:`_NO_CROSSING` past none).
+
+    Parameters
+    ----------
+    along : ndarray of int (n,)
+        Traces of the points.
+    t_seed : int
+        Seed trace.
+    fault_jumps : list of horizon.faults.Jump
+        The crossings.
+
+    Returns
+    -------
+    list of ndarray (n,)
+        One array per feature, in the order of ``CURVE_FEATURES[-8:]``.
+    """
+    a = np.asarray(along, float)
+    n = a.size
+    out = [np.full(n, v) for v in _NO_CROSSING]
+    dist = np.full(n, np.inf)
+    for j in fault_jumps:
+        pos = float(j.position)
+        # the side of the seed the crossing is on, as the margin feature above reads it
+        beyond = (a > pos) if pos > t_seed else (a < pos)
+        dj = np.abs(a - pos)
+        take = beyond & (dj < dist)
+        if not take.any():
+            continue
+        dist[take] = dj[take]
+        for k, v in enumerate(_jump_values(j)):
+            out[k + 1][take] = v
+    out[0] = np.where(np.isfinite(dist), np.exp(-np.minimum(dist, 1e3) / 10.0), 0.0)
+    return out
 
 
 def _stack_last(arrays) -> np.ndarray:

@@ -1034,7 +1034,10 @@ def _decide(cx: _Cross, run: dict, d: int, ka: int) -> Jump | None:
         fl[kb: run["n_pts"] + 1] |= FLAG_SPLIT
     info = _jump_info(t_seed, d, ka0, plane, rmargin if rel is not None else None)
     if wv is not None:
-        info.update(warp_throw=float(wv.L1), warp_margin=float(wv.margin))
+        # the tall-window vote's own throw beside the warping view's: whether they
+        # agree is a feature of the calibrated confidence (horizon.calibration)
+        info.update(warp_throw=float(wv.L1), warp_margin=float(wv.margin),
+                    ncc_throw=float(L_ncc))
     return Jump(position=t_seed + d * 0.5 * (ka + kb), zone=(t_seed + d * ka, tb),
                 throw=throw, margin=margin, split=split,
                 candidates=(float(L1), float(L2)), retraced=retraced, direction=d,

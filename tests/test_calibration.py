@@ -123,3 +123,143 @@ def test_surface_confidence_is_a_probability_and_doubt_marks_the_low_ones():
     # the confidence says what the flags say: the doubtful points are less sure
     if doubt.any() and (~doubt & ~other).any():
         assert c[doubt].mean() < c[~doubt & ~other].mean()
+
+
+def _jump(position, margin, direction=1, **info):
+    from horizon.faults import Jump
+
+    return Jump(position=position, zone=(int(position), int(position) + 1), throw=8.0,
+                margin=margin, split=False, candidates=(8.0, -3.0), retraced=False,
+                direction=direction, info=info)
+
+
+def test_crossing_features_are_those_of_the_last_crossing_before_each_point():
+    along = np.arange(100)
+    t_seed = 50
+    jumps = [_jump(70.5, 0.4, warp_throw=8.0, warp_margin=0.3, ncc_throw=8.0,
+                   credible=True),
+             _jump(85.5, 2.5, warp_throw=5.0, warp_margin=0.6, ncc_throw=8.0,
+                   credible=True),
+             _jump(20.5, 0.1, direction=-1, credible=False)]
+    glob = _jump(30.5, 0.2, direction=-1, source="global")
+    glob.candidates = (4.0, 1.0, -6.0)
+    jumps.append(glob)
+    f = dict(zip(CAL.CURVE_FEATURES[-8:], CAL.crossing_features(along, t_seed, jumps),
+                 strict=True))
+    near, marg = f["cross_near"], f["cross_margin"]
+    # between the seed and the first crossings either side: no crossing
+    mid = (along > 30) & (along < 71)
+    assert (near[mid] == 0).all() and (marg[mid] == 2.0).all()
+    assert (f["warp_agree"][mid] == 1).all() and (f["cross_candidates"][mid] == 0).all()
+    # past the first forward crossing: its margin, its agreeing warping view
+    a = (along >= 71) & (along <= 85)
+    assert np.allclose(marg[a], 0.4) and np.allclose(f["warp_margin"][a], 0.3)
+    assert (f["warp_agree"][a] == 1).all() and (f["warp_seen"][a] == 1).all()
+    np.testing.assert_allclose(near[a], np.exp(-(along[a] - 70.5) / 10.0))
+    assert (f["cross_credible"][a] == 1).all() and (f["cross_global"][a] == 0).all()
+    # past the second: the nearer one, margin capped at 2, the views disagree by 3
+    b = along >= 86
+    assert np.allclose(marg[b], 2.0) and np.allclose(f["warp_margin"][b], 0.6)
+    assert (f["warp_agree"][b] == 0).all()
+    np.testing.assert_allclose(near[b], np.exp(-(along[b] - 85.5) / 10.0))
+    # backward: the global step's crossing (3 candidates) first, then the gate's
+    # non-credible one, which had no warping view
+    g = (along <= 30) & (along >= 21)
+    assert np.allclose(marg[g], 0.2) and (f["cross_global"][g] == 1).all()
+    assert (f["cross_candidates"][g] == 3).all() and (f["cross_credible"][g] == 1).all()
+    h = along <= 20
+    assert np.allclose(marg[h], 0.1) and (f["cross_credible"][h] == 0).all()
+    assert (f["warp_seen"][h] == 0).all() and (f["warp_agree"][h] == 0.5).all()
+    assert (f["warp_margin"][h] == 0).all() and (f["cross_candidates"][h] == 2).all()
+
+
+def test_a_traced_fault_crossing_carries_its_views_into_the_features():
+    sec = seismic_section(200, 240, noise=0.1, fault_throw=17.0, fault_trace=110,
+                          n_reflectors=4, seed=11)
+    da = sec.to_dataarray()
+    j0 = 40
+    c = horizon.trace_curve(da, {"xline": int(da.xline[j0]),
+                                 "twt": float(4.0 * sec.horizons[1, j0])})
+    jumps = [j for j in c.fault_jumps
+             if j.position > j0 and j.info.get("warp_margin") is not None]
+    assert jumps, "the warping view ran at the fault"
+    with_view = jumps[0]
+    # the tracer reports both views' throws
+    assert isinstance(with_view.info["ncc_throw"], float)
+    f = CAL.curve_features(c.confidence, c.similarity, c.anchor_similarity, c.along,
+                           c.across, c.flags, j0, np.zeros(c.along.size, bool),
+                           c.fault_jumps, 5, False)
+    ix = {k: i for i, k in enumerate(CAL.CURVE_FEATURES)}
+    # the first points past the crossing get its margin and its warping view
+    pos = with_view.position
+    nearest = [q.position for q in c.fault_jumps if q.position > j0]
+    past = (c.along > pos) & (c.along < min([q for q in nearest if q > pos],
+                                            default=np.inf))
+    assert past.any()
+    np.testing.assert_allclose(f[past, ix["cross_margin"]],
+                               np.clip(with_view.margin, 0, 2))
+    np.testing.assert_allclose(f[past, ix["warp_margin"]],
+                               min(with_view.info["warp_margin"], 1.0))
+    agree = abs(with_view.info["warp_throw"] - with_view.info["ncc_throw"]) <= 1
+    assert (f[past, ix["warp_agree"]] == float(agree)).all()
+    k = int(np.argmin(np.where(past, c.along, np.inf)))
+    assert f[k, ix["cross_near"]] == pytest.approx(np.exp(-(c.along[k] - pos) / 10))
+    # before it (between the seed and the crossing): no crossing
+    before = (c.along >= j0) & (c.along < pos)
+    assert (f[before, ix["cross_near"]] == 0).all()
+
+
+def test_bucket_table_counts_each_bucket():
+    conf = np.array([0.1, 0.6, 0.6, 0.85, 0.97, 0.99, 1.0, 0.98])
+    right = np.array([0, 1, 0, 1, 1, 1, 1, 0], bool)
+    rows = CAL.bucket_table(conf, right)
+    assert rows == [[0.0, 0.5, 1, 0.0], [0.5, 0.8, 2, 0.5], [0.8, 0.9, 1, 1.0],
+                    [0.95, 0.98, 1, 1.0], [0.98, 1.0, 3, 0.6667]]
+    assert "| 0.50–0.80 | 2 | 0.500 |" in CAL.format_table(rows).splitlines()
+    with pytest.raises(horizon.errors.ParameterError, match="one value of each"):
+        CAL.bucket_table(conf, right[:3])
+
+
+def _load(path):
+    """The written table module, loaded as horizon.calibration imports its own."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("_written_table", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_the_calibration_table_round_trips_through_the_written_file(tmp_path):
+    from benchmarks import fit_calibration as FC
+
+    rows = CAL.bucket_table(np.linspace(0, 1, 50), np.arange(50) % 3 > 0)
+    curve = {"split": 6, "models": [{"mean": [0.1234567891], "scale": [1.0],
+                                     "weights": [-0.5], "bias": 2.0}],
+             "threshold": 0.98, "features": ["tall"], "table": rows}
+    path = tmp_path / "_table.py"
+    FC.write_table({"curve": curve, "surface": None}, path)
+    ns = _load(path)
+    assert ns.SURFACE_MODEL is None
+    back = ns.CURVE_MODEL
+    assert back["table"] == rows and back["threshold"] == 0.98
+    assert back["models"][0]["mean"] == [0.123457]  # rounded to 6 digits
+    # and again: the written text is a fixed point
+    FC.write_table({"curve": back, "surface": None}, path)
+    assert _load(path).CURVE_MODEL == back
+    assert not list(tmp_path.glob("*.tmp"))
+
+
+def test_the_cli_prints_the_stored_calibration_table(capsys, monkeypatch):
+    from horizon.cli import main
+
+    rows = [[0.0, 0.5, 10, 0.3], [0.98, 1.0, 90, 0.995]]
+    monkeypatch.setattr(CAL, "CURVE_MODEL", {**CAL.CURVE_MODEL, "table": rows})
+    monkeypatch.setattr(CAL, "SURFACE_MODEL", {**CAL.SURFACE_MODEL, "table": []})
+    assert main(["calibration"]) == 0
+    out = capsys.readouterr().out
+    assert "| 0.98–1.00 | 90 | 0.995 |" in out and "(100)" in out
+    assert "surface: no calibration table stored" in out
+    assert CAL.calibration_table("curve") == rows
+    with pytest.raises(horizon.errors.ParameterError, match="not one of"):
+        CAL.calibration_table("volume")

@@ -27,6 +27,24 @@ from .options import (
 from .report import UsageError
 
 logger = logging.getLogger("horizon.cli")
+def cmd_calibration(args) -> int:
+    """Print the stored calibration table(s) of :mod:`horizon.calibration`."""
+    from .. import calibration as CAL
+
+    kinds = ("curve", "surface") if args.kind == "both" else (args.kind,)
+    for kind in kinds:
+        rows = CAL.calibration_table(kind)
+        model = CAL.CURVE_MODEL if kind == "curve" else CAL.SURFACE_MODEL
+        if not rows:
+            print(f"{kind}: no calibration table stored (refit with "
+                  f"benchmarks/fit_calibration.py)")
+            continue
+        print(f"{kind}: flagged doubt below confidence {float(model['threshold']):.3f}; "
+              f"tuning points ({sum(r[2] for r in rows)})")
+        print(CAL.format_table(rows))
+    return 0
+
+
 def cmd_info(args) -> int:
     from .. import io
 

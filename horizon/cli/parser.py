@@ -191,6 +191,15 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("pipeline", help="run a pipeline step from a TOML config (resumable; "
                    "'horizon pipeline --help')", add_help=False)
 
+    cal = sub.add_parser("calibration", parents=[common],
+                         help="print the calibration table of the per-point confidence",
+                         description="Confidence bucket -> share of the points within 1 "
+                         "sample of the truth, measured on the synthetic tuning data the "
+                         "calibration was fitted on (points below the model's threshold "
+                         "are flagged doubt).")
+    cal.add_argument("--kind", choices=("curve", "surface", "both"), default="both",
+                     help="which model (default both)")
+
     i = sub.add_parser("info", parents=[common], help="describe a SEG-Y, GeoTIFF or result file")
     i.add_argument("file", metavar="FILE")
     i.add_argument("--json", action="store_true", help="print JSON")

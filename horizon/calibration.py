@@ -28,7 +28,8 @@ CURVE_FEATURES = ("tall", "tall_rel", "run_rel", "similarity", "anchor", "noise"
                   "old_doubt", "jumps_passed", "margin_passed", "near_flag", "flagged",
                   "weak_polarity", "seed_distance", "step_passed", "step_near",
                   "cross_near", "cross_margin", "warp_margin", "warp_agree", "warp_seen",
-                  "cross_candidates", "cross_global", "cross_credible")
+                  "cross_candidates", "cross_global", "cross_credible", "breaks_left",
+                  "break_near")
 #: names of the per-point features of a surface, in the order of the model's weights
 SURFACE_FEATURES = ("similarity", "agreement", "conf_rel", "local_min", "noise",
                     "old_doubt", "near_flag", "flagged", "roughness", "seed_distance",
@@ -179,7 +180,7 @@ def _steps(along, across) -> np.ndarray:
 
 def curve_features(conf, similarity, anchor, along, across, flags, t_seed: int,
                    old_doubt, fault_jumps, smooth: int,
-                   weak_polarity: bool) -> np.ndarray:
+                   weak_polarity: bool, breaks=()) -> np.ndarray:
     """Per-point features of a curve (shape (n, len(CURVE_FEATURES))).
 
     Parameters
@@ -204,6 +205,11 @@ def curve_features(conf, similarity, anchor, along, across, flags, t_seed: int,
         Points of the running mean of ``conf``.
     weak_polarity : bool
         The seed's polarity is not sure.
+    breaks : sequence of int
+        Traces of the breaks the fault consensus looked at and left to the march
+        (``Curve.info["breaks_left"]``): ``breaks_left`` counts those between the seed
+        and each point (at most 3), ``break_near`` is exp(-distance / 10) to the
+        nearest of them (0 past none).
 
     Notes
     -----
@@ -251,8 +257,23 @@ def curve_features(conf, similarity, anchor, along, across, flags, t_seed: int,
         np.clip(marg, 0.0, 2.0), np.exp(-d / 5.0), other.astype(float),
         np.full(n, float(weak_polarity)),
         np.minimum(np.abs(along - t_seed) / 100.0, 3.0), np.minimum(passed_st, 5.0),
-        np.minimum(near_st, 5.0), *crossing_features(along, t_seed, fault_jumps)],
-        axis=-1)
+        np.minimum(near_st, 5.0), *crossing_features(along, t_seed, fault_jumps),
+        *_breaks_passed(along, t_seed, breaks)], axis=-1)
+
+
+def _breaks_passed(along, t_seed: int, breaks) -> tuple:
+    """``breaks_left`` and ``break_near`` of :func:`curve_features`."""
+    a = np.asarray(along, float)
+    count = np.zeros(a.size)
+    dist = np.full(a.size, np.inf)
+    for b in breaks:
+        b = float(b)
+        # a break at trace b lies between b - 1 and b (forward) or b and b + 1
+        beyond = (a >= b) if b > t_seed else (a <= b)
+        count += beyond
+        dist = np.where(beyond, np.minimum(dist, np.abs(a - b) + 0.5), dist)
+    near = np.where(np.isfinite(dist), np.exp(-np.minimum(dist, 1e3) / 10.0), 0.0)
+    return np.minimum(count, 3.0), near
 
 
 #: Per-point features of the crossing nearest to each point among those it lies past
@@ -297,7 +318,7 @@ def crossing_features(along, t_seed: int, fault_jumps) -> list:
     Returns
     -------
     list of ndarray (n,)
-        One array per feature, in the order of ``CURVE_FEATURES[-8:]``.
+        One array per feature, in the order of ``CURVE_FEATURES[15:23]``.
     """
     a = np.asarray(along, float)
     n = a.size

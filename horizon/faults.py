@@ -603,6 +603,10 @@ def _gated_decide(cx: _Cross, run: dict, ka: int, kb: int) -> Jump | None:
             run["flags"][kb: n + 1] |= FLAG_SPLIT
     if j is not None:
         j.info["credible"] = bool(gate is None or gate.credible)
+    elif kb <= n:
+        # a break the march passed and the consensus left as it is: the points past
+        # it carry that in their calibrated confidence (horizon.calibration)
+        run.setdefault("left_breaks", []).append(int(kb))
     if _RECORDS is not None:
         _note_crossing(cx, d, ka, kb, gate, asked, j)
     return j

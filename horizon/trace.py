@@ -499,6 +499,12 @@ def _finish_curve(curve, fault_jumps, runs, c: _Conditioned, s: _SeedRef, p: Tra
     if p.fault_consensus:
         from .faults import path_confidence
 
+        # the breaks the consensus left to the march (traces; a feature of the
+        # calibrated confidence)
+        curve.info["breaks_left"] = sorted(
+            int(c.t_seed + r["direction"] * k) for r in runs.values() if r is not None
+            for k in r.get("left_breaks", ()))
+
         if c.dip_half > 0:
             curve.confidence = _smoothed_confidence(c.data_sm, c.valid_u8, curve,
                                                     c.dip_half)
@@ -567,7 +573,8 @@ def _flag_doubt(curve, t_seed: int, p: TraceParams, everywhere: bool = False) ->
     feats = CAL.curve_features(curve.confidence, curve.similarity,
                                curve.anchor_similarity, curve.along, curve.across,
                                curve.flags, t_seed, old, curve.fault_jumps,
-                               p.segment_length + 1, everywhere)
+                               p.segment_length + 1, everywhere,
+                               breaks=curve.info.get("breaks_left", ()))
     if everywhere:
         new = curve.flags == 0
     elif model is None:

@@ -144,7 +144,7 @@ def test_crossing_features_are_those_of_the_last_crossing_before_each_point():
     glob = _jump(30.5, 0.2, direction=-1, source="global")
     glob.candidates = (4.0, 1.0, -6.0)
     jumps.append(glob)
-    f = dict(zip(CAL.CURVE_FEATURES[-8:], CAL.crossing_features(along, t_seed, jumps),
+    f = dict(zip(CAL.CURVE_FEATURES[15:23], CAL.crossing_features(along, t_seed, jumps),
                  strict=True))
     near, marg = f["cross_near"], f["cross_margin"]
     # between the seed and the first crossings either side: no crossing

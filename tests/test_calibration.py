@@ -173,6 +173,28 @@ def test_crossing_features_are_those_of_the_last_crossing_before_each_point():
     assert (f["warp_margin"][h] == 0).all() and (f["cross_candidates"][h] == 2).all()
 
 
+def test_points_past_a_break_left_to_the_march_count_it():
+    n, t_seed = 80, 40
+    along = np.arange(n)
+    f = CAL.curve_features(np.full(n, 0.7), np.full(n, 0.9), np.full(n, 0.9), along,
+                           100.0 + 0.1 * along, np.zeros(n, np.uint8), t_seed,
+                           np.zeros(n, bool), [], 5, False, breaks=[55, 60, 12])
+    ix = {k: i for i, k in enumerate(CAL.CURVE_FEATURES)}
+    cnt, near = f[:, ix["breaks_left"]], f[:, ix["break_near"]]
+    # forward: the break at trace 55 lies between 54 and 55
+    assert (cnt[13:55] == 0).all() and (near[13:55] == 0).all()
+    assert (cnt[55:60] == 1).all() and (cnt[60:] == 2).all()
+    assert near[55] == pytest.approx(np.exp(-0.05)) and near[60] == near[55]
+    assert near[59] == pytest.approx(np.exp(-0.45))
+    # backward: the break at 12 lies between 12 and 13
+    assert (cnt[:13] == 1).all() and near[12] == pytest.approx(np.exp(-0.05))
+    # no breaks: nothing
+    g = CAL.curve_features(np.full(n, 0.7), np.full(n, 0.9), np.full(n, 0.9), along,
+                           100.0 + 0.1 * along, np.zeros(n, np.uint8), t_seed,
+                           np.zeros(n, bool), [], 5, False)
+    assert not g[:, ix["breaks_left"]].any() and not g[:, ix["break_near"]].any()
+
+
 def test_a_traced_fault_crossing_carries_its_views_into_the_features():
     sec = seismic_section(200, 240, noise=0.1, fault_throw=17.0, fault_trace=110,
                           n_reflectors=4, seed=11)

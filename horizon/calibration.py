@@ -4,14 +4,20 @@ The confidence of a traced point is the probability that it lies within 1 sample
 true event, from a logistic model on a few per-point features (its tall-window match
 with the neighbouring traces, its match with the seed window, the jumps and doubtful
 stretches the march passed from the seed, the distance to the nearest flagged point, the
-noise level of the whole trace). The model's coefficients are the small tables
-:data:`CURVE_MODEL` and :data:`SURFACE_MODEL`, fitted by ``benchmarks/fit_calibration.py``
+noise level of the whole trace; for curves also the views of the last fault crossing
+between the seed and the point -- its vote margin, the dynamic-warping view's margin and
+whether its throw agrees with the tall-window vote's, the number of candidate throws,
+whether the global step placed it -- and the breaks the consensus left to the march).
+The model's coefficients are the small tables :data:`CURVE_MODEL` and :data:`SURFACE_MODEL`, fitted by ``benchmarks/fit_calibration.py``
 ONLY on the tuning source (``horizon.synthetic``, sparse and layered, and its faulted
 variants of ``benchmarks/faults_dev.py``); points whose probability is below the model's
 threshold get :data:`horizon._names.FLAG_DOUBT`. The model is two logistic regressions,
 one for the points the older rule (:func:`horizon.faults.doubt_flags`,
 :func:`horizon.globalsurf.flag_doubt`: past a jump or a weak stretch) passes and one
 for those it flags; for surfaces the older rule's points stay doubtful (``keep_old``).
+Each fitted model keeps its calibration table (:func:`calibration_table`: probability
+bucket -> share of the tuning points within 1 sample; ``horizon calibration`` prints
+it); :func:`bucket_table` computes one for points with a known truth.
 """
 
 from __future__ import annotations

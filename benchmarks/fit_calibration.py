@@ -151,9 +151,19 @@ def _volumes(n: int, rng):
             yield (f"vol{'f' if thr else ''}", v.data, v.horizons)
 
 
-def collect(n: int, seed: int, kinds=("curve", "surface")):
+#: Realistic dev sections per case: n // N_REALISTIC. Chosen by cross-validation on
+#: the tuning source alone (fit on the dev stream of --seed 0, evaluated on that of
+#: --seed 1, and the other way round; --n 16, 8 realistic realisations per case in the
+#: test stream): with n // 5 (3 per case) the unflagged points of 5 of the 26 test
+#: groups were within 1 sample less than 98 % of the time (realistic groups 0.981),
+#: with n // 2 (8) 2 of 26 (0.990); the unflagged share falls 0.556 -> 0.467
+N_REALISTIC = 2
+
+
+def collect(n: int, seed: int, kinds=("curve", "surface"), n_realistic: int | None = None):
     """Features, absolute errors (samples), groups and other flags of curve and surface
-    points."""
+    points; ``n_realistic`` realisations per realistic section case (default n // 2; see
+    :data:`N_REALISTIC`)."""
     import xarray as xr
 
     rng = np.random.default_rng([seed, 4242])
@@ -161,7 +171,9 @@ def collect(n: int, seed: int, kinds=("curve", "surface")):
     secs = ()
     if "curve" in kinds:
         secs = itertools.chain(((g, d, t, None) for g, d, t in _sections(n, rng)),
-                               _realistic_sections(max(1, n // 5), seed))
+                               _realistic_sections(max(1, n // N_REALISTIC)
+                                                   if n_realistic is None
+                                                   else n_realistic, seed))
     for group, data, truth, chosen in secs:
         da = xr.DataArray(np.asarray(data, np.float32), dims=("xline", "twt"),
                           coords={"xline": np.arange(data.shape[0]),
@@ -354,6 +366,8 @@ def main(argv=None) -> int:
     ap.add_argument("--collect", default="",
                     help="with an existing --cache: kinds (curve,surface) to collect "
                          "again, the others read from it")
+    ap.add_argument("--n-realistic", type=int, default=None,
+                    help="realisations per realistic dev section case (default n // 2)")
     ap.add_argument("--kinds", default="curve,surface",
                     help="models to fit (curve,surface); the others are written back "
                          "as the table holds them")
@@ -370,7 +384,8 @@ def main(argv=None) -> int:
                 if f"{k}_0" in z}
         kinds = [k for k in fit if k in args.collect.split(",") or k not in data]
     if kinds:
-        data.update({k: v for k, v in collect(args.n, args.seed, kinds).items()
+        data.update({k: v for k, v in collect(args.n, args.seed, kinds,
+                                             args.n_realistic).items()
                      if k in kinds})
         if args.cache:
             np.savez(args.cache, **{f"{k}_{i}": v[i] for k, v in data.items()

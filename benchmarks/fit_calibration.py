@@ -17,7 +17,7 @@ at least ``--target`` of the time. The coefficients are written to
 Usage::
 
     python benchmarks/fit_calibration.py [--n 16] [--kinds curve,surface]
-        [--cache /tmp/calib.npz] [--no-write]
+        [--cache /tmp/calib.npz] [--no-write] [--validate /tmp/calib_seed1.npz]
 
 ``--kinds curve`` refits the curve model only and writes the surface model back as the
 table holds it (and the other way round). Each model also keeps its calibration table
@@ -330,6 +330,22 @@ def _rounded(v):
     return round(v, 6) if isinstance(v, float) else v
 
 
+def _validate(kind: str, model: dict, path: Path, split: int) -> None:
+    """Report ``model`` on the points of another tuning stream (features file ``path``):
+    the calibration cross-validated within the tuning source."""
+    z = np.load(path, allow_pickle=False)
+    if f"{kind}_0" not in z:
+        print(f"\n{path}: no {kind} points to validate on")
+        return
+    F, err, g, other = (z[f"{kind}_{i}"] for i in range(4))
+    y, other = err <= 1.0, other.astype(bool)
+    prob = CAL.probability(F, model)
+    if model.get("keep_old"):
+        other = other | (F[:, split] > 0.5)
+    print(f"\nvalidation on {path}:")
+    report(kind, prob, y, g, other, model["threshold"])
+
+
 def table_text(models: dict) -> str:
     """The text of ``horizon/_calibration_table.py`` holding ``models`` ({"curve": ...,
     "surface": ...}, None where there is none), their floats rounded to 6 digits."""
@@ -368,6 +384,9 @@ def main(argv=None) -> int:
                          "again, the others read from it")
     ap.add_argument("--n-realistic", type=int, default=None,
                     help="realisations per realistic dev section case (default n // 2)")
+    ap.add_argument("--validate", type=Path,
+                    help="features file (.npz) of another tuning stream (e.g. --seed 1 "
+                         "--cache F --no-write): report the fitted models on it")
     ap.add_argument("--kinds", default="curve,surface",
                     help="models to fit (curve,surface); the others are written back "
                          "as the table holds them")
@@ -428,6 +447,8 @@ def main(argv=None) -> int:
         for k, m in enumerate(model["models"]):
             print(f"weights ({'past' if k else 'before'} the old doubt): " + ", ".join(
                 f"{n} {w:+.2f}" for n, w in zip(names, m["weights"], strict=True)))
+        if args.validate:
+            _validate(kind, model, args.validate, split)
     if not args.no_write:
         write_table(models, TABLE)
         print(f"\nwrote {TABLE}")

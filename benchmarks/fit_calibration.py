@@ -387,6 +387,9 @@ def main(argv=None) -> int:
     ap.add_argument("--validate", type=Path,
                     help="features file (.npz) of another tuning stream (e.g. --seed 1 "
                          "--cache F --no-write): report the fitted models on it")
+    ap.add_argument("--tables", default="",
+                    help="kinds not fitted whose stored calibration table is computed "
+                         "again with the model the table holds (coefficients unchanged)")
     ap.add_argument("--kinds", default="curve,surface",
                     help="models to fit (curve,surface); the others are written back "
                          "as the table holds them")
@@ -395,13 +398,14 @@ def main(argv=None) -> int:
     kept = {"curve": CAL.CURVE_MODEL, "surface": CAL.SURFACE_MODEL}
     # features do not depend on the model: collect with the table switched off
     CAL.CURVE_MODEL = CAL.SURFACE_MODEL = None
-    kinds = list(fit)
+    tables = [k for k in args.tables.split(",") if k in kept and k not in fit and kept[k]]
+    kinds = list(fit) + tables
     data = {}
     if args.cache and args.cache.exists():
         z = np.load(args.cache, allow_pickle=False)
         data = {k: tuple(z[f"{k}_{i}"] for i in range(4)) for k in ("curve", "surface")
                 if f"{k}_0" in z}
-        kinds = [k for k in fit if k in args.collect.split(",") or k not in data]
+        kinds = [k for k in fit + tables if k in args.collect.split(",") or k not in data]
     if kinds:
         data.update({k: v for k, v in collect(args.n, args.seed, kinds,
                                              args.n_realistic).items()
@@ -410,6 +414,17 @@ def main(argv=None) -> int:
             np.savez(args.cache, **{f"{k}_{i}": v[i] for k, v in data.items()
                                     for i in range(4)})
     models = {k: v for k, v in kept.items() if k not in fit}
+    for kind in tables:  # the kept model, unchanged but for its table
+        F, y, _g, _o = data[kind]
+        model = dict(kept[kind])
+        split = int(model["split"])
+        prob = CAL.probability(F, model)
+        if model.get("keep_old"):
+            prob = np.where(F[:, split] > 0.5, np.minimum(prob, model["old_cap"]), prob)
+        model["table"] = CAL.bucket_table(prob, y <= 1.0)
+        models[kind] = model
+        print(f"\n{kind}: model kept, its table on {len(y)} tuning points")
+        print(CAL.format_table(model["table"], "P bucket"))
     for kind, names in (("curve", CAL.CURVE_FEATURES), ("surface", CAL.SURFACE_FEATURES)):
         if kind not in fit:
             continue

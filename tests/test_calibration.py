@@ -285,3 +285,29 @@ def test_the_cli_prints_the_stored_calibration_table(capsys, monkeypatch):
     assert CAL.calibration_table("curve") == rows
     with pytest.raises(horizon.errors.ParameterError, match="not one of"):
         CAL.calibration_table("volume")
+
+
+def test_the_breaks_the_consensus_left_to_the_march_reach_the_features():
+    from horizon import faults
+
+    sec = seismic_section(200, 240, noise=0.4, fault_throw=17.0, fault_trace=110,
+                          n_reflectors=4, seed=5)
+    da = sec.to_dataarray()
+    j0 = 40
+    with faults.record() as recs:
+        c = horizon.trace_curve(da, {"xline": int(da.xline[j0]),
+                                     "twt": float(4.0 * sec.horizons[1, j0])})
+    left = c.info["breaks_left"]
+    assert left, "the consensus left a break to the march here"
+    # each is a break the consensus was asked about and answered with no jump
+    asked = {j0 + q["direction"] * q["kb"] for q in recs
+             if q["kind"] == "crossing" and q["jump"] is None}
+    assert set(left) <= asked
+    ix = {k: i for i, k in enumerate(CAL.CURVE_FEATURES)}
+    f = CAL.curve_features(c.confidence, c.similarity, c.anchor_similarity, c.along,
+                           c.across, c.flags, j0, np.zeros(c.along.size, bool),
+                           c.fault_jumps, 5, False, breaks=left)
+    b = min(x for x in left if x > j0)
+    cnt = f[:, ix["breaks_left"]]
+    assert (cnt[(c.along >= j0) & (c.along < b)] == 0).all()
+    assert (cnt[c.along >= b] >= 1).all()

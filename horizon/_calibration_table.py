@@ -64,4 +64,7 @@ SURFACE_MODEL = {'split': 5,
  'groups_left_out': [],
  'features': ['similarity', 'agreement', 'conf_rel', 'local_min', 'noise', 'old_doubt',
               'near_flag', 'flagged', 'roughness', 'seed_distance', 'step_cut',
-              'step_near']}
+              'step_near'],
+ 'table': [[0.0, 0.5, 37546, 0.2887], [0.5, 0.8, 11773, 0.6938],
+           [0.8, 0.9, 5812, 0.8057], [0.9, 0.95, 3780, 0.8828],
+           [0.95, 0.98, 7745, 0.9682], [0.98, 1.0, 30792, 0.999]]}

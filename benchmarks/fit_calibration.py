@@ -16,7 +16,13 @@ at least ``--target`` of the time. The coefficients are written to
 
 Usage::
 
-    python benchmarks/fit_calibration.py [--n 6] [--collect-only] [--cache /tmp/calib.npz]
+    python benchmarks/fit_calibration.py [--n 16] [--kinds curve,surface]
+        [--cache /tmp/calib.npz] [--no-write] [--validate /tmp/calib_seed1.npz]
+
+``--kinds curve`` refits the curve model only and writes the surface model back as the
+table holds it (and the other way round). Each model also keeps its calibration table
+(probability bucket -> share of the tuning points within 1 sample), which
+``python -m horizon calibration`` prints.
 """
 
 from __future__ import annotations
@@ -145,9 +151,19 @@ def _volumes(n: int, rng):
             yield (f"vol{'f' if thr else ''}", v.data, v.horizons)
 
 
-def collect(n: int, seed: int, kinds=("curve", "surface")):
+#: Realistic dev sections per case: n // N_REALISTIC. Chosen by cross-validation on
+#: the tuning source alone (fit on the dev stream of --seed 0, evaluated on that of
+#: --seed 1, and the other way round; --n 16, 8 realistic realisations per case in the
+#: test stream): with n // 5 (3 per case) the unflagged points of 5 of the 26 test
+#: groups were within 1 sample less than 98 % of the time (realistic groups 0.981),
+#: with n // 2 (8) 2 of 26 (0.990); the unflagged share falls 0.556 -> 0.467
+N_REALISTIC = 2
+
+
+def collect(n: int, seed: int, kinds=("curve", "surface"), n_realistic: int | None = None):
     """Features, absolute errors (samples), groups and other flags of curve and surface
-    points."""
+    points; ``n_realistic`` realisations per realistic section case (default n // 2; see
+    :data:`N_REALISTIC`)."""
     import xarray as xr
 
     rng = np.random.default_rng([seed, 4242])
@@ -155,7 +171,9 @@ def collect(n: int, seed: int, kinds=("curve", "surface")):
     secs = ()
     if "curve" in kinds:
         secs = itertools.chain(((g, d, t, None) for g, d, t in _sections(n, rng)),
-                               _realistic_sections(max(1, n // 5), seed))
+                               _realistic_sections(max(1, n // N_REALISTIC)
+                                                   if n_realistic is None
+                                                   else n_realistic, seed))
     for group, data, truth, chosen in secs:
         da = xr.DataArray(np.asarray(data, np.float32), dims=("xline", "twt"),
                           coords={"xline": np.arange(data.shape[0]),
@@ -301,13 +319,7 @@ def report(kind, prob, y, groups, other, t, left_out=()):
         u = m & ~other & (prob >= t)
         print(f"| {g} | {int(m.sum())} | {u.sum() / max(m.sum(), 1):.3f} | "
               f"{y[u].mean() if u.any() else float('nan'):.3f} | {y[m].mean():.3f} |")
-    edges = np.linspace(0, 1, 11)
-    print("| P bucket | points | share within 1 |")
-    print("|---|---|---|")
-    for lo, hi in itertools.pairwise(edges):
-        m = (prob >= lo) & ((prob < hi) | (hi == 1.0))
-        if m.any():
-            print(f"| {lo:.1f}–{hi:.1f} | {int(m.sum())} | {y[m].mean():.3f} |")
+    print(CAL.format_table(CAL.bucket_table(prob, y), "P bucket"))
 
 
 def _rounded(v):
@@ -316,6 +328,43 @@ def _rounded(v):
     if isinstance(v, list):
         return [_rounded(x) for x in v]
     return round(v, 6) if isinstance(v, float) else v
+
+
+def _validate(kind: str, model: dict, path: Path, split: int) -> None:
+    """Report ``model`` on the points of another tuning stream (features file ``path``):
+    the calibration cross-validated within the tuning source."""
+    z = np.load(path, allow_pickle=False)
+    if f"{kind}_0" not in z:
+        print(f"\n{path}: no {kind} points to validate on")
+        return
+    F, err, g, other = (z[f"{kind}_{i}"] for i in range(4))
+    y, other = err <= 1.0, other.astype(bool)
+    prob = CAL.probability(F, model)
+    if model.get("keep_old"):
+        other = other | (F[:, split] > 0.5)
+    print(f"\nvalidation on {path}:")
+    report(kind, prob, y, g, other, model["threshold"])
+
+
+def table_text(models: dict) -> str:
+    """The text of ``horizon/_calibration_table.py`` holding ``models`` ({"curve": ...,
+    "surface": ...}, None where there is none), their floats rounded to 6 digits."""
+    head = ('"""Calibration tables of :mod:`horizon.calibration`: written by '
+            "benchmarks/fit_calibration.py\n(fitted on horizon.synthetic and "
+            'benchmarks/faults_dev.py only; do not edit by hand)."""\n')
+    lines = [head]
+    for kind in ("curve", "surface"):
+        lines.append(f"{kind.upper()}_MODEL = " + pprint.pformat(
+            _rounded(models.get(kind)), width=88, compact=True, sort_dicts=False) + "\n")
+    return "\n".join(lines)
+
+
+def write_table(models: dict, path: Path) -> None:
+    """Write :func:`table_text` to ``path`` (a temporary file renamed over it: a
+    half-written table would break ``import horizon.calibration``)."""
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(table_text(models))
+    tmp.replace(path)
 
 
 def main(argv=None) -> int:
@@ -333,26 +382,59 @@ def main(argv=None) -> int:
     ap.add_argument("--collect", default="",
                     help="with an existing --cache: kinds (curve,surface) to collect "
                          "again, the others read from it")
+    ap.add_argument("--n-realistic", type=int, default=None,
+                    help="realisations per realistic dev section case (default n // 2)")
+    ap.add_argument("--validate", type=Path,
+                    help="features file (.npz) of another tuning stream (e.g. --seed 1 "
+                         "--cache F --no-write): report the fitted models on it")
+    ap.add_argument("--tables", default="",
+                    help="kinds not fitted whose stored calibration table is computed "
+                         "again with the model the table holds (coefficients unchanged)")
+    ap.add_argument("--kinds", default="curve,surface",
+                    help="models to fit (curve,surface); the others are written back "
+                         "as the table holds them")
     args = ap.parse_args(argv)
+    fit = [k for k in args.kinds.split(",") if k in ("curve", "surface")]
+    kept = {"curve": CAL.CURVE_MODEL, "surface": CAL.SURFACE_MODEL}
     # features do not depend on the model: collect with the table switched off
     CAL.CURVE_MODEL = CAL.SURFACE_MODEL = None
-    kinds = ["curve", "surface"]
+    tables = [k for k in args.tables.split(",") if k in kept and k not in fit and kept[k]]
+    kinds = list(fit) + tables
     data = {}
     if args.cache and args.cache.exists():
         z = np.load(args.cache, allow_pickle=False)
-        data = {k: tuple(z[f"{k}_{i}"] for i in range(4)) for k in ("curve", "surface")}
-        kinds = [k for k in args.collect.split(",") if k in kinds]
+        data = {k: tuple(z[f"{k}_{i}"] for i in range(4)) for k in ("curve", "surface")
+                if f"{k}_0" in z}
+        kinds = [k for k in fit + tables if k in args.collect.split(",") or k not in data]
     if kinds:
-        data.update({k: v for k, v in collect(args.n, args.seed, kinds).items()
+        data.update({k: v for k, v in collect(args.n, args.seed, kinds,
+                                             args.n_realistic).items()
                      if k in kinds})
         if args.cache:
             np.savez(args.cache, **{f"{k}_{i}": v[i] for k, v in data.items()
                                     for i in range(4)})
-    models = {}
+    models = {k: v for k, v in kept.items() if k not in fit}
+    for kind in tables:  # the kept model, unchanged but for its table
+        F, y, _g, _o = data[kind]
+        model = dict(kept[kind])
+        split = int(model["split"])
+        prob = CAL.probability(F, model)
+        if model.get("keep_old"):
+            prob = np.where(F[:, split] > 0.5, np.minimum(prob, model["old_cap"]), prob)
+        model["table"] = CAL.bucket_table(prob, y <= 1.0)
+        models[kind] = model
+        print(f"\n{kind}: model kept, its table on {len(y)} tuning points")
+        print(CAL.format_table(model["table"], "P bucket"))
     for kind, names in (("curve", CAL.CURVE_FEATURES), ("surface", CAL.SURFACE_FEATURES)):
+        if kind not in fit:
+            continue
         F, y, g, other = data[kind]
         if F.size == 0:
             continue
+        if F.shape[1] != len(names):
+            raise SystemExit(f"{args.cache}: {kind} features have {F.shape[1]} columns, "
+                             f"{len(names)} expected; collect them again (--collect "
+                             f"{kind})")
         y = y <= 1.0  # absolute errors (samples) -> within 1 sample
         other = other.astype(bool)
         split = list(names).index("old_doubt")
@@ -369,21 +451,21 @@ def main(argv=None) -> int:
         model["threshold"] = max(t, args.min_threshold)
         model["groups_left_out"] = left_out
         model["features"] = list(names)
+        # probability bucket -> share within 1 sample of the tuning points: what the
+        # confidence means (python -m horizon calibration prints it)
+        conf = prob
+        if model.get("keep_old"):  # as horizon.surface reports it
+            conf = np.where(F[:, split] > 0.5, np.minimum(prob, model["old_cap"]), prob)
+        model["table"] = CAL.bucket_table(conf, y)
         models[kind] = model
         report(kind, prob, y, g, other, model["threshold"], left_out)
         for k, m in enumerate(model["models"]):
             print(f"weights ({'past' if k else 'before'} the old doubt): " + ", ".join(
                 f"{n} {w:+.2f}" for n, w in zip(names, m["weights"], strict=True)))
+        if args.validate:
+            _validate(kind, model, args.validate, split)
     if not args.no_write:
-        head = ('"""Calibration tables of :mod:`horizon.calibration`: written by '
-                "benchmarks/fit_calibration.py\n(fitted on horizon.synthetic and "
-                'benchmarks/faults_dev.py only; do not edit by hand)."""\n')
-        lines = [head]
-        for kind in ("curve", "surface"):
-            lines.append(f"{kind.upper()}_MODEL = " + pprint.pformat(
-                _rounded(models.get(kind)), width=88, compact=True, sort_dicts=False)
-                + "\n")
-        TABLE.write_text("\n".join(lines))
+        write_table(models, TABLE)
         print(f"\nwrote {TABLE}")
     return 0
 

@@ -603,6 +603,10 @@ def _gated_decide(cx: _Cross, run: dict, ka: int, kb: int) -> Jump | None:
             run["flags"][kb: n + 1] |= FLAG_SPLIT
     if j is not None:
         j.info["credible"] = bool(gate is None or gate.credible)
+    elif kb <= n:
+        # a break the march passed and the consensus left as it is: the points past
+        # it carry that in their calibrated confidence (horizon.calibration)
+        run.setdefault("left_breaks", []).append(int(kb))
     if _RECORDS is not None:
         _note_crossing(cx, d, ka, kb, gate, asked, j)
     return j
@@ -1034,7 +1038,10 @@ def _decide(cx: _Cross, run: dict, d: int, ka: int) -> Jump | None:
         fl[kb: run["n_pts"] + 1] |= FLAG_SPLIT
     info = _jump_info(t_seed, d, ka0, plane, rmargin if rel is not None else None)
     if wv is not None:
-        info.update(warp_throw=float(wv.L1), warp_margin=float(wv.margin))
+        # the tall-window vote's own throw beside the warping view's: whether they
+        # agree is a feature of the calibrated confidence (horizon.calibration)
+        info.update(warp_throw=float(wv.L1), warp_margin=float(wv.margin),
+                    ncc_throw=float(L_ncc))
     return Jump(position=t_seed + d * 0.5 * (ka + kb), zone=(t_seed + d * ka, tb),
                 throw=throw, margin=margin, split=split,
                 candidates=(float(L1), float(L2)), retraced=retraced, direction=d,

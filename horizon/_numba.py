@@ -237,6 +237,14 @@ jit_internal_literal = _jit_internal
 #: Decorator for small helpers inlined into kernels.
 jit_inline = numba.njit(**_OPTS, inline="always")
 
+_jit_exact = numba.njit(**{**_OPTS, "fastmath": False})
+
+
+def jit_exact(func):
+    """Decorator for serial kernels that replace NumPy expressions and must round as
+    NumPy does (no fast-math: a division stays a division, no multiply-add is fused)."""
+    return _by_type(_jit_exact(func))
+
 
 def jit_parallel(func):
     """Decorator for kernels with a ``numba.prange`` outer loop."""

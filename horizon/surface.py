@@ -223,40 +223,26 @@ def _trace_order(ctx, src, valid, allowed, i0, j0, s0, axis: int, workers: int,
 # merging and filling
 # ----------------------------------------------------------------------------------
 def _merge(za, qa, fa, zb, qb, fb, period, agree_fraction):
-    tol = agree_fraction * period
-    ha, hb = np.isfinite(za), np.isfinite(zb)
-    both = ha & hb
-    dz = np.where(both, np.abs(za - zb), np.nan)
-    agree = both & (dz <= tol)
-    disagree = both & ~agree
-    z = np.full(za.shape, np.nan)
-    q = np.full(za.shape, np.nan)
-    f = np.zeros(za.shape, np.uint8)
-    qa0 = np.nan_to_num(qa, nan=-1.0)
-    qb0 = np.nan_to_num(qb, nan=-1.0)
-    z[agree] = 0.5 * (za[agree] + zb[agree])
-    q[agree] = 0.5 * (qa0[agree] + qb0[agree])
-    f[agree] = fa[agree] | fb[agree]
-    only_a = ha & ~hb
-    only_b = hb & ~ha
-    z[only_a], q[only_a], f[only_a] = za[only_a], qa[only_a], fa[only_a]
-    z[only_b], q[only_b], f[only_b] = zb[only_b], qb[only_b], fb[only_b]
-    pick_a = disagree & (qa0 >= qb0)
-    pick_b = disagree & ~pick_a
-    z[pick_a], q[pick_a] = za[pick_a], qa[pick_a]
-    z[pick_b], q[pick_b] = zb[pick_b], qb[pick_b]
-    f[disagree] = fa[disagree] | fb[disagree] | FLAG_DISAGREE
-    agreement = np.zeros(za.shape)
-    agreement[agree] = 1.0 - 0.5 * dz[agree] / max(tol, 1e-9)
-    agreement[only_a | only_b] = 0.6
-    agreement[disagree] = 0.25
-    return z, q, f, agreement, int(disagree.sum()), int(both.sum())
+    """Merge the two orders (:func:`horizon.kernels.surface.merge_orders`, one pass):
+    ``(z, q, f, agreement, disagreeing, compared)``."""
+    from .kernels import surface as KS
+
+    z = np.empty(za.shape)
+    q = np.empty(za.shape)
+    f = np.empty(za.shape, np.uint8)
+    agreement = np.empty(za.shape)
+    n_dis, n_both = KS.merge_orders(za, qa, fa, zb, qb, fb, float(agree_fraction * period),
+                                    FLAG_DISAGREE, z, q, f, agreement)
+    return z, q, f, agreement, int(n_dis), int(n_both)
 
 
 def _confidence(q, f, agreement):
-    c = np.clip(np.nan_to_num(q, nan=0.0), 0.0, 1.0) * agreement
-    c = np.where(f & (FLAG_JUMP | FLAG_SUSPECT), 0.5 * c, c)
-    return np.where(np.isfinite(q), c, 0.0)
+    """The uncalibrated confidence (:func:`horizon.kernels.surface.confidence_into`)."""
+    from .kernels import surface as KS
+
+    out = np.empty(q.shape)
+    KS.confidence_into(q, f, agreement, FLAG_JUMP | FLAG_SUSPECT, out)
+    return out
 
 
 def _calibrate(z, q, agreement, conf0, f0, f, conf, seed, n_doubt: int) -> int:

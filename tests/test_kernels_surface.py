@@ -208,3 +208,77 @@ def test_parallel_and_serial_twins_agree():
             got.append(o if r is None else r)
         for a, b in zip(*got, strict=True):
             np.testing.assert_array_equal(a, b)
+
+
+def _merge_numpy(za, qa, fa, zb, qb, fb, tol):
+    """The two orders' merge as NumPy spelt it before merge_orders (the reference)."""
+    ha, hb = np.isfinite(za), np.isfinite(zb)
+    both = ha & hb
+    dz = np.where(both, np.abs(za - zb), np.nan)
+    agree = both & (dz <= tol)
+    disagree = both & ~agree
+    z = np.full(za.shape, np.nan)
+    q = np.full(za.shape, np.nan)
+    f = np.zeros(za.shape, np.uint8)
+    qa0 = np.nan_to_num(qa, nan=-1.0)
+    qb0 = np.nan_to_num(qb, nan=-1.0)
+    z[agree] = 0.5 * (za[agree] + zb[agree])
+    q[agree] = 0.5 * (qa0[agree] + qb0[agree])
+    f[agree] = fa[agree] | fb[agree]
+    only_a = ha & ~hb
+    only_b = hb & ~ha
+    z[only_a], q[only_a], f[only_a] = za[only_a], qa[only_a], fa[only_a]
+    z[only_b], q[only_b], f[only_b] = zb[only_b], qb[only_b], fb[only_b]
+    pick_a = disagree & (qa0 >= qb0)
+    pick_b = disagree & ~pick_a
+    z[pick_a], q[pick_a] = za[pick_a], qa[pick_a]
+    z[pick_b], q[pick_b] = zb[pick_b], qb[pick_b]
+    f[disagree] = fa[disagree] | fb[disagree] | S.FLAG_DISAGREE
+    agreement = np.zeros(za.shape)
+    agreement[agree] = 1.0 - 0.5 * dz[agree] / max(tol, 1e-9)
+    agreement[only_a | only_b] = 0.6
+    agreement[disagree] = 0.25
+    return z, q, f, agreement, int(disagree.sum()), int(both.sum())
+
+
+def _confidence_numpy(q, f, agreement):
+    c = np.clip(np.nan_to_num(q, nan=0.0), 0.0, 1.0) * agreement
+    c = np.where(f & (S.FLAG_JUMP | S.FLAG_SUSPECT), 0.5 * c, c)
+    return np.where(np.isfinite(q), c, 0.0)
+
+
+def _two_orders(rng, shape=(37, 29)):
+    za = 40.0 + rng.normal(scale=0.7, size=shape).cumsum(axis=1) / 3.0
+    zb = za + rng.normal(scale=0.4, size=shape)
+    zb[rng.random(shape) < 0.1] += 6.0  # disagreements
+    za[rng.random(shape) < 0.15] = np.nan
+    zb[rng.random(shape) < 0.15] = np.nan
+    qa = rng.uniform(-0.2, 1.0, shape)
+    qb = rng.uniform(-0.2, 1.0, shape)
+    qa[rng.random(shape) < 0.05] = np.nan  # the seed point's NaN quality
+    qb[rng.random(shape) < 0.05] = np.nan
+    qb[3, 4], qa[3, 4] = qa[3, 4], qa[3, 4]  # a tie
+    fa = rng.integers(0, 8, shape).astype(np.uint8)
+    fb = rng.integers(0, 8, shape).astype(np.uint8)
+    return za, qa, fa, zb, qb, fb
+
+
+@pytest.mark.parametrize("tol", [0.0, 0.8, 2.5])
+def test_merge_orders_equals_numpy(tol):
+    rng = np.random.default_rng(3)
+    args = _two_orders(rng)
+    want = _merge_numpy(*args, tol)
+    got = S._merge(*args, tol, 1.0)  # period tol, agree_fraction 1
+    for g, w in zip(got[:4], want[:4], strict=True):
+        assert g.dtype == w.dtype
+        np.testing.assert_array_equal(g, w)
+    assert got[4:] == want[4:]
+    assert want[4] > 0 and want[5] > want[4]  # some disagree, most compared agree
+
+
+def test_confidence_into_equals_numpy():
+    rng = np.random.default_rng(8)
+    z, q, f, agreement, _, _ = _merge_numpy(*_two_orders(rng), 0.8)
+    q[0, :3] = [1.7, -0.4, np.inf]  # clipped, clipped, not finite
+    np.testing.assert_array_equal(S._confidence(q, f, agreement),
+                                  _confidence_numpy(q, f, agreement))

@@ -38,7 +38,8 @@ from .curve import (
 from .levels import UNSET, count_fails, end_slope, mean_quality, next_stop, segment_room
 from .objective import prime_window0
 from .optimize import optimize_track
-from .state import curve_work, track_work
+from .state import CurveWork, curve_work, track_work
+from .views import borrow, keep_alive
 from .track import (
     motion_gate,
     store_track_segment,
@@ -66,6 +67,27 @@ TrackOut = namedtuple("TrackOut", [
 
 
 @jit_inline
+def _borrowed_work(w):
+    """``w`` with every array borrowed (:mod:`.views`): the march passes them into the
+    objective at every evaluation, and their reference counts cost more than the
+    evaluation."""
+    return CurveWork(borrow(w.V), borrow(w.dV), borrow(w.ys), borrow(w.gy), borrow(w.grad),
+                     borrow(w.snb), borrow(w.san), borrow(w.prom), borrow(w.coef),
+                     borrow(w.trial), borrow(w.saved), borrow(w.ref), borrow(w.nohl),
+                     borrow(w.nohc))
+
+
+@jit_inline
+def _borrowed_out(out):
+    """``out`` with every array borrowed (the caller owns them)."""
+    return CurveOut(borrow(out.pos), borrow(out.sim_nb), borrow(out.sim_an),
+                    borrow(out.flags), borrow(out.seg_start), borrow(out.seg_len),
+                    borrow(out.seg_y0), borrow(out.seg_jump), borrow(out.seg_coef),
+                    borrow(out.seg_loss), borrow(out.seg_iter), borrow(out.hist_loss),
+                    borrow(out.hist_coef))
+
+
+@jit_inline
 def _history(out, w, n_seg):
     """The history rows of segment ``n_seg`` (empty when not recording)."""
     if out.hist_loss.shape[0] > n_seg:
@@ -85,7 +107,13 @@ def march_curve(data, valid, seed_t, seed_y, direction, max_steps, init_slope, k
     curve across faint stretches. Coasted points are flagged suspect and bridged and
     count as failing segments for ``k.patience``.
     """
-    w = curve_work(k, ref0)
+    # every array of the march borrowed (no reference counting, the same numbers): the
+    # caller owns ``data``, ``valid`` and ``out``; ``w_own`` is kept to the end
+    w_own = curve_work(k, ref0)
+    w = _borrowed_work(w_own)
+    data = borrow(data)
+    valid = borrow(valid)
+    out = _borrowed_out(out)
     ev_sign = event_sign(k)
     e_level = -1.0  # running prominence of the event along the accepted points (unset)
     out.pos[0] = seed_y
@@ -147,6 +175,7 @@ def march_curve(data, valid, seed_t, seed_y, direction, max_steps, init_slope, k
         stop = next_stop(stop, fails, k.patience, keep)
         if stop != STOP_RUNNING:
             break
+    keep_alive(w_own)
     # failing segments at the end (threshold) are not kept
     if stop == STOP_THRESHOLD:
         return stop, good_pts, good_seg

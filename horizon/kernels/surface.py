@@ -26,7 +26,7 @@ import math
 import numpy as np
 from numba import prange
 
-from .._numba import jit, jit_inline, jit_parallel, jit_parallel_sized
+from .._numba import jit, jit_exact, jit_inline, jit_parallel, jit_parallel_sized
 from .curve import seed_window
 from .march import CurveOut, march_curve
 from .state import with_amp
@@ -292,3 +292,94 @@ def cubic_at(vol, z, out):
                     w = 0.0
                 val += w * float(vol[i, j, idx])
             out[i, j] = val
+
+
+@jit_exact
+def merge_orders(za, qa, fa, zb, qb, fb, tol, flag_disagree, z, q, f, agreement):
+    """The merge of the two tracing orders of :func:`horizon.surface._merge`, in one
+    pass into ``z``, ``q``, ``f``, ``agreement`` (all (n_il, n_xl); ``z``, ``q``,
+    ``agreement`` float64, ``f`` uint8). Returns ``(disagreeing, compared)`` points.
+
+    Where both orders traced a point and agree within ``tol`` (samples) the mean is
+    taken (``q``: the mean with a NaN quality as -1) and ``agreement`` is ``1 - 0.5
+    dz / max(tol, 1e-9)``; where only one did, its values (agreement 0.6); where they
+    disagree, the one of higher quality (NaN as -1; ties to ``a``), flagged
+    ``flag_disagree`` (agreement 0.25); elsewhere NaN, 0 and 0. Mirrors the NumPy
+    spelling in ``tests/test_surface_kernels.py`` bit for bit (no fast-math).
+    """
+    ni, nx = za.shape
+    den = max(tol, 1e-9)
+    n_dis = 0
+    n_both = 0
+    for i in range(ni):
+        for j in range(nx):
+            a = za[i, j]
+            b = zb[i, j]
+            ha = math.isfinite(a)
+            hb = math.isfinite(b)
+            if ha and hb:
+                n_both += 1
+                qa0 = _nan_to(qa[i, j], -1.0)
+                qb0 = _nan_to(qb[i, j], -1.0)
+                dz = abs(a - b)
+                if dz <= tol:
+                    z[i, j] = 0.5 * (a + b)
+                    q[i, j] = 0.5 * (qa0 + qb0)
+                    f[i, j] = fa[i, j] | fb[i, j]
+                    agreement[i, j] = 1.0 - 0.5 * dz / den
+                else:
+                    n_dis += 1
+                    if qa0 >= qb0:
+                        z[i, j] = a
+                        q[i, j] = qa[i, j]
+                    else:
+                        z[i, j] = b
+                        q[i, j] = qb[i, j]
+                    f[i, j] = fa[i, j] | fb[i, j] | flag_disagree
+                    agreement[i, j] = 0.25
+            elif ha:
+                z[i, j] = a
+                q[i, j] = qa[i, j]
+                f[i, j] = fa[i, j]
+                agreement[i, j] = 0.6
+            elif hb:
+                z[i, j] = b
+                q[i, j] = qb[i, j]
+                f[i, j] = fb[i, j]
+                agreement[i, j] = 0.6
+            else:
+                z[i, j] = np.nan
+                q[i, j] = np.nan
+                f[i, j] = 0
+                agreement[i, j] = 0.0
+    return n_dis, n_both
+
+
+@jit_inline
+def _nan_to(v, nan):
+    """``np.nan_to_num(v, nan=nan)`` of one float64 (infinities to the largest finite)."""
+    if math.isnan(v):
+        return nan
+    if v == np.inf:
+        return 1.7976931348623157e308
+    if v == -np.inf:
+        return -1.7976931348623157e308
+    return v
+
+
+@jit_exact
+def confidence_into(q, f, agreement, halve, out):
+    """``out`` = the uncalibrated confidence of :func:`horizon.surface._confidence`:
+    ``clip(q, 0, 1) * agreement`` (NaN ``q``: 0), halved where ``f & halve``, 0 where
+    ``q`` is not finite; all (n_il, n_xl). Bit for bit the NumPy spelling."""
+    ni, nx = q.shape
+    for i in range(ni):
+        for j in range(nx):
+            v = q[i, j]
+            if not math.isfinite(v):
+                out[i, j] = 0.0
+                continue
+            c = min(max(v, 0.0), 1.0) * agreement[i, j]
+            if f[i, j] & halve:
+                c = 0.5 * c
+            out[i, j] = c

@@ -269,11 +269,10 @@ def _calibrate(z, q, agreement, conf0, f0, f, conf, seed, n_doubt: int) -> int:
 
     old = ((f & FLAG_DOUBT) != 0) & ((f0 & FLAG_DOUBT) == 0)
     traced = np.isfinite(z)
-    feats = CAL.surface_features(z, q, agreement, conf0, f0, old, seed)
     model = CAL.SURFACE_MODEL
     if model is None or not traced.any():
         return n_doubt
-    prob = CAL.probability(feats, model)
+    prob = CAL.surface_probability(z, q, agreement, conf0, f0, old, seed, model)
     low = prob < float(model["threshold"])
     if model.get("keep_old", False):
         low |= old  # the model only adds doubt flags (see the table's fit)

@@ -75,6 +75,73 @@ def test_surface_features_cut_off_the_far_side_of_a_step():
     assert not cut[:18].any() and cut[21:].all()
 
 
+def _surface_features_ref(z, q, agreement, conf, flags, old_doubt, seed):
+    """The whole-surface NumPy / scipy spelling of CAL.surface_features."""
+    from scipy.ndimage import distance_transform_edt, label, median_filter, minimum_filter
+
+    def dist(mask):
+        return distance_transform_edt(~mask) if mask.any() else np.full(mask.shape, 1e3)
+
+    traced = np.isfinite(z)
+    c = np.where(traced, np.nan_to_num(conf, nan=0.0), 0.0)
+    med = max(float(np.median(c[traced])), 1e-3)
+    lmin = minimum_filter(np.where(traced, c, med), size=5, mode="nearest")
+    zf = np.where(traced, z, np.nanmedian(z))
+    rough = np.abs(zf - median_filter(zf.astype(float), size=5, mode="nearest"))
+    steps = np.zeros(z.shape, bool)
+    g = np.diff(zf, axis=0)
+    dev = np.abs(g - median_filter(g.astype(float), size=(5, 1), mode="nearest")) > 1.5
+    steps[:-1] |= dev
+    steps[1:] |= dev
+    g = np.diff(zf, axis=1)
+    dev = np.abs(g - median_filter(g.astype(float), size=(1, 5), mode="nearest")) > 1.5
+    steps[:, :-1] |= dev
+    steps[:, 1:] |= dev
+    steps &= traced
+    lab, _ = label(traced & ~steps)
+    cut = traced & (lab != lab[seed]) if lab[seed] else traced & steps
+    other = traced & ((flags.astype(np.uint16) & ~np.uint16(_names.FLAG_DOUBT)) != 0)
+    ii, jj = np.indices(z.shape)
+    ds = np.hypot(ii - seed[0], jj - seed[1])
+    return np.stack([
+        np.clip(np.nan_to_num(q, nan=0.0), -1.0, 1.0), agreement.astype(float),
+        np.clip(c / med, 0.0, 3.0), np.clip(lmin / med, 0.0, 3.0), np.full(z.shape, med),
+        old_doubt.astype(float), np.exp(-dist(other) / 5.0), other.astype(float),
+        np.minimum(rough, 5.0), np.minimum(ds / 100.0, 3.0), cut.astype(float),
+        np.exp(-dist(steps) / 5.0)], axis=-1)
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_surface_features_by_blocks_of_rows_equal_the_whole_surface(monkeypatch, dtype):
+    # blocks of 8 rows over 45 (the last one short), a step across block edges: the
+    # halo rows make every feature and the probability the same bit for bit
+    monkeypatch.setattr(CAL, "_BLOCK_ROWS", 8)
+    rng = np.random.default_rng(3)
+    ni, nx = 45, 23
+    z = np.cumsum(rng.normal(size=(ni, nx)), axis=1) + 40.0
+    z[15:] += 5.0
+    z[:, 17:] -= 4.0
+    z = z.astype(dtype)
+    z[rng.random(z.shape) < 0.08] = np.nan
+    q = rng.uniform(-1.2, 1.2, z.shape)
+    q[rng.random(z.shape) < 0.05] = np.nan
+    conf = rng.random(z.shape)
+    conf[rng.random(z.shape) < 0.05] = np.nan
+    flags = ((rng.random(z.shape) < 0.05) * _names.FLAG_JUMP).astype(np.uint8)
+    old = rng.random(z.shape) < 0.3
+    agree = rng.random(z.shape)
+    seed = (7, 11)
+    z[seed] = 40.0
+    got = CAL.surface_features(z, q, agree, conf, flags, old, seed)
+    want = _surface_features_ref(z, q, agree, conf, flags, old, seed)
+    np.testing.assert_array_equal(got, want)
+    nf = len(CAL.SURFACE_FEATURES)
+    model = _model(nf, CAL.SURFACE_FEATURES.index("old_doubt"))
+    np.testing.assert_array_equal(
+        CAL.surface_probability(z, q, agree, conf, flags, old, seed, model),
+        CAL.probability(want, model))
+
+
 def test_curve_doubt_flags_are_the_points_below_the_threshold():
     sec = seismic_section(160, 240, noise=0.3, fault_throw=17.0, fault_trace=100,
                           n_reflectors=4, seed=11)

@@ -271,6 +271,8 @@ def _calibrate(z, q, agreement, conf0, f0, f, conf, seed, n_doubt: int) -> int:
     traced = np.isfinite(z)
     model = CAL.SURFACE_MODEL
     if model is None or not traced.any():
+        # the features alone (benchmarks/fit_calibration.py records them to fit a model)
+        CAL.surface_features(z, q, agreement, conf0, f0, old, seed)
         return n_doubt
     prob = CAL.surface_probability(z, q, agreement, conf0, f0, old, seed, model)
     low = prob < float(model["threshold"])

@@ -222,14 +222,16 @@ def _trace_order(ctx, src, valid, allowed, i0, j0, s0, axis: int, workers: int,
 # ----------------------------------------------------------------------------------
 # merging and filling
 # ----------------------------------------------------------------------------------
-def _merge(za, qa, fa, zb, qb, fb, period, agree_fraction):
+def _merge(za, qa, fa, zb, qb, fb, period, agree_fraction, inplace: bool = False):
     """Merge the two orders (:func:`horizon.kernels.surface.merge_orders`, one pass):
-    ``(z, q, f, agreement, disagreeing, compared)``."""
+    ``(z, q, f, agreement, disagreeing, compared)``. ``inplace``: ``q`` and ``f`` are
+    written over ``qa`` and ``fa`` (each point reads its own inputs first; fresh memory
+    costs more here than the merge itself)."""
     from .kernels import surface as KS
 
     z = np.empty(za.shape)
-    q = np.empty(za.shape)
-    f = np.empty(za.shape, np.uint8)
+    q = qa if inplace else np.empty(za.shape)
+    f = fa if inplace else np.empty(za.shape, np.uint8)
     agreement = np.empty(za.shape)
     n_dis, n_both = KS.merge_orders(za, qa, fa, zb, qb, fb, float(agree_fraction * period),
                                     FLAG_DISAGREE, z, q, f, agreement)
@@ -721,8 +723,10 @@ def _march_merge(pv: _Prepared, sv: _Source, seed_ij, shape, run: _Run) -> _Marc
     if len(orders) == 2:
         za, qa, fa, _ = orders["iline"]
         zb, qb, fb, _ = orders["xline"]
+        # the orders' qualities and flags are not used after the merge (their picks are:
+        # ``info["orders"]``)
         z, q, f, agreement, n_dis, n_both = _merge(za, qa, fa, zb, qb, fb, period,
-                                                   agree_fraction)
+                                                   agree_fraction, inplace=True)
     else:
         za, qa, fa, _ = next(iter(orders.values()))
         z, q, f = za.copy(), qa.copy(), fa.copy()

@@ -274,11 +274,17 @@ def test_merge_orders_equals_numpy(tol):
         np.testing.assert_array_equal(g, w)
     assert got[4:] == want[4:]
     assert want[4] > 0 and want[5] > want[4]  # some disagree, most compared agree
+    # written over the first order's quality and flags: the same values
+    za, qa, fa, zb, qb, fb = (a.copy() for a in args)
+    got = S._merge(za, qa, fa, zb, qb, fb, tol, 1.0, inplace=True)
+    assert got[1] is qa and got[2] is fa
+    for g, w in zip(got[:4], want[:4], strict=True):
+        np.testing.assert_array_equal(g, w)
 
 
 def test_confidence_into_equals_numpy():
     rng = np.random.default_rng(8)
-    z, q, f, agreement, _, _ = _merge_numpy(*_two_orders(rng), 0.8)
+    _z, q, f, agreement, _, _ = _merge_numpy(*_two_orders(rng), 0.8)
     q[0, :3] = [1.7, -0.4, np.inf]  # clipped, clipped, not finite
     np.testing.assert_array_equal(S._confidence(q, f, agreement),
                                   _confidence_numpy(q, f, agreement))

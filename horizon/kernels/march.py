@@ -39,7 +39,6 @@ from .levels import UNSET, count_fails, end_slope, mean_quality, next_stop, segm
 from .objective import prime_window0
 from .optimize import optimize_track
 from .state import CurveWork, curve_work, track_work
-from .views import borrow, keep_alive
 from .track import (
     motion_gate,
     store_track_segment,
@@ -48,6 +47,7 @@ from .track import (
     track_scan,
     truncate_track,
 )
+from .views import borrow, keep_alive
 
 #: outputs of a curve march: per point ``pos`` (across position), ``sim_nb``,
 #: ``sim_an`` (neighbour, anchor similarity), ``flags``; per segment ``seg_start``
@@ -74,7 +74,7 @@ def _borrowed_work(w):
     return CurveWork(borrow(w.V), borrow(w.dV), borrow(w.ys), borrow(w.gy), borrow(w.grad),
                      borrow(w.snb), borrow(w.san), borrow(w.prom), borrow(w.coef),
                      borrow(w.trial), borrow(w.saved), borrow(w.ref), borrow(w.nohl),
-                     borrow(w.nohc))
+                     borrow(w.nohc), borrow(w.norms))
 
 
 @jit_inline

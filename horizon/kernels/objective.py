@@ -96,14 +96,26 @@ def window(data, t, y, W, omega, V, dV, s, want_d, want_sum):
 @jit
 def prime_window0(data, k, w, t, y):
     """Fill ``w.V[0]`` with the (demeaned) window at the segment's fixed start point:
-    every evaluation within one segment shares it."""
+    every evaluation within one segment shares it, and its squared norm and that of the
+    reference window (``w.norms``; the reference changes only between segments)."""
     nw = 2 * k.W + 1
-    mv, _md = window(data, t, y, k.W, k.omega, w.V, w.dV, 0, False, k.demean)
+    V = w.V
+    mv, _md = window(data, t, y, k.W, k.omega, V, w.dV, 0, False, k.demean)
     if k.demean:
         mv /= nw
-        V = w.V
         for j in range(nw):
             V[0, j] -= mv
+    # the same sums, in the same order, that every evaluation made before (once here)
+    vv = EPS_NORM
+    for j in range(nw):
+        vv += V[0, j] * V[0, j]
+    ref = w.ref
+    rr = 0.0
+    if k.anchor_w > 0.0:
+        for j in range(nw):
+            rr += ref[j] * ref[j]
+    w.norms[0] = vv
+    w.norms[1] = math.sqrt(rr + EPS_NORM)
 
 
 @jit_inline
@@ -246,13 +258,14 @@ def curve_eval(data, k, w, seg, coef, want_grad):
     # ``want_grad`` stays a literal: the evaluation compiles twice, with and without the
     # gradient (a runtime flag compiles once, 15 % less curve compile time, but moves
     # traces by up to 4e-5: the fused multiply-adds are placed differently)
-    return _curve_eval(data, k, w.V, w.dV, w.ys, w.gy, w.snb, w.san, w.ref, w.grad, seg,
-                       coef, want_grad)
+    return _curve_eval(data, k, w.V, w.dV, w.ys, w.gy, w.snb, w.san, w.ref, w.norms,
+                       w.grad, seg, coef, want_grad)
 
 
 @jit_internal_literal
-def _curve_eval(data, k, V, dV, ys, gy, snb, san, ref, grad, seg, coef, want_grad):
-    """:func:`curve_eval` on the work arrays it reads and fills."""
+def _curve_eval(data, k, V, dV, ys, gy, snb, san, ref, norms, grad, seg, coef, want_grad):
+    """:func:`curve_eval` on the work arrays it reads and fills (``norms``: see
+    :func:`prime_window0`)."""
     t0, direction, nlen, y0, jump = seg[0], seg[1], seg[2], seg[3], seg[4]
     ncoef = coef.shape[0]
     nw = 2 * k.W + 1
@@ -261,11 +274,7 @@ def _curve_eval(data, k, V, dV, ys, gy, snb, san, ref, grad, seg, coef, want_gra
     inv_n = 1.0 / nlen
     loss = 0.0
     use_anchor = anchor_w > 0.0
-    rr = 0.0
-    if use_anchor:
-        for j in range(nw):
-            rr += ref[j] * ref[j]
-    nr = math.sqrt(rr + EPS_NORM)
+    nr = norms[1]
     # per-window quantities: |v|^2, <v, dv>, reused by both pairs
     prev_vv = 0.0
     prev_vd = 0.0
@@ -283,10 +292,7 @@ def _curve_eval(data, k, V, dV, ys, gy, snb, san, ref, grad, seg, coef, want_gra
         ys[s] = y
         gy[s] = 0.0
         if s == 0:
-            vv = EPS_NORM
-            for j in range(nw):
-                vv += V[0, j] * V[0, j]
-            prev_vv = vv
+            prev_vv = norms[0]
             prev_vd = 0.0
             continue
         loss = _curve_window(data, k, V, dV, gy, t0 + direction * s, s, y, inv_n,

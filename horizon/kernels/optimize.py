@@ -15,6 +15,7 @@ import numpy as np
 from .._numba import jit, jit_inline, jit_internal
 from .codes import NEWTON_TRUST, OPT_ADAM, OPT_NEWTON, SCHED_COSINE, SCHED_EXPONENTIAL
 from .objective import curve_eval, track_eval
+from .views import borrow, keep_alive
 
 #: Adam / RMSprop constants ``(b1, 1 - b1, b2, 1 - b2, rho, 1 - rho)``. The curve and
 #: track optimisers were written with ``1 - b`` computed and as decimal literals, which
@@ -178,7 +179,9 @@ def _newton(data, k, w, seg, coef, hist_loss, hist_coef):
     H = np.zeros((ncoef, ncoef))
     Lc = np.zeros((ncoef, ncoef))
     g0 = np.zeros(ncoef)
-    trial = np.zeros(ncoef)
+    # borrowed (no reference counting at every evaluation of a trial; kept to the end)
+    trial_own = np.zeros(ncoef)
+    trial = borrow(trial_own)
     step = np.zeros(ncoef)
     z = np.zeros(ncoef)
     grad = w.grad
@@ -230,6 +233,7 @@ def _newton(data, k, w, seg, coef, hist_loss, hist_coef):
             break
     if not current:
         loss = curve_eval(data, k, w, seg, coef, True)
+    keep_alive(trial_own)
     return loss, it
 
 

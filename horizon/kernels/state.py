@@ -25,10 +25,12 @@ Knobs = namedtuple("Knobs", [
 
 #: buffers of one curve segment: windows ``V, dV`` (dt+1, 2W+1); per point ``ys, gy,
 #: snb, san, prom`` (dt+1,); ``grad, coef, trial, saved`` (N,); the reference ``ref``;
-#: empty history rows ``nohl`` (0,), ``nohc`` (0, N) for optimisations not recorded
+#: empty history rows ``nohl`` (0,), ``nohc`` (0, N) for optimisations not recorded;
+#: ``norms`` (2,): the squared norm of the start window ``V[0]`` and the norm of ``ref``,
+#: fixed within a segment (set by :func:`~horizon.kernels.objective.prime_window0`)
 CurveWork = namedtuple("CurveWork", [
     "V", "dV", "ys", "gy", "grad", "snb", "san", "prom", "coef", "trial", "saved", "ref",
-    "nohl", "nohc"])
+    "nohl", "nohc", "norms"])
 
 #: buffers of one track segment: patches ``V, DY, DX`` (dt+1, (2W+1)**2); per point
 #: ``ys, xs, gys, gxs, snb, san`` (dt+1,); coefficient buffers (N,); one patch ``va, dya,
@@ -79,7 +81,7 @@ def curve_work(k, ref0):
     return CurveWork(np.zeros((n, nw)), np.zeros((n, nw)), np.zeros(n), np.zeros(n),
                      np.zeros(k.ncoef), np.zeros(n), np.zeros(n), np.zeros(n),
                      np.zeros(k.ncoef), np.zeros(k.ncoef), np.zeros(k.ncoef), ref0.copy(),
-                     np.zeros(0), np.zeros((0, k.ncoef)))
+                     np.zeros(0), np.zeros((0, k.ncoef)), np.zeros(2))
 
 
 @jit_inline

@@ -201,9 +201,16 @@ def _trace_order(ctx, src, valid, allowed, i0, j0, s0, axis: int, workers: int,
     rib_t = i0 if axis == 0 else j0
     pos, qq, ff = _trace_sections(ctx, src, valid, allowed, axis, ts, rib_t, bpos[ts],
                                   workers, progress)
-    z = np.full((ni, nx), np.nan)
-    q = np.full((ni, nx), np.nan)
-    f = np.zeros((ni, nx), np.uint8)
+    every = len(ts) == (nx if axis == 0 else ni)  # a rib on every line (the common case)
+    if every and axis == 1 and qq.flags.writeable and ff.flags.writeable:
+        # rib k is inline k: the ribs are the order's arrays
+        qq[:, j0] = bq
+        ff[:, j0] |= bf
+        return pos, qq, ff, len(ts)
+    # fresh memory is slow to fault in: not filled where the ribs cover every line
+    z = np.empty((ni, nx)) if every else np.full((ni, nx), np.nan)
+    q = np.empty((ni, nx)) if every else np.full((ni, nx), np.nan)
+    f = np.empty((ni, nx), np.uint8) if every else np.zeros((ni, nx), np.uint8)
     if axis == 0:  # rib k is the crossline ts[k], over iline
         z[:, ts] = pos.T
         q[:, ts] = qq.T

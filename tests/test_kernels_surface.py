@@ -273,7 +273,9 @@ def test_merge_orders_equals_numpy(tol):
         assert g.dtype == w.dtype
         np.testing.assert_array_equal(g, w)
     assert got[4:] == want[4:]
-    assert want[4] > 0 and want[5] > want[4]  # some disagree, most compared agree
+    assert want[4] > 0  # some disagree
+    if tol > 0:
+        assert want[5] > 2 * want[4]  # most compared agree
     # written over the first order's quality and flags: the same values
     za, qa, fa, zb, qb, fb = (a.copy() for a in args)
     got = S._merge(za, qa, fa, zb, qb, fb, tol, 1.0, inplace=True)

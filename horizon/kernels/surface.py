@@ -63,7 +63,7 @@ def _read_section(data, scale, valid, allowed, axis, ln, sec, val):
 
 @jit_inline
 def _march_out(steps, ncoef, E):
-    """Fresh C-contiguous outputs of one march of ``steps`` steps (not recorded)."""
+    """C-contiguous outputs of marches of up to ``steps`` steps (not recorded)."""
     return CurveOut(np.full(steps + 1, np.nan), np.ones(steps + 1), np.ones(steps + 1),
                     np.zeros(steps + 1, np.uint8), np.zeros(steps, np.int64),
                     np.zeros(steps, np.int64), np.zeros(steps), np.zeros(steps, np.bool_),
@@ -72,9 +72,11 @@ def _march_out(steps, ncoef, E):
 
 
 @jit_inline
-def _trace_one(sec, val, t0, y0, max_length, k, qn, quality_w, pos_k, q_k, f_k):
+def _trace_one(sec, val, t0, y0, max_length, k, qn, quality_w, out, pos_k, q_k, f_k):
     """Trace one section from ``(t0, y0)``, forward then backward from the forward
-    run's first slope, into the rows ``pos_k``, ``q_k``, ``f_k``."""
+    run's first slope, into the rows ``pos_k``, ``q_k``, ``f_k``. ``out``: the march's
+    outputs for the longest run (:func:`_march_out`), reused by every run: a run writes
+    every point and segment it returns before they are read."""
     n = sec.shape[0]
     ref0 = np.empty(2 * k.W + 1)
     amp = seed_window(sec[t0], y0, k.W, k.omega, max(k.omega, 1), k.demean, ref0)
@@ -87,7 +89,6 @@ def _trace_one(sec, val, t0, y0, max_length, k, qn, quality_w, pos_k, q_k, f_k):
             steps = min(steps, max_length)
         if steps <= 0:
             continue
-        out = _march_out(steps, k.ncoef, k.E)
         _stop, m, n_seg = march_curve(sec, val, t0, y0, d, steps, init_slope, ka, ref0, out)
         if d > 0 and n_seg > 0:
             init_slope = -out.seg_coef[0, 0] / k.dt
@@ -138,6 +139,9 @@ def trace_sections(data, scale, valid, allowed, axis, lines, t_seeds, y_seeds, m
     n = n_il if axis == 0 else n_xl
     sec = np.empty((n, ns))
     val = np.empty((n, ns), np.uint8)
+    # one set of march outputs for every run (fresh ones per run were ~600 MB of zeroed
+    # memory over a 1,200^2 surface)
+    out = _march_out(max(n - 1, 0), k.ncoef, k.E)
     qn = 1.0 / (1.0 + quality_w)
     for kk in range(lines.shape[0]):
         t0 = t_seeds[kk]
@@ -150,8 +154,8 @@ def trace_sections(data, scale, valid, allowed, axis, lines, t_seeds, y_seeds, m
         ky = int(np.rint(y0))
         if ky < 0 or ky >= ns or val[t0, ky] == 0:
             continue
-        _trace_one(sec, val, t0, y0, max_length, k, qn, quality_w, out_pos[kk], out_q[kk],
-                   out_f[kk])
+        _trace_one(sec, val, t0, y0, max_length, k, qn, quality_w, out, out_pos[kk],
+                   out_q[kk], out_f[kk])
 
 
 @jit_parallel_sized(PARALLEL_MIN_SAMPLES)

@@ -20,7 +20,11 @@ from __future__ import annotations
 import numba
 from numba.core import types
 from numba.extending import intrinsic
-from numba.np.arrayobj import make_array, populate_array
+
+try:  # numba's array-struct helpers (0.59 .. 0.68 at least)
+    from numba.np.arrayobj import make_array, populate_array
+except ImportError:  # pragma: no cover - another numba: the plain arrays (slower, the same)
+    make_array = populate_array = None
 
 
 def _borrow(typingctx, arr):
@@ -55,6 +59,15 @@ if numba.config.DISABLE_JIT:  # plain Python (tests/test_kernels_nojit.py): noth
 
     def keep_alive(obj):
         """Nothing: Python keeps ``obj`` alive."""
+elif populate_array is None:
+    @numba.njit(inline="always")
+    def borrow(arr):
+        """``arr`` itself (reference counted as usual)."""
+        return arr
+
+    @numba.njit(inline="always")
+    def keep_alive(obj):
+        """Nothing."""
 else:
     borrow = intrinsic(_borrow)
     keep_alive = intrinsic(_keep_alive)

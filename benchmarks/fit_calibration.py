@@ -60,28 +60,6 @@ class _Recorder:
         setattr(CAL, self.name, self.fn)
 
 
-class _SurfaceRecorder(_Recorder):
-    """Keeps a surface's features: with a fitted model the surface's calibration calls
-    ``surface_probability``, which never stacks them, so that is wrapped too (the same
-    probability, from the recorded stack)."""
-
-    def __init__(self):
-        super().__init__("surface_features")
-        self.prob = CAL.surface_probability
-
-    def _prob(self, *a):
-        self.last = self.fn(*a[:-1])
-        return CAL.probability(self.last, a[-1])
-
-    def __enter__(self):
-        CAL.surface_probability = self._prob
-        return super().__enter__()
-
-    def __exit__(self, *exc):
-        CAL.surface_probability = self.prob
-        super().__exit__(*exc)
-
-
 def _sections(n: int, rng):
     """(group, data (n_traces, n_samples), truth (n_h, n_traces)) of the tuning sections."""
     from benchmarks.faults_dev import STEEP, faulted_section
@@ -232,7 +210,7 @@ def collect(n: int, seed: int, kinds=("curve", "surface")):
             if not ok.any():
                 continue
             i, j = (int(x) for x in np.argwhere(ok)[rng.integers(int(ok.sum()))])
-        with _SurfaceRecorder() as rec:
+        with _Recorder("surface_features") as rec:
             try:
                 s = horizon.trace_surface(v, {"iline": i, "xline": j,
                                               "twt": 4.0 * float(hz[i, j])}, workers=1)

@@ -210,98 +210,6 @@ def _median(x: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     return out
 
 
-#: rows of a surface whose features are computed at once (the 5 x 5 medians need a halo
-#: of 3 rows): a block's temporaries are reused memory, not ~30 fresh surface-sized ones
-_BLOCK_ROWS = 64
-
-
-class _SurfaceParts:
-    """What a surface's features need over the whole surface (the median level, the
-    fill value, the step labels, the distance transforms); the rest is computed per
-    block of rows by :meth:`block`."""
-
-    def __init__(self, z, q, agreement, conf, flags, old_doubt, seed):
-        from scipy.ndimage import label
-
-        self.z = np.asarray(z)  # its own dtype: the steps are differences of it
-        self.q = np.asarray(q)
-        self.agreement = np.asarray(agreement)
-        self.conf = np.asarray(conf)
-        self.old_doubt = np.asarray(old_doubt)
-        self.seed = seed
-        traced = np.isfinite(self.z)
-        self.traced = traced
-        anyt = bool(traced.any())
-        self.med = max(float(np.median(np.nan_to_num(self.conf[traced], nan=0.0)))
-                       if anyt else 0.0, 1e-3)
-        self.fill = np.nanmedian(self.z) if anyt else 0.0
-        # a step between neighbours (more than 1.5 samples off the local median step)
-        # the march crossed without a flag: the points it cuts off from the seed
-        steps = np.zeros(self.z.shape, bool)
-        for a, b in self._blocks():
-            steps[a:b] = self._steps(a, b)
-        steps &= traced
-        lab, _ = label(traced & ~steps)
-        self.cut = traced & (lab != lab[seed]) if lab[seed] else traced & steps
-        del lab
-        self.d_step = _distance_to(steps)
-        fl = np.asarray(flags).astype(np.uint16)
-        self.other = traced & ((fl & _OTHER) != 0)
-        self.d = _distance_to(self.other)
-
-    def _blocks(self):
-        n = self.z.shape[0]
-        return [(a, min(a + _BLOCK_ROWS, n)) for a in range(0, n, _BLOCK_ROWS)]
-
-    def _zf(self, lo, hi):
-        zb = self.z[lo:hi]
-        return np.where(np.isfinite(zb), zb, self.fill)
-
-    def _steps(self, a, b) -> np.ndarray:
-        """Rows ``a:b`` of the step mask (before ``& traced``): rows ``a - 3:b + 3`` of
-        the filled picks hold every difference and 5-row median those rows use."""
-        n, m = self.z.shape
-        lo, hi = max(a - 3, 0), min(b + 3, n)
-        zf = self._zf(lo, hi)
-        st = np.zeros((hi - lo, m), bool)
-        if n >= 2:  # differences between rows: g[k] between rows lo + k and lo + k + 1
-            g = np.diff(zf, axis=0)
-            dev = np.abs(g - _median(g, (5, 1))) > 1.5
-            st[:-1] |= dev
-            st[1:] |= dev
-        if m >= 2:  # differences along each row
-            g = np.diff(zf, axis=1)
-            dev = np.abs(g - _median(g, (1, 5))) > 1.5
-            st[:, :-1] |= dev
-            st[:, 1:] |= dev
-        return st[a - lo:b - lo]
-
-    def block(self, a, b, out) -> None:
-        """Rows ``a:b``'s features into ``out`` (shape (b - a, n_xl, F))."""
-        from scipy.ndimage import minimum_filter
-
-        n, m = self.z.shape
-        med = self.med
-        lo, hi = max(a - 2, 0), min(b + 2, n)
-        tr = self.traced[lo:hi]
-        c = np.where(tr, np.nan_to_num(self.conf[lo:hi], nan=0.0), 0.0)
-        lmin = minimum_filter(np.where(tr, c, med), size=5,
-                              mode="nearest")[a - lo:b - lo]
-        zf = self._zf(lo, hi)
-        rough = np.abs(zf - _median(zf, (5, 5)))[a - lo:b - lo]
-        c = c[a - lo:b - lo]
-        ii, jj = np.indices((b - a, m))
-        ds = np.hypot(ii + (a - self.seed[0]), jj - self.seed[1])
-        parts = (np.clip(np.nan_to_num(self.q[a:b], nan=0.0), -1.0, 1.0),
-                 np.asarray(self.agreement[a:b], float), np.clip(c / med, 0.0, 3.0),
-                 np.clip(lmin / med, 0.0, 3.0), med, np.asarray(self.old_doubt[a:b], float),
-                 np.exp(-self.d[a:b] / 5.0), self.other[a:b], np.minimum(rough, 5.0),
-                 np.minimum(ds / 100.0, 3.0), self.cut[a:b],
-                 np.exp(-self.d_step[a:b] / 5.0))
-        for k, p in enumerate(parts):
-            out[..., k] = p
-
-
 def surface_features(z, q, agreement, conf, flags, old_doubt, seed) -> np.ndarray:
     """Per-point features of a surface (shape (n_il, n_xl, len(SURFACE_FEATURES))).
 
@@ -319,49 +227,45 @@ def surface_features(z, q, agreement, conf, flags, old_doubt, seed) -> np.ndarra
     seed : (int, int)
         The seed's (iline, xline) index.
     """
-    sp = _SurfaceParts(z, q, agreement, conf, flags, old_doubt, seed)
-    out = np.empty(sp.z.shape + (len(SURFACE_FEATURES),))
-    for a, b in sp._blocks():
-        sp.block(a, b, out[a:b])
-    return out
+    from scipy.ndimage import minimum_filter
 
+    traced = np.isfinite(z)
+    c = np.where(traced, np.nan_to_num(conf, nan=0.0), 0.0)
+    med = max(float(np.median(c[traced])) if traced.any() else 0.0, 1e-3)
+    qq = np.clip(np.nan_to_num(q, nan=0.0), -1.0, 1.0)
+    lmin = minimum_filter(np.where(traced, c, med), size=5, mode="nearest")
+    zf = np.where(traced, z, np.nanmedian(z) if traced.any() else 0.0)
+    rough = np.abs(zf - _median(zf, (5, 5)))
+    # a step between neighbours (more than 1.5 samples off the local median step) the
+    # march crossed without a flag: the points it cuts off from the seed
+    from scipy.ndimage import label
 
-def surface_probability(z, q, agreement, conf, flags, old_doubt, seed,
-                        model: dict) -> np.ndarray:
-    """``probability(surface_features(...), model)`` (shape (n_il, n_xl)), the same
-    values, without the surface's feature stack: the features are computed per block
-    of rows and standardised straight into each side's rows. The logistic's matrix
-    product stays one call per side over all its rows (BLAS's gemv takes another
-    summation path for the last rows of a call: a product per block differs in the
-    last bit)."""
-    sp = _SurfaceParts(z, q, agreement, conf, flags, old_doubt, seed)
-    ni, nx = sp.z.shape
-    nf = len(SURFACE_FEATURES)
-    split = int(model["split"])
-    side = np.empty((ni, nx), bool)
-    # one side's rows: np.empty touches no memory until a row is written
-    rows = [np.empty((ni * nx, nf)) for _ in model["models"]]
-    fill = [0] * len(rows)
-    buf = np.empty((_BLOCK_ROWS, nx, nf))
-    for a, b in sp._blocks():
-        fb = buf[:b - a]
-        sp.block(a, b, fb)
-        fb2 = fb.reshape(-1, nf)
-        sb = fb2[:, split] > 0.5
-        side[a:b] = sb.reshape(b - a, nx)
-        for k, m in enumerate(model["models"]):
-            sel = sb == bool(k)
-            cnt = int(np.count_nonzero(sel))
-            dst = rows[k][fill[k]:fill[k] + cnt]
-            dst[...] = fb2[sel]
-            np.subtract(dst, np.asarray(m["mean"]), out=dst)  # as _logistic's inplace
-            dst /= np.asarray(m["scale"])
-            fill[k] += cnt
-    out = np.empty((ni, nx))
-    out2 = out.reshape(-1)
-    side2 = side.reshape(-1)
-    for k, m in enumerate(model["models"]):
-        u = rows[k][:fill[k]]
-        s = u @ np.asarray(m["weights"]) + float(m["bias"])
-        out2[side2 == bool(k)] = 1.0 / (1.0 + np.exp(-np.clip(s, -40.0, 40.0)))
-    return out
+    steps = np.zeros(z.shape, bool)
+    for ax in (0, 1):
+        if z.shape[ax] < 2:
+            continue
+        g = np.diff(zf, axis=ax)
+        size = [1, 1]
+        size[ax] = 5
+        dev = np.abs(g - _median(g, tuple(size))) > 1.5
+        sl_a = [slice(None)] * 2
+        sl_b = [slice(None)] * 2
+        sl_a[ax] = slice(None, -1)
+        sl_b[ax] = slice(1, None)
+        steps[tuple(sl_a)] |= dev
+        steps[tuple(sl_b)] |= dev
+    steps &= traced
+    lab, _ = label(traced & ~steps)
+    cut = traced & (lab != lab[seed]) if lab[seed] else traced & steps
+    d_step = _distance_to(steps)
+    fl = np.asarray(flags).astype(np.uint16)
+    other = traced & ((fl & _OTHER) != 0)
+    d = _distance_to(other)
+    ii, jj = np.indices(z.shape)
+    ds = np.hypot(ii - seed[0], jj - seed[1])
+    return _stack_last([
+        qq, np.asarray(agreement, float), np.clip(c / med, 0.0, 3.0),
+        np.clip(lmin / med, 0.0, 3.0), np.full(z.shape, med),
+        np.asarray(old_doubt, float), np.exp(-d / 5.0), other.astype(float),
+        np.minimum(rough, 5.0), np.minimum(ds / 100.0, 3.0), cut.astype(float),
+        np.exp(-d_step / 5.0)])

@@ -264,12 +264,11 @@ def _calibrate(z, q, agreement, conf0, f0, f, conf, seed, n_doubt: int) -> int:
 
     old = ((f & FLAG_DOUBT) != 0) & ((f0 & FLAG_DOUBT) == 0)
     traced = np.isfinite(z)
+    feats = CAL.surface_features(z, q, agreement, conf0, f0, old, seed)
     model = CAL.SURFACE_MODEL
     if model is None or not traced.any():
-        # the features alone (benchmarks/fit_calibration.py records them to fit a model)
-        CAL.surface_features(z, q, agreement, conf0, f0, old, seed)
         return n_doubt
-    prob = CAL.surface_probability(z, q, agreement, conf0, f0, old, seed, model)
+    prob = CAL.probability(feats, model)
     low = prob < float(model["threshold"])
     if model.get("keep_old", False):
         low |= old  # the model only adds doubt flags (see the table's fit)

@@ -26,7 +26,7 @@ import math
 import numpy as np
 from numba import prange
 
-from .._numba import jit, jit_inline, jit_parallel, jit_parallel_sized
+from .._numba import jit, jit_exact, jit_inline, jit_parallel, jit_parallel_sized
 from .curve import seed_window
 from .march import CurveOut, march_curve
 from .state import with_amp
@@ -63,7 +63,7 @@ def _read_section(data, scale, valid, allowed, axis, ln, sec, val):
 
 @jit_inline
 def _march_out(steps, ncoef, E):
-    """Fresh C-contiguous outputs of one march of ``steps`` steps (not recorded)."""
+    """C-contiguous outputs of marches of up to ``steps`` steps (not recorded)."""
     return CurveOut(np.full(steps + 1, np.nan), np.ones(steps + 1), np.ones(steps + 1),
                     np.zeros(steps + 1, np.uint8), np.zeros(steps, np.int64),
                     np.zeros(steps, np.int64), np.zeros(steps), np.zeros(steps, np.bool_),
@@ -72,9 +72,11 @@ def _march_out(steps, ncoef, E):
 
 
 @jit_inline
-def _trace_one(sec, val, t0, y0, max_length, k, qn, quality_w, pos_k, q_k, f_k):
+def _trace_one(sec, val, t0, y0, max_length, k, qn, quality_w, out, pos_k, q_k, f_k):
     """Trace one section from ``(t0, y0)``, forward then backward from the forward
-    run's first slope, into the rows ``pos_k``, ``q_k``, ``f_k``."""
+    run's first slope, into the rows ``pos_k``, ``q_k``, ``f_k``. ``out``: the march's
+    outputs for the longest run (:func:`_march_out`), reused by every run: a run writes
+    every point and segment it returns before they are read."""
     n = sec.shape[0]
     ref0 = np.empty(2 * k.W + 1)
     amp = seed_window(sec[t0], y0, k.W, k.omega, max(k.omega, 1), k.demean, ref0)
@@ -87,7 +89,6 @@ def _trace_one(sec, val, t0, y0, max_length, k, qn, quality_w, pos_k, q_k, f_k):
             steps = min(steps, max_length)
         if steps <= 0:
             continue
-        out = _march_out(steps, k.ncoef, k.E)
         _stop, m, n_seg = march_curve(sec, val, t0, y0, d, steps, init_slope, ka, ref0, out)
         if d > 0 and n_seg > 0:
             init_slope = -out.seg_coef[0, 0] / k.dt
@@ -138,6 +139,9 @@ def trace_sections(data, scale, valid, allowed, axis, lines, t_seeds, y_seeds, m
     n = n_il if axis == 0 else n_xl
     sec = np.empty((n, ns))
     val = np.empty((n, ns), np.uint8)
+    # one set of march outputs for every run (fresh ones per run were ~600 MB of zeroed
+    # memory over a 1,200^2 surface)
+    out = _march_out(max(n - 1, 0), k.ncoef, k.E)
     qn = 1.0 / (1.0 + quality_w)
     for kk in range(lines.shape[0]):
         t0 = t_seeds[kk]
@@ -150,8 +154,8 @@ def trace_sections(data, scale, valid, allowed, axis, lines, t_seeds, y_seeds, m
         ky = int(np.rint(y0))
         if ky < 0 or ky >= ns or val[t0, ky] == 0:
             continue
-        _trace_one(sec, val, t0, y0, max_length, k, qn, quality_w, out_pos[kk], out_q[kk],
-                   out_f[kk])
+        _trace_one(sec, val, t0, y0, max_length, k, qn, quality_w, out, out_pos[kk],
+                   out_q[kk], out_f[kk])
 
 
 @jit_parallel_sized(PARALLEL_MIN_SAMPLES)
@@ -292,3 +296,94 @@ def cubic_at(vol, z, out):
                     w = 0.0
                 val += w * float(vol[i, j, idx])
             out[i, j] = val
+
+
+@jit_exact
+def merge_orders(za, qa, fa, zb, qb, fb, tol, flag_disagree, z, q, f, agreement):
+    """The merge of the two tracing orders of :func:`horizon.surface._merge`, in one
+    pass into ``z``, ``q``, ``f``, ``agreement`` (all (n_il, n_xl); ``z``, ``q``,
+    ``agreement`` float64, ``f`` uint8). Returns ``(disagreeing, compared)`` points.
+
+    Where both orders traced a point and agree within ``tol`` (samples) the mean is
+    taken (``q``: the mean with a NaN quality as -1) and ``agreement`` is ``1 - 0.5
+    dz / max(tol, 1e-9)``; where only one did, its values (agreement 0.6); where they
+    disagree, the one of higher quality (NaN as -1; ties to ``a``), flagged
+    ``flag_disagree`` (agreement 0.25); elsewhere NaN, 0 and 0. Mirrors the NumPy
+    spelling in ``tests/test_surface_kernels.py`` bit for bit (no fast-math).
+    """
+    ni, nx = za.shape
+    den = max(tol, 1e-9)
+    n_dis = 0
+    n_both = 0
+    for i in range(ni):
+        for j in range(nx):
+            a = za[i, j]
+            b = zb[i, j]
+            ha = math.isfinite(a)
+            hb = math.isfinite(b)
+            if ha and hb:
+                n_both += 1
+                qa0 = _nan_to(qa[i, j], -1.0)
+                qb0 = _nan_to(qb[i, j], -1.0)
+                dz = abs(a - b)
+                if dz <= tol:
+                    z[i, j] = 0.5 * (a + b)
+                    q[i, j] = 0.5 * (qa0 + qb0)
+                    f[i, j] = fa[i, j] | fb[i, j]
+                    agreement[i, j] = 1.0 - 0.5 * dz / den
+                else:
+                    n_dis += 1
+                    if qa0 >= qb0:
+                        z[i, j] = a
+                        q[i, j] = qa[i, j]
+                    else:
+                        z[i, j] = b
+                        q[i, j] = qb[i, j]
+                    f[i, j] = fa[i, j] | fb[i, j] | flag_disagree
+                    agreement[i, j] = 0.25
+            elif ha:
+                z[i, j] = a
+                q[i, j] = qa[i, j]
+                f[i, j] = fa[i, j]
+                agreement[i, j] = 0.6
+            elif hb:
+                z[i, j] = b
+                q[i, j] = qb[i, j]
+                f[i, j] = fb[i, j]
+                agreement[i, j] = 0.6
+            else:
+                z[i, j] = np.nan
+                q[i, j] = np.nan
+                f[i, j] = 0
+                agreement[i, j] = 0.0
+    return n_dis, n_both
+
+
+@jit_inline
+def _nan_to(v, nan):
+    """``np.nan_to_num(v, nan=nan)`` of one float64 (infinities to the largest finite)."""
+    if math.isnan(v):
+        return nan
+    if v == np.inf:
+        return 1.7976931348623157e308
+    if v == -np.inf:
+        return -1.7976931348623157e308
+    return v
+
+
+@jit_exact
+def confidence_into(q, f, agreement, halve, out):
+    """``out`` = the uncalibrated confidence of :func:`horizon.surface._confidence`:
+    ``clip(q, 0, 1) * agreement`` (NaN ``q``: 0), halved where ``f & halve``, 0 where
+    ``q`` is not finite; all (n_il, n_xl). Bit for bit the NumPy spelling."""
+    ni, nx = q.shape
+    for i in range(ni):
+        for j in range(nx):
+            v = q[i, j]
+            if not math.isfinite(v):
+                out[i, j] = 0.0
+                continue
+            c = min(max(v, 0.0), 1.0) * agreement[i, j]
+            if f[i, j] & halve:
+                c = 0.5 * c
+            out[i, j] = c

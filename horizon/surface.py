@@ -682,9 +682,12 @@ def _prepare_source(arr, pv: _Prepared, p, seed_idx, _engine) -> _Source:
     i0n, j0n = i0 - ia, j0 - ja  # the seed in ``near``
 
     W = p.half_window
-    if p.event == "auto":  # the polarity of the seed sample decides
+    if p.event == "auto":  # the event stacked around the seed decides (the curves' rule)
+        from .tracing.seeds import auto_event, volume_polarity
+
         kk = min(max(round(s0), 0), ns - 1)
-        p = p.replace(event="peak" if near[i0n, j0n, kk] >= 0 else "trough")
+        p = p.replace(event=auto_event(float(near[i0n, j0n, kk]),
+                                       volume_polarity(near, i0n, j0n, s0)))
     s0 = _snap_event(near[i0n, j0n], s0, p)
     blk = (slice(max(i0n - 2, 0), i0n + 3), slice(max(j0n - 2, 0), j0n + 3),
            slice(max(k0 - 3 * W, 0), k0 + 3 * W + 1))

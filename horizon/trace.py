@@ -51,6 +51,11 @@ from .tracing.march import (  # noqa: F401 - re-exported: surface, track, multi 
     _snap_event,
     _snap_events,
 )
+from .tracing.seeds import (
+    POLARITY_STACK,  # noqa: F401 - benchmarks read it here
+    auto_event,
+)
+from .tracing.seeds import stacked_polarity as _stacked_polarity
 
 __all__ = ["trace_curve"]
 
@@ -428,7 +433,7 @@ def _seed_reference(c: _Conditioned, p: TraceParams):
         # along the reflector decides then (and the polarity is called weak: split evidence)
         vs = _stacked_polarity(c.data_sm, c.valid, c.t_seed, float(y_seed))
         flip = vs * float(v0) < 0
-        p = _replaced(p, event="peak" if (vs if flip else v0) >= 0 else "trough")
+        p = _replaced(p, event=auto_event(float(v0), vs))
         if c.dip_half > 0:
             weak_polarity = _weak_polarity(v0, c.data_plain, c.data_sm, c.valid, None,
                                            c.dip_half, c.band_index)
@@ -620,64 +625,6 @@ def _weak_polarity(v0: float, plain: np.ndarray, smoothed: np.ndarray, valid, ba
     resid = plain.reshape(-1)[index] - smoothed.reshape(-1)[index]
     sigma = float(np.std(resid)) / np.sqrt(max(n_eff - 1.0, 1.0))
     return abs(float(v0)) < 2.0 * sigma
-
-
-#: traces either side of the seed stacked along the local dip, and samples either side of
-#: the path searched for the stack's largest |value|, by :func:`_stacked_polarity`.
-#: Chosen on horizon.synthetic layered sections (160 x 251, seeds 0-7, 4 reflectors, a
-#: seed every 4th trace: 832 seeds): the polarity right at noise 0.5 / 0.2 for the seed
-#: sample alone 771 / 829; (half, reach) (3, 0) 795 / 830, (3, 1) 792 / 827, (3, 2)
-#: 750 / 815, (6, 0) 776 / 827, (6, 2) 750 / 814, (12, 0) 724 / 822 (a longer stack
-#: leaves the reflector where the dip is wrong; a reach picks the neighbouring lobe).
-#: Sparse reflectivity at 0.5: 832 / 832 for all.
-POLARITY_STACK = (3, 0)
-
-
-def _stacked_polarity(data, valid, t_seed: int, y_seed: float,
-                      half: int = POLARITY_STACK[0], reach: int = POLARITY_STACK[1]) -> float:
-    """The signed value that decides ``event="auto"``: the traces ``t_seed ± half`` of
-    ``data`` (n_along, n_across) are sampled along a path that follows the local dip
-    (:func:`horizon.structure.local_dip` of a patch around the seed) from
-    ``(t_seed, y_seed)``, averaged into one trace of offsets ``-reach..reach`` samples
-    around the path, and the value of largest magnitude is returned (0.0 where nothing
-    valid is there). The noise of one sample falls by about ``sqrt(2 half + 1)``, and the
-    search over ``±reach`` samples keeps the sign of the event the seed sits on when the
-    path is off by a sample or two."""
-    from .structure import local_dip
-
-    n, m = data.shape
-    span = 3 * half + reach + 8  # the dip is clipped to 3 samples per trace
-    t0, t1 = max(0, t_seed - half - 5), min(n, t_seed + half + 6)
-    j = round(y_seed)
-    j0, j1 = max(0, j - span), min(m, j + span + 1)
-    d = np.ascontiguousarray(data[t0:t1, j0:j1], dtype=np.float64)
-    v = np.ascontiguousarray(valid[t0:t1, j0:j1], dtype=bool)
-    dip = local_dip(np.where(v, d, 0.0), v)
-    grid = np.arange(j1 - j0, dtype=np.float64)
-    off = np.arange(-reach, reach + 1, dtype=np.float64)
-    offs = [float(o) for o in off]
-    last = j1 - j0 - 1
-    acc = np.zeros(off.size)
-    count = 0
-    for sgn in (1, -1):
-        y = y_seed - j0
-        for t in range(t_seed, t_seed + sgn * (half + 1), sgn):
-            if t < t0 or t >= t1:
-                break
-            if t != t_seed:  # step along the dip of the trace before
-                k = min(max(round(y), 0), last)
-                y += sgn * float(dip[t - sgn - t0, k])
-            if (t != t_seed or sgn == 1) and -0.5 <= y <= j1 - j0 - 0.5:
-                # the samples the offsets round to, all valid (scalars: a few of them)
-                row = v[t - t0]
-                ok = (y + offs[0] >= 0 and y + offs[-1] <= last
-                      and all(row[min(max(round(y + o), 0), last)] for o in offs))
-                if ok:
-                    acc += np.interp(y + off, grid, d[t - t0])
-                    count += 1
-    if count == 0:
-        return 0.0
-    return float(acc[np.argmax(np.abs(acc))]) / count
 
 
 def _weak_polarity_patch(data, valid, t_seed: int, y_seed: float, v0: float, W: int,

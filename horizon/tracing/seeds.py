@@ -281,3 +281,116 @@ def place_seed(arr, i0: int, j0: int, s0: float, p, seed_stack: int = SEED_STACK
     if mv[:2] == (i0, j0) and abs(mv[2] - s1) <= SEED_TOL:
         return None, None
     return mv, [int(mv[0] - i0), int(mv[1] - j0), round(float(mv[2] - s1), 3)]
+
+
+#: traces either side of the seed stacked along the local dip, and samples either side of
+#: the path searched for the stack's largest |value|, by :func:`stacked_polarity`.
+#: Chosen on horizon.synthetic layered sections (160 x 251, seeds 0-7, 4 reflectors, a
+#: seed every 4th trace: 832 seeds): the polarity right at noise 0.5 / 0.2 for the seed
+#: sample alone 771 / 829; (half, reach) (3, 0) 795 / 830, (3, 1) 792 / 827, (3, 2)
+#: 750 / 815, (6, 0) 776 / 827, (6, 2) 750 / 814, (12, 0) 724 / 822 (a longer stack
+#: leaves the reflector where the dip is wrong; a reach picks the neighbouring lobe).
+#: Sparse reflectivity at 0.5: 832 / 832 for all.
+POLARITY_STACK = (3, 0)
+
+
+def stacked_polarity(data, valid, t_seed: int, y_seed: float,
+                     half: int = POLARITY_STACK[0], reach: int = POLARITY_STACK[1]) -> float:
+    """The signed value that decides ``event="auto"``: the traces ``t_seed ± half`` of
+    ``data`` (n_along, n_across) are sampled along a path that follows the local dip
+    (:func:`horizon.structure.local_dip` of a patch around the seed) from
+    ``(t_seed, y_seed)``, averaged into one trace of offsets ``-reach..reach`` samples
+    around the path, and the value of largest magnitude is returned (0.0 where nothing
+    valid is there). The noise of one sample falls by about ``sqrt(2 half + 1)``, and the
+    search over ``±reach`` samples keeps the sign of the event the seed sits on when the
+    path is off by a sample or two."""
+    acc, count = _dip_stack(data, valid, t_seed, y_seed, half, reach)
+    if count == 0:
+        return 0.0
+    return float(acc[np.argmax(np.abs(acc))]) / count
+
+
+def _dip_stack(data, valid, t_seed: int, y_seed: float, half: int, reach: int):
+    """The sum over the traces of :func:`stacked_polarity` (offsets ``-reach..reach``)
+    and how many traces it holds."""
+    from ..structure import local_dip
+
+    n, m = data.shape
+    span = 3 * half + reach + 8  # the dip is clipped to 3 samples per trace
+    t0, t1 = max(0, t_seed - half - 5), min(n, t_seed + half + 6)
+    j = round(y_seed)
+    j0, j1 = max(0, j - span), min(m, j + span + 1)
+    d = np.ascontiguousarray(data[t0:t1, j0:j1], dtype=np.float64)
+    v = np.ascontiguousarray(valid[t0:t1, j0:j1], dtype=bool)
+    dip = local_dip(np.where(v, d, 0.0), v)
+    grid = np.arange(j1 - j0, dtype=np.float64)
+    off = np.arange(-reach, reach + 1, dtype=np.float64)
+    offs = [float(o) for o in off]
+    last = j1 - j0 - 1
+    acc = np.zeros(off.size)
+    count = 0
+    for sgn in (1, -1):
+        y = y_seed - j0
+        for t in range(t_seed, t_seed + sgn * (half + 1), sgn):
+            if t < t0 or t >= t1:
+                break
+            if t != t_seed:  # step along the dip of the trace before
+                k = min(max(round(y), 0), last)
+                y += sgn * float(dip[t - sgn - t0, k])
+            if (t != t_seed or sgn == 1) and -0.5 <= y <= j1 - j0 - 0.5:
+                # the samples the offsets round to, all valid (scalars: a few of them)
+                row = v[t - t0]
+                ok = (y + offs[0] >= 0 and y + offs[-1] <= last
+                      and all(row[min(max(round(y + o), 0), last)] for o in offs))
+                if ok:
+                    acc += np.interp(y + off, grid, d[t - t0])
+                    count += 1
+    return acc, count
+
+
+
+def volume_polarity(block, bi0: int, bj0: int, s0: float, valid=None,
+                    half: int = POLARITY_STACK[0]) -> float:
+    """:func:`stacked_polarity` of a volume: the same stack along the local dip on the
+    inline and the crossline section through the seed, pooled (the seed's sample
+    counts once in each), so one rule decides ``event="auto"`` for curves and surfaces.
+
+    Parameters
+    ----------
+    block : ndarray (ni, nj, ns)
+        Traces around the seed (any scale; only the sign of the result is used).
+    bi0, bj0 : int
+        The seed's trace in ``block``.
+    s0 : float
+        The seed's sample (index units).
+    valid : ndarray of bool (ni, nj, ns), optional
+        Usable samples. Default: the live traces (finite and not all zero).
+    half : int
+        Traces either side of the seed on each section (fewer at the block's edges).
+
+    Returns
+    -------
+    float
+        The pooled stack at the seed; 0.0 where no usable sample is there (the caller
+        falls back to the seed's sample, :func:`auto_event`).
+    """
+    blk = np.asarray(block, dtype=np.float64)
+    if valid is None:
+        live = np.isfinite(blk).all(-1) & (np.nan_to_num(blk) != 0).any(-1)
+        valid = np.broadcast_to(live[:, :, None], blk.shape)
+    blk = np.nan_to_num(blk)
+    r = 0  # offsets -r..r: reach 0, as for curves
+    a1, c1 = _dip_stack(blk[:, bj0], valid[:, bj0], bi0, float(s0), half, r)
+    a2, c2 = _dip_stack(blk[bi0], valid[bi0], bj0, float(s0), half, r)
+    if c1 + c2 == 0:
+        return 0.0
+    acc = a1 + a2
+    return float(acc[np.argmax(np.abs(acc))]) / (c1 + c2)
+
+
+def auto_event(v0: float, vs: float) -> str:
+    """The event ``event="auto"`` follows: the sign of the stack ``vs`` (from
+    :func:`stacked_polarity` or :func:`volume_polarity`), or of the seed's own value
+    ``v0`` where the stack is empty (0.0: edges, no data)."""
+    v = vs if vs != 0.0 else v0
+    return "peak" if v >= 0 else "trough"

@@ -163,13 +163,16 @@ def _placed_seed(volume, seed, params, event, seed_stack):
         return None, None, None
     if not (0 <= i0 < arr.shape[0] and 0 <= j0 < arr.shape[1]):
         return None, None, None
-    if p.event == "auto":  # as the tracer decides it: the sign of the seed sample
-        row = np.asarray(arr[i0, j0] if isinstance(arr, np.ndarray) else
-                         arr.read(slice(i0, i0 + 1), slice(j0, j0 + 1))[0, 0],
+    if p.event == "auto":  # as the tracer decides it: the event stacked around the seed
+        from .seeds import auto_event, volume_polarity
+
+        ia, ja = max(i0 - 3, 0), max(j0 - 3, 0)  # the tracer's traces around the seed
+        sl = (slice(ia, i0 + 4), slice(ja, j0 + 4))
+        blk = np.asarray(arr[sl] if isinstance(arr, np.ndarray) else arr.read(*sl),
                          dtype=np.float64)
-        v = row[min(max(round(s0), 0), row.size - 1)]
+        v = blk[i0 - ia, j0 - ja, min(max(round(s0), 0), blk.shape[2] - 1)]
         if not np.isfinite(v):
             return None, None, None
-        p = p.replace(event="peak" if v >= 0 else "trough")
+        p = p.replace(event=auto_event(float(v), volume_polarity(blk, i0 - ia, j0 - ja, s0)))
     placed, moved = place_seed(arr, i0, j0, s0, p, seed_stack)
     return placed, moved, p

@@ -104,9 +104,10 @@ class TraceParams:
     event : {"none", "auto", "peak", "trough", "zc+", "zc-"}
         Amplitude event the curve is attracted to with sub-sample precision: a positive
         peak, a trough, the one the seed sits on (``"auto"``: peak where the
-        amplitude at the seed is positive, else trough; for curves, where that sign
-        differs from the one of the average of the traces ``seed ± 3`` read along the
-        local dip, the average decides and every point is flagged doubtful), a zero
+        amplitude at the seed is positive, else trough; where that sign differs from
+        the one of the average of the traces ``seed ± 3`` read along the local dip (on
+        surfaces: on the inline and the crossline through the seed, pooled), the average
+        decides, and on curves every point is flagged doubtful), a zero
         crossing from + to −
         (``"zc+"``) or − to + (``"zc-"``)
         in the increasing across direction, or none (follow the waveform only).

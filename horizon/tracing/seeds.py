@@ -12,6 +12,12 @@ One place for every tracer: :func:`horizon.trace_surface` (volumes),
 :func:`horizon.trace_curve` (seismic sections: the neighbouring traces on both sides)
 and :func:`horizon.trace_surfaces` (one seed per horizon). Rasters and tracks keep their
 own seeds.
+
+The polarity ``event="auto"`` follows is decided here too, by one rule for every tracer:
+:func:`stacked_polarity` (a section: the traces ``seed ± 3`` read along the local dip and
+averaged), :func:`volume_polarity` (a volume: the same on the inline and the crossline
+through the seed, pooled) and :func:`auto_event` (the stack's sign; the seed's own sample
+where the stack is empty).
 """
 
 from __future__ import annotations

@@ -71,8 +71,10 @@ def dev_items(seeds, n):
                 k, (a, b) = ch
                 truth = vol.horizons[k]
                 seed = {"iline": 100 + a, "xline": 300 + b, "twt": float(truth[a, b]) * 4.0}
+                pol = getattr(vol, "polarity", None)
+                ev = None if pol is None else "peak" if pol[k] > 0 else "trough"
                 yield (f"{name} s{s} #{i}", vol.data, (a, b, float(truth[a, b])), truth,
-                       None, lambda vol=vol: vol.to_dataarray(), seed)
+                       ev, lambda vol=vol: vol.to_dataarray(), seed)
 
 
 def held_out_items(source, case, seeds, n, args):

@@ -46,15 +46,11 @@ volume at development seed 5: 1634 patches, P1 0.761 -> 0.847). On a clean surfa
 for in-memory, lazy and tiled volumes (:class:`TraceGatherer`), so all give the same
 surface.
 
-A surface is traced outward from its seed, so a point reached only through doubtful
-points inherits their doubt. :func:`flag_doubt` marks (:data:`horizon.faults.FLAG_DOUBT`)
-the traced points whose confidence is below half the surface's median confidence, and
-every traced point cut off from the seed by them (or by flagged points): the regions
-of trusted points, connected by inline and xline steps (the steps the tracing takes;
-diagonal contacts would let a wrong patch leak past a line of flags), that do not hold
-the seed. Measured on faulted horizon.synthetic volumes (benchmarks/generalise.py,
-source synthetic, case volf): unflagged points right 0.718 -> 0.882 with 8-connected
-regions, 1.000 with these.
+:func:`flag_doubt` (doubt that spreads from the seed) and :func:`untraced_reason` live in
+:mod:`horizon.globalsurf_doubt`; :class:`TraceGatherer` in :mod:`horizon.globalsurf_gather`,
+the data cuts in :mod:`horizon.globalsurf_cuts`, :func:`score_check` in
+:mod:`horizon.globalsurf_check` and :func:`repair_outliers` in
+:mod:`horizon.globalsurf_repair`; all are re-exported here.
 """
 
 from __future__ import annotations
@@ -75,46 +71,19 @@ from ._patches import (  # noqa: F401 (EDGE_CUT: re-exported)
 )
 from ._patches import reference_waveform as _reference
 
+# the stages split into modules of their own, re-exported here under their old names
+# (horizon.globalsurf.TraceGatherer, .repair_outliers, .score_check, ...). Settings stay
+# in the module that reads them at call time: SCORE_CHECK, CUT_SPREAD, ... here;
+# REPAIR_ROUNDS / REPAIR_AGREE are read here by global_step (horizon.globalsurf_repair
+# holds them only as the defaults of repair_outliers).
+from .globalsurf_check import _Groups, _mean_curves, score_check
+from .globalsurf_cuts import _edge_level, data_cuts, line_cuts
+from .globalsurf_doubt import flag_doubt, untraced_reason
+from .globalsurf_gather import TraceGatherer  # noqa: F401 (re-exported)
+from .globalsurf_repair import REPAIR_AGREE, REPAIR_ROUNDS, repair_outliers
+
 __all__ = ["flag_doubt", "global_step", "patch_labels", "repair_outliers", "score_check",
            "solve_offsets", "straddling_pairs", "untraced_reason"]
-
-
-def flag_doubt(z: np.ndarray, conf: np.ndarray, flags: np.ndarray,
-               seed: tuple[int, int]) -> int:
-    """Flag doubtful points of a traced surface in place; returns how many.
-
-    Parameters
-    ----------
-    z : ndarray (n_il, n_xl)
-        Traced sample index, NaN where untraced.
-    conf : ndarray (n_il, n_xl)
-        Confidence in [0, 1]; halved on the newly flagged points (in place).
-    flags : ndarray of uint8 (n_il, n_xl)
-        Point flags; :data:`~horizon.faults.FLAG_DOUBT` is added (in place).
-    seed : (int, int)
-        The seed's (iline, xline) index.
-
-    The level is from the data itself: the median confidence is the match of right
-    points at this noise (most points are right), so half of it separates from clean
-    to heavy noise without a tuned number.
-    """
-    from ._patches import label
-    from .faults import FLAG_DOUBT
-
-    traced = np.isfinite(z)
-    if not traced.any():
-        return 0
-    c = np.nan_to_num(conf, nan=0.0)
-    weak = traced & (c < 0.5 * float(np.median(c[traced])))
-    trusted = traced & ~weak & (flags == 0)
-    trusted[seed] = True
-    lab, _ = label(trusted)
-    cut = trusted & (lab != lab[seed])
-    new = (weak | cut) & (flags == 0)
-    new[seed] = False
-    flags[new] |= FLAG_DOUBT
-    conf[new] *= 0.5
-    return int(new.sum())
 
 
 # ----------------------------------------------------------------------------------
@@ -745,186 +714,6 @@ def _absorb_place(ctx: _Absorb, z, pi, pj, lag):
     return pi[inside], pj[inside], new[inside]
 
 
-#: Rounds of :func:`repair_outliers` (each fixes the outer ring of a wrong cluster)
-REPAIR_ROUNDS = 6
-#: Fewest of the 8 neighbours that must agree for a point to be re-picked at their value
-REPAIR_AGREE = 5
-
-
-def _ring(z: np.ndarray, ii: np.ndarray, jj: np.ndarray) -> np.ndarray:
-    """``z`` at the 8 neighbours of the points ``(ii, jj)``: (n, 8), NaN off the grid."""
-    ni, nx = z.shape
-    out = np.full((ii.size, 8), np.nan)
-    k = 0
-    for di in (-1, 0, 1):
-        for dj in (-1, 0, 1):
-            if di == 0 and dj == 0:
-                continue
-            a, b = ii + di, jj + dj
-            ok = (a >= 0) & (a < ni) & (b >= 0) & (b < nx)
-            out[ok, k] = z[a[ok], b[ok]]
-            k += 1
-    return out
-
-
-def repair_outliers(z: np.ndarray, gather, period: float, seed: tuple[int, int],
-                    half_window: int, tol: float, rounds: int = REPAIR_ROUNDS,
-                    agree: int = REPAIR_AGREE) -> int:
-    """Re-pick, in place, the traced points that their neighbours agree are off.
-
-    The global step moves patches of at least :data:`MIN_PATCH` points; the small
-    islands a noisy march leaves (a few points a cycle off, cut out by the data cuts)
-    stay where they are. A point whose value differs by more than ``tol`` from the
-    median of its 8 neighbours, while at least ``agree`` of them lie within ``tol / 2``
-    of that median, is one point against a consistent neighbourhood: it is re-picked
-    at the neighbours' value (the best match of the seed region's waveform within a
-    quarter period, :func:`horizon._repick.match_reference`) and kept only when the
-    match stays within ``tol``. Along a fault the neighbours of the two sides disagree,
-    so nothing moves there. Each round fixes the outer ring of a wrong island, so
-    ``rounds`` rounds fix islands up to about ``2 rounds`` points across.
-
-    Parameters
-    ----------
-    z : ndarray (n_il, n_xl)
-        Sample index, NaN untraced; edited in place.
-    gather, period, seed, half_window, tol
-        As in :func:`global_pass`.
-
-    Returns
-    -------
-    int
-        Points moved.
-    """
-    from ._repick import match_reference
-
-    ni, nx = z.shape
-    if ni < 3 or nx < 3:
-        return 0
-    fin = np.isfinite(z)
-    # candidates: points beside a step of more than tol (only they can be off)
-    with np.errstate(invalid="ignore"):
-        sd = np.abs(np.diff(z, axis=0)) > tol
-        sr = np.abs(np.diff(z, axis=1)) > tol
-    cand = np.zeros(z.shape, bool)
-    cand[:-1] |= sd
-    cand[1:] |= sd
-    cand[:, :-1] |= sr
-    cand[:, 1:] |= sr
-    cand &= fin
-    cand[seed] = False
-    if not cand.any():
-        return 0
-    lab, _ = patch_labels(z, tol)
-    if lab[seed] < 0:
-        return 0
-    ref_ii, ref_jj = np.nonzero(lab == lab[seed])
-    if ref_ii.size > 400:
-        sel = np.linspace(0, ref_ii.size - 1, 400).round().astype(np.int64)
-        ref_ii, ref_jj = ref_ii[sel], ref_jj[sel]
-    rt, _rv = gather(ref_ii, ref_jj)
-    ref = _reference(rt, z[ref_ii, ref_jj], half_window)
-    if ref is None:
-        return 0
-    radius = int(max(2, round(0.25 * period)))
-    ns = rt.shape[1]
-    moved = 0
-    for _ in range(rounds):
-        ii, jj = np.nonzero(cand)
-        if ii.size == 0:
-            break
-        ring = _ring(z, ii, jj)
-        nfin = np.isfinite(ring).sum(axis=1)
-        ok = nfin >= agree
-        ii, jj, ring = ii[ok], jj[ok], ring[ok]
-        if ii.size == 0:
-            break
-        med = np.nanmedian(ring, axis=1)
-        with np.errstate(invalid="ignore"):
-            near = (np.abs(ring - med[:, None]) <= 0.5 * tol).sum(axis=1)
-        bad = (near >= agree) & (np.abs(z[ii, jj] - med) > tol)
-        ii, jj, med = ii[bad], jj[bad], med[bad]
-        if ii.size == 0:
-            break
-        tr, vv = gather(ii, jj)
-        tr = np.where(vv != 0, tr, 0.0)[:, None, :]
-        pos, _ncc = match_reference(tr, np.arange(ii.size), np.zeros(ii.size, np.int64),
-                                    med, ref, radius)
-        with np.errstate(invalid="ignore"):
-            acc = np.isfinite(pos) & (np.abs(pos - med) <= tol) & (pos >= 0) & (pos <= ns - 1)
-        ii, jj = ii[acc], jj[acc]
-        if ii.size == 0:
-            break
-        z[ii, jj] = pos[acc]
-        moved += int(ii.size)
-        # the next round looks at the moved points' neighbours
-        cand = np.zeros(z.shape, bool)
-        for di in (-1, 0, 1):
-            for dj in (-1, 0, 1):
-                a = np.clip(ii + di, 0, ni - 1)
-                b = np.clip(jj + dj, 0, nx - 1)
-                cand[a, b] = True
-        cand &= np.isfinite(z)
-        cand[seed] = False
-    return moved
-
-
-def data_cuts(z: np.ndarray, gather, spread: int, level: float | None = None,
-              scores=None):
-    """Steps of ``z`` the data allow: ``(keep_down, keep_right, level)``.
-
-    A step is cut where the lag-0 tall-window correlation across it
-    (:func:`edge_scores`) is below ``level`` (default :data:`EDGE_CUT` times the
-    surface's median). A fault cuts a line of steps, but noise leaves some of them
-    matching, and one uncut step would join the two sides: so where most steps within
-    ``spread`` along a line are cut (down steps along the xline, right steps along the
-    iline), all of them are; the scattered cuts of noise (a few per cent of the steps)
-    do not spread. ``spread`` 0: no spreading. ``scores``: the :func:`edge_scores` of
-    ``z`` when already computed.
-    """
-    from ._filters import box_mean
-
-    down, right = edge_scores(z, gather, EDGE_HALF) if scores is None else scores
-    if level is None:
-        level = cut_level(down, right)
-    with np.errstate(invalid="ignore"):
-        keep_d, keep_r = down >= level, right >= level
-    if keep_d.size and spread:
-        dens = box_mean((~keep_d).astype(np.float64), 2 * spread + 1, axes=(1,))
-        keep_d &= dens < 0.5
-    if keep_r.size and spread:
-        dens = box_mean((~keep_r).astype(np.float64), 2 * spread + 1, axes=(0,))
-        keep_r &= dens < 0.5
-    return keep_d, keep_r, level
-
-
-def _edge_level(z: np.ndarray, gather) -> float:
-    """The level of :func:`data_cuts` for ``z`` (the steps scored once)."""
-    return data_cuts(z, gather, 0)[2]
-
-
-def line_cuts(z: np.ndarray, gather, spread: int, level: float,
-              scores=None) -> np.ndarray:
-    """Points beside a step the data do not allow that is part of a line of such steps
-    (at least half of the ``2 spread + 1`` steps around it along the line; the scattered
-    cuts of noise are left out). ``level`` as in :func:`data_cuts`."""
-    from ._filters import box_mean
-
-    down, right = edge_scores(z, gather, EDGE_HALF) if scores is None else scores
-    out = np.zeros(z.shape, bool)
-    with np.errstate(invalid="ignore"):
-        cut_d = down < level
-        cut_r = right < level
-    if cut_d.size:
-        cut_d &= box_mean(cut_d.astype(np.float64), 2 * spread + 1, axes=(1,)) >= 0.5
-        out[:-1] |= cut_d
-        out[1:] |= cut_d
-    if cut_r.size:
-        cut_r &= box_mean(cut_r.astype(np.float64), 2 * spread + 1, axes=(0,)) >= 0.5
-        out[:, :-1] |= cut_r
-        out[:, 1:] |= cut_r
-    return out & np.isfinite(z)
-
-
 def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, period: float,
                 seed: tuple[int, int], half_window: int, tol: float,
                 spread: int = CUT_SPREAD) -> dict:
@@ -1223,131 +1012,6 @@ SCORE_CHECK = True
 SCORE_RADIUS = True
 
 
-def _mean_curves(score, count):
-    """Mean correlation versus lag of every group, NaN at the lags with fewer than half
-    the group's most terms (as :func:`best_lags` leaves them out)."""
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where((count > 0) & (count >= 0.5 * count.max(axis=1, keepdims=True)),
-                        score / np.maximum(count, 1), np.nan)
-
-
-class _Groups(NamedTuple):
-    """The patch-pair groups :func:`score_check` weighs, as :func:`_group_lags` gives them
-    with ``curves``: patch numbers ``lo``, ``hi`` (n_groups,) of each group, its mean
-    correlation versus lag ``curve`` (n_groups, 2 max_lag + 1; ``curve[g, l + max_lag]``:
-    the event of patch ``lo`` at lag ``l`` on patch ``hi``, NaN where unknown), the pairs
-    behind each curve ``npairs`` (n_groups,; its weight) and ``max_lag`` (samples)."""
-
-    lo: np.ndarray
-    hi: np.ndarray
-    curve: np.ndarray
-    npairs: np.ndarray
-    max_lag: int
-
-
-def score_check(groups: _Groups, c, move, size, fixed, radius: int = 0,
-                sweeps: int = 3):
-    """The moves of a patch solve that the correlations themselves support.
-
-    The least squares of :func:`solve_offsets` settle the offsets of patches joined by
-    votes that do not close (a wrong patch held at the march's lag against one side, a
-    right one moved against the other): a patch then gets a compromise offset that no
-    group voted for, and a big right patch moves by a fraction of a cycle. Here a move
-    is kept only if the groups it changes, summed, correlate better with it than
-    without: ``sum_g npairs_g curve_g(c_hi - c_lo)``, the other patches at their
-    offsets, with the move (at its offset ``c`` or the best within ``radius``
-    samples of it: the moved patch is snapped to the waveform that near) against at 0
-    (the march's position); every patch that moves, largest first, repeated
-    (``sweeps``) as a vetoed patch changes what its neighbours see.
-
-    Parameters
-    ----------
-    groups : _Groups
-        The groups of :func:`_group_lags` (``lo``, ``hi``, ``curve``, ``npairs``,
-        ``max_lag``).
-    c : ndarray (n_patches,)
-        Offsets of the solve (samples).
-    move : ndarray of bool (n_patches,)
-        The patches the solve moves.
-    size : ndarray (n_patches,)
-        Points per patch (the order).
-    fixed : int
-        The seed's patch (never moves).
-    radius : int
-        Samples around ``c`` where the move may end (the snap radius).
-
-    Returns
-    -------
-    ndarray of bool (n_patches,)
-        The moves kept.
-    """
-    move = move.copy()
-    move[fixed] = False
-    eff = np.where(move, c, 0.0)
-    touching = _touching(groups)
-    for _ in range(sweeps):
-        if not _veto_sweep(groups, touching, eff, move, size, radius):
-            break
-    return move
-
-
-def _touching(groups: _Groups) -> dict:
-    """Patch number -> the groups with a known curve (some finite lag) touching it."""
-    touching = {}
-    for gi in np.flatnonzero(np.isfinite(groups.curve).any(axis=1)):
-        touching.setdefault(int(groups.lo[gi]), []).append(gi)
-        touching.setdefault(int(groups.hi[gi]), []).append(gi)
-    return touching
-
-
-def _veto_sweep(groups: _Groups, touching: dict, eff, move, size, radius: int) -> bool:
-    """One sweep of :func:`score_check`: every moving patch, largest first, whose move
-    its groups do not support (:func:`_move_gain` <= 0) is put back (``move`` False,
-    offset ``eff`` 0, both edited in place) -> whether any was."""
-    changed = False
-    for p in sorted(np.flatnonzero(move), key=lambda q: -size[q]):
-        gs = np.array(touching.get(int(p), []), np.int64)
-        if gs.size == 0:
-            continue
-        gn = _move_gain(groups, gs, p, eff, radius)
-        if gn <= 0.0:
-            move[p] = False
-            eff[p] = 0.0
-            changed = True
-    return changed
-
-
-def _move_gain(groups: _Groups, gs, p, eff, radius: int) -> float:
-    """Summed correlation (weights ``npairs``) of the groups ``gs`` (all touching patch
-    ``p``) with ``p`` at its offset ``eff[p]``, the best within ``radius`` of it, against
-    at 0, the other patches at their offsets ``eff``; NaN without a group known at
-    both."""
-    lo, hi = groups.lo, groups.hi
-    w = np.asarray(groups.npairs, float)
-    sign = np.where(hi[gs] == p, 1.0, -1.0)
-    other = eff[np.where(hi[gs] == p, lo[gs], hi[gs])]
-    s_stay = _curve_at(groups, gs, -sign * other)
-    best = np.nan
-    for d in np.arange(-radius, radius + 1):
-        s_move = _curve_at(groups, gs, sign * (eff[p] + d - other))
-        both = np.isfinite(s_move) & np.isfinite(s_stay)
-        if both.any():
-            v = float((w[gs][both] * (s_move - s_stay)[both]).sum())
-            best = v if not np.isfinite(best) else max(best, v)
-    return best
-
-
-def _curve_at(groups: _Groups, g, r):
-    """``groups.curve[g]`` at the lags ``r`` (linear interpolation, NaN outside)."""
-    curve = groups.curve
-    nl = curve.shape[1]
-    x = r + groups.max_lag
-    k = np.clip(np.floor(x).astype(np.int64), 0, nl - 2)
-    u = x - k
-    val = (1 - u) * curve[g, k] + u * curve[g, k + 1]
-    return np.where((x >= 0) & (x <= nl - 1), val, np.nan)
-
-
 def _snap_moved(z, gather, labels, seed, c, move, half_window, period, ns):
     """The points of the patches that move, ``(mi, mj, new)``: each patch shifted by its
     offset ``c`` and snapped to the best match of the seed patch's waveform nearby
@@ -1368,89 +1032,3 @@ def _snap_moved(z, gather, labels, seed, c, move, half_window, period, ns):
 
 #: Margin (mean correlation) below which a patch's move rests on split evidence
 SPLIT_MARGIN = 0.05
-
-
-class TraceGatherer:
-    """``gather(ii, jj) -> (traces, valid)`` and ``gather.rows(a, b)`` for
-    :func:`global_step`.
-
-    From the volume in memory (``arr``, with the per-sample ``valid`` or None), or, for a
-    lazy or tiled volume (``arr`` None), from the brick ``loader``: the same values
-    either way, so a tiled surface gets the same global step. Samples of traces that are
-    not ``allowed`` are not valid.
-    """
-
-    def __init__(self, arr, valid, allowed, loader=None):
-        self.arr, self.valid, self.allowed, self.loader = arr, valid, allowed, loader
-
-    def rows(self, a: int, b: int):
-        """Inlines ``a:b``: (block (b - a, n_xl, n_samples), valid uint8 of that shape or
-        of shape (0, 0, 0) when every sample may be used)."""
-        if self.arr is not None:
-            blk = self.arr[a:b]
-            v = None if self.valid is None else self.valid[a:b]
-        else:
-            blk = self.loader.raw(slice(a, b), slice(None))
-            v = self.loader.valid(slice(a, b), slice(None), blk)
-        if v is None and not np.isfinite(blk).all():
-            v = np.isfinite(blk)
-        vb = (np.zeros((0, 0, 0), np.uint8) if v is None else
-              np.ascontiguousarray(v & np.isfinite(blk)).view(np.uint8))
-        return np.ascontiguousarray(blk), vb
-
-    def __call__(self, ii, jj):
-        ii = np.asarray(ii, np.int64)
-        jj = np.asarray(jj, np.int64)
-        if self.arr is not None:
-            tr = np.asarray(self.arr[ii, jj], dtype=np.float64)
-            ok = (np.ones(tr.shape, bool) if self.valid is None else
-                  np.asarray(self.valid[ii, jj]).astype(bool))
-        else:
-            loader = self.loader
-            ns = loader.shape[2]
-            tr = np.empty((ii.size, ns))
-            ok = np.ones((ii.size, ns), bool)
-            for k, (i, j) in enumerate(zip(ii, jj)):
-                sl = (slice(int(i), int(i) + 1), slice(int(j), int(j) + 1))
-                raw = loader.raw(*sl)
-                tr[k] = raw[0, 0]
-                v = loader.valid(*sl, raw)
-                if v is not None:
-                    ok[k] = v[0, 0]
-        ok &= np.isfinite(tr) & self.allowed[ii, jj][:, None]
-        return np.where(ok, tr, 0.0), ok.astype(np.uint8)
-
-
-def untraced_reason(z: np.ndarray, allowed: np.ndarray, roi: np.ndarray | None,
-                    seed: tuple[int, int]) -> np.ndarray:
-    """Why each point of a surface has no value (codes of :mod:`horizon._names`).
-
-    Parameters
-    ----------
-    z : ndarray (n_il, n_xl)
-        Traced sample index, NaN where untraced.
-    allowed : ndarray of bool (n_il, n_xl)
-        Live traces inside the region of interest and not masked.
-    roi : ndarray of bool (n_il, n_xl) or None
-        The region of interest (None: everywhere).
-    seed : (int, int)
-
-    Returns
-    -------
-    ndarray of uint8 (n_il, n_xl)
-        0 traced, 1 invalid trace, 2 outside the region, 3 stopped (connected to the
-        seed through live traces, but no march reached it), 4 unreachable (cut off from
-        the seed by invalid traces; inline / xline steps, as the march takes them).
-    """
-    from . import _names as N
-    from ._patches import label
-
-    out = np.full(z.shape, N.REASON_STOPPED, np.uint8)
-    out[~allowed] = N.REASON_INVALID
-    if roi is not None:
-        out[~roi] = N.REASON_OUTSIDE_ROI
-    lab, _ = label(allowed)
-    if allowed[seed]:
-        out[allowed & (lab != lab[seed])] = N.REASON_UNREACHABLE
-    out[np.isfinite(z)] = N.REASON_TRACED
-    return out

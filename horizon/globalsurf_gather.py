@@ -1,0 +1,60 @@
+"""Traces for the global step from a volume in memory, lazy or tiled (split from
+:mod:`horizon.globalsurf`, which re-exports :class:`TraceGatherer`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["TraceGatherer"]
+
+
+class TraceGatherer:
+    """``gather(ii, jj) -> (traces, valid)`` and ``gather.rows(a, b)`` for
+    :func:`global_step`.
+
+    From the volume in memory (``arr``, with the per-sample ``valid`` or None), or, for a
+    lazy or tiled volume (``arr`` None), from the brick ``loader``: the same values
+    either way, so a tiled surface gets the same global step. Samples of traces that are
+    not ``allowed`` are not valid.
+    """
+
+    def __init__(self, arr, valid, allowed, loader=None):
+        self.arr, self.valid, self.allowed, self.loader = arr, valid, allowed, loader
+
+    def rows(self, a: int, b: int):
+        """Inlines ``a:b``: (block (b - a, n_xl, n_samples), valid uint8 of that shape or
+        of shape (0, 0, 0) when every sample may be used)."""
+        if self.arr is not None:
+            blk = self.arr[a:b]
+            v = None if self.valid is None else self.valid[a:b]
+        else:
+            blk = self.loader.raw(slice(a, b), slice(None))
+            v = self.loader.valid(slice(a, b), slice(None), blk)
+        if v is None and not np.isfinite(blk).all():
+            v = np.isfinite(blk)
+        vb = (np.zeros((0, 0, 0), np.uint8) if v is None else
+              np.ascontiguousarray(v & np.isfinite(blk)).view(np.uint8))
+        return np.ascontiguousarray(blk), vb
+
+    def __call__(self, ii, jj):
+        ii = np.asarray(ii, np.int64)
+        jj = np.asarray(jj, np.int64)
+        if self.arr is not None:
+            tr = np.asarray(self.arr[ii, jj], dtype=np.float64)
+            ok = (np.ones(tr.shape, bool) if self.valid is None else
+                  np.asarray(self.valid[ii, jj]).astype(bool))
+        else:
+            loader = self.loader
+            ns = loader.shape[2]
+            tr = np.empty((ii.size, ns))
+            ok = np.ones((ii.size, ns), bool)
+            for k, (i, j) in enumerate(zip(ii, jj)):
+                sl = (slice(int(i), int(i) + 1), slice(int(j), int(j) + 1))
+                raw = loader.raw(*sl)
+                tr[k] = raw[0, 0]
+                v = loader.valid(*sl, raw)
+                if v is not None:
+                    ok[k] = v[0, 0]
+        ok &= np.isfinite(tr) & self.allowed[ii, jj][:, None]
+        return np.where(ok, tr, 0.0), ok.astype(np.uint8)

@@ -23,6 +23,8 @@ it); :func:`bucket_table` computes one for points with a known truth.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 
@@ -184,9 +186,37 @@ def _steps(along, across) -> np.ndarray:
     return np.concatenate(([0.0], dev))
 
 
+class CurveDoubt(NamedTuple):
+    """What :func:`curve_features` reads of a curve besides its per-point arrays: the
+    older doubt rule's flags and window, the fault crossings, whether the seed's
+    polarity is sure, and the breaks the fault consensus left to the march.
+
+    Attributes
+    ----------
+    old_doubt : ndarray of bool (n,)
+        :func:`horizon.faults.doubt_flags` (past a jump or a weak stretch).
+    fault_jumps : list of horizon.faults.Jump
+        The crossings; their margins are how sure each throw is.
+    smooth : int
+        Points of the running mean of the confidence (the window of ``doubt_flags``).
+    weak_polarity : bool
+        The seed's polarity is not sure.
+    breaks : sequence of int
+        Traces of the breaks the fault consensus looked at and left to the march
+        (``Curve.info["breaks_left"]``): ``breaks_left`` counts those between the seed
+        and each point (at most 3), ``break_near`` is exp(-distance / 10) to the
+        nearest of them (0 past none).
+    """
+
+    old_doubt: np.ndarray
+    fault_jumps: Sequence
+    smooth: int
+    weak_polarity: bool = False
+    breaks: Sequence = ()
+
+
 def curve_features(conf, similarity, anchor, along, across, flags, t_seed: int,
-                   old_doubt, fault_jumps, smooth: int,
-                   weak_polarity: bool, breaks=()) -> np.ndarray:
+                   doubt: CurveDoubt) -> np.ndarray:
     """Per-point features of a curve (shape (n, len(CURVE_FEATURES))).
 
     Parameters
@@ -203,19 +233,9 @@ def curve_features(conf, similarity, anchor, along, across, flags, t_seed: int,
         Flag bits before the doubt flag.
     t_seed : int
         Seed trace.
-    old_doubt : ndarray of bool (n,)
-        :func:`horizon.faults.doubt_flags` (past a jump or a weak stretch).
-    fault_jumps : list of horizon.faults.Jump
-        The crossings; their margins are how sure each throw is.
-    smooth : int
-        Points of the running mean of ``conf``.
-    weak_polarity : bool
-        The seed's polarity is not sure.
-    breaks : sequence of int
-        Traces of the breaks the fault consensus looked at and left to the march
-        (``Curve.info["breaks_left"]``): ``breaks_left`` counts those between the seed
-        and each point (at most 3), ``break_near`` is exp(-distance / 10) to the
-        nearest of them (0 past none).
+    doubt : CurveDoubt
+        The older rule's flags, the crossings, the polarity doubt and the breaks left
+        to the march.
 
     Notes
     -----
@@ -225,10 +245,31 @@ def curve_features(conf, similarity, anchor, along, across, flags, t_seed: int,
     n = along.size
     c = np.nan_to_num(np.asarray(conf, float), nan=0.0)
     med = max(float(np.median(c)) if n else 0.0, 1e-3)
-    run = _running_mean(c, smooth) if n else c
+    run = _running_mean(c, doubt.smooth) if n else c
     fl = np.asarray(flags).astype(np.uint16)
-    jump = (fl & _names.FLAG_JUMP) != 0
-    # jumps (and the least sure of their margins) between the seed and each point
+    passed, marg = _jumps_passed(along, t_seed, (fl & _names.FLAG_JUMP) != 0,
+                                 doubt.fault_jumps)
+    other = (fl & _OTHER) != 0
+    d = _distance_to(other)
+    passed_st, near_st = _steps_passed(along, across, t_seed)
+    return np.stack([
+        c, np.clip(c / med, 0.0, 3.0), np.clip(run / med, 0.0, 3.0),
+        np.clip(np.nan_to_num(similarity, nan=0.0), -1.0, 1.0),
+        np.clip(np.nan_to_num(anchor, nan=0.0), -1.0, 1.0),
+        np.full(n, med), np.asarray(doubt.old_doubt, float), np.minimum(passed, 3.0),
+        np.clip(marg, 0.0, 2.0), np.exp(-d / 5.0), other.astype(float),
+        np.full(n, float(doubt.weak_polarity)),
+        np.minimum(np.abs(along - t_seed) / 100.0, 3.0), np.minimum(passed_st, 5.0),
+        np.minimum(near_st, 5.0), *crossing_features(along, t_seed, doubt.fault_jumps),
+        *_breaks_passed(along, t_seed, doubt.breaks)], axis=-1)
+
+
+def _jumps_passed(along, t_seed: int, jump, fault_jumps) -> tuple:
+    """``jumps_passed`` (before its cap) and ``margin_passed`` of :func:`curve_features`:
+    per point, the jumps (``jump``: bool (n,), a jump before the point) between the seed
+    and the point, and the least sure of the margins of the crossings among them (2.0
+    past none)."""
+    n = along.size
     passed = np.zeros(n)
     marg = np.full(n, 2.0)
     fw = along >= t_seed
@@ -239,10 +280,17 @@ def curve_features(conf, similarity, anchor, along, across, flags, t_seed: int,
         pos = float(j.position)
         beyond = (along > pos) if pos > t_seed else (along < pos)
         marg[beyond] = np.minimum(marg[beyond], float(j.margin))
-    other = (fl & _OTHER) != 0
-    d = _distance_to(other)
-    # the steepest departure from the local dip between the seed and each point (the
-    # step into point k lies between k - 1 and k: on the far side of the seed)
+    return passed, marg
+
+
+def _steps_passed(along, across, t_seed: int) -> tuple:
+    """``step_passed`` and ``step_near`` of :func:`curve_features` (before their caps):
+    per point, the steepest departure from the local dip (:func:`_steps`, capped at 10)
+    between the seed and the point, and the steepest within 4 points of it."""
+    n = along.size
+    fw = along >= t_seed
+    bw = along <= t_seed
+    # the step into point k lies between k - 1 and k: on the far side of the seed
     st = np.minimum(_steps(along, np.asarray(across, float)), 10.0)
     st_fw = np.where(fw, st, 0.0)
     st_bw = np.concatenate((st[1:], [0.0]))  # step between k and k + 1
@@ -255,16 +303,7 @@ def curve_features(conf, similarity, anchor, along, across, flags, t_seed: int,
         from ._filters import running_max
 
         near_st = running_max(st, 9)
-    return np.stack([
-        c, np.clip(c / med, 0.0, 3.0), np.clip(run / med, 0.0, 3.0),
-        np.clip(np.nan_to_num(similarity, nan=0.0), -1.0, 1.0),
-        np.clip(np.nan_to_num(anchor, nan=0.0), -1.0, 1.0),
-        np.full(n, med), np.asarray(old_doubt, float), np.minimum(passed, 3.0),
-        np.clip(marg, 0.0, 2.0), np.exp(-d / 5.0), other.astype(float),
-        np.full(n, float(weak_polarity)),
-        np.minimum(np.abs(along - t_seed) / 100.0, 3.0), np.minimum(passed_st, 5.0),
-        np.minimum(near_st, 5.0), *crossing_features(along, t_seed, fault_jumps),
-        *_breaks_passed(along, t_seed, breaks)], axis=-1)
+    return passed_st, near_st
 
 
 def _breaks_passed(along, t_seed: int, breaks) -> tuple:

@@ -575,11 +575,11 @@ def _flag_doubt(curve, t_seed: int, p: TraceParams, everywhere: bool = False) ->
     old = doubt_flags(curve.confidence, curve.along, curve.flags, t_seed,
                       p.segment_length + 1)
     model = CAL.CURVE_MODEL
+    doubt = CAL.CurveDoubt(old, curve.fault_jumps, p.segment_length + 1, everywhere,
+                           breaks=curve.info.get("breaks_left", ()))
     feats = CAL.curve_features(curve.confidence, curve.similarity,
                                curve.anchor_similarity, curve.along, curve.across,
-                               curve.flags, t_seed, old, curve.fault_jumps,
-                               p.segment_length + 1, everywhere,
-                               breaks=curve.info.get("breaks_left", ()))
+                               curve.flags, t_seed, doubt)
     if everywhere:
         new = curve.flags == 0
     elif model is None:

@@ -52,7 +52,7 @@ def test_curve_features_see_a_step_and_a_jump_only_beyond_them():
     flags[30] = _names.FLAG_JUMP
     j = type("J", (), {"position": 29.5, "margin": 0.05})()
     f = CAL.curve_features(np.full(n, 0.7), np.full(n, 0.9), np.full(n, 0.9), along,
-                           across, flags, 20, np.zeros(n, bool), [j], 5, False)
+                           across, flags, 20, CAL.CurveDoubt(np.zeros(n, bool), [j], 5))
     ix = {k: i for i, k in enumerate(CAL.CURVE_FEATURES)}
     assert f.shape == (n, len(CAL.CURVE_FEATURES))
     st = f[:, ix["step_passed"]]
@@ -178,7 +178,7 @@ def test_points_past_a_break_left_to_the_march_count_it():
     along = np.arange(n)
     f = CAL.curve_features(np.full(n, 0.7), np.full(n, 0.9), np.full(n, 0.9), along,
                            100.0 + 0.1 * along, np.zeros(n, np.uint8), t_seed,
-                           np.zeros(n, bool), [], 5, False, breaks=[55, 60, 12])
+                           CAL.CurveDoubt(np.zeros(n, bool), [], 5, breaks=[55, 60, 12]))
     ix = {k: i for i, k in enumerate(CAL.CURVE_FEATURES)}
     cnt, near = f[:, ix["breaks_left"]], f[:, ix["break_near"]]
     # forward: the break at trace 55 lies between 54 and 55
@@ -191,7 +191,7 @@ def test_points_past_a_break_left_to_the_march_count_it():
     # no breaks: nothing
     g = CAL.curve_features(np.full(n, 0.7), np.full(n, 0.9), np.full(n, 0.9), along,
                            100.0 + 0.1 * along, np.zeros(n, np.uint8), t_seed,
-                           np.zeros(n, bool), [], 5, False)
+                           CAL.CurveDoubt(np.zeros(n, bool), [], 5))
     assert not g[:, ix["breaks_left"]].any() and not g[:, ix["break_near"]].any()
 
 
@@ -209,8 +209,8 @@ def test_a_traced_fault_crossing_carries_its_views_into_the_features():
     # the tracer reports both views' throws
     assert isinstance(with_view.info["ncc_throw"], float)
     f = CAL.curve_features(c.confidence, c.similarity, c.anchor_similarity, c.along,
-                           c.across, c.flags, j0, np.zeros(c.along.size, bool),
-                           c.fault_jumps, 5, False)
+                           c.across, c.flags, j0,
+                           CAL.CurveDoubt(np.zeros(c.along.size, bool), c.fault_jumps, 5))
     ix = {k: i for i, k in enumerate(CAL.CURVE_FEATURES)}
     # the first points past the crossing get its margin and its warping view
     pos = with_view.position
@@ -305,8 +305,9 @@ def test_the_breaks_the_consensus_left_to_the_march_reach_the_features():
     assert set(left) <= asked
     ix = {k: i for i, k in enumerate(CAL.CURVE_FEATURES)}
     f = CAL.curve_features(c.confidence, c.similarity, c.anchor_similarity, c.along,
-                           c.across, c.flags, j0, np.zeros(c.along.size, bool),
-                           c.fault_jumps, 5, False, breaks=left)
+                           c.across, c.flags, j0,
+                           CAL.CurveDoubt(np.zeros(c.along.size, bool), c.fault_jumps, 5,
+                                          breaks=left))
     b = min(x for x in left if x > j0)
     cnt = f[:, ix["breaks_left"]]
     assert (cnt[(c.along >= j0) & (c.along < b)] == 0).all()

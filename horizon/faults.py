@@ -836,19 +836,10 @@ def _decide(cx: _Cross, run: dict, d: int, ka: int) -> Jump | None:
     if vote is None:
         return None
     far_steps, score, L1, L2, margin, f0, span, power = vote
-    plane = None
-    march_margin = None
-    if FP.PLANE != "off":
-        plane = FP._plane_view(data, valid, near, t_seed, d, ka, min(p.fault_span, room),
-                            max_lag)
-        if plane is not None and FP.PLANE == "sum" and plane.margin >= FP.PLANE_SURE:
-            score = 0.5 * (score + plane.score)
-            L1, s1_, L2, s2_ = best_two(score, max_lag)
-            margin = float(s1_ - s2_) if np.isfinite(s2_) else float(s1_ + 1.0)
-            march_margin = FP.PLANE_MARCH_MARGIN
-            f0 = _zone_end(per, L1, max_lag, p)
-            if f0 is None:
-                return None
+    summed = _plane_sum(cx, d, ka, near, room, per, (score, L1, L2, margin, f0))
+    if summed is None:
+        return None
+    plane, march_margin, (score, L1, L2, margin, f0) = summed
     warp = _warp_vote(cx, run, d, ka, near, room, per, (score, L1, L2, margin, f0))
     if warp is None:
         return None
@@ -909,23 +900,41 @@ def _decide(cx: _Cross, run: dict, d: int, ka: int) -> Jump | None:
     ka0 = ka  # the near trend's origin
     ka, retraced, throw = _apply_crossing(cx, run, near, ka, far, far_steps, n, march_ok,
                                           throw)
-    fl = run["flags"]
-    fl[kb] |= FLAG_JUMP
-    if split:
-        # the far side rests on a guess between the candidates: every point past it
-        # says so
-        fl[kb] |= FLAG_SUSPECT
-        fl[kb: run["n_pts"] + 1] |= FLAG_SPLIT
-    info = _jump_info(t_seed, d, ka0, plane, rmargin if rel is not None else None)
-    if wv is not None:
-        # the tall-window vote's own throw beside the warping view's: whether they
-        # agree is a feature of the calibrated confidence (horizon.calibration)
-        info.update(warp_throw=float(wv.L1), warp_margin=float(wv.margin),
-                    ncc_throw=float(L_ncc))
+    _mark_crossing(run, kb, split)
+    info = _jump_info(t_seed, d, ka0, plane, rmargin if rel is not None else None, wv,
+                      L_ncc)
     return Jump(position=t_seed + d * 0.5 * (ka + kb), zone=(t_seed + d * ka, tb),
                 throw=throw, margin=margin, split=split,
                 candidates=(float(L1), float(L2)), retraced=retraced, direction=d,
                 info=info)
+
+
+def _plane_sum(cx: _Cross, d: int, ka: int, near, room: int, per, vote):
+    """The plane-parallel view (:mod:`horizon.faults_plane`, off by default) of the
+    break after step ``ka`` (direction ``d``; ``near`` its near side, ``room`` the steps
+    left in the section, ``per`` the per-height votes :func:`_zone_end` reads), summed
+    into the consensus ``vote`` = ``(score, L1, L2, margin, f0)`` of :func:`_decide`
+    when it is sure and ``FP.PLANE == "sum"`` -> ``(plane, march_margin, vote)``:
+    ``plane`` the :class:`~horizon.faults_plane._Plane` (None when off or no plane),
+    ``march_margin`` the margin the march's verdict then asks for (None: the default
+    rule), ``vote`` the summed vote (unchanged when not summed); None when the summed
+    vote leaves no zone end (no crossing)."""
+    if FP.PLANE == "off":
+        return None, None, vote
+    score, L1, L2, margin, f0 = vote
+    max_lag, p = cx.max_lag, cx.p
+    plane = FP._plane_view(cx.data, cx.valid, near, cx.t_seed, d, ka,
+                           min(p.fault_span, room), max_lag)
+    march_margin = None
+    if plane is not None and FP.PLANE == "sum" and plane.margin >= FP.PLANE_SURE:
+        score = 0.5 * (score + plane.score)
+        L1, s1_, L2, s2_ = best_two(score, max_lag)
+        margin = float(s1_ - s2_) if np.isfinite(s2_) else float(s1_ + 1.0)
+        march_margin = FP.PLANE_MARCH_MARGIN
+        f0 = _zone_end(per, L1, max_lag, p)
+        if f0 is None:
+            return None
+    return plane, march_margin, (score, L1, L2, margin, f0)
 
 
 def _warp_vote(cx: _Cross, run: dict, d: int, ka: int, near, room: int, per, vote):
@@ -1004,9 +1013,25 @@ def _apply_crossing(cx: _Cross, run: dict, near, ka: int, far, far_steps, n: int
     return ka, retraced, throw
 
 
-def _jump_info(t_seed: int, d: int, ka0: int, plane, vote_margin) -> dict:
+def _mark_crossing(run: dict, kb: int, split: bool) -> None:
+    """Flag the crossing :func:`_decide` spliced at far step ``kb`` of ``run``:
+    :data:`FLAG_JUMP` on its first far point, and where the evidence was split
+    :data:`FLAG_SUSPECT` there and :data:`FLAG_SPLIT` on every point past it."""
+    fl = run["flags"]
+    fl[kb] |= FLAG_JUMP
+    if split:
+        # the far side rests on a guess between the candidates: every point past it
+        # says so
+        fl[kb] |= FLAG_SUSPECT
+        fl[kb: run["n_pts"] + 1] |= FLAG_SPLIT
+
+
+def _jump_info(t_seed: int, d: int, ka0: int, plane, vote_margin, wv=None,
+               L_ncc=None) -> dict:
     """``Jump.info`` of :func:`_decide`: the plane view's reading where it was consulted
-    (it replaces the rest), else the relative vote margin where one was used."""
+    (it replaces the rest), else the relative vote margin where one was used; then the
+    warping view ``wv`` (a :class:`~horizon.faults_dtw.WarpView`, None: none) beside
+    the tall-window vote's own throw ``L_ncc``."""
     info = {}
     if vote_margin is not None:
         info["vote_margin"] = float(vote_margin)
@@ -1014,6 +1039,11 @@ def _jump_info(t_seed: int, d: int, ka0: int, plane, vote_margin) -> dict:
         info = {"plane_step": t_seed + d * (ka0 + plane.s0), "plane_dip": plane.dip,
                 "plane_strength": plane.strength, "plane_throw": plane.L1,
                 "plane_margin": plane.margin}
+    if wv is not None:
+        # whether the two throws agree is a feature of the calibrated confidence
+        # (horizon.calibration)
+        info.update(warp_throw=float(wv.L1), warp_margin=float(wv.margin),
+                    ncc_throw=float(L_ncc))
     return info
 
 

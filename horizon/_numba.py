@@ -31,6 +31,7 @@ from numba.core import inline_closurecall as _icc
 from numba.core import untyped_passes as _up
 from numba.core.analysis import compute_cfg_from_blocks
 from numba.core.compiler_machinery import register_pass
+from numba.core.targetconfig import ConfigStack
 
 FASTMATH = {"nsz", "arcp", "contract", "afn"}
 _OPTS = {"cache": True, "fastmath": FASTMATH, "nogil": True, "no_cfunc_wrapper": True}
@@ -193,6 +194,18 @@ class _Compiler(compiler.CompilerBase):
     """numba's default nopython pipeline with :class:`_InlineOnce` for its inliner."""
 
     def define_pipelines(self):
+        # numba caches the compiled ``@overload`` implementations a kernel calls
+        # (``np.empty``, ``min``, ...) by argument types *and* the caller's flags (the
+        # top of the ``ConfigStack``, a copy of this compilation's flags), so a
+        # :func:`jit_internal` kernel, which differs from a :func:`jit` one only in
+        # ``no_cpython_wrapper``, compiled its own copy of each. An overload inherits
+        # only nrt, fastmath, error_model and forceinline from that entry, and nothing
+        # in numba reads ``no_cpython_wrapper`` from it (the wrapper is decided by
+        # ``self.state.flags``), so the entry is given one value for all kernels: one
+        # compilation of each overload, the same machine code.
+        stack = ConfigStack()
+        if stack:
+            stack.top().no_cpython_wrapper = False
         pm = compiler.DefaultPassBuilder.define_nopython_pipeline(self.state)
         pm.passes = [(_InlineOnce if p is _up.InlineInlinables else p, d) for p, d in pm.passes]
         pm.finalize()

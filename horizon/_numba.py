@@ -15,7 +15,10 @@ argument types, never for literal constants (:func:`_by_type`). Whole-volume
 kernel only for large inputs (:func:`jit_parallel_sized`). Every kernel compiles through
 :class:`_Compiler`: numba's own pipeline with a linear ``inline="always"`` pass (each
 inlined helper's untyped IR built once per process and copied once per call site; the
-same code as numba's inliner). ``benchmarks/compile_profile.py`` lists what compiles,
+same code as numba's inliner), and gives numba's ``@overload`` implementations one
+flag set for :func:`jit` and :func:`jit_internal` callers, so each compiles once
+(``tests/test_one_signature.py`` checks the first calls compile each kernel once).
+``benchmarks/compile_profile.py`` lists what compiles,
 ``benchmarks/compile_passes.py`` where the time goes.
 """
 

@@ -62,6 +62,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from . import _names
+from ._memory import with_small_pages
 from .errors import ParameterError, SeedError
 from .surface import (
     Surface,
@@ -321,6 +322,7 @@ def _rebuild(s: Surface, vol: np.ndarray, z: np.ndarray, c: np.ndarray, f: np.nd
 # ----------------------------------------------------------------------------------
 # public entry point
 # ----------------------------------------------------------------------------------
+@with_small_pages  # numpy's huge pages off while it runs (horizon._memory)
 def trace_surfaces(volume, seeds, *, params=None, event="auto", names=None,
                    min_separation: float = 1.0, max_dip: float = 1.0, joint: bool = True,
                    isochron_radius: int = 3, rounds: int = 3, agree_fraction: float = 0.5,

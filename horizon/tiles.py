@@ -70,6 +70,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from ._memory import small_pages
 from .bricks import (
     BrickLoader,
     brick_length,
@@ -1237,30 +1238,15 @@ def _with_client(client, scheduler, workers, numba_threads, run):
         return run(c)
 
 
-@contextlib.contextmanager
 def _small_pages():
-    """numpy asks for no transparent huge pages while inside (its
-    ``madvise(MADV_HUGEPAGE)`` on arrays of 4 MB or more; the setting before is put
-    back on exit). The merge, global step and calibration of a large surface in this
-    process allocate ~40 arrays of the surface's size and a ~100 MB feature stack;
-    where the kernel compacts memory on a huge-page fault (``defrag=madvise``) their
-    first touch cost ~1.5x the CPU (1.8 -> 1.2 s for a 1M-trace surface,
+    """:func:`horizon._memory.small_pages`, forced on: the merge, global step and
+    calibration of a large surface in this process allocate ~40 arrays of the
+    surface's size and a ~100 MB feature stack, whose first touch with numpy's huge
+    pages cost ~1.5x the CPU (1.8 -> 1.2 s for a 1M-trace surface,
     ``benchmarks/distributed_surface.py``). The workers of
     :func:`horizon.distributed.local_cluster` start with it off
     (:data:`horizon.distributed.WORKER_NUMPY`)."""
-    try:
-        from numpy._core import multiarray
-    except ImportError:  # pragma: no cover - numpy < 2
-        from numpy.core import multiarray
-    setter = getattr(multiarray, "_set_madvise_hugepage", None)
-    if setter is None:  # pragma: no cover - a numpy without the switch
-        yield
-        return
-    before = setter(False)
-    try:
-        yield
-    finally:
-        setter(before)
+    return small_pages(force=True)
 
 
 def _trace_tiled_on(cl, volume, seed, opts: _TileOpts, kwargs):

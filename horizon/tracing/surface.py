@@ -9,12 +9,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._memory import with_small_pages
 from ..errors import HorizonError, SeedError
 from ..params import TraceParams
 from ..surface import Order, Surface
 from ..surface import trace_surface as _trace_unguided
 
 
+@with_small_pages  # numpy's huge pages off while it runs (horizon._memory)
 def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
                   event: str = "auto", roi=None, mask=None, order: Order = "both",
                   workers: int | None = None, agree_fraction: float = 0.5,

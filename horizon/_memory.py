@@ -30,6 +30,10 @@ import threading
 SMALL_PAGES = True
 
 _ENV = "NUMPY_MADVISE_HUGEPAGE"
+#: environment variables horizon itself put into this process's environment (a Dask
+#: nanny of :func:`horizon.distributed.local_cluster` sets its workers' variables here to
+#: spawn them, and again when it restarts one): not the user's choice
+INJECTED: set[str] = set()
 _lock = threading.Lock()
 _depth = 0  # tracer calls inside small_pages now (threads and nesting)
 _before: bool | None = None  # numpy's setting when the first of them entered
@@ -44,6 +48,11 @@ def _switch():
     except ImportError:  # pragma: no cover - numpy < 2
         from numpy.core import multiarray
     return getattr(multiarray, "_set_madvise_hugepage", None)
+
+
+def _user_env() -> bool:
+    """Whether the user set ``NUMPY_MADVISE_HUGEPAGE`` (not a nanny on horizon's behalf)."""
+    return _ENV in os.environ and _ENV not in INJECTED
 
 
 @contextlib.contextmanager
@@ -67,7 +76,7 @@ def small_pages(force: bool = False):
     """
     global _depth, _before
     setter = _switch()
-    if setter is None or not (force or SMALL_PAGES) or _ENV in os.environ:
+    if setter is None or not (force or SMALL_PAGES) or _user_env():
         yield
         return
     with _lock:

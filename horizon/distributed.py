@@ -42,8 +42,9 @@ WORKER_MALLOC = "glibc.malloc.mmap_threshold=67108864:glibc.malloc.trim_threshol
 
 #: environment of the workers of :func:`local_cluster` for numpy: no transparent huge
 #: pages asked for (numpy's ``madvise(MADV_HUGEPAGE)`` on every array of 4 MB or more).
-#: Where the kernel compacts memory on such a fault (``defrag=madvise``, as on the VM
-#: this was measured on), faulting a fresh tile in cost 3-6x more system CPU than with
+#: Where huge-page faults are costly (on the VM this was measured on, with
+#: ``defrag=madvise``, the faults themselves, not compaction: ``compact_stall`` stayed 0),
+#: faulting a fresh tile in cost 3-6x more system CPU than with
 #: small pages: 945 MB read by two workers for a 1M-trace surface, 3.1 -> 0.5 s of
 #: system CPU in the reads (``benchmarks/distributed_surface.py``).
 WORKER_NUMPY = {"NUMPY_MADVISE_HUGEPAGE": "0"}
@@ -80,6 +81,9 @@ def local_cluster(workers: int = 2, *, numba_threads: int = 1, quiet: bool = Tru
     mine = [] if not keep_memory else [
         k for k in ("GLIBC_TUNABLES", *WORKER_NUMPY) if k not in os.environ]
     if mine:
+        from . import _memory
+
+        _memory.INJECTED.update(mine)  # the nanny's copies here are not the user's
         env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {})
         env.update({k: v for k, v in {"GLIBC_TUNABLES": WORKER_MALLOC, **WORKER_NUMPY}.items()
                     if k in mine})

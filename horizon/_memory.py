@@ -30,10 +30,11 @@ import threading
 SMALL_PAGES = True
 
 _ENV = "NUMPY_MADVISE_HUGEPAGE"
-#: environment variables horizon itself put into this process's environment (a Dask
-#: nanny of :func:`horizon.distributed.local_cluster` sets its workers' variables here to
-#: spawn them, and again when it restarts one): not the user's choice
-INJECTED: set[str] = set()
+#: environment variables (name -> value) horizon itself put into this process's
+#: environment (a Dask nanny of :func:`horizon.distributed.local_cluster` sets its
+#: workers' variables here to spawn them, and again when it restarts one): while a
+#: variable holds the value put there, it is not the user's choice
+INJECTED: dict[str, str] = {}
 _lock = threading.Lock()
 _depth = 0  # tracer calls inside small_pages now (threads and nesting)
 _before: bool | None = None  # numpy's setting when the first of them entered
@@ -52,7 +53,8 @@ def _switch():
 
 def _user_env() -> bool:
     """Whether the user set ``NUMPY_MADVISE_HUGEPAGE`` (not a nanny on horizon's behalf)."""
-    return _ENV in os.environ and _ENV not in INJECTED
+    value = os.environ.get(_ENV)
+    return value is not None and INJECTED.get(_ENV) != value
 
 
 @contextlib.contextmanager

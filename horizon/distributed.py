@@ -83,10 +83,10 @@ def local_cluster(workers: int = 2, *, numba_threads: int = 1, quiet: bool = Tru
     if mine:
         from . import _memory
 
-        _memory.INJECTED.update(mine)  # the nanny's copies here are not the user's
         env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}) or {})
         env.update({k: v for k, v in {"GLIBC_TUNABLES": WORKER_MALLOC, **WORKER_NUMPY}.items()
                     if k in mine})
+        _memory.INJECTED.update({k: env[k] for k in mine})  # the nanny's copies here
         settings["distributed.nanny.pre-spawn-environ"] = env
     try:
         with dask.config.set(settings):

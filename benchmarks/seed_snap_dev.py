@@ -112,20 +112,13 @@ def seed_snap(mode):
 def _sections(seeds, n, cases, sparse_n):
     """``(name, truth, clean, da, j, sign)`` of every dev section (``sign``: +1 peak,
     -1 trough)."""
-    from benchmarks.realistic_dev import _rng_for, choose_seed, section_case
+    from benchmarks.realistic_dev import section_lines
     from horizon.synthetic import seismic_section
 
     for s in seeds:
-        for name in cases:
-            for i in range(n):
-                sec = section_case(name, s, i)
-                ch = choose_seed(sec.horizons, sec.fault_share, sec.n_samples,
-                                 _rng_for(s, name + "/seed", i))
-                if ch is None:
-                    continue
-                k, (j,) = ch
-                yield (f"{name}/{s}/{i}", sec.horizons[k], sec.clean, sec.to_dataarray(), j,
-                       float(sec.polarity[k]))
+        for _, name, i, sec, k, j in section_lines([s], cases, n):
+            yield (f"{name}/{s}/{i}", sec.horizons[k], sec.clean, sec.to_dataarray(), j,
+                   float(sec.polarity[k]))
         for i in range(sparse_n):
             rng = np.random.default_rng([s, 77, i])
             sec = seismic_section(240, 301, shape=str(rng.choice(["dipping", "folded"])),

@@ -104,14 +104,9 @@ def reference_waveform(traces: np.ndarray, z: np.ndarray, h: int) -> np.ndarray 
     k = np.clip(np.floor(pos).astype(np.int64), 0, ns - 2)
     u = pos - k
     rows = np.arange(t.shape[0])[:, None]
-    w = (1 - u) * t[rows, k] + u * t[rows, k + 1]
-    nrm = np.linalg.norm(w, axis=1)
-    w = w[nrm > 0] / nrm[nrm > 0, None]
-    if not len(w):
-        return None
-    ref = w.mean(axis=0)
-    nr = np.linalg.norm(ref)
-    return ref / nr if nr > 0 else None
+    from ._repick import mean_unit_rows
+
+    return mean_unit_rows((1 - u) * t[rows, k] + u * t[rows, k + 1])
 
 
 def edge_scores(z: np.ndarray, gather, half: int = 30, rows: int = 32):

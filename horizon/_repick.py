@@ -64,7 +64,12 @@ def reference_wavelet(vol: np.ndarray, z: np.ndarray, use: np.ndarray, h: int,
         ii, jj = ii[sel], jj[sel]
     # the cubic at the chosen points only (not on the whole map per offset)
     w = _cubic_points(vol, ii, jj, z[ii, jj][:, None] + np.arange(-h, h + 1)[None, :])
-    w = w[np.isfinite(w).all(axis=1)]
+    return mean_unit_rows(w[np.isfinite(w).all(axis=1)])
+
+
+def mean_unit_rows(w: np.ndarray) -> np.ndarray | None:
+    """The unit-norm mean of the unit-norm rows of ``w`` (n, L); rows of norm 0 are
+    left out. None when no row (or their mean) has a norm."""
     n = np.linalg.norm(w, axis=1)
     w = w[n > 0] / n[n > 0, None]
     if not len(w):

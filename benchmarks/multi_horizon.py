@@ -141,6 +141,43 @@ def _sources(quick: bool, dev: bool = False, seed: int = 5, truth: str = "tracke
     return out
 
 
+def _generalise_sources(seed: int, n: int = 2, shape=(80, 80, 200)):
+    """gen2 and realtexture volumes drawn exactly as ``benchmarks/generalise.py``
+    draws its ``vol`` / ``volf`` cases at ``--seed seed`` (``--quick``: 2 volumes, 80 x
+    80 x 200), so the several-horizon figures sit next to generalise's one-horizon
+    figures on the same volumes (``--heldout-seed``)."""
+    from types import SimpleNamespace
+
+    from benchmarks import generalise as G
+    from benchmarks.datasets import realtexture
+
+    args = SimpleNamespace(f3=realtexture.DEFAULT_F3, volume_shape=shape)
+
+    def make(src):
+        def gen(case):
+            gcase = "volf" if case.startswith("faulted") else "vol"
+            from benchmarks.datasets import realtexture as RT
+
+            # realtexture's secondary truths followed as one event (``--truth
+            # tracked``, as in this benchmark's own draws); the data are the same
+            key = str(RT.DEFAULT_F3)
+            orig = RT._cached(RT.DEFAULT_F3)
+            if src == "realtexture":
+                _sec, hs, _pol = realtexture_truths(mode="tracked")
+                RT._CACHE[key] = (orig[0], hs) + tuple(orig[2:])
+            try:
+                cases = list(G._make_cases(src, gcase, n, seed, args))
+            finally:
+                RT._CACHE[key] = orig
+            for c in cases:
+                yield {"data": c.to_dataarray(), "horizons": c.horizons,
+                       "polarity": c.polarity, "fault_zone": c.fault_zone,
+                       "clean": c.clean}
+        return gen
+
+    return {"gen2": make("gen2"), "realtexture": make("realtexture")}
+
+
 # ------------------------------------------------------------------ truths (audit, fix)
 def _lag_ncc(a, b, c, half=4, search=3):
     """The lag (samples, sub-sample by a parabola) that best aligns trace ``b`` to
@@ -547,13 +584,18 @@ def main(argv=None) -> int:
                     help="least separation of the chosen truths (samples)")
     ap.add_argument("--sep-outside-zones", action="store_true",
                     help="measure that separation outside the fault zones only")
+    ap.add_argument("--heldout-seed", type=int, default=None,
+                    help="gen2 / realtexture volumes as benchmarks/generalise.py --quick "
+                         "--seed S draws its vol / volf cases (default: this benchmark's "
+                         "own draws, gen2 seed 11, realtexture seed 12)")
     ap.add_argument("--seed-stack", type=int, default=None,
                     help="trace_surfaces(seed_stack=N) (default: the library's)")
     args = ap.parse_args(argv)
     opts = {} if args.seed_stack is None else {"seed_stack": args.seed_stack}
     globals().update(MIN_SEP=float(args.min_sep),
                      SEP_OUTSIDE_ZONES=bool(args.sep_outside_zones))
-    srcs = _sources(args.quick, args.dev, args.seed, args.truth)
+    srcs = (_generalise_sources(args.heldout_seed) if args.heldout_seed is not None
+            else _sources(args.quick, args.dev, args.seed, args.truth))
     if args.sources:
         keep = args.sources.split(",")
         srcs = {k: v for k, v in srcs.items() if k in keep}

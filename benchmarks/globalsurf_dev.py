@@ -124,10 +124,11 @@ def compare(seeds, n, cases, variants, sparse=False, store=None):
 
     from benchmarks.realistic_dev import _rng_for, choose_seed, volume_case
     from horizon import _patches as P
+    from horizon import globalsurf_drift as D
     from horizon import lsqsurf as LS
 
-    # P: the step-check knobs both steps read (EDGE_HALF, EDGE_CUT)
-    mods = {"GS": GS, "LS": LS, "P": P}
+    # P: the step-check knobs both steps read (EDGE_HALF, EDGE_CUT); D: the drift check
+    mods = {"GS": GS, "LS": LS, "P": P, "D": D}
     orig = GS.global_step
     captured = []
 
@@ -237,7 +238,7 @@ def main(argv=None) -> int:
     ap.add_argument("--verbose", action="store_true")
     ap.add_argument("--compare", action="append", default=None, metavar="NAME:K=V,..",
                     help="variants of the global step run on the same marched surfaces "
-                         "(keys GS.X / LS.X / P.X, P = horizon._patches; name 'march' = "
+                         "(keys GS.X / LS.X / P.X / D.X, P = horizon._patches, D = horizon.globalsurf_drift; name 'march' = "
                          "no global step); with "
                          "--seeds, --realistic cases or --sparse")
     ap.add_argument("--seeds", default=None, help="--compare: comma-separated seeds")

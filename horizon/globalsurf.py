@@ -79,6 +79,7 @@ from ._patches import reference_waveform as _reference
 from .globalsurf_check import _Groups, _mean_curves, score_check
 from .globalsurf_cuts import _edge_level, data_cuts, line_cuts
 from .globalsurf_doubt import flag_doubt, untraced_reason
+from .globalsurf_drift import drift_step
 from .globalsurf_gather import TraceGatherer  # noqa: F401 (re-exported)
 from .globalsurf_repair import REPAIR_AGREE, REPAIR_ROUNDS, repair_outliers
 
@@ -358,9 +359,14 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     (``patches``, ``groups`` and ``edge_level`` of the first pass; ``passes`` run).
     """
     st = _Step(z, conf, flags, gather, period, seed, half_window, tol)
+    # large patches the march drifted in: their drifted tiles put back first
+    # (horizon.globalsurf_drift; the patch passes then see the cut the move leaves)
+    drift = drift_step(z, conf, flags, gather, period, seed, half_window, tol)
     # the stages in order; ``info`` is the last pass's result and ``scores`` the edge
     # scores of ``z`` as it stands (None once z changed since they were computed)
     total, info, scores = _patch_passes(st, passes)
+    total["shift"] += drift.pop("shift")
+    total.update(drift)
     info, scores = _absorb_passes(st, total, info, scores)
     total["repaired_points"] = repair_outliers(z, gather, period, seed, half_window, tol,
                                               REPAIR_ROUNDS, REPAIR_AGREE)

@@ -1,0 +1,295 @@
+"""The drift check of the global step: large patches split where the march drifted.
+
+Inside a patch of :func:`horizon.globalsurf.global_pass` the march moved by small steps
+that the data allow, so the solve treats it as one piece; but small steps can carry the
+march onto another cycle (through a thin-bed split, where a weak event merges into a
+strong one), and the patch solve holds the seed's patch fixed, so it never questions
+it. Here the large patches are looked at over longer distances: trace pairs
+:data:`DRIFT_GAP` traces apart along the ilines and xlines, both in the patch, are
+correlated over tall windows (several reflectors at once, which do not drift with the
+event); a pair whose best lag is at least half a period away from the march's and leads
+it clearly (:data:`horizon.faults.MARCH_MARGIN`) says the march drifted between its two
+points. A patch with at least :data:`DRIFT_FLAGS` such pairs is split into tiles of
+:data:`DRIFT_TILE` traces; the tiles take part in the patch solve as patches of their
+own (the seed's tile held fixed), so the tall-window consensus between tiles, the robust
+solve and the score check (:func:`horizon.globalsurf_check.score_check`) decide which
+tiles move, as they do for any other patches.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["drift_pairs", "drift_step", "drift_tiles"]
+
+#: Split large patches where long trace pairs say the march drifted
+DRIFT_SPLIT = True
+#: Fewest points of a patch looked at
+DRIFT_MIN = 200
+#: Distance (traces) of the long pairs, along ilines and xlines
+DRIFT_GAP = 8
+#: Stride (traces) of the grid of the long pairs' first points
+DRIFT_STRIDE = 4
+#: Window half-heights (samples) of the long pairs
+DRIFT_HALVES = (30, 45, 60)
+#: Fewest drifted pairs for a patch to be split
+DRIFT_FLAGS = 3
+#: Side (traces) of the tiles a drifted patch is split into
+DRIFT_TILE = 10
+
+
+def drift_pairs(z: np.ndarray, gather, labels: np.ndarray, big: np.ndarray,
+                period: float, gap: int = DRIFT_GAP, stride: int = DRIFT_STRIDE):
+    """The long trace pairs of the large patches and whether the march drifted between.
+
+    Parameters
+    ----------
+    z : ndarray (n_il, n_xl)
+        Sample index of the surface, NaN untraced.
+    gather : callable
+        ``gather(ii, jj) -> (traces, valid)`` (:class:`horizon.globalsurf.TraceGatherer`).
+    labels : ndarray of int64 (n_il, n_xl)
+        Patch numbers (:func:`horizon.globalsurf.patch_labels`), -1 untraced.
+    big : ndarray of bool (n_patches,)
+        The patches looked at.
+    period : float
+        Dominant period (samples).
+    gap, stride : int
+        Distance of the two points of a pair, and stride of the grid of first points
+        (traces).
+
+    Returns
+    -------
+    pa, pb : ndarray of int64 (n_pairs, 2)
+        The two points of each pair (same patch).
+    lag : ndarray (n_pairs,)
+        Best tall-window lag (samples; the event at ``z[pa]`` on trace ``pa`` is at
+        ``z[pb] + lag`` on trace ``pb``), 0 where the march's lag 0 stands; NaN
+        without terms.
+    drifted : ndarray of bool (n_pairs,)
+        ``|lag|`` at least half a period and the lag leads lag 0 by
+        :data:`horizon.faults.MARCH_MARGIN`.
+    """
+    from . import _kernels_globalsurf as KG
+    from .faults import MARCH_MARGIN
+    from .globalsurf import MAX_LAG, best_lags
+
+    ni, nx = z.shape
+    ok = (labels >= 0) & big[np.maximum(labels, 0)]
+    A, B = [], []
+    for axis in (0, 1):
+        if z.shape[axis] <= gap:
+            continue
+        ii, jj = np.meshgrid(np.arange(0, ni, stride), np.arange(0, nx, stride),
+                             indexing="ij")
+        ii, jj = ii.ravel(), jj.ravel()
+        i2, j2 = (ii + gap, jj) if axis == 0 else (ii, jj + gap)
+        inside = (i2 < ni) & (j2 < nx)
+        ii, jj, i2, j2 = ii[inside], jj[inside], i2[inside], j2[inside]
+        same = ok[ii, jj] & ok[i2, j2] & (labels[ii, jj] == labels[i2, j2])
+        A.append(np.stack([ii[same], jj[same]], 1))
+        B.append(np.stack([i2[same], j2[same]], 1))
+    empty = np.zeros((0, 2), np.int64)
+    if not A or not sum(a.shape[0] for a in A):
+        return empty, empty, np.zeros(0), np.zeros(0, bool)
+    pa = np.concatenate(A).astype(np.int64)
+    pb = np.concatenate(B).astype(np.int64)
+    pts = np.concatenate([pa, pb])
+    uniq, inv = np.unique(pts[:, 0] * nx + pts[:, 1], return_inverse=True)
+    traces, valid = gather(uniq // nx, uniq % nx)
+    ns = traces.shape[1]
+    # a cycle and a half either way: the drift looked for is a cycle
+    max_lag = int(min(MAX_LAG, max(ns // 4, 1), int(np.ceil(1.5 * period)) + 1))
+    halves = np.array([h for h in DRIFT_HALVES if 2 * h + 1 <= ns]
+                      or [max((ns - 1) // 4, 1)], np.int64)
+    npair = pa.shape[0]
+    score = np.zeros((npair, 2 * max_lag + 1))
+    count = np.zeros((npair, 2 * max_lag + 1), np.int64)
+    KG.group_scores(np.ascontiguousarray(traces, np.float64), np.ascontiguousarray(valid),
+                    inv[:npair].astype(np.int64), z[pa[:, 0], pa[:, 1]].astype(np.float64),
+                    inv[npair:].astype(np.int64), z[pb[:, 0], pb[:, 1]].astype(np.float64),
+                    np.arange(npair, dtype=np.int64), halves, max_lag, score, count)
+    lag, _margin, best = best_lags(score, count, max_lag, max(3.0, 0.5 * period))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        at0 = score[:, max_lag] / np.maximum(count[:, max_lag], 1)
+        lead = best - at0
+        hold = (count[:, max_lag] > 0) & np.isfinite(best) & (lead < MARCH_MARGIN)
+        lag[hold] = 0.0
+        drifted = np.isfinite(lag) & (np.abs(lag) >= 0.5 * period)
+    return pa, pb, lag, drifted
+
+
+def drift_tiles(z: np.ndarray, gather, labels: np.ndarray, n: int, period: float,
+                tol: float, keep_down=None, keep_right=None,
+                min_size: int = DRIFT_MIN, tile: int = DRIFT_TILE):
+    """The large patches the march drifted in, split into tiles: ``(tiles, n_tiles,
+    parent)`` or None when no patch drifted.
+
+    A patch of at least ``min_size`` points with at least :data:`DRIFT_FLAGS` drifted
+    long pairs (:func:`drift_pairs`) is cut into the connected pieces of its
+    intersection with squares of ``tile`` traces (joined by the steps that made
+    ``labels``: ``tol``, ``keep_down``, ``keep_right`` as given to
+    :func:`horizon.globalsurf.patch_labels`). ``tiles`` (n_il, n_xl) int64 numbers the
+    pieces, -1 outside the split patches; ``parent`` (n_tiles,) the patch of each.
+    """
+    fin = labels >= 0
+    if n < 1 or not fin.any():
+        return None
+    size = np.bincount(labels[fin], minlength=n)
+    big = size >= min_size
+    if not big.any():
+        return None
+    pa, _pb, _lag, drifted = drift_pairs(z, gather, labels, big, period)
+    if not drifted.any():
+        return None
+    nflag = np.bincount(labels[pa[drifted, 0], pa[drifted, 1]], minlength=n)
+    split = big & (nflag >= DRIFT_FLAGS)
+    if not split.any():
+        return None
+    from ._patches import patch_labels
+
+    ni, nx = labels.shape
+    ii, jj = np.meshgrid(np.arange(ni), np.arange(nx), indexing="ij")
+    tid = (ii // tile) * (nx // tile + 1) + jj // tile
+    # inside a split patch only the steps within one tile join points
+    inside = fin & split[np.maximum(labels, 0)]
+    cut = np.where(inside, tid, -1)
+    kd = (cut[:-1] == cut[1:]) & (labels[:-1] == labels[1:])
+    kr = (cut[:, :-1] == cut[:, 1:]) & (labels[:, :-1] == labels[:, 1:])
+    if keep_down is not None:
+        kd = kd & keep_down
+    if keep_right is not None:
+        kr = kr & keep_right
+    zz = np.where(inside, z, np.nan)
+    tiles, m = patch_labels(zz, tol, kd, kr)
+    parent = np.zeros(m, np.int64)
+    parent[tiles[inside]] = labels[inside]
+    return tiles, m, parent
+
+
+#: Distances (traces) of the trace pairs that link two tiles of a split patch: long
+#: enough to reach across a drift of several traces
+TILE_GAPS = (4, 8, 16)
+#: Most pairs per tile pair (an even subset)
+TILE_PAIRS = 24
+
+
+def drift_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, period: float,
+               seed: tuple[int, int], half_window: int, tol: float) -> dict:
+    """Find where large patches drifted and put the drifted tiles back; edits ``z``.
+
+    The patches are those of the first patch pass (data cuts spread as
+    :data:`horizon.globalsurf.CUT_SPREAD`); the drifted ones are split into tiles
+    (:func:`drift_tiles`); every pair of tiles of one patch linked by trace pairs
+    :data:`TILE_GAPS` traces apart gets its lag by the tall-window consensus of those
+    pairs (the march's lag 0 standing unless the consensus leads it by
+    :data:`horizon.faults.MARCH_MARGIN`), the tile offsets follow by the robust solve
+    of the patches (:func:`horizon.globalsurf.solve_offsets`; per patch, the seed's
+    tile or else the patch's largest tile held fixed), each move is checked by
+    :func:`horizon.globalsurf_check.score_check`, and the tiles that move are shifted
+    and snapped to the seed's waveform as the patch passes move patches. The patch
+    passes after it see the cut the move leaves (a step of a cycle) and solve the rest.
+
+    Parameters
+    ----------
+    z, conf, flags, gather, period, seed, half_window, tol
+        As in :func:`horizon.globalsurf.global_pass`.
+
+    Returns
+    -------
+    dict
+        ``drift_tiles`` (tiles of the split patches, 0 when none), ``drift_moved_tiles``,
+        ``drift_moved_points``, ``drift_vetoed``, and ``shift`` (ndarray (n_il, n_xl):
+        samples each point moved).
+    """
+    from . import globalsurf as GS
+    from ._patches import reference_waveform, snap_to_reference
+    from .globalsurf_check import _Groups, _mean_curves, score_check
+
+    shift = np.zeros(z.shape)
+    info = {"drift_tiles": 0, "drift_moved_tiles": 0, "drift_moved_points": 0,
+            "drift_vetoed": 0, "shift": shift}
+    if not DRIFT_SPLIT or not np.isfinite(z).any():
+        return info
+    keep_d, keep_r, _level = GS.data_cuts(z, gather, GS.CUT_SPREAD)
+    labels, n = GS.patch_labels(z, tol, keep_d, keep_r)
+    got = drift_tiles(z, gather, labels, n, period, tol, keep_d, keep_r)
+    if got is None:
+        return info
+    tiles, m, parent = got
+    info["drift_tiles"] = m
+    size = np.bincount(tiles[tiles >= 0], minlength=m)
+    use = (tiles >= 0) & (size[np.maximum(tiles, 0)] >= GS.MIN_PATCH)
+    pa, pb, group, lo, hi = GS.straddling_pairs(tiles, use, TILE_GAPS, TILE_PAIRS,
+                                                GS.MIN_PAIRS)
+    if group.size == 0:
+        return info
+    from . import _kernels_globalsurf as KG
+    from .faults import MARCH_MARGIN
+
+    nx = z.shape[1]
+    pts = np.concatenate([pa, pb])
+    uniq, inv = np.unique(pts[:, 0] * nx + pts[:, 1], return_inverse=True)
+    traces, valid = gather(uniq // nx, uniq % nx)
+    ns = traces.shape[1]
+    max_lag = int(min(GS.MAX_LAG, max(ns // 4, 1), int(np.ceil(1.5 * period)) + 1))
+    halves = np.array([h for h in DRIFT_HALVES if 2 * h + 1 <= ns]
+                      or [max((ns - 1) // 4, 1)], np.int64)
+    ng = lo.size
+    score = np.zeros((ng, 2 * max_lag + 1))
+    count = np.zeros((ng, 2 * max_lag + 1), np.int64)
+    KG.group_scores(np.ascontiguousarray(traces, np.float64), np.ascontiguousarray(valid),
+                    inv[:pa.shape[0]].astype(np.int64),
+                    z[pa[:, 0], pa[:, 1]].astype(np.float64),
+                    inv[pa.shape[0]:].astype(np.int64),
+                    z[pb[:, 0], pb[:, 1]].astype(np.float64),
+                    group, halves, max_lag, score, count)
+    sep = max(3.0, 0.5 * period)
+    lag, margin, best = GS.best_lags(score, count, max_lag, sep)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        at0 = score[:, max_lag] / np.maximum(count[:, max_lag], 1)
+    hold = (count[:, max_lag] > 0) & np.isfinite(best) & (best - at0 < MARCH_MARGIN)
+    lag[hold] = 0.0
+    npairs = np.bincount(group, minlength=ng)
+    weight = np.maximum(margin, 0.0) * np.sqrt(npairs)
+    curve = _mean_curves(score, count)
+    # one solve per split patch, its seed tile (or its largest) fixed
+    c = np.zeros(m)
+    move = np.zeros(m, bool)
+    radius = int(max(2, round(0.25 * period)))
+    st = tiles[seed] if tiles[seed] >= 0 else -1
+    for p in np.unique(parent):
+        mine = np.flatnonzero(parent == p)
+        fixed = int(st) if st >= 0 and parent[st] == p else int(mine[np.argmax(size[mine])])
+        sel = (parent[lo] == p) & (parent[hi] == p)
+        if not sel.any():
+            continue
+        cp, reached, _ = GS.solve_offsets(m, lo[sel], hi[sel], lag[sel], weight[sel], fixed,
+                                          delta=max(1.0, GS.SOLVE_DELTA * period))
+        mv = reached & (np.abs(cp) >= 0.5 * period) & (parent == p)
+        mv[fixed] = False
+        if mv.any():
+            kept = score_check(_Groups(lo[sel], hi[sel], curve[sel], npairs[sel], max_lag),
+                               cp, mv, size, fixed, radius)
+            info["drift_vetoed"] += int(mv.sum() - kept.sum())
+            c[kept] = cp[kept]
+            move |= kept
+    if not move.any():
+        return info
+    mi, mj = np.nonzero(move[np.maximum(tiles, 0)] & (tiles >= 0))
+    # the seed's waveform: from the seed's tile when it has one, else its patch
+    ref_mask = tiles == st if st >= 0 else labels == labels[seed]
+    ri, rj = np.nonzero(ref_mask)
+    if ri.size > 400:
+        k = np.linspace(0, ri.size - 1, 400).round().astype(np.int64)
+        ri, rj = ri[k], rj[k]
+    rt, _rv = gather(ri, rj)
+    ref = reference_waveform(rt, z[ri, rj], half_window)
+    new = snap_to_reference(gather, mi, mj, z[mi, mj] + c[tiles[mi, mj]], ref, radius)
+    ok = (new >= 0) & (new <= ns - 1)
+    mi, mj, new = mi[ok], mj[ok], new[ok]
+    shift[mi, mj] = new - z[mi, mj]
+    z[mi, mj] = new
+    info["drift_moved_tiles"] = int(move.sum())
+    info["drift_moved_points"] = int(mi.size)
+    return info

@@ -359,14 +359,9 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     (``patches``, ``groups`` and ``edge_level`` of the first pass; ``passes`` run).
     """
     st = _Step(z, conf, flags, gather, period, seed, half_window, tol)
-    # large patches the march drifted in: their drifted tiles put back first
-    # (horizon.globalsurf_drift; the patch passes then see the cut the move leaves)
-    drift = drift_step(z, conf, flags, gather, period, seed, half_window, tol)
     # the stages in order; ``info`` is the last pass's result and ``scores`` the edge
     # scores of ``z`` as it stands (None once z changed since they were computed)
     total, info, scores = _patch_passes(st, passes)
-    total["shift"] += drift.pop("shift")
-    total.update(drift)
     info, scores = _absorb_passes(st, total, info, scores)
     total["repaired_points"] = repair_outliers(z, gather, period, seed, half_window, tol,
                                               REPAIR_ROUNDS, REPAIR_AGREE)
@@ -391,10 +386,10 @@ class _Step(NamedTuple):
     half_window: int
     tol: float
 
-    def run_pass(self, spread: int) -> dict:
-        """One :func:`global_pass` with cut spread ``spread``."""
+    def run_pass(self, spread: int, drift: bool = False) -> dict:
+        """One :func:`global_pass` with cut spread ``spread`` (and the drift check)."""
         return global_pass(self.z, self.conf, self.flags, self.gather, self.period,
-                           self.seed, self.half_window, self.tol, spread)
+                           self.seed, self.half_window, self.tol, spread, drift)
 
 
 def _add_pass(total: dict, info: dict) -> None:
@@ -419,7 +414,7 @@ def _patch_passes(st: _Step, passes: int):
     for k in range(passes):
         # the first pass spreads the cuts (long fault lines); later ones do not, so
         # that the narrow patches left (single wrong ribs) hold together
-        info = st.run_pass(CUT_SPREAD if k == 0 else 0)
+        info = st.run_pass(CUT_SPREAD if k == 0 else 0, drift=k == 0)
         scores = info.pop("_edge_scores")
         if total is None:
             total = info
@@ -722,7 +717,7 @@ def _absorb_place(ctx: _Absorb, z, pi, pj, lag):
 
 def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, period: float,
                 seed: tuple[int, int], half_window: int, tol: float,
-                spread: int = CUT_SPREAD) -> dict:
+                spread: int = CUT_SPREAD, drift: bool = False) -> dict:
     """Make a marched surface consistent as a whole; edits ``z``, ``conf``, ``flags``.
 
     The march decides every step locally, so one wrong crossing (of a fault, or a cycle
@@ -771,6 +766,10 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     keep_d, keep_r, level = data_cuts(z, gather, spread, scores=scores)
     info["edge_level"] = level
     labels, n = patch_labels(z, tol, keep_d, keep_r)
+    if drift:  # large patches the march drifted in (horizon.globalsurf_drift)
+        labels, n, keep_d, keep_r, scores = _drift(z, gather, period, seed, half_window,
+                                                   tol, spread, info,
+                                                   (labels, n, keep_d, keep_r, scores))
     info["patches"] = n
     if n < 2 or labels[seed] < 0:
         return info
@@ -802,7 +801,7 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     if not move.any():
         return info
     mi, mj, new = _snap_moved(z, gather, labels, seed, c, move, half_window, period, ns)
-    shift[mi, mj] = new - z[mi, mj]
+    shift[mi, mj] += new - z[mi, mj]
     z[mi, mj] = new
     weak = support[labels[mi, mj]] < SPLIT_MARGIN
     flags[mi[weak], mj[weak]] |= FLAG_SPLIT
@@ -811,6 +810,23 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     info["moved_points"] = int(mi.size)
     info["split_points"] = int(weak.sum())
     return info
+
+
+def _drift(z, gather, period, seed, half_window, tol, spread, info, cut):
+    """:func:`horizon.globalsurf_drift.drift_step` inside the first pass: its counts and
+    shift into ``info``; when it moved tiles, the steps scored and cut again. ``cut``
+    and the result: ``(labels, n, keep_d, keep_r, scores)``."""
+    labels, n, keep_d, keep_r, scores = cut
+    d = drift_step(z, gather, period, seed, half_window, tol, labels, n, keep_d, keep_r)
+    info["shift"] += d.pop("shift")
+    info.update(d)
+    if d["drift_moved_points"]:
+        scores = edge_scores(z, gather, EDGE_HALF)
+        info["_edge_scores"] = scores
+        keep_d, keep_r, level = data_cuts(z, gather, spread, scores=scores)
+        info["edge_level"] = level
+        labels, n = patch_labels(z, tol, keep_d, keep_r)
+    return labels, n, keep_d, keep_r, scores
 
 
 def _group_lags(z, gather, labels, use, period, allowed_steps=None, curves=False):

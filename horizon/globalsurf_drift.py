@@ -36,6 +36,8 @@ DRIFT_HALVES = (30, 45, 60)
 DRIFT_FLAGS = 3
 #: Side (traces) of the tiles a drifted patch is split into
 DRIFT_TILE = 10
+#: Distance (traces) from a drifted pair's points within which a patch is split
+DRIFT_REACH = 16
 
 
 def drift_pairs(z: np.ndarray, gather, labels: np.ndarray, big: np.ndarray,
@@ -126,11 +128,13 @@ def drift_tiles(z: np.ndarray, gather, labels: np.ndarray, n: int, period: float
     parent)`` or None when no patch drifted.
 
     A patch of at least ``min_size`` points with at least :data:`DRIFT_FLAGS` drifted
-    long pairs (:func:`drift_pairs`) is cut into the connected pieces of its
-    intersection with squares of ``tile`` traces (joined by the steps that made
+    long pairs (:func:`drift_pairs`) is cut, within :data:`DRIFT_REACH` traces of their
+    points, into the connected pieces of its intersection with squares of ``tile``
+    traces (joined by the steps that made
     ``labels``: ``tol``, ``keep_down``, ``keep_right`` as given to
     :func:`horizon.globalsurf.patch_labels`). ``tiles`` (n_il, n_xl) int64 numbers the
-    pieces, -1 outside the split patches; ``parent`` (n_tiles,) the patch of each.
+    pieces, -1 outside the split patches; ``parent`` (n_tiles,) the patch of each (the rest of a split patch is one piece or
+    a few).
     """
     fin = labels >= 0
     if n < 1 or not fin.any():
@@ -146,14 +150,20 @@ def drift_tiles(z: np.ndarray, gather, labels: np.ndarray, n: int, period: float
     split = big & (nflag >= DRIFT_FLAGS)
     if not split.any():
         return None
+    from ._filters import box_mean
     from ._patches import patch_labels
 
     ni, nx = labels.shape
     ii, jj = np.meshgrid(np.arange(ni), np.arange(nx), indexing="ij")
     tid = (ii // tile) * (nx // tile + 1) + jj // tile
-    # inside a split patch only the steps within one tile join points
+    # tiles only within DRIFT_REACH of a drifted pair; the rest of a split patch stays
+    # as it is (one piece or a few, as the tiles cut it)
+    ends = np.zeros(labels.shape)
+    for q in (pa, _pb):
+        ends[q[drifted, 0], q[drifted, 1]] = 1.0
+    near = box_mean(ends, 2 * DRIFT_REACH + 1) > 0
     inside = fin & split[np.maximum(labels, 0)]
-    cut = np.where(inside, tid, -1)
+    cut = np.where(inside & near, tid, -1)
     kd = (cut[:-1] == cut[1:]) & (labels[:-1] == labels[1:])
     kr = (cut[:, :-1] == cut[:, 1:]) & (labels[:, :-1] == labels[:, 1:])
     if keep_down is not None:
@@ -174,12 +184,13 @@ TILE_GAPS = (4, 8, 16)
 TILE_PAIRS = 24
 
 
-def drift_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, period: float,
-               seed: tuple[int, int], half_window: int, tol: float) -> dict:
+def drift_step(z: np.ndarray, gather, period: float, seed: tuple[int, int],
+               half_window: int, tol: float, labels: np.ndarray, n: int,
+               keep_down=None, keep_right=None) -> dict:
     """Find where large patches drifted and put the drifted tiles back; edits ``z``.
 
-    The patches are those of the first patch pass (data cuts spread as
-    :data:`horizon.globalsurf.CUT_SPREAD`); the drifted ones are split into tiles
+    ``labels``, ``n``: the patches of the first patch pass (``tol``, ``keep_down``,
+    ``keep_right``: the steps that made them). The drifted ones are split into tiles
     (:func:`drift_tiles`); every pair of tiles of one patch linked by trace pairs
     :data:`TILE_GAPS` traces apart gets its lag by the tall-window consensus of those
     pairs (the march's lag 0 standing unless the consensus leads it by
@@ -188,12 +199,15 @@ def drift_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, perio
     tile or else the patch's largest tile held fixed), each move is checked by
     :func:`horizon.globalsurf_check.score_check`, and the tiles that move are shifted
     and snapped to the seed's waveform as the patch passes move patches. The patch
-    passes after it see the cut the move leaves (a step of a cycle) and solve the rest.
+    pass then sees the cut the move leaves (a step of a cycle) and solves the rest.
 
     Parameters
     ----------
-    z, conf, flags, gather, period, seed, half_window, tol
+    z, gather, period, seed, half_window, tol
         As in :func:`horizon.globalsurf.global_pass`.
+    labels : ndarray of int64 (n_il, n_xl)
+    n : int
+    keep_down, keep_right : ndarray of bool, optional
 
     Returns
     -------
@@ -211,9 +225,7 @@ def drift_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, perio
             "drift_vetoed": 0, "shift": shift}
     if not DRIFT_SPLIT or not np.isfinite(z).any():
         return info
-    keep_d, keep_r, _level = GS.data_cuts(z, gather, GS.CUT_SPREAD)
-    labels, n = GS.patch_labels(z, tol, keep_d, keep_r)
-    got = drift_tiles(z, gather, labels, n, period, tol, keep_d, keep_r)
+    got = drift_tiles(z, gather, labels, n, period, tol, keep_down, keep_right)
     if got is None:
         return info
     tiles, m, parent = got

@@ -32,6 +32,17 @@ DRIFT_GAP = 8
 DRIFT_STRIDE = 4
 #: Window half-heights (samples) of the long pairs
 DRIFT_HALVES = (30, 45, 60)
+#: Window half-heights (samples) of the short windows that must agree with the tall
+#: ones on a long pair's cycle (empty: no such check)
+DRIFT_SHORT = (10,)
+#: Largest difference (periods) of the tall and short windows' lags that agrees
+DRIFT_AGREE = 0.3
+#: The tile-pair votes checked by short windows too (as the patch pairs,
+#: :func:`horizon.globalsurf._short_check`)
+TILE_SHORT = True
+#: Largest lag (periods) looked for: a cycle and a half either way, the drift looked for
+#: is a cycle (None: :data:`horizon.globalsurf.MAX_LAG`, also a fault crossed flat)
+DRIFT_LAGS = 1.5
 #: Fewest drifted pairs for a patch to be split
 DRIFT_FLAGS = 3
 #: Side (traces) of the tiles a drifted patch is split into
@@ -71,11 +82,11 @@ def drift_pairs(z: np.ndarray, gather, labels: np.ndarray, big: np.ndarray,
     drifted : ndarray of bool (n_pairs,)
         ``|lag|`` at least half a period and the lag leads lag 0 by
         :data:`horizon.faults.MARCH_MARGIN`.
+    lead : ndarray (n_pairs,)
+        Mean correlation at the best lag minus at lag 0.
     """
     from . import _kernels_globalsurf as KG
     from .faults import MARCH_MARGIN
-    from .globalsurf import MAX_LAG, best_lags
-
     ni, nx = z.shape
     ok = (labels >= 0) & big[np.maximum(labels, 0)]
     A, B = [], []
@@ -93,15 +104,14 @@ def drift_pairs(z: np.ndarray, gather, labels: np.ndarray, big: np.ndarray,
         B.append(np.stack([i2[same], j2[same]], 1))
     empty = np.zeros((0, 2), np.int64)
     if not A or not sum(a.shape[0] for a in A):
-        return empty, empty, np.zeros(0), np.zeros(0, bool)
+        return empty, empty, np.zeros(0), np.zeros(0, bool), np.zeros(0)
     pa = np.concatenate(A).astype(np.int64)
     pb = np.concatenate(B).astype(np.int64)
     pts = np.concatenate([pa, pb])
     uniq, inv = np.unique(pts[:, 0] * nx + pts[:, 1], return_inverse=True)
     traces, valid = gather(uniq // nx, uniq % nx)
     ns = traces.shape[1]
-    # a cycle and a half either way: the drift looked for is a cycle
-    max_lag = int(min(MAX_LAG, max(ns // 4, 1), int(np.ceil(1.5 * period)) + 1))
+    max_lag = _max_lag(ns, period)
     halves = np.array([h for h in DRIFT_HALVES if 2 * h + 1 <= ns]
                       or [max((ns - 1) // 4, 1)], np.int64)
     npair = pa.shape[0]
@@ -111,14 +121,46 @@ def drift_pairs(z: np.ndarray, gather, labels: np.ndarray, big: np.ndarray,
                     inv[:npair].astype(np.int64), z[pa[:, 0], pa[:, 1]].astype(np.float64),
                     inv[npair:].astype(np.int64), z[pb[:, 0], pb[:, 1]].astype(np.float64),
                     np.arange(npair, dtype=np.int64), halves, max_lag, score, count)
+    lag, lead = _held_lags(score, count, max_lag, period, MARCH_MARGIN)
+    drifted = np.isfinite(lag) & (np.abs(lag) >= 0.5 * period)
+    if DRIFT_SHORT:
+        # a short window near the event must see the same cycle: tall windows alone
+        # are biased where the layers around the event are not parallel to it
+        sh = np.array([h for h in DRIFT_SHORT if 2 * h + 1 <= ns] or [max((ns - 1) // 8, 1)],
+                      np.int64)
+        KG.group_scores(np.ascontiguousarray(traces, np.float64),
+                        np.ascontiguousarray(valid), inv[:npair].astype(np.int64),
+                        z[pa[:, 0], pa[:, 1]].astype(np.float64),
+                        inv[npair:].astype(np.int64),
+                        z[pb[:, 0], pb[:, 1]].astype(np.float64),
+                        np.arange(npair, dtype=np.int64), sh, max_lag, score, count)
+        slag, _slead = _held_lags(score, count, max_lag, period, MARCH_MARGIN)
+        with np.errstate(invalid="ignore"):
+            drifted &= np.isfinite(slag) & (np.abs(slag - lag) < DRIFT_AGREE * period)
+    return pa, pb, lag, drifted, lead
+
+
+def _max_lag(ns: int, period: float) -> int:
+    """Largest lag (samples) of the long pairs and tile pairs: :data:`DRIFT_LAGS` periods
+    (None: :data:`horizon.globalsurf.MAX_LAG`), within a quarter of the trace."""
+    from .globalsurf import MAX_LAG
+
+    cap = MAX_LAG if DRIFT_LAGS is None else int(np.ceil(DRIFT_LAGS * period)) + 1
+    return int(min(MAX_LAG, max(ns // 4, 1), cap))
+
+
+def _held_lags(score, count, max_lag, period, margin):
+    """Best lag of each row of summed scores (:func:`horizon.globalsurf.best_lags`), 0
+    where it does not lead lag 0 (the march's) by ``margin``; and that lead."""
+    from .globalsurf import best_lags
+
     lag, _margin, best = best_lags(score, count, max_lag, max(3.0, 0.5 * period))
     with np.errstate(invalid="ignore", divide="ignore"):
         at0 = score[:, max_lag] / np.maximum(count[:, max_lag], 1)
         lead = best - at0
-        hold = (count[:, max_lag] > 0) & np.isfinite(best) & (lead < MARCH_MARGIN)
-        lag[hold] = 0.0
-        drifted = np.isfinite(lag) & (np.abs(lag) >= 0.5 * period)
-    return pa, pb, lag, drifted
+        hold = (count[:, max_lag] > 0) & np.isfinite(best) & (lead < margin)
+    lag[hold] = 0.0
+    return lag, lead
 
 
 def drift_tiles(z: np.ndarray, gather, labels: np.ndarray, n: int, period: float,
@@ -143,7 +185,7 @@ def drift_tiles(z: np.ndarray, gather, labels: np.ndarray, n: int, period: float
     big = size >= min_size
     if not big.any():
         return None
-    pa, _pb, _lag, drifted = drift_pairs(z, gather, labels, big, period)
+    pa, _pb, _lag, drifted, _lead = drift_pairs(z, gather, labels, big, period)
     if not drifted.any():
         return None
     nflag = np.bincount(labels[pa[drifted, 0], pa[drifted, 1]], minlength=n)
@@ -244,7 +286,7 @@ def drift_step(z: np.ndarray, gather, period: float, seed: tuple[int, int],
     uniq, inv = np.unique(pts[:, 0] * nx + pts[:, 1], return_inverse=True)
     traces, valid = gather(uniq // nx, uniq % nx)
     ns = traces.shape[1]
-    max_lag = int(min(GS.MAX_LAG, max(ns // 4, 1), int(np.ceil(1.5 * period)) + 1))
+    max_lag = _max_lag(ns, period)
     halves = np.array([h for h in DRIFT_HALVES if 2 * h + 1 <= ns]
                       or [max((ns - 1) // 4, 1)], np.int64)
     ng = lo.size
@@ -262,9 +304,16 @@ def drift_step(z: np.ndarray, gather, period: float, seed: tuple[int, int],
         at0 = score[:, max_lag] / np.maximum(count[:, max_lag], 1)
     hold = (count[:, max_lag] > 0) & np.isfinite(best) & (best - at0 < MARCH_MARGIN)
     lag[hold] = 0.0
+    curve = _mean_curves(score, count)
+    if TILE_SHORT:
+        pw = GS._PairWindows(traces, valid, inv[:pa.shape[0]].astype(np.int64),
+                             z[pa[:, 0], pa[:, 1]].astype(np.float64),
+                             inv[pa.shape[0]:].astype(np.int64),
+                             z[pb[:, 0], pb[:, 1]].astype(np.float64), group, ng, max_lag,
+                             sep, ns)
+        lag, margin = GS._short_check(pw, lag, margin, curve)
     npairs = np.bincount(group, minlength=ng)
     weight = np.maximum(margin, 0.0) * np.sqrt(npairs)
-    curve = _mean_curves(score, count)
     # one solve per split patch, its seed tile (or its largest) fixed
     c = np.zeros(m)
     move = np.zeros(m, bool)

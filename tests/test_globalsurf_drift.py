@@ -32,7 +32,7 @@ def test_long_pairs_flag_the_drift_and_nothing_else():
     assert 4 <= d <= 14  # steps of at most d / 8 samples: none is cut
     gather = GS.TraceGatherer(vol, None, np.ones(z.shape, bool))
     labels = np.zeros(z.shape, np.int64)
-    pa, pb, lag, drifted = GD.drift_pairs(z, gather, labels, np.array([True]), period=10.0)
+    pa, pb, lag, drifted, _lead = GD.drift_pairs(z, gather, labels, np.array([True]), period=10.0)
     off = np.abs(z[pa[:, 0], pa[:, 1]] - z[pb[:, 0], pb[:, 1]]
                  - (truth[pa[:, 0], pa[:, 1]] - truth[pb[:, 0], pb[:, 1]]))
     # pairs on one side (both right or both drifted) hold the march's lag 0

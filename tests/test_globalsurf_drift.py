@@ -75,3 +75,40 @@ def test_global_step_puts_the_drifted_part_back(monkeypatch, split):
     else:
         # without the check the seed's patch is never questioned
         assert np.abs(zz[far] - truth[far]).min() >= d - 1.0
+
+
+def _ricker(n, period):
+    t = np.arange(n) - n // 2
+    a = (np.pi * t / period) ** 2
+    return (1 - 2 * a) * np.exp(-a)
+
+
+def test_short_windows_keep_a_right_pair_among_dipping_layers(monkeypatch):
+    """A flat event between layers that dip: the tall windows of a long pair follow the
+    layers (a lag of most of a period), the short ones the event (lag 0); the pair is
+    right, and only the agreement of the two keeps it from being called drifted."""
+    rng = np.random.default_rng(5)
+    ni, nx, ns, period = 20, 12, 200, 8.0
+    wav = _ricker(33, period)
+    refl = np.zeros(ns + 40)
+    for lo, hi in ((30, 75), (125, 170)):
+        k = rng.integers(lo, hi, 12)
+        refl[k + 20] = rng.choice([-1.0, 1.0], 12) * rng.uniform(0.8, 1.2, 12)
+    vol = np.empty((ni, nx, ns))
+    flat = np.zeros(ns)
+    flat[100] = 0.6
+    flat = np.convolve(flat, wav, mode="same")
+    for i in range(ni):
+        dip = np.convolve(np.roll(refl, round(0.6 * i)), wav, mode="same")[20:20 + ns]
+        vol[i] = flat + dip
+    z = np.full((ni, nx), 100.0)
+    gather = GS.TraceGatherer(vol, None, np.ones(z.shape, bool))
+    labels = np.zeros(z.shape, np.int64)
+    big = np.array([True])
+    monkeypatch.setattr(GD, "DRIFT_SHORT", ())
+    _pa, _pb, lag, tall_only, _ = GD.drift_pairs(z, gather, labels, big, period)
+    along = np.abs(lag) > 0  # the tall windows are pulled by the dipping layers
+    assert tall_only.sum() >= 3 and along.any()
+    monkeypatch.setattr(GD, "DRIFT_SHORT", (10,))
+    _pa, _pb, _lag, drifted, _ = GD.drift_pairs(z, gather, labels, big, period)
+    assert not drifted.any()

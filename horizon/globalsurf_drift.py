@@ -30,6 +30,8 @@ DRIFT_MIN = 200
 DRIFT_GAP = 8
 #: Stride (traces) of the grid of the long pairs' first points
 DRIFT_STRIDE = 4
+#: Most long pairs looked at (about; the grid's stride grows on large surfaces)
+DRIFT_MAX_PAIRS = 4000
 #: Window half-heights (samples) of the long pairs
 DRIFT_HALVES = (30, 45, 60)
 #: Window half-heights (samples) of the short windows that must agree with the tall
@@ -69,7 +71,8 @@ def drift_pairs(z: np.ndarray, gather, labels: np.ndarray, big: np.ndarray,
         Dominant period (samples).
     gap, stride : int
         Distance of the two points of a pair, and stride of the grid of first points
-        (traces).
+        (traces; larger where the patches hold more than :data:`DRIFT_MAX_PAIRS` / 2
+        stride**-2 points).
 
     Returns
     -------
@@ -89,6 +92,9 @@ def drift_pairs(z: np.ndarray, gather, labels: np.ndarray, big: np.ndarray,
     from .faults import MARCH_MARGIN
     ni, nx = z.shape
     ok = (labels >= 0) & big[np.maximum(labels, 0)]
+    # a wider grid on a large surface: at most about DRIFT_MAX_PAIRS pairs, so the look
+    # costs the same on any surface
+    stride = max(int(stride), int(np.ceil(np.sqrt(2.0 * ok.sum() / DRIFT_MAX_PAIRS))))
     A, B = [], []
     for axis in (0, 1):
         if z.shape[axis] <= gap:

@@ -26,6 +26,12 @@ development seeds 5, 11, 12): P1 0.66 -> 0.99, unflagged points right 0.86 -> 1.
 unfaulted volumes unchanged (1.000). After the passes and :func:`repair_outliers`, the point-level least-squares solve
 (:func:`horizon.lsqsurf.lsq_solve`) can move what the patches left (:data:`POINT_SOLVE`,
 off by default: measured, it gains little for its cost).
+Inside a patch the march moved by small steps the data allow, but small steps can carry
+it onto another cycle (through a thin-bed split), and the solve holds the seed's patch
+fixed: in the first pass :func:`horizon.globalsurf_drift.drift_step` looks at the large
+patches over longer distances, splits the ones that drifted into tiles and puts the
+drifted tiles back by the same consensus, solve and score check (before the patches are
+solved).
 Next to a dipping fault plane the tall windows of a pair straddle the plane and vote
 the throw where the march crossed right; every patch-pair vote is checked by short
 windows (:func:`_short_check`), and a pair whose short and tall votes disagree by a

@@ -13,7 +13,16 @@ points. A patch with at least :data:`DRIFT_FLAGS` such pairs is split into tiles
 :data:`DRIFT_TILE` traces; the tiles take part in the patch solve as patches of their
 own (the seed's tile held fixed), so the tall-window consensus between tiles, the robust
 solve and the score check (:func:`horizon.globalsurf_check.score_check`) decide which
-tiles move, as they do for any other patches.
+tiles move, as they do for any other patches. Tall windows alone are not enough: where
+the layers around the event are not parallel to it (folds, growth), a right pair's tall
+windows follow the layers; so a long pair counts as drifted only when short windows
+(:data:`DRIFT_SHORT`) see the same cycle, and the tile votes are short-checked as the
+patch pairs are (:func:`horizon.globalsurf._short_check`). Measured on the realistic
+development volumes (benchmarks/globalsurf_dev.py --realistic, seeds 0-3, 48 stored
+marches): right pairs 8 traces apart called drifted 496 -> about 80 of ~9,000 with the
+short windows (drifted pairs found 33 -> 11-16 of 122); P1 0.7756 -> 0.7760, unflagged
+within 1 sample 0.9115 -> 0.9136 (lags up to the global step's 48 samples instead of
+:data:`DRIFT_LAGS` 1.5 periods: 0.7694, a right tile moved by a fault's throw).
 """
 
 from __future__ import annotations

@@ -138,20 +138,23 @@ def drift_pairs(z: np.ndarray, gather, labels: np.ndarray, big: np.ndarray,
                     np.arange(npair, dtype=np.int64), halves, max_lag, score, count)
     lag, lead = _held_lags(score, count, max_lag, period, MARCH_MARGIN)
     drifted = np.isfinite(lag) & (np.abs(lag) >= 0.5 * period)
-    if DRIFT_SHORT:
+    if DRIFT_SHORT and drifted.any():
         # a short window near the event must see the same cycle: tall windows alone
-        # are biased where the layers around the event are not parallel to it
+        # are biased where the layers around the event are not parallel to it (only
+        # the pairs the tall windows call drifted are looked at again)
         sh = np.array([h for h in DRIFT_SHORT if 2 * h + 1 <= ns] or [max((ns - 1) // 8, 1)],
                       np.int64)
+        k = np.flatnonzero(drifted)
+        score, count = score[:k.size], count[:k.size]
         KG.group_scores(np.ascontiguousarray(traces, np.float64),
-                        np.ascontiguousarray(valid), inv[:npair].astype(np.int64),
-                        z[pa[:, 0], pa[:, 1]].astype(np.float64),
-                        inv[npair:].astype(np.int64),
-                        z[pb[:, 0], pb[:, 1]].astype(np.float64),
-                        np.arange(npair, dtype=np.int64), sh, max_lag, score, count)
+                        np.ascontiguousarray(valid), inv[:npair][k].astype(np.int64),
+                        z[pa[k, 0], pa[k, 1]].astype(np.float64),
+                        inv[npair:][k].astype(np.int64),
+                        z[pb[k, 0], pb[k, 1]].astype(np.float64),
+                        np.arange(k.size, dtype=np.int64), sh, max_lag, score, count)
         slag, _slead = _held_lags(score, count, max_lag, period, MARCH_MARGIN)
         with np.errstate(invalid="ignore"):
-            drifted &= np.isfinite(slag) & (np.abs(slag - lag) < DRIFT_AGREE * period)
+            drifted[k] = np.isfinite(slag) & (np.abs(slag - lag[k]) < DRIFT_AGREE * period)
     return pa, pb, lag, drifted, lead
 
 

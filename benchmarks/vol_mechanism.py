@@ -192,17 +192,22 @@ def main(argv=None) -> int:
                     help="keep each volume's truth / march / final / auto-tracker surfaces "
                          "(npz) in this folder")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                    help="set a horizon.globalsurf constant for this run (a variant)")
+                    help="set a horizon.globalsurf constant for this run (a variant; "
+                         "D.NAME: a horizon.globalsurf_drift one)")
     ap.add_argument("--store", type=Path, default=None,
                     help="instead: the kinds of wrong point over the development volumes "
                          "kept by globalsurf_dev.py --store DIR")
     args = ap.parse_args(argv)
+    for kv in args.set:
+        k, v = kv.split("=", 1)
+        mod = GS
+        if k.startswith("D."):  # a horizon.globalsurf_drift constant
+            from horizon import globalsurf_drift as mod
+            k = k[2:]
+        setattr(mod, k, eval(v, {}))  # a developer's own command line
     if args.store is not None:
         store_breakdown(args.store)
         return 0
-    for kv in args.set:
-        k, v = kv.split("=", 1)
-        setattr(GS, k, eval(v, {}))  # a developer's own command line
     args.volume_shape = (80, 80, 200)
     args.large_shape = (150, 150, 250)
     only = None if args.only is None else tuple(int(x) for x in args.only.split(":"))

@@ -39,8 +39,11 @@ DRIFT_MIN = 200
 DRIFT_GAP = 8
 #: Stride (traces) of the grid of the long pairs' first points
 DRIFT_STRIDE = 4
-#: Most long pairs looked at (about; the grid's stride grows on large surfaces)
-DRIFT_MAX_PAIRS = 4000
+#: Most long pairs looked at (about; the grid's stride grows on large surfaces, so the
+#: look costs ~0.025 s CPU on any surface). An 80 x 80 surface keeps the stride
+#: :data:`DRIFT_STRIDE` (all figures here are from such surfaces); a 600 x 600 one is
+#: looked at every ~27 traces (4000 pairs: +0.08 s, +5 % of its whole CPU time)
+DRIFT_MAX_PAIRS = 1000
 #: Window half-heights (samples) of the long pairs
 DRIFT_HALVES = (30, 45, 60)
 #: Window half-heights (samples) of the short windows that must agree with the tall

@@ -22,7 +22,12 @@ development volumes (benchmarks/globalsurf_dev.py --realistic, seeds 0-3, 48 sto
 marches): right pairs 8 traces apart called drifted 496 -> about 80 of ~9,000 with the
 short windows (drifted pairs found 33 -> 11-16 of 122); P1 0.7756 -> 0.7760, unflagged
 within 1 sample 0.9115 -> 0.9136 (lags up to the global step's 48 samples instead of
-:data:`DRIFT_LAGS` 1.5 periods: 0.7694, a right tile moved by a fault's throw).
+:data:`DRIFT_LAGS` 1.5 periods: 0.7694, a right tile moved by a fault's throw). Held
+out (benchmarks/generalise.py --quick, seeds 0 and 1, vol and volf): the faulted
+volumes realtexture seed 1 0.753 -> 0.987 (a 5,472-point seed patch, 2,268 points of
+it one cycle off: 25 tiles moved back) and gen2 seed 0 0.835 -> 0.900; every other cell
+of the three sources unchanged. Seen to lose: a point-solve pin volume whose march is
+wrong almost everywhere (P1 0.316 -> 0.261). Findings: benchmarks/results/seedpatch.md.
 """
 
 from __future__ import annotations

@@ -754,13 +754,21 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
         Half height of the waveform matched when snapping (samples).
     tol : float
         Largest step inside a patch (samples).
+    spread : int
+        Steps along a line to which a cut spreads (:func:`data_cuts`).
+    drift : bool
+        First look for large patches the march drifted in and put their drifted tiles
+        back (:func:`horizon.globalsurf_drift.drift_step`; the first pass of
+        :func:`global_step`).
 
     Returns
     -------
     dict
         ``patches``, ``groups``, ``moved_patches``, ``moved_points``, ``split_points``,
         ``vetoed_patches`` (moves :func:`score_check` refused), and ``shift`` (ndarray
-        (n_il, n_xl): samples each point moved, 0 elsewhere).
+        (n_il, n_xl): samples each point moved, 0 elsewhere); with ``drift`` also the
+        counts of :func:`horizon.globalsurf_drift.drift_step` (``drift_tiles``,
+        ``drift_moved_tiles``, ``drift_moved_points``, ``drift_vetoed``).
     """
     from .faults import FLAG_SPLIT
 

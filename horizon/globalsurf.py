@@ -26,6 +26,12 @@ development seeds 5, 11, 12): P1 0.66 -> 0.99, unflagged points right 0.86 -> 1.
 unfaulted volumes unchanged (1.000). After the passes and :func:`repair_outliers`, the point-level least-squares solve
 (:func:`horizon.lsqsurf.lsq_solve`) can move what the patches left (:data:`POINT_SOLVE`,
 off by default: measured, it gains little for its cost).
+Inside a patch the march moved by small steps the data allow, but small steps can carry
+it onto another cycle (through a thin-bed split), and the solve holds the seed's patch
+fixed: in the first pass :func:`horizon.globalsurf_drift.drift_step` looks at the large
+patches over longer distances, splits the ones that drifted into tiles and puts the
+drifted tiles back by the same consensus, solve and score check (before the patches are
+solved).
 Next to a dipping fault plane the tall windows of a pair straddle the plane and vote
 the throw where the march crossed right; every patch-pair vote is checked by short
 windows (:func:`_short_check`), and a pair whose short and tall votes disagree by a
@@ -79,6 +85,7 @@ from ._patches import reference_waveform as _reference
 from .globalsurf_check import _Groups, _mean_curves, score_check
 from .globalsurf_cuts import _edge_level, data_cuts, line_cuts
 from .globalsurf_doubt import flag_doubt, untraced_reason
+from .globalsurf_drift import drift_step
 from .globalsurf_gather import TraceGatherer  # noqa: F401 (re-exported)
 from .globalsurf_repair import REPAIR_AGREE, REPAIR_ROUNDS, repair_outliers
 
@@ -385,10 +392,10 @@ class _Step(NamedTuple):
     half_window: int
     tol: float
 
-    def run_pass(self, spread: int) -> dict:
-        """One :func:`global_pass` with cut spread ``spread``."""
+    def run_pass(self, spread: int, drift: bool = False) -> dict:
+        """One :func:`global_pass` with cut spread ``spread`` (and the drift check)."""
         return global_pass(self.z, self.conf, self.flags, self.gather, self.period,
-                           self.seed, self.half_window, self.tol, spread)
+                           self.seed, self.half_window, self.tol, spread, drift)
 
 
 def _add_pass(total: dict, info: dict) -> None:
@@ -413,7 +420,7 @@ def _patch_passes(st: _Step, passes: int):
     for k in range(passes):
         # the first pass spreads the cuts (long fault lines); later ones do not, so
         # that the narrow patches left (single wrong ribs) hold together
-        info = st.run_pass(CUT_SPREAD if k == 0 else 0)
+        info = st.run_pass(CUT_SPREAD if k == 0 else 0, drift=k == 0)
         scores = info.pop("_edge_scores")
         if total is None:
             total = info
@@ -716,7 +723,7 @@ def _absorb_place(ctx: _Absorb, z, pi, pj, lag):
 
 def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, period: float,
                 seed: tuple[int, int], half_window: int, tol: float,
-                spread: int = CUT_SPREAD) -> dict:
+                spread: int = CUT_SPREAD, drift: bool = False) -> dict:
     """Make a marched surface consistent as a whole; edits ``z``, ``conf``, ``flags``.
 
     The march decides every step locally, so one wrong crossing (of a fault, or a cycle
@@ -747,13 +754,21 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
         Half height of the waveform matched when snapping (samples).
     tol : float
         Largest step inside a patch (samples).
+    spread : int
+        Steps along a line to which a cut spreads (:func:`data_cuts`).
+    drift : bool
+        First look for large patches the march drifted in and put their drifted tiles
+        back (:func:`horizon.globalsurf_drift.drift_step`; the first pass of
+        :func:`global_step`).
 
     Returns
     -------
     dict
         ``patches``, ``groups``, ``moved_patches``, ``moved_points``, ``split_points``,
         ``vetoed_patches`` (moves :func:`score_check` refused), and ``shift`` (ndarray
-        (n_il, n_xl): samples each point moved, 0 elsewhere).
+        (n_il, n_xl): samples each point moved, 0 elsewhere); with ``drift`` also the
+        counts of :func:`horizon.globalsurf_drift.drift_step` (``drift_tiles``,
+        ``drift_moved_tiles``, ``drift_moved_points``, ``drift_vetoed``).
     """
     from .faults import FLAG_SPLIT
 
@@ -765,6 +780,10 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     keep_d, keep_r, level = data_cuts(z, gather, spread, scores=scores)
     info["edge_level"] = level
     labels, n = patch_labels(z, tol, keep_d, keep_r)
+    if drift:  # large patches the march drifted in (horizon.globalsurf_drift)
+        labels, n, keep_d, keep_r, scores = _drift(z, gather, period, seed, half_window,
+                                                   tol, spread, info,
+                                                   (labels, n, keep_d, keep_r, scores))
     info["patches"] = n
     if n < 2 or labels[seed] < 0:
         return info
@@ -796,7 +815,7 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     if not move.any():
         return info
     mi, mj, new = _snap_moved(z, gather, labels, seed, c, move, half_window, period, ns)
-    shift[mi, mj] = new - z[mi, mj]
+    shift[mi, mj] += new - z[mi, mj]
     z[mi, mj] = new
     weak = support[labels[mi, mj]] < SPLIT_MARGIN
     flags[mi[weak], mj[weak]] |= FLAG_SPLIT
@@ -805,6 +824,23 @@ def global_pass(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     info["moved_points"] = int(mi.size)
     info["split_points"] = int(weak.sum())
     return info
+
+
+def _drift(z, gather, period, seed, half_window, tol, spread, info, cut):
+    """:func:`horizon.globalsurf_drift.drift_step` inside the first pass: its counts and
+    shift into ``info``; when it moved tiles, the steps scored and cut again. ``cut``
+    and the result: ``(labels, n, keep_d, keep_r, scores)``."""
+    labels, n, keep_d, keep_r, scores = cut
+    d = drift_step(z, gather, period, seed, half_window, tol, labels, n, keep_d, keep_r)
+    info["shift"] += d.pop("shift")
+    info.update(d)
+    if d["drift_moved_points"]:
+        scores = edge_scores(z, gather, EDGE_HALF)
+        info["_edge_scores"] = scores
+        keep_d, keep_r, level = data_cuts(z, gather, spread, scores=scores)
+        info["edge_level"] = level
+        labels, n = patch_labels(z, tol, keep_d, keep_r)
+    return labels, n, keep_d, keep_r, scores
 
 
 def _group_lags(z, gather, labels, use, period, allowed_steps=None, curves=False):

@@ -532,6 +532,173 @@ def drawn_avenue(seed):
     return img, pts, seed, w
 
 
+def _half_street(rng, c0, ang, end, w, n=N):
+    """One half of a street from ``c0`` at heading ``ang`` (radians; unit (sin, cos) in
+    (row, col)) that ends as ``end`` says: "T" / "ring" stop after 70-140 px (at the
+    crossing street's centreline / on the ring), "cross" and "open" run to beyond the
+    image, "bend" turns an L corner (60-100 deg, radius 1-2 widths) after 60-120 px and
+    runs on. Returns the (M, 2) points every 0.25 px from ``c0`` and the length (px) to
+    the junction / corner (None for "open")."""
+    d = np.array([math.sin(ang), math.cos(ang)])
+    L = rng.uniform(70, 140) if end in ("T", "ring", "cross") else rng.uniform(60, 120)
+    if end in ("T", "ring"):
+        s = np.arange(0, L, 0.25)
+        return c0[None] + s[:, None] * d[None], L
+    if end == "bend":
+        turn = rng.choice([-1, 1]) * math.radians(rng.uniform(60, 100))
+        rad = rng.uniform(1.0, 2.0) * w
+        s = np.arange(0, L, 0.25)
+        a = c0[None] + s[:, None] * d[None]
+        nrm = np.array([-d[1], d[0]]) * np.sign(turn)
+        ctr = a[-1] + rad * nrm
+        phi = np.arange(0, abs(turn), 0.25 / rad)
+        # the arc: from the end of the straight, round the corner's centre
+        arc = ctr[None] - rad * (np.cos(phi)[:, None] * nrm[None] - np.sin(phi)[:, None] * d[None])
+        # the heading after the corner (d turned towards nrm)
+        d2 = math.cos(abs(turn)) * d + math.sin(abs(turn)) * nrm
+        s2 = np.arange(0.25, 1.5 * n, 0.25)
+        b = arc[-1][None] + s2[:, None] * d2[None]
+        return np.vstack([a, arc, b]), L
+    s = np.arange(0, 1.5 * n, 0.25)
+    return c0[None] + s[:, None] * d[None], (L if end == "cross" else None)
+
+
+def drawn_junction(seed):
+    """A street (12-28 px) whose two ends meet the situations where the held-out city
+    traces left the road: a T-junction where the street ends at a crossing street, a
+    roundabout (a ring with a planted island and one or two other arms) where it ends,
+    a crossroads whose far side lies under tree crowns and their shadow (the street goes
+    on), an L corner (no junction: the street turns) or the open street to the edge.
+    One end is always a junction (T, roundabout or crossroads). Pavements, lawns with
+    trees, parked cars, a dashed centre line, zebra crossings at the junctions; the seed
+    on the visible carriageway, on or off the centre. Truth: the seeded street's
+    centreline, ending at the crossing street's centreline or on the ring."""
+    rng = np.random.default_rng(seed)
+    w = rng.uniform(12, 28)
+    ang = rng.uniform(0, 2 * np.pi)
+    c0 = np.array([N / 2, N / 2]) + rng.uniform(-N / 12, N / 12, 2)
+    ends = [str(rng.choice(["T", "ring", "cross"])),
+            str(rng.choice(["T", "ring", "cross", "bend", "open"]))]
+    halves, juncs = [], []
+    for k, end in enumerate(ends):
+        a = ang + k * math.pi
+        pts_h, L = _half_street(rng, c0, a, end, w)
+        halves.append(pts_h)
+        juncs.append((end, a, L))
+    pts = np.vstack([halves[0][::-1], halves[1][1:]])
+    pts = pts[np.all((pts > -60) & (pts < N + 60), axis=1)]
+    d, idx = _distance(pts)
+    rr, cc = np.mgrid[0:N, 0:N]
+    tex = _smooth_noise(rng, 3)[..., None]
+    img = _vegetation(rng)
+    concrete = np.array([0.56, 0.55, 0.52]) * rng.uniform(0.85, 1.1)
+    asphalt = np.array([0.34, 0.34, 0.36]) * rng.uniform(0.85, 1.15)
+    pw = rng.uniform(2.0, 5.0)
+    streets = [(d, w)]
+    islands, canopy, zebras = [], [], []
+    for end, a, L in juncs:
+        if L is None or end == "bend":
+            continue
+        dv = np.array([math.sin(a), math.cos(a)])
+        jc = c0 + L * dv
+        if end in ("T", "cross"):
+            a2 = a + math.pi / 2 + rng.uniform(-0.4, 0.4)
+            p2, _ = _straightish(rng, jc, a2, bend=(0, 6))
+            w2 = rng.uniform(0.8, 1.2) * w
+            streets.append((_distance(p2)[0], w2))
+            zebras.append((jc - (w2 / 2 + pw + 4) * dv, dv))
+            if end == "cross":
+                # the far side under crowns (closed over the street) and their shadow
+                for j in range(rng.integers(1, 3)):
+                    ctr = jc + (w2 / 2 + pw + rng.uniform(0.3, 1.2) * w + j * w) * dv + \
+                        rng.uniform(-0.3, 0.3) * w * np.array([-dv[1], dv[0]])
+                    canopy.append((ctr, rng.uniform(0.5, 0.75) * w + 2))
+        else:
+            R = rng.uniform(30, 45)
+            rw = rng.uniform(0.8, 1.1) * w
+            ctr = jc + R * dv
+            ring = np.hypot(rr - ctr[0], cc - ctr[1])
+            streets.append((np.abs(ring - R), rw))
+            islands.append((ctr, R - rw / 2 - 1))
+            base = math.atan2(-dv[1], -dv[0])   # back along the arm, as (sin, cos) angle
+            for da in rng.choice([2 * np.pi / 3, np.pi, 4 * np.pi / 3], rng.integers(1, 3),
+                                 replace=False):
+                b = base + da + rng.uniform(-0.2, 0.2)
+                db = np.array([math.sin(b), math.cos(b)])
+                s = np.arange(0, 1.5 * N, 0.25)
+                arm = ctr[None] + (R + s)[:, None] * db[None]
+                streets.append((_distance(arm)[0], rng.uniform(0.8, 1.1) * w))
+    img = _pave(img, streets, pw, concrete, asphalt, tex)
+    in_junction = np.zeros((N, N), bool)
+    for dd, ww in streets[1:]:
+        in_junction |= dd < ww / 2 + pw
+    s_arc = idx * 0.25
+    cl = _cover(d, 0.7) * (np.mod(s_arc, 24.0) < 12.0) * ~in_junction
+    img = cl[..., None] * 0.9 + (1 - cl[..., None]) * img
+    for ctr, dv in zebras:
+        m = _oriented_box(rr, cc, ctr, dv, 6, w) & (d < w / 2)
+        vv = -(rr - ctr[0]) * dv[1] + (cc - ctr[1]) * dv[0]
+        img[m & (np.mod(vv, 4.0) < 2.0)] = 0.9
+    # the islands: lawn and a few crowns
+    crown_col = np.array([0.12, 0.26, 0.09])
+    crowns = np.zeros((N, N), bool)
+    shade = np.zeros((N, N), bool)
+    sun = rng.uniform(0, 2 * np.pi)
+    sv = np.array([math.sin(sun), math.cos(sun)])
+    for ctr, r_ in islands:
+        isl = np.hypot(rr - ctr[0], cc - ctr[1]) < r_
+        img[isl] = (np.array([0.22, 0.36, 0.15]) * (1 + 0.1 * tex[isl]))
+        for _ in range(rng.integers(1, 4)):
+            tc = ctr + rng.uniform(-0.4, 0.4, 2) * r_
+            canopy.append((tc, rng.uniform(0.3, 0.5) * r_))
+    # street trees over the kerbs (both sides, with gaps), then the canopies
+    tang = np.gradient(pts, axis=0)
+    tang /= np.linalg.norm(tang, axis=1, keepdims=True)
+    for sgn in (-1, 1):
+        for k in range(int(rng.integers(0, 400)), len(pts), int(rng.uniform(15, 30) / 0.25)):
+            if rng.uniform() < 0.5:
+                continue
+            nrm = np.array([-tang[k][1], tang[k][0]])
+            canopy.append((pts[k] + sgn * (w / 2 + pw + rng.uniform(0, 4)) * nrm,
+                           rng.uniform(0.2, 0.35) * w + 2))
+    for ctr, r_ in canopy:
+        shape = 1 + 0.15 * _smooth_noise(rng, 2)
+        crowns |= np.hypot(rr - ctr[0], cc - ctr[1]) < r_ * shape
+        sc = ctr + rng.uniform(4, 10) * sv
+        shade |= np.hypot(rr - sc[0], cc - sc[1]) < r_
+    img[shade & ~crowns] *= 0.5
+    crown = crown_col * (1 + 0.25 * _smooth_noise(rng, 1.2))[..., None]
+    img[crowns] = crown[crowns]
+    # parked cars along the kerbs of the seeded street
+    car_cols = [np.array([0.8, 0.1, 0.1]), np.array([0.92, 0.92, 0.92]),
+                np.array([0.1, 0.15, 0.5]), np.array([0.05, 0.05, 0.05])]
+    Lc, Wc = 9.0 + 0.1 * w, 4.0 + 0.05 * w
+    avoid = [ctr for ctr, _r in canopy]
+    for _ in range(rng.integers(2, 6)):
+        k = int(rng.integers(0, len(pts)))
+        t, nrm = tang[k], np.array([-tang[k][1], tang[k][0]])
+        ctr = pts[k] + rng.choice([-1, 1]) * (w / 2 - Wc / 2 - 0.5) * nrm
+        img[_oriented_box(rr, cc, ctr, t, Lc, Wc) & ~in_junction & ~crowns] = \
+            car_cols[rng.integers(len(car_cols))]
+        avoid.append(ctr)
+    img = img + 0.03 * rng.standard_normal(img.shape)
+    img = np.moveaxis(np.clip(img, 0, 1), -1, 0)
+    # the seed between the junctions, on the visible carriageway
+    for end, a, L in juncs:
+        if L is not None:
+            avoid.append(c0 + L * np.array([math.sin(a), math.cos(a)]))
+    ri = np.clip(np.round(pts).astype(int), 0, N - 1)
+    ok = np.all((pts >= 0) & (pts <= N - 1), axis=1) & ~crowns[ri[:, 0], ri[:, 1]] & \
+        ~in_junction[ri[:, 0], ri[:, 1]]
+    seed = _seed_on(np.where(ok[:, None], pts, -1e6), np.array(avoid), min(w, 12.0), rng)
+    if rng.uniform() < 0.5:
+        k = int(np.argmin(np.hypot(pts[:, 0] - seed[0], pts[:, 1] - seed[1])))
+        nrm = np.array([-tang[k][1], tang[k][0]])
+        o = rng.choice([-1, 1]) * rng.uniform(0.2, 0.4) * w / 2
+        seed = (float(pts[k][0] + o * nrm[0]), float(pts[k][1] + o * nrm[1]))
+    return img, pts, seed, w
+
+
 def _meander_line(rng, w, n=N):
     """A meandering centreline whose tightest bend radius is at least 1.5 widths."""
     ang = rng.uniform(0, 2 * np.pi)
@@ -1004,8 +1171,9 @@ def main(argv=None):
               "end points."), ""]
     summary = []
     drawn = {"road": drawn_road, "river": drawn_river, "edge": drawn_edge,
-             "street": drawn_street, "meander": drawn_meander, "avenue": drawn_avenue}
-    for kind in [k for k in ("road", "river", "street", "avenue", "meander", "edge")
+             "street": drawn_street, "meander": drawn_meander, "avenue": drawn_avenue,
+             "junction": drawn_junction}
+    for kind in [k for k in ("road", "river", "street", "avenue", "junction", "meander", "edge")
                  if k in parts]:
         gens = [("drawn", drawn[kind])]
         if tex is not None and kind in ("road", "river"):

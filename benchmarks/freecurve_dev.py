@@ -51,7 +51,8 @@ def main(argv=None):
     configs = a.config or ["base:"]
     tex = AR.LandsatTextures(a.landsat) if os.path.exists(a.landsat) else None
     drawn = {"road": AR.drawn_road, "river": AR.drawn_river, "street": AR.drawn_street,
-             "meander": AR.drawn_meander, "avenue": AR.drawn_avenue}
+             "meander": AR.drawn_meander, "avenue": AR.drawn_avenue,
+             "junction": AR.drawn_junction}
     sets = []
     for kind in a.kinds.split(","):
         sets.append((f"{kind}/drawn", [drawn[kind](a.seeds + i) for i in range(a.n)]))

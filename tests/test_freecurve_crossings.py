@@ -207,3 +207,86 @@ def test_a_run_onto_a_crossing_street_is_not_kept_but_round_a_corner_it_is():
         assert tr._keep_run(end, len(run_r), P, T, Th) is kept
         # without the crossing rule (no history tangent) a supported run is kept
         assert tr._keep_run(end, len(run_r), P, T, None)
+
+
+def _ring_arm(n: int = 220, w: float = 16.0, R: float = 40.0) -> np.ndarray:
+    """A horizontal arm (row 110) from the left edge ending on a ring of radius ``R``
+    round (110, 60 + R): 1 on the bands, 0 elsewhere (the island too)."""
+    rr, cc = np.mgrid[0:n, 0:n].astype(float)
+    ring = np.abs(np.hypot(rr - 110, cc - 60 - R) - R) <= w / 2
+    arm = (np.abs(rr - 110) <= w / 2) & (cc <= 60)
+    return (ring | arm).astype(float)
+
+
+def _turned(Th: np.ndarray, deg: float) -> np.ndarray:
+    a = math.atan2(Th[1], Th[0]) + math.radians(deg)
+    return np.array([math.cos(a), math.sin(a)])
+
+
+def test_line_end_stops_at_a_tee_and_a_roundabout_only():
+    Th = np.array([0.0, 1.0])            # along the columns, towards the crossing
+    P = np.array([101.5, 84.0])
+    Tb = _turned(Th, 40.0)               # the look-ahead turned onto the crossing band
+    tee = _bare_tracer(_membership("tee"))._line_end(P, Th, Tb, 0.6)
+    # on the crossing band's centre (col 100): 16 px on from col 84
+    assert tee is not None and abs(tee - 16.0) <= 2.0, tee
+    # the band goes on straight (a crossing), or only to one side (a corner): no end
+    assert _bare_tracer(_membership("cross"))._line_end(P, Th, Tb, 0.6) is None
+    assert _bare_tracer(_membership("corner"))._line_end(P, Th, Tb, 0.6) is None
+    # the look-ahead kept straight on and found support: the rule does not fire
+    assert _bare_tracer(_membership("tee"))._line_end(P, Th, Th, 0.6) is None
+    # the arm ends on a ring: stop on the ring (col 60), not round it
+    ring = _bare_tracer(_ring_arm())._line_end(np.array([110.0, 40.0]), Th, Tb, 0.6)
+    assert ring is not None and abs(40.0 + ring - 60.0) <= 3.0, ring
+
+
+def test_line_end_goes_on_where_the_far_side_is_only_covered():
+    # a crossing whose far side lies under a crown 20 px long: the road comes back
+    img = _membership("cross")
+    rr, cc = np.mgrid[0:200, 0:200]
+    img[(np.abs(rr - 100) <= 8) & (cc > 110) & (cc < 130)] = 0.0
+    P, Th = np.array([101.5, 84.0]), np.array([0.0, 1.0])
+    assert _bare_tracer(img)._line_end(P, Th, _turned(Th, 40.0), 0.6) is None
+    # a tee whose far side is nodata (NaN) within the test's reach: left to the edge /
+    # nodata stop, not taken for a line end
+    img2 = _membership("tee")
+    assert _bare_tracer(img2)._line_end(P, Th, _turned(Th, 40.0), 0.6) is not None
+    img2[:, 140:] = np.nan
+    assert _bare_tracer(img2)._line_end(P, Th, _turned(Th, 40.0), 0.6) is None
+
+
+def test_trace_stops_on_the_crossing_of_a_tee(monkeypatch):
+    """End to end on an RGB raster: a road ending at a crossing road; with the rule the
+    end towards it stops there ("junction"), without it the curve turns onto the
+    crossing road."""
+    import xarray as xr
+
+    from horizon import trace_curve
+    from horizon.freecurve import tracer
+
+    n, w = 240, 16.0
+    rr, cc = np.mgrid[0:n, 0:n].astype(float)
+    rng = np.random.default_rng(3)
+    stem = (np.abs(rr - 120) <= w / 2) & (cc <= 170)
+    cross = np.abs(cc - 170) <= w / 2
+    road = (stem | cross).astype(float)
+    grass = np.array([0.2, 0.35, 0.15])[:, None, None]
+    asphalt = np.array([0.45, 0.45, 0.47])[:, None, None]
+    img = road * asphalt + (1 - road) * grass + 0.02 * rng.standard_normal((3, n, n))
+    da = xr.DataArray(img, dims=("band", "y", "x"),
+                      coords={"band": [1, 2, 3], "y": np.arange(n, dtype=float),
+                              "x": np.arange(n, dtype=float)})
+
+    def run():
+        c = trace_curve(da, {"row": 120.0, "col": 90.0})
+        fwd = np.asarray(c.branch) == (1 if c.col[-1] > 90 else -1)
+        return c, np.c_[c.row[fwd], c.col[fwd]]
+
+    c, pts = run()
+    towards = "forward" if c.col[-1] > 90 else "backward"
+    assert c.stop_reason[towards] == "junction", c.stop_reason
+    assert np.all(np.abs(pts[:, 0] - 120) <= 3.0)          # never onto the crossing road
+    assert abs(pts[-1, 1] - 170) <= 4.0, pts[-1]            # stops on its centre
+    monkeypatch.setattr(tracer, "TEND_STOP", False)
+    c2, pts2 = run()
+    assert np.abs(pts2[:, 0] - 120).max() > 3.0 or c2.stop_reason != c.stop_reason

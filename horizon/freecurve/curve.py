@@ -23,6 +23,9 @@ STOP_MEANINGS = {
              "learnt model (channel='model'): no path ahead kept the feature's membership "
              "profile (BAND_ACCEPT) over the coasting distance",
     "loop": "closed a loop (came back to its own track)",
+    "junction": "the line ends at a crossing line (a T-junction, a roundabout): straight "
+                "ahead is no longer the feature while it goes on to both sides "
+                "(tracer.TEND_STOP); the curve stops on the crossing's centre",
     "max_length": "traced params.max_length pixels",
     "diverged": "the optimisation could not continue (no admissible step)",
     "not traced": "this end was not traced (params.direction, or the other end closed a "

@@ -90,6 +90,24 @@ JCT_HISTORY_SHARE = 2.0
 JCT_REACH_SHARE = 4.0
 JCT_FAN = 10.0
 JCT_INNER = 0.5
+#: Line ends at a crossing (learnt lines): where the crossing rule fires (JCT_TURN) and
+#: finds no straight continuation, the line is taken to end at a T-junction or a
+#: roundabout when (1) along the history tangent the band's inner part stays feature
+#: for at most TEND_REACH_SHARE widths beyond the look-ahead reach (the crossing
+#: line), then (2) over the next max(BAND_COAST_MIN, TEND_BEYOND_SHARE widths) no
+#: stretch of one width within +-JCT_FAN degrees is feature again (mean inner score
+#: below JCT_INNER: the far side is not the road under a crown, it is a kerb, a
+#: block, an island), and (3) from the crossing's centre the band goes on to BOTH
+#: sides (some heading TEND_SIDE_MIN..TEND_SIDE_MAX degrees from the tangent on each
+#: side scores >= BAND_ACCEPT over TEND_SIDE_SHARE widths; an L corner goes on to one
+#: side only). Then the curve is bridged to the crossing's centre and stops
+#: ("junction") instead of turning onto the crossing line. TEND_STOP = False: never.
+TEND_STOP = True
+TEND_REACH_SHARE = 2.0
+TEND_BEYOND_SHARE = 3.0
+TEND_SIDE_MIN = 55.0
+TEND_SIDE_MAX = 125.0
+TEND_SIDE_SHARE = 2.0
 #: The running width stays within these shares of the width at the seed.
 BAND_WIDTH_RANGE = (0.5, 2.0)
 #: The model is refitted with samples of the verified curve every so many px (at
@@ -471,6 +489,19 @@ class _Tracer:
                     self._local_width(P, T)
                 Tb, best = self._look_band(P, T)
                 Th, Ts = self._crossing(end, P, T, Tb, best)
+                stop_at = self._line_end(P, Th, Tb, best) if Ts is None else None
+                if stop_at is not None:
+                    if stop_at >= 1.0:
+                        self._bridge(P, Th, end, int(round(stop_at)))
+                    elif stop_at < 0.0:
+                        # the last segment ran past the crossing's centre: back to it
+                        along = (np.asarray(end.r) - P[0]) * Th[0] + \
+                            (np.asarray(end.c) - P[1]) * Th[1]
+                        lo = max(0, len(end) - 2 * self.dt)
+                        past = lo + np.where(along[lo:] > stop_at)[0]
+                        end.cut(int(past[0]) if past.size else len(end))
+                    reason = "junction"
+                    break
                 if Ts is not None:
                     T = Ts
                     fade_from = None
@@ -727,10 +758,79 @@ class _Tracer:
                                   np.r_[P[1], P[1] + k * T[1]], inner, outer, self.side)
         return bool(s_run >= BAND_ACCEPT and s_run >= s_bridge)
 
-    def _bridge(self, P: np.ndarray, T: np.ndarray, end: _End) -> int:
-        """One straight segment of ``dt`` points from ``P`` along ``T`` (flag 4,
-        bridged; similarity carried over from the last point)."""
-        dt = self.dt
+    def _line_end(self, P: np.ndarray, Th: np.ndarray | None, Tb: np.ndarray,
+                  best: float) -> float | None:
+        """Whether the line ends at a crossing line ahead of ``P`` (:data:`TEND_STOP`):
+        the distance (px) along the history tangent ``Th`` to the crossing's centre, or
+        None (no crossing rule here, or the line does not end)."""
+        if not TEND_STOP or Th is None:
+            return None
+        turn = math.degrees(math.acos(float(np.clip(Tb @ Th, -1.0, 1.0))))
+        if best >= BAND_ACCEPT and turn <= JCT_TURN:
+            return None
+        w = float(self.w_run)
+        inner, outer = self._band_offsets()
+        reach = float(min(LOOK_REACH_MAX, max(BAND_REACH_MIN, BAND_REACH_SHARE * w)))
+        run_max = reach + TEND_REACH_SHARE * w
+        beyond = max(BAND_COAST_MIN, TEND_BEYOND_SHARE * w)
+        ang = np.deg2rad(np.arange(-JCT_FAN, JCT_FAN + 1e-9, 2.5))
+        a = math.atan2(Th[1], Th[0]) + ang
+        # from 1.5 widths back: a segment may end past the crossing line's centre
+        t = np.arange(-math.ceil(1.5 * w), run_max + beyond + 1.0)
+        rows = P[0] + t[None, :] * np.cos(a)[:, None]
+        cols = P[1] + t[None, :] * np.sin(a)[:, None]
+        s_in = band_scores(self.pfield.sample, rows, cols, a[:, None], inner, None)
+        if not np.isfinite(s_in).all():
+            return None   # the raster's edge or nodata ahead: the edge stop decides
+        low = (s_in[ang.size // 2] < JCT_INNER) & (t >= 0)
+        if not low.any():
+            return None
+        e = float(t[int(np.argmax(low))])        # the far side of the crossing line
+        if e > run_max:
+            return None
+        # (2) no stretch of one width ahead beyond it is the feature again, on any heading
+        k = max(2, int(round(w)))
+        seg = (t >= e) & (t <= e + beyond)
+        kern = np.ones(k) / k
+        for row in s_in:
+            if np.convolve(row[seg], kern, mode="valid").max(initial=0.0) >= JCT_INNER:
+                return None
+        # the crossing line's centre: halfway across the stretch before ``e`` where the
+        # band's sides are feature too (the crossing line beside the band)
+        Nn = np.array([-Th[1], Th[0]])
+        tc = t[t <= e]
+        side_m = 0.5 * (self.pfield.sample(P[0] + tc * Th[0] + outer * Nn[0],
+                                           P[1] + tc * Th[1] + outer * Nn[1])
+                        + self.pfield.sample(P[0] + tc * Th[0] - outer * Nn[0],
+                                             P[1] + tc * Th[1] - outer * Nn[1]))
+        on = np.asarray(side_m) >= JCT_INNER
+        if on.any():
+            last = int(np.where(on)[0][-1])
+            first = last
+            while first > 0 and on[first - 1]:
+                first -= 1
+            c_at = 0.5 * float(tc[first] + tc[last])
+        else:
+            c_at = e - 0.5 * w
+        # (3) from the crossing's centre the band goes on to both sides
+        C = P + c_at * Th
+        side_ang = np.deg2rad(np.arange(TEND_SIDE_MIN, TEND_SIDE_MAX + 1e-9, 10.0))
+        ts = np.arange(0.5 * w, (0.5 + TEND_SIDE_SHARE) * w + 1.0)
+        base = math.atan2(Th[1], Th[0])
+        for sgn in (1.0, -1.0):
+            b = base + sgn * side_ang
+            rr = C[0] + ts[None, :] * np.cos(b)[:, None]
+            cc = C[1] + ts[None, :] * np.sin(b)[:, None]
+            sc = np.nan_to_num(band_scores(self.pfield.sample, rr, cc, b[:, None], inner,
+                                           outer), nan=0.0).mean(-1)
+            if sc.max() < BAND_ACCEPT:
+                return None
+        return c_at
+
+    def _bridge(self, P: np.ndarray, T: np.ndarray, end: _End, n: int | None = None) -> int:
+        """One straight segment of ``n`` (default ``dt``) points from ``P`` along ``T``
+        (flag 4, bridged; similarity carried over from the last point)."""
+        dt = self.dt if n is None else int(n)
         k = np.arange(1, dt + 1, dtype=float)
         rr, cc = P[0] + k * T[0], P[1] + k * T[1]
         coef = np.zeros(self.p.degree + 1)

@@ -1,0 +1,166 @@
+"""Why held-out city traces lose completeness and correctness: a look at individual
+failures only (never a source of settings; report the city figures with
+``accuracy_city.py`` at its reported seeds, look here at other seeds, e.g. 5).
+
+Each seed of ``accuracy_city.py`` is traced as that benchmark does; each end of the
+curve (backward / forward, walked from the seed outwards) is split where it first leaves
+the seeded line for good (more than 3 px off it for 10 px of arc or more). What lies
+there names the mechanism:
+
+- ``roundabout``: the departure is within a ring's width of a roundabout (``ring``);
+- ``junction->line``: near a junction of the seeded line, and the points after it lie on
+  another true line (the trace turned onto the crossing street / a tributary);
+- ``junction->off``: near a junction, the points after it on no line;
+- ``canopy``: the true line around the departure is mostly occluded (crowns, cars) or in
+  shadow;
+- ``drift``: none of these (the trace slid off: scale, centring, a neighbour).
+
+An end that never leaves the line but stops before the line's end inside the data loses
+completeness as ``stop:<reason>@<place>`` (place: junction / canopy / open). Wrong points
+(correctness) and missed truth (completeness, px) are summed per mechanism.
+
+    python benchmarks/city_mechanism.py --first-scene 5 --scenes 2 --seeds 3
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+from collections import defaultdict
+
+if __package__ in (None, ""):
+    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from benchmarks import accuracy_city as AC
+
+city = AC.city
+TOL = AC.TOL
+LEAVE_RUN = 10.0   # px of arc > TOL off the line that count as having left it
+
+
+def _place(scene, line, k, hw):
+    """What lies at truth sample ``k`` of ``line``: junction / roundabout / canopy / open."""
+    r, c = line.rc[k]
+    for a, b, jr, jc in scene.junctions:
+        if line.name not in (a, b):
+            continue
+        other = b if a == line.name else a
+        ow = float(np.max(scene.line(other).hw)) if other in [ln.name for ln in scene.lines] else hw
+        if np.hypot(jr - r, jc - c) < ow + 2.0 * hw + 6:
+            return "roundabout" if scene.line(other).kind == "ring" else "junction"
+    lo, hi = max(0, k - int(2 * hw / city.STEP)), min(len(line.rc), k + int(2 * hw / city.STEP) + 1)
+    ri = np.clip(np.round(line.rc[lo:hi]).astype(int), 0, np.array(scene.shape) - 1)
+    occ = scene.occluded[ri[:, 0], ri[:, 1]] | scene.shadow[ri[:, 0], ri[:, 1]]
+    return "canopy" if occ.mean() > 0.4 else "open"
+
+
+def analyse(scene, line, seed_idx, full, trc, branch, stop, every_tree):
+    own = cKDTree(line.rc[full])
+    full_idx = np.where(full)[0]
+    out = []
+    for b, name in ((-1, "backward"), (1, "forward")):
+        pts = trc[branch == b]
+        if b == -1:
+            pts = pts[::-1]
+        if len(pts) < 2:
+            out.append((name, "empty", 0, 0, stop.get(name)))
+            continue
+        d, j = own.query(pts)
+        tk = full_idx[j]
+        seg = np.r_[0.0, np.cumsum(np.hypot(*np.diff(pts, axis=0).T))]
+        off = d > TOL
+        dep = None
+        for i in np.where(off)[0]:
+            run = np.where(~off[i:])[0]
+            end_i = i + run[0] if run.size else len(pts)
+            if seg[min(end_i, len(pts) - 1)] - seg[i] >= LEAVE_RUN or end_i == len(pts):
+                dep = i
+                break
+        wrong = int(off.sum())
+        # the truth on this end's side: beyond the seed in the end's direction
+        direction = np.sign(np.median(tk[: max(3, len(tk) // 4)]) - seed_idx) or 1
+        side = full_idx[full_idx > seed_idx] if direction > 0 else full_idx[full_idx < seed_idx]
+        tt = cKDTree(trc)
+        miss = int((tt.query(line.rc[side])[0] > TOL).sum() * city.STEP) if side.size else 0
+        hw = float(np.median(line.hw))
+        if dep is not None:
+            k = int(tk[max(dep - 1, 0)])
+            place = _place(scene, line, k, hw)
+            after = pts[dep:]
+            on_other = np.mean(every_tree.query(after)[0] <= TOL) > 0.5
+            if place in ("junction", "roundabout"):
+                mech = "roundabout" if place == "roundabout" else (
+                    "junction->line" if on_other else "junction->off")
+            elif place == "canopy":
+                mech = "canopy"
+            else:
+                mech = "drift->line" if on_other else "drift"
+        else:
+            k = int(tk[-1])
+            edge_k = side.max() if direction > 0 and side.size else (side.min() if side.size else k)
+            if miss < 2 * TOL or abs(edge_k - k) * city.STEP < 2 * hw:
+                mech = "ok"
+            else:
+                mech = f"stop:{stop.get(name)}@{_place(scene, line, k, hw)}"
+        out.append((name, mech, wrong, miss, stop.get(name)))
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--kinds", default=",".join(city.KINDS))
+    ap.add_argument("--scenes", type=int, default=2)
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--first-scene", type=int, default=5)
+    ap.add_argument("--landsat", default=str(AC.LANDSAT))
+    a = ap.parse_args(argv)
+    import horizon
+    from horizon.io import open_geotiff
+
+    texture = city.landsat_texture(a.landsat) if os.path.exists(a.landsat) else None
+    wrong_by = defaultdict(int)
+    miss_by = defaultdict(int)
+    count = defaultdict(int)
+    tot_pts = tot_truth = 0
+    with tempfile.TemporaryDirectory() as wd:
+        for kind in a.kinds.split(","):
+            for sidx in range(a.scenes):
+                seed = a.first_scene + sidx
+                scene = city.make_scene(kind, seed, texture=texture)
+                raster = open_geotiff(scene.write(wd), band=[1, 2, 3])
+                every = cKDTree(np.vstack([ln.rc for ln in scene.lines]))
+                rng = np.random.default_rng([seed, 7])
+                for ln, i, rc, label in AC.pick_seeds(scene, a.seeds, rng):
+                    full, sec = AC.truth_parts(scene, ln, i)
+                    X, Y = scene.to_map(rc[0], rc[1])
+                    curve = horizon.trace_curve(raster, {"x": float(X), "y": float(Y)})
+                    trc = np.c_[curve.row, curve.col]
+                    res = AC.score(trc, scene, ln, full, sec)
+                    ends = analyse(scene, ln, i, full, trc, np.asarray(curve.branch),
+                                   curve.stop_reason, every)
+                    tot_pts += len(trc)
+                    tot_truth += int(full.sum() * city.STEP)
+                    desc = []
+                    for name, mech, wrong, miss, stop in ends:
+                        wrong_by[mech] += wrong
+                        miss_by[mech] += miss
+                        count[mech] += 1
+                        desc.append(f"{name[0]}:{mech}(w{wrong},m{miss},{stop})")
+                    print(f"{kind:8s} s{seed} {ln.name:8s} {label:16s} w={2 * ln.hw[i]:5.1f} "
+                          f"est={curve.feature.width:5.1f} compl={res['compl']:.2f} "
+                          f"corr={res['corr']:.2f} " + " ".join(desc), flush=True)
+    print(f"\ntraced points {tot_pts}, truth px {tot_truth}")
+    print("| mechanism | ends | wrong points (share of traced) | missed truth px (share) |")
+    print("|---|---|---|---|")
+    for mech in sorted(count, key=lambda m: -(wrong_by[m] + miss_by[m])):
+        print(f"| {mech} | {count[mech]} | {wrong_by[mech]} ({wrong_by[mech] / max(tot_pts, 1):.2f}) | "
+              f"{miss_by[mech]} ({miss_by[mech] / max(tot_truth, 1):.2f}) |")
+
+
+if __name__ == "__main__":
+    main()

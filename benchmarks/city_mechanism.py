@@ -7,9 +7,10 @@ curve (backward / forward, walked from the seed outwards) is split where it firs
 the seeded line for good (more than 3 px off it for 10 px of arc or more). What lies
 there names the mechanism:
 
-- ``roundabout``: the departure is within a ring's width of a roundabout (``ring``);
-- ``junction->line``: near a junction of the seeded line, and the points after it lie on
-  another true line (the trace turned onto the crossing street / a tributary);
+- ``roundabout``: the departure is near a roundabout (``ring``: within its half-width
+  plus two of the seeded line's half-widths plus 6 px);
+- ``junction->line``: as near another true line (a crossing, a T, a bridge), and the
+  points after it lie on a true line (the trace turned onto the crossing street);
 - ``junction->off``: near a junction, the points after it on no line;
 - ``canopy``: the true line around the departure is mostly occluded (crowns, cars) or in
   shadow;
@@ -44,15 +45,14 @@ LEAVE_RUN = 10.0   # px of arc > TOL off the line that count as having left it
 
 
 def _place(scene, line, k, hw):
-    """What lies at truth sample ``k`` of ``line``: junction / roundabout / canopy / open."""
-    r, c = line.rc[k]
-    for a, b, jr, jc in scene.junctions:
-        if line.name not in (a, b):
-            continue
-        other = b if a == line.name else a
-        ow = float(np.max(scene.line(other).hw)) if other in [ln.name for ln in scene.lines] else hw
-        if np.hypot(jr - r, jc - c) < ow + 2.0 * hw + 6:
-            return "roundabout" if scene.line(other).kind == "ring" else "junction"
+    """What lies at truth sample ``k`` of ``line``: roundabout / junction (another true
+    line within its half-width + 2 half-widths + 6 px: a crossing, a T, a ring, a
+    bridge) / canopy / open."""
+    p = line.rc[k]
+    near = [o for o in scene.lines if o is not line and
+            np.hypot(*(o.rc - p).T).min() < float(np.max(o.hw)) + 2.0 * hw + 6]
+    if near:
+        return "roundabout" if any(o.kind == "ring" for o in near) else "junction"
     lo, hi = max(0, k - int(2 * hw / city.STEP)), min(len(line.rc), k + int(2 * hw / city.STEP) + 1)
     ri = np.clip(np.round(line.rc[lo:hi]).astype(int), 0, np.array(scene.shape) - 1)
     occ = scene.occluded[ri[:, 0], ri[:, 1]] | scene.shadow[ri[:, 0], ri[:, 1]]

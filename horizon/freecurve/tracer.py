@@ -95,9 +95,9 @@ JCT_INNER = 0.5
 #: roundabout when (1) along the history tangent the band's inner part stays feature
 #: for at most TEND_REACH_SHARE widths beyond the look-ahead reach (the crossing
 #: line), then (2) over the next max(BAND_COAST_MIN, TEND_BEYOND_SHARE widths) no
-#: stretch of one width within +-JCT_FAN degrees is feature again (mean inner score
-#: below JCT_INNER: the far side is not the road under a crown, it is a kerb, a
-#: block, an island), and (3) from the crossing's centre the band goes on to BOTH
+#: stretch of TEND_AGAIN_SHARE widths within +-JCT_FAN degrees is feature again (3/4
+#: of it with an inner score >= JCT_INNER: the far side is not the road under a crown,
+#: it is a kerb, a block, an island), and (3) from the crossing's centre the band goes on to BOTH
 #: sides (some heading TEND_SIDE_MIN..TEND_SIDE_MAX degrees from the tangent on each
 #: side scores >= BAND_ACCEPT over TEND_SIDE_SHARE widths; an L corner goes on to one
 #: side only). Then the curve is bridged to the crossing's centre and stops
@@ -105,9 +105,11 @@ JCT_INNER = 0.5
 TEND_STOP = True
 TEND_REACH_SHARE = 2.0
 TEND_BEYOND_SHARE = 3.0
+TEND_AGAIN_SHARE = 2.0
 TEND_SIDE_MIN = 55.0
 TEND_SIDE_MAX = 125.0
 TEND_SIDE_SHARE = 2.0
+TEND_SIDE_OUTER = True
 #: The running width stays within these shares of the width at the seed.
 BAND_WIDTH_RANGE = (0.5, 2.0)
 #: The model is refitted with samples of the verified curve every so many px (at
@@ -492,7 +494,7 @@ class _Tracer:
                 stop_at = self._line_end(P, Th, Tb, best) if Ts is None else None
                 if stop_at is not None:
                     if stop_at >= 1.0:
-                        self._bridge(P, Th, end, int(round(stop_at)))
+                        self._bridge(P, Th, end, round(stop_at))
                     elif stop_at < 0.0:
                         # the last segment ran past the crossing's centre: back to it
                         along = (np.asarray(end.r) - P[0]) * Th[0] + \
@@ -788,12 +790,16 @@ class _Tracer:
         e = float(t[int(np.argmax(low))])        # the far side of the crossing line
         if e > run_max:
             return None
-        # (2) no stretch of one width ahead beyond it is the feature again, on any heading
-        k = max(2, int(round(w)))
-        seg = (t >= e) & (t <= e + beyond)
+        # (2) the feature does not come back ahead, on any heading: no stretch of
+        # TEND_AGAIN_SHARE widths starting within ``beyond`` of ``e`` is mostly (3/4)
+        # feature (the road beyond a crown runs on along the heading; the far side of a
+        # roundabout or a street beyond a block crosses it within about one width)
+        k = max(2, round(TEND_AGAIN_SHARE * w))
+        seg = (t >= e) & (t <= e + beyond + k)
         kern = np.ones(k) / k
         for row in s_in:
-            if np.convolve(row[seg], kern, mode="valid").max(initial=0.0) >= JCT_INNER:
+            on = (row[seg] >= JCT_INNER).astype(float)
+            if np.convolve(on, kern, mode="valid").max(initial=0.0) >= 0.75:
                 return None
         # the crossing line's centre: halfway across the stretch before ``e`` where the
         # band's sides are feature too (the crossing line beside the band)
@@ -822,8 +828,9 @@ class _Tracer:
             rr = C[0] + ts[None, :] * np.cos(b)[:, None]
             cc = C[1] + ts[None, :] * np.sin(b)[:, None]
             sc = np.nan_to_num(band_scores(self.pfield.sample, rr, cc, b[:, None], inner,
-                                           outer), nan=0.0).mean(-1)
-            if sc.max() < BAND_ACCEPT:
+                                           outer if TEND_SIDE_OUTER else None),
+                               nan=0.0).mean(-1)
+            if sc.max() < (BAND_ACCEPT if TEND_SIDE_OUTER else JCT_INNER):
                 return None
         return c_at
 

@@ -24,6 +24,13 @@ Two independent scene generators, reported side by side:
   shadows, a stretch under a closed canopy, a building row's shadow over one side of
   the carriageway, one or two crossing streets of similar width with zebra crossings,
   parked cars; the seed on the visible carriageway, on or off the centre.
+- ``drawn`` kind ``junction`` (tuning, seeds 0-3; the ends where the held-out city
+  traces turned off the seeded street): a street 12-28 px wide whose ends are drawn
+  from a T-junction (the street ends at a crossing street), a roundabout (a ring with
+  a planted island and one or two other arms), a crossroads whose far side lies under
+  crowns and their shadow (the street goes on), an L corner (no junction) or the open
+  street; one end is always a junction. Truth: the seeded street only, ending on the
+  crossing street's centreline or on the ring (a trace that turns onto them is wrong).
 - ``landsat``: real texture: the land of the Landsat 7 scene (``--landsat``, default
   ``../shared/data/landsat_coast/RGB.byte.tif``), rotated, zoomed and warped by a
   random smooth displacement field, with a road (a grey version of the scene's sea
@@ -595,17 +602,23 @@ def drawn_junction(seed):
     asphalt = np.array([0.34, 0.34, 0.36]) * rng.uniform(0.85, 1.15)
     pw = rng.uniform(2.0, 5.0)
     streets = [(d, w)]
-    islands, canopy, zebras = [], [], []
+    islands, canopy, zebras, wide = [], [], [], []
     for end, a, L in juncs:
         if L is None or end == "bend":
             continue
         dv = np.array([math.sin(a), math.cos(a)])
         jc = c0 + L * dv
         if end in ("T", "cross"):
-            a2 = a + math.pi / 2 + rng.uniform(-0.4, 0.4)
+            a2 = a + math.pi / 2 + rng.uniform(-0.7, 0.7)
             p2, _ = _straightish(rng, jc, a2, bend=(0, 6))
             w2 = rng.uniform(0.8, 1.2) * w
-            streets.append((_distance(p2)[0], w2))
+            if end == "cross" and rng.uniform() < 0.5:
+                # a wide road of another surface (darker, with light shoulders) crossed
+                # at a slant: the seed's model does not know it
+                w2 = rng.uniform(1.5, 2.5) * w
+                wide.append((_distance(p2)[0], w2))
+            else:
+                streets.append((_distance(p2)[0], w2))
             zebras.append((jc - (w2 / 2 + pw + 4) * dv, dv))
             if end == "cross":
                 # the far side under crowns (closed over the street) and their shadow
@@ -629,6 +642,12 @@ def drawn_junction(seed):
                 arm = ctr[None] + (R + s)[:, None] * db[None]
                 streets.append((_distance(arm)[0], rng.uniform(0.8, 1.1) * w))
     img = _pave(img, streets, pw, concrete, asphalt, tex)
+    for dd, ww in wide:
+        sh = _cover(dd, ww / 2 + 4.0)[..., None]
+        img = sh * (concrete * 1.1) + (1 - sh) * img
+        cov = _cover(dd, ww / 2)[..., None]
+        img = cov * (asphalt * 0.45 * (1 + 0.05 * tex)) + (1 - cov) * img
+        streets.append((dd, ww))
     in_junction = np.zeros((N, N), bool)
     for dd, ww in streets[1:]:
         in_junction |= dd < ww / 2 + pw
@@ -1135,9 +1154,9 @@ def main(argv=None):
                     help="what the tracer traces (trace_curve's channel)")
     ap.add_argument("--coast-feature", choices=("auto", "edge"), default="auto",
                     help="the coast's feature kind (auto: measured at the seed)")
-    ap.add_argument("--kinds", default="road,river,street,avenue,meander,edge,lanes,coast",
+    ap.add_argument("--kinds", default="road,river,street,avenue,junction,meander,edge,lanes,coast",
                     help="which parts to run (comma list of road, river, street, avenue, "
-                    "meander, edge, lanes, coast)")
+                    "junction, meander, edge, lanes, coast)")
     ap.add_argument("--edge-reach", type=float, default=None,
                     help="override the edge mode's look-ahead reach (px; a tuning sweep on "
                     "the generated edge scenes, seeds 0-3 only)")

@@ -21,6 +21,7 @@ completeness as ``stop:<reason>@<place>`` (place: junction / canopy / open). Wro
 (correctness) and missed truth (completeness, px) are summed per mechanism.
 
     python benchmarks/city_mechanism.py --first-scene 5 --scenes 2 --seeds 3
+    python benchmarks/city_mechanism.py --first-scene 5 --set tracer.TEND_STOP=False
 """
 
 from __future__ import annotations
@@ -118,7 +119,12 @@ def main(argv=None):
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--first-scene", type=int, default=5)
     ap.add_argument("--landsat", default=str(AC.LANDSAT))
+    ap.add_argument("--set", default="", help="module.CONST=value[,...] of horizon.freecurve "
+                    "(as freecurve_dev.py --config), e.g. tracer.TEND_STOP=False")
     a = ap.parse_args(argv)
+    from benchmarks.freecurve_dev import _apply
+
+    _apply(a.set)
     import horizon
     from horizon.io import open_geotiff
 

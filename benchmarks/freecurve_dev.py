@@ -42,7 +42,7 @@ def _apply(spec: str) -> list[tuple]:
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--kinds", default="street,meander,road,river")
+    ap.add_argument("--kinds", default="street,meander,road,river,junction")
     ap.add_argument("-n", type=int, default=4)
     ap.add_argument("--seeds", type=int, default=0)
     ap.add_argument("--landsat", default=AR.DEFAULT_LANDSAT)

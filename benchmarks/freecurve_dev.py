@@ -42,7 +42,7 @@ def _apply(spec: str) -> list[tuple]:
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--kinds", default="street,meander,road,river")
+    ap.add_argument("--kinds", default="street,meander,road,river,junction")
     ap.add_argument("-n", type=int, default=4)
     ap.add_argument("--seeds", type=int, default=0)
     ap.add_argument("--landsat", default=AR.DEFAULT_LANDSAT)
@@ -51,7 +51,8 @@ def main(argv=None):
     configs = a.config or ["base:"]
     tex = AR.LandsatTextures(a.landsat) if os.path.exists(a.landsat) else None
     drawn = {"road": AR.drawn_road, "river": AR.drawn_river, "street": AR.drawn_street,
-             "meander": AR.drawn_meander, "avenue": AR.drawn_avenue}
+             "meander": AR.drawn_meander, "avenue": AR.drawn_avenue,
+             "junction": AR.drawn_junction}
     sets = []
     for kind in a.kinds.split(","):
         sets.append((f"{kind}/drawn", [drawn[kind](a.seeds + i) for i in range(a.n)]))

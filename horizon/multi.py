@@ -190,6 +190,9 @@ class Surfaces:
         from ._jsonsafe import json_safe
 
         ds.attrs["info"] = json.dumps(json_safe(self.info))
+        # per horizon, why its polarity (event="auto") is sure or not (Surface.info)
+        ds.attrs["polarity"] = json.dumps(json_safe([s.info.get("polarity")
+                                                     for s in self.surfaces]))
         if len(self) > 1:
             from .surface_attributes import isochrons
 
@@ -201,8 +204,10 @@ class Surfaces:
 # seeds
 # ----------------------------------------------------------------------------------
 def _resolve_seeds(volume, seeds, params_list, stack_radius: int = 0):
-    """Seed indices (i, j, s), snapped to their events, before any tracing; and per
-    seed the seed :func:`seed_on_event` gives (``stack_radius`` > 0), else None."""
+    """Seed indices (i, j, s), snapped to their events, before any tracing; per seed the
+    seed :func:`seed_on_event` gives (``stack_radius`` > 0), else None; and per seed with
+    ``event="auto"`` whether the event chosen is sure
+    (:func:`horizon.tracing.seeds.choose_event`, the tracers' one rule), else None."""
     from . import surface as S
     from .bricks import LazyVolume
     from .trace import _is_dataarray, _snap_event
@@ -216,6 +221,7 @@ def _resolve_seeds(volume, seeds, params_list, stack_radius: int = 0):
     out = []
     events = []
     moved = []
+    polarity = []
     for k, (seed, p) in enumerate(zip(seeds, params_list)):
         try:
             i0, j0, s0 = S._seed_index(seed, arr.shape, g, is_da)
@@ -224,9 +230,14 @@ def _resolve_seeds(volume, seeds, params_list, stack_radius: int = 0):
         row = np.asarray(arr[i0, j0], dtype=np.float64)
         if not np.isfinite(row).all():
             row = np.nan_to_num(row)
-        ev = p.event
-        if ev == "auto":
-            ev = "peak" if row[min(max(round(s0), 0), row.size - 1)] >= 0 else "trough"
+        ev, rec = p.event, None
+        if ev == "auto":  # the tracers' rule: the traces around stacked along the reflector
+            from .tracing.seeds import choose_event
+
+            ev, rec = choose_event(arr, i0, j0, s0, p.half_window)
+            if ev is None:
+                ev = "peak" if row[min(max(round(s0), 0), row.size - 1)] >= 0 else "trough"
+        polarity.append(rec)
         s1 = _snap_event(row, s0, p.replace(event=ev)) if ev != "none" else s0
         out.append((i0, j0, float(s1)))
         events.append(ev)
@@ -235,7 +246,7 @@ def _resolve_seeds(volume, seeds, params_list, stack_radius: int = 0):
                                        radius=stack_radius))
         else:
             moved.append(None)
-    return arr, g, out, events, moved
+    return arr, g, out, events, moved, polarity
 
 
 def _describe_seed(g, k, sd) -> str:
@@ -389,15 +400,21 @@ def trace_surfaces(volume, seeds, *, params=None, event="auto", names=None,
     seed_stack = check_seed_stack(seed_stack)
     seeds, plist, names = _check_surfaces_args(seeds, params, event, names, min_separation,
                                                max_dip)
-    arr, g, seeds_idx, _events, on_event = _resolve_seeds(volume, seeds, plist,
-                                                          int(seed_stack))
+    arr, g, seeds_idx, _events, on_event, polarity = _resolve_seeds(volume, seeds, plist,
+                                                                    int(seed_stack))
     seeds, seeds_moved = _seeds_on_event(arr, seeds, seeds_idx, on_event, plist, _events)
+    # a moved seed is traced on the event chosen at the user's seed, and that choice's
+    # doubt goes with it (as trace_surface(seed_stack > 0) does); the others choose it
+    # themselves
+    plist = [p.replace(event=e) if (m is not None and p.event == "auto") else p
+             for p, e, m in zip(plist, _events, seeds_moved)]
+    polarity = [r if m is not None else None for r, m in zip(polarity, seeds_moved)]
     check_seed_order(g, seeds_idx, min_separation=float(min_separation),
                      max_dip=float(max_dip),
                      max_jump=float(max(p.max_jump for p in plist)))
     t_check = time.perf_counter()
     run = _Run(volume, arr, g, agree_fraction, kwargs)
-    single = _trace_each(run, seeds, plist, progress)
+    single = _trace_each(run, seeds, plist, progress, polarity)
     t_trace = time.perf_counter()
     final, info = _joint(run, single, float(min_separation), int(isochron_radius),
                          int(rounds) if joint else 0)
@@ -451,8 +468,9 @@ class _Run(NamedTuple):
     kwargs: dict
 
 
-def _trace_each(run: _Run, seeds, plist, progress) -> list:
-    """Every horizon traced alone (:func:`trace_surface`), top first."""
+def _trace_each(run: _Run, seeds, plist, progress, polarity=None) -> list:
+    """Every horizon traced alone (:func:`trace_surface`), top first; ``polarity``: per
+    seed, the record of an event chosen before (or None)."""
     single = []
     # the work that is the same for every horizon (the input array, trace statistics,
     # validity, the amplitude scale) is done once, by the first horizon's call
@@ -461,6 +479,7 @@ def _trace_each(run: _Run, seeds, plist, progress) -> list:
         for k, (seed, p) in enumerate(zip(seeds, plist)):
             single.append(trace_surface(run.volume, seed, params=p,
                                         agree_fraction=run.agree_fraction, _shared=shared,
+                                        _polarity=None if polarity is None else polarity[k],
                                         **run.kwargs))
             if progress is not None:
                 progress(k + 1, len(seeds))

@@ -343,7 +343,8 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
                   event: str = "auto", roi=None, mask=None, order: Order = "both",
                   workers: int | None = None, agree_fraction: float = 0.5,
                   fill_rounds: int = 3, recorder=None, progress=None,
-                  _engine=None, _shared: dict | None = None) -> Surface:
+                  _engine=None, _shared: dict | None = None,
+                  _polarity: dict | None = None) -> Surface:
     """Trace a horizon surface from one seed, without a guide.
 
     The engine behind :func:`horizon.trace_surface`, which also takes ``guide=``; every
@@ -410,10 +411,10 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
                                   {"params": p, "order": order, "workers": workers,
                                    "agree_fraction": agree_fraction,
                                    "fill_rounds": fill_rounds, "progress": progress,
-                                   "_engine": _engine})
+                                   "_engine": _engine, "_polarity": _polarity})
 
     pv = _prepare_volume(arr, g, roi, mask, p, i0, j0, s0, _engine, _shared)
-    sv = _prepare_source(arr, pv, p, (i0, j0, s0), _engine)
+    sv = _prepare_source(arr, pv, p, (i0, j0, s0), _engine, _polarity)
     if _shared is not None and workers > 1:  # one pool for every horizon of the caller
         if _shared.get("pool") is None or _shared.get("pool_workers") != workers:
             if _shared.get("pool") is not None:
@@ -462,6 +463,9 @@ class _Source(NamedTuple):
     ctx: Any
     demean: bool
     period: float
+    #: why the polarity ``event="auto"`` chose is sure or not
+    #: (:func:`horizon.tracing.seeds.volume_polarity_doubt`); None for a given event
+    polarity: Any = None
 
 
 class _Run(NamedTuple):
@@ -633,9 +637,10 @@ def _prepare_volume(arr, g, roi, mask, p, i0, j0, s0, _engine, _shared=None):
                      near_raw, near_valid, k0, vp.spread)
 
 
-def _prepare_source(arr, pv: _Prepared, p, seed_idx, _engine) -> _Source:
-    """Stage 2 of :func:`trace_surface`: the scaled section source, the event at the seed,
-    the similarity measure and the dominant period."""
+def _prepare_source(arr, pv: _Prepared, p, seed_idx, _engine, _polarity=None) -> _Source:
+    """Stage 2 of :func:`trace_surface`: the scaled section source, the event at the seed
+    (and whether it is sure; ``_polarity``: that record, made by a caller that chose the
+    event before), the similarity measure and the dominant period."""
     from .kernels import surface as KS
 
     i0, j0, s0 = seed_idx
@@ -677,12 +682,15 @@ def _prepare_source(arr, pv: _Prepared, p, seed_idx, _engine) -> _Source:
     i0n, j0n = i0 - ia, j0 - ja  # the seed in ``near``
 
     W = p.half_window
+    polarity = _polarity
     if p.event == "auto":  # the event stacked around the seed decides (the curves' rule)
-        from .tracing.seeds import auto_event, volume_polarity
+        from .tracing.seeds import auto_event, volume_polarity, volume_polarity_doubt
 
         kk = min(max(round(s0), 0), ns - 1)
-        p = p.replace(event=auto_event(float(near[i0n, j0n, kk]),
-                                       volume_polarity(near, i0n, j0n, s0)))
+        v0, vs = float(near[i0n, j0n, kk]), volume_polarity(near, i0n, j0n, s0)
+        p = p.replace(event=auto_event(v0, vs))
+        # and whether that choice is sure (the curves' polarity doubt)
+        polarity = volume_polarity_doubt(arr, i0, j0, s0, v0, vs, p.event, W, spread)
     s0 = _snap_event(near[i0n, j0n], s0, p)
     blk = (slice(max(i0n - 2, 0), i0n + 3), slice(max(j0n - 2, 0), j0n + 3),
            slice(max(k0 - 3 * W, 0), k0 + 3 * W + 1))
@@ -696,7 +704,7 @@ def _prepare_source(arr, pv: _Prepared, p, seed_idx, _engine) -> _Source:
     demean = _choose_demean(p, patch)
     ctx = _Ctx(p=p, kargs=_kernel_args(p), demean=demean, quality_w=p.anchor_weight)
     period = dominant_period(near, allowed[ia:ib, ja:jb], i0n, j0n, s0)
-    return _Source(p, s0, allowed_u8, valid_u8, src, ctx, demean, period)
+    return _Source(p, s0, allowed_u8, valid_u8, src, ctx, demean, period, polarity)
 
 
 def _march_merge(pv: _Prepared, sv: _Source, seed_ij, shape, run: _Run) -> _Marched:
@@ -705,7 +713,7 @@ def _march_merge(pv: _Prepared, sv: _Source, seed_ij, shape, run: _Run) -> _Marc
     from .kernels import surface as KS
 
     i0, j0 = seed_ij
-    p, s0, allowed_u8, valid_u8, src, ctx, _demean, period = sv
+    p, s0, allowed_u8, valid_u8, src, ctx, _demean, period = sv[:8]
     allowed, arr_c, valid, lazy, loader = pv.allowed, pv.arr_c, pv.valid, pv.lazy, pv.loader
     order, workers, agree_fraction, fill_rounds, progress = run
 
@@ -793,6 +801,7 @@ def _surface_result(volume, arr, g, pv: _Prepared, sv: _Source, mv: _Marched, se
      t_trace, t_fill) = mv
     workers, order = run.workers, run.order
     t_start, t_prep = times
+    polarity = _flag_polarity(z, f, sv.polarity)
     if bricks:
         if hasattr(src, "close"):
             src.close()
@@ -834,6 +843,8 @@ def _surface_result(volume, arr, g, pv: _Prepared, sv: _Source, mv: _Marched, se
         "data_scale": spread,
         "shape": [ni, nx, ns],
         "orders": {k: v[0] for k, v in orders.items()},
+        "polarity_doubt": bool(polarity is not None and polarity["doubt"]),
+        "polarity": polarity,
     }
     from .globalsurf import untraced_reason
 
@@ -846,6 +857,22 @@ def _surface_result(volume, arr, g, pv: _Prepared, sv: _Source, mv: _Marched, se
     if recorder is not None and hasattr(recorder, "log_surface"):
         recorder.log_surface(volume, surf)
     return surf
+
+
+def _flag_polarity(z, f, polarity):
+    """Where the polarity ``event="auto"`` chose is in doubt (``polarity["doubt"]``,
+    :func:`horizon.tracing.seeds.volume_polarity_doubt`), every traced point without
+    another flag gets the doubt flag (as curves do: the whole surface follows that
+    choice); in place. Returns the record with ``flagged_points`` added (None as given)."""
+    if polarity is None:
+        return None
+    polarity = dict(polarity)
+    new = np.zeros(z.shape, bool)
+    if polarity["doubt"]:
+        new = np.isfinite(z) & (f == 0)
+        f[new] |= FLAG_DOUBT
+    polarity["flagged_points"] = int(new.sum())
+    return polarity
 
 
 def _trace_cropped(volume, arr, g, crop, i0, j0, s0, mask, recorder, kw) -> Surface:

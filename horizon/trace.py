@@ -623,14 +623,13 @@ def _weak_polarity(v0: float, plain: np.ndarray, smoothed: np.ndarray, valid, ba
     ``N_eff`` the number of traces the triangular weights of half-length ``half``
     average (10.4 for 6): a level from the data, no tuned number. ``index``: the flat
     indices (row-major) of the samples to use, instead of ``valid`` and ``band``."""
+    from .tracing.seeds import smoothing_noise
+
     if index is None:
         index = np.flatnonzero(valid) if band is None else _band_index(band, valid)
-    if index.size < 16:
+    sigma = smoothing_noise(plain, smoothed, index, half)
+    if not np.isfinite(sigma):
         return False
-    w = half + 1.0 - np.abs(np.arange(-half, half + 1))
-    n_eff = float(w.sum() ** 2 / (w * w).sum())
-    resid = plain.reshape(-1)[index] - smoothed.reshape(-1)[index]
-    sigma = float(np.std(resid)) / np.sqrt(max(n_eff - 1.0, 1.0))
     return abs(float(v0)) < 2.0 * sigma
 
 
@@ -640,22 +639,15 @@ def _weak_polarity_patch(data, valid, t_seed: int, y_seed: float, v0: float, W: 
     small patch around the seed (``±(half + 4)`` traces, ``±(3 W + 8)`` samples) gives
     the smoothed value at the seed and the noise left; the polarity is not sure when
     that value is within 2 deviations of 0 or has the other sign than ``v0``."""
-    from .structure import smooth_along_dip
+    from .tracing.seeds import seed_smoothed
 
-    n, m = data.shape
-    j = round(y_seed)
-    t0, t1 = max(0, t_seed - half - 4), min(n, t_seed + half + 5)
-    j0, j1 = max(0, j - 3 * W - 8), min(m, j + 3 * W + 9)
-    if t1 - t0 < 3 or j1 - j0 < 8:
+    got = seed_smoothed(data, valid, t_seed, y_seed, W, half)
+    if got is None:
         return False
-    d = np.ascontiguousarray(data[t0:t1, j0:j1], dtype=np.float64)
-    v = np.ascontiguousarray(valid[t0:t1, j0:j1])
-    sm = smooth_along_dip(d, v, half)
-    y = min(max(y_seed - j0, 0.0), j1 - j0 - 1.0)
-    vs = float(np.interp(y, np.arange(j1 - j0), sm[t_seed - t0]))
+    vs, sigma = got
     if vs * float(v0) < 0:
         return True
-    return _weak_polarity(vs, d, sm, v, None, half)
+    return bool(np.isfinite(sigma)) and abs(vs) < 2.0 * sigma
 
 
 def _guide_band(data, valid, t_seed: int, y_seed: float, p: TraceParams):

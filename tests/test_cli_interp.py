@@ -131,3 +131,31 @@ def test_plot_bad_section_exit_2(case, tmp_path, capsys):
                  str(tmp_path / "x.png")])
     assert code == 2
     assert "needs the VOLUME" in one_error_line(capsys.readouterr().err)
+
+
+def test_surface_prints_and_keeps_a_polarity_doubt(tmp_path, capsys):
+    import json
+
+    v = synthetic.seismic_volume(22, 18, 160, n_reflectors=3, noise=0.05, seed=3)
+    da = v.to_dataarray()
+    i, j = 8, 9
+    k = round(float(v.horizons[1, i, j]))
+    # a noise spike flips the seed's one sample; the traces around keep the polarity
+    da.values[i, j, k] *= -2.0
+    path = tmp_path / "spiked.nc"
+    io.write(da.to_dataset(name="data"), path)
+    out = tmp_path / "h.nc"
+    seed = f"iline={100 + i},xline={300 + j},twt={k * DT:.3f}"
+    assert main(["surface", str(path), "--seed", seed, "--workers", "1",
+                 "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if "polarity" in ln]
+    assert len(lines) == 1 and lines[0].startswith("horizon: warning: polarity ")
+    assert "flagged doubt (128)" in lines[0]
+    rec = json.loads(io.read(out).attrs["info"])["polarity"]
+    assert rec["overruled"] and rec["doubt"]
+    # told the polarity: nothing to say
+    ev = "peak" if v.polarity[1] > 0 else "trough"
+    assert main(["surface", str(path), "--seed", seed, "--workers", "1", "--event", ev,
+                 "--out", str(tmp_path / "t.nc")]) == 0
+    assert "polarity" not in capsys.readouterr().err

@@ -134,3 +134,111 @@ def test_polarity_at_an_edge_or_without_neighbours_falls_back_to_the_seed_sample
     assert auto_event(0.4, 0.0) == "peak" and auto_event(-0.4, 0.0) == "trough"
     # and a stack that disagrees with the seed's value wins
     assert auto_event(0.4, -0.1) == "trough"
+
+
+# --- surfaces: a polarity the stack chose against the seed sample is flagged ---------
+
+def _spiked_volume():
+    """A clean horizon.synthetic volume (noise 0.05) and a seed on reflector 0 whose one
+    sample a noise spike flips to the other sign (and doubles), while its neighbours
+    keep the reflector's polarity clear -> (clean, spiked, polarity, seed)."""
+    from horizon.synthetic import seismic_volume
+
+    v = seismic_volume(32, 32, 120, n_reflectors=2, noise=0.05, seed=1)
+    i, j = 9, 6
+    s = float(v.horizons[0, i, j])
+    spiked = v.data.copy()
+    spiked[i, j, round(s)] *= -2.0
+    return v.data, spiked, int(v.polarity[0]), (i, j, s)
+
+
+def _doubt_added(auto_flags, told_flags, z):
+    """The flags of the "auto" run are the told run's, plus the doubt flag on every
+    traced point that had none."""
+    want = np.where(np.isfinite(z) & (told_flags == 0), told_flags | 128, told_flags)
+    np.testing.assert_array_equal(auto_flags, want)
+
+
+def test_surface_polarity_overruled_by_a_spike_is_flagged_with_its_reason():
+    clean, data, pol, (i, j, s) = _spiked_volume()
+    # the premise: the spike flips the seed's sample, the stack keeps the reflector's sign
+    assert np.sign(data[i, j, round(s)]) == -pol and np.sign(clean[i, j, round(s)]) == pol
+    want = "peak" if pol > 0 else "trough"
+    for kw in ({}, {"seed_stack": 2}):  # the tracer's own choice, and the placed seed's
+        told = horizon.trace_surface(data, (i, j, s), workers=1, event=want, **kw)
+        assert told.info["polarity"] is None and not told.info["polarity_doubt"]
+        srf = horizon.trace_surface(data, (i, j, s), workers=1, **kw)
+        assert srf.event == want
+        rec = srf.info["polarity"]
+        assert srf.info["polarity_doubt"] and rec["doubt"] and rec["overruled"]
+        # what the seed sample said, what the stack said and how strong it is
+        assert np.sign(rec["seed_value"]) == -pol and np.sign(rec["stack_value"]) == pol
+        assert rec["strength"] > 2 and not rec["weak"]
+        assert want in rec["reason"] and "stack" in rec["reason"]
+        np.testing.assert_array_equal(srf.sample_index, told.sample_index)
+        # every traced point is flagged: no point of this surface is unflagged
+        _doubt_added(srf.flags, told.flags, srf.sample_index)
+        assert rec["flagged_points"] == int(((told.flags == 0)
+                                             & np.isfinite(told.sample_index)).sum()) > 0
+        assert not np.any((srf.flags == 0) & np.isfinite(srf.sample_index))
+        # and it is kept in the dataset's attrs
+        import json
+
+        assert json.loads(srf.to_dataset().attrs["info"])["polarity"]["overruled"]
+
+
+def test_surface_clean_polarity_is_not_flagged():
+    clean, _data, pol, (i, j, s) = _spiked_volume()
+    want = "peak" if pol > 0 else "trough"
+    srf = horizon.trace_surface(clean, (i, j, s), workers=1)
+    told = horizon.trace_surface(clean, (i, j, s), workers=1, event=want)
+    rec = srf.info["polarity"]
+    assert srf.event == want and not srf.info["polarity_doubt"]
+    assert not rec["doubt"] and not rec["overruled"] and not rec["weak"]
+    assert rec["strength"] > 2 and rec["reason"] is None and rec["flagged_points"] == 0
+    np.testing.assert_array_equal(srf.flags, told.flags)
+    assert np.any((srf.flags == 0) & np.isfinite(srf.sample_index))
+
+
+def test_surfaces_flag_a_horizon_whose_polarity_was_overruled():
+    import json
+
+    from horizon.synthetic import seismic_volume
+
+    _clean, data, pol, (i, j, s) = _spiked_volume()
+
+    s2 = float(seismic_volume(32, 32, 120, n_reflectors=2, noise=0.05,
+                              seed=1).horizons[1, i, j])
+    res = horizon.trace_surfaces(data, [(i, j, s), (i, j, s2)], workers=1)
+    first, second = res.surfaces
+    # the one rule chose the event (not the spiked sample) and the surface is on it
+    assert first.event == ("peak" if pol > 0 else "trough")
+    truth = seismic_volume(32, 32, 120, n_reflectors=2, noise=0.05, seed=1).horizons[0]
+    assert np.mean(np.abs(first.sample_index - truth) <= 1.0) > 0.95
+    assert first.info["polarity_doubt"] and first.info["polarity"]["overruled"]
+    assert not second.info["polarity_doubt"]
+    assert not np.any((first.flags == 0) & np.isfinite(first.sample_index))
+    recs = json.loads(res.to_dataset().attrs["polarity"])
+    assert recs[0]["overruled"] and not recs[1]["doubt"]
+
+
+def test_volume_polarity_doubt_calls_a_weak_stack_weak():
+    from horizon.tracing.seeds import volume_polarity, volume_polarity_doubt
+
+    rng = np.random.default_rng(5)
+    z = np.arange(100, dtype=float)
+    ev = np.exp(-((z - 50) / 2.0) ** 2)  # a flat peak at sample 50 on every trace
+    for noise, weak in ((0.05, False), (3.0, True)):
+        blk = ev[None, None, :] + noise * rng.standard_normal((25, 25, 100))
+        v0 = float(blk[12, 12, 50])
+        vs = volume_polarity(blk[9:16, 9:16], 3, 3, 50.0)
+        rec = volume_polarity_doubt(blk, 12, 12, 50.0, v0, vs,
+                                    "peak" if vs >= 0 else "trough", 5)
+        assert rec["weak"] is weak and rec["doubt"] is (weak or rec["overruled"])
+        # the strength is the smoothed value in deviations of the noise left
+        assert np.isclose(rec["strength"], rec["smoothed_value"] / rec["noise"]
+                          * (1 if rec["event"] == "peak" else -1))
+        if not weak:
+            assert rec["strength"] > 10 and abs(rec["smoothed_value"] - 1.0) < 0.1
+        else:
+            assert rec["strength"] < 2

@@ -349,6 +349,18 @@ def _run_surface(args, mod, vol, seeds, kw, rec):
     return res, res.to_dataset()
 
 
+def _say_polarity(args, surf, name: str = "") -> None:
+    """On stderr, as the library's warnings: the polarity ``event="auto"`` chose is not
+    sure (``Surface.info["polarity"]``; the output file's ``info`` attribute keeps it)."""
+    pol = (getattr(surf, "info", None) or {}).get("polarity")
+    if pol and pol.get("doubt") and not getattr(args, "quiet", False):
+        from .._names import FLAG_DOUBT
+
+        print(f"horizon: warning: {name}polarity {pol['event']} not sure: {pol['reason']}; "
+              f"{pol.get('flagged_points', 0)} points flagged doubt ({FLAG_DOUBT}) -- "
+              "give --event to choose", file=sys.stderr, flush=True)
+
+
 def _say_surface(args, res, ds) -> None:
     import numpy as np
 
@@ -357,10 +369,13 @@ def _say_surface(args, res, ds) -> None:
             n = int(np.isfinite(ds["sample_index"].sel(horizon=h).values).sum())
             _say(args, f"{h}: traced {n} of {ds['sample_index'].sel(horizon=h).size} grid "
                        "points")
+        for name, s in zip(res.names, res.surfaces):
+            _say_polarity(args, s, f"{name}: ")
         _say(args, f"crossings: {res.crossings()}")
         return
     n = int(np.isfinite(ds["sample_index"].values).sum()) if "sample_index" in ds else 0
     _say(args, f"traced {n} of {ds['sample_index'].size} grid points")
+    _say_polarity(args, res)
     g = res.info.get("guide")
     if g:
         from .._names import FLAG_FROM_GUIDE, FLAG_GUIDE_DISAGREE

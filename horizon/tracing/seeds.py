@@ -17,7 +17,11 @@ The polarity ``event="auto"`` follows is decided here too, by one rule for every
 :func:`stacked_polarity` (a section: the traces ``seed ± 3`` read along the local dip and
 averaged), :func:`volume_polarity` (a volume: the same on the inline and the crossline
 through the seed, pooled) and :func:`auto_event` (the stack's sign; the seed's own sample
-where the stack is empty).
+where the stack is empty). Where that choice is not sure -- the stack overruled the seed's
+sample, or the seed's value smoothed along the dip is within 2 noise deviations of 0 or
+of the other sign (:func:`seed_smoothed`) -- every point is flagged doubt: curves
+(``Curve.info["polarity_doubt"]``) and surfaces (:func:`volume_polarity_doubt`,
+``Surface.info["polarity"]``) alike.
 """
 
 from __future__ import annotations
@@ -400,3 +404,156 @@ def auto_event(v0: float, vs: float) -> str:
     ``v0`` where the stack is empty (0.0: edges, no data)."""
     v = vs if vs != 0.0 else v0
     return "peak" if v >= 0 else "trough"
+
+
+#: traces either side of the seed the noise test of the polarity smooths along the dip
+#: (:func:`seed_smoothed`): the curves' dip smoothing half length
+POLARITY_NOISE_HALF = 6
+
+
+def smoothing_noise(plain: np.ndarray, smoothed: np.ndarray, index: np.ndarray,
+                    half: int) -> float:
+    """The standard deviation of the noise left after a dip smoothing of half-length
+    ``half`` (triangular weights): the residual ``plain - smoothed`` at the flat indices
+    ``index`` divided by ``sqrt(N_eff - 1)``, with ``N_eff`` the number of traces the
+    weights average (10.4 for 6): a level from the data, no tuned number. NaN where
+    ``index`` holds fewer than 16 samples (too few to say)."""
+    if index.size < 16:
+        return float("nan")
+    w = half + 1.0 - np.abs(np.arange(-half, half + 1))
+    n_eff = float(w.sum() ** 2 / (w * w).sum())
+    resid = plain.reshape(-1)[index] - smoothed.reshape(-1)[index]
+    return float(np.std(resid)) / np.sqrt(max(n_eff - 1.0, 1.0))
+
+
+def seed_smoothed(data, valid, t_seed: int, y_seed: float, W: int,
+                  half: int = POLARITY_NOISE_HALF):
+    """The seed's value smoothed along the dip and the noise left, on a section
+    ``data`` (n_along, n_across): the dip smoothing
+    (:func:`horizon.structure.smooth_along_dip`) of a patch of ``±(half + 4)`` traces and
+    ``±(3 W + 8)`` samples around the seed, read at it, and :func:`smoothing_noise` of
+    the patch. Returns ``(value, sigma)`` (data units; sigma NaN on too few samples) or
+    None where the patch is too small."""
+    from ..structure import smooth_along_dip
+
+    n, m = data.shape
+    j = round(y_seed)
+    t0, t1 = max(0, t_seed - half - 4), min(n, t_seed + half + 5)
+    j0, j1 = max(0, j - 3 * W - 8), min(m, j + 3 * W + 9)
+    if t1 - t0 < 3 or j1 - j0 < 8:
+        return None
+    d = np.ascontiguousarray(data[t0:t1, j0:j1], dtype=np.float64)
+    v = np.ascontiguousarray(valid[t0:t1, j0:j1])
+    sm = smooth_along_dip(d, v, half)
+    y = min(max(y_seed - j0, 0.0), j1 - j0 - 1.0)
+    vs = float(np.interp(y, np.arange(j1 - j0), sm[t_seed - t0]))
+    return vs, smoothing_noise(d, sm, np.flatnonzero(v), half)
+
+
+#: traces either side of the seed read for :func:`volume_polarity_doubt`
+POLARITY_NOISE_RADIUS = POLARITY_NOISE_HALF + 4
+
+
+def volume_polarity_doubt(arr, i0: int, j0: int, s0: float, v0: float, vs: float,
+                          event: str, W: int, scale: float = 1.0) -> dict:
+    """Why the polarity ``event="auto"`` chose at a volume's seed is sure or not: the
+    curves' rule (``Curve.info["polarity_doubt"]``) on a volume.
+
+    The choice is in doubt where the stack along the reflector (:func:`volume_polarity`,
+    ``vs``) overruled the seed's own value ``v0``, or where the stack is weak: the seed's
+    value smoothed along the dip (:func:`seed_smoothed`, ``±6`` traces, as curves) on the
+    inline and the crossline section through the seed, averaged, is of the other sign
+    than the event followed or within 2 deviations of the noise left by the smoothing
+    (the two sections' deviations pooled: ``sqrt(s1^2 + s2^2) / 2``). No number is
+    tuned here: the 2 deviations and the 6 traces are the curves'.
+
+    Parameters
+    ----------
+    arr : ndarray (n_il, n_xl, n_samples), or a lazy volume
+        The volume (raw amplitudes); only ``±POLARITY_NOISE_RADIUS`` traces around the
+        seed are read (a lazy volume through its ``read(il_slice, xl_slice)``).
+    i0, j0 : int
+        The seed trace (index units).
+    s0 : float
+        The seed's sample (index units).
+    v0, vs : float
+        The seed's own value and the stacked value that decided (as
+        :func:`auto_event` read them), in the data's units divided by ``scale``.
+    event : {"peak", "trough"}
+        The event chosen.
+    W : int
+        The half window (samples): the patch is ``±(3 W + 8)`` samples.
+    scale : float
+        Multiplies ``v0`` and ``vs`` back into data units for the record.
+
+    Returns
+    -------
+    dict
+        ``event``; ``seed_value`` and ``stack_value`` (data units); ``overruled`` (the
+        stack's sign differs from the seed value's); ``smoothed_value`` and ``noise``
+        (data units; None where the patch is too small or too short of samples);
+        ``strength`` (the smoothed value in noise deviations, positive on the event's
+        polarity; sure from 2); ``weak``; ``doubt`` (``overruled or weak``: every point is
+        then flagged doubt) and ``reason`` (a sentence, None without doubt).
+    """
+    blk, bi0, bj0, live = _gather(arr, i0, j0, POLARITY_NOISE_RADIUS)
+    valid = np.broadcast_to(live[:, :, None], blk.shape)
+    sgn = 1.0 if event == "peak" else -1.0
+    got = [seed_smoothed(blk[:, bj0], valid[:, bj0], bi0, float(s0), W),
+           seed_smoothed(blk[bi0], valid[bi0], bj0, float(s0), W)]
+    got = [g for g in got if g is not None and np.isfinite(g[1])]
+    overruled = bool(vs * v0 < 0)
+    sm = sigma = strength = None
+    weak = False
+    if got:
+        sm = float(np.mean([g[0] for g in got]))
+        sigma = float(np.sqrt(sum(g[1] ** 2 for g in got))) / len(got)
+        # the curves' test: of the other sign, or within 2 deviations of 0
+        weak = bool(sm * sgn < 0 or abs(sm) < 2.0 * sigma)
+        strength = float(sgn * sm / sigma) if sigma > 0 else None
+    reason = None
+    if overruled:
+        reason = (f"the seed's value {v0 * scale:.4g} says "
+                  f"{'peak' if v0 >= 0 else 'trough'}; the stack along the reflector "
+                  f"{vs * scale:.4g} says {event}, and decided")
+    elif weak:
+        reason = (f"the seed's value smoothed along the dip is {sm:.4g}, "
+                  f"{strength if strength is not None else 0.0:.2f} noise deviations "
+                  f"(sigma {sigma:.4g}) on the {event}'s side: below 2")
+    return {"event": event, "seed_value": float(v0 * scale), "stack_value": float(vs * scale),
+            "overruled": overruled, "smoothed_value": sm, "noise": sigma,
+            "strength": strength, "weak": weak, "doubt": bool(overruled or weak),
+            "reason": reason}
+
+
+def choose_event(arr, i0: int, j0: int, s0: float, half_window: int):
+    """``event="auto"`` at a volume's seed before tracing, by the one rule
+    (:func:`volume_polarity` of the traces ``±3`` around it, :func:`auto_event`), and
+    whether that choice is sure (:func:`volume_polarity_doubt`).
+
+    Parameters
+    ----------
+    arr : ndarray (n_il, n_xl, n_samples), or a lazy volume
+        The volume (a lazy one is read around the seed only).
+    i0, j0 : int
+        The seed trace (index units).
+    s0 : float
+        The seed's sample (index units).
+    half_window : int
+        Samples (``TraceParams.half_window``).
+
+    Returns
+    -------
+    (str, dict) or (None, None)
+        The event and the record; None where the seed's sample is not finite.
+    """
+    ia, ja = max(i0 - 3, 0), max(j0 - 3, 0)  # the tracer's traces around the seed
+    sl = (slice(ia, i0 + 4), slice(ja, j0 + 4))
+    blk = np.asarray(arr[sl] if isinstance(arr, np.ndarray) else arr.read(*sl),
+                     dtype=np.float64)
+    v = blk[i0 - ia, j0 - ja, min(max(round(s0), 0), blk.shape[2] - 1)]
+    if not np.isfinite(v):
+        return None, None
+    vs = volume_polarity(blk, i0 - ia, j0 - ja, s0)
+    event = auto_event(float(v), vs)
+    return event, volume_polarity_doubt(arr, i0, j0, s0, float(v), vs, event, half_window)

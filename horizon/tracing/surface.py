@@ -7,8 +7,6 @@ itself calls the march). It sits above both, so that neither imports the other b
 
 from __future__ import annotations
 
-import numpy as np
-
 from .._memory import with_small_pages
 from ..errors import HorizonError, SeedError
 from ..params import TraceParams
@@ -44,7 +42,16 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
     event : {"peak", "trough", "zc+", "zc-", "none", "auto"}
         The event followed: a peak, a trough, a +/− or −/+ zero crossing (with
         increasing sample), the waveform only, or ``"auto"`` (default): peak or trough
-        after the sign of the seed sample.
+        after the sign of the traces around the seed stacked along the reflector
+        (:func:`horizon.tracing.seeds.volume_polarity`; the seed's own sample where
+        that stack is empty). Where that choice is not sure -- the stack overruled the
+        seed's sample, or the seed's value smoothed along the dip is within 2 noise
+        deviations of 0 or of the other sign -- every traced point without another
+        flag is flagged doubt (``FLAG_DOUBT`` = 128), as curves are;
+        ``Surface.info["polarity_doubt"]`` says so and ``Surface.info["polarity"]``
+        records why (:func:`horizon.tracing.seeds.volume_polarity_doubt`: the seed's
+        value, the stack's, the smoothed value in noise deviations, the reason). Both
+        are None / False for a given event.
     roi : optional
         Region of interest: an index box ``(il0, il1, xl0, xl1)`` (inclusive), a
         coordinate box ``{"iline": (a, b), "xline": (c, d)}`` (inclusive; either key
@@ -132,11 +139,13 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
         from ..guide import trace_guided  # only with a guide: not on a first plain call
 
         return trace_guided(volume, guide, seed, **kw)
-    placed, moved, p = _placed_seed(volume, seed, params, event, seed_stack)
+    placed, moved, p, polarity = _placed_seed(volume, seed, params, event, seed_stack)
     if placed is not None:
         try:
-            # the event the seed was placed on (the tracer would choose the same)
-            surf = _trace_unguided(volume, placed, **{**kw, "params": p})
+            # the event the seed was placed on (the tracer would choose the same), and
+            # whether that choice was sure
+            surf = _trace_unguided(volume, placed, **{**kw, "params": p},
+                                   _polarity=polarity)
         except SeedError:
             # the moved seed is outside the region of interest or masked: the user's
             placed, moved = None, None
@@ -148,34 +157,34 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
 
 def _placed_seed(volume, seed, params, event, seed_stack):
     """The seed on its event (:func:`horizon.tracing.seeds.place_seed`) as an index
-    triple, its move and the parameters with the event resolved; or (None, None, None):
-    trace from the user's seed. Bad seeds and parameters are left to the tracer."""
+    triple, its move, the parameters with the event resolved and, for ``event="auto"``,
+    whether that choice is sure (:func:`horizon.tracing.seeds.volume_polarity_doubt`,
+    else None); or four None: trace from the user's seed. Bad seeds and parameters are
+    left to the tracer."""
     from .inputs import _is_dataarray
     from .seeds import place_seed
     from .surface_prep import _prepare_input, _seed_index
 
+    none = None, None, None, None
     if seed_stack <= 0 or seed is None:
-        return None, None, None
+        return none
     if params is not None and not isinstance(params, TraceParams):
-        return None, None, None
+        return none
     try:
         p = params if params is not None else TraceParams.seismic(event=event)
         arr, g = _prepare_input(volume)
         i0, j0, s0 = _seed_index(seed, arr.shape, g, _is_dataarray(volume))
     except HorizonError:
-        return None, None, None
+        return none
     if not (0 <= i0 < arr.shape[0] and 0 <= j0 < arr.shape[1]):
-        return None, None, None
+        return none
+    polarity = None
     if p.event == "auto":  # as the tracer decides it: the event stacked around the seed
-        from .seeds import auto_event, volume_polarity
+        from .seeds import choose_event
 
-        ia, ja = max(i0 - 3, 0), max(j0 - 3, 0)  # the tracer's traces around the seed
-        sl = (slice(ia, i0 + 4), slice(ja, j0 + 4))
-        blk = np.asarray(arr[sl] if isinstance(arr, np.ndarray) else arr.read(*sl),
-                         dtype=np.float64)
-        v = blk[i0 - ia, j0 - ja, min(max(round(s0), 0), blk.shape[2] - 1)]
-        if not np.isfinite(v):
-            return None, None, None
-        p = p.replace(event=auto_event(float(v), volume_polarity(blk, i0 - ia, j0 - ja, s0)))
+        ev, polarity = choose_event(arr, i0, j0, s0, p.half_window)
+        if ev is None:
+            return none
+        p = p.replace(event=ev)
     placed, moved = place_seed(arr, i0, j0, s0, p, seed_stack)
-    return placed, moved, p
+    return placed, moved, p, polarity

@@ -513,7 +513,11 @@ class Surface:
     params : TraceParams
     event : str
     info : dict
-        Timings, counts, per-order surfaces (``"orders"``), stop statistics.
+        Timings, counts, per-order surfaces (``"orders"``), stop statistics;
+        ``"polarity_doubt"`` and ``"polarity"`` (with ``event="auto"``: the seed's value,
+        the stack's, its strength in noise deviations and why the choice is in doubt,
+        :func:`horizon.tracing.seeds.volume_polarity_doubt`; every point is then flagged
+        doubt).
     backbone : ndarray of bool of shape (n_il, n_xl)
         The backbone points (the seed's inline and/or crossline, per ``order``).
     untraced_reason : ndarray of uint8 of shape (n_il, n_xl), optional

@@ -445,3 +445,19 @@ def test_small_pages_is_scoped():
             assert multiarray._get_madvise_hugepage() == start
     finally:
         multiarray._set_madvise_hugepage(before)
+
+
+def test_tiled_records_the_same_polarity_doubt(vol):
+    # a noise spike flips the seed's one sample: the stack decides, and the tiled
+    # (brick-read) tracer flags and records it as the in-memory one does
+    da = vol.to_dataarray().copy(deep=True)
+    i, j, r = 12, 9, 1
+    k = round(float(vol.horizons[r, i, j]))
+    da.values[i, j, k] *= -2.0
+    seed = {"iline": float(da.iline[i]), "xline": float(da.xline[j]),
+            "twt": float(k * vol.dt_ms)}
+    ref = trace_surface(da, seed, workers=1)
+    got = trace_surface_tiled(da, seed, client=False, tile_bytes=TILE)
+    assert_same(ref, got)
+    assert ref.info["polarity"]["overruled"] and got.info["polarity"] == ref.info["polarity"]
+    assert ref.event == ("peak" if vol.polarity[r] > 0 else "trough")

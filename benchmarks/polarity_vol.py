@@ -6,6 +6,9 @@ sample, on the tracer's prefiltered traces) and the one the shared rule takes
 as :func:`horizon.trace_surface` now decides), against the truth's polarity where the set
 knows it. Only volumes whose event changes are traced, once with each event (every other
 volume traces the same under both rules), so the set's P1 before and after follow.
+Per volume also whether the tracer flags the choice as in doubt
+(:func:`horizon.tracing.seeds.volume_polarity_doubt`: ``overruled`` / ``weak``; every
+point is then flagged), tallied against the truth's polarity.
 
 Sets: ``--dev SEEDS`` the realistic development volumes (benchmarks/realistic_dev.py,
 ``--n`` per case, as ``globalsurf_dev.py --realistic --seed S --n N``); ``--source`` /
@@ -31,12 +34,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import horizon
 from horizon.trace import _prefilter
-from horizon.tracing.seeds import auto_event, volume_polarity
+from horizon.tracing.seeds import auto_event, volume_polarity, volume_polarity_doubt
 
 
-def events(data, i, j, s0):
+def events(data, i, j, s0, record=None):
     """(old, new): the event of the seed's one sample and of the shared rule, on the
-    traces the tracer reads (``±3`` traces, prefiltered along the samples as it does)."""
+    traces the tracer reads (``±3`` traces, prefiltered along the samples as it does);
+    ``record`` (a list): the tracer's polarity record is appended to it."""
     p = horizon.TraceParams.seismic()
     ia, ja = max(i - 3, 0), max(j - 3, 0)
     blk = np.ascontiguousarray(data[ia:i + 4, ja:j + 4], dtype=np.float64)
@@ -44,7 +48,11 @@ def events(data, i, j, s0):
         blk = np.ascontiguousarray(_prefilter(blk, p, (2,)), dtype=np.float64)
     v = float(blk[i - ia, j - ja, min(max(round(s0), 0), blk.shape[2] - 1)])
     old = "peak" if v >= 0 else "trough"
-    return old, auto_event(v, volume_polarity(blk, i - ia, j - ja, s0))
+    vs = volume_polarity(blk, i - ia, j - ja, s0)
+    new = auto_event(v, vs)
+    if record is not None:
+        record.append(volume_polarity_doubt(data, i, j, s0, v, vs, new, p.half_window))
+    return old, new
 
 
 def p1(z, truth):
@@ -120,15 +128,24 @@ def main(argv=None) -> int:
         items = held_out_items(args.source, args.case,
                                [int(x) for x in args.seeds.split(",")], args.n, args)
     tot = {"n": 0, "changed": 0, "old_right": 0, "new_right": 0, "known": 0,
-           "r_old": 0.0, "r_new": 0.0, "pts": 0.0}
+           "r_old": 0.0, "r_new": 0.0, "pts": 0.0, "wrong": 0, "wrong_doubt": 0,
+           "right_doubt": 0}
     for label, data, (a, b, t0), truth, true_ev, make_da, seed in items:
-        old, new = events(data, a, b, t0)
+        recs: list = []
+        old, new = events(data, a, b, t0, recs)
+        rec = recs[0]
         tot["n"] += 1
         if true_ev is not None:
             tot["known"] += 1
             tot["old_right"] += old == true_ev
             tot["new_right"] += new == true_ev
-        line = f"{label:28s} truth {true_ev or '?':6s} old {old:6s} new {new:6s}"
+            tot["wrong"] += new != true_ev
+            tot["wrong_doubt"] += new != true_ev and rec["doubt"]
+            tot["right_doubt"] += new == true_ev and rec["doubt"]
+        st = "-" if rec["strength"] is None else f"{rec['strength']:.1f}"
+        why = "overruled" if rec["overruled"] else "weak" if rec["weak"] else "-"
+        line = (f"{label:28s} truth {true_ev or '?':6s} old {old:6s} new {new:6s} "
+                f"strength {st:>6s} doubt {why}")
         if old != new:
             tot["changed"] += 1
             if not args.no_trace:
@@ -145,6 +162,10 @@ def main(argv=None) -> int:
         print(f"; truth's polarity: old rule {tot['old_right']}/{tot['known']}, "
               f"new rule {tot['new_right']}/{tot['known']}", end="")
     print()
+    if tot["known"]:
+        print(f"doubt flagged (every point): wrong polarity {tot['wrong_doubt']}/"
+              f"{tot['wrong']}, right polarity {tot['right_doubt']}/"
+              f"{tot['known'] - tot['wrong']}")
     if tot["pts"]:
         print(f"changed volumes: P1 {tot['r_old'] / tot['pts']:.3f} -> "
               f"{tot['r_new'] / tot['pts']:.3f} (their points; the others trace the same)")

@@ -799,6 +799,8 @@ def _cross_faults(K, data_plain, data, valid_u8, runs, t_seed, y_seed, ref0, dem
 
 def _assemble_curve(runs: dict, t_seed: int, y_seed: float, p: TraceParams,
                     axes: _Axes) -> Curve:
+    # slices and one concatenation per field: a curve's few hundred points cost
+    # NumPy calls, not arithmetic (the same values as indexing each run's points)
     dt = p.segment_length
     along, across, sim, san, flags, segidx = [], [], [], [], [], []
     knots, ends, coefs, jumps = [], [], [], []
@@ -807,6 +809,7 @@ def _assemble_curve(runs: dict, t_seed: int, y_seed: float, p: TraceParams,
     bwd = runs.get("backward")
     fwd = runs.get("forward")
     blocks = []
+    seed_owner = -1
     for run in (bwd, fwd):
         if run is None:
             continue
@@ -814,10 +817,12 @@ def _assemble_curve(runs: dict, t_seed: int, y_seed: float, p: TraceParams,
         stop_reason[name] = run["stop"]
         n_seg, d = run["n_seg"], run["direction"]
         a = _global_coefficients(run["seg_coef"][:n_seg], run["seg_y0"][:n_seg], d, dt)
-        starts = run["seg_start"][:n_seg]
         lens = run["seg_len"][:n_seg]
-        kn = t_seed + d * starts
-        en = kn + d * lens
+        kn = t_seed + d * run["seg_start"][:n_seg]
+        knots.append(kn)
+        ends.append(kn + d * lens)
+        coefs.append(a)
+        jumps.append(run["seg_jump"][:n_seg])
         # point k (1..n_pts) of this run belongs to the segment whose range holds it
         owner = np.full(run["n_pts"] + 1, -1, dtype=np.int64)
         if n_seg > 0:
@@ -825,49 +830,31 @@ def _assemble_curve(runs: dict, t_seed: int, y_seed: float, p: TraceParams,
             idx = np.repeat(np.arange(n_seg), lens) + seg_offset
             owner[1: 1 + idx.size] = idx
             owner[0] = seg_offset
-        knots.append(kn)
-        ends.append(en)
-        coefs.append(a)
-        jumps.append(run["seg_jump"][:n_seg])
-        idx = np.arange(1, run["n_pts"] + 1)
-        blocks.append((name, d, run, idx, owner))
+            # the seed's segment: the forward run's first, else the first run's
+            if seed_owner < 0 or name == "forward":
+                seed_owner = seg_offset
+        blocks.append((name, run, owner))
         seg_offset += n_seg
-    for name, d, run, idx, owner in blocks:
+    parts = {"backward": [], "forward": []}
+    for name, run, owner in blocks:
+        n = run["n_pts"]
         if name == "backward":
-            sl = idx[::-1]
-            along.append(t_seed - sl)
-            across.append(run["pos"][sl])
-            sim.append(run["sim_nb"][sl])
-            san.append(run["sim_an"][sl])
-            flags.append(run["flags"][sl])
-            segidx.append(owner[sl])
-    # the seed point
-    along.append(np.array([t_seed]))
-    across.append(np.array([y_seed]))
-    sim.append(np.array([1.0]))
-    san.append(np.array([1.0]))
-    flags.append(np.array([0], np.uint8))
-    seed_owner = -1
-    for name, d, run, idx, owner in blocks:
-        if name == "forward" and run["n_seg"] > 0:
-            seed_owner = owner[0]
-    if seed_owner < 0:
-        for name, d, run, idx, owner in blocks:
-            if run["n_seg"] > 0:
-                seed_owner = owner[0]
-    segidx.append(np.array([seed_owner]))
-    for name, d, run, idx, owner in blocks:
-        if name == "forward":
-            along.append(t_seed + idx)
-            across.append(run["pos"][idx])
-            sim.append(run["sim_nb"][idx])
-            san.append(run["sim_an"][idx])
-            flags.append(run["flags"][idx])
-            segidx.append(owner[idx])
+            pts = slice(n, 0, -1)
+            t = t_seed - np.arange(n, 0, -1)
+        else:
+            pts = slice(1, n + 1)
+            t = t_seed + np.arange(1, n + 1)
+        parts[name].append((t, run["pos"][pts], run["sim_nb"][pts], run["sim_an"][pts],
+                            run["flags"][pts], owner[pts]))
+    seed_pt = (np.array([t_seed]), np.array([y_seed]), np.array([1.0]), np.array([1.0]),
+               np.array([0], np.uint8), np.array([seed_owner]))
+    for pt in [*parts["backward"], seed_pt, *parts["forward"]]:
+        for lst, x in zip((along, across, sim, san, flags, segidx), pt):
+            lst.append(x)
     N = p.degree
 
     def cat(parts, dtype=None, shape=(0,)):
-        parts = [np.asarray(x) for x in parts if np.asarray(x).size]
+        parts = [x for x in parts if x.size]  # arrays, every one
         if not parts:
             return np.zeros(shape, dtype=dtype or float)
         return np.concatenate(parts).astype(dtype) if dtype else np.concatenate(parts)
@@ -875,7 +862,8 @@ def _assemble_curve(runs: dict, t_seed: int, y_seed: float, p: TraceParams,
     history = None
     if p.record:
         hl, hc = [], []
-        for name, d, run, idx, owner in blocks:
+        for name, run, owner in blocks:
+            d = run["direction"]
             n_seg = run["n_seg"]
             hl.append(run["hist_loss"][:n_seg])
             c = run["hist_coef"][:n_seg]

@@ -134,8 +134,9 @@ def _robust_spread(data: np.ndarray, valid: np.ndarray,
             sub = flat[index]
             spread = float(np.std(sub))
         return spread, float(sub[0])
-    vflat = valid.reshape(-1)
-    sub = flat[::k][vflat[::k]]
+    vk = valid.reshape(-1)[::k]
+    # all valid (the usual section): a strided copy, the same values as the mask picks
+    sub = flat[::k].copy() if vk.all() else flat[::k][vk]
     if sub.size < 16:
         sub = data[valid]
     spread = float(np.std(sub))

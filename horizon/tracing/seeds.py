@@ -329,11 +329,10 @@ def _dip_stack(data, valid, t_seed: int, y_seed: float, half: int, reach: int):
     d = np.ascontiguousarray(data[t0:t1, j0:j1], dtype=np.float64)
     v = np.ascontiguousarray(valid[t0:t1, j0:j1], dtype=bool)
     dip = local_dip(np.where(v, d, 0.0), v)
-    grid = np.arange(j1 - j0, dtype=np.float64)
-    off = np.arange(-reach, reach + 1, dtype=np.float64)
-    offs = [float(o) for o in off]
+    offs = [float(o) for o in range(-reach, reach + 1)]
     last = j1 - j0 - 1
-    acc = np.zeros(off.size)
+    # Python floats: a few values per trace (np.interp's call cost more than its sums)
+    acc = [0.0] * len(offs)
     count = 0
     for sgn in (1, -1):
         y = y_seed - j0
@@ -349,9 +348,38 @@ def _dip_stack(data, valid, t_seed: int, y_seed: float, half: int, reach: int):
                 ok = (y + offs[0] >= 0 and y + offs[-1] <= last
                       and all(row[min(max(round(y + o), 0), last)] for o in offs))
                 if ok:
-                    acc += np.interp(y + off, grid, d[t - t0])
+                    row = d[t - t0]
+                    for i, o in enumerate(offs):
+                        acc[i] += _interp_unit(row, y + o)
                     count += 1
-    return acc, count
+    return np.array(acc), count
+
+
+def _interp_unit(row, x: float) -> float:
+    """``np.interp(x, np.arange(row.size), row)`` for one ``x``: the same arithmetic as
+    NumPy's (the slope of the interval times the offset into it, plus its left value;
+    the end values outside), on Python floats."""
+    last = row.shape[0] - 1
+    if last == 0:  # one sample: its value, whatever x is
+        return float(row[0])
+    if not x == x:
+        return x
+    if x <= 0.0:
+        return float(row[0])
+    if x >= last:
+        return float(row[last])
+    j = int(x)
+    lo = float(row[j])
+    if x == j:
+        return lo
+    hi = float(row[j + 1])
+    slope = hi - lo
+    v = slope * (x - j) + lo
+    if v != v:  # as NumPy: from the other end, then the flat value
+        v = slope * (x - (j + 1)) + hi
+        if v != v and lo == hi:
+            v = lo
+    return v
 
 
 

@@ -126,22 +126,15 @@ def local_dip_patch(data, valid, size_t, size_y, max_dip, out):
     for i in range(n):
         for j in range(m):
             v = box[0, i, j]
-            if v != v:
+            if math.isnan(v):
                 has_nan = True
             elif v > mx:
                 mx = v
-    if has_nan:
-        mx = np.nan
-    if 1e-300 > mx:
-        mx = 1e-300
-    thr = 1e-12 * mx
+    thr = np.nan if has_nan else 1e-12 * max(1e-300, mx)
     for i in range(n):
         for j in range(m):
             a = box[0, i, j]
-            den = a if (a >= thr or a != a) else thr  # np.maximum
+            den = a if (a >= thr or math.isnan(a)) else thr  # np.maximum
             d = -box[1, i, j] / den
-            if d < -max_dip:  # np.clip (NaN stays)
-                d = -max_dip
-            if d > max_dip:
-                d = max_dip
-            out[i, j] = d
+            # np.clip: NaN stays (written out: no min()/max() NaN rules to rely on)
+            out[i, j] = -max_dip if d < -max_dip else (max_dip if d > max_dip else d)  # noqa: FURB136

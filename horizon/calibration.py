@@ -243,7 +243,7 @@ def curve_features(conf, similarity, anchor, along, across, flags, t_seed: int,
     to it among those between the seed and the point (:func:`crossing_features`).
     """
     n = along.size
-    c = np.nan_to_num(np.asarray(conf, float), nan=0.0)
+    c = _nan_to_0(np.asarray(conf, float))
     med = max(float(np.median(c)) if n else 0.0, 1e-3)
     run = _running_mean(c, doubt.smooth) if n else c
     fl = np.asarray(flags).astype(np.uint16)
@@ -254,14 +254,24 @@ def curve_features(conf, similarity, anchor, along, across, flags, t_seed: int,
     passed_st, near_st = _steps_passed(along, across, t_seed)
     return np.stack([
         c, np.clip(c / med, 0.0, 3.0), np.clip(run / med, 0.0, 3.0),
-        np.clip(np.nan_to_num(similarity, nan=0.0), -1.0, 1.0),
-        np.clip(np.nan_to_num(anchor, nan=0.0), -1.0, 1.0),
+        np.clip(_nan_to_0(similarity), -1.0, 1.0),
+        np.clip(_nan_to_0(anchor), -1.0, 1.0),
         np.full(n, med), np.asarray(doubt.old_doubt, float), np.minimum(passed, 3.0),
         np.clip(marg, 0.0, 2.0), np.exp(-d / 5.0), other.astype(float),
         np.full(n, float(doubt.weak_polarity)),
         np.minimum(np.abs(along - t_seed) / 100.0, 3.0), np.minimum(passed_st, 5.0),
         np.minimum(near_st, 5.0), *crossing_features(along, t_seed, doubt.fault_jumps),
         *_breaks_passed(along, t_seed, doubt.breaks)], axis=-1)
+
+
+def _nan_to_0(x) -> np.ndarray:
+    """``np.nan_to_num(x, nan=0.0)`` (a new array, the same values and dtype) with one
+    finiteness test where every value is finite (a curve's usual case; the NumPy call
+    costs several times the test on a curve's few hundred points)."""
+    a = np.array(x)
+    if np.isfinite(a).all():
+        return a
+    return np.nan_to_num(a, nan=0.0, copy=False)
 
 
 def _jumps_passed(along, t_seed: int, jump, fault_jumps) -> tuple:

@@ -22,6 +22,7 @@ where the stack is empty).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -362,7 +363,7 @@ def _interp_unit(row, x: float) -> float:
     last = row.shape[0] - 1
     if last == 0:  # one sample: its value, whatever x is
         return float(row[0])
-    if not x == x:
+    if math.isnan(x):
         return x
     if x <= 0.0:
         return float(row[0])
@@ -375,9 +376,9 @@ def _interp_unit(row, x: float) -> float:
     hi = float(row[j + 1])
     slope = hi - lo
     v = slope * (x - j) + lo
-    if v != v:  # as NumPy: from the other end, then the flat value
+    if math.isnan(v):  # as NumPy: from the other end, then the flat value
         v = slope * (x - (j + 1)) + hi
-        if v != v and lo == hi:
+        if math.isnan(v) and lo == hi:
             v = lo
     return v
 

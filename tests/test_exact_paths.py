@@ -1,0 +1,181 @@
+"""Faster twins that must give the same numbers, bit for bit, as the code they replace:
+the one-pass window + dot products of the curve objective, the patch kernel of the local
+dip, the polarity stack's scalar interpolation, the all-valid spread."""
+
+import numpy as np
+import pytest
+
+from horizon._kernels_structure import local_dip_patch
+from horizon.kernels.objective import _dots, _window_dots, window
+from horizon.structure import _local_dip_numpy, local_dip
+from horizon.tracing.conditioning import _robust_spread
+from horizon.tracing.seeds import _interp_unit, stacked_polarity
+
+
+def _same(a, b):
+    """Equal bit for bit (signed zeros and NaN patterns included)."""
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    return a.shape == b.shape and a.tobytes() == b.tobytes()
+
+
+@pytest.mark.parametrize("omega", [0, 1, 2, 3])
+@pytest.mark.parametrize("want_grad", [False, True])
+@pytest.mark.parametrize("use_anchor", [False, True])
+def test_window_dots_is_window_then_dots(omega, want_grad, use_anchor):
+    rng = np.random.default_rng(omega + 4 * want_grad + 8 * use_anchor)
+    data = rng.standard_normal((12, 80))
+    W, nw = 5, 11
+    ref = rng.standard_normal(nw)
+    n_fused = 0
+    for _ in range(60):
+        t = int(rng.integers(0, 12))
+        y = float(rng.uniform(-3.0, 83.0))
+        V1, dV1 = rng.standard_normal((3, nw)), rng.standard_normal((3, nw))
+        V2, dV2 = V1.copy(), dV1.copy()
+        ok, *fused = _window_dots(data, t, y, W, omega, V1, dV1, ref, 1, use_anchor, want_grad)
+        if not ok:  # the row's ends: the caller takes the two passes
+            continue
+        n_fused += 1
+        window(data, t, y, W, omega, V2, dV2, 1, want_grad, False)
+        two = _dots(V2, dV2, ref, 1, nw, use_anchor, want_grad)
+        assert _same(V1[1], V2[1])
+        if want_grad:
+            assert _same(dV1[1], dV2[1])
+        assert all(_same(a, b) for a, b in zip(fused, two))
+    assert n_fused > 30
+
+
+def test_window_dots_declines_at_the_row_ends():
+    data = np.ones((2, 30))
+    V, dV = np.zeros((2, 7)), np.zeros((2, 7))
+    assert not _window_dots(data, 0, 1.2, 3, 3, V, dV, np.ones(7), 1, True, True)[0]
+    assert not _window_dots(data, 0, 27.5, 3, 3, V, dV, np.ones(7), 1, True, True)[0]
+    assert _window_dots(data, 0, 15.5, 3, 3, V, dV, np.ones(7), 1, True, True)[0]
+
+
+def _patches(rng):
+    for it in range(120):
+        n, m = int(rng.integers(1, 28)), int(rng.integers(1, 50))
+        d = rng.standard_normal((n, m)) * 10.0 ** rng.uniform(-3, 3)
+        if it % 4 == 0:
+            d = np.round(d)  # ties and zeros
+        if it % 9 == 0:
+            d[:] = 0.0  # tyy all 0: the floor of the denominator
+        v = rng.random((n, m)) > (0.25 if it % 2 else 0.0)
+        yield d, v
+
+
+def test_local_dip_patch_is_the_numpy_dip():
+    rng = np.random.default_rng(3)
+    for d, v in _patches(rng):
+        out = np.empty(d.shape)
+        local_dip_patch(d, v, 9, 13, 3.0, out)
+        assert _same(out, _local_dip_numpy(d, v, (9, 13), 3.0)), d.shape
+        # other box sizes and clip (size 1: that axis left alone)
+        out2 = np.empty(d.shape)
+        local_dip_patch(d, v, 1, 5, 0.5, out2)
+        assert _same(out2, _local_dip_numpy(d, v, (1, 5), 0.5))
+
+
+def test_local_dip_takes_the_kernel_for_patches_only():
+    rng = np.random.default_rng(4)
+    d = rng.standard_normal((17, 35))
+    v = rng.random(d.shape) > 0.1
+    assert _same(local_dip(d, v), _local_dip_numpy(d, v, (9, 13), 3.0))
+    # float32 data, non-bool validity and whole sections keep the NumPy path
+    d32 = d.astype(np.float32)
+    assert _same(local_dip(d32, v), _local_dip_numpy(d32, v, (9, 13), 3.0))
+    big = rng.standard_normal((200, 120))
+    vb = np.ones(big.shape, bool)
+    assert _same(local_dip(big, vb), _local_dip_numpy(big, vb, (9, 13), 3.0))
+
+
+def test_interp_unit_is_np_interp():
+    rng = np.random.default_rng(5)
+    for it in range(3000):
+        m = int(rng.integers(1, 30))
+        row = rng.standard_normal(m) * 10.0 ** rng.uniform(-4, 4)
+        if it % 3 == 0:
+            row = np.round(row)
+        x = float(rng.uniform(-2.0, m + 1.0))
+        if it % 7 == 0:
+            x = float(rng.integers(-1, m + 1))  # on a sample, and the ends
+        if it % 101 == 0:
+            x = float("nan")
+        want = np.interp(np.array([x]), np.arange(m, dtype=np.float64), row)[0]
+        assert _same(_interp_unit(row, x), want), (m, x)
+
+
+def _dip_stack_numpy(data, valid, t_seed, y_seed, half, reach):
+    """The polarity stack as written before its scalar interpolation (np.interp)."""
+    n, m = data.shape
+    span = 3 * half + reach + 8
+    t0, t1 = max(0, t_seed - half - 5), min(n, t_seed + half + 6)
+    j = round(y_seed)
+    j0, j1 = max(0, j - span), min(m, j + span + 1)
+    d = np.ascontiguousarray(data[t0:t1, j0:j1], dtype=np.float64)
+    v = np.ascontiguousarray(valid[t0:t1, j0:j1], dtype=bool)
+    dip = _local_dip_numpy(np.where(v, d, 0.0), v, (9, 13), 3.0)
+    grid = np.arange(j1 - j0, dtype=np.float64)
+    off = np.arange(-reach, reach + 1, dtype=np.float64)
+    last = j1 - j0 - 1
+    acc = np.zeros(off.size)
+    count = 0
+    for sgn in (1, -1):
+        y = y_seed - j0
+        for t in range(t_seed, t_seed + sgn * (half + 1), sgn):
+            if t < t0 or t >= t1:
+                break
+            if t != t_seed:
+                k = min(max(round(y), 0), last)
+                y += sgn * float(dip[t - sgn - t0, k])
+            if (t != t_seed or sgn == 1) and -0.5 <= y <= j1 - j0 - 0.5:
+                row = v[t - t0]
+                if y + off[0] >= 0 and y + off[-1] <= last and \
+                        all(row[min(max(round(y + o), 0), last)] for o in off):
+                    acc += np.interp(y + off, grid, d[t - t0])
+                    count += 1
+    return acc, count
+
+
+def test_dip_stack_is_the_numpy_stack():
+    from horizon.tracing.seeds import _dip_stack
+
+    rng = np.random.default_rng(6)
+    data = rng.standard_normal((40, 90))
+    data[:, 30:60] += 3.0 * np.sin(np.arange(30) / 2.0)  # a reflector pattern with dip 0
+    valid = rng.random(data.shape) > 0.05
+    n_stacked = 0
+    for _ in range(60):
+        t_seed, y_seed = int(rng.integers(0, 40)), float(rng.uniform(0.0, 89.0))
+        half, reach = int(rng.integers(1, 6)), int(rng.integers(0, 3))
+        acc, count = _dip_stack(data, valid, t_seed, y_seed, half, reach)
+        want, want_count = _dip_stack_numpy(data, valid, t_seed, y_seed, half, reach)
+        assert count == want_count
+        assert _same(acc, want)
+        n_stacked += count > 0
+    assert n_stacked > 30
+    assert stacked_polarity(np.zeros((10, 20)), np.zeros((10, 20), bool), 5, 10.0) == 0.0
+
+
+def test_robust_spread_all_valid_is_the_masked_pick():
+    rng = np.random.default_rng(7)
+    data = rng.standard_normal((300, 301))
+    valid = np.ones(data.shape, bool)
+    k = -(-data.size // 65536)
+    flat = data.reshape(-1)
+    want = float(np.std(flat[::k][valid.reshape(-1)[::k]]))
+    assert _same(_robust_spread(data, valid)[0], want)
+    valid[5, 7] = False  # one invalid sample: the mask path, the same rule
+    want = float(np.std(flat[::k][valid.reshape(-1)[::k]]))
+    assert _same(_robust_spread(data, valid)[0], want)
+
+
+def test_nan_to_0_is_nan_to_num():
+    from horizon.calibration import _nan_to_0
+
+    x = np.array([0.5, np.nan, -np.inf, np.inf, -0.0, 2.0])
+    for a in (x, x[[0, 4, 5]], x.astype(np.float32), np.arange(4)):
+        got, want = _nan_to_0(a), np.nan_to_num(a, nan=0.0)
+        assert got.dtype == want.dtype and got.tobytes() == want.tobytes()
+        assert got is not a

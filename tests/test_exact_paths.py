@@ -1,12 +1,10 @@
 """Faster twins that must give the same numbers, bit for bit, as the code they replace:
-the one-pass window + dot products of the curve objective, the patch kernel of the local
-dip, the polarity stack's scalar interpolation, the all-valid spread."""
+the patch kernel of the local dip, the polarity stack's scalar interpolation, the
+all-valid spread, the curve features' NaN replacement."""
 
 import numpy as np
-import pytest
 
 from horizon._kernels_structure import local_dip_patch
-from horizon.kernels.objective import _dots, _window_dots, window
 from horizon.structure import _local_dip_numpy, local_dip
 from horizon.tracing.conditioning import _robust_spread
 from horizon.tracing.seeds import _interp_unit, stacked_polarity
@@ -16,41 +14,6 @@ def _same(a, b):
     """Equal bit for bit (signed zeros and NaN patterns included)."""
     a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
     return a.shape == b.shape and a.tobytes() == b.tobytes()
-
-
-@pytest.mark.parametrize("omega", [0, 1, 2, 3])
-@pytest.mark.parametrize("want_grad", [False, True])
-@pytest.mark.parametrize("use_anchor", [False, True])
-def test_window_dots_is_window_then_dots(omega, want_grad, use_anchor):
-    rng = np.random.default_rng(omega + 4 * want_grad + 8 * use_anchor)
-    data = rng.standard_normal((12, 80))
-    W, nw = 5, 11
-    ref = rng.standard_normal(nw)
-    n_fused = 0
-    for _ in range(60):
-        t = int(rng.integers(0, 12))
-        y = float(rng.uniform(-3.0, 83.0))
-        V1, dV1 = rng.standard_normal((3, nw)), rng.standard_normal((3, nw))
-        V2, dV2 = V1.copy(), dV1.copy()
-        ok, *fused = _window_dots(data, t, y, W, omega, V1, dV1, ref, 1, use_anchor, want_grad)
-        if not ok:  # the row's ends: the caller takes the two passes
-            continue
-        n_fused += 1
-        window(data, t, y, W, omega, V2, dV2, 1, want_grad, False)
-        two = _dots(V2, dV2, ref, 1, nw, use_anchor, want_grad)
-        assert _same(V1[1], V2[1])
-        if want_grad:
-            assert _same(dV1[1], dV2[1])
-        assert all(_same(a, b) for a, b in zip(fused, two))
-    assert n_fused > 30
-
-
-def test_window_dots_declines_at_the_row_ends():
-    data = np.ones((2, 30))
-    V, dV = np.zeros((2, 7)), np.zeros((2, 7))
-    assert not _window_dots(data, 0, 1.2, 3, 3, V, dV, np.ones(7), 1, True, True)[0]
-    assert not _window_dots(data, 0, 27.5, 3, 3, V, dV, np.ones(7), 1, True, True)[0]
-    assert _window_dots(data, 0, 15.5, 3, 3, V, dV, np.ones(7), 1, True, True)[0]
 
 
 def _patches(rng):

@@ -155,73 +155,16 @@ def _dots(V, dV, ref, s, nw, use_anchor, want_grad):
 
 
 @jit_inline
-def _window_dots(data, t, y, W, omega, V, dV, ref, s, use_anchor, want_grad):
-    """:func:`window` (plain, inside the row) and :func:`_dots` of window ``s > 0`` in one
-    pass: ``(True, vv, vd, ab, b_da, a_db, br, r_db)``, the same values (each sum in the
-    same order), without reading the window back; ``(False, 0, ...)`` where the window
-    reaches the row's ends (the caller takes the two-pass path there)."""
-    n = data.shape[1]
-    nw = 2 * W + 1
-    j0, w0, w1, w2, w3, d0, d1, d2, d3 = taps(y, omega)
-    base = j0 - W
-    vv = 0.0
-    vd = 0.0
-    ab = 0.0
-    b_da = 0.0
-    a_db = 0.0
-    br = 0.0
-    r_db = 0.0
-    if not (base >= 0 and base + nw + 3 <= n):
-        return False, vv, vd, ab, b_da, a_db, br, r_db
-    if want_grad:
-        for kk in range(nw):
-            j = base + kk
-            s0 = data[t, j]
-            s1 = data[t, j + 1]
-            s2 = data[t, j + 2]
-            s3 = data[t, j + 3]
-            v = w0 * s0 + w1 * s1 + w2 * s2 + w3 * s3
-            V[s, kk] = v
-            d = d0 * s0 + d1 * s1 + d2 * s2 + d3 * s3
-            dV[s, kk] = d
-            a = V[s - 1, kk]
-            vv += v * v
-            vd += v * d
-            ab += a * v
-            b_da += v * dV[s - 1, kk]
-            a_db += a * d
-            if use_anchor:
-                r = ref[kk]
-                br += v * r
-                r_db += r * d
-    else:
-        for kk in range(nw):
-            j = base + kk
-            v = w0 * data[t, j] + w1 * data[t, j + 1] + w2 * data[t, j + 2] + \
-                w3 * data[t, j + 3]
-            V[s, kk] = v
-            vv += v * v
-            ab += V[s - 1, kk] * v
-            if use_anchor:
-                br += v * ref[kk]
-    return True, vv, vd, ab, b_da, a_db, br, r_db
-
-
-@jit_inline
-def _curve_window(data, k, V, dV, gy, t, s, y, inv_n, want_grad, loss, fill):
+def _curve_window(data, k, V, dV, gy, t, s, y, inv_n, want_grad, loss):
     """Window ``s`` of a segment (event term on the raw centre value, then demeaned);
     returns ``loss`` with the event term added, and adds its gradient to ``gy[s]``.
-    ``fill`` False: the window is in ``V[s]``, ``dV[s]`` already (:func:`_window_dots`;
-    never demeaned), only its event term is added.
 
     Takes the arrays, not the work struct: it is inlined into the per-point loop of
     :func:`curve_eval`, where reading them out of the struct cost a reference count
     update per point."""
     W = k.W
     nw = 2 * W + 1
-    mv = md = 0.0
-    if fill:
-        mv, md = window(data, t, y, W, k.omega, V, dV, s, want_grad, k.demean)
+    mv, md = window(data, t, y, W, k.omega, V, dV, s, want_grad, k.demean)
     if s > 0 and k.event_code != EVENT_NONE and k.event_w > 0.0:
         c = V[s, W] / k.amp
         dc = dV[s, W] / k.amp if want_grad else 0.0
@@ -235,7 +178,7 @@ def _curve_window(data, k, V, dV, gy, t, s, y, inv_n, want_grad, loss, fill):
         else:
             loss += ew * inv_n * c * c
             gy[s] += ew * inv_n * 2.0 * c * dc
-    if fill and k.demean:
+    if k.demean:
         mv /= nw
         md /= nw
         for j in range(nw):
@@ -352,18 +295,10 @@ def _curve_eval(data, k, V, dV, ys, gy, snb, san, ref, norms, grad, seg, coef, w
             prev_vv = norms[0]
             prev_vd = 0.0
             continue
-        # one pass over the window where nothing is demeaned (the dots read what it
-        # writes), else the window, its event term, demeaning, then the dots
-        ok = False
-        if not k.demean:
-            ok, vv, vd, ab, b_da, a_db, br, r_db = _window_dots(
-                data, t0 + direction * s, y, k.W, k.omega, V, dV, ref, s, use_anchor,
-                want_grad)
         loss = _curve_window(data, k, V, dV, gy, t0 + direction * s, s, y, inv_n,
-                             want_grad, loss, not ok)
-        if not ok:
-            vv, vd, ab, b_da, a_db, br, r_db = _dots(V, dV, ref, s, nw, use_anchor,
-                                                     want_grad)
+                             want_grad, loss)
+        vv, vd, ab, b_da, a_db, br, r_db = _dots(V, dV, ref, s, nw, use_anchor,
+                                                 want_grad)
         vv += EPS_NORM
         # neighbour cosine between windows s-1 (a) and s (b), Eq. 9-10
         na = math.sqrt(prev_vv)

@@ -32,7 +32,7 @@ def local_dip(data: np.ndarray, valid: np.ndarray, sigma: float = 2.0,
 
     size = (2 * round(window[0]) + 1, 2 * round(window[1]) + 1)
     if data.ndim == 2 and data.dtype == np.float64 and valid.dtype == np.bool_ and \
-            2 * data.size < LARGE:
+            0 < 2 * data.size < LARGE:
         # a patch (a seed's, a section solve's window): the same numbers in one kernel
         # (these ~40 NumPy calls cost ~80 us on a seed's 17 x 35 patch)
         from ._kernels_structure import local_dip_patch

@@ -3,6 +3,7 @@ the patch kernel of the local dip, the polarity stack's scalar interpolation, th
 all-valid spread, the curve features' NaN replacement."""
 
 import numpy as np
+import pytest
 
 from horizon._kernels_structure import local_dip_patch
 from horizon.structure import _local_dip_numpy, local_dip
@@ -48,6 +49,8 @@ def test_local_dip_takes_the_kernel_for_patches_only():
     # float32 data, non-bool validity and whole sections keep the NumPy path
     d32 = d.astype(np.float32)
     assert _same(local_dip(d32, v), _local_dip_numpy(d32, v, (9, 13), 3.0))
+    with pytest.raises(IndexError):  # empty: the NumPy path's error, as before
+        local_dip(np.zeros((0, 5)), np.zeros((0, 5), bool))
     big = rng.standard_normal((200, 120))
     vb = np.ones(big.shape, bool)
     assert _same(local_dip(big, vb), _local_dip_numpy(big, vb, (9, 13), 3.0))

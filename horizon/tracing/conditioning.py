@@ -134,9 +134,9 @@ def _robust_spread(data: np.ndarray, valid: np.ndarray,
             sub = flat[index]
             spread = float(np.std(sub))
         return spread, float(sub[0])
-    vk = valid.reshape(-1)[::k]
-    # all valid (the usual section): a strided copy, the same values as the mask picks
-    sub = flat[::k].copy() if vk.all() else flat[::k][vk]
+    # all valid (the usual section; one test of the contiguous mask): a strided copy,
+    # the same values as the mask picks
+    sub = flat[::k].copy() if valid.all() else flat[::k][valid.reshape(-1)[::k]]
     if sub.size < 16:
         sub = data[valid]
     spread = float(np.std(sub))

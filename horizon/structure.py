@@ -28,7 +28,25 @@ def local_dip(data: np.ndarray, valid: np.ndarray, sigma: float = 2.0,
     max_dip : float
         Dips are clipped to ``±max_dip``.
     """
-    from ._filters import box_mean  # scipy.ndimage's uniform_filter, without its import
+    from ._filters import LARGE
+
+    size = (2 * round(window[0]) + 1, 2 * round(window[1]) + 1)
+    if data.ndim == 2 and data.dtype == np.float64 and valid.dtype == np.bool_ and \
+            0 < 2 * data.size < LARGE:
+        # a patch (a seed's, a section solve's window): the same numbers in one kernel
+        # (these ~40 NumPy calls cost ~80 us on a seed's 17 x 35 patch)
+        from ._kernels_structure import local_dip_patch
+
+        dip = np.empty(data.shape)
+        local_dip_patch(np.ascontiguousarray(data), np.ascontiguousarray(valid), size[0],
+                        size[1], float(max_dip), dip)
+        return dip
+    return _local_dip_numpy(data, valid, size, max_dip)
+
+
+def _local_dip_numpy(data, valid, size, max_dip):
+    """:func:`local_dip` in NumPy (whole sections; the patch kernel's twin)."""
+    from ._filters import box_mean
 
     u = np.where(valid, data, 0.0)
     # central differences, and box sums of the tensor products (running sums: the cost
@@ -37,8 +55,8 @@ def local_dip(data: np.ndarray, valid: np.ndarray, sigma: float = 2.0,
     uy = np.zeros_like(u)
     ut[1:-1] = 0.5 * (u[2:] - u[:-2])
     uy[:, 1:-1] = 0.5 * (u[:, 2:] - u[:, :-2])
-    size = (2 * round(window[0]) + 1, 2 * round(window[1]) + 1)
-    # both products in one pass (the filter's cost is its calls on small patches)
+    # both products in one pass (the filter's cost is its calls on small patches);
+    # box_mean is scipy.ndimage's uniform_filter, without its import
     tyy, tty = box_mean(np.stack((uy * uy, ut * uy)), size, axes=(1, 2))
     dip = -tty / np.maximum(tyy, 1e-12 * max(float(tyy.max()), 1e-300))
     return np.clip(dip, -max_dip, max_dip)

@@ -1,10 +1,12 @@
 """Faster twins that must give the same numbers, bit for bit, as the code they replace:
-the polarity stack's scalar interpolation, the all-valid spread, the curve features'
-NaN replacement."""
+the patch kernel of the local dip, the polarity stack's scalar interpolation, the
+all-valid spread, the curve features' NaN replacement."""
 
 import numpy as np
+import pytest
 
-from horizon.structure import local_dip
+from horizon._kernels_structure import local_dip_patch
+from horizon.structure import _local_dip_numpy, local_dip
 from horizon.tracing.conditioning import _robust_spread
 from horizon.tracing.seeds import _interp_unit, stacked_polarity
 
@@ -13,6 +15,45 @@ def _same(a, b):
     """Equal bit for bit (signed zeros and NaN patterns included)."""
     a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
     return a.shape == b.shape and a.tobytes() == b.tobytes()
+
+
+def _patches(rng):
+    for it in range(120):
+        n, m = int(rng.integers(1, 28)), int(rng.integers(1, 50))
+        d = rng.standard_normal((n, m)) * 10.0 ** rng.uniform(-3, 3)
+        if it % 4 == 0:
+            d = np.round(d)  # ties and zeros
+        if it % 9 == 0:
+            d[:] = 0.0  # tyy all 0: the floor of the denominator
+        v = rng.random((n, m)) > (0.25 if it % 2 else 0.0)
+        yield d, v
+
+
+def test_local_dip_patch_is_the_numpy_dip():
+    rng = np.random.default_rng(3)
+    for d, v in _patches(rng):
+        out = np.empty(d.shape)
+        local_dip_patch(d, v, 9, 13, 3.0, out)
+        assert _same(out, _local_dip_numpy(d, v, (9, 13), 3.0)), d.shape
+        # other box sizes and clip (size 1: that axis left alone)
+        out2 = np.empty(d.shape)
+        local_dip_patch(d, v, 1, 5, 0.5, out2)
+        assert _same(out2, _local_dip_numpy(d, v, (1, 5), 0.5))
+
+
+def test_local_dip_takes_the_kernel_for_patches_only():
+    rng = np.random.default_rng(4)
+    d = rng.standard_normal((17, 35))
+    v = rng.random(d.shape) > 0.1
+    assert _same(local_dip(d, v), _local_dip_numpy(d, v, (9, 13), 3.0))
+    # float32 data, non-bool validity and whole sections keep the NumPy path
+    d32 = d.astype(np.float32)
+    assert _same(local_dip(d32, v), _local_dip_numpy(d32, v, (9, 13), 3.0))
+    with pytest.raises(IndexError):  # empty: the NumPy path's error, as before
+        local_dip(np.zeros((0, 5)), np.zeros((0, 5), bool))
+    big = rng.standard_normal((200, 120))
+    vb = np.ones(big.shape, bool)
+    assert _same(local_dip(big, vb), _local_dip_numpy(big, vb, (9, 13), 3.0))
 
 
 def test_interp_unit_is_np_interp():
@@ -40,7 +81,7 @@ def _dip_stack_numpy(data, valid, t_seed, y_seed, half, reach):
     j0, j1 = max(0, j - span), min(m, j + span + 1)
     d = np.ascontiguousarray(data[t0:t1, j0:j1], dtype=np.float64)
     v = np.ascontiguousarray(valid[t0:t1, j0:j1], dtype=bool)
-    dip = local_dip(np.where(v, d, 0.0), v)
+    dip = _local_dip_numpy(np.where(v, d, 0.0), v, (9, 13), 3.0)
     grid = np.arange(j1 - j0, dtype=np.float64)
     off = np.arange(-reach, reach + 1, dtype=np.float64)
     last = j1 - j0 - 1

@@ -8,10 +8,18 @@ baseline in the same run: the time to import the package and numpy alone.
 Both wall time and the child's CPU time (user + sys, from ``resource.getrusage``) are
 reported: on a shared machine the CPU time is the steadier figure of the compile work.
 
-``all2`` is the first session on two cores: the curve and surface snippets in one
-process and the track snippet in a second one at the same time, on one fresh cache
-(what ``horizon demo`` does, :func:`horizon._coldstart.precompile_in_background`);
-wall time is the pair's, CPU the sum; its warm run is ``all`` in one process.
+Each snippet runs as a user's would: on a cold cache its first traced call starts the
+parallel cold start (:func:`horizon._coldstart.start_parallel`: quiet child processes
+compiling into the same cache); the CPU figure includes those children (their parent
+waits for them, so ``RUSAGE_CHILDREN`` counts them). A name ending in ``-1p`` runs the
+same snippet in one process (``HORIZON_PARALLEL_COMPILE=0``): the baseline, printed as
+a ratio when both are run (``all`` and ``all-1p`` by default, one after the other in
+the same run).
+
+``all2`` is the older two-process first session (in one-process mode): the curve and
+surface snippets in one process and the track snippet in a second one at the same
+time, on one fresh cache; wall time is the pair's, CPU the sum; its warm run is
+``all`` in one process.
 
 Bytecode: an installed package has its ``.pyc`` files (pip writes them), but a checkout
 run with ``PYTHONDONTWRITEBYTECODE=1`` (as on this project's machines) compiles every
@@ -20,7 +28,8 @@ by default the package under test is byte-compiled first (``compileall`` into it
 ``__pycache__``, what an install does); ``--bytecode none`` times the checkout as it is.
 
 Usage: ``python benchmarks/cold_start.py [--runs N] [--only curve surface track all
-all2] [--bytecode installed|none]`` (median of N runs, default 1).
+all-1p curve-1p surface-1p all2] [--bytecode installed|none]`` (median of N runs,
+default 1).
 """
 
 from __future__ import annotations
@@ -67,9 +76,12 @@ def _cpu() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def _run(code: str, cache: str) -> tuple[float, float]:
-    """(wall, CPU) seconds of ``code`` in a fresh interpreter with ``cache``."""
+def _run(code: str, cache: str, one_process: bool = False) -> tuple[float, float]:
+    """(wall, CPU) seconds of ``code`` in a fresh interpreter with ``cache`` (its
+    compile children included)."""
     env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_NUM_THREADS="1")
+    if one_process:
+        env["HORIZON_PARALLEL_COMPILE"] = "0"
     c0 = _cpu()
     t0 = time.perf_counter()
     subprocess.run([sys.executable, *_PY, code], env=env, check=True)
@@ -78,7 +90,8 @@ def _run(code: str, cache: str) -> tuple[float, float]:
 
 def _run_pair(codes: tuple[str, str], cache: str) -> tuple[float, float]:
     """(wall, CPU) seconds of two snippets run at the same time on one cache."""
-    env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_NUM_THREADS="1")
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_NUM_THREADS="1",
+               HORIZON_PARALLEL_COMPILE="0")
     c0 = _cpu()
     t0 = time.perf_counter()
     procs = [subprocess.Popen([sys.executable, *_PY, c], env=env) for c in codes]
@@ -103,7 +116,7 @@ def _byte_compile() -> str:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=1)
-    ap.add_argument("--only", nargs="*", default=[*SNIPPETS, "all2"])
+    ap.add_argument("--only", nargs="*", default=[*SNIPPETS, "all-1p"])
     ap.add_argument("--bytecode", choices=["installed", "none"], default="installed",
                     help="byte-compile the package first, as an install does (default), "
                          "or time the checkout as it is")
@@ -123,8 +136,9 @@ def main(argv=None) -> int:
                     cold.append(_run_pair(pair, cache))
                     warm.append(_run(SNIPPETS["all"], cache))
                     continue
-                cold.append(_run(SNIPPETS[name], cache))
-                warm.append(_run(SNIPPETS[name], cache))
+                base, one = name.removesuffix("-1p"), name.endswith("-1p")
+                cold.append(_run(SNIPPETS[base], cache, one))
+                warm.append(_run(SNIPPETS[base], cache, one))
         med = [statistics.median(x[i] for x in v) for v in (cold, warm) for i in (0, 1)]
         rows.append((name, *med))
         print(f"{name:8s} cold {med[0]:7.2f} s (CPU {med[1]:7.2f} s)   warm {med[2]:6.2f} s "
@@ -133,6 +147,13 @@ def main(argv=None) -> int:
     print("|---|---|---|---|---|")
     for name, cw, cc, ww, wc in rows:
         print(f"| {name} | {cw:.1f} | {cc:.1f} | {ww:.2f} | {wc:.2f} |")
+    by = {r[0]: r for r in rows}
+    for name, cw, cc, ww, wc in rows:
+        base = by.get(f"{name}-1p")
+        if base is not None:
+            print(f"{name}: parallel / one process: cold wall {cw / base[1]:.2f}x "
+                  f"({cw:.1f} / {base[1]:.1f} s), cold CPU {cc / base[2]:.2f}x "
+                  f"({cc:.1f} / {base[2]:.1f} s), warm wall {ww / base[3]:.2f}x")
     return 0
 
 

@@ -24,6 +24,27 @@ they are made and then several times while the interpreter exits (~0.3 s CPU of 
 and registers an exit hook (:func:`_exit_freeze`) that collects once and freezes what
 is left, so that the interpreter's own collections at exit skip it.
 ``HORIZON_EXIT_GC=1`` keeps Python's own exit.
+
+On a cold cache the first :func:`announce`-decorated call also uses the machine's other
+cores (:func:`start_parallel`): numba compiles under one process-wide lock, so a second
+core helps only through a second process compiling into the same disk cache. The call
+starts one quiet child per spare core (at most one per group) that compiles the kernels
+this process needs *later* -- the Python-called leaf kernels of the curve and surface
+paths (fault consensus, DTW, section solve, calibration, the surface passes), compiled
+directly for their one signature (:data:`LEAVES`), and the track march -- while this
+process compiles the march core it needs first. Every kernel is compiled by one
+process: a cache miss takes a *claim* (a ``.claim`` file next to the kernel's cache
+index, created with ``O_EXCL``); a process that misses a kernel another live process
+has claimed waits for that claim to go and then loads the kernel from the cache (numba
+writes index and data each through a temporary file and ``os.replace``, so a reader
+sees a whole entry or none). A child that fails or is killed costs only time: its
+claims are dropped when it is seen dead, and the kernel is compiled here. Children
+still running when this process exits are stopped (and waited for). Nothing is
+spawned on a warm cache (two index files are read: ~1 ms), under
+``NUMBA_DISABLE_JIT``, with one usable core, inside a daemonic process (a Dask or
+multiprocessing worker) or where a process cannot be started;
+``HORIZON_PARALLEL_COMPILE=0`` turns it off. ``horizon compile`` fills the cache
+with every kernel this way (for a Docker build step or a cluster image).
 """
 
 from __future__ import annotations
@@ -36,7 +57,8 @@ import sys
 import threading
 import time
 
-__all__ = ["announce", "install", "precompile_in_background"]
+__all__ = ["announce", "compile_all", "install", "precompile_in_background",
+           "start_parallel"]
 
 MESSAGE = "compiling kernels (first run only)…"
 _KERNEL_MODULES = tuple(f"horizon.kernels.{m}" for m in (
@@ -157,6 +179,8 @@ def install() -> None:
 
             def on_end(self, e):
                 _NOTICE.on_end(e)
+                if _SHARE.active:
+                    _release_failed(e)
 
         event.register("numba:compile", _Listener())
     except Exception:  # noqa: BLE001 - an older numba without events: no notice
@@ -209,10 +233,15 @@ def announce(fn):
     """Decorator: the compile notice of everything ``fn`` compiles is one line, finished
     when the outermost decorated call returns."""
 
+    name = getattr(fn, "__name__", "")
+    kind = next((k for k in ("curve", "surface", "track") if k in name), None)
+
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
         _startup()
         install()
+        if not _PAR["tried"]:
+            start_parallel(kind)
         with _NOTICE.lock:
             _NOTICE.depth += 1
         try:
@@ -229,6 +258,17 @@ def announce(fn):
 #: a tiny trace per tracer: what it compiles is what the tracer compiles (one signature
 #: per kernel: the types are fixed at the boundary, whatever the data and parameters)
 _WARM = {
+    "curve": (
+        "import horizon\n"
+        "from horizon.synthetic import seismic_section\n"
+        "s = seismic_section(160, 220, seed=0, fault_throw=8.0, fault_trace=80)\n"
+        "horizon.trace_curve(s.data, (60, float(s.horizons[2, 60])), axis=0,"
+        " params=horizon.TraceParams.seismic())\n"),
+    "surface": (
+        "import horizon\n"
+        "from horizon.synthetic import seismic_volume\n"
+        "v = seismic_volume(16, 16, 120, n_reflectors=3, seed=0)\n"
+        "horizon.trace_surface(v.data, (8, 8, float(v.horizons[2, 8, 8])), workers=1)\n"),
     "track": (
         "import horizon\n"
         "from horizon.synthetic import particle_stack\n"
@@ -236,44 +276,472 @@ _WARM = {
         "horizon.trace_track(s.stack, s.seed, params=horizon.TraceParams.for_tracks())\n"),
 }
 
+# -- a parallel cold start -------------------------------------------------------------
+PARALLEL_ENV = "HORIZON_PARALLEL_COMPILE"
+_CHILD_ENV = "HORIZON_COMPILE_CHILD"  # set in a child: its groups (never spawns again)
+#: every module with horizon kernels (imported on a cold start only, to share their caches)
+_ALL_KERNEL_MODULES = _KERNEL_MODULES + (
+    "horizon._kernels_dtw", "horizon._kernels_sectionsolve", "horizon._kernels_lsqsurf")
+#: the longest a process waits for another's claim before compiling the kernel itself
+WAIT_MAX = 600.0
 
-def _cache_is_cold(kind: str) -> bool:
-    """Whether the top kernel of ``kind`` has no entry in the numba disk cache."""
-    if kind != "track":
+# The Python-called leaf kernels of the curve and surface paths, each with its one
+# signature (what the tracers pass: the boundary casts every argument), compiled
+# directly by a child. Shorthand: A(dtype, ndim[, layout]) an array (C-contiguous by
+# default), i8 int64, f8 float64, u1 uint8, b1 bool. A stale entry (a kernel whose
+# arguments changed) costs only time: the child compiles an unused signature and the
+# tracer compiles its own (``tests/test_coldstart.py`` checks that a child's entry is
+# the one a direct call loads). Curve-path kernels come first: a child reaches them
+# before the tracer needs them, after its march. ``full=True`` ones only for
+# ``horizon compile`` (the parallel twins for large volumes).
+LEAVES = (
+    # the curve path after its march: fault consensus, warping view, section solve,
+    # calibration
+    ("horizon._kernels_faults:lag0_scores",
+     "(A(f8, 2), A(u1, 2), A(f8, 1), A(i8, 1), A(i8, 1), i8, A(f8, 1))"),
+    ("horizon._kernels_faults:path_consistency",
+     "(A(f8, 2), A(u1, 2), A(f8, 1), A(i8, 1), A(i8, 1), i8, A(u1, 1), A(i8, 1), A(f8, 1))"),
+    ("horizon._kernels_faults:consensus_scores",
+     ("(A(f8, 2), A(u1, 2), A(i8, 1), A(f8, 1), A(i8, 1), A(f8, 1), A(i8, 1), i8, A(f8, 2),"
+     " A(i8, 2))")),
+    ("horizon._kernels_dtw:pair_warp_scores",
+     ("(A(f8, 2), A(u1, 2), A(i8, 1), A(f8, 1), A(i8, 1), A(f8, 1), A(i8, 1), i8, i8,"
+     " A(f8, 3))")),
+    ("horizon._kernels_sectionsolve:pair_scores",
+     ("(A(f8, 2), A(u1, 2), A(i8, 1), A(f8, 1), A(i8, 1), A(f8, 1), A(i8, 1), i8, i8,"
+     " A(f8, 2))")),
+    ("horizon._kernels_calibration:take_rows", "(A(f8, 2), A(b1, 1), A(f8, 2))"),
+    # the surface path after its sections (a float32 volume, as SEG-Y and the
+    # synthetic volumes give)
+    ("horizon.kernels.surface:merge_orders",
+     ("(A(f8, 2), A(f8, 2), A(u1, 2), A(f8, 2), A(f8, 2), A(u1, 2), f8, i8, A(f8, 2),"
+     " A(f8, 2), A(u1, 2), A(f8, 2))")),
+    ("horizon.kernels.surface:confidence_into", "(A(f8, 2), A(u1, 2), A(f8, 2), i8, A(f8, 2))"),
+    ("horizon._kernels_globalsurf:edge_ncc",
+     "(A(f4, 3), A(u1, 3), A(f8, 2), i8, A(f8, 2), A(f8, 2))"),
+    ("horizon._kernels_globalsurf:component_labels", "(A(b1, 2), A(b1, 2), A(b1, 2), A(i8, 2))"),
+    ("horizon.kernels.surface:lateral_steps", "(A(f8, 2), f8, i8, i8)"),
+    ("horizon._kernels_calibration:median_nearest", "(A(f8, 2), i8, i8, A(f8, 2))"),
+    ("horizon._kernels_calibration:stack_last", "(UT(A(f8, 2), 12), A(f8, 3))"),
+    ("horizon.kernels.surface:cubic_at", "(A(f4, 3), A(f8, 2), A(f8, 2))"),
+    # before the marches (the tracer itself usually gets there first)
+    ("horizon._kernels_faults:lag_ncc", "(A(f8, 2), A(u1, 2), i8, f8, i8, f8, i8, i8, A(f8, 1))"),
+    ("horizon.kernels.bspline:interp", "(A(f8, 1), f8, i8)"),
+    ("horizon._kernels_structure:dip_smooth", "(A(f8, 2), A(u1, 2), A(f8, 2), A(f8, 1), A(f8, 2))"),
+    ("horizon.kernels.curve:snap_event", "(A(f8, 1), f8, i8, i8, f8)"),
+    ("horizon.kernels.curve:seed_window", "(A(f8, 1), f8, i8, i8, i8, b1, A(f8, 1))"),
+    ("horizon.kernels.surface:trace_stats.serial", "(A(f4, 3),)"),
+    ("horizon.kernels.surface:scale_volume.serial", "(A(f4, 3), f8, A(u1, 2), A(u1, 3), A(f8, 3))"),
+    # the parallel twins of large volumes
+    ("horizon.kernels.surface:trace_stats.parallel", "(A(f4, 3),)", True),
+    ("horizon.kernels.surface:scale_volume.parallel",
+     "(A(f4, 3), f8, A(u1, 2), A(u1, 3), A(f8, 3))", True),
+)
+
+
+def _sig_namespace() -> dict:
+    from numba.core import types
+
+    def A(dtype, ndim, layout="C", readonly=False):
+        return types.Array(dtype, ndim, layout, readonly=readonly)
+
+    return {"A": A, "i8": types.int64, "f8": types.float64, "u1": types.uint8,
+            "b1": types.boolean, "i4": types.int32, "f4": types.float32,
+            "UT": types.UniTuple, "T": lambda *a: types.Tuple(a)}
+
+
+def _resolve(key: str):
+    """The dispatcher named ``module:attr`` (``attr.serial`` / ``attr.parallel`` for the
+    twins of :func:`horizon._numba.jit_parallel_sized`), or None."""
+    import importlib
+
+    mod, _, attr = key.partition(":")
+    try:
+        obj = importlib.import_module(mod)
+        for part in attr.split("."):
+            obj = getattr(obj, part)
+    except (ImportError, AttributeError):
+        return None
+    return obj if getattr(obj, "_cache", None) is not None else None
+
+
+def _dispatchers():
+    """Every horizon kernel's dispatcher (imports all kernel modules)."""
+    import importlib
+
+    out = []
+    for name in _ALL_KERNEL_MODULES:
+        try:
+            mod = importlib.import_module(name)
+        except ImportError:
+            continue
+        for obj in list(vars(mod).values()):
+            for d in (obj, getattr(obj, "serial", None), getattr(obj, "parallel", None)):
+                if (getattr(d, "_cache", None) is not None and getattr(
+                        getattr(d, "py_func", None), "__module__", "") == name):
+                    out.append(d)
+    return out
+
+
+def _index_warm(disp) -> bool:
+    """Whether ``disp`` has a fresh entry in the disk cache (one small file read)."""
+    try:
+        return bool(disp._cache._cache_file._load_index())
+    except Exception:  # noqa: BLE001 - numba internals moved: treat as warm (no spawn)
+        return True
+
+
+class _Share:
+    """The claims of this process on kernels it compiles (see the module docstring)."""
+
+    def __init__(self) -> None:
+        self.active = False
+        self.child = False
+        self.held: dict[str, object] = {}  # claim path -> the shared cache
+        self.children: dict[int, object] = {}  # pid -> Popen of our children
+        self.waited = 0.0  # seconds this process waited for other processes' kernels
+        self.loaded = 0  # kernels loaded after such a wait
+
+    @staticmethod
+    def path(cache) -> str:
+        return cache._cache_file._index_path + ".claim"
+
+    def _alive(self, pid: int) -> bool:
+        proc = self.children.get(pid)
+        if proc is not None:
+            return proc.poll() is None
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return False
+        except OSError:  # someone else's live process
+            return True
+        return True
+
+    def owner(self, path: str) -> int | None:
+        """The live process holding the claim ``path`` (a dead one's claim is dropped)."""
+        try:
+            with open(path) as f:
+                pid = int(f.read().split()[0])
+        except (OSError, ValueError, IndexError):
+            return None
+        if pid == os.getpid():
+            return None
+        if not self._alive(pid):
+            try:
+                os.unlink(path)
+            except OSError:
+                pass
+            return None
+        return pid
+
+    def claim(self, cache) -> bool:
+        path = self.path(cache)
+        try:
+            os.makedirs(os.path.dirname(path), exist_ok=True)
+            fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            return False
+        except OSError:  # an unwritable cache: compile unshared, as numba alone does
+            return True
+        with os.fdopen(fd, "w") as f:
+            f.write(f"{os.getpid()}\n")
+        self.held[path] = cache
+        return True
+
+    def release(self, cache) -> None:
+        path = self.path(cache)
+        if self.held.pop(path, None) is not None:
+            try:
+                os.unlink(path)
+            except OSError:
+                pass
+
+    def release_all(self) -> None:
+        for path in list(self.held):
+            self.held.pop(path, None)
+            try:
+                os.unlink(path)
+            except OSError:
+                pass
+
+    def claim_or_wait(self, cache, real, sig, ctx):
+        """On a cache miss: claim the kernel (None: compile it here), or wait for the
+        live process that has claimed it and return what it saved."""
+        t0 = time.perf_counter()
+        path = self.path(cache)
+        waited = False
+        while True:
+            if self.claim(cache):
+                if waited:  # there was an owner: it has saved the kernel, or failed
+                    got = real.load_overload(sig, ctx)
+                    if got is not None:
+                        self.release(cache)
+                        self.waited += time.perf_counter() - t0
+                        self.loaded += 1
+                        return got
+                return None
+            if self.owner(path) is None:  # released, or its owner died: claim again
+                continue
+            waited = True
+            if time.perf_counter() - t0 > WAIT_MAX:
+                return None  # a stuck owner: compile it here (same signature, same file)
+            time.sleep(0.02)
+
+
+_SHARE = _Share()
+
+
+class _SharedCache:
+    """numba's disk cache of one kernel, shared with the other processes of a parallel
+    cold start: a miss claims the kernel or waits for the process that has."""
+
+    def __init__(self, real) -> None:
+        self._real = real
+
+    def __getattr__(self, name):
+        return getattr(self._real, name)
+
+    def load_overload(self, sig, target_context):
+        got = self._real.load_overload(sig, target_context)
+        if got is not None or not _SHARE.active:
+            return got
+        return _SHARE.claim_or_wait(self, self._real, sig, target_context)
+
+    def save_overload(self, sig, data):
+        try:
+            self._real.save_overload(sig, data)
+        finally:
+            _SHARE.release(self)
+
+
+def _share_caches() -> None:
+    """Route every horizon kernel's disk cache through claims (idempotent)."""
+    for d in _dispatchers():
+        if not isinstance(d._cache, _SharedCache):
+            d._cache = _SharedCache(d._cache)
+    if not _SHARE.active:
+        _SHARE.active = True
+        atexit.register(_stop_children)
+
+
+def _release_failed(event) -> None:
+    """A compilation that raised: drop its claim so that waiters compile it."""
+    disp = (event.data or {}).get("dispatcher")
+    cache = getattr(disp, "_cache", None)
+    if isinstance(cache, _SharedCache) and getattr(event, "is_failed", False):
+        _SHARE.release(cache)
+
+
+def _usable_cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
+
+
+def _may_spawn() -> bool:
+    """Whether a parallel cold start is allowed here at all (cheap, no numba)."""
+    if os.environ.get(PARALLEL_ENV, "1").strip().lower() in ("0", "false", "no", "off"):
         return False
+    if os.environ.get(_CHILD_ENV) or os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
+        return False
+    if _usable_cores() < 2 or not sys.executable:
+        return False
+    mp = sys.modules.get("multiprocessing")
+    if mp is not None:
+        try:
+            if mp.current_process().daemon:  # a Dask / multiprocessing worker
+                return False
+        except Exception:  # noqa: BLE001 - stand down when in doubt
+            return False
+    return True
+
+
+def _cold_groups(kind: str | None) -> list[str]:
+    """The groups a child should compile for a process whose first call is ``kind``:
+    those with a cold probe kernel (two index reads on a warm cache)."""
     from .kernels import march
 
-    try:
-        return not march.march_track._cache._cache_file._load_index()
-    except Exception:  # noqa: BLE001 - numba internals moved: assume warm (no spawn)
-        return False
+    groups = []
+    if kind != "track" and not _index_warm(march.march_curve):
+        groups.append("leaves")
+    if kind != "track" and not _index_warm(march.march_track):
+        groups.append("track")
+    return groups
 
 
-def precompile_in_background(kinds=("track",)):
-    """Compile the kernels of ``kinds`` in a subprocess, into the numba disk cache,
-    while this process compiles others.
+_PAR = {"tried": False, "taken": set(), "t0": 0.0}
+_CHILD_CODE = "import horizon._coldstart as c; c._child_main()"
 
-    Only where it shortens a first run: two or more usable cores, the JIT on, and a
-    cold cache for ``kinds``. Returns the :class:`subprocess.Popen` (``wait()`` for it
-    before the first call that needs those kernels: that call then loads them from
-    the cache) or None. A failing child costs nothing but its time: the kernels are
-    then compiled in this process, as without it.
-    """
+
+def _spawn(groups: list[str]):
+    """One quiet child compiling ``groups`` into this process's numba cache, or None."""
     import subprocess
 
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except AttributeError:  # not Linux
-        cores = os.cpu_count() or 1
-    if cores < 2 or os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
-        return None
-    code = "".join(_WARM[k] for k in kinds if _cache_is_cold(k))
-    if not code:
-        return None
     env = dict(os.environ, HORIZON_QUIET_COMPILE="1", NUMBA_NUM_THREADS="1")
+    env[_CHILD_ENV] = ",".join(groups)
     try:
-        return subprocess.Popen([sys.executable, "-c", code], env=env,
+        proc = subprocess.Popen([sys.executable, "-c", _CHILD_CODE], env=env,
                                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL)
     except OSError:
         return None
+    _SHARE.children[proc.pid] = proc
+    _PAR["taken"].update(groups)
+    return proc
+
+
+def _balance(groups: list[str], n: int) -> list[list[str]]:
+    """``groups`` in ``n`` lists of about equal cost (the longest first)."""
+    cost = {"leaves": 6.0, "leaves-full": 8.0, "track": 8.0}  # CPU s, a quiet machine
+    bins = [[] for _ in range(max(1, min(n, len(groups))))]
+    load = [0.0] * len(bins)
+    for g in sorted(groups, key=lambda g: -cost.get(g, 5.0)):
+        i = load.index(min(load))
+        bins[i].append(g)
+        load[i] += cost.get(g, 5.0)
+    # within a child, in the order given: what the tracer needs soonest first
+    return [sorted(b, key=groups.index) for b in bins if b]
+
+
+def start_parallel(kind: str | None = None) -> list:
+    """On a cold cache, start the children of a parallel cold start (once per process).
+
+    Called by the first :func:`announce`-decorated call; ``kind`` (``"curve"``,
+    ``"surface"``, ``"track"``) is what that call traces. Returns the children started
+    (empty on a warm cache, when turned off or not possible: see the module docstring).
+    """
+    if _PAR["tried"]:
+        return []
+    _PAR["tried"] = True
+    if not _may_spawn():
+        return []
+    try:
+        groups = [g for g in _cold_groups(kind) if g not in _PAR["taken"]]
+    except Exception:  # noqa: BLE001 - whatever went wrong: the plain path
+        return []
+    if not groups:
+        return []
+    _share_caches()
+    _PAR["t0"] = time.perf_counter()
+    procs = [_spawn(b) for b in _balance(groups, _usable_cores() - 1)]
+    return [p for p in procs if p is not None]
+
+
+def _stop_children() -> None:
+    """At exit: stop the children still compiling (their finished kernels stay in the
+    cache; numba's writes are atomic) and wait for them, then drop our claims."""
+    for proc in list(_SHARE.children.values()):
+        if proc.poll() is None:
+            try:
+                proc.terminate()
+                proc.wait(timeout=5)
+            except Exception:  # noqa: BLE001
+                try:
+                    proc.kill()
+                    proc.wait(timeout=5)
+                except Exception:  # noqa: BLE001, S110 - gone already
+                    pass
+    _SHARE.release_all()
+
+
+def wait_children(timeout: float | None = None) -> list[int]:
+    """Wait for this process's compile children; returns their exit codes."""
+    return [p.wait(timeout=timeout) for p in list(_SHARE.children.values())]
+
+
+def _compile_leaves(full: bool = False) -> list[str]:
+    """Compile the :data:`LEAVES` not in the cache and not claimed by another process
+    (that one is compiling it); returns the keys compiled."""
+    ns = _sig_namespace()
+    done = []
+    for entry in LEAVES:
+        key, sig = entry[0], entry[1]
+        if len(entry) > 2 and entry[2] and not full:
+            continue
+        disp = _resolve(key)
+        if disp is None or _index_warm(disp):
+            continue
+        cache = disp._cache
+        if isinstance(cache, _SharedCache) and _SHARE.owner(_SHARE.path(cache)):
+            continue  # another process is compiling it now
+        try:
+            disp.compile(tuple(eval(sig, ns)))  # our own table
+        except Exception:  # noqa: BLE001, S112 - a stale entry: the tracer compiles its own
+            continue
+        done.append(key)
+    return done
+
+
+def _child_main() -> None:
+    """A child's work: the groups in its environment, in order, then exit."""
+    groups = [g for g in os.environ.get(_CHILD_ENV, "").split(",") if g]
+    _startup()
+    _share_caches()
+    for g in groups:
+        if g == "leaves":
+            _compile_leaves()
+        elif g == "leaves-full":
+            _compile_leaves(full=True)
+        elif g.startswith("leaf="):  # one kernel (the tests)
+            global LEAVES
+            LEAVES = tuple(e for e in LEAVES if e[0] == g[5:])
+            _compile_leaves(full=True)
+        elif g in _WARM:
+            exec(compile(_WARM[g], f"<horizon {g}>", "exec"), {})  # noqa: S102
+
+
+def precompile_in_background(kinds=("track",)):
+    """Compile the kernels of ``kinds`` (``"track"``, ``"leaves"``) in a quiet
+    subprocess, into the numba disk cache, while this process compiles others.
+
+    Only where it shortens a first run (see :func:`start_parallel`). Returns the
+    :class:`subprocess.Popen` (``wait()`` for it before the first call that needs those
+    kernels: that call then loads them from the cache) or None. A failing child costs
+    nothing but its time: the kernels are then compiled in this process.
+    """
+    if not _may_spawn():
+        return None
+    try:
+        groups = [g for g in kinds if g in _cold_groups(None) and g not in _PAR["taken"]]
+    except Exception:  # noqa: BLE001
+        return None
+    if not groups:
+        return None
+    _share_caches()
+    return _spawn(groups)
+
+
+def compile_all(*, parallel: bool = True, say=None) -> dict:
+    """Compile every horizon kernel the tracers use into the numba disk cache.
+
+    With ``parallel`` (and two or more usable cores) the work is split over processes
+    as on a parallel cold start. ``say(text)`` is told what is happening. Returns
+    ``{"compiled": n, "cached": m, "seconds": s, "processes": p}``: kernels compiled
+    now (``n``, by any process), already in the cache before (``m``).
+    """
+    t0 = time.perf_counter()
+    before = {id(d): _index_warm(d) for d in _dispatchers()}
+    cached = sum(before.values())
+    procs = []
+    if parallel and _may_spawn():
+        _share_caches()
+        _PAR["tried"] = True
+        groups = ["leaves-full", "track"]
+        procs = [p for p in (_spawn(b) for b in _balance(groups, _usable_cores() - 1))
+                 if p is not None]
+    for kind in ["curve", "surface"] + ([] if procs else ["track"]):
+        if say:
+            say(f"{kind} kernels")
+        exec(compile(_WARM[kind], f"<horizon {kind}>", "exec"), {})  # noqa: S102
+    for p in procs:
+        p.wait()
+    # what a child did not do (it failed, was killed, or an entry is stale) is compiled
+    # here; what it did is loaded
+    _compile_leaves(full=True)
+    if procs:
+        exec(compile(_WARM["track"], "<horizon track>", "exec"), {})  # noqa: S102
+    after = sum(_index_warm(d) for d in _dispatchers())
+    return {"compiled": after - cached, "cached": cached,
+            "seconds": time.perf_counter() - t0, "processes": 1 + len(procs)}

@@ -60,9 +60,9 @@ def test_without_announce_the_line_is_finished_at_once(capsys):
 
 
 def test_precompile_skipped_when_warm_or_without_jit(monkeypatch):
-    monkeypatch.setattr(_coldstart, "_cache_is_cold", lambda kind: False)
+    monkeypatch.setattr(_coldstart, "_cold_groups", lambda kind: [])
     assert _coldstart.precompile_in_background(("track",)) is None
-    monkeypatch.setattr(_coldstart, "_cache_is_cold", lambda kind: True)
+    monkeypatch.setattr(_coldstart, "_cold_groups", lambda kind: ["track"])
     monkeypatch.setenv("NUMBA_DISABLE_JIT", "1")
     assert _coldstart.precompile_in_background(("track",)) is None
 
@@ -70,9 +70,11 @@ def test_precompile_skipped_when_warm_or_without_jit(monkeypatch):
 @pytest.mark.slow
 def test_precompile_fills_the_cache(monkeypatch, tmp_path):
     """The child compiles the track kernels into the cache it is given, silently."""
-    monkeypatch.setattr(_coldstart, "_cache_is_cold", lambda kind: True)
+    monkeypatch.setattr(_coldstart, "_cold_groups", lambda kind: ["track"])
     monkeypatch.setattr(_coldstart.os, "sched_getaffinity", lambda pid: {0, 1},
                         raising=False)
+    monkeypatch.setattr(_coldstart, "_PAR", {"tried": False, "taken": set(), "t0": 0.0})
+    monkeypatch.setattr(_coldstart, "_SHARE", _coldstart._Share())
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
     proc = _coldstart.precompile_in_background(("track",))
     assert proc is not None
@@ -120,3 +122,206 @@ def test_exit_freeze_collects_then_freezes_unless_told_not_to(monkeypatch):
         assert gc.get_freeze_count() > 0
     finally:
         gc.unfreeze()
+
+
+# -- the parallel cold start ---------------------------------------------------------------
+def _cold_env(tmp_path, **extra):
+    import os
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"), NUMBA_NUM_THREADS="1")
+    env.pop("HORIZON_PARALLEL_COMPILE", None)
+    env.update(extra)
+    return env
+
+
+_LOAD_TAKE_ROWS = (
+    "import numpy as np\n"
+    "from horizon import _kernels_calibration as k\n"
+    "a = np.zeros((3, 2)); m = np.ones(3, bool); o = np.zeros((3, 2))\n"
+    "k.take_rows(a, m, o)\n"
+    "print(sum(k.take_rows._cache_hits.values()), sum(k.take_rows._cache_misses.values()))\n")
+
+
+def test_a_child_compiles_into_the_cache_what_the_tracer_loads(tmp_path):
+    """Cold subprocesses: the parallel path of a first call starts a child; the child
+    compiles its kernel (from the signature table) into the shared cache; the parent,
+    which needs the kernel, waits for it and loads it instead of compiling it."""
+    import subprocess
+    import sys
+
+    code = (
+        "import horizon._coldstart as c\n"
+        "c._usable_cores = lambda: 2\n"
+        "c._cold_groups = lambda kind: ['leaf=horizon._kernels_calibration:take_rows']\n"
+        "procs = c.start_parallel('curve')\n"
+        "assert len(procs) == 1, procs\n"
+        "assert procs[0].wait(timeout=600) == 0\n" + _LOAD_TAKE_ROWS)
+    out = subprocess.run([sys.executable, "-c", code], env=_cold_env(tmp_path),
+                         capture_output=True, text=True, timeout=900, check=False)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["1", "0"]  # one cache hit, no compilation here
+    assert out.stderr == ""  # the child is quiet
+    cache = tmp_path / "cache"
+    assert any("take_rows" in p.name for p in cache.rglob("*.nbi"))
+    assert not list(cache.rglob("*.claim"))  # claims are dropped when done
+
+
+def test_leaf_table_names_real_kernels_with_their_arity():
+    """Every entry of the signature table names a horizon kernel, with one type per
+    parameter (a renamed kernel or a changed parameter list fails here)."""
+    import inspect
+
+    ns = _coldstart._sig_namespace()
+    for entry in _coldstart.LEAVES:
+        disp = _coldstart._resolve(entry[0])
+        assert disp is not None, entry[0]
+        sig = eval(entry[1], ns)  # the package's own table
+        assert len(sig) == len(inspect.signature(disp.py_func).parameters), entry[0]
+
+
+def _no_spawn(monkeypatch):
+    import subprocess
+
+    def boom(*a, **k):
+        raise AssertionError("spawned a process")
+
+    monkeypatch.setattr(subprocess, "Popen", boom)
+    monkeypatch.setattr(_coldstart, "_PAR", {"tried": False, "taken": set(), "t0": 0.0})
+    monkeypatch.setattr(_coldstart, "_SHARE", _coldstart._Share())
+    monkeypatch.setattr(_coldstart, "_usable_cores", lambda: 2)
+
+
+def test_warm_cache_spawns_nothing(monkeypatch):
+    _no_spawn(monkeypatch)
+    monkeypatch.delenv("HORIZON_PARALLEL_COMPILE", raising=False)
+    monkeypatch.setattr(_coldstart, "_index_warm", lambda disp: True)  # a warm cache
+    assert _coldstart._cold_groups("curve") == []
+    assert _coldstart.start_parallel("curve") == []
+    assert not _coldstart._SHARE.active  # and the caches are left as numba made them
+
+
+@pytest.mark.parametrize("why", ["off", "nojit", "one core", "child", "daemon"])
+def test_parallel_compile_stands_down(monkeypatch, why):
+    _no_spawn(monkeypatch)
+    monkeypatch.setattr(_coldstart, "_cold_groups", lambda kind: ["leaves", "track"])
+    monkeypatch.delenv("HORIZON_PARALLEL_COMPILE", raising=False)
+    assert _coldstart._may_spawn()
+    if why == "off":
+        monkeypatch.setenv("HORIZON_PARALLEL_COMPILE", "0")
+    elif why == "nojit":
+        monkeypatch.setenv("NUMBA_DISABLE_JIT", "1")
+    elif why == "one core":
+        monkeypatch.setattr(_coldstart, "_usable_cores", lambda: 1)
+    elif why == "child":
+        monkeypatch.setenv(_coldstart._CHILD_ENV, "leaves")
+    else:
+        import multiprocessing
+
+        class P:
+            daemon = True
+
+        monkeypatch.setattr(multiprocessing, "current_process", lambda: P())
+    assert not _coldstart._may_spawn()
+    assert _coldstart.start_parallel("curve") == []
+    assert _coldstart.precompile_in_background(("track",)) is None
+
+
+def _fake_kernel(tmp_path, monkeypatch, name):
+    """A cached numba kernel in its own module file, its cache in ``tmp_path``, routed
+    through the claims."""
+    import importlib
+    import sys
+
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path / "cache"))
+    (tmp_path / f"{name}.py").write_text(
+        "import numba\n\n\n@numba.njit(cache=True)\ndef f(x):\n    return x * 3.0 + 1.0\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    mod = importlib.import_module(name)
+    monkeypatch.setitem(sys.modules, name, mod)
+    share = _coldstart._Share()
+    share.active = True
+    monkeypatch.setattr(_coldstart, "_SHARE", share)
+    mod.f._cache = _coldstart._SharedCache(mod.f._cache)
+    return mod.f, share
+
+
+def test_a_killed_child_costs_only_time(tmp_path, monkeypatch):
+    """A child that claimed a kernel and was killed before saving it: its claim is
+    dropped, and the kernel is compiled here, right."""
+    import subprocess
+    import sys
+
+    f, share = _fake_kernel(tmp_path, monkeypatch, "_hz_fake_killed")
+    claim = share.path(f._cache)
+    import os
+
+    os.makedirs(os.path.dirname(claim), exist_ok=True)
+    child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(600)"])
+    with open(claim, "w") as fh:
+        fh.write(f"{child.pid}\n")
+    share.children[child.pid] = child  # our own child: seen dead even before it is reaped
+    child.kill()
+    assert f(2.0) == 7.0
+    assert f._cache_misses and not os.path.exists(claim)  # compiled here, claim gone
+
+
+def test_a_failing_child_costs_only_time(tmp_path, monkeypatch):
+    """The child exits with an error at once: the parent compiles what it needs."""
+    _f, _share = _fake_kernel(tmp_path, monkeypatch, "_hz_fake_failing")
+    monkeypatch.setattr(_coldstart, "_PAR", {"tried": False, "taken": set(), "t0": 0.0})
+    monkeypatch.setattr(_coldstart, "_usable_cores", lambda: 2)
+    monkeypatch.setattr(_coldstart, "_cold_groups", lambda kind: ["leaves"])
+    monkeypatch.setattr(_coldstart, "_share_caches", lambda: None)
+    monkeypatch.setattr(_coldstart, "_CHILD_CODE", "raise SystemExit(3)")
+    monkeypatch.delenv("HORIZON_PARALLEL_COMPILE", raising=False)
+    procs = _coldstart.start_parallel("curve")
+    assert len(procs) == 1 and procs[0].wait(timeout=120) == 3
+    assert _f(1.0) == 4.0
+
+
+def test_a_claim_released_by_a_live_owner_is_loaded(tmp_path, monkeypatch):
+    """Another live process compiles the kernel: this one waits for its claim to go and
+    then loads what it saved instead of compiling (the 'other process' here: an entry
+    compiled beforehand, put in place by a thread just before it drops the claim)."""
+    import os
+    import shutil
+    import threading
+    import time
+
+    f, share = _fake_kernel(tmp_path, monkeypatch, "_hz_fake_owner")
+    g = numba.njit(cache=True)(f.py_func)  # the same function: the same cache entry
+    g(0.0)  # compiled and saved ...
+    cache = tmp_path / "cache"
+    side = tmp_path / "side"
+    side.mkdir()
+    for p in list(cache.rglob("*.nb*")):  # ... then hidden until the 'owner' is done
+        shutil.move(str(p), str(side / p.name))
+    claim = share.path(f._cache)
+    with open(claim, "w") as fh:
+        fh.write(f"{os.getppid()}\n")  # a live process that is not this one
+    where = os.path.dirname(claim)
+
+    waiting = threading.Event()
+    owner_of = share.owner
+
+    def seen(path):  # the first look at the claim: this process is waiting now
+        waiting.set()
+        return owner_of(path)
+
+    monkeypatch.setattr(share, "owner", seen)
+
+    def owner():
+        waiting.wait(120)
+        time.sleep(0.3)
+        for p in side.iterdir():
+            shutil.move(str(p), os.path.join(where, p.name))
+        os.unlink(claim)
+
+    t = threading.Thread(target=owner)
+    t.start()
+    try:
+        assert f(2.0) == 7.0
+    finally:
+        t.join()
+    assert not f._cache_misses and sum(f._cache_hits.values()) == 1  # loaded, not compiled
+    assert share.waited > 0.2 and share.loaded == 1

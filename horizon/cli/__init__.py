@@ -15,6 +15,7 @@ import sys
 # the rooms of the command line: parser, options (arguments -> library calls), the
 # commands, and report (the one error path); ``horizon pipeline`` has its own parser
 from .commands import cmd_calibration, cmd_info, cmd_surface, cmd_trace, cmd_track
+from .compile import cmd_compile
 from .demo import cmd_demo
 from .options import check_outputs, make_params, parse_seed
 from .parser import build_parser
@@ -24,7 +25,7 @@ from .results import cmd_attributes, cmd_convert, cmd_export, cmd_plot
 __all__ = ["COMMANDS", "UsageError", "build_parser", "check_outputs", "main", "make_params",
            "parse_seed"]
 
-COMMANDS = {"calibration": cmd_calibration, "convert": cmd_convert, "demo": cmd_demo, "info": cmd_info, "trace": cmd_trace,
+COMMANDS = {"calibration": cmd_calibration, "compile": cmd_compile, "convert": cmd_convert, "demo": cmd_demo, "info": cmd_info, "trace": cmd_trace,
             "surface": cmd_surface, "track": cmd_track, "export": cmd_export,
             "attributes": cmd_attributes, "plot": cmd_plot}
 

@@ -46,10 +46,10 @@ def cmd_demo(args) -> int:
             kind, _where, n, _m, _u, secs_k = rows[-1]
             print(f"         {kind}: {n} points in {secs_k:.1f} s", flush=True)
 
-    # a cold first run: the track kernels compile in a second process meanwhile
+    # a cold first run: the leaf and track kernels compile in a second process meanwhile
     from .._coldstart import precompile_in_background
 
-    warming = precompile_in_background(("track",))
+    warming = precompile_in_background(("leaves", "track"))
     try:
         # -- a curve along one crossline-direction section (shows the fault)
         stage(1, f"a curve in a {ni} x {ns} section of a synthetic volume")

@@ -9,6 +9,7 @@ from .report import UsageError
 EPILOG = """\
 examples:
   horizon demo                                   # synthetic data, results in ./horizon-demo
+  horizon compile                                # fill the numba cache (e.g. a Docker build)
   horizon info survey.sgy
   horizon convert survey.sgy survey.mdio           # chunked MDIO (or .zarr) for big surveys
   horizon trace survey.sgy --inline 120 --seed xline=1050,twt=1504 --out pick.nc
@@ -199,6 +200,10 @@ def build_parser() -> argparse.ArgumentParser:
                          "are flagged doubt).")
     cal.add_argument("--kind", choices=("curve", "surface", "both"), default="both",
                      help="which model (default both)")
+
+    from .compile import add_parser as _add_compile
+
+    _add_compile(sub, common)
 
     i = sub.add_parser("info", parents=[common], help="describe a SEG-Y, GeoTIFF or result file")
     i.add_argument("file", metavar="FILE")

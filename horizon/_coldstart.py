@@ -529,7 +529,9 @@ def _release_failed(event) -> None:
     """A compilation that raised: drop its claim so that waiters compile it."""
     disp = (event.data or {}).get("dispatcher")
     cache = getattr(disp, "_cache", None)
-    if isinstance(cache, _SharedCache) and getattr(event, "is_failed", False):
+    # (not ``event.is_failed``: numba 0.68's is inverted, True for a success)
+    failed = getattr(event, "_exc_details", None) is not None
+    if isinstance(cache, _SharedCache) and failed:
         _SHARE.release(cache)
 
 

@@ -325,3 +325,47 @@ def test_a_claim_released_by_a_live_owner_is_loaded(tmp_path, monkeypatch):
         t.join()
     assert not f._cache_misses and sum(f._cache_hits.values()) == 1  # loaded, not compiled
     assert share.waited > 0.2 and share.loaded == 1
+
+
+def test_compile_command_reports_what_it_compiled(monkeypatch, capsys):
+    """``horizon compile``: the parser knows it, it runs the compile (parallel unless
+    ``--serial``) and prints one summary line; exit 0."""
+    from horizon.cli import main
+
+    calls = []
+
+    def fake(*, parallel, say):
+        calls.append(parallel)
+        say("curve kernels")
+        return {"compiled": 41, "cached": 3, "seconds": 12.5, "processes": 2 if parallel else 1}
+
+    monkeypatch.setattr(_coldstart, "compile_all", fake)
+    monkeypatch.delenv("NUMBA_DISABLE_JIT", raising=False)
+    assert main(["compile"]) == 0
+    out = capsys.readouterr().out
+    assert "compiling curve kernels" in out
+    assert "compiled 41 kernels (3 already cached) in 12.5 s with 2 processes" in out
+    assert main(["compile", "--serial"]) == 0
+    assert "with 1 process," in capsys.readouterr().out
+    assert calls == [True, False]
+
+
+def test_a_claim_is_dropped_at_a_failed_compile_only(tmp_path, monkeypatch):
+    """numba's end-of-compile event: a success keeps the claim until the kernel is saved
+    (waiters then load it), a failure drops it at once (waiters compile it)."""
+    from numba.core import event
+
+    f, share = _fake_kernel(tmp_path, monkeypatch, "_hz_fake_events")
+    assert share.claim(f._cache)
+    path = share.path(f._cache)
+    ok = event.Event("numba:compile", event.EventStatus.END, {"dispatcher": f},
+                     exc_details=(None, None, None))
+    _coldstart._release_failed(ok)
+    assert path in share.held
+    bad = event.Event("numba:compile", event.EventStatus.END, {"dispatcher": f},
+                      exc_details=(ValueError, ValueError("x"), None))
+    _coldstart._release_failed(bad)
+    assert path not in share.held
+    import os
+
+    assert not os.path.exists(path)

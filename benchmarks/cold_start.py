@@ -76,7 +76,19 @@ def _cpu() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def _run(code: str, cache: str, one_process: bool = False) -> tuple[float, float]:
+# printed by the snippet's process at its end: its own CPU (without its compile
+# children) and the seconds it waited for kernels a child was compiling. On a quiet
+# machine with a core per process the cold wall time is about the sum of the two (the
+# critical path), so on a loaded machine they are the steadier stand-in for the wall.
+_SELF = ("\nimport resource as _r, sys as _s\n"
+         "_u = _r.getrusage(_r.RUSAGE_SELF)\n"
+         "_c = getattr(_s.modules.get('horizon._coldstart'), '_SHARE', None)\n"
+         "print('HZSELF', _u.ru_utime + _u.ru_stime, getattr(_c, 'waited', 0.0))\n")
+SELF: dict[str, list[tuple[float, float]]] = {}
+
+
+def _run(code: str, cache: str, one_process: bool = False,
+         name: str | None = None) -> tuple[float, float]:
     """(wall, CPU) seconds of ``code`` in a fresh interpreter with ``cache`` (its
     compile children included)."""
     env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_NUM_THREADS="1")
@@ -84,8 +96,14 @@ def _run(code: str, cache: str, one_process: bool = False) -> tuple[float, float
         env["HORIZON_PARALLEL_COMPILE"] = "0"
     c0 = _cpu()
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, *_PY, code], env=env, check=True)
-    return time.perf_counter() - t0, _cpu() - c0
+    out = subprocess.run([sys.executable, *_PY, code + _SELF], env=env, check=True,
+                         stdout=subprocess.PIPE, text=True).stdout
+    wall, cpu = time.perf_counter() - t0, _cpu() - c0
+    if name is not None:
+        for line in out.splitlines():
+            if line.startswith("HZSELF"):
+                SELF.setdefault(name, []).append(tuple(map(float, line.split()[1:3])))
+    return wall, cpu
 
 
 def _run_pair(codes: tuple[str, str], cache: str) -> tuple[float, float]:
@@ -137,23 +155,31 @@ def main(argv=None) -> int:
                     warm.append(_run(SNIPPETS["all"], cache))
                     continue
                 base, one = name.removesuffix("-1p"), name.endswith("-1p")
-                cold.append(_run(SNIPPETS[base], cache, one))
+                cold.append(_run(SNIPPETS[base], cache, one, name))
                 warm.append(_run(SNIPPETS[base], cache, one))
         med = [statistics.median(x[i] for x in v) for v in (cold, warm) for i in (0, 1)]
         rows.append((name, *med))
-        print(f"{name:8s} cold {med[0]:7.2f} s (CPU {med[1]:7.2f} s)   warm {med[2]:6.2f} s "
+        own = SELF.get(name, [(float("nan"), float("nan"))])
+        med.append(statistics.median(x[0] for x in own))  # its own CPU, cold
+        med.append(statistics.median(x[1] for x in own))  # its waits, cold
+        print(f"{name:8s} cold {med[0]:7.2f} s (CPU {med[1]:7.2f} s; the process itself "
+              f"{med[4]:.2f} s CPU + {med[5]:.2f} s waiting)   warm {med[2]:6.2f} s "
               f"(CPU {med[3]:6.2f} s)", flush=True)
-    print("\n| tracer | cold wall (s) | cold CPU (s) | warm wall (s) | warm CPU (s) |")
-    print("|---|---|---|---|---|")
-    for name, cw, cc, ww, wc in rows:
-        print(f"| {name} | {cw:.1f} | {cc:.1f} | {ww:.2f} | {wc:.2f} |")
+    print("\n| tracer | cold wall (s) | cold CPU (s) | own CPU + waits (s) | warm wall (s) "
+          "| warm CPU (s) |")
+    print("|---|---|---|---|---|---|")
+    for name, cw, cc, ww, wc, oc, ow in rows:
+        print(f"| {name} | {cw:.1f} | {cc:.1f} | {oc:.1f} + {ow:.1f} | {ww:.2f} | {wc:.2f} |")
     by = {r[0]: r for r in rows}
-    for name, cw, cc, ww, wc in rows:
+    for name, cw, cc, ww, wc, oc, ow in rows:
         base = by.get(f"{name}-1p")
         if base is not None:
             print(f"{name}: parallel / one process: cold wall {cw / base[1]:.2f}x "
                   f"({cw:.1f} / {base[1]:.1f} s), cold CPU {cc / base[2]:.2f}x "
-                  f"({cc:.1f} / {base[2]:.1f} s), warm wall {ww / base[3]:.2f}x")
+                  f"({cc:.1f} / {base[2]:.1f} s), critical path (own CPU + waits) "
+                  f"{(oc + ow) / (base[5] + base[6]):.2f}x ({oc + ow:.1f} / "
+                  f"{base[5] + base[6]:.1f} s), warm wall {ww / base[3]:.2f}x, "
+                  f"warm CPU {wc / base[4]:.2f}x")
     return 0
 
 

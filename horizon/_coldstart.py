@@ -295,21 +295,21 @@ WAIT_MAX = 600.0
 # before the tracer needs them, after its march. ``full=True`` ones only for
 # ``horizon compile`` (the parallel twins for large volumes).
 LEAVES = (
-    # the curve path after its march: fault consensus, warping view, section solve,
-    # calibration
+    # the curve path after its march: fault consensus, warping view and section solve
+    # (``"late"``: only at credible faults, so after the track march), calibration
     ("horizon._kernels_faults:lag0_scores",
      "(A(f8, 2), A(u1, 2), A(f8, 1), A(i8, 1), A(i8, 1), i8, A(f8, 1))"),
     ("horizon._kernels_faults:path_consistency",
      "(A(f8, 2), A(u1, 2), A(f8, 1), A(i8, 1), A(i8, 1), i8, A(u1, 1), A(i8, 1), A(f8, 1))"),
     ("horizon._kernels_faults:consensus_scores",
      ("(A(f8, 2), A(u1, 2), A(i8, 1), A(f8, 1), A(i8, 1), A(f8, 1), A(i8, 1), i8, A(f8, 2),"
-     " A(i8, 2))")),
+     " A(i8, 2))"), "late"),
     ("horizon._kernels_dtw:pair_warp_scores",
      ("(A(f8, 2), A(u1, 2), A(i8, 1), A(f8, 1), A(i8, 1), A(f8, 1), A(i8, 1), i8, i8,"
-     " A(f8, 3))")),
+     " A(f8, 3))"), "late"),
     ("horizon._kernels_sectionsolve:pair_scores",
      ("(A(f8, 2), A(u1, 2), A(i8, 1), A(f8, 1), A(i8, 1), A(f8, 1), A(i8, 1), i8, i8,"
-     " A(f8, 2))")),
+     " A(f8, 2))"), "late"),
     ("horizon._kernels_calibration:take_rows", "(A(f8, 2), A(b1, 1), A(f8, 2))"),
     # the surface path after its sections (a float32 volume, as SEG-Y and the
     # synthetic volumes give)
@@ -333,10 +333,13 @@ LEAVES = (
     ("horizon.kernels.surface:trace_stats.serial", "(A(f4, 3),)"),
     ("horizon.kernels.surface:scale_volume.serial", "(A(f4, 3), f8, A(u1, 2), A(u1, 3), A(f8, 3))"),
     # the parallel twins of large volumes
-    ("horizon.kernels.surface:trace_stats.parallel", "(A(f4, 3),)", True),
+    ("horizon.kernels.surface:trace_stats.parallel", "(A(f4, 3),)", "full"),
     ("horizon.kernels.surface:scale_volume.parallel",
-     "(A(f4, 3), f8, A(u1, 2), A(u1, 3), A(f8, 3))", True),
+     "(A(f4, 3), f8, A(u1, 2), A(u1, 3), A(f8, 3))", "full"),
 )
+
+
+_ALL_TIERS = ("", "late", "full")
 
 
 def _sig_namespace() -> dict:
@@ -570,6 +573,8 @@ def _cold_groups(kind: str | None) -> list[str]:
         groups.append("leaves")
     if kind != "track" and not _index_warm(march.march_track):
         groups.append("track")
+    if "leaves" in groups:
+        groups.append("leaves-late")
     return groups
 
 
@@ -596,7 +601,7 @@ def _spawn(groups: list[str]):
 
 def _balance(groups: list[str], n: int) -> list[list[str]]:
     """``groups`` in ``n`` lists of about equal cost (the longest first)."""
-    cost = {"leaves": 6.0, "leaves-full": 8.0, "track": 8.0}  # CPU s, a quiet machine
+    cost = {"leaves": 4.0, "leaves-late": 4.0, "leaves-full": 9.0, "track": 8.0}  # CPU s
     bins = [[] for _ in range(max(1, min(n, len(groups))))]
     load = [0.0] * len(bins)
     for g in sorted(groups, key=lambda g: -cost.get(g, 5.0)):
@@ -653,14 +658,15 @@ def wait_children(timeout: float | None = None) -> list[int]:
     return [p.wait(timeout=timeout) for p in list(_SHARE.children.values())]
 
 
-def _compile_leaves(full: bool = False) -> list[str]:
-    """Compile the :data:`LEAVES` not in the cache and not claimed by another process
-    (that one is compiling it); returns the keys compiled."""
+def _compile_leaves(tiers=("",)) -> list[str]:
+    """Compile the :data:`LEAVES` of ``tiers`` (``""`` the plain entries, ``"late"``,
+    ``"full"``) not in the cache and not claimed by another process (that one is
+    compiling it); returns the keys compiled."""
     ns = _sig_namespace()
     done = []
     for entry in LEAVES:
         key, sig = entry[0], entry[1]
-        if len(entry) > 2 and entry[2] and not full:
+        if (entry[2] if len(entry) > 2 else "") not in tiers:
             continue
         disp = _resolve(key)
         if disp is None or _index_warm(disp):
@@ -684,12 +690,14 @@ def _child_main() -> None:
     for g in groups:
         if g == "leaves":
             _compile_leaves()
+        elif g == "leaves-late":
+            _compile_leaves(("late",))
         elif g == "leaves-full":
-            _compile_leaves(full=True)
+            _compile_leaves(_ALL_TIERS)
         elif g.startswith("leaf="):  # one kernel (the tests)
             global LEAVES
             LEAVES = tuple(e for e in LEAVES if e[0] == g[5:])
-            _compile_leaves(full=True)
+            _compile_leaves(_ALL_TIERS)
         elif g in _WARM:
             exec(compile(_WARM[g], f"<horizon {g}>", "exec"), {})  # noqa: S102
 
@@ -741,7 +749,7 @@ def compile_all(*, parallel: bool = True, say=None) -> dict:
         p.wait()
     # what a child did not do (it failed, was killed, or an entry is stale) is compiled
     # here; what it did is loaded
-    _compile_leaves(full=True)
+    _compile_leaves(_ALL_TIERS)
     if procs:
         exec(compile(_WARM["track"], "<horizon track>", "exec"), {})  # noqa: S102
     after = sum(_index_warm(d) for d in _dispatchers())

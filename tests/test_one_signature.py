@@ -64,8 +64,10 @@ def first_signatures(tmp_path_factory):
     if os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
         pytest.fail("this test needs the JIT: unset NUMBA_DISABLE_JIT")
     cache = tmp_path_factory.mktemp("cold_cache")
+    # one process (no parallel cold start): kernels a child compiled would be loaded here,
+    # and the callees inside a loaded kernel would not show
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), NUMBA_NUM_THREADS="1",
-               HORIZON_QUIET_COMPILE="1")
+               HORIZON_QUIET_COMPILE="1", HORIZON_PARALLEL_COMPILE="0")
     res = subprocess.run([sys.executable, "-c", _FIRST_CALLS], env=env,
                          capture_output=True, text=True, timeout=1800, check=False)
     assert res.returncode == 0, res.stderr[-3000:]

@@ -49,7 +49,7 @@ def cmd_demo(args) -> int:
     # a cold first run: the leaf and track kernels compile in a second process meanwhile
     from .._coldstart import precompile_in_background
 
-    warming = precompile_in_background(("leaves", "track"))
+    warming = precompile_in_background(("leaves", "leaves-late", "track"))
     try:
         # -- a curve along one crossline-direction section (shows the fault)
         stage(1, f"a curve in a {ni} x {ns} section of a synthetic volume")

@@ -446,6 +446,7 @@ class _Share:
         except FileExistsError:
             return False
         except OSError:  # an unwritable cache: compile unshared, as numba alone does
+            self.held[path] = cache
             return True
         with os.fdopen(fd, "w") as f:
             f.write(f"{os.getpid()}\n")
@@ -488,7 +489,7 @@ class _Share:
                 continue
             waited = True
             if time.perf_counter() - t0 > WAIT_MAX:
-                return None  # a stuck owner: compile it here (same signature, same file)
+                return None  # a stuck owner: compile it here, unsaved (see save_overload)
             time.sleep(0.02)
 
 
@@ -512,6 +513,10 @@ class _SharedCache:
         return _SHARE.claim_or_wait(self, self._real, sig, target_context)
 
     def save_overload(self, sig, data):
+        if _SHARE.active and _SHARE.path(self) not in _SHARE.held:
+            # compiled without the claim (another process held it too long): that one
+            # writes the entry; two writers of one index could lose or mix entries
+            return
         try:
             self._real.save_overload(sig, data)
         finally:

@@ -369,3 +369,20 @@ def test_a_claim_is_dropped_at_a_failed_compile_only(tmp_path, monkeypatch):
     import os
 
     assert not os.path.exists(path)
+
+
+def test_a_stuck_owner_costs_time_and_is_left_to_write(tmp_path, monkeypatch):
+    """An owner that holds its claim past WAIT_MAX: the kernel is compiled here and
+    used, but not saved (one writer per cache index), and the owner's claim is kept."""
+    import os
+
+    f, share = _fake_kernel(tmp_path, monkeypatch, "_hz_fake_stuck")
+    monkeypatch.setattr(_coldstart, "WAIT_MAX", 0.2)
+    claim = share.path(f._cache)
+    os.makedirs(os.path.dirname(claim), exist_ok=True)
+    with open(claim, "w") as fh:
+        fh.write(f"{os.getppid()}\n")  # live, and never lets go
+    assert f(1.0) == 4.0
+    assert f._cache_misses
+    assert os.path.exists(claim)
+    assert not list((tmp_path / "cache").rglob("*.nbi"))  # nothing written here

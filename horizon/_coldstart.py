@@ -42,9 +42,9 @@ writes index and data each through a temporary file and ``os.replace``, so a rea
 sees a whole entry or none). A child that fails or is killed costs only time: its
 claims are dropped when it is seen dead, and the kernel is compiled here. Children
 still running when this process exits are stopped (and waited for). Nothing is
-spawned on a warm cache (two index files are read: ~1 ms), under
-``NUMBA_DISABLE_JIT``, with one usable core, inside a daemonic process (a Dask or
-multiprocessing worker) or where a process cannot be started;
+spawned on a warm cache (two index files are read: ~0.3 ms), under
+``NUMBA_DISABLE_JIT``, with one usable core, off POSIX, inside a daemonic process (a
+Dask or multiprocessing worker) or where a process cannot be started;
 ``HORIZON_PARALLEL_COMPILE=0`` turns it off. ``horizon compile`` fills the cache
 with every kernel this way (for a Docker build step or a cluster image).
 """
@@ -559,6 +559,8 @@ def _may_spawn() -> bool:
     if os.environ.get(_CHILD_ENV) or os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
         return False
     if _usable_cores() < 2 or not sys.executable:
+        return False
+    if os.name != "posix":  # the liveness test of a claim's owner is POSIX's kill(pid, 0)
         return False
     mp = sys.modules.get("multiprocessing")
     if mp is not None:

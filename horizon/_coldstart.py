@@ -297,6 +297,13 @@ WAIT_MAX = 600.0
 # before the tracer needs them, after its march. ``full=True`` ones only for
 # ``horizon compile`` (the parallel twins for large volumes).
 LEAVES = (
+    # the curve path before its march, the last needed first: the tracer compiles them
+    # from the first, the child from the last, and they meet in the middle
+    ("horizon.kernels.curve:seed_window", "(A(f8, 1), f8, i8, i8, i8, b1, A(f8, 1))"),
+    ("horizon.kernels.curve:snap_event", "(A(f8, 1), f8, i8, i8, f8)"),
+    ("horizon._kernels_structure:dip_smooth", "(A(f8, 2), A(u1, 2), A(f8, 2), A(f8, 1), A(f8, 2))"),
+    ("horizon.kernels.bspline:interp", "(A(f8, 1), f8, i8)"),
+    ("horizon._kernels_faults:lag_ncc", "(A(f8, 2), A(u1, 2), i8, f8, i8, f8, i8, i8, A(f8, 1))"),
     # the curve path after its march: fault consensus, warping view and section solve
     # (``"late"``: only at credible faults, so after the track march), calibration
     ("horizon._kernels_faults:lag0_scores",
@@ -326,12 +333,7 @@ LEAVES = (
     ("horizon._kernels_calibration:median_nearest", "(A(f8, 2), i8, i8, A(f8, 2))"),
     ("horizon._kernels_calibration:stack_last", "(UT(A(f8, 2), 12), A(f8, 3))"),
     ("horizon.kernels.surface:cubic_at", "(A(f4, 3), A(f8, 2), A(f8, 2))"),
-    # before the marches (the tracer itself usually gets there first)
-    ("horizon._kernels_faults:lag_ncc", "(A(f8, 2), A(u1, 2), i8, f8, i8, f8, i8, i8, A(f8, 1))"),
-    ("horizon.kernels.bspline:interp", "(A(f8, 1), f8, i8)"),
-    ("horizon._kernels_structure:dip_smooth", "(A(f8, 2), A(u1, 2), A(f8, 2), A(f8, 1), A(f8, 2))"),
-    ("horizon.kernels.curve:snap_event", "(A(f8, 1), f8, i8, i8, f8)"),
-    ("horizon.kernels.curve:seed_window", "(A(f8, 1), f8, i8, i8, i8, b1, A(f8, 1))"),
+    # before the surface's sections (the tracer itself usually gets there first)
     ("horizon.kernels.surface:trace_stats.serial", "(A(f4, 3),)"),
     ("horizon.kernels.surface:scale_volume.serial", "(A(f4, 3), f8, A(u1, 2), A(u1, 3), A(f8, 3))"),
     # the parallel twins of large volumes

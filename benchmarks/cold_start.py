@@ -158,10 +158,10 @@ def main(argv=None) -> int:
                 cold.append(_run(SNIPPETS[base], cache, one, name))
                 warm.append(_run(SNIPPETS[base], cache, one))
         med = [statistics.median(x[i] for x in v) for v in (cold, warm) for i in (0, 1)]
-        rows.append((name, *med))
         own = SELF.get(name, [(float("nan"), float("nan"))])
         med.append(statistics.median(x[0] for x in own))  # its own CPU, cold
         med.append(statistics.median(x[1] for x in own))  # its waits, cold
+        rows.append((name, *med))
         print(f"{name:8s} cold {med[0]:7.2f} s (CPU {med[1]:7.2f} s; the process itself "
               f"{med[4]:.2f} s CPU + {med[5]:.2f} s waiting)   warm {med[2]:6.2f} s "
               f"(CPU {med[3]:6.2f} s)", flush=True)

@@ -697,6 +697,7 @@ def _child_main() -> None:
     """A child's work: the groups in its environment, in order, then exit."""
     groups = [g for g in os.environ.get(_CHILD_ENV, "").split(",") if g]
     _startup()
+    install()  # (quiet: HORIZON_QUIET_COMPILE) drops the claim of a compile that fails
     _share_caches()
     for g in groups:
         if g == "leaves":

@@ -584,6 +584,11 @@ def _cold_groups(kind: str | None) -> list[str]:
         groups.append("leaves")
     if kind != "track" and not _index_warm(march.march_track):
         groups.append("track")
+    if kind == "curve" and "leaves" in groups:
+        # the surface's sections link the curve march: the child starts them while this
+        # process finishes the march (it waits for the march's entry, then compiles
+        # them), so that the first surface after the curve finds them nearly done
+        groups.append("surface")
     if "leaves" in groups:
         groups.append("leaves-late")
     return groups
@@ -612,7 +617,8 @@ def _spawn(groups: list[str]):
 
 def _balance(groups: list[str], n: int) -> list[list[str]]:
     """``groups`` in ``n`` lists of about equal cost (the longest first)."""
-    cost = {"leaves": 4.0, "leaves-late": 4.0, "leaves-full": 9.0, "track": 8.0}  # CPU s
+    cost = {"leaves": 4.0, "leaves-late": 4.0, "leaves-full": 9.0, "track": 8.0,  # CPU s
+            "surface": 3.0}
     bins = [[] for _ in range(max(1, min(n, len(groups))))]
     load = [0.0] * len(bins)
     for g in sorted(groups, key=lambda g: -cost.get(g, 5.0)):

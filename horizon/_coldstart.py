@@ -31,10 +31,12 @@ core helps only through a second process compiling into the same disk cache. The
 starts one quiet child per spare core (at most one per group) that compiles the kernels
 this process needs *later* -- the Python-called leaf kernels of the curve and surface
 paths (fault consensus, calibration, the surface passes), compiled directly for their
-one signature (:data:`LEAVES`), then the track march (a tiny track), then the kernels
-used only at credible faults (warping view, section solve) -- while this process
-compiles the march core it needs first (on two cores: one child doing the three in
-that order). A first call that traces a track starts nothing. Every kernel is compiled by one
+one signature (:data:`LEAVES`), then the track march (a tiny track), after a first
+curve the surface's sections (a tiny surface: they link the curve march, so the child
+waits for this process's march entry), then the kernels used only at credible faults
+(warping view, section solve) -- while this process compiles the march core it needs
+first (on two cores: one child doing these in that order). A first call that traces a
+track starts nothing. Every kernel is compiled by one
 process: a cache miss takes a *claim* (a ``.claim`` file next to the kernel's cache
 index, created with ``O_EXCL``); a process that misses a kernel another live process
 has claimed waits for that claim to go and then loads the kernel from the cache (numba

@@ -10,7 +10,8 @@ reported: on a shared machine the CPU time is the steadier figure of the compile
 
 Each snippet runs as a user's would: on a cold cache its first traced call starts the
 parallel cold start (:func:`horizon._coldstart.start_parallel`: quiet child processes
-compiling into the same cache); the CPU figure includes those children (their parent
+compiling into the same cache; forced with ``HORIZON_PARALLEL_COMPILE=1``, as by
+default it stands down when no core is idle); the CPU figure includes those children (their parent
 waits for them, so ``RUSAGE_CHILDREN`` counts them). A name ending in ``-1p`` runs the
 same snippet in one process (``HORIZON_PARALLEL_COMPILE=0``): the baseline, printed as
 a ratio when both are run (``all`` and ``all-1p`` by default, one after the other in
@@ -92,8 +93,9 @@ def _run(code: str, cache: str, one_process: bool = False,
     """(wall, CPU) seconds of ``code`` in a fresh interpreter with ``cache`` (its
     compile children included)."""
     env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_NUM_THREADS="1")
-    if one_process:
-        env["HORIZON_PARALLEL_COMPILE"] = "0"
+    # the parallel path even on a loaded machine (by default it stands down without an
+    # idle core), or one process
+    env["HORIZON_PARALLEL_COMPILE"] = "0" if one_process else "1"
     c0 = _cpu()
     t0 = time.perf_counter()
     out = subprocess.run([sys.executable, *_PY, code + _SELF], env=env, check=True,

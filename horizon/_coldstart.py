@@ -45,9 +45,11 @@ sees a whole entry or none). A child that fails or is killed costs only time: it
 claims are dropped when it is seen dead, and the kernel is compiled here. Children
 still running when this process exits are stopped (and waited for). Nothing is
 spawned on a warm cache (two index files are read: ~0.3 ms), under
-``NUMBA_DISABLE_JIT``, with one usable core, off POSIX, inside a daemonic process (a
-Dask or multiprocessing worker) or where a process cannot be started;
-``HORIZON_PARALLEL_COMPILE=0`` turns it off. ``horizon compile`` fills the cache
+``NUMBA_DISABLE_JIT``, with one usable core or no idle one (the 1-minute load average:
+a child on a busy machine only takes this process's share),
+off POSIX, inside a daemonic process (a Dask or multiprocessing worker) or where a
+process cannot be started; ``HORIZON_PARALLEL_COMPILE=0`` turns it off, ``=1`` starts
+children whatever the load. ``horizon compile`` fills the cache
 with every kernel this way (for a Docker build step or a cluster image).
 """
 
@@ -556,13 +558,29 @@ def _usable_cores() -> int:
         return os.cpu_count() or 1
 
 
+def _spare_cores() -> int:
+    """Cores with nothing to do: usable cores minus this process minus the 1-minute
+    load of the others (a child on a busy machine only takes this process's share of
+    the same cores: measured, a first curve took 1.9x the wall time at load ~2.5 on 2
+    cores). ``HORIZON_PARALLEL_COMPILE=1`` counts every other usable core as spare."""
+    cores = _usable_cores()
+    if os.environ.get(PARALLEL_ENV, "").strip() == "1":
+        return cores - 1
+    try:
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):
+        load = 0.0
+    # the load average includes this process once it has run for a while
+    return min(cores - 1, int(cores - max(load - 1.0, 0.0) - 1 + 0.5))
+
+
 def _may_spawn() -> bool:
     """Whether a parallel cold start is allowed here at all (cheap, no numba)."""
     if os.environ.get(PARALLEL_ENV, "1").strip().lower() in ("0", "false", "no", "off"):
         return False
     if os.environ.get(_CHILD_ENV) or os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
         return False
-    if _usable_cores() < 2 or not sys.executable:
+    if _usable_cores() < 2 or not sys.executable or _spare_cores() < 1:
         return False
     if os.name != "posix":  # the liveness test of a claim's owner is POSIX's kill(pid, 0)
         return False
@@ -651,7 +669,7 @@ def start_parallel(kind: str | None = None) -> list:
         return []
     _share_caches()
     _PAR["t0"] = time.perf_counter()
-    procs = [_spawn(b) for b in _balance(groups, _usable_cores() - 1)]
+    procs = [_spawn(b) for b in _balance(groups, _spare_cores())]
     return [p for p in procs if p is not None]
 
 
@@ -759,7 +777,7 @@ def compile_all(*, parallel: bool = True, say=None) -> dict:
         _share_caches()
         _PAR["tried"] = True
         groups = ["leaves-full", "track"]
-        procs = [p for p in (_spawn(b) for b in _balance(groups, _usable_cores() - 1))
+        procs = [p for p in (_spawn(b) for b in _balance(groups, _spare_cores()))
                  if p is not None]
     for kind in ["curve", "surface"] + ([] if procs else ["track"]):
         if say:

@@ -73,6 +73,7 @@ def test_precompile_fills_the_cache(monkeypatch, tmp_path):
     monkeypatch.setattr(_coldstart, "_cold_groups", lambda kind: ["track"])
     monkeypatch.setattr(_coldstart.os, "sched_getaffinity", lambda pid: {0, 1},
                         raising=False)
+    monkeypatch.setenv("HORIZON_PARALLEL_COMPILE", "1")  # whatever the machine's load
     monkeypatch.setattr(_coldstart, "_PAR", {"tried": False, "taken": set(), "t0": 0.0})
     monkeypatch.setattr(_coldstart, "_SHARE", _coldstart._Share())
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
@@ -156,7 +157,8 @@ def test_a_child_compiles_into_the_cache_what_the_tracer_loads(tmp_path):
         "procs = c.start_parallel('curve')\n"
         "assert len(procs) == 1, procs\n"
         "assert procs[0].wait(timeout=600) == 0\n" + _LOAD_TAKE_ROWS)
-    out = subprocess.run([sys.executable, "-c", code], env=_cold_env(tmp_path),
+    out = subprocess.run([sys.executable, "-c", code],
+                         env=_cold_env(tmp_path, HORIZON_PARALLEL_COMPILE="1"),  # any load
                          capture_output=True, text=True, timeout=900, check=False)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["1", "0"]  # one cache hit, no compilation here
@@ -189,6 +191,7 @@ def _no_spawn(monkeypatch):
     monkeypatch.setattr(_coldstart, "_PAR", {"tried": False, "taken": set(), "t0": 0.0})
     monkeypatch.setattr(_coldstart, "_SHARE", _coldstart._Share())
     monkeypatch.setattr(_coldstart, "_usable_cores", lambda: 2)
+    monkeypatch.setattr(_coldstart.os, "getloadavg", lambda: (0.0, 0.0, 0.0))  # idle
 
 
 def test_warm_cache_spawns_nothing(monkeypatch):
@@ -200,7 +203,7 @@ def test_warm_cache_spawns_nothing(monkeypatch):
     assert not _coldstart._SHARE.active  # and the caches are left as numba made them
 
 
-@pytest.mark.parametrize("why", ["off", "nojit", "one core", "child", "daemon"])
+@pytest.mark.parametrize("why", ["off", "nojit", "one core", "busy", "child", "daemon"])
 def test_parallel_compile_stands_down(monkeypatch, why):
     _no_spawn(monkeypatch)
     monkeypatch.setattr(_coldstart, "_cold_groups", lambda kind: ["leaves", "track"])
@@ -212,6 +215,8 @@ def test_parallel_compile_stands_down(monkeypatch, why):
         monkeypatch.setenv("NUMBA_DISABLE_JIT", "1")
     elif why == "one core":
         monkeypatch.setattr(_coldstart, "_usable_cores", lambda: 1)
+    elif why == "busy":  # this process and 1.5 others on 2 cores: no idle core
+        monkeypatch.setattr(_coldstart.os, "getloadavg", lambda: (2.5, 2.5, 2.5))
     elif why == "child":
         monkeypatch.setenv(_coldstart._CHILD_ENV, "leaves")
     else:
@@ -224,6 +229,9 @@ def test_parallel_compile_stands_down(monkeypatch, why):
     assert not _coldstart._may_spawn()
     assert _coldstart.start_parallel("curve") == []
     assert _coldstart.precompile_in_background(("track",)) is None
+    if why == "busy":  # HORIZON_PARALLEL_COMPILE=1: children whatever the load
+        monkeypatch.setenv("HORIZON_PARALLEL_COMPILE", "1")
+        assert _coldstart._spare_cores() == 1 and _coldstart._may_spawn()
 
 
 def _fake_kernel(tmp_path, monkeypatch, name):
@@ -270,6 +278,7 @@ def test_a_failing_child_costs_only_time(tmp_path, monkeypatch):
     _f, _share = _fake_kernel(tmp_path, monkeypatch, "_hz_fake_failing")
     monkeypatch.setattr(_coldstart, "_PAR", {"tried": False, "taken": set(), "t0": 0.0})
     monkeypatch.setattr(_coldstart, "_usable_cores", lambda: 2)
+    monkeypatch.setattr(_coldstart.os, "getloadavg", lambda: (0.0, 0.0, 0.0))
     monkeypatch.setattr(_coldstart, "_cold_groups", lambda kind: ["leaves"])
     monkeypatch.setattr(_coldstart, "_share_caches", lambda: None)
     monkeypatch.setattr(_coldstart, "_CHILD_CODE", "raise SystemExit(3)")

@@ -574,13 +574,14 @@ def _spare_cores() -> int:
     return min(cores - 1, int(cores - max(load - 1.0, 0.0) - 1 + 0.5))
 
 
-def _may_spawn() -> bool:
-    """Whether a parallel cold start is allowed here at all (cheap, no numba)."""
+def _may_spawn(busy_ok: bool = False) -> bool:
+    """Whether a parallel cold start is allowed here at all (cheap, no numba);
+    ``busy_ok``: even without an idle core (``horizon compile``)."""
     if os.environ.get(PARALLEL_ENV, "1").strip().lower() in ("0", "false", "no", "off"):
         return False
     if os.environ.get(_CHILD_ENV) or os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
         return False
-    if _usable_cores() < 2 or not sys.executable or _spare_cores() < 1:
+    if _usable_cores() < 2 or not sys.executable or (not busy_ok and _spare_cores() < 1):
         return False
     if os.name != "posix":  # the liveness test of a claim's owner is POSIX's kill(pid, 0)
         return False
@@ -773,11 +774,11 @@ def compile_all(*, parallel: bool = True, say=None) -> dict:
     before = {id(d): _index_warm(d) for d in _dispatchers()}
     cached = sum(before.values())
     procs = []
-    if parallel and _may_spawn():
+    if parallel and _may_spawn(busy_ok=True):  # asked for: every usable core
         _share_caches()
         _PAR["tried"] = True
         groups = ["leaves-full", "track"]
-        procs = [p for p in (_spawn(b) for b in _balance(groups, _spare_cores()))
+        procs = [p for p in (_spawn(b) for b in _balance(groups, _usable_cores() - 1))
                  if p is not None]
     for kind in ["curve", "surface"] + ([] if procs else ["track"]):
         if say:

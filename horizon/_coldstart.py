@@ -774,7 +774,7 @@ def compile_all(*, parallel: bool = True, say=None) -> dict:
     before = {id(d): _index_warm(d) for d in _dispatchers()}
     cached = sum(before.values())
     procs = []
-    if parallel and _may_spawn(busy_ok=True):  # asked for: every usable core
+    if parallel and cached < len(before) and _may_spawn(busy_ok=True):  # every core
         _share_caches()
         _PAR["tried"] = True
         groups = ["leaves-full", "track"]

@@ -774,7 +774,9 @@ def compile_all(*, parallel: bool = True, say=None) -> dict:
     before = {id(d): _index_warm(d) for d in _dispatchers()}
     cached = sum(before.values())
     procs = []
-    if parallel and cached < len(before) and _may_spawn(busy_ok=True):  # every core
+    cold = bool(_cold_groups(None)) or any(
+        (d := _resolve(e[0])) is not None and not _index_warm(d) for e in LEAVES)
+    if parallel and cold and _may_spawn(busy_ok=True):  # every usable core
         _share_caches()
         _PAR["tried"] = True
         groups = ["leaves-full", "track"]

@@ -86,7 +86,7 @@ from .globalsurf_check import _Groups, _mean_curves, score_check
 from .globalsurf_cuts import _edge_level, data_cuts, line_cuts
 from .globalsurf_doubt import flag_doubt, untraced_reason
 from .globalsurf_drift import drift_step
-from .globalsurf_gather import TraceGatherer  # noqa: F401 (re-exported)
+from .globalsurf_gather import TraceGatherer, pair_ends  # noqa: F401 (re-exported)
 from .globalsurf_repair import REPAIR_AGREE, REPAIR_ROUNDS, repair_outliers
 
 __all__ = ["flag_doubt", "global_step", "patch_labels", "repair_outliers", "score_check",
@@ -678,22 +678,14 @@ def _ring_lags(ctx: _Absorb, z, qa, pb, grp):
     from . import _kernels_globalsurf as KG
     from .faults import MARCH_MARGIN
 
-    nx = z.shape[1]
     max_lag = ctx.max_lag
     gid = np.unique(grp, return_inverse=True)[1]
     # every trace once: both ends of all pairs gathered together
-    pts = np.concatenate([qa, pb])
-    uniq, inv = np.unique(pts[:, 0] * nx + pts[:, 1], return_inverse=True)
-    traces, valid = ctx.gather(uniq // nx, uniq % nx)
+    ends = pair_ends(z, qa, pb, ctx.gather)
     ng = int(gid.max()) + 1
     score = np.zeros((ng, 2 * max_lag + 1))
     count = np.zeros((ng, 2 * max_lag + 1), np.int64)
-    KG.group_scores(np.ascontiguousarray(traces, np.float64), np.ascontiguousarray(valid),
-                    inv[:qa.shape[0]].astype(np.int64),
-                    z[qa[:, 0], qa[:, 1]].astype(np.float64),
-                    inv[qa.shape[0]:].astype(np.int64),
-                    z[pb[:, 0], pb[:, 1]].astype(np.float64),
-                    gid.astype(np.int64), ctx.halves, max_lag, score, count)
+    KG.group_scores(*ends, gid.astype(np.int64), ctx.halves, max_lag, score, count)
     lag, margin, best = best_lags(score, count, max_lag, ctx.sep)
     with np.errstate(invalid="ignore", divide="ignore"):
         at0 = score[:, max_lag] / np.maximum(count[:, max_lag], 1)
@@ -866,22 +858,15 @@ def _group_lags(z, gather, labels, use, period, allowed_steps=None, curves=False
         allowed_steps=allowed_steps)
     if group.size == 0:
         return None
-    pts = np.concatenate([pa, pb])
-    uniq, inv = np.unique(pts[:, 0] * z.shape[1] + pts[:, 1], return_inverse=True)
-    traces, valid = gather(uniq // z.shape[1], uniq % z.shape[1])
+    traces, valid, ta, ya, tb, yb = pair_ends(z, pa, pb, gather)
     ns = traces.shape[1]
     max_lag = int(min(MAX_LAG, max(ns // 4, 1)))
     halves = np.array([h for h in HALVES if 2 * h + 1 <= ns] or [max((ns - 1) // 4, 1)],
                       np.int64)
-    ta = inv[:pa.shape[0]].astype(np.int64)
-    tb = inv[pa.shape[0]:].astype(np.int64)
-    ya = z[pa[:, 0], pa[:, 1]].astype(np.float64)
-    yb = z[pb[:, 0], pb[:, 1]].astype(np.float64)
     ng = lo.size
     score = np.zeros((ng, 2 * max_lag + 1))
     count = np.zeros((ng, 2 * max_lag + 1), np.int64)
-    KG.group_scores(np.ascontiguousarray(traces, np.float64), np.ascontiguousarray(valid),
-                    ta, ya, tb, yb, group, halves, max_lag, score, count)
+    KG.group_scores(traces, valid, ta, ya, tb, yb, group, halves, max_lag, score, count)
     sep = max(3.0, 0.5 * period)
     lag, margin, best = best_lags(score, count, max_lag, sep)
     # the march's own crossing (lag 0) stands unless the consensus leads it clearly

@@ -34,6 +34,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .globalsurf_gather import pair_ends
+
 __all__ = ["drift_pairs", "drift_step", "drift_tiles"]
 
 #: Split large patches where long trace pairs say the march drifted
@@ -130,9 +132,7 @@ def drift_pairs(z: np.ndarray, gather, labels: np.ndarray, big: np.ndarray,
         return empty, empty, np.zeros(0), np.zeros(0, bool), np.zeros(0)
     pa = np.concatenate(A).astype(np.int64)
     pb = np.concatenate(B).astype(np.int64)
-    pts = np.concatenate([pa, pb])
-    uniq, inv = np.unique(pts[:, 0] * nx + pts[:, 1], return_inverse=True)
-    traces, valid = gather(uniq // nx, uniq % nx)
+    traces, valid, ia, za, ib, zb = pair_ends(z, pa, pb, gather)
     ns = traces.shape[1]
     max_lag = _max_lag(ns, period)
     halves = np.array([h for h in DRIFT_HALVES if 2 * h + 1 <= ns]
@@ -140,9 +140,7 @@ def drift_pairs(z: np.ndarray, gather, labels: np.ndarray, big: np.ndarray,
     npair = pa.shape[0]
     score = np.zeros((npair, 2 * max_lag + 1))
     count = np.zeros((npair, 2 * max_lag + 1), np.int64)
-    KG.group_scores(np.ascontiguousarray(traces, np.float64), np.ascontiguousarray(valid),
-                    inv[:npair].astype(np.int64), z[pa[:, 0], pa[:, 1]].astype(np.float64),
-                    inv[npair:].astype(np.int64), z[pb[:, 0], pb[:, 1]].astype(np.float64),
+    KG.group_scores(traces, valid, ia, za, ib, zb,
                     np.arange(npair, dtype=np.int64), halves, max_lag, score, count)
     lag, lead = _held_lags(score, count, max_lag, period, MARCH_MARGIN)
     drifted = np.isfinite(lag) & (np.abs(lag) >= 0.5 * period)
@@ -154,11 +152,7 @@ def drift_pairs(z: np.ndarray, gather, labels: np.ndarray, big: np.ndarray,
                       np.int64)
         k = np.flatnonzero(drifted)
         score, count = score[:k.size], count[:k.size]
-        KG.group_scores(np.ascontiguousarray(traces, np.float64),
-                        np.ascontiguousarray(valid), inv[:npair][k].astype(np.int64),
-                        z[pa[k, 0], pa[k, 1]].astype(np.float64),
-                        inv[npair:][k].astype(np.int64),
-                        z[pb[k, 0], pb[k, 1]].astype(np.float64),
+        KG.group_scores(traces, valid, ia[k], za[k], ib[k], zb[k],
                         np.arange(k.size, dtype=np.int64), sh, max_lag, score, count)
         slag, _slead = _held_lags(score, count, max_lag, period, MARCH_MARGIN)
         with np.errstate(invalid="ignore"):
@@ -307,23 +301,15 @@ def drift_step(z: np.ndarray, gather, period: float, seed: tuple[int, int],
     from . import _kernels_globalsurf as KG
     from .faults import MARCH_MARGIN
 
-    nx = z.shape[1]
-    pts = np.concatenate([pa, pb])
-    uniq, inv = np.unique(pts[:, 0] * nx + pts[:, 1], return_inverse=True)
-    traces, valid = gather(uniq // nx, uniq % nx)
-    ns = traces.shape[1]
+    ends = pair_ends(z, pa, pb, gather)
+    ns = ends[0].shape[1]
     max_lag = _max_lag(ns, period)
     halves = np.array([h for h in DRIFT_HALVES if 2 * h + 1 <= ns]
                       or [max((ns - 1) // 4, 1)], np.int64)
     ng = lo.size
     score = np.zeros((ng, 2 * max_lag + 1))
     count = np.zeros((ng, 2 * max_lag + 1), np.int64)
-    KG.group_scores(np.ascontiguousarray(traces, np.float64), np.ascontiguousarray(valid),
-                    inv[:pa.shape[0]].astype(np.int64),
-                    z[pa[:, 0], pa[:, 1]].astype(np.float64),
-                    inv[pa.shape[0]:].astype(np.int64),
-                    z[pb[:, 0], pb[:, 1]].astype(np.float64),
-                    group, halves, max_lag, score, count)
+    KG.group_scores(*ends, group, halves, max_lag, score, count)
     sep = max(3.0, 0.5 * period)
     lag, margin, best = GS.best_lags(score, count, max_lag, sep)
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -332,11 +318,7 @@ def drift_step(z: np.ndarray, gather, period: float, seed: tuple[int, int],
     lag[hold] = 0.0
     curve = _mean_curves(score, count)
     if TILE_SHORT:
-        pw = GS._PairWindows(traces, valid, inv[:pa.shape[0]].astype(np.int64),
-                             z[pa[:, 0], pa[:, 1]].astype(np.float64),
-                             inv[pa.shape[0]:].astype(np.int64),
-                             z[pb[:, 0], pb[:, 1]].astype(np.float64), group, ng, max_lag,
-                             sep, ns)
+        pw = GS._PairWindows(*ends, group, ng, max_lag, sep, ns)
         lag, margin = GS._short_check(pw, lag, margin, curve)
     npairs = np.bincount(group, minlength=ng)
     weight = np.maximum(margin, 0.0) * np.sqrt(npairs)

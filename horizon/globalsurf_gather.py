@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["TraceGatherer"]
+__all__ = ["TraceGatherer", "pair_ends"]
 
 
 class TraceGatherer:
@@ -58,3 +58,35 @@ class TraceGatherer:
                     ok[k] = v[0, 0]
         ok &= np.isfinite(tr) & self.allowed[ii, jj][:, None]
         return np.where(ok, tr, 0.0), ok.astype(np.uint8)
+
+
+def pair_ends(z: np.ndarray, pa: np.ndarray, pb: np.ndarray, gather):
+    """Both ends of the trace pairs ``(pa[k], pb[k])``, each trace gathered once, as
+    :func:`horizon._kernels_globalsurf.group_scores` takes them.
+
+    Parameters
+    ----------
+    z : ndarray (n_il, n_xl)
+        The surface (sample index) at every trace.
+    pa, pb : ndarray of int (n_pairs, 2)
+        (inline, crossline) indices of the pairs' two ends.
+    gather : callable
+        ``gather(ii, jj) -> (traces, valid)``, e.g. a :class:`TraceGatherer`.
+
+    Returns
+    -------
+    traces : ndarray float64 (n_traces, n_samples), C-contiguous
+    valid : ndarray (n_traces, n_samples) or as ``gather`` gives it, C-contiguous
+    ia, ib : ndarray int64 (n_pairs,)
+        Rows of ``traces`` of each pair's ends.
+    za, zb : ndarray float64 (n_pairs,)
+        The surface at each pair's ends (samples).
+    """
+    nx = z.shape[1]
+    n = pa.shape[0]
+    pts = np.concatenate([pa, pb])
+    uniq, inv = np.unique(pts[:, 0] * nx + pts[:, 1], return_inverse=True)
+    traces, valid = gather(uniq // nx, uniq % nx)
+    return (np.ascontiguousarray(traces, np.float64), np.ascontiguousarray(valid),
+            inv[:n].astype(np.int64), z[pa[:, 0], pa[:, 1]].astype(np.float64),
+            inv[n:].astype(np.int64), z[pb[:, 0], pb[:, 1]].astype(np.float64))

@@ -279,8 +279,6 @@ def drift_step(z: np.ndarray, gather, period: float, seed: tuple[int, int],
         samples each point moved).
     """
     from . import globalsurf as GS
-    from ._patches import reference_waveform, snap_to_reference
-    from .globalsurf_check import _Groups, _mean_curves, score_check
 
     shift = np.zeros(z.shape)
     info = {"drift_tiles": 0, "drift_moved_tiles": 0, "drift_moved_points": 0,
@@ -298,8 +296,37 @@ def drift_step(z: np.ndarray, gather, period: float, seed: tuple[int, int],
                                                 GS.MIN_PAIRS)
     if group.size == 0:
         return info
+    groups, lag, weight, ns = _tile_lags(z, gather, period, pa, pb, group, lo, hi)
+    radius = int(max(2, round(0.25 * period)))
+    st = tiles[seed] if tiles[seed] >= 0 else -1
+    c, move, info["drift_vetoed"] = _solve_tiles(groups, lag, weight, parent, size, st,
+                                                 period, radius)
+    if not move.any():
+        return info
+    mi, mj = np.nonzero(move[np.maximum(tiles, 0)] & (tiles >= 0))
+    # the seed's waveform: from the seed's tile when it has one, else its patch
+    ref_mask = tiles == st if st >= 0 else labels == labels[seed]
+    new = _snapped(z, gather, ref_mask, mi, mj, z[mi, mj] + c[tiles[mi, mj]],
+                   half_window, radius)
+    ok = (new >= 0) & (new <= ns - 1)
+    mi, mj, new = mi[ok], mj[ok], new[ok]
+    shift[mi, mj] = new - z[mi, mj]
+    z[mi, mj] = new
+    info["drift_moved_tiles"] = int(move.sum())
+    info["drift_moved_points"] = int(mi.size)
+    return info
+
+
+def _tile_lags(z, gather, period, pa, pb, group, lo, hi):
+    """Each tile pair's lag by the tall-window consensus of its trace pairs (the march's
+    lag 0 standing unless the consensus leads it by :data:`horizon.faults.MARCH_MARGIN`),
+    short-checked when :data:`TILE_SHORT`: ``(groups, lag, weight, ns)``, ``groups`` a
+    :class:`horizon.globalsurf_check._Groups` of the pairs for the score check,
+    ``weight`` the solve's (margin times the square root of the pair count)."""
     from . import _kernels_globalsurf as KG
+    from . import globalsurf as GS
     from .faults import MARCH_MARGIN
+    from .globalsurf_check import _Groups, _mean_curves
 
     ends = pair_ends(z, pa, pb, gather)
     ns = ends[0].shape[1]
@@ -322,11 +349,21 @@ def drift_step(z: np.ndarray, gather, period: float, seed: tuple[int, int],
         lag, margin = GS._short_check(pw, lag, margin, curve)
     npairs = np.bincount(group, minlength=ng)
     weight = np.maximum(margin, 0.0) * np.sqrt(npairs)
-    # one solve per split patch, its seed tile (or its largest) fixed
+    return _Groups(lo, hi, curve, npairs, max_lag), lag, weight, ns
+
+
+def _solve_tiles(groups, lag, weight, parent, size, st, period, radius):
+    """One robust solve per split patch (its seed tile ``st``, or its largest, fixed),
+    each move checked by :func:`horizon.globalsurf_check.score_check`:
+    ``(offset per tile, moved per tile, number of vetoed moves)``."""
+    from . import globalsurf as GS
+    from .globalsurf_check import _Groups, score_check
+
+    m = parent.size
+    lo, hi = groups.lo, groups.hi
     c = np.zeros(m)
     move = np.zeros(m, bool)
-    radius = int(max(2, round(0.25 * period)))
-    st = tiles[seed] if tiles[seed] >= 0 else -1
+    vetoed = 0
     for p in np.unique(parent):
         mine = np.flatnonzero(parent == p)
         fixed = int(st) if st >= 0 and parent[st] == p else int(mine[np.argmax(size[mine])])
@@ -338,27 +375,24 @@ def drift_step(z: np.ndarray, gather, period: float, seed: tuple[int, int],
         mv = reached & (np.abs(cp) >= 0.5 * period) & (parent == p)
         mv[fixed] = False
         if mv.any():
-            kept = score_check(_Groups(lo[sel], hi[sel], curve[sel], npairs[sel], max_lag),
+            kept = score_check(_Groups(lo[sel], hi[sel], groups.curve[sel],
+                                       groups.npairs[sel], groups.max_lag),
                                cp, mv, size, fixed, radius)
-            info["drift_vetoed"] += int(mv.sum() - kept.sum())
+            vetoed += int(mv.sum() - kept.sum())
             c[kept] = cp[kept]
             move |= kept
-    if not move.any():
-        return info
-    mi, mj = np.nonzero(move[np.maximum(tiles, 0)] & (tiles >= 0))
-    # the seed's waveform: from the seed's tile when it has one, else its patch
-    ref_mask = tiles == st if st >= 0 else labels == labels[seed]
+    return c, move, vetoed
+
+
+def _snapped(z, gather, ref_mask, mi, mj, guess, half_window, radius):
+    """Points ``(mi, mj)`` moved to ``guess`` (samples) and snapped to the seed's
+    waveform, taken from up to 400 points of ``ref_mask``."""
+    from ._patches import reference_waveform, snap_to_reference
+
     ri, rj = np.nonzero(ref_mask)
     if ri.size > 400:
         k = np.linspace(0, ri.size - 1, 400).round().astype(np.int64)
         ri, rj = ri[k], rj[k]
     rt, _rv = gather(ri, rj)
     ref = reference_waveform(rt, z[ri, rj], half_window)
-    new = snap_to_reference(gather, mi, mj, z[mi, mj] + c[tiles[mi, mj]], ref, radius)
-    ok = (new >= 0) & (new <= ns - 1)
-    mi, mj, new = mi[ok], mj[ok], new[ok]
-    shift[mi, mj] = new - z[mi, mj]
-    z[mi, mj] = new
-    info["drift_moved_tiles"] = int(move.sum())
-    info["drift_moved_points"] = int(mi.size)
-    return info
+    return snap_to_reference(gather, mi, mj, guess, ref, radius)

@@ -301,8 +301,16 @@ WAIT_MAX = 600.0
 # before the tracer needs them, after its march. ``full=True`` ones only for
 # ``horizon compile`` (the parallel twins for large volumes).
 LEAVES = (
+    # the curve march's two big callees (``"march"``: a child's first work, before the
+    # tracer reaches them inside the march's own compilation; with them the two
+    # specialisations of the curve evaluation): their struct arguments are the types of
+    # real instances (``KN`` the knobs, ``CW`` the work buffers, ``SEG`` a segment)
+    ("horizon.kernels.optimize:scan_slope", "(A(f8, 2), KN, CW, SEG, f8)", "march"),
+    ("horizon.kernels.optimize:optimize_curve",
+     "(A(f8, 2), KN, CW, SEG, A(f8, 1), A(f8, 1), A(f8, 2))", "march"),
     # the curve path before its march, the last needed first: the tracer compiles them
     # from the first, the child from the last, and they meet in the middle
+    ("horizon._kernels_structure:local_dip_patch", "(A(f8, 2), A(b1, 2), i8, i8, f8, A(f8, 2))"),
     ("horizon.kernels.curve:seed_window", "(A(f8, 1), f8, i8, i8, i8, b1, A(f8, 1))"),
     ("horizon.kernels.curve:snap_event", "(A(f8, 1), f8, i8, i8, f8)"),
     ("horizon._kernels_structure:dip_smooth", "(A(f8, 2), A(u1, 2), A(f8, 2), A(f8, 1), A(f8, 2))"),
@@ -324,22 +332,28 @@ LEAVES = (
      ("(A(f8, 2), A(u1, 2), A(i8, 1), A(f8, 1), A(i8, 1), A(f8, 1), A(i8, 1), i8, i8,"
      " A(f8, 2))"), "late"),
     ("horizon._kernels_calibration:take_rows", "(A(f8, 2), A(b1, 1), A(f8, 2))"),
-    # the surface path after its sections (a float32 volume, as SEG-Y and the
-    # synthetic volumes give)
+    # the surface path (a float32 volume, as SEG-Y and the synthetic volumes give), the
+    # last needed first (as the curve's pre-march leaves): after its sections the
+    # tracer compiles them from the first (merge, confidence, patches, calibration), the
+    # child, after the track march, from the last
+    ("horizon.kernels.surface:cubic_at", "(A(f4, 3), A(f8, 2), A(f8, 2))", "surf"),
+    ("horizon._kernels_calibration:stack_last", "(UT(A(f8, 2), 12), A(f8, 3))", "surf"),
+    ("horizon._kernels_calibration:median_nearest", "(A(f8, 2), i8, i8, A(f8, 2))",
+     "surf"),
+    ("horizon.kernels.surface:lateral_steps", "(A(f8, 2), f8, i8, i8)", "surf"),
+    ("horizon._kernels_globalsurf:component_labels", "(A(b1, 2), A(b1, 2), A(b1, 2), A(i8, 2))",
+     "surf"),
+    ("horizon._kernels_globalsurf:edge_ncc",
+     "(A(f4, 3), A(u1, 3), A(f8, 2), i8, A(f8, 2), A(f8, 2))", "surf"),
+    ("horizon.kernels.surface:confidence_into", "(A(f8, 2), A(u1, 2), A(f8, 2), i8, A(f8, 2))",
+     "surf"),
     ("horizon.kernels.surface:merge_orders",
      ("(A(f8, 2), A(f8, 2), A(u1, 2), A(f8, 2), A(f8, 2), A(u1, 2), f8, i8, A(f8, 2),"
-     " A(f8, 2), A(u1, 2), A(f8, 2))")),
-    ("horizon.kernels.surface:confidence_into", "(A(f8, 2), A(u1, 2), A(f8, 2), i8, A(f8, 2))"),
-    ("horizon._kernels_globalsurf:edge_ncc",
-     "(A(f4, 3), A(u1, 3), A(f8, 2), i8, A(f8, 2), A(f8, 2))"),
-    ("horizon._kernels_globalsurf:component_labels", "(A(b1, 2), A(b1, 2), A(b1, 2), A(i8, 2))"),
-    ("horizon.kernels.surface:lateral_steps", "(A(f8, 2), f8, i8, i8)"),
-    ("horizon._kernels_calibration:median_nearest", "(A(f8, 2), i8, i8, A(f8, 2))"),
-    ("horizon._kernels_calibration:stack_last", "(UT(A(f8, 2), 12), A(f8, 3))"),
-    ("horizon.kernels.surface:cubic_at", "(A(f4, 3), A(f8, 2), A(f8, 2))"),
+     " A(f8, 2), A(u1, 2), A(f8, 2))"), "surf"),
     # before the surface's sections (the tracer itself usually gets there first)
-    ("horizon.kernels.surface:trace_stats.serial", "(A(f4, 3),)"),
-    ("horizon.kernels.surface:scale_volume.serial", "(A(f4, 3), f8, A(u1, 2), A(u1, 3), A(f8, 3))"),
+    ("horizon.kernels.surface:scale_volume.serial", "(A(f4, 3), f8, A(u1, 2), A(u1, 3), A(f8, 3))",
+     "surf"),
+    ("horizon.kernels.surface:trace_stats.serial", "(A(f4, 3),)", "surf"),
     # the parallel twins of large volumes
     ("horizon.kernels.surface:trace_stats.parallel", "(A(f4, 3),)", "full"),
     ("horizon.kernels.surface:scale_volume.parallel",
@@ -347,7 +361,25 @@ LEAVES = (
 )
 
 
-_ALL_TIERS = ("", "late", "full")
+_ALL_TIERS = ("march", "", "surf", "late", "full")
+
+
+def _struct_types() -> dict:
+    """numba's types of the kernels' structs, from real instances built as the tracers
+    build them (:func:`~horizon.kernels.state.make_knobs` casts every field to its one
+    type; the work buffers are float64 arrays of fixed dimensions)."""
+    import numba
+    import numpy as np
+
+    from .kernels.state import CurveWork, make_knobs
+
+    kn = make_knobs(W=1, omega=1, demean=False, anchor_w=0.0, anchor_rate=0.0,
+                    event_code=0, event_w=0.0, amp=1.0, dt=1, ncoef=1)
+    one, two = np.zeros(1), np.zeros((1, 1))
+    cw = CurveWork(two, two, one, one, one, one, one, one, one, one, one, one, one, two, one)
+    # a segment as the march builds it: (t, direction, nlen, y, jump, has_prev, slope, curv)
+    seg = (1, 1, 1, 0.0, 0.0, False, 0.0, 0.0)
+    return {"KN": numba.typeof(kn), "CW": numba.typeof(cw), "SEG": numba.typeof(seg)}
 
 
 def _sig_namespace() -> dict:
@@ -358,7 +390,7 @@ def _sig_namespace() -> dict:
 
     return {"A": A, "i8": types.int64, "f8": types.float64, "u1": types.uint8,
             "b1": types.boolean, "i4": types.int32, "f4": types.float32,
-            "UT": types.UniTuple, "T": lambda *a: types.Tuple(a)}
+            "UT": types.UniTuple, "T": lambda *a: types.Tuple(a), **_struct_types()}
 
 
 def _resolve(key: str):
@@ -601,16 +633,23 @@ def _cold_groups(kind: str | None) -> list[str]:
     from .kernels import march
 
     groups = []
-    if kind != "track" and not _index_warm(march.march_curve):
-        groups.append("leaves")
+    cold_march = kind != "track" and not _index_warm(march.march_curve)
+    if cold_march:
+        # the march's big callees first (this process reaches them inside the march's
+        # own compilation, a few seconds in), then the curve leaves, or for a first
+        # surface its own leaves
+        groups += ["march", "leaves-surf", "leaves"] if kind == "surface" else \
+            ["march", "leaves"]
     if kind != "track" and not _index_warm(march.march_track):
         groups.append("track")
-    if kind == "curve" and "leaves" in groups:
+    if cold_march and kind != "surface":
+        groups.append("leaves-surf")
+    if kind == "curve" and cold_march:
         # the surface's sections link the curve march: the child starts them while this
         # process finishes the march (it waits for the march's entry, then compiles
         # them), so that the first surface after the curve finds them nearly done
         groups.append("surface")
-    if "leaves" in groups:
+    if cold_march:
         groups.append("leaves-late")
     return groups
 
@@ -638,8 +677,8 @@ def _spawn(groups: list[str]):
 
 def _balance(groups: list[str], n: int) -> list[list[str]]:
     """``groups`` in ``n`` lists of about equal cost (the longest first)."""
-    cost = {"leaves": 4.0, "leaves-late": 4.0, "leaves-full": 9.0, "track": 8.0,  # CPU s
-            "surface": 3.0}
+    cost = {"march": 6.0, "leaves": 2.0, "leaves-surf": 5.0, "leaves-late": 4.0,  # CPU s
+            "leaves-full": 9.0, "track": 8.0, "surface": 3.0}
     bins = [[] for _ in range(max(1, min(n, len(groups))))]
     load = [0.0] * len(bins)
     for g in sorted(groups, key=lambda g: -cost.get(g, 5.0)):
@@ -727,8 +766,12 @@ def _child_main() -> None:
     install()  # (quiet: HORIZON_QUIET_COMPILE) drops the claim of a compile that fails
     _share_caches()
     for g in groups:
-        if g == "leaves":
+        if g == "march":
+            _compile_leaves(("march",))
+        elif g == "leaves":
             _compile_leaves()
+        elif g == "leaves-surf":
+            _compile_leaves(("surf",))
         elif g == "leaves-late":
             _compile_leaves(("late",))
         elif g == "leaves-full":

@@ -89,3 +89,27 @@ def test_first_calls_compile_each_kernel_for_one_signature(first_signatures):
         assert sorted(s[-1] for s in got) == literals, got
         # the specialisations differ only in the literal: every other argument typed once
         assert len({tuple(s[:-1]) for s in got}) == 1, got
+
+
+@pytest.mark.slow
+def test_signature_table_is_what_the_first_calls_compile(first_signatures):
+    """Every kernel of the parallel cold start's signature table
+    (:data:`horizon._coldstart.LEAVES`, a child compiles it from there) that the first
+    calls compile has the table's signature, struct arguments included: a stale entry
+    would be compiled for nothing while the tracer compiles its own."""
+    from horizon import _coldstart
+
+    ns = _coldstart._sig_namespace()
+    checked = []
+    for entry in _coldstart.LEAVES:
+        d = _coldstart._resolve(entry[0])
+        name = d.py_func.__module__ + "." + d.py_func.__qualname__
+        if name not in first_signatures:
+            continue  # not on the first calls' path (a credible fault, a large volume)
+        table = [str(t) for t in eval(entry[1], ns)]  # the package's own table
+        assert first_signatures[name] == [table], entry[0]
+        checked.append(entry[0])
+    # the march's struct-typed callees are in the table and on the path
+    assert {"horizon.kernels.optimize:scan_slope",
+            "horizon.kernels.optimize:optimize_curve"} <= set(checked), checked
+    assert len(checked) >= 15, checked

@@ -89,7 +89,11 @@ class _Notice:
     def on_start(self, event) -> None:
         disp = (event.data or {}).get("dispatcher")
         mod = getattr(getattr(disp, "py_func", None), "__module__", "") or ""
-        if not mod.startswith("horizon.") or os.environ.get("HORIZON_QUIET_COMPILE"):
+        if not mod.startswith("horizon."):
+            return
+        if self.depth > 0:  # inside an announce()d call, which ends the mode
+            _COMPILE_GC.enter()
+        if os.environ.get("HORIZON_QUIET_COMPILE"):
             return
         with self.lock:
             if not self.open:
@@ -146,6 +150,49 @@ class _Notice:
 
 
 _NOTICE = _Notice()
+
+
+class _CompileGC:
+    """Python's cyclic collector while numba compiles horizon's kernels (a cold cache).
+
+    A compilation makes millions of short-lived objects, so the collector's youngest
+    generation fills hundreds of times a second and each of its older collections
+    scans numba's ~120k long-lived objects again: measured ~2.3 s of a ~22 s first
+    curve, ~10 % of a cold start. While compiling, the youngest generation is made
+    larger (fewer, equally thorough collections: every cycle is still freed) and what
+    exists already is frozen (not scanned again; kept, as it is alive anyway). Both are
+    undone when the outermost announced call returns (:meth:`leave`): the thresholds
+    restored, the frozen objects back in the oldest generation. Nothing is frozen if
+    the program has frozen objects itself (``gc.freeze``), so its own freeze stays."""
+
+    THRESHOLD = (20000, 20, 100)
+
+    def __init__(self) -> None:
+        self.saved = None  # the thresholds before, while the mode is on
+        self.froze = False
+
+    def enter(self) -> None:
+        with _NOTICE.lock:
+            if self.saved is not None:
+                return
+            self.saved = gc.get_threshold()
+            gc.set_threshold(*self.THRESHOLD)
+            self.froze = gc.get_freeze_count() == 0
+            if self.froze:
+                gc.freeze()
+
+    def leave(self) -> None:
+        with _NOTICE.lock:
+            if self.saved is None:
+                return
+            if gc.get_threshold() == self.THRESHOLD:  # not changed meanwhile
+                gc.set_threshold(*self.saved)
+            if self.froze:
+                gc.unfreeze()
+            self.saved, self.froze = None, False
+
+
+_COMPILE_GC = _CompileGC()
 _INSTALLED = False
 
 
@@ -257,6 +304,7 @@ def announce(fn):
                 _NOTICE.depth -= 1
                 if _NOTICE.depth == 0:
                     _NOTICE.finish()
+                    _COMPILE_GC.leave()
 
     return wrapper
 
@@ -763,6 +811,7 @@ def _child_main() -> None:
     """A child's work: the groups in its environment, in order, then exit."""
     groups = [g for g in os.environ.get(_CHILD_ENV, "").split(",") if g]
     _startup()
+    _COMPILE_GC.enter()  # for the child's whole (compiling) life
     install()  # (quiet: HORIZON_QUIET_COMPILE) drops the claim of a compile that fails
     _share_caches()
     for g in groups:

@@ -395,3 +395,69 @@ def test_a_stuck_owner_costs_time_and_is_left_to_write(tmp_path, monkeypatch):
     assert f._cache_misses
     assert os.path.exists(claim)
     assert not list((tmp_path / "cache").rglob("*.nbi"))  # nothing written here
+
+
+def test_compile_gc_mode_is_undone_and_keeps_a_programs_own_freeze():
+    """While kernels compile, the collector runs less often and older objects are
+    frozen; leaving restores the thresholds and unfreezes only what it froze."""
+    import gc
+
+    before = gc.get_threshold()
+    mode = _coldstart._CompileGC()
+    assert gc.get_freeze_count() == 0
+    try:
+        mode.enter()
+        assert gc.get_threshold() == mode.THRESHOLD
+        assert gc.get_freeze_count() > 0
+        mode.enter()  # idempotent
+        mode.leave()
+        assert gc.get_threshold() == before
+        assert gc.get_freeze_count() == 0
+        mode.leave()  # idempotent
+        assert gc.get_threshold() == before
+        # a program that froze objects itself keeps them frozen
+        gc.freeze()
+        frozen = gc.get_freeze_count()
+        mode.enter()
+        mode.leave()
+        assert gc.get_freeze_count() == frozen
+        assert gc.get_threshold() == before
+    finally:
+        gc.unfreeze()
+        gc.set_threshold(*before)
+
+
+def test_compile_gc_mode_is_on_only_inside_an_announced_compile(monkeypatch):
+    """A compile event of a horizon kernel inside an announced call turns the mode on;
+    the call's return turns it off; outside an announced call nothing changes."""
+    import gc
+
+    before = gc.get_threshold()
+    mode = _coldstart._CompileGC()
+    monkeypatch.setattr(_coldstart, "_COMPILE_GC", mode)
+    monkeypatch.setenv("HORIZON_QUIET_COMPILE", "1")
+    monkeypatch.setattr(_coldstart, "_PAR", {"tried": True, "taken": set(), "t0": 0.0})
+
+    class Disp:
+        class py_func:  # noqa: N801 - a stand-in for the dispatcher's function
+            __module__ = "horizon.kernels.fake"
+
+    class Event:
+        data = {"dispatcher": Disp}
+
+    _coldstart._NOTICE.on_start(Event)  # outside any announced call
+    assert gc.get_threshold() == before
+    seen = []
+
+    @_coldstart.announce
+    def trace_curve():
+        _coldstart._NOTICE.on_start(Event)
+        seen.append(gc.get_threshold())
+
+    try:
+        trace_curve()
+        assert seen == [mode.THRESHOLD]
+        assert gc.get_threshold() == before
+        assert gc.get_freeze_count() == 0
+    finally:
+        mode.leave()

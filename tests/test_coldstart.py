@@ -438,20 +438,18 @@ def test_compile_gc_mode_is_on_only_inside_an_announced_compile(monkeypatch):
     monkeypatch.setenv("HORIZON_QUIET_COMPILE", "1")
     monkeypatch.setattr(_coldstart, "_PAR", {"tried": True, "taken": set(), "t0": 0.0})
 
-    class Disp:
-        class py_func:  # noqa: N801 - a stand-in for the dispatcher's function
-            __module__ = "horizon.kernels.fake"
+    import types
 
-    class Event:
-        data = {"dispatcher": Disp}
+    disp = types.SimpleNamespace(py_func=types.SimpleNamespace(__module__="horizon.kernels.fake"))
+    event = types.SimpleNamespace(data={"dispatcher": disp})
 
-    _coldstart._NOTICE.on_start(Event)  # outside any announced call
+    _coldstart._NOTICE.on_start(event)  # outside any announced call
     assert gc.get_threshold() == before
     seen = []
 
     @_coldstart.announce
     def trace_curve():
-        _coldstart._NOTICE.on_start(Event)
+        _coldstart._NOTICE.on_start(event)
         seen.append(gc.get_threshold())
 
     try:

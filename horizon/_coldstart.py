@@ -29,13 +29,18 @@ On a cold cache the first :func:`announce`-decorated call also uses the machine'
 cores (:func:`start_parallel`): numba compiles under one process-wide lock, so a second
 core helps only through a second process compiling into the same disk cache. The call
 starts one quiet child per spare core (at most one per group) that compiles the kernels
-this process needs *later* -- the Python-called leaf kernels of the curve and surface
-paths (fault consensus, calibration, the surface passes), compiled directly for their
-one signature (:data:`LEAVES`), then the track march (a tiny track), after a first
-curve the surface's sections (a tiny surface: they link the curve march, so the child
-waits for this process's march entry), then the kernels used only at credible faults
-(warping view, section solve) -- while this process compiles the march core it needs
-first (on two cores: one child doing these in that order). A first call that traces a
+this process needs *later*, each directly for its one signature (:data:`LEAVES`; struct
+arguments typed from real instances) -- first the curve march's two big callees
+(``scan_slope``, ``optimize_curve``, with the two specialisations of the curve
+evaluation), which this process reaches a few seconds into the march's own
+compilation, then the leaf kernels of the curve path (fault consensus, calibration),
+the track march (a tiny track), the surface's leaf kernels from the last needed (the
+tracer compiles them from the first), after a first curve the surface's sections (a
+tiny surface: they link the curve march, so the child waits for this process's march
+entry), then the kernels used only at credible faults (warping view, section solve) --
+while this process compiles the kernels it needs first and the march itself (on two
+cores: one child doing these in that order). While kernels compile, Python's garbage
+collector runs less often (:class:`_CompileGC`, ~10 % of a cold start). A first call that traces a
 track starts nothing. Every kernel is compiled by one
 process: a cache miss takes a *claim* (a ``.claim`` file next to the kernel's cache
 index, created with ``O_EXCL``); a process that misses a kernel another live process

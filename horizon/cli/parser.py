@@ -165,6 +165,18 @@ def _result_commands(sub, common: argparse.ArgumentParser) -> None:
     _segy_flags(c)
 
 
+def _add_calibration(sub, common) -> None:
+    """The ``calibration`` subcommand (the confidence's calibration table)."""
+    cal = sub.add_parser("calibration", parents=[common],
+                         help="print the calibration table of the per-point confidence",
+                         description="Confidence bucket -> share of the points within 1 "
+                         "sample of the truth, measured on the synthetic tuning data the "
+                         "calibration was fitted on (points below the model's threshold "
+                         "are flagged doubt).")
+    cal.add_argument("--kind", choices=("curve", "surface", "both"), default="both",
+                     help="which model (default both)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``horizon`` command."""
     common = _common(suppress=True)
@@ -192,15 +204,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("pipeline", help="run a pipeline step from a TOML config (resumable; "
                    "'horizon pipeline --help')", add_help=False)
 
-    cal = sub.add_parser("calibration", parents=[common],
-                         help="print the calibration table of the per-point confidence",
-                         description="Confidence bucket -> share of the points within 1 "
-                         "sample of the truth, measured on the synthetic tuning data the "
-                         "calibration was fitted on (points below the model's threshold "
-                         "are flagged doubt).")
-    cal.add_argument("--kind", choices=("curve", "surface", "both"), default="both",
-                     help="which model (default both)")
-
+    _add_calibration(sub, common)
     from .compile import add_parser as _add_compile
 
     _add_compile(sub, common)

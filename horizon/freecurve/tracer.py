@@ -493,15 +493,7 @@ class _Tracer:
                 Th, Ts = self._crossing(end, P, T, Tb, best)
                 stop_at = self._line_end(P, Th, Tb, best) if Ts is None else None
                 if stop_at is not None:
-                    if stop_at >= 1.0:
-                        self._bridge(P, Th, end, round(stop_at))
-                    elif stop_at < 0.0:
-                        # the last segment ran past the crossing's centre: back to it
-                        along = (np.asarray(end.r) - P[0]) * Th[0] + \
-                            (np.asarray(end.c) - P[1]) * Th[1]
-                        lo = max(0, len(end) - 2 * self.dt)
-                        past = lo + np.where(along[lo:] > stop_at)[0]
-                        end.cut(int(past[0]) if past.size else len(end))
+                    self._end_on_crossing(end, P, Th, stop_at)
                     reason = "junction"
                     break
                 if Ts is not None:
@@ -591,6 +583,21 @@ class _Tracer:
                 T = np.array([T[0] + 0.5 * Nn[0], T[1] + 0.5 * Nn[1]])
                 T /= np.linalg.norm(T)
         return end.arrays(), reason
+
+    def _end_on_crossing(self, end: _End, P: np.ndarray, Th: np.ndarray,
+                         stop_at: float) -> None:
+        """End the trace on the crossing line's centre, ``stop_at`` px along ``Th`` from
+        ``P`` (:meth:`_line_end`): bridged to it when ahead, cut back to it when the last
+        segment ran past it."""
+        if stop_at >= 1.0:
+            self._bridge(P, Th, end, round(stop_at))
+        elif stop_at < 0.0:
+            # the last segment ran past the crossing's centre: back to it
+            along = (np.asarray(end.r) - P[0]) * Th[0] + \
+                (np.asarray(end.c) - P[1]) * Th[1]
+            lo = max(0, len(end) - 2 * self.dt)
+            past = lo + np.where(along[lo:] > stop_at)[0]
+            end.cut(int(past[0]) if past.size else len(end))
 
     def _start_end(self, T: np.ndarray) -> tuple[float, float]:
         """Reset what each end starts from (the edge's side, the running width, the

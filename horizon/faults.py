@@ -521,10 +521,8 @@ def _break_candidates(cx: _Cross, run: dict, k_from: int) -> np.ndarray:
     n = run["n_pts"]
     d = run["direction"]
     # the path check over this run, from where it may have changed
-    traces = t_seed + d * np.arange(n + 1)
     pos = run["pos"][: n + 1].copy()
-    rows = np.ascontiguousarray(data[traces])
-    vrows = np.ascontiguousarray(valid[traces])
+    rows, vrows = _run_rows(data, t_seed, d, n), _run_rows(valid, t_seed, d, n)
     c0 = np.empty(n + 1)
     KF.lag0_scores(rows, vrows, pos, SCREEN_GAPS, SCREEN_HALVES, k_from, c0)
     # the full lag scan only where the lag-0 match falls below the run's
@@ -555,6 +553,15 @@ def _break_candidates(cx: _Cross, run: dict, k_from: int) -> np.ndarray:
         marked = marked[np.r_[True, np.diff(marked) > g_max]] + g_max
     cand = np.union1d(bad, marked)
     return cand[cand <= n]
+
+
+def _run_rows(a: np.ndarray, t_seed: int, d: int, n: int) -> np.ndarray:
+    """Rows ``t_seed + d * (0 .. n)`` of ``a``, C-contiguous, in the run's order: a
+    view when the run goes forward (no copy of the section's rows at every call), a
+    copy of the reversed slice when it goes back (the kernels want unit strides)."""
+    if d > 0:
+        return np.ascontiguousarray(a[t_seed : t_seed + n + 1])
+    return np.ascontiguousarray(a[t_seed - n : t_seed + 1][::-1])
 
 
 def _next_break(cx: _Cross, run: dict, cand: np.ndarray, k_from: int, g_max: int):

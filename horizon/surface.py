@@ -713,7 +713,8 @@ def _march_merge(pv: _Prepared, sv: _Source, seed_ij, shape, run: _Run) -> _Marc
     from .kernels import surface as KS
 
     i0, j0 = seed_ij
-    p, s0, allowed_u8, valid_u8, src, ctx, _demean, period = sv[:8]
+    p, s0, src, ctx, period = sv.p, sv.s0, sv.src, sv.ctx, sv.period
+    allowed_u8, valid_u8 = sv.allowed_u8, sv.valid_u8
     allowed, arr_c, valid, lazy, loader = pv.allowed, pv.arr_c, pv.valid, pv.lazy, pv.loader
     order, workers, agree_fraction, fill_rounds, progress = run
 

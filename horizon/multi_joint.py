@@ -320,6 +320,11 @@ CHECK_REACH = 8
 #: 0.861 against 0.375 / 0.860 without the check (half height 15: the same; reach 4:
 #: the same)
 CHECK_MOVES = True
+#: ... with the protected points nearby as witnesses
+CHECK_PROTECTED = True
+#: ... and with the horizon's own points the joint step did not move, at most this many
+#: traces away (0: not)
+CHECK_UNMOVED = 0
 
 
 def window_ncc(vol: np.ndarray, ia, ja, za, ib, jb, zb, half: int) -> np.ndarray:
@@ -384,6 +389,14 @@ def _check_moves(vol, z_new, z_old, anchor, ii, jj, half=CHECK_HALF, reach=CHECK
     -------
     ndarray of bool, shape (n,)
     """
+    s_new, s_old, cnt = _witness_scores(vol, z_new, z_old, anchor, ii, jj, half, reach)
+    return (cnt == 0) | (s_new >= s_old)
+
+
+def _witness_scores(vol, z_new, z_old, anchor, ii, jj, half, reach):
+    """The sums over the witnesses of :func:`_check_moves` of the tall-window
+    correlations at the new and at the old position, and the numbers of witnesses:
+    ``(s_new, s_old, cnt)``, each of shape (n,)."""
     ni, nx = z_new.shape
     n = ii.size
     s_new = np.zeros(n)
@@ -411,7 +424,7 @@ def _check_moves(vol, z_new, z_old, anchor, ii, jj, half=CHECK_HALF, reach=CHECK
         s_new[f[both]] += cn[both]
         s_old[f[both]] += co[both]
         cnt[f[both]] += 1
-    return (cnt == 0) | (s_new >= s_old)
+    return s_new, s_old, cnt
 
 
 def _protected(vol, s: Surface, allowed, st: JointSettings) -> np.ndarray:
@@ -453,7 +466,14 @@ class _Protected:
             if not ii.size or not CHECK_MOVES:
                 refused.append(0)
                 continue
-            ok = _check_moves(vol, hz.Z[k], self.Z[k], m[k], ii, jj, half=CHECK_HALF)
+            ok = np.ones(ii.size, bool)
+            if CHECK_PROTECTED:
+                ok = _check_moves(vol, hz.Z[k], self.Z[k], m[k], ii, jj, half=CHECK_HALF)
+            if CHECK_UNMOVED:
+                # the horizon's own unmoved points next to a move are witnesses too
+                unmoved = np.isfinite(self.Z[k]) & ~moved[k]
+                ok &= _check_moves(vol, hz.Z[k], self.Z[k], unmoved, ii, jj,
+                                   half=CHECK_HALF, reach=CHECK_UNMOVED)
             bi, bj = ii[~ok], jj[~ok]
             hz.Z[k][bi, bj] = self.Z[k][bi, bj]
             hz.C[k][bi, bj] = self.C[k][bi, bj]

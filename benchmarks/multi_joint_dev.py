@@ -34,7 +34,7 @@ def _parse_variant(text: str):
     for item in filter(None, sets.split(",")):
         key, val = item.split("=", 1)
         mod, attr = key.rsplit(".", 1)
-        out.append((mod, attr, eval(val)))  # noqa: S307 - a benchmark's own argument
+        out.append((mod, attr, eval(val)))  # a benchmark's own argument (python values)
     return name, out
 
 

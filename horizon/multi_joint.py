@@ -320,11 +320,24 @@ CHECK_REACH = 8
 #: 0.861 against 0.375 / 0.860 without the check (half height 15: the same; reach 4:
 #: the same)
 CHECK_MOVES = True
-#: ... with the protected points nearby as witnesses
-CHECK_PROTECTED = True
-#: ... and with the horizon's own points the joint step did not move, at most this many
-#: traces away (0: not)
-CHECK_UNMOVED = 0
+#: The witnesses of that check: the protected points nearby (within
+#: :data:`CHECK_REACH`; the check of before), and / or (:data:`CHECK_UNMOVED` > 0) the
+#: horizon's own trusted points (confidence >= :data:`CHECK_UNMOVED_C`, not flagged
+#: suspect / disagree) that the joint step left where they were, within
+#: :data:`CHECK_UNMOVED` traces. A right pick that the vote moved by a throw on one
+#: neighbour's word (its isochron carried across a fault the two cross at different
+#: traces) is refused by its own right neighbours, which are rarely protected there.
+#: Measured (``benchmarks/multi_joint_dev.py``, the horizons of the development
+#: volumes replayed: faulted seeds 5-13, 40 horizons / plain seeds 5-9, 30 horizons;
+#: net points = gained - lost against the horizons alone): protected witnesses
+#: +1604 / +2624 (P1 mean 0.851 / 0.763); own trusted unmoved within 4, no protected
+#: +1825 / +2654 (0.852 / 0.764); within 1 +1744 / +2689; within 8 +1945 / +2599;
+#: all unmoved points (no confidence test) within 1 +2305 / +2080; both kinds of
+#: witness (protected within 8 and own within 1) +2012 / +2003; the two kinds as one
+#: set within 4 +1707 / +2620
+CHECK_PROTECTED = False
+CHECK_UNMOVED = 4
+CHECK_UNMOVED_C = 0.5
 
 
 def window_ncc(vol: np.ndarray, ia, ja, za, ib, jb, zb, half: int) -> np.ndarray:
@@ -450,9 +463,11 @@ class _Protected:
 
     def restore(self, hz: Horizons, vol: np.ndarray) -> tuple[list, list]:
         """Put the protected points back, and undo the other moves the data refuse
-        (:func:`_check_moves`, the protected points the witnesses; those points keep
-        their pick, flagged :data:`horizon._names.FLAG_SPLIT`: the neighbours and the
-        data disagree); per horizon the numbers of both."""
+        (:func:`_check_moves`; the witnesses: the protected points with
+        :data:`CHECK_PROTECTED`, the horizon's own trusted unmoved points with
+        :data:`CHECK_UNMOVED`; those points keep their pick, flagged
+        :data:`horizon._names.FLAG_SPLIT`: the neighbours and the data disagree); per
+        horizon the numbers of both."""
         m = self.mask
         with np.errstate(invalid="ignore"):
             moved = np.isfinite(self.Z) & np.isfinite(hz.Z) & (np.abs(hz.Z - self.Z) > 0.5)
@@ -472,6 +487,9 @@ class _Protected:
             if CHECK_UNMOVED:
                 # the horizon's own unmoved points next to a move are witnesses too
                 unmoved = np.isfinite(self.Z[k]) & ~moved[k]
+                if CHECK_UNMOVED_C is not None:
+                    unmoved &= (self.C[k] >= CHECK_UNMOVED_C) & (
+                        (self.F[k] & (FLAG_DISAGREE | FLAG_SUSPECT)) == 0)
                 ok &= _check_moves(vol, hz.Z[k], self.Z[k], unmoved, ii, jj,
                                    half=CHECK_HALF, reach=CHECK_UNMOVED)
             bi, bj = ii[~ok], jj[~ok]
@@ -692,6 +710,16 @@ def _fill_nearest(a: np.ndarray) -> np.ndarray:
     return a[ni_, nj_]
 
 
+#: A vote that moves a traced pick by more than :data:`VOTE_FAR` periods needs at least
+#: this many other horizons in its cluster (1: one is enough). Measured as
+#: :data:`CHECK_UNMOVED` (with the check of before): 2 gains on the faulted development
+#: volumes (+1604 -> +2106 net points) and loses as much on the plain ones (+2624 ->
+#: +2123: a certain neighbour rightly corrects a cycle skip there); 3 +2037 / +1640;
+#: 2 beyond 1.25 periods +1674 / +2102. Left at 1
+VOTE_MIN_SUPPORT = 1
+VOTE_FAR = 0.5
+
+
 class VoteSettings(NamedTuple):
     """The settings of :func:`stack_vote` (its keyword arguments besides ``allowed``).
 
@@ -847,6 +875,13 @@ def _vote_horizon(hz: Horizons, m: int, iso: dict, need, st: VoteSettings,
     wsum = np.sum(np.where(mem, W, 0.0), axis=0)
     with np.errstate(invalid="ignore", divide="ignore"):
         centre = np.nansum(np.where(mem, W * P, 0.0), axis=0) / wsum
+    if VOTE_MIN_SUPPORT > 1:
+        # a move of a traced pick by more than half a period (another cycle, or a
+        # throw) needs that many other horizons predicting it
+        support = np.sum(mem[1:] & (W[1:] > 0), axis=0)
+        with np.errstate(invalid="ignore"):
+            far = np.isfinite(Z[m]) & (np.abs(centre - Z[m]) > VOTE_FAR * hz.periods[m])
+        go &= (support >= VOTE_MIN_SUPPORT) | ~far
     ii, jj = np.nonzero(go & np.isfinite(centre))
     if not ii.size or hz.refs[m] is None:
         return 0

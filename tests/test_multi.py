@@ -130,6 +130,38 @@ def test_stack_vote_certain_horizons_outvote_an_unsure_one(vol3):
     assert not moved.any()
 
 
+@pytest.mark.parametrize("support", [1, 2])
+def test_stack_vote_one_neighbour_alone_moves_no_pick_by_a_period(vol3, monkeypatch,
+                                                                   support):
+    """Two horizons: the lower one a period off and unsure in a block, untraced in
+    another. With VOTE_MIN_SUPPORT 2 the one confident neighbour's prediction alone
+    does not move a traced pick by a period (it only fills the untraced block); with
+    1 it moves it back onto its event."""
+    import horizon.multi_joint as MJ
+
+    monkeypatch.setattr(MJ, "VOTE_MIN_SUPPORT", support)
+    v = vol3
+    H = v.horizons[:2].astype(float)
+    P = float(v.period_samples)
+    Z = H.copy()
+    C = np.full(Z.shape, 0.9)
+    F = np.zeros(Z.shape, np.uint16)
+    Z[1, 4:10, 4:10] += P
+    C[1, 4:10, 4:10] = 0.15
+    Z[1, 20:24, 18:22] = np.nan
+    C[1, 20:24, 18:22] = 0.0
+    refs = [reference_wavelet(v.data, H[k], np.ones(H[k].shape, bool), 8) for k in range(2)]
+    info = M.stack_vote(v.data, Z, C, F, [P] * 2, refs, allowed=np.ones(Z.shape[1:], bool))
+    assert np.abs(Z[1, 20:24, 18:22] - H[1, 20:24, 18:22]).max() < 1.0  # filled
+    assert info["vote_filled"][1] == 16
+    if support == 1:
+        assert np.abs(Z[1, 4:10, 4:10] - H[1, 4:10, 4:10]).max() < 1.0
+        assert info["voted"][1] >= 36
+    else:
+        np.testing.assert_array_equal(Z[1, 4:10, 4:10], H[1, 4:10, 4:10] + P)
+    np.testing.assert_array_equal(Z[0], H[0])
+
+
 def test_order_enforced_without_the_joint_step(vol3):
     v = vol3
     z0, z1 = v.horizons[0].copy(), v.horizons[1].copy()

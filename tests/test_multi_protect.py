@@ -176,3 +176,40 @@ def test_restore_puts_protected_points_back_and_flags_refused_moves(layered):
     assert hz.Z[1, 12, 12] == H[1, 12, 12]
     split = (hz.F & MJ.FLAG_SPLIT) != 0
     assert split[1, 12, 12] and split.sum() == 1
+
+
+def test_restore_checks_moves_against_the_horizons_own_unmoved_points(layered,
+                                                                      monkeypatch):
+    """With no protected point nearby, a move is checked against the horizon's own
+    points the joint step left where they were (CHECK_UNMOVED): right points moved a
+    period away are put back (flagged split), a wrong point moved back onto its event
+    stays; without that check both moves stand."""
+    v = layered
+    vol = np.asarray(v.data, np.float64)
+    H = v.horizons.astype(float)
+    P = float(v.period_samples)
+
+    def run(unmoved):
+        monkeypatch.setattr(MJ, "CHECK_UNMOVED", unmoved)
+        monkeypatch.setattr(MJ, "CHECK_PROTECTED", False)
+        Z = H.copy()
+        Z[1, 6, 6] -= P  # traced a period off
+        hz = MJ.Horizons(vol, Z, np.full(Z.shape, 0.5), np.zeros(Z.shape, np.uint16),
+                         [P, P], [None, None])
+        keep = MJ._Protected(hz, list(np.zeros(Z.shape, bool)))  # nothing protected
+        hz.Z[1, 6, 6] = H[1, 6, 6]  # moved back onto its event
+        hz.Z[1, 12, 10:13] += P  # three right points moved a period away
+        hz.Z[0, 15, 5] -= P  # and one of the upper horizon
+        restored, refused = keep.restore(hz, vol)
+        return hz, restored, refused
+
+    hz, restored, refused = run(0)
+    assert restored == [0, 0] and refused == [0, 0]
+    assert hz.Z[1, 12, 11] == H[1, 12, 11] + P
+    hz, restored, refused = run(1)
+    assert restored == [0, 0] and refused == [1, 3]
+    assert hz.Z[1, 6, 6] == H[1, 6, 6]
+    assert np.array_equal(hz.Z[1, 12, 10:13], H[1, 12, 10:13])
+    assert hz.Z[0, 15, 5] == H[0, 15, 5]
+    split = (hz.F & MJ.FLAG_SPLIT) != 0
+    assert split.sum() == 4 and split[1, 12, 10:13].all() and not split[1, 6, 6]

@@ -334,9 +334,13 @@ CHECK_MOVES = True
 #: +1825 / +2654 (0.852 / 0.764); within 1 +1744 / +2689; within 8 +1945 / +2599;
 #: all unmoved points (no confidence test) within 1 +2305 / +2080; both kinds of
 #: witness (protected within 8 and own within 1) +2012 / +2003; the two kinds as one
-#: set within 4 +1707 / +2620
-CHECK_PROTECTED = False
-CHECK_UNMOVED = 4
+#: set within 4 +1707 / +2620. Held out (generalise's vol / volf draws, seeds 0 and 1,
+#: gen2 + realtexture, 37 horizons) the dev choice (own trusted within 4, no protected)
+#: loses: -461 net against -269 with the protected witnesses (P1 mean 0.922 vs
+#: 0.923), as on gen2 / realtexture seeds 5-6 looked at (-271 vs -154): the dev gain
+#: (+251 of ~7,800 points moved) is not a method gain, so the check of before stays
+CHECK_PROTECTED = True
+CHECK_UNMOVED = 0
 CHECK_UNMOVED_C = 0.5
 
 

@@ -3,7 +3,7 @@ against the horizons traced alone, per variant. Not a test.
 
     python benchmarks/multi_mechanism.py trace --store DIR --dev --seed S --sources dev
     python benchmarks/multi_joint_dev.py --store DIR [--glob "dev_*.pkl"]
-        [--variant name:module.ATTR=value,... ...]
+        [--variant "name:module.ATTR=value;module.ATTR=value" ...]
 
 ``trace`` (of ``benchmarks/multi_mechanism.py``) stores the horizons traced alone with
 their truths; here the joint step (:func:`horizon.multi_joint.joint_step`, the settings
@@ -31,7 +31,7 @@ from benchmarks import multi_mechanism as MM
 def _parse_variant(text: str):
     name, _, sets = text.partition(":")
     out = []
-    for item in filter(None, sets.split(",")):
+    for item in filter(None, sets.split(";")):
         key, val = item.split("=", 1)
         mod, attr = key.rsplit(".", 1)
         out.append((mod, attr, eval(val)))  # a benchmark's own argument (python values)
@@ -87,7 +87,7 @@ def main(argv=None) -> int:
     ap.add_argument("--store", required=True, action="append")
     ap.add_argument("--glob", default="*.pkl")
     ap.add_argument("--variant", action="append", default=[],
-                    help="name:module.ATTR=value,... (python values)")
+                    help="name:module.ATTR=value;... (python values)")
     ap.add_argument("--per-file", action="store_true")
     args = ap.parse_args(argv)
     files = sorted(f for s in args.store for f in Path(s).glob(args.glob))

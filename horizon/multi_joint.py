@@ -526,7 +526,8 @@ def _offset_passes(hz: Horizons, surfaces, st: JointSettings, info: dict) -> Non
     H = len(surfaces)
     seeds_ij = [tuple(int(v) for v in s.seed_index[:2]) for s in surfaces]
     ost = OffsetSettings(agree_fraction=st.agree_fraction,
-                         min_separation=st.min_separation, **(st.offset_kw or {}))
+                         min_separation=st.min_separation,
+                         **{"isochron_cuts": OFFSET_ISOCHRON_CUTS, **(st.offset_kw or {})})
     for _ in range(st.offset_passes):  # moved patches join their neighbours
         oi = _joint_offsets(hz, seeds_ij, ost)
         for key, v in oi.items():
@@ -914,14 +915,36 @@ def _vote_horizon(hz: Horizons, m: int, iso: dict, need, st: VoteSettings,
 # ----------------------------------------------------------------------------------
 # joint patch offsets: every horizon takes the throw its neighbours take
 # ----------------------------------------------------------------------------------
+#: Distances (traces) of the trace pairs that measure an isochron step between patches
+#: (None: the global step's :data:`horizon.globalsurf.GAPS`), and the most pairs per
+#: patch pair the step's median is taken over
+OFFSET_GAPS = None
+OFFSET_MAX_PAIRS = 16
+#: Weight an isochron step's equation by the square root of all the pairs over the
+#: border (False: of the at most :data:`OFFSET_MAX_PAIRS` its median is taken over, so
+#: a border of hundreds of pairs between two large patches weighed as much as the
+#: border of a 6-trace patch, and small patches with wrong offsets held a large one
+#: at ~60 % of its offset). Measured (``benchmarks/multi_joint_dev.py``, development
+#: horizons replayed; net points gained - lost against the horizons alone): faulted
+#: seeds 5-13 +1604 -> +1791 (P1 mean 0.851 -> 0.852), plain seeds 5-9 +2624 -> +2617
+#: (0.763 both); held out (generalise's vol / volf, seeds 0 and 1, 37 horizons) -269 ->
+#: -270. Larger distances (16, 24 traces) lost on dev: +1463 / +2525 with 16
+OFFSET_BORDER_WEIGHT = True
+#: Default of :attr:`OffsetSettings.isochron_cuts` in the joint step. True lost on dev
+#: (+1791 -> +1395 faulted, +2617 -> +2463 plain; held out -270 -> -273)
+OFFSET_ISOCHRON_CUTS = False
+
+
 def _isochron_groups(La, Lb, th, small):
     """Isochron steps between the patches of two horizons (labels ``La``, ``Lb``, -1
     where not used; ``th`` their isochron): trace pairs 1, 2, 4 and 8 traces apart
     along an inline or xline (:func:`horizon.globalsurf.straddling_pairs`, so that a
     fault zone between two patches is bridged) whose two points lie in different patch
     pairs ``(La, Lb)``, grouped by those. Returns ``(a1, b1, a2, b2, d, n)``: per group
-    the patches at the first and the second end, the median isochron step ``d`` (0 where
-    below ``small``: continuous within the tolerance) and the number of pairs."""
+    the patches at the first and the second end, the median isochron step ``d`` over an
+    even subset of at most :data:`OFFSET_MAX_PAIRS` pairs (0 where below ``small``:
+    continuous within the tolerance) and the number of pairs (all of them, the length
+    of the border, with :data:`OFFSET_BORDER_WEIGHT`; else those of the subset)."""
     from .globalsurf import straddling_pairs
 
     ok = (La >= 0) & (Lb >= 0)
@@ -930,7 +953,9 @@ def _isochron_groups(La, Lb, th, small):
     uniq, inv = np.unique(comb[ok], return_inverse=True)
     lab = np.full(La.shape, -1, np.int64)
     lab[ok] = inv.ravel()
-    pa, pb, group, lo, hi = straddling_pairs(lab, ok)
+    kw = {} if OFFSET_GAPS is None else {"gaps": OFFSET_GAPS}
+    pa, pb, group, lo, hi, full, _clean = straddling_pairs(
+        lab, ok, max_pairs=OFFSET_MAX_PAIRS, details=True, **kw)
     e = np.zeros(0, np.int64)
     if group.size == 0:
         return e, e, e, e, np.zeros(0), e
@@ -943,6 +968,10 @@ def _isochron_groups(La, Lb, th, small):
     med = 0.5 * (ds[starts + (cnt - 1) // 2] + ds[starts + cnt // 2])
     med[np.abs(med) < small] = 0.0
     c1, c2 = uniq[lo], uniq[hi]
+    if OFFSET_BORDER_WEIGHT:
+        # the weight of a group is the length of the common border (all its pairs,
+        # not the even subset the median is taken over)
+        cnt = np.asarray(full, np.int64)
     return c1 // nb, c1 % nb, c2 // nb, c2 % nb, med, cnt
 
 

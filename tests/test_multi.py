@@ -388,6 +388,29 @@ def test_joint_offsets_give_a_horizon_the_throw_its_neighbours_take():
     np.testing.assert_array_equal(Z2, true)
 
 
+@pytest.mark.parametrize("border", [True, False])
+def test_isochron_step_weighed_by_the_whole_border(monkeypatch, border):
+    """Two patches of the upper horizon (rows 0-19 / 20-39), one of the lower; the
+    isochron steps by 5 samples between them. The step is the median over an even
+    subset of at most OFFSET_MAX_PAIRS pairs; its weight counts every pair straddling
+    the border (gaps 1, 2, 4, 8 along the ilines: 15 pairs per column) with
+    OFFSET_BORDER_WEIGHT, else only the subset's."""
+    import horizon.multi_joint as MJ
+
+    monkeypatch.setattr(MJ, "OFFSET_BORDER_WEIGHT", border)
+    ni, nx = 40, 36
+    La = np.zeros((ni, nx), np.int64)
+    La[20:] = 1
+    Lb = np.zeros((ni, nx), np.int64)
+    th = np.full((ni, nx), 30.0)
+    th[20:] += 5.0
+    th += np.random.default_rng(0).normal(0, 0.1, th.shape)
+    q1, p1, q2, p2, d, cnt = MJ._isochron_groups(La, Lb, th, small=1.0)
+    assert len(d) == 1 and (q1[0], q2[0], p1[0], p2[0]) == (0, 1, 0, 0)
+    assert d[0] == pytest.approx(5.0, abs=0.3)
+    assert cnt[0] == (nx * (1 + 2 + 4 + 8) if border else MJ.OFFSET_MAX_PAIRS)
+
+
 def test_shared_preparation_gives_the_same_surfaces_as_single_runs(vol3):
     """trace_surfaces prepares the volume once (input, statistics, scale, one thread
     pool): each horizon as traced is bit for bit the one trace_surface gives alone."""

@@ -716,11 +716,17 @@ def _fill_nearest(a: np.ndarray) -> np.ndarray:
 
 
 #: A vote that moves a traced pick by more than :data:`VOTE_FAR` periods needs at least
-#: this many other horizons in its cluster (1: one is enough). Measured as
-#: :data:`CHECK_UNMOVED` (with the check of before): 2 gains on the faulted development
-#: volumes (+1604 -> +2106 net points) and loses as much on the plain ones (+2624 ->
-#: +2123: a certain neighbour rightly corrects a cycle skip there); 3 +2037 / +1640;
-#: 2 beyond 1.25 periods +1674 / +2102. Left at 1
+#: this many other horizons in its cluster (1: one is enough). Where one neighbour
+#: crossed a fault at another trace than this horizon (a dipping plane), its isochron
+#: carried across moves right picks by the throw; where the layers are parallel it
+#: rightly corrects a cycle skip. Measured (``benchmarks/multi_joint_dev.py``, with
+#: :data:`OFFSET_BORDER_WEIGHT`; net points gained - lost against the horizons alone,
+#: P1 mean): development faulted seeds 5-13 +1791 -> +2353 (0.852 -> 0.856), drawn
+#: faults (VRND) seeds 5-10 +1787 -> +2198 (0.719 -> 0.723), plain seeds 5-9 +2617 ->
+#: +2078 (0.763 -> 0.759); held out -270 -> -251 (0.923 both). Only within 4 / 8 / 16
+#: traces of another horizon's step: dev totals +6429 / +6522 / +6480 against +6629
+#: everywhere and +6195 off. A trade between the faulted and the plain development
+#: volumes with no held-out effect: left at 1
 VOTE_MIN_SUPPORT = 1
 VOTE_FAR = 0.5
 

@@ -41,9 +41,8 @@ seed's trace does not shift the whole horizon.
    steps its own data allow (:func:`horizon.multi_joint.data_connected`: the seed's
    patch under the tall-window cuts of the global step) are put back where the stages
    above moved them, and every other move is kept only where the tall window of the
-   moved trace at its new place matches the horizon's own trusted points nearby that
-   no stage moved at least as well as at its old place (``info["protected_restored"]``,
-   ``info["moves_refused"]``; a refused
+   moved trace at its new place matches those points nearby at least as well as at
+   its old place (``info["protected_restored"]``, ``info["moves_refused"]``; a refused
    point keeps its pick, flagged :data:`horizon._names.FLAG_SPLIT`: the neighbours
    and the data disagree there).
 5. Finally the order is enforced: wherever two horizons still come closer than

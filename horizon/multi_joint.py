@@ -1068,6 +1068,8 @@ def joint_offsets(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, 
     patches is off. With an unknown offset ``c`` per patch (the seed's patch of every
     horizon fixed at 0), every such step gives an equation ``(c[k+1, p2] - c[k, q2]) -
     (c[k+1, p1] - c[k, q1]) = -d`` (``d`` the median isochron step over the boundary);
+    each weighed by the square root of the number of trace pairs over the boundary (its
+    length, :data:`OFFSET_BORDER_WEIGHT`), and
     a weak prior ``prior * sqrt(size) * (0.1 + mean confidence)`` holds each patch
     where it is, so that of two horizons that disagree at a boundary the less certain
     one moves. Solved in the L1 sense (iteratively reweighted least squares, the

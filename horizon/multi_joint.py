@@ -922,10 +922,9 @@ def _vote_horizon(hz: Horizons, m: int, iso: dict, need, st: VoteSettings,
 # ----------------------------------------------------------------------------------
 # joint patch offsets: every horizon takes the throw its neighbours take
 # ----------------------------------------------------------------------------------
-#: Distances (traces) of the trace pairs that measure an isochron step between patches
-#: (None: the global step's :data:`horizon.globalsurf.GAPS`), and the most pairs per
-#: patch pair the step's median is taken over
-OFFSET_GAPS = None
+#: The most trace pairs per patch pair that an isochron step's median is taken over
+#: (those of :func:`horizon.globalsurf.straddling_pairs`, distances
+#: :data:`horizon.globalsurf.GAPS`)
 OFFSET_MAX_PAIRS = 16
 #: Weight an isochron step's equation by the square root of all the pairs over the
 #: border (False: of the at most :data:`OFFSET_MAX_PAIRS` its median is taken over, so
@@ -935,7 +934,7 @@ OFFSET_MAX_PAIRS = 16
 #: horizons replayed; net points gained - lost against the horizons alone): faulted
 #: seeds 5-13 +1604 -> +1791 (P1 mean 0.851 -> 0.852), plain seeds 5-9 +2624 -> +2617
 #: (0.763 both); held out (generalise's vol / volf, seeds 0 and 1, 37 horizons) -269 ->
-#: -270. Larger distances (16, 24 traces) lost on dev: +1463 / +2525 with 16
+#: -270. Pairs also 16 (and 24) traces apart lost on dev: +1463 / +2525 with 16
 OFFSET_BORDER_WEIGHT = True
 #: Default of :attr:`OffsetSettings.isochron_cuts` in the joint step. True lost on dev
 #: (+1791 -> +1395 faulted, +2617 -> +2463 plain; held out -270 -> -273)
@@ -960,9 +959,8 @@ def _isochron_groups(La, Lb, th, small):
     uniq, inv = np.unique(comb[ok], return_inverse=True)
     lab = np.full(La.shape, -1, np.int64)
     lab[ok] = inv.ravel()
-    kw = {} if OFFSET_GAPS is None else {"gaps": OFFSET_GAPS}
     pa, pb, group, lo, hi, full, _clean = straddling_pairs(
-        lab, ok, max_pairs=OFFSET_MAX_PAIRS, details=True, **kw)
+        lab, ok, max_pairs=OFFSET_MAX_PAIRS, details=True)
     e = np.zeros(0, np.int64)
     if group.size == 0:
         return e, e, e, e, np.zeros(0), e

@@ -320,6 +320,29 @@ CHECK_REACH = 8
 #: 0.861 against 0.375 / 0.860 without the check (half height 15: the same; reach 4:
 #: the same)
 CHECK_MOVES = True
+#: The witnesses of that check: the protected points nearby (within
+#: :data:`CHECK_REACH`; the check of before), and / or (:data:`CHECK_UNMOVED` > 0) the
+#: horizon's own trusted points (confidence >= :data:`CHECK_UNMOVED_C`, not flagged
+#: suspect / disagree) that the joint step left where they were, within
+#: :data:`CHECK_UNMOVED` traces. A right pick that the vote moved by a throw on one
+#: neighbour's word (its isochron carried across a fault the two cross at different
+#: traces) is refused by its own right neighbours, which are rarely protected there.
+#: Measured (``benchmarks/multi_joint_dev.py``, the horizons of the development
+#: volumes replayed: faulted seeds 5-13, 40 horizons / plain seeds 5-9, 30 horizons;
+#: net points = gained - lost against the horizons alone): protected witnesses
+#: +1604 / +2624 (P1 mean 0.851 / 0.763); own trusted unmoved within 4, no protected
+#: +1825 / +2654 (0.852 / 0.764); within 1 +1744 / +2689; within 8 +1945 / +2599;
+#: all unmoved points (no confidence test) within 1 +2305 / +2080; both kinds of
+#: witness (protected within 8 and own within 1) +2012 / +2003; the two kinds as one
+#: set within 4 +1707 / +2620. Held out (generalise's vol / volf draws, seeds 0 and 1,
+#: gen2 + realtexture, 37 horizons) the dev choice (own trusted within 4, no protected)
+#: loses: -461 net against -269 with the protected witnesses (P1 mean 0.922 vs
+#: 0.923), as on gen2 / realtexture seeds 5-6 looked at (-271 vs -154): the dev gain
+#: (+251 of ~7,800 points moved) is not a method gain, so the check of before stays
+#: (drawn faults, VRND seeds 5-10, with :data:`OFFSET_BORDER_WEIGHT`: +1787 -> +1920)
+CHECK_PROTECTED = True
+CHECK_UNMOVED = 0
+CHECK_UNMOVED_C = 0.5
 
 
 def window_ncc(vol: np.ndarray, ia, ja, za, ib, jb, zb, half: int) -> np.ndarray:
@@ -384,6 +407,14 @@ def _check_moves(vol, z_new, z_old, anchor, ii, jj, half=CHECK_HALF, reach=CHECK
     -------
     ndarray of bool, shape (n,)
     """
+    s_new, s_old, cnt = _witness_scores(vol, z_new, z_old, anchor, ii, jj, half, reach)
+    return (cnt == 0) | (s_new >= s_old)
+
+
+def _witness_scores(vol, z_new, z_old, anchor, ii, jj, half, reach):
+    """The sums over the witnesses of :func:`_check_moves` of the tall-window
+    correlations at the new and at the old position, and the numbers of witnesses:
+    ``(s_new, s_old, cnt)``, each of shape (n,)."""
     ni, nx = z_new.shape
     n = ii.size
     s_new = np.zeros(n)
@@ -411,7 +442,7 @@ def _check_moves(vol, z_new, z_old, anchor, ii, jj, half=CHECK_HALF, reach=CHECK
         s_new[f[both]] += cn[both]
         s_old[f[both]] += co[both]
         cnt[f[both]] += 1
-    return (cnt == 0) | (s_new >= s_old)
+    return s_new, s_old, cnt
 
 
 def _protected(vol, s: Surface, allowed, st: JointSettings) -> np.ndarray:
@@ -437,9 +468,11 @@ class _Protected:
 
     def restore(self, hz: Horizons, vol: np.ndarray) -> tuple[list, list]:
         """Put the protected points back, and undo the other moves the data refuse
-        (:func:`_check_moves`, the protected points the witnesses; those points keep
-        their pick, flagged :data:`horizon._names.FLAG_SPLIT`: the neighbours and the
-        data disagree); per horizon the numbers of both."""
+        (:func:`_check_moves`; the witnesses: the protected points with
+        :data:`CHECK_PROTECTED`, the horizon's own trusted unmoved points with
+        :data:`CHECK_UNMOVED`; those points keep their pick, flagged
+        :data:`horizon._names.FLAG_SPLIT`: the neighbours and the data disagree); per
+        horizon the numbers of both."""
         m = self.mask
         with np.errstate(invalid="ignore"):
             moved = np.isfinite(self.Z) & np.isfinite(hz.Z) & (np.abs(hz.Z - self.Z) > 0.5)
@@ -453,7 +486,17 @@ class _Protected:
             if not ii.size or not CHECK_MOVES:
                 refused.append(0)
                 continue
-            ok = _check_moves(vol, hz.Z[k], self.Z[k], m[k], ii, jj, half=CHECK_HALF)
+            ok = np.ones(ii.size, bool)
+            if CHECK_PROTECTED:
+                ok = _check_moves(vol, hz.Z[k], self.Z[k], m[k], ii, jj, half=CHECK_HALF)
+            if CHECK_UNMOVED:
+                # the horizon's own unmoved points next to a move are witnesses too
+                unmoved = np.isfinite(self.Z[k]) & ~moved[k]
+                if CHECK_UNMOVED_C is not None:
+                    unmoved &= (self.C[k] >= CHECK_UNMOVED_C) & (
+                        (self.F[k] & (FLAG_DISAGREE | FLAG_SUSPECT)) == 0)
+                ok &= _check_moves(vol, hz.Z[k], self.Z[k], unmoved, ii, jj,
+                                   half=CHECK_HALF, reach=CHECK_UNMOVED)
             bi, bj = ii[~ok], jj[~ok]
             hz.Z[k][bi, bj] = self.Z[k][bi, bj]
             hz.C[k][bi, bj] = self.C[k][bi, bj]
@@ -484,7 +527,8 @@ def _offset_passes(hz: Horizons, surfaces, st: JointSettings, info: dict) -> Non
     H = len(surfaces)
     seeds_ij = [tuple(int(v) for v in s.seed_index[:2]) for s in surfaces]
     ost = OffsetSettings(agree_fraction=st.agree_fraction,
-                         min_separation=st.min_separation, **(st.offset_kw or {}))
+                         min_separation=st.min_separation,
+                         **{"isochron_cuts": OFFSET_ISOCHRON_CUTS, **(st.offset_kw or {})})
     for _ in range(st.offset_passes):  # moved patches join their neighbours
         oi = _joint_offsets(hz, seeds_ij, ost)
         for key, v in oi.items():
@@ -672,6 +716,22 @@ def _fill_nearest(a: np.ndarray) -> np.ndarray:
     return a[ni_, nj_]
 
 
+#: A vote that moves a traced pick by more than :data:`VOTE_FAR` periods needs at least
+#: this many other horizons in its cluster (1: one is enough). Where one neighbour
+#: crossed a fault at another trace than this horizon (a dipping plane), its isochron
+#: carried across moves right picks by the throw; where the layers are parallel it
+#: rightly corrects a cycle skip. Measured (``benchmarks/multi_joint_dev.py``, with
+#: :data:`OFFSET_BORDER_WEIGHT`; net points gained - lost against the horizons alone,
+#: P1 mean): development faulted seeds 5-13 +1791 -> +2353 (0.852 -> 0.856), drawn
+#: faults (VRND) seeds 5-10 +1787 -> +2198 (0.719 -> 0.723), plain seeds 5-9 +2617 ->
+#: +2078 (0.763 -> 0.759); held out -270 -> -251 (0.923 both). Only within 4 / 8 / 16
+#: traces of another horizon's step: dev totals +6429 / +6522 / +6480 against +6629
+#: everywhere and +6195 off. A trade between the faulted and the plain development
+#: volumes with no held-out effect: left at 1
+VOTE_MIN_SUPPORT = 1
+VOTE_FAR = 0.5
+
+
 class VoteSettings(NamedTuple):
     """The settings of :func:`stack_vote` (its keyword arguments besides ``allowed``).
 
@@ -827,6 +887,13 @@ def _vote_horizon(hz: Horizons, m: int, iso: dict, need, st: VoteSettings,
     wsum = np.sum(np.where(mem, W, 0.0), axis=0)
     with np.errstate(invalid="ignore", divide="ignore"):
         centre = np.nansum(np.where(mem, W * P, 0.0), axis=0) / wsum
+    if VOTE_MIN_SUPPORT > 1:
+        # a move of a traced pick by more than half a period (another cycle, or a
+        # throw) needs that many other horizons predicting it
+        support = np.sum(mem[1:] & (W[1:] > 0), axis=0)
+        with np.errstate(invalid="ignore"):
+            far = np.isfinite(Z[m]) & (np.abs(centre - Z[m]) > VOTE_FAR * hz.periods[m])
+        go &= (support >= VOTE_MIN_SUPPORT) | ~far
     ii, jj = np.nonzero(go & np.isfinite(centre))
     if not ii.size or hz.refs[m] is None:
         return 0
@@ -855,14 +922,35 @@ def _vote_horizon(hz: Horizons, m: int, iso: dict, need, st: VoteSettings,
 # ----------------------------------------------------------------------------------
 # joint patch offsets: every horizon takes the throw its neighbours take
 # ----------------------------------------------------------------------------------
+#: The most trace pairs per patch pair that an isochron step's median is taken over
+#: (those of :func:`horizon.globalsurf.straddling_pairs`, distances
+#: :data:`horizon.globalsurf.GAPS`)
+OFFSET_MAX_PAIRS = 16
+#: Weight an isochron step's equation by the square root of all the pairs over the
+#: border (False: of the at most :data:`OFFSET_MAX_PAIRS` its median is taken over, so
+#: a border of hundreds of pairs between two large patches weighed as much as the
+#: border of a 6-trace patch, and small patches with wrong offsets held a large one
+#: at ~60 % of its offset). Measured (``benchmarks/multi_joint_dev.py``, development
+#: horizons replayed; net points gained - lost against the horizons alone): faulted
+#: seeds 5-13 +1604 -> +1791 (P1 mean 0.851 -> 0.852), plain seeds 5-9 +2624 -> +2617
+#: (0.763 both); held out (generalise's vol / volf, seeds 0 and 1, 37 horizons) -269 ->
+#: -270. Pairs also 16 (and 24) traces apart lost on dev: +1463 / +2525 with 16
+OFFSET_BORDER_WEIGHT = True
+#: Default of :attr:`OffsetSettings.isochron_cuts` in the joint step. True lost on dev
+#: (+1791 -> +1395 faulted, +2617 -> +2463 plain; held out -270 -> -273)
+OFFSET_ISOCHRON_CUTS = False
+
+
 def _isochron_groups(La, Lb, th, small):
     """Isochron steps between the patches of two horizons (labels ``La``, ``Lb``, -1
     where not used; ``th`` their isochron): trace pairs 1, 2, 4 and 8 traces apart
     along an inline or xline (:func:`horizon.globalsurf.straddling_pairs`, so that a
     fault zone between two patches is bridged) whose two points lie in different patch
     pairs ``(La, Lb)``, grouped by those. Returns ``(a1, b1, a2, b2, d, n)``: per group
-    the patches at the first and the second end, the median isochron step ``d`` (0 where
-    below ``small``: continuous within the tolerance) and the number of pairs."""
+    the patches at the first and the second end, the median isochron step ``d`` over an
+    even subset of at most :data:`OFFSET_MAX_PAIRS` pairs (0 where below ``small``:
+    continuous within the tolerance) and the number of pairs (all of them, the length
+    of the border, with :data:`OFFSET_BORDER_WEIGHT`; else those of the subset)."""
     from .globalsurf import straddling_pairs
 
     ok = (La >= 0) & (Lb >= 0)
@@ -871,7 +959,8 @@ def _isochron_groups(La, Lb, th, small):
     uniq, inv = np.unique(comb[ok], return_inverse=True)
     lab = np.full(La.shape, -1, np.int64)
     lab[ok] = inv.ravel()
-    pa, pb, group, lo, hi = straddling_pairs(lab, ok)
+    pa, pb, group, lo, hi, full, _clean = straddling_pairs(
+        lab, ok, max_pairs=OFFSET_MAX_PAIRS, details=True)
     e = np.zeros(0, np.int64)
     if group.size == 0:
         return e, e, e, e, np.zeros(0), e
@@ -884,6 +973,10 @@ def _isochron_groups(La, Lb, th, small):
     med = 0.5 * (ds[starts + (cnt - 1) // 2] + ds[starts + cnt // 2])
     med[np.abs(med) < small] = 0.0
     c1, c2 = uniq[lo], uniq[hi]
+    if OFFSET_BORDER_WEIGHT:
+        # the weight of a group is the length of the common border (all its pairs,
+        # not the even subset the median is taken over)
+        cnt = np.asarray(full, np.int64)
     return c1 // nb, c1 % nb, c2 // nb, c2 % nb, med, cnt
 
 
@@ -973,6 +1066,8 @@ def joint_offsets(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, 
     patches is off. With an unknown offset ``c`` per patch (the seed's patch of every
     horizon fixed at 0), every such step gives an equation ``(c[k+1, p2] - c[k, q2]) -
     (c[k+1, p1] - c[k, q1]) = -d`` (``d`` the median isochron step over the boundary);
+    each weighed by the square root of the number of trace pairs over the boundary (its
+    length, :data:`OFFSET_BORDER_WEIGHT`), and
     a weak prior ``prior * sqrt(size) * (0.1 + mean confidence)`` holds each patch
     where it is, so that of two horizons that disagree at a boundary the less certain
     one moves. Solved in the L1 sense (iteratively reweighted least squares, the

@@ -130,6 +130,38 @@ def test_stack_vote_certain_horizons_outvote_an_unsure_one(vol3):
     assert not moved.any()
 
 
+@pytest.mark.parametrize("support", [1, 2])
+def test_stack_vote_one_neighbour_alone_moves_no_pick_by_a_period(vol3, monkeypatch,
+                                                                   support):
+    """Two horizons: the lower one a period off and unsure in a block, untraced in
+    another. With VOTE_MIN_SUPPORT 2 the one confident neighbour's prediction alone
+    does not move a traced pick by a period (it only fills the untraced block); with
+    1 it moves it back onto its event."""
+    import horizon.multi_joint as MJ
+
+    monkeypatch.setattr(MJ, "VOTE_MIN_SUPPORT", support)
+    v = vol3
+    H = v.horizons[:2].astype(float)
+    P = float(v.period_samples)
+    Z = H.copy()
+    C = np.full(Z.shape, 0.9)
+    F = np.zeros(Z.shape, np.uint16)
+    Z[1, 4:10, 4:10] += P
+    C[1, 4:10, 4:10] = 0.15
+    Z[1, 20:24, 18:22] = np.nan
+    C[1, 20:24, 18:22] = 0.0
+    refs = [reference_wavelet(v.data, H[k], np.ones(H[k].shape, bool), 8) for k in range(2)]
+    info = M.stack_vote(v.data, Z, C, F, [P] * 2, refs, allowed=np.ones(Z.shape[1:], bool))
+    assert np.abs(Z[1, 20:24, 18:22] - H[1, 20:24, 18:22]).max() < 1.0  # filled
+    assert info["vote_filled"][1] == 16
+    if support == 1:
+        assert np.abs(Z[1, 4:10, 4:10] - H[1, 4:10, 4:10]).max() < 1.0
+        assert info["voted"][1] >= 36
+    else:
+        np.testing.assert_array_equal(Z[1, 4:10, 4:10], H[1, 4:10, 4:10] + P)
+    np.testing.assert_array_equal(Z[0], H[0])
+
+
 def test_order_enforced_without_the_joint_step(vol3):
     v = vol3
     z0, z1 = v.horizons[0].copy(), v.horizons[1].copy()
@@ -354,6 +386,29 @@ def test_joint_offsets_give_a_horizon_the_throw_its_neighbours_take():
                          min_separation=1.0)
     assert sum(info["offset_moved"]) == 0
     np.testing.assert_array_equal(Z2, true)
+
+
+@pytest.mark.parametrize("border", [True, False])
+def test_isochron_step_weighed_by_the_whole_border(monkeypatch, border):
+    """Two patches of the upper horizon (rows 0-19 / 20-39), one of the lower; the
+    isochron steps by 5 samples between them. The step is the median over an even
+    subset of at most OFFSET_MAX_PAIRS pairs; its weight counts every pair straddling
+    the border (gaps 1, 2, 4, 8 along the ilines: 15 pairs per column) with
+    OFFSET_BORDER_WEIGHT, else only the subset's."""
+    import horizon.multi_joint as MJ
+
+    monkeypatch.setattr(MJ, "OFFSET_BORDER_WEIGHT", border)
+    ni, nx = 40, 36
+    La = np.zeros((ni, nx), np.int64)
+    La[20:] = 1
+    Lb = np.zeros((ni, nx), np.int64)
+    th = np.full((ni, nx), 30.0)
+    th[20:] += 5.0
+    th += np.random.default_rng(0).normal(0, 0.1, th.shape)
+    q1, p1, q2, p2, d, cnt = MJ._isochron_groups(La, Lb, th, small=1.0)
+    assert len(d) == 1 and (q1[0], q2[0], p1[0], p2[0]) == (0, 1, 0, 0)
+    assert d[0] == pytest.approx(5.0, abs=0.3)
+    assert cnt[0] == (nx * (1 + 2 + 4 + 8) if border else MJ.OFFSET_MAX_PAIRS)
 
 
 def test_shared_preparation_gives_the_same_surfaces_as_single_runs(vol3):

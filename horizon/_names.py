@@ -37,6 +37,27 @@ STOP_MEANINGS = {
     "not traced": "this direction was not traced (the seed is at the data's end)",
 }
 
+# what each stop reason of a free (any-direction) raster curve means: in `horizon trace
+# --help`, the README and its attrs["stop_meanings"] (horizon.freecurve.STOP_MEANINGS)
+FREE_STOP_MEANINGS = {
+    "threshold": "the similarity between neighbouring windows failed (stop_threshold, "
+                 "patience segments in a row)",
+    "edge": "reached the edge of the raster",
+    "nodata": "reached nodata, NaN or masked pixels",
+    "faded": "the feature ended: the ridge response along the best path ahead fell "
+             "below FADE_SHARE of the seed's (patience look-aheads in a row); with the "
+             "learnt model (channel='model'): no path ahead kept the feature's membership "
+             "profile (BAND_ACCEPT) over the coasting distance",
+    "loop": "closed a loop (came back to its own track)",
+    "junction": "the line ends at a crossing line (a T-junction, a roundabout): straight "
+                "ahead is no longer the feature while it goes on to both sides "
+                "(tracer.TEND_STOP); the curve stops on the crossing's centre",
+    "max_length": "traced params.max_length pixels",
+    "diverged": "the optimisation could not continue (no admissible step)",
+    "not traced": "this end was not traced (params.direction, or the other end closed a "
+                  "loop)",
+}
+
 # point flags: one bit field for curves, tracks and surfaces, one meaning per bit
 FLAG_JUMP = 1  # a discontinuity (fault throw, re-acquisition) was inserted before this point
 FLAG_SUSPECT = 2  # sudden similarity drop: suspected cycle skip or fault

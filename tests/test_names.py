@@ -55,3 +55,31 @@ def test_provenance_is_built_once():
     from horizon.io import provenance as io_provenance
 
     assert io_provenance is provenance
+
+
+def test_readme_and_trace_help_name_every_stop_reason_flag_and_untraced_code(capsys):
+    """The README's "What the numbers mean" and `horizon trace --help` list every stop
+    reason the tracers can give (sections and free raster curves), every flag bit and
+    every untraced_reason code: a new one in _names must be documented."""
+    import re
+    from pathlib import Path
+
+    from horizon import cli
+    from horizon.kernels.codes import STOP_NAMES
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    text = readme[readme.index("### What the numbers mean"):]
+    # the section tracer's codes all have a meaning
+    assert set(STOP_NAMES) - {"running"} <= set(_names.STOP_MEANINGS)
+    for reason in [*_names.STOP_MEANINGS, *_names.FREE_STOP_MEANINGS]:
+        assert f"`{reason}`" in text, reason
+    assert cli.main(["trace", "--help"]) == 0
+    helptext = " ".join(capsys.readouterr().out.split())
+    for meaning in [*_names.STOP_MEANINGS.values(), *_names.FREE_STOP_MEANINGS.values()]:
+        assert " ".join(meaning.split()) in helptext, meaning
+    flags = text[text.index("**flags**"):text.index("`horizon calibration`")]
+    for bit in _names.FLAG_MASKS:
+        assert re.search(rf"\b{bit}\s+[a-z]", flags), bit
+    reasons = text[text.index("**untraced_reason**"):]
+    for code, word in zip(_names.REASON_VALUES, _names.REASON_MEANINGS.split(), strict=True):
+        assert re.search(rf"\b{code}\s+{word.split('_')[0]}", reasons), code

@@ -247,24 +247,38 @@ def test_bridge_gaps_carries_the_curve_across_a_gap_and_flags_it():
 
 
 def test_readme_example_runs(tmp_path):
+    """Every fenced ``python`` block of the README, in order, in one script (as a reader
+    runs them in one session), in a fresh copy of ``pipelines/`` whose example data the
+    README's own ``python pipelines/make_example_data.py`` writes."""
     import re
+    import shutil
     import subprocess
     import sys
     from pathlib import Path
 
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    code = re.search(r"```python\n(.*?)```", text, re.DOTALL).group(1)
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "README.md").read_text()
+    blocks = re.findall(r"^```python\n(.*?)^```", text, re.DOTALL | re.MULTILINE)
+    assert len(blocks) >= 3, "the README's python examples were not found"
+    shutil.copytree(root / "pipelines", tmp_path / "pipelines",
+                    ignore=shutil.ignore_patterns("data", "out", "seeds.csv", "__pycache__"))
+    env = {**__import__("os").environ, "PYTHONPATH": str(root), "NUMBA_NUM_THREADS": "1"}
+    subprocess.run([sys.executable, "pipelines/make_example_data.py"], cwd=tmp_path,
+                   env=env, capture_output=True, check=True, timeout=600)
     check = (
         "\nassert len(curve) > 100\n"
         "assert surf.to_dataset().sizes['iline'] == 60\n"
         "assert len(track) == ps.stack.shape[0]\n"
+        "assert len(river.x) > 20 and set(river.stop_reason) == {'forward', 'backward'}\n"
+        "assert res.to_dataset().sizes['horizon'] == 3\n"
     )
     script = tmp_path / "readme_example.py"
-    script.write_text(code + check)
-    run = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True,
-                         text=True, timeout=600, check=False)
-    assert run.returncode == 0, run.stderr
-    assert (tmp_path / "horizon.nc").exists()
+    script.write_text("\n".join(blocks) + check)
+    run = subprocess.run([sys.executable, str(script)], cwd=tmp_path, env=env,
+                         capture_output=True, text=True, timeout=1200, check=False)
+    assert run.returncode == 0, run.stderr[-2000:]
+    for name in ("horizon.nc", "river.gpkg", "river.geojson", "top_h1.gri", "map.png"):
+        assert (tmp_path / name).exists() or list(tmp_path.glob(name.split(".")[0] + "*")), name
 
 
 def _dashed_line(seed=0, gap=(100, 124), n_rows=200, n_cols=120, noise=0.05):

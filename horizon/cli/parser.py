@@ -34,9 +34,13 @@ exit codes: 0 success, 1 data or file error, 2 usage error (arguments, parameter
 
 
 def _stop_help() -> str:
-    from .._names import STOP_MEANINGS
+    from .._names import FREE_STOP_MEANINGS, STOP_MEANINGS
 
-    return "; ".join(f"{k}: {v}" for k, v in STOP_MEANINGS.items()) + "."
+    # rasters in --mode free end for other reasons (horizon.freecurve.STOP_MEANINGS)
+    return ("sections and --mode along-axis: "
+            + "; ".join(f"{k}: {v}" for k, v in STOP_MEANINGS.items())
+            + ". Rasters (--mode free, the default): "
+            + "; ".join(f"{k}: {v}" for k, v in FREE_STOP_MEANINGS.items()) + ".")
 
 
 class _Parser(argparse.ArgumentParser):

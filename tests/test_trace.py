@@ -277,8 +277,8 @@ def test_readme_example_runs(tmp_path):
     run = subprocess.run([sys.executable, str(script)], cwd=tmp_path, env=env,
                          capture_output=True, text=True, timeout=1200, check=False)
     assert run.returncode == 0, run.stderr[-2000:]
-    for name in ("horizon.nc", "river.gpkg", "river.geojson", "top_h1.gri", "map.png"):
-        assert (tmp_path / name).exists() or list(tmp_path.glob(name.split(".")[0] + "*")), name
+    for name in ("horizon.nc", "river.gpkg", "river.geojson", "top.gri", "map.png"):
+        assert (tmp_path / name).stat().st_size > 0, name
 
 
 def _dashed_line(seed=0, gap=(100, 124), n_rows=200, n_cols=120, noise=0.05):

@@ -32,7 +32,7 @@ STOP_MEANINGS = {
     "threshold": "the similarity to the previous window fell below 1 - stop_threshold",
     "invalid": "the next window would hold NaN, masked or no-data samples (a dead trace, "
                "a gap, the edge of a survey's live area)",
-    "max_length": "the step limit max_steps was reached",
+    "max_length": "traced params.max_length samples from the seed (the length limit)",
     "diverged": "the optimiser produced a non-finite or runaway segment",
     "not traced": "this direction was not traced (the seed is at the data's end)",
 }

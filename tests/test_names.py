@@ -74,9 +74,10 @@ def test_readme_and_trace_help_name_every_stop_reason_flag_and_untraced_code(cap
     for reason in [*_names.STOP_MEANINGS, *_names.FREE_STOP_MEANINGS]:
         assert f"`{reason}`" in text, reason
     assert cli.main(["trace", "--help"]) == 0
-    helptext = " ".join(capsys.readouterr().out.split())
+    # argparse wraps the help at the terminal's width, hyphens too: compare without spaces
+    helptext = "".join(capsys.readouterr().out.split())
     for meaning in [*_names.STOP_MEANINGS.values(), *_names.FREE_STOP_MEANINGS.values()]:
-        assert " ".join(meaning.split()) in helptext, meaning
+        assert "".join(meaning.split()) in helptext, meaning
     flags = text[text.index("**flags**"):text.index("`horizon calibration`")]
     for bit in _names.FLAG_MASKS:
         assert re.search(rf"\b{bit}\s+[a-z]", flags), bit

@@ -499,9 +499,9 @@ def test_ctrl_c_on_pipeline_with_workers_is_one_line(data, tmp_path):
 
 @pytest.mark.slow
 def test_readme_commands_work_on_a_fresh_copy(tmp_path):
-    """Every `horizon ...` / `python pipelines/...` line of the README's quick-start
-    command block (the one after "The command line"), in order. (Later blocks show
-    commands on a survey of your own, ``survey.sgy``.)"""
+    """Every `horizon ...` / `python pipelines/...` command of the README's command
+    blocks from "The command line" to "## Layout" (the quick start, the interpreter's
+    grids and pictures, big surveys), in order, on the example data they make."""
     import shutil
 
     shutil.copytree(ROOT / "pipelines", tmp_path / "pipelines",
@@ -509,16 +509,17 @@ def test_readme_commands_work_on_a_fresh_copy(tmp_path):
     shutil.copy(ROOT / "README.md", tmp_path / "README.md")
     cmds, inblock = [], False
     text = (ROOT / "README.md").read_text()
-    text = text[text.index("The command line"):]
-    text = text[:text.index("```", text.index("```bash") + 3) + 3]
+    text = text[text.index("The command line"):text.index("## Layout")]
     for line in text.splitlines():
         if line.startswith("```"):
             inblock = line.strip() == "```bash"
             continue
-        cmd = line.split("  #")[0].strip()
-        if inblock and cmd.startswith(("horizon ", "python pipelines/")):
-            cmds.append(cmd)
+        for cmd in line.split("  #")[0].split("; "):
+            cmd = cmd.strip()
+            if inblock and cmd.startswith(("horizon ", "python pipelines/")):
+                cmds.append(cmd)
     assert any(c.startswith("horizon pipeline") for c in cmds)
+    assert any(c.startswith("horizon convert") for c in cmds)
     env = dict(os.environ, PYTHONPATH=str(ROOT), NUMBA_NUM_THREADS="1")
     for cmd in cmds:
         argv = cmd.split()

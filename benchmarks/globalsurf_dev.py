@@ -17,6 +17,11 @@ Usage::
 
     python benchmarks/globalsurf_dev.py [--n 2] [--noise 0.2]
     python benchmarks/globalsurf_dev.py --realistic [--seed 0] [--n 1] [--cases V0,VT20]
+    python benchmarks/globalsurf_dev.py --compare main: --seeds 0,1,2,3 --n 2 --kinds \
+        --cases VTB,VTBL,VSM,VSMT,VSRND --store DIR
+
+The later volume cases (``benchmarks/realistic_dev.VOLUME_CASES_THIN``: thin-bed splits
+and pinch-outs, smeared fault zones with tips) run only when named in ``--cases``.
 """
 
 from __future__ import annotations
@@ -115,11 +120,45 @@ def _parse_variant(text):
     return name, out
 
 
-def compare(seeds, n, cases, variants, sparse=False, store=None):
+def _kinds(truth, z0, z, gather, period, seed, tol):
+    """Where a variant's wrong points are (:func:`benchmarks.vol_mechanism.categorise`)
+    plus how many of the seed patch's ones are one cycle off (0.5-1.5 periods)."""
+    from benchmarks.vol_mechanism import categorise
+
+    c = categorise(truth, z0, z, gather, period, seed, tol)
+    scores = GS.edge_scores(z0, gather, GS.EDGE_HALF)
+    kd, kr, _ = GS.data_cuts(z0, gather, GS.CUT_SPREAD, scores=scores)
+    labels, _n = GS.patch_labels(z0, tol, kd, kr)
+    with np.errstate(invalid="ignore"):
+        e = np.abs(z - truth)
+        wrong = np.isfinite(truth) & np.isfinite(z) & (e > 1.0)
+        cyc = wrong & (e >= 0.5 * period) & (e <= 1.5 * period)
+    sp = labels == labels[seed]
+    c["cycle"] = int(cyc.sum())
+    c["seed_patch_cycle"] = int((cyc & sp).sum())
+    return c
+
+
+def _print_kinds(kinds):
+    print("\n| variant | wrong | seed patch | of it one cycle off | one cycle off (all) | "
+          "moved wrong | left wrong | moved still | small | untraced |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for vname, c in kinds.items():
+        bad = max(c.get("n", 0) - c.get("right", 0), 1)
+        sp = max(c.get("seed_patch", 0), 1)
+        print(f"| {vname} | {bad} | {c.get('seed_patch', 0) / bad:.2f} | "
+              f"{c.get('seed_patch_cycle', 0) / sp:.2f} | {c.get('cycle', 0) / bad:.2f} | "
+              + " | ".join(f"{c.get(k, 0) / bad:.2f}" for k in
+                           ("moved_wrong", "left_wrong", "moved_still", "small", "untraced"))
+              + " |")
+
+
+def compare(seeds, n, cases, variants, sparse=False, store=None, kinds=False):
     """Trace each volume once (march only), then run every variant of the global step on
     the same marched surface; P1 and the unflagged share within 1 sample per variant.
     ``store``: a folder where the marched surfaces (and their gatherers) are kept, so a
-    later run with the same folder skips the march."""
+    later run with the same folder skips the march. ``kinds``: also where each
+    variant's wrong points are (:func:`_kinds`, summed over the volumes)."""
     import pickle
 
     from benchmarks.realistic_dev import _rng_for, choose_seed, volume_case
@@ -138,6 +177,7 @@ def compare(seeds, n, cases, variants, sparse=False, store=None):
         return orig(z, conf, flags, gather, period, seed, half_window, tol, **kw)
 
     tot = {v[0]: [0, 0, 0, 0, 0.0] for v in variants}
+    kind_tot = {v[0]: {} for v in variants}
     for s in seeds:
         for name in cases:
             for i in range(n):
@@ -218,11 +258,17 @@ def compare(seeds, n, cases, variants, sparse=False, store=None):
                     tt[3] += int(un.sum())
                     tt[4] += dt
                     line.append(f"{vname} {right.sum() / max(ok.sum(), 1):.3f}")
+                    if kinds:
+                        for key, v in _kinds(truth, z0, z, gather, period, seed,
+                                             tol).items():
+                            kind_tot[vname][key] = kind_tot[vname].get(key, 0) + v
                 print("  ".join(line), flush=True)
     print("\n| variant | P1 | unflagged ok | unflagged share | seconds |\n|---|---|---|---|---|")
     for vname, (r, m, ur, u, dt) in tot.items():
         print(f"| {vname} | {r / max(m, 1):.3f} | {ur / max(u, 1):.3f} | {u / max(m, 1):.3f}"
               f" | {dt:.1f} |")
+    if kinds:
+        _print_kinds(kind_tot)
     return tot
 
 
@@ -244,6 +290,9 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", default=None, help="--compare: comma-separated seeds")
     ap.add_argument("--store", default=None,
                     help="--compare: keep the marched surfaces in this folder (reused)")
+    ap.add_argument("--kinds", action="store_true",
+                    help="--compare: where each variant's wrong points are (the seed's "
+                         "patch, one cycle off, ...; benchmarks/vol_mechanism.py)")
     ap.add_argument("--sparse", action="store_true",
                     help="--compare: the faulted horizon.synthetic volumes of the default mode")
     args = ap.parse_args(argv)
@@ -255,7 +304,7 @@ def main(argv=None) -> int:
         cases = (["sparse"] if args.sparse else
                  args.cases.split(",") if args.cases else list(VOLUME_CASES))
         compare(seeds, args.n or 2, cases, [_parse_variant(v) for v in args.compare],
-                args.sparse, args.store)
+                args.sparse, args.store, args.kinds)
         print(f"\n({time.perf_counter() - t:.0f} s)")
         return 0
     if args.realistic:

@@ -132,6 +132,40 @@ VOLUME_CASES = {
 VOLUME_FAULTED_V1 = ("VT20", "VR12", "VT2")
 
 
+def _smeared_faults(rng):
+    """1-2 smeared faults: zones 10-24 traces (the throw ramps with no clean step),
+    throws 10-35, dips 0-1, each with a tip (the throw dies out inside) at 70 %,
+    damaged 0-0.5; thin-bed truth at 50 %."""
+    out = []
+    for _ in range(int(rng.integers(1, 3))):
+        out.append(_F(rng.uniform(10, 35), str(rng.choice(["normal", "reverse"])),
+                      dip=rng.uniform(0.0, 1.0), width=int(rng.integers(10, 25)),
+                      tip=bool(rng.random() < 0.7), damage=float(rng.uniform(0.0, 0.5))))
+    return 0.2, out, {"thin_beds": bool(rng.random() < 0.5)}
+
+
+#: later volume cases (thin-bed splits and pinch-outs, smeared zones): run only when
+#: named (``--cases``), so the default run and its "faulted+" row keep their meaning;
+#: ``thin_beds``: the truth horizons are planted weak events between two strong ones
+#: (``seismic_volume(thin_beds=True)``, 2 horizons or 1 where 2 do not fit)
+VOLUME_CASES_THIN = {
+    "VTB": ("thin-bed splits / pinch-outs between strong events, unfaulted, sigma 0.2",
+            0.2, [], {"thin_beds": True}),
+    "VTBL": ("thin beds, unfaulted, sigma 0.2, wavelet +-25 %", 0.2, [],
+             {"thin_beds": True, "frequency_change": 0.25}),
+    "VSM": ("smeared: normal 25 dip 0.5 zone 16 with a tip, damaged 0.4", 0.2,
+            [_F(25, dip=0.5, width=16, tip=True, damage=0.4)]),
+    "VSMT": ("thin beds + smeared reverse 18 dip 0.3 zone 12 with a tip + normal 12 dip "
+             "0.7 zone 20 through", 0.2,
+             [_F(18, "reverse", dip=0.3, width=12, tip=True, damage=0.3),
+              _F(12, dip=0.7, width=20)], {"thin_beds": True}),
+    "VSRND": (("drawn per realisation: 1-2 smeared faults (zones 10-24, throws 10-35, "
+               "tips at 70 %, damage 0-0.5), thin-bed truth at 50 %"), 0.2,
+              _smeared_faults),
+}
+ALL_VOLUME_CASES = {**VOLUME_CASES, **VOLUME_CASES_THIN}
+
+
 def _rng_for(seed, case, i):
     key = zlib.crc32(f"{case}/{i}".encode())
     return np.random.default_rng([int(seed), key])
@@ -194,14 +228,14 @@ def section_case(name, seed, i, n_traces=240, n_samples=301):
 
 def volume_case(name, seed, i, shape=(80, 80, 200)):
     """One realisation: a ``SyntheticVolume`` of case ``name``."""
-    _, noise, recipes, *extra = VOLUME_CASES[name]
+    _, noise, recipes, *extra = ALL_VOLUME_CASES[name]
     extra = extra[0] if extra else {}
     rng = _rng_for(seed, name, i)
     if callable(recipes):
         noise, recipes, extra = recipes(rng)
     faults = _place_volume_faults(recipes, shape, rng)
     shp = str(rng.choice(SHAPES))
-    for nr in (3, 2):
+    for nr in ((2, 1) if extra.get("thin_beds") else (3, 2)):
         try:
             return seismic_volume(*shape, shape=shp, n_reflectors=nr, noise=noise, seed=rng,
                                   reflectivity="layered", faults=faults,
@@ -400,7 +434,8 @@ def run_volumes(seed=0, n=1, cases=None, params=None, verbose=False, shape=(80, 
                       f" wavelet {vol.wavelet.kind} {vol.wavelet.frequency:.0f} Hz "
                       f"{vol.wavelet.phase_deg:+.0f} deg", flush=True)
         tot[name] = acc
-    _print(tot, VOLUME_CASES, "volumes", seed, time.perf_counter() - t0, VOLUME_FAULTED_V1)
+    _print(tot, ALL_VOLUME_CASES, "volumes", seed, time.perf_counter() - t0,
+           VOLUME_FAULTED_V1)
     return tot
 
 

@@ -255,6 +255,43 @@ def _events(depth, coef, strong, wavelet, n_events, n_samples, margin, stretch=N
     return ev, pol, np.array(chosen)
 
 
+def _planted(depth, coef, wavelet, n_events, n_samples, margin, stretch, rng):
+    """Truth events of planted thin-bed packages (:func:`horizon.synthetic.thinbed.plant`).
+
+    The truth is NaN where the weak event is too weak to be picked: its clean amplitude
+    below :data:`horizon.synthetic.thinbed.MIN_AMPLITUDE` of the median amplitude of the
+    strong event above it (where a lens pinches out, or a split leaves little behind).
+
+    Returns ``(events (n_events, *lateral), polarity (n_events,), index (n_events,),
+    depth, coef)``: the events and the earth model with the packages in it.
+    """
+    from .thinbed import MIN_AMPLITUDE, plant
+
+    depth, coef, weak, modes = plant(depth, coef, wavelet.period_samples, n_events,
+                                     n_samples, margin, rng, _smooth_field)
+    P = wavelet.period_samples
+    ev = np.full((weak.size, *depth.shape[1:]), np.nan)
+    pol = np.empty(weak.size, dtype=np.int64)
+
+    def amplitude(e, sgn):
+        ok = np.isfinite(e)
+        amp = np.zeros(e.shape)
+        if ok.any():
+            amp[ok] = sgn * _render(depth, coef, np.where(ok, e, 0.0)[..., None], wavelet,
+                                    stretch)[..., 0][ok]
+        return amp
+
+    for e, (li, mode) in enumerate(zip(weak, modes)):
+        ev[e], pol[e] = _event_of(depth, coef, int(li), wavelet, stretch)
+        strong_row = int(li) - (2 if mode == "split" else 1)
+        es, ss = _event_of(depth, coef, strong_row, wavelet, stretch)
+        ref = np.nanmedian(np.where(np.isfinite(es), amplitude(es, ss), np.nan))
+        weak_ok = amplitude(ev[e], pol[e]) >= MIN_AMPLITUDE * ref
+        ev[e] = np.where(weak_ok, ev[e], np.nan)
+        ev[e] = _connected(ev[e], depth[li], max(1.5, 0.25 * P))
+    return ev, pol, weak, depth, coef
+
+
 def _connected(ev, interface, jump):
     """The event's largest laterally connected piece; NaN elsewhere.
 
@@ -398,7 +435,7 @@ class LayeredResult:
 
 def layered(lateral, n_samples, structure, *, n_horizons=6, faults=(), noise=0.0,
             coherent=0.2, wavelet="random", frequency=None, phase_deg=None, dt_ms=4.0,
-            rng=None, margin=20, frequency_change=0.0) -> LayeredResult:
+            rng=None, margin=20, frequency_change=0.0, thin_beds=False) -> LayeredResult:
     """Build a layered, faulted, noisy image with its truth horizons.
 
     Parameters
@@ -433,6 +470,10 @@ def layered(lateral, n_samples, structure, *, n_horizons=6, faults=(), noise=0.0
         trace by ``1 + frequency_change * tanh(field)`` (``field`` smooth, std about 1),
         as attenuation and tuning change the spectrum along a line. 0 = the same wavelet
         everywhere.
+    thin_beds : bool
+        True: the truth horizons are ``n_horizons`` planted weak events, each between two
+        strong ones, that split or pinch out laterally
+        (:mod:`horizon.synthetic.thinbed`); False (default): the strongest events.
 
     Returns
     -------
@@ -470,8 +511,12 @@ def layered(lateral, n_samples, structure, *, n_horizons=6, faults=(), noise=0.0
     pad = int(np.ceil(tmax + wav.half * (1 + frequency_change))) + 4
     depth, coef, strong = _earth_model(tuple(lateral), -pad - float(np.max(structure)),
                                        n_samples + pad, structure, rng)
-    ev, pol, idx = _events(depth, coef, strong, wav, int(n_horizons), n_samples, margin,
-                           stretch)
+    if thin_beds:
+        ev, pol, idx, depth, coef = _planted(depth, coef, wav, int(n_horizons), n_samples,
+                                             margin, stretch, rng)
+    else:
+        ev, pol, idx = _events(depth, coef, strong, wav, int(n_horizons), n_samples,
+                               margin, stretch)
     coords = np.stack(np.meshgrid(*[np.arange(m, dtype=np.float64) for m in lateral],
                                   indexing="ij"), axis=-1)
     z = np.arange(n_samples, dtype=np.float64)

@@ -177,6 +177,7 @@ def seismic_section(
     phase_deg: float | None = None,
     coherent: float = 0.2,
     frequency_change: float = 0.0,
+    thin_beds: bool = False,
 ) -> SyntheticSection:
     """Synthetic 2-D seismic section with known, sub-sample-exact horizons.
 
@@ -239,6 +240,10 @@ def seismic_section(
     frequency_change : float
         Layered only: lateral change of the wavelet's frequency, 0..0.5 (the wavelet is
         stretched per trace by up to ``1 +- frequency_change``).
+    thin_beds : bool
+        Layered only: True makes every truth horizon a planted weak event between two
+        strong ones that splits or pinches out along the line
+        (:mod:`horizon.synthetic.thinbed`); default False (the strongest events).
 
     Returns
     -------
@@ -249,13 +254,16 @@ def seismic_section(
         raise ParameterError(f"section too small: {n_traces} x {n_samples}")
     _check_common(n_reflectors, noise, frequency, dt_ms)
     if reflectivity == "layered":
-        spec = LayeredSpec(faults, wavelet, phase_deg, coherent, frequency_change)
+        spec = LayeredSpec(faults, wavelet, phase_deg, coherent, frequency_change,
+                           bool(thin_beds))
         return _layered_section(n_traces, n_samples, shape, n_reflectors, dip,
                                 amplitude_fold, (fault_throw, fault_trace), noise,
                                 frequency, dt_ms, seed, spec)
     if reflectivity != "sparse":
         raise ParameterError(f"reflectivity must be 'sparse' or 'layered', got "
                              f"{reflectivity!r}")
+    if thin_beds:
+        raise ParameterError("thin_beds=True needs reflectivity='layered'")
     if faults:
         raise ParameterError("faults= needs reflectivity='layered' (the sparse generator "
                              "has only the vertical fault_throw / fault_trace)")
@@ -323,6 +331,7 @@ class LayeredSpec(NamedTuple):
     phase_deg: float | None
     coherent: float
     frequency_change: float
+    thin_beds: bool = False
 
 
 def _render_layered(grid, n_samples, structure, n_reflectors, legacy, noise, frequency,
@@ -343,7 +352,7 @@ def _render_layered(grid, n_samples, structure, n_reflectors, legacy, noise, fre
                 noise=noise, coherent=spec.coherent, wavelet=spec.wavelet,
                 frequency=frequency if spec.wavelet == "ricker" else None,
                 phase_deg=spec.phase_deg, dt_ms=dt_ms, rng=rng,
-                frequency_change=spec.frequency_change)
+                frequency_change=spec.frequency_change, thin_beds=spec.thin_beds)
     return r, ft
 
 

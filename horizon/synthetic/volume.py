@@ -197,6 +197,7 @@ def seismic_volume(
     phase_deg: float | None = None,
     coherent: float = 0.2,
     frequency_change: float = 0.0,
+    thin_beds: bool = False,
 ) -> SyntheticVolume:
     """Synthetic 3-D seismic volume with known horizon surfaces.
 
@@ -249,6 +250,10 @@ def seismic_volume(
         Layered only (:class:`~horizon.synthetic.Fault`, ``position=(iline, xline)``).
     wavelet, phase_deg, coherent, frequency_change
         Layered only, as in :func:`seismic_section`.
+    thin_beds : bool
+        Layered only: True makes every truth horizon a planted weak event between two
+        strong ones that splits or pinches out laterally
+        (:mod:`horizon.synthetic.thinbed`); default False (the strongest events).
 
     Returns
     -------
@@ -264,13 +269,16 @@ def seismic_volume(
     if reflectivity == "layered":
         from .section import LayeredSpec
 
-        spec = LayeredSpec(faults, wavelet, phase_deg, coherent, frequency_change)
+        spec = LayeredSpec(faults, wavelet, phase_deg, coherent, frequency_change,
+                           bool(thin_beds))
         return _layered_volume(ni, nx, ns, shape, n_reflectors, dip, amplitude_fold,
                                (fault_throw, fault_iline), noise, frequency, dt_ms, dtype,
                                seed, spec)
     if reflectivity != "sparse":
         raise ParameterError(f"reflectivity must be 'sparse' or 'layered', got "
                              f"{reflectivity!r}")
+    if thin_beds:
+        raise ParameterError("thin_beds=True needs reflectivity='layered'")
     if faults:
         raise ParameterError("faults= needs reflectivity='layered' (the sparse generator "
                              "has only the vertical fault_throw / fault_iline)")

@@ -155,8 +155,8 @@ VOLUME_CASES_THIN = {
              {"thin_beds": True, "frequency_change": 0.25}),
     "VSM": ("smeared: normal 25 dip 0.5 zone 16 with a tip, damaged 0.4", 0.2,
             [_F(25, dip=0.5, width=16, tip=True, damage=0.4)]),
-    "VSMT": ("thin beds + smeared reverse 18 dip 0.3 zone 12 with a tip + normal 12 dip "
-             "0.7 zone 20 through", 0.2,
+    "VSMT": (("thin beds + smeared reverse 18 dip 0.3 zone 12 with a tip + normal 12 dip "
+             "0.7 zone 20 through"), 0.2,
              [_F(18, "reverse", dip=0.3, width=12, tip=True, damage=0.3),
               _F(12, dip=0.7, width=20)], {"thin_beds": True}),
     "VSRND": (("drawn per realisation: 1-2 smeared faults (zones 10-24, throws 10-35, "

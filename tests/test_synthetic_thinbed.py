@@ -79,7 +79,7 @@ def test_volume_truth_is_the_weak_event_between_two_strong_ones():
 
 
 def test_default_mode_unchanged_and_sparse_refused():
-    kw = dict(reflectivity="layered", n_reflectors=2, noise=0.2, seed=3)
+    kw = {"reflectivity": "layered", "n_reflectors": 2, "noise": 0.2, "seed": 3}
     a = seismic_volume(20, 20, 160, **kw)
     b = seismic_volume(20, 20, 160, thin_beds=False, **kw)
     np.testing.assert_array_equal(a.data, b.data)

@@ -153,6 +153,8 @@ VOLUME_CASES_THIN = {
             0.2, [], {"thin_beds": True}),
     "VTBL": ("thin beds, unfaulted, sigma 0.2, wavelet +-25 %", 0.2, [],
              {"thin_beds": True, "frequency_change": 0.25}),
+    "VTBS": (("thin beds: slow splits whose larger share climbs into the strong event "
+              "above, unfaulted, sigma 0.2"), 0.2, [], {"thin_beds": "slow"}),
     "VSM": ("smeared: normal 25 dip 0.5 zone 16 with a tip, damaged 0.4", 0.2,
             [_F(25, dip=0.5, width=16, tip=True, damage=0.4)]),
     "VSMT": (("thin beds + smeared reverse 18 dip 0.3 zone 12 with a tip + normal 12 dip "

@@ -91,3 +91,16 @@ def test_default_mode_unchanged_and_sparse_refused():
     s = seismic_section(60, 160, reflectivity="layered", n_reflectors=1, seed=2,
                         thin_beds=True)
     assert s.horizons.shape == (1, 60)
+
+
+def test_slow_kind_plants_only_slow_splits_whose_larger_share_climbs():
+    depth, coef, rng = _model(seed=1)
+    _d2, c2, weak, modes = TB.plant(depth, coef, 8.0, 2, 200, 20, rng, _smooth_field,
+                                    kind="slow")
+    assert modes == ("split", "split")
+    for w in weak:
+        climb, stay = np.median(np.abs(c2[w - 1])), np.median(np.abs(c2[w]))
+        assert climb > stay  # the branch that climbs into the event above is the larger
+    with pytest.raises(ParameterError, match="thin_beds"):
+        seismic_volume(20, 20, 160, reflectivity="layered", n_reflectors=1,
+                       thin_beds="fast")

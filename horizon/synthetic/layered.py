@@ -255,7 +255,7 @@ def _events(depth, coef, strong, wavelet, n_events, n_samples, margin, stretch=N
     return ev, pol, np.array(chosen)
 
 
-def _planted(depth, coef, wavelet, n_events, n_samples, margin, stretch, rng):
+def _planted(depth, coef, wavelet, n_events, n_samples, margin, stretch, rng, kind=True):
     """Truth events of planted thin-bed packages (:func:`horizon.synthetic.thinbed.plant`).
 
     The truth is NaN where the weak event is too weak to be picked: its clean amplitude
@@ -268,7 +268,7 @@ def _planted(depth, coef, wavelet, n_events, n_samples, margin, stretch, rng):
     from .thinbed import MIN_AMPLITUDE, plant
 
     depth, coef, weak, modes = plant(depth, coef, wavelet.period_samples, n_events,
-                                     n_samples, margin, rng, _smooth_field)
+                                     n_samples, margin, rng, _smooth_field, kind)
     P = wavelet.period_samples
     ev = np.full((weak.size, *depth.shape[1:]), np.nan)
     pol = np.empty(weak.size, dtype=np.int64)
@@ -470,10 +470,12 @@ def layered(lateral, n_samples, structure, *, n_horizons=6, faults=(), noise=0.0
         trace by ``1 + frequency_change * tanh(field)`` (``field`` smooth, std about 1),
         as attenuation and tuning change the spectrum along a line. 0 = the same wavelet
         everywhere.
-    thin_beds : bool
+    thin_beds : bool or "slow"
         True: the truth horizons are ``n_horizons`` planted weak events, each between two
         strong ones, that split or pinch out laterally
-        (:mod:`horizon.synthetic.thinbed`); False (default): the strongest events.
+        (:mod:`horizon.synthetic.thinbed`); ``"slow"``: every one a slow split whose
+        larger share climbs into the strong event above; False (default): the
+        strongest events.
 
     Returns
     -------
@@ -489,6 +491,8 @@ def layered(lateral, n_samples, structure, *, n_horizons=6, faults=(), noise=0.0
         raise ParameterError(f"n_horizons (n_reflectors) must be >= 1, got {n_horizons}")
     if not (np.isfinite(frequency_change) and 0 <= frequency_change <= 0.5):
         raise ParameterError(f"frequency_change must be in [0, 0.5], got {frequency_change}")
+    if not (thin_beds is False or thin_beds is True or thin_beds == "slow"):
+        raise ParameterError(f"thin_beds must be False, True or 'slow', got {thin_beds!r}")
     faults = tuple(faults or ())
     for f in faults:
         if not isinstance(f, Fault):
@@ -513,7 +517,7 @@ def layered(lateral, n_samples, structure, *, n_horizons=6, faults=(), noise=0.0
                                        n_samples + pad, structure, rng)
     if thin_beds:
         ev, pol, idx, depth, coef = _planted(depth, coef, wav, int(n_horizons), n_samples,
-                                             margin, stretch, rng)
+                                             margin, stretch, rng, thin_beds)
     else:
         ev, pol, idx = _events(depth, coef, strong, wav, int(n_horizons), n_samples,
                                margin, stretch)

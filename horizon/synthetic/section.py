@@ -177,7 +177,7 @@ def seismic_section(
     phase_deg: float | None = None,
     coherent: float = 0.2,
     frequency_change: float = 0.0,
-    thin_beds: bool = False,
+    thin_beds: bool | str = False,
 ) -> SyntheticSection:
     """Synthetic 2-D seismic section with known, sub-sample-exact horizons.
 
@@ -240,8 +240,8 @@ def seismic_section(
     frequency_change : float
         Layered only: lateral change of the wavelet's frequency, 0..0.5 (the wavelet is
         stretched per trace by up to ``1 +- frequency_change``).
-    thin_beds : bool
-        Layered only: True makes every truth horizon a planted weak event between two
+    thin_beds : bool or "slow"
+        Layered only: True (or ``"slow"``, see :func:`horizon.synthetic.layered.layered`) makes every truth horizon a planted weak event between two
         strong ones that splits or pinches out along the line
         (:mod:`horizon.synthetic.thinbed`); default False (the strongest events).
 
@@ -255,7 +255,7 @@ def seismic_section(
     _check_common(n_reflectors, noise, frequency, dt_ms)
     if reflectivity == "layered":
         spec = LayeredSpec(faults, wavelet, phase_deg, coherent, frequency_change,
-                           bool(thin_beds))
+                           thin_beds)
         return _layered_section(n_traces, n_samples, shape, n_reflectors, dip,
                                 amplitude_fold, (fault_throw, fault_trace), noise,
                                 frequency, dt_ms, seed, spec)
@@ -331,7 +331,7 @@ class LayeredSpec(NamedTuple):
     phase_deg: float | None
     coherent: float
     frequency_change: float
-    thin_beds: bool = False
+    thin_beds: object = False
 
 
 def _render_layered(grid, n_samples, structure, n_reflectors, legacy, noise, frequency,

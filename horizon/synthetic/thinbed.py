@@ -44,15 +44,15 @@ MODES = ("split", "pinch")
 MIN_AMPLITUDE = 0.3
 
 
-def _ramp_field(lateral, rng, band=False):
-    """A smooth 0..1 ramp along a drawn direction over 15-40 % of the extent; ``band``:
-    0 in a band (|u - u0| small) rising to 1 on both sides."""
+def _ramp_field(lateral, rng, band=False, length=(0.15, 0.4)):
+    """A smooth 0..1 ramp along a drawn direction over ``length`` (shares) of the extent;
+    ``band``: 0 in a band (|u - u0| small) rising to 1 on both sides."""
     grids = np.meshgrid(*[np.arange(m, dtype=np.float64) for m in lateral], indexing="ij")
     az = rng.uniform(0, 2 * np.pi)
     direc = (np.cos(az), np.sin(az))[: len(lateral)]
     u = np.sum([g * c for g, c in zip(grids, direc)], axis=0)
     u0 = float(np.quantile(u, rng.uniform(0.35, 0.65)))
-    L = max(lateral) * rng.uniform(0.15, 0.4)
+    L = max(lateral) * rng.uniform(*length)
     if band:
         w = max(lateral) * rng.uniform(0.04, 0.1)  # half-width of the pinched band
         r = np.clip((np.abs(u - u0) - w) / L, 0.0, 1.0)
@@ -61,7 +61,8 @@ def _ramp_field(lateral, rng, band=False):
     return r * r * (3.0 - 2.0 * r)
 
 
-def plant(depth, coef, period, n_packages, n_samples, margin, rng, smooth_field):
+def plant(depth, coef, period, n_packages, n_samples, margin, rng, smooth_field,
+          kind=True):
     """Insert ``n_packages`` thin-bed packages into an earth model.
 
     Parameters
@@ -79,6 +80,11 @@ def plant(depth, coef, period, n_packages, n_samples, margin, rng, smooth_field)
     smooth_field : callable
         ``smooth_field(lateral, rng, n_modes)`` -> a smooth field of std about 1
         (``layered._smooth_field``).
+    kind : True or "slow"
+        True: each package's mode drawn (:data:`MODES`); ``"slow"``: every package a
+        slow split whose climbing branch carries the larger share (0.55-0.7 of the weak
+        contrast) over 30-60 % of the extent -- the march can follow it into the strong
+        event above by steps too small to cut.
 
     Returns
     -------
@@ -120,10 +126,11 @@ def plant(depth, coef, period, n_packages, n_samples, margin, rng, smooth_field)
         def amp(rng=rng):
             return np.exp(0.2 * smooth_field(lateral, rng, 2))
 
-        mode = MODES[int(rng.integers(0, 2))]
+        mode = "split" if kind == "slow" else MODES[int(rng.integers(0, 2))]
         if mode == "split":
-            t = _ramp_field(lateral, rng)
-            q = rng.uniform(0.35, 0.55)  # the share that climbs
+            slow = kind == "slow"
+            t = _ramp_field(lateral, rng, length=(0.3, 0.6) if slow else (0.15, 0.4))
+            q = rng.uniform(*((0.55, 0.7) if slow else (0.35, 0.55)))  # the share that climbs
             x = w - t * gA * rng.uniform(0.9, 1.0)
             rows = [a, x, w, b]
             cw_a = cw * amp()

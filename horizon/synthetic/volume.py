@@ -197,7 +197,7 @@ def seismic_volume(
     phase_deg: float | None = None,
     coherent: float = 0.2,
     frequency_change: float = 0.0,
-    thin_beds: bool = False,
+    thin_beds: bool | str = False,
 ) -> SyntheticVolume:
     """Synthetic 3-D seismic volume with known horizon surfaces.
 
@@ -250,8 +250,8 @@ def seismic_volume(
         Layered only (:class:`~horizon.synthetic.Fault`, ``position=(iline, xline)``).
     wavelet, phase_deg, coherent, frequency_change
         Layered only, as in :func:`seismic_section`.
-    thin_beds : bool
-        Layered only: True makes every truth horizon a planted weak event between two
+    thin_beds : bool or "slow"
+        Layered only: True (or ``"slow"``, see :func:`horizon.synthetic.layered.layered`) makes every truth horizon a planted weak event between two
         strong ones that splits or pinches out laterally
         (:mod:`horizon.synthetic.thinbed`); default False (the strongest events).
 
@@ -270,7 +270,7 @@ def seismic_volume(
         from .section import LayeredSpec
 
         spec = LayeredSpec(faults, wavelet, phase_deg, coherent, frequency_change,
-                           bool(thin_beds))
+                           thin_beds)
         return _layered_volume(ni, nx, ns, shape, n_reflectors, dip, amplitude_fold,
                                (fault_throw, fault_iline), noise, frequency, dt_ms, dtype,
                                seed, spec)

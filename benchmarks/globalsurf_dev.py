@@ -164,10 +164,12 @@ def compare(seeds, n, cases, variants, sparse=False, store=None, kinds=False):
     from benchmarks.realistic_dev import _rng_for, choose_seed, volume_case
     from horizon import _patches as P
     from horizon import globalsurf_drift as D
+    from horizon import globalsurf_identity as GI
     from horizon import lsqsurf as LS
 
-    # P: the step-check knobs both steps read (EDGE_HALF, EDGE_CUT); D: the drift check
-    mods = {"GS": GS, "LS": LS, "P": P, "D": D}
+    # P: the step-check knobs both steps read (EDGE_HALF, EDGE_CUT); D: the drift check;
+    # GI: the identity flag
+    mods = {"GS": GS, "LS": LS, "P": P, "D": D, "GI": GI}
     orig = GS.global_step
     captured = []
 
@@ -284,7 +286,7 @@ def main(argv=None) -> int:
     ap.add_argument("--verbose", action="store_true")
     ap.add_argument("--compare", action="append", default=None, metavar="NAME:K=V,..",
                     help="variants of the global step run on the same marched surfaces "
-                         "(keys GS.X / LS.X / P.X / D.X, P = horizon._patches, D = horizon.globalsurf_drift; name 'march' = "
+                         "(keys GS.X / LS.X / P.X / D.X / GI.X, P = horizon._patches, D = horizon.globalsurf_drift, GI = horizon.globalsurf_identity; name 'march' = "
                          "no global step); with "
                          "--seeds, --realistic cases or --sparse")
     ap.add_argument("--seeds", default=None, help="--compare: comma-separated seeds")

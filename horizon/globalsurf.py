@@ -87,6 +87,7 @@ from .globalsurf_cuts import _edge_level, data_cuts, line_cuts
 from .globalsurf_doubt import flag_doubt, untraced_reason
 from .globalsurf_drift import drift_step
 from .globalsurf_gather import TraceGatherer, pair_ends  # noqa: F401 (re-exported)
+from .globalsurf_identity import identity_flags
 from .globalsurf_repair import REPAIR_AGREE, REPAIR_ROUNDS, repair_outliers
 
 __all__ = ["flag_doubt", "global_step", "patch_labels", "repair_outliers", "score_check",
@@ -376,6 +377,8 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
         scores = None  # z changed since the last pass scored its steps
     # (a clean surface, one patch and nothing moved, is scored once: the early exit)
     _flag_line_cuts(st, total, scores)
+    # tiles that match the seed's waveform better a cycle away (horizon.globalsurf_identity)
+    total["identity_points"] = identity_flags(z, conf, flags, gather, period, seed)
     return total
 
 

@@ -32,8 +32,14 @@ __all__ = ["identity_flags", "tile_lags"]
 
 #: Flag the tiles whose stacked waveform matches the seed's better a cycle away
 IDENTITY_FLAG = True
-#: Side (traces) of the tiles
+#: Side (traces) of the tiles (larger on large surfaces: :data:`MAX_TILES`)
 TILE = 10
+#: Most tiles looked at: on a surface of more than ``MAX_TILES * TILE**2`` traced points
+#: the tiles grow, so the flag costs about the same on any surface (an 80 x 80 surface
+#: keeps :data:`TILE`; all figures here are from such surfaces)
+MAX_TILES = 150
+#: Most traces stacked per tile (an even subset of a larger tile's)
+TILE_TRACES = 100
 #: Fewest traced points of a tile looked at
 TILE_MIN = 10
 #: Window half-heights (periods) of the tiles' comparison with the seed
@@ -129,8 +135,9 @@ def identity_flags(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather,
                    period: float, seed: tuple[int, int]) -> int:
     """Flag the tiles of the surface that match the seed's waveform better a cycle away.
 
-    Each tile of :data:`TILE` x :data:`TILE` traces with at least :data:`TILE_MIN`
-    traced points (the seed's own excepted) is compared with the seed by
+    Each tile of :data:`TILE` x :data:`TILE` traces (larger where the surface holds more
+    than :data:`MAX_TILES` tiles) with at least :data:`TILE_MIN` traced points (the
+    seed's own excepted; at most :data:`TILE_TRACES` of them stacked) is compared with the seed by
     :func:`tile_lags` over :data:`FLAG_HALVES`; where the best lag is at least
     :data:`MIN_LAG` periods and leads lag 0 by :data:`FLAG_LEAD`, its traced points get
     :data:`horizon._names.FLAG_SUSPECT` and half their confidence (once). Edits
@@ -158,7 +165,8 @@ def identity_flags(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather,
     if not IDENTITY_FLAG or not np.isfinite(z[seed]):
         return 0
     ni, nx = z.shape
-    t = int(TILE)
+    n_traced = int(np.isfinite(z).sum())
+    t = max(int(TILE), int(np.ceil(np.sqrt(n_traced / MAX_TILES))))
     hit = np.zeros(z.shape, bool)
     for a in range(0, ni, t):
         for b in range(0, nx, t):
@@ -169,7 +177,12 @@ def identity_flags(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather,
                 continue
             ii, jj = np.nonzero(blk)
             ii, jj = ii + a, jj + b
-            lags, ncc = tile_lags(z, gather, ii, jj, seed, period, halves=FLAG_HALVES)
+            if ii.size > TILE_TRACES:  # a large tile: an even subset is stacked
+                pick = np.linspace(0, ii.size - 1, TILE_TRACES).round().astype(np.int64)
+                si, sj = ii[pick], jj[pick]
+            else:
+                si, sj = ii, jj
+            lags, ncc = tile_lags(z, gather, si, sj, seed, period, halves=FLAG_HALVES)
             if not np.isfinite(ncc).any():
                 continue
             k = int(np.nanargmax(ncc))

@@ -83,3 +83,25 @@ def test_a_right_surface_and_the_global_step_flag_nothing():
     z2[:, 20:] = np.nan
     z2[5, 5] = np.nan
     assert GI.identity_flags(z2, conf, flags, _gather(vol, z.shape), 10.0, (5, 5)) == 0
+
+
+def test_large_surfaces_keep_the_number_of_tiles_and_traces_bounded(monkeypatch):
+    vol, truth, d = _volume(ni=60, nx=60)
+    monkeypatch.setattr(GI, "MAX_TILES", 4)  # tiles of 30 x 30 traces
+    monkeypatch.setattr(GI, "TILE_TRACES", 50)
+    seen = []
+    orig = GI.tile_lags
+
+    def spy(z, gather, ii, jj, *a, **k):
+        seen.append(ii.size)
+        return orig(z, gather, ii, jj, *a, **k)
+
+    monkeypatch.setattr(GI, "tile_lags", spy)
+    z = truth.copy()
+    z[30:, 30:] += d  # the far tile one cycle off
+    conf = np.full(z.shape, 0.9)
+    flags = np.zeros(z.shape, np.uint16)
+    n = GI.identity_flags(z, conf, flags, _gather(vol, z.shape), 10.0, (5, 5))
+    assert len(seen) == 3 and max(seen) == 50  # the seed's tile is not looked at
+    assert n == 900 and ((flags & FLAG_SUSPECT) != 0)[30:, 30:].all()
+    assert not flags[:30].any() and not flags[:, :30].any()

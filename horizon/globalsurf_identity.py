@@ -89,6 +89,54 @@ def _unit(w):
         return np.where(n > 0, w / n, np.nan)
 
 
+def _seed_refs(z, gather, seed, period, halves):
+    """The seed's unit waveforms, one per window half-height: ``[(h, ref (2h + 1,))]``
+    (the traces within :data:`REF_RADIUS` of the seed, aligned on ``z``; windows that
+    do not fit are left out)."""
+    ni, nx = z.shape
+    r = REF_RADIUS
+    ri, rj = np.meshgrid(np.arange(max(seed[0] - r, 0), min(seed[0] + r + 1, ni)),
+                         np.arange(max(seed[1] - r, 0), min(seed[1] + r + 1, nx)),
+                         indexing="ij")
+    ri, rj = ri.ravel(), rj.ravel()
+    keep = np.isfinite(z[ri, rj])
+    ri, rj = ri[keep], rj[keep]
+    rt, _ = gather(ri, rj)
+    out = []
+    for hp in halves:
+        h = max(2, round(hp * period))
+        ref = _reference(rt, z[ri, rj], h)
+        if np.isfinite(ref).all():
+            out.append((h, ref))
+    return out
+
+
+def _tile_curve(z, gather, ii, jj, refs, L):
+    """Mean (over ``refs``) correlation of the stack of ``(ii, jj)``'s traces, aligned
+    on ``z``, with each reference at lags ``-L .. L``: ``(2L + 1,)``, NaN where none.
+    One long window per trace (``2 (h + L) + 1`` samples) is stacked and the lags are
+    its slices (the mean of the shifted windows is the shifted mean)."""
+    acc = np.zeros(2 * L + 1)
+    cnt = np.zeros(2 * L + 1)
+    if not refs:
+        return np.full(2 * L + 1, np.nan)
+    tr, _ = gather(ii, jj)
+    zz = z[ii, jj]
+    for h, ref in refs:
+        w = _windows(tr, zz, h + L, np.zeros(1))[:, 0]
+        good = np.isfinite(w).all(axis=1)
+        if good.sum() < 3:
+            continue
+        st = w[good].mean(axis=0)
+        seg = np.lib.stride_tricks.sliding_window_view(st, 2 * h + 1)  # (2L + 1, 2h + 1)
+        c = (_unit(seg) * ref).sum(axis=-1)
+        ok = np.isfinite(c)
+        acc[ok] += c[ok]
+        cnt[ok] += 1
+    with np.errstate(invalid="ignore"):
+        return np.where(cnt > 0, acc / np.maximum(cnt, 1), np.nan)
+
+
 def tile_lags(z: np.ndarray, gather, ii: np.ndarray, jj: np.ndarray,
               seed: tuple[int, int], period: float, halves=FLAG_HALVES,
               max_lag_periods: float = MAX_LAG_PERIODS):
@@ -96,39 +144,20 @@ def tile_lags(z: np.ndarray, gather, ii: np.ndarray, jj: np.ndarray,
 
     The traces of ``(ii, jj)`` (one tile) are aligned on ``z`` and averaged (the noise
     falls by the square root of their number, the weak event stands out), then compared
-    with the seed's waveform (:data:`REF_RADIUS`) over the tall windows ``halves``.
+    with the seed's waveform (:data:`REF_RADIUS`) over the windows ``halves`` (periods;
+    the correlations averaged over them).
 
-    Returns ``(lags (n_lags,), ncc (n_lags,))`` (NaN where no window fits).
+    Returns
+    -------
+    lags : ndarray of int64 (n_lags,)
+        ``-L .. L`` samples, ``L`` = ``max_lag_periods`` periods.
+    ncc : ndarray (n_lags,)
+        Correlation at each lag (NaN where no window fits): the event at ``z`` on the
+        tile is where the seed's is at ``z + lag``.
     """
     L = max(1, int(np.ceil(max_lag_periods * period)))
-    lags = np.arange(-L, L + 1)
-    ni, nx = z.shape
-    r = REF_RADIUS
-    a0, a1 = max(seed[0] - r, 0), min(seed[0] + r + 1, ni)
-    b0, b1 = max(seed[1] - r, 0), min(seed[1] + r + 1, nx)
-    ri, rj = np.meshgrid(np.arange(a0, a1), np.arange(b0, b1), indexing="ij")
-    ri, rj = ri.ravel(), rj.ravel()
-    keep = np.isfinite(z[ri, rj])
-    ri, rj = ri[keep], rj[keep]
-    tr, _ = gather(ii, jj)
-    rt, _ = gather(ri, rj)
-    acc = np.zeros(lags.size)
-    cnt = np.zeros(lags.size)
-    for hp in halves:
-        h = max(2, round(hp * period))
-        ref = _reference(rt, z[ri, rj], h)
-        # the tile's stack at each lag: mean of its aligned windows
-        w = _windows(tr, z[ii, jj], h, lags.astype(np.float64))
-        good = np.isfinite(w).all(axis=(1, 2))
-        if not np.isfinite(ref).all() or good.sum() < 3:
-            continue
-        c = (_unit(w[good].mean(axis=0)) * ref).sum(axis=-1)
-        ok = np.isfinite(c)
-        acc[ok] += c[ok]
-        cnt[ok] += 1
-    with np.errstate(invalid="ignore"):
-        ncc = np.where(cnt > 0, acc / np.maximum(cnt, 1), np.nan)
-    return lags, ncc
+    refs = _seed_refs(z, gather, seed, period, halves)
+    return np.arange(-L, L + 1), _tile_curve(z, gather, ii, jj, refs, L)
 
 
 def identity_flags(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather,
@@ -166,6 +195,9 @@ def identity_flags(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather,
         return 0
     ni, nx = z.shape
     n_traced = int(np.isfinite(z).sum())
+    L = max(1, int(np.ceil(MAX_LAG_PERIODS * period)))
+    lags = np.arange(-L, L + 1)
+    refs = _seed_refs(z, gather, seed, period, FLAG_HALVES)
     t = max(int(TILE), int(np.ceil(np.sqrt(n_traced / MAX_TILES))))
     hit = np.zeros(z.shape, bool)
     for a in range(0, ni, t):
@@ -182,11 +214,10 @@ def identity_flags(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather,
                 si, sj = ii[pick], jj[pick]
             else:
                 si, sj = ii, jj
-            lags, ncc = tile_lags(z, gather, si, sj, seed, period, halves=FLAG_HALVES)
+            ncc = _tile_curve(z, gather, si, sj, refs, L)
             if not np.isfinite(ncc).any():
                 continue
             k = int(np.nanargmax(ncc))
-            L = (lags.size - 1) // 2
             lead = ncc[k] - ncc[L]
             if abs(lags[k]) >= MIN_LAG * period and lead >= FLAG_LEAD:
                 hit[ii, jj] = True

@@ -90,13 +90,13 @@ def test_large_surfaces_keep_the_number_of_tiles_and_traces_bounded(monkeypatch)
     monkeypatch.setattr(GI, "MAX_TILES", 4)  # tiles of 30 x 30 traces
     monkeypatch.setattr(GI, "TILE_TRACES", 50)
     seen = []
-    orig = GI.tile_lags
+    orig = GI._tile_curve
 
     def spy(z, gather, ii, jj, *a, **k):
         seen.append(ii.size)
         return orig(z, gather, ii, jj, *a, **k)
 
-    monkeypatch.setattr(GI, "tile_lags", spy)
+    monkeypatch.setattr(GI, "_tile_curve", spy)
     z = truth.copy()
     z[30:, 30:] += d  # the far tile one cycle off
     conf = np.full(z.shape, 0.9)

@@ -62,7 +62,8 @@ FLAG_MEANINGS = ("jump suspect bridged filled disagree fault_zone split doubt ne
 FLAG_DESCRIPTIONS = (
     "1 jump: a discontinuity (fault throw, re-acquisition) was inserted before the point; "
     "2 suspect: sudden similarity drop (suspected cycle skip or fault), or for surfaces a "
-    "lateral step of more than agree_fraction of the period; "
+    "lateral step of more than agree_fraction of the period, or a tile whose stacked "
+    "waveform matches the seed's better half a period or more away; "
     "4 bridged: carried across a gap by extrapolation; "
     "8 filled: surfaces, traced by the hole-filling pass from a neighbour; "
     "16 disagree: surfaces, the two tracing orders disagree by more than agree_fraction "

@@ -19,9 +19,12 @@ A flag, not a move: chosen on the development volumes (benchmarks/globalsurf_dev
 --realistic cases, seeds 0-3; findings benchmarks/results/voldev.md). As a move the same
 test is wrong too often -- far from the seed the layers around the event change (faults
 throw them differently, beds thin), so right tiles are called off about as often as
-wrong ones are put back; as a flag with these numbers it marks about eight wrong points
-for each right one on the faulted development volumes. Plain NumPy (no kernel): one
-stack and a few dozen dot products per tile.
+wrong ones are put back; as a flag with these numbers it marks about eight wrong
+unflagged points for each right one on the first development volumes (48 marches:
+2,808 of their 15,945 unflagged wrong points, 337 right ones; unflagged within 1 sample
+0.914 -> 0.928) and one for one on the thin-bed and smeared-zone cases (40 marches: 428
+of 10,692 unflagged wrong points, 433 right ones; 0.923 -> 0.926). Plain NumPy (no kernel): one long window per trace
+and a few dozen dot products per tile, ~0.02-0.05 s CPU per surface (80^2 to 600^2).
 """
 
 from __future__ import annotations

@@ -31,8 +31,9 @@ Only numpy is imported at module import; scipy and xarray are imported lazily.
 One module per family: :mod:`~horizon.synthetic.section`,
 :mod:`~horizon.synthetic.volume`, :mod:`~horizon.synthetic.lane`,
 :mod:`~horizon.synthetic.particle`, sharing :mod:`~horizon.synthetic.common`; the
-layered mode in :mod:`~horizon.synthetic.layered` with :mod:`~horizon.synthetic.wavelet`
-and :mod:`~horizon.synthetic.faulting`.
+layered mode in :mod:`~horizon.synthetic.layered` with :mod:`~horizon.synthetic.wavelet`,
+:mod:`~horizon.synthetic.faulting` and :mod:`~horizon.synthetic.thinbed` (``thin_beds=``:
+weak events between strong ones that split or pinch out).
 """
 from __future__ import annotations
 

@@ -107,6 +107,9 @@ SECTION_CASES = {
     "H2": (("normal 30 dip 1.0 zone 8 growth 0.4 damaged 0.5 + normal 6 dip -0.4 sharp; "
             "wavelet +-25 %"), 0.2, [_F(30, dip=1.0, width=8, growth=0.4, damage=0.5),
                                    _F(6, dip=-0.4)], {"frequency_change": 0.25}),
+    "U02F": (("unfaulted, sigma 0.2, every truth horizon fades once (to 0.05-0.2 of its "
+              "strength over 12-30 % of the line; a facies change, horizon.synthetic fade)"),
+             0.2, [], {"fade": 1.0, "twin": "U02"}),
     "RND": (("drawn per realisation: 1-3 faults, normal/reverse, throws 5-40, dips 0-1 "
              "either way, zones 1-10, noise 0 / 0.2 / 0.5"), None, _random_section_faults),
     "WDZ": (("drawn per realisation: one fault, zone 5-10 traces wide, dip 0.3-1.0 either "
@@ -212,8 +215,10 @@ def _place_volume_faults(recipes, shape, rng):
 def section_case(name, seed, i, n_traces=240, n_samples=301):
     """One realisation: ``(SyntheticSection, faults)`` of case ``name``."""
     _, noise, recipes, *extra = SECTION_CASES[name]
-    extra = extra[0] if extra else {}
-    rng = _rng_for(seed, name, i)
+    extra = dict(extra[0]) if extra else {}
+    # "twin": the realisation of that case (same earth, wavelet, noise), changed only
+    # by this case's generator options
+    rng = _rng_for(seed, extra.pop("twin", name), i)
     if callable(recipes):
         noise, recipes, extra = recipes(rng)
     faults = _place_section_faults(recipes, n_traces, rng)
@@ -284,6 +289,28 @@ def choose_seed(truth_all, share_all, n_samples, rng):
     return None
 
 
+def _visible(sec):
+    """The truth, NaN where the clean event is dimmer than half its median strength."""
+    h = sec.horizons.copy()
+    for k in range(h.shape[0]):
+        ok = np.flatnonzero(np.isfinite(h[k]))
+        a = np.abs(sec.clean[ok, np.clip(np.round(h[k, ok]).astype(int), 0,
+                                          sec.n_samples - 1)])
+        h[k, ok[a < 0.5 * np.median(a)]] = np.nan
+    return h
+
+
+def section_seed(name, seed, i, sec):
+    """:func:`choose_seed` for realisation ``i`` of section case ``name``: ``(k, (j,))``
+    or None. A twin case draws its seed like its twin; on faded lines (``fade``) the seed
+    lies on a visible stretch, not inside (or within 15 traces of) a stretch dimmer than
+    half the event's median, as a user would seed."""
+    extra = SECTION_CASES[name][3] if len(SECTION_CASES[name]) > 3 else {}
+    truth = _visible(sec) if extra.get("fade") else sec.horizons
+    return choose_seed(truth, sec.fault_share, sec.n_samples,
+                       _rng_for(seed, extra.get("twin", name) + "/seed", i))
+
+
 def section_lines(seeds, cases, n):
     """Every dev section line with its chosen seed, the loop the section dev scripts share.
 
@@ -295,8 +322,7 @@ def section_lines(seeds, cases, n):
         for name in cases:
             for i in range(n):
                 sec = section_case(name, s, i)
-                ch = choose_seed(sec.horizons, sec.fault_share, sec.n_samples,
-                                 _rng_for(s, name + "/seed", i))
+                ch = section_seed(name, s, i, sec)
                 if ch is not None:
                     k, (j,) = ch
                     yield s, name, i, sec, k, j
@@ -372,8 +398,7 @@ def run_sections(seed=0, n=2, cases=None, params=None, verbose=False):
                "flagged": 0, "cross": 0, "cross_flagged": 0, "cross_ok": 0, "runs": 0}
         for i in range(n):
             sec = section_case(name, seed, i)
-            rng = _rng_for(seed, name + "/seed", i)
-            ch = choose_seed(sec.horizons, sec.fault_share, sec.n_samples, rng)
+            ch = section_seed(name, seed, i, sec)
             if ch is None:
                 continue
             k, (j,) = ch

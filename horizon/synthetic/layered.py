@@ -34,6 +34,7 @@ Positions are in fractional samples and traces (array-index units) throughout.
 """
 from __future__ import annotations
 
+import copy
 import dataclasses
 from dataclasses import dataclass
 
@@ -338,6 +339,21 @@ def _newton(depth, coef, t, wavelet, iters=6, stretch=None):
     return t
 
 
+def _faded(depth, coef, idx, lateral, wavelet, rng, fade):
+    """``coef`` with the truth interfaces ``idx`` faded (each with probability ``fade``,
+    together with the interfaces within 0.6 of a period of it, which interfere with it)."""
+    from .fade import check_fade, fade_field
+
+    check_fade(fade)
+    med = np.median(depth.reshape(depth.shape[0], -1), axis=1)
+    out = coef.copy()
+    for li in idx:
+        if rng.random() < fade:
+            near = np.abs(med - med[li]) <= 0.6 * wavelet.period_samples
+            out[near] = out[near] * fade_field(tuple(lateral), rng)
+    return out
+
+
 # --------------------------------------------------------------------------- noise
 
 
@@ -435,7 +451,8 @@ class LayeredResult:
 
 def layered(lateral, n_samples, structure, *, n_horizons=6, faults=(), noise=0.0,
             coherent=0.2, wavelet="random", frequency=None, phase_deg=None, dt_ms=4.0,
-            rng=None, margin=20, frequency_change=0.0, thin_beds=False) -> LayeredResult:
+            rng=None, margin=20, frequency_change=0.0, thin_beds=False,
+            fade=0.0) -> LayeredResult:
     """Build a layered, faulted, noisy image with its truth horizons.
 
     Parameters
@@ -476,6 +493,11 @@ def layered(lateral, n_samples, structure, *, n_horizons=6, faults=(), noise=0.0
         (:mod:`horizon.synthetic.thinbed`); ``"slow"``: every one a slow split whose
         larger share climbs into the strong event above; False (default): the
         strongest events.
+    fade : float
+        Probability (0..1) that a truth horizon fades laterally (a facies change): its
+        interface and those within 0.6 of a period of it keep only 0.05 to 0.2 of their
+        coefficients over a stretch (:mod:`horizon.synthetic.fade`); the truth is the
+        event without the fade. 0 = none (no random draws: outputs unchanged).
 
     Returns
     -------
@@ -521,6 +543,13 @@ def layered(lateral, n_samples, structure, *, n_horizons=6, faults=(), noise=0.0
     else:
         ev, pol, idx = _events(depth, coef, strong, wav, int(n_horizons), n_samples,
                                margin, stretch)
+    coef_truth = coef
+    if fade:
+        # the fades draw from their own stream (seeded by a copy of ``rng``), so the
+        # noise is the same as without them: a faded image is its unfaded twin plus
+        # the fade
+        frng = np.random.default_rng(int(copy.deepcopy(rng).integers(2 ** 63)))
+        coef = _faded(depth, coef, idx, lateral, wav, frng, fade)
     coords = np.stack(np.meshgrid(*[np.arange(m, dtype=np.float64) for m in lateral],
                                   indexing="ij"), axis=-1)
     z = np.arange(n_samples, dtype=np.float64)
@@ -546,7 +575,7 @@ def layered(lateral, n_samples, structure, *, n_horizons=6, faults=(), noise=0.0
     sigma = float(noise) * p99
     data = clean + _noise(clean.shape, sigma, float(coherent), wav, rng, dt_ms) if sigma > 0 \
         else clean.copy()
-    coefs = np.array([float(np.median(coef[i])) for i in idx])
+    coefs = np.array([float(np.median(coef_truth[i])) for i in idx])
     return LayeredResult(data=data, clean=clean, horizons=truth, undeformed=ev,
                          polarity=pol, coefficients=coefs, fault_share=share,
                          fault_throw=throw, wavelet=wav, p99=p99, noise_sigma=sigma,

@@ -178,6 +178,7 @@ def seismic_section(
     coherent: float = 0.2,
     frequency_change: float = 0.0,
     thin_beds: bool | str = False,
+    fade: float = 0.0,
 ) -> SyntheticSection:
     """Synthetic 2-D seismic section with known, sub-sample-exact horizons.
 
@@ -244,6 +245,10 @@ def seismic_section(
         Layered only: True (or ``"slow"``, see :func:`horizon.synthetic.layered.layered`) makes every truth horizon a planted weak event between two
         strong ones that splits or pinches out along the line
         (:mod:`horizon.synthetic.thinbed`); default False (the strongest events).
+    fade : float
+        Layered only: probability that a truth horizon fades laterally to 0.05-0.2 of its
+        strength over a stretch, its neighbours unchanged (a facies change; the truth
+        stays defined). 0 = none.
 
     Returns
     -------
@@ -255,7 +260,7 @@ def seismic_section(
     _check_common(n_reflectors, noise, frequency, dt_ms)
     if reflectivity == "layered":
         spec = LayeredSpec(faults, wavelet, phase_deg, coherent, frequency_change,
-                           thin_beds)
+                           thin_beds, fade)
         return _layered_section(n_traces, n_samples, shape, n_reflectors, dip,
                                 amplitude_fold, (fault_throw, fault_trace), noise,
                                 frequency, dt_ms, seed, spec)
@@ -332,6 +337,7 @@ class LayeredSpec(NamedTuple):
     coherent: float
     frequency_change: float
     thin_beds: object = False
+    fade: float = 0.0
 
 
 def _render_layered(grid, n_samples, structure, n_reflectors, legacy, noise, frequency,
@@ -352,7 +358,8 @@ def _render_layered(grid, n_samples, structure, n_reflectors, legacy, noise, fre
                 noise=noise, coherent=spec.coherent, wavelet=spec.wavelet,
                 frequency=frequency if spec.wavelet == "ricker" else None,
                 phase_deg=spec.phase_deg, dt_ms=dt_ms, rng=rng,
-                frequency_change=spec.frequency_change, thin_beds=spec.thin_beds)
+                frequency_change=spec.frequency_change, thin_beds=spec.thin_beds,
+                fade=spec.fade)
     return r, ft
 
 

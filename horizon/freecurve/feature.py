@@ -85,6 +85,12 @@ class RasterFeature:
     guide_colour: tuple[np.ndarray, np.ndarray] | None = None
     model: Any = None
     offset: float = 0.0
+    #: widths (px, 2 sigma) of the local maxima of the ridge response over scale at
+    #: the seed (the candidates of :func:`_choose_width`), finest first
+    scale_peaks: tuple[float, ...] = field(default=(), repr=False)
+    #: the width candidates tried by the model channel and their consistency along the
+    #: feature, ``[(guess, learnt width, score, share), ...]``
+    width_trials: list = field(default_factory=list, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
         """The feature as a JSON-safe dict (stored in the result's attrs).
@@ -373,7 +379,8 @@ def _measure_bands(ras: _Raster, seed_rc, weights, width, kind) -> RasterFeature
         tangent, coherence = _edge_tangent(b.z, b.pr, b.pc, sigma)
     return RasterFeature(kind=kind, width=2.0 * sigma, sigma=sigma, tangent=tangent,
                          coherence=float(coherence), weights=w, centre=b.centre,
-                         spread=b.spread, response=response, guide_colour=guide)
+                         spread=b.spread, response=response, guide_colour=guide,
+                         scale_peaks=_scale_peaks(R, scales))
 
 
 
@@ -469,6 +476,25 @@ def _coarse_peak(r: np.ndarray) -> int:
     return max(i for i in peaks if r[i] >= MIN_SCALE_SHARE * top)
 
 
+#: Local maxima of the ridge response over scale weaker than this share of the strongest
+#: are not width candidates (:func:`_scale_peaks`).
+PEAK_FLOOR = 0.1
+
+
+def _scale_peaks(r: np.ndarray, scales: np.ndarray) -> tuple[float, ...]:
+    """Widths (px, twice the refined sigma) of the interior local maxima of ``r`` over
+    scale of at least PEAK_FLOOR of the strongest, finest first (a response still
+    rising at the coarsest scale is the landscape)."""
+    if r.size < 3:
+        return ()
+    top = float(r.max())
+    out = []
+    for i in range(r.size - 1):
+        if (i == 0 or r[i] >= r[i - 1]) and r[i] >= r[i + 1] and r[i] >= PEAK_FLOOR * top:
+            out.append(2.0 * _refine_peak(r, scales, i, float(scales[i])))
+    return tuple(out)
+
+
 def _colour_rescue(ras: _Raster, seed_rc, centre, spread, scales, Rw, sigma: float):
     """The feature from the seed colour's band, when fine structure (lane paint, a glint,
     a kerb) won the bands' scale search: measured on its membership image, it is the
@@ -547,7 +573,8 @@ def _measure_colour(ras: _Raster, seed_rc, base: RasterFeature,
     return RasterFeature(kind="ridge", width=sub.width, sigma=sub.sigma,
                          tangent=sub.tangent, coherence=sub.coherence,
                          weights=base.weights, centre=base.centre, spread=base.spread,
-                         response=sub.response, colour=(mu, icov))
+                         response=sub.response, colour=(mu, icov),
+                         scale_peaks=sub.scale_peaks)
 
 
 def derived_params(feature: RasterFeature, base: TraceParams | None = None) -> TraceParams:
@@ -602,6 +629,11 @@ def _measure_model(ras: _Raster, seed_rc, base: RasterFeature, width: float | No
                                        fixed_width=width is not None)
     if model is None:
         return base
+    trials = []
+    if WIDTH_SEARCH and width is None and want != "edge" and model.kind == "line":
+        cands = sorted(set(base.scale_peaks) | set(col.scale_peaks) | {base.width})
+        model, w, T, off, trials = _choose_width(feats, pr, pc, guess_t, guess_w,
+                                                 (model, w, T, off, _p), cands)
     if model.kind == "edge" and want is None:
         # an edge found by the line model's test: learn it along the edge's direction
         T0 = base.tangent if base.kind == "edge" else _edge_tangent(z, pr, pc, 1.5)[0]
@@ -616,4 +648,61 @@ def _measure_model(ras: _Raster, seed_rc, base: RasterFeature, width: float | No
     return RasterFeature(kind=fkind, width=w, sigma=sigma, tangent=(float(T[0]), float(T[1])),
                          coherence=1.0, weights=base.weights, centre=base.centre,
                          spread=base.spread, response=response, model=model,
-                         offset=float(off))
+                         offset=float(off), scale_peaks=base.scale_peaks,
+                         width_trials=trials)
+
+
+#: The model channel's width is chosen among candidates (the first guess from the seed
+#: colour's band, and every peak of the bands' and the colour band's ridge response over
+#: scale) by how well each learnt band holds along the feature both ways from the seed
+#: (:func:`horizon.freecurve.model.band_consistency`): the widest whose score is at least
+#: SCALE_KEEP of the best. WIDTH_SEARCH = False: the first guess only.
+WIDTH_SEARCH = True
+SCALE_KEEP = 0.8
+#: Another candidate replaces the first guess only when its band holds on at least this
+#: share of the stations (where none holds well, the widest is no better than a guess).
+SCALE_HOLD = 0.6
+#: Candidates within this factor of one already tried (guess or learnt width) are skipped.
+SCALE_SAME = 1.25
+
+
+def _choose_width(feats, pr, pc, guess_t, guess_w, first, cands):
+    """The model, width, tangent and centre offset of the best-holding width candidate
+    (see SCALE_KEEP) and the trials ``[(guess, width, score, share), ...]``; ``first`` is
+    the first guess's ``learn_model`` result. A candidate whose learnt band does not
+    hold the seed (centre more than half its width away) or that is no bounded band is
+    not eligible."""
+    from .model import band_consistency, learn_model
+
+    def same(a, b):
+        return abs(math.log(a / b)) < math.log(SCALE_SAME)
+
+    results = [(guess_w, first)]
+    tried = [guess_w, first[1]]
+    for g in cands:
+        if not 2.0 <= g <= 120.0 or any(same(g, t) for t in tried):
+            continue
+        res = learn_model(feats, pr, pc, guess_t, g, None)
+        tried.append(g)
+        if res[0] is None or res[0].kind != "line":
+            continue
+        if any(same(res[1], r[1][1]) for r in results):
+            continue
+        tried.append(res[1])
+        results.append((g, res))
+    scored = []
+    for g, (m, w, T, off, p) in results:
+        if abs(off) > 0.5 * w and len(results) > 1:
+            scored.append((g, (m, w, T, off, p), -1.0, 0.0))
+            continue
+        cs = band_consistency(p, pr - off * T[1], pc + off * T[0], T, w)
+        scored.append((g, (m, w, T, off, p), cs.score, cs.share))
+    best = max(s[2] for s in scored)
+    pick = scored[0]
+    if best > 0:
+        ok = [s for i, s in enumerate(scored) if s[2] >= SCALE_KEEP * best and
+              (i == 0 or s[3] >= SCALE_HOLD)]
+        pick = max(ok, key=lambda s: s[1][1])
+    m, w, T, off, _p = pick[1]
+    trials = [(float(g), float(r[1]), float(sc), float(sh)) for g, r, sc, sh in scored]
+    return m, w, T, off, trials

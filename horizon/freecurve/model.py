@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -357,3 +358,108 @@ def learn_model(feats: np.ndarray, pr: float, pc: float, tangent, width: float,
     if model is None:
         return None, w, T, 0.0, None
     return model, (w if fixed_width else 4.0), T, off, p
+
+
+#: Reach (px) of the along-feature consistency test of a width candidate, each way from
+#: the seed: max(CONSIST_MIN, CONSIST_SHARE * width), within the seed's patch.
+CONSIST_MIN = 48.0
+CONSIST_SHARE = 3.0
+#: A station of the test counts when the membership profile across it makes a band
+#: bounded on both sides whose width is within this factor of the candidate's and whose
+#: centre moved less than max(2 px, CONSIST_JUMP * width) from the track's prediction.
+CONSIST_RATIO = 1.5
+CONSIST_JUMP = 0.25
+
+
+class Consistency(NamedTuple):
+    """How well a width candidate holds along the feature (:func:`band_consistency`)."""
+
+    score: float  # share * contrast
+    share: float  # share of the stations where the band holds, in [0, 1]
+    contrast: float  # mean over those of min(inside - left flank, inside - right flank)
+    stations: int  # stations inside the patch
+
+
+def band_consistency(p: np.ndarray, pr: float, pc: float, T, width: float) -> Consistency:
+    """Test a candidate band of ``width`` px centred on ``(pr, pc)`` along direction
+    ``T`` of the membership image ``p`` (H, W) over a length both ways from the seed.
+
+    From the centre, stations every ``max(3, width / 3)`` px are walked each way out to
+    ``max(CONSIST_MIN, CONSIST_SHARE * width)`` px, following the band (its centre and
+    direction are updated from the band found at each station). At each station the
+    membership profile across (the median over the station's stretch along) must hold a
+    run above 0.5 (:func:`band_run`) bounded on both sides, within CONSIST_RATIO of
+    ``width`` and near the predicted centre; its contrast is the smaller of the inside's
+    mean minus either flank's (``width / 2 + 2`` px out to ``max(4, width / 2)`` px
+    further): both edges must hold, not one. Stations whose samples leave the image are
+    not counted.
+
+    Returns
+    -------
+    Consistency
+        ``score = share * contrast`` (0 when no station fits in the image).
+    """
+    from scipy.ndimage import map_coordinates
+
+    H, W = p.shape
+    w = float(width)
+    step = max(3.0, w / 3.0)
+    reach = max(CONSIST_MIN, CONSIST_SHARE * w)
+    flank = max(4.0, 0.5 * w)
+    V = math.ceil(CONSIST_RATIO * 0.5 * w + 2.0 + flank + 2.0)
+    vv = np.arange(-V, V + 1, dtype=float)
+    half = max(1.0, 0.5 * step)
+    uu = np.linspace(-half, half, max(3, int(2 * half) + 1))
+    pf = np.nan_to_num(p)
+    good = 0
+    total = 0
+    cons = []
+    T0 = np.asarray(T, float) / max(float(np.hypot(*T)), 1e-12)
+    for sgn in (1.0, -1.0):
+        C = np.array([pr, pc], float)
+        Tc = sgn * T0
+        walked = 0.0
+        first = True
+        while walked <= reach:
+            P = C if first else C + step * Tc
+            Nn = np.array([-Tc[1], Tc[0]])
+            rows = P[0] + vv[:, None] * Nn[0] + uu[None, :] * Tc[0]
+            cols = P[1] + vv[:, None] * Nn[1] + uu[None, :] * Tc[1]
+            if rows.min() < 0 or cols.min() < 0 or rows.max() > H - 1 or cols.max() > W - 1:
+                break
+            prof = np.median(map_coordinates(pf, [rows, cols], order=1), axis=1)
+            if not (first and sgn < 0):  # the seed's station counts once
+                total += 1
+            run = band_run(prof, vv)
+            ok = False
+            if run is not None and run[0] is not None and run[1] is not None:
+                lo, hi = run
+                mid = 0.5 * (lo + hi)
+                wid = hi - lo
+                if w / CONSIST_RATIO <= wid <= CONSIST_RATIO * w and \
+                        abs(mid) <= max(2.0, CONSIST_JUMP * w):
+                    ins = prof[(vv >= lo) & (vv <= hi)]
+                    left = prof[(vv < lo - 2.0) & (vv >= lo - 2.0 - flank)]
+                    right = prof[(vv > hi + 2.0) & (vv <= hi + 2.0 + flank)]
+                    if ins.size and left.size and right.size:
+                        ok = True
+                        Cn = P + mid * Nn
+                        if not first:
+                            d = Cn - C
+                            dn = float(np.hypot(*d))
+                            if dn > 1e-9:
+                                Tn = 0.5 * Tc + 0.5 * d / dn
+                                Tc = Tn / float(np.hypot(*Tn))
+                        C = Cn
+                        if not (first and sgn < 0):
+                            good += 1
+                            cons.append(min(ins.mean() - left.mean(), ins.mean() - right.mean()))
+            if not ok:
+                C = P  # coast straight on through the gap
+            first = False
+            walked += step
+    if total == 0:
+        return Consistency(0.0, 0.0, 0.0, 0)
+    share = good / total
+    contrast = float(np.mean(cons)) if cons else 0.0
+    return Consistency(share * max(contrast, 0.0), share, contrast, total)

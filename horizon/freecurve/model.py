@@ -188,6 +188,52 @@ def model_membership(feats: np.ndarray, m: FeatureModel) -> np.ndarray:
     return 1.0 / (1.0 + np.exp(-llr))
 
 
+#: Shadow (lines): a pixel darker than the feature is also tested as if lit, its bands
+#: scaled by k = the feature's mean brightness / the pixel's (the sum of the raw bands,
+#: smoothed by MODEL_SMOOTH px), 1 < k <= SHADOW_GAIN_MAX; its membership is the larger
+#: of the two (asphalt in a building's or a tree's shadow keeps its colour and texture
+#: up to a factor; a crown or the verge in shadow, lit, still look like themselves).
+#: Only where every raw value of the window is >= 0 (radiances, reflectances, counts).
+#: SHADOW_GAIN_MAX = 1: off.
+SHADOW_GAIN_MAX = 3.0
+
+
+def window_membership(z: np.ndarray, centre: np.ndarray, spread: np.ndarray,
+                      m: FeatureModel) -> np.ndarray:
+    """The membership (:func:`model_membership`) of a window of standardised bands
+    ``z`` (B, H, W) (``z = (x - centre) / spread`` per band, NaN where invalid), with
+    pixels darker than the feature also tested lit (see SHADOW_GAIN_MAX).
+
+    Returns
+    -------
+    ndarray of shape (H, W)
+        In (0, 1).
+    """
+    from scipy.ndimage import gaussian_filter
+
+    p = model_membership(model_features(z), m)
+    nb = z.shape[0]
+    if SHADOW_GAIN_MAX <= 1.0 or m.kind != "line" or m.mu_f.size < nb:
+        return p
+    c = np.asarray(centre, float).reshape(nb, 1, 1)
+    s = np.asarray(spread, float).reshape(nb, 1, 1)
+    raw = z * s + c
+    ok = np.isfinite(raw)
+    if not ok.any() or float(np.min(raw[ok])) < 0.0:
+        return p
+    ref = float(np.sum(m.mu_f[:nb] * s.ravel() + c.ravel()))
+    if not ref > 0.0:
+        return p
+    lum = np.where(np.all(ok, axis=0), raw.sum(0), np.nan)
+    fill = float(np.nanmedian(lum)) if np.isfinite(lum).any() else ref
+    lum = gaussian_filter(np.where(np.isfinite(lum), lum, fill), MODEL_SMOOTH, mode="nearest")
+    k = np.clip(ref / np.maximum(lum, 1e-12 * ref), 1.0, SHADOW_GAIN_MAX)
+    if not np.any(k > 1.05):
+        return p
+    lit = model_membership(model_features((raw * k[None] - c) / s), m)
+    return np.where(k > 1.05, np.maximum(p, lit), p)
+
+
 def band_run(profile: np.ndarray, v: np.ndarray, level: float = 0.5):
     """The run of ``profile > level`` that contains (or is nearest to) ``v = 0``:
     its sub-pixel ends ``(left, right)`` in units of ``v`` (linear interpolation of the

@@ -254,9 +254,9 @@ class _Tracer:
         z = (win - f.centre[:, None, None]) / f.spread[:, None, None]
         valid = np.any(np.isfinite(z), axis=0)
         if f.model is not None:
-            from .model import model_features, model_membership
+            from .model import window_membership
 
-            chan = model_membership(model_features(z), self.model)
+            chan = window_membership(z, f.centre, f.spread, self.model)
         elif f.guide_colour is not None:
             zs = np.stack([_nan_gauss(b, COLOUR_SMOOTH) for b in z])
             chan = colour_membership(zs, *f.guide_colour)

@@ -1,0 +1,109 @@
+"""The feature width at the seed: candidates from the ridge response over scale, chosen
+by how the learnt band holds along the feature (model.band_consistency,
+feature._choose_width)."""
+
+import numpy as np
+import pytest
+from scipy.ndimage import gaussian_filter
+
+from horizon import trace_curve
+from horizon.freecurve import feature, measure_feature
+from horizon.freecurve.model import band_consistency
+
+
+def _band(width, h=200, w=200, end=None):
+    """A membership image: 1 inside a vertical band of ``width`` px centred on column
+    100 (rows < ``end`` only, when given), 0 elsewhere."""
+    cc = np.arange(w)[None, :].repeat(h, 0)
+    p = (np.abs(cc - 100.0) <= width / 2.0).astype(float)
+    if end is not None:
+        p[end:] = 0.0
+    return p
+
+
+def test_band_consistency_holds_on_a_clean_band_of_the_right_width():
+    p = _band(20)
+    c = band_consistency(p, 100.0, 100.0, (1.0, 0.0), 20.0)
+    assert c.share == pytest.approx(1.0)
+    assert c.contrast == pytest.approx(1.0)
+    assert c.stations >= 17  # every ~6.7 px out to 60 px each way
+    # a candidate 3x too narrow or too wide does not hold anywhere
+    assert band_consistency(p, 100.0, 100.0, (1.0, 0.0), 6.0).share == 0.0
+    assert band_consistency(p, 100.0, 100.0, (1.0, 0.0), 60.0).share == 0.0
+
+
+def test_band_consistency_counts_where_the_band_ends_and_follows_a_slant():
+    # the band ends 20 px below the seed: about half the stations of the lower half lost
+    c = band_consistency(_band(16, end=120), 100.0, 100.0, (1.0, 0.0), 16.0)
+    assert 0.45 < c.share < 0.75
+    # a band slanted 20 degrees off the seed's direction is followed (centre updates)
+    rr, cc = np.indices((200, 200), dtype=float)
+    t = np.deg2rad(20.0)
+    d = np.abs((cc - 100.0) * np.cos(t) - (rr - 100.0) * np.sin(t))
+    c2 = band_consistency((d <= 8.0).astype(float), 100.0, 100.0, (1.0, 0.0), 16.0)
+    assert c2.share > 0.9
+    # one side unbounded (an edge, not a band): no station holds
+    assert band_consistency((cc >= 92).astype(float), 100.0, 100.0, (1.0, 0.0),
+                            16.0).share == 0.0
+
+
+def _highway(width=36.0, h=240, w=240, seed=0, crown=False):
+    """An RGB road ``width`` px wide on textured grass, running down the rows at column
+    120, with a bright double centre line (paint much brighter than the road's contrast
+    to the grass) and dashed lane lines; ``crown``: a tree crown covering most of the
+    road's width 40 px below the seed."""
+    rng = np.random.default_rng(seed)
+    rr, cc = np.indices((h, w), dtype=float)
+    grass = np.array([0.25, 0.42, 0.18])
+    img = grass[:, None, None] * (1 + 0.25 * gaussian_filter(rng.standard_normal((h, w)), 2.0)
+                                  * 3)[None]
+    v = cc - 120.0
+    road = np.abs(v) <= width / 2
+    img[:, road] = np.array([0.42, 0.42, 0.44])[:, None]
+    centre = (np.abs(np.abs(v) - 1.2) <= 0.6)
+    img[:, centre] = 0.95
+    lanes = (np.abs(np.abs(v) - width / 4) <= 0.6) & ((rr % 24) < 10)
+    img[:, lanes] = 0.9
+    if crown:
+        m = np.hypot(rr - 160.0, cc - 126.0) < 0.45 * width
+        img[:, m] = np.array([0.10, 0.22, 0.08])[:, None] * (
+            1 + 0.3 * gaussian_filter(rng.standard_normal((h, w)), 1.0))[m][None]
+    img = img + 0.02 * rng.standard_normal(img.shape)
+    return np.clip(img, 0, 1)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_seed_on_a_wide_roads_centre_line_picks_the_roads_width(seed, monkeypatch):
+    img = _highway(seed=seed)
+    f = measure_feature(img, (120.0, 120.0), channel="auto")
+    assert f.model is not None
+    assert 36.0 / 1.4 < f.width < 36.0 * 1.4
+    assert len(f.width_trials) >= 2
+    # the first guess alone (the seed colour's band) is the paint line
+    monkeypatch.setattr(feature, "WIDTH_SEARCH", False)
+    narrow = measure_feature(img, (120.0, 120.0), channel="auto")
+    assert narrow.width < 10.0
+
+
+def test_a_seed_on_a_plain_road_keeps_its_width():
+    # no marks: the first guess is the road and holds; no wider candidate replaces it
+    rng = np.random.default_rng(3)
+    _rr, cc = np.indices((220, 220), dtype=float)
+    img = np.array([0.25, 0.42, 0.18])[:, None, None] * (
+        1 + 0.5 * gaussian_filter(rng.standard_normal((220, 220)), 2.0))[None]
+    road = np.abs(cc - 110.0) <= 9.0
+    img[:, road] = np.array([0.42, 0.42, 0.44])[:, None]
+    img = np.clip(img + 0.02 * rng.standard_normal(img.shape), 0, 1)
+    f = measure_feature(img, (110.0, 110.0), channel="auto")
+    assert 18.0 / 1.3 < f.width < 18.0 * 1.3
+
+
+def test_a_road_under_a_tree_crown_is_traced_through_at_the_roads_width():
+    img = _highway(crown=True, seed=2)
+    c = trace_curve(img, (120.0, 120.0), mode="free")
+    assert 36.0 / 1.4 < c.feature.width < 36.0 * 1.4
+    rows = np.asarray(c.row)
+    # on the road's centre (the truth is column 120) on both sides of the crown
+    on = np.abs(np.asarray(c.col) - 120.0) <= 3.0
+    assert on.mean() > 0.9
+    assert rows.max() > 200.0 and rows.min() < 40.0

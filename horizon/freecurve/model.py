@@ -417,11 +417,19 @@ CONSIST_RATIO = 1.5
 CONSIST_JUMP = 0.25
 
 
+#: A station where no band of the candidate's width is found and the membership over
+#: the inner CONSIST_INNER share of the width (each side of the predicted centre)
+#: averages below CONSIST_HIDDEN is hidden (a crown, a car, a shadow over the band, or
+#: the band's end): it does not count, but at most half of the stations are dropped so.
+CONSIST_INNER = 0.35
+CONSIST_HIDDEN = 0.3
+
+
 class Consistency(NamedTuple):
     """How well a width candidate holds along the feature (:func:`band_consistency`)."""
 
     score: float  # share * contrast
-    share: float  # share of the stations where the band holds, in [0, 1]
+    share: float  # share of the judged stations where the band holds, in [0, 1]
     contrast: float  # mean over those of min(inside - left flank, inside - right flank)
     stations: int  # stations inside the patch
 
@@ -438,7 +446,7 @@ def band_consistency(p: np.ndarray, pr: float, pc: float, T, width: float) -> Co
     ``width`` and near the predicted centre; its contrast is the smaller of the inside's
     mean minus either flank's (``width / 2 + 2`` px out to ``max(4, width / 2)`` px
     further): both edges must hold, not one. Stations whose samples leave the image are
-    not counted.
+    not counted; hidden ones (CONSIST_HIDDEN) are not judged.
 
     Returns
     -------
@@ -459,6 +467,7 @@ def band_consistency(p: np.ndarray, pr: float, pc: float, T, width: float) -> Co
     pf = np.nan_to_num(p)
     good = 0
     total = 0
+    hidden = 0
     cons = []
     T0 = np.asarray(T, float) / max(float(np.hypot(*T)), 1e-12)
     for sgn in (1.0, -1.0):
@@ -502,10 +511,14 @@ def band_consistency(p: np.ndarray, pr: float, pc: float, T, width: float) -> Co
                             cons.append(min(ins.mean() - left.mean(), ins.mean() - right.mean()))
             if not ok:
                 C = P  # coast straight on through the gap
+                inner = prof[np.abs(vv) <= max(1.0, CONSIST_INNER * w)]
+                if not (first and sgn < 0) and inner.mean() < CONSIST_HIDDEN:
+                    hidden += 1
             first = False
             walked += step
     if total == 0:
         return Consistency(0.0, 0.0, 0.0, 0)
-    share = good / total
+    # hidden stations count for no candidate, but at least half of them are judged
+    share = good / max(total - hidden, 0.5 * total)
     contrast = float(np.mean(cons)) if cons else 0.0
     return Consistency(share * max(contrast, 0.0), share, contrast, total)

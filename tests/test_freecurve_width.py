@@ -7,8 +7,13 @@ import pytest
 from scipy.ndimage import gaussian_filter
 
 from horizon import trace_curve
-from horizon.freecurve import feature, measure_feature
-from horizon.freecurve.model import band_consistency
+from horizon.freecurve import feature, measure_feature, model
+from horizon.freecurve.model import (
+    band_consistency,
+    model_features,
+    model_membership,
+    window_membership,
+)
 
 
 def _band(width, h=200, w=200, end=None):
@@ -33,9 +38,18 @@ def test_band_consistency_holds_on_a_clean_band_of_the_right_width():
 
 
 def test_band_consistency_counts_where_the_band_ends_and_follows_a_slant():
-    # the band ends 20 px below the seed: about half the stations of the lower half lost
-    c = band_consistency(_band(16, end=120), 100.0, 100.0, (1.0, 0.0), 16.0)
+    # the band widens 2.5x 20 px below the seed: the stations there fail
+    p = np.maximum(_band(16), _band(40))
+    p[:120] = _band(16)[:120]
+    c = band_consistency(p, 100.0, 100.0, (1.0, 0.0), 16.0)
     assert 0.45 < c.share < 0.75
+    # the band ends there instead: not judged (hidden, or its end) ...
+    assert band_consistency(_band(16, end=120), 100.0, 100.0, (1.0, 0.0), 16.0).share == 1.0
+    # ... but at most half the stations are dropped so: a 40 px stub holds on 7 of 19
+    stub = _band(16, end=120)
+    stub[:80] = 0.0
+    c = band_consistency(stub, 100.0, 100.0, (1.0, 0.0), 16.0)
+    assert c.share == pytest.approx(7 / (0.5 * c.stations), abs=0.06)
     # a band slanted 20 degrees off the seed's direction is followed (centre updates)
     rr, cc = np.indices((200, 200), dtype=float)
     t = np.deg2rad(20.0)
@@ -98,12 +112,61 @@ def test_a_seed_on_a_plain_road_keeps_its_width():
     assert 18.0 / 1.3 < f.width < 18.0 * 1.3
 
 
-def test_a_road_under_a_tree_crown_is_traced_through_at_the_roads_width():
-    img = _highway(crown=True, seed=2)
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_seed_before_a_tree_crown_on_a_wide_road_picks_the_roads_width(seed, monkeypatch):
+    # the crown hides the road (and its centre line) 14-46 px below the seed: those
+    # stations are not judged, so the road's band still holds along the rest
+    img = _highway(crown=True, seed=seed)
+    f = measure_feature(img, (130.0, 120.0), channel="auto")
+    assert 36.0 / 1.4 < f.width < 36.0 * 1.4
+    # judged there, the road's band holds on too few stations to replace the first guess
+    monkeypatch.setattr(model, "CONSIST_HIDDEN", -1.0)
+    assert measure_feature(img, (130.0, 120.0), channel="auto").width < 10.0
+
+
+def _shadowed_road(seed, width=16.0, h=240, w=240, factor=0.45, angle=0.3):
+    """An RGB road on textured grass with two building shadows across it (70 and 22 px
+    long, the bands scaled by ``factor``); returns the image and the distance (px) to
+    the centreline."""
+    rng = np.random.default_rng(seed)
+    rr, cc = np.indices((h, w), dtype=float)
+    d = np.abs(-(rr - h / 2) * np.sin(angle) + (cc - w / 2) * np.cos(angle))
+    u = (rr - h / 2) * np.cos(angle) + (cc - w / 2) * np.sin(angle)
+    img = np.array([0.25, 0.42, 0.18])[:, None, None] * (
+        1 + 0.6 * gaussian_filter(rng.standard_normal((h, w)), 2.0))[None]
+    img[:, d <= width / 2] = np.array([0.45, 0.45, 0.47])[:, None]
+    img = img + 0.02 * rng.standard_normal(img.shape)
+    for u0, length in ((55, 70), (-50, 22)):
+        img[:, np.abs(u - u0) < length / 2] *= factor
+    return np.clip(img, 0, 1), d
+
+
+def test_window_membership_sees_the_feature_in_shadow(monkeypatch):
+    img, d = _shadowed_road(0)
+    z = (img - np.median(img, (1, 2), keepdims=True)) / img.std((1, 2), keepdims=True)
+    f = measure_feature(img, (120.0, 120.0), channel="auto")
+    centre, spread = f.centre, f.spread
+    z = (img - centre[:, None, None]) / spread[:, None, None]
+    rr, cc = np.indices(d.shape, dtype=float)
+    u = (rr - 120) * np.cos(0.3) + (cc - 120) * np.sin(0.3)
+    road_sun = (d < 4) & (np.abs(u) < 20)
+    road_shade = (d < 4) & (np.abs(u - 55) < 25)
+    grass_shade = (d > 20) & (np.abs(u - 55) < 25)
+    p = window_membership(z, centre, spread, f.model)
+    assert p[road_sun].mean() > 0.8
+    assert p[road_shade].mean() > 0.7
+    assert p[grass_shade].mean() < 0.3
+    plain = model_membership(model_features(z), f.model)
+    assert plain[road_shade].mean() < 0.3  # unlit, the shadowed road is not the road
+    np.testing.assert_allclose(p[road_sun], plain[road_sun], atol=0.05)
+    monkeypatch.setattr(model, "SHADOW_GAIN_MAX", 1.0)
+    np.testing.assert_array_equal(window_membership(z, centre, spread, f.model), plain)
+
+
+def test_a_road_through_a_long_shadow_is_traced_on_its_centre():
+    img, d = _shadowed_road(1)
     c = trace_curve(img, (120.0, 120.0), mode="free")
-    assert 36.0 / 1.4 < c.feature.width < 36.0 * 1.4
-    rows = np.asarray(c.row)
-    # on the road's centre (the truth is column 120) on both sides of the crown
-    on = np.abs(np.asarray(c.col) - 120.0) <= 3.0
-    assert on.mean() > 0.9
-    assert rows.max() > 200.0 and rows.min() < 40.0
+    r = np.clip(np.round(c.row).astype(int), 0, 239)
+    k = np.clip(np.round(c.col).astype(int), 0, 239)
+    assert np.mean(d[r, k] <= 3.0) > 0.97
+    assert c.length > 200

@@ -82,6 +82,8 @@ class FeatureModel:
     #: the samples the classes were fitted to (for the tracer's updates), (n, F), (m, F)
     samples_f: np.ndarray | None = field(default=None, repr=False)
     samples_b: np.ndarray | None = field(default=None, repr=False)
+    #: whether the shadow test tells the feature from its surroundings (lazily set)
+    lit_apart: bool | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict:
         """The model's size and separation (JSON-safe numbers)."""
@@ -179,13 +181,14 @@ def model_membership(feats: np.ndarray, m: FeatureModel) -> np.ndarray:
     equal prior: the logistic of ``0.5 (d_b^2 - d_f^2) + bias`` (``d`` the Mahalanobis
     distances), shape ``feats.shape[1:]``."""
     nf = feats.shape[0]
-    shp = (nf,) + (1,) * (feats.ndim - 1)
-    df = feats - m.mu_f.reshape(shp)
-    db = feats - m.mu_b.reshape(shp)
-    d2f = np.einsum("f...,fg,g...->...", df, m.icov_f, df)
-    d2b = np.einsum("f...,fg,g...->...", db, m.icov_b, db)
+    X = feats.reshape(nf, -1)
+    # the quadratic forms by matrix products (BLAS), not a 3-operand einsum
+    df = X - m.mu_f[:, None]
+    db = X - m.mu_b[:, None]
+    d2f = np.einsum("fn,fn->n", df, m.icov_f @ df)
+    d2b = np.einsum("fn,fn->n", db, m.icov_b @ db)
     llr = np.clip(0.5 * (d2b - d2f) + m.bias, -30.0, 30.0)
-    return 1.0 / (1.0 + np.exp(-llr))
+    return (1.0 / (1.0 + np.exp(-llr))).reshape(feats.shape[1:])
 
 
 #: Shadow (lines): a pixel darker than the feature is also tested as if lit, its bands
@@ -204,34 +207,89 @@ def window_membership(z: np.ndarray, centre: np.ndarray, spread: np.ndarray,
     ``z`` (B, H, W) (``z = (x - centre) / spread`` per band, NaN where invalid), with
     pixels darker than the feature also tested lit (see SHADOW_GAIN_MAX).
 
+    The lit pixel's features follow from its own (:func:`lit_features`): the gain k is
+    smooth, so smoothing and texture energy commute with it.
+
     Returns
     -------
     ndarray of shape (H, W)
         In (0, 1).
     """
-    from scipy.ndimage import gaussian_filter
-
-    p = model_membership(model_features(z), m)
+    feats = model_features(z)
+    p = model_membership(feats, m)
     nb = z.shape[0]
-    if SHADOW_GAIN_MAX <= 1.0 or m.kind != "line" or m.mu_f.size < nb:
+    if SHADOW_GAIN_MAX <= 1.0 or m.kind != "line" or feats.shape[0] < 2 * nb:
         return p
-    c = np.asarray(centre, float).reshape(nb, 1, 1)
-    s = np.asarray(spread, float).reshape(nb, 1, 1)
-    raw = z * s + c
+    c = np.asarray(centre, float)
+    s = np.asarray(spread, float)
+    raw = z * s.reshape(nb, 1, 1) + c.reshape(nb, 1, 1)
     ok = np.isfinite(raw)
     if not ok.any() or float(np.min(raw[ok])) < 0.0:
         return p
-    ref = float(np.sum(m.mu_f[:nb] * s.ravel() + c.ravel()))
+    ref = float(np.sum(m.mu_f[:nb] * s + c))
     if not ref > 0.0:
         return p
-    lum = np.where(np.all(ok, axis=0), raw.sum(0), np.nan)
-    fill = float(np.nanmedian(lum)) if np.isfinite(lum).any() else ref
-    lum = gaussian_filter(np.where(np.isfinite(lum), lum, fill), MODEL_SMOOTH, mode="nearest")
+    # the pixel's brightness: its smoothed bands (the model's first B features), raw
+    lum = np.einsum("b...,b->...", feats[:nb], s) + float(c.sum())
     k = np.clip(ref / np.maximum(lum, 1e-12 * ref), 1.0, SHADOW_GAIN_MAX)
-    if not np.any(k > 1.05):
+    dark = k > 1.05
+    if not dark.any() or not _lit_apart(m, c, s, ref):
         return p
-    lit = model_membership(model_features((raw * k[None] - c) / s), m)
-    return np.where(k > 1.05, np.maximum(p, lit), p)
+    lit = model_membership(lit_features(feats[:, dark], k[dark], c, s), m)
+    out = p.copy()
+    out[dark] = np.maximum(p[dark], lit)
+    return out
+
+
+#: The lit test is used only when the model's own surroundings, lit the same way, still
+#: look unlike the feature: their mean membership lit stays below LIT_APART (a feature
+#: that differs from its surroundings by brightness alone, a grey line on a darker
+#: ground, would otherwise take every darker pixel for itself).
+LIT_APART = 0.2
+
+
+def _lit_apart(m: FeatureModel, centre: np.ndarray, spread: np.ndarray, ref: float) -> bool:
+    """Whether the lit test can tell the feature from its surroundings (LIT_APART);
+    cached on the model."""
+    if m.lit_apart is None:
+        X = m.samples_b
+        if X is None or X.shape[0] == 0:
+            m.lit_apart = False
+            return False
+        nb = centre.size
+        F = X.T  # (F, n)
+        lum = np.einsum("bn,b->n", F[:nb], spread) + float(centre.sum())
+        k = np.clip(ref / np.maximum(lum, 1e-12 * ref), 1.0, SHADOW_GAIN_MAX)
+        lit = model_membership(lit_features(F, k, centre, spread), m)
+        m.lit_apart = bool(lit.mean() < LIT_APART)
+    return m.lit_apart
+
+
+def lit_features(feats: np.ndarray, k: np.ndarray, centre: np.ndarray,
+                 spread: np.ndarray) -> np.ndarray:
+    """The :func:`model_features` of pixels whose raw bands are scaled by ``k`` (a gain
+    that varies slowly across the smoothing and texture windows), from their own
+    features ``feats`` (F, ...): the smoothed bands ``(k (z s + c) - c) / s`` and the
+    texture energies ``log(0.05 + k (exp(t) - 0.05))`` (a band's deviation from its
+    smoothed value scales by k).
+
+    Parameters
+    ----------
+    feats : ndarray of shape (F, ...)
+        Features of B bands (F = B smoothed bands, then B texture energies per scale).
+    k : ndarray of shape (...)
+        The gain per pixel (>= 1).
+    centre, spread : ndarray of shape (B,)
+        The bands' standardisation.
+    """
+    nb = centre.size
+    shp = (nb,) + (1,) * (feats.ndim - 1)
+    c = centre.reshape(shp)
+    s = spread.reshape(shp)
+    out = np.empty_like(feats)
+    out[:nb] = (k[None] * (feats[:nb] * s + c) - c) / s
+    out[nb:] = np.log(0.05 + k[None] * (np.exp(feats[nb:]) - 0.05))
+    return out
 
 
 def band_run(profile: np.ndarray, v: np.ndarray, level: float = 0.5):

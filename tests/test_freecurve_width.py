@@ -93,6 +93,8 @@ def test_a_seed_on_a_wide_roads_centre_line_picks_the_roads_width(seed, monkeypa
     assert f.model is not None
     assert 36.0 / 1.4 < f.width < 36.0 * 1.4
     assert len(f.width_trials) >= 2
+    cands = f.to_dict()["width_candidates"]  # reported in the result's info["scale"]
+    assert max(c["width_px"] for c in cands) == pytest.approx(f.width)
     # the first guess alone (the seed colour's band) is the paint line
     monkeypatch.setattr(feature, "WIDTH_SEARCH", False)
     narrow = measure_feature(img, (120.0, 120.0), channel="auto")

@@ -110,6 +110,9 @@ class RasterFeature:
             "guide": "membership" if self.guide_colour is not None or self.model is not None
             else "bands",
             **({"model": self.model.to_dict()} if self.model is not None else {}),
+            **({"width_candidates": [
+                {"guess_px": g, "width_px": w, "score": sc, "share": sh}
+                for g, w, sc, sh in self.width_trials]} if self.width_trials else {}),
         })
 
 
@@ -234,7 +237,10 @@ def measure_feature(image, seed_rc: tuple[float, float], *, weights=None,
         The feature kind, if known.
     channel : {"auto", "model", "bands", "colour"}
         What is traced. "model": the membership of the feature model learnt at the
-        seed (:func:`_measure_model`; width from its profile, kind line or edge);
+        seed (:func:`_measure_model`; width from its profile, kind line or edge; for
+        a line, every peak of the ridge response over scale is a width candidate, and
+        the widest whose learnt band holds along the feature about as well as the best
+        is taken, see ``SCALE_KEEP`` and ``info["scale"]["width_candidates"]``);
         "auto": "model" for two or more bands without ``weights``, else "bands".
         "bands" (default): a linear combination of the standardised
         bands (``weights``). "colour": how much each pixel looks like the

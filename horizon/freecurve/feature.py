@@ -708,7 +708,8 @@ def _choose_width(feats, pr, pc, guess_t, guess_w, first, cands):
     if best > 0:
         ok = [s for i, s in enumerate(scored) if s[2] >= SCALE_KEEP * best and
               (i == 0 or s[3] >= SCALE_HOLD)]
-        pick = max(ok, key=lambda s: s[1][1])
+        if ok:  # else no candidate both holds and scores near the best: the first guess
+            pick = max(ok, key=lambda s: s[1][1])
     m, w, T, off, _p = pick[1]
     trials = [(float(g), float(r[1]), float(sc), float(sh)) for g, r, sc, sh in scored]
     return m, w, T, off, trials

@@ -144,6 +144,7 @@ def _shadowed_road(seed, width=16.0, h=240, w=240, factor=0.45, angle=0.3):
 
 
 def test_window_membership_sees_the_feature_in_shadow(monkeypatch):
+    monkeypatch.setattr(model, "SHADOW_GAIN_MAX", 3.0)  # off by default
     img, d = _shadowed_road(0)
     z = (img - np.median(img, (1, 2), keepdims=True)) / img.std((1, 2), keepdims=True)
     f = measure_feature(img, (120.0, 120.0), channel="auto")
@@ -159,16 +160,24 @@ def test_window_membership_sees_the_feature_in_shadow(monkeypatch):
     assert p[road_shade].mean() > 0.7
     assert p[grass_shade].mean() < 0.3
     plain = model_membership(model_features(z), f.model)
+    assert window_membership(z, centre, spread, f.model).shape == plain.shape
     assert plain[road_shade].mean() < 0.3  # unlit, the shadowed road is not the road
     np.testing.assert_allclose(p[road_sun], plain[road_sun], atol=0.05)
     monkeypatch.setattr(model, "SHADOW_GAIN_MAX", 1.0)
     np.testing.assert_array_equal(window_membership(z, centre, spread, f.model), plain)
 
 
-def test_a_road_through_a_long_shadow_is_traced_on_its_centre():
+def test_a_road_through_a_long_shadow_is_traced_on_its_centre(monkeypatch):
     img, d = _shadowed_road(1)
-    c = trace_curve(img, (120.0, 120.0), mode="free")
-    r = np.clip(np.round(c.row).astype(int), 0, 239)
-    k = np.clip(np.round(c.col).astype(int), 0, 239)
-    assert np.mean(d[r, k] <= 3.0) > 0.97
-    assert c.length > 200
+
+    def on_centre():
+        c = trace_curve(img, (120.0, 120.0), mode="free")
+        r = np.clip(np.round(c.row).astype(int), 0, 239)
+        k = np.clip(np.round(c.col).astype(int), 0, 239)
+        assert c.length > 200
+        return np.mean(d[r, k] <= 3.0)
+
+    plain = on_centre()  # the default: the shadow test off
+    monkeypatch.setattr(model, "SHADOW_GAIN_MAX", 3.0)
+    lit = on_centre()
+    assert lit > 0.97 and lit > plain

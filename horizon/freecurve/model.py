@@ -197,8 +197,10 @@ def model_membership(feats: np.ndarray, m: FeatureModel) -> np.ndarray:
 #: of the two (asphalt in a building's or a tree's shadow keeps its colour and texture
 #: up to a factor; a crown or the verge in shadow, lit, still look like themselves).
 #: Only where every raw value of the window is >= 0 (radiances, reflectances, counts).
-#: SHADOW_GAIN_MAX = 1: off.
-SHADOW_GAIN_MAX = 3.0
+#: SHADOW_GAIN_MAX = 1: off (the default: on the tuning scenes, benchmarks/freecurve_dev.py
+#: seeds 0-3, 3.0 gave 0.705/0.750 against 0.707/0.753, completeness/correctness;
+#: benchmarks/results/citywidth.md).
+SHADOW_GAIN_MAX = 1.0
 
 
 def window_membership(z: np.ndarray, centre: np.ndarray, spread: np.ndarray,

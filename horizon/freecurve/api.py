@@ -101,7 +101,8 @@ def trace_free(image, seed, *, params: TraceParams | None = None, scale=None,
     scale : float or "auto", optional
         The feature width in pixels (e.g. 24 for a road 24 px wide); sets window,
         segment length and smoothing. "auto" measures it at the seed (the default
-        without ``params``).
+        without ``params``; with the learnt model, the candidates tried and how each
+        held along the feature are in ``info["scale"]["width_candidates"]``).
     band_weights : sequence of float, optional
         The band combination traced, one weight per band (applied to bands
         standardised around the seed); default: measured at the seed

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -81,6 +82,8 @@ class FeatureModel:
     #: the samples the classes were fitted to (for the tracer's updates), (n, F), (m, F)
     samples_f: np.ndarray | None = field(default=None, repr=False)
     samples_b: np.ndarray | None = field(default=None, repr=False)
+    #: whether the shadow test tells the feature from its surroundings (lazily set)
+    lit_apart: bool | None = field(default=None, repr=False)
 
     def to_dict(self) -> dict:
         """The model's size and separation (JSON-safe numbers)."""
@@ -178,13 +181,117 @@ def model_membership(feats: np.ndarray, m: FeatureModel) -> np.ndarray:
     equal prior: the logistic of ``0.5 (d_b^2 - d_f^2) + bias`` (``d`` the Mahalanobis
     distances), shape ``feats.shape[1:]``."""
     nf = feats.shape[0]
-    shp = (nf,) + (1,) * (feats.ndim - 1)
-    df = feats - m.mu_f.reshape(shp)
-    db = feats - m.mu_b.reshape(shp)
-    d2f = np.einsum("f...,fg,g...->...", df, m.icov_f, df)
-    d2b = np.einsum("f...,fg,g...->...", db, m.icov_b, db)
+    X = feats.reshape(nf, -1)
+    # the quadratic forms by matrix products (BLAS), not a 3-operand einsum
+    df = X - m.mu_f[:, None]
+    db = X - m.mu_b[:, None]
+    d2f = np.einsum("fn,fn->n", df, m.icov_f @ df)
+    d2b = np.einsum("fn,fn->n", db, m.icov_b @ db)
     llr = np.clip(0.5 * (d2b - d2f) + m.bias, -30.0, 30.0)
-    return 1.0 / (1.0 + np.exp(-llr))
+    return (1.0 / (1.0 + np.exp(-llr))).reshape(feats.shape[1:])
+
+
+#: Shadow (lines): a pixel darker than the feature is also tested as if lit, its bands
+#: scaled by k = the feature's mean brightness / the pixel's (the sum of the raw bands,
+#: smoothed by MODEL_SMOOTH px), 1 < k <= SHADOW_GAIN_MAX; its membership is the larger
+#: of the two (asphalt in a building's or a tree's shadow keeps its colour and texture
+#: up to a factor; a crown or the verge in shadow, lit, still look like themselves).
+#: Only where every raw value of the window is >= 0 (radiances, reflectances, counts).
+#: SHADOW_GAIN_MAX = 1: off (the default: on the tuning scenes, benchmarks/freecurve_dev.py
+#: seeds 0-3, 3.0 gave 0.705/0.750 against 0.707/0.753, completeness/correctness;
+#: benchmarks/results/citywidth.md).
+SHADOW_GAIN_MAX = 1.0
+
+
+def window_membership(z: np.ndarray, centre: np.ndarray, spread: np.ndarray,
+                      m: FeatureModel) -> np.ndarray:
+    """The membership (:func:`model_membership`) of a window of standardised bands
+    ``z`` (B, H, W) (``z = (x - centre) / spread`` per band, NaN where invalid), with
+    pixels darker than the feature also tested lit (see SHADOW_GAIN_MAX).
+
+    The lit pixel's features follow from its own (:func:`lit_features`): the gain k is
+    smooth, so smoothing and texture energy commute with it.
+
+    Returns
+    -------
+    ndarray of shape (H, W)
+        In (0, 1).
+    """
+    feats = model_features(z)
+    p = model_membership(feats, m)
+    nb = z.shape[0]
+    if SHADOW_GAIN_MAX <= 1.0 or m.kind != "line" or feats.shape[0] < 2 * nb:
+        return p
+    c = np.asarray(centre, float)
+    s = np.asarray(spread, float)
+    raw = z * s.reshape(nb, 1, 1) + c.reshape(nb, 1, 1)
+    ok = np.isfinite(raw)
+    if not ok.any() or float(np.min(raw[ok])) < 0.0:
+        return p
+    ref = float(np.sum(m.mu_f[:nb] * s + c))
+    if not ref > 0.0:
+        return p
+    # the pixel's brightness: its smoothed bands (the model's first B features), raw
+    lum = np.einsum("b...,b->...", feats[:nb], s) + float(c.sum())
+    k = np.clip(ref / np.maximum(lum, 1e-12 * ref), 1.0, SHADOW_GAIN_MAX)
+    dark = k > 1.05
+    if not dark.any() or not _lit_apart(m, c, s, ref):
+        return p
+    lit = model_membership(lit_features(feats[:, dark], k[dark], c, s), m)
+    out = p.copy()
+    out[dark] = np.maximum(p[dark], lit)
+    return out
+
+
+#: The lit test is used only when the model's own surroundings, lit the same way, still
+#: look unlike the feature: their mean membership lit stays below LIT_APART (a feature
+#: that differs from its surroundings by brightness alone, a grey line on a darker
+#: ground, would otherwise take every darker pixel for itself).
+LIT_APART = 0.2
+
+
+def _lit_apart(m: FeatureModel, centre: np.ndarray, spread: np.ndarray, ref: float) -> bool:
+    """Whether the lit test can tell the feature from its surroundings (LIT_APART);
+    cached on the model."""
+    if m.lit_apart is None:
+        X = m.samples_b
+        if X is None or X.shape[0] == 0:
+            m.lit_apart = False
+            return False
+        nb = centre.size
+        F = X.T  # (F, n)
+        lum = np.einsum("bn,b->n", F[:nb], spread) + float(centre.sum())
+        k = np.clip(ref / np.maximum(lum, 1e-12 * ref), 1.0, SHADOW_GAIN_MAX)
+        lit = model_membership(lit_features(F, k, centre, spread), m)
+        m.lit_apart = bool(lit.mean() < LIT_APART)
+    return m.lit_apart
+
+
+def lit_features(feats: np.ndarray, k: np.ndarray, centre: np.ndarray,
+                 spread: np.ndarray) -> np.ndarray:
+    """The :func:`model_features` of pixels whose raw bands are scaled by ``k`` (a gain
+    that varies slowly across the smoothing and texture windows), from their own
+    features ``feats`` (F, ...): the smoothed bands ``(k (z s + c) - c) / s`` and the
+    texture energies ``log(0.05 + k (exp(t) - 0.05))`` (a band's deviation from its
+    smoothed value scales by k).
+
+    Parameters
+    ----------
+    feats : ndarray of shape (F, ...)
+        Features of B bands (F = B smoothed bands, then B texture energies per scale).
+    k : ndarray of shape (...)
+        The gain per pixel (>= 1).
+    centre, spread : ndarray of shape (B,)
+        The bands' standardisation.
+    """
+    nb = centre.size
+    shp = (nb,) + (1,) * (feats.ndim - 1)
+    c = centre.reshape(shp)
+    s = spread.reshape(shp)
+    out = np.empty_like(feats)
+    out[:nb] = (k[None] * (feats[:nb] * s + c) - c) / s
+    out[nb:] = np.log(0.05 + k[None] * (np.exp(feats[nb:]) - 0.05))
+    return out
 
 
 def band_run(profile: np.ndarray, v: np.ndarray, level: float = 0.5):
@@ -357,3 +464,121 @@ def learn_model(feats: np.ndarray, pr: float, pc: float, tangent, width: float,
     if model is None:
         return None, w, T, 0.0, None
     return model, (w if fixed_width else 4.0), T, off, p
+
+
+#: Reach (px) of the along-feature consistency test of a width candidate, each way from
+#: the seed: max(CONSIST_MIN, CONSIST_SHARE * width), within the seed's patch.
+CONSIST_MIN = 48.0
+CONSIST_SHARE = 3.0
+#: A station of the test counts when the membership profile across it makes a band
+#: bounded on both sides whose width is within this factor of the candidate's and whose
+#: centre moved less than max(2 px, CONSIST_JUMP * width) from the track's prediction.
+CONSIST_RATIO = 1.5
+CONSIST_JUMP = 0.25
+
+
+#: A station where no band of the candidate's width is found and the membership over
+#: the inner CONSIST_INNER share of the width (each side of the predicted centre)
+#: averages below CONSIST_HIDDEN is hidden (a crown, a car, a shadow over the band, or
+#: the band's end): it does not count, but at most half of the stations are dropped so.
+CONSIST_INNER = 0.35
+CONSIST_HIDDEN = 0.3
+
+
+class Consistency(NamedTuple):
+    """How well a width candidate holds along the feature (:func:`band_consistency`)."""
+
+    score: float  # share * contrast
+    share: float  # share of the judged stations where the band holds, in [0, 1]
+    contrast: float  # mean over those of min(inside - left flank, inside - right flank)
+    stations: int  # stations inside the patch
+
+
+def band_consistency(p: np.ndarray, pr: float, pc: float, T, width: float) -> Consistency:
+    """Test a candidate band of ``width`` px centred on ``(pr, pc)`` along direction
+    ``T`` of the membership image ``p`` (H, W) over a length both ways from the seed.
+
+    From the centre, stations every ``max(3, width / 3)`` px are walked each way out to
+    ``max(CONSIST_MIN, CONSIST_SHARE * width)`` px, following the band (its centre and
+    direction are updated from the band found at each station). At each station the
+    membership profile across (the median over the station's stretch along) must hold a
+    run above 0.5 (:func:`band_run`) bounded on both sides, within CONSIST_RATIO of
+    ``width`` and near the predicted centre; its contrast is the smaller of the inside's
+    mean minus either flank's (``width / 2 + 2`` px out to ``max(4, width / 2)`` px
+    further): both edges must hold, not one. Stations whose samples leave the image are
+    not counted; hidden ones (CONSIST_HIDDEN) are not judged.
+
+    Returns
+    -------
+    Consistency
+        ``score = share * contrast`` (0 when no station fits in the image).
+    """
+    from scipy.ndimage import map_coordinates
+
+    H, W = p.shape
+    w = float(width)
+    step = max(3.0, w / 3.0)
+    reach = max(CONSIST_MIN, CONSIST_SHARE * w)
+    flank = max(4.0, 0.5 * w)
+    V = math.ceil(CONSIST_RATIO * 0.5 * w + 2.0 + flank + 2.0)
+    vv = np.arange(-V, V + 1, dtype=float)
+    half = max(1.0, 0.5 * step)
+    uu = np.linspace(-half, half, max(3, int(2 * half) + 1))
+    pf = np.nan_to_num(p)
+    good = 0
+    total = 0
+    hidden = 0
+    cons = []
+    T0 = np.asarray(T, float) / max(float(np.hypot(*T)), 1e-12)
+    for sgn in (1.0, -1.0):
+        C = np.array([pr, pc], float)
+        Tc = sgn * T0
+        walked = 0.0
+        first = True
+        while walked <= reach:
+            P = C if first else C + step * Tc
+            Nn = np.array([-Tc[1], Tc[0]])
+            rows = P[0] + vv[:, None] * Nn[0] + uu[None, :] * Tc[0]
+            cols = P[1] + vv[:, None] * Nn[1] + uu[None, :] * Tc[1]
+            if rows.min() < 0 or cols.min() < 0 or rows.max() > H - 1 or cols.max() > W - 1:
+                break
+            prof = np.median(map_coordinates(pf, [rows, cols], order=1), axis=1)
+            if not (first and sgn < 0):  # the seed's station counts once
+                total += 1
+            run = band_run(prof, vv)
+            ok = False
+            if run is not None and run[0] is not None and run[1] is not None:
+                lo, hi = run
+                mid = 0.5 * (lo + hi)
+                wid = hi - lo
+                if w / CONSIST_RATIO <= wid <= CONSIST_RATIO * w and \
+                        abs(mid) <= max(2.0, CONSIST_JUMP * w):
+                    ins = prof[(vv >= lo) & (vv <= hi)]
+                    left = prof[(vv < lo - 2.0) & (vv >= lo - 2.0 - flank)]
+                    right = prof[(vv > hi + 2.0) & (vv <= hi + 2.0 + flank)]
+                    if ins.size and left.size and right.size:
+                        ok = True
+                        Cn = P + mid * Nn
+                        if not first:
+                            d = Cn - C
+                            dn = float(np.hypot(*d))
+                            if dn > 1e-9:
+                                Tn = 0.5 * Tc + 0.5 * d / dn
+                                Tc = Tn / float(np.hypot(*Tn))
+                        C = Cn
+                        if not (first and sgn < 0):
+                            good += 1
+                            cons.append(min(ins.mean() - left.mean(), ins.mean() - right.mean()))
+            if not ok:
+                C = P  # coast straight on through the gap
+                inner = prof[np.abs(vv) <= max(1.0, CONSIST_INNER * w)]
+                if not (first and sgn < 0) and inner.mean() < CONSIST_HIDDEN:
+                    hidden += 1
+            first = False
+            walked += step
+    if total == 0:
+        return Consistency(0.0, 0.0, 0.0, 0)
+    # hidden stations count for no candidate, but at least half of them are judged
+    share = good / max(total - hidden, 0.5 * total)
+    contrast = float(np.mean(cons)) if cons else 0.0
+    return Consistency(share * max(contrast, 0.0), share, contrast, total)

@@ -60,6 +60,20 @@ def _place(scene, line, k, hw):
     return "canopy" if occ.mean() > 0.4 else "open"
 
 
+def departure(off, seg):
+    """Index of the first point off the truth that starts a departure (off for at least
+    ``LEAVE_RUN`` px of the trace, or to its end); None if the trace never leaves.
+    ``off``: (n,) bool, point farther than ``TOL`` from the truth; ``seg``: (n,) arc
+    length along the trace, px."""
+    n = len(off)
+    for i in np.where(off)[0]:
+        run = np.where(~off[i:])[0]
+        end_i = i + run[0] if run.size else n
+        if seg[min(end_i, n - 1)] - seg[i] >= LEAVE_RUN or end_i == n:
+            return int(i)
+    return None
+
+
 def analyse(scene, line, seed_idx, full, trc, branch, stop, every_tree):
     own = cKDTree(line.rc[full])
     full_idx = np.where(full)[0]
@@ -75,13 +89,7 @@ def analyse(scene, line, seed_idx, full, trc, branch, stop, every_tree):
         tk = full_idx[j]
         seg = np.r_[0.0, np.cumsum(np.hypot(*np.diff(pts, axis=0).T))]
         off = d > TOL
-        dep = None
-        for i in np.where(off)[0]:
-            run = np.where(~off[i:])[0]
-            end_i = i + run[0] if run.size else len(pts)
-            if seg[min(end_i, len(pts) - 1)] - seg[i] >= LEAVE_RUN or end_i == len(pts):
-                dep = i
-                break
+        dep = departure(off, seg)
         wrong = int(off.sum())
         # the truth on this end's side: beyond the seed in the end's direction
         direction = np.sign(np.median(tk[: max(3, len(tk) // 4)]) - seed_idx) or 1

@@ -35,9 +35,9 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from benchmarks import accuracy_rasters as AR
+from benchmarks.city_mechanism import departure
 
 TOL = AR.TOL
-LEAVE_RUN = 10.0
 
 
 class _Recorder:
@@ -132,13 +132,7 @@ def analyse(img, truth, seed_rc, w, trc, branch, stop):
         d, tk = own.query(pts)
         seg = np.r_[0.0, np.cumsum(np.hypot(*np.diff(pts, axis=0).T))]
         off = d > TOL
-        dep = None
-        for i in np.where(off)[0]:
-            run = np.where(~off[i:])[0]
-            end_i = i + run[0] if run.size else len(pts)
-            if seg[min(end_i, len(pts) - 1)] - seg[i] >= LEAVE_RUN or end_i == len(pts):
-                dep = i
-                break
+        dep = departure(off, seg)
         wrong = int(off.sum())
         direction = np.sign(np.median(tk[: max(3, len(tk) // 4)]) - seed_idx) or 1
         idx = np.arange(len(truth))

@@ -244,7 +244,9 @@ def curve_features(conf, similarity, anchor, along, across, flags, t_seed: int,
     """
     n = along.size
     c = _nan_to_0(np.asarray(conf, float))
-    med = max(float(np.median(c)) if n else 0.0, 1e-3)
+    from ._smallstats import median  # np.median's value, without its wrappers
+
+    med = max(median(c) if n else 0.0, 1e-3)
     run = _running_mean(c, doubt.smooth) if n else c
     fl = np.asarray(flags).astype(np.uint16)
     passed, marg = _jumps_passed(along, t_seed, (fl & _names.FLAG_JUMP) != 0,

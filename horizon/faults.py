@@ -527,7 +527,9 @@ def _break_candidates(cx: _Cross, run: dict, k_from: int) -> np.ndarray:
     KF.lag0_scores(rows, vrows, pos, SCREEN_GAPS, SCREEN_HALVES, k_from, c0)
     # the full lag scan only where the lag-0 match falls below the run's
     # usual level (a slip makes it fall: the windows straddle two reflectors)
-    level = np.nanmedian(c0) if np.isfinite(c0).any() else 1.0
+    from ._smallstats import nanmedian
+
+    level = nanmedian(c0) if np.isfinite(c0).any() else 1.0  # np.nanmedian's value
     low = np.isfinite(c0) & (c0 < level - 0.5 * p.fault_check_gain)
     # a slip lowers c0 over the 2 g traces whose pairs straddle it: scanning
     # the lowest of each such stretch is enough
@@ -1130,7 +1132,9 @@ def doubt_flags(conf: np.ndarray, along: np.ndarray, flags: np.ndarray, t_seed: 
     # running mean over k points, edges replicated
     cp = np.concatenate((np.full(k // 2, c[0]), c, np.full(k - 1 - k // 2, c[-1])))
     cs = np.convolve(cp, np.full(k, 1.0 / k), mode="valid")
-    bad = (cs < 0.5 * float(np.median(c))) | ((flags & FLAG_JUMP) != 0)
+    from ._smallstats import median  # np.median's value, without its wrappers
+
+    bad = (cs < 0.5 * median(c)) | ((flags & FLAG_JUMP) != 0)
     out = bad.copy()
     fw = along >= t_seed
     bw = along <= t_seed

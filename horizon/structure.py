@@ -117,7 +117,8 @@ def noise_ratio(data: np.ndarray, valid: np.ndarray, t_seed: int, y_seed: float,
 
     n = data.shape[0]
     d = np.ascontiguousarray(data, dtype=np.float64)
-    v = np.ascontiguousarray(valid).astype(np.uint8)
+    v = np.ascontiguousarray(valid)
+    v = v.view(np.uint8) if v.dtype == bool else v.astype(np.uint8)  # no copy of a mask
     lo = max(0, min(t_seed - pairs // 2, n - 1 - pairs))
     ts = range(lo, min(lo + pairs, n - 1))
     # one row per pair (a C-contiguous row: the kernel's one signature), reduced at once
@@ -127,4 +128,6 @@ def noise_ratio(data: np.ndarray, valid: np.ndarray, t_seed: int, y_seed: float,
     out = out[np.isfinite(out).any(axis=1)]
     if out.shape[0] == 0:
         return 0.0
-    return float(1.0 - np.median(np.nanmax(out, axis=1)))
+    from ._smallstats import median  # np.median's value, without its wrappers
+
+    return float(1.0 - median(np.nanmax(out, axis=1)))

@@ -452,7 +452,7 @@ def _march_curve(c: _Conditioned, s: _SeedRef, p: TraceParams):
     """March forward and backward from the seed, then the fault consensus."""
     from .kernels import march as K
 
-    kargs = _kernel_args(p)
+    kargs = _kernel_args_of(p)
     max_steps_fwd = c.n_along - 1 - c.t_seed
     max_steps_bwd = c.t_seed
     if p.max_length is not None:
@@ -475,6 +475,20 @@ def _march_curve(c: _Conditioned, s: _SeedRef, p: TraceParams):
         fault_jumps = _cross_faults(K, c.data_plain, c.data, c.valid_u8, runs, c.t_seed,
                                     s.y_seed, s.ref0, s.demean, s.amp, p, kargs)
     return runs, fault_jumps
+
+
+def _kernel_args_of(p: TraceParams) -> dict:
+    """:func:`_kernel_args` of ``p``, remembered (with its knob cache): the main pass
+    and the guide of every curve ask for the same few parameter sets."""
+    try:
+        return _kernel_args_cached(p)
+    except TypeError:  # an unhashable field value
+        return _kernel_args(p)
+
+
+@functools.lru_cache(maxsize=64)
+def _kernel_args_cached(p: TraceParams) -> dict:
+    return _kernel_args(p)
 
 
 def _retrace_wider(image, seed, axis, params, mask, recorder, mode, dip_band, curve,
@@ -701,19 +715,18 @@ def _guide_path(data, valid, t_seed: int, y_seed: float, q: TraceParams):
 def _run_points(runs: dict, t_seed: int, y_seed: float):
     """``(along, across)`` of the runs of a march, in the order of
     :func:`_assemble_curve` (backward reversed, the seed, forward)."""
-    along = [np.array([t_seed], np.int64)]
-    across = [np.array([y_seed])]
+    # one range and three slice copies (the points are consecutive traces)
     bwd, fwd = runs.get("backward"), runs.get("forward")
-    if bwd is not None and bwd["n_pts"] > 0:
-        sl = np.arange(bwd["n_pts"], 0, -1)
-        along.insert(0, t_seed - sl)
-        across.insert(0, bwd["pos"][sl])
-    if fwd is not None and fwd["n_pts"] > 0:
-        idx = np.arange(1, fwd["n_pts"] + 1)
-        along.append(t_seed + idx)
-        across.append(fwd["pos"][idx])
-    return (np.concatenate(along).astype(np.int64),
-            np.concatenate(across).astype(float))
+    nb = max(int(bwd["n_pts"]), 0) if bwd is not None else 0
+    nf = max(int(fwd["n_pts"]), 0) if fwd is not None else 0
+    along = np.arange(t_seed - nb, t_seed + nf + 1, dtype=np.int64)
+    across = np.empty(nb + 1 + nf)
+    if nb:
+        across[:nb] = bwd["pos"][nb:0:-1]
+    across[nb] = y_seed
+    if nf:
+        across[nb + 1:] = fwd["pos"][1:nf + 1]
+    return along, across
 
 
 def _path_band(along, across, n: int, m: int, p: TraceParams):

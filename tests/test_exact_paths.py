@@ -145,3 +145,107 @@ def test_nan_to_0_is_nan_to_num():
         got, want = _nan_to_0(a), np.nan_to_num(a, nan=0.0)
         assert got.dtype == want.dtype and got.tobytes() == want.tobytes()
         assert got is not a
+
+
+def _small_arrays(rng, count=3000):
+    """1-D float64 arrays of a curve's sizes, with ties, signed zeros, infinities and NaNs."""
+    for it in range(count):
+        n = int(rng.integers(1, 400))
+        a = rng.standard_normal(n)
+        if it % 3 == 0:
+            a = np.round(a)
+        if it % 5 == 0:
+            a[rng.random(n) < 0.3] = np.nan
+        if it % 7 == 0:
+            a[rng.random(n) < 0.2] = -0.0
+        if it % 11 == 0:
+            a[rng.random(n) < 0.1] = np.inf
+        if it % 13 == 0:
+            a[rng.random(n) < 0.1] = -np.inf
+        yield a
+
+
+def test_small_medians_are_numpys():
+    from horizon._smallstats import median, nanmedian
+
+    rng = np.random.default_rng(11)
+    n_nan = 0
+    for a in _small_arrays(rng):
+        keep = a.copy()
+        n_nan += bool(np.isnan(a).any())
+        assert _same(median(a), float(np.median(a)))
+        if not np.isnan(a).all():
+            assert _same(nanmedian(a), float(np.nanmedian(a)))
+        assert _same(a, keep)  # the input is left alone
+    assert n_nan > 500
+    # other arrays are NumPy's own
+    assert median(np.arange(5)) == 2.0 and nanmedian(np.ones((2, 3))) == 1.0
+
+
+def _old_run_points(runs, t_seed, y_seed):
+    """``trace._run_points`` before it built the arrays by ranges and slices."""
+    along = [np.array([t_seed], np.int64)]
+    across = [np.array([y_seed])]
+    bwd, fwd = runs.get("backward"), runs.get("forward")
+    if bwd is not None and bwd["n_pts"] > 0:
+        sl = np.arange(bwd["n_pts"], 0, -1)
+        along.insert(0, t_seed - sl)
+        across.insert(0, bwd["pos"][sl])
+    if fwd is not None and fwd["n_pts"] > 0:
+        idx = np.arange(1, fwd["n_pts"] + 1)
+        along.append(t_seed + idx)
+        across.append(fwd["pos"][idx])
+    return (np.concatenate(along).astype(np.int64),
+            np.concatenate(across).astype(float))
+
+
+def test_run_points_is_the_concatenation():
+    from horizon.trace import _run_points
+
+    rng = np.random.default_rng(5)
+    for it in range(200):
+        runs = {}
+        for name in ("backward", "forward"):
+            if it % 5 == 0 and name == "forward":
+                continue  # one direction only
+            steps = int(rng.integers(0, 40))
+            n_pts = int(rng.integers(0, steps + 1))
+            pos = np.full(steps + 1, np.nan)
+            pos[: n_pts + 1] = rng.standard_normal(n_pts + 1) * 30
+            runs[name] = {"n_pts": n_pts, "pos": pos}
+        t_seed, y_seed = int(rng.integers(40, 100)), float(rng.uniform(0, 50))
+        got, want = _run_points(runs, t_seed, y_seed), _old_run_points(runs, t_seed, y_seed)
+        assert got[0].dtype == want[0].dtype == np.int64
+        assert np.array_equal(got[0], want[0]) and _same(got[1], want[1])
+
+
+def _old_noise_ratio(data, valid, t_seed, y_seed, pairs=24, half=50, max_lag=3):
+    """``structure.noise_ratio`` before the mask view and the small median."""
+    from horizon import _kernels_faults as KF
+
+    n = data.shape[0]
+    d = np.ascontiguousarray(data, dtype=np.float64)
+    v = np.ascontiguousarray(valid).astype(np.uint8)
+    lo = max(0, min(t_seed - pairs // 2, n - 1 - pairs))
+    ts = range(lo, min(lo + pairs, n - 1))
+    out = np.empty((len(ts), 2 * max_lag + 1))
+    for i, t in enumerate(ts):
+        KF.lag_ncc(d, v, t, float(y_seed), t + 1, float(y_seed), half, max_lag, out[i])
+    out = out[np.isfinite(out).any(axis=1)]
+    if out.shape[0] == 0:
+        return 0.0
+    return float(1.0 - np.median(np.nanmax(out, axis=1)))
+
+
+def test_noise_ratio_is_the_old_one():
+    from horizon.structure import noise_ratio
+    from horizon.synthetic import seismic_section
+
+    for i, noise in enumerate((0.0, 0.3, 0.6)):
+        sec = seismic_section(60, 120, noise=noise, n_reflectors=3, seed=20 + i)
+        data = np.asarray(sec.data, np.float64)
+        valid = np.ones(data.shape, bool)
+        valid[:, :5] = False
+        for t in (0, 17, 59):
+            for vv in (valid, valid.T.copy().T, valid.astype(np.uint8)):
+                assert _same(noise_ratio(data, vv, t, 40.0), _old_noise_ratio(data, vv, t, 40.0))

@@ -761,11 +761,13 @@ def _band_index(band, valid: np.ndarray) -> np.ndarray:
     hi = np.clip(np.asarray(band[1], np.int64), 0, m)
     cnt = np.maximum(hi - lo, 0)
     total = int(cnt.sum())
-    # per sample: its trace's first flat index plus its offset inside the band
-    start = np.repeat(np.arange(n, dtype=np.int64) * m + lo, cnt)
-    off = np.arange(total, dtype=np.int64) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-    idx = start + off
-    return idx[valid.reshape(-1)[idx]]
+    # per sample: its trace's first flat index plus its offset inside the band, i.e. its
+    # rank among the band's samples plus its trace's (first index - samples before it)
+    # (one repeat, integers: the same indices)
+    idx = np.repeat(np.arange(n, dtype=np.int64) * m + lo - (np.cumsum(cnt) - cnt), cnt)
+    idx += np.arange(total, dtype=np.int64)
+    keep = valid.reshape(-1)[idx]
+    return idx if keep.all() else idx[keep]
 
 
 def _inside_band(curve, band, p: TraceParams, m: int) -> bool:

@@ -249,3 +249,68 @@ def test_noise_ratio_is_the_old_one():
         for t in (0, 17, 59):
             for vv in (valid, valid.T.copy().T, valid.astype(np.uint8)):
                 assert _same(noise_ratio(data, vv, t, 40.0), _old_noise_ratio(data, vv, t, 40.0))
+
+
+def _old_band_index(band, valid):
+    """``trace._band_index`` before one repeat and the all-valid shortcut."""
+    n, m = valid.shape
+    lo = np.clip(np.asarray(band[0], np.int64), 0, m)
+    hi = np.clip(np.asarray(band[1], np.int64), 0, m)
+    cnt = np.maximum(hi - lo, 0)
+    total = int(cnt.sum())
+    start = np.repeat(np.arange(n, dtype=np.int64) * m + lo, cnt)
+    off = np.arange(total, dtype=np.int64) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    idx = start + off
+    return idx[valid.reshape(-1)[idx]]
+
+
+def test_band_index_is_the_old_one():
+    from horizon.trace import _band_index
+
+    rng = np.random.default_rng(9)
+    for it in range(300):
+        n, m = int(rng.integers(1, 40)), int(rng.integers(1, 60))
+        lo = rng.integers(-5, m + 5, n)
+        hi = lo + rng.integers(-3, m + 3, n)  # empty, reversed and clipped bands too
+        valid = np.ones((n, m), bool) if it % 2 else rng.random((n, m)) > 0.2
+        got, want = _band_index((lo, hi), valid), _old_band_index((lo, hi), valid)
+        assert got.dtype == want.dtype == np.int64 and np.array_equal(got, want)
+
+
+def _old_steps_passed(along, across, t_seed):
+    """``calibration._steps_passed`` before its prefix/suffix path."""
+    from horizon._filters import running_max
+    from horizon.calibration import _steps
+
+    n = along.size
+    fw = along >= t_seed
+    bw = along <= t_seed
+    st = np.minimum(_steps(along, np.asarray(across, float)), 10.0)
+    st_fw = np.where(fw, st, 0.0)
+    st_bw = np.concatenate((st[1:], [0.0]))
+    st_bw = np.where(along < t_seed, st_bw, 0.0)
+    passed_st = np.zeros(n)
+    passed_st[fw] = np.maximum.accumulate(st_fw[fw])
+    passed_st[bw] = np.maximum(passed_st[bw], np.maximum.accumulate(st_bw[bw][::-1])[::-1])
+    near_st = np.zeros(n)
+    if n:
+        near_st = running_max(st, 9)
+    return passed_st, near_st
+
+
+def test_steps_passed_is_the_old_one():
+    from horizon.calibration import _steps_passed
+
+    rng = np.random.default_rng(13)
+    for it in range(300):
+        n = int(rng.integers(1, 120))
+        if it % 4 == 3:  # not increasing (a caller's points): the mask path
+            along = rng.integers(0, 200, n)
+        else:  # a curve's traces, gaps included
+            along = np.cumsum(rng.integers(1, 3 if it % 2 else 2, n)) + int(rng.integers(0, 50))
+        across = np.cumsum(rng.standard_normal(n)) * (3.0 if it % 3 else 0.3)
+        t_seed = int(along[int(rng.integers(0, n))]) + int(rng.integers(-2, 3)) * (it % 5 == 0)
+        if it % 17 == 0:
+            t_seed = -10 if it % 2 else 10_000  # the seed outside the points
+        got, want = _steps_passed(along, across, t_seed), _old_steps_passed(along, across, t_seed)
+        assert _same(got[0], want[0]) and _same(got[1], want[1])

@@ -300,41 +300,22 @@ def _steps_passed(along, across, t_seed: int) -> tuple:
     per point, the steepest departure from the local dip (:func:`_steps`, capped at 10)
     between the seed and the point, and the steepest within 4 points of it."""
     n = along.size
+    fw = along >= t_seed
+    bw = along <= t_seed
     # the step into point k lies between k - 1 and k: on the far side of the seed
     st = np.minimum(_steps(along, np.asarray(across, float)), 10.0)
+    st_fw = np.where(fw, st, 0.0)
     st_bw = np.concatenate((st[1:], [0.0]))  # step between k and k + 1
     st_bw = np.where(along < t_seed, st_bw, 0.0)
     passed_st = np.zeros(n)
-    i0, i1 = _seed_sides(along, t_seed)
-    if i0 is not None:
-        # increasing traces (a curve's): the sides are a prefix and a suffix, the same
-        # values as the masks below without their copies
-        passed_st[i0:] = np.maximum.accumulate(st[i0:])
-        passed_st[:i1] = np.maximum(passed_st[:i1],
-                                    np.maximum.accumulate(st_bw[:i1][::-1])[::-1])
-    else:
-        fw = along >= t_seed
-        bw = along <= t_seed
-        st_fw = np.where(fw, st, 0.0)
-        passed_st[fw] = np.maximum.accumulate(st_fw[fw])
-        passed_st[bw] = np.maximum(passed_st[bw],
-                                   np.maximum.accumulate(st_bw[bw][::-1])[::-1])
+    passed_st[fw] = np.maximum.accumulate(st_fw[fw])
+    passed_st[bw] = np.maximum(passed_st[bw], np.maximum.accumulate(st_bw[bw][::-1])[::-1])
     near_st = np.zeros(n)
     if n:
         from ._filters import running_max
 
         near_st = running_max(st, 9)
     return passed_st, near_st
-
-
-def _seed_sides(along, t_seed: int) -> tuple:
-    """For strictly increasing ``along``: ``(i0, i1)``, the points ``along >= t_seed``
-    are ``[i0:]`` and those ``along <= t_seed`` are ``[:i1]``; ``(None, None)`` for any
-    other ``along``."""
-    a = np.asarray(along)
-    if a.ndim != 1 or a.size < 2 or not bool(np.all(a[1:] > a[:-1])):
-        return None, None
-    return int(np.searchsorted(a, t_seed, "left")), int(np.searchsorted(a, t_seed, "right"))
 
 
 def _breaks_passed(along, t_seed: int, breaks) -> tuple:

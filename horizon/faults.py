@@ -534,8 +534,9 @@ def _break_candidates(cx: _Cross, run: dict, k_from: int) -> np.ndarray:
     # a slip lowers c0 over the 2 g traces whose pairs straddle it: scanning
     # the lowest of each such stretch is enough
     cc = np.where(low, c0, np.inf)
-    left = np.r_[np.inf, cc[:-1]]
-    right = np.r_[cc[1:], np.inf]
+    inf = np.array([np.inf])  # concatenations, not np.r_ (the same values, ~10 us less each)
+    left = np.concatenate((inf, cc[:-1]))
+    right = np.concatenate((cc[1:], inf))
     todo = low & (cc <= left) & (cc <= right)
     idx = np.flatnonzero(todo)
     if idx.size > MAX_SCANS:  # the lowest ones: bounded cost per run
@@ -552,7 +553,7 @@ def _break_candidates(cx: _Cross, run: dict, k_from: int) -> np.ndarray:
     fl = run["flags"][: n + 1]
     marked = np.flatnonzero((fl & (FLAG_JUMP | FLAG_SUSPECT)) != 0)
     if marked.size:
-        marked = marked[np.r_[True, np.diff(marked) > g_max]] + g_max
+        marked = marked[np.concatenate(([True], np.diff(marked) > g_max))] + g_max
     cand = np.union1d(bad, marked)
     return cand[cand <= n]
 

@@ -452,7 +452,7 @@ def _march_curve(c: _Conditioned, s: _SeedRef, p: TraceParams):
     """March forward and backward from the seed, then the fault consensus."""
     from .kernels import march as K
 
-    kargs = _kernel_args_of(p)
+    kargs = _kernel_args(p)
     max_steps_fwd = c.n_along - 1 - c.t_seed
     max_steps_bwd = c.t_seed
     if p.max_length is not None:
@@ -475,20 +475,6 @@ def _march_curve(c: _Conditioned, s: _SeedRef, p: TraceParams):
         fault_jumps = _cross_faults(K, c.data_plain, c.data, c.valid_u8, runs, c.t_seed,
                                     s.y_seed, s.ref0, s.demean, s.amp, p, kargs)
     return runs, fault_jumps
-
-
-def _kernel_args_of(p: TraceParams) -> dict:
-    """:func:`_kernel_args` of ``p``, remembered (with its knob cache): the main pass
-    and the guide of every curve ask for the same few parameter sets."""
-    try:
-        return _kernel_args_cached(p)
-    except TypeError:  # an unhashable field value
-        return _kernel_args(p)
-
-
-@functools.lru_cache(maxsize=64)
-def _kernel_args_cached(p: TraceParams) -> dict:
-    return _kernel_args(p)
 
 
 def _retrace_wider(image, seed, axis, params, mask, recorder, mode, dip_band, curve,

@@ -277,40 +277,20 @@ def test_band_index_is_the_old_one():
         assert got.dtype == want.dtype == np.int64 and np.array_equal(got, want)
 
 
-def _old_steps_passed(along, across, t_seed):
-    """``calibration._steps_passed`` before its prefix/suffix path."""
-    from horizon._filters import running_max
-    from horizon.calibration import _steps
 
-    n = along.size
-    fw = along >= t_seed
-    bw = along <= t_seed
-    st = np.minimum(_steps(along, np.asarray(across, float)), 10.0)
-    st_fw = np.where(fw, st, 0.0)
-    st_bw = np.concatenate((st[1:], [0.0]))
-    st_bw = np.where(along < t_seed, st_bw, 0.0)
-    passed_st = np.zeros(n)
-    passed_st[fw] = np.maximum.accumulate(st_fw[fw])
-    passed_st[bw] = np.maximum(passed_st[bw], np.maximum.accumulate(st_bw[bw][::-1])[::-1])
-    near_st = np.zeros(n)
-    if n:
-        near_st = running_max(st, 9)
-    return passed_st, near_st
+def test_robust_spread_band_is_the_modulo_pick():
+    from horizon.tracing.conditioning import _every
 
-
-def test_steps_passed_is_the_old_one():
-    from horizon.calibration import _steps_passed
-
-    rng = np.random.default_rng(13)
-    for it in range(300):
-        n = int(rng.integers(1, 120))
-        if it % 4 == 3:  # not increasing (a caller's points): the mask path
-            along = rng.integers(0, 200, n)
-        else:  # a curve's traces, gaps included
-            along = np.cumsum(rng.integers(1, 3 if it % 2 else 2, n)) + int(rng.integers(0, 50))
-        across = np.cumsum(rng.standard_normal(n)) * (3.0 if it % 3 else 0.3)
-        t_seed = int(along[int(rng.integers(0, n))]) + int(rng.integers(-2, 3)) * (it % 5 == 0)
-        if it % 17 == 0:
-            t_seed = -10 if it % 2 else 10_000  # the seed outside the points
-        got, want = _steps_passed(along, across, t_seed), _old_steps_passed(along, across, t_seed)
-        assert _same(got[0], want[0]) and _same(got[1], want[1])
+    rng = np.random.default_rng(17)
+    for k in (1, 2, 3, 4, 7, 8, 16):
+        index = np.unique(rng.integers(0, 300_000, 5000)).astype(np.int64)
+        assert np.array_equal(_every(index, k), index % k == 0)
+    for shape in ((300, 301), (200, 700), (100, 90)):  # k = 2, 3, 1
+        data = rng.standard_normal(shape)
+        valid = rng.random(shape) > 0.1
+        index = np.flatnonzero(valid)[::3]
+        k = max(1, -(-data.size // 65536))
+        flat = data.reshape(-1)
+        sub = flat[index[index % k == 0]] if k > 1 else flat[index]
+        got = _robust_spread(data, valid, index)
+        assert _same(got[0], float(np.std(sub))) and _same(got[1], float(sub[0]))

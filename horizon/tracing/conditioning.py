@@ -117,6 +117,14 @@ def _smooth(data, valid, sigma) -> np.ndarray:
     return np.where(valid, out, data)
 
 
+def _every(index: np.ndarray, k: int) -> np.ndarray:
+    """``index % k == 0`` of non-negative integers; a bit mask when ``k`` is a power of
+    two (a section of 65-131k samples has k = 2; the division costs several times it)."""
+    if k & (k - 1) == 0:
+        return (index & (k - 1)) == 0
+    return index % k == 0
+
+
 def _robust_spread(data: np.ndarray, valid: np.ndarray,
                    index: np.ndarray | None = None) -> tuple[float, float]:
     """Standard deviation of the valid samples (from about 65k of them) and one
@@ -126,7 +134,7 @@ def _robust_spread(data: np.ndarray, valid: np.ndarray,
     k = max(1, -(-data.size // 65536))
     flat = data.reshape(-1)
     if index is not None:
-        sub = flat[index[index % k == 0]] if k > 1 else flat[index]
+        sub = flat[index[_every(index, k)]] if k > 1 else flat[index]
         if sub.size < 16:
             sub = flat[index]
         spread = float(np.std(sub))

@@ -254,7 +254,7 @@ def curve_features(conf, similarity, anchor, along, across, flags, t_seed: int,
     other = (fl & _OTHER) != 0
     d = _distance_to(other)
     passed_st, near_st = _steps_passed(along, across, t_seed)
-    return np.stack([
+    return _stack_columns([
         c, np.clip(c / med, 0.0, 3.0), np.clip(run / med, 0.0, 3.0),
         np.clip(_nan_to_0(similarity), -1.0, 1.0),
         np.clip(_nan_to_0(anchor), -1.0, 1.0),
@@ -263,7 +263,7 @@ def curve_features(conf, similarity, anchor, along, across, flags, t_seed: int,
         np.full(n, float(doubt.weak_polarity)),
         np.minimum(np.abs(along - t_seed) / 100.0, 3.0), np.minimum(passed_st, 5.0),
         np.minimum(near_st, 5.0), *crossing_features(along, t_seed, doubt.fault_jumps),
-        *_breaks_passed(along, t_seed, doubt.breaks)], axis=-1)
+        *_breaks_passed(along, t_seed, doubt.breaks)])
 
 
 def _nan_to_0(x) -> np.ndarray:
@@ -394,6 +394,20 @@ def crossing_features(along, t_seed: int, fault_jumps) -> list:
             out[k + 1][take] = v
     out[0] = np.where(np.isfinite(dist), np.exp(-np.minimum(dist, 1e3) / 10.0), 0.0)
     return out
+
+
+def _stack_columns(arrays) -> np.ndarray:
+    """``np.stack(arrays, axis=-1)`` of 1-D arrays of one length whose values are float64
+    together (the same values, C-contiguous): the rows stacked and transposed (a curve's
+    23 features: np.stack expands and copies each, ~20 µs; this ~6 µs); other arrays by
+    np.stack itself."""
+    try:
+        rows = np.array(arrays)
+    except ValueError:  # not one length: np.stack says so
+        rows = None
+    if rows is not None and rows.ndim == 2 and rows.dtype == np.float64:
+        return np.ascontiguousarray(rows.T)
+    return np.stack(arrays, axis=-1)
 
 
 def _stack_last(arrays) -> np.ndarray:

@@ -294,3 +294,18 @@ def test_robust_spread_band_is_the_modulo_pick():
         sub = flat[index[index % k == 0]] if k > 1 else flat[index]
         got = _robust_spread(data, valid, index)
         assert _same(got[0], float(np.std(sub))) and _same(got[1], float(sub[0]))
+
+
+def test_stack_columns_is_np_stack():
+    from horizon.calibration import _stack_columns
+
+    rng = np.random.default_rng(19)
+    for n in (0, 1, 7, 240):
+        arrs = [rng.standard_normal(n) for _ in range(23)]
+        arrs[3] = np.where(arrs[3] > 0, -0.0, np.nan)  # signed zeros and NaN kept
+        got, want = _stack_columns(arrs), np.stack(arrs, axis=-1)
+        assert got.flags.c_contiguous and _same(got, want)
+    mixed = [np.arange(5), np.ones(5, bool), rng.standard_normal(5)]  # promoted alike
+    assert _same(_stack_columns(mixed), np.stack(mixed, axis=-1))
+    with pytest.raises(ValueError):
+        _stack_columns([np.ones(3), np.ones(4)])

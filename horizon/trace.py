@@ -701,19 +701,18 @@ def _guide_path(data, valid, t_seed: int, y_seed: float, q: TraceParams):
 def _run_points(runs: dict, t_seed: int, y_seed: float):
     """``(along, across)`` of the runs of a march, in the order of
     :func:`_assemble_curve` (backward reversed, the seed, forward)."""
-    along = [np.array([t_seed], np.int64)]
-    across = [np.array([y_seed])]
+    # one range and three slice copies (the points are consecutive traces)
     bwd, fwd = runs.get("backward"), runs.get("forward")
-    if bwd is not None and bwd["n_pts"] > 0:
-        sl = np.arange(bwd["n_pts"], 0, -1)
-        along.insert(0, t_seed - sl)
-        across.insert(0, bwd["pos"][sl])
-    if fwd is not None and fwd["n_pts"] > 0:
-        idx = np.arange(1, fwd["n_pts"] + 1)
-        along.append(t_seed + idx)
-        across.append(fwd["pos"][idx])
-    return (np.concatenate(along).astype(np.int64),
-            np.concatenate(across).astype(float))
+    nb = max(int(bwd["n_pts"]), 0) if bwd is not None else 0
+    nf = max(int(fwd["n_pts"]), 0) if fwd is not None else 0
+    along = np.arange(t_seed - nb, t_seed + nf + 1, dtype=np.int64)
+    across = np.empty(nb + 1 + nf)
+    if nb:
+        across[:nb] = bwd["pos"][nb:0:-1]
+    across[nb] = y_seed
+    if nf:
+        across[nb + 1:] = fwd["pos"][1:nf + 1]
+    return along, across
 
 
 def _path_band(along, across, n: int, m: int, p: TraceParams):
@@ -748,11 +747,13 @@ def _band_index(band, valid: np.ndarray) -> np.ndarray:
     hi = np.clip(np.asarray(band[1], np.int64), 0, m)
     cnt = np.maximum(hi - lo, 0)
     total = int(cnt.sum())
-    # per sample: its trace's first flat index plus its offset inside the band
-    start = np.repeat(np.arange(n, dtype=np.int64) * m + lo, cnt)
-    off = np.arange(total, dtype=np.int64) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-    idx = start + off
-    return idx[valid.reshape(-1)[idx]]
+    # per sample: its trace's first flat index plus its offset inside the band, i.e. its
+    # rank among the band's samples plus its trace's (first index - samples before it)
+    # (one repeat, integers: the same indices)
+    idx = np.repeat(np.arange(n, dtype=np.int64) * m + lo - (np.cumsum(cnt) - cnt), cnt)
+    idx += np.arange(total, dtype=np.int64)
+    keep = valid.reshape(-1)[idx]
+    return idx if keep.all() else idx[keep]
 
 
 def _inside_band(curve, band, p: TraceParams, m: int) -> bool:

@@ -123,37 +123,57 @@ def plant(depth, coef, period, n_packages, n_samples, margin, rng, smooth_field,
         ca, cb = rng.uniform(*STRONG), rng.uniform(*STRONG)
         cw = rng.uniform(*WEAK) * 0.5 * (ca + cb)
 
-        def amp(rng=rng):
-            return np.exp(0.2 * smooth_field(lateral, rng, 2))
-
-        mode = "split" if kind == "slow" else MODES[int(rng.integers(0, 2))]
-        if mode == "split":
-            slow = kind == "slow"
-            t = _ramp_field(lateral, rng, length=(0.3, 0.6) if slow else (0.15, 0.4))
-            q = rng.uniform(*((0.55, 0.7) if slow else (0.35, 0.55)))  # the share that climbs
-            x = w - t * gA * rng.uniform(0.9, 1.0)
-            rows = [a, x, w, b]
-            cw_a = cw * amp()
-            cfs = [ca * amp(), q * cw_a, (1 - q) * cw_a, cb * amp()]
-        else:
-            t = _ramp_field(lateral, rng, band=True)
-            x = w + t * 0.5 * P
-            rows = [a, w, x, b]
-            cw_a = cw * amp()
-            cfs = [ca * amp(), cw_a, -cw_a * rng.uniform(0.5, 0.8), cb * amp()]
+        mode, rows, cfs = _package_rows(kind, (a, w, b), gA, (ca, cw, cb), P, lateral, rng,
+                                        smooth_field)
         wi = m + (2 if mode == "split" else 1)
-        total = (b - depth[m - 1]) + g0  # the package's thickness, pushed below it
-        rest = depth[m:] + total[None]
-        old_c = coef.copy()
-        # the older interfaces next to the package are damped: the package dominates
-        near = depth[:m] > (a - DAMP_NEAR * P)[None]
-        old_c[:m][near] *= DAMP
-        below = rest < (b + DAMP_NEAR * P)[None]
-        tail = old_c[m:].copy()
-        tail[below] *= DAMP
-        depth = np.concatenate([depth[:m], np.stack(rows), rest], axis=0)
-        coef = np.concatenate([old_c[:m], sign * np.stack(cfs), tail], axis=0)
+        depth, coef = _insert(depth, coef, m, rows, sign * np.stack(cfs),
+                              (b - depth[m - 1]) + g0, a - DAMP_NEAR * P, b + DAMP_NEAR * P)
         # earlier packages' rows are above row m: their indices stand
         weak.append(wi)
         modes.append(mode)
     return depth, coef, np.array(weak, dtype=np.int64), tuple(modes)
+
+
+def _package_rows(kind, depths, gA, contrasts, P, lateral, rng, smooth_field):
+    """One package's four interfaces: ``(mode, rows, coefficients)``, each a list of 4
+    ``lateral``-shaped arrays (depths in samples, unsigned coefficients), strong A on top,
+    the weak event's one or two rows, strong B below; ``depths`` = ``(a, w, b)`` the three
+    events' depths, ``gA`` the A-to-weak gap, ``contrasts`` = ``(ca, cw, cb)``."""
+    a, w, b = depths
+    ca, cw, cb = contrasts
+
+    def amp(rng=rng):
+        return np.exp(0.2 * smooth_field(lateral, rng, 2))
+
+    mode = "split" if kind == "slow" else MODES[int(rng.integers(0, 2))]
+    if mode == "split":
+        slow = kind == "slow"
+        t = _ramp_field(lateral, rng, length=(0.3, 0.6) if slow else (0.15, 0.4))
+        q = rng.uniform(*((0.55, 0.7) if slow else (0.35, 0.55)))  # the share that climbs
+        x = w - t * gA * rng.uniform(0.9, 1.0)
+        rows = [a, x, w, b]
+        cw_a = cw * amp()
+        cfs = [ca * amp(), q * cw_a, (1 - q) * cw_a, cb * amp()]
+    else:
+        t = _ramp_field(lateral, rng, band=True)
+        x = w + t * 0.5 * P
+        rows = [a, w, x, b]
+        cw_a = cw * amp()
+        cfs = [ca * amp(), cw_a, -cw_a * rng.uniform(0.5, 0.8), cb * amp()]
+    return mode, rows, cfs
+
+
+def _insert(depth, coef, m, rows, cfs, total, top, bottom):
+    """The earth model with a package's ``rows`` / ``cfs`` (4 rows) inserted before row
+    ``m``: the interfaces below pushed down by ``total`` (``lateral``-shaped, samples),
+    and the older ones within ``top`` .. ``bottom`` of it damped by ``DAMP`` (the package
+    dominates there)."""
+    rest = depth[m:] + total[None]
+    old_c = coef.copy()
+    near = depth[:m] > top[None]
+    old_c[:m][near] *= DAMP
+    below = rest < bottom[None]
+    tail = old_c[m:].copy()
+    tail[below] *= DAMP
+    return (np.concatenate([depth[:m], np.stack(rows), rest], axis=0),
+            np.concatenate([old_c[:m], cfs, tail], axis=0))

@@ -494,6 +494,29 @@ class Consistency(NamedTuple):
     stations: int  # stations inside the patch
 
 
+def _station_fit(prof: np.ndarray, vv: np.ndarray, w: float, flank: float):
+    """The band at one station of :func:`band_consistency`: ``(mid, contrast)`` -- its
+    centre offset across (px) and the smaller of the inside's mean minus either flank's --
+    or None when the profile ``prof`` (over offsets ``vv``, px) holds no run bounded on
+    both sides, within CONSIST_RATIO of ``w`` and near the predicted centre, with both
+    flanks (``flank`` px wide, 2 px out) inside the profile."""
+    run = band_run(prof, vv)
+    if run is None or run[0] is None or run[1] is None:
+        return None
+    lo, hi = run
+    mid = 0.5 * (lo + hi)
+    wid = hi - lo
+    if not (w / CONSIST_RATIO <= wid <= CONSIST_RATIO * w
+            and abs(mid) <= max(2.0, CONSIST_JUMP * w)):
+        return None
+    ins = prof[(vv >= lo) & (vv <= hi)]
+    left = prof[(vv < lo - 2.0) & (vv >= lo - 2.0 - flank)]
+    right = prof[(vv > hi + 2.0) & (vv <= hi + 2.0 + flank)]
+    if not (ins.size and left.size and right.size):
+        return None
+    return mid, min(ins.mean() - left.mean(), ins.mean() - right.mean())
+
+
 def band_consistency(p: np.ndarray, pr: float, pc: float, T, width: float) -> Consistency:
     """Test a candidate band of ``width`` px centred on ``(pr, pc)`` along direction
     ``T`` of the membership image ``p`` (H, W) over a length both ways from the seed.
@@ -545,31 +568,21 @@ def band_consistency(p: np.ndarray, pr: float, pc: float, T, width: float) -> Co
             prof = np.median(map_coordinates(pf, [rows, cols], order=1), axis=1)
             if not (first and sgn < 0):  # the seed's station counts once
                 total += 1
-            run = band_run(prof, vv)
-            ok = False
-            if run is not None and run[0] is not None and run[1] is not None:
-                lo, hi = run
-                mid = 0.5 * (lo + hi)
-                wid = hi - lo
-                if w / CONSIST_RATIO <= wid <= CONSIST_RATIO * w and \
-                        abs(mid) <= max(2.0, CONSIST_JUMP * w):
-                    ins = prof[(vv >= lo) & (vv <= hi)]
-                    left = prof[(vv < lo - 2.0) & (vv >= lo - 2.0 - flank)]
-                    right = prof[(vv > hi + 2.0) & (vv <= hi + 2.0 + flank)]
-                    if ins.size and left.size and right.size:
-                        ok = True
-                        Cn = P + mid * Nn
-                        if not first:
-                            d = Cn - C
-                            dn = float(np.hypot(*d))
-                            if dn > 1e-9:
-                                Tn = 0.5 * Tc + 0.5 * d / dn
-                                Tc = Tn / float(np.hypot(*Tn))
-                        C = Cn
-                        if not (first and sgn < 0):
-                            good += 1
-                            cons.append(min(ins.mean() - left.mean(), ins.mean() - right.mean()))
-            if not ok:
+            fit = _station_fit(prof, vv, w, flank)
+            if fit is not None:
+                mid, contrast = fit
+                Cn = P + mid * Nn
+                if not first:
+                    d = Cn - C
+                    dn = float(np.hypot(*d))
+                    if dn > 1e-9:
+                        Tn = 0.5 * Tc + 0.5 * d / dn
+                        Tc = Tn / float(np.hypot(*Tn))
+                C = Cn
+                if not (first and sgn < 0):
+                    good += 1
+                    cons.append(contrast)
+            else:
                 C = P  # coast straight on through the gap
                 inner = prof[np.abs(vv) <= max(1.0, CONSIST_INNER * w)]
                 if not (first and sgn < 0) and inner.mean() < CONSIST_HIDDEN:

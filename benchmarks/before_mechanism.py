@@ -140,21 +140,12 @@ def main(argv=None) -> int:
         for name in names:
             for i in range(a.n):
                 sec = R.section_case(name, seed, i)
-                ch = R.choose_seed(sec.horizons, sec.fault_share, sec.n_samples,
-                                   R._rng_for(seed, name + "/seed", i))
+                ch = R.section_seed(name, seed, i, sec)
                 if ch is None:
                     continue
                 k, (j,) = ch
                 truth = sec.horizons[k]
-                cr = []
-                for s, t in zip(sec.fault_share[:, k], sec.fault_throws[:, k]):
-                    ab = R.fault_sides(s)
-                    if ab is None:
-                        continue
-                    aa, bb = ab
-                    true = truth[bb] - truth[aa]
-                    if np.isfinite(true) and abs(np.nan_to_num(t[bb])) >= 2:
-                        cr.append((aa, bb, float(true)))
+                cr = FM.true_crossings(sec, k)
                 with faults.record() as recs:
                     c = horizon.trace_curve(sec.to_dataarray(),
                                             {"xline": int(1000 + j),

@@ -202,27 +202,37 @@ def _generalise_runs(seed, cases, sources):
                                                        "twt": twt}, truth, cr
 
 
+def true_crossings(sec, k):
+    """The dev section's fault crossings of horizon ``k`` with a throw of at least 2
+    samples: ``[(a, b, true_throw)]``, the traces either side of each zone and the
+    truth's step between them (samples)."""
+    from benchmarks import realistic_dev as R
+
+    truth = sec.horizons[k]
+    cr = []
+    for s, t in zip(sec.fault_share[:, k], sec.fault_throws[:, k]):
+        ab = R.fault_sides(s)
+        if ab is None:
+            continue
+        a, b = ab
+        true = truth[b] - truth[a]
+        if np.isfinite(true) and abs(np.nan_to_num(t[b])) >= 2:
+            cr.append((a, b, float(true)))
+    return cr
+
+
 def _dev_runs(seed, n, cases):
     from benchmarks import realistic_dev as R
 
     for name in cases:
         for i in range(n):
             sec = R.section_case(name, seed, i)
-            ch = R.choose_seed(sec.horizons, sec.fault_share, sec.n_samples,
-                               R._rng_for(seed, name + "/seed", i))
+            ch = R.section_seed(name, seed, i, sec)
             if ch is None:
                 continue
             k, (j,) = ch
             truth = sec.horizons[k]
-            cr = []
-            for s, t in zip(sec.fault_share[:, k], sec.fault_throws[:, k]):
-                ab = R.fault_sides(s)
-                if ab is None:
-                    continue
-                a, b = ab
-                true = truth[b] - truth[a]
-                if np.isfinite(true) and abs(np.nan_to_num(t[b])) >= 2:
-                    cr.append((a, b, float(true)))
+            cr = true_crossings(sec, k)
             yield f"{name}/{i}", sec.to_dataarray(), {"xline": int(1000 + j),
                                                       "twt": float(truth[j]) * 4.0}, truth, cr
 

@@ -36,7 +36,13 @@ import horizon
 from benchmarks.baselines import autotrack_volume
 from horizon.synthetic import seismic_volume
 
-F3_DEFAULT = "/work/shared/data/f3_cube/f3.sgy"
+# the F3 cube of the workplace's shared data beside the repository (a worktree's parent
+# too), as benchmarks/datasets/realtexture finds its inline; --f3 sets another path
+F3_DEFAULT = str(next((a / "shared" / "data" / "f3_cube" / "f3.sgy"
+                       for a in Path(__file__).resolve().parents[1:]
+                       if (a / "shared" / "data" / "f3_cube" / "f3.sgy").exists()),
+                      Path(__file__).resolve().parents[2] / "shared" / "data" / "f3_cube"
+                      / "f3.sgy"))
 
 
 def _event(polarity: int) -> str:

@@ -45,13 +45,13 @@ FREE_STOP_MEANINGS = {
     "edge": "reached the edge of the raster",
     "nodata": "reached nodata, NaN or masked pixels",
     "faded": "the feature ended: the ridge response along the best path ahead fell "
-             "below FADE_SHARE of the seed's (patience look-aheads in a row); with the "
+             "below a share of the seed's (patience look-aheads in a row); with the "
              "learnt model (channel='model'): no path ahead kept the feature's membership "
-             "profile (BAND_ACCEPT) over the coasting distance",
+             "profile over the coasting distance",
     "loop": "closed a loop (came back to its own track)",
     "junction": "the line ends at a crossing line (a T-junction, a roundabout): straight "
-                "ahead is no longer the feature while it goes on to both sides "
-                "(tracer.TEND_STOP); the curve stops on the crossing's centre",
+                "ahead is no longer the feature while it goes on to both sides; the "
+                "curve stops on the crossing's centre",
     "max_length": "traced params.max_length pixels",
     "diverged": "the optimisation could not continue (no admissible step)",
     "not traced": "this end was not traced (params.direction, or the other end closed a "

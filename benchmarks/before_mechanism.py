@@ -136,33 +136,27 @@ def main(argv=None) -> int:
     tally: Counter = Counter()
     cats: Counter = Counter()
     onsets: dict = {}
-    for seed in map(int, a.seeds.split(",")):
-        for name in names:
-            for i in range(a.n):
-                sec = R.section_case(name, seed, i)
-                ch = R.section_seed(name, seed, i, sec)
-                if ch is None:
-                    continue
-                k, (j,) = ch
-                truth = sec.horizons[k]
-                cr = FM.true_crossings(sec, k)
-                with faults.record() as recs:
-                    c = horizon.trace_curve(sec.to_dataarray(),
-                                            {"xline": int(1000 + j),
-                                             "twt": float(truth[j]) * 4.0})
-                rec = FM.curve_records(recs)
-                zones = _zones(sec, k)
-                for lab, info in FM.classify(truth, cr, rec["t_seed"], rec):
-                    tally[lab] += 1
-                    if lab != "before":
-                        continue
-                    cat, more = label(truth, zones, rec["t_seed"], info["a"],
-                                      info["b"], rec, sec)
-                    cats[cat] += 1
-                    onsets.setdefault(cat, set()).add((seed, name, i, more.get("onset")))
-                    if a.verbose:
-                        print(f"  s{seed} {name}/{i}: {cat} {more} "
-                              f"dip_band={c.info.get('dip_band')}", flush=True)
+    for seed, name, i, sec, k, j in R.section_lines(map(int, a.seeds.split(",")),
+                                                     names, a.n):
+        truth = sec.horizons[k]
+        cr = FM.true_crossings(sec, k)
+        with faults.record() as recs:
+            c = horizon.trace_curve(sec.to_dataarray(),
+                                    {"xline": int(1000 + j),
+                                     "twt": float(truth[j]) * 4.0})
+        rec = FM.curve_records(recs)
+        zones = _zones(sec, k)
+        for lab, info in FM.classify(truth, cr, rec["t_seed"], rec):
+            tally[lab] += 1
+            if lab != "before":
+                continue
+            cat, more = label(truth, zones, rec["t_seed"], info["a"],
+                              info["b"], rec, sec)
+            cats[cat] += 1
+            onsets.setdefault(cat, set()).add((seed, name, i, more.get("onset")))
+            if a.verbose:
+                print(f"  s{seed} {name}/{i}: {cat} {more} "
+                      f"dip_band={c.info.get('dip_band')}", flush=True)
     print("crossings:", dict(sorted(tally.items())))
     print("before, by cause:", dict(sorted(cats.items())))
     print("distinct onsets:", {k: len(v) for k, v in sorted(onsets.items())})

@@ -74,6 +74,39 @@ def departure(off, seg):
     return None
 
 
+class EndTally:
+    """Trace ends summed by mechanism: their count, wrong points and missed truth px, and
+    the table both mechanism scripts print."""
+
+    def __init__(self):
+        self.wrong = defaultdict(int)
+        self.miss = defaultdict(int)
+        self.count = defaultdict(int)
+        self.points = self.truth = 0
+
+    def add(self, ends, points: int, truth_px: int) -> str:
+        """Add one trace's ``ends`` (``(name, mech, wrong, miss, stop)`` each) with its
+        traced ``points`` and truth length ``truth_px``; returns the ends' one-line text."""
+        self.points += points
+        self.truth += truth_px
+        desc = []
+        for name, mech, wrong, miss, stop in ends:
+            self.wrong[mech] += wrong
+            self.miss[mech] += miss
+            self.count[mech] += 1
+            desc.append(f"{name[0]}:{mech}(w{wrong},m{miss},{stop})")
+        return " ".join(desc)
+
+    def print_table(self) -> None:
+        print(f"\ntraced points {self.points}, truth px {self.truth}")
+        print("| mechanism | ends | wrong points (share of traced) | missed truth px (share) |")
+        print("|---|---|---|---|")
+        for m in sorted(self.count, key=lambda m: -(self.wrong[m] + self.miss[m])):
+            print(f"| {m} | {self.count[m]} | {self.wrong[m]} "
+                  f"({self.wrong[m] / max(self.points, 1):.2f}) | {self.miss[m]} "
+                  f"({self.miss[m] / max(self.truth, 1):.2f}) |")
+
+
 def analyse(scene, line, seed_idx, full, trc, branch, stop, every_tree):
     own = cKDTree(line.rc[full])
     full_idx = np.where(full)[0]
@@ -137,10 +170,7 @@ def main(argv=None):
     from horizon.io import open_geotiff
 
     texture = city.landsat_texture(a.landsat) if os.path.exists(a.landsat) else None
-    wrong_by = defaultdict(int)
-    miss_by = defaultdict(int)
-    count = defaultdict(int)
-    tot_pts = tot_truth = 0
+    tally = EndTally()
     with tempfile.TemporaryDirectory() as wd:
         for kind in a.kinds.split(","):
             for sidx in range(a.scenes):
@@ -157,23 +187,11 @@ def main(argv=None):
                     res = AC.score(trc, scene, ln, full, sec)
                     ends = analyse(scene, ln, i, full, trc, np.asarray(curve.branch),
                                    curve.stop_reason, every)
-                    tot_pts += len(trc)
-                    tot_truth += int(full.sum() * city.STEP)
-                    desc = []
-                    for name, mech, wrong, miss, stop in ends:
-                        wrong_by[mech] += wrong
-                        miss_by[mech] += miss
-                        count[mech] += 1
-                        desc.append(f"{name[0]}:{mech}(w{wrong},m{miss},{stop})")
+                    desc = tally.add(ends, len(trc), int(full.sum() * city.STEP))
                     print(f"{kind:8s} s{seed} {ln.name:8s} {label:16s} w={2 * ln.hw[i]:5.1f} "
                           f"est={curve.feature.width:5.1f} compl={res['compl']:.2f} "
-                          f"corr={res['corr']:.2f} " + " ".join(desc), flush=True)
-    print(f"\ntraced points {tot_pts}, truth px {tot_truth}")
-    print("| mechanism | ends | wrong points (share of traced) | missed truth px (share) |")
-    print("|---|---|---|---|")
-    for mech in sorted(count, key=lambda m: -(wrong_by[m] + miss_by[m])):
-        print(f"| {mech} | {count[mech]} | {wrong_by[mech]} ({wrong_by[mech] / max(tot_pts, 1):.2f}) | "
-              f"{miss_by[mech]} ({miss_by[mech] / max(tot_truth, 1):.2f}) |")
+                          f"corr={res['corr']:.2f} " + desc, flush=True)
+    tally.print_table()
 
 
 if __name__ == "__main__":

@@ -26,7 +26,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from collections import defaultdict
 
 if __package__ in (None, ""):
     sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -35,7 +34,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from benchmarks import accuracy_rasters as AR
-from benchmarks.city_mechanism import departure
+from benchmarks.city_mechanism import EndTally, departure
 
 TOL = AR.TOL
 
@@ -189,8 +188,7 @@ def main(argv=None):
     from benchmarks.freecurve_dev import _apply
 
     _apply(a.set)
-    wrong_by, miss_by, count = defaultdict(int), defaultdict(int), defaultdict(int)
-    tot_pts = tot_truth = 0
+    tally = EndTally()
     for sname, s, (img, truth, seed_rc, w), others in scenes(a.kinds.split(","), a.n,
                                                               a.seeds, a.landsat):
         est, c = AR.run_tracer(img, seed_rc)
@@ -198,22 +196,10 @@ def main(argv=None):
         analyse.others = others
         ends = analyse(img, truth, seed_rc, w, est, np.asarray(c.branch), c.stop_reason)
         inside = np.all((truth > AR.BORDER) & (truth < AR.N - 1 - AR.BORDER), axis=1)
-        tot_pts += len(est)
-        tot_truth += int(inside.sum() * 0.25)
-        desc = []
-        for name, mech, wrong, miss, stop in ends:
-            wrong_by[mech] += wrong
-            miss_by[mech] += miss
-            count[mech] += 1
-            desc.append(f"{name[0]}:{mech}(w{wrong},m{miss},{stop})")
+        desc = tally.add(ends, len(est), int(inside.sum() * 0.25))
         print(f"{sname:16s} s{s} w={w:5.1f} est={c.feature.width:5.1f} lines={len(others)} "
-              f"compl={compl:.2f} corr={corr:.2f} " + " ".join(desc), flush=True)
-    print(f"\ntraced points {tot_pts}, truth px {tot_truth}")
-    print("| mechanism | ends | wrong points (share of traced) | missed truth px (share) |")
-    print("|---|---|---|---|")
-    for mech in sorted(count, key=lambda m: -(wrong_by[m] + miss_by[m])):
-        print(f"| {mech} | {count[mech]} | {wrong_by[mech]} ({wrong_by[mech] / max(tot_pts, 1):.2f})"
-              f" | {miss_by[mech]} ({miss_by[mech] / max(tot_truth, 1):.2f}) |")
+              f"compl={compl:.2f} corr={corr:.2f} " + desc, flush=True)
+    tally.print_table()
 
 
 if __name__ == "__main__":

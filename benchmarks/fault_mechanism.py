@@ -224,17 +224,11 @@ def true_crossings(sec, k):
 def _dev_runs(seed, n, cases):
     from benchmarks import realistic_dev as R
 
-    for name in cases:
-        for i in range(n):
-            sec = R.section_case(name, seed, i)
-            ch = R.section_seed(name, seed, i, sec)
-            if ch is None:
-                continue
-            k, (j,) = ch
-            truth = sec.horizons[k]
-            cr = true_crossings(sec, k)
-            yield f"{name}/{i}", sec.to_dataarray(), {"xline": int(1000 + j),
-                                                      "twt": float(truth[j]) * 4.0}, truth, cr
+    for _s, name, i, sec, k, j in R.section_lines([seed], cases, n):
+        truth = sec.horizons[k]
+        yield f"{name}/{i}", sec.to_dataarray(), {"xline": int(1000 + j),
+                                                  "twt": float(truth[j]) * 4.0}, truth, \
+            true_crossings(sec, k)
 
 
 def main(argv=None) -> int:

@@ -449,6 +449,42 @@ class LayeredResult:
     faults: tuple = ()
 
 
+def _checked(noise, coherent, n_horizons, frequency_change, thin_beds, faults, ndim):
+    """:func:`layered`'s arguments checked (a one-line ParameterError naming the bad
+    one); returns ``faults`` as a tuple."""
+    if not (np.isfinite(noise) and noise >= 0):
+        raise ParameterError(f"noise must be a finite fraction >= 0, got {noise}")
+    if not (np.isfinite(coherent) and 0 <= coherent <= 1):
+        raise ParameterError(f"coherent must be a share in [0, 1], got {coherent}")
+    if int(n_horizons) < 1:
+        raise ParameterError(f"n_horizons (n_reflectors) must be >= 1, got {n_horizons}")
+    if not (np.isfinite(frequency_change) and 0 <= frequency_change <= 0.5):
+        raise ParameterError(f"frequency_change must be in [0, 0.5], got {frequency_change}")
+    if not (thin_beds is False or thin_beds is True or thin_beds == "slow"):
+        raise ParameterError(f"thin_beds must be False, True or 'slow', got {thin_beds!r}")
+    faults = tuple(faults or ())
+    for f in faults:
+        if not isinstance(f, Fault):
+            raise ParameterError(f"faults must be horizon.synthetic.Fault objects, got "
+                                 f"{type(f).__name__}")
+        f.check(ndim)
+    return faults
+
+
+def _fault_records(faults, truth, coords, n_samples, ndim):
+    """Per fault and truth horizon, the share of the throw taken and the throw (samples)
+    at every trace: two ``(n_faults, *truth.shape)`` arrays, NaN where the truth is."""
+    share = np.full((len(faults), *truth.shape), np.nan)
+    throw = np.full_like(share, np.nan)
+    for fi, f in enumerate(faults):
+        for e in range(truth.shape[0]):
+            zt = np.nan_to_num(truth[e])
+            s, t = _fault_fields(f, coords, zt, n_samples, ndim)
+            share[fi, e] = np.where(np.isfinite(truth[e]), s, np.nan)
+            throw[fi, e] = np.where(np.isfinite(truth[e]), t, np.nan)
+    return share, throw
+
+
 def layered(lateral, n_samples, structure, *, n_horizons=6, faults=(), noise=0.0,
             coherent=0.2, wavelet="random", frequency=None, phase_deg=None, dt_ms=4.0,
             rng=None, margin=20, frequency_change=0.0, thin_beds=False,
@@ -505,22 +541,7 @@ def layered(lateral, n_samples, structure, *, n_horizons=6, faults=(), noise=0.0
     """
     rng = np.random.default_rng(rng) if not isinstance(rng, np.random.Generator) else rng
     ndim = len(lateral) + 1
-    if not (np.isfinite(noise) and noise >= 0):
-        raise ParameterError(f"noise must be a finite fraction >= 0, got {noise}")
-    if not (np.isfinite(coherent) and 0 <= coherent <= 1):
-        raise ParameterError(f"coherent must be a share in [0, 1], got {coherent}")
-    if int(n_horizons) < 1:
-        raise ParameterError(f"n_horizons (n_reflectors) must be >= 1, got {n_horizons}")
-    if not (np.isfinite(frequency_change) and 0 <= frequency_change <= 0.5):
-        raise ParameterError(f"frequency_change must be in [0, 0.5], got {frequency_change}")
-    if not (thin_beds is False or thin_beds is True or thin_beds == "slow"):
-        raise ParameterError(f"thin_beds must be False, True or 'slow', got {thin_beds!r}")
-    faults = tuple(faults or ())
-    for f in faults:
-        if not isinstance(f, Fault):
-            raise ParameterError(f"faults must be horizon.synthetic.Fault objects, got "
-                                 f"{type(f).__name__}")
-        f.check(ndim)
+    faults = _checked(noise, coherent, n_horizons, frequency_change, thin_beds, faults, ndim)
     mid = tuple((m - 1) / 2.0 for m in lateral)
     faults = tuple(f if f.position is not None else dataclasses.replace(
         f, position=mid[0] if ndim == 2 else mid) for f in faults)
@@ -563,14 +584,7 @@ def layered(lateral, n_samples, structure, *, n_horizons=6, faults=(), noise=0.0
             clean *= 1.0 - f.damage * np.exp(-0.5 * (sd / h) ** 2)
     truth = _map_truth(ev, faults, lateral, n_samples, ndim, pad) if faults else ev.copy()
     truth[(truth < 3) | (truth > n_samples - 4)] = np.nan
-    share = np.full((len(faults), *truth.shape), np.nan)
-    throw = np.full_like(share, np.nan)
-    for fi, f in enumerate(faults):
-        for e in range(truth.shape[0]):
-            zt = np.nan_to_num(truth[e])
-            s, t = _fault_fields(f, coords, zt, n_samples, ndim)
-            share[fi, e] = np.where(np.isfinite(truth[e]), s, np.nan)
-            throw[fi, e] = np.where(np.isfinite(truth[e]), t, np.nan)
+    share, throw = _fault_records(faults, truth, coords, n_samples, ndim)
     p99 = float(np.percentile(np.abs(clean), 99))
     sigma = float(noise) * p99
     data = clean + _noise(clean.shape, sigma, float(coherent), wav, rng, dt_ms) if sigma > 0 \

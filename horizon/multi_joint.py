@@ -191,6 +191,11 @@ class JointSettings(NamedTuple):
         enforced there): across a dipping fault the isochron between two right
         horizons steps where one of them has crossed the fault and the other not yet,
         and its extrapolation would move right points by the throw.
+    throws : bool, optional
+        The set-level throw consistency (:func:`horizon.multi_throws.set_throws`) at
+        :data:`SET_THROWS_AT` (default :data:`SET_THROWS`); ``throw_kw`` passed to it
+        (fields of :class:`horizon.multi_throws.ThrowSettings`).
+    throw_kw : dict, optional
     """
 
     min_separation: float
@@ -209,6 +214,8 @@ class JointSettings(NamedTuple):
     offset_kw: dict | None = None
     pairs: bool = True
     protect: bool = True
+    throws: bool | None = None
+    throw_kw: dict | None = None
 
 
 def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
@@ -244,6 +251,12 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
         st = st._replace(dev_fraction=0.5 * st.agree_fraction)
     H = len(surfaces)
     hz, info = _joint_start(vol, surfaces, st.c_min)
+    throws = SET_THROWS if st.throws is None else st.throws
+    if throws and SET_THROWS_AT == "start" and H >= 2 and st.rounds > 0:
+        # before everything: the protection then grows on the moved horizons
+        _set_throws(hz, surfaces, st, info)
+        surfaces = [replace(s, sample_index=hz.Z[k].copy(), confidence=hz.C[k].copy(),
+                            flags=hz.F[k].copy()) for k, s in enumerate(surfaces)]
     keep = None
     if st.protect and H >= 2 and st.rounds > 0:
         keep = _Protected(hz, [_protected(vol, s, allowed, st) for s in surfaces])
@@ -269,8 +282,30 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
             break
     if keep is not None:
         info["protected_restored"], info["moves_refused"] = keep.restore(hz, vol)
+    if throws and SET_THROWS_AT == "end" and st.rounds > 0:
+        _set_throws(hz, surfaces, st, info)
     info["removed_for_order"] = _enforce_order(hz.Z, hz.C, hz.F, st.min_separation)
     return hz.Z, hz.C, hz.F, info
+
+
+#: Run the set-level throw consistency (:func:`horizon.multi_throws.set_throws`) in the
+#: joint step, and where: ``"end"`` (after the protection's restore, before the order)
+#: or ``"start"`` (before the offsets; the protection then grows on the moved horizons)
+SET_THROWS = True
+SET_THROWS_AT = "end"
+#: Fields of :class:`horizon.multi_throws.ThrowSettings` the joint step passes (under
+#: ``throw_kw``)
+SET_THROWS_KW: dict = {}
+
+
+def _set_throws(hz: Horizons, surfaces, st: JointSettings, info: dict) -> None:
+    """The set-level throw stage on ``hz`` (edited in place); its counts into ``info``."""
+    from .multi_throws import set_throws
+
+    seeds_ij = [tuple(int(v) for v in s.seed_index[:2]) for s in surfaces]
+    kw = {"agree_fraction": st.agree_fraction, "min_separation": st.min_separation,
+          **SET_THROWS_KW, **(st.throw_kw or {})}
+    info.update(set_throws(hz.vol, hz.Z, hz.C, hz.F, hz.periods, hz.refs, seeds_ij, **kw))
 
 
 def data_connected(vol: np.ndarray, z: np.ndarray, allowed: np.ndarray,

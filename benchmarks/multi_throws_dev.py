@@ -1,0 +1,118 @@
+"""The set-level throw stage (:mod:`horizon.multi_throws`) judged border by border on
+stored traces, with the truths. Not a test.
+
+    python benchmarks/multi_mechanism.py trace --store DIR --dev --seed S --sources dev
+    python benchmarks/multi_throws_dev.py --store DIR [--glob "dev_*.pkl"]
+        [--set "name=value" ...] [--at end|start] [--verbose]
+
+Each stored set (the horizons traced alone and their truths) goes through the joint
+step (:func:`horizon.multi_joint.joint_step`, ``trace_surfaces``' settings) with the
+stage on; every border it judged is tallied: the moves the consensus proposed (accepted
+by the data or refused), how many of the moved points were wrong before and right
+after (fixed) or right before and wrong after (broken), and the points flagged split
+(how many of them wrong). ``--set`` gives fields of
+:class:`horizon.multi_throws.ThrowSettings` (python values). Then P1 and points gained /
+lost against the horizons alone, the joint step without and with the stage
+(:func:`benchmarks.multi_joint_dev.run`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import pickle
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks import multi_joint_dev as MJD
+from benchmarks import multi_mechanism as MM
+
+
+def tally(files, kw, at="end", verbose=False) -> dict:
+    """Run the joint step with the stage on every stored set; the border tally."""
+    import horizon.multi_joint as MJ
+    import horizon.multi_throws as MT
+
+    old = (MJ.SET_THROWS, MJ.SET_THROWS_AT, MJ.SET_THROWS_KW)
+    MJ.SET_THROWS, MJ.SET_THROWS_AT, MJ.SET_THROWS_KW = True, at, kw
+    t = {"proposed": 0, "accepted": 0, "points moved": 0, "fixed": 0, "broken": 0,
+         "wrong->wrong": 0, "right->right": 0, "accepted good": 0, "accepted bad": 0,
+         "refused would fix": 0, "refused would break": 0,
+         "split borders": 0, "split points": 0, "split wrong": 0}
+    try:
+        for f in files:
+            d = pickle.loads(Path(f).read_bytes())
+            MT.RECORD = []
+            MM._joint(d)
+            h = d["h"]
+            for rec in MT.RECORD:
+                k, ii, jj = rec["k"], rec["ii"], rec["jj"]
+                tr = h[k][ii, jj]
+                fin = np.isfinite(tr)
+                with np.errstate(invalid="ignore"):
+                    rb = fin & (np.abs(rec["old"] - tr) <= 1)
+                    ra = fin & (np.abs(rec["new"] - tr) <= 1)
+                if rec["kind"] == "split":
+                    t["split borders"] += 1
+                    t["split points"] += int(ii.size)
+                    t["split wrong"] += int((fin & ~rb).sum())
+                    continue
+                t["proposed"] += 1
+                fx, bk = int((ra & ~rb).sum()), int((rb & ~ra).sum())
+                if rec["moved"]:
+                    t["accepted"] += 1
+                    t["points moved"] += int(ii.size)
+                    t["fixed"] += fx
+                    t["broken"] += bk
+                    t["wrong->wrong"] += int((fin & ~ra & ~rb).sum())
+                    t["right->right"] += int((ra & rb).sum())
+                    t["accepted good" if fx > bk else "accepted bad"] += 1
+                else:
+                    t["refused would fix" if fx > bk else "refused would break"] += 1
+                if verbose:
+                    print(f"  {Path(f).stem} h{k} block {rec['block']}: delta "
+                          f"{rec['delta']:+.1f} share {rec['share']:.2f} "
+                          f"{'moved' if rec['moved'] else 'refused'} {ii.size} pts: "
+                          f"fixed {fx} broken {bk}")
+    finally:
+        MJ.SET_THROWS, MJ.SET_THROWS_AT, MJ.SET_THROWS_KW = old
+        MT.RECORD = None
+    return t
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--store", required=True, action="append")
+    ap.add_argument("--glob", default="*.pkl")
+    ap.add_argument("--set", action="append", default=[],
+                    help="a ThrowSettings field, name=value (python value)")
+    ap.add_argument("--at", default="end", choices=("end", "start"))
+    ap.add_argument("--verbose", action="store_true")
+    ap.add_argument("--no-replay", action="store_true",
+                    help="only the border tally, not the P1 replay")
+    args = ap.parse_args(argv)
+    files = sorted(f for s in args.store for f in Path(s).glob(args.glob))
+    kw = {a: eval(b) for a, b in (x.split("=", 1) for x in args.set)}  # python values
+    t = tally(files, kw, args.at, args.verbose)
+    print(f"{len(files)} sets; settings {kw} at {args.at}")
+    print("border tally:", t)
+    if args.no_replay:
+        return 0
+    on = [("horizon.multi_joint", "SET_THROWS", True),
+          ("horizon.multi_joint", "SET_THROWS_AT", args.at),
+          ("horizon.multi_joint", "SET_THROWS_KW", kw)]
+    res = MJD.run(files, [("base", []), ("throws", on)])
+    print("| variant | P1 min / mean | gained | lost | net | crossings | CPU s |")
+    print("|---|---|---|---|---|---|---|")
+    for name, r in res.items():
+        print(f"| {name} | {min(r['p1']):.3f} / {np.mean(r['p1']):.3f} | {r['gained']} | "
+              f"{r['lost']} | {r['gained'] - r['lost']:+d} | {r['crossings']} | "
+              f"{r['cpu']:.1f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

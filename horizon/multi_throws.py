@@ -192,7 +192,7 @@ def _drop_narrow(lab, min_width):
     return np.where(np.isin(lab, narrow), -1, lab)
 
 
-def _tree(lab, lo, hi, counts, root):
+def _tree(lo, hi, counts, root):
     """The blocks reachable from ``root`` over their borders, strongest borders first
     (a maximum spanning tree): ``(order, parent)``, blocks in the order they join and
     each one's parent (-1 for the root)."""
@@ -328,7 +328,7 @@ def set_throws(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, per
         lab, lab >= 0, gaps=st.gaps, max_pairs=st.max_pairs, min_pairs=1, details=True)
     if group.size == 0:
         return info
-    order, parent = _tree(lab, lo, hi, counts, root)
+    order, parent = _tree(lo, hi, counts, root)
     gid = {(int(a), int(b)): g for g, (a, b) in enumerate(zip(lo, hi))}
     for child in order[1:]:
         par = parent[child]

@@ -45,7 +45,14 @@ seed's trace does not shift the whole horizon.
    its old place (``info["protected_restored"]``, ``info["moves_refused"]``; a refused
    point keeps its pick, flagged :data:`horizon._names.FLAG_SPLIT`: the neighbours
    and the data disagree there).
-5. Finally the order is enforced: wherever two horizons still come closer than
+5. Across each border between the set's fault blocks (the map cut wherever any
+   horizon steps) every horizon should take about the same throw: a horizon whose
+   isochron to the others changes there by the same amount of at least half a period
+   (it ramped across a smeared zone, or skipped a cycle) is moved by it beyond the
+   border; with a single other horizon, the one whose move its data favour
+   (:func:`horizon.multi_throws.set_throws`; ``info["throw_moved"]``,
+   ``info["throw_blocks"]``, ``info["throw_refused"]``).
+6. Finally the order is enforced: wherever two horizons still come closer than
    ``min_separation`` the less confident point is removed, so the result never has a
    crossing or a contact.
 
@@ -97,7 +104,8 @@ class Surfaces:
     info : dict
         Timings and counts of the joint step (``offset_patches``, ``offset_moved``,
         ``voted``, ``vote_filled``, ``repicked``, ``filled``, ``protected_restored``,
-        ``moves_refused``, ``removed_for_order``; per horizon), and ``seeds_moved`` (per seed, see ``trace_surfaces(seed_stack=)``).
+        ``moves_refused``, ``throw_moved``, ``throw_blocks``, ``throw_refused``,
+        ``throw_split``, ``removed_for_order``; per horizon), and ``seeds_moved`` (per seed, see ``trace_surfaces(seed_stack=)``).
     """
 
     surfaces: list[Surface]

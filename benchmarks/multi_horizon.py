@@ -496,6 +496,7 @@ def run_case(item, params, do_audit=False, opts=None):
         "removed": res.info["removed_for_order"],
         # points the fault-block re-pick moved (horizon.multi_faults), per horizon
         "fault_moved": res.info.get("fault_moved", [0] * len(ks)),
+        "throw_moved": res.info.get("throw_moved", [0] * len(ks)),
         "t_multi": t_multi, "t_single": t_single, "res": res,
     }
 
@@ -620,7 +621,8 @@ def main(argv=None) -> int:
                       f"{[round(x, 3) for x in r['p1_joint']]}; crossings "
                       f"{r['crossings_independent']} -> {r['crossings']}; "
                       f"{r['t_multi']:.1f}s vs {r['t_single']:.1f}s; fault blocks moved "
-                      f"{r['fault_moved']}", flush=True)
+                      f"{r['fault_moved']}; set throws moved {r['throw_moved']}",
+                      flush=True)
     print("\n## Multi-horizon accuracy (P1 per horizon, top first; min over the set)\n")
     print("| source | case | vols | horizons | P1 alone (min / mean) | P1 joint (min / mean) "
           "| crossings alone | crossings joint | re-picked | filled | removed |")

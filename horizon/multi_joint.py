@@ -290,7 +290,12 @@ def joint_step(vol: np.ndarray, surfaces: list[Surface], events: list[str], *,
 
 #: Run the set-level throw consistency (:func:`horizon.multi_throws.set_throws`) in the
 #: joint step, and where: ``"end"`` (after the protection's restore, before the order)
-#: or ``"start"`` (before the offsets; the protection then grows on the moved horizons)
+#: or ``"start"`` (before the offsets; the protection then grows on the moved horizons).
+#: Measured (``benchmarks/multi_throws_dev.py``, the development horizons replayed; net
+#: points gained - lost against the horizons alone): faulted seeds 5-13 + drawn faults
+#: (VRND) seeds 5-10 +3578 -> +5490 at the end (+5139 at the start), plain seeds 5-9
+#: +2617 -> +2628. Held out (generalise's vol / volf, seeds 0 and 1) unchanged: no move
+#: is accepted there (``benchmarks/results/multi_throws_session11.md``)
 SET_THROWS = True
 SET_THROWS_AT = "end"
 #: Fields of :class:`horizon.multi_throws.ThrowSettings` the joint step passes (under

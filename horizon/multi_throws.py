@@ -96,6 +96,12 @@ class ThrowSettings(NamedTuple):
         Smallest allowed thickness (samples).
     """
 
+    # chosen on the development sets (benchmarks/multi_throws_dev.py, faulted seeds
+    # 5-13 + VRND seeds 5-10, net points vs alone; the stage off +3578): min_width 0
+    # +5399, 2 +5183, 4 +4928; gaps (2, 4, 8) +5187, (8, 16, 24) +5190; pair_gain 0
+    # +5409, 0.05 +5399, 0.1 +5240, None +3503 (the consensus alone: 5 of 18 proposals
+    # right); SPLIT_BY_DATA +5490. flag_split flags mostly right points (w 0: 26,528
+    # flagged, 5,816 wrong; the sets' share of wrong points is 0.16-0.30): off
     agree_fraction: float = 0.5
     min_block: int = 30
     min_width: float = 0.0

@@ -44,9 +44,6 @@ FLAG_SPLIT = _names.FLAG_SPLIT
 #: the block, its offset, the consensus share, whether moved, the moved points); for
 #: the benchmarks (``benchmarks/multi_throws_dev.py``), None in production
 RECORD: list | None = None
-#: Let the data decide (``pair_gain``) also where more than one other horizon is there
-#: but they do not agree
-SPLIT_BY_DATA = True
 
 
 class ThrowSettings(NamedTuple):
@@ -92,6 +89,9 @@ class ThrowSettings(NamedTuple):
         Where only one other horizon is there, the data decide between the two: the
         move (of either, beyond the border) whose median correlation with its reference
         gains most, if by at least this much (None: no move, the evidence is split).
+    split_by_data : bool
+        Let the data decide so also where several other horizons are there but do not
+        agree.
     min_separation : float
         Smallest allowed thickness (samples).
     """
@@ -100,7 +100,7 @@ class ThrowSettings(NamedTuple):
     # 5-13 + VRND seeds 5-10, net points vs alone; the stage off +3578): min_width 0
     # +5399, 2 +5183, 4 +4928; gaps (2, 4, 8) +5187, (8, 16, 24) +5190; pair_gain 0
     # +5409, 0.05 +5399, 0.1 +5240, None +3503 (the consensus alone: 5 of 18 proposals
-    # right); SPLIT_BY_DATA +5490. flag_split flags mostly right points (w 0: 26,528
+    # right); split_by_data +5490. flag_split flags mostly right points (w 0: 26,528
     # flagged, 5,816 wrong; the sets' share of wrong points is 0.16-0.30): off
     agree_fraction: float = 0.5
     min_block: int = 30
@@ -117,6 +117,7 @@ class ThrowSettings(NamedTuple):
     ncc_margin: float = 0.05
     flag_split: bool = False
     pair_gain: float | None = 0.05
+    split_by_data: bool = True
     min_separation: float = 1.0
 
 
@@ -392,7 +393,7 @@ def _pair_choice(vol, Z, C, F, periods, refs, seeds, D, far, st, info, child, sp
     """Of split candidates with a single other horizon, the one whose move the data
     favour by at least ``st.pair_gain`` (as a one-element move list), else []."""
     single = [sp for sp in splits if sp[0] not in done
-              and (SPLIT_BY_DATA or int(np.isfinite(D[sp[0]]).sum()) == 1)]
+              and (st.split_by_data or int(np.isfinite(D[sp[0]]).sum()) == 1)]
     best, best_gain = [], st.pair_gain
     for k, delta, share in single:
         g = _move(vol, Z, C, F, periods, refs, seeds, k, delta, far, st, info, child,

@@ -110,7 +110,9 @@ def reach(files) -> dict:
 
     st = ThrowSettings()
     t = {"far wrong": 0, "far wrong in the seed's set block": 0, "zone wrong": 0,
-         "zone wrong in the seed's set block": 0}
+         "zone wrong in the seed's set block": 0,
+         "... of those far, another horizon right there": 0,
+         "... all others off by the same (within 0.35 P)": 0}
     for f in files:
         d = pickle.loads(Path(f).read_bytes())
         h = d["h"]
@@ -130,6 +132,17 @@ def reach(files) -> dict:
             zone = w & (zl == 0)
             t["far wrong"] += int(far.sum())
             t["far wrong in the seed's set block"] += int((far & same).sum())
+            oth = [m for m in range(h.shape[0]) if m != r]
+            if oth:
+                err = zi - h
+                with np.errstate(invalid="ignore"):
+                    common = np.all([np.abs(err[m] - err[r]) <= 0.35 * per[r]
+                                     for m in oth], axis=0)
+                    right = np.any([np.abs(err[m]) <= 1 for m in oth], axis=0)
+                t["... of those far, another horizon right there"] += int(
+                    (far & same & right).sum())
+                t["... all others off by the same (within 0.35 P)"] += int(
+                    (far & same & common).sum())
             t["zone wrong"] += int(zone.sum())
             t["zone wrong in the seed's set block"] += int((zone & same).sum())
     return t

@@ -10,6 +10,8 @@ twin is :func:`horizon.reference.dip_smooth_band_ref`.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ._kernels_structure import along_dip
@@ -45,6 +47,37 @@ def _along_dip_valid(data, weights, t, j, p):
         num += w * (a + u * (data[tt, i0 + 1] - a))
         den += w
     return num / den if den > 0.0 else data[t, j]
+
+
+
+@jit_inline
+def _along_dip_pair(data, weights, t, j, p, q, K):
+    """:func:`_along_dip_valid` at ``(t, j)`` along ``p`` and at ``(t, j + 1)`` along
+    ``q`` where every term of both is inside the array: the same sums, two at once."""
+    m = data.shape[1]
+    num = 0.0
+    den = 0.0
+    num2 = 0.0
+    den2 = 0.0
+    for k in range(-K, K + 1):
+        w = weights[k + K]
+        y = j + k * p
+        i0 = int(y)
+        if i0 >= m - 1:
+            i0 = m - 2
+        u = y - i0
+        a = data[t + k, i0]
+        num += w * (a + u * (data[t + k, i0 + 1] - a))
+        den += w
+        y2 = (j + 1) + k * q
+        i2 = int(y2)
+        if i2 >= m - 1:
+            i2 = m - 2
+        u2 = y2 - i2
+        a2 = data[t + k, i2]
+        num2 += w * (a2 + u2 * (data[t + k, i2 + 1] - a2))
+        den2 += w
+    return num / den, num2 / den2
 
 
 @jit_inline
@@ -171,15 +204,24 @@ def dip_smooth_band(data, valid, lo, hi, wa, wc, max_dip, weights, out):
         if j1 <= j0:
             continue
         o = bofs[t] - j0
+        # slices of one trace's sums each, one array per loop: the loops vectorise
+        # (indexing both arrays of the whole band in one loop did not: 2.5x slower)
+        s1 = syy[o + j0: o + j1]
+        s2 = sty[o + j0: o + j1]
         for d in range(-wa, wa + 1):
             tt = _clamp(t + d, n)
             i = ofs[tt] - alo[tt]
-            for j in range(j0, j1):
-                syy[o + j] += ryy[i + j]
-                sty[o + j] += rty[i + j]
+            r1 = ryy[i + j0: i + j1]
+            r2 = rty[i + j0: i + j1]
+            for q in range(j1 - j0):
+                s1[q] += r1[q]
+            for q in range(j1 - j0):
+                s2[q] += r2[q]
         for j in range(j0, j1):
             big = max(big, syy[o + j])
     eps = 1e-12 * max(big, 1e-300)
+    K = (weights.shape[0] - 1) // 2
+    jin = int(math.ceil(K * max_dip)) + 1
     for t in range(n):
         j0 = max(lo[t], 0)
         j1 = min(hi[t], m)
@@ -188,7 +230,27 @@ def dip_smooth_band(data, valid, lo, hi, wa, wc, max_dip, weights, out):
         for j in range(max(j1, 0), m):
             out[t, j] = data[t, j]
         o = bofs[t] - j0
-        for j in range(j0, j1):
+        j = j0
+        if all_valid and t >= K and t <= n - 1 - K:
+            # inner samples (every term inside the array) two at a time: two
+            # independent sums hide the latency of each one's chain of additions
+            # (the same terms in the same order: the same values; four at once share
+            # one divisor, which the compiler may turn into a reciprocal)
+            ja = max(j0, jin)
+            jb = min(j1, m - 1 - jin)
+            for jj in range(j0, min(ja, j1)):
+                p = -sty[o + jj] / max(syy[o + jj], eps)
+                p = min(max(p, -max_dip), max_dip)
+                out[t, jj] = _along_dip_valid(data, weights, t, jj, p)
+            j = max(ja, j0)
+            while j + 1 < jb:
+                p = -sty[o + j] / max(syy[o + j], eps)
+                p = min(max(p, -max_dip), max_dip)
+                q = -sty[o + j + 1] / max(syy[o + j + 1], eps)
+                q = min(max(q, -max_dip), max_dip)
+                out[t, j], out[t, j + 1] = _along_dip_pair(data, weights, t, j, p, q, K)
+                j += 2
+        for j in range(j, j1):
             if valid[t, j] == 0:
                 out[t, j] = data[t, j]
                 continue

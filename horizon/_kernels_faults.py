@@ -315,15 +315,28 @@ def lag0_scores(data, valid, pos, gaps, halves, k_start, out):
     on the path, for every trace ``k >= k_start`` (NaN where no pair is traced): the
     cheap first pass of :func:`path_consistency`."""
     n = pos.shape[0]
+    nh = halves.shape[0]
     one = np.empty(1)
     hmax = 0
-    for h in range(halves.shape[0]):
+    gmax = 0
+    for h in range(nh):
         hmax = max(hmax, halves[h])
-    wa = np.empty(2 * hmax + 1)
-    wb = np.empty(2 * hmax + 1)
+    for gi in range(gaps.shape[0]):
+        gmax = max(gmax, gaps[gi])
     S = np.empty((5, 1))
     mm = np.empty(1)
-    zero = np.int64(0)
+    # every trace's window (per height) interpolated once: with one lag a trace's
+    # window is the same as the first or the second of a pair (the values
+    # :func:`_lag_ncc_work` interpolates for either), and each trace is in up to
+    # 2 len(gaps) pairs
+    i0 = min(max(k_start - gmax, 0), n)
+    win = np.empty((nh, max(n - i0, 0), 2 * hmax + 1))
+    for i in range(i0, n):
+        if math.isnan(pos[i]):
+            continue
+        for h in range(nh):
+            _window_into(data[i], valid[i], pos[i] - halves[h], 2 * halves[h] + 1,
+                         win[h, i - i0])
     for k in range(n):
         out[k] = math.nan
         if k < k_start:
@@ -335,9 +348,10 @@ def lag0_scores(data, valid, pos, gaps, halves, k_start, out):
             b = k + gaps[gi]
             if a < 0 or b >= n or math.isnan(pos[a]) or math.isnan(pos[b]):
                 continue
-            for h in range(halves.shape[0]):
-                _lag_ncc_work(data, valid, a, pos[a], b, pos[b], halves[h], zero, one, wa,
-                              wb, wa, wb, S, mm)
+            for h in range(nh):
+                nw = 2 * halves[h] + 1
+                _sums_masked(win[h, a - i0], win[h, b - i0], nw, 1, S, mm)
+                _ncc_finish(S, mm, halves[h], 1, one)
                 if not math.isnan(one[0]):
                     s0 += one[0]
                     c0 += 1.0

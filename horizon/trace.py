@@ -380,7 +380,11 @@ def _condition_curve(arr, ax, seed, seed_idx, axes, mask, p: TraceParams, seismi
     # O(1) values keep the epsilon and the event scale meaningful
     offset = 0.0
     all_valid = bool(valid.all())
-    if all_valid:
+    if all_valid and dip_half > 0:
+        # the smoothed section is a new array of ours (C-contiguous): scaled in place,
+        # the same values without a second section-sized allocation (deep sections)
+        data = np.multiply(data, 1.0 / spread, out=data)
+    elif all_valid:
         data = np.multiply(data, 1.0 / spread, order="C")
     else:
         data = np.where(valid, data, 0.0)

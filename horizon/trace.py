@@ -323,9 +323,10 @@ class _Conditioned(NamedTuple):
 
 
 def _condition_curve(arr, ax, seed, seed_idx, axes, mask, p: TraceParams, seismic_input,
-                     dip_band, valid=None) -> _Conditioned:
+                     dip_band, valid=None, spread_samples: int = 65536) -> _Conditioned:
     """Check the seed, smooth, normalise and prefilter the section (``valid``: the
-    valid samples when the caller has them, else from ``arr`` and ``mask``)."""
+    valid samples when the caller has them, else from ``arr`` and ``mask``;
+    ``spread_samples``: about how many valid samples the scale is taken from)."""
     if valid is None:
         valid = _valid_mask(arr, mask, "image")
     # kernels see (along, across)
@@ -371,7 +372,7 @@ def _condition_curve(arr, ax, seed, seed_idx, axes, mask, p: TraceParams, seismi
     # the band's valid samples, as flat indices (built once: the spread and the polarity
     # test both use them; a mask of the whole section cost more than both)
     band_index = None if band is None else _band_index(band, valid)
-    spread, value = _robust_spread(data, valid, band_index)
+    spread, value = _robust_spread(data, valid, band_index, spread_samples)
     if not np.isfinite(spread) or spread <= 1e-12 * max(1.0, abs(value)):
         raise DataError(
             f"image is constant (all valid samples equal {value:g}); "
@@ -688,6 +689,11 @@ def _replaced_cached(p: TraceParams, changes: tuple) -> TraceParams:
     return p.replace(**dict(changes))
 
 
+#: About how many valid samples the guide pass takes its scale from
+#: (:func:`horizon.tracing.conditioning._robust_spread`)
+GUIDE_SPREAD_SAMPLES = 16384
+
+
 def _guide_path(data, valid, t_seed: int, y_seed: float, q: TraceParams):
     """The points ``(along, across)`` of ``trace_curve(data, (t_seed, y_seed), axis=0,
     params=q, mask=~valid)``: the same conditioning, seed reference and march, without
@@ -695,8 +701,12 @@ def _guide_path(data, valid, t_seed: int, y_seed: float, q: TraceParams):
     and unmasked samples of ``data``) and without building a :class:`Curve`."""
     seed = (t_seed, y_seed)
     seed_idx = _seed_from_sequence(seed, data.shape, ("row", "column"))
+    # the scale from ~16k samples, not ~65k (a whole deep section's: ~0.2 ms per curve
+    # at 1001 samples a trace): the guide's path moves by bits, its band (whole samples)
+    # not -- measured on 56 noisy horizon.synthetic sections (240 x 301 and x 1001,
+    # scales up to 1.7 % apart), every band identical
     c = _condition_curve(data, 0, seed, seed_idx, _Axes(), None, q, False, True,
-                         valid=valid)
+                         valid=valid, spread_samples=GUIDE_SPREAD_SAMPLES)
     q, s = _seed_reference(c, q)
     runs, _ = _march_curve(c, s, q)
     return _run_points(runs, c.t_seed, s.y_seed)

@@ -126,12 +126,13 @@ def _every(index: np.ndarray, k: int) -> np.ndarray:
 
 
 def _robust_spread(data: np.ndarray, valid: np.ndarray,
-                   index: np.ndarray | None = None) -> tuple[float, float]:
-    """Standard deviation of the valid samples (from about 65k of them) and one
+                   index: np.ndarray | None = None,
+                   samples: int = 65536) -> tuple[float, float]:
+    """Standard deviation of the valid samples (from about ``samples`` of them) and one
     valid value (for messages). ``index``: the flat indices (row-major, ascending) of
     the samples to use instead of all valid ones (the same subsample of them: every
     k-th flat position)."""
-    k = max(1, -(-data.size // 65536))
+    k = max(1, -(-data.size // samples))
     flat = data.reshape(-1)
     if index is not None:
         sub = flat[index[_every(index, k)]] if k > 1 else flat[index]

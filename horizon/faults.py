@@ -522,7 +522,11 @@ def _break_candidates(cx: _Cross, run: dict, k_from: int) -> np.ndarray:
     d = run["direction"]
     # the path check over this run, from where it may have changed
     pos = run["pos"][: n + 1].copy()
-    rows, vrows = _run_rows(data, t_seed, d, n), _run_rows(valid, t_seed, d, n)
+    cols = _run_columns(pos, data.shape[1], int(max(halves.max(), SCREEN_HALVES.max())),
+                        max_lag) if d < 0 else None
+    if cols is not None:
+        pos -= cols.start  # whole samples: the same fractional parts, windows, values
+    rows, vrows = _run_rows(data, t_seed, d, n, cols), _run_rows(valid, t_seed, d, n, cols)
     c0 = np.empty(n + 1)
     KF.lag0_scores(rows, vrows, pos, SCREEN_GAPS, SCREEN_HALVES, k_from, c0)
     # the full lag scan only where the lag-0 match falls below the run's
@@ -558,13 +562,34 @@ def _break_candidates(cx: _Cross, run: dict, k_from: int) -> np.ndarray:
     return cand[cand <= n]
 
 
-def _run_rows(a: np.ndarray, t_seed: int, d: int, n: int) -> np.ndarray:
+def _run_rows(a: np.ndarray, t_seed: int, d: int, n: int,
+              cols: slice | None = None) -> np.ndarray:
     """Rows ``t_seed + d * (0 .. n)`` of ``a``, C-contiguous, in the run's order: a
     view when the run goes forward (no copy of the section's rows at every call), a
-    copy of the reversed slice when it goes back (the kernels want unit strides)."""
+    copy of the reversed slice when it goes back (the kernels want unit strides), of
+    the columns ``cols`` only when given."""
     if d > 0:
         return np.ascontiguousarray(a[t_seed : t_seed + n + 1])
-    return np.ascontiguousarray(a[t_seed - n : t_seed + 1][::-1])
+    rows = a[t_seed - n : t_seed + 1][::-1]
+    return np.ascontiguousarray(rows if cols is None else rows[:, cols])
+
+
+def _run_columns(pos: np.ndarray, m: int, half: int, max_lag: int) -> slice | None:
+    """The columns (samples) every window of the path check reads along a run's path
+    ``pos`` (windows of up to ``half`` samples either side, lags up to ``max_lag``, one
+    more for the interpolation), clipped to the section's ``m`` samples; None where
+    that is the whole trace or nothing is traced. A backward run's rows are copied at
+    every check: on a deep section only these columns (the kernels read no other, and
+    inside the clipped range the same samples fall outside the trace)."""
+    fin = pos[np.isfinite(pos)]
+    if fin.size == 0:
+        return None
+    reach = half + max_lag + 2
+    c0 = max(int(np.floor(fin.min())) - reach, 0)
+    c1 = min(int(np.ceil(fin.max())) + reach + 1, m)
+    if c0 == 0 and c1 == m:
+        return None
+    return slice(c0, c1)
 
 
 def _next_break(cx: _Cross, run: dict, cand: np.ndarray, k_from: int, g_max: int):

@@ -19,8 +19,6 @@ import time
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
-import numpy as np
-
 import horizon
 from horizon.synthetic import seismic_section
 

@@ -223,7 +223,7 @@ def dip_smooth_band(data, valid, lo, hi, wa, wc, max_dip, weights, out):
             big = max(big, syy[o + j])
     eps = 1e-12 * max(big, 1e-300)
     K = (weights.shape[0] - 1) // 2
-    jin = int(math.ceil(K * max_dip)) + 1
+    jin = math.ceil(K * max_dip) + 1
     for t in range(n):
         j0 = max(lo[t], 0)
         j1 = min(hi[t], m)
@@ -252,7 +252,8 @@ def dip_smooth_band(data, valid, lo, hi, wa, wc, max_dip, weights, out):
                 q = min(max(q, -max_dip), max_dip)
                 out[t, j], out[t, j + 1] = _along_dip_pair(data, weights, t, j, p, q, K)
                 j += 2
-        for j in range(j, j1):
+        j_rest = j
+        for j in range(j_rest, j1):
             if valid[t, j] == 0:
                 out[t, j] = data[t, j]
                 continue

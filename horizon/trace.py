@@ -696,9 +696,10 @@ GUIDE_SPREAD_SAMPLES = 16384
 
 def _guide_path(data, valid, t_seed: int, y_seed: float, q: TraceParams):
     """The points ``(along, across)`` of ``trace_curve(data, (t_seed, y_seed), axis=0,
-    params=q, mask=~valid)``: the same conditioning, seed reference and march, without
-    the checks and conversions the outer call has made (``valid`` is already the finite
-    and unmasked samples of ``data``) and without building a :class:`Curve`."""
+    params=q, mask=~valid)``: the same conditioning (but the scale taken from about
+    :data:`GUIDE_SPREAD_SAMPLES` samples), seed reference and march, without the checks
+    and conversions the outer call has made (``valid`` is already the finite and
+    unmasked samples of ``data``) and without building a :class:`Curve`."""
     seed = (t_seed, y_seed)
     seed_idx = _seed_from_sequence(seed, data.shape, ("row", "column"))
     # the scale from ~16k samples, not ~65k (a whole deep section's: ~0.2 ms per curve

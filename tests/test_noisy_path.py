@@ -19,7 +19,7 @@ def _mask(band, shape):
 
 
 @pytest.mark.parametrize("gaps", [False, True])
-def test_guide_path_is_the_points_of_a_whole_trace(gaps):
+def test_guide_path_is_the_points_of_a_whole_trace(gaps, monkeypatch):
     sec = seismic_section(120, 160, noise=0.5, n_reflectors=3, shape="folded", seed=21)
     data = sec.data.copy()
     valid = np.ones(data.shape, bool)
@@ -33,9 +33,15 @@ def test_guide_path_is_the_points_of_a_whole_trace(gaps):
     p = TraceParams.seismic()
     q = p.replace(dip_smoothing=0, fault_consensus=False, smoothing=0.0,
                   smoothing_along=None, record=False, segment_length=2 * p.segment_length)
-    along, across = T._guide_path(data, valid, t, y, q)
     g = trace_curve(data, (t, y), axis=0, params=q, mask=~valid)
+    # the guide takes its scale from fewer samples: its path moves by bits only
+    along, across = T._guide_path(data, valid, t, y, q)
     assert along.size > 20
+    assert np.array_equal(along, g.along)
+    np.testing.assert_allclose(across, g.across, rtol=0, atol=1e-6)
+    # from as many samples as trace_curve: the same points, bit for bit
+    monkeypatch.setattr(T, "GUIDE_SPREAD_SAMPLES", 65536)
+    along, across = T._guide_path(data, valid, t, y, q)
     assert np.array_equal(along, g.along)
     assert np.array_equal(across, g.across)
 

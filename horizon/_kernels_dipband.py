@@ -49,37 +49,6 @@ def _along_dip_valid(data, weights, t, j, p):
     return num / den if den > 0.0 else data[t, j]
 
 
-
-@jit_inline
-def _along_dip_pair(data, weights, t, j, p, q, K):
-    """:func:`_along_dip_valid` at ``(t, j)`` along ``p`` and at ``(t, j + 1)`` along
-    ``q`` where every term of both is inside the array: the same sums, two at once."""
-    m = data.shape[1]
-    num = 0.0
-    den = 0.0
-    num2 = 0.0
-    den2 = 0.0
-    for k in range(-K, K + 1):
-        w = weights[k + K]
-        y = j + k * p
-        i0 = int(y)
-        if i0 >= m - 1:
-            i0 = m - 2
-        u = y - i0
-        a = data[t + k, i0]
-        num += w * (a + u * (data[t + k, i0 + 1] - a))
-        den += w
-        y2 = (j + 1) + k * q
-        i2 = int(y2)
-        if i2 >= m - 1:
-            i2 = m - 2
-        u2 = y2 - i2
-        a2 = data[t + k, i2]
-        num2 += w * (a2 + u2 * (data[t + k, i2 + 1] - a2))
-        den2 += w
-    return num / den, num2 / den2
-
-
 @jit_inline
 def _gradients(data, valid, t, j, n, m):
     """Central differences ``(u_t, u_y)`` of ``u = data`` (0 on invalid samples) at
@@ -237,7 +206,8 @@ def dip_smooth_band(data, valid, lo, hi, wa, wc, max_dip, weights, out):
             # inner samples (every term inside the array) two at a time: two
             # independent sums hide the latency of each one's chain of additions
             # (the same terms in the same order: the same values; four at once share
-            # one divisor, which the compiler may turn into a reciprocal)
+            # one divisor, which the compiler may turn into a reciprocal). Written out
+            # here, not as an inlined helper: ~0.35 s less compile on a cold cache
             ja = max(j0, jin)
             jb = min(j1, m - 1 - jin)
             for jj in range(j0, min(ja, j1)):
@@ -250,7 +220,30 @@ def dip_smooth_band(data, valid, lo, hi, wa, wc, max_dip, weights, out):
                 p = min(max(p, -max_dip), max_dip)
                 q = -sty[o + j + 1] / max(syy[o + j + 1], eps)
                 q = min(max(q, -max_dip), max_dip)
-                out[t, j], out[t, j + 1] = _along_dip_pair(data, weights, t, j, p, q, K)
+                num = 0.0
+                den = 0.0
+                num2 = 0.0
+                den2 = 0.0
+                for k in range(-K, K + 1):
+                    w = weights[k + K]
+                    y = j + k * p
+                    i0 = int(y)
+                    if i0 >= m - 1:
+                        i0 = m - 2
+                    u = y - i0
+                    a = data[t + k, i0]
+                    num += w * (a + u * (data[t + k, i0 + 1] - a))
+                    den += w
+                    y2 = (j + 1) + k * q
+                    i2 = int(y2)
+                    if i2 >= m - 1:
+                        i2 = m - 2
+                    u2 = y2 - i2
+                    a2 = data[t + k, i2]
+                    num2 += w * (a2 + u2 * (data[t + k, i2 + 1] - a2))
+                    den2 += w
+                out[t, j] = num / den
+                out[t, j + 1] = num2 / den2
                 j += 2
         j_rest = j
         for j in range(j_rest, j1):

@@ -309,3 +309,82 @@ def test_stack_columns_is_np_stack():
     assert _same(_stack_columns(mixed), np.stack(mixed, axis=-1))
     with pytest.raises(ValueError):
         _stack_columns([np.ones(3), np.ones(4)])
+
+
+@pytest.mark.parametrize("gaps", [False, True])
+def test_backward_rows_cut_to_the_read_columns_change_nothing(gaps, monkeypatch):
+    # a deep section: the backward run's rows are copied for the path check over the
+    # columns its windows read only; every score of the check and the curve must be
+    # those computed from every column
+    from horizon import TraceParams, faults, trace_curve
+    from horizon import _kernels_faults as KF
+    from horizon.synthetic import seismic_section
+
+    sec = seismic_section(160, 700, noise=0.3, n_reflectors=9, shape="dipping", seed=4)
+    mask = np.zeros(sec.data.shape, bool)
+    if gaps:
+        mask[20:23, 300:360] = True
+        mask[:, :15] = True
+    seed = (100, float(sec.horizons[4, 100]))
+    p = TraceParams.seismic()
+    seen, cut = [], []
+    kernels = {name: getattr(KF, name) for name in ("lag0_scores", "path_consistency")}
+
+    def spying(name):
+        def f(*a):
+            kernels[name](*a)
+            seen.append([np.copy(x) for x in a[-3:]])  # the outputs (and todo/k_start)
+        return f
+
+    for name in kernels:
+        monkeypatch.setattr(KF, name, spying(name))
+    run_columns = faults._run_columns
+    monkeypatch.setattr(faults, "_run_columns", lambda *a: cut.append(run_columns(*a))
+                        or cut[-1])
+    a = trace_curve(sec.data, seed, axis=0, params=p, mask=mask)
+    assert any(c is not None and c.stop - c.start < sec.data.shape[1] for c in cut)
+    scores, seen = seen, []
+    monkeypatch.setattr(faults, "_run_columns", lambda *a: None)
+    b = trace_curve(sec.data, seed, axis=0, params=p, mask=mask)
+    assert len(scores) == len(seen) > 0
+    for x, y in zip(scores, seen):
+        assert all(_same(u, v) for u, v in zip(x, y))
+    for name in ("along", "across", "flags", "confidence", "similarity"):
+        assert _same(getattr(a, name), getattr(b, name)), name
+
+
+def test_run_columns_hold_every_sample_the_path_check_reads():
+    # the consensus kernels on a run's rows cut to faults._run_columns give the scores
+    # of the whole rows, at every trace (todo everywhere), with gaps and untraced points
+    from horizon import _kernels_faults as KF
+    from horizon import faults
+
+    rng = np.random.default_rng(11)
+    halves = np.asarray(faults.HALVES, np.int64)
+    gaps = np.asarray(faults.GAPS, np.int64)
+    max_lag = 45
+    cut = 0
+    for it in range(12):
+        n, m = int(rng.integers(12, 60)), int(rng.integers(300, 900))
+        d = rng.standard_normal((n, m))
+        v = (rng.random((n, m)) > (0.02 if it % 2 else 0.0)).astype(np.uint8)
+        pos = np.clip(m / 2 + np.cumsum(rng.normal(0, 2, n)) + rng.uniform(-100, 100),
+                      0, m - 1)
+        pos[rng.random(n) < 0.1] = np.nan
+        cols = faults._run_columns(pos, m, int(halves.max()), max_lag)
+        if cols is None:
+            continue
+        cut += 1
+        dc = np.ascontiguousarray(d[:, cols])
+        vc = np.ascontiguousarray(v[:, cols])
+        pc = pos - cols.start
+        todo = np.ones(n, np.uint8)
+        out = [np.zeros(n, np.int64), np.zeros(n), np.zeros(n, np.int64), np.zeros(n)]
+        KF.path_consistency(d, v, pos, gaps, halves, max_lag, todo, out[0], out[1])
+        KF.path_consistency(dc, vc, pc, gaps, halves, max_lag, todo, out[2], out[3])
+        assert np.array_equal(out[0], out[2]) and _same(out[1], out[3])
+        c0, c1 = np.empty(n), np.empty(n)
+        KF.lag0_scores(d, v, pos, faults.SCREEN_GAPS, faults.SCREEN_HALVES, 0, c0)
+        KF.lag0_scores(dc, vc, pc, faults.SCREEN_GAPS, faults.SCREEN_HALVES, 0, c1)
+        assert _same(c0, c1)
+    assert cut >= 6

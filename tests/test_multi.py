@@ -137,9 +137,9 @@ def test_stack_vote_one_neighbour_alone_moves_no_pick_by_a_period(vol3, monkeypa
     another. With VOTE_MIN_SUPPORT 2 the one confident neighbour's prediction alone
     does not move a traced pick by a period (it only fills the untraced block); with
     1 it moves it back onto its event."""
-    import horizon.multi_joint as MJ
+    import horizon.multi_vote as MV
 
-    monkeypatch.setattr(MJ, "VOTE_MIN_SUPPORT", support)
+    monkeypatch.setattr(MV, "VOTE_MIN_SUPPORT", support)
     v = vol3
     H = v.horizons[:2].astype(float)
     P = float(v.period_samples)
@@ -395,9 +395,9 @@ def test_isochron_step_weighed_by_the_whole_border(monkeypatch, border):
     subset of at most OFFSET_MAX_PAIRS pairs; its weight counts every pair straddling
     the border (gaps 1, 2, 4, 8 along the ilines: 15 pairs per column) with
     OFFSET_BORDER_WEIGHT, else only the subset's."""
-    import horizon.multi_joint as MJ
+    import horizon.multi_offsets as MO
 
-    monkeypatch.setattr(MJ, "OFFSET_BORDER_WEIGHT", border)
+    monkeypatch.setattr(MO, "OFFSET_BORDER_WEIGHT", border)
     ni, nx = 40, 36
     La = np.zeros((ni, nx), np.int64)
     La[20:] = 1
@@ -405,10 +405,10 @@ def test_isochron_step_weighed_by_the_whole_border(monkeypatch, border):
     th = np.full((ni, nx), 30.0)
     th[20:] += 5.0
     th += np.random.default_rng(0).normal(0, 0.1, th.shape)
-    q1, p1, q2, p2, d, cnt = MJ._isochron_groups(La, Lb, th, small=1.0)
+    q1, p1, q2, p2, d, cnt = MO._isochron_groups(La, Lb, th, small=1.0)
     assert len(d) == 1 and (q1[0], q2[0], p1[0], p2[0]) == (0, 1, 0, 0)
     assert d[0] == pytest.approx(5.0, abs=0.3)
-    assert cnt[0] == (nx * (1 + 2 + 4 + 8) if border else MJ.OFFSET_MAX_PAIRS)
+    assert cnt[0] == (nx * (1 + 2 + 4 + 8) if border else MO.OFFSET_MAX_PAIRS)
 
 
 def test_shared_preparation_gives_the_same_surfaces_as_single_runs(vol3):

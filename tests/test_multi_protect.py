@@ -7,6 +7,7 @@ import pytest
 
 import horizon.multi as M
 import horizon.multi_joint as MJ
+import horizon.multi_protect as MP
 from horizon._kernels_faults import lag_ncc
 from horizon.surface import Surface
 from horizon.synthetic import Fault, seismic_volume
@@ -190,8 +191,8 @@ def test_restore_checks_moves_against_the_horizons_own_unmoved_points(layered,
     P = float(v.period_samples)
 
     def run(unmoved):
-        monkeypatch.setattr(MJ, "CHECK_UNMOVED", unmoved)
-        monkeypatch.setattr(MJ, "CHECK_PROTECTED", False)
+        monkeypatch.setattr(MP, "CHECK_UNMOVED", unmoved)
+        monkeypatch.setattr(MP, "CHECK_PROTECTED", False)
         Z = H.copy()
         Z[1, 6, 6] -= P  # traced a period off
         hz = MJ.Horizons(vol, Z, np.full(Z.shape, 0.5), np.zeros(Z.shape, np.uint16),

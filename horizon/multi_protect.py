@@ -91,7 +91,8 @@ CHECK_MOVES = True
 #: loses: -461 net against -269 with the protected witnesses (P1 mean 0.922 vs
 #: 0.923), as on gen2 / realtexture seeds 5-6 looked at (-271 vs -154): the dev gain
 #: (+251 of ~7,800 points moved) is not a method gain, so the check of before stays
-#: (drawn faults, VRND seeds 5-10, with :data:`OFFSET_BORDER_WEIGHT`: +1787 -> +1920)
+#: (drawn faults, VRND seeds 5-10, with
+#: :data:`horizon.multi_offsets.OFFSET_BORDER_WEIGHT`: +1787 -> +1920)
 CHECK_PROTECTED = True
 CHECK_UNMOVED = 0
 CHECK_UNMOVED_C = 0.5

@@ -35,12 +35,12 @@ def _fill_nearest(a: np.ndarray) -> np.ndarray:
 #: crossed a fault at another trace than this horizon (a dipping plane), its isochron
 #: carried across moves right picks by the throw; where the layers are parallel it
 #: rightly corrects a cycle skip. Measured (``benchmarks/multi_joint_dev.py``, with
-#: :data:`OFFSET_BORDER_WEIGHT`; net points gained - lost against the horizons alone,
-#: P1 mean): development faulted seeds 5-13 +1791 -> +2353 (0.852 -> 0.856), drawn
-#: faults (VRND) seeds 5-10 +1787 -> +2198 (0.719 -> 0.723), plain seeds 5-9 +2617 ->
-#: +2078 (0.763 -> 0.759); held out -270 -> -251 (0.923 both). Only within 4 / 8 / 16
-#: traces of another horizon's step: dev totals +6429 / +6522 / +6480 against +6629
-#: everywhere and +6195 off. A trade between the faulted and the plain development
+#: :data:`horizon.multi_offsets.OFFSET_BORDER_WEIGHT`; net points gained - lost against
+#: the horizons alone, P1 mean): development faulted seeds 5-13 +1791 -> +2353 (0.852 ->
+#: 0.856), drawn faults (VRND) seeds 5-10 +1787 -> +2198 (0.719 -> 0.723), plain seeds
+#: 5-9 +2617 -> +2078 (0.763 -> 0.759); held out -270 -> -251 (0.923 both). Only within
+#: 4 / 8 / 16 traces of another horizon's step: dev totals +6429 / +6522 / +6480 against
+#: +6629 everywhere and +6195 off. A trade between the faulted and the plain development
 #: volumes with no held-out effect: left at 1
 VOTE_MIN_SUPPORT = 1
 VOTE_FAR = 0.5

@@ -65,7 +65,7 @@ names that stood here stay importable from here:
 - :mod:`horizon.tiles_engine`: the section engine (:class:`TileSections`: the rounds,
   the prediction, submitting and collecting tiles) and the statistics pass
   (:func:`distributed_stats`);
-- :mod:`horizon.tiles_rows`: the global step reading the workers' tiles;
+- :mod:`horizon.tiles_global`: the global step reading the workers' tiles;
 - :mod:`horizon.tiles_cluster`: the tile length and each tile's worker, gathering futures;
 - :mod:`horizon.tiles_tasks`: the tasks that run on the workers, one tile each;
 - :mod:`horizon.tiles_cache`: what a worker keeps between tasks (tiles, buffers,

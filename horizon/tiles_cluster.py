@@ -5,7 +5,7 @@ and the results of tile futures gathered as they come, a failure naming its tile
 (:func:`_gather`).
 
 Apart: small rules without state, shared by the section engine and the statistics pass
-(:mod:`horizon.tiles_engine`) and the global step's reads (:mod:`horizon.tiles_rows`).
+(:mod:`horizon.tiles_engine`) and the global step's reads (:mod:`horizon.tiles_global`).
 """
 
 from __future__ import annotations

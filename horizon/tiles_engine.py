@@ -22,7 +22,7 @@ import numpy as np
 from .bricks import BrickLoader, volume_chunks
 from .errors import DataError
 from .tiles_cluster import _gather, _home, _tile_length, _worker_addresses
-from .tiles_rows import _tile_gatherer
+from .tiles_global import _tile_gatherer
 from .tiles_tasks import _amplitude_tile, _run_tile, _same, _stats_tile
 
 

@@ -8,7 +8,7 @@ client (:func:`_tile_block`, :func:`_tile_traces`).
 Apart: the code that runs on the workers (sent there by reference), reading through the
 worker's own tiles (:mod:`horizon.tiles_cache`); the client's side that submits these
 tasks is :mod:`horizon.tiles_engine` (the sections, the statistics pass) and
-:mod:`horizon.tiles_rows` (the global step).
+:mod:`horizon.tiles_global` (the global step).
 """
 
 from __future__ import annotations

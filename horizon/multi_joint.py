@@ -21,9 +21,9 @@ here before stays importable from here:
 - :mod:`horizon.multi_throws`: the set-level throw consistency (at :data:`SET_THROWS_AT`).
 
 The stages' tuned settings (``CHECK_MOVES``, ``VOTE_MIN_SUPPORT``,
-``OFFSET_BORDER_WEIGHT``, ...) live in the module whose code reads them; read or set
-through this module (a benchmark's variant ``horizon.multi_joint.CHECK_MOVES=False``, a
-test's monkeypatch) they are read or set there (:func:`horizon._moved_settings.forward`).
+``OFFSET_BORDER_WEIGHT``, ...) live in the module whose code reads them: set them there (a benchmark's variant
+``horizon.multi_protect.CHECK_MOVES=False``; recipes written before session 11 name
+``horizon.multi_joint``).
 """
 
 from __future__ import annotations
@@ -33,8 +33,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from . import _names, multi_offsets, multi_protect, multi_vote
-from ._moved_settings import forward
+from . import _names
 from .multi_offsets import (  # noqa: F401 - re-exported: names that stood here
     OffsetSettings,
     _isochron_groups,
@@ -313,11 +312,3 @@ def _enforce_order(Z, C, F, min_separation) -> list:
             break
     return removed
 
-
-# the stages' settings, read and set in the module that reads them (see above)
-forward(__name__, {
-    multi_protect: ("PROTECT_TRUSTED", "CHECK_HALF", "CHECK_REACH", "CHECK_MOVES",
-                    "CHECK_PROTECTED", "CHECK_UNMOVED", "CHECK_UNMOVED_C"),
-    multi_vote: ("VOTE_MIN_SUPPORT", "VOTE_FAR"),
-    multi_offsets: ("OFFSET_MAX_PAIRS", "OFFSET_BORDER_WEIGHT"),
-})

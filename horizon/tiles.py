@@ -72,8 +72,7 @@ names that stood here stay importable from here:
   counters: :func:`worker_cpu`).
 
 Their settings (:data:`~horizon.tiles_cluster.TILES_PER_WORKER`,
-:data:`~horizon.tiles_tasks.KEEP_KIND`) are read and set through this module in their
-homes (:func:`horizon._moved_settings.forward`).
+:data:`~horizon.tiles_tasks.KEEP_KIND`) live in the modules that read them.
 """
 
 from __future__ import annotations
@@ -84,9 +83,7 @@ import time
 import uuid
 from typing import Any, NamedTuple
 
-from . import tiles_cluster, tiles_tasks
 from ._memory import small_pages
-from ._moved_settings import forward
 from .errors import DataError, ParameterError
 from .tiles_cache import (  # noqa: F401 - re-exported: names that stood here
     _CACHE,
@@ -288,6 +285,3 @@ def _tiles_info(info: dict, engines, stats_time, wall: float, cpu: float) -> Non
                           "stages_cpu": on_tiles[1],
                           "own_wall": wall - on_tiles[0], "own_cpu": cpu - on_tiles[1]}
 
-
-# the engine's settings, read and set in the module that reads them (see above)
-forward(__name__, {tiles_cluster: ("TILES_PER_WORKER",), tiles_tasks: ("KEEP_KIND",)})

@@ -147,6 +147,22 @@ def _smeared_faults(rng):
     return 0.2, out, {"thin_beds": bool(rng.random() < 0.5)}
 
 
+def _cycle_zone(rng):
+    """One through-going smeared fault whose throw is one period (0.9-1.1; Ricker
+    15-30 Hz, so the period is known before the volume is drawn), zone 14-22 traces,
+    dip 0-0.5, damaged 0.8-0.95: the march crosses a zone that shows little and comes
+    out on the event one cycle up, with no step to cut; thin-bed truth at 50 %."""
+    from horizon.synthetic.common import period_samples
+
+    f = float(rng.uniform(15.0, 30.0))
+    P = period_samples(f, 4.0)
+    out = [_F(P * rng.uniform(0.9, 1.1), str(rng.choice(["normal", "reverse"])),
+              dip=rng.uniform(0.0, 0.5), width=int(rng.integers(14, 23)),
+              damage=float(rng.uniform(0.8, 0.95)))]
+    return 0.2, out, {"thin_beds": bool(rng.random() < 0.5), "wavelet": "ricker",
+                      "frequency": f}
+
+
 #: later volume cases (thin-bed splits and pinch-outs, smeared zones): run only when
 #: named (``--cases``), so the default run and its "faulted+" row keep their meaning;
 #: ``thin_beds``: the truth horizons are planted weak events between two strong ones
@@ -167,6 +183,12 @@ VOLUME_CASES_THIN = {
     "VSRND": (("drawn per realisation: 1-2 smeared faults (zones 10-24, throws 10-35, "
                "tips at 70 %, damage 0-0.5), thin-bed truth at 50 %"), 0.2,
               _smeared_faults),
+    # one full cycle inside the seed's patch (the held-out size of the mechanism)
+    "VTBC": (("thin beds: long splits whose climbing branch rides one full cycle "
+              "(0.9-1.1 periods) up into the strong event above, unfaulted, sigma 0.2"),
+             0.2, [], {"thin_beds": "cycle"}),
+    "VSMC": (("a through-going smeared zone (14-22 traces, damaged 0.8-0.95) whose throw "
+              "is one period: the march comes out one cycle off"), 0.2, _cycle_zone),
 }
 ALL_VOLUME_CASES = {**VOLUME_CASES, **VOLUME_CASES_THIN}
 

@@ -140,6 +140,8 @@ def one(cs, seed, real, source, case):
     orig = GS.global_step
 
     def hook(z, conf, flags, gather, period, seed_, half_window, tol, **kw):
+        if "z0" in cap:  # a later surface of the same call (the cycle check's neighbours)
+            return orig(z, conf, flags, gather, period, seed_, half_window, tol, **kw)
         cap["z0"] = z.copy()
         cap["inputs"] = (z.copy(), conf.copy(), flags.copy(), gather, period, seed_,
                          half_window, tol)

@@ -104,3 +104,44 @@ def test_slow_kind_plants_only_slow_splits_whose_larger_share_climbs():
     with pytest.raises(ParameterError, match="thin_beds"):
         seismic_volume(20, 20, 160, reflectivity="layered", n_reflectors=1,
                        thin_beds="fast")
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_cycle_kind_climbs_one_full_cycle_into_the_strong_event_above(seed):
+    depth, coef, rng = _model(seed=seed)
+    P = 8.0
+    d2, c2, weak, modes = TB.plant(depth, coef, P, 2, 200, 20, rng, _smooth_field,
+                                   kind="cycle")
+    assert modes == ("cycle", "cycle")
+    assert (np.diff(d2, axis=0) >= -1e-9).all()
+    for w in weak:
+        a, x, b = d2[w - 2], d2[w - 1], d2[w + 1]
+        gap_a, gap_b = d2[w] - a, b - d2[w]
+        # the strong events 0.9-1.1 periods from the weak one (+- a few % laterally)
+        assert 0.8 * P < gap_a.min() and gap_a.max() < 1.2 * P
+        assert 0.8 * P < gap_b.min() and gap_b.max() < 1.2 * P
+        # the climbing branch starts on W and rides towards A (all the way where the
+        # ramp ends inside the grid: one full cycle), on a long ramp
+        climbed = (d2[w] - x) / gap_a
+        assert climbed.min() < 1e-9 and 0.5 < climbed.max() <= 1 + 1e-9
+        moving = (climbed > 1e-6) & (climbed < 1 - 1e-6)
+        assert moving.mean() > 0.2
+        # it carries the larger share; the lower branch stays (the truth)
+        assert np.median(np.abs(c2[w - 1])) > np.median(np.abs(c2[w])) > 0
+
+
+def test_cycle_kind_truth_is_kept_beyond_the_fork():
+    kw = {"reflectivity": "layered", "n_reflectors": 1, "noise": 0.0, "seed": 5,
+          "shape": "dipping"}
+    v = seismic_volume(48, 48, 180, thin_beds="cycle", **kw)
+    h = v.horizons[0]
+    ok = np.isfinite(h)
+    assert ok.mean() > 0.4
+    # NaN only at the fork (where the two branches make one composite peak): the truth
+    # has points on both sides of the NaN band, not only the piece around the seed
+    from scipy.ndimage import label
+
+    _lab, n = label(ok)
+    assert n >= 2 or ok.mean() > 0.9
+    old = seismic_volume(48, 48, 180, thin_beds=True, **kw)
+    assert not np.array_equal(old.data, v.data)

@@ -266,7 +266,7 @@ def _planted(depth, coef, wavelet, n_events, n_samples, margin, stretch, rng, ki
     Returns ``(events (n_events, *lateral), polarity (n_events,), index (n_events,),
     depth, coef)``: the events and the earth model with the packages in it.
     """
-    from .thinbed import MIN_AMPLITUDE, plant
+    from .thinbed import CYCLE_MIN_AMPLITUDE, MIN_AMPLITUDE, plant
 
     depth, coef, weak, modes = plant(depth, coef, wavelet.period_samples, n_events,
                                      n_samples, margin, rng, _smooth_field, kind)
@@ -284,12 +284,23 @@ def _planted(depth, coef, wavelet, n_events, n_samples, margin, stretch, rng, ki
 
     for e, (li, mode) in enumerate(zip(weak, modes)):
         ev[e], pol[e] = _event_of(depth, coef, int(li), wavelet, stretch)
-        strong_row = int(li) - (2 if mode == "split" else 1)
+        strong_row = int(li) - (1 if mode == "pinch" else 2)
         es, ss = _event_of(depth, coef, strong_row, wavelet, stretch)
         ref = np.nanmedian(np.where(np.isfinite(es), amplitude(es, ss), np.nan))
-        weak_ok = amplitude(ev[e], pol[e]) >= MIN_AMPLITUDE * ref
+        floor = CYCLE_MIN_AMPLITUDE if mode == "cycle" else MIN_AMPLITUDE
+        weak_ok = amplitude(ev[e], pol[e]) >= floor * ref
         ev[e] = np.where(weak_ok, ev[e], np.nan)
-        ev[e] = _connected(ev[e], depth[li], max(1.5, 0.25 * P))
+        if mode == "cycle":
+            # the lower branch beyond the fork is the same event as before it: NaN only
+            # where the extremum leaves its interface (the fork, where the two branches
+            # make one composite peak), not the whole far side (_connected would keep
+            # only the larger piece)
+            off = ev[e] - depth[li]
+            with np.errstate(invalid="ignore"):
+                ev[e] = np.where(np.abs(off - np.nanmedian(off)) <= max(1.5, 0.25 * P),
+                                 ev[e], np.nan)
+        else:
+            ev[e] = _connected(ev[e], depth[li], max(1.5, 0.25 * P))
     return ev, pol, weak, depth, coef
 
 
@@ -460,8 +471,9 @@ def _checked(noise, coherent, n_horizons, frequency_change, thin_beds, faults, n
         raise ParameterError(f"n_horizons (n_reflectors) must be >= 1, got {n_horizons}")
     if not (np.isfinite(frequency_change) and 0 <= frequency_change <= 0.5):
         raise ParameterError(f"frequency_change must be in [0, 0.5], got {frequency_change}")
-    if not (thin_beds is False or thin_beds is True or thin_beds == "slow"):
-        raise ParameterError(f"thin_beds must be False, True or 'slow', got {thin_beds!r}")
+    if not (thin_beds is False or thin_beds is True or thin_beds in ("slow", "cycle")):
+        raise ParameterError(
+            f"thin_beds must be False, True, 'slow' or 'cycle', got {thin_beds!r}")
     faults = tuple(faults or ())
     for f in faults:
         if not isinstance(f, Fault):
@@ -523,12 +535,13 @@ def layered(lateral, n_samples, structure, *, n_horizons=6, faults=(), noise=0.0
         trace by ``1 + frequency_change * tanh(field)`` (``field`` smooth, std about 1),
         as attenuation and tuning change the spectrum along a line. 0 = the same wavelet
         everywhere.
-    thin_beds : bool or "slow"
+    thin_beds : bool, "slow" or "cycle"
         True: the truth horizons are ``n_horizons`` planted weak events, each between two
         strong ones, that split or pinch out laterally
         (:mod:`horizon.synthetic.thinbed`); ``"slow"``: every one a slow split whose
-        larger share climbs into the strong event above; False (default): the
-        strongest events.
+        larger share climbs into the strong event above; ``"cycle"``: every one a long
+        split whose climbing branch rides one full cycle up into the strong event
+        above (0.9-1.1 periods); False (default): the strongest events.
     fade : float
         Probability (0..1) that a truth horizon fades laterally (a facies change): its
         interface and those within 0.6 of a period of it keep only 0.05 to 0.2 of their

@@ -241,8 +241,8 @@ def seismic_section(
     frequency_change : float
         Layered only: lateral change of the wavelet's frequency, 0..0.5 (the wavelet is
         stretched per trace by up to ``1 +- frequency_change``).
-    thin_beds : bool or "slow"
-        Layered only: True (or ``"slow"``, see :func:`horizon.synthetic.layered.layered`) makes every truth horizon a planted weak event between two
+    thin_beds : bool, "slow" or "cycle"
+        Layered only: True (or ``"slow"`` / ``"cycle"``, see :func:`horizon.synthetic.layered.layered`) makes every truth horizon a planted weak event between two
         strong ones that splits or pinches out along the line
         (:mod:`horizon.synthetic.thinbed`); default False (the strongest events).
     fade : float

@@ -39,6 +39,13 @@ STRONG = (0.09, 0.16)
 #: older interfaces this close (periods) to the package are damped to this share
 DAMP_NEAR, DAMP = 1.0, 0.3
 MODES = ("split", "pinch")
+#: ``kind="cycle"``: the strong events' gaps (periods), the weak contrast (over the mean
+#: strong one), the climbing share, and the ramp's length (shares of the extent)
+CYCLE_GAP, CYCLE_WEAK, CYCLE_SHARE, CYCLE_LENGTH = (0.9, 1.1), (0.9, 1.1), (0.55, 0.65), \
+    (0.5, 0.8)
+#: ``kind="cycle"``: the truth's amplitude floor (a user who picked the weak event on the
+#: seed's side follows it where the split leaves it dim, as an interpreter would)
+CYCLE_MIN_AMPLITUDE = 0.08
 #: The truth is kept only where the weak event's clean amplitude is at least this share
 #: of the median amplitude of the strong event above it (a user picks what is visible)
 MIN_AMPLITUDE = 0.3
@@ -80,11 +87,17 @@ def plant(depth, coef, period, n_packages, n_samples, margin, rng, smooth_field,
     smooth_field : callable
         ``smooth_field(lateral, rng, n_modes)`` -> a smooth field of std about 1
         (``layered._smooth_field``).
-    kind : True or "slow"
+    kind : True, "slow" or "cycle"
         True: each package's mode drawn (:data:`MODES`); ``"slow"``: every package a
         slow split whose climbing branch carries the larger share (0.55-0.7 of the weak
         contrast) over 30-60 % of the extent -- the march can follow it into the strong
-        event above by steps too small to cut.
+        event above by steps too small to cut; ``"cycle"`` (mode ``"cycle"``): every
+        package a long split whose climbing branch (0.5-0.6 of a stronger weak contrast,
+        :data:`CYCLE_WEAK`) rides into the strong event above over 50-80 % of the
+        extent, the strong events 0.9-1.1 periods from the weak one
+        (:data:`CYCLE_GAP`): a march that takes the climbing branch ends one full cycle
+        off, by steps too small to cut, while the lower branch stays visible (the truth,
+        down to :data:`CYCLE_MIN_AMPLITUDE`).
 
     Returns
     -------
@@ -93,7 +106,7 @@ def plant(depth, coef, period, n_packages, n_samples, margin, rng, smooth_field,
     weak : numpy.ndarray
         ``(n_packages,)`` int, the row of each package's weak interface (its truth).
     modes : tuple of str
-        Each package's mode (``"split"`` or ``"pinch"``).
+        Each package's mode (``"split"``, ``"pinch"`` or ``"cycle"``).
     """
     lateral = depth.shape[1:]
     P = float(period)
@@ -114,18 +127,19 @@ def plant(depth, coef, period, n_packages, n_samples, margin, rng, smooth_field,
         m = int(np.searchsorted(med, z_top))
         m = min(max(m, 1), depth.shape[0] - 1)
         g0 = 0.6 * P
-        gA = rng.uniform(*GAP) * P * np.exp(0.08 * smooth_field(lateral, rng, 2))
-        gB = rng.uniform(*GAP) * P * np.exp(0.08 * smooth_field(lateral, rng, 2))
+        gaps, wide = (CYCLE_GAP, 0.03) if kind == "cycle" else (GAP, 0.08)
+        gA = rng.uniform(*gaps) * P * np.exp(wide * smooth_field(lateral, rng, 2))
+        gB = rng.uniform(*gaps) * P * np.exp(wide * smooth_field(lateral, rng, 2))
         a = depth[m - 1] + g0
         w = a + gA
         b = w + gB
         sign = float(rng.choice([-1.0, 1.0]))
         ca, cb = rng.uniform(*STRONG), rng.uniform(*STRONG)
-        cw = rng.uniform(*WEAK) * 0.5 * (ca + cb)
+        cw = rng.uniform(*(CYCLE_WEAK if kind == "cycle" else WEAK)) * 0.5 * (ca + cb)
 
         mode, rows, cfs = _package_rows(kind, (a, w, b), gA, (ca, cw, cb), P, lateral, rng,
                                         smooth_field)
-        wi = m + (2 if mode == "split" else 1)
+        wi = m + (1 if mode == "pinch" else 2)
         depth, coef = _insert(depth, coef, m, rows, sign * np.stack(cfs),
                               (b - depth[m - 1]) + g0, a - DAMP_NEAR * P, b + DAMP_NEAR * P)
         # earlier packages' rows are above row m: their indices stand
@@ -145,8 +159,16 @@ def _package_rows(kind, depths, gA, contrasts, P, lateral, rng, smooth_field):
     def amp(rng=rng):
         return np.exp(0.2 * smooth_field(lateral, rng, 2))
 
-    mode = "split" if kind == "slow" else MODES[int(rng.integers(0, 2))]
-    if mode == "split":
+    mode = ("split" if kind == "slow" else "cycle" if kind == "cycle" else
+            MODES[int(rng.integers(0, 2))])
+    if mode == "cycle":
+        t = _ramp_field(lateral, rng, length=CYCLE_LENGTH)
+        q = rng.uniform(*CYCLE_SHARE)  # the share that climbs
+        x = w - t * gA  # all the way into A's interface: one full cycle
+        rows = [a, x, w, b]
+        cw_a = cw * amp()
+        cfs = [ca * amp(), q * cw_a, (1 - q) * cw_a, cb * amp()]
+    elif mode == "split":
         slow = kind == "slow"
         t = _ramp_field(lateral, rng, length=(0.3, 0.6) if slow else (0.15, 0.4))
         q = rng.uniform(*((0.55, 0.7) if slow else (0.35, 0.55)))  # the share that climbs

@@ -250,8 +250,8 @@ def seismic_volume(
         Layered only (:class:`~horizon.synthetic.Fault`, ``position=(iline, xline)``).
     wavelet, phase_deg, coherent, frequency_change
         Layered only, as in :func:`seismic_section`.
-    thin_beds : bool or "slow"
-        Layered only: True (or ``"slow"``, see :func:`horizon.synthetic.layered.layered`) makes every truth horizon a planted weak event between two
+    thin_beds : bool, "slow" or "cycle"
+        Layered only: True (or ``"slow"`` / ``"cycle"``, see :func:`horizon.synthetic.layered.layered`) makes every truth horizon a planted weak event between two
         strong ones that splits or pinches out laterally
         (:mod:`horizon.synthetic.thinbed`); default False (the strongest events).
 

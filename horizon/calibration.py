@@ -22,6 +22,7 @@ it); :func:`bucket_table` computes one for points with a known truth.
 
 from __future__ import annotations
 
+import functools
 import itertools
 from collections.abc import Sequence
 from typing import NamedTuple
@@ -54,6 +55,12 @@ except ImportError:  # no table fitted yet: the uncalibrated rules apply
 
 _OTHER = ~np.uint16(_names.FLAG_DOUBT)
 
+try:  # np.clip's own ufunc: for a float array and two bounds np.clip calls exactly it,
+    # after ~10 µs of dispatch and checks (NumPy 2.x), and a curve's features clip 8 times
+    from numpy._core.umath import clip as _clip
+except ImportError:  # another NumPy layout: np.clip itself
+    _clip = np.clip
+
 
 def _logistic(x: np.ndarray, m: dict, inplace: bool = False) -> np.ndarray:
     # ``inplace``: standardise ``x`` itself (a copy the caller made): a surface's
@@ -61,7 +68,7 @@ def _logistic(x: np.ndarray, m: dict, inplace: bool = False) -> np.ndarray:
     u = np.subtract(x, np.asarray(m["mean"]), out=x if inplace else None)
     u /= np.asarray(m["scale"])
     s = u @ np.asarray(m["weights"]) + float(m["bias"])
-    return 1.0 / (1.0 + np.exp(-np.clip(s, -40.0, 40.0)))
+    return 1.0 / (1.0 + np.exp(-_clip(s, -40.0, 40.0)))
 
 
 def probability(features: np.ndarray, model: dict) -> np.ndarray:
@@ -179,11 +186,31 @@ def _steps(along, across) -> np.ndarray:
     n = along.size
     if n < 3:
         return np.zeros(n)
-    from ._filters import running_median
-
     d = np.diff(across) / np.maximum(np.diff(along), 1)
-    dev = np.abs(d - running_median(d, 11))
+    dev = np.abs(d - _running_median(d, 11))
     return np.concatenate(([0.0], dev))
+
+
+def _running_median(a: np.ndarray, size: int) -> np.ndarray:
+    """:func:`horizon._filters.running_median` (the same values: the same partition of
+    the same windows, edges replicated), partitioned in a contiguous copy of the
+    windows: NumPy's partition of the strided window view cost several times the copy
+    (~30 of a curve's features' ~230 µs)."""
+    w = a[_window_index(a.size, int(size))]
+    w.partition(size // 2, axis=1)
+    return w[:, size // 2]
+
+
+@functools.lru_cache(maxsize=64)
+def _window_index(n: int, size: int) -> np.ndarray:
+    """Indices (n, size) of the ``size`` samples centred on each of ``n``, the edges
+    replicated (:func:`horizon._filters._padded`'s windows)."""
+    if size % 2 != 1:
+        raise ValueError("running_median needs an odd size")
+    pad = np.clip(np.arange(-(size // 2), n + size - size // 2 - 1), 0, n - 1)
+    idx = pad[np.arange(n)[:, None] + np.arange(size)]
+    idx.flags.writeable = False
+    return idx
 
 
 class CurveDoubt(NamedTuple):
@@ -243,34 +270,49 @@ def curve_features(conf, similarity, anchor, along, across, flags, t_seed: int,
     to it among those between the seed and the point (:func:`crossing_features`).
     """
     n = along.size
-    c = _nan_to_0(np.asarray(conf, float))
+    # the features as rows of one array, each written in place (the same values as the
+    # columns stacked: a curve's ~25 NumPy temporaries and the stack cost more than the
+    # arithmetic)
+    rows = np.empty((len(CURVE_FEATURES), n))
+    c = _nan_to_0(np.asarray(conf, float), out=rows[0])
     from ._smallstats import median  # np.median's value, without its wrappers
 
     med = max(median(c) if n else 0.0, 1e-3)
-    run = _running_mean(c, doubt.smooth) if n else c
+    _clip(np.divide(c, med, out=rows[1]), 0.0, 3.0, out=rows[1])
+    if n:
+        _clip(np.divide(_running_mean(c, doubt.smooth), med, out=rows[2]), 0.0, 3.0,
+              out=rows[2])
+    _clip(_nan_to_0(similarity, out=rows[3]), -1.0, 1.0, out=rows[3])
+    _clip(_nan_to_0(anchor, out=rows[4]), -1.0, 1.0, out=rows[4])
+    rows[5] = med
+    rows[6] = np.asarray(doubt.old_doubt, float)
     fl = np.asarray(flags).astype(np.uint16)
     passed, marg = _jumps_passed(along, t_seed, (fl & _names.FLAG_JUMP) != 0,
                                  doubt.fault_jumps)
+    np.minimum(passed, 3.0, out=rows[7])
+    _clip(marg, 0.0, 2.0, out=rows[8])
     other = (fl & _OTHER) != 0
-    d = _distance_to(other)
+    np.exp(np.divide(np.negative(_distance_to(other)), 5.0), out=rows[9])
+    rows[10] = other
+    rows[11] = float(doubt.weak_polarity)
+    np.minimum(np.abs(along - t_seed) / 100.0, 3.0, out=rows[12])
     passed_st, near_st = _steps_passed(along, across, t_seed)
-    return _stack_columns([
-        c, np.clip(c / med, 0.0, 3.0), np.clip(run / med, 0.0, 3.0),
-        np.clip(_nan_to_0(similarity), -1.0, 1.0),
-        np.clip(_nan_to_0(anchor), -1.0, 1.0),
-        np.full(n, med), np.asarray(doubt.old_doubt, float), np.minimum(passed, 3.0),
-        np.clip(marg, 0.0, 2.0), np.exp(-d / 5.0), other.astype(float),
-        np.full(n, float(doubt.weak_polarity)),
-        np.minimum(np.abs(along - t_seed) / 100.0, 3.0), np.minimum(passed_st, 5.0),
-        np.minimum(near_st, 5.0), *crossing_features(along, t_seed, doubt.fault_jumps),
-        *_breaks_passed(along, t_seed, doubt.breaks)])
+    np.minimum(passed_st, 5.0, out=rows[13])
+    np.minimum(near_st, 5.0, out=rows[14])
+    crossing_features(along, t_seed, doubt.fault_jumps, out=rows[15:23])
+    _breaks_passed(along, t_seed, doubt.breaks, out=rows[23:25])
+    return np.ascontiguousarray(rows.T)
 
 
-def _nan_to_0(x) -> np.ndarray:
+def _nan_to_0(x, out: np.ndarray | None = None) -> np.ndarray:
     """``np.nan_to_num(x, nan=0.0)`` (a new array, the same values and dtype) with one
     finiteness test where every value is finite (a curve's usual case; the NumPy call
-    costs several times the test on a curve's few hundred points)."""
-    a = np.array(x)
+    costs several times the test on a curve's few hundred points). ``out``: a float64
+    array of ``x``'s shape to write the values into (``x`` cast as ``np.asarray(x,
+    float)`` casts it), returned."""
+    a = np.array(x) if out is None else out
+    if out is not None:
+        out[...] = x
     if np.isfinite(a).all():
         return a
     return np.nan_to_num(a, nan=0.0, copy=False)
@@ -318,8 +360,9 @@ def _steps_passed(along, across, t_seed: int) -> tuple:
     return passed_st, near_st
 
 
-def _breaks_passed(along, t_seed: int, breaks) -> tuple:
-    """``breaks_left`` and ``break_near`` of :func:`curve_features`."""
+def _breaks_passed(along, t_seed: int, breaks, out: np.ndarray | None = None) -> tuple:
+    """``breaks_left`` and ``break_near`` of :func:`curve_features` (``out``: a float64
+    (2, n) array to write them into)."""
     a = np.asarray(along, float)
     count = np.zeros(a.size)
     dist = np.full(a.size, np.inf)
@@ -329,13 +372,21 @@ def _breaks_passed(along, t_seed: int, breaks) -> tuple:
         beyond = (a >= b) if b > t_seed else (a <= b)
         count += beyond
         dist = np.where(beyond, np.minimum(dist, np.abs(a - b) + 0.5), dist)
-    near = np.where(np.isfinite(dist), np.exp(-np.minimum(dist, 1e3) / 10.0), 0.0)
-    return np.minimum(count, 3.0), near
+    if out is None:
+        out = np.empty((2, a.size))
+    if len(breaks) == 0:  # none: the values below, without the passes
+        out[0] = 0.0
+        out[1] = 0.0
+        return out[0], out[1]
+    np.minimum(count, 3.0, out=out[0])
+    out[1] = np.where(np.isfinite(dist), np.exp(-np.minimum(dist, 1e3) / 10.0), 0.0)
+    return out[0], out[1]
 
 
 #: Per-point features of the crossing nearest to each point among those it lies past
 #: (:func:`crossing_features`), where it lies past none: far from any crossing, sure
 _NO_CROSSING = (0.0, 2.0, 1.0, 1.0, 1.0, 0.0, 0.0, 1.0)
+_NO_CROSSING_COLUMN = np.array(_NO_CROSSING)[:, None]
 
 
 def _jump_values(j) -> tuple:
@@ -357,7 +408,7 @@ def _jump_values(j) -> tuple:
             float(bool(info.get("credible", info.get("source") == "global"))))
 
 
-def crossing_features(along, t_seed: int, fault_jumps) -> list:
+def crossing_features(along, t_seed: int, fault_jumps, out: np.ndarray | None = None) -> list:
     """Per point, the features of the fault crossing nearest to it among those between
     the seed and the point (the last one the curve crossed to reach it): ``cross_near``
     exp(-distance / 10) (distance in traces from the crossing's middle, 0 past none)
@@ -371,6 +422,8 @@ def crossing_features(along, t_seed: int, fault_jumps) -> list:
         Seed trace.
     fault_jumps : list of horizon.faults.Jump
         The crossings.
+    out : ndarray (8, n), optional
+        Float64 rows to write the features into.
 
     Returns
     -------
@@ -379,7 +432,12 @@ def crossing_features(along, t_seed: int, fault_jumps) -> list:
     """
     a = np.asarray(along, float)
     n = a.size
-    out = [np.full(n, v) for v in _NO_CROSSING]
+    if out is None:
+        out = np.empty((len(_NO_CROSSING), n))
+    out[...] = _NO_CROSSING_COLUMN
+    out = list(out)
+    if len(fault_jumps) == 0:  # past none everywhere: cross_near 0 (as below)
+        return out
     dist = np.full(n, np.inf)
     for j in fault_jumps:
         pos = float(j.position)
@@ -392,7 +450,7 @@ def crossing_features(along, t_seed: int, fault_jumps) -> list:
         dist[take] = dj[take]
         for k, v in enumerate(_jump_values(j)):
             out[k + 1][take] = v
-    out[0] = np.where(np.isfinite(dist), np.exp(-np.minimum(dist, 1e3) / 10.0), 0.0)
+    out[0][...] = np.where(np.isfinite(dist), np.exp(-np.minimum(dist, 1e3) / 10.0), 0.0)
     return out
 
 

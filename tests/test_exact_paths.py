@@ -388,3 +388,170 @@ def test_run_columns_hold_every_sample_the_path_check_reads():
         KF.lag0_scores(dc, vc, pc, faults.SCREEN_GAPS, faults.SCREEN_HALVES, 0, c1)
         assert _same(c0, c1)
     assert cut >= 6
+
+
+def _old_curve_features(conf, similarity, anchor, along, across, flags, t_seed, doubt):
+    """``calibration.curve_features`` as written before its rows were written in place
+    (the oracle: its columns stacked, np.clip, the strided running median)."""
+    from horizon import _names
+    from horizon import calibration as CAL
+    from horizon._filters import running_max, running_median
+    from horizon._smallstats import median
+
+    def nan0(x):
+        a = np.array(x)
+        return a if np.isfinite(a).all() else np.nan_to_num(a, nan=0.0, copy=False)
+
+    def steps(along, across):
+        if along.size < 3:
+            return np.zeros(along.size)
+        d = np.diff(across) / np.maximum(np.diff(along), 1)
+        return np.concatenate(([0.0], np.abs(d - running_median(d, 11))))
+
+    def steps_passed(along, across, t_seed):
+        n = along.size
+        fw, bw = along >= t_seed, along <= t_seed
+        st = np.minimum(steps(along, np.asarray(across, float)), 10.0)
+        st_fw = np.where(fw, st, 0.0)
+        st_bw = np.where(along < t_seed, np.concatenate((st[1:], [0.0])), 0.0)
+        passed_st = np.zeros(n)
+        passed_st[fw] = np.maximum.accumulate(st_fw[fw])
+        passed_st[bw] = np.maximum(passed_st[bw],
+                                   np.maximum.accumulate(st_bw[bw][::-1])[::-1])
+        return passed_st, (running_max(st, 9) if n else np.zeros(n))
+
+    def crossing(along, t_seed, fault_jumps):
+        a = np.asarray(along, float)
+        out = [np.full(a.size, v) for v in CAL._NO_CROSSING]
+        dist = np.full(a.size, np.inf)
+        for j in fault_jumps:
+            pos = float(j.position)
+            beyond = (a > pos) if pos > t_seed else (a < pos)
+            dj = np.abs(a - pos)
+            take = beyond & (dj < dist)
+            if not take.any():
+                continue
+            dist[take] = dj[take]
+            for k, v in enumerate(CAL._jump_values(j)):
+                out[k + 1][take] = v
+        out[0] = np.where(np.isfinite(dist), np.exp(-np.minimum(dist, 1e3) / 10.0), 0.0)
+        return out
+
+    def breaks_passed(along, t_seed, breaks):
+        a = np.asarray(along, float)
+        count, dist = np.zeros(a.size), np.full(a.size, np.inf)
+        for b in breaks:
+            b = float(b)
+            beyond = (a >= b) if b > t_seed else (a <= b)
+            count += beyond
+            dist = np.where(beyond, np.minimum(dist, np.abs(a - b) + 0.5), dist)
+        near = np.where(np.isfinite(dist), np.exp(-np.minimum(dist, 1e3) / 10.0), 0.0)
+        return np.minimum(count, 3.0), near
+
+    n = along.size
+    c = nan0(np.asarray(conf, float))
+    med = max(median(c) if n else 0.0, 1e-3)
+    run = CAL._running_mean(c, doubt.smooth) if n else c
+    fl = np.asarray(flags).astype(np.uint16)
+    passed, marg = CAL._jumps_passed(along, t_seed, (fl & _names.FLAG_JUMP) != 0,
+                                     doubt.fault_jumps)
+    other = (fl & CAL._OTHER) != 0
+    d = CAL._distance_to(other)
+    passed_st, near_st = steps_passed(along, across, t_seed)
+    return np.stack([
+        c, np.clip(c / med, 0.0, 3.0), np.clip(run / med, 0.0, 3.0),
+        np.clip(nan0(similarity), -1.0, 1.0), np.clip(nan0(anchor), -1.0, 1.0),
+        np.full(n, med), np.asarray(doubt.old_doubt, float), np.minimum(passed, 3.0),
+        np.clip(marg, 0.0, 2.0), np.exp(-d / 5.0), other.astype(float),
+        np.full(n, float(doubt.weak_polarity)),
+        np.minimum(np.abs(along - t_seed) / 100.0, 3.0), np.minimum(passed_st, 5.0),
+        np.minimum(near_st, 5.0), *crossing(along, t_seed, doubt.fault_jumps),
+        *breaks_passed(along, t_seed, doubt.breaks)], axis=-1)
+
+
+def _old_logistic(x, m):
+    u = (x - np.asarray(m["mean"])) / np.asarray(m["scale"])
+    s = u @ np.asarray(m["weights"]) + float(m["bias"])
+    return 1.0 / (1.0 + np.exp(-np.clip(s, -40.0, 40.0)))
+
+
+def _random_curves(rng, count=400):
+    """Curves of every length 0-300: gaps in the traces, steps, NaN and infinite
+    matches, signed zeros, float32 similarities, every flag bit, crossings on both sides
+    of the seed (with and without their views), breaks."""
+    from types import SimpleNamespace
+
+    from horizon import _names
+    from horizon.calibration import CurveDoubt
+
+    for it in range(count):
+        n = int(rng.integers(0, 300)) if it >= 8 else it
+        along = np.cumsum(rng.integers(1, 3 if it % 4 else 2, n)) + int(rng.integers(0, 20))
+        t_seed = int(along[rng.integers(0, n)]) if n else 5
+        across = np.cumsum(rng.standard_normal(n) * (0.3 if it % 3 else 3.0)) + 100.0
+        if it % 5 == 0 and n:
+            across[rng.integers(0, n):] += 9.0  # a throw crossed without a jump
+        if it % 6 == 0:
+            across = np.round(across)
+        conf = rng.random(n) * 1.2 - 0.1
+        sim = rng.random(n) * 2.2 - 1.1
+        anchor = rng.random(n) * 2.2 - 1.1
+        if it % 7 == 0 and n:
+            conf[rng.random(n) < 0.2] = np.nan
+            sim[rng.random(n) < 0.1] = np.inf
+            anchor[rng.random(n) < 0.1] = -0.0
+        if it % 9 == 0:
+            sim = sim.astype(np.float32)
+        flags = np.zeros(n, np.uint8)
+        if it % 2 and n:
+            flags[rng.random(n) < 0.05] |= np.uint8(_names.FLAG_JUMP)
+            flags[rng.random(n) < 0.05] |= np.uint8(_names.FLAG_DOUBT)
+            flags[rng.random(n) < 0.03] |= np.uint8(1 << int(rng.integers(0, 8)))
+        jumps = []
+        for _ in range(int(rng.integers(0, 4)) if n else 0):
+            info = {}
+            if rng.random() < 0.6:
+                info = {"warp_margin": float(rng.random()), "warp_throw": float(rng.integers(-9, 9)),
+                        "ncc_throw": float(rng.integers(-9, 9)),
+                        "source": "global" if rng.random() < 0.3 else "vote"}
+            jumps.append(SimpleNamespace(position=float(rng.choice(along)) - 0.5,
+                                         margin=float(rng.random() * 2.5 - 0.2), info=info,
+                                         candidates=tuple(range(int(rng.integers(0, 7))))))
+        breaks = [int(b) for b in rng.choice(along, int(rng.integers(0, 3)))] if n else []
+        doubt = CurveDoubt(rng.random(n) < 0.2, jumps, int(rng.integers(1, 12)),
+                           bool(it % 8 == 0), breaks=breaks)
+        yield conf, sim, anchor, along, across, flags, t_seed, doubt
+
+
+def test_curve_features_are_the_old_columns():
+    from horizon import calibration as CAL
+
+    rng = np.random.default_rng(13)
+    n_jumps = n_nan = 0
+    for args in _random_curves(rng):
+        keep = [np.array(a, copy=True) for a in args[:6]]
+        got = CAL.curve_features(*args)
+        want = _old_curve_features(*args)
+        assert got.flags.c_contiguous and got.shape == want.shape
+        assert _same(got, want), args[3].size
+        assert all(_same(a, k) for a, k in zip(args[:6], keep))  # inputs left alone
+        n_jumps += len(args[7].fault_jumps) > 0
+        n_nan += bool(np.isnan(args[0]).any())
+        if CAL.CURVE_MODEL is not None and got.shape[0]:
+            # the probability's clip by np.clip's ufunc: the same values
+            m = CAL.CURVE_MODEL["models"][0]
+            assert _same(CAL._logistic(got.copy(), m), _old_logistic(got, m))
+    assert n_jumps > 100 and n_nan > 20
+
+
+def test_running_median_is_the_filters_one():
+    from horizon._filters import running_median
+    from horizon.calibration import _running_median
+
+    rng = np.random.default_rng(17)
+    for a in _small_arrays(rng, 600):
+        a = a[np.isfinite(a)]  # running_median's input: finite values
+        if a.size == 0:
+            continue
+        for size in (1, 3, 11):
+            assert _same(_running_median(a, size), running_median(a, size))

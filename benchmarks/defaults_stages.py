@@ -7,7 +7,12 @@ under ``guide:``. Sections are ``horizon.synthetic`` 240 x ``--samples`` (speed.
 recipes: 5 reflectors, dipping/folded/sinusoidal, seeds 100-105), one curve each.
 
 Usage: ``python benchmarks/defaults_stages.py [--noise 0.2 0.5] [--samples 301 1001]
-[--repeats 3]``
+[--repeats 3] [--pair]``
+
+``--pair`` times instead, on the curves' own inputs (captured while tracing the same
+sections), :func:`horizon.calibration.curve_features` against the code it replaced (the
+oracle copy in ``tests/test_exact_paths.py``), interleaved in one process, and checks
+that both give the same bits.
 """
 
 from __future__ import annotations
@@ -108,22 +113,69 @@ def _install():
     del run_march
 
 
+def _sections(m, noise):
+    secs = []
+    for i in range(6):
+        shape = ("dipping", "folded", "sinusoidal")[i % 3]
+        sec = seismic_section(240, m, noise=noise, n_reflectors=5, shape=shape,
+                              seed=100 + i)
+        secs.append((sec.data, (120, float(sec.horizons[1 + i % 3, 120]))))
+    return secs
+
+
+def _pair(args, p):
+    """CPU per curve of the new curve_features and the old one (its oracle copy)."""
+    import sys
+
+    import numpy as np
+
+    from horizon import calibration as C
+
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
+    from test_exact_paths import _old_curve_features
+
+    caps = []
+    new = C.curve_features
+
+    def capture(*a):
+        caps.append(a)
+        return new(*a)
+    C.curve_features = capture
+    for m in args.samples:
+        for noise in args.noise:
+            for d, s in _sections(m, noise):
+                horizon.trace_curve(d, s, axis=0, params=p)
+    C.curve_features = new
+    same = all(np.array_equal(new(*a).view(np.uint64), _old_curve_features(*a).view(np.uint64))
+               for a in caps)
+    best = {"old": np.inf, "new": np.inf}
+    for _ in range(max(args.repeats, 1) * 10):
+        for name, f in (("old", _old_curve_features), ("new", new)):
+            t0 = time.process_time()
+            for a in caps:
+                f(*a)
+            best[name] = min(best[name], (time.process_time() - t0) / len(caps))
+    print(f"curve_features on {len(caps)} curves' inputs (bit-identical: {same}): old "
+          f"{1e6 * best['old']:.1f} us, new {1e6 * best['new']:.1f} us per curve "
+          f"({best['new'] / best['old']:.2f}x)")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--noise", type=float, nargs="+", default=[0.2, 0.5])
     ap.add_argument("--samples", type=int, nargs="+", default=[301])
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--pair", action="store_true",
+                    help="time curve_features against the code it replaced")
     args = ap.parse_args()
     p = horizon.TraceParams.seismic()
+    if args.pair:
+        _pair(args, p)
+        return
     _install()
     for m in args.samples:
         for noise in args.noise:
-            secs = []
-            for i in range(6):
-                shape = ("dipping", "folded", "sinusoidal")[i % 3]
-                sec = seismic_section(240, m, noise=noise, n_reflectors=5, shape=shape,
-                                      seed=100 + i)
-                secs.append((sec.data, (120, float(sec.horizons[1 + i % 3, 120]))))
+            secs = _sections(m, noise)
             for d, s in secs:
                 horizon.trace_curve(d, s, axis=0, params=p)
             best = None

@@ -372,7 +372,8 @@ def _condition_curve(arr, ax, seed, seed_idx, axes, mask, p: TraceParams, seismi
     # the band's valid samples, as flat indices (built once: the spread and the polarity
     # test both use them; a mask of the whole section cost more than both)
     band_index = None if band is None else _band_index(band, valid)
-    spread, value = _robust_spread(data, valid, band_index, spread_samples)
+    all_valid = bool(valid.all())  # one test of the mask, for the spread and the scaling
+    spread, value = _robust_spread(data, valid, band_index, spread_samples, all_valid)
     if not np.isfinite(spread) or spread <= 1e-12 * max(1.0, abs(value)):
         raise DataError(
             f"image is constant (all valid samples equal {value:g}); "
@@ -380,7 +381,6 @@ def _condition_curve(arr, ax, seed, seed_idx, axes, mask, p: TraceParams, seismi
         )
     # O(1) values keep the epsilon and the event scale meaningful
     offset = 0.0
-    all_valid = bool(valid.all())
     if all_valid and dip_half > 0:
         # the smoothed section is a new array of ours (C-contiguous): scaled in place,
         # the same values without a second section-sized allocation (deep sections)

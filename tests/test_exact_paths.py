@@ -132,9 +132,12 @@ def test_robust_spread_all_valid_is_the_masked_pick():
     flat = data.reshape(-1)
     want = float(np.std(flat[::k][valid.reshape(-1)[::k]]))
     assert _same(_robust_spread(data, valid)[0], want)
+    # the caller's own test of the mask: the same pick
+    assert _same(_robust_spread(data, valid, all_valid=True)[0], want)
     valid[5, 7] = False  # one invalid sample: the mask path, the same rule
     want = float(np.std(flat[::k][valid.reshape(-1)[::k]]))
     assert _same(_robust_spread(data, valid)[0], want)
+    assert _same(_robust_spread(data, valid, None, 65536, False)[0], want)
 
 
 def test_nan_to_0_is_nan_to_num():

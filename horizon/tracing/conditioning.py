@@ -127,11 +127,11 @@ def _every(index: np.ndarray, k: int) -> np.ndarray:
 
 def _robust_spread(data: np.ndarray, valid: np.ndarray,
                    index: np.ndarray | None = None,
-                   samples: int = 65536) -> tuple[float, float]:
+                   samples: int = 65536, all_valid: bool | None = None) -> tuple[float, float]:
     """Standard deviation of the valid samples (from about ``samples`` of them) and one
     valid value (for messages). ``index``: the flat indices (row-major, ascending) of
     the samples to use instead of all valid ones (the same subsample of them: every
-    k-th flat position)."""
+    k-th flat position). ``all_valid``: ``valid.all()`` when the caller has it."""
     k = max(1, -(-data.size // samples))
     flat = data.reshape(-1)
     if index is not None:
@@ -145,7 +145,9 @@ def _robust_spread(data: np.ndarray, valid: np.ndarray,
         return spread, float(sub[0])
     # all valid (the usual section; one test of the contiguous mask): a strided copy,
     # the same values as the mask picks
-    sub = flat[::k].copy() if valid.all() else flat[::k][valid.reshape(-1)[::k]]
+    if all_valid is None:
+        all_valid = bool(valid.all())
+    sub = flat[::k].copy() if all_valid else flat[::k][valid.reshape(-1)[::k]]
     if sub.size < 16:
         sub = data[valid]
     spread = float(np.std(sub))

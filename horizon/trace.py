@@ -371,8 +371,8 @@ def _condition_curve(arr, ax, seed, seed_idx, axes, mask, p: TraceParams, seismi
         data = smooth_along_dip(data, valid, dip_half)
     # the band's valid samples, as flat indices (built once: the spread and the polarity
     # test both use them; a mask of the whole section cost more than both)
-    band_index = None if band is None else _band_index(band, valid)
-    all_valid = bool(valid.all())  # one test of the mask, for the spread and the scaling
+    all_valid = bool(valid.all())  # one test of the mask: band, spread and scaling
+    band_index = None if band is None else _band_index(band, valid, all_valid)
     spread, value = _robust_spread(data, valid, band_index, spread_samples, all_valid)
     if not np.isfinite(spread) or spread <= 1e-12 * max(1.0, abs(value)):
         raise DataError(
@@ -753,10 +753,11 @@ def _widen_band(a, b):
     return np.minimum(a[0], b[0]), np.maximum(a[1], b[1])
 
 
-def _band_index(band, valid: np.ndarray) -> np.ndarray:
+def _band_index(band, valid: np.ndarray, all_valid: bool = False) -> np.ndarray:
     """Flat indices (row-major, ascending) of the valid samples of ``valid``
     (n_along, n_across) inside ``band`` (``band[0][t] <= j < band[1][t]``), without
-    building a mask of the whole section."""
+    building a mask of the whole section (``all_valid``: the caller knows every sample
+    is valid, so none is looked up)."""
     n, m = valid.shape
     lo = np.clip(np.asarray(band[0], np.int64), 0, m)
     hi = np.clip(np.asarray(band[1], np.int64), 0, m)
@@ -767,6 +768,8 @@ def _band_index(band, valid: np.ndarray) -> np.ndarray:
     # (one repeat, integers: the same indices)
     idx = np.repeat(np.arange(n, dtype=np.int64) * m + lo - (np.cumsum(cnt) - cnt), cnt)
     idx += np.arange(total, dtype=np.int64)
+    if all_valid:
+        return idx
     keep = valid.reshape(-1)[idx]
     return idx if keep.all() else idx[keep]
 

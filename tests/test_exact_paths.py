@@ -278,6 +278,9 @@ def test_band_index_is_the_old_one():
         valid = np.ones((n, m), bool) if it % 2 else rng.random((n, m)) > 0.2
         got, want = _band_index((lo, hi), valid), _old_band_index((lo, hi), valid)
         assert got.dtype == want.dtype == np.int64 and np.array_equal(got, want)
+        # the caller's all-valid test: no look-up, the same indices
+        alls = _band_index((lo, hi), valid, bool(valid.all()))
+        assert alls.dtype == np.int64 and np.array_equal(alls, want)
 
 
 

@@ -63,17 +63,20 @@ def main(argv=None):
         name, _, spec = cfg.partition(":")
         old = _apply(spec)
         t0 = time.time()
+        cpu0, ntr = time.process_time(), 0
         for sname, scenes in sets:
             rows = []
             for img, truth, seed_rc, _w in scenes:
                 est, _c = AR.run_tracer(img, seed_rc)
+                ntr += 1
                 rows.append(AR.score(truth, est)[:2])
             res[(name, sname)] = np.array(rows)
             print(f"{name:10s} {sname:16s} " + " ".join(f"{r[0]:.2f}/{r[1]:.2f}" for r in rows)
                   + f"  mean {np.mean(rows, 0)[0]:.3f}/{np.mean(rows, 0)[1]:.3f}", flush=True)
         for m, k, v in old:
             setattr(m, k, v)
-        print(f"{name}: {time.time() - t0:.0f} s", flush=True)
+        print(f"{name}: {time.time() - t0:.0f} s, "
+              f"{(time.process_time() - cpu0) / max(ntr, 1):.2f} CPU s per trace", flush=True)
     names = [c.partition(":")[0] for c in configs]
     print("\n| set | " + " | ".join(names) + " |")
     print("|---|" + "---|" * len(names))

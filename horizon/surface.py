@@ -93,6 +93,20 @@ _NO_VALID = np.zeros((0, 0, 0), np.uint8)
 
 Order = Literal["both", "iline", "xline"]
 
+#: The slope scan of a surface's marches by default (``TraceParams.scan``): ``"auto"``
+#: scans a section's first segment and every segment the descent from the warm start
+#: leaves much less similar than the running level. A rib starts on the backbone with
+#: its neighbours' slope, so a scan on every segment (the curves' ``"always"``) rarely
+#: moves a pick and cost about a quarter of a surface's CPU (chosen on the dev volumes,
+#: ``benchmarks/results/surfspeed.md``). Given ``params`` keep their own ``scan``.
+SURFACE_SCAN = "auto"
+
+
+def surface_params(event: str = "auto") -> TraceParams:
+    """The default parameters of a surface: ``TraceParams.seismic(event=event)`` with
+    the slope scan :data:`SURFACE_SCAN`."""
+    return TraceParams.seismic(event=event, scan=SURFACE_SCAN)
+
 
 # ----------------------------------------------------------------------------------
 # tracing one section
@@ -373,7 +387,7 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
         raise SeedError("trace_surface needs a seed (or guide=<an existing horizon>)")
     t_start = time.perf_counter()
     if params is None:
-        p = TraceParams.seismic(event=event)
+        p = surface_params(event)
     elif not isinstance(params, TraceParams):
         raise ParameterError(f"params must be a TraceParams; got {type(params).__name__}")
     else:

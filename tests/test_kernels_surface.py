@@ -129,6 +129,9 @@ def test_trace_stats_and_scale_volume(dtype):
     arr[1, 2] = 0.0
     arr[2, 3, 4] = np.nan
     arr[3, 1] = np.nan
+    arr[4, 5, 7] = np.inf  # an infinite sample shows (the NaN-aware path)
+    arr[0, 4, 2] = -0.0  # signed zeros: compared equal
+    arr[0, 4, 9] = 0.0
     tmax, tmin, all_finite = KS.trace_stats(arr)
     assert not all_finite
     with pytest.warns(RuntimeWarning):  # the all-NaN trace

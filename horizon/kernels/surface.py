@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from numba import prange
 
@@ -158,6 +159,27 @@ def trace_sections(data, scale, valid, allowed, axis, lines, t_seeds, y_seeds, m
                    out_q[kk], out_f[kk])
 
 
+#: :func:`_finite_max_min`'s float flags: without NaN (its caller has checked that every
+#: sample is finite), so LLVM vectorises the max/min reduction; signed zeros may come
+#: out either way (``nsz``: 0.0 and -0.0 compare equal, and the statistics are only
+#: compared). numba inlining would give the body the caller's flags: it stays a call,
+#: which LLVM inlines with these flags kept.
+_jit_no_nan = numba.njit(cache=True, nogil=True, no_cpython_wrapper=True,
+                         no_cfunc_wrapper=True, fastmath={"nnan", "nsz"})
+
+
+@_jit_no_nan
+def _finite_max_min(arr, i, j):
+    """Maximum and minimum of the trace ``arr[i, j]``, every sample of it finite."""
+    hi = arr[i, j, 0]
+    lo = hi
+    for s in range(1, arr.shape[2]):
+        v = arr[i, j, s]
+        hi = max(hi, v)
+        lo = min(lo, v)
+    return float(hi), float(lo)
+
+
 @jit_parallel_sized(PARALLEL_MIN_SAMPLES)
 def trace_stats(arr):
     """Per-trace maximum and minimum over the non-NaN samples of ``arr`` (n_il, n_xl,
@@ -169,17 +191,25 @@ def trace_stats(arr):
     bad = np.zeros(n_il, np.int64)
     for i in prange(n_il):
         for j in range(n_xl):
+            # first the count of non-finite samples (v - v is 0 only for a finite v; an
+            # integer sum, it vectorises), then, for the common all-finite trace, a
+            # max/min that vectorises too (NaN-free flags): together about half the time
+            # of one NaN-aware pass, which does not vectorise
+            nonfinite = 0
+            for s in range(ns):
+                v = arr[i, j, s]
+                nonfinite += 0 if v - v == 0.0 else 1
+            bad[i] += nonfinite
+            if nonfinite == 0 and ns > 0:
+                tmax[i, j], tmin[i, j] = _finite_max_min(arr, i, j)
+                continue
             hi = -np.inf
             lo = np.inf
-            nonfinite = 0
-            # branch-free (the loop vectorises in the input's dtype, exact for max and
-            # min): a comparison with NaN is false, so NaN never wins; v - v is 0 only
-            # for a finite v
+            # a comparison with NaN is false, so NaN never wins
             for s in range(ns):
                 v = arr[i, j, s]
                 hi = v if v > hi else hi  # noqa: FURB136 (NaN semantics spelled out)
                 lo = v if v < lo else lo  # noqa: FURB136
-                nonfinite += 0 if v - v == 0.0 else 1
             # every sample NaN <=> nothing moved either bound (a non-NaN sample v
             # leaves lo <= v <= hi)
             if hi == -np.inf and lo == np.inf:
@@ -187,7 +217,6 @@ def trace_stats(arr):
                 lo = np.nan
             tmax[i, j] = hi
             tmin[i, j] = lo
-            bad[i] += nonfinite
     return tmax, tmin, bad.sum() == 0
 
 

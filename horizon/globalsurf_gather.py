@@ -16,11 +16,13 @@ class TraceGatherer:
     From the volume in memory (``arr``, with the per-sample ``valid`` or None), or, for a
     lazy or tiled volume (``arr`` None), from the brick ``loader``: the same values
     either way, so a tiled surface gets the same global step. Samples of traces that are
-    not ``allowed`` are not valid.
+    not ``allowed`` are not valid. ``finite``: the caller knows every sample of ``arr`` is
+    finite (the surface's statistics pass said so), so :meth:`rows` need not look.
     """
 
-    def __init__(self, arr, valid, allowed, loader=None):
+    def __init__(self, arr, valid, allowed, loader=None, finite: bool = False):
         self.arr, self.valid, self.allowed, self.loader = arr, valid, allowed, loader
+        self.finite = bool(finite) and arr is not None
 
     def rows(self, a: int, b: int):
         """Inlines ``a:b``: (block (b - a, n_xl, n_samples), valid uint8 of that shape or
@@ -31,7 +33,7 @@ class TraceGatherer:
         else:
             blk = self.loader.raw(slice(a, b), slice(None))
             v = self.loader.valid(slice(a, b), slice(None), blk)
-        if v is None and not np.isfinite(blk).all():
+        if v is None and not self.finite and not np.isfinite(blk).all():
             v = np.isfinite(blk)
         vb = (np.zeros((0, 0, 0), np.uint8) if v is None else
               np.ascontiguousarray(v & np.isfinite(blk)).view(np.uint8))

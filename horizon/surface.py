@@ -781,8 +781,9 @@ def _march_merge(pv: _Prepared, sv: _Source, seed_ij, shape, run: _Run) -> _Marc
         # a tiled engine on workers serves the traces from the tiles they keep
         gather = getattr(src, "trace_gatherer", lambda _allowed: None)(allowed)
         if gather is None:
+            # in memory without a per-sample mask every sample is finite (_volume_part)
             gather = TraceGatherer(arr_c, None if valid is None or lazy else valid, allowed,
-                                   loader)
+                                   loader, finite=not lazy and valid is None)
         g_info = global_step(z, conf, f, gather, period, (i0, j0), p.half_window, tol)
     # lateral consistency: a step of more than agree_fraction of the period to a traced
     # neighbour is a cycle skip or a fault: flag both sides as suspect

@@ -95,6 +95,17 @@ def median_nearest(x, si, sj, out):
     hi = si // 2
     hj = sj // 2
     k = si * sj
+    if k == 5 and (si == 1 or sj == 1):  # 5 x 1 or 1 x 5: the sorting network's middle
+        di = 1 if si == 5 else 0
+        dj = 1 - di
+        for i in range(ni):
+            for j in range(nj):
+                v0 = x[min(max(i - 2 * di, 0), ni - 1), min(max(j - 2 * dj, 0), nj - 1)]
+                v1 = x[min(max(i - di, 0), ni - 1), min(max(j - dj, 0), nj - 1)]
+                v3 = x[min(i + di, ni - 1), min(j + dj, nj - 1)]
+                v4 = x[min(i + 2 * di, ni - 1), min(j + 2 * dj, nj - 1)]
+                out[i, j] = _sort5(v0, v1, x[i, j], v3, v4)[2]
+        return
     buf = np.empty(k)
     mid = k // 2
     for i in range(ni):

@@ -66,12 +66,24 @@ def _edge_windows(block, vblock, full, z, i, half, buf, vbuf, out):
     traced point ``(i, j)`` of row ``i``, from its samples copied as float64 (``buf``,
     ``vbuf``: work rows of the trace's length; ``vbuf`` all ones unless ``full``)."""
     nw = 2 * half + 1
+    ns = block.shape[2]
     for j in range(block.shape[1]):
         y0 = z[i, j] - half
-        if math.isfinite(y0):
-            _copy_window(block[i, j], vblock[i, j] if full else vbuf, full, y0, nw,
-                         buf, vbuf)
-            _window_into(buf, vbuf, y0, nw, out[j])
+        if not math.isfinite(y0):
+            continue
+        k0 = math.floor(y0)
+        if not full and k0 >= 0 and k0 + nw <= ns - 1:
+            # every sample valid and every tap inside the trace: _window_into's
+            # interpolation without its per-sample tests (the same expression, so the
+            # same values), read straight from the trace (as float64, as the copy holds it)
+            row = block[i, j]
+            u = y0 - k0
+            w = out[j]
+            for t in range(nw):
+                w[t] = (1.0 - u) * float(row[k0 + t]) + u * float(row[k0 + t + 1])
+            continue
+        _copy_window(block[i, j], vblock[i, j] if full else vbuf, full, y0, nw, buf, vbuf)
+        _window_into(buf, vbuf, y0, nw, out[j])
 
 
 @jit

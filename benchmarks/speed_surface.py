@@ -108,8 +108,11 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     cases = a.cases.split(",")
     warnings.simplefilter("ignore")
-    small = _volume(40, a.samples, a.noise, 1)
-    if "horizon" in cases:  # compile / load the cache outside the timing
+    # compile / load the cache outside the timing; large enough (> 2^22 samples) for
+    # the parallel twins of the whole-volume passes and the large-patch checks, which
+    # a tiny volume never reaches
+    small = _volume(200, a.samples, a.noise, 1)
+    if "horizon" in cases:
         run_horizon(small, a.reflector, 1)
     if "baseline" in cases:
         run_baseline(small, a.reflector)

@@ -12,6 +12,7 @@ Usage::
 
     python benchmarks/surface_stages.py --size 600 --reps 2
     python benchmarks/surface_stages.py --size 400 --fault --out /tmp/a.npz
+    python benchmarks/surface_stages.py --size 1200 --reps 1 --cache /tmp/surfvols
 """
 
 from __future__ import annotations
@@ -64,11 +65,18 @@ def main(argv=None) -> int:
     ap.add_argument("--reps", type=int, default=2)
     ap.add_argument("--fault", action="store_true")
     ap.add_argument("--out", help="save the traced arrays here (.npz)")
+    ap.add_argument("--cache", help="keep the (unfaulted) volume here between runs, as "
+                                    "benchmarks/speed_surface.py --cache does")
     a = ap.parse_args(argv)
     warnings.simplefilter("ignore")
     kw = {"fault_throw": 8.0} if a.fault else {}
-    v = seismic_volume(a.size, a.size, 120, shape="folded", n_reflectors=3,
-                       amplitude_fold=10.0, noise=0.1, seed=0, **kw)
+    if a.cache and not a.fault:
+        from benchmarks.speed_surface import _volume
+
+        v = _volume(a.size, 120, 0.1, 0, a.cache)
+    else:
+        v = seismic_volume(a.size, a.size, 120, shape="folded", n_reflectors=3,
+                           amplitude_fold=10.0, noise=0.1, seed=0, **kw)
     _run(v)
     rows = []
     for _ in range(a.reps):

@@ -93,13 +93,14 @@ _NO_VALID = np.zeros((0, 0, 0), np.uint8)
 
 Order = Literal["both", "iline", "xline"]
 
-#: The slope scan of a surface's marches by default (``TraceParams.scan``): ``"auto"``
-#: scans a section's first segment and every segment the descent from the warm start
-#: leaves much less similar than the running level. A rib starts on the backbone with
-#: its neighbours' slope, so a scan on every segment (the curves' ``"always"``) rarely
-#: moves a pick and cost about a quarter of a surface's CPU (chosen on the dev volumes,
-#: ``benchmarks/results/surfspeed.md``). Given ``params`` keep their own ``scan``.
-SURFACE_SCAN = "auto"
+#: The slope scan of a surface's marches by default (``TraceParams.scan``; given
+#: ``params`` keep their own). ``"auto"`` (scan a section's first segment and every
+#: segment the descent from the warm start leaves much less similar than the running
+#: level) costs about a third less CPU per surface and held the dev and held-out volume
+#: accuracy (noise ~0.2), but on very noisy volumes (``horizon.synthetic`` noise 0.5)
+#: it lost P1 (6 volumes: 0.849 -> 0.804; ``benchmarks/results/surfspeed.md``), so
+#: surfaces scan on every segment as curves do until a rule keeps those.
+SURFACE_SCAN = "always"
 
 
 def surface_params(event: str = "auto") -> TraceParams:

@@ -113,24 +113,24 @@ def test_serial_equals_parallel(clean):
 
 
 def test_default_scan_is_the_surfaces_and_given_params_keep_theirs():
-    # a surface's default parameters scan the slope only where needed
-    # (horizon.surface.surface_params); explicit params are used as given
+    # a surface's default parameters are horizon.surface.surface_params (its slope
+    # scan); explicit params are used as given
     from horizon.surface import SURFACE_SCAN, surface_params
 
     v = _vol(shape="dipping", noise=0.3, dip=0.2)
     seed, ev = _seed(v)
-    assert SURFACE_SCAN == "auto" and surface_params(ev).scan == "auto"
+    assert surface_params(ev).scan == SURFACE_SCAN
     assert surface_params(ev).replace(scan="always") == horizon.TraceParams.seismic(event=ev)
     by_default = horizon.trace_surface(v.data, seed, event=ev, workers=1)
     explicit = horizon.trace_surface(v.data, seed, params=surface_params(ev), workers=1)
-    always = horizon.trace_surface(v.data, seed, workers=1,
-                                   params=horizon.TraceParams.seismic(event=ev))
-    assert by_default.params.scan == "auto" and always.params.scan == "always"
+    auto = horizon.trace_surface(v.data, seed, workers=1,
+                                 params=horizon.TraceParams.seismic(event=ev, scan="auto"))
+    assert by_default.params.scan == SURFACE_SCAN and auto.params.scan == "auto"
     for name in ("sample_index", "similarity", "confidence", "flags"):
         np.testing.assert_array_equal(getattr(by_default, name), getattr(explicit, name),
                                       err_msg=name)
     # both follow the reflector
-    for s in (by_default, always):
+    for s in (by_default, auto):
         assert s.coverage >= 0.98
         assert np.abs(_errors(s, v)).mean() < 0.3
 

@@ -37,9 +37,8 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
         within ±2 samples (with ``seed_stack`` > 0, first to the event its
         neighbourhood puts nearest the sample).
     params : TraceParams, optional
-        Default ``TraceParams.seismic(event=event, scan="auto")``
-        (:func:`horizon.surface.surface_params`: a surface's ribs scan the slope only
-        where the descent falls short). ``params.event`` wins over
+        Default ``TraceParams.seismic(event=event)`` with the surface's slope scan
+        (:func:`horizon.surface.surface_params`). ``params.event`` wins over
         ``event`` when both are given.
     event : {"peak", "trough", "zc+", "zc-", "none", "auto"}
         The event followed: a peak, a trough, a +/− or −/+ zero crossing (with

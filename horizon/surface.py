@@ -93,6 +93,21 @@ _NO_VALID = np.zeros((0, 0, 0), np.uint8)
 
 Order = Literal["both", "iline", "xline"]
 
+#: The slope scan of a surface's marches by default (``TraceParams.scan``; given
+#: ``params`` keep their own). ``"auto"`` (scan a section's first segment and every
+#: segment the descent from the warm start leaves much less similar than the running
+#: level) costs about a third less CPU per surface and held the dev and held-out volume
+#: accuracy (noise ~0.2), but on very noisy volumes (``horizon.synthetic`` noise 0.5)
+#: it lost P1 (6 volumes: 0.849 -> 0.804; ``benchmarks/results/surfspeed.md``), so
+#: surfaces scan on every segment as curves do until a rule keeps those.
+SURFACE_SCAN = "always"
+
+
+def surface_params(event: str = "auto") -> TraceParams:
+    """The default parameters of a surface: ``TraceParams.seismic(event=event)`` with
+    the slope scan :data:`SURFACE_SCAN`."""
+    return TraceParams.seismic(event=event, scan=SURFACE_SCAN)
+
 
 # ----------------------------------------------------------------------------------
 # tracing one section
@@ -373,7 +388,7 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
         raise SeedError("trace_surface needs a seed (or guide=<an existing horizon>)")
     t_start = time.perf_counter()
     if params is None:
-        p = TraceParams.seismic(event=event)
+        p = surface_params(event)
     elif not isinstance(params, TraceParams):
         raise ParameterError(f"params must be a TraceParams; got {type(params).__name__}")
     else:
@@ -767,8 +782,9 @@ def _march_merge(pv: _Prepared, sv: _Source, seed_ij, shape, run: _Run) -> _Marc
         # a tiled engine on workers serves the traces from the tiles they keep
         gather = getattr(src, "trace_gatherer", lambda _allowed: None)(allowed)
         if gather is None:
+            # in memory without a per-sample mask every sample is finite (_volume_part)
             gather = TraceGatherer(arr_c, None if valid is None or lazy else valid, allowed,
-                                   loader)
+                                   loader, finite=not lazy and valid is None)
         g_info = global_step(z, conf, f, gather, period, (i0, j0), p.half_window, tol)
     # lateral consistency: a step of more than agree_fraction of the period to a traced
     # neighbour is a cycle skip or a fault: flag both sides as suspect

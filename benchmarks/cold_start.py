@@ -28,9 +28,16 @@ horizon module from source in every process (~0.1-0.2 s CPU of a warm first call
 by default the package under test is byte-compiled first (``compileall`` into its own
 ``__pycache__``, what an install does); ``--bytecode none`` times the checkout as it is.
 
+``--timeline``: each cold run also records, in every process of it (the snippet's and
+its compile children, through a ``sitecustomize`` put first on their ``PYTHONPATH``),
+when each horizon kernel's compilation started and ended (wall seconds since the run
+started, and the process's CPU seconds), and prints per process its span, its busy
+seconds (outermost compilations) and its kernels in order: whether a core sits idle
+at the end of a parallel cold start, and what the critical path is.
+
 Usage: ``python benchmarks/cold_start.py [--runs N] [--only curve surface track all
-all-1p curve-1p surface-1p all2] [--bytecode installed|none]`` (median of N runs,
-default 1).
+all-1p curve-1p surface-1p all2] [--bytecode installed|none] [--timeline]`` (median of
+N runs, default 1).
 """
 
 from __future__ import annotations
@@ -88,11 +95,76 @@ _SELF = ("\nimport resource as _r, sys as _s\n"
 SELF: dict[str, list[tuple[float, float]]] = {}
 
 
+# the timeline's listener, installed in every process of a run (``--timeline``)
+_SITE = """
+import atexit, os, sys, time
+_T0 = float(os.environ["HZ_TIMELINE_T0"])
+_LOG = os.environ["HZ_TIMELINE"]
+_stack = []
+def _w(*a):  # appended at once: a child stopped at the end leaves its lines too
+    with open(_LOG, "a") as f:
+        f.write(" ".join(str(x) for x in a) + "\\n")
+def _hook():
+    from numba.core import event
+    class _L(event.Listener):
+        def on_start(self, e):
+            d = (e.data or {}).get("dispatcher")
+            f = getattr(d, "py_func", None)
+            name = getattr(f, "__module__", "?") + ":" + getattr(f, "__qualname__", "?")
+            _stack.append((name, time.time() - _T0, time.process_time()))
+        def on_end(self, e):
+            name, t, c = _stack.pop()
+            _w("K", os.getpid(), len(_stack), f"{t:.3f}", f"{time.time() - _T0:.3f}",
+               f"{time.process_time() - c:.3f}", name)
+    event.register("numba:compile", _L())
+_hook()  # (numba imported early: a timeline run is for the picture, not the figures)
+_w("P", os.getpid(), f"{time.time() - _T0:.3f}", os.environ.get("HORIZON_COMPILE_CHILD", "-"))
+def _end():
+    _w("E", os.getpid(), f"{time.time() - _T0:.3f}", f"{time.process_time():.3f}")
+atexit.register(_end)
+"""
+TIMELINE: dict = {"dir": None}
+
+
+def _print_timeline(path: str, label: str) -> None:
+    procs: dict[int, dict] = {}
+    with open(path) as fh:
+        lines = fh.read().splitlines()
+    for line in lines:
+        f = line.split()
+        if not f:
+            continue
+        p = procs.setdefault(int(f[1]), {"k": [], "start": 0.0, "end": 0.0, "cpu": 0.0,
+                                         "groups": "-"})
+        if f[0] == "P":
+            p["start"], p["groups"] = float(f[2]), f[3]
+        elif f[0] == "E":
+            p["end"], p["cpu"] = float(f[2]), float(f[3])
+        elif f[0] == "K":
+            p["k"].append((int(f[2]), float(f[3]), float(f[4]), float(f[5]), f[6]))
+    print(f"timeline of {label}:")
+    for pid, p in sorted(procs.items(), key=lambda kv: kv[1]["start"]):
+        top = sorted(k for k in p["k"] if k[0] == 0)
+        busy = sum(k[2] - k[1] for k in top)
+        last = max((k[2] for k in top), default=p["start"])
+        print(f"  pid {pid} ({p['groups']}): {p['start']:.1f}-{p['end']:.1f} s, CPU "
+              f"{p['cpu']:.1f} s, compiling {busy:.1f} s (last compile ends {last:.1f} s)")
+        for d, t0, t1, cpu, name in sorted(p["k"], key=lambda k: (k[1], k[0])):
+            print(f"    {t0:6.1f} {t1:6.1f}  cpu {cpu:5.1f}  {'  ' * d}"
+                  f"{name.replace('horizon.', '')}")
+
+
 def _run(code: str, cache: str, one_process: bool = False,
          name: str | None = None) -> tuple[float, float]:
     """(wall, CPU) seconds of ``code`` in a fresh interpreter with ``cache`` (its
     compile children included)."""
     env = dict(os.environ, NUMBA_CACHE_DIR=cache, NUMBA_NUM_THREADS="1")
+    log = None
+    if TIMELINE["dir"] is not None and name is not None:
+        log = os.path.join(TIMELINE["dir"], f"{name}-{time.time():.0f}.log")
+        env["HZ_TIMELINE"], env["HZ_TIMELINE_T0"] = log, f"{time.time():.3f}"
+        env["PYTHONPATH"] = os.pathsep.join(
+            [TIMELINE["dir"]] + [x for x in [env.get("PYTHONPATH")] if x])
     # the parallel path even on a loaded machine (by default it stands down without an
     # idle core), or one process
     env["HORIZON_PARALLEL_COMPILE"] = "0" if one_process else "1"
@@ -101,6 +173,8 @@ def _run(code: str, cache: str, one_process: bool = False,
     out = subprocess.run([sys.executable, *_PY, code + _SELF], env=env, check=True,
                          stdout=subprocess.PIPE, text=True).stdout
     wall, cpu = time.perf_counter() - t0, _cpu() - c0
+    if log is not None and os.path.exists(log):
+        _print_timeline(log, f"{name} (wall {wall:.1f} s, CPU {cpu:.1f} s)")
     if name is not None:
         for line in out.splitlines():
             if line.startswith("HZSELF"):
@@ -140,7 +214,13 @@ def main(argv=None) -> int:
     ap.add_argument("--bytecode", choices=["installed", "none"], default="installed",
                     help="byte-compile the package first, as an install does (default), "
                          "or time the checkout as it is")
+    ap.add_argument("--timeline", action="store_true",
+                    help="print when each process compiled each kernel (cold runs)")
     a = ap.parse_args(argv)
+    if a.timeline:
+        TIMELINE["dir"] = tempfile.mkdtemp(prefix="hz_timeline_")
+        with open(os.path.join(TIMELINE["dir"], "sitecustomize.py"), "w") as f:
+            f.write(_SITE)
     if a.bytecode == "installed":
         print(f"bytecode: compiled {_byte_compile()}", flush=True)
     else:

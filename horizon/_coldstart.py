@@ -708,7 +708,15 @@ def _cold_groups(kind: str | None) -> list[str]:
 
 
 _PAR = {"tried": False, "taken": set(), "t0": 0.0}
-_CHILD_CODE = "import horizon._coldstart as c; c._child_main()"
+_ROOT_ENV = "HORIZON_COMPILE_ROOT"  # the directory holding this process's package
+# the child imports the package this process runs (its kernels' cache entries are keyed
+# by their source files' paths): ``python -c`` puts the working directory first on
+# ``sys.path``, so a child started inside another checkout of horizon would import and
+# compile that one, into cache entries this process never reads (measured: every
+# kernel compiled twice, the child's work lost). The directory is put first only for
+# that import (then removed: the rest of ``sys.path`` stays as the user set it).
+_CHILD_CODE = ("import os, sys; r = os.environ['" + _ROOT_ENV + "']; sys.path.insert(0, r); "
+               "import horizon._coldstart as c; sys.path.remove(r); c._child_main()")
 
 
 def _spawn(groups: list[str]):
@@ -717,6 +725,7 @@ def _spawn(groups: list[str]):
 
     env = dict(os.environ, HORIZON_QUIET_COMPILE="1", NUMBA_NUM_THREADS="1")
     env[_CHILD_ENV] = ",".join(groups)
+    env[_ROOT_ENV] = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     try:
         proc = subprocess.Popen([sys.executable, "-c", _CHILD_CODE], env=env,
                                 stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,

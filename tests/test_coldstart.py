@@ -459,3 +459,18 @@ def test_compile_gc_mode_is_on_only_inside_an_announced_compile(monkeypatch):
         assert gc.get_freeze_count() == 0
     finally:
         mode.leave()
+
+
+def test_the_child_imports_this_processs_package(tmp_path, monkeypatch):
+    """A child started inside another checkout of horizon (``python -c`` puts the
+    working directory first on ``sys.path``) still imports the package this process
+    runs: the other one would compile into cache entries this process never reads."""
+    other = tmp_path / "horizon"
+    other.mkdir()
+    (other / "__init__.py").write_text("import sys\nsys.exit(7)\n")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setattr(_coldstart, "_PAR", {"tried": True, "taken": set(), "t0": 0.0})
+    monkeypatch.setattr(_coldstart._SHARE, "children", {})
+    proc = _coldstart._spawn(["no-such-group"])  # imports the package, compiles nothing
+    assert proc is not None and proc.wait(timeout=120) == 0

@@ -15,7 +15,9 @@ argument types, never for literal constants (:func:`_by_type`). Whole-volume
 kernel only for large inputs (:func:`jit_parallel_sized`). Every kernel compiles through
 :class:`_Compiler`: numba's own pipeline with a linear ``inline="always"`` pass (each
 inlined helper's untyped IR built once per process and copied once per call site; the
-same code as numba's inliner), and gives numba's ``@overload`` implementations one
+same code as numba's inliner) and an SSA reconstruction that visits only the blocks
+each variable appears in (numba's pass, the same IR, without its violators x statements
+walk), and gives numba's ``@overload`` implementations one
 flag set for :func:`jit` and :func:`jit_internal` callers, so each compiles once
 (``tests/test_one_signature.py`` checks the first calls compile each kernel once).
 ``benchmarks/compile_profile.py`` lists what compiles,
@@ -27,10 +29,12 @@ from __future__ import annotations
 import copy
 import functools
 import types as pytypes
+from collections import defaultdict
 
 import numba
-from numba.core import compiler, ir, ir_utils, postproc, types
+from numba.core import compiler, config, errors, ir, ir_utils, postproc, types
 from numba.core import inline_closurecall as _icc
+from numba.core import ssa as _ssa
 from numba.core import untyped_passes as _up
 from numba.core.analysis import compute_cfg_from_blocks
 from numba.core.compiler_machinery import register_pass
@@ -75,7 +79,7 @@ _UNTYPED_IR = {}  # (function, the flags the untyped passes read) -> its untyped
 
 def _untyped_pipeline(state):
     pm = compiler.DefaultPassBuilder.define_untyped_pipeline(state)
-    pm.passes = [(_InlineOnce if p is _up.InlineInlinables else p, d) for p, d in pm.passes]
+    pm.passes = [(_OURS.get(p, p), d) for p, d in pm.passes]
     return pm
 
 
@@ -193,6 +197,101 @@ class _InlineOnce(_up.InlineInlinables):
         return True
 
 
+# -- SSA reconstruction that visits only the blocks a variable is in ----------------------
+# numba's ``ReconstructSSA`` fixes one SSA-violating variable at a time, and for each it
+# rewrites every block of the function twice (fresh names for its assignments, then
+# its uses re-pointed to the reaching definition, phi nodes where needed), statement by
+# statement through a generator with a debug log call per statement: violators x
+# statements. The march kernels, flattened by the inliner, have some 600 violators and
+# ~20k statements (measured: 2.7 s CPU of a ~49 s cold start, 1.25 s in ``march_curve``
+# alone). A block in which the variable neither is assigned nor used comes out of both
+# rewrites with the same statements, so the pass below hands the two rewrites of
+# numba 0.68 only the blocks the variable appears in (found once, before any rewrite:
+# renaming one variable never adds another to a block) and keeps the others; the
+# handlers, their order and so the names and phi nodes are numba's own. The IR is the
+# same (``tests/test_numba_pipeline.py`` compares it with numba's pass on the kernels).
+
+
+def _ssa_rewrite(blocks, states, handler, labels):
+    """numba's ``_run_block_rewrite`` on the blocks in ``labels`` (in block order); the
+    others are kept as they are."""
+    newblocks = {}
+    for label, blk in blocks.items():
+        if label not in labels:
+            newblocks[label] = blk
+            continue
+        states["label"] = label
+        states["block"] = blk
+        newblk = ir.Block(scope=blk.scope, loc=blk.loc)
+        newblk.body = [handler.on_assign(states, stmt) if isinstance(stmt, ir.Assign)
+                       else handler.on_other(states, stmt) for stmt in blk.body]
+        newblocks[label] = newblk
+    return newblocks
+
+
+def _run_ssa(blocks):
+    """numba 0.68's ``ssa._run_ssa``, each variable's rewrites restricted to its blocks."""
+    if not blocks:
+        return {}
+    cfg = compute_cfg_from_blocks(blocks)
+    df_plus = _ssa._iterated_domfronts(cfg)
+    violators = _ssa._find_defs_violators(blocks, cfg)
+    cache_list_vars = _ssa._CacheListVars()
+    where = defaultdict(set)  # variable name -> labels of the blocks it appears in
+    for label, blk in blocks.items():
+        for stmt in blk.body:
+            for var in stmt.list_vars():
+                where[var.name].add(label)
+    for varname in violators:
+        labels = where[varname]
+        # ``_fresh_vars``: fresh names for the assignments to the variable
+        states = _ssa._make_states(blocks)
+        states["varname"] = varname
+        states["defmap"] = defmap = defaultdict(list)
+        blocks = _ssa_rewrite(blocks, states, _ssa._FreshVarHandler(), labels)
+        # ``_fix_ssa_vars``: each use re-pointed to its reaching definition
+        states = _ssa._make_states(blocks)
+        states["varname"] = varname
+        states["defmap"] = defmap
+        states["phimap"] = phimap = defaultdict(list)
+        states["cfg"] = cfg
+        states["phi_locations"] = _ssa._compute_phi_locations(df_plus, defmap)
+        newblocks = _ssa_rewrite(blocks, states, _ssa._FixSSAVars(cache_list_vars), labels)
+        for label, philist in phimap.items():
+            curblk = newblocks[label]
+            if curblk is blocks[label]:  # a kept block: a new one, as numba's pass makes
+                fresh = ir.Block(scope=curblk.scope, loc=curblk.loc)
+                fresh.body = list(curblk.body)
+                newblocks[label] = curblk = fresh
+            curblk.body = philist + curblk.body
+        blocks = newblocks
+    if compute_cfg_from_blocks(blocks) != cfg:
+        raise errors.CompilerError("CFG mutated in SSA pass")
+    return blocks
+
+
+@register_pass(mutates_CFG=True, analysis_only=False)
+class _SSAOnce(_up.ReconstructSSA):
+    """``ReconstructSSA`` with :func:`_run_ssa` (same name, same IR)."""
+
+    _name = "reconstruct_ssa"
+
+    def run_pass(self, state):
+        # numba 0.68's ``ReconstructSSA.run_pass`` with this module's ``_run_ssa``
+        state.func_ir.blocks = _run_ssa(state.func_ir.blocks)
+        self._patch_locals(state)
+        state.func_ir._definitions = ir_utils.build_definitions(state.func_ir.blocks)
+        postproc.PostProcessor(state.func_ir).run(emit_dels=False)
+        if config.DEBUG or config.DUMP_SSA:
+            print(f"SSA IR DUMP: {state.func_ir.func_id.func_qualname}".center(80, "-"))
+            state.func_ir.dump()
+        return True
+
+
+#: numba's passes and the ones horizon's pipeline runs in their place
+_OURS = {_up.InlineInlinables: _InlineOnce, _up.ReconstructSSA: _SSAOnce}
+
+
 class _Compiler(compiler.CompilerBase):
     """numba's default nopython pipeline with :class:`_InlineOnce` for its inliner."""
 
@@ -210,7 +309,7 @@ class _Compiler(compiler.CompilerBase):
         if stack:
             stack.top().no_cpython_wrapper = False
         pm = compiler.DefaultPassBuilder.define_nopython_pipeline(self.state)
-        pm.passes = [(_InlineOnce if p is _up.InlineInlinables else p, d) for p, d in pm.passes]
+        pm.passes = [(_OURS.get(p, p), d) for p, d in pm.passes]
         pm.finalize()
         return [pm]
 
@@ -221,6 +320,10 @@ class _Compiler(compiler.CompilerBase):
 # checked against (``tests/test_numba_pipeline.py`` compares the LLVM code with numba's);
 # on any other version numba's own inliner runs.
 _CHECKED_NUMBA = ("0.68",)
+_SSA_NEEDS = ("_iterated_domfronts", "_find_defs_violators", "_CacheListVars", "_make_states",
+              "_FreshVarHandler", "_FixSSAVars", "_compute_phi_locations")
+if not all(hasattr(_ssa, name) for name in _SSA_NEEDS):
+    del _OURS[_up.ReconstructSSA]
 _NEEDS = ("add_offset_to_labels", "simplify_CFG", "_get_all_scopes",
           "_created_inlined_var_name", "replace_vars", "_get_callee_args",
           "_replace_args_with", "next_label", "find_topo_order", "_replace_returns",

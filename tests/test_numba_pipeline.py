@@ -100,3 +100,44 @@ def test_untyped_ir_built_once_per_callee(monkeypatch):
     a = np.arange(4.0)
     assert f(a) == _mid_ref(a, 3) + _mid_ref(a, 2) + _leaf_ref(a[0], 1)
     assert sorted(calls) == ["_leaf", "_mid"]
+
+
+def _rendered(blocks):
+    """Everything the SSA pass decides: each block's statements (names, phi nodes and
+    their incoming values), the scope's variables and redefinitions, in order."""
+    scope = next(iter(blocks.values())).scope
+    return ([(label, [str(stmt) for stmt in blk.body]) for label, blk in blocks.items()],
+            list(scope.localvars._con),
+            {k: sorted(v) for k, v in scope.var_redefinitions.items()})
+
+
+def test_ssa_pass_gives_numbas_ir(monkeypatch):
+    """The SSA reconstruction restricted to each variable's blocks (:func:`hn._run_ssa`)
+    gives numba's IR on real kernels: both run on equal copies of the same input."""
+    import copy
+
+    from numba.core import ssa, types
+
+    from horizon.kernels import curve
+
+    if hn._up.ReconstructSSA not in hn._OURS:  # another numba: numba's own pass runs
+        return
+    seen = []
+    ours = hn._run_ssa
+
+    def both(blocks):
+        a, b = copy.deepcopy(blocks), copy.deepcopy(blocks)
+        theirs = ssa._run_ssa(a)
+        mine = ours(b)
+        seen.append((len(blocks), _rendered(theirs) == _rendered(mine)))
+        return ours(blocks)
+
+    monkeypatch.setattr(hn, "_run_ssa", both)
+    f8, i8, b1 = types.float64, types.int64, types.boolean
+    a1 = types.Array(f8, 1, "C")
+    for fn, sig in ((curve.seed_window.py_func, (a1, f8, i8, i8, i8, b1, a1)),
+                    (curve.snap_event.py_func, (a1, f8, i8, i8, f8)),
+                    (_top_py, (a1,))):
+        numba.njit(pipeline_class=hn._Compiler, no_cfunc_wrapper=True)(fn).compile(sig)
+    assert len(seen) == 3 and all(same for _n, same in seen)
+    assert max(n for n, _same in seen) > 20  # kernels with many blocks

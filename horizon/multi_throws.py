@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import heapq
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -336,6 +336,7 @@ def set_throws(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, per
     if group.size == 0:
         return info
     order, parent = _tree(lo, hi, counts, root)
+    the_set = _Set(vol, Z, C, F, periods, refs, seeds, st, info)
     gid = {(int(a), int(b)): g for g, (a, b) in enumerate(zip(lo, hi))}
     for child in order[1:]:
         par = parent[child]
@@ -346,14 +347,30 @@ def set_throws(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, per
             a, b = b, a
         sub = _subtree(order, parent, child)
         far = np.isin(nearest, list(sub))
-        _judge_border(vol, Z, C, F, periods, refs, seeds, a, b, lab == child, far, st,
-                      info, child)
+        _judge_border(the_set, a, b, lab == child, far, child)
     return info
 
 
-def _judge_border(vol, Z, C, F, periods, refs, seeds, a, b, block, far, st, info, child):
+class _Set(NamedTuple):
+    """What every border's judgement reads and edits: the volume, the set's arrays
+    (edited in place), its periods, references and seeds, the settings and the counts
+    (as :func:`set_throws` takes and returns them)."""
+
+    vol: Any
+    Z: np.ndarray
+    C: np.ndarray
+    F: np.ndarray
+    periods: Any
+    refs: Any
+    seeds: Any
+    st: Any
+    info: dict
+
+
+def _judge_border(the_set: _Set, a, b, block, far, child):
     """One border: move the horizons the consensus names, one at a time (the most
     agreed first; the changes measured again after each move), flag the split ones."""
+    Z, F, periods, st, info = the_set.Z, the_set.F, the_set.periods, the_set.st, the_set.info
     H = Z.shape[0]
     done: set[int] = set()
     for _ in range(H):
@@ -361,14 +378,12 @@ def _judge_border(vol, Z, C, F, periods, refs, seeds, a, b, block, far, st, info
         moves, splits = _candidates(D, N, T, periods, st)
         moves = [mv for mv in moves if mv[0] not in done]
         if not moves and st.pair_gain is not None:
-            moves = _pair_choice(vol, Z, C, F, periods, refs, seeds, D, far, st, info,
-                                 child, splits, done)
+            moves = _pair_choice(the_set, D, far, child, splits, done)
         if not moves:
             break
         k, delta, share = max(moves, key=lambda mv: (mv[2], abs(mv[1])))
         done.add(k)
-        ok = _move(vol, Z, C, F, periods, refs, seeds, k, delta, far, st, info, child,
-                   share)
+        ok = _move(the_set, k, delta, far, child, share)
         if RECORD is not None:
             RECORD[-1].update(a=a, b=b, D=D)
         if not ok:
@@ -388,28 +403,27 @@ def _judge_border(vol, Z, C, F, periods, refs, seeds, a, b, block, far, st, info
                            "new": Z[k][m].copy(), "a": a, "b": b, "D": D})
 
 
-def _pair_choice(vol, Z, C, F, periods, refs, seeds, D, far, st, info, child, splits,
-                 done):
+def _pair_choice(the_set: _Set, D, far, child, splits, done):
     """Of split candidates with a single other horizon, the one whose move the data
     favour by at least ``st.pair_gain`` (as a one-element move list), else []."""
+    st = the_set.st
     single = [sp for sp in splits if sp[0] not in done
               and (st.split_by_data or int(np.isfinite(D[sp[0]]).sum()) == 1)]
     best, best_gain = [], st.pair_gain
     for k, delta, share in single:
-        g = _move(vol, Z, C, F, periods, refs, seeds, k, delta, far, st, info, child,
-                  share, dry=True)
+        g = _move(the_set, k, delta, far, child, share, dry=True)
         if g >= best_gain:
             best, best_gain = [(k, delta, share)], g
     return best
 
 
-def _move(vol, Z, C, F, periods, refs, seeds, k, delta, far, st, info, child, share,
-          dry=False):
+def _move(the_set: _Set, k, delta, far, child, share, dry=False):
     """Move horizon ``k`` by ``-delta`` beyond the border (or its near side by
     ``+delta`` when its own seed lies beyond), snapped; True if the data accept.
     ``dry``: nothing moved, the median correlation gain returned (-inf without one)."""
     from ._repick import match_reference
 
+    vol, Z, C, F, periods, refs, seeds, st, info = the_set
     H = Z.shape[0]
     i0, j0 = seeds[k]
     side, shift = (far, -delta) if not far[i0, j0] else (~far, delta)

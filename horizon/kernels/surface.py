@@ -191,14 +191,15 @@ def trace_stats(arr):
     bad = np.zeros(n_il, np.int64)
     for i in prange(n_il):
         for j in range(n_xl):
-            # first the count of non-finite samples (v - v is 0 only for a finite v; an
-            # integer sum, it vectorises), then, for the common all-finite trace, a
+            # first the count of non-finite samples (|v| < inf only for a finite v, a
+            # comparison that raises no warning without the JIT; an integer sum, it
+            # vectorises), then, for the common all-finite trace, a
             # max/min that vectorises too (NaN-free flags): together about half the time
             # of one NaN-aware pass, which does not vectorise
             nonfinite = 0
             for s in range(ns):
                 v = arr[i, j, s]
-                nonfinite += 0 if v - v == 0.0 else 1
+                nonfinite += 0 if abs(v) < np.inf else 1
             bad[i] += nonfinite
             if nonfinite == 0 and ns > 0:
                 tmax[i, j], tmin[i, j] = _finite_max_min(arr, i, j)

@@ -365,6 +365,15 @@ def jit_exact(func):
     return _by_type(_jit_exact(func))
 
 
+#: Decorator for a helper that only ever sees finite floats (its caller has checked):
+#: without NaN (``nnan``) LLVM vectorises a max/min reduction; signed zeros may come out
+#: either way (``nsz``), so only for values that are compared, not returned as data.
+#: No Python wrapper (kernels call it), and not inlined by numba: numba's inlining would
+#: give the body the caller's flags; as a call, LLVM inlines it with these flags kept.
+jit_internal_no_nan = numba.njit(cache=True, nogil=True, no_cpython_wrapper=True,
+                                 no_cfunc_wrapper=True, fastmath={"nnan", "nsz"})
+
+
 def jit_parallel(func):
     """Decorator for kernels with a ``numba.prange`` outer loop."""
     return _by_type(numba.njit(**_OPTS, parallel=True)(func))

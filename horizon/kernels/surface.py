@@ -23,11 +23,17 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 from numba import prange
 
-from .._numba import jit, jit_exact, jit_inline, jit_parallel, jit_parallel_sized
+from .._numba import (
+    jit,
+    jit_exact,
+    jit_inline,
+    jit_internal_no_nan,
+    jit_parallel,
+    jit_parallel_sized,
+)
 from .curve import seed_window
 from .march import CurveOut, march_curve
 from .state import with_amp
@@ -159,16 +165,7 @@ def trace_sections(data, scale, valid, allowed, axis, lines, t_seeds, y_seeds, m
                    out_q[kk], out_f[kk])
 
 
-#: :func:`_finite_max_min`'s float flags: without NaN (its caller has checked that every
-#: sample is finite), so LLVM vectorises the max/min reduction; signed zeros may come
-#: out either way (``nsz``: 0.0 and -0.0 compare equal, and the statistics are only
-#: compared). numba inlining would give the body the caller's flags: it stays a call,
-#: which LLVM inlines with these flags kept.
-_jit_no_nan = numba.njit(cache=True, nogil=True, no_cpython_wrapper=True,
-                         no_cfunc_wrapper=True, fastmath={"nnan", "nsz"})
-
-
-@_jit_no_nan
+@jit_internal_no_nan  # finite samples only: a max/min that vectorises
 def _finite_max_min(arr, i, j):
     """Maximum and minimum of the trace ``arr[i, j]``, every sample of it finite."""
     hi = arr[i, j, 0]

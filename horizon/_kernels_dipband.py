@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from ._kernels_structure import along_dip
-from ._numba import jit, jit_inline
+from ._numba import jit, jit_inline, jit_internal
 
 
 @jit_inline
@@ -66,22 +66,12 @@ def _gradients(data, valid, t, j, n, m):
     return ut, uy
 
 
-@jit
-def dip_smooth_band(data, valid, lo, hi, wa, wc, max_dip, weights, out):
-    """Smooth ``data`` (n_along, n_across) along its local dip on the band
-    ``lo[t] <= j < hi[t]`` of every trace ``t`` (int64 arrays, n_along); ``valid`` uint8.
-
-    The dip is ``-<u_t u_y> / <u_y u_y>`` (box sums over ``(2 wa + 1) x (2 wc + 1)``
-    samples, edges replicated, of central differences of ``u = data`` on valid samples,
-    0 elsewhere), clipped to ``±max_dip``; the average uses ``weights`` (``2K + 1``
-    entries) with linear interpolation across, leaving out terms outside the array or on
-    invalid samples. Invalid samples and samples outside the band are copied. The tensor
-    is computed only where the band needs it (box sums across as running sums; on a
-    section without gaps the differences of inner traces skip the validity reads); the
-    box sums along are stored for the band (each summed over ``t - wa .. t + wa`` in
-    that order), so the guard's scale, the largest of them, is found in the same pass.
-    """
-    n, m = data.shape
+@jit_internal
+def _band_rows(valid, lo, hi, wa):
+    """Whether every sample is valid, and the rows each trace's tensor needs: ``(all_valid,
+    alo, ahi, ofs)``, trace ``t``'s box sums across on ``[alo[t], ahi[t])`` stored at
+    ``ofs[t]`` (the first phase of :func:`dip_smooth_band`)."""
+    n, m = valid.shape
     all_valid = True
     for t in range(n):
         # a trace's samples without an early exit: the loop vectorises (a deep
@@ -113,6 +103,15 @@ def dip_smooth_band(data, valid, lo, hi, wa, wc, max_dip, weights, out):
     ofs[0] = 0
     for t in range(n):
         ofs[t + 1] = ofs[t] + (ahi[t] - alo[t])
+    return all_valid, alo, ahi, ofs
+
+
+@jit_internal
+def _sums_across(data, valid, alo, ahi, ofs, wc, all_valid):
+    """The products ``u_y u_y`` and ``u_t u_y`` of central differences, box-summed across
+    (``2 wc + 1`` samples, edges replicated) on each trace's rows: ``(ryy, rty)`` (the
+    second phase of :func:`dip_smooth_band`)."""
+    n, m = data.shape
     pyy = np.empty(m)
     pty = np.empty(m)
     ryy = np.empty(ofs[n])
@@ -159,6 +158,15 @@ def dip_smooth_band(data, valid, lo, hi, wa, wc, max_dip, weights, out):
             s2 += pty[j_in] - pty[j_out]
             ryy[o + j] = s1
             rty[o + j] = s2
+    return ryy, rty
+
+
+@jit_internal
+def _sums_along(ryy, rty, alo, ofs, lo, hi, wa, m):
+    """The box sums along (``2 wa + 1`` traces) on every trace's band, and the largest
+    ``<u_y u_y>``: ``(syy, sty, bofs, big)``, trace ``t``'s sums at ``bofs[t] + (j -
+    lo[t])`` (the third phase of :func:`dip_smooth_band`)."""
+    n = lo.shape[0]
     # the box sums along on every trace's band, stored (the guard's scale needs all of
     # them before the first dip); each is the sum over the traces t - wa .. t + wa in
     # that order, looped over the samples innermost (vectorised)
@@ -190,6 +198,28 @@ def dip_smooth_band(data, valid, lo, hi, wa, wc, max_dip, weights, out):
                 s2[q] += r2[q]
         for j in range(j0, j1):
             big = max(big, syy[o + j])
+    return syy, sty, bofs, big
+
+
+@jit
+def dip_smooth_band(data, valid, lo, hi, wa, wc, max_dip, weights, out):
+    """Smooth ``data`` (n_along, n_across) along its local dip on the band
+    ``lo[t] <= j < hi[t]`` of every trace ``t`` (int64 arrays, n_along); ``valid`` uint8.
+
+    The dip is ``-<u_t u_y> / <u_y u_y>`` (box sums over ``(2 wa + 1) x (2 wc + 1)``
+    samples, edges replicated, of central differences of ``u = data`` on valid samples,
+    0 elsewhere), clipped to ``±max_dip``; the average uses ``weights`` (``2K + 1``
+    entries) with linear interpolation across, leaving out terms outside the array or on
+    invalid samples. Invalid samples and samples outside the band are copied. The tensor
+    is computed only where the band needs it (box sums across as running sums; on a
+    section without gaps the differences of inner traces skip the validity reads); the
+    box sums along are stored for the band (each summed over ``t - wa .. t + wa`` in
+    that order), so the guard's scale, the largest of them, is found in the same pass.
+    """
+    n, m = data.shape
+    all_valid, alo, ahi, ofs = _band_rows(valid, lo, hi, wa)
+    ryy, rty = _sums_across(data, valid, alo, ahi, ofs, wc, all_valid)
+    syy, sty, bofs, big = _sums_along(ryy, rty, alo, ofs, lo, hi, wa, m)
     eps = 1e-12 * max(big, 1e-300)
     K = (weights.shape[0] - 1) // 2
     jin = math.ceil(K * max_dip) + 1

@@ -20,9 +20,16 @@ class of jump (split or sure; final path right or wrong), how often each view is
 Sources: ``dev`` (benchmarks/realistic_dev.py, the tuning set) or ``generalise`` (seeds
 >= 5 only: look, never tune).
 
+``--causes`` (branch secthrow): on the wrong split stretches, why the truth is missing
+from every candidate -- the path already off the truth at the break (and where it left
+it), the truth not one offset over the far traces (curved), the near slope off -- and
+probes that re-vote each jump with one more candidate source (more peaks kept, polarity,
+farther far traces, small windows, wider lags, a bending trend, the other truth
+reflectors' own throws, the global step's candidates); see benchmarks/results/secthrow.md.
+
 Usage::
 
-    python benchmarks/secview_dev.py dev --seed 5 --n 3
+    python benchmarks/secview_dev.py dev --seed 5 --n 3 --causes --no-chains
     python benchmarks/secview_dev.py generalise --seed 5 --cases fault,fault19,sec02,sec05
 """
 
@@ -89,7 +96,7 @@ def chain_path(data, valid, t_seed, d, ka, y0, slope, n_steps, gap, halves, R):
     return np.asarray(ks), np.asarray(ys)
 
 
-def jump_rows(recs, truth):
+def jump_rows(recs, truth, others=None, chains=True):
     """Per consensus jump: the candidates, the truth's offset, each view's throw."""
     rows = []
     cf = None
@@ -101,6 +108,7 @@ def jump_rows(recs, truth):
     first = max(i for i, r in enumerate(recs) if r["kind"] == "cross_faults" and
                 r["start"] is None)
     march = recs[first]["before"]
+    prev = []  # the crossings decided so far: (direction, near step, far step, split)
     for r in recs[first:]:
         k = r["kind"]
         if k == "cross_faults":
@@ -113,15 +121,44 @@ def jump_rows(recs, truth):
             j = r["jump"]
             if j is None or vote is None or vote["vote"] is None or vote["step"] != r["step"]:
                 continue
-            row = _row(cf, vote, verdict if verdict is not None and verdict["step"] ==
-                       r["step"] else None, j, truth, march, final)
+            vd = verdict if verdict is not None and verdict["step"] == r["step"] else None
+            row = _row(cf, vote, vd, j, truth, march, final, chains)
+            if row is not None and others is not None:
+                row["causes"] = causes(cf, vote, vd, row, truth, others)
+                row["causes"].update(_left(vote, truth, march, prev))
+            prev.append((vote["direction"], vote["step"],
+                         abs(int(j.zone[1]) - vote["t_seed"]), bool(j.split)))
             if row is not None:
                 rows.append(row)
             vote = verdict = None
     return rows
 
 
-def _row(cf, vote, verdict, j, truth, march, final):
+def _left(vote, truth, march, prev, tol=1.5):
+    """Where the path the jump starts from left the truth: ``left_back`` (steps back
+    from the break; 0 = on the truth at the break), ``left_at`` ("jump": within 3 steps
+    of an earlier crossing's zone in that run, split or sure; "march": the march was
+    already off there before any consensus; "drift": neither)."""
+    t_seed, d, ka, pos = vote["t_seed"], vote["direction"], vote["step"], vote["pos"]
+    tr = t_seed + d * np.arange(ka + 1)
+    g = (tr >= 0) & (tr < truth.size)
+    e = np.full(ka + 1, np.inf)
+    e[g] = np.abs(pos[: ka + 1][g] - truth[tr[g]])
+    if e[ka] <= tol:
+        return {"left_back": 0, "left_at": "on"}
+    on = np.flatnonzero(e <= tol)
+    k_left = int(on[-1]) + 1 if on.size else 0
+    out = {"left_back": ka - k_left, "left_at": "drift"}
+    for dd, ka_j, kb_j, split in prev:
+        if dd == d and ka_j - 3 <= k_left <= kb_j + 3:
+            out["left_at"] = "jump split" if split else "jump sure"
+    if out["left_at"] == "drift" and 0 <= t_seed + d * k_left < truth.size and abs(
+            march[t_seed + d * k_left] - truth[t_seed + d * k_left]) > tol:
+        out["left_at"] = "march"
+    return out
+
+
+def _row(cf, vote, verdict, j, truth, march, final, chains=True):
     t_seed = vote["t_seed"]
     d = vote["direction"]
     ka = vote["step"]
@@ -141,13 +178,14 @@ def _row(cf, vote, verdict, j, truth, march, final):
     Lm = float(np.nanmedian(ml)) if np.isfinite(ml).any() else np.nan
     fl = final[tr[sel]] - trend[sel] if final is not None else np.full(sel.size, np.nan)
     Lf = float(np.nanmedian(fl)) if np.isfinite(fl).any() else np.nan
-    row = {"split": bool(j.split), "Lt": Lt, "ncc": float(vote["vote"][2]),
+    row = {"split": bool(j.split), "Lt": Lt, "d": int(d), "ka": int(ka),
+           "ncc": float(vote["vote"][2]),
            "L1": float(j.candidates[0]), "L2": float(j.candidates[1]), "march": Lm,
            "final": Lf, "retraced": j.retraced,
            "warp": np.nan if verdict is None or verdict["warp_throw"] is None else
            float(verdict["warp_throw"]), "credible": j.info.get("credible")}
     n_steps = int(ks[sel[-1]] - ka)
-    for name, (gap, halves, R) in CHAINS.items():
+    for name, (gap, halves, R) in (CHAINS.items() if chains else ()):
         R = int(vote["max_lag"]) if R is None else R
         cs, cy = chain_path(cf["data"], cf["valid"], t_seed, d, ka, float(near.y_a),
                             float(near.slope), n_steps, gap, halves, R)
@@ -158,6 +196,10 @@ def _row(cf, vote, verdict, j, truth, march, final):
         off = yy - trend[sel]
         own = float(np.nanmedian(off)) if np.isfinite(off).any() else np.nan
         row[f"chain:{name}"] = own
+    if not chains:
+        for name in CHAINS_ALL:
+            row[f"chain:{name}"] = np.nan
+        return row
     row["chain:alongpick"] = _along_pick(cf["data"], cf["valid"], t_seed, d, ka, vote["pos"],
                                          ks[sel], trend[sel])
     return row
@@ -195,6 +237,180 @@ def _along_pick(data, valid, t_seed, d, ka, pos, ks, trend, gap=4, half=30, R=4)
         if q <= kk[-1] and q < pos.size and np.isfinite(pos[q]):
             got.append(pos[q] + np.interp(q, np.r_[ka, kk], np.r_[0.0, aa]) - tr)
     return float(np.median(got)) if got else np.nan
+
+
+# ---------------------------------------------------------------------------------
+# Why the true throw is missing (branch secthrow): each probe re-votes one jump with
+# one more source of candidates and says whether that vote's best throw is right.
+
+#: probes: name -> what it changes in the tall-window vote of the jump
+PROBES = ("peak3", "peak5", "polarity", "far2", "far3", "small", "wide", "perbest")
+
+
+def _peaks(score, max_lag, sep=3):
+    """Local maxima of a score curve, best first, greedily kept ``sep`` lags apart:
+    list of lags (around the near trend)."""
+    s = np.where(np.isfinite(score), score, -np.inf)
+    order = np.argsort(-s)
+    kept = []
+    for i in order:
+        if not np.isfinite(s[i]):
+            break
+        if all(abs(i - j) >= sep for j in kept):
+            kept.append(int(i))
+    return [i - max_lag for i in kept]
+
+
+def _wvote(per, far_steps, ka, power=4.0):
+    w = ((far_steps - ka) / max(far_steps.max() - ka, 1)) ** power
+    wm = np.where(np.isfinite(per), w[:, None], 0.0)
+    tot = wm.sum(0)
+    return np.where(tot > 0, np.nansum(np.nan_to_num(per) * wm, axis=0) /
+                    np.maximum(tot, 1e-12), np.nan)
+
+
+def _truth_off(truth, t_seed, d, ka, near, steps):
+    tr = t_seed + d * steps
+    ok = (tr >= 0) & (tr < truth.size)
+    out = np.full(steps.size, np.nan)
+    out[ok] = truth[tr[ok]] - (near.y_a + near.slope * (steps[ok] - ka))
+    return out
+
+
+def _quad_probe(data, valid, vote, truth, far_steps, sel, halves, back=20):
+    """The tall-window vote about a bending near trend: a parabola fitted to the
+    path's last ``back`` steps before the break (not the straight 10-step line),
+    extrapolated to the far traces -> (its best throw right?, one of its best three
+    right?) against the truth's offset from that parabola (far half)."""
+    from horizon import _kernels_faults as KF
+
+    t_seed, d, ka, near = vote["t_seed"], vote["direction"], vote["step"], vote["near"]
+    max_lag = int(vote["max_lag"])
+    pos = vote["pos"]
+    kn = np.arange(max(ka - back, 0), ka + 1)
+    g = np.isfinite(pos[kn])
+    if g.sum() < 8:
+        return False, False
+    c = np.polyfit(kn[g] - ka, pos[kn[g]], 2)
+    far_t = (t_seed + d * far_steps).astype(np.int64)
+    far_y = np.polyval(c, far_steps - ka).astype(np.float64)
+    ok = (far_y > 0) & (far_y < data.shape[1] - 1)
+    if ok.sum() < 3:
+        return False, False
+    nl = 2 * max_lag + 1
+    o2 = np.zeros((int(ok.sum()), nl))
+    c2 = np.zeros((int(ok.sum()), nl), np.int64)
+    KF.consensus_scores(data, valid, near.t, near.y, far_t[ok], far_y[ok], halves, max_lag,
+                        o2, c2)
+    per = np.full((far_steps.size, nl), np.nan)
+    per[ok] = np.where(c2 > 0, o2 / np.maximum(c2, 1), np.nan)
+    sc = _wvote(per, far_steps, ka)
+    if not np.isfinite(sc).any():
+        return False, False
+    fs = far_steps[sel]
+    ft = t_seed + d * fs
+    gg = (ft >= 0) & (ft < truth.size)
+    T = np.nanmedian(truth[ft[gg]] - np.polyval(c, fs[gg] - ka)) if gg.any() else np.nan
+    pk = _peaks(sc, max_lag)
+    right = [np.isfinite(T) and abs(L - T) <= 1.5 for L in pk[:3]]
+    return bool(right and right[0]), bool(any(right))
+
+
+def causes(cf, vote, verdict, row, truth, others):
+    """The probes of one jump (see :data:`PROBES`) -> {probe: right?} plus the
+    descriptive fields (``out_range``, ``trend_spread``, ``depth_var``)."""
+    from horizon.faults import _far_scores, HALVES
+
+    data, valid = cf["data"], cf["valid"]
+    t_seed, d, ka, near = vote["t_seed"], vote["direction"], vote["step"], vote["near"]
+    max_lag = int(vote["max_lag"])
+    far_steps = vote["vote"][0]
+    score = verdict["score"] if verdict is not None else vote["vote"][1]
+    Lt = row["Lt"]
+    res = {}
+    ok = lambda L, T=Lt: bool(np.isfinite(L) and np.isfinite(T) and abs(L - T) <= 1.5)
+    res["out_range"] = abs(Lt) > max_lag - 0.5
+    pk = _peaks(score, max_lag)
+    res["peak3"] = any(ok(L) for L in pk[:3])
+    res["peak5"] = any(ok(L) for L in pk[:5])
+    res["rank"] = next((i + 1 for i, L in enumerate(pk) if ok(L)), 99)
+    # polarity: an anti-correlation minimum at the truth
+    s = np.where(np.isfinite(score), score, np.inf)
+    res["polarity"] = ok(float(np.argmin(s) - max_lag))
+    tl = _truth_off(truth, t_seed, d, ka, near, far_steps)
+    f = np.isfinite(tl)
+    sel = np.flatnonzero(f)[f.sum() // 2:]
+    res["trend_spread"] = float(np.ptp(tl[sel])) if sel.size else np.nan
+    # per-trace best throws: does any single far trace see it?
+    per = vote["per"]
+    pb = np.array([np.nanargmax(r) - max_lag if np.isfinite(r).any() else np.nan
+                   for r in per])
+    res["perbest"] = float(np.mean([ok(pb[i], tl[i]) for i in sel])) if sel.size else 0.0
+    room = (data.shape[0] - 1 - (t_seed + d * ka)) if d > 0 else (t_seed + d * ka)
+    room = abs(room)
+    span = int(far_steps.max() - ka)
+    halves = np.asarray(HALVES, np.int64)
+    for name, mult in (("far2", 2), ("far3", 3)):
+        lo, hi = span + 1, min(mult * 40, room)
+        if hi - lo < 4:
+            res[name] = False
+            continue
+        st = ka + np.arange(lo, hi + 1, 2)
+        p2 = _far_scores(data, valid, near, t_seed, d, ka, st, halves, max_lag)
+        sc = _wvote(p2, st, ka, 0.0)
+        T = np.nanmedian(_truth_off(truth, t_seed, d, ka, near, st))
+        res[name] = bool(np.isfinite(sc).any()) and ok(float(np.nanargmax(sc) - max_lag), T)
+    p3 = _far_scores(data, valid, near, t_seed, d, ka, far_steps,
+                     np.array([8, 12, 16], np.int64), max_lag)
+    sc = _wvote(p3, far_steps, ka)
+    res["small"] = bool(np.isfinite(sc).any()) and ok(float(np.nanargmax(sc) - max_lag))
+    if res["out_range"]:
+        ml2 = int(min(2 * max_lag, 90))
+        p4 = _far_scores(data, valid, near, t_seed, d, ka, far_steps, halves, ml2)
+        sc = _wvote(p4, far_steps, ka)
+        res["wide"] = bool(np.isfinite(sc).any()) and ok(float(np.nanargmax(sc) - ml2))
+    else:
+        res["wide"] = False
+    # the other truth reflectors' own throws (their trend over the near steps)
+    dv = []
+    for h in others:
+        ks = np.arange(max(ka - 10, 0), ka + 1)
+        tr = t_seed + d * ks
+        g = (tr >= 0) & (tr < h.size)
+        if g.sum() < 3 or not np.isfinite(h[tr[g]]).all():
+            continue
+        b, a = np.polyfit(ks[g] - ka, h[tr[g]], 1)
+        ft = t_seed + d * far_steps[sel]
+        gg = (ft >= 0) & (ft < h.size)
+        if not gg.any():
+            continue
+        off = np.nanmedian(h[ft[gg]] - (a + b * (far_steps[sel][gg] - ka)))
+        ydist = float(a - near.y_a)
+        dv.append((ydist, float(off)))
+    res["others"] = dv
+    res["quad1"], res["quad3"] = _quad_probe(data, valid, vote, truth, far_steps, sel, halves)
+    # the near side against the truth: is the path already off at the break, is its
+    # trend's slope off, and does the truth itself stay on one line past the zone?
+    kn = np.arange(max(ka - 10, 0), ka + 1)
+    tn = t_seed + d * kn
+    g = (tn >= 0) & (tn < truth.size) & np.isfinite(truth[np.clip(tn, 0, truth.size - 1)])
+    pos = vote["pos"]
+    res["near_err"] = float(pos[ka] - truth[t_seed + d * ka]) if 0 <= t_seed + d * ka < \
+        truth.size else np.nan
+    if g.sum() >= 3:
+        b, a = np.polyfit(kn[g] - ka, truth[tn[g]], 1)
+        res["slope_err"] = float(near.slope - b)
+        fs = far_steps[sel]
+        own = truth[t_seed + d * fs] - (a + b * (fs - ka))
+        res["true_throw"] = float(np.median(own))
+        res["true_spread"] = float(np.ptp(own))
+        res["slope_drift"] = float(abs(near.slope - b) * (fs.max() - ka))
+    else:
+        res["slope_err"] = res["true_throw"] = res["true_spread"] = res["slope_drift"] = np.nan
+    res["reflector"] = any(ok(o) for _, o in dv)
+    res["depth_var"] = float(max((abs(o - Lt) for y, o in dv if abs(y) <= 60),
+                                 default=np.nan))
+    return res
 
 
 CHAINS_ALL = list(CHAINS) + ["alongpick"]
@@ -253,6 +469,115 @@ def arbiter(rows):
     return out
 
 
+def _dev_others(seed, n, cases):
+    """:func:`benchmarks.fault_mechanism._dev_runs` with the other truth horizons of
+    each section (the reflectors' own throws, :func:`causes`)."""
+    from benchmarks import realistic_dev as R
+
+    for _s, name, i, sec, k, j in R.section_lines([seed], cases, n):
+        truth = sec.horizons[k]
+        others = [h for q, h in enumerate(sec.horizons) if q != k]
+        yield f"{name}/{i}", sec.to_dataarray(), {"xline": int(1000 + j),
+                                                  "twt": float(truth[j]) * 4.0}, truth, others
+
+
+_GLOBAL: list | None = None
+
+
+def _record_global():
+    """Wrap :func:`horizon.faults_global._global_candidates` so every parting's
+    candidate far sides are kept (in ``_GLOBAL``: direction, near step, far traces,
+    placed positions per candidate; ``ys[0]`` the path)."""
+    from horizon import faults_global as FG
+
+    orig = FG._global_candidates
+
+    def wrapped(sec, run, d, ka, kb, zg):
+        got = orig(sec, run, d, ka, kb, zg)
+        if got is not None and _GLOBAL is not None:
+            _GLOBAL.append({"d": int(d), "ka": int(ka), "kb": int(kb), "far_t": got[3].copy(),
+                            "ys": [np.asarray(y).copy() for y in got[4]],
+                            "comb": np.asarray(got[5]) + FG.GLOBAL_VOTE_W *
+                            np.nan_to_num(got[6]), "same": np.asarray(got[7]),
+                            "votes": np.nan_to_num(np.asarray(got[6], float))})
+        return got
+
+    FG._global_candidates = wrapped
+
+
+def global_right(row, glob, truth, reach=30):
+    """Whether a candidate of a global-step parting near the jump of ``row`` (same
+    run, near step within ``reach`` steps) lies on the truth (median within 1.5 samples
+    over its far traces): (any parting asked, some candidate right)."""
+    asked = right = best = False
+    row["g_leads"] = []  # per right candidate: (lead over the path, behind the best alt,
+    #                      votes over the path's)
+    for g in glob:
+        if g["d"] != row["d"] or abs(g["ka"] - row["ka"]) > reach:
+            continue
+        asked = True
+        alt = [i for i in range(1, len(g["ys"])) if not g["same"][i] and
+               np.isfinite(g["comb"][i])]
+        ib = max(alt, key=lambda i: g["comb"][i]) if alt else None
+        for i, y in enumerate(g["ys"][1:], 1):
+            e = np.abs(y - truth[g["far_t"]])
+            if np.isfinite(e).any() and np.nanmedian(e) <= 1.5:
+                right = True
+                best = best or i == ib
+                row["g_leads"].append((float(g["comb"][i] - g["comb"][0]),
+                                       float(g["comb"][ib] - g["comb"][i]) if ib else np.nan,
+                                       float(g["votes"][i] - g["votes"][0])))
+    return asked, right, best
+
+
+def causes_table(rows):
+    """Print the causes of the wrong split stretches where no candidate is right."""
+    right = lambda r, v: np.isfinite(r[v]) and abs(r[v] - r["Lt"]) <= 1.5
+    wr = [r for r in rows if r["split"] and not right(r, "final") and "causes" in r]
+    none = [r for r in wr if not any(right(r, v) for v in ("ncc", "warp", "L1", "L2",
+                                                            "march"))]
+    some = [r for r in wr if r not in none]
+    print(f"wrong split stretches {len(wr)}: some candidate right {len(some)}, none {len(none)}")
+    for grp, rs in (("none", none), ("some", some)):
+        c = Counter()
+        for r in rs:
+            x = r["causes"]
+            ne = abs(x["near_err"]) > 1.5
+            c["near off"] += ne
+            c["near ok, slope drift>3"] += (not ne) and x["slope_drift"] > 3
+            c["near ok, truth curved>3"] += (not ne) and x["true_spread"] > 3
+            c["near ok, slope ok, straight"] += (not ne) and x["slope_drift"] <= 3 and \
+                x["true_spread"] <= 3
+            c["out_range"] += x["out_range"]
+            c["truth|L|<=3"] += abs(r["Lt"]) <= 3
+            c["trend_spread>3"] += x["trend_spread"] > 3
+            c["depth_var>3"] += x["depth_var"] > 3
+            c["perbest>=0.3"] += x["perbest"] >= 0.3
+            c["perbest>0"] += x["perbest"] > 0
+            c["reflector"] += x["reflector"]
+            for k in ("peak3", "peak5", "polarity", "far2", "far3", "small", "wide"):
+                c[k] += x[k]
+            c["global asked"] += x.get("g_asked", False)
+            c["global cand right"] += x.get("g_right", False)
+            c["global right is best alt"] += x.get("g_best", False)
+            c["left at " + x.get("left_at", "?")] += 1
+            c["quad1"] += x["quad1"]
+            c["quad3"] += x["quad3"]
+            c["any probe"] += any(x[k] for k in ("peak5", "far2", "far3", "small", "wide"))
+        print(f"  {grp} (n={len(rs)}): " + "  ".join(f"{k}={v}" for k, v in c.items()))
+    for r in none:
+        x = r["causes"]
+        print(f"    {r['label']:10s} Lt {r['Lt']:6.1f} L1 {r['L1']:5.0f} L2 {r['L2']:5.0f} "
+              f"ncc {r['ncc']:5.0f} march {r['march']:6.1f} final {r['final']:6.1f} "
+              f"rank {x['rank']} spread {x['trend_spread']:.1f} dvar {x['depth_var']:.1f} "
+              f"perbest {x['perbest']:.2f} far2 {int(x['far2'])} far3 {int(x['far3'])} "
+              f"near {x['near_err']:.1f} left {x['left_at']} {x['left_back']} "
+              f"sdrift {x['slope_drift']:.1f} "
+              f"true {x['true_throw']:.1f}/{x['true_spread']:.1f} "
+              f"small {int(x['small'])} refl {int(x['reflector'])} glob {int(x['g_asked'])}"
+              f"{int(x['g_right'])}")
+
+
 def _gen(a):
     if a.what == "dev":
         from benchmarks import realistic_dev as R
@@ -260,7 +585,7 @@ def _gen(a):
 
         names = a.cases.split(",") if a.cases else [k for k, v in R.SECTION_CASES.items()
                                                      if v[2] or k in ("U02", "U05", "U02F")]
-        return _dev_runs(a.seed, a.n, names)
+        return _dev_others(a.seed, a.n, names)
     assert a.seed >= 5, "held-out seeds 0 and 1 are never looked at"
     from benchmarks.fault_mechanism import _generalise_runs
 
@@ -275,17 +600,29 @@ def main(argv=None) -> int:
     ap.add_argument("--cases", default=None)
     ap.add_argument("--sources", default="realtexture,gen2")
     ap.add_argument("--dump", default=None, help="write the rows (npy of dicts)")
+    ap.add_argument("--causes", action="store_true",
+                    help="why the truth is missing on the wrong split stretches (secthrow)")
+    ap.add_argument("--no-chains", action="store_true", help="skip the structure chains")
     a = ap.parse_args(argv)
+    if a.causes:
+        _record_global()
     if a.what == "generalise" and a.cases is None:
         a.cases = "fault,fault19,sec02,sec05"
     out = defaultdict(Counter)
     allrows = []
-    for label, da, seed, truth, _cr in _gen(a):
+    for label, da, seed, truth, extra in _gen(a):
+        global _GLOBAL
+        _GLOBAL = []
         with faults.record() as recs:
             horizon.trace_curve(da, seed)
-        rows = jump_rows(recs, truth)
+        glob, _GLOBAL = _GLOBAL, None
+        others = extra if a.causes and a.what == "dev" else ([] if a.causes else None)
+        rows = jump_rows(recs, truth, others, not a.no_chains)
         for r in rows:
             r["label"] = label
+            if "causes" in r:
+                r["causes"]["g_asked"], r["causes"]["g_right"], r["causes"]["g_best"] = \
+                    global_right(r, glob, truth)
         allrows.extend(rows)
         tally(rows, out)
     cols = VIEWS + [f"pick:{c}" for c in CHAINS_ALL] + [f"pickLm:{c}" for c in CHAINS_ALL]
@@ -294,6 +631,8 @@ def main(argv=None) -> int:
         print(f"{cls}: n={c['n']}  " + "  ".join(f"{v}={c[v]}" for v in cols), flush=True)
     for (c, gate), (g, l) in arbiter(allrows).items():
         print(f"arbiter {c} gate {gate}: +{g} -{l}")
+    if a.causes:
+        causes_table(allrows)
     if a.dump:
         np.save(a.dump, np.array(allrows, dtype=object), allow_pickle=True)
     return 0

@@ -20,8 +20,9 @@ lowering registries (~120k objects, filled when the first kernel loads), scipy's
 horizon's modules. Python's cyclic garbage collector scans them again and again while
 they are made and then several times while the interpreter exits (~0.3 s CPU of a
 ~1.4 s warm session, measured). So the first :func:`announce`-decorated call
-(:func:`_startup`) imports numba and fills its registries with the collector paused,
-and registers an exit hook (:func:`_exit_freeze`) that collects once and freezes what
+(:func:`_startup`) imports numba and fills its registries with the collector paused
+and without importing ``scipy.linalg`` for numba's BLAS check (:func:`_blas_alone`:
+~10 % of a warm first session's CPU), and registers an exit hook (:func:`_exit_freeze`) that collects once and freezes what
 is left, so that the interpreter's own collections at exit skip it.
 ``HORIZON_EXIT_GC=1`` keeps Python's own exit.
 
@@ -260,18 +261,70 @@ def _exit_freeze() -> None:
     gc.freeze()
 
 
+_BLAS = "scipy.linalg.cython_blas"
+
+
+def _blas_alone():
+    """numba's BLAS module, loaded without the package around it, or None.
+
+    Filling numba's registries imports ``numba.np.arraymath``, which checks that BLAS
+    is there by importing ``scipy.linalg.cython_blas``: that imports all of
+    ``scipy.linalg`` and with it scipy's array-API layer, which touches every public
+    name of NumPy and so imports ``numpy.f2py``, ``numpy.testing`` and ``numpy.ma``
+    (measured: ~45 % of the registries' fill, ~10 % of a warm first session's CPU).
+    The check needs only the module to import (a kernel that calls BLAS imports
+    ``scipy.linalg`` when it compiles, as numba does). So the extension module alone is loaded from its file and put in ``sys.modules``
+    for the check (:func:`_blas_release` takes it out again). None when scipy.linalg
+    or numba's check is loaded already, or the module is not a plain extension file
+    (then the check imports scipy.linalg itself, as without this)."""
+    if (_BLAS in sys.modules or "scipy.linalg" in sys.modules
+            or "numba.np.arraymath" in sys.modules):
+        return None
+    try:
+        from importlib import machinery, util
+
+        import scipy
+
+        pkg = machinery.PathFinder.find_spec("scipy.linalg", scipy.__path__)
+        spec = machinery.PathFinder.find_spec(_BLAS, pkg.submodule_search_locations)
+        if spec is None or not isinstance(spec.loader, machinery.ExtensionFileLoader):
+            return None
+        mod = util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+    except Exception:  # noqa: BLE001 - no scipy, another layout: numba's own import
+        return None
+    sys.modules[_BLAS] = mod
+    return mod
+
+
+def _blas_release(mod) -> None:
+    """After numba's check: ``mod`` out of ``sys.modules``, so that a later import of
+    ``scipy.linalg`` imports it as a submodule as usual (Python hands back the same
+    extension module, and sets it on the package), or, if ``scipy.linalg`` was
+    imported meanwhile, set on it."""
+    if mod is None or sys.modules.get(_BLAS) is not mod:
+        return
+    linalg = sys.modules.get("scipy.linalg")
+    if linalg is None:
+        del sys.modules[_BLAS]
+    elif not hasattr(linalg, "cython_blas"):
+        linalg.cython_blas = mod
+
+
 def _startup() -> None:
     """Once per process, before the first traced call: import numba and fill its
     registries (what its first kernel load or compilation does: ``refresh()`` of the
     CPU target) with the cyclic collector paused -- ~120k objects that live as long as
     the process, so collections while they are made find nothing to free -- and
-    register :func:`_exit_freeze`."""
+    without importing ``scipy.linalg`` (:func:`_blas_alone`), and register
+    :func:`_exit_freeze`."""
     global _STARTED
     if _STARTED:
         return
     _STARTED = True
     paused = gc.isenabled()
     gc.disable()
+    blas = None
     try:
         try:
             from numba.core.registry import cpu_target
@@ -280,8 +333,10 @@ def _startup() -> None:
         except (ImportError, AttributeError):  # numba internals moved: the first load
             refresh = None  # fills the registries, as without this
         if refresh is not None and os.environ.get("NUMBA_DISABLE_JIT", "0") in ("", "0"):
+            blas = _blas_alone()
             refresh()
     finally:
+        _blas_release(blas)
         if paused:
             gc.enable()
     atexit.register(_exit_freeze)

@@ -100,6 +100,42 @@ def test_startup_once_registers_the_exit_freeze(monkeypatch):
     assert cpu_target.target_context._registries  # numba's registries are filled
 
 
+def test_startup_fills_numbas_registries_without_scipy_linalg():
+    """numba's BLAS check finds BLAS, scipy.linalg is not imported by it, and a later
+    import of scipy.linalg has its BLAS module as usual (a fresh interpreter: the test
+    process has imported scipy.linalg long ago)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from horizon import _coldstart\n"
+        "_coldstart._startup()\n"
+        "from numba.np import arraymath\n"
+        "assert arraymath._HAVE_BLAS\n"
+        "assert 'scipy.linalg' not in sys.modules and 'numpy.f2py' not in sys.modules\n"
+        "assert _coldstart._BLAS not in sys.modules\n"
+        "import scipy.linalg, scipy.linalg.cython_blas as cb\n"
+        "assert scipy.linalg.cython_blas is cb and 'dgemm' in cb.__pyx_capi__\n"
+        "import numpy as np, numba\n"
+        "f = numba.njit(lambda a, b: np.dot(a, b))\n"
+        "assert f(np.ones(3), np.arange(3.0)) == 3.0\n"  # numba's BLAS calls work
+        "print('ok')\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=600)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
+
+
+def test_blas_alone_stands_down_when_linalg_is_loaded():
+    import sys
+
+    import scipy.linalg  # noqa: F401 - the case: already imported
+
+    assert _coldstart._blas_alone() is None
+    _coldstart._blas_release(None)  # nothing to release
+    assert "scipy.linalg.cython_blas" in sys.modules
+
+
 def test_exit_freeze_collects_then_freezes_unless_told_not_to(monkeypatch):
     import gc
 

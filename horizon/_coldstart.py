@@ -22,7 +22,7 @@ they are made and then several times while the interpreter exits (~0.3 s CPU of 
 ~1.4 s warm session, measured). So the first :func:`announce`-decorated call
 (:func:`_startup`) imports numba and fills its registries with the collector paused
 and without importing ``scipy.linalg`` for numba's BLAS check (:func:`_blas_alone`:
-10-20 % of a warm first session's CPU), and registers an exit hook
+~8 % of a warm first session's CPU, ~20 % of a first curve's), and registers an exit hook
 (:func:`_exit_freeze`) that collects once and freezes what is left, so that the
 interpreter's own collections at exit skip it.
 ``HORIZON_EXIT_GC=1`` keeps Python's own exit.
@@ -272,8 +272,8 @@ def _blas_alone():
     is there by importing ``scipy.linalg.cython_blas``: that imports all of
     ``scipy.linalg`` and with it scipy's array-API layer, which touches every public
     name of NumPy and so imports ``numpy.f2py``, ``numpy.testing`` and ``numpy.ma``
-    (measured: ~45 % of the registries' fill, 10-20 % of a warm first session's
-    CPU). The check needs only the module to import (a kernel that calls BLAS imports
+    (measured: ~45 % of the registries' fill; ~8 % of a warm first session's CPU,
+    ~20 % of a first curve's). The check needs only the module to import (a kernel that calls BLAS imports
     ``scipy.linalg`` when it compiles, as numba does). So the extension module alone
     is loaded from its file and put in ``sys.modules`` for the check
     (:func:`_blas_release` takes it out again). None when scipy.linalg or numba's

@@ -273,9 +273,10 @@ def _blas_alone():
     ``scipy.linalg`` and with it scipy's array-API layer, which touches every public
     name of NumPy and so imports ``numpy.f2py``, ``numpy.testing`` and ``numpy.ma``
     (measured: ~45 % of the registries' fill; ~8 % of a warm first session's CPU,
-    ~20 % of a first curve's). The check needs only the module to import (a kernel that calls BLAS imports
-    ``scipy.linalg`` when it compiles, as numba does). So the extension module alone
-    is loaded from its file and put in ``sys.modules`` for the check
+    ~20 % of a first curve's). The check needs only the module to import (a kernel
+    that calls BLAS imports ``scipy.linalg`` when it compiles, as numba does). So the
+    extension module alone is loaded from its file and put in ``sys.modules`` for the
+    check
     (:func:`_blas_release` takes it out again). None when scipy.linalg or numba's
     check is loaded already, or the module is not a plain extension file (then the
     check imports scipy.linalg itself, as without this)."""

@@ -276,10 +276,9 @@ def _blas_alone():
     ~20 % of a first curve's). The check needs only the module to import (a kernel
     that calls BLAS imports ``scipy.linalg`` when it compiles, as numba does). So the
     extension module alone is loaded from its file and put in ``sys.modules`` for the
-    check
-    (:func:`_blas_release` takes it out again). None when scipy.linalg or numba's
-    check is loaded already, or the module is not a plain extension file (then the
-    check imports scipy.linalg itself, as without this)."""
+    check (:func:`_blas_release` takes it out again). None when scipy.linalg or
+    numba's check is loaded already, or the module is not a plain extension file
+    (then the check imports scipy.linalg itself, as without this)."""
     if (_BLAS in sys.modules or "scipy.linalg" in sys.modules
             or "numba.np.arraymath" in sys.modules):
         return None

@@ -51,6 +51,7 @@ votes, the march's verdict, the crossing) as plain dicts, without changing any o
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -521,44 +522,39 @@ def _break_candidates(cx: _Cross, run: dict, k_from: int) -> np.ndarray:
     n = run["n_pts"]
     d = run["direction"]
     # the path check over this run, from where it may have changed
-    pos = run["pos"][: n + 1].copy()
-    cols = _run_columns(pos, data.shape[1], int(max(halves.max(), SCREEN_HALVES.max())),
+    path = run["pos"][: n + 1].copy()
+    cols = _run_columns(path, data.shape[1], int(max(halves.max(), SCREEN_HALVES.max())),
                         max_lag) if d < 0 else None
-    if cols is not None:
-        pos -= cols.start  # whole samples: the same fractional parts, windows, values
+    # whole samples: the same fractional parts, windows, values
+    pos = path if cols is None else path - cols.start
     rows, vrows = _run_rows(data, t_seed, d, n, cols), _run_rows(valid, t_seed, d, n, cols)
     c0 = np.empty(n + 1)
     KF.lag0_scores(rows, vrows, pos, SCREEN_GAPS, SCREEN_HALVES, k_from, c0)
-    # the full lag scan only where the lag-0 match falls below the run's
-    # usual level (a slip makes it fall: the windows straddle two reflectors)
-    from ._smallstats import nanmedian
-
-    level = nanmedian(c0) if np.isfinite(c0).any() else 1.0  # np.nanmedian's value
-    low = np.isfinite(c0) & (c0 < level - 0.5 * p.fault_check_gain)
-    # a slip lowers c0 over the 2 g traces whose pairs straddle it: scanning
-    # the lowest of each such stretch is enough
-    cc = np.where(low, c0, np.inf)
-    inf = np.array([np.inf])  # concatenations, not np.r_ (the same values, ~10 us less each)
-    left = np.concatenate((inf, cc[:-1]))
-    right = np.concatenate((cc[1:], inf))
-    todo = low & (cc <= left) & (cc <= right)
-    idx = np.flatnonzero(todo)
-    if idx.size > MAX_SCANS:  # the lowest ones: bounded cost per run
-        todo[:] = False
-        todo[idx[np.argsort(c0[idx])[:MAX_SCANS]]] = True
-    todo = todo.astype(np.uint8)
+    # kept with the run: where the run keeps this path, these are the confidence's
+    # scores of its points (:func:`path_confidence_of_runs`)
+    run["screen"] = (k_from, path, c0)
+    # the full lag scan only where the lag-0 match falls below the run's usual level
+    # (its median; a slip makes it fall: the windows straddle two reflectors), at the
+    # lowest of each such stretch (a slip lowers c0 over the 2 g traces whose pairs
+    # straddle it), the MAX_SCANS lowest of those (bounded cost per run): one kernel,
+    # the traces NumPy's median, comparisons and argsort chose (~20 calls)
+    todo = np.empty(n + 1, np.uint8)
+    KF.screen_todo(c0, 0.5 * p.fault_check_gain, MAX_SCANS, todo)
     bl = np.zeros(n + 1, np.int64)
     gain = np.zeros(n + 1)
     KF.path_consistency(rows, vrows, pos, gaps, halves, max_lag, todo, bl, gain)
-    bad = np.flatnonzero((np.abs(bl) >= 2) & (gain > p.fault_check_gain))
+    # only scanned traces have a lag and a gain (0 and 0 elsewhere)
+    scanned = np.flatnonzero(todo)
+    bad = scanned[(np.abs(bl[scanned]) >= 2) & (gain[scanned] > p.fault_check_gain)]
     # the march's own jumps and suspect points are checked too (the first
     # of each run of them): a tall window on a few pairs cannot tell
     # regularly spaced reflectors apart, the consensus can
     fl = run["flags"][: n + 1]
-    marked = np.flatnonzero((fl & (FLAG_JUMP | FLAG_SUSPECT)) != 0)
-    if marked.size:
-        marked = marked[np.concatenate(([True], np.diff(marked) > g_max))] + g_max
-    cand = np.union1d(bad, marked)
+    marked = np.flatnonzero(fl & (FLAG_JUMP | FLAG_SUSPECT))
+    if not marked.size:
+        return bad  # sorted and unique, every one <= n
+    marked = marked[np.concatenate(([True], np.diff(marked) > g_max))] + g_max
+    cand = np.union1d(bad, marked) if bad.size else marked
     return cand[cand <= n]
 
 
@@ -581,12 +577,17 @@ def _run_columns(pos: np.ndarray, m: int, half: int, max_lag: int) -> slice | No
     that is the whole trace or nothing is traced. A backward run's rows are copied at
     every check: on a deep section only these columns (the kernels read no other, and
     inside the clipped range the same samples fall outside the trace)."""
-    fin = pos[np.isfinite(pos)]
-    if fin.size == 0:
+    if pos.size == 0:
         return None
+    lo, hi = float(pos.min()), float(pos.max())  # a run's points are usually all traced
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        fin = pos[np.isfinite(pos)]
+        if fin.size == 0:
+            return None
+        lo, hi = float(fin.min()), float(fin.max())
     reach = half + max_lag + 2
-    c0 = max(int(np.floor(fin.min())) - reach, 0)
-    c1 = min(int(np.ceil(fin.max())) + reach + 1, m)
+    c0 = max(math.floor(lo) - reach, 0)
+    c1 = min(math.ceil(hi) + reach + 1, m)
     if c0 == 0 and c1 == m:
         return None
     return slice(c0, c1)
@@ -1117,6 +1118,54 @@ def path_confidence(data: np.ndarray, valid: np.ndarray, along: np.ndarray,
     conf = np.clip(c0[along], 0.0, 1.0)
     conf = np.where(flags != 0, 0.5 * conf, conf)
     return conf
+
+
+def path_confidence_of_runs(data: np.ndarray, valid: np.ndarray, runs: dict, t_seed: int,
+                            along: np.ndarray, across: np.ndarray,
+                            flags: np.ndarray) -> np.ndarray | None:
+    """:func:`path_confidence` of the curve of ``runs`` (``along``, ``across``, ``flags``:
+    its points, as :func:`horizon.trace._assemble_curve` put them together), from the
+    lag-0 scores the consensus screen (:func:`_break_candidates`) computed on the same
+    data; None where a run's path changed after its last screen or that screen did not
+    start at the seed (then :func:`path_confidence` computes them).
+
+    The screen scored step ``k`` of a run from the pair of steps ``k -+ 3`` of that run:
+    from step 3 on, the traces and positions the confidence pairs at that point (a
+    backward run pairs them in the other order: the correlation is symmetric, the same
+    bits). The points within 2 traces of the seed pair across it: scored here, on the
+    rows around it."""
+    from . import _kernels_faults as KF
+
+    g = int(SCREEN_GAPS.max())
+    if SCREEN_GAPS.size != 1:
+        return None
+    n_along = data.shape[0]
+    pos = np.full(n_along, np.nan)
+    pos[along] = across
+    c0 = np.full(n_along, np.nan)
+    for run in runs.values():
+        if run is None:
+            continue
+        got = run.get("screen")
+        n = run["n_pts"]
+        if got is None or got[0] > g or got[1].shape[0] != n + 1:
+            return None
+        k_from, path, scores = got
+        if not np.array_equal(path, run["pos"][: n + 1]):
+            return None
+        d = run["direction"]
+        steps = t_seed + d * np.arange(n + 1)
+        if not np.array_equal(pos[steps], path):  # the curve holds this run's points
+            return None
+        c0[steps[g:]] = scores[g:]
+    lo, hi = max(t_seed - 2 * g + 1, 0), min(t_seed + 2 * g, n_along)
+    near = np.empty(hi - lo)
+    KF.lag0_scores(data[lo:hi], valid[lo:hi], pos[lo:hi], SCREEN_GAPS, SCREEN_HALVES, 0,
+                   near)
+    a, b = max(t_seed - g + 1, 0), min(t_seed + g, n_along)
+    c0[a:b] = near[a - lo: b - lo]
+    conf = np.clip(c0[along], 0.0, 1.0)
+    return np.where(flags != 0, 0.5 * conf, conf)
 
 
 def doubt_flags(conf: np.ndarray, along: np.ndarray, flags: np.ndarray, t_seed: int,

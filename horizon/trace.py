@@ -507,7 +507,7 @@ def _finish_curve(curve, fault_jumps, runs, c: _Conditioned, s: _SeedRef, p: Tra
     """The fault jumps, the confidence (fault consensus) and the info of the curve."""
     curve.fault_jumps = fault_jumps
     if p.fault_consensus:
-        from .faults import path_confidence
+        from .faults import path_confidence, path_confidence_of_runs
 
         # the breaks the consensus left to the march (traces; a feature of the
         # calibrated confidence)
@@ -519,8 +519,12 @@ def _finish_curve(curve, fault_jumps, runs, c: _Conditioned, s: _SeedRef, p: Tra
             curve.confidence = _smoothed_confidence(c.data_sm, c.valid_u8, curve,
                                                     c.dip_half)
         else:
-            curve.confidence = path_confidence(c.data_plain, c.valid_u8, curve.along,
-                                               curve.across, curve.flags)
+            # the consensus screen's scores where the runs kept their paths (the same
+            # values, one pass over the curve's windows fewer)
+            conf = path_confidence_of_runs(c.data_plain, c.valid_u8, runs, c.t_seed,
+                                           curve.along, curve.across, curve.flags)
+            curve.confidence = conf if conf is not None else path_confidence(
+                c.data_plain, c.valid_u8, curve.along, curve.across, curve.flags)
         _flag_doubt(curve, c.t_seed, p, s.weak_polarity)
     curve.info.update(
         similarity="pearson" if s.demean else "cosine",

@@ -561,3 +561,120 @@ def test_running_median_is_the_filters_one():
             continue
         for size in (1, 3, 11):
             assert _same(_running_median(a, size), running_median(a, size))
+
+
+# -- defspeed4: the consensus screen's todo selection and its columns -------------------
+
+
+def _old_screen_todo(c0, gain, max_scans):
+    """The todo of ``faults._break_candidates`` as NumPy chose it (the oracle)."""
+    from horizon._smallstats import nanmedian
+
+    level = nanmedian(c0) if np.isfinite(c0).any() else 1.0
+    low = np.isfinite(c0) & (c0 < level - 0.5 * gain)
+    cc = np.where(low, c0, np.inf)
+    inf = np.array([np.inf])
+    left = np.concatenate((inf, cc[:-1]))
+    right = np.concatenate((cc[1:], inf))
+    todo = low & (cc <= left) & (cc <= right)
+    idx = np.flatnonzero(todo)
+    if idx.size > max_scans:
+        todo[:] = False
+        todo[idx[np.argsort(c0[idx], kind="stable")[:max_scans]]] = True
+    return todo.astype(np.uint8)
+
+
+def test_screen_todo_is_the_numpy_selection():
+    from horizon import _kernels_faults as KF
+
+    rng = np.random.default_rng(5)
+    for it in range(3000):
+        n = int(rng.integers(1, 300))
+        kind = it % 5
+        if kind == 0:
+            c0 = rng.uniform(-1, 1, n)
+        elif kind == 1:
+            c0 = np.round(rng.uniform(-1, 1, n), 1)  # many ties: median, minima, cut
+        elif kind == 2:
+            c0 = rng.uniform(0.5, 1, n)
+            c0[rng.random(n) < 0.3] = np.nan
+        elif kind == 3:
+            c0 = np.round(rng.normal(0.7, 0.2, n), 2)
+            c0[rng.random(n) < 0.1] = np.nan
+            c0[rng.random(n) < 0.05] = rng.choice([np.inf, -np.inf, 0.0, -0.0])
+        else:  # nothing finite, or one value
+            c0 = np.full(n, np.nan)
+            c0[rng.integers(0, n)] = rng.choice([np.inf, -np.inf, 0.3])
+        gain = float(rng.choice([0.1, 0.0, 0.3]))
+        max_scans = int(rng.choice([4, 1, 0, 10]))
+        todo = np.full(n, 7, np.uint8)
+        count = KF.screen_todo(c0, 0.5 * gain, max_scans, todo)
+        want = _old_screen_todo(c0, gain, max_scans)
+        assert np.array_equal(todo, want) and count == int(want.sum()), it
+
+
+def test_run_columns_is_the_finite_range():
+    from horizon import faults
+
+    def old(pos, m, half, max_lag):
+        fin = pos[np.isfinite(pos)]
+        if fin.size == 0:
+            return None
+        reach = half + max_lag + 2
+        c0 = max(int(np.floor(fin.min())) - reach, 0)
+        c1 = min(int(np.ceil(fin.max())) + reach + 1, m)
+        return None if c0 == 0 and c1 == m else slice(c0, c1)
+
+    rng = np.random.default_rng(8)
+    for it in range(500):
+        n = int(rng.integers(0, 40))
+        pos = rng.uniform(-50, 1000, n)
+        if it % 3 == 0:
+            pos[rng.random(n) < 0.3] = np.nan
+        if it % 11 == 0 and n:
+            pos[0] = rng.choice([np.inf, -np.inf])
+        if it % 5 == 0:
+            pos = np.round(pos)
+        m = int(rng.integers(50, 1200))
+        assert faults._run_columns(pos, m, 60, 45) == old(pos, m, 60, 45), it
+
+
+def test_confidence_from_the_screen_is_path_confidence(monkeypatch):
+    # unsmoothed curves (the dip smoothing off or not needed) take their confidence
+    # from the consensus screen's scores: the bits path_confidence gives, on plain,
+    # faulted (retraced, spliced) and masked sections, both directions and one
+    from horizon import TraceParams, faults, trace_curve
+    from horizon.synthetic import Fault, seismic_section
+
+    got = []
+    fast = faults.path_confidence_of_runs
+
+    def spying(data, valid, runs, t_seed, along, across, flags):
+        conf = fast(data, valid, runs, t_seed, along, across, flags)
+        got.append((conf, faults.path_confidence(data, valid, along, across, flags)))
+        return conf
+
+    monkeypatch.setattr(faults, "path_confidence_of_runs", spying)
+    p = TraceParams.seismic(dip_smoothing=0)
+    cases = []
+    for i in range(6):
+        kw = {"fault_throw": 6.0 + 3 * i, "fault_trace": 60 + 10 * i} if i % 2 else {}
+        if i == 5:  # a dipping fault with a zone (the layered generator)
+            kw = {"faults": [Fault(throw=11.0, dip=0.3, width=4)], "reflectivity": "layered"}
+        sec = seismic_section(150, 260, noise=0.1 + 0.05 * i, n_reflectors=6,
+                              shape=("dipping", "folded", "sinusoidal")[i % 3],
+                              seed=40 + i, **kw)
+        cases.append((sec, (75, float(sec.horizons[2, 75])), None, "both"))
+    sec = cases[0][0]
+    mask = np.zeros(sec.data.shape, bool)
+    mask[100:104, :] = True
+    cases.append((sec, (50, float(sec.horizons[2, 50])), mask, "both"))
+    cases.append((sec, (3, float(sec.horizons[2, 3])), None, "both"))  # seed at the edge
+    cases.append((sec, (75, float(sec.horizons[2, 75])), None, "forward"))
+    for sec, seed, mask, direction in cases:
+        trace_curve(sec.data, seed, axis=0, mask=mask,
+                    params=p.replace(direction=direction))
+    assert len(got) == len(cases)
+    assert sum(c is not None for c, _ in got) >= len(cases) - 2
+    for c, want in got:
+        assert c is None or _same(c, want)

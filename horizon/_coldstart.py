@@ -375,6 +375,7 @@ LEAVES = (
      "(A(f8, 2), A(u1, 2), A(f8, 1), A(i8, 1), A(i8, 1), i8, A(f8, 1))"),
     ("horizon._kernels_faults:path_consistency",
      "(A(f8, 2), A(u1, 2), A(f8, 1), A(i8, 1), A(i8, 1), i8, A(u1, 1), A(i8, 1), A(f8, 1))"),
+    ("horizon._kernels_faults:screen_todo", "(A(f8, 1), f8, i8, A(u1, 1))"),
     ("horizon._kernels_faults:consensus_scores",
      ("(A(f8, 2), A(u1, 2), A(i8, 1), A(f8, 1), A(i8, 1), A(f8, 1), A(i8, 1), i8, A(f8, 2),"
      " A(i8, 2))"), "late"),

@@ -109,6 +109,23 @@ def running_min(a: np.ndarray, size: int) -> np.ndarray:
     return _running(a, int(size), np.minimum)
 
 
+def running_extreme_wide(a: np.ndarray, size: int, op) -> np.ndarray:
+    """:func:`running_max` (``op=np.maximum``) or :func:`running_min` (``np.minimum``)
+    for wide windows: the extreme over runs of 1, 2, 4, ... samples, doubled in place,
+    then two overlapping runs cover each window -- about ``2 log2(size)`` passes instead
+    of ``size - 1``. The same values (an extreme does not round), but of two equal
+    values of opposite sign (0.0 and -0.0) either may come out, so only for values
+    that are compared or rounded to integers."""
+    n = np.asarray(a).size
+    size = int(size)
+    cur = _padded(a, size)
+    w = 1
+    while 2 * w <= size:  # cur[i]: the extreme of the padded line's [i, i + 2 w)
+        cur = op(cur[:-w], cur[w:])
+        w *= 2
+    return op(cur[:n], cur[size - w: size - w + n])
+
+
 def running_median(a: np.ndarray, size: int) -> np.ndarray:
     """Median over ``size`` (odd) samples centred on each of a 1-D array of finite
     values (edges replicated)."""

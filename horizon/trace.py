@@ -742,11 +742,13 @@ def _path_band(along, across, n: int, m: int, p: TraceParams):
     if along.size == 0:
         return lo, hi
     B = p.half_window + p.max_jump + 10
-    from ._filters import running_max, running_min
+    from ._filters import running_extreme_wide
 
+    # over 2 segment lengths + 1 (33-513 points): doubled runs, not one pass per point
+    # (the same extremes; floored and ceiled below, so a signed zero cannot matter)
     size = 2 * p.segment_length + 1
-    ylo = running_min(across, size)
-    yhi = running_max(across, size)
+    ylo = running_extreme_wide(across, size, np.minimum)
+    yhi = running_extreme_wide(across, size, np.maximum)
     lo[along] = np.maximum(np.floor(ylo).astype(np.int64) - B, 0)
     hi[along] = np.minimum(np.ceil(yhi).astype(np.int64) + B + 1, m)
     return lo, hi

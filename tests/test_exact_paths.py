@@ -678,3 +678,17 @@ def test_confidence_from_the_screen_is_path_confidence(monkeypatch):
     assert sum(c is not None for c, _ in got) >= len(cases) - 2
     for c, want in got:
         assert c is None or _same(c, want)
+
+
+def test_running_extreme_wide_is_the_running_extreme():
+    from horizon._filters import running_extreme_wide, running_max, running_min
+
+    rng = np.random.default_rng(2)
+    for it in range(400):
+        n = int(rng.integers(1, 300))
+        a = rng.normal(0, 50, n) + rng.uniform(0, 500)
+        if it % 3 == 0:
+            a = np.round(a)  # ties
+        size = int(rng.integers(1, 600))
+        assert _same(running_extreme_wide(a, size, np.maximum), running_max(a, size)), it
+        assert _same(running_extreme_wide(a, size, np.minimum), running_min(a, size)), it

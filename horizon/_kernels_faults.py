@@ -359,70 +359,15 @@ def lag0_scores(data, valid, pos, gaps, halves, k_start, out):
             out[k] = s0 / c0
 
 
-@jit_inline
-def _kth_smallest(buf, m, k):
-    """The ``k``-th smallest (0-based) of ``buf[:m]`` (no NaN), ``buf`` reordered so that
-    ``buf[:k]`` holds values no larger (a quickselect with a middle pivot): one value, the
-    same as a sort's, whatever the order of ``buf``."""
-    lo = 0
-    hi = m - 1
-    while lo < hi:
-        piv = buf[(lo + hi) // 2]
-        i = lo
-        j = hi
-        while i <= j:
-            while buf[i] < piv:
-                i += 1
-            while buf[j] > piv:
-                j -= 1
-            if i <= j:
-                t = buf[i]
-                buf[i] = buf[j]
-                buf[j] = t
-                i += 1
-                j -= 1
-        if k <= j:
-            hi = j
-        elif k >= i:
-            lo = i
-        else:
-            break
-    return buf[k]
-
-
 @jit
-def screen_todo(c0, drop, max_scans, todo):
+def screen_todo(c0, thr, max_scans, todo):
     """The traces of a run's screen that :func:`path_consistency` scans: where the lag-0
-    match ``c0`` (:func:`lag0_scores`, NaN where not scored) falls below the run's
-    level minus ``drop`` -- the level is the median of its non-NaN values (1.0 when none
-    is finite) -- and is the lowest of its low stretch (no lower neighbour); of these,
-    the ``max_scans`` lowest (ties: the first). ``todo[k]`` = 1 there, else 0; returns
-    how many. The steps :mod:`horizon.faults` took with NumPy (``nanmedian``, the
-    shifted comparisons, an argsort), in one pass: the same traces."""
+    match ``c0`` (:func:`lag0_scores`, NaN where not scored) is finite and below ``thr``
+    (the run's level less a margin) and is the lowest of its low stretch (no lower
+    neighbour); of these, the ``max_scans`` lowest (ties: the first). ``todo[k]`` = 1
+    there, else 0; returns how many. One pass for what :mod:`horizon.faults` did with
+    ~12 NumPy calls (shifted comparisons, an argsort): the same traces."""
     n = c0.shape[0]
-    buf = np.empty(n)
-    m = 0
-    finite = False
-    for i in range(n):
-        v = c0[i]
-        if not math.isnan(v):
-            buf[m] = v
-            m += 1
-            if not math.isinf(v):
-                finite = True
-    level = 1.0
-    if finite:
-        h = m // 2
-        hi = _kth_smallest(buf, m, h)
-        if m % 2:
-            level = hi
-        else:
-            lo = buf[0]  # the largest of buf[:h], the (h - 1)-th smallest
-            for i in range(1, h):
-                if buf[i] > lo:
-                    lo = buf[i]
-            level = (lo + hi) / 2.0
-    thr = level - drop
     count = 0
     for k in range(n):
         todo[k] = 0

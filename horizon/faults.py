@@ -534,12 +534,15 @@ def _break_candidates(cx: _Cross, run: dict, k_from: int) -> np.ndarray:
     # scores of its points (:func:`path_confidence_of_runs`)
     run["screen"] = (k_from, path, c0)
     # the full lag scan only where the lag-0 match falls below the run's usual level
-    # (its median; a slip makes it fall: the windows straddle two reflectors), at the
-    # lowest of each such stretch (a slip lowers c0 over the 2 g traces whose pairs
-    # straddle it), the MAX_SCANS lowest of those (bounded cost per run): one kernel,
-    # the traces NumPy's median, comparisons and argsort chose (~20 calls)
+    # (a slip makes it fall: the windows straddle two reflectors), at the lowest of
+    # each such stretch (a slip lowers c0 over the 2 g traces whose pairs straddle it),
+    # the MAX_SCANS lowest of those (bounded cost per run): one kernel pass, the traces
+    # the shifted comparisons and argsort chose
+    from ._smallstats import nanmedian
+
+    level = nanmedian(c0) if np.isfinite(c0).any() else 1.0  # np.nanmedian's value
     todo = np.empty(n + 1, np.uint8)
-    KF.screen_todo(c0, 0.5 * p.fault_check_gain, MAX_SCANS, todo)
+    KF.screen_todo(c0, level - 0.5 * p.fault_check_gain, MAX_SCANS, todo)
     bl = np.zeros(n + 1, np.int64)
     gain = np.zeros(n + 1)
     KF.path_consistency(rows, vrows, pos, gaps, halves, max_lag, todo, bl, gain)

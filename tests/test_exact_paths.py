@@ -586,6 +586,7 @@ def _old_screen_todo(c0, gain, max_scans):
 
 def test_screen_todo_is_the_numpy_selection():
     from horizon import _kernels_faults as KF
+    from horizon._smallstats import nanmedian
 
     rng = np.random.default_rng(5)
     for it in range(3000):
@@ -608,7 +609,8 @@ def test_screen_todo_is_the_numpy_selection():
         gain = float(rng.choice([0.1, 0.0, 0.3]))
         max_scans = int(rng.choice([4, 1, 0, 10]))
         todo = np.full(n, 7, np.uint8)
-        count = KF.screen_todo(c0, 0.5 * gain, max_scans, todo)
+        level = nanmedian(c0) if np.isfinite(c0).any() else 1.0
+        count = KF.screen_todo(c0, level - 0.5 * gain, max_scans, todo)
         want = _old_screen_todo(c0, gain, max_scans)
         assert np.array_equal(todo, want) and count == int(want.sum()), it
 

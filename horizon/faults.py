@@ -1136,7 +1136,32 @@ def path_confidence_of_runs(data: np.ndarray, valid: np.ndarray, runs: dict, t_s
     from step 3 on, the traces and positions the confidence pairs at that point (a
     backward run pairs them in the other order: the correlation is symmetric, the same
     bits). The points within 2 traces of the seed pair across it: scored here, on the
-    rows around it."""
+    rows around it.
+
+    Parameters
+    ----------
+    data : ndarray, shape (n_along, n_across), float64
+        The section the consensus correlated (its ``data``; normalised, not smoothed
+        along the dip).
+    valid : ndarray, shape (n_along, n_across), uint8
+        1 where a sample may be used.
+    runs : dict
+        ``{"forward": run, "backward": run}`` after the consensus (each run may hold
+        the ``"screen"`` its last check kept).
+    t_seed : int
+        The seed trace (index units).
+    along : ndarray of int, shape (n,)
+        Traces of the curve's points (index units).
+    across : ndarray, shape (n,)
+        Positions of the points (samples).
+    flags : ndarray, shape (n,), integer
+        Flag bits of the points.
+
+    Returns
+    -------
+    ndarray, shape (n,) or None
+        :func:`path_confidence`'s values, or None where they must be computed anew.
+    """
     from . import _kernels_faults as KF
 
     g = int(SCREEN_GAPS.max())

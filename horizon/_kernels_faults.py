@@ -360,6 +360,37 @@ def lag0_scores(data, valid, pos, gaps, halves, k_start, out):
 
 
 @jit
+def screen_todo(c0, thr, max_scans, todo):
+    """The traces of a run's screen that :func:`path_consistency` scans: where the lag-0
+    match ``c0`` (:func:`lag0_scores`, NaN where not scored) is finite and below ``thr``
+    (the run's level less a margin) and is the lowest of its low stretch (no lower
+    neighbour); of these, the ``max_scans`` lowest (ties: the first). ``todo[k]`` = 1
+    there, else 0; returns how many. One pass for what :mod:`horizon.faults` did with
+    ~12 NumPy calls (shifted comparisons, an argsort): the same traces."""
+    n = c0.shape[0]
+    count = 0
+    for k in range(n):
+        todo[k] = 0
+        v = c0[k]
+        if not (math.isfinite(v) and v < thr):
+            continue
+        if k > 0 and math.isfinite(c0[k - 1]) and c0[k - 1] < thr and c0[k - 1] < v:
+            continue
+        if k < n - 1 and math.isfinite(c0[k + 1]) and c0[k + 1] < thr and c0[k + 1] < v:
+            continue
+        todo[k] = 1
+        count += 1
+    while count > max_scans:  # drop the highest (ties: the last) until max_scans remain
+        worst = -1
+        for k in range(n):
+            if todo[k] != 0 and (worst < 0 or c0[k] >= c0[worst]):
+                worst = k
+        todo[worst] = 0
+        count -= 1
+    return count
+
+
+@jit
 def path_consistency(data, valid, pos, gaps, halves, max_lag, todo, best_lag, gain):
     """Tall-window check of a traced path: does it stay on the same reflector?
 

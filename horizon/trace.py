@@ -507,7 +507,7 @@ def _finish_curve(curve, fault_jumps, runs, c: _Conditioned, s: _SeedRef, p: Tra
     """The fault jumps, the confidence (fault consensus) and the info of the curve."""
     curve.fault_jumps = fault_jumps
     if p.fault_consensus:
-        from .faults import path_confidence
+        from .faults import path_confidence, path_confidence_of_runs
 
         # the breaks the consensus left to the march (traces; a feature of the
         # calibrated confidence)
@@ -519,8 +519,12 @@ def _finish_curve(curve, fault_jumps, runs, c: _Conditioned, s: _SeedRef, p: Tra
             curve.confidence = _smoothed_confidence(c.data_sm, c.valid_u8, curve,
                                                     c.dip_half)
         else:
-            curve.confidence = path_confidence(c.data_plain, c.valid_u8, curve.along,
-                                               curve.across, curve.flags)
+            # the consensus screen's scores where the runs kept their paths (the same
+            # values, one pass over the curve's windows fewer)
+            conf = path_confidence_of_runs(c.data_plain, c.valid_u8, runs, c.t_seed,
+                                           curve.along, curve.across, curve.flags)
+            curve.confidence = conf if conf is not None else path_confidence(
+                c.data_plain, c.valid_u8, curve.along, curve.across, curve.flags)
         _flag_doubt(curve, c.t_seed, p, s.weak_polarity)
     curve.info.update(
         similarity="pearson" if s.demean else "cosine",
@@ -738,11 +742,13 @@ def _path_band(along, across, n: int, m: int, p: TraceParams):
     if along.size == 0:
         return lo, hi
     B = p.half_window + p.max_jump + 10
-    from ._filters import running_max, running_min
+    from ._filters import running_extreme_wide
 
+    # over 2 segment lengths + 1 (33-513 points): doubled runs, not one pass per point
+    # (the same extremes; floored and ceiled below, so a signed zero cannot matter)
     size = 2 * p.segment_length + 1
-    ylo = running_min(across, size)
-    yhi = running_max(across, size)
+    ylo = running_extreme_wide(across, size, np.minimum)
+    yhi = running_extreme_wide(across, size, np.maximum)
     lo[along] = np.maximum(np.floor(ylo).astype(np.int64) - B, 0)
     hi[along] = np.minimum(np.ceil(yhi).astype(np.int64) + B + 1, m)
     return lo, hi

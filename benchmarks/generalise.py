@@ -87,7 +87,7 @@ def _fit(fn, *shape, **kw):
     return fn(*shape, n_reflectors=2, amplitude_fold=2.0, **kw)
 
 
-def _synthetic_cases(case: str, n: int, rng, shape3d):
+def _synthetic_cases(case: str, n: int, rng, shape3d, noise3d: float = 0.2):
     from horizon.synthetic import seismic_section, seismic_volume
 
     for _ in range(n):
@@ -123,7 +123,7 @@ def _synthetic_cases(case: str, n: int, rng, shape3d):
             fi = int(rng.integers(int(0.55 * n_il), int(0.8 * n_il))) if throw else None
             shp = str(rng.choice(["dipping", "folded", "sinusoidal"]))
             v = _fit(seismic_volume, n_il, n_xl, n_s, shape=shp, fault_throw=throw,
-                     fault_iline=fi, noise=0.2, seed=seed)
+                     fault_iline=fi, noise=noise3d, seed=seed)
             hz = v.horizons.copy()
             hz[(hz < 3) | (hz > n_s - 4)] = np.nan
             zone = np.zeros(hz.shape, bool)
@@ -141,7 +141,7 @@ def _synthetic_cases(case: str, n: int, rng, shape3d):
             yield Case(data=data, clean=data, horizons=hz, polarity=v.polarity,
                        faults=faults, jumps=jumps, fault_zone=zone, dt_ms=v.dt_ms,
                        twt0_ms=0.0, xline0=300, iline0=100, peak_amplitude=v.peak_amplitude,
-                       noise=0.2, source="synthetic", info={"seed": seed, "shape": v.shape})
+                       noise=noise3d, source="synthetic", info={"seed": seed, "shape": v.shape})
 
 
 def _cases(source: str, case: str, n: int, seed: int, args, large: bool = False):

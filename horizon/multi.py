@@ -535,9 +535,7 @@ def _check_surfaces_args(seeds, params, event, names, min_separation, max_dip):
 
     events = per(event, "event")
     plist = per(params, "params")
-    from .surface import surface_params
-
-    plist = [surface_params(e) if p is None else p.replace(event=e)
+    plist = [TraceParams.seismic(event=e) if p is None else p.replace(event=e)
              if (p.event == "auto" and e != "auto") else p for p, e in zip(plist, events)]
     for p in plist:
         if not isinstance(p, TraceParams):

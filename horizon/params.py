@@ -137,12 +137,16 @@ class TraceParams:
     warm_start : bool
         Start each segment from the previous segment's end slope (velocity) rather
         than from zero (Alg. 1 of the paper starts from zero).
-    scan : {"auto", "always", "never"} or bool
+    scan : {"auto", "always", "never", "by_noise"} or bool
         Coarse scan of the slope before the descent (a guard against the non-convex
         objective): on every segment (``"always"``, ``True``), never (``False``), or on
         the first segment and wherever the descent from the warm start leaves a segment
         much less similar than the running level (``"auto"``: about as accurate as
-        ``"always"``, and cheaper).
+        ``"always"``, and cheaper). ``"by_noise"`` (the seismic preset): a surface, which
+        marches thousands of sections from one seed, takes ``"auto"`` where the noise
+        around the seed is low and ``"always"`` where it is heavy
+        (:func:`horizon.surface.scan_by_noise`; the surface's ``params`` then say which);
+        a curve or a track scans ``"always"``.
     scan_range : float
         Largest slope change per segment explored by the scan, in samples per sample.
         > 0.
@@ -268,7 +272,7 @@ class TraceParams:
     tolerance: float = 1e-2
     keep_best: bool = True
     warm_start: bool = True
-    scan: Literal["auto", "always", "never"] | bool = "always"
+    scan: Literal["auto", "always", "never", "by_noise"] | bool = "always"
     scan_range: float = 1.0
     scan_step: float = 0.25
     max_jump: int = 0
@@ -323,7 +327,7 @@ class TraceParams:
         _check_bool(self, "warm_start")
         if self.scan is True or self.scan is False:
             object.__setattr__(self, "scan", "always" if self.scan else "never")
-        _check_choice(self, "scan", ("auto", "always", "never"))
+        _check_choice(self, "scan", ("auto", "always", "never", "by_noise"))
         _check_float(self, "scan_range", 0.0, 100.0, low_open=True)
         _check_float(self, "scan_step", 0.0, 100.0, low_open=True)
         _check_int(self, "max_jump", 0, 200)
@@ -406,8 +410,9 @@ class TraceParams:
     def seismic(cls, event: Event = "auto", **overrides: Any) -> TraceParams:
         """Defaults for seismic sections: attraction to the event and fault jumps.
 
-        Jumps of up to 16 samples across faults, fault consensus, dip smoothing and a
-        patient stop (threshold 0.9, patience 3).
+        Jumps of up to 16 samples across faults, fault consensus, dip smoothing, a
+        patient stop (threshold 0.9, patience 3) and the slope scan ``"by_noise"``
+        (curves: every segment; surfaces: decided by the noise around the seed).
 
         Parameters
         ----------
@@ -424,10 +429,13 @@ class TraceParams:
         base: dict[str, Any] = {"event": event, "event_weight": 0.5 if event != "none" else 0.0,
                                     "max_jump": 16, "similarity": "cosine", "stop_threshold": 0.9,
                                     "patience": 3, "fault_consensus": True,
-                                    "dip_smoothing": "auto"}
+                                    "dip_smoothing": "auto", "scan": "by_noise"}
         # measured on benchmarks/accuracy_sections.py: attraction to the seed's event
         # plus fault jumps take P1 across a 10-sample fault from ~0.70 to ~0.95; the more
-        # patient stop keeps coverage >= 0.95 at noise 0.5 of peak amplitude
+        # patient stop keeps coverage >= 0.95 at noise 0.5 of peak amplitude. The slope
+        # scan "by_noise": curves scan every segment; a surface only where needed on
+        # quiet data (about a third less CPU), every segment on noisy data, where the
+        # cheaper scan lost P1 (benchmarks/results/surfauto.md)
         base.update(overrides)
         return cls(**base)
 

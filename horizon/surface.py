@@ -93,20 +93,43 @@ _NO_VALID = np.zeros((0, 0, 0), np.uint8)
 
 Order = Literal["both", "iline", "xline"]
 
-#: The slope scan of a surface's marches by default (``TraceParams.scan``; given
-#: ``params`` keep their own). ``"auto"`` (scan a section's first segment and every
-#: segment the descent from the warm start leaves much less similar than the running
-#: level) costs about a third less CPU per surface and held the dev and held-out volume
-#: accuracy (noise ~0.2), but on very noisy volumes (``horizon.synthetic`` noise 0.5)
-#: it lost P1 (6 volumes: 0.849 -> 0.804; ``benchmarks/results/surfspeed.md``), so
-#: surfaces scan on every segment as curves do until a rule keeps those.
-SURFACE_SCAN = "always"
+#: :func:`horizon.structure.volume_noise_ratio` at the seed above which a surface whose
+#: params say ``scan="by_noise"`` (the seismic preset) scans the slope on every segment
+#: (``"always"``); at or below it only where needed (``"auto"``: a section's first
+#: segment and every segment the descent from the warm start leaves much less similar
+#: than the running level), which costs about a third less CPU per surface. On very
+#: noisy volumes ``"auto"`` lost P1 (the running level is low everywhere, so it seldom
+#: scans and a wrong descent is not caught). Chosen on dev volumes
+#: (``benchmarks/surfscan_dev.py``, seeds 5 and 6; ``benchmarks/results/surfauto.md``).
+SCAN_NOISY_RATIO = 0.30
 
 
-def surface_params(event: str = "auto") -> TraceParams:
-    """The default parameters of a surface: ``TraceParams.seismic(event=event)`` with
-    the slope scan :data:`SURFACE_SCAN`."""
-    return TraceParams.seismic(event=event, scan=SURFACE_SCAN)
+def scan_by_noise(arr, i0: int, j0: int, s0: float,
+                  allowed: np.ndarray | None = None) -> tuple[str, float]:
+    """The slope scan of a surface whose params say ``scan="by_noise"``.
+
+    Parameters
+    ----------
+    arr : ndarray (n_il, n_xl, n_samples), or a lazy volume
+        The volume; only the traces within
+        :data:`horizon.structure.VOLUME_NOISE_RADIUS` of the seed are read.
+    i0, j0 : int
+        The seed trace (index units).
+    s0 : float
+        The seed's sample (index units).
+    allowed : ndarray of bool (n_il, n_xl), optional
+        Traces that may be read (live, unmasked, inside the region).
+
+    Returns
+    -------
+    (str, float)
+        ``"always"`` where the noise ratio at the seed is above
+        :data:`SCAN_NOISY_RATIO`, else ``"auto"``; and the ratio (dimensionless).
+    """
+    from .structure import volume_noise_ratio
+
+    ratio = volume_noise_ratio(arr, i0, j0, s0, allowed)
+    return ("always" if ratio > SCAN_NOISY_RATIO else "auto"), ratio
 
 
 # ----------------------------------------------------------------------------------
@@ -388,7 +411,7 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
         raise SeedError("trace_surface needs a seed (or guide=<an existing horizon>)")
     t_start = time.perf_counter()
     if params is None:
-        p = surface_params(event)
+        p = TraceParams.seismic(event=event)
     elif not isinstance(params, TraceParams):
         raise ParameterError(f"params must be a TraceParams; got {type(params).__name__}")
     else:
@@ -481,6 +504,9 @@ class _Source(NamedTuple):
     #: why the polarity ``event="auto"`` chose is sure or not
     #: (:func:`horizon.tracing.seeds.volume_polarity_doubt`); None for a given event
     polarity: Any = None
+    #: the noise ratio at the seed that chose the slope scan (:func:`scan_by_noise`);
+    #: None where the params gave the scan
+    noise_ratio: float | None = None
 
 
 class _Run(NamedTuple):
@@ -707,6 +733,10 @@ def _prepare_source(arr, pv: _Prepared, p, seed_idx, _engine, _polarity=None) ->
         # and whether that choice is sure (the curves' polarity doubt)
         polarity = volume_polarity_doubt(arr, i0, j0, s0, v0, vs, p.event, W, spread)
     s0 = _snap_event(near[i0n, j0n], s0, p)
+    noise_ratio = None
+    if p.scan == "by_noise":  # the surface's own choice: the result's params say which
+        scan, noise_ratio = scan_by_noise(arr, i0, j0, s0, allowed)
+        p = p.replace(scan=scan)
     blk = (slice(max(i0n - 2, 0), i0n + 3), slice(max(j0n - 2, 0), j0n + 3),
            slice(max(k0 - 3 * W, 0), k0 + 3 * W + 1))
     if bricks:
@@ -719,7 +749,8 @@ def _prepare_source(arr, pv: _Prepared, p, seed_idx, _engine, _polarity=None) ->
     demean = _choose_demean(p, patch)
     ctx = _Ctx(p=p, kargs=_kernel_args(p), demean=demean, quality_w=p.anchor_weight)
     period = dominant_period(near, allowed[ia:ib, ja:jb], i0n, j0n, s0)
-    return _Source(p, s0, allowed_u8, valid_u8, src, ctx, demean, period, polarity)
+    return _Source(p, s0, allowed_u8, valid_u8, src, ctx, demean, period, polarity,
+                   noise_ratio)
 
 
 def _march_merge(pv: _Prepared, sv: _Source, seed_ij, shape, run: _Run) -> _Marched:
@@ -862,6 +893,7 @@ def _surface_result(volume, arr, g, pv: _Prepared, sv: _Source, mv: _Marched, se
         "orders": {k: v[0] for k, v in orders.items()},
         "polarity_doubt": bool(polarity is not None and polarity["doubt"]),
         "polarity": polarity,
+        "scan_noise_ratio": sv.noise_ratio,
     }
     from .globalsurf import untraced_reason
 

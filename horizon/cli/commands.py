@@ -387,10 +387,9 @@ def _say_surface(args, res, ds) -> None:
 
 def cmd_surface(args) -> int:
     from ..errors import DataError
-    from ..surface import SURFACE_SCAN
     from ..tracing import surface as mod
 
-    params = make_params(args, seismic_defaults={"scan": SURFACE_SCAN})
+    params = make_params(args)
     _check_outputs(args)
     seeds = _surface_seeds(args)
     vol = _load_volume(args.file, args.var, **_segy_kwargs(args, args.file))

@@ -108,10 +108,8 @@ def _from_preset(preset: str, values: dict[str, Any]):
     return TraceParams(**values)
 
 
-def make_params(args: argparse.Namespace, seismic_defaults: dict[str, Any] | None = None):
-    """TraceParams from the preset, the TOML file, the flags and --set (in that order).
-    ``seismic_defaults``: values the command puts in place of the seismic preset's own
-    where none of those sets them (a surface's slope scan, ``horizon.surface.surface_params``)."""
+def make_params(args: argparse.Namespace):
+    """TraceParams from the preset, the TOML file, the flags and --set (in that order)."""
     from ..errors import ParameterError
     from ..params import TraceParams
 
@@ -137,9 +135,6 @@ def make_params(args: argparse.Namespace, seismic_defaults: dict[str, Any] | Non
     if preset == "auto":
         # the data decides (cmd_trace): keep what the user set, for a raster too
         preset = "seismic" if getattr(args, "_kind", "section") == "section" else "raster"
-    if preset == "seismic":
-        for key, val in (seismic_defaults or {}).items():
-            values.setdefault(key, val)
     try:
         return _from_preset(preset, values)
     except ParameterError as exc:

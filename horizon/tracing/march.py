@@ -15,7 +15,9 @@ import numpy as np
 from ..params import TraceParams
 
 _EVENT_CODES = {"none": 0, "peak": 1, "trough": 2, "zc+": 3, "zc-": 3}
-_SCAN_CODES = {"never": 0, "always": 1, "auto": 2}
+#: ``"by_noise"`` is a surface's choice (:func:`horizon.surface.scan_by_noise` replaces it
+#: by ``"always"`` or ``"auto"`` before any march): curves and tracks scan every segment
+_SCAN_CODES = {"never": 0, "always": 1, "auto": 2, "by_noise": 1}
 
 
 def _kernel_args(p: TraceParams) -> dict[str, Any]:

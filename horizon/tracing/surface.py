@@ -10,7 +10,7 @@ from __future__ import annotations
 from .._memory import with_small_pages
 from ..errors import HorizonError, SeedError
 from ..params import TraceParams
-from ..surface import Order, Surface, surface_params
+from ..surface import Order, Surface
 from ..surface import trace_surface as _trace_unguided
 
 
@@ -37,9 +37,11 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
         within ±2 samples (with ``seed_stack`` > 0, first to the event its
         neighbourhood puts nearest the sample).
     params : TraceParams, optional
-        Default ``TraceParams.seismic(event=event)`` with the surface's slope scan
-        (:func:`horizon.surface.surface_params`). ``params.event`` wins over
-        ``event`` when both are given.
+        Default ``TraceParams.seismic(event=event)``; its slope scan ``"by_noise"``
+        becomes ``"auto"`` or ``"always"`` from the noise around the seed
+        (:func:`horizon.surface.scan_by_noise`; the result's ``params`` say which, and
+        ``info["scan_noise_ratio"]`` the ratio). ``params.event`` wins over ``event``
+        when both are given.
     event : {"peak", "trough", "zc+", "zc-", "none", "auto"}
         The event followed: a peak, a trough, a +/− or −/+ zero crossing (with
         increasing sample), the waveform only, or ``"auto"`` (default): peak or trough
@@ -172,7 +174,7 @@ def _placed_seed(volume, seed, params, event, seed_stack):
     if params is not None and not isinstance(params, TraceParams):
         return none
     try:
-        p = params if params is not None else surface_params(event)
+        p = params if params is not None else TraceParams.seismic(event=event)
         arr, g = _prepare_input(volume)
         i0, j0, s0 = _seed_index(seed, arr.shape, g, _is_dataarray(volume))
     except HorizonError:

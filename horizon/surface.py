@@ -97,11 +97,17 @@ Order = Literal["both", "iline", "xline"]
 #: params say ``scan="by_noise"`` (the seismic preset) scans the slope on every segment
 #: (``"always"``); at or below it only where needed (``"auto"``: a section's first
 #: segment and every segment the descent from the warm start leaves much less similar
-#: than the running level), which costs about a third less CPU per surface. On very
-#: noisy volumes ``"auto"`` lost P1 (the running level is low everywhere, so it seldom
-#: scans and a wrong descent is not caught). Chosen on dev volumes
-#: (``benchmarks/surfscan_dev.py``, seeds 5 and 6; ``benchmarks/results/surfauto.md``).
-SCAN_NOISY_RATIO = 0.30
+#: than the running level), which costs about a third less CPU on a large volume. On
+#: noisy volumes ``"auto"`` loses P1: the running level is low everywhere, so it seldom
+#: scans and a wrong descent is not caught. Chosen on dev volumes
+#: (``benchmarks/surfscan_dev.py``, seeds 5 and 6, generalise.py's three sources and
+#: realistic_dev.py; ``benchmarks/results/surfauto.md``): at noise 0.5 (ratio 0.5-0.75)
+#: ``"auto"`` lost P1 on most volumes (up to 0.51 -> 0.06); at noise 0.2 (ratio
+#: 0.15-0.49) it was equal on the unfaulted volumes but lost on some faulted ones
+#: (realistic_dev VT20 0.375 -> 0.075 at ratio 0.29, VGD 0.854 -> 0.690 at 0.21); at
+#: noise 0.1 (ratio 0.07-0.22) every volume at or below 0.15 was within -0.001 / +0.007.
+#: The 1,200^2 volume of benchmarks/speed_surface.py (noise 0.1) has 0.09 at its seed.
+SCAN_NOISY_RATIO = 0.15
 
 
 def scan_by_noise(arr, i0: int, j0: int, s0: float,

@@ -107,10 +107,12 @@ def main(argv=None) -> int:
     ap.add_argument("--f3", type=Path, default=G.realtexture.DEFAULT_F3)
     ap.add_argument("--volume-shape", type=int, nargs=3, default=(80, 80, 200))
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--heldout", action="store_true",
+                    help="allow seeds 0 and 1: the check once at the end, never for choices")
     args = ap.parse_args(argv)
     seeds = [int(x) for x in args.seeds.split(",") if x]
-    if {0, 1} & set(seeds):
-        raise SystemExit("seeds 0 and 1 are held out")
+    if {0, 1} & set(seeds) and not args.heldout:
+        raise SystemExit("seeds 0 and 1 are held out (--heldout: the final check only)")
     G._warm_up()
     rows = []
     for seed in seeds:

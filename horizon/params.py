@@ -142,11 +142,12 @@ class TraceParams:
         objective): on every segment (``"always"``, ``True``), never (``False``), or on
         the first segment and wherever the descent from the warm start leaves a segment
         much less similar than the running level (``"auto"``: about as accurate as
-        ``"always"``, and cheaper). ``"by_noise"`` (the seismic preset): a surface, which
-        marches thousands of sections from one seed, takes ``"auto"`` where the noise
-        around the seed is low and ``"always"`` where it is heavy
-        (:func:`horizon.surface.scan_by_noise`; the surface's ``params`` then say which);
-        a curve or a track scans ``"always"``.
+        ``"always"``, and cheaper). ``"by_noise"``: a surface, which marches thousands
+        of sections from one seed, takes ``"auto"`` where the noise around the seed is
+        low and ``"always"`` where it is heavy (:func:`horizon.surface.scan_by_noise`;
+        the surface's ``params`` then say which); a curve or a track scans
+        ``"always"``. Not the default: on a clean faulted volume ``"auto"`` can lose a
+        fault block (``benchmarks/results/surfauto.md``).
     scan_range : float
         Largest slope change per segment explored by the scan, in samples per sample.
         > 0.
@@ -410,9 +411,9 @@ class TraceParams:
     def seismic(cls, event: Event = "auto", **overrides: Any) -> TraceParams:
         """Defaults for seismic sections: attraction to the event and fault jumps.
 
-        Jumps of up to 16 samples across faults, fault consensus, dip smoothing, a
-        patient stop (threshold 0.9, patience 3) and the slope scan ``"by_noise"``
-        (curves: every segment; surfaces: decided by the noise around the seed).
+        Jumps of up to 16 samples across faults, fault consensus, dip smoothing and a
+        patient stop (threshold 0.9, patience 3). ``scan="by_noise"`` makes a surface's
+        slope scan cheaper on quiet data (off by default: see ``scan``).
 
         Parameters
         ----------
@@ -429,13 +430,13 @@ class TraceParams:
         base: dict[str, Any] = {"event": event, "event_weight": 0.5 if event != "none" else 0.0,
                                     "max_jump": 16, "similarity": "cosine", "stop_threshold": 0.9,
                                     "patience": 3, "fault_consensus": True,
-                                    "dip_smoothing": "auto", "scan": "by_noise"}
+                                    "dip_smoothing": "auto"}
         # measured on benchmarks/accuracy_sections.py: attraction to the seed's event
         # plus fault jumps take P1 across a 10-sample fault from ~0.70 to ~0.95; the more
         # patient stop keeps coverage >= 0.95 at noise 0.5 of peak amplitude. The slope
-        # scan "by_noise": curves scan every segment; a surface only where needed on
-        # quiet data (about a third less CPU), every segment on noisy data, where the
-        # cheaper scan lost P1 (benchmarks/results/surfauto.md)
+        # scan stays "always": scan="by_noise" (a surface scans only where needed on
+        # quiet data, about a third less CPU) held dev but lost P1 on a held-out clean
+        # faulted volume (0.974 -> 0.597; benchmarks/results/surfauto.md)
         base.update(overrides)
         return cls(**base)
 

@@ -94,8 +94,8 @@ _NO_VALID = np.zeros((0, 0, 0), np.uint8)
 Order = Literal["both", "iline", "xline"]
 
 #: :func:`horizon.structure.volume_noise_ratio` at the seed above which a surface whose
-#: params say ``scan="by_noise"`` (the seismic preset) scans the slope on every segment
-#: (``"always"``); at or below it only where needed (``"auto"``: a section's first
+#: params say ``scan="by_noise"`` (an opt-in, not the preset's) scans the slope on every
+#: segment (``"always"``); at or below it only where needed (``"auto"``: a section's first
 #: segment and every segment the descent from the warm start leaves much less similar
 #: than the running level), which costs about a third less CPU on a large volume. On
 #: noisy volumes ``"auto"`` loses P1: the running level is low everywhere, so it seldom
@@ -107,6 +107,9 @@ Order = Literal["both", "iline", "xline"]
 #: (realistic_dev VT20 0.375 -> 0.075 at ratio 0.29, VGD 0.854 -> 0.690 at 0.21); at
 #: noise 0.1 (ratio 0.07-0.22) every volume at or below 0.15 was within -0.001 / +0.007.
 #: The 1,200^2 volume of benchmarks/speed_surface.py (noise 0.1) has 0.09 at its seed.
+#: Held out (noise 0.1, seeds 0 and 1) one clean faulted volume lost 0.974 -> 0.597 at
+#: ratio 0.087: the noise alone does not tell where "auto" is safe, so the preset keeps
+#: "always".
 SCAN_NOISY_RATIO = 0.15
 
 

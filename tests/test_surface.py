@@ -112,37 +112,43 @@ def test_serial_equals_parallel(clean):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
 
 
-def test_default_scan_follows_the_noise_at_the_seed_and_given_params_keep_theirs():
-    # the seismic preset's slope scan "by_noise": a surface on quiet data scans only
-    # where needed ("auto"), on noisy data every segment ("always"); the result's params
-    # say which, info the noise ratio that chose; explicit scans are used as given
+def test_scan_by_noise_follows_the_noise_at_the_seed_and_given_scans_are_kept():
+    # scan="by_noise": a surface on quiet data scans only where needed ("auto"), on
+    # noisy data every segment ("always"); the result's params say which, info the
+    # noise ratio that chose. The preset keeps "always" (a held-out clean faulted volume
+    # lost with "auto"), and every scan given is used as given
     from horizon.surface import SCAN_NOISY_RATIO
 
-    assert horizon.TraceParams.seismic().scan == "by_noise"
+    assert horizon.TraceParams.seismic().scan == "always"
     quiet = _vol(shape="dipping", noise=0.1, dip=0.2)
     # the recipe of tests/test_polarity.py, where "auto" lost P1 (0.84 -> 0.59)
     noisy = seismic_volume(32, 32, 120, n_reflectors=2, noise=0.5, seed=1)
     cases = ((quiet, _seed(quiet), "auto"),
-             (noisy, ((9, 6, float(noisy.horizons[0, 9, 6])), None), "always"))
+             (noisy, ((9, 6, float(noisy.horizons[0, 9, 6])), "auto"), "always"))
     for v, (seed, ev), want in cases:
-        by_default = horizon.trace_surface(v.data, seed, event=ev or "auto", workers=1)
-        ratio = by_default.info["scan_noise_ratio"]
-        assert by_default.params.scan == want
+        by_noise = horizon.trace_surface(v.data, seed, workers=1, params=horizon.TraceParams
+                                         .seismic(event=ev, scan="by_noise"))
+        ratio = by_noise.info["scan_noise_ratio"]
+        assert by_noise.params.scan == want
         assert (ratio > SCAN_NOISY_RATIO) == (want == "always")
         explicit = horizon.trace_surface(v.data, seed, workers=1, params=horizon.TraceParams
-                                         .seismic(event=ev or "auto", scan=want))
+                                         .seismic(event=ev, scan=want))
         assert explicit.params.scan == want and explicit.info["scan_noise_ratio"] is None
         for name in ("sample_index", "similarity", "confidence", "flags"):
-            np.testing.assert_array_equal(getattr(by_default, name), getattr(explicit, name),
+            np.testing.assert_array_equal(getattr(by_noise, name), getattr(explicit, name),
                                           err_msg=name)
-    # the quiet surface follows the reflector
-    s = horizon.trace_surface(quiet.data, _seed(quiet)[0], event=_seed(quiet)[1], workers=1)
+    by_default = horizon.trace_surface(quiet.data, _seed(quiet)[0], event=_seed(quiet)[1],
+                                       workers=1)
+    assert by_default.params.scan == "always" and by_default.info["scan_noise_ratio"] is None
+    # the quiet "auto" surface follows the reflector
+    s = horizon.trace_surface(quiet.data, _seed(quiet)[0], workers=1, params=horizon
+                              .TraceParams.seismic(event=_seed(quiet)[1], scan="by_noise"))
     assert s.coverage >= 0.98 and np.abs(_errors(s, quiet)).mean() < 0.3
-    # a curve with the preset scans every segment
+    # a curve scans every segment
     sec = quiet.data[15].T  # (samples, traces): along the crosslines
     y = float(quiet.horizons[1, 15, 10])
-    c = horizon.trace_curve(sec, (y, 10), params=horizon.TraceParams.seismic())
-    a = horizon.trace_curve(sec, (y, 10), params=horizon.TraceParams.seismic(scan="always"))
+    c = horizon.trace_curve(sec, (y, 10), params=horizon.TraceParams.seismic(scan="by_noise"))
+    a = horizon.trace_curve(sec, (y, 10), params=horizon.TraceParams.seismic())
     np.testing.assert_array_equal(c.across, a.across)
 
 

@@ -37,8 +37,8 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
         within ±2 samples (with ``seed_stack`` > 0, first to the event its
         neighbourhood puts nearest the sample).
     params : TraceParams, optional
-        Default ``TraceParams.seismic(event=event)``; its slope scan ``"by_noise"``
-        becomes ``"auto"`` or ``"always"`` from the noise around the seed
+        Default ``TraceParams.seismic(event=event)``. With ``scan="by_noise"`` the slope
+        scan becomes ``"auto"`` or ``"always"`` from the noise around the seed
         (:func:`horizon.surface.scan_by_noise`; the result's ``params`` say which, and
         ``info["scan_noise_ratio"]`` the ratio). ``params.event`` wins over ``event``
         when both are given.

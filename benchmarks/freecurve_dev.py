@@ -16,6 +16,7 @@ import argparse
 import ast
 import importlib
 import os
+import re
 import sys
 import time
 
@@ -30,7 +31,8 @@ from benchmarks import accuracy_rasters as AR
 def _apply(spec: str) -> list[tuple]:
     """Set the constants of ``spec``; returns the old values to restore."""
     old = []
-    for item in filter(None, spec.split(",")):
+    # commas inside brackets belong to a tuple value: module.NAME=(1.6, 2.2)
+    for item in filter(None, re.split(r",(?![^()]*\))", spec)):
         key, val = item.split("=")
         mod, name = key.rsplit(".", 1)
         m = importlib.import_module(f"horizon.freecurve.{mod}")

@@ -8,6 +8,12 @@ number is chosen; ``--city`` measures the held-out city generator at the scenes 
     python benchmarks/seed_width_dev.py --kinds junction,street,avenue,meander,road,river -n 4
     python benchmarks/seed_width_dev.py --city --first-scene 5 --scenes 2 --seeds 3
     python benchmarks/seed_width_dev.py --set feature.SOME_CONST=1 ...
+    python benchmarks/seed_width_dev.py --save /tmp/w.pkl ...   # the seeds' patches
+    python benchmarks/seed_width_dev.py --load /tmp/w.pkl --set ...  # measured again
+
+``--save`` keeps each seed's window of +-SAVE_HALF px (all ``measure_feature`` reads is
+its +-SEED_PATCH_HALF px patch, so a measurement on the saved window is the same);
+``--load`` measures those windows again without building the scenes.
 
 A width is *wrong* when measured / true lies outside [1/RATIO, RATIO] (RATIO 1.5; the
 drawn rivers and meanders vary +-30-40 % along the line around the width the generator
@@ -30,6 +36,10 @@ if __package__ in (None, ""):
 import numpy as np
 
 RATIO = 1.5
+#: Half-size (px) of the window kept per seed by ``--save``.
+SAVE_HALF = 160
+#: Ratio bins of the error table (measured / true).
+BINS = (0.0, 0.5, 1 / 1.5, 1.5, 2.0, np.inf)
 
 
 def _measure(ras, seed_rc):
@@ -61,9 +71,32 @@ def tuning(kinds, n, first, landsat):
             for i in range(n):
                 img, _truth, seed_rc, w = gen(first + i)
                 da = xr.DataArray(img, dims=("band", "y", "x"))
-                f, sec = _measure(_Raster(da), (float(seed_rc[0]), float(seed_rc[1])))
-                rows.append((f"{kind}/{gname}", first + i, float(w), float(f.width), f.kind, sec))
+                ras = _Raster(da)
+                src = (float(seed_rc[0]), float(seed_rc[1]))
+                f, sec = _measure(ras, src)
+                rows.append((f"{kind}/{gname}", first + i, float(w), float(f.width), f.kind, sec,
+                             _window(ras, src)))
     return rows
+
+
+def _window(ras, seed_rc):
+    """The raster's window of +-SAVE_HALF px around the seed and the seed in it."""
+    r, c = float(seed_rc[0]), float(seed_rc[1])
+    ri, ci = round(r), round(c)
+    win = ras.window(ri - SAVE_HALF, ri + SAVE_HALF + 1, ci - SAVE_HALF, ci + SAVE_HALF + 1)
+    return win.astype(np.float32), (r - (ri - SAVE_HALF), c - (ci - SAVE_HALF))
+
+
+def loaded_rows(rows):
+    """The saved seeds measured again (the current settings)."""
+    from horizon.freecurve.raster import _Raster
+
+    out = []
+    for r in rows:
+        win, src = r[6]
+        f, sec = _measure(_Raster(win.astype(float)), src)
+        out.append(r[:3] + (float(f.width), f.kind, sec, r[6]))
+    return out
 
 
 def city_rows(kinds, scenes, seeds, first):
@@ -88,7 +121,7 @@ def city_rows(kinds, scenes, seeds, first):
                     r0, c0 = _seed_index(ras, {"x": float(X), "y": float(Y)})
                     f, sec = _measure(ras, (r0, c0))
                     rows.append((f"{kind}/{ln.kind}:{label}", seed, float(2 * ln.hw[i]),
-                                 float(f.width), f.kind, sec))
+                                 float(f.width), f.kind, sec, _window(ras, (r0, c0))))
     return rows
 
 
@@ -104,6 +137,8 @@ def report(rows):
         print(f"{name:22s} n={len(rs):2d} wrong {int(bad.sum())}  ratios "
               + " ".join(f"{v:.2f}{'*' if b else ''}" for v, b in zip(ratio, bad)))
     ratio = np.array([r[3] / r[2] for r in rows])
+    counts = np.histogram(ratio, BINS)[0]
+    print("measured/true  <0.5 {}  0.5-0.67 {}  ok {}  1.5-2 {}  >2 {}".format(*counts))
     print(f"ALL n={len(rows)} wrong {nwrong} ({nwrong / max(len(rows), 1):.2f}); "
           f"median |log2 ratio| {np.median(np.abs(np.log2(ratio))):.3f}; "
           f"narrow {(ratio < 1 / RATIO).sum()} wide {(ratio > RATIO).sum()}; "
@@ -122,11 +157,18 @@ def main(argv=None):
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--set", default="", help="module.CONST=value[,...] (as freecurve_dev.py)")
     ap.add_argument("-v", action="store_true", help="print every seed")
+    ap.add_argument("--save", default=None, help="keep the seeds' windows in this pickle")
+    ap.add_argument("--load", default=None, help="measure the windows of a --save pickle")
     a = ap.parse_args(argv)
     from benchmarks.freecurve_dev import _apply
 
     _apply(a.set)
-    if a.city:
+    if a.load:
+        import pickle
+
+        with open(a.load, "rb") as fh:
+            rows = loaded_rows(pickle.load(fh))
+    elif a.city:
         from benchmarks import accuracy_city as AC
 
         kinds = (a.kinds or ",".join(AC.city.KINDS)).split(",")
@@ -136,6 +178,11 @@ def main(argv=None):
 
         kinds = (a.kinds or "junction,street,avenue,meander,road,river").split(",")
         rows = tuning(kinds, a.n, a.seeds_from, a.landsat or AR.DEFAULT_LANDSAT)
+    if a.save:
+        import pickle
+
+        with open(a.save, "wb") as fh:
+            pickle.dump(rows, fh)
     if a.v:
         for r in rows:
             print(f"{r[0]:34s} s{r[1]:<3d} true {r[2]:5.1f} est {r[3]:5.1f} {r[4]}")

@@ -181,3 +181,36 @@ def test_a_road_through_a_long_shadow_is_traced_on_its_centre(monkeypatch):
     monkeypatch.setattr(model, "SHADOW_GAIN_MAX", 3.0)
     lit = on_centre()
     assert lit > 0.97 and lit > plain
+
+
+def _worn_road(seed, width=36.0, inner=12.0, h=240, w=240):
+    """An RGB road ``width`` px wide on textured grass down the rows at column 120, its
+    central ``inner`` px darker (worn asphalt): a seed there sees the strip first."""
+    rng = np.random.default_rng(seed)
+    _rr, cc = np.indices((h, w), dtype=float)
+    img = np.array([0.25, 0.42, 0.18])[:, None, None] * (
+        1 + 0.5 * gaussian_filter(rng.standard_normal((h, w)), 2.0))[None]
+    v = np.abs(cc - 120.0)
+    img[:, v <= width / 2] = np.array([0.42, 0.42, 0.44])[:, None]
+    img[:, v <= inner / 2] = np.array([0.30, 0.30, 0.33])[:, None]
+    img = gaussian_filter(img, (0, 1.0, 1.0)) + 0.02 * rng.standard_normal(img.shape)
+    return np.clip(img, 0, 1)
+
+
+@pytest.mark.parametrize("seed", [0, 2])
+def test_the_width_ladder_never_blocks_a_scale_peak(seed, monkeypatch):
+    # the rungs (1.6 and 2.2 x the strip's 12 px) are tried after the peaks: tried
+    # first, the 26 px rung learnt the strip again and the road's 31 px peak was then
+    # skipped as "the same" (seed 2: 13 px)
+    img = _worn_road(seed)
+    monkeypatch.setattr(feature, "WIDTH_LADDER", (1.6, 2.2))
+    f = measure_feature(img, (120.0, 120.0), channel="auto")
+    assert f.width == pytest.approx(37.0, abs=2.0)
+    monkeypatch.setattr(feature, "WIDTH_LADDER", ())
+    assert measure_feature(img, (120.0, 120.0), channel="auto").width == pytest.approx(
+        f.width)
+
+
+def test_the_width_ladder_does_not_widen_a_plain_road(monkeypatch):
+    monkeypatch.setattr(feature, "WIDTH_LADDER", (1.6, 2.2))
+    test_a_seed_on_a_plain_road_keeps_its_width()

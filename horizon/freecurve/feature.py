@@ -637,7 +637,9 @@ def _measure_model(ras: _Raster, seed_rc, base: RasterFeature, width: float | No
         return base
     trials = []
     if WIDTH_SEARCH and width is None and want != "edge" and model.kind == "line":
-        cands = sorted(set(base.scale_peaks) | set(col.scale_peaks) | {base.width})
+        # the ladder after the peaks: a peak is not skipped as "tried" for a rung
+        cands = sorted(set(base.scale_peaks) | set(col.scale_peaks) | {base.width}) + \
+            [f * guess_w for f in WIDTH_LADDER]
         model, w, T, off, trials = _choose_width(feats, pr, pc, guess_t, guess_w,
                                                  (model, w, T, off, _p), cands)
     if model.kind == "edge" and want is None:
@@ -670,6 +672,11 @@ SCALE_KEEP = 0.8
 SCALE_HOLD = 0.6
 #: Candidates within this factor of one already tried (guess or learnt width) are skipped.
 SCALE_SAME = 1.25
+#: Further width candidates, as factors of the first guess: a first guess that is too
+#: narrow learns a model whose surroundings lie inside the feature (an off-centre seed
+#: on a canal whose bright banks pull the scale peaks in), and that model measures a
+#: narrow band again; a wider guess lets the surroundings fall outside it. Empty: none.
+WIDTH_LADDER: tuple[float, ...] = ()
 
 
 def _choose_width(feats, pr, pc, guess_t, guess_w, first, cands):

@@ -492,6 +492,22 @@ class Consistency(NamedTuple):
     share: float  # share of the judged stations where the band holds, in [0, 1]
     contrast: float  # mean over those of min(inside - left flank, inside - right flank)
     stations: int  # stations inside the patch
+    #: the width (px) of the membership run bounded on both sides and centred near the
+    #: track at every station that has one, whatever its width (the seed's first)
+    widths: tuple = ()
+
+
+def _station_run(prof: np.ndarray, vv: np.ndarray, w: float):
+    """The membership run above 0.5 of one station's profile ``prof`` (over offsets
+    ``vv``, px) nearest the predicted centre, ``(lo, hi)`` px, when it is bounded on
+    both sides and centred within max(2 px, CONSIST_JUMP * ``w``) of the prediction;
+    else None."""
+    run = band_run(prof, vv)
+    if run is None or run[0] is None or run[1] is None:
+        return None
+    if abs(0.5 * (run[0] + run[1])) > max(2.0, CONSIST_JUMP * w):
+        return None
+    return run
 
 
 def _station_fit(prof: np.ndarray, vv: np.ndarray, w: float, flank: float):
@@ -500,14 +516,13 @@ def _station_fit(prof: np.ndarray, vv: np.ndarray, w: float, flank: float):
     or None when the profile ``prof`` (over offsets ``vv``, px) holds no run bounded on
     both sides, within CONSIST_RATIO of ``w`` and near the predicted centre, with both
     flanks (``flank`` px wide, 2 px out) inside the profile."""
-    run = band_run(prof, vv)
-    if run is None or run[0] is None or run[1] is None:
+    run = _station_run(prof, vv, w)
+    if run is None:
         return None
     lo, hi = run
     mid = 0.5 * (lo + hi)
     wid = hi - lo
-    if not (w / CONSIST_RATIO <= wid <= CONSIST_RATIO * w
-            and abs(mid) <= max(2.0, CONSIST_JUMP * w)):
+    if not w / CONSIST_RATIO <= wid <= CONSIST_RATIO * w:
         return None
     ins = prof[(vv >= lo) & (vv <= hi)]
     left = prof[(vv < lo - 2.0) & (vv >= lo - 2.0 - flank)]
@@ -552,6 +567,7 @@ def band_consistency(p: np.ndarray, pr: float, pc: float, T, width: float) -> Co
     total = 0
     hidden = 0
     cons = []
+    widths: list[float] = []
     T0 = np.asarray(T, float) / max(float(np.hypot(*T)), 1e-12)
     for sgn in (1.0, -1.0):
         C = np.array([pr, pc], float)
@@ -568,6 +584,9 @@ def band_consistency(p: np.ndarray, pr: float, pc: float, T, width: float) -> Co
             prof = np.median(map_coordinates(pf, [rows, cols], order=1), axis=1)
             if not (first and sgn < 0):  # the seed's station counts once
                 total += 1
+                run = _station_run(prof, vv, w)
+                if run is not None:
+                    widths.append(run[1] - run[0])
             fit = _station_fit(prof, vv, w, flank)
             if fit is not None:
                 mid, contrast = fit
@@ -594,4 +613,5 @@ def band_consistency(p: np.ndarray, pr: float, pc: float, T, width: float) -> Co
     # hidden stations count for no candidate, but at least half of them are judged
     share = good / max(total - hidden, 0.5 * total)
     contrast = float(np.mean(cons)) if cons else 0.0
-    return Consistency(share * max(contrast, 0.0), share, contrast, total)
+    return Consistency(share * max(contrast, 0.0), share, contrast, total,
+                       tuple(float(x) for x in widths))

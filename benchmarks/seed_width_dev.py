@@ -10,6 +10,7 @@ number is chosen; ``--city`` measures the held-out city generator at the scenes 
     python benchmarks/seed_width_dev.py --set feature.SOME_CONST=1 ...
     python benchmarks/seed_width_dev.py --save /tmp/w.pkl ...   # the seeds' patches
     python benchmarks/seed_width_dev.py --load /tmp/w.pkl --set ...  # measured again
+    python benchmarks/seed_width_dev.py --load /tmp/w.pkl --profile  # the width profile
 
 ``--save`` keeps each seed's window of +-SAVE_HALF px (all ``measure_feature`` reads is
 its +-SEED_PATCH_HALF px patch, so a measurement on the saved window is the same);
@@ -87,15 +88,37 @@ def _window(ras, seed_rc):
     return win.astype(np.float32), (r - (ri - SAVE_HALF), c - (ci - SAVE_HALF))
 
 
-def loaded_rows(rows):
+def station_median(ras, seed_rc, f):
+    """The median width (px) of the chosen model's band over the stations of
+    ``band_consistency`` both ways from the seed (the width profile along the feature),
+    or NaN."""
+    from horizon.freecurve.feature import _seed_patch
+    from horizon.freecurve.model import band_consistency, model_features, model_membership
+
+    if f.model is None or f.model.kind != "line":
+        return float("nan")
+    patch, pr, pc = _seed_patch(ras, seed_rc)
+    z = (patch - f.centre[:, None, None]) / f.spread[:, None, None]
+    p = model_membership(model_features(z), f.model)
+    T = f.tangent
+    cs = band_consistency(p, pr - f.offset * T[1], pc + f.offset * T[0], T, f.width)
+    return float(np.median(cs.widths)) if cs.widths else float("nan")
+
+
+def loaded_rows(rows, profile=False):
     """The saved seeds measured again (the current settings)."""
     from horizon.freecurve.raster import _Raster
 
     out = []
     for r in rows:
         win, src = r[6]
-        f, sec = _measure(_Raster(win.astype(float)), src)
-        out.append(r[:3] + (float(f.width), f.kind, sec, r[6]))
+        ras = _Raster(win.astype(float))
+        f, sec = _measure(ras, src)
+        width = float(f.width)
+        if profile:
+            med = station_median(ras, src, f)
+            width = med if np.isfinite(med) else width
+        out.append(r[:3] + (width, f.kind, sec, r[6]))
     return out
 
 
@@ -159,6 +182,9 @@ def main(argv=None):
     ap.add_argument("-v", action="store_true", help="print every seed")
     ap.add_argument("--save", default=None, help="keep the seeds' windows in this pickle")
     ap.add_argument("--load", default=None, help="measure the windows of a --save pickle")
+    ap.add_argument("--profile", action="store_true",
+                    help="with --load: report the median width of the chosen band over "
+                    "the stations along the feature instead of the width at the seed")
     a = ap.parse_args(argv)
     from benchmarks.freecurve_dev import _apply
 
@@ -167,7 +193,7 @@ def main(argv=None):
         import pickle
 
         with open(a.load, "rb") as fh:
-            rows = loaded_rows(pickle.load(fh))
+            rows = loaded_rows(pickle.load(fh), a.profile)
     elif a.city:
         from benchmarks import accuracy_city as AC
 

@@ -32,6 +32,11 @@ def test_band_consistency_holds_on_a_clean_band_of_the_right_width():
     assert c.share == pytest.approx(1.0)
     assert c.contrast == pytest.approx(1.0)
     assert c.stations >= 17  # every ~6.7 px out to 60 px each way
+    assert len(c.widths) == c.stations  # the band's run at every station
+    np.testing.assert_allclose(c.widths, 21.0, atol=1.01)  # 21 pixels >= 0.5
+    # a 6 px candidate's stations see no run near their centre of its width: none
+    # fits, but the runs they see are still reported where they centre near the track
+    assert all(w > 12 for w in band_consistency(p, 100.0, 100.0, (1.0, 0.0), 6.0).widths)
     # a candidate 3x too narrow or too wide does not hold anywhere
     assert band_consistency(p, 100.0, 100.0, (1.0, 0.0), 6.0).share == 0.0
     assert band_consistency(p, 100.0, 100.0, (1.0, 0.0), 60.0).share == 0.0

@@ -1,7 +1,7 @@
 """Development set for the surface slope scan rule (``TraceParams.scan="by_noise"``).
 
 For each dev volume the noise measure the rule reads
-(:func:`horizon.structure.volume_noise_ratio` at the seed) is printed beside P1, the
+(:func:`horizon.tracing.seeds.volume_noise_ratio` at the seed) is printed beside P1, the
 unflagged share within 1 sample and the CPU seconds of ``trace_surface`` with the scan
 ``"always"`` and ``"auto"`` (explicit params, everything else the defaults). Volumes:
 benchmarks/generalise.py's volume cases (``vol``, ``volf``) of its three sources
@@ -37,7 +37,7 @@ if __package__ in (None, ""):
 
 import horizon
 from benchmarks import generalise as G
-from horizon.structure import volume_noise_ratio
+from horizon.tracing.seeds import volume_noise_ratio
 
 SCANS = ("always", "auto")
 

@@ -11,8 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["local_dip", "noise_ratio", "smooth_along_dip", "smooth_along_dip_band",
-           "volume_noise_ratio"]
+__all__ = ["local_dip", "noise_ratio", "smooth_along_dip", "smooth_along_dip_band"]
 
 
 def local_dip(data: np.ndarray, valid: np.ndarray, sigma: float = 2.0,
@@ -132,46 +131,3 @@ def noise_ratio(data: np.ndarray, valid: np.ndarray, t_seed: int, y_seed: float,
     from ._smallstats import median  # np.median's value, without its wrappers
 
     return float(1.0 - median(np.nanmax(out, axis=1)))
-
-
-#: traces either side of a volume's seed that :func:`volume_noise_ratio` reads: the 24
-#: trace pairs of :func:`noise_ratio` on each section through the seed
-VOLUME_NOISE_RADIUS = 12
-
-
-def volume_noise_ratio(arr, i0: int, j0: int, s0: float,
-                       allowed: np.ndarray | None = None) -> float:
-    """:func:`noise_ratio` of a volume at a seed: the mean over the inline and the
-    crossline section through it.
-
-    Parameters
-    ----------
-    arr : ndarray (n_il, n_xl, n_samples), or a lazy volume
-        The volume (any scale: the measure is a correlation). Only the
-        ``(2 R + 1)^2`` traces within ``R =`` :data:`VOLUME_NOISE_RADIUS` of the seed are
-        read (a lazy volume through its ``read(il_slice, xl_slice)``); NaN samples count
-        as 0 (they lower the correlation: the volume looks noisier).
-    i0, j0 : int
-        The seed trace (index units).
-    s0 : float
-        The seed's sample (index units).
-    allowed : ndarray of bool (n_il, n_xl), optional
-        Traces that may be used (live, unmasked, inside the region); default: every
-        trace that is not all zero.
-
-    Returns
-    -------
-    float
-        About 0 on clean data, about 0.5 at noise 0.5 of the peak amplitude on
-        ``horizon.synthetic`` sections (dimensionless).
-    """
-    from .tracing.seeds import _gather
-
-    R = VOLUME_NOISE_RADIUS
-    blk, bi0, bj0, live = _gather(arr, i0, j0, R)
-    if allowed is not None:
-        live = live & allowed[max(i0 - R, 0): i0 + R + 1, max(j0 - R, 0): j0 + R + 1]
-    ok = np.broadcast_to(live[:, :, None], blk.shape)
-    r_il = noise_ratio(blk[:, bj0], ok[:, bj0], bi0, s0)  # along the inline axis
-    r_xl = noise_ratio(blk[bi0], ok[bi0], bj0, s0)
-    return 0.5 * (r_il + r_xl)

@@ -93,7 +93,7 @@ _NO_VALID = np.zeros((0, 0, 0), np.uint8)
 
 Order = Literal["both", "iline", "xline"]
 
-#: :func:`horizon.structure.volume_noise_ratio` at the seed above which a surface whose
+#: :func:`horizon.tracing.seeds.volume_noise_ratio` at the seed above which a surface whose
 #: params say ``scan="by_noise"`` (an opt-in, not the preset's) scans the slope on every
 #: segment (``"always"``); at or below it only where needed (``"auto"``: a section's first
 #: segment and every segment the descent from the warm start leaves much less similar
@@ -121,7 +121,7 @@ def scan_by_noise(arr, i0: int, j0: int, s0: float,
     ----------
     arr : ndarray (n_il, n_xl, n_samples), or a lazy volume
         The volume; only the traces within
-        :data:`horizon.structure.VOLUME_NOISE_RADIUS` of the seed are read.
+        :data:`horizon.tracing.seeds.VOLUME_NOISE_RADIUS` of the seed are read.
     i0, j0 : int
         The seed trace (index units).
     s0 : float
@@ -135,7 +135,7 @@ def scan_by_noise(arr, i0: int, j0: int, s0: float,
         ``"always"`` where the noise ratio at the seed is above
         :data:`SCAN_NOISY_RATIO`, else ``"auto"``; and the ratio (dimensionless).
     """
-    from .structure import volume_noise_ratio
+    from .tracing.seeds import volume_noise_ratio
 
     ratio = volume_noise_ratio(arr, i0, j0, s0, allowed)
     return ("always" if ratio > SCAN_NOISY_RATIO else "auto"), ratio

@@ -98,6 +98,50 @@ def _gather(arr, i0: int, j0: int, radius: int):
     return blk, i0 - sl[0].start, j0 - sl[1].start, live
 
 
+#: traces either side of a volume's seed that :func:`volume_noise_ratio` reads: the 24
+#: trace pairs of :func:`horizon.structure.noise_ratio` on each section through the seed
+VOLUME_NOISE_RADIUS = 12
+
+
+def volume_noise_ratio(arr, i0: int, j0: int, s0: float,
+                       allowed: np.ndarray | None = None) -> float:
+    """:func:`horizon.structure.noise_ratio` of a volume at a seed: the mean over the
+    inline and the crossline section through it (it lives here, beside :func:`_gather`,
+    so that ``structure`` stays below ``tracing``).
+
+    Parameters
+    ----------
+    arr : ndarray (n_il, n_xl, n_samples), or a lazy volume
+        The volume (any scale: the measure is a correlation). Only the
+        ``(2 R + 1)^2`` traces within ``R =`` :data:`VOLUME_NOISE_RADIUS` of the seed are
+        read (a lazy volume through its ``read(il_slice, xl_slice)``); NaN samples count
+        as 0 (they lower the correlation: the volume looks noisier).
+    i0, j0 : int
+        The seed trace (index units).
+    s0 : float
+        The seed's sample (index units).
+    allowed : ndarray of bool (n_il, n_xl), optional
+        Traces that may be used (live, unmasked, inside the region); default: every
+        trace that is not all zero.
+
+    Returns
+    -------
+    float
+        About 0 on clean data, about 0.5 at noise 0.5 of the peak amplitude on
+        ``horizon.synthetic`` sections (dimensionless).
+    """
+    from ..structure import noise_ratio
+
+    R = VOLUME_NOISE_RADIUS
+    blk, bi0, bj0, live = _gather(arr, i0, j0, R)
+    if allowed is not None:
+        live = live & allowed[max(i0 - R, 0): i0 + R + 1, max(j0 - R, 0): j0 + R + 1]
+    ok = np.broadcast_to(live[:, :, None], blk.shape)
+    r_il = noise_ratio(blk[:, bj0], ok[:, bj0], bi0, s0)  # along the inline axis
+    r_xl = noise_ratio(blk[bi0], ok[bi0], bj0, s0)
+    return 0.5 * (r_il + r_xl)
+
+
 def _align_and_stack(blk, live, bi0: int, bj0: int, s0: float, period: float):
     """Every live trace aligned to the seed trace around ``s0`` and summed.
 

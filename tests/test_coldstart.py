@@ -455,8 +455,12 @@ def test_compile_gc_mode_is_undone_and_keeps_a_programs_own_freeze():
         gc.freeze()
         frozen = gc.get_freeze_count()
         mode.enter()
+        assert not mode.froze  # the program's own freeze: the mode freezes nothing more
         mode.leave()
-        assert gc.get_freeze_count() == frozen
+        # still frozen (an unfreeze would empty the permanent generation); frozen objects
+        # can still be freed by reference counting meanwhile, so the count may only fall
+        # (seen: 2 fewer in a full-suite run)
+        assert 0 < gc.get_freeze_count() <= frozen
         assert gc.get_threshold() == before
     finally:
         gc.unfreeze()

@@ -578,6 +578,227 @@ def causes_table(rows):
               f"{int(x['g_right'])}")
 
 
+
+# ---------------------------------------------------------------------------------
+# The first error of each wrong line (branch secfirst): walk the final path of each run
+# against the truth from the seed, find the first step where it leaves the truth for
+# good, and say which stage put it there and what that stage saw.
+
+FIRST_TOL = 1.5
+
+
+def _first_off(err, tol=FIRST_TOL, ahead=8, need=6, least=10):
+    """First step ``k`` with ``err[k] > tol`` and at least ``need`` of the next ``ahead``
+    finite steps off, in a run that is off on at least ``least`` steps from there on;
+    None: the run stays on the truth (or leaves it only briefly)."""
+    off = np.isfinite(err) & (err > tol)
+    if off.sum() < least:
+        return None
+    for k in np.flatnonzero(off):
+        w = err[k: k + ahead]
+        w = w[np.isfinite(w)]
+        if w.size >= min(ahead, 3) and (w > tol).sum() >= min(need, w.size) and \
+                off[k:].sum() >= least:
+            return int(k)
+    return None
+
+
+def _record_global_decide():
+    """Wrap :func:`horizon.faults_global._global_decide` so each parting's outcome is
+    kept with its candidates (``_GLOBAL[-1]``: need, the Jump or None)."""
+    from horizon import faults_global as FG
+
+    orig = FG._global_decide
+
+    def wrapped(sec, run, d, k0, kb, zg, need=FG.GLOBAL_MARGIN):
+        n0 = len(_GLOBAL) if _GLOBAL is not None else 0
+        j = orig(sec, run, d, k0, kb, zg, need)
+        if _GLOBAL is not None and len(_GLOBAL) > n0:
+            _GLOBAL[-1].update(need=float(need), k0=int(k0), kb_g=int(kb),
+                               jump=None if j is None else (bool(j.retraced), bool(j.split),
+                                                            float(j.margin)))
+        if faults._RECORDS is not None:
+            faults._note("gdecide", d, k0=int(k0), kb=int(kb), need=float(need),
+                         jump=None if j is None else (bool(j.retraced), bool(j.split),
+                                                      float(j.margin)))
+        return j
+
+    FG._global_decide = wrapped
+
+
+def _stage_paths(recs):
+    """(march, after the first consensus, final) paths of one traced curve, t_seed."""
+    first = [r for r in recs if r["kind"] == "cross_faults" and r["start"] is None][-1]
+    final = [r for r in recs if r["kind"] == "global_step"]
+    f = final[-1]["after"] if final else first["after"]
+    return first["before"], first["after"], f, int(first["t_seed"])
+
+
+def _march_shape(err_m, k0, back=12):
+    """How the march's own error reached the tolerance before step ``k0``: "step" (from
+    on the truth to > 2.5 samples off within 3 steps: a cycle or a reflector skipped)
+    or "drift" (a slow climb)."""
+    lo = max(k0 - back, 0)
+    e = err_m[lo: k0 + 4]
+    if not np.isfinite(e).any():
+        return "?"
+    on = np.flatnonzero(np.isfinite(err_m[: k0 + 1]) & (err_m[: k0 + 1] <= 0.75))
+    k_on = int(on[-1]) if on.size else 0
+    big = np.flatnonzero(np.isfinite(err_m[k_on:]) & (err_m[k_on:] > 2.5))
+    if not big.size:
+        return "drift"
+    return "step" if big[0] <= 4 else "drift"
+
+
+def first_errors(recs, truth, glob, label):
+    """One row per run (direction) whose final path leaves the truth for good: the
+    first step off and what put it there (see :func:`_classify_first`)."""
+    m, c, f, t_seed = _stage_paths(recs)
+    n = truth.size
+    rows = []
+    for d in (1, -1):
+        ks = np.arange(0, (n - t_seed) if d > 0 else t_seed + 1)
+        tr = t_seed + d * ks
+        err = np.abs(f[tr] - truth[tr])
+        k0 = _first_off(err)
+        if k0 is None:
+            continue
+        row = {"label": label, "d": d, "k0": k0, "n_off": int(np.sum(err[k0:] > FIRST_TOL)),
+               "n_run": int(np.isfinite(err[k0:]).sum())}
+        em = np.abs(m[tr] - truth[tr])
+        ec = np.abs(c[tr] - truth[tr])
+        row.update(_classify_first(recs, glob, d, k0, m[tr], c[tr], f[tr], em, ec, truth,
+                                   t_seed))
+        rows.append(row)
+    return rows
+
+
+def _near(a, b, k0, w=5):
+    x = np.abs(a[k0: k0 + w] - b[k0: k0 + w])
+    x = x[np.isfinite(x)]
+    return bool(x.size) and float(np.median(x)) <= 1.0
+
+
+def _events(recs, d):
+    """The decisions of one run in the order taken: ``(kind, ka, kb, jump, record)``,
+    kind "consensus" (a crossing record; ``jump`` None where the march stands) or
+    "global" (a parting of the global step, :func:`_record_global_decide`)."""
+    out = []
+    for r in recs:
+        if r["direction"] != d:
+            continue
+        if r["kind"] == "crossing":
+            out.append(("consensus", int(r["step"]), int(r["kb"]), r["jump"], r))
+        elif r["kind"] == "gdecide":
+            out.append(("global", int(r["k0"]) - 1, int(r["kb"]), r["jump"], r))
+    return out
+
+
+def _global_detail(glob, d, k0, truth):
+    """The candidates of the global-step parting at ``k0``: per candidate (the path
+    first) its median error against the truth over the far traces (samples), its
+    tall-window match, vote share and combined score; which was best, the need."""
+    for g in glob:
+        if g["d"] == d and g.get("k0") == k0:
+            err = [float(np.nanmedian(np.abs(y - truth[g["far_t"]]))) for y in g["ys"]]
+            match = g["comb"] - 0.2 * g["votes"]
+            alt = [i for i in range(1, len(g["ys"])) if not g["same"][i] and
+                   np.isfinite(g["comb"][i])]
+            ib = max(alt, key=lambda i: g["comb"][i]) if alt else None
+            return {"err": np.round(err, 1), "match": np.round(match, 3),
+                    "votes": np.round(g["votes"], 3), "same": g["same"].copy(), "best": ib,
+                    "need": g.get("need"), "jump": g.get("jump"), "kb": g.get("kb_g")}
+    return None
+
+
+def _classify_first(recs, glob, d, k0, m, c, f, em, ec, truth, t_seed, reach=3):
+    """What put the final path off the truth at its first error ``k0``: ``cause`` one of
+
+    - "global retraced" / "global kept" (split flag or the path stands): the last
+      decision whose zone is within ``reach`` steps of ``k0`` is a global-step parting;
+    - "jump sure" (the consensus retraced the far side, sure), "jump sure, march" (sure,
+      the march's own crossing kept), "jump split" (split: the march's crossing kept);
+    - "asked, march stands": a crossing asked there that left the march (``gate``:
+      "credible", "put-back", "noise");
+    - "<writer> step" / "<writer> drift": no decision within reach; the path there is the
+      march's (writer "march") or that of an earlier retrace ("retrace"), which left the
+      truth by a sudden skip or a slow drift (``screened``: a break candidate was listed
+      within reach + 4 steps)."""
+    out = {}
+    ev = _events(recs, d)
+    cands = [r for r in recs if r["kind"] == "candidates" and r["direction"] == d]
+    out["screened"] = any(np.any(np.abs(r["steps"] - k0) <= reach + 4) for r in cands)
+    gl = [g for g in glob if g["d"] == d and abs(g.get("k0", g["ka"]) - k0) <= 30]
+    out["g_asked"] = bool(gl)
+    out["g_right"] = False
+    out["g_info"] = []
+    for g in gl:
+        alt = [i for i in range(1, len(g["ys"])) if not g["same"][i] and
+               np.isfinite(g["comb"][i])]
+        ib = max(alt, key=lambda i: g["comb"][i]) if alt else None
+        e0 = np.nanmedian(np.abs(g["ys"][0] - truth[g["far_t"]]))
+        for i, y in enumerate(g["ys"][1:], 1):
+            e = np.abs(y - truth[g["far_t"]])
+            if np.isfinite(e).any() and np.nanmedian(e) <= 1.5 and not g["same"][i]:
+                out["g_right"] = True
+                out["g_info"].append({
+                    "k0": g.get("k0"), "lead": float(g["comb"][i] - g["comb"][0]),
+                    "vote_lead": float(g["votes"][i] - g["votes"][0]),
+                    "is_best": i == ib, "need": g.get("need"), "jump": g.get("jump"),
+                    "best_minus": float(g["comb"][ib] - g["comb"][i]) if ib else np.nan,
+                    "path_err": float(e0)})
+    out["march_on"] = bool(np.nanmedian(em[k0: k0 + 5]) <= FIRST_TOL)
+    out["cons_on"] = bool(np.nanmedian(ec[k0: k0 + 5]) <= FIRST_TOL)
+    dec = [e for e in ev if e[1] - reach <= k0 <= e[2] + reach]
+    if dec:
+        kind, ka, kb, j, r = dec[-1]
+        out["x_step"] = ka
+        if kind == "global":
+            out["cause"] = "global " + ("retraced" if j is not None and j[0] else "kept")
+            out["g_dec"] = _global_detail(glob, d, r["k0"], truth)
+            return out
+        if j is not None:
+            out["cause"] = "jump split" if j.split else (
+                "jump sure" if j.retraced else "jump sure, march")
+            out["margin"] = round(float(j.margin), 3)
+            out["cands"] = tuple(float(x) for x in j.candidates)
+            out["credible"] = j.info.get("credible")
+            out["src"] = j.info.get("source", "consensus")
+            return out
+        out["cause"] = "asked, march stands"
+        out["gate"] = "noise" if r["max_lag"] == 0 else (
+            "put-back" if r["max_lag"] <= faults.PUT_BACK_LAG else "credible")
+        return out
+    writers = [e for e in ev if e[3] is not None and (
+        e[3][0] if e[0] == "global" else e[3].retraced) and e[2] <= k0 + reach]
+    base = "march" if not writers else "retrace"
+    out["cause"] = base + " " + _march_shape(np.abs(f - truth[t_seed + d * np.arange(f.size)]), k0)
+    return out
+
+
+def first_table(rows, n_lines):
+    """Print the first-error causes (counts, by source) and one line per wrong run."""
+    src = lambda r: "synthetic" if r["label"].count("/") < 2 else r["label"].split("/")[1]
+    by = defaultdict(Counter)
+    for r in rows:
+        by[src(r)][r["cause"]] += 1
+        by["all"][r["cause"]] += 1
+    print(f"lines {n_lines}, wrong runs {len(rows)}")
+    for s, cnt in sorted(by.items()):
+        print(f"  {s:11s} " + "  ".join(f"{k}={v}" for k, v in cnt.most_common()))
+    for r in rows:
+        extra = {k: v for k, v in r.items() if k not in ("label", "d", "k0", "cause",
+                                                          "g_info", "g_dec")}
+        print(f"    {r['label']:22s} d{r['d']:+d} k0 {r['k0']:4d} {r['cause']:20s} " +
+              " ".join(f"{k}={v}" for k, v in extra.items()))
+        if r.get("g_dec") is not None:
+            print("        global decision: " + " ".join(f"{k}={v}" for k, v in
+                                                      r["g_dec"].items()))
+        for gi in r.get("g_info", []):
+            print(f"        global right cand: " + " ".join(
+                f"{k}={(round(v, 3) if isinstance(v, float) else v)}" for k, v in gi.items()))
+
+
 def _gen(a):
     if a.what == "dev":
         from benchmarks import realistic_dev as R
@@ -603,19 +824,28 @@ def main(argv=None) -> int:
     ap.add_argument("--causes", action="store_true",
                     help="why the truth is missing on the wrong split stretches (secthrow)")
     ap.add_argument("--no-chains", action="store_true", help="skip the structure chains")
+    ap.add_argument("--first", action="store_true",
+                    help="the first error of each wrong run and its cause (secfirst)")
     a = ap.parse_args(argv)
-    if a.causes:
+    if a.causes or a.first:
         _record_global()
+    if a.first:
+        _record_global_decide()
     if a.what == "generalise" and a.cases is None:
         a.cases = "fault,fault19,sec02,sec05"
     out = defaultdict(Counter)
     allrows = []
+    firsts, n_lines = [], 0
     for label, da, seed, truth, extra in _gen(a):
         global _GLOBAL
         _GLOBAL = []
         with faults.record() as recs:
             horizon.trace_curve(da, seed)
         glob, _GLOBAL = _GLOBAL, None
+        if a.first:
+            n_lines += 1
+            firsts.extend(first_errors(recs, truth, glob, label))
+            continue
         others = extra if a.causes and a.what == "dev" else ([] if a.causes else None)
         rows = jump_rows(recs, truth, others, not a.no_chains)
         for r in rows:
@@ -625,6 +855,11 @@ def main(argv=None) -> int:
                     global_right(r, glob, truth)
         allrows.extend(rows)
         tally(rows, out)
+    if a.first:
+        first_table(firsts, n_lines)
+        if a.dump:
+            np.save(a.dump, np.array(firsts, dtype=object), allow_pickle=True)
+        return 0
     cols = VIEWS + [f"pick:{c}" for c in CHAINS_ALL] + [f"pickLm:{c}" for c in CHAINS_ALL]
     for cls in sorted(out):
         c = out[cls]

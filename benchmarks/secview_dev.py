@@ -499,10 +499,35 @@ def _record_global():
                             "ys": [np.asarray(y).copy() for y in got[4]],
                             "comb": np.asarray(got[5]) + FG.GLOBAL_VOTE_W *
                             np.nan_to_num(got[6]), "same": np.asarray(got[7]),
-                            "votes": np.nan_to_num(np.asarray(got[6], float))})
+                            "votes": np.nan_to_num(np.asarray(got[6], float)),
+                            "feat": _cand_features(sec, got)})
         return got
 
     FG._global_candidates = wrapped
+
+
+def _cand_features(sec, got):
+    """Per candidate far side of a global-step parting, other views than the step's own
+    (diagnosis only): ``short`` the match over short windows (half 8 / 12 / 16) with the
+    near traces, ``seed`` the tall-window match with the seed trace, ``amp`` |log| of
+    the event amplitude ratio far / near."""
+    from horizon import faults_global as FG
+
+    data, valid = sec.data, sec.valid
+    near_t, near_y, _far, far_t, ys = got[:5]
+    short = FG._place_scores(data, valid, near_t, near_y, far_t, ys,
+                             np.array([8, 12, 16], np.int64))
+    seed = FG._place_scores(data, valid, [int(sec.t_seed)], [float(sec.y_seed)], far_t, ys,
+                            np.asarray(faults.HALVES, np.int64))
+    m = data.shape[1] - 1
+    a_near = np.mean([abs(data[int(t), int(np.clip(round(y), 0, m))])
+                      for t, y in zip(near_t, near_y)])
+    amp = []
+    for y in ys:
+        yy = np.clip(np.round(np.nan_to_num(y, nan=0.0)).astype(int), 0, m)
+        a = np.mean(np.abs(data[far_t, yy]))
+        amp.append(abs(np.log(max(a, 1e-6) / max(a_near, 1e-6))))
+    return {"short": short, "seed": seed, "amp": np.asarray(amp)}
 
 
 def global_right(row, glob, truth, reach=30):
@@ -706,6 +731,7 @@ def _global_detail(glob, d, k0, truth):
                    np.isfinite(g["comb"][i])]
             ib = max(alt, key=lambda i: g["comb"][i]) if alt else None
             return {"err": np.round(err, 1), "match": np.round(match, 3),
+                    "feat": g.get("feat"),
                     "votes": np.round(g["votes"], 3), "same": g["same"].copy(), "best": ib,
                     "need": g.get("need"), "jump": g.get("jump"), "kb": g.get("kb_g")}
     return None
@@ -824,6 +850,9 @@ def main(argv=None) -> int:
     ap.add_argument("--causes", action="store_true",
                     help="why the truth is missing on the wrong split stretches (secthrow)")
     ap.add_argument("--no-chains", action="store_true", help="skip the structure chains")
+    ap.add_argument("--dump-global", default=None,
+                    help="with --first: every global-step parting with its candidates' "
+                    "errors against the truth (npy of dicts)")
     ap.add_argument("--first", action="store_true",
                     help="the first error of each wrong run and its cause (secfirst)")
     a = ap.parse_args(argv)
@@ -835,7 +864,7 @@ def main(argv=None) -> int:
         a.cases = "fault,fault19,sec02,sec05"
     out = defaultdict(Counter)
     allrows = []
-    firsts, n_lines = [], 0
+    firsts, n_lines, partings = [], 0, []
     for label, da, seed, truth, extra in _gen(a):
         global _GLOBAL
         _GLOBAL = []
@@ -845,6 +874,10 @@ def main(argv=None) -> int:
         if a.first:
             n_lines += 1
             firsts.extend(first_errors(recs, truth, glob, label))
+            for g in glob:
+                if "k0" in g:
+                    dd = _global_detail([g], g["d"], g["k0"], truth)
+                    partings.append({"label": label, "d": g["d"], "k0": g["k0"], **dd})
             continue
         others = extra if a.causes and a.what == "dev" else ([] if a.causes else None)
         rows = jump_rows(recs, truth, others, not a.no_chains)
@@ -857,6 +890,8 @@ def main(argv=None) -> int:
         tally(rows, out)
     if a.first:
         first_table(firsts, n_lines)
+        if a.dump_global:
+            np.save(a.dump_global, np.array(partings, dtype=object), allow_pickle=True)
         if a.dump:
             np.save(a.dump, np.array(firsts, dtype=object), allow_pickle=True)
         return 0

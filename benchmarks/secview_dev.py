@@ -27,8 +27,17 @@ probes that re-vote each jump with one more candidate source (more peaks kept, p
 farther far traces, small windows, wider lags, a bending trend, the other truth
 reflectors' own throws, the global step's candidates); see benchmarks/results/secthrow.md.
 
+``--first`` (branch secfirst): per traced line and direction, the *first* step where the
+final path leaves the truth for good (> 1.5 samples, 6 of the next 8 steps, >= 10 steps
+off), and the stage that put it there (the last decision whose zone is within 3 steps:
+a global-step parting, a consensus jump sure or split, a crossing asked where the march
+stood; else the march's or a retrace's own skip or drift); ``--dump-global`` keeps every
+global-step parting with its candidates' errors and three other views of them (short
+windows, the seed trace, the amplitude); see benchmarks/results/secfirst.md.
+
 Usage::
 
+    python benchmarks/secview_dev.py dev --seed 5 --n 3 --first --dump-global g.npy
     python benchmarks/secview_dev.py dev --seed 5 --n 3 --causes --no-chains
     python benchmarks/secview_dev.py generalise --seed 5 --cases fault,fault19,sec02,sec05
 """

@@ -376,6 +376,8 @@ def main(argv=None) -> int:
                     help="comma-separated, periods (at least 2 samples)")
     ap.add_argument("--methods", default="column,rgt")
     args = ap.parse_args(argv)
+    from horizon import globalsurf_rgt as GR
+
     args.seeds = [int(s) for s in args.seeds.split(",")]
     args.min_shift = [float(x) for x in args.min_shift.split(",")]
     halves = [int(h) for h in args.halves.split(",")]
@@ -403,15 +405,22 @@ def main(argv=None) -> int:
                 t0 = time.process_time()
                 if meth == "column":
                     cen, sh, _ = column_identity(arr, z, seed, args.grid, h, L)
-                else:
-                    cen, sh, _ = rgt_identity(arr, z, seed, args.grid, h, L)
+                    sp = point_shift(z.shape, cen, sh, args.grid)
+                else:  # the production code (horizon.globalsurf_rgt)
+                    GR.HALF, GR.GRID = h, args.grid
+                    cells, sh, grid = GR.rgt_shifts(z, gather, period, seed)
+                    cen = cells * grid
+                    sp = GR.spread_shifts(z.shape, cells, sh, grid)
                 dt_id = time.process_time() - t0
-                sp = point_shift(z.shape, cen, sh, args.grid)
-                sign = 1.0 if ev == "peak" else -1.0
                 for thr in args.min_shift:
                     ms = max(2.0, thr * period)
                     row = judge(z, truth, cen, sh, args.grid, ms)
-                    z2 = snap_moves(arr, z, sp, sign, period, ms)
+                    if meth == "column":
+                        z2 = snap_moves(arr, z, sp, sign, period, ms)
+                    else:
+                        z2 = z.copy()
+                        GR.MIN_SHIFT = thr
+                        GR.move_by_shifts(z2, gather, period, seed, cap[6], sp)
                     row.update(judge_moves(z, z2, truth))
                     row["t"] = dt_id
                     name = f"{meth}{h} >={thr}T"

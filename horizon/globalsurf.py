@@ -88,6 +88,7 @@ from .globalsurf_doubt import flag_doubt, untraced_reason
 from .globalsurf_drift import drift_step
 from .globalsurf_gather import TraceGatherer, pair_ends  # noqa: F401 (re-exported)
 from .globalsurf_identity import identity_flags
+from .globalsurf_rgt import rgt_step
 from .globalsurf_repair import REPAIR_AGREE, REPAIR_ROUNDS, repair_outliers
 
 __all__ = ["flag_doubt", "global_step", "patch_labels", "repair_outliers", "score_check",
@@ -130,6 +131,12 @@ PASSES = 3
 #: costs several seconds per 80 x 80 surface with cut lines (tall-window pairs at four
 #: strides, three outer iterations); on a clean surface it costs nothing
 POINT_SOLVE = "off"
+#: The long-range identity of the column (:func:`horizon.globalsurf_rgt.rgt_step`:
+#: tall-window lags between cells of the surface integrated by least squares, points
+#: that slid a cycle as a package moved back), run after the line-cut flags: "rgt" or
+#: "off". Off: see benchmarks/results/colident.md for the development and held-out
+#: figures
+IDENTITY = "off"
 #: Largest lag searched (samples): a march that did not follow a 40-sample throw is
 #: 40 samples off
 MAX_LAG = 48
@@ -377,6 +384,9 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
         scores = None  # z changed since the last pass scored its steps
     # (a clean surface, one patch and nothing moved, is scored once: the early exit)
     _flag_line_cuts(st, total, scores)
+    # the long-range identity of the column (horizon.globalsurf_rgt), off by default
+    total["rgt_points"] = (rgt_step(z, gather, period, seed, half_window)
+                           if IDENTITY == "rgt" else 0)
     # tiles that match the seed's waveform better a cycle away (horizon.globalsurf_identity)
     total["identity_points"] = identity_flags(z, conf, flags, gather, period, seed)
     return total

@@ -375,6 +375,8 @@ def main(argv=None) -> int:
     ap.add_argument("--min-shift", default="0.5",
                     help="comma-separated, periods (at least 2 samples)")
     ap.add_argument("--methods", default="column,rgt")
+    ap.add_argument("--tapers", default="none",
+                    help="rgt: comma-separated globalsurf_rgt.TAPER values ('none': flat)")
     args = ap.parse_args(argv)
     from horizon import globalsurf_rgt as GR
 
@@ -382,6 +384,7 @@ def main(argv=None) -> int:
     args.min_shift = [float(x) for x in args.min_shift.split(",")]
     halves = [int(h) for h in args.halves.split(",")]
     methods = args.methods.split(",")
+    args.tapers = [None if t == "none" else float(t) for t in args.tapers.split(",")]
     tot = {}
     for label, key, truth, seed, make_da in volumes(args):
         pkl = args.store / f"{key}.pkl"
@@ -400,14 +403,16 @@ def main(argv=None) -> int:
         p1 = float((np.isfinite(truth) & (np.abs(z - truth) <= 1)).sum()
                    / max(np.isfinite(truth).sum(), 1))
         line = [f"{label:26s} P1 {p1:.3f} T {period:4.1f}"]
-        for meth in methods:
-            for h in halves:
+        variants = [(m, h, tp) for m in methods for h in halves
+                    for tp in (args.tapers if m == "rgt" else [None])]
+        for meth, h, tp in variants:
+            if True:
                 t0 = time.process_time()
                 if meth == "column":
                     cen, sh, _ = column_identity(arr, z, seed, args.grid, h, L)
                     sp = point_shift(z.shape, cen, sh, args.grid)
                 else:  # the production code (horizon.globalsurf_rgt)
-                    GR.HALF, GR.GRID = h, args.grid
+                    GR.HALF, GR.GRID, GR.TAPER = h, args.grid, tp
                     cells, sh, grid = GR.rgt_shifts(z, gather, period, seed)
                     cen = cells * grid
                     sp = GR.spread_shifts(z.shape, cells, sh, grid)
@@ -423,7 +428,7 @@ def main(argv=None) -> int:
                         GR.move_by_shifts(z2, gather, period, seed, cap[6], sp)
                     row.update(judge_moves(z, z2, truth))
                     row["t"] = dt_id
-                    name = f"{meth}{h} >={thr}T"
+                    name = f"{meth}{h}{'' if tp is None else f't{tp}'} >={thr}T"
                     line.append(f"{name} {row['found']}/{row['wrong']} acc {row['accused']}"
                                 f" | mv {row['moved']} +{row['mfixed']} -{row['mbroken']}")
                     for g in (label.split(" ")[0], "all"):

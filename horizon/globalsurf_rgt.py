@@ -41,6 +41,10 @@ MAX_NODES = 2500
 CELL_TRACES = 16
 #: Window half-height (samples) of the correlation between cells
 HALF = 40
+#: Gaussian taper of the windows (its standard deviation, a share of :data:`HALF`;
+#: None: flat): the far reflectors tell the cycle, the near ones weigh more, so layers
+#: that are not parallel to the event bias the lag less
+TAPER = None
 #: Distances (cells) of the correlated pairs, along inline and xline
 STEPS = (1, 2)
 #: Largest lag (periods) between neighbouring cells
@@ -140,7 +144,7 @@ def cell_stacks(z: np.ndarray, gather, grid: int, h: int):
     return np.array(cells, np.int64), stacks
 
 
-def pair_lags(wa: np.ndarray, wb: np.ndarray, L: int) -> np.ndarray:
+def pair_lags(wa: np.ndarray, wb: np.ndarray, L: int, taper=None) -> np.ndarray:
     """Correlation of windows ``wa`` with ``wb`` at lags ``-L .. L``.
 
     Parameters
@@ -151,6 +155,8 @@ def pair_lags(wa: np.ndarray, wb: np.ndarray, L: int) -> np.ndarray:
         Second windows, ``L`` samples longer either side.
     L : int
         Largest lag (samples).
+    taper : ndarray (2h + 1,) or None
+        Weights of the samples of ``wa`` (a weighted correlation); None: all 1.
 
     Returns
     -------
@@ -160,18 +166,21 @@ def pair_lags(wa: np.ndarray, wb: np.ndarray, L: int) -> np.ndarray:
         the event at the centre of ``wa`` is ``m`` samples below the centre of ``wb``.
     """
     n, w = wa.shape
+    tw = np.ones(w) if taper is None else np.asarray(taper, np.float64)
     out = np.full((n, 2 * L + 1), np.nan)
     for m in range(2 * L + 1):
         b = wb[:, m:m + w]
         ok = np.isfinite(wa) & np.isfinite(b)
         cnt = ok.sum(axis=1)
+        wt = np.where(ok, tw[None, :], 0.0)
+        sw = np.maximum(wt.sum(1), 1e-300)[:, None]
         a0 = np.where(ok, wa, 0.0)
         b0 = np.where(ok, b, 0.0)
-        a1 = np.where(ok, a0 - (a0.sum(1) / np.maximum(cnt, 1))[:, None], 0.0)
-        b1 = np.where(ok, b0 - (b0.sum(1) / np.maximum(cnt, 1))[:, None], 0.0)
-        den = np.sqrt((a1 * a1).sum(1) * (b1 * b1).sum(1))
+        a1 = np.where(ok, a0 - (wt * a0).sum(1)[:, None] / sw, 0.0)
+        b1 = np.where(ok, b0 - (wt * b0).sum(1)[:, None] / sw, 0.0)
+        den = np.sqrt((wt * a1 * a1).sum(1) * (wt * b1 * b1).sum(1))
         with np.errstate(invalid="ignore", divide="ignore"):
-            c = (a1 * b1).sum(1) / den
+            c = (wt * a1 * b1).sum(1) / den
         c[(cnt < (w + 1) // 2) | ~(den > 0)] = np.nan
         out[:, m] = c
     return out
@@ -287,7 +296,9 @@ def rgt_shifts(z: np.ndarray, gather, period: float, seed: tuple[int, int]):
     if not pa.size:
         return cells, np.zeros(n), grid
     core = st[pa][:, L:L + 2 * h + 1]
-    lag, val = _best(pair_lags(core, st[pb], L), L)
+    taper = (None if TAPER is None else
+             np.exp(-0.5 * (np.arange(-h, h + 1) / (TAPER * h)) ** 2))
+    lag, val = _best(pair_lags(core, st[pb], L, taper), L)
     good = np.isfinite(lag) & (val > 0)
     anchor = pos.get(int((seed[0] // grid) * gj + seed[1] // grid))
     if anchor is None:

@@ -62,6 +62,27 @@ def test_pair_lags_match_plain_correlations():
     assert np.all(val > 0.9)
 
 
+def test_tapered_pair_lags_match_a_weighted_correlation():
+    rng = np.random.default_rng(1)
+    L, h = 3, 8
+    wb = rng.standard_normal((4, 2 * h + 2 * L + 1))
+    wa = rng.standard_normal((4, 2 * h + 1))
+    wa[0, -2:] = np.nan
+    taper = np.exp(-0.5 * (np.arange(-h, h + 1) / (0.5 * h)) ** 2)
+    got = GR.pair_lags(wa, wb, L, taper)
+    for r in range(4):
+        for m in range(2 * L + 1):
+            a, b = wa[r], wb[r, m:m + 2 * h + 1]
+            ok = np.isfinite(a) & np.isfinite(b)
+            t = taper[ok] / taper[ok].sum()
+            da, db = a[ok] - (t * a[ok]).sum(), b[ok] - (t * b[ok]).sum()
+            want = (t * da * db).sum() / np.sqrt((t * da * da).sum() * (t * db * db).sum())
+            assert abs(got[r, m] - want) < 1e-12
+    # a flat taper is the plain correlation
+    np.testing.assert_allclose(GR.pair_lags(wa, wb, L, np.ones(2 * h + 1)),
+                               GR.pair_lags(wa, wb, L), atol=1e-12)
+
+
 def test_integrate_lags_recovers_shifts_and_resists_an_outlier():
     x_true = np.array([0.0, 1.0, 3.0, 2.0, 6.0])
     pa = np.array([0, 1, 2, 3, 0, 1, 2])

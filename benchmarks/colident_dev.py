@@ -375,12 +375,15 @@ def main(argv=None) -> int:
     ap.add_argument("--min-shift", default="0.5",
                     help="comma-separated, periods (at least 2 samples)")
     ap.add_argument("--methods", default="column,rgt")
+    ap.add_argument("--scope", default=None, help="globalsurf_rgt.SCOPE")
     ap.add_argument("--tapers", default="none",
                     help="rgt: comma-separated globalsurf_rgt.TAPER values ('none': flat)")
     args = ap.parse_args(argv)
     from horizon import globalsurf_rgt as GR
 
     args.seeds = [int(s) for s in args.seeds.split(",")]
+    if args.scope:
+        GR.SCOPE = args.scope
     args.min_shift = [float(x) for x in args.min_shift.split(",")]
     halves = [int(h) for h in args.halves.split(",")]
     methods = args.methods.split(",")
@@ -425,7 +428,7 @@ def main(argv=None) -> int:
                     else:
                         z2 = z.copy()
                         GR.MIN_SHIFT = thr
-                        GR.move_by_shifts(z2, gather, period, seed, cap[6], sp)
+                        GR.move_by_shifts(z2, gather, period, seed, cap[6], sp, cap[7])
                     row.update(judge_moves(z, z2, truth))
                     row["t"] = dt_id
                     name = f"{meth}{h}{'' if tp is None else f't{tp}'} >={thr}T"

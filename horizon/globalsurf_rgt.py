@@ -55,6 +55,11 @@ ROBUST = 2
 #: Smallest shift (periods; at least :data:`MIN_SAMPLES`) that moves a point
 MIN_SHIFT = 0.5
 MIN_SAMPLES = 2.0
+#: Which points may move: "seed_patch" (those joined to the seed by steps of at most
+#: the march's tolerance, :func:`horizon._patches.patch_labels`: the package that slid
+#: with the march; the patch step has placed the others, across faults, already) or
+#: "all"
+SCOPE = "seed_patch"
 #: Fewest traced points (share of the cell) for a cell to take part
 CELL_MIN = 0.25
 
@@ -344,7 +349,7 @@ def spread_shifts(shape, cells: np.ndarray, shift: np.ndarray, grid: int) -> np.
 
 
 def rgt_step(z: np.ndarray, gather, period: float, seed: tuple[int, int],
-             half_window: int) -> int:
+             half_window: int, tol: float) -> int:
     """Move the points whose column says they slid off the seed's event.
 
     Each point's shift (:func:`rgt_shifts`, :func:`spread_shifts`) of at least
@@ -364,6 +369,9 @@ def rgt_step(z: np.ndarray, gather, period: float, seed: tuple[int, int],
         The seed's (inline, xline) index.
     half_window : int
         Half-height (samples) of the seed's waveform for the snap.
+    tol : float
+        The march's largest step (samples): with :data:`SCOPE` "seed_patch" only the
+        points joined to the seed by such steps move.
 
     Returns
     -------
@@ -376,18 +384,22 @@ def rgt_step(z: np.ndarray, gather, period: float, seed: tuple[int, int],
     if not cells.shape[0]:
         return 0
     return move_by_shifts(z, gather, period, seed, half_window,
-                          spread_shifts(z.shape, cells, shift, grid))
+                          spread_shifts(z.shape, cells, shift, grid), tol)
 
 
 def move_by_shifts(z: np.ndarray, gather, period: float, seed: tuple[int, int],
-                   half_window: int, sp: np.ndarray) -> int:
+                   half_window: int, sp: np.ndarray, tol: float) -> int:
     """The moves of :func:`rgt_step` from the point shifts ``sp`` (n_il, n_xl): points
-    with ``|sp|`` of at least :data:`MIN_SHIFT` periods (and :data:`MIN_SAMPLES`) are
-    moved by it and snapped to the seed's waveform within a quarter period. Edits ``z``;
-    returns the points moved."""
-    from ._patches import reference_waveform, snap_to_reference
+    with ``|sp|`` of at least :data:`MIN_SHIFT` periods (and :data:`MIN_SAMPLES`; in the
+    seed's patch with :data:`SCOPE` "seed_patch") are moved by it and snapped to the
+    seed's waveform within a quarter period. Edits ``z``; returns the points moved."""
+    from ._patches import patch_labels, reference_waveform, snap_to_reference
 
-    mi, mj = np.nonzero(np.isfinite(z) & (np.abs(sp) >= max(MIN_SAMPLES, MIN_SHIFT * period)))
+    may = np.isfinite(z) & (np.abs(sp) >= max(MIN_SAMPLES, MIN_SHIFT * period))
+    if SCOPE == "seed_patch" and may.any():
+        labels, _n = patch_labels(z, float(tol))
+        may &= labels == labels[seed]
+    mi, mj = np.nonzero(may)
     if not mi.size:
         return 0
     r = 2

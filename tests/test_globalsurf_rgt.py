@@ -112,7 +112,7 @@ def test_a_package_slid_a_cycle_is_moved_back():
     vol, truth, d = _volume()
     assert 4 <= d <= 14
     z, far = _slid(truth, d)
-    n = GR.rgt_step(z, _gather(vol), float(d), (8, 8), 8)
+    n = GR.rgt_step(z, _gather(vol), float(d), (8, 8), 8, 2.0)
     assert n > 0
     assert np.mean(np.abs(z[far] - truth[far]) <= 1.0) > 0.95
 
@@ -120,7 +120,7 @@ def test_a_package_slid_a_cycle_is_moved_back():
 def test_a_right_surface_is_not_moved():
     vol, truth, _d = _volume()
     z = truth.copy()
-    assert GR.rgt_step(z, _gather(vol), 8.0, (8, 8), 8) == 0
+    assert GR.rgt_step(z, _gather(vol), 8.0, (8, 8), 8, 2.0) == 0
     np.testing.assert_array_equal(z, truth)
 
 
@@ -130,8 +130,8 @@ def test_the_setting_runs_the_step_last_in_the_global_step(monkeypatch, mode):
     z = truth.copy()
     calls = []
 
-    def step(z_, gather, period, seed, half_window):
-        calls.append((period, seed, half_window))
+    def step(z_, gather, period, seed, half_window, tol):
+        calls.append((period, seed, half_window, tol))
         z_[:] = z_ + 0.0  # the surface as the global step leaves it, edited in place
         return 7
 
@@ -141,6 +141,6 @@ def test_the_setting_runs_the_step_last_in_the_global_step(monkeypatch, mode):
     flags = np.zeros(z.shape, np.uint16)
     total = GS.global_step(z, conf, flags, _gather(vol), 8.0, (8, 8), 8, 2.0)
     if mode == "rgt":
-        assert calls == [(8.0, (8, 8), 8)] and total["rgt_points"] == 7
+        assert calls == [(8.0, (8, 8), 8, 2.0)] and total["rgt_points"] == 7
     else:
         assert not calls and total["rgt_points"] == 0

@@ -43,8 +43,10 @@ CELL_TRACES = 16
 HALF = 40
 #: Gaussian taper of the windows (its standard deviation, a share of :data:`HALF`;
 #: None: flat): the far reflectors tell the cycle, the near ones weigh more, so layers
-#: that are not parallel to the event bias the lag less
-TAPER = None
+#: that are not parallel to the event bias the lag less (0.3: on the development
+#: volumes a flat window drifts by 0.5-0.75 period over a right gen2 surface, tapered
+#: it does not, and it still sees the slid thin-bed package; colident.md)
+TAPER = 0.3
 #: Distances (cells) of the correlated pairs, along inline and xline
 STEPS = (1, 2)
 #: Largest lag (periods) between neighbouring cells

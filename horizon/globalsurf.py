@@ -384,9 +384,8 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
         scores = None  # z changed since the last pass scored its steps
     # (a clean surface, one patch and nothing moved, is scored once: the early exit)
     _flag_line_cuts(st, total, scores)
-    # the long-range identity of the column (horizon.globalsurf_rgt), off by default
-    total["rgt_points"] = (rgt_step(z, gather, period, seed, half_window, tol)
-                           if IDENTITY == "rgt" else 0)
+    if IDENTITY == "rgt":  # the column's long-range identity (horizon.globalsurf_rgt)
+        total["rgt_points"] = rgt_step(z, gather, period, seed, half_window, tol)
     # tiles that match the seed's waveform better a cycle away (horizon.globalsurf_identity)
     total["identity_points"] = identity_flags(z, conf, flags, gather, period, seed)
     return total

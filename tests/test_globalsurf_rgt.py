@@ -143,4 +143,4 @@ def test_the_setting_runs_the_step_last_in_the_global_step(monkeypatch, mode):
     if mode == "rgt":
         assert calls == [(8.0, (8, 8), 8, 2.0)] and total["rgt_points"] == 7
     else:
-        assert not calls and total["rgt_points"] == 0
+        assert not calls and "rgt_points" not in total

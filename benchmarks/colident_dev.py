@@ -339,6 +339,23 @@ def judge_moves(z, z2, truth, min_moved=0.5):
             "mbroken": int((right & ~right2).sum()), "m1": int(right2.sum())}
 
 
+def judge_flags(z, flags, truth, sp, seed, period, tol):
+    """The step as a flag: the points it would move (:func:`move_by_shifts`'s choice)
+    flagged instead; counts over the surface's unflagged points."""
+    from horizon import globalsurf_rgt as GR
+    from horizon._patches import patch_labels
+
+    may = np.isfinite(z) & (np.abs(sp) >= max(GR.MIN_SAMPLES, GR.MIN_SHIFT * period))
+    if GR.SCOPE == "seed_patch" and may.any():
+        labels, _n = patch_labels(z, float(tol))
+        may &= labels == labels[seed]
+    ok = np.isfinite(truth) & np.isfinite(z)
+    right = ok & (np.abs(z - truth) <= 1.0)
+    un = ok & (flags == 0)
+    return {"un": int(un.sum()), "un_right": int((un & right).sum()),
+            "fl_wrong": int((un & ~right & may).sum()), "fl_right": int((un & right & may).sum())}
+
+
 def judge(z, truth, cen, shift, grid, min_shift):
     """Counts over the nodes' points: wrong found / fixed, right accused / broken, P1."""
     ok = np.isfinite(truth)
@@ -430,6 +447,8 @@ def main(argv=None) -> int:
                         GR.MIN_SHIFT = thr
                         GR.move_by_shifts(z2, gather, period, seed, cap[6], sp, cap[7])
                     row.update(judge_moves(z, z2, truth))
+                    if meth == "rgt":
+                        row.update(judge_flags(z, f, truth, sp, seed, period, cap[7]))
                     row["t"] = dt_id
                     name = f"{meth}{h}{'' if tp is None else f't{tp}'} >={thr}T"
                     line.append(f"{name} {row['found']}/{row['wrong']} acc {row['accused']}"
@@ -439,6 +458,14 @@ def main(argv=None) -> int:
                         for kk, v in row.items():
                             t[kk] = t.get(kk, 0) + v
         print(" | ".join(line), flush=True)
+    print("\n| set | identity | unflagged | wrong newly flagged | right newly flagged |"
+          " unflagged within 1 before -> after |\n|---|---|---|---|---|---|")
+    for (g, name), t in tot.items():
+        if "un" in t:
+            u2 = t["un"] - t["fl_wrong"] - t["fl_right"]
+            print(f"| {g} | {name} | {t['un']} | {t['fl_wrong']} | {t['fl_right']} | "
+                  f"{t['un_right'] / max(t['un'], 1):.3f} -> "
+                  f"{(t['un_right'] - t['fl_right']) / max(u2, 1):.3f} |")
     print("\n| set | identity | wrong | found | fixed | wrong >2 | found >2 | right accused |"
           " moved | fixed | broken | P1 before -> after (moved, snapped) | CPU s |\n"
           "|---|---|---|---|---|---|---|---|---|---|---|---|---|")

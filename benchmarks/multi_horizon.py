@@ -118,7 +118,7 @@ def _sources(quick: bool, dev: bool = False, seed: int = 5, truth: str = "tracke
             for c in gen2.volumes(case, n, seed=11, shape=shape):
                 yield {"data": c.to_dataarray(), "horizons": c.horizons,
                        "polarity": c.polarity, "fault_zone": c.fault_zone,
-                       "clean": c.clean}
+                       "clean": c.clean, "faults": c.faults}
 
         out["gen2"] = g2
     except Exception as exc:  # noqa: BLE001 - an optional source
@@ -172,7 +172,7 @@ def _generalise_sources(seed: int, n: int = 2, shape=(80, 80, 200)):
             for c in cases:
                 yield {"data": c.to_dataarray(), "horizons": c.horizons,
                        "polarity": c.polarity, "fault_zone": c.fault_zone,
-                       "clean": c.clean}
+                       "clean": c.clean, "faults": c.faults if src == "gen2" else None}
         return gen
 
     return {"gen2": make("gen2"), "realtexture": make("realtexture")}
@@ -356,6 +356,124 @@ def pair_switches(clean, h, polarity, zone, period):
     return out
 
 
+#: A truth point's squeeze (source samples per output sample, ``common.source_stretch``)
+#: beyond which the audit calls its event aliased: its frequencies times the squeeze
+#: pass the 4 ms Nyquist (125 Hz) for gen2's high corners (44-99 Hz) from about 1.3-2.8
+SQUEEZE_ALIASED = 2.0
+
+
+def fault_states(faults, h):
+    """Each fault's side at a truth map, from the generator's own displacement.
+
+    Parameters
+    ----------
+    faults : list of :class:`benchmarks.datasets.common.Fault`
+        In the order they were applied (the fold, applied first, moves no side).
+    h : ndarray (n_il, n_xl)
+        The final truth (output samples), NaN where undefined.
+
+    Returns
+    -------
+    ndarray of int8, shape (n_faults, n_il, n_xl): 0 footwall, 1 hanging wall, 2 inside
+    the ramp zone (0 < ramp < 1), 3 no truth; each at the truth's position right after
+    that fault (the later faults undone).
+    """
+    from benchmarks.datasets.common import source_positions
+
+    ni, nx = h.shape
+    ii, jj = np.meshgrid(np.arange(ni, dtype=float), np.arange(nx, dtype=float),
+                         indexing="ij")
+    fin = np.isfinite(h)
+    t = np.where(fin, h, 0.0)
+    out = np.full((len(faults), ni, nx), 3, np.int8)
+    for f, flt in enumerate(faults):
+        r = flt.ramp(ii, jj, source_positions(faults[f + 1:], ii, jj, t))
+        st = np.where(r <= 1e-9, 0, np.where(r >= 1 - 1e-9, 1, 2))
+        out[f] = np.where(fin, st, 3)
+    return out
+
+
+def _unit_windows(vol, z, half):
+    """Mean-free unit windows of ``+-half`` samples at ``round(z)`` per trace, (ni, nx,
+    2 half + 1), and where they fit."""
+    ns = vol.shape[2]
+    c = np.round(np.where(np.isfinite(z), z, -1e6)).astype(np.int64)
+    ok = (c - half >= 0) & (c + half < ns)
+    idx = np.clip(c[..., None] + np.arange(-half, half + 1), 0, ns - 1)
+    w = np.take_along_axis(vol, idx, axis=2).astype(float)
+    w -= w.mean(axis=2, keepdims=True)
+    w /= np.linalg.norm(w, axis=2, keepdims=True) + 1e-12
+    return w, ok
+
+
+def fault_block_audit(clean, h, polarity, faults, seed_ij, z=None, *, half=8, search=6):
+    """Is a gen2 truth the seed's reflector in every fault block? Evidence per block.
+
+    The blocks are the combinations of the faults' sides at the truth
+    (:func:`fault_states`); a block with any fault's ramp zone in it is a zone. Per
+    block: the clean window (``+-half`` samples) at the truth correlated with the
+    seed's (median), the share of traces where that correlation peaks within 1 sample
+    of the truth over lags ``+-search``, the share with the polarity's sign at the
+    truth, the median squeeze (:func:`benchmarks.datasets.common.source_stretch`) and
+    the share of points whose squeeze is >= :data:`SQUEEZE_ALIASED`; with the traced
+    map ``z``: P1 and, of the wrong points, how many look more like the seed (by 0.1
+    of correlation) at the traced position than at the truth, and the reverse.
+
+    Returns
+    -------
+    list of dict, one per block (``"sides"``: tuple of 0/1/2 per fault; ``"seed"``:
+    the seed's block).
+    """
+    from benchmarks.datasets.common import source_stretch
+
+    ni, nx = h.shape
+    st = fault_states(faults, h)
+    code = np.zeros((ni, nx), np.int64)
+    for f in range(st.shape[0]):
+        code = code * 4 + st[f]
+    ii, jj = np.meshgrid(np.arange(ni, dtype=float), np.arange(nx, dtype=float),
+                         indexing="ij")
+    fin = np.isfinite(h)
+    squeeze = np.abs(source_stretch(faults, ii, jj, np.where(fin, h, 0.0)))
+    wt, okt = _unit_windows(clean, h, half)
+    ref = wt[seed_ij]
+    ncc = wt @ ref
+    best = np.full((ni, nx), -np.inf)
+    at = np.zeros((ni, nx))
+    for lag in range(-search, search + 1):
+        w, ok = _unit_windows(clean, h + lag, half)
+        c = np.where(ok, w @ ref, -np.inf)
+        at = np.where(c > best, lag, at)
+        best = np.maximum(best, c)
+    s_idx = np.clip(np.round(np.where(fin, h, 0)).astype(int), 0, clean.shape[2] - 1)
+    sign = np.sign(np.take_along_axis(clean, s_idx[..., None], 2)[..., 0]) == polarity
+    if z is not None:
+        with np.errstate(invalid="ignore"):
+            right = fin & (np.abs(z - h) <= 1)
+            wrong = fin & ~right
+        wz, okz = _unit_windows(clean, z, half)
+        nz = wz @ ref
+    rows = []
+    for code_k in np.unique(code[fin]):
+        m = fin & (code == code_k) & okt
+        if not m.any():
+            continue
+        sides = tuple(int(x) for x in st[:, m][:, 0])
+        row = {"sides": sides, "seed": bool(code[seed_ij] == code_k), "n": int(m.sum()),
+               "ncc": float(np.median(ncc[m])),
+               "peak_within_1": float(np.mean(np.abs(at[m]) <= 1)),
+               "right_sign": float(np.mean(sign[m])),
+               "squeeze": float(np.median(squeeze[m])),
+               "aliased": float(np.mean(squeeze[m] >= SQUEEZE_ALIASED))}
+        if z is not None:
+            w = m & wrong & okz
+            row.update(p1=float(np.mean(right[m])), wrong=int((m & wrong).sum()),
+                       traced_likes_seed=int(np.sum(w & (nz > ncc + 0.1))),
+                       truth_likes_seed=int(np.sum(w & (ncc > nz + 0.1))))
+        rows.append(row)
+    return rows
+
+
 #: Least separation (samples) of the chosen truths, and whether it is measured outside
 #: the fault zones (dilated by 2 traces) only: realtexture's secondary truths are the
 #: neighbouring cycles of its base one (3.5-4.4 samples apart) and its smeared fault
@@ -470,13 +588,21 @@ def run_case(item, params, do_audit=False, opts=None):
         "flag32_elsewhere": float(flag32[~in_patch].mean()), "seconds": t_guide,
     }
     reach = [_truth_reflector(h[k], (i0, j0)) for k in ks]
-    audit = None
+    audit = blocks = None
     if do_audit and item.get("clean") is not None:
-        audit = pair_switches(np.asarray(item["clean"], float), h[ks], pol[ks],
+        clean = np.asarray(item["clean"], float)
+        audit = pair_switches(clean, h[ks], pol[ks],
                               None if item.get("fault_zone") is None else
                               item["fault_zone"][ks], [s.period for s in res.surfaces])
+        if item.get("faults"):
+            from benchmarks.datasets.common import Fault
+
+            flts = [Fault.from_describe(f) for f in item["faults"]]
+            blocks = [fault_block_audit(clean, h[k], int(pol[k]), flts, (i0, j0), z[r])
+                      for r, k in enumerate(ks)]
     return {
         "audit": audit,
+        "blocks": blocks,
         "guide": guide_row,
         "n": len(ks),
         # share of each truth on the seed's continuous reflector, and P1 there
@@ -563,6 +689,41 @@ def print_audit(rows, srcs) -> None:
             print(f"| {r['source']} | {r['case']} | #{r['k']} | "
                   f"{[round(a['switch_share'], 4) for a in r['audit']]} | "
                   f"{[round(a['wrong_sign'], 3) for a in r['audit']]} |")
+    print_block_audit(rows)
+
+
+def print_block_audit(rows) -> None:
+    """The fault-block audit's table (gen2 rows with ``blocks``) and its totals."""
+    if not any(r.get("blocks") for r in rows):
+        return
+    print("\n## Truth audit per fault block (gen2, clean data; sides per fault: 0 "
+          "footwall, 1 hanging wall, 2 ramp zone; ncc: the clean +-8-sample window at "
+          "the truth against the seed's; squeeze: source samples per output sample at "
+          f"the truth, aliased >= {SQUEEZE_ALIASED})\n")
+    print("| source | case | vol | horizon | sides | traces | ncc | peak within 1 | "
+          "right sign | squeeze | aliased | P1 | wrong | traced looks like the seed | "
+          "truth looks like the seed |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    tot = {}
+    for r in rows:
+        for k, blocks in enumerate(r.get("blocks") or []):
+            for b in blocks:
+                kind = ("seed" if b["seed"] else "zone" if 2 in b["sides"] else "far")
+                print(f"| {r['source']} | {r['case']} | #{r['k']} | h{k} | "
+                      f"{''.join(map(str, b['sides']))}{' (seed)' if b['seed'] else ''} | "
+                      f"{b['n']} | {b['ncc']:.2f} | {b['peak_within_1']:.2f} | "
+                      f"{b['right_sign']:.2f} | {b['squeeze']:.2f} | {b['aliased']:.2f} | "
+                      f"{b.get('p1', np.nan):.3f} | {b.get('wrong', 0)} | "
+                      f"{b.get('traced_likes_seed', 0)} | {b.get('truth_likes_seed', 0)} |")
+                t = tot.setdefault(kind, [0, 0, 0, 0])
+                t[0] += b["n"]
+                t[1] += b.get("wrong", 0)
+                t[2] += b.get("traced_likes_seed", 0)
+                t[3] += round(b["aliased"] * b["n"])
+    print("\n| blocks | traces | wrong | traced looks like the seed | aliased truth |")
+    print("|---|---|---|---|---|")
+    for kind, (n, w, tl, al) in tot.items():
+        print(f"| {kind} | {n} | {w} | {tl} | {al} |")
 
 
 def main(argv=None) -> int:

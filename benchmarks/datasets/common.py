@@ -32,6 +32,8 @@ __all__ = [
     "lanczos_resample",
     "map_horizons",
     "snap_to_extremum",
+    "source_positions",
+    "source_stretch",
 ]
 
 
@@ -149,6 +151,16 @@ class Fault:
     def max_abs(self) -> float:
         return self.throw * (1.0 + abs(self.throw_gradient) * 1e3)
 
+    @classmethod
+    def from_describe(cls, d: dict) -> Fault:
+        """The fault back from :meth:`describe` (a :class:`Case` keeps only the
+        descriptions; the truth audit needs the displacement itself)."""
+        return cls(kind=d["kind"], u0=d["u0"], throw=d["throw"], t0=d["t0"],
+                   slope=d["slope"], curvature=d["curvature"], width=d["width"],
+                   throw_gradient=d["throw_gradient"], theta_deg=d["theta_deg"],
+                   ci=d["centre"][0], cj=d["centre"][1],
+                   tip=None if d["tip"] is None else tuple(d["tip"]), bend=d["bend"])
+
     def describe(self) -> dict:
         return {
             "kind": self.kind, "throw": float(self.throw), "u0": float(self.u0),
@@ -244,10 +256,33 @@ def deform(source, fields, n_out: int, offset: float = 0.0, a: int = 8):
     else:
         ii, jj = i[:, :, None], j[:, :, None]
         T = np.broadcast_to(t, tr_shape + (n_out,))
-    T = np.array(T, float)
+    return lanczos_resample(source, source_positions(fields, ii, jj, T) + offset, a=a)
+
+
+def source_positions(fields, i, j, t):
+    """Where output time ``t`` of trace ``(i, j)`` was read from (samples, before
+    ``deform``'s offset): the fields undone in reverse order, ``t - d(t)`` each.
+
+    ``i, j, t`` broadcast together (any shape); returns float64 of the broadcast shape.
+    """
+    T = np.array(np.broadcast_to(t, np.broadcast_shapes(np.shape(i), np.shape(j),
+                                                         np.shape(t))), float)
     for fld in reversed(list(fields)):
-        T = T - fld.d(ii, jj, T)
-    return lanczos_resample(source, T + offset, a=a)
+        T = T - fld.d(i, j, T)
+    return T
+
+
+def source_stretch(fields, i, j, t, dt: float = 0.01):
+    """Source samples per output sample at output time ``t`` (``d source / d t``, by a
+    central difference of ``2 dt`` samples): 1 where the fields only shift the trace,
+    > 1 where they squeeze the source into fewer output samples (a normal fault's
+    ramp zone), < 1 where they stretch it (<= 0: repeated section). An event squeezed
+    by ``s`` has its frequencies multiplied by ``s``: beyond about 2 its wavelet no
+    longer fits the output's band (4 ms: Nyquist 125 Hz against gen2's 44-99 Hz
+    high corners) and is aliased."""
+    t = np.asarray(t, float)
+    return (source_positions(fields, i, j, t + dt)
+            - source_positions(fields, i, j, t - dt)) / (2.0 * dt)
 
 
 def _solve_one(fld, i, j, h, lo, hi, step=0.25):
@@ -555,8 +590,13 @@ class Case:
 
 
 def finish_case(clean, horizons, polarity, fields, stages, rng, noise, *,
-                noise_fn=None, coherent=None, **kw) -> Case:
-    """Assemble a :class:`Case`: jump records, fault zones, noise (relative to p99)."""
+                noise_fn=None, coherent=None, withhold=None, **kw) -> Case:
+    """Assemble a :class:`Case`: jump records, fault zones, noise (relative to p99).
+
+    ``withhold`` (bool, shape like ``horizons``, optional): truth points set to NaN
+    *after* the jump records and fault zones are made from them (an event the output
+    cannot show, e.g. squeezed past the band in a ramp zone: the trace is still a
+    zone trace, the horizon still crosses the fault there)."""
     clean = np.asarray(clean, float)
     if coherent is not None:
         clean = clean + coherent
@@ -573,6 +613,8 @@ def finish_case(clean, horizons, polarity, fields, stages, rng, noise, *,
             zone |= z
             faults.append(fld.describe())
             k_fault += 1
+    if withhold is not None:
+        horizons = np.where(withhold, np.nan, horizons)
     return Case(data=data.astype(np.float32), clean=clean.astype(np.float32),
                 horizons=horizons, polarity=np.asarray(polarity, int), faults=faults,
                 jumps=jumps, fault_zone=zone, peak_amplitude=peak, noise=float(noise), **kw)

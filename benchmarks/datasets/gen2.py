@@ -26,7 +26,8 @@ How a realisation is built
 Truth horizons are the events (peaks / troughs) of the strongest interfaces: the
 sub-sample extremum of the noise-free undeformed trace nearest the interface time plus
 the wavelet's main-lobe lag, carried through the folds and faults exactly. Where the
-event is not there (pinched out, interference) the truth is NaN.
+event is not there (pinched out, interference, squeezed past the band inside a normal
+fault's ramp zone: :data:`SQUEEZE_MAX`) the truth is NaN.
 """
 
 from __future__ import annotations
@@ -291,12 +292,41 @@ def make_case(rng, trace_shape, n_samples, *, noise=0.2, n_faults=0, fold_amp=6.
         pols = [p for p, k in zip(pols, keep_h, strict=True) if k]
         chosen = [c for c, k in zip(chosen, keep_h, strict=True) if k]
     coh = _coherent(rng, clean, kind, f0, dt_ms) if coherent else None
+    squeezed = _squeezed(fields, final, tr_shape)
     info = {"wavelet": kind, "f0": f0, "n_interfaces": int(K),
             "pinched_interfaces": [pa + 1, pb],
-            "coherent": bool(coherent), "horizon_interfaces": chosen}
+            "coherent": bool(coherent), "horizon_interfaces": chosen,
+            "squeezed_withheld": int(squeezed.sum())}
     return finish_case(clean, final, pols, fields, stages, rng, noise, coherent=coh,
-                       dt_ms=dt_ms, twt0_ms=0.0, xline0=1000, iline0=100, source=source,
+                       withhold=squeezed, dt_ms=dt_ms, twt0_ms=0.0, xline0=1000, iline0=100, source=source,
                        info=info)
+
+
+#: Truth points where the structure squeezes the source by this factor or more
+#: (source samples per output sample, :func:`benchmarks.datasets.common.source_stretch`)
+#: are withheld (NaN). A normal fault's ramp runs across a dipping zone, so a horizon
+#: crosses it over ``width + throw * |slope|`` traces (up to ~26 where ``width`` is 6),
+#: and there the one resampling squeezes the trace 1.5-20x. Squeezed 2x an event's
+#: dominant frequency doubles (20-45 Hz -> 40-90) and its high corner (44-99 Hz) passes
+#: the 4 ms Nyquist: the output aliases it. In the clean data (dev seeds 5-9, 235k
+#: points) the truth is an extremum of its polarity within 0.5 sample at >= 0.987 of
+#: the points up to a squeeze of 2, 0.93 / 0.85 / 0.70 / 0.42 / 0.32 in 2-2.5 / 2.5-3
+#: / 3-4 / 4-6 / >= 6, and its sample has the right sign at 0.50 beyond 6 (random):
+#: the event is not there, which the module's rule says is NaN. ``np.inf`` keeps
+#: every point (the truth before session 13).
+SQUEEZE_MAX = 2.0
+
+
+def _squeezed(fields, final, tr_shape):
+    """Truth points squeezed by >= :data:`SQUEEZE_MAX` (bool, shape of ``final``)."""
+    from benchmarks.datasets.common import _grid, source_stretch
+
+    fin = np.isfinite(final)
+    if not np.isfinite(SQUEEZE_MAX) or not fin.any():
+        return np.zeros(final.shape, bool)
+    i, j = _grid(tr_shape)
+    sq = np.abs(source_stretch(fields, i, j, np.where(fin, final, 0.0)))
+    return fin & (sq >= SQUEEZE_MAX)
 
 
 def _fold(rng, tr_shape, amp):

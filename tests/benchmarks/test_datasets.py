@@ -231,3 +231,100 @@ def test_gen2_fault_truth_follows_displacement():
         h = np.where(far, case.horizons[k], np.nan)
         if np.isfinite(h).sum() > 10:
             assert _is_extremum(case.clean.astype(float), h, case.polarity[k], tol=0.25)
+
+
+def _listric_normal(n):
+    """A normal fault whose plane dips toward its hanging wall, with a throw large
+    against its zone: a horizon crosses the ramp over ``width + throw * |slope|`` ~ 17
+    traces, squeezed there by up to ~1 + throw |slope| / width = 5.8x (the geometry of
+    the session-13 audit: gen2 dev volumes squeeze 1.5-20x)."""
+    return Fault("normal", u0=0.0, throw=24.0, t0=50.0, slope=-0.6, curvature=-1e-3,
+                 width=3.0, theta_deg=0.0, ci=n / 2.0, cj=n / 2.0)
+
+
+def _capture(monkeypatch):
+    """Record the source, fields and offset ``gen2.make_case`` deforms, and the
+    source truths it maps."""
+    rec = {}
+    deform0, map0 = gen2.deform, gen2.map_horizons
+
+    def deform_(src, fields, n, offset=0.0, a=8):
+        rec.update(src=src, fields=list(fields), offset=offset)
+        return deform0(src, fields, n, offset=offset, a=a)
+
+    def map_(hs, fields, n, offset=0.0):
+        rec["hs"] = np.asarray(hs, float)
+        return map0(hs, fields, n, offset=offset)
+
+    monkeypatch.setattr(gen2, "deform", deform_)
+    monkeypatch.setattr(gen2, "map_horizons", map_)
+    return rec
+
+
+def _case_listric(n=40, squeeze_max=None, monkeypatch=None):
+    if squeeze_max is not None:
+        monkeypatch.setattr(gen2, "SQUEEZE_MAX", squeeze_max)
+    return gen2.make_case(5, (n, n), 100, noise=0.0, coherent=False, fold_amp=2.0,
+                          throw=(2.0, 24.0), faults=[_listric_normal(n)],
+                          wavelet_kind="ormsby", f0=30.0)
+
+
+def test_gen2_volume_truth_is_the_source_truth_read_back(monkeypatch):
+    """In every fault block, the data at a truth point were read from the source at
+    that horizon's own source truth: same interface, no rounding (the audit's check
+    that a far block's truth is not another reflector)."""
+    from benchmarks.datasets.common import source_positions
+
+    rec = _capture(monkeypatch)
+    case = _case_listric(monkeypatch=monkeypatch, squeeze_max=np.inf)
+    n = case.horizons.shape[1]
+    i, j = np.meshgrid(np.arange(n, dtype=float), np.arange(n, dtype=float), indexing="ij")
+    fault = rec["fields"][-1]
+    idx = case.info["horizon_interfaces"]
+    assert len(idx) == case.horizons.shape[0] >= 2
+    sides = set()
+    for k in range(case.horizons.shape[0]):
+        h = case.horizons[k]
+        fin = np.isfinite(h)
+        back = source_positions(rec["fields"], i, j, np.where(fin, h, 0.0)) + rec["offset"]
+        # the source truth of this horizon (the kept horizons are a subset, in order)
+        src_k = [q for q in range(rec["hs"].shape[0])
+                 if np.nanmax(np.abs(np.where(fin, back - rec["hs"][q], 0))) < 1e-6]
+        assert len(src_k) == 1
+        r = fault.ramp(i, j, np.where(fin, h, 0.0))
+        sides |= {int(s) for s in np.unique(np.where(r <= 0, 0, np.where(r >= 1, 1, 2))[fin])}
+    assert sides == {0, 1, 2}  # both blocks and the zone were checked
+
+
+def test_gen2_squeezed_ramp_truth_is_withheld(monkeypatch):
+    """Where the ramp squeezes the source >= SQUEEZE_MAX x the truth is NaN; the fault
+    zone and the data are unchanged; the truth left is an extremum of the clean data,
+    zone included; the withheld points were mostly no extremum at all."""
+    from benchmarks.datasets.common import _grid, source_stretch
+
+    rec = _capture(monkeypatch)
+    full = _case_listric(monkeypatch=monkeypatch, squeeze_max=np.inf)
+    fields = rec["fields"]
+    cut = _case_listric(monkeypatch=monkeypatch, squeeze_max=2.0)
+    np.testing.assert_array_equal(full.data, cut.data)
+    np.testing.assert_array_equal(full.fault_zone, cut.fault_zone)
+    i, j = _grid(full.horizons.shape[1:])
+    fin = np.isfinite(full.horizons)
+    sq = np.abs(source_stretch(fields, i, j, np.where(fin, full.horizons, 0.0)))
+    withheld = fin & ~np.isfinite(cut.horizons)
+    np.testing.assert_array_equal(withheld, fin & (sq >= 2.0))
+    assert 50 <= withheld.sum() <= 0.5 * fin.sum()  # ~17 of 40 traces squeezed
+    assert full.fault_zone[withheld].mean() >= 0.99  # (a point on the zone's edge)
+    assert cut.info["squeezed_withheld"] == int(withheld.sum())
+    np.testing.assert_array_equal(cut.horizons[~withheld], full.horizons[~withheld])
+    clean = cut.clean.astype(float)
+    kept = fin & ~withheld
+    zone_kept = kept & cut.fault_zone
+    ext = np.zeros(fin.shape, bool)
+    for k in range(cut.horizons.shape[0]):
+        got = snap_to_extremum(clean, np.where(fin[k], full.horizons[k], np.nan),
+                               cut.polarity[k], radius=1.5)
+        ext[k] = np.abs(got - full.horizons[k]) <= 0.5
+    assert zone_kept.sum() >= 50
+    assert ext[kept].mean() >= 0.98 and ext[zone_kept].mean() >= 0.85
+    assert ext[withheld].mean() <= 0.7

@@ -199,10 +199,19 @@ def _make_cases(source: str, case: str, n: int, seed: int, args, large: bool = F
 # --------------------------------------------------------------------------- seeding
 
 
+def _coverage(case: Case, k: int) -> np.ndarray:
+    """Where horizon ``k`` is: defined, or withheld (``Case.withheld``)."""
+    w = getattr(case, "withheld", None)
+    fin = np.isfinite(case.horizons[k])
+    return fin if w is None else fin | w[k]
+
+
 def _choose(case: Case, rng, all_horizons: bool):
     """Horizons to trace and, for each, a seed trace on the truth away from faults."""
     nh = case.horizons.shape[0]
-    fin = np.array([np.isfinite(case.horizons[k]).mean() for k in range(nh)])
+    # coverage counts points withheld as unshowable (gen2's squeezed ramps): the
+    # truth rule changes what is scored, not which horizon or seed is drawn
+    fin = np.array([_coverage(case, k).mean() for k in range(nh)])
     if all_horizons:
         order = list(range(nh))
     elif case.source == "realtexture":
@@ -217,9 +226,9 @@ def _choose(case: Case, rng, all_horizons: bool):
     out = []
     for k in order:
         h = case.horizons[k]
-        ok = np.isfinite(h)
-        if ok.mean() < 0.5:
+        if _coverage(case, k).mean() < 0.5:
             continue
+        ok = np.isfinite(h)
         dist = case.distance_to_fault(k)
         ok &= dist >= 15
         # a seed the user would click: not within 12 samples of the top or bottom

@@ -118,7 +118,7 @@ def _sources(quick: bool, dev: bool = False, seed: int = 5, truth: str = "tracke
             for c in gen2.volumes(case, n, seed=11, shape=shape):
                 yield {"data": c.to_dataarray(), "horizons": c.horizons,
                        "polarity": c.polarity, "fault_zone": c.fault_zone,
-                       "clean": c.clean, "faults": c.faults}
+                       "clean": c.clean, "faults": c.faults, "withheld": c.withheld}
 
         out["gen2"] = g2
     except Exception as exc:  # noqa: BLE001 - an optional source
@@ -172,7 +172,8 @@ def _generalise_sources(seed: int, n: int = 2, shape=(80, 80, 200)):
             for c in cases:
                 yield {"data": c.to_dataarray(), "horizons": c.horizons,
                        "polarity": c.polarity, "fault_zone": c.fault_zone,
-                       "clean": c.clean, "faults": c.faults if src == "gen2" else None}
+                       "clean": c.clean, "faults": c.faults if src == "gen2" else None,
+                       "withheld": getattr(c, "withheld", None)}
         return gen
 
     return {"gen2": make("gen2"), "realtexture": make("realtexture")}
@@ -483,10 +484,12 @@ MIN_SEP = 5.0
 SEP_OUTSIDE_ZONES = False
 
 
-def _choose(h, pol, ni, nx, zone=None):
+def _choose(h, pol, ni, nx, zone=None, withheld=None):
     """(horizon indices top first, seed trace) for up to N_MAX separated horizons; the
     seed trace is the one nearest the centre that is at least 6 traces from any fault
-    zone (where the truth itself is smeared)."""
+    zone (where the truth itself is smeared). ``withheld`` (bool, like ``h``): points
+    whose truth is withheld as unshowable count as defined for the coverage, so that
+    rule changes what is scored, not the set."""
     away = np.ones((ni, nx), bool)
     if SEP_OUTSIDE_ZONES and zone is not None and np.any(zone):
         from scipy.ndimage import binary_dilation
@@ -498,9 +501,10 @@ def _choose(h, pol, ni, nx, zone=None):
     ii, jj = np.meshgrid(np.arange(ni), np.arange(nx), indexing="ij")
     dist = np.hypot(ii - ni / 2, jj - nx / 2)
     chosen = []
+    there = np.isfinite(h) if withheld is None else np.isfinite(h) | withheld
     for k in order:
         cand = chosen + [k]
-        ok = np.all([np.isfinite(h[c]) for c in cand], axis=0)
+        ok = np.all([there[c] for c in cand], axis=0)
         with np.errstate(invalid="ignore"):
             dz = np.where(away, np.diff(h[cand], axis=0), np.nan) if len(cand) > 1 else None
             sep = np.nanmin(dz) if dz is not None and np.isfinite(dz).any() else np.inf
@@ -542,7 +546,7 @@ def _truth_reflector(true, seed_ij, step=1.5):
 def run_case(item, params, do_audit=False, opts=None):
     da, h, pol = item["data"], item["horizons"], item["polarity"]
     ni, nx = da.shape[:2]
-    ks, (i0, j0) = _choose(h, pol, ni, nx, item.get("fault_zone"))
+    ks, (i0, j0) = _choose(h, pol, ni, nx, item.get("fault_zone"), item.get("withheld"))
     seeds = [(i0, j0, float(h[k, i0, j0])) for k in ks]
     events = ["peak" if pol[k] > 0 else "trough" for k in ks]
     # a volume of another dtype / layout compiles new kernel signatures: not timed

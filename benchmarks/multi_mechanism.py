@@ -53,7 +53,8 @@ def trace(args) -> None:
         for k, item in enumerate(gen(args.case)):
             da, h, pol = item["data"], item["horizons"], item["polarity"]
             ni, nx = da.shape[:2]
-            ks, (i0, j0) = MH._choose(h, pol, ni, nx, item.get("fault_zone"))
+            ks, (i0, j0) = MH._choose(h, pol, ni, nx, item.get("fault_zone"),
+                                         item.get("withheld"))
             seeds = [(i0, j0, float(h[q, i0, j0])) for q in ks]
             events = ["peak" if pol[q] > 0 else "trough" for q in ks]
             res = horizon.trace_surfaces(da, seeds, params=params, event=events, workers=1)

@@ -533,6 +533,10 @@ class Case:
         Relative noise level (sigma / peak_amplitude).
     source, info
         Name of the source and build parameters.
+    withheld : ndarray of bool, shape like ``horizons``, optional
+        Truth points set to NaN because the output cannot show their event (gen2's
+        squeezed ramp zones): the horizon is there, unscored. Counted as defined when
+        a benchmark chooses horizons by coverage, so the rule changes no choice.
     """
 
     data: np.ndarray
@@ -550,6 +554,12 @@ class Case:
     noise: float = 0.0
     source: str = ""
     info: dict = field(default_factory=dict)
+    withheld: np.ndarray | None = None
+
+    def coverage(self, horizon: int) -> np.ndarray:
+        """Traces where a horizon is (scored, or withheld as unshowable), bool."""
+        fin = np.isfinite(self.horizons[horizon])
+        return fin if self.withheld is None else fin | self.withheld[horizon]
 
     @property
     def ndim(self) -> int:
@@ -617,4 +627,5 @@ def finish_case(clean, horizons, polarity, fields, stages, rng, noise, *,
         horizons = np.where(withhold, np.nan, horizons)
     return Case(data=data.astype(np.float32), clean=clean.astype(np.float32),
                 horizons=horizons, polarity=np.asarray(polarity, int), faults=faults,
-                jumps=jumps, fault_zone=zone, peak_amplitude=peak, noise=float(noise), **kw)
+                jumps=jumps, fault_zone=zone, peak_amplitude=peak, noise=float(noise),
+                withheld=None if withhold is None else np.asarray(withhold, bool), **kw)

@@ -203,7 +203,7 @@ def _coverage(case: Case, k: int) -> np.ndarray:
     """Where horizon ``k`` is: defined, or withheld (``Case.withheld``)."""
     w = getattr(case, "withheld", None)
     fin = np.isfinite(case.horizons[k])
-    return fin if w is None else fin | w[k]
+    return fin if w is None else fin | np.isfinite(w[k])
 
 
 def _choose(case: Case, rng, all_horizons: bool):

@@ -487,9 +487,13 @@ SEP_OUTSIDE_ZONES = False
 def _choose(h, pol, ni, nx, zone=None, withheld=None):
     """(horizon indices top first, seed trace) for up to N_MAX separated horizons; the
     seed trace is the one nearest the centre that is at least 6 traces from any fault
-    zone (where the truth itself is smeared). ``withheld`` (bool, like ``h``): points
-    whose truth is withheld as unshowable count as defined for the coverage, so that
-    rule changes what is scored, not the set."""
+    zone (where the truth itself is smeared). ``withheld`` (like ``h``; ``Case.withheld``):
+    the positions of points withheld as unshowable, NaN elsewhere; the horizons are
+    chosen on the truth with them put back (coverage, separation, order), so that rule
+    changes what is scored, not the set; the seed trace needs scored truth."""
+    seed_h = h
+    if withheld is not None:
+        h = np.where(np.isfinite(withheld), withheld, h)
     away = np.ones((ni, nx), bool)
     if SEP_OUTSIDE_ZONES and zone is not None and np.any(zone):
         from scipy.ndimage import binary_dilation
@@ -501,10 +505,9 @@ def _choose(h, pol, ni, nx, zone=None, withheld=None):
     ii, jj = np.meshgrid(np.arange(ni), np.arange(nx), indexing="ij")
     dist = np.hypot(ii - ni / 2, jj - nx / 2)
     chosen = []
-    there = np.isfinite(h) if withheld is None else np.isfinite(h) | withheld
     for k in order:
         cand = chosen + [k]
-        ok = np.all([there[c] for c in cand], axis=0)
+        ok = np.all([np.isfinite(h[c]) for c in cand], axis=0)
         with np.errstate(invalid="ignore"):
             dz = np.where(away, np.diff(h[cand], axis=0), np.nan) if len(cand) > 1 else None
             sep = np.nanmin(dz) if dz is not None and np.isfinite(dz).any() else np.inf
@@ -513,7 +516,7 @@ def _choose(h, pol, ni, nx, zone=None, withheld=None):
         chosen = cand
         if len(chosen) == N_MAX:
             break
-    ok = np.all([np.isfinite(h[c]) for c in chosen], axis=0)
+    ok = np.all([np.isfinite(seed_h[c]) for c in chosen], axis=0)
     if zone is not None and np.any(zone):
         from scipy.ndimage import distance_transform_edt
 

@@ -533,10 +533,12 @@ class Case:
         Relative noise level (sigma / peak_amplitude).
     source, info
         Name of the source and build parameters.
-    withheld : ndarray of bool, shape like ``horizons``, optional
-        Truth points set to NaN because the output cannot show their event (gen2's
-        squeezed ramp zones): the horizon is there, unscored. Counted as defined when
-        a benchmark chooses horizons by coverage, so the rule changes no choice.
+    withheld : ndarray of float64, shape like ``horizons``, optional
+        The positions of truth points set to NaN in ``horizons`` because the output
+        cannot show their event (gen2's squeezed ramp zones), NaN elsewhere: the
+        horizon is there, unscored. A benchmark choosing horizons and seeds by the
+        truth's extent uses :meth:`extent` (both together), so the rule changes what is
+        scored, not what is chosen.
     """
 
     data: np.ndarray
@@ -556,10 +558,11 @@ class Case:
     info: dict = field(default_factory=dict)
     withheld: np.ndarray | None = None
 
-    def coverage(self, horizon: int) -> np.ndarray:
-        """Traces where a horizon is (scored, or withheld as unshowable), bool."""
-        fin = np.isfinite(self.horizons[horizon])
-        return fin if self.withheld is None else fin | self.withheld[horizon]
+    def extent(self) -> np.ndarray:
+        """The truths with the withheld points put back (for choosing, never scoring)."""
+        if self.withheld is None:
+            return self.horizons
+        return np.where(np.isfinite(self.withheld), self.withheld, self.horizons)
 
     @property
     def ndim(self) -> int:
@@ -623,9 +626,11 @@ def finish_case(clean, horizons, polarity, fields, stages, rng, noise, *,
             zone |= z
             faults.append(fld.describe())
             k_fault += 1
+    held = None
     if withhold is not None:
+        held = np.where(withhold, horizons, np.nan)
         horizons = np.where(withhold, np.nan, horizons)
     return Case(data=data.astype(np.float32), clean=clean.astype(np.float32),
                 horizons=horizons, polarity=np.asarray(polarity, int), faults=faults,
                 jumps=jumps, fault_zone=zone, peak_amplitude=peak, noise=float(noise),
-                withheld=None if withhold is None else np.asarray(withhold, bool), **kw)
+                withheld=held, **kw)

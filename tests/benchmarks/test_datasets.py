@@ -316,6 +316,8 @@ def test_gen2_squeezed_ramp_truth_is_withheld(monkeypatch):
     assert 50 <= withheld.sum() <= 0.5 * fin.sum()  # ~17 of 40 traces squeezed
     assert full.fault_zone[withheld].mean() >= 0.99  # (a point on the zone's edge)
     assert cut.info["squeezed_withheld"] == int(withheld.sum())
+    np.testing.assert_array_equal(np.isfinite(cut.withheld), withheld)
+    np.testing.assert_array_equal(cut.extent(), full.horizons)
     np.testing.assert_array_equal(cut.horizons[~withheld], full.horizons[~withheld])
     clean = cut.clean.astype(float)
     kept = fin & ~withheld

@@ -52,12 +52,14 @@ def main(argv=None) -> int:
     ap.add_argument("--store", required=True)
     ap.add_argument("--seeds", required=True)
     ap.add_argument("--case", default="faulted")
+    ap.add_argument("--squeeze", type=float, default=2.0,
+                    help="the new truth's gen2.SQUEEZE_MAX (the default there is inf)")
     args = ap.parse_args(argv)
     before, after = [], []
     print("| set | horizons before -> after | P1 before | P1 after | withheld points |")
     print("|---|---|---|---|---|")
     for s in (int(x) for x in args.seeds.split(",")):
-        olds, news = _items(s, args.case, np.inf), _items(s, args.case, gen2.SQUEEZE_MAX)
+        olds, news = _items(s, args.case, np.inf), _items(s, args.case, args.squeeze)
         for k, (o, n) in enumerate(zip(olds, news, strict=True)):
             tag = f"gen2_g{s}_{k}" + ("" if args.case == "faulted" else f"_{args.case}")
             path = Path(args.store) / f"{tag}.pkl"

@@ -313,8 +313,13 @@ def make_case(rng, trace_shape, n_samples, *, noise=0.2, n_faults=0, fold_amp=6.
 #: the points up to a squeeze of 2, 0.93 / 0.85 / 0.70 / 0.42 / 0.32 in 2-2.5 / 2.5-3
 #: / 3-4 / 4-6 / >= 6, and its sample has the right sign at 0.50 beyond 6 (random):
 #: the event is not there, which the module's rule says is NaN. ``np.inf`` keeps
-#: every point (the truth before session 13).
-SQUEEZE_MAX = 2.0
+#: every point (the truth of sessions 1-13, kept as the default so that the reported
+#: gen2 figures stay comparable across sessions: at 2-4x the event is still there at
+#: 0.70-0.93 of the points, so a cut at 2 would also drop points that can be traced).
+#: ``2.0`` is the audit's cut (benchmarks/results/setaudit.md: held-out gen2 faulted
+#: sets 0.525/0.789 -> 0.663/0.827 and 0.462/0.809 -> 0.520/0.826). A per-point test of
+#: the event in the clean data would be the principled rule.
+SQUEEZE_MAX = np.inf
 
 
 def _squeezed(fields, final, tr_shape):

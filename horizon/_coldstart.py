@@ -313,17 +313,22 @@ def _blas_release(mod) -> None:
         linalg.cython_blas = mod
 
 
-def _startup() -> None:
-    """Once per process, before the first traced call: import numba and fill its
-    registries (what its first kernel load or compilation does: ``refresh()`` of the
-    CPU target) with the cyclic collector paused -- ~120k objects that live as long as
-    the process, so collections while they are made find nothing to free -- and
-    without importing ``scipy.linalg`` (:func:`_blas_alone`), and register
-    :func:`_exit_freeze`."""
-    global _STARTED
-    if _STARTED:
+_FILLED = False
+
+
+def fill_registries() -> None:
+    """Fill numba's typing and lowering registries (``refresh()`` of the CPU target:
+    what numba's first compilation, or its first kernel load without
+    :class:`_NoFillCache`, does) once per process, with the cyclic collector paused --
+    ~120k objects that live as long as the process, so collections while they are made
+    find nothing to free -- and without importing ``scipy.linalg`` for numba's BLAS
+    check (:func:`_blas_alone`)."""
+    global _FILLED
+    if _FILLED:
         return
-    _STARTED = True
+    _FILLED = True
+    if os.environ.get("NUMBA_DISABLE_JIT", "0") not in ("", "0"):
+        return
     paused = gc.isenabled()
     gc.disable()
     blas = None
@@ -334,13 +339,117 @@ def _startup() -> None:
             refresh = cpu_target.target_context.refresh
         except (ImportError, AttributeError):  # numba internals moved: the first load
             refresh = None  # fills the registries, as without this
-        if refresh is not None and os.environ.get("NUMBA_DISABLE_JIT", "0") in ("", "0"):
+        if refresh is not None:
             blas = _blas_alone()
             refresh()
     finally:
         _blas_release(blas)
         if paused:
             gc.enable()
+
+
+# -- loading cached kernels without the registries ------------------------------------
+# numba's ``Cache.load_overload`` fills the registries (``refresh()``) before it loads a
+# cached kernel: ~0.5-0.65 s CPU on this project's VM, ~25 % of a warm first session,
+# spent importing and registering every typing template and lowering implementation
+# numba has, which only a *compilation* uses. What loading and running cached machine
+# code needs is the symbols it calls: numba's C helpers, the C math functions, Python's
+# None and exception objects (put in LLVM's symbol table when the target context is
+# made), the NRT functions (``rtsys.initialize``, the first thing ``refresh()`` does),
+# the hash secret (``numba.cpython.hashing``, imported by ``refresh()``) and, for
+# parallel kernels, the threading layer's (the entry's own ``reload_init``). So
+# :class:`_NoFillCache` (around each horizon kernel's cache) makes those and loads the
+# entry as numba does, without the fill; a miss fills the registries
+# (:func:`fill_registries`) before numba compiles the kernel (whose compiler would
+# fill them anyway). Only on the numba versions this was read on (:data:`_NOFILL_NUMBA`),
+# with the internals it calls present; otherwise numba's own load.
+_NOFILL_NUMBA = ("0.68",)
+_NOFILL = {"ok": None, "ready": False}
+
+
+def _nofill_ok() -> bool:
+    """Whether numba's internals are the ones :class:`_NoFillCache` was written for."""
+    if _NOFILL["ok"] is None:
+        try:
+            import numba
+            from numba.core import caching
+            from numba.core.runtime import rtsys
+
+            _NOFILL["ok"] = (numba.__version__.startswith(_NOFILL_NUMBA)
+                             and callable(getattr(rtsys, "initialize", None))
+                             and all(hasattr(caching.Cache, name) for name in (
+                                 "_load_overload", "_guard_against_spurious_io_errors"))
+                             and os.environ.get("HORIZON_NOFILL_LOAD", "1") not in ("", "0"))
+        except Exception:  # noqa: BLE001 - anything unexpected: numba's own load
+            _NOFILL["ok"] = False
+    return _NOFILL["ok"]
+
+
+def _nofill_ready(target_context) -> None:
+    """What a cached kernel needs of ``refresh()``: the NRT and the hash secret."""
+    if not _NOFILL["ready"]:
+        from numba.core.runtime import rtsys
+
+        rtsys.initialize(target_context)
+        import numba.cpython.hashing  # noqa: F401 - puts the hash secret's symbols
+        _NOFILL["ready"] = True
+
+
+class _NoFillCache:
+    """numba's disk cache of one kernel, loading a hit without filling numba's
+    registries (see the comment above); everything else is numba's."""
+
+    def __init__(self, real) -> None:
+        self._real = real
+
+    def __getattr__(self, name):
+        return getattr(self._real, name)
+
+    def load_overload(self, sig, target_context):
+        if _FILLED or not _nofill_ok():
+            return self._real.load_overload(sig, target_context)
+        # unpickling an entry imports the modules of the numba implementations it
+        # links (``numba.np.arraymath`` for ``a.sum()``...): as in the fill, numba's BLAS
+        # check there without ``scipy.linalg``, and the collector paused
+        paused = gc.isenabled()
+        gc.disable()
+        blas = _blas_alone()
+        try:
+            _nofill_ready(target_context)
+            with self._real._guard_against_spurious_io_errors():
+                got = self._real._load_overload(sig, target_context)
+        except Exception:  # noqa: BLE001 - e.g. a stale entry: numba's own load
+            got = None
+        finally:
+            _blas_release(blas)
+            if paused:
+                gc.enable()
+        if got is None:  # a miss: numba compiles it, on filled registries
+            fill_registries()
+            got = self._real.load_overload(sig, target_context)
+        return got
+
+
+def no_fill_cache(dispatcher):
+    """``dispatcher`` with its disk cache loading hits without the registries' fill
+    (:class:`_NoFillCache`); unchanged without a cache (``NUMBA_DISABLE_JIT``)."""
+    cache = getattr(dispatcher, "_cache", None)
+    if cache is not None and getattr(cache, "load_overload", None) is not None:
+        dispatcher._cache = _NoFillCache(cache)
+    return dispatcher
+
+
+def _startup() -> None:
+    """Once per process, before the first traced call: fill numba's registries
+    (:func:`fill_registries`) unless cached kernels load without them
+    (:class:`_NoFillCache`: then a first compilation fills them), and register
+    :func:`_exit_freeze`."""
+    global _STARTED
+    if _STARTED:
+        return
+    _STARTED = True
+    if not _nofill_ok():
+        fill_registries()
     atexit.register(_exit_freeze)
 
 

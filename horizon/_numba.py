@@ -40,6 +40,8 @@ from numba.core.analysis import compute_cfg_from_blocks
 from numba.core.compiler_machinery import register_pass
 from numba.core.targetconfig import ConfigStack
 
+from ._coldstart import no_fill_cache
+
 FASTMATH = {"nsz", "arcp", "contract", "afn"}
 _OPTS = {"cache": True, "fastmath": FASTMATH, "nogil": True, "no_cfunc_wrapper": True}
 
@@ -59,7 +61,7 @@ def _by_type(dispatcher):
                                  {n: types.unliteral(a) for n, a in kws.items()})
 
     dispatcher.get_call_template = by_type
-    return dispatcher
+    return no_fill_cache(dispatcher)
 
 
 # -- a linear inliner ---------------------------------------------------------------------
@@ -348,13 +350,19 @@ def jit_internal(func):
     return _by_type(_jit_internal(func))
 
 
-#: :data:`jit_internal` for a kernel whose literal arguments select code at compile
-#: time (``_curve_eval``'s ``want_grad``: one specialisation with and one without the
-#: gradient), so compiled once per literal value.
-jit_internal_literal = _jit_internal
+def jit_internal_literal(func):
+    """:func:`jit_internal` for a kernel whose literal arguments select code at compile
+    time (``_curve_eval``'s ``want_grad``: one specialisation with and one without the
+    gradient), so compiled once per literal value."""
+    return no_fill_cache(_jit_internal(func))
 
-#: Decorator for small helpers inlined into kernels.
-jit_inline = numba.njit(**_OPTS, inline="always")
+_jit_inline = numba.njit(**_OPTS, inline="always")
+
+
+def jit_inline(func):
+    """Decorator for small helpers inlined into kernels (a few are called from Python
+    as well, e.g. ``bspline.interp``: their cache loads as the kernels' do)."""
+    return no_fill_cache(_jit_inline(func))
 
 _jit_exact = numba.njit(**{**_OPTS, "fastmath": False})
 
@@ -365,13 +373,18 @@ def jit_exact(func):
     return _by_type(_jit_exact(func))
 
 
-#: Decorator for a helper that only ever sees finite floats (its caller has checked):
-#: without NaN (``nnan``) LLVM vectorises a max/min reduction; signed zeros may come out
-#: either way (``nsz``), so only for values that are compared, not returned as data.
-#: No Python wrapper (kernels call it), and not inlined by numba: numba's inlining would
-#: give the body the caller's flags; as a call, LLVM inlines it with these flags kept.
-jit_internal_no_nan = numba.njit(cache=True, nogil=True, no_cpython_wrapper=True,
-                                 no_cfunc_wrapper=True, fastmath={"nnan", "nsz"})
+_jit_internal_no_nan = numba.njit(cache=True, nogil=True, no_cpython_wrapper=True,
+                                  no_cfunc_wrapper=True, fastmath={"nnan", "nsz"})
+
+
+def jit_internal_no_nan(func):
+    """Decorator for a helper that only ever sees finite floats (its caller has
+    checked): without NaN (``nnan``) LLVM vectorises a max/min reduction; signed zeros
+    may come out either way (``nsz``), so only for values that are compared, not
+    returned as data. No Python wrapper (kernels call it), and not inlined by numba:
+    numba's inlining would give the body the caller's flags; as a call, LLVM inlines it
+    with these flags kept."""
+    return no_fill_cache(_jit_internal_no_nan(func))
 
 
 def jit_parallel(func):

@@ -95,6 +95,9 @@ def test_startup_once_registers_the_exit_freeze(monkeypatch):
     _coldstart._startup()
     assert registered.count(_coldstart._exit_freeze) == 1
     assert gc.isenabled() == was  # the collector is paused only while numba starts
+    monkeypatch.setattr(_coldstart, "_FILLED", False)
+    _coldstart.fill_registries()
+    assert gc.isenabled() == was
     from numba.core.registry import cpu_target
 
     assert cpu_target.target_context._registries  # numba's registries are filled
@@ -110,7 +113,7 @@ def test_startup_fills_numbas_registries_without_scipy_linalg():
     code = (
         "import sys\n"
         "from horizon import _coldstart\n"
-        "_coldstart._startup()\n"
+        "_coldstart.fill_registries()\n"
         "from numba.np import arraymath\n"
         "assert arraymath._HAVE_BLAS\n"
         "assert 'scipy.linalg' not in sys.modules and 'numpy.f2py' not in sys.modules\n"
@@ -124,6 +127,67 @@ def test_startup_fills_numbas_registries_without_scipy_linalg():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=600)
     assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
+
+
+_NOFILL_KERNELS = (
+    "import numpy as np\n"
+    "from horizon._numba import jit, jit_parallel\n"
+    "import numba\n\n\n"
+    "@jit\n"
+    "def f(x, out):\n"
+    "    for i in range(x.size):\n"
+    "        out[i] = np.sqrt(x[i]) * 3.0 + 1.0\n"
+    "    return np.empty((2, 3)).shape[0] + out.sum()\n\n\n"
+    "@jit_parallel\n"
+    "def g(x):\n"
+    "    out = np.zeros(x.size)\n"
+    "    for i in numba.prange(x.size):\n"
+    "        out[i] = x[i] * 2.0\n"
+    "    return out\n\n\n"
+    "@jit\n"
+    "def h(x):\n"
+    "    return x.max() - x.min()\n")
+
+
+def test_cached_kernels_load_without_filling_numbas_registries(tmp_path):
+    """A warm process loads and runs cached kernels (a serial one allocating arrays and
+    one with a prange loop, its threading layer set up by the entry) without numba's
+    registries; a kernel missing from the cache then fills them and compiles, right;
+    ``HORIZON_NOFILL_LOAD=0`` keeps numba's own load (which fills them)."""
+    import os
+    import subprocess
+    import sys
+
+    (tmp_path / "_hz_nofill.py").write_text(_NOFILL_KERNELS)
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"),
+           "PYTHONPATH": os.pathsep.join([str(tmp_path)] + sys.path)}
+    env.pop("NUMBA_DISABLE_JIT", None)
+    run = (
+        "import sys\n"
+        "import numpy as np\n"
+        "from horizon import _coldstart\n"
+        "from numba.core.registry import cpu_target\n"
+        "import _hz_nofill as k\n"
+        "x = np.arange(5.0)\n"
+        "out = np.empty(5)\n"
+        "assert k.f(x, out) == 2 + (np.sqrt(x) * 3.0 + 1.0).sum()\n"
+        "assert (k.g(x) == 2 * x).all()\n"
+        "print(int(cpu_target.target_context._registries != {}), "
+        "int('scipy.linalg' in sys.modules))\n"
+        "if sys.argv[1] == 'h':\n"
+        "    assert k.h(x) == 4.0\n"
+        "    assert cpu_target.target_context._registries\n")
+
+    def go(*args, **extra):
+        out = subprocess.run([sys.executable, "-c", run, *args], capture_output=True,
+                             text=True, timeout=600, env={**env, **extra})
+        assert out.returncode == 0, out.stderr
+        return out.stdout.split()
+
+    assert go("-") == ["1", "0"]  # cold: compiled, so filled (without scipy.linalg)
+    assert go("-") == ["0", "0"]  # warm: loaded without the fill, nor scipy.linalg
+    assert go("h") == ["0", "0"]  # warm, then ``h`` compiles (asserted inside)
+    assert go("-", HORIZON_NOFILL_LOAD="0")[0] == "1"  # numba's own load fills them
 
 
 def test_blas_alone_stands_down_when_linalg_is_loaded():

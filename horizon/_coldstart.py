@@ -396,18 +396,31 @@ def _nofill_ready(target_context) -> None:
 
 
 class _NoFillCache:
-    """numba's disk cache of one kernel, loading a hit without filling numba's
-    registries (see the comment above); everything else is numba's."""
+    """numba's disk cache of one kernel, made at its first use and loading a hit
+    without filling numba's registries (see the comment above); everything else is
+    numba's. Made lazily because numba's ``FunctionCache`` costs ~0.5-1 ms per kernel
+    (source stamp, cache directory test-written with a temporary file), ~150 kernels
+    and inlined helpers at import, of which a first curve loads ~10."""
 
-    def __init__(self, real) -> None:
-        self._real = real
+    def __init__(self, dispatcher) -> None:
+        self._disp = dispatcher
+        self._made = None
+
+    @property
+    def _real(self):
+        if self._made is None:
+            from numba.core.caching import FunctionCache
+
+            self._made = FunctionCache(self._disp.py_func)  # numba's ``enable_caching``
+        return self._made
 
     def __getattr__(self, name):
         return getattr(self._real, name)
 
     def load_overload(self, sig, target_context):
+        real = self._real
         if _FILLED or not _nofill_ok():
-            return self._real.load_overload(sig, target_context)
+            return real.load_overload(sig, target_context)
         # unpickling an entry imports the modules of the numba implementations it
         # links (``numba.np.arraymath`` for ``a.sum()``...): as in the fill, numba's BLAS
         # check there without ``scipy.linalg``, and the collector paused
@@ -416,8 +429,8 @@ class _NoFillCache:
         blas = _blas_alone()
         try:
             _nofill_ready(target_context)
-            with self._real._guard_against_spurious_io_errors():
-                got = self._real._load_overload(sig, target_context)
+            with real._guard_against_spurious_io_errors():
+                got = real._load_overload(sig, target_context)
         except Exception:  # noqa: BLE001 - e.g. a stale entry: numba's own load
             got = None
         finally:
@@ -426,16 +439,16 @@ class _NoFillCache:
                 gc.enable()
         if got is None:  # a miss: numba compiles it, on filled registries
             fill_registries()
-            got = self._real.load_overload(sig, target_context)
+            got = real.load_overload(sig, target_context)
         return got
 
 
 def no_fill_cache(dispatcher):
-    """``dispatcher`` with its disk cache loading hits without the registries' fill
-    (:class:`_NoFillCache`); unchanged without a cache (``NUMBA_DISABLE_JIT``)."""
-    cache = getattr(dispatcher, "_cache", None)
-    if cache is not None and getattr(cache, "load_overload", None) is not None:
-        dispatcher._cache = _NoFillCache(cache)
+    """``dispatcher`` (made with ``cache=False``) with a disk cache made at its first
+    use, loading hits without the registries' fill (:class:`_NoFillCache`);
+    unchanged without a dispatcher (``NUMBA_DISABLE_JIT``: the plain function)."""
+    if getattr(dispatcher, "py_func", None) is not None and hasattr(dispatcher, "_cache"):
+        dispatcher._cache = _NoFillCache(dispatcher)
     return dispatcher
 
 

@@ -1,6 +1,8 @@
 """The one place that sets numba options for every kernel of horizon.
 
-``cache=True`` so a new process loads compiled kernels from disk instead of compiling;
+Cached on disk (``cache=True`` in effect: the cache of each kernel is made at its first
+use and loads without numba's registries, :func:`horizon._coldstart.no_fill_cache`) so a
+new process loads compiled kernels from disk instead of compiling;
 fastmath without the no-NaN / no-Inf flags, because seismic and raster data have gaps and
 the kernels test for them, and without ``reassoc``, so sums keep their order and results
 do not depend on how a compilation vectorised them (measured: no slower without it).
@@ -43,7 +45,9 @@ from numba.core.targetconfig import ConfigStack
 from ._coldstart import no_fill_cache
 
 FASTMATH = {"nsz", "arcp", "contract", "afn"}
-_OPTS = {"cache": True, "fastmath": FASTMATH, "nogil": True, "no_cfunc_wrapper": True}
+# ``cache``: every kernel is cached (``cache=True`` in effect), its cache made at its
+# first use by :func:`horizon._coldstart.no_fill_cache` (numba would make it at import)
+_OPTS = {"cache": False, "fastmath": FASTMATH, "nogil": True, "no_cfunc_wrapper": True}
 
 
 def _by_type(dispatcher):
@@ -373,7 +377,7 @@ def jit_exact(func):
     return _by_type(_jit_exact(func))
 
 
-_jit_internal_no_nan = numba.njit(cache=True, nogil=True, no_cpython_wrapper=True,
+_jit_internal_no_nan = numba.njit(cache=False, nogil=True, no_cpython_wrapper=True,
                                   no_cfunc_wrapper=True, fastmath={"nnan", "nsz"})
 
 

@@ -19,10 +19,12 @@ Python objects that live as long as the process: numba's import and its typing a
 lowering registries (~120k objects, filled when the first kernel loads), scipy's,
 horizon's modules. Python's cyclic garbage collector scans them again and again while
 they are made and then several times while the interpreter exits (~0.3 s CPU of a
-~1.4 s warm session, measured). So the first :func:`announce`-decorated call
-(:func:`_startup`) imports numba and fills its registries with the collector paused
-and without importing ``scipy.linalg`` for numba's BLAS check (:func:`_blas_alone`:
-~8 % of a warm first session's CPU, ~20 % of a first curve's), and registers an exit hook
+~1.4 s warm session, measured). So cached kernels load without numba's registries
+(:class:`_NoFillCache`, around every horizon kernel's cache: only a compilation needs
+them; ~20 % of a warm first curve's CPU), and the registries are filled
+(:func:`fill_registries`) at the first cache miss, with the collector paused and
+without importing ``scipy.linalg`` for numba's BLAS check (:func:`_blas_alone`); the
+first :func:`announce`-decorated call (:func:`_startup`) registers an exit hook
 (:func:`_exit_freeze`) that collects once and freezes what is left, so that the
 interpreter's own collections at exit skip it.
 ``HORIZON_EXIT_GC=1`` keeps Python's own exit.

@@ -360,6 +360,7 @@ def jit_internal_literal(func):
     gradient), so compiled once per literal value."""
     return no_fill_cache(_jit_internal(func))
 
+
 _jit_inline = numba.njit(**_OPTS, inline="always")
 
 
@@ -367,6 +368,7 @@ def jit_inline(func):
     """Decorator for small helpers inlined into kernels (a few are called from Python
     as well, e.g. ``bspline.interp``: their cache loads as the kernels' do)."""
     return no_fill_cache(_jit_inline(func))
+
 
 _jit_exact = numba.njit(**{**_OPTS, "fastmath": False})
 

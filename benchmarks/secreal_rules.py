@@ -63,7 +63,7 @@ def score(rows, **rule):
 
 
 RULES = {"default": {}, "no follow": {"follow": False}}
-for _m in (0.1, 0.15, 0.2, 0.3):
+for _m in (0.075, 0.1, 0.125, 0.15, 0.2, 0.3):
     RULES[f"margin {_m}"] = {"margin": _m}
 for _a in (0.1, 0.2, 0.3, 0.5, 1.0):
     RULES[f"short +{_a}"] = {"a": _a}

@@ -240,3 +240,23 @@ def test_recheck_of_a_retraced_far_side_stops_at_the_window_end(monkeypatch):
     monkeypatch.setattr(G, "RECHECK", "run")
     _trace(data, truth, 3, 90)
     assert calls and all(stop is None for _s, stop in calls)
+
+
+def test_global_margin_above_the_lead_keeps_the_path_flagged(monkeypatch):
+    # GLOBAL_MARGIN is read at each parting (benchmarks/secreal.md tries 0.1): above the
+    # followed candidate's lead, the same crossing is not followed; the path stands and
+    # the evidence is flagged split
+    from horizon.faults import FLAG_SPLIT
+
+    monkeypatch.setattr(FD, "USE", "off")
+    data, truth, _pol = faulted(-30, 3, seed=0, noise=0.1)
+    c, err_on = _trace(data, truth, 3, 90)
+    g = [j for j in c.fault_jumps if j.info.get("source") == "global" and j.retraced]
+    assert g
+    monkeypatch.setattr(G, "GLOBAL_MARGIN", g[0].margin + 0.01)
+    monkeypatch.setattr(G, "GLOBAL_SURE", g[0].margin + 0.02)
+    c2, err_hi = _trace(data, truth, 3, 90)
+    assert not [j for j in c2.fault_jumps if j.info.get("source") == "global"
+                and j.retraced and abs(j.margin - g[0].margin) < 1e-9]
+    assert np.mean(err_hi <= 1.0) < np.mean(err_on <= 1.0) - 0.2
+    assert np.any(c2.flags & FLAG_SPLIT)

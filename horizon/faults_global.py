@@ -68,6 +68,8 @@ GLOBAL_VOTE_W = 0.2
 #: (the match alone can prefer a far side no pair supports: windows cut by the top of
 #: the section, lateral changes; dev partings: gains 42 -> 41, losses 1 -> 0)
 GLOBAL_VOTE_LEAD = 0.1
+#: (0.1 was re-scored on realtexture dev seeds 5-8, benchmarks/results/secreal.md: right far
+#: side 55 -> 58 of 112 partings, tuning dev 85 -> 86 of 190; first order, not the default)
 GLOBAL_MARGIN = 0.05
 GLOBAL_SPLIT = 0.03
 #: Least lead for a followed candidate not to be flagged split: on the dev partings

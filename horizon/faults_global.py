@@ -68,9 +68,12 @@ GLOBAL_VOTE_W = 0.2
 #: (the match alone can prefer a far side no pair supports: windows cut by the top of
 #: the section, lateral changes; dev partings: gains 42 -> 41, losses 1 -> 0)
 GLOBAL_VOTE_LEAD = 0.1
-#: (0.1 was re-scored on realtexture dev seeds 5-8, benchmarks/results/secreal.md: right far
-#: side 55 -> 58 of 112 partings, tuning dev 85 -> 86 of 190; first order, not the default)
-GLOBAL_MARGIN = 0.05
+#: The lead in match a candidate needs over the path before it is followed. Chosen on
+#: realtexture dev seeds 5-8 (benchmarks/results/secreal.md): follows with leads of
+#: 0.05-0.1 were net losses there (right far side 55 -> 58 of 112 partings at 0.1, tuning
+#: dev 85 -> 86 of 190, end to end neutral); held out no cell worse (realtexture fault /
+#: fault19 +0.004..+0.032). Before session 13: 0.05
+GLOBAL_MARGIN = 0.1
 GLOBAL_SPLIT = 0.03
 #: Least lead for a followed candidate not to be flagged split: on the dev partings
 #: (benchmarks/global_margins.py) the followed candidate is right on 13 of 35 with

@@ -1,0 +1,100 @@
+"""Centring a traced line between its sides in the raw bands (freecurve.centre)."""
+
+import numpy as np
+import pytest
+from scipy.ndimage import gaussian_filter, map_coordinates
+
+from horizon import trace_curve
+from horizon.freecurve import centre
+
+
+def _shadowed_road(width=24.0, shadow=7.0, h=220, w=220, seed=0):
+    """Three bands: a grey road of ``width`` px centred on column 110 through
+    two-colour textured land, and a cast shadow (every band x 0.35) over the land left
+    of the road and the road's left ``shadow`` px (a tree line's shadow, its penumbra
+    3 px). Returns the image and the distance (px) of every pixel from the centreline."""
+    rng = np.random.default_rng(seed)
+    rr, cc = np.mgrid[0:h, 0:w].astype(float)
+    d = np.abs(cc - 110.0)
+    mix = (gaussian_filter(rng.standard_normal((h, w)), 6) > 0)[None]
+    land = np.where(mix, np.array([0.3, 0.5, 0.2])[:, None, None],
+                    np.array([0.5, 0.4, 0.3])[:, None, None])
+    land = land + 0.05 * rng.standard_normal((3, h, w))
+    road = np.array([0.45, 0.45, 0.5])[:, None, None] + 0.01 * rng.standard_normal((3, h, w))
+    img = np.where((d <= width / 2)[None], road, land)
+    shade = gaussian_filter((cc < 110.0 - width / 2 + shadow).astype(float), 3.0)
+    img = img * (1.0 - 0.65 * shade)[None]
+    return np.clip(img, 0.001, None), d
+
+
+def _sampler(img):
+    def sample(rows, cols):
+        return np.stack([map_coordinates(b, [rows.ravel(), cols.ravel()], order=1,
+                                         mode="constant", cval=np.nan).reshape(rows.shape)
+                         for b in img])
+    return sample
+
+
+def test_edge_shifts_finds_the_midpoint_between_the_two_sides():
+    vv = np.arange(-25.0, 25.01, 0.5)
+    # a box from -8 to +12 (the curve 2 px left of the box's centre), two bands
+    box = ((vv >= -8.0) & (vv <= 12.0)).astype(float)
+    prof = np.stack([box, 0.5 * box])[None]
+    assert centre.edge_shifts(prof, vv, 20.0, 5.0)[0] == pytest.approx(2.0, abs=0.5)
+    # searched within +-reach of +-w/2 only: a stronger edge farther out is not taken
+    prof2 = prof.copy()
+    prof2[0, 0] += 3.0 * (vv >= 20.0)
+    assert centre.edge_shifts(prof2, vv, 20.0, 5.0)[0] == pytest.approx(2.0, abs=0.5)
+    # a station with invalid samples is not judged
+    prof3 = prof.copy()
+    prof3[0, 1, 3] = np.nan
+    assert np.isnan(centre.edge_shifts(prof3, vv, 20.0, 5.0)[0])
+
+
+def test_a_curve_on_the_lit_part_moves_to_the_road_centre():
+    img, _ = _shadowed_road()
+    # the lit part of the road is 17 px, centred 3.5 px right of the road's centre
+    rows = np.arange(10.0, 210.0)
+    rc = np.stack([rows, np.full(rows.size, 113.5)], 1)
+    sh, N = centre.centre_on_edges(_sampler(img), rc, 24.0)
+    new = rc + sh[:, None] * N
+    err = np.abs(new[:, 1] - 110.0)
+    # most points onto the centre (where the land beside the shadowed side has the
+    # road's colour, the shadow's own boundary can be the stronger edge)
+    assert np.mean(err < 1.0) >= 0.5 and np.median(err) < 2.0
+    # a curve already on the centre stays there
+    rc0 = np.stack([rows, np.full(rows.size, 110.0)], 1)
+    sh0, N0 = centre.centre_on_edges(_sampler(img), rc0, 24.0)
+    assert np.median(np.abs((rc0 + sh0[:, None] * N0)[:, 1] - 110.0)) < 1.0
+
+
+def test_trace_curve_centres_only_with_the_setting_on(monkeypatch):
+    img, d = _shadowed_road()
+    monkeypatch.setattr(centre, "CENTRE_EDGES", False)
+    off = trace_curve(img, (110.0, 113.0), mode="free")
+    assert "centred" not in off.info
+    monkeypatch.setattr(centre, "CENTRE_EDGES", True)
+    on = trace_curve(img, (110.0, 113.0), mode="free")
+    assert on.info["scale"]["channel"] == "model"
+    assert "centred" in on.info
+    # the same path, moved across it only
+    assert on.row.size == off.row.size
+    np.testing.assert_allclose(on.row, off.row, atol=1.0)
+    err_off = np.median(np.abs(off.col - 110.0))
+    err_on = np.median(np.abs(on.col - 110.0))
+    assert err_on <= err_off + 0.25
+    assert err_on < 1.5
+    # map coordinates follow the moved points
+    x, _ = np.asarray(on.x), np.asarray(on.y)
+    assert np.all(np.isfinite(x))
+
+
+def test_short_curves_and_no_width_are_left_alone():
+    img, _ = _shadowed_road()
+    rc = np.array([[10.0, 110.0], [11.0, 110.0], [12.0, 110.0]])
+    sh, _ = centre.centre_on_edges(_sampler(img), rc, 24.0)
+    assert np.all(sh == 0.0)
+    rows = np.arange(10.0, 60.0)
+    rc = np.stack([rows, np.full(rows.size, 110.0)], 1)
+    sh, _ = centre.centre_on_edges(_sampler(img), rc, 0.0)
+    assert np.all(sh == 0.0)

@@ -10,16 +10,16 @@ from horizon.freecurve import centre
 
 def _shadowed_road(width=24.0, shadow=7.0, h=220, w=220, seed=0):
     """Three bands: a grey road of ``width`` px centred on column 110 through
-    two-colour textured land, and a cast shadow (every band x 0.35) over the land left
+    textured green land (a verge, a field), and a cast shadow (every band x 0.35) over the land left
     of the road and the road's left ``shadow`` px (a tree line's shadow, its penumbra
     3 px). Returns the image and the distance (px) of every pixel from the centreline."""
     rng = np.random.default_rng(seed)
     rr, cc = np.mgrid[0:h, 0:w].astype(float)
     d = np.abs(cc - 110.0)
     mix = (gaussian_filter(rng.standard_normal((h, w)), 6) > 0)[None]
-    land = np.where(mix, np.array([0.3, 0.5, 0.2])[:, None, None],
-                    np.array([0.5, 0.4, 0.3])[:, None, None])
-    land = land + 0.05 * rng.standard_normal((3, h, w))
+    land = np.where(mix, np.array([0.25, 0.45, 0.15])[:, None, None],
+                    np.array([0.3, 0.5, 0.2])[:, None, None])
+    land = land + 0.03 * rng.standard_normal((3, h, w))
     road = np.array([0.45, 0.45, 0.5])[:, None, None] + 0.01 * rng.standard_normal((3, h, w))
     img = np.where((d <= width / 2)[None], road, land)
     shade = gaussian_filter((cc < 110.0 - width / 2 + shadow).astype(float), 3.0)
@@ -70,11 +70,13 @@ def test_a_curve_on_the_lit_part_moves_to_the_road_centre():
 
 def test_trace_curve_centres_only_with_the_setting_on(monkeypatch):
     img, d = _shadowed_road()
+    # the road's width given: the sides are searched near +-width/2 of the curve (a
+    # width measured on the lit part alone, 17 px, would not reach the shadowed side)
     monkeypatch.setattr(centre, "CENTRE_EDGES", False)
-    off = trace_curve(img, (110.0, 113.0), mode="free")
+    off = trace_curve(img, (110.0, 113.0), mode="free", scale=24.0)
     assert "centred" not in off.info
     monkeypatch.setattr(centre, "CENTRE_EDGES", True)
-    on = trace_curve(img, (110.0, 113.0), mode="free")
+    on = trace_curve(img, (110.0, 113.0), mode="free", scale=24.0)
     assert on.info["scale"]["channel"] == "model"
     assert "centred" in on.info
     # the same path, moved across it only
@@ -82,7 +84,7 @@ def test_trace_curve_centres_only_with_the_setting_on(monkeypatch):
     np.testing.assert_allclose(on.row, off.row, atol=1.0)
     err_off = np.median(np.abs(off.col - 110.0))
     err_on = np.median(np.abs(on.col - 110.0))
-    assert err_on <= err_off + 0.25
+    assert err_on < err_off
     assert err_on < 1.5
     # map coordinates follow the moved points
     x, _ = np.asarray(on.x), np.asarray(on.y)

@@ -22,8 +22,11 @@ import warnings
 import numpy as np
 
 #: Centre lines traced on the learnt model between the sides seen in the raw bands
-#: (:func:`centre_on_edges`; False: the curve as traced). Dev (benchmarks/city_why.py,
-#: city scenes 5-6): 0.589/0.579 -> see benchmarks/results/cityroad.md.
+#: (:func:`centre_on_edges`; False: the curve as traced). Off by default: dev city
+#: scenes 5-6 0.589/0.579 -> 0.666/0.650 (4 -> 12 of 36 seeds meet 0.9/0.9), but the
+#: tuning avenues 0.930/0.923 -> 0.815/0.805 (a building's sharp shadow edge on the
+#: carriageway is the stronger edge) and the Landsat coast 0.938 -> 0.925
+#: (benchmarks/results/cityroad.md).
 CENTRE_EDGES = False
 #: Each side's edge is searched within CENTRE_REACH widths (at least 2 px) of +-width/2.
 CENTRE_REACH = 0.25

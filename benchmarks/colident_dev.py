@@ -188,27 +188,11 @@ def lag_ncc(wa, wb, L):
 
 
 def best_lag(ncc, L):
-    """Sub-sample best lag (parabola through the peak) and its correlation; NaN rows
-    give NaN."""
-    n = ncc.shape[0]
-    lag = np.full(n, np.nan)
-    val = np.full(n, np.nan)
-    good = np.isfinite(ncc).any(axis=1)
-    if not good.any():
-        return lag, val
-    filled = np.where(np.isfinite(ncc), ncc, -np.inf)
-    k = np.argmax(filled, axis=1)
-    for r in np.nonzero(good)[0]:
-        kk = k[r]
-        d = 0.0
-        if 0 < kk < 2 * L and np.isfinite(ncc[r, kk - 1]) and np.isfinite(ncc[r, kk + 1]):
-            y0, y1, y2 = ncc[r, kk - 1], ncc[r, kk], ncc[r, kk + 1]
-            den = y0 - 2 * y1 + y2
-            if den < 0:
-                d = 0.5 * (y0 - y2) / den
-        lag[r] = kk - L + d
-        val[r] = ncc[r, kk]
-    return lag, val
+    """Sub-sample best lag and its correlation per row (the production step's own
+    :func:`horizon.globalsurf_rgt._best`)."""
+    from horizon.globalsurf_rgt import _best
+
+    return _best(ncc, L)
 
 
 def column_identity(arr, z, seed, grid, h, L):

@@ -1,7 +1,7 @@
 """The one place that sets numba options for every kernel of horizon.
 
 Cached on disk (``cache=True`` in effect: the cache of each kernel is made at its first
-use and loads without numba's registries, :func:`horizon._coldstart.no_fill_cache`) so a
+use and loads without numba's registries, :func:`horizon._numba_load.no_fill_cache`) so a
 new process loads compiled kernels from disk instead of compiling;
 fastmath without the no-NaN / no-Inf flags, because seismic and raster data have gaps and
 the kernels test for them, and without ``reassoc``, so sums keep their order and results
@@ -42,11 +42,11 @@ from numba.core.analysis import compute_cfg_from_blocks
 from numba.core.compiler_machinery import register_pass
 from numba.core.targetconfig import ConfigStack
 
-from ._coldstart import no_fill_cache
+from ._numba_load import no_fill_cache
 
 FASTMATH = {"nsz", "arcp", "contract", "afn"}
 # ``cache``: every kernel is cached (``cache=True`` in effect), its cache made at its
-# first use by :func:`horizon._coldstart.no_fill_cache` (numba would make it at import)
+# first use by :func:`horizon._numba_load.no_fill_cache` (numba would make it at import)
 _OPTS = {"cache": False, "fastmath": FASTMATH, "nogil": True, "no_cfunc_wrapper": True}
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numba
 import pytest
 
-from horizon import _coldstart
+from horizon import _coldstart, _numba_load
 from horizon._coldstart import MESSAGE, announce
 
 
@@ -95,7 +95,7 @@ def test_startup_once_registers_the_exit_freeze(monkeypatch):
     _coldstart._startup()
     assert registered.count(_coldstart._exit_freeze) == 1
     assert gc.isenabled() == was  # the collector is paused only while numba starts
-    monkeypatch.setattr(_coldstart, "_FILLED", False)
+    monkeypatch.setattr(_numba_load, "_FILLED", False)  # (fill_registries lives there)
     _coldstart.fill_registries()
     assert gc.isenabled() == was
     from numba.core.registry import cpu_target

@@ -53,20 +53,15 @@ def volumes(args):
     """Yield ``(label, key, truth (n_il, n_xl), seed (i0, j0), make_da)``; ``make_da()``
     builds the volume's DataArray and seed dict (only when the store lacks it)."""
     if args.realistic:
-        from benchmarks.realistic_dev import _rng_for, choose_seed, volume_case
+        from benchmarks.realistic_dev import seeded_volume
 
         for s in args.seeds:
             for name in args.realistic.split(","):
                 for i in range(args.n):
-                    vol = volume_case(name, s, i)
-                    rng = _rng_for(s, name + "/seed", i)
-                    ch = choose_seed(vol.horizons, vol.fault_share, vol.data.shape[2], rng)
-                    if ch is None:
+                    got = seeded_volume(name, s, i)
+                    if got is None:
                         continue
-                    k, (a, b) = ch
-                    truth = vol.horizons[k]
-                    seed = {"iline": 100 + a, "xline": 300 + b,
-                            "twt": float(truth[a, b]) * 4.0}
+                    vol, truth, (a, b), seed = got
                     yield (f"{name} s{s} {i}", f"{name}_s{s}_{i}", truth, (a, b),
                            lambda v=vol, sd=seed: (v.to_dataarray(), sd))
     if args.gen:

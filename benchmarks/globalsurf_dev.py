@@ -161,7 +161,7 @@ def compare(seeds, n, cases, variants, sparse=False, store=None, kinds=False):
     variant's wrong points are (:func:`_kinds`, summed over the volumes)."""
     import pickle
 
-    from benchmarks.realistic_dev import _rng_for, choose_seed, volume_case
+    from benchmarks.realistic_dev import seeded_volume
     from horizon import _patches as P
     from horizon import globalsurf_drift as D
     from horizon import globalsurf_identity as GI
@@ -199,15 +199,11 @@ def compare(seeds, n, cases, variants, sparse=False, store=None, kinds=False):
                 elif store is not None and (Path(store) / f"{name}_{s}_{i}.pkl").exists():
                     label = f"{name} s{s} {i}"
                 else:
-                    vol = volume_case(name, s, i)
-                    rng = _rng_for(s, name + "/seed", i)
-                    ch = choose_seed(vol.horizons, vol.fault_share, vol.data.shape[2], rng)
-                    if ch is None:
+                    got = seeded_volume(name, s, i)
+                    if got is None:
                         continue
-                    k, (a, b) = ch
-                    truth = vol.horizons[k]
-                    args = (vol.to_dataarray(), {"iline": 100 + a, "xline": 300 + b,
-                                                 "twt": float(truth[a, b]) * 4.0})
+                    vol, truth, (a, b), point = got
+                    args = (vol.to_dataarray(), point)
                     kw = {}
                     label = f"{name} s{s} {i}"
                 pkl = None if store is None else Path(store) / f"{name}_{s}_{i}.pkl"

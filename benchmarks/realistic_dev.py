@@ -452,6 +452,22 @@ def run_sections(seed=0, n=2, cases=None, params=None, verbose=False):
     return tot
 
 
+def seeded_volume(name, seed, i, shape=(80, 80, 200)):
+    """Volume case ``name`` (realisation ``i`` of ``seed``) with its benchmark seed:
+    ``(vol, truth, (a, b), seed_point)`` (``seed_point`` the ``{"iline", "xline",
+    "twt"}`` mapping ``trace_surface`` takes), or None where no horizon qualifies
+    (:func:`choose_seed`)."""
+    vol = volume_case(name, seed, i, shape)
+    rng = _rng_for(seed, name + "/seed", i)
+    ch = choose_seed(vol.horizons, vol.fault_share, vol.data.shape[2], rng)
+    if ch is None:
+        return None
+    k, (a, b) = ch
+    truth = vol.horizons[k]
+    return vol, truth, (a, b), {"iline": 100 + a, "xline": 300 + b,
+                                "twt": float(truth[a, b]) * 4.0}
+
+
 def run_volumes(seed=0, n=1, cases=None, params=None, verbose=False, shape=(80, 80, 200)):
     """Trace every volume case ``n`` times with ``trace_surface``; ``{case: totals}``."""
     cases = cases or list(VOLUME_CASES)
@@ -461,18 +477,13 @@ def run_volumes(seed=0, n=1, cases=None, params=None, verbose=False, shape=(80, 
         acc = {"n": 0, "right": 0, "traced": 0, "unflagged": 0, "unflagged_right": 0,
                "flagged": 0, "runs": 0}
         for i in range(n):
-            vol = volume_case(name, seed, i, shape)
-            rng = _rng_for(seed, name + "/seed", i)
-            ch = choose_seed(vol.horizons, vol.fault_share, vol.data.shape[2], rng)
-            if ch is None:
+            got = seeded_volume(name, seed, i, shape)
+            if got is None:
                 continue
-            k, (a, b) = ch
-            truth = vol.horizons[k]
+            vol, truth, (a, b), point = got
             da = vol.to_dataarray()
             kw = {} if params is None else {"params": params}
-            srf = horizon.trace_surface(
-                da, {"iline": 100 + a, "xline": 300 + b, "twt": float(truth[a, b]) * 4.0},
-                workers=1, **kw)
+            srf = horizon.trace_surface(da, point, workers=1, **kw)
             ds = srf.to_dataset()
             sc = _score(truth, ds["sample_index"].values, ds["flags"].values)
             for key, v in sc.items():

@@ -222,3 +222,38 @@ def test_stacked_polarity_with_scalar_checks_is_the_array_version():
         assert got == _stacked_polarity_arrays(d, v, t, y, half, reach)
         nonzero += got != 0.0
     assert nonzero > 60
+
+
+def test_short_noise_reading_skips_the_smoothing_of_deep_sparse_sections(monkeypatch):
+    """``conditioning.NOISE_SHORT_HALF``: where the wide window reads noise between
+    sparse reflectors but a window of about the march's reads a coherent reflector, the
+    curve is the ``dip_smoothing=0`` curve; where both read noise, the smoothed one;
+    with None, the wide reading alone (the default)."""
+    from horizon.structure import noise_ratio
+    from horizon.tracing import conditioning as CD
+
+    p = TraceParams.seismic()
+    deep = seismic_section(240, 1001, noise=0.2, n_reflectors=5, shape="folded", seed=101)
+    t, y = 120, float(deep.horizons[2, 120])
+    ok = np.ones(deep.data.shape, bool)
+    wide, short = noise_ratio(deep.data, ok, t, y), noise_ratio(deep.data, ok, t, y, half=12)
+    assert wide > CD.NOISY_RATIO and short <= 0.25  # the misread the setting is for
+    default = trace_curve(deep.data, (t, y), axis=0, params=p)
+    assert default.info["dip_smoothing"] == 6
+    monkeypatch.setattr(CD, "NOISE_SHORT_HALF", 12)
+    monkeypatch.setattr(CD, "NOISY_RATIO_SHORT", 0.25)
+    got = trace_curve(deep.data, (t, y), axis=0, params=p)
+    plain = trace_curve(deep.data, (t, y), axis=0, params=p.replace(dip_smoothing=0))
+    assert got.info["dip_smoothing"] == 0
+    assert np.array_equal(got.along, plain.along) and np.array_equal(got.across, plain.across)
+    # a threshold just below the short reading: the wide reading decides again
+    monkeypatch.setattr(CD, "NOISY_RATIO_SHORT", short - 1e-9)
+    again = trace_curve(deep.data, (t, y), axis=0, params=p)
+    assert again.info["dip_smoothing"] == 6
+    assert np.array_equal(again.across, default.across)
+    # heavy noise: both readings call it noisy, the section is smoothed
+    monkeypatch.setattr(CD, "NOISY_RATIO_SHORT", 0.25)
+    noisy = seismic_section(240, 1001, noise=0.5, n_reflectors=5, shape="folded", seed=101)
+    yn = float(noisy.horizons[2, 120])
+    assert noise_ratio(noisy.data, ok, t, yn, half=12) > 0.25
+    assert trace_curve(noisy.data, (t, yn), axis=0, params=p).info["dip_smoothing"] == 6

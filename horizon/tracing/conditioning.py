@@ -45,6 +45,12 @@ def _dip_smoothing(data, valid, t_seed: int, y_seed: float, p: TraceParams) -> i
         return int(p.dip_smoothing)
     from ..structure import noise_ratio
 
+    if NOISE_SHORT_HALF is not None and noise_ratio(
+            data, valid, t_seed, y_seed, half=int(NOISE_SHORT_HALF)) <= NOISY_RATIO_SHORT:
+        # the reflector at the seed is coherent in a window of about the march's: the
+        # wide reading below may be high only because its window holds noise between
+        # sparse reflectors (deep sections), which the march never compares
+        return 0
     return 6 if noise_ratio(data, valid, t_seed, y_seed) > NOISY_RATIO else 0
 
 
@@ -56,6 +62,21 @@ def _dip_smoothing(data, valid, t_seed: int, y_seed: float, p: TraceParams) -> i
 #: 0.996; at noise 0.2 no change (0.976 -> 0.975 with 2 or 4). The real F3 inline 362
 #: (ratio ~0.47) loses nothing either (0.983 -> 0.986 of picks within 4 ms).
 NOISY_RATIO = 0.45
+
+#: Half-window (samples) of a second, short reading of ``noise_ratio`` for
+#: ``dip_smoothing="auto"``: at or below :data:`NOISY_RATIO_SHORT` the section is not
+#: smoothed, whatever the wide (101-sample) reading says; None (default): off, the wide
+#: reading alone. The wide window misreads deep sections with sparse reflectors: on
+#: speed.py's 240 x 1001 sections at noise 0.2 it reads 0.41-0.64 (5 of 6 smoothed, for
+#: ~30 % of a curve, P1 unchanged), a window of ``half_window + 4`` = 12 reads
+#: 0.14-0.30, about what it reads at 301 samples (benchmarks/noise_dev.py, dev
+#: sections; benchmarks/results/defspeed6.md)
+NOISE_SHORT_HALF = None
+
+#: The short reading (:data:`NOISE_SHORT_HALF`) at or below which the dip smoothing is
+#: skipped; dev (speed.py's recipes, seeds 100-105): 0.14-0.32 at noise 0.2, >= 0.26 at
+#: noise 0.3, where the unsmoothed curve's confidence collapses
+NOISY_RATIO_SHORT = 0.25
 
 
 def _smoothing_along(data, valid, t_seed, j_seed, p: TraceParams, smooth: float) -> float:

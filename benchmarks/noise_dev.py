@@ -139,9 +139,43 @@ def gen_set(out, seed, cache, f3, cases=("sec02", "sec05", "fault", "fault19")):
                          float(cs.peak_amplitude), cs.horizons[k], j, out)
 
 
+def time_pairs(samples=(301, 1001), noises=(0.2, 0.5), reps=5, half=12, thr=0.25):
+    """CPU per traced point of speed.py's sections, the setting off (None) and on
+    (``half``, ``thr``) alternated in this process; per-rep ratios, their median."""
+    from horizon.synthetic import seismic_section
+
+    p = horizon.TraceParams.seismic()
+    for m in samples:
+        for noise in noises:
+            secs = []
+            for i in range(6):
+                shape = ("dipping", "folded", "sinusoidal")[i % 3]
+                sec = seismic_section(240, m, noise=noise, n_reflectors=5, shape=shape,
+                                      seed=100 + i)
+                k = 1 + i % 3
+                secs.append((sec.data, (120, float(sec.horizons[k, 120]))))
+            cost = {None: [], half: []}
+            npts, smoothed = {}, {}
+            for r in range(reps + 1):
+                for h in ((None, half) if r % 2 else (half, None)):
+                    CD.NOISE_SHORT_HALF, CD.NOISY_RATIO_SHORT = h, thr
+                    t0 = time.process_time()
+                    cs = [horizon.trace_curve(d, s, axis=0, params=p) for d, s in secs]
+                    el = time.process_time() - t0
+                    npts[h] = sum(c.along.size for c in cs)
+                    smoothed[h] = sum(c.info["dip_smoothing"] > 0 for c in cs)
+                    if r:  # the first round warms up
+                        cost[h].append(1e6 * el / npts[h])
+            CD.NOISE_SHORT_HALF = None
+            ratios = [b / a for a, b in zip(cost[None], cost[half])]
+            print(f"| {m} | {noise} | {np.median(cost[None]):.1f} | {np.median(cost[half]):.1f} "
+                  f"| {np.median(ratios):.3f} ({min(ratios):.3f}-{max(ratios):.3f}) | "
+                  f"{smoothed[None]} -> {smoothed[half]} of 6 |", flush=True)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", required=True)
+    ap.add_argument("--out", default=None)
     ap.add_argument("--sets", default="speed,realistic,gen")
     ap.add_argument("--samples", type=int, nargs="+", default=[301, 1001])
     ap.add_argument("--realistic-seed", type=int, default=5)
@@ -149,7 +183,15 @@ def main(argv=None):
     ap.add_argument("--gen-seed", type=int, default=5)
     ap.add_argument("--cache", default="/tmp/gc_noise_dev")
     ap.add_argument("--f3", default="/work/shared/data/f3_inline362")
+    ap.add_argument("--time", action="store_true",
+                    help="only the in-process timing pairs of the setting (speed.py sections)")
+    ap.add_argument("--reps", type=int, default=5)
     args = ap.parse_args(argv)
+    if args.time:
+        print("| samples | noise | off µs/pt | on µs/pt | on / off (min-max) | smoothed |")
+        print("|---|---|---|---|---|---|")
+        time_pairs(tuple(args.samples), reps=args.reps)
+        return 0
     if args.gen_seed in (0, 1) or args.realistic_seed in (0, 1):
         raise SystemExit("seeds 0 and 1 are held out")
     out: list = []

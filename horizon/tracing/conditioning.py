@@ -45,13 +45,16 @@ def _dip_smoothing(data, valid, t_seed: int, y_seed: float, p: TraceParams) -> i
         return int(p.dip_smoothing)
     from ..structure import noise_ratio
 
+    if not noise_ratio(data, valid, t_seed, y_seed) > NOISY_RATIO:  # NaN: not noisy
+        return 0
     if NOISE_SHORT_HALF is not None and noise_ratio(
             data, valid, t_seed, y_seed, half=int(NOISE_SHORT_HALF)) <= NOISY_RATIO_SHORT:
         # the reflector at the seed is coherent in a window of about the march's: the
-        # wide reading below may be high only because its window holds noise between
-        # sparse reflectors (deep sections), which the march never compares
+        # wide reading may be high only because its window holds noise between sparse
+        # reflectors (deep sections), which the march never compares (read second: a
+        # section the wide reading calls quiet pays nothing for it)
         return 0
-    return 6 if noise_ratio(data, valid, t_seed, y_seed) > NOISY_RATIO else 0
+    return 6
 
 
 #: ``noise_ratio`` above which ``dip_smoothing="auto"`` smooths (6 traces): noise of
@@ -74,9 +77,12 @@ NOISY_RATIO = 0.45
 NOISE_SHORT_HALF = None
 
 #: The short reading (:data:`NOISE_SHORT_HALF`) at or below which the dip smoothing is
-#: skipped; dev (speed.py's recipes, seeds 100-105): 0.14-0.32 at noise 0.2, >= 0.26 at
-#: noise 0.3, where the unsmoothed curve's confidence collapses
-NOISY_RATIO_SHORT = 0.25
+#: skipped. Dev (benchmarks/noise_dev.py, 202 sections): of the sections the wide reading
+#: smooths, turning the smoothing off cost P1 or the unflagged share on some with short
+#: readings of 0.226-0.30 (gen2 at noise 0.2 and 0.5, speed.py's deep sections) and cost
+#: nothing on some with 0.19-0.32: no threshold separates them; at 0.20 only readings
+#: below every harmful one are skipped
+NOISY_RATIO_SHORT = 0.20
 
 
 def _smoothing_along(data, valid, t_seed, j_seed, p: TraceParams, smooth: float) -> float:

@@ -139,12 +139,13 @@ def gen_set(out, seed, cache, f3, cases=("sec02", "sec05", "fault", "fault19")):
                          float(cs.peak_amplitude), cs.horizons[k], j, out)
 
 
-def time_pairs(samples=(301, 1001), noises=(0.2, 0.5), reps=5, half=12, thr=0.25):
+def time_pairs(samples=(301, 1001), noises=(0.2, 0.5), reps=5, half=12, thr=None):
     """CPU per traced point of speed.py's sections, the setting off (None) and on
     (``half``, ``thr``) alternated in this process; per-rep ratios, their median."""
     from horizon.synthetic import seismic_section
 
     p = horizon.TraceParams.seismic()
+    thr = CD.NOISY_RATIO_SHORT if thr is None else thr
     for m in samples:
         for noise in noises:
             secs = []

@@ -11,7 +11,8 @@ Sections (all dev): speed.py's recipes (240 x 301 / 1001, 5 reflectors, seeds 10
 noise 0.2-0.5), ``realistic_dev`` sections (``--realistic-seed``, ``--n`` per case) and
 ``generalise.py`` seed ``--gen-seed`` (>= 5), cases sec02 / sec05 / fault / fault19.
 
-Usage: ``python benchmarks/noise_dev.py --out FILE.json [--sets speed,realistic,gen]``
+Usage: ``python benchmarks/noise_dev.py --out FILE.json [--sets speed,realistic,gen]``;
+``--time [--samples 1001 301] [--reps 4]``: the setting's in-process timing pairs instead.
 """
 
 from __future__ import annotations
@@ -193,6 +194,8 @@ def main(argv=None):
         print("|---|---|---|---|---|---|")
         time_pairs(tuple(args.samples), reps=args.reps)
         return 0
+    if args.out is None:
+        ap.error("--out is needed (except with --time)")
     if args.gen_seed in (0, 1) or args.realistic_seed in (0, 1):
         raise SystemExit("seeds 0 and 1 are held out")
     out: list = []

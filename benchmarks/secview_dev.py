@@ -509,7 +509,17 @@ def _record_global():
                             "comb": np.asarray(got[5]) + FG.GLOBAL_VOTE_W *
                             np.nan_to_num(got[6]), "same": np.asarray(got[7]),
                             "votes": np.nan_to_num(np.asarray(got[6], float)),
-                            "feat": _cand_features(sec, got)})
+                            "feat": _cand_features(sec, got),
+                            # raw material for offline views (branch secrank): the
+                            # section (one object per line: pickled once), the path
+                            # before the decision, the solve over the run's steps
+                            "raw": {"data": sec.data, "valid": sec.valid,
+                                    "t_seed": int(sec.t_seed), "y_seed": float(sec.y_seed),
+                                    "near_t": np.asarray(got[0], np.int64),
+                                    "near_y": np.asarray(got[1], float),
+                                    "cands": np.asarray(got[8]),
+                                    "pos": np.asarray(run["pos"], float).copy(),
+                                    "zg": np.asarray(zg, float).copy()}})
         return got
 
     FG._global_candidates = wrapped
@@ -742,7 +752,9 @@ def _global_detail(glob, d, k0, truth):
             return {"err": np.round(err, 1), "match": np.round(match, 3),
                     "feat": g.get("feat"),
                     "votes": np.round(g["votes"], 3), "same": g["same"].copy(), "best": ib,
-                    "need": g.get("need"), "jump": g.get("jump"), "kb": g.get("kb_g")}
+                    "need": g.get("need"), "jump": g.get("jump"), "kb": g.get("kb_g"),
+                    "ys": g["ys"], "far_t": g["far_t"], "ka": g["ka"], "raw": g.get("raw"),
+                    "truth": truth}
     return None
 
 

@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/with_setting.py horizon.faults_global.GLOBAL_MARGIN=0.1 [more=...] \\
+    python benchmarks/with_setting.py horizon.trace.GUIDE_CLEAN_SIM=0.85 [more=...] \\
         benchmarks/generalise.py --quick --seed 5
 
 Each ``module.NAME=VALUE`` is set (VALUE read as a Python literal) after importing the

@@ -103,6 +103,22 @@ GLOBAL_ZONE = 15
 #: step of the offsets scanned (samples)
 GLOBAL_CANDS = 4
 GLOBAL_LAG_STEP = 1
+#: Several views voting on a parting's candidates (issue 11: one window height picks
+#: the lag a cycle away on half the trace pairs, a consensus over heights does not):
+#: "off" (the step's one score decides alone), or "flag" -- each window half-height of
+#: RANK_HEIGHTS (the placement match against the near traces) and the seed trace alone
+#: (tall windows) vote for their best candidate (the path among them), the two families
+#: weigh equally; where the candidate the step keeps (the path, or the one followed) has
+#: less than RANK_Q of the vote, or another candidate more, the parting is flagged split
+#: (its candidate throws reported), not guessed. Nothing is retraced differently: as a
+#: ranking (follow the views' choice, or veto a follow they do not back) the same views
+#: gained at most 1 of 58 realtexture dev partings and lost 1-10 of 192 on the tuning
+#: dev (benchmarks/results/secrank.md); as a flag they cut the wrong unflagged partings
+#: 7 -> 4 (realtexture dev s5-6), 21 -> 14 (tuning dev s5-7) for 0 / 2 more right ones
+#: flagged
+GLOBAL_RANK = "off"
+RANK_HEIGHTS = (8, 12, 16, 20, 25, 30, 45, 60)
+RANK_Q = 0.5
 
 
 
@@ -170,6 +186,37 @@ def _place_scores(data, valid, near_t, near_y, far_t, ys, halves) -> np.ndarray:
                 out[i] = float(best.mean())
         start += c
     return out
+
+
+def _view_shares(sec, near_t, near_y, far_t, ys, cand) -> np.ndarray:
+    """The pooled vote of the views of :data:`GLOBAL_RANK` over the candidates ``cand``
+    (indices into ``ys``): per candidate of ``ys``, the mean over the two families
+    (the window half-heights :data:`RANK_HEIGHTS` against the near traces; the seed
+    trace at the tall heights) of the share of the family's members that score it best
+    (ties all count; a member with no finite score abstains). Shape (len(ys),)."""
+    data, valid = sec.data, sec.valid
+    tall = np.asarray(faults.HALVES, np.int64)
+    members = [(near_t, near_y, np.array([h], np.int64)) for h in RANK_HEIGHTS]
+    out = np.zeros(len(ys))
+    for fam in (members, [([int(sec.t_seed)], [float(sec.y_seed)], tall)]):
+        cnt = np.zeros(len(ys))
+        n_m = 0
+        for nt, ny, hv in fam:
+            sc = _place_scores(data, valid, nt, ny, far_t, ys, hv)
+            sc = np.where(np.isfinite(sc), sc, -np.inf)[cand]
+            if not np.isfinite(sc).any():
+                continue
+            n_m += 1
+            cnt[np.asarray(cand)[sc >= sc.max()]] += 1
+        out += cnt / max(n_m, 1)
+    return out / 2.0
+
+
+def _views_disagree(share: np.ndarray, keep: int, cand) -> bool:
+    """Whether the views do not back candidate ``keep``: less than :data:`RANK_Q` of
+    the pooled vote, or another of ``cand`` with more."""
+    other = max((share[i] for i in cand if i != keep), default=0.0)
+    return bool(share[keep] < RANK_Q or other > share[keep])
 
 
 def _parting(dz: np.ndarray, k_from: int):
@@ -418,10 +465,15 @@ def _global_decide(sec: _Section, run, d, k0, kb, zg, need=GLOBAL_MARGIN):
     ib = max(alt, key=lambda i: comb[i])
     lead = float(comb[ib] - comb[0])
     c1 = int(cands[ib - 1])
-    if lead <= -GLOBAL_SPLIT:
+    share = None
+    if GLOBAL_RANK == "flag":
+        share = _view_shares(sec, near_t, near_y, _far_t, ys, [0] + alt)
+    if lead <= -GLOBAL_SPLIT and (share is None or not _views_disagree(share, 0,
+                                                                       [0] + alt)):
         return None  # the path is clearly the best placed candidate: it stands
     # below GLOBAL_MARGIN the path stands, flagged split; up to GLOBAL_SURE the best
-    # candidate is followed but flagged split too (a guess, said so)
+    # candidate is followed but flagged split too (a guess, said so); a path the step
+    # prefers but the views do not back is flagged split too (GLOBAL_RANK)
     split = lead < GLOBAL_SURE
     retraced = False
     near_y_a, slope = _trend(np.arange(max(ka - 10, 0), ka + 1),
@@ -446,6 +498,8 @@ def _global_decide(sec: _Section, run, d, k0, kb, zg, need=GLOBAL_MARGIN):
         _splice(run, new, kb, p)
         _fill_zone(run, ka, kb, p)
         retraced = True
+    if share is not None and _views_disagree(share, ib if retraced else 0, [0] + alt):
+        split = True  # the views do not back the candidate kept: flagged, not guessed
     fl = run["flags"]
     fl[kb] |= FLAG_JUMP
     if split:
@@ -468,4 +522,6 @@ def _global_decide(sec: _Section, run, d, k0, kb, zg, need=GLOBAL_MARGIN):
                 margin=lead, split=split,
                 candidates=(first, second) + others, retraced=retraced,
                 direction=d, info={"source": "global", "candidates_from": "solve offsets",
-                                   "solve_throw": float(zg[kb] - zg[ka])})
+                                   "solve_throw": float(zg[kb] - zg[ka]),
+                                   "view_share": None if share is None else
+                                   float(share[ib if retraced else 0])})

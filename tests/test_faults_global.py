@@ -260,3 +260,85 @@ def test_global_margin_above_the_lead_keeps_the_path_flagged(monkeypatch):
                 and j.retraced and abs(j.margin - g[0].margin) < 1e-9]
     assert np.mean(err_hi <= 1.0) < np.mean(err_on <= 1.0) - 0.2
     assert np.any(c2.flags & FLAG_SPLIT)
+
+
+def _views_case(r=3):
+    # the faulted case above: near traces on the truth before the fault (steps 0 / 4 / 8
+    # back from trace 40, the seed at 20), far traces past it on the truth, and the same
+    # far traces one reflector away (the next truth reflector) as a wrong candidate
+    from types import SimpleNamespace
+
+    data, truth, _pol = faulted(-30, 3, seed=0, noise=0.1)
+    near_t = [40, 36, 32, 20]
+    near_y = [float(truth[r, t]) for t in near_t]
+    far_t = np.arange(52, 72, dtype=np.int64)
+    right = truth[r, far_t].astype(float)
+    wrong = truth[r + 1, far_t].astype(float)
+    sec = SimpleNamespace(data=np.ascontiguousarray(data), valid=np.ones(data.shape, bool),
+                          t_seed=20, y_seed=float(truth[r, 20]))
+    return sec, near_t, near_y, far_t, right, wrong
+
+
+def _shares_reference(sec, near_t, near_y, far_t, ys, cand):
+    # plain reference of G._view_shares: per member the candidates of best score (ties
+    # all), shares per family, families averaged
+    fams = [[(near_t, near_y, [h]) for h in G.RANK_HEIGHTS],
+            [([sec.t_seed], [sec.y_seed], list(G.faults.HALVES))]]
+    out = np.zeros(len(ys))
+    for fam in fams:
+        cnt, n_m = np.zeros(len(ys)), 0
+        for nt, ny, hv in fam:
+            sc = G._place_scores(sec.data, sec.valid, nt, ny, far_t, ys,
+                                 np.asarray(hv, np.int64))
+            sc = {c: sc[c] for c in cand if np.isfinite(sc[c])}
+            if not sc:
+                continue
+            n_m += 1
+            best = max(sc.values())
+            for c, v in sc.items():
+                cnt[c] += v >= best
+        out += cnt / max(n_m, 1)
+    return out / 2
+
+
+def test_view_shares_back_the_true_far_side():
+    # several window heights and the seed trace vote: the far side on the truth takes
+    # (nearly) every vote, one reflector away almost none; a twin of a candidate shares
+    # its votes (ties count); the kernel-batched shares equal the plain reference
+    sec, near_t, near_y, far_t, right, wrong = _views_case()
+    ys = [wrong, right, right.copy()]
+    share = G._view_shares(sec, near_t, near_y, far_t, ys, [0, 1, 2])
+    assert share[1] >= 0.9 and share[0] <= 0.1
+    assert share[1] == share[2]
+    np.testing.assert_allclose(share, _shares_reference(sec, near_t, near_y, far_t, ys,
+                                                        [0, 1, 2]))
+    assert G._views_disagree(share, 0, [0, 1, 2])
+    assert not G._views_disagree(share, 1, [0, 1, 2])
+    # only the candidates asked vote: without the right one, the wrong one has them all
+    share = G._view_shares(sec, near_t, near_y, far_t, ys, [0])
+    assert share[0] == 1.0 and share[1] == 0.0
+
+
+def test_views_disagree_needs_a_majority_and_no_better_candidate(monkeypatch):
+    share = np.array([0.45, 0.3, 0.25])
+    assert G._views_disagree(share, 0, [0, 1, 2])  # below RANK_Q = 0.5
+    monkeypatch.setattr(G, "RANK_Q", 0.4)
+    assert not G._views_disagree(share, 0, [0, 1, 2])
+    assert G._views_disagree(share, 1, [0, 1, 2])  # another has more
+    assert not G._views_disagree(share, 0, [0, 2])
+
+
+def test_global_rank_flag_keeps_the_path_and_reports_the_views(monkeypatch):
+    # "flag" never follows another candidate: the traced line of the faulted case is
+    # the same as with the setting off; every global jump says what the views gave
+    # the candidate kept, and a kept candidate they do not back is flagged split
+    monkeypatch.setattr(FD, "USE", "off")
+    data, truth, _pol = faulted(-30, 3, seed=0, noise=0.1)
+    c0, err0 = _trace(data, truth, 3, 90)
+    monkeypatch.setattr(G, "GLOBAL_RANK", "flag")
+    c1, err1 = _trace(data, truth, 3, 90)
+    np.testing.assert_array_equal(err0, err1)
+    g = [j for j in c1.fault_jumps if j.info.get("source") == "global"]
+    assert g and all(j.info["view_share"] is not None for j in g)
+    assert all(j.split for j in g if j.info["view_share"] < G.RANK_Q)
+    assert [j for j in g if j.retraced and j.info["view_share"] >= G.RANK_Q]

@@ -49,6 +49,7 @@ def trace(args) -> None:
     if args.sources:
         srcs = {k: v for k, v in srcs.items() if k in args.sources.split(",")}
     params = horizon.TraceParams.seismic(max_jump=0 if args.case == "plain" else 16)
+    seen = _capture_global() if args.keep_global else None
     for src, gen in srcs.items():
         for k, item in enumerate(gen(args.case)):
             da, h, pol = item["data"], item["horizons"], item["polarity"]
@@ -57,6 +58,8 @@ def trace(args) -> None:
                                          item.get("withheld"))
             seeds = [(i0, j0, float(h[q, i0, j0])) for q in ks]
             events = ["peak" if pol[q] > 0 else "trough" for q in ks]
+            if seen is not None:
+                seen.clear()
             res = horizon.trace_surfaces(da, seeds, params=params, event=events, workers=1)
             which = (f"g{args.heldout_seed}" if args.heldout_seed is not None else
                      f"s{args.seed}" if args.dev else "own")
@@ -66,11 +69,31 @@ def trace(args) -> None:
                    "zone": None if item.get("fault_zone") is None else item["fault_zone"][ks],
                    "independent": res.independent, "joint": res.sample_index,
                    "info": res.info}
+            if seen is not None:  # each horizon alone before / after its global step
+                out["global"] = list(seen)
             (store / f"{tag}.pkl").write_bytes(pickle.dumps(out))
             print(tag, [round(MH._p1(res.independent[r].sample_index, h[q]), 3)
                         for r, q in enumerate(ks)], "->",
                   [round(MH._p1(res.sample_index[r], h[q]), 3) for r, q in enumerate(ks)],
                   flush=True)
+
+
+def _capture_global():
+    """Wrap :func:`horizon.globalsurf.global_step` so that every call appends the
+    surface before and after it (``(z_before, z_after)``) to the returned list."""
+    import horizon.globalsurf as GS
+
+    seen: list = []
+    inner = GS.global_step
+
+    def wrapped(z, *a, **kw):
+        before = np.array(z, copy=True)
+        out = inner(z, *a, **kw)
+        seen.append((before.astype(np.float32), np.array(z, np.float32)))
+        return out
+
+    GS.global_step = wrapped
+    return seen
 
 
 def _joint(d, **kw):
@@ -286,6 +309,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=5)
     ap.add_argument("--heldout-seed", type=int, default=None)
     ap.add_argument("--case", default="faulted", help="trace: plain or faulted")
+    ap.add_argument("--keep-global", action="store_true",
+                    help="trace: store each horizon before / after its global step")
     ap.add_argument("--curves", action="store_true",
                     help="eval: also trace_curve along the seed's iline and xline")
     ap.add_argument("--glob", default="*.pkl")

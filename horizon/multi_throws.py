@@ -94,6 +94,12 @@ class ThrowSettings(NamedTuple):
         agree.
     min_separation : float
         Smallest allowed thickness (samples).
+    ramp_halves : tuple of int, optional
+        Also cut the set's blocks inside isochron ramps (:func:`isochron_ramps`, half
+        spans in traces; None: :data:`RAMP_HALVES`, () off); the borders are then
+        judged over pairs :data:`RAMP_GAPS` apart unless ``gaps`` is given.
+    ramp_fraction : float
+        The isochron change (fraction of the period) over a span that makes a ramp.
     """
 
     # chosen on the development sets (benchmarks/multi_throws_dev.py, faulted seeds
@@ -119,10 +125,72 @@ class ThrowSettings(NamedTuple):
     pair_gain: float | None = 0.05
     split_by_data: bool = True
     min_separation: float = 1.0
+    ramp_halves: tuple | None = None
+    ramp_fraction: float = 0.5
+
+
+#: Also cut the set's blocks where an isochron *ramps* (:func:`isochron_ramps`): half
+#: spans (traces) of the differences, () = off. A horizon that ramped across a smeared
+#: fault zone with the regional dip while its neighbours ramped by the throw steps
+#: nowhere by half a period between neighbouring traces, so :func:`set_blocks` alone
+#: puts its wrong far side in the seed's block; its isochron to the others changes by
+#: the throw across the zone (``benchmarks/results/setfar.md``). Read when
+#: :attr:`ThrowSettings.ramp_halves` is None
+RAMP_HALVES: tuple = ()
+#: With the ramp cuts on, the distances (traces) of the straddling pairs that judge a
+#: border (instead of :attr:`ThrowSettings.gaps`): a ramp zone is up to ~30 traces wide
+RAMP_GAPS: tuple = (4, 8, 12, 16, 24, 32)
+
+
+def isochron_ramps(Z: np.ndarray, periods, halves, fraction: float):
+    """Steps between neighbouring traces that lie inside a ramp of some isochron.
+
+    The step from trace ``i`` to ``i + 1`` (along either axis) is in a ramp when, for a
+    half span ``h`` in ``halves``, the isochron of some pair of horizons changes by more
+    than ``fraction`` of the smaller of their periods from trace ``i - h`` to trace
+    ``i + 1 + h`` (both ends traced).
+
+    Parameters
+    ----------
+    Z : ndarray of float, shape (n_h, n_il, n_xl)
+        Positions (samples), NaN where untraced.
+    periods : sequence of float
+        Each horizon's period (samples).
+    halves : sequence of int
+        Half spans (traces), >= 0.
+    fraction : float
+
+    Returns
+    -------
+    keep_down, keep_right : ndarray of bool, shapes (n_il - 1, n_xl), (n_il, n_xl - 1)
+        False on the steps inside a ramp (the convention of
+        :func:`horizon._patches.patch_labels`).
+    """
+    H, ni, nx = Z.shape
+    keep = [np.ones((ni - 1, nx), bool), np.ones((ni, nx - 1), bool)]
+    for k in range(H):
+        for m in range(k + 1, H):
+            iso = Z[m] - Z[k]
+            tol = fraction * min(periods[k], periods[m])
+            for axis in (0, 1):
+                n = iso.shape[axis]
+                for h in halves:
+                    h = int(h)
+                    if n < 2 * h + 2:
+                        continue
+                    a = np.take(iso, np.arange(0, n - 1 - 2 * h), axis=axis)
+                    b = np.take(iso, np.arange(2 * h + 1, n), axis=axis)
+                    with np.errstate(invalid="ignore"):
+                        cut = np.abs(b - a) > tol  # the step i -> i + 1 at i - h
+                    pad = [(0, 0), (0, 0)]
+                    pad[axis] = (h, h)
+                    keep[axis] &= ~np.pad(cut, pad)
+    return keep[0], keep[1]
 
 
 def set_blocks(Z: np.ndarray, periods, agree_fraction: float, min_block: int,
-               min_width: float = 0.0) -> tuple[np.ndarray, np.ndarray, int]:
+               min_width: float = 0.0, ramp_halves=(),
+               ramp_fraction: float = 0.5) -> tuple[np.ndarray, np.ndarray, int]:
     """The set's fault blocks: the map cut wherever any horizon steps.
 
     Parameters
@@ -139,6 +207,10 @@ def set_blocks(Z: np.ndarray, periods, agree_fraction: float, min_block: int,
     min_width : float
         So do blocks whose largest distance (traces) of a trace from the block's
         border (a trace next to another block, or a cut) is below this.
+    ramp_halves : sequence of int
+        Also cut inside the ramps of the isochrons (:func:`isochron_ramps` with
+        ``ramp_fraction``); () none.
+    ramp_fraction : float
 
     Returns
     -------
@@ -160,6 +232,10 @@ def set_blocks(Z: np.ndarray, periods, agree_fraction: float, min_block: int,
             tol = agree_fraction * periods[k]
             keep_d &= ~(np.abs(np.diff(Z[k], axis=0)) > tol)
             keep_r &= ~(np.abs(np.diff(Z[k], axis=1)) > tol)
+    if len(ramp_halves) and H >= 2:
+        rd, rr = isochron_ramps(Z, periods, ramp_halves, ramp_fraction)
+        keep_d &= rd
+        keep_r &= rr
     any_fin = np.isfinite(Z).any(axis=0)
     lab, n = patch_labels(np.where(any_fin, 0.0, np.nan), 1.0, keep_d, keep_r)
     size = np.bincount(lab[lab >= 0], minlength=max(n, 1))
@@ -321,13 +397,17 @@ def set_throws(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, per
     from .globalsurf import straddling_pairs
 
     st = ThrowSettings(**settings)
+    if st.ramp_halves is None:
+        st = st._replace(ramp_halves=tuple(RAMP_HALVES))
+    if len(st.ramp_halves) and "gaps" not in settings:
+        st = st._replace(gaps=tuple(RAMP_GAPS))
     H = Z.shape[0]
     info = {"throw_moved": [0] * H, "throw_blocks": [0] * H, "throw_refused": [0] * H,
             "throw_split": [0] * H}
     if H < 2:
         return info
     lab, nearest, _n = set_blocks(Z, periods, st.agree_fraction, st.min_block,
-                                  st.min_width)
+                                  st.min_width, st.ramp_halves, st.ramp_fraction)
     root = next((int(lab[i, j]) for i, j in seeds if lab[i, j] >= 0), -1)
     if root < 0:
         return info

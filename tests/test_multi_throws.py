@@ -137,3 +137,75 @@ def test_the_joint_step_runs_the_stage(faulted):
         "throw_blocks"][1]
     assert np.mean(np.abs(res[True][1] - H[1])[far] <= 1) >= 0.95
     assert np.mean(np.abs(res[False][1] - H[1])[far] <= 1) < 0.9
+
+
+def _smear(z, x, w):
+    """``z`` (il, xl) with its step at xline ``x`` spread linearly over ``w`` xlines."""
+    out = z.copy()
+    a, b = x - w // 2, x + w - w // 2
+    lo, hi = z[:, a - 1], z[:, b]
+    for c in range(a, b):
+        t = (c - a + 1) / (w + 1)
+        out[:, c] = lo + t * (hi - lo)
+    return out
+
+
+def test_isochron_ramps_cut_a_smeared_throw_only():
+    """A throw smeared over 12 traces on one horizon, none on the other: the steps
+    inside the ramp are cut with a half span that spans it, none elsewhere, and a
+    constant isochron (both horizons ramp alike) cuts nothing."""
+    Z = np.zeros((2, 10, 40))
+    Z[1] += 30.0
+    Z[0][:, 20:] += 12.0
+    Z[0] = _smear(Z[0], 20, 12)
+    kd, kr = MT.isochron_ramps(Z, [10.0, 10.0], (4,), 0.5)
+    assert kd.all()
+    cut = ~kr[0]
+    assert cut.any() and (~kr[:, :8]).sum() == 0 and (~kr[:, 33:]).sum() == 0
+    assert np.array_equal(~kr, np.repeat(cut[None], 10, axis=0))
+    Z[1] = Z[0] + 30.0
+    kd, kr = MT.isochron_ramps(Z, [10.0, 10.0], (4, 8), 0.5)
+    assert kd.all() and kr.all()
+
+
+def _ricker_volume(H, period, noise=0.05, seed=0):
+    """Traces of Ricker wavelets (``period`` samples) at the horizons ``H`` (n_h, il,
+    xl), plus white noise: a volume whose events sit exactly at ``H``."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(160, dtype=float)
+    vol = rng.normal(0, noise, H.shape[1:] + (t.size,))
+    a = (np.pi / period) ** 2
+    for r, amp in enumerate((1.0, -0.8, 0.9)[: H.shape[0]]):
+        d2 = (t[None, None, :] - H[r][..., None]) ** 2
+        vol += amp * (1 - 2 * a * d2) * np.exp(-a * d2)
+    return vol
+
+
+def test_ramp_cuts_let_the_set_move_a_horizon_that_ramped_flat():
+    """Every horizon crosses a fault (throw 12 samples) over a 12-trace ramp, so none
+    steps by half a period between neighbouring traces; the middle one ramped with the
+    regional dip and missed the throw. The steps alone make one set block and nothing
+    moves; with the ramp cuts the far side is a block and the middle horizon is moved
+    back by the others' consensus."""
+    P = 10.0
+    ii, jj = np.meshgrid(np.arange(24), np.arange(48), indexing="ij")
+    H = np.stack([40.0 + 0.1 * ii + 0.05 * jj + off for off in (0.0, 30.0, 60.0)])
+    far = jj >= 24
+    H[:, far] += 12.0
+    Z = np.stack([_smear(H[r], 24, 12) for r in range(3)])
+    vol = _ricker_volume(Z, P)
+    wrong = H[1].copy()
+    wrong[far] -= 12.0
+    Z[1] = _smear(wrong, 24, 12)
+    assert np.abs(np.diff(Z, axis=2)).max() < 0.5 * P
+    out, _C, _F, info = _run(vol, Z, P)
+    assert sum(info["throw_blocks"]) == 0 and np.array_equal(out, Z)
+    kd, kr = MT.isochron_ramps(H[[0, 2]], [P, P], (4, 8), 0.5)  # parallel: no cut
+    assert kd.all() and kr.all()
+    clear = far & (jj >= 32)
+    out, _C, F, info = _run(vol, Z, P, ramp_halves=(4, 8))
+    assert info["throw_blocks"][1] == 1 and sum(info["throw_blocks"]) == 1
+    assert np.mean(np.abs(out[1] - H[1])[clear] <= 1) >= 0.95
+    assert np.array_equal(out[[0, 2]], Z[[0, 2]])
+    assert np.array_equal(out[1][~far], Z[1][~far])
+    assert (np.diff(out, axis=0) > 0).all()

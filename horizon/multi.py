@@ -422,10 +422,22 @@ def trace_surfaces(volume, seeds, *, params=None, event="auto", names=None,
                      max_jump=float(max(p.max_jump for p in plist)))
     t_check = time.perf_counter()
     run = _Run(volume, arr, g, agree_fraction, kwargs)
-    single = _trace_each(run, seeds, plist, progress, polarity)
+    from . import multi_global
+
+    pre: list | None = None
+    if multi_global.GLOBAL_CHECK and joint and len(seeds) >= 2:
+        pre = []
+        with multi_global.capture_global(pre):
+            single = _trace_each(run, seeds, plist, progress, polarity)
+    else:
+        single = _trace_each(run, seeds, plist, progress, polarity)
     t_trace = time.perf_counter()
+    # the set checks each horizon's global step (horizon.multi_global, off by default)
+    checked, g_info = (multi_global.check_set(single, pre) if pre is not None else
+                       (single, {}))
     final, info = _joint(run, single, float(min_separation), int(isochron_radius),
-                         int(rounds) if joint else 0)
+                         int(rounds) if joint else 0, checked)
+    info.update(g_info)
     t_end = time.perf_counter()
     info.update(seconds=t_end - t0, seconds_check=t_check - t0,
                 seconds_trace=t_trace - t_check, seconds_joint=t_end - t_trace,
@@ -498,19 +510,27 @@ def _trace_each(run: _Run, seeds, plist, progress, polarity=None) -> list:
     return single
 
 
-def _joint(run: _Run, single, min_separation, radius, rounds):
+def _joint(run: _Run, single, min_separation, radius, rounds, start=None):
     """The joint step over the horizons traced alone (:func:`joint_step`; ``rounds`` 0:
-    only the order enforced), each rebuilt on its final surface: ``(final, info)``."""
+    only the order enforced), each rebuilt on its final surface: ``(final, info)``.
+    ``start``: the surfaces the joint step starts from, if not ``single`` (the
+    rebuild compares with ``single``, so points changed before the step are sampled
+    again)."""
     arr = run.arr
     events_final = [s.event for s in single]
     allowed = _allowed_traces(arr, run.g, run.kwargs)
     # the joint step reads NaN-free amplitudes; the rebuild's validity keeps the NaNs
     finite = bool(np.isfinite(arr).all())
     vol = arr if finite else np.nan_to_num(arr)
-    Z, C, F, info = joint_step(vol, single, events_final, allowed=allowed,
+    Z, C, F, info = joint_step(vol, single if start is None else start, events_final,
+                               allowed=allowed,
                                min_separation=min_separation,
                                agree_fraction=run.agree_fraction, radius=radius,
                                rounds=rounds)
+    if start is not None:
+        from .multi_global import hold_undone
+
+        hold_undone(Z, C, F, single, start, min_separation, info)
     valid_arr = arr if finite else np.where(np.isfinite(arr), arr, np.nan)
     final = [_rebuild(s, vol, Z[k], C[k], F[k], valid_arr) for k, s in enumerate(single)]
     return final, info

@@ -61,7 +61,8 @@ def _cause(row) -> str:
     """The class of a wrong far block.
 
     ``untraced``: most wrong points have no pick. ``joint broke``: the horizon alone
-    was mostly right there. ``nb right``: another horizon crossing the same fault is
+    was mostly right there. ``global broke``: its global step lowered the block's P1
+    by >= 0.25 (the march had more of it right). ``nb right``: another horizon crossing the same fault is
     right at >= 0.8 of the traces (the set had the throw; this horizon did not take
     it). ``set wrong``: every other horizon is wrong there too. ``alone`` otherwise
     (no neighbour across the same fault).
@@ -71,7 +72,7 @@ def _cause(row) -> str:
     if row["alone_wrong"] < 0.5 * row["wrong"]:
         return "joint broke"
     g = row.get("global")
-    if g is not None and g[0] >= 0.5 and g[1] < 0.5:
+    if g is not None and g[0] - g[1] >= 0.25:
         return "global broke"
     nb = row["nb"]
     if any(v >= 0.8 and x for v, x in nb):

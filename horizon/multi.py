@@ -434,7 +434,7 @@ def trace_surfaces(volume, seeds, *, params=None, event="auto", names=None,
     t_trace = time.perf_counter()
     # the set checks each horizon's global step (horizon.multi_global, off by default)
     checked, g_info = (multi_global.check_set(single, pre) if pre is not None else
-                       (single, {}))
+                       (None, {}))
     final, info = _joint(run, single, float(min_separation), int(isochron_radius),
                          int(rounds) if joint else 0, checked)
     info.update(g_info)

@@ -100,3 +100,87 @@ def test_short_curves_and_no_width_are_left_alone():
     rc = np.stack([rows, np.full(rows.size, 110.0)], 1)
     sh, _ = centre.centre_on_edges(_sampler(img), rc, 0.0)
     assert np.all(sh == 0.0)
+
+
+def _avenue_profiles(vv, shadow_at=-4.0, kerb=12.0):
+    """Log profiles (1, 3, V) across a grey road from -kerb to +kerb (asphalt 0.34)
+    between concrete (0.56, nearly grey: its step is close to a gain too), a building's
+    shadow (every band x 0.5) from ``shadow_at`` outward on the left side, and the
+    standardising spreads: as ``_log_bands`` gives them."""
+    road = np.abs(vv) <= kerb
+    raw = np.where(road[None], np.array([0.34, 0.34, 0.36])[:, None],
+                   np.array([0.56, 0.55, 0.52])[:, None])
+    raw = raw * np.where(vv < shadow_at, 0.5, 1.0)[None]
+    vals, scales = centre._log_bands(raw[:, None, :])
+    return np.moveaxis(vals, 0, 1), scales
+
+
+def test_a_cast_shadow_boundary_is_not_taken_for_the_side(monkeypatch):
+    vv = np.arange(-30.0, 30.01, 0.5)
+    # the curve runs 4 px right of the road's centre (on the lit part): the left side is
+    # searched near -12 px, where the shadow's boundary (-8 px from the curve) is a
+    # stronger log edge than the shadowed kerb (-16 px)
+    prof, scales = _avenue_profiles(vv + 4.0)
+    monkeypatch.setattr(centre, "CENTRE_SHADOW", False)
+    off = centre.edge_shifts(prof, vv, 24.0, 6.0, scales)[0]
+    monkeypatch.setattr(centre, "CENTRE_SHADOW", True)
+    on = centre.edge_shifts(prof, vv, 24.0, 6.0, scales)[0]
+    assert on == pytest.approx(-4.0, abs=0.75)
+    assert abs(off + 4.0) > 1.5
+    # without the spreads (bands not logged) the strongest edge is kept
+    assert centre.edge_shifts(prof, vv, 24.0, 6.0, None)[0] == pytest.approx(off)
+
+
+def test_a_colour_step_or_a_brightening_step_is_a_side(monkeypatch):
+    monkeypatch.setattr(centre, "CENTRE_SHADOW", True)
+    vv = np.arange(-20.0, 20.01, 0.5)
+    m = 4
+    # a gain step darker outward (x 0.5 on every band): a shadow's boundary, to the right
+    dark = np.log(np.where(vv > 0, 0.5, 1.0)[None] * np.array([0.3, 0.3, 0.3])[:, None])
+    j = int(np.argmin(np.abs(vv)))
+    assert centre._gain_step(dark, j, 1, m)
+    assert not centre._gain_step(dark, j, -1, m)     # brighter going left: a side
+    # a colour change of the same brightness step: grey road to green verge
+    verge = np.log(np.where(vv > 0, 1.0, 0.0)[None] * (np.array([0.1, 0.3, 0.05]) -
+                   np.array([0.3, 0.3, 0.3]))[:, None] + 0.3)
+    assert not centre._gain_step(verge, j, 1, m)
+    # the strongest edge near the side is kept when it is not a shadow's boundary
+    G = np.exp(-0.5 * ((vv - 10.0) / 1.0) ** 2) + 0.5 * np.exp(-0.5 * ((vv - 14.0) / 1.0) ** 2)
+    flat = np.zeros((3, vv.size))
+    assert centre._side_edge(G, flat, vv, 12.0, 4.0) == pytest.approx(10.0)
+
+
+def _band_membership(col0, col1):
+    """A membership field: 1 between columns ``col0`` and ``col1``, 0 elsewhere."""
+    def memb(rows, cols):
+        return ((cols >= col0) & (cols <= col1)).astype(float)
+    return memb
+
+
+def test_centring_only_where_the_width_is_trusted(monkeypatch):
+    img, _ = _shadowed_road()
+    rows = np.arange(10.0, 210.0)
+    rc = np.stack([rows, np.full(rows.size, 113.5)], 1)
+    monkeypatch.setattr(centre, "CENTRE_TRUST", 1.3)
+    T, N = centre._frame(rc, 24.0)
+    # a membership run of 17 px against a width of 24 (ratio 1.41): not trusted; 21 px is
+    ok = centre.trusted_stations(_band_membership(105.0, 122.0), rc, N, 24.0)
+    assert not ok.any()
+    ok = centre.trusted_stations(_band_membership(103.0, 124.0), rc, N, 24.0)
+    assert ok.all()
+    # an unbounded run (the membership covers the whole profile) is not trusted
+    assert not centre.trusted_stations(_band_membership(0.0, 219.0), rc, N, 24.0).any()
+    # untrusted everywhere: no point moves; trusted: the same shifts as without the test
+    sh0, _ = centre.centre_on_edges(_sampler(img), rc, 24.0, _band_membership(105.0, 122.0))
+    assert np.all(sh0 == 0.0)
+    sh1, _ = centre.centre_on_edges(_sampler(img), rc, 24.0, _band_membership(103.0, 124.0))
+    monkeypatch.setattr(centre, "CENTRE_TRUST", None)
+    sh2, _ = centre.centre_on_edges(_sampler(img), rc, 24.0, _band_membership(103.0, 124.0))
+    np.testing.assert_allclose(sh1, sh2)
+    assert np.median(np.abs(sh2)) > 1.0
+    # too few trusted stations: the curve is left as traced
+    monkeypatch.setattr(centre, "CENTRE_TRUST", 1.3)
+    monkeypatch.setattr(centre, "CENTRE_TRUST_SHARE", 0.5)
+    half = lambda r, c: np.where(r < 60.0, _band_membership(103.0, 124.0)(r, c), 0.0)  # noqa: E731
+    sh3, _ = centre.centre_on_edges(_sampler(img), rc, 24.0, half)
+    assert np.all(sh3 == 0.0)

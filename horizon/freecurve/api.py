@@ -164,7 +164,7 @@ def trace_free(image, seed, *, params: TraceParams | None = None, scale=None,
     branches, stop = _trace_branches(tr, r0, c0, np.array(feat.tangent, dtype=float), p)
     _check_not_stuck_at_edge(ras, tr, branches, stop, seed_in, (r0, c0), p)
     curve = _assemble(ras, tr, branches, stop, (r0, c0), feat, p)
-    apply_centring(ras, curve)
+    apply_centring(ras, curve, tr)
     x0, y0 = ras.to_map(r0, c0)
     curve.info.update(
         mode="free", params_source=params_source, scale=feat.to_dict(),

@@ -17,6 +17,7 @@ the curve. It is a pass after the trace: where the curve goes is unchanged.
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import numpy as np
@@ -37,6 +38,30 @@ CENTRE_ALONG = 0.5
 #: against the rest (colour). 1: every band's log alike; below 1 a shadow's boundary,
 #: a gain on every band, counts less than a change of colour.
 CENTRE_GAIN_WEIGHT = 1.0
+#: Tell a cast shadow's boundary from a side (:func:`_side_edge`; False: the strongest
+#: edge near each side is the side). A shadow multiplies every band by nearly the same
+#: gain, so across its boundary the log bands step down together (going out from the
+#: curve) with little change of colour; when the strongest edge near a side is such a
+#: step and a weaker edge lies farther out, the farther one is the side.
+CENTRE_SHADOW = False
+#: A gain step: the colour part of the log step (its spread about the bands' mean) at
+#: most CENTRE_SHADOW_CHROMA of the brightness part (sqrt(B) x the mean log step).
+CENTRE_SHADOW_CHROMA = 0.35
+#: ... and the mean log step going out from the curve below -CENTRE_SHADOW_STEP
+#: (darker outside: 0.25 is x 0.78).
+CENTRE_SHADOW_STEP = 0.25
+#: The farther edge is taken when its strength is at least CENTRE_SHADOW_OUTER of the
+#: shadow step's, searched out to CENTRE_SHADOW_REACH x the side's reach.
+CENTRE_SHADOW_OUTER = 0.3
+CENTRE_SHADOW_REACH = 1.5
+#: Centre only where the width is trusted (None: everywhere). A station is trusted when
+#: the membership run across it (the tracer's own field, ``_Tracer.pfield``) is bounded
+#: on both sides and its width lies within [1/CENTRE_TRUST, CENTRE_TRUST] of the seed
+#: width; the others keep their place (shift 0).
+CENTRE_TRUST = None
+#: ... and a curve is left as traced when fewer than CENTRE_TRUST_SHARE of its stations
+#: are trusted (a seed width that is wrong all along).
+CENTRE_TRUST_SHARE = 0.0
 #: Profile smoothing before the derivative (px).
 CENTRE_SMOOTH = 1.0
 #: Offset step of the profiles (px).
@@ -56,26 +81,73 @@ def _frame(rc: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:
     return T, np.stack([-T[:, 1], T[:, 0]], 1)
 
 
-def _log_bands(vals: np.ndarray) -> np.ndarray:
+def _log_bands(vals: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
     """The bands' log (a shadow's gain becomes an offset) when every finite value is
     >= 0, else the bands as they are; each standardised by its spread over ``vals``
-    (B, ...)."""
+    (B, ...). Also the spreads (B,) that undo the standardisation when every band
+    was logged (a gain step is then the same step on every band), else None."""
     out = np.array(vals, dtype=float)
+    scales = np.ones(out.shape[0])
+    logged = True
     for b in range(out.shape[0]):
         ok = np.isfinite(out[b])
         if not ok.any():
+            logged = False
             continue
         v = out[b][ok]
         if v.min() >= 0.0:
             eps = 0.02 * max(float(np.median(v)), 1e-12)
             out[b] = np.log(out[b] + eps)
+        else:
+            logged = False
         s = float(np.std(out[b][ok]))
-        out[b] /= s if s > 0 else 1.0
-    return out
+        scales[b] = s if s > 0 else 1.0
+        out[b] /= scales[b]
+    return out, (scales if logged else None)
+
+
+def _gain_step(Pu: np.ndarray, j: int, out: int, m: int) -> bool:
+    """Whether the log profiles ``Pu`` (B, V) (not standardised) step at index ``j`` by
+    a gain alone, darker going ``out`` (+-1 index direction): the mean of ``m``
+    samples beyond ``j`` minus the mean of ``m`` before it, per band, is below
+    -CENTRE_SHADOW_STEP on average and nearly the same on every band."""
+    V = Pu.shape[1]
+    a = [j + out * k for k in range(1, m + 1)]
+    b = [j - out * k for k in range(1, m + 1)]
+    if min(a + b) < 0 or max(a + b) >= V:
+        return False
+    d = Pu[:, a].mean(1) - Pu[:, b].mean(1)
+    g = float(d.mean())
+    chroma = float(np.linalg.norm(d - g))
+    return g < -CENTRE_SHADOW_STEP and chroma <= CENTRE_SHADOW_CHROMA * math.sqrt(d.size) * -g
+
+
+def _side_edge(G: np.ndarray, Pu: np.ndarray | None, vv: np.ndarray, c: float,
+               reach: float) -> float:
+    """The offset (px) of one side's edge for one station: the strongest of the edge
+    strength ``G`` (V,) within ``reach`` of ``c``; with CENTRE_SHADOW (and ``Pu``, the
+    log profiles (B, V)), a farther edge (out to CENTRE_SHADOW_REACH x ``reach``) when
+    the strongest is a cast shadow's boundary (:func:`_gain_step`)."""
+    sel = np.where(np.abs(vv - c) <= reach)[0]
+    j = int(sel[np.argmax(G[sel])])
+    if not CENTRE_SHADOW or Pu is None:
+        return float(vv[j])
+    dv = float(vv[1] - vv[0])
+    out = 1 if c > 0 else -1
+    if not _gain_step(Pu, j, out, max(1, int(round(2.0 / dv)))):
+        return float(vv[j])
+    # the farther candidates: local maxima beyond the shadow step's own blur
+    far = np.where((out * (vv - vv[j]) > 2.0) & (np.abs(vv - c) <= CENTRE_SHADOW_REACH * reach))[0]
+    far = far[(far > 0) & (far < G.size - 1)]
+    far = far[(G[far] >= G[far - 1]) & (G[far] >= G[far + 1])]
+    far = far[G[far] >= CENTRE_SHADOW_OUTER * G[j]]
+    if far.size == 0:
+        return float(vv[j])
+    return float(vv[far[np.argmax(G[far])]])
 
 
 def edge_shifts(profiles: np.ndarray, vv: np.ndarray, width: float,
-                reach: float) -> np.ndarray:
+                reach: float, scales: np.ndarray | None = None) -> np.ndarray:
     """The centre between the sides for each station's profile.
 
     Parameters
@@ -89,6 +161,10 @@ def edge_shifts(profiles: np.ndarray, vv: np.ndarray, width: float,
         The line's width (px).
     reach : float
         Each side's edge is searched within ``reach`` px of ``-+width / 2``.
+    scales : ndarray of shape (B,), optional
+        The spreads the log profiles were divided by (:func:`_log_bands`); with
+        CENTRE_SHADOW, a cast shadow's boundary is told from a side by its log step
+        (:func:`_side_edge`). None: the strongest edge is the side.
 
     Returns
     -------
@@ -108,15 +184,63 @@ def edge_shifts(profiles: np.ndarray, vv: np.ndarray, width: float,
     Dm = D.mean(axis=1, keepdims=True)
     # sum_b D_b^2 = sum_b (D_b - mean)^2 + B mean^2: weigh the common part apart
     G = np.sqrt(((D - Dm) ** 2).sum(1) + CENTRE_GAIN_WEIGHT * D.shape[1] * Dm[:, 0] ** 2)
-    sides = []
-    for c in (-0.5 * width, 0.5 * width):
-        sel = np.where(np.abs(vv - c) <= reach)[0]
-        sides.append(vv[sel[np.argmax(G[:, sel], axis=1)]])
-    out[ok] = 0.5 * (sides[0] + sides[1])
+    if not CENTRE_SHADOW or scales is None:
+        sides = []
+        for c in (-0.5 * width, 0.5 * width):
+            sel = np.where(np.abs(vv - c) <= reach)[0]
+            sides.append(vv[sel[np.argmax(G[:, sel], axis=1)]])
+        out[ok] = 0.5 * (sides[0] + sides[1])
+        return out
+    Pu = P * np.asarray(scales, float)[None, :, None]
+    mids = [0.5 * (_side_edge(G[k], Pu[k], vv, -0.5 * width, reach)
+                   + _side_edge(G[k], Pu[k], vv, 0.5 * width, reach))
+            for k in range(P.shape[0])]
+    out[ok] = mids
     return out
 
 
-def centre_on_edges(sample, rc: np.ndarray, width: float) -> np.ndarray:
+def trusted_stations(membership, rc: np.ndarray, N: np.ndarray, width: float) -> np.ndarray:
+    """Whether the width is trusted at each point of ``rc`` (n, 2): the membership run
+    across it (:func:`.model.band_run` of the median over +-2 px along the curve) is
+    bounded on both sides and its width within [1/CENTRE_TRUST, CENTRE_TRUST] of
+    ``width``.
+
+    Parameters
+    ----------
+    membership : callable
+        ``membership(rows, cols) -> rows.shape`` the tracer's membership field.
+    rc, N : ndarray of shape (n, 2)
+        The points (row, col) and their unit normals.
+    width : float
+        The seed width (px).
+
+    Returns
+    -------
+    ndarray of bool, shape (n,)
+    """
+    from .model import band_run
+
+    R = float(CENTRE_TRUST)
+    V = float(min(96.0, math.ceil(0.5 * R * width) + 6.0))
+    vv = np.arange(-V, V + 1e-9, 1.0)
+    uu = np.arange(-2.0, 2.01, 1.0)
+    T = np.stack([N[:, 1], -N[:, 0]], 1)
+    rows = rc[:, 0, None, None] + vv[None, :, None] * N[:, 0, None, None] + \
+        uu[None, None, :] * T[:, 0, None, None]
+    cols = rc[:, 1, None, None] + vv[None, :, None] * N[:, 1, None, None] + \
+        uu[None, None, :] * T[:, 1, None, None]
+    prof = np.median(membership(rows, cols), axis=2)                     # (n, V)
+    ok = np.zeros(rc.shape[0], bool)
+    for k in range(rc.shape[0]):
+        run = band_run(prof[k], vv)
+        if run is None or run[0] is None or run[1] is None:
+            continue
+        ok[k] = 1.0 / R <= (run[1] - run[0]) / width <= R
+    return ok
+
+
+def centre_on_edges(sample, rc: np.ndarray, width: float,
+                    membership=None) -> tuple[np.ndarray, np.ndarray]:
     """Shifts (px, along each point's normal) that centre the curve between its sides.
 
     Parameters
@@ -128,6 +252,10 @@ def centre_on_edges(sample, rc: np.ndarray, width: float) -> np.ndarray:
         The curve's points (row, col), in order along it, about 1 px apart.
     width : float
         The line's width (px).
+    membership : callable, optional
+        ``membership(rows, cols) -> rows.shape``, the tracer's membership field: with
+        CENTRE_TRUST, stations where its run is far from ``width`` are not moved
+        (:func:`trusted_stations`).
 
     Returns
     -------
@@ -143,7 +271,7 @@ def centre_on_edges(sample, rc: np.ndarray, width: float) -> np.ndarray:
         return np.zeros(n), np.zeros((n, 2))
     T, N = _frame(rc, width)
     reach = max(2.0, CENTRE_REACH * width)
-    V = 0.5 * width + reach + 3.0
+    V = 0.5 * width + reach * (max(1.0, CENTRE_SHADOW_REACH) if CENTRE_SHADOW else 1.0) + 3.0
     vv = np.arange(-V, V + 1e-9, _DV)
     L = max(3.0, CENTRE_ALONG * width)
     uu = np.arange(-L, L + 1e-9, 1.0)
@@ -152,13 +280,19 @@ def centre_on_edges(sample, rc: np.ndarray, width: float) -> np.ndarray:
         uu[None, None, :] * T[st, 0, None, None]
     cols = rc[st, 1, None, None] + vv[None, :, None] * N[st, 1, None, None] + \
         uu[None, None, :] * T[st, 1, None, None]
-    vals = _log_bands(sample(rows, cols))                              # (B, S, V, U)
+    vals, scales = _log_bands(sample(rows, cols))                      # (B, S, V, U)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)    # all-NaN slices off the data
         med = np.nanmedian(vals, axis=3)
     # an along-median of fewer than half valid samples is not a profile
     prof = np.where(np.isfinite(vals).mean(axis=3) >= 0.5, med, np.nan)
-    sh = edge_shifts(np.moveaxis(prof, 0, 1), vv, width, reach)
+    sh = edge_shifts(np.moveaxis(prof, 0, 1), vv, width, reach, scales)
+    if CENTRE_TRUST is not None and membership is not None:
+        trust = trusted_stations(membership, rc[st], N[st], width)
+        if trust.mean() < CENTRE_TRUST_SHARE:
+            return np.zeros(n), N
+        # an untrusted station keeps its place
+        sh = np.where(trust & np.isfinite(sh), sh, np.where(np.isfinite(sh), 0.0, np.nan))
     good = np.isfinite(sh)
     if not good.any():
         return np.zeros(n), N
@@ -168,16 +302,19 @@ def centre_on_edges(sample, rc: np.ndarray, width: float) -> np.ndarray:
     return full, N
 
 
-def apply_centring(ras, curve) -> None:
+def apply_centring(ras, curve, tracer=None) -> None:
     """Move ``curve``'s points (a line on the learnt model) onto the centre between its
     sides (:func:`centre_on_edges`) in place, when :data:`CENTRE_EDGES` is on; the
     seed keeps its place in the order, and ``info["centred"]`` gives the median
-    absolute shift (px)."""
+    absolute shift (px). ``tracer`` (the ``_Tracer`` that traced it) lends its
+    membership field to CENTRE_TRUST."""
     feat = curve.feature
     if not CENTRE_EDGES or feat.model is None or feat.kind == "edge" or curve.row.size < 5:
         return
     rc = np.stack([curve.row, curve.col], 1)
-    sh, N = centre_on_edges(ras.sample, rc, float(feat.width))
+    memb = getattr(tracer, "pfield", None)
+    sh, N = centre_on_edges(ras.sample, rc, float(feat.width),
+                            memb.sample if memb is not None else None)
     new = rc + sh[:, None] * N
     new[:, 0] = np.clip(new[:, 0], 0.0, ras.h - 1.0)
     new[:, 1] = np.clip(new[:, 1], 0.0, ras.w - 1.0)

@@ -184,3 +184,18 @@ def test_centring_only_where_the_width_is_trusted(monkeypatch):
     half = lambda r, c: np.where(r < 60.0, _band_membership(103.0, 124.0)(r, c), 0.0)  # noqa: E731
     sh3, _ = centre.centre_on_edges(_sampler(img), rc, 24.0, half)
     assert np.all(sh3 == 0.0)
+
+
+def test_a_station_whose_sides_are_not_a_width_apart_is_not_judged(monkeypatch):
+    vv = np.arange(-25.0, 25.01, 0.5)
+    box = ((vv >= -8.0) & (vv <= 12.0)).astype(float)      # sides 20 px apart
+    prof = np.stack([box, 0.5 * box])[None]
+    monkeypatch.setattr(centre, "CENTRE_PAIR", 1.15)
+    # width 20: both sides found 20 px apart, judged (the curve 2 px off the centre)
+    assert centre.edge_shifts(prof, vv, 20.0, 5.0)[0] == pytest.approx(2.0, abs=0.5)
+    # a narrower box (a marking, a shadow's boundary taken for a side): 13 px for 20
+    narrow = ((vv >= -4.0) & (vv <= 9.0)).astype(float)
+    prof2 = np.stack([narrow, 0.5 * narrow])[None]
+    assert np.isnan(centre.edge_shifts(prof2, vv, 20.0, 5.0)[0])
+    monkeypatch.setattr(centre, "CENTRE_PAIR", None)
+    assert np.isfinite(centre.edge_shifts(prof2, vv, 20.0, 5.0)[0])

@@ -62,6 +62,17 @@ CENTRE_TRUST = None
 #: ... and a curve is left as traced when fewer than CENTRE_TRUST_SHARE of its stations
 #: are trusted (a seed width that is wrong all along).
 CENTRE_TRUST_SHARE = 0.0
+#: Centre only stations whose two sides look like the line's width (None: all). A
+#: station is judged when the two edges found lie between width / CENTRE_PAIR and
+#: width x CENTRE_PAIR apart (a curve off the centre moves both sides alike; a side
+#: taken on a marking, a car or a shadow's boundary, or a wrong width, does not).
+CENTRE_PAIR = None
+#: ... and a curve is left as traced when fewer than CENTRE_PAIR_SHARE of its stations
+#: pass that test.
+CENTRE_PAIR_SHARE = 0.0
+#: With CENTRE_SHADOW, the farther edge taken: "strongest" or "nearest" (the first
+#: edge out beyond the shadow's boundary).
+CENTRE_SHADOW_PICK = "strongest"
 #: Profile smoothing before the derivative (px).
 CENTRE_SMOOTH = 1.0
 #: Offset step of the profiles (px).
@@ -143,6 +154,8 @@ def _side_edge(G: np.ndarray, Pu: np.ndarray | None, vv: np.ndarray, c: float,
     far = far[G[far] >= CENTRE_SHADOW_OUTER * G[j]]
     if far.size == 0:
         return float(vv[j])
+    if CENTRE_SHADOW_PICK == "nearest":
+        return float(vv[far[np.argmin(np.abs(vv[far] - vv[j]))]])
     return float(vv[far[np.argmax(G[far])]])
 
 
@@ -189,13 +202,18 @@ def edge_shifts(profiles: np.ndarray, vv: np.ndarray, width: float,
         for c in (-0.5 * width, 0.5 * width):
             sel = np.where(np.abs(vv - c) <= reach)[0]
             sides.append(vv[sel[np.argmax(G[:, sel], axis=1)]])
-        out[ok] = 0.5 * (sides[0] + sides[1])
-        return out
-    Pu = P * np.asarray(scales, float)[None, :, None]
-    mids = [0.5 * (_side_edge(G[k], Pu[k], vv, -0.5 * width, reach)
-                   + _side_edge(G[k], Pu[k], vv, 0.5 * width, reach))
-            for k in range(P.shape[0])]
-    out[ok] = mids
+        lo, hi = sides
+    else:
+        Pu = P * np.asarray(scales, float)[None, :, None]
+        lo = np.array([_side_edge(G[k], Pu[k], vv, -0.5 * width, reach)
+                       for k in range(P.shape[0])])
+        hi = np.array([_side_edge(G[k], Pu[k], vv, 0.5 * width, reach)
+                       for k in range(P.shape[0])])
+    mid = 0.5 * (lo + hi)
+    if CENTRE_PAIR is not None:
+        R = float(CENTRE_PAIR)
+        mid = np.where(((hi - lo) >= width / R) & ((hi - lo) <= width * R), mid, np.nan)
+    out[ok] = mid
     return out
 
 
@@ -294,7 +312,7 @@ def centre_on_edges(sample, rc: np.ndarray, width: float,
         # an untrusted station keeps its place
         sh = np.where(trust & np.isfinite(sh), sh, np.where(np.isfinite(sh), 0.0, np.nan))
     good = np.isfinite(sh)
-    if not good.any():
+    if not good.any() or (CENTRE_PAIR is not None and good.mean() < CENTRE_PAIR_SHARE):
         return np.zeros(n), N
     full = np.interp(np.arange(n), st[good], sh[good])
     full = median_filter(full, size=max(3, int(round(width)) | 1), mode="nearest")

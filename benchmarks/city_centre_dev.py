@@ -98,8 +98,9 @@ def city_cases(a):
     from horizon.io import open_geotiff
 
     city = AC.city
-    if a.first_scene < 2:
-        raise SystemExit("city scenes 0-1 are held out: not for this tool")
+    if a.first_scene < 2 and not a.heldout_once:
+        raise SystemExit("city scenes 0-1 are held out: not for this tool (--heldout-once "
+                         "runs the one chosen variant beside off, for the final report)")
     texture = city.landsat_texture(str(AC.LANDSAT)) if os.path.exists(str(AC.LANDSAT)) else None
     wd = tempfile.mkdtemp(prefix="citycentre_")
     for kind in a.kinds.split(","):
@@ -179,8 +180,12 @@ def main(argv=None):
     ap.add_argument("--variants", default="edges:")
     ap.add_argument("--save", default="")
     ap.add_argument("-v", action="store_true", help="every seed's row")
+    ap.add_argument("--heldout-once", action="store_true",
+                    help="allow the held-out city scenes 0-1, with exactly one variant")
     a = ap.parse_args(argv)
     variants = [("off", None)] + _variants(a.variants)
+    if a.heldout_once and (len(variants) != 2 or a.sets != "city"):
+        raise SystemExit("--heldout-once: one variant, --sets city")
     gens = {"city": city_cases, "tuning": tuning_cases, "coast": coast_cases}
     res = defaultdict(list)     # (group, variant) -> [(compl, corr)]
     cost = defaultdict(list)    # variant -> [centring CPU / trace CPU]

@@ -13,6 +13,14 @@ moving them: in the log of the bands a shadowed side is as sharp as a lit one.
 the midpoint of the strongest edge of the log bands near each side (within
 CENTRE_REACH widths of ``+-width / 2``), the shifts median-filtered and smoothed along
 the curve. It is a pass after the trace: where the curve goes is unchanged.
+
+Three tests narrow it, all off (benchmarks/results/cityshadow.md): CENTRE_SHADOW (a cast
+shadow's gain step is not a side), CENTRE_TRUST (centre only where the membership run
+agrees with the seed width) and CENTRE_PAIR (judge a station only when its two sides lie
+about a width apart; with CENTRE_PAIR_SHARE, leave a curve whose sides mostly do not).
+On dev the pair test with its share gate (1.15, 0.5) kept the coast, the canals and
+most avenues as traced and gained on grid and rural. Held out it gained overall
+(0.592/0.614 -> 0.605/0.626) but lost on rural and river, so it stays off.
 """
 
 from __future__ import annotations

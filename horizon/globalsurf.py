@@ -83,12 +83,12 @@ from ._patches import reference_waveform as _reference
 # REPAIR_ROUNDS / REPAIR_AGREE are read here by global_step (horizon.globalsurf_repair
 # holds them only as the defaults of repair_outliers).
 from .globalsurf_check import _Groups, _mean_curves, score_check
-from .globalsurf_cuts import _edge_level, data_cuts, line_cuts
+from .globalsurf_cuts import _edge_level, cut_steps, data_cuts, line_cuts
 from .globalsurf_doubt import flag_doubt, untraced_reason
 from .globalsurf_drift import drift_step
 from .globalsurf_gather import TraceGatherer, pair_ends  # noqa: F401 (re-exported)
 from .globalsurf_identity import identity_flags
-from .globalsurf_rgt import rgt_step
+from .globalsurf_rgt import rgt_step, rgtq_step
 from .globalsurf_repair import REPAIR_AGREE, REPAIR_ROUNDS, repair_outliers
 
 __all__ = ["flag_doubt", "global_step", "patch_labels", "repair_outliers", "score_check",
@@ -133,9 +133,11 @@ PASSES = 3
 POINT_SOLVE = "off"
 #: The long-range identity of the column (:func:`horizon.globalsurf_rgt.rgt_step`:
 #: tall-window lags between cells of the surface integrated by least squares, points
-#: that slid a cycle as a package moved back), run after the line-cut flags: "rgt" or
-#: "off". Off: see benchmarks/results/colident.md for the development and held-out
-#: figures
+#: that slid a cycle as a package moved back), run after the line-cut flags: "rgt",
+#: "rgtq" (:func:`horizon.globalsurf_rgt.rgtq_step`: only shifts near a whole number of
+#: periods that two window heights agree on, the cell pairs crossing cut steps left out
+#: of the least squares) or "off". Off: see benchmarks/results/colident.md and
+#: surfrgt.md for the development and held-out figures
 IDENTITY = "off"
 #: Largest lag searched (samples): a march that did not follow a 40-sample throw is
 #: 40 samples off
@@ -386,6 +388,10 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     _flag_line_cuts(st, total, scores)
     if IDENTITY == "rgt":  # the column's long-range identity (horizon.globalsurf_rgt)
         total["rgt_points"] = rgt_step(z, gather, period, seed, half_window, tol)
+    elif IDENTITY == "rgtq":  # the same, quantised, two heights, cut pairs left out
+        total["rgt_points"] = rgtq_step(z, gather, period, seed, half_window, tol,
+                                        cut_steps(z, gather, CUT_SPREAD, total["edge_level"],
+                                                  tol, scores))
     # tiles that match the seed's waveform better a cycle away (horizon.globalsurf_identity)
     total["identity_points"] = identity_flags(z, conf, flags, gather, period, seed)
     return total

@@ -8,7 +8,7 @@ import numpy as np
 
 from ._patches import EDGE_HALF, cut_level, edge_scores
 
-__all__ = ["data_cuts", "line_cuts"]
+__all__ = ["cut_steps", "data_cuts", "line_cuts"]
 
 
 def data_cuts(z: np.ndarray, gather, spread: int, level: float | None = None,
@@ -66,3 +66,46 @@ def line_cuts(z: np.ndarray, gather, spread: int, level: float,
         out[:, :-1] |= cut_r
         out[:, 1:] |= cut_r
     return out & np.isfinite(z)
+
+
+def cut_steps(z: np.ndarray, gather, spread: int, level: float, tol: float,
+              scores=None):
+    """The steps that cut ``z``: a jump of more than ``tol`` samples (the march's
+    tolerance: patches end there), or a step the data do not allow on a line of such
+    steps (as :func:`line_cuts`: at least half of the ``2 spread + 1`` steps around it
+    along the line).
+
+    Parameters
+    ----------
+    z : ndarray (n_il, n_xl)
+        Sample index, NaN untraced.
+    gather : callable
+        ``gather(ii, jj) -> (traces, valid)``.
+    spread : int
+        Steps either side along the line.
+    level : float
+        Score below which a step is not allowed (:func:`data_cuts`).
+    tol : float
+        Largest step (samples) that does not cut.
+    scores : (ndarray, ndarray) or None
+        :func:`edge_scores` of ``z`` when already computed.
+
+    Returns
+    -------
+    cut_down, cut_right : ndarray of bool (n_il - 1, n_xl), (n_il, n_xl - 1)
+        Cut steps between ``(i, j)`` and ``(i + 1, j)``, and ``(i, j)`` and
+        ``(i, j + 1)`` (False where a side is untraced).
+    """
+    from ._filters import box_mean
+
+    down, right = edge_scores(z, gather, EDGE_HALF) if scores is None else scores
+    with np.errstate(invalid="ignore"):
+        cut_d = down < level
+        cut_r = right < level
+        jump_d = np.abs(z[1:] - z[:-1]) > tol
+        jump_r = np.abs(z[:, 1:] - z[:, :-1]) > tol
+    if cut_d.size:
+        cut_d &= box_mean(cut_d.astype(np.float64), 2 * spread + 1, axes=(1,)) >= 0.5
+    if cut_r.size:
+        cut_r &= box_mean(cut_r.astype(np.float64), 2 * spread + 1, axes=(0,)) >= 0.5
+    return cut_d | jump_d, cut_r | jump_r

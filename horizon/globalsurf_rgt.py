@@ -29,8 +29,9 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["cell_stacks", "integrate_lags", "move_by_shifts", "pair_lags", "rgt_shifts",
-           "rgt_step", "spread_shifts"]
+__all__ = ["cell_stacks", "crossing_pairs", "integrate_lags", "move_by_shifts",
+           "pair_lags", "quantised_shift", "rgt_shifts", "rgt_step", "rgtq_step",
+           "spread_shifts"]
 
 #: Side (traces) of the cells; larger where the surface would hold more than
 #: :data:`MAX_NODES` cells
@@ -64,6 +65,25 @@ MIN_SAMPLES = 2.0
 SCOPE = "seed_patch"
 #: Fewest traced points (share of the cell) for a cell to take part
 CELL_MIN = 0.25
+
+# the quantised step (:func:`rgtq_step`, ``horizon.globalsurf.IDENTITY = "rgtq"``): a
+# slide onto another event is a whole number of cycles and every window height sees
+# it; the drift of the integral (layers not parallel to the event, a fault's throw
+# ambiguity leaking in) is neither
+#: Window half-heights (samples) that must agree on a point's shift
+QUANT_HALVES = (40, 70)
+#: Largest disagreement (periods) between the heights' shifts
+AGREE = 0.25
+#: Largest distance (periods) of the shift from a whole number (not 0) of periods
+#: (None: no such test; the agreeing heights' shift moves where it is at least
+#: :data:`MIN_SHIFT`)
+QUANT_TOL = 0.25
+#: Leave out of the least squares the pairs of cells whose line crosses a cut step
+#: (:func:`crossing_pairs`; the cuts of :func:`horizon.globalsurf_cuts.cut_steps`)
+CUT_PAIRS = True
+#: Share of the steps of a row across a cell's band that must be cut for a pair
+#: crossing that row to be left out
+CUT_SHARE = 0.5
 
 
 def _windows(traces, valid, z, h):
@@ -266,53 +286,146 @@ def integrate_lags(n: int, pa: np.ndarray, pb: np.ndarray, lag: np.ndarray,
     return x
 
 
-def rgt_shifts(z: np.ndarray, gather, period: float, seed: tuple[int, int]):
-    """Each cell's shift from the seed's event in the sense of the whole column.
-
-    Returns
-    -------
-    cells : ndarray of int64 (n, 2)
-        Cell indices (:func:`cell_stacks`).
-    shift : ndarray (n,)
-        Samples to add to the surface in each cell to put it on the seed's event (0 at
-        the seed's cell).
-    grid : int
-        Cell side (traces).
-    """
-    grid = _grid(z.shape)
-    L = max(3, int(np.ceil(MAX_LAG_PERIODS * period)))
-    h = int(HALF)
-    cells, st = cell_stacks(z, gather, grid, h + L)
-    n = cells.shape[0]
-    if n < 2:
-        return cells, np.zeros(n), grid
+def _cell_pairs(cells: np.ndarray):
+    """The pairs of cells :data:`STEPS` cells apart along both axes: ``(pa, pb, dist,
+    axis)``, int64 arrays (m,) (``axis`` 0: along the inline index, 1: the xline)."""
     gj = int(cells[:, 1].max()) + 1 + max(STEPS)
     key = cells[:, 0] * gj + cells[:, 1]
     pos = {int(k): r for r, k in enumerate(key)}
-    pa, pb = [], []
+    pa, pb, dist, axis = [], [], [], []
     for s in STEPS:
-        for di, dj in ((s, 0), (0, s)):
+        for ax, (di, dj) in enumerate(((s, 0), (0, s))):
             other = (cells[:, 0] + di) * gj + cells[:, 1] + dj
             for r, k in enumerate(other):
                 q = pos.get(int(k))
                 if q is not None:
                     pa.append(r)
                     pb.append(q)
-    pa = np.array(pa, np.int64)
-    pb = np.array(pb, np.int64)
-    if not pa.size:
-        return cells, np.zeros(n), grid
-    core = st[pa][:, L:L + 2 * h + 1]
+                    dist.append(s)
+                    axis.append(ax)
+    return tuple(np.array(v, np.int64) for v in (pa, pb, dist, axis))
+
+
+def _pair_lag_values(st: np.ndarray, pa: np.ndarray, pb: np.ndarray, h: int, hs: int,
+                     L: int):
+    """Best lag and its correlation of every pair, windows of half-height ``h`` cut from
+    the stacks ``st`` (n, 2 (hs + L) + 1) of half-height ``hs + L`` (``h <= hs``)."""
+    off = hs - h
+    core = st[pa][:, off + L:off + L + 2 * h + 1]
+    wb = st[pb][:, off:off + 2 * (h + L) + 1]
     taper = (None if TAPER is None else
              np.exp(-0.5 * (np.arange(-h, h + 1) / (TAPER * h)) ** 2))
-    lag, val = _best(pair_lags(core, st[pb], L, taper), L)
-    good = np.isfinite(lag) & (val > 0)
-    anchor = pos.get(int((seed[0] // grid) * gj + seed[1] // grid))
-    if anchor is None:
-        return cells, np.zeros(n), grid
-    x = integrate_lags(n, pa[good], pb[good], lag[good], val[good] ** 2, anchor,
-                       ROBUST, 0.25 * L)
-    return cells, x, grid
+    return _best(pair_lags(core, wb, L, taper), L)
+
+
+def rgt_shifts(z: np.ndarray, gather, period: float, seed: tuple[int, int],
+               halves=None, cuts=None):
+    """Each cell's shift from the seed's event in the sense of the whole column.
+
+    Parameters
+    ----------
+    z, gather, period, seed
+        As :func:`rgt_step`.
+    halves : sequence of int or None
+        Window half-heights (samples), one integration each; None: (:data:`HALF`,).
+    cuts : (ndarray, ndarray) or None
+        Cut steps ``(down (n_il - 1, n_xl), right (n_il, n_xl - 1))`` (bool,
+        :func:`horizon.globalsurf_cuts.cut_steps`): the pairs whose line crosses a row of
+        them are left out (:func:`crossing_pairs`), and cells no kept pair joins to the
+        seed's cell get shift 0. None: all pairs.
+
+    Returns
+    -------
+    cells : ndarray of int64 (n, 2)
+        Cell indices (:func:`cell_stacks`).
+    shift : ndarray (n,) or (len(halves), n)
+        Samples to add to the surface in each cell to put it on the seed's event (0 at
+        the seed's cell); one row per half-height when ``halves`` is given.
+    grid : int
+        Cell side (traces).
+    """
+    hs = [int(HALF)] if halves is None else [int(h) for h in halves]
+    grid = _grid(z.shape)
+    L = max(3, int(np.ceil(MAX_LAG_PERIODS * period)))
+    hmax = max(hs)
+    cells, st = cell_stacks(z, gather, grid, hmax + L)
+    n = cells.shape[0]
+    out = np.zeros((len(hs), n))
+    anchor = None
+    if n >= 2:
+        pa, pb, dist, axis = _cell_pairs(cells)
+        gj = int(cells[:, 1].max()) + 1 + max(STEPS)
+        key = {int(k): r for r, k in enumerate(cells[:, 0] * gj + cells[:, 1])}
+        anchor = key.get(int((seed[0] // grid) * gj + seed[1] // grid))
+    if anchor is not None and pa.size:
+        keep = np.ones(pa.size, bool)
+        if cuts is not None:
+            keep = ~crossing_pairs(cells, pa, dist, axis, grid, cuts[0], cuts[1])
+        for r, h in enumerate(hs):
+            lag, val = _pair_lag_values(st, pa, pb, h, hmax, L)
+            good = keep & np.isfinite(lag) & (val > 0)
+            out[r] = integrate_lags(n, pa[good], pb[good], lag[good], val[good] ** 2,
+                                    anchor, ROBUST, 0.25 * L)
+            if cuts is not None:
+                out[r, ~_reached(n, pa[good], pb[good], anchor)] = 0.0
+    return cells, (out[0] if halves is None else out), grid
+
+
+def _reached(n: int, pa: np.ndarray, pb: np.ndarray, anchor: int) -> np.ndarray:
+    """Cells joined to ``anchor`` by the pairs (bool (n,))."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    g = coo_matrix((np.ones(pa.size), (pa, pb)), shape=(n, n))
+    _k, lab = connected_components(g, directed=False)
+    return lab == lab[anchor]
+
+
+def crossing_pairs(cells: np.ndarray, pa: np.ndarray, dist: np.ndarray,
+                   axis: np.ndarray, grid: int, cut_down: np.ndarray,
+                   cut_right: np.ndarray) -> np.ndarray:
+    """The pairs of cells whose line crosses a cut of the surface.
+
+    A pair ``pa -> pa + dist`` cells along ``axis`` crosses every step between the two
+    cells' centres, in the band of the cell's width; it crosses a cut where, on one row
+    of those steps, at least :data:`CUT_SHARE` of the band's steps are cut (a fault
+    crosses the band as a line; scattered cut steps of noise do not).
+
+    Parameters
+    ----------
+    cells : ndarray of int64 (n, 2)
+        Cell indices.
+    pa, dist, axis : ndarray of int64 (m,)
+        First cell, distance (cells) and axis (0: inline index, 1: xline) of each pair.
+    grid : int
+        Cell side (traces).
+    cut_down, cut_right : ndarray of bool (n_il - 1, n_xl), (n_il, n_xl - 1)
+        Cut steps between ``(i, j)`` and ``(i + 1, j)``, and ``(i, j)`` and ``(i, j + 1)``.
+
+    Returns
+    -------
+    ndarray of bool (m,)
+    """
+    out = np.zeros(pa.size, bool)
+    for ax, cut in ((0, cut_down), (1, cut_right.T)):
+        sel = np.flatnonzero(axis == ax)
+        if not sel.size or not cut.size:
+            continue
+        along, band = cells[pa[sel], ax], cells[pa[sel], 1 - ax]
+        nr, nb = cut.shape
+        gb = (nb + grid - 1) // grid
+        share = np.pad(cut.astype(np.float64), ((0, 0), (0, gb * grid - nb)))
+        share = share.reshape(nr, gb, grid).sum(2) / np.minimum(
+            grid, nb - np.arange(gb) * grid)[None, :]
+        # steps r between the centres c_a = a g + (g - 1) / 2 and c_b: c_a <= r + 0.5 < c_b
+        first = along * grid + (grid - 1) // 2
+        for k in range(int(dist[sel].max()) * grid):
+            r = first + k
+            inside = (k < dist[sel] * grid) & (r < nr)
+            hit = np.zeros(sel.size, bool)
+            hit[inside] = share[r[inside], band[inside]] >= CUT_SHARE
+            out[sel] |= hit
+    return out
 
 
 def spread_shifts(shape, cells: np.ndarray, shift: np.ndarray, grid: int) -> np.ndarray:
@@ -419,3 +532,64 @@ def move_by_shifts(z: np.ndarray, gather, period: float, seed: tuple[int, int],
     inside = np.isfinite(new) & (new >= 0) & (new <= ns - 1)
     z[mi[inside], mj[inside]] = new[inside]
     return int(inside.sum())
+
+
+def quantised_shift(shifts: np.ndarray, period: float) -> np.ndarray:
+    """The point shifts of several window heights reduced to the slides they agree on.
+
+    Parameters
+    ----------
+    shifts : ndarray (k, n_il, n_xl)
+        Each height's point shift (samples; :func:`spread_shifts`).
+    period : float
+        Dominant period (samples).
+
+    Returns
+    -------
+    ndarray (n_il, n_xl)
+        The heights' mean shift where they agree within :data:`AGREE` periods and the
+        mean is within :data:`QUANT_TOL` periods of a whole number of periods other
+        than 0 (None: any mean); 0 elsewhere (a drift of the integral is not quantised, nor the same at
+        every height).
+    """
+    s = np.asarray(shifts, np.float64)
+    mean = s.mean(axis=0)
+    k = np.round(mean / period)
+    with np.errstate(invalid="ignore"):
+        ok = s.max(axis=0) - s.min(axis=0) <= AGREE * period
+        if QUANT_TOL is not None:
+            ok &= (k != 0) & (np.abs(mean - k * period) <= QUANT_TOL * period)
+    return np.where(ok, mean, 0.0)
+
+
+def rgtq_step(z: np.ndarray, gather, period: float, seed: tuple[int, int],
+              half_window: int, tol: float, cuts=None) -> int:
+    """:func:`rgt_step` moving only the slides that are quantised and seen alike by
+    every window height.
+
+    The cell shifts are integrated once per height of :data:`QUANT_HALVES` (from one
+    set of stacks), with the pairs that cross the cut steps ``cuts`` left out
+    (:data:`CUT_PAIRS`); a point moves (as :func:`move_by_shifts` moves it) only by a
+    :func:`quantised_shift`. Edits ``z``.
+
+    Parameters
+    ----------
+    z, gather, period, seed, half_window, tol
+        As :func:`rgt_step`.
+    cuts : (ndarray, ndarray) or None
+        Cut steps ``(down, right)`` (:func:`horizon.globalsurf_cuts.cut_steps`); None:
+        no pair is left out.
+
+    Returns
+    -------
+    int
+        Points moved.
+    """
+    if not np.isfinite(z[seed]) or np.isfinite(z).sum() < 4:
+        return 0
+    cells, sh, grid = rgt_shifts(z, gather, period, seed, QUANT_HALVES,
+                                 cuts if CUT_PAIRS else None)
+    if not cells.shape[0]:
+        return 0
+    sp = quantised_shift([spread_shifts(z.shape, cells, x, grid) for x in sh], period)
+    return move_by_shifts(z, gather, period, seed, half_window, sp, tol)

@@ -144,3 +144,104 @@ def test_the_setting_runs_the_step_last_in_the_global_step(monkeypatch, mode):
         assert calls == [(8.0, (8, 8), 8, 2.0)] and total["rgt_points"] == 7
     else:
         assert not calls and "rgt_points" not in total
+
+
+def _crossing_oracle(cells, pa, dist, axis, grid, cut_down, cut_right):
+    """Plain loops: a pair crosses a cut where one row of steps between its cells'
+    centres (``c_a <= r + 0.5 < c_b``) is cut on at least CUT_SHARE of the band."""
+    out = np.zeros(pa.size, bool)
+    for p in range(pa.size):
+        a, b = cells[pa[p]]
+        cut = cut_down if axis[p] == 0 else cut_right.T
+        along, band = (a, b) if axis[p] == 0 else (b, a)
+        ca = along * grid + (grid - 1) / 2
+        cb = ca + dist[p] * grid
+        cols = [c for c in range(band * grid, band * grid + grid) if c < cut.shape[1]]
+        for r in range(cut.shape[0]):
+            if ca <= r + 0.5 < cb and np.mean([cut[r, c] for c in cols]) >= GR.CUT_SHARE:
+                out[p] = True
+    return out
+
+
+@pytest.mark.parametrize("grid,shape", [(4, (30, 26)), (5, (23, 31))])
+def test_crossing_pairs_match_plain_loops(grid, shape):
+    rng = np.random.default_rng(grid)
+    ni, nx = shape
+    cut_down = rng.random((ni - 1, nx)) < 0.15
+    cut_right = rng.random((ni, nx - 1)) < 0.15
+    cut_down[11, :] = True  # a fault line along the xline
+    gi, gj = (ni + grid - 1) // grid, (nx + grid - 1) // grid
+    cells = np.array([(a, b) for a in range(gi) for b in range(gj)], np.int64)
+    pa, pb, dist, axis = GR._cell_pairs(cells)
+    got = GR.crossing_pairs(cells, pa, dist, axis, grid, cut_down, cut_right)
+    np.testing.assert_array_equal(
+        got, _crossing_oracle(cells, pa, dist, axis, grid, cut_down, cut_right))
+    assert got.any() and not got.all()
+    # every pair along the inline index that spans row 11's steps crosses the line
+    c = cells[pa]
+    ca = c[:, 0] * grid + (grid - 1) / 2
+    spans = (axis == 0) & (ca <= 11.5) & (11.5 < ca + dist * grid)
+    assert got[spans].all()
+
+
+def test_quantised_shift_keeps_only_agreeing_whole_cycles():
+    T = 10.0
+    s = np.array([[[10.5, 5.0, 9.0, 0.5, -19.0, 12.0]],
+                  [[9.5, 5.0, 12.0, 0.2, -21.0, 12.0]]])
+    got = GR.quantised_shift(s, T)
+    # whole cycle, agreeing | half a cycle | disagreeing by 0.3 T | near 0 |
+    # two cycles up | 1.2 T: within a quarter of a cycle
+    np.testing.assert_allclose(got, [[10.0, 0.0, 0.0, 0.0, -20.0, 12.0]])
+
+
+def test_rgtq_moves_a_slid_cycle_back_but_not_half_a_cycle():
+    vol, truth, d = _volume()
+    z, far = _slid(truth, d)
+    assert GR.rgtq_step(z, _gather(vol), float(d), (8, 8), 8, 2.0) > 0
+    assert np.mean(np.abs(z[far] - truth[far]) <= 1.0) > 0.95
+    # half a period off is no slide onto another event
+    z, far = _slid(truth, d / 2)
+    z0 = z.copy()
+    assert GR.rgtq_step(z, _gather(vol), float(d), (8, 8), 8, 2.0) == 0
+    np.testing.assert_array_equal(z, z0)
+    z = truth.copy()
+    assert GR.rgtq_step(z, _gather(vol), float(d), (8, 8), 8, 2.0) == 0
+
+
+def test_rgtq_leaves_out_the_pairs_across_a_cut():
+    """A block a cycle off beyond a straight jump (a fault's line): the cut leaves the
+    integral no way to it, so the step leaves it to the patch consensus."""
+    vol, truth, d = _volume()
+    z = truth.copy()
+    z[30:] += d
+    cuts = GS.cut_steps(z, _gather(vol), 3, 0.0, 2.0)
+    assert cuts[0][29].all() and not cuts[0][:29].any() and not cuts[1].any()
+    old = GR.SCOPE
+    try:
+        GR.SCOPE = "all"
+        z1 = z.copy()
+        assert GR.rgtq_step(z1, _gather(vol), float(d), (8, 8), 8, 2.0, cuts) == 0
+        z2 = z.copy()
+        assert GR.rgtq_step(z2, _gather(vol), float(d), (8, 8), 8, 2.0) > 0
+        # (the cells astride the jump are mixed: rows from the second cell beyond it)
+        assert np.mean(np.abs(z2[36:] - truth[36:]) <= 1.0) > 0.95
+    finally:
+        GR.SCOPE = old
+
+
+def test_the_rgtq_setting_runs_the_quantised_step_with_the_cut_steps(monkeypatch):
+    vol, truth, _d = _volume()
+    z = truth.copy()
+    calls = []
+
+    def step(z_, gather, period, seed, half_window, tol, cuts):
+        calls.append((period, seed, half_window, tol, cuts[0].shape, cuts[1].shape))
+        return 5
+
+    monkeypatch.setattr(GS, "IDENTITY", "rgtq")
+    monkeypatch.setattr(GS, "rgtq_step", step)
+    conf = np.full(z.shape, 0.9)
+    flags = np.zeros(z.shape, np.uint16)
+    total = GS.global_step(z, conf, flags, _gather(vol), 8.0, (8, 8), 8, 2.0)
+    assert calls == [(8.0, (8, 8), 8, 2.0, (47, 40), (48, 39))]
+    assert total["rgt_points"] == 5

@@ -9,12 +9,13 @@ truth: moved, fixed (wrong -> within 1 sample), broken (within 1 -> wrong), and 
 unflagged-within-1 before -> after (the moved points keep their flags). Variants:
 
 * ``rgt``: colident's step (one height, no quantisation, all pairs);
-* ``q``: quantised, :data:`~horizon.globalsurf_rgt.QUANT_HALVES` agreeing, cut pairs
-  left out (the ``"rgtq"`` setting);
-* ``qnocut``: the same with all pairs (``CUT_PAIRS = False``);
-* ``q1``: quantised, one height (:data:`~horizon.globalsurf_rgt.HALF`), cut pairs left out;
-* ``qa``: the heights agreeing, not quantised (``QUANT_TOL = None``), cut pairs left out;
-* a ``nocut`` suffix: all pairs (``CUT_PAIRS = False``).
+* ``q``: quantised, :data:`~horizon.globalsurf_rgt.QUANT_HALVES` agreeing, the pairs
+  across jumps left out (the ``"rgtq"`` setting with its defaults);
+* ``q1``: quantised, one height (:data:`~horizon.globalsurf_rgt.HALF`);
+* ``qa``: the heights agreeing, not quantised (``QUANT_TOL = None``); ``q1a``: one
+  height, not quantised (colident's step with the pairs across jumps left out);
+* a ``nocut`` suffix: all pairs (``CUT_PAIRS = "off"``); a ``lines`` suffix: the pairs
+  across the data's cut lines left out too (``CUT_PAIRS = "lines"``).
 
 Usage::
 
@@ -55,14 +56,18 @@ def run_variant(name, z, gather, period, seed, hw, tol):
     if name == "rgt":
         GR.rgt_step(z2, gather, period, seed, hw, tol)
         return z2, time.process_time() - t0
-    down, right = edge_scores(z2, gather, EDGE_HALF)
-    cuts = GS.cut_steps(z2, gather, GS.CUT_SPREAD, cut_level(down, right), tol, (down, right))
+    kind = ("off" if name.endswith("nocut") else "lines" if name.endswith("lines")
+            else "jumps")
+    level = None
+    if kind == "lines":
+        level = cut_level(*edge_scores(z2, gather, EDGE_HALF))
+    cuts = GS.cut_steps(z2, gather, GS.CUT_SPREAD, level, tol)
     old = (GR.CUT_PAIRS, GR.QUANT_HALVES, GR.QUANT_TOL)
     try:
-        GR.CUT_PAIRS = not name.endswith("nocut")
+        GR.CUT_PAIRS = kind
         if name.startswith("q1"):
             GR.QUANT_HALVES = (GR.HALF,)
-        if name.startswith("qa"):
+        if "a" in name[1:3]:
             GR.QUANT_TOL = None
         GR.rgtq_step(z2, gather, period, seed, hw, tol, cuts)
     finally:
@@ -94,7 +99,7 @@ def main(argv=None) -> int:
     ap.add_argument("--store", type=Path, required=True)
     ap.add_argument("--cache", type=Path, default=Path("/tmp/gc_surfanchor_dev"))
     ap.add_argument("--f3", type=Path, default=Path("/work/shared/data/f3_inline362"))
-    ap.add_argument("--variants", default="rgt,q,qnocut,qa,qanocut")
+    ap.add_argument("--variants", default="rgt,q1a,q,qa,qanocut")
     ap.add_argument("--set", action="append", default=[],
                     help="NAME=VALUE: a horizon.globalsurf_rgt constant (Python literal)")
     args = ap.parse_args(argv)

@@ -88,6 +88,7 @@ from .globalsurf_doubt import flag_doubt, untraced_reason
 from .globalsurf_drift import drift_step
 from .globalsurf_gather import TraceGatherer, pair_ends  # noqa: F401 (re-exported)
 from .globalsurf_identity import identity_flags
+from . import globalsurf_rgt as _rgt
 from .globalsurf_rgt import rgt_step, rgtq_step
 from .globalsurf_repair import REPAIR_AGREE, REPAIR_ROUNDS, repair_outliers
 
@@ -389,9 +390,10 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     if IDENTITY == "rgt":  # the column's long-range identity (horizon.globalsurf_rgt)
         total["rgt_points"] = rgt_step(z, gather, period, seed, half_window, tol)
     elif IDENTITY == "rgtq":  # the same, quantised, two heights, cut pairs left out
-        total["rgt_points"] = rgtq_step(z, gather, period, seed, half_window, tol,
-                                        cut_steps(z, gather, CUT_SPREAD, total["edge_level"],
-                                                  tol, scores))
+        lines = _rgt.CUT_PAIRS == "lines"  # else the jumps only: nothing to score
+        cuts = cut_steps(z, gather, CUT_SPREAD, total["edge_level"] if lines else None,
+                         tol, scores)
+        total["rgt_points"] = rgtq_step(z, gather, period, seed, half_window, tol, cuts)
     # tiles that match the seed's waveform better a cycle away (horizon.globalsurf_identity)
     total["identity_points"] = identity_flags(z, conf, flags, gather, period, seed)
     return total

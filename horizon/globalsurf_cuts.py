@@ -83,8 +83,9 @@ def cut_steps(z: np.ndarray, gather, spread: int, level: float, tol: float,
         ``gather(ii, jj) -> (traces, valid)``.
     spread : int
         Steps either side along the line.
-    level : float
-        Score below which a step is not allowed (:func:`data_cuts`).
+    level : float or None
+        Score below which a step is not allowed (:func:`data_cuts`); None: the jumps
+        only (nothing is scored).
     tol : float
         Largest step (samples) that does not cut.
     scores : (ndarray, ndarray) or None
@@ -98,12 +99,15 @@ def cut_steps(z: np.ndarray, gather, spread: int, level: float, tol: float,
     """
     from ._filters import box_mean
 
+    with np.errstate(invalid="ignore"):
+        jump_d = np.abs(z[1:] - z[:-1]) > tol
+        jump_r = np.abs(z[:, 1:] - z[:, :-1]) > tol
+    if level is None:
+        return jump_d, jump_r
     down, right = edge_scores(z, gather, EDGE_HALF) if scores is None else scores
     with np.errstate(invalid="ignore"):
         cut_d = down < level
         cut_r = right < level
-        jump_d = np.abs(z[1:] - z[:-1]) > tol
-        jump_r = np.abs(z[:, 1:] - z[:, :-1]) > tol
     if cut_d.size:
         cut_d &= box_mean(cut_d.astype(np.float64), 2 * spread + 1, axes=(1,)) >= 0.5
     if cut_r.size:

@@ -79,8 +79,14 @@ AGREE = 0.25
 #: :data:`MIN_SHIFT`)
 QUANT_TOL = 0.25
 #: Leave out of the least squares the pairs of cells whose line crosses a cut step
-#: (:func:`crossing_pairs`; the cuts of :func:`horizon.globalsurf_cuts.cut_steps`)
-CUT_PAIRS = True
+#: (:func:`crossing_pairs`; the cuts of :func:`horizon.globalsurf_cuts.cut_steps`):
+#: "jumps" (steps of more than the march's tolerance: the patches' borders, where a
+#: fault's throw ambiguity would leak into the integral), "lines" (also the lines of
+#: steps the data do not allow) or "off". "jumps": on the development twin of the
+#: slid package (VTBC s0 #1) "lines" cuts the pairs inside the thin-bed split too and
+#: the step finds nothing; "off" lets a faulted volume's throw in (VT20 s0: 182 right
+#: points moved); surfrgt.md
+CUT_PAIRS = "jumps"
 #: Share of the steps of a row across a cell's band that must be cut for a pair
 #: crossing that row to be left out
 CUT_SHARE = 0.5
@@ -588,7 +594,7 @@ def rgtq_step(z: np.ndarray, gather, period: float, seed: tuple[int, int],
     if not np.isfinite(z[seed]) or np.isfinite(z).sum() < 4:
         return 0
     cells, sh, grid = rgt_shifts(z, gather, period, seed, QUANT_HALVES,
-                                 cuts if CUT_PAIRS else None)
+                                 cuts if CUT_PAIRS != "off" else None)
     if not cells.shape[0]:
         return 0
     sp = quantised_shift([spread_shifts(z.shape, cells, x, grid) for x in sh], period)

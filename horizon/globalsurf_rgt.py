@@ -76,8 +76,10 @@ QUANT_HALVES = (40, 70)
 AGREE = 0.25
 #: Largest distance (periods) of the shift from a whole number (not 0) of periods
 #: (None: no such test; the agreeing heights' shift moves where it is at least
-#: :data:`MIN_SHIFT`)
-QUANT_TOL = 0.25
+#: :data:`MIN_SHIFT`). None: the integral underestimates a slide (on the development
+#: twin VTBC s0 #1 a 12-sample slide integrates to 7-9 samples), so 0.25 keeps 40 of
+#: its 366 fixed points; surfrgt.md
+QUANT_TOL = None
 #: Leave out of the least squares the pairs of cells whose line crosses a cut step
 #: (:func:`crossing_pairs`; the cuts of :func:`horizon.globalsurf_cuts.cut_steps`):
 #: "jumps" (steps of more than the march's tolerance: the patches' borders, where a

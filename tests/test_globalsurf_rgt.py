@@ -184,7 +184,8 @@ def test_crossing_pairs_match_plain_loops(grid, shape):
     assert got[spans].all()
 
 
-def test_quantised_shift_keeps_only_agreeing_whole_cycles():
+def test_quantised_shift_keeps_only_agreeing_whole_cycles(monkeypatch):
+    monkeypatch.setattr(GR, "QUANT_TOL", 0.25)
     T = 10.0
     s = np.array([[[10.5, 5.0, 9.0, 0.5, -19.0, 12.0]],
                   [[9.5, 5.0, 12.0, 0.2, -21.0, 12.0]]])
@@ -192,9 +193,12 @@ def test_quantised_shift_keeps_only_agreeing_whole_cycles():
     # whole cycle, agreeing | half a cycle | disagreeing by 0.3 T | near 0 |
     # two cycles up | 1.2 T: within a quarter of a cycle
     np.testing.assert_allclose(got, [[10.0, 0.0, 0.0, 0.0, -20.0, 12.0]])
+    monkeypatch.setattr(GR, "QUANT_TOL", None)  # the agreement alone
+    np.testing.assert_allclose(GR.quantised_shift(s, T), [[10.0, 5.0, 0.0, 0.35, -20.0, 12.0]])
 
 
-def test_rgtq_moves_a_slid_cycle_back_but_not_half_a_cycle():
+def test_rgtq_moves_a_slid_cycle_back_but_not_half_a_cycle(monkeypatch):
+    monkeypatch.setattr(GR, "QUANT_TOL", 0.25)
     vol, truth, d = _volume()
     z, far = _slid(truth, d)
     assert GR.rgtq_step(z, _gather(vol), float(d), (8, 8), 8, 2.0) > 0

@@ -23,6 +23,12 @@ Off by default (``horizon.globalsurf.IDENTITY = "off"``; ``"rgt"`` runs it last 
 global step, before the identity flag); the development figures and the held-out check
 are in benchmarks/results/colident.md (``benchmarks/colident_dev.py``). Plain NumPy and
 SciPy: the cost is set by the number of cells, not of points.
+
+``"rgtq"`` (:func:`rgtq_step`, also off) moves only where two window heights agree on
+the shift (optionally a whole number of periods, :data:`QUANT_TOL`), with the cell pairs
+whose line crosses a jump of the surface left out of the least squares, so that a
+fault's throw ambiguity does not leak into the integral (benchmarks/results/surfrgt.md,
+``benchmarks/surfrgt_dev.py``).
 """
 
 from __future__ import annotations

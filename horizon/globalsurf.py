@@ -135,9 +135,9 @@ POINT_SOLVE = "off"
 #: The long-range identity of the column (:func:`horizon.globalsurf_rgt.rgt_step`:
 #: tall-window lags between cells of the surface integrated by least squares, points
 #: that slid a cycle as a package moved back), run after the line-cut flags: "rgt",
-#: "rgtq" (:func:`horizon.globalsurf_rgt.rgtq_step`: only shifts near a whole number of
-#: periods that two window heights agree on, the cell pairs crossing cut steps left out
-#: of the least squares) or "off". Off: see benchmarks/results/colident.md and
+#: "rgtq" (:func:`horizon.globalsurf_rgt.rgtq_step`: only shifts that two window heights
+#: agree on, optionally near a whole number of periods, the cell pairs crossing jumps
+#: of the surface left out of the least squares) or "off". Off: see benchmarks/results/colident.md and
 #: surfrgt.md for the development and held-out figures
 IDENTITY = "off"
 #: Largest lag searched (samples): a march that did not follow a 40-sample throw is
@@ -389,7 +389,7 @@ def global_step(z: np.ndarray, conf: np.ndarray, flags: np.ndarray, gather, peri
     _flag_line_cuts(st, total, scores)
     if IDENTITY == "rgt":  # the column's long-range identity (horizon.globalsurf_rgt)
         total["rgt_points"] = rgt_step(z, gather, period, seed, half_window, tol)
-    elif IDENTITY == "rgtq":  # the same, quantised, two heights, cut pairs left out
+    elif IDENTITY == "rgtq":  # the same, two heights agreeing, cut pairs left out
         lines = _rgt.CUT_PAIRS == "lines"  # else the jumps only: nothing to score
         cuts = cut_steps(z, gather, CUT_SPREAD, total["edge_level"] if lines else None,
                          tol, scores)

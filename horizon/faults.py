@@ -214,6 +214,23 @@ GATE_AGREE = 0.0
 GATE_COHERENCE = 0.3
 NOISE_FLAG = True
 PUT_BACK_LAG = 3
+#: A second reading of the noise level where the gate finds a near side incoherent
+#: (None: off, such a break is not asked). The gate's own coherence reads 3 pairs per
+#: height, one of them with the seed trace (often far away, across folds), so one
+#: noisy window decides. With a value ``c``, the coherence is read again over many
+#: more pairs close to the break (:func:`_near_coherence_many`: 5 near traces, each
+#: with 8 others 1-12 steps farther back, every height) and, where it is ``c`` or
+#: more, the break goes to the put-back consensus (lags -PUT_BACK_LAG..PUT_BACK_LAG
+#: about the near trend: it may put a cycle skip of the march back, it cannot take a
+#: throw from noise). Branch secnoise: the march's own skips at a similarity dip in
+#: noise were the largest first cause after the global step on dev (secfirst.md),
+#: with the gate refusing them at a coherence of 0.08-0.27 where the many-pair
+#: reading was 0.22-0.57 (benchmarks/secnoise_dev.py, results/secnoise.md).
+NOISE_PAIRS_COHERENCE = None
+#: the near traces (steps back from the break) and the pair distances (steps) of
+#: :func:`_near_coherence_many`
+NOISE_PAIRS_FROM = (0, 2, 4, 6, 8)
+NOISE_PAIRS_GAPS = (1, 2, 3, 4, 6, 8, 10, 12)
 #: The records of :func:`record` (None: nothing is recorded; every hook is one check)
 _RECORDS: list | None = None
 
@@ -349,6 +366,35 @@ def _near_coherence(cx: _Cross, near: _Near) -> float:
             if np.isfinite(tmp).any():
                 nn.append(float(np.nanmax(tmp)))
     return float(np.mean(nn)) if nn else np.nan
+
+
+def _near_coherence_many(cx: _Cross, run: dict, d: int, ka: int) -> float:
+    """The noise level before a break after step ``ka``, read over many pairs: the
+    mean best (lags -1..1) tall-window match, at every height of ``cx.halves``, of the
+    traced points :data:`NOISE_PAIRS_FROM` steps back from ``ka`` with those
+    :data:`NOISE_PAIRS_GAPS` steps farther back (not in a fault zone; NaN: no pair).
+    The noise of one window averages out over the pairs; the seed trace is left out
+    (far away, its tall windows differ by structure, not by noise)."""
+    from . import _kernels_faults as KF
+
+    pos, fl = run["pos"], run["flags"]
+    tmp = np.empty(3)
+    tot, cnt = 0.0, 0
+    for s0 in NOISE_PAIRS_FROM:
+        a = ka - s0
+        if a < 0 or not np.isfinite(pos[a]) or fl[a] & FLAG_FAULT_ZONE:
+            continue
+        for g in NOISE_PAIRS_GAPS:
+            b = a - g
+            if b < 0 or not np.isfinite(pos[b]) or fl[b] & FLAG_FAULT_ZONE:
+                continue
+            for h in cx.halves:
+                KF.lag_ncc(cx.data, cx.valid, int(cx.t_seed + d * a), float(pos[a]),
+                           int(cx.t_seed + d * b), float(pos[b]), int(h), 1, tmp)
+                if np.isfinite(tmp).any():
+                    tot += float(np.nanmax(tmp))
+                    cnt += 1
+    return tot / cnt if cnt else np.nan
 
 
 def _gate_views(cx: _Cross, near: _Near, d, ka):
@@ -637,6 +683,18 @@ def _gated_decide(cx: _Cross, run: dict, ka: int, kb: int) -> Jump | None:
         # consensus over a few lags may put back (it cannot take a throw)
         asked = PUT_BACK_LAG
         j = _decide(cx._replace(max_lag=PUT_BACK_LAG), run, d, ka)
+    elif PUT_BACK_LAG > 0 and NOISE_PAIRS_COHERENCE is not None and \
+            _near_coherence_many(cx, run, d, ka) >= NOISE_PAIRS_COHERENCE:
+        # one noisy window made the near side look incoherent, more pairs do not:
+        # the put-back consensus may undo a cycle skip of the march (no throw)
+        asked = PUT_BACK_LAG
+        j = _decide(cx._replace(max_lag=PUT_BACK_LAG), run, d, ka)
+        n = run["n_pts"]
+        if NOISE_FLAG and kb <= n:
+            # still a noisy near side by the gate's reading: the points past it are
+            # flagged as before, whether the march stands or was put back
+            run["flags"][kb] |= FLAG_SUSPECT
+            run["flags"][kb: n + 1] |= FLAG_SPLIT
     else:
         asked = 0
         j = None

@@ -260,3 +260,46 @@ def test_global_margin_above_the_lead_keeps_the_path_flagged(monkeypatch):
                 and j.retraced and abs(j.margin - g[0].margin) < 1e-9]
     assert np.mean(err_hi <= 1.0) < np.mean(err_on <= 1.0) - 0.2
     assert np.any(c2.flags & FLAG_SPLIT)
+
+
+def test_near_coherence_many_reads_the_noise_level_over_many_pairs():
+    # branch secnoise: the many-pair coherence is high on a clean section, near zero on
+    # pure noise, and it leaves out fault-zone points (NaN when nothing is left)
+    import horizon.faults as F
+
+    data, truth, _pol = faulted(12, 1, seed=0, noise=0.05)
+    valid = np.ones(data.shape, np.uint8)
+    run = _run_of(truth[3, 10:])
+    halves = np.asarray(F.HALVES, np.int64)
+    cx = F._Cross(data, valid, 10, float(truth[3, 10]), halves, 45, None, None, None)
+    assert F._near_coherence_many(cx, run, 1, 30) > 0.8
+    noise = np.random.default_rng(1).standard_normal(data.shape)
+    c = F._near_coherence_many(cx._replace(data=noise), run, 1, 30)
+    assert abs(c) < 0.2
+    zoned = dict(run, flags=np.full(run["flags"].size, F.FLAG_FAULT_ZONE, np.int64))
+    assert np.isnan(F._near_coherence_many(cx, zoned, 1, 30))
+
+
+@pytest.mark.parametrize("setting,asked", [(None, 0), (-1.0, 3), (0.9, 0)])
+def test_noise_pairs_coherence_asks_the_put_back_at_an_incoherent_break(
+        setting, asked, monkeypatch):
+    # an incoherent near side (noise): off, the break is not asked; with the setting at
+    # or below the many-pair coherence, the put-back consensus (lags -3..3) is asked;
+    # either way the points past the break stay flagged split
+    import horizon.faults as F
+    from horizon.faults import FLAG_SPLIT
+
+    monkeypatch.setattr(F, "NOISE_PAIRS_COHERENCE", setting)
+    data, truth, _pol = faulted(12, 1, seed=0, noise=0.05)
+    noise = np.random.default_rng(1).standard_normal(data.shape)
+    valid = np.ones(data.shape, np.uint8)
+    run = _run_of(truth[3, 10:])
+    halves = np.asarray(F.HALVES, np.int64)
+    p = TraceParams.seismic()
+    cx = F._Cross(noise, valid, 10, float(truth[3, 10]), halves, 45, p, None, None)
+    seen = []
+    monkeypatch.setattr(F, "_decide", lambda cx, run, d, ka: seen.append(cx.max_lag))
+    ka, kb = 34, 39
+    assert F._gated_decide(cx, run, ka, kb) is None
+    assert seen == ([asked] if asked else [])
+    assert (run["flags"][kb:] & FLAG_SPLIT).all() and not (run["flags"][:kb] & FLAG_SPLIT).any()

@@ -15,7 +15,7 @@ it (steps ``skip - 3 .. skip + 4``):
 - a full scan of the path check there (every trace, main's gaps and heights), and a
   *multi-distance* scan (gaps 2, 4, 8, 12, 16: more pairs, more of the zone);
 - the entry gate's near-side coherence at the listed break (main's near traces), and
-  the same coherence read over more pairs (:func:`coherence_many`).
+  the same coherence read over more pairs (:func:`horizon.faults._near_coherence_many`).
 
 Then the same signals over every step of the right stretches of the same runs (on the
 truth from 8 steps before to 8 after): how many right steps each signal would disturb.
@@ -80,25 +80,6 @@ def _scan(cx, d, pos, gaps):
     gain = np.zeros(n + 1)
     KF.path_consistency(rows, vrows, p, gaps, cx.halves, cx.max_lag, todo, bl, gain)
     return bl, gain
-
-
-def coherence_many(cx, d, pos, ka, steps=(1, 2, 3, 4, 6, 8, 10, 12)):
-    """Near-side coherence read over more pairs: the mean best (lags -1..1) tall-window
-    match of the pairs (ka - s, ka - s - g) for s in 0..8 step 2 and g in ``steps``."""
-    tmp = np.empty(3)
-    vals = []
-    for s0 in range(0, 9, 2):
-        a = ka - s0
-        for g in steps:
-            b = a - g
-            if b < 0 or not (np.isfinite(pos[a]) and np.isfinite(pos[b])):
-                continue
-            for h in cx.halves:
-                KF.lag_ncc(cx.data, cx.valid, int(cx.t_seed + d * a), float(pos[a]),
-                           int(cx.t_seed + d * b), float(pos[b]), int(h), 1, tmp)
-                if np.isfinite(tmp).any():
-                    vals.append(float(np.nanmax(tmp)))
-    return float(np.mean(vals)) if vals else np.nan
 
 
 def coherence_main(cx, d, pos, flags, ka):
@@ -179,7 +160,17 @@ def analyse_line(label, recs, glob, screens, truth, rows_out, right_out):
         for k in range(9, n - 8):
             if on[k - 8: k + 9].all():
                 good[k] = True
-        right_out.append({"label": label, "d": d, "good": good, "sig": sig})
+        # the gate's noise refusals on right stretches: what the many-pair reading says
+        refused = []
+        for g in gates[d]:
+            ka = int(g["step"])
+            if not g["coherence"] < faults.GATE_COHERENCE or ka > n:
+                continue
+            right = bool(on[max(ka - 8, 0): ka + 9].all())
+            refused.append((right, float(g["coherence"]), faults._near_coherence_many(
+                sc["cx"], {"pos": sc["pos"], "flags": sc["flags"]}, d, ka)))
+        right_out.append({"label": label, "d": d, "good": good, "sig": sig,
+                          "refused": refused})
         if fr is None or not fr["cause"].startswith(MARCH_CAUSES):
             continue
         ks = _skip_step(em, fr["k0"])
@@ -207,7 +198,8 @@ def analyse_line(label, recs, glob, screens, truth, rows_out, right_out):
             row["gate_throw"] = g["throw"]
             row["coh_main_at_skip"] = coherence_main(sc["cx"], d, sc["pos"], sc["flags"],
                                                      max(ks - 1, 1))
-            row["coh_many_at_gate"] = coherence_many(sc["cx"], d, sc["pos"], int(g["step"]))
+            row["coh_many_at_gate"] = faults._near_coherence_many(
+                sc["cx"], {"pos": sc["pos"], "flags": sc["flags"]}, d, int(g["step"]))
             row["em_at_gate"] = float(em[min(int(g["step"]), n)])
         rows_out.append(row)
 
@@ -227,6 +219,13 @@ def table(rows, right):
     n_runs = sum(int(x["good"].any()) for x in right)
     print(f"\nsignal | fires at a march first error (of {len(rows)}) | right steps "
           f"disturbed (of {n_good}) | runs with one (of {n_runs})")
+    ref = [x for r in right for x in r["refused"]]
+    print(f"\nnoise refusals of the gate: {len(ref)}, on right stretches "
+          f"{sum(x[0] for x in ref)}")
+    for c in (0.25, 0.3, 0.35, 0.4):
+        print(f"  many-pair coherence >= {c}: on right stretches "
+              f"{sum(x[0] and x[2] >= c for x in ref)}, elsewhere "
+              f"{sum((not x[0]) and x[2] >= c for x in ref)}")
     for name, rule in RULES.items():
         hit = sum(r["fires"][name] for r in rows)
         fa = sum(int((rule(x["sig"]) & x["good"]).sum()) for x in right)

@@ -227,6 +227,10 @@ PUT_BACK_LAG = 3
 #: with the gate refusing them at a coherence of 0.08-0.27 where the many-pair
 #: reading was 0.22-0.57 (benchmarks/secnoise_dev.py, results/secnoise.md).
 NOISE_PAIRS_COHERENCE = None
+#: with :data:`NOISE_PAIRS_COHERENCE`: ask the put-back only where the far views of
+#: the gate see no throw (on dev, a put-back next to a fault lost more than the
+#: noise cases gained: faulted+ 0.734 -> 0.712 mean over seeds 5-7 without it)
+NOISE_PAIRS_NO_THROW = True
 #: the near traces (steps back from the break) and the pair distances (steps) of
 #: :func:`_near_coherence_many`
 NOISE_PAIRS_FROM = (0, 2, 4, 6, 8)
@@ -426,6 +430,44 @@ def _gate_views(cx: _Cross, near: _Near, d, ka):
     return fs, per[fin], fin
 
 
+def _views_throw(cx: _Cross, near: _Near, d, ka):
+    """The throw the far views of :func:`_gate_views` vote for at a break after step
+    ``ka``: ``(L, own, tot, fs, fin)``, the lag of their mean match (samples), each
+    view's own best lag, the mean match per lag, the far steps and the views kept;
+    None when fewer than 2 views."""
+    got = _gate_views(cx, near, d, ka)
+    if got is None:
+        return None
+    fs, per, fin = got
+    if per.shape[0] < 2:
+        return None
+    max_lag = cx.max_lag
+    s = np.where(np.isfinite(per), per, -np.inf)
+    own = np.argmax(s, axis=1) - max_lag
+    ok = np.isfinite(per)
+    tot = np.where(ok, per, 0.0).sum(0) / np.maximum(ok.sum(0), 1)
+    tot = np.where(ok.any(0), tot, -np.inf)
+    return int(np.argmax(tot)) - max_lag, own, tot, fs, fin
+
+
+def _noise_put_back(cx: _Cross, run: dict, d: int, ka: int) -> bool:
+    """Whether a break the gate found incoherent goes to the put-back consensus
+    (:data:`NOISE_PAIRS_COHERENCE`): the near side coherent over many close pairs
+    (:func:`_near_coherence_many`) and, with :data:`NOISE_PAIRS_NO_THROW`, the far
+    views seeing no throw (best lag within 1 of 0) -- the coherent gate's own rule
+    for a put-back; a throw seen there is a fault, and a put-back next to a fault
+    pulls a crossing back to the near side (branch secnoise, dev)."""
+    if NOISE_PAIRS_COHERENCE is None or PUT_BACK_LAG <= 0:
+        return False
+    if not _near_coherence_many(cx, run, d, ka) >= NOISE_PAIRS_COHERENCE:
+        return False
+    if not NOISE_PAIRS_NO_THROW:
+        return True
+    near = _near_side(run, cx.t_seed, cx.y_seed, d, ka)
+    got = None if near is None else _views_throw(cx, near, d, ka)
+    return got is not None and abs(got[0]) < 2
+
+
 def _gate(cx: _Cross, run, d, ka) -> _GateView | None:
     """Is the break after step ``ka`` of ``run`` (marching in direction ``d``) a fault
     at all?
@@ -444,22 +486,13 @@ def _gate(cx: _Cross, run, d, ka) -> _GateView | None:
     coh = _near_coherence(cx, near)
     if not coh >= GATE_COHERENCE:
         return _GateView(0, 0.0, 0.0, 0, False, coh)
-    got = _gate_views(cx, near, d, ka)
+    got = _views_throw(cx, near, d, ka)
     if got is None:
         return None
-    fs, per, fin = got
-    if per.shape[0] < 2:
-        return None
-    max_lag = cx.max_lag
-    s = np.where(np.isfinite(per), per, -np.inf)
-    own = np.argmax(s, axis=1) - max_lag
-    ok = np.isfinite(per)
-    tot = np.where(ok, per, 0.0).sum(0) / np.maximum(ok.sum(0), 1)
-    tot = np.where(ok.any(0), tot, -np.inf)
-    L = int(np.argmax(tot)) - max_lag
+    L, own, tot, fs, fin = got
     agree = float(np.mean(np.abs(own - L) <= 1))
     zero = float(np.mean(np.abs(own) <= 1))
-    g = _GateView(L, agree, zero, int(per.shape[0]),
+    g = _GateView(L, agree, zero, int(own.size),
                   bool(coh >= GATE_COHERENCE and abs(L) >= 2 and agree >= GATE_AGREE), coh)
     if _RECORDS is not None:
         g.detail = (own, np.tile(fs, len(cx.halves))[fin], tot)
@@ -683,8 +716,7 @@ def _gated_decide(cx: _Cross, run: dict, ka: int, kb: int) -> Jump | None:
         # consensus over a few lags may put back (it cannot take a throw)
         asked = PUT_BACK_LAG
         j = _decide(cx._replace(max_lag=PUT_BACK_LAG), run, d, ka)
-    elif PUT_BACK_LAG > 0 and NOISE_PAIRS_COHERENCE is not None and \
-            _near_coherence_many(cx, run, d, ka) >= NOISE_PAIRS_COHERENCE:
+    elif NOISE_PAIRS_COHERENCE is not None and _noise_put_back(cx, run, d, ka):
         # one noisy window made the near side look incoherent, more pairs do not:
         # the put-back consensus may undo a cycle skip of the march (no throw)
         asked = PUT_BACK_LAG

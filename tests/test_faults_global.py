@@ -290,6 +290,7 @@ def test_noise_pairs_coherence_asks_the_put_back_at_an_incoherent_break(
     from horizon.faults import FLAG_SPLIT
 
     monkeypatch.setattr(F, "NOISE_PAIRS_COHERENCE", setting)
+    monkeypatch.setattr(F, "NOISE_PAIRS_NO_THROW", False)
     data, truth, _pol = faulted(12, 1, seed=0, noise=0.05)
     noise = np.random.default_rng(1).standard_normal(data.shape)
     valid = np.ones(data.shape, np.uint8)
@@ -303,3 +304,25 @@ def test_noise_pairs_coherence_asks_the_put_back_at_an_incoherent_break(
     assert F._gated_decide(cx, run, ka, kb) is None
     assert seen == ([asked] if asked else [])
     assert (run["flags"][kb:] & FLAG_SPLIT).all() and not (run["flags"][:kb] & FLAG_SPLIT).any()
+
+
+def test_noise_put_back_needs_no_throw_in_the_far_views(monkeypatch):
+    # with NOISE_PAIRS_NO_THROW, the put-back is asked only where the gate's far views
+    # see no throw: at a clean 12-sample fault it is not, on the unfaulted line it is
+    import horizon.faults as F
+
+    monkeypatch.setattr(F, "NOISE_PAIRS_COHERENCE", -1.0)
+    halves = np.asarray(F.HALVES, np.int64)
+    ka = 45 - 10 - 1
+    got = {}
+    for throw in (0, 12):
+        data, truth, _pol = faulted(throw, 1, seed=0, noise=0.05)
+        valid = np.ones(data.shape, np.uint8)
+        cx = F._Cross(data, valid, 10, float(truth[3, 10]), halves, 45, None, None, None)
+        got[throw] = (cx, _run_of(truth[3, 10:]))
+    assert F._noise_put_back(*got[0], 1, ka)
+    assert not F._noise_put_back(*got[12], 1, ka)
+    monkeypatch.setattr(F, "NOISE_PAIRS_NO_THROW", False)
+    assert F._noise_put_back(*got[12], 1, ka)
+    monkeypatch.setattr(F, "NOISE_PAIRS_COHERENCE", None)
+    assert not F._noise_put_back(*got[0], 1, ka)

@@ -356,8 +356,9 @@ def judge(z, truth, cen, shift, grid, min_shift):
             "found2": int((ok & np.isfinite(z) & (np.abs(z - truth) > 2.0) & acc).sum())}
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def add_volume_args(ap: argparse.ArgumentParser) -> None:
+    """The options :func:`volumes` reads (which dev volumes, where stored surfaces live);
+    shared with ``surfrgt_dev.py``, which replays the same volumes."""
     ap.add_argument("--realistic", default="")
     ap.add_argument("--gen", default="")
     ap.add_argument("--sources", default="synthetic,realtexture,gen2")
@@ -366,6 +367,11 @@ def main(argv=None) -> int:
     ap.add_argument("--store", type=Path, required=True)
     ap.add_argument("--cache", type=Path, default=Path("/tmp/gc_surfanchor_dev"))
     ap.add_argument("--f3", type=Path, default=Path("/work/shared/data/f3_inline362"))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_volume_args(ap)
     ap.add_argument("--grid", type=int, default=4)
     ap.add_argument("--halves", default="10,40,70,100")
     ap.add_argument("--min-shift", default="0.5",

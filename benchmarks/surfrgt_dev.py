@@ -88,17 +88,10 @@ def counts(z, z2, flags, truth):
 
 
 def main(argv=None) -> int:
-    from benchmarks.colident_dev import volumes
+    from benchmarks.colident_dev import add_volume_args, volumes
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--realistic", default="")
-    ap.add_argument("--gen", default="")
-    ap.add_argument("--sources", default="synthetic,realtexture,gen2")
-    ap.add_argument("--seeds", default="0,1")
-    ap.add_argument("--n", type=int, default=1)
-    ap.add_argument("--store", type=Path, required=True)
-    ap.add_argument("--cache", type=Path, default=Path("/tmp/gc_surfanchor_dev"))
-    ap.add_argument("--f3", type=Path, default=Path("/work/shared/data/f3_inline362"))
+    add_volume_args(ap)
     ap.add_argument("--variants", default="rgt,q1a,q,qa,qanocut")
     ap.add_argument("--set", action="append", default=[],
                     help="NAME=VALUE: a horizon.globalsurf_rgt constant (Python literal)")

@@ -695,6 +695,15 @@ def _next_break(cx: _Cross, run: dict, cand: np.ndarray, k_from: int, g_max: int
     return ka, kb, not c.size
 
 
+def _flag_noisy_past(run: dict, kb: int) -> None:
+    """With :data:`NOISE_FLAG`, flag the points from step ``kb`` on (a break whose near
+    side the gate found too noisy to read): suspect at ``kb``, split to the end."""
+    n = run["n_pts"]
+    if NOISE_FLAG and kb <= n:
+        run["flags"][kb] |= FLAG_SUSPECT
+        run["flags"][kb: n + 1] |= FLAG_SPLIT
+
+
 def _gated_decide(cx: _Cross, run: dict, ka: int, kb: int) -> Jump | None:
     """The entry gate, then the consensus, at the break between steps ``ka`` and ``kb``:
     the jump decided (``info["credible"]`` set), or None where the march stands."""
@@ -721,20 +730,16 @@ def _gated_decide(cx: _Cross, run: dict, ka: int, kb: int) -> Jump | None:
         # the put-back consensus may undo a cycle skip of the march (no throw)
         asked = PUT_BACK_LAG
         j = _decide(cx._replace(max_lag=PUT_BACK_LAG), run, d, ka)
-        n = run["n_pts"]
-        if NOISE_FLAG and kb <= n:
-            # still a noisy near side by the gate's reading: the points past it are
-            # flagged as before, whether the march stands or was put back
-            run["flags"][kb] |= FLAG_SUSPECT
-            run["flags"][kb: n + 1] |= FLAG_SPLIT
+        # still a noisy near side by the gate's reading: the points past it are
+        # flagged as before, whether the march stands or was put back
+        _flag_noisy_past(run, kb)
     else:
         asked = 0
         j = None
-        if NOISE_FLAG and not gate.coherence >= GATE_COHERENCE and kb <= n:
+        if not gate.coherence >= GATE_COHERENCE:
             # too noisy to tell a fault from a slip: every point past the break
             # says it rests on the march's guess
-            run["flags"][kb] |= FLAG_SUSPECT
-            run["flags"][kb: n + 1] |= FLAG_SPLIT
+            _flag_noisy_past(run, kb)
     if j is not None:
         j.info["credible"] = bool(gate is None or gate.credible)
     elif kb <= n:

@@ -367,6 +367,28 @@ def write_table(models: dict, path: Path) -> None:
     tmp.replace(path)
 
 
+def _check(args, kinds, kept) -> int:
+    """``--check``: the stored models' report on points collected with them on (a
+    setting may decide from the calibrated flags, e.g.
+    ``horizon.tracing.conditioning.PATH_CONFIDENCE``'s fallback)."""
+    data = collect(args.n, args.seed, kinds, args.n_realistic)
+    if args.cache:
+        np.savez(args.cache, **{f"{k}_{i}": v[i] for k, v in data.items()
+                                for i in range(4)})
+    for kind in kinds:
+        F, err, g, other = data[kind]
+        model = kept[kind]
+        if F.size == 0 or model is None:
+            continue
+        y, other = err <= 1.0, other.astype(bool)
+        prob = CAL.probability(F, model)
+        if model.get("keep_old"):
+            other = other | (F[:, int(model["split"])] > 0.5)
+        print(f"\nstored {kind} model on {len(y)} points collected with it on:")
+        report(kind, prob, y, g, other, model["threshold"])
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=6, help="realisations per group")
@@ -390,12 +412,18 @@ def main(argv=None) -> int:
     ap.add_argument("--tables", default="",
                     help="kinds not fitted whose stored calibration table is computed "
                          "again with the model the table holds (coefficients unchanged)")
+    ap.add_argument("--check", action="store_true",
+                    help="no fit: report the stored models on the points collected with "
+                         "them switched on (as the tracer runs; e.g. under "
+                         "benchmarks/with_setting.py); writes nothing")
     ap.add_argument("--kinds", default="curve,surface",
                     help="models to fit (curve,surface); the others are written back "
                          "as the table holds them")
     args = ap.parse_args(argv)
     fit = [k for k in args.kinds.split(",") if k in ("curve", "surface")]
     kept = {"curve": CAL.CURVE_MODEL, "surface": CAL.SURFACE_MODEL}
+    if args.check:
+        return _check(args, fit, kept)
     # features do not depend on the model: collect with the table switched off
     CAL.CURVE_MODEL = CAL.SURFACE_MODEL = None
     tables = [k for k in args.tables.split(",") if k in kept and k not in fit and kept[k]]

@@ -102,7 +102,7 @@ def _one(name, data, clean, peak, truth, t_seed, out):
           f"unfl {on.get('unfl', np.nan):.2f}/{off.get('unfl', np.nan):.2f}", flush=True)
 
 
-def speed_set(out, samples=(301, 1001), noises=(0.2, 0.3, 0.4, 0.5)):
+def speed_set(out, samples=(301, 1001), noises=(0.2, 0.3, 0.4, 0.5), one=_one):
     from horizon.synthetic import seismic_section
 
     for m in samples:
@@ -112,19 +112,19 @@ def speed_set(out, samples=(301, 1001), noises=(0.2, 0.3, 0.4, 0.5)):
                 sec = seismic_section(240, m, noise=noise, n_reflectors=5, shape=shape,
                                       seed=100 + i)
                 k = 1 + i % 3
-                _one(f"speed {m} s{noise} #{i}", sec.data, sec.clean, sec.peak_amplitude,
+                one(f"speed {m} s{noise} #{i}", sec.data, sec.clean, sec.peak_amplitude,
                      sec.horizons[k], 120, out)
 
 
-def realistic_set(out, seed, n):
+def realistic_set(out, seed, n, one=_one):
     from benchmarks import realistic_dev as RD
 
     for s, name, i, sec, k, j in RD.section_lines([seed], list(RD.SECTION_CASES), n):
-        _one(f"real {name} {s}/{i}", sec.data, sec.clean, sec.peak_amplitude,
+        one(f"real {name} {s}/{i}", sec.data, sec.clean, sec.peak_amplitude,
              sec.horizons[k], j, out)
 
 
-def gen_set(out, seed, cache, f3, cases=("sec02", "sec05", "fault", "fault19")):
+def gen_set(out, seed, cache, f3, cases=("sec02", "sec05", "fault", "fault19"), one=_one):
     from benchmarks import generalise as G
 
     args = SimpleNamespace(cache=cache, f3=f3, volume_shape=(40, 48, 200),
@@ -136,7 +136,7 @@ def gen_set(out, seed, cache, f3, cases=("sec02", "sec05", "fault", "fault19")):
                                              list(G.CASES).index(case), real])
                 for k, (j,) in G._choose(cs, rng, False):
                     clean = None if cs.clean is None else cs.clean.astype(float)
-                    _one(f"gen{seed} {case} {src} #{real}", cs.data, clean,
+                    one(f"gen{seed} {case} {src} #{real}", cs.data, clean,
                          float(cs.peak_amplitude), cs.horizons[k], j, out)
 
 

@@ -21,6 +21,7 @@ from .result import Curve, _Axes
 from .tracing.conditioning import (  # noqa: F401 - re-exported: track, surface
     NOISY_RATIO,
     _dip_smoothing,
+    _path_smoothing,
     _prefilter,
     _robust_spread,
     _smooth,
@@ -189,7 +190,19 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     if c.band is not None and not _inside_band(curve, c.band, p, c.n_across):
         return _retrace_wider(image, seed, axis, params, mask, recorder, mode, _dip_band,
                               curve, c, p, seed_stack)
-    _finish_curve(curve, fault_jumps, runs, c, s, p, t_start)
+    path_band = None
+    if c.path_half > 0:
+        # traced plain (conditioning.PATH_CONFIDENCE): the band a guide here would have
+        # given, around the traced path; its smoothing scores the confidence
+        path_band = _path_band(curve.along, curve.across, c.n_along, c.n_across, p)
+    _finish_curve(curve, fault_jumps, runs, c, s, p, t_start, path_band)
+    if path_band is not None and not _path_kept(curve):
+        # the plain pick looks doubtful: traced with the smoothing, in that band
+        redo = trace_curve(image, seed, axis=axis, params=params, mask=mask,
+                           recorder=recorder, mode=mode, seed_stack=seed_stack,
+                           _dip_band=path_band)
+        redo.info["path_confidence"] = "traced again"
+        return redo
     curve.info["seed_moved"] = seed_moved
     if recorder is not None:
         recorder.log_curve(image, curve)
@@ -320,6 +333,7 @@ class _Conditioned(NamedTuple):
     dip_half: int
     spread: float
     offset: float
+    path_half: int = 0  # dip smoothing of the confidence along the path only (traced plain)
 
 
 def _condition_curve(arr, ax, seed, seed_idx, axes, mask, p: TraceParams, seismic_input,
@@ -354,6 +368,11 @@ def _condition_curve(arr, ax, seed, seed_idx, axes, mask, p: TraceParams, seismi
     if smooth > 0 or smooth_along > 0:
         data = _smooth(data, valid, (smooth_along, smooth))
     dip_half = _dip_smoothing(data, valid, t_seed, y_seed, p)
+    path_half = 0
+    if dip_half > 0 and dip_band is True:
+        # a first trace only (a band given: the smoothing's own retrace)
+        path_half = _path_smoothing(data, valid, t_seed, y_seed, dip_half)
+        dip_half = 0 if path_half else dip_half
     data_unsmoothed = data
     band = None
     if dip_half > 0 and dip_band is not False:
@@ -404,7 +423,7 @@ def _condition_curve(arr, ax, seed, seed_idx, axes, mask, p: TraceParams, seismi
     data = _prefilter(data, p, (1,))
     return _Conditioned(data, data_sm, data_plain, data_unsmoothed, valid, valid_u8,
                         band_index, band, t_seed, y_seed, j_seed, n_along, n_across,
-                        smooth, smooth_along, dip_half, spread, offset)
+                        smooth, smooth_along, dip_half, spread, offset, path_half)
 
 
 class _SeedRef(NamedTuple):
@@ -503,8 +522,10 @@ def _retrace_wider(image, seed, axis, params, mask, recorder, mode, dip_band, cu
 
 
 def _finish_curve(curve, fault_jumps, runs, c: _Conditioned, s: _SeedRef, p: TraceParams,
-                  t_start: float) -> None:
-    """The fault jumps, the confidence (fault consensus) and the info of the curve."""
+                  t_start: float, path_band=None) -> None:
+    """The fault jumps, the confidence (fault consensus) and the info of the curve
+    (``path_band``: the band around the path whose dip smoothing, of ``c.path_half``
+    traces, scores the confidence of a curve traced plain)."""
     curve.fault_jumps = fault_jumps
     if p.fault_consensus:
         from .faults import path_confidence, path_confidence_of_runs
@@ -518,6 +539,12 @@ def _finish_curve(curve, fault_jumps, runs, c: _Conditioned, s: _SeedRef, p: Tra
         if c.dip_half > 0:
             curve.confidence = _smoothed_confidence(c.data_sm, c.valid_u8, curve,
                                                     c.dip_half)
+        elif path_band is not None:
+            from .structure import smooth_along_dip_band
+
+            # as a smoothed curve's: the band the march would have read, smoothed
+            sm = smooth_along_dip_band(c.data_plain, c.valid, c.path_half, *path_band)
+            curve.confidence = _smoothed_confidence(sm, c.valid_u8, curve, c.path_half)
         else:
             # the consensus screen's scores where the runs kept their paths (the same
             # values, one pass over the curve's windows fewer)
@@ -532,6 +559,8 @@ def _finish_curve(curve, fault_jumps, runs, c: _Conditioned, s: _SeedRef, p: Tra
         smoothing_along=float(c.smooth_along),
         dip_smoothing=int(c.dip_half),
         **({"dip_band": "band"} if c.band is not None else {}),
+        **({"path_confidence": "kept", "path_smoothing": int(c.path_half)}
+           if path_band is not None else {}),
         amplitude_scale=float(s.amp * c.spread),
         data_scale=c.spread,
         data_offset=c.offset,
@@ -539,6 +568,16 @@ def _finish_curve(curve, fault_jumps, runs, c: _Conditioned, s: _SeedRef, p: Tra
         iterations=int(sum(int(r["seg_iter"][: r["n_seg"]].sum()) for r in runs.values())),
         shape=[int(c.n_along), int(c.n_across)],
     )
+
+
+def _path_kept(curve) -> bool:
+    """Whether a curve traced plain under :data:`horizon.tracing.conditioning.
+    PATH_CONFIDENCE` is kept: its calibrated unflagged share (of its points) is at least
+    :data:`~horizon.tracing.conditioning.PATH_KEEP`."""
+    from .tracing import conditioning as CD
+
+    n = curve.along.size
+    return n > 0 and float(np.count_nonzero(curve.flags == 0)) >= float(CD.PATH_KEEP) * n
 
 
 def _dead_traces(data: np.ndarray, valid: np.ndarray) -> np.ndarray:

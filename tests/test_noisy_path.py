@@ -257,3 +257,52 @@ def test_short_noise_reading_skips_the_smoothing_of_deep_sparse_sections(monkeyp
     yn = float(noisy.horizons[2, 120])
     assert noise_ratio(noisy.data, ok, t, yn, half=12) > 0.25
     assert trace_curve(noisy.data, (t, yn), axis=0, params=p).info["dip_smoothing"] == 6
+
+
+def test_path_confidence_traces_plain_and_scores_along_the_path(monkeypatch):
+    """``conditioning.PATH_CONFIDENCE``: where the short reading is low, a section the
+    wide reading would smooth is traced as with ``dip_smoothing=0`` (the same points),
+    its confidence the tall-window match on the dip smoothing of the band around that
+    path (not the plain section's); below ``PATH_KEEP`` it is traced again with the
+    smoothing in that band; None is the default."""
+    from horizon.structure import noise_ratio, smooth_along_dip_band
+    from horizon.tracing import conditioning as CD
+
+    p = TraceParams.seismic()
+    deep = seismic_section(240, 1001, noise=0.2, n_reflectors=5, shape="dipping", seed=100)
+    t, y = 120, float(deep.horizons[1, 120])
+    ok = np.ones(deep.data.shape, bool)
+    short = noise_ratio(deep.data, ok, t, y, half=CD.PATH_SHORT_HALF)
+    default = trace_curve(deep.data, (t, y), axis=0, params=p)
+    assert default.info["dip_smoothing"] == 6 and "path_confidence" not in default.info
+    plain = trace_curve(deep.data, (t, y), axis=0, params=p.replace(dip_smoothing=0))
+    monkeypatch.setattr(CD, "PATH_CONFIDENCE", short + 1e-9)
+    monkeypatch.setattr(CD, "PATH_KEEP", 0.5)
+    got = trace_curve(deep.data, (t, y), axis=0, params=p)
+    assert got.info["path_confidence"] == "kept" and got.info["path_smoothing"] == 6
+    assert got.info["dip_smoothing"] == 0
+    assert np.array_equal(got.along, plain.along) and np.array_equal(got.across, plain.across)
+    # the confidence is scored on the smoothed band: the plain curve's calibrated
+    # confidence is lower (the tall windows of the plain section hold more noise)
+    assert np.mean(got.flags == 0) >= 0.9 > np.mean(plain.flags == 0)
+    assert np.mean(got.confidence) > np.mean(plain.confidence)
+    # the raw score: the smoothed band's lag-0 match (T._smoothed_confidence) of the path
+    d = deep.data / np.std(deep.data)
+    band = T._path_band(got.along, got.across, *d.shape, p)
+    sm = smooth_along_dip_band(d, ok, 6, *band)
+    raw = T._smoothed_confidence(sm, ok.view(np.uint8), plain, 6)
+    raw_plain = T._smoothed_confidence(d, ok.view(np.uint8), plain, 6)
+    assert np.nanmean(raw) > np.nanmean(raw_plain) + 0.05
+    # the fallback: an unreachable share traces again, smoothed in the plain path's band
+    monkeypatch.setattr(CD, "PATH_KEEP", 1.01)
+    again = trace_curve(deep.data, (t, y), axis=0, params=p)
+    assert again.info["path_confidence"] == "traced again"
+    assert again.info["dip_smoothing"] == 6
+    monkeypatch.setattr(CD, "PATH_CONFIDENCE", None)
+    banded = T.trace_curve(deep.data, (t, y), axis=0, params=p, _dip_band=band)
+    assert np.array_equal(again.across, banded.across)
+    # a threshold just below the short reading: the default curve
+    monkeypatch.setattr(CD, "PATH_CONFIDENCE", short - 1e-9)
+    same = trace_curve(deep.data, (t, y), axis=0, params=p)
+    assert np.array_equal(same.across, default.across)
+    assert np.array_equal(same.confidence, default.confidence)

@@ -57,6 +57,19 @@ def _dip_smoothing(data, valid, t_seed: int, y_seed: float, p: TraceParams) -> i
     return 6
 
 
+def _path_smoothing(data, valid, t_seed: int, y_seed: float, dip_half: int) -> int:
+    """The half-length (traces) of the dip smoothing to score the confidence with, along
+    the traced path only, when the section is traced without the band smoothing and its
+    guide (:data:`PATH_CONFIDENCE`): ``dip_half`` where the short ``noise_ratio``
+    reading is at most :data:`PATH_CONFIDENCE`, else 0 (the smoothing as decided)."""
+    if PATH_CONFIDENCE is None or dip_half <= 0:
+        return 0
+    from ..structure import noise_ratio
+
+    short = noise_ratio(data, valid, t_seed, y_seed, half=PATH_SHORT_HALF)
+    return int(dip_half) if short <= float(PATH_CONFIDENCE) else 0
+
+
 #: ``noise_ratio`` above which ``dip_smoothing="auto"`` smooths (6 traces): noise of
 #: about 0.3 of the peak amplitude on horizon.synthetic sections (the smoothing of a
 #: whole section costs several times the march: only where it is needed). Measured there
@@ -182,3 +195,23 @@ def _robust_spread(data: np.ndarray, valid: np.ndarray,
         sub = data[valid]
         spread = float(np.std(sub))
     return spread, float(sub[0])
+
+
+#: Short ``noise_ratio`` reading (half window :data:`PATH_SHORT_HALF`) at or below which
+#: a section that ``dip_smoothing="auto"`` smooths is first traced plain (no guide, no
+#: band smoothing), its confidence scored on the dip smoothing of a band around the
+#: traced path only (the band a guide there would have had), the calibration applied as
+#: to a smoothed curve; a curve whose calibrated unflagged share is below
+#: :data:`PATH_KEEP` is traced again with the smoothing, in the band around that plain
+#: path (the guide it replaces). None (default): off. The pick needs the smoothing on
+#: noisy sections only; on fairly clean ones (deep sparse sections at noise 0.2-0.3)
+#: only the confidence did (benchmarks/results/defspeed6.md, defspeed7.md)
+PATH_CONFIDENCE = None
+
+#: Half window (samples) of the short reading of :data:`PATH_CONFIDENCE` (the march's
+#: ``half_window`` 8 + 4, as :data:`NOISE_SHORT_HALF`)
+PATH_SHORT_HALF = 12
+
+#: Calibrated unflagged share (points unflagged over points traced) below which a curve
+#: traced plain under :data:`PATH_CONFIDENCE` is traced again with the smoothing
+PATH_KEEP = 0.5

@@ -214,4 +214,4 @@ PATH_SHORT_HALF = 12
 
 #: Calibrated unflagged share (points unflagged over points traced) below which a curve
 #: traced plain under :data:`PATH_CONFIDENCE` is traced again with the smoothing
-PATH_KEEP = 0.5
+PATH_KEEP = 0.8

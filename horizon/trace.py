@@ -186,6 +186,15 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     p, s = _seed_reference(c, params)
     c, s, seed_moved = _place_curve_seed(c, s, p, seed_stack)
     runs, fault_jumps = _march_curve(c, s, p)
+    if fault_jumps is None:
+        # traced plain, and the march's matches say the pick needs the smoothing: that
+        # march is the guide (PATH_CONFIDENCE's early exit)
+        redo = trace_curve(image, seed, axis=axis, params=params, mask=mask,
+                           recorder=recorder, mode=mode, seed_stack=seed_stack,
+                           _dip_band=_path_band(*_run_points(runs, c.t_seed, s.y_seed),
+                                                c.n_along, c.n_across, p))
+        redo.info["path_confidence"] = "march"
+        return redo
     curve = _assemble_curve(runs, c.t_seed, s.y_seed, p, axes)
     if c.band is not None and not _inside_band(curve, c.band, p, c.n_across):
         return _retrace_wider(image, seed, axis, params, mask, recorder, mode, _dip_band,
@@ -473,7 +482,10 @@ def _seed_reference(c: _Conditioned, p: TraceParams):
 
 
 def _march_curve(c: _Conditioned, s: _SeedRef, p: TraceParams):
-    """March forward and backward from the seed, then the fault consensus."""
+    """March forward and backward from the seed, then the fault consensus; on a curve
+    traced plain (``c.path_half``) whose march matches fall short of
+    :data:`horizon.tracing.conditioning.PATH_MARCH_SIM`, the runs and None (no
+    consensus: the curve is traced again with the smoothing)."""
     from .kernels import march as K
 
     kargs = _kernel_args(p)
@@ -494,6 +506,8 @@ def _march_curve(c: _Conditioned, s: _SeedRef, p: TraceParams):
                                 steps, init_slope, s.ref0, s.demean, s.amp, p, kargs)
         if name == "forward" and runs[name]["n_seg"] > 0:
             init_slope = -float(runs[name]["seg_coef"][0, 0]) / p.segment_length
+    if c.path_half > 0 and not _march_clean(runs):
+        return runs, None
     fault_jumps = []
     if p.fault_consensus:
         fault_jumps = _cross_faults(K, c.data_plain, c.data, c.valid_u8, runs, c.t_seed,
@@ -568,6 +582,21 @@ def _finish_curve(curve, fault_jumps, runs, c: _Conditioned, s: _SeedRef, p: Tra
         iterations=int(sum(int(r["seg_iter"][: r["n_seg"]].sum()) for r in runs.values())),
         shape=[int(c.n_along), int(c.n_across)],
     )
+
+
+def _march_clean(runs: dict) -> bool:
+    """Whether the median neighbour match of the march's points (both runs, before the
+    fault consensus) is at least :data:`horizon.tracing.conditioning.PATH_MARCH_SIM`."""
+    from .tracing import conditioning as CD
+
+    if CD.PATH_MARCH_SIM is None:
+        return True
+    sims = [r["sim_nb"][1: int(r["n_pts"]) + 1] for r in runs.values() if r is not None]
+    sims = np.concatenate(sims) if sims else np.zeros(0)
+    sims = sims[np.isfinite(sims)]
+    from ._smallstats import median
+
+    return sims.size == 0 or median(sims) >= float(CD.PATH_MARCH_SIM)
 
 
 def _path_kept(curve) -> bool:

@@ -278,6 +278,7 @@ def test_path_confidence_traces_plain_and_scores_along_the_path(monkeypatch):
     plain = trace_curve(deep.data, (t, y), axis=0, params=p.replace(dip_smoothing=0))
     monkeypatch.setattr(CD, "PATH_CONFIDENCE", short + 1e-9)
     monkeypatch.setattr(CD, "PATH_KEEP", 0.5)
+    monkeypatch.setattr(CD, "PATH_MARCH_SIM", 0.83)  # this march reads ~0.85
     got = trace_curve(deep.data, (t, y), axis=0, params=p)
     assert got.info["path_confidence"] == "kept" and got.info["path_smoothing"] == 6
     assert got.info["dip_smoothing"] == 0
@@ -301,6 +302,18 @@ def test_path_confidence_traces_plain_and_scores_along_the_path(monkeypatch):
     monkeypatch.setattr(CD, "PATH_CONFIDENCE", None)
     banded = T.trace_curve(deep.data, (t, y), axis=0, params=p, _dip_band=band)
     assert np.array_equal(again.across, banded.across)
+    # the early exit: march matches below PATH_MARCH_SIM, smoothed in the march's band
+    monkeypatch.setattr(CD, "PATH_KEEP", 0.5)
+    monkeypatch.setattr(CD, "PATH_CONFIDENCE", short + 1e-9)
+    monkeypatch.setattr(CD, "PATH_MARCH_SIM", 0.99)
+    early = trace_curve(deep.data, (t, y), axis=0, params=p)
+    assert early.info["path_confidence"] == "march" and early.info["dip_smoothing"] == 6
+    march = trace_curve(deep.data, (t, y), axis=0,
+                        params=p.replace(dip_smoothing=0, fault_consensus=False))
+    monkeypatch.setattr(CD, "PATH_CONFIDENCE", None)
+    mband = T._path_band(march.along, march.across, *d.shape, p)
+    banded = T.trace_curve(deep.data, (t, y), axis=0, params=p, _dip_band=mband)
+    assert np.array_equal(early.across, banded.across)
     # a threshold just below the short reading: the default curve
     monkeypatch.setattr(CD, "PATH_CONFIDENCE", short - 1e-9)
     same = trace_curve(deep.data, (t, y), axis=0, params=p)

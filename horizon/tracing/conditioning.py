@@ -215,3 +215,13 @@ PATH_SHORT_HALF = 12
 #: Calibrated unflagged share (points unflagged over points traced) below which a curve
 #: traced plain under :data:`PATH_CONFIDENCE` is traced again with the smoothing
 PATH_KEEP = 0.8
+
+#: Median neighbour match of the plain march (both runs, before the fault consensus)
+#: below which a curve traced plain under :data:`PATH_CONFIDENCE` stops there and is
+#: traced with the smoothing, in the band around that march (which replaces the guide):
+#: the fault consensus, the confidence and the calibration of a plain curve the
+#: smoothing would replace are not paid for. None: no early exit (:data:`PATH_KEEP`
+#: alone). Dev (speed.py's recipes, generalise seed 5; benchmarks/results/defspeed7.md):
+#: plain curves kept at their full calibrated share read 0.846-0.884; those that fell
+#: back 0.667-0.817, and one 0.877 (gen2, the calibrated share then sends it back)
+PATH_MARCH_SIM = 0.83

@@ -4,12 +4,13 @@ Per dev section that ``dip_smoothing="auto"`` smooths (the wide ``noise_ratio`` 
 the short reading, then ``trace_curve`` with the seismic defaults, the setting off (main)
 and on (one threshold, ``--ratio``; ``--keep`` the fallback's share): P1, the unflagged
 share and the share of unflagged points within 1 sample, what the setting did ("kept":
-traced plain, confidence along the path; "again": traced plain then smoothed; "-":
-not reached), and each run's CPU time. Sets: those of ``benchmarks/noise_dev.py``
+traced plain, confidence along the path; "march": the plain march's matches were low,
+smoothed in its band; "again": traced plain then smoothed; "-": not reached), and each
+run's CPU time. Sets: those of ``benchmarks/noise_dev.py``
 (speed.py's recipes, ``realistic_dev``, ``generalise`` seed >= 5).
 
-Usage: ``python benchmarks/pathconf_dev.py --out F.json [--sets speed,gen] [--ratio 0.35]
-[--keep 0.5]``; ``--time [--samples 1001 301] [--noises 0.2 0.5] [--reps 4]``: in-process
+Usage: ``python benchmarks/pathconf_dev.py --out F.json [--sets speed,gen] [--ratio 0.30]
+[--keep 0.8]``; ``--time [--samples 1001 301] [--noises 0.2 0.5] [--reps 4]``: in-process
 timing pairs, off and on alternated.
 """
 
@@ -63,8 +64,9 @@ def make_one(ratio: float, keep: float, smoothed_only: bool = True):
                 c, el = _trace(data, (t_seed, y), r)
                 sc = ND._score(truth, c)
                 sc["cpu"] = el
-                sc["what"] = {"kept": "kept", "traced again": "again"}.get(
-                    c.info.get("path_confidence"), "-")
+                what = c.info.get("path_confidence")
+                sc["what"] = {"kept": "kept", "traced again": "again",
+                              "march": "march"}.get(what, "-")
                 rec[key] = sc
         except horizon.errors.HorizonError as e:
             rec["error"] = str(e)
@@ -113,7 +115,7 @@ def time_pairs(samples, noises, reps, ratio, keep):
             print(f"| {m} | {noise} | {np.median(cost[None]):.1f} | "
                   f"{np.median(cost[ratio]):.1f} | {np.median(ratios):.3f} "
                   f"({min(ratios):.3f}-{max(ratios):.3f}) | {w.count('kept')} / "
-                  f"{w.count('traced again')} of 6 |", flush=True)
+                  f"{w.count('march')} / {w.count('traced again')} of 6 |", flush=True)
 
 
 def main(argv=None):
@@ -128,7 +130,7 @@ def main(argv=None):
     ap.add_argument("--cases", default="sec02,sec05,fault,fault19")
     ap.add_argument("--cache", default="/tmp/gc_noise_dev")
     ap.add_argument("--f3", default="/work/shared/data/f3_inline362")
-    ap.add_argument("--ratio", type=float, default=0.35)
+    ap.add_argument("--ratio", type=float, default=0.30)
     ap.add_argument("--keep", type=float, default=CD.PATH_KEEP)
     ap.add_argument("--time", action="store_true",
                     help="only the in-process timing pairs (speed.py's recipes)")
@@ -136,7 +138,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     if args.time:
         print("| samples | noise | off µs/pt | on µs/pt | on / off (min-max) | "
-              "kept / again |")
+              "kept / march / again |")
         print("|---|---|---|---|---|---|")
         time_pairs(args.samples, args.noises, args.reps, args.ratio, args.keep)
         return 0

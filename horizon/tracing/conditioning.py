@@ -213,7 +213,13 @@ PATH_CONFIDENCE = None
 PATH_SHORT_HALF = 12
 
 #: Calibrated unflagged share (points unflagged over points traced) below which a curve
-#: traced plain under :data:`PATH_CONFIDENCE` is traced again with the smoothing
+#: traced plain under :data:`PATH_CONFIDENCE` is traced again with the smoothing. Dev
+#: (benchmarks/pathconf_dev.py, speed.py's recipes and generalise seed 5, short reading
+#: <= 0.35): plain curves whose pick the smoothing changes read 0.00-0.09 (gen2, P1
+#: 0.979 -> 0.357 plain), deep sections at noise 0.2 0.95 (the smoothed curves' share),
+#: at noise 0.3-0.4 0.08-0.90 with P1 unchanged (the plain march's own features -- its
+#: matches, steps, false fault breaks -- lower the calibrated share, not the path
+#: confidence): 0.8 keeps the plain curve only where the share stays near the smoothed one
 PATH_KEEP = 0.8
 
 #: Median neighbour match of the plain march (both runs, before the fault consensus)

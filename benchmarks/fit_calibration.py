@@ -18,6 +18,7 @@ Usage::
 
     python benchmarks/fit_calibration.py [--n 16] [--kinds curve,surface]
         [--cache /tmp/calib.npz] [--no-write] [--validate /tmp/calib_seed1.npz]
+    python benchmarks/fit_calibration.py --check --kinds curve   # the stored model, no fit
 
 ``--kinds curve`` refits the curve model only and writes the surface model back as the
 table holds it (and the other way round). Each model also keeps its calibration table

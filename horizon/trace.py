@@ -378,8 +378,9 @@ def _condition_curve(arr, ax, seed, seed_idx, axes, mask, p: TraceParams, seismi
         data = _smooth(data, valid, (smooth_along, smooth))
     dip_half = _dip_smoothing(data, valid, t_seed, y_seed, p)
     path_half = 0
-    if dip_half > 0 and dip_band is True:
-        # a first trace only (a band given: the smoothing's own retrace)
+    if dip_half > 0 and dip_band is True and p.dip_smoothing == "auto":
+        # a first trace only (a band given: the smoothing's own retrace), and only where
+        # the smoothing was the tracer's choice, not the user's
         path_half = _path_smoothing(data, valid, t_seed, y_seed, dip_half)
         dip_half = 0 if path_half else dip_half
     data_unsmoothed = data

@@ -294,6 +294,9 @@ def test_path_confidence_traces_plain_and_scores_along_the_path(monkeypatch):
     raw = T._smoothed_confidence(sm, ok.view(np.uint8), plain, 6)
     raw_plain = T._smoothed_confidence(d, ok.view(np.uint8), plain, 6)
     assert np.nanmean(raw) > np.nanmean(raw_plain) + 0.05
+    # a smoothing the user asked for is not skipped
+    asked = trace_curve(deep.data, (t, y), axis=0, params=p.replace(dip_smoothing=6))
+    assert asked.info["dip_smoothing"] == 6 and "path_confidence" not in asked.info
     # the fallback: an unreachable share traces again, smoothed in the plain path's band
     monkeypatch.setattr(CD, "PATH_KEEP", 1.01)
     again = trace_curve(deep.data, (t, y), axis=0, params=p)

@@ -58,6 +58,9 @@ def trace(args) -> None:
                                          item.get("withheld"))
             seeds = [(i0, j0, float(h[q, i0, j0])) for q in ks]
             events = ["peak" if pol[q] > 0 else "trough" for q in ks]
+            if not ks:  # no horizon covers enough of this draw (_choose)
+                print(f"{src} {k}: no horizon chosen, skipped", flush=True)
+                continue
             if seen is not None:
                 seen.clear()
             res = horizon.trace_surfaces(da, seeds, params=params, event=events, workers=1)

@@ -422,13 +422,22 @@ def trace_surfaces(volume, seeds, *, params=None, event="auto", names=None,
                      max_jump=float(max(p.max_jump for p in plist)))
     t_check = time.perf_counter()
     run = _Run(volume, arr, g, agree_fraction, kwargs)
-    single = _trace_each(run, seeds, plist, progress, polarity)
+    from . import multi_global, multi_reseed
+
+    check = bool(multi_global.GLOBAL_CHECK and joint and len(seeds) >= 2)
+    single = _trace_each(run, seeds, plist, progress, polarity, keep_shift=check)
     t_trace = time.perf_counter()
+    start, extra, held = _before_joint(run, single, check,
+                                       bool(multi_reseed.RESEED and joint))
+    t_reseed = time.perf_counter()
     final, info = _joint(run, single, float(min_separation), int(isochron_radius),
-                         int(rounds) if joint else 0)
+                         int(rounds) if joint else 0, start, held)
+    info.update(extra)
+    if "reseed" in extra:
+        info["seconds_reseed"] = t_reseed - t_trace
     t_end = time.perf_counter()
     info.update(seconds=t_end - t0, seconds_check=t_check - t0,
-                seconds_trace=t_trace - t_check, seconds_joint=t_end - t_trace,
+                seconds_trace=t_trace - t_check, seconds_joint=t_end - t_reseed,
                 seconds_per_horizon=[s.info.get("seconds") for s in single],
                 crossings_before=int(np.sum(np.diff(np.stack([s.sample_index for s in
                                                               single]), axis=0) <= 0)),
@@ -476,13 +485,17 @@ class _Run(NamedTuple):
     kwargs: dict
 
 
-def _trace_each(run: _Run, seeds, plist, progress, polarity=None) -> list:
+def _trace_each(run: _Run, seeds, plist, progress, polarity=None,
+                keep_shift: bool = False) -> list:
     """Every horizon traced alone (:func:`trace_surface`), top first; ``polarity``: per
-    seed, the record of an event chosen before (or None)."""
+    seed, the record of an event chosen before (or None); ``keep_shift``: each keeps its
+    global step's ``shift`` in ``info["global_step"]`` (:mod:`horizon.multi_global`)."""
     single = []
     # the work that is the same for every horizon (the input array, trace statistics,
     # validity, the amplitude scale) is done once, by the first horizon's call
     shared: dict = {"input": (run.arr, run.g)}
+    if keep_shift:
+        shared["keep_global_shift"] = True
     try:
         for k, (seed, p) in enumerate(zip(seeds, plist)):
             single.append(trace_surface(run.volume, seed, params=p,
@@ -498,19 +511,52 @@ def _trace_each(run: _Run, seeds, plist, progress, polarity=None) -> list:
     return single
 
 
-def _joint(run: _Run, single, min_separation, radius, rounds):
+def _before_joint(run: _Run, single, check: bool, reseed: bool):
+    """The set's stages between the horizons traced alone and the joint step, both off
+    by default: the check of each horizon's global step against the set
+    (:func:`horizon.multi_global.check_set`, ``check``) and the reseed of far patches
+    (:func:`horizon.multi_reseed.reseed_set`, ``reseed``). Returns ``(start, info,
+    held)``: the surfaces the joint step starts from (None: ``single``), their counts,
+    and the horizons whose points the check put back (to hold after the joint step;
+    None: none)."""
+    from . import multi_global, multi_reseed
+
+    start, info, held = None, {}, None
+    if check:
+        pre = [multi_global.pre_global(s) for s in single]
+        for s in single:  # the shift maps are not kept in the result's info
+            multi_global.drop_shift(s)
+        checked, g_info = multi_global.check_set(single, pre)
+        info.update(g_info)
+        if any(c is not s for c, s in zip(checked, single)):
+            start, held = checked, list(checked)
+    if reseed:
+        start, info["reseed"] = multi_reseed.reseed_set(run, start or single)
+    return start, info, held
+
+
+def _joint(run: _Run, single, min_separation, radius, rounds, start=None, held=None):
     """The joint step over the horizons traced alone (:func:`joint_step`; ``rounds`` 0:
-    only the order enforced), each rebuilt on its final surface: ``(final, info)``."""
+    only the order enforced), each rebuilt on its final surface: ``(final, info)``.
+    ``start``: the surfaces the joint step starts from, if not ``single`` (the rebuild
+    compares with ``single``, so points changed before the step are sampled again);
+    ``held``: surfaces whose points that differ from ``single`` are held after the step
+    (:func:`horizon.multi_global.hold_undone`)."""
     arr = run.arr
     events_final = [s.event for s in single]
     allowed = _allowed_traces(arr, run.g, run.kwargs)
     # the joint step reads NaN-free amplitudes; the rebuild's validity keeps the NaNs
     finite = bool(np.isfinite(arr).all())
     vol = arr if finite else np.nan_to_num(arr)
-    Z, C, F, info = joint_step(vol, single, events_final, allowed=allowed,
+    Z, C, F, info = joint_step(vol, single if start is None else start, events_final,
+                               allowed=allowed,
                                min_separation=min_separation,
                                agree_fraction=run.agree_fraction, radius=radius,
                                rounds=rounds)
+    if held is not None:
+        from .multi_global import hold_undone
+
+        hold_undone(Z, C, F, single, held, min_separation, info)
     valid_arr = arr if finite else np.where(np.isfinite(arr), arr, np.nan)
     final = [_rebuild(s, vol, Z[k], C[k], F[k], valid_arr) for k, s in enumerate(single)]
     return final, info

@@ -408,7 +408,9 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
         ``mask`` (:func:`horizon.trace_surfaces`): the input array and the
         seed-independent preparation are computed by the first call and reused, and
         the sections run in one thread pool (``_shared["pool"]``; the caller shuts it
-        down).
+        down). ``_shared["keep_global_shift"]`` true: ``info["global_step"]["before"]``
+        keeps the surface as the global step was given it (samples, (n_il, n_xl), NaN
+        untraced), so a caller can judge the step's moves.
 
     Returns
     -------
@@ -458,7 +460,10 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
                                   {"params": p, "order": order, "workers": workers,
                                    "agree_fraction": agree_fraction,
                                    "fill_rounds": fill_rounds, "progress": progress,
-                                   "_engine": _engine, "_polarity": _polarity})
+                                   "_engine": _engine, "_polarity": _polarity,
+                                   "_shared": {"keep_global_shift": True} if
+                                   _shared is not None and _shared.get("keep_global_shift")
+                                   else None})
 
     pv = _prepare_volume(arr, g, roi, mask, p, i0, j0, s0, _engine, _shared)
     sv = _prepare_source(arr, pv, p, (i0, j0, s0), _engine, _polarity)
@@ -472,7 +477,8 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
     t_prep = time.perf_counter()
 
     run = _Run(order=order, workers=workers, agree_fraction=agree_fraction,
-               fill_rounds=fill_rounds, progress=progress)
+               fill_rounds=fill_rounds, progress=progress,
+               keep_shift=bool(_shared is not None and _shared.get("keep_global_shift")))
     mv = _march_merge(pv, sv, (i0, j0), arr.shape, run)
 
     return _surface_result(volume, arr, g, pv, sv, mv, (i0, j0), run, (t_start, t_prep),
@@ -526,6 +532,7 @@ class _Run(NamedTuple):
     agree_fraction: float
     fill_rounds: int
     progress: Any
+    keep_shift: bool = False  # keep the surface before the global step (``before``)
 
 
 class _Marched(NamedTuple):
@@ -771,7 +778,7 @@ def _march_merge(pv: _Prepared, sv: _Source, seed_ij, shape, run: _Run) -> _Marc
     p, s0, src, ctx, period = sv.p, sv.s0, sv.src, sv.ctx, sv.period
     allowed_u8, valid_u8 = sv.allowed_u8, sv.valid_u8
     allowed, arr_c, valid, lazy, loader = pv.allowed, pv.arr_c, pv.valid, pv.lazy, pv.loader
-    order, workers, agree_fraction, fill_rounds, progress = run
+    order, workers, agree_fraction, fill_rounds, progress = run[:5]
 
     ni, nx = shape[0], shape[1]
     orders = {}
@@ -825,7 +832,12 @@ def _march_merge(pv: _Prepared, sv: _Source, seed_ij, shape, run: _Run) -> _Marc
             # in memory without a per-sample mask every sample is finite (_volume_part)
             gather = TraceGatherer(arr_c, None if valid is None or lazy else valid, allowed,
                                    loader, finite=not lazy and valid is None)
+        # the surface the step is given, for a caller that judges the step's moves
+        # (horizon.multi_global); the step's ``shift`` misses the outlier repair
+        z_before = z.copy() if run.keep_shift else None
         g_info = global_step(z, conf, f, gather, period, (i0, j0), p.half_window, tol)
+        if z_before is not None:
+            g_info["before"] = z_before
     # lateral consistency: a step of more than agree_fraction of the period to a traced
     # neighbour is a cycle skip or a fault: flag both sides as suspect
     step = KS.lateral_steps(z, tol, 2, 5)
@@ -894,6 +906,9 @@ def _surface_result(volume, arr, g, pv: _Prepared, sv: _Source, mv: _Marched, se
         "filled_points": n_filled,
         "lateral_step_points": n_steps,
         "doubtful_points": n_doubt,
+        # the surface before the step (an (n_il, n_xl) map) only where the caller asked
+        # for it (``_shared["keep_global_shift"]``, horizon.multi_global): it would
+        # otherwise go into every stored info as a nested list
         "global_step": None if g_info is None else
         {k: v for k, v in g_info.items() if k != "shift"},
         "similarity_measure": "pearson" if demean else "cosine",
@@ -969,6 +984,9 @@ def _trace_cropped(volume, arr, g, crop, i0, j0, s0, mask, recorder, kw) -> Surf
     info["orders"] = {k: pad(v, np.nan) for k, v in s.info.get("orders", {}).items()}
     info["shape"] = [ni, nx, arr.shape[2]]
     info["roi_box"] = [isl.start, isl.stop - 1, xsl.start, xsl.stop - 1]
+    gs = info.get("global_step")
+    if gs is not None and "before" in gs:
+        info["global_step"] = {**gs, "before": pad(np.asarray(gs["before"]), np.nan)}
     si = s.seed_index
     surf = Surface(
         sample_index=z, similarity=pad(s.similarity, np.nan),

@@ -49,7 +49,14 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--store", required=True, action="append")
     ap.add_argument("--glob", default="*.pkl")
+    ap.add_argument("--set", action="append", default=[],
+                    help="horizon.multi_global.NAME=value (e.g. GLOBAL_CHECK_RULE='weighted')")
     args = ap.parse_args(argv)
+    import horizon.multi_global as MG
+
+    for kv in args.set:
+        name, val = kv.split("=", 1)
+        setattr(MG, name.rsplit(".", 1)[-1], eval(val))
     files = sorted(f for s in args.store for f in Path(s).glob(args.glob))
     rows = {"base": [], "check": []}
     gained = lost = cross = 0

@@ -52,7 +52,7 @@ def main(argv=None) -> int:
 
     for kv in args.set:
         name, val = kv.split("=", 1)
-        setattr(RS, name.rsplit(".", 1)[1], eval(val))
+        setattr(RS, name.rsplit(".", 1)[-1], eval(val))
     tot = {}
     parts_rows = []
     for f in sorted(Path(args.store).glob(args.glob)):

@@ -25,11 +25,14 @@ from .result import Surface
 #: Run the reseed before the joint step (``trace_surfaces``). Off by default.
 RESEED = False
 #: Smallest far patch (points) reseeded from its border with the seed's patch, and the
-#: most patches reseeded per horizon (largest first)
-MIN_PATCH = 200
-MAX_RESEEDS = 3
+#: most patches reseeded per horizon (largest first). Chosen on dev (gen2 / realtexture
+#: seeds 8-10, faulted, 21 horizons; ``benchmarks/multi_reseed_dev.py``): 200 / 3 /
+#: border 2 gave net -5 points (6 reseeds; the far patches of >= 200 points are few:
+#: the seed's patch holds 85-98 % of each map), 50 / 6 / border 4 net +154 (no loss)
+MIN_PATCH = 50
+MAX_RESEEDS = 6
 #: Traces from the seed's patch that count as its border (4-connected dilation)
-BORDER = 2
+BORDER = 4
 #: Smallest part (points, 4-connected) where the two traces differ by more than the
 #: surface's tolerance that is judged
 MIN_PART = 30

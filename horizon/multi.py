@@ -425,7 +425,7 @@ def trace_surfaces(volume, seeds, *, params=None, event="auto", names=None,
     from . import multi_global, multi_reseed
 
     check = bool(multi_global.GLOBAL_CHECK and joint and len(seeds) >= 2)
-    single = _trace_each(run, seeds, plist, progress, polarity, keep_shift=check)
+    single = _trace_each(run, seeds, plist, progress, polarity, keep_before=check)
     t_trace = time.perf_counter()
     start, extra, held = _before_joint(run, single, check,
                                        bool(multi_reseed.RESEED and joint))
@@ -486,16 +486,17 @@ class _Run(NamedTuple):
 
 
 def _trace_each(run: _Run, seeds, plist, progress, polarity=None,
-                keep_shift: bool = False) -> list:
+                keep_before: bool = False) -> list:
     """Every horizon traced alone (:func:`trace_surface`), top first; ``polarity``: per
-    seed, the record of an event chosen before (or None); ``keep_shift``: each keeps its
-    global step's ``shift`` in ``info["global_step"]`` (:mod:`horizon.multi_global`)."""
+    seed, the record of an event chosen before (or None); ``keep_before``: each keeps the
+    surface its global step was given in ``info["global_step"]["before"]``
+    (:mod:`horizon.multi_global`)."""
     single = []
     # the work that is the same for every horizon (the input array, trace statistics,
     # validity, the amplitude scale) is done once, by the first horizon's call
     shared: dict = {"input": (run.arr, run.g)}
-    if keep_shift:
-        shared["keep_global_shift"] = True
+    if keep_before:
+        shared["keep_global_before"] = True
     try:
         for k, (seed, p) in enumerate(zip(seeds, plist)):
             single.append(trace_surface(run.volume, seed, params=p,
@@ -524,8 +525,8 @@ def _before_joint(run: _Run, single, check: bool, reseed: bool):
     start, info, held = None, {}, None
     if check:
         pre = [multi_global.pre_global(s) for s in single]
-        for s in single:  # the shift maps are not kept in the result's info
-            multi_global.drop_shift(s)
+        for s in single:  # the maps before the step are not kept in the result's info
+            multi_global.drop_before(s)
         checked, g_info = multi_global.check_set(single, pre)
         info.update(g_info)
         if any(c is not s for c, s in zip(checked, single)):

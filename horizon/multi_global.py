@@ -12,7 +12,7 @@ that isochron step by more (by at least :data:`GLOBAL_CHECK_MARGIN` of the perio
 than it stepped before is put back where the march had it (:func:`undo_global_moves`).
 
 The surface before the global step is kept by :func:`horizon.trace_surface` in
-``info["global_step"]["before"]`` when the caller asks (``_shared["keep_global_shift"]``, set by :func:`horizon.trace_surfaces` while
+``info["global_step"]["before"]`` when the caller asks (``_shared["keep_global_before"]``, set by :func:`horizon.trace_surfaces` while
 this check is on; :func:`pre_global`). No wrapper around the global step: the check is
 safe with several sets traced in threads.
 
@@ -63,7 +63,7 @@ GLOBAL_CHECK_MIN_OTHERS = 2
 def pre_global(s) -> np.ndarray | None:
     """A traced surface as it was before its global step
     (``s.info["global_step"]["before"]``, kept when the trace was asked to:
-    :func:`horizon.surface.trace_surface` ``_shared["keep_global_shift"]``); None
+    :func:`horizon.surface.trace_surface` ``_shared["keep_global_before"]``); None
     without it."""
     gs = (s.info or {}).get("global_step")
     if not gs or "before" not in gs:
@@ -71,7 +71,7 @@ def pre_global(s) -> np.ndarray | None:
     return np.asarray(gs["before"], np.float64)
 
 
-def drop_shift(s) -> None:
+def drop_before(s) -> None:
     """Remove the kept surface from ``s.info["global_step"]`` (in place: it would go
     into every stored info as a nested list)."""
     gs = (s.info or {}).get("global_step")

@@ -408,7 +408,7 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
         ``mask`` (:func:`horizon.trace_surfaces`): the input array and the
         seed-independent preparation are computed by the first call and reused, and
         the sections run in one thread pool (``_shared["pool"]``; the caller shuts it
-        down). ``_shared["keep_global_shift"]`` true: ``info["global_step"]["before"]``
+        down). ``_shared["keep_global_before"]`` true: ``info["global_step"]["before"]``
         keeps the surface as the global step was given it (samples, (n_il, n_xl), NaN
         untraced), so a caller can judge the step's moves.
 
@@ -461,8 +461,8 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
                                    "agree_fraction": agree_fraction,
                                    "fill_rounds": fill_rounds, "progress": progress,
                                    "_engine": _engine, "_polarity": _polarity,
-                                   "_shared": {"keep_global_shift": True} if
-                                   _shared is not None and _shared.get("keep_global_shift")
+                                   "_shared": {"keep_global_before": True} if
+                                   _shared is not None and _shared.get("keep_global_before")
                                    else None})
 
     pv = _prepare_volume(arr, g, roi, mask, p, i0, j0, s0, _engine, _shared)
@@ -478,7 +478,7 @@ def trace_surface(volume, seed=None, *, params: TraceParams | None = None,
 
     run = _Run(order=order, workers=workers, agree_fraction=agree_fraction,
                fill_rounds=fill_rounds, progress=progress,
-               keep_shift=bool(_shared is not None and _shared.get("keep_global_shift")))
+               keep_before=bool(_shared is not None and _shared.get("keep_global_before")))
     mv = _march_merge(pv, sv, (i0, j0), arr.shape, run)
 
     return _surface_result(volume, arr, g, pv, sv, mv, (i0, j0), run, (t_start, t_prep),
@@ -532,7 +532,7 @@ class _Run(NamedTuple):
     agree_fraction: float
     fill_rounds: int
     progress: Any
-    keep_shift: bool = False  # keep the surface before the global step (``before``)
+    keep_before: bool = False  # keep the surface before the global step (``before``)
 
 
 class _Marched(NamedTuple):
@@ -834,7 +834,7 @@ def _march_merge(pv: _Prepared, sv: _Source, seed_ij, shape, run: _Run) -> _Marc
                                    loader, finite=not lazy and valid is None)
         # the surface the step is given, for a caller that judges the step's moves
         # (horizon.multi_global); the step's ``shift`` misses the outlier repair
-        z_before = z.copy() if run.keep_shift else None
+        z_before = z.copy() if run.keep_before else None
         g_info = global_step(z, conf, f, gather, period, (i0, j0), p.half_window, tol)
         if z_before is not None:
             g_info["before"] = z_before
@@ -907,7 +907,7 @@ def _surface_result(volume, arr, g, pv: _Prepared, sv: _Source, mv: _Marched, se
         "lateral_step_points": n_steps,
         "doubtful_points": n_doubt,
         # the surface before the step (an (n_il, n_xl) map) only where the caller asked
-        # for it (``_shared["keep_global_shift"]``, horizon.multi_global): it would
+        # for it (``_shared["keep_global_before"]``, horizon.multi_global): it would
         # otherwise go into every stored info as a nested list
         "global_step": None if g_info is None else
         {k: v for k, v in g_info.items() if k != "shift"},

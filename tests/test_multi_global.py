@@ -80,7 +80,7 @@ def test_check_set_puts_back_flags_and_holds(monkeypatch):
 
 
 def test_the_kept_shift_gives_the_surface_before_the_global_step(monkeypatch):
-    """trace_surface(_shared={"keep_global_shift": True}) keeps the surface the global
+    """trace_surface(_shared={"keep_global_before": True}) keeps the surface the global
     step was given, exactly (recorded here around the step); without the request
     nothing is kept, and the surface is the same."""
     import horizon.surface as S
@@ -101,7 +101,7 @@ def test_the_kept_shift_gives_the_surface_before_the_global_step(monkeypatch):
     monkeypatch.setattr(GS, "global_step", recorded)
     data = np.asarray(v.data)
     kept = S.trace_surface(data, seed, event=ev, workers=1,
-                                 _shared={"keep_global_shift": True})
+                                 _shared={"keep_global_before": True})
     plain = S.trace_surface(data, seed, event=ev, workers=1)
     assert len(seen) == 2 and "before" not in plain.info["global_step"]
     np.testing.assert_array_equal(kept.sample_index, plain.sample_index)
@@ -110,10 +110,10 @@ def test_the_kept_shift_gives_the_surface_before_the_global_step(monkeypatch):
     assert MG.pre_global(plain) is None
     # through a roi (the cropped path) it is padded to the whole grid
     roi = S.trace_surface(data, seed, event=ev, workers=1, roi=(0, 29, 0, 19),
-                          _shared={"keep_global_shift": True})
+                          _shared={"keep_global_before": True})
     before = MG.pre_global(roi)
     assert before.shape == kept.sample_index.shape and np.isnan(before[:, 20:]).all()
-    MG.drop_shift(kept)
+    MG.drop_before(kept)
     assert "before" not in kept.info["global_step"]
 
 

@@ -12,8 +12,9 @@ that isochron step by more (by at least :data:`GLOBAL_CHECK_MARGIN` of the perio
 than it stepped before is put back where the march had it (:func:`undo_global_moves`).
 
 The surface before the global step is kept by :func:`horizon.trace_surface` in
-``info["global_step"]["before"]`` when the caller asks (``_shared["keep_global_before"]``, set by :func:`horizon.trace_surfaces` while
-this check is on; :func:`pre_global`). No wrapper around the global step: the check is
+``info["global_step"]["before"]`` when the caller asks
+(``_shared["keep_global_before"]``, set by :func:`horizon.trace_surfaces` while this
+check is on; :func:`pre_global`). No wrapper around the global step: the check is
 safe with several sets traced in threads.
 
 Two rules (:data:`GLOBAL_CHECK_RULE`): ``"weighted"`` (branch setfar: the ring-weighted
@@ -32,8 +33,10 @@ from ._names import FLAG_DTYPE, FLAG_NEIGHBOUR
 __all__ = ["GLOBAL_CHECK", "pre_global", "undo_global_moves"]
 
 #: Check every horizon's global-step moves against the set's other horizons
-#: (:func:`undo_global_moves`) before the joint step. Off: measured on dev gen2 /
-#: realtexture seeds 5-7 faulted only (``benchmarks/results/setfar.md``)
+#: (:func:`undo_global_moves`) before the joint step. Off: the "weighted" rule won on
+#: dev seeds 5-7 and lost held out (``benchmarks/results/setfar.md``) and on fresh dev
+#: seeds 8-11 (net -440); the "every" rule is neutral on seeds 8-11 (+4) and loses held
+#: out seed 0 (-79; ``benchmarks/results/setreseed.md``)
 GLOBAL_CHECK = False
 #: Flag the points put back :data:`horizon._names.FLAG_NEIGHBOUR` and halve their
 #: confidence before the joint step (False: they keep the march's flags and

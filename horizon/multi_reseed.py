@@ -22,7 +22,9 @@ import numpy as np
 
 from .result import Surface
 
-#: Run the reseed before the joint step (``trace_surfaces``). Off by default.
+#: Run the reseed before the joint step (``trace_surfaces``). Off: dev faulted seeds 8-11
+#: net +154 (one part), held out +909 (one part), plain unchanged, but 3 of the 6 parts
+#: taken were wrong (``benchmarks/results/setreseed.md``)
 RESEED = False
 #: Smallest far patch (points) reseeded from its border with the seed's patch, and the
 #: most patches reseeded per horizon (largest first). Chosen on dev (gen2 / realtexture

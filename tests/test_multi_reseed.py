@@ -84,3 +84,24 @@ def test_trace_surfaces_with_the_reseed(on, monkeypatch):
         assert len(res.info["reseed"]) == 2
         assert all(set(r) == {"reseeds", "parts", "taken", "points"}
                    for r in res.info["reseed"])
+
+
+def test_trace_surfaces_with_the_check_and_the_reseed(monkeypatch):
+    """Both set stages on (multi._before_joint: the check, then the reseed from what
+    it left): no crossing, both records, no kept map in any info."""
+    import horizon
+    import horizon.multi_global as MG
+    from horizon.synthetic import seismic_volume
+
+    v = seismic_volume(24, 24, 200, n_reflectors=3, noise=0.05, seed=2,
+                       reflectivity="layered", dip=0.0, fault_throw=9.0, fault_iline=12)
+    H = np.asarray(v.horizons, float)
+    seeds = [(6, 12, float(H[k, 6, 12])) for k in (0, 1, 2)]
+    monkeypatch.setattr(RS, "RESEED", True)
+    monkeypatch.setattr(RS, "MIN_PATCH", 20)
+    monkeypatch.setattr(MG, "GLOBAL_CHECK", True)
+    res = horizon.trace_surfaces(np.asarray(v.data), seeds, workers=1)
+    assert res.crossings() == 0
+    assert len(res.info["reseed"]) == 3 and len(res.info["global_undone"]) == 3
+    for s in res.independent + res.surfaces:
+        assert "before" not in (s.info.get("global_step") or {})

@@ -22,9 +22,10 @@ import numpy as np
 
 from .result import Surface
 
-#: Run the reseed before the joint step (``trace_surfaces``). Off: dev faulted seeds 8-11
-#: net +154 (one part), held out +909 (one part), plain unchanged, but 3 of the 6 parts
-#: taken were wrong (``benchmarks/results/setreseed.md``)
+#: Run the reseed before the joint step (``trace_surfaces``). Off (the coordinator's
+#: call): faulted dev seeds 8-11 net +154, seeds 12-13 +1514, held out +909; plain
+#: unchanged; of 10 parts taken 5 gained, 3 wrong to wrong, 2 small ones lost
+#: (``benchmarks/results/setreseed.md``)
 RESEED = False
 #: Smallest far patch (points) reseeded from its border with the seed's patch, and the
 #: most patches reseeded per horizon (largest first). Chosen on dev (gen2 / realtexture

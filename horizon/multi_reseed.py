@@ -22,11 +22,12 @@ import numpy as np
 
 from .result import Surface
 
-#: Run the reseed before the joint step (``trace_surfaces``). Off (the coordinator's
-#: call): faulted dev seeds 8-11 net +154, seeds 12-13 +1514, held out +909; plain
-#: unchanged; of 10 parts taken 5 gained, 3 wrong to wrong, 2 small ones lost
-#: (``benchmarks/results/setreseed.md``)
-RESEED = False
+#: Run the reseed before the joint step (``trace_surfaces``). On (session 15): the
+#: sign is the same in every group measured, faulted dev seeds 8-11 net +154, seeds
+#: 12-13 +1514 / -50, held out +944 / -35 with no cell worse; plain sets unchanged (no
+#: far patch to reseed); of 10 parts taken 5 gained, 3 wrong to wrong, 2 small ones
+#: lost (``benchmarks/results/setreseed.md``). Costs ~1.2x on a set that reseeds.
+RESEED = True
 #: Smallest far patch (points) reseeded from its border with the seed's patch, and the
 #: most patches reseeded per horizon (largest first). Chosen on dev (gen2 / realtexture
 #: seeds 8-10, faulted, 21 horizons; ``benchmarks/multi_reseed_dev.py``): 200 / 3 /

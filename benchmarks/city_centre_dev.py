@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import functools
 import os
 import pickle
 import sys
@@ -90,6 +91,49 @@ def centred(cap, sets: dict) -> tuple[np.ndarray, float]:
     return out, dt
 
 
+def _score_city(scene, ln, full, sec, trc):
+    from benchmarks import accuracy_city as AC
+
+    r = AC.score(trc, scene, ln, full, sec)
+    return r["compl"], r["corr"], r
+
+
+def _score_tuning(truth, trc):
+    from benchmarks import accuracy_rasters as AR
+
+    c, r, med = AR.score(truth, trc)
+    return c, r, dict(med=med)
+
+
+def _score_coast(both, trc):
+    r = np.clip(np.round(trc[:, 0]).astype(int), 0, both.shape[0] - 1)
+    k = np.clip(np.round(trc[:, 1]).astype(int), 0, both.shape[1] - 1)
+    on = float(np.mean(both[r, k]))
+    return on, on, dict(n=len(trc))
+
+
+def _slim_scene(scene):
+    """What ``accuracy_city.score`` reads of a scene (its lines' points), to cache."""
+    from types import SimpleNamespace
+
+    return SimpleNamespace(lines=[SimpleNamespace(rc=ln.rc) for ln in scene.lines])
+
+
+def _slim_raster(ras):
+    """A copy of the captured ``_Raster`` holding its pixels in memory (no file behind
+    it) and no tile cache, to cache."""
+    import copy
+    from collections import OrderedDict
+
+    out = copy.copy(ras)
+    if ras.da is not None:
+        vals = np.asarray(ras.da.values)
+        out.arr = vals.reshape((ras.nb, ras.h, ras.w))
+        out.da = None
+    out._tiles = OrderedDict()
+    return out
+
+
 def city_cases(a):
     """(kind, seed, trace callable, score callable, meta) for the dev city seeds."""
     from benchmarks import accuracy_city as AC
@@ -116,9 +160,7 @@ def city_cases(a):
                 def run(raster=raster, X=X, Y=Y):
                     return horizon.trace_curve(raster, {"x": float(X), "y": float(Y)})
 
-                def score(trc, scene=scene, ln=ln, full=full, sec=sec):
-                    r = AC.score(trc, scene, ln, full, sec)
-                    return r["compl"], r["corr"], r
+                score = functools.partial(_score_city, _slim_scene(scene), ln, full, sec)
 
                 meta = dict(kind=kind, seed=seed, line=ln.name, i=int(i), rc=np.asarray(rc),
                             label=label, true_w=float(2 * ln.hw[i]))
@@ -134,9 +176,7 @@ def tuning_cases(a):
         def run(img=img, seed_rc=seed_rc):
             return AR.run_tracer(img, seed_rc)[1]
 
-        def score(trc, truth=truth):
-            c, r, med = AR.score(truth, trc)
-            return c, r, dict(med=med)
+        score = functools.partial(_score_tuning, truth)
 
         yield sname, s, run, score, dict(kind=sname, seed=s, label="", true_w=float(w))
 
@@ -158,13 +198,50 @@ def coast_cases(a):
             warnings.simplefilter("ignore")
             return trace_curve(da, {"row": 330.0, "col": 404.0})
 
-    def score(trc):
-        r = np.clip(np.round(trc[:, 0]).astype(int), 0, arr.shape[1] - 1)
-        k = np.clip(np.round(trc[:, 1]).astype(int), 0, arr.shape[2] - 1)
-        on = float(np.mean(both[r, k]))
-        return on, on, dict(n=len(trc))
-
+    score = functools.partial(_score_coast, both)
     yield "coast", 0, run, score, dict(kind="coast", seed=0, label="", true_w=0.0)
+
+
+_CACHE_KEYS = ("kinds", "first_scene", "scenes", "seeds", "tuning_kinds", "n", "tuning_first")
+
+
+def _traced(a, sname, gen):
+    """(group, seed, meta, (raster, curve, tracer), trace CPU s, score) per case of set
+    ``sname``: traced with centring off, or read from ``--cache``'s file for the set
+    (written on the first run; the raster kept in memory, the tracer not kept, so
+    CENTRE_TRUST has no membership field on a cached case)."""
+    path = f"{a.cache}_{sname}.pkl" if a.cache else ""
+    head = {k: getattr(a, k) for k in _CACHE_KEYS}
+    if path and os.path.exists(path):
+        with open(path, "rb") as fh:
+            if pickle.load(fh) != head:
+                raise SystemExit(f"{path} was written with other case options")
+            if sname == "city" and a.first_scene < 2:
+                raise SystemExit("city scenes 0-1 are held out: not cached")
+            while True:
+                try:
+                    yield pickle.load(fh)
+                except EOFError:
+                    return
+    if path and sname == "city" and a.first_scene < 2:
+        raise SystemExit("city scenes 0-1 are held out: not cached")
+    fh = open(path + ".part", "wb") if path else None
+    if fh is not None:
+        pickle.dump(head, fh)
+    for group, seed, run, score, meta in gen(a):
+        with _Capture() as cap:
+            t0 = time.process_time()
+            curve = run()
+            t_trace = time.process_time() - t0
+        rec = (group, seed, meta, cap.last, t_trace, score)
+        if fh is not None:
+            ras, crv, _tr = cap.last
+            pickle.dump((group, seed, meta, (_slim_raster(ras), crv, None), t_trace, score), fh)
+            fh.flush()
+        yield rec
+    if fh is not None:
+        fh.close()
+        os.replace(path + ".part", path)
 
 
 def main(argv=None):
@@ -179,6 +256,8 @@ def main(argv=None):
     ap.add_argument("--tuning-first", type=int, default=0)
     ap.add_argument("--variants", default="edges:")
     ap.add_argument("--save", default="")
+    ap.add_argument("--cache", default="", help="P: trace once into P_<set>.pkl, then read "
+                    "the traced curves from it (same case options; dev only)")
     ap.add_argument("-v", action="store_true", help="every seed's row")
     ap.add_argument("--heldout-once", action="store_true",
                     help="allow the held-out city scenes 0-1, with exactly one variant")
@@ -191,11 +270,10 @@ def main(argv=None):
     cost = defaultdict(list)    # variant -> [centring CPU / trace CPU]
     saved = defaultdict(list)
     for sname in a.sets.split(","):
-        for group, seed, run, score, meta in gens[sname](a):
-            with _Capture() as cap:
-                t0 = time.process_time()
-                curve = run()
-                t_trace = time.process_time() - t0
+        for group, seed, meta, last, t_trace, score in _traced(a, sname, gens[sname]):
+            cap = _Capture.__new__(_Capture)
+            cap.last = last
+            curve = last[1]
             cells = []
             for vname, sets in variants:
                 if sets is None:
@@ -213,7 +291,6 @@ def main(argv=None):
                                              stop=dict(curve.stop_reason), res=full, cpu=t_trace))
             print(f"{group:14s} s{seed} {meta.get('label', ''):14s} w={meta['true_w']:5.1f} "
                   f"est={curve.feature.width:5.1f} {t_trace:5.1f}s " + " ".join(cells), flush=True)
-            cap.last = None
     if a.save:
         for vname, rows in saved.items():
             with open(f"{a.save}_{vname}.pkl", "wb") as fh:

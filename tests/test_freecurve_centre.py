@@ -199,3 +199,88 @@ def test_a_station_whose_sides_are_not_a_width_apart_is_not_judged(monkeypatch):
     assert np.isnan(centre.edge_shifts(prof2, vv, 20.0, 5.0)[0])
     monkeypatch.setattr(centre, "CENTRE_PAIR", None)
     assert np.isfinite(centre.edge_shifts(prof2, vv, 20.0, 5.0)[0])
+
+
+def test_a_side_at_its_window_end_is_not_judged(monkeypatch):
+    vv = np.arange(-25.0, 25.01, 0.5)
+    # width 20, reach 5: the left side is searched in [-15, -5]. The box's sides are at
+    # -8 and +12; a stronger step at -4.5 (a car just inside the kerb) has its flank
+    # at the window's inner end, where the window's strongest sample then lies
+    box = ((vv >= -8.0) & (vv <= 12.0)).astype(float)
+    car = box + 3.0 * ((vv >= -4.5) & (vv <= 0.0))
+    prof = np.stack([car, 0.5 * car])[None]
+    monkeypatch.setattr(centre, "CENTRE_LOCAL", None)
+    off = centre.edge_shifts(prof, vv, 20.0, 5.0)[0]
+    assert off == pytest.approx(0.5 * (-5.0 + 12.0), abs=0.3)      # the window's end
+    monkeypatch.setattr(centre, "CENTRE_LOCAL", 0.0)
+    assert np.isnan(centre.edge_shifts(prof, vv, 20.0, 5.0)[0])
+    # a side that is a maximum inside the window is judged as without the test
+    plain = np.stack([box, 0.5 * box])[None]
+    assert centre.edge_shifts(plain, vv, 20.0, 5.0)[0] == pytest.approx(2.0, abs=0.5)
+    # a maximum 0.5 px inside the inner end: judged with no margin, not with 1 px
+    near = ((vv >= -5.5) & (vv <= 14.5)).astype(float)
+    prof2 = np.stack([near, 0.5 * near])[None]
+    assert centre.edge_shifts(prof2, vv, 20.0, 5.0)[0] == pytest.approx(4.5, abs=0.3)
+    monkeypatch.setattr(centre, "CENTRE_LOCAL", 1.0)
+    assert np.isnan(centre.edge_shifts(prof2, vv, 20.0, 5.0)[0])
+    assert centre.edge_shifts(plain, vv, 20.0, 5.0)[0] == pytest.approx(2.0, abs=0.5)
+
+
+def test_sides_of_unequal_strength_are_not_judged(monkeypatch):
+    vv = np.arange(-25.0, 25.01, 0.5)
+    # a step up of 1 at -8 and down by ``drop`` at +12
+    def prof(drop):
+        p = (vv >= -8.0).astype(float) - drop * (vv > 12.0)
+        return np.stack([p, 0.5 * p])[None]
+    monkeypatch.setattr(centre, "CENTRE_BALANCE", 0.5)
+    assert centre.edge_shifts(prof(0.8), vv, 20.0, 5.0)[0] == pytest.approx(2.0, abs=0.5)
+    assert np.isnan(centre.edge_shifts(prof(0.3), vv, 20.0, 5.0)[0])
+    monkeypatch.setattr(centre, "CENTRE_BALANCE", None)
+    assert centre.edge_shifts(prof(0.3), vv, 20.0, 5.0)[0] == pytest.approx(2.0, abs=0.5)
+
+
+def _keep_near_judged_ref(st, sh, reach):
+    """Plain loop: an unjudged station farther than ``reach`` from every judged one -> 0."""
+    out = sh.copy()
+    js = [s for s, v in zip(st, sh) if np.isfinite(v)]
+    for k, (s, v) in enumerate(zip(st, sh)):
+        if not np.isfinite(v) and js and min(abs(s - j) for j in js) > reach:
+            out[k] = 0.0
+    return out
+
+
+def test_keep_near_judged_against_a_plain_loop():
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        st = np.cumsum(rng.integers(1, 4, 60))
+        sh = np.where(rng.random(60) < 0.4, np.nan, rng.normal(0, 2, 60))
+        for reach in (0.0, 2.0, 5.0, 30.0):
+            np.testing.assert_array_equal(centre._keep_near_judged(st, sh, reach),
+                                          _keep_near_judged_ref(st, sh, reach))
+    allnan = np.full(5, np.nan)
+    assert np.isnan(centre._keep_near_judged(np.arange(5), allnan, 1.0)).all()
+
+
+def test_a_shift_is_not_carried_across_a_long_unjudged_stretch(monkeypatch):
+    img, _ = _shadowed_road()
+    rows = np.arange(10.0, 210.0)
+    rc = np.stack([rows, np.full(rows.size, 113.5)], 1)
+
+    def fake(profiles, vv, width, reach, scales=None):
+        # every station judged at +3 px but those of the curve's points 60-140
+        S = profiles.shape[0]
+        idx = np.arange(S) * max(1, round(max(2.0, 0.25 * width)))
+        return np.where((idx >= 60) & (idx <= 140), np.nan, 3.0)
+
+    monkeypatch.setattr(centre, "edge_shifts", fake)
+    monkeypatch.setattr(centre, "CENTRE_PAIR", 1.15)
+    sh, _ = centre.centre_on_edges(_sampler(img), rc, 24.0)
+    assert np.allclose(sh, 3.0)                    # interpolated across the stretch
+    monkeypatch.setattr(centre, "CENTRE_GAP", 1.0)
+    sh, _ = centre.centre_on_edges(_sampler(img), rc, 24.0)
+    assert np.allclose(sh[:40], 3.0, atol=0.05) and np.allclose(sh[-40:], 3.0, atol=0.05)
+    assert np.abs(sh[90:111]).max() < 0.05         # 80 px unjudged: 0 in its middle
+    # a stretch shorter than a width is still interpolated
+    monkeypatch.setattr(centre, "CENTRE_GAP", 4.0)
+    sh, _ = centre.centre_on_edges(_sampler(img), rc, 24.0)
+    assert np.allclose(sh, 3.0)

@@ -76,8 +76,26 @@ CENTRE_TRUST_SHARE = 0.0
 #: taken on a marking, a car or a shadow's boundary, or a wrong width, does not).
 CENTRE_PAIR = None
 #: ... and a curve is left as traced when fewer than CENTRE_PAIR_SHARE of its stations
-#: pass that test.
+#: pass that test (and CENTRE_LOCAL's and CENTRE_BALANCE's, when they are on).
 CENTRE_PAIR_SHARE = 0.0
+#: Take a side only where its edge is a local maximum strictly inside its search window
+#: (None: the strongest sample in the window, wherever it lies). The strongest sample at
+#: the window's inner or outer end is the flank of an edge outside it (on dev the wrong
+#: sides were mostly cars and crowns just inside the kerb, at the inner end): such a
+#: station is not judged. The value (px, >= 0) is the margin the maximum must keep from
+#: both ends beyond the end samples themselves.
+CENTRE_LOCAL = None
+#: Judge a station only when its weaker side's edge strength is at least CENTRE_BALANCE
+#: of the stronger's (None: any). A kerb faces a kerb and a bank a bank; a side taken
+#: on a faint mark facing a strong one is a guess.
+CENTRE_BALANCE = None
+#: (CENTRE_LOCAL and CENTRE_BALANCE judge the strongest-edge sides; with CENTRE_SHADOW on
+#: they are not applied.)
+#: Carry a judged shift only CENTRE_GAP x width / 2 (px along the curve) into an
+#: unjudged stretch (None: interpolate across any stretch and hold the end shifts to
+#: the curve's ends). Farther stations keep their place (shift 0), so a stretch of
+#: more than about CENTRE_GAP widths without a judged station is not moved.
+CENTRE_GAP = None
 #: With CENTRE_SHADOW, the farther edge taken: "strongest" or "nearest" (the first
 #: edge out beyond the shadow's boundary).
 CENTRE_SHADOW_PICK = "strongest"
@@ -205,19 +223,30 @@ def edge_shifts(profiles: np.ndarray, vv: np.ndarray, width: float,
     Dm = D.mean(axis=1, keepdims=True)
     # sum_b D_b^2 = sum_b (D_b - mean)^2 + B mean^2: weigh the common part apart
     G = np.sqrt(((D - Dm) ** 2).sum(1) + CENTRE_GAIN_WEIGHT * D.shape[1] * Dm[:, 0] ** 2)
+    judged = np.ones(P.shape[0], bool)
     if not CENTRE_SHADOW or scales is None:
-        sides = []
+        sides, strength = [], []
+        rows = np.arange(P.shape[0])
         for c in (-0.5 * width, 0.5 * width):
             sel = np.where(np.abs(vv - c) <= reach)[0]
-            sides.append(vv[sel[np.argmax(G[:, sel], axis=1)]])
+            k = np.argmax(G[:, sel], axis=1)
+            sides.append(vv[sel[k]])
+            strength.append(G[rows, sel[k]])
+            if CENTRE_LOCAL is not None:
+                # the window's maximum is a local maximum when it is not at an end
+                m = 1 + int(round(float(CENTRE_LOCAL) / dv))
+                judged &= (k >= m) & (k <= sel.size - 1 - m)
         lo, hi = sides
+        if CENTRE_BALANCE is not None:
+            g0, g1 = strength
+            judged &= np.minimum(g0, g1) >= float(CENTRE_BALANCE) * np.maximum(g0, g1)
     else:
         Pu = P * np.asarray(scales, float)[None, :, None]
         lo = np.array([_side_edge(G[k], Pu[k], vv, -0.5 * width, reach)
                        for k in range(P.shape[0])])
         hi = np.array([_side_edge(G[k], Pu[k], vv, 0.5 * width, reach)
                        for k in range(P.shape[0])])
-    mid = 0.5 * (lo + hi)
+    mid = np.where(judged, 0.5 * (lo + hi), np.nan)
     if CENTRE_PAIR is not None:
         R = float(CENTRE_PAIR)
         mid = np.where(((hi - lo) >= width / R) & ((hi - lo) <= width * R), mid, np.nan)
@@ -263,6 +292,24 @@ def trusted_stations(membership, rc: np.ndarray, N: np.ndarray, width: float) ->
             continue
         ok[k] = 1.0 / R <= (run[1] - run[0]) / width <= R
     return ok
+
+
+def _keep_near_judged(st: np.ndarray, sh: np.ndarray, reach: float) -> np.ndarray:
+    """The station shifts ``sh`` (S,) at curve indices ``st`` (S,), increasing, with
+    every unjudged (NaN) station farther than ``reach`` (points along the curve, about
+    px) from the nearest judged one set to 0: a shift is carried only that far into an
+    unjudged stretch, and is interpolated only across a stretch of at most 2 ``reach``."""
+    good = np.isfinite(sh)
+    out = sh.copy()
+    if not good.any():
+        return out
+    js = st[good]
+    pos = np.searchsorted(js, st)
+    left = np.where(pos > 0, st - js[np.maximum(pos - 1, 0)], np.inf)
+    right = np.where(pos < js.size, js[np.minimum(pos, js.size - 1)] - st, np.inf)
+    far = ~good & (np.minimum(left, right) > reach)
+    out[far] = 0.0
+    return out
 
 
 def centre_on_edges(sample, rc: np.ndarray, width: float,
@@ -320,8 +367,12 @@ def centre_on_edges(sample, rc: np.ndarray, width: float,
         # an untrusted station keeps its place
         sh = np.where(trust & np.isfinite(sh), sh, np.where(np.isfinite(sh), 0.0, np.nan))
     good = np.isfinite(sh)
-    if not good.any() or (CENTRE_PAIR is not None and good.mean() < CENTRE_PAIR_SHARE):
+    tests = (CENTRE_PAIR, CENTRE_LOCAL, CENTRE_BALANCE)
+    if not good.any() or (any(t is not None for t in tests) and good.mean() < CENTRE_PAIR_SHARE):
         return np.zeros(n), N
+    if CENTRE_GAP is not None:
+        sh = _keep_near_judged(st, sh, 0.5 * float(CENTRE_GAP) * width)
+        good = np.isfinite(sh)
     full = np.interp(np.arange(n), st[good], sh[good])
     full = median_filter(full, size=max(3, int(round(width)) | 1), mode="nearest")
     full = gaussian_filter1d(full, max(1.0, 0.25 * width), mode="nearest")

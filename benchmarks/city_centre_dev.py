@@ -213,6 +213,8 @@ def _traced(a, sname, gen):
     path = f"{a.cache}_{sname}.pkl" if a.cache else ""
     head = {k: getattr(a, k) for k in _CACHE_KEYS}
     if path and os.path.exists(path):
+        if sname == "city":
+            from benchmarks import accuracy_city  # noqa: F401  (registers the generator's module)
         with open(path, "rb") as fh:
             if pickle.load(fh) != head:
                 raise SystemExit(f"{path} was written with other case options")

@@ -89,6 +89,18 @@ CENTRE_LOCAL = None
 #: of the stronger's (None: any). A kerb faces a kerb and a bank a bank; a side taken
 #: on a faint mark facing a strong one is a guess.
 CENTRE_BALANCE = None
+#: Centre a curve only when its found sides are two parallel edges (None: any curve):
+#: the spread (interquartile range / median) of the gap between the two sides over its
+#: valid stations is at most CENTRE_SPREAD. A road's or a river's true sides keep their
+#: gap along the curve even when the seed width is off (dev highways: spread <= 0.02
+#: with the gap 0.72-0.83 of a too-wide seed width); sides taken on cars, markings or
+#: texture inside a wrongly sized window do not (dev canals, avenues, the coast:
+#: 0.15-0.54). The decision is per curve (benchmarks/results/citylocal.md).
+CENTRE_SPREAD = None
+#: Judge a station only when its gap lies within [median / CENTRE_SELF, median x
+#: CENTRE_SELF] of the curve's own median gap (None: any); CENTRE_PAIR's test against
+#: the curve's own width rather than the seed width.
+CENTRE_SELF = None
 #: (CENTRE_LOCAL and CENTRE_BALANCE judge the strongest-edge sides; with CENTRE_SHADOW on
 #: they are not applied.)
 #: Carry a judged shift only CENTRE_GAP x width / 2 (px along the curve) into an
@@ -209,7 +221,9 @@ def edge_shifts(profiles: np.ndarray, vv: np.ndarray, width: float,
     -------
     ndarray of shape (S,)
         The offset (px) of the midpoint between the strongest edge (gradient magnitude
-        over the bands) near each side; NaN for a station with invalid samples.
+        over the bands) near each side; NaN for a station with invalid samples or
+        one a CENTRE_* test does not judge, and for every station when CENTRE_SPREAD
+        finds the sides not parallel.
     """
     from scipy.ndimage import gaussian_filter1d
 
@@ -247,6 +261,14 @@ def edge_shifts(profiles: np.ndarray, vv: np.ndarray, width: float,
         hi = np.array([_side_edge(G[k], Pu[k], vv, 0.5 * width, reach)
                        for k in range(P.shape[0])])
     mid = np.where(judged, 0.5 * (lo + hi), np.nan)
+    gap = hi - lo
+    if (CENTRE_SPREAD is not None or CENTRE_SELF is not None) and gap.size:
+        q1, med, q3 = np.percentile(gap, [25.0, 50.0, 75.0])
+        if CENTRE_SPREAD is not None and not q3 - q1 <= float(CENTRE_SPREAD) * med:
+            return out                  # not two parallel sides: no station is judged
+        if CENTRE_SELF is not None:
+            R = float(CENTRE_SELF)
+            mid = np.where((gap >= med / R) & (gap <= med * R), mid, np.nan)
     if CENTRE_PAIR is not None:
         R = float(CENTRE_PAIR)
         mid = np.where(((hi - lo) >= width / R) & ((hi - lo) <= width * R), mid, np.nan)
@@ -367,7 +389,7 @@ def centre_on_edges(sample, rc: np.ndarray, width: float,
         # an untrusted station keeps its place
         sh = np.where(trust & np.isfinite(sh), sh, np.where(np.isfinite(sh), 0.0, np.nan))
     good = np.isfinite(sh)
-    tests = (CENTRE_PAIR, CENTRE_LOCAL, CENTRE_BALANCE)
+    tests = (CENTRE_PAIR, CENTRE_LOCAL, CENTRE_BALANCE, CENTRE_SELF)
     if not good.any() or (any(t is not None for t in tests) and good.mean() < CENTRE_PAIR_SHARE):
         return np.zeros(n), N
     if CENTRE_GAP is not None:

@@ -112,6 +112,14 @@ def _score_coast(both, trc):
     return on, on, dict(n=len(trc))
 
 
+def _scorer(name: str, *args):
+    """``name``'s scorer bound to ``args``, named by this module's import path (so a
+    cache written by this script run as ``__main__`` loads in another)."""
+    from benchmarks import city_centre_dev as me
+
+    return functools.partial(getattr(me, name), *args)
+
+
 def _slim_scene(scene):
     """What ``accuracy_city.score`` reads of a scene (its lines' points), to cache."""
     from types import SimpleNamespace
@@ -160,7 +168,7 @@ def city_cases(a):
                 def run(raster=raster, X=X, Y=Y):
                     return horizon.trace_curve(raster, {"x": float(X), "y": float(Y)})
 
-                score = functools.partial(_score_city, _slim_scene(scene), ln, full, sec)
+                score = _scorer("_score_city", _slim_scene(scene), ln, full, sec)
 
                 meta = dict(kind=kind, seed=seed, line=ln.name, i=int(i), rc=np.asarray(rc),
                             label=label, true_w=float(2 * ln.hw[i]))
@@ -176,7 +184,7 @@ def tuning_cases(a):
         def run(img=img, seed_rc=seed_rc):
             return AR.run_tracer(img, seed_rc)[1]
 
-        score = functools.partial(_score_tuning, truth)
+        score = _scorer("_score_tuning", truth)
 
         yield sname, s, run, score, dict(kind=sname, seed=s, label="", true_w=float(w))
 
@@ -198,7 +206,7 @@ def coast_cases(a):
             warnings.simplefilter("ignore")
             return trace_curve(da, {"row": 330.0, "col": 404.0})
 
-    score = functools.partial(_score_coast, both)
+    score = _scorer("_score_coast", both)
     yield "coast", 0, run, score, dict(kind="coast", seed=0, label="", true_w=0.0)
 
 

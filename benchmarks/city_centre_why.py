@@ -77,16 +77,16 @@ def main(argv=None):
     ap.add_argument("--sets", default="city")
     ap.add_argument("--kinds", default="grid,suburb,highway,rural,river,canal")
     ap.add_argument("--first-scene", type=int, default=5)
-    ap.add_argument("--scenes", type=int, default=3)
+    ap.add_argument("--scenes", type=int, default=2)
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--tuning-kinds", default="avenue")
     ap.add_argument("-n", type=int, default=4)
     ap.add_argument("--tuning-first", type=int, default=0)
-    ap.add_argument("--heldout-once", action="store_true", help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
-    a.heldout_once = False
+    a.heldout_once = False          # city_cases' test: scenes 0-1 are refused
     gens = {"city": D.city_cases, "tuning": D.tuning_cases, "coast": D.coast_cases}
-    print("case                      est/w  gain(edges) valid  L0    B5    p115  selfp gap/w spread")
+    print("case                      est/w  gain(edges) valid  L0    B5    p115  selfp gap/w "
+          "spread")
     for sname in a.sets.split(","):
         for group, seed, meta, last, _t, score in D._traced(a, sname, gens[sname]):
             ras, curve, _tr = last
@@ -97,8 +97,9 @@ def main(argv=None):
             c1, r1, _ = score(trc)
             s = side_stats(ras, curve)
             tw = meta["true_w"]
+            gain = 0.5 * (c1 + r1 - c0 - r0)
             print(f"{group[:10]:10s} s{seed} {meta.get('label', '')[:10]:10s} "
-                  f"{curve.feature.width / tw if tw else 0:5.2f} {0.5 * (c1 + r1 - c0 - r0):+7.3f}    "
+                  f"{curve.feature.width / tw if tw else 0:5.2f} {gain:+7.3f}    "
                   + " ".join(f"{s.get(k, np.nan):5.2f}" for k in
                              ("valid", "L0", "B5", "p115", "selfp", "gapw", "spread")), flush=True)
 

@@ -284,3 +284,35 @@ def test_a_shift_is_not_carried_across_a_long_unjudged_stretch(monkeypatch):
     monkeypatch.setattr(centre, "CENTRE_GAP", 4.0)
     sh, _ = centre.centre_on_edges(_sampler(img), rc, 24.0)
     assert np.allclose(sh, 3.0)
+
+
+def _boxes(pairs, vv):
+    """Profiles (S, 2, V): at station k a box from pairs[k][0] to pairs[k][1] px."""
+    return np.stack([np.stack([b, 0.5 * b]) for b in
+                     (((vv >= a) & (vv <= c)).astype(float) for a, c in pairs)])
+
+
+def test_a_curve_whose_sides_do_not_keep_their_gap_is_not_centred(monkeypatch):
+    vv = np.arange(-25.0, 25.01, 0.5)
+    # two parallel sides 16 px apart (the seed width 20 is off), the curve off the centre
+    # by -2..+2 px, and one station whose right side is a mark 12 px from the left one
+    steady = [(-8.0 + d, 8.0 + d) for d in (-2.0, -1.0, 0.0, 1.0, 2.0, 1.0, 0.0)] + [(-8.0, 4.0)]
+    prof = _boxes(steady, vv)
+    monkeypatch.setattr(centre, "CENTRE_SPREAD", 0.12)
+    sh = centre.edge_shifts(prof, vv, 20.0, 5.0)
+    np.testing.assert_allclose(sh[:7], [-2.0, -1.0, 0.0, 1.0, 2.0, 1.0, 0.0], atol=0.3)
+    # the curve's own gap (16 px) judges the stations, not the seed width
+    monkeypatch.setattr(centre, "CENTRE_SELF", 1.15)
+    sh = centre.edge_shifts(prof, vv, 20.0, 5.0)
+    assert np.isfinite(sh[:7]).all() and np.isnan(sh[7])
+    monkeypatch.setattr(centre, "CENTRE_PAIR", 1.15)     # 16 px against 20: not judged
+    assert np.isnan(centre.edge_shifts(prof, vv, 20.0, 5.0)).all()
+    monkeypatch.setattr(centre, "CENTRE_PAIR", None)
+    monkeypatch.setattr(centre, "CENTRE_SELF", None)
+    # sides that wander (cars, texture): the gap's IQR is far above 0.12 of its median
+    loose = [(-5.0, 5.0), (-7.0, 7.0), (-9.0, 9.0), (-11.0, 11.0), (-13.0, 13.0),
+             (-15.0, 15.0), (-6.0, 12.0), (-12.0, 6.0)]
+    prof2 = _boxes(loose, vv)
+    assert np.isnan(centre.edge_shifts(prof2, vv, 20.0, 5.0)).all()
+    monkeypatch.setattr(centre, "CENTRE_SPREAD", None)
+    assert np.isfinite(centre.edge_shifts(prof2, vv, 20.0, 5.0)).all()

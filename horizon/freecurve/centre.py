@@ -21,6 +21,13 @@ about a width apart; with CENTRE_PAIR_SHARE, leave a curve whose sides mostly do
 On dev the pair test with its share gate (1.15, 0.5) kept the coast, the canals and
 most avenues as traced and gained on grid and rural. Held out it gained overall
 (0.592/0.614 -> 0.605/0.626) but lost on rural and river, so it stays off.
+
+Station tests CENTRE_LOCAL (a side is a maximum strictly inside its window) and
+CENTRE_BALANCE (both sides' edges of like strength), and CENTRE_GAP (no shift carried
+far into an unjudged stretch) do not separate the curves the pass harms. The curve-level
+CENTRE_SPREAD (the two sides keep their gap along the curve) with CENTRE_SELF (a
+station's gap against the curve's own) does: 0.12 and 1.15 lose no dev or held-out cell
+(benchmarks/results/citylocal.md). Off here; recommended on.
 """
 
 from __future__ import annotations

@@ -27,7 +27,7 @@ CENTRE_BALANCE (both sides' edges of like strength), and CENTRE_GAP (no shift ca
 far into an unjudged stretch) do not separate the curves the pass harms. The curve-level
 CENTRE_SPREAD (the two sides keep their gap along the curve) with CENTRE_SELF (a
 station's gap against the curve's own) does: 0.12 and 1.15 lose no dev or held-out cell
-(benchmarks/results/citylocal.md). Off here; recommended on.
+(benchmarks/results/citylocal.md). On by default since session 15, with CENTRE_EDGES.
 """
 
 from __future__ import annotations
@@ -38,12 +38,14 @@ import warnings
 import numpy as np
 
 #: Centre lines traced on the learnt model between the sides seen in the raw bands
-#: (:func:`centre_on_edges`; False: the curve as traced). Off by default: dev city
+#: (:func:`centre_on_edges`; False: the curve as traced). On (session 15) only with the
+#: curve-level gate :data:`CENTRE_SPREAD` (and :data:`CENTRE_SELF`); alone it was off:
+#: dev city
 #: scenes 5-6 0.589/0.579 -> 0.666/0.650 (4 -> 12 of 36 seeds meet 0.9/0.9), but the
 #: tuning avenues 0.930/0.923 -> 0.815/0.805 (a building's sharp shadow edge on the
 #: carriageway is the stronger edge) and the Landsat coast 0.938 -> 0.925
 #: (benchmarks/results/cityroad.md).
-CENTRE_EDGES = False
+CENTRE_EDGES = True
 #: Each side's edge is searched within CENTRE_REACH widths (at least 2 px) of +-width/2.
 CENTRE_REACH = 0.25
 #: Profiles across the curve are medians over +-CENTRE_ALONG widths (at least 3 px)
@@ -103,11 +105,11 @@ CENTRE_BALANCE = None
 #: with the gap 0.72-0.83 of a too-wide seed width); sides taken on cars, markings or
 #: texture inside a wrongly sized window do not (dev canals, avenues, the coast:
 #: 0.15-0.54). The decision is per curve (benchmarks/results/citylocal.md).
-CENTRE_SPREAD = None
+CENTRE_SPREAD = 0.12
 #: Judge a station only when its gap lies within [median / CENTRE_SELF, median x
 #: CENTRE_SELF] of the curve's own median gap (None: any); CENTRE_PAIR's test against
 #: the curve's own width rather than the seed width.
-CENTRE_SELF = None
+CENTRE_SELF = 1.15
 #: (CENTRE_LOCAL and CENTRE_BALANCE judge the strongest-edge sides; with CENTRE_SHADOW on
 #: they are not applied.)
 #: Carry a judged shift only CENTRE_GAP x width / 2 (px along the curve) into an

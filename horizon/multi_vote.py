@@ -16,6 +16,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ._names import FLAG_DISAGREE, FLAG_NEIGHBOUR, FLAG_SUSPECT
+from .multi_plain import fill_within
 from .multi_stack import Horizons
 
 
@@ -147,7 +148,8 @@ def _vote_isochrons(Z, trusted, need, st: VoteSettings) -> dict:
                 continue
             med = nan_median_filter(th, st.radius, where=need)
             # no trusted pair in the box: the nearest trusted pair's isochron
-            iso[k, m] = np.where(np.isnan(med) & need, _fill_nearest(th), med)
+            # (carried at most multi_plain.VOTE_FILL_REACH traces)
+            iso[k, m] = np.where(np.isnan(med) & need, fill_within(th), med)
     return iso
 
 

@@ -51,3 +51,87 @@ def fill_within(a: np.ndarray, reach: float | None = None) -> np.ndarray:
     if reach is not None:
         out = np.where(dist <= float(reach), out, np.nan)
     return out
+
+
+#: After the joint step, move every point of each horizon to the extremum of its event
+#: nearest it in the trace stacked along the horizon (:func:`stacked_snap`), if that
+#: extremum is within this fraction of the period. None: off (the default).
+EVENT_SNAP: float | None = None
+#: Half size (traces) of the box stacked along the horizon for :data:`EVENT_SNAP`.
+EVENT_SNAP_RADIUS = 2
+
+
+def _along(vol: np.ndarray, z: np.ndarray, lags: np.ndarray, radius: int) -> np.ndarray:
+    """The traces of ``vol`` read along ``z`` + each lag (linear interpolation), summed
+    over the (2 radius + 1)^2 box of traces around each trace, each neighbour read
+    along its own ``z`` (flattened on the horizon): shape (n_lags, n_il, n_xl); NaN
+    where ``z`` is NaN."""
+    ni, nx, ns = vol.shape
+    out = np.zeros((lags.size, ni, nx))
+    cnt = np.zeros((ni, nx))
+    ii, jj = np.indices((ni, nx))
+    ok = np.isfinite(z)
+    for a in range(-radius, radius + 1):
+        for b in range(-radius, radius + 1):
+            i2, j2 = np.clip(ii + a, 0, ni - 1), np.clip(jj + b, 0, nx - 1)
+            z2 = z[i2, j2]
+            m = ok & np.isfinite(z2)
+            zz = np.where(m, z2, 0.0)[None] + lags[:, None, None]
+            k0 = np.clip(np.floor(zz).astype(int), 0, ns - 2)
+            f = np.clip(zz - k0, 0.0, 1.0)
+            v = (1 - f) * vol[i2[None], j2[None], k0] + f * vol[i2[None], j2[None], k0 + 1]
+            out += np.where(m[None], v, 0.0)
+            cnt += m
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(ok[None] & (cnt[None] > 0), out / np.maximum(cnt, 1)[None], np.nan)
+
+
+def stacked_snap(vol: np.ndarray, z: np.ndarray, polarity: int, period: float, *,
+                 reach: float | None = None, radius: int | None = None) -> np.ndarray:
+    """``z`` moved to the nearest extremum of sign ``polarity`` of the trace stacked
+    along it, where that extremum is within ``reach`` periods.
+
+    The march's fit can sit off its event by a fraction of a period over a whole patch
+    (dev realtexture plain: 1-3 samples off a clean extremum, at a zero crossing of the
+    data) while the surface is smooth and confident. One noisy trace cannot place the
+    extremum (sigma 0.2); the traces of a box stacked along the horizon can, and they
+    show the patch's offset as one shift of their extremum.
+
+    Parameters
+    ----------
+    vol : ndarray of float, shape (n_il, n_xl, n_samples)
+    z : ndarray of float, shape (n_il, n_xl)
+        Positions (samples), NaN where untraced.
+    polarity : int
+        +1 for a peak, -1 for a trough.
+    period : float
+        The horizon's period (samples).
+    reach : float, optional
+        Largest move as a fraction of the period (default :data:`EVENT_SNAP`).
+    radius : int, optional
+        Half size of the stacked box (traces; default :data:`EVENT_SNAP_RADIUS`).
+
+    Returns
+    -------
+    ndarray of float, shape (n_il, n_xl)
+        The moved positions (a new array).
+    """
+    reach = EVENT_SNAP if reach is None else reach
+    radius = EVENT_SNAP_RADIUS if radius is None else int(radius)
+    half = float(reach) * float(period)
+    n = int(np.ceil(half)) + 1
+    lags = np.arange(-n, n + 1, dtype=float)
+    s = float(np.sign(polarity) or 1.0) * _along(np.asarray(vol, float), z, lags, radius)
+    # local maxima of the polarity-signed stack, sub-sample by a parabola
+    c, lo, hi = s[1:-1], s[:-2], s[2:]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        is_max = (c >= lo) & (c > hi)
+        den = lo - 2 * c + hi
+        dx = np.where(den < 0, 0.5 * (lo - hi) / den, 0.0)
+    pos = lags[1:-1, None, None] + np.clip(dx, -0.5, 0.5)
+    dist = np.where(is_max, np.abs(pos), np.inf)
+    k = np.argmin(dist, axis=0)
+    best = np.take_along_axis(pos, k[None], 0)[0]
+    d = np.take_along_axis(dist, k[None], 0)[0]
+    move = np.isfinite(z) & (d <= half)
+    return np.where(move, z + np.where(move, best, 0.0), z)

@@ -511,6 +511,9 @@ def _joint(run: _Run, single, min_separation, radius, rounds):
                                min_separation=min_separation,
                                agree_fraction=run.agree_fraction, radius=radius,
                                rounds=rounds)
+    from .multi_plain import snap_set  # off unless multi_plain.EVENT_SNAP is set
+
+    Z = snap_set(vol, Z, C, F, single, min_separation)
     valid_arr = arr if finite else np.where(np.isfinite(arr), arr, np.nan)
     final = [_rebuild(s, vol, Z[k], C[k], F[k], valid_arr) for k, s in enumerate(single)]
     return final, info

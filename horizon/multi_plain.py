@@ -59,6 +59,9 @@ def fill_within(a: np.ndarray, reach: float | None = None) -> np.ndarray:
 EVENT_SNAP: float | None = None
 #: Half size (traces) of the box stacked along the horizon for :data:`EVENT_SNAP`.
 EVENT_SNAP_RADIUS = 2
+#: Smaller moves (samples) are not made: a point kept keeps its traced similarity
+#: (:func:`horizon.multi._rebuild`), and P1's tolerance is one sample.
+EVENT_SNAP_MIN_MOVE = 0.5
 
 
 def _along(vol: np.ndarray, z: np.ndarray, lags: np.ndarray, radius: int) -> np.ndarray:
@@ -133,5 +136,40 @@ def stacked_snap(vol: np.ndarray, z: np.ndarray, polarity: int, period: float, *
     k = np.argmin(dist, axis=0)
     best = np.take_along_axis(pos, k[None], 0)[0]
     d = np.take_along_axis(dist, k[None], 0)[0]
-    move = np.isfinite(z) & (d <= half)
+    with np.errstate(invalid="ignore"):
+        move = np.isfinite(z) & (d <= half) & (np.abs(best) >= EVENT_SNAP_MIN_MOVE)
     return np.where(move, z + np.where(move, best, 0.0), z)
+
+
+def snap_set(vol: np.ndarray, Z: np.ndarray, C: np.ndarray, F: np.ndarray, surfaces,
+             min_separation: float) -> np.ndarray:
+    """:func:`stacked_snap` of every horizon of a set (when :data:`EVENT_SNAP` is set),
+    then the set's order enforced again (:func:`horizon.multi_joint._enforce_order`).
+
+    Parameters
+    ----------
+    vol : ndarray of float, shape (n_il, n_xl, n_samples)
+    Z, C, F : ndarray, shape (n_h, n_il, n_xl)
+        The joint step's positions (samples), confidences and flags; ``C`` and ``F``
+        are edited where the order removes a point.
+    surfaces : list of Surface
+        The horizons traced alone (their event and period), top first.
+    min_separation : float
+        Smallest allowed thickness (samples).
+
+    Returns
+    -------
+    ndarray of float, shape (n_h, n_il, n_xl)
+        The new positions (``Z`` itself when :data:`EVENT_SNAP` is None).
+    """
+    if EVENT_SNAP is None:
+        return Z
+    from .multi_joint import _enforce_order
+
+    out = np.array(Z, dtype=float, copy=True)
+    for k, s in enumerate(surfaces):
+        if s.event not in ("peak", "trough"):
+            continue
+        out[k] = stacked_snap(vol, out[k], 1 if s.event == "peak" else -1, s.period)
+    _enforce_order(out, C, F, min_separation)
+    return out

@@ -3,7 +3,7 @@ benchmarks/multi_mechanism.py trace --store DIR --heldout-seed S --case plain
 --keep-global``, dev seeds >= 5 only). Not a test.
 
     python benchmarks/multi_plain_dev.py --store DIR [--glob '*_plain.pkl'] [--below 0.99]
-    python benchmarks/multi_plain_dev.py --store DIR --reach none,8,16,24
+    python benchmarks/multi_plain_dev.py --store DIR --reach none,8,16,24 [--snap 0.5]
 
 ``--reach``: the joint step replayed on the stored horizons alone (as
 :func:`horizon.trace_surfaces` runs it; the stored joint result is reproduced exactly)
@@ -87,26 +87,30 @@ def rows_of(d):
     return out
 
 
-def replay(d, reach):
-    """The joint step on stored set ``d`` with ``VOTE_FILL_REACH = reach``: Z."""
+def replay(d, reach, snap=None):
+    """The joint step on stored set ``d`` with ``VOTE_FILL_REACH = reach``, then
+    :func:`horizon.multi_plain.snap_set` with ``EVENT_SNAP = snap`` (as
+    :func:`horizon.trace_surfaces` runs them): Z."""
     import horizon.multi_joint as MJ
     import horizon.multi_plain as MP
 
-    old = MP.VOTE_FILL_REACH
-    MP.VOTE_FILL_REACH = reach
+    old = MP.VOTE_FILL_REACH, MP.EVENT_SNAP
+    MP.VOTE_FILL_REACH, MP.EVENT_SNAP = reach, snap
     try:
         vol = np.asarray(d["vol"], np.float64)
-        Z, _C, _F, _info = MJ.joint_step(vol, d["independent"], d["events"],
-                                         allowed=np.ones(vol.shape[:2], bool),
-                                         min_separation=1.0, agree_fraction=0.5,
-                                         radius=3, rounds=3)
+        Z, C, F, _info = MJ.joint_step(vol, d["independent"], d["events"],
+                                       allowed=np.ones(vol.shape[:2], bool),
+                                       min_separation=1.0, agree_fraction=0.5,
+                                       radius=3, rounds=3)
+        Z = MP.snap_set(vol, Z, C, F, d["independent"], 1.0)
     finally:
-        MP.VOTE_FILL_REACH = old
+        MP.VOTE_FILL_REACH, MP.EVENT_SNAP = old
     return Z
 
 
-def reach_table(files, reaches) -> None:
-    """P1 per horizon and net points against the horizons alone, per reach."""
+def reach_table(files, reaches, snap=None) -> None:
+    """P1 per horizon and net points against the horizons alone, per reach (and
+    ``EVENT_SNAP = snap``)."""
     tot = {r: [] for r in reaches}
     net = {r: 0 for r in reaches}
     print("| set | alone | " + " | ".join(f"reach {r}" for r in reaches) + " |")
@@ -114,12 +118,12 @@ def reach_table(files, reaches) -> None:
     for f in files:
         d = pickle.loads(f.read_bytes())
         h = d["h"]
-        if h.shape[0] < 2:
+        if h.shape[0] < 2 and snap is None:
             continue
         zi = np.stack([np.asarray(s.sample_index, float) for s in d["independent"]])
         cells = [str([round(_p1(zi[r], h[r]), 3) for r in range(h.shape[0])])]
         for rc in reaches:
-            Z = replay(d, rc)
+            Z = replay(d, rc, snap)
             p = [_p1(Z[r], h[r]) for r in range(h.shape[0])]
             tot[rc] += p
             with np.errstate(invalid="ignore"):
@@ -141,10 +145,12 @@ def main(argv=None) -> int:
     ap.add_argument("--glob", default="*_plain.pkl")
     ap.add_argument("--below", type=float, default=0.99)
     ap.add_argument("--reach", help="comma-separated VOTE_FILL_REACH values (none: off)")
+    ap.add_argument("--snap", type=float, default=None,
+                    help="with --reach: horizon.multi_plain.EVENT_SNAP (default off)")
     args = ap.parse_args(argv)
     if args.reach:
         reaches = [None if x == "none" else float(x) for x in args.reach.split(",")]
-        reach_table(sorted(Path(args.store).glob(args.glob)), reaches)
+        reach_table(sorted(Path(args.store).glob(args.glob)), reaches, args.snap)
         return 0
     print("| set | h (truth) | period | P1 pre-global | P1 alone | P1 joint | wrong | "
           "off < 0.6 P | off ~1 P | off > 1.4 P | untraced | seed err | neighbour right "

@@ -55,8 +55,13 @@ def fill_within(a: np.ndarray, reach: float | None = None) -> np.ndarray:
 
 #: After the joint step, move every point of each horizon to the extremum of its event
 #: nearest it in the trace stacked along the horizon (:func:`stacked_snap`), if that
-#: extremum is within this fraction of the period. None: off (the default).
-EVENT_SNAP: float | None = None
+#: extremum is within this fraction of the period (None: off). 0.5, on since session 15:
+#: dev realtexture plain (seeds 12-35, 95 horizons) min/mean 0.565/0.985 -> 0.854/0.995,
+#: dev gen2 0.551/0.970 -> 0.551/0.971, dev faulted 0.8617 -> 0.8631 mean; held out
+#: realtexture plain s0 0.733/0.947 -> 0.914/0.983, s1 0.794/0.830 -> 0.799/0.843, gen2
+#: plain s1 0.829/0.975 -> 0.828/0.974 (two horizons -0.001); ~5 % of a set's time
+#: (benchmarks/results/setplain.md).
+EVENT_SNAP: float | None = 0.5
 #: Half size (traces) of the box stacked along the horizon for :data:`EVENT_SNAP`.
 EVENT_SNAP_RADIUS = 2
 #: Smaller moves (samples) are not made: a point kept keeps its traced similarity

@@ -165,14 +165,10 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     True
     """
     mode = _curve_mode(image, axis, mode)
+    free = dict(scale=scale, band_weights=band_weights, feature=feature, channel=channel)
     if mode == "free":
-        from .freecurve import trace_free
-
-        return trace_free(image, seed, params=params, scale=scale,
-                          band_weights=band_weights, feature=feature, mask=mask,
-                          recorder=recorder, channel=channel or "auto")
-    if scale is not None or band_weights is not None or feature is not None or \
-            channel is not None:
+        return _trace_free_curve(image, seed, params, mask, recorder, free)
+    if any(v is not None for v in free.values()):
         raise ParameterError("scale, band_weights, feature and channel are for "
                              "mode='free'")
     from .tracing.seeds import check_seed_stack
@@ -186,36 +182,51 @@ def trace_curve(image, seed, *, axis: int | str | None = None, params: TracePara
     p, s = _seed_reference(c, params)
     c, s, seed_moved = _place_curve_seed(c, s, p, seed_stack)
     runs, fault_jumps = _march_curve(c, s, p)
+    again = (image, seed, axis, params, mask, recorder, mode, seed_stack)
     if fault_jumps is None:
         # traced plain, and the march's matches say the pick needs the smoothing: that
         # march is the guide (PATH_CONFIDENCE's early exit)
-        redo = trace_curve(image, seed, axis=axis, params=params, mask=mask,
-                           recorder=recorder, mode=mode, seed_stack=seed_stack,
-                           _dip_band=_path_band(*_run_points(runs, c.t_seed, s.y_seed),
-                                                c.n_along, c.n_across, p))
-        redo.info["path_confidence"] = "march"
-        return redo
+        return _retrace_smoothed(again, _path_band(*_run_points(runs, c.t_seed, s.y_seed),
+                                                   c.n_along, c.n_across, p), "march")
     curve = _assemble_curve(runs, c.t_seed, s.y_seed, p, axes)
     if c.band is not None and not _inside_band(curve, c.band, p, c.n_across):
         return _retrace_wider(image, seed, axis, params, mask, recorder, mode, _dip_band,
                               curve, c, p, seed_stack)
-    path_band = None
-    if c.path_half > 0:
-        # traced plain (conditioning.PATH_CONFIDENCE): the band a guide here would have
-        # given, around the traced path; its smoothing scores the confidence
-        path_band = _path_band(curve.along, curve.across, c.n_along, c.n_across, p)
+    # traced plain (conditioning.PATH_CONFIDENCE): the band a guide here would have
+    # given, around the traced path; its smoothing scores the confidence
+    path_band = (_path_band(curve.along, curve.across, c.n_along, c.n_across, p)
+                 if c.path_half > 0 else None)
     _finish_curve(curve, fault_jumps, runs, c, s, p, t_start, path_band)
     if path_band is not None and not _path_kept(curve):
         # the plain pick looks doubtful: traced with the smoothing, in that band
-        redo = trace_curve(image, seed, axis=axis, params=params, mask=mask,
-                           recorder=recorder, mode=mode, seed_stack=seed_stack,
-                           _dip_band=path_band)
-        redo.info["path_confidence"] = "traced again"
-        return redo
+        return _retrace_smoothed(again, path_band, "traced again")
     curve.info["seed_moved"] = seed_moved
     if recorder is not None:
         recorder.log_curve(image, curve)
     return curve
+
+
+def _trace_free_curve(image, seed, params, mask, recorder, free: dict):
+    """``trace_curve(mode="free")``: :func:`horizon.freecurve.trace_free` with the free
+    mode's options ``free`` (scale, band_weights, feature, channel)."""
+    from .freecurve import trace_free
+
+    return trace_free(image, seed, params=params, scale=free["scale"],
+                      band_weights=free["band_weights"], feature=free["feature"],
+                      mask=mask, recorder=recorder, channel=free["channel"] or "auto")
+
+
+def _retrace_smoothed(again: tuple, band, how: str):
+    """A curve traced plain (:data:`horizon.tracing.conditioning.PATH_CONFIDENCE`)
+    traced again with the dip smoothing in ``band`` (rows of the section: the band's
+    (lo, hi) per trace); ``again``: ``trace_curve``'s (image, seed, axis, params, mask,
+    recorder, mode, seed_stack); ``how`` goes to ``info["path_confidence"]``."""
+    image, seed, axis, params, mask, recorder, mode, seed_stack = again
+    redo = trace_curve(image, seed, axis=axis, params=params, mask=mask,
+                       recorder=recorder, mode=mode, seed_stack=seed_stack,
+                       _dip_band=band)
+    redo.info["path_confidence"] = how
+    return redo
 
 
 def _place_curve_seed(c: _Conditioned, s: _SeedRef, p: TraceParams, seed_stack: int):

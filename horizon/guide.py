@@ -335,7 +335,7 @@ def trace_guided(volume, guide, seed=None, *, params=None, event: str = "auto",
     from . import surface as S
     from ._repick import reference_wavelet
     from .bricks import LazyVolume
-    from .multi import _rebuild
+    from .multi_rebuild import rebuild as _rebuild
     from .params import TraceParams
 
     t0 = time.perf_counter()

@@ -63,7 +63,7 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -83,6 +83,7 @@ __all__ = ["FLAG_NEIGHBOUR", "Surfaces", "trace_surfaces"]
 FLAG_NEIGHBOUR = _names.FLAG_NEIGHBOUR
 
 # the joint step lives in its own module; these names stay reachable here
+from .multi_rebuild import rebuild as _rebuild  # noqa: F401 - guide, multi_reseed
 from .multi_joint import (  # noqa: F401 - re-exported: the joint step's public pieces
     continuous_region,
     joint_step,
@@ -301,41 +302,6 @@ def check_seed_order(g, seeds_idx, *, min_separation: float, max_dip: float,
                     f" (min_separation {min_separation:g} samples); list the seeds top first")
 
 
-
-
-def _rebuild(s: Surface, vol: np.ndarray, z: np.ndarray, c: np.ndarray, f: np.ndarray,
-             valid_arr: np.ndarray) -> Surface:
-    """A Surface with new positions; amplitude and dips recomputed, similarity kept
-    where the point is unchanged (NaN where it was re-picked)."""
-    import warnings
-
-    from .surface import _index_to_coord
-
-    changed = ~((z == s.sample_index) | (np.isnan(z) & np.isnan(s.sample_index)))
-    sim = np.where(changed, np.nan, s.similarity)
-    # the traced amplitudes where the point is unchanged; only re-picks are sampled
-    amp = np.array(s.amplitude, dtype=float, copy=True)
-    if changed.any():
-        # the cubic at the changed points only (the same taps as the surface's
-        # amplitude, horizon.kernels.surface.cubic_at), not a pass over the whole map
-        from ._repick import _cubic_points
-
-        ci, cj = np.nonzero(changed & np.isfinite(z))
-        amp[changed] = np.nan
-        amp[ci, cj] = _cubic_points(valid_arr, ci, cj, z[ci, cj])
-    vert = _index_to_coord(s._geom.get("vcoord"), z)
-    ni, nx = z.shape
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        dip_il = np.gradient(vert, axis=0) if ni > 1 else np.full_like(vert, np.nan)
-        dip_xl = np.gradient(vert, axis=1) if nx > 1 else np.full_like(vert, np.nan)
-    bb = None if s.backbone is None else (s.backbone & np.isfinite(z))
-    info = dict(s.info)
-    info["points"] = int(np.isfinite(z).sum())
-    return replace(s, sample_index=z, similarity=sim, confidence=np.where(np.isfinite(z), c,
-                                                                          0.0),
-                   flags=f, amplitude=amp, dip_iline=dip_il, dip_xline=dip_xl, backbone=bb,
-                   info=info)
 
 
 # ----------------------------------------------------------------------------------

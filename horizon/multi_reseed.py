@@ -230,7 +230,7 @@ def reseed_set(run, single: list[Surface]) -> tuple[list[Surface], list[dict]]:
         unchanged objects), and per horizon ``reseeds``, ``parts`` (judged), ``taken``
         and ``points``.
     """
-    from .multi import _rebuild
+    from .multi_rebuild import rebuild as _rebuild
 
     arr = run.arr
     finite = bool(np.isfinite(arr).all())

@@ -7,7 +7,7 @@ benchmarks/multi_mechanism.py trace --store DIR --heldout-seed S --case plain
 
 ``--reach``: the joint step replayed on the stored horizons alone (as
 :func:`horizon.trace_surfaces` runs it; the stored joint result is reproduced exactly)
-with :data:`horizon.multi_plain.VOTE_FILL_REACH` at each value: P1 per horizon, and
+with :data:`horizon.multi_vote.VOTE_FILL_REACH` at each value: P1 per horizon, and
 the net points gained - lost against the horizons alone.
 
 Per horizon: P1 before the global step, alone (after it), joint; the joint wrong points
@@ -93,9 +93,10 @@ def replay(d, reach, snap=None):
     :func:`horizon.trace_surfaces` runs them): Z."""
     import horizon.multi_joint as MJ
     import horizon.multi_plain as MP
+    import horizon.multi_vote as MV
 
-    old = MP.VOTE_FILL_REACH, MP.EVENT_SNAP
-    MP.VOTE_FILL_REACH, MP.EVENT_SNAP = reach, snap
+    old = MV.VOTE_FILL_REACH, MP.EVENT_SNAP
+    MV.VOTE_FILL_REACH, MP.EVENT_SNAP = reach, snap
     try:
         vol = np.asarray(d["vol"], np.float64)
         Z, C, F, _info = MJ.joint_step(vol, d["independent"], d["events"],
@@ -104,7 +105,7 @@ def replay(d, reach, snap=None):
                                        radius=3, rounds=3)
         Z = MP.snap_set(vol, Z, C, F, d["independent"], 1.0)
     finally:
-        MP.VOTE_FILL_REACH, MP.EVENT_SNAP = old
+        MV.VOTE_FILL_REACH, MP.EVENT_SNAP = old
     return Z
 
 

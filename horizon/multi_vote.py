@@ -16,8 +16,47 @@ from typing import NamedTuple
 import numpy as np
 
 from ._names import FLAG_DISAGREE, FLAG_NEIGHBOUR, FLAG_SUSPECT
-from .multi_plain import fill_within
 from .multi_stack import Horizons
+
+#: The stack vote's isochron of a pair of horizons is carried from the nearest trusted
+#: pair at most this many traces (Euclidean, in traces); farther the pair predicts
+#: nothing there. None: no bound (the behaviour before; the default). Why a bound: a
+#: horizon trusted almost nowhere gets its isochron from a few traces by its seed,
+#: carried 30-45 traces to where the layers have thickened by about a period, and the
+#: confident neighbour's prediction then out-votes its own right pick (dev gen2 plain
+#: seed 12 set 1: P1 alone 0.893, joint 0.768; with 16, 0.853; held out unchanged;
+#: benchmarks/results/setplain.md, where it was ``multi_plain.VOTE_FILL_REACH``).
+VOTE_FILL_REACH: float | None = None
+
+
+def fill_within(a: np.ndarray, reach: float | None = None) -> np.ndarray:
+    """NaNs of ``a`` replaced by the value of the nearest finite point, if that point
+    is at most ``reach`` traces away (default :data:`VOTE_FILL_REACH`; None: any
+    distance, as :func:`horizon.multi_vote._fill_nearest`).
+
+    Parameters
+    ----------
+    a : ndarray of float, shape (n_il, n_xl)
+        An isochron (samples), NaN where no trusted pair is.
+    reach : float, optional
+        Largest distance (traces) a value is carried.
+
+    Returns
+    -------
+    ndarray of float, shape (n_il, n_xl)
+        A new array (``a`` itself when nothing is to fill).
+    """
+    reach = VOTE_FILL_REACH if reach is None else reach
+    miss = np.isnan(a)
+    if not miss.any() or miss.all():
+        return a
+    from scipy.ndimage import distance_transform_edt
+
+    dist, (ni_, nj_) = distance_transform_edt(miss, return_indices=True)
+    out = a[ni_, nj_]
+    if reach is not None:
+        out = np.where(dist <= float(reach), out, np.nan)
+    return out
 
 
 def _fill_nearest(a: np.ndarray) -> np.ndarray:
@@ -148,7 +187,7 @@ def _vote_isochrons(Z, trusted, need, st: VoteSettings) -> dict:
                 continue
             med = nan_median_filter(th, st.radius, where=need)
             # no trusted pair in the box: the nearest trusted pair's isochron
-            # (carried at most multi_plain.VOTE_FILL_REACH traces)
+            # (carried at most VOTE_FILL_REACH traces)
             iso[k, m] = np.where(np.isnan(med) & need, fill_within(th), med)
     return iso
 

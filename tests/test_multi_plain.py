@@ -1,11 +1,12 @@
-"""horizon.multi_plain: the bounded isochron carry of the stack vote and the stacked
-event snap of plain sets."""
+"""horizon.multi_vote's bounded isochron carry (VOTE_FILL_REACH) and horizon.multi_plain's
+stacked event snap of plain sets."""
 
 import numpy as np
 import pytest
 
 import horizon
 import horizon.multi_plain as MP
+import horizon.multi_vote as MV
 from horizon.multi_vote import _fill_nearest
 
 
@@ -14,8 +15,8 @@ def test_fill_within_unbounded_is_fill_nearest_and_bound_leaves_far_nan():
     a = np.full((30, 40), np.nan)
     a[3:6, 4:7] = rng.normal(80, 3, (3, 3))
     a[20, 30] = 91.0
-    np.testing.assert_array_equal(MP.fill_within(a, None), _fill_nearest(a))
-    b = MP.fill_within(a, 4.0)
+    np.testing.assert_array_equal(MV.fill_within(a, None), _fill_nearest(a))
+    b = MV.fill_within(a, 4.0)
     from scipy.ndimage import distance_transform_edt
 
     dist = distance_transform_edt(np.isnan(a))

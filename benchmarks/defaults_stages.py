@@ -113,14 +113,21 @@ def _install():
     del run_march
 
 
-def _sections(m, noise):
-    secs = []
+def speed_recipe(m, noise):
+    """speed.py's noisy sections: 6 synthetic sections of 240 traces x ``m`` samples at
+    ``noise`` (dipping, folded, sinusoidal), each with the reflector it is seeded on
+    (trace 120): a list of ``(section, k)``."""
+    out = []
     for i in range(6):
         shape = ("dipping", "folded", "sinusoidal")[i % 3]
-        sec = seismic_section(240, m, noise=noise, n_reflectors=5, shape=shape,
-                              seed=100 + i)
-        secs.append((sec.data, (120, float(sec.horizons[1 + i % 3, 120]))))
-    return secs
+        out.append((seismic_section(240, m, noise=noise, n_reflectors=5, shape=shape,
+                                    seed=100 + i), 1 + i % 3))
+    return out
+
+
+def _sections(m, noise):
+    return [(sec.data, (120, float(sec.horizons[k, 120]))) for sec, k in
+            speed_recipe(m, noise)]
 
 
 def _pair(args, p):

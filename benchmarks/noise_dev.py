@@ -103,15 +103,11 @@ def _one(name, data, clean, peak, truth, t_seed, out):
 
 
 def speed_set(out, samples=(301, 1001), noises=(0.2, 0.3, 0.4, 0.5), one=_one):
-    from horizon.synthetic import seismic_section
+    from benchmarks.defaults_stages import speed_recipe
 
     for m in samples:
         for noise in noises:
-            for i in range(6):
-                shape = ("dipping", "folded", "sinusoidal")[i % 3]
-                sec = seismic_section(240, m, noise=noise, n_reflectors=5, shape=shape,
-                                      seed=100 + i)
-                k = 1 + i % 3
+            for i, (sec, k) in enumerate(speed_recipe(m, noise)):
                 one(f"speed {m} s{noise} #{i}", sec.data, sec.clean, sec.peak_amplitude,
                      sec.horizons[k], 120, out)
 
@@ -143,19 +139,13 @@ def gen_set(out, seed, cache, f3, cases=("sec02", "sec05", "fault", "fault19"), 
 def time_pairs(samples=(301, 1001), noises=(0.2, 0.5), reps=5, half=12, thr=None):
     """CPU per traced point of speed.py's sections, the setting off (None) and on
     (``half``, ``thr``) alternated in this process; per-rep ratios, their median."""
-    from horizon.synthetic import seismic_section
+    from benchmarks.defaults_stages import _sections
 
     p = horizon.TraceParams.seismic()
     thr = CD.NOISY_RATIO_SHORT if thr is None else thr
     for m in samples:
         for noise in noises:
-            secs = []
-            for i in range(6):
-                shape = ("dipping", "folded", "sinusoidal")[i % 3]
-                sec = seismic_section(240, m, noise=noise, n_reflectors=5, shape=shape,
-                                      seed=100 + i)
-                k = 1 + i % 3
-                secs.append((sec.data, (120, float(sec.horizons[k, 120]))))
+            secs = _sections(m, noise)
             cost = {None: [], half: []}
             npts, smoothed = {}, {}
             for r in range(reps + 1):

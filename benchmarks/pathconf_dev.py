@@ -86,18 +86,13 @@ def time_pairs(samples, noises, reps, ratio, keep):
     """CPU per traced point of speed.py's recipes (240 traces, 6 sections a row), the
     setting off and on alternated in this process (the first round warms up): medians,
     the median of the per-round ratios and how many curves each traced plain / again."""
-    from horizon.synthetic import seismic_section
+    from benchmarks.defaults_stages import _sections
 
     p = horizon.TraceParams.seismic()
     CD.PATH_KEEP = keep
     for m in samples:
         for noise in noises:
-            secs = []
-            for i in range(6):
-                shape = ("dipping", "folded", "sinusoidal")[i % 3]
-                sec = seismic_section(240, m, noise=noise, n_reflectors=5, shape=shape,
-                                      seed=100 + i)
-                secs.append((sec.data, (120, float(sec.horizons[1 + i % 3, 120]))))
+            secs = _sections(m, noise)
             cost = {None: [], ratio: []}
             what = {}
             for r in range(reps + 1):

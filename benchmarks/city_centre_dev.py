@@ -254,8 +254,9 @@ def _traced(a, sname, gen):
         os.replace(path + ".part", path)
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def add_case_args(ap: argparse.ArgumentParser) -> None:
+    """The dev cases' options (sets, city kinds and scenes, tuning kinds), shared with
+    benchmarks/city_centre_why.py, which reads the same cache."""
     ap.add_argument("--sets", default="city")
     ap.add_argument("--kinds", default="grid,suburb,highway,rural,river,canal")
     ap.add_argument("--first-scene", type=int, default=5)
@@ -264,6 +265,11 @@ def main(argv=None):
     ap.add_argument("--tuning-kinds", default="avenue")
     ap.add_argument("-n", type=int, default=4)
     ap.add_argument("--tuning-first", type=int, default=0)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_case_args(ap)
     ap.add_argument("--variants", default="edges:")
     ap.add_argument("--save", default="")
     ap.add_argument("--cache", default="", help="P: trace once into P_<set>.pkl, then read "

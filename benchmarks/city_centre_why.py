@@ -74,14 +74,7 @@ def main(argv=None):
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cache", required=True)
-    ap.add_argument("--sets", default="city")
-    ap.add_argument("--kinds", default="grid,suburb,highway,rural,river,canal")
-    ap.add_argument("--first-scene", type=int, default=5)
-    ap.add_argument("--scenes", type=int, default=2)
-    ap.add_argument("--seeds", type=int, default=3)
-    ap.add_argument("--tuning-kinds", default="avenue")
-    ap.add_argument("-n", type=int, default=4)
-    ap.add_argument("--tuning-first", type=int, default=0)
+    D.add_case_args(ap)
     a = ap.parse_args(argv)
     a.heldout_once = False          # city_cases' test: scenes 0-1 are refused
     gens = {"city": D.city_cases, "tuning": D.tuning_cases, "coast": D.coast_cases}

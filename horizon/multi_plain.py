@@ -91,7 +91,8 @@ def stacked_snap(vol: np.ndarray, z: np.ndarray, polarity: int, period: float, *
     half = float(reach) * float(period)
     n = int(np.ceil(half)) + 1
     lags = np.arange(-n, n + 1, dtype=float)
-    s = float(np.sign(polarity) or 1.0) * _along(np.asarray(vol, float), z, lags, radius)
+    # any dtype: the gathered samples are promoted, so no float64 copy of the volume
+    s = float(np.sign(polarity) or 1.0) * _along(np.asarray(vol), z, lags, radius)
     # local maxima of the polarity-signed stack, sub-sample by a parabola
     c, lo, hi = s[1:-1], s[:-2], s[2:]
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -84,6 +84,7 @@ FLAG_NEIGHBOUR = _names.FLAG_NEIGHBOUR
 
 # the joint step lives in its own module; these names stay reachable here
 from .multi_rebuild import rebuild as _rebuild  # noqa: F401 - guide, multi_reseed
+from .multi_rebuild import set_arrays
 from .multi_joint import (  # noqa: F401 - re-exported: the joint step's public pieces
     continuous_region,
     joint_step,
@@ -393,11 +394,12 @@ def trace_surfaces(volume, seeds, *, params=None, event="auto", names=None,
     check = bool(multi_global.GLOBAL_CHECK and joint and len(seeds) >= 2)
     single = _trace_each(run, seeds, plist, progress, polarity, keep_before=check)
     t_trace = time.perf_counter()
-    start, extra, held = _before_joint(run, single, check,
+    arrays = set_arrays(arr)  # once for every stage below
+    start, extra, held = _before_joint(run, single, check, arrays,
                                        bool(multi_reseed.RESEED and joint))
     t_reseed = time.perf_counter()
     final, info = _joint(run, single, float(min_separation), int(isochron_radius),
-                         int(rounds) if joint else 0, start, held)
+                         int(rounds) if joint else 0, start, held, arrays)
     info.update(extra)
     if "reseed" in extra:
         info["seconds_reseed"] = t_reseed - t_trace
@@ -478,14 +480,14 @@ def _trace_each(run: _Run, seeds, plist, progress, polarity=None,
     return single
 
 
-def _before_joint(run: _Run, single, check: bool, reseed: bool):
+def _before_joint(run: _Run, single, check: bool, arrays, reseed: bool):
     """The set's stages between the horizons traced alone and the joint step, both off
     by default: the check of each horizon's global step against the set
     (:func:`horizon.multi_global.check_set`, ``check``) and the reseed of far patches
     (:func:`horizon.multi_reseed.reseed_set`, ``reseed``). Returns ``(start, info,
     held)``: the surfaces the joint step starts from (None: ``single``), their counts,
     and the horizons whose points the check put back (to hold after the joint step;
-    None: none)."""
+    None: none). ``arrays``: :func:`horizon.multi_rebuild.set_arrays` of ``run.arr``."""
     from . import multi_global, multi_reseed
 
     start, info, held = None, {}, None
@@ -498,23 +500,24 @@ def _before_joint(run: _Run, single, check: bool, reseed: bool):
         if any(c is not s for c, s in zip(checked, single)):
             start, held = checked, list(checked)
     if reseed:
-        start, info["reseed"] = multi_reseed.reseed_set(run, start or single)
+        start, info["reseed"] = multi_reseed.reseed_set(run, start or single, arrays)
     return start, info, held
 
 
-def _joint(run: _Run, single, min_separation, radius, rounds, start=None, held=None):
+def _joint(run: _Run, single, min_separation, radius, rounds, start=None, held=None,
+           arrays=None):
     """The joint step over the horizons traced alone (:func:`joint_step`; ``rounds`` 0:
     only the order enforced), each rebuilt on its final surface: ``(final, info)``.
     ``start``: the surfaces the joint step starts from, if not ``single`` (the rebuild
     compares with ``single``, so points changed before the step are sampled again);
     ``held``: surfaces whose points that differ from ``single`` are held after the step
-    (:func:`horizon.multi_global.hold_undone`)."""
+    (:func:`horizon.multi_global.hold_undone`); ``arrays``:
+    :func:`horizon.multi_rebuild.set_arrays` of ``run.arr`` (None: computed here)."""
     arr = run.arr
     events_final = [s.event for s in single]
     allowed = _allowed_traces(arr, run.g, run.kwargs)
     # the joint step reads NaN-free amplitudes; the rebuild's validity keeps the NaNs
-    finite = bool(np.isfinite(arr).all())
-    vol = arr if finite else np.nan_to_num(arr)
+    vol, valid_arr = set_arrays(arr) if arrays is None else arrays
     Z, C, F, info = joint_step(vol, single if start is None else start, events_final,
                                allowed=allowed,
                                min_separation=min_separation,
@@ -527,7 +530,6 @@ def _joint(run: _Run, single, min_separation, radius, rounds, start=None, held=N
     from .multi_plain import snap_set  # off unless multi_plain.EVENT_SNAP is set
 
     Z = snap_set(vol, Z, C, F, single, min_separation)
-    valid_arr = arr if finite else np.where(np.isfinite(arr), arr, np.nan)
     final = [_rebuild(s, vol, Z[k], C[k], F[k], valid_arr) for k, s in enumerate(single)]
     return final, info
 

@@ -13,6 +13,26 @@ import numpy as np
 from .result import Surface
 
 
+def set_arrays(arr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The two views of a set's amplitudes ``arr`` (n_il, n_xl, n_samples) that its
+    stages read: NaN-free for the scores (the joint step, the reseed's windows, the
+    snap) and NaN where not finite for the rebuild's validity; ``arr`` itself for both
+    when it is all finite. Computed once per call and handed to each stage.
+
+    Parameters
+    ----------
+    arr : ndarray, shape (n_il, n_xl, n_samples)
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        ``(vol, valid_arr)``.
+    """
+    if bool(np.isfinite(arr).all()):
+        return arr, arr
+    return np.nan_to_num(arr), np.where(np.isfinite(arr), arr, np.nan)
+
+
 def rebuild(s: Surface, vol: np.ndarray, z: np.ndarray, c: np.ndarray, f: np.ndarray,
             valid_arr: np.ndarray) -> Surface:
     """A Surface with new positions; amplitude and dips recomputed, similarity kept

@@ -121,9 +121,8 @@ def judge_part(vol, zc, zn, part, refs, others, half_window, period) -> dict:
     scores = [part_scores(vol, zc, zn, (ii, jj), refs, max(1, int(h * half_window)))
               for h in HEIGHTS]
     good = all(np.isfinite(a) and np.isfinite(b) and b - a >= MARGIN for a, b in scores)
-    zc_full = zc.copy()
     zn_full = np.where(part, zn, zc)
-    iso = [(iso_step(zc_full, zq, part), iso_step(zn_full, zq, part)) for zq in others]
+    iso = [(iso_step(zc, zq, part), iso_step(zn_full, zq, part)) for zq in others]
     grow = sum(1 for a, b in iso if np.isfinite(a) and np.isfinite(b)
                and b - a > ISO_GROW * period)
     shrink = sum(1 for a, b in iso if np.isfinite(a) and np.isfinite(b)
@@ -203,7 +202,7 @@ def reseed_horizon(vol, arr, g, s: Surface, others, agree_fraction: float) -> tu
     return z, conf, flags, info
 
 
-def reseed_set(run, single: list[Surface]) -> tuple[list[Surface], list[dict]]:
+def reseed_set(run, single: list[Surface], arrays=None) -> tuple[list[Surface], list[dict]]:
     """Every horizon of a set reseeded from the far side of its seed patch's borders.
 
     Per horizon, its surface is cut into patches at steps of more than
@@ -222,6 +221,9 @@ def reseed_set(run, single: list[Surface]) -> tuple[list[Surface], list[dict]]:
         ``agree_fraction``.
     single : list of Surface
         The horizons traced alone, top first.
+    arrays : (ndarray, ndarray), optional
+        :func:`horizon.multi_rebuild.set_arrays` of ``run.arr`` (computed here if not
+        given).
 
     Returns
     -------
@@ -231,11 +233,10 @@ def reseed_set(run, single: list[Surface]) -> tuple[list[Surface], list[dict]]:
         and ``points``.
     """
     from .multi_rebuild import rebuild as _rebuild
+    from .multi_rebuild import set_arrays
 
     arr = run.arr
-    finite = bool(np.isfinite(arr).all())
-    vol = arr if finite else np.nan_to_num(arr)
-    valid_arr = arr if finite else np.where(np.isfinite(arr), arr, np.nan)
+    vol, valid_arr = set_arrays(arr) if arrays is None else arrays
     out, infos = [], []
     for k, s in enumerate(single):
         others = [t.sample_index for m, t in enumerate(single) if m != k]
